@@ -1,0 +1,1 @@
+"""prefleet services: thin adapters around the domain core in ``shared``."""

@@ -1,0 +1,1 @@
+"""Gateway service: HTTP API and operator web terminal."""

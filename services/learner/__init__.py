@@ -1,0 +1,1 @@
+"""Learner service: hosts learning sessions over rule weights."""

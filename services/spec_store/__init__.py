@@ -1,0 +1,1 @@
+"""Spec store service: versioned maps, specifications and session event logs."""

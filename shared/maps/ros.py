@@ -1,0 +1,176 @@
+"""Import and export of ROS ``map_server`` maps (a YAML file naming a PGM or PNG image).
+
+Pixel value ``x`` in [0, 255] becomes occupancy probability ``p = (255 - x) / 255`` (or
+``x / 255`` with ``negate: 1``). Mode ``trinary``: ``p > occupied_thresh`` -> 100,
+``p < free_thresh`` -> 0, else unknown (-1). Mode ``scale``: as trinary but values in
+between become ``round(99 (p - free) / (occ - free))``; a transparent pixel is unknown.
+Mode ``raw``: the pixel value itself, values above 100 unknown. These are the rules of the
+ROS map_server documentation; the image's top row is the map's largest y.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import yaml
+from PIL import Image, UnidentifiedImageError
+
+from shared.errors import FormatError
+from shared.maps.grid import OCCUPIED, UNKNOWN, OccupancyGrid
+from shared.maps.pgm import read_pgm, write_pgm
+
+MODES = ("trinary", "scale", "raw")
+
+
+@dataclass(frozen=True)
+class RosMapMeta:
+    """The fields of a map_server YAML file."""
+
+    image: Path
+    resolution: float
+    origin: tuple[float, float, float]
+    negate: bool
+    occupied_thresh: float
+    free_thresh: float
+    mode: str
+
+
+def _number(path: str, doc: dict[str, Any], key: str, default: float | None = None) -> float:
+    if key not in doc:
+        if default is None:
+            raise FormatError(path, key, "a number (required field)")
+        return default
+    value = doc[key]
+    if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
+        raise FormatError(path, key, "a finite number", value)
+    return float(value)
+
+
+def read_ros_meta(yaml_path: Path) -> RosMapMeta:
+    """Parse and validate a map_server YAML file; image paths are relative to it."""
+    p = str(yaml_path)
+    try:
+        text = yaml_path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise FormatError(p, "file", "a readable UTF-8 YAML file", str(exc)) from exc
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark is not None else "document"
+        raise FormatError(p, where, "valid YAML", str(exc).splitlines()[0]) from exc
+    if not isinstance(doc, dict):
+        raise FormatError(p, "document", "a YAML mapping with image, resolution and origin")
+    image = doc.get("image")
+    if not isinstance(image, str) or not image:
+        raise FormatError(p, "image", "a non-empty image file name", image)
+    resolution = _number(p, doc, "resolution")
+    if resolution <= 0:
+        raise FormatError(p, "resolution", "a positive number of metres per pixel", resolution)
+    origin = doc.get("origin")
+    if (
+        not isinstance(origin, list)
+        or len(origin) != 3
+        or not all(isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v) for v in origin)
+    ):
+        raise FormatError(p, "origin", "a list [x, y, yaw] of three finite numbers", origin)
+    if abs(float(origin[2])) > 1e-9:
+        raise FormatError(p, "origin[2]", "yaw 0 (rotated maps are not supported)", origin[2])
+    negate = doc.get("negate", 0)
+    if negate not in (0, 1) or isinstance(negate, float):
+        raise FormatError(p, "negate", "0 or 1", negate)
+    occ = _number(p, doc, "occupied_thresh", 0.65)
+    free = _number(p, doc, "free_thresh", 0.196)
+    if not 0.0 <= free <= occ <= 1.0:
+        raise FormatError(p, "free_thresh/occupied_thresh", "0 <= free_thresh <= occupied_thresh <= 1", (free, occ))
+    mode = doc.get("mode", "trinary")
+    if mode not in MODES:
+        raise FormatError(p, "mode", "one of trinary, scale, raw", mode)
+    return RosMapMeta(
+        image=(yaml_path.parent / image),
+        resolution=resolution,
+        origin=(float(origin[0]), float(origin[1]), float(origin[2])),
+        negate=bool(negate),
+        occupied_thresh=occ,
+        free_thresh=free,
+        mode=str(mode),
+    )
+
+
+def _read_pixels(image_path: Path) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
+    """Grey levels in [0, 255] and a transparency mask, top row first."""
+    if image_path.suffix.lower() == ".pgm":
+        grey = read_pgm(image_path)
+        return grey, np.zeros(grey.shape, dtype=np.bool_)
+    try:
+        with Image.open(image_path) as img:
+            img.load()
+            has_alpha = img.mode in ("LA", "RGBA", "PA") or "transparency" in img.info
+            rgba = np.asarray(img.convert("RGBA"), dtype=np.float64)
+    except FileNotFoundError as exc:
+        raise FormatError(str(image_path), "file", "an existing image file") from exc
+    except (UnidentifiedImageError, OSError) as exc:
+        raise FormatError(str(image_path), "file", "a PGM or PNG image", str(exc)) from exc
+    grey = rgba[..., :3].mean(axis=2)
+    transparent = (rgba[..., 3] == 0) if has_alpha else np.zeros(grey.shape, dtype=np.bool_)
+    return grey, transparent
+
+
+def occupancy_from_pixels(
+    grey: npt.NDArray[np.float64], transparent: npt.NDArray[np.bool_], meta: RosMapMeta
+) -> npt.NDArray[np.int8]:
+    """Apply the map_server thresholds to grey levels (top row first) -> cells (bottom row first)."""
+    if meta.mode == "raw":
+        cells = np.where(grey <= 100, np.rint(grey), UNKNOWN)
+    else:
+        p = grey / 255.0 if meta.negate else (255.0 - grey) / 255.0
+        cells = np.full(grey.shape, UNKNOWN, dtype=np.float64)
+        cells[p > meta.occupied_thresh] = OCCUPIED
+        cells[p < meta.free_thresh] = 0
+        if meta.mode == "scale":
+            between = (p >= meta.free_thresh) & (p <= meta.occupied_thresh)
+            span = max(meta.occupied_thresh - meta.free_thresh, 1e-12)
+            cells[between] = np.rint(99.0 * (p[between] - meta.free_thresh) / span)
+            cells[transparent] = UNKNOWN
+    return np.ascontiguousarray(cells[::-1]).astype(np.int8)
+
+
+def load_ros_map(yaml_path: Path | str, *, name: str | None = None) -> OccupancyGrid:
+    """Load a map_server map (YAML + PGM/PNG) as an :class:`OccupancyGrid`."""
+    path = Path(yaml_path)
+    meta = read_ros_meta(path)
+    if not meta.image.exists():
+        raise FormatError(str(path), "image", "an image file that exists", str(meta.image))
+    grey, transparent = _read_pixels(meta.image)
+    cells = occupancy_from_pixels(grey, transparent, meta)
+    return OccupancyGrid(cells, meta.resolution, (meta.origin[0], meta.origin[1]), name=name or path.stem)
+
+
+def save_ros_map(grid: OccupancyGrid, yaml_path: Path | str) -> Path:
+    """Write ``grid`` as a trinary map_server map (YAML + binary PGM beside it).
+
+    Free cells are written 254, occupied 0, unknown 205 (the values map_saver uses), so that
+    ``load_ros_map(save_ros_map(g))`` returns ``g``'s free/occupied/unknown classes exactly.
+    """
+    path = Path(yaml_path)
+    image_path = path.with_suffix(".pgm")
+    cells = grid.cells[::-1]
+    img = np.full(cells.shape, 205, dtype=np.uint8)
+    img[(cells >= 0) & (cells < 50)] = 254
+    img[cells >= 50] = 0
+    write_pgm(image_path, img)
+    meta = {
+        "image": image_path.name,
+        "mode": "trinary",
+        "resolution": float(grid.resolution),
+        "origin": [float(grid.origin[0]), float(grid.origin[1]), 0.0],
+        "negate": 0,
+        "occupied_thresh": 0.65,
+        "free_thresh": 0.25,
+    }
+    path.write_text(yaml.safe_dump(meta, sort_keys=False), encoding="utf-8")
+    return path

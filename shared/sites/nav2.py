@@ -1,0 +1,164 @@
+"""Nav2 conventions for traffic rules, converted to prefleet rules.
+
+* KeepoutFilter mask: cells occupied in the mask but free in the base map are keep-out
+  areas -> ``avoid_zone`` rules, one per 4-connected area.
+* SpeedFilter mask (``mode: scale``, filter type 1 with base 100 and multiplier -1): a mask
+  value ``m`` in 1..99 limits speed to ``(100 - m)`` percent of the robot's top speed ->
+  ``speed_limit_zone`` rules, one per connected area of equal value; 0 means no limit.
+* Route Server graph (GeoJSON Points with ``id``; LineString/MultiLineString edges with
+  ``startid``/``endid``): an edge pair in both directions becomes a ``two_way_road``, a single
+  directed edge a ``one_way_road``, each a corridor of ``lane_width_m`` around the segment.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import shapely
+from scipy import ndimage
+from shapely.geometry import LineString, Polygon, box
+
+from shared.errors import InvalidInput
+from shared.maps.grid import OccupancyGrid
+from shared.rules.model import Rule, RuleKind
+
+
+def mask_polygons(
+    grid: OccupancyGrid, mask: npt.NDArray[np.bool_], min_area_m2: float = 0.25, open_m: float = 0.1
+) -> list[Polygon]:
+    """Polygons (map-frame metres) of the 4-connected areas of ``mask``.
+
+    Painted masks carry slivers along obstacle edges; a morphological opening with a square of
+    about ``2 open_m`` metres removes them, and areas under ``min_area_m2`` are dropped. Each
+    remaining area is the exact union of its cells, built from horizontal runs of cells.
+    """
+    it = max(0, round(open_m / grid.resolution))
+    if it:
+        mask = ndimage.binary_opening(mask, structure=np.ones((3, 3), dtype=bool), iterations=it)
+    min_cells = max(1, math.ceil(min_area_m2 / grid.resolution**2))
+    labels, _ = ndimage.label(mask)
+    out: list[Polygon] = []
+    ox, oy = grid.origin
+    r = grid.resolution
+    for k, sl in enumerate(ndimage.find_objects(labels), start=1):
+        if sl is None:
+            continue
+        comp = labels[sl] == k
+        if int(comp.sum()) < min_cells:
+            continue
+        runs = []
+        for rr in range(comp.shape[0]):
+            row = np.concatenate([[False], comp[rr], [False]]).astype(np.int8)
+            edges = np.flatnonzero(np.diff(row))
+            i = sl[0].start + rr
+            for c0, c1 in zip(edges[::2], edges[1::2], strict=True):
+                # every corner from integer indices, so neighbouring runs share exact coordinates
+                j0, j1 = sl[1].start + c0, sl[1].start + c1
+                runs.append(box(ox + j0 * r, oy + i * r, ox + j1 * r, oy + (i + 1) * r))
+        merged = shapely.union_all(runs).simplify(0.0)
+        parts = getattr(merged, "geoms", [merged])
+        out.extend(p for p in parts if isinstance(p, Polygon) and p.area > 0)
+    return out
+
+
+def keepout_rules(base: OccupancyGrid, keepout: OccupancyGrid, prefix: str = "keepout") -> list[Rule]:
+    """Avoid zones from a KeepoutFilter mask on the same grid as ``base``."""
+    if keepout.cells.shape != base.cells.shape:
+        raise InvalidInput("keepout", f"a mask of the base map's shape {base.cells.shape}", keepout.cells.shape)
+    zone = (keepout.cells >= 50) & (base.cells >= 0) & (base.cells < 50)
+    return [
+        Rule(f"{prefix}-{k}", RuleKind.AVOID_ZONE, poly, name=f"Keep-out {k}")
+        for k, poly in enumerate(mask_polygons(base, zone), start=1)
+    ]
+
+
+def speed_rules(
+    base: OccupancyGrid, speed_mask: OccupancyGrid, top_speed_mps: float, prefix: str = "speed"
+) -> list[Rule]:
+    """Speed-limit zones from a SpeedFilter mask: value m -> limit (100 - m) % of ``top_speed_mps``.
+
+    Areas lying (almost) entirely on occupied base-map cells are skipped: no robot drives there.
+    """
+    if speed_mask.cells.shape != base.cells.shape:
+        raise InvalidInput("speed_mask", f"a mask of the base map's shape {base.cells.shape}", speed_mask.cells.shape)
+    free = (base.cells >= 0) & (base.cells < 50)
+    rules: list[Rule] = []
+    for value in sorted(int(v) for v in np.unique(speed_mask.cells) if 0 < v < 100):
+        limit = round(top_speed_mps * (100 - value) / 100.0, 4)
+        area = (speed_mask.cells == value) & free
+        for poly in mask_polygons(base, area):
+            k = len(rules) + 1
+            rules.append(
+                Rule(
+                    f"{prefix}-{k}",
+                    RuleKind.SPEED_LIMIT_ZONE,
+                    poly,
+                    max_speed=limit,
+                    name=f"Speed {100 - value}% ({limit} m/s)",
+                )
+            )
+    return rules
+
+
+def _segment_coords(field: str, geometry: Any) -> list[tuple[float, float]]:
+    if not isinstance(geometry, dict) or geometry.get("type") not in ("LineString", "MultiLineString"):
+        raise InvalidInput(f"{field}.type", "LineString or MultiLineString")
+    coords = geometry.get("coordinates")
+    if geometry["type"] == "MultiLineString":
+        coords = [pt for line in (coords or []) for pt in line]
+    if not isinstance(coords, list) or len(coords) < 2:
+        raise InvalidInput(f"{field}.coordinates", "at least two positions")
+    try:
+        return [(float(c[0]), float(c[1])) for c in coords]
+    except (TypeError, ValueError, IndexError) as exc:
+        raise InvalidInput(f"{field}.coordinates", "positions [x, y] of numbers") from exc
+
+
+def route_graph_rules(doc: Any, lane_width_m: float = 1.0, prefix: str = "lane") -> list[Rule]:
+    """Roads from a Nav2 Route Server graph (see the module docstring)."""
+    if not isinstance(doc, dict) or not isinstance(doc.get("features"), list):
+        raise InvalidInput("features", "a GeoJSON FeatureCollection of route nodes and edges")
+    directed: dict[tuple[int, int], list[tuple[float, float]]] = {}
+    for i, f in enumerate(doc["features"]):
+        geom = f.get("geometry") if isinstance(f, dict) else None
+        if isinstance(geom, dict) and geom.get("type") == "Point":
+            continue
+        props = f.get("properties") if isinstance(f, dict) else None
+        if (
+            not isinstance(props, dict)
+            or not isinstance(props.get("startid"), int)
+            or not isinstance(props.get("endid"), int)
+        ):
+            raise InvalidInput(f"features[{i}].properties", "integer startid and endid of a route edge")
+        directed[(props["startid"], props["endid"])] = _segment_coords(f"features[{i}].geometry", geom)
+    rules: list[Rule] = []
+    done: set[tuple[int, int]] = set()
+    for (a, b), coords in sorted(directed.items()):
+        if (a, b) in done:
+            continue
+        both = (b, a) in directed
+        done.update({(a, b), (b, a)})
+        (x0, y0), (x1, y1) = coords[0], coords[-1]
+        norm = math.hypot(x1 - x0, y1 - y0)
+        if norm < 1e-6:
+            continue
+        corridor = LineString(coords).buffer(lane_width_m / 2, cap_style="flat")
+        if not isinstance(corridor, Polygon) or corridor.is_empty:
+            continue
+        kind = RuleKind.TWO_WAY_ROAD if both else RuleKind.ONE_WAY_ROAD
+        width = 2 * lane_width_m if both else lane_width_m
+        if both:
+            corridor = LineString(coords).buffer(width / 2, cap_style="flat")
+        rules.append(
+            Rule(
+                f"{prefix}-{a}-{b}",
+                kind,
+                corridor,
+                ((x1 - x0) / norm, (y1 - y0) / norm),
+                name=f"Route {a}{'<->' if both else '->'}{b}",
+            )
+        )
+    return rules
