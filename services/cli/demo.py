@@ -23,9 +23,19 @@ def add_parser(sub: Any) -> None:
     p = sub.add_parser("demo", help="plan sample tasks on the bundled warehouse (or the Nav2 depot)")
     p.add_argument("--site", choices=("warehouse", "depot"), default="warehouse")
     p.add_argument("--seed", type=int, default=7, help="warehouse generator seed")
-    p.add_argument("--tasks", type=int, default=6, help="number of tasks to plan")
+    p.add_argument("--tasks", type=_positive_int, default=6, help="number of tasks to plan")
     p.add_argument("--out", type=Path, default=Path("out"), help="folder for the plot")
     p.set_defaults(run=run)
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from exc
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected at least 1, got {value}")
+    return value
 
 
 def load_site(name: str, seed: int, n_tasks: int) -> Site:

@@ -170,7 +170,7 @@ def save_ros_map(grid: OccupancyGrid, yaml_path: Path | str) -> Path:
         "origin": [float(grid.origin[0]), float(grid.origin[1]), 0.0],
         "negate": 0,
         "occupied_thresh": 0.65,
-        "free_thresh": 0.25,
+        "free_thresh": 0.196,
     }
     path.write_text(yaml.safe_dump(meta, sort_keys=False), encoding="utf-8")
     return path

@@ -112,7 +112,8 @@ def constraint_column(
         values = graph.edge_duration[edges] * frac[keep]
     else:
         values = prims.length[p[keep]] * frac[keep]
-    return edges, values
+    positive = values > 0  # e.g. turning in place has no length
+    return edges[positive], values[positive]
 
 
 def weight_bounds(

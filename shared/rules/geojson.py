@@ -16,7 +16,7 @@ Properties: ``kind`` (avoid_zone | speed_limit_zone | one_way_road | two_way_roa
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, TypeGuard
 
 import shapely
 from shapely.geometry import Polygon, box
@@ -25,7 +25,7 @@ from shared.errors import InvalidInput
 from shared.rules.model import Rule, RuleKind, Spec
 
 
-def _finite(v: object) -> bool:
+def _finite(v: object) -> TypeGuard[float]:
     return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
 
 
@@ -56,11 +56,13 @@ def _polygon(field: str, geometry: object) -> Polygon:
     shell = _coords(f"{field}.coordinates[0]", rings[0])
     holes = [_coords(f"{field}.coordinates[{k}]", r) for k, r in enumerate(rings[1:], start=1)]
     poly = Polygon(shell, holes)
-    if poly.is_empty or poly.area <= 0.0:
-        raise InvalidInput(f"{field}.coordinates", "a polygon with positive area", "empty or degenerate")
-    if not poly.is_valid:
-        raise InvalidInput(f"{field}.coordinates", "a simple polygon", shapely.is_valid_reason(poly))
-    return poly
+    if poly.is_valid and poly.area > 0.0:
+        return poly
+    if shapely.make_valid(poly).area > 0.0:  # a bow-tie or crossing rings: area, but not simple
+        raise InvalidInput(
+            f"{field}.coordinates", "a simple polygon (no self-intersections)", shapely.is_valid_reason(poly)
+        )
+    raise InvalidInput(f"{field}.coordinates", "a polygon with positive area", "empty or degenerate")
 
 
 def _direction(field: str, value: object) -> tuple[float, float]:
@@ -101,7 +103,7 @@ def rule_from_feature(index: int, feature: object, bounds: tuple[float, float, f
         direction = _direction(f"{f}.properties.direction", props.get("direction"))
     if kind is RuleKind.SPEED_LIMIT_ZONE:
         v = props.get("max_speed")
-        if not _finite(v) or v <= 0:  # type: ignore[operator]
+        if not _finite(v) or v <= 0:
             raise InvalidInput(f"{f}.properties.max_speed", "a positive speed limit in m/s", v)
         max_speed = float(v)
     return Rule(str(rid), kind, polygon, direction, max_speed, name)

@@ -95,9 +95,10 @@ def generate_warehouse(cfg: WarehouseConfig | None = None) -> Site:
     rules.append(
         _rule("dock-apron", RuleKind.SPEED_LIMIT_ZONE, box(wall, wall, W - 7.0, 2.9), "Dock apron", max_speed=0.5)
     )
-    reserved = dock_xs[int(rng.integers(1, n_docks - 1))]
+    k_gap = int(rng.integers(0, n_docks - 1))
+    reserved = float(dock_xs[k_gap] + dock_xs[k_gap + 1]) / 2  # a bay between two docks
     rules.append(
-        _rule("dock-reserved", RuleKind.AVOID_ZONE, box(reserved - 1.2, wall, reserved + 1.2, 2.4), "Reserved dock bay")
+        _rule("dock-reserved", RuleKind.AVOID_ZONE, box(reserved - 0.9, wall, reserved + 0.9, 2.4), "Reserved dock bay")
     )
     rules.append(_rule("main-road", RuleKind.TWO_WAY_ROAD, box(4.0, 3.0, W - 9.5, 5.4), "Main road", direction=EAST))
 

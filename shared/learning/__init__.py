@@ -1,0 +1,1 @@
+"""Learning from operator feedback: half-spaces, feasible sets and strategies."""
