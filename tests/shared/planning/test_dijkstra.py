@@ -91,7 +91,7 @@ def test_start_and_goal_errors_are_clear(warehouse, warehouse_planner) -> None: 
     good = warehouse.tasks[0]
     with pytest.raises(PlanningError, match=r"start \(0\.05, 0\.05\) m is inside an obstacle"):
         warehouse_planner.plan(Task("t", Pose(0.05, 0.05), good.goal), w)
-    with pytest.raises(PlanningError, match="goal .* off the map"):
+    with pytest.raises(PlanningError, match=r"goal .* off the map"):
         warehouse_planner.plan(Task("t", good.start, Pose(500.0, 5.0)), w)
 
 

@@ -13,6 +13,8 @@ P1 = s,2,5,8,g: phi = [1 1], t = 4.  P2 = s,2,3,4,5,8,g: phi = [1 0], t = 6.  P0
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -28,7 +30,7 @@ DETOUR = [S, 7, 8, 9, 10, 11, 12, 13, G]
 @pytest.fixture(scope="module")
 def planner() -> InProcessPlanner:
     undirected = [(S, V2), (V2, V5), (V2, V3), (V3, V4), (V4, V5), (V5, V8), (V8, G)]
-    undirected += list(zip(DETOUR[:-1], DETOUR[1:], strict=True))
+    undirected += list(itertools.pairwise(DETOUR))
     edges = undirected + [(b, a) for a, b in undirected]
     graph, order = MotionGraph.from_edges(14, [a for a, _ in edges], [b for _, b in edges], np.ones(len(edges)))
     phi = np.zeros((len(edges), 2))

@@ -29,16 +29,16 @@ def floor() -> MotionGraph:
     return build_lattice(grid, LatticeConfig(step_m=0.5, footprint_radius_m=0.0))
 
 
-def edge(g: MotionGraph, x: float, y: float, heading: int, s0: int, s1: int, kind: int = STRAIGHT) -> int:
+def edge(g: MotionGraph, x: float, y: float, heading: int, *, s0: int, s1: int, kind: int = STRAIGHT) -> int:
     """The edge leaving node (x, y) with a given heading, start/end speed level and primitive kind."""
     assert g.primitives is not None
     pos = g.nearest_position(x, y)
     q = int(g.states_at_position(pos, heading, s0)[0])
     for e in range(g.indptr[q], g.indptr[q + 1]):
         p = g.edge_primitive[e]
-        if g.primitives.kind[p] == kind and g.primitives.end_speed[p] == s1:
-            if kind != STRAIGHT or g.primitives.end_heading[p] == heading:
-                return e
+        same_kind = g.primitives.kind[p] == kind and g.primitives.end_speed[p] == s1
+        if same_kind and (kind != STRAIGHT or g.primitives.end_heading[p] == heading):
+            return e
     raise AssertionError(f"no edge from ({x}, {y}) heading {heading} speed {s0}->{s1}")
 
 
@@ -49,15 +49,15 @@ def value(f: FeatureMatrix, e: int, column: int) -> float:
 def test_one_way_road_direction(floor: MotionGraph) -> None:
     """A road y in [0.5, 1.5] heading east: column 0 = against (penalty), column 1 = follow (reward)."""
     f = feature_matrix(floor, Spec((Rule("r", RuleKind.ONE_WAY_ROAD, box(0, 0.5, 4, 1.5), (1.0, 0.0)),)))
-    east = edge(floor, 0.75, 0.75, 0, 2, 2)
-    west = edge(floor, 1.25, 1.25, 4, 2, 2)
-    north = edge(floor, 1.25, 0.25, 2, 2, 2)  # crosses the road: neither
-    north_east = edge(floor, 0.75, 0.75, 1, 2, 2)  # 45 degrees off: still follows
-    north_west = edge(floor, 1.25, 0.75, 3, 2, 2)  # 135 degrees off: against
-    outside = edge(floor, 0.75, 0.25, 0, 2, 2)  # y = 0.25 never touches the road
+    east = edge(floor, 0.75, 0.75, 0, s0=2, s1=2)
+    west = edge(floor, 1.25, 1.25, 4, s0=2, s1=2)
+    north = edge(floor, 1.25, 0.25, 2, s0=2, s1=2)  # crosses the road: neither
+    north_east = edge(floor, 0.75, 0.75, 1, s0=2, s1=2)  # 45 degrees off: still follows
+    north_west = edge(floor, 1.25, 0.75, 3, s0=2, s1=2)  # 135 degrees off: against
+    outside = edge(floor, 0.75, 0.25, 0, s0=2, s1=2)  # y = 0.25 never touches the road
     assert [value(f, e, 1) for e in (east, west, north, north_east, north_west, outside)] == [1, 0, 0, 1, 0, 0]
     assert [value(f, e, 0) for e in (east, west, north, north_east, north_west, outside)] == [0, 1, 0, 0, 1, 0]
-    turn = edge(floor, 1.25, 0.75, 0, 0, 0, kind=ROTATE)
+    turn = edge(floor, 1.25, 0.75, 0, s0=0, s1=0, kind=ROTATE)
     assert value(f, turn, 0) == value(f, turn, 1) == 0  # turning in place travels no direction
     assert f.signs.tolist() == [1, -1]
 
@@ -65,11 +65,11 @@ def test_one_way_road_direction(floor: MotionGraph) -> None:
 def test_speed_limit_zone_flags_only_edges_too_fast_inside(floor: MotionGraph) -> None:
     """Zone x in [2, 4] limited to 0.5 m/s."""
     f = feature_matrix(floor, Spec((Rule("s", RuleKind.SPEED_LIMIT_ZONE, box(2, 0, 4, 2), max_speed=0.5),)))
-    slow_inside = edge(floor, 2.75, 0.75, 0, 1, 1)
-    fast_inside = edge(floor, 2.75, 0.75, 0, 2, 2)
-    speeding_up = edge(floor, 2.75, 0.75, 0, 1, 2)  # 0.5 -> 1.0 m/s exceeds the limit
-    fast_outside = edge(floor, 0.75, 0.75, 0, 3, 3)
-    entering_fast = edge(floor, 1.75, 0.75, 0, 2, 2)  # samples at x = 1.875, 2.0 (boundary), 2.125, 2.25
+    slow_inside = edge(floor, 2.75, 0.75, 0, s0=1, s1=1)
+    fast_inside = edge(floor, 2.75, 0.75, 0, s0=2, s1=2)
+    speeding_up = edge(floor, 2.75, 0.75, 0, s0=1, s1=2)  # 0.5 -> 1.0 m/s exceeds the limit
+    fast_outside = edge(floor, 0.75, 0.75, 0, s0=3, s1=3)
+    entering_fast = edge(floor, 1.75, 0.75, 0, s0=2, s1=2)  # samples at x = 1.875, 2.0 (boundary), 2.125, 2.25
     got = [value(f, e, 0) for e in (slow_inside, fast_inside, speeding_up, fast_outside, entering_fast)]
     assert got == [0, 1, 1, 0, 1]
 
@@ -77,18 +77,20 @@ def test_speed_limit_zone_flags_only_edges_too_fast_inside(floor: MotionGraph) -
 def test_polygon_boundary_and_holes(floor: MotionGraph) -> None:
     """Avoid zone x >= 2.25 (its edge passes through the nodes at x = 2.25), and a zone with a hole."""
     f = feature_matrix(floor, Spec((Rule("a", RuleKind.AVOID_ZONE, box(2.25, 0, 4, 2)),)))
-    assert value(f, edge(floor, 1.75, 0.75, 0, 1, 1), 0) == 1  # ends on the boundary: enters
-    assert value(f, edge(floor, 2.25, 0.75, 4, 1, 1), 0) == 0  # leaves from the boundary: its start is not re-checked
-    assert value(f, edge(floor, 1.25, 0.75, 0, 1, 1), 0) == 0
+    assert value(f, edge(floor, 1.75, 0.75, 0, s0=1, s1=1), 0) == 1  # ends on the boundary: enters
+    assert (
+        value(f, edge(floor, 2.25, 0.75, 4, s0=1, s1=1), 0) == 0
+    )  # leaves from the boundary: its start is not re-checked
+    assert value(f, edge(floor, 1.25, 0.75, 0, s0=1, s1=1), 0) == 0
     ring = Polygon(box(0, 0, 4, 2).exterior.coords, [box(1, 0.5, 3, 1.5).exterior.coords])
     g = feature_matrix(floor, Spec((Rule("h", RuleKind.AVOID_ZONE, ring),)))
-    assert value(g, edge(floor, 1.75, 0.75, 0, 1, 1), 0) == 0  # inside the hole
-    assert value(g, edge(floor, 1.75, 0.25, 0, 1, 1), 0) == 1
+    assert value(g, edge(floor, 1.75, 0.75, 0, s0=1, s1=1), 0) == 0  # inside the hole
+    assert value(g, edge(floor, 1.75, 0.25, 0, s0=1, s1=1), 0) == 1
 
 
 def test_time_and_length_features(floor: MotionGraph) -> None:
     spec = Spec((Rule("a", RuleKind.AVOID_ZONE, box(2.0, 0, 4, 2)),))
-    e = edge(floor, 1.75, 0.75, 0, 1, 1)  # 0.5 m at 0.5 m/s = 1 s; 3 of 4 samples at x >= 2.0
+    e = edge(floor, 1.75, 0.75, 0, s0=1, s1=1)  # 0.5 m at 0.5 m/s = 1 s; 3 of 4 samples at x >= 2.0
     assert value(feature_matrix(floor, spec, "time"), e, 0) == pytest.approx(0.75)
     assert value(feature_matrix(floor, spec, "length"), e, 0) == pytest.approx(0.375)
     assert value(feature_matrix(floor, spec, "count"), e, 0) == 1

@@ -1,4 +1,5 @@
 import copy
+import itertools
 from typing import Any
 
 import pytest
@@ -54,7 +55,7 @@ def test_clockwise_rings_and_holes_are_accepted_and_written_counter_clockwise() 
     assert spec.rules[0].polygon.area == pytest.approx(7.0)
     out = spec_to_geojson(spec)["features"][0]["geometry"]["coordinates"]
     ring = out[0]
-    signed = sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(ring, ring[1:], strict=False))
+    signed = sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in itertools.pairwise(ring))
     assert signed > 0 and len(out) == 2
 
 
