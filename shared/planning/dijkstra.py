@@ -1,9 +1,11 @@
 """In-process planner: Dijkstra (thesis 3.1: A* gains nothing when rule weights can make
-edge costs arbitrarily small) through ``scipy.sparse.csgraph``, compiled code per plan.
+edge costs arbitrarily small) in compiled code (``_dijkstra.c``), one call per plan.
 
 For weights ``w`` the edge costs are ``c = t + Phi w`` (thesis eq. 4.2), recomputed with
-one sparse mat-vec; the CSR structure of the graph is reused as is. Parallel edges stay in
-the matrix and csgraph uses the cheapest, as the multigraph shortest path requires.
+one sparse mat-vec; the CSR structure of the graph is reused as is. The search is
+bidirectional (from the start states forwards, from every goal state backwards) and stops as
+soon as the optimum is certain; it records the edge on each state's best label, so parallel
+edges (the roadmap's speeds) need no second lookup.
 """
 
 from __future__ import annotations
@@ -12,11 +14,10 @@ from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
-import scipy.sparse as sp
-from scipy.sparse.csgraph import dijkstra
 
 from shared.errors import InvalidInput, PlanningError
 from shared.lattice.graph import MotionGraph
+from shared.planning._dijkstra import search
 from shared.planning.task import PlanResult, Pose, Task
 from shared.rules.features import FeatureMatrix
 
@@ -33,6 +34,10 @@ class InProcessPlanner:
         self.graph = graph
         self.features = features
         self._phi = features.phi.tocsr()
+        # In-edges of every state, for the backward half of the bidirectional search.
+        self._rev_edge = np.argsort(graph.edge_dst, kind="stable").astype(np.int64)
+        in_degree = np.bincount(graph.edge_dst, minlength=graph.n_states)
+        self._rev_indptr = np.concatenate([[0], np.cumsum(in_degree)]).astype(np.int64)
 
     @property
     def dim(self) -> int:
@@ -91,26 +96,32 @@ class InProcessPlanner:
         w: FloatArray,
         limit: float = np.inf,
     ) -> PlanResult:
-        """Cheapest path from any source state to any target state for precomputed edge costs."""
+        """Cheapest path from any source state to any target state for precomputed edge costs.
+
+        ``limit`` (seconds of cost) prunes states costlier than a known upper bound on the optimum.
+        """
         g = self.graph
-        matrix = sp.csr_matrix((costs, g.edge_dst, g.indptr), shape=(g.n_states, g.n_states))
-        dist, pred, _ = dijkstra(
-            matrix, directed=True, indices=sources, return_predecessors=True, min_only=True, limit=limit
-        )
-        goal = int(targets[np.argmin(dist[targets])])
-        if not np.isfinite(dist[goal]):
+        pred_fwd = np.empty(g.n_states, dtype=np.int64)
+        pred_bwd = np.empty(g.n_states, dtype=np.int64)
+        meet = search(g.indptr, g.edge_dst, self._rev_indptr, self._rev_edge, g.edge_src, costs, sources,
+                      targets, pred_fwd, pred_bwd, float(limit))
+        if meet < 0:
             if np.isfinite(limit):  # the bound was too tight (cannot happen for a valid bound)
                 return self.plan_states(task_id, sources=sources, targets=targets, costs=costs, w=w)
             raise PlanningError(f"task {task_id}: the goal is unreachable from the start")
-        chain = [goal]
-        while pred[chain[-1]] >= 0:
-            chain.append(int(pred[chain[-1]]))
-        states = np.array(chain[::-1], dtype=np.int64)
-        edges = np.empty(states.size - 1, dtype=np.int64)
-        for k in range(states.size - 1):
-            lo, hi = g.indptr[states[k]], g.indptr[states[k] + 1]
-            cand = lo + np.nonzero(g.edge_dst[lo:hi] == states[k + 1])[0]
-            edges[k] = cand[np.argmin(costs[cand])]
+        head: list[int] = []
+        state = meet
+        while pred_fwd[state] >= 0:
+            head.append(int(pred_fwd[state]))
+            state = int(g.edge_src[pred_fwd[state]])
+        start = state
+        tail_edges: list[int] = []
+        state = meet
+        while pred_bwd[state] >= 0:
+            tail_edges.append(int(pred_bwd[state]))
+            state = int(g.edge_dst[pred_bwd[state]])
+        edges = np.array(head[::-1] + tail_edges, dtype=np.int64)
+        states = np.concatenate([[start], g.edge_dst[edges]]).astype(np.int64)
         durations = g.edge_duration[edges]
         phi = np.asarray(self._phi[edges].sum(axis=0), dtype=np.float64).ravel()
         travel = float(durations.sum())

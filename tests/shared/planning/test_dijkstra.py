@@ -114,3 +114,36 @@ def test_bad_weights_are_refused(w: np.ndarray) -> None:
     with pytest.raises(InvalidInput) as err:
         planner.plan(Task("t", Pose(0, 0), Pose(1, 0)), w)
     assert err.value.field == "weights"
+
+
+def test_start_equal_to_goal_is_an_empty_path(warehouse, warehouse_planner) -> None:  # type: ignore[no-untyped-def]
+    start = warehouse.tasks[0].start
+    res = warehouse_planner.plan(Task("stay", start, Pose(start.x, start.y)), np.zeros(warehouse_planner.dim))
+    assert res.edges.size == 0 and res.states.size == 1 and res.travel_time == 0.0 and res.cost == 0.0
+
+
+def test_a_too_tight_bound_still_gives_the_optimum(warehouse, warehouse_planner) -> None:  # type: ignore[no-untyped-def]
+    task, w = warehouse.tasks[2], np.zeros(warehouse_planner.dim)
+    exact = warehouse_planner.plan(task, w)
+    costs = warehouse_planner.edge_costs(w)
+    src, dst = warehouse_planner.resolve_start(task), warehouse_planner.resolve_goal(task)
+    bounded = warehouse_planner.plan_states("t", sources=src, targets=dst, costs=costs, w=w, limit=exact.cost / 2)
+    assert bounded.cost == pytest.approx(exact.cost)
+
+
+def test_kernel_refuses_inconsistent_arrays() -> None:
+    from shared.planning._dijkstra import search
+
+    indptr = np.array([0, 1, 1], dtype=np.int64)
+    dst = np.array([1], dtype=np.int32)
+    edge = np.array([0], dtype=np.int64)
+    cost = np.array([1.0])
+    out = np.empty(2, dtype=np.int64)
+    one = np.array([0], dtype=np.int64)
+    assert search(indptr, dst, indptr, edge, dst, cost, one, one + 1, out, out.copy(), np.inf) == 1
+    with pytest.raises(ValueError, match="out of range"):
+        search(indptr, dst, indptr, edge, dst, cost, one + 5, one, out, out.copy(), np.inf)
+    with pytest.raises(TypeError, match="cost"):
+        search(indptr, dst, indptr, edge, dst, cost.astype(np.float32), one, one, out, out.copy(), np.inf)
+    with pytest.raises(ValueError, match="lengths"):
+        search(indptr, dst, indptr, edge, dst, cost, one, one, out[:1], out.copy(), np.inf)
