@@ -51,11 +51,15 @@ def main() -> None:
     tracemalloc.stop()
     planner = InProcessPlanner(graph, features)
     phi_mib = (features.phi.data.nbytes + features.phi.indices.nbytes + features.phi.indptr.nbytes) / 2**20
-    print(f"lattice: {graph.n_states:,} states, {graph.n_edges:,} edges, {len(site.spec.rules)} rules, "
-          f"{features.dim} constraints")
-    print(f"build: lattice {build_s:.2f} s, features {feat_s:.2f} s; memory: graph {graph.nbytes / 2**20:.1f} MiB, "
-          f"Phi {phi_mib:.1f} MiB, peak traced {peak / 2**20:.1f} MiB, process max RSS "
-          f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**10:.0f} MiB")
+    print(
+        f"lattice: {graph.n_states:,} states, {graph.n_edges:,} edges, {len(site.spec.rules)} rules, "
+        f"{features.dim} constraints"
+    )
+    print(
+        f"build: lattice {build_s:.2f} s, features {feat_s:.2f} s; memory: graph {graph.nbytes / 2**20:.1f} MiB, "
+        f"Phi {phi_mib:.1f} MiB, peak traced {peak / 2**20:.1f} MiB, process max RSS "
+        f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**10:.0f} MiB"
+    )
 
     lo, hi = features.lower, np.minimum(features.upper, 60.0)
     weights = np.vstack([features.initial_weights(), rng.uniform(lo, hi, (args.weights - 1, features.dim))])
@@ -71,8 +75,10 @@ def main() -> None:
     batch_s = time.perf_counter() - t0
     n_batch = len(site.tasks) * len(weights)
     print(f"single plan: median {single_ms:.1f} ms over {len(singles)} plans")
-    print(f"batch: {n_batch} plans ({len(weights)} weights x {len(site.tasks)} tasks) in {batch_s:.2f} s "
-          f"= {n_batch / batch_s:.1f} plans/s")
+    print(
+        f"batch: {n_batch} plans ({len(weights)} weights x {len(site.tasks)} tasks) in {batch_s:.2f} s "
+        f"= {n_batch / batch_s:.1f} plans/s"
+    )
 
     ours, theirs = [], []
     for k in range(args.nx_plans):
@@ -90,8 +96,10 @@ def main() -> None:
         if not np.isclose(mine.cost, ref_cost, rtol=1e-9):
             raise SystemExit(f"cost mismatch on {task.task_id}: prefleet {mine.cost} vs networkx {ref_cost}")
     ratio = statistics.median(theirs) / statistics.median(ours)
-    print(f"networkx Dijkstra: median {statistics.median(theirs) * 1000:.0f} ms per plan, same cost on "
-          f"{args.nx_plans} plans")
+    print(
+        f"networkx Dijkstra: median {statistics.median(theirs) * 1000:.0f} ms per plan, same cost on "
+        f"{args.nx_plans} plans"
+    )
     checks = {
         "states >= 100k": graph.n_states >= 100_000,
         "rules >= 20": len(site.spec.rules) >= 20,

@@ -103,8 +103,19 @@ class InProcessPlanner:
         g = self.graph
         pred_fwd = np.empty(g.n_states, dtype=np.int64)
         pred_bwd = np.empty(g.n_states, dtype=np.int64)
-        meet = search(g.indptr, g.edge_dst, self._rev_indptr, self._rev_edge, g.edge_src, costs, sources,
-                      targets, pred_fwd, pred_bwd, float(limit))
+        meet = search(
+            g.indptr,
+            g.edge_dst,
+            self._rev_indptr,
+            self._rev_edge,
+            g.edge_src,
+            costs,
+            sources,
+            targets,
+            pred_fwd,
+            pred_bwd,
+            float(limit),
+        )
         if meet < 0:
             if np.isfinite(limit):  # the bound was too tight (cannot happen for a valid bound)
                 return self.plan_states(task_id, sources=sources, targets=targets, costs=costs, w=w)
