@@ -10,11 +10,13 @@ from typing import Any
 import numpy as np
 
 from services.cli.plot import render_site
+from shared.errors import InvalidInput
 from shared.lattice import LatticeConfig, build_lattice
 from shared.planning import InProcessPlanner
 from shared.planning.metrics import entropy_ratio, task_time_ratio
 from shared.rules.features import feature_matrix
 from shared.sites.depot import depot_site
+from shared.sites.files import site_from_files
 from shared.sites.site import Site
 from shared.sites.warehouse import WarehouseConfig, generate_warehouse
 
@@ -22,6 +24,9 @@ from shared.sites.warehouse import WarehouseConfig, generate_warehouse
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("demo", help="plan sample tasks on the bundled warehouse (or the Nav2 depot)")
     p.add_argument("--site", choices=("warehouse", "depot"), default="warehouse")
+    p.add_argument("--map", type=Path, help="plan on this map instead: ROS map_server .yaml or MovingAI .map")
+    p.add_argument("--spec", type=Path, help="GeoJSON traffic rules for --map")
+    p.add_argument("--resolution", type=float, default=1.0, help="metres per cell of a MovingAI map")
     p.add_argument("--seed", type=int, default=7, help="warehouse generator seed")
     p.add_argument("--tasks", type=_positive_int, default=6, help="number of tasks to plan")
     p.add_argument("--out", type=Path, default=Path("out"), help="folder for the plot")
@@ -38,14 +43,19 @@ def _positive_int(text: str) -> int:
     return value
 
 
-def load_site(name: str, seed: int, n_tasks: int) -> Site:
+def load_site(args: argparse.Namespace) -> Site:
+    name, seed, n_tasks = args.site, args.seed, args.tasks
+    if args.map is not None:
+        return site_from_files(args.map, spec_path=args.spec, n_tasks=n_tasks, seed=seed, resolution=args.resolution)
+    if args.spec is not None:
+        raise InvalidInput("--spec", "--map together with --spec (the bundled sites carry their own rules)")
     if name == "depot":
         return depot_site(n_tasks=n_tasks, seed=seed)
     return generate_warehouse(WarehouseConfig(seed=seed, n_tasks=n_tasks))
 
 
 def run(args: argparse.Namespace) -> int:
-    site = load_site(args.site, args.seed, args.tasks)
+    site = load_site(args)
     grid, spec = site.grid, site.spec
     graph = build_lattice(grid, LatticeConfig())
     t0 = time.perf_counter()
@@ -79,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     colours = ["#1f77b4", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf"]
     shown = [(f"{r.task_id} ({r.travel_time:.0f} s)", r, colours[k % len(colours)]) for k, r in enumerate(obey[:4])]
     out = render_site(
-        args.out / f"demo-{args.site}.png",
+        args.out / f"demo-{grid.name if args.map else args.site}.png",
         grid=grid,
         spec=spec,
         graph=graph,
