@@ -73,6 +73,29 @@ static void heap_clean(heap *h, const double *dist) {
     while (h->size > 0 && h->data[0].key > dist[h->data[0].node]) heap_pop(h);
 }
 
+/* Settle `u` (popped at `key`) on one side: relax its edges (`ids[k]`, or `k` itself when ids is
+ * NULL, for k in ptr[u]..ptr[u+1]) towards the states `ends[e]`, updating this side's labels,
+ * the meeting cost mu and state meet. Returns -1 when out of memory. */
+static int expand(heap *h, double key, int64_t u, const int64_t *ptr, const int64_t *ids, const int32_t *ends,
+                  const double *cost, double *d_this, const double *d_other, int64_t *pred, double limit,
+                  double *mu, int64_t *meet) {
+    for (int64_t k = ptr[u]; k < ptr[u + 1]; k++) {
+        int64_t e = ids ? ids[k] : k;
+        double nd = key + cost[e];
+        int64_t v = ends[e];
+        if (nd < d_this[v] && nd <= limit) {
+            d_this[v] = nd;
+            pred[v] = e;
+            if (nd + d_other[v] < *mu) {
+                *mu = nd + d_other[v];
+                *meet = v;
+            }
+            if (heap_push(h, nd, v) < 0) return -1;
+        }
+    }
+    return 0;
+}
+
 static int get(PyObject *obj, Py_buffer *view, const char *name, Py_ssize_t itemsize, int writable) {
     int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
     if (PyObject_GetBuffer(obj, view, flags) < 0) return -1;
@@ -160,43 +183,10 @@ static PyObject *search(PyObject *self, PyObject *args) {
         if (hf.size == 0 || hb.size == 0 || hf.data[0].key + hb.data[0].key >= mu) break;
         if (hf.data[0].key <= hb.data[0].key) {
             entry top = heap_pop(&hf);
-            int64_t u = top.node;
-            for (int64_t e = indptr[u]; e < indptr[u + 1]; e++) {
-                double nd = top.key + cost[e];
-                int64_t v = dst[e];
-                if (nd < df[v] && nd <= limit) {
-                    df[v] = nd;
-                    pred_f[v] = e;
-                    if (nd + db[v] < mu) {
-                        mu = nd + db[v];
-                        meet = v;
-                    }
-                    if (heap_push(&hf, nd, v) < 0) {
-                        oom = 1;
-                        break;
-                    }
-                }
-            }
+            oom = expand(&hf, top.key, top.node, indptr, NULL, dst, cost, df, db, pred_f, limit, &mu, &meet) < 0;
         } else {
             entry top = heap_pop(&hb);
-            int64_t u = top.node;
-            for (int64_t k = rev_indptr[u]; k < rev_indptr[u + 1]; k++) {
-                int64_t e = rev_edge[k];
-                double nd = top.key + cost[e];
-                int64_t v = tail[e];
-                if (nd < db[v] && nd <= limit) {
-                    db[v] = nd;
-                    pred_b[v] = e;
-                    if (nd + df[v] < mu) {
-                        mu = nd + df[v];
-                        meet = v;
-                    }
-                    if (heap_push(&hb, nd, v) < 0) {
-                        oom = 1;
-                        break;
-                    }
-                }
-            }
+            oom = expand(&hb, top.key, top.node, rev_indptr, rev_edge, tail, cost, db, df, pred_b, limit, &mu, &meet) < 0;
         }
     }
     free(hf.data);

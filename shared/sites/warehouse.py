@@ -137,24 +137,9 @@ def generate_warehouse(cfg: WarehouseConfig | None = None) -> Site:
         pois.append(PointOfInterest(f"rack-{aisle}a", round(rack_x0 + 3.0, 2), cy, "rack"))
         pois.append(PointOfInterest(f"rack-{aisle}b", round(rack_x1 - 3.0, 2), cy, "rack"))
         y += width
-    rules.append(
-        _rule(
-            "cross-aisle-1",
-            RuleKind.ONE_WAY_ROAD,
-            box(cross[0] - cross_w / 2, field_y0, cross[0] + cross_w / 2, field_y1),
-            "Cross aisle 1",
-            direction=NORTH,
-        )
-    )
-    rules.append(
-        _rule(
-            "cross-aisle-2",
-            RuleKind.ONE_WAY_ROAD,
-            box(cross[1] - cross_w / 2, field_y0, cross[1] + cross_w / 2, field_y1),
-            "Cross aisle 2",
-            direction=SOUTH,
-        )
-    )
+    for k, (cx, heading) in enumerate(zip(cross, (NORTH, SOUTH), strict=True), start=1):
+        lane = box(cx - cross_w / 2, field_y0, cx + cross_w / 2, field_y1)
+        rules.append(_rule(f"cross-aisle-{k}", RuleKind.ONE_WAY_ROAD, lane, f"Cross aisle {k}", direction=heading))
     for k, cx in enumerate(cross, start=1):
         rules.append(
             _rule(
