@@ -79,3 +79,19 @@ class PlanningError(PrefleetError):
     """A planning request cannot be answered (start blocked, goal unreachable)."""
 
     code = "planning_error"
+
+
+class Unavailable(PrefleetError):
+    """A service or the bus did not answer in time; the caller may retry."""
+
+    code = "unavailable"
+
+    def __init__(self, what: str, retry_after_s: float = 1.0) -> None:
+        super().__init__(f"{what} is unavailable; retry in {retry_after_s:g} s")
+        self.retry_after_s = retry_after_s
+
+
+class Conflict(PrefleetError):
+    """The request contradicts the current state (a stale base version, a reused key)."""
+
+    code = "conflict"

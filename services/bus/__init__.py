@@ -1,0 +1,1 @@
+"""The Zenoh bus: configuration, the one session per process, request/reply helpers."""

@@ -1,0 +1,29 @@
+"""Prometheus metrics shared by the services (request counts and latency by operation)."""
+
+from __future__ import annotations
+
+from prometheus_client import CollectorRegistry, Counter, Histogram, start_http_server
+
+LATENCY_BUCKETS = (0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0, 30.0)
+
+
+class RequestMetrics:
+    """``prefleet_requests_total{service, op, outcome}`` and ``prefleet_request_seconds{service, op}``."""
+
+    def __init__(self, service: str, registry: CollectorRegistry) -> None:
+        self.service = service
+        self.registry = registry
+        self.requests = Counter("prefleet_requests", "Requests served, by operation and outcome",
+                                ["service", "op", "outcome"], registry=registry)  # fmt: skip
+        self.latency = Histogram("prefleet_request_seconds", "Time to serve a request, by operation",
+                                 ["service", "op"], buckets=LATENCY_BUCKETS, registry=registry)  # fmt: skip
+
+    def observe(self, op: str, outcome: str, seconds: float) -> None:
+        self.requests.labels(self.service, op, outcome).inc()
+        self.latency.labels(self.service, op).observe(seconds)
+
+
+def serve_metrics(registry: CollectorRegistry, port: int, host: str = "127.0.0.1") -> None:
+    """Expose ``/metrics`` on ``host:port`` (0 disables it)."""
+    if port:
+        start_http_server(port, addr=host, registry=registry)

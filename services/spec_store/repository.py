@@ -1,0 +1,294 @@
+"""The system of record: maps, specification versions and session event logs in SQLite.
+
+Maps are stored once under their content hash. Specification versions are immutable and
+linear per spec: version ``n + 1`` names ``n`` as its parent. Event logs are append-only and
+sequence-numbered per session; an append carrying an idempotency key already stored returns
+the stored sequence number instead of writing twice. Every write is one transaction.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from shared.errors import AlreadyExists, Conflict, InvalidInput, NotFound
+from shared.maps.grid import OccupancyGrid, PointOfInterest
+
+MIGRATIONS: tuple[str, ...] = (
+    """
+    CREATE TABLE maps (
+        hash TEXT PRIMARY KEY, name TEXT NOT NULL, rows INTEGER NOT NULL, cols INTEGER NOT NULL,
+        resolution REAL NOT NULL, origin_x REAL NOT NULL, origin_y REAL NOT NULL, cells BLOB NOT NULL,
+        pois TEXT NOT NULL, created_at TEXT NOT NULL);
+    CREATE TABLE spec_versions (
+        spec_id TEXT NOT NULL, version INTEGER NOT NULL, parent INTEGER, map_hash TEXT NOT NULL REFERENCES maps(hash),
+        author TEXT NOT NULL, message TEXT NOT NULL, created_at TEXT NOT NULL, geojson TEXT NOT NULL,
+        weights TEXT, PRIMARY KEY (spec_id, version));
+    CREATE TABLE events (
+        session_id TEXT NOT NULL, seq INTEGER NOT NULL, idem_key TEXT NOT NULL, kind TEXT NOT NULL,
+        body BLOB NOT NULL, created_at TEXT NOT NULL, PRIMARY KEY (session_id, seq), UNIQUE (session_id, idem_key));
+    """,
+    """
+    CREATE TABLE fleet (name TEXT PRIMARY KEY, doc TEXT NOT NULL, updated_at TEXT NOT NULL);
+    """,
+)
+
+
+@dataclass(frozen=True)
+class SpecVersion:
+    spec_id: str
+    version: int
+    parent: int | None
+    map_hash: str
+    author: str
+    message: str
+    created_at: str
+    geojson: dict[str, Any]
+    weights: tuple[float, ...] | None
+
+
+@dataclass(frozen=True)
+class Event:
+    session_id: str
+    seq: int
+    idem_key: str
+    kind: str
+    body: bytes
+    created_at: str
+
+
+class SpecRepository(Protocol):
+    """What the spec_store service needs from storage."""
+
+    def put_map(self, grid: OccupancyGrid) -> tuple[str, bool]: ...
+    def get_map(self, map_hash: str) -> OccupancyGrid: ...
+    def create_spec(
+        self, spec_id: str, map_hash: str, geojson: dict[str, Any], author: str, message: str
+    ) -> SpecVersion: ...
+    def add_version(self, spec_id: str, *, base_version: int, geojson: dict[str, Any], author: str, message: str,
+                    weights: tuple[float, ...] | None = None) -> SpecVersion: ...  # fmt: skip
+    def get_spec(self, spec_id: str, version: int | None = None) -> SpecVersion: ...
+    def list_versions(self, spec_id: str) -> list[SpecVersion]: ...
+    def list_specs(self) -> list[SpecVersion]: ...
+    def append_event(self, session_id: str, idem_key: str, kind: str, body: bytes) -> tuple[int, bool]: ...
+    def read_events(self, session_id: str, from_seq: int = 1) -> list[Event]: ...
+    def sessions(self) -> list[tuple[str, str, int]]: ...
+    def put_fleet(self, name: str, doc: dict[str, Any]) -> None: ...
+    def get_fleet(self, name: str) -> dict[str, Any]: ...
+
+
+def _now() -> str:
+    return datetime.now(UTC).isoformat(timespec="milliseconds")
+
+
+class SqliteRepository:
+    """:class:`SpecRepository` on one SQLite file (WAL; one connection guarded by a lock)."""
+
+    def __init__(self, path: Path | str) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._lock = threading.Lock()
+        self._db = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None, timeout=30)
+        self._db.execute("PRAGMA journal_mode=WAL")
+        self._db.execute("PRAGMA foreign_keys=ON")
+        self._db.execute("PRAGMA synchronous=NORMAL")
+        self._migrate()
+
+    def close(self) -> None:
+        with self._lock:
+            self._db.close()
+
+    @property
+    def schema_version(self) -> int:
+        return int(self._db.execute("PRAGMA user_version").fetchone()[0])
+
+    def _migrate(self) -> None:
+        with self._tx() as db:
+            current = int(db.execute("PRAGMA user_version").fetchone()[0])
+            if current > len(MIGRATIONS):
+                raise InvalidInput(
+                    "database", f"schema version <= {len(MIGRATIONS)} (a newer prefleet wrote it)", current
+                )
+            for number, script in enumerate(MIGRATIONS[current:], start=current + 1):
+                for statement in filter(str.strip, script.split(";")):
+                    db.execute(statement)
+                db.execute(f"PRAGMA user_version = {number}")
+
+    @contextmanager
+    def _tx(self) -> Iterator[sqlite3.Connection]:
+        with self._lock:
+            self._db.execute("BEGIN IMMEDIATE")
+            try:
+                yield self._db
+            except BaseException:
+                self._db.execute("ROLLBACK")
+                raise
+            self._db.execute("COMMIT")
+
+    # -- maps ----------------------------------------------------------------------------
+    def put_map(self, grid: OccupancyGrid) -> tuple[str, bool]:
+        """Store a map under its content hash; returns (hash, whether it was new)."""
+        h = grid.content_hash()
+        pois = json.dumps([[p.name, p.x, p.y, p.kind] for p in grid.points_of_interest])
+        with self._tx() as db:
+            if db.execute("SELECT 1 FROM maps WHERE hash = ?", (h,)).fetchone():
+                return h, False
+            db.execute(
+                "INSERT INTO maps VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                (
+                    h,
+                    grid.name,
+                    grid.rows,
+                    grid.cols,
+                    grid.resolution,
+                    grid.origin[0],
+                    grid.origin[1],
+                    np.ascontiguousarray(grid.cells).tobytes(),
+                    pois,
+                    _now(),
+                ),
+            )
+        return h, True
+
+    def get_map(self, map_hash: str) -> OccupancyGrid:
+        row = self._db.execute(
+            "SELECT name, rows, cols, resolution, origin_x, origin_y, cells, pois FROM maps WHERE hash = ?", (map_hash,)
+        ).fetchone()
+        if row is None:
+            raise NotFound("map", map_hash)
+        name, rows, cols, res, ox, oy, cells, pois = row
+        grid_cells = np.frombuffer(cells, dtype=np.int8).reshape(rows, cols).copy()
+        points = tuple(PointOfInterest(n, x, y, k) for n, x, y, k in json.loads(pois))
+        return OccupancyGrid(grid_cells, res, (ox, oy), points, name)
+
+    # -- specs ---------------------------------------------------------------------------
+    def _insert_version(self, db: sqlite3.Connection, v: SpecVersion) -> None:
+        db.execute(
+            "INSERT INTO spec_versions VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            (
+                v.spec_id,
+                v.version,
+                v.parent,
+                v.map_hash,
+                v.author,
+                v.message,
+                v.created_at,
+                json.dumps(v.geojson),
+                json.dumps(list(v.weights)) if v.weights is not None else None,
+            ),
+        )
+
+    def create_spec(
+        self, spec_id: str, map_hash: str, geojson: dict[str, Any], author: str, message: str
+    ) -> SpecVersion:
+        v = SpecVersion(spec_id, 1, None, map_hash, author, message, _now(), geojson, None)
+        with self._tx() as db:
+            if db.execute("SELECT 1 FROM spec_versions WHERE spec_id = ?", (spec_id,)).fetchone():
+                raise AlreadyExists("spec", spec_id)
+            if not db.execute("SELECT 1 FROM maps WHERE hash = ?", (map_hash,)).fetchone():
+                raise NotFound("map", map_hash)
+            self._insert_version(db, v)
+        return v
+
+    def add_version(self, spec_id: str, *, base_version: int, geojson: dict[str, Any], author: str, message: str,
+                    weights: tuple[float, ...] | None = None) -> SpecVersion:  # fmt: skip
+        """Version ``latest + 1``; refuses a ``base_version`` that is not the latest (a lost update)."""
+        with self._tx() as db:
+            row = db.execute(
+                "SELECT version, map_hash FROM spec_versions WHERE spec_id = ? ORDER BY version DESC LIMIT 1",
+                (spec_id,),
+            ).fetchone()
+            if row is None:
+                raise NotFound("spec", spec_id)
+            latest, map_hash = row
+            if base_version != latest:
+                raise Conflict(f"spec {spec_id}: base_version {base_version} is not the latest version {latest}")
+            v = SpecVersion(spec_id, latest + 1, latest, map_hash, author, message, _now(), geojson, weights)
+            self._insert_version(db, v)
+        return v
+
+    @staticmethod
+    def _version(row: tuple[Any, ...]) -> SpecVersion:
+        sid, ver, parent, mh, author, msg, created, geo, weights = row
+        w = tuple(json.loads(weights)) if weights is not None else None
+        return SpecVersion(sid, ver, parent, mh, author, msg, created, json.loads(geo), w)
+
+    def get_spec(self, spec_id: str, version: int | None = None) -> SpecVersion:
+        if version is None:
+            row = self._db.execute(
+                "SELECT * FROM spec_versions WHERE spec_id = ? ORDER BY version DESC LIMIT 1", (spec_id,)
+            ).fetchone()
+        else:
+            row = self._db.execute(
+                "SELECT * FROM spec_versions WHERE spec_id = ? AND version = ?", (spec_id, version)
+            ).fetchone()
+        if row is None:
+            raise NotFound("spec version" if version else "spec", f"{spec_id}@{version}" if version else spec_id)
+        return self._version(row)
+
+    def list_versions(self, spec_id: str) -> list[SpecVersion]:
+        rows = self._db.execute("SELECT * FROM spec_versions WHERE spec_id = ? ORDER BY version", (spec_id,)).fetchall()
+        if not rows:
+            raise NotFound("spec", spec_id)
+        return [self._version(r) for r in rows]
+
+    def list_specs(self) -> list[SpecVersion]:
+        rows = self._db.execute(
+            "SELECT s.* FROM spec_versions s"
+            " JOIN (SELECT spec_id, MAX(version) AS v FROM spec_versions GROUP BY spec_id) m"
+            " ON s.spec_id = m.spec_id AND s.version = m.v ORDER BY s.spec_id"
+        ).fetchall()
+        return [self._version(r) for r in rows]
+
+    # -- event logs ----------------------------------------------------------------------
+    def append_event(self, session_id: str, idem_key: str, kind: str, body: bytes) -> tuple[int, bool]:
+        """Append; returns (seq, whether it was new). A reused key with another body is a conflict."""
+        with self._tx() as db:
+            row = db.execute(
+                "SELECT seq, kind, body FROM events WHERE session_id = ? AND idem_key = ?", (session_id, idem_key)
+            ).fetchone()
+            if row is not None:
+                if row[1] != kind or bytes(row[2]) != body:
+                    raise Conflict(f"session {session_id}: idempotency key {idem_key!r} was used for another event")
+                return int(row[0]), False
+            last = db.execute("SELECT MAX(seq) FROM events WHERE session_id = ?", (session_id,)).fetchone()[0]
+            seq = (last or 0) + 1
+            db.execute("INSERT INTO events VALUES (?, ?, ?, ?, ?, ?)", (session_id, seq, idem_key, kind, body, _now()))
+        return seq, True
+
+    def read_events(self, session_id: str, from_seq: int = 1) -> list[Event]:
+        rows = self._db.execute(
+            "SELECT session_id, seq, idem_key, kind, body, created_at FROM events"
+            " WHERE session_id = ? AND seq >= ? ORDER BY seq",
+            (session_id, from_seq),
+        ).fetchall()
+        return [Event(s, q, k, kind, bytes(b), c) for s, q, k, kind, b, c in rows]
+
+    def sessions(self) -> list[tuple[str, str, int]]:
+        """(session id, kind of its last event, number of events) for every logged session."""
+        rows = self._db.execute(
+            "SELECT e.session_id, e.kind, e.seq FROM events e JOIN (SELECT session_id, MAX(seq) AS s FROM events"
+            " GROUP BY session_id) m ON e.session_id = m.session_id AND e.seq = m.s ORDER BY e.session_id"
+        ).fetchall()
+        return [(s, k, int(n)) for s, k, n in rows]
+
+    # -- fleet (tasks and robot assignments) ---------------------------------------------
+    def put_fleet(self, name: str, doc: dict[str, Any]) -> None:
+        with self._tx() as db:
+            db.execute("INSERT OR REPLACE INTO fleet VALUES (?, ?, ?)", (name, json.dumps(doc), _now()))
+
+    def get_fleet(self, name: str) -> dict[str, Any]:
+        row = self._db.execute("SELECT doc FROM fleet WHERE name = ?", (name,)).fetchone()
+        if row is None:
+            raise NotFound("fleet", name)
+        result: dict[str, Any] = json.loads(row[0])
+        return result

@@ -1,0 +1,100 @@
+"""Every key expression prefleet uses on the bus, in one place.
+
+Layout: ``prefleet/@v1/<site>/<area>/<id...>/<varying part>``. Ids get their own segment,
+the varying part comes last, no key starts with ``@``, and nothing here is a DELETE target.
+
+=============================================  ===============================================
+key                                            what
+=============================================  ===============================================
+``prefleet/@v1/<site>/store/<op>``             spec_store request/reply (queryable)
+``prefleet/@v1/<site>/spec/<spec_id>/<ver>``   a new spec version was written (publication)
+``prefleet/@v1/<site>/planner/<worker>/plan``  one planner worker's batches (queryable)
+``prefleet/@v1/<site>/learner/<op>``           learner request/reply (queryable)
+``prefleet/@v1/<site>/alive/<service>/<id>``   liveliness token of a service instance
+``prefleet/@v1/<site>/robots/<robot>/path``    a robot's current best path (publication)
+=============================================  ===============================================
+"""
+
+from __future__ import annotations
+
+import re
+
+from shared.errors import InvalidInput
+
+ROOT = "prefleet/@v1"
+_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,63}$")
+
+STORE_OPS = (
+    "map/put", "map/get", "spec/create", "spec/update", "spec/get", "spec/list", "spec/diff", "spec/revert",
+    "log/append", "log/read", "log/sessions", "fleet/put", "fleet/get",
+)  # fmt: skip
+LEARNER_OPS = ("session/create", "session/query", "session/answer", "session/status", "session/accept")
+
+
+def check_id(field: str, value: str) -> str:
+    """Ids are 1-64 characters of letters, digits, ``_ . -``, starting with a letter or digit."""
+    if not isinstance(value, str) or not _ID.match(value):
+        raise InvalidInput(field, "an id of 1-64 letters, digits, '_', '.', '-' starting with a letter or digit", value)
+    return value
+
+
+def _site(site: str) -> str:
+    return f"{ROOT}/{check_id('site', site)}"
+
+
+def store(site: str, op: str) -> str:
+    if op not in STORE_OPS:
+        raise InvalidInput("op", "one of " + ", ".join(STORE_OPS), op)
+    return f"{_site(site)}/store/{op}"
+
+
+def store_all(site: str) -> str:
+    return f"{_site(site)}/store/**"
+
+
+def spec_version(site: str, spec_id: str, version: int) -> str:
+    if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+        raise InvalidInput("version", "a version number >= 1", version)
+    return f"{_site(site)}/spec/{check_id('spec_id', spec_id)}/{version}"
+
+
+def spec_versions_all(site: str) -> str:
+    return f"{_site(site)}/spec/*/*"
+
+
+def planner_plan(site: str, worker_id: str) -> str:
+    return f"{_site(site)}/planner/{check_id('worker_id', worker_id)}/plan"
+
+
+def learner(site: str, op: str) -> str:
+    if op not in LEARNER_OPS:
+        raise InvalidInput("op", "one of " + ", ".join(LEARNER_OPS), op)
+    return f"{_site(site)}/learner/{op}"
+
+
+def learner_all(site: str) -> str:
+    return f"{_site(site)}/learner/**"
+
+
+def alive(site: str, service: str, instance: str) -> str:
+    return f"{_site(site)}/alive/{check_id('service', service)}/{check_id('instance', instance)}"
+
+
+def alive_all(site: str, service: str) -> str:
+    return f"{_site(site)}/alive/{check_id('service', service)}/*"
+
+
+def robot_path(site: str, robot_id: str) -> str:
+    return f"{_site(site)}/robots/{check_id('robot_id', robot_id)}/path"
+
+
+def robot_paths_all(site: str) -> str:
+    return f"{_site(site)}/robots/*/path"
+
+
+def last_segment(key: str, from_end: int = 1) -> str:
+    """The ``from_end``-th segment from the end of a key (1 = last)."""
+    parts = str(key).split("/")
+    if len(parts) < from_end:
+        raise InvalidInput("key", f"a key with at least {from_end} segments", key)
+    return parts[-from_end]
