@@ -13,10 +13,19 @@ class RequestMetrics:
     def __init__(self, service: str, registry: CollectorRegistry) -> None:
         self.service = service
         self.registry = registry
-        self.requests = Counter("prefleet_requests", "Requests served, by operation and outcome",
-                                ["service", "op", "outcome"], registry=registry)  # fmt: skip
-        self.latency = Histogram("prefleet_request_seconds", "Time to serve a request, by operation",
-                                 ["service", "op"], buckets=LATENCY_BUCKETS, registry=registry)  # fmt: skip
+        self.requests = Counter(
+            "prefleet_requests",
+            "Requests served, by operation and outcome",
+            ["service", "op", "outcome"],
+            registry=registry,
+        )
+        self.latency = Histogram(
+            "prefleet_request_seconds",
+            "Time to serve a request, by operation",
+            ["service", "op"],
+            buckets=LATENCY_BUCKETS,
+            registry=registry,
+        )
 
     def observe(self, op: str, outcome: str, seconds: float) -> None:
         self.requests.labels(self.service, op, outcome).inc()

@@ -25,9 +25,20 @@ ROOT = "prefleet/@v1"
 _ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,63}$")
 
 STORE_OPS = (
-    "map/put", "map/get", "spec/create", "spec/update", "spec/get", "spec/list", "spec/diff", "spec/revert",
-    "log/append", "log/read", "log/sessions", "fleet/put", "fleet/get",
-)  # fmt: skip
+    "map/put",
+    "map/get",
+    "spec/create",
+    "spec/update",
+    "spec/get",
+    "spec/list",
+    "spec/diff",
+    "spec/revert",
+    "log/append",
+    "log/read",
+    "log/sessions",
+    "fleet/put",
+    "fleet/get",
+)
 LEARNER_OPS = ("session/create", "session/query", "session/answer", "session/status", "session/accept")
 
 

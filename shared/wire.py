@@ -19,6 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from shared.errors import AlreadyExists, InvalidInput, NotFound, PlanningError, PrefleetError
+from shared.maps.grid import OccupancyGrid, PointOfInterest
 from shared.planning.task import PlanResult, Pose, Task
 
 SCHEMA_VERSION = 1
@@ -63,8 +64,13 @@ def decode(data: bytes | None) -> dict[str, Any]:
         raise InvalidInput("payload", f"at most {MAX_PAYLOAD_BYTES} bytes", len(data))
     try:
         doc = msgpack.unpackb(data, raw=False, strict_map_key=True, max_bin_len=MAX_PAYLOAD_BYTES)
-    except (ValueError, msgpack.exceptions.ExtraData, msgpack.exceptions.FormatError,
-            msgpack.exceptions.StackError, TypeError) as exc:  # fmt: skip
+    except (
+        ValueError,
+        msgpack.exceptions.ExtraData,
+        msgpack.exceptions.FormatError,
+        msgpack.exceptions.StackError,
+        TypeError,
+    ) as exc:
         raise InvalidInput("payload", "valid msgpack", type(exc).__name__) from exc
     if not isinstance(doc, dict):
         raise InvalidInput("payload", "a msgpack map")
@@ -105,8 +111,9 @@ def req(doc: Mapping[str, Any], name: str, where: str = "") -> Any:
     return doc[name]
 
 
-def read_str(doc: Mapping[str, Any], name: str, *, where: str = "", max_len: int = 10_000,
-             optional: bool = False) -> str | None:  # fmt: skip
+def read_str(
+    doc: Mapping[str, Any], name: str, *, where: str = "", max_len: int = 10_000, optional: bool = False
+) -> str | None:
     if optional and doc.get(name) is None:
         return None
     v = req(doc, name, where)
@@ -121,8 +128,9 @@ def read_text(doc: Mapping[str, Any], name: str, *, where: str = "", max_len: in
     return v
 
 
-def read_int(doc: Mapping[str, Any], name: str, *, where: str = "", lo: int = -(2**62), hi: int = 2**62,
-             optional: bool = False) -> int | None:  # fmt: skip
+def read_int(
+    doc: Mapping[str, Any], name: str, *, where: str = "", lo: int = -(2**62), hi: int = 2**62, optional: bool = False
+) -> int | None:
     if optional and doc.get(name) is None:
         return None
     v = req(doc, name, where)
@@ -154,8 +162,15 @@ def read_map(doc: Mapping[str, Any], name: str, *, where: str = "") -> dict[str,
     return v
 
 
-def read_array(doc: Mapping[str, Any], name: str, *, where: str = "", dtype: type = np.float64,
-               ndim: int | None = None, max_size: int = 50_000_000) -> npt.NDArray[Any]:  # fmt: skip
+def read_array(
+    doc: Mapping[str, Any],
+    name: str,
+    *,
+    where: str = "",
+    dtype: type = np.float64,
+    ndim: int | None = None,
+    max_size: int = 50_000_000,
+) -> npt.NDArray[Any]:
     field = f"{where}{name}"
     v = req(doc, name, where)
     if not isinstance(v, dict) or not {"nd", "shape", "data"} <= set(v):
@@ -190,8 +205,12 @@ def pose_from_wire(doc: object, where: str) -> Pose:
         raise InvalidInput(where.rstrip("."), "a pose {x, y, heading, speed}")
     x, y = read_float(doc, "x", where=where), read_float(doc, "y", where=where)
     assert x is not None and y is not None
-    return Pose(x, y, read_int(doc, "heading", where=where, lo=0, hi=7, optional=True),
-                read_int(doc, "speed", where=where, lo=0, hi=64, optional=True))  # fmt: skip
+    return Pose(
+        x,
+        y,
+        read_int(doc, "heading", where=where, lo=0, hi=7, optional=True),
+        read_int(doc, "speed", where=where, lo=0, hi=64, optional=True),
+    )
 
 
 def task_to_wire(t: Task) -> dict[str, Any]:
@@ -208,8 +227,16 @@ def task_from_wire(doc: object, where: str) -> Task:
 
 
 def result_to_wire(r: PlanResult) -> dict[str, Any]:
-    return {"task_id": r.task_id, "states": r.states, "edges": r.edges, "primitives": r.primitives,
-            "arrival": r.arrival, "travel_time": r.travel_time, "phi": r.phi, "cost": r.cost}  # fmt: skip
+    return {
+        "task_id": r.task_id,
+        "states": r.states,
+        "edges": r.edges,
+        "primitives": r.primitives,
+        "arrival": r.arrival,
+        "travel_time": r.travel_time,
+        "phi": r.phi,
+        "cost": r.cost,
+    }
 
 
 def result_from_wire(doc: object, where: str) -> PlanResult:
@@ -222,11 +249,15 @@ def result_from_wire(doc: object, where: str) -> PlanResult:
     travel, cost = read_float(doc, "travel_time", where=where), read_float(doc, "cost", where=where)
     assert travel is not None and cost is not None
     return PlanResult(
-        task_id=read_text(doc, "task_id", where=where, max_len=200), states=states, edges=edges,
+        task_id=read_text(doc, "task_id", where=where, max_len=200),
+        states=states,
+        edges=edges,
         primitives=read_array(doc, "primitives", where=where, dtype=np.int64, ndim=1),
         arrival=read_array(doc, "arrival", where=where, dtype=np.float64, ndim=1),
-        travel_time=travel, phi=read_array(doc, "phi", where=where, dtype=np.float64, ndim=1), cost=cost,
-    )  # fmt: skip
+        travel_time=travel,
+        phi=read_array(doc, "phi", where=where, dtype=np.float64, ndim=1),
+        cost=cost,
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -240,8 +271,15 @@ class PlanRequest:
     weights: npt.NDArray[np.float64]  # (m, d)
 
     def to_wire(self) -> bytes:
-        return encode({"map_hash": self.map_hash, "spec_id": self.spec_id, "spec_version": self.spec_version,
-                       "tasks": [task_to_wire(t) for t in self.tasks], "weights": self.weights})  # fmt: skip
+        return encode(
+            {
+                "map_hash": self.map_hash,
+                "spec_id": self.spec_id,
+                "spec_version": self.spec_version,
+                "tasks": [task_to_wire(t) for t in self.tasks],
+                "weights": self.weights,
+            }
+        )
 
     @classmethod
     def from_wire(cls, data: bytes | None) -> PlanRequest:
@@ -253,8 +291,13 @@ class PlanRequest:
         map_hash = read_text(doc, "map_hash", max_len=64)
         version = read_int(doc, "spec_version", lo=1)
         assert version is not None
-        return cls(map_hash, read_text(doc, "spec_id", max_len=64), version,
-                   tuple(task_from_wire(t, f"tasks[{i}].") for i, t in enumerate(tasks)), weights)  # fmt: skip
+        return cls(
+            map_hash,
+            read_text(doc, "spec_id", max_len=64),
+            version,
+            tuple(task_from_wire(t, f"tasks[{i}].") for i, t in enumerate(tasks)),
+            weights,
+        )
 
 
 def plan_reply(results: Sequence[Sequence[PlanResult]]) -> bytes:
@@ -285,9 +328,17 @@ class RobotPath:
     reason: str
 
     def to_wire(self) -> bytes:
-        return encode({"robot_id": self.robot_id, "spec_id": self.spec_id, "spec_version": self.spec_version,
-                       "task_id": self.task_id, "times": self.times, "poses": self.poses,
-                       "reason": self.reason})  # fmt: skip
+        return encode(
+            {
+                "robot_id": self.robot_id,
+                "spec_id": self.spec_id,
+                "spec_version": self.spec_version,
+                "task_id": self.task_id,
+                "times": self.times,
+                "poses": self.poses,
+                "reason": self.reason,
+            }
+        )
 
     @classmethod
     def from_wire(cls, data: bytes | None) -> RobotPath:
@@ -298,6 +349,47 @@ class RobotPath:
             raise InvalidInput("poses", f"a {times.size} x 4 array (x, y, heading, speed)", poses.shape)
         version = read_int(doc, "spec_version", lo=1)
         assert version is not None
-        return cls(read_text(doc, "robot_id", max_len=64), read_text(doc, "spec_id", max_len=64), version,
-                   read_text(doc, "task_id", max_len=200), times, poses,
-                   read_text(doc, "reason", max_len=500))  # fmt: skip
+        return cls(
+            read_text(doc, "robot_id", max_len=64),
+            read_text(doc, "spec_id", max_len=64),
+            version,
+            read_text(doc, "task_id", max_len=200),
+            times,
+            poses,
+            read_text(doc, "reason", max_len=500),
+        )
+
+
+# -- maps and spec versions ----------------------------------------------------------------
+def grid_to_wire(g: OccupancyGrid) -> dict[str, Any]:
+    return {
+        "name": g.name,
+        "cells": g.cells,
+        "resolution": g.resolution,
+        "origin": list(g.origin),
+        "pois": [[p.name, p.x, p.y, p.kind] for p in g.points_of_interest],
+    }
+
+
+def grid_from_wire(doc: object, where: str = "map.") -> OccupancyGrid:
+    if not isinstance(doc, dict):
+        raise InvalidInput(where.rstrip("."), "a map {name, cells, resolution, origin, pois}")
+    cells = read_array(doc, "cells", where=where, dtype=np.int8, ndim=2, max_size=64_000_000)
+    origin = read_list(doc, "origin", where=where, max_len=2)
+    if len(origin) != 2 or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in origin):
+        raise InvalidInput(f"{where}origin", "[x, y] in metres", origin)
+    pois = []
+    for i, p in enumerate(read_list(doc, "pois", where=where, max_len=10_000)):
+        ok = isinstance(p, list) and len(p) == 4 and isinstance(p[0], str) and isinstance(p[3], str)
+        if not ok or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in p[1:3]):
+            raise InvalidInput(f"{where}pois[{i}]", "[name, x, y, kind]", p)
+        pois.append(PointOfInterest(p[0], float(p[1]), float(p[2]), p[3]))
+    res = read_float(doc, "resolution", where=where)
+    assert res is not None
+    return OccupancyGrid(
+        cells.copy(),
+        res,
+        (float(origin[0]), float(origin[1])),
+        tuple(pois),
+        read_text(doc, "name", where=where, max_len=200),
+    )

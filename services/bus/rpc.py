@@ -29,8 +29,15 @@ Handler = Callable[[bytes | None], bytes]
 class Server:
     """Serve ``handlers`` (key -> function of the request payload) with ``threads`` workers."""
 
-    def __init__(self, session: zenoh.Session, handlers: Mapping[str, Handler], *, name: str,
-                 threads: int = 2, metrics: RequestMetrics | None = None) -> None:  # fmt: skip
+    def __init__(
+        self,
+        session: zenoh.Session,
+        handlers: Mapping[str, Handler],
+        *,
+        name: str,
+        threads: int = 2,
+        metrics: RequestMetrics | None = None,
+    ) -> None:
         self._session = session
         self._handlers = dict(handlers)
         self._name = name
@@ -71,6 +78,7 @@ class Server:
             if item is None:
                 return
             key, query = item
+            del item  # the query's final reply goes out when its last reference is dropped
             op = key.rsplit("/", 2)[-2] + "/" + key.rsplit("/", 1)[-1] if key.count("/") > 2 else key
             started = time.perf_counter()
             outcome = "ok"
@@ -91,16 +99,22 @@ class Server:
                     self._metrics.observe(op, outcome, time.perf_counter() - started)
 
 
-def call(session: zenoh.Session, key: str, payload: bytes, *, timeout: float,
-         cancel: zenoh.CancellationToken | None = None) -> bytes:  # fmt: skip
+def call(
+    session: zenoh.Session, key: str, payload: bytes, *, timeout: float, cancel: zenoh.CancellationToken | None = None
+) -> bytes:
     """One request; returns the first OK reply's payload.
 
     An error reply is returned as it is (the caller decodes it to a typed error); no reply
     within ``timeout`` seconds raises :class:`Unavailable`.
     """
     replies: queue.Queue[zenoh.Reply | None] = queue.Queue()
-    session.get(key, zenoh.handlers.Callback(replies.put, lambda: replies.put(None)), payload=payload,
-                timeout=timeout, cancellation_token=cancel)  # fmt: skip
+    session.get(
+        key,
+        zenoh.handlers.Callback(replies.put, lambda: replies.put(None)),
+        payload=payload,
+        timeout=timeout,
+        cancellation_token=cancel,
+    )
     deadline = time.monotonic() + timeout + 1.0
     while True:
         try:

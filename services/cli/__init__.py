@@ -7,6 +7,8 @@ import sys
 from collections.abc import Sequence
 
 from services.cli import demo
+from services.planner import main as planner_main
+from services.spec_store import main as spec_store_main
 from shared.errors import PrefleetError
 
 
@@ -14,6 +16,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="prefleet", description="Learn traffic-rule weights for a robot fleet.")
     sub = parser.add_subparsers(dest="command", required=True)
     demo.add_parser(sub)
+    spec_store_main.add_parser(sub)
+    planner_main.add_parser(sub)
     return parser
 
 

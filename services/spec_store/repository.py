@@ -74,8 +74,16 @@ class SpecRepository(Protocol):
     def create_spec(
         self, spec_id: str, map_hash: str, geojson: dict[str, Any], author: str, message: str
     ) -> SpecVersion: ...
-    def add_version(self, spec_id: str, *, base_version: int, geojson: dict[str, Any], author: str, message: str,
-                    weights: tuple[float, ...] | None = None) -> SpecVersion: ...  # fmt: skip
+    def add_version(
+        self,
+        spec_id: str,
+        *,
+        base_version: int,
+        geojson: dict[str, Any],
+        author: str,
+        message: str,
+        weights: tuple[float, ...] | None = None,
+    ) -> SpecVersion: ...
     def get_spec(self, spec_id: str, version: int | None = None) -> SpecVersion: ...
     def list_versions(self, spec_id: str) -> list[SpecVersion]: ...
     def list_specs(self) -> list[SpecVersion]: ...
@@ -199,8 +207,16 @@ class SqliteRepository:
             self._insert_version(db, v)
         return v
 
-    def add_version(self, spec_id: str, *, base_version: int, geojson: dict[str, Any], author: str, message: str,
-                    weights: tuple[float, ...] | None = None) -> SpecVersion:  # fmt: skip
+    def add_version(
+        self,
+        spec_id: str,
+        *,
+        base_version: int,
+        geojson: dict[str, Any],
+        author: str,
+        message: str,
+        weights: tuple[float, ...] | None = None,
+    ) -> SpecVersion:
         """Version ``latest + 1``; refuses a ``base_version`` that is not the latest (a lost update)."""
         with self._tx() as db:
             row = db.execute(

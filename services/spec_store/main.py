@@ -1,0 +1,41 @@
+"""``prefleet spec-store``: the system of record on the bus."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from prometheus_client import CollectorRegistry
+
+from services.bus.rpc import Server
+from services.metrics import RequestMetrics, serve_metrics
+from services.runtime import Shutdown, add_bus_arguments, bus_config, log, service_session, setup_logging
+from services.spec_store.repository import SqliteRepository
+from services.spec_store.service import SpecStoreService
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("spec-store", help="run the spec store (SQLite) on the bus")
+    add_bus_arguments(p)
+    p.add_argument("--data-dir", type=Path, default=Path("data"), help="folder of the SQLite file")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    setup_logging(args.log_level)
+    cfg = bus_config(args)
+    shutdown = Shutdown()
+    repo = SqliteRepository(args.data_dir / "prefleet.sqlite3")
+    registry = CollectorRegistry()
+    metrics = RequestMetrics("spec_store", registry)
+    serve_metrics(registry, args.metrics_port)
+    try:
+        with service_session(cfg, "spec_store", "main") as session:
+            service = SpecStoreService(repo, session, cfg.site)
+            with Server(session, service.handlers(), name="spec_store", threads=2, metrics=metrics):
+                log.info("spec_store ready: %s, site %s", repo.path, cfg.site)
+                shutdown.wait()
+    finally:
+        repo.close()
+    return 0

@@ -1,0 +1,57 @@
+"""Real parts: a Zenoh router on a free loopback port, service processes, SQLite in tmp_path."""
+
+from __future__ import annotations
+
+import socket
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+import zenoh
+
+from services.bus.config import client_config, router_config
+from services.launcher import Proc, spawn, stop, wait_alive
+
+SITE = "itest"
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@dataclass
+class Fleet:
+    port: int
+    session: zenoh.Session
+    tmp: Path
+    procs: list[Proc] = field(default_factory=list)
+
+    def bus_args(self) -> list[str]:
+        return ["--site", SITE, "--connect", f"tcp/127.0.0.1:{self.port}", "--log-level", "INFO"]
+
+    def start(self, name: str, argv: list[str], service: str, instance: str) -> Proc:
+        proc = spawn(name, [*argv, *self.bus_args()], log_dir=self.tmp / "logs")
+        self.procs.append(proc)
+        wait_alive(self.session, SITE, service, instance, timeout=60, proc=proc)
+        return proc
+
+    def spec_store(self) -> Proc:
+        return self.start("spec_store", ["spec-store", "--data-dir", str(self.tmp / "data")], "spec_store", "main")
+
+    def planner(self, worker_id: str) -> Proc:
+        return self.start(f"planner-{worker_id}", ["planner", "--id", worker_id], "planner", worker_id)
+
+
+@pytest.fixture
+def fleet(tmp_path: Path) -> Iterator[Fleet]:
+    port = free_port()
+    router_conf, client_conf = router_config(port, SITE).zenoh_config(), client_config(port, SITE).zenoh_config()
+    with zenoh.open(router_conf), zenoh.open(client_conf) as session:
+        f = Fleet(port, session, tmp_path)
+        try:
+            yield f
+        finally:
+            stop(f.procs)

@@ -1,0 +1,106 @@
+"""Planner pool through a real router: store -> workers -> dispatcher, including a worker killed mid-batch."""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+
+import msgpack
+import numpy as np
+import pytest
+
+from services.bus.rpc import call, request
+from services.planner.dispatcher import WorkerPool
+from shared import keys
+from shared.lattice import build_lattice
+from shared.planning import InProcessPlanner
+from shared.rules.features import feature_matrix
+from shared.rules.geojson import spec_to_geojson
+from shared.sites.warehouse import WarehouseConfig, generate_warehouse
+from shared.wire import PlanRequest, RemoteError, decode, grid_to_wire
+from tests.integration.conftest import SITE, Fleet
+
+SITE_CFG = WarehouseConfig(width_m=36.0, height_m=24.0, seed=5, n_tasks=6)
+
+
+def costs(rows: object) -> np.ndarray:
+    return np.array([[r.cost for r in row] for row in rows])  # type: ignore[attr-defined]
+
+
+def load_site(fleet: Fleet) -> tuple[str, InProcessPlanner]:
+    site = generate_warehouse(SITE_CFG)
+    h = request(fleet.session, keys.store(SITE, "map/put"), {"map": grid_to_wire(site.grid)}, timeout=10)["map_hash"]
+    request(
+        fleet.session,
+        keys.store(SITE, "spec/create"),
+        {"spec_id": "wh", "map_hash": h, "geojson": spec_to_geojson(site.spec), "author": "t", "message": "m"},
+        timeout=10,
+    )
+    graph = build_lattice(site.grid)
+    return h, InProcessPlanner(graph, feature_matrix(graph, site.spec))
+
+
+def test_a_batch_through_the_pool_equals_in_process_planning(fleet: Fleet) -> None:
+    fleet.spec_store()
+    fleet.planner("w1")
+    fleet.planner("w2")
+    h, local = load_site(fleet)
+    site = generate_warehouse(SITE_CFG)
+    rng = np.random.default_rng(0)
+    f = local.features
+    weights = np.vstack([f.initial_weights(), rng.uniform(f.lower, np.minimum(f.upper, 20), (5, f.dim))])
+    with WorkerPool(fleet.session, SITE, timeout_s=60) as pool:
+        assert pool.wait_for_workers(2) == ["w1", "w2"]
+        remote = pool.planner(map_hash=h, spec_id="wh", spec_version=1, dim=f.dim).plan_batch(site.tasks, weights)
+    expected = local.plan_batch(site.tasks, weights)
+    np.testing.assert_allclose(costs(remote), costs(expected), rtol=1e-9)
+    assert [[r.task_id for r in row] for row in remote] == [[t.task_id for t in site.tasks]] * len(weights)
+
+
+def test_killing_a_worker_mid_batch_still_completes_the_batch(fleet: Fleet) -> None:
+    fleet.spec_store()
+    fleet.planner("w1")
+    victim = fleet.planner("w2")
+    h, local = load_site(fleet)
+    site = generate_warehouse(SITE_CFG)
+    f = local.features
+    weights = np.random.default_rng(1).uniform(f.lower, np.minimum(f.upper, 20), (80, f.dim))
+    with WorkerPool(fleet.session, SITE, timeout_s=60) as pool:
+        pool.wait_for_workers(2)
+        planner = pool.planner(map_hash=h, spec_id="wh", spec_version=1, dim=f.dim)
+        planner.plan_batch(site.tasks[:1], weights[:2])  # both workers have the graph cached now
+        planner.plan_batch(site.tasks[:1], weights[2:4])
+        out: dict[str, object] = {}
+
+        def run() -> None:
+            out["results"] = planner.plan_batch(site.tasks, weights)
+
+        t = threading.Thread(target=run)
+        t.start()
+        time.sleep(0.4)
+        os.kill(victim.popen.pid, signal.SIGKILL)
+        t.join(timeout=120)
+        assert not t.is_alive()
+        assert pool.workers == ["w1"]
+        assert pool.resent >= 1  # the victim had chunks in flight: they were re-sent to w1
+    results = out["results"]
+    expected = local.plan_batch(site.tasks, weights)
+    np.testing.assert_allclose(costs(results), costs(expected), rtol=1e-9)
+
+
+def test_garbled_messages_get_error_replies_and_services_keep_serving(fleet: Fleet) -> None:
+    fleet.spec_store()
+    fleet.planner("w1")
+    for key in (keys.store(SITE, "map/get"), keys.planner_plan(SITE, "w1")):
+        for garbage in (b"\xc1\xff", msgpack.packb({"v": 7}), msgpack.packb({"v": 1, "map_hash": 5})):
+            with pytest.raises(RemoteError) as err:
+                decode(call(fleet.session, key, garbage, timeout=10))
+            assert err.value.code == "invalid_input"
+    bad_plan = PlanRequest("0" * 64, "nope", 1, (), np.zeros((1, 1)))
+    with pytest.raises(RemoteError, match="at least one task"):
+        decode(call(fleet.session, keys.planner_plan(SITE, "w1"), bad_plan.to_wire(), timeout=10))
+    h, _ = load_site(fleet)  # both still serve
+    got = request(fleet.session, keys.store(SITE, "spec/get"), {"spec_id": "wh"}, timeout=10)
+    assert got["version"]["map_hash"] == h

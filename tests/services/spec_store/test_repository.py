@@ -1,0 +1,82 @@
+import sqlite3
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from services.spec_store.repository import SqliteRepository
+from shared.errors import AlreadyExists, Conflict, InvalidInput, NotFound
+from shared.maps.grid import OccupancyGrid, PointOfInterest
+
+GEO = {"type": "FeatureCollection", "features": []}
+
+
+def grid(value: int = 0) -> OccupancyGrid:
+    cells = np.zeros((4, 5), dtype=np.int8)
+    cells[1, 2] = value
+    return OccupancyGrid(cells, 0.5, (1.0, 2.0), (PointOfInterest("dock", 1.2, 2.2, "dock"),), "hall")
+
+
+def test_maps_are_stored_once_by_content(tmp_path: Path) -> None:
+    repo = SqliteRepository(tmp_path / "s.db")
+    h, created = repo.put_map(grid())
+    assert created and repo.put_map(grid()) == (h, False)
+    back = repo.get_map(h)
+    assert back.content_hash() == h and back.points_of_interest == grid().points_of_interest
+    assert repo.put_map(grid(100))[0] != h
+    with pytest.raises(NotFound):
+        repo.get_map("0" * 64)
+
+
+def test_versions_are_linear_immutable_and_guarded(tmp_path: Path) -> None:
+    repo = SqliteRepository(tmp_path / "s.db")
+    h, _ = repo.put_map(grid())
+    v1 = repo.create_spec("site", map_hash=h, geojson=GEO, author="ann", message="first")
+    with pytest.raises(AlreadyExists):
+        repo.create_spec("site", map_hash=h, geojson=GEO, author="ann", message="again")
+    with pytest.raises(NotFound):
+        repo.create_spec("other", map_hash="f" * 64, geojson=GEO, author="ann", message="no map")
+    v2 = repo.add_version(
+        "site", base_version=1, geojson={**GEO, "name": "b"}, author="bob", message="second", weights=(1.0, 2.0)
+    )
+    assert (v2.version, v2.parent, v2.weights) == (2, 1, (1.0, 2.0))
+    with pytest.raises(Conflict, match="not the latest"):
+        repo.add_version("site", base_version=1, geojson=GEO, author="bob", message="stale")
+    assert [v.version for v in repo.list_versions("site")] == [1, 2]
+    assert repo.get_spec("site").version == 2 and repo.get_spec("site", 1) == v1
+    assert [v.spec_id for v in repo.list_specs()] == ["site"]
+    with pytest.raises(NotFound):
+        repo.get_spec("site", 9)
+
+
+def test_event_log_is_append_only_with_idempotency(tmp_path: Path) -> None:
+    repo = SqliteRepository(tmp_path / "s.db")
+    assert repo.append_event("s1", "k1", "created", b"a") == (1, True)
+    assert repo.append_event("s1", "k2", "answer", b"b") == (2, True)
+    assert repo.append_event("s1", "k1", "created", b"a") == (1, False)  # a retried append is stored once
+    with pytest.raises(Conflict):
+        repo.append_event("s1", "k1", "created", b"other")
+    assert repo.append_event("s2", "k1", "created", b"x") == (1, True)
+    assert [e.seq for e in repo.read_events("s1")] == [1, 2]
+    assert [e.body for e in repo.read_events("s1", from_seq=2)] == [b"b"]
+    assert repo.sessions() == [("s1", "answer", 2), ("s2", "created", 1)]
+
+
+def test_data_survives_reopening_and_schema_is_versioned(tmp_path: Path) -> None:
+    path = tmp_path / "s.db"
+    repo = SqliteRepository(path)
+    h, _ = repo.put_map(grid())
+    repo.create_spec("site", map_hash=h, geojson=GEO, author="a", message="m")
+    repo.close()
+    again = SqliteRepository(path)
+    assert again.get_spec("site").map_hash == h and again.schema_version == 2
+    assert sqlite3.connect(path).execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+
+
+def test_a_database_from_a_newer_version_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "s.db"
+    db = sqlite3.connect(path)
+    db.execute("PRAGMA user_version = 99")
+    db.close()
+    with pytest.raises(InvalidInput, match="newer prefleet"):
+        SqliteRepository(path)

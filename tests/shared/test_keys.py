@@ -1,0 +1,48 @@
+import pytest
+import zenoh
+
+from shared import keys
+from shared.errors import InvalidInput
+
+
+def every_key() -> list[str]:
+    s = "site-a"
+    return [
+        *(keys.store(s, op) for op in keys.STORE_OPS),
+        keys.store_all(s),
+        keys.spec_version(s, "spec1", 3),
+        keys.spec_versions_all(s),
+        keys.planner_plan(s, "w-1"),
+        *(keys.learner(s, op) for op in keys.LEARNER_OPS),
+        keys.learner_all(s),
+        keys.alive(s, "planner", "w-1"),
+        keys.alive_all(s, "planner"),
+        keys.robot_path(s, "r1"),
+        keys.robot_paths_all(s),
+    ]
+
+
+@pytest.mark.parametrize("key", every_key())
+def test_every_key_is_a_valid_zenoh_key_expression(key: str) -> None:
+    assert str(zenoh.KeyExpr(key)) == key
+    assert key.startswith("prefleet/@v1/site-a/") and not key.startswith("@")
+
+
+def test_ids_are_segments_and_varying_parts_come_last() -> None:
+    assert keys.spec_version("s", "spec1", 3) == "prefleet/@v1/s/spec/spec1/3"
+    assert keys.robot_path("s", "r7").split("/")[-2] == "r7"
+    assert keys.last_segment(keys.alive("s", "planner", "w9")) == "w9"
+    assert zenoh.KeyExpr(keys.alive_all("s", "planner")).intersects(zenoh.KeyExpr(keys.alive("s", "planner", "w9")))
+
+
+@pytest.mark.parametrize("bad", ["", "a/b", "*", "**", "-x", "x y", "a" * 65, "$x"])
+def test_ids_that_would_break_keys_are_refused(bad: str) -> None:
+    with pytest.raises(InvalidInput):
+        keys.robot_path("site", bad)
+
+
+def test_unknown_operations_and_versions_are_refused() -> None:
+    with pytest.raises(InvalidInput):
+        keys.store("s", "drop/everything")
+    with pytest.raises(InvalidInput):
+        keys.spec_version("s", "spec", 0)
