@@ -44,14 +44,20 @@ def setup_logging(level: str) -> None:
 
 
 @contextmanager
-def service_session(cfg: BusConfig, service: str, instance: str) -> Iterator[zenoh.Session]:
-    """The process's one Zenoh session, with its liveliness token; undeclared in reverse order."""
+def service_session(cfg: BusConfig) -> Iterator[zenoh.Session]:
+    """The process's one Zenoh session."""
     with zenoh.open(cfg.zenoh_config()) as session:
-        token = session.liveliness().declare_token(keys.alive(cfg.site, service, instance))
-        try:
-            yield session
-        finally:
-            token.undeclare()  # type: ignore[no-untyped-call]
+        yield session
+
+
+@contextmanager
+def alive(session: zenoh.Session, site: str, service: str, instance: str) -> Iterator[None]:
+    """The liveliness token saying ``service/instance`` serves; declare it once serving."""
+    token = session.liveliness().declare_token(keys.alive(site, service, instance))
+    try:
+        yield
+    finally:
+        token.undeclare()  # type: ignore[no-untyped-call]
 
 
 class Shutdown:

@@ -39,7 +39,14 @@ STORE_OPS = (
     "fleet/put",
     "fleet/get",
 )
-LEARNER_OPS = ("session/create", "session/query", "session/answer", "session/status", "session/accept")
+LEARNER_OPS = (
+    "session/create",
+    "session/query",
+    "session/answer",
+    "session/status",
+    "session/accept",
+    "robots/refresh",
+)
 
 
 def check_id(field: str, value: str) -> str:

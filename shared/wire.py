@@ -236,6 +236,7 @@ def result_to_wire(r: PlanResult) -> dict[str, Any]:
         "travel_time": r.travel_time,
         "phi": r.phi,
         "cost": r.cost,
+        "poses": r.poses,
     }
 
 
@@ -257,6 +258,7 @@ def result_from_wire(doc: object, where: str) -> PlanResult:
         travel_time=travel,
         phi=read_array(doc, "phi", where=where, dtype=np.float64, ndim=1),
         cost=cost,
+        poses=read_array(doc, "poses", where=where, dtype=np.float64, ndim=2) if "poses" in doc else np.zeros((0, 4)),
     )
 
 

@@ -7,6 +7,7 @@ import sys
 from collections.abc import Sequence
 
 from services.cli import demo
+from services.learner import main as learner_main
 from services.planner import main as planner_main
 from services.spec_store import main as spec_store_main
 from shared.errors import PrefleetError
@@ -18,6 +19,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_parser(sub)
     spec_store_main.add_parser(sub)
     planner_main.add_parser(sub)
+    learner_main.add_parser(sub)
     return parser
 
 

@@ -9,16 +9,12 @@ from typing import Any
 
 from prometheus_client import CollectorRegistry
 
-from services.bus.rpc import Server, request
+from services.bus.rpc import Server
 from services.metrics import RequestMetrics, serve_metrics
-from services.planner.worker import PlanHandler, PlannerCache
-from services.runtime import Shutdown, add_bus_arguments, bus_config, log, service_session, setup_logging
+from services.planner.worker import PlanHandler, PlannerCache, store_fetch
+from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log, service_session, setup_logging
 from shared import keys
 from shared.lattice import LatticeConfig
-from shared.maps.grid import OccupancyGrid
-from shared.rules.geojson import spec_from_geojson
-from shared.rules.model import Spec
-from shared.wire import grid_from_wire
 
 
 def add_parser(sub: Any) -> None:
@@ -36,26 +32,16 @@ def run(args: argparse.Namespace) -> int:
     shutdown = Shutdown()
     registry = CollectorRegistry()
     serve_metrics(registry, args.metrics_port)
-    with service_session(cfg, "planner", worker_id) as session:
-
-        def fetch(map_hash: str, spec_id: str, version: int) -> tuple[OccupancyGrid, Spec]:
-            grid = grid_from_wire(
-                request(session, keys.store(cfg.site, "map/get"), {"map_hash": map_hash}, timeout=cfg.timeout_s)["map"]
-            )
-            v = request(
-                session,
-                keys.store(cfg.site, "spec/get"),
-                {"spec_id": spec_id, "version": version},
-                timeout=cfg.timeout_s,
-            )["version"]
-            return grid, spec_from_geojson(v["geojson"])
-
-        cache = PlannerCache(fetch, max_bytes=args.cache_mb * 2**20, lattice=LatticeConfig())
+    with service_session(cfg) as session:
+        cache = PlannerCache(
+            store_fetch(session, cfg.site, cfg.timeout_s), max_bytes=args.cache_mb * 2**20, lattice=LatticeConfig()
+        )
         handler = PlanHandler(cache, registry)
         metrics = RequestMetrics("planner", registry)
-        with Server(
+        server = Server(
             session, {keys.planner_plan(cfg.site, worker_id): handler}, name="planner", threads=1, metrics=metrics
-        ):
+        )
+        with server, alive(session, cfg.site, "planner", worker_id):
             log.info("planner %s ready on site %s", worker_id, cfg.site)
             shutdown.wait()
     return 0

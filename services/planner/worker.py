@@ -13,15 +13,19 @@ from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import zenoh
 from prometheus_client import CollectorRegistry, Gauge, Histogram
 
+from services.bus.rpc import request
+from shared import keys
 from shared.errors import InvalidInput
 from shared.lattice import LatticeConfig, build_lattice
 from shared.maps.grid import OccupancyGrid
 from shared.planning import InProcessPlanner
 from shared.rules.features import feature_matrix
+from shared.rules.geojson import spec_from_geojson
 from shared.rules.model import Spec
-from shared.wire import PlanRequest, plan_reply
+from shared.wire import PlanRequest, grid_from_wire, plan_reply
 
 Fetch = Callable[[str, str, int], tuple[OccupancyGrid, Spec]]
 CacheKey = tuple[str, str, int]
@@ -117,3 +121,14 @@ class PlanHandler:
             self._per_plan.observe((time.perf_counter() - started) / n)
             self._cache_bytes.set(self.cache.nbytes)
         return plan_reply(results)
+
+
+def store_fetch(session: zenoh.Session, site: str, timeout_s: float) -> Fetch:
+    """Fetch a map and a spec version from spec_store over the bus."""
+
+    def fetch(map_hash: str, spec_id: str, version: int) -> tuple[OccupancyGrid, Spec]:
+        grid_doc = request(session, keys.store(site, "map/get"), {"map_hash": map_hash}, timeout=timeout_s)["map"]
+        v = request(session, keys.store(site, "spec/get"), {"spec_id": spec_id, "version": version}, timeout=timeout_s)
+        return grid_from_wire(grid_doc), spec_from_geojson(v["version"]["geojson"])
+
+    return fetch

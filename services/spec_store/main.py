@@ -10,7 +10,7 @@ from prometheus_client import CollectorRegistry
 
 from services.bus.rpc import Server
 from services.metrics import RequestMetrics, serve_metrics
-from services.runtime import Shutdown, add_bus_arguments, bus_config, log, service_session, setup_logging
+from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log, service_session, setup_logging
 from services.spec_store.repository import SqliteRepository
 from services.spec_store.service import SpecStoreService
 
@@ -31,9 +31,10 @@ def run(args: argparse.Namespace) -> int:
     metrics = RequestMetrics("spec_store", registry)
     serve_metrics(registry, args.metrics_port)
     try:
-        with service_session(cfg, "spec_store", "main") as session:
+        with service_session(cfg) as session:
             service = SpecStoreService(repo, session, cfg.site)
-            with Server(session, service.handlers(), name="spec_store", threads=2, metrics=metrics):
+            server = Server(session, service.handlers(), name="spec_store", threads=2, metrics=metrics)
+            with server, alive(session, cfg.site, "spec_store", "main"):
                 log.info("spec_store ready: %s, site %s", repo.path, cfg.site)
                 shutdown.wait()
     finally:

@@ -146,7 +146,18 @@ class InProcessPlanner:
             travel_time=travel,
             phi=phi,
             cost=travel + float(phi @ finite_w),
+            poses=self.poses(states),
         )
+
+    def poses(self, states: IntArray) -> FloatArray:
+        """(n, 4) x m, y m, heading rad, speed m/s of states (empty for abstract graphs)."""
+        g = self.graph
+        if g.kind == "abstract":
+            return np.zeros((0, 4))
+        xy = g.state_xy(states)
+        heading = g.state_heading(states) * (np.pi / 4) if g.n_headings > 1 else np.zeros(states.size)
+        speed = np.asarray(g.speeds_mps)[g.state_speed_level(states)] if g.n_speeds > 1 else np.zeros(states.size)
+        return np.column_stack([xy, heading, speed]).astype(np.float64)
 
     def plan(self, task: Task, w: npt.ArrayLike) -> PlanResult:
         """The optimal path of one task for weights ``w`` (thesis eq. 4.2)."""

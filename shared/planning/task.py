@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -60,6 +60,8 @@ class PlanResult:
         Violation vector ``phi(P) = sum_{e in P} Phi[e]`` (thesis 4.2.1).
     cost:
         ``c(P, w) = t(P) + phi(P) . w`` (thesis eq. 4.3).
+    poses:
+        (n, 4): x m, y m, heading rad, speed m/s of each state (empty for abstract graphs).
     """
 
     task_id: str
@@ -70,6 +72,7 @@ class PlanResult:
     travel_time: float
     phi: npt.NDArray[np.float64]
     cost: float
+    poses: npt.NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 4)))
 
     def equivalent_to(self, other: PlanResult, tol: float = 1e-9) -> bool:
         """Same time and violation vector (thesis Definition 3)."""

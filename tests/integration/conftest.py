@@ -41,6 +41,9 @@ class Fleet:
     def spec_store(self) -> Proc:
         return self.start("spec_store", ["spec-store", "--data-dir", str(self.tmp / "data")], "spec_store", "main")
 
+    def learner(self) -> Proc:
+        return self.start("learner", ["learner"], "learner", "main")
+
     def planner(self, worker_id: str) -> Proc:
         return self.start(f"planner-{worker_id}", ["planner", "--id", worker_id], "planner", worker_id)
 

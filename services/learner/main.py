@@ -1,0 +1,57 @@
+"""``prefleet learner``: hosts learning sessions and publishes robot paths."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from prometheus_client import CollectorRegistry
+
+from services.bus.rpc import Server
+from services.learner.service import LearnerService
+from services.metrics import RequestMetrics, serve_metrics
+from services.planner.dispatcher import WorkerPool
+from services.planner.worker import PlannerCache, store_fetch
+from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log, service_session, setup_logging
+from shared import keys
+from shared.lattice import LatticeConfig
+from shared.rules.features import FeatureMatrix
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("learner", help="run the learner (learning sessions, robot paths)")
+    add_bus_arguments(p)
+    p.add_argument("--plan-timeout", type=float, default=60.0, help="seconds a planner worker may take per chunk")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    setup_logging(args.log_level)
+    cfg = bus_config(args)
+    shutdown = Shutdown()
+    registry = CollectorRegistry()
+    serve_metrics(registry, args.metrics_port)
+    with (
+        service_session(cfg) as session,
+        WorkerPool(session, cfg.site, timeout_s=args.plan_timeout, registry=registry) as pool,
+    ):
+        cache = PlannerCache(
+            store_fetch(session, cfg.site, cfg.timeout_s), max_bytes=512 * 2**20, lattice=LatticeConfig()
+        )
+
+        def features_of(map_hash: str, spec_id: str, version: int) -> FeatureMatrix:
+            return cache.get(map_hash, spec_id, version).features
+
+        service = LearnerService(session, cfg.site, pool, features_of, timeout_s=cfg.timeout_s, registry=registry)
+        service.recover()
+        announcements = session.declare_subscriber(keys.spec_versions_all(cfg.site), service.on_spec_version)
+        try:
+            server = Server(
+                session, service.handlers(), name="learner", threads=2, metrics=RequestMetrics("learner", registry)
+            )
+            with server, alive(session, cfg.site, "learner", "main"):
+                log.info("learner ready on site %s with %d session(s)", cfg.site, len(service.sessions))
+                shutdown.wait()
+        finally:
+            announcements.undeclare()  # type: ignore[no-untyped-call]
+    return 0

@@ -1,0 +1,67 @@
+"""Query strategies: each proposes the next (task, candidate) pair of a session.
+
+``random`` is the simplest admissible-by-construction strategy: it samples weights uniformly
+from the bounds intersected with the learned half-spaces (rejection sampling), plans them in
+one batch, and shows the first path not equivalent (thesis Definition 3) to the task's best.
+Tasks take turns. The deterministic and probabilistic strategies of thesis chapters 4-7 plug
+in behind the same :class:`Strategy` protocol.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from shared.errors import InvalidInput
+from shared.learning.session import Candidate, Query, SessionState
+from shared.planning.protocol import Planner
+
+
+class Strategy(Protocol):
+    name: str
+
+    def propose(self, state: SessionState, planner: Planner) -> Query | None:
+        """The next query, or None when no new non-equivalent path can be found."""
+        ...
+
+
+class RandomFeasible:
+    name = "random"
+
+    def __init__(self, draws: int = 64, batch: int = 8, rounds: int = 4) -> None:
+        self.draws, self.batch, self.rounds = draws, batch, rounds
+
+    def propose(self, state: SessionState, planner: Planner) -> Query | None:
+        cfg = state.config
+        iteration = state.answers + 1
+        rng = np.random.default_rng([cfg.seed, iteration])
+        n = len(cfg.tasks)
+        horizon = 2.0 * max(c.result.travel_time for c in state.best) + 1.0
+        hi = np.minimum(cfg.upper, horizon)  # penalties beyond twice the longest best path change nothing new
+        for r in range(self.rounds):
+            task_index = (iteration - 1 + r) % n
+            draws = rng.uniform(cfg.lower, hi, (self.draws, cfg.dim))
+            ok = (
+                np.all(draws @ state.feasible.a.T <= state.feasible.b + 1e-9, axis=1)
+                if state.feasible.b.size
+                else np.ones(self.draws, bool)
+            )
+            feasible = draws[ok][: self.batch]
+            if feasible.shape[0] == 0:
+                continue
+            best = state.best[task_index]
+            results = planner.plan_batch([cfg.tasks[task_index]], feasible)
+            for w, [res] in zip(feasible, results, strict=True):
+                if not res.equivalent_to(best.result):
+                    return Query(iteration, task_index, best, Candidate(w, res))
+        return None
+
+
+STRATEGIES: dict[str, type[RandomFeasible]] = {"random": RandomFeasible}
+
+
+def strategy(name: str) -> Strategy:
+    if name not in STRATEGIES:
+        raise InvalidInput("strategy", "one of " + ", ".join(sorted(STRATEGIES)), name)
+    return STRATEGIES[name]()
