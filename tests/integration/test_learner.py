@@ -107,7 +107,7 @@ def test_robots_get_a_new_path_when_a_revision_changes_their_optimum(fleet: Flee
     fleet.spec_store()
     fleet.planner("w1")
     fleet.learner()
-    h, site = setup_site(fleet)
+    _, site = setup_site(fleet)
     robots = Robots(fleet.session)
     task = site.tasks[0]
     request(
