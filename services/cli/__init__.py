@@ -7,6 +7,7 @@ import sys
 from collections.abc import Sequence
 
 from services.cli import demo
+from services.gateway import main as gateway_main
 from services.learner import main as learner_main
 from services.planner import main as planner_main
 from services.spec_store import main as spec_store_main
@@ -20,6 +21,7 @@ def build_parser() -> argparse.ArgumentParser:
     spec_store_main.add_parser(sub)
     planner_main.add_parser(sub)
     learner_main.add_parser(sub)
+    gateway_main.add_parser(sub)
     return parser
 
 

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import socket
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import httpx
 import pytest
 import zenoh
 
@@ -43,6 +45,25 @@ class Fleet:
 
     def learner(self) -> Proc:
         return self.start("learner", ["learner"], "learner", "main")
+
+    def gateway(self, extra: list[str] | None = None) -> str:
+        """Start the gateway on a free port; returns its base URL once /health answers."""
+        port = free_port()
+        proc = spawn(
+            "gateway", ["gateway", "--port", str(port), *(extra or []), *self.bus_args()], log_dir=self.tmp / "logs"
+        )
+        self.procs.append(proc)
+        url = f"http://127.0.0.1:{port}"
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            if proc.popen.poll() is not None:
+                raise AssertionError(f"gateway exited: {proc.log_path.read_text() if proc.log_path else ''}")
+            try:
+                if httpx.get(f"{url}/health", timeout=1).status_code == 200:
+                    return url
+            except httpx.TransportError:
+                time.sleep(0.2)
+        raise AssertionError("gateway did not start")
 
     def planner(self, worker_id: str) -> Proc:
         return self.start(f"planner-{worker_id}", ["planner", "--id", worker_id], "planner", worker_id)

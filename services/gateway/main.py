@@ -1,0 +1,34 @@
+"""``prefleet gateway``: the HTTP API on uvicorn."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+import uvicorn
+
+from services.gateway.app import create_app
+from services.gateway.bus import GatewayBus
+from services.gateway.config import load_config
+from services.runtime import add_bus_arguments, bus_config, log, setup_logging
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("gateway", help="run the HTTP gateway")
+    add_bus_arguments(p)
+    p.add_argument("--config", type=Path, default=None, help="token file (default: development tokens)")
+    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--port", type=int, default=8080)
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    setup_logging(args.log_level)
+    cfg = bus_config(args)
+    config = load_config(args.config)  # refuses unsafe production settings before anything starts
+    if config.mode == "development":
+        log.warning("gateway in development mode: development tokens are accepted")
+    app = create_app(config, lambda: GatewayBus(cfg))
+    uvicorn.run(app, host=args.host, port=args.port, log_level=args.log_level.lower(), access_log=False)
+    return 0

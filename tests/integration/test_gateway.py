@@ -1,0 +1,207 @@
+"""The HTTP API on a real uvicorn process, against the services on a real router."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import httpx
+
+from services.gateway.config import DEVELOPMENT_TOKENS
+from tests.integration.conftest import Fleet
+
+MANAGER = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['fleet-manager']}"}
+OPERATOR = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['operator']}"}
+VIEWER = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['viewer']}"}
+ADMIN = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['admin']}"}
+
+
+def ok(r: httpx.Response, status: int = 200) -> Any:
+    assert r.status_code == status, r.text
+    return r.json()
+
+
+def test_spec_lifecycle_plan_and_session_over_http(fleet: Fleet) -> None:
+    fleet.spec_store()
+    fleet.planner("w1")
+    fleet.learner()
+    url = fleet.gateway()
+    c = httpx.Client(base_url=url, timeout=120)
+    m = ok(c.post("/maps/generate", json={"seed": 5, "width_m": 36, "height_m": 24}, headers=MANAGER))
+    spec = ok(
+        c.post(
+            "/specs", json={"spec_id": "wh", "map_hash": m["map_hash"], "geojson": m["sample_spec"]}, headers=MANAGER
+        ),
+        201,
+    )
+    assert spec["version"] == 1 and spec["author"] == "dev-fleet-manager"
+    pois = [p["name"] for p in m["points_of_interest"]]
+    plan = ok(c.post("/plan", json={"spec_id": "wh", "tasks": [{"from": pois[0], "to": pois[5]}]}, headers=OPERATOR))
+    [path] = plan["paths"]
+    assert path["travel_time"] > 0 and path["violations"] == [] and len(path["poses"]) == len(path["times"])
+    # versions, diff, revert
+    geo = m["sample_spec"]
+    edited = {**geo, "features": geo["features"][1:]}
+    v2 = ok(
+        c.post(
+            "/specs/wh/versions", json={"base_version": 1, "geojson": edited, "message": "drop one"}, headers=MANAGER
+        ),
+        201,
+    )
+    assert v2["version"] == 2 and v2["parent"] == 1
+    stale = c.post("/specs/wh/versions", json={"base_version": 1, "geojson": edited}, headers=MANAGER)
+    assert stale.status_code == 409 and stale.json()["error"]["code"] == "conflict"
+    d = ok(c.get("/specs/wh/diff", params={"a": 1, "b": 2}, headers=VIEWER))
+    assert d["removed"] == [geo["features"][0]["id"]] and d["added"] == [] and d["changed"] == []
+    v3 = ok(c.post("/specs/wh/revert", json={"to_version": 1}, headers=MANAGER), 201)
+    assert v3["version"] == 3 and v3["geojson"] == spec["geojson"]
+    assert [v["version"] for v in ok(c.get("/specs/wh/versions", headers=VIEWER))] == [1, 2, 3]
+    # a learning session
+    s = ok(
+        c.post(
+            "/sessions",
+            json={
+                "spec_id": "wh",
+                "tasks": [{"from": pois[0], "to": pois[5]}, {"from": pois[2], "to": pois[7]}],
+                "budget": 3,
+                "seed": 1,
+            },
+            headers=OPERATOR,
+        ),
+        201,
+    )
+    sid = s["session_id"]
+    for i in range(1, 4):
+        q = ok(c.get(f"/sessions/{sid}/query", headers=OPERATOR))
+        if q["done"]:
+            break
+        assert q["query"]["iteration"] == i and {"a", "b"} <= set(q["query"])
+        ok(c.post(f"/sessions/{sid}/answers", json={"iteration": i, "choice": "b"}, headers=OPERATOR))
+    revised = ok(c.get(f"/sessions/{sid}/revised-spec", headers=VIEWER))
+    assert len(revised["rules"]) == len(s["constraints"]) and revised["iteration"] >= 1
+    status = ok(c.get(f"/sessions/{sid}", headers=VIEWER))
+    accepted = ok(c.post(f"/sessions/{sid}/accept", headers=MANAGER), 201)
+    assert accepted["version"] == 4 and accepted["parent"] == 3 and accepted["weights"] == status["estimate"]
+    again = c.post(f"/sessions/{sid}/accept", headers=MANAGER)
+    assert again.status_code == 409  # the spec has moved on from the version the session learned on
+
+
+def test_errors_name_the_field_and_never_change_stored_data(fleet: Fleet) -> None:
+    fleet.spec_store()
+    url = fleet.gateway()
+    c = httpx.Client(base_url=url, timeout=60)
+    m = ok(c.post("/maps/generate", json={}, headers=MANAGER))
+    bowtie = {
+        "type": "FeatureCollection",
+        "features": [
+            {
+                "type": "Feature",
+                "properties": {"kind": "avoid_zone"},
+                "geometry": {"type": "Polygon", "coordinates": [[[0, 0], [2, 2], [2, 0], [0, 2], [0, 0]]]},
+            }
+        ],
+    }
+    r = c.post("/specs", json={"spec_id": "bad", "map_hash": m["map_hash"], "geojson": bowtie}, headers=MANAGER)
+    assert r.status_code == 422
+    assert r.json()["error"]["field"] == "features[0].geometry.coordinates"
+    assert ok(c.get("/specs", headers=VIEWER)) == []
+    r = c.get("/specs/nope", headers=VIEWER)
+    assert r.status_code == 404 and r.json()["error"]["code"] == "not_found"
+    r = c.post("/maps/generate", json={"width_m": 5}, headers=MANAGER)
+    assert r.status_code == 422 and r.json()["error"]["field"] == "width_m"
+    r = c.post("/sessions", json={"spec_id": "x", "tasks": [{"from": "a", "to": "b"}]}, headers=OPERATOR)
+    assert r.status_code == 404  # no such spec, and the learner is not even asked
+    ready = c.get("/ready")
+    assert ready.status_code == 503 and ready.json()["services"]["spec_store"] is True
+    spec = ok(
+        c.post(
+            "/specs", json={"spec_id": "wh", "map_hash": m["map_hash"], "geojson": m["sample_spec"]}, headers=MANAGER
+        ),
+        201,
+    )
+    r = c.post("/sessions", json={"spec_id": "wh", "tasks": [{"from": "dock-1", "to": "dock-2"}]}, headers=OPERATOR)
+    assert r.status_code == 503 and int(r.headers["Retry-After"]) >= 1  # no learner on the bus: never a hang
+    assert spec["version"] == 1
+
+
+# (method, path, roles allowed). Bodies are empty: allowed roles get past auth to a 4xx about the body or id.
+ENDPOINTS = [
+    ("POST", "/maps/generate", {"admin", "fleet-manager"}),
+    ("GET", "/maps/0000", {"admin", "fleet-manager", "operator", "viewer"}),
+    ("POST", "/specs", {"admin", "fleet-manager"}),
+    ("GET", "/specs", {"admin", "fleet-manager", "operator", "viewer"}),
+    ("GET", "/specs/nope", {"admin", "fleet-manager", "operator", "viewer"}),
+    ("GET", "/specs/nope/versions", {"admin", "fleet-manager", "operator", "viewer"}),
+    ("GET", "/specs/nope/versions/1", {"admin", "fleet-manager", "operator", "viewer"}),
+    ("POST", "/specs/nope/versions", {"admin", "fleet-manager"}),
+    ("GET", "/specs/nope/diff?a=1&b=2", {"admin", "fleet-manager", "operator", "viewer"}),
+    ("POST", "/specs/nope/revert", {"admin", "fleet-manager"}),
+    ("PUT", "/fleet/assignments", {"admin", "fleet-manager"}),
+    ("GET", "/fleet/assignments", {"admin", "fleet-manager", "operator", "viewer"}),
+    ("POST", "/plan", {"admin", "fleet-manager", "operator"}),
+    ("POST", "/sessions", {"admin", "fleet-manager", "operator"}),
+    ("GET", "/sessions/nope", {"admin", "fleet-manager", "operator", "viewer"}),
+    ("GET", "/sessions/nope/query", {"admin", "fleet-manager", "operator"}),
+    ("POST", "/sessions/nope/answers", {"admin", "operator"}),
+    ("GET", "/sessions/nope/revised-spec", {"admin", "fleet-manager", "operator", "viewer"}),
+    ("POST", "/sessions/nope/accept", {"admin", "fleet-manager"}),
+]
+
+
+def test_every_role_endpoint_pair_and_bad_tokens(fleet: Fleet) -> None:
+    fleet.spec_store()
+    url = fleet.gateway(["--timeout", "2"])
+    c = httpx.Client(base_url=url, timeout=60)
+    for method, path, allowed in ENDPOINTS:
+        body = None if method == "GET" else {}
+        assert c.request(method, path, json=body).status_code == 401, path
+        assert c.request(method, path, json=body, headers={"Authorization": "Bearer wrong"}).status_code == 401
+        for role, token in DEVELOPMENT_TOKENS.items():
+            r = c.request(method, path, json=body, headers={"Authorization": f"Bearer {token}"})
+            if role in allowed:
+                assert r.status_code not in (401, 403), (role, method, path, r.text)
+                assert r.status_code < 500 or r.status_code == 503, (role, method, path, r.text)
+            else:
+                assert r.status_code == 403, (role, method, path, r.status_code)
+                assert r.json()["error"]["code"] == "forbidden"
+    schema = ok(c.get("/openapi.json"))
+    for method, path, allowed in ENDPOINTS:
+        template = next(p for p in schema["paths"] if _matches(p, path.split("?")[0]))
+        doc = schema["paths"][template][method.lower()]["description"]
+        assert (
+            doc
+            == "Roles: " + ", ".join(r for r in ("admin", "fleet-manager", "operator", "viewer") if r in allowed) + "."
+        )
+    for public in ("/health", "/metrics", "/openapi.json"):
+        assert c.get(public).status_code == 200
+
+
+def _matches(template: str, path: str) -> bool:
+    a, b = template.strip("/").split("/"), path.strip("/").split("/")
+    return len(a) == len(b) and all(x == y or x.startswith("{") for x, y in zip(a, b, strict=True))
+
+
+def test_production_mode_refuses_development_or_short_tokens(tmp_path: Path) -> None:
+    for token, expected in ((DEVELOPMENT_TOKENS["admin"], "not a development token"), ("short", "at least 24")):
+        cfg = tmp_path / "tokens.json"
+        cfg.write_text(json.dumps({"mode": "production", "tokens": [{"name": "a", "role": "admin", "token": token}]}))
+        run = subprocess.run(
+            [sys.executable, "-m", "services.cli", "gateway", "--config", str(cfg), "--port", "1"],
+            capture_output=True,
+            text=True,
+            timeout=60,
+            check=False,
+        )
+        assert run.returncode == 2 and expected in run.stderr
+    (tmp_path / "empty.json").write_text(json.dumps({"mode": "production", "tokens": []}))
+    run = subprocess.run(
+        [sys.executable, "-m", "services.cli", "gateway", "--config", str(tmp_path / "empty.json")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert run.returncode == 2 and "at least one token" in run.stderr
