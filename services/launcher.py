@@ -16,6 +16,8 @@ import zenoh
 from shared import keys
 from shared.errors import Unavailable
 
+PARENT_ENV = "PREFLEET_PARENT_PID"  # a child whose parent is gone shuts itself down (see runtime.Shutdown)
+
 
 @dataclass
 class Proc:
@@ -40,7 +42,7 @@ def spawn(name: str, argv: list[str], *, log_dir: Path | None = None, env: dict[
         stdout=out,
         stderr=subprocess.STDOUT,
         stdin=subprocess.DEVNULL,
-        env={**os.environ, **(env or {})},
+        env={**os.environ, PARENT_ENV: str(os.getpid()), **(env or {})},
         start_new_session=True,
     )
     return Proc(name, popen, log_path, log_file)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from prometheus_client import CollectorRegistry, Counter, Histogram, start_http_server
+from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, start_http_server
 
 LATENCY_BUCKETS = (0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0, 30.0)
 
@@ -27,9 +27,16 @@ class RequestMetrics:
             registry=registry,
         )
 
+        self.queue_depth = Gauge(
+            "prefleet_queue_depth", "Requests waiting for a worker thread", ["service"], registry=registry
+        )
+
     def observe(self, op: str, outcome: str, seconds: float) -> None:
         self.requests.labels(self.service, op, outcome).inc()
         self.latency.labels(self.service, op).observe(seconds)
+
+    def set_queue_depth(self, depth: int) -> None:
+        self.queue_depth.labels(self.service).set(depth)
 
 
 def serve_metrics(registry: CollectorRegistry, port: int, host: str = "127.0.0.1") -> None:

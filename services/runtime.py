@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import signal
 import threading
 from collections.abc import Iterator
@@ -67,6 +68,16 @@ class Shutdown:
         self.event = threading.Event()
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, self._on_signal)
+        parent = os.environ.get("PREFLEET_PARENT_PID")
+        if parent and parent.isdigit():
+            threading.Thread(target=self._watch_parent, args=(int(parent),), daemon=True).start()
+
+    def _watch_parent(self, parent: int) -> None:
+        """A process started by ``prefleet up`` stops when ``up`` is gone (killed), leaving no orphan."""
+        while not self.event.wait(1.0):
+            if os.getppid() != parent:
+                log.warning("parent process %d is gone: shutting down", parent)
+                self.event.set()
 
     def _on_signal(self, signum: int, frame: FrameType | None) -> None:
         log.info("signal %d: shutting down", signum)

@@ -69,6 +69,8 @@ class Server:
     def _enqueue(self, key: str) -> Callable[[zenoh.Query], None]:
         def on_query(query: zenoh.Query) -> None:
             self._queue.put((key, query))
+            if self._metrics is not None:
+                self._metrics.set_queue_depth(self._queue.qsize())
 
         return on_query
 
@@ -97,6 +99,7 @@ class Server:
                 del query
                 if self._metrics is not None:
                     self._metrics.observe(op, outcome, time.perf_counter() - started)
+                    self._metrics.set_queue_depth(self._queue.qsize())
 
 
 def call(

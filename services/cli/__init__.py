@@ -6,10 +6,11 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from services.cli import demo
+from services.cli import demo, router, up
 from services.gateway import main as gateway_main
 from services.learner import main as learner_main
 from services.planner import main as planner_main
+from services.robots import main as robots_main
 from services.spec_store import main as spec_store_main
 from shared.errors import PrefleetError
 
@@ -22,6 +23,9 @@ def build_parser() -> argparse.ArgumentParser:
     planner_main.add_parser(sub)
     learner_main.add_parser(sub)
     gateway_main.add_parser(sub)
+    robots_main.add_parser(sub)
+    router.add_parser(sub)
+    up.add_parser(sub)
     return parser
 
 

@@ -32,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
     serve_metrics(registry, args.metrics_port)
     try:
         with service_session(cfg) as session:
-            service = SpecStoreService(repo, session, cfg.site)
+            service = SpecStoreService(repo, session, cfg.site, registry)
             server = Server(session, service.handlers(), name="spec_store", threads=2, metrics=metrics)
             with server, alive(session, cfg.site, "spec_store", "main"):
                 log.info("spec_store ready: %s, site %s", repo.path, cfg.site)

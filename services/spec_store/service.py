@@ -10,6 +10,7 @@ import dataclasses
 from typing import Any
 
 import zenoh
+from prometheus_client import CollectorRegistry, Counter
 
 from services.bus.rpc import Handler
 from services.spec_store.repository import SpecRepository, SpecVersion
@@ -29,10 +30,17 @@ def version_to_wire(v: SpecVersion) -> dict[str, Any]:
 class SpecStoreService:
     """The request handlers of spec_store for one site."""
 
-    def __init__(self, repo: SpecRepository, session: zenoh.Session, site: str) -> None:
+    def __init__(
+        self, repo: SpecRepository, session: zenoh.Session, site: str, registry: CollectorRegistry | None = None
+    ) -> None:
         self.repo = repo
         self.session = session
         self.site = site
+        self._written = (
+            Counter("prefleet_spec_versions_written", "Specification versions written", registry=registry)
+            if registry
+            else None
+        )
 
     def handlers(self) -> dict[str, Handler]:
         ops = {
@@ -55,6 +63,8 @@ class SpecStoreService:
     def _announce(self, v: SpecVersion) -> None:
         body = {"spec_id": v.spec_id, "version": v.version, "map_hash": v.map_hash, "author": v.author}
         self.session.put(keys.spec_version(self.site, v.spec_id, v.version), encode(body))
+        if self._written is not None:
+            self._written.inc()
 
     def _validated(self, map_hash: str, geojson: dict[str, Any]) -> None:
         grid = self.repo.get_map(map_hash)

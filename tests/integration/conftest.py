@@ -40,11 +40,12 @@ class Fleet:
         wait_alive(self.session, SITE, service, instance, timeout=60, proc=proc)
         return proc
 
-    def spec_store(self) -> Proc:
-        return self.start("spec_store", ["spec-store", "--data-dir", str(self.tmp / "data")], "spec_store", "main")
+    def spec_store(self, metrics_port: int = 0) -> Proc:
+        argv = ["spec-store", "--data-dir", str(self.tmp / "data"), "--metrics-port", str(metrics_port)]
+        return self.start("spec_store", argv, "spec_store", "main")
 
-    def learner(self) -> Proc:
-        return self.start("learner", ["learner"], "learner", "main")
+    def learner(self, metrics_port: int = 0) -> Proc:
+        return self.start("learner", ["learner", "--metrics-port", str(metrics_port)], "learner", "main")
 
     def gateway(self, extra: list[str] | None = None) -> str:
         """Start the gateway on a free port; returns its base URL once /health answers."""

@@ -104,3 +104,24 @@ def test_garbled_messages_get_error_replies_and_services_keep_serving(fleet: Fle
     h, _ = load_site(fleet)  # both still serve
     got = request(fleet.session, keys.store(SITE, "spec/get"), {"spec_id": "wh"}, timeout=10)
     assert got["version"]["map_hash"] == h
+
+
+def test_services_serve_prometheus_metrics(fleet: Fleet) -> None:
+    import httpx
+
+    from tests.integration.conftest import free_port
+
+    store_port, learner_port = free_port(), free_port()
+    fleet.spec_store(metrics_port=store_port)
+    fleet.planner("w1")
+    fleet.learner(metrics_port=learner_port)
+    load_site(fleet)
+    with pytest.raises(Exception):  # noqa: B017 - any error reply will do; it must be counted
+        request(fleet.session, keys.store(SITE, "spec/get"), {"spec_id": "missing"}, timeout=10)
+    text = httpx.get(f"http://127.0.0.1:{store_port}/metrics", timeout=5).text
+    assert 'prefleet_requests_total{op="map/put",outcome="ok",service="spec_store"} 1.0' in text
+    assert 'prefleet_requests_total{op="spec/get",outcome="not_found",service="spec_store"} 1.0' in text
+    assert "prefleet_request_seconds_bucket" in text and "prefleet_spec_versions_written_total 1.0" in text
+    assert 'prefleet_queue_depth{service="spec_store"}' in text
+    learner_text = httpx.get(f"http://127.0.0.1:{learner_port}/metrics", timeout=5).text
+    assert "prefleet_planner_workers_live 1.0" in learner_text and "prefleet_learner_sessions_open 0.0" in learner_text

@@ -1,0 +1,1 @@
+"""Simulated robots: subscribe to their path keys and record every path they receive."""

@@ -1,0 +1,126 @@
+"""``prefleet up`` end to end: the whole fleet from one command, robots, revision, clean shutdown."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import httpx
+from shapely.geometry import Point, mapping
+
+from services.gateway.config import DEVELOPMENT_TOKENS
+from tests.integration.conftest import free_port
+
+MANAGER = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['fleet-manager']}"}
+
+
+def records(path: Path) -> list[dict[str, Any]]:
+    if not path.exists():
+        return []
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def wait_for(check: Any, timeout: float, what: str) -> Any:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        got = check()
+        if got:
+            return got
+        time.sleep(0.2)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def children_of(data_dir: Path) -> list[str]:
+    out = subprocess.run(["ps", "-eo", "pid,args"], capture_output=True, text=True, check=True).stdout
+    return [line for line in out.splitlines() if str(data_dir) in line and "services.cli" in line]
+
+
+def test_one_command_brings_up_the_fleet_and_stops_it_cleanly(tmp_path: Path) -> None:
+    data = tmp_path / "fleet"
+    http = free_port()
+    up = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "services.cli",
+            "up",
+            "--port",
+            str(free_port()),
+            "--http-port",
+            str(http),
+            "--data-dir",
+            str(data),
+            "--metrics-base",
+            "0",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        url = f"http://127.0.0.1:{http}"
+        c = httpx.Client(base_url=url, timeout=120)
+
+        def ready() -> bool:
+            try:
+                return c.get("/ready").status_code == 200
+            except httpx.TransportError:
+                return False
+
+        wait_for(ready, 90, "the gateway to be ready")
+        paths = data / "robot-paths.jsonl"
+        first = wait_for(
+            lambda: {r["robot_id"]: r for r in records(paths)} if len(records(paths)) >= 3 else None,
+            60,
+            "three robots' first paths",
+        )
+        assert set(first) == {"robot-1", "robot-2", "robot-3"}
+        assert all(r["spec_version"] == 1 and r["duration_s"] > 0 for r in first.values())
+        spec = c.get("/specs/warehouse", headers=MANAGER).json()
+        assert spec["version"] == 1 and spec["author"] == "prefleet up"
+        # Close an area on robot-1's route: the robot must receive a new path for version 2.
+        start, goal = first["robot-1"]["start"], first["robot-1"]["goal"]
+        plan = c.post(
+            "/plan",
+            json={
+                "spec_id": "warehouse",
+                "tasks": [{"start": {"x": start[0], "y": start[1]}, "goal": {"x": goal[0], "y": goal[1]}}],
+            },
+            headers=MANAGER,
+        ).json()
+        poses = plan["paths"][0]["poses"]
+        mid = poses[len(poses) // 2]
+        zone = {
+            "type": "Feature",
+            "id": "closed",
+            "properties": {"kind": "avoid_zone"},
+            "geometry": mapping(Point(mid[0], mid[1]).buffer(0.9, 4)),
+        }
+        geo = {**spec["geojson"], "features": [*spec["geojson"]["features"], zone]}
+        v2 = c.post(
+            "/specs/warehouse/versions", json={"base_version": 1, "geojson": geo, "message": "closed"}, headers=MANAGER
+        )
+        assert v2.status_code == 201, v2.text
+        wait_for(
+            lambda: [r for r in records(paths) if r["robot_id"] == "robot-1" and r["spec_version"] == 2],
+            60,
+            "robot-1's path for version 2",
+        )
+    finally:
+        started = time.monotonic()
+        os.kill(up.pid, signal.SIGTERM)
+        code = up.wait(timeout=20)
+        took = time.monotonic() - started
+        output = up.stdout.read() if up.stdout else ""
+    assert code == 0, output
+    assert took < 5.0, f"shutdown took {took:.1f} s"
+    assert "prefleet is up" in output and f"http://127.0.0.1:{http}" in output
+    time.sleep(0.5)
+    assert children_of(data) == []
