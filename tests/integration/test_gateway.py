@@ -205,3 +205,61 @@ def test_production_mode_refuses_development_or_short_tokens(tmp_path: Path) -> 
         check=False,
     )
     assert run.returncode == 2 and "at least one token" in run.stderr
+
+
+def test_map_upload_and_robot_assignments_over_http(fleet: Fleet) -> None:
+    import queue
+
+    from shared import keys
+    from shared.sites.depot import DEPOT_DIR
+    from shared.wire import RobotPath
+    from tests.integration.conftest import SITE
+
+    fleet.spec_store()
+    fleet.planner("w1")
+    fleet.learner()
+    url = fleet.gateway()
+    c = httpx.Client(base_url=url, timeout=120)
+    files = [
+        ("files", ("depot.yaml", (DEPOT_DIR / "depot.yaml").read_bytes())),
+        ("files", ("depot.pgm", (DEPOT_DIR / "depot.pgm").read_bytes())),
+    ]
+    depot = ok(c.post("/maps", files=files, headers=MANAGER))
+    assert (depot["rows"], depot["cols"], depot["resolution"]) == (307, 604, 0.05) and depot["created"]
+    assert ok(c.post("/maps", files=files, headers=MANAGER))["created"] is False  # stored once by content
+    grid = ok(c.get(f"/maps/{depot['map_hash']}", headers=VIEWER))
+    assert len(grid["cells"]) > 0 and grid["map_hash"] == depot["map_hash"]
+    movingai = "type octile\nheight 3\nwidth 4\nmap\n....\n.@@.\n....\n"
+    hall = ok(
+        c.post("/maps", files=[("files", ("hall.map", movingai.encode()))], data={"resolution": "0.5"}, headers=MANAGER)
+    )
+    assert (hall["rows"], hall["cols"], hall["resolution"]) == (3, 4, 0.5)
+    bad = c.post("/maps", files=[("files", ("bad.map", b"type octile\nheight 1\nwidth 2\nmap\n.x\n"))], headers=MANAGER)
+    assert bad.status_code == 422 and "bad.map:line 5 column 2" in bad.json()["error"]["field"]
+    assert c.post("/maps", files=[("files", ("notes.txt", b"hi"))], headers=MANAGER).status_code == 422
+    # robots assigned over HTTP receive their paths on the bus
+    m = ok(c.post("/maps/generate", json={"seed": 5, "width_m": 36, "height_m": 24}, headers=MANAGER))
+    ok(
+        c.post(
+            "/specs", json={"spec_id": "wh", "map_hash": m["map_hash"], "geojson": m["sample_spec"]}, headers=MANAGER
+        ),
+        201,
+    )
+    inbox: queue.Queue[RobotPath] = queue.Queue()
+    sub = fleet.session.declare_subscriber(
+        keys.robot_path(SITE, "r9"), lambda s: inbox.put(RobotPath.from_wire(s.payload.to_bytes()))
+    )
+    pois = [p["name"] for p in m["points_of_interest"]]
+    body = {"assignments": [{"robot_id": "r9", "spec_id": "wh", "task": {"from": pois[1], "to": pois[4]}}]}
+    reply = ok(c.put("/fleet/assignments", json=body, headers=MANAGER))
+    assert reply["robots_updated"] == 1
+    msg = inbox.get(timeout=30)
+    assert msg.task_id == f"{pois[1]}->{pois[4]}" and msg.spec_version == 1
+    assert ok(c.get("/fleet/assignments", headers=VIEWER))["assignments"][0]["robot_id"] == "r9"
+    unknown = c.put(
+        "/fleet/assignments",
+        json={"assignments": [{"robot_id": "r9", "spec_id": "wh", "task": {"from": "nowhere", "to": pois[0]}}]},
+        headers=MANAGER,
+    )
+    assert unknown.status_code == 422 and unknown.json()["error"]["field"] == "assignments[0].task[0]"
+    sub.undeclare()
