@@ -13,7 +13,13 @@ import pytest
 import zenoh
 
 from services.bus.config import client_config, router_config
+from services.bus.rpc import request
 from services.launcher import Proc, spawn, stop, wait_alive
+from shared import keys
+from shared.rules.geojson import spec_to_geojson
+from shared.sites.site import Site
+from shared.sites.warehouse import WarehouseConfig, generate_warehouse
+from shared.wire import grid_to_wire
 
 SITE = "itest"
 
@@ -80,3 +86,15 @@ def fleet(tmp_path: Path) -> Iterator[Fleet]:
             yield f
         finally:
             stop(f.procs)
+
+
+SITE_CFG = WarehouseConfig(width_m=36.0, height_m=24.0, seed=5, n_tasks=6)
+
+
+def store_site(fleet: Fleet, spec_id: str = "wh") -> tuple[str, Site]:
+    """Put the test warehouse's map and sample spec (version 1) into spec_store."""
+    site = generate_warehouse(SITE_CFG)
+    h = request(fleet.session, keys.store(SITE, "map/put"), {"map": grid_to_wire(site.grid)}, timeout=10)["map_hash"]
+    body = {"spec_id": spec_id, "map_hash": h, "geojson": spec_to_geojson(site.spec), "author": "t", "message": "m"}
+    request(fleet.session, keys.store(SITE, "spec/create"), body, timeout=10)
+    return str(h), site

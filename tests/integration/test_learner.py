@@ -17,22 +17,8 @@ from services.bus.rpc import request
 from shared import keys
 from shared.rules.geojson import spec_to_geojson
 from shared.rules.model import Rule, RuleKind, Spec
-from shared.sites.warehouse import generate_warehouse
-from shared.wire import RobotPath, grid_to_wire, task_to_wire
-from tests.integration.conftest import SITE, Fleet
-from tests.integration.test_pool import SITE_CFG
-
-
-def setup_site(fleet: Fleet) -> tuple[str, Any]:
-    site = generate_warehouse(SITE_CFG)
-    h = request(fleet.session, keys.store(SITE, "map/put"), {"map": grid_to_wire(site.grid)}, timeout=10)["map_hash"]
-    request(
-        fleet.session,
-        keys.store(SITE, "spec/create"),
-        {"spec_id": "wh", "map_hash": h, "geojson": spec_to_geojson(site.spec), "author": "t", "message": "m"},
-        timeout=10,
-    )
-    return h, site
+from shared.wire import RobotPath, task_to_wire
+from tests.integration.conftest import SITE, Fleet, store_site
 
 
 def learner(fleet: Fleet, op: str, body: dict[str, Any]) -> dict[str, Any]:
@@ -64,7 +50,7 @@ def test_a_killed_learner_resumes_every_session_from_the_log(fleet: Fleet) -> No
     fleet.spec_store()
     fleet.planner("w1")
     proc = fleet.learner()
-    _, site = setup_site(fleet)
+    _, site = store_site(fleet)
     robots = Robots(fleet.session)
     tasks = site.tasks[:2]
     created = learner(
@@ -107,7 +93,7 @@ def test_robots_get_a_new_path_when_a_revision_changes_their_optimum(fleet: Flee
     fleet.spec_store()
     fleet.planner("w1")
     fleet.learner()
-    _, site = setup_site(fleet)
+    _, site = store_site(fleet)
     robots = Robots(fleet.session)
     task = site.tasks[0]
     request(
@@ -138,7 +124,7 @@ def test_bad_session_requests_are_refused_and_nothing_is_logged(fleet: Fleet) ->
     fleet.spec_store()
     fleet.planner("w1")
     fleet.learner()
-    _, site = setup_site(fleet)
+    _, site = store_site(fleet)
     from services.bus.rpc import call
     from shared.errors import Conflict
     from shared.wire import RemoteError, decode, encode

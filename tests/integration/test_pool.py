@@ -17,12 +17,9 @@ from shared import keys
 from shared.lattice import build_lattice
 from shared.planning import InProcessPlanner
 from shared.rules.features import feature_matrix
-from shared.rules.geojson import spec_to_geojson
-from shared.sites.warehouse import WarehouseConfig, generate_warehouse
-from shared.wire import PlanRequest, RemoteError, decode, grid_to_wire
-from tests.integration.conftest import SITE, Fleet
-
-SITE_CFG = WarehouseConfig(width_m=36.0, height_m=24.0, seed=5, n_tasks=6)
+from shared.sites.warehouse import generate_warehouse
+from shared.wire import PlanRequest, RemoteError, decode
+from tests.integration.conftest import SITE, SITE_CFG, Fleet, store_site
 
 
 def costs(rows: object) -> np.ndarray:
@@ -30,14 +27,7 @@ def costs(rows: object) -> np.ndarray:
 
 
 def load_site(fleet: Fleet) -> tuple[str, InProcessPlanner]:
-    site = generate_warehouse(SITE_CFG)
-    h = request(fleet.session, keys.store(SITE, "map/put"), {"map": grid_to_wire(site.grid)}, timeout=10)["map_hash"]
-    request(
-        fleet.session,
-        keys.store(SITE, "spec/create"),
-        {"spec_id": "wh", "map_hash": h, "geojson": spec_to_geojson(site.spec), "author": "t", "message": "m"},
-        timeout=10,
-    )
+    h, site = store_site(fleet)
     graph = build_lattice(site.grid)
     return h, InProcessPlanner(graph, feature_matrix(graph, site.spec))
 
