@@ -81,6 +81,8 @@ class SessionState:
     pending: Query | None = None
     closed: str | None = None
     last_task: int | None = None
+    shown: tuple[tuple[int, Candidate], ...] = ()  # (task index, candidate) of every query posed
+    row_answer: tuple[int, ...] = ()  # the iteration whose answer added each row of ``feasible``
 
     @property
     def done(self) -> bool:
@@ -103,7 +105,7 @@ def pose_query(state: SessionState, query: Query) -> SessionState:
         raise Conflict(f"session {state.config.session_id}: query {state.pending.iteration} is still unanswered")
     if query.iteration != state.answers + 1:
         raise Conflict(f"session {state.config.session_id}: next query is {state.answers + 1}, got {query.iteration}")
-    return replace(state, pending=query)
+    return replace(state, pending=query, shown=(*state.shown, (query.task_index, query.b)))
 
 
 def answer(state: SessionState, iteration: int, choice: str) -> SessionState:
@@ -130,6 +132,7 @@ def answer(state: SessionState, iteration: int, choice: str) -> SessionState:
         state,
         best=best,
         feasible=feasible,
+        row_answer=(*state.row_answer, *([iteration] * learned.b.size)),
         answers=state.answers + 1,
         pending=None,
         last_task=q.task_index if choice == "b" else state.last_task,

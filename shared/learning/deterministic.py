@@ -1,0 +1,215 @@
+"""Deterministic specification revision (thesis chapters 4-5).
+
+* **pi_minSearch** (Algorithm 3): ``w = argmin 1 . w`` over F; if its path was seen already, for
+  every constraint the path uses invert that constraint's search direction (``c_i = -1``) and
+  solve again; if all of those were seen too, fall back to pi_vertexSearch.
+* **pi_vertexSearch** (Algorithm 2): depth-first search over the vertices of F, from the current
+  best weight, through adjacent vertices, at most ``i_max`` vertices.
+* **Task selection** (Algorithm 4): among a random subset L' of the tasks, pose the query whose
+  new candidate saves the most time over the task's best path; the subset's candidates for
+  ``argmin 1 . w`` are planned in one batch (in the fleet: in parallel on the pool).
+* **Final weight** (5.3.2): ``argmax 1 . w`` over F, and each weight's interval over F.
+* **Inconsistent answers** (5.5.3): when F is empty the oldest conflicting answers are dropped
+  (in answer order) until it is not; the dropped iterations are reported.
+
+"Seen" is equivalence (Definition 3): same travel time and violation vector as a path already
+shown for that task.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from shared.learning.feasible import FeasibleSetLP, LpInfeasible, LpOptimal
+from shared.learning.polytope import adjacent_vertices, stack, to_vertex
+from shared.learning.session import Candidate, Query, SessionState
+from shared.planning.protocol import Planner
+from shared.planning.task import PlanResult
+
+FloatArray = npt.NDArray[np.float64]
+POLICIES = ("minSearch", "vertexSearch")
+
+
+def path_key(r: PlanResult) -> tuple[float, tuple[float, ...]]:
+    return (round(r.travel_time, 6), tuple(np.round(r.phi, 6).tolist()))
+
+
+@dataclass
+class Effective:
+    """The feasible set after recovery: rows kept, and the answers dropped to make it non-empty."""
+
+    a: FloatArray
+    b: FloatArray
+    dropped: tuple[int, ...] = ()
+
+
+def consistent_rows(lp: FeasibleSetLP, state: SessionState) -> Effective:
+    """Drop the oldest answers that make F empty until it is not (thesis 5.5.3)."""
+    a, b, rows = state.feasible.a, state.feasible.b, np.array(state.row_answer, dtype=np.int64)
+    if not lp.is_empty(a, b):
+        return Effective(a, b)
+    answers = sorted(set(rows.tolist()))
+    newest = answers[-1]
+    dropped: list[int] = []
+    for it in answers:
+        if it == newest:
+            break
+        dropped.append(it)
+        keep = ~np.isin(rows, dropped)
+        if not lp.is_empty(a[keep], b[keep]):
+            return Effective(a[keep], b[keep], tuple(dropped))
+    keep = rows == newest  # only the newest answer left: if it alone contradicts the bounds, drop it too
+    if lp.is_empty(a[keep], b[keep]):
+        return Effective(a[:0], b[:0], tuple(answers))
+    return Effective(a[keep], b[keep], tuple(answers[:-1]))
+
+
+@dataclass
+class TaskSearch:
+    """pi_minSearch / pi_vertexSearch for one task, counting shortest-path calls."""
+
+    planner: Planner
+    state: SessionState
+    task_index: int
+    lp: FeasibleSetLP
+    feasible: Effective
+    i_max: int = 50
+    plans: int = 0
+    seen: set[tuple[float, tuple[float, ...]]] = field(default_factory=set)
+
+    def __post_init__(self) -> None:
+        self.seen = {path_key(self.state.best[self.task_index].result)}
+        self.seen |= {path_key(c.result) for t, c in self.state.shown if t == self.task_index}
+
+    def _plan(self, weights: Sequence[FloatArray]) -> list[PlanResult]:
+        task = self.state.config.tasks[self.task_index]
+        self.plans += len(weights)
+        return [row[0] for row in self.planner.plan_batch([task], np.vstack(weights))]
+
+    def _first_new(
+        self, weights: Sequence[FloatArray], results: Sequence[PlanResult] | None = None
+    ) -> Candidate | None:
+        results = results if results is not None else self._plan(weights)
+        for w, r in zip(weights, results, strict=True):
+            if path_key(r) not in self.seen:
+                return Candidate(np.asarray(w), r)
+            self.seen.add(path_key(r))
+        return None
+
+    def min_search(self, w_min: FloatArray, p_min: PlanResult) -> Candidate | None:
+        """Algorithm 3 with k = 1; ``w_min``/``p_min`` are the shared ``argmin 1 . w`` and its path."""
+        found = self._first_new([w_min], [p_min])
+        if found is not None:
+            return found
+        d = self.state.config.dim
+        directions = []
+        for i in np.nonzero(p_min.phi != 0)[0]:
+            c = np.ones(d)
+            c[i] = -1.0
+            r = self.lp.solve(c, self.feasible.a, self.feasible.b)
+            if isinstance(r, LpOptimal):
+                directions.append(r.w)
+        if directions:
+            found = self._first_new(directions)
+            if found is not None:
+                return found
+        return self.vertex_search(w_min)
+
+    def vertex_search(self, start: FloatArray | None = None) -> Candidate | None:
+        """Algorithm 2 with k = 1: DFS over vertices of F from the best weight, ``i_max`` at most."""
+        cfg = self.state.config
+        g, h = stack(cfg.lower, cfg.upper, self.feasible.a, self.feasible.b)
+        origin = self.state.best[self.task_index].weights if start is None else start
+        if bool((g @ origin > h + 1e-6 * max(1.0, float(np.abs(h).max()))).any()):  # best weight cut off by answers
+            r = self.lp.solve(np.ones(cfg.dim), self.feasible.a, self.feasible.b)
+            if not isinstance(r, LpOptimal):
+                return None
+            origin = r.w
+        open_list = [to_vertex(g, h, origin)]
+        discovered: list[FloatArray] = []
+        for _ in range(self.i_max):
+            if not open_list:
+                return None
+            v = open_list.pop()
+            found = self._first_new([v])
+            if found is not None:
+                return found
+            if any(np.allclose(v, u, rtol=1e-9, atol=1e-9) for u in discovered):
+                continue
+            discovered.append(v)
+            for n in adjacent_vertices(g, h, v):
+                if not any(np.allclose(n, u, rtol=1e-9, atol=1e-9) for u in discovered + open_list):
+                    open_list.append(n)
+        return None
+
+
+class Deterministic:
+    """The thesis' deterministic strategy, policy ``minSearch`` or ``vertexSearch``."""
+
+    def __init__(self, policy: str = "minSearch", subset: int = 5, i_max: int = 50) -> None:
+        if policy not in POLICIES:
+            raise ValueError(policy)
+        self.policy, self.subset, self.i_max = policy, subset, i_max
+        self.name = f"deterministic:{policy}"
+        self.plans = 0
+        self._lps: dict[int, FeasibleSetLP] = {}
+
+    def lp(self, state: SessionState) -> FeasibleSetLP:
+        key = id(state.config)
+        if key not in self._lps:
+            self._lps = {key: FeasibleSetLP(state.config.lower, state.config.upper)}
+        return self._lps[key]
+
+    def propose(self, state: SessionState, planner: Planner) -> Query | None:
+        cfg = state.config
+        lp = self.lp(state)
+        feasible = consistent_rows(lp, state)
+        iteration = state.answers + 1
+        rng = np.random.default_rng([cfg.seed, iteration])
+        n = len(cfg.tasks)
+        order = [int(i) for i in rng.permutation(n)]
+        subset, rest = order[: min(self.subset, n)], order[min(self.subset, n) :]
+        w_min = lp.solve(np.ones(cfg.dim), feasible.a, feasible.b)
+        if isinstance(w_min, LpInfeasible) or not isinstance(w_min, LpOptimal):
+            return None
+        for group in (subset, rest):
+            if not group:
+                continue
+            [p_mins] = planner.plan_batch([cfg.tasks[i] for i in group], w_min.w[None, :])
+            self.plans += len(group)
+            best_query: Query | None = None
+            for i, p_min in zip(group, p_mins, strict=True):
+                search = TaskSearch(planner, state, i, lp, feasible, self.i_max)
+                cand = (
+                    search.min_search(w_min.w, p_min)
+                    if self.policy == "minSearch"
+                    else (search._first_new([w_min.w], [p_min]) or search.vertex_search())
+                )
+                self.plans += search.plans
+                if cand is None:
+                    continue
+                saving = state.best[i].result.travel_time - cand.result.travel_time
+                if best_query is None or saving > (
+                    state.best[best_query.task_index].result.travel_time - best_query.b.result.travel_time
+                ):
+                    best_query = Query(iteration, i, state.best[i], cand)
+            if best_query is not None:
+                return best_query
+        return None
+
+    def final_weights(self, state: SessionState) -> FloatArray:
+        """``w_final = argmax 1 . w`` over F (thesis 5.3.2)."""
+        lp = self.lp(state)
+        feasible = consistent_rows(lp, state)
+        r = lp.solve(-np.ones(state.config.dim), feasible.a, feasible.b)
+        return r.w if isinstance(r, LpOptimal) else state.estimate()
+
+    def summary(self, state: SessionState) -> dict[str, object]:
+        lp = self.lp(state)
+        feasible = consistent_rows(lp, state)
+        lo, hi = lp.intervals(feasible.a, feasible.b)
+        return {"intervals": np.column_stack([lo, hi]).tolist(), "conflicts": list(feasible.dropped)}

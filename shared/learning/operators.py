@@ -1,0 +1,54 @@
+"""Simulated operators: the users of every experiment and end-to-end test.
+
+A :class:`DeterministicOperator` knows hidden weights ``w_user`` and always prefers the
+cheaper path under them (thesis 4.2.3), answering "same" when the costs differ by at most
+``tol`` seconds. The weight generators are the users of thesis Table 4.1 and Experiment 2.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from shared.errors import InvalidInput
+from shared.learning.session import Query
+from shared.planning.metrics import path_cost
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class DeterministicOperator:
+    w_user: FloatArray
+    tol: float = 1e-9
+
+    def answer(self, query: Query) -> str:
+        ca = path_cost(query.a.result.phi, query.a.result.travel_time, self.w_user)
+        cb = path_cost(query.b.result.phi, query.b.result.travel_time, self.w_user)
+        if abs(ca - cb) <= self.tol:
+            return "same"
+        return "a" if ca < cb else "b"
+
+
+USER_TYPES = {  # thesis Table 4.1: how many constraints a user specifies, and how heavy they are
+    "low-trust": (20, (0.05, 1.0)),  # many constraints with a range of weights
+    "moderate": (10, (0.4, 1.0)),  # fewer constraints, moderate or high weights
+    "high-trust": (4, (0.8, 1.0)),  # very few constraints, all high
+}
+
+
+def user_type_weights(kind: str, w_max: float, rng: np.random.Generator) -> FloatArray:
+    """Hidden weights of a Table 4.1 user, as fractions of ``w_max`` (Lemma 2's bound)."""
+    if kind not in USER_TYPES:
+        raise InvalidInput("user", "one of " + ", ".join(USER_TYPES), kind)
+    n, (lo, hi) = USER_TYPES[kind]
+    return np.asarray(rng.uniform(lo, hi, n) * w_max, dtype=np.float64)
+
+
+def uniform_weights(n: int, lam: float, w_max: float, rng: np.random.Generator) -> FloatArray:
+    """Experiment 2: ``w_i ~ U[0, lambda w_max]``."""
+    if not 0 < lam <= 1:
+        raise InvalidInput("lambda", "0 < lambda <= 1", lam)
+    return np.asarray(rng.uniform(0.0, lam * w_max, n), dtype=np.float64)

@@ -1,0 +1,151 @@
+"""The deterministic learner: thesis Examples 2-3 exactly, completeness, inconsistent answers."""
+
+from __future__ import annotations
+
+import itertools
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from shared.lattice.graph import MotionGraph
+from shared.learning import session as ls
+from shared.learning.deterministic import Deterministic, consistent_rows
+from shared.learning.operators import DeterministicOperator, uniform_weights, user_type_weights
+from shared.planning import InProcessPlanner, Pose, Task
+from shared.rules.features import explicit_feature_matrix
+
+S, V2, V3, V4, V5, V8, G = range(7)
+DETOUR = [S, 7, 8, 9, 10, 11, 12, 13, G]
+EPS = 1e-3
+
+
+def example_planner() -> InProcessPlanner:
+    """Thesis Fig. 4.3 (see tests/shared/planning/test_thesis_examples.py for the drawing)."""
+    und = [(S, V2), (V2, V5), (V2, V3), (V3, V4), (V4, V5), (V5, V8), (V8, G), *itertools.pairwise(DETOUR)]
+    edges = und + [(b, a) for a, b in und]
+    graph, order = MotionGraph.from_edges(14, [a for a, _ in edges], [b for _, b in edges], np.ones(len(edges)))
+    phi = np.array([[{a, b} == {S, V2}, {a, b} == {V2, V5}] for a, b in edges], dtype=float)
+    return InProcessPlanner(graph, explicit_feature_matrix(phi[order], [1, 1], graph.edge_duration))
+
+
+def run(
+    planner: InProcessPlanner,
+    tasks: list[Task],
+    w_user: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    strategy: Deterministic,
+    budget: int = 200,
+) -> tuple[ls.SessionState, list[ls.Query]]:
+    cfg = ls.SessionConfig("s", "spec", 1, "h", tuple(tasks), {}, strategy.name, budget, 0, lower, upper, EPS)
+    w0 = upper.copy()  # penalties at their upper bound: P0 obeys every rule
+    [p0] = planner.plan_batch(tasks, w0[None, :])
+    state = ls.start(cfg, tuple(ls.Candidate(w0, r) for r in p0))
+    operator = DeterministicOperator(w_user)
+    shown = []
+    while not state.done:
+        q = strategy.propose(state, planner)
+        if q is None:
+            break
+        shown.append(q)
+        state = ls.answer(ls.pose_query(state, q), q.iteration, operator.answer(q))
+    return state, shown
+
+
+def test_examples_2_and_3_reproduce_exactly() -> None:
+    planner = example_planner()
+    task = Task("s->g", Pose(S, 0), Pose(G, 0))
+    w_max = planner.plan(task, [np.inf, np.inf]).travel_time
+    assert w_max == 8  # Lemma 2
+    w_user = np.array([1.0, 2.5])  # costs: P0 8, P1 7.5, P2 7 -> the user's optimum is P2
+    state, shown = run(planner, [task], w_user, np.zeros(2), np.full(2, w_max), Deterministic("minSearch"))
+    assert [q.b.result.states.tolist() for q in shown] == [[S, V2, V5, V8, G], [S, V2, V3, V4, V5, V8, G]]
+    assert [q.a.result.travel_time for q in shown] == [8, 4]  # the current best is always one of the two
+    np.testing.assert_allclose(state.feasible.a, [[1.0, 1.0], [0.0, -1.0]])  # w1 + w2 <= 4 and w2 >= 2
+    np.testing.assert_allclose(state.feasible.b, [4 - EPS, -2 - EPS])
+    assert state.answers == 2 and state.best[0].result.phi.tolist() == [1, 0]  # ends with P2, nothing new left
+    final = Deterministic("minSearch").final_weights(state)
+    assert final[0] + final[1] == pytest.approx(4 - EPS, abs=1e-6) and final[1] >= 2
+    assert planner.plan(task, final).phi.tolist() == [1, 0]
+
+
+def random_problem(seed: int) -> tuple[InProcessPlanner, Task, np.ndarray, np.ndarray, np.ndarray, nx.DiGraph]:
+    """A 3 x 4 grid, edges both ways with random times; 3 constraints on random edges."""
+    rng = np.random.default_rng(seed)
+    g = nx.grid_2d_graph(3, 4)
+    nodes = {n: i for i, n in enumerate(g.nodes)}
+    und = [(nodes[a], nodes[b]) for a, b in g.edges]
+    edges = und + [(b, a) for a, b in und]
+    times = np.tile(rng.uniform(1.0, 3.0, len(und)), 2)
+    phi = np.zeros((len(edges), 3))
+    for k in range(3):
+        for e in rng.choice(len(und), 3, replace=False):
+            phi[e, k] = phi[e + len(und), k] = 1.0
+    graph, order = MotionGraph.from_edges(len(nodes), [a for a, _ in edges], [b for _, b in edges], times)
+    planner = InProcessPlanner(graph, explicit_feature_matrix(phi[order], [1, 1, 1], graph.edge_duration))
+    ref = nx.DiGraph()
+    for (a, b), t, p in zip(edges, times, phi, strict=True):
+        ref.add_edge(a, b, t=t, phi=p)
+    task = Task("corner", Pose(0, 0), Pose(len(nodes) - 1, 0))
+    upper = np.full(3, float(times.sum()))
+    return planner, task, rng.uniform(0, 8, 3), np.zeros(3), upper, ref
+
+
+@pytest.mark.parametrize("seed", range(8))
+@pytest.mark.parametrize("policy", ["minSearch", "vertexSearch"])
+def test_completeness_against_brute_force(seed: int, policy: str) -> None:
+    planner, task, w_user, lower, upper, ref = random_problem(seed)
+    best = min(
+        sum(ref[a][b]["t"] + ref[a][b]["phi"] @ w_user for a, b in itertools.pairwise(p))
+        for p in nx.all_simple_paths(ref, 0, ref.number_of_nodes() - 1)
+    )
+    state, _ = run(planner, [task], w_user, lower, upper, Deterministic(policy, i_max=1000))
+    learned = state.best[0].result
+    assert learned.travel_time + learned.phi @ w_user == pytest.approx(best, abs=1e-6)  # Proposition 2
+    assert state.feasible.contains(w_user, tol=1e-6)
+
+
+def test_multi_task_sessions_share_one_feasible_set() -> None:
+    planner, task, w_user, lower, upper, _ = random_problem(3)
+    n = planner.graph.n_states
+    tasks = [task, Task("other", Pose(n - 1, 0), Pose(0, 0)), Task("mid", Pose(1, 0), Pose(n - 2, 0))]
+    strategy = Deterministic("minSearch", subset=2)
+    state, shown = run(planner, tasks, w_user, lower, upper, strategy)
+    assert {q.task_index for q in shown} <= {0, 1, 2} and len({q.task_index for q in shown}) >= 2
+    assert state.closed is None and strategy.propose(state, planner) is None  # converged: nothing new anywhere
+    for i, t in enumerate(tasks):  # so every task, asked about or learned passively, drives its optimum
+        got = state.best[i].result
+        assert got.travel_time + got.phi @ w_user == pytest.approx(planner.plan(t, w_user).cost, abs=1e-6)
+
+
+def test_inconsistent_answers_are_detected_and_the_oldest_dropped() -> None:
+    planner = example_planner()
+    task = Task("s->g", Pose(S, 0), Pose(G, 0))
+    lower, upper = np.zeros(2), np.full(2, 8.0)
+    cfg = ls.SessionConfig("s", "spec", 1, "h", (task,), {}, "deterministic:minSearch", 10, 0, lower, upper, EPS)
+    p0 = planner.plan(task, upper)
+    state = ls.start(cfg, (ls.Candidate(upper, p0),))
+    strategy = Deterministic("minSearch")
+    q1 = strategy.propose(state, planner)
+    assert q1 is not None and q1.b.result.travel_time == 4
+    state = ls.answer(ls.pose_query(state, q1), 1, "b")  # P1 over P0: w1 + w2 <= 4 - eps
+    q2 = ls.Query(2, 0, state.best[0], ls.Candidate(upper, p0))
+    state = ls.answer(ls.pose_query(state, q2), 2, "b")  # then P0 over P1: w1 + w2 >= 4 + eps. A contradiction.
+    lp = strategy.lp(state)
+    assert lp.is_empty(state.feasible.a, state.feasible.b)
+    eff = consistent_rows(lp, state)
+    assert eff.dropped == (1,)  # the oldest conflicting answer goes; the newest stands
+    np.testing.assert_allclose(eff.a, [[-1.0, -1.0]])
+    np.testing.assert_allclose(eff.b, [-4 - EPS])
+    assert strategy.summary(state)["conflicts"] == [1]
+    q3 = strategy.propose(state, planner)  # the session goes on in the recovered feasible set
+    assert q3 is not None and q3.b.weights.sum() >= 4 + EPS - 1e-6
+
+
+def test_user_generators() -> None:
+    rng = np.random.default_rng(0)
+    assert user_type_weights("low-trust", 10.0, rng).shape == (20,)
+    assert user_type_weights("high-trust", 10.0, rng).min() >= 8.0
+    w = uniform_weights(5, 0.05, 100.0, rng)
+    assert w.shape == (5,) and w.max() <= 5.0
