@@ -75,7 +75,8 @@ class CreateSession(Strict):
     spec_version: int | None = Field(None, ge=1)
     tasks: list[TaskIn] = Field(min_length=1, max_length=1000)
     robots: dict[str, list[str]] = {}
-    strategy: str = "random"
+    strategy: Literal["random", "deterministic"] = "deterministic"
+    policy: Literal["minSearch", "vertexSearch"] | None = None
     budget: int = Field(20, ge=1, le=10_000)
     seed: int = 0
 

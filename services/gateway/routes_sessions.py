@@ -133,6 +133,7 @@ def create_session(request: Request, body: CreateSession, user: Operator) -> dic
             "tasks": [task_to_wire(t) for t in tasks],
             "robots": body.robots,
             "strategy": body.strategy,
+            "policy": body.policy,
             "budget": body.budget,
             "seed": body.seed,
         },
@@ -187,20 +188,23 @@ def answer(request: Request, session_id: str, body: AnswerIn, user: Answerer) ->
 def revised_spec(request: Request, session_id: str, user: AnyRole) -> dict[str, Any]:
     s = request.app.state.bus.learner("session/status", {"session_id": session_id})
     broken = {label for p in s["best"] for label in p["violations"]}
+    intervals = s.get("intervals") or [[None, None]] * len(s["constraints"])
     rules = [
         {
             "constraint": label,
             "sign": "penalty" if sign > 0 else "reward",
             "weight": w,
+            "interval": interval,
             "soft": label in broken if sign > 0 else None,
         }
-        for label, sign, w in zip(s["constraints"], s["signs"], s["estimate"], strict=True)
+        for label, sign, w, interval in zip(s["constraints"], s["signs"], s["estimate"], intervals, strict=True)
     ]
     return {
         "session_id": session_id,
         "spec_id": s["spec_id"],
         "spec_version": s["spec_version"],
         "iteration": s["iteration"],
+        "conflicts": s.get("conflicts", []),
         "rules": rules,
     }
 

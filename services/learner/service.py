@@ -24,7 +24,7 @@ from services.planner.dispatcher import PoolPlanner, WorkerPool
 from shared import keys
 from shared.errors import InvalidInput, NotFound
 from shared.learning import session as ls
-from shared.learning.strategies import strategy
+from shared.learning.strategies import Strategy, strategy, strategy_name
 from shared.planning.task import PlanResult
 from shared.rules.features import FeatureMatrix
 from shared.wire import (
@@ -74,6 +74,7 @@ class LearnerService:
         self.session, self.site, self.pool, self.features_of = session, site, pool, features_of
         self.timeout_s = timeout_s
         self.sessions: dict[str, ls.SessionState] = {}
+        self._strategies: dict[str, Strategy] = {}
         self._locks: dict[str, threading.Lock] = {}
         self._guard = threading.Lock()
         self._published: dict[str, tuple[str, int, str, float]] = {}
@@ -120,6 +121,12 @@ class LearnerService:
         if state is None:
             raise NotFound("learning session", session_id)
         return state
+
+    def _strategy(self, state: ls.SessionState) -> Strategy:
+        sid = state.config.session_id
+        if sid not in self._strategies:
+            self._strategies[sid] = strategy(state.config.strategy)
+        return self._strategies[sid]
 
     def _count_open(self) -> None:
         if self._open is not None:
@@ -213,7 +220,8 @@ class LearnerService:
             "done": state.done,
             "closed": state.closed,
             "pending": pending,
-            "estimate": state.estimate().tolist(),
+            "estimate": self._strategy(state).final_weights(state).tolist(),
+            **self._strategy(state).summary(state),
             "constraints": [c.label for c in features.constraints],
             "signs": features.signs.tolist(),
             "best": [path_summary(c.result, features) for c in state.best],
@@ -227,7 +235,7 @@ class LearnerService:
                 self._append(sid, "closed", "closed", {"reason": "budget spent"})
                 state = ls.close(state, "budget spent")
             return state
-        q = strategy(state.config.strategy).propose(state, self._planner(state.config))
+        q = self._strategy(state).propose(state, self._planner(state.config))
         if q is None:
             self._append(sid, "closed", "closed", {"reason": "no new non-equivalent path"})
             return ls.close(state, "no new non-equivalent path")
@@ -240,8 +248,8 @@ class LearnerService:
             "session_id", read_str(doc, "session_id", max_len=64, optional=True) or uuid.uuid4().hex[:12]
         )
         spec_id = read_text(doc, "spec_id", max_len=64)
-        strat = read_text(doc, "strategy", max_len=32)
-        strategy(strat)  # refuse unknown strategies before anything is written
+        policy = read_str(doc, "policy", max_len=32, optional=True)
+        strat = strategy_name(read_text(doc, "strategy", max_len=32), policy)  # refused before anything is written
         budget = read_int(doc, "budget", lo=1, hi=10_000)
         seed = read_int(doc, "seed", optional=True) or 0
         wanted = read_int(doc, "spec_version", lo=1, optional=True)
@@ -331,7 +339,7 @@ class LearnerService:
                 "base_version": cfg.spec_version,  # a rule edited meanwhile makes this a conflict, not a loss
                 "geojson": v["geojson"],
                 "author": read_text(doc, "author", max_len=200),
-                "weights": state.estimate().tolist(),
+                "weights": self._strategy(state).final_weights(state).tolist(),
                 "message": f"revised by learning session {sid} after {state.answers} answer(s)",
             },
         )

@@ -12,10 +12,14 @@ from __future__ import annotations
 from typing import Protocol
 
 import numpy as np
+import numpy.typing as npt
 
 from shared.errors import InvalidInput
+from shared.learning.deterministic import Deterministic
 from shared.learning.session import Candidate, Query, SessionState
 from shared.planning.protocol import Planner
+
+FloatArray = npt.NDArray[np.float64]
 
 
 class Strategy(Protocol):
@@ -23,6 +27,14 @@ class Strategy(Protocol):
 
     def propose(self, state: SessionState, planner: Planner) -> Query | None:
         """The next query, or None when no new non-equivalent path can be found."""
+        ...
+
+    def final_weights(self, state: SessionState) -> FloatArray:
+        """The weights to accept as the revised specification."""
+        ...
+
+    def summary(self, state: SessionState) -> dict[str, object]:
+        """What the strategy knows beyond the estimate (intervals, posteriors, conflicts)."""
         ...
 
 
@@ -57,11 +69,29 @@ class RandomFeasible:
                     return Query(iteration, task_index, best, Candidate(w, res))
         return None
 
+    def final_weights(self, state: SessionState) -> FloatArray:
+        return state.estimate()
 
-STRATEGIES: dict[str, type[RandomFeasible]] = {"random": RandomFeasible}
+    def summary(self, state: SessionState) -> dict[str, object]:
+        return {}
+
+
+STRATEGY_NAMES = ("random", "deterministic:minSearch", "deterministic:vertexSearch")
+
+
+def strategy_name(strategy: str, policy: str | None = None) -> str:
+    """``deterministic`` plus a policy (default minSearch) -> ``deterministic:<policy>``."""
+    if policy is not None and strategy != "deterministic":
+        raise InvalidInput("policy", "a policy only with strategy deterministic", policy)
+    name = f"{strategy}:{policy or 'minSearch'}" if strategy == "deterministic" else strategy
+    if name not in STRATEGY_NAMES:
+        raise InvalidInput("strategy", "random, or deterministic with policy minSearch or vertexSearch", name)
+    return name
 
 
 def strategy(name: str) -> Strategy:
-    if name not in STRATEGIES:
-        raise InvalidInput("strategy", "one of " + ", ".join(sorted(STRATEGIES)), name)
-    return STRATEGIES[name]()
+    if name not in STRATEGY_NAMES:
+        raise InvalidInput("strategy", "one of " + ", ".join(STRATEGY_NAMES), name)
+    if name.startswith("deterministic:"):
+        return Deterministic(name.split(":", 1)[1])
+    return RandomFeasible()

@@ -263,3 +263,80 @@ def test_map_upload_and_robot_assignments_over_http(fleet: Fleet) -> None:
     )
     assert unknown.status_code == 422 and unknown.json()["error"]["field"] == "assignments[0].task[0]"
     sub.undeclare()
+
+
+def test_a_deterministic_session_with_a_simulated_operator_over_http(fleet: Fleet) -> None:
+    import numpy as np
+
+    fleet.spec_store()
+    fleet.planner("w1")
+    fleet.planner("w2")
+    fleet.learner()
+    url = fleet.gateway()
+    c = httpx.Client(base_url=url, timeout=120)
+    m = ok(c.post("/maps/generate", json={"seed": 5, "width_m": 36, "height_m": 24}, headers=MANAGER))
+    ok(
+        c.post(
+            "/specs", json={"spec_id": "wh", "map_hash": m["map_hash"], "geojson": m["sample_spec"]}, headers=MANAGER
+        ),
+        201,
+    )
+    pois = [p["name"] for p in m["points_of_interest"]]
+    tasks = [{"from": pois[i], "to": pois[-1 - i]} for i in range(4)]
+    s = ok(
+        c.post(
+            "/sessions",
+            json={
+                "spec_id": "wh",
+                "strategy": "deterministic",
+                "policy": "minSearch",
+                "tasks": tasks,
+                "budget": 8,
+                "seed": 2,
+            },
+            headers=OPERATOR,
+        ),
+        201,
+    )
+    signs = np.array(s["signs"])
+    rng = np.random.default_rng(4)
+    lo = np.array([iv[0] for iv in s["intervals"]])
+    w_user = np.where(signs > 0, rng.uniform(0, 15, signs.size), rng.uniform(0.5, 1.0, signs.size) * lo)
+    answers = 0
+    while True:
+        q = ok(c.get(f"/sessions/{s['session_id']}/query", headers=OPERATOR))
+        if q["done"] or q["query"] is None:
+            break
+        a, b = q["query"]["a"], q["query"]["b"]
+        ca = a["travel_time"] + np.dot(a["phi"], w_user)
+        cb = b["travel_time"] + np.dot(b["phi"], w_user)
+        choice = "same" if abs(ca - cb) < 1e-9 else ("a" if ca < cb else "b")
+        ok(
+            c.post(
+                f"/sessions/{s['session_id']}/answers",
+                json={"iteration": q["query"]["iteration"], "choice": choice},
+                headers=OPERATOR,
+            )
+        )
+        answers += 1
+    assert answers >= 1
+    revised = ok(c.get(f"/sessions/{s['session_id']}/revised-spec", headers=VIEWER))
+    assert revised["conflicts"] == []
+    for rule, w in zip(revised["rules"], w_user, strict=True):
+        lo_i, hi_i = rule["interval"]
+        assert lo_i - 1e-6 <= w <= hi_i + 1e-6, rule  # the answers never cut off the operator's own weights
+    status = ok(c.get(f"/sessions/{s['session_id']}", headers=VIEWER))
+    p0 = ok(c.post("/plan", json={"spec_id": "wh", "version": 1, "tasks": tasks}, headers=OPERATOR))["paths"]
+    for best, first in zip(status["best"], p0, strict=True):  # approving never makes a task worse for the user
+        cost = best["travel_time"] + np.dot(best["phi"], w_user)
+        assert cost <= first["travel_time"] + np.dot(first["phi"], w_user) + 1e-6
+    accepted = ok(c.post(f"/sessions/{s['session_id']}/accept", headers=MANAGER), 201)
+    assert accepted["weights"] == status["estimate"]
+    assert (
+        c.post(
+            "/sessions",
+            json={"spec_id": "wh", "strategy": "random", "policy": "minSearch", "tasks": tasks},
+            headers=OPERATOR,
+        ).status_code
+        == 422
+    )

@@ -33,6 +33,7 @@ def run(
     planner: InProcessPlanner,
     tasks: list[Task],
     w_user: np.ndarray,
+    *,
     lower: np.ndarray,
     upper: np.ndarray,
     strategy: Deterministic,
@@ -59,7 +60,9 @@ def test_examples_2_and_3_reproduce_exactly() -> None:
     w_max = planner.plan(task, [np.inf, np.inf]).travel_time
     assert w_max == 8  # Lemma 2
     w_user = np.array([1.0, 2.5])  # costs: P0 8, P1 7.5, P2 7 -> the user's optimum is P2
-    state, shown = run(planner, [task], w_user, np.zeros(2), np.full(2, w_max), Deterministic("minSearch"))
+    state, shown = run(
+        planner, [task], w_user, lower=np.zeros(2), upper=np.full(2, w_max), strategy=Deterministic("minSearch")
+    )
     assert [q.b.result.states.tolist() for q in shown] == [[S, V2, V5, V8, G], [S, V2, V3, V4, V5, V8, G]]
     assert [q.a.result.travel_time for q in shown] == [8, 4]  # the current best is always one of the two
     np.testing.assert_allclose(state.feasible.a, [[1.0, 1.0], [0.0, -1.0]])  # w1 + w2 <= 4 and w2 >= 2
@@ -100,7 +103,7 @@ def test_completeness_against_brute_force(seed: int, policy: str) -> None:
         sum(ref[a][b]["t"] + ref[a][b]["phi"] @ w_user for a, b in itertools.pairwise(p))
         for p in nx.all_simple_paths(ref, 0, ref.number_of_nodes() - 1)
     )
-    state, _ = run(planner, [task], w_user, lower, upper, Deterministic(policy, i_max=1000))
+    state, _ = run(planner, [task], w_user, lower=lower, upper=upper, strategy=Deterministic(policy, i_max=1000))
     learned = state.best[0].result
     assert learned.travel_time + learned.phi @ w_user == pytest.approx(best, abs=1e-6)  # Proposition 2
     assert state.feasible.contains(w_user, tol=1e-6)
@@ -111,7 +114,7 @@ def test_multi_task_sessions_share_one_feasible_set() -> None:
     n = planner.graph.n_states
     tasks = [task, Task("other", Pose(n - 1, 0), Pose(0, 0)), Task("mid", Pose(1, 0), Pose(n - 2, 0))]
     strategy = Deterministic("minSearch", subset=2)
-    state, shown = run(planner, tasks, w_user, lower, upper, strategy)
+    state, shown = run(planner, tasks, w_user, lower=lower, upper=upper, strategy=strategy)
     assert {q.task_index for q in shown} <= {0, 1, 2} and len({q.task_index for q in shown}) >= 2
     assert state.closed is None and strategy.propose(state, planner) is None  # converged: nothing new anywhere
     for i, t in enumerate(tasks):  # so every task, asked about or learned passively, drives its optimum
