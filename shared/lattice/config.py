@@ -61,9 +61,12 @@ class RoadmapConfig:
     speeds_mps: tuple[float, ...] = (0.5, 1.0)
     footprint_radius_m: float = 0.3
     feature_samples: int = 4
+    connectivity: int = 8
 
     def __post_init__(self) -> None:
         _positive("step_m", self.step_m)
+        if self.connectivity not in (4, 8):
+            raise InvalidInput("connectivity", "4 or 8 neighbours", self.connectivity)
         if not self.speeds_mps or any(v <= 0 or not math.isfinite(v) for v in self.speeds_mps):
             raise InvalidInput("speeds_mps", "one or more positive speeds", self.speeds_mps)
         _non_negative("footprint_radius_m", self.footprint_radius_m)

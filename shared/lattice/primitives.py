@@ -183,7 +183,10 @@ def lattice_primitives(cfg: LatticeConfig) -> PrimitiveTable:
 
 
 def roadmap_primitives(cfg: RoadmapConfig) -> PrimitiveTable:
-    """8-connected moves, one per (direction, speed): parallel edges differ only in speed."""
-    geoms = [straight_geometry(HEADING_STEPS[d], cfg.step_m) for d in range(8)]
-    rows = [(0, 0, 0, 0, MOVE, d, geoms[d].length / speed, speed) for d in range(8) for speed in cfg.speeds_mps]
+    """4- or 8-connected moves, one per (direction, speed): parallel edges differ only in speed."""
+    directions = range(0, 8, 2) if cfg.connectivity == 4 else range(8)
+    geoms = [straight_geometry(HEADING_STEPS[d], cfg.step_m) for d in directions]
+    rows = [
+        (0, 0, 0, 0, MOVE, k, geoms[k].length / speed, speed) for k in range(len(geoms)) for speed in cfg.speeds_mps
+    ]
     return _table(rows, geoms, cfg.feature_samples)

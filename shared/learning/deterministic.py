@@ -80,6 +80,7 @@ class TaskSearch:
     i_max: int = 50
     plans: int = 0
     seen: set[tuple[float, tuple[float, ...]]] = field(default_factory=set)
+    directions: dict[int, FloatArray | None] = field(default_factory=dict)  # shared by the tasks of one query
 
     def __post_init__(self) -> None:
         self.seen = {path_key(self.state.best[self.task_index].result)}
@@ -100,24 +101,30 @@ class TaskSearch:
             self.seen.add(path_key(r))
         return None
 
-    def min_search(self, w_min: FloatArray, p_min: PlanResult) -> Candidate | None:
-        """Algorithm 3 with k = 1; ``w_min``/``p_min`` are the shared ``argmin 1 . w`` and its path."""
+    def inverted(self, i: int) -> FloatArray | None:
+        """``argmin c . w`` with ``c = 1`` but ``c_i = -1`` (Algorithm 3, lines 8-13), solved once per query."""
+        if i not in self.directions:
+            c = np.ones(self.state.config.dim)
+            c[i] = -1.0
+            r = self.lp.solve(c, self.feasible.a, self.feasible.b)
+            self.directions[i] = r.w if isinstance(r, LpOptimal) else None
+        return self.directions[i]
+
+    def min_search(self, w_min: FloatArray, p_min: PlanResult, *, fallback: bool = True) -> Candidate | None:
+        """Algorithm 3 with k = 1; ``w_min``/``p_min`` are the shared ``argmin 1 . w`` and its path.
+
+        With ``fallback=False`` it stops before pi_vertexSearch (line 18), which the caller then runs
+        only if no task of the subset found a candidate the cheap way.
+        """
         found = self._first_new([w_min], [p_min])
         if found is not None:
             return found
-        d = self.state.config.dim
-        directions = []
-        for i in np.nonzero(p_min.phi != 0)[0]:
-            c = np.ones(d)
-            c[i] = -1.0
-            r = self.lp.solve(c, self.feasible.a, self.feasible.b)
-            if isinstance(r, LpOptimal):
-                directions.append(r.w)
+        directions = [w for i in np.nonzero(p_min.phi != 0)[0] if (w := self.inverted(int(i))) is not None]
         if directions:
             found = self._first_new(directions)
             if found is not None:
                 return found
-        return self.vertex_search(w_min)
+        return self.vertex_search(w_min) if fallback else None
 
     def vertex_search(self, start: FloatArray | None = None) -> Candidate | None:
         """Algorithm 2 with k = 1: DFS over vertices of F from the best weight, ``i_max`` at most."""
@@ -129,8 +136,13 @@ class TaskSearch:
             if not isinstance(r, LpOptimal):
                 return None
             origin = r.w
-        open_list = [to_vertex(g, h, origin)]
-        discovered: list[FloatArray] = []
+        scale = np.maximum(np.maximum(np.abs(cfg.lower), np.abs(cfg.upper)), 1.0)
+
+        def key(v: FloatArray) -> tuple[float, ...]:
+            return tuple(np.round(v / scale, 9).tolist())
+
+        first = to_vertex(g, h, origin)
+        open_list, queued, discovered = [first], {key(first)}, set()
         for _ in range(self.i_max):
             if not open_list:
                 return None
@@ -138,11 +150,12 @@ class TaskSearch:
             found = self._first_new([v])
             if found is not None:
                 return found
-            if any(np.allclose(v, u, rtol=1e-9, atol=1e-9) for u in discovered):
+            if key(v) in discovered:
                 continue
-            discovered.append(v)
+            discovered.add(key(v))
             for n in adjacent_vertices(g, h, v):
-                if not any(np.allclose(n, u, rtol=1e-9, atol=1e-9) for u in discovered + open_list):
+                if key(n) not in queued:
+                    queued.add(key(n))
                     open_list.append(n)
         return None
 
@@ -176,29 +189,35 @@ class Deterministic:
         w_min = lp.solve(np.ones(cfg.dim), feasible.a, feasible.b)
         if isinstance(w_min, LpInfeasible) or not isinstance(w_min, LpOptimal):
             return None
+        directions: dict[int, FloatArray | None] = {}
         for group in (subset, rest):
             if not group:
                 continue
             [p_mins] = planner.plan_batch([cfg.tasks[i] for i in group], w_min.w[None, :])
             self.plans += len(group)
-            best_query: Query | None = None
-            for i, p_min in zip(group, p_mins, strict=True):
-                search = TaskSearch(planner, state, i, lp, feasible, self.i_max)
-                cand = (
-                    search.min_search(w_min.w, p_min)
-                    if self.policy == "minSearch"
-                    else (search._first_new([w_min.w], [p_min]) or search.vertex_search())
-                )
-                self.plans += search.plans
-                if cand is None:
-                    continue
-                saving = state.best[i].result.travel_time - cand.result.travel_time
-                if best_query is None or saving > (
-                    state.best[best_query.task_index].result.travel_time - best_query.b.result.travel_time
-                ):
-                    best_query = Query(iteration, i, state.best[i], cand)
-            if best_query is not None:
-                return best_query
+            searches = [TaskSearch(planner, state, i, lp, feasible, self.i_max, directions=directions) for i in group]
+            # The cheap steps first for every task of the subset (Algorithm 4); the vertex search only
+            # when none of them found a new path.
+            for phase in ("cheap", "vertex"):
+                found: list[tuple[int, Candidate]] = []
+                for search, p_min in zip(searches, p_mins, strict=True):
+                    if phase == "cheap":
+                        cand = (
+                            search.min_search(w_min.w, p_min, fallback=False)
+                            if self.policy == "minSearch"
+                            else search._first_new([w_min.w], [p_min])
+                        )
+                    else:
+                        cand = search.vertex_search(w_min.w if self.policy == "minSearch" else None)
+                    self.plans += search.plans
+                    search.plans = 0
+                    if cand is not None:
+                        found.append((search.task_index, cand))
+                        if phase == "vertex":
+                            break
+                if found:
+                    i, cand = max(found, key=lambda ic: state.best[ic[0]].result.travel_time - ic[1].result.travel_time)
+                    return Query(iteration, i, state.best[i], cand)
         return None
 
     def final_weights(self, state: SessionState) -> FloatArray:
