@@ -34,6 +34,7 @@ from shared.learning.deterministic import Deterministic
 from shared.learning.operators import DeterministicOperator
 from shared.planning import InProcessPlanner
 from shared.planning.protocol import Planner
+from shared.rules.constraints import constraints_of
 from shared.rules.features import FeatureMatrix, feature_matrix
 from shared.rules.geojson import spec_to_geojson
 from shared.rules.model import Spec
@@ -41,15 +42,13 @@ from shared.sites.warehouse import WarehouseConfig, generate_warehouse
 from shared.wire import grid_to_wire
 
 sys.path.insert(0, str(Path(__file__).parent))
-from pool import SITE, free_port  # noqa: E402
+from pool import SITE, free_port
 
 THESIS_SECONDS = 22.0
 
 
 def twenty_constraints(spec: Spec) -> Spec:
     """The first rules of the sample spec whose constraints add up to 20."""
-    from shared.rules.constraints import constraints_of
-
     rules = []
     for r in spec.rules:
         if len(constraints_of(Spec((*rules, r)))) <= 20:

@@ -32,10 +32,10 @@ class DeterministicOperator:
         return "a" if ca < cb else "b"
 
 
-USER_TYPES = {  # thesis Table 4.1: how many constraints a user specifies, and how heavy they are
-    "low-trust": (20, (0.05, 1.0)),  # many constraints with a range of weights
-    "moderate": (10, (0.4, 1.0)),  # fewer constraints, moderate or high weights
-    "high-trust": (4, (0.8, 1.0)),  # very few constraints, all high
+USER_TYPES = {  # thesis Table 4.1: how many constraints a user specifies, and how heavy, as fractions of w_max
+    "low-trust": (20, (0.001, 0.05)),  # many constraints with a range of (low) weights
+    "moderate": (10, (0.02, 0.3)),  # fewer constraints with moderate or high weights
+    "high-trust": (4, (0.3, 1.0)),  # very few constraints, all with high weights
 }
 
 

@@ -149,6 +149,7 @@ def test_inconsistent_answers_are_detected_and_the_oldest_dropped() -> None:
 def test_user_generators() -> None:
     rng = np.random.default_rng(0)
     assert user_type_weights("low-trust", 10.0, rng).shape == (20,)
-    assert user_type_weights("high-trust", 10.0, rng).min() >= 8.0
+    assert user_type_weights("high-trust", 10.0, rng).min() >= 3.0
+    assert user_type_weights("low-trust", 10.0, rng).max() <= 0.5
     w = uniform_weights(5, 0.05, 100.0, rng)
     assert w.shape == (5,) and w.max() <= 5.0

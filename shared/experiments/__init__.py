@@ -1,0 +1,1 @@
+"""Simulated experiments reproducing the thesis' evaluations."""
