@@ -16,18 +16,12 @@ Run: ``./dev bench learner``.
 from __future__ import annotations
 
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
-import zenoh
 
-from services.bus.config import client_config, router_config
-from services.bus.rpc import request
-from services.launcher import Proc, spawn, stop, wait_alive
 from services.planner.dispatcher import WorkerPool
-from shared import keys
 from shared.lattice import RoadmapConfig, build_lattice, build_roadmap
 from shared.learning import session as ls
 from shared.learning.deterministic import Deterministic
@@ -36,13 +30,11 @@ from shared.planning import InProcessPlanner
 from shared.planning.protocol import Planner
 from shared.rules.constraints import constraints_of
 from shared.rules.features import FeatureMatrix, feature_matrix
-from shared.rules.geojson import spec_to_geojson
 from shared.rules.model import Spec
 from shared.sites.warehouse import WarehouseConfig, generate_warehouse
-from shared.wire import grid_to_wire
 
 sys.path.insert(0, str(Path(__file__).parent))
-from pool import SITE, free_port
+from local_fleet import SITE, local_fleet
 
 THESIS_SECONDS = 22.0
 
@@ -110,44 +102,14 @@ def main() -> None:
 
     lattice = build_lattice(site.grid)
     f_big = feature_matrix(lattice, site.spec)
-    port = free_port()
-    procs: list[Proc] = []
-    with (
-        tempfile.TemporaryDirectory() as tmp,
-        zenoh.open(router_config(port, SITE).zenoh_config()),
-        zenoh.open(client_config(port, SITE, timeout_s=60).zenoh_config()) as session,
-    ):
-        bus = ["--site", SITE, "--connect", f"tcp/127.0.0.1:{port}", "--log-level", "WARNING"]
-        try:
-            procs.append(spawn("spec_store", ["spec-store", "--data-dir", tmp, *bus], log_dir=Path(tmp)))
-            wait_alive(session, SITE, "spec_store", "main", proc=procs[-1])
-            h = request(session, keys.store(SITE, "map/put"), {"map": grid_to_wire(site.grid)}, timeout=60)["map_hash"]
-            request(
-                session,
-                keys.store(SITE, "spec/create"),
-                {
-                    "spec_id": "wh",
-                    "map_hash": h,
-                    "author": "bench",
-                    "message": "bench",
-                    "geojson": spec_to_geojson(site.spec),
-                },
-                timeout=60,
-            )
-            for k in (1, 2):
-                procs.append(spawn(f"planner-{k}", ["planner", "--id", f"w{k}", *bus], log_dir=Path(tmp)))
-                wait_alive(session, SITE, "planner", f"w{k}", proc=procs[-1])
-            with WorkerPool(session, SITE, timeout_s=120) as pool:
-                pool.wait_for_workers(2)
-                planner = pool.planner(map_hash=h, spec_id="wh", spec_version=1, dim=f_big.dim)
-                planner.plan_batch(tasks[:2], f_big.initial_weights()[None, :].repeat(2, axis=0))  # warm caches
-                print(
-                    f"lattice: {lattice.n_states:,} states, {lattice.n_edges:,} edges, {f_big.dim} constraints, "
-                    "2 workers"
-                )
-                t_big = [t for seed in range(2) for t in session_latencies(planner, f_big, tasks, 10, seed)]
-        finally:
-            stop(procs)
+    with local_fleet(site) as fleet, WorkerPool(fleet.session, SITE, timeout_s=120) as pool:
+        fleet.add_worker("w1")
+        fleet.add_worker("w2")
+        pool.wait_for_workers(2)
+        planner = pool.planner(map_hash=fleet.map_hash, spec_id="wh", spec_version=1, dim=f_big.dim)
+        planner.plan_batch(tasks[:2], f_big.initial_weights()[None, :].repeat(2, axis=0))  # warm caches
+        print(f"lattice: {lattice.n_states:,} states, {lattice.n_edges:,} edges, {f_big.dim} constraints, 2 workers")
+        t_big = [t for seed in range(2) for t in session_latencies(planner, f_big, tasks, 10, seed)]
     med_big = describe("lattice (2 workers over the bus)", t_big)
     p95_small, p95_big = float(np.percentile(t_small, 95)), float(np.percentile(t_big, 95))
     print(

@@ -10,34 +10,21 @@ Run: ``./dev bench pool``.
 from __future__ import annotations
 
 import argparse
-import socket
 import statistics
-import tempfile
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
-import zenoh
 
-from services.bus.config import client_config, router_config
-from services.bus.rpc import request
-from services.launcher import Proc, spawn, stop, wait_alive
 from services.planner.dispatcher import PoolPlanner, WorkerPool
-from shared import keys
 from shared.lattice import build_lattice
 from shared.planning import InProcessPlanner
 from shared.rules.features import feature_matrix
-from shared.rules.geojson import spec_to_geojson
 from shared.sites.warehouse import WarehouseConfig, generate_warehouse
-from shared.wire import grid_to_wire
 
-SITE = "bench"
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+sys.path.insert(0, str(Path(__file__).parent))
+from local_fleet import SITE, local_fleet
 
 
 def timed(planner: InProcessPlanner | PoolPlanner, tasks: list, weights: np.ndarray, repeats: int) -> float:  # type: ignore[type-arg]
@@ -65,47 +52,18 @@ def main() -> None:
     t_local = timed(local, tasks, weights, args.repeats)
     single_local = timed(local, tasks[:1], weights[:1], 20)
 
-    port = free_port()
-    procs: list[Proc] = []
-    with (
-        tempfile.TemporaryDirectory() as tmp,
-        zenoh.open(router_config(port, SITE).zenoh_config()),
-        zenoh.open(client_config(port, SITE, timeout_s=60).zenoh_config()) as session,
-    ):
-        bus = ["--site", SITE, "--connect", f"tcp/127.0.0.1:{port}", "--log-level", "WARNING"]
-        try:
-            procs.append(spawn("spec_store", ["spec-store", "--data-dir", tmp, *bus], log_dir=Path(tmp)))
-            wait_alive(session, SITE, "spec_store", "main", proc=procs[-1])
-            h = request(session, keys.store(SITE, "map/put"), {"map": grid_to_wire(site.grid)}, timeout=60)["map_hash"]
-            request(
-                session,
-                keys.store(SITE, "spec/create"),
-                {
-                    "spec_id": "wh",
-                    "map_hash": h,
-                    "author": "bench",
-                    "message": "bench",
-                    "geojson": spec_to_geojson(site.spec),
-                },
-                timeout=60,
-            )
-            with WorkerPool(session, SITE, timeout_s=120) as pool:
-                pool_planner = pool.planner(map_hash=h, spec_id="wh", spec_version=1, dim=f.dim)
-                results = {}
-                for k in (1, 2):
-                    procs.append(spawn(f"planner-{k}", ["planner", "--id", f"w{k}", *bus], log_dir=Path(tmp)))
-                    wait_alive(session, SITE, "planner", f"w{k}", proc=procs[-1])
-                    pool.wait_for_workers(k)
-                    pool_planner.plan_batch(tasks[:1], weights[: 2 * k])  # every worker builds its cache first
-                    results[k] = timed(pool_planner, tasks, weights, args.repeats)
-                single_bus = timed(pool_planner, tasks[:1], weights[:1], 20)
-                check = pool_planner.plan_batch(tasks, weights)
-                expected = local.plan_batch(tasks, weights)
-                assert np.allclose(
-                    [[r.cost for r in row] for row in check], [[r.cost for r in row] for row in expected]
-                )
-        finally:
-            stop(procs)
+    with local_fleet(site) as fleet, WorkerPool(fleet.session, SITE, timeout_s=120) as pool:
+        pool_planner = pool.planner(map_hash=fleet.map_hash, spec_id="wh", spec_version=1, dim=f.dim)
+        results = {}
+        for k in (1, 2):
+            fleet.add_worker(f"w{k}")
+            pool.wait_for_workers(k)
+            pool_planner.plan_batch(tasks[:1], weights[: 2 * k])  # every worker builds its cache first
+            results[k] = timed(pool_planner, tasks, weights, args.repeats)
+        single_bus = timed(pool_planner, tasks[:1], weights[:1], 20)
+        check = pool_planner.plan_batch(tasks, weights)
+        expected = local.plan_batch(tasks, weights)
+        assert np.allclose([[r.cost for r in row] for row in check], [[r.cost for r in row] for row in expected])
     speedup = results[1] / results[2]
     overhead_ms = (results[1] - t_local) / n * 1000
     print(f"workload: {len(tasks)} tasks x {len(weights)} weights = {n} plans on {graph.n_states:,} states")

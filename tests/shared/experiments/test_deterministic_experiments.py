@@ -1,32 +1,18 @@
 """The experiment runner on the thesis' Figure 4.3 graph, where every number is known."""
 
-import itertools
-
 import numpy as np
 import pytest
 
 from shared.experiments.deterministic import carried, run_trial
-from shared.lattice.graph import MotionGraph
-from shared.planning import InProcessPlanner, Pose, Task
-from shared.rules.features import explicit_feature_matrix
-
-S, V2, V3, V4, V5, V8, G = range(7)
-DETOUR = [S, 7, 8, 9, 10, 11, 12, 13, G]
-
-
-def example() -> InProcessPlanner:
-    und = [(S, V2), (V2, V5), (V2, V3), (V3, V4), (V4, V5), (V5, V8), (V8, G), *itertools.pairwise(DETOUR)]
-    edges = und + [(b, a) for a, b in und]
-    graph, order = MotionGraph.from_edges(14, [a for a, _ in edges], [b for _, b in edges], np.ones(len(edges)))
-    phi = np.array([[{a, b} == {S, V2}, {a, b} == {V2, V5}] for a, b in edges], dtype=float)
-    return InProcessPlanner(graph, explicit_feature_matrix(phi[order], [1, 1], graph.edge_duration))
+from shared.planning import Pose, Task
+from tests.thesis_example import G, S, example_planner
 
 
 @pytest.mark.parametrize("policy", ["minSearch", "vertexSearch"])
 def test_trial_on_example_3_records_errors_and_improvement(policy: str) -> None:
     task = Task("s->g", Pose(S, 0), Pose(G, 0))
     # w_max = 8; the user's weights (1, 2.5) make P2 (cost 7) optimal, P0 costs 8: Delta C = 1/8.
-    trial = run_trial(example(), task, np.array([0, 1]), lambda w_max: np.array([1.0, 2.5]), policy=policy)
+    trial = run_trial(example_planner(), task, np.array([0, 1]), lambda w_max: np.array([1.0, 2.5]), policy=policy)
     assert trial.error0 == pytest.approx(8 / 7 - 1)
     assert trial.errors_best[-1] == pytest.approx(0.0, abs=1e-9)
     assert trial.improvement == pytest.approx(100 * (8 - 7) / 8)

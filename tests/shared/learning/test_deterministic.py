@@ -14,19 +14,9 @@ from shared.learning.deterministic import Deterministic, consistent_rows
 from shared.learning.operators import DeterministicOperator, uniform_weights, user_type_weights
 from shared.planning import InProcessPlanner, Pose, Task
 from shared.rules.features import explicit_feature_matrix
+from tests.thesis_example import V2, V3, V4, V5, V8, G, S, example_planner
 
-S, V2, V3, V4, V5, V8, G = range(7)
-DETOUR = [S, 7, 8, 9, 10, 11, 12, 13, G]
 EPS = 1e-3
-
-
-def example_planner() -> InProcessPlanner:
-    """Thesis Fig. 4.3 (see tests/shared/planning/test_thesis_examples.py for the drawing)."""
-    und = [(S, V2), (V2, V5), (V2, V3), (V3, V4), (V4, V5), (V5, V8), (V8, G), *itertools.pairwise(DETOUR)]
-    edges = und + [(b, a) for a, b in und]
-    graph, order = MotionGraph.from_edges(14, [a for a, _ in edges], [b for _, b in edges], np.ones(len(edges)))
-    phi = np.array([[{a, b} == {S, V2}, {a, b} == {V2, V5}] for a, b in edges], dtype=float)
-    return InProcessPlanner(graph, explicit_feature_matrix(phi[order], [1, 1], graph.edge_duration))
 
 
 def run(

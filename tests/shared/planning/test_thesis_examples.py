@@ -13,34 +13,17 @@ P1 = s,2,5,8,g: phi = [1 1], t = 4.  P2 = s,2,3,4,5,8,g: phi = [1 0], t = 6.  P0
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import pytest
 
-from shared.lattice.graph import MotionGraph
 from shared.learning.feedback import indifference, preference
-from shared.planning import InProcessPlanner, Pose, Task
-from shared.rules.features import explicit_feature_matrix
-
-S, V2, V3, V4, V5, V8, G = range(7)
-DETOUR = [S, 7, 8, 9, 10, 11, 12, 13, G]
+from shared.planning import InProcessPlanner
+from tests.thesis_example import DETOUR, TASK, V2, V3, V4, V5, V8, G, S, example_planner
 
 
 @pytest.fixture(scope="module")
 def planner() -> InProcessPlanner:
-    undirected = [(S, V2), (V2, V5), (V2, V3), (V3, V4), (V4, V5), (V5, V8), (V8, G)]
-    undirected += list(itertools.pairwise(DETOUR))
-    edges = undirected + [(b, a) for a, b in undirected]
-    graph, order = MotionGraph.from_edges(14, [a for a, _ in edges], [b for _, b in edges], np.ones(len(edges)))
-    phi = np.zeros((len(edges), 2))
-    for k, (a, b) in enumerate(edges):
-        phi[k, 0] = {a, b} == {S, V2}
-        phi[k, 1] = {a, b} == {V2, V5}
-    return InProcessPlanner(graph, explicit_feature_matrix(phi[order], [1, 1], graph.edge_duration))
-
-
-TASK = Task("s->g", Pose(S, 0), Pose(G, 0))
+    return example_planner()
 
 
 def test_paths_of_examples_2_and_3(planner: InProcessPlanner) -> None:

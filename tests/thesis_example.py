@@ -1,0 +1,32 @@
+"""Thesis Fig. 4.3 (Examples 2 and 3) as a planner: undirected, every edge 1 s, c1 on s-2, c2 on 2-5::
+
+    s ==c1== 2 ==c2== 5 --- 8 --- g
+    |        |        |           |
+    |        3 ------ 4           |
+    |                             |
+    a1 - a2 - a3 - a4 - a5 - a6 - a7    (the compliant detour, 8 edges)
+
+P1 = s,2,5,8,g: phi = [1 1], t = 4.  P2 = s,2,3,4,5,8,g: phi = [1 0], t = 6.  P0 (detour): t = 8.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from shared.lattice.graph import MotionGraph
+from shared.planning import InProcessPlanner, Pose, Task
+from shared.rules.features import explicit_feature_matrix
+
+S, V2, V3, V4, V5, V8, G = range(7)
+DETOUR = [S, 7, 8, 9, 10, 11, 12, 13, G]
+TASK = Task("s->g", Pose(S, 0), Pose(G, 0))
+
+
+def example_planner() -> InProcessPlanner:
+    und = [(S, V2), (V2, V5), (V2, V3), (V3, V4), (V4, V5), (V5, V8), (V8, G), *itertools.pairwise(DETOUR)]
+    edges = und + [(b, a) for a, b in und]
+    graph, order = MotionGraph.from_edges(14, [a for a, _ in edges], [b for _, b in edges], np.ones(len(edges)))
+    phi = np.array([[{a, b} == {S, V2}, {a, b} == {V2, V5}] for a, b in edges], dtype=float)
+    return InProcessPlanner(graph, explicit_feature_matrix(phi[order], [1, 1], graph.edge_duration))
