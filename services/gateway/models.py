@@ -77,6 +77,7 @@ class CreateSession(Strict):
     robots: dict[str, list[str]] = {}
     strategy: Literal["random", "deterministic"] = "deterministic"
     policy: Literal["minSearch", "vertexSearch"] | None = None
+    subset: int = Field(5, ge=1, le=1000, description="|L'|: tasks considered per query (thesis Algorithm 4)")
     budget: int = Field(20, ge=1, le=10_000)
     seed: int = 0
 

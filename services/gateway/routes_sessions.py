@@ -134,6 +134,7 @@ def create_session(request: Request, body: CreateSession, user: Operator) -> dic
             "robots": body.robots,
             "strategy": body.strategy,
             "policy": body.policy,
+            "subset": body.subset,
             "budget": body.budget,
             "seed": body.seed,
         },

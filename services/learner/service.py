@@ -125,7 +125,7 @@ class LearnerService:
     def _strategy(self, state: ls.SessionState) -> Strategy:
         sid = state.config.session_id
         if sid not in self._strategies:
-            self._strategies[sid] = strategy(state.config.strategy)
+            self._strategies[sid] = strategy(state.config.strategy, state.config.subset)
         return self._strategies[sid]
 
     def _count_open(self) -> None:
@@ -215,6 +215,7 @@ class LearnerService:
             "spec_id": cfg.spec_id,
             "spec_version": cfg.spec_version,
             "strategy": cfg.strategy,
+            "subset": cfg.subset,
             "iteration": state.answers,
             "budget": cfg.budget,
             "done": state.done,
@@ -252,6 +253,7 @@ class LearnerService:
         strat = strategy_name(read_text(doc, "strategy", max_len=32), policy)  # refused before anything is written
         budget = read_int(doc, "budget", lo=1, hi=10_000)
         seed = read_int(doc, "seed", optional=True) or 0
+        subset = read_int(doc, "subset", lo=1, hi=1000, optional=True) or 5
         wanted = read_int(doc, "spec_version", lo=1, optional=True)
         tasks = tuple(task_from_wire(t, f"tasks[{i}].") for i, t in enumerate(read_list(doc, "tasks", max_len=1000)))
         if not tasks:
@@ -282,6 +284,7 @@ class LearnerService:
                 features.lower,
                 features.upper,
                 float(doc.get("eps", 1e-3)),
+                subset,
             )
             w0 = features.initial_weights()
             [p0] = self._planner(cfg).plan_batch(list(tasks), w0[None, :])

@@ -58,6 +58,7 @@ class SessionConfig:
     lower: FloatArray
     upper: FloatArray
     eps: float = 0.0
+    subset: int = 5  # |L'| of thesis Algorithm 4: tasks considered per query
 
     @property
     def dim(self) -> int:
@@ -170,6 +171,7 @@ def created_event(config: SessionConfig, initial: tuple[Candidate, ...]) -> dict
         "lower": config.lower,
         "upper": config.upper,
         "eps": config.eps,
+        "subset": config.subset,
         "initial": [candidate_to_wire(c) for c in initial],
     }
 
@@ -200,6 +202,7 @@ def _config(doc: dict[str, Any]) -> tuple[SessionConfig, tuple[Candidate, ...]]:
         lower=read_array(doc, "lower", ndim=1),
         upper=read_array(doc, "upper", ndim=1),
         eps=float(doc.get("eps", 0.0)),
+        subset=int(doc.get("subset", 5)),
     )
     initial = tuple(candidate_from_wire(c, f"initial[{i}].") for i, c in enumerate(read_list(doc, "initial")))
     return config, initial

@@ -89,9 +89,9 @@ def strategy_name(strategy: str, policy: str | None = None) -> str:
     return name
 
 
-def strategy(name: str) -> Strategy:
+def strategy(name: str, subset: int = 5) -> Strategy:
     if name not in STRATEGY_NAMES:
         raise InvalidInput("strategy", "one of " + ", ".join(STRATEGY_NAMES), name)
     if name.startswith("deterministic:"):
-        return Deterministic(name.split(":", 1)[1])
+        return Deterministic(name.split(":", 1)[1], subset=subset)
     return RandomFeasible()

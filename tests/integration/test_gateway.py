@@ -290,6 +290,7 @@ def test_a_deterministic_session_with_a_simulated_operator_over_http(fleet: Flee
                 "spec_id": "wh",
                 "strategy": "deterministic",
                 "policy": "minSearch",
+                "subset": 3,
                 "tasks": tasks,
                 "budget": 8,
                 "seed": 2,
@@ -298,6 +299,7 @@ def test_a_deterministic_session_with_a_simulated_operator_over_http(fleet: Flee
         ),
         201,
     )
+    assert s["subset"] == 3 and s["strategy"] == "deterministic:minSearch"
     signs = np.array(s["signs"])
     rng = np.random.default_rng(4)
     lo = np.array([iv[0] for iv in s["intervals"]])
