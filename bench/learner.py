@@ -16,16 +16,13 @@ Run: ``./dev bench learner``.
 from __future__ import annotations
 
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 from services.planner.dispatcher import WorkerPool
+from shared.experiments.deterministic import simulate_session
 from shared.lattice import RoadmapConfig, build_lattice, build_roadmap
-from shared.learning import session as ls
-from shared.learning.deterministic import Deterministic
-from shared.learning.operators import DeterministicOperator
 from shared.planning import InProcessPlanner
 from shared.planning.protocol import Planner
 from shared.rules.constraints import constraints_of
@@ -53,34 +50,7 @@ def session_latencies(planner: Planner, features: FeatureMatrix, tasks: list, an
     w_user = np.where(
         features.signs > 0, rng.uniform(0, 20, features.dim), rng.uniform(0.3, 1.0, features.dim) * features.lower
     )
-    cfg = ls.SessionConfig(
-        "bench",
-        "spec",
-        1,
-        "h",
-        tuple(tasks),
-        {},
-        "deterministic:minSearch",
-        answers,
-        seed,
-        features.lower,
-        features.upper,
-        1e-3,
-    )
-    w0 = features.initial_weights()
-    [p0] = planner.plan_batch(tasks, w0[None, :])
-    state = ls.start(cfg, tuple(ls.Candidate(w0, r) for r in p0))
-    strategy = Deterministic("minSearch", subset=5)
-    operator = DeterministicOperator(w_user)
-    q = strategy.propose(state, planner)
-    times = []
-    while q is not None and not state.done:
-        state = ls.pose_query(state, q)
-        t0 = time.perf_counter()
-        state = ls.answer(state, q.iteration, operator.answer(q))
-        q = strategy.propose(state, planner) if not state.done else None
-        times.append(time.perf_counter() - t0)
-    return times
+    return simulate_session(planner, features, tasks, w_user, budget=answers, seed=seed, subset=5, eps=1e-3).latencies
 
 
 def describe(name: str, times: list[float]) -> float:

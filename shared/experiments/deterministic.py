@@ -20,7 +20,8 @@ from shared.learning.deterministic import Deterministic
 from shared.learning.operators import DeterministicOperator
 from shared.planning import InProcessPlanner
 from shared.planning.metrics import entropy_ratio, global_time_ratio, task_time_ratio
-from shared.planning.task import Task
+from shared.planning.protocol import Planner
+from shared.planning.task import PlanResult, Task
 from shared.rules.features import FeatureMatrix
 
 FloatArray = npt.NDArray[np.float64]
@@ -113,6 +114,59 @@ def carried(values: list[float], length: int, last: float) -> list[float]:
 
 
 @dataclass
+class Simulated:
+    """A finished multi-task session and the seconds from each answer to the next query."""
+
+    state: ls.SessionState
+    strategy: Deterministic
+    latencies: list[float]
+    initial: tuple[PlanResult, ...]  # P0 of every task
+
+
+def simulate_session(
+    planner: Planner,
+    features: FeatureMatrix,
+    tasks: list[Task],
+    w_user: FloatArray,
+    *,
+    budget: int,
+    seed: int,
+    subset: int = 5,
+    eps: float = 1e-6,
+) -> Simulated:
+    """pi_minSearch with Algorithm 4 against a deterministic operator until converged or ``budget`` answers."""
+    cfg = ls.SessionConfig(
+        "sim",
+        "spec",
+        1,
+        "h",
+        tuple(tasks),
+        {},
+        "deterministic:minSearch",
+        budget,
+        seed,
+        features.lower,
+        features.upper,
+        eps,
+        subset=subset,
+    )
+    w0 = features.initial_weights()
+    [p0] = planner.plan_batch(tasks, w0[None, :])
+    state = ls.start(cfg, tuple(ls.Candidate(w0, r) for r in p0))
+    strategy = Deterministic("minSearch", subset=subset)
+    operator = DeterministicOperator(w_user)
+    latencies: list[float] = []
+    q = strategy.propose(state, planner)
+    while q is not None:
+        state = ls.pose_query(state, q)
+        started = time.perf_counter()
+        state = ls.answer(state, q.iteration, operator.answer(q))
+        q = None if state.done else strategy.propose(state, planner)
+        latencies.append(time.perf_counter() - started)
+    return Simulated(state, strategy, latencies, tuple(p0))
+
+
+@dataclass
 class MultiTaskResult:
     iterations: int
     task_time_ratio: tuple[float, float]  # initial (w0), final (w_final)
@@ -132,30 +186,9 @@ def run_multi_task(
 ) -> MultiTaskResult:
     """Chapter 5: one feasible set for all tasks (Algorithm 4), all constraints, 20 iterations."""
     f = planner.features
-    cfg = ls.SessionConfig(
-        "m",
-        "spec",
-        1,
-        "h",
-        tuple(tasks),
-        {},
-        "deterministic:minSearch",
-        iterations,
-        int(rng.integers(1 << 30)),
-        f.lower,
-        f.upper,
-        1e-6,
-    )
+    sim = simulate_session(planner, f, tasks, w_user, budget=iterations, seed=int(rng.integers(1 << 30)), subset=subset)
+    state, strategy, p0 = sim.state, sim.strategy, sim.initial
     w0 = f.initial_weights()
-    [p0] = planner.plan_batch(tasks, w0[None, :])
-    state = ls.start(cfg, tuple(ls.Candidate(w0, r) for r in p0))
-    strategy = Deterministic("minSearch", subset=subset)
-    operator = DeterministicOperator(w_user)
-    while not state.done:
-        q = strategy.propose(state, planner)
-        if q is None:
-            break
-        state = ls.answer(ls.pose_query(state, q), q.iteration, operator.answer(q))
     w_final = strategy.final_weights(state)
 
     def c(r: object) -> float:

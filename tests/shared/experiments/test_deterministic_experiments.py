@@ -24,3 +24,17 @@ def test_trial_on_example_3_records_errors_and_improvement(policy: str) -> None:
 def test_carried_forward_after_convergence() -> None:
     assert carried([3.0, 1.0], 4, 9.0) == [3.0, 1.0, 1.0, 1.0]
     assert carried([], 2, 9.0) == [9.0, 9.0]
+
+
+def test_multi_task_runner_on_example_3_gives_the_known_ratios() -> None:
+    from shared.experiments.deterministic import run_multi_task, simulate_session
+    from tests.thesis_example import TASK
+
+    planner = example_planner()
+    w_user = np.array([1.0, 2.5])
+    sim = simulate_session(planner, planner.features, [TASK], w_user, budget=10, seed=0)
+    assert len(sim.latencies) == sim.state.answers == 2  # P1 over P0, then P2 over P1, then nothing new
+    assert sim.initial[0].travel_time == 8 and sim.state.best[0].result.travel_time == 6
+    result = run_multi_task(planner, [TASK], w_user, iterations=10, rng=np.random.default_rng(0))
+    assert result.improvement == pytest.approx(100 * (8 - 7) / 8)  # P0 costs the user 8, P2 costs 7
+    assert result.task_time_ratio == pytest.approx((8 / 4, 6 / 4))  # w0 drives P0 (8 s), w_final drives P2 (6 s)
