@@ -40,6 +40,8 @@ class Server:
     ) -> None:
         self._session = session
         self._handlers = dict(handlers)
+        # metrics label: the last two key segments (e.g. "map/put", "w1/plan"), computed once per key
+        self._ops = {key: "/".join(key.rsplit("/", 2)[-2:]) for key in self._handlers}
         self._name = name
         self._queue: queue.Queue[tuple[str, zenoh.Query] | None] = queue.Queue()
         self._threads = [threading.Thread(target=self._work, name=f"{name}-{i}", daemon=True) for i in range(threads)]
@@ -81,7 +83,7 @@ class Server:
                 return
             key, query = item
             del item  # the query's final reply goes out when its last reference is dropped
-            op = key.rsplit("/", 2)[-2] + "/" + key.rsplit("/", 1)[-1] if key.count("/") > 2 else key
+            op = self._ops[key]
             started = time.perf_counter()
             outcome = "ok"
             try:

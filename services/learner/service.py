@@ -75,6 +75,7 @@ class LearnerService:
         self.timeout_s = timeout_s
         self.sessions: dict[str, ls.SessionState] = {}
         self._strategies: dict[str, Strategy] = {}
+        self._learned_cache: dict[str, tuple[int, dict[str, Any]]] = {}
         self._locks: dict[str, threading.Lock] = {}
         self._guard = threading.Lock()
         self._published: dict[str, tuple[str, int, str, float]] = {}
@@ -127,6 +128,16 @@ class LearnerService:
         if sid not in self._strategies:
             self._strategies[sid] = strategy(state.config.strategy, state.config.subset)
         return self._strategies[sid]
+
+    def _learned(self, state: ls.SessionState) -> dict[str, Any]:
+        """Estimate and strategy summary (LPs for the deterministic strategy), solved once per answer count."""
+        sid = state.config.session_id
+        cached = self._learned_cache.get(sid)
+        if cached is None or cached[0] != state.answers:
+            strat = self._strategy(state)
+            cached = (state.answers, {"estimate": strat.final_weights(state).tolist(), **strat.summary(state)})
+            self._learned_cache[sid] = cached
+        return cached[1]
 
     def _count_open(self) -> None:
         if self._open is not None:
@@ -221,8 +232,7 @@ class LearnerService:
             "done": state.done,
             "closed": state.closed,
             "pending": pending,
-            "estimate": self._strategy(state).final_weights(state).tolist(),
-            **self._strategy(state).summary(state),
+            **self._learned(state),
             "constraints": [c.label for c in features.constraints],
             "signs": features.signs.tolist(),
             "best": [path_summary(c.result, features) for c in state.best],
@@ -342,7 +352,7 @@ class LearnerService:
                 "base_version": cfg.spec_version,  # a rule edited meanwhile makes this a conflict, not a loss
                 "geojson": v["geojson"],
                 "author": read_text(doc, "author", max_len=200),
-                "weights": self._strategy(state).final_weights(state).tolist(),
+                "weights": self._learned(state)["estimate"],
                 "message": f"revised by learning session {sid} after {state.answers} answer(s)",
             },
         )

@@ -10,7 +10,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -72,28 +72,33 @@ def _mean_durations(
     m = sp.csr_matrix((costs, g.edge_dst, g.indptr), shape=(g.n_states, g.n_states))
     dist, pred = dijkstra(m, indices=sources, return_predecessors=True)
     out = np.empty(sources.size)
+    cheapest = _cheapest_edge_lookup(g, costs)
     for k in range(sources.size):
         p = pred[k]
         step = np.zeros(g.n_states)
         has = p >= 0
         # duration of the cheapest edge pred -> v (the one Dijkstra relaxed)
         pv = np.nonzero(has)[0]
-        step[pv] = _cheapest_edge_duration(g, costs, p[pv].astype(np.int64), pv)
+        step[pv] = cheapest(p[pv].astype(np.int64), pv)
         times = _tree_times(dist[k], p, step)[targets]
         times = times[np.isfinite(times) & (targets != sources[k])]
         out[k] = times.mean() if times.size else np.nan
     return out
 
 
-def _cheapest_edge_duration(
-    g: MotionGraph, costs: FloatArray, u: npt.NDArray[np.int64], v: npt.NDArray[np.int64]
-) -> FloatArray:
-    """Duration of the cheapest edge u -> v for many pairs (vectorized over the CSR rows)."""
+def _cheapest_edge_lookup(
+    g: MotionGraph, costs: FloatArray
+) -> Callable[[npt.NDArray[np.int64], npt.NDArray[np.int64]], FloatArray]:
+    """Duration of the cheapest edge u -> v for many pairs; the edges are sorted once per cost vector."""
     key = g.edge_src.astype(np.int64) * g.n_states + g.edge_dst
     order = np.lexsort((costs, key))
     skey = key[order]
-    first = np.searchsorted(skey, u * g.n_states + v)
-    return np.asarray(g.edge_duration[order[first]], dtype=np.float64)
+
+    def lookup(u: npt.NDArray[np.int64], v: npt.NDArray[np.int64]) -> FloatArray:
+        first = np.searchsorted(skey, u * g.n_states + v)
+        return np.asarray(g.edge_duration[order[first]], dtype=np.float64)
+
+    return lookup
 
 
 def global_time_ratio(

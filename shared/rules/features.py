@@ -81,10 +81,18 @@ def _violations(
         return inside & (cos <= -_COS45 + _TOL)
 
 
+def edge_source_xy(graph: MotionGraph) -> npt.NDArray[np.float64]:
+    """(E, 2) map-frame position of every edge's source state, metres."""
+    return graph.position_xy[graph.state_position(graph.edge_src)]
+
+
 def constraint_column(
-    graph: MotionGraph, c: Constraint, mode: FeatureMode
+    graph: MotionGraph, c: Constraint, mode: FeatureMode, src_xy: npt.NDArray[np.float64] | None = None
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
-    """Edge ids and feature values of one constraint (only edges near its polygon are sampled)."""
+    """Edge ids and feature values of one constraint (only edges near its polygon are sampled).
+
+    ``src_xy`` is :func:`edge_source_xy` of the graph, passed in when many constraints are mapped.
+    """
     prims = graph.primitives
     if prims is None:
         raise InvalidInput("graph", "a lattice or roadmap graph with geometry (abstract graphs take Phi directly)")
@@ -92,8 +100,8 @@ def constraint_column(
         return np.zeros(0, dtype=np.int64), np.zeros(0)
     reach = float(np.abs(prims.sample_xy).max()) + _TOL
     minx, miny, maxx, maxy = c.polygon.bounds
-    sx = graph.position_xy[graph.state_position(graph.edge_src), 0]
-    sy = graph.position_xy[graph.state_position(graph.edge_src), 1]
+    xy = edge_source_xy(graph) if src_xy is None else src_xy
+    sx, sy = xy[:, 0], xy[:, 1]
     near = np.nonzero((sx >= minx - reach) & (sx <= maxx + reach) & (sy >= miny - reach) & (sy <= maxy + reach))[0]
     if near.size == 0:
         return near.astype(np.int64), np.zeros(0)
@@ -154,8 +162,9 @@ def feature_matrix(graph: MotionGraph, spec: Spec, mode: FeatureMode = "count", 
         raise InvalidInput("mode", "one of count, time, length", mode)
     cons = constraints_of(spec)
     rows, cols, vals = [], [], []
+    src_xy = edge_source_xy(graph) if cons else None
     for c in cons:
-        e, v = constraint_column(graph, c, mode)
+        e, v = constraint_column(graph, c, mode, src_xy)
         rows.append(e)
         cols.append(np.full(e.size, c.index, dtype=np.int64))
         vals.append(v)
