@@ -12,6 +12,7 @@ key                                            what
 ``prefleet/@v1/<site>/learner/<op>``           learner request/reply (queryable)
 ``prefleet/@v1/<site>/alive/<service>/<id>``   liveliness token of a service instance
 ``prefleet/@v1/<site>/robots/<robot>/path``    a robot's current best path (publication)
+``prefleet/@v1/<site>/events/<kind>/<id>``     a session or robot changed (publication, for push)
 =============================================  ===============================================
 """
 
@@ -45,8 +46,12 @@ LEARNER_OPS = (
     "session/answer",
     "session/status",
     "session/accept",
+    "session/report",
+    "session/list",
     "robots/refresh",
+    "robots/paths",
 )
+EVENT_KINDS = ("session", "robot")
 
 
 def check_id(field: str, value: str) -> str:
@@ -108,6 +113,17 @@ def robot_path(site: str, robot_id: str) -> str:
 
 def robot_paths_all(site: str) -> str:
     return f"{_site(site)}/robots/*/path"
+
+
+def learner_event(site: str, kind: str, topic: str) -> str:
+    """A change notice: ``kind`` session (topic: session id) or robot (topic: robot id)."""
+    if kind not in EVENT_KINDS:
+        raise InvalidInput("kind", "one of " + ", ".join(EVENT_KINDS), kind)
+    return f"{_site(site)}/events/{kind}/{check_id('topic', topic)}"
+
+
+def learner_events_all(site: str) -> str:
+    return f"{_site(site)}/events/*/*"
 
 
 def last_segment(key: str, from_end: int = 1) -> str:

@@ -15,9 +15,10 @@ from typing import Any
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
+from fastapi.staticfiles import StaticFiles
 from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, generate_latest
 
-from services.gateway import routes_sessions, routes_specs
+from services.gateway import routes_sessions, routes_specs, routes_ui
 from services.gateway.auth import Forbidden, Unauthorized
 from services.gateway.bus import GatewayBus
 from services.gateway.config import GatewayConfig
@@ -113,6 +114,8 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus]) -> Fas
     def prometheus() -> Response:
         return Response(generate_latest(registry), media_type=CONTENT_TYPE_LATEST)
 
+    app.include_router(routes_ui.router)
+    app.mount("/ui", StaticFiles(directory=routes_ui.STATIC_DIR, html=True), name="ui")
     app.include_router(routes_specs.router)
     app.include_router(routes_sessions.router)
     return app

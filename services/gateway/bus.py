@@ -2,17 +2,22 @@
 
 from __future__ import annotations
 
+import logging
 from typing import Any
 
 import zenoh
 
 from services.bus.config import BusConfig
 from services.bus.rpc import request
+from services.gateway.events import EventHub
 from services.planner.dispatcher import PoolPlanner, WorkerPool
 from services.planner.worker import PlannerCache, store_fetch
 from shared import keys
 from shared.lattice import LatticeConfig
 from shared.rules.features import FeatureMatrix
+from shared.wire import decode
+
+log = logging.getLogger(__name__)
 
 
 class GatewayBus:
@@ -23,8 +28,29 @@ class GatewayBus:
         self._cache = PlannerCache(
             store_fetch(self.session, cfg.site, cfg.timeout_s), max_bytes=256 * 2**20, lattice=LatticeConfig()
         )
+        self.hub = EventHub()
+        self._subs = [
+            self.session.declare_subscriber(keys.learner_events_all(cfg.site), self._on_learner_event),
+            self.session.declare_subscriber(keys.spec_versions_all(cfg.site), self._on_spec_version),
+        ]
+
+    def _on_learner_event(self, sample: zenoh.Sample) -> None:
+        try:
+            doc = decode(sample.payload.to_bytes())
+            self.hub.publish(str(doc.pop("kind")), doc)
+        except Exception as exc:  # a garbled notice is dropped, never fatal
+            log.warning("ignored an event on %s: %s", sample.key_expr, exc)
+
+    def _on_spec_version(self, sample: zenoh.Sample) -> None:
+        try:
+            doc = decode(sample.payload.to_bytes())
+            self.hub.publish("spec", {"spec_id": str(doc["spec_id"]), "version": int(doc["version"])})
+        except Exception as exc:
+            log.warning("ignored a spec announcement on %s: %s", sample.key_expr, exc)
 
     def close(self) -> None:
+        for sub in reversed(self._subs):
+            sub.undeclare()  # type: ignore[no-untyped-call]
         self.pool.close()
         self.session.close()  # type: ignore[no-untyped-call]
 

@@ -30,5 +30,12 @@ def run(args: argparse.Namespace) -> int:
     if config.mode == "development":
         log.warning("gateway in development mode: development tokens are accepted")
     app = create_app(config, lambda: GatewayBus(cfg))
-    uvicorn.run(app, host=args.host, port=args.port, log_level=args.log_level.lower(), access_log=False)
+    uvicorn.run(
+        app,
+        host=args.host,
+        port=args.port,
+        log_level=args.log_level.lower(),
+        access_log=False,
+        timeout_graceful_shutdown=2,  # open event streams never end by themselves
+    )
     return 0

@@ -141,6 +141,21 @@ def create_session(request: Request, body: CreateSession, user: Operator) -> dic
     )
 
 
+@router.get("/sessions", tags=["sessions"], summary="Every learning session", description=roles_doc(ANY_ROLE))
+def list_sessions(request: Request, user: AnyRole) -> list[dict[str, Any]]:
+    return list(request.app.state.bus.learner("session/list", {})["sessions"])
+
+
+@router.get(
+    "/sessions/{session_id}/report",
+    tags=["sessions"],
+    summary="Time and entropy ratios (thesis 5.2.4) and each task's path, before and after the session",
+    description=roles_doc(ANY_ROLE),
+)
+def session_report(request: Request, session_id: str, user: AnyRole) -> dict[str, Any]:
+    return dict(request.app.state.bus.learner("session/report", {"session_id": session_id}))
+
+
 @router.get(
     "/sessions/{session_id}",
     tags=["sessions"],

@@ -15,7 +15,6 @@ from services.planner.worker import PlannerCache, store_fetch
 from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log, service_session, setup_logging
 from shared import keys
 from shared.lattice import LatticeConfig
-from shared.rules.features import FeatureMatrix
 
 
 def add_parser(sub: Any) -> None:
@@ -39,10 +38,7 @@ def run(args: argparse.Namespace) -> int:
             store_fetch(session, cfg.site, cfg.timeout_s), max_bytes=512 * 2**20, lattice=LatticeConfig()
         )
 
-        def features_of(map_hash: str, spec_id: str, version: int) -> FeatureMatrix:
-            return cache.get(map_hash, spec_id, version).features
-
-        service = LearnerService(session, cfg.site, pool, features_of, timeout_s=cfg.timeout_s, registry=registry)
+        service = LearnerService(session, cfg.site, pool, cache.get, timeout_s=cfg.timeout_s, registry=registry)
         service.recover()
         announcements = session.declare_subscriber(keys.spec_versions_all(cfg.site), service.on_spec_version)
         try:

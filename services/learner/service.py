@@ -20,15 +20,17 @@ import zenoh
 from prometheus_client import CollectorRegistry, Counter, Gauge
 
 from services.bus.rpc import Handler, request
+from services.learner.robots import RobotPublisher
 from services.planner.dispatcher import PoolPlanner, WorkerPool
 from shared import keys
 from shared.errors import InvalidInput, NotFound
 from shared.learning import session as ls
+from shared.learning.report import session_report
 from shared.learning.strategies import Strategy, strategy, strategy_name
+from shared.planning.dijkstra import InProcessPlanner
 from shared.planning.task import PlanResult
 from shared.rules.features import FeatureMatrix
 from shared.wire import (
-    RobotPath,
     decode,
     encode,
     read_int,
@@ -40,7 +42,7 @@ from shared.wire import (
 )
 
 log = logging.getLogger(__name__)
-FeaturesOf = Callable[[str, str, int], FeatureMatrix]
+PlannerOf = Callable[[str, str, int], InProcessPlanner]
 FLEET_DOC = "default"
 
 
@@ -66,28 +68,27 @@ class LearnerService:
         session: zenoh.Session,
         site: str,
         pool: WorkerPool,
-        features_of: FeaturesOf,
+        planner_of: PlannerOf,
         *,
         timeout_s: float,
         registry: CollectorRegistry | None = None,
     ) -> None:
-        self.session, self.site, self.pool, self.features_of = session, site, pool, features_of
+        self.session, self.site, self.pool, self.planner_of = session, site, pool, planner_of
         self.timeout_s = timeout_s
         self.sessions: dict[str, ls.SessionState] = {}
         self._strategies: dict[str, Strategy] = {}
         self._learned_cache: dict[str, tuple[int, dict[str, Any]]] = {}
-        self._locks: dict[str, threading.Lock] = {}
+        self._locks: dict[str, threading.RLock] = {}
         self._guard = threading.Lock()
-        self._published: dict[str, tuple[str, int, str, float]] = {}
+        self.robots = RobotPublisher(session, site, registry)
+        self._reports: dict[str, tuple[int, dict[str, Any]]] = {}
         self._open = (
             Gauge("prefleet_learner_sessions_open", "Open learning sessions", registry=registry) if registry else None
         )
         self._answers = Counter("prefleet_learner_answers", "Answers received", registry=registry) if registry else None
-        self._paths = (
-            Counter("prefleet_robot_path_updates", "Robot path updates published", registry=registry)
-            if registry
-            else None
-        )
+
+    def features_of(self, map_hash: str, spec_id: str, version: int) -> FeatureMatrix:
+        return self.planner_of(map_hash, spec_id, version).features
 
     # -- plumbing ------------------------------------------------------------------------
     def handlers(self) -> dict[str, Handler]:
@@ -97,7 +98,10 @@ class LearnerService:
             "session/answer": self.answer,
             "session/status": self.status,
             "session/accept": self.accept,
+            "session/report": self.report,
+            "session/list": self.list_sessions,
             "robots/refresh": self.refresh,
+            "robots/paths": self.robot_paths,
         }
         return {keys.learner(self.site, op): fn for op, fn in ops.items()}
 
@@ -110,9 +114,10 @@ class LearnerService:
         )
         return bool(reply["created"])
 
-    def _lock(self, session_id: str) -> threading.Lock:
+    def _lock(self, session_id: str) -> threading.RLock:
+        """One re-entrant lock per session: its strategy's LP solver is not safe across threads."""
         with self._guard:
-            return self._locks.setdefault(session_id, threading.Lock())
+            return self._locks.setdefault(session_id, threading.RLock())
 
     def _planner(self, cfg: ls.SessionConfig) -> PoolPlanner:
         return self.pool.planner(map_hash=cfg.map_hash, spec_id=cfg.spec_id, spec_version=cfg.spec_version, dim=cfg.dim)
@@ -132,12 +137,13 @@ class LearnerService:
     def _learned(self, state: ls.SessionState) -> dict[str, Any]:
         """Estimate and strategy summary (LPs for the deterministic strategy), solved once per answer count."""
         sid = state.config.session_id
-        cached = self._learned_cache.get(sid)
-        if cached is None or cached[0] != state.answers:
-            strat = self._strategy(state)
-            cached = (state.answers, {"estimate": strat.final_weights(state).tolist(), **strat.summary(state)})
-            self._learned_cache[sid] = cached
-        return cached[1]
+        with self._lock(sid):
+            cached = self._learned_cache.get(sid)
+            if cached is None or cached[0] != state.answers:
+                strat = self._strategy(state)
+                cached = (state.answers, {"estimate": strat.final_weights(state).tolist(), **strat.summary(state)})
+                self._learned_cache[sid] = cached
+            return cached[1]
 
     def _count_open(self) -> None:
         if self._open is not None:
@@ -156,14 +162,14 @@ class LearnerService:
 
     # -- robots ----------------------------------------------------------------------------
     def _publish(self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str) -> None:
-        mark = (spec_id, version, result.task_id, round(result.cost, 9))
-        if self._published.get(robot_id) == mark:
-            return
-        msg = RobotPath(robot_id, spec_id, version, result.task_id, result.arrival, result.poses, reason)
-        self.session.put(keys.robot_path(self.site, robot_id), msg.to_wire())
-        self._published[robot_id] = mark
-        if self._paths is not None:
-            self._paths.inc()
+        record = self.robots.publish(robot_id, spec_id, version, result, reason)
+        if record is not None:
+            self._event("robot", record)
+
+    def _event(self, kind: str, body: dict[str, Any]) -> None:
+        """Tell whoever listens (the gateway's server push) that something changed."""
+        topic = body.get("session_id", body.get("robot_id", "fleet"))
+        self.session.put(keys.learner_event(self.site, kind, str(topic)), encode({"kind": kind, **body}))
 
     def _publish_tasks(self, state: ls.SessionState, indices: list[int], reason: str) -> None:
         cfg = state.config
@@ -305,7 +311,9 @@ class LearnerService:
             state = self._advance(state)
             self.sessions[sid] = state
             self._count_open()
-            return encode(self._view(state))
+            view = encode(self._view(state))
+            self._session_event(state, "created")
+            return view
 
     def query(self, payload: bytes | None) -> bytes:
         doc = decode(payload)
@@ -336,7 +344,9 @@ class LearnerService:
             state = self._advance(state)
             self.sessions[sid] = state
             self._count_open()
-            return encode(self._view(state))
+            view = encode(self._view(state))
+            self._session_event(state, "answered")
+            return view
 
     def accept(self, payload: bytes | None) -> bytes:
         """Write the revised specification: the session's estimate as the version's weights."""
@@ -356,4 +366,43 @@ class LearnerService:
                 "message": f"revised by learning session {sid} after {state.answers} answer(s)",
             },
         )
+        self._session_event(state, "accepted", version=int(reply["version"]["version"]))
         return encode({"version": reply["version"]})
+
+    def _session_event(self, state: ls.SessionState, what: str, **extra: Any) -> None:
+        cfg = state.config
+        body = {"session_id": cfg.session_id, "what": what, "iteration": state.answers, "done": state.done}
+        self._event("session", {**body, "pending": state.pending.iteration if state.pending else None, **extra})
+
+    def report(self, payload: bytes | None) -> bytes:
+        """Time and entropy ratios and each task's path before and after (computed once per answer)."""
+        doc = decode(payload)
+        state = self._state(read_text(doc, "session_id", max_len=64))
+        sid, cfg = state.config.session_id, state.config
+        with self._lock(sid):
+            cached = self._reports.get(sid)
+            if cached is None or cached[0] != state.answers:
+                planner = self.planner_of(cfg.map_hash, cfg.spec_id, cfg.spec_version)
+                estimate = np.array(self._learned(state)["estimate"], dtype=np.float64)
+                cached = (state.answers, session_report(state, planner, estimate))
+                self._reports[sid] = cached
+        return encode({"session_id": sid, "iteration": state.answers, **cached[1]})
+
+    def list_sessions(self, payload: bytes | None) -> bytes:
+        rows = [
+            {
+                "session_id": sid,
+                "spec_id": s.config.spec_id,
+                "spec_version": s.config.spec_version,
+                "strategy": s.config.strategy,
+                "iteration": s.answers,
+                "budget": s.config.budget,
+                "done": s.done,
+                "tasks": len(s.config.tasks),
+            }
+            for sid, s in sorted(self.sessions.items())
+        ]
+        return encode({"sessions": rows})
+
+    def robot_paths(self, payload: bytes | None) -> bytes:
+        return encode({"robots": self.robots.paths()})

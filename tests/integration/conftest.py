@@ -5,6 +5,7 @@ from __future__ import annotations
 import socket
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -72,20 +73,31 @@ class Fleet:
                 time.sleep(0.2)
         raise AssertionError("gateway did not start")
 
+    def robots(self, count: int, record: Path) -> Proc:
+        argv = ["robots", "--count", str(count), "--record", str(record)]
+        return self.start("robots", argv, "robots", "robot")
+
     def planner(self, worker_id: str) -> Proc:
         return self.start(f"planner-{worker_id}", ["planner", "--id", worker_id], "planner", worker_id)
 
 
-@pytest.fixture
-def fleet(tmp_path: Path) -> Iterator[Fleet]:
+@contextmanager
+def open_fleet(tmp: Path) -> Iterator[Fleet]:
+    """A router on a free loopback port and a client session; every process started is stopped after."""
     port = free_port()
     router_conf, client_conf = router_config(port, SITE).zenoh_config(), client_config(port, SITE).zenoh_config()
     with zenoh.open(router_conf), zenoh.open(client_conf) as session:
-        f = Fleet(port, session, tmp_path)
+        f = Fleet(port, session, tmp)
         try:
             yield f
         finally:
             stop(f.procs)
+
+
+@pytest.fixture
+def fleet(tmp_path: Path) -> Iterator[Fleet]:
+    with open_fleet(tmp_path) as f:
+        yield f
 
 
 SITE_CFG = WarehouseConfig(width_m=36.0, height_m=24.0, seed=5, n_tasks=6)

@@ -127,6 +127,7 @@ def test_errors_name_the_field_and_never_change_stored_data(fleet: Fleet) -> Non
     assert spec["version"] == 1
 
 
+ALL = {"admin", "fleet-manager", "operator", "viewer"}
 # (method, path, roles allowed). Bodies are empty: allowed roles get past auth to a 4xx about the body or id.
 ENDPOINTS = [
     ("POST", "/maps/generate", {"admin", "fleet-manager"}),
@@ -148,6 +149,10 @@ ENDPOINTS = [
     ("POST", "/sessions/nope/answers", {"admin", "operator"}),
     ("GET", "/sessions/nope/revised-spec", {"admin", "fleet-manager", "operator", "viewer"}),
     ("POST", "/sessions/nope/accept", {"admin", "fleet-manager"}),
+    ("GET", "/sessions", ALL),
+    ("GET", "/sessions/nope/report", ALL),
+    ("GET", "/whoami", ALL),
+    ("GET", "/fleet/robots", ALL),
 ]
 
 

@@ -1,0 +1,122 @@
+// The gateway's HTTP API, with errors turned into readable messages.
+
+export class ApiError extends Error {
+  constructor(status, code, message, field) {
+    super(message);
+    this.status = status;
+    this.code = code;
+    this.field = field;
+  }
+}
+
+const PLAIN = {
+  401: "Your token was not accepted. Log in again with a valid token.",
+  403: "Your role may not do this.",
+  409: "Someone changed this meanwhile.",
+  422: "The server refused the input.",
+  503: "A fleet service is not answering right now.",
+};
+
+// A sentence for a person: what went wrong and, where the server says, which field.
+export function describe(err) {
+  if (!(err instanceof ApiError)) return `Cannot reach the gateway: ${err.message || err}`;
+  const head = PLAIN[err.status] || `The gateway answered ${err.status}.`;
+  let text = err.message && err.message !== head ? `${head} ${err.message}` : head;
+  if (err.status === 503 && err.retryAfter) text += ` Retry in ${err.retryAfter} s.`;
+  return text;
+}
+
+export class Api {
+  constructor(token) {
+    this.token = token;
+  }
+
+  async request(method, path, body) {
+    const headers = { Authorization: `Bearer ${this.token}` };
+    if (body !== undefined) headers["Content-Type"] = "application/json";
+    let res;
+    try {
+      res = await fetch(path, { method, headers, body: body === undefined ? undefined : JSON.stringify(body) });
+    } catch (e) {
+      throw new Error(`network error (${e.message})`);
+    }
+    const text = await res.text();
+    let doc = null;
+    try {
+      doc = text ? JSON.parse(text) : null;
+    } catch {
+      doc = null;
+    }
+    if (!res.ok) {
+      const e = (doc && doc.error) || {};
+      const err = new ApiError(res.status, e.code || "http_error", e.message || text.slice(0, 200), e.field || null);
+      err.retryAfter = res.headers.get("Retry-After");
+      throw err;
+    }
+    return doc;
+  }
+
+  get(path) {
+    return this.request("GET", path);
+  }
+
+  post(path, body) {
+    return this.request("POST", path, body ?? {});
+  }
+
+  put(path, body) {
+    return this.request("PUT", path, body ?? {});
+  }
+
+  // Server-Sent Events read with fetch, so the token travels in the header, not the URL.
+  // Reconnects after a pause; onEvent(kind, data) for each event.
+  listen(onEvent, onState) {
+    let stopped = false;
+    const controller = new AbortController();
+    const run = async () => {
+      while (!stopped) {
+        try {
+          const res = await fetch("/events", {
+            headers: { Authorization: `Bearer ${this.token}`, Accept: "text/event-stream" },
+            signal: controller.signal,
+          });
+          if (!res.ok) throw new ApiError(res.status, "events", "the event stream was refused", null);
+          onState("live");
+          const reader = res.body.getReader();
+          const decoder = new TextDecoder();
+          let buf = "";
+          for (;;) {
+            const { value, done } = await reader.read();
+            if (done) break;
+            buf += decoder.decode(value, { stream: true });
+            let cut;
+            while ((cut = buf.indexOf("\n\n")) >= 0) {
+              const block = buf.slice(0, cut);
+              buf = buf.slice(cut + 2);
+              let kind = "message";
+              const data = [];
+              for (const line of block.split("\n")) {
+                if (line.startsWith("event:")) kind = line.slice(6).trim();
+                else if (line.startsWith("data:")) data.push(line.slice(5).trim());
+              }
+              if (data.length) onEvent(kind, JSON.parse(data.join("\n")));
+            }
+          }
+        } catch (e) {
+          if (stopped) return;
+          if (e instanceof ApiError && e.status === 401) {
+            onState("refused");
+            return;
+          }
+        }
+        onState("reconnecting");
+        await new Promise((r) => setTimeout(r, 1500));
+      }
+    };
+    run();
+    return () => {
+      stopped = true;
+      controller.abort();
+    };
+  }
+}

@@ -1,0 +1,69 @@
+// Robots: each simulated robot's current path and specification version, updated live.
+
+import { h } from "./rules.js";
+
+const PALETTE = ["#1565c0", "#ef6c00", "#2e7d32", "#6a1b9a", "#c62828", "#00838f", "#5d4037"];
+
+export class RobotsView {
+  constructor(app, panel) {
+    this.app = app;
+    this.panel = panel;
+    this.robots = new Map();
+  }
+
+  async show() {
+    this.app.map.tool = null;
+    const doc = await this.app.api.get("/fleet/robots");
+    this.robots = new Map(doc.robots.map((r) => [r.robot_id, r]));
+    const first = doc.robots[0];
+    if (first) {
+      const spec = await this.app.api.get(`/specs/${first.spec_id}/versions/${first.spec_version}`);
+      await this.app.showMap(spec.map_hash);
+    } else {
+      const specs = await this.app.api.get("/specs");
+      if (specs[0]) await this.app.showMap(specs[0].map_hash);
+    }
+    this.render();
+  }
+
+  onEvent(body) {
+    this.robots.set(body.robot_id, body);
+    if (this.app.current === "robots") this.render();
+  }
+
+  render() {
+    const rows = [...this.robots.values()].sort((a, b) => a.robot_id.localeCompare(b.robot_id));
+    const colour = (i) => PALETTE[i % PALETTE.length];
+    const m = this.app.map;
+    m.layers = {
+      rules: [],
+      pois: m.grid?.points_of_interest || [],
+      tasks: [],
+      paths: rows.map((r, i) => ({ points: r.poses, colour: colour(i), width: 3.5, label: r.robot_id })),
+      draft: null,
+    };
+    m.highlight = { rules: new Set(), colour: "#000", selected: null, errors: new Set() };
+    m.redraw();
+    this.panel.replaceChildren(
+      h("h2", {}, "Robots"),
+      rows.length
+        ? h(
+            "table",
+            { id: "robots" },
+            h("tr", {}, ["robot", "spec", "task", "duration", "why"].map((c) => h("th", {}, c))),
+            rows.map((r, i) =>
+              h(
+                "tr",
+                { "data-robot": r.robot_id },
+                h("td", { style: `color: ${colour(i)}; font-weight: 600` }, r.robot_id),
+                h("td", { class: "spec-version" }, `${r.spec_id} v${r.spec_version}`),
+                h("td", {}, r.task_id),
+                h("td", { class: "num" }, `${Number(r.duration_s).toFixed(1)} s`),
+                h("td", { class: "muted" }, r.reason),
+              ),
+            ),
+          )
+        : h("p", {}, "No robot has been sent a path yet. Assign robots to tasks (PUT /fleet/assignments)."),
+    );
+  }
+}
