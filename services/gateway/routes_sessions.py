@@ -20,7 +20,7 @@ from services.gateway.auth import (
 )
 from services.gateway.bus import GatewayBus
 from services.gateway.models import AnswerIn, Assignments, CreateSession, PlanIn, TaskIn
-from services.learner.service import path_summary
+from services.learner.views import path_summary
 from shared.errors import InvalidInput, NotFound
 from shared.maps.grid import OccupancyGrid
 from shared.planning.task import Pose, Task

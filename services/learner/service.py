@@ -21,6 +21,7 @@ from prometheus_client import CollectorRegistry, Counter, Gauge
 
 from services.bus.rpc import Handler, request
 from services.learner.robots import RobotPublisher
+from services.learner.views import session_view
 from services.planner.dispatcher import PoolPlanner, WorkerPool
 from shared import keys
 from shared.errors import InvalidInput, NotFound
@@ -44,22 +45,6 @@ from shared.wire import (
 log = logging.getLogger(__name__)
 PlannerOf = Callable[[str, str, int], InProcessPlanner]
 FLEET_DOC = "default"
-
-
-def path_summary(r: PlanResult, features: FeatureMatrix) -> dict[str, Any]:
-    """What the operator sees of a path: duration, rules broken and followed, timed poses."""
-    labels = [c.label for c in features.constraints]
-    broken = [labels[i] for i in np.nonzero((r.phi > 0) & (features.signs > 0))[0]]
-    followed = [labels[i] for i in np.nonzero((r.phi > 0) & (features.signs < 0))[0]]
-    return {
-        "task_id": r.task_id,
-        "travel_time": r.travel_time,
-        "violations": broken,
-        "follows": followed,
-        "phi": r.phi.tolist(),
-        "times": r.arrival.tolist(),
-        "poses": r.poses.tolist(),
-    }
 
 
 class LearnerService:
@@ -216,33 +201,7 @@ class LearnerService:
     # -- sessions ----------------------------------------------------------------------------
     def _view(self, state: ls.SessionState) -> dict[str, Any]:
         cfg = state.config
-        features = self.features_of(cfg.map_hash, cfg.spec_id, cfg.spec_version)
-        q = state.pending
-        pending = None
-        if q is not None:
-            pending = {
-                "iteration": q.iteration,
-                "task_index": q.task_index,
-                "task_id": cfg.tasks[q.task_index].task_id,
-                "a": path_summary(q.a.result, features),
-                "b": path_summary(q.b.result, features),
-            }
-        return {
-            "session_id": cfg.session_id,
-            "spec_id": cfg.spec_id,
-            "spec_version": cfg.spec_version,
-            "strategy": cfg.strategy,
-            "subset": cfg.subset,
-            "iteration": state.answers,
-            "budget": cfg.budget,
-            "done": state.done,
-            "closed": state.closed,
-            "pending": pending,
-            **self._learned(state),
-            "constraints": [c.label for c in features.constraints],
-            "signs": features.signs.tolist(),
-            "best": [path_summary(c.result, features) for c in state.best],
-        }
+        return session_view(state, self.features_of(cfg.map_hash, cfg.spec_id, cfg.spec_version), self._learned(state))
 
     def _advance(self, state: ls.SessionState) -> ls.SessionState:
         """Pose the next query (logged first), or close the session when there is none."""

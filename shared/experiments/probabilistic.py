@@ -1,0 +1,159 @@
+"""Simulated probabilistic learning sessions (thesis chapters 6, 7 and 10.3), one task each.
+
+Paths come from an *oracle*: the optimal candidate of a finite file set, or the planner on a
+graph. Per iteration a session records the weight error (eq. 7.3) and path error (eq. 7.4) of
+the estimate, the posterior of the user's own region (chapter 6), the probability that the user
+answers correctly (7.4.2) and the shortest-path calls spent on queries so far.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from shared.learning.probabilistic.candidates import CandidateFile, Pool, feature_keys, sample_box
+from shared.learning.probabilistic.learners import Learner, LearnerConfig
+from shared.learning.probabilistic.merr import region_weight
+from shared.learning.probabilistic.users import SimulatedUser
+from shared.planning import InProcessPlanner
+from shared.planning.metrics import weight_error
+from shared.planning.task import Task
+
+FloatArray = npt.NDArray[np.float64]
+
+
+class Oracle(Protocol):
+    lower: FloatArray
+    upper: FloatArray
+    calls: int
+
+    def optimal(self, weights: FloatArray) -> FloatArray:
+        """Feature rows of the optimal paths for weight rows (k x D) -> (k x D)."""
+        ...
+
+
+class FileOracle:
+    """The optimal candidate of a file's set (a look-up table, as thesis 7.4 uses pre-sampled paths)."""
+
+    def __init__(self, source: CandidateFile) -> None:
+        self.source, self.lower, self.upper, self.calls = source, source.lower, source.upper, 0
+
+    def optimal(self, weights: FloatArray) -> FloatArray:
+        self.calls += weights.shape[0]
+        return self.source.features[np.argmin(weights @ self.source.features.T, axis=1)]
+
+
+class PlannerOracle:
+    """Shortest paths of one task: features ``[phi, t]`` for weights ``[w, w_time]`` (eq. 7.1 = eq. 4.3 x w_time)."""
+
+    def __init__(self, planner: InProcessPlanner, task: Task, lower: FloatArray, upper: FloatArray) -> None:
+        self.planner, self.task, self.lower, self.upper, self.calls = planner, task, lower, upper, 0
+
+    def optimal(self, weights: FloatArray) -> FloatArray:
+        self.calls += weights.shape[0]
+        scaled = weights[:, :-1] / weights[:, -1:]  # the optimum of t + phi . w / w_t is scale-free
+        rows = [r for [r] in self.planner.plan_batch([self.task], scaled)]
+        return np.array([[*r.phi, r.travel_time] for r in rows])
+
+
+def presampled_pool(oracle: Oracle, samples: int, rng: np.random.Generator) -> Pool:
+    """Thesis Algorithm 5/6, line 2: sample prior weights, plan them, keep the non-equivalent paths."""
+    w = sample_box(oracle.lower, oracle.upper, samples, rng)
+    return _pool_from(oracle.optimal(w), w, oracle)
+
+
+def _pool_from(features: FloatArray, weights: FloatArray, oracle: Oracle) -> Pool:
+    first: dict[bytes, int] = {}
+    for i, k in enumerate(feature_keys(features)):
+        first.setdefault(k, i)
+    f = features[sorted(first.values())]
+    if f.shape[0] < 2:  # one path for every weight: add a second so a query exists at all
+        f = np.vstack([f, f[0] * 1.0001])
+    return Pool.build(f, weights, oracle.lower, oracle.upper)
+
+
+@dataclass
+class SessionRecord:
+    strategy: str
+    weight_error: list[float] = field(default_factory=list)  # per iteration 1..K
+    path_error: list[float] = field(default_factory=list)
+    user_region_posterior: list[float] = field(default_factory=list)
+    p_correct: list[float] = field(default_factory=list)
+    calls: list[int] = field(default_factory=list)  # shortest-path calls spent on queries so far
+
+
+def user_region_posterior(learner: Learner, pool: Pool, user_row: FloatArray) -> float:
+    """``P(w_user in Omega_user | U)``: MERR's region posterior, else the posterior mass optimal for that path."""
+    key = feature_keys(user_row[None, :])[0]
+    idx = [i for i, k in enumerate(feature_keys(pool.features)) if k == key]
+    if not idx:
+        return 0.0
+    j = idx[0]
+    if learner.config.strategy == "merr":
+        return float(learner.region_posterior(pool)[j])
+    if learner.config.strategy in ("mvr", "entropy"):
+        s = learner.samples(pool)
+        return float(np.mean(np.argmin(s @ pool.features.T, axis=1) == j))
+    return float(learner.pool_posterior(pool)[pool.opt == j].sum())
+
+
+def simulate(
+    config: LearnerConfig,
+    oracle: Oracle,
+    user: SimulatedUser,
+    *,
+    iterations: int,
+    rng: np.random.Generator,
+    pool: Pool | None = None,
+    presample: int = 200,
+) -> SessionRecord:
+    """One session of ``iterations`` queries; ``pool`` (pre-sampled, shared across trials) or built here.
+
+    The first current path is the one for the upper weight bound (Algorithm 5, line 1: every
+    rule obeyed); ``regret-incremental`` starts from it and ``per_iteration`` prior draws and
+    grows by ``per_iteration`` informative weights per query (thesis 10.3).
+    """
+    learner = Learner(config, rng)
+    incremental = config.strategy == "regret-incremental"
+    calls0 = oracle.calls
+    w_cur = oracle.upper.copy()
+    f_cur = oracle.optimal(w_cur[None, :])[0]
+    if incremental:
+        w = np.vstack([w_cur, sample_box(oracle.lower, oracle.upper, config.per_iteration, rng)])
+        pool = _pool_from(oracle.optimal(w), w, oracle)
+    elif pool is None:
+        pool = presampled_pool(oracle, presample, rng)
+    pool = pool.extended(f_cur[None, :], w_cur[None, :])
+    user_calls = oracle.calls
+    user_row = oracle.optimal(user.weights[None, :])[0]
+    best_cost = float(user.cost(user_row))
+    oracle.calls = user_calls  # the user's own optimum is evaluation, not learning
+    rec = SessionRecord(config.strategy)
+    for _ in range(iterations):
+        if incremental:
+            new = learner.proposal(pool, config.per_iteration)
+            pool = pool.extended(oracle.optimal(new), new)
+        current = pool.index_of(f_cur)
+        pair = learner.query(pool, current, w_cur)
+        if pair is not None:
+            i, j = pair
+            fi, fj = pool.features[i], pool.features[j]
+            rec.p_correct.append(user.prob_correct(fi, fj))
+            first = user.prefers_first(fi, fj, rng)
+            learner.observe(fi, fj) if first else learner.observe(fj, fi)
+            if config.keeps_current and not first:
+                f_cur, w_cur = fj, region_weight(pool, j)
+        else:
+            rec.p_correct.append(float("nan"))
+        rec.calls.append(oracle.calls - calls0)
+        w_est, idx = learner.estimate(pool)
+        marker = oracle.calls
+        f_est = pool.features[idx] if config.strategy == "merr" else oracle.optimal(w_est[None, :])[0]
+        oracle.calls = marker  # evaluating the estimate is not a learning call either
+        rec.path_error.append(float(user.cost(f_est)) / best_cost - 1.0)
+        rec.weight_error.append(weight_error(w_est, user.weights))
+        rec.user_region_posterior.append(user_region_posterior(learner, pool, user_row))
+    return rec

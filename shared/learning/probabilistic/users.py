@@ -1,0 +1,55 @@
+"""Simulated users (seeded through the caller's Generator): who prefers which of two paths.
+
+* ``deterministic``: the path of lower cost ``c = phi . w_user`` (eq. 7.5; a tie goes to the first);
+* ``accuracy``: that path with probability p, the other with 1 - p (eqs. 6.2, 7.6);
+* ``boltzmann``: ``P(P over Q) = 1 / (1 + exp(beta (c(P) - c(Q))))`` (eq. 7.14 for costs:
+  the thesis writes it for rewards, ``e^c`` on top; with costs the lower one is likelier).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from shared.errors import InvalidInput
+
+FloatArray = npt.NDArray[np.float64]
+USER_MODELS = ("deterministic", "accuracy", "boltzmann")
+
+
+@dataclass(frozen=True, eq=False)
+class SimulatedUser:
+    weights: FloatArray  # w_user (D,)
+    model: str = "deterministic"
+    p: float = 1.0
+    beta: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.model not in USER_MODELS:
+            raise InvalidInput("user", "one of " + ", ".join(USER_MODELS), self.model)
+        if self.model == "accuracy" and not 0.5 < self.p <= 1.0:
+            raise InvalidInput("p", "an accuracy in (0.5, 1]", self.p)
+        if self.model == "boltzmann" and not self.beta > 0:
+            raise InvalidInput("beta", "a positive scale", self.beta)
+
+    def cost(self, features: FloatArray) -> FloatArray:
+        return np.asarray(features, dtype=np.float64) @ self.weights
+
+    def prob_first(self, fa: FloatArray, fb: FloatArray) -> float:
+        """Probability that the user prefers the path with features ``fa`` over ``fb``."""
+        ca, cb = float(self.cost(fa)), float(self.cost(fb))
+        if self.model == "boltzmann":
+            z = np.clip(self.beta * (ca - cb), -700.0, 700.0)
+            return float(1.0 / (1.0 + np.exp(z)))
+        right = 1.0 if ca <= cb else 0.0
+        return right if self.model == "deterministic" else self.p * right + (1.0 - self.p) * (1.0 - right)
+
+    def prob_correct(self, fa: FloatArray, fb: FloatArray) -> float:
+        """Probability of choosing the truly cheaper path (thesis 7.4.2)."""
+        pa = self.prob_first(fa, fb)
+        return pa if float(self.cost(fa)) <= float(self.cost(fb)) else 1.0 - pa
+
+    def prefers_first(self, fa: FloatArray, fb: FloatArray, rng: np.random.Generator) -> bool:
+        return bool(rng.random() < self.prob_first(fa, fb))

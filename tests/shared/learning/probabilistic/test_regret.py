@@ -1,0 +1,48 @@
+"""Regret (eqs. 7.7, 7.12, 7.13, 10.1) of known pairs on the toy (tests/shared/learning/probabilistic/toy.py)."""
+
+import numpy as np
+import pytest
+
+from shared.errors import InvalidInput
+from shared.learning.probabilistic import regret
+from shared.learning.probabilistic.candidates import Pool
+from tests.shared.learning.probabilistic.toy import F, W
+
+
+def pool_ace() -> Pool:
+    """Weights a = [.1, .9] (F0, c* .1), c = [.9, .1] (F1, c* .1), e = [.5, .5] (F2, c* .4)."""
+    return Pool.build(F, W[[0, 2, 4]], np.zeros(2), np.ones(2))
+
+
+def test_regret_is_the_cost_ratio_of_eq_7_7() -> None:
+    rg = regret.regret_matrix(pool_ace())
+    # r(a, c) = c(F0, c) / c*(c) = .9 / .1; r(e, a) = c(F2, a) / c*(a) = .4 / .1; r(a, e) = .5 / .4
+    assert rg[0, 1] == pytest.approx(9.0) and rg[1, 0] == pytest.approx(9.0)
+    assert rg[2, 0] == pytest.approx(4.0) and rg[0, 2] == pytest.approx(1.25)
+    assert np.diag(rg) == pytest.approx(np.ones(3))
+
+
+def test_probabilistic_symmetric_regret_and_its_maximizer() -> None:
+    pool = pool_ace()
+    uniform = np.full(3, 1 / 3)
+    r = regret.probabilistic_regret(pool, uniform)
+    assert r[0, 1] == pytest.approx(18.0 / 9) and r[0, 2] == pytest.approx(5.25 / 9)
+    assert regret.max_regret_pair(pool, uniform) == (0, 1)
+    skewed = np.array([0.1, 0.1, 0.8])  # a-c: .01 x 18 = .18; a-e: .08 x 5.25 = .42
+    assert regret.probabilistic_regret(pool, skewed)[0, 2] == pytest.approx(0.42)
+    assert regret.max_regret_pair(pool, skewed) in ((0, 2), (2, 0))
+
+
+def test_keeping_the_current_path_eq_10_1() -> None:
+    pool = pool_ace()
+    post = np.array([0.2, 0.2, 0.6])
+    # P = F0 found for a: against c: .2 (9 + 9) = 3.6; against e: .6 (1.25 + 4) = 3.15
+    assert regret.max_regret_against(pool, post, 0, W[0], 1.0) == 1
+    post = np.array([0.2, 0.1, 0.7])  # c: 1.8, e: 3.675
+    assert regret.max_regret_against(pool, post, 0, W[0], 1.0) == 2
+
+
+def test_regret_needs_positive_optimal_costs() -> None:
+    pool = Pool.build(F - 1.0, W, np.zeros(2), np.ones(2))
+    with pytest.raises(InvalidInput, match="positive"):
+        regret.regret_matrix(pool)
