@@ -43,7 +43,7 @@ class FileOracle:
 
     def optimal(self, weights: FloatArray) -> FloatArray:
         self.calls += weights.shape[0]
-        return self.source.features[np.argmin(weights @ self.source.features.T, axis=1)]
+        return np.asarray(self.source.features[np.argmin(weights @ self.source.features.T, axis=1)], dtype=np.float64)
 
 
 class PlannerOracle:

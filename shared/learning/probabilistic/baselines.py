@@ -54,7 +54,7 @@ def _chunk_scores(costs: npt.NDArray[np.float32], chunk: IntArray, beta: np.floa
     if kind == "volume":
         return np.asarray(np.minimum(1.0 - mean_first, mean_first), dtype=np.float64)
     h_each = (np.maximum(z, 0) + np.log1p(e) - z * (1.0 - p_first)).mean(axis=0, dtype=np.float64)
-    return _entropy_bits(mean_first) - h_each / np.log(2.0)
+    return np.asarray(_entropy_bits(mean_first) - h_each / np.log(2.0), dtype=np.float64)
 
 
 def _scored(samples: FloatArray, features: FloatArray, pairs: IntArray, beta: float, kind: str) -> FloatArray:
