@@ -75,7 +75,12 @@ class CreateSession(Strict):
     spec_version: int | None = Field(None, ge=1)
     tasks: list[TaskIn] = Field(min_length=1, max_length=1000)
     robots: dict[str, list[str]] = {}
-    strategy: Literal["random", "deterministic"] = "deterministic"
+    strategy: Literal["random", "deterministic", "merr", "regret", "regret-incremental", "mvr", "entropy"] = (
+        "deterministic"
+    )
+    p_hat: float = Field(
+        0.85, gt=0.5, le=1.0, description="user accuracy the probabilistic strategies assume (thesis eq. 6.2)"
+    )
     policy: Literal["minSearch", "vertexSearch"] | None = None
     subset: int = Field(5, ge=1, le=1000, description="|L'|: tasks considered per query (thesis Algorithm 4)")
     budget: int = Field(20, ge=1, le=10_000)

@@ -137,6 +137,7 @@ def create_session(request: Request, body: CreateSession, user: Operator) -> dic
             "subset": body.subset,
             "budget": body.budget,
             "seed": body.seed,
+            "p_hat": body.p_hat,
         },
     )
 
@@ -204,23 +205,31 @@ def answer(request: Request, session_id: str, body: AnswerIn, user: Answerer) ->
 def revised_spec(request: Request, session_id: str, user: AnyRole) -> dict[str, Any]:
     s = request.app.state.bus.learner("session/status", {"session_id": session_id})
     broken = {label for p in s["best"] for label in p["violations"]}
-    intervals = s.get("intervals") or [[None, None]] * len(s["constraints"])
+    n = len(s["constraints"])
+    intervals = s.get("intervals") or [None] * n
+    posterior = s.get("posterior") or {}
+    spread = posterior.get("std") or [None] * n
     rules = [
         {
             "constraint": label,
             "sign": "penalty" if sign > 0 else "reward",
             "weight": w,
             "interval": interval,
+            "posterior_std": sd,
             "soft": label in broken if sign > 0 else None,
         }
-        for label, sign, w, interval in zip(s["constraints"], s["signs"], s["estimate"], intervals, strict=True)
+        for label, sign, w, interval, sd in zip(
+            s["constraints"], s["signs"], s["estimate"], intervals, spread, strict=True
+        )
     ]
     return {
         "session_id": session_id,
         "spec_id": s["spec_id"],
         "spec_version": s["spec_version"],
         "iteration": s["iteration"],
+        "strategy": s["strategy"],
         "conflicts": s.get("conflicts", []),
+        "regions": s.get("regions", []),
         "rules": rules,
     }
 

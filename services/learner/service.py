@@ -34,6 +34,7 @@ from shared.rules.features import FeatureMatrix
 from shared.wire import (
     decode,
     encode,
+    read_float,
     read_int,
     read_list,
     read_map,
@@ -229,6 +230,9 @@ class LearnerService:
         budget = read_int(doc, "budget", lo=1, hi=10_000)
         seed = read_int(doc, "seed", optional=True) or 0
         subset = read_int(doc, "subset", lo=1, hi=1000, optional=True) or 5
+        p_hat = read_float(doc, "p_hat", optional=True) or 0.85
+        if not 0.5 < p_hat <= 1.0:
+            raise InvalidInput("p_hat", "an assumed accuracy in (0.5, 1]", p_hat)
         wanted = read_int(doc, "spec_version", lo=1, optional=True)
         tasks = tuple(task_from_wire(t, f"tasks[{i}].") for i, t in enumerate(read_list(doc, "tasks", max_len=1000)))
         if not tasks:
@@ -260,6 +264,7 @@ class LearnerService:
                 features.upper,
                 float(doc.get("eps", 1e-3)),
                 subset,
+                p_hat,
             )
             w0 = features.initial_weights()
             [p0] = self._planner(cfg).plan_batch(list(tasks), w0[None, :])

@@ -59,6 +59,7 @@ class SessionConfig:
     upper: FloatArray
     eps: float = 0.0
     subset: int = 5  # |L'| of thesis Algorithm 4: tasks considered per query
+    p_hat: float = 0.85  # accuracy the probabilistic strategies assume (thesis eqs. 6.2, 7.6)
 
     @property
     def dim(self) -> int:
@@ -84,6 +85,7 @@ class SessionState:
     last_task: int | None = None
     shown: tuple[tuple[int, Candidate], ...] = ()  # (task index, candidate) of every query posed
     row_answer: tuple[int, ...] = ()  # the iteration whose answer added each row of ``feasible``
+    answered: tuple[tuple[int, Candidate, Candidate, str], ...] = ()  # (task, a, b, choice) per answer
 
     @property
     def done(self) -> bool:
@@ -135,6 +137,7 @@ def answer(state: SessionState, iteration: int, choice: str) -> SessionState:
         feasible=feasible,
         row_answer=(*state.row_answer, *([iteration] * learned.b.size)),
         answers=state.answers + 1,
+        answered=(*state.answered, (q.task_index, q.a, q.b, choice)),
         pending=None,
         last_task=q.task_index if choice == "b" else state.last_task,
     )
@@ -172,6 +175,7 @@ def created_event(config: SessionConfig, initial: tuple[Candidate, ...]) -> dict
         "upper": config.upper,
         "eps": config.eps,
         "subset": config.subset,
+        "p_hat": config.p_hat,
         "initial": [candidate_to_wire(c) for c in initial],
     }
 
@@ -203,6 +207,7 @@ def _config(doc: dict[str, Any]) -> tuple[SessionConfig, tuple[Candidate, ...]]:
         upper=read_array(doc, "upper", ndim=1),
         eps=float(doc.get("eps", 0.0)),
         subset=int(doc.get("subset", 5)),
+        p_hat=float(doc.get("p_hat", 0.85)),
     )
     initial = tuple(candidate_from_wire(c, f"initial[{i}].") for i, c in enumerate(read_list(doc, "initial")))
     return config, initial

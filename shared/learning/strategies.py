@@ -3,8 +3,9 @@
 ``random`` is the simplest admissible-by-construction strategy: it samples weights uniformly
 from the bounds intersected with the learned half-spaces (rejection sampling), plans them in
 one batch, and shows the first path not equivalent (thesis Definition 3) to the task's best.
-Tasks take turns. The deterministic and probabilistic strategies of thesis chapters 4-7 plug
-in behind the same :class:`Strategy` protocol.
+Tasks take turns. The deterministic (thesis chapters 4-5) and probabilistic strategies
+(chapters 6, 7, 10.3: ``shared/learning/probabilistic``) plug in behind the same
+:class:`Strategy` protocol.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import numpy.typing as npt
 
 from shared.errors import InvalidInput
 from shared.learning.deterministic import Deterministic
+from shared.learning.probabilistic.fleet import FLEET_STRATEGIES, FleetProbabilistic
 from shared.learning.session import Candidate, Query, SessionState
 from shared.planning.protocol import Planner
 
@@ -76,7 +78,7 @@ class RandomFeasible:
         return {}
 
 
-STRATEGY_NAMES = ("random", "deterministic:minSearch", "deterministic:vertexSearch")
+STRATEGY_NAMES = ("random", "deterministic:minSearch", "deterministic:vertexSearch", *FLEET_STRATEGIES)
 
 
 def strategy_name(strategy: str, policy: str | None = None) -> str:
@@ -85,7 +87,11 @@ def strategy_name(strategy: str, policy: str | None = None) -> str:
         raise InvalidInput("policy", "a policy only with strategy deterministic", policy)
     name = f"{strategy}:{policy or 'minSearch'}" if strategy == "deterministic" else strategy
     if name not in STRATEGY_NAMES:
-        raise InvalidInput("strategy", "random, or deterministic with policy minSearch or vertexSearch", name)
+        raise InvalidInput(
+            "strategy",
+            "random, deterministic (policy minSearch or vertexSearch), " + ", ".join(FLEET_STRATEGIES),
+            name,
+        )
     return name
 
 
@@ -94,4 +100,6 @@ def strategy(name: str, subset: int = 5) -> Strategy:
         raise InvalidInput("strategy", "one of " + ", ".join(STRATEGY_NAMES), name)
     if name.startswith("deterministic:"):
         return Deterministic(name.split(":", 1)[1], subset=subset)
+    if name in FLEET_STRATEGIES:
+        return FleetProbabilistic(name)
     return RandomFeasible()

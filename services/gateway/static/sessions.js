@@ -7,6 +7,11 @@ const COLOUR = { a: "#1565c0", b: "#ef6c00" };
 const STRATEGIES = [
   ["deterministic:minSearch", "deterministic (minSearch)"],
   ["deterministic:vertexSearch", "deterministic (vertexSearch)"],
+  ["merr", "MERR: equivalence regions (ch. 6)"],
+  ["regret", "max regret, pre-sampled (ch. 7)"],
+  ["regret-incremental", "max regret, sample-free (10.3)"],
+  ["mvr", "max volume removal"],
+  ["entropy", "max information gain"],
   ["random", "random feasible weights"],
 ];
 // A constraint label is "<rule id>[/lane<k>]/<kind>"; the rule it belongs to is what the map highlights.
@@ -294,7 +299,15 @@ export class SessionsView {
         h("td", {}, x.constraint),
         h("td", {}, x.sign),
         h("td", { class: "num" }, fmt(x.weight, 3)),
-        h("td", { class: "num" }, x.interval ? `[${fmt(x.interval[0], 3)}, ${fmt(x.interval[1], 3)}]` : "–"),
+        h(
+          "td",
+          { class: "num" },
+          x.interval
+            ? `[${fmt(x.interval[0], 3)}, ${fmt(x.interval[1], 3)}]`
+            : x.posterior_std !== null && x.posterior_std !== undefined
+              ? `± ${fmt(x.posterior_std, 3)}`
+              : "–",
+        ),
         h("td", {}, x.soft === null ? "–" : x.soft ? "soft" : "hard"),
       );
     const ratio = (name, v) => h("tr", {}, h("td", {}, name), h("td", { class: "num" }, fmt(v.before, 3)), h("td", { class: "num" }, fmt(v.after, 3)));
@@ -317,6 +330,7 @@ export class SessionsView {
     this.panel.replaceChildren(
       h("button", { class: "link", onclick: () => ((this.sessionId = null), this.showList()) }, "← all sessions"),
       h("h2", {}, `Result of session ${s.session_id}`),
+      h("p", { class: "muted" }, `${s.strategy} on ${s.spec_id} v${s.spec_version}`),
       this.progress(),
       s.done ? "" : h("button", { class: "link", onclick: () => ((this.mode = "query"), this.refresh()) }, "back to the query"),
       rev.conflicts?.length ? h("p", { class: "warn" }, `Inconsistent answers dropped: ${rev.conflicts.join(", ")}`) : "",
@@ -324,9 +338,30 @@ export class SessionsView {
       h(
         "table",
         { id: "revised" },
-        h("tr", {}, ["constraint", "kind", "weight (s)", "interval", "rule"].map((c) => h("th", {}, c))),
+        h(
+          "tr",
+          {},
+          ["constraint", "kind", "weight (s)", rev.rules.some((x) => x.interval) ? "interval" : "posterior sd", "rule"].map(
+            (c) => h("th", {}, c),
+          ),
+        ),
         rev.rules.map(row),
       ),
+      rev.regions?.length
+        ? h(
+            "div",
+            { id: "regions" },
+            h("h3", {}, "Most likely paths (equivalence regions)"),
+            h(
+              "table",
+              {},
+              h("tr", {}, ["task", "posterior", "duration (s)"].map((c) => h("th", {}, c))),
+              rev.regions.map((g) =>
+                h("tr", {}, h("td", {}, g.task_id), h("td", { class: "num" }, fmt(g.posterior, 3)), h("td", { class: "num" }, fmt(g.travel_time, 1))),
+              ),
+            ),
+          )
+        : "",
       h("h3", {}, "Before and after (thesis 5.2.4)"),
       h("table", { id: "ratios" }, h("tr", {}, ["", "before", "after"].map((c) => h("th", {}, c))), ratio("time ratio", r.time_ratio), ratio("entropy ratio", r.entropy_ratio)),
       h("h3", {}, "Each task's path"),

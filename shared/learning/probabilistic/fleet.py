@@ -1,0 +1,205 @@
+"""The probabilistic strategies in a multi-task learning session on the lattice.
+
+Features are ``[phi, t]`` and weights ``[w, 1]`` (cost = eq. 4.3). Each task has its own pool:
+``samples`` prior weights planned for that task (``regret-incremental``: ``per_iteration``
+weights at first, then ``per_iteration`` informative ones per query, thesis 10.3), plus every
+path shown. The prior box is the session's bounds, penalties capped at twice the longest best
+path (a higher penalty changes no optimal path). Every answer, on any task, is one observation
+for the shared weights; "about the same" teaches these models nothing. Tasks take turns; the
+query always keeps the task's current best path (the robot drives it meanwhile), and the
+estimate is each strategy's own (for MERR over several tasks: the prior weight maximizing the
+product of the tasks' region posteriors).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from shared.learning.probabilistic.candidates import Pool, feature_keys, sample_box
+from shared.learning.probabilistic.learners import Learner, LearnerConfig
+from shared.learning.probabilistic.merr import region_posterior, region_weight
+from shared.learning.session import Candidate, Query, SessionState
+from shared.planning.protocol import Planner
+from shared.planning.task import PlanResult
+
+FloatArray = npt.NDArray[np.float64]
+FLEET_STRATEGIES = ("merr", "regret", "regret-incremental", "mvr", "entropy")
+
+
+def row(r: PlanResult) -> FloatArray:
+    return np.array([*r.phi, r.travel_time])
+
+
+@dataclass
+class TaskPool:
+    """One task's candidates (by equivalence class) and the weights planned or shown for it."""
+
+    lower: FloatArray
+    upper: FloatArray
+    paths: dict[bytes, Candidate] = field(default_factory=dict)  # feature key -> a weight and its path
+    weights: list[FloatArray] = field(default_factory=list)
+    grown_to: int = 0  # the last iteration whose informative weights were added
+    pool: Pool | None = None
+
+    def add(self, cands: list[Candidate]) -> None:
+        rows = [row(c.result) for c in cands]
+        for key, c in zip(feature_keys(np.array(rows)), cands, strict=True):
+            if key not in self.paths:
+                self.paths[key] = c
+            self.weights.append(np.append(c.weights, 1.0))
+        if len(self.paths) >= 2:
+            features = np.array([row(c.result) for c in self.paths.values()])
+            self.pool = Pool.build(
+                features, np.clip(np.array(self.weights), self.lower, self.upper), self.lower, self.upper
+            )
+
+    def candidate(self, index: int) -> Candidate:
+        assert self.pool is not None
+        return self.paths[feature_keys(self.pool.features[index][None, :])[0]]
+
+
+class FleetProbabilistic:
+    """The session strategy (``Strategy`` protocol) of one of :data:`FLEET_STRATEGIES`."""
+
+    def __init__(self, name: str, *, samples: int = 96, per_iteration: int = 8, beta_hat: float = 0.5) -> None:
+        self.name, self.samples, self.per_iteration, self.beta_hat = name, samples, per_iteration, beta_hat
+        self.pools: dict[int, TaskPool] = {}
+        self.plans = 0
+        self._key: int | None = None
+
+    def _config(self, state: SessionState) -> LearnerConfig:
+        return LearnerConfig(
+            self.name,
+            p_hat=state.config.p_hat,
+            beta_hat=self.beta_hat,
+            per_iteration=self.per_iteration,
+            keep_current=True,
+        )
+
+    def _box(self, state: SessionState) -> tuple[FloatArray, FloatArray]:
+        cfg = state.config
+        horizon = 2.0 * max(c.result.travel_time for c in state.best) + 1.0
+        return np.append(cfg.lower, 1.0), np.append(np.minimum(cfg.upper, horizon), 1.0)
+
+    def _learner(self, state: SessionState, answers: int | None = None) -> Learner:
+        cfg = state.config
+        learner = Learner(self._config(state), np.random.default_rng([cfg.seed, 7, state.answers]))
+        for _, a, b, choice in state.answered[:answers]:
+            if choice == "a":
+                learner.observe(row(a.result), row(b.result))
+            elif choice == "b":
+                learner.observe(row(b.result), row(a.result))
+        return learner
+
+    def _plan(self, planner: Planner, state: SessionState, task: int, weights: FloatArray) -> list[Candidate]:
+        results = planner.plan_batch([state.config.tasks[task]], weights[:, :-1])
+        self.plans += weights.shape[0]
+        return [Candidate(w[:-1], r) for w, [r] in zip(weights, results, strict=True)]
+
+    def task_pool(self, state: SessionState, task: int, planner: Planner) -> TaskPool:
+        """The task's pool, grown to this iteration (rebuilt the same way after a restart)."""
+        cfg = state.config
+        if self._key != id(cfg):
+            self.pools, self._key = {}, id(cfg)
+        lower, upper = self._box(state)
+        if task not in self.pools:
+            rng = np.random.default_rng([cfg.seed, 1, task])
+            n = self.per_iteration if self.name == "regret-incremental" else self.samples
+            tp = TaskPool(lower, upper)
+            tp.add([state.best[task], *self._plan(planner, state, task, sample_box(lower, upper, n, rng))])
+            self.pools[task] = tp
+        tp = self.pools[task]
+        shown = [state.best[task]] + [c for t, c in state.shown if t == task]
+        tp.add(shown)
+        if self.name == "regret-incremental":
+            for it in range(tp.grown_to + 1, state.answers + 2):
+                learner = self._learner(state, it - 1)
+                learner.rng = np.random.default_rng([cfg.seed, 2, task, it])
+                if tp.pool is not None:
+                    tp.add(self._plan(planner, state, task, learner.proposal(tp.pool, self.per_iteration)))
+                tp.grown_to = it
+        return tp
+
+    # -- the Strategy protocol --------------------------------------------------------------
+    def propose(self, state: SessionState, planner: Planner) -> Query | None:
+        cfg = state.config
+        iteration = state.answers + 1
+        n = len(cfg.tasks)
+        learner = self._learner(state)
+        for k in range(n):  # tasks take turns; one without a new path passes its turn on
+            task = (iteration - 1 + k) % n
+            tp = self.task_pool(state, task, planner)
+            if tp.pool is None:
+                continue
+            current = tp.pool.index_of(row(state.best[task].result))
+            w_cur = np.append(state.best[task].weights, 1.0).clip(tp.pool.lower, tp.pool.upper)
+            pair = learner.query(tp.pool, current, w_cur)
+            if pair is None:
+                continue
+            b = tp.candidate(pair[1])
+            if not b.result.equivalent_to(state.best[task].result):
+                return Query(iteration, task, state.best[task], b)
+        return None
+
+    def _union(self, state: SessionState) -> Pool | None:
+        pools = [tp.pool for tp in self.pools.values() if tp.pool is not None]
+        if not pools:
+            return None
+        first = pools[0]
+        return Pool.build(first.features, np.vstack([p.weights for p in pools]), first.lower, first.upper)
+
+    def estimate(self, state: SessionState) -> FloatArray:
+        """The learned weights ``[w, 1]`` (see the module docstring)."""
+        union = self._union(state)
+        if union is None:
+            return np.append(state.estimate(), 1.0)
+        learner = self._learner(state)
+        if self.name != "merr":
+            return learner.estimate(union)[0]
+        score = np.zeros(union.weights.shape[0])
+        for tp in self.pools.values():
+            if tp.pool is None:
+                continue
+            post = region_posterior(
+                tp.pool, learner.h if learner.answers else np.zeros((0, union.dim)), learner.config.p_hat
+            )
+            with np.errstate(divide="ignore"):
+                score += np.log(post[np.argmin(union.weights @ tp.pool.features.T, axis=1)])
+        best = union.weights[score == score.max()]
+        return np.asarray(best.mean(axis=0), dtype=np.float64)
+
+    def final_weights(self, state: SessionState) -> FloatArray:
+        return np.asarray(self.estimate(state)[:-1], dtype=np.float64)
+
+    def summary(self, state: SessionState) -> dict[str, object]:
+        union = self._union(state)
+        if union is None:
+            return {}
+        learner = self._learner(state)
+        s = learner.summary(union)
+        out: dict[str, object] = {
+            "posterior": {"mean": list(s["mean"])[:-1], "std": list(s["std"])[:-1]},  # type: ignore[call-overload]
+            "observations": learner.answers,
+        }
+        if self.name == "merr":
+            h = learner.h if learner.answers else np.zeros((0, union.dim))
+            regions = []
+            for task, tp in sorted(self.pools.items()):
+                if tp.pool is None:
+                    continue
+                post = region_posterior(tp.pool, h, learner.config.p_hat)
+                for i in np.argsort(-post)[:3]:
+                    c = tp.candidate(int(i))
+                    regions.append(
+                        {
+                            "task_id": state.config.tasks[task].task_id,
+                            "posterior": float(post[i]),
+                            "travel_time": c.result.travel_time,
+                            "weights": region_weight(tp.pool, int(i))[:-1].tolist(),
+                        }
+                    )
+            out["regions"] = regions
+        return out

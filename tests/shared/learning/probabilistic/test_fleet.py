@@ -1,0 +1,71 @@
+"""The probabilistic strategies in a session on thesis Fig. 4.3 (tests/thesis_example.py).
+
+A deterministic operator with ``w_user = [3, 2]`` prefers the detour (8 s, no rule broken) over
+P1 (4 s + 3 + 2) and P2 (6 s + 3). Every strategy's queries keep the current path, its answers
+fold into the session, and a replayed session proposes the same next query.
+"""
+
+import numpy as np
+import pytest
+
+from shared.learning import session as ls
+from shared.learning.probabilistic.fleet import FLEET_STRATEGIES, FleetProbabilistic
+from shared.learning.strategies import strategy
+from shared.wire import decode, encode
+from tests.thesis_example import TASK, example_planner
+
+
+def start(name: str, budget: int = 6) -> tuple[ls.SessionState, list[tuple[str, dict]]]:  # type: ignore[type-arg]
+    planner = example_planner()
+    upper = np.full(2, 8.0)
+    cfg = ls.SessionConfig(
+        "s", "spec", 1, "h" * 64, (TASK,), {}, name, budget, 3, np.zeros(2), upper, 1e-3, subset=1, p_hat=0.9
+    )
+    p0 = planner.plan(TASK, np.full(2, 0.5))  # P1 (4 s, both rules broken) as the first path
+    initial = (ls.Candidate(np.full(2, 0.5), p0),)
+    return ls.start(cfg, initial), [("created", ls.created_event(cfg, initial))]
+
+
+def cost(r: object, w: np.ndarray) -> float:
+    return float(r.travel_time + r.phi @ w)  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("name", FLEET_STRATEGIES)
+def test_a_session_reaches_the_users_path_and_replays(name: str) -> None:
+    planner = example_planner()
+    w_user = np.array([3.0, 2.0])
+    state, log = start(name)
+    strat = strategy(name)
+    assert isinstance(strat, FleetProbabilistic)
+    while not state.done:
+        q = strat.propose(state, planner)
+        if q is None:
+            break
+        assert q.a is state.best[q.task_index]  # the current path is kept
+        assert not q.b.result.equivalent_to(q.a.result)
+        log.append(("query", ls.query_event(q)))
+        state = ls.pose_query(state, q)
+        choice = "a" if cost(q.a.result, w_user) <= cost(q.b.result, w_user) else "b"
+        log.append(("answer", {"iteration": q.iteration, "choice": choice}))
+        state = ls.answer(state, q.iteration, choice)
+    assert state.best[0].result.travel_time == 8.0  # the detour, optimal for the user
+    w = strat.final_weights(state)
+    assert w.shape == (2,) and np.all(w >= 0) and np.all(w <= 8.0)
+    assert planner.plan(TASK, w).travel_time == 8.0  # the estimate's own path is the user's too
+    summary = strat.summary(state)
+    posterior = summary["posterior"]
+    assert len(posterior["mean"]) == len(posterior["std"]) == 2  # type: ignore[index]
+    if name == "merr":
+        assert summary["regions"][0]["travel_time"] == 8.0  # type: ignore[index]
+    replayed = ls.replay((kind, decode(encode(doc))) for kind, doc in log)
+    if not state.done:
+        fresh = strategy(name)
+        a, b = strat.propose(state, planner), fresh.propose(replayed, planner)
+        assert (a is None) == (b is None)
+        if a is not None and b is not None:
+            assert a.b.result.equivalent_to(b.b.result)
+
+
+def test_an_unknown_strategy_names_the_choices() -> None:
+    with pytest.raises(Exception, match="merr"):
+        strategy("bayes")
