@@ -109,6 +109,10 @@ class Learner:
             self._chains_at = self.answers
         return self._chains
 
+    def forget_samples(self) -> None:
+        """Drop the chains: the next :meth:`samples` starts again from prior draws."""
+        self._chains, self._chains_at = None, -1
+
     def region_posterior(self, pool: Pool) -> FloatArray:
         return merr.region_posterior(pool, self._h(pool.dim), self.config.p_hat)
 
