@@ -15,6 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from tqdm import tqdm
 
+from services.cli import experiment_probabilistic
 from shared.errors import PrefleetError
 from shared.experiments.deterministic import Trial, carried, run_multi_task, run_trial
 from shared.lattice import RoadmapConfig, build_roadmap
@@ -64,11 +65,12 @@ SETUP_NOTES = [
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("experiment", help="run the thesis' simulated experiments")
-    p.add_argument("kind", choices=("deterministic",))
+    p.add_argument("kind", choices=("deterministic", "probabilistic"))
     p.add_argument("--trials", type=int, default=20, help="trials per table cell")
     p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--out", type=Path, default=Path("out/experiment-deterministic"))
-    p.add_argument("--sites", default="warehouse,depot")
+    p.add_argument("--out", type=Path, default=None, help="default: out/experiment-<kind>")
+    p.add_argument("--sites", default="warehouse,depot", help="deterministic: the sites to run on")
+    experiment_probabilistic.add_arguments(p)
     p.set_defaults(run=run)
 
 
@@ -94,6 +96,9 @@ def penalty_columns(planner: InProcessPlanner) -> np.ndarray:
 
 
 def run(args: argparse.Namespace) -> int:
+    args.out = args.out or Path(f"out/experiment-{args.kind}")
+    if args.kind == "probabilistic":
+        return experiment_probabilistic.run(args)
     args.out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(args.seed)
     report: list[str] = ["# Deterministic specification revision: thesis chapters 4-5 reproduced", ""]

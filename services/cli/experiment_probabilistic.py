@@ -1,0 +1,169 @@
+"""``prefleet experiment probabilistic``: thesis chapters 6, 7 and 10.3 on warehouse area specifications.
+
+Runs, on the bundled warehouse as a 4-connected 0.5 m roadmap (parallel edges at 0.5 and 1 m/s):
+
+* chapter 6, Experiments 1-3: MERR vs MVR on 26- and 52-area specifications, posterior of the
+  user's region over 30 iterations (Figures 6.1-6.3);
+* chapter 7, *Mobile*: Regret vs Entropy on an 18-area specification (19 weights), three
+  start-goal pairs, weight and path error over 10 iterations and the probability of a correct
+  answer (Figures 7.3c, 7.4);
+* thesis 10.3: sample-free (incremental) vs pre-sampled regret, path error against shortest-path calls;
+* 7.4.3: how training path error and weight error predict the path error on held-out tasks.
+
+Everything is seeded; ``bench/reports/probabilistic/`` holds the committed run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from services.cli import report_probabilistic as rp
+from shared.experiments.areas import Setup, build_setup, calibrated_beta, unit_sphere_weights
+from shared.experiments.probabilistic import SessionRecord, simulate
+from shared.lattice import RoadmapConfig, build_roadmap
+from shared.lattice.graph import MotionGraph
+from shared.learning.probabilistic.learners import LearnerConfig
+from shared.learning.probabilistic.users import SimulatedUser
+from shared.planning.metrics import weight_error
+from shared.sites.site import Site
+from shared.sites.warehouse import WarehouseConfig, generate_warehouse
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("probabilistic")
+    g.add_argument("--reps", type=int, default=3, help="chapter 6: repetitions per (spec, task, user weight)")
+    g.add_argument("--mobile-trials", type=int, default=200, help="chapter 7 Mobile: trials per strategy")
+    g.add_argument("--presample", type=int, default=1000, help="prior weights planned per task for the pools")
+
+
+def site_and_graph() -> tuple[Site, MotionGraph]:
+    site = generate_warehouse(WarehouseConfig(seed=7, n_tasks=40))
+    return site, build_roadmap(site.grid, RoadmapConfig(step_m=0.5, speeds_mps=(0.5, 1.0), connectivity=4))
+
+
+def session(setup: Setup, task: int, cfg: LearnerConfig, user: SimulatedUser, *, k: int, seed: int) -> SessionRecord:
+    pool = None if cfg.strategy == "regret-incremental" else setup.pools[task]
+    rng = np.random.default_rng(seed)
+    return simulate(cfg, setup.oracle(task), user, iterations=k, rng=rng, pool=pool)
+
+
+def chapter_6(args: argparse.Namespace, site: Site, graph: MotionGraph, rng: np.random.Generator) -> dict[str, Any]:
+    setups = {
+        n: build_setup(site, graph, areas=n, n_tasks=2, rng=rng, presample=args.presample, revision=True)
+        for n in (26, 52)
+    }
+    users = {
+        n: [rng.uniform(s.lower, s.upper) for _ in range(3)] for n, s in setups.items()
+    }  # three hidden weights per specification (thesis 6.3)
+    betas = {n: calibrated_beta(s.pools[0], users[n]) for n, s in setups.items()}
+    trials = [
+        (n, t, u, r) for n, s in setups.items() for t in range(len(s.tasks)) for u in range(3) for r in range(args.reps)
+    ]
+    rows: list[dict[str, Any]] = []
+
+    def run(exp: int, k: int, make: Any, cells: list[tuple[str, str, Any]], only: int | None = None) -> None:
+        chosen = [tr for tr in trials if only is None or tr[0] == only]
+        for c, (label, strategy, extra) in enumerate(tqdm(cells, desc=f"chapter 6 experiment {exp}", unit="cell")):
+            for n, t, u, r in chosen:
+                user, cfg = make(n, users[n][u], strategy, extra)
+                seed = int(np.random.SeedSequence([args.seed, exp, c, n, t, u, r]).generate_state(1)[0])
+                rec = session(setups[n], t, cfg, user, k=k, seed=seed)
+                rows.append({"experiment": exp, "cell": label, "spec": n, "task": t, "user": u, "rep": r, "rec": rec})
+
+    def exp1(n: int, w: np.ndarray, strategy: str, _: Any) -> tuple[SimulatedUser, LearnerConfig]:
+        return SimulatedUser(w, "boltzmann", beta=betas[n]), LearnerConfig(strategy, p_hat=0.9, beta_hat=betas[n])
+
+    def exp2(n: int, w: np.ndarray, strategy: str, p: float) -> tuple[SimulatedUser, LearnerConfig]:
+        return SimulatedUser(w, "accuracy", p=p), LearnerConfig(strategy, p_hat=p, beta_hat=betas[n])
+
+    def exp3(n: int, w: np.ndarray, strategy: str, pp: tuple[float, float]) -> tuple[SimulatedUser, LearnerConfig]:
+        return SimulatedUser(w, "accuracy", p=pp[0]), LearnerConfig(strategy, p_hat=pp[1])
+
+    run(1, 30, exp1, [("MERR", "merr", None), ("MVR", "mvr", None)])
+    run(2, 30, exp2, [(f"{s.upper()} p={p}", s, p) for p in (0.9, 0.8) for s in ("merr", "mvr")])
+    for n in (26, 52):
+        cells = [(f"{n} p={p} p_hat={ph:.2f}", "merr", (p, ph)) for p in (0.7, 0.85) for ph in (p - 0.1, p, p + 0.1)]
+        run(3, 20, exp3, cells, only=n)
+    return {"setups": setups, "betas": betas, "rows": rows}
+
+
+def chapter_7(args: argparse.Namespace, site: Site, graph: MotionGraph, rng: np.random.Generator) -> dict[str, Any]:
+    setup = build_setup(site, graph, areas=18, n_tasks=3, rng=rng, presample=args.presample, revision=False)
+    d = setup.planner.dim + 1
+    probe = [unit_sphere_weights(d, rng) for _ in range(20)]
+    beta = float(np.median([calibrated_beta(p, probe) for p in setup.pools]))
+    mobile: list[dict[str, Any]] = []
+    for strategy, cfg in (
+        ("Regret", LearnerConfig("regret", p_hat=0.85)),
+        ("Entropy", LearnerConfig("entropy", beta_hat=beta)),
+    ):
+        for trial in tqdm(range(args.mobile_trials), desc=f"chapter 7 {strategy}", unit="trial"):
+            trng = np.random.default_rng([args.seed, 7, trial])
+            user = SimulatedUser(unit_sphere_weights(d, trng), "boltzmann", beta=beta)
+            rec = session(setup, trial % 3, cfg, user, k=10, seed=int(trng.integers(1 << 31)))
+            mobile.append({"strategy": strategy, "trial": trial, "rec": rec})
+    sample_free: list[dict[str, Any]] = []
+    variants = [
+        ("pre-sampled (Alg. 6)", LearnerConfig("regret", p_hat=0.85)),
+        ("pre-sampled, current kept", LearnerConfig("regret", p_hat=0.85, keep_current=True)),
+        ("incremental l=4", LearnerConfig("regret-incremental", p_hat=0.85, per_iteration=4)),
+        ("incremental l=8", LearnerConfig("regret-incremental", p_hat=0.85, per_iteration=8)),
+    ]
+    n_sf = min(args.mobile_trials, 60)
+    for label, cfg in variants:
+        for trial in tqdm(range(n_sf), desc=f"10.3 {label}", unit="trial"):
+            trng = np.random.default_rng([args.seed, 10, trial])
+            user = SimulatedUser(unit_sphere_weights(d, trng), "boltzmann", beta=beta)
+            rec = session(setup, trial % 3, cfg, user, k=10, seed=int(trng.integers(1 << 31)))
+            upfront = 0 if cfg.strategy == "regret-incremental" else args.presample
+            sample_free.append({"variant": label, "trial": trial, "rec": rec, "upfront": upfront})
+    return {
+        "setup": setup,
+        "beta": beta,
+        "mobile": mobile,
+        "sample_free": sample_free,
+        "generalization": generalization(setup, rng),
+    }
+
+
+def generalization(setup: Setup, rng: np.random.Generator, users: int = 30, estimates: int = 40) -> dict[str, Any]:
+    """Thesis 7.4.3: task 0 trains, the others test; estimates are perturbed user weights."""
+    d = setup.planner.dim + 1
+    out: dict[str, list[float]] = {"train_path": [], "weight": [], "test_path": []}
+    oracles = [setup.oracle(i) for i in range(len(setup.tasks))]
+    for _ in tqdm(range(users), desc="7.4.3 generalization", unit="user"):
+        w_user = unit_sphere_weights(d, rng)
+        best = [float(o.optimal(w_user[None, :])[0] @ w_user) for o in oracles]
+        sigma = rng.uniform(0.0, 0.6, estimates)
+        est = np.abs(w_user + sigma[:, None] * rng.standard_normal((estimates, d)))
+        est[:, -1] = np.maximum(est[:, -1], 0.05 * np.linalg.norm(est, axis=1))
+        rows = [o.optimal(est) for o in oracles]  # per task: (estimates, d) features
+        errors = np.array([(r @ w_user) / b - 1.0 for r, b in zip(rows, best, strict=True)])  # (tasks, estimates)
+        out["train_path"] += errors[0].tolist()
+        out["test_path"] += errors[1:].mean(axis=0).tolist()
+        out["weight"] += [weight_error(e, w_user) for e in est]
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    args.out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    rng = np.random.default_rng(args.seed)
+    site, graph = site_and_graph()
+    ch6 = chapter_6(args, site, graph, rng)
+    ch7 = chapter_7(args, site, graph, rng)
+    report = rp.write_report(args.out, graph, ch6, ch7)
+    report += [
+        "",
+        f"Generated by `prefleet experiment probabilistic --reps {args.reps} --mobile-trials {args.mobile_trials} "
+        f"--presample {args.presample} --seed {args.seed}` in {time.perf_counter() - started:.0f} s.",
+        "",
+    ]
+    (args.out / "report.md").write_text("\n".join(report) + "\n", encoding="utf-8")
+    print(f"report: {args.out / 'report.md'}")
+    return 0

@@ -1,0 +1,281 @@
+"""Tables, CSV files and figures of ``prefleet experiment probabilistic``, with the thesis' numbers beside ours."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+import numpy as np
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+from shared.lattice.graph import MotionGraph
+
+THESIS_6 = {
+    "1": "MERR: 70 % of trials pass 0.5 within 30 iterations, median passes 0.5 at iteration 17 and 0.9 at 21; "
+    "MVR: 40 %, median below 0.2 after 30.",
+    "2": "p = 0.9: MERR 80 % (median 0.6), MVR under 45 % reach 0.5; p = 0.8: MERR 42 %, MVR 20 %.",
+    "3": "A misestimate of +-0.1 changes little; p = 0.7 learns slowly, on the 52-constraint spec hardly at all.",
+}
+THESIS_7 = (
+    "Mobile (Fig. 7.3c): weight error no better for either; Regret reaches near-zero path error for nearly all "
+    "trials after 5 iterations, Entropy's median is 0 at iteration 8 with a mean of about 0.15. Both users answer "
+    "99 % correctly (Fig. 7.4)."
+)
+
+
+def _posteriors(rows: list[dict[str, Any]]) -> np.ndarray:
+    return np.array([r["rec"].user_region_posterior for r in rows])
+
+
+def _first_at(curve: np.ndarray, level: float) -> str:
+    hit = np.nonzero(curve >= level)[0]
+    return str(int(hit[0]) + 1) if hit.size else "never"
+
+
+def chapter_6_table(rows: list[dict[str, Any]], report: list[str]) -> None:
+    report += [
+        "| experiment | cell | trials | final >= 0.5 | final >= 0.9 | median at 10 / 20 / last "
+        "| median passes 0.5 / 0.9 |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for exp in (1, 2, 3):
+        cells = list(dict.fromkeys(r["cell"] for r in rows if r["experiment"] == exp))
+        for cell in cells:
+            a = _posteriors([r for r in rows if r["experiment"] == exp and r["cell"] == cell])
+            med = np.median(a, axis=0)
+            report.append(
+                f"| {exp} | {cell} | {a.shape[0]} | {np.mean(a[:, -1] >= 0.5):.0%} | {np.mean(a[:, -1] >= 0.9):.0%} "
+                f"| {med[9]:.2f} / {med[min(19, med.size - 1)]:.2f} / {med[-1]:.2f} "
+                f"| {_first_at(med, 0.5)} / {_first_at(med, 0.9)} |"
+            )
+    report += ["", *(f"- Thesis, experiment {k}: {v}" for k, v in THESIS_6.items()), ""]
+
+
+def chapter_6_figures(out: Path, rows: list[dict[str, Any]]) -> None:
+    for exp, title in ((1, "Experiment 1: MVR (Boltzmann) user"), (2, "Experiment 2: constant-accuracy user")):
+        fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4))
+        cells = list(dict.fromkeys(r["cell"] for r in rows if r["experiment"] == exp))
+        levels = np.linspace(0, 1, 101)
+        for cell in cells:
+            a = _posteriors([r for r in rows if r["experiment"] == exp and r["cell"] == cell])
+            left.plot(levels, [np.mean(a[:, -1] >= x) * 100 for x in levels], label=cell)
+            right.plot(np.arange(1, a.shape[1] + 1), np.median(a, axis=0), label=cell)
+        left.set(xlabel="posterior of the user's region", ylabel="% of trials reaching it (30 iterations)")
+        right.set(xlabel="iteration", ylabel="median posterior of the user's region", ylim=(0, 1))
+        for ax in (left, right):
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+        fig.suptitle(f"{title} (thesis Fig. 6.{exp})")
+        fig.tight_layout()
+        fig.savefig(out / f"figure-6-{exp}.png", dpi=110)
+        plt.close(fig)
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharey=True)
+    for ax, (spec, p) in zip(axes.flat, [(26, 0.7), (26, 0.85), (52, 0.7), (52, 0.85)], strict=True):
+        for r_cell in dict.fromkeys(r["cell"] for r in rows if r["experiment"] == 3 and r["spec"] == spec):
+            if f"p={p} " not in r_cell:
+                continue
+            a = _posteriors([r for r in rows if r["experiment"] == 3 and r["cell"] == r_cell])
+            ax.plot(np.arange(1, a.shape[1] + 1), a.mean(axis=0), label=r_cell.split(" ", 2)[2])
+        ax.set(title=f"{spec} areas, p = {p}", xlabel="iteration", ylabel="mean posterior of the user's region")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("Experiment 3: MERR with a misestimated accuracy (thesis Fig. 6.3)")
+    fig.tight_layout()
+    fig.savefig(out / "figure-6-3.png", dpi=110)
+    plt.close(fig)
+
+
+def _boxes(ax: Any, data: dict[str, np.ndarray], ylabel: str) -> None:
+    names = list(data)
+    k = next(iter(data.values())).shape[1]
+    width = 0.8 / len(names)
+    for i, name in enumerate(names):
+        pos = np.arange(1, k + 1) + (i - (len(names) - 1) / 2) * width
+        b = ax.boxplot(
+            data[name], positions=pos, widths=width * 0.9, showmeans=True, patch_artist=True, manage_ticks=False
+        )
+        for patch in b["boxes"]:
+            patch.set_facecolor(f"C{i}")
+            patch.set_alpha(0.5)
+        ax.plot([], [], color=f"C{i}", label=name, linewidth=6, alpha=0.5)
+    ax.set(xlabel="iteration", ylabel=ylabel, xticks=range(1, k + 1))
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+
+
+def chapter_7(out: Path, ch7: dict[str, Any], report: list[str]) -> None:
+    mob = ch7["mobile"]
+    by = {s: [m["rec"] for m in mob if m["strategy"] == s] for s in ("Regret", "Entropy")}
+    we = {s: np.array([r.weight_error for r in v]) for s, v in by.items()}
+    pe = {s: np.array([r.path_error for r in v]) for s, v in by.items()}
+    pc = {s: np.array([r.p_correct for r in v]) for s, v in by.items()}
+    fig, (a, b) = plt.subplots(1, 2, figsize=(12, 4))
+    _boxes(a, we, "weight error (eq. 7.3)")
+    _boxes(b, pe, "path error (eq. 7.4)")
+    fig.suptitle("Mobile: Regret vs Entropy (thesis Fig. 7.3c)")
+    fig.tight_layout()
+    fig.savefig(out / "figure-7-3.png", dpi=110)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    _boxes(ax, pc, "P(correct answer) (eq. 7.14)")
+    fig.suptitle("Easiness of queries (thesis Fig. 7.4)")
+    fig.tight_layout()
+    fig.savefig(out / "figure-7-4.png", dpi=110)
+    plt.close(fig)
+    s = ch7["setup"]
+    report += [
+        f"## Chapter 7, *Mobile*: {len(s.tasks)} tasks, {s.planner.dim} areas ({s.coverage:.0%} of the free space), "
+        f"{s.planner.dim + 1} weights; {len(by['Regret'])} trials per strategy; Boltzmann beta = {ch7['beta']:.3g}",
+        "",
+        f"Candidates per task (pre-sampled from {len(s.pools[0].weights)} weights): "
+        + ", ".join(str(p.n) for p in s.pools)
+        + " (thesis: 5-32).",
+        "",
+        "| strategy | path error mean / median at 1, 5, 8, 10 | share of trials at 0 (iteration 5 / 10) "
+        "| weight error mean at 10 | P(correct) |",
+        "|---|---|---|---|---|",
+    ]
+    for name in by:
+        e = pe[name]
+        cols = " · ".join(f"{e[:, i].mean():.3f} / {np.median(e[:, i]):.3f}" for i in (0, 4, 7, 9))
+        report.append(
+            f"| {name} | {cols} | {np.mean(e[:, 4] < 1e-9):.0%} / {np.mean(e[:, 9] < 1e-9):.0%} "
+            f"| {we[name][:, -1].mean():.3f} | {np.nanmean(pc[name]):.1%} |"
+        )
+    report += [
+        "",
+        f"- Thesis: {THESIS_7}",
+        "",
+        "![Figure 7.3](figure-7-3.png)",
+        "",
+        "![Figure 7.4](figure-7-4.png)",
+        "",
+    ]
+    sample_free(out, ch7["sample_free"], report)
+    generalization(out, ch7["generalization"], report)
+    with (out / "mobile.csv").open("w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(["strategy", "trial", "iteration", "weight_error", "path_error", "p_correct"])
+        for m in mob:
+            r = m["rec"]
+            for k in range(len(r.path_error)):
+                w.writerow([m["strategy"], m["trial"], k + 1, r.weight_error[k], r.path_error[k], r.p_correct[k]])
+
+
+def sample_free(out: Path, rows: list[dict[str, Any]], report: list[str]) -> None:
+    report += [
+        "## Thesis 10.3: sample-free regret vs pre-sampled regret",
+        "",
+        "| variant | shortest-path calls for 10 queries | path error mean at 1 / 5 / 10 | share at 0 after 10 |",
+        "|---|---|---|---|",
+    ]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for i, label in enumerate(dict.fromkeys(r["variant"] for r in rows)):
+        sel = [r for r in rows if r["variant"] == label]
+        e = np.array([r["rec"].path_error for r in sel])
+        calls = np.array([[r["upfront"] + c for c in r["rec"].calls] for r in sel]).mean(axis=0)
+        ax.plot(calls, e.mean(axis=0), "o-", color=f"C{i}", label=label)
+        report.append(
+            f"| {label} | {calls[-1]:.0f} | {e[:, 0].mean():.3f} / {e[:, 4].mean():.3f} / {e[:, 9].mean():.3f} "
+            f"| {np.mean(e[:, -1] < 1e-9):.0%} |"
+        )
+    ax.set(xlabel="shortest-path calls (pre-sampling included)", ylabel="mean path error", xscale="log")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.suptitle("Sample-free vs pre-sampled regret (10 queries)")
+    fig.tight_layout()
+    fig.savefig(out / "figure-10-3.png", dpi=110)
+    plt.close(fig)
+    report += ["", "The thesis proposes this method without results (10.3).", "", "![Figure 10.3](figure-10-3.png)", ""]
+
+
+def generalization(out: Path, g: dict[str, list[float]], report: list[str]) -> None:
+    train, weight, test = (np.array(g[k]) for k in ("train_path", "weight", "test_path"))
+    r_path = float(np.corrcoef(train, test)[0, 1]) if train.std() > 0 and test.std() > 0 else float("nan")
+    r_weight = float(np.corrcoef(weight, test)[0, 1]) if weight.std() > 0 and test.std() > 0 else float("nan")
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    a.scatter(train, test, s=6, alpha=0.4)
+    a.set(xlabel="training path error", ylabel="test path error (held-out tasks)", title=f"Pearson r = {r_path:.2f}")
+    b.scatter(weight, test, s=6, alpha=0.4, color="C1")
+    b.set(xlabel="weight error", title=f"Pearson r = {r_weight:.2f}")
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
+    fig.suptitle("Generalization of the error (thesis Fig. 7.5)")
+    fig.tight_layout()
+    fig.savefig(out / "figure-7-5.png", dpi=110)
+    plt.close(fig)
+    report += [
+        "## 7.4.3: generalization of the error",
+        "",
+        f"{train.size} estimates (perturbed user weights) on the Mobile specification; "
+        "task 1 trains, the other two test.",
+        "",
+        "| training error | Pearson r with the test path error | thesis (Driver / Extended / Mobile) |",
+        "|---|---|---|",
+        f"| path error | {r_path:.2f} | 0.92 / 0.80 / no correlation |",
+        f"| weight error | {r_weight:.2f} | 0.28 / 0.28 / no correlation |",
+        "",
+        "![Figure 7.5](figure-7-5.png)",
+        "",
+    ]
+
+
+def write_report(out: Path, graph: MotionGraph, ch6: dict[str, Any], ch7: dict[str, Any]) -> list[str]:
+    report = [
+        "# Probabilistic learners: thesis chapters 6, 7 and 10.3 reproduced",
+        "",
+        f"Graph: the bundled warehouse as a 4-connected 0.5 m roadmap, {graph.n_states:,} states, "
+        f"{graph.n_edges:,} edges, parallel edges at 0.5 and 1 m/s (the thesis' chapter 6 grid has 5,185 vertices).",
+        "",
+        "## Chapter 6: MERR vs MVR",
+        "",
+    ]
+    for n, s in ch6["setups"].items():
+        report.append(
+            f"- {n} areas covering {s.coverage:.0%} of the free space "
+            "(thesis: 26 constraints 33 %, 52 constraints 73 %); "
+            f"{len(s.tasks)} tasks with " + ", ".join(str(p.n) for p in s.pools) + " candidate paths "
+            f"from {len(s.pools[0].weights)} pre-sampled weights; MVR users' beta = {ch6['betas'][n]:.3g}."
+        )
+    report.append("")
+    chapter_6_table(ch6["rows"], report)
+    chapter_6_figures(out, ch6["rows"])
+    report += [
+        "![Figure 6.1](figure-6-1.png)",
+        "",
+        "![Figure 6.2](figure-6-2.png)",
+        "",
+        "![Figure 6.3](figure-6-3.png)",
+        "",
+    ]
+    with (out / "chapter-6.csv").open("w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(["experiment", "cell", "spec", "task", "user", "rep", "iteration", "user_region_posterior"])
+        for r in ch6["rows"]:
+            for k, v in enumerate(r["rec"].user_region_posterior):
+                w.writerow([r["experiment"], r["cell"], r["spec"], r["task"], r["user"], r["rep"], k + 1, v])
+    chapter_7(out, ch7, report)
+    report += [*SETUP_NOTES, ""]
+    return report
+
+
+SETUP_NOTES = [
+    "## How this set-up differs from the thesis'",
+    "",
+    "- Specifications are random rectangles (2-8 m sides) on the bundled warehouse, each one penalty constraint "
+    "measured in metres driven inside (the thesis' chapter 6 specs were drawn by users on an industrial layout; "
+    "its Mobile spec had 18 areas on a lattice).",
+    "- Regions (chapter 6) are approximated by the pre-sampled weights whose optimal path a candidate is; the user's "
+    "region is the one of the user's optimal path (posterior 0 when the pool never found that path).",
+    "- MVR's posterior of the user's region is the share of its Metropolis-Hastings samples whose optimal candidate "
+    "is the user's path; MVR and Entropy use 100 samples.",
+    "- The Boltzmann scale beta is set so that a median candidate pair is answered right with probability 0.9 "
+    "(the thesis tuned it by hand to about 0.9).",
+    "- Chapter 7 weights, time included, lie on the positive unit sphere (the planner needs non-negative costs); "
+    "the thesis sampled the whole sphere for Driver.",
+    "- Entropy chooses among all pairs of the same pre-sampled candidates as Regret (as the thesis did for Mobile).",
+]
