@@ -96,7 +96,8 @@ def chapter_7(args: argparse.Namespace, site: Site, graph: MotionGraph, rng: np.
     setup = build_setup(site, graph, areas=18, n_tasks=3, rng=rng, presample=args.presample, revision=False)
     d = setup.planner.dim + 1
     probe = [unit_sphere_weights(d, rng) for _ in range(20)]
-    beta = float(np.median([calibrated_beta(p, probe) for p in setup.pools]))
+    # the thesis' Mobile users answered 99 % of the queries right (Fig. 7.4): the same accuracy on a median pair
+    beta = float(np.median([calibrated_beta(p, probe, accuracy=0.99) for p in setup.pools]))
     mobile: list[dict[str, Any]] = []
     for strategy, cfg in (
         ("Regret", LearnerConfig("regret", p_hat=0.85)),

@@ -274,7 +274,7 @@ SETUP_NOTES = [
     "- MVR's posterior of the user's region is the share of its Metropolis-Hastings samples whose optimal candidate "
     "is the user's path; MVR and Entropy use 100 samples.",
     "- The Boltzmann scale beta is set so that a median candidate pair is answered right with probability 0.9 "
-    "(the thesis tuned it by hand to about 0.9).",
+    "in chapter 6 (the thesis tuned it by hand to about 0.9) and 0.99 in Mobile (the thesis measured 99 %).",
     "- Chapter 7 weights, time included, lie on the positive unit sphere (the planner needs non-negative costs); "
     "the thesis sampled the whole sphere for Driver.",
     "- Entropy chooses among all pairs of the same pre-sampled candidates as Regret (as the thesis did for Mobile).",

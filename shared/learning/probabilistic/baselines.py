@@ -30,7 +30,7 @@ def all_pairs(n: int) -> IntArray:
 
 
 def pairs_with(current: int, n: int) -> IntArray:
-    others = np.array([j for j in range(n) if j != current], dtype=np.int64)
+    others = np.delete(np.arange(n, dtype=np.int64), current)
     return np.column_stack([np.full(others.size, current), others])
 
 

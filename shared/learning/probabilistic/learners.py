@@ -132,9 +132,9 @@ class Learner:
             pair = regret.max_regret_pair(pool, post)
             return None if pair is None else (int(pool.opt[pair[0]]), int(pool.opt[pair[1]]))
         if cfg.strategy == "random":
-            others = [j for j in range(pool.n) if j != current]
+            others = np.delete(np.arange(pool.n), current)
             if keep:
-                return (current, int(self.rng.choice(others))) if others else None
+                return (current, int(self.rng.choice(others))) if others.size else None
             i, j = self.rng.choice(pool.n, size=2, replace=False)
             return int(i), int(j)
         pairs = baselines.pairs_with(current, pool.n) if keep else baselines.all_pairs(pool.n)
