@@ -20,6 +20,11 @@ from shared.wire import decode
 log = logging.getLogger(__name__)
 
 
+def _payload(reply: dict[str, Any]) -> dict[str, Any]:
+    """A bus reply without its wire schema version (HTTP has its own, the API version)."""
+    return {k: v for k, v in reply.items() if k != "v"}
+
+
 class GatewayBus:
     def __init__(self, cfg: BusConfig) -> None:
         self.cfg = cfg
@@ -55,10 +60,11 @@ class GatewayBus:
         self.session.close()  # type: ignore[no-untyped-call]
 
     def store(self, op: str, body: dict[str, Any], timeout: float | None = None) -> dict[str, Any]:
-        return request(self.session, keys.store(self.cfg.site, op), body, timeout=timeout or self.cfg.timeout_s)
+        reply = request(self.session, keys.store(self.cfg.site, op), body, timeout=timeout or self.cfg.timeout_s)
+        return _payload(reply)
 
     def learner(self, op: str, body: dict[str, Any], timeout: float = 120.0) -> dict[str, Any]:
-        return request(self.session, keys.learner(self.cfg.site, op), body, timeout=timeout)
+        return _payload(request(self.session, keys.learner(self.cfg.site, op), body, timeout=timeout))
 
     def features(self, map_hash: str, spec_id: str, version: int) -> FeatureMatrix:
         return self._cache.get(map_hash, spec_id, version).features

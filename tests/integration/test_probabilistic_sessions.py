@@ -74,6 +74,7 @@ def test_a_probabilistic_session_over_http(gateway: tuple[httpx.Client, dict[str
         answers += 1
     assert answers >= 1
     status = c.get(f"/sessions/{sid}", headers=H["viewer"]).json()
+    assert "v" not in status  # the bus' schema version stays on the bus
     post = status["posterior"]
     assert len(post["mean"]) == len(post["std"]) == signs.size
     assert all(sd >= 0 for sd in post["std"])
