@@ -174,6 +174,29 @@ def test_a_fleet_manager_draws_a_one_way_road_and_an_avoid_zone_and_saves_them(
     page.click("#diff-run")
     page.wait_for_function("document.querySelector('#diff-out').textContent.includes('new-road')")
     assert zone["id"] in page.text_content("#diff-out")
+    # revert to version 1: a third version with the first one's rules
+    page.click("#history li[data-version='1'] >> text=revert to")
+    page.wait_for_function("document.querySelector('#notice').textContent.includes('Version 3 restores version 1')")
+    reverted = terminal.latest("draw")
+    assert reverted["version"] == 3 and reverted["geojson"]["features"] == before["geojson"]["features"]
+
+
+def test_a_stale_edit_shows_the_conflict_and_keeps_the_newer_version(terminal: Terminal, page_for: Any) -> None:
+    terminal.new_spec("stale")
+    page = page_for("fleet-manager")
+    open_spec(page, "stale")
+    draw_rule(page, "avoid_zone", [(3.0, 3.0), (6.0, 3.0), (6.0, 6.0), (3.0, 6.0)])
+    v1 = terminal.latest("stale")
+    r = terminal.http.post(  # someone else saves first
+        "/specs/stale/versions",
+        json={"base_version": 1, "geojson": v1["geojson"], "message": "other edit"},
+        headers=auth("fleet-manager"),
+    )
+    assert r.status_code == 201
+    page.click("#save-spec")
+    page.wait_for_selector("#error:not([hidden])")
+    assert "changed this meanwhile" in page.text_content("#error-text")
+    assert terminal.latest("stale")["message"] == "other edit"
 
 
 def test_an_invalid_polygon_shows_the_servers_error_next_to_the_rule(terminal: Terminal, page_for: Any) -> None:
@@ -315,3 +338,27 @@ def test_an_operator_answers_queries_by_mouse_and_keyboard_and_a_robot_gets_the_
     if os.environ.get("PREFLEET_SCREENSHOTS"):
         shutil.copy(ARTIFACTS / "query-view.png", Path(os.environ["PREFLEET_SCREENSHOTS"]) / "query-view.png")
         shutil.copy(ARTIFACTS / "result-view.png", Path(os.environ["PREFLEET_SCREENSHOTS"]) / "result-view.png")
+
+
+def test_the_result_view_of_a_probabilistic_session_shows_the_posterior(terminal: Terminal, page_for: Any) -> None:
+    terminal.new_spec("bayes")
+    http = terminal.http
+    body = {"spec_id": "bayes", "strategy": "merr", "tasks": [{"from": "dock-1", "to": "rack-3b"}], "budget": 3}
+    r = http.post("/sessions", json=body, headers=auth("operator"))
+    assert r.status_code == 201, r.text
+    sid = r.json()["session_id"]
+    while True:
+        q = http.get(f"/sessions/{sid}/query", headers=auth("operator")).json()
+        if q["done"] or q["query"] is None:
+            break
+        it = q["query"]["iteration"]
+        a = http.post(f"/sessions/{sid}/answers", json={"iteration": it, "choice": "b"}, headers=auth("operator"))
+        assert a.status_code == 200, a.text
+    page = page_for("operator")
+    page.click(f"#session-list [data-session='{sid}'] button")
+    page.wait_for_selector("#revised")
+    assert "merr on bayes v1" in page.text_content("#panel")
+    assert page.locator("#revised th").nth(3).text_content() == "posterior sd"
+    sds = [row.locator("td").nth(3).text_content() for row in page.locator("#revised tr[data-constraint]").all()]
+    assert sds and all(sd.startswith("± ") for sd in sds)
+    assert page.locator("#regions tr").count() >= 2  # a header and at least one likely path
