@@ -43,14 +43,19 @@ class TaskPool:
     weights: list[FloatArray] = field(default_factory=list)
     grown_to: int = 0  # the last iteration whose informative weights were added
     pool: Pool | None = None
+    _held: set[tuple[bytes, bytes]] = field(default_factory=set)  # (path, weight) pairs already in the pool
 
     def add(self, cands: list[Candidate]) -> None:
+        """Add paths and their weights; a (path, weight) pair already held is not counted twice."""
         rows = [row(c.result) for c in cands]
         for key, c in zip(feature_keys(np.array(rows)), cands, strict=True):
-            if key not in self.paths:
-                self.paths[key] = c
+            mark = (key, np.asarray(c.weights, dtype=np.float64).tobytes())
+            if mark in self._held:
+                continue
+            self._held.add(mark)
+            self.paths.setdefault(key, c)
             self.weights.append(np.append(c.weights, 1.0))
-        if len(self.paths) >= 2:
+        if len(self.paths) >= 2 and len(self.weights) > (0 if self.pool is None else self.pool.weights.shape[0]):
             features = np.array([row(c.result) for c in self.paths.values()])
             self.pool = Pool.build(
                 features, np.clip(np.array(self.weights), self.lower, self.upper), self.lower, self.upper

@@ -69,3 +69,18 @@ def test_a_session_reaches_the_users_path_and_replays(name: str) -> None:
 def test_an_unknown_strategy_names_the_choices() -> None:
     with pytest.raises(Exception, match="merr"):
         strategy("bayes")
+
+
+def test_asking_again_adds_no_weight_twice() -> None:
+    planner = example_planner()
+    state, _ = start("regret")
+    strat = FleetProbabilistic("regret", samples=20)
+    first = strat.propose(state, planner)
+    pool = strat.pools[0].pool
+    assert first is not None and pool is not None
+    held = pool.weights.shape[0]
+    assert held == 21  # the first path's weight and the 20 sampled
+    again = strat.propose(state, planner)
+    assert again is not None and again.b.result.equivalent_to(first.b.result)
+    assert strat.pools[0].pool is not None and strat.pools[0].pool.weights.shape[0] == held
+    assert strat.plans == 20
