@@ -14,7 +14,8 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 
-from shared.learning.probabilistic.candidates import CandidateFile, Pool, feature_keys, sample_box
+from shared.errors import InvalidInput
+from shared.learning.probabilistic.candidates import CandidateFile, Pool, distinct, sample_box
 from shared.learning.probabilistic.learners import Learner, LearnerConfig
 from shared.learning.probabilistic.merr import region_weight
 from shared.learning.probabilistic.users import SimulatedUser
@@ -66,10 +67,7 @@ def presampled_pool(oracle: Oracle, samples: int, rng: np.random.Generator) -> P
 
 
 def _pool_from(features: FloatArray, weights: FloatArray, oracle: Oracle) -> Pool:
-    first: dict[bytes, int] = {}
-    for i, k in enumerate(feature_keys(features)):
-        first.setdefault(k, i)
-    f = features[sorted(first.values())]
+    f = features[distinct(features)]
     if f.shape[0] < 2:  # one path for every weight: add a second so a query exists at all
         f = np.vstack([f, f[0] * 1.0001])
     return Pool.build(f, weights, oracle.lower, oracle.upper)
@@ -87,11 +85,10 @@ class SessionRecord:
 
 def user_region_posterior(learner: Learner, pool: Pool, user_row: FloatArray) -> float:
     """``P(w_user in Omega_user | U)``: MERR's region posterior, else the posterior mass optimal for that path."""
-    key = feature_keys(user_row[None, :])[0]
-    idx = [i for i, k in enumerate(feature_keys(pool.features)) if k == key]
-    if not idx:
+    try:
+        j = pool.index_of(user_row)
+    except InvalidInput:
         return 0.0
-    j = idx[0]
     if learner.config.strategy == "merr":
         return float(learner.region_posterior(pool)[j])
     if learner.config.strategy in ("mvr", "entropy"):

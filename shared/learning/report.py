@@ -23,10 +23,6 @@ from shared.planning.task import PlanResult
 FloatArray = npt.NDArray[np.float64]
 
 
-def _same_path(a: PlanResult, b: PlanResult) -> bool:
-    return bool(np.isclose(a.travel_time, b.travel_time, atol=1e-6) and np.allclose(a.phi, b.phi, atol=1e-6))
-
-
 def _path(r: PlanResult, labels: list[str], signs: npt.NDArray[Any]) -> dict[str, Any]:
     return {
         "travel_time": r.travel_time,
@@ -63,13 +59,13 @@ def session_report(state: SessionState, planner: InProcessPlanner, estimate: Flo
     rows = []
     converged = 0
     for t, b, a, best in zip(tasks, before, after, state.best, strict=True):
-        converged += _same_path(a, best.result)
+        converged += a.equivalent_to(best.result, tol=1e-6)
         rows.append(
             {
                 "task_id": t.task_id,
                 "before": _path(b, labels, features.signs),
                 "after": _path(a, labels, features.signs),
-                "changed": not _same_path(a, b),
+                "changed": not a.equivalent_to(b, tol=1e-6),
             }
         )
     return {

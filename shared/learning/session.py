@@ -96,6 +96,11 @@ class SessionState:
         return self.best[self.last_task if self.last_task is not None else 0].weights
 
 
+def penalty_horizon(state: SessionState) -> float:
+    """Twice the longest best path plus 1 s: a penalty beyond it changes no optimal path (seconds)."""
+    return 2.0 * max(c.result.travel_time for c in state.best) + 1.0
+
+
 def start(config: SessionConfig, initial: tuple[Candidate, ...]) -> SessionState:
     if len(initial) != len(config.tasks):
         raise InvalidInput("initial", f"one initial path per task ({len(config.tasks)})", len(initial))

@@ -18,7 +18,7 @@ import numpy.typing as npt
 from shared.errors import InvalidInput
 from shared.learning.deterministic import Deterministic
 from shared.learning.probabilistic.fleet import FLEET_STRATEGIES, FleetProbabilistic
-from shared.learning.session import Candidate, Query, SessionState
+from shared.learning.session import Candidate, Query, SessionState, penalty_horizon
 from shared.planning.protocol import Planner
 
 FloatArray = npt.NDArray[np.float64]
@@ -51,8 +51,7 @@ class RandomFeasible:
         iteration = state.answers + 1
         rng = np.random.default_rng([cfg.seed, iteration])
         n = len(cfg.tasks)
-        horizon = 2.0 * max(c.result.travel_time for c in state.best) + 1.0
-        hi = np.minimum(cfg.upper, horizon)  # penalties beyond twice the longest best path change nothing new
+        hi = np.minimum(cfg.upper, penalty_horizon(state))
         for r in range(self.rounds):
             task_index = (iteration - 1 + r) % n
             draws = rng.uniform(cfg.lower, hi, (self.draws, cfg.dim))

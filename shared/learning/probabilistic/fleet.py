@@ -20,8 +20,8 @@ import numpy.typing as npt
 
 from shared.learning.probabilistic.candidates import Pool, feature_keys, sample_box
 from shared.learning.probabilistic.learners import Learner, LearnerConfig
-from shared.learning.probabilistic.merr import region_posterior, region_weight
-from shared.learning.session import Candidate, Query, SessionState
+from shared.learning.probabilistic.merr import region_weight
+from shared.learning.session import Candidate, Query, SessionState, penalty_horizon
 from shared.planning.protocol import Planner
 from shared.planning.task import PlanResult
 
@@ -74,6 +74,7 @@ class FleetProbabilistic:
         self.pools: dict[int, TaskPool] = {}
         self.plans = 0
         self._key: int | None = None
+        self._status: tuple[tuple[int, int], Learner] | None = None
 
     def _config(self, state: SessionState) -> LearnerConfig:
         return LearnerConfig(
@@ -86,8 +87,7 @@ class FleetProbabilistic:
 
     def _box(self, state: SessionState) -> tuple[FloatArray, FloatArray]:
         cfg = state.config
-        horizon = 2.0 * max(c.result.travel_time for c in state.best) + 1.0
-        return np.append(cfg.lower, 1.0), np.append(np.minimum(cfg.upper, horizon), 1.0)
+        return np.append(cfg.lower, 1.0), np.append(np.minimum(cfg.upper, penalty_horizon(state)), 1.0)
 
     def _learner(self, state: SessionState, answers: int | None = None) -> Learner:
         cfg = state.config
@@ -98,6 +98,13 @@ class FleetProbabilistic:
             elif choice == "b":
                 learner.observe(row(b.result), row(a.result))
         return learner
+
+    def _status_learner(self, state: SessionState) -> Learner:
+        """One learner for the estimate and the summary of the same answers (its posterior sampled once)."""
+        key = (id(state.config), state.answers)
+        if self._status is None or self._status[0] != key:
+            self._status = (key, self._learner(state))
+        return self._status[1]
 
     def _plan(self, planner: Planner, state: SessionState, task: int, weights: FloatArray) -> list[Candidate]:
         results = planner.plan_batch([state.config.tasks[task]], weights[:, :-1])
@@ -161,16 +168,14 @@ class FleetProbabilistic:
         union = self._union(state)
         if union is None:
             return np.append(state.estimate(), 1.0)
-        learner = self._learner(state)
+        learner = self._status_learner(state)
         if self.name != "merr":
             return learner.estimate(union)[0]
         score = np.zeros(union.weights.shape[0])
         for tp in self.pools.values():
             if tp.pool is None:
                 continue
-            post = region_posterior(
-                tp.pool, learner.h if learner.answers else np.zeros((0, union.dim)), learner.config.p_hat
-            )
+            post = learner.region_posterior(tp.pool)
             with np.errstate(divide="ignore"):
                 score += np.log(post[np.argmin(union.weights @ tp.pool.features.T, axis=1)])
         best = union.weights[score == score.max()]
@@ -183,19 +188,18 @@ class FleetProbabilistic:
         union = self._union(state)
         if union is None:
             return {}
-        learner = self._learner(state)
+        learner = self._status_learner(state)
         s = learner.summary(union)
         out: dict[str, object] = {
             "posterior": {"mean": list(s["mean"])[:-1], "std": list(s["std"])[:-1]},  # type: ignore[call-overload]
             "observations": learner.answers,
         }
         if self.name == "merr":
-            h = learner.h if learner.answers else np.zeros((0, union.dim))
             regions = []
             for task, tp in sorted(self.pools.items()):
                 if tp.pool is None:
                     continue
-                post = region_posterior(tp.pool, h, learner.config.p_hat)
+                post = learner.region_posterior(tp.pool)
                 for i in np.argsort(-post)[:3]:
                     c = tp.candidate(int(i))
                     regions.append(

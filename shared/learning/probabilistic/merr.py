@@ -27,18 +27,23 @@ def _grouped(pool: Pool) -> tuple[IntArray, IntArray, IntArray]:
     return order, starts.astype(np.int64), regions.astype(np.int64)
 
 
+def _relation_by_region(values: FloatArray, order: IntArray, starts: IntArray) -> FloatArray:
+    """Per region (rows) and column of ``values`` (M x k, ``h . w`` per weight): +1 all <= 0, -1 all > 0, 0 cut."""
+    v = values[order]
+    hi = np.maximum.reduceat(v, starts, axis=0)
+    lo = np.minimum.reduceat(v, starts, axis=0)
+    return np.asarray(np.where(hi <= 1e-12, 1.0, np.where(lo > 1e-12, -1.0, 0.0)), dtype=np.float64)
+
+
 def region_relation(pool: Pool, h: FloatArray) -> FloatArray:
     """For each candidate region and each row of ``h`` (k x D): +1 inside ``h . w <= 0``, -1 outside, 0 cut.
 
     Candidates with no weight of their own are marked 0 (nothing is known about them).
     """
     order, starts, regions = _grouped(pool)
-    v = (pool.weights @ h.T)[order]  # (M, k)
     out = np.zeros((pool.n, h.shape[0]))
-    if v.size:
-        hi = np.maximum.reduceat(v, starts, axis=0)
-        lo = np.minimum.reduceat(v, starts, axis=0)
-        out[regions] = np.where(hi <= 1e-12, 1.0, np.where(lo > 1e-12, -1.0, 0.0))
+    if h.shape[0] and pool.weights.shape[0]:
+        out[regions] = _relation_by_region(pool.weights @ h.T, order, starts)
     return out
 
 
@@ -67,10 +72,7 @@ def expected_left(pool: Pool, posterior: FloatArray, current: int, p: float) -> 
     ``m^2 + (1 - m)^2`` in expectation (the normalized posterior times each answer's likelihood).
     """
     order, starts, regions = _grouped(pool)
-    d = (pool.costs[:, current][:, None] - pool.costs)[order]  # (M, N): c(current, w) - c(j, w)
-    hi = np.maximum.reduceat(d, starts, axis=0)
-    lo = np.minimum.reduceat(d, starts, axis=0)
-    rel = np.where(hi <= 1e-12, 1.0, np.where(lo > 1e-12, -1.0, 0.0))  # (regions, N)
+    rel = _relation_by_region(pool.costs[:, current][:, None] - pool.costs, order, starts)  # c(current) - c(j)
     m = posterior[regions] @ likelihood(rel, p)
     left = m**2 + (1.0 - m) ** 2
     eligible = np.zeros(pool.n, dtype=bool)
