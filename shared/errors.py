@@ -2,19 +2,61 @@
 
 Core code raises these; service edges translate them (HTTP status, Zenoh ``reply_err``,
 CLI exit code). Every error names *what* was wrong (``field``) and *what was expected*.
+
+An error crosses the bus as its ``code``, its ``message`` and its :meth:`details`; the other
+side rebuilds the same class with :func:`rebuild`, so the message is never formatted twice.
+A ``got`` value is kept as a short excerpt (:func:`excerpt`): raw input never travels whole.
 """
 
 from __future__ import annotations
+
+from typing import Any, ClassVar, Self
+
+EXCERPT_CHARS = 60
+
+
+class Excerpt(str):
+    """A value already rendered by :func:`excerpt` (not rendered again)."""
+
+    __slots__ = ()
+
+
+def excerpt(value: object) -> Excerpt:
+    """``repr(value)``, cut to :data:`EXCERPT_CHARS` characters with an ellipsis."""
+    if isinstance(value, Excerpt):
+        return value
+    try:
+        text = repr(value)
+    except Exception:  # a value whose repr fails is still reported
+        text = f"<{type(value).__name__}>"
+    text = text.encode("utf-8", "replace").decode("utf-8")
+    return Excerpt(text if len(text) <= EXCERPT_CHARS else text[: EXCERPT_CHARS - 1] + "…")
 
 
 class PrefleetError(Exception):
     """Base of every error prefleet raises on purpose."""
 
-    code = "prefleet_error"
+    code: ClassVar[str] = "prefleet_error"
+    _details: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, message: str) -> None:
         super().__init__(message)
         self.message = message
+
+    def details(self) -> dict[str, Any]:
+        """The structured parts of the error (field, expected, got, kind, key, ...)."""
+        return {name: getattr(self, name, None) for name in self._details}
+
+    @classmethod
+    def rebuild(cls, message: str, details: dict[str, Any]) -> Self:
+        """The same error from its message and details, without formatting the message again."""
+        err = cls.__new__(cls)
+        Exception.__init__(err, message)
+        err.message = message
+        for name in cls._details:
+            value = details.get(name)
+            setattr(err, name, Excerpt(value) if name == "got" and isinstance(value, str) else value)
+        return err
 
 
 class InvalidInput(PrefleetError):
@@ -27,52 +69,57 @@ class InvalidInput(PrefleetError):
     expected:
         What would have been accepted.
     got:
-        Optional short rendering of what was received.
+        Optional rendering of what was received (kept as a short excerpt).
     """
 
     code = "invalid_input"
+    _details: ClassVar[tuple[str, ...]] = ("field", "expected", "got")
 
     def __init__(self, field: str, expected: str, got: object = None) -> None:
+        shown = None if got is None else excerpt(got)
         detail = f"{field}: expected {expected}"
-        if got is not None:
-            detail += f", got {got!r}"
+        if shown is not None:
+            detail += f", got {shown}"
         super().__init__(detail)
-        self.field = field
-        self.expected = expected
-        self.got = got
+        self.field: str | None = field
+        self.expected: str | None = expected
+        self.got: str | None = shown
 
 
 class FormatError(InvalidInput):
     """A file could not be read: names the file, the field or line, and what was expected."""
 
     code = "format_error"
+    _details = ("field", "expected", "got", "path", "location")
 
     def __init__(self, path: str, location: str, expected: str, got: object = None) -> None:
         super().__init__(f"{path}:{location}", expected, got)
-        self.path = path
-        self.location = location
+        self.path: str | None = path
+        self.location: str | None = location
 
 
 class NotFound(PrefleetError):
     """A named thing (map, spec version, task, state) does not exist."""
 
     code = "not_found"
+    _details = ("kind", "key")
 
     def __init__(self, kind: str, key: object) -> None:
-        super().__init__(f"{kind} {key!r} not found")
-        self.kind = kind
-        self.key = key
+        super().__init__(f"{kind} {excerpt(key)} not found")
+        self.kind: str | None = kind
+        self.key: str | None = str(key)
 
 
 class AlreadyExists(PrefleetError):
     """A thing with this identity exists already."""
 
     code = "already_exists"
+    _details = ("kind", "key")
 
     def __init__(self, kind: str, key: object) -> None:
-        super().__init__(f"{kind} {key!r} already exists")
-        self.kind = kind
-        self.key = key
+        super().__init__(f"{kind} {excerpt(key)} already exists")
+        self.kind: str | None = kind
+        self.key: str | None = str(key)
 
 
 class PlanningError(PrefleetError):
@@ -85,13 +132,53 @@ class Unavailable(PrefleetError):
     """A service or the bus did not answer in time; the caller may retry."""
 
     code = "unavailable"
+    _details = ("retry_after_s",)
 
     def __init__(self, what: str, retry_after_s: float = 1.0) -> None:
         super().__init__(f"{what} is unavailable; retry in {retry_after_s:g} s")
-        self.retry_after_s = retry_after_s
+        self.retry_after_s: float | None = retry_after_s
 
 
 class Conflict(PrefleetError):
     """The request contradicts the current state (a stale base version, a reused key)."""
 
     code = "conflict"
+
+
+class Forbidden(PrefleetError):
+    """The caller's role may not do this."""
+
+    code = "forbidden"
+    _details = ("role", "action")
+
+    def __init__(self, role: str, action: str, allowed: tuple[str, ...]) -> None:
+        super().__init__(f"role {role} may not {action}; allowed: {', '.join(allowed)}")
+        self.role: str | None = role
+        self.action: str | None = action
+
+
+class Internal(PrefleetError):
+    """A failure prefleet did not anticipate; the details stay in the log of the service."""
+
+    code = "internal"
+
+
+ERRORS: dict[str, type[PrefleetError]] = {
+    e.code: e
+    for e in (
+        InvalidInput,
+        FormatError,
+        NotFound,
+        AlreadyExists,
+        PlanningError,
+        Unavailable,
+        Conflict,
+        Forbidden,
+        Internal,
+    )
+}
+
+
+def rebuild(code: str, message: str, details: dict[str, Any]) -> PrefleetError:
+    """The error of ``code`` as the sender raised it (unknown codes become :class:`Internal`)."""
+    return ERRORS.get(code, Internal).rebuild(message, details)

@@ -8,7 +8,7 @@ key                                            what
 =============================================  ===============================================
 ``prefleet/@v1/<site>/store/<op>``             spec_store request/reply (queryable)
 ``prefleet/@v1/<site>/spec/<spec_id>/<ver>``   a new spec version was written (publication)
-``prefleet/@v1/<site>/planner/<worker>/plan``  one planner worker's batches (queryable)
+``prefleet/@v1/<site>/planner/<worker>/<op>``  one planner worker's operations (queryable)
 ``prefleet/@v1/<site>/learner/<op>``           learner request/reply (queryable)
 ``prefleet/@v1/<site>/alive/<service>/<id>``   liveliness token of a service instance
 ``prefleet/@v1/<site>/robots/<robot>/path``    a robot's current best path (publication)
@@ -20,37 +20,15 @@ from __future__ import annotations
 
 import re
 
+from shared.contracts.ops import op_names
 from shared.errors import InvalidInput
 
 ROOT = "prefleet/@v1"
 _ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,63}$")
 
-STORE_OPS = (
-    "map/put",
-    "map/get",
-    "spec/create",
-    "spec/update",
-    "spec/get",
-    "spec/list",
-    "spec/diff",
-    "spec/revert",
-    "log/append",
-    "log/read",
-    "log/sessions",
-    "fleet/put",
-    "fleet/get",
-)
-LEARNER_OPS = (
-    "session/create",
-    "session/query",
-    "session/answer",
-    "session/status",
-    "session/accept",
-    "session/report",
-    "session/list",
-    "robots/refresh",
-    "robots/paths",
-)
+STORE_OPS = op_names("store")
+PLANNER_OPS = op_names("planner")
+LEARNER_OPS = op_names("learner")
 EVENT_KINDS = ("session", "robot")
 
 
@@ -85,8 +63,10 @@ def spec_versions_all(site: str) -> str:
     return f"{_site(site)}/spec/*/*"
 
 
-def planner_plan(site: str, worker_id: str) -> str:
-    return f"{_site(site)}/planner/{check_id('worker_id', worker_id)}/plan"
+def planner(site: str, worker_id: str, op: str) -> str:
+    if op not in PLANNER_OPS:
+        raise InvalidInput("op", "one of " + ", ".join(PLANNER_OPS), op)
+    return f"{_site(site)}/planner/{check_id('worker_id', worker_id)}/{op}"
 
 
 def learner(site: str, op: str) -> str:

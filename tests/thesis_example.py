@@ -15,9 +15,13 @@ import itertools
 
 import numpy as np
 
+from shared.contracts.common import LatticeSettings
+from shared.lattice.config import LatticeConfig
 from shared.lattice.graph import MotionGraph
 from shared.planning import InProcessPlanner, Pose, Task
 from shared.rules.features import explicit_feature_matrix
+from shared.rules.model import Spec
+from shared.sessions.local import LocalPlanner
 
 S, V2, V3, V4, V5, V8, G = range(7)
 DETOUR = [S, 7, 8, 9, 10, 11, 12, 13, G]
@@ -30,3 +34,8 @@ def example_planner() -> InProcessPlanner:
     graph, order = MotionGraph.from_edges(14, [a for a, _ in edges], [b for _, b in edges], np.ones(len(edges)))
     phi = np.array([[{a, b} == {S, V2}, {a, b} == {V2, V5}] for a, b in edges], dtype=float)
     return InProcessPlanner(graph, explicit_feature_matrix(phi[order], [1, 1], graph.edge_duration))
+
+
+def example_session_planner() -> LocalPlanner:
+    """The same graph behind the session planner port (constraints c1, c2 of rules c1, c2)."""
+    return LocalPlanner(example_planner(), Spec(()), map_hash="0" * 64, lattice=LatticeSettings.of(LatticeConfig()))

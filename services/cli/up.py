@@ -17,15 +17,18 @@ from typing import Any
 import zenoh
 
 from services.bus.config import client_config, router_config
-from services.bus.rpc import request
+from services.bus.rpc import BusClient
 from services.gateway.config import DEVELOPMENT_TOKENS
 from services.launcher import Proc, spawn, stop, wait_alive
 from services.runtime import Shutdown, log, setup_logging
-from shared import keys
+from shared.contracts import learner as ln
+from shared.contracts import ops
+from shared.contracts import store as st
+from shared.contracts.common import GridMsg, TaskMsg
 from shared.errors import AlreadyExists, NotFound
+from shared.learning import defaults
 from shared.rules.geojson import spec_to_geojson
 from shared.sites.warehouse import WarehouseConfig, generate_warehouse
-from shared.wire import grid_to_wire, task_to_wire
 
 SPEC_ID = "warehouse"
 
@@ -52,32 +55,29 @@ def _metrics(base: int, offset: int) -> list[str]:
 def seed_site(session: zenoh.Session, site: str, seed: int, robots: int, timeout: float = 30.0) -> str:
     """Load the warehouse and its sample spec once; assign robots to sample tasks if none are."""
     wh = generate_warehouse(WarehouseConfig(seed=seed, n_tasks=max(robots, 1)))
-    h = request(session, keys.store(site, "map/put"), {"map": grid_to_wire(wh.grid)}, timeout=timeout)["map_hash"]
+    call = BusClient(session, site, timeout)
+    h = call(ops.MAP_PUT, st.MapPut(map=GridMsg.of(wh.grid))).map_hash
     with contextlib.suppress(AlreadyExists):  # loaded by an earlier bring-up
-        request(
-            session,
-            keys.store(site, "spec/create"),
-            {
-                "spec_id": SPEC_ID,
-                "map_hash": h,
-                "geojson": spec_to_geojson(wh.spec),
-                "author": "prefleet up",
-                "message": "bundled sample",
-            },
-            timeout=timeout,
+        create = st.SpecCreate(
+            spec_id=SPEC_ID,
+            map_hash=h,
+            geojson=spec_to_geojson(wh.spec),
+            author="prefleet up",
+            message="bundled sample",
         )
+        call(ops.SPEC_CREATE, create)
     try:
-        request(session, keys.store(site, "fleet/get"), {"name": "default"}, timeout=timeout)
+        call(ops.FLEET_GET, st.FleetGet(name=defaults.FLEET_DOC))
     except NotFound:
-        doc = {
-            "assignments": [
-                {"robot_id": f"robot-{k + 1}", "spec_id": SPEC_ID, "task": task_to_wire(t)}
+        doc = st.FleetDoc(
+            assignments=[
+                st.AssignmentMsg(robot_id=f"robot-{k + 1}", spec_id=SPEC_ID, task=TaskMsg.of(t))
                 for k, t in enumerate(wh.tasks[:robots])
             ]
-        }
-        request(session, keys.store(site, "fleet/put"), {"name": "default", "doc": doc}, timeout=timeout)
-    request(session, keys.learner(site, "robots/refresh"), {"spec_id": SPEC_ID}, timeout=120)
-    return str(h)
+        )
+        call(ops.FLEET_PUT, st.FleetPut(name=defaults.FLEET_DOC, doc=doc))
+    call(ops.ROBOTS_REFRESH, ln.RobotsRefresh(spec_id=SPEC_ID), timeout=120)
+    return h
 
 
 def run(args: argparse.Namespace) -> int:

@@ -1,4 +1,4 @@
-"""Bearer-token authentication and role checks, as FastAPI dependencies."""
+"""Bearer-token authentication and the role check of every route (actions of :mod:`shared.roles`)."""
 
 from __future__ import annotations
 
@@ -9,28 +9,19 @@ from fastapi import Depends, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from services.gateway.config import GatewayConfig, Principal
+from shared.errors import Forbidden
+from shared.roles import ACTIONS, DESCRIPTIONS
 
 bearer = HTTPBearer(auto_error=False, description="A token from the gateway's token file")
-
-ANY_ROLE = ("admin", "fleet-manager", "operator", "viewer")
-MANAGERS = ("admin", "fleet-manager")
-OPERATORS = ("admin", "fleet-manager", "operator")
-ANSWERERS = ("admin", "operator")
 
 
 class Unauthorized(Exception):
     """No token, or a token the gateway does not know (401)."""
 
 
-class Forbidden(Exception):
-    """A known token whose role may not call this endpoint (403)."""
-
-    def __init__(self, role: str, allowed: tuple[str, ...]) -> None:
-        super().__init__(f"role {role} may not do this; allowed: {', '.join(allowed)}")
-
-
-def require(*roles: str) -> Callable[..., Principal]:
-    """A dependency admitting only ``roles``; the roles are listed in the endpoint's docs."""
+def require(action: str) -> Callable[..., Principal]:
+    """A dependency admitting only the roles that may take ``action``."""
+    roles = ACTIONS[action]
 
     def check(request: Request, cred: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)]) -> Principal:
         config: GatewayConfig = request.app.state.config
@@ -40,18 +31,21 @@ def require(*roles: str) -> Callable[..., Principal]:
         if principal is None:
             raise Unauthorized()
         if principal.role not in roles:
-            raise Forbidden(principal.role, roles)
+            raise Forbidden(principal.role, DESCRIPTIONS[action], roles)
         return principal
 
-    check.roles = roles  # type: ignore[attr-defined]
     return check
 
 
-def roles_doc(roles: tuple[str, ...]) -> str:
-    return "Roles: " + ", ".join(roles) + "."
+def roles_doc(action: str) -> str:
+    return f"Roles: {', '.join(ACTIONS[action])} ({DESCRIPTIONS[action]})."
 
 
-AnyRole = Annotated[Principal, Depends(require(*ANY_ROLE))]
-Manager = Annotated[Principal, Depends(require(*MANAGERS))]
-Operator = Annotated[Principal, Depends(require(*OPERATORS))]
-Answerer = Annotated[Principal, Depends(require(*ANSWERERS))]
+Reader = Annotated[Principal, Depends(require("read"))]
+MapWriter = Annotated[Principal, Depends(require("map.write"))]
+SpecWriter = Annotated[Principal, Depends(require("spec.write"))]
+FleetAssigner = Annotated[Principal, Depends(require("fleet.assign"))]
+Accepter = Annotated[Principal, Depends(require("session.accept"))]
+PlanUser = Annotated[Principal, Depends(require("plan"))]
+Starter = Annotated[Principal, Depends(require("session.create"))]
+Answerer = Annotated[Principal, Depends(require("session.answer"))]

@@ -1,38 +1,32 @@
-"""The gateway's side of the bus: one session, the worker pool, and a features cache."""
+"""The gateway's side of the bus: one session, typed calls, the planner pool, server push."""
 
 from __future__ import annotations
 
 import logging
-from typing import Any
 
 import zenoh
 
 from services.bus.config import BusConfig
-from services.bus.rpc import request
+from services.bus.rpc import BusClient
 from services.gateway.events import EventHub
 from services.planner.dispatcher import PoolPlanner, WorkerPool
-from services.planner.worker import PlannerCache, store_fetch
 from shared import keys
-from shared.lattice import LatticeConfig
-from shared.rules.features import FeatureMatrix
-from shared.wire import decode
+from shared.contracts import ops
+from shared.contracts import store as st
+from shared.contracts.base import Contract, decode
+from shared.contracts.events import RobotNotice, SessionNotice, SpecAnnouncement
+from shared.contracts.ops import Op, Rep, Req
 
 log = logging.getLogger(__name__)
-
-
-def _payload(reply: dict[str, Any]) -> dict[str, Any]:
-    """A bus reply without its wire schema version (HTTP has its own, the API version)."""
-    return {k: v for k, v in reply.items() if k != "v"}
+NOTICES: dict[str, type[Contract]] = {"session": SessionNotice, "robot": RobotNotice}
 
 
 class GatewayBus:
     def __init__(self, cfg: BusConfig) -> None:
         self.cfg = cfg
         self.session = zenoh.open(cfg.zenoh_config())
+        self.call = BusClient(self.session, cfg.site, cfg.timeout_s)
         self.pool = WorkerPool(self.session, cfg.site, timeout_s=60.0)
-        self._cache = PlannerCache(
-            store_fetch(self.session, cfg.site, cfg.timeout_s), max_bytes=256 * 2**20, lattice=LatticeConfig()
-        )
         self.hub = EventHub()
         self._subs = [
             self.session.declare_subscriber(keys.learner_events_all(cfg.site), self._on_learner_event),
@@ -40,18 +34,21 @@ class GatewayBus:
         ]
 
     def _on_learner_event(self, sample: zenoh.Sample) -> None:
+        kind = keys.last_segment(str(sample.key_expr), 2)
         try:
-            doc = decode(sample.payload.to_bytes())
-            self.hub.publish(str(doc.pop("kind")), doc)
+            notice = decode(sample.payload.to_bytes(), NOTICES[kind])
         except Exception as exc:  # a garbled notice is dropped, never fatal
             log.warning("ignored an event on %s: %s", sample.key_expr, exc)
+            return
+        self.hub.publish(kind, notice.model_dump(mode="json"))
 
     def _on_spec_version(self, sample: zenoh.Sample) -> None:
         try:
-            doc = decode(sample.payload.to_bytes())
-            self.hub.publish("spec", {"spec_id": str(doc["spec_id"]), "version": int(doc["version"])})
+            note = decode(sample.payload.to_bytes(), SpecAnnouncement)
         except Exception as exc:
             log.warning("ignored a spec announcement on %s: %s", sample.key_expr, exc)
+            return
+        self.hub.publish("spec", note.model_dump(mode="json"))
 
     def close(self) -> None:
         for sub in reversed(self._subs):
@@ -59,18 +56,15 @@ class GatewayBus:
         self.pool.close()
         self.session.close()  # type: ignore[no-untyped-call]
 
-    def store(self, op: str, body: dict[str, Any], timeout: float | None = None) -> dict[str, Any]:
-        reply = request(self.session, keys.store(self.cfg.site, op), body, timeout=timeout or self.cfg.timeout_s)
-        return _payload(reply)
+    def learner(self, op: Op[Req, Rep], request: Req) -> Rep:
+        """A learner operation; learning may plan on many workers, so it may take longer."""
+        return self.call(op, request, timeout=120.0)
 
-    def learner(self, op: str, body: dict[str, Any], timeout: float = 120.0) -> dict[str, Any]:
-        return _payload(request(self.session, keys.learner(self.cfg.site, op), body, timeout=timeout))
+    def version(self, spec_id: str, version: int | None = None) -> st.SpecVersionMsg:
+        return self.call(ops.SPEC_GET, st.SpecGet(spec_id=spec_id, version=version))
 
-    def features(self, map_hash: str, spec_id: str, version: int) -> FeatureMatrix:
-        return self._cache.get(map_hash, spec_id, version).features
-
-    def planner(self, map_hash: str, spec_id: str, version: int, dim: int) -> PoolPlanner:
-        return self.pool.planner(map_hash=map_hash, spec_id=spec_id, spec_version=version, dim=dim)
+    def planner(self, spec_id: str, version: int) -> PoolPlanner:
+        return self.pool.planner(spec_id, version)
 
     def ready(self) -> dict[str, bool]:
         """Which services answer right now (liveliness tokens)."""

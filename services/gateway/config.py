@@ -19,8 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from shared.errors import FormatError, InvalidInput
+from shared.roles import ROLES
 
-ROLES = ("admin", "fleet-manager", "operator", "viewer")
 DEVELOPMENT_TOKENS = {
     "admin": "dev-admin-token",
     "fleet-manager": "dev-fleet-manager-token",
@@ -92,4 +92,4 @@ def load_config(path: Path | None) -> GatewayConfig:
     try:
         return GatewayConfig(str(doc.get("mode", "development")), tuple(tokens))
     except InvalidInput as exc:
-        raise FormatError(str(path), exc.field, exc.expected, exc.got) from exc
+        raise FormatError(str(path), exc.field or "document", exc.expected or "a valid value", exc.got) from exc

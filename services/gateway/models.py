@@ -1,4 +1,5 @@
-"""HTTP request bodies (pydantic: they make the OpenAPI schemas; unknown fields are refused)."""
+"""HTTP request bodies and the replies that exist only over HTTP (pydantic: they make the OpenAPI
+schemas; unknown fields are refused). Replies that cross the bus use the bus contracts."""
 
 from __future__ import annotations
 
@@ -6,48 +7,59 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from shared.contracts.common import ConstraintInfo, LatticeSettings, PointOfInterestMsg
+from shared.contracts.learner import PathView, QueryView
+from shared.contracts.store import AssignmentMsg, SpecVersionMsg
+from shared.learning import defaults
+from shared.learning.registry import NAMES
+
+Strategy = Literal[NAMES]  # type: ignore[valid-type]
+
 
 class Strict(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
 
 class GenerateMap(Strict):
-    seed: int = 7
+    seed: int = Field(7, ge=0, le=2**32 - 1)
     width_m: float = Field(44.0, ge=30, le=400)
     height_m: float = Field(30.0, ge=22, le=400)
+    lattice: LatticeSettings | None = None
 
 
 class CreateSpec(Strict):
     spec_id: str = Field(min_length=1, max_length=64)
     map_hash: str = Field(min_length=64, max_length=64)
     geojson: dict[str, Any]
-    message: str = ""
+    message: str = Field("", max_length=2000)
+    lattice: LatticeSettings | None = Field(None, description="default: the map's lattice")
 
 
 class NewVersion(Strict):
-    base_version: int = Field(ge=1)
+    base_version: int = Field(ge=1, le=2**53)
     geojson: dict[str, Any]
-    message: str = ""
+    message: str = Field("", max_length=2000)
+    lattice: LatticeSettings | None = Field(None, description="default: the base version's lattice")
 
 
 class Revert(Strict):
-    to_version: int = Field(ge=1)
-    message: str | None = None
+    to_version: int = Field(ge=1, le=2**53)
+    message: str | None = Field(None, max_length=2000)
 
 
 class PoseIn(Strict):
-    x: float
-    y: float
+    x: float = Field(ge=-1e7, le=1e7)
+    y: float = Field(ge=-1e7, le=1e7)
     heading: int | None = Field(None, ge=0, le=7)
-    speed: int | None = Field(None, ge=0)
+    speed: int | None = Field(None, ge=0, le=64)
 
 
 class TaskIn(Strict):
     """A task between two points of interest of the map (``from``/``to``) or two poses."""
 
-    task_id: str | None = Field(None, max_length=200)
-    from_: str | None = Field(None, alias="from")
-    to: str | None = None
+    task_id: str | None = Field(None, min_length=1, max_length=200)
+    from_: str | None = Field(None, alias="from", max_length=200)
+    to: str | None = Field(None, max_length=200)
     start: PoseIn | None = None
     goal: PoseIn | None = None
 
@@ -59,34 +71,118 @@ class Assignment(Strict):
 
 
 class Assignments(Strict):
-    assignments: list[Assignment]
+    assignments: list[Assignment] = Field(max_length=10_000)
 
 
 class PlanIn(Strict):
-    spec_id: str
-    version: int | None = Field(None, ge=1)
+    spec_id: str = Field(min_length=1, max_length=64)
+    version: int | None = Field(None, ge=1, le=2**53)
     tasks: list[TaskIn] = Field(min_length=1, max_length=200)
-    weights: list[float] | None = None
+    weights: list[float] | None = Field(None, max_length=100_000)
 
 
 class CreateSession(Strict):
     session_id: str | None = Field(None, max_length=64)
-    spec_id: str
-    spec_version: int | None = Field(None, ge=1)
+    spec_id: str = Field(min_length=1, max_length=64)
+    spec_version: int | None = Field(None, ge=1, le=2**53)
     tasks: list[TaskIn] = Field(min_length=1, max_length=1000)
     robots: dict[str, list[str]] = {}
-    strategy: Literal["random", "deterministic", "merr", "regret", "regret-incremental", "mvr", "entropy"] = (
-        "deterministic"
-    )
-    p_hat: float = Field(
-        0.85, gt=0.5, le=1.0, description="user accuracy the probabilistic strategies assume (thesis eq. 6.2)"
-    )
-    policy: Literal["minSearch", "vertexSearch"] | None = None
-    subset: int = Field(5, ge=1, le=1000, description="|L'|: tasks considered per query (thesis Algorithm 4)")
-    budget: int = Field(20, ge=1, le=10_000)
-    seed: int = 0
+    strategy: Strategy = Field("deterministic", description="see GET /strategies")
+    policy: Literal["minSearch", "vertexSearch"] | None = Field(None, description=f"default {defaults.POLICY}")
+    subset: int | None = Field(None, ge=1, le=1000, description=f"|L'| (Algorithm 4), default {defaults.SUBSET}")
+    budget: int | None = Field(None, ge=1, le=10_000, description=f"queries K, default {defaults.BUDGET}")
+    seed: int | None = Field(None, ge=0, le=2**32 - 1, description=f"default {defaults.SEED}")
+    p_hat: float | None = Field(None, description=f"assumed accuracy in (0.5, 1], default {defaults.P_HAT}")
+    eps: float | None = Field(None, description=f"seconds (eq. 4.5), default {defaults.EPS_S}")
 
 
 class AnswerIn(Strict):
-    iteration: int = Field(ge=1)
+    iteration: int = Field(ge=1, le=2**31)
     choice: Literal["a", "b", "same"]
+
+
+# -- replies that exist only over HTTP -------------------------------------------------------
+class MapSummary(Strict):
+    map_hash: str
+    name: str
+    rows: int
+    cols: int
+    resolution: float
+    origin: list[float]
+    points_of_interest: list[PointOfInterestMsg]
+    lattice: LatticeSettings
+    created: bool | None = None
+
+
+class MapWithCells(MapSummary):
+    cells: str = Field(description="int8 cells, base64, bottom row first")
+
+
+class GeneratedMap(MapSummary):
+    sample_spec: dict[str, Any]
+
+
+class AssignmentsReply(Strict):
+    assignments: list[AssignmentMsg]
+    robots_updated: int
+
+
+class PlanReply(Strict):
+    spec_id: str
+    version: int
+    weights: list[float]
+    constraints: list[ConstraintInfo]
+    paths: list[PathView]
+
+
+class PendingQuery(Strict):
+    session_id: str
+    done: bool
+    iteration: int
+    budget: int
+    query: QueryView | None
+
+
+class RuleWeight(Strict):
+    constraint: str
+    rule_id: str
+    rule_name: str
+    sign: Literal["penalty", "reward"]
+    unit: str
+    weight: float
+    interval: list[float] | None
+    posterior_std: float | None
+    soft: bool | None
+
+
+class RevisedSpec(Strict):
+    session_id: str
+    spec_id: str
+    spec_version: int
+    iteration: int
+    strategy: str
+    conflicts: list[int]
+    rules: list[RuleWeight]
+
+
+class Me(Strict):
+    name: str
+    role: str
+    actions: list[str] = Field(description="what this token may do (see shared/roles.py)")
+
+
+class Health(Strict):
+    status: Literal["ok"] = "ok"
+
+
+class Ready(Strict):
+    ready: bool
+    services: dict[str, bool]
+
+
+class ImportReply(Strict):
+    """A Nav2 site stored: its map (route nodes as points of interest) and version 1 of its spec."""
+
+    map: MapSummary
+    spec: SpecVersionMsg
+    rules: int

@@ -2,29 +2,32 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from fastapi import APIRouter, Request
 
-from services.gateway.auth import (
-    ANSWERERS,
-    ANY_ROLE,
-    MANAGERS,
-    OPERATORS,
-    Answerer,
-    AnyRole,
-    Manager,
-    Operator,
-    roles_doc,
-)
+from services.gateway.auth import Accepter, Answerer, FleetAssigner, PlanUser, Reader, Starter, roles_doc
 from services.gateway.bus import GatewayBus
-from services.gateway.models import AnswerIn, Assignments, CreateSession, PlanIn, TaskIn
-from services.learner.views import path_summary
+from services.gateway.models import (
+    AnswerIn,
+    Assignments,
+    AssignmentsReply,
+    CreateSession,
+    PendingQuery,
+    PlanIn,
+    PlanReply,
+    RevisedSpec,
+    RuleWeight,
+    TaskIn,
+)
+from shared.contracts import learner as ln
+from shared.contracts import ops
+from shared.contracts import store as st
+from shared.contracts.common import TaskMsg
 from shared.errors import InvalidInput, NotFound
+from shared.learning import defaults
 from shared.maps.grid import OccupancyGrid
 from shared.planning.task import Pose, Task
-from shared.wire import grid_from_wire, task_to_wire
+from shared.sessions.views import path_view
 
 router = APIRouter()
 
@@ -38,11 +41,12 @@ def resolve_tasks(bus: GatewayBus, map_hash: str, tasks: list[TaskIn], field: st
             if t.from_ is None or t.to is None or t.start is not None or t.goal is not None:
                 raise InvalidInput(f"{field}[{i}]", "either from and to (points of interest) or start and goal")
             if grid is None:
-                grid = grid_from_wire(bus.store("map/get", {"map_hash": map_hash})["map"])
-            try:
-                a, b = grid.poi(t.from_), grid.poi(t.to)
-            except Exception as exc:
-                raise InvalidInput(f"{field}[{i}]", "names of the map's points of interest", (t.from_, t.to)) from exc
+                grid = bus.call(ops.MAP_GET, st.MapGet(map_hash=map_hash)).map.grid()
+            names = {p.name: p for p in grid.points_of_interest}
+            for end, name in (("from", t.from_), ("to", t.to)):
+                if name not in names:
+                    raise InvalidInput(f"{field}[{i}].{end}", "the name of one of the map's points of interest", name)
+            a, b = names[t.from_], names[t.to]
             out.append(Task(t.task_id or f"{t.from_}->{t.to}", Pose(a.x, a.y), Pose(b.x, b.y)))
         elif t.start is not None and t.goal is not None:
             s, g = t.start, t.goal
@@ -56,182 +60,197 @@ def resolve_tasks(bus: GatewayBus, map_hash: str, tasks: list[TaskIn], field: st
     return out
 
 
-def _version(bus: GatewayBus, spec_id: str, version: int | None = None) -> dict[str, Any]:
-    return dict(bus.store("spec/get", {"spec_id": spec_id, **({"version": version} if version else {})})["version"])
-
-
 @router.put(
     "/fleet/assignments",
     tags=["fleet"],
     summary="Assign robots to tasks; they get their paths at once",
-    description=roles_doc(MANAGERS),
+    description=roles_doc("fleet.assign"),
+    response_model=AssignmentsReply,
 )
-def put_assignments(request: Request, body: Assignments, user: Manager) -> dict[str, Any]:
+def put_assignments(request: Request, body: Assignments, user: FleetAssigner) -> AssignmentsReply:
     bus: GatewayBus = request.app.state.bus
     doc = []
+    versions: dict[str, st.SpecVersionMsg] = {}
     for i, a in enumerate(body.assignments):
-        v = _version(bus, a.spec_id)
-        [task] = resolve_tasks(bus, v["map_hash"], [a.task], f"assignments[{i}].task")
-        doc.append({"robot_id": a.robot_id, "spec_id": a.spec_id, "task": task_to_wire(task)})
-    bus.store("fleet/put", {"name": "default", "doc": {"assignments": doc}})
-    published = sum(bus.learner("robots/refresh", {"spec_id": s})["robots"] for s in {a["spec_id"] for a in doc})
-    return {"assignments": doc, "robots_updated": published}
+        if a.spec_id not in versions:
+            versions[a.spec_id] = bus.version(a.spec_id)
+        [task] = resolve_tasks(bus, versions[a.spec_id].map_hash, [a.task], f"assignments[{i}].task")
+        doc.append(st.AssignmentMsg(robot_id=a.robot_id, spec_id=a.spec_id, task=TaskMsg.of(task)))
+    bus.call(ops.FLEET_PUT, st.FleetPut(name=defaults.FLEET_DOC, doc=st.FleetDoc(assignments=doc)))
+    published = sum(bus.learner(ops.ROBOTS_REFRESH, ln.RobotsRefresh(spec_id=s)).robots for s in versions)
+    return AssignmentsReply(assignments=doc, robots_updated=published)
 
 
-@router.get("/fleet/assignments", tags=["fleet"], summary="Current robot assignments", description=roles_doc(ANY_ROLE))
-def get_assignments(request: Request, user: AnyRole) -> dict[str, Any]:
+@router.get(
+    "/fleet/assignments",
+    tags=["fleet"],
+    summary="Current robot assignments",
+    description=roles_doc("read"),
+    response_model=st.FleetDoc,
+)
+def get_assignments(request: Request, user: Reader) -> st.FleetDoc:
     try:
-        return dict(request.app.state.bus.store("fleet/get", {"name": "default"})["doc"])
+        return request.app.state.bus.call(ops.FLEET_GET, st.FleetGet(name=defaults.FLEET_DOC)).doc  # type: ignore[no-any-return]
     except NotFound:
-        return {"assignments": []}
+        return st.FleetDoc()
 
 
 @router.post(
     "/plan",
     tags=["plan"],
     summary="Plan tasks through the planner pool (weights default to the spec's)",
-    description=roles_doc(OPERATORS),
+    description=roles_doc("plan"),
+    response_model=PlanReply,
 )
-def plan(request: Request, body: PlanIn, user: Operator) -> dict[str, Any]:
+def plan(request: Request, body: PlanIn, user: PlanUser) -> PlanReply:
     bus: GatewayBus = request.app.state.bus
-    v = _version(bus, body.spec_id, body.version)
-    features = bus.features(v["map_hash"], body.spec_id, v["version"])
+    v = bus.version(body.spec_id, body.version)
+    planner = bus.planner(v.spec_id, v.version)
+    table = planner.constraints().constraints
     if body.weights is not None:
         w = np.array(body.weights, dtype=np.float64)
-        if w.shape != (features.dim,):
-            raise InvalidInput("weights", f"{features.dim} weights, one per constraint", len(body.weights))
+        if w.shape != (len(table),):
+            raise InvalidInput("weights", f"{len(table)} weights, one per constraint", len(body.weights))
+    elif v.weights is not None:
+        w = np.array(v.weights, dtype=np.float64)
     else:
-        w = np.array(v["weights"]) if v["weights"] is not None else features.initial_weights()
-    tasks = resolve_tasks(bus, v["map_hash"], body.tasks)
-    [results] = bus.planner(v["map_hash"], body.spec_id, v["version"], features.dim).plan_batch(tasks, w[None, :])
-    return {
-        "spec_id": body.spec_id,
-        "version": v["version"],
-        "weights": w.tolist(),
-        "constraints": [c.label for c in features.constraints],
-        "paths": [{**path_summary(r, features), "cost": r.cost} for r in results],
-    }
+        w = np.array([c.initial for c in table], dtype=np.float64)
+    tasks = resolve_tasks(bus, v.map_hash, body.tasks)
+    [results] = planner.plan_batch(tasks, w[None, :])
+    return PlanReply(
+        spec_id=body.spec_id,
+        version=v.version,
+        weights=w.tolist(),
+        constraints=table,
+        paths=[path_view(r, table, cost=r.cost) for r in results],
+    )
 
 
 @router.post(
     "/sessions",
     tags=["sessions"],
     status_code=201,
-    summary="Start a learning session",
-    description=roles_doc(OPERATORS),
+    summary="Start a learning session (the reply carries the first query)",
+    description=roles_doc("session.create") + " Strategies and their parameters: GET /strategies.",
+    response_model=ln.SessionView,
 )
-def create_session(request: Request, body: CreateSession, user: Operator) -> dict[str, Any]:
+def create_session(request: Request, body: CreateSession, user: Starter) -> ln.SessionView:
     bus: GatewayBus = request.app.state.bus
-    v = _version(bus, body.spec_id, body.spec_version)
-    tasks = resolve_tasks(bus, v["map_hash"], body.tasks)
-    return bus.learner(
-        "session/create",
-        {
-            "session_id": body.session_id,
-            "spec_id": body.spec_id,
-            "spec_version": v["version"],
-            "tasks": [task_to_wire(t) for t in tasks],
-            "robots": body.robots,
-            "strategy": body.strategy,
-            "policy": body.policy,
-            "subset": body.subset,
-            "budget": body.budget,
-            "seed": body.seed,
-            "p_hat": body.p_hat,
-        },
+    v = bus.version(body.spec_id, body.spec_version)
+    tasks = resolve_tasks(bus, v.map_hash, body.tasks)
+    req = ln.SessionCreate(
+        session_id=body.session_id,
+        spec_id=body.spec_id,
+        spec_version=v.version,
+        tasks=[TaskMsg.of(t) for t in tasks],
+        robots=body.robots,
+        strategy=body.strategy,
+        policy=body.policy,
+        subset=body.subset,
+        budget=body.budget,
+        seed=body.seed,
+        p_hat=body.p_hat,
+        eps=body.eps,
     )
+    return bus.learner(ops.SESSION_CREATE, req)
 
 
-@router.get("/sessions", tags=["sessions"], summary="Every learning session", description=roles_doc(ANY_ROLE))
-def list_sessions(request: Request, user: AnyRole) -> list[dict[str, Any]]:
-    return list(request.app.state.bus.learner("session/list", {})["sessions"])
+@router.get(
+    "/sessions",
+    tags=["sessions"],
+    summary="Every learning session",
+    description=roles_doc("read"),
+    response_model=list[ln.SessionSummary],
+)
+def list_sessions(request: Request, user: Reader) -> list[ln.SessionSummary]:
+    return request.app.state.bus.learner(ops.SESSION_LIST, ln.SessionList()).sessions  # type: ignore[no-any-return]
 
 
 @router.get(
     "/sessions/{session_id}/report",
     tags=["sessions"],
     summary="Time and entropy ratios (thesis 5.2.4) and each task's path, before and after the session",
-    description=roles_doc(ANY_ROLE),
+    description=roles_doc("read"),
+    response_model=ln.SessionReport,
 )
-def session_report(request: Request, session_id: str, user: AnyRole) -> dict[str, Any]:
-    return dict(request.app.state.bus.learner("session/report", {"session_id": session_id}))
+def session_report(request: Request, session_id: str, user: Reader) -> ln.SessionReport:
+    return request.app.state.bus.learner(ops.SESSION_REPORT, ln.SessionRef(session_id=session_id))  # type: ignore[no-any-return]
 
 
 @router.get(
     "/sessions/{session_id}",
     tags=["sessions"],
-    summary="Status, estimate and each task's best path",
-    description=roles_doc(ANY_ROLE),
+    summary="Status, estimate and each task's best path (detail=true: each weight's interval too)",
+    description=roles_doc("read"),
+    response_model=ln.SessionView,
 )
-def session_status(request: Request, session_id: str, user: AnyRole) -> dict[str, Any]:
-    return request.app.state.bus.learner("session/status", {"session_id": session_id})  # type: ignore[no-any-return]
+def session_status(request: Request, session_id: str, user: Reader, detail: bool = False) -> ln.SessionView:
+    req = ln.SessionStatus(session_id=session_id, detail=detail)
+    return request.app.state.bus.learner(ops.SESSION_STATUS, req)  # type: ignore[no-any-return]
 
 
 @router.get(
     "/sessions/{session_id}/query",
     tags=["sessions"],
     summary="The pending query (null when done)",
-    description=roles_doc(OPERATORS),
+    description=roles_doc("plan"),
+    response_model=PendingQuery,
 )
-def pending_query(request: Request, session_id: str, user: Operator) -> dict[str, Any]:
-    status = request.app.state.bus.learner("session/query", {"session_id": session_id})
-    return {
-        "session_id": session_id,
-        "done": status["done"],
-        "iteration": status["iteration"],
-        "budget": status["budget"],
-        "query": status["pending"],
-    }
+def pending_query(request: Request, session_id: str, user: PlanUser) -> PendingQuery:
+    s = request.app.state.bus.learner(ops.SESSION_STATUS, ln.SessionStatus(session_id=session_id))
+    return PendingQuery(session_id=session_id, done=s.done, iteration=s.iteration, budget=s.budget, query=s.pending)
 
 
 @router.post(
     "/sessions/{session_id}/answers",
     tags=["sessions"],
-    summary="Answer the pending query: a, b or same (409 for a query not pending)",
-    description=roles_doc(ANSWERERS),
+    summary="Answer the pending query: a, b or same; the reply is the session with its next query",
+    description=roles_doc("session.answer") + " 409 for a query not pending or a different answer to an answered one.",
+    response_model=ln.SessionView,
 )
-def answer(request: Request, session_id: str, body: AnswerIn, user: Answerer) -> dict[str, Any]:
-    return request.app.state.bus.learner(  # type: ignore[no-any-return]
-        "session/answer", {"session_id": session_id, "iteration": body.iteration, "choice": body.choice}
-    )
+def answer(request: Request, session_id: str, body: AnswerIn, user: Answerer) -> ln.SessionView:
+    req = ln.SessionAnswer(session_id=session_id, iteration=body.iteration, choice=body.choice)
+    return request.app.state.bus.learner(ops.SESSION_ANSWER, req)  # type: ignore[no-any-return]
 
 
 @router.get(
     "/sessions/{session_id}/revised-spec",
     tags=["sessions"],
-    summary="The revised specification: each rule's learned weight and whether it became soft",
-    description=roles_doc(ANY_ROLE),
+    summary="The revised specification: each rule's learned weight, interval and whether it became soft",
+    description=roles_doc("read"),
+    response_model=RevisedSpec,
 )
-def revised_spec(request: Request, session_id: str, user: AnyRole) -> dict[str, Any]:
-    s = request.app.state.bus.learner("session/status", {"session_id": session_id})
-    broken = {label for p in s["best"] for label in p["violations"]}
-    n = len(s["constraints"])
-    intervals = s.get("intervals") or [None] * n
-    posterior = s.get("posterior") or {}
-    spread = posterior.get("std") or [None] * n
+def revised_spec(request: Request, session_id: str, user: Reader) -> RevisedSpec:
+    s: ln.SessionView = request.app.state.bus.learner(
+        ops.SESSION_STATUS, ln.SessionStatus(session_id=session_id, detail=True)
+    )
+    broken = {label for p in s.best for label in p.violations}
+    n = len(s.constraints)
+    intervals: list[list[float] | None] = list(s.intervals) if s.intervals else [None] * n
+    spread: list[float | None] = list(s.posterior.std) if s.posterior else [None] * n
     rules = [
-        {
-            "constraint": label,
-            "sign": "penalty" if sign > 0 else "reward",
-            "weight": w,
-            "interval": interval,
-            "posterior_std": sd,
-            "soft": label in broken if sign > 0 else None,
-        }
-        for label, sign, w, interval, sd in zip(
-            s["constraints"], s["signs"], s["estimate"], intervals, spread, strict=True
+        RuleWeight(
+            constraint=c.label,
+            rule_id=c.rule_id,
+            rule_name=c.rule_name,
+            sign="penalty" if c.sign > 0 else "reward",
+            unit=c.unit,
+            weight=w,
+            interval=interval,
+            posterior_std=sd,
+            soft=c.label in broken if c.sign > 0 else None,
         )
+        for c, w, interval, sd in zip(s.constraints, s.estimate, intervals, spread, strict=True)
     ]
-    return {
-        "session_id": session_id,
-        "spec_id": s["spec_id"],
-        "spec_version": s["spec_version"],
-        "iteration": s["iteration"],
-        "strategy": s["strategy"],
-        "conflicts": s.get("conflicts", []),
-        "regions": s.get("regions", []),
-        "rules": rules,
-    }
+    return RevisedSpec(
+        session_id=session_id,
+        spec_id=s.spec_id,
+        spec_version=s.spec_version,
+        iteration=s.iteration,
+        strategy=s.strategy,
+        conflicts=s.conflicts,
+        rules=rules,
+    )
 
 
 @router.post(
@@ -239,9 +258,9 @@ def revised_spec(request: Request, session_id: str, user: AnyRole) -> dict[str, 
     tags=["sessions"],
     status_code=201,
     summary="Accept the revised specification as a new spec version (robots get the new paths)",
-    description=roles_doc(MANAGERS),
+    description=roles_doc("session.accept"),
+    response_model=st.SpecVersionMsg,
 )
-def accept(request: Request, session_id: str, user: Manager) -> dict[str, Any]:
-    return dict(
-        request.app.state.bus.learner("session/accept", {"session_id": session_id, "author": user.name})["version"]
-    )
+def accept(request: Request, session_id: str, user: Accepter) -> st.SpecVersionMsg:
+    req = ln.SessionAccept(session_id=session_id, author=user.name)
+    return request.app.state.bus.learner(ops.SESSION_ACCEPT, req).version  # type: ignore[no-any-return]

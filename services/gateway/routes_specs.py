@@ -3,88 +3,114 @@
 from __future__ import annotations
 
 import base64
-import tempfile
-from pathlib import Path
-from typing import Annotated, Any
+import json
+from typing import Annotated
 
 from fastapi import APIRouter, File, Form, Request, UploadFile
+from pydantic import ValidationError
 
-from services.gateway.auth import ANY_ROLE, MANAGERS, AnyRole, Manager, roles_doc
-from services.gateway.models import CreateSpec, GenerateMap, NewVersion, Revert
+from services.gateway.auth import MapWriter, Reader, SpecWriter, roles_doc
+from services.gateway.bus import GatewayBus
+from services.gateway.models import CreateSpec, GeneratedMap, GenerateMap, MapSummary, MapWithCells, NewVersion, Revert
+from services.gateway.uploads import uploads
+from shared.contracts import ops
+from shared.contracts import store as st
+from shared.contracts.base import invalid_input
+from shared.contracts.common import GridMsg, LatticeSettings, PointOfInterestMsg
+from shared.contracts.planner import ConstraintsReply
 from shared.errors import InvalidInput
 from shared.maps.grid import OccupancyGrid
 from shared.rules.geojson import spec_to_geojson
-from shared.sites.files import load_map
 from shared.sites.warehouse import WarehouseConfig, generate_warehouse
-from shared.wire import grid_from_wire, grid_to_wire
 
 router = APIRouter()
 
 
-def map_summary(h: str, g: OccupancyGrid, created: bool | None = None) -> dict[str, Any]:
-    out = {
-        "map_hash": h,
-        "name": g.name,
-        "rows": g.rows,
-        "cols": g.cols,
-        "resolution": g.resolution,
-        "origin": list(g.origin),
-        "points_of_interest": [{"name": p.name, "x": p.x, "y": p.y, "kind": p.kind} for p in g.points_of_interest],
-    }
-    if created is not None:
-        out["created"] = created
-    return out
+def map_summary(h: str, g: OccupancyGrid, lattice: LatticeSettings, created: bool | None = None) -> MapSummary:
+    return MapSummary(
+        map_hash=h,
+        name=g.name,
+        rows=g.rows,
+        cols=g.cols,
+        resolution=g.resolution,
+        origin=[float(g.origin[0]), float(g.origin[1])],
+        points_of_interest=[PointOfInterestMsg(name=p.name, x=p.x, y=p.y, kind=p.kind) for p in g.points_of_interest],
+        lattice=lattice,
+        created=created,
+    )
+
+
+def lattice_form(text: str | None, field: str = "lattice") -> LatticeSettings | None:
+    """A lattice given as a JSON form field, validated (the core checks it again on storing)."""
+    if text is None or not text.strip():
+        return None
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InvalidInput(field, "a JSON object of lattice settings", exc.msg) from None
+    try:
+        settings = LatticeSettings.model_validate(doc, strict=False)
+    except ValidationError as exc:
+        raise invalid_input(exc, (field,)) from None
+    settings.config()
+    return settings
+
+
+def store_map(bus: GatewayBus, grid: OccupancyGrid, lattice: LatticeSettings | None) -> MapSummary:
+    reply = bus.call(ops.MAP_PUT, st.MapPut(map=GridMsg.of(grid), lattice=lattice))
+    return map_summary(reply.map_hash, grid, reply.lattice, reply.created)
 
 
 @router.post(
     "/maps",
     tags=["maps"],
-    summary="Upload a map: ROS map_server YAML + image, or a MovingAI .map",
-    description=roles_doc(MANAGERS),
+    summary="Upload a map: ROS map_server YAML + image, or a MovingAI .map (with its lattice)",
+    description=roles_doc("map.write")
+    + " `lattice` (optional, JSON) is the site's lattice for specs created on this map from now on.",
+    response_model=MapSummary,
 )
 def upload_map(
     request: Request,
     files: Annotated[list[UploadFile], File()],
-    user: Manager,
-    resolution: Annotated[float, Form()] = 1.0,
-) -> dict[str, Any]:
-    with tempfile.TemporaryDirectory() as tmp:
-        paths = []
-        for f in files:
-            name = Path(f.filename or "").name
-            if not name:
-                raise InvalidInput("files", "files with names")
-            (Path(tmp) / name).write_bytes(f.file.read())
-            paths.append(Path(tmp) / name)
-        main = [p for p in paths if p.suffix.lower() in (".yaml", ".yml", ".map")]
+    user: MapWriter,
+    resolution: Annotated[float, Form(gt=0, le=100)] = 1.0,
+    lattice: Annotated[str | None, Form()] = None,
+) -> MapSummary:
+    settings = lattice_form(lattice)
+    with uploads() as up:
+        names = [up.add(f"files[{i}]", f) for i, f in enumerate(files)]
+        main = [n for n in names if n.lower().endswith((".yaml", ".yml", ".map"))]
         if len(main) != 1:
-            raise InvalidInput("files", "exactly one .yaml (with its image) or one .map file")
-        grid = load_map(main[0], resolution=resolution)
-    reply = request.app.state.bus.store("map/put", {"map": grid_to_wire(grid)})
-    return map_summary(reply["map_hash"], grid, reply["created"])
+            raise InvalidInput("files", "exactly one .yaml (with its image) or one .map file", names)
+        grid = up.grid(main[0], resolution=resolution)
+    return store_map(request.app.state.bus, grid, settings)
 
 
 @router.post(
     "/maps/generate",
     tags=["maps"],
     summary="Generate a seeded warehouse map and its sample rules",
-    description=roles_doc(MANAGERS),
+    description=roles_doc("map.write"),
+    response_model=GeneratedMap,
 )
-def generate_map(request: Request, body: GenerateMap, user: Manager) -> dict[str, Any]:
+def generate_map(request: Request, body: GenerateMap, user: MapWriter) -> GeneratedMap:
     site = generate_warehouse(WarehouseConfig(width_m=body.width_m, height_m=body.height_m, seed=body.seed))
-    reply = request.app.state.bus.store("map/put", {"map": grid_to_wire(site.grid)})
-    return {**map_summary(reply["map_hash"], site.grid, reply["created"]), "sample_spec": spec_to_geojson(site.spec)}
+    summary = store_map(request.app.state.bus, site.grid, body.lattice)
+    return GeneratedMap(**summary.model_dump(), sample_spec=spec_to_geojson(site.spec))
 
 
 @router.get(
     "/maps/{map_hash}",
     tags=["maps"],
-    summary="A map with its cells (int8, base64, bottom row first)",
-    description=roles_doc(ANY_ROLE),
+    summary="A map with its cells (int8, base64, bottom row first) and its lattice",
+    description=roles_doc("read"),
+    response_model=MapWithCells,
 )
-def get_map(request: Request, map_hash: str, user: AnyRole) -> dict[str, Any]:
-    grid = grid_from_wire(request.app.state.bus.store("map/get", {"map_hash": map_hash})["map"])
-    return {**map_summary(map_hash, grid), "cells": base64.b64encode(grid.cells.tobytes()).decode("ascii")}
+def get_map(request: Request, map_hash: str, user: Reader) -> MapWithCells:
+    reply = request.app.state.bus.call(ops.MAP_GET, st.MapGet(map_hash=map_hash))
+    grid = reply.map.grid()
+    summary = map_summary(map_hash, grid, reply.lattice)
+    return MapWithCells(**summary.model_dump(), cells=base64.b64encode(grid.cells.tobytes()).decode("ascii"))
 
 
 @router.post(
@@ -92,47 +118,76 @@ def get_map(request: Request, map_hash: str, user: AnyRole) -> dict[str, Any]:
     tags=["specs"],
     status_code=201,
     summary="Create a specification (version 1) from GeoJSON",
-    description=roles_doc(MANAGERS),
+    description=roles_doc("spec.write"),
+    response_model=st.SpecVersionMsg,
 )
-def create_spec(request: Request, body: CreateSpec, user: Manager) -> dict[str, Any]:
-    return dict(
-        request.app.state.bus.store(
-            "spec/create",
-            {
-                "spec_id": body.spec_id,
-                "map_hash": body.map_hash,
-                "geojson": body.geojson,
-                "author": user.name,
-                "message": body.message or "created",
-            },
-        )["version"]
+def create_spec(request: Request, body: CreateSpec, user: SpecWriter) -> st.SpecVersionMsg:
+    req = st.SpecCreate(
+        spec_id=body.spec_id,
+        map_hash=body.map_hash,
+        geojson=body.geojson,
+        author=user.name,
+        message=body.message or "created",
+        lattice=body.lattice,
     )
+    return request.app.state.bus.call(ops.SPEC_CREATE, req)  # type: ignore[no-any-return]
 
 
 @router.get(
-    "/specs", tags=["specs"], summary="Every specification at its latest version", description=roles_doc(ANY_ROLE)
+    "/specs",
+    tags=["specs"],
+    summary="Every specification at its latest version",
+    description=roles_doc("read"),
+    response_model=list[st.SpecVersionMsg],
 )
-def list_specs(request: Request, user: AnyRole) -> list[dict[str, Any]]:
-    return list(request.app.state.bus.store("spec/list", {})["versions"])
-
-
-@router.get("/specs/{spec_id}", tags=["specs"], summary="The latest version", description=roles_doc(ANY_ROLE))
-def get_spec(request: Request, spec_id: str, user: AnyRole) -> dict[str, Any]:
-    return dict(request.app.state.bus.store("spec/get", {"spec_id": spec_id})["version"])
+def list_specs(request: Request, user: Reader) -> list[st.SpecVersionMsg]:
+    return request.app.state.bus.call(ops.SPEC_LIST, st.SpecList()).versions  # type: ignore[no-any-return]
 
 
 @router.get(
-    "/specs/{spec_id}/versions", tags=["specs"], summary="All versions, oldest first", description=roles_doc(ANY_ROLE)
+    "/specs/{spec_id}",
+    tags=["specs"],
+    summary="The latest version",
+    description=roles_doc("read"),
+    response_model=st.SpecVersionMsg,
 )
-def list_versions(request: Request, spec_id: str, user: AnyRole) -> list[dict[str, Any]]:
-    return list(request.app.state.bus.store("spec/list", {"spec_id": spec_id})["versions"])
+def get_spec(request: Request, spec_id: str, user: Reader) -> st.SpecVersionMsg:
+    return request.app.state.bus.version(spec_id)  # type: ignore[no-any-return]
 
 
 @router.get(
-    "/specs/{spec_id}/versions/{version}", tags=["specs"], summary="One version", description=roles_doc(ANY_ROLE)
+    "/specs/{spec_id}/versions",
+    tags=["specs"],
+    summary="All versions, oldest first",
+    description=roles_doc("read"),
+    response_model=list[st.SpecVersionMsg],
 )
-def get_version(request: Request, spec_id: str, version: int, user: AnyRole) -> dict[str, Any]:
-    return dict(request.app.state.bus.store("spec/get", {"spec_id": spec_id, "version": version})["version"])
+def list_versions(request: Request, spec_id: str, user: Reader) -> list[st.SpecVersionMsg]:
+    return request.app.state.bus.call(ops.SPEC_LIST, st.SpecList(spec_id=spec_id)).versions  # type: ignore[no-any-return]
+
+
+@router.get(
+    "/specs/{spec_id}/versions/{version}",
+    tags=["specs"],
+    summary="One version",
+    description=roles_doc("read"),
+    response_model=st.SpecVersionMsg,
+)
+def get_version(request: Request, spec_id: str, version: int, user: Reader) -> st.SpecVersionMsg:
+    return request.app.state.bus.version(spec_id, version)  # type: ignore[no-any-return]
+
+
+@router.get(
+    "/specs/{spec_id}/versions/{version}/constraints",
+    tags=["specs"],
+    summary="The version's constraints on its lattice: rule, sign, bounds and unit of every weight",
+    description=roles_doc("read"),
+    response_model=ConstraintsReply,
+)
+def constraints(request: Request, spec_id: str, version: int, user: Reader) -> ConstraintsReply:
+    bus: GatewayBus = request.app.state.bus
+    v = bus.version(spec_id, version)
+    return bus.planner(v.spec_id, v.version).constraints()
 
 
 @router.post(
@@ -140,31 +195,30 @@ def get_version(request: Request, spec_id: str, version: int, user: AnyRole) -> 
     tags=["specs"],
     status_code=201,
     summary="A new version from GeoJSON (409 if base_version is not the latest)",
-    description=roles_doc(MANAGERS),
+    description=roles_doc("spec.write"),
+    response_model=st.SpecVersionMsg,
 )
-def new_version(request: Request, spec_id: str, body: NewVersion, user: Manager) -> dict[str, Any]:
-    return dict(
-        request.app.state.bus.store(
-            "spec/update",
-            {
-                "spec_id": spec_id,
-                "base_version": body.base_version,
-                "geojson": body.geojson,
-                "author": user.name,
-                "message": body.message or "edited",
-            },
-        )["version"]
+def new_version(request: Request, spec_id: str, body: NewVersion, user: SpecWriter) -> st.SpecVersionMsg:
+    req = st.SpecUpdate(
+        spec_id=spec_id,
+        base_version=body.base_version,
+        geojson=body.geojson,
+        author=user.name,
+        message=body.message or "edited",
+        lattice=body.lattice,
     )
+    return request.app.state.bus.call(ops.SPEC_UPDATE, req)  # type: ignore[no-any-return]
 
 
 @router.get(
     "/specs/{spec_id}/diff",
     tags=["specs"],
     summary="Rules added, removed and changed from a to b",
-    description=roles_doc(ANY_ROLE),
+    description=roles_doc("read"),
+    response_model=st.SpecDiffReply,
 )
-def diff(request: Request, spec_id: str, a: int, b: int, user: AnyRole) -> dict[str, Any]:
-    return dict(request.app.state.bus.store("spec/diff", {"spec_id": spec_id, "a": a, "b": b}))
+def diff(request: Request, spec_id: str, a: int, b: int, user: Reader) -> st.SpecDiffReply:
+    return request.app.state.bus.call(ops.SPEC_DIFF, st.SpecDiff(spec_id=spec_id, a=a, b=b))  # type: ignore[no-any-return]
 
 
 @router.post(
@@ -172,12 +226,9 @@ def diff(request: Request, spec_id: str, a: int, b: int, user: AnyRole) -> dict[
     tags=["specs"],
     status_code=201,
     summary="A new version whose content is an old one",
-    description=roles_doc(MANAGERS),
+    description=roles_doc("spec.write"),
+    response_model=st.SpecVersionMsg,
 )
-def revert(request: Request, spec_id: str, body: Revert, user: Manager) -> dict[str, Any]:
-    return dict(
-        request.app.state.bus.store(
-            "spec/revert",
-            {"spec_id": spec_id, "to_version": body.to_version, "author": user.name, "message": body.message},
-        )["version"]
-    )
+def revert(request: Request, spec_id: str, body: Revert, user: SpecWriter) -> st.SpecVersionMsg:
+    req = st.SpecRevert(spec_id=spec_id, to_version=body.to_version, author=user.name, message=body.message)
+    return request.app.state.bus.call(ops.SPEC_REVERT, req)  # type: ignore[no-any-return]

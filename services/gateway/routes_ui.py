@@ -1,15 +1,19 @@
-"""The operator terminal (static page), who-am-I, server push and fleet views."""
+"""The operator terminal (static page), who-am-I, strategies, server push and fleet views."""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 from fastapi import APIRouter, Request
 from fastapi.responses import RedirectResponse, StreamingResponse
 
-from services.gateway.auth import ANY_ROLE, AnyRole, roles_doc
+from services.gateway.auth import Reader, roles_doc
 from services.gateway.bus import GatewayBus
+from services.gateway.models import Me
+from shared.contracts import learner as ln
+from shared.contracts import ops
+from shared.learning import registry
+from shared.roles import actions_of
 
 STATIC_DIR = Path(__file__).with_name("static")
 router = APIRouter()
@@ -20,21 +24,38 @@ def index() -> RedirectResponse:
     return RedirectResponse("/ui/")
 
 
-@router.get("/whoami", tags=["auth"], summary="The token's user name and role", description=roles_doc(ANY_ROLE))
-def whoami(user: AnyRole) -> dict[str, str]:
-    return {"name": user.name, "role": user.role}
+@router.get(
+    "/whoami",
+    tags=["auth"],
+    summary="The token's user name, role and what it may do",
+    description=roles_doc("read"),
+    response_model=Me,
+)
+def whoami(user: Reader) -> Me:
+    return Me(name=user.name, role=user.role, actions=actions_of(user.role))
+
+
+@router.get(
+    "/strategies",
+    tags=["sessions"],
+    summary="The learning strategies, their parameters and defaults",
+    description=roles_doc("read"),
+    response_model=list[ln.StrategyInfo],
+)
+def strategies(user: Reader) -> list[ln.StrategyInfo]:
+    return list(registry.STRATEGIES)
 
 
 @router.get(
     "/events",
     tags=["push"],
     summary="Server-Sent Events: session, robot and spec changes as they happen",
-    description=roles_doc(ANY_ROLE)
-    + " Events: hello, session {session_id, what, iteration, done, pending}, robot {robot_id, spec_id,"
-    " spec_version, task_id, duration_s, reason, poses}, spec {spec_id, version}, resync.",
+    description=roles_doc("read")
+    + " Events: hello, session (a SessionNotice: what changed and the session's new state), robot (a"
+    " RobotNotice), spec (a SpecAnnouncement), resync (events were dropped: fetch the state again).",
     response_class=StreamingResponse,
 )
-def events(request: Request, user: AnyRole) -> StreamingResponse:
+def events(request: Request, user: Reader) -> StreamingResponse:
     bus: GatewayBus = request.app.state.bus
     return StreamingResponse(
         bus.hub.stream({"name": user.name, "role": user.role}),
@@ -47,7 +68,8 @@ def events(request: Request, user: AnyRole) -> StreamingResponse:
     "/fleet/robots",
     tags=["fleet"],
     summary="The last path sent to each robot (spec version, duration, positions)",
-    description=roles_doc(ANY_ROLE),
+    description=roles_doc("read"),
+    response_model=ln.RobotPathsReply,
 )
-def robots(request: Request, user: AnyRole) -> dict[str, Any]:
-    return dict(request.app.state.bus.learner("robots/paths", {}))
+def robots(request: Request, user: Reader) -> ln.RobotPathsReply:
+    return request.app.state.bus.learner(ops.ROBOTS_PATHS, ln.RobotPaths())  # type: ignore[no-any-return]

@@ -3,18 +3,17 @@
 from __future__ import annotations
 
 import argparse
+import threading
 from typing import Any
 
 from prometheus_client import CollectorRegistry
 
-from services.bus.rpc import Server
+from services.bus.rpc import Server, routes
 from services.learner.service import LearnerService
 from services.metrics import RequestMetrics, serve_metrics
 from services.planner.dispatcher import WorkerPool
-from services.planner.worker import PlannerCache, store_fetch
 from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log, service_session, setup_logging
 from shared import keys
-from shared.lattice import LatticeConfig
 
 
 def add_parser(sub: Any) -> None:
@@ -34,19 +33,15 @@ def run(args: argparse.Namespace) -> int:
         service_session(cfg) as session,
         WorkerPool(session, cfg.site, timeout_s=args.plan_timeout, registry=registry) as pool,
     ):
-        cache = PlannerCache(
-            store_fetch(session, cfg.site, cfg.timeout_s), max_bytes=512 * 2**20, lattice=LatticeConfig()
-        )
-
-        service = LearnerService(session, cfg.site, pool, cache.get, timeout_s=cfg.timeout_s, registry=registry)
+        service = LearnerService(session, cfg.site, pool, timeout_s=cfg.timeout_s, registry_=registry)
         service.recover()
         announcements = session.declare_subscriber(keys.spec_versions_all(cfg.site), service.on_spec_version)
         try:
-            server = Server(
-                session, service.handlers(), name="learner", threads=2, metrics=RequestMetrics("learner", registry)
-            )
+            metrics = RequestMetrics("learner", registry)
+            server = Server(session, routes(cfg.site, service.handlers()), name="learner", threads=4, metrics=metrics)
             with server, alive(session, cfg.site, "learner", "main"):
-                log.info("learner ready on site %s with %d session(s)", cfg.site, len(service.sessions))
+                log.info("learner ready on site %s", cfg.site)
+                threading.Thread(target=service.sessions.heal, name="heal", daemon=True).start()
                 shutdown.wait()
         finally:
             announcements.undeclare()  # type: ignore[no-untyped-call]

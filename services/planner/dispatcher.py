@@ -21,11 +21,15 @@ import numpy.typing as npt
 import zenoh
 from prometheus_client import CollectorRegistry, Counter, Gauge
 
-from services.bus.rpc import call
+from services.bus.rpc import call_raw
 from shared import keys
+from shared.contracts import ops
+from shared.contracts import planner as pl
+from shared.contracts.base import decode, encode
+from shared.contracts.common import TaskMsg
+from shared.contracts.ops import Op, Rep, Req
 from shared.errors import Unavailable
 from shared.planning.task import PlanResult, Task
-from shared.wire import PlanRequest, RemoteError, plan_reply_from_wire, raise_for
 
 log = logging.getLogger(__name__)
 
@@ -128,63 +132,79 @@ class WorkerPool:
                 self._inflight[worker] -= 1
                 self._tokens[worker].discard(token)
 
-    def send(self, request: PlanRequest) -> list[list[PlanResult]]:
-        """One chunk, re-sent to another worker when its worker dies or does not answer."""
-        payload = request.to_wire()
+    def call(self, op: Op[Req, Rep], request: Req) -> Rep:
+        """One request to the least-loaded worker, re-sent to another when its worker dies or stalls.
+
+        Errors a worker *answers* (bad input, unreachable goals) are raised, not retried.
+        """
+        payload = encode(request)
         tried: set[str] = set()
         for attempt in range(self.attempts):
             worker, token = self._acquire(tried)
             try:
-                reply = call(
-                    self._session, keys.planner_plan(self._site, worker), payload, timeout=self.timeout_s, cancel=token
-                )
+                key = keys.planner(self._site, worker, op.name)
+                reply = call_raw(self._session, key, payload, timeout=self.timeout_s, cancel=token)
             except Unavailable:
                 tried.add(worker)
                 self.resent += 1
-                log.warning("planner %s did not answer (attempt %d); re-sending", worker, attempt + 1)
+                log.warning("planner %s did not answer %s (attempt %d); re-sending", worker, op.name, attempt + 1)
                 if self._resent is not None:
                     self._resent.inc()
                 continue
             finally:
                 self._release(worker, token)
-            try:
-                return plan_reply_from_wire(reply)
-            except RemoteError as exc:
-                raise_for(exc.code, exc.message, exc.field)
-                raise
+            return decode(reply, op.reply)
         raise Unavailable(f"planner workers on site {self._site} (tried {sorted(tried)})", retry_after_s=2.0)
 
-    def planner(self, *, map_hash: str, spec_id: str, spec_version: int, dim: int) -> PoolPlanner:
-        return PoolPlanner(self, map_hash=map_hash, spec_id=spec_id, spec_version=spec_version, dim=dim)
+    def planner(self, spec_id: str, spec_version: int) -> PoolPlanner:
+        return PoolPlanner(self, pl.SpecRef(spec_id=spec_id, spec_version=spec_version))
 
-    def map_chunks(self, requests: Sequence[PlanRequest]) -> list[list[list[PlanResult]]]:
-        return list(self._executor.map(self.send, requests))
+    def map_chunks(self, requests: Sequence[pl.PlanBatch]) -> list[pl.PlanBatchReply]:
+        return list(self._executor.map(lambda r: self.call(ops.PLAN, r), requests))
 
 
 class PoolPlanner:
-    """The :class:`Planner` protocol over the pool, bound to one (map, spec version)."""
+    """The session planner port over the pool, bound to one spec version.
 
-    def __init__(self, pool: WorkerPool, *, map_hash: str, spec_id: str, spec_version: int, dim: int) -> None:
-        self.pool = pool
-        self.map_hash, self.spec_id, self.spec_version = map_hash, spec_id, spec_version
-        self._dim = dim
+    Implements :class:`~shared.planning.protocol.Planner` (batches split into about two chunks
+    per live worker, along their larger dimension) and the graph questions a session asks:
+    the version's constraints, entropy ratios and path evaluation.
+    """
+
+    def __init__(self, pool: WorkerPool, spec: pl.SpecRef) -> None:
+        self.pool, self.spec = pool, spec
+        self._constraints: pl.ConstraintsReply | None = None
+
+    def constraints(self) -> pl.ConstraintsReply:
+        if self._constraints is None:
+            self._constraints = self.pool.call(ops.CONSTRAINTS, pl.ConstraintsGet(spec=self.spec))
+        return self._constraints
 
     @property
     def dim(self) -> int:
-        return self._dim
+        return len(self.constraints().constraints)
 
     def plan_batch(self, tasks: Sequence[Task], weights: npt.NDArray[np.float64]) -> list[list[PlanResult]]:
         wm = np.atleast_2d(np.asarray(weights, dtype=np.float64))
         n_chunks = max(1, 2 * len(self.pool.workers))
-        task_list = list(tasks)
+        task_list = [TaskMsg.of(t) for t in tasks]
 
-        def req(t: Sequence[Task], w: npt.NDArray[np.float64]) -> PlanRequest:
-            return PlanRequest(self.map_hash, self.spec_id, self.spec_version, tuple(t), w)
+        def req(t: Sequence[TaskMsg], w: npt.NDArray[np.float64]) -> pl.PlanBatch:
+            return pl.PlanBatch(spec=self.spec, tasks=list(t), weights=w)
 
         if wm.shape[0] >= len(task_list):
             parts = [p for p in np.array_split(np.arange(wm.shape[0]), min(n_chunks, wm.shape[0])) if p.size]
             chunks = self.pool.map_chunks([req(task_list, wm[p]) for p in parts])
-            return [row for chunk in chunks for row in chunk]
+            return [[r.result() for r in row] for chunk in chunks for row in chunk.results]
         tparts = [p for p in np.array_split(np.arange(len(task_list)), min(n_chunks, len(task_list))) if p.size]
         chunks = self.pool.map_chunks([req([task_list[i] for i in p], wm) for p in tparts])
-        return [[r for chunk in chunks for r in chunk[k]] for k in range(wm.shape[0])]
+        return [[r.result() for chunk in chunks for r in chunk.results[k]] for k in range(wm.shape[0])]
+
+    def entropy_ratios(self, weights: npt.NDArray[np.float64]) -> list[float]:
+        return self.pool.call(ops.ENTROPY, pl.Entropy(spec=self.spec, weights=np.atleast_2d(weights))).ratios
+
+    def evaluate(
+        self, paths: Sequence[PlanResult], weights: npt.NDArray[np.float64] | None = None
+    ) -> list[pl.EvaluatedPath]:
+        items = [pl.PathEdges(task_id=p.task_id, edges=p.edges) for p in paths]
+        return self.pool.call(ops.EVALUATE, pl.Evaluate(spec=self.spec, paths=items, weights=weights)).paths

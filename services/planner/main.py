@@ -9,12 +9,12 @@ from typing import Any
 
 from prometheus_client import CollectorRegistry
 
-from services.bus.rpc import Server
+from services.bus.rpc import BusClient, Server, routes
 from services.metrics import RequestMetrics, serve_metrics
-from services.planner.worker import PlanHandler, PlannerCache, store_fetch
+from services.planner.cache import PlannerCache
+from services.planner.worker import PlannerOps, Prewarm, store_fetchers
 from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log, service_session, setup_logging
 from shared import keys
-from shared.lattice import LatticeConfig
 
 
 def add_parser(sub: Any) -> None:
@@ -34,14 +34,17 @@ def run(args: argparse.Namespace) -> int:
     serve_metrics(registry, args.metrics_port)
     with service_session(cfg) as session:
         cache = PlannerCache(
-            store_fetch(session, cfg.site, cfg.timeout_s), max_bytes=args.cache_mb * 2**20, lattice=LatticeConfig()
+            *store_fetchers(BusClient(session, cfg.site, cfg.timeout_s)), max_bytes=args.cache_mb * 2**20
         )
-        handler = PlanHandler(cache, registry)
+        handlers = PlannerOps(cache, registry).handlers()
         metrics = RequestMetrics("planner", registry)
-        server = Server(
-            session, {keys.planner_plan(cfg.site, worker_id): handler}, name="planner", threads=1, metrics=metrics
-        )
-        with server, alive(session, cfg.site, "planner", worker_id):
-            log.info("planner %s ready on site %s", worker_id, cfg.site)
-            shutdown.wait()
+        server = Server(session, routes(cfg.site, handlers, worker_id), name="planner", threads=1, metrics=metrics)
+        with Prewarm(cache) as prewarm, server:
+            announcements = session.declare_subscriber(keys.spec_versions_all(cfg.site), prewarm.on_announcement)
+            try:
+                with alive(session, cfg.site, "planner", worker_id):
+                    log.info("planner %s ready on site %s", worker_id, cfg.site)
+                    shutdown.wait()
+            finally:
+                announcements.undeclare()  # type: ignore[no-untyped-call]
     return 0

@@ -1,134 +1,144 @@
-"""A planner worker: plans batches on the lattice of one (map, spec version) at a time.
+"""A planner worker's operations: plans, constraints, path evaluation and entropy ratios.
 
-Maps and specs are fetched from spec_store on first use; the motion graph and feature
-matrix are cached per (map hash, spec id, version), least recently used first out once the
-cache holds more than its byte budget.
+The worker is the only kind of process that builds motion graphs and feature matrices; it
+fetches maps and spec versions from spec_store on first use and keeps them in a
+:class:`~services.planner.cache.PlannerCache`. A spec announcement for a spec the worker
+already serves pre-builds the new version in the background, so that robots re-planned on
+it do not wait for the build.
 """
 
 from __future__ import annotations
 
+import logging
+import queue
 import threading
 import time
-from collections import OrderedDict
 from collections.abc import Callable
-from dataclasses import dataclass
+from typing import Any
 
 import zenoh
 from prometheus_client import CollectorRegistry, Gauge, Histogram
 
-from services.bus.rpc import request
-from shared import keys
+from services.bus.rpc import BusClient
+from services.planner.cache import Cached, PlannerCache
+from shared.contracts import ops
+from shared.contracts import planner as pl
+from shared.contracts import store as st
+from shared.contracts.base import Contract, decode
+from shared.contracts.common import PlanResultMsg
+from shared.contracts.events import SpecAnnouncement
 from shared.errors import InvalidInput
-from shared.lattice import LatticeConfig, build_lattice
 from shared.maps.grid import OccupancyGrid
-from shared.planning import InProcessPlanner
-from shared.rules.features import feature_matrix
-from shared.rules.geojson import spec_from_geojson
-from shared.rules.model import Spec
-from shared.wire import PlanRequest, grid_from_wire, plan_reply
 
-Fetch = Callable[[str, str, int], tuple[OccupancyGrid, Spec]]
-CacheKey = tuple[str, str, int]
+log = logging.getLogger(__name__)
 
 
-@dataclass(frozen=True, eq=False)
-class _Entry:
-    planner: InProcessPlanner
-    nbytes: int
-
-
-def planner_bytes(p: InProcessPlanner) -> int:
-    phi = p.features.phi
-    return p.graph.nbytes + int(phi.data.nbytes + phi.indices.nbytes + phi.indptr.nbytes)
-
-
-class PlannerCache:
-    """LRU of in-process planners with a byte budget (the newest entry always stays)."""
-
-    def __init__(self, fetch: Fetch, *, max_bytes: int, lattice: LatticeConfig) -> None:
-        self._fetch = fetch
-        self._max = max_bytes
-        self._lattice = lattice
-        self._entries: OrderedDict[CacheKey, _Entry] = OrderedDict()
-        self._lock = threading.Lock()
-
-    @property
-    def nbytes(self) -> int:
-        return sum(e.nbytes for e in self._entries.values())
-
-    def __len__(self) -> int:
-        return len(self._entries)
-
-    def get(self, map_hash: str, spec_id: str, version: int) -> InProcessPlanner:
-        key = (map_hash, spec_id, version)
-        with self._lock:
-            if key in self._entries:
-                self._entries.move_to_end(key)
-                return self._entries[key].planner
-        grid, spec = self._fetch(map_hash, spec_id, version)
-        if grid.content_hash() != map_hash:
-            raise InvalidInput("map_hash", "the hash of the map the spec version was written for", map_hash)
-        graph = build_lattice(grid, self._lattice)
-        planner = InProcessPlanner(graph, feature_matrix(graph, spec))
-        with self._lock:
-            self._entries[key] = _Entry(planner, planner_bytes(planner))
-            while len(self._entries) > 1 and self.nbytes > self._max:
-                self._entries.popitem(last=False)
-        return planner
-
-
-class PlanHandler:
-    """Decode a :class:`PlanRequest`, plan it with the cached planner, encode the results."""
+class PlannerOps:
+    """The handlers of one worker over its cache."""
 
     def __init__(self, cache: PlannerCache, registry: CollectorRegistry | None = None) -> None:
         self.cache = cache
-        self._batch = (
-            Histogram(
+        self._metrics = None
+        if registry is not None:
+            batch = Histogram(
                 "prefleet_planner_batch_plans",
                 "Plans per batch",
                 buckets=(1, 5, 10, 25, 50, 100, 250, 500, 1000),
                 registry=registry,
             )
-            if registry
-            else None
-        )
-        self._per_plan = (
-            Histogram(
+            per_plan = Histogram(
                 "prefleet_planner_plan_seconds",
                 "Seconds per plan within a batch",
                 buckets=(0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 1.0),
                 registry=registry,
             )
-            if registry
-            else None
-        )
-        self._cache_bytes = (
-            Gauge("prefleet_planner_cache_bytes", "Bytes of cached motion graphs", registry=registry)
-            if registry
-            else None
-        )
+            nbytes = Gauge("prefleet_planner_cache_bytes", "Bytes of cached graphs and features", registry=registry)
+            self._metrics = (batch, per_plan, nbytes)
 
-    def __call__(self, payload: bytes | None) -> bytes:
-        req = PlanRequest.from_wire(payload)
-        planner = self.cache.get(req.map_hash, req.spec_id, req.spec_version)
-        if req.weights.shape[1] != planner.dim:
-            raise InvalidInput("weights", f"rows of {planner.dim} weights (the spec's constraints)", req.weights.shape)
-        started = time.perf_counter()
-        results = planner.plan_batch(req.tasks, req.weights)
+    def handlers(self) -> dict[ops.Op[Any, Any], Callable[[Any], Contract]]:
+        return {
+            ops.PLAN: self.plan,
+            ops.CONSTRAINTS: self.constraints,
+            ops.EVALUATE: self.evaluate,
+            ops.ENTROPY: self.entropy,
+        }
+
+    def _get(self, ref: pl.SpecRef) -> Cached:
+        entry = self.cache.get(ref.spec_id, ref.spec_version)
+        if self._metrics is not None:
+            self._metrics[2].set(self.cache.nbytes)
+        return entry
+
+    def plan(self, req: pl.PlanBatch) -> pl.PlanBatchReply:
+        entry = self._get(req.spec)
+        dim = entry.local.dim
+        if req.weights.shape[1] != dim or req.weights.shape[0] == 0:
+            raise InvalidInput("weights", f"rows of {dim} weights (the spec's constraints)", list(req.weights.shape))
         n = len(req.tasks) * req.weights.shape[0]
-        if self._batch is not None and self._per_plan is not None and self._cache_bytes is not None:
-            self._batch.observe(n)
-            self._per_plan.observe((time.perf_counter() - started) / n)
-            self._cache_bytes.set(self.cache.nbytes)
-        return plan_reply(results)
+        if n > pl.MAX_PLANS:
+            raise InvalidInput("weights", f"at most {pl.MAX_PLANS} plans (tasks x weight rows) per batch", n)
+        started = time.perf_counter()
+        results = entry.local.plan_batch([t.task() for t in req.tasks], req.weights)
+        if self._metrics is not None:
+            self._metrics[0].observe(n)
+            self._metrics[1].observe((time.perf_counter() - started) / n)
+        return pl.PlanBatchReply(results=[[PlanResultMsg.of(r) for r in row] for row in results])
+
+    def constraints(self, req: pl.ConstraintsGet) -> pl.ConstraintsReply:
+        return self._get(req.spec).local.constraints()
+
+    def evaluate(self, req: pl.Evaluate) -> pl.EvaluateReply:
+        paths = [(p.task_id, p.edges) for p in req.paths]
+        return pl.EvaluateReply(paths=self._get(req.spec).local.evaluate_edges(paths, req.weights))
+
+    def entropy(self, req: pl.Entropy) -> pl.EntropyReply:
+        return pl.EntropyReply(ratios=self._get(req.spec).local.entropy_ratios(req.weights))
 
 
-def store_fetch(session: zenoh.Session, site: str, timeout_s: float) -> Fetch:
-    """Fetch a map and a spec version from spec_store over the bus."""
+class Prewarm:
+    """Builds announced versions of the specs this worker serves, one at a time, off the Zenoh thread."""
 
-    def fetch(map_hash: str, spec_id: str, version: int) -> tuple[OccupancyGrid, Spec]:
-        grid_doc = request(session, keys.store(site, "map/get"), {"map_hash": map_hash}, timeout=timeout_s)["map"]
-        v = request(session, keys.store(site, "spec/get"), {"spec_id": spec_id, "version": version}, timeout=timeout_s)
-        return grid_from_wire(grid_doc), spec_from_geojson(v["version"]["geojson"])
+    def __init__(self, cache: PlannerCache) -> None:
+        self.cache = cache
+        self._queue: queue.Queue[tuple[str, int] | None] = queue.Queue()
+        self._thread = threading.Thread(target=self._run, name="prewarm", daemon=True)
 
-    return fetch
+    def __enter__(self) -> Prewarm:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._queue.put(None)
+        self._thread.join(timeout=5)
+
+    def on_announcement(self, sample: zenoh.Sample) -> None:
+        """Zenoh callback: only hand the work on."""
+        try:
+            note = decode(sample.payload.to_bytes(), SpecAnnouncement)
+        except Exception as exc:  # a garbled announcement is ignored
+            log.warning("ignored a spec announcement on %s: %s", sample.key_expr, exc)
+            return
+        if note.spec_id in self.cache.spec_ids():
+            self._queue.put((note.spec_id, note.version))
+
+    def _run(self) -> None:
+        while (item := self._queue.get()) is not None:
+            try:
+                self.cache.get(*item)
+                log.info("pre-built spec %s version %d", *item)
+            except Exception as exc:  # the request that needs it will report the error
+                log.warning("could not pre-build spec %s version %d: %s", item[0], item[1], exc)
+
+
+def store_fetchers(
+    client: BusClient,
+) -> tuple[Callable[[str, int], st.SpecVersionMsg], Callable[[str], OccupancyGrid]]:
+    """Fetch spec versions and maps from spec_store over the bus."""
+
+    def fetch_spec(spec_id: str, version: int) -> st.SpecVersionMsg:
+        return client(ops.SPEC_GET, st.SpecGet(spec_id=spec_id, version=version))
+
+    def fetch_map(map_hash: str) -> OccupancyGrid:
+        return client(ops.MAP_GET, st.MapGet(map_hash=map_hash)).map.grid()
+
+    return fetch_spec, fetch_map

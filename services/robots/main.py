@@ -13,7 +13,8 @@ import zenoh
 
 from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log, service_session, setup_logging
 from shared import keys
-from shared.wire import RobotPath
+from shared.contracts.base import decode
+from shared.contracts.events import RobotPathMsg
 
 
 def add_parser(sub: Any) -> None:
@@ -25,7 +26,7 @@ def add_parser(sub: Any) -> None:
     p.set_defaults(run=run)
 
 
-def record_line(msg: RobotPath) -> dict[str, Any]:
+def record_line(msg: RobotPathMsg) -> dict[str, Any]:
     return {
         "received_at": time.time(),
         "robot_id": msg.robot_id,
@@ -63,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
                     except queue.Empty:
                         continue
                     try:
-                        msg = RobotPath.from_wire(payload)
+                        msg = decode(payload, RobotPathMsg)
                     except Exception as exc:  # a garbled message is logged, never fatal
                         log.warning("ignored a path message: %s", exc)
                         continue

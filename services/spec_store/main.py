@@ -8,7 +8,7 @@ from typing import Any
 
 from prometheus_client import CollectorRegistry
 
-from services.bus.rpc import Server
+from services.bus.rpc import Server, routes
 from services.metrics import RequestMetrics, serve_metrics
 from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log, service_session, setup_logging
 from services.spec_store.repository import SqliteRepository
@@ -33,7 +33,9 @@ def run(args: argparse.Namespace) -> int:
     try:
         with service_session(cfg) as session:
             service = SpecStoreService(repo, session, cfg.site, registry)
-            server = Server(session, service.handlers(), name="spec_store", threads=2, metrics=metrics)
+            server = Server(
+                session, routes(cfg.site, service.handlers()), name="spec_store", threads=2, metrics=metrics
+            )
             with server, alive(session, cfg.site, "spec_store", "main"):
                 log.info("spec_store ready: %s, site %s", repo.path, cfg.site)
                 shutdown.wait()

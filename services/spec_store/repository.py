@@ -23,6 +23,24 @@ import numpy as np
 from shared.errors import AlreadyExists, Conflict, InvalidInput, NotFound
 from shared.maps.grid import OccupancyGrid, PointOfInterest
 
+# The lattice every map and spec version written before lattices were stored was planned on;
+# pinned here, so that a change of the defaults in shared/lattice/config.py changes none of them.
+LEGACY_LATTICE = json.dumps(
+    {
+        "kind": "lattice",
+        "step_m": 0.5,
+        "headings": 8,
+        "speeds_mps": [0.0, 0.5, 1.0, 1.5],
+        "max_turn_speed_mps": 1.0,
+        "rotate_rad_s": 1.0,
+        "footprint_radius_m": 0.3,
+        "feature_samples": 4,
+        "connectivity": None,
+        "features": "count",
+    },
+    separators=(",", ":"),
+)
+
 MIGRATIONS: tuple[str, ...] = (
     """
     CREATE TABLE maps (
@@ -40,6 +58,10 @@ MIGRATIONS: tuple[str, ...] = (
     """
     CREATE TABLE fleet (name TEXT PRIMARY KEY, doc TEXT NOT NULL, updated_at TEXT NOT NULL);
     """,
+    f"""
+    ALTER TABLE maps ADD COLUMN lattice TEXT NOT NULL DEFAULT '{LEGACY_LATTICE}';
+    ALTER TABLE spec_versions ADD COLUMN lattice TEXT NOT NULL DEFAULT '{LEGACY_LATTICE}';
+    """,
 )
 
 
@@ -54,6 +76,7 @@ class SpecVersion:
     created_at: str
     geojson: dict[str, Any]
     weights: tuple[float, ...] | None
+    lattice: dict[str, Any]
 
 
 @dataclass(frozen=True)
@@ -69,10 +92,18 @@ class Event:
 class SpecRepository(Protocol):
     """What the spec_store service needs from storage."""
 
-    def put_map(self, grid: OccupancyGrid) -> tuple[str, bool]: ...
+    def put_map(self, grid: OccupancyGrid, lattice: dict[str, Any] | None = None) -> tuple[str, bool]: ...
     def get_map(self, map_hash: str) -> OccupancyGrid: ...
+    def map_lattice(self, map_hash: str) -> dict[str, Any]: ...
     def create_spec(
-        self, spec_id: str, map_hash: str, geojson: dict[str, Any], author: str, message: str
+        self,
+        spec_id: str,
+        *,
+        map_hash: str,
+        geojson: dict[str, Any],
+        author: str,
+        message: str,
+        lattice: dict[str, Any],
     ) -> SpecVersion: ...
     def add_version(
         self,
@@ -83,6 +114,7 @@ class SpecRepository(Protocol):
         author: str,
         message: str,
         weights: tuple[float, ...] | None = None,
+        lattice: dict[str, Any] | None = None,
     ) -> SpecVersion: ...
     def get_spec(self, spec_id: str, version: int | None = None) -> SpecVersion: ...
     def list_versions(self, spec_id: str) -> list[SpecVersion]: ...
@@ -143,15 +175,24 @@ class SqliteRepository:
             self._db.execute("COMMIT")
 
     # -- maps ----------------------------------------------------------------------------
-    def put_map(self, grid: OccupancyGrid) -> tuple[str, bool]:
-        """Store a map under its content hash; returns (hash, whether it was new)."""
+    def put_map(self, grid: OccupancyGrid, lattice: dict[str, Any] | None = None) -> tuple[str, bool]:
+        """Store a map under its content hash; returns (hash, whether it was new).
+
+        ``lattice`` is the site's lattice for specs created on the map from now on (a stored
+        map keeps its own unless one is given); existing spec versions keep theirs. Points of
+        interest are not part of the content: a stored map takes the given ones, if any.
+        """
         h = grid.content_hash()
         pois = json.dumps([[p.name, p.x, p.y, p.kind] for p in grid.points_of_interest])
         with self._tx() as db:
             if db.execute("SELECT 1 FROM maps WHERE hash = ?", (h,)).fetchone():
+                if lattice is not None:
+                    db.execute("UPDATE maps SET lattice = ? WHERE hash = ?", (json.dumps(lattice), h))
+                if grid.points_of_interest:
+                    db.execute("UPDATE maps SET pois = ? WHERE hash = ?", (pois, h))
                 return h, False
             db.execute(
-                "INSERT INTO maps VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                "INSERT INTO maps VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
                 (
                     h,
                     grid.name,
@@ -163,9 +204,17 @@ class SqliteRepository:
                     np.ascontiguousarray(grid.cells).tobytes(),
                     pois,
                     _now(),
+                    json.dumps(lattice) if lattice is not None else LEGACY_LATTICE,
                 ),
             )
         return h, True
+
+    def map_lattice(self, map_hash: str) -> dict[str, Any]:
+        row = self._db.execute("SELECT lattice FROM maps WHERE hash = ?", (map_hash,)).fetchone()
+        if row is None:
+            raise NotFound("map", map_hash)
+        result: dict[str, Any] = json.loads(row[0])
+        return result
 
     def get_map(self, map_hash: str) -> OccupancyGrid:
         row = self._db.execute(
@@ -181,7 +230,7 @@ class SqliteRepository:
     # -- specs ---------------------------------------------------------------------------
     def _insert_version(self, db: sqlite3.Connection, v: SpecVersion) -> None:
         db.execute(
-            "INSERT INTO spec_versions VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            "INSERT INTO spec_versions VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
             (
                 v.spec_id,
                 v.version,
@@ -192,13 +241,21 @@ class SqliteRepository:
                 v.created_at,
                 json.dumps(v.geojson),
                 json.dumps(list(v.weights)) if v.weights is not None else None,
+                json.dumps(v.lattice),
             ),
         )
 
     def create_spec(
-        self, spec_id: str, map_hash: str, geojson: dict[str, Any], author: str, message: str
+        self,
+        spec_id: str,
+        *,
+        map_hash: str,
+        geojson: dict[str, Any],
+        author: str,
+        message: str,
+        lattice: dict[str, Any],
     ) -> SpecVersion:
-        v = SpecVersion(spec_id, 1, None, map_hash, author, message, _now(), geojson, None)
+        v = SpecVersion(spec_id, 1, None, map_hash, author, message, _now(), geojson, None, lattice)
         with self._tx() as db:
             if db.execute("SELECT 1 FROM spec_versions WHERE spec_id = ?", (spec_id,)).fetchone():
                 raise AlreadyExists("spec", spec_id)
@@ -216,27 +273,32 @@ class SqliteRepository:
         author: str,
         message: str,
         weights: tuple[float, ...] | None = None,
+        lattice: dict[str, Any] | None = None,
     ) -> SpecVersion:
-        """Version ``latest + 1``; refuses a ``base_version`` that is not the latest (a lost update)."""
+        """Version ``latest + 1``; refuses a ``base_version`` that is not the latest (a lost update).
+
+        Without ``lattice`` the new version keeps the lattice of the version it replaces.
+        """
         with self._tx() as db:
             row = db.execute(
-                "SELECT version, map_hash FROM spec_versions WHERE spec_id = ? ORDER BY version DESC LIMIT 1",
+                "SELECT version, map_hash, lattice FROM spec_versions WHERE spec_id = ? ORDER BY version DESC LIMIT 1",
                 (spec_id,),
             ).fetchone()
             if row is None:
                 raise NotFound("spec", spec_id)
-            latest, map_hash = row
+            latest, map_hash, parent_lattice = row
             if base_version != latest:
                 raise Conflict(f"spec {spec_id}: base_version {base_version} is not the latest version {latest}")
-            v = SpecVersion(spec_id, latest + 1, latest, map_hash, author, message, _now(), geojson, weights)
+            chosen = lattice if lattice is not None else json.loads(parent_lattice)
+            v = SpecVersion(spec_id, latest + 1, latest, map_hash, author, message, _now(), geojson, weights, chosen)
             self._insert_version(db, v)
         return v
 
     @staticmethod
     def _version(row: tuple[Any, ...]) -> SpecVersion:
-        sid, ver, parent, mh, author, msg, created, geo, weights = row
+        sid, ver, parent, mh, author, msg, created, geo, weights, lattice = row
         w = tuple(json.loads(weights)) if weights is not None else None
-        return SpecVersion(sid, ver, parent, mh, author, msg, created, json.loads(geo), w)
+        return SpecVersion(sid, ver, parent, mh, author, msg, created, json.loads(geo), w, json.loads(lattice))
 
     def get_spec(self, spec_id: str, version: int | None = None) -> SpecVersion:
         if version is None:

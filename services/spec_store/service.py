@@ -1,30 +1,49 @@
-"""spec_store on the bus: each operation decodes, calls the repository, encodes.
+"""spec_store on the bus: each operation takes its typed request, calls the repository, replies.
 
-Specifications are validated against their map before anything is written; every new
-version is announced on ``prefleet/@v1/<site>/spec/<spec_id>/<version>``.
+Specifications and lattices are validated against their map before anything is written;
+every new version is announced on ``prefleet/@v1/<site>/spec/<spec_id>/<version>``.
 """
 
 from __future__ import annotations
 
-import dataclasses
+from collections.abc import Callable
 from typing import Any
 
 import zenoh
 from prometheus_client import CollectorRegistry, Counter
 
-from services.bus.rpc import Handler
 from services.spec_store.repository import SpecRepository, SpecVersion
 from shared import keys
-from shared.errors import InvalidInput
+from shared.contracts import ops
+from shared.contracts import store as st
+from shared.contracts.base import Contract, encode
+from shared.contracts.common import GridMsg, LatticeSettings
+from shared.contracts.events import SpecAnnouncement
+from shared.errors import NotFound
+from shared.lattice.config import LatticeConfig
 from shared.rules.diff import diff_specs
 from shared.rules.geojson import spec_from_geojson
-from shared.wire import decode, encode, grid_from_wire, grid_to_wire, read_int, read_list, read_map, read_str, read_text
 
 
-def version_to_wire(v: SpecVersion) -> dict[str, Any]:
-    d = dataclasses.asdict(v)
-    d["weights"] = list(v.weights) if v.weights is not None else None
-    return d
+def version_msg(v: SpecVersion) -> st.SpecVersionMsg:
+    return st.SpecVersionMsg(
+        spec_id=v.spec_id,
+        version=v.version,
+        parent=v.parent,
+        map_hash=v.map_hash,
+        author=v.author,
+        message=v.message,
+        created_at=v.created_at,
+        geojson=v.geojson,
+        weights=list(v.weights) if v.weights is not None else None,
+        lattice=LatticeSettings.model_validate(v.lattice, strict=False),
+    )
+
+
+def checked_lattice(settings: LatticeSettings) -> dict[str, Any]:
+    """The settings as stored, after the core configuration accepted them."""
+    settings.config()
+    return settings.model_dump(mode="json")
 
 
 class SpecStoreService:
@@ -42,157 +61,129 @@ class SpecStoreService:
             else None
         )
 
-    def handlers(self) -> dict[str, Handler]:
-        ops = {
-            "map/put": self.map_put,
-            "map/get": self.map_get,
-            "spec/create": self.spec_create,
-            "spec/update": self.spec_update,
-            "spec/get": self.spec_get,
-            "spec/list": self.spec_list,
-            "spec/diff": self.spec_diff,
-            "spec/revert": self.spec_revert,
-            "log/append": self.log_append,
-            "log/read": self.log_read,
-            "log/sessions": self.log_sessions,
-            "fleet/put": self.fleet_put,
-            "fleet/get": self.fleet_get,
+    def handlers(self) -> dict[ops.Op[Any, Any], Callable[[Any], Contract]]:
+        return {
+            ops.MAP_PUT: self.map_put,
+            ops.MAP_GET: self.map_get,
+            ops.SPEC_CREATE: self.spec_create,
+            ops.SPEC_UPDATE: self.spec_update,
+            ops.SPEC_GET: self.spec_get,
+            ops.SPEC_LIST: self.spec_list,
+            ops.SPEC_DIFF: self.spec_diff,
+            ops.SPEC_REVERT: self.spec_revert,
+            ops.LOG_APPEND: self.log_append,
+            ops.LOG_READ: self.log_read,
+            ops.LOG_SESSIONS: self.log_sessions,
+            ops.FLEET_PUT: self.fleet_put,
+            ops.FLEET_GET: self.fleet_get,
         }
-        return {keys.store(self.site, op): fn for op, fn in ops.items()}
 
-    def _announce(self, v: SpecVersion) -> None:
-        body = {"spec_id": v.spec_id, "version": v.version, "map_hash": v.map_hash, "author": v.author}
-        self.session.put(keys.spec_version(self.site, v.spec_id, v.version), encode(body))
+    def _announce(self, v: SpecVersion) -> st.SpecVersionMsg:
+        note = SpecAnnouncement(spec_id=v.spec_id, version=v.version, map_hash=v.map_hash, author=v.author)
+        self.session.put(keys.spec_version(self.site, v.spec_id, v.version), encode(note))
         if self._written is not None:
             self._written.inc()
+        return version_msg(v)
 
     def _validated(self, map_hash: str, geojson: dict[str, Any]) -> None:
         grid = self.repo.get_map(map_hash)
         spec_from_geojson(geojson, bounds=grid.bounds)
 
-    def map_put(self, payload: bytes | None) -> bytes:
-        grid = grid_from_wire(read_map(decode(payload), "map"))
-        h, created = self.repo.put_map(grid)
-        return encode({"map_hash": h, "created": created})
+    def map_put(self, req: st.MapPut) -> st.MapPutReply:
+        grid = req.map.grid()
+        lattice = checked_lattice(req.lattice) if req.lattice is not None else None
+        if lattice is None and not self._has_map(grid.content_hash()):
+            lattice = LatticeSettings.of(LatticeConfig()).model_dump(mode="json")
+        h, created = self.repo.put_map(grid, lattice)
+        stored = LatticeSettings.model_validate(self.repo.map_lattice(h), strict=False)
+        return st.MapPutReply(map_hash=h, created=created, lattice=stored)
 
-    def map_get(self, payload: bytes | None) -> bytes:
-        doc = decode(payload)
-        return encode({"map": grid_to_wire(self.repo.get_map(read_text(doc, "map_hash", max_len=64)))})
+    def _has_map(self, map_hash: str) -> bool:
+        try:
+            self.repo.map_lattice(map_hash)
+        except NotFound:
+            return False
+        return True
 
-    def spec_create(self, payload: bytes | None) -> bytes:
-        doc = decode(payload)
-        spec_id = keys.check_id("spec_id", read_text(doc, "spec_id", max_len=64))
-        map_hash, geojson = read_text(doc, "map_hash", max_len=64), read_map(doc, "geojson")
-        self._validated(map_hash, geojson)
+    def map_get(self, req: st.MapGet) -> st.MapGetReply:
+        grid = self.repo.get_map(req.map_hash)
+        lattice = LatticeSettings.model_validate(self.repo.map_lattice(req.map_hash), strict=False)
+        return st.MapGetReply(map=GridMsg.of(grid), lattice=lattice)
+
+    def spec_create(self, req: st.SpecCreate) -> st.SpecVersionMsg:
+        self._validated(req.map_hash, req.geojson)
+        lattice = checked_lattice(req.lattice) if req.lattice is not None else self.repo.map_lattice(req.map_hash)
         v = self.repo.create_spec(
-            spec_id,
-            map_hash=map_hash,
-            geojson=geojson,
-            author=read_text(doc, "author", max_len=200),
-            message=read_text(doc, "message", max_len=2000),
+            req.spec_id,
+            map_hash=req.map_hash,
+            geojson=req.geojson,
+            author=req.author,
+            message=req.message,
+            lattice=lattice,
         )
-        self._announce(v)
-        return encode({"version": version_to_wire(v)})
+        return self._announce(v)
 
-    def spec_update(self, payload: bytes | None) -> bytes:
-        doc = decode(payload)
-        spec_id = read_text(doc, "spec_id", max_len=64)
-        base = read_int(doc, "base_version", lo=1)
-        assert base is not None
-        geojson = read_map(doc, "geojson")
-        current = self.repo.get_spec(spec_id)
-        self._validated(current.map_hash, geojson)
-        weights = None
-        if doc.get("weights") is not None:
-            raw = read_list(doc, "weights", max_len=100_000)
-            if not all(isinstance(x, int | float) and not isinstance(x, bool) for x in raw):
-                raise InvalidInput("weights", "a list of numbers")
-            weights = tuple(float(x) for x in raw)
+    def spec_update(self, req: st.SpecUpdate) -> st.SpecVersionMsg:
+        current = self.repo.get_spec(req.spec_id)
+        self._validated(current.map_hash, req.geojson)
         v = self.repo.add_version(
-            spec_id,
-            base_version=base,
-            geojson=geojson,
-            author=read_text(doc, "author", max_len=200),
-            message=read_text(doc, "message", max_len=2000),
-            weights=weights,
+            req.spec_id,
+            base_version=req.base_version,
+            geojson=req.geojson,
+            author=req.author,
+            message=req.message,
+            weights=tuple(req.weights) if req.weights is not None else None,
+            lattice=checked_lattice(req.lattice) if req.lattice is not None else None,
         )
-        self._announce(v)
-        return encode({"version": version_to_wire(v)})
+        return self._announce(v)
 
-    def spec_get(self, payload: bytes | None) -> bytes:
-        doc = decode(payload)
-        v = self.repo.get_spec(read_text(doc, "spec_id", max_len=64), read_int(doc, "version", lo=1, optional=True))
-        return encode({"version": version_to_wire(v)})
+    def spec_get(self, req: st.SpecGet) -> st.SpecVersionMsg:
+        return version_msg(self.repo.get_spec(req.spec_id, req.version))
 
-    def spec_list(self, payload: bytes | None) -> bytes:
-        doc = decode(payload)
-        spec_id = read_str(doc, "spec_id", max_len=64, optional=True)
-        items = self.repo.list_versions(spec_id) if spec_id else self.repo.list_specs()
-        return encode({"versions": [version_to_wire(v) for v in items]})
+    def spec_list(self, req: st.SpecList) -> st.SpecListReply:
+        items = self.repo.list_versions(req.spec_id) if req.spec_id else self.repo.list_specs()
+        return st.SpecListReply(versions=[version_msg(v) for v in items])
 
-    def spec_diff(self, payload: bytes | None) -> bytes:
-        doc = decode(payload)
-        spec_id = read_text(doc, "spec_id", max_len=64)
-        a, b = read_int(doc, "a", lo=1), read_int(doc, "b", lo=1)
-        va, vb = self.repo.get_spec(spec_id, a), self.repo.get_spec(spec_id, b)
+    def spec_diff(self, req: st.SpecDiff) -> st.SpecDiffReply:
+        va, vb = self.repo.get_spec(req.spec_id, req.a), self.repo.get_spec(req.spec_id, req.b)
         d = diff_specs(spec_from_geojson(va.geojson), spec_from_geojson(vb.geojson))
-        return encode({"added": list(d.added), "removed": list(d.removed), "changed": list(d.changed)})
+        return st.SpecDiffReply(added=list(d.added), removed=list(d.removed), changed=list(d.changed))
 
-    def spec_revert(self, payload: bytes | None) -> bytes:
-        doc = decode(payload)
-        spec_id = read_text(doc, "spec_id", max_len=64)
-        target = self.repo.get_spec(spec_id, read_int(doc, "to_version", lo=1))
-        latest = self.repo.get_spec(spec_id)
-        message = read_str(doc, "message", max_len=2000, optional=True) or f"revert to version {target.version}"
+    def spec_revert(self, req: st.SpecRevert) -> st.SpecVersionMsg:
+        target = self.repo.get_spec(req.spec_id, req.to_version)
+        latest = self.repo.get_spec(req.spec_id)
         v = self.repo.add_version(
-            spec_id,
+            req.spec_id,
             base_version=latest.version,
             geojson=target.geojson,
-            author=read_text(doc, "author", max_len=200),
-            message=message,
+            author=req.author,
+            message=req.message or f"revert to version {target.version}",
             weights=target.weights,
+            lattice=target.lattice,
         )
-        self._announce(v)
-        return encode({"version": version_to_wire(v)})
+        return self._announce(v)
 
-    def log_append(self, payload: bytes | None) -> bytes:
-        doc = decode(payload)
-        body = doc.get("body")
-        if not isinstance(body, bytes):
-            raise InvalidInput("body", "the event as bytes")
-        seq, created = self.repo.append_event(
-            keys.check_id("session_id", read_text(doc, "session_id", max_len=64)),
-            read_text(doc, "idem_key", max_len=200),
-            read_text(doc, "kind", max_len=64),
-            body,
-        )
-        return encode({"seq": seq, "created": created})
+    def log_append(self, req: st.LogAppend) -> st.LogAppendReply:
+        seq, created = self.repo.append_event(req.session_id, req.idem_key, req.kind, req.body)
+        return st.LogAppendReply(seq=seq, created=created)
 
-    def log_read(self, payload: bytes | None) -> bytes:
-        doc = decode(payload)
-        events = self.repo.read_events(
-            read_text(doc, "session_id", max_len=64), read_int(doc, "from_seq", lo=1, optional=True) or 1
-        )
-        return encode(
-            {
-                "events": [
-                    {"seq": e.seq, "kind": e.kind, "body": e.body, "idem_key": e.idem_key, "created_at": e.created_at}
-                    for e in events
-                ]
-            }
+    def log_read(self, req: st.LogRead) -> st.LogReadReply:
+        events = self.repo.read_events(req.session_id, req.from_seq)
+        return st.LogReadReply(
+            events=[
+                st.LoggedEvent(seq=e.seq, kind=e.kind, body=e.body, idem_key=e.idem_key, created_at=e.created_at)
+                for e in events
+            ]
         )
 
-    def log_sessions(self, payload: bytes | None) -> bytes:
-        decode(payload)
-        return encode(
-            {"sessions": [{"session_id": s, "last_kind": k, "events": n} for s, k, n in self.repo.sessions()]}
+    def log_sessions(self, req: st.LogSessions) -> st.LogSessionsReply:
+        return st.LogSessionsReply(
+            sessions=[st.LoggedSession(session_id=s, last_kind=k, events=n) for s, k, n in self.repo.sessions()]
         )
 
-    def fleet_put(self, payload: bytes | None) -> bytes:
-        doc = decode(payload)
-        self.repo.put_fleet(read_text(doc, "name", max_len=64), read_map(doc, "doc"))
-        return encode({"ok": True})
+    def fleet_put(self, req: st.FleetPut) -> st.Ok:
+        self.repo.put_fleet(req.name, req.doc.model_dump(mode="json"))
+        return st.Ok()
 
-    def fleet_get(self, payload: bytes | None) -> bytes:
-        doc = decode(payload)
-        return encode({"doc": self.repo.get_fleet(read_text(doc, "name", max_len=64))})
+    def fleet_get(self, req: st.FleetGet) -> st.FleetGetReply:
+        return st.FleetGetReply(doc=st.FleetDoc.model_validate(self.repo.get_fleet(req.name), strict=False))

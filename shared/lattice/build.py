@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from shared.errors import InvalidInput
-from shared.lattice.config import LatticeConfig, RoadmapConfig
+from shared.lattice.config import GraphConfig, LatticeConfig, RoadmapConfig
 from shared.lattice.graph import MotionGraph
 from shared.lattice.primitives import PrimitiveTable, lattice_primitives, roadmap_primitives
 from shared.maps.grid import OccupancyGrid
@@ -155,3 +155,10 @@ def build_roadmap(grid: OccupancyGrid, config: RoadmapConfig | None = None) -> M
         speeds=cfg.speeds_mps,
         t0=t0,
     )
+
+
+def build_graph(grid: OccupancyGrid, config: GraphConfig) -> MotionGraph:
+    """The motion graph a configuration asks for: :func:`build_lattice` or :func:`build_roadmap`."""
+    if isinstance(config, LatticeConfig):
+        return build_lattice(grid, config)
+    return build_roadmap(grid, config)

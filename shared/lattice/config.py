@@ -82,3 +82,6 @@ def _positive(name: str, v: float) -> None:
 def _non_negative(name: str, v: float) -> None:
     if not (math.isfinite(v) and v >= 0):
         raise InvalidInput(name, "a finite number >= 0", v)
+
+
+GraphConfig = LatticeConfig | RoadmapConfig

@@ -7,6 +7,7 @@ the out-edges of ``q`` are ``indptr[q]:indptr[q + 1]``.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,7 +54,7 @@ class MotionGraph:
 
     @property
     def nbytes(self) -> int:
-        """Bytes held by the graph's arrays."""
+        """Bytes held by the graph's arrays, the reverse index included (it is built on the first plan)."""
         arrays = (
             self.position_xy,
             self.position_lookup,
@@ -63,7 +64,14 @@ class MotionGraph:
             self.edge_duration,
             self.edge_primitive,
         )
-        return int(sum(a.nbytes for a in arrays))
+        return int(sum(a.nbytes for a in arrays)) + 8 * (self.n_edges + self.n_states + 1)
+
+    @functools.cached_property
+    def reverse_index(self) -> tuple[IntArray, IntArray]:
+        """In-edges of every state: edge ids sorted by destination and their CSR pointer (built once)."""
+        rev_edge = np.argsort(self.edge_dst, kind="stable").astype(np.int64)
+        in_degree = np.bincount(self.edge_dst, minlength=self.n_states)
+        return rev_edge, np.concatenate([[0], np.cumsum(in_degree)]).astype(np.int64)
 
     def state_position(self, q: npt.ArrayLike) -> IntArray:
         return np.asarray(q, dtype=np.int64) // self.states_per_position

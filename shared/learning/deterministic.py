@@ -169,13 +169,15 @@ class Deterministic:
         self.policy, self.subset, self.i_max = policy, subset, i_max
         self.name = f"deterministic:{policy}"
         self.plans = 0
-        self._lps: dict[int, FeasibleSetLP] = {}
+        self._lp: FeasibleSetLP | None = None
 
     def lp(self, state: SessionState) -> FeasibleSetLP:
-        key = id(state.config)
-        if key not in self._lps:
-            self._lps = {key: FeasibleSetLP(state.config.lower, state.config.upper)}
-        return self._lps[key]
+        """The session's LP, built once (again only if the session's bounds differ)."""
+        cfg = state.config
+        lp = self._lp
+        if lp is None or not (np.array_equal(lp.lower, cfg.lower) and np.array_equal(lp.upper, cfg.upper)):
+            lp = self._lp = FeasibleSetLP(cfg.lower, cfg.upper)
+        return lp
 
     def propose(self, state: SessionState, planner: Planner) -> Query | None:
         cfg = state.config
@@ -227,8 +229,12 @@ class Deterministic:
         r = lp.solve(-np.ones(state.config.dim), feasible.a, feasible.b)
         return r.w if isinstance(r, LpOptimal) else state.estimate()
 
-    def summary(self, state: SessionState) -> dict[str, object]:
+    def summary(self, state: SessionState, *, detail: bool = False) -> dict[str, object]:
+        """Conflicts (5.5.3); with ``detail`` each weight's interval over F (2d LPs)."""
         lp = self.lp(state)
         feasible = consistent_rows(lp, state)
-        lo, hi = lp.intervals(feasible.a, feasible.b)
-        return {"intervals": np.column_stack([lo, hi]).tolist(), "conflicts": list(feasible.dropped)}
+        out: dict[str, object] = {"conflicts": list(feasible.dropped)}
+        if detail:
+            lo, hi = lp.intervals(feasible.a, feasible.b)
+            out["intervals"] = np.column_stack([lo, hi]).tolist()
+        return out

@@ -12,25 +12,17 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from shared.contracts.base import Contract, decode
+from shared.contracts.common import PlanResultMsg, TaskMsg
+from shared.contracts.log import EVENT_TYPES, AnswerEvent, CandidateMsg, ClosedEvent, CreatedEvent, QueryEvent
 from shared.errors import Conflict, InvalidInput
+from shared.learning import defaults
 from shared.learning.feedback import HalfSpaces, indifference, preference
 from shared.planning.task import PlanResult, Task
-from shared.wire import (
-    read_array,
-    read_int,
-    read_list,
-    read_map,
-    read_text,
-    result_from_wire,
-    result_to_wire,
-    task_from_wire,
-    task_to_wire,
-)
 
 FloatArray = npt.NDArray[np.float64]
 CHOICES = ("a", "b", "same")
@@ -57,9 +49,9 @@ class SessionConfig:
     seed: int
     lower: FloatArray
     upper: FloatArray
-    eps: float = 0.0
-    subset: int = 5  # |L'| of thesis Algorithm 4: tasks considered per query
-    p_hat: float = 0.85  # accuracy the probabilistic strategies assume (thesis eqs. 6.2, 7.6)
+    eps: float = defaults.EPS_S  # seconds, thesis eq. 4.5
+    subset: int = defaults.SUBSET  # |L'| of thesis Algorithm 4: tasks considered per query
+    p_hat: float = defaults.P_HAT  # accuracy the probabilistic strategies assume (thesis eqs. 6.2, 7.6)
 
     @property
     def dim(self) -> int:
@@ -152,99 +144,93 @@ def close(state: SessionState, reason: str) -> SessionState:
     return replace(state, closed=reason, pending=None)
 
 
-# -- events on the wire ----------------------------------------------------------------------
-def candidate_to_wire(c: Candidate) -> dict[str, Any]:
-    return {"weights": c.weights, "result": result_to_wire(c.result)}
+# -- events in the log ----------------------------------------------------------------------
+def candidate_msg(c: Candidate) -> CandidateMsg:
+    return CandidateMsg(weights=c.weights, result=PlanResultMsg.of(c.result))
 
 
-def candidate_from_wire(doc: object, where: str) -> Candidate:
-    if not isinstance(doc, dict):
-        raise InvalidInput(where.rstrip("."), "a candidate {weights, result}")
-    return Candidate(
-        read_array(doc, "weights", where=where, ndim=1), result_from_wire(doc.get("result"), f"{where}result.")
+def candidate_of(m: CandidateMsg) -> Candidate:
+    return Candidate(m.weights, m.result.result())
+
+
+def created_event(config: SessionConfig, initial: tuple[Candidate, ...]) -> CreatedEvent:
+    return CreatedEvent(
+        session_id=config.session_id,
+        spec_id=config.spec_id,
+        spec_version=config.spec_version,
+        map_hash=config.map_hash,
+        tasks=[TaskMsg.of(t) for t in config.tasks],
+        robots={k: list(v) for k, v in config.robots.items()},
+        strategy=config.strategy,
+        budget=config.budget,
+        seed=config.seed,
+        lower=config.lower,
+        upper=config.upper,
+        eps=config.eps,
+        subset=config.subset,
+        p_hat=config.p_hat,
+        initial=[candidate_msg(c) for c in initial],
     )
 
 
-def created_event(config: SessionConfig, initial: tuple[Candidate, ...]) -> dict[str, Any]:
-    return {
-        "session_id": config.session_id,
-        "spec_id": config.spec_id,
-        "spec_version": config.spec_version,
-        "map_hash": config.map_hash,
-        "tasks": [task_to_wire(t) for t in config.tasks],
-        "robots": {k: list(v) for k, v in config.robots.items()},
-        "strategy": config.strategy,
-        "budget": config.budget,
-        "seed": config.seed,
-        "lower": config.lower,
-        "upper": config.upper,
-        "eps": config.eps,
-        "subset": config.subset,
-        "p_hat": config.p_hat,
-        "initial": [candidate_to_wire(c) for c in initial],
-    }
+def query_event(q: Query) -> QueryEvent:
+    return QueryEvent(iteration=q.iteration, task_index=q.task_index, a=candidate_msg(q.a), b=candidate_msg(q.b))
 
 
-def query_event(q: Query) -> dict[str, Any]:
-    return {
-        "iteration": q.iteration,
-        "task_index": q.task_index,
-        "a": candidate_to_wire(q.a),
-        "b": candidate_to_wire(q.b),
-    }
-
-
-def _config(doc: dict[str, Any]) -> tuple[SessionConfig, tuple[Candidate, ...]]:
-    robots = read_map(doc, "robots")
-    version, budget, seed = read_int(doc, "spec_version", lo=1), read_int(doc, "budget", lo=0), read_int(doc, "seed")
-    assert version is not None and budget is not None and seed is not None
+def config_of(e: CreatedEvent) -> tuple[SessionConfig, tuple[Candidate, ...]]:
     config = SessionConfig(
-        session_id=read_text(doc, "session_id", max_len=64),
-        spec_id=read_text(doc, "spec_id", max_len=64),
-        spec_version=version,
-        map_hash=read_text(doc, "map_hash", max_len=64),
-        tasks=tuple(task_from_wire(t, f"tasks[{i}].") for i, t in enumerate(read_list(doc, "tasks"))),
-        robots={str(k): tuple(str(r) for r in v) for k, v in robots.items()},
-        strategy=read_text(doc, "strategy"),
-        budget=budget,
-        seed=seed,
-        lower=read_array(doc, "lower", ndim=1),
-        upper=read_array(doc, "upper", ndim=1),
-        eps=float(doc.get("eps", 0.0)),
-        subset=int(doc.get("subset", 5)),
-        p_hat=float(doc.get("p_hat", 0.85)),
+        session_id=e.session_id,
+        spec_id=e.spec_id,
+        spec_version=e.spec_version,
+        map_hash=e.map_hash,
+        tasks=tuple(t.task() for t in e.tasks),
+        robots={k: tuple(v) for k, v in e.robots.items()},
+        strategy=e.strategy,
+        budget=e.budget,
+        seed=e.seed,
+        lower=e.lower,
+        upper=e.upper,
+        eps=e.eps,
+        subset=e.subset,
+        p_hat=e.p_hat,
     )
-    initial = tuple(candidate_from_wire(c, f"initial[{i}].") for i, c in enumerate(read_list(doc, "initial")))
-    return config, initial
+    return config, tuple(candidate_of(c) for c in e.initial)
 
 
-def fold(state: SessionState | None, kind: str, doc: dict[str, Any]) -> SessionState:
-    """Apply one logged event."""
-    if kind == "created":
+def fold(state: SessionState | None, event: Contract) -> SessionState:
+    """Apply one logged event (thesis Algorithm 1, one step)."""
+    if isinstance(event, CreatedEvent):
         if state is not None:
             raise Conflict("a session is created once")
-        return start(*_config(doc))
+        return start(*config_of(event))
     if state is None:
-        raise InvalidInput("events", "a log starting with a 'created' event", kind)
-    if kind == "query":
-        it, ti = read_int(doc, "iteration", lo=1), read_int(doc, "task_index", lo=0)
-        assert it is not None and ti is not None
-        return pose_query(
-            state, Query(it, ti, candidate_from_wire(doc.get("a"), "a."), candidate_from_wire(doc.get("b"), "b."))
-        )
-    if kind == "answer":
-        it = read_int(doc, "iteration", lo=1)
-        assert it is not None
-        return answer(state, it, read_text(doc, "choice", max_len=8))
-    if kind == "closed":
-        return close(state, read_text(doc, "reason", max_len=500))
-    raise InvalidInput("kind", "created, query, answer or closed", kind)
+        raise InvalidInput("events", "a log starting with a 'created' event", type(event).__name__)
+    if isinstance(event, QueryEvent):
+        if event.task_index >= len(state.config.tasks):
+            raise InvalidInput(
+                "task_index", f"a task of the session (0..{len(state.config.tasks) - 1})", event.task_index
+            )
+        query = Query(event.iteration, event.task_index, candidate_of(event.a), candidate_of(event.b))
+        return pose_query(state, query)
+    if isinstance(event, AnswerEvent):
+        return answer(state, event.iteration, event.choice)
+    if isinstance(event, ClosedEvent):
+        return close(state, event.reason)
+    raise InvalidInput("kind", "created, query, answer or closed", type(event).__name__)
 
 
-def replay(events: Iterable[tuple[str, dict[str, Any]]]) -> SessionState:
+def parse_event(kind: str, body: bytes) -> Contract:
+    """A logged event from its kind and msgpack body."""
+    model = EVENT_TYPES.get(kind)
+    if model is None:
+        raise InvalidInput("kind", "one of " + ", ".join(EVENT_TYPES), kind)
+    return decode(body, model)
+
+
+def replay(events: Iterable[Contract]) -> SessionState:
     state: SessionState | None = None
-    for kind, doc in events:
-        state = fold(state, kind, doc)
+    for event in events:
+        state = fold(state, event)
     if state is None:
         raise InvalidInput("events", "at least the 'created' event")
     return state

@@ -5,7 +5,8 @@ from the bounds intersected with the learned half-spaces (rejection sampling), p
 one batch, and shows the first path not equivalent (thesis Definition 3) to the task's best.
 Tasks take turns. The deterministic (thesis chapters 4-5) and probabilistic strategies
 (chapters 6, 7, 10.3: ``shared/learning/probabilistic``) plug in behind the same
-:class:`Strategy` protocol.
+:class:`Strategy` protocol; :mod:`shared.learning.registry` lists them. A strategy object
+belongs to one session and keeps that session's learning state.
 """
 
 from __future__ import annotations
@@ -15,9 +16,6 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 
-from shared.errors import InvalidInput
-from shared.learning.deterministic import Deterministic
-from shared.learning.probabilistic.fleet import FLEET_STRATEGIES, FleetProbabilistic
 from shared.learning.session import Candidate, Query, SessionState, penalty_horizon
 from shared.planning.protocol import Planner
 
@@ -35,8 +33,8 @@ class Strategy(Protocol):
         """The weights to accept as the revised specification."""
         ...
 
-    def summary(self, state: SessionState) -> dict[str, object]:
-        """What the strategy knows beyond the estimate (intervals, posteriors, conflicts)."""
+    def summary(self, state: SessionState, *, detail: bool = False) -> dict[str, object]:
+        """What the strategy knows beyond the estimate (conflicts, posteriors; intervals with ``detail``)."""
         ...
 
 
@@ -73,32 +71,5 @@ class RandomFeasible:
     def final_weights(self, state: SessionState) -> FloatArray:
         return state.estimate()
 
-    def summary(self, state: SessionState) -> dict[str, object]:
+    def summary(self, state: SessionState, *, detail: bool = False) -> dict[str, object]:
         return {}
-
-
-STRATEGY_NAMES = ("random", "deterministic:minSearch", "deterministic:vertexSearch", *FLEET_STRATEGIES)
-
-
-def strategy_name(strategy: str, policy: str | None = None) -> str:
-    """``deterministic`` plus a policy (default minSearch) -> ``deterministic:<policy>``."""
-    if policy is not None and strategy != "deterministic":
-        raise InvalidInput("policy", "a policy only with strategy deterministic", policy)
-    name = f"{strategy}:{policy or 'minSearch'}" if strategy == "deterministic" else strategy
-    if name not in STRATEGY_NAMES:
-        raise InvalidInput(
-            "strategy",
-            "random, deterministic (policy minSearch or vertexSearch), " + ", ".join(FLEET_STRATEGIES),
-            name,
-        )
-    return name
-
-
-def strategy(name: str, subset: int = 5) -> Strategy:
-    if name not in STRATEGY_NAMES:
-        raise InvalidInput("strategy", "one of " + ", ".join(STRATEGY_NAMES), name)
-    if name.startswith("deterministic:"):
-        return Deterministic(name.split(":", 1)[1], subset=subset)
-    if name in FLEET_STRATEGIES:
-        return FleetProbabilistic(name)
-    return RandomFeasible()

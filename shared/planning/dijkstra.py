@@ -35,9 +35,7 @@ class InProcessPlanner:
         self.features = features
         self._phi = features.phi.tocsr()
         # In-edges of every state, for the backward half of the bidirectional search.
-        self._rev_edge = np.argsort(graph.edge_dst, kind="stable").astype(np.int64)
-        in_degree = np.bincount(graph.edge_dst, minlength=graph.n_states)
-        self._rev_indptr = np.concatenate([[0], np.cumsum(in_degree)]).astype(np.int64)
+        self._rev_edge, self._rev_indptr = graph.reverse_index
 
     @property
     def dim(self) -> int:

@@ -34,6 +34,7 @@ from shared.rules.constraints import Constraint, ConstraintKind, constraints_of
 from shared.rules.model import Spec
 
 FeatureMode = Literal["count", "time", "length"]
+DEFAULT_MODE: FeatureMode = "count"
 _COS45 = math.cos(math.pi / 4)
 _TOL = 1e-9
 
@@ -156,7 +157,9 @@ def weight_bounds(
     return lower, upper
 
 
-def feature_matrix(graph: MotionGraph, spec: Spec, mode: FeatureMode = "count", eps: float = 1e-3) -> FeatureMatrix:
+def feature_matrix(
+    graph: MotionGraph, spec: Spec, mode: FeatureMode = DEFAULT_MODE, eps: float = 1e-3
+) -> FeatureMatrix:
     """Map a specification onto a lattice or roadmap graph: ``Phi`` plus bounds."""
     if mode not in ("count", "time", "length"):
         raise InvalidInput("mode", "one of count, time, length", mode)

@@ -11,10 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from shared.maps.grid import OccupancyGrid, PointOfInterest
 from shared.maps.ros import load_ros_map
 from shared.rules.model import Spec
-from shared.sites.nav2 import keepout_rules, route_graph_rules, speed_rules
+from shared.sites.nav2 import Nav2Options, nav2_site
 from shared.sites.site import Site, random_task_pairs, tasks_between
 
 DEPOT_DIR = Path(__file__).parent / "data" / "depot"
@@ -32,20 +31,17 @@ def depot_site(
 ) -> Site:
     """Load the depot map with its rules; POIs are the route nodes the robot can stand on."""
     base = load_ros_map(directory / "depot.yaml", name="depot")
-    rules = keepout_rules(base, load_ros_map(directory / "depot_keepout.yaml"))
-    rules += speed_rules(base, load_ros_map(directory / "depot_speed.yaml"), top_speed_mps)
     graph_doc = json.loads((directory / "depot_graph.geojson").read_text(encoding="utf-8"))
-    if with_routes:
-        rules += route_graph_rules(graph_doc, lane_width_m)
-    blocked = base.inflated_blocked_mask(footprint_radius_m)
-    pois = []
-    for f in graph_doc["features"]:
-        if f["geometry"]["type"] == "Point":
-            x, y = f["geometry"]["coordinates"][:2]
-            row, col = base.world_to_cell(x, y)
-            if 0 <= row < base.rows and 0 <= col < base.cols and not blocked[row, col]:
-                pois.append(PointOfInterest(f"node-{f['properties']['id']}", float(x), float(y), "route-node"))
-    grid = OccupancyGrid(base.cells, base.resolution, base.origin, tuple(pois), name="depot")
-    spec = Spec(tuple(rules), name="depot-nav2")
+    options = Nav2Options(lane_width_m=lane_width_m, top_speed_mps=top_speed_mps, footprint_radius_m=footprint_radius_m)
+    grid, spec = nav2_site(
+        base,
+        keepout=load_ros_map(directory / "depot_keepout.yaml"),
+        speed=load_ros_map(directory / "depot_speed.yaml"),
+        graph=graph_doc,
+        options=options,
+        name="depot-nav2",
+    )
+    if not with_routes:
+        spec = Spec(tuple(r for r in spec.rules if r.kind.value not in ("one_way_road", "two_way_road")), spec.name)
     pairs = random_task_pairs(grid, n_tasks, np.random.default_rng(seed))
     return Site(grid, spec, tasks_between(grid, pairs))

@@ -37,7 +37,7 @@ def load_spec(path: Path, grid: OccupancyGrid) -> Spec:
     try:
         return spec_from_geojson(doc, bounds=grid.bounds)
     except InvalidInput as exc:
-        raise FormatError(str(path), exc.field, exc.expected, exc.got) from exc
+        raise FormatError(str(path), exc.field or "document", exc.expected or "a valid value", exc.got) from exc
 
 
 def random_points_of_interest(

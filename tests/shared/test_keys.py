@@ -12,7 +12,7 @@ def every_key() -> list[str]:
         keys.store_all(s),
         keys.spec_version(s, "spec1", 3),
         keys.spec_versions_all(s),
-        keys.planner_plan(s, "w-1"),
+        *(keys.planner(s, "w-1", op) for op in keys.PLANNER_OPS),
         *(keys.learner(s, op) for op in keys.LEARNER_OPS),
         keys.learner_all(s),
         keys.alive(s, "planner", "w-1"),

@@ -67,14 +67,16 @@ class TaskPool:
 
 
 class FleetProbabilistic:
-    """The session strategy (``Strategy`` protocol) of one of :data:`FLEET_STRATEGIES`."""
+    """The session strategy (``Strategy`` protocol) of one of :data:`FLEET_STRATEGIES`.
+
+    One object per session: its pools and posterior belong to that session.
+    """
 
     def __init__(self, name: str, *, samples: int = 96, per_iteration: int = 8, beta_hat: float = 0.5) -> None:
         self.name, self.samples, self.per_iteration, self.beta_hat = name, samples, per_iteration, beta_hat
         self.pools: dict[int, TaskPool] = {}
         self.plans = 0
-        self._key: int | None = None
-        self._status: tuple[tuple[int, int], Learner] | None = None
+        self._status: tuple[int, Learner] | None = None
 
     def _config(self, state: SessionState) -> LearnerConfig:
         return LearnerConfig(
@@ -101,9 +103,8 @@ class FleetProbabilistic:
 
     def _status_learner(self, state: SessionState) -> Learner:
         """One learner for the estimate and the summary of the same answers (its posterior sampled once)."""
-        key = (id(state.config), state.answers)
-        if self._status is None or self._status[0] != key:
-            self._status = (key, self._learner(state))
+        if self._status is None or self._status[0] != state.answers:
+            self._status = (state.answers, self._learner(state))
         return self._status[1]
 
     def _plan(self, planner: Planner, state: SessionState, task: int, weights: FloatArray) -> list[Candidate]:
@@ -114,8 +115,6 @@ class FleetProbabilistic:
     def task_pool(self, state: SessionState, task: int, planner: Planner) -> TaskPool:
         """The task's pool, grown to this iteration (rebuilt the same way after a restart)."""
         cfg = state.config
-        if self._key != id(cfg):
-            self.pools, self._key = {}, id(cfg)
         lower, upper = self._box(state)
         if task not in self.pools:
             rng = np.random.default_rng([cfg.seed, 1, task])
@@ -184,7 +183,7 @@ class FleetProbabilistic:
     def final_weights(self, state: SessionState) -> FloatArray:
         return np.asarray(self.estimate(state)[:-1], dtype=np.float64)
 
-    def summary(self, state: SessionState) -> dict[str, object]:
+    def summary(self, state: SessionState, *, detail: bool = False) -> dict[str, object]:
         union = self._union(state)
         if union is None:
             return {}

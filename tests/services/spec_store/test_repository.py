@@ -1,14 +1,16 @@
+import json
 import sqlite3
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from services.spec_store.repository import SqliteRepository
+from services.spec_store.repository import LEGACY_LATTICE, MIGRATIONS, SqliteRepository
 from shared.errors import AlreadyExists, Conflict, InvalidInput, NotFound
 from shared.maps.grid import OccupancyGrid, PointOfInterest
 
 GEO = {"type": "FeatureCollection", "features": []}
+LAT = {"kind": "lattice", "step_m": 0.25}  # the repository stores what the service validated
 
 
 def grid(value: int = 0) -> OccupancyGrid:
@@ -31,11 +33,11 @@ def test_maps_are_stored_once_by_content(tmp_path: Path) -> None:
 def test_versions_are_linear_immutable_and_guarded(tmp_path: Path) -> None:
     repo = SqliteRepository(tmp_path / "s.db")
     h, _ = repo.put_map(grid())
-    v1 = repo.create_spec("site", map_hash=h, geojson=GEO, author="ann", message="first")
+    v1 = repo.create_spec("site", map_hash=h, geojson=GEO, author="ann", message="first", lattice=LAT)
     with pytest.raises(AlreadyExists):
-        repo.create_spec("site", map_hash=h, geojson=GEO, author="ann", message="again")
+        repo.create_spec("site", map_hash=h, geojson=GEO, author="ann", message="again", lattice=LAT)
     with pytest.raises(NotFound):
-        repo.create_spec("other", map_hash="f" * 64, geojson=GEO, author="ann", message="no map")
+        repo.create_spec("other", map_hash="f" * 64, geojson=GEO, author="ann", message="no map", lattice=LAT)
     v2 = repo.add_version(
         "site", base_version=1, geojson={**GEO, "name": "b"}, author="bob", message="second", weights=(1.0, 2.0)
     )
@@ -66,10 +68,10 @@ def test_data_survives_reopening_and_schema_is_versioned(tmp_path: Path) -> None
     path = tmp_path / "s.db"
     repo = SqliteRepository(path)
     h, _ = repo.put_map(grid())
-    repo.create_spec("site", map_hash=h, geojson=GEO, author="a", message="m")
+    repo.create_spec("site", map_hash=h, geojson=GEO, author="a", message="m", lattice=LAT)
     repo.close()
     again = SqliteRepository(path)
-    assert again.get_spec("site").map_hash == h and again.schema_version == 2
+    assert again.get_spec("site").map_hash == h and again.schema_version == len(MIGRATIONS)
     assert sqlite3.connect(path).execute("PRAGMA journal_mode").fetchone()[0] == "wal"
 
 
@@ -80,3 +82,32 @@ def test_a_database_from_a_newer_version_is_refused(tmp_path: Path) -> None:
     db.close()
     with pytest.raises(InvalidInput, match="newer prefleet"):
         SqliteRepository(path)
+
+
+def test_versions_keep_their_lattice_and_maps_take_a_new_one(tmp_path: Path) -> None:
+    repo = SqliteRepository(tmp_path / "s.db")
+    h, _ = repo.put_map(grid(), {"step_m": 1.0})
+    assert repo.map_lattice(h) == {"step_m": 1.0}
+    v1 = repo.create_spec("site", map_hash=h, geojson=GEO, author="a", message="m", lattice=LAT)
+    v2 = repo.add_version("site", base_version=1, geojson=GEO, author="a", message="same lattice")
+    v3 = repo.add_version("site", base_version=2, geojson=GEO, author="a", message="new", lattice={"step_m": 0.5})
+    assert v1.lattice == v2.lattice == LAT and v3.lattice == {"step_m": 0.5}
+    assert repo.put_map(grid(), {"step_m": 2.0}) == (h, False)
+    assert repo.map_lattice(h) == {"step_m": 2.0} and repo.get_spec("site", 1).lattice == LAT
+
+
+def test_data_written_before_lattices_were_stored_keeps_the_lattice_it_was_planned_on(tmp_path: Path) -> None:
+    path = tmp_path / "old.db"
+    db = sqlite3.connect(path)
+    for script in MIGRATIONS[:2]:
+        for statement in filter(str.strip, script.split(";")):
+            db.execute(statement)
+    db.execute("PRAGMA user_version = 2")
+    db.execute("INSERT INTO maps VALUES ('h', 'm', 1, 1, 0.5, 0, 0, x'00', '[]', 't')")
+    db.execute("INSERT INTO spec_versions VALUES ('site', 1, NULL, 'h', 'a', 'm', 't', '{}', NULL)")
+    db.commit()
+    db.close()
+    repo = SqliteRepository(path)
+    legacy = json.loads(LEGACY_LATTICE)
+    assert repo.get_spec("site").lattice == legacy and repo.map_lattice("h") == legacy
+    assert legacy["step_m"] == 0.5 and legacy["features"] == "count"

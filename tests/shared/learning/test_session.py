@@ -3,13 +3,19 @@
 import numpy as np
 import pytest
 
+from shared.contracts.base import Contract, encode
+from shared.contracts.log import AnswerEvent
 from shared.errors import Conflict, InvalidInput
 from shared.learning import session as ls
-from shared.wire import decode, encode
 from tests.thesis_example import TASK, example_planner
 
 
-def started() -> tuple[ls.SessionState, list[tuple[str, dict]]]:  # type: ignore[type-arg]
+def stored(log: list[tuple[str, Contract]]) -> list[Contract]:
+    """The events as spec_store returns them: through msgpack, by kind."""
+    return [ls.parse_event(kind, encode(event)) for kind, event in log]
+
+
+def started() -> tuple[ls.SessionState, list[tuple[str, Contract]]]:
     planner = example_planner()
     upper = np.full(2, 8.0)
     cfg = ls.SessionConfig(
@@ -33,7 +39,7 @@ def started() -> tuple[ls.SessionState, list[tuple[str, dict]]]:  # type: ignore
     log = [
         ("created", ls.created_event(cfg, initial)),
         ("query", ls.query_event(query)),
-        ("answer", {"iteration": 1, "choice": "b"}),
+        ("answer", AnswerEvent(iteration=1, choice="b")),
     ]
     state = ls.answer(ls.pose_query(ls.start(cfg, initial), query), 1, "b")
     return state, log
@@ -41,7 +47,7 @@ def started() -> tuple[ls.SessionState, list[tuple[str, dict]]]:  # type: ignore
 
 def test_replaying_the_log_rebuilds_the_state() -> None:
     live, log = started()
-    replayed = ls.replay((kind, decode(encode(body))) for kind, body in log)  # through the wire, as stored
+    replayed = ls.replay(stored(log))
     assert replayed.config.subset == 3 and replayed.config.robots == {TASK.task_id: ("r1",)}
     assert replayed.answers == live.answers == 1
     np.testing.assert_array_equal(replayed.feasible.a, live.feasible.a)
@@ -58,9 +64,13 @@ def test_out_of_order_events_are_conflicts() -> None:
     with pytest.raises(Conflict):
         ls.pose_query(state, q)  # query 2 comes next, not 3
     with pytest.raises(InvalidInput):
-        ls.replay([("answer", {"iteration": 1, "choice": "a"})])  # a log must start with 'created'
-    created = ("created", decode(encode(log[0][1])))
+        ls.replay(stored([("answer", AnswerEvent(iteration=1, choice="a"))]))  # a log must start with 'created'
+    [created] = stored(log[:1])
     with pytest.raises(Conflict):
         ls.replay([created, created])  # created twice
+    with pytest.raises(InvalidInput, match="kind"):
+        ls.parse_event("bogus", encode(AnswerEvent(iteration=1, choice="a")))
+    with pytest.raises(InvalidInput, match="iteration: expected a value"):
+        ls.parse_event("answer", encode(log[0][1]))  # a created event's body is no answer
     with pytest.raises(InvalidInput):
         ls.answer(ls.pose_query(state, ls.Query(2, 0, state.best[0], state.best[0])), 2, "maybe")

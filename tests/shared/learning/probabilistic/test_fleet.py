@@ -5,17 +5,21 @@ P1 (4 s + 3 + 2) and P2 (6 s + 3). Every strategy's queries keep the current pat
 fold into the session, and a replayed session proposes the same next query.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 
+from shared.contracts.base import Contract
+from shared.contracts.log import AnswerEvent
 from shared.learning import session as ls
 from shared.learning.probabilistic.fleet import FLEET_STRATEGIES, FleetProbabilistic
-from shared.learning.strategies import strategy
-from shared.wire import decode, encode
+from shared.learning.registry import make_strategy
+from tests.shared.learning.test_session import stored
 from tests.thesis_example import TASK, example_planner
 
 
-def start(name: str, budget: int = 6) -> tuple[ls.SessionState, list[tuple[str, dict]]]:  # type: ignore[type-arg]
+def start(name: str, budget: int = 6) -> tuple[ls.SessionState, list[tuple[str, Contract]]]:
     planner = example_planner()
     upper = np.full(2, 8.0)
     cfg = ls.SessionConfig(
@@ -35,7 +39,7 @@ def test_a_session_reaches_the_users_path_and_replays(name: str) -> None:
     planner = example_planner()
     w_user = np.array([3.0, 2.0])
     state, log = start(name)
-    strat = strategy(name)
+    strat = make_strategy(state.config)
     assert isinstance(strat, FleetProbabilistic)
     while not state.done:
         q = strat.propose(state, planner)
@@ -46,7 +50,7 @@ def test_a_session_reaches_the_users_path_and_replays(name: str) -> None:
         log.append(("query", ls.query_event(q)))
         state = ls.pose_query(state, q)
         choice = "a" if cost(q.a.result, w_user) <= cost(q.b.result, w_user) else "b"
-        log.append(("answer", {"iteration": q.iteration, "choice": choice}))
+        log.append(("answer", AnswerEvent(iteration=q.iteration, choice=choice)))
         state = ls.answer(state, q.iteration, choice)
     assert state.best[0].result.travel_time == 8.0  # the detour, optimal for the user
     w = strat.final_weights(state)
@@ -57,9 +61,9 @@ def test_a_session_reaches_the_users_path_and_replays(name: str) -> None:
     assert len(posterior["mean"]) == len(posterior["std"]) == 2  # type: ignore[index]
     if name == "merr":
         assert summary["regions"][0]["travel_time"] == 8.0  # type: ignore[index]
-    replayed = ls.replay((kind, decode(encode(doc))) for kind, doc in log)
+    replayed = ls.replay(stored(log))
     if not state.done:
-        fresh = strategy(name)
+        fresh = make_strategy(replayed.config)
         a, b = strat.propose(state, planner), fresh.propose(replayed, planner)
         assert (a is None) == (b is None)
         if a is not None and b is not None:
@@ -67,8 +71,9 @@ def test_a_session_reaches_the_users_path_and_replays(name: str) -> None:
 
 
 def test_an_unknown_strategy_names_the_choices() -> None:
+    state, _ = start("merr")
     with pytest.raises(Exception, match="merr"):
-        strategy("bayes")
+        make_strategy(dataclasses.replace(state.config, strategy="bayes"))
 
 
 def test_asking_again_adds_no_weight_twice() -> None:

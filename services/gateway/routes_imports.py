@@ -1,0 +1,98 @@
+"""Nav2 sites through the front door: a map with its keep-out and speed masks and route graph."""
+
+from __future__ import annotations
+
+import json
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, File, Form, Request, UploadFile
+
+from services.gateway.auth import MapWriter, roles_doc
+from services.gateway.bus import GatewayBus
+from services.gateway.models import ImportReply
+from services.gateway.routes_specs import lattice_form, store_map
+from services.gateway.uploads import Uploads, uploads
+from shared.contracts import ops
+from shared.contracts import store as st
+from shared.errors import FormatError, InvalidInput
+from shared.keys import check_id
+from shared.rules.geojson import spec_to_geojson
+from shared.sites.nav2 import Nav2Options, nav2_site
+
+router = APIRouter()
+
+
+def _yaml(up: Uploads, field: str, files: list[UploadFile] | None) -> str | None:
+    """Store a map file group (YAML + image); the name of its YAML."""
+    if not files:
+        return None
+    names = [up.add(f"{field}[{i}]", f) for i, f in enumerate(files)]
+    yamls = [n for n in names if n.lower().endswith((".yaml", ".yml"))]
+    if len(yamls) != 1:
+        raise InvalidInput(field, "one .yaml file with its image", names)
+    return yamls[0]
+
+
+@router.post(
+    "/imports/nav2",
+    tags=["maps"],
+    status_code=201,
+    summary="Import a Nav2 site: map, keep-out mask, speed mask, route graph -> a map and a new spec",
+    description=roles_doc("map.write")
+    + " Each mask is its map_server YAML with its image. Keep-out areas become avoid zones, speed-mask"
+    " areas speed-limit zones, route edges roads (two-way: one rule or two keep-right lanes); route nodes"
+    " become points of interest. `lattice` (optional, JSON) is the site's lattice.",
+    response_model=ImportReply,
+)
+def import_nav2(
+    request: Request,
+    *,
+    user: MapWriter,
+    spec_id: Annotated[str, Form(min_length=1, max_length=64)],
+    map: Annotated[list[UploadFile], File(description="the map's YAML and image")],
+    keepout: Annotated[list[UploadFile] | None, File(description="KeepoutFilter mask: YAML and image")] = None,
+    speed: Annotated[list[UploadFile] | None, File(description="SpeedFilter mask: YAML and image")] = None,
+    graph: Annotated[UploadFile | None, File(description="Route Server graph (GeoJSON)")] = None,
+    lane_width_m: Annotated[float, Form(ge=0.1, le=20)] = 1.0,
+    two_way: Annotated[Literal["road", "lanes"], Form()] = "road",
+    top_speed_mps: Annotated[float, Form(gt=0, le=20)] = 1.5,
+    footprint_radius_m: Annotated[float, Form(ge=0, le=10)] = 0.3,
+    lattice: Annotated[str | None, Form()] = None,
+) -> ImportReply:
+    bus: GatewayBus = request.app.state.bus
+    check_id("spec_id", spec_id)
+    settings = lattice_form(lattice)
+    options = Nav2Options(lane_width_m, two_way, top_speed_mps, footprint_radius_m)
+    with uploads() as up:
+        main = _yaml(up, "map", map)
+        assert main is not None
+        base = up.grid(main)
+        masks = {}
+        for field, files in (("keepout", keepout), ("speed", speed)):
+            name = _yaml(up, field, files)
+            masks[field] = up.grid(name) if name is not None else None
+        route_doc = None
+        if graph is not None:
+            name = up.add("graph", graph)
+            try:
+                route_doc = json.loads(up.text(name))
+            except json.JSONDecodeError as exc:
+                raise FormatError(name, f"line {exc.lineno} column {exc.colno}", "valid JSON", exc.msg) from None
+    grid, spec = nav2_site(
+        base, keepout=masks["keepout"], speed=masks["speed"], graph=route_doc, options=options, name=spec_id
+    )
+    if not spec.rules:
+        raise InvalidInput("keepout", "at least one rule from a mask or a route graph")
+    summary = store_map(bus, grid, settings)
+    version = bus.call(
+        ops.SPEC_CREATE,
+        st.SpecCreate(
+            spec_id=spec_id,
+            map_hash=summary.map_hash,
+            geojson=spec_to_geojson(spec),
+            author=user.name,
+            message=f"imported from Nav2 ({len(spec.rules)} rules)",
+            lattice=settings,
+        ),
+    )
+    return ImportReply(map=summary, spec=version, rules=len(spec.rules))

@@ -1,0 +1,77 @@
+"""Uploaded map files: kept in a private folder for the request, read only from there.
+
+Error messages name the uploaded file, never the server's folder. A ROS YAML file's
+``image`` must be one of the files uploaded with it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from tempfile import TemporaryDirectory
+
+from fastapi import UploadFile
+
+from shared.errors import FormatError, InvalidInput
+from shared.maps.grid import OccupancyGrid
+from shared.maps.ros import read_ros_meta
+from shared.sites.files import load_map
+
+MAX_FILE_BYTES = 64 * 2**20
+CHUNK = 2**20
+
+
+class Uploads:
+    """The files of one request by their (base) names."""
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder
+        self.names: dict[str, Path] = {}
+
+    def add(self, field: str, f: UploadFile) -> str:
+        name = Path(f.filename or "").name
+        if not name or name in (".", ".."):
+            raise InvalidInput(field, "a file with a name")
+        if name in self.names:
+            raise InvalidInput(field, "files with different names", name)
+        path = self.folder / name
+        size = 0
+        with path.open("wb") as out:
+            while chunk := f.file.read(CHUNK):
+                size += len(chunk)
+                if size > MAX_FILE_BYTES:
+                    raise InvalidInput(field, f"a file of at most {MAX_FILE_BYTES // 2**20} MiB", name)
+                out.write(chunk)
+        self.names[name] = path
+        return name
+
+    def _hide(self, exc: FormatError) -> FormatError:
+        """The same error with the uploaded file's name instead of the server path."""
+        shown = Path(exc.path or "").name
+        return FormatError(shown, exc.location or "file", exc.expected or "a readable file", exc.got)
+
+    def grid(self, name: str, *, resolution: float = 1.0) -> OccupancyGrid:
+        """The map of an uploaded ``.yaml`` (with its uploaded image) or ``.map`` file."""
+        path = self.names[name]
+        try:
+            if path.suffix.lower() in (".yaml", ".yml"):
+                image = read_ros_meta(path).image
+                if image.name not in self.names or image.resolve() != self.names[image.name].resolve():
+                    raise FormatError(name, "image", "the name of an image file uploaded with it", image.name)
+            grid = load_map(path, resolution=resolution)
+        except FormatError as exc:
+            raise self._hide(exc) from None
+        return OccupancyGrid(grid.cells, grid.resolution, grid.origin, grid.points_of_interest, name=Path(name).stem)
+
+    def text(self, name: str) -> str:
+        try:
+            return self.names[name].read_text(encoding="utf-8")
+        except UnicodeDecodeError as exc:
+            raise FormatError(name, "file", "a UTF-8 text file", str(exc)) from None
+
+
+@contextmanager
+def uploads() -> Iterator[Uploads]:
+    with TemporaryDirectory(prefix="prefleet-upload-") as tmp:
+        yield Uploads(Path(tmp))

@@ -1,0 +1,216 @@
+"""The learner's operations and what clients see of a learning session."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field
+
+from shared.contracts.base import Contract
+from shared.contracts.common import ConstraintInfo, Id, Name, TaskMsg, Version
+from shared.contracts.store import SpecVersionMsg
+
+Choice = Literal["a", "b", "same"]
+
+
+class PathView(Contract):
+    """What an operator sees of a path: duration (s), rules broken and followed, timed poses."""
+
+    task_id: str
+    travel_time: float
+    cost: float | None = None
+    violations: list[str] = Field(description="labels of the penalty constraints the path violates")
+    follows: list[str] = Field(description="labels of the lanes the path follows (rewards)")
+    phi: list[float]
+    times: list[float]
+    poses: list[list[float]] = Field(description="x m, y m, heading rad, speed m/s per state")
+
+
+class QueryView(Contract):
+    """The pending query: path ``a`` is the task's current best path, ``b`` the new candidate."""
+
+    iteration: int
+    task_index: int
+    task_id: str
+    a: PathView
+    b: PathView
+
+
+class PosteriorView(Contract):
+    mean: list[float]
+    std: list[float]
+
+
+class RegionView(Contract):
+    task_id: str
+    posterior: float
+    travel_time: float
+    weights: list[float]
+
+
+class SessionView(Contract):
+    """A session's status: configuration, pending query, what was learned, each task's best path."""
+
+    session_id: str
+    spec_id: str
+    spec_version: int
+    strategy: str
+    params: dict[str, float | int | str]
+    tasks: list[TaskMsg]
+    robots: dict[str, list[str]]
+    iteration: int = Field(description="answers received")
+    budget: int
+    done: bool
+    closed: str | None = Field(description="why the session ended, when it did")
+    pending: QueryView | None
+    estimate: list[float] = Field(description="learned weights, one per constraint (seconds per feature unit)")
+    intervals: list[list[float]] | None = Field(
+        default=None, description="[min, max] of each weight over the feasible set (deterministic; with detail=true)"
+    )
+    conflicts: list[int] = Field(default_factory=list, description="iterations whose answers were dropped as contradictory")
+    posterior: PosteriorView | None = None
+    observations: int | None = None
+    regions: list[RegionView] = Field(default_factory=list)
+    constraints: list[ConstraintInfo]
+    best: list[PathView] = Field(description="each task's best path approved so far (robots drive these)")
+
+
+class SessionCreate(Contract):
+    session_id: Id | None = None
+    spec_id: Id
+    spec_version: Version | None = None
+    tasks: Annotated[list[TaskMsg], Field(min_length=1, max_length=1000)]
+    robots: dict[str, list[Id]] = Field(default_factory=dict)
+    strategy: Annotated[str, Field(max_length=32)]
+    policy: Annotated[str, Field(max_length=32)] | None = None
+    budget: Annotated[int, Field(ge=1, le=10_000)] | None = None
+    seed: Annotated[int, Field(ge=0, le=2**32 - 1)] | None = None
+    subset: Annotated[int, Field(ge=1, le=1000)] | None = None
+    p_hat: float | None = None
+    eps: float | None = None
+
+
+class SessionRef(Contract):
+    session_id: Id
+
+
+class SessionStatus(Contract):
+    session_id: Id
+    detail: bool = False
+
+
+class SessionAnswer(Contract):
+    session_id: Id
+    iteration: Annotated[int, Field(ge=1, le=2**31)]
+    choice: Choice
+
+
+class SessionAccept(Contract):
+    session_id: Id
+    author: Name
+
+
+class SessionAcceptReply(Contract):
+    version: SpecVersionMsg
+
+
+class SessionSummary(Contract):
+    session_id: str
+    spec_id: str
+    spec_version: int
+    strategy: str
+    iteration: int
+    budget: int
+    done: bool
+    tasks: int
+
+
+class SessionList(Contract):
+    pass
+
+
+class SessionListReply(Contract):
+    sessions: list[SessionSummary]
+
+
+class PathBrief(Contract):
+    travel_time: float
+    violations: list[str]
+    poses: list[list[float]]
+
+
+class TaskReport(Contract):
+    task_id: str
+    before: PathBrief
+    after: PathBrief
+    changed: bool
+
+
+class BeforeAfter(Contract):
+    before: float
+    after: float
+
+
+class SessionReport(Contract):
+    """Thesis 5.2.4 ratios and each task's path before (rules obeyed) and after (the estimate)."""
+
+    session_id: str
+    iteration: int
+    time_ratio: BeforeAfter
+    entropy_ratio: BeforeAfter
+    tasks: list[TaskReport]
+    tasks_converged: int
+
+
+class RobotsRefresh(Contract):
+    spec_id: Id
+
+
+class RobotsRefreshReply(Contract):
+    robots: int
+
+
+class RobotRecord(Contract):
+    """The last path sent to a robot."""
+
+    robot_id: str
+    spec_id: str
+    spec_version: int
+    task_id: str
+    duration_s: float
+    reason: str
+    published_at: float
+    poses: list[list[float]] = Field(description="x, y in metres")
+
+
+class RobotPaths(Contract):
+    pass
+
+
+class RobotPathsReply(Contract):
+    robots: list[RobotRecord]
+
+
+class ParamInfo(Contract):
+    name: str
+    kind: Literal["integer", "number", "choice"]
+    default: float | int | str | None
+    minimum: float | None = None
+    maximum: float | None = None
+    choices: list[str] = Field(default_factory=list)
+    description: str
+
+
+class StrategyInfo(Contract):
+    name: str
+    label: str
+    thesis: str
+    params: list[ParamInfo]
+
+
+class StrategyList(Contract):
+    pass
+
+
+class StrategyListReply(Contract):
+    strategies: list[StrategyInfo]

@@ -1,0 +1,61 @@
+"""The events of a learning session's log (appended to spec_store, folded by the session core)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field
+
+from shared.contracts.base import Contract, Floats
+from shared.contracts.common import Id, PlanResultMsg, TaskMsg
+
+Choice = Literal["a", "b", "same"]
+
+
+class CandidateMsg(Contract):
+    """A weight vector and its optimal path for one task."""
+
+    weights: Floats
+    result: PlanResultMsg
+
+
+class CreatedEvent(Contract):
+    session_id: Id
+    spec_id: Id
+    spec_version: Annotated[int, Field(ge=1)]
+    map_hash: str
+    tasks: Annotated[list[TaskMsg], Field(min_length=1)]
+    robots: dict[str, list[str]]
+    strategy: str
+    budget: Annotated[int, Field(ge=0)]
+    seed: int
+    lower: Floats
+    upper: Floats
+    eps: float
+    subset: Annotated[int, Field(ge=1)]
+    p_hat: float
+    initial: list[CandidateMsg]
+
+
+class QueryEvent(Contract):
+    iteration: Annotated[int, Field(ge=1)]
+    task_index: Annotated[int, Field(ge=0)]
+    a: CandidateMsg
+    b: CandidateMsg
+
+
+class AnswerEvent(Contract):
+    iteration: Annotated[int, Field(ge=1)]
+    choice: Choice
+
+
+class ClosedEvent(Contract):
+    reason: Annotated[str, Field(max_length=500)]
+
+
+EVENT_TYPES: dict[str, type[Contract]] = {
+    "created": CreatedEvent,
+    "query": QueryEvent,
+    "answer": AnswerEvent,
+    "closed": ClosedEvent,
+}

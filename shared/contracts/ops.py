@@ -1,0 +1,102 @@
+"""Every bus operation and published event, with its request and reply type: the one list.
+
+:mod:`shared.keys` builds the key expressions from these names, the services serve exactly
+these operations, and the contract tests walk all of them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Generic, Literal, TypeVar
+
+from shared.contracts import learner as ln
+from shared.contracts import planner as pl
+from shared.contracts import store as st
+from shared.contracts.base import Contract
+from shared.contracts.events import RobotNotice, RobotPathMsg, SessionNotice, SpecAnnouncement
+
+Req = TypeVar("Req", bound=Contract)
+Rep = TypeVar("Rep", bound=Contract)
+Service = Literal["store", "planner", "learner"]
+
+
+@dataclass(frozen=True)
+class Op(Generic[Req, Rep]):
+    """One request/reply operation of a service; ``writes``: it may change stored state."""
+
+    service: Service
+    name: str
+    request: type[Req]
+    reply: type[Rep]
+    writes: bool = False
+
+
+MAP_PUT = Op("store", "map/put", st.MapPut, st.MapPutReply, writes=True)
+MAP_GET = Op("store", "map/get", st.MapGet, st.MapGetReply)
+SPEC_CREATE = Op("store", "spec/create", st.SpecCreate, st.SpecVersionMsg, writes=True)
+SPEC_UPDATE = Op("store", "spec/update", st.SpecUpdate, st.SpecVersionMsg, writes=True)
+SPEC_GET = Op("store", "spec/get", st.SpecGet, st.SpecVersionMsg)
+SPEC_LIST = Op("store", "spec/list", st.SpecList, st.SpecListReply)
+SPEC_DIFF = Op("store", "spec/diff", st.SpecDiff, st.SpecDiffReply)
+SPEC_REVERT = Op("store", "spec/revert", st.SpecRevert, st.SpecVersionMsg, writes=True)
+LOG_APPEND = Op("store", "log/append", st.LogAppend, st.LogAppendReply, writes=True)
+LOG_READ = Op("store", "log/read", st.LogRead, st.LogReadReply)
+LOG_SESSIONS = Op("store", "log/sessions", st.LogSessions, st.LogSessionsReply)
+FLEET_PUT = Op("store", "fleet/put", st.FleetPut, st.Ok, writes=True)
+FLEET_GET = Op("store", "fleet/get", st.FleetGet, st.FleetGetReply)
+
+PLAN = Op("planner", "plan", pl.PlanBatch, pl.PlanBatchReply)
+CONSTRAINTS = Op("planner", "constraints", pl.ConstraintsGet, pl.ConstraintsReply)
+EVALUATE = Op("planner", "evaluate", pl.Evaluate, pl.EvaluateReply)
+ENTROPY = Op("planner", "entropy", pl.Entropy, pl.EntropyReply)
+
+SESSION_CREATE = Op("learner", "session/create", ln.SessionCreate, ln.SessionView, writes=True)
+SESSION_STATUS = Op("learner", "session/status", ln.SessionStatus, ln.SessionView)
+SESSION_ANSWER = Op("learner", "session/answer", ln.SessionAnswer, ln.SessionView, writes=True)
+SESSION_ACCEPT = Op("learner", "session/accept", ln.SessionAccept, ln.SessionAcceptReply, writes=True)
+SESSION_REPORT = Op("learner", "session/report", ln.SessionRef, ln.SessionReport)
+SESSION_LIST = Op("learner", "session/list", ln.SessionList, ln.SessionListReply)
+STRATEGIES = Op("learner", "strategies", ln.StrategyList, ln.StrategyListReply)
+ROBOTS_REFRESH = Op("learner", "robots/refresh", ln.RobotsRefresh, ln.RobotsRefreshReply, writes=True)
+ROBOTS_PATHS = Op("learner", "robots/paths", ln.RobotPaths, ln.RobotPathsReply)
+
+OPS: tuple[Op[Contract, Contract], ...] = (
+    MAP_PUT,
+    MAP_GET,
+    SPEC_CREATE,
+    SPEC_UPDATE,
+    SPEC_GET,
+    SPEC_LIST,
+    SPEC_DIFF,
+    SPEC_REVERT,
+    LOG_APPEND,
+    LOG_READ,
+    LOG_SESSIONS,
+    FLEET_PUT,
+    FLEET_GET,
+    PLAN,
+    CONSTRAINTS,
+    EVALUATE,
+    ENTROPY,
+    SESSION_CREATE,
+    SESSION_STATUS,
+    SESSION_ANSWER,
+    SESSION_ACCEPT,
+    SESSION_REPORT,
+    SESSION_LIST,
+    STRATEGIES,
+    ROBOTS_REFRESH,
+    ROBOTS_PATHS,
+)  # type: ignore[assignment]
+
+
+def op_names(service: Service) -> tuple[str, ...]:
+    return tuple(op.name for op in OPS if op.service == service)
+
+
+EVENTS: dict[str, type[Contract]] = {
+    "spec": SpecAnnouncement,
+    "robot-path": RobotPathMsg,
+    "session-notice": SessionNotice,
+    "robot-notice": RobotNotice,
+}

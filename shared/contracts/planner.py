@@ -1,0 +1,89 @@
+"""Planner workers' operations: everything anyone needs from a motion graph.
+
+Only planner workers build motion graphs and feature matrices. A request names a spec version;
+the worker plans on that version's map and lattice (cached per map and lattice, features per
+version). Edge ids refer to the graph of the version's (map, lattice): two versions with the
+same map and lattice share them.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from pydantic import Field
+
+from shared.contracts.base import Contract, Floats, Floats2, Ints
+from shared.contracts.common import ConstraintInfo, Id, LatticeSettings, LatticeStats, PlanResultMsg, TaskMsg, Version
+
+MAX_PLANS = 20_000
+
+
+class SpecRef(Contract):
+    """A spec version, the unit every planner operation works on."""
+
+    spec_id: Id
+    spec_version: Version
+
+
+class PlanBatch(Contract):
+    """Tasks x weight rows (m x d, seconds per unit of each constraint's feature)."""
+
+    spec: SpecRef
+    tasks: Annotated[list[TaskMsg], Field(min_length=1, max_length=10_000)]
+    weights: Floats2
+
+
+class PlanBatchReply(Contract):
+    """``results[k][j]``: weight row k, task j."""
+
+    results: list[list[PlanResultMsg]]
+
+
+class ConstraintsGet(Contract):
+    spec: SpecRef
+
+
+class ConstraintsReply(Contract):
+    """The spec version's constraints on its lattice, in weight order, and the lattice built."""
+
+    map_hash: str
+    lattice: LatticeSettings
+    constraints: list[ConstraintInfo]
+    stats: LatticeStats
+
+
+class PathEdges(Contract):
+    """A path as the edge ids of the lattice it was planned on."""
+
+    task_id: Annotated[str, Field(max_length=200)]
+    edges: Ints
+
+
+class Evaluate(Contract):
+    """Features, time and cost of given paths under a spec version (and weights)."""
+
+    spec: SpecRef
+    paths: Annotated[list[PathEdges], Field(min_length=1, max_length=10_000)]
+    weights: Floats | None = None
+
+
+class EvaluatedPath(Contract):
+    task_id: str
+    travel_time: float
+    phi: Floats
+    cost: float | None
+
+
+class EvaluateReply(Contract):
+    paths: list[EvaluatedPath]
+
+
+class Entropy(Contract):
+    """Entropy ratios (thesis eqs. 5.4-5.6) of weight rows on the version's graph."""
+
+    spec: SpecRef
+    weights: Floats2
+
+
+class EntropyReply(Contract):
+    ratios: list[float]

@@ -1,0 +1,171 @@
+"""spec_store's operations: maps, specification versions, session event logs, the fleet document."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from pydantic import Field
+
+from shared.contracts.base import Contract
+from shared.contracts.common import GridMsg, Id, LatticeSettings, MapHash, Name, TaskMsg, Text, Version
+
+GeoJson = Annotated[dict[str, Any], Field(description="a GeoJSON FeatureCollection of rules, map-frame metres")]
+Weights = Annotated[list[float], Field(max_length=100_000)]
+
+
+class MapPut(Contract):
+    map: GridMsg
+    lattice: LatticeSettings | None = Field(default=None, description="the site's lattice for new specs on this map")
+
+
+class MapPutReply(Contract):
+    map_hash: MapHash
+    created: bool
+    lattice: LatticeSettings
+
+
+class MapGet(Contract):
+    map_hash: MapHash
+
+
+class MapGetReply(Contract):
+    map: GridMsg
+    lattice: LatticeSettings
+
+
+class SpecVersionMsg(Contract):
+    """One immutable version of a specification."""
+
+    spec_id: str
+    version: int
+    parent: int | None
+    map_hash: str
+    author: str
+    message: str
+    created_at: str
+    geojson: dict[str, Any]
+    weights: list[float] | None = Field(description="learned weights (one per constraint), none before learning")
+    lattice: LatticeSettings
+
+
+class SpecCreate(Contract):
+    spec_id: Id
+    map_hash: MapHash
+    geojson: GeoJson
+    author: Name
+    message: Text
+    lattice: LatticeSettings | None = None
+
+
+class SpecUpdate(Contract):
+    spec_id: Id
+    base_version: Version
+    geojson: GeoJson
+    author: Name
+    message: Text
+    weights: Weights | None = None
+    lattice: LatticeSettings | None = None
+
+
+class SpecGet(Contract):
+    spec_id: Id
+    version: Version | None = None
+
+
+class SpecList(Contract):
+    spec_id: Id | None = None
+
+
+class SpecListReply(Contract):
+    versions: list[SpecVersionMsg]
+
+
+class SpecDiff(Contract):
+    spec_id: Id
+    a: Version
+    b: Version
+
+
+class SpecDiffReply(Contract):
+    added: list[str]
+    removed: list[str]
+    changed: list[str]
+
+
+class SpecRevert(Contract):
+    spec_id: Id
+    to_version: Version
+    author: Name
+    message: Text | None = None
+
+
+class LogAppend(Contract):
+    session_id: Id
+    idem_key: Annotated[str, Field(min_length=1, max_length=200)]
+    kind: Annotated[str, Field(min_length=1, max_length=64)]
+    body: bytes
+
+
+class LogAppendReply(Contract):
+    seq: int
+    created: bool
+
+
+class LogRead(Contract):
+    session_id: Id
+    from_seq: Annotated[int, Field(ge=1)] = 1
+
+
+class LoggedEvent(Contract):
+    seq: int
+    kind: str
+    body: bytes
+    idem_key: str
+    created_at: str
+
+
+class LogReadReply(Contract):
+    events: list[LoggedEvent]
+
+
+class LogSessions(Contract):
+    pass
+
+
+class LoggedSession(Contract):
+    session_id: str
+    last_kind: str
+    events: int
+
+
+class LogSessionsReply(Contract):
+    sessions: list[LoggedSession]
+
+
+class AssignmentMsg(Contract):
+    robot_id: Id
+    spec_id: Id
+    task: TaskMsg
+
+
+class FleetDoc(Contract):
+    """Which robot drives which task under which specification."""
+
+    assignments: Annotated[list[AssignmentMsg], Field(max_length=10_000)] = Field(default_factory=list)
+
+
+class FleetPut(Contract):
+    name: Id
+    doc: FleetDoc
+
+
+class FleetGet(Contract):
+    name: Id
+
+
+class FleetGetReply(Contract):
+    doc: FleetDoc
+
+
+class Ok(Contract):
+    ok: bool = True

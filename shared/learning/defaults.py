@@ -1,0 +1,36 @@
+"""Every default of a learning session, in one place (the API, the CLI and the core read them here)."""
+
+from __future__ import annotations
+
+BUDGET = 20
+"""K: queries a session asks at most."""
+
+SEED = 0
+"""Seed of the session's random choices (task subsets, samples)."""
+
+SUBSET = 5
+"""|L'| of thesis Algorithm 4: tasks considered per deterministic query."""
+
+EPS_S = 1e-3
+"""eps of thesis eq. 4.5, seconds: how much cheaper a preferred path must be than the other."""
+
+P_HAT = 0.85
+"""Accuracy the constant-accuracy user model assumes (thesis eqs. 6.2, 7.6)."""
+
+BETA_HAT = 0.5
+"""Scale of the logistic user model of MVR and information gain (per second of cost difference)."""
+
+POOL_SAMPLES = 96
+"""Prior weights planned per task for the probabilistic strategies' pools."""
+
+PER_ITERATION = 8
+"""l of thesis 10.3: weights planned per query by the sample-free regret strategy."""
+
+I_MAX = 50
+"""Vertices pi_vertexSearch visits at most per query (thesis Algorithm 2)."""
+
+POLICY = "minSearch"
+"""The deterministic strategy's policy (thesis Algorithms 2, 3)."""
+
+FLEET_DOC = "default"
+"""Name of the fleet document (robot assignments) in spec_store."""

@@ -1,0 +1,41 @@
+"""Who may do what: the roles and the actions each may take (the one list).
+
+The gateway checks these on every HTTP route, ``GET /whoami`` tells a caller its actions,
+and the operator terminal shows only the controls of those actions.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+Role = Literal["admin", "fleet-manager", "operator", "viewer"]
+ROLES: tuple[Role, ...] = ("admin", "fleet-manager", "operator", "viewer")
+
+ACTIONS: dict[str, tuple[Role, ...]] = {
+    "read": ROLES,
+    "map.write": ("admin", "fleet-manager"),
+    "spec.write": ("admin", "fleet-manager"),
+    "fleet.assign": ("admin", "fleet-manager"),
+    "session.accept": ("admin", "fleet-manager"),
+    "plan": ("admin", "fleet-manager", "operator"),
+    "session.create": ("admin", "fleet-manager", "operator"),
+    "session.answer": ("admin", "operator"),
+}
+DESCRIPTIONS = {
+    "read": "see maps, specifications, sessions, robots",
+    "map.write": "upload and import maps",
+    "spec.write": "create and edit specifications",
+    "fleet.assign": "assign robots to tasks",
+    "session.accept": "accept a session's revised specification",
+    "plan": "plan paths",
+    "session.create": "start learning sessions",
+    "session.answer": "answer queries",
+}
+
+
+def may(role: str, action: str) -> bool:
+    return role in ACTIONS.get(action, ())
+
+
+def actions_of(role: str) -> list[str]:
+    return [a for a, roles in ACTIONS.items() if role in roles]

@@ -1,0 +1,77 @@
+"""What the session application needs from the world, as protocols."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from shared.contracts.events import SessionNotice
+from shared.contracts.planner import ConstraintsReply, EvaluatedPath
+from shared.contracts.store import SpecVersionMsg
+from shared.planning.task import PlanResult, Task
+
+FloatArray = npt.NDArray[np.float64]
+
+
+class EventLog(Protocol):
+    """Append-only, per-session logs with idempotency keys (spec_store)."""
+
+    def append(self, session_id: str, idem_key: str, kind: str, body: bytes) -> bool:
+        """Store an event; False when the same key and body were stored before (a conflict raises)."""
+        ...
+
+    def read(self, session_id: str) -> list[tuple[str, bytes]]:
+        """(kind, body) of every event, in order."""
+        ...
+
+    def sessions(self) -> list[str]:
+        """Ids of every logged session."""
+        ...
+
+
+class SpecSource(Protocol):
+    """Spec versions (spec_store)."""
+
+    def version(self, spec_id: str, version: int | None = None) -> SpecVersionMsg:
+        """A version (the latest when ``version`` is None)."""
+        ...
+
+    def revise(
+        self, spec_id: str, base_version: int, weights: Sequence[float], *, author: str, message: str
+    ) -> SpecVersionMsg:
+        """A new version with the rules of ``base_version`` and the given weights."""
+        ...
+
+
+class SessionPlanner(Protocol):
+    """Everything a session asks of one spec version's motion graph (planner workers)."""
+
+    @property
+    def dim(self) -> int: ...
+
+    def plan_batch(self, tasks: Sequence[Task], weights: FloatArray) -> list[list[PlanResult]]: ...
+
+    def constraints(self) -> ConstraintsReply: ...
+
+    def entropy_ratios(self, weights: FloatArray) -> list[float]: ...
+
+    def evaluate(self, paths: Sequence[PlanResult], weights: FloatArray | None = None) -> list[EvaluatedPath]: ...
+
+
+class Planners(Protocol):
+    def planner(self, spec_id: str, spec_version: int) -> SessionPlanner: ...
+
+
+class RobotSink(Protocol):
+    """Where robots get their paths."""
+
+    def publish(self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str) -> None: ...
+
+
+class Notifier(Protocol):
+    """Who wants to know a session changed (server push)."""
+
+    def session_changed(self, notice: SessionNotice) -> None: ...

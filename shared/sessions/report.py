@@ -1,0 +1,75 @@
+"""What a learning session changed: time and entropy ratios and each task's path, before and after.
+
+"Before" is the specification as written (every rule obeyed, the initial weights ``w0``),
+"after" the session's estimate. Ratios follow thesis 5.2.4: the task time ratio is the mean
+duration of the tasks' optimal paths over that of their fastest paths (rules ignored), the
+entropy ratio ``eta = H_G / H_G'`` (eqs. 5.4-5.6) compares the specification's graph with the
+rule-free one. A task counts as converged when the path the estimate picks for it is the
+best path approved so far (equivalent paths, Definition 3, count as the same).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from shared.contracts.common import ConstraintInfo
+from shared.contracts.learner import BeforeAfter, PathBrief, SessionReport, TaskReport
+from shared.learning.session import SessionState
+from shared.planning.task import PlanResult
+from shared.sessions.ports import FloatArray, SessionPlanner
+
+
+def _brief(r: PlanResult, constraints: list[ConstraintInfo]) -> PathBrief:
+    broken = [constraints[i].label for i in np.nonzero(r.phi > 0)[0] if constraints[i].sign > 0]
+    return PathBrief(travel_time=float(r.travel_time), violations=broken, poses=np.round(r.poses[:, :2], 3).tolist())
+
+
+def session_report(state: SessionState, planner: SessionPlanner, estimate: FloatArray) -> SessionReport:
+    """Before/after figures of one session, planned on the session's spec version.
+
+    Parameters
+    ----------
+    state
+        The session (its tasks and best approved paths).
+    planner
+        The session's spec version on the planner workers (or in-process).
+    estimate
+        The learned weights (one per constraint, seconds per unit of violation).
+
+    Returns
+    -------
+    SessionReport
+        ``time_ratio`` and ``entropy_ratio`` before and after (dimensionless, thesis 5.2.4:
+        mean optimal duration over mean fastest duration; ``eta = H_G / H_G'``, eqs. 5.4-5.6),
+        per task the path before and after (duration in s, violated rules, x/y in m) and
+        whether it changed, and how many tasks converged.
+    """
+    constraints = planner.constraints().constraints
+    tasks = list(state.config.tasks)
+    w0 = np.array([c.initial for c in constraints], dtype=np.float64)
+    before, after, fastest = planner.plan_batch(tasks, np.vstack([w0, estimate, np.zeros(planner.dim)]))
+    fast = float(np.mean([r.travel_time for r in fastest]))
+    rows = []
+    converged = 0
+    for t, b, a, best in zip(tasks, before, after, state.best, strict=True):
+        converged += a.equivalent_to(best.result, tol=1e-6)
+        rows.append(
+            TaskReport(
+                task_id=t.task_id,
+                before=_brief(b, constraints),
+                after=_brief(a, constraints),
+                changed=not a.equivalent_to(b, tol=1e-6),
+            )
+        )
+    eta_before, eta_after = planner.entropy_ratios(np.vstack([w0, estimate]))
+    return SessionReport(
+        session_id=state.config.session_id,
+        iteration=state.answers,
+        time_ratio=BeforeAfter(
+            before=float(np.mean([r.travel_time for r in before])) / fast,
+            after=float(np.mean([r.travel_time for r in after])) / fast,
+        ),
+        entropy_ratio=BeforeAfter(before=eta_before, after=eta_after),
+        tasks=rows,
+        tasks_converged=converged,
+    )

@@ -1,0 +1,317 @@
+"""The learning-session application (thesis Algorithm 1 with the user on the loop).
+
+Every query shown and every answer received is appended to the session's log before it
+takes effect, so that a restarted service rebuilds every session exactly (:meth:`replay`).
+Requests are validated before anything is written. Each session has its own lock and its
+own strategy object; different sessions never wait for each other.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from shared.contracts.base import encode
+from shared.contracts.common import ConstraintInfo
+from shared.contracts.events import SessionNotice
+from shared.contracts.learner import SessionCreate, SessionReport, SessionSummary, SessionView
+from shared.contracts.log import AnswerEvent, ClosedEvent
+from shared.contracts.store import SpecVersionMsg
+from shared.errors import Conflict, InvalidInput, NotFound, PrefleetError
+from shared.keys import check_id
+from shared.learning import registry
+from shared.learning import session as ls
+from shared.learning.strategies import Strategy
+from shared.sessions.ports import EventLog, Notifier, Planners, RobotSink, SessionPlanner, SpecSource
+from shared.sessions.report import session_report
+from shared.sessions.views import session_summary, session_view
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class Runtime:
+    """One session in memory: its folded state, its strategy object, its lock, its memo."""
+
+    state: ls.SessionState
+    strategy: Strategy
+    lock: threading.RLock = field(default_factory=threading.RLock)
+    learned: tuple[int, bool, dict[str, object]] | None = None  # (answers, detail, estimate and summary)
+    report: tuple[int, SessionReport] | None = None
+
+
+class SessionService:
+    """Create, answer, inspect, report, accept and replay learning sessions."""
+
+    def __init__(
+        self,
+        *,
+        events: EventLog,
+        specs: SpecSource,
+        planners: Planners,
+        robots: RobotSink,
+        notify: Notifier,
+        new_id: Callable[[], str],
+    ) -> None:
+        self.events, self.specs, self.planners, self.robots, self.notify = events, specs, planners, robots, notify
+        self.new_id = new_id
+        self._sessions: dict[str, Runtime] = {}
+        self._guard = threading.Lock()
+        self.quarantined: dict[str, str] = {}
+
+    # -- plumbing ---------------------------------------------------------------------------
+    def _runtime(self, session_id: str) -> Runtime:
+        with self._guard:
+            rt = self._sessions.get(session_id)
+        if rt is None:
+            raise NotFound("learning session", session_id)
+        return rt
+
+    def _planner(self, cfg: ls.SessionConfig) -> SessionPlanner:
+        return self.planners.planner(cfg.spec_id, cfg.spec_version)
+
+    def _constraints(self, cfg: ls.SessionConfig) -> list[ConstraintInfo]:
+        return self._planner(cfg).constraints().constraints
+
+    def _append(self, session_id: str, idem_key: str, kind: str, event: object) -> None:
+        self.events.append(session_id, idem_key, kind, encode(event))  # type: ignore[arg-type]
+
+    @property
+    def open_sessions(self) -> int:
+        with self._guard:
+            return sum(1 for rt in self._sessions.values() if not rt.state.done)
+
+    def _learned(self, rt: Runtime, detail: bool) -> dict[str, object]:
+        """Estimate and strategy summary, computed once per answer count (again for more detail)."""
+        memo = rt.learned
+        if memo is None or memo[0] != rt.state.answers or (detail and not memo[1]):
+            estimate = rt.strategy.final_weights(rt.state)
+            summary = rt.strategy.summary(rt.state, detail=detail)
+            memo = rt.learned = (rt.state.answers, detail, {"estimate": estimate.tolist(), **summary})
+        data = memo[2]
+        return data if detail else {k: v for k, v in data.items() if k != "intervals"}
+
+    def _ensure_pending(self, rt: Runtime) -> None:
+        """An open session without a pending query (its planners were unavailable) gets one now."""
+        if not rt.state.done and rt.state.pending is None:
+            self._advance(rt)
+
+    def _view(self, rt: Runtime, detail: bool = False) -> SessionView:
+        return session_view(rt.state, self._constraints(rt.state.config), self._learned(rt, detail))
+
+    def _publish(self, state: ls.SessionState, indices: list[int], reason: str) -> None:
+        cfg = state.config
+        for i in indices:
+            for robot in cfg.robots.get(cfg.tasks[i].task_id, ()):
+                self.robots.publish(robot, cfg.spec_id, cfg.spec_version, state.best[i].result, reason)
+
+    def _notice(self, rt: Runtime, what: str, version: int | None = None) -> SessionView:
+        view = self._view(rt)
+        s = rt.state
+        self.notify.session_changed(
+            SessionNotice(
+                session_id=s.config.session_id,
+                what=what,  # type: ignore[arg-type]
+                iteration=s.answers,
+                done=s.done,
+                pending=s.pending.iteration if s.pending else None,
+                version=version,
+                view=view,
+            )
+        )
+        return view
+
+    def _advance(self, rt: Runtime) -> None:
+        """Pose the next query (logged first), or close the session with the reason."""
+        state = rt.state
+        sid = state.config.session_id
+        if state.done:
+            if state.closed is None:
+                self._close(rt, "budget spent: every query of the session was answered")
+            return
+        q = rt.strategy.propose(state, self._planner(state.config))
+        if q is None:
+            self._close(rt, "no new path: every path the strategy can find was shown already")
+            return
+        self._append(sid, f"query:{q.iteration}", "query", ls.query_event(q))
+        rt.state = ls.pose_query(state, q)
+
+    def _close(self, rt: Runtime, reason: str) -> None:
+        self._append(rt.state.config.session_id, "closed", "closed", ClosedEvent(reason=reason))
+        rt.state = ls.close(rt.state, reason)
+
+    # -- operations -------------------------------------------------------------------------
+    def create(self, req: SessionCreate) -> SessionView:
+        """Validate, plan each task's initial path (every rule obeyed), log, and pose query 1."""
+        choice = registry.choose(
+            req.strategy,
+            policy=req.policy,
+            budget=req.budget,
+            seed=req.seed,
+            subset=req.subset,
+            eps=req.eps,
+            p_hat=req.p_hat,
+        )
+        tasks = tuple(t.task() for t in req.tasks)
+        if len({t.task_id for t in tasks}) != len(tasks):
+            raise InvalidInput("tasks", "distinct task ids")
+        unknown = set(req.robots) - {t.task_id for t in tasks}
+        if unknown:
+            raise InvalidInput("robots", "task ids of this session", sorted(unknown))
+        sid = check_id("session_id", req.session_id or self.new_id())
+        v = self.specs.version(req.spec_id, req.spec_version)
+        planner = self.planners.planner(v.spec_id, v.version)
+        table = planner.constraints().constraints
+        if not table:
+            raise InvalidInput("spec_id", "a specification with at least one rule to learn", req.spec_id)
+        cfg = ls.SessionConfig(
+            session_id=sid,
+            spec_id=v.spec_id,
+            spec_version=v.version,
+            map_hash=v.map_hash,
+            tasks=tasks,
+            robots={k: tuple(r) for k, r in req.robots.items()},
+            strategy=choice.name,
+            budget=choice.budget,
+            seed=choice.seed,
+            lower=np.array([c.lower for c in table]),
+            upper=np.array([c.upper for c in table]),
+            eps=choice.eps,
+            subset=choice.subset,
+            p_hat=choice.p_hat,
+        )
+        with self._guard:
+            existing = self._sessions.get(sid)
+        if existing is not None:
+            if not same_request(existing.state.config, cfg):
+                raise Conflict(f"session {sid} exists with other parameters; choose another session_id")
+            return self._view(existing)
+        w0 = np.array([c.initial for c in table], dtype=np.float64)
+        [p0] = planner.plan_batch(list(tasks), w0[None, :])  # planning errors are refused before any write
+        initial = tuple(ls.Candidate(w0, r) for r in p0)
+        rt = Runtime(ls.start(cfg, initial), registry.make_strategy(cfg))
+        with rt.lock:
+            with self._guard:
+                if sid in self._sessions:
+                    raise Conflict(f"session {sid} was created meanwhile")
+                self._sessions[sid] = rt
+            try:
+                self._append(sid, "created", "created", ls.created_event(cfg, initial))
+            except BaseException:
+                with self._guard:
+                    self._sessions.pop(sid, None)
+                raise
+            self._publish(rt.state, list(range(len(tasks))), "session start: every rule obeyed")
+            self._advance(rt)
+            return self._notice(rt, "created")
+
+    def status(self, session_id: str, *, detail: bool = False) -> SessionView:
+        rt = self._runtime(session_id)
+        with rt.lock:
+            self._ensure_pending(rt)
+            return self._view(rt, detail)
+
+    def answer(self, session_id: str, iteration: int, choice: str) -> SessionView:
+        """Apply an answer to the pending query (logged first) and pose the next query."""
+        rt = self._runtime(session_id)
+        with rt.lock:
+            self._ensure_pending(rt)
+            state = rt.state
+            if iteration <= state.answers:  # a retry: the same answer is acknowledged, another is refused
+                _, _, _, given = state.answered[iteration - 1]
+                if given != choice:
+                    raise Conflict(f"query {iteration} of session {session_id} was answered {given!r} already")
+                return self._view(rt)
+            ls.answer(state, iteration, choice)  # validate before logging
+            self._append(session_id, f"answer:{iteration}", "answer", AnswerEvent(iteration=iteration, choice=choice))  # type: ignore[arg-type]
+            task_index = state.pending.task_index if state.pending else 0
+            rt.state = ls.answer(state, iteration, choice)
+            if choice == "b":
+                self._publish(rt.state, [task_index], f"operator preferred a new path (query {iteration})")
+            self._advance(rt)
+            return self._notice(rt, "answered")
+
+    def report(self, session_id: str) -> SessionReport:
+        """Thesis 5.2.4 figures before and after, computed once per answer count."""
+        rt = self._runtime(session_id)
+        with rt.lock:
+            if rt.report is None or rt.report[0] != rt.state.answers:
+                estimate = np.asarray(self._learned(rt, False)["estimate"], dtype=np.float64)
+                rt.report = (rt.state.answers, session_report(rt.state, self._planner(rt.state.config), estimate))
+            return rt.report[1]
+
+    def accept(self, session_id: str, author: str) -> SpecVersionMsg:
+        """Write the revised specification: the session's estimate as the new version's weights."""
+        rt = self._runtime(session_id)
+        with rt.lock:
+            cfg = rt.state.config
+            estimate: list[float] = list(self._learned(rt, False)["estimate"])  # type: ignore[call-overload]
+            version = self.specs.revise(
+                cfg.spec_id,
+                cfg.spec_version,  # a rule edited meanwhile makes this a conflict, not a loss
+                estimate,
+                author=author,
+                message=f"revised by learning session {session_id} after {rt.state.answers} answer(s)",
+            )
+            self._notice(rt, "accepted", version=version.version)
+            return version
+
+    def sessions(self) -> list[SessionSummary]:
+        with self._guard:
+            runtimes = sorted(self._sessions.items())
+        return [session_summary(rt.state) for _, rt in runtimes]
+
+    # -- replay -----------------------------------------------------------------------------
+    def replay(self) -> int:
+        """Rebuild every logged session; a log that cannot be folded is quarantined, not fatal.
+
+        No planning happens here: :meth:`heal` then gives every open session whose last answer
+        was logged without its next query that query.
+        """
+        rebuilt = 0
+        for sid in self.events.sessions():
+            try:
+                state = ls.replay(ls.parse_event(kind, body) for kind, body in self.events.read(sid))
+                rt = Runtime(state, registry.make_strategy(state.config))
+            except PrefleetError as exc:
+                self.quarantined[sid] = exc.message
+                log.error("session %s quarantined: its log cannot be replayed: %s", sid, exc.message)
+                continue
+            with self._guard:
+                self._sessions[sid] = rt
+            rebuilt += 1
+        return rebuilt
+
+    def heal(self) -> int:
+        """Pose the missing query of every open session without one (after :meth:`replay`, once
+        planners answer); returns how many got one. Status and answers do the same on demand."""
+        with self._guard:
+            runtimes = list(self._sessions.values())
+        healed = 0
+        for rt in runtimes:
+            with rt.lock:
+                if rt.state.done or rt.state.pending is not None:
+                    continue
+                try:
+                    self._ensure_pending(rt)
+                except PrefleetError as exc:
+                    log.warning("session %s has no pending query yet: %s", rt.state.config.session_id, exc.message)
+                    continue
+                healed += 1
+        return healed
+
+
+def same_request(a: ls.SessionConfig, b: ls.SessionConfig) -> bool:
+    """Two session configurations ask for the same session (an idempotent retry)."""
+    return (
+        a.spec_id == b.spec_id
+        and a.spec_version == b.spec_version
+        and a.tasks == b.tasks
+        and dict(a.robots) == dict(b.robots)
+        and (a.strategy, a.budget, a.seed, a.subset, a.eps, a.p_hat)
+        == (b.strategy, b.budget, b.seed, b.subset, b.eps, b.p_hat)
+    )

@@ -1,0 +1,95 @@
+"""What clients see of a session and of a path (the replies of the session application)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from shared.contracts.common import ConstraintInfo, TaskMsg
+from shared.contracts.learner import PathView, PosteriorView, QueryView, RegionView, SessionSummary, SessionView
+from shared.learning import session as ls
+from shared.planning.task import PlanResult
+
+
+def path_view(r: PlanResult, constraints: list[ConstraintInfo], *, cost: float | None = None) -> PathView:
+    """Duration, the penalties a path violates and the lanes it follows, timed poses."""
+    broken = [constraints[i].label for i in np.nonzero(r.phi > 0)[0] if constraints[i].sign > 0]
+    followed = [constraints[i].label for i in np.nonzero(r.phi > 0)[0] if constraints[i].sign < 0]
+    return PathView(
+        task_id=r.task_id,
+        travel_time=float(r.travel_time),
+        cost=cost,
+        violations=broken,
+        follows=followed,
+        phi=r.phi.tolist(),
+        times=r.arrival.tolist(),
+        poses=r.poses.tolist(),
+    )
+
+
+def params_of(cfg: ls.SessionConfig) -> dict[str, float | int | str]:
+    out: dict[str, float | int | str] = {"budget": cfg.budget, "seed": cfg.seed}
+    if cfg.strategy.startswith("deterministic:"):
+        out.update(policy=cfg.strategy.split(":", 1)[1], subset=cfg.subset, eps=cfg.eps)
+    elif cfg.strategy == "random":
+        out["eps"] = cfg.eps
+    elif cfg.strategy in ("merr", "regret", "regret-incremental"):
+        out["p_hat"] = cfg.p_hat
+    return out
+
+
+def strategy_of(cfg: ls.SessionConfig) -> str:
+    return cfg.strategy.split(":", 1)[0]
+
+
+def session_view(state: ls.SessionState, constraints: list[ConstraintInfo], learned: dict[str, Any]) -> SessionView:
+    """A session as its status reply: configuration, pending query, what was learned, best paths."""
+    cfg = state.config
+    q = state.pending
+    pending = None
+    if q is not None:
+        pending = QueryView(
+            iteration=q.iteration,
+            task_index=q.task_index,
+            task_id=cfg.tasks[q.task_index].task_id,
+            a=path_view(q.a.result, constraints),
+            b=path_view(q.b.result, constraints),
+        )
+    posterior = learned.get("posterior")
+    return SessionView(
+        session_id=cfg.session_id,
+        spec_id=cfg.spec_id,
+        spec_version=cfg.spec_version,
+        strategy=strategy_of(cfg),
+        params=params_of(cfg),
+        tasks=[TaskMsg.of(t) for t in cfg.tasks],
+        robots={k: list(v) for k, v in cfg.robots.items()},
+        iteration=state.answers,
+        budget=cfg.budget,
+        done=state.done,
+        closed=state.closed,
+        pending=pending,
+        estimate=[float(x) for x in learned["estimate"]],
+        intervals=learned.get("intervals"),
+        conflicts=list(learned.get("conflicts", [])),
+        posterior=PosteriorView.model_validate(posterior, strict=False) if posterior else None,
+        observations=learned.get("observations"),
+        regions=[RegionView.model_validate(r, strict=False) for r in learned.get("regions", [])],
+        constraints=constraints,
+        best=[path_view(c.result, constraints) for c in state.best],
+    )
+
+
+def session_summary(state: ls.SessionState) -> SessionSummary:
+    cfg = state.config
+    return SessionSummary(
+        session_id=cfg.session_id,
+        spec_id=cfg.spec_id,
+        spec_version=cfg.spec_version,
+        strategy=strategy_of(cfg),
+        iteration=state.answers,
+        budget=cfg.budget,
+        done=state.done,
+        tasks=len(cfg.tasks),
+    )
