@@ -76,7 +76,7 @@ def main() -> None:
         fleet.add_worker("w1")
         fleet.add_worker("w2")
         pool.wait_for_workers(2)
-        planner = pool.planner(map_hash=fleet.map_hash, spec_id="wh", spec_version=1, dim=f_big.dim)
+        planner = pool.planner("wh", 1)
         planner.plan_batch(tasks[:2], f_big.initial_weights()[None, :].repeat(2, axis=0))  # warm caches
         print(f"lattice: {lattice.n_states:,} states, {lattice.n_edges:,} edges, {f_big.dim} constraints, 2 workers")
         t_big = [t for seed in range(2) for t in session_latencies(planner, f_big, tasks, 10, seed)]

@@ -12,12 +12,13 @@ from pathlib import Path
 import zenoh
 
 from services.bus.config import client_config, router_config
-from services.bus.rpc import request
+from services.bus.rpc import BusClient
 from services.launcher import Proc, spawn, stop, wait_alive
-from shared import keys
+from shared.contracts import ops
+from shared.contracts import store as st
+from shared.contracts.common import GridMsg
 from shared.rules.geojson import spec_to_geojson
 from shared.sites.site import Site
-from shared.wire import grid_to_wire
 
 SITE = "bench"
 
@@ -54,16 +55,13 @@ def local_fleet(site: Site, spec_id: str = "wh") -> Iterator[LocalFleet]:
         procs = [spawn("spec_store", ["spec-store", "--data-dir", tmp, *bus], log_dir=Path(tmp))]
         try:
             wait_alive(session, SITE, "spec_store", "main", proc=procs[0])
-            h = request(session, keys.store(SITE, "map/put"), {"map": grid_to_wire(site.grid)}, timeout=60)["map_hash"]
-            body = {
-                "spec_id": spec_id,
-                "map_hash": h,
-                "author": "bench",
-                "message": "bench",
-                "geojson": spec_to_geojson(site.spec),
-            }
-            request(session, keys.store(SITE, "spec/create"), body, timeout=60)
-            fleet = LocalFleet(session, str(h), bus, Path(tmp), procs)
+            call = BusClient(session, SITE, 60)
+            h = call(ops.MAP_PUT, st.MapPut(map=GridMsg.of(site.grid))).map_hash
+            spec = st.SpecCreate(
+                spec_id=spec_id, map_hash=h, author="bench", message="bench", geojson=spec_to_geojson(site.spec)
+            )
+            call(ops.SPEC_CREATE, spec)
+            fleet = LocalFleet(session, h, bus, Path(tmp), procs)
             yield fleet
         finally:
             stop(procs)

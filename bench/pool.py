@@ -53,7 +53,7 @@ def main() -> None:
     single_local = timed(local, tasks[:1], weights[:1], 20)
 
     with local_fleet(site) as fleet, WorkerPool(fleet.session, SITE, timeout_s=120) as pool:
-        pool_planner = pool.planner(map_hash=fleet.map_hash, spec_id="wh", spec_version=1, dim=f.dim)
+        pool_planner = pool.planner("wh", 1)
         results = {}
         for k in (1, 2):
             fleet.add_worker(f"w{k}")

@@ -8,7 +8,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from shared.contracts.common import ConstraintInfo, LatticeSettings, PointOfInterestMsg
-from shared.contracts.learner import PathView, QueryView
+from shared.contracts.learner import PathView, QueryView, RegionView
 from shared.contracts.store import AssignmentMsg, SpecVersionMsg
 from shared.learning import defaults
 from shared.learning.registry import NAMES
@@ -162,6 +162,7 @@ class RevisedSpec(Strict):
     iteration: int
     strategy: str
     conflicts: list[int]
+    regions: list[RegionView] = Field(default_factory=list, description="MERR: the most likely paths per task")
     rules: list[RuleWeight]
 
 

@@ -249,6 +249,7 @@ def revised_spec(request: Request, session_id: str, user: Reader) -> RevisedSpec
         iteration=s.iteration,
         strategy=s.strategy,
         conflicts=s.conflicts,
+        regions=s.regions,
         rules=rules,
     )
 

@@ -67,7 +67,9 @@ class SessionView(Contract):
     intervals: list[list[float]] | None = Field(
         default=None, description="[min, max] of each weight over the feasible set (deterministic; with detail=true)"
     )
-    conflicts: list[int] = Field(default_factory=list, description="iterations whose answers were dropped as contradictory")
+    conflicts: list[int] = Field(
+        default_factory=list, description="iterations whose answers were dropped as contradictory"
+    )
     posterior: PosteriorView | None = None
     observations: int | None = None
     regions: list[RegionView] = Field(default_factory=list)

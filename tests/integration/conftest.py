@@ -14,13 +14,14 @@ import pytest
 import zenoh
 
 from services.bus.config import client_config, router_config
-from services.bus.rpc import request
+from services.bus.rpc import BusClient
 from services.launcher import Proc, spawn, stop, wait_alive
-from shared import keys
+from shared.contracts import ops
+from shared.contracts import store as st
+from shared.contracts.common import GridMsg
 from shared.rules.geojson import spec_to_geojson
 from shared.sites.site import Site
 from shared.sites.warehouse import WarehouseConfig, generate_warehouse
-from shared.wire import grid_to_wire
 
 SITE = "itest"
 
@@ -37,6 +38,9 @@ class Fleet:
     session: zenoh.Session
     tmp: Path
     procs: list[Proc] = field(default_factory=list)
+
+    def client(self, timeout: float = 10.0) -> BusClient:
+        return BusClient(self.session, SITE, timeout)
 
     def bus_args(self) -> list[str]:
         return ["--site", SITE, "--connect", f"tcp/127.0.0.1:{self.port}", "--log-level", "INFO"]
@@ -106,7 +110,8 @@ SITE_CFG = WarehouseConfig(width_m=36.0, height_m=24.0, seed=5, n_tasks=6)
 def store_site(fleet: Fleet, spec_id: str = "wh") -> tuple[str, Site]:
     """Put the test warehouse's map and sample spec (version 1) into spec_store."""
     site = generate_warehouse(SITE_CFG)
-    h = request(fleet.session, keys.store(SITE, "map/put"), {"map": grid_to_wire(site.grid)}, timeout=10)["map_hash"]
-    body = {"spec_id": spec_id, "map_hash": h, "geojson": spec_to_geojson(site.spec), "author": "t", "message": "m"}
-    request(fleet.session, keys.store(SITE, "spec/create"), body, timeout=10)
-    return str(h), site
+    call = fleet.client()
+    h = call(ops.MAP_PUT, st.MapPut(map=GridMsg.of(site.grid))).map_hash
+    spec = st.SpecCreate(spec_id=spec_id, map_hash=h, geojson=spec_to_geojson(site.spec), author="t", message="m")
+    call(ops.SPEC_CREATE, spec)
+    return h, site

@@ -110,6 +110,7 @@ def test_errors_name_the_field_and_never_change_stored_data(fleet: Fleet) -> Non
     assert ok(c.get("/specs", headers=VIEWER)) == []
     r = c.get("/specs/nope", headers=VIEWER)
     assert r.status_code == 404 and r.json()["error"]["code"] == "not_found"
+    assert r.json()["error"]["message"] == "spec 'nope' not found"
     r = c.post("/maps/generate", json={"width_m": 5}, headers=MANAGER)
     assert r.status_code == 422 and r.json()["error"]["field"] == "width_m"
     r = c.post("/sessions", json={"spec_id": "x", "tasks": [{"from": "a", "to": "b"}]}, headers=OPERATOR)
@@ -125,6 +126,44 @@ def test_errors_name_the_field_and_never_change_stored_data(fleet: Fleet) -> Non
     r = c.post("/sessions", json={"spec_id": "wh", "tasks": [{"from": "dock-1", "to": "dock-2"}]}, headers=OPERATOR)
     assert r.status_code == 503 and int(r.headers["Retry-After"]) >= 1  # no learner on the bus: never a hang
     assert spec["version"] == 1
+
+
+def one_sentence(error: dict[str, Any], field: str) -> str:
+    """The message names the field once, says what was expected once, and shows no server path."""
+    msg = str(error["message"])
+    assert error["field"] == field, error
+    assert msg.count(field) == 1 and msg.count("expected") <= 1 and msg.count(" not found") <= 1, msg
+    assert ". " not in msg and "\n" not in msg and "/tmp" not in msg and "Traceback" not in msg, msg
+    return msg
+
+
+def test_an_error_is_one_sentence_naming_the_field(fleet: Fleet) -> None:
+    fleet.spec_store()
+    url = fleet.gateway()
+    c = httpx.Client(base_url=url, timeout=60)
+    m = ok(c.post("/maps/generate", json={}, headers=MANAGER))
+
+    def spec_with(feature: dict[str, Any]) -> dict[str, Any]:
+        geo = {"type": "FeatureCollection", "features": [feature]}
+        r = c.post("/specs", json={"spec_id": "bad", "map_hash": m["map_hash"], "geojson": geo}, headers=MANAGER)
+        assert r.status_code == 422, r.text
+        return dict(r.json()["error"])
+
+    square = {"type": "Polygon", "coordinates": [[[1, 1], [3, 1], [3, 3], [1, 3], [1, 1]]]}
+    kind = one_sentence(
+        spec_with({"type": "Feature", "properties": {"kind": "no_parking"}, "geometry": square}),
+        "features[0].properties.kind",
+    )
+    assert "avoid_zone" in kind and "'no_parking'" in kind
+    bowtie = {"type": "Polygon", "coordinates": [[[0, 0], [2, 2], [2, 0], [0, 2], [0, 0]]]}
+    crossing = one_sentence(
+        spec_with({"type": "Feature", "properties": {"kind": "avoid_zone"}, "geometry": bowtie}),
+        "features[0].geometry.coordinates",
+    )
+    assert "intersection" in crossing.lower()
+    r = c.get("/specs/warehouse", headers=VIEWER)
+    assert r.status_code == 404 and r.json()["error"]["message"] == "spec 'warehouse' not found"
+    assert ok(c.get("/specs", headers=VIEWER)) == []  # nothing was stored
 
 
 ALL = {"admin", "fleet-manager", "operator", "viewer"}
@@ -153,6 +192,9 @@ ENDPOINTS = [
     ("GET", "/sessions/nope/report", ALL),
     ("GET", "/whoami", ALL),
     ("GET", "/fleet/robots", ALL),
+    ("GET", "/strategies", ALL),
+    ("GET", "/specs/nope/versions/1/constraints", ALL),
+    ("POST", "/imports/nav2", {"admin", "fleet-manager"}),
 ]
 
 
@@ -176,10 +218,11 @@ def test_every_role_endpoint_pair_and_bad_tokens(fleet: Fleet) -> None:
     for method, path, allowed in ENDPOINTS:
         template = next(p for p in schema["paths"] if _matches(p, path.split("?")[0]))
         doc = schema["paths"][template][method.lower()]["description"]
-        assert (
-            doc
-            == "Roles: " + ", ".join(r for r in ("admin", "fleet-manager", "operator", "viewer") if r in allowed) + "."
-        )
+        roles = ", ".join(r for r in ("admin", "fleet-manager", "operator", "viewer") if r in allowed)
+        assert doc.startswith(f"Roles: {roles} ("), (path, doc)
+        replies = schema["paths"][template][method.lower()]["responses"]
+        ok_reply = next(v for k, v in replies.items() if k.startswith("2"))
+        assert ok_reply["content"]["application/json"]["schema"], path  # every reply has a schema
     for public in ("/health", "/metrics", "/openapi.json"):
         assert c.get(public).status_code == 200
 
@@ -216,8 +259,9 @@ def test_map_upload_and_robot_assignments_over_http(fleet: Fleet) -> None:
     import queue
 
     from shared import keys
+    from shared.contracts.base import decode
+    from shared.contracts.events import RobotPathMsg
     from shared.sites.depot import DEPOT_DIR
-    from shared.wire import RobotPath
     from tests.integration.conftest import SITE
 
     fleet.spec_store()
@@ -240,7 +284,8 @@ def test_map_upload_and_robot_assignments_over_http(fleet: Fleet) -> None:
     )
     assert (hall["rows"], hall["cols"], hall["resolution"]) == (3, 4, 0.5)
     bad = c.post("/maps", files=[("files", ("bad.map", b"type octile\nheight 1\nwidth 2\nmap\n.x\n"))], headers=MANAGER)
-    assert bad.status_code == 422 and "bad.map:line 5 column 2" in bad.json()["error"]["field"]
+    assert bad.status_code == 422 and bad.json()["error"]["field"].startswith("bad.map:line 5 column 2")
+    assert "/tmp" not in bad.text and "prefleet-upload" not in bad.text  # never a server path
     assert c.post("/maps", files=[("files", ("notes.txt", b"hi"))], headers=MANAGER).status_code == 422
     # robots assigned over HTTP receive their paths on the bus
     m = ok(c.post("/maps/generate", json={"seed": 5, "width_m": 36, "height_m": 24}, headers=MANAGER))
@@ -250,9 +295,9 @@ def test_map_upload_and_robot_assignments_over_http(fleet: Fleet) -> None:
         ),
         201,
     )
-    inbox: queue.Queue[RobotPath] = queue.Queue()
+    inbox: queue.Queue[RobotPathMsg] = queue.Queue()
     sub = fleet.session.declare_subscriber(
-        keys.robot_path(SITE, "r9"), lambda s: inbox.put(RobotPath.from_wire(s.payload.to_bytes()))
+        keys.robot_path(SITE, "r9"), lambda s: inbox.put(decode(s.payload.to_bytes(), RobotPathMsg))
     )
     pois = [p["name"] for p in m["points_of_interest"]]
     body = {"assignments": [{"robot_id": "r9", "spec_id": "wh", "task": {"from": pois[1], "to": pois[4]}}]}
@@ -266,7 +311,7 @@ def test_map_upload_and_robot_assignments_over_http(fleet: Fleet) -> None:
         json={"assignments": [{"robot_id": "r9", "spec_id": "wh", "task": {"from": "nowhere", "to": pois[0]}}]},
         headers=MANAGER,
     )
-    assert unknown.status_code == 422 and unknown.json()["error"]["field"] == "assignments[0].task[0]"
+    assert unknown.status_code == 422 and unknown.json()["error"]["field"] == "assignments[0].task[0].from"
     sub.undeclare()
 
 
@@ -304,28 +349,23 @@ def test_a_deterministic_session_with_a_simulated_operator_over_http(fleet: Flee
         ),
         201,
     )
-    assert s["subset"] == 3 and s["strategy"] == "deterministic:minSearch"
-    signs = np.array(s["signs"])
+    assert s["params"]["subset"] == 3 and s["strategy"] == "deterministic" and s["params"]["policy"] == "minSearch"
+    signs = np.array([c["sign"] for c in s["constraints"]])
     rng = np.random.default_rng(4)
-    lo = np.array([iv[0] for iv in s["intervals"]])
+    lo = np.array([c["lower"] for c in s["constraints"]])
     w_user = np.where(signs > 0, rng.uniform(0, 15, signs.size), rng.uniform(0.5, 1.0, signs.size) * lo)
     answers = 0
-    while True:
-        q = ok(c.get(f"/sessions/{s['session_id']}/query", headers=OPERATOR))
-        if q["done"] or q["query"] is None:
-            break
-        a, b = q["query"]["a"], q["query"]["b"]
+    view = s
+    while not view["done"] and view["pending"] is not None:
+        q = view["pending"]  # every answer's reply carries the next query
+        a, b = q["a"], q["b"]
         ca = a["travel_time"] + np.dot(a["phi"], w_user)
         cb = b["travel_time"] + np.dot(b["phi"], w_user)
         choice = "same" if abs(ca - cb) < 1e-9 else ("a" if ca < cb else "b")
-        ok(
-            c.post(
-                f"/sessions/{s['session_id']}/answers",
-                json={"iteration": q["query"]["iteration"], "choice": choice},
-                headers=OPERATOR,
-            )
-        )
+        body = {"iteration": q["iteration"], "choice": choice}
+        view = ok(c.post(f"/sessions/{s['session_id']}/answers", json=body, headers=OPERATOR))
         answers += 1
+    assert view["closed"]  # a reason in words why the session ended
     assert answers >= 1
     revised = ok(c.get(f"/sessions/{s['session_id']}/revised-spec", headers=VIEWER))
     assert revised["conflicts"] == []

@@ -13,28 +13,30 @@ import pytest
 import zenoh
 from shapely.geometry import LineString
 
-from services.bus.rpc import request
 from shared import keys
+from shared.contracts import learner as ln
+from shared.contracts import ops
+from shared.contracts import store as st
+from shared.contracts.base import decode, encode
+from shared.contracts.common import TaskMsg
+from shared.contracts.events import RobotPathMsg
+from shared.contracts.log import AnswerEvent
+from shared.errors import Conflict, InvalidInput, NotFound
 from shared.rules.geojson import spec_to_geojson
 from shared.rules.model import Rule, RuleKind, Spec
-from shared.wire import RobotPath, task_to_wire
 from tests.integration.conftest import SITE, Fleet, store_site
-
-
-def learner(fleet: Fleet, op: str, body: dict[str, Any]) -> dict[str, Any]:
-    return request(fleet.session, keys.learner(SITE, op), body, timeout=60)
 
 
 class Robots:
     """Collects path updates of every robot (the test's own subscriber; its callback never blocks)."""
 
     def __init__(self, session: zenoh.Session) -> None:
-        self.inbox: queue.Queue[RobotPath] = queue.Queue()
+        self.inbox: queue.Queue[RobotPathMsg] = queue.Queue()
         self.sub = session.declare_subscriber(
-            keys.robot_paths_all(SITE), lambda s: self.inbox.put(RobotPath.from_wire(s.payload.to_bytes()))
+            keys.robot_paths_all(SITE), lambda s: self.inbox.put(decode(s.payload.to_bytes(), RobotPathMsg))
         )
 
-    def next(self, robot: str, timeout: float = 30.0, where: Any = None) -> RobotPath:
+    def next(self, robot: str, timeout: float = 30.0, where: Any = None) -> RobotPathMsg:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             try:
@@ -46,6 +48,19 @@ class Robots:
         raise AssertionError(f"no path for {robot} within {timeout} s")
 
 
+def create(fleet: Fleet, **fields: Any) -> ln.SessionView:
+    return fleet.client(60)(ops.SESSION_CREATE, ln.SessionCreate(**fields))
+
+
+def answer(fleet: Fleet, sid: str, iteration: int, choice: str) -> ln.SessionView:
+    req = ln.SessionAnswer(session_id=sid, iteration=iteration, choice=choice)  # type: ignore[arg-type]
+    return fleet.client(60)(ops.SESSION_ANSWER, req)
+
+
+def status(fleet: Fleet, sid: str) -> ln.SessionView:
+    return fleet.client(60)(ops.SESSION_STATUS, ln.SessionStatus(session_id=sid))
+
+
 def test_a_killed_learner_resumes_every_session_from_the_log(fleet: Fleet) -> None:
     fleet.spec_store()
     fleet.planner("w1")
@@ -53,40 +68,39 @@ def test_a_killed_learner_resumes_every_session_from_the_log(fleet: Fleet) -> No
     _, site = store_site(fleet)
     robots = Robots(fleet.session)
     tasks = site.tasks[:2]
-    created = learner(
+    created = create(
         fleet,
-        "session/create",
-        {
-            "session_id": "s1",
-            "spec_id": "wh",
-            "strategy": "random",
-            "budget": 6,
-            "seed": 3,
-            "tasks": [task_to_wire(t) for t in tasks],
-            "robots": {tasks[0].task_id: ["r1"], tasks[1].task_id: ["r2"]},
-        },
+        session_id="s1",
+        spec_id="wh",
+        strategy="random",
+        budget=6,
+        seed=3,
+        tasks=[TaskMsg.of(t) for t in tasks],
+        robots={tasks[0].task_id: ["r1"], tasks[1].task_id: ["r2"]},
     )
-    assert created["iteration"] == 0 and created["pending"]["iteration"] == 1
+    assert created.iteration == 0 and created.pending is not None and created.pending.iteration == 1
     first = robots.next("r1")
     assert first.reason.startswith("session start") and first.poses.shape[1] == 4
-    q1 = created["pending"]
-    after1 = learner(fleet, "session/answer", {"session_id": "s1", "iteration": 1, "choice": "b"})
-    moved = "r1" if q1["task_index"] == 0 else "r2"
+    q1 = created.pending
+    after1 = answer(fleet, "s1", 1, "b")
+    assert after1.pending is not None and after1.pending.iteration == 2  # the reply carries the next query
+    moved = "r1" if q1.task_index == 0 else "r2"
     update = robots.next(moved, where=lambda m: "preferred" in m.reason)
-    assert update.times[-1] == pytest.approx(q1["b"]["travel_time"])
-    after2 = learner(fleet, "session/answer", {"session_id": "s1", "iteration": 2, "choice": "a"})
-    again = learner(fleet, "session/answer", {"session_id": "s1", "iteration": 2, "choice": "a"})  # a retry
-    assert again["iteration"] == after2["iteration"] == 2
-    before = learner(fleet, "session/status", {"session_id": "s1"})
+    assert update.times[-1] == pytest.approx(q1.b.travel_time)
+    after2 = answer(fleet, "s1", 2, "a")
+    again = answer(fleet, "s1", 2, "a")  # a retry of the same answer is acknowledged
+    assert again.iteration == after2.iteration == 2
+    with pytest.raises(Conflict, match="answered 'a' already"):
+        answer(fleet, "s1", 2, "b")  # another answer to an answered query
+    before = status(fleet, "s1")
     os.kill(proc.popen.pid, signal.SIGKILL)
     proc.popen.wait(timeout=10)
     fleet.learner()
-    after = learner(fleet, "session/status", {"session_id": "s1"})
-    assert after["iteration"] == 2 and after["pending"] == before["pending"]
-    assert after["estimate"] == before["estimate"] and after["best"] == before["best"]
-    assert after1["best"][q1["task_index"]]["travel_time"] == q1["b"]["travel_time"]
-    third = learner(fleet, "session/answer", {"session_id": "s1", "iteration": 3, "choice": "same"})
-    assert third["iteration"] == 3
+    after = status(fleet, "s1")
+    assert after.iteration == 2 and after.pending == before.pending
+    assert after.estimate == before.estimate and after.best == before.best
+    assert after1.best[q1.task_index].travel_time == q1.b.travel_time
+    assert answer(fleet, "s1", 3, "same").iteration == 3
 
 
 def test_robots_get_a_new_path_when_a_revision_changes_their_optimum(fleet: Fleet) -> None:
@@ -96,25 +110,18 @@ def test_robots_get_a_new_path_when_a_revision_changes_their_optimum(fleet: Flee
     _, site = store_site(fleet)
     robots = Robots(fleet.session)
     task = site.tasks[0]
-    request(
-        fleet.session,
-        keys.store(SITE, "fleet/put"),
-        {"name": "default", "doc": {"assignments": [{"robot_id": "r7", "spec_id": "wh", "task": task_to_wire(task)}]}},
-        timeout=10,
-    )
-    learner(fleet, "robots/refresh", {"spec_id": "wh"})
+    call = fleet.client(60)
+    doc = st.FleetDoc(assignments=[st.AssignmentMsg(robot_id="r7", spec_id="wh", task=TaskMsg.of(task))])
+    call(ops.FLEET_PUT, st.FleetPut(name="default", doc=doc))
+    assert call(ops.ROBOTS_REFRESH, ln.RobotsRefresh(spec_id="wh")).robots == 1
     v1 = robots.next("r7")
     assert v1.spec_version == 1
     # Revision: forbid a corridor around the middle of the robot's current path.
     mid = v1.poses[len(v1.poses) // 2, :2]
     zone = LineString([mid - 0.8, mid + 0.8]).buffer(1.0)
     spec = Spec((*site.spec.rules, Rule("closed-area", RuleKind.AVOID_ZONE, zone)), name="rev")
-    request(
-        fleet.session,
-        keys.store(SITE, "spec/update"),
-        {"spec_id": "wh", "base_version": 1, "geojson": spec_to_geojson(spec), "author": "t", "message": "close"},
-        timeout=10,
-    )
+    update = st.SpecUpdate(spec_id="wh", base_version=1, geojson=spec_to_geojson(spec), author="t", message="close")
+    call(ops.SPEC_UPDATE, update)
     v2 = robots.next("r7", where=lambda m: m.spec_version == 2)
     assert not np.array_equal(v2.poses, v1.poses)
     assert np.min(np.hypot(*(v2.poses[:, :2] - mid).T)) > 0.5  # the new path keeps out of the closed area
@@ -125,31 +132,40 @@ def test_bad_session_requests_are_refused_and_nothing_is_logged(fleet: Fleet) ->
     fleet.planner("w1")
     fleet.learner()
     _, site = store_site(fleet)
-    from services.bus.rpc import call
-    from shared.errors import Conflict
-    from shared.wire import RemoteError, decode, encode
-
-    def raw(op: str, body: dict[str, Any]) -> dict[str, Any]:
-        return decode(call(fleet.session, keys.learner(SITE, op), encode(body), timeout=30))
-
-    base = {"spec_id": "wh", "strategy": "random", "budget": 3, "tasks": [task_to_wire(site.tasks[0])]}
-    for bad, field in (
-        ({**base, "strategy": "magic"}, "strategy"),
-        ({**base, "tasks": []}, "tasks"),
-        ({**base, "budget": 0}, "budget"),
-        ({**base, "spec_id": "nope"}, None),
+    call = fleet.client(60)
+    base: dict[str, Any] = {"spec_id": "wh", "strategy": "random", "budget": 3, "tasks": [TaskMsg.of(site.tasks[0])]}
+    for bad, error, field in (
+        ({**base, "strategy": "magic"}, InvalidInput, "strategy"),
+        ({**base, "policy": "minSearch"}, InvalidInput, "policy"),  # random has no policy
+        ({**base, "strategy": "merr", "p_hat": 0.5}, InvalidInput, "p_hat"),
+        ({**base, "spec_id": "nope"}, NotFound, None),
+        ({**base, "robots": {"no-such-task": ["r1"]}}, InvalidInput, "robots"),
     ):
-        try:
-            raw("session/create", bad)
-        except RemoteError as err:
-            assert field is None or err.field == field
-        else:
-            raise AssertionError("accepted a bad session")
-    assert request(fleet.session, keys.store(SITE, "log/sessions"), {}, timeout=10)["sessions"] == []
-    learner(fleet, "session/create", {**base, "session_id": "ok"})
-    try:
-        raw("session/answer", {"session_id": "ok", "iteration": 2, "choice": "a"})
-    except RemoteError as err:
-        assert err.code == Conflict.code
-    else:
-        raise AssertionError("answered a query that was never shown")
+        with pytest.raises(error) as err:
+            call(ops.SESSION_CREATE, ln.SessionCreate(**bad))
+        assert field is None or err.value.field == field  # type: ignore[attr-defined]
+    assert call(ops.LOG_SESSIONS, st.LogSessions()).sessions == []
+    call(ops.SESSION_CREATE, ln.SessionCreate(**base, session_id="ok"))
+    assert call(ops.SESSION_CREATE, ln.SessionCreate(**base, session_id="ok")).session_id == "ok"  # a retry
+    with pytest.raises(Conflict, match="other parameters"):
+        call(ops.SESSION_CREATE, ln.SessionCreate(**{**base, "budget": 4}, session_id="ok"))
+    with pytest.raises(Conflict):
+        answer(fleet, "ok", 2, "a")  # a query that was never shown
+
+
+def test_a_log_that_cannot_be_replayed_is_quarantined_and_the_learner_starts(fleet: Fleet) -> None:
+    fleet.spec_store()
+    fleet.planner("w1")
+    proc = fleet.learner()
+    _, site = store_site(fleet)
+    create(fleet, session_id="good", spec_id="wh", strategy="random", budget=3, tasks=[TaskMsg.of(site.tasks[0])])
+    poison = st.LogAppend(
+        session_id="poisoned", idem_key="answer:1", kind="answer", body=encode(AnswerEvent(iteration=1, choice="a"))
+    )
+    fleet.client()(ops.LOG_APPEND, poison)  # an answer with no 'created' before it
+    os.kill(proc.popen.pid, signal.SIGKILL)
+    proc.popen.wait(timeout=10)
+    fleet.learner()
+    assert status(fleet, "good").pending is not None
+    with pytest.raises(NotFound):
+        status(fleet, "poisoned")

@@ -7,18 +7,21 @@ import signal
 import threading
 import time
 
-import msgpack
 import numpy as np
 import pytest
 
-from services.bus.rpc import call, request
+from services.bus.rpc import call, call_raw
 from services.planner.dispatcher import WorkerPool
 from shared import keys
+from shared.contracts import ops
+from shared.contracts import planner as pl
+from shared.contracts import store as st
+from shared.contracts.base import decode, pack
+from shared.errors import InvalidInput, NotFound
 from shared.lattice import build_lattice
 from shared.planning import InProcessPlanner
 from shared.rules.features import feature_matrix
 from shared.sites.warehouse import generate_warehouse
-from shared.wire import PlanRequest, RemoteError, decode
 from tests.integration.conftest import SITE, SITE_CFG, Fleet, store_site
 
 
@@ -43,7 +46,12 @@ def test_a_batch_through_the_pool_equals_in_process_planning(fleet: Fleet) -> No
     weights = np.vstack([f.initial_weights(), rng.uniform(f.lower, np.minimum(f.upper, 20), (5, f.dim))])
     with WorkerPool(fleet.session, SITE, timeout_s=60) as pool:
         assert pool.wait_for_workers(2) == ["w1", "w2"]
-        remote = pool.planner(map_hash=h, spec_id="wh", spec_version=1, dim=f.dim).plan_batch(site.tasks, weights)
+        planner = pool.planner("wh", 1)
+        remote = planner.plan_batch(site.tasks, weights)
+        table = planner.constraints()
+    assert table.map_hash == h and [c.label for c in table.constraints] == [c.label for c in f.constraints]
+    np.testing.assert_allclose([c.upper for c in table.constraints], f.upper)
+    assert table.stats.states == local.graph.n_states and table.lattice.step_m == 0.5
     expected = local.plan_batch(site.tasks, weights)
     np.testing.assert_allclose(costs(remote), costs(expected), rtol=1e-9)
     assert [[r.task_id for r in row] for row in remote] == [[t.task_id for t in site.tasks]] * len(weights)
@@ -53,13 +61,13 @@ def test_killing_a_worker_mid_batch_still_completes_the_batch(fleet: Fleet) -> N
     fleet.spec_store()
     fleet.planner("w1")
     victim = fleet.planner("w2")
-    h, local = load_site(fleet)
+    _, local = load_site(fleet)
     site = generate_warehouse(SITE_CFG)
     f = local.features
     weights = np.random.default_rng(1).uniform(f.lower, np.minimum(f.upper, 20), (80, f.dim))
     with WorkerPool(fleet.session, SITE, timeout_s=60) as pool:
         pool.wait_for_workers(2)
-        planner = pool.planner(map_hash=h, spec_id="wh", spec_version=1, dim=f.dim)
+        planner = pool.planner("wh", 1)
         planner.plan_batch(site.tasks[:1], weights[:2])  # both workers have the graph cached now
         planner.plan_batch(site.tasks[:1], weights[2:4])
         out: dict[str, object] = {}
@@ -83,17 +91,27 @@ def test_killing_a_worker_mid_batch_still_completes_the_batch(fleet: Fleet) -> N
 def test_garbled_messages_get_error_replies_and_services_keep_serving(fleet: Fleet) -> None:
     fleet.spec_store()
     fleet.planner("w1")
-    for key in (keys.store(SITE, "map/get"), keys.planner_plan(SITE, "w1")):
-        for garbage in (b"\xc1\xff", msgpack.packb({"v": 7}), msgpack.packb({"v": 1, "map_hash": 5})):
-            with pytest.raises(RemoteError) as err:
-                decode(call(fleet.session, key, garbage, timeout=10))
-            assert err.value.code == "invalid_input"
-    bad_plan = PlanRequest("0" * 64, "nope", 1, (), np.zeros((1, 1)))
-    with pytest.raises(RemoteError, match="at least one task"):
-        decode(call(fleet.session, keys.planner_plan(SITE, "w1"), bad_plan.to_wire(), timeout=10))
+    for key, op in ((keys.store(SITE, "map/get"), ops.MAP_GET), (keys.planner(SITE, "w1", "plan"), ops.PLAN)):
+        for garbage in (b"\xc1\xff", pack({"v": 7}), pack({"map_hash": 5})):
+            with pytest.raises(InvalidInput):
+                decode(call_raw(fleet.session, key, garbage, timeout=10), op.reply)
+    bad_plan = pl.PlanBatch.model_construct(
+        spec=pl.SpecRef(spec_id="nope", spec_version=1), tasks=[], weights=np.zeros((1, 1))
+    )
+    with pytest.raises(InvalidInput, match=r"tasks: expected at least 1 items"):
+        call(fleet.session, keys.planner(SITE, "w1", "plan"), ops.PLAN, bad_plan, timeout=10)
+    with pytest.raises(NotFound, match=r"^spec version 'nope@1' not found$") as missing:
+        ref = pl.SpecRef(spec_id="nope", spec_version=1)
+        call(
+            fleet.session,
+            keys.planner(SITE, "w1", "constraints"),
+            ops.CONSTRAINTS,
+            pl.ConstraintsGet(spec=ref),
+            timeout=10,
+        )
+    assert (missing.value.kind, missing.value.key) == ("spec version", "nope@1")  # rebuilt, not re-worded
     h, _ = load_site(fleet)  # both still serve
-    got = request(fleet.session, keys.store(SITE, "spec/get"), {"spec_id": "wh"}, timeout=10)
-    assert got["version"]["map_hash"] == h
+    assert fleet.client()(ops.SPEC_GET, st.SpecGet(spec_id="wh")).map_hash == h
 
 
 def test_services_serve_prometheus_metrics(fleet: Fleet) -> None:
@@ -106,8 +124,8 @@ def test_services_serve_prometheus_metrics(fleet: Fleet) -> None:
     fleet.planner("w1")
     fleet.learner(metrics_port=learner_port)
     load_site(fleet)
-    with pytest.raises(Exception):  # noqa: B017 - any error reply will do; it must be counted
-        request(fleet.session, keys.store(SITE, "spec/get"), {"spec_id": "missing"}, timeout=10)
+    with pytest.raises(NotFound):  # an error reply is counted too
+        fleet.client()(ops.SPEC_GET, st.SpecGet(spec_id="missing"))
     text = httpx.get(f"http://127.0.0.1:{store_port}/metrics", timeout=5).text
     assert 'prefleet_requests_total{op="map/put",outcome="ok",service="spec_store"} 1.0' in text
     assert 'prefleet_requests_total{op="spec/get",outcome="not_found",service="spec_store"} 1.0' in text

@@ -45,14 +45,23 @@ def test_a_probabilistic_session_over_http(gateway: tuple[httpx.Client, dict[str
     tasks = [{"from": "dock-1", "to": "rack-3b"}, {"from": "dock-4", "to": "rack-2a"}]
     r = c.post(
         "/sessions",
-        json={"spec_id": spec_id, "strategy": name, "tasks": tasks, "budget": 4, "seed": 3, "p_hat": 0.9},
+        json={
+            "spec_id": spec_id,
+            "strategy": name,
+            "tasks": tasks,
+            "budget": 4,
+            "seed": 3,
+            **({"p_hat": 0.9} if name in ("merr", "regret", "regret-incremental") else {}),
+        },
         headers=H["operator"],
     )
     assert r.status_code == 201, r.text
     s = r.json()
     sid = s["session_id"]
     assert s["strategy"] == name
-    signs = np.array(s["signs"])
+    constant_accuracy = name in ("merr", "regret", "regret-incremental")
+    assert s["params"]["p_hat"] == 0.9 if constant_accuracy else "p_hat" not in s["params"]
+    signs = np.array([c["sign"] for c in s["constraints"]])
     rng = np.random.default_rng(11)
     w_user = np.where(signs > 0, rng.uniform(0, 10, signs.size), 0.0)
     answers = 0

@@ -18,10 +18,10 @@ from typing import Any
 import httpx
 import pytest
 
-from services.bus.rpc import request
 from services.gateway.config import DEVELOPMENT_TOKENS
-from shared import keys
-from tests.integration.conftest import SITE, Fleet, open_fleet, store_site
+from shared.contracts import ops
+from shared.contracts import store as st
+from tests.integration.conftest import Fleet, open_fleet, store_site
 
 playwright_api = pytest.importorskip("playwright.sync_api")
 CHROMIUM = Path(os.environ.get("PREFLEET_CHROMIUM", "/usr/bin/chromium"))
@@ -52,8 +52,7 @@ class Terminal:
         store_site(self.fleet, spec_id)
 
     def latest(self, spec_id: str) -> dict[str, Any]:
-        body = {"spec_id": spec_id}
-        return dict(request(self.fleet.session, keys.store(SITE, "spec/get"), body, timeout=10)["version"])
+        return self.fleet.client()(ops.SPEC_GET, st.SpecGet(spec_id=spec_id)).model_dump(mode="json")
 
 
 @pytest.fixture(scope="module")
@@ -308,7 +307,8 @@ def test_an_operator_answers_queries_by_mouse_and_keyboard_and_a_robot_gets_the_
         row.get_attribute("data-constraint"): float(row.locator("td").nth(2).text_content())
         for row in page.locator("#revised tr[data-constraint]").all()
     }
-    assert shown == pytest.approx(dict(zip(status["constraints"], status["estimate"], strict=True)), abs=1e-3)
+    labels = [c["label"] for c in status["constraints"]]
+    assert shown == pytest.approx(dict(zip(labels, status["estimate"], strict=True)), abs=1e-3)
     assert page.locator("#ratios tr").count() == 3
     assert page.locator("#task-changes tr").count() == 3
     assert page.locator("#accept").count() == 0  # operators do not accept specifications

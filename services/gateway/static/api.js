@@ -17,13 +17,16 @@ const PLAIN = {
   503: "A fleet service is not answering right now.",
 };
 
-// A sentence for a person: what went wrong and, where the server says, which field.
+// A sentence for a person. The server's message already names the field and what was expected,
+// so it is shown as it is; only where the server says nothing useful does a plain sentence stand in.
 export function describe(err) {
   if (!(err instanceof ApiError)) return `Cannot reach the gateway: ${err.message || err}`;
+  if (err.status === 401) return PLAIN[401];
   const head = PLAIN[err.status] || `The gateway answered ${err.status}.`;
-  let text = err.message && err.message !== head ? `${head} ${err.message}` : head;
-  if (err.status === 503 && err.retryAfter) text += ` Retry in ${err.retryAfter} s.`;
-  return text;
+  if (err.status === 503) return err.retryAfter ? `${head} Retry in ${err.retryAfter} s.` : head;
+  if (!err.message) return head;
+  const sentence = `${err.message[0].toUpperCase()}${err.message.slice(1)}.`;
+  return err.status === 409 ? `${head} ${sentence}` : sentence;
 }
 
 export class Api {

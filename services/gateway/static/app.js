@@ -46,6 +46,7 @@ class App {
     sessionStorage.setItem("prefleet-token", token);
     this.api = api;
     this.role = this.me.role;
+    this.actions = new Set(this.me.actions);
     this.clearError();
     $("#who").textContent = `${this.me.name} (${this.role})`;
     document.body.dataset.role = this.role;
@@ -83,6 +84,11 @@ class App {
     } catch (err) {
       this.showError(describe(err));
     }
+  }
+
+  // What the server says this token may do (GET /whoami): the page shows only those controls.
+  may(action) {
+    return this.actions?.has(action) ?? false;
   }
 
   async showMap(hash) {

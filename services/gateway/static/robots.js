@@ -26,8 +26,9 @@ export class RobotsView {
     this.render();
   }
 
+  // A push notice carries the robot's new record.
   onEvent(body) {
-    this.robots.set(body.robot_id, body);
+    this.robots.set(body.robot.robot_id, body.robot);
     if (this.app.current === "robots") this.render();
   }
 

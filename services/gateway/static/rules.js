@@ -20,7 +20,7 @@ export class RulesView {
   constructor(app, panel) {
     this.app = app;
     this.panel = panel;
-    this.canEdit = ["admin", "fleet-manager"].includes(app.role);
+    this.canEdit = app.may("spec.write");
     this.spec = null; // the version shown: {spec_id, version, map_hash, geojson, ...}
     this.features = [];
     this.selected = null;
@@ -298,8 +298,18 @@ export class RulesView {
       this.panel.replaceChildren(...kids, h("p", {}, "No specification yet."));
       return;
     }
+    const lat = this.spec.lattice;
+    const graph =
+      lat.kind === "roadmap"
+        ? `roadmap, ${lat.step_m} m step, ${lat.connectivity} neighbours`
+        : `lattice, ${lat.step_m} m step, ${lat.headings} headings, speeds ${lat.speeds_mps.join("/")} m/s`;
     kids.push(
       h("p", { class: "muted" }, `Version ${this.spec.version} by ${this.spec.author}: ${this.spec.message}`),
+      h(
+        "p",
+        { class: "muted", id: "lattice" },
+        `Planned on a ${graph}, robot radius ${lat.footprint_radius_m} m; violations measured in ${lat.features}.`,
+      ),
     );
     if (this.canEdit) {
       kids.push(

@@ -4,16 +4,13 @@ import { describe } from "./api.js";
 import { h } from "./rules.js";
 
 const COLOUR = { a: "#1565c0", b: "#ef6c00" };
-const STRATEGIES = [
-  ["deterministic:minSearch", "deterministic (minSearch)"],
-  ["deterministic:vertexSearch", "deterministic (vertexSearch)"],
-  ["merr", "MERR: equivalence regions (ch. 6)"],
-  ["regret", "max regret, pre-sampled (ch. 7)"],
-  ["regret-incremental", "max regret, sample-free (10.3)"],
-  ["mvr", "max volume removal"],
-  ["entropy", "max information gain"],
-  ["random", "random feasible weights"],
-];
+// The strategy menu from GET /strategies: a strategy with a policy parameter gets one entry per policy.
+const strategyOptions = (strategies) =>
+  strategies.flatMap((s) => {
+    const policy = s.params.find((p) => p.name === "policy");
+    const label = `${s.label} (${s.thesis})`;
+    return policy ? policy.choices.map((c) => [`${s.name}:${c}`, `${label}, ${c}`]) : [[s.name, label]];
+  });
 // A constraint label is "<rule id>[/lane<k>]/<kind>"; the rule it belongs to is what the map highlights.
 export const ruleOf = (label) => label.replace(/(\/lane\d+)?\/[a-z_]+$/, "");
 const fmt = (x, d = 2) => (x === null || x === undefined ? "–" : Number(x).toFixed(d));
@@ -22,9 +19,9 @@ export class SessionsView {
   constructor(app, panel) {
     this.app = app;
     this.panel = panel;
-    this.canAnswer = ["admin", "operator"].includes(app.role);
-    this.canStart = ["admin", "fleet-manager", "operator"].includes(app.role);
-    this.canAccept = ["admin", "fleet-manager"].includes(app.role);
+    this.canAnswer = app.may("session.answer");
+    this.canStart = app.may("session.create");
+    this.canAccept = app.may("session.accept");
     this.sessionId = null;
     this.view = null; // the pending-query reply
     this.status = null;
@@ -45,6 +42,7 @@ export class SessionsView {
     this.mode = "list";
     this.app.map.tool = null;
     const [sessions, specs] = await Promise.all([this.app.api.get("/sessions"), this.app.api.get("/specs")]);
+    this.strategies ??= await this.app.api.get("/strategies");
     this.specs = specs;
     const spec = specs.find((s) => s.spec_id === this.formSpec) || specs[0];
     this.formSpec = spec?.spec_id;
@@ -108,7 +106,11 @@ export class SessionsView {
             "label",
             {},
             "Strategy ",
-            h("select", { id: "session-strategy" }, STRATEGIES.map(([v, l]) => h("option", { value: v }, l))),
+            h(
+              "select",
+              { id: "session-strategy" },
+              strategyOptions(this.strategies).map(([v, l]) => h("option", { value: v }, l)),
+            ),
           ),
           h("label", {}, "Queries (K) ", h("input", { id: "session-budget", type: "number", min: 1, value: 10 })),
           h("ul", { id: "task-rows" }, taskRows),
@@ -152,7 +154,8 @@ export class SessionsView {
       this.app.notice("Starting the session: planning every task…");
       const s = await this.app.api.post("/sessions", body);
       this.tasks = [];
-      await this.open(s.session_id);
+      this.sessionId = s.session_id;
+      await this.show_(s); // the reply is the session with its first query
     } catch (err) {
       this.app.showError(describe(err));
     } finally {
@@ -167,18 +170,32 @@ export class SessionsView {
     await this.refresh();
   }
 
-  // Fetch the session's state; a finished session shows its result view.
+  // Fetch the session's state once (on opening it or after a resync).
   async refresh() {
-    const sid = this.sessionId;
-    const status = await this.app.api.get(`/sessions/${sid}`);
-    const spec = await this.app.api.get(`/specs/${status.spec_id}/versions/${status.spec_version}`);
+    await this.show_(await this.app.api.get(`/sessions/${this.sessionId}`));
+  }
+
+  // The rules of a spec version, fetched once per version.
+  async rulesOf(specId, version) {
+    this.specCache ??= new Map();
+    const key = `${specId}@${version}`;
+    if (!this.specCache.has(key)) this.specCache.set(key, await this.app.api.get(`/specs/${specId}/versions/${version}`));
+    return this.specCache.get(key);
+  }
+
+  // Show a session state the server sent (a reply or a push); a finished session shows its result.
+  async show_(status) {
+    const spec = await this.rulesOf(status.spec_id, status.spec_version);
     this.status = status;
     this.features = spec.geojson.features;
     await this.app.showMap(spec.map_hash);
-    this.report = await this.app.api.get(`/sessions/${sid}/report`);
     if (status.done || !status.pending || this.mode === "result") {
       this.mode = "result";
-      this.revised = await this.app.api.get(`/sessions/${sid}/revised-spec`);
+      const sid = status.session_id;
+      [this.report, this.revised] = await Promise.all([
+        this.app.api.get(`/sessions/${sid}/report`),
+        this.app.api.get(`/sessions/${sid}/revised-spec`),
+      ]);
       this.renderResult();
     } else {
       this.mode = "query";
@@ -187,12 +204,12 @@ export class SessionsView {
     }
   }
 
-  // A push notice: another answer, a new query, an acceptance.
+  // A push notice carries the session's new state: another answer, a new query, an acceptance.
   async onEvent(body) {
     if (body.session_id !== this.sessionId || this.app.current !== "sessions") return;
     if (this.mode === "list") return;
     if (this.mode === "query" && this.status && body.iteration === this.status.iteration && !body.done) return;
-    await this.refresh();
+    await this.show_(body.view);
   }
 
   async answer(choice) {
@@ -201,8 +218,9 @@ export class SessionsView {
     this.busy = true;
     this.panel.querySelectorAll(".answer").forEach((b) => (b.disabled = true));
     try {
-      await this.app.api.post(`/sessions/${this.sessionId}/answers`, { iteration: q.iteration, choice });
-      this.app.notice(`Answer ${q.iteration} recorded; the next query arrives by itself.`);
+      const next = await this.app.api.post(`/sessions/${this.sessionId}/answers`, { iteration: q.iteration, choice });
+      this.app.notice(`Answer ${q.iteration} recorded.`);
+      await this.show_(next); // the reply carries the next query
     } catch (err) {
       this.app.showError(describe(err));
       this.panel.querySelectorAll(".answer").forEach((b) => (b.disabled = false));
@@ -225,12 +243,13 @@ export class SessionsView {
 
   progress() {
     const s = this.status;
-    const r = this.report;
+    const r = this.mode === "result" ? this.report : null;
     return h(
       "p",
       { id: "progress" },
       `Iteration ${Math.min(s.iteration + (s.pending ? 1 : 0), s.budget)} of ${s.budget}`,
       r ? ` · tasks converged ${r.tasks_converged} of ${r.tasks.length}` : "",
+      s.closed ? ` · ended: ${s.closed}` : "",
       h("span", { class: "hint" }, " (a task has converged when the learned weights pick its approved path)"),
     );
   }
@@ -279,7 +298,7 @@ export class SessionsView {
     this.panel.replaceChildren(
       h("button", { class: "link", onclick: () => ((this.sessionId = null), this.showList()) }, "← all sessions"),
       h("h2", {}, `Session ${s.session_id}`),
-      h("p", { class: "muted" }, `${s.strategy} on ${s.spec_id} v${s.spec_version}`),
+      h("p", { class: "muted" }, `${this.strategyLabel(s)} on ${s.spec_id} v${s.spec_version}`),
       this.progress(),
       h("p", { id: "query-task" }, `Query ${q.iteration}: task ${q.task_id} — which path should the robot drive?`),
       h("div", { class: "candidates" }, card("a"), card("b")),
@@ -330,7 +349,7 @@ export class SessionsView {
     this.panel.replaceChildren(
       h("button", { class: "link", onclick: () => ((this.sessionId = null), this.showList()) }, "← all sessions"),
       h("h2", {}, `Result of session ${s.session_id}`),
-      h("p", { class: "muted" }, `${s.strategy} on ${s.spec_id} v${s.spec_version}`),
+      h("p", { class: "muted" }, `${this.strategyLabel(s)} on ${s.spec_id} v${s.spec_version}`),
       this.progress(),
       s.done ? "" : h("button", { class: "link", onclick: () => ((this.mode = "query"), this.refresh()) }, "back to the query"),
       rev.conflicts?.length ? h("p", { class: "warn" }, `Inconsistent answers dropped: ${rev.conflicts.join(", ")}`) : "",
@@ -372,6 +391,10 @@ export class SessionsView {
         : h("p", { class: "muted" }, "A fleet manager accepts the revised specification."),
       h("p", { id: "accepted" }, this.accepted || ""),
     );
+  }
+
+  strategyLabel(s) {
+    return s.params.policy ? `${s.strategy} (${s.params.policy})` : s.strategy;
   }
 
   async accept() {
