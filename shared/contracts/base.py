@@ -31,7 +31,14 @@ M = TypeVar("M", bound="Contract")
 class Contract(BaseModel):
     """Base of every bus message and HTTP reply: frozen, strict, no unknown fields."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid", strict=True, arbitrary_types_allowed=True)
+    model_config = ConfigDict(
+        frozen=True,
+        extra="forbid",
+        strict=True,
+        arbitrary_types_allowed=True,
+        ser_json_bytes="base64",
+        ser_json_inf_nan="strings",
+    )
 
 
 class Problem(ValueError):

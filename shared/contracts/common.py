@@ -11,7 +11,7 @@ from shared.contracts.base import Cells, Contract, Floats, Floats2, Ints
 from shared.lattice.config import GraphConfig, LatticeConfig, RoadmapConfig
 from shared.maps.grid import OccupancyGrid, PointOfInterest
 from shared.planning.task import PlanResult, Pose, Task
-from shared.rules.features import DEFAULT_MODE, FeatureMode
+from shared.rules.measure import DEFAULT_MODE, FeatureMode
 
 Id = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,63}$")]
 MapHash = Annotated[str, Field(min_length=64, max_length=64, pattern=r"^[0-9a-f]{64}$")]

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -31,10 +30,9 @@ from shapely.geometry import Polygon
 from shared.errors import InvalidInput
 from shared.lattice.graph import MotionGraph
 from shared.rules.constraints import Constraint, ConstraintKind, constraints_of
+from shared.rules.measure import DEFAULT_MODE, MODES, FeatureMode
 from shared.rules.model import Spec
 
-FeatureMode = Literal["count", "time", "length"]
-DEFAULT_MODE: FeatureMode = "count"
 _COS45 = math.cos(math.pi / 4)
 _TOL = 1e-9
 
@@ -161,8 +159,8 @@ def feature_matrix(
     graph: MotionGraph, spec: Spec, mode: FeatureMode = DEFAULT_MODE, eps: float = 1e-3
 ) -> FeatureMatrix:
     """Map a specification onto a lattice or roadmap graph: ``Phi`` plus bounds."""
-    if mode not in ("count", "time", "length"):
-        raise InvalidInput("mode", "one of count, time, length", mode)
+    if mode not in MODES:
+        raise InvalidInput("mode", "one of " + ", ".join(MODES), mode)
     cons = constraints_of(spec)
     rows, cols, vals = [], [], []
     src_xy = edge_source_xy(graph) if cons else None

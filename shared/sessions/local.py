@@ -14,12 +14,12 @@ from shared.planning.dijkstra import InProcessPlanner
 from shared.planning.metrics import entropy_ratio
 from shared.planning.task import PlanResult, Task
 from shared.rules.features import FeatureMatrix
+from shared.rules.measure import UNITS
 from shared.rules.model import Spec
 from shared.sessions.ports import FloatArray
 
 IntArray = npt.NDArray[np.int64]
 
-UNITS = {"count": "s per violating edge", "time": "s per s of violation", "length": "s per m of violation"}
 MAX_ENTROPY_ROWS = 16
 
 

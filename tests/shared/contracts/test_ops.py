@@ -1,0 +1,257 @@
+"""Every bus operation and event through encode, decode and the error envelope, and garbled payloads.
+
+Each request, reply and event type has an example built from real values (a path planned on the
+thesis' Fig. 4.3 graph, the bundled lattice settings). Round trips must give back equal
+messages; every garbled payload must give one :class:`InvalidInput` naming the field, never
+another exception; an error reply must come back as the error the server raised.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import msgpack
+import numpy as np
+import pytest
+
+from shared.contracts import learner as ln
+from shared.contracts import planner as pl
+from shared.contracts import store as st
+from shared.contracts.base import Contract, decode, encode, encode_error, pack, unpack
+from shared.contracts.common import ConstraintInfo, GridMsg, LatticeSettings, LatticeStats, PlanResultMsg, TaskMsg
+from shared.contracts.events import RobotNotice, RobotPathMsg, SessionNotice, SpecAnnouncement
+from shared.contracts.ops import EVENTS, OPS
+from shared.errors import Conflict, FormatError, InvalidInput, NotFound, PlanningError, Unavailable
+from shared.lattice.config import LatticeConfig
+from shared.learning.registry import STRATEGIES
+from shared.maps.grid import OccupancyGrid, PointOfInterest
+from tests.thesis_example import TASK, example_planner
+
+LAT = LatticeSettings.of(LatticeConfig())
+H = "ab" * 32
+
+
+def _examples() -> dict[type[Contract], Contract]:
+    r = example_planner().plan(TASK, np.array([0.5, 0.5]))
+    result = PlanResultMsg.of(r)
+    task = TaskMsg.of(TASK)
+    grid = GridMsg.of(OccupancyGrid(np.zeros((3, 4), np.int8), 0.5, (1.0, -2.0), (PointOfInterest("dock", 1, 1),)))
+    version = st.SpecVersionMsg(
+        spec_id="wh",
+        version=2,
+        parent=1,
+        map_hash=H,
+        author="ann",
+        message="m",
+        created_at="2026-12-15T00:00:00.000+00:00",
+        geojson={"type": "FeatureCollection", "features": []},
+        weights=[1.5, -0.25],
+        lattice=LAT,
+    )
+    info = ConstraintInfo(
+        index=0,
+        rule_id="c1",
+        rule_name="C one",
+        label="c1/enter",
+        kind="enter",
+        sign=1,
+        lower=0.0,
+        upper=8.0,
+        initial=8.0,
+        unit="s per violating edge",
+    )
+    path = ln.PathView(
+        task_id="t",
+        travel_time=4.0,
+        cost=5.0,
+        violations=["c1/enter"],
+        follows=[],
+        phi=[1.0, 1.0],
+        times=[0.0, 1.0],
+        poses=[[0.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.5]],
+    )
+    view = ln.SessionView(
+        session_id="s1",
+        spec_id="wh",
+        spec_version=1,
+        strategy="deterministic",
+        params={"policy": "minSearch", "subset": 5, "eps": 0.001},
+        tasks=[task],
+        robots={"t": ["r1"]},
+        iteration=1,
+        budget=20,
+        done=False,
+        closed=None,
+        pending=ln.QueryView(iteration=2, task_index=0, task_id="t", a=path, b=path),
+        estimate=[8.0, 0.0],
+        intervals=[[0.0, 8.0], [0.0, 1.0]],
+        conflicts=[1],
+        posterior=ln.PosteriorView(mean=[1.0, 2.0], std=[0.1, 0.2]),
+        observations=1,
+        regions=[ln.RegionView(task_id="t", posterior=0.7, travel_time=4.0, weights=[1.0, 2.0])],
+        constraints=[info],
+        best=[path],
+    )
+    brief = ln.PathBrief(travel_time=4.0, violations=[], poses=[[0.0, 0.0]])
+    record = ln.RobotRecord(
+        robot_id="r1",
+        spec_id="wh",
+        spec_version=1,
+        task_id="t",
+        duration_s=4.0,
+        reason="spec wh version 1",
+        published_at=1.5,
+        poses=[[0.0, 0.0]],
+    )
+    ref = pl.SpecRef(spec_id="wh", spec_version=1)
+    out: list[Contract] = [
+        st.MapPut(map=grid, lattice=LAT),
+        st.MapPutReply(map_hash=H, created=True, lattice=LAT),
+        st.MapGet(map_hash=H),
+        st.MapGetReply(map=grid, lattice=LAT),
+        version,
+        st.SpecCreate(spec_id="wh", map_hash=H, geojson=version.geojson, author="ann", message="m", lattice=LAT),
+        st.SpecUpdate(spec_id="wh", base_version=1, geojson=version.geojson, author="a", message="m", weights=[1.0]),
+        st.SpecGet(spec_id="wh", version=2),
+        st.SpecList(spec_id="wh"),
+        st.SpecListReply(versions=[version]),
+        st.SpecDiff(spec_id="wh", a=1, b=2),
+        st.SpecDiffReply(added=["x"], removed=[], changed=["y"]),
+        st.SpecRevert(spec_id="wh", to_version=1, author="ann", message=None),
+        st.LogAppend(session_id="s1", idem_key="answer:1", kind="answer", body=b"\x81\xa1v\x01"),
+        st.LogAppendReply(seq=3, created=False),
+        st.LogRead(session_id="s1", from_seq=2),
+        st.LogReadReply(events=[st.LoggedEvent(seq=1, kind="created", body=b"x", idem_key="created", created_at="t")]),
+        st.LogSessions(),
+        st.LogSessionsReply(sessions=[st.LoggedSession(session_id="s1", last_kind="query", events=4)]),
+        st.FleetPut(
+            name="default", doc=st.FleetDoc(assignments=[st.AssignmentMsg(robot_id="r1", spec_id="wh", task=task)])
+        ),
+        st.FleetGet(name="default"),
+        st.FleetGetReply(doc=st.FleetDoc()),
+        st.Ok(),
+        pl.PlanBatch(spec=ref, tasks=[task], weights=np.array([[0.5, 0.5], [1.0, np.inf]])),
+        pl.PlanBatchReply(results=[[result], [result]]),
+        pl.ConstraintsGet(spec=ref),
+        pl.ConstraintsReply(
+            map_hash=H,
+            lattice=LAT,
+            constraints=[info],
+            stats=LatticeStats(states=14, edges=30, nbytes=999, build_s=0.1),
+        ),
+        pl.Evaluate(spec=ref, paths=[pl.PathEdges(task_id="t", edges=r.edges)], weights=np.array([1.0, 2.0])),
+        pl.EvaluateReply(paths=[pl.EvaluatedPath(task_id="t", travel_time=4.0, phi=r.phi, cost=None)]),
+        pl.Entropy(spec=ref, weights=np.array([[0.0, 0.0]])),
+        pl.EntropyReply(ratios=[1.0, 1.25]),
+        ln.SessionCreate(spec_id="wh", tasks=[task], strategy="merr", p_hat=0.9, robots={"t": ["r1"]}),
+        view,
+        ln.SessionStatus(session_id="s1", detail=True),
+        ln.SessionAnswer(session_id="s1", iteration=2, choice="same"),
+        ln.SessionAccept(session_id="s1", author="ann"),
+        ln.SessionAcceptReply(version=version),
+        ln.SessionRef(session_id="s1"),
+        ln.SessionReport(
+            session_id="s1",
+            iteration=3,
+            time_ratio=ln.BeforeAfter(before=1.5, after=1.1),
+            entropy_ratio=ln.BeforeAfter(before=1.2, after=1.0),
+            tasks=[ln.TaskReport(task_id="t", before=brief, after=brief, changed=False)],
+            tasks_converged=1,
+        ),
+        ln.SessionList(),
+        ln.SessionListReply(
+            sessions=[
+                ln.SessionSummary(
+                    session_id="s1",
+                    spec_id="wh",
+                    spec_version=1,
+                    strategy="merr",
+                    iteration=0,
+                    budget=5,
+                    done=False,
+                    tasks=1,
+                )
+            ]
+        ),
+        ln.StrategyList(),
+        ln.StrategyListReply(strategies=list(STRATEGIES)),
+        ln.RobotsRefresh(spec_id="wh"),
+        ln.RobotsRefreshReply(robots=2),
+        ln.RobotPaths(),
+        ln.RobotPathsReply(robots=[record]),
+        SpecAnnouncement(spec_id="wh", version=2, map_hash=H, author="ann"),
+        RobotPathMsg(
+            robot_id="r1", spec_id="wh", spec_version=1, task_id="t", times=r.arrival, poses=r.poses, reason="x"
+        ),
+        SessionNotice(session_id="s1", what="answered", iteration=1, done=False, pending=2, view=view),
+        RobotNotice(robot=record),
+    ]
+    return {type(m): m for m in out}
+
+
+EXAMPLES = _examples()
+TYPES = sorted({t for op in OPS for t in (op.request, op.reply)} | set(EVENTS.values()), key=lambda t: t.__name__)
+
+
+def same(a: Contract, b: Contract) -> bool:
+    return bool(a.model_dump_json() == b.model_dump_json())
+
+
+def test_every_operation_and_event_type_has_an_example() -> None:
+    assert set(TYPES) <= set(EXAMPLES), sorted(t.__name__ for t in set(TYPES) - set(EXAMPLES))
+
+
+@pytest.mark.parametrize("model", TYPES, ids=lambda t: t.__name__)
+def test_round_trip_through_msgpack(model: type[Contract]) -> None:
+    msg = EXAMPLES[model]
+    data = encode(msg)
+    assert msgpack.unpackb(data)["v"] == 1
+    assert same(decode(data, model), msg)
+
+
+@pytest.mark.parametrize("model", TYPES, ids=lambda t: t.__name__)
+def test_garbled_payloads_are_one_invalid_input(model: type[Contract]) -> None:
+    good = encode(EXAMPLES[model])
+    garbled: list[bytes | None] = [None, b"", b"\xc1", b"\x93\x01\x02\x03", pack({"v": 2}), good[: len(good) // 2]]
+    garbled.append(msgpack.packb({"v": 1, **{"no_such_field": 1}}))
+    for payload in garbled:
+        with pytest.raises(InvalidInput) as err:
+            decode(payload, model)
+        assert err.value.field and err.value.expected, payload
+    doc = unpack(good)
+    for name, value in doc.items():  # every field with a value of the wrong kind is refused by name
+        wrong: Any = {"nested": 1} if not isinstance(value, dict) else 7
+        with pytest.raises(InvalidInput) as err:
+            decode(pack({**doc, name: wrong}), model)
+        assert err.value.field is not None and err.value.field.split(".")[0].split("[")[0] == name
+
+
+@pytest.mark.parametrize(
+    "error",
+    [
+        InvalidInput("tasks[0].start.x", "a finite number", float("nan")),
+        FormatError("depot.yaml", "line 3", "valid YAML", "mapping values are not allowed"),
+        NotFound("spec", "warehouse"),
+        Conflict("session s1: no pending query 3 (pending: 2)"),
+        PlanningError("task t: the goal is unreachable from the start"),
+        Unavailable("planner workers on site a", retry_after_s=2.0),
+    ],
+    ids=lambda e: type(e).__name__,
+)
+def test_an_error_reply_is_rebuilt_as_the_error_raised(error: Exception) -> None:
+    with pytest.raises(type(error)) as err:
+        unpack(encode_error(error))
+    assert str(err.value) == str(error) and err.value.details() == error.details()  # type: ignore[attr-defined]
+
+
+def test_an_unexpected_exception_is_internal_without_its_details() -> None:
+    with pytest.raises(Exception, match="KeyError in the service") as err:
+        unpack(encode_error(KeyError("/srv/secret/path")))
+    assert "/srv" not in str(err.value)
+
+
+def test_a_got_value_is_cut_short() -> None:
+    err = InvalidInput("name", "a short name", "x" * 10_000)
+    assert len(err.message) < 120 and err.got is not None and err.got.endswith("…")
+    again = InvalidInput(err.field or "", err.expected or "", err.got)
+    assert again.got == err.got  # an excerpt is not rendered twice
