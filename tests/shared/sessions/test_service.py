@@ -1,0 +1,289 @@
+"""The session application with in-memory ports, on thesis Fig. 4.3 (tests/thesis_example.py).
+
+The ports are the smallest honest implementations: an event log with idempotency keys, a
+spec source with linear versions, the in-process planner behind the planner port, robots and a
+notifier that record what they get.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pytest
+
+from shared.contracts.common import LatticeSettings, TaskMsg
+from shared.contracts.events import SessionNotice
+from shared.contracts.learner import SessionCreate
+from shared.contracts.store import SpecVersionMsg
+from shared.errors import Conflict, InvalidInput, NotFound
+from shared.lattice.config import LatticeConfig
+from shared.lattice.graph import MotionGraph
+from shared.planning import InProcessPlanner
+from shared.planning.task import PlanResult
+from shared.rules.features import explicit_feature_matrix
+from shared.rules.model import Spec
+from shared.sessions.local import LocalPlanner
+from shared.sessions.service import SessionService
+from tests.thesis_example import TASK, example_session_planner
+
+LAT = LatticeSettings.of(LatticeConfig())
+
+
+@dataclass
+class MemoryLog:
+    logs: dict[str, list[tuple[str, str, bytes]]] = field(default_factory=dict)
+
+    def append(self, session_id: str, idem_key: str, kind: str, body: bytes) -> bool:
+        log = self.logs.setdefault(session_id, [])
+        for key, k, b in log:
+            if key == idem_key:
+                if (k, b) != (kind, body):
+                    raise Conflict(f"idempotency key {idem_key!r} was used for another event")
+                return False
+        log.append((idem_key, kind, body))
+        return True
+
+    def read(self, session_id: str) -> list[tuple[str, bytes]]:
+        return [(k, b) for _, k, b in self.logs.get(session_id, [])]
+
+    def sessions(self) -> list[str]:
+        return sorted(self.logs)
+
+
+@dataclass
+class MemorySpecs:
+    versions: dict[str, list[SpecVersionMsg]] = field(default_factory=dict)
+
+    def add(self, spec_id: str) -> None:
+        self.versions[spec_id] = [self._version(spec_id, 1, None)]
+
+    def _version(self, spec_id: str, n: int, weights: list[float] | None) -> SpecVersionMsg:
+        geo: dict[str, Any] = {"type": "FeatureCollection", "features": []}
+        return SpecVersionMsg(
+            spec_id=spec_id,
+            version=n,
+            parent=n - 1 or None,
+            map_hash="0" * 64,
+            author="t",
+            message="m",
+            created_at="t",
+            geojson=geo,
+            weights=weights,
+            lattice=LAT,
+        )
+
+    def version(self, spec_id: str, version: int | None = None) -> SpecVersionMsg:
+        if spec_id not in self.versions:
+            raise NotFound("spec", spec_id)
+        vs = self.versions[spec_id]
+        if version is None:
+            return vs[-1]
+        if not 1 <= version <= len(vs):
+            raise NotFound("spec version", f"{spec_id}@{version}")
+        return vs[version - 1]
+
+    def revise(
+        self, spec_id: str, base_version: int, weights: Sequence[float], *, author: str, message: str
+    ) -> SpecVersionMsg:
+        vs = self.versions[spec_id]
+        if base_version != len(vs):
+            raise Conflict(f"spec {spec_id}: base_version {base_version} is not the latest version {len(vs)}")
+        vs.append(self._version(spec_id, len(vs) + 1, list(weights)))
+        return vs[-1]
+
+
+@dataclass
+class Recorder:
+    paths: list[tuple[str, int, PlanResult, str]] = field(default_factory=list)
+    notices: list[SessionNotice] = field(default_factory=list)
+
+    def publish(self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str) -> None:
+        self.paths.append((robot_id, version, result, reason))
+
+    def session_changed(self, notice: SessionNotice) -> None:
+        self.notices.append(notice)
+
+
+def rule_free_planner() -> LocalPlanner:
+    g, _ = MotionGraph.from_edges(2, [0], [1], np.ones(1))
+    features = explicit_feature_matrix(np.zeros((1, 0)), np.zeros(0), g.edge_duration)
+    return LocalPlanner(InProcessPlanner(g, features), Spec(()), map_hash="0" * 64, lattice=LAT)
+
+
+@dataclass
+class World:
+    log: MemoryLog = field(default_factory=MemoryLog)
+    specs: MemorySpecs = field(default_factory=MemorySpecs)
+    out: Recorder = field(default_factory=Recorder)
+    planners: dict[str, LocalPlanner] = field(default_factory=dict)
+    ids: itertools.count[int] = field(default_factory=itertools.count)
+
+    def planner(self, spec_id: str, spec_version: int) -> LocalPlanner:
+        return self.planners[spec_id]
+
+    def service(self) -> SessionService:
+        return SessionService(
+            events=self.log,
+            specs=self.specs,
+            planners=self,
+            robots=self.out,
+            notify=self.out,
+            new_id=lambda: f"gen-{next(self.ids)}",
+        )
+
+
+@pytest.fixture
+def world() -> World:
+    w = World()
+    w.specs.add("fig")
+    w.planners["fig"] = example_session_planner()
+    return w
+
+
+def req(**changes: Any) -> SessionCreate:
+    base: dict[str, Any] = {
+        "session_id": "s1",
+        "spec_id": "fig",
+        "tasks": [TaskMsg.of(TASK)],
+        "robots": {TASK.task_id: ["r1"]},
+        "strategy": "deterministic",
+        "budget": 4,
+    }
+    return SessionCreate(**{**base, **changes})
+
+
+def test_a_session_starts_with_every_rule_obeyed_and_its_first_query_logged(world: World) -> None:
+    view = world.service().create(req())
+    assert view.pending is not None and view.pending.iteration == 1 and view.iteration == 0
+    assert view.params == {"budget": 4, "seed": 0, "policy": "minSearch", "subset": 5, "eps": 0.001}
+    assert [k for k, _ in world.log.read("s1")] == ["created", "query"]
+    [(robot, version, path, reason)] = world.out.paths
+    assert (robot, version) == ("r1", 1) and path.travel_time == 8.0 and "every rule obeyed" in reason
+    assert [n.what for n in world.out.notices] == ["created"] and world.out.notices[0].view == view
+    assert view.intervals is None  # intervals only when asked for
+
+
+@pytest.mark.parametrize(
+    ("changes", "field"),
+    [
+        ({"strategy": "bayes"}, "strategy"),
+        ({"strategy": "merr", "policy": "minSearch"}, "policy"),
+        ({"strategy": "merr", "p_hat": 0.5}, "p_hat"),
+        ({"strategy": "merr", "p_hat": 0.0}, "p_hat"),  # never silently replaced by the default
+        ({"eps": -1.0}, "eps"),
+        ({"robots": {"no-task": ["r1"]}}, "robots"),
+        ({"tasks": [TaskMsg.of(TASK), TaskMsg.of(TASK)]}, "tasks"),
+    ],
+)
+def test_bad_requests_are_refused_before_anything_is_written(world: World, changes: dict[str, Any], field: str) -> None:
+    with pytest.raises(InvalidInput) as err:
+        world.service().create(req(**changes))
+    assert err.value.field == field
+    assert world.log.logs == {} and world.out.paths == [] and world.out.notices == []
+
+
+def test_a_specification_without_rules_cannot_be_learned(world: World) -> None:
+    world.specs.add("empty")
+    world.planners["empty"] = rule_free_planner()
+    with pytest.raises(InvalidInput, match="at least one rule"):
+        world.service().create(req(spec_id="empty"))
+    assert world.log.logs == {}
+
+
+def test_answers_are_logged_before_they_act_and_a_retry_is_not_applied_twice(world: World) -> None:
+    svc = world.service()
+    first = svc.create(req())
+    assert first.pending is not None
+    after = svc.answer("s1", 1, "b")
+    assert after.iteration == 1 and after.pending is not None and after.pending.iteration == 2
+    assert after.best[0].travel_time == first.pending.b.travel_time
+    assert [p[3] for p in world.out.paths][-1] == "operator preferred a new path (query 1)"
+    events = len(world.log.read("s1"))
+    assert svc.answer("s1", 1, "b") == after and len(world.log.read("s1")) == events  # a retry
+    with pytest.raises(Conflict, match="answered 'b' already"):
+        svc.answer("s1", 1, "a")
+    with pytest.raises(Conflict):
+        svc.answer("s1", 5, "a")  # not the pending query
+    with pytest.raises(NotFound):
+        svc.answer("nope", 1, "a")
+
+
+def test_the_same_session_id_with_other_parameters_is_a_conflict(world: World) -> None:
+    svc = world.service()
+    view = svc.create(req())
+    assert svc.create(req()) == view  # a retried create
+    with pytest.raises(Conflict, match="other parameters"):
+        svc.create(req(budget=5))
+    assert svc.create(req(session_id=None)).session_id == "gen-0"
+
+
+def test_a_new_service_replays_every_session_exactly(world: World) -> None:
+    svc = world.service()
+    svc.create(req())
+    svc.answer("s1", 1, "b")
+    live = svc.status("s1", detail=True)
+    again = world.service()
+    assert again.replay() == 1
+    replayed = again.status("s1", detail=True)
+    assert replayed.model_copy(update={"estimate": live.estimate, "intervals": live.intervals}) == live
+    assert replayed.estimate == pytest.approx(live.estimate, abs=1e-6)  # the interior-point LPs agree to 1e-6 s
+    assert np.allclose(replayed.intervals or [], live.intervals or [], atol=1e-6)
+    assert again.sessions()[0].iteration == 1
+
+
+def test_a_session_whose_next_query_was_never_logged_gets_it_after_replay(world: World) -> None:
+    svc = world.service()
+    svc.create(req())
+    svc.answer("s1", 1, "a")
+    world.log.logs["s1"] = [e for e in world.log.logs["s1"] if e[0] != "query:2"]  # crashed before logging it
+    again = world.service()
+    again.replay()
+    assert again.heal() == 1
+    view = again.status("s1")
+    assert view.pending is not None and view.pending.iteration == 2
+    assert [k for k, _ in world.log.read("s1")][-1] == "query"
+
+
+def test_a_log_that_cannot_be_folded_is_quarantined(world: World) -> None:
+    svc = world.service()
+    svc.create(req())
+    world.log.append("bad", "answer:1", "answer", b"\x81\xa1v\x01")  # an answer without a created event
+    again = world.service()
+    assert again.replay() == 1 and list(again.quarantined) == ["bad"]
+    assert "iteration" in again.quarantined["bad"]
+    assert again.status("s1").pending is not None
+
+
+def test_accept_writes_the_estimate_as_a_new_version(world: World) -> None:
+    svc = world.service()
+    svc.create(req())
+    view = svc.answer("s1", 1, "b")
+    version = svc.accept("s1", "ann")
+    assert version.version == 2 and version.weights == view.estimate
+    assert world.out.notices[-1].what == "accepted" and world.out.notices[-1].version == 2
+    with pytest.raises(Conflict):
+        svc.accept("s1", "ann")  # the session learned on version 1, the spec has moved on
+
+
+def test_the_report_plans_before_and_after(world: World) -> None:
+    svc = world.service()
+    svc.create(req())
+    svc.answer("s1", 1, "b")
+    report = svc.report("s1")
+    assert report.tasks[0].before.travel_time == 8.0 and report.time_ratio.before == pytest.approx(2.0)
+    assert svc.report("s1") is report  # computed once per answer count
+
+
+def test_detail_adds_intervals_that_narrow_with_answers(world: World) -> None:
+    svc = world.service()
+    svc.create(req())
+    before = svc.status("s1", detail=True)
+    svc.answer("s1", 1, "b")
+    after = svc.status("s1", detail=True)
+    assert before.intervals is not None and after.intervals is not None
+    widths = lambda v: [hi - lo for lo, hi in v.intervals]  # noqa: E731
+    assert sum(widths(after)) < sum(widths(before))
