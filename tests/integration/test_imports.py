@@ -1,0 +1,135 @@
+"""Nav2 sites and site-chosen lattices through the front door: HTTP and the command line."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from typing import Any
+
+import httpx
+import pytest
+
+from services.gateway.config import DEVELOPMENT_TOKENS
+from shared.contracts import ops
+from shared.contracts import store as st
+from shared.sites.depot import DEPOT_DIR
+from tests.integration.conftest import SITE, Fleet
+
+MANAGER = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['fleet-manager']}"}
+VIEWER = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['viewer']}"}
+
+
+def depot_files(*groups: str) -> list[tuple[str, tuple[str, bytes]]]:
+    names = {
+        "map": ("depot.yaml", "depot.pgm"),
+        "keepout": ("depot_keepout.yaml", "depot_keepout.pgm"),
+        "speed": ("depot_speed.yaml", "depot_speed.pgm"),
+        "graph": ("depot_graph.geojson",),
+    }
+    return [(g, (n, (DEPOT_DIR / n).read_bytes())) for g in groups for n in names[g]]
+
+
+def ok(r: httpx.Response, status: int = 200) -> Any:
+    assert r.status_code == status, r.text
+    return r.json()
+
+
+def test_a_nav2_site_imported_over_http_plans_on_its_own_lattice(fleet: Fleet) -> None:
+    fleet.spec_store()
+    fleet.planner("w1")
+    c = httpx.Client(base_url=fleet.gateway(), timeout=180)
+    lattice = {"kind": "lattice", "step_m": 0.25, "speeds_mps": [0, 0.5, 1.0], "footprint_radius_m": 0.25}
+    lattice |= {"feature_samples": 4, "features": "time"}
+    reply = ok(
+        c.post(
+            "/imports/nav2",
+            files=depot_files("map", "keepout", "speed", "graph"),
+            data={"spec_id": "depot", "two_way": "lanes", "lattice": json.dumps(lattice)},
+            headers=MANAGER,
+        ),
+        201,
+    )
+    assert reply["spec"]["version"] == 1 and reply["spec"]["lattice"]["step_m"] == 0.25
+    kinds = {f["properties"]["kind"] for f in reply["spec"]["geojson"]["features"]}
+    assert kinds == {"avoid_zone", "speed_limit_zone", "one_way_road"}  # two-way routes as keep-right lanes
+    pois = reply["map"]["points_of_interest"]
+    assert len(pois) > 10 and all(p["kind"] == "route-node" for p in pois)
+    table = ok(c.get("/specs/depot/versions/1/constraints", headers=VIEWER))
+    assert table["lattice"]["features"] == "time" and table["constraints"][0]["unit"] == "s per s of violation"
+    assert table["stats"]["states"] > 0
+    plan = ok(
+        c.post(
+            "/plan",
+            json={"spec_id": "depot", "tasks": [{"from": pois[0]["name"], "to": pois[-1]["name"]}]},
+            headers=MANAGER,
+        )
+    )
+    assert plan["paths"][0]["travel_time"] > 0
+    # a second spec on the same map takes the map's lattice unless it names its own
+    m = ok(c.get(f"/maps/{reply['map']['map_hash']}", headers=VIEWER))
+    assert m["lattice"]["step_m"] == 0.25
+    geo = {"type": "FeatureCollection", "features": []}
+    plain = ok(
+        c.post("/specs", json={"spec_id": "bare", "map_hash": m["map_hash"], "geojson": geo}, headers=MANAGER), 201
+    )
+    assert plain["lattice"] == reply["spec"]["lattice"]
+
+
+@pytest.mark.parametrize(
+    ("files", "data", "field", "words"),
+    [
+        (depot_files("map")[:1], {}, "depot.yaml:image", "uploaded with it"),  # image not uploaded
+        (depot_files("map") + [("graph", ("g.geojson", b"{nope"))], {}, "g.geojson:line 1 column 2", "valid JSON"),
+        (depot_files("map"), {}, "keepout", "at least one rule"),
+        (depot_files("map", "graph"), {"lattice": '{"step_m": -1}'}, "lattice.step_m", "> 0"),
+        (
+            depot_files("map", "graph"),
+            {
+                "lattice": '{"kind": "lattice", "step_m": 0.5, "speeds_mps": [1, 0],'
+                ' "footprint_radius_m": 0.3, "feature_samples": 4}'
+            },
+            "speeds_mps",
+            "ascending",
+        ),
+        (depot_files("map", "graph"), {"two_way": "both"}, "two_way", "road"),
+    ],
+)
+def test_bad_imports_name_the_file_or_field_and_store_nothing(
+    fleet: Fleet, files: list[Any], data: dict[str, str], field: str, words: str
+) -> None:
+    fleet.spec_store()
+    c = httpx.Client(base_url=fleet.gateway(), timeout=120)
+    r = c.post("/imports/nav2", files=files, data={"spec_id": "depot", **data}, headers=MANAGER)
+    assert r.status_code == 422, r.text
+    err = r.json()["error"]
+    assert err["field"] == field and words in err["message"], err
+    assert "/tmp" not in r.text and "prefleet-upload" not in r.text
+    assert ok(c.get("/specs", headers=VIEWER)) == []
+
+
+def test_the_command_line_imports_a_nav2_site_into_the_fleet(fleet: Fleet) -> None:
+    fleet.spec_store()
+    argv = ["--site", SITE, "--connect", f"tcp/127.0.0.1:{fleet.port}"]
+    d = DEPOT_DIR
+    run = subprocess.run(
+        [sys.executable, "-m", "services.cli", "import", "nav2", "--map", str(d / "depot.yaml")]
+        + ["--speed", str(d / "depot_speed.yaml"), "--graph", str(d / "depot_graph.geojson")]
+        + ["--spec-id", "yard", "--step", "1.0", "--features", "length", *argv],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert run.returncode == 0, run.stderr
+    assert "created spec yard version 1" in run.stdout
+    v = fleet.client()(ops.SPEC_GET, st.SpecGet(spec_id="yard"))
+    assert v.lattice.step_m == 1.0 and v.lattice.features == "length" and v.author == "prefleet import"
+    bad = subprocess.run(
+        [sys.executable, "-m", "services.cli", "import", "nav2", "--map", str(d / "depot.yaml"), "--step", "0", *argv],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert bad.returncode == 2 and "lattice.step_m: expected a number > 0" in bad.stderr
