@@ -80,7 +80,7 @@ def test_a_nav2_site_imported_over_http_plans_on_its_own_lattice(fleet: Fleet) -
     ("files", "data", "field", "words"),
     [
         (depot_files("map")[:1], {}, "depot.yaml:image", "uploaded with it"),  # image not uploaded
-        (depot_files("map") + [("graph", ("g.geojson", b"{nope"))], {}, "g.geojson:line 1 column 2", "valid JSON"),
+        ([*depot_files("map"), ("graph", ("g.geojson", b"{nope"))], {}, "g.geojson:line 1 column 2", "valid JSON"),
         (depot_files("map"), {}, "keepout", "at least one rule"),
         (depot_files("map", "graph"), {"lattice": '{"step_m": -1}'}, "lattice.step_m", "> 0"),
         (
@@ -113,9 +113,26 @@ def test_the_command_line_imports_a_nav2_site_into_the_fleet(fleet: Fleet) -> No
     argv = ["--site", SITE, "--connect", f"tcp/127.0.0.1:{fleet.port}"]
     d = DEPOT_DIR
     run = subprocess.run(
-        [sys.executable, "-m", "services.cli", "import", "nav2", "--map", str(d / "depot.yaml")]
-        + ["--speed", str(d / "depot_speed.yaml"), "--graph", str(d / "depot_graph.geojson")]
-        + ["--spec-id", "yard", "--step", "1.0", "--features", "length", *argv],
+        [
+            sys.executable,
+            "-m",
+            "services.cli",
+            "import",
+            "nav2",
+            "--map",
+            str(d / "depot.yaml"),
+            "--speed",
+            str(d / "depot_speed.yaml"),
+            "--graph",
+            str(d / "depot_graph.geojson"),
+            "--spec-id",
+            "yard",
+            "--step",
+            "1.0",
+            "--features",
+            "length",
+            *argv,
+        ],
         capture_output=True,
         text=True,
         timeout=120,
