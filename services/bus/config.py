@@ -46,12 +46,15 @@ class BusConfig:
             raise InvalidInput("timeout_s", "a positive number of seconds", self.timeout_s)
 
     def zenoh_config(self) -> zenoh.Config:
-        """The Zenoh configuration: the given mode and endpoints, multicast scouting off."""
+        """The Zenoh configuration: the given mode and endpoints, multicast scouting and shared memory off."""
         conf = zenoh.Config()
         conf.insert_json5("mode", json.dumps(self.mode))
         conf.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
         conf.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
         conf.insert_json5("scouting/multicast/enabled", "false")
+        # Shared memory would hand big payloads between processes of one host without copies, but each
+        # session then keeps a pool of about 40 MiB; prefleet's messages are small msgpack documents.
+        conf.insert_json5("transport/shared_memory/enabled", "false")
         return conf
 
 

@@ -1,40 +1,51 @@
-"""The ``prefleet`` command line."""
+"""The ``prefleet`` command line.
+
+Each command lives in its own module, imported only when that command runs: a service process
+loads its own code, not every other service's (a planner worker has no use for FastAPI, the
+gateway none for the LP solver), which keeps every process of the fleet small.
+"""
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from collections.abc import Sequence
 
-from services.cli import demo, experiment, imports, learn, router, up
-from services.gateway import main as gateway_main
-from services.learner import main as learner_main
-from services.planner import main as planner_main
-from services.robots import main as robots_main
-from services.spec_store import main as spec_store_main
 from shared.errors import PrefleetError
 
+COMMANDS: dict[str, tuple[str, str]] = {
+    "demo": ("services.cli.demo", "plan sample tasks on the bundled warehouse (or the Nav2 depot)"),
+    "spec-store": ("services.spec_store.main", "run the spec store (SQLite) on the bus"),
+    "planner": ("services.planner.main", "run one planner worker"),
+    "learner": ("services.learner.main", "run the learner (learning sessions, robot paths)"),
+    "gateway": ("services.gateway.main", "run the HTTP gateway"),
+    "robots": ("services.robots.main", "run simulated robots that record their path updates"),
+    "router": ("services.cli.router", "run a Zenoh router"),
+    "up": ("services.cli.up", "bring up the whole fleet on this machine"),
+    "experiment": ("services.cli.experiment", "run the thesis' simulated experiments"),
+    "learn": ("services.cli.learn", "simulate probabilistic learning on a candidate file (.npz)"),
+    "import": ("services.cli.imports", "store a site's own map (and rules) in the fleet"),
+}
 
-def build_parser() -> argparse.ArgumentParser:
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser; only ``command``'s module is imported (every module when it is None)."""
     parser = argparse.ArgumentParser(prog="prefleet", description="Learn traffic-rule weights for a robot fleet.")
     sub = parser.add_subparsers(dest="command", required=True)
-    demo.add_parser(sub)
-    spec_store_main.add_parser(sub)
-    planner_main.add_parser(sub)
-    learner_main.add_parser(sub)
-    gateway_main.add_parser(sub)
-    robots_main.add_parser(sub)
-    router.add_parser(sub)
-    up.add_parser(sub)
-    experiment.add_parser(sub)
-    learn.add_parser(sub)
-    imports.add_parser(sub)
+    for name, (module, help_text) in COMMANDS.items():
+        if command is None or name == command:
+            importlib.import_module(module).add_parser(sub, help_text)
+        else:
+            sub.add_parser(name, help=help_text, add_help=False)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    args_in = list(sys.argv[1:] if argv is None else argv)
+    command = next((a for a in args_in if not a.startswith("-")), None)
+    parser = build_parser(command if command in COMMANDS else None)
+    args = parser.parse_args(args_in)
     try:
         code: int = args.run(args)
     except PrefleetError as exc:

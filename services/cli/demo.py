@@ -21,8 +21,8 @@ from shared.sites.site import Site
 from shared.sites.warehouse import WarehouseConfig, generate_warehouse
 
 
-def add_parser(sub: Any) -> None:
-    p = sub.add_parser("demo", help="plan sample tasks on the bundled warehouse (or the Nav2 depot)")
+def add_parser(sub: Any, help_text: str) -> None:
+    p = sub.add_parser("demo", help=help_text)
     p.add_argument("--site", choices=("warehouse", "depot"), default="warehouse")
     p.add_argument("--map", type=Path, help="plan on this map instead: ROS map_server .yaml or MovingAI .map")
     p.add_argument("--spec", type=Path, help="GeoJSON traffic rules for --map")

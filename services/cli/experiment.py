@@ -64,8 +64,8 @@ SETUP_NOTES = [
 ]
 
 
-def add_parser(sub: Any) -> None:
-    p = sub.add_parser("experiment", help="run the thesis' simulated experiments")
+def add_parser(sub: Any, help_text: str) -> None:
+    p = sub.add_parser("experiment", help=help_text)
     p.add_argument("kind", choices=("deterministic", "probabilistic"))
     p.add_argument("--trials", type=int, default=20, help="trials per table cell")
     p.add_argument("--seed", type=int, default=1)

@@ -30,8 +30,8 @@ from shared.sites.files import load_map, load_spec
 from shared.sites.nav2 import TWO_WAY, Nav2Options, nav2_site
 
 
-def add_parser(sub: Any) -> None:
-    p = sub.add_parser("import", help="store a site's own map (and rules) in the fleet")
+def add_parser(sub: Any, help_text: str) -> None:
+    p = sub.add_parser("import", help=help_text)
     kinds = p.add_subparsers(dest="kind", required=True)
     nav2 = kinds.add_parser("nav2", help="a Nav2 site: map, keep-out and speed masks, route graph")
     nav2.add_argument("--map", type=Path, required=True, help="the map's map_server YAML")

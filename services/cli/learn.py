@@ -28,8 +28,8 @@ from shared.learning.probabilistic.learners import STRATEGIES, LearnerConfig
 from shared.learning.probabilistic.users import USER_MODELS, SimulatedUser
 
 
-def add_parser(sub: Any) -> None:
-    p = sub.add_parser("learn", help="simulate probabilistic learning on a candidate file (.npz)")
+def add_parser(sub: Any, help_text: str) -> None:
+    p = sub.add_parser("learn", help=help_text)
     p.add_argument("--candidates", type=Path, required=True, help=".npz with features (N x D) [, weights]")
     p.add_argument("--strategy", default="regret", help="one or more of " + ", ".join(STRATEGIES) + " (comma list)")
     p.add_argument("--user", default="boltzmann", choices=USER_MODELS, help="the simulated user model")

@@ -12,8 +12,8 @@ import zenoh
 from services.runtime import Shutdown, log, setup_logging
 
 
-def add_parser(sub: Any) -> None:
-    p = sub.add_parser("router", help="run a Zenoh router")
+def add_parser(sub: Any, help_text: str) -> None:
+    p = sub.add_parser("router", help=help_text)
     p.add_argument(
         "--listen",
         action="append",

@@ -33,8 +33,8 @@ from shared.sites.warehouse import WarehouseConfig, generate_warehouse
 SPEC_ID = "warehouse"
 
 
-def add_parser(sub: Any) -> None:
-    p = sub.add_parser("up", help="bring up the whole fleet on this machine")
+def add_parser(sub: Any, help_text: str) -> None:
+    p = sub.add_parser("up", help=help_text)
     p.add_argument("--site", default="default")
     p.add_argument("--port", type=int, default=7447, help="the router's port on 127.0.0.1")
     p.add_argument("--http-port", type=int, default=8080, help="the gateway's port on 127.0.0.1")

@@ -14,8 +14,8 @@ from services.gateway.config import load_config
 from services.runtime import add_bus_arguments, bus_config, log, setup_logging
 
 
-def add_parser(sub: Any) -> None:
-    p = sub.add_parser("gateway", help="run the HTTP gateway")
+def add_parser(sub: Any, help_text: str) -> None:
+    p = sub.add_parser("gateway", help=help_text)
     add_bus_arguments(p)
     p.add_argument("--config", type=Path, default=None, help="token file (default: development tokens)")
     p.add_argument("--host", default="127.0.0.1")

@@ -16,8 +16,8 @@ from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log
 from shared import keys
 
 
-def add_parser(sub: Any) -> None:
-    p = sub.add_parser("learner", help="run the learner (learning sessions, robot paths)")
+def add_parser(sub: Any, help_text: str) -> None:
+    p = sub.add_parser("learner", help=help_text)
     add_bus_arguments(p)
     p.add_argument("--plan-timeout", type=float, default=60.0, help="seconds a planner worker may take per chunk")
     p.set_defaults(run=run)

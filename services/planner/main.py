@@ -17,8 +17,8 @@ from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log
 from shared import keys
 
 
-def add_parser(sub: Any) -> None:
-    p = sub.add_parser("planner", help="run one planner worker")
+def add_parser(sub: Any, help_text: str) -> None:
+    p = sub.add_parser("planner", help=help_text)
     add_bus_arguments(p)
     p.add_argument("--id", dest="worker_id", default=None, help="worker id (default: host-pid)")
     p.add_argument("--cache-mb", type=int, default=1024, help="memory budget of the motion-graph cache")

@@ -17,8 +17,8 @@ from shared.contracts.base import decode
 from shared.contracts.events import RobotPathMsg
 
 
-def add_parser(sub: Any) -> None:
-    p = sub.add_parser("robots", help="run simulated robots that record their path updates")
+def add_parser(sub: Any, help_text: str) -> None:
+    p = sub.add_parser("robots", help=help_text)
     add_bus_arguments(p)
     p.add_argument("--count", type=int, default=3, help="number of robots")
     p.add_argument("--prefix", default="robot", help="robot ids are PREFIX-1 .. PREFIX-N")

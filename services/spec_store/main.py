@@ -15,8 +15,8 @@ from services.spec_store.repository import SqliteRepository
 from services.spec_store.service import SpecStoreService
 
 
-def add_parser(sub: Any) -> None:
-    p = sub.add_parser("spec-store", help="run the spec store (SQLite) on the bus")
+def add_parser(sub: Any, help_text: str) -> None:
+    p = sub.add_parser("spec-store", help=help_text)
     add_bus_arguments(p)
     p.add_argument("--data-dir", type=Path, default=Path("data"), help="folder of the SQLite file")
     p.set_defaults(run=run)

@@ -29,8 +29,11 @@ PER_ITERATION = 8
 I_MAX = 50
 """Vertices pi_vertexSearch visits at most per query (thesis Algorithm 2)."""
 
+POLICIES = ("minSearch", "vertexSearch")
+"""The deterministic strategy's policies: thesis Algorithms 3 and 2."""
+
 POLICY = "minSearch"
-"""The deterministic strategy's policy (thesis Algorithms 2, 3)."""
+"""The deterministic strategy's default policy."""
 
 FLEET_DOC = "default"
 """Name of the fleet document (robot assignments) in spec_store."""

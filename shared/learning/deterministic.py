@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from shared.learning import defaults
 from shared.learning.feasible import FeasibleSetLP, LpInfeasible, LpOptimal
 from shared.learning.polytope import adjacent_vertices, stack, to_vertex
 from shared.learning.session import Candidate, Query, SessionState
@@ -31,7 +32,7 @@ from shared.planning.protocol import Planner
 from shared.planning.task import PlanResult
 
 FloatArray = npt.NDArray[np.float64]
-POLICIES = ("minSearch", "vertexSearch")
+POLICIES = defaults.POLICIES
 
 
 def path_key(r: PlanResult) -> tuple[float, tuple[float, ...]]:

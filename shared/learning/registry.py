@@ -1,8 +1,7 @@
 """The strategies a session can use, with their parameters: the one list.
 
-``GET /strategies`` serves it, the session service validates against it, and
-:func:`make_strategy` builds the per-session strategy object (its state lives in that
-object: the feasible-set LP, the candidate pools, the posterior).
+``GET /strategies`` serves it and the session service validates against it;
+:func:`shared.learning.strategies.make_strategy` builds the per-session strategy object.
 """
 
 from __future__ import annotations
@@ -12,10 +11,6 @@ from dataclasses import dataclass
 from shared.contracts.learner import ParamInfo, StrategyInfo
 from shared.errors import InvalidInput
 from shared.learning import defaults
-from shared.learning.deterministic import POLICIES, Deterministic
-from shared.learning.probabilistic.fleet import FleetProbabilistic
-from shared.learning.session import SessionConfig
-from shared.learning.strategies import RandomFeasible, Strategy
 
 BUDGET = ParamInfo(
     name="budget", kind="integer", default=defaults.BUDGET, minimum=1, maximum=10_000, description="K: queries at most"
@@ -27,7 +22,7 @@ POLICY = ParamInfo(
     name="policy",
     kind="choice",
     default=defaults.POLICY,
-    choices=list(POLICIES),
+    choices=list(defaults.POLICIES),
     description="minSearch (Algorithm 3) or vertexSearch (Algorithm 2)",
 )
 SUBSET = ParamInfo(
@@ -138,17 +133,3 @@ def choose(
         eps=float(v.get("eps", defaults.EPS_S)),
         p_hat=float(v.get("p_hat", defaults.P_HAT)),
     )
-
-
-def make_strategy(config: SessionConfig) -> Strategy:
-    """The strategy object of one session (it keeps that session's learning state)."""
-    name = config.strategy
-    if name.startswith("deterministic:"):
-        return Deterministic(name.split(":", 1)[1], subset=config.subset, i_max=defaults.I_MAX)
-    if name == "random":
-        return RandomFeasible()
-    if name in NAMES:
-        return FleetProbabilistic(
-            name, samples=defaults.POOL_SAMPLES, per_iteration=defaults.PER_ITERATION, beta_hat=defaults.BETA_HAT
-        )
-    raise InvalidInput("strategy", "one of " + ", ".join(NAMES), name)

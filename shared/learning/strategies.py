@@ -16,7 +16,11 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 
-from shared.learning.session import Candidate, Query, SessionState, penalty_horizon
+from shared.errors import InvalidInput
+from shared.learning import defaults, registry
+from shared.learning.deterministic import Deterministic
+from shared.learning.probabilistic.fleet import FleetProbabilistic
+from shared.learning.session import Candidate, Query, SessionConfig, SessionState, penalty_horizon
 from shared.planning.protocol import Planner
 
 FloatArray = npt.NDArray[np.float64]
@@ -73,3 +77,18 @@ class RandomFeasible:
 
     def summary(self, state: SessionState, *, detail: bool = False) -> dict[str, object]:
         return {}
+
+
+def make_strategy(config: SessionConfig) -> Strategy:
+    """The strategy object of one session (it keeps that session's learning state: the
+    feasible-set LP, the candidate pools, the posterior)."""
+    name = config.strategy
+    if name.startswith("deterministic:"):
+        return Deterministic(name.split(":", 1)[1], subset=config.subset, i_max=defaults.I_MAX)
+    if name == "random":
+        return RandomFeasible()
+    if name in registry.NAMES:
+        return FleetProbabilistic(
+            name, samples=defaults.POOL_SAMPLES, per_iteration=defaults.PER_ITERATION, beta_hat=defaults.BETA_HAT
+        )
+    raise InvalidInput("strategy", "one of " + ", ".join(registry.NAMES), name)

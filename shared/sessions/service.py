@@ -25,7 +25,7 @@ from shared.errors import Conflict, InvalidInput, NotFound, PrefleetError
 from shared.keys import check_id
 from shared.learning import registry
 from shared.learning import session as ls
-from shared.learning.strategies import Strategy
+from shared.learning.strategies import Strategy, make_strategy
 from shared.sessions.ports import EventLog, Notifier, Planners, RobotSink, SessionPlanner, SpecSource
 from shared.sessions.report import session_report
 from shared.sessions.views import session_summary, session_view
@@ -193,7 +193,7 @@ class SessionService:
         w0 = np.array([c.initial for c in table], dtype=np.float64)
         [p0] = planner.plan_batch(list(tasks), w0[None, :])  # planning errors are refused before any write
         initial = tuple(ls.Candidate(w0, r) for r in p0)
-        rt = Runtime(ls.start(cfg, initial), registry.make_strategy(cfg))
+        rt = Runtime(ls.start(cfg, initial), make_strategy(cfg))
         with rt.lock:
             with self._guard:
                 if sid in self._sessions:
@@ -276,7 +276,7 @@ class SessionService:
         for sid in self.events.sessions():
             try:
                 state = ls.replay(ls.parse_event(kind, body) for kind, body in self.events.read(sid))
-                rt = Runtime(state, registry.make_strategy(state.config))
+                rt = Runtime(state, make_strategy(state.config))
             except PrefleetError as exc:
                 self.quarantined[sid] = exc.message
                 log.error("session %s quarantined: its log cannot be replayed: %s", sid, exc.message)

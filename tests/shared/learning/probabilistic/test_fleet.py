@@ -14,7 +14,7 @@ from shared.contracts.base import Contract
 from shared.contracts.log import AnswerEvent
 from shared.learning import session as ls
 from shared.learning.probabilistic.fleet import FLEET_STRATEGIES, FleetProbabilistic
-from shared.learning.registry import make_strategy
+from shared.learning.strategies import make_strategy
 from tests.shared.learning.test_session import stored
 from tests.thesis_example import TASK, example_planner
 
