@@ -1,12 +1,17 @@
 """The query selections the thesis compares against, on the same pools and posterior samples.
 
-Both use the logistic user model ``P(i over j | w) = 1 / (1 + exp(beta (c_i - c_j)))`` and
-posterior samples ``w_s`` (S x D):
+With posterior samples ``w_s`` (S x D) and, for a pair (i, j), ``z_s = beta (c_i - c_j)`` the
+scaled cost gap under ``w_s`` (``beta`` = 1 is the unscaled model of Sadigh et al.):
 
-* maximum volume removal (Sadigh et al. 2017, thesis' MVR): maximize
-  ``min(E_s[1 - P(i over j | w_s)], E_s[1 - P(j over i | w_s)])``, the volume either answer removes;
-* information gain ("asking easy questions", Biyik et al. 2019, thesis' Entropy): maximize the
-  mutual information of answer and weights, ``H(mean_s P_s) - mean_s H(P_s)`` (bits).
+* maximum volume removal (Sadigh et al. 2017, thesis' MVR): the user model is
+  ``f(i over j | w) = min(1, exp(-z))`` (their ``min(1, exp(I w . psi))`` with rewards
+  ``psi = phi_i - phi_j``), an answer removes the volume ``E_s[1 - f(answer | w_s)]``, and the
+  query maximizes the smaller of the two: ``min(E_s[1 - exp(-max(z_s, 0))],
+  E_s[1 - exp(-max(-z_s, 0))])`` (their code sums over samples; the mean has the same maximizer).
+  A pair of near-identical candidates removes almost nothing either way and scores about 0;
+* information gain ("asking easy questions", Biyik et al. 2019, thesis' Entropy): with the
+  logistic model ``P_s = P(i over j | w_s) = 1 / (1 + exp(z_s))``, maximize the mutual
+  information of answer and weights, ``H(mean_s P_s) - mean_s H(P_s)`` (bits).
 
 Candidate pairs are scored in vectorized chunks; ``pairs`` is an (n, 2) index array.
 """
@@ -42,17 +47,22 @@ def _entropy_bits(p: FloatArray) -> FloatArray:
 def _chunk_scores(costs: npt.NDArray[np.float32], chunk: IntArray, beta: np.float32, kind: str) -> FloatArray:
     """Scores of one chunk of pairs from ``z = beta (c_i - c_j)`` (S x pairs, float32).
 
-    With ``e = exp(-|z|)``: ``P(i over j) = 1 / (1 + e)`` when z <= 0, else ``e / (1 + e)``,
-    and the entropy of that answer is ``softplus(z) - z (1 - P) = max(z, 0) + log1p(e) - z (1 - P)``
-    nats: one exponential and one logarithm per entry.
+    With ``e = exp(-|z|)``: volume removal's removed volumes are ``1 - e`` on the side of the
+    answer the sample finds unlikely and 0 on the other; the logistic ``P(i over j) = 1 / (1 + e)``
+    when z <= 0, else ``e / (1 + e)``, and the entropy of that answer is
+    ``softplus(z) - z (1 - P) = max(z, 0) + log1p(e) - z (1 - P)`` nats: one exponential and one
+    logarithm per entry.
     """
     z = beta * (costs[:, chunk[:, 0]] - costs[:, chunk[:, 1]])
     e = np.exp(-np.abs(z))
+    if kind == "volume":
+        removed = 1.0 - e
+        if_first = np.where(z > 0, removed, 0.0).mean(axis=0, dtype=np.float64)  # i preferred: removes w with z > 0
+        if_second = np.where(z < 0, removed, 0.0).mean(axis=0, dtype=np.float64)
+        return np.asarray(np.minimum(if_first, if_second), dtype=np.float64)
     inv = 1.0 / (1.0 + e)
     p_first = np.where(z <= 0, inv, e * inv)
     mean_first = p_first.mean(axis=0, dtype=np.float64)
-    if kind == "volume":
-        return np.asarray(np.minimum(1.0 - mean_first, mean_first), dtype=np.float64)
     h_each = (np.maximum(z, 0) + np.log1p(e) - z * (1.0 - p_first)).mean(axis=0, dtype=np.float64)
     return np.asarray(_entropy_bits(mean_first) - h_each / np.log(2.0), dtype=np.float64)
 
@@ -71,7 +81,7 @@ def _scored(samples: FloatArray, features: FloatArray, pairs: IntArray, beta: fl
 
 
 def volume_removal(samples: FloatArray, features: FloatArray, pairs: IntArray, beta: float) -> FloatArray:
-    """Removed volume of the worse answer for each pair (Sadigh et al. 2017)."""
+    """Volume removed by the worse answer for each pair, ``min(1, exp(...))`` model (Sadigh et al. 2017)."""
     return _scored(samples, features, pairs, beta, "volume")
 
 

@@ -6,15 +6,19 @@ strategy               query                               keeps current      es
 ``merr``               eq. 6.10 (greedy region removal)    yes (Alg. 5)       MAP region (Alg. 5)
 ``regret``             eq. 7.13 over pre-sampled weights   no (Alg. 6)        posterior mean (Alg. 6)
 ``regret-incremental`` eq. 10.1, pool grown l per query    yes (10.3)         posterior mean
-``mvr``                max volume removal (Sadigh 2017)    yes (thesis 6.3)   posterior mean
+``mvr``                max volume removal (Sadigh 2017)    no (as published)  posterior mean
 ``entropy``            max information gain (Biyik 2019)   no (thesis 7.4)    posterior mean
 ``random``             a uniformly random pair             no                 posterior mean
 =====================  ==================================  =================  =====================
 
-MERR, regret and random assume a user of constant accuracy ``p_hat`` (eqs. 6.2, 7.6); MVR and
-entropy assume the logistic model with scale ``beta_hat`` and sample their posterior by
-Metropolis-Hastings. ``keep_current=True`` forces every strategy to keep the current path (the
-fleet does: the robot drives it while the operator answers).
+The user model each assumes (``model``, :data:`~.posterior.MODELS`): MERR the constant accuracy
+``p_hat`` (eqs. 6.2, 6.3); regret and random that one by default (eqs. 7.6, 7.11) or the logistic
+model; MVR Sadigh et al.'s ``min(1, exp(...))`` potential and entropy the logistic model, both
+with scale ``beta_hat``. Strategies on the logistic or volume model (``sampled``) draw their
+posterior by Metropolis-Hastings; the others weigh the pool's weights. ``keep_current=True``
+forces every strategy to keep the current path (the fleet does: the robot drives it while the
+operator answers). No strategy ever asks about two equivalent candidates (``Pool.equivalent``,
+the scale-aware tolerance of :mod:`.candidates`).
 """
 
 from __future__ import annotations
@@ -26,18 +30,22 @@ import numpy.typing as npt
 
 from shared.errors import InvalidInput
 from shared.learning.probabilistic import baselines, merr, regret
-from shared.learning.probabilistic.candidates import Pool, sample_box
-from shared.learning.probabilistic.posterior import (
-    accuracy_loglik,
-    check_accuracy,
-    logistic_loglik,
-    metropolis,
-    normalized,
-)
+from shared.learning.probabilistic.candidates import Pool
+from shared.learning.probabilistic.posterior import check_accuracy, metropolis, model_loglik, normalized
+from shared.planning.metrics import ERROR_FORMS
 
 FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
 STRATEGIES = ("merr", "regret", "regret-incremental", "mvr", "entropy", "random")
-KEEPS_CURRENT = {"merr": True, "regret": False, "regret-incremental": True, "mvr": True, "entropy": False}
+KEEPS_CURRENT = {"merr": True, "regret": False, "regret-incremental": True, "mvr": False, "entropy": False}
+MODELS_OF = {  # the user models a strategy may assume; the first is its default
+    "merr": ("accuracy",),
+    "regret": ("accuracy", "logistic"),
+    "regret-incremental": ("accuracy", "logistic"),
+    "mvr": ("volume",),
+    "entropy": ("logistic",),
+    "random": ("accuracy", "logistic"),
+}
 
 
 @dataclass(frozen=True)
@@ -49,6 +57,9 @@ class LearnerConfig:
     mh_steps: int = 60
     per_iteration: int = 8  # l of thesis 10.3: new weights planned per query (regret-incremental)
     keep_current: bool | None = None
+    model: str | None = None  # the user model assumed; None: the strategy's default (MODELS_OF)
+    regret_form: str = "ratio"  # ratio (eq. 7.7), reward-ratio (thesis 7.4) or difference
+    region_prior: str = "volume"  # MERR's region prior: volume under the weight prior, or uniform
 
     def __post_init__(self) -> None:
         if self.strategy not in STRATEGIES:
@@ -58,10 +69,26 @@ class LearnerConfig:
             raise InvalidInput("beta_hat", "a positive scale", self.beta_hat)
         if self.posterior_samples < 2 or self.per_iteration < 1:
             raise InvalidInput("posterior_samples", "at least 2 samples and 1 new weight per query")
+        allowed = MODELS_OF[self.strategy]
+        if self.model is not None and self.model not in allowed:
+            raise InvalidInput("model", f"for {self.strategy}: " + " or ".join(allowed), self.model)
+        if self.regret_form not in ERROR_FORMS:
+            raise InvalidInput("regret_form", "one of " + ", ".join(ERROR_FORMS), self.regret_form)
+        if self.region_prior not in merr.REGION_PRIORS:
+            raise InvalidInput("region_prior", "one of " + ", ".join(merr.REGION_PRIORS), self.region_prior)
 
     @property
     def keeps_current(self) -> bool:
         return KEEPS_CURRENT.get(self.strategy, False) if self.keep_current is None else self.keep_current
+
+    @property
+    def user_model(self) -> str:
+        return self.model or MODELS_OF[self.strategy][0]
+
+    @property
+    def sampled(self) -> bool:
+        """Whether the posterior is drawn by Metropolis-Hastings (else: weights of the pool's weights)."""
+        return self.strategy in ("mvr", "entropy") or (self.strategy == "random" and self.user_model == "logistic")
 
 
 class Learner:
@@ -84,27 +111,25 @@ class Learner:
     def _h(self, dim: int) -> FloatArray:
         return self.h if self.h.size else np.zeros((0, dim))
 
+    def _loglik(self, dim: int, w: FloatArray) -> FloatArray:
+        cfg = self.config
+        return model_loglik(cfg.user_model, self._h(dim), w, p=cfg.p_hat, beta=cfg.beta_hat)
+
     # -- posteriors ------------------------------------------------------------------------
     def pool_posterior(self, pool: Pool) -> FloatArray:
-        """Posterior over the pool's weights under the constant-accuracy model (eq. 7.11)."""
-        return normalized(accuracy_loglik(self._h(pool.dim), pool.weights, self.config.p_hat))
+        """Posterior over the pool's weights under the assumed model (eq. 7.11 for constant accuracy)."""
+        return normalized(self._loglik(pool.dim, pool.weights))
 
     def samples(self, pool: Pool) -> FloatArray:
-        """Posterior samples under the logistic model (one per chain), updated once per answer."""
+        """Posterior samples under the assumed model (one per chain), updated once per answer."""
         cfg = self.config
         if self._chains is None:
-            self._chains = sample_box(pool.lower, pool.upper, cfg.posterior_samples, self.rng)
+            self._chains = pool.prior.sample(cfg.posterior_samples, self.rng)
             self._chains_at = -1
         if self._chains_at != self.answers:
-            h = self._h(pool.dim)
             steps = cfg.mh_steps * (3 if self._chains_at < 0 else 1)
             self._chains = metropolis(
-                lambda w: logistic_loglik(h, w, cfg.beta_hat),
-                pool.lower,
-                pool.upper,
-                self._chains,
-                self.rng,
-                steps=steps,
+                lambda w: self._loglik(pool.dim, w), pool.prior, self._chains, self.rng, steps=steps
             )
             self._chains_at = self.answers
         return self._chains
@@ -114,11 +139,11 @@ class Learner:
         self._chains, self._chains_at = None, -1
 
     def region_posterior(self, pool: Pool) -> FloatArray:
-        return merr.region_posterior(pool, self._h(pool.dim), self.config.p_hat)
+        return merr.region_posterior(pool, self._h(pool.dim), self.config.p_hat, self.config.region_prior)
 
     # -- queries -----------------------------------------------------------------------------
     def query(self, pool: Pool, current: int, w_current: FloatArray) -> tuple[int, int] | None:
-        """The next pair of candidate indices (first = the current path when it is kept)."""
+        """The next pair of candidate indices (first = the current path when it is kept); never equivalent ones."""
         cfg = self.config
         keep = cfg.keeps_current
         if cfg.strategy == "merr":
@@ -127,37 +152,32 @@ class Learner:
         if cfg.strategy in ("regret", "regret-incremental"):
             post = self.pool_posterior(pool)
             if keep:
-                n = regret.max_regret_against(pool, post, current, w_current, 1.0)
+                n = regret.max_regret_against(pool, post, current, w_current, 1.0, form=cfg.regret_form)
                 return None if n is None else (current, int(pool.opt[n]))
-            pair = regret.max_regret_pair(pool, post)
+            pair = regret.max_regret_pair(pool, post, cfg.regret_form)
             return None if pair is None else (int(pool.opt[pair[0]]), int(pool.opt[pair[1]]))
-        if cfg.strategy == "random":
-            others = np.delete(np.arange(pool.n), current)
-            if keep:
-                return (current, int(self.rng.choice(others))) if others.size else None
-            i, j = self.rng.choice(pool.n, size=2, replace=False)
-            return int(i), int(j)
-        pairs = baselines.pairs_with(current, pool.n) if keep else baselines.all_pairs(pool.n)
+        pairs = distinguishable(pool, baselines.pairs_with(current, pool.n) if keep else baselines.all_pairs(pool.n))
         if not len(pairs):
             return None
-        score_of = baselines.volume_removal if cfg.strategy == "mvr" else baselines.information_gain
-        scores = score_of(self.samples(pool), pool.features, pairs, cfg.beta_hat)
-        best = pairs[int(np.argmax(scores))]
+        if cfg.strategy == "random":
+            best = pairs[int(self.rng.integers(len(pairs)))]
+        else:
+            score_of = baselines.volume_removal if cfg.strategy == "mvr" else baselines.information_gain
+            best = pairs[int(np.argmax(score_of(self.samples(pool), pool.features, pairs, cfg.beta_hat)))]
         return int(best[0]), int(best[1])
 
     def proposal(self, pool: Pool, count: int) -> FloatArray:
         """``count`` informative new weights (thesis 10.3): posterior draws of the pool, jittered.
 
         Half are resampled from the pool's weights by posterior and moved by a Gaussian step of
-        a tenth of the box; the other half are uniform prior draws, so regions no answer has
-        pointed at yet still get found.
+        a tenth of the box side (or of the radius), projected back on the prior; the other half
+        are prior draws, so regions no answer has pointed at yet still get found.
         """
         post = self.pool_posterior(pool)
         k = count // 2
         picks = pool.weights[self.rng.choice(pool.weights.shape[0], size=k, p=post)]
-        span = pool.upper - pool.lower
-        moved = np.clip(picks + 0.1 * span * self.rng.standard_normal(picks.shape), pool.lower, pool.upper)
-        return np.vstack([moved, sample_box(pool.lower, pool.upper, count - k, self.rng)])
+        moved = pool.prior.project(pool.prior.propose(picks, 0.1, self.rng))
+        return np.vstack([moved, pool.prior.sample(count - k, self.rng)])
 
     # -- estimates ---------------------------------------------------------------------------
     def estimate(self, pool: Pool) -> tuple[FloatArray, int]:
@@ -166,15 +186,12 @@ class Learner:
         if cfg.strategy == "merr":
             r = int(np.argmax(self.region_posterior(pool)))
             return merr.region_weight(pool, r), r
-        if cfg.strategy in ("mvr", "entropy"):
-            w = self.samples(pool).mean(axis=0)
-        else:
-            w = self.pool_posterior(pool) @ pool.weights
+        w = self.samples(pool).mean(axis=0) if cfg.sampled else self.pool_posterior(pool) @ pool.weights
         return w, pool.optimal(w)
 
     def summary(self, pool: Pool, top: int = 5) -> dict[str, object]:
         """Posterior mean and spread per weight, and for MERR the most likely regions."""
-        if self.config.strategy in ("mvr", "entropy"):
+        if self.config.sampled:
             s = self.samples(pool)
             mean, std = s.mean(axis=0), s.std(axis=0)
         else:
@@ -187,3 +204,8 @@ class Learner:
             order = np.argsort(-rp)[:top]
             out["regions"] = [{"candidate": int(i), "posterior": float(rp[i])} for i in order if rp[i] > 0]
         return out
+
+
+def distinguishable(pool: Pool, pairs: IntArray) -> IntArray:
+    """The pairs (n x 2) whose candidates are not equivalent (the near-duplicate guard)."""
+    return pairs[~pool.equivalent[pairs[:, 0], pairs[:, 1]]] if len(pairs) else pairs

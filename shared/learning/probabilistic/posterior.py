@@ -1,11 +1,16 @@
-"""Posteriors over weights given answers ``h_k = phi(preferred) - phi(other)``.
+"""Posteriors over weights given answers ``h_k = phi(preferred) - phi(other)`` (rows are costs).
 
-* constant accuracy (eqs. 6.2, 7.10, 7.11): ``P(w | U) ~ prod_k (p if h_k . w <= 0 else 1 - p)``;
-* logistic (the volume-removal and entropy user model of Sadigh et al. 2017 and Biyik et al.
-  2019, eq. 7.14 for costs): ``P(w | U) ~ prod_k 1 / (1 + exp(beta h_k . w))``.
+The models (:data:`MODELS`) a learner may assume of its user:
 
-Priors are uniform on the box ``[lower, upper]``. Posterior samples come from a vectorized
-random-walk Metropolis-Hastings: all chains step together, one numpy pass per step.
+* ``accuracy`` (eqs. 6.2, 7.10, 7.11): ``P(w | U) ~ prod_k (p if h_k . w <= 0 else 1 - p)``;
+* ``logistic`` (Biyik et al. 2019, eq. 7.14 for costs): ``P(w | U) ~ prod_k 1 / (1 + exp(beta h_k . w))``;
+* ``volume`` (Sadigh et al. 2017): ``P(w | U) ~ prod_k min(1, exp(-beta h_k . w))``, the potential
+  their sampler uses (an answer consistent with ``w`` costs nothing, an inconsistent one decays
+  exponentially with the cost gap).
+
+Priors are uniform on a box, the unit ball or the unit sphere (:mod:`.priors`). Posterior
+samples come from a vectorized random-walk Metropolis-Hastings: all chains step together, one
+numpy pass per step.
 """
 
 from __future__ import annotations
@@ -16,9 +21,11 @@ import numpy as np
 import numpy.typing as npt
 
 from shared.errors import InvalidInput
+from shared.learning.probabilistic.priors import Prior
 
 FloatArray = npt.NDArray[np.float64]
 LogLik = Callable[[FloatArray], FloatArray]
+MODELS = ("accuracy", "logistic", "volume")
 
 
 def check_accuracy(p: float) -> float:
@@ -43,6 +50,24 @@ def logistic_loglik(h: FloatArray, w: FloatArray, beta: float) -> FloatArray:
     return np.asarray(-np.logaddexp(0.0, beta * (w @ h.T)).sum(axis=1), dtype=np.float64)
 
 
+def volume_loglik(h: FloatArray, w: FloatArray, beta: float) -> FloatArray:
+    """``sum_k min(0, -beta h_k . w)`` for every weight row of ``w`` (Sadigh et al. 2017's potential)."""
+    if h.shape[0] == 0:
+        return np.zeros(w.shape[0])
+    return np.asarray(np.minimum(0.0, -beta * (w @ h.T)).sum(axis=1), dtype=np.float64)
+
+
+def model_loglik(model: str, h: FloatArray, w: FloatArray, *, p: float, beta: float) -> FloatArray:
+    """The log-likelihood of ``model`` (one of :data:`MODELS`) for every weight row of ``w``."""
+    if model == "accuracy":
+        return accuracy_loglik(h, w, p)
+    if model == "logistic":
+        return logistic_loglik(h, w, beta)
+    if model == "volume":
+        return volume_loglik(h, w, beta)
+    raise InvalidInput("model", "one of " + ", ".join(MODELS), model)
+
+
 def normalized(logw: FloatArray) -> FloatArray:
     """Probabilities from log weights (softmax, stable)."""
     z = np.exp(logw - logw.max())
@@ -51,34 +76,33 @@ def normalized(logw: FloatArray) -> FloatArray:
 
 def metropolis(
     loglik: LogLik,
-    lower: FloatArray,
-    upper: FloatArray,
+    prior: Prior,
     init: FloatArray,
     rng: np.random.Generator,
     *,
     steps: int = 60,
     step_size: float = 0.15,
 ) -> FloatArray:
-    """Random-walk Metropolis-Hastings on the uniform box prior, every chain at once.
+    """Random-walk Metropolis-Hastings on a uniform prior, every chain at once.
 
     Parameters
     ----------
     loglik
         Log-likelihood of a batch of weights (C x D) -> (C,).
-    lower, upper
-        The prior box (D,); fixed coordinates (lower == upper) never move.
+    prior
+        The uniform prior: box (fixed coordinates, lower == upper, never move), unit ball or sphere.
     init
-        Starting weights, one row per chain (C x D); the result has one sample per chain.
+        Starting weights, one row per chain (C x D), projected on the prior; the result has one
+        sample per chain.
     steps
-        Proposals per chain; a proposal is ``w + step_size (upper - lower) N(0, I)``,
-        accepted with probability ``min(1, L(w') / L(w))`` when inside the box.
+        Proposals per chain (:meth:`Prior.propose`, symmetric, ``step_size`` times the box side
+        or the radius), accepted with probability ``min(1, L(w') / L(w))`` when inside the prior.
     """
-    span = upper - lower
-    w = np.clip(init, lower, upper)
+    w = prior.project(init)
     cur = loglik(w)
     for _ in range(steps):
-        prop = w + step_size * span * rng.standard_normal(w.shape)
-        inside = np.all((prop >= lower) & (prop <= upper), axis=1)
+        prop = prior.propose(w, step_size, rng)
+        inside = prior.inside(prop)
         new = np.full(w.shape[0], -np.inf)
         if inside.any():
             new[inside] = loglik(prop[inside])

@@ -1,10 +1,18 @@
 """Maximum regret (thesis chapter 7) and its sample-free, keep-the-current-path variant (10.3).
 
-Regret of the path P optimal for ``w^P`` under ``w^Q`` is ``r(w^P, w^Q) = c(P, w^Q) / c*(w^Q)``
-(eq. 7.7), exactly the cost ratio: costs must be positive. The probabilistic symmetric regret of
-a pair is ``R(w^P, w^Q) = P(w^P | U) P(w^Q | U) (r(w^P, w^Q) + r(w^Q, w^P))`` (eq. 7.12); the query
-is its maximizer over the pool's weights (eq. 7.13, Algorithm 6), or, with the current path P
-kept, ``argmax_{w^Q} R(w^P, w^Q)`` (eq. 10.1).
+The regret of the path P optimal for ``w^P`` under ``w^Q`` (Definition 7) comes in one of three
+forms (:data:`~shared.planning.metrics.ERROR_FORMS`, computed by the checked
+:func:`~shared.planning.metrics.relative_error`, ``c = c(P, w^Q)``, ``c* = c*(w^Q)``):
+
+* ``ratio``: ``r = c / c*`` (eq. 7.7), for costs positive under every pool weight;
+* ``reward-ratio``: ``r = 1 - R / R*`` with ``R = -c`` (thesis 7.4, Driver), for rewards whose
+  optimum is positive under every pool weight;
+* ``difference``: ``r = c - c* = R* - R``, for features and weights of any sign.
+
+The probabilistic symmetric regret of a pair is ``R(w^P, w^Q) = P(w^P | U) P(w^Q | U) (r(w^P, w^Q)
++ r(w^Q, w^P))`` (eq. 7.12); the query is its maximizer over the pool's weights (eq. 7.13,
+Algorithm 6), or, with the current path P kept, ``argmax_{w^Q} R(w^P, w^Q)`` (eq. 10.1). Pairs of
+equivalent candidates (``Pool.equivalent``) are never a query.
 """
 
 from __future__ import annotations
@@ -12,54 +20,66 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from shared.errors import InvalidInput
 from shared.learning.probabilistic.candidates import Pool
+from shared.planning.metrics import relative_error
 
 FloatArray = npt.NDArray[np.float64]
 
 
+def offset(form: str) -> float:
+    """The regret at the optimum: 1 for the ratio of eq. 7.7, 0 for the other forms."""
+    return 1.0 if form == "ratio" else 0.0
+
+
 def optimal_costs(pool: Pool) -> FloatArray:
-    """``c*(w_m) = min_n C[m, n]`` (eq. 7.2); refused when not positive (the regret is a ratio)."""
-    best = pool.costs[np.arange(pool.costs.shape[0]), pool.opt]
-    if (best <= 0).any():
-        raise InvalidInput("features", "candidates whose optimal cost is positive for every weight (eq. 7.7)")
-    return best
+    """``c*(w_m) = min_n C[m, n]`` (eq. 7.2)."""
+    return np.asarray(pool.costs[np.arange(pool.costs.shape[0]), pool.opt], dtype=np.float64)
 
 
-def regret_matrix(pool: Pool) -> FloatArray:
-    """``Rg[m, n] = r(w_m, w_n) = C[n, opt[m]] / c*(w_n)`` for all weight pairs (eq. 7.7)."""
-    return pool.costs[:, pool.opt].T / optimal_costs(pool)[None, :]
+def regret_matrix(pool: Pool, form: str = "ratio") -> FloatArray:
+    """``Rg[m, n] = r(w_m, w_n)``: candidate ``opt[m]`` under weight ``w_n`` (cost ``C[n, opt[m]]``)."""
+    m = np.arange(pool.weights.shape[0])
+    err = relative_error(
+        pool.costs[:, pool.opt].T, optimal_costs(pool)[None, :], form, candidate=pool.opt[:, None], weight=m[None, :]
+    )
+    return np.asarray(err + offset(form), dtype=np.float64)
 
 
-def probabilistic_regret(pool: Pool, posterior: FloatArray) -> FloatArray:
+def probabilistic_regret(pool: Pool, posterior: FloatArray, form: str = "ratio") -> FloatArray:
     """``R[m, n] = P(w_m | U) P(w_n | U) (r(w_m, w_n) + r(w_n, w_m))`` (eq. 7.12) for all weight pairs."""
-    rg = regret_matrix(pool)
+    rg = regret_matrix(pool, form)
     return np.asarray(posterior[:, None] * posterior[None, :] * (rg + rg.T), dtype=np.float64)
 
 
-def max_regret_pair(pool: Pool, posterior: FloatArray) -> tuple[int, int] | None:
-    """Weights (m, n) maximizing eq. 7.12 over all pairs whose optimal paths differ (eq. 7.13)."""
-    score = probabilistic_regret(pool, posterior)
-    score[pool.opt[:, None] == pool.opt[None, :]] = -np.inf
+def max_regret_pair(pool: Pool, posterior: FloatArray, form: str = "ratio") -> tuple[int, int] | None:
+    """Weights (m, n) maximizing eq. 7.12 over all pairs whose optimal paths are not equivalent (eq. 7.13)."""
+    score = probabilistic_regret(pool, posterior, form)
+    score[pool.equivalent[pool.opt[:, None], pool.opt[None, :]]] = -np.inf
     k = int(np.argmax(score))
     m, n = divmod(k, score.shape[1])
     return None if not np.isfinite(score[m, n]) else (m, n)
 
 
 def max_regret_against(
-    pool: Pool, posterior: FloatArray, current: int, w_current: FloatArray, post_current: float
+    pool: Pool,
+    posterior: FloatArray,
+    current: int,
+    w_current: FloatArray,
+    post_current: float,
+    *,
+    form: str = "ratio",
 ) -> int | None:
     """Eq. 10.1: the weight n maximizing ``R(w^P, w_n)`` for the kept path P = candidate ``current``.
 
-    ``w_current`` is the weight P was found optimal for and ``post_current`` its posterior.
+    ``w_current`` is the weight P was found optimal for and ``post_current`` its posterior;
+    ``c*(w^P)`` is the best cost over the pool's candidates.
     """
-    cstar = optimal_costs(pool)
-    cstar_p = float(np.min(pool.features @ w_current))
-    if cstar_p <= 0:
-        raise InvalidInput("features", "a positive optimal cost for the current path's weight (eq. 7.7)")
-    r_pq = pool.costs[:, current] / cstar  # r(w^P, w_n)
-    r_qp = (pool.features[pool.opt] @ w_current) / cstar_p  # r(w_n, w^P): Q_n evaluated by w^P
-    score = post_current * posterior * (r_pq + r_qp)
-    score[pool.opt == current] = -np.inf
+    c_p = pool.features @ w_current
+    r_pq = relative_error(
+        pool.costs[:, current], optimal_costs(pool), form, candidate=current, weight=np.arange(pool.weights.shape[0])
+    )
+    r_qp = relative_error(c_p[pool.opt], float(c_p.min()), form, candidate=pool.opt, weight="w^P")
+    score = post_current * posterior * (r_pq + r_qp + 2.0 * offset(form))
+    score[pool.equivalent[current, pool.opt]] = -np.inf
     n = int(np.argmax(score))
     return None if not np.isfinite(score[n]) else n

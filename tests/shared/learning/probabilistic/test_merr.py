@@ -6,14 +6,23 @@ import pytest
 from shared.experiments.probabilistic import PlannerOracle, presampled_pool
 from shared.learning.feasible import FeasibleSetLP, LpOptimal
 from shared.learning.probabilistic import merr
+from shared.learning.probabilistic.candidates import Pool
 from shared.learning.probabilistic.learners import Learner, LearnerConfig
 from shared.learning.probabilistic.users import SimulatedUser
-from tests.shared.learning.probabilistic.toy import F, toy_pool
+from tests.shared.learning.probabilistic.toy import F, W, toy_pool
 from tests.thesis_example import TASK, example_planner
 
 
 def test_regions_are_the_weights_each_candidate_is_optimal_for() -> None:
     assert toy_pool().opt.tolist() == [0, 0, 1, 1, 2, 2]
+
+
+def test_the_region_prior_is_the_regions_share_of_the_weights_or_uniform() -> None:
+    pool = Pool.build(F, W[[0, 1, 2, 3, 4, 4, 4, 4]], np.zeros(2), np.ones(2))  # 2, 2 and 4 weights
+    assert merr.region_prior(pool).tolist() == [0.25, 0.25, 0.5]
+    assert merr.region_prior(pool, "uniform") == pytest.approx([1 / 3] * 3)
+    h = (F[0] - F[2])[None, :]  # inside for region 0 only: 0.25 .8, 0.25 .2, 0.5 .2
+    assert merr.region_posterior(pool, h, 0.8) == pytest.approx(np.array([0.2, 0.05, 0.1]) / 0.35)
 
 
 def test_posterior_after_one_and_two_answers_by_hand() -> None:
@@ -47,8 +56,10 @@ def test_merr_with_p_one_keeps_exactly_the_regions_meeting_the_deterministic_fea
     """Fig. 4.3: P2 (t 6, phi [1 0]) preferred over P1 (t 4, phi [1 1]) gives w2 >= 2 (thesis Example 2).
 
     With weights [w1, w2, w_time = 1], P1's region (w2 < 2) lies outside, P2's (w2 > 2, w1 < 2)
-    inside, and the detour's (w1 > 2) is cut: posteriors 0, 2/3, 1/3. The LP of the deterministic
-    learner (strict preference, eps = 1e-3) agrees: F meets P2's and the detour's regions, not P1's.
+    inside, and the detour's (w1 > 2) is cut: likelihoods 0, 1, 1/2. Under the uniform region
+    prior the posteriors are 0, 2/3, 1/3; under the volume prior each is weighed by its share of
+    the pool's weights. The LP of the deterministic learner (strict preference, eps = 1e-3)
+    agrees: F meets P2's and the detour's regions, not P1's.
     """
     planner = example_planner()
     lo, hi = np.array([0.0, 0.0, 1.0]), np.array([8.0, 8.0, 1.0])
@@ -58,8 +69,11 @@ def test_merr_with_p_one_keeps_exactly_the_regions_meeting_the_deterministic_fea
     assert times == [4.0, 6.0, 8.0]
     p1, p2, p0 = (int(np.nonzero(pool.features[:, -1] == t)[0][0]) for t in (4.0, 6.0, 8.0))
     h = (pool.features[p2] - pool.features[p1])[None, :]
-    post = merr.region_posterior(pool, h, 1.0)
+    post = merr.region_posterior(pool, h, 1.0, "uniform")
     assert post[[p1, p2, p0]] == pytest.approx([0.0, 2 / 3, 1 / 3])
+    counts = np.bincount(pool.opt, minlength=pool.n)[[p1, p2, p0]]
+    volume = merr.region_posterior(pool, h, 1.0)
+    assert volume[[p1, p2, p0]] == pytest.approx(counts * np.array([0.0, 1.0, 0.5]) / (counts[1] + counts[2] / 2))
     lp = FeasibleSetLP(np.zeros(2), np.full(2, 8.0))
     for n in (p1, p2, p0):
         others = [m for m in range(pool.n) if m != n]
