@@ -4,7 +4,7 @@ Two seeded candidate sets: N = 312, D = 4 and N = 1000, D = 19. Candidates lie o
 front ``phi_n = 1 - 0.9 w_n / |w_n|`` so candidate n is (close to) optimal for its own weight
 ``w_n``; the pool holds those N weights. After 10 answers of a Boltzmann user to random pairs,
 per strategy: the median time to choose the next query (posterior already updated) and the
-median time of the posterior update itself (MVR and entropy: 100 Metropolis-Hastings samples;
+median time of the posterior update itself (MVR and entropy: 100 Metropolis-Hastings samples, from scratch;
 MERR: the region posterior; regret: the posterior over the pool's weights). Targets at N = 312:
 regret <= 30 ms, information gain <= 200 ms, every posterior update after 10 answers <= 50 ms.
 The last line is the ratio of the thesis' times to ours.
@@ -60,7 +60,7 @@ def answered(pool: Pool, strategy: str, seed: int) -> Learner:
 
 def update_fn(learner: Learner, pool: Pool) -> Callable[[], object]:
     s = learner.config.strategy
-    if s in ("mvr", "entropy"):
+    if learner.config.sampled:
 
         def mh() -> object:
             learner.forget_samples()  # a fresh posterior from 10 answers, as after a restart

@@ -2,8 +2,8 @@
 
 Runs, on the bundled warehouse as a 4-connected 0.5 m roadmap (parallel edges at 0.5 and 1 m/s):
 
-* chapter 6, Experiments 1-3: MERR vs MVR on 26- and 52-area specifications, posterior of the
-  user's region over 30 iterations (Figures 6.1-6.3);
+* chapter 6, Experiments 1-3: MERR (volume and uniform region priors) vs MVR on 26- and 52-area
+  specifications, posterior of the user's region over 30 iterations (Figures 6.1-6.3);
 * chapter 7, *Mobile*: Regret vs Entropy on an 18-area specification (19 weights), three
   start-goal pairs, weight and path error over 10 iterations and the probability of a correct
   answer (Figures 7.3c, 7.4);
@@ -33,6 +33,8 @@ from shared.learning.probabilistic.users import SimulatedUser
 from shared.planning.metrics import weight_error
 from shared.sites.site import Site
 from shared.sites.warehouse import WarehouseConfig, generate_warehouse
+
+UNIFORM = "MERR, uniform regions"  # the thesis' region prior, beside the default volume prior
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -76,17 +78,34 @@ def chapter_6(args: argparse.Namespace, site: Site, graph: MotionGraph, rng: np.
                 rec = session(setups[n], t, cfg, user, k=k, seed=seed)
                 rows.append({"experiment": exp, "cell": label, "spec": n, "task": t, "user": u, "rep": r, "rec": rec})
 
-    def exp1(n: int, w: np.ndarray, strategy: str, _: Any) -> tuple[SimulatedUser, LearnerConfig]:
-        return SimulatedUser(w, "boltzmann", beta=betas[n]), LearnerConfig(strategy, p_hat=0.9, beta_hat=betas[n])
+    def learner(strategy: str, regions: str, p_hat: float, beta_hat: float) -> LearnerConfig:
+        # MVR keeps the current path as the thesis ran it (6.3); MERR keeps it by definition
+        return LearnerConfig(strategy, p_hat=p_hat, beta_hat=beta_hat, keep_current=True, region_prior=regions)
 
-    def exp2(n: int, w: np.ndarray, strategy: str, p: float) -> tuple[SimulatedUser, LearnerConfig]:
-        return SimulatedUser(w, "accuracy", p=p), LearnerConfig(strategy, p_hat=p, beta_hat=betas[n])
+    def exp1(n: int, w: np.ndarray, strategy: str, regions: str) -> tuple[SimulatedUser, LearnerConfig]:
+        return SimulatedUser(w, "boltzmann", beta=betas[n]), learner(strategy, regions, 0.9, betas[n])
+
+    def exp2(n: int, w: np.ndarray, strategy: str, pr: tuple[float, str]) -> tuple[SimulatedUser, LearnerConfig]:
+        return SimulatedUser(w, "accuracy", p=pr[0]), learner(strategy, pr[1], pr[0], betas[n])
 
     def exp3(n: int, w: np.ndarray, strategy: str, pp: tuple[float, float]) -> tuple[SimulatedUser, LearnerConfig]:
         return SimulatedUser(w, "accuracy", p=pp[0]), LearnerConfig(strategy, p_hat=pp[1])
 
-    run(1, 30, exp1, [("MERR", "merr", None), ("MVR", "mvr", None)])
-    run(2, 30, exp2, [(f"{s.upper()} p={p}", s, p) for p in (0.9, 0.8) for s in ("merr", "mvr")])
+    run(1, 30, exp1, [("MERR", "merr", "volume"), (UNIFORM, "merr", "uniform"), ("MVR", "mvr", "volume")])
+    run(
+        2,
+        30,
+        exp2,
+        [
+            (f"{label} p={p}", s, (p, regions))
+            for p in (0.9, 0.8)
+            for label, s, regions in (
+                ("MERR", "merr", "volume"),
+                (UNIFORM, "merr", "uniform"),
+                ("MVR", "mvr", "volume"),
+            )
+        ],
+    )
     for n in (26, 52):
         cells = [(f"{n} p={p} p_hat={ph:.2f}", "merr", (p, ph)) for p in (0.7, 0.85) for ph in (p - 0.1, p, p + 0.1)]
         run(3, 20, exp3, cells, only=n)

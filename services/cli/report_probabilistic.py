@@ -271,8 +271,14 @@ SETUP_NOTES = [
     "its Mobile spec had 18 areas on a lattice).",
     "- Regions (chapter 6) are approximated by the pre-sampled weights whose optimal path a candidate is; the user's "
     "region is the one of the user's optimal path (posterior 0 when the pool never found that path).",
-    "- MVR's posterior of the user's region is the share of its Metropolis-Hastings samples whose optimal candidate "
-    "is the user's path; MVR and Entropy use 100 samples.",
+    "- MERR's region prior is each region's share of the pre-sampled weights (its volume under the uniform weight "
+    'prior); the thesis\' uniform prior over regions runs beside it as "MERR, uniform regions".',
+    "- MVR is Sadigh et al. 2017's volume removal: its user model min(1, exp(-beta (c_i - c_j))) scores the queries "
+    "and samples the posterior, with the current path kept as the thesis ran it; the simulated users of "
+    "experiment 1 answer by the logistic model. MVR's posterior of the user's region is the share of its "
+    "Metropolis-Hastings samples whose optimal candidate is the user's path; MVR and Entropy use 100 samples.",
+    "- Candidates within 1e-3 of each feature's range are one candidate (the scale-aware tolerance); no query asks "
+    "about two of them.",
     "- The Boltzmann scale beta is set so that a median candidate pair is answered right with probability 0.9 "
     "in chapter 6 (the thesis tuned it by hand to about 0.9) and 0.99 in Mobile (the thesis measured 99 %).",
     "- Chapter 7 weights, time included, lie on the positive unit sphere (the planner needs non-negative costs); "

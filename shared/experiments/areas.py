@@ -114,9 +114,14 @@ def build_setup(
 
 
 def unit_sphere_weights(d: int, rng: np.random.Generator, time_floor: float = 0.05) -> FloatArray:
-    """A weight uniform on the positive part of the unit sphere, the time weight at least ``time_floor``."""
+    """A weight uniform on the positive part of the unit sphere, the time weight at least ``time_floor``.
+
+    The time weight t is raised to ``time_floor |w_rest| / sqrt(1 - time_floor^2)`` when below it,
+    so that ``t / |w| >= time_floor`` after normalizing.
+    """
     w = np.abs(rng.standard_normal(d))
-    w[-1] = max(w[-1], time_floor * float(np.linalg.norm(w)))
+    rest = float(np.linalg.norm(w[:-1]))
+    w[-1] = max(w[-1], time_floor * rest / np.sqrt(1.0 - time_floor**2) * (1.0 + 1e-9))
     return np.asarray(w / np.linalg.norm(w), dtype=np.float64)
 
 

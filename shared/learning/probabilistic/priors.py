@@ -63,10 +63,14 @@ class Prior:
     def describe(self) -> str:
         if self.kind != "box":
             return f"uniform on the unit {self.kind} in R^{self.dim}"
-        lo, hi = self.lower, self.upper
-        if np.all(lo == lo[0]) and np.all(hi == hi[0]):
-            return f"uniform box [{lo[0]:g}, {hi[0]:g}]^{self.dim}"
-        return "uniform box " + " x ".join(f"[{a:g}, {b:g}]" for a, b in zip(lo, hi, strict=True))
+        runs: list[tuple[float, float, int]] = []  # consecutive equal intervals: (low, high, count)
+        for a, b in zip(self.lower.tolist(), self.upper.tolist(), strict=True):
+            if runs and runs[-1][:2] == (a, b):
+                runs[-1] = (a, b, runs[-1][2] + 1)
+            else:
+                runs.append((a, b, 1))
+        parts = [f"[{a:g}, {b:g}]" + (f"^{n}" if n != 1 else "") for a, b, n in runs]
+        return "uniform box " + " x ".join(parts)
 
     def sample(self, n: int, rng: np.random.Generator) -> FloatArray:
         """``n`` uniform draws (n x D).

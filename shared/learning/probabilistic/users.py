@@ -4,6 +4,8 @@
 * ``accuracy``: that path with probability p, the other with 1 - p (eqs. 6.2, 7.6);
 * ``boltzmann``: ``P(P over Q) = 1 / (1 + exp(beta (c(P) - c(Q))))`` (eq. 7.14 for costs:
   the thesis writes it for rewards, ``e^c`` on top; with costs the lower one is likelier).
+
+Their hidden weights (:class:`HiddenWeights`) are drawn from the weight prior or taken from a list.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from shared.errors import InvalidInput
+from shared.learning.probabilistic.priors import Prior
 
 FloatArray = npt.NDArray[np.float64]
 USER_MODELS = ("deterministic", "accuracy", "boltzmann")
@@ -53,3 +56,31 @@ class SimulatedUser:
 
     def prefers_first(self, fa: FloatArray, fb: FloatArray, rng: np.random.Generator) -> bool:
         return bool(rng.random() < self.prob_first(fa, fb))
+
+
+@dataclass(frozen=True, eq=False)
+class HiddenWeights:
+    """Where simulated users' hidden weights come from: prior draws, or a list (given, or a file's ``weights``).
+
+    Trial t of a listed source gets row ``t mod K``; every row must lie in the prior (a row
+    outside is refused with its index, field ``users[i]``).
+    """
+
+    prior: Prior
+    listed: FloatArray | None = None
+
+    def __post_init__(self) -> None:
+        if self.listed is not None:
+            if self.listed.ndim != 2 or self.listed.shape[0] < 1:
+                raise InvalidInput("users", f"a K x {self.prior.dim} list of weights", self.listed.shape)
+            self.prior.check(self.listed, "users")
+
+    def describe(self) -> str:
+        if self.listed is None:
+            return f"drawn from the prior ({self.prior.describe()})"
+        return f"{self.listed.shape[0]} listed weights, one per trial in turn"
+
+    def draw(self, trial: int, rng: np.random.Generator) -> FloatArray:
+        if self.listed is None:
+            return np.asarray(self.prior.sample(1, rng)[0], dtype=np.float64)
+        return np.asarray(self.listed[trial % self.listed.shape[0]], dtype=np.float64)

@@ -3,8 +3,10 @@
 import numpy as np
 import pytest
 
+from shared.errors import InvalidInput
+from shared.experiments.peers import public_style_set
 from shared.experiments.probabilistic import FileOracle, PlannerOracle, presampled_pool, simulate
-from shared.learning.probabilistic.candidates import CandidateFile
+from shared.learning.probabilistic.candidates import CandidateFile, distinct
 from shared.learning.probabilistic.learners import STRATEGIES, LearnerConfig
 from shared.learning.probabilistic.users import SimulatedUser
 from tests.thesis_example import TASK, example_planner
@@ -55,3 +57,27 @@ def test_regret_finds_the_users_path_on_fig_4_3_and_the_incremental_pool_plans_l
         assert rec.path_error[-1] == pytest.approx(0.0)
         calls[strategy] = oracle.calls
     assert calls["regret-incremental"] < calls["regret"]
+
+
+@pytest.mark.parametrize("strategy", STRATEGIES)
+def test_negative_rewards_give_no_negative_error_in_any_strategy(strategy: str) -> None:
+    """Rewards of mixed sign, unit-sphere users: the difference form of eq. 7.4 is never below 0."""
+    f, w = public_style_set(60, 3, near_duplicates=3, rng=np.random.default_rng(4), cloud=3000)
+    keep = distinct(-f)
+    src = CandidateFile(-f[keep], w[keep], -np.ones(3), np.ones(3), "reward", "sphere")
+    rng = np.random.default_rng(3)
+    user = SimulatedUser(src.prior.sample(1, rng)[0], "boltzmann", beta=5.0)
+    pool = None if strategy == "regret-incremental" else src.pool(rng, 100)
+    cfg = LearnerConfig(strategy, beta_hat=5.0, regret_form="difference")
+    rec = simulate(cfg, FileOracle(src), user, iterations=4, rng=rng, pool=pool, error_form="difference")
+    assert min(rec.path_error) >= 0 and all(0 <= r <= 1 for r in rec.relative_reward)
+    assert all(-1 <= a <= 1 for a in rec.alignment)
+    with pytest.raises(InvalidInput, match="positive optimal"):  # these rewards have no ratio form
+        simulate(LearnerConfig("merr"), FileOracle(src), user, iterations=1, rng=rng, pool=pool, error_form="ratio")
+
+
+def test_a_user_outside_the_prior_is_refused() -> None:
+    src = random_file()
+    user = SimulatedUser(np.array([0.5, 1.5, 0.2, 0.1]))
+    with pytest.raises(InvalidInput, match=r"user\[0\]"):
+        simulate(LearnerConfig("merr"), FileOracle(src), user, iterations=1, rng=np.random.default_rng(0))
