@@ -170,6 +170,11 @@ def targets(sel: list[PeerRun], strategies: list[str], k: int) -> list[str]:
         lines.append(
             f"- regret within 0.05 of entropy in relative reward: {a:.3f} vs {b:.3f} ({'met' if ok else 'missed'})"
         )
+    if {"merr", "merr (uniform regions)"} <= set(strategies):
+        a, b = mean("merr", "relative_reward"), mean("merr (uniform regions)", "relative_reward")
+        lines.append(
+            f"- (measured, no target) MERR's relative reward, volume vs uniform region prior: {a:.3f} vs {b:.3f}"
+        )
     shares = {s: flips([r for r in sel if r.beta == beta and r.strategy == s]) for s in strategies}
     over = [f"{s} {v:.0%}" for s, v in shares.items() if v > 0.10]
     lines.append(

@@ -21,7 +21,7 @@ Candidate files may hold rewards (to maximize) instead of costs: they are negate
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
@@ -101,6 +101,7 @@ class Pool:
     tolerance: float
     costs: FloatArray
     opt: IntArray
+    memo: dict[object, object] = field(default_factory=dict, repr=False)  # what strategies derive from the pool
 
     @property
     def n(self) -> int:

@@ -24,6 +24,7 @@ from shared.learning.probabilistic.candidates import Pool
 from shared.planning.metrics import relative_error
 
 FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
 
 
 def offset(form: str) -> float:
@@ -45,19 +46,40 @@ def regret_matrix(pool: Pool, form: str = "ratio") -> FloatArray:
     return np.asarray(err + offset(form), dtype=np.float64)
 
 
+def symmetric_regret(pool: Pool, form: str = "ratio") -> tuple[FloatArray, BoolArray]:
+    """``r(w_m, w_n) + r(w_n, w_m)`` for all weight pairs, and which pairs' optimal paths are equivalent.
+
+    Both depend on the pool alone: computed once per pool and form and kept in ``pool.memo``.
+    """
+    key = ("symmetric regret", form)
+    if key not in pool.memo:
+        rg = regret_matrix(pool, form)
+        pool.memo[key] = (rg + rg.T, pool.equivalent[pool.opt[:, None], pool.opt[None, :]])
+    found = pool.memo[key]
+    assert isinstance(found, tuple)
+    return found[0], found[1]
+
+
 def probabilistic_regret(pool: Pool, posterior: FloatArray, form: str = "ratio") -> FloatArray:
     """``R[m, n] = P(w_m | U) P(w_n | U) (r(w_m, w_n) + r(w_n, w_m))`` (eq. 7.12) for all weight pairs."""
-    rg = regret_matrix(pool, form)
-    return np.asarray(posterior[:, None] * posterior[None, :] * (rg + rg.T), dtype=np.float64)
+    sym, _ = symmetric_regret(pool, form)
+    return np.asarray(posterior[:, None] * sym * posterior[None, :], dtype=np.float64)
 
 
 def max_regret_pair(pool: Pool, posterior: FloatArray, form: str = "ratio") -> tuple[int, int] | None:
-    """Weights (m, n) maximizing eq. 7.12 over all pairs whose optimal paths are not equivalent (eq. 7.13)."""
-    score = probabilistic_regret(pool, posterior, form)
-    score[pool.equivalent[pool.opt[:, None], pool.opt[None, :]]] = -np.inf
-    k = int(np.argmax(score))
-    m, n = divmod(k, score.shape[1])
-    return None if not np.isfinite(score[m, n]) else (m, n)
+    """Weights (m, n) maximizing eq. 7.12 over all pairs whose optimal paths are not equivalent (eq. 7.13).
+
+    Regrets are >= 0, so the pairs with equivalent paths get the score -1 (times the posteriors).
+    """
+    key = ("masked symmetric regret", form)
+    if key not in pool.memo:
+        sym, same = symmetric_regret(pool, form)
+        pool.memo[key] = np.where(same, -1.0, sym)
+    masked = pool.memo[key]
+    assert isinstance(masked, np.ndarray)
+    score = posterior[:, None] * masked * posterior[None, :]
+    m, n = divmod(int(np.argmax(score)), score.shape[1])
+    return None if masked[m, n] < 0 else (m, n)
 
 
 def max_regret_against(
