@@ -235,4 +235,9 @@ NOTES = [
     "others choose both candidates, as published.",
     "- MERR and regret assume the thesis' constant accuracy (p_hat 0.9 and 0.85), not the users' beta: their "
     "queries do not see how hard a pair is to answer.",
+    "- Where MERR misses the coin-flip target: under the constant accuracy of eq. 6.2 every answer is equally "
+    "informative whatever the pair's reward gap, so eq. 6.10 picks the pair that splits the regions' posterior most "
+    "evenly, and near the user's optimum that pair is often one the user can hardly tell apart (thesis 6.4 names "
+    "this limitation of the model). Such pairs differ by far more than the equivalence tolerance: they are hard for "
+    "this user, not near-duplicates. At beta 1 every strategy's share is high because the users themselves are noisy.",
 ]

@@ -66,14 +66,6 @@ class PlannerOracle:
         self.planner, self.task, self.calls = planner, task, 0
         self.prior, self.tolerance = Prior.box(lower, upper), TOLERANCE
 
-    @property
-    def lower(self) -> FloatArray:
-        return self.prior.lower
-
-    @property
-    def upper(self) -> FloatArray:
-        return self.prior.upper
-
     def optimal(self, weights: FloatArray) -> FloatArray:
         self.calls += weights.shape[0]
         scaled = weights[:, :-1] / weights[:, -1:]  # the optimum of t + phi . w / w_t is scale-free
