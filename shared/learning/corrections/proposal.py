@@ -1,0 +1,115 @@
+"""Proposing a rule from a correction the specification cannot explain (thesis 10.2).
+
+A correction ``Q`` of shown paths ``P^1, P^2`` is *explained* by the specification when some
+weights of its feasible set ``F`` (eq. 5.3) make ``Q`` cheaper than each: ``F`` intersected with
+the half-spaces ``(phi(Q) - phi(P^i)) w <= t(P^i) - t(Q) - eps`` (eq. 4.5) is not empty.
+
+If it is empty, the correction is learned on the cost map instead (the QP of eqs. 9.11-9.12 from
+``w = 1``, motion weights fixed at 1 since they are no rule of the specification), and the cells
+whose weight moved form the proposal: cells with ``|w_j - 1|`` at least ``share`` of the largest
+move, grouped into 8-connected components; the component with the largest total increase (a
+penalty; a reward only if nothing increased) becomes one polygon (the union of its cells, each
+grown by 1 % so that cells touching at a corner join) with one weight, the mean ``w_j - 1`` of its
+cells: the extra cost per metre driven inside, i.e. the weight of an ``avoid_zone`` measured in
+metres (feature mode ``length``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import shapely
+from scipy import ndimage
+from shapely.geometry import Polygon, box
+
+from shared.errors import InvalidInput
+from shared.learning.corrections.features import CorrectionFeatures
+from shared.learning.corrections.qp import CorrectionQP, QpOptimal
+from shared.learning.feasible import FeasibleSetLP
+from shared.learning.feedback import HalfSpaces
+from shared.learning.unified import Comparison, half_spaces
+from shared.rules.model import Rule, RuleKind
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+
+def explained(lp: FeasibleSetLP, feasible: HalfSpaces, new: Sequence[Comparison], eps: float) -> bool:
+    """Whether ``F`` with the comparisons of a correction still holds some weights."""
+    rows = half_spaces(list(new), lp.dim, eps)
+    return not lp.is_empty(np.vstack([feasible.a, rows.a]), np.concatenate([feasible.b, rows.b]))
+
+
+@dataclass(frozen=True, eq=False)
+class ProposedRule:
+    """A connected group of cost-map cells as one polygon with one weight (``sign`` +1 penalty, -1 reward)."""
+
+    polygon: Polygon
+    cells: IntArray
+    weight: float
+    sign: int
+
+    def to_rule(self, rule_id: str, name: str = "Proposed from a correction") -> Rule:
+        """The proposal as an ``avoid_zone`` rule; the rule vocabulary has no reward zone."""
+        if self.sign < 0:
+            raise InvalidInput("proposal", "a penalty area (the rules have no reward zone)", "a reward area")
+        return Rule(rule_id, RuleKind.AVOID_ZONE, self.polygon, name=name)
+
+
+def propose_rule(
+    features: CorrectionFeatures,
+    corrections: Sequence[tuple[FloatArray, FloatArray]],
+    *,
+    lam: float = 0.5,
+    eps: float = 0.01,
+    share: float = 0.25,
+) -> ProposedRule | None:
+    """The rule that explains ``corrections`` (pairs ``(x_P, x_Q)`` of correction features), or None.
+
+    ``x = [phi, eta]`` as planned by the correction features' planner. Motion weights stay 1, so a
+    row reads ``(phi(Q) - phi(P)) w <= -eps - (eta(Q) - eta(P)) . 1``.
+    """
+    if not corrections:
+        raise InvalidInput("corrections", "at least one (shown, corrected) pair")
+    if not 0 < share <= 1:
+        raise InvalidInput("share", "a fraction in (0, 1]", share)
+    m = features.n_cells
+    d = np.vstack([q - p for p, q in corrections])
+    a, rhs = d[:, :m], -eps - d[:, m:].sum(axis=1)
+    qp = CorrectionQP(m, 0, features.cost_map.neighbour_pairs(), lam=lam)
+    result = qp.solve(a, rhs)
+    if not isinstance(result, QpOptimal):
+        return None
+    delta = result.w - 1.0
+    top = float(np.abs(delta).max())
+    if top <= 1e-9:
+        return None
+    cmap = features.cost_map
+    best: tuple[float, IntArray, int] | None = None
+    for sign in (1, -1):
+        moved = np.zeros(cmap.shape, dtype=bool)
+        hit = sign * delta >= share * top
+        moved[cmap.rc[hit, 0], cmap.rc[hit, 1]] = True
+        labels, n = ndimage.label(moved, structure=np.ones((3, 3)))
+        for k in range(1, n + 1):
+            rows, cols = np.nonzero(labels == k)
+            cells = cmap.lookup[rows, cols]
+            mass = float(np.abs(delta[cells]).sum())
+            if best is None or (sign > 0 and best[2] < 0) or (sign == best[2] and mass > best[0]):
+                best = (mass, np.sort(cells), sign)
+        if best is not None:
+            break  # a penalty group wins over any reward group
+    assert best is not None
+    _, cells, sign = best
+    grow = 0.01 * cmap.cell_m
+    (ox, oy), s = cmap.origin, cmap.cell_m
+    squares = [
+        box(ox + c * s - grow, oy + r * s - grow, ox + (c + 1) * s + grow, oy + (r + 1) * s + grow)
+        for r, c in cmap.rc[cells]
+    ]
+    union = shapely.union_all(squares)
+    polygon = union if isinstance(union, Polygon) else max(union.geoms, key=lambda g: g.area)  # type: ignore[attr-defined]
+    return ProposedRule(polygon, cells, float(delta[cells].mean()), sign)

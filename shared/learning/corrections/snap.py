@@ -1,0 +1,114 @@
+"""Snapping an operator's correction to the motion graph (thesis 9.1: via-points on the map).
+
+The operator clicks via-points ``x_1, ..., x_m`` (map-frame metres). The snapped correction is
+the cheapest path under the given weights from the task's start through a state at (the lattice
+position nearest) each via-point in order to the goal:
+
+    min over q_1 in S(x_1), ..., q_m in S(x_m) of  d(start, q_1) + d(q_1, q_2) + ... + d(q_m, goal),
+
+with ``S(x)`` all states (headings, speeds) at ``x`` and ``d`` the shortest-path cost with edge
+costs ``c(e) = t(e) + Phi[e] . w``. It is solved exactly, layer by layer: Dijkstra from a virtual
+source joined to the states of the previous layer by edges costing their distance labels
+(plus one constant, which changes no argmin), so the heading and speed at each via-point are
+chosen for the whole path, not greedily per segment.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+import scipy.sparse as sp
+from scipy.sparse.csgraph import dijkstra
+
+from shared.errors import InvalidInput, PlanningError
+from shared.planning.dijkstra import InProcessPlanner
+from shared.planning.task import PlanResult, Task
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+
+def _via_states(planner: InProcessPlanner, task: Task, xy: tuple[float, float], k: int) -> IntArray:
+    g = planner.graph
+    if g.kind == "abstract":
+        v = int(xy[0])
+        if v != xy[0] or not 0 <= v < g.n_states:
+            raise InvalidInput(f"via[{k}]", "a vertex of the graph", xy)
+        return np.array([v], dtype=np.int64)
+    pos = g.nearest_position(*xy)
+    if pos < 0:
+        raise InvalidInput(f"via[{k}]", "a point on free floor of the map", xy)
+    return g.states_at_position(pos)
+
+
+def _cheapest_edges(planner: InProcessPlanner, costs: FloatArray) -> tuple[sp.csr_matrix, IntArray, IntArray]:
+    """The graph with one edge per (u, v) (the cheapest of parallel ones), and that edge's id per pair."""
+    g = planner.graph
+    key = g.edge_src.astype(np.int64) * g.n_states + g.edge_dst
+    order = np.lexsort((costs, key))
+    first = np.ones(order.size, dtype=bool)
+    first[1:] = key[order][1:] != key[order][:-1]
+    pick = order[first]
+    n = g.n_states
+    m = sp.csr_matrix((costs[pick], (g.edge_src[pick], g.edge_dst[pick])), shape=(n + 1, n + 1))
+    return m, np.asarray(key[pick], dtype=np.int64), pick.astype(np.int64)
+
+
+def snap(planner: InProcessPlanner, task: Task, via: Sequence[tuple[float, float]], w: npt.ArrayLike) -> PlanResult:
+    """The cheapest path of ``task`` under weights ``w`` through ``via`` in order (see the module)."""
+    g = planner.graph
+    wv = np.asarray(w, dtype=np.float64)
+    costs = planner.edge_costs(wv)
+    base, keys, edge_of = _cheapest_edges(planner, costs)
+    n = g.n_states
+    layers = [planner.resolve_start(task), *[_via_states(planner, task, p, k) for k, p in enumerate(via)]]
+    layers.append(planner.resolve_goal(task))
+    dist = np.full(n, np.inf)
+    dist[layers[0]] = 0.0
+    preds: list[npt.NDArray[np.int32]] = []
+    for layer in layers[1:]:
+        src = np.nonzero(np.isfinite(dist))[0]
+        if src.size == 0:
+            break
+        offset = 1.0 - float(dist[src].min())
+        extra = sp.csr_matrix((dist[src] + offset, (np.full(src.size, n), src)), shape=(n + 1, n + 1))
+        d2, pred2 = dijkstra(sp.csr_matrix(base + extra), indices=np.array([n]), return_predecessors=True)
+        d = np.asarray(d2, dtype=np.float64).ravel()
+        preds.append(np.asarray(pred2, dtype=np.int32).ravel())
+        dist = np.full(n, np.inf)
+        dist[layer] = d[layer] - offset
+    if not np.isfinite(dist).any() or len(preds) < len(layers) - 1:
+        raise PlanningError(f"task {task.task_id}: no path from the start through every via-point to the goal")
+    state = int(np.argmin(dist))
+    chain: list[int] = []
+    for pred in reversed(preds):  # backtrack each layer to the state where it left the virtual source
+        while int(pred[state]) != n:
+            u = int(pred[state])
+            chain.append(int(edge_of[np.searchsorted(keys, u * n + state)]))
+            state = u
+    edges = np.array(chain[::-1], dtype=np.int64)
+    return path_result(planner, task.task_id, edges, wv)
+
+
+def path_result(planner: InProcessPlanner, task_id: str, edges: IntArray, w: FloatArray) -> PlanResult:
+    """The :class:`PlanResult` of a path given by its edges (consecutive edges must connect)."""
+    g = planner.graph
+    if edges.size and not bool(np.all(g.edge_dst[edges[:-1]] == g.edge_src[edges[1:]])):
+        raise InvalidInput("edges", "a connected sequence of edges")
+    states = np.concatenate([[g.edge_src[edges[0]]] if edges.size else [], g.edge_dst[edges]]).astype(np.int64)
+    durations = g.edge_duration[edges]
+    phi = np.asarray(planner.features.phi[edges].sum(axis=0), dtype=np.float64).ravel()
+    travel = float(durations.sum())
+    return PlanResult(
+        task_id=task_id,
+        states=states,
+        edges=edges,
+        primitives=g.edge_primitive[edges].astype(np.int64),
+        arrival=np.concatenate([[0.0], np.cumsum(durations)]),
+        travel_time=travel,
+        phi=phi,
+        cost=travel + float(phi @ np.where(phi > 0, w, 0.0)),
+        poses=planner.poses(states),
+    )
