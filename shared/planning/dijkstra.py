@@ -132,7 +132,17 @@ class InProcessPlanner:
             tail_edges.append(int(pred_bwd[state]))
             state = int(g.edge_dst[pred_bwd[state]])
         edges = np.array(head[::-1] + tail_edges, dtype=np.int64)
-        states = np.concatenate([[start], g.edge_dst[edges]]).astype(np.int64)
+        return self.path_result(task_id, edges, w, start=start)
+
+    def path_result(self, task_id: str, edges: IntArray, w: FloatArray, *, start: int | None = None) -> PlanResult:
+        """The :class:`PlanResult` of a path given by its edges (from ``start`` when it has none)."""
+        g = self.graph
+        if edges.size and not bool(np.all(g.edge_dst[edges[:-1]] == g.edge_src[edges[1:]])):
+            raise InvalidInput("edges", "a connected sequence of edges")
+        first = int(g.edge_src[edges[0]]) if edges.size else start
+        if first is None:
+            raise InvalidInput("start", "the start state of a path without edges")
+        states = np.concatenate([[first], g.edge_dst[edges]]).astype(np.int64)
         durations = g.edge_duration[edges]
         phi = np.asarray(self._phi[edges].sum(axis=0), dtype=np.float64).ravel()
         travel = float(durations.sum())

@@ -89,26 +89,4 @@ def snap(planner: InProcessPlanner, task: Task, via: Sequence[tuple[float, float
             chain.append(int(edge_of[np.searchsorted(keys, u * n + state)]))
             state = u
     edges = np.array(chain[::-1], dtype=np.int64)
-    return path_result(planner, task.task_id, edges, wv)
-
-
-def path_result(planner: InProcessPlanner, task_id: str, edges: IntArray, w: FloatArray) -> PlanResult:
-    """The :class:`PlanResult` of a path given by its edges (consecutive edges must connect)."""
-    g = planner.graph
-    if edges.size and not bool(np.all(g.edge_dst[edges[:-1]] == g.edge_src[edges[1:]])):
-        raise InvalidInput("edges", "a connected sequence of edges")
-    states = np.concatenate([[g.edge_src[edges[0]]] if edges.size else [], g.edge_dst[edges]]).astype(np.int64)
-    durations = g.edge_duration[edges]
-    phi = np.asarray(planner.features.phi[edges].sum(axis=0), dtype=np.float64).ravel()
-    travel = float(durations.sum())
-    return PlanResult(
-        task_id=task_id,
-        states=states,
-        edges=edges,
-        primitives=g.edge_primitive[edges].astype(np.int64),
-        arrival=np.concatenate([[0.0], np.cumsum(durations)]),
-        travel_time=travel,
-        phi=phi,
-        cost=travel + float(phi @ np.where(phi > 0, w, 0.0)),
-        poses=planner.poses(states),
-    )
+    return planner.path_result(task.task_id, edges, wv, start=int(layers[0][0]))

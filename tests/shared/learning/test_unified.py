@@ -8,7 +8,7 @@ from shapely.geometry import box
 
 from shared.errors import Conflict, InvalidInput
 from shared.learning import session as ls
-from shared.learning.corrections.snap import path_result, snap
+from shared.learning.corrections.snap import snap
 from shared.learning.unified import (
     ChoiceFeedback,
     CorrectionFeedback,
@@ -58,7 +58,7 @@ def session_rows(
     new = InProcessPlanner(planner.graph, f)
 
     def cand(r: PlanResult) -> ls.Candidate:
-        return ls.Candidate(np.zeros(f.dim), path_result(new, r.task_id, r.edges, np.zeros(f.dim)))
+        return ls.Candidate(np.zeros(f.dim), new.path_result(r.task_id, r.edges, np.zeros(f.dim)))
 
     tasks = (ACROSS, BACK)
     cfg = ls.SessionConfig("s", "floor", 2, "h", tasks, {}, "deterministic:minSearch", 20, 0, f.lower, f.upper, EPS)
