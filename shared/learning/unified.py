@@ -114,6 +114,17 @@ def half_spaces(items: Sequence[Comparison], dim: int, eps: float) -> HalfSpaces
     return HalfSpaces(np.vstack([r.a for r in rows]), np.concatenate([r.b for r in rows]))
 
 
+def preference_rows(items: Sequence[Comparison]) -> FloatArray:
+    """``h_k = [phi_better - phi_other, t_better - t_other]`` per untied comparison, for the posteriors
+    of ``shared/learning/probabilistic`` (weights ``[w, 1]``): each row is one likelihood term, so a
+    correction brings ``p^QA`` and ``p^QB`` (eqs. 6.2, 7.6); a tie teaches these models nothing."""
+    rows = [np.append(c.better_phi - c.other_phi, c.better_t - c.other_t) for c in items if not c.tied]
+    if not rows:
+        dim = items[0].better_phi.size + 1 if items else 0
+        return np.zeros((0, dim))
+    return np.vstack(rows)
+
+
 def feasible_set(items: Sequence[Feedback], features: FeatureMatrix, duration: FloatArray, eps: float) -> HalfSpaces:
     """The learned rows ``A w <= b`` of ``F`` (eq. 5.3) from all feedback, under ``features``."""
     return half_spaces(comparisons(items, features, duration), features.dim, eps)

@@ -9,6 +9,7 @@ from shapely.geometry import box
 from shared.errors import Conflict, InvalidInput
 from shared.learning import session as ls
 from shared.learning.corrections.snap import snap
+from shared.learning.probabilistic.posterior import accuracy_loglik
 from shared.learning.unified import (
     ChoiceFeedback,
     CorrectionFeedback,
@@ -16,6 +17,7 @@ from shared.learning.unified import (
     comparisons,
     correct,
     feasible_set,
+    preference_rows,
 )
 from shared.planning import InProcessPlanner, Pose, Task
 from shared.planning.task import PlanResult
@@ -104,6 +106,10 @@ def test_a_correction_is_two_comparisons_and_beats_both_paths() -> None:
     rows = feasible_set([CorrectionFeedback(q.edges, (a.edges, b.edges))], f, graph.edge_duration, EPS)
     w = np.full(f.dim, 100.0)  # weights for which q is optimal satisfy both rows
     assert rows.contains(w) and not rows.contains(np.zeros(f.dim))
+    h = preference_rows(cs)  # the two likelihood terms p^QA, p^QB of a posterior over [w, 1]
+    assert h.shape == (2, f.dim + 1)
+    assert accuracy_loglik(h, np.append(w, 1.0)[None, :], 0.9)[0] == pytest.approx(2 * np.log(0.9))
+    assert accuracy_loglik(h, np.append(np.zeros(f.dim), 1.0)[None, :], 0.9)[0] < 2 * np.log(0.9)
 
 
 def test_bad_feedback_is_refused() -> None:
