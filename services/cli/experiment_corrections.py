@@ -290,6 +290,20 @@ def run(args: argparse.Namespace, roadmap: tuple[InProcessPlanner, list[Task]]) 
         "its optimum; that is why training errors can rise again after reaching 0.",
         "- 10.2 has no experiment in the thesis; the comparison uses the deterministic learner of chapters 4-5 "
         "with an operator who corrects when both shown paths are more than 5 % worse than its optimum.",
+        "",
+        "## Reading the numbers",
+        "",
+        "- The thesis gives no initial error; ours (the prior's paths, median 0.12-0.15) is what the learners "
+        "start from, so compare the drop and the order of the variants rather than absolute values.",
+        "- With 5 training tasks (Figure 9.3) 20 iterations suffice to train every lambda to about 0, so lambda "
+        "shows no clear effect here, on the training or the test tasks; the thesis saw lambda 0 stall at 0.09. "
+        "With 10 training tasks (Figures 9.4, 9.5) the naive update fits the training tasks as well as the QP but "
+        "barely improves the test tasks, the thesis' main finding.",
+        "- 'Trials with final train error 0' needs every training task at 0; with 10 tasks all 20 iterations are "
+        "used and a task found fine early can lose its optimum later (Algorithm 7 does not revisit it), hence "
+        "few trials at exactly 0. `CorrectionsLearner.revisit` removes that effect.",
+        "- QP times include lambda 0.99, whose problem is badly conditioned (regularisation weight 0.01): its "
+        "updates take about twice as long as at lambda 0.5 and make most of the p95.",
     ]
     command = (
         f"prefleet experiment corrections --correction-trials {args.correction_trials} --correction-iterations "
