@@ -19,8 +19,9 @@ approved returns to ``Z``. With it, the session ends only when every task's opti
 the final weights was approved, i.e. ``Err = 0`` on the training tasks; it still ends, because
 every correction removes a path for good and only corrections bring tasks back.
 
-When the corrections contradict each other (the QP is infeasible, e.g. an imperfect operator)
-the oldest corrections are set aside until it is feasible again, as the deterministic learner
+A correction no weights can explain (``Q`` at least as long in every cell and primitive as ``P``)
+is set aside at once. When the corrections contradict each other (the QP is infeasible, e.g. an
+imperfect operator) the oldest corrections are set aside until it is feasible again, as the deterministic learner
 does with answers (thesis 5.5.3); the state lists them in ``dropped``.
 """
 
@@ -169,6 +170,11 @@ class CorrectionsLearner:
         approved = tuple(a for a in state.approved if a[0] not in back)
         return replace(state, active=tuple(sorted((*state.active, *back))), approved=approved)
 
+    def contradictory(self, c: Correction) -> bool:
+        """No ``w >= 0, u >= 1`` makes ``Q`` cheaper than ``P``: ``x_Q - x_P >= 0`` in every component
+        (then ``(x_Q - x_P) . [w, u] >= sum of its motion part >= 0 > -eps``)."""
+        return bool(np.all(c.x_q - c.x_p >= 0.0))
+
     def rows(self, corrections: Sequence[Correction]) -> tuple[FloatArray, FloatArray]:
         """``a [w, u] <= b`` of eq. 9.10: rows ``x_Q - x_P``, right-hand sides ``-eps``."""
         if not corrections:
@@ -181,8 +187,11 @@ class CorrectionsLearner:
     ) -> tuple[FloatArray, FloatArray, tuple[int, ...]]:
         """Eq. 9.11 over all corrections; the oldest are set aside while the QP is infeasible."""
         assert self.qp is not None
-        kept = [c for c in corrections if c.iteration not in state.dropped]
         dropped = list(state.dropped)
+        for c in corrections:  # a correction no weights can explain alone never enters the QP
+            if c.iteration not in dropped and self.contradictory(c):
+                dropped.append(c.iteration)
+        kept = [c for c in corrections if c.iteration not in dropped]
         while kept:
             result = self.qp.solve(*self.rows(kept))
             if isinstance(result, QpOptimal):

@@ -114,3 +114,23 @@ def test_naive_learner_changes_only_cell_weights() -> None:
     assert s is not None and q is not None
     state = learner.update(state, s, q)
     assert np.all(state.u == 1.0) and set(np.unique(state.w)) <= {0.5, 1.0, 2.0} and np.any(state.w != 1.0)
+
+
+def test_a_correction_no_weights_explain_is_set_aside_and_learning_goes_on() -> None:
+    planner, f, edges = grid3()
+    rng = np.random.default_rng(7)
+    w_star, u_star = rng.uniform(0, 4, f.n_cells), np.full(f.n_motions, 2.0)
+    w_star[4] = 20.0
+    correct = brute_force_corrector(edges, w_star, u_star, adversarial=False)
+    learner = CorrectionsLearner(f, lam=0.5, eps=EPS)
+    state = learner.start(len(TASKS))
+    while not state.corrections:
+        s = learner.propose(state, planner, TASKS, rng)
+        assert s is not None
+        state = learner.update(state, s, correct(planner, TASKS[s.task_index], s.path))
+    learned = state.w.copy()
+    s = learner.propose(state, planner, TASKS, rng)
+    assert s is not None
+    state = learner.update(state, s, s.path)  # "corrected" to the very path shown: Q = P
+    assert state.dropped == (s.iteration,)
+    np.testing.assert_allclose(state.w, learned, atol=1e-6)  # the earlier correction still counts
