@@ -11,6 +11,9 @@ costs ``c(e) = t(e) + Phi[e] . w``. It is solved exactly, layer by layer: Dijkst
 source joined to the states of the previous layer by edges costing their distance labels
 (plus one constant, which changes no argmin), so the heading and speed at each via-point are
 chosen for the whole path, not greedily per segment.
+
+:func:`join_drawn` is the other way of correcting: a drawn sub-path replaces the part of the
+shown path between where it leaves and where it rejoins it.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 
 
-def _via_states(planner: InProcessPlanner, task: Task, xy: tuple[float, float], k: int) -> IntArray:
+def _via_states(planner: InProcessPlanner, xy: tuple[float, float], k: int) -> IntArray:
     g = planner.graph
     if g.kind == "abstract":
         v = int(xy[0])
@@ -56,15 +59,14 @@ def _cheapest_edges(planner: InProcessPlanner, costs: FloatArray) -> tuple[sp.cs
     return m, np.asarray(key[pick], dtype=np.int64), pick.astype(np.int64)
 
 
-def snap(planner: InProcessPlanner, task: Task, via: Sequence[tuple[float, float]], w: npt.ArrayLike) -> PlanResult:
-    """The cheapest path of ``task`` under weights ``w`` through ``via`` in order (see the module)."""
+def through(
+    planner: InProcessPlanner, layers: Sequence[IntArray], w: FloatArray, task_id: str = "correction"
+) -> IntArray:
+    """Edges of the cheapest path from any state of ``layers[0]`` through one state of each layer in
+    order to any state of the last, under weights ``w`` (the layered search of the module docstring)."""
     g = planner.graph
-    wv = np.asarray(w, dtype=np.float64)
-    costs = planner.edge_costs(wv)
-    base, keys, edge_of = _cheapest_edges(planner, costs)
+    base, keys, edge_of = _cheapest_edges(planner, planner.edge_costs(w))
     n = g.n_states
-    layers = [planner.resolve_start(task), *[_via_states(planner, task, p, k) for k, p in enumerate(via)]]
-    layers.append(planner.resolve_goal(task))
     dist = np.full(n, np.inf)
     dist[layers[0]] = 0.0
     preds: list[npt.NDArray[np.int32]] = []
@@ -80,7 +82,7 @@ def snap(planner: InProcessPlanner, task: Task, via: Sequence[tuple[float, float
         dist = np.full(n, np.inf)
         dist[layer] = d[layer] - offset
     if not np.isfinite(dist).any() or len(preds) < len(layers) - 1:
-        raise PlanningError(f"task {task.task_id}: no path from the start through every via-point to the goal")
+        raise PlanningError(f"task {task_id}: no path from the start through every via-point to the goal")
     state = int(np.argmin(dist))
     chain: list[int] = []
     for pred in reversed(preds):  # backtrack each layer to the state where it left the virtual source
@@ -88,5 +90,38 @@ def snap(planner: InProcessPlanner, task: Task, via: Sequence[tuple[float, float
             u = int(pred[state])
             chain.append(int(edge_of[np.searchsorted(keys, u * n + state)]))
             state = u
-    edges = np.array(chain[::-1], dtype=np.int64)
+    return np.array(chain[::-1], dtype=np.int64)
+
+
+def snap(planner: InProcessPlanner, task: Task, via: Sequence[tuple[float, float]], w: npt.ArrayLike) -> PlanResult:
+    """The cheapest path of ``task`` under weights ``w`` through ``via`` in order (see the module)."""
+    wv = np.asarray(w, dtype=np.float64)
+    layers = [planner.resolve_start(task), *[_via_states(planner, p, k) for k, p in enumerate(via)]]
+    layers.append(planner.resolve_goal(task))
+    edges = through(planner, layers, wv, task.task_id)
     return planner.path_result(task.task_id, edges, wv, start=int(layers[0][0]))
+
+
+def join_drawn(
+    planner: InProcessPlanner, shown: PlanResult, drawn: Sequence[tuple[float, float]], w: npt.ArrayLike
+) -> PlanResult:
+    """A drawn sub-path joined to the rest of the shown path.
+
+    ``P`` is kept up to its state nearest the first drawn point and from its state nearest the last
+    one (after the first), and between them replaced by the cheapest path under ``w`` through the
+    drawn points (all of them as via-points), so the correction leaves and rejoins ``P`` in a
+    state ``P`` itself passes, with its heading and speed.
+    """
+    if len(drawn) < 2:
+        raise InvalidInput("drawn", "a sub-path of at least two points")
+    if shown.poses.shape[0] != shown.states.shape[0]:
+        raise InvalidInput("shown", "a lattice path with poses")
+    wv = np.asarray(w, dtype=np.float64)
+    xy = shown.poses[:, :2]
+    leave = int(np.argmin(np.hypot(*(xy - np.asarray(drawn[0])).T)))
+    rejoin = leave + int(np.argmin(np.hypot(*(xy[leave:] - np.asarray(drawn[-1])).T)))
+    layers = [shown.states[leave : leave + 1], *[_via_states(planner, p, k) for k, p in enumerate(drawn)]]
+    layers.append(shown.states[rejoin : rejoin + 1])
+    middle = through(planner, layers, wv, shown.task_id)
+    edges = np.concatenate([shown.edges[:leave], middle, shown.edges[rejoin:]]).astype(np.int64)
+    return planner.path_result(shown.task_id, edges, wv, start=int(shown.states[0]))

@@ -10,7 +10,7 @@ import pytest
 
 from shared.errors import InvalidInput
 from shared.learning.corrections.features import correction_features, planner_weights
-from shared.learning.corrections.snap import snap
+from shared.learning.corrections.snap import join_drawn, snap
 from shared.planning import InProcessPlanner
 from tests.shared.learning.corrections.grid3 import grid3, task
 from tests.shared.learning.floor import ACROSS, floor
@@ -63,3 +63,21 @@ def test_via_point_off_the_floor_is_refused() -> None:
     planner = InProcessPlanner(graph, f.matrix())
     with pytest.raises(InvalidInput, match=r"via\[0\]"):
         snap(planner, ACROSS, [(40.0, 1.0)], np.zeros(f.dim))
+
+
+def test_drawn_sub_path_replaces_the_middle_of_the_shown_path() -> None:
+    graph = floor()
+    f = correction_features(graph, 0.25)
+    planner = InProcessPlanner(graph, f.matrix())
+    v = planner_weights(np.ones(f.n_cells), np.ones(f.n_motions))
+    shown = planner.plan(ACROSS, v)  # straight along y = 2.25
+    drawn = [(2.75, 2.25), (3.5, 0.75), (4.5, 0.75), (5.25, 2.25)]  # under the block and back
+    q = join_drawn(planner, shown, drawn, v)
+    leave = int(np.argmin(np.abs(shown.poses[:, 0] - 2.75)))
+    rejoin = int(np.argmin(np.abs(shown.poses[:, 0] - 5.25)))
+    assert q.edges[:leave].tolist() == shown.edges[:leave].tolist()  # P's start is kept
+    assert q.edges[-(shown.edges.size - rejoin) :].tolist() == shown.edges[rejoin:].tolist()  # and its end
+    assert q.poses[:, 1].min() <= 0.75 + 1e-9 and q.travel_time > shown.travel_time
+    assert np.all(graph.edge_dst[q.edges[:-1]] == graph.edge_src[q.edges[1:]])
+    with pytest.raises(InvalidInput, match="drawn"):
+        join_drawn(planner, shown, drawn[:1], v)
