@@ -43,6 +43,7 @@ CONFIGS = [
     ("9.4", "naive", "naive", 0.5, "optimal", 10),
     ("9.4", "QP lambda=0.5", "qp", 0.5, "optimal", 10),
     ("9.5", "uniform user", "qp", 0.5, "uniform", 10),
+    ("9.4", "QP lambda=0.5, revisiting", "qp", 0.5, "optimal", 10),  # not in the thesis
 ]
 THESIS = {  # final median error (train, test) the thesis reports; None where it gives none
     "lambda=0": (0.09, None),
@@ -52,6 +53,7 @@ THESIS = {  # final median error (train, test) the thesis reports; None where it
     "QP lambda=0.5": (0.06, 0.07),
     "optimal user": (0.01, 0.02),
     "uniform user": (0.02, 0.03),
+    "QP lambda=0.5, revisiting": (None, None),
 }
 
 
@@ -81,6 +83,7 @@ def chapter_9(args: argparse.Namespace, setup: Setup) -> list[dict[str, Any]]:
                 iterations=args.correction_iterations,
                 rng=rng,
                 learner_rng=learner_rng,
+                revisit="revisiting" in label,
             )
             rows.append({"figure": fig, "trial": trial, "rec": rec})
     return rows
@@ -143,7 +146,7 @@ def write_chapter_9(out: Path, rows: list[dict[str, Any]], report: list[str]) ->
     by["optimal user"] = by["QP lambda=0.5"]
     figures = {
         "9.3": ("figure-9-3.png", "Figure 9.3: lambda", ["lambda=0", "lambda=0.5", "lambda=0.99"]),
-        "9.4": ("figure-9-4.png", "Figure 9.4: naive vs QP", ["naive", "QP lambda=0.5"]),
+        "9.4": ("figure-9-4.png", "Figure 9.4: naive vs QP", ["naive", "QP lambda=0.5", "QP lambda=0.5, revisiting"]),
         "9.5": ("figure-9-5.png", "Figure 9.5: user types", ["optimal user", "uniform user"]),
     }
     summary = []
@@ -301,7 +304,8 @@ def run(args: argparse.Namespace, roadmap: tuple[InProcessPlanner, list[Task]]) 
         "barely improves the test tasks, the thesis' main finding.",
         "- 'Trials with final train error 0' needs every training task at 0; with 10 tasks all 20 iterations are "
         "used and a task found fine early can lose its optimum later (Algorithm 7 does not revisit it), hence "
-        "few trials at exactly 0. `CorrectionsLearner.revisit` removes that effect.",
+        "few trials at exactly 0. With revisiting (`CorrectionsLearner.revisit`, not in the thesis) such a task "
+        "returns to Z, at the price of iterations spent on it again.",
         "- QP times include lambda 0.99, whose problem is badly conditioned (regularisation weight 0.01): its "
         "updates take about twice as long as at lambda 0.5 and make most of the p95.",
     ]

@@ -161,8 +161,9 @@ def run_trial(
     iterations: int,
     rng: np.random.Generator,
     learner_rng: np.random.Generator | None = None,
+    revisit: bool = False,
 ) -> TrialRecord:
-    """One run of Algorithm 7 (as printed: tasks found fine are not revisited).
+    """One run of Algorithm 7 (as printed: tasks found fine are not revisited, unless ``revisit``).
 
     ``rng`` draws the hidden weights and tasks; ``learner_rng`` (default: ``rng``) the sampled tasks
     and the uniform user's weights, so that configurations can share a trial's user and tasks.
@@ -195,6 +196,8 @@ def run_trial(
         state = learner.update(state, shown, q)
         if q is not None:
             rec.update_s.append(time.perf_counter() - t0)
+            if revisit:
+                state = learner.revisit(state, setup.planner, train)
     rec.fallbacks = user.fallbacks if isinstance(user, UniformCorrector) else 0
     assert np.all(planner_weights(state.w, state.u) >= 0)
     return rec

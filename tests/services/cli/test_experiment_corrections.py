@@ -14,7 +14,15 @@ def test_the_report_has_every_figure_and_table(tmp_path: Path) -> None:
         assert heading in report
     for fig in ("figure-9-3", "figure-9-4", "figure-9-5", "unified"):
         assert f"{fig}.png" in report and (out / f"{fig}.png").stat().st_size > 5000
-    for label in ("lambda=0 ", "lambda=0.99", "naive", "QP lambda=0.5", "optimal user", "uniform user"):
-        assert f"| {label.strip()} |" in report
-    assert len((out / "trials.csv").read_text().splitlines()) == 1 + 6 * 1 * 3  # 6 configurations, iterations 0..2
+    for label in (
+        "lambda=0 ",
+        "lambda=0.99",
+        "naive",
+        "QP lambda=0.5",
+        "optimal user",
+        "uniform user",
+        "QP lambda=0.5, revisiting",
+    ):
+        assert f"| {label.strip()}" in report
+    assert len((out / "trials.csv").read_text().splitlines()) == 1 + 7 * 1 * 3  # 7 configurations, iterations 0..2
     assert len((out / "unified.csv").read_text().splitlines()) == 1 + 2 * 3
