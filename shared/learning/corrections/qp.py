@@ -15,7 +15,7 @@ The update (eq. 9.11) picks, among all ``w >= 0, u >= 1`` in every such half-spa
 towards 1. The QP is built once with cvxpy Parameters (DPP) for a capacity of correction rows
 and re-solved; unused rows are ``0 <= 1``. Each row is normalised to unit length. The pinned
 solver is OSQP, warm-started from the previous solution and polished (its active-set step makes
-the margins exact): on 2,764 weights after 20 corrections it takes about 0.1-0.2 s against
+the margins exact): on 2,708 weights after 20 corrections it takes about 0.2 s against
 Clarabel's 0.4 s (``bench/corrections.py``). A solution that misses a row by more than ``1e-7``
 is solved again with Clarabel (interior point, reusing its KKT structure through cvxpy's
 ``warm_start`` with presolve off), which can also be pinned with ``solver="CLARABEL"``.
@@ -24,7 +24,7 @@ The naive baseline (eq. 9.13) doubles the weight of every cell ``P`` passes and 
 halves that of every cell only ``Q`` passes, and leaves ``u`` alone.
 
 Example (three cells in a row, cell weights only): the row ``-w_1 <= -2`` (``P`` drove one metre
-in cell 1, ``Q`` none, and ``Q`` is 2 s slower otherwise). With ``lambda = 0`` only ``w_1`` moves:
+in cell 1, ``Q`` none, and ``Q`` costs ``2 - eps`` more elsewhere). With ``lambda = 0`` only ``w_1`` moves:
 ``w = (2, 1, 1)``. With ``lambda = 0.5`` the neighbours follow: ``g = (w_1 - w_2)^2 + (w_2 - w_3)^2
 + (1/2) sum (w_i - 1)^2`` at ``w_1 = 2`` gives ``5 w_2 - 2 w_3 = 5`` and ``3 w_3 = 2 w_2 + 1``, so
 ``w = (2, 17/11, 15/11)``.
