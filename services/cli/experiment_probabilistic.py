@@ -30,7 +30,7 @@ from shared.lattice import RoadmapConfig, build_roadmap
 from shared.lattice.graph import MotionGraph
 from shared.learning.probabilistic.learners import LearnerConfig
 from shared.learning.probabilistic.users import SimulatedUser
-from shared.planning.metrics import weight_error
+from shared.planning.accuracy import weight_error
 from shared.sites.site import Site
 from shared.sites.warehouse import WarehouseConfig, generate_warehouse
 

@@ -32,7 +32,7 @@ from shared.learning.probabilistic.learners import MODELS_OF, STRATEGIES, Learne
 from shared.learning.probabilistic.merr import REGION_PRIORS
 from shared.learning.probabilistic.priors import PRIORS
 from shared.learning.probabilistic.users import USER_MODELS, HiddenWeights, SimulatedUser
-from shared.planning.metrics import ERROR_FORMS
+from shared.planning.accuracy import ERROR_FORMS
 
 COIN_FLIP = 0.55  # a query whose right answer comes with P < 0.55 is a coin flip
 FORM_TEXT = {

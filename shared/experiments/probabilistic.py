@@ -23,7 +23,7 @@ from shared.learning.probabilistic.merr import region_weight
 from shared.learning.probabilistic.priors import Prior
 from shared.learning.probabilistic.users import SimulatedUser
 from shared.planning import InProcessPlanner
-from shared.planning.metrics import alignment, relative_error, relative_reward, weight_error
+from shared.planning.accuracy import alignment, relative_error, relative_reward, weight_error
 from shared.planning.task import Task
 
 FloatArray = npt.NDArray[np.float64]

@@ -22,7 +22,7 @@ from shared.learning.feasible import LpOptimal
 from shared.learning.operators import DeterministicOperator
 from shared.learning.unified import correct
 from shared.planning import InProcessPlanner
-from shared.planning.metrics import path_error
+from shared.planning.accuracy import path_error
 from shared.planning.task import PlanResult, Task
 
 FloatArray = npt.NDArray[np.float64]

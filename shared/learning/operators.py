@@ -14,7 +14,7 @@ import numpy.typing as npt
 
 from shared.errors import InvalidInput
 from shared.learning.session import Query
-from shared.planning.metrics import path_cost
+from shared.planning.accuracy import path_cost
 
 FloatArray = npt.NDArray[np.float64]
 

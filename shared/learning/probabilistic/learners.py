@@ -32,7 +32,7 @@ from shared.errors import InvalidInput
 from shared.learning.probabilistic import baselines, merr, regret
 from shared.learning.probabilistic.candidates import Pool
 from shared.learning.probabilistic.posterior import check_accuracy, metropolis, model_loglik, normalized
-from shared.planning.metrics import ERROR_FORMS
+from shared.planning.accuracy import ERROR_FORMS
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]

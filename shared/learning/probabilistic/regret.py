@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from shared.learning.probabilistic.candidates import Pool
-from shared.planning.metrics import relative_error
+from shared.planning.accuracy import relative_error
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
