@@ -3,20 +3,27 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import ctypes
 import logging
 import os
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from types import FrameType
+from typing import NoReturn
 
 import zenoh
 
-from services.bus.config import BusConfig
+from services.bus.config import BusConfig, Credentials
 from shared import keys
 
 log = logging.getLogger("prefleet")
+PARENT_ENV = "PREFLEET_PARENT_PID"  # set by the launcher: the process that started this one
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 def add_bus_arguments(p: argparse.ArgumentParser) -> None:
@@ -26,7 +33,14 @@ def add_bus_arguments(p: argparse.ArgumentParser) -> None:
         action="append",
         default=None,
         metavar="ENDPOINT",
-        help="Zenoh router to connect to (repeatable; default tcp/127.0.0.1:7447)",
+        help="Zenoh router to connect to (repeatable; default tls/127.0.0.1:7447 with --credentials)",
+    )
+    p.add_argument(
+        "--credentials",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="this service's bus user: a credentials file made by `prefleet secrets init` (mTLS + password)",
     )
     p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT", help="Zenoh endpoint to listen on")
     p.add_argument("--mode", default="client", choices=("client", "peer", "router"))
@@ -36,8 +50,36 @@ def add_bus_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def bus_config(args: argparse.Namespace) -> BusConfig:
-    connect = tuple(args.connect) if args.connect else ("tcp/127.0.0.1:7447",)
-    return BusConfig(site=args.site, mode=args.mode, connect=connect, listen=tuple(args.listen), timeout_s=args.timeout)
+    credentials = Credentials.load(args.credentials) if args.credentials is not None else None
+    scheme = "tcp" if credentials is None else "tls"
+    connect = tuple(args.connect) if args.connect else (f"{scheme}/127.0.0.1:7447",)
+    return BusConfig(
+        site=args.site,
+        mode=args.mode,
+        connect=connect,
+        listen=tuple(args.listen),
+        timeout_s=args.timeout,
+        credentials=credentials,
+    )
+
+
+def follow_parent() -> None:
+    """A process started by the launcher gets SIGTERM when its parent dies, even by SIGKILL.
+
+    Linux delivers the signal when the *thread* that started this process exits (prctl
+    ``PR_SET_PDEATHSIG``), so the launcher starts children from its main thread. A parent that
+    died before the call is caught by comparing the parent pid afterwards. Elsewhere the
+    parent watch of :class:`Shutdown` does the same, once a second.
+    """
+    parent = os.environ.get(PARENT_ENV, "")
+    if not parent.isdigit():
+        return
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0) != 0:
+            log.warning("prctl(PR_SET_PDEATHSIG) failed: errno %d", ctypes.get_errno())
+    if os.getppid() != int(parent):
+        os.kill(os.getpid(), signal.SIGTERM)
 
 
 def setup_logging(level: str) -> None:
@@ -61,14 +103,32 @@ def alive(session: zenoh.Session, site: str, service: str, instance: str) -> Ite
         token.undeclare()  # type: ignore[no-untyped-call]
 
 
+def exit_now(code: int) -> NoReturn:
+    """End a service process once it has closed its resources: flush logs and output, ``_exit``.
+
+    Skips the interpreter's teardown of the numerical libraries, which takes a second or more
+    per process on a loaded machine and would make stopping a fleet slow.
+    """
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):  # a closed or broken stream: nothing to flush
+            stream.flush()
+    os._exit(code)
+
+
 class Shutdown:
-    """Set on SIGTERM or SIGINT; ``wait()`` blocks the main thread until then."""
+    """Set on SIGTERM or SIGINT; ``wait()`` blocks the main thread until then.
+
+    ``wake`` is set with ``event`` and by whatever else the main thread waits for (the
+    supervisor of ``prefleet up`` sets it when a child exits).
+    """
 
     def __init__(self) -> None:
         self.event = threading.Event()
+        self.wake = threading.Event()
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, self._on_signal)
-        parent = os.environ.get("PREFLEET_PARENT_PID")
+        parent = os.environ.get(PARENT_ENV)
         if parent and parent.isdigit():
             threading.Thread(target=self._watch_parent, args=(int(parent),), daemon=True).start()
 
@@ -78,10 +138,12 @@ class Shutdown:
             if os.getppid() != parent:
                 log.warning("parent process %d is gone: shutting down", parent)
                 self.event.set()
+                self.wake.set()
 
     def _on_signal(self, signum: int, frame: FrameType | None) -> None:
         log.info("signal %d: shutting down", signum)
         self.event.set()
+        self.wake.set()
 
     def wait(self) -> None:
         while not self.event.wait(0.5):

@@ -71,6 +71,11 @@ def store(site: str, op: str) -> str:
     return f"{_site(site)}/store/{op}"
 
 
+def site_all(site: str) -> str:
+    """Every key of one site (the access rules of the administrator and of peer routers)."""
+    return f"{_site(site)}/**"
+
+
 def store_all(site: str) -> str:
     return f"{_site(site)}/store/**"
 
@@ -89,6 +94,10 @@ def planner_plan(site: str, worker_id: str) -> str:
     return f"{_site(site)}/planner/{check_id('worker_id', worker_id)}/plan"
 
 
+def planner_plans_all(site: str) -> str:
+    return f"{_site(site)}/planner/*/plan"
+
+
 def learner(site: str, op: str) -> str:
     if op not in LEARNER_OPS:
         raise InvalidInput("op", "one of " + ", ".join(LEARNER_OPS), op)
@@ -105,6 +114,11 @@ def alive(site: str, service: str, instance: str) -> str:
 
 def alive_all(site: str, service: str) -> str:
     return f"{_site(site)}/alive/{check_id('service', service)}/*"
+
+
+def alive_any(site: str) -> str:
+    """The liveliness tokens of every service instance of the site."""
+    return f"{_site(site)}/alive/**"
 
 
 def robot_path(site: str, robot_id: str) -> str:

@@ -6,7 +6,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from services.cli import demo, experiment, learn, router, up
+from services.cli import demo, experiment, learn, router, secrets, up
 from services.gateway import main as gateway_main
 from services.learner import main as learner_main
 from services.planner import main as planner_main
@@ -25,6 +25,7 @@ def build_parser() -> argparse.ArgumentParser:
     gateway_main.add_parser(sub)
     robots_main.add_parser(sub)
     router.add_parser(sub)
+    secrets.add_parser(sub)
     up.add_parser(sub)
     experiment.add_parser(sub)
     learn.add_parser(sub)

@@ -3,24 +3,30 @@
 Opens a router-mode Zenoh session on 127.0.0.1 (no broker to install), starts spec_store,
 planner workers, the learner, the gateway and simulated robots as child processes, loads the
 bundled warehouse with its sample specification, assigns the robots to sample tasks, prints
-the URLs, and on Ctrl-C or SIGTERM stops every child within 5 s.
+the URLs, restarts a child that dies, and on Ctrl-C or SIGTERM stops every child within 5 s.
+
+The bus is secured as a multi-host one: on first start a CA, a certificate and a password per
+service user are generated in ``<data-dir>/secrets`` (reused afterwards); the router accepts
+mutual-TLS links with a password login only and enforces the access rules of each role.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import zenoh
 
+from services.bus import acl, security
 from services.bus.config import client_config, router_config
 from services.bus.rpc import request
 from services.gateway.config import DEVELOPMENT_TOKENS
-from services.launcher import Proc, spawn, stop, wait_alive
-from services.runtime import Shutdown, log, setup_logging
+from services.launcher import CrashLoop, Proc, Supervisor, stop, wait_alive
+from services.runtime import Shutdown, exit_now, log, setup_logging
 from shared import keys
 from shared.errors import AlreadyExists, NotFound
 from shared.rules.geojson import spec_to_geojson
@@ -28,6 +34,7 @@ from shared.sites.warehouse import WarehouseConfig, generate_warehouse
 from shared.wire import grid_to_wire, task_to_wire
 
 SPEC_ID = "warehouse"
+ROBOTS_USER = "robots"  # the simulated robots' process: one bus user for all of its robots
 
 
 def add_parser(sub: Any) -> None:
@@ -85,69 +92,83 @@ def run(args: argparse.Namespace) -> int:
     shutdown = Shutdown()
     data = args.data_dir.resolve()
     logs = data / "logs"
-    bus = ["--site", args.site, "--connect", f"tcp/127.0.0.1:{args.port}", "--log-level", args.log_level]
-    procs: list[Proc] = []
+    robots = [f"robot-{k}" for k in range(1, args.robots + 1)]
+    store, written = security.ensure(
+        data / "secrets", users=[*acl.SERVICE_USERS, ROBOTS_USER], router_hosts=("127.0.0.1", "localhost")
+    )
+    if written:
+        log.info("bus secrets written in %s: %s", store.directory, ", ".join(written))
+    router = router_config(
+        args.port,
+        args.site,
+        credentials=store.credentials("router"),
+        auth=store.router_auth(args.site, {ROBOTS_USER: robots}),
+    )
+    admin = client_config(args.port, args.site, credentials=store.credentials("admin"))
+    bus = ["--site", args.site, "--connect", admin.connect[0], "--log-level", args.log_level]
+    supervisor = Supervisor(log_dir=logs)
     started = time.monotonic()
-    with (
-        zenoh.open(router_config(args.port, args.site).zenoh_config()),
-        zenoh.open(client_config(args.port, args.site).zenoh_config()) as session,
-    ):
+    code = 0
+    with zenoh.open(router.zenoh_config()), zenoh.open(admin.zenoh_config()) as session:
         try:
 
-            def launch(name: str, argv: list[str], service: str, instance: str) -> tuple[Proc, str, str]:
-                proc = spawn(name, [*argv, *bus], log_dir=logs)
-                procs.append(proc)
-                return proc, service, instance
+            def launch(name: str, argv: list[str], user: str) -> Proc:
+                return supervisor.start(name, [*argv, *bus, "--credentials", str(store.credentials_file(user))])
 
             first = launch(
-                "spec_store",
-                ["spec-store", "--data-dir", str(data), *_metrics(args.metrics_base, 1)],
-                "spec_store",
-                "main",
+                "spec_store", ["spec-store", "--data-dir", str(data), *_metrics(args.metrics_base, 1)], "spec_store"
             )
-            wait_alive(session, args.site, first[1], first[2], timeout=60, proc=first[0])
+            wait_alive(session, args.site, "spec_store", "main", timeout=60, proc=first)
             rest = [
-                launch(
-                    f"planner-{k}",
-                    ["planner", "--id", f"worker-{k}", *_metrics(args.metrics_base, 1 + k)],
+                (
+                    launch(
+                        f"planner-{k}",
+                        ["planner", "--id", f"worker-{k}", *_metrics(args.metrics_base, 1 + k)],
+                        "planner",
+                    ),
                     "planner",
                     f"worker-{k}",
                 )
                 for k in range(1, args.workers + 1)
             ]
             rest.append(
-                launch("learner", ["learner", *_metrics(args.metrics_base, 2 + args.workers)], "learner", "main")
-            )
-            rest.append(
-                launch(
-                    "robots",
-                    ["robots", "--count", str(args.robots), "--record", str(data / "robot-paths.jsonl")],
-                    "robots",
-                    "robot",
+                (
+                    launch("learner", ["learner", *_metrics(args.metrics_base, 2 + args.workers)], "learner"),
+                    "learner",
+                    "main",
                 )
+            )
+            record = ["--record", str(data / "robot-paths.jsonl")]
+            rest.append(
+                (launch("robots", ["robots", "--count", str(args.robots), *record], ROBOTS_USER), "robots", "robot")
             )
             gw = ["gateway", "--port", str(args.http_port)]
             if args.gateway_config is not None:
                 gw += ["--config", str(args.gateway_config)]
-            procs.append(spawn("gateway", [*gw, *bus], log_dir=logs))
+            launch("gateway", gw, "gateway")
             for proc, service, instance in rest:
                 wait_alive(session, args.site, service, instance, timeout=60, proc=proc)
             seed_site(session, args.site, args.seed, args.robots)
             print(f"prefleet is up in {time.monotonic() - started:.1f} s (site {args.site})")
             print(f"  gateway     http://127.0.0.1:{args.http_port}  (API docs /docs, OpenAPI /openapi.json)")
-            print(f"  bus         tcp/127.0.0.1:{args.port}  (router in this process)")
+            print(f"  bus         {admin.connect[0]}  (router in this process; mutual TLS, a login per service)")
             if args.metrics_base:
                 ports = ", ".join(str(args.metrics_base + k) for k in range(1, 3 + args.workers))
                 print(f"  metrics     http://127.0.0.1:<port>/metrics on ports {ports}; gateway /metrics")
             print(f"  data, logs  {data}")
+            print(f"  bus secrets {store.directory}")
             if args.gateway_config is None:
                 print("  tokens      " + ", ".join(f"{r}: {t}" for r, t in DEVELOPMENT_TOKENS.items()))
             print("Ctrl-C stops everything.", flush=True)
-            while not shutdown.event.wait(0.5):
-                for p in procs:
-                    if p.popen.poll() is not None:
-                        log.error("%s exited with %s; see %s", p.name, p.popen.returncode, p.log_path)
-                        shutdown.event.set()
+            while not shutdown.event.is_set():
+                due = supervisor.poll()  # restarts children that died; None: nothing pending
+                # CPython runs signal handlers on the main thread only when it runs, so it wakes
+                # at least every 0.5 s (a signal caught by a Zenoh thread would wait otherwise).
+                shutdown.wake.wait(min(due, 0.5) if due is not None else 0.5)
+                shutdown.wake.clear()
+        except CrashLoop as exc:
+            print(f"prefleet: {exc.message}", file=sys.stderr, flush=True)
+            code = 1
         finally:
-            stop(procs, timeout=4.0)
-    return 0
+            stop(supervisor.procs)
+    exit_now(code)  # children stopped, sessions closed: skip the interpreter's slow teardown

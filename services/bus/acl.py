@@ -1,0 +1,177 @@
+"""Access control of the bus: which bus user may send and receive what, as Zenoh rules.
+
+The router enforces these rules (Zenoh's ``access_control`` with ``default_permission:
+deny``): a message no rule allows is dropped without an error to its sender. *Ingress* rules
+say what a user may send (put, declare a subscriber or queryable, query, reply, declare a
+liveliness token or ask for tokens); *egress* rules say what the router may deliver to it
+(the puts it subscribed to, the queries for its queryables, the replies to its queries, the
+liveliness tokens it watches). A user is matched by its password login *and* the common name
+of its client certificate, both the user name.
+
+Users are roles, one per kind of service, plus one user per group of robots:
+
+============  ==================================================================================
+user          may
+============  ==================================================================================
+spec_store    serve ``store/**``; announce spec versions (``spec/*/*``)
+planner       serve ``planner/*/plan``; read maps and spec versions
+learner       serve ``learner/**``; read the store, append to session logs, write spec versions
+              (accepted sessions); ask planners; publish robot paths and change notices
+gateway       ask the store (maps, specs, fleet; not session logs), the learner and planners;
+              watch change notices, spec announcements and liveliness
+robots group  receive the paths of its own robots, nothing else
+admin         ask every queryable, watch everything; never serve, announce or publish
+router        a peer router: everything of the site, both ways (each router filters its clients)
+============  ==================================================================================
+
+Every user may declare its own liveliness token (``alive/<its service>/*``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from shared import keys
+from shared.errors import InvalidInput
+
+SERVICE_USERS = ("spec_store", "planner", "learner", "gateway", "admin", "router")
+INGRESS, EGRESS = "ingress", "egress"
+ALL_MESSAGES = (
+    "put",
+    "delete",
+    "declare_subscriber",
+    "query",
+    "declare_queryable",
+    "reply",
+    "liveliness_token",
+    "declare_liveliness_subscriber",
+    "liveliness_query",
+)
+# spec_store operations each caller may ask; every other caller's query is dropped by the router
+PLANNER_STORE_OPS = ("map/get", "spec/get")
+LEARNER_STORE_OPS = ("map/get", "spec/get", "spec/update", "log/append", "log/read", "log/sessions", "fleet/get")
+GATEWAY_STORE_OPS = (
+    "map/put",
+    "map/get",
+    "spec/create",
+    "spec/update",
+    "spec/get",
+    "spec/list",
+    "spec/diff",
+    "spec/revert",
+    "fleet/put",
+    "fleet/get",
+)
+
+
+@dataclass(frozen=True)
+class Grant:
+    """One rule: ``messages`` in direction ``flow`` on keys included in one of ``key_exprs``."""
+
+    flow: str
+    messages: tuple[str, ...]
+    key_exprs: tuple[str, ...]
+
+
+def _in(messages: Sequence[str], key_exprs: Iterable[str]) -> Grant:
+    return Grant(INGRESS, tuple(messages), tuple(key_exprs))
+
+
+def _out(messages: Sequence[str], key_exprs: Iterable[str]) -> Grant:
+    return Grant(EGRESS, tuple(messages), tuple(key_exprs))
+
+
+def _serve(key_exprs: Sequence[str]) -> list[Grant]:
+    """Declare queryables on ``key_exprs``, receive their queries, reply."""
+    return [_in(("declare_queryable", "reply"), key_exprs), _out(("query",), key_exprs)]
+
+
+def _ask(key_exprs: Sequence[str]) -> list[Grant]:
+    """Query ``key_exprs`` and receive the replies."""
+    return [_in(("query",), key_exprs), _out(("reply",), key_exprs)]
+
+
+def _watch(key_exprs: Sequence[str]) -> list[Grant]:
+    """Subscribe to ``key_exprs`` and receive their publications."""
+    return [_in(("declare_subscriber",), key_exprs), _out(("put",), key_exprs)]
+
+
+def _watch_alive(key_expr: str) -> list[Grant]:
+    return [
+        _in(("declare_liveliness_subscriber", "liveliness_query"), (key_expr,)),
+        _out(("liveliness_token",), (key_expr,)),
+    ]
+
+
+def _token(site: str, service: str) -> Grant:
+    return _in(("liveliness_token",), (keys.alive_all(site, service),))
+
+
+def grants(site: str, robot_groups: Mapping[str, Sequence[str]]) -> dict[str, list[Grant]]:
+    """Every user's grants on ``site``; ``robot_groups`` maps a robots user to its robot ids."""
+    store = [keys.store(site, op) for op in keys.STORE_OPS]
+    plans = keys.planner_plans_all(site)
+    announcements, notices = keys.spec_versions_all(site), keys.learner_events_all(site)
+    table: dict[str, list[Grant]] = {
+        "spec_store": [*_serve([keys.store_all(site)]), _in(("put",), (announcements,)), _token(site, "spec_store")],
+        "planner": [
+            *_serve([plans]),
+            *_ask([keys.store(site, op) for op in PLANNER_STORE_OPS]),
+            _token(site, "planner"),
+        ],
+        "learner": [
+            *_serve([keys.learner_all(site)]),
+            *_ask([*(keys.store(site, op) for op in LEARNER_STORE_OPS), plans]),
+            *_watch_alive(keys.alive_all(site, "planner")),
+            *_watch([announcements]),
+            _in(("put",), (keys.robot_paths_all(site), notices)),
+            _token(site, "learner"),
+        ],
+        "gateway": [
+            *_ask([*(keys.store(site, op) for op in GATEWAY_STORE_OPS), keys.learner_all(site), plans]),
+            *_watch_alive(keys.alive_any(site)),
+            *_watch([notices, announcements]),
+            _token(site, "gateway"),
+        ],
+        "admin": [
+            *_ask([*store, keys.learner_all(site), plans]),
+            *_watch_alive(keys.alive_any(site)),
+            *_watch([keys.site_all(site)]),
+        ],
+        "router": [_in(ALL_MESSAGES, (keys.site_all(site),)), _out(ALL_MESSAGES, (keys.site_all(site),))],
+    }
+    for user, robots in robot_groups.items():
+        if user in table:
+            raise InvalidInput("robot group", "a name other than " + ", ".join(SERVICE_USERS), user)
+        if not robots:
+            raise InvalidInput(f"robot group {user}", "at least one robot id", list(robots))
+        table[keys.check_id("robot group", user)] = [
+            *_watch([keys.robot_path(site, r) for r in robots]),
+            _token(site, "robots"),
+        ]
+    return table
+
+
+def access_control(site: str, robot_groups: Mapping[str, Sequence[str]]) -> dict[str, Any]:
+    """The router's ``access_control`` configuration: deny by default, allow the grants."""
+    rules: list[dict[str, Any]] = []
+    subjects: list[dict[str, Any]] = []
+    policies: list[dict[str, Any]] = []
+    for user, user_grants in grants(site, robot_groups).items():
+        ids = []
+        for n, g in enumerate(user_grants, 1):
+            ids.append(f"{user}-{n}")
+            rules.append(
+                {
+                    "id": ids[-1],
+                    "permission": "allow",
+                    "flows": [g.flow],
+                    "messages": list(g.messages),
+                    "key_exprs": list(g.key_exprs),
+                }
+            )
+        subjects.append({"id": user, "usernames": [user], "cert_common_names": [user]})
+        policies.append({"id": f"{user}-policy", "rules": ids, "subjects": [user]})
+    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}
