@@ -1,4 +1,8 @@
-"""Real parts: a Zenoh router on a free loopback port, service processes, SQLite in tmp_path."""
+"""Real parts: a Zenoh router on a free loopback port, service processes, SQLite in tmp_path.
+
+The bus is secured as in production: mutual TLS, a password login per service user and the
+router's access rules; the test's own session is the ``admin`` user.
+"""
 
 from __future__ import annotations
 
@@ -13,6 +17,7 @@ import httpx
 import pytest
 import zenoh
 
+from services.bus import acl, security
 from services.bus.config import client_config, router_config
 from services.bus.rpc import request
 from services.launcher import Proc, spawn, stop, wait_alive
@@ -23,6 +28,7 @@ from shared.sites.warehouse import WarehouseConfig, generate_warehouse
 from shared.wire import grid_to_wire
 
 SITE = "itest"
+ROBOTS = tuple(f"robot-{k}" for k in range(1, 9))  # what the simulated robots' bus user may receive
 
 
 def free_port() -> int:
@@ -36,13 +42,32 @@ class Fleet:
     port: int
     session: zenoh.Session
     tmp: Path
+    secrets: security.Secrets
     procs: list[Proc] = field(default_factory=list)
 
-    def bus_args(self) -> list[str]:
-        return ["--site", SITE, "--connect", f"tcp/127.0.0.1:{self.port}", "--log-level", "INFO"]
+    def bus_args(self, user: str) -> list[str]:
+        """Bus arguments of a service logged in as ``user``."""
+        creds = str(self.secrets.credentials_file(user))
+        return [
+            "--site",
+            SITE,
+            "--connect",
+            f"tls/127.0.0.1:{self.port}",
+            "--credentials",
+            creds,
+            "--log-level",
+            "INFO",
+        ]
+
+    @contextmanager
+    def client(self, user: str) -> Iterator[zenoh.Session]:
+        """A session of the test logged in as ``user`` (any bus user, e.g. to try what it may not)."""
+        conf = client_config(self.port, SITE, credentials=self.secrets.credentials(user))
+        with zenoh.open(conf.zenoh_config()) as session:
+            yield session
 
     def start(self, name: str, argv: list[str], service: str, instance: str) -> Proc:
-        proc = spawn(name, [*argv, *self.bus_args()], log_dir=self.tmp / "logs")
+        proc = spawn(name, [*argv, *self.bus_args(service)], log_dir=self.tmp / "logs")
         self.procs.append(proc)
         wait_alive(self.session, SITE, service, instance, timeout=60, proc=proc)
         return proc
@@ -58,7 +83,9 @@ class Fleet:
         """Start the gateway on a free port; returns its base URL once /health answers."""
         port = free_port()
         proc = spawn(
-            "gateway", ["gateway", "--port", str(port), *(extra or []), *self.bus_args()], log_dir=self.tmp / "logs"
+            "gateway",
+            ["gateway", "--port", str(port), *(extra or []), *self.bus_args("gateway")],
+            log_dir=self.tmp / "logs",
         )
         self.procs.append(proc)
         url = f"http://127.0.0.1:{port}"
@@ -74,6 +101,7 @@ class Fleet:
         raise AssertionError("gateway did not start")
 
     def robots(self, count: int, record: Path) -> Proc:
+        assert count <= len(ROBOTS), "the robots' bus user may receive the paths of ROBOTS only"
         argv = ["robots", "--count", str(count), "--record", str(record)]
         return self.start("robots", argv, "robots", "robot")
 
@@ -83,11 +111,15 @@ class Fleet:
 
 @contextmanager
 def open_fleet(tmp: Path) -> Iterator[Fleet]:
-    """A router on a free loopback port and a client session; every process started is stopped after."""
+    """A secured router on a free loopback port and an admin session; every process started is stopped after."""
     port = free_port()
-    router_conf, client_conf = router_config(port, SITE).zenoh_config(), client_config(port, SITE).zenoh_config()
-    with zenoh.open(router_conf), zenoh.open(client_conf) as session:
-        f = Fleet(port, session, tmp)
+    store, _ = security.ensure(tmp / "secrets", users=[*acl.SERVICE_USERS, "robots"], router_hosts=("127.0.0.1",))
+    router = router_config(
+        port, SITE, credentials=store.credentials("router"), auth=store.router_auth(SITE, {"robots": ROBOTS})
+    )
+    admin = client_config(port, SITE, credentials=store.credentials("admin"))
+    with zenoh.open(router.zenoh_config()), zenoh.open(admin.zenoh_config()) as session:
+        f = Fleet(port, session, tmp, store)
         try:
             yield f
         finally:

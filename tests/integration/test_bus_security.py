@@ -1,0 +1,236 @@
+"""The secured bus with a real router and real services: who may not connect, and who may not write.
+
+A query the router denies never reaches the queryable and the querier gets no reply at all
+(``Unavailable``); a query that reaches it with an empty body gets an ``invalid_input`` error
+reply. So every write below is sent with an empty body: an error reply proves that the caller
+may write, no reply proves that the router refused it, and nothing is changed either way.
+A denied put, token or queryable is dropped silently, so those checks look at the receiving end.
+"""
+
+from __future__ import annotations
+
+import json
+import queue
+from collections.abc import Iterator
+from contextlib import ExitStack
+from pathlib import Path
+
+import pytest
+import zenoh
+
+from services.bus import security
+from services.bus.config import client_config
+from services.bus.rpc import call, request
+from services.planner.dispatcher import WorkerPool
+from shared import keys
+from shared.errors import Unavailable
+from shared.wire import RemoteError, decode, encode
+from tests.integration.conftest import SITE, Fleet, open_fleet, store_site
+
+USERS = ("spec_store", "planner", "learner", "gateway", "robots", "admin")
+
+
+@pytest.fixture(scope="module")
+def fleet(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Fleet]:
+    with open_fleet(tmp_path_factory.mktemp("secure")) as f:
+        f.spec_store()
+        f.planner("w1")
+        f.learner()
+        f.robots(2, f.tmp / "robot-paths.jsonl")
+        store_site(f)
+        yield f
+
+
+@pytest.fixture(scope="module")
+def as_user(fleet: Fleet) -> Iterator[dict[str, zenoh.Session]]:
+    """One session of the test per bus user."""
+    with ExitStack() as stack:
+        yield {u: stack.enter_context(fleet.client(u)) for u in USERS}
+
+
+def reaches(session: zenoh.Session, key: str) -> bool:
+    """Whether a query on ``key`` reaches its queryable (an error reply) or is refused (no reply)."""
+    try:
+        decode(call(session, key, encode({}), timeout=5))
+    except RemoteError:
+        return True
+    except Unavailable:
+        return False
+    raise AssertionError(f"an empty request on {key} was accepted")
+
+
+def barrier(session: zenoh.Session) -> None:
+    """Wait until the router has handled what ``session`` sent so far (a query's final reply)."""
+    list(session.get(keys.learner(SITE, "session/list"), payload=encode({}), timeout=5))
+
+
+def refuse(key: str, *allowed: str) -> list[tuple[str, str, bool]]:
+    return [(key, user, user in allowed) for user in USERS]
+
+
+STORE_WRITES = [
+    *refuse(keys.store(SITE, "spec/create"), "gateway", "admin"),
+    *refuse(keys.store(SITE, "spec/update"), "gateway", "learner", "admin"),
+    *refuse(keys.store(SITE, "spec/revert"), "gateway", "admin"),
+    *refuse(keys.store(SITE, "fleet/put"), "gateway", "admin"),
+    *refuse(keys.store(SITE, "map/put"), "gateway", "admin"),
+    *refuse(keys.store(SITE, "log/append"), "learner", "admin"),
+    *refuse(keys.learner(SITE, "session/create"), "gateway", "admin"),
+    *refuse(keys.learner(SITE, "session/answer"), "gateway", "admin"),
+    *refuse(keys.learner(SITE, "session/accept"), "gateway", "admin"),
+    *refuse(keys.learner(SITE, "robots/refresh"), "gateway", "admin"),
+]
+
+
+@pytest.mark.parametrize(
+    ("key", "user", "allowed"), STORE_WRITES, ids=[f"{k.split('/', 3)[3]}-{u}" for k, u, _ in STORE_WRITES]
+)
+def test_only_the_writing_roles_reach_a_write(
+    fleet: Fleet, as_user: dict[str, zenoh.Session], key: str, user: str, allowed: bool
+) -> None:
+    assert reaches(as_user[user], key) == allowed
+
+
+def test_a_forged_spec_version_with_a_valid_body_changes_nothing(
+    fleet: Fleet, as_user: dict[str, zenoh.Session]
+) -> None:
+    before = request(fleet.session, keys.store(SITE, "spec/get"), {"spec_id": "wh"}, timeout=10)["version"]
+    body = {
+        "spec_id": "wh",
+        "base_version": before["version"],
+        "geojson": before["geojson"],
+        "author": "forger",
+        "message": "all weights 0",
+    }
+    for user in ("planner", "robots", "spec_store"):
+        with pytest.raises(Unavailable):
+            request(as_user[user], keys.store(SITE, "spec/update"), body, timeout=5)
+    after = request(fleet.session, keys.store(SITE, "spec/list"), {"spec_id": "wh"}, timeout=10)["versions"]
+    assert [v["version"] for v in after] == [before["version"]] and after[0]["author"] == before["author"]
+
+
+def test_no_client_connects_without_the_right_login_and_certificate(fleet: Fleet, tmp_path: Path) -> None:
+    other, _ = security.ensure(tmp_path / "other", users=["planner"], router_hosts=("127.0.0.1",))
+    mine, theirs = fleet.secrets.credentials("planner"), other.credentials("planner")
+    endpoint = f"tls/127.0.0.1:{fleet.port}"
+
+    def opens(**config: object) -> bool:
+        conf = zenoh.Config()
+        for path, value in {"mode": "client", "connect/endpoints": [endpoint], **config}.items():
+            conf.insert_json5(path, json.dumps(value))
+        try:
+            zenoh.open(conf).close()  # type: ignore[no-untyped-call]
+        except zenoh.ZError:
+            return False
+        return True
+
+    tls = {"root_ca_certificate": str(mine.root_ca), "enable_mtls": True}
+    cert = {"connect_certificate": str(mine.cert), "connect_private_key": str(mine.key)}
+    login = {"user": mine.user, "password": mine.password}
+    assert opens(**{"transport/link/tls": {**tls, **cert}, "transport/auth/usrpwd": login})  # the control
+    assert not opens(**{"connect/endpoints": [f"tcp/127.0.0.1:{fleet.port}"]})  # no TLS
+    assert not opens(**{"transport/link/tls": tls})  # TLS, no certificate, no login
+    assert not opens(**{"transport/link/tls": tls, "transport/auth/usrpwd": login})  # login, no certificate
+    assert not opens(**{"transport/link/tls": {**tls, **cert}})  # certificate, no login
+    wrong = {**login, "password": theirs.password}
+    assert not opens(**{"transport/link/tls": {**tls, **cert}, "transport/auth/usrpwd": wrong})
+    foreign = {"connect_certificate": str(theirs.cert), "connect_private_key": str(theirs.key)}
+    assert not opens(**{"transport/link/tls": {**tls, **foreign}, "transport/auth/usrpwd": login})
+    with pytest.raises(zenoh.ZError):  # a fleet of its own CA does not trust this router either
+        zenoh.open(client_config(fleet.port, SITE, credentials=theirs).zenoh_config())
+
+
+PUTS = [
+    (keys.robot_path(SITE, "robot-1"), "learner"),
+    (keys.spec_version(SITE, "wh", 1), "spec_store"),
+    (keys.learner_event(SITE, "session", "s1"), "learner"),
+    (keys.learner_event(SITE, "robot", "robot-1"), "learner"),
+]
+
+
+@pytest.mark.parametrize(("key", "publisher"), PUTS, ids=[k.split("/", 3)[3] for k, _ in PUTS])
+def test_only_the_publishing_role_is_delivered(
+    fleet: Fleet, as_user: dict[str, zenoh.Session], key: str, publisher: str
+) -> None:
+    got: queue.Queue[bytes] = queue.Queue()
+    sub = fleet.session.declare_subscriber(key, lambda s: got.put(s.payload.to_bytes()))
+    barrier(fleet.session)  # the router knows the subscriber now
+    try:
+        for user in USERS:
+            if user != publisher:
+                as_user[user].put(key, b"forged by " + user.encode())
+                barrier(as_user[user])
+        as_user[publisher].put(key, b"genuine")
+        assert got.get(timeout=10) == b"genuine"
+        assert got.empty()
+    finally:
+        sub.undeclare()  # type: ignore[no-untyped-call]
+
+
+def test_a_robots_user_receives_its_own_robots_paths_only(fleet: Fleet, as_user: dict[str, zenoh.Session]) -> None:
+    got: queue.Queue[str] = queue.Queue()
+    subs = [
+        as_user["robots"].declare_subscriber(keys.robot_path(SITE, r), lambda s: got.put(str(s.key_expr)))
+        for r in ("robot-9", "robot-2")
+    ]
+    barrier(as_user["robots"])
+    try:
+        as_user["learner"].put(keys.robot_path(SITE, "robot-9"), b"not yours")
+        as_user["learner"].put(keys.robot_path(SITE, "robot-2"), b"yours")
+        assert got.get(timeout=10) == keys.robot_path(SITE, "robot-2")
+        barrier(as_user["learner"])
+        assert got.empty()
+    finally:
+        for s in subs:
+            s.undeclare()  # type: ignore[no-untyped-call]
+
+
+def test_only_planners_declare_planner_tokens_and_queryables(fleet: Fleet, as_user: dict[str, zenoh.Session]) -> None:
+    asked: queue.Queue[str] = queue.Queue()
+    declared = []
+    for user in USERS:
+        if user != "planner":
+            worker = f"rogue-{user.replace('_', '-')}"
+            s = as_user[user]
+            declared.append(s.declare_queryable(keys.planner_plan(SITE, worker), lambda q: asked.put(str(q.key_expr))))
+            declared.append(s.liveliness().declare_token(keys.alive(SITE, "planner", worker)))
+            other = "spec_store" if user == "learner" else "learner"  # a service that is not the user's
+            declared.append(s.liveliness().declare_token(keys.alive(SITE, other, worker)))
+            barrier(s)
+    try:
+        alive = sorted(
+            keys.last_segment(str(r.ok.key_expr))
+            for r in fleet.session.liveliness().get(keys.alive_any(SITE), timeout=5)
+            if r.ok is not None
+        )
+        assert "w1" in alive and not [a for a in alive if a.startswith("rogue")], alive
+        with WorkerPool(fleet.session, SITE, timeout_s=30) as pool:
+            pool.wait_for_workers(1)
+            assert pool.workers == ["w1"]
+        assert not reaches(fleet.session, keys.planner_plan(SITE, "rogue-gateway"))
+        assert reaches(fleet.session, keys.planner_plan(SITE, "w1"))
+        assert asked.empty()
+    finally:
+        for d in reversed(declared):
+            d.undeclare()
+
+
+def test_only_spec_store_answers_on_its_queryables(fleet: Fleet, as_user: dict[str, zenoh.Session]) -> None:
+    asked: queue.Queue[str] = queue.Queue()
+    forged = encode({"v": 1, "version": {"spec_id": "wh", "version": 99, "author": "forger"}})
+
+    def answer(q: zenoh.Query) -> None:
+        asked.put(str(q.key_expr))
+        q.reply(q.key_expr, forged)
+
+    rogues = [as_user[u].declare_queryable(keys.store(SITE, "spec/get"), answer) for u in USERS if u != "spec_store"]
+    try:
+        for u in USERS:
+            barrier(as_user[u])
+        for _ in range(10):
+            got = request(fleet.session, keys.store(SITE, "spec/get"), {"spec_id": "wh"}, timeout=10)
+            assert got["version"]["author"] == "t" and got["version"]["version"] == 1
+        assert asked.empty()
+    finally:
+        for r in rogues:
+            r.undeclare()  # type: ignore[no-untyped-call]
