@@ -1,0 +1,68 @@
+"""Access rules: deny by default, every operation has its callers, robots see their own paths only."""
+
+from __future__ import annotations
+
+import pytest
+import zenoh
+
+from services.bus import acl
+from shared import keys
+from shared.errors import InvalidInput
+
+SITE = "site-a"
+
+
+def keys_of(user: str, message: str, flow: str, groups: dict[str, list[str]] | None = None) -> set[str]:
+    table = acl.grants(SITE, groups or {"robots": ["robot-1"]})
+    return {k for g in table[user] if g.flow == flow and message in g.messages for k in g.key_exprs}
+
+
+def test_every_store_and_learner_operation_has_a_caller_besides_admin() -> None:
+    asked = set().union(*(keys_of(u, "query", acl.INGRESS) for u in ("planner", "learner", "gateway")))
+    wanted = [keys.store(SITE, op) for op in keys.STORE_OPS] + [keys.learner(SITE, op) for op in keys.LEARNER_OPS]
+    missing = [k for k in wanted if not any(zenoh.KeyExpr(a).includes(zenoh.KeyExpr(k)) for a in asked)]
+    assert not missing
+
+
+def test_only_one_role_serves_each_queryable_and_receives_its_queries() -> None:
+    serves = {u: keys_of(u, "declare_queryable", acl.INGRESS) for u in acl.grants(SITE, {"robots": ["r1"]})}
+    assert serves["spec_store"] == {keys.store_all(SITE)}
+    assert serves["planner"] == {keys.planner_plans_all(SITE)}
+    assert serves["learner"] == {keys.learner_all(SITE)}
+    assert not any(serves[u] for u in ("gateway", "admin", "robots"))
+    for user in ("spec_store", "planner", "learner"):
+        assert keys_of(user, "reply", acl.INGRESS) == serves[user] == keys_of(user, "query", acl.EGRESS)
+
+
+def test_a_robots_user_subscribes_to_and_receives_its_robots_only() -> None:
+    groups = {"dock-robots": ["robot-1", "robot-2"], "robot-7": ["robot-7"]}
+    for user, robots in groups.items():
+        mine = {keys.robot_path(SITE, r) for r in robots}
+        assert keys_of(user, "declare_subscriber", acl.INGRESS, groups) == mine
+        assert keys_of(user, "put", acl.EGRESS, groups) == mine
+        assert keys_of(user, "put", acl.INGRESS, groups) == set()
+
+
+def test_only_the_learner_publishes_robot_paths_and_only_spec_store_announces_versions() -> None:
+    table = acl.grants(SITE, {"robots": ["robot-1"]})
+    paths = {u for u in table if keys.robot_paths_all(SITE) in keys_of(u, "put", acl.INGRESS)}
+    announce = {u for u in table if keys.spec_versions_all(SITE) in keys_of(u, "put", acl.INGRESS)}
+    assert paths == {"learner"} and announce == {"spec_store"}  # (peer routers: the whole site)
+
+
+def test_the_configuration_denies_by_default_and_refers_to_what_it_defines() -> None:
+    conf = acl.access_control(SITE, {"robots": ["robot-1"]})
+    assert conf["enabled"] is True and conf["default_permission"] == "deny"
+    rule_ids = [r["id"] for r in conf["rules"]]
+    subject_ids = [s["id"] for s in conf["subjects"]]
+    assert len(set(rule_ids)) == len(rule_ids) and len(set(subject_ids)) == len(subject_ids)
+    for p in conf["policies"]:
+        assert set(p["rules"]) <= set(rule_ids) and set(p["subjects"]) <= set(subject_ids)
+    assert all(r["permission"] == "allow" and set(r["messages"]) <= set(acl.ALL_MESSAGES) for r in conf["rules"])
+    assert all(s["usernames"] == s["cert_common_names"] == [s["id"]] for s in conf["subjects"])
+
+
+@pytest.mark.parametrize(("groups", "field"), [({"learner": ["r1"]}, "robot group"), ({"robots": []}, "robot group")])
+def test_bad_robot_groups_are_refused(groups: dict[str, list[str]], field: str) -> None:
+    with pytest.raises(InvalidInput, match=field):
+        acl.access_control(SITE, groups)
