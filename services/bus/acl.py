@@ -6,7 +6,7 @@ say what a user may send (put, declare a subscriber or queryable, query, reply, 
 liveliness token or ask for tokens); *egress* rules say what the router may deliver to it
 (the puts it subscribed to, the queries for its queryables, the replies to its queries, the
 liveliness tokens it watches). A user is matched by its password login *and* the common name
-of its client certificate, both the user name.
+of its client certificate, both the user name (a peer router by its certificate only).
 
 Users are roles, one per kind of service, plus one user per group of robots:
 
@@ -172,6 +172,9 @@ def access_control(site: str, robot_groups: Mapping[str, Sequence[str]]) -> dict
                     "key_exprs": list(g.key_exprs),
                 }
             )
-        subjects.append({"id": user, "usernames": [user], "cert_common_names": [user]})
+        # Between two routers only the listening one checks the other's login, so a peer router
+        # is known by its certificate alone (mutual TLS: both sides see the other's certificate).
+        login = {} if user == "router" else {"usernames": [user]}
+        subjects.append({"id": user, **login, "cert_common_names": [user]})
         policies.append({"id": f"{user}-policy", "rules": ids, "subjects": [user]})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}

@@ -93,9 +93,9 @@ def run(args: argparse.Namespace) -> int:
     data = args.data_dir.resolve()
     logs = data / "logs"
     robots = [f"robot-{k}" for k in range(1, args.robots + 1)]
-    store, written = security.ensure(
-        data / "secrets", users=[*acl.SERVICE_USERS, ROBOTS_USER], router_hosts=("127.0.0.1", "localhost")
-    )
+    hosts = ("127.0.0.1", "localhost")
+    store, written = security.ensure(data / "secrets", users=[*acl.SERVICE_USERS, ROBOTS_USER], router_hosts=hosts)
+    security.write_manifest(store, site=args.site, robot_groups={ROBOTS_USER: robots}, hosts=hosts)
     if written:
         log.info("bus secrets written in %s: %s", store.directory, ", ".join(written))
     router = router_config(

@@ -59,7 +59,8 @@ def test_the_configuration_denies_by_default_and_refers_to_what_it_defines() -> 
     for p in conf["policies"]:
         assert set(p["rules"]) <= set(rule_ids) and set(p["subjects"]) <= set(subject_ids)
     assert all(r["permission"] == "allow" and set(r["messages"]) <= set(acl.ALL_MESSAGES) for r in conf["rules"])
-    assert all(s["usernames"] == s["cert_common_names"] == [s["id"]] for s in conf["subjects"])
+    assert all(s.get("usernames", [s["id"]]) == s["cert_common_names"] == [s["id"]] for s in conf["subjects"])
+    assert [s["id"] for s in conf["subjects"] if "usernames" not in s] == ["router"]
 
 
 @pytest.mark.parametrize(("groups", "field"), [({"learner": ["r1"]}, "robot group"), ({"robots": []}, "robot group")])
