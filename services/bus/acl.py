@@ -52,18 +52,7 @@ ALL_MESSAGES = (
 # spec_store operations each caller may ask; every other caller's query is dropped by the router
 PLANNER_STORE_OPS = ("map/get", "spec/get")
 LEARNER_STORE_OPS = ("map/get", "spec/get", "spec/update", "log/append", "log/read", "log/sessions", "fleet/get")
-GATEWAY_STORE_OPS = (
-    "map/put",
-    "map/get",
-    "spec/create",
-    "spec/update",
-    "spec/get",
-    "spec/list",
-    "spec/diff",
-    "spec/revert",
-    "fleet/put",
-    "fleet/get",
-)
+GATEWAY_STORE_OPS = tuple(op for op in keys.STORE_OPS if not op.startswith("log/"))  # not session logs
 
 
 @dataclass(frozen=True)

@@ -80,12 +80,11 @@ def test_several_hosts_with_rotated_passwords_and_ca(tmp_path: Path) -> None:
         assert not connects(port, old / "admin.json")  # the old password is refused
         assert not connects(port, store_host / "spec_store.json")  # until the host gets its new bundle
         copy_bundle(secrets, store_host, *user_files("spec_store"))
-        store = start_store()
-        alive_as(ops, store)
+        assert connects(port, store_host / "spec_store.json")
 
         # A new CA; this time the router runs the generated router.json5 (also zenohd's format).
         assert main(["secrets", "rotate", "--dir", str(secrets), "--ca", *listen]) == 0
-        stop([router, store])
+        stop([router])
         copy_bundle(secrets, ops, *user_files("admin"))
         router = start_router("--config", str(secrets / "router.json5"))
         assert not connects(port, store_host / "spec_store.json")  # certificates of the old CA
