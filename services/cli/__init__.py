@@ -22,6 +22,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "gateway": ("services.gateway.main", "run the HTTP gateway"),
     "robots": ("services.robots.main", "run simulated robots that record their path updates"),
     "router": ("services.cli.router", "run a Zenoh router"),
+    "secrets": ("services.cli.secrets", "generate or rotate the bus' certificates and passwords"),
     "up": ("services.cli.up", "bring up the whole fleet on this machine"),
     "experiment": ("services.cli.experiment", "run the thesis' simulated experiments"),
     "learn": ("services.cli.learn", "simulate probabilistic learning on a candidate file (.npz)"),

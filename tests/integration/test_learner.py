@@ -49,16 +49,16 @@ class Robots:
 
 
 def create(fleet: Fleet, **fields: Any) -> ln.SessionView:
-    return fleet.client(60)(ops.SESSION_CREATE, ln.SessionCreate(**fields))
+    return fleet.call(60)(ops.SESSION_CREATE, ln.SessionCreate(**fields))
 
 
 def answer(fleet: Fleet, sid: str, iteration: int, choice: str) -> ln.SessionView:
     req = ln.SessionAnswer(session_id=sid, iteration=iteration, choice=choice)  # type: ignore[arg-type]
-    return fleet.client(60)(ops.SESSION_ANSWER, req)
+    return fleet.call(60)(ops.SESSION_ANSWER, req)
 
 
 def status(fleet: Fleet, sid: str) -> ln.SessionView:
-    return fleet.client(60)(ops.SESSION_STATUS, ln.SessionStatus(session_id=sid))
+    return fleet.call(60)(ops.SESSION_STATUS, ln.SessionStatus(session_id=sid))
 
 
 def test_a_killed_learner_resumes_every_session_from_the_log(fleet: Fleet) -> None:
@@ -110,7 +110,7 @@ def test_robots_get_a_new_path_when_a_revision_changes_their_optimum(fleet: Flee
     _, site = store_site(fleet)
     robots = Robots(fleet.session)
     task = site.tasks[0]
-    call = fleet.client(60)
+    call = fleet.call(60)
     doc = st.FleetDoc(assignments=[st.AssignmentMsg(robot_id="r7", spec_id="wh", task=TaskMsg.of(task))])
     call(ops.FLEET_PUT, st.FleetPut(name="default", doc=doc))
     assert call(ops.ROBOTS_REFRESH, ln.RobotsRefresh(spec_id="wh")).robots == 1
@@ -132,7 +132,7 @@ def test_bad_session_requests_are_refused_and_nothing_is_logged(fleet: Fleet) ->
     fleet.planner("w1")
     fleet.learner()
     _, site = store_site(fleet)
-    call = fleet.client(60)
+    call = fleet.call(60)
     base: dict[str, Any] = {"spec_id": "wh", "strategy": "random", "budget": 3, "tasks": [TaskMsg.of(site.tasks[0])]}
     for bad, error, field in (
         ({**base, "strategy": "magic"}, InvalidInput, "strategy"),
@@ -162,7 +162,7 @@ def test_a_log_that_cannot_be_replayed_is_quarantined_and_the_learner_starts(fle
     poison = st.LogAppend(
         session_id="poisoned", idem_key="answer:1", kind="answer", body=encode(AnswerEvent(iteration=1, choice="a"))
     )
-    fleet.client()(ops.LOG_APPEND, poison)  # an answer with no 'created' before it
+    fleet.call()(ops.LOG_APPEND, poison)  # an answer with no 'created' before it
     os.kill(proc.popen.pid, signal.SIGKILL)
     proc.popen.wait(timeout=10)
     fleet.learner()

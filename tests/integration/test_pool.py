@@ -111,7 +111,7 @@ def test_garbled_messages_get_error_replies_and_services_keep_serving(fleet: Fle
         )
     assert (missing.value.kind, missing.value.key) == ("spec version", "nope@1")  # rebuilt, not re-worded
     h, _ = load_site(fleet)  # both still serve
-    assert fleet.client()(ops.SPEC_GET, st.SpecGet(spec_id="wh")).map_hash == h
+    assert fleet.call()(ops.SPEC_GET, st.SpecGet(spec_id="wh")).map_hash == h
 
 
 def test_services_serve_prometheus_metrics(fleet: Fleet) -> None:
@@ -125,7 +125,7 @@ def test_services_serve_prometheus_metrics(fleet: Fleet) -> None:
     fleet.learner(metrics_port=learner_port)
     load_site(fleet)
     with pytest.raises(NotFound):  # an error reply is counted too
-        fleet.client()(ops.SPEC_GET, st.SpecGet(spec_id="missing"))
+        fleet.call()(ops.SPEC_GET, st.SpecGet(spec_id="missing"))
     text = httpx.get(f"http://127.0.0.1:{store_port}/metrics", timeout=5).text
     assert 'prefleet_requests_total{op="map/put",outcome="ok",service="spec_store"} 1.0' in text
     assert 'prefleet_requests_total{op="spec/get",outcome="not_found",service="spec_store"} 1.0' in text

@@ -52,7 +52,7 @@ class Terminal:
         store_site(self.fleet, spec_id)
 
     def latest(self, spec_id: str) -> dict[str, Any]:
-        return self.fleet.client()(ops.SPEC_GET, st.SpecGet(spec_id=spec_id)).model_dump(mode="json")
+        return self.fleet.call()(ops.SPEC_GET, st.SpecGet(spec_id=spec_id)).model_dump(mode="json")
 
 
 @pytest.fixture(scope="module")
