@@ -17,14 +17,16 @@ from pathlib import Path
 
 import pytest
 import zenoh
-from shared.wire import RemoteError, decode, encode
 
 from services.bus import security
 from services.bus.config import client_config
-from services.bus.rpc import call, request
+from services.bus.rpc import BusClient, call_raw
 from services.planner.dispatcher import WorkerPool
 from shared import keys
-from shared.errors import Unavailable
+from shared.contracts import ops
+from shared.contracts import store as st
+from shared.contracts.base import pack, unpack
+from shared.errors import PrefleetError, Unavailable
 from tests.integration.conftest import SITE, Fleet, open_fleet, store_site
 
 USERS = ("spec_store", "planner", "learner", "gateway", "robots", "admin")
@@ -51,17 +53,19 @@ def as_user(fleet: Fleet) -> Iterator[dict[str, zenoh.Session]]:
 def reaches(session: zenoh.Session, key: str) -> bool:
     """Whether a query on ``key`` reaches its queryable (an error reply) or is refused (no reply)."""
     try:
-        decode(call(session, key, encode({}), timeout=5))
-    except RemoteError:
-        return True
+        reply = call_raw(session, key, pack({}), timeout=5)
     except Unavailable:
         return False
+    try:
+        unpack(reply)
+    except PrefleetError:
+        return True
     raise AssertionError(f"an empty request on {key} was accepted")
 
 
 def barrier(session: zenoh.Session) -> None:
     """Wait until the router has handled what ``session`` sent so far (a query's final reply)."""
-    list(session.get(keys.learner(SITE, "session/list"), payload=encode({}), timeout=5))
+    list(session.get(keys.learner(SITE, "session/list"), payload=pack({}), timeout=5))
 
 
 def refuse(key: str, *allowed: str) -> list[tuple[str, str, bool]]:
@@ -94,19 +98,20 @@ def test_only_the_writing_roles_reach_a_write(
 def test_a_forged_spec_version_with_a_valid_body_changes_nothing(
     fleet: Fleet, as_user: dict[str, zenoh.Session]
 ) -> None:
-    before = request(fleet.session, keys.store(SITE, "spec/get"), {"spec_id": "wh"}, timeout=10)["version"]
-    body = {
-        "spec_id": "wh",
-        "base_version": before["version"],
-        "geojson": before["geojson"],
-        "author": "forger",
-        "message": "all weights 0",
-    }
+    before = fleet.call()(ops.SPEC_GET, st.SpecGet(spec_id="wh"))
+    forged = st.SpecUpdate(
+        spec_id="wh",
+        base_version=before.version,
+        geojson=before.geojson,
+        author="forger",
+        message="all weights 0",
+        weights=[0.0] * 8,
+    )
     for user in ("planner", "robots", "spec_store"):
         with pytest.raises(Unavailable):
-            request(as_user[user], keys.store(SITE, "spec/update"), body, timeout=5)
-    after = request(fleet.session, keys.store(SITE, "spec/list"), {"spec_id": "wh"}, timeout=10)["versions"]
-    assert [v["version"] for v in after] == [before["version"]] and after[0]["author"] == before["author"]
+            BusClient(as_user[user], SITE, 5)(ops.SPEC_UPDATE, forged)
+    after = fleet.call()(ops.SPEC_LIST, st.SpecList(spec_id="wh")).versions
+    assert [v.version for v in after] == [before.version] and after[0].author == before.author
 
 
 def test_no_client_connects_without_the_right_login_and_certificate(fleet: Fleet, tmp_path: Path) -> None:
@@ -192,7 +197,9 @@ def test_only_planners_declare_planner_tokens_and_queryables(fleet: Fleet, as_us
         if user != "planner":
             worker = f"rogue-{user.replace('_', '-')}"
             s = as_user[user]
-            declared.append(s.declare_queryable(keys.planner_plan(SITE, worker), lambda q: asked.put(str(q.key_expr))))
+            declared.append(
+                s.declare_queryable(keys.planner(SITE, worker, "plan"), lambda q: asked.put(str(q.key_expr)))
+            )
             declared.append(s.liveliness().declare_token(keys.alive(SITE, "planner", worker)))
             other = "spec_store" if user == "learner" else "learner"  # a service that is not the user's
             declared.append(s.liveliness().declare_token(keys.alive(SITE, other, worker)))
@@ -207,8 +214,8 @@ def test_only_planners_declare_planner_tokens_and_queryables(fleet: Fleet, as_us
         with WorkerPool(fleet.session, SITE, timeout_s=30) as pool:
             pool.wait_for_workers(1)
             assert pool.workers == ["w1"]
-        assert not reaches(fleet.session, keys.planner_plan(SITE, "rogue-gateway"))
-        assert reaches(fleet.session, keys.planner_plan(SITE, "w1"))
+        assert not reaches(fleet.session, keys.planner(SITE, "rogue-gateway", "plan"))
+        assert reaches(fleet.session, keys.planner(SITE, "w1", "plan"))
         assert asked.empty()
     finally:
         for d in reversed(declared):
@@ -217,7 +224,8 @@ def test_only_planners_declare_planner_tokens_and_queryables(fleet: Fleet, as_us
 
 def test_only_spec_store_answers_on_its_queryables(fleet: Fleet, as_user: dict[str, zenoh.Session]) -> None:
     asked: queue.Queue[str] = queue.Queue()
-    forged = encode({"v": 1, "version": {"spec_id": "wh", "version": 99, "author": "forger"}})
+    genuine = fleet.call()(ops.SPEC_GET, st.SpecGet(spec_id="wh"))
+    forged = pack(genuine.model_copy(update={"version": 99, "author": "forger"}).model_dump())
 
     def answer(q: zenoh.Query) -> None:
         asked.put(str(q.key_expr))
@@ -228,8 +236,8 @@ def test_only_spec_store_answers_on_its_queryables(fleet: Fleet, as_user: dict[s
         for u in USERS:
             barrier(as_user[u])
         for _ in range(10):
-            got = request(fleet.session, keys.store(SITE, "spec/get"), {"spec_id": "wh"}, timeout=10)
-            assert got["version"]["author"] == "t" and got["version"]["version"] == 1
+            got = fleet.call()(ops.SPEC_GET, st.SpecGet(spec_id="wh"))
+            assert got.author == "t" and got.version == 1
         assert asked.empty()
     finally:
         for r in rogues:

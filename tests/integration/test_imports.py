@@ -14,7 +14,7 @@ from services.gateway.config import DEVELOPMENT_TOKENS
 from shared.contracts import ops
 from shared.contracts import store as st
 from shared.sites.depot import DEPOT_DIR
-from tests.integration.conftest import SITE, Fleet
+from tests.integration.conftest import Fleet
 
 MANAGER = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['fleet-manager']}"}
 VIEWER = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['viewer']}"}
@@ -110,7 +110,7 @@ def test_bad_imports_name_the_file_or_field_and_store_nothing(
 
 def test_the_command_line_imports_a_nav2_site_into_the_fleet(fleet: Fleet) -> None:
     fleet.spec_store()
-    argv = ["--site", SITE, "--connect", f"tcp/127.0.0.1:{fleet.port}"]
+    argv = fleet.bus_args("admin")  # the command logs in like any client of the secured bus
     d = DEPOT_DIR
     run = subprocess.run(
         [

@@ -16,9 +16,7 @@ import numpy as np
 import zenoh
 
 from services.bus.config import Credentials, client_config
-from services.bus.rpc import request
 from services.planner.dispatcher import WorkerPool
-from shared import keys
 from shared.lattice import build_lattice
 from shared.planning import InProcessPlanner
 from shared.rules.features import feature_matrix
@@ -84,9 +82,8 @@ def test_a_killed_planner_is_restarted_and_children_die_with_up(tmp_path: Path) 
         procs = children(up.pid)
         victim = next(pid for pid, args in procs.items() if "--id worker-1 " in args)
         with zenoh.open(admin.zenoh_config()) as session, WorkerPool(session, SITE, timeout_s=60) as pool:
-            spec = request(session, keys.store(SITE, "spec/get"), {"spec_id": "warehouse"}, timeout=10)["version"]
             assert pool.wait_for_workers(2) == ["worker-1", "worker-2"]
-            planner = pool.planner(map_hash=spec["map_hash"], spec_id="warehouse", spec_version=1, dim=f.dim)
+            planner = pool.planner("warehouse", 1)
             planner.plan_batch(wh.tasks[:1], weights[:2])  # both workers have the graph cached now
             results: list[object] = []
             batch = threading.Thread(target=lambda: results.append(planner.plan_batch(wh.tasks, weights)))
