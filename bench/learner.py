@@ -64,7 +64,7 @@ def main() -> None:
     tasks = list(site.tasks)
     spec20 = twenty_constraints(site.spec)
     roadmap = build_roadmap(site.grid, RoadmapConfig(step_m=0.5, speeds_mps=(1.0,), connectivity=4))
-    f_small = feature_matrix(roadmap, spec20)
+    f_small = feature_matrix(roadmap, spec20, mode="count")  # as the thesis counted (4.2.1)
     small = InProcessPlanner(roadmap, f_small)
     print(f"thesis-scale graph: {roadmap.n_states:,} vertices, {roadmap.n_edges:,} edges, {f_small.dim} constraints")
     t_small = [t for seed in range(3) for t in session_latencies(small, f_small, tasks, 15, seed)]

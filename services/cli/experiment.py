@@ -82,7 +82,7 @@ def site_graph(name: str) -> tuple[Site, InProcessPlanner, list[Task]]:
     site = depot_site(n_tasks=40) if name == "depot" else generate_warehouse(WarehouseConfig(seed=7, n_tasks=40))
     step = 0.35 if name == "depot" else 0.5
     graph = build_roadmap(site.grid, RoadmapConfig(step_m=step, speeds_mps=(0.5, 1.0), connectivity=4))
-    planner = InProcessPlanner(graph, feature_matrix(graph, site.spec))
+    planner = InProcessPlanner(graph, feature_matrix(graph, site.spec, mode="count"))  # thesis 4.2.1
     hard = np.where(planner.features.signs > 0, np.inf, 0.0)
     tasks = []
     for t in site.tasks:  # Lemma 2 needs a path that violates no penalty constraint

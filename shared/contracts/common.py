@@ -210,6 +210,9 @@ class ConstraintInfo(Contract):
     upper: float
     initial: float
     unit: str
+    min_feature: float = Field(
+        default=1.0, description="the smallest violation one edge can have, in the feature's unit (s, m or edges)"
+    )
 
 
 class LatticeStats(Contract):

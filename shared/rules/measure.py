@@ -12,7 +12,7 @@ from typing import Literal
 
 FeatureMode = Literal["count", "time", "length"]
 MODES: tuple[FeatureMode, ...] = ("count", "time", "length")
-DEFAULT_MODE: FeatureMode = "count"
+DEFAULT_MODE: FeatureMode = "time"
 UNITS: dict[str, str] = {
     "count": "s per violating edge",
     "time": "s per s of violation",

@@ -19,6 +19,7 @@ from shapely.geometry import Polygon, box
 from shared.lattice import LatticeConfig, MotionGraph, build_lattice
 from shared.lattice.primitives import ROTATE, STRAIGHT
 from shared.maps.grid import OccupancyGrid
+from shared.planning import InProcessPlanner, Pose, Task
 from shared.rules.features import FeatureMatrix, feature_matrix
 from shared.rules.model import Rule, RuleKind, Spec
 
@@ -48,7 +49,7 @@ def value(f: FeatureMatrix, e: int, column: int) -> float:
 
 def test_one_way_road_direction(floor: MotionGraph) -> None:
     """A road y in [0.5, 1.5] heading east: column 0 = against (penalty), column 1 = follow (reward)."""
-    f = feature_matrix(floor, Spec((Rule("r", RuleKind.ONE_WAY_ROAD, box(0, 0.5, 4, 1.5), (1.0, 0.0)),)))
+    f = feature_matrix(floor, Spec((Rule("r", RuleKind.ONE_WAY_ROAD, box(0, 0.5, 4, 1.5), (1.0, 0.0)),)), mode="count")
     east = edge(floor, 0.75, 0.75, 0, s0=2, s1=2)
     west = edge(floor, 1.25, 1.25, 4, s0=2, s1=2)
     north = edge(floor, 1.25, 0.25, 2, s0=2, s1=2)  # crosses the road: neither
@@ -64,7 +65,9 @@ def test_one_way_road_direction(floor: MotionGraph) -> None:
 
 def test_speed_limit_zone_flags_only_edges_too_fast_inside(floor: MotionGraph) -> None:
     """Zone x in [2, 4] limited to 0.5 m/s."""
-    f = feature_matrix(floor, Spec((Rule("s", RuleKind.SPEED_LIMIT_ZONE, box(2, 0, 4, 2), max_speed=0.5),)))
+    f = feature_matrix(
+        floor, Spec((Rule("s", RuleKind.SPEED_LIMIT_ZONE, box(2, 0, 4, 2), max_speed=0.5),)), mode="count"
+    )
     slow_inside = edge(floor, 2.75, 0.75, 0, s0=1, s1=1)
     fast_inside = edge(floor, 2.75, 0.75, 0, s0=2, s1=2)
     speeding_up = edge(floor, 2.75, 0.75, 0, s0=1, s1=2)  # 0.5 -> 1.0 m/s exceeds the limit
@@ -76,14 +79,14 @@ def test_speed_limit_zone_flags_only_edges_too_fast_inside(floor: MotionGraph) -
 
 def test_polygon_boundary_and_holes(floor: MotionGraph) -> None:
     """Avoid zone x >= 2.25 (its edge passes through the nodes at x = 2.25), and a zone with a hole."""
-    f = feature_matrix(floor, Spec((Rule("a", RuleKind.AVOID_ZONE, box(2.25, 0, 4, 2)),)))
+    f = feature_matrix(floor, Spec((Rule("a", RuleKind.AVOID_ZONE, box(2.25, 0, 4, 2)),)), mode="count")
     assert value(f, edge(floor, 1.75, 0.75, 0, s0=1, s1=1), 0) == 1  # ends on the boundary: enters
     assert (
         value(f, edge(floor, 2.25, 0.75, 4, s0=1, s1=1), 0) == 0
     )  # leaves from the boundary: its start is not re-checked
     assert value(f, edge(floor, 1.25, 0.75, 0, s0=1, s1=1), 0) == 0
     ring = Polygon(box(0, 0, 4, 2).exterior.coords, [box(1, 0.5, 3, 1.5).exterior.coords])
-    g = feature_matrix(floor, Spec((Rule("h", RuleKind.AVOID_ZONE, ring),)))
+    g = feature_matrix(floor, Spec((Rule("h", RuleKind.AVOID_ZONE, ring),)), mode="count")
     assert value(g, edge(floor, 1.75, 0.75, 0, s0=1, s1=1), 0) == 0  # inside the hole
     assert value(g, edge(floor, 1.75, 0.25, 0, s0=1, s1=1), 0) == 1
 
@@ -104,7 +107,7 @@ def test_bounds_follow_thesis_5_2_2_and_keep_costs_positive(floor: MotionGraph) 
             Rule("r2", RuleKind.ONE_WAY_ROAD, box(0, 1.0, 4, 2.0), (1.0, 0.0)),  # overlaps r1 on y in [1, 1.5]
         )
     )
-    f = feature_matrix(floor, spec, eps=1e-3)
+    f = feature_matrix(floor, spec, eps=1e-3, mode="count")
     total = float(floor.edge_duration.sum())
     assert f.upper[0] == pytest.approx(total) and f.lower[0] == 0.0  # penalty: [0, sum of t]
     assert f.upper[1] == pytest.approx(total) and f.upper[3] == pytest.approx(total)
@@ -117,7 +120,7 @@ def test_bounds_follow_thesis_5_2_2_and_keep_costs_positive(floor: MotionGraph) 
     assert (costs >= 1e-3 * floor.edge_duration - 1e-12).all()
     assert costs[overlap].min() == pytest.approx((1e-3 * floor.edge_duration[overlap]).min(), rel=0.3)
     np.testing.assert_allclose(f.initial_weights(), np.where(f.signs > 0, f.upper, f.lower))
-    solo = feature_matrix(floor, Spec((spec.rules[1],)), eps=1e-3)
+    solo = feature_matrix(floor, Spec((spec.rules[1],)), eps=1e-3, mode="count")
     t_min = floor.edge_duration[solo.phi[:, 1].toarray().ravel() > 0].min()
     assert solo.lower[1] == pytest.approx(-(1 - 1e-3) * t_min)  # exactly the thesis' -(1 - eps) t_min
 
@@ -126,3 +129,40 @@ def test_time_mode_penalty_bound_scales_with_the_smallest_entry(floor: MotionGra
     f = feature_matrix(floor, Spec((Rule("a", RuleKind.AVOID_ZONE, box(2.0, 0, 4, 2)),)), "time")
     smallest = f.phi[:, 0].data.min()
     assert f.upper[0] == pytest.approx(floor.edge_duration.sum() / smallest)
+
+
+def test_seconds_of_violation_do_not_depend_on_the_lattice_step() -> None:
+    """A 24 x 12 m hall crossed by an avoid zone x in [8, 16] (no way round) and a road x in [16, 24].
+
+    With ``time`` features a weight means seconds of cost per second of violation, so the same
+    weights give the same violation on 0.25, 0.5 and 1.0 m lattices (within 5 %), and path costs
+    differ only by what the lattices' travel times differ (their primitives accelerate per step).
+    Counting edges instead makes the same weights mean four times more on the finest lattice.
+    """
+    grid = OccupancyGrid(np.zeros((120, 240), np.int8), 0.1, (0.0, 0.0))
+    spec = Spec(
+        (
+            Rule("zone", RuleKind.AVOID_ZONE, box(8, 0, 16, 12)),
+            Rule("road", RuleKind.ONE_WAY_ROAD, box(16, 4, 24, 8), (1.0, 0.0)),
+        )
+    )
+    tasks = [Task("across", Pose(2.0, 6.0), Pose(22.0, 6.0)), Task("diagonal", Pose(2.0, 2.0), Pose(22.0, 10.0))]
+    w = np.array([2.0, 1.0, -0.5])
+    got: dict[str, dict[float, list[tuple[float, float, float, float]]]] = {"time": {}, "count": {}}
+    for step in (0.25, 0.5, 1.0):
+        graph = build_lattice(grid, LatticeConfig(step_m=step))
+        for mode in ("time", "count"):
+            planner = InProcessPlanner(graph, feature_matrix(graph, spec, mode=mode))  # type: ignore[arg-type]
+            [paths] = planner.plan_batch(tasks, (w if mode == "time" else np.zeros(3))[None, :])
+            [free] = planner.plan_batch(tasks, np.zeros((1, 3)))
+            got[mode][step] = [(p.phi[0], p.phi[2], p.cost, f.travel_time) for p, f in zip(paths, free, strict=True)]
+    for k in range(len(tasks)):
+        zone = [got["time"][s][k][0] for s in (0.25, 0.5, 1.0)]
+        lane = [got["time"][s][k][1] for s in (0.25, 0.5, 1.0)]
+        assert max(zone) / min(zone) < 1.05 and max(lane) / min(lane) < 1.25, (zone, lane)
+        assert zone[0] == pytest.approx(8.0 / 1.5, rel=0.05)  # 8 m of zone at the top speed
+        cost = [got["time"][s][k][2] for s in (0.25, 0.5, 1.0)]
+        free = [got["time"][s][k][3] for s in (0.25, 0.5, 1.0)]
+        assert abs(cost[2] - cost[0]) <= abs(free[2] - free[0]) + 0.05 * cost[0], (cost, free)
+        edges = [got["count"][s][k][0] for s in (0.25, 0.5, 1.0)]
+        assert edges[0] / edges[2] > 3.0  # counts: the finest lattice counts about 4x the edges
