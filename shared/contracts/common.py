@@ -210,8 +210,8 @@ class ConstraintInfo(Contract):
     upper: float
     initial: float
     unit: str
-    min_feature: float = Field(
-        default=1.0, description="the smallest violation one edge can have, in the feature's unit (s, m or edges)"
+    edge_violation: float = Field(
+        default=1.0, description="the median violation of one violating edge, in the feature's unit (s, m or 1)"
     )
 
 

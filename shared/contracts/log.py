@@ -34,6 +34,7 @@ class CreatedEvent(Contract):
     eps: float
     subset: Annotated[int, Field(ge=1)]
     p_hat: float
+    edge_violation: Floats | None = None  # absent in logs written before violations had units
     initial: list[CandidateMsg]
 
 

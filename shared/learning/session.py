@@ -52,6 +52,7 @@ class SessionConfig:
     eps: float = defaults.EPS_S  # seconds, thesis eq. 4.5
     subset: int = defaults.SUBSET  # |L'| of thesis Algorithm 4: tasks considered per query
     p_hat: float = defaults.P_HAT  # accuracy the probabilistic strategies assume (thesis eqs. 6.2, 7.6)
+    edge_violation: FloatArray | None = None  # per constraint, the median violation of one edge (s, m or 1)
 
     @property
     def dim(self) -> int:
@@ -75,6 +76,7 @@ class SessionState:
     pending: Query | None = None
     closed: str | None = None
     last_task: int | None = None
+    initial: tuple[Candidate, ...] = ()  # each task's P0 (every rule obeyed)
     shown: tuple[tuple[int, Candidate], ...] = ()  # (task index, candidate) of every query posed
     row_answer: tuple[int, ...] = ()  # the iteration whose answer added each row of ``feasible``
     answered: tuple[tuple[int, Candidate, Candidate, str], ...] = ()  # (task, a, b, choice) per answer
@@ -89,15 +91,28 @@ class SessionState:
 
 
 def penalty_horizon(state: SessionState) -> float:
-    """Twice the longest best path plus 1 s: a penalty beyond it changes no optimal path (seconds)."""
-    return 2.0 * max(c.result.travel_time for c in state.best) + 1.0
+    """Twice the longest initial best path plus 1 s: no detour of the session's tasks takes longer (s)."""
+    return 2.0 * max(c.result.travel_time for c in state.initial) + 1.0
+
+
+def prior_upper(state: SessionState) -> FloatArray:
+    """The highest weight that still matters for the session's tasks, per constraint.
+
+    A penalty ``w_i`` with ``w_i m_i > H`` (``m_i`` the median violation of one edge, ``H`` the
+    :func:`penalty_horizon`) makes violating even one edge's worth costlier than every detour of
+    the session's tasks, so the priors and samples of the strategies stop there (penalties in s per
+    unit of violation, capped by the bounds of thesis 5.2.2). Rewards keep their upper bound 0.
+    """
+    cfg = state.config
+    m = cfg.edge_violation if cfg.edge_violation is not None else np.ones(cfg.dim)
+    return np.minimum(cfg.upper, penalty_horizon(state) / np.maximum(m, 1e-9))
 
 
 def start(config: SessionConfig, initial: tuple[Candidate, ...]) -> SessionState:
     if len(initial) != len(config.tasks):
         raise InvalidInput("initial", f"one initial path per task ({len(config.tasks)})", len(initial))
     empty = HalfSpaces(np.zeros((0, config.dim)), np.zeros(0))
-    return SessionState(config, initial, empty)
+    return SessionState(config, initial, empty, initial=initial)
 
 
 def pose_query(state: SessionState, query: Query) -> SessionState:
@@ -169,6 +184,7 @@ def created_event(config: SessionConfig, initial: tuple[Candidate, ...]) -> Crea
         eps=config.eps,
         subset=config.subset,
         p_hat=config.p_hat,
+        edge_violation=config.edge_violation,
         initial=[candidate_msg(c) for c in initial],
     )
 
@@ -193,6 +209,7 @@ def config_of(e: CreatedEvent) -> tuple[SessionConfig, tuple[Candidate, ...]]:
         eps=e.eps,
         subset=e.subset,
         p_hat=e.p_hat,
+        edge_violation=e.edge_violation,
     )
     return config, tuple(candidate_of(c) for c in e.initial)
 

@@ -20,7 +20,7 @@ from shared.errors import InvalidInput
 from shared.learning import defaults, registry
 from shared.learning.deterministic import Deterministic
 from shared.learning.probabilistic.fleet import FleetProbabilistic
-from shared.learning.session import Candidate, Query, SessionConfig, SessionState, penalty_horizon
+from shared.learning.session import Candidate, Query, SessionConfig, SessionState, prior_upper
 from shared.planning.protocol import Planner
 
 FloatArray = npt.NDArray[np.float64]
@@ -53,7 +53,7 @@ class RandomFeasible:
         iteration = state.answers + 1
         rng = np.random.default_rng([cfg.seed, iteration])
         n = len(cfg.tasks)
-        hi = np.minimum(cfg.upper, penalty_horizon(state))
+        hi = prior_upper(state)
         for r in range(self.rounds):
             task_index = (iteration - 1 + r) % n
             draws = rng.uniform(cfg.lower, hi, (self.draws, cfg.dim))

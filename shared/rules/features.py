@@ -55,16 +55,16 @@ class FeatureMatrix:
     def signs(self) -> npt.NDArray[np.int64]:
         return np.array([c.sign for c in self.constraints], dtype=np.int64)
 
-    def min_feature(self) -> npt.NDArray[np.float64]:
-        """Per constraint, the smallest positive ``Phi[e, i]`` of an edge (its unit of violation: 1 for
-        ``count``, the shortest time or length an edge spends violating it otherwise); 1 without edges."""
+    def edge_violation(self) -> npt.NDArray[np.float64]:
+        """Per constraint, the median positive ``Phi[e, i]`` of the edges violating it: what one edge
+        typically adds (1 for ``count``, seconds or metres otherwise); 1 for a constraint without edges."""
         csc = self.phi.tocsc()
         out = np.ones(self.dim)
         for i in range(self.dim):
             col = csc.data[csc.indptr[i] : csc.indptr[i + 1]]
             col = col[col > 0]
             if col.size:
-                out[i] = float(col.min())
+                out[i] = float(np.median(col))
         return out
 
     def initial_weights(self) -> npt.NDArray[np.float64]:

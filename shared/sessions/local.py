@@ -28,7 +28,7 @@ def constraint_table(features: FeatureMatrix, spec: Spec) -> list[ConstraintInfo
     names = {r.rule_id: r.name or r.rule_id for r in spec.rules}
     w0 = features.initial_weights()
     unit = UNITS[features.mode]
-    smallest = features.min_feature()
+    smallest = features.edge_violation()
     return [
         ConstraintInfo(
             index=c.index,
@@ -41,7 +41,7 @@ def constraint_table(features: FeatureMatrix, spec: Spec) -> list[ConstraintInfo
             upper=float(features.upper[c.index]),
             initial=float(w0[c.index]),
             unit=unit,
-            min_feature=float(smallest[c.index]),
+            edge_violation=float(smallest[c.index]),
         )
         for c in features.constraints
     ]

@@ -183,6 +183,7 @@ class SessionService:
             eps=choice.eps,
             subset=choice.subset,
             p_hat=choice.p_hat,
+            edge_violation=np.array([c.edge_violation for c in table]),
         )
         with self._guard:
             existing = self._sessions.get(sid)

@@ -1,10 +1,15 @@
 """The probabilistic strategies in a multi-task learning session on the lattice.
 
 Features are ``[phi, t]`` and weights ``[w, 1]`` (cost = eq. 4.3). Each task has its own pool:
-``samples`` prior weights planned for that task (``regret-incremental``: ``per_iteration``
-weights at first, then ``per_iteration`` informative ones per query, thesis 10.3), plus every
-path shown. The prior box is the session's bounds, penalties capped at twice the longest best
-path (a higher penalty changes no optimal path). Every answer, on any task, is one observation
+weights drawn for that task and planned (``regret-incremental``: ``per_iteration`` weights at
+first, then ``per_iteration`` informative ones per query, thesis 10.3), plus every path shown.
+The prior box is the session's bounds with each penalty capped where it outweighs every detour
+of the session (:func:`~shared.learning.session.prior_upper`). The draws are scaled to the site:
+penalties log-uniform over three decades below the cap (a uniform draw would put nearly every
+penalty far above what breaking a rule saves, so no candidate would break one), rewards uniform,
+and for every rule on the task's corridor (broken by its fastest path) one weight that makes
+that rule alone soft, so that each such rule appears in some candidate. All pools are built
+when the session starts. Every answer, on any task, is one observation
 for the shared weights; "about the same" teaches these models nothing. Tasks take turns; the
 query always keeps the task's current best path (the robot drives it meanwhile), and the
 estimate is each strategy's own (for MERR over several tasks: the prior weight maximizing the
@@ -18,10 +23,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from shared.learning.probabilistic.candidates import Pool, feature_keys, sample_box
+from shared.learning.probabilistic.candidates import Pool, feature_keys
 from shared.learning.probabilistic.learners import Learner, LearnerConfig
 from shared.learning.probabilistic.merr import region_weight
-from shared.learning.session import Candidate, Query, SessionState, penalty_horizon
+from shared.learning.session import Candidate, Query, SessionState, prior_upper
 from shared.planning.protocol import Planner
 from shared.planning.task import PlanResult
 
@@ -31,6 +36,35 @@ FLEET_STRATEGIES = ("merr", "regret", "regret-incremental", "mvr", "entropy")
 
 def row(r: PlanResult) -> FloatArray:
     return np.array([*r.phi, r.travel_time])
+
+
+DECADES = 3.0  # log-uniform penalties span [cap 10^-DECADES, cap]
+
+
+def site_draws(lower: FloatArray, upper: FloatArray, n: int, rng: np.random.Generator) -> FloatArray:
+    """``n`` weights in the box: coordinates with ``lower >= 0`` (penalties) log-uniform over
+    ``[upper 10^-3, upper]``, the others (rewards) uniform in ``[lower, upper]``; a fixed
+    coordinate (``lower == upper``, the time weight) stays fixed."""
+    u = rng.uniform(0.0, 1.0, (n, lower.size))
+    out = lower + u * (upper - lower)
+    penalty = (lower >= 0) & (upper > lower)
+    top = upper[penalty]
+    out[:, penalty] = top * 10.0 ** (-DECADES * (1.0 - u[:, penalty]))
+    return np.clip(out, lower, upper)
+
+
+def corridor_draws(state: SessionState, task: int, fastest: PlanResult, upper: FloatArray) -> FloatArray:
+    """One weight per penalty the task's fastest path breaks: every penalty at its cap (rules
+    obeyed) and rewards at their bound, but that one penalty at 0 (that rule alone soft)."""
+    cfg = state.config
+    w0 = np.where(cfg.upper > 0, upper[:-1], cfg.lower)
+    broken = [i for i in np.nonzero(fastest.phi > 0)[0] if cfg.upper[i] > 0]
+    rows = []
+    for i in broken:
+        w = w0.copy()
+        w[i] = 0.0
+        rows.append(np.append(w, 1.0))
+    return np.array(rows).reshape(-1, cfg.dim + 1)
 
 
 @dataclass
@@ -89,7 +123,7 @@ class FleetProbabilistic:
 
     def _box(self, state: SessionState) -> tuple[FloatArray, FloatArray]:
         cfg = state.config
-        return np.append(cfg.lower, 1.0), np.append(np.minimum(cfg.upper, penalty_horizon(state)), 1.0)
+        return np.append(cfg.lower, 1.0), np.append(prior_upper(state), 1.0)
 
     def _learner(self, state: SessionState, answers: int | None = None) -> Learner:
         cfg = state.config
@@ -120,7 +154,9 @@ class FleetProbabilistic:
             rng = np.random.default_rng([cfg.seed, 1, task])
             n = self.per_iteration if self.name == "regret-incremental" else self.samples
             tp = TaskPool(lower, upper)
-            tp.add([state.best[task], *self._plan(planner, state, task, sample_box(lower, upper, n, rng))])
+            [fastest] = self._plan(planner, state, task, np.append(np.zeros(cfg.dim), 1.0)[None, :])
+            draws = np.vstack([corridor_draws(state, task, fastest.result, upper), site_draws(lower, upper, n, rng)])
+            tp.add([state.best[task], fastest, *self._plan(planner, state, task, draws)])
             self.pools[task] = tp
         tp = self.pools[task]
         shown = [state.best[task]] + [c for t, c in state.shown if t == task]
@@ -136,23 +172,51 @@ class FleetProbabilistic:
 
     # -- the Strategy protocol --------------------------------------------------------------
     def propose(self, state: SessionState, planner: Planner) -> Query | None:
+        """Tasks take turns; a task whose strategy finds no pair that is new passes its turn on.
+
+        A pair already answered (other than "about the same") is not asked again: the operator
+        said what they prefer, and asking twice would spend a query on it (the confirmation of a
+        doubtful answer is the session's to ask, not the strategy's).
+        """
         cfg = state.config
         iteration = state.answers + 1
         n = len(cfg.tasks)
+        pools = [self.task_pool(state, t, planner) for t in range(n)]  # all built once, at the first query
         learner = self._learner(state)
-        for k in range(n):  # tasks take turns; one without a new path passes its turn on
+        for k in range(n):
             task = (iteration - 1 + k) % n
-            tp = self.task_pool(state, task, planner)
-            if tp.pool is None:
-                continue
-            current = tp.pool.index_of(row(state.best[task].result))
-            w_cur = np.append(state.best[task].weights, 1.0).clip(tp.pool.lower, tp.pool.upper)
-            pair = learner.query(tp.pool, current, w_cur)
-            if pair is None:
-                continue
-            b = tp.candidate(pair[1])
-            if not b.result.equivalent_to(state.best[task].result):
+            asked = {
+                frozenset(feature_keys(np.array([row(a.result), row(b.result)])))
+                for t, a, b, choice in state.answered
+                if t == task and choice != "same"
+            }
+            b = self._new_pair(learner, pools[task], state.best[task], asked)
+            if b is not None:
                 return Query(iteration, task, state.best[task], b)
+        return None
+
+    def _new_pair(
+        self, learner: Learner, tp: TaskPool, best: Candidate, asked: set[frozenset[bytes]], tries: int = 8
+    ) -> Candidate | None:
+        """The strategy's pick for this task; a candidate that would repeat a pair is set aside."""
+        pool = tp.pool
+        if pool is None:
+            return None
+        best_key = feature_keys(row(best.result)[None, :])[0]
+        for _ in range(tries):
+            current = pool.index_of(row(best.result))
+            w_cur = np.append(best.weights, 1.0).clip(pool.lower, pool.upper)
+            pair = learner.query(pool, current, w_cur)
+            if pair is None:
+                return None
+            key = feature_keys(pool.features[pair[1]][None, :])[0]
+            b = tp.paths[key]
+            if frozenset((best_key, key)) not in asked and not b.result.equivalent_to(best.result):
+                return b
+            keep = np.array([i for i in range(pool.n) if i != pair[1]])
+            if keep.size < 2:
+                return None
+            pool = Pool.build(pool.features[keep], pool.weights, pool.lower, pool.upper)
         return None
 
     def _union(self, state: SessionState) -> Pool | None:

@@ -84,8 +84,36 @@ def test_asking_again_adds_no_weight_twice() -> None:
     pool = strat.pools[0].pool
     assert first is not None and pool is not None
     held = pool.weights.shape[0]
-    assert held == 21  # the first path's weight and the 20 sampled
+    assert held == 24  # the first path's weight, the fastest path's, one per rule it breaks (c1, c2), 20 drawn
     again = strat.propose(state, planner)
     assert again is not None and again.b.result.equivalent_to(first.b.result)
     assert strat.pools[0].pool is not None and strat.pools[0].pool.weights.shape[0] == held
-    assert strat.plans == 20
+    assert strat.plans == 23
+
+
+def test_every_rule_the_fastest_path_breaks_appears_in_a_candidate_and_draws_span_decades() -> None:
+    planner = example_planner()
+    state, _ = start("merr")
+    strat = FleetProbabilistic("merr", samples=200)
+    strat.propose(state, planner)
+    pool = strat.pools[0].pool
+    assert pool is not None
+    assert all((pool.features[:, i] > 0).any() for i in range(2))  # c1 and c2 each broken by some candidate
+    penalties = pool.weights[:, :2][(pool.weights[:, :2] > 0).all(axis=1)]
+    spread = np.log10(penalties.max(axis=0) / penalties.min(axis=0))
+    assert (spread > 2.0).all()  # log-uniform: the draws cover more than two decades below the cap
+
+
+def test_a_pair_answered_once_is_not_asked_again() -> None:
+    planner = example_planner()
+    state, _ = start("merr", budget=12)
+    strat = FleetProbabilistic("merr")
+    asked = []
+    while not state.done:
+        q = strat.propose(state, planner)
+        if q is None:
+            break
+        pair = frozenset([(q.a.result.travel_time, *q.a.result.phi), (q.b.result.travel_time, *q.b.result.phi)])
+        assert pair not in asked
+        asked.append(pair)
+        state = ls.answer(ls.pose_query(state, q), q.iteration, "a")  # always keep the current path
