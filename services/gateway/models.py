@@ -8,7 +8,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from shared.contracts.common import ConstraintInfo, LatticeSettings, PointOfInterestMsg
-from shared.contracts.learner import PathView, QueryView, RegionView
+from shared.contracts.learner import PathView, QueryView
 from shared.contracts.store import AssignmentMsg, SpecVersionMsg
 from shared.learning import defaults
 from shared.learning.registry import NAMES
@@ -96,6 +96,10 @@ class CreateSession(Strict):
     eps: float | None = Field(None, description=f"seconds (eq. 4.5), default {defaults.EPS_S}")
 
 
+class AcceptIn(Strict):
+    iteration: int | None = Field(None, ge=0, le=2**31, description="the iteration previewed")
+
+
 class AnswerIn(Strict):
     iteration: int = Field(ge=1, le=2**31)
     choice: Literal["a", "b", "same"]
@@ -141,29 +145,6 @@ class PendingQuery(Strict):
     iteration: int
     budget: int
     query: QueryView | None
-
-
-class RuleWeight(Strict):
-    constraint: str
-    rule_id: str
-    rule_name: str
-    sign: Literal["penalty", "reward"]
-    unit: str
-    weight: float
-    interval: list[float] | None
-    posterior_std: float | None
-    soft: bool | None
-
-
-class RevisedSpec(Strict):
-    session_id: str
-    spec_id: str
-    spec_version: int
-    iteration: int
-    strategy: str
-    conflicts: list[int]
-    regions: list[RegionView] = Field(default_factory=list, description="MERR: the most likely paths per task")
-    rules: list[RuleWeight]
 
 
 class Me(Strict):

@@ -8,6 +8,7 @@ from fastapi import APIRouter, Request
 from services.gateway.auth import Accepter, Answerer, FleetAssigner, PlanUser, Reader, Starter, roles_doc
 from services.gateway.bus import GatewayBus
 from services.gateway.models import (
+    AcceptIn,
     AnswerIn,
     Assignments,
     AssignmentsReply,
@@ -15,8 +16,6 @@ from services.gateway.models import (
     PendingQuery,
     PlanIn,
     PlanReply,
-    RevisedSpec,
-    RuleWeight,
     TaskIn,
 )
 from shared.contracts import learner as ln
@@ -216,52 +215,34 @@ def answer(request: Request, session_id: str, body: AnswerIn, user: Answerer) ->
 @router.get(
     "/sessions/{session_id}/revised-spec",
     tags=["sessions"],
-    summary="The revised specification: each rule's learned weight, interval and whether it became soft",
+    summary="The revised specification: each rule learned, kept hard or made soft, in units and in words",
     description=roles_doc("read"),
-    response_model=RevisedSpec,
+    response_model=ln.Revision,
 )
-def revised_spec(request: Request, session_id: str, user: Reader) -> RevisedSpec:
-    s: ln.SessionView = request.app.state.bus.learner(
-        ops.SESSION_STATUS, ln.SessionStatus(session_id=session_id, detail=True)
-    )
-    broken = {label for p in s.best for label in p.violations}
-    n = len(s.constraints)
-    intervals: list[list[float] | None] = list(s.intervals) if s.intervals else [None] * n
-    spread: list[float | None] = list(s.posterior.std) if s.posterior else [None] * n
-    rules = [
-        RuleWeight(
-            constraint=c.label,
-            rule_id=c.rule_id,
-            rule_name=c.rule_name,
-            sign="penalty" if c.sign > 0 else "reward",
-            unit=c.unit,
-            weight=w,
-            interval=interval,
-            posterior_std=sd,
-            soft=c.label in broken if c.sign > 0 else None,
-        )
-        for c, w, interval, sd in zip(s.constraints, s.estimate, intervals, spread, strict=True)
-    ]
-    return RevisedSpec(
-        session_id=session_id,
-        spec_id=s.spec_id,
-        spec_version=s.spec_version,
-        iteration=s.iteration,
-        strategy=s.strategy,
-        conflicts=s.conflicts,
-        regions=s.regions,
-        rules=rules,
-    )
+def revised_spec(request: Request, session_id: str, user: Reader) -> ln.Revision:
+    return request.app.state.bus.learner(ops.SESSION_REVISION, ln.SessionRef(session_id=session_id))  # type: ignore[no-any-return]
+
+
+@router.get(
+    "/sessions/{session_id}/accept-preview",
+    tags=["sessions"],
+    summary="What accepting would do: the revision and every affected robot's path before and after",
+    description=roles_doc("read") + " Accepting sends each robot exactly the path shown here.",
+    response_model=ln.AcceptPreview,
+)
+def accept_preview(request: Request, session_id: str, user: Reader) -> ln.AcceptPreview:
+    return request.app.state.bus.learner(ops.SESSION_PREVIEW, ln.SessionPreview(session_id=session_id))  # type: ignore[no-any-return]
 
 
 @router.post(
     "/sessions/{session_id}/accept",
     tags=["sessions"],
     status_code=201,
-    summary="Accept the revised specification as a new spec version (robots get the new paths)",
-    description=roles_doc("session.accept"),
+    summary="Accept the revised specification as a new spec version; robots get the previewed paths",
+    description=roles_doc("session.accept")
+    + " With `iteration` (the previewed one), a session that changed since the preview is a 409.",
     response_model=st.SpecVersionMsg,
 )
-def accept(request: Request, session_id: str, user: Accepter) -> st.SpecVersionMsg:
-    req = ln.SessionAccept(session_id=session_id, author=user.name)
+def accept(request: Request, session_id: str, user: Accepter, body: AcceptIn | None = None) -> st.SpecVersionMsg:
+    req = ln.SessionAccept(session_id=session_id, author=user.name, iteration=body.iteration if body else None)
     return request.app.state.bus.learner(ops.SESSION_ACCEPT, req).version  # type: ignore[no-any-return]

@@ -76,6 +76,12 @@ class StoreSpecs:
         )
         return self.store(ops.SPEC_UPDATE, req)
 
+    def assignments(self) -> list[st.AssignmentMsg]:
+        try:
+            return self.store(ops.FLEET_GET, st.FleetGet(name=defaults.FLEET_DOC)).doc.assignments
+        except NotFound:
+            return []
+
 
 class PoolPlanners:
     """One pool planner per spec version (each remembers its version's constraints)."""
@@ -139,8 +145,12 @@ class LearnerService:
             ops.SESSION_CREATE: self.create,
             ops.SESSION_STATUS: lambda r: self.sessions.status(r.session_id, detail=r.detail),
             ops.SESSION_ANSWER: self.answer,
-            ops.SESSION_ACCEPT: lambda r: ln.SessionAcceptReply(version=self.sessions.accept(r.session_id, r.author)),
+            ops.SESSION_ACCEPT: lambda r: ln.SessionAcceptReply(
+                version=self.sessions.accept(r.session_id, r.author, r.iteration)
+            ),
             ops.SESSION_REPORT: lambda r: self.sessions.report(r.session_id),
+            ops.SESSION_REVISION: lambda r: self.sessions.revision(r.session_id),
+            ops.SESSION_PREVIEW: lambda r: self.sessions.preview(r.session_id),
             ops.SESSION_LIST: lambda r: ln.SessionListReply(sessions=self.sessions.sessions()),
             ops.STRATEGIES: lambda r: ln.StrategyListReply(strategies=list(registry.STRATEGIES)),
             ops.ROBOTS_REFRESH: lambda r: ln.RobotsRefreshReply(robots=self.replan(r.spec_id)),

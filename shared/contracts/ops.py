@@ -55,6 +55,8 @@ SESSION_STATUS = Op("learner", "session/status", ln.SessionStatus, ln.SessionVie
 SESSION_ANSWER = Op("learner", "session/answer", ln.SessionAnswer, ln.SessionView, writes=True)
 SESSION_ACCEPT = Op("learner", "session/accept", ln.SessionAccept, ln.SessionAcceptReply, writes=True)
 SESSION_REPORT = Op("learner", "session/report", ln.SessionRef, ln.SessionReport)
+SESSION_REVISION = Op("learner", "session/revision", ln.SessionRef, ln.Revision)
+SESSION_PREVIEW = Op("learner", "session/preview", ln.SessionPreview, ln.AcceptPreview)
 SESSION_LIST = Op("learner", "session/list", ln.SessionList, ln.SessionListReply)
 STRATEGIES = Op("learner", "strategies", ln.StrategyList, ln.StrategyListReply)
 ROBOTS_REFRESH = Op("learner", "robots/refresh", ln.RobotsRefresh, ln.RobotsRefreshReply, writes=True)
@@ -83,6 +85,8 @@ OPS: tuple[Op[Contract, Contract], ...] = (
     SESSION_ANSWER,
     SESSION_ACCEPT,
     SESSION_REPORT,
+    SESSION_REVISION,
+    SESSION_PREVIEW,
     SESSION_LIST,
     STRATEGIES,
     ROBOTS_REFRESH,

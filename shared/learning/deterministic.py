@@ -224,10 +224,18 @@ class Deterministic:
         return None
 
     def final_weights(self, state: SessionState) -> FloatArray:
-        """``w_final = argmax 1 . w`` over F (thesis 5.3.2)."""
+        """The most conservative weights the answers allow: ``argmax sum_i s_i w_i / S_i`` over F.
+
+        ``s_i`` is +1 for a penalty and -1 for a reward and ``S_i = max(|l_i|, |u_i|, 1)``, so every
+        penalty stays as high and every lane reward as strong as the answers permit, each relative
+        to its own range. Thesis 5.3.2 takes ``argmax 1 . w``, which pushes every reward to 0: robots
+        would stop preferring lanes nobody asked about. Where the answers bound nothing, the
+        weights are the specification as written (``w0``).
+        """
         lp = self.lp(state)
         feasible = consistent_rows(lp, state)
-        r = lp.solve(-np.ones(state.config.dim), feasible.a, feasible.b)
+        signs = np.where(state.config.upper > 0, 1.0, -1.0)
+        r = lp.solve(-signs / lp.scale, feasible.a, feasible.b)
         return r.w if isinstance(r, LpOptimal) else state.estimate()
 
     def summary(self, state: SessionState, *, detail: bool = False) -> dict[str, object]:

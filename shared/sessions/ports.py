@@ -10,7 +10,7 @@ import numpy.typing as npt
 
 from shared.contracts.events import SessionNotice
 from shared.contracts.planner import ConstraintsReply, EvaluatedPath
-from shared.contracts.store import SpecVersionMsg
+from shared.contracts.store import AssignmentMsg, SpecVersionMsg
 from shared.planning.task import PlanResult, Task
 
 FloatArray = npt.NDArray[np.float64]
@@ -43,6 +43,10 @@ class SpecSource(Protocol):
         self, spec_id: str, base_version: int, weights: Sequence[float], *, author: str, message: str
     ) -> SpecVersionMsg:
         """A new version with the rules of ``base_version`` and the given weights."""
+        ...
+
+    def assignments(self) -> list[AssignmentMsg]:
+        """The fleet document's robot assignments (none when there is no document)."""
         ...
 
 

@@ -18,7 +18,7 @@ import numpy as np
 from shared.contracts.base import encode
 from shared.contracts.common import ConstraintInfo
 from shared.contracts.events import SessionNotice
-from shared.contracts.learner import SessionCreate, SessionReport, SessionSummary, SessionView
+from shared.contracts.learner import AcceptPreview, Revision, SessionCreate, SessionReport, SessionSummary, SessionView
 from shared.contracts.log import AnswerEvent, ClosedEvent
 from shared.contracts.store import SpecVersionMsg
 from shared.errors import Conflict, InvalidInput, NotFound, PrefleetError
@@ -26,6 +26,8 @@ from shared.keys import check_id
 from shared.learning import registry
 from shared.learning import session as ls
 from shared.learning.strategies import Strategy, make_strategy
+from shared.planning.task import PlanResult
+from shared.sessions.accept import affected_robots, preview_of, revision_of
 from shared.sessions.ports import EventLog, Notifier, Planners, RobotSink, SessionPlanner, SpecSource
 from shared.sessions.report import session_report
 from shared.sessions.views import session_summary, session_view
@@ -245,19 +247,54 @@ class SessionService:
                 rt.report = (rt.state.answers, session_report(rt.state, self._planner(rt.state.config), estimate))
             return rt.report[1]
 
-    def accept(self, session_id: str, author: str) -> SpecVersionMsg:
-        """Write the revised specification: the session's estimate as the new version's weights."""
+    def revision(self, session_id: str) -> Revision:
+        """Each rule learned, kept hard or made soft, with its weight, interval and sentence."""
+        rt = self._runtime(session_id)
+        with rt.lock:
+            return revision_of(rt.state, self._constraints(rt.state.config), self._learned(rt, True))
+
+    def _preview(self, rt: Runtime) -> tuple[AcceptPreview, list[tuple[str, PlanResult]]]:
+        cfg = rt.state.config
+        revision = revision_of(rt.state, self._constraints(cfg), self._learned(rt, True))
+        version = self.specs.version(cfg.spec_id)
+        if version.version != cfg.spec_version:
+            raise Conflict(
+                f"spec {cfg.spec_id} is at version {version.version}; session {cfg.session_id} learned on "
+                f"version {cfg.spec_version}, so its revision can no longer be accepted"
+            )
+        robots = affected_robots(rt.state, self.specs.assignments())
+        return preview_of(revision, version, self._planner(cfg), robots)
+
+    def preview(self, session_id: str) -> AcceptPreview:
+        """What :meth:`accept` would write and send, without doing it."""
+        rt = self._runtime(session_id)
+        with rt.lock:
+            return self._preview(rt)[0]
+
+    def accept(self, session_id: str, author: str, iteration: int | None = None) -> SpecVersionMsg:
+        """Write the revision as a new version and send every affected robot its previewed path.
+
+        ``iteration``, when given, is the iteration the caller previewed: a session that has
+        changed since is a conflict, so what is accepted is what was shown.
+        """
         rt = self._runtime(session_id)
         with rt.lock:
             cfg = rt.state.config
-            estimate: list[float] = list(self._learned(rt, False)["estimate"])  # type: ignore[call-overload]
+            if iteration is not None and iteration != rt.state.answers:
+                raise Conflict(
+                    f"session {session_id} has {rt.state.answers} answer(s) now, not the {iteration} previewed;"
+                    " preview it again"
+                )
+            preview, sends = self._preview(rt)
             version = self.specs.revise(
                 cfg.spec_id,
                 cfg.spec_version,  # a rule edited meanwhile makes this a conflict, not a loss
-                estimate,
+                preview.revision.weights,
                 author=author,
                 message=f"revised by learning session {session_id} after {rt.state.answers} answer(s)",
             )
+            for robot, path in sends:
+                self.robots.publish(robot, cfg.spec_id, version.version, path, f"accepted session {session_id}")
             self._notice(rt, "accepted", version=version.version)
             return version
 

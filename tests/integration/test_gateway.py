@@ -81,10 +81,12 @@ def test_spec_lifecycle_plan_and_session_over_http(fleet: Fleet) -> None:
         assert q["query"]["iteration"] == i and {"a", "b"} <= set(q["query"])
         ok(c.post(f"/sessions/{sid}/answers", json={"iteration": i, "choice": "b"}, headers=OPERATOR))
     revised = ok(c.get(f"/sessions/{sid}/revised-spec", headers=VIEWER))
-    assert len(revised["rules"]) == len(s["constraints"]) and revised["iteration"] >= 1
+    assert len(revised["constraints"]) == len(s["constraints"]) and revised["iteration"] >= 1
+    assert {r["rule_id"] for r in revised["rules"]} == {c["rule_id"] for c in s["constraints"]}
     status = ok(c.get(f"/sessions/{sid}", headers=VIEWER))
     accepted = ok(c.post(f"/sessions/{sid}/accept", headers=MANAGER), 201)
-    assert accepted["version"] == 4 and accepted["parent"] == 3 and accepted["weights"] == status["estimate"]
+    assert accepted["version"] == 4 and accepted["parent"] == 3 and accepted["weights"] == revised["weights"]
+    assert status["iteration"] == revised["iteration"]
     again = c.post(f"/sessions/{sid}/accept", headers=MANAGER)
     assert again.status_code == 409  # the spec has moved on from the version the session learned on
 
@@ -369,7 +371,7 @@ def test_a_deterministic_session_with_a_simulated_operator_over_http(fleet: Flee
     assert answers >= 1
     revised = ok(c.get(f"/sessions/{s['session_id']}/revised-spec", headers=VIEWER))
     assert revised["conflicts"] == []
-    for rule, w in zip(revised["rules"], w_user, strict=True):
+    for rule, w in zip(revised["constraints"], w_user, strict=True):
         lo_i, hi_i = rule["interval"]
         assert lo_i - 1e-6 <= w <= hi_i + 1e-6, rule  # the answers never cut off the operator's own weights
     status = ok(c.get(f"/sessions/{s['session_id']}", headers=VIEWER))
@@ -378,7 +380,7 @@ def test_a_deterministic_session_with_a_simulated_operator_over_http(fleet: Flee
         cost = best["travel_time"] + np.dot(best["phi"], w_user)
         assert cost <= first["travel_time"] + np.dot(first["phi"], w_user) + 1e-6
     accepted = ok(c.post(f"/sessions/{s['session_id']}/accept", headers=MANAGER), 201)
-    assert accepted["weights"] == status["estimate"]
+    assert accepted["weights"] == revised["weights"]
     assert (
         c.post(
             "/sessions",

@@ -3,7 +3,7 @@
 One fleet (real router, spec_store on SQLite, two planner workers, the learner, the gateway)
 serves all strategies; each session has two tasks and a budget of four answers, answered by a
 deterministic operator with hidden weights. The approved paths never get worse for that
-operator, the status carries the posterior summary, and the accepted version holds the estimate.
+operator, the status carries the posterior summary, and the accepted version holds the revision.
 """
 
 from __future__ import annotations
@@ -94,7 +94,7 @@ def test_a_probabilistic_session_over_http(gateway: tuple[httpx.Client, dict[str
         cost = best["travel_time"] + np.dot(best["phi"], w_user)
         assert cost <= first["travel_time"] + np.dot(first["phi"], w_user) + 1e-6
     revised = c.get(f"/sessions/{sid}/revised-spec", headers=H["viewer"]).json()
-    assert [x["posterior_std"] for x in revised["rules"]] == pytest.approx(post["std"])
+    assert [x["posterior_std"] for x in revised["constraints"]] == pytest.approx(post["std"])
     accepted = c.post(f"/sessions/{sid}/accept", headers=H["fleet-manager"])
     assert accepted.status_code == 201, accepted.text
-    assert accepted.json()["weights"] == pytest.approx(status["estimate"])
+    assert accepted.json()["weights"] == pytest.approx(revised["weights"])

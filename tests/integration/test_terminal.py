@@ -303,12 +303,14 @@ def test_an_operator_answers_queries_by_mouse_and_keyboard_and_a_robot_gets_the_
     page.wait_for_selector("#revised", timeout=60_000)
     status = http.get(f"/sessions/{sid}", headers=auth("operator")).json()
     assert status["iteration"] == budget and status["done"]
-    shown = {
-        row.get_attribute("data-constraint"): float(row.locator("td").nth(2).text_content())
+    revision = http.get(f"/sessions/{sid}/revised-spec", headers=auth("operator")).json()
+    cells = {
+        row.get_attribute("data-constraint"): row.locator("td").nth(2).text_content()
         for row in page.locator("#revised tr[data-constraint]").all()
     }
-    labels = [c["label"] for c in status["constraints"]]
-    assert shown == pytest.approx(dict(zip(labels, status["estimate"], strict=True)), abs=1e-3)
+    for c in revision["constraints"]:  # the page shows the revision's weights, none for rules kept hard unasked
+        shown = cells[c["label"]]
+        assert shown == "–" if c["weight"] is None else float(shown) == pytest.approx(c["weight"], abs=1e-3)
     assert page.locator("#ratios tr").count() == 3
     assert page.locator("#task-changes tr").count() == 3
     assert page.locator("#accept").count() == 0  # operators do not accept specifications
@@ -319,7 +321,7 @@ def test_an_operator_answers_queries_by_mouse_and_keyboard_and_a_robot_gets_the_
     manager.click(f"#session-list [data-session='{sid}'] button")
     manager.click("#accept")
     manager.wait_for_function("document.querySelector('#accepted').textContent.includes('learn version 2')")
-    assert terminal.latest("learn")["weights"] == pytest.approx(status["estimate"])
+    assert terminal.latest("learn")["weights"] == pytest.approx(revision["weights"])
 
     deadline = time.monotonic() + 30
     while time.monotonic() < deadline and not any(

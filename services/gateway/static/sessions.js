@@ -314,10 +314,10 @@ export class SessionsView {
     const row = (x) =>
       h(
         "tr",
-        { "data-constraint": x.constraint },
-        h("td", {}, x.constraint),
-        h("td", {}, x.sign),
-        h("td", { class: "num" }, fmt(x.weight, 3)),
+        { "data-constraint": x.label, title: x.words },
+        h("td", {}, `${x.rule_name} (${x.kind})`),
+        h("td", {}, x.status),
+        h("td", { class: "num" }, x.weight === null ? "–" : fmt(x.weight, 3)),
         h(
           "td",
           { class: "num" },
@@ -327,7 +327,7 @@ export class SessionsView {
               ? `± ${fmt(x.posterior_std, 3)}`
               : "–",
         ),
-        h("td", {}, x.soft === null ? "–" : x.soft ? "soft" : "hard"),
+        h("td", {}, x.words),
       );
     const ratio = (name, v) => h("tr", {}, h("td", {}, name), h("td", { class: "num" }, fmt(v.before, 3)), h("td", { class: "num" }, fmt(v.after, 3)));
     const taskRow = (t) =>
@@ -344,7 +344,7 @@ export class SessionsView {
       { points: t.after.poses, colour: "#2e7d32", width: 3.5 },
     ]);
     const tasks = r.tasks.map((t) => ({ start: t.after.poses[0], goal: t.after.poses[t.after.poses.length - 1], label: t.task_id }));
-    const soft = new Set(rev.rules.filter((x) => x.soft).map((x) => ruleOf(x.constraint)));
+    const soft = new Set(rev.rules.filter((x) => x.status === "made soft").map((x) => x.rule_id));
     this.mapLayers(paths, tasks, soft, "#2e7d32");
     this.panel.replaceChildren(
       h("button", { class: "link", onclick: () => ((this.sessionId = null), this.showList()) }, "← all sessions"),
@@ -353,6 +353,7 @@ export class SessionsView {
       this.progress(),
       s.done ? "" : h("button", { class: "link", onclick: () => ((this.mode = "query"), this.refresh()) }, "back to the query"),
       rev.conflicts?.length ? h("p", { class: "warn" }, `Inconsistent answers dropped: ${rev.conflicts.join(", ")}`) : "",
+      s.closed ? h("p", { id: "ended" }, `The session ended: ${s.closed}.`) : "",
       h("h3", {}, "Revised specification"),
       h(
         "table",
@@ -360,11 +361,11 @@ export class SessionsView {
         h(
           "tr",
           {},
-          ["constraint", "kind", "weight (s)", rev.rules.some((x) => x.interval) ? "interval" : "posterior sd", "rule"].map(
+          ["rule", "status", "weight", rev.constraints.some((x) => x.interval) ? "interval" : "posterior sd", "what it means"].map(
             (c) => h("th", {}, c),
           ),
         ),
-        rev.rules.map(row),
+        rev.constraints.map(row),
       ),
       rev.regions?.length
         ? h(

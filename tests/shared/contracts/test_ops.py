@@ -104,6 +104,33 @@ def _examples() -> dict[type[Contract], Contract]:
         poses=[[0.0, 0.0]],
     )
     ref = pl.SpecRef(spec_id="wh", spec_version=1)
+    outcome = ln.ConstraintOutcome(
+        index=0,
+        label="c1/enter",
+        rule_id="c1",
+        rule_name="C one",
+        kind="enter",
+        sign=1,
+        unit="s per s of violation",
+        status="made soft",
+        weight=3.5,
+        interval=[0.0, 3.9],
+        posterior_std=None,
+        asked=True,
+        words="learned: the site accepts up to 3.5 s of detour to avoid one second in this zone",
+    )
+    revision = ln.Revision(
+        session_id="s1",
+        spec_id="wh",
+        spec_version=1,
+        iteration=2,
+        strategy="deterministic",
+        closed=None,
+        conflicts=[],
+        weights=[3.5, 0.0],
+        constraints=[outcome],
+        rules=[ln.RuleOutcome(rule_id="c1", rule_name="C one", status="made soft", words="w", constraints=[0])],
+    )
     out: list[Contract] = [
         st.MapPut(map=grid, lattice=LAT),
         st.MapPutReply(map_hash=H, created=True, lattice=LAT),
@@ -147,7 +174,7 @@ def _examples() -> dict[type[Contract], Contract]:
         view,
         ln.SessionStatus(session_id="s1", detail=True),
         ln.SessionAnswer(session_id="s1", iteration=2, choice="same"),
-        ln.SessionAccept(session_id="s1", author="ann"),
+        ln.SessionAccept(session_id="s1", author="ann", iteration=2),
         ln.SessionAcceptReply(version=version),
         ln.SessionRef(session_id="s1"),
         ln.SessionReport(
@@ -157,6 +184,12 @@ def _examples() -> dict[type[Contract], Contract]:
             entropy_ratio=ln.BeforeAfter(before=1.2, after=1.0),
             tasks=[ln.TaskReport(task_id="t", before=brief, after=brief, changed=False)],
             tasks_converged=1,
+        ),
+        revision,
+        ln.SessionPreview(session_id="s1"),
+        ln.AcceptPreview(
+            revision=revision,
+            robots=[ln.RobotPreview(robot_id="r1", task_id="t", before=brief, after=brief, changed=False)],
         ),
         ln.SessionList(),
         ln.SessionListReply(

@@ -18,7 +18,7 @@ import pytest
 from shared.contracts.common import LatticeSettings, TaskMsg
 from shared.contracts.events import SessionNotice
 from shared.contracts.learner import SessionCreate
-from shared.contracts.store import SpecVersionMsg
+from shared.contracts.store import AssignmentMsg, SpecVersionMsg
 from shared.errors import Conflict, InvalidInput, NotFound
 from shared.lattice.config import LatticeConfig
 from shared.lattice.graph import MotionGraph
@@ -57,6 +57,10 @@ class MemoryLog:
 @dataclass
 class MemorySpecs:
     versions: dict[str, list[SpecVersionMsg]] = field(default_factory=dict)
+    fleet: list[AssignmentMsg] = field(default_factory=list)
+
+    def assignments(self) -> list[AssignmentMsg]:
+        return list(self.fleet)
 
     def add(self, spec_id: str) -> None:
         self.versions[spec_id] = [self._version(spec_id, 1, None)]
@@ -258,15 +262,45 @@ def test_a_log_that_cannot_be_folded_is_quarantined(world: World) -> None:
     assert again.status("s1").pending is not None
 
 
-def test_accept_writes_the_estimate_as_a_new_version(world: World) -> None:
+def test_accept_writes_the_revision_and_sends_the_previewed_paths(world: World) -> None:
+    world.specs.fleet = [AssignmentMsg(robot_id="r9", spec_id="fig", task=TaskMsg.of(TASK))]
     svc = world.service()
     svc.create(req())
-    view = svc.answer("s1", 1, "b")
-    version = svc.accept("s1", "ann")
-    assert version.version == 2 and version.weights == view.estimate
+    svc.answer("s1", 1, "b")
+    preview = svc.preview("s1")
+    assert [r.robot_id for r in preview.robots] == ["r9", "r1"]  # the fleet's robot, then the session's
+    r9 = preview.robots[0]
+    assert r9.before.travel_time == 8.0 and r9.after.travel_time < 8.0 and r9.changed
+    with pytest.raises(Conflict, match="preview it again"):
+        svc.accept("s1", "ann", iteration=0)  # the caller previewed an older state
+    sent_before = len(world.out.paths)
+    version = svc.accept("s1", "ann", iteration=1)
+    assert version.version == 2 and version.weights == preview.revision.weights
+    sent = world.out.paths[sent_before:]
+    assert [(p[0], p[1], p[2].travel_time) for p in sent] == [
+        ("r9", 2, r9.after.travel_time),
+        ("r1", 2, preview.robots[1].after.travel_time),
+    ]
     assert world.out.notices[-1].what == "accepted" and world.out.notices[-1].version == 2
     with pytest.raises(Conflict):
         svc.accept("s1", "ann")  # the session learned on version 1, the spec has moved on
+
+
+def test_the_revision_keeps_unasked_rules_as_written_and_says_why(world: World) -> None:
+    svc = world.service()
+    svc.create(req())
+    unasked = svc.revision("s1")
+    assert {c.status for c in unasked.constraints} == {"kept hard"} and all(
+        c.weight is None for c in unasked.constraints
+    )
+    assert all("never asked" in c.words for c in unasked.constraints)
+    w0 = [c.initial for c in world.planners["fig"].constraints().constraints]
+    assert unasked.weights == w0
+    svc.answer("s1", 1, "b")  # the operator prefers P1, which breaks c1 and c2 to save 4 s
+    learned = svc.revision("s1")
+    assert [c.status for c in learned.constraints] == ["made soft", "made soft"]
+    assert all(c.weight is not None and c.weight < 4.0 for c in learned.constraints)
+    assert "accepts up to" in learned.constraints[0].words and learned.rules[0].status == "made soft"
 
 
 def test_the_report_plans_before_and_after(world: World) -> None:

@@ -1,0 +1,98 @@
+"""What accepting a session does, computed before it is done: the revision and each robot's new path.
+
+The preview plans every affected robot's task under the weights of the version it drives now
+and under the revised weights; accepting writes those weights as a new version and sends each
+robot exactly the path the preview showed (a session changed since its preview is a conflict).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from shared.contracts.common import ConstraintInfo
+from shared.contracts.learner import AcceptPreview, PathBrief, RegionView, Revision, RobotPreview
+from shared.contracts.store import AssignmentMsg, SpecVersionMsg
+from shared.learning import session as ls
+from shared.planning.task import PlanResult, Task
+from shared.sessions.ports import SessionPlanner
+from shared.sessions.revision import outcomes, revised_weights
+from shared.sessions.views import strategy_of
+
+
+def revision_of(state: ls.SessionState, constraints: list[ConstraintInfo], learned: dict[str, Any]) -> Revision:
+    """The revision of a session from its strategy's estimate and summary (``learned``)."""
+    initial = np.array([c.initial for c in constraints], dtype=np.float64)
+    weights = revised_weights(state, np.asarray(learned["estimate"], dtype=np.float64), initial)
+    posterior = learned.get("posterior")
+    per_constraint, per_rule = outcomes(
+        state,
+        constraints,
+        weights,
+        intervals=learned.get("intervals"),
+        spread=posterior["std"] if posterior else None,
+    )
+    cfg = state.config
+    return Revision(
+        session_id=cfg.session_id,
+        spec_id=cfg.spec_id,
+        spec_version=cfg.spec_version,
+        iteration=state.answers,
+        strategy=strategy_of(cfg),
+        closed=state.closed,
+        conflicts=list(learned.get("conflicts", [])),
+        weights=weights.tolist(),
+        constraints=per_constraint,
+        rules=per_rule,
+        regions=[RegionView.model_validate(r, strict=False) for r in learned.get("regions", [])],
+    )
+
+
+def affected_robots(state: ls.SessionState, assignments: list[AssignmentMsg]) -> list[tuple[str, Task]]:
+    """The robots assigned to the session's spec in the fleet document, then the session's own."""
+    cfg = state.config
+    out = [(a.robot_id, a.task.task()) for a in assignments if a.spec_id == cfg.spec_id]
+    assigned = {r for r, _ in out}
+    for task in cfg.tasks:
+        out += [(r, task) for r in cfg.robots.get(task.task_id, ()) if r not in assigned]
+        assigned |= set(cfg.robots.get(task.task_id, ()))
+    return out
+
+
+def _brief(r: PlanResult, constraints: list[ConstraintInfo]) -> PathBrief:
+    broken = [constraints[i].rule_name for i in np.nonzero(r.phi > 0)[0] if constraints[i].sign > 0]
+    return PathBrief(travel_time=float(r.travel_time), violations=broken, poses=np.round(r.poses[:, :2], 3).tolist())
+
+
+def preview_of(
+    revision: Revision,
+    version: SpecVersionMsg,
+    planner: SessionPlanner,
+    robots: list[tuple[str, Task]],
+) -> tuple[AcceptPreview, list[tuple[str, PlanResult]]]:
+    """The preview, and each robot's new path as it will be sent."""
+    constraints = planner.constraints().constraints
+    now = (
+        np.array(version.weights, dtype=np.float64)
+        if version.weights is not None
+        else np.array([c.initial for c in constraints], dtype=np.float64)
+    )
+    rows: list[RobotPreview] = []
+    sends: list[tuple[str, PlanResult]] = []
+    if robots:
+        tasks = [t for _, t in robots]
+        before, after = planner.plan_batch(tasks, np.vstack([now, np.array(revision.weights)]))
+        for (robot, task), b, a in zip(robots, before, after, strict=True):
+            changed = not a.equivalent_to(b, tol=1e-6)
+            rows.append(
+                RobotPreview(
+                    robot_id=robot,
+                    task_id=task.task_id,
+                    before=_brief(b, constraints),
+                    after=_brief(a, constraints),
+                    changed=changed,
+                )
+            )
+            sends.append((robot, a))
+    return AcceptPreview(revision=revision, robots=rows), sends

@@ -1,0 +1,114 @@
+"""The revised specification a session would write: each rule learned, kept or made soft, in words.
+
+A weight is seconds of cost per unit of its constraint's feature (thesis eq. 4.3; per second of
+violation with ``time`` features). What the answers taught about constraint ``i`` depends on
+whether any answered pair differed in it: ``phi_i(a) != phi_i(b)``. One that no answer touched
+keeps the specification as written (``w0``, thesis 5.2.2: penalties at their bound, rewards at
+theirs), whatever a strategy's estimate says, so an accepted session never relaxes a rule nobody
+was asked about. A penalty is *soft* when robots may now break it: its weight is below the level
+at which breaking one edge's worth outweighs every detour of the session's tasks
+(:func:`~shared.learning.session.prior_upper`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from shared.contracts.common import ConstraintInfo
+from shared.contracts.learner import ConstraintOutcome, RuleOutcome
+from shared.learning.session import SessionState, prior_upper
+from shared.sessions.ports import FloatArray
+
+WHAT = {"enter": "in this zone", "speeding": "of speeding here", "against": "against the direction", "follow": ""}
+
+
+def touched(state: SessionState) -> np.ndarray:
+    """Which constraints some answered pair differed in (``|phi_i(a) - phi_i(b)| > 1e-9``)."""
+    out = np.zeros(state.config.dim, dtype=bool)
+    for _, a, b, _ in state.answered:
+        out |= np.abs(a.result.phi - b.result.phi) > 1e-9
+    return out
+
+
+def revised_weights(state: SessionState, estimate: FloatArray, initial: FloatArray) -> FloatArray:
+    """The estimate where the answers said something, the specification as written elsewhere."""
+    return np.where(touched(state), estimate, initial)
+
+
+def _unit_word(c: ConstraintInfo) -> str:
+    if "per s" in c.unit:
+        return "second"
+    if "per m" in c.unit:
+        return "metre"
+    return "violating edge"
+
+
+def outcomes(
+    state: SessionState,
+    constraints: list[ConstraintInfo],
+    weights: FloatArray,
+    *,
+    intervals: list[list[float]] | None = None,
+    spread: list[float] | None = None,
+) -> tuple[list[ConstraintOutcome], list[RuleOutcome]]:
+    """Each constraint's status and sentence, and each rule's, for ``weights`` (s per unit)."""
+    asked = touched(state)
+    hard_from = prior_upper(state)
+    out: list[ConstraintOutcome] = []
+    for c, w in zip(constraints, weights, strict=True):
+        i = c.index
+        unit = _unit_word(c)
+        if c.sign > 0:
+            if not asked[i]:
+                status, words = "kept hard", "never asked: kept as written; robots avoid it whenever they can"
+            elif w >= hard_from[i]:
+                status = "kept hard"
+                words = f"asked and kept: breaking it {WHAT[c.kind]} is worth more than any detour of these tasks"
+            else:
+                status = "made soft"
+                words = f"learned: the site accepts up to {w:.1f} s of detour to avoid one {unit} {WHAT[c.kind]}"
+        elif not asked[i]:
+            status, words = "kept", f"never asked: following the lane keeps its written worth of {-w:.2f} s per {unit}"
+        else:
+            status, words = "learned", f"learned: following the lane is worth {-w:.2f} s per {unit} travelled on it"
+        shown = None if status == "kept hard" and not asked[i] else float(w)
+        out.append(
+            ConstraintOutcome(
+                index=i,
+                label=c.label,
+                rule_id=c.rule_id,
+                rule_name=c.rule_name,
+                kind=c.kind,
+                sign=c.sign,
+                unit=c.unit,
+                status=status,  # type: ignore[arg-type]
+                weight=shown,
+                interval=None if intervals is None else [float(x) for x in intervals[i]],
+                posterior_std=None if spread is None else float(spread[i]),
+                asked=bool(asked[i]),
+                words=words,
+            )
+        )
+    return out, _rules(out)
+
+
+def _rules(items: list[ConstraintOutcome]) -> list[RuleOutcome]:
+    """One entry per rule: made soft if any of its constraints was, else learned, else kept."""
+    order: dict[str, list[ConstraintOutcome]] = {}
+    for o in items:
+        order.setdefault(o.rule_id, []).append(o)
+    rules = []
+    for rule_id, group in order.items():
+        statuses = {o.status for o in group}
+        status = next(s for s in ("made soft", "learned", "kept hard", "kept") if s in statuses or s == "kept")
+        lead = next(o for o in group if o.status == status) if status in statuses else group[0]
+        rules.append(
+            RuleOutcome(
+                rule_id=rule_id,
+                rule_name=group[0].rule_name,
+                status=status,
+                words=lead.words,
+                constraints=[o.index for o in group],
+            )
+        )
+    return rules
