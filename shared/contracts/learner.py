@@ -34,6 +34,8 @@ class QueryView(Contract):
     task_id: str
     a: PathView
     b: PathView
+    confirms: int | None = Field(default=None, description="the query whose answer this one asks again")
+    why: str | None = Field(default=None, description="why an answer is asked again")
 
 
 class PosteriorView(Contract):
@@ -70,6 +72,8 @@ class SessionView(Contract):
     conflicts: list[int] = Field(
         default_factory=list, description="iterations whose answers were dropped as contradictory"
     )
+    overruled: list[int] = Field(default_factory=list, description="answers outvoted by their confirmations")
+    notes: list[str] = Field(default_factory=list, description="conflicts and overruled answers, in words")
     posterior: PosteriorView | None = None
     observations: int | None = None
     regions: list[RegionView] = Field(default_factory=list)
@@ -90,6 +94,7 @@ class SessionCreate(Contract):
     subset: Annotated[int, Field(ge=1, le=1000)] | None = None
     p_hat: float | None = None
     eps: float | None = None
+    publish: Annotated[str, Field(max_length=32)] | None = None
 
 
 class SessionRef(Contract):

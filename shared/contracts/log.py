@@ -35,6 +35,7 @@ class CreatedEvent(Contract):
     subset: Annotated[int, Field(ge=1)]
     p_hat: float
     edge_violation: Floats | None = None  # absent in logs written before violations had units
+    publish: Annotated[str, Field(max_length=32)] | None = None
     initial: list[CandidateMsg]
 
 
@@ -43,11 +44,13 @@ class QueryEvent(Contract):
     task_index: Annotated[int, Field(ge=0)]
     a: CandidateMsg
     b: CandidateMsg
+    confirms: int | None = None  # the query whose answer this one asks again
 
 
 class AnswerEvent(Contract):
     iteration: Annotated[int, Field(ge=1)]
     choice: Choice
+    doubt: Annotated[str, Field(max_length=500)] | None = None  # why the answer waits for a confirmation
 
 
 class ClosedEvent(Contract):

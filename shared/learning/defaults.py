@@ -35,5 +35,11 @@ POLICIES = ("minSearch", "vertexSearch")
 POLICY = "minSearch"
 """The deterministic strategy's default policy."""
 
+PUBLISH_POLICIES = ("confirmed", "at once", "on accept")
+"""When an approved path reaches robots: *confirmed* (a doubtful answer, one that approves a new path
+or contradicts earlier answers, is asked again first), *at once*, or only *on accept*."""
+
+PUBLISH = "confirmed"
+
 FLEET_DOC = "default"
 """Name of the fleet document (robot assignments) in spec_store."""

@@ -27,7 +27,7 @@ import numpy.typing as npt
 from shared.learning import defaults
 from shared.learning.feasible import FeasibleSetLP, LpInfeasible, LpOptimal
 from shared.learning.polytope import adjacent_vertices, stack, to_vertex
-from shared.learning.session import Candidate, Query, SessionState
+from shared.learning.session import Candidate, Query, SessionState, answer_rows
 from shared.planning.protocol import Planner
 from shared.planning.task import PlanResult
 
@@ -50,7 +50,8 @@ class Effective:
 
 def consistent_rows(lp: FeasibleSetLP, state: SessionState) -> Effective:
     """Drop the oldest answers that make F empty until it is not (thesis 5.5.3)."""
-    a, b, rows = state.feasible.a, state.feasible.b, np.array(state.row_answer, dtype=np.int64)
+    active, tags = state.active()
+    a, b, rows = active.a, active.b, np.array(tags, dtype=np.int64)
     if not lp.is_empty(a, b):
         return Effective(a, b)
     answers = sorted(set(rows.tolist()))
@@ -237,6 +238,25 @@ class Deterministic:
         signs = np.where(state.config.upper > 0, 1.0, -1.0)
         r = lp.solve(-signs / lp.scale, feasible.a, feasible.b)
         return r.w if isinstance(r, LpOptimal) else state.estimate()
+
+    def contradiction(self, state: SessionState, query: Query, choice: str) -> str | None:
+        """Whether the answer leaves no weights consistent with the answers that count (F empty)."""
+        lp = self.lp(state)
+        active, tags = state.active()
+        new = answer_rows(query, choice, state.config.eps)
+        a, b = np.vstack([active.a, new.a]), np.concatenate([active.b, new.b])
+        if not lp.is_empty(a, b):
+            return None
+        rows = np.array([*tags, *([query.iteration] * new.b.size)], dtype=np.int64)
+        against = []
+        for it in sorted(set(tags)):  # the earliest answers whose removal makes room for this one
+            against.append(it)
+            keep = ~np.isin(rows, against)
+            if not lp.is_empty(a[keep], b[keep]):
+                break
+        listed = ", ".join(str(i) for i in against)
+        many = len(against) > 1
+        return f"it contradicts the answer{'s' if many else ''} to quer{'ies' if many else 'y'} {listed}"
 
     def summary(self, state: SessionState, *, detail: bool = False) -> dict[str, object]:
         """Conflicts (5.5.3); with ``detail`` each weight's interval over F (2d LPs)."""

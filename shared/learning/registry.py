@@ -50,21 +50,40 @@ P_HAT = ParamInfo(
     description="the operator's assumed accuracy, in (0.5, 1] (eqs. 6.2, 7.6)",
 )
 
+PUBLISH = ParamInfo(
+    name="publish",
+    kind="choice",
+    default=defaults.PUBLISH,
+    choices=list(defaults.PUBLISH_POLICIES),
+    description="when an approved path reaches robots: confirmed (a doubtful answer is asked again first),"
+    " at once, or on accept",
+)
+
 STRATEGIES: tuple[StrategyInfo, ...] = (
     StrategyInfo(
         name="deterministic",
         label="deterministic feasible set",
         thesis="chapters 4-5",
-        params=[POLICY, SUBSET, EPS, BUDGET, SEED],
+        params=[POLICY, SUBSET, EPS, PUBLISH, BUDGET, SEED],
     ),
-    StrategyInfo(name="merr", label="MERR: equivalence regions", thesis="chapter 6", params=[P_HAT, BUDGET, SEED]),
-    StrategyInfo(name="regret", label="max regret, pre-sampled", thesis="chapter 7", params=[P_HAT, BUDGET, SEED]),
     StrategyInfo(
-        name="regret-incremental", label="max regret, sample-free", thesis="10.3", params=[P_HAT, BUDGET, SEED]
+        name="merr", label="MERR: equivalence regions", thesis="chapter 6", params=[P_HAT, PUBLISH, BUDGET, SEED]
     ),
-    StrategyInfo(name="mvr", label="max volume removal", thesis="6.3 (Sadigh et al. 2017)", params=[BUDGET, SEED]),
-    StrategyInfo(name="entropy", label="max information gain", thesis="7.4 (Biyik et al. 2019)", params=[BUDGET, SEED]),
-    StrategyInfo(name="random", label="random feasible weights", thesis="baseline", params=[EPS, BUDGET, SEED]),
+    StrategyInfo(
+        name="regret", label="max regret, pre-sampled", thesis="chapter 7", params=[P_HAT, PUBLISH, BUDGET, SEED]
+    ),
+    StrategyInfo(
+        name="regret-incremental", label="max regret, sample-free", thesis="10.3", params=[P_HAT, PUBLISH, BUDGET, SEED]
+    ),
+    StrategyInfo(
+        name="mvr", label="max volume removal", thesis="6.3 (Sadigh et al. 2017)", params=[PUBLISH, BUDGET, SEED]
+    ),
+    StrategyInfo(
+        name="entropy", label="max information gain", thesis="7.4 (Biyik et al. 2019)", params=[PUBLISH, BUDGET, SEED]
+    ),
+    StrategyInfo(
+        name="random", label="random feasible weights", thesis="baseline", params=[EPS, PUBLISH, BUDGET, SEED]
+    ),
 )
 NAMES = tuple(s.name for s in STRATEGIES)
 
@@ -79,6 +98,7 @@ class Choice:
     subset: int
     eps: float
     p_hat: float
+    publish: str
 
 
 def info(name: str) -> StrategyInfo:
@@ -115,10 +135,19 @@ def choose(
     subset: int | None = None,
     eps: float | None = None,
     p_hat: float | None = None,
+    publish: str | None = None,
 ) -> Choice:
     """Validate a strategy and its parameters; unset ones take their defaults, foreign ones are refused."""
     s = info(strategy)
-    given = {"policy": policy, "budget": budget, "seed": seed, "subset": subset, "eps": eps, "p_hat": p_hat}
+    given = {
+        "policy": policy,
+        "budget": budget,
+        "seed": seed,
+        "subset": subset,
+        "eps": eps,
+        "p_hat": p_hat,
+        "publish": publish,
+    }
     own = {p.name: p for p in s.params}
     for name, value in given.items():
         if value is not None and name not in own:
@@ -132,4 +161,5 @@ def choose(
         subset=int(v.get("subset", defaults.SUBSET)),
         eps=float(v.get("eps", defaults.EPS_S)),
         p_hat=float(v.get("p_hat", defaults.P_HAT)),
+        publish=str(v["publish"]),
     )

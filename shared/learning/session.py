@@ -53,6 +53,7 @@ class SessionConfig:
     subset: int = defaults.SUBSET  # |L'| of thesis Algorithm 4: tasks considered per query
     p_hat: float = defaults.P_HAT  # accuracy the probabilistic strategies assume (thesis eqs. 6.2, 7.6)
     edge_violation: FloatArray | None = None  # per constraint, the median violation of one edge (s, m or 1)
+    publish: str = defaults.PUBLISH  # when approved paths reach robots (defaults.PUBLISH_POLICIES)
 
     @property
     def dim(self) -> int:
@@ -65,6 +66,27 @@ class Query:
     task_index: int
     a: Candidate
     b: Candidate
+    confirms: int | None = None  # the query whose answer this one asks again
+
+
+@dataclass(frozen=True, eq=False)
+class Doubt:
+    """An answer waiting for its confirmation: its half-spaces are held back and its path not yet approved.
+
+    The same pair is asked again until two answers agree; the outvoted answers are dropped.
+    """
+
+    original: int
+    task_index: int
+    a: Candidate
+    b: Candidate
+    reason: str
+    votes: tuple[tuple[int, str], ...]  # (iteration, choice), the original first
+
+    def winner(self) -> str | None:
+        """The choice two answers agree on, if any."""
+        choices = [c for _, c in self.votes]
+        return next((c for c in choices if choices.count(c) >= 2), None)
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,10 +102,29 @@ class SessionState:
     shown: tuple[tuple[int, Candidate], ...] = ()  # (task index, candidate) of every query posed
     row_answer: tuple[int, ...] = ()  # the iteration whose answer added each row of ``feasible``
     answered: tuple[tuple[int, Candidate, Candidate, str], ...] = ()  # (task, a, b, choice) per answer
+    doubt: Doubt | None = None
+    overruled: tuple[int, ...] = ()  # answers outvoted by the answers confirming them
 
     @property
     def done(self) -> bool:
-        return self.closed is not None or self.answers >= self.config.budget
+        return self.closed is not None or (self.answers >= self.config.budget and self.doubt is None)
+
+    def set_aside(self) -> set[int]:
+        """Iterations whose answers do not count (yet): outvoted, or waiting for a confirmation."""
+        held = {it for it, _ in self.doubt.votes} if self.doubt is not None else set()
+        return held | set(self.overruled)
+
+    def active(self) -> tuple[HalfSpaces, tuple[int, ...]]:
+        """The learned half-spaces that count, with the iteration of each row."""
+        aside = self.set_aside()
+        keep = np.array([it not in aside for it in self.row_answer], dtype=bool)
+        rows = tuple(it for it in self.row_answer if it not in aside)
+        return HalfSpaces(self.feasible.a[keep], self.feasible.b[keep]), rows
+
+    def evidence(self) -> list[tuple[int, int, Candidate, Candidate, str]]:
+        """(iteration, task, a, b, choice) of every answer that counts."""
+        aside = self.set_aside()
+        return [(it, *x) for it, x in enumerate(self.answered, start=1) if it not in aside]
 
     def estimate(self) -> FloatArray:
         """Weights of the best path last approved (P0's weights before any answer)."""
@@ -123,25 +164,37 @@ def pose_query(state: SessionState, query: Query) -> SessionState:
     return replace(state, pending=query, shown=(*state.shown, (query.task_index, query.b)))
 
 
-def answer(state: SessionState, iteration: int, choice: str) -> SessionState:
-    """Apply an answer to the pending query (thesis eq. 4.5; ``b`` preferred becomes the best)."""
+def answer(state: SessionState, iteration: int, choice: str, doubt: str | None = None) -> SessionState:
+    """Apply an answer to the pending query (thesis eq. 4.5; ``b`` preferred becomes the best).
+
+    ``doubt`` (a reason) holds the answer back until it is confirmed: its half-spaces do not
+    count and its path is not approved until a second answer to the same pair agrees with it
+    (:class:`Doubt`). An answer to a confirming query is a vote; when two agree, the answers
+    that disagree are overruled, and a ``b`` that won becomes the task's best path.
+    """
     q = state.pending
     if q is None or q.iteration != iteration:
         pending = q.iteration if q is not None else None
         raise Conflict(f"session {state.config.session_id}: no pending query {iteration} (pending: {pending})")
     if choice not in CHOICES:
         raise InvalidInput("choice", "one of a, b, same", choice)
-    a, b = q.a.result, q.b.result
-    eps = state.config.eps
-    if choice == "a":
-        learned = preference(a.phi, a.travel_time, b.phi, b.travel_time, eps)
-    elif choice == "b":
-        learned = preference(b.phi, b.travel_time, a.phi, a.travel_time, eps)
-    else:
-        learned = indifference(a.phi, a.travel_time, b.phi, b.travel_time)
+    if q.confirms is not None and (state.doubt is None or state.doubt.original != q.confirms):
+        raise Conflict(f"session {state.config.session_id}: query {iteration} confirms no answer waiting for it")
+    learned = answer_rows(q, choice, state.config.eps)
     feasible = HalfSpaces(np.vstack([state.feasible.a, learned.a]), np.concatenate([state.feasible.b, learned.b]))
+    held, overruled, approve = state.doubt, state.overruled, choice == "b"
+    if q.confirms is not None and held is not None:
+        held = replace(held, votes=(*held.votes, (iteration, choice)))
+        won = held.winner()
+        if won is not None:
+            overruled = (*overruled, *(it for it, c in held.votes if c != won))
+            approve, held = won == "b", None
+        else:
+            approve = False
+    elif doubt is not None:
+        held, approve = Doubt(iteration, q.task_index, q.a, q.b, doubt, ((iteration, choice),)), False
     best = state.best
-    if choice == "b":
+    if approve:
         best = (*best[: q.task_index], q.b, *best[q.task_index + 1 :])
     return replace(
         state,
@@ -151,8 +204,28 @@ def answer(state: SessionState, iteration: int, choice: str) -> SessionState:
         answers=state.answers + 1,
         answered=(*state.answered, (q.task_index, q.a, q.b, choice)),
         pending=None,
-        last_task=q.task_index if choice == "b" else state.last_task,
+        last_task=q.task_index if approve else state.last_task,
+        doubt=held,
+        overruled=overruled,
     )
+
+
+def answer_rows(q: Query, choice: str, eps: float) -> HalfSpaces:
+    """The half-spaces of eq. 4.5 an answer adds (two for "about the same")."""
+    a, b = q.a.result, q.b.result
+    if choice == "a":
+        return preference(a.phi, a.travel_time, b.phi, b.travel_time, eps)
+    if choice == "b":
+        return preference(b.phi, b.travel_time, a.phi, a.travel_time, eps)
+    return indifference(a.phi, a.travel_time, b.phi, b.travel_time)
+
+
+def confirming_query(state: SessionState) -> Query | None:
+    """The next query when an answer waits for its confirmation: the same pair again."""
+    d = state.doubt
+    if d is None or state.pending is not None:
+        return None
+    return Query(state.answers + 1, d.task_index, d.a, d.b, confirms=d.original)
 
 
 def close(state: SessionState, reason: str) -> SessionState:
@@ -185,12 +258,15 @@ def created_event(config: SessionConfig, initial: tuple[Candidate, ...]) -> Crea
         subset=config.subset,
         p_hat=config.p_hat,
         edge_violation=config.edge_violation,
+        publish=config.publish,
         initial=[candidate_msg(c) for c in initial],
     )
 
 
 def query_event(q: Query) -> QueryEvent:
-    return QueryEvent(iteration=q.iteration, task_index=q.task_index, a=candidate_msg(q.a), b=candidate_msg(q.b))
+    return QueryEvent(
+        iteration=q.iteration, task_index=q.task_index, a=candidate_msg(q.a), b=candidate_msg(q.b), confirms=q.confirms
+    )
 
 
 def config_of(e: CreatedEvent) -> tuple[SessionConfig, tuple[Candidate, ...]]:
@@ -210,6 +286,7 @@ def config_of(e: CreatedEvent) -> tuple[SessionConfig, tuple[Candidate, ...]]:
         subset=e.subset,
         p_hat=e.p_hat,
         edge_violation=e.edge_violation,
+        publish=e.publish or "at once",  # logs written before the policy existed published at once
     )
     return config, tuple(candidate_of(c) for c in e.initial)
 
@@ -227,10 +304,10 @@ def fold(state: SessionState | None, event: Contract) -> SessionState:
             raise InvalidInput(
                 "task_index", f"a task of the session (0..{len(state.config.tasks) - 1})", event.task_index
             )
-        query = Query(event.iteration, event.task_index, candidate_of(event.a), candidate_of(event.b))
+        query = Query(event.iteration, event.task_index, candidate_of(event.a), candidate_of(event.b), event.confirms)
         return pose_query(state, query)
     if isinstance(event, AnswerEvent):
-        return answer(state, event.iteration, event.choice)
+        return answer(state, event.iteration, event.choice, event.doubt)
     if isinstance(event, ClosedEvent):
         return close(state, event.reason)
     raise InvalidInput("kind", "created, query, answer or closed", type(event).__name__)

@@ -41,6 +41,11 @@ class Strategy(Protocol):
         """What the strategy knows beyond the estimate (conflicts, posteriors; intervals with ``detail``)."""
         ...
 
+    def contradiction(self, state: SessionState, query: Query, choice: str) -> str | None:
+        """Why ``choice`` contradicts the answers so far, if it does (None: it does not, or the
+        strategy's model absorbs contradictions, as the probabilistic ones do)."""
+        ...
+
 
 class RandomFeasible:
     name = "random"
@@ -57,10 +62,9 @@ class RandomFeasible:
         for r in range(self.rounds):
             task_index = (iteration - 1 + r) % n
             draws = rng.uniform(cfg.lower, hi, (self.draws, cfg.dim))
+            learned, _ = state.active()
             ok = (
-                np.all(draws @ state.feasible.a.T <= state.feasible.b + 1e-9, axis=1)
-                if state.feasible.b.size
-                else np.ones(self.draws, bool)
+                np.all(draws @ learned.a.T <= learned.b + 1e-9, axis=1) if learned.b.size else np.ones(self.draws, bool)
             )
             feasible = draws[ok][: self.batch]
             if feasible.shape[0] == 0:
@@ -77,6 +81,9 @@ class RandomFeasible:
 
     def summary(self, state: SessionState, *, detail: bool = False) -> dict[str, object]:
         return {}
+
+    def contradiction(self, state: SessionState, query: Query, choice: str) -> str | None:
+        return None
 
 
 def make_strategy(config: SessionConfig) -> Strategy:

@@ -25,7 +25,7 @@ WHAT = {"enter": "in this zone", "speeding": "of speeding here", "against": "aga
 def touched(state: SessionState) -> np.ndarray:
     """Which constraints some answered pair differed in (``|phi_i(a) - phi_i(b)| > 1e-9``)."""
     out = np.zeros(state.config.dim, dtype=bool)
-    for _, a, b, _ in state.answered:
+    for _, _, a, b, _ in state.evidence():
         out |= np.abs(a.result.phi - b.result.phi) > 1e-9
     return out
 

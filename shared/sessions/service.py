@@ -135,7 +135,7 @@ class SessionService:
             if state.closed is None:
                 self._close(rt, "budget spent: every query of the session was answered")
             return
-        q = rt.strategy.propose(state, self._planner(state.config))
+        q = ls.confirming_query(state) or rt.strategy.propose(state, self._planner(state.config))
         if q is None:
             self._close(rt, "no new path: every path the strategy can find was shown already")
             return
@@ -157,6 +157,7 @@ class SessionService:
             subset=req.subset,
             eps=req.eps,
             p_hat=req.p_hat,
+            publish=req.publish,
         )
         tasks = tuple(t.task() for t in req.tasks)
         if len({t.task_id for t in tasks}) != len(tasks):
@@ -186,6 +187,7 @@ class SessionService:
             subset=choice.subset,
             p_hat=choice.p_hat,
             edge_violation=np.array([c.edge_violation for c in table]),
+            publish=choice.publish,
         )
         with self._guard:
             existing = self._sessions.get(sid)
@@ -229,14 +231,33 @@ class SessionService:
                 if given != choice:
                     raise Conflict(f"query {iteration} of session {session_id} was answered {given!r} already")
                 return self._view(rt)
-            ls.answer(state, iteration, choice)  # validate before logging
-            self._append(session_id, f"answer:{iteration}", "answer", AnswerEvent(iteration=iteration, choice=choice))  # type: ignore[arg-type]
-            task_index = state.pending.task_index if state.pending else 0
-            rt.state = ls.answer(state, iteration, choice)
-            if choice == "b":
-                self._publish(rt.state, [task_index], f"operator preferred a new path (query {iteration})")
+            doubt = self._doubt(rt, choice)
+            ls.answer(state, iteration, choice, doubt)  # validate before logging
+            event = AnswerEvent(iteration=iteration, choice=choice, doubt=doubt)  # type: ignore[arg-type]
+            self._append(session_id, f"answer:{iteration}", "answer", event)
+            rt.state = ls.answer(state, iteration, choice, doubt)
+            changed = [i for i, (old, new) in enumerate(zip(state.best, rt.state.best, strict=True)) if old is not new]
+            if changed and rt.state.config.publish != "on accept":
+                self._publish(rt.state, changed, f"operator preferred a new path (query {iteration})")
             self._advance(rt)
             return self._notice(rt, "answered")
+
+    def _doubt(self, rt: Runtime, choice: str) -> str | None:
+        """Why the answer to the pending query should be confirmed before it counts, if it should.
+
+        Under the ``at once`` policy nothing is confirmed. Otherwise an answer is asked again when
+        it contradicts the answers so far (the strategy says so), or when it approves a new path:
+        one wrong answer would otherwise send robots a path worse for the site.
+        """
+        q, cfg = rt.state.pending, rt.state.config
+        if q is None or q.confirms is not None or cfg.publish == "at once":
+            return None
+        contradiction = rt.strategy.contradiction(rt.state, q, choice)
+        if contradiction is not None:
+            return contradiction
+        if choice == "b":
+            return f"it approves a new path for task {cfg.tasks[q.task_index].task_id}"
+        return None
 
     def report(self, session_id: str) -> SessionReport:
         """Thesis 5.2.4 figures before and after, computed once per answer count."""
@@ -350,6 +371,6 @@ def same_request(a: ls.SessionConfig, b: ls.SessionConfig) -> bool:
         and a.spec_version == b.spec_version
         and a.tasks == b.tasks
         and dict(a.robots) == dict(b.robots)
-        and (a.strategy, a.budget, a.seed, a.subset, a.eps, a.p_hat)
-        == (b.strategy, b.budget, b.seed, b.subset, b.eps, b.p_hat)
+        and (a.strategy, a.budget, a.seed, a.subset, a.eps, a.p_hat, a.publish)
+        == (b.strategy, b.budget, b.seed, b.subset, b.eps, b.p_hat, b.publish)
     )

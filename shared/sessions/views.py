@@ -29,7 +29,7 @@ def path_view(r: PlanResult, constraints: list[ConstraintInfo], *, cost: float |
 
 
 def params_of(cfg: ls.SessionConfig) -> dict[str, float | int | str]:
-    out: dict[str, float | int | str] = {"budget": cfg.budget, "seed": cfg.seed}
+    out: dict[str, float | int | str] = {"budget": cfg.budget, "seed": cfg.seed, "publish": cfg.publish}
     if cfg.strategy.startswith("deterministic:"):
         out.update(policy=cfg.strategy.split(":", 1)[1], subset=cfg.subset, eps=cfg.eps)
     elif cfg.strategy == "random":
@@ -55,6 +55,12 @@ def session_view(state: ls.SessionState, constraints: list[ConstraintInfo], lear
             task_id=cfg.tasks[q.task_index].task_id,
             a=path_view(q.a.result, constraints),
             b=path_view(q.b.result, constraints),
+            confirms=q.confirms,
+            why=(
+                f"query {q.confirms} is asked again because {state.doubt.reason}"
+                if q.confirms is not None and state.doubt is not None
+                else None
+            ),
         )
     posterior = learned.get("posterior")
     return SessionView(
@@ -73,12 +79,40 @@ def session_view(state: ls.SessionState, constraints: list[ConstraintInfo], lear
         estimate=[float(x) for x in learned["estimate"]],
         intervals=learned.get("intervals"),
         conflicts=list(learned.get("conflicts", [])),
+        overruled=list(state.overruled),
+        notes=notes(state, constraints, list(learned.get("conflicts", []))),
         posterior=PosteriorView.model_validate(posterior, strict=False) if posterior else None,
         observations=learned.get("observations"),
         regions=[RegionView.model_validate(r, strict=False) for r in learned.get("regions", [])],
         constraints=constraints,
         best=[path_view(c.result, constraints) for c in state.best],
     )
+
+
+def _rules_apart(state: ls.SessionState, iteration: int, constraints: list[ConstraintInfo]) -> str:
+    """The rules the two paths of an answered query differ in, by name."""
+    _, a, b, _ = state.answered[iteration - 1]
+    names = {constraints[i].rule_name for i in np.nonzero(np.abs(a.result.phi - b.result.phi) > 1e-9)[0]}
+    return ", ".join(sorted(names)) or "no rule (only their times differ)"
+
+
+def notes(state: ls.SessionState, constraints: list[ConstraintInfo], dropped: list[int]) -> list[str]:
+    """Answers that no longer count, and why, in words."""
+    out = []
+    for it in dropped:
+        task = state.config.tasks[state.answered[it - 1][0]].task_id
+        choice = state.answered[it - 1][3]
+        out.append(
+            f"The answer to query {it} (task {task}, {choice!r}) was dropped: it contradicts later answers about"
+            f" {_rules_apart(state, it, constraints)}."
+        )
+    for it in state.overruled:
+        choice = state.answered[it - 1][3]
+        out.append(
+            f"The answer {choice!r} to query {it} was outvoted when the same paths were shown again; the paths"
+            f" differ in {_rules_apart(state, it, constraints)}."
+        )
+    return out
 
 
 def session_summary(state: ls.SessionState) -> SessionSummary:

@@ -75,6 +75,7 @@ def test_a_killed_learner_resumes_every_session_from_the_log(fleet: Fleet) -> No
         strategy="random",
         budget=6,
         seed=3,
+        publish="at once",  # an approved path reaches the robot without a confirming query
         tasks=[TaskMsg.of(t) for t in tasks],
         robots={tasks[0].task_id: ["r1"], tasks[1].task_id: ["r2"]},
     )

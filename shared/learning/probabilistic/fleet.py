@@ -128,7 +128,9 @@ class FleetProbabilistic:
     def _learner(self, state: SessionState, answers: int | None = None) -> Learner:
         cfg = state.config
         learner = Learner(self._config(state), np.random.default_rng([cfg.seed, 7, state.answers]))
-        for _, a, b, choice in state.answered[:answers]:
+        for it, _, a, b, choice in state.evidence():
+            if answers is not None and it > answers:
+                break
             if choice == "a":
                 learner.observe(row(a.result), row(b.result))
             elif choice == "b":
@@ -187,7 +189,7 @@ class FleetProbabilistic:
             task = (iteration - 1 + k) % n
             asked = {
                 frozenset(feature_keys(np.array([row(a.result), row(b.result)])))
-                for t, a, b, choice in state.answered
+                for _, t, a, b, choice in state.evidence()
                 if t == task and choice != "same"
             }
             b = self._new_pair(learner, pools[task], state.best[task], asked)
@@ -243,6 +245,10 @@ class FleetProbabilistic:
                 score += np.log(post[np.argmin(union.weights @ tp.pool.features.T, axis=1)])
         best = union.weights[score == score.max()]
         return np.asarray(best.mean(axis=0), dtype=np.float64)
+
+    def contradiction(self, state: SessionState, query: Query, choice: str) -> str | None:
+        """None: the posterior weighs an answer against the others (eqs. 6.3, 7.6) instead."""
+        return None
 
     def final_weights(self, state: SessionState) -> FloatArray:
         return np.asarray(self.estimate(state)[:-1], dtype=np.float64)

@@ -14,7 +14,7 @@ from shared.learning.deterministic import Deterministic, consistent_rows
 from shared.learning.operators import DeterministicOperator, uniform_weights, user_type_weights
 from shared.planning import InProcessPlanner, Pose, Task
 from shared.rules.features import explicit_feature_matrix
-from tests.thesis_example import V2, V3, V4, V5, V8, G, S, example_planner
+from tests.thesis_example import TASK, V2, V3, V4, V5, V8, G, S, example_planner
 
 EPS = 1e-3
 
@@ -143,3 +143,18 @@ def test_user_generators() -> None:
     assert user_type_weights("low-trust", 10.0, rng).max() <= 0.5
     w = uniform_weights(5, 0.05, 100.0, rng)
     assert w.shape == (5,) and w.max() <= 5.0
+
+
+def test_an_answer_contradicting_the_answers_so_far_is_named() -> None:
+    """On Fig. 4.3: keeping the detour over P1 says w1 + w2 >= 4 s; preferring P1 over it again says
+    the opposite, so the second answer contradicts query 1 (and agreeing with it does not)."""
+    planner = example_planner()
+    upper = np.full(2, 8.0)
+    cfg = ls.SessionConfig("s", "spec", 1, "h", (TASK,), {}, "deterministic:minSearch", 10, 0, np.zeros(2), upper, EPS)
+    p0, p1 = planner.plan(TASK, upper), planner.plan(TASK, [0.0, 0.0])
+    pair = (ls.Candidate(upper, p0), ls.Candidate(np.zeros(2), p1))
+    state = ls.answer(ls.pose_query(ls.start(cfg, (pair[0],)), ls.Query(1, 0, *pair)), 1, "a")
+    again = ls.Query(2, 0, *pair)
+    strategy = Deterministic("minSearch")
+    assert strategy.contradiction(state, again, "a") is None
+    assert strategy.contradiction(state, again, "b") == "it contradicts the answer to query 1"

@@ -156,6 +156,7 @@ def req(**changes: Any) -> SessionCreate:
         "robots": {TASK.task_id: ["r1"]},
         "strategy": "deterministic",
         "budget": 4,
+        "publish": "at once",  # answers count at once; the confirmation policy has tests of its own
     }
     return SessionCreate(**{**base, **changes})
 
@@ -163,7 +164,14 @@ def req(**changes: Any) -> SessionCreate:
 def test_a_session_starts_with_every_rule_obeyed_and_its_first_query_logged(world: World) -> None:
     view = world.service().create(req())
     assert view.pending is not None and view.pending.iteration == 1 and view.iteration == 0
-    assert view.params == {"budget": 4, "seed": 0, "policy": "minSearch", "subset": 5, "eps": 0.001}
+    assert view.params == {
+        "budget": 4,
+        "seed": 0,
+        "policy": "minSearch",
+        "subset": 5,
+        "eps": 0.001,
+        "publish": "at once",
+    }
     assert [k for k, _ in world.log.read("s1")] == ["created", "query"]
     [(robot, version, path, reason)] = world.out.paths
     assert (robot, version) == ("r1", 1) and path.travel_time == 8.0 and "every rule obeyed" in reason
@@ -321,3 +329,40 @@ def test_detail_adds_intervals_that_narrow_with_answers(world: World) -> None:
     assert before.intervals is not None and after.intervals is not None
     widths = lambda v: [hi - lo for lo, hi in v.intervals]  # noqa: E731
     assert sum(widths(after)) < sum(widths(before))
+
+
+def test_an_answer_approving_a_new_path_is_asked_again_before_robots_get_it(world: World) -> None:
+    svc = world.service()
+    first = svc.create(req(publish="confirmed"))
+    assert first.pending is not None
+    sent = len(world.out.paths)
+    held = svc.answer("s1", 1, "b")
+    assert held.pending is not None and held.pending.confirms == 1 and "approves a new path" in (held.pending.why or "")
+    assert held.pending.b == first.pending.b and held.best[0].travel_time == 8.0  # not approved yet
+    assert len(world.out.paths) == sent  # no robot got the path
+    confirmed = svc.answer("s1", 2, "b")
+    assert confirmed.best[0].travel_time == first.pending.b.travel_time and len(world.out.paths) == sent + 1
+    assert confirmed.pending is not None and confirmed.pending.confirms is None  # the strategy asks again
+
+
+def test_a_confirmation_that_disagrees_is_settled_by_a_third_answer(world: World) -> None:
+    svc = world.service()
+    svc.create(req(publish="confirmed", budget=6))
+    svc.answer("s1", 1, "b")
+    split = svc.answer("s1", 2, "a")
+    assert split.pending is not None and split.pending.confirms == 1  # one vote each: asked a third time
+    settled = svc.answer("s1", 3, "a")
+    assert settled.overruled == [1] and settled.best[0].travel_time == 8.0
+    assert any("outvoted" in n for n in settled.notes)
+    again = world.service()
+    again.replay()
+    assert again.status("s1").overruled == [1]  # the log replays the votes exactly
+
+
+def test_on_accept_no_path_reaches_robots_during_the_session(world: World) -> None:
+    svc = world.service()
+    svc.create(req(publish="on accept"))
+    sent = len(world.out.paths)
+    svc.answer("s1", 1, "b")
+    view = svc.answer("s1", 2, "b")
+    assert view.best[0].travel_time < 8.0 and len(world.out.paths) == sent
