@@ -47,12 +47,11 @@ class LpFailed:
 
 LpResult = LpOptimal | LpInfeasible | LpFailed
 _banner_once = threading.Lock()
-_banner_shown = False
+_banner_shown: list[bool] = []  # empty until the library's one banner was swallowed
 
 
 def _highs() -> highspy.Highs:
     """A silent HiGHS instance (the library writes its banner to stdout once per process: not ours)."""
-    global _banner_shown
     with _banner_once:
         if _banner_shown:
             h = highspy.Highs()  # type: ignore[no-untyped-call]
@@ -66,7 +65,7 @@ def _highs() -> highspy.Highs:
             finally:
                 os.dup2(saved, 1)
                 os.close(saved)
-            _banner_shown = True
+            _banner_shown.append(True)
     h.setOptionValue("output_flag", False)
     h.setOptionValue("presolve", "off")  # small LPs re-solved from the last basis: presolve only costs time
     return h
