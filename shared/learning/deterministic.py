@@ -27,7 +27,7 @@ import numpy.typing as npt
 from shared.learning import defaults
 from shared.learning.feasible import FeasibleSetLP, LpInfeasible, LpOptimal
 from shared.learning.polytope import adjacent_vertices, stack, to_vertex
-from shared.learning.session import Candidate, Query, SessionState, answer_rows
+from shared.learning.session import Candidate, Query, SessionState, answer_rows, prior_upper
 from shared.planning.protocol import Planner
 from shared.planning.task import PlanResult
 
@@ -68,6 +68,32 @@ def consistent_rows(lp: FeasibleSetLP, state: SessionState) -> Effective:
     if lp.is_empty(a[keep], b[keep]):
         return Effective(a[:0], b[:0], tuple(answers))
     return Effective(a[keep], b[keep], tuple(answers[:-1]))
+
+
+def conservative_weights(state: SessionState, lp: FeasibleSetLP | None = None) -> FloatArray:
+    """The most conservative weights the answers that count allow: ``argmax sum_i s_i w_i / S_i``
+    over F (after dropping contradictory answers, 5.5.3), ``s_i`` +1 for a penalty and -1 for a
+    reward, ``S_i = max(|l_i|, |u_i|, 1)``: penalties as high and lane rewards as strong as the
+    answers permit. Thesis 5.3.2 takes ``argmax 1 . w``, which pushes every reward to 0, so robots
+    would stop preferring lanes nobody asked about. With no answer these are ``w0``."""
+    cfg = state.config
+    lp = lp if lp is not None else FeasibleSetLP(cfg.lower, cfg.upper)
+    feasible = consistent_rows(lp, state)
+    signs = np.where(cfg.upper > 0, 1.0, -1.0)
+    r = lp.solve(-signs / lp.scale, feasible.a, feasible.b)
+    return r.w if isinstance(r, LpOptimal) else state.estimate()
+
+
+def answer_intervals(state: SessionState, lp: FeasibleSetLP | None = None) -> FloatArray:
+    """``[min w_i, max w_i]`` over F for every i (2d LPs), a penalty's top clipped where it stops
+    mattering (:func:`~shared.learning.session.prior_upper`): what the answers pinned down, in
+    seconds per unit of violation. An interval's top at the clip means "at least its bottom"."""
+    cfg = state.config
+    lp = lp if lp is not None else FeasibleSetLP(cfg.lower, cfg.upper)
+    feasible = consistent_rows(lp, state)
+    lo, hi = lp.intervals(feasible.a, feasible.b)
+    cap = prior_upper(state)
+    return np.column_stack([np.minimum(lo, cap), np.minimum(hi, cap)])
 
 
 @dataclass
@@ -225,19 +251,8 @@ class Deterministic:
         return None
 
     def final_weights(self, state: SessionState) -> FloatArray:
-        """The most conservative weights the answers allow: ``argmax sum_i s_i w_i / S_i`` over F.
-
-        ``s_i`` is +1 for a penalty and -1 for a reward and ``S_i = max(|l_i|, |u_i|, 1)``, so every
-        penalty stays as high and every lane reward as strong as the answers permit, each relative
-        to its own range. Thesis 5.3.2 takes ``argmax 1 . w``, which pushes every reward to 0: robots
-        would stop preferring lanes nobody asked about. Where the answers bound nothing, the
-        weights are the specification as written (``w0``).
-        """
-        lp = self.lp(state)
-        feasible = consistent_rows(lp, state)
-        signs = np.where(state.config.upper > 0, 1.0, -1.0)
-        r = lp.solve(-signs / lp.scale, feasible.a, feasible.b)
-        return r.w if isinstance(r, LpOptimal) else state.estimate()
+        """:func:`conservative_weights` on the session's LP (thesis 5.3.2, rewards kept)."""
+        return conservative_weights(state, self.lp(state))
 
     def contradiction(self, state: SessionState, query: Query, choice: str) -> str | None:
         """Whether the answer leaves no weights consistent with the answers that count (F empty)."""
@@ -264,6 +279,5 @@ class Deterministic:
         feasible = consistent_rows(lp, state)
         out: dict[str, object] = {"conflicts": list(feasible.dropped)}
         if detail:
-            lo, hi = lp.intervals(feasible.a, feasible.b)
-            out["intervals"] = np.column_stack([lo, hi]).tolist()
+            out["intervals"] = answer_intervals(state, lp).tolist()
         return out

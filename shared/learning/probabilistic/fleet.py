@@ -148,8 +148,9 @@ class FleetProbabilistic:
         self.plans += weights.shape[0]
         return [Candidate(w[:-1], r) for w, [r] in zip(weights, results, strict=True)]
 
-    def task_pool(self, state: SessionState, task: int, planner: Planner) -> TaskPool:
-        """The task's pool, grown to this iteration (rebuilt the same way after a restart)."""
+    def task_pool(self, state: SessionState, task: int, planner: Planner, *, grow: bool = True) -> TaskPool:
+        """The task's pool with every path shown; ``regret-incremental`` adds ``l`` informative
+        weights when ``grow`` and the pool has not grown for this iteration yet (10.3)."""
         cfg = state.config
         lower, upper = self._box(state)
         if task not in self.pools:
@@ -163,13 +164,12 @@ class FleetProbabilistic:
         tp = self.pools[task]
         shown = [state.best[task]] + [c for t, c in state.shown if t == task]
         tp.add(shown)
-        if self.name == "regret-incremental":
-            for it in range(tp.grown_to + 1, state.answers + 2):
-                learner = self._learner(state, it - 1)
-                learner.rng = np.random.default_rng([cfg.seed, 2, task, it])
-                if tp.pool is not None:
-                    tp.add(self._plan(planner, state, task, learner.proposal(tp.pool, self.per_iteration)))
-                tp.grown_to = it
+        it = state.answers + 1
+        if grow and self.name == "regret-incremental" and tp.grown_to < it and tp.pool is not None:
+            learner = self._learner(state)  # its own generator: the status learner's draws stay as they are
+            learner.rng = np.random.default_rng([cfg.seed, 2, task, it])
+            tp.add(self._plan(planner, state, task, learner.proposal(tp.pool, self.per_iteration)))
+            tp.grown_to = it
         return tp
 
     # -- the Strategy protocol --------------------------------------------------------------
@@ -183,16 +183,18 @@ class FleetProbabilistic:
         cfg = state.config
         iteration = state.answers + 1
         n = len(cfg.tasks)
-        pools = [self.task_pool(state, t, planner) for t in range(n)]  # all built once, at the first query
-        learner = self._learner(state)
+        for t in range(n):  # every task's pool is built at the first query, so later answers stay quick
+            self.task_pool(state, t, planner, grow=False)
+        learner = self._status_learner(state)
         for k in range(n):
             task = (iteration - 1 + k) % n
+            pool = self.task_pool(state, task, planner)
             asked = {
                 frozenset(feature_keys(np.array([row(a.result), row(b.result)])))
                 for _, t, a, b, choice in state.evidence()
                 if t == task and choice != "same"
             }
-            b = self._new_pair(learner, pools[task], state.best[task], asked)
+            b = self._new_pair(learner, pool, state.best[task], asked)
             if b is not None:
                 return Query(iteration, task, state.best[task], b)
         return None
