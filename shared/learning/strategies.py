@@ -1,8 +1,9 @@
 """Query strategies: each proposes the next (task, candidate) pair of a session.
 
-``random`` is the simplest admissible-by-construction strategy: it samples weights uniformly
-from the bounds intersected with the learned half-spaces (rejection sampling), plans them in
-one batch, and shows the first path not equivalent (thesis Definition 3) to the task's best.
+``random`` is the simplest admissible-by-construction strategy: it samples weights from the
+session's box (penalties log-uniform below where they stop mattering, as the probabilistic pools
+are drawn) intersected with the learned half-spaces (rejection sampling), plans them in one
+batch, and shows the first path not equivalent (thesis Definition 3) to the task's best.
 Tasks take turns. The deterministic (thesis chapters 4-5) and probabilistic strategies
 (chapters 6, 7, 10.3: ``shared/learning/probabilistic``) plug in behind the same
 :class:`Strategy` protocol; :mod:`shared.learning.registry` lists them. A strategy object
@@ -19,7 +20,7 @@ import numpy.typing as npt
 from shared.errors import InvalidInput
 from shared.learning import defaults, registry
 from shared.learning.deterministic import Deterministic
-from shared.learning.probabilistic.fleet import FleetProbabilistic
+from shared.learning.probabilistic.fleet import FleetProbabilistic, site_draws
 from shared.learning.session import Candidate, Query, SessionConfig, SessionState, prior_upper
 from shared.planning.protocol import Planner
 
@@ -50,8 +51,8 @@ class Strategy(Protocol):
 class RandomFeasible:
     name = "random"
 
-    def __init__(self, draws: int = 64, batch: int = 8, rounds: int = 4) -> None:
-        self.draws, self.batch, self.rounds = draws, batch, rounds
+    def __init__(self, draws: int = 256, batch: int = 16, rounds: int = 2) -> None:
+        self.draws, self.batch, self.rounds = draws, batch, rounds  # rounds: passes over every task
 
     def propose(self, state: SessionState, planner: Planner) -> Query | None:
         cfg = state.config
@@ -59,9 +60,9 @@ class RandomFeasible:
         rng = np.random.default_rng([cfg.seed, iteration])
         n = len(cfg.tasks)
         hi = prior_upper(state)
-        for r in range(self.rounds):
+        for r in range(self.rounds * n):
             task_index = (iteration - 1 + r) % n
-            draws = rng.uniform(cfg.lower, hi, (self.draws, cfg.dim))
+            draws = site_draws(cfg.lower, hi, self.draws, rng)
             learned, _ = state.active()
             ok = (
                 np.all(draws @ learned.a.T <= learned.b + 1e-9, axis=1) if learned.b.size else np.ones(self.draws, bool)
