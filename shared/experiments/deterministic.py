@@ -88,7 +88,7 @@ def run_trial(
         "x", "spec", 1, "h", (task,), {}, f"deterministic:{policy}", iterations, 0, features.lower, features.upper, 1e-6
     )
     state = ls.start(cfg, (ls.Candidate(w0, p0),))
-    strategy = Deterministic(policy, subset=1)
+    strategy = Deterministic(policy, subset=1, plan_budget=10**9, seconds=None)  # Algorithm 2 bounded by i_max only
     operator = DeterministicOperator(w_user)
     trial = Trial(policy, int(cols.size), error0=cost(p0) / c_opt - 1)
     for _ in range(iterations):
@@ -153,7 +153,7 @@ def simulate_session(
     w0 = features.initial_weights()
     [p0] = planner.plan_batch(tasks, w0[None, :])
     state = ls.start(cfg, tuple(ls.Candidate(w0, r) for r in p0))
-    strategy = Deterministic("minSearch", subset=subset)
+    strategy = Deterministic("minSearch", subset=subset, plan_budget=10**9, seconds=None)
     operator = DeterministicOperator(w_user)
     latencies: list[float] = []
     q = strategy.propose(state, planner)

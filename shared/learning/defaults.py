@@ -29,6 +29,12 @@ PER_ITERATION = 8
 I_MAX = 50
 """Vertices pi_vertexSearch visits at most per query (thesis Algorithm 2)."""
 
+VERTEX_PLANS = 64
+"""Shortest paths pi_vertexSearch may plan for one task per query."""
+
+VERTEX_SECONDS = 1.0
+"""Seconds pi_vertexSearch may search for one task per query (the experiments set no limit)."""
+
 POLICIES = ("minSearch", "vertexSearch")
 """The deterministic strategy's policies: thesis Algorithms 3 and 2."""
 

@@ -18,6 +18,7 @@ shown for that task.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -33,6 +34,7 @@ from shared.planning.task import PlanResult
 
 FloatArray = npt.NDArray[np.float64]
 POLICIES = defaults.POLICIES
+BATCH = 8  # vertices planned together by pi_vertexSearch
 
 
 def path_key(r: PlanResult) -> tuple[float, tuple[float, ...]]:
@@ -106,6 +108,8 @@ class TaskSearch:
     lp: FeasibleSetLP
     feasible: Effective
     i_max: int = 50
+    plan_budget: int = defaults.VERTEX_PLANS
+    seconds: float | None = defaults.VERTEX_SECONDS
     plans: int = 0
     seen: set[tuple[float, tuple[float, ...]]] = field(default_factory=set)
     directions: dict[int, FloatArray | None] = field(default_factory=dict)  # shared by the tasks of one query
@@ -155,7 +159,11 @@ class TaskSearch:
         return self.vertex_search(w_min) if fallback else None
 
     def vertex_search(self, start: FloatArray | None = None) -> Candidate | None:
-        """Algorithm 2 with k = 1: DFS over vertices of F from the best weight, ``i_max`` at most."""
+        """Algorithm 2 with k = 1: DFS over vertices of F from the best weight, ``i_max`` at most.
+
+        Vertices are planned ``BATCH`` at a time; the search stops at its plan budget or time
+        budget (``seconds``, None: none) and then finds nothing for this task, which passes its turn.
+        """
         cfg = self.state.config
         g, h = stack(cfg.lower, cfg.upper, self.feasible.a, self.feasible.b)
         origin = self.state.best[self.task_index].weights if start is None else start
@@ -171,30 +179,48 @@ class TaskSearch:
 
         first = to_vertex(g, h, origin)
         open_list, queued, discovered = [first], {key(first)}, set()
-        for _ in range(self.i_max):
-            if not open_list:
-                return None
-            v = open_list.pop()
-            found = self._first_new([v])
+        started, visited = time.monotonic(), 0
+        while open_list and visited < self.i_max:
+            if self.plans >= self.plan_budget or (
+                self.seconds is not None and time.monotonic() - started > self.seconds
+            ):
+                return None  # out of budget: this task passes its turn
+            batch: list[FloatArray] = []
+            while open_list and len(batch) < BATCH and visited + len(batch) < self.i_max:
+                v = open_list.pop()
+                if key(v) not in discovered:
+                    discovered.add(key(v))
+                    batch.append(v)
+            if not batch:
+                continue
+            visited += len(batch)
+            found = self._first_new(batch)  # one batch: in the fleet, planned in parallel on the pool
             if found is not None:
                 return found
-            if key(v) in discovered:
-                continue
-            discovered.add(key(v))
-            for n in adjacent_vertices(g, h, v):
-                if key(n) not in queued:
-                    queued.add(key(n))
-                    open_list.append(n)
+            for v in batch:
+                for n in adjacent_vertices(g, h, v):
+                    if key(n) not in queued:
+                        queued.add(key(n))
+                        open_list.append(n)
         return None
 
 
 class Deterministic:
     """The thesis' deterministic strategy, policy ``minSearch`` or ``vertexSearch``."""
 
-    def __init__(self, policy: str = "minSearch", subset: int = 5, i_max: int = 50) -> None:
+    def __init__(
+        self,
+        policy: str = "minSearch",
+        subset: int = 5,
+        i_max: int = 50,
+        *,
+        plan_budget: int = defaults.VERTEX_PLANS,
+        seconds: float | None = defaults.VERTEX_SECONDS,
+    ) -> None:
         if policy not in POLICIES:
             raise ValueError(policy)
         self.policy, self.subset, self.i_max = policy, subset, i_max
+        self.plan_budget, self.seconds = plan_budget, seconds
         self.name = f"deterministic:{policy}"
         self.plans = 0
         self._lp: FeasibleSetLP | None = None
@@ -225,7 +251,20 @@ class Deterministic:
                 continue
             [p_mins] = planner.plan_batch([cfg.tasks[i] for i in group], w_min.w[None, :])
             self.plans += len(group)
-            searches = [TaskSearch(planner, state, i, lp, feasible, self.i_max, directions=directions) for i in group]
+            searches = [
+                TaskSearch(
+                    planner,
+                    state,
+                    i,
+                    lp,
+                    feasible,
+                    self.i_max,
+                    plan_budget=self.plan_budget,
+                    seconds=self.seconds,
+                    directions=directions,
+                )
+                for i in group
+            ]
             # The cheap steps first for every task of the subset (Algorithm 4); the vertex search only
             # when none of them found a new path.
             for phase in ("cheap", "vertex"):

@@ -102,9 +102,7 @@ class FeasibleSetLP:
             nz = new_a != 0
             starts = np.concatenate([[0], np.cumsum(nz.sum(axis=1))[:-1]]).astype(np.int32)
             idx = np.nonzero(nz)[1].astype(np.int32)
-            self._h.addRows(
-                new_a.shape[0], np.full(new_a.shape[0], -INF), new_b, int(nz.sum()), starts, idx, new_a[nz]
-            )
+            self._h.addRows(new_a.shape[0], np.full(new_a.shape[0], -INF), new_b, int(nz.sum()), starts, idx, new_a[nz])
         self._rows, self._rhs = a_n, b_n
 
     def solve(self, c: FloatArray, a: FloatArray, b: FloatArray) -> LpResult:
