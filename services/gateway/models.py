@@ -88,12 +88,15 @@ class CreateSession(Strict):
     tasks: list[TaskIn] = Field(min_length=1, max_length=1000)
     robots: dict[str, list[str]] = {}
     strategy: Strategy = Field("deterministic", description="see GET /strategies")
-    policy: Literal["minSearch", "vertexSearch"] | None = Field(None, description=f"default {defaults.POLICY}")
+    policy: Literal[defaults.POLICIES] | None = Field(None, description=f"default {defaults.POLICY}")  # type: ignore[valid-type]
     subset: int | None = Field(None, ge=1, le=1000, description=f"|L'| (Algorithm 4), default {defaults.SUBSET}")
     budget: int | None = Field(None, ge=1, le=10_000, description=f"queries K, default {defaults.BUDGET}")
     seed: int | None = Field(None, ge=0, le=2**32 - 1, description=f"default {defaults.SEED}")
     p_hat: float | None = Field(None, description=f"assumed accuracy in (0.5, 1], default {defaults.P_HAT}")
     eps: float | None = Field(None, description=f"seconds (eq. 4.5), default {defaults.EPS_S}")
+    publish: Literal[defaults.PUBLISH_POLICIES] | None = Field(  # type: ignore[valid-type]
+        None, description=f"when approved paths reach robots, default {defaults.PUBLISH}"
+    )
 
 
 class AcceptIn(Strict):

@@ -150,6 +150,7 @@ def create_session(request: Request, body: CreateSession, user: Starter) -> ln.S
         seed=body.seed,
         p_hat=body.p_hat,
         eps=body.eps,
+        publish=body.publish,
     )
     return bus.learner(ops.SESSION_CREATE, req)
 

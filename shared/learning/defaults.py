@@ -35,11 +35,12 @@ VERTEX_PLANS = 64
 VERTEX_SECONDS = 1.0
 """Seconds pi_vertexSearch may search for one task per query (the experiments set no limit)."""
 
-POLICIES = ("minSearch", "vertexSearch")
-"""The deterministic strategy's policies: thesis Algorithms 3 and 2."""
+POLICIES = ("ruleSearch", "minSearch", "vertexSearch")
+"""The deterministic strategy's policies: thesis Algorithms 3 (minSearch) and 2 (vertexSearch), and
+ruleSearch: one rule soft at a time, then minSearch (see ``TaskSearch.rule_search``)."""
 
-POLICY = "minSearch"
-"""The deterministic strategy's default policy."""
+POLICY = "ruleSearch"
+"""The deterministic strategy's default policy in sessions (the experiments name theirs)."""
 
 PUBLISH_POLICIES = ("confirmed", "at once", "on accept")
 """When an approved path reaches robots: *confirmed* (a doubtful answer, one that approves a new path

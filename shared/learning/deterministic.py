@@ -86,6 +86,18 @@ def conservative_weights(state: SessionState, lp: FeasibleSetLP | None = None) -
     return r.w if isinstance(r, LpOptimal) else state.estimate()
 
 
+def isolated_rules(state: SessionState, task_index: int) -> set[int]:
+    """Penalties some answered pair of the task differed in alone (no other penalty differed)."""
+    penalty = state.config.upper > 0
+    out = set()
+    for _, t, a, b, _ in state.evidence():
+        if t == task_index:
+            apart = np.nonzero((np.abs(a.result.phi - b.result.phi) > 1e-9) & penalty)[0]
+            if apart.size == 1:
+                out.add(int(apart[0]))
+    return out
+
+
 def answer_intervals(state: SessionState, lp: FeasibleSetLP | None = None) -> FloatArray:
     """``[min w_i, max w_i]`` over F for every i (2d LPs), a penalty's top clipped where it stops
     mattering (:func:`~shared.learning.session.prior_upper`): what the answers pinned down, in
@@ -157,6 +169,30 @@ class TaskSearch:
             if found is not None:
                 return found
         return self.vertex_search(w_min) if fallback else None
+
+    def rule_search(self, p_min: PlanResult, limit: int = 8) -> Candidate | None:
+        """pi_ruleSearch: one rule soft at a time, every other as strong as the answers allow.
+
+        For each penalty ``i`` the fastest candidate ``p_min`` breaks and no answer about this task
+        has isolated yet: ``argmin (d w_i / S_i - sum_{j != i} s_j w_j / S_j)`` over F, ``s_j`` +1
+        for a penalty and -1 for a reward, ``S_j = max(|l_j|, |u_j|, 1)``: rule ``i`` as cheap and
+        everything else as strong as F permits. The path for that weight breaks rule ``i`` alone
+        when breaking it saves time, so the operator's answer bounds ``w_i`` by itself (a lower
+        bound when they keep the rule, an upper one when they accept breaking it), where a path
+        breaking ten rules at once bounds only their sum. The first new path is the candidate.
+        """
+        cfg = self.state.config
+        done = isolated_rules(self.state, self.task_index)
+        signs = np.where(cfg.upper > 0, 1.0, -1.0)
+        rules = [int(i) for i in np.nonzero(p_min.phi > 0)[0] if cfg.upper[i] > 0 and int(i) not in done][:limit]
+        weights = []
+        for i in rules:
+            c = -signs / self.lp.scale
+            c[i] = cfg.dim / self.lp.scale[i]
+            r = self.lp.solve(c, self.feasible.a, self.feasible.b)
+            if isinstance(r, LpOptimal):
+                weights.append(r.w)
+        return self._first_new(weights) if weights else None
 
     def vertex_search(self, start: FloatArray | None = None) -> Candidate | None:
         """Algorithm 2 with k = 1: DFS over vertices of F from the best weight, ``i_max`` at most.
@@ -270,14 +306,16 @@ class Deterministic:
             for phase in ("cheap", "vertex"):
                 found: list[tuple[int, Candidate]] = []
                 for search, p_min in zip(searches, p_mins, strict=True):
-                    if phase == "cheap":
+                    if phase == "cheap" and self.policy == "ruleSearch":
+                        cand = search.rule_search(p_min) or search.min_search(w_min.w, p_min, fallback=False)
+                    elif phase == "cheap":
                         cand = (
                             search.min_search(w_min.w, p_min, fallback=False)
                             if self.policy == "minSearch"
                             else search._first_new([w_min.w], [p_min])
                         )
                     else:
-                        cand = search.vertex_search(w_min.w if self.policy == "minSearch" else None)
+                        cand = search.vertex_search(w_min.w if self.policy != "vertexSearch" else None)
                     self.plans += search.plans
                     search.plans = 0
                     if cand is not None:

@@ -23,7 +23,8 @@ POLICY = ParamInfo(
     kind="choice",
     default=defaults.POLICY,
     choices=list(defaults.POLICIES),
-    description="minSearch (Algorithm 3) or vertexSearch (Algorithm 2)",
+    description="ruleSearch (one rule soft at a time, then minSearch), minSearch (Algorithm 3) or vertexSearch"
+    " (Algorithm 2)",
 )
 SUBSET = ParamInfo(
     name="subset",

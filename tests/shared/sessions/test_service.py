@@ -167,7 +167,7 @@ def test_a_session_starts_with_every_rule_obeyed_and_its_first_query_logged(worl
     assert view.params == {
         "budget": 4,
         "seed": 0,
-        "policy": "minSearch",
+        "policy": "ruleSearch",
         "subset": 5,
         "eps": 0.001,
         "publish": "at once",
@@ -296,7 +296,7 @@ def test_accept_writes_the_revision_and_sends_the_previewed_paths(world: World) 
 
 def test_the_revision_keeps_unasked_rules_as_written_and_says_why(world: World) -> None:
     svc = world.service()
-    svc.create(req())
+    svc.create(req(policy="minSearch"))  # minSearch asks first about P1, which breaks both rules
     unasked = svc.revision("s1")
     assert {c.status for c in unasked.constraints} == {"kept hard"} and all(
         c.weight is None for c in unasked.constraints
