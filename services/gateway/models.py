@@ -27,6 +27,10 @@ class GenerateMap(Strict):
     lattice: LatticeSettings | None = None
 
 
+class PointsOfInterest(Strict):
+    points_of_interest: list[PointOfInterestMsg] = Field(max_length=10_000, description="x, y in metres")
+
+
 class CreateSpec(Strict):
     spec_id: str = Field(min_length=1, max_length=64)
     map_hash: str = Field(min_length=64, max_length=64)

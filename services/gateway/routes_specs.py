@@ -11,7 +11,16 @@ from pydantic import ValidationError
 
 from services.gateway.auth import MapWriter, Reader, SpecWriter, roles_doc
 from services.gateway.bus import GatewayBus
-from services.gateway.models import CreateSpec, GeneratedMap, GenerateMap, MapSummary, MapWithCells, NewVersion, Revert
+from services.gateway.models import (
+    CreateSpec,
+    GeneratedMap,
+    GenerateMap,
+    MapSummary,
+    MapWithCells,
+    NewVersion,
+    PointsOfInterest,
+    Revert,
+)
 from services.gateway.uploads import uploads
 from shared.contracts import ops
 from shared.contracts import store as st
@@ -111,6 +120,20 @@ def get_map(request: Request, map_hash: str, user: Reader) -> MapWithCells:
     grid = reply.map.grid()
     summary = map_summary(map_hash, grid, reply.lattice)
     return MapWithCells(**summary.model_dump(), cells=base64.b64encode(grid.cells.tobytes()).decode("ascii"))
+
+
+@router.put(
+    "/maps/{map_hash}/points-of-interest",
+    tags=["maps"],
+    summary="Replace a map's points of interest (names, x and y in metres); the map's hash stays",
+    description=roles_doc("map.write") + " Names must be distinct and every point on the map.",
+    response_model=MapSummary,
+)
+def put_points_of_interest(request: Request, map_hash: str, body: PointsOfInterest, user: MapWriter) -> MapSummary:
+    bus: GatewayBus = request.app.state.bus
+    bus.call(ops.MAP_POIS, st.MapPoisPut(map_hash=map_hash, pois=body.points_of_interest))
+    reply = bus.call(ops.MAP_GET, st.MapGet(map_hash=map_hash))
+    return map_summary(map_hash, reply.map.grid(), reply.lattice)
 
 
 @router.post(
@@ -213,7 +236,7 @@ def new_version(request: Request, spec_id: str, body: NewVersion, user: SpecWrit
 @router.get(
     "/specs/{spec_id}/diff",
     tags=["specs"],
-    summary="Rules added, removed and changed from a to b",
+    summary="Rules added, removed and changed from a to b, and the learned weights that changed",
     description=roles_doc("read"),
     response_model=st.SpecDiffReply,
 )

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from fastapi import APIRouter, Request
-from fastapi.responses import RedirectResponse, StreamingResponse
+from fastapi.responses import FileResponse, RedirectResponse, StreamingResponse
 
 from services.gateway.auth import Reader, roles_doc
 from services.gateway.bus import GatewayBus
@@ -16,12 +16,24 @@ from shared.learning import registry
 from shared.roles import actions_of
 
 STATIC_DIR = Path(__file__).with_name("static")
+VIEWS = ("specs", "sessions", "robots", "sites")  # the page's own paths under /ui/ (static files are elsewhere)
 router = APIRouter()
 
 
 @router.get("/", include_in_schema=False)
 def index() -> RedirectResponse:
     return RedirectResponse("/ui/")
+
+
+def page() -> FileResponse:
+    """The terminal's page for a view's URL (``/ui/specs/<id>/v/<n>``, ``/ui/sessions/<id>``, ...):
+    the page reads the view from its URL, so a reload or a shared link opens that view."""
+    return FileResponse(STATIC_DIR / "index.html", headers={"Cache-Control": "no-cache"})
+
+
+for _view in VIEWS:
+    router.add_api_route(f"/ui/{_view}", page, include_in_schema=False)
+    router.add_api_route(f"/ui/{_view}/{{rest:path}}", page, include_in_schema=False)
 
 
 @router.get(

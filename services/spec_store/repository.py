@@ -95,6 +95,7 @@ class SpecRepository(Protocol):
     def put_map(self, grid: OccupancyGrid, lattice: dict[str, Any] | None = None) -> tuple[str, bool]: ...
     def get_map(self, map_hash: str) -> OccupancyGrid: ...
     def map_lattice(self, map_hash: str) -> dict[str, Any]: ...
+    def set_pois(self, map_hash: str, pois: list[PointOfInterest]) -> list[PointOfInterest]: ...
     def create_spec(
         self,
         spec_id: str,
@@ -208,6 +209,15 @@ class SqliteRepository:
                 ),
             )
         return h, True
+
+    def set_pois(self, map_hash: str, pois: list[PointOfInterest]) -> list[PointOfInterest]:
+        """Replace a stored map's points of interest (not part of its content hash); all of
+        them, so an empty list removes every one."""
+        doc = json.dumps([[p.name, p.x, p.y, p.kind] for p in pois])
+        with self._tx() as db:
+            if db.execute("UPDATE maps SET pois = ? WHERE hash = ?", (doc, map_hash)).rowcount == 0:
+                raise NotFound("map", map_hash)
+        return list(pois)
 
     def map_lattice(self, map_hash: str) -> dict[str, Any]:
         row = self._db.execute("SELECT lattice FROM maps WHERE hash = ?", (map_hash,)).fetchone()

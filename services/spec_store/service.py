@@ -17,10 +17,11 @@ from shared import keys
 from shared.contracts import ops
 from shared.contracts import store as st
 from shared.contracts.base import Contract, encode
-from shared.contracts.common import GridMsg, LatticeSettings
+from shared.contracts.common import GridMsg, LatticeSettings, PointOfInterestMsg
 from shared.contracts.events import SpecAnnouncement
-from shared.errors import NotFound
+from shared.errors import InvalidInput, NotFound
 from shared.lattice.config import LatticeConfig
+from shared.maps.grid import PointOfInterest
 from shared.rules.diff import diff_specs
 from shared.rules.geojson import spec_from_geojson
 
@@ -65,6 +66,7 @@ class SpecStoreService:
         return {
             ops.MAP_PUT: self.map_put,
             ops.MAP_GET: self.map_get,
+            ops.MAP_POIS: self.map_pois,
             ops.SPEC_CREATE: self.spec_create,
             ops.SPEC_UPDATE: self.spec_update,
             ops.SPEC_GET: self.spec_get,
@@ -110,6 +112,21 @@ class SpecStoreService:
         lattice = LatticeSettings.model_validate(self.repo.map_lattice(req.map_hash), strict=False)
         return st.MapGetReply(map=GridMsg.of(grid), lattice=lattice)
 
+    def map_pois(self, req: st.MapPoisPut) -> st.MapPoisReply:
+        """Replace a map's points of interest: distinct names, each on the map."""
+        xmin, ymin, xmax, ymax = self.repo.get_map(req.map_hash).bounds
+        seen: set[str] = set()
+        for i, p in enumerate(req.pois):
+            if p.name in seen:
+                raise InvalidInput(f"pois[{i}].name", "a name no other point of interest of the map has", p.name)
+            seen.add(p.name)
+            if not (xmin <= p.x <= xmax and ymin <= p.y <= ymax):
+                where = f"x in [{xmin:g}, {xmax:g}] and y in [{ymin:g}, {ymax:g}] (on the map)"
+                raise InvalidInput(f"pois[{i}]", where, [p.x, p.y])
+        stored = self.repo.set_pois(req.map_hash, [PointOfInterest(p.name, p.x, p.y, p.kind) for p in req.pois])
+        pois = [PointOfInterestMsg(name=p.name, x=p.x, y=p.y, kind=p.kind) for p in stored]
+        return st.MapPoisReply(map_hash=req.map_hash, pois=pois)
+
     def spec_create(self, req: st.SpecCreate) -> st.SpecVersionMsg:
         self._validated(req.map_hash, req.geojson)
         lattice = checked_lattice(req.lattice) if req.lattice is not None else self.repo.map_lattice(req.map_hash)
@@ -146,8 +163,12 @@ class SpecStoreService:
 
     def spec_diff(self, req: st.SpecDiff) -> st.SpecDiffReply:
         va, vb = self.repo.get_spec(req.spec_id, req.a), self.repo.get_spec(req.spec_id, req.b)
-        d = diff_specs(spec_from_geojson(va.geojson), spec_from_geojson(vb.geojson))
-        return st.SpecDiffReply(added=list(d.added), removed=list(d.removed), changed=list(d.changed))
+        d = diff_specs(spec_from_geojson(va.geojson), spec_from_geojson(vb.geojson), va.weights, vb.weights)
+        weights = [
+            st.WeightChange(constraint=w.label, rule_id=w.rule_id, rule_name=w.rule_name, old=w.old, new=w.new)
+            for w in d.weights
+        ]
+        return st.SpecDiffReply(added=list(d.added), removed=list(d.removed), changed=list(d.changed), weights=weights)
 
     def spec_revert(self, req: st.SpecRevert) -> st.SpecVersionMsg:
         target = self.repo.get_spec(req.spec_id, req.to_version)

@@ -33,6 +33,7 @@ class Op(Generic[Req, Rep]):
 
 MAP_PUT = Op("store", "map/put", st.MapPut, st.MapPutReply, writes=True)
 MAP_GET = Op("store", "map/get", st.MapGet, st.MapGetReply)
+MAP_POIS = Op("store", "map/pois", st.MapPoisPut, st.MapPoisReply, writes=True)
 SPEC_CREATE = Op("store", "spec/create", st.SpecCreate, st.SpecVersionMsg, writes=True)
 SPEC_UPDATE = Op("store", "spec/update", st.SpecUpdate, st.SpecVersionMsg, writes=True)
 SPEC_GET = Op("store", "spec/get", st.SpecGet, st.SpecVersionMsg)
@@ -63,6 +64,7 @@ ROBOTS_PATHS = Op("learner", "robots/paths", ln.RobotPaths, ln.RobotPathsReply)
 OPS: tuple[Op[Contract, Contract], ...] = (
     MAP_PUT,
     MAP_GET,
+    MAP_POIS,
     SPEC_CREATE,
     SPEC_UPDATE,
     SPEC_GET,

@@ -7,7 +7,17 @@ from typing import Annotated, Any
 from pydantic import Field
 
 from shared.contracts.base import Contract
-from shared.contracts.common import GridMsg, Id, LatticeSettings, MapHash, Name, TaskMsg, Text, Version
+from shared.contracts.common import (
+    GridMsg,
+    Id,
+    LatticeSettings,
+    MapHash,
+    Name,
+    PointOfInterestMsg,
+    TaskMsg,
+    Text,
+    Version,
+)
 
 GeoJson = Annotated[dict[str, Any], Field(description="a GeoJSON FeatureCollection of rules, map-frame metres")]
 Weights = Annotated[list[float], Field(max_length=100_000)]
@@ -31,6 +41,18 @@ class MapGet(Contract):
 class MapGetReply(Contract):
     map: GridMsg
     lattice: LatticeSettings
+
+
+class MapPoisPut(Contract):
+    """Replace a stored map's points of interest (the cells, and so the hash, stay as they are)."""
+
+    map_hash: MapHash
+    pois: Annotated[list[PointOfInterestMsg], Field(max_length=10_000)]
+
+
+class MapPoisReply(Contract):
+    map_hash: MapHash
+    pois: list[PointOfInterestMsg]
 
 
 class SpecVersionMsg(Contract):
@@ -86,10 +108,22 @@ class SpecDiff(Contract):
     b: Version
 
 
+class WeightChange(Contract):
+    """One constraint whose weight differs between two versions (``None``: not learned, the
+    constraint's initial weight; a constraint only in one version has ``None`` on the other side)."""
+
+    constraint: str = Field(description="the constraint's label, e.g. main-road/lane1/against")
+    rule_id: str
+    rule_name: str
+    old: float | None
+    new: float | None
+
+
 class SpecDiffReply(Contract):
     added: list[str]
     removed: list[str]
     changed: list[str]
+    weights: list[WeightChange] = Field(default_factory=list, description="learned weights that changed")
 
 
 class SpecRevert(Contract):

@@ -195,6 +195,7 @@ ENDPOINTS = [
     ("GET", "/strategies", ALL),
     ("GET", "/specs/nope/versions/1/constraints", ALL),
     ("POST", "/imports/nav2", {"admin", "fleet-manager"}),
+    ("PUT", "/maps/nope/points-of-interest", {"admin", "fleet-manager"}),
 ]
 
 

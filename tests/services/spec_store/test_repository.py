@@ -30,6 +30,19 @@ def test_maps_are_stored_once_by_content(tmp_path: Path) -> None:
         repo.get_map("0" * 64)
 
 
+def test_points_of_interest_are_replaced_whole_and_keep_the_map_hash(tmp_path: Path) -> None:
+    repo = SqliteRepository(tmp_path / "s.db")
+    h, _ = repo.put_map(grid())
+    new = [PointOfInterest("bay-1", 1.5, 2.5), PointOfInterest("bay-2", 2.5, 3.0, "dock")]
+    assert repo.set_pois(h, new) == new
+    back = repo.get_map(h)
+    assert back.content_hash() == h and list(back.points_of_interest) == new
+    repo.set_pois(h, [])
+    assert repo.get_map(h).points_of_interest == ()  # an empty list removes them all
+    with pytest.raises(NotFound):
+        repo.set_pois("0" * 64, new)
+
+
 def test_versions_are_linear_immutable_and_guarded(tmp_path: Path) -> None:
     repo = SqliteRepository(tmp_path / "s.db")
     h, _ = repo.put_map(grid())
