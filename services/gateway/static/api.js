@@ -71,13 +71,43 @@ export class Api {
     return this.request("PUT", path, body ?? {});
   }
 
+  // A multipart upload with progress (fetch reports none): onProgress(fraction) while sending.
+  upload(path, form, onProgress) {
+    return new Promise((resolve, reject) => {
+      const xhr = new XMLHttpRequest();
+      xhr.open("POST", path);
+      xhr.setRequestHeader("Authorization", `Bearer ${this.token}`);
+      xhr.upload.addEventListener("progress", (e) => e.lengthComputable && onProgress?.(e.loaded / e.total));
+      xhr.addEventListener("error", () => reject(new Error("network error (the upload did not reach the gateway)")));
+      xhr.addEventListener("load", () => {
+        let doc = null;
+        try {
+          doc = xhr.responseText ? JSON.parse(xhr.responseText) : null;
+        } catch {
+          doc = null;
+        }
+        if (xhr.status >= 200 && xhr.status < 300) return resolve(doc);
+        const e = (doc && doc.error) || {};
+        const err = new ApiError(xhr.status, e.code || "http_error", e.message || xhr.statusText, e.field || null);
+        err.retryAfter = xhr.getResponseHeader("Retry-After");
+        reject(err);
+      });
+      xhr.send(form);
+    });
+  }
+
   // Server-Sent Events read with fetch, so the token travels in the header, not the URL.
-  // Reconnects after a pause; onEvent(kind, data) for each event.
+  // onEvent(kind, data) for each event; onState(state, retryInS). After a lost stream it
+  // reconnects with a doubling pause (1 s up to 30 s, reset once a stream has lived 10 s) and
+  // then sends a "resync" event, since notices may have been missed meanwhile.
   listen(onEvent, onState) {
     let stopped = false;
     const controller = new AbortController();
     const run = async () => {
+      let pause = 1;
+      let lost = false;
       while (!stopped) {
+        const opened = Date.now();
         try {
           const res = await fetch("/events", {
             headers: { Authorization: `Bearer ${this.token}`, Accept: "text/event-stream" },
@@ -85,6 +115,7 @@ export class Api {
           });
           if (!res.ok) throw new ApiError(res.status, "events", "the event stream was refused", null);
           onState("live");
+          if (lost) onEvent("resync", { reason: "the event stream was reconnected" });
           const reader = res.body.getReader();
           const decoder = new TextDecoder();
           let buf = "";
@@ -112,8 +143,12 @@ export class Api {
             return;
           }
         }
-        onState("reconnecting");
-        await new Promise((r) => setTimeout(r, 1500));
+        if (stopped) return;
+        lost = true;
+        if (Date.now() - opened > 10_000) pause = 1;
+        onState("reconnecting", pause);
+        await new Promise((r) => setTimeout(r, pause * 1000));
+        pause = Math.min(30, pause * 2);
       }
     };
     run();

@@ -1,18 +1,34 @@
-// The operator terminal: log in, then Map & rules, Sessions and Robots over one map.
+// The operator terminal: log in, then Map & rules, Sessions and Robots over one map. Every view
+// has its URL (/ui/specs/<id>/v/<n>, /ui/sessions/<id>, ...), so Back, reload and links work;
+// leaving a view with unsaved edits asks first.
 
 import { Api, describe } from "./api.js";
 import { MapView } from "./mapview.js";
 import { RobotsView } from "./robots.js";
 import { RulesView } from "./rules.js";
 import { SessionsView } from "./sessions.js";
+import { SitesView } from "./sites.js";
 
 const $ = (sel) => document.querySelector(sel);
 
+// A URL path -> {view, ...}; unknown paths go to the role's start view.
+export function parseRoute(path) {
+  const parts = path.replace(/^\/ui\/?/, "").split("/").filter(Boolean).map(decodeURIComponent);
+  if (parts[0] === "specs") return { view: "rules", spec: parts[1] || null, version: parts[2] === "v" && parts[3] ? Number(parts[3]) : null };
+  if (parts[0] === "sites") return { view: "sites" };
+  if (parts[0] === "sessions") return { view: "sessions", session: parts[1] || null };
+  if (parts[0] === "robots") return { view: "robots" };
+  return { view: null };
+}
+
+const TAB = { rules: "rules", sites: "rules", sessions: "sessions", robots: "robots" };
+
 class App {
   constructor() {
-    this.map = new MapView($("#map"));
+    this.map = new MapView($("#map"), $("#coords"));
     this.maps = new Map();
     this.current = null;
+    this.path = null;
     $("#login-form").addEventListener("submit", (e) => {
       e.preventDefault();
       this.login($("#token").value.trim());
@@ -23,11 +39,18 @@ class App {
     $("#zoom-fit").addEventListener("click", () => this.map.fit());
     $("#error-close").addEventListener("click", () => this.clearError());
     for (const tab of document.querySelectorAll("nav [data-view]")) {
-      tab.addEventListener("click", () => this.go(tab.dataset.view));
+      tab.addEventListener("click", (e) => {
+        e.preventDefault();
+        this.navigate(tab.getAttribute("href"));
+      });
     }
-    document.addEventListener("keydown", (e) => {
-      if (e.target.matches("input, select, textarea")) return;
-      this.views?.[this.current]?.key?.(e);
+    document.addEventListener("keydown", (e) => this.onKey(e));
+    window.addEventListener("popstate", () => this.onPop());
+    window.addEventListener("beforeunload", (e) => {
+      if (this.views?.rules.dirty) {
+        e.preventDefault();
+        e.returnValue = "";
+      }
     });
     window.addEventListener("unhandledrejection", (e) => this.showError(describe(e.reason)));
     const saved = sessionStorage.getItem("prefleet-token");
@@ -54,36 +77,104 @@ class App {
     $("#main").hidden = false;
     this.views = {
       rules: new RulesView(this, $("#panel")),
+      sites: new SitesView(this, $("#panel")),
       sessions: new SessionsView(this, $("#panel")),
       robots: new RobotsView(this, $("#panel")),
     };
     this.stopEvents = api.listen(
       (kind, body) => this.onEvent(kind, body),
-      (state) => {
-        $("#live").textContent = state === "live" ? "● live" : state === "refused" ? "● refused" : "● reconnecting";
+      (state, retry) => {
+        const text = { live: "● live", refused: "● refused", reconnecting: `● reconnecting${retry ? ` in ${retry} s` : ""}` }[state];
+        $("#live").textContent = text;
         $("#live").dataset.state = state;
       },
     );
     this.map.resize();
-    await this.go(this.role === "viewer" ? "robots" : this.role === "operator" ? "sessions" : "rules");
+    const start = this.role === "viewer" ? "/ui/robots" : this.role === "operator" ? "/ui/sessions" : "/ui/specs";
+    const route = parseRoute(location.pathname);
+    await this.navigate(route.view ? location.pathname : start, { replace: true, force: true });
   }
 
   logout() {
     this.stopEvents?.();
     sessionStorage.removeItem("prefleet-token");
-    location.reload();
+    location.assign("/ui/");
   }
 
-  async go(view) {
-    this.current = view;
-    for (const tab of document.querySelectorAll("nav [data-view]")) {
-      tab.classList.toggle("active", tab.dataset.view === view);
+  // Leaving unsaved edits asks first; true when it is fine to go on.
+  async guard(to) {
+    const rules = this.views?.rules;
+    if (!rules?.dirty) return true;
+    const next = parseRoute(to);
+    if (next.view === "rules" && next.spec === rules.spec.spec_id && !next.version && this.current === "rules") return true;
+    if (!(await rules.askDiscard())) return false;
+    rules.discard();
+    return true;
+  }
+
+  // Go to a view by its URL (pushes a history entry unless `replace`).
+  async navigate(path, { replace = false, force = false } = {}) {
+    if (!force && !(await this.guard(path))) return false;
+    if (path !== location.pathname) history[replace ? "replaceState" : "pushState"]({}, "", path);
+    await this.route(path);
+    return true;
+  }
+
+  // Change the URL to match what is shown, without routing.
+  setUrl(path, replace = false) {
+    if (path !== location.pathname) history[replace ? "replaceState" : "pushState"]({}, "", path);
+    this.path = path;
+  }
+
+  async onPop() {
+    const to = location.pathname;
+    if (!(await this.guard(to))) {
+      history.pushState({}, "", this.path); // stay: the edits are kept
+      return;
     }
+    await this.route(to);
+  }
+
+  async route(path) {
+    const r = parseRoute(path);
+    if (!r.view) return this.navigate(this.role === "viewer" ? "/ui/robots" : "/ui/specs", { replace: true, force: true });
+    this.path = path;
+    this.current = r.view;
+    this.map.tool = null;
+    for (const tab of document.querySelectorAll("nav [data-view]")) {
+      const on = tab.dataset.view === TAB[r.view];
+      tab.classList.toggle("active", on);
+      if (on) tab.setAttribute("aria-current", "page");
+      else tab.removeAttribute("aria-current");
+    }
+    this.notice("");
+    this.clearError();
     try {
-      await this.views[view].show();
+      await this.views[r.view].show(r);
     } catch (err) {
       this.showError(describe(err));
     }
+    document.title = `${this.title?.() || r.view} — prefleet`;
+  }
+
+  title() {
+    const v = this.views[this.current];
+    return v?.title?.() || { rules: "Map & rules", sites: "New site", sessions: "Sessions", robots: "Robots" }[this.current];
+  }
+
+  onKey(e) {
+    const typing = e.target.matches?.("input, select, textarea");
+    const undo = (e.ctrlKey || e.metaKey) && !e.altKey && (e.key === "z" || e.key === "Z" || e.key === "y");
+    if (undo && this.current === "rules" && !typing && !document.querySelector("dialog[open]")) {
+      e.preventDefault();
+      const redo = e.key === "y" || e.shiftKey;
+      if (redo) this.views.rules.redo();
+      else this.views.rules.undo();
+      return;
+    }
+    if (typing || e.target === this.map.canvas || e.ctrlKey || e.metaKey || e.altKey) return;
+    if (document.querySelector("dialog[open]")) return;
+    this.views?.[this.current]?.key?.(e);
   }
 
   // What the server says this token may do (GET /whoami): the page shows only those controls.
@@ -100,10 +191,11 @@ class App {
     const safe = (p) => Promise.resolve(p).catch((err) => this.showError(describe(err)));
     if (kind === "session") safe(this.views.sessions.onEvent(body));
     else if (kind === "robot") this.views.robots.onEvent(body);
-    else if (kind === "spec" && this.current === "rules") {
-      const v = this.views.rules;
-      if (v.spec?.spec_id === body.spec_id && !v.dirty && body.version !== v.spec.version) safe(v.load(body.spec_id));
-    } else if (kind === "resync") safe(this.views[this.current].show());
+    else if (kind === "spec" && this.current === "rules") safe(this.views.rules.onSpec?.(body));
+    else if (kind === "resync" && this.current) {
+      if (this.current === "rules" && this.views.rules.dirty) return; // keep the edits; saving checks the version
+      safe(this.route(location.pathname));
+    }
   }
 
   showError(text) {
@@ -115,8 +207,15 @@ class App {
     $("#error").hidden = true;
   }
 
+  // A status line under the header (stays until the next view or the next notice).
   notice(text) {
     $("#notice").textContent = text;
+    $("#notice").hidden = !text;
+  }
+
+  // Said to screen readers only (map actions and the like).
+  announce(text) {
+    $("#announce").textContent = text;
   }
 }
 

@@ -1,4 +1,8 @@
-// The map: occupancy grid, rules, points of interest, tasks and paths on one canvas, with zoom and pan.
+// The map: occupancy grid, rules, points of interest, tasks and paths on one canvas; zoom, pan,
+// a keyboard cursor, a coordinate read-out and a scale bar. Drawing is in draw.js; what a click,
+// drag or key does is up to the current tool (see tools.js).
+
+import { drawScene } from "./draw.js";
 
 export const RULE_COLOURS = {
   one_way_road: [40, 150, 60],
@@ -21,56 +25,74 @@ export function pointInRing(p, ring) {
   return inside;
 }
 
-function rgba([r, g, b], a) {
-  return `rgba(${r},${g},${b},${a})`;
-}
+const DRAG_PX = 4; // a press that moves less than this is a click
 
 export class MapView {
-  constructor(canvas) {
+  constructor(canvas, readout) {
     this.canvas = canvas;
+    this.readout = readout;
     this.ctx = canvas.getContext("2d");
     this.grid = null;
     this.image = null;
     this.s = 10;
     this.tx = 0;
     this.ty = 0;
-    this.layers = { rules: [], pois: [], tasks: [], paths: [], draft: null };
-    this.highlight = { rules: new Set(), colour: "#7a1fa2", selected: null, errors: new Set() };
-    this.tool = null; // {down(pt, ev) -> bool, move(pt, ev), up(pt, ev), dblclick(pt, ev)}
-    this._drag = null;
+    this.cursor = null; // the keyboard cursor in metres
+    this.keyStep = 0.5;
+    this.clear();
+    this.tool = null; // {press, drag, release, click, dblclick, hover, key, nudge} — all optional
+    this._press = null;
     this._pending = false;
     canvas.addEventListener("wheel", (e) => this._wheel(e), { passive: false });
-    canvas.addEventListener("mousedown", (e) => this._down(e));
-    window.addEventListener("mousemove", (e) => this._move(e));
-    window.addEventListener("mouseup", (e) => this._up(e));
+    canvas.addEventListener("pointerdown", (e) => this._down(e));
+    canvas.addEventListener("pointermove", (e) => this._move(e));
+    canvas.addEventListener("pointerup", (e) => this._up(e));
+    canvas.addEventListener("pointercancel", () => (this._press = null));
     canvas.addEventListener("dblclick", (e) => this.tool?.dblclick?.(this.toWorld(e), e));
+    canvas.addEventListener("keydown", (e) => this._key(e));
+    canvas.addEventListener("focus", () => {
+      this.cursor ??= this.centre();
+      this.show(this.cursor);
+      this.redraw();
+    });
+    canvas.addEventListener("blur", () => this.redraw());
     new ResizeObserver(() => this.resize()).observe(canvas);
   }
 
+  clear() {
+    this.layers = { rules: [], pois: [], tasks: [], paths: [], draft: null, ghosts: [] };
+    this.highlight = { rules: new Set(), colour: "#7a1fa2", selected: null, vertex: null, errors: new Set(), marks: new Map(), poi: null };
+  }
+
   setGrid(map) {
-    const bytes = Uint8Array.from(atob(map.cells), (c) => c.charCodeAt(0));
-    const cells = new Int8Array(bytes.buffer);
-    const { rows, cols } = map;
-    const off = document.createElement("canvas");
-    off.width = cols;
-    off.height = rows;
-    const ctx = off.getContext("2d");
-    const img = ctx.createImageData(cols, rows);
-    for (let r = 0; r < rows; r++) {
-      for (let c = 0; c < cols; c++) {
-        const v = cells[r * cols + c]; // bottom row first
-        const shade = v < 0 ? 190 : 255 - Math.round((Math.min(v, 100) / 100) * 215);
-        const k = ((rows - 1 - r) * cols + c) * 4;
-        img.data[k] = img.data[k + 1] = img.data[k + 2] = shade;
-        img.data[k + 3] = 255;
-      }
-    }
-    ctx.putImageData(img, 0, 0);
     const same = this.grid && this.grid.map_hash === map.map_hash;
+    if (!same || !this.image) {
+      const bytes = Uint8Array.from(atob(map.cells), (c) => c.charCodeAt(0));
+      const cells = new Int8Array(bytes.buffer);
+      const { rows, cols } = map;
+      const off = document.createElement("canvas");
+      off.width = cols;
+      off.height = rows;
+      const ctx = off.getContext("2d");
+      const img = ctx.createImageData(cols, rows);
+      const shade = new Uint8Array(256);
+      for (let v = -128; v < 128; v++) shade[v & 255] = v < 0 ? 190 : 255 - Math.round((Math.min(v, 100) / 100) * 215);
+      const px = new Uint32Array(img.data.buffer);
+      for (let r = 0; r < rows; r++) {
+        const src = r * cols; // bottom row first
+        const dst = (rows - 1 - r) * cols;
+        for (let c = 0; c < cols; c++) {
+          const g = shade[cells[src + c] & 255];
+          px[dst + c] = 0xff000000 | (g << 16) | (g << 8) | g;
+        }
+      }
+      ctx.putImageData(img, 0, 0);
+      this.image = off;
+    }
     this.grid = map;
-    this.image = off;
     if (!same) {
       this.moved = false;
+      this.cursor = null;
       this.fit();
     }
     this.redraw();
@@ -82,6 +104,11 @@ export class MapView {
 
   get height() {
     return this.grid ? this.grid.rows * this.grid.resolution : 1;
+  }
+
+  centre() {
+    const [ox, oy] = this.grid?.origin || [0, 0];
+    return [ox + this.width / 2, oy + this.height / 2];
   }
 
   resize() {
@@ -114,7 +141,7 @@ export class MapView {
     sx = sx ?? W / 2;
     sy = sy ?? H / 2;
     const [x, y] = [(sx - this.tx) / this.s, (this.ty - sy) / this.s];
-    this.s = Math.min(400, Math.max(0.5, this.s * factor));
+    this.s = Math.min(400, Math.max(0.05, this.s * factor));
     this.tx = sx - x * this.s;
     this.ty = sy + y * this.s;
     this.redraw();
@@ -126,9 +153,27 @@ export class MapView {
 
   toWorld(e) {
     const r = this.canvas.getBoundingClientRect();
-    const sx = e.clientX - r.left;
-    const sy = e.clientY - r.top;
-    return [(sx - this.tx) / this.s, (this.ty - sy) / this.s];
+    return [(e.clientX - r.left - this.tx) / this.s, (this.ty - (e.clientY - r.top)) / this.s];
+  }
+
+  // Pan so that a point is on screen (the keyboard cursor never leaves the view).
+  show(pt) {
+    const [sx, sy] = this.toScreen(pt);
+    const W = this.canvas.clientWidth;
+    const H = this.canvas.clientHeight;
+    const m = 30;
+    if (sx < m || sy < m || sx > W - m || sy > H - m) {
+      this.moved = true;
+      this.tx += W / 2 - sx;
+      this.ty += H / 2 - sy;
+    }
+    this.say(pt);
+  }
+
+  // The coordinate read-out under the map.
+  say(pt, extra = "") {
+    if (!this.readout) return;
+    this.readout.textContent = pt ? `x ${pt[0].toFixed(2)} m · y ${pt[1].toFixed(2)} m${extra ? ` · ${extra}` : ""}` : "";
   }
 
   _wheel(e) {
@@ -139,29 +184,80 @@ export class MapView {
 
   _down(e) {
     if (e.button !== 0) return;
+    this.canvas.setPointerCapture?.(e.pointerId);
     const pt = this.toWorld(e);
-    if (this.tool?.down?.(pt, e)) {
-      this._drag = { tool: true };
-      return;
-    }
-    this._drag = { x: e.clientX, y: e.clientY, tx: this.tx, ty: this.ty };
+    const captured = Boolean(this.tool?.press?.(pt, e));
+    this._press = { x: e.clientX, y: e.clientY, tx: this.tx, ty: this.ty, captured, dragging: false };
   }
 
   _move(e) {
-    if (!this._drag) return;
-    if (this._drag.tool) {
-      this.tool?.move?.(this.toWorld(e), e);
+    const pt = this.toWorld(e);
+    const p = this._press;
+    if (!p) {
+      this.say(pt, this.tool?.hover?.(pt) || "");
+      this.canvas.style.cursor = this.tool?.cursorAt?.(pt) || "crosshair";
+      return;
+    }
+    if (!p.dragging && Math.hypot(e.clientX - p.x, e.clientY - p.y) < DRAG_PX) return;
+    p.dragging = true;
+    if (p.captured) {
+      this.tool?.drag?.(pt, e);
+      this.say(pt);
       return;
     }
     this.moved = true;
-    this.tx = this._drag.tx + (e.clientX - this._drag.x);
-    this.ty = this._drag.ty + (e.clientY - this._drag.y);
+    this.tx = p.tx + (e.clientX - p.x);
+    this.ty = p.ty + (e.clientY - p.y);
+    this.canvas.style.cursor = "grabbing";
     this.redraw();
   }
 
   _up(e) {
-    if (this._drag?.tool) this.tool?.up?.(this.toWorld(e), e);
-    this._drag = null;
+    const p = this._press;
+    this._press = null;
+    if (!p) return;
+    const pt = this.toWorld(e);
+    if (p.captured) this.tool?.release?.(pt, e, p.dragging);
+    if (!p.dragging) this.tool?.click?.(pt, e);
+    this.canvas.style.cursor = "crosshair";
+  }
+
+  // Keys on the focused map: arrows move the cursor (Shift: move the selection instead),
+  // Enter or Space click at the cursor, + / − zoom, 0 fits; the tool gets every other key.
+  _key(e) {
+    if (e.ctrlKey || e.metaKey || e.altKey) return;
+    const arrows = { ArrowLeft: [-1, 0], ArrowRight: [1, 0], ArrowUp: [0, 1], ArrowDown: [0, -1] };
+    this.cursor ??= this.centre();
+    if (arrows[e.key]) {
+      e.preventDefault();
+      const [dx, dy] = arrows[e.key].map((d) => d * this.keyStep);
+      if (e.shiftKey && this.tool?.nudge?.(dx, dy)) {
+        this.redraw();
+        return;
+      }
+      this.cursor = [this.cursor[0] + dx, this.cursor[1] + dy];
+      this.tool?.hover?.(this.cursor);
+      this.show(this.cursor);
+      this.redraw();
+    } else if (e.key === "Enter" || e.key === " ") {
+      e.preventDefault();
+      this.tool?.click?.(this.cursor, e);
+      this.redraw();
+    } else if (e.key === "+" || e.key === "=") {
+      e.preventDefault();
+      const [sx, sy] = this.toScreen(this.cursor);
+      this.zoom(1.25, sx, sy);
+    } else if (e.key === "-") {
+      e.preventDefault();
+      const [sx, sy] = this.toScreen(this.cursor);
+      this.zoom(0.8, sx, sy);
+    } else if (e.key === "0") {
+      e.preventDefault();
+      this.fit();
+    } else if (this.tool?.key?.(e)) {
+      e.preventDefault();
+      this.redraw();
+    }
   }
 
   redraw() {
@@ -174,178 +270,6 @@ export class MapView {
   }
 
   draw() {
-    const ctx = this.ctx;
-    const dpr = this.dpr || 1;
-    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-    ctx.fillStyle = "#dfe3e8";
-    ctx.fillRect(0, 0, this.canvas.width, this.canvas.height);
-    if (!this.grid) return;
-    const [ox, oy] = this.grid.origin;
-    const [x0, y0] = this.toScreen([ox, oy + this.height]);
-    ctx.imageSmoothingEnabled = false;
-    ctx.drawImage(this.image, x0, y0, this.width * this.s, this.height * this.s);
-    this.layers.rules.forEach((f, i) => this._rule(f, i));
-    for (const p of this.layers.paths) this._path(p);
-    for (const p of this.layers.pois) this._poi(p);
-    for (const t of this.layers.tasks) this._task(t);
-    if (this.layers.draft) this._draft(this.layers.draft);
-  }
-
-  _polygon(ring) {
-    const ctx = this.ctx;
-    ctx.beginPath();
-    ring.forEach((p, i) => {
-      const [sx, sy] = this.toScreen(p);
-      if (i === 0) ctx.moveTo(sx, sy);
-      else ctx.lineTo(sx, sy);
-    });
-    ctx.closePath();
-  }
-
-  _rule(f, i) {
-    const ctx = this.ctx;
-    const kind = f.properties.kind;
-    const colour = RULE_COLOURS[kind] || [90, 90, 90];
-    const id = String(f.id);
-    const lit = this.highlight.rules.has(id);
-    const selected = this.highlight.selected === i;
-    const bad = this.highlight.errors.has(i);
-    this._polygon(ringOf(f));
-    ctx.fillStyle = rgba(colour, lit ? 0.55 : 0.28);
-    ctx.fill();
-    ctx.lineWidth = lit || selected || bad ? 3.5 : 1.5;
-    ctx.strokeStyle = bad ? "#000" : lit ? this.highlight.colour : selected ? "#1565c0" : rgba(colour, 0.9);
-    ctx.setLineDash(bad ? [6, 4] : []);
-    ctx.stroke();
-    ctx.setLineDash([]);
-    if (kind === "one_way_road" || kind === "two_way_road") this._arrows(f, colour, kind === "two_way_road");
-    if (kind === "speed_limit_zone") this._label(ringOf(f), `${f.properties.max_speed} m/s`, "#6b5200");
-    if (lit) this._label(ringOf(f), f.properties.name || id, this.highlight.colour, 14);
-  }
-
-  _label(ring, text, colour, dy = 0) {
-    const c = ring.slice(0, -1).reduce((a, p) => [a[0] + p[0], a[1] + p[1]], [0, 0]);
-    const n = Math.max(1, ring.length - 1);
-    const [sx, sy] = this.toScreen([c[0] / n, c[1] / n]);
-    this.ctx.font = "11px system-ui, sans-serif";
-    this.ctx.fillStyle = colour;
-    this.ctx.textAlign = "center";
-    this.ctx.fillText(text, sx, sy + dy);
-  }
-
-  _arrows(f, colour, twoWay) {
-    const ring = ringOf(f);
-    const [dx, dy] = f.properties.direction || [1, 0];
-    const norm = Math.hypot(dx, dy) || 1;
-    const [ux, uy] = [dx / norm, dy / norm];
-    const xs = ring.map((p) => p[0]);
-    const ys = ring.map((p) => p[1]);
-    const step = Math.max(2.5, 40 / this.s);
-    const len = Math.min(step * 0.6, 1.6);
-    const ctx = this.ctx;
-    ctx.strokeStyle = rgba(colour, 1);
-    ctx.fillStyle = rgba(colour, 1);
-    ctx.lineWidth = 1.6;
-    for (let x = Math.min(...xs) + step / 2; x < Math.max(...xs); x += step) {
-      for (let y = Math.min(...ys) + step / 2; y < Math.max(...ys); y += step) {
-        if (!pointInRing([x, y], ring)) continue;
-        const a = this.toScreen([x - (ux * len) / 2, y - (uy * len) / 2]);
-        const b = this.toScreen([x + (ux * len) / 2, y + (uy * len) / 2]);
-        ctx.beginPath();
-        ctx.moveTo(a[0], a[1]);
-        ctx.lineTo(b[0], b[1]);
-        ctx.stroke();
-        this._head(b, a);
-        if (twoWay) this._head(a, b);
-      }
-    }
-  }
-
-  _head(tip, tail) {
-    const ctx = this.ctx;
-    const ang = Math.atan2(tip[1] - tail[1], tip[0] - tail[0]);
-    const h = 6;
-    ctx.beginPath();
-    ctx.moveTo(tip[0], tip[1]);
-    ctx.lineTo(tip[0] - h * Math.cos(ang - 0.45), tip[1] - h * Math.sin(ang - 0.45));
-    ctx.lineTo(tip[0] - h * Math.cos(ang + 0.45), tip[1] - h * Math.sin(ang + 0.45));
-    ctx.closePath();
-    ctx.fill();
-  }
-
-  _path(p) {
-    if (!p.points || p.points.length < 2) return;
-    const ctx = this.ctx;
-    ctx.beginPath();
-    p.points.forEach((pt, i) => {
-      const [sx, sy] = this.toScreen(pt);
-      if (i === 0) ctx.moveTo(sx, sy);
-      else ctx.lineTo(sx, sy);
-    });
-    ctx.strokeStyle = p.colour;
-    ctx.lineWidth = p.width || 3;
-    ctx.globalAlpha = p.alpha ?? 1;
-    ctx.setLineDash(p.dash || []);
-    ctx.stroke();
-    ctx.setLineDash([]);
-    ctx.globalAlpha = 1;
-    if (p.label) {
-      const [sx, sy] = this.toScreen(p.points[p.points.length - 1]);
-      ctx.font = "bold 11px system-ui, sans-serif";
-      ctx.fillStyle = p.colour;
-      ctx.textAlign = "left";
-      ctx.fillText(p.label, sx + 6, sy - 6);
-    }
-  }
-
-  _poi(p) {
-    const [sx, sy] = this.toScreen([p.x, p.y]);
-    const ctx = this.ctx;
-    ctx.fillStyle = "#263238";
-    ctx.beginPath();
-    ctx.arc(sx, sy, 3, 0, 2 * Math.PI);
-    ctx.fill();
-    ctx.font = "10px system-ui, sans-serif";
-    ctx.textAlign = "left";
-    ctx.fillText(p.name, sx + 4, sy - 3);
-  }
-
-  _task(t) {
-    const ctx = this.ctx;
-    for (const [pt, mark, colour] of [
-      [t.start, "S", "#2e7d32"],
-      [t.goal, "G", "#c62828"],
-    ]) {
-      const [sx, sy] = this.toScreen(pt);
-      ctx.fillStyle = colour;
-      ctx.beginPath();
-      ctx.arc(sx, sy, 8, 0, 2 * Math.PI);
-      ctx.fill();
-      ctx.fillStyle = "#fff";
-      ctx.font = "bold 10px system-ui, sans-serif";
-      ctx.textAlign = "center";
-      ctx.fillText(mark, sx, sy + 3.5);
-      ctx.fillStyle = colour;
-      ctx.textAlign = "left";
-      ctx.fillText(t.label, sx + 10, sy + 12);
-    }
-  }
-
-  _draft(points) {
-    const ctx = this.ctx;
-    ctx.strokeStyle = "#1565c0";
-    ctx.fillStyle = "#1565c0";
-    ctx.lineWidth = 2;
-    ctx.beginPath();
-    points.forEach((p, i) => {
-      const [sx, sy] = this.toScreen(p);
-      if (i === 0) ctx.moveTo(sx, sy);
-      else ctx.lineTo(sx, sy);
-    });
-    ctx.stroke();
-    for (const p of points) {
-      const [sx, sy] = this.toScreen(p);
-      ctx.fillRect(sx - 3, sy - 3, 6, 6);
-    }
+    drawScene(this);
   }
 }

@@ -1,8 +1,8 @@
 // Robots: each simulated robot's current path and specification version, updated live.
 
-import { h } from "./rules.js";
+import { h } from "./dom.js";
 
-const PALETTE = ["#1565c0", "#ef6c00", "#2e7d32", "#6a1b9a", "#c62828", "#00838f", "#5d4037"];
+const PALETTE = ["#1565c0", "#c43e00", "#2e7d32", "#6a1b9a", "#c62828", "#00695c", "#5d4037"];
 
 export class RobotsView {
   constructor(app, panel) {
@@ -11,8 +11,11 @@ export class RobotsView {
     this.robots = new Map();
   }
 
+  title() {
+    return "Robots";
+  }
+
   async show() {
-    this.app.map.tool = null;
     const doc = await this.app.api.get("/fleet/robots");
     this.robots = new Map(doc.robots.map((r) => [r.robot_id, r]));
     const first = doc.robots[0];
@@ -36,14 +39,9 @@ export class RobotsView {
     const rows = [...this.robots.values()].sort((a, b) => a.robot_id.localeCompare(b.robot_id));
     const colour = (i) => PALETTE[i % PALETTE.length];
     const m = this.app.map;
-    m.layers = {
-      rules: [],
-      pois: m.grid?.points_of_interest || [],
-      tasks: [],
-      paths: rows.map((r, i) => ({ points: r.poses, colour: colour(i), width: 3.5, label: r.robot_id })),
-      draft: null,
-    };
-    m.highlight = { rules: new Set(), colour: "#000", selected: null, errors: new Set() };
+    m.clear();
+    m.layers.pois = m.grid?.points_of_interest || [];
+    m.layers.paths = rows.map((r, i) => ({ points: r.poses, colour: colour(i), width: 3.5, halo: true, offset: (i % 3) * 3, label: r.robot_id }));
     m.redraw();
     this.panel.replaceChildren(
       h("h2", {}, "Robots"),
@@ -51,7 +49,7 @@ export class RobotsView {
         ? h(
             "table",
             { id: "robots" },
-            h("tr", {}, ["robot", "spec", "task", "duration", "why"].map((c) => h("th", {}, c))),
+            h("tr", {}, ["robot", "spec", "task", "duration", "why"].map((c) => h("th", { scope: "col" }, c))),
             rows.map((r, i) =>
               h(
                 "tr",

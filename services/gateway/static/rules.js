@@ -1,399 +1,447 @@
-// Map & rules: view a specification; fleet managers draw, move and delete rules, save versions,
-// compare two versions and revert.
+// Map & rules: view a specification version; fleet managers draw rules, move them and their
+// corners, edit points of interest, undo and redo, and save a new version. An old version is
+// read-only until "Edit from this version". Versions, revert and the diff are in history.js.
 
 import { describe } from "./api.js";
-import { pointInRing, RULE_COLOURS, ringOf } from "./mapview.js";
+import { confirmDialog, h, kindWords } from "./dom.js";
+import { RuleDocument, verticesOf } from "./editor.js";
+import { historySection } from "./history.js";
+import { RULE_COLOURS } from "./mapview.js";
+import { confirmDelete, KINDS, poiDetails, ruleDetails } from "./props.js";
+import { editTool } from "./tools.js";
 
-const KINDS = ["one_way_road", "two_way_road", "speed_limit_zone", "avoid_zone"];
-const h = (tag, attrs = {}, ...kids) => {
-  const el = document.createElement(tag);
-  for (const [k, v] of Object.entries(attrs)) {
-    if (k.startsWith("on")) el.addEventListener(k.slice(2), v);
-    else if (v !== false && v !== null && v !== undefined) el.setAttribute(k, v === true ? "" : v);
-  }
-  for (const kid of kids.flat()) el.append(kid instanceof Node ? kid : document.createTextNode(String(kid)));
-  return el;
-};
 export { h };
 
 export class RulesView {
   constructor(app, panel) {
     this.app = app;
     this.panel = panel;
-    this.canEdit = app.may("spec.write");
-    this.spec = null; // the version shown: {spec_id, version, map_hash, geojson, ...}
-    this.features = [];
-    this.selected = null;
-    this.errors = new Map(); // feature index -> server message
+    this.mayWrite = app.may("spec.write");
+    this.canEditPois = app.may("map.write");
+    this.spec = null; // the version shown
+    this.doc = null;
+    this.errors = new Map(); // rule index -> server message
+    this.mode = "select"; // select | draw | poi
+    this.draft = null;
+    this.newKind = "one_way_road";
+    this.snapStep = 0.5;
+    this.editFrom = null; // an old version being edited on top of the latest
+    this.marks = new Map();
+    this.ghosts = [];
+  }
+
+  get dirty() {
+    return Boolean(this.doc?.dirty);
+  }
+
+  get latest() {
+    return this.history?.at(-1)?.version ?? this.spec?.version;
+  }
+
+  get readOnly() {
+    return this.spec && this.spec.version !== this.latest && this.editFrom === null;
+  }
+
+  get canEdit() {
+    return this.mayWrite && !this.readOnly;
+  }
+
+  unsavedText() {
+    const labels = [...new Set(this.doc.undoStack.map((s) => s.label))].slice(0, 4).join(", ");
+    return `${this.doc.edits} unsaved edit${this.doc.edits === 1 ? "" : "s"} to ${this.spec.spec_id} (${labels}).`;
+  }
+
+  // route: {spec, version} from the URL (both optional).
+  async show(route = {}) {
+    this.specs = await this.app.api.get("/specs");
+    const id = route.spec || this.spec?.spec_id || this.specs[0]?.spec_id;
+    if (!id) {
+      this.spec = null;
+      this.doc = null;
+      this.render();
+      return;
+    }
+    const version = route.version ?? null;
+    const same =
+      this.doc && this.spec?.spec_id === id && (version ? this.spec.version === version && !this.editFrom : this.spec.version === this.latest);
+    if (same && this.doc.dirty) this.render();
+    else await this.load(id, version);
+    this.app.map.tool = editTool(this);
+  }
+
+  async load(specId, version = null) {
+    const [spec, history] = await Promise.all([
+      this.app.api.get(version ? `/specs/${specId}/versions/${version}` : `/specs/${specId}`),
+      this.app.api.get(`/specs/${specId}/versions`),
+    ]);
+    this.spec = spec;
+    this.history = history;
+    this.editFrom = null;
+    await this.app.showMap(spec.map_hash);
+    this.startDoc(spec.geojson.features);
+    this.marks = new Map();
+    this.ghosts = [];
+    this.render();
+  }
+
+  startDoc(features) {
+    const known = this.history.flatMap((v) => v.geojson.features.map((f) => String(f.id)));
+    this.doc = new RuleDocument(features, this.app.map.grid?.points_of_interest || [], known);
+    this.doc.onChange = () => this.layers();
+    this.errors.clear();
     this.mode = "select";
     this.draft = null;
-    this.dirty = false;
-    this.newKind = "one_way_road";
   }
 
-  async show(specId) {
-    const specs = await this.app.api.get("/specs");
-    const id = specId || this.spec?.spec_id || specs[0]?.spec_id;
-    this.specs = specs;
-    if (id) await this.load(id);
-    else this.render();
-    this.app.map.tool = this.canEdit ? this.tool() : null;
-    this.layers();
-  }
-
-  async load(specId, version) {
-    const path = version ? `/specs/${specId}/versions/${version}` : `/specs/${specId}`;
-    this.spec = await this.app.api.get(path);
-    this.features = structuredClone(this.spec.geojson.features);
-    this.selected = null;
-    this.errors.clear();
-    this.dirty = false;
-    this.history = await this.app.api.get(`/specs/${specId}/versions`);
-    await this.app.showMap(this.spec.map_hash);
+  // Edit an old version's rules on top of the latest version (the banner's button).
+  async editFromHere() {
+    const from = this.spec.version;
+    const latest = this.history.at(-1);
+    this.spec = latest;
+    this.editFrom = from;
+    this.startDoc(this.history.find((v) => v.version === from).geojson.features);
+    this.doc.begin(`rules of version ${from}`);
+    this.app.setUrl(`/ui/specs/${latest.spec_id}`, true);
     this.render();
-    this.layers();
+    this.app.notice(`Editing version ${from}'s rules; saving makes version ${latest.version + 1}.`);
   }
 
   layers() {
     const m = this.app.map;
-    m.layers = { rules: this.features, pois: m.grid?.points_of_interest || [], tasks: [], paths: [], draft: this.draft };
-    m.highlight = { rules: new Set(), colour: "#7a1fa2", selected: this.selected, errors: new Set(this.errors.keys()) };
+    const d = this.doc;
+    m.layers = { rules: d?.features || [], pois: d?.pois || m.grid?.points_of_interest || [], tasks: [], paths: [], draft: this.draft, ghosts: this.ghosts };
+    m.highlight = {
+      rules: new Set(),
+      colour: "#7a1fa2",
+      selected: d?.selected ?? null,
+      vertex: d?.vertex ?? null,
+      errors: new Set(this.errors.keys()),
+      marks: this.marks,
+      poi: d?.poi ?? null,
+    };
     m.redraw();
   }
 
-  tool() {
-    return {
-      down: (pt, ev) => {
-        if (this.mode === "draw") {
-          this.addVertex(pt);
-          return true;
-        }
-        const i = this.hit(pt);
-        this.select(i);
-        if (i === null) return false;
-        this.moving = { from: pt, ring: structuredClone(ringOf(this.features[i])) };
-        return true;
-      },
-      move: (pt) => {
-        if (!this.moving || this.selected === null) return;
-        const [dx, dy] = [pt[0] - this.moving.from[0], pt[1] - this.moving.from[1]];
-        this.features[this.selected].geometry.coordinates[0] = this.moving.ring.map(([x, y]) => [
-          +(x + dx).toFixed(3),
-          +(y + dy).toFixed(3),
-        ]);
-        this.changed(false);
-      },
-      up: () => {
-        if (this.moving) this.changed();
-        this.moving = null;
-      },
-      dblclick: () => {
-        if (this.mode === "draw") this.finishDraft();
-      },
-    };
+  // Something changed: announce it, refresh the panel (the property editor only when asked).
+  changed(text = "", { props = true } = {}) {
+    if (text) this.say(text);
+    this.update({ props });
   }
 
-  hit(pt) {
-    for (let i = this.features.length - 1; i >= 0; i--) if (pointInRing(pt, ringOf(this.features[i]))) return i;
-    return null;
+  say(text) {
+    this.app.announce(text);
   }
 
-  select(i) {
-    this.selected = i;
-    this.render();
-    this.layers();
+  // -- drawing and editing ---------------------------------------------------------------------
+  startDraw() {
+    this.mode = "draw";
+    this.draft = { points: [], next: null };
+    this.update();
+    this.app.map.canvas.focus();
+    this.say("Drawing: click the corners, or move the cursor with the arrow keys and press Enter; F or double-click finishes.");
   }
 
-  changed(rerender = true) {
-    this.dirty = true;
-    if (rerender) this.render();
-    this.layers();
-  }
-
-  addVertex(pt) {
-    const p = [+pt[0].toFixed(2), +pt[1].toFixed(2)];
-    if (this.draft?.length >= 3) {
-      const [sx, sy] = this.app.map.toScreen(this.draft[0]);
+  addCorner(p) {
+    const pts = this.draft.points;
+    if (pts.length >= 3) {
+      const [sx, sy] = this.app.map.toScreen(pts[0]);
       const [qx, qy] = this.app.map.toScreen(p);
       if (Math.hypot(sx - qx, sy - qy) < 8) return this.finishDraft();
     }
-    this.draft = [...(this.draft || []), p];
-    this.layers();
+    pts.push([+p[0].toFixed(3), +p[1].toFixed(3)]);
+    this.say(`corner ${pts.length} at ${p[0].toFixed(2)}, ${p[1].toFixed(2)}`);
+    this.update({ props: false });
   }
 
   finishDraft() {
-    const pts = (this.draft || []).filter((p, i, a) => i === 0 || p[0] !== a[i - 1][0] || p[1] !== a[i - 1][1]);
+    const pts = (this.draft?.points || []).filter((p, i, a) => i === 0 || p[0] !== a[i - 1][0] || p[1] !== a[i - 1][1]);
     this.draft = null;
     this.mode = "select";
     if (pts.length < 3) {
-      this.app.showError("A rule needs at least three corners; click them on the map, then double-click.");
-      return this.render();
+      this.app.showError("A rule needs at least three corners: click them on the map, then double-click or press F.");
+      return this.update();
     }
-    const kind = this.newKind;
-    const used = new Set(this.features.map((f) => String(f.id)));
-    let n = this.features.length + 1;
-    while (used.has(`rule-${n}`)) n++;
-    const props = { kind, name: "" };
-    if (kind.endsWith("road")) props.direction = [1, 0];
-    if (kind === "speed_limit_zone") props.max_speed = 0.5;
-    this.features.push({
-      type: "Feature",
-      id: `rule-${n}`,
-      geometry: { type: "Polygon", coordinates: [[...pts, pts[0]]] },
-      properties: props,
-    });
-    this.selected = this.features.length - 1;
-    this.changed();
+    const f = this.doc.addRule(this.newKind, pts);
+    this.changed(`rule ${f.id} drawn`);
   }
 
-  cancelDraft() {
+  cancelMode() {
     this.draft = null;
     this.mode = "select";
-    this.render();
-    this.layers();
+    this.update();
   }
 
-  startDraw() {
-    this.mode = "draw";
-    this.draft = [];
-    this.render();
+  startPoi() {
+    this.mode = "poi";
+    this.update();
+    this.app.map.canvas.focus();
+    this.say("Click the map where the point is, or move the cursor with the arrow keys and press Enter.");
   }
 
-  remove(i) {
-    this.features.splice(i, 1);
-    const errors = new Map();
-    for (const [k, v] of this.errors) if (k !== i) errors.set(k > i ? k - 1 : k, v);
-    this.errors = errors;
-    this.selected = null;
-    this.changed();
+  placePoi(pt) {
+    this.mode = "select";
+    const p = this.doc.addPoi(pt);
+    this.changed(`point ${p.name} added`);
+    this.panel.querySelector("#poi-name")?.focus();
+  }
+
+  async deleteRule(i) {
+    const f = this.doc.features[i];
+    if (!(await confirmDelete(`rule ${f.id}`, `${f.properties.name || f.id} (${kindWords(f.properties.kind)}) is removed from the rules; Undo brings it back until you save.`))) return;
+    this.errors.delete(i);
+    this.doc.deleteRule(i);
+    this.changed(`rule ${f.id} deleted`);
+  }
+
+  removeCorner(k) {
+    if (!this.doc.removeVertex(this.doc.selected, k)) return this.app.showError("A rule keeps at least three corners.");
+    this.changed("corner removed");
+  }
+
+  async deletePoi(name) {
+    if (!(await confirmDelete(`point ${name}`, "Tasks can no longer start or end at it by name."))) return;
+    this.doc.deletePoi(name);
+    this.changed(`point ${name} deleted`);
+  }
+
+  undo() {
+    if (this.doc?.undo()) this.changed(`undone`);
+  }
+
+  redo() {
+    if (this.doc?.redo()) this.changed(`redone`);
   }
 
   async save() {
-    const message = this.panel.querySelector("#save-message").value.trim() || "edited in the terminal";
-    const geojson = { ...this.spec.geojson, features: this.features };
+    const d = this.doc;
+    const message = this.panel.querySelector("#save-message")?.value.trim() || (this.editFrom ? `rules of version ${this.editFrom}` : "edited in the terminal");
     try {
-      const v = await this.app.api.post(`/specs/${this.spec.spec_id}/versions`, {
-        base_version: this.spec.version,
-        geojson,
-        message,
-      });
-      await this.load(v.spec_id);
-      this.app.notice(`Saved ${v.spec_id} version ${v.version}.`);
+      if (d.poisChanged) {
+        const m = await this.app.api.put(`/maps/${this.spec.map_hash}/points-of-interest`, { points_of_interest: d.pois });
+        this.app.maps.delete(this.spec.map_hash);
+        this.app.map.grid.points_of_interest = m.points_of_interest;
+      }
+      let text = "Saved the points of interest.";
+      if (d.rulesChanged) {
+        const geojson = { ...this.spec.geojson, features: d.features };
+        const v = await this.app.api.post(`/specs/${this.spec.spec_id}/versions`, { base_version: this.spec.version, geojson, message });
+        text = `Saved ${v.spec_id} version ${v.version}.`;
+      }
+      d.undoStack = [];
+      await this.app.navigate(`/ui/specs/${this.spec.spec_id}`, { force: true });
+      this.app.notice(text);
     } catch (err) {
       const m = /^features\[(\d+)\]/.exec(err.field || "");
       if (err.status === 422 && m) {
         this.errors = new Map([[Number(m[1]), `${err.field}: ${err.message}`]]);
-        this.selected = Number(m[1]);
-        this.render();
-        this.layers();
+        d.select(Number(m[1]));
+        this.update();
       } else this.app.showError(describe(err));
     }
   }
 
-  async revert(version) {
-    try {
-      const v = await this.app.api.post(`/specs/${this.spec.spec_id}/revert`, { to_version: version });
-      await this.load(v.spec_id);
-      this.app.notice(`Version ${v.version} restores version ${version}.`);
-    } catch (err) {
-      this.app.showError(describe(err));
-    }
-  }
-
-  async diff() {
-    const a = this.panel.querySelector("#diff-a").value;
-    const b = this.panel.querySelector("#diff-b").value;
-    const out = this.panel.querySelector("#diff-out");
-    try {
-      const d = await this.app.api.get(`/specs/${this.spec.spec_id}/diff?a=${a}&b=${b}`);
-      const list = (title, items) => h("div", {}, h("b", {}, `${title}: `), items.length ? items.join(", ") : "none");
-      const ids = (xs) => xs.map((x) => (typeof x === "string" ? x : x.rule_id || x.id || JSON.stringify(x)));
-      out.replaceChildren(
-        list("Added", ids(d.added || [])),
-        list("Removed", ids(d.removed || [])),
-        list("Changed", ids(d.changed || [])),
-      );
-    } catch (err) {
-      this.app.showError(describe(err));
-    }
-  }
-
-  propsEditor(i) {
-    const f = this.features[i];
-    const p = f.properties;
-    const set = (fn) => (e) => {
-      fn(e.target.value);
-      this.errors.delete(i);
-      this.changed();
-    };
-    const deg = Math.round((Math.atan2(p.direction?.[1] ?? 0, p.direction?.[0] ?? 1) * 180) / Math.PI);
-    return h(
-      "div",
-      { class: "props", "data-testid": "rule-props" },
-      h("label", {}, "Id ", h("input", { id: "prop-id", value: f.id, onchange: set((v) => (f.id = v)) })),
-      h("label", {}, "Name ", h("input", { id: "prop-name", value: p.name || "", onchange: set((v) => (p.name = v)) })),
-      h(
-        "label",
-        {},
-        "Kind ",
-        h(
-          "select",
-          {
-            id: "prop-kind",
-            onchange: set((v) => {
-              p.kind = v;
-              if (v.endsWith("road")) p.direction = p.direction || [1, 0];
-              else delete p.direction;
-              if (v === "speed_limit_zone") p.max_speed = p.max_speed || 0.5;
-              else delete p.max_speed;
-            }),
-          },
-          KINDS.map((k) => h("option", { value: k, selected: k === p.kind }, k.replaceAll("_", " "))),
-        ),
-      ),
-      p.kind.endsWith("road")
-        ? h(
-            "label",
-            {},
-            "Direction (degrees, 0 = +x) ",
-            h("input", {
-              id: "prop-direction",
-              type: "number",
-              value: deg,
-              onchange: set((v) => {
-                const r = (Number(v) * Math.PI) / 180;
-                p.direction = [+Math.cos(r).toFixed(6), +Math.sin(r).toFixed(6)];
-              }),
-            }),
-          )
-        : "",
-      p.kind === "speed_limit_zone"
-        ? h(
-            "label",
-            {},
-            "Speed limit (m/s) ",
-            h("input", {
-              id: "prop-speed",
-              type: "number",
-              step: "0.1",
-              value: p.max_speed,
-              onchange: set((v) => (p.max_speed = Number(v))),
-            }),
-          )
-        : "",
-      h("button", { id: "delete-rule", class: "danger", onclick: () => this.remove(i) }, "Delete rule"),
-    );
-  }
-
+  // -- rendering -----------------------------------------------------------------------------
   render() {
-    const specPick = h(
+    const pick = h(
       "select",
-      { id: "spec-pick", onchange: (e) => this.load(e.target.value) },
-      (this.specs || []).map((s) =>
-        h("option", { value: s.spec_id, selected: s.spec_id === this.spec?.spec_id }, `${s.spec_id} (v${s.version})`),
-      ),
+      { id: "spec-pick", onchange: (e) => this.app.navigate(`/ui/specs/${e.target.value}`) },
+      (this.specs || []).map((s) => h("option", { value: s.spec_id, selected: s.spec_id === this.spec?.spec_id }, `${s.spec_id} (v${s.version})`)),
     );
-    const kids = [h("h2", {}, "Specification"), specPick];
+    const head = h(
+      "div",
+      { class: "toolbar" },
+      h("label", { for: "spec-pick" }, "Specification"),
+      pick,
+      this.canEditPois ? h("button", { id: "new-site", type: "button", onclick: () => this.app.navigate("/ui/sites/new") }, "New site…") : null,
+    );
     if (!this.spec) {
-      this.panel.replaceChildren(...kids, h("p", {}, "No specification yet."));
+      this.panel.replaceChildren(h("h2", {}, "Map & rules"), head, h("p", {}, "No specification yet. Upload a map or import a Nav2 site."));
       return;
     }
-    const lat = this.spec.lattice;
+    this.parts = Object.fromEntries(["banner", "tools", "rules", "props", "pois", "save", "history"].map((k) => [k, h("div", { id: `part-${k}` })]));
+    this.panel.replaceChildren(h("h2", {}, "Map & rules"), head, ...Object.values(this.parts));
+    this.update();
+  }
+
+  update({ props = true } = {}) {
+    if (!this.parts || !this.doc) return;
+    const p = this.parts;
+    p.banner.replaceChildren(...this.banner());
+    p.tools.replaceChildren(...this.toolbar());
+    p.rules.replaceChildren(...this.ruleList());
+    if (props) p.props.replaceChildren(...(this.doc.selected !== null && this.doc.features[this.doc.selected] ? [ruleDetails(this, this.doc.selected)] : []));
+    if (props) p.pois.replaceChildren(...this.poiList());
+    p.save.replaceChildren(...this.saveBar());
+    p.history.replaceChildren(...historySection(this));
+    this.layers();
+  }
+
+  banner() {
+    const s = this.spec;
+    const lat = s.lattice;
     const graph =
       lat.kind === "roadmap"
         ? `roadmap, ${lat.step_m} m step, ${lat.connectivity} neighbours`
         : `lattice, ${lat.step_m} m step, ${lat.headings} headings, speeds ${lat.speeds_mps.join("/")} m/s`;
-    kids.push(
-      h("p", { class: "muted" }, `Version ${this.spec.version} by ${this.spec.author}: ${this.spec.message}`),
-      h(
-        "p",
-        { class: "muted", id: "lattice" },
-        `Planned on a ${graph}, robot radius ${lat.footprint_radius_m} m; violations measured in ${lat.features}.`,
-      ),
+    const out = [];
+    if (this.readOnly)
+      out.push(
+        h(
+          "div",
+          { class: "banner", id: "readonly-banner", role: "status" },
+          h("b", {}, `Version ${s.version} of ${this.latest} — read-only. `),
+          "You are looking at an older version.",
+          h(
+            "div",
+            { class: "toolbar" },
+            this.mayWrite ? h("button", { id: "edit-from", type: "button", class: "primary", onclick: () => this.editFromHere() }, `Edit from version ${s.version}`) : null,
+            h("button", { id: "to-latest", type: "button", onclick: () => this.app.navigate(`/ui/specs/${s.spec_id}`) }, `Go to the latest (v${this.latest})`),
+          ),
+        ),
+      );
+    if (this.editFrom) out.push(h("p", { class: "banner", role: "status" }, `Editing the rules of version ${this.editFrom} on top of version ${s.version}.`));
+    out.push(
+      h("p", { class: "muted" }, `Version ${s.version} by ${s.author}: ${s.message}`),
+      h("p", { class: "muted", id: "lattice" }, `Planned on a ${graph}, robot radius ${lat.footprint_radius_m} m; violations measured in ${lat.features}.`),
     );
-    if (this.canEdit) {
-      kids.push(
+    return out;
+  }
+
+  toolbar() {
+    if (!this.canEdit && !(this.canEditPois && !this.readOnly)) return [];
+    const d = this.doc;
+    const drawing = this.mode === "draw";
+    const out = [];
+    if (this.canEdit)
+      out.push(
         h(
           "div",
           { class: "toolbar", id: "editor" },
-          h(
-            "select",
-            { id: "new-kind", onchange: (e) => (this.newKind = e.target.value) },
-            KINDS.map((k) => h("option", { value: k, selected: k === this.newKind }, k.replaceAll("_", " "))),
-          ),
-          this.mode === "draw"
-            ? h("button", { id: "cancel-draw", onclick: () => this.cancelDraft() }, "Cancel drawing (Esc)")
-            : h("button", { id: "draw-rule", onclick: () => this.startDraw() }, "Draw rule"),
-        ),
-        this.mode === "draw"
-          ? h("p", { class: "hint" }, "Click the corners on the map; double-click or click the first corner to close.")
-          : h("p", { class: "hint" }, "Click a rule to select it; drag it to move it."),
-      );
-    }
-    const rows = this.features.map((f, i) =>
-      h(
-        "li",
-        { class: i === this.selected ? "rule selected" : "rule", "data-rule": f.id, onclick: () => this.select(i) },
-        h("span", { class: "swatch", style: `background: rgb(${RULE_COLOURS[f.properties.kind] || [90, 90, 90]})` }),
-        `${f.id}`,
-        h("span", { class: "muted" }, ` ${String(f.properties.kind).replaceAll("_", " ")} ${f.properties.name || ""}`),
-        this.errors.has(i) ? h("div", { class: "rule-error", role: "alert" }, this.errors.get(i)) : "",
-      ),
-    );
-    kids.push(h("h3", {}, `Rules (${this.features.length})`), h("ul", { class: "rules", id: "rule-list" }, rows));
-    if (this.canEdit && this.selected !== null && this.features[this.selected]) {
-      kids.push(this.propsEditor(this.selected));
-    }
-    if (this.canEdit) {
-      kids.push(
-        h(
-          "div",
-          { class: "toolbar" },
-          h("input", { id: "save-message", placeholder: "What changed (version message)" }),
-          h("button", { id: "save-spec", class: "primary", disabled: !this.dirty }, "Save as new version"),
+          h("label", { for: "new-kind" }, "New rule"),
+          h("select", { id: "new-kind", onchange: (e) => (this.newKind = e.target.value) }, KINDS.map((k) => h("option", { value: k, selected: k === this.newKind }, kindWords(k)))),
+          drawing
+            ? [
+                h("button", { id: "finish-draw", type: "button", class: "primary", disabled: (this.draft?.points.length || 0) < 3, onclick: () => this.finishDraft() }, "Finish shape (F)"),
+                h("button", { id: "cancel-draw", type: "button", onclick: () => this.cancelMode() }, "Cancel drawing (Esc)"),
+              ]
+            : h("button", { id: "draw-rule", type: "button", onclick: () => this.startDraw() }, "Draw rule"),
         ),
       );
-    }
-    const versions = (this.history || []).map((v) => v.version);
-    const opts = (sel) => versions.map((n) => h("option", { value: n, selected: n === sel }, `v${n}`));
-    kids.push(
-      h("h3", {}, "Version history"),
-      h(
-        "ol",
-        { class: "history", id: "history" },
-        (this.history || [])
-          .slice()
-          .reverse()
-          .map((v) =>
-            h(
-              "li",
-              { "data-version": v.version },
-              h("b", {}, `v${v.version}`),
-              ` ${v.author}: ${v.message} `,
-              h("button", { class: "link", onclick: () => this.load(v.spec_id, v.version) }, "view"),
-              this.canEdit && v.version !== this.spec.version
-                ? h("button", { class: "link", onclick: () => this.revert(v.version) }, "revert to")
-                : "",
-            ),
-          ),
-      ),
+    out.push(
       h(
         "div",
         { class: "toolbar" },
-        "Compare ",
-        h("select", { id: "diff-a" }, opts(Math.max(1, this.spec.version - 1))),
-        " with ",
-        h("select", { id: "diff-b" }, opts(this.spec.version)),
-        h("button", { id: "diff-run", onclick: () => this.diff() }, "Diff"),
+        this.canEditPois ? h("button", { id: "add-poi", type: "button", onclick: () => this.startPoi() }, "Add point of interest") : null,
+        h("button", { id: "undo", type: "button", disabled: !d.undoLabel, "aria-label": d.undoLabel ? `Undo ${d.undoLabel}` : "Undo (nothing to undo)", title: "Ctrl+Z", onclick: () => this.undo() }, "Undo"),
+        h("button", { id: "redo", type: "button", disabled: !d.redoLabel, "aria-label": d.redoLabel ? `Redo ${d.redoLabel}` : "Redo (nothing to redo)", title: "Ctrl+Shift+Z", onclick: () => this.redo() }, "Redo"),
+        h("label", { for: "snap" }, "Snap"),
+        h(
+          "select",
+          { id: "snap", onchange: (e) => ((this.snapStep = Number(e.target.value)), (this.app.map.keyStep = this.snapStep || 0.1)) },
+          [0, 0.1, 0.25, 0.5, 1].map((v) => h("option", { value: v, selected: v === this.snapStep }, v ? `${v} m grid` : "off")),
+        ),
       ),
-      h("div", { id: "diff-out", class: "diff" }),
+      h(
+        "p",
+        { class: "hint", id: "edit-hint" },
+        drawing
+          ? "Click the corners (or arrows + Enter on the focused map); double-click, F or the first corner closes; Esc cancels."
+          : this.mode === "poi"
+            ? "Click where the point goes (or arrows + Enter)."
+            : "Click a rule to select it, then drag it, its corners (squares) or an edge's circle (adds a corner). Double-click a corner to remove it. Keys on the map: arrows, Enter, Shift+arrows move, [ ] corners, I add, Delete.",
+      ),
     );
-    this.panel.replaceChildren(...kids);
-    this.panel.querySelector("#save-spec")?.addEventListener("click", () => this.save());
+    return out;
+  }
+
+  ruleList() {
+    const d = this.doc;
+    const rows = d.features.map((f, i) =>
+      h(
+        "li",
+        { class: i === d.selected ? "rule selected" : "rule", "data-rule": f.id },
+        h(
+          "button",
+          { type: "button", class: "rule-pick", "aria-pressed": i === d.selected ? "true" : "false", onclick: () => (d.select(i), this.changed()) },
+          h("span", { class: "swatch", "aria-hidden": "true", style: `background: rgb(${RULE_COLOURS[f.properties.kind] || [90, 90, 90]})` }),
+          `${f.id}`,
+          h("span", { class: "muted" }, ` ${kindWords(f.properties.kind)} ${f.properties.name || ""}`),
+        ),
+        this.errors.has(i) ? h("div", { class: "rule-error", role: "alert" }, this.errors.get(i)) : null,
+      ),
+    );
+    return [h("h3", {}, `Rules (${d.features.length})`), h("ul", { class: "rules", id: "rule-list" }, rows)];
+  }
+
+  poiList() {
+    const d = this.doc;
+    const items = d.pois.map((p) =>
+      h(
+        "li",
+        { "data-poi": p.name, class: p.name === d.poi ? "selected" : "" },
+        h("button", { type: "button", class: "link", "aria-pressed": p.name === d.poi ? "true" : "false", onclick: () => ((d.poi = p.name), d.select(null), this.changed()) }, p.name),
+        ` (${p.x}, ${p.y})`,
+      ),
+    );
+    return [
+      h("h3", {}, `Points of interest (${d.pois.length})`),
+      d.pois.length ? h("ul", { class: "pois", id: "poi-list" }, items) : h("p", { class: "hint" }, "None yet: tasks can still be picked on the map."),
+      d.poi ? poiDetails(this, d.poi) : null,
+    ];
+  }
+
+  saveBar() {
+    if (!this.canEdit && !(this.canEditPois && !this.readOnly)) return [];
+    const d = this.doc;
+    return [
+      h(
+        "div",
+        { class: "toolbar" },
+        h("label", { for: "save-message", class: "sr-only" }, "Version message"),
+        h("input", { id: "save-message", placeholder: "What changed (version message)" }),
+        h("button", { id: "save-spec", type: "button", class: "primary", disabled: !this.dirty, onclick: () => this.save() }, d.rulesChanged ? "Save as new version" : "Save"),
+      ),
+      h("p", { class: "hint", id: "unsaved", "aria-live": "polite" }, this.dirty ? this.unsavedText() : "No unsaved edits."),
+    ];
   }
 
   key(e) {
-    if (e.key === "Escape" && this.mode === "draw") this.cancelDraft();
-    if (e.key === "Enter" && this.mode === "draw") this.finishDraft();
+    if (this.mode !== "select" && e.key === "Escape") this.cancelMode();
+  }
+
+  // A new version was announced: follow it when nothing is edited, else say what it means.
+  async onSpec(note) {
+    if (note.spec_id !== this.spec?.spec_id || this.history?.some((v) => v.version === note.version)) return;
+    if (this.dirty) {
+      this.app.notice(`${note.author} saved version ${note.version} meanwhile: saving your edits would be refused. Undo them or discard them to see it.`);
+      return;
+    }
+    if (this.readOnly) {
+      this.history = await this.app.api.get(`/specs/${note.spec_id}/versions`);
+      return this.update();
+    }
+    await this.load(note.spec_id);
+  }
+
+  title() {
+    return this.spec ? `${this.spec.spec_id} v${this.spec.version}` : "Map & rules";
+  }
+
+  discard() {
+    this.doc = null;
+    this.editFrom = null;
+  }
+
+  async askDiscard() {
+    return confirmDialog({
+      title: "Discard unsaved changes?",
+      body: [h("p", {}, this.unsavedText()), h("p", {}, "They are lost if you leave now.")],
+      confirm: "Discard changes",
+      cancel: "Keep editing",
+      danger: true,
+      id: "confirm-discard",
+    });
   }
 }
+
+export { verticesOf };

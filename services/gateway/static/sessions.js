@@ -1,9 +1,13 @@
-// Learning sessions: start one, answer its queries (Figure 5.5 of the user study), review the result.
+// Learning sessions: the list, the start form (tasks between points of interest or points
+// clicked on the map, a heading by dragging), and one session at /ui/sessions/<id>: its query
+// (query.js) or, once done, its result (result.js).
 
 import { describe } from "./api.js";
-import { h } from "./rules.js";
+import { h } from "./dom.js";
+import { renderQuery } from "./query.js";
+import { renderResult } from "./result.js";
+import { pointTool } from "./tools.js";
 
-const COLOUR = { a: "#1565c0", b: "#ef6c00" };
 // The strategy menu from GET /strategies: a strategy with a policy parameter gets one entry per policy.
 const strategyOptions = (strategies) =>
   strategies.flatMap((s) => {
@@ -13,7 +17,8 @@ const strategyOptions = (strategies) =>
   });
 // A constraint label is "<rule id>[/lane<k>]/<kind>"; the rule it belongs to is what the map highlights.
 export const ruleOf = (label) => label.replace(/(\/lane\d+)?\/[a-z_]+$/, "");
-const fmt = (x, d = 2) => (x === null || x === undefined ? "–" : Number(x).toFixed(d));
+const HEADINGS = [null, 0, 1, 2, 3, 4, 5, 6, 7];
+const headingText = (k) => (k === null || k === undefined ? "any heading" : `${k * 45}°${["  (+x)", "", " (+y)", "", " (−x)", "", " (−y)", ""][k]}`);
 
 export class SessionsView {
   constructor(app, panel) {
@@ -23,139 +28,240 @@ export class SessionsView {
     this.canStart = app.may("session.create");
     this.canAccept = app.may("session.accept");
     this.sessionId = null;
-    this.view = null; // the pending-query reply
     this.status = null;
-    this.report = null;
-    this.picked = "a";
     this.mode = "list";
-    this.tasks = [];
+    this.form = { spec: null, strategy: null, budget: 10, tasks: [] };
     this.busy = false;
+    this.specCache = new Map();
   }
 
-  async show() {
-    this.mode = this.sessionId ? this.mode : "list";
-    if (this.mode === "list") await this.showList();
-    else await this.refresh();
+  title() {
+    return this.sessionId ? `Session ${this.sessionId}` : "Sessions";
+  }
+
+  async show(route = {}) {
+    if (!route.session) {
+      this.sessionId = null;
+      return this.showList();
+    }
+    if (this.sessionId !== route.session) {
+      this.accepted = null;
+      this.preview = null;
+    }
+    this.sessionId = route.session;
+    const given = this.given?.session_id === route.session ? this.given : null;
+    this.given = null;
+    await this.present(given || (await this.app.api.get(`/sessions/${route.session}`)));
   }
 
   async showList() {
     this.mode = "list";
-    this.app.map.tool = null;
     const [sessions, specs] = await Promise.all([this.app.api.get("/sessions"), this.app.api.get("/specs")]);
     this.strategies ??= await this.app.api.get("/strategies");
     this.specs = specs;
-    const spec = specs.find((s) => s.spec_id === this.formSpec) || specs[0];
-    this.formSpec = spec?.spec_id;
-    if (spec) await this.app.showMap(spec.map_hash);
-    const pois = this.app.map.grid?.points_of_interest || [];
-    this.renderList(sessions, pois);
-    this.mapLayers();
+    this.sessions = sessions;
+    const spec = specs.find((s) => s.spec_id === this.form.spec) || specs[0];
+    this.form.spec = spec?.spec_id ?? null;
+    this.form.strategy ??= strategyOptions(this.strategies)[0]?.[0];
+    if (spec) {
+      await this.app.showMap(spec.map_hash);
+      this.features = spec.geojson.features;
+    }
+    this.renderList();
   }
 
-  renderList(sessions, pois) {
-    const rows = sessions.map((s) =>
+  get pois() {
+    return this.app.map.grid?.points_of_interest || [];
+  }
+
+  // A task end as a pose: a point of interest's position, or the point picked on the map.
+  pose(end) {
+    if (!end) return null;
+    if (end.poi) {
+      const p = this.pois.find((q) => q.name === end.poi);
+      return p ? { x: p.x, y: p.y, heading: end.heading ?? null } : null;
+    }
+    return { x: end.x, y: end.y, heading: end.heading ?? null };
+  }
+
+  listLayers() {
+    const m = this.app.map;
+    m.clear();
+    m.layers.rules = this.features || [];
+    m.layers.pois = this.pois;
+    m.layers.tasks = this.form.tasks.map((t, i) => {
+      const a = this.pose(t.start);
+      const b = this.pose(t.goal);
+      return { start: a && [a.x, a.y], goal: b && [b.x, b.y], startHeading: a?.heading, goalHeading: b?.heading, label: `task ${i + 1}` };
+    });
+    m.redraw();
+  }
+
+  renderList() {
+    const rows = this.sessions.map((s) =>
       h(
         "li",
         { "data-session": s.session_id },
-        h("button", { class: "link", onclick: () => this.open(s.session_id) }, s.session_id),
+        h("a", { href: `/ui/sessions/${s.session_id}`, onclick: (e) => (e.preventDefault(), this.app.navigate(`/ui/sessions/${s.session_id}`)) }, s.session_id),
         ` ${s.spec_id} v${s.spec_version}, ${s.strategy}, ${s.iteration}/${s.budget} answers${s.done ? ", done" : ""}`,
       ),
     );
     const kids = [h("h2", {}, "Learning sessions"), h("ul", { id: "session-list" }, rows.length ? rows : h("li", {}, "none yet"))];
-    if (this.canStart && this.specs.length) {
-      const poiOpts = (sel) => pois.map((p) => h("option", { value: p.name, selected: p.name === sel }, p.name));
-      const taskRows = this.tasks.map((t, i) =>
+    if (this.canStart && this.specs.length) kids.push(...this.startForm());
+    this.panel.replaceChildren(...kids);
+    this.listLayers();
+  }
+
+  endControls(t, i, end) {
+    const label = end === "start" ? "Start" : "Goal";
+    const v = t[end];
+    const id = `task-${i}-${end}`;
+    const select = h(
+      "select",
+      {
+        id,
+        class: end === "start" ? "task-from" : "task-to",
+        onchange: (e) => {
+          t[end] = e.target.value === "" ? v : { poi: e.target.value, heading: v?.heading ?? null };
+          this.listLayers();
+        },
+      },
+      v && !v.poi ? h("option", { value: "", selected: true }, `map point (${v.x.toFixed(1)}, ${v.y.toFixed(1)})`) : null,
+      this.pois.map((p) => h("option", { value: p.name, selected: v?.poi === p.name }, p.name)),
+    );
+    return h(
+      "div",
+      { class: "task-end" },
+      h("label", { for: id }, label),
+      select,
+      h("button", { type: "button", class: `pick-${end}`, "aria-label": `Pick task ${i + 1}'s ${end} on the map`, onclick: () => this.pick(i, end) }, "on map"),
+      h("label", { for: `${id}-heading`, class: "sr-only" }, `Task ${i + 1} ${end} heading`),
+      h(
+        "select",
+        { id: `${id}-heading`, class: "heading", onchange: (e) => ((t[end] = { ...(t[end] || {}), heading: e.target.value === "" ? null : Number(e.target.value) }), this.listLayers()) },
+        HEADINGS.map((k) => h("option", { value: k ?? "", selected: (v?.heading ?? null) === k }, headingText(k))),
+      ),
+    );
+  }
+
+  startForm() {
+    const f = this.form;
+    const taskRows = f.tasks.map((t, i) =>
+      h(
+        "li",
+        { class: "task-row", "data-task": i },
         h(
-          "li",
-          { class: "task-row" },
-          h("select", { class: "task-from", onchange: (e) => (t.from = e.target.value) }, poiOpts(t.from)),
-          " → ",
-          h("select", { class: "task-to", onchange: (e) => (t.to = e.target.value) }, poiOpts(t.to)),
-          h("input", {
-            class: "task-robot",
-            placeholder: "robot id (optional)",
-            value: t.robot || "",
-            onchange: (e) => (t.robot = e.target.value.trim()),
-          }),
-          h("button", { class: "link", onclick: () => (this.tasks.splice(i, 1), this.renderList(sessions, pois)) }, "×"),
+          "fieldset",
+          {},
+          h("legend", {}, `Task ${i + 1}`),
+          this.endControls(t, i, "start"),
+          this.endControls(t, i, "goal"),
+          h(
+            "div",
+            { class: "task-end" },
+            h("label", { for: `task-${i}-robot` }, "Robot"),
+            h("input", { id: `task-${i}-robot`, class: "task-robot", placeholder: "optional", value: t.robot || "", oninput: (e) => (t.robot = e.target.value.trim()) }),
+            h("button", { type: "button", class: "link", "aria-label": `Remove task ${i + 1}`, onclick: () => (f.tasks.splice(i, 1), this.renderList()) }, "remove"),
+          ),
         ),
-      );
-      kids.push(
-        h("h3", {}, "Start a session"),
+      ),
+    );
+    const pois = this.pois;
+    return [
+      h("h3", {}, "Start a session"),
+      h(
+        "div",
+        { class: "form" },
+        h("label", { for: "session-spec" }, "Specification"),
+        h(
+          "select",
+          { id: "session-spec", onchange: (e) => ((f.spec = e.target.value), (f.tasks = []), this.showList()) },
+          this.specs.map((s) => h("option", { value: s.spec_id, selected: s.spec_id === f.spec }, s.spec_id)),
+        ),
+        h("label", { for: "session-strategy" }, "Strategy"),
+        h(
+          "select",
+          { id: "session-strategy", onchange: (e) => (f.strategy = e.target.value) },
+          strategyOptions(this.strategies).map(([v, l]) => h("option", { value: v, selected: v === f.strategy }, l)),
+        ),
+        h("label", { for: "session-budget" }, "Queries (K)"),
+        h("input", { id: "session-budget", type: "number", min: 1, value: f.budget, oninput: (e) => (f.budget = Number(e.target.value)) }),
+        h("ul", { id: "task-rows" }, taskRows),
         h(
           "div",
-          { class: "form" },
-          h(
-            "label",
-            {},
-            "Specification ",
-            h(
-              "select",
-              {
-                id: "session-spec",
-                onchange: (e) => {
-                  this.formSpec = e.target.value;
-                  this.tasks = [];
-                  this.showList();
-                },
-              },
-              this.specs.map((s) => h("option", { value: s.spec_id, selected: s.spec_id === this.formSpec }, s.spec_id)),
-            ),
-          ),
-          h(
-            "label",
-            {},
-            "Strategy ",
-            h(
-              "select",
-              { id: "session-strategy" },
-              strategyOptions(this.strategies).map(([v, l]) => h("option", { value: v }, l)),
-            ),
-          ),
-          h("label", {}, "Queries (K) ", h("input", { id: "session-budget", type: "number", min: 1, value: 10 })),
-          h("ul", { id: "task-rows" }, taskRows),
+          { class: "toolbar" },
           h(
             "button",
             {
               id: "add-task",
+              type: "button",
               onclick: () => {
-                const k = this.tasks.length;
-                this.tasks.push({ from: pois[k % pois.length]?.name, to: pois[(k + 1 + Math.floor(pois.length / 2)) % pois.length]?.name });
-                this.renderList(sessions, pois);
+                const k = f.tasks.length;
+                const at = (j) => (pois.length ? { poi: pois[j % pois.length].name, heading: null } : null);
+                f.tasks.push({ start: at(k), goal: at(k + 1 + Math.floor(pois.length / 2)), robot: "" });
+                this.renderList();
+                if (!pois.length) this.pick(k, "start");
               },
             },
             "Add task",
           ),
-          h("button", { id: "start-session", class: "primary", onclick: () => this.start() }, "Start session"),
+          h("button", { id: "start-session", type: "button", class: "primary", onclick: () => this.start() }, "Start session"),
         ),
-      );
-    }
-    this.panel.replaceChildren(...kids);
+        h("p", { class: "hint" }, pois.length ? "Pick each end from the points of interest, or “on map”: click (drag to give the heading)." : "This map has no points of interest: click each task's start and goal on the map (drag to give the heading)."),
+      ),
+    ];
+  }
+
+  // Pick a task's start or goal on the map: click (drag for the heading) or arrows + Enter.
+  pick(i, end) {
+    const m = this.app.map;
+    const back = () => {
+      m.tool = null;
+      this.renderList();
+      this.panel.querySelector(`[data-task="${i}"] .pick-${end}`)?.focus();
+    };
+    m.tool = pointTool(
+      m,
+      ([x, y], heading) => {
+        const t = this.form.tasks[i];
+        t[end] = { x: +x.toFixed(2), y: +y.toFixed(2), heading: heading ?? t[end]?.heading ?? null };
+        this.app.announce(`task ${i + 1} ${end} at ${x.toFixed(1)}, ${y.toFixed(1)}${heading !== null ? `, heading ${heading * 45}°` : ""}`);
+        if (end === "start" && !t.goal) return this.pick(i, "goal");
+        back();
+      },
+      back,
+    );
+    this.app.notice(`Click task ${i + 1}'s ${end} on the map (drag to give the heading), or focus the map, move with the arrows and press Enter. Esc cancels.`);
+    m.canvas.focus();
   }
 
   async start() {
-    const [strategy, policy] = this.panel.querySelector("#session-strategy").value.split(":");
+    const f = this.form;
+    const [strategy, policy] = (f.strategy || "deterministic").split(":");
     const robots = {};
-    const tasks = this.tasks.map((t, i) => {
-      const id = `${t.from}->${t.to}#${i + 1}`;
-      if (t.robot) robots[id] = [t.robot];
-      return { task_id: id, from: t.from, to: t.to };
-    });
-    const body = {
-      spec_id: this.panel.querySelector("#session-spec").value,
-      strategy,
-      budget: Number(this.panel.querySelector("#session-budget").value),
-      tasks,
-      robots,
-    };
+    const tasks = [];
+    for (const [i, t] of f.tasks.entries()) {
+      if (!t.start || !t.goal) return this.app.showError(`Task ${i + 1} needs a start and a goal.`);
+      let task;
+      if (t.start.poi && t.goal.poi && t.start.heading == null && t.goal.heading == null) {
+        task = { task_id: `${t.start.poi}->${t.goal.poi}#${i + 1}`, from: t.start.poi, to: t.goal.poi };
+      } else {
+        const pose = (p) => (p.heading === null || p.heading === undefined ? { x: p.x, y: p.y } : { x: p.x, y: p.y, heading: p.heading });
+        task = { task_id: `task-${i + 1}`, start: pose(this.pose(t.start)), goal: pose(this.pose(t.goal)) };
+      }
+      if (t.robot) robots[task.task_id] = [t.robot];
+      tasks.push(task);
+    }
+    if (!tasks.length) return this.app.showError("Add at least one task.");
+    const body = { spec_id: f.spec, strategy, budget: f.budget, tasks, robots };
     if (policy) body.policy = policy;
     try {
       this.busy = true;
       this.app.notice("Starting the session: planning every task…");
       const s = await this.app.api.post("/sessions", body);
-      this.tasks = [];
-      this.sessionId = s.session_id;
-      await this.show_(s); // the reply is the session with its first query
+      f.tasks = [];
+      this.given = s; // the reply is the session with its first query
+      await this.app.navigate(`/ui/sessions/${s.session_id}`);
     } catch (err) {
       this.app.showError(describe(err));
     } finally {
@@ -163,53 +269,39 @@ export class SessionsView {
     }
   }
 
-  async open(sessionId) {
-    this.app.notice("");
-    this.sessionId = sessionId;
-    this.mode = "query";
-    await this.refresh();
-  }
-
-  // Fetch the session's state once (on opening it or after a resync).
-  async refresh() {
-    await this.show_(await this.app.api.get(`/sessions/${this.sessionId}`));
-  }
-
   // The rules of a spec version, fetched once per version.
   async rulesOf(specId, version) {
-    this.specCache ??= new Map();
     const key = `${specId}@${version}`;
     if (!this.specCache.has(key)) this.specCache.set(key, await this.app.api.get(`/specs/${specId}/versions/${version}`));
     return this.specCache.get(key);
   }
 
   // Show a session state the server sent (a reply or a push); a finished session shows its result.
-  async show_(status) {
+  async present(status) {
     const spec = await this.rulesOf(status.spec_id, status.spec_version);
     this.status = status;
     this.features = spec.geojson.features;
     await this.app.showMap(spec.map_hash);
-    if (status.done || !status.pending || this.mode === "result") {
+    if (status.done || !status.pending) {
       this.mode = "result";
       const sid = status.session_id;
-      [this.report, this.revised] = await Promise.all([
-        this.app.api.get(`/sessions/${sid}/report`),
-        this.app.api.get(`/sessions/${sid}/revised-spec`),
-      ]);
-      this.renderResult();
+      [this.report, this.revised] = await Promise.all([this.app.api.get(`/sessions/${sid}/report`), this.app.api.get(`/sessions/${sid}/revised-spec`)]);
+      await renderResult(this);
     } else {
       this.mode = "query";
-      this.picked = "a";
-      this.renderQuery();
+      this.picked ??= "a";
+      renderQuery(this);
     }
+    document.title = `Session ${status.session_id} — prefleet`;
   }
 
   // A push notice carries the session's new state: another answer, a new query, an acceptance.
   async onEvent(body) {
-    if (body.session_id !== this.sessionId || this.app.current !== "sessions") return;
-    if (this.mode === "list") return;
+    if (body.session_id !== this.sessionId || this.app.current !== "sessions" || this.mode === "list") return;
+    if (body.what === "accepted" && body.version) this.accepted = { version: body.version };
     if (this.mode === "query" && this.status && body.iteration === this.status.iteration && !body.done) return;
-    await this.show_(body.view);
+    if (this.mode === "result" && this.preview) return; // do not pull the preview away from under the manager
+    await this.present(body.view);
   }
 
   async answer(choice) {
@@ -220,7 +312,8 @@ export class SessionsView {
     try {
       const next = await this.app.api.post(`/sessions/${this.sessionId}/answers`, { iteration: q.iteration, choice });
       this.app.notice(`Answer ${q.iteration} recorded.`);
-      await this.show_(next); // the reply carries the next query
+      this.picked = "a";
+      await this.present(next); // the reply carries the next query
     } catch (err) {
       this.app.showError(describe(err));
       this.panel.querySelectorAll(".answer").forEach((b) => (b.disabled = false));
@@ -229,182 +322,8 @@ export class SessionsView {
     }
   }
 
-  pick(which) {
-    this.picked = which;
-    this.renderQuery();
-  }
-
-  mapLayers(paths = [], tasks = [], lit = new Set(), colour = "#7a1fa2") {
-    const m = this.app.map;
-    m.layers = { rules: this.mode === "list" ? [] : this.features || [], pois: m.grid?.points_of_interest || [], tasks, paths, draft: null };
-    m.highlight = { rules: lit, colour, selected: null, errors: new Set() };
-    m.redraw();
-  }
-
-  progress() {
-    const s = this.status;
-    const r = this.mode === "result" ? this.report : null;
-    return h(
-      "p",
-      { id: "progress" },
-      `Iteration ${Math.min(s.iteration + (s.pending ? 1 : 0), s.budget)} of ${s.budget}`,
-      r ? ` · tasks converged ${r.tasks_converged} of ${r.tasks.length}` : "",
-      s.closed ? ` · ended: ${s.closed}` : "",
-      h("span", { class: "hint" }, " (a task has converged when the learned weights pick its approved path)"),
-    );
-  }
-
-  renderQuery() {
-    const s = this.status;
-    const q = s.pending;
-    const card = (which) => {
-      const p = q[which];
-      return h(
-        "div",
-        {
-          class: `candidate ${this.picked === which ? "picked" : ""}`,
-          id: `path-${which}`,
-          style: `border-color: ${COLOUR[which]}`,
-          onclick: () => this.pick(which),
-        },
-        h("h3", { style: `color: ${COLOUR[which]}` }, `Path ${which.toUpperCase()}`),
-        h("p", { class: "duration" }, `${fmt(p.travel_time, 1)} s`),
-        h("p", {}, p.violations.length ? "Violates:" : "Violates no rule"),
-        h("ul", { class: "violations" }, p.violations.map((v) => h("li", {}, v))),
-      );
-    };
-    const a = q.a.poses.map((p) => [p[0], p[1]]);
-    const b = q.b.poses.map((p) => [p[0], p[1]]);
-    const other = this.picked === "a" ? "b" : "a";
-    this.mapLayers(
-      [
-        { points: other === "a" ? a : b, colour: COLOUR[other], width: 3, alpha: 0.45, label: other.toUpperCase() },
-        { points: this.picked === "a" ? a : b, colour: COLOUR[this.picked], width: 4, label: this.picked.toUpperCase() },
-      ],
-      [{ start: a[0], goal: a[a.length - 1], label: q.task_id }],
-      new Set(q[this.picked].violations.map((v) => ruleOf(v))),
-      COLOUR[this.picked],
-    );
-    this.litLabels = q[this.picked].violations;
-    const buttons = this.canAnswer
-      ? h(
-          "div",
-          { class: "answers" },
-          h("button", { class: "answer primary", id: "prefer-a", onclick: () => this.answer("a") }, "Prefer A (A)"),
-          h("button", { class: "answer primary", id: "prefer-b", onclick: () => this.answer("b") }, "Prefer B (B)"),
-          h("button", { class: "answer", id: "same", onclick: () => this.answer("same") }, "About the same (S)"),
-        )
-      : h("p", { class: "muted" }, "Your role can watch this session but not answer.");
-    this.panel.replaceChildren(
-      h("button", { class: "link", onclick: () => ((this.sessionId = null), this.showList()) }, "← all sessions"),
-      h("h2", {}, `Session ${s.session_id}`),
-      h("p", { class: "muted" }, `${this.strategyLabel(s)} on ${s.spec_id} v${s.spec_version}`),
-      this.progress(),
-      h("p", { id: "query-task" }, `Query ${q.iteration}: task ${q.task_id} — which path should the robot drive?`),
-      h("div", { class: "candidates" }, card("a"), card("b")),
-      buttons,
-      h("p", { class: "hint" }, "Click a path to see the rules it violates on the map. Keys: A, B, S."),
-    );
-  }
-
-  renderResult() {
-    const s = this.status;
-    const r = this.report;
-    const rev = this.revised;
-    const row = (x) =>
-      h(
-        "tr",
-        { "data-constraint": x.constraint },
-        h("td", {}, x.constraint),
-        h("td", {}, x.sign),
-        h("td", { class: "num" }, fmt(x.weight, 3)),
-        h(
-          "td",
-          { class: "num" },
-          x.interval
-            ? `[${fmt(x.interval[0], 3)}, ${fmt(x.interval[1], 3)}]`
-            : x.posterior_std !== null && x.posterior_std !== undefined
-              ? `± ${fmt(x.posterior_std, 3)}`
-              : "–",
-        ),
-        h("td", {}, x.soft === null ? "–" : x.soft ? "soft" : "hard"),
-      );
-    const ratio = (name, v) => h("tr", {}, h("td", {}, name), h("td", { class: "num" }, fmt(v.before, 3)), h("td", { class: "num" }, fmt(v.after, 3)));
-    const taskRow = (t) =>
-      h(
-        "tr",
-        {},
-        h("td", {}, t.task_id),
-        h("td", { class: "num" }, fmt(t.before.travel_time, 1)),
-        h("td", { class: "num" }, fmt(t.after.travel_time, 1)),
-        h("td", {}, t.changed ? `now breaks ${t.after.violations.join(", ") || "nothing"}` : "unchanged"),
-      );
-    const paths = r.tasks.flatMap((t) => [
-      { points: t.before.poses, colour: "#546e7a", width: 3, dash: [6, 5], alpha: 0.8 },
-      { points: t.after.poses, colour: "#2e7d32", width: 3.5 },
-    ]);
-    const tasks = r.tasks.map((t) => ({ start: t.after.poses[0], goal: t.after.poses[t.after.poses.length - 1], label: t.task_id }));
-    const soft = new Set(rev.rules.filter((x) => x.soft).map((x) => ruleOf(x.constraint)));
-    this.mapLayers(paths, tasks, soft, "#2e7d32");
-    this.panel.replaceChildren(
-      h("button", { class: "link", onclick: () => ((this.sessionId = null), this.showList()) }, "← all sessions"),
-      h("h2", {}, `Result of session ${s.session_id}`),
-      h("p", { class: "muted" }, `${this.strategyLabel(s)} on ${s.spec_id} v${s.spec_version}`),
-      this.progress(),
-      s.done ? "" : h("button", { class: "link", onclick: () => ((this.mode = "query"), this.refresh()) }, "back to the query"),
-      rev.conflicts?.length ? h("p", { class: "warn" }, `Inconsistent answers dropped: ${rev.conflicts.join(", ")}`) : "",
-      h("h3", {}, "Revised specification"),
-      h(
-        "table",
-        { id: "revised" },
-        h(
-          "tr",
-          {},
-          ["constraint", "kind", "weight (s)", rev.rules.some((x) => x.interval) ? "interval" : "posterior sd", "rule"].map(
-            (c) => h("th", {}, c),
-          ),
-        ),
-        rev.rules.map(row),
-      ),
-      rev.regions?.length
-        ? h(
-            "div",
-            { id: "regions" },
-            h("h3", {}, "Most likely paths (equivalence regions)"),
-            h(
-              "table",
-              {},
-              h("tr", {}, ["task", "posterior", "duration (s)"].map((c) => h("th", {}, c))),
-              rev.regions.map((g) =>
-                h("tr", {}, h("td", {}, g.task_id), h("td", { class: "num" }, fmt(g.posterior, 3)), h("td", { class: "num" }, fmt(g.travel_time, 1))),
-              ),
-            ),
-          )
-        : "",
-      h("h3", {}, "Before and after (thesis 5.2.4)"),
-      h("table", { id: "ratios" }, h("tr", {}, ["", "before", "after"].map((c) => h("th", {}, c))), ratio("time ratio", r.time_ratio), ratio("entropy ratio", r.entropy_ratio)),
-      h("h3", {}, "Each task's path"),
-      h("p", { class: "hint" }, "Dashed grey: every rule obeyed; green: the revised specification."),
-      h("table", { id: "task-changes" }, h("tr", {}, ["task", "before (s)", "after (s)", "change"].map((c) => h("th", {}, c))), r.tasks.map(taskRow)),
-      this.canAccept
-        ? h("button", { id: "accept", class: "primary", onclick: () => this.accept() }, "Accept as a new spec version")
-        : h("p", { class: "muted" }, "A fleet manager accepts the revised specification."),
-      h("p", { id: "accepted" }, this.accepted || ""),
-    );
-  }
-
   strategyLabel(s) {
     return s.params.policy ? `${s.strategy} (${s.params.policy})` : s.strategy;
-  }
-
-  async accept() {
-    try {
-      const v = await this.app.api.post(`/sessions/${this.sessionId}/accept`);
-      this.accepted = `Accepted: ${v.spec_id} version ${v.version}. Robots on this specification get their new paths.`;
-      this.renderResult();
-    } catch (err) {
-      this.app.showError(describe(err));
-    }
   }
 
   key(e) {

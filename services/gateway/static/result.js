@@ -1,0 +1,246 @@
+// The result of a session, for a fleet manager to act on: why it ended, Accept at the top (with
+// a preview of every affected robot's new path, then a confirmation), what was learned per rule
+// in words and units, each task's and robot's time before and after; the numbers last.
+
+import { describe } from "./api.js";
+import { fmt, h, seconds, signed } from "./dom.js";
+import { progress, violationText } from "./query.js";
+import { isHard, ruleSummaries } from "./wording.js";
+
+const STATUS_CLASS = { "made soft": "soft", learned: "learned", "kept hard": "hard" };
+const PALETTE = ["#1565c0", "#c43e00", "#2e7d32", "#6a1b9a", "#ad1457", "#00695c", "#4e342e"];
+const xy = (poses) => (poses || []).map((p) => [p[0], p[1]]);
+
+// PROVISIONAL until the gateway serves GET /sessions/{id}/accept-preview: the same figures from
+// GET /fleet/assignments and POST /plan (the session's spec version with its own weights, then with
+// the session's estimate). Consumed fields: robots[].{robot_id, task_id, before.{travel_time,
+// poses}, after.{travel_time, poses}}.
+export async function acceptPreview(view) {
+  const api = view.app.api;
+  const s = view.status;
+  try {
+    return await api.get(`/sessions/${s.session_id}/accept-preview`);
+  } catch (err) {
+    if (err.status !== 404) throw err;
+  }
+  const doc = await api.get("/fleet/assignments");
+  const mine = doc.assignments.filter((a) => a.spec_id === s.spec_id);
+  if (!mine.length) return { robots: [] };
+  const tasks = mine.map((a) => ({ task_id: a.task.task_id, start: a.task.start, goal: a.task.goal }));
+  const base = { spec_id: s.spec_id, version: s.spec_version, tasks };
+  const [before, after] = await Promise.all([api.post("/plan", base), api.post("/plan", { ...base, weights: s.estimate })]);
+  return {
+    robots: mine.map((a, i) => ({
+      robot_id: a.robot_id,
+      task_id: a.task.task_id,
+      before: { travel_time: before.paths[i].travel_time, poses: xy(before.paths[i].poses) },
+      after: { travel_time: after.paths[i].travel_time, poses: xy(after.paths[i].poses) },
+    })),
+  };
+}
+
+function resultLayers(view) {
+  const m = view.app.map;
+  m.clear();
+  m.layers.rules = view.features || [];
+  m.layers.pois = m.grid?.points_of_interest || [];
+  if (view.preview) {
+    view.preview.robots.forEach((r, i) => {
+      const c = PALETTE[i % PALETTE.length];
+      m.layers.paths.push({ points: xy(r.before.poses), colour: "#546e7a", width: 3, dash: [6, 5], offset: 3 });
+      m.layers.paths.push({ points: xy(r.after.poses), colour: c, width: 4, halo: true, label: r.robot_id, labelAt: 0.7 });
+    });
+  } else {
+    for (const t of view.report.tasks) {
+      m.layers.paths.push({ points: t.before.poses, colour: "#546e7a", width: 3, dash: [6, 5], offset: 3 });
+      m.layers.paths.push({ points: t.after.poses, colour: "#2e7d32", width: 3.5, halo: true });
+    }
+    m.layers.tasks = view.report.tasks.map((t) => ({ start: t.after.poses[0], goal: t.after.poses.at(-1), label: t.task_id }));
+  }
+  const soft = new Set(view.revised.rules.filter((x) => x.soft).map((x) => x.rule_id));
+  m.highlight.rules = soft;
+  m.highlight.colour = "#2e7d32";
+  m.redraw();
+}
+
+async function acceptState(view) {
+  const s = view.status;
+  const versions = await view.app.api.get(`/specs/${s.spec_id}/versions`);
+  const mine = versions.find((v) => v.message.startsWith(`revised by learning session ${s.session_id} `));
+  if (mine) view.accepted = { version: mine.version };
+  view.latest = versions.at(-1).version;
+}
+
+function acceptBlock(view) {
+  const s = view.status;
+  if (!view.canAccept) return h("p", { class: "muted", id: "accept-block" }, "A fleet manager accepts the revised specification.");
+  const box = (...kids) => h("section", { class: "accept", id: "accept-block", "aria-labelledby": "accept-title" }, h("h3", { id: "accept-title" }, "Accept"), ...kids);
+  if (view.accepted)
+    return box(
+      h("p", { id: "accepted", role: "status" }, `Accepted: ${s.spec_id} version ${view.accepted.version}. Robots on this specification get their new paths.`),
+      h("button", { id: "accept", type: "button", class: "primary", disabled: true }, "Accepted"),
+    );
+  if (view.latest !== s.spec_version)
+    return box(
+      h("p", { id: "accepted" }, `${s.spec_id} has moved on to version ${view.latest} since this session learned on version ${s.spec_version}; accepting would be refused. Start a session on the latest version.`),
+      h("button", { id: "accept", type: "button", class: "primary", disabled: true }, "Accept as a new spec version"),
+    );
+  if (!view.preview)
+    return box(
+      h("p", {}, `Writes version ${s.spec_version + 1} of ${s.spec_id} with the learned weights; robots driving on it get new paths.`),
+      h("button", { id: "accept", type: "button", class: "primary", onclick: () => showPreview(view) }, "Preview and accept…"),
+    );
+  const rows = view.preview.robots.map((r) =>
+    h(
+      "tr",
+      { "data-robot": r.robot_id },
+      h("td", {}, r.robot_id),
+      h("td", {}, r.task_id),
+      h("td", { class: "num" }, seconds(r.before.travel_time)),
+      h("td", { class: "num" }, seconds(r.after.travel_time)),
+      h("td", { class: "num" }, signed(r.after.travel_time - r.before.travel_time)),
+    ),
+  );
+  return box(
+    h("p", {}, view.preview.robots.length ? `These robots get a new path (dashed grey: now; coloured: after accepting):` : "No robot drives on this specification: accepting changes no robot's path."),
+    rows.length
+      ? h("table", { id: "accept-preview" }, h("tr", {}, ["robot", "task", "now", "after", "change"].map((c) => h("th", { scope: "col" }, c))), rows)
+      : null,
+    h(
+      "div",
+      { class: "toolbar" },
+      h("button", { id: "accept-confirm", type: "button", class: "primary", onclick: (e) => accept(view, e.target) }, `Confirm: accept as version ${s.spec_version + 1}`),
+      h("button", { id: "accept-cancel", type: "button", onclick: () => ((view.preview = null), renderResult(view)) }, "Cancel"),
+    ),
+  );
+}
+
+async function showPreview(view) {
+  try {
+    view.app.notice("Planning every affected robot's new path…");
+    view.preview = await acceptPreview(view);
+    view.app.notice("");
+    await renderResult(view);
+    view.panel.querySelector("#accept-confirm")?.focus();
+  } catch (err) {
+    view.app.showError(describe(err));
+  }
+}
+
+async function accept(view, button) {
+  button.disabled = true;
+  try {
+    const v = await view.app.api.post(`/sessions/${view.sessionId}/accept`);
+    view.accepted = { version: v.version };
+    view.preview = null;
+  } catch (err) {
+    view.app.showError(describe(err));
+    await acceptState(view);
+  }
+  await renderResult(view);
+}
+
+function learnedList(view) {
+  const summaries = ruleSummaries(view.revised.rules, view.status.constraints);
+  const order = { "made soft": 0, learned: 1, "kept hard": 2 };
+  summaries.sort((a, b) => order[a.status] - order[b.status]);
+  return h(
+    "ul",
+    { id: "learned", class: "learned" },
+    summaries.map((r) =>
+      h(
+        "li",
+        { "data-rule": r.rule_id, "data-status": r.status },
+        h("span", { class: `badge ${STATUS_CLASS[r.status]}` }, r.status),
+        h("b", {}, ` ${r.rule_name}`),
+        ` — ${r.sentence}`,
+        h("details", {}, h("summary", {}, "details"), h("ul", {}, r.details.map((d) => h("li", {}, d)))),
+      ),
+    ),
+  );
+}
+
+function rawTable(view) {
+  const rev = view.revised;
+  const info = new Map(view.status.constraints.map((c) => [c.label, c]));
+  const probabilistic = !rev.rules.some((x) => x.interval);
+  const row = (x) => {
+    const c = info.get(x.constraint);
+    const hard = x.sign === "penalty" && c && isHard(x.weight, c.upper);
+    return h(
+      "tr",
+      { "data-constraint": x.constraint, "data-weight": x.weight },
+      h("td", {}, violationText(x.constraint, view.status.constraints)),
+      h("td", { class: "num" }, hard ? "hard" : fmt(x.weight, 3)),
+      h("td", { class: "num" }, x.interval ? `${fmt(x.interval[0], 3)} to ${hard || (c && isHard(x.interval[1], c.upper)) ? "hard" : fmt(x.interval[1], 3)}` : x.posterior_std !== null && x.posterior_std !== undefined ? `± ${fmt(x.posterior_std, 3)}` : "–"),
+      h("td", {}, x.unit),
+    );
+  };
+  return h(
+    "details",
+    { id: "raw" },
+    h("summary", {}, "Every constraint's weight (for analysts)"),
+    h("table", { id: "revised" }, h("tr", {}, ["constraint", "weight", probabilistic ? "posterior sd" : "range", "unit"].map((c) => h("th", { scope: "col" }, c))), rev.rules.map(row)),
+  );
+}
+
+export async function renderResult(view) {
+  const s = view.status;
+  const r = view.report;
+  if (view.canAccept && !view.accepted) await acceptState(view);
+  resultLayers(view);
+  const cons = s.constraints;
+  const taskRow = (t) =>
+    h(
+      "tr",
+      { "data-task": t.task_id },
+      h("td", {}, t.task_id),
+      h("td", { class: "num" }, seconds(t.before.travel_time)),
+      h("td", { class: "num" }, seconds(t.after.travel_time)),
+      h("td", { class: "num" }, signed(t.after.travel_time - t.before.travel_time)),
+      h("td", {}, t.changed ? (t.after.violations.length ? `now breaks ${t.after.violations.map((v) => violationText(v, cons)).join("; ")}` : "new path, breaks nothing") : "unchanged"),
+    );
+  const byTask = new Map(r.tasks.map((t) => [t.task_id, t]));
+  const robotRows = Object.entries(s.robots || {}).flatMap(([task, robots]) =>
+    robots.map((robot) => {
+      const t = byTask.get(task);
+      return h("tr", { "data-robot": robot }, h("td", {}, robot), h("td", {}, task), h("td", { class: "num" }, seconds(t?.before.travel_time)), h("td", { class: "num" }, seconds(t?.after.travel_time)));
+    }),
+  );
+  const ratio = r.time_ratio;
+  view.panel.replaceChildren(
+    h("a", { href: "/ui/sessions", class: "back", onclick: (e) => (e.preventDefault(), view.app.navigate("/ui/sessions")) }, "← all sessions"),
+    h("h2", {}, `Result of session ${s.session_id}`),
+    h("p", { class: "muted" }, `${view.strategyLabel(s)} on ${s.spec_id} v${s.spec_version}`),
+    progress(view),
+    h("p", { id: "ended" }, h("b", {}, "Why it ended: "), s.closed || (s.done ? "done" : "still open: answer its next query")),
+    acceptBlock(view),
+    view.revised.conflicts?.length ? h("p", { class: "warn" }, `Answers to queries ${view.revised.conflicts.join(", ")} contradicted others and were left out.`) : null,
+    h("h3", {}, "What was learned, rule by rule"),
+    learnedList(view),
+    h("h3", {}, "Each task's time"),
+    h("p", { class: "hint" }, "Before: every rule obeyed (dashed grey on the map); after: with the learned weights (green)."),
+    h("table", { id: "task-changes" }, h("tr", {}, ["task", "before", "after", "change", "path"].map((c) => h("th", { scope: "col" }, c))), r.tasks.map(taskRow)),
+    robotRows.length ? [h("h3", {}, "Each robot of the session"), h("table", { id: "robot-changes" }, h("tr", {}, ["robot", "task", "before", "after"].map((c) => h("th", { scope: "col" }, c))), robotRows)] : null,
+    h(
+      "p",
+      { id: "ratios" },
+      `On average the tasks take ${fmt(ratio.before, 2)}× the time of the fastest path that ignores every rule before, and ${fmt(ratio.after, 2)}× after. `,
+      `How much the rules narrow the choice of routes (entropy ratio, 1 = not at all): ${fmt(r.entropy_ratio.before, 2)} before, ${fmt(r.entropy_ratio.after, 2)} after.`,
+    ),
+    view.revised.regions?.length
+      ? h(
+          "div",
+          { id: "regions" },
+          h("h3", {}, "Most likely paths"),
+          h(
+            "table",
+            {},
+            h("tr", {}, ["task", "probability", "duration"].map((c) => h("th", { scope: "col" }, c))),
+            view.revised.regions.map((g) => h("tr", {}, h("td", {}, g.task_id), h("td", { class: "num" }, fmt(g.posterior, 3)), h("td", { class: "num" }, seconds(g.travel_time)))),
+          ),
+        )
+      : null,
+    rawTable(view),
+  );
+}
