@@ -7,12 +7,17 @@ export const h = (tag, attrs = {}, ...kids) => {
     else if (k === "value" && (tag === "input" || tag === "textarea")) el.value = v ?? "";
     else if (v !== false && v !== null && v !== undefined) el.setAttribute(k, v === true ? "" : v);
   }
-  for (const kid of kids.flat()) {
+  for (const kid of kids.flat(Infinity)) {
     if (kid === null || kid === undefined || kid === false || kid === "") continue;
     el.append(kid instanceof Node ? kid : document.createTextNode(String(kid)));
   }
   return el;
 };
+
+// Replace an element's children; nested lists are flattened and empty entries skipped, as in h().
+export function fill(el, ...kids) {
+  el.replaceChildren(...kids.flat(Infinity).filter((k) => k !== null && k !== undefined && k !== false && k !== ""));
+}
 
 // A modal question with two answers; resolves true for `confirm`, false for `cancel` or Esc.
 // Focus goes to the safe answer and back to where it was afterwards.

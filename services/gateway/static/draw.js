@@ -27,7 +27,7 @@ export function drawScene(m) {
   if (m.layers.draft) draft(m, m.layers.draft);
   if (m.highlight.selected !== null && m.highlight.selected !== undefined) handles(m, m.layers.rules[m.highlight.selected]);
   placeLabels(ctx, labels, m.canvas.clientWidth, m.canvas.clientHeight);
-  if (document.activeElement === m.canvas && m.cursor) cursor(m);
+  if (m.cursor && m.canvas.matches(":focus-visible")) cursor(m);
   scaleBar(m);
 }
 

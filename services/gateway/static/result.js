@@ -3,7 +3,7 @@
 // in words and units, each task's and robot's time before and after; the numbers last.
 
 import { describe } from "./api.js";
-import { fmt, h, seconds, signed } from "./dom.js";
+import { fill, fmt, h, seconds, signed } from "./dom.js";
 import { progress, violationText } from "./query.js";
 import { isHard, ruleSummaries } from "./wording.js";
 
@@ -208,7 +208,8 @@ export async function renderResult(view) {
     }),
   );
   const ratio = r.time_ratio;
-  view.panel.replaceChildren(
+  fill(
+    view.panel,
     h("a", { href: "/ui/sessions", class: "back", onclick: (e) => (e.preventDefault(), view.app.navigate("/ui/sessions")) }, "← all sessions"),
     h("h2", {}, `Result of session ${s.session_id}`),
     h("p", { class: "muted" }, `${view.strategyLabel(s)} on ${s.spec_id} v${s.spec_version}`),

@@ -270,7 +270,7 @@ export class RulesView {
     p.tools.replaceChildren(...this.toolbar());
     p.rules.replaceChildren(...this.ruleList());
     if (props) p.props.replaceChildren(...(this.doc.selected !== null && this.doc.features[this.doc.selected] ? [ruleDetails(this, this.doc.selected)] : []));
-    if (props) p.pois.replaceChildren(...this.poiList());
+    if (props) p.pois.replaceChildren(...this.poiList().filter(Boolean));
     p.save.replaceChildren(...this.saveBar());
     p.history.replaceChildren(...historySection(this));
     this.layers();

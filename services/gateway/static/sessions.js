@@ -134,7 +134,7 @@ export class SessionsView {
       { class: "task-end" },
       h("label", { for: id }, label),
       select,
-      h("button", { type: "button", class: `pick-${end}`, "aria-label": `Pick task ${i + 1}'s ${end} on the map`, onclick: () => this.pick(i, end) }, "on map"),
+      h("button", { type: "button", class: `pick-${end}`, "aria-label": `Pick task ${i + 1} ${end} on map`, onclick: () => this.pick(i, end) }, "on map"),
       h("label", { for: `${id}-heading`, class: "sr-only" }, `Task ${i + 1} ${end} heading`),
       h(
         "select",

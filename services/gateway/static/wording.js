@@ -70,7 +70,10 @@ export function ruleSummaries(rules, constraints) {
         rule_id,
         rule_name,
         status: "made soft",
-        sentence: `made soft: robots now break it (${constraintWords(r.constraint, c?.kind)}) when that saves more than ${fmt(r.weight, 1)} s ${perUnit(r.unit)}.`,
+        sentence:
+          r.weight < 0.05
+            ? `robots now break it (${constraintWords(r.constraint, c?.kind)}) whenever that saves time.`
+            : `robots now break it (${constraintWords(r.constraint, c?.kind)}) when that saves more than ${fmt(r.weight, 1)} s ${perUnit(r.unit)}.`,
         details,
       };
     }
@@ -83,11 +86,11 @@ export function ruleSummaries(rules, constraints) {
         rule_name,
         status: "learned",
         sentence: finite
-          ? `learned: the site accepts up to ${fmt(r.weight, 1)} s of detour ${perUnit(r.unit)} to avoid ${constraintWords(r.constraint, c?.kind)}.`
-          : `learned: the site accepts at least ${fmt(lo, 1)} s of detour ${perUnit(r.unit)} to avoid ${constraintWords(r.constraint, c?.kind)}; still hard.`,
+          ? `the site accepts up to ${fmt(r.weight, 1)} s of detour ${perUnit(r.unit)} to avoid ${constraintWords(r.constraint, c?.kind)}.`
+          : `the site accepts at least ${fmt(lo, 1)} s of detour ${perUnit(r.unit)} to avoid ${constraintWords(r.constraint, c?.kind)}; still hard.`,
         details,
       };
     }
-    return { rule_id, rule_name, status: "kept hard", sentence: penalties.length ? "kept hard: never asked — no answer was about this rule." : "unchanged.", details };
+    return { rule_id, rule_name, status: "kept hard", sentence: penalties.length ? "never asked: no answer was about this rule, so robots still never break it." : "unchanged.", details };
   });
 }

@@ -1,0 +1,314 @@
+"""Sessions in a real browser: queries answered by mouse and keys, the result in words, accept with
+a preview and a confirmation, the diff naming the learned weights, URLs that survive Back and
+reload, and the whole flow by keyboard only. One fleet for the module."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from tests.integration.terminal_support import (
+    ARTIFACTS,
+    Pages,
+    Terminal,
+    accessible,
+    auth,
+    chromium,
+    needs_browser,
+    shot,
+    terminal_fleet,
+)
+
+playwright_api = pytest.importorskip("playwright.sync_api")
+pytestmark = needs_browser
+
+
+@pytest.fixture(scope="module")
+def terminal(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Terminal]:
+    yield from terminal_fleet(tmp_path_factory.mktemp("terminal-sessions"))
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    yield from chromium(playwright_api)
+
+
+@pytest.fixture
+def page_for(browser: Any, terminal: Terminal) -> Iterator[Pages]:
+    pages = Pages(browser, terminal)
+    yield pages
+    pages.close()
+
+
+def wait_iteration(page: Any, n: int, budget: int) -> None:
+    page.wait_for_function(
+        f"document.querySelector('#progress')?.textContent.startsWith('Iteration {n} of {budget}')", timeout=60_000
+    )
+
+
+def robot_lines(path: Path) -> list[dict[str, Any]]:
+    if not path.exists():
+        return []
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def test_answers_result_in_words_accept_with_preview_diff_of_weights_back_and_reload(
+    terminal: Terminal, page_for: Pages
+) -> None:
+    terminal.new_spec("learn")
+    http = terminal.http
+    task = {"from": "dock-1", "to": "rack-3b"}
+    r = http.put(
+        "/fleet/assignments",
+        json={"assignments": [{"robot_id": "robot-2", "spec_id": "learn", "task": task}]},
+        headers=auth("fleet-manager"),
+    )
+    assert r.status_code == 200, r.text
+    viewer = page_for("viewer")
+    viewer.wait_for_selector("tr[data-robot=robot-2] .spec-version")
+    assert viewer.text_content("tr[data-robot=robot-2] .spec-version") == "learn v1"
+    accessible(viewer, "Robots")
+
+    page = page_for("operator")
+    page.select_option("#session-spec", "learn")
+    page.wait_for_function("window.prefleet.views.sessions.form.spec === 'learn'")
+    budget = 6
+    page.select_option("#session-strategy", "deterministic:vertexSearch")
+    page.fill("#session-budget", str(budget))
+    for _ in range(2):
+        page.click("#add-task")  # adding a task keeps the strategy and K
+    assert page.input_value("#session-strategy") == "deterministic:vertexSearch"
+    assert page.input_value("#session-budget") == str(budget)
+    page.locator(".task-from").nth(0).select_option("dock-1")
+    page.locator(".task-to").nth(0).select_option("rack-3b")
+    page.locator(".task-from").nth(1).select_option("dock-4")
+    page.locator(".task-to").nth(1).select_option("rack-2a")
+    accessible(page, "Sessions")
+    page.click("#start-session")
+    page.wait_for_selector("#path-a", timeout=60_000)
+    wait_iteration(page, 1, budget)
+    sid = page.evaluate("window.prefleet.views.sessions.sessionId")
+    assert page.url.endswith(f"/ui/sessions/{sid}")
+    status = http.get(f"/sessions/{sid}", headers=auth("operator")).json()
+    assert status["params"]["policy"] == "vertexSearch" and status["budget"] == budget
+    # the rules a path breaks are named and lit on the map; both paths are drawn, B dashed and aside
+    page.click("#path-b")
+    lit = page.evaluate("[...window.prefleet.map.highlight.rules]")
+    labels = [li.get_attribute("data-constraint") for li in page.locator("#path-b .violations li").all()]
+    assert sorted(lit) == sorted({v.rsplit("/", 1)[0].split("/lane")[0] for v in labels})
+    names = {c["label"]: c["rule_name"] for c in status["constraints"]}
+    for li, label in zip(page.locator("#path-b .violations li").all(), labels, strict=True):
+        assert li.text_content().startswith(f"{names[label]}: ")
+    paths = page.evaluate("window.prefleet.map.layers.paths.map(p => [Boolean(p.dash), p.offset || 0])")
+    assert paths == [[False, 0], [True, 4]]
+    accessible(page, "a query")
+    shot(page, "query-view.png")
+
+    answers = [("mouse", "#prefer-b"), ("mouse", "#prefer-a"), ("keyboard", "b"), ("mouse", "#same"), ("keyboard", "a")]
+    for i, (how, what) in enumerate(answers, start=1):
+        wait_iteration(page, i, budget)
+        if how == "mouse":
+            page.click(what)
+        else:
+            page.locator("body").press(what)
+        wait_iteration(page, i + 1, budget)
+    # the last answer comes from another client; the page follows by server push
+    r = http.post(f"/sessions/{sid}/answers", json={"iteration": budget, "choice": "a"}, headers=auth("operator"))
+    assert r.status_code == 200, r.text
+    page.wait_for_selector("#learned", timeout=60_000)
+    status = http.get(f"/sessions/{sid}", headers=auth("operator")).json()
+    assert status["done"] and "budget spent" in page.text_content("#ended")
+    rules = {f["id"] for f in terminal.latest("learn")["geojson"]["features"]}
+    shown = {
+        li.get_attribute("data-rule"): li.get_attribute("data-status") for li in page.locator("#learned > li").all()
+    }
+    assert set(shown) == rules  # one line per rule, not per constraint
+    assert set(shown.values()) <= {"made soft", "learned", "kept hard"} and "kept hard" in shown.values()
+    assert "482779" not in page.text_content("#panel") and "e+" not in page.text_content("#learned")
+    kept = page.locator("#learned > li[data-status='kept hard']").first.text_content()
+    assert "never asked" in kept
+    assert page.locator("#task-changes tr").count() == 3 and page.locator("#accept").count() == 0
+    accessible(page, "a result")
+    shot(page, "result-view.png")
+
+    manager = page_for("fleet-manager", f"/ui/sessions/{sid}")  # a session's URL opens it after logging in
+    manager.wait_for_selector("#learned")
+    assert manager.locator("#accept-block").bounding_box()["y"] < manager.locator("#learned").bounding_box()["y"]
+    manager.click("#accept")
+    manager.wait_for_selector("#accept-preview tr[data-robot=robot-2]")
+    preview = manager.locator("#accept-preview tr[data-robot=robot-2] td").all_text_contents()
+    assert preview[1] == "dock-1->rack-3b" and preview[2].endswith(" s") and preview[3].endswith(" s")
+    assert terminal.latest("learn")["version"] == 1  # the preview writes nothing
+    accessible(manager, "the accept preview")
+    shot(manager, "accept-preview.png")
+    manager.click("#accept-confirm")
+    manager.wait_for_function("document.querySelector('#accepted')?.textContent.includes('learn version 2')")
+    assert manager.is_disabled("#accept")
+    assert terminal.latest("learn")["weights"] == pytest.approx(status["estimate"])
+
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and not any(
+        x["robot_id"] == "robot-2" and x["spec_version"] == 2 for x in robot_lines(terminal.record)
+    ):
+        time.sleep(0.2)
+    got = [x for x in robot_lines(terminal.record) if x["robot_id"] == "robot-2" and x["spec_version"] == 2]
+    assert got, "robot-2 never received a path on the accepted version"
+    previewed = float(preview[3].removesuffix(" s"))
+    assert got[-1]["duration_s"] == pytest.approx(previewed, abs=0.06)  # what the preview said it would drive
+    viewer.wait_for_function(
+        "document.querySelector('tr[data-robot=robot-2] .spec-version')?.textContent === 'learn v2'"
+    )
+
+    # reload (the tab keeps its token) and Back keep the view
+    manager.reload()
+    manager.wait_for_selector("#accepted")
+    assert manager.url.endswith(f"/ui/sessions/{sid}") and manager.is_disabled("#accept")
+    manager.click("nav [data-view=rules]")
+    manager.wait_for_function("location.pathname === '/ui/specs'")
+    manager.go_back()
+    manager.wait_for_selector("#accepted")
+    assert manager.url.endswith(f"/ui/sessions/{sid}")
+
+    # the accepted version's diff names the weights that changed, by rule, in words
+    manager.goto(f"{terminal.url}/ui/specs/learn/v/2")
+    manager.wait_for_function("window.prefleet.views.rules.spec?.version === 2")
+    manager.select_option("#diff-a", "1")
+    manager.select_option("#diff-b", "2")
+    manager.click("#diff-run")
+    manager.wait_for_selector("#diff-out .weights li")
+    words = manager.text_content("#diff-out .weights")
+    assert "not learned (hard) →" in words and "s per" in words
+    soft = [k for k, v in shown.items() if v == "made soft"]
+    rule_names = {f["id"]: f["properties"].get("name") for f in terminal.latest("learn")["geojson"]["features"]}
+    assert all(rule_names[k] in words for k in soft)
+    assert manager.evaluate("window.prefleet.map.highlight.marks.size") > 0
+    if os.environ.get("PREFLEET_SCREENSHOTS"):
+        for name in ("query-view.png", "result-view.png", "accept-preview.png"):
+            shutil.copy(ARTIFACTS / name, Path(os.environ["PREFLEET_SCREENSHOTS"]) / name)
+
+
+def test_the_result_view_of_a_probabilistic_session_shows_the_posterior(terminal: Terminal, page_for: Pages) -> None:
+    terminal.new_spec("bayes")
+    http = terminal.http
+    body = {"spec_id": "bayes", "strategy": "merr", "tasks": [{"from": "dock-1", "to": "rack-3b"}], "budget": 3}
+    r = http.post("/sessions", json=body, headers=auth("operator"))
+    assert r.status_code == 201, r.text
+    sid = r.json()["session_id"]
+    while True:
+        q = http.get(f"/sessions/{sid}/query", headers=auth("operator")).json()
+        if q["done"] or q["query"] is None:
+            break
+        it = q["query"]["iteration"]
+        a = http.post(f"/sessions/{sid}/answers", json={"iteration": it, "choice": "b"}, headers=auth("operator"))
+        assert a.status_code == 200, a.text
+    page = page_for("operator", f"/ui/sessions/{sid}")
+    page.wait_for_selector("#revised", state="attached")
+    assert "merr on bayes v1" in page.text_content("#panel")
+    assert page.locator("#revised th").nth(2).text_content() == "posterior sd"
+    sds = [row.locator("td").nth(2).text_content() for row in page.locator("#revised tr[data-constraint]").all()]
+    assert sds and all(sd.startswith("± ") for sd in sds)
+    assert page.locator("#regions tr").count() >= 2
+
+
+def tab_to(page: Any, selector: str, limit: int = 120) -> None:
+    """Press Tab until ``selector`` has the focus (keyboard only)."""
+    for _ in range(limit):
+        if page.evaluate(f"document.activeElement?.matches({json.dumps(selector)}) ?? false"):
+            return
+        page.keyboard.press("Tab")
+    raise AssertionError(f"Tab never reached {selector}")
+
+
+def walk_cursor_to(page: Any, x: float, y: float) -> None:
+    """Arrow keys on the focused map until its cursor is within a step of (x, y)."""
+    cx, cy = page.evaluate("window.prefleet.map.cursor")
+    step = page.evaluate("window.prefleet.map.keyStep")
+    for key, n in (("ArrowRight", round((x - cx) / step)), ("ArrowUp", round((y - cy) / step))):
+        other = {"ArrowRight": "ArrowLeft", "ArrowUp": "ArrowDown"}[key]
+        for _ in range(abs(n)):
+            page.keyboard.press(key if n > 0 else other)
+
+
+def test_the_whole_flow_by_keyboard_only(terminal: Terminal, page_for: Pages, browser: Any) -> None:
+    terminal.new_spec("keys")
+    ctx = browser.new_context(viewport={"width": 1400, "height": 860})
+    page = ctx.new_page()
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(f"{terminal.url}/ui/specs/keys")
+    tab_to(page, "#token")
+    page.keyboard.type("dev-admin-token")
+    page.keyboard.press("Enter")
+    page.wait_for_function("window.prefleet.views?.rules.spec?.spec_id === 'keys'")
+    accessible(page, "the login and rules view")
+    n0 = page.evaluate("window.prefleet.views.rules.doc.features.length")
+    # draw an avoid zone with the cursor, select its corner with ] and move it with Shift+arrows
+    tab_to(page, "#draw-rule")
+    page.keyboard.press("Enter")
+    assert page.evaluate("document.activeElement.id") == "map"
+    walk_cursor_to(page, 30.0, 20.0)
+    for key in ("Enter", "ArrowRight", "ArrowRight", "Enter", "ArrowUp", "ArrowUp", "Enter", "ArrowLeft", "Enter"):
+        page.keyboard.press(key)
+    page.keyboard.press("f")
+    page.wait_for_selector("[data-testid=rule-props]")
+    feature = page.evaluate("window.prefleet.views.rules.doc.features.at(-1)")
+    ring = feature["geometry"]["coordinates"][0][:-1]
+    assert len(ring) == 4 and ring[1][0] - ring[0][0] == pytest.approx(1.0)
+    page.keyboard.press("]")
+    page.keyboard.press("Shift+ArrowDown")
+    moved = page.evaluate("window.prefleet.views.rules.doc.features.at(-1)")["geometry"]["coordinates"][0][0]
+    assert moved[1] == pytest.approx(ring[0][1] - 0.5)
+    page.keyboard.press("Control+z")
+    back = page.evaluate("window.prefleet.views.rules.doc.features.at(-1)")["geometry"]["coordinates"][0][0]
+    assert back == ring[0]
+    tab_to(page, "#save-spec")
+    page.keyboard.press("Enter")
+    page.wait_for_function("window.prefleet.views.rules.spec.version === 2")
+    assert len(terminal.latest("keys")["geojson"]["features"]) == n0 + 1
+
+    # a session: the task's start and goal picked on the map with the cursor
+    tab_to(page, "nav a[data-view=sessions]")
+    page.keyboard.press("Enter")
+    page.wait_for_selector("#session-spec")
+    tab_to(page, "#session-spec")
+    page.keyboard.type("keys")  # type-ahead picks the option
+    page.wait_for_function("window.prefleet.views.sessions.form.spec === 'keys'")
+    tab_to(page, "#session-budget")
+    page.keyboard.press("Control+a")
+    page.keyboard.type("2")
+    tab_to(page, "#add-task")
+    page.keyboard.press("Enter")
+    pois = {p["name"]: p for p in page.evaluate("window.prefleet.map.grid.points_of_interest")}
+    for end, name in (("start", "dock-1"), ("goal", "rack-3b")):
+        tab_to(page, f".pick-{end}")
+        page.keyboard.press("Enter")
+        assert page.evaluate("document.activeElement.id") == "map"
+        walk_cursor_to(page, pois[name]["x"], pois[name]["y"])
+        page.keyboard.press("Enter")
+    tab_to(page, "#start-session")
+    page.keyboard.press("Enter")
+    page.wait_for_selector("#path-a", timeout=60_000)
+    sid = page.evaluate("window.prefleet.views.sessions.sessionId")
+    task = terminal.http.get(f"/sessions/{sid}", headers=auth("operator")).json()["tasks"][0]
+    assert task["start"]["x"] == pytest.approx(pois["dock-1"]["x"], abs=0.3)
+    assert task["goal"]["y"] == pytest.approx(pois["rack-3b"]["y"], abs=0.3)
+    page.keyboard.press("b")
+    wait_iteration(page, 2, 2)
+    page.keyboard.press("a")
+    page.wait_for_selector("#learned", timeout=60_000)
+    tab_to(page, "#accept")
+    page.keyboard.press("Enter")
+    page.wait_for_selector("#accept-confirm")
+    assert page.evaluate("document.activeElement.id") == "accept-confirm"
+    page.keyboard.press("Enter")
+    page.wait_for_selector("#accepted")
+    assert terminal.latest("keys")["version"] == 3
+    ctx.close()
+    assert errors == []

@@ -1,0 +1,143 @@
+"""Your own site through the page: a ROS map uploaded, rules and points of interest drawn on it,
+a session whose tasks are clicked on the map; a Nav2 site imported, and its errors shown next to
+the file. One fleet for the module."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from shared.maps.grid import OccupancyGrid
+from shared.maps.ros import save_ros_map
+from shared.sites.depot import DEPOT_DIR
+from tests.integration.terminal_support import (
+    Pages,
+    Terminal,
+    accessible,
+    auth,
+    chromium,
+    click_world,
+    doc,
+    drag_world,
+    draw_rule,
+    needs_browser,
+    screen,
+    terminal_fleet,
+)
+
+playwright_api = pytest.importorskip("playwright.sync_api")
+pytestmark = needs_browser
+
+
+@pytest.fixture(scope="module")
+def terminal(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Terminal]:
+    yield from terminal_fleet(tmp_path_factory.mktemp("terminal-sites"))
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    yield from chromium(playwright_api)
+
+
+@pytest.fixture
+def page_for(browser: Any, terminal: Terminal) -> Iterator[Pages]:
+    pages = Pages(browser, terminal)
+    yield pages
+    pages.close()
+
+
+def own_map(folder: Path) -> list[str]:
+    """A 20 x 15 m hall at 0.05 m (400 x 300 cells): walls around, one block in the middle."""
+    cells = np.zeros((300, 400), dtype=np.int8)
+    cells[:4, :] = cells[-4:, :] = cells[:, :4] = cells[:, -4:] = 100
+    cells[120:180, 170:230] = 100
+    yaml = save_ros_map(OccupancyGrid(cells, 0.05, (0.0, 0.0), (), "hall"), folder / "hall.yaml")
+    return [str(yaml), str(yaml.with_suffix(".pgm"))]
+
+
+def test_a_session_on_an_uploaded_map_with_tasks_clicked_on_the_map(
+    terminal: Terminal, page_for: Pages, tmp_path: Path
+) -> None:
+    page = page_for("fleet-manager", "/ui/sites/new")
+    page.wait_for_selector("#upload-form")
+    accessible(page, "New site")
+    files = own_map(tmp_path)
+    page.fill("#upload-spec", "hall")
+    page.set_input_files("#upload-files", files[:1])  # the YAML without its image: refused, said next to it
+    page.click("#upload-go")
+    page.wait_for_selector("#upload-files-error:not([hidden])")
+    assert "hall.pgm" in page.text_content("#upload-files-error")
+    page.set_input_files("#upload-files", files)
+    page.click("#upload-go")
+    page.wait_for_function("location.pathname === '/ui/specs/hall'")
+    page.wait_for_function("window.prefleet.views.rules.spec?.spec_id === 'hall'")
+    assert page.locator("#rule-list li").count() == 0 and page.evaluate("window.prefleet.map.grid.cols") == 400
+    # a rule and two points of interest, one renamed, one moved by dragging
+    draw_rule(page, "avoid_zone", [(8.0, 1.0), (12.0, 1.0), (12.0, 5.5), (8.0, 5.5)])  # south of the block
+    for x, y in ((2.0, 2.0), (17.0, 12.0)):
+        page.click("#add-poi")
+        click_world(page, [(x, y)], close=False)
+    page.fill("#poi-name", "bay-east")
+    page.press("#poi-name", "Tab")
+    drag_world(page, (17.0, 12.0), (17.5, 11.0))
+    assert [(p["name"], p["x"], p["y"]) for p in doc(page)["pois"]] == [("point-1", 2.0, 2.0), ("bay-east", 17.5, 11.0)]
+    page.click("#save-spec")
+    page.wait_for_function("window.prefleet.views.rules.spec?.version === 2")
+    h = terminal.latest("hall")["map_hash"]
+    stored = terminal.http.get(f"/maps/{h}", headers=auth("viewer")).json()["points_of_interest"]
+    assert [p["name"] for p in stored] == ["point-1", "bay-east"]
+
+    # a session whose task is clicked on the map, the start's heading given by dragging
+    page.click("nav [data-view=sessions]")
+    page.select_option("#session-spec", "hall")
+    page.wait_for_function("window.prefleet.views.sessions.form.spec === 'hall'")
+    page.fill("#session-budget", "2")
+    page.click("#add-task")
+    page.click(".pick-start")
+    page.mouse.move(*screen(page, 3.0, 7.0))
+    page.mouse.down()
+    page.mouse.move(*screen(page, 3.0, 9.0), steps=5)  # north: heading 2 (90 degrees)
+    page.mouse.up()
+    page.click(".pick-goal")
+    page.mouse.click(*screen(page, 16.0, 7.0))
+    assert page.input_value(".heading >> nth=0") == "2"
+    page.click("#start-session")
+    page.wait_for_selector("#path-a, #learned", timeout=60_000)
+    sid = page.evaluate("window.prefleet.views.sessions.sessionId")
+    [task] = terminal.http.get(f"/sessions/{sid}", headers=auth("operator")).json()["tasks"]
+    assert (task["start"]["x"], task["start"]["y"], task["start"]["heading"]) == (3.0, 7.0, 2)
+    assert (task["goal"]["x"], task["goal"]["y"]) == (16.0, 7.0)
+    answered = 0
+    while page.locator("#learned").count() == 0 and answered < 2:
+        it = page.evaluate("window.prefleet.views.sessions.status.pending?.iteration ?? 0")
+        r = terminal.http.post(f"/sessions/{sid}/answers", json={"iteration": it, "choice": "b"}, headers=auth("admin"))
+        assert r.status_code == 200, r.text
+        answered += 1
+        page.wait_for_function(f"(window.prefleet.views.sessions.status?.iteration ?? 0) >= {answered}")
+    page.wait_for_selector("#learned", timeout=60_000)
+    assert page.locator("#learned > li").count() == 1
+
+
+def test_a_nav2_site_imported_through_the_page(terminal: Terminal, page_for: Pages) -> None:
+    page = page_for("fleet-manager", "/ui/sites/new")
+    page.wait_for_selector("#nav2-form")
+    d = Path(DEPOT_DIR)
+    page.fill("#nav2-spec", "depot-ui")
+    page.set_input_files("#nav2-map", [str(d / "depot.yaml"), str(d / "depot.pgm")])
+    page.click("#nav2-go")  # no mask and no graph: nothing to make rules from
+    page.wait_for_selector("#nav2-keepout-error:not([hidden])")
+    assert "at least one rule" in page.text_content("#nav2-keepout-error")
+    page.set_input_files("#nav2-keepout", [str(d / "depot_keepout.yaml"), str(d / "depot_keepout.pgm")])
+    page.set_input_files("#nav2-speed", [str(d / "depot_speed.yaml"), str(d / "depot_speed.pgm")])
+    page.set_input_files("#nav2-graph", str(d / "depot_graph.geojson"))
+    page.click("#nav2-go")
+    page.wait_for_function("window.prefleet.views.rules.spec?.spec_id === 'depot-ui'", timeout=60_000)
+    assert page.url.endswith("/ui/specs/depot-ui")
+    rules = len(terminal.latest("depot-ui")["geojson"]["features"])
+    assert rules > 0 and page.locator("#rule-list li").count() == rules
+    assert f"{rules} rules" in page.text_content("#notice")
+    assert page.locator("#poi-list li").count() > 0  # route nodes became points of interest
