@@ -20,7 +20,6 @@ from tests.integration.terminal_support import (
     accessible,
     auth,
     chromium,
-    click_world,
     corners,
     doc,
     drag_world,
