@@ -301,6 +301,7 @@ export class SessionsView {
     if (body.what === "accepted" && body.version) this.accepted = { version: body.version };
     if (this.mode === "query" && this.status && body.iteration === this.status.iteration && !body.done) return;
     if (this.mode === "result" && this.preview) return; // do not pull the preview away from under the manager
+    this.app.notice(body.what === "answered" && body.done ? "The last query was answered." : "");
     await this.present(body.view);
   }
 
