@@ -67,7 +67,9 @@ export class MapView {
   setGrid(map) {
     const same = this.grid && this.grid.map_hash === map.map_hash;
     if (!same || !this.image) {
-      const bytes = Uint8Array.from(atob(map.cells), (c) => c.charCodeAt(0));
+      const text = atob(map.cells);
+      const bytes = new Uint8Array(text.length);
+      for (let k = 0; k < text.length; k++) bytes[k] = text.charCodeAt(k);
       const cells = new Int8Array(bytes.buffer);
       const { rows, cols } = map;
       const off = document.createElement("canvas");

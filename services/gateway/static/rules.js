@@ -74,10 +74,10 @@ export class RulesView {
       this.app.api.get(version ? `/specs/${specId}/versions/${version}` : `/specs/${specId}`),
       this.app.api.get(`/specs/${specId}/versions`),
     ]);
-    this.spec = spec;
+    await this.app.showMap(spec.map_hash);
+    this.spec = spec; // set with the rest, once the map is there: the view is whole or old
     this.history = history;
     this.editFrom = null;
-    await this.app.showMap(spec.map_hash);
     this.startDoc(spec.geojson.features);
     this.marks = new Map();
     this.ghosts = [];
