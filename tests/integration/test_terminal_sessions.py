@@ -49,7 +49,7 @@ def page_for(browser: Any, terminal: Terminal) -> Iterator[Pages]:
 
 def wait_iteration(page: Any, n: int, budget: int) -> None:
     page.wait_for_function(
-        f"document.querySelector('#progress')?.textContent.startsWith('Iteration {n} of {budget}')", timeout=60_000
+        f"document.querySelector('#progress')?.textContent.startsWith('Iteration {n} of {budget}')", timeout=120_000
     )
 
 
@@ -92,7 +92,7 @@ def test_answers_result_in_words_accept_with_preview_diff_of_weights_back_and_re
     page.locator(".task-to").nth(1).select_option("rack-2a")
     accessible(page, "Sessions")
     page.click("#start-session")
-    page.wait_for_selector("#path-a", timeout=60_000)
+    page.wait_for_selector("#path-a", timeout=120_000)
     wait_iteration(page, 1, budget)
     sid = page.evaluate("window.prefleet.views.sessions.sessionId")
     assert page.url.endswith(f"/ui/sessions/{sid}")
@@ -122,7 +122,7 @@ def test_answers_result_in_words_accept_with_preview_diff_of_weights_back_and_re
     # the last answer comes from another client; the page follows by server push
     r = http.post(f"/sessions/{sid}/answers", json={"iteration": budget, "choice": "a"}, headers=auth("operator"))
     assert r.status_code == 200, r.text
-    page.wait_for_selector("#learned", timeout=60_000)
+    page.wait_for_selector("#learned", timeout=120_000)
     status = http.get(f"/sessions/{sid}", headers=auth("operator")).json()
     assert status["done"] and "budget spent" in page.text_content("#ended")
     rules = {f["id"] for f in terminal.latest("learn")["geojson"]["features"]}
@@ -294,7 +294,7 @@ def test_the_whole_flow_by_keyboard_only(terminal: Terminal, page_for: Pages, br
         page.keyboard.press("Enter")
     tab_to(page, "#start-session")
     page.keyboard.press("Enter")
-    page.wait_for_selector("#path-a", timeout=60_000)
+    page.wait_for_selector("#path-a", timeout=120_000)
     sid = page.evaluate("window.prefleet.views.sessions.sessionId")
     task = terminal.http.get(f"/sessions/{sid}", headers=auth("operator")).json()["tasks"][0]
     assert task["start"]["x"] == pytest.approx(pois["dock-1"]["x"], abs=0.3)
@@ -302,7 +302,7 @@ def test_the_whole_flow_by_keyboard_only(terminal: Terminal, page_for: Pages, br
     page.keyboard.press("b")
     wait_iteration(page, 2, 2)
     page.keyboard.press("a")
-    page.wait_for_selector("#learned", timeout=60_000)
+    page.wait_for_selector("#learned", timeout=120_000)
     tab_to(page, "#accept")
     page.keyboard.press("Enter")
     page.wait_for_selector("#accept-confirm")

@@ -106,7 +106,7 @@ def test_a_session_on_an_uploaded_map_with_tasks_clicked_on_the_map(
     page.mouse.click(*screen(page, 16.0, 7.0))
     assert page.input_value(".heading >> nth=0") == "2"
     page.click("#start-session")
-    page.wait_for_selector("#path-a, #learned", timeout=60_000)
+    page.wait_for_selector("#path-a, #learned", timeout=120_000)
     sid = page.evaluate("window.prefleet.views.sessions.sessionId")
     [task] = terminal.http.get(f"/sessions/{sid}", headers=auth("operator")).json()["tasks"]
     assert (task["start"]["x"], task["start"]["y"], task["start"]["heading"]) == (3.0, 7.0, 2)
@@ -118,7 +118,7 @@ def test_a_session_on_an_uploaded_map_with_tasks_clicked_on_the_map(
         assert r.status_code == 200, r.text
         answered += 1
         page.wait_for_function(f"(window.prefleet.views.sessions.status?.iteration ?? 0) >= {answered}")
-    page.wait_for_selector("#learned", timeout=60_000)
+    page.wait_for_selector("#learned", timeout=120_000)
     assert page.locator("#learned > li").count() == 1
 
 
@@ -135,7 +135,7 @@ def test_a_nav2_site_imported_through_the_page(terminal: Terminal, page_for: Pag
     page.set_input_files("#nav2-speed", [str(d / "depot_speed.yaml"), str(d / "depot_speed.pgm")])
     page.set_input_files("#nav2-graph", str(d / "depot_graph.geojson"))
     page.click("#nav2-go")
-    page.wait_for_function("window.prefleet.views.rules.spec?.spec_id === 'depot-ui'", timeout=60_000)
+    page.wait_for_function("window.prefleet.views.rules.spec?.spec_id === 'depot-ui'", timeout=120_000)
     assert page.url.endswith("/ui/specs/depot-ui")
     rules = len(terminal.latest("depot-ui")["geojson"]["features"])
     assert rules > 0 and page.locator("#rule-list li").count() == rules

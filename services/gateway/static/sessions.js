@@ -299,6 +299,7 @@ export class SessionsView {
   async onEvent(body) {
     if (body.session_id !== this.sessionId || this.app.current !== "sessions" || this.mode === "list") return;
     if (body.what === "accepted" && body.version) this.accepted = { version: body.version };
+    if (this.status && body.iteration < this.status.iteration) return; // an older state, arrived late
     if (this.mode === "query" && this.status && body.iteration === this.status.iteration && !body.done) return;
     if (this.mode === "result" && this.preview) return; // do not pull the preview away from under the manager
     this.app.notice(body.what === "answered" && body.done ? "The last query was answered." : "");
