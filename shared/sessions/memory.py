@@ -1,0 +1,132 @@
+"""In-memory ports of the session application: the fleet without a bus, for tests, simulated
+sessions and benchmarks (the services use the real ones in services/learner)."""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from shared.contracts.common import LatticeSettings
+from shared.contracts.events import SessionNotice
+from shared.contracts.store import AssignmentMsg, SpecVersionMsg
+from shared.errors import Conflict, NotFound
+from shared.lattice.config import LatticeConfig
+from shared.planning.task import PlanResult
+from shared.sessions.local import LocalPlanner
+from shared.sessions.service import SessionService
+
+
+@dataclass
+class MemoryLog:
+    """Append-only logs with idempotency keys: the same key and body is stored once, another body is a conflict."""
+
+    logs: dict[str, list[tuple[str, str, bytes]]] = field(default_factory=dict)
+
+    def append(self, session_id: str, idem_key: str, kind: str, body: bytes) -> bool:
+        log = self.logs.setdefault(session_id, [])
+        for key, k, b in log:
+            if key == idem_key:
+                if (k, b) != (kind, body):
+                    raise Conflict(f"idempotency key {idem_key!r} was used for another event")
+                return False
+        log.append((idem_key, kind, body))
+        return True
+
+    def read(self, session_id: str) -> list[tuple[str, bytes]]:
+        return [(k, b) for _, k, b in self.logs.get(session_id, [])]
+
+    def sessions(self) -> list[str]:
+        return sorted(self.logs)
+
+
+@dataclass
+class MemorySpecs:
+    """Linear spec versions (no rules stored: the planners hold them) and a fleet document."""
+
+    versions: dict[str, list[SpecVersionMsg]] = field(default_factory=dict)
+    fleet: list[AssignmentMsg] = field(default_factory=list)
+    lattice: LatticeSettings = field(default_factory=lambda: LatticeSettings.of(LatticeConfig()))
+
+    def assignments(self) -> list[AssignmentMsg]:
+        return list(self.fleet)
+
+    def add(self, spec_id: str) -> None:
+        self.versions[spec_id] = [self._version(spec_id, 1, None)]
+
+    def _version(self, spec_id: str, n: int, weights: list[float] | None) -> SpecVersionMsg:
+        geo: dict[str, Any] = {"type": "FeatureCollection", "features": []}
+        return SpecVersionMsg(
+            spec_id=spec_id,
+            version=n,
+            parent=n - 1 or None,
+            map_hash="0" * 64,
+            author="t",
+            message="m",
+            created_at="t",
+            geojson=geo,
+            weights=weights,
+            lattice=self.lattice,
+        )
+
+    def version(self, spec_id: str, version: int | None = None) -> SpecVersionMsg:
+        if spec_id not in self.versions:
+            raise NotFound("spec", spec_id)
+        vs = self.versions[spec_id]
+        if version is None:
+            return vs[-1]
+        if not 1 <= version <= len(vs):
+            raise NotFound("spec version", f"{spec_id}@{version}")
+        return vs[version - 1]
+
+    def revise(
+        self, spec_id: str, base_version: int, weights: Sequence[float], *, author: str, message: str
+    ) -> SpecVersionMsg:
+        vs = self.versions[spec_id]
+        if base_version != len(vs):
+            raise Conflict(f"spec {spec_id}: base_version {base_version} is not the latest version {len(vs)}")
+        vs.append(self._version(spec_id, len(vs) + 1, list(weights)))
+        return vs[-1]
+
+
+@dataclass
+class Recorder:
+    """The robot sink and the notifier: what robots and clients were sent."""
+
+    paths: list[tuple[str, int, PlanResult, str]] = field(default_factory=list)
+    notices: list[SessionNotice] = field(default_factory=list)
+
+    def publish(self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str) -> None:
+        self.paths.append((robot_id, version, result, reason))
+
+    def session_changed(self, notice: SessionNotice) -> None:
+        self.notices.append(notice)
+
+
+@dataclass
+class World:
+    """All ports in memory, one in-process planner per spec id (every version of it)."""
+
+    log: MemoryLog = field(default_factory=MemoryLog)
+    specs: MemorySpecs = field(default_factory=MemorySpecs)
+    out: Recorder = field(default_factory=Recorder)
+    planners: dict[str, LocalPlanner] = field(default_factory=dict)
+    ids: itertools.count[int] = field(default_factory=itertools.count)
+
+    def add(self, spec_id: str, planner: LocalPlanner) -> None:
+        self.specs.add(spec_id)
+        self.planners[spec_id] = planner
+
+    def planner(self, spec_id: str, spec_version: int) -> LocalPlanner:
+        return self.planners[spec_id]
+
+    def service(self) -> SessionService:
+        return SessionService(
+            events=self.log,
+            specs=self.specs,
+            planners=self,
+            robots=self.out,
+            notify=self.out,
+            new_id=lambda: f"gen-{next(self.ids)}",
+        )
