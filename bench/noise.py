@@ -24,6 +24,7 @@ from tqdm import tqdm
 from shared.contracts.common import LatticeSettings, TaskMsg
 from shared.contracts.learner import SessionCreate
 from shared.lattice import LatticeConfig, build_lattice
+from shared.maps.grid import PointOfInterest
 from shared.planning import InProcessPlanner, Pose, Task
 from shared.rules.features import feature_matrix
 from shared.sessions.local import LocalPlanner
@@ -34,8 +35,8 @@ WRONG = {"a": "b", "b": "a", "same": "a"}
 
 
 def session(
-    local: LocalPlanner, pois: list, strategy: str, publish: str, seed: int, wrong: float
-) -> tuple[bool, float]:  # type: ignore[type-arg]
+    local: LocalPlanner, pois: list[PointOfInterest], *, strategy: str, publish: str, seed: int, wrong: float
+) -> tuple[bool, float]:
     """(worse, relative gain) of one session; the operator and its mistakes depend on ``seed`` only."""
     rng = np.random.default_rng(seed)
     table = local.constraints().constraints
