@@ -3,6 +3,8 @@
 Prints build time and memory, median single-plan latency, batch throughput, and the speed
 ratio of the in-process planner to networkx's Dijkstra on the same graph, weights and tasks
 (checking both find the same cost). The last line is the ratio. Run: ``./dev bench planner``.
+``--large`` first builds a 100 m x 100 m warehouse on a 0.05 m map at 0.5 and 0.25 m lattice steps
+and reports states, edges, build time and memory against the same 1.5 GiB budget.
 """
 
 from __future__ import annotations
@@ -30,14 +32,41 @@ def networkx_graph(planner: InProcessPlanner, costs: np.ndarray) -> nx.DiGraph:
     return ref
 
 
+BUDGET = 1.5 * 2**30  # bytes: the planner's memory target
+
+
+def large_sites(seed: int, steps: tuple[float, ...] = (0.5, 0.25)) -> None:
+    """A 100 m x 100 m site on a 0.05 m map: can a worker hold its lattice and features?"""
+    site = generate_warehouse(WarehouseConfig(width_m=100.0, height_m=100.0, resolution=0.05, seed=seed))
+    rows, cols = site.grid.cells.shape
+    for step in steps:
+        tracemalloc.start()
+        t0 = time.perf_counter()
+        graph = build_lattice(site.grid, LatticeConfig(step_m=step))
+        features = feature_matrix(graph, site.spec)
+        build_s = time.perf_counter() - t0
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        held = graph.nbytes + features.phi.data.nbytes + features.phi.indices.nbytes + features.phi.indptr.nbytes
+        print(
+            f"100 m x 100 m ({cols} x {rows} cells of 0.05 m), {step} m lattice: {graph.n_states:,} states, "
+            f"{graph.n_edges:,} edges, built in {build_s:.0f} s; held {held / 2**20:.0f} MiB, peak traced "
+            f"{peak / 2**20:.0f} MiB: {'within' if peak < BUDGET else 'OVER'} the 1.5 GiB budget"
+        )
+        del graph, features
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seed", type=int, default=7)
     parser.add_argument("--tasks", type=int, default=8)
     parser.add_argument("--weights", type=int, default=16, help="weight vectors in the batch")
     parser.add_argument("--nx-plans", type=int, default=4, help="plans timed with networkx")
+    parser.add_argument("--large", action="store_true", help="also a 100 m x 100 m site at 0.5 and 0.25 m")
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
+    if args.large:
+        large_sites(args.seed)
 
     site = generate_warehouse(WarehouseConfig(seed=args.seed, n_tasks=args.tasks))
     tracemalloc.start()
@@ -104,7 +133,7 @@ def main() -> None:
         "states >= 100k": graph.n_states >= 100_000,
         "rules >= 20": len(site.spec.rules) >= 20,
         "build < 20 s": build_s + feat_s < 20.0,
-        "memory < 1.5 GiB": peak < 1.5 * 2**30,
+        "memory < 1.5 GiB": peak < BUDGET,
         "median plan <= 50 ms": single_ms <= 50.0,
         ">= 30x networkx": ratio >= 30.0,
     }
