@@ -20,6 +20,7 @@ import zenoh
 
 from services.bus.config import BusConfig, Credentials
 from shared import keys
+from shared.limits import Limits, limits_from
 
 log = logging.getLogger("prefleet")
 PARENT_ENV = "PREFLEET_PARENT_PID"  # set by the launcher: the process that started this one
@@ -47,6 +48,18 @@ def add_bus_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for a reply")
     p.add_argument("--metrics-port", type=int, default=0, help="serve Prometheus metrics on this port (0: off)")
     p.add_argument("--log-level", default="INFO")
+    p.add_argument(
+        "--limit",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a size limit (shared/limits.py; also PREFLEET_LIMIT_<NAME>), e.g. map_cells=4000000",
+    )
+
+
+def limits_of(args: argparse.Namespace) -> Limits:
+    """The process's limits: defaults, then ``PREFLEET_LIMIT_*`` variables, then ``--limit`` flags."""
+    return limits_from(os.environ, getattr(args, "limit", []))
 
 
 def bus_config(args: argparse.Namespace) -> BusConfig:

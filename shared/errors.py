@@ -10,9 +10,14 @@ A ``got`` value is kept as a short excerpt (:func:`excerpt`): raw input never tr
 
 from __future__ import annotations
 
+import reprlib
 from typing import Any, ClassVar, Self
 
 EXCERPT_CHARS = 60
+_REPR = reprlib.Repr()  # bounded: a huge or deeply nested value is never rendered whole
+for _name in ("maxlist", "maxtuple", "maxdict", "maxset", "maxfrozenset", "maxdeque", "maxarray"):
+    setattr(_REPR, _name, 6)
+_REPR.maxlevel, _REPR.maxstring, _REPR.maxlong, _REPR.maxother = 3, EXCERPT_CHARS, 40, EXCERPT_CHARS
 
 
 class Excerpt(str):
@@ -22,14 +27,18 @@ class Excerpt(str):
 
 
 def excerpt(value: object) -> Excerpt:
-    """``repr(value)``, cut to :data:`EXCERPT_CHARS` characters with an ellipsis."""
+    """``repr(value)``, cut to :data:`EXCERPT_CHARS` characters with an ellipsis.
+
+    The rendering itself is bounded (:mod:`reprlib`: a few items per level, three levels), so
+    that an excerpt of a huge value costs no more than one of a small value.
+    """
     if isinstance(value, Excerpt):
         return value
     try:
-        text = repr(value)
+        text = _REPR.repr(value)
     except Exception:  # a value whose repr fails is still reported
         text = f"<{type(value).__name__}>"
-    text = text.encode("utf-8", "replace").decode("utf-8")
+    text = text.encode("utf-8", "backslashreplace").decode("utf-8")
     return Excerpt(text if len(text) <= EXCERPT_CHARS else text[: EXCERPT_CHARS - 1] + "…")
 
 
@@ -84,6 +93,12 @@ class InvalidInput(PrefleetError):
         self.field: str | None = field
         self.expected: str | None = expected
         self.got: str | None = shown
+
+
+class TooLarge(InvalidInput):
+    """A value is larger than prefleet accepts (a body, a file, a map, a count): HTTP 413."""
+
+    code = "too_large"
 
 
 class FormatError(InvalidInput):
@@ -167,6 +182,7 @@ ERRORS: dict[str, type[PrefleetError]] = {
     e.code: e
     for e in (
         InvalidInput,
+        TooLarge,
         FormatError,
         NotFound,
         AlreadyExists,

@@ -1,9 +1,9 @@
 """The HTTP API (FastAPI, OpenAPI at ``/openapi.json``): errors translated at this edge only.
 
-Every error is ``{"error": {"code", "message", "field"}}``, the message one plain sentence:
-invalid input 422, unknown ids 404, conflicts 409, missing or unknown token 401, a role not
-allowed 403, 503 with a ``Retry-After`` header when the bus or a service does not answer, and
-the framework's own 400/404/405 in the same format.
+Every error is ``{"error": {"code", "message", "field"}}`` (:mod:`services.gateway.errors`),
+the message one plain sentence, the framework's own 400/404/405 and failures included. The
+token, the body's size and the JSON body's form are checked before any route
+(:mod:`services.gateway.guard`).
 """
 
 from __future__ import annotations
@@ -26,28 +26,16 @@ from services.gateway import routes_imports, routes_sessions, routes_specs, rout
 from services.gateway.auth import Unauthorized
 from services.gateway.bus import GatewayBus
 from services.gateway.config import GatewayConfig
+from services.gateway.errors import error, response_of, unauthorized
+from services.gateway.guard import Guard
 from services.gateway.models import Health, Ready
 from services.metrics import RequestMetrics
 from shared.contracts.base import from_error, invalid_input
-from shared.errors import InvalidInput, PrefleetError, Unavailable
+from shared.errors import InvalidInput, PrefleetError
+from shared.limits import DEFAULT_LIMITS, Limits
 
 log = logging.getLogger(__name__)
-STATUS = {
-    "invalid_input": 422,
-    "format_error": 422,
-    "planning_error": 422,
-    "not_found": 404,
-    "already_exists": 409,
-    "conflict": 409,
-    "forbidden": 403,
-    "unavailable": 503,
-}
-
-
-def error(
-    status: int, code: str, message: str, field: str | None = None, headers: dict[str, str] | None = None
-) -> JSONResponse:
-    return JSONResponse({"error": {"code": code, "message": message, "field": field}}, status, headers=headers)
+HTTP_CODES = {400: "bad_request", 404: "not_found", 405: "method_not_allowed", 413: "too_large"}
 
 
 def _request_error(exc: RequestValidationError) -> InvalidInput:
@@ -61,7 +49,7 @@ def _request_error(exc: RequestValidationError) -> InvalidInput:
     return from_error(first)
 
 
-def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus]) -> FastAPI:
+def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits: Limits = DEFAULT_LIMITS) -> FastAPI:
     registry = CollectorRegistry()
     metrics = RequestMetrics("gateway", registry)
 
@@ -80,21 +68,15 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus]) -> Fas
         description="Maps, traffic-rule specifications, robot tasks and learning sessions.",
     )
     app.state.config = config
+    app.state.limits = limits
 
     @app.exception_handler(PrefleetError)
     async def prefleet_error(request: Request, exc: PrefleetError) -> JSONResponse:
-        headers = None
-        if isinstance(exc, Unavailable):
-            headers = {"Retry-After": str(max(1, round(exc.retry_after_s or 1)))}
-        status = STATUS.get(exc.code, 500)
-        message = exc.message if status != 500 else "the service failed; its log says why"
-        return error(status, exc.code, message, getattr(exc, "field", None), headers)
+        return response_of(exc)
 
     @app.exception_handler(Unauthorized)
-    async def unauthorized(request: Request, exc: Unauthorized) -> JSONResponse:
-        return error(
-            401, "unauthorized", "a valid bearer token is required", "Authorization", {"WWW-Authenticate": "Bearer"}
-        )
+    async def no_token(request: Request, exc: Unauthorized) -> JSONResponse:
+        return unauthorized()
 
     @app.exception_handler(RequestValidationError)
     async def request_validation(request: Request, exc: RequestValidationError) -> JSONResponse:
@@ -108,7 +90,7 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus]) -> Fas
 
     @app.exception_handler(HTTPException)
     async def http_error(request: Request, exc: HTTPException) -> JSONResponse:
-        code = {404: "not_found", 405: "method_not_allowed"}.get(exc.status_code, "http_error")
+        code = HTTP_CODES.get(exc.status_code, "http_error")
         return error(exc.status_code, code, str(exc.detail), None, getattr(exc, "headers", None))
 
     @app.exception_handler(Exception)
@@ -151,4 +133,5 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus]) -> Fas
     app.include_router(routes_specs.router)
     app.include_router(routes_imports.router)
     app.include_router(routes_sessions.router)
+    app.add_middleware(Guard, config=config, limits=limits, routes=lambda: app.router.routes)
     return app

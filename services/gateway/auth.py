@@ -1,4 +1,9 @@
-"""Bearer-token authentication and the role check of every route (actions of :mod:`shared.roles`)."""
+"""Bearer-token authentication and the role check of every route (actions of :mod:`shared.roles`).
+
+A route needs the action of its ``require(action)`` dependency (:data:`CHECKS` maps each check
+to its action). :mod:`services.gateway.guard` checks the token and the role from this before
+the body is read, so that no request without a valid token ever gets a body error.
+"""
 
 from __future__ import annotations
 
@@ -19,21 +24,29 @@ class Unauthorized(Exception):
     """No token, or a token the gateway does not know (401)."""
 
 
+CHECKS: dict[Callable[..., Principal], str] = {}
+
+
+def authorize(config: GatewayConfig, authorization: str | None, action: str) -> Principal:
+    """The principal of an ``Authorization: Bearer <token>`` header allowed to take ``action``."""
+    scheme, _, token = (authorization or "").partition(" ")
+    principal = config.lookup(token.strip()) if scheme.lower() == "bearer" and token.strip() else None
+    if principal is None:
+        raise Unauthorized()
+    roles = ACTIONS[action]
+    if principal.role not in roles:
+        raise Forbidden(principal.role, DESCRIPTIONS[action], roles)
+    return principal
+
+
 def require(action: str) -> Callable[..., Principal]:
     """A dependency admitting only the roles that may take ``action``."""
-    roles = ACTIONS[action]
 
     def check(request: Request, cred: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)]) -> Principal:
-        config: GatewayConfig = request.app.state.config
-        if cred is None or cred.scheme.lower() != "bearer":
-            raise Unauthorized()
-        principal = config.lookup(cred.credentials)
-        if principal is None:
-            raise Unauthorized()
-        if principal.role not in roles:
-            raise Forbidden(principal.role, DESCRIPTIONS[action], roles)
-        return principal
+        header = f"{cred.scheme} {cred.credentials}" if cred is not None else None
+        return authorize(request.app.state.config, header, action)
 
+    CHECKS[check] = action
     return check
 
 

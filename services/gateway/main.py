@@ -11,7 +11,7 @@ import uvicorn
 from services.gateway.app import create_app
 from services.gateway.bus import GatewayBus
 from services.gateway.config import load_config
-from services.runtime import add_bus_arguments, bus_config, log, setup_logging
+from services.runtime import add_bus_arguments, bus_config, limits_of, log, setup_logging
 
 
 def add_parser(sub: Any, help_text: str) -> None:
@@ -27,9 +27,10 @@ def run(args: argparse.Namespace) -> int:
     setup_logging(args.log_level)
     cfg = bus_config(args)
     config = load_config(args.config)  # refuses unsafe production settings before anything starts
+    limits = limits_of(args)
     if config.mode == "development":
         log.warning("gateway in development mode: development tokens are accepted")
-    app = create_app(config, lambda: GatewayBus(cfg))
+    app = create_app(config, lambda: GatewayBus(cfg), limits)
     uvicorn.run(
         app,
         host=args.host,

@@ -9,6 +9,7 @@ from fastapi import APIRouter, File, Form, Request, UploadFile
 
 from services.gateway.auth import MapWriter, roles_doc
 from services.gateway.bus import GatewayBus
+from services.gateway.guard import parse_json
 from services.gateway.models import ImportReply
 from services.gateway.routes_specs import lattice_form, store_map
 from services.gateway.uploads import Uploads, uploads
@@ -63,7 +64,7 @@ def import_nav2(
     check_id("spec_id", spec_id)
     settings = lattice_form(lattice)
     options = Nav2Options(lane_width_m, two_way, top_speed_mps, footprint_radius_m)
-    with uploads() as up:
+    with uploads(request.app.state.limits) as up:
         main = _yaml(up, "map", map)
         assert main is not None
         base = up.grid(main)
@@ -74,10 +75,17 @@ def import_nav2(
         route_doc = None
         if graph is not None:
             name = up.add("graph", graph)
+            raw = up.names[name].read_bytes()
             try:
-                route_doc = json.loads(up.text(name))
+                json.loads(raw)  # only for the place of a syntax error
             except json.JSONDecodeError as exc:
                 raise FormatError(name, f"line {exc.lineno} column {exc.colno}", "valid JSON", exc.msg) from None
+            except (RecursionError, ValueError):
+                pass  # refused below with its reason
+            try:
+                route_doc = parse_json(raw, request.app.state.limits)
+            except InvalidInput as exc:
+                raise FormatError(name, "document", exc.expected or "valid JSON", exc.got) from None
     grid, spec = nav2_site(
         base, keepout=masks["keepout"], speed=masks["speed"], graph=route_doc, options=options, name=spec_id
     )

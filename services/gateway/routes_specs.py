@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import base64
-import json
 from typing import Annotated
 
 from fastapi import APIRouter, File, Form, Request, UploadFile
@@ -11,6 +10,7 @@ from pydantic import ValidationError
 
 from services.gateway.auth import MapWriter, Reader, SpecWriter, roles_doc
 from services.gateway.bus import GatewayBus
+from services.gateway.guard import parse_json
 from services.gateway.models import CreateSpec, GeneratedMap, GenerateMap, MapSummary, MapWithCells, NewVersion, Revert
 from services.gateway.uploads import uploads
 from shared.contracts import ops
@@ -19,6 +19,7 @@ from shared.contracts.base import invalid_input
 from shared.contracts.common import GridMsg, LatticeSettings, PointOfInterestMsg
 from shared.contracts.planner import ConstraintsReply
 from shared.errors import InvalidInput
+from shared.limits import DEFAULT_LIMITS
 from shared.maps.grid import OccupancyGrid
 from shared.rules.geojson import spec_to_geojson
 from shared.sites.warehouse import WarehouseConfig, generate_warehouse
@@ -45,9 +46,9 @@ def lattice_form(text: str | None, field: str = "lattice") -> LatticeSettings | 
     if text is None or not text.strip():
         return None
     try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InvalidInput(field, "a JSON object of lattice settings", exc.msg) from None
+        doc = parse_json(text.encode("utf-8", "surrogatepass"), DEFAULT_LIMITS)
+    except InvalidInput as exc:
+        raise InvalidInput(field, "a JSON object of lattice settings", exc.expected) from None
     try:
         settings = LatticeSettings.model_validate(doc, strict=False)
     except ValidationError as exc:
@@ -77,7 +78,7 @@ def upload_map(
     lattice: Annotated[str | None, Form()] = None,
 ) -> MapSummary:
     settings = lattice_form(lattice)
-    with uploads() as up:
+    with uploads(request.app.state.limits) as up:
         names = [up.add(f"files[{i}]", f) for i, f in enumerate(files)]
         main = [n for n in names if n.lower().endswith((".yaml", ".yml", ".map"))]
         if len(main) != 1:

@@ -13,20 +13,21 @@ from tempfile import TemporaryDirectory
 
 from fastapi import UploadFile
 
-from shared.errors import FormatError, InvalidInput
+from shared.errors import FormatError, InvalidInput, TooLarge
+from shared.limits import DEFAULT_LIMITS, Limits
 from shared.maps.grid import OccupancyGrid
 from shared.maps.ros import read_ros_meta
 from shared.sites.files import load_map
 
-MAX_FILE_BYTES = 64 * 2**20
 CHUNK = 2**20
 
 
 class Uploads:
     """The files of one request by their (base) names."""
 
-    def __init__(self, folder: Path) -> None:
+    def __init__(self, folder: Path, limits: Limits = DEFAULT_LIMITS) -> None:
         self.folder = folder
+        self.limits = limits
         self.names: dict[str, Path] = {}
 
     def add(self, field: str, f: UploadFile) -> str:
@@ -40,8 +41,8 @@ class Uploads:
         with path.open("wb") as out:
             while chunk := f.file.read(CHUNK):
                 size += len(chunk)
-                if size > MAX_FILE_BYTES:
-                    raise InvalidInput(field, f"a file of at most {MAX_FILE_BYTES // 2**20} MiB", name)
+                if size > self.limits.file_bytes:
+                    raise TooLarge(field, f"a file of at most {self.limits.file_bytes:,} bytes", name)
                 out.write(chunk)
         self.names[name] = path
         return name
@@ -56,12 +57,15 @@ class Uploads:
         path = self.names[name]
         try:
             if path.suffix.lower() in (".yaml", ".yml"):
-                image = read_ros_meta(path).image
+                image = read_ros_meta(path, limits=self.limits).image
                 if image.name not in self.names or image.resolve() != self.names[image.name].resolve():
                     raise FormatError(name, "image", "the name of an image file uploaded with it", image.name)
-            grid = load_map(path, resolution=resolution)
+            grid = load_map(path, resolution=resolution, limits=self.limits)
         except FormatError as exc:
             raise self._hide(exc) from None
+        except TooLarge as exc:
+            where, _, part = (exc.field or "").partition(":")
+            raise TooLarge(f"{Path(where).name}:{part}", exc.expected or "", exc.got) from None
         return OccupancyGrid(grid.cells, grid.resolution, grid.origin, grid.points_of_interest, name=Path(name).stem)
 
     def text(self, name: str) -> str:
@@ -72,6 +76,6 @@ class Uploads:
 
 
 @contextmanager
-def uploads() -> Iterator[Uploads]:
+def uploads(limits: Limits = DEFAULT_LIMITS) -> Iterator[Uploads]:
     with TemporaryDirectory(prefix="prefleet-upload-") as tmp:
-        yield Uploads(Path(tmp))
+        yield Uploads(Path(tmp), limits)

@@ -21,14 +21,23 @@ from pathlib import Path
 import numpy as np
 
 from shared.errors import FormatError
+from shared.limits import DEFAULT_LIMITS, Limits, at_most
 from shared.maps.grid import OCCUPIED, OccupancyGrid
 
 PASSABLE = frozenset(".GS")
 BLOCKED = frozenset("@OTW")
+_CELL = np.full(128, -1, dtype=np.int16)  # ASCII code -> cell value; -1: not a map character
+_CELL[[ord(c) for c in PASSABLE]] = 0
+_CELL[[ord(c) for c in BLOCKED]] = OCCUPIED
 
 
-def parse_movingai(text: str, *, path: str = "<text>", resolution: float = 1.0) -> OccupancyGrid:
-    """Parse MovingAI text; errors name the line and what was expected."""
+def parse_movingai(
+    text: str, *, path: str = "<text>", resolution: float = 1.0, limits: Limits = DEFAULT_LIMITS
+) -> OccupancyGrid:
+    """Parse MovingAI text; errors name the line and what was expected.
+
+    Linear in the text's length; more than ``limits.map_cells`` cells are refused from the header.
+    """
     lines = text.splitlines()
     header: dict[str, str] = {}
     expected = ("type", "height", "width", "map")
@@ -48,32 +57,32 @@ def parse_movingai(text: str, *, path: str = "<text>", resolution: float = 1.0) 
         raise FormatError(path, "line 2-3", "integer height and width", (header["height"], header["width"])) from exc
     if height <= 0 or width <= 0:
         raise FormatError(path, "line 2-3", "positive height and width", (height, width))
+    at_most(f"{path}:line 2-3", "cells", height * width, limits.map_cells)
     body = lines[4:]
     while body and not body[-1].strip():
         body.pop()
     if len(body) != height:
         raise FormatError(path, f"line {5 + min(len(body), height)}", f"{height} map rows", f"{len(body)} rows")
-    cells = np.zeros((height, width), dtype=np.int8)
     for r, row in enumerate(body):
-        line_no = 5 + r
         if len(row) != width:
-            raise FormatError(path, f"line {line_no}", f"{width} characters", f"{len(row)} characters")
-        for c, ch in enumerate(row):
-            if ch in BLOCKED:
-                cells[r, c] = OCCUPIED
-            elif ch not in PASSABLE:
-                raise FormatError(path, f"line {line_no} column {c + 1}", "one of . G S @ O T W", ch)
+            raise FormatError(path, f"line {5 + r}", f"{width} characters", f"{len(row)} characters")
+    codes = np.frombuffer("".join(body).encode("utf-32-le"), dtype="<u4").reshape(height, width)
+    values = np.where(codes < 128, _CELL[np.minimum(codes, 127)], -1)
+    if bool((values < 0).any()):
+        r, c = (int(v[0]) for v in np.nonzero(values < 0))
+        raise FormatError(path, f"line {5 + r} column {c + 1}", "one of . G S @ O T W", body[r][c])
+    cells = values.astype(np.int8)
     return OccupancyGrid(np.ascontiguousarray(cells[::-1]), resolution, name=Path(path).stem)
 
 
-def load_movingai(path: Path | str, *, resolution: float = 1.0) -> OccupancyGrid:
+def load_movingai(path: Path | str, *, resolution: float = 1.0, limits: Limits = DEFAULT_LIMITS) -> OccupancyGrid:
     """Load a MovingAI ``.map`` file."""
     p = Path(path)
     try:
         text = p.read_text(encoding="ascii")
     except (OSError, UnicodeDecodeError) as exc:
-        raise FormatError(str(p), "file", "a readable ASCII MovingAI map", str(exc)) from exc
-    return parse_movingai(text, path=str(p), resolution=resolution)
+        raise FormatError(str(p), "file", "a readable ASCII MovingAI map", str(exc)[:80]) from exc
+    return parse_movingai(text, path=str(p), resolution=resolution, limits=limits)
 
 
 def format_movingai(grid: OccupancyGrid) -> str:

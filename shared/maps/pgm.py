@@ -6,46 +6,72 @@ map files come from many tools, so this reader reports the line and field it cho
 
 from __future__ import annotations
 
+import itertools
+import re
 from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
 from shared.errors import FormatError
+from shared.limits import DEFAULT_LIMITS, Limits, at_most
+
+_WORD = re.compile(rb"#[^\r\n]*|[^\s#]+")  # a comment to the end of its line, or one token
+_COMMENT = re.compile(rb"#[^\r\n]*")
+_TOKEN = re.compile(rb"\S+")
 
 
-def _tokens(data: bytes, start: int, count: int, path: str) -> tuple[list[tuple[int, int]], int]:
-    """Read ``count`` whitespace-separated integer tokens (skipping ``#`` comments) from ``start``.
+def _line(data: bytes, offset: int) -> int:
+    return data.count(b"\n", 0, offset) + 1
 
-    Returns the tokens with their 1-based line numbers and the offset just after the last one.
-    """
+
+def _header(data: bytes, path: str) -> tuple[list[tuple[int, int]], int]:
+    """The three header integers (width, height, maxval) with their byte offsets, and the offset
+    just after the last one. One pass from the start, comments skipped."""
     out: list[tuple[int, int]] = []
-    i = start
-    n = len(data)
-    while len(out) < count:
-        while i < n and data[i : i + 1].isspace():
-            i += 1
-        if i < n and data[i : i + 1] == b"#":
-            while i < n and data[i : i + 1] not in (b"\n", b"\r"):
-                i += 1
+    pos = 2
+    for m in _WORD.finditer(data, 2):
+        if m.group().startswith(b"#"):
             continue
-        if i >= n:
-            line = data.count(b"\n", 0, i) + 1
-            raise FormatError(path, f"line {line}", f"{count} header/sample integers", f"only {len(out)}")
-        j = i
-        while j < n and not data[j : j + 1].isspace() and data[j : j + 1] != b"#":
-            j += 1
-        word = data[i:j]
-        line = data.count(b"\n", 0, i) + 1
+        word = m.group()
         if not word.isdigit():
-            raise FormatError(path, f"line {line}", "a non-negative integer", word.decode("latin-1"))
-        out.append((int(word), line))
-        i = j
-    return out, i
+            raise FormatError(path, f"line {_line(data, m.start())}", "a non-negative integer", word.decode("latin-1"))
+        out.append((int(word), m.start()))
+        pos = m.end()
+        if len(out) == 3:
+            return out, pos
+    raise FormatError(path, f"line {_line(data, len(data))}", "3 header/sample integers", f"only {len(out)}")
 
 
-def read_pgm(path: Path) -> npt.NDArray[np.float64]:
-    """Read a PGM file into an array of grey levels scaled to [0, 255] (top image row first)."""
+def _plain_samples(data: bytes, offset: int, count: int, path: str) -> npt.NDArray[np.float64]:
+    """``count`` whitespace-separated decimal samples of a plain (P2) raster, in linear time."""
+    body = data[offset:]
+    if b"#" in body:  # blank comments out, keeping every byte's offset
+        body = _COMMENT.sub(lambda m: b" " * len(m.group()), body)
+    words = body.split(maxsplit=count)[:count]
+    if len(words) < count:
+        raise FormatError(
+            path, f"line {_line(data, len(data))}", f"{count} header/sample integers", f"only {len(words)}"
+        )
+    arr = np.array(words, dtype=np.bytes_)
+    bad = ~np.char.isdigit(arr)
+    if bool(bad.any()):
+        k = int(np.argmax(bad))
+        m = next(itertools.islice(_TOKEN.finditer(body), k, None))
+        raise FormatError(
+            path, f"line {_line(data, offset + m.start())}", "a non-negative integer", words[k][:20].decode("latin-1")
+        )
+    if bool((np.char.str_len(arr) > 18).any()):  # beyond any maxval, and beyond int64
+        raise FormatError(path, "raster", "samples <= maxval 65535", "a longer number")
+    return arr.astype(np.int64).astype(np.float64)
+
+
+def read_pgm(path: Path, *, limits: Limits = DEFAULT_LIMITS) -> npt.NDArray[np.float64]:
+    """Read a PGM file into an array of grey levels scaled to [0, 255] (top image row first).
+
+    Linear in the file's size; an image of more than ``limits.map_cells`` pixels is refused
+    from its header, before its raster is read.
+    """
     p = str(path)
     try:
         data = path.read_bytes()
@@ -54,12 +80,13 @@ def read_pgm(path: Path) -> npt.NDArray[np.float64]:
     magic = data[:2]
     if magic not in (b"P5", b"P2"):
         raise FormatError(p, "line 1", "PGM magic number 'P5' or 'P2'", magic.decode("latin-1"))
-    header, offset = _tokens(data, 2, 3, p)
-    (width, _), (height, _), (maxval, maxval_line) = header
+    header, offset = _header(data, p)
+    (width, _), (height, _), (maxval, maxval_at) = header
     if width <= 0 or height <= 0:
         raise FormatError(p, "header width/height", "positive image dimensions", (width, height))
+    at_most(f"{p}:header", "pixels", width * height, limits.map_cells)
     if not 0 < maxval < 65536:
-        raise FormatError(p, f"line {maxval_line}", "maxval in 1..65535", maxval)
+        raise FormatError(p, f"line {_line(data, maxval_at)}", "maxval in 1..65535", maxval)
     count = width * height
     if magic == b"P5":
         offset += 1  # exactly one whitespace byte separates the header from the raster
@@ -70,8 +97,7 @@ def read_pgm(path: Path) -> npt.NDArray[np.float64]:
             raise FormatError(p, "raster", f"{need} bytes of samples for {width}x{height}", f"{len(raster)} bytes")
         values = np.frombuffer(raster, dtype=dtype).astype(np.float64)
     else:
-        samples, _ = _tokens(data, offset, count, p)
-        values = np.array([v for v, _ in samples], dtype=np.float64)
+        values = _plain_samples(data, offset, count, p)
     if bool((values > maxval).any()):
         raise FormatError(p, "raster", f"samples <= maxval {maxval}", float(values.max()))
     return (values * (255.0 / maxval)).reshape(height, width)

@@ -20,10 +20,24 @@ import yaml
 from PIL import Image, UnidentifiedImageError
 
 from shared.errors import FormatError
+from shared.limits import DEFAULT_LIMITS, Limits, at_most
 from shared.maps.grid import OCCUPIED, UNKNOWN, OccupancyGrid
 from shared.maps.pgm import read_pgm, write_pgm
 
 MODES = ("trinary", "scale", "raw")
+
+
+class _PlainLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` without anchors and aliases: a map file needs none, and an alias
+    can expand a few hundred bytes into gigabytes (a "billion laughs" document)."""
+
+    def compose_node(self, parent: yaml.Node | None, index: int) -> yaml.Node | None:
+        event = self.peek_event()  # type: ignore[no-untyped-call]
+        if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None) is not None:
+            raise yaml.composer.ComposerError(
+                None, None, "anchors and aliases are not allowed in a map file", event.start_mark
+            )
+        return super().compose_node(parent, index)
 
 
 @dataclass(frozen=True)
@@ -50,19 +64,26 @@ def _number(path: str, doc: dict[str, Any], key: str, default: float | None = No
     return float(value)
 
 
-def read_ros_meta(yaml_path: Path) -> RosMapMeta:
-    """Parse and validate a map_server YAML file; image paths are relative to it."""
+def read_ros_meta(yaml_path: Path, *, limits: Limits = DEFAULT_LIMITS) -> RosMapMeta:
+    """Parse and validate a map_server YAML file; image paths are relative to it.
+
+    The file is at most ``limits.yaml_bytes`` long and has no anchors or aliases.
+    """
     p = str(yaml_path)
     try:
-        text = yaml_path.read_text(encoding="utf-8")
+        with yaml_path.open("rb") as f:
+            raw = f.read(limits.yaml_bytes + 1)
+        at_most(f"{p}:file", "bytes of YAML", len(raw), limits.yaml_bytes)
+        text = raw.decode("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise FormatError(p, "file", "a readable UTF-8 YAML file", str(exc)) from exc
     try:
-        doc = yaml.safe_load(text)
+        doc = yaml.load(text, Loader=_PlainLoader)  # a safe loader without aliases
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else "document"
-        raise FormatError(p, where, "valid YAML", str(exc).splitlines()[0]) from exc
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise FormatError(p, where, "valid YAML", str(problem)[:80]) from exc
     if not isinstance(doc, dict):
         raise FormatError(p, "document", "a YAML mapping with image, resolution and origin")
     image = doc.get("image")
@@ -101,21 +122,28 @@ def read_ros_meta(yaml_path: Path) -> RosMapMeta:
     )
 
 
-def _read_pixels(image_path: Path) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
-    """Grey levels in [0, 255] and a transparency mask, top row first."""
+def _read_pixels(
+    image_path: Path, limits: Limits = DEFAULT_LIMITS
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
+    """Grey levels in [0, 255] and a transparency mask, top row first.
+
+    An image of more than ``limits.map_cells`` pixels is refused from its header, before its
+    pixels are decompressed (a small PNG can hold a huge image).
+    """
     if image_path.suffix.lower() == ".pgm":
-        grey = read_pgm(image_path)
+        grey = read_pgm(image_path, limits=limits)
         return grey, np.zeros(grey.shape, dtype=np.bool_)
     try:
         with Image.open(image_path) as img:
+            at_most(f"{image_path}:header", "pixels", img.width * img.height, limits.map_cells)
             img.load()
             has_alpha = img.mode in ("LA", "RGBA", "PA") or "transparency" in img.info
-            rgba = np.asarray(img.convert("RGBA"), dtype=np.float64)
+            rgba = np.asarray(img.convert("RGBA"))
     except FileNotFoundError as exc:
         raise FormatError(str(image_path), "file", "an existing image file") from exc
-    except (UnidentifiedImageError, OSError) as exc:
-        raise FormatError(str(image_path), "file", "a PGM or PNG image", str(exc)) from exc
-    grey = rgba[..., :3].mean(axis=2)
+    except (UnidentifiedImageError, OSError, Image.DecompressionBombError) as exc:
+        raise FormatError(str(image_path), "file", "a PGM or PNG image", str(exc)[:80]) from exc
+    grey = rgba[..., :3].sum(axis=2, dtype=np.uint16) / 3.0
     transparent = (rgba[..., 3] == 0) if has_alpha else np.zeros(grey.shape, dtype=np.bool_)
     return grey, transparent
 
@@ -139,13 +167,13 @@ def occupancy_from_pixels(
     return np.ascontiguousarray(cells[::-1]).astype(np.int8)
 
 
-def load_ros_map(yaml_path: Path | str, *, name: str | None = None) -> OccupancyGrid:
+def load_ros_map(yaml_path: Path | str, *, name: str | None = None, limits: Limits = DEFAULT_LIMITS) -> OccupancyGrid:
     """Load a map_server map (YAML + PGM/PNG) as an :class:`OccupancyGrid`."""
     path = Path(yaml_path)
-    meta = read_ros_meta(path)
+    meta = read_ros_meta(path, limits=limits)
     if not meta.image.exists():
         raise FormatError(str(path), "image", "an image file that exists", str(meta.image))
-    grey, transparent = _read_pixels(meta.image)
+    grey, transparent = _read_pixels(meta.image, limits)
     cells = occupancy_from_pixels(grey, transparent, meta)
     return OccupancyGrid(cells, meta.resolution, (meta.origin[0], meta.origin[1]), name=name or path.stem)
 

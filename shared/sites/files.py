@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from shared.errors import FormatError, InvalidInput
+from shared.limits import DEFAULT_LIMITS, Limits
 from shared.maps.grid import OccupancyGrid, PointOfInterest
 from shared.maps.movingai import load_movingai
 from shared.maps.ros import load_ros_map
@@ -16,13 +17,13 @@ from shared.rules.model import Spec
 from shared.sites.site import Site, random_task_pairs, tasks_between
 
 
-def load_map(path: Path, *, resolution: float = 1.0) -> OccupancyGrid:
+def load_map(path: Path, *, resolution: float = 1.0, limits: Limits = DEFAULT_LIMITS) -> OccupancyGrid:
     """``.yaml``/``.yml`` -> ROS map_server; ``.map`` -> MovingAI at ``resolution`` m per cell."""
     suffix = path.suffix.lower()
     if suffix in (".yaml", ".yml"):
-        return load_ros_map(path)
+        return load_ros_map(path, limits=limits)
     if suffix == ".map":
-        return load_movingai(path, resolution=resolution)
+        return load_movingai(path, resolution=resolution, limits=limits)
     raise FormatError(str(path), "file name", "a .yaml (ROS map_server) or .map (MovingAI) file", path.suffix)
 
 

@@ -1,0 +1,116 @@
+"""The gateway's guard and error format, in-process (no bus: a stub answers nothing)."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+from fastapi.testclient import TestClient
+
+from services.gateway.app import create_app
+from services.gateway.config import DEVELOPMENT_TOKENS, development_config
+from shared.errors import NotFound
+from shared.limits import Limits
+
+MANAGER = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['fleet-manager']}"}
+VIEWER = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['viewer']}"}
+LIMITS = Limits(json_bytes=4096, body_bytes=8192, json_depth=8, string_chars=100)
+
+
+class NoBus:
+    """Every bus call is answered 'not found'; records how many were made."""
+
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def call(self, *args: Any, **kwargs: Any) -> Any:
+        self.calls += 1
+        raise NotFound("spec", "x")
+
+    def version(self, *args: Any, **kwargs: Any) -> Any:
+        return self.call()
+
+    def close(self) -> None:
+        pass
+
+
+@pytest.fixture
+def client() -> Iterator[tuple[TestClient, NoBus]]:
+    bus = NoBus()
+    app = create_app(development_config(), lambda: bus, LIMITS)  # type: ignore[arg-type,return-value]
+    with TestClient(app, raise_server_exceptions=False) as c:
+        yield c, bus
+
+
+def error_of(r: Any, status: int) -> dict[str, Any]:
+    assert r.status_code == status, r.text
+    body = r.json()
+    assert set(body) == {"error"} and set(body["error"]) == {"code", "message", "field"}, body
+    return dict(body["error"])
+
+
+def test_no_token_is_401_before_the_body_is_read(client: tuple[TestClient, NoBus]) -> None:
+    c, bus = client
+    for headers in ({}, {"Authorization": "Bearer wrong"}, {"Authorization": "Basic abc"}):
+        r = c.post("/specs", content=b"{not json", headers={**headers, "content-type": "application/json"})
+        assert error_of(r, 401)["code"] == "unauthorized"
+        r = c.post("/specs", content=b"x" * 100_000, headers=headers)
+        assert error_of(r, 401)["code"] == "unauthorized"  # not 413: the body is never read
+    viewer = c.post("/specs", content=b"{not json", headers={**VIEWER, "content-type": "application/json"})
+    assert error_of(viewer, 403)["code"] == "forbidden"
+    assert bus.calls == 0
+
+
+@pytest.mark.parametrize(
+    ("body", "status", "field"),
+    [
+        (b"{not json", 422, "body"),
+        (b'{"spec_id": NaN}', 422, "body"),
+        (b'{"spec_id": 1e400}', 422, "body.spec_id"),
+        (b'{"spec_id": 123456789012345678901234567890}', 422, "body.spec_id"),
+        (b'{"spec_id": "\\ud800"}', 422, "body.spec_id"),
+        (b'{"\\udfff": 1}', 422, "body key"),
+        (json.dumps({"spec_id": "x" * 101}).encode(), 413, "body.spec_id"),
+        (b"[" * 9 + b"]" * 9, 422, "body" + "[0]" * 8),
+        (b"[" * 100_000, 413, "body"),
+        (b"[" * 3000 + b"]" * 3000, 413, "body"),
+    ],
+)
+def test_json_bodies_are_refused_in_the_error_format(
+    client: tuple[TestClient, NoBus], body: bytes, status: int, field: str
+) -> None:
+    c, bus = client
+    r = c.post("/specs", content=body, headers={**MANAGER, "content-type": "application/json"})
+    assert error_of(r, status)["field"] == field
+    assert bus.calls == 0
+
+
+def test_a_deep_document_within_the_size_is_refused_without_recursion(client: tuple[TestClient, NoBus]) -> None:
+    c, _ = client
+    r = c.post("/specs", content=b"[" * 2000 + b"]" * 2000, headers={**MANAGER, "content-type": "application/json"})
+    assert error_of(r, 422)["field"] == "body"
+
+
+def test_uploads_are_counted_while_they_stream(client: tuple[TestClient, NoBus]) -> None:
+    c, bus = client
+
+    def chunks() -> Iterator[bytes]:
+        for _ in range(20):
+            yield b"y" * 1000
+
+    r = c.post("/maps", content=chunks(), headers={**MANAGER, "content-type": "multipart/form-data; boundary=b"})
+    assert error_of(r, 413)["code"] == "too_large"
+    r = c.post("/maps", files=[("files", ("a.map", b"z" * 9000))], headers=MANAGER)
+    assert error_of(r, 413)["code"] == "too_large"
+    assert bus.calls == 0
+
+
+def test_framework_errors_use_the_error_format(client: tuple[TestClient, NoBus]) -> None:
+    c, _ = client
+    assert error_of(c.get("/no/such/path"), 404)["code"] == "not_found"
+    assert error_of(c.delete("/specs", headers=MANAGER), 405)["code"] == "method_not_allowed"
+    assert error_of(c.get("/specs/x/versions/notanumber", headers=VIEWER), 422)["field"] == "version"
+    assert error_of(c.get("/specs/x", headers=VIEWER), 404)["message"] == "spec 'x' not found"
+    assert c.get("/health").status_code == 200  # no token needed
