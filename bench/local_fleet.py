@@ -55,7 +55,7 @@ def local_fleet(site: Site, spec_id: str = "wh") -> Iterator[LocalFleet]:
         procs = [spawn("spec_store", ["spec-store", "--data-dir", tmp, *bus], log_dir=Path(tmp))]
         try:
             wait_alive(session, SITE, "spec_store", "main", proc=procs[0])
-            call = BusClient(session, SITE, 60)
+            call = BusClient(session, SITE, 60, user="local")
             h = call(ops.MAP_PUT, st.MapPut(map=GridMsg.of(site.grid))).map_hash
             spec = st.SpecCreate(
                 spec_id=spec_id, map_hash=h, author="bench", message="bench", geojson=spec_to_geojson(site.spec)

@@ -17,7 +17,7 @@ EXCERPT_CHARS = 60
 _REPR = reprlib.Repr()  # bounded: a huge or deeply nested value is never rendered whole
 for _name in ("maxlist", "maxtuple", "maxdict", "maxset", "maxfrozenset", "maxdeque", "maxarray"):
     setattr(_REPR, _name, 6)
-_REPR.maxlevel, _REPR.maxstring, _REPR.maxlong, _REPR.maxother = 3, EXCERPT_CHARS, 40, EXCERPT_CHARS
+_REPR.maxlevel, _REPR.maxstring, _REPR.maxlong, _REPR.maxother = 3, 2 * EXCERPT_CHARS, 40, 2 * EXCERPT_CHARS
 
 
 class Excerpt(str):

@@ -7,23 +7,32 @@ the varying part comes last, no key starts with ``@``, and nothing here is a DEL
 key                                            what
 =============================================  ===============================================
 ``prefleet/@v1/<site>/store/<op>``             spec_store request/reply (queryable)
+``prefleet/@v1/<site>/store/<op>/by/<user>``   a write, called by bus user ``<user>``
 ``prefleet/@v1/<site>/spec/<spec_id>/<ver>``   a new spec version was written (publication)
 ``prefleet/@v1/<site>/planner/<worker>/<op>``  one planner worker's operations (queryable)
 ``prefleet/@v1/<site>/learner/<op>``           learner request/reply (queryable)
+``.../learner/<op>/by/<user>``                 a learner write, called by bus user ``<user>``
+``.../learner/robots/current/<robot>``         the path a robot should drive now (queryable)
 ``prefleet/@v1/<site>/alive/<service>/<id>``   liveliness token of a service instance
 ``prefleet/@v1/<site>/robots/<robot>/path``    a robot's current best path (publication)
 ``prefleet/@v1/<site>/events/<kind>/<id>``     a session or robot changed (publication, for push)
 =============================================  ===============================================
+
+A write carries its caller in its key: the router's access rules let each bus user call only
+keys ending in its own name, so the name a server reads from the key is authenticated
+(Zenoh does not tell a queryable who sent a query, but it checks every key against the
+sender's login). A server declares its queryable with :data:`ANY` in that place.
 """
 
 from __future__ import annotations
 
 import re
 
-from shared.contracts.ops import op_names
+from shared.contracts.ops import Service, op_named, op_names
 from shared.errors import InvalidInput
 
 ROOT = "prefleet/@v1"
+ANY = "*"  # in place of a subject: the queryable that serves every caller (or robot)
 _ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,63}$")
 
 STORE_OPS = op_names("store")
@@ -43,10 +52,24 @@ def _site(site: str) -> str:
     return f"{ROOT}/{check_id('site', site)}"
 
 
-def store(site: str, op: str) -> str:
+def with_subject(key: str, service: Service, op: str, subject: str | None) -> str:
+    """``key`` of ``op`` with its subject: ``/by/<caller>`` for a write, ``/<id>`` for a keyed read."""
+    kind = op_named(service, op).subject
+    if kind is None:
+        if subject is not None:
+            raise InvalidInput("subject", f"none for {op}", subject)
+        return key
+    if subject is None:
+        raise InvalidInput(kind, f"the {kind} of {op} (the last segment of its key)")
+    segment = ANY if subject == ANY else check_id(kind, subject)
+    return f"{key}/by/{segment}" if kind == "caller" else f"{key}/{segment}"
+
+
+def store(site: str, op: str, subject: str | None = None) -> str:
+    """A spec_store operation; ``subject``: the calling bus user of a write."""
     if op not in STORE_OPS:
         raise InvalidInput("op", "one of " + ", ".join(STORE_OPS), op)
-    return f"{_site(site)}/store/{op}"
+    return with_subject(f"{_site(site)}/store/{op}", "store", op, subject)
 
 
 def site_all(site: str) -> str:
@@ -79,10 +102,11 @@ def planner_all(site: str) -> str:
     return f"{_site(site)}/planner/*/*"
 
 
-def learner(site: str, op: str) -> str:
+def learner(site: str, op: str, subject: str | None = None) -> str:
+    """A learner operation; ``subject``: the calling bus user of a write, the robot of robots/current."""
     if op not in LEARNER_OPS:
         raise InvalidInput("op", "one of " + ", ".join(LEARNER_OPS), op)
-    return f"{_site(site)}/learner/{op}"
+    return with_subject(f"{_site(site)}/learner/{op}", "learner", op, subject)
 
 
 def learner_all(site: str) -> str:

@@ -16,15 +16,20 @@ user          may
 spec_store    serve ``store/**``; announce spec versions (``spec/*/*``)
 planner       serve ``planner/*/*``; read maps and spec versions; watch spec announcements
 learner       serve ``learner/**``; read the store, append to session logs, write spec versions
-              (accepted sessions); ask planners; publish robot paths and change notices
-gateway       ask the store (maps, specs, fleet; not session logs), the learner and planners;
-              watch change notices, spec announcements and liveliness
-robots group  receive the paths of its own robots, nothing else
+              (accepted sessions), the fleet document and robots' last paths; ask planners;
+              publish robot paths and change notices
+gateway       ask the store (maps, specs; not session logs, not the fleet document, which only
+              the learner writes), the learner and planners; watch change notices, spec
+              announcements and liveliness
+robots group  receive the paths of its own robots and ask for their current paths, nothing else
 admin         ask every queryable, watch everything; never serve, announce or publish
 router        a peer router: everything of the site, both ways (each router filters its clients)
 ============  ==================================================================================
 
-Every user may declare its own liveliness token (``alive/<its service>/*``).
+A write's key ends in ``by/<caller>`` (:mod:`shared.keys`) and each user may call only the
+writes that end in its own name, so a server reads an authenticated caller from the key and
+spec_store records it as the author. Every user may declare its own liveliness token
+(``alive/<its service>/*``).
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from shared import keys
+from shared.contracts.ops import Service, op_named
 from shared.errors import InvalidInput
 
 SERVICE_USERS = ("spec_store", "planner", "learner", "gateway", "admin", "router")
@@ -51,8 +57,32 @@ ALL_MESSAGES = (
 )
 # spec_store operations each caller may ask; every other caller's query is dropped by the router
 PLANNER_STORE_OPS = ("map/get", "spec/get")
-LEARNER_STORE_OPS = ("map/get", "spec/get", "spec/update", "log/append", "log/read", "log/sessions", "fleet/get")
-GATEWAY_STORE_OPS = tuple(op for op in keys.STORE_OPS if not op.startswith("log/"))  # not session logs
+LEARNER_STORE_OPS = (
+    "map/get",
+    "spec/get",
+    "spec/update",
+    "log/append",
+    "log/read",
+    "log/sessions",
+    "fleet/get",
+    "fleet/put",
+    "robots/put",
+    "robots/get",
+)
+GATEWAY_STORE_OPS = tuple(  # not session logs, not the fleet document or robots' paths (the learner's)
+    op for op in keys.STORE_OPS if not op.startswith(("log/", "robots/")) and op != "fleet/put"
+)
+
+
+def calls(site: str, service: Service, names: Iterable[str], user: str) -> list[str]:
+    """The keys of operations ``names`` as ``user`` calls them: a write by its own name only."""
+    out = []
+    for name in names:
+        op = op_named(service, name)
+        key = keys.store if service == "store" else keys.learner
+        subject = user if op.writes else (keys.ANY if op.subject else None)
+        out.append(key(site, name, subject))
+    return out
 
 
 @dataclass(frozen=True)
@@ -100,33 +130,44 @@ def _token(site: str, service: str) -> Grant:
 
 def grants(site: str, robot_groups: Mapping[str, Sequence[str]]) -> dict[str, list[Grant]]:
     """Every user's grants on ``site``; ``robot_groups`` maps a robots user to its robot ids."""
-    store = [keys.store(site, op) for op in keys.STORE_OPS]
     plans = keys.planner_all(site)
     announcements, notices = keys.spec_versions_all(site), keys.learner_events_all(site)
     table: dict[str, list[Grant]] = {
         "spec_store": [*_serve([keys.store_all(site)]), _in(("put",), (announcements,)), _token(site, "spec_store")],
         "planner": [
             *_serve([plans]),
-            *_ask([keys.store(site, op) for op in PLANNER_STORE_OPS]),
+            *_ask(calls(site, "store", PLANNER_STORE_OPS, "planner")),
             *_watch([announcements]),  # to build announced versions before anyone asks
             _token(site, "planner"),
         ],
         "learner": [
             *_serve([keys.learner_all(site)]),
-            *_ask([*(keys.store(site, op) for op in LEARNER_STORE_OPS), plans]),
+            *_ask([*calls(site, "store", LEARNER_STORE_OPS, "learner"), plans]),
             *_watch_alive(keys.alive_all(site, "planner")),
             *_watch([announcements]),
             _in(("put",), (keys.robot_paths_all(site), notices)),
             _token(site, "learner"),
         ],
         "gateway": [
-            *_ask([*(keys.store(site, op) for op in GATEWAY_STORE_OPS), keys.learner_all(site), plans]),
+            *_ask(
+                [
+                    *calls(site, "store", GATEWAY_STORE_OPS, "gateway"),
+                    *calls(site, "learner", keys.LEARNER_OPS, "gateway"),
+                    plans,
+                ]
+            ),
             *_watch_alive(keys.alive_any(site)),
             *_watch([notices, announcements]),
             _token(site, "gateway"),
         ],
         "admin": [
-            *_ask([*store, keys.learner_all(site), plans]),
+            *_ask(
+                [
+                    *calls(site, "store", keys.STORE_OPS, "admin"),
+                    *calls(site, "learner", keys.LEARNER_OPS, "admin"),
+                    plans,
+                ]
+            ),
             *_watch_alive(keys.alive_any(site)),
             *_watch([keys.site_all(site)]),
         ],
@@ -139,6 +180,7 @@ def grants(site: str, robot_groups: Mapping[str, Sequence[str]]) -> dict[str, li
             raise InvalidInput(f"robot group {user}", "at least one robot id", list(robots))
         table[keys.check_id("robot group", user)] = [
             *_watch([keys.robot_path(site, r) for r in robots]),
+            *_ask([keys.learner(site, "robots/current", r) for r in robots]),
             _token(site, "robots"),
         ]
     return table

@@ -138,6 +138,11 @@ class BusConfig:
         if self.router_auth is not None and (self.mode != "router" or self.credentials is None):
             raise InvalidInput("router_auth", "router mode with the router's credentials", self.mode)
 
+    @property
+    def user(self) -> str:
+        """The bus user this process calls as (``local`` on a bus without logins)."""
+        return self.credentials.user if self.credentials is not None else "local"
+
     def zenoh_config(self) -> zenoh.Config:
         """The Zenoh configuration: mode, endpoints, the security; multicast scouting and shared memory off."""
         conf = zenoh.Config()

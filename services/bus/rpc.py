@@ -2,7 +2,8 @@
 
 A :class:`Server` declares one queryable per :class:`Route`. Its Zenoh callback never blocks:
 it hands the query to a worker thread, which decodes the request as the operation's request
-type, calls the handler (core code), encodes the reply and answers. Every exception becomes
+type, calls the handler (core code), encodes the reply and answers. Reads may have threads of
+their own (``read_threads``), so that a read never waits behind long writes. Every exception becomes
 an error reply (``reply_err``, the error envelope of :mod:`shared.contracts.base`) and the
 server keeps serving. :func:`call` sends one typed request and waits at most ``timeout``
 seconds; an error reply is raised again as the error the server raised.
@@ -32,35 +33,45 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class Route(Generic[Req, Rep]):
-    """Serve ``op`` on ``key`` with ``handler``."""
+    """Serve ``op`` on ``key`` with ``handler``.
+
+    An operation with a subject (:attr:`Op.subject`) is served on every subject (``.../by/*``
+    or ``.../*``), and its handler gets the subject of each query's key as a second argument:
+    for a write, the bus user the router authenticated as its caller.
+    """
 
     key: str
     op: Op[Req, Rep]
-    handler: Callable[[Req], Rep]
+    handler: Callable[..., Rep]
 
-    def __call__(self, payload: bytes | None) -> bytes:
+    def __call__(self, payload: bytes | None, key: str | None = None) -> bytes:
         request = decode(payload, self.op.request)
-        reply = self.handler(request)
+        if self.op.subject is not None:
+            subject = keys.check_id(self.op.subject, keys.last_segment(key or ""))
+            reply = self.handler(request, subject)
+        else:
+            reply = self.handler(request)
         if not isinstance(reply, self.op.reply):
             raise TypeError(f"{self.op.name} handler returned {type(reply).__name__}, not {self.op.reply.__name__}")
         return encode(reply)
 
 
 def routes(
-    site: str, handlers: dict[Op[Any, Any], Callable[[Any], Contract]], worker: str | None = None
+    site: str, handlers: dict[Op[Any, Any], Callable[..., Contract]], worker: str | None = None
 ) -> list[Route[Any, Any]]:
     """Routes for a service's handlers, keyed as :mod:`shared.keys` says for the op's service."""
     out: list[Route[Any, Any]] = []
     for op, fn in handlers.items():
-        out.append(Route(key_of(site, op, worker), op, fn))
+        out.append(Route(key_of(site, op, worker, keys.ANY if op.subject else None), op, fn))
     return out
 
 
-def key_of(site: str, op: Op[Any, Any], worker: str | None = None) -> str:
+def key_of(site: str, op: Op[Any, Any], worker: str | None = None, subject: str | None = None) -> str:
+    """The key of ``op``; ``subject``: the caller of a write, the id of a keyed read (``ANY`` to serve)."""
     if op.service == "store":
-        return keys.store(site, op.name)
+        return keys.store(site, op.name, subject)
     if op.service == "learner":
-        return keys.learner(site, op.name)
+        return keys.learner(site, op.name, subject)
     if worker is None:
         raise InvalidInput("worker", "a planner worker id for planner operations")
     return keys.planner(site, worker, op.name)
@@ -76,19 +87,23 @@ class Server:
         *,
         name: str,
         threads: int = 2,
+        read_threads: int = 0,
         metrics: RequestMetrics | None = None,
     ) -> None:
         self._session = session
         self._routes = {r.key: r for r in routes}
         self._name = name
         self._queue: queue.Queue[tuple[Route[Any, Any], zenoh.Query] | None] = queue.Queue()
-        self._threads = [threading.Thread(target=self._work, name=f"{name}-{i}", daemon=True) for i in range(threads)]
+        self._reads = queue.Queue() if read_threads > 0 else self._queue
+        lanes = [(self._queue, f"{name}-{i}") for i in range(threads)]
+        lanes += [(self._reads, f"{name}-read-{i}") for i in range(read_threads)]
+        self._threads = [threading.Thread(target=self._work, args=(q,), name=n, daemon=True) for q, n in lanes]
         self._queryables: list[zenoh.Queryable[None]] = []
         self._metrics = metrics
 
     @property
     def queue_depth(self) -> int:
-        return self._queue.qsize()
+        return self._queue.qsize() + (self._reads.qsize() if self._reads is not self._queue else 0)
 
     def __enter__(self) -> Server:
         for t in self._threads:
@@ -101,22 +116,24 @@ class Server:
         for q in reversed(self._queryables):
             q.undeclare()  # type: ignore[no-untyped-call]
         self._queryables.clear()
-        for _ in self._threads:
-            self._queue.put(None)
+        for t in self._threads:
+            (self._reads if "-read-" in t.name else self._queue).put(None)
         for t in self._threads:
             t.join(timeout=5)
 
     def _enqueue(self, r: Route[Any, Any]) -> Callable[[zenoh.Query], None]:
+        lane = self._queue if r.op.writes else self._reads
+
         def on_query(query: zenoh.Query) -> None:
-            self._queue.put((r, query))
+            lane.put((r, query))
             if self._metrics is not None:
-                self._metrics.set_queue_depth(self._queue.qsize())
+                self._metrics.set_queue_depth(self.queue_depth)
 
         return on_query
 
-    def _work(self) -> None:
+    def _work(self, lane: queue.Queue[tuple[Route[Any, Any], zenoh.Query] | None]) -> None:
         while True:
-            item = self._queue.get()
+            item = lane.get()
             if item is None:
                 return
             r, query = item
@@ -125,7 +142,7 @@ class Server:
             outcome = "ok"
             try:
                 payload = query.payload.to_bytes() if query.payload is not None else None
-                query.reply(query.key_expr, r(payload))
+                query.reply(query.key_expr, r(payload, str(query.key_expr)))
             except Exception as exc:  # every failure becomes an error reply; the server goes on
                 outcome = getattr(exc, "code", "internal")
                 if outcome == "internal":
@@ -138,7 +155,7 @@ class Server:
                 del query
                 if self._metrics is not None:
                     self._metrics.observe(r.op.name, outcome, time.perf_counter() - started)
-                    self._metrics.set_queue_depth(self._queue.qsize())
+                    self._metrics.set_queue_depth(self.queue_depth)
 
 
 def call_raw(
@@ -180,11 +197,23 @@ def call(
     return decode(call_raw(session, key, encode(request), timeout=timeout, cancel=cancel), op.reply)
 
 
+def author_of(named: str, caller: str) -> str:
+    """Who wrote something: ``<named> via <caller>``, the caller being the bus user the router
+    authenticated (a write's key names it, :mod:`shared.keys`), ``named`` whom that service
+    speaks for (the gateway's human, from the token); the caller alone when it names nobody else."""
+    return f"{named} via {caller}" if named and named != caller else caller
+
+
 class BusClient:
-    """Calls to spec_store and the learner of one site, with the process's default timeout."""
+    """Calls to spec_store and the learner of one site as bus user ``user``, with the process's
+    default timeout. Writes go to the keys of ``user`` (the only ones the router lets it call)."""
 
-    def __init__(self, session: zenoh.Session, site: str, timeout_s: float) -> None:
-        self.session, self.site, self.timeout_s = session, site, timeout_s
+    def __init__(self, session: zenoh.Session, site: str, timeout_s: float, *, user: str) -> None:
+        self.session, self.site, self.timeout_s, self.user = session, site, timeout_s, keys.check_id("user", user)
 
-    def __call__(self, op: Op[Req, Rep], request: Req, *, timeout: float | None = None) -> Rep:
-        return call(self.session, key_of(self.site, op), op, request, timeout=timeout or self.timeout_s)
+    def __call__(
+        self, op: Op[Req, Rep], request: Req, *, timeout: float | None = None, subject: str | None = None
+    ) -> Rep:
+        """One call; ``subject``: the id of a keyed read (a write's is always this client's user)."""
+        key = key_of(self.site, op, subject=self.user if op.writes else subject)
+        return call(self.session, key, op, request, timeout=timeout or self.timeout_s)

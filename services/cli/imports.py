@@ -101,8 +101,9 @@ def _store(args: argparse.Namespace, grid: OccupancyGrid, spec: Spec | None) -> 
         print(f"spec {spec_id}: {len(spec.rules)} rules ({listed}), {len(constraints_of(spec))} constraints")
     if args.dry_run:
         return 0
-    with service_session(bus_config(args)) as session:
-        call = BusClient(session, args.site, args.timeout)
+    cfg = bus_config(args)
+    with service_session(cfg) as session:
+        call = BusClient(session, args.site, args.timeout, user=cfg.user)
         stored = call(ops.MAP_PUT, st.MapPut(map=GridMsg.of(grid), lattice=lattice))
         state = "new" if stored.created else "known"
         print(f"stored map {stored.map_hash} ({state}), lattice step {stored.lattice.step_m} m")

@@ -62,7 +62,7 @@ def _metrics(base: int, offset: int) -> list[str]:
 def seed_site(session: zenoh.Session, site: str, seed: int, robots: int, timeout: float = 30.0) -> str:
     """Load the warehouse and its sample spec once; assign robots to sample tasks if none are."""
     wh = generate_warehouse(WarehouseConfig(seed=seed, n_tasks=max(robots, 1)))
-    call = BusClient(session, site, timeout)
+    call = BusClient(session, site, timeout, user="admin")
     h = call(ops.MAP_PUT, st.MapPut(map=GridMsg.of(wh.grid))).map_hash
     with contextlib.suppress(AlreadyExists):  # loaded by an earlier bring-up
         create = st.SpecCreate(

@@ -25,7 +25,7 @@ class GatewayBus:
     def __init__(self, cfg: BusConfig) -> None:
         self.cfg = cfg
         self.session = zenoh.open(cfg.zenoh_config())
-        self.call = BusClient(self.session, cfg.site, cfg.timeout_s)
+        self.call = BusClient(self.session, cfg.site, cfg.timeout_s, user=cfg.user)
         self.pool = WorkerPool(self.session, cfg.site, timeout_s=60.0)
         self.hub = EventHub()
         self._subs = [

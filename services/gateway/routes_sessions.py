@@ -23,26 +23,38 @@ from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import store as st
 from shared.contracts.common import TaskMsg
-from shared.errors import InvalidInput, NotFound
+from shared.errors import Forbidden, InvalidInput, NotFound
+from shared.keys import check_id
 from shared.learning import defaults
-from shared.maps.grid import OccupancyGrid
+from shared.limits import at_most
+from shared.maps.grid import PointOfInterest
 from shared.planning.task import Pose, Task
+from shared.roles import ACTIONS, DESCRIPTIONS, may
 from shared.sessions.views import path_view
 
 router = APIRouter()
 
 
-def resolve_tasks(bus: GatewayBus, map_hash: str, tasks: list[TaskIn], field: str = "tasks") -> list[Task]:
-    """Tasks from POI names (``from``/``to``) or poses; ids default to ``from->to``."""
-    grid: OccupancyGrid | None = None
+def resolve_tasks(
+    bus: GatewayBus,
+    map_hash: str,
+    tasks: list[TaskIn],
+    field: str = "tasks",
+    places: dict[str, dict[str, PointOfInterest]] | None = None,
+) -> list[Task]:
+    """Tasks from POI names (``from``/``to``) or poses; ids default to ``from->to``.
+
+    ``places`` caches each map's points of interest by name (one map fetch per map)."""
+    places = {} if places is None else places
     out = []
     for i, t in enumerate(tasks):
         if t.from_ is not None or t.to is not None:
             if t.from_ is None or t.to is None or t.start is not None or t.goal is not None:
                 raise InvalidInput(f"{field}[{i}]", "either from and to (points of interest) or start and goal")
-            if grid is None:
+            if map_hash not in places:
                 grid = bus.call(ops.MAP_GET, st.MapGet(map_hash=map_hash)).map.grid()
-            names = {p.name: p for p in grid.points_of_interest}
+                places[map_hash] = {p.name: p for p in grid.points_of_interest}
+            names = places[map_hash]
             for end, name in (("from", t.from_), ("to", t.to)):
                 if name not in names:
                     raise InvalidInput(f"{field}[{i}].{end}", "the name of one of the map's points of interest", name)
@@ -64,20 +76,24 @@ def resolve_tasks(bus: GatewayBus, map_hash: str, tasks: list[TaskIn], field: st
     "/fleet/assignments",
     tags=["fleet"],
     summary="Assign robots to tasks; they get their paths at once",
-    description=roles_doc("fleet.assign"),
+    description=roles_doc("fleet.assign")
+    + " The whole document is validated (every task planned) before it replaces the stored one.",
     response_model=AssignmentsReply,
 )
 def put_assignments(request: Request, body: Assignments, user: FleetAssigner) -> AssignmentsReply:
     bus: GatewayBus = request.app.state.bus
+    at_most("assignments", "assignments", len(body.assignments), request.app.state.limits.assignments)
     doc = []
     versions: dict[str, st.SpecVersionMsg] = {}
+    places: dict[str, dict[str, PointOfInterest]] = {}
     for i, a in enumerate(body.assignments):
+        check_id(f"assignments[{i}].robot_id", a.robot_id)
         if a.spec_id not in versions:
-            versions[a.spec_id] = bus.version(a.spec_id)
-        [task] = resolve_tasks(bus, versions[a.spec_id].map_hash, [a.task], f"assignments[{i}].task")
+            versions[a.spec_id] = bus.version(check_id(f"assignments[{i}].spec_id", a.spec_id))
+        [task] = resolve_tasks(bus, versions[a.spec_id].map_hash, [a.task], f"assignments[{i}].task", places)
         doc.append(st.AssignmentMsg(robot_id=a.robot_id, spec_id=a.spec_id, task=TaskMsg.of(task)))
-    bus.call(ops.FLEET_PUT, st.FleetPut(name=defaults.FLEET_DOC, doc=st.FleetDoc(assignments=doc)))
-    published = sum(bus.learner(ops.ROBOTS_REFRESH, ln.RobotsRefresh(spec_id=s)).robots for s in versions)
+    fleet = st.FleetDoc(assignments=doc)
+    published = bus.learner(ops.ROBOTS_ASSIGN, ln.RobotsAssign(doc=fleet)).robots  # plans, then stores
     return AssignmentsReply(assignments=doc, robots_updated=published)
 
 
@@ -104,6 +120,7 @@ def get_assignments(request: Request, user: Reader) -> st.FleetDoc:
 )
 def plan(request: Request, body: PlanIn, user: PlanUser) -> PlanReply:
     bus: GatewayBus = request.app.state.bus
+    at_most("tasks", "tasks", len(body.tasks), request.app.state.limits.tasks)
     v = bus.version(body.spec_id, body.version)
     planner = bus.planner(v.spec_id, v.version)
     table = planner.constraints().constraints
@@ -131,11 +148,19 @@ def plan(request: Request, body: PlanIn, user: PlanUser) -> PlanReply:
     tags=["sessions"],
     status_code=201,
     summary="Start a learning session (the reply carries the first query)",
-    description=roles_doc("session.create") + " Strategies and their parameters: GET /strategies.",
+    description=roles_doc("session.create")
+    + " Strategies and their parameters: GET /strategies. Naming robots (they drive the approved"
+    " paths) also needs fleet.assign (admin, fleet-manager).",
     response_model=ln.SessionView,
 )
 def create_session(request: Request, body: CreateSession, user: Starter) -> ln.SessionView:
     bus: GatewayBus = request.app.state.bus
+    limits = request.app.state.limits
+    at_most("tasks", "tasks", len(body.tasks), limits.tasks)
+    for task_id, robots in body.robots.items():
+        at_most(f"robots.{task_id[:40]}", "robots per task", len(robots), limits.robots_per_task)
+    if any(body.robots.values()) and not may(user.role, "fleet.assign"):
+        raise Forbidden(user.role, DESCRIPTIONS["fleet.assign"], ACTIONS["fleet.assign"])
     v = bus.version(body.spec_id, body.spec_version)
     tasks = resolve_tasks(bus, v.map_hash, body.tasks)
     req = ln.SessionCreate(

@@ -20,6 +20,7 @@ def add_parser(sub: Any, help_text: str) -> None:
     p = sub.add_parser("learner", help=help_text)
     add_bus_arguments(p)
     p.add_argument("--plan-timeout", type=float, default=60.0, help="seconds a planner worker may take per chunk")
+    p.add_argument("--threads", type=int, default=16, help="threads serving writes (answers, sessions, robots)")
     p.set_defaults(run=run)
 
 
@@ -33,12 +34,22 @@ def run(args: argparse.Namespace) -> int:
         service_session(cfg) as session,
         WorkerPool(session, cfg.site, timeout_s=args.plan_timeout, registry=registry) as pool,
     ):
-        service = LearnerService(session, cfg.site, pool, timeout_s=cfg.timeout_s, registry_=registry)
+        service = LearnerService(session, cfg.site, pool, timeout_s=cfg.timeout_s, user=cfg.user, registry_=registry)
         service.recover()
         announcements = session.declare_subscriber(keys.spec_versions_all(cfg.site), service.on_spec_version)
         try:
             metrics = RequestMetrics("learner", registry)
-            server = Server(session, routes(cfg.site, service.handlers()), name="learner", threads=4, metrics=metrics)
+            # Writes mostly wait for planner workers (the GIL is free meanwhile); each session has
+            # its own lock, so many threads let many sessions be answered at once, and reads
+            # (status, queries, robots' current paths) have threads of their own.
+            server = Server(
+                session,
+                routes(cfg.site, service.handlers()),
+                name="learner",
+                threads=args.threads,
+                read_threads=4,
+                metrics=metrics,
+            )
             with server, alive(session, cfg.site, "learner", "main"):
                 log.info("learner ready on site %s", cfg.site)
                 threading.Thread(target=service.sessions.heal, name="heal", daemon=True).start()

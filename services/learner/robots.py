@@ -1,41 +1,99 @@
-"""Robot paths on the bus: publish a path when it changes, and remember the last one per robot."""
+"""Robot paths on the bus: publish a path when it changes, remember the last one per robot, and
+keep that memory in spec_store so that it survives a restart of the learner.
+
+A robot asks ``.../learner/robots/current/<robot_id>`` for the path it should drive now (on
+start, say); the fleet view (``robots/paths``) lists every robot's last path. Records are
+written to spec_store by a background writer in batches, in the order they were published,
+so that a fan-out to a thousand robots is not held up by a thousand store writes.
+"""
 
 from __future__ import annotations
 
+import logging
+import queue
 import threading
 import time
+from collections.abc import Callable
 
 import numpy as np
 import zenoh
 from prometheus_client import CollectorRegistry, Counter
 
 from shared import keys
+from shared.contracts import store as st
 from shared.contracts.base import encode
-from shared.contracts.events import RobotNotice, RobotPathMsg
+from shared.contracts.common import RobotPathMsg
+from shared.contracts.events import RobotNotice
 from shared.contracts.learner import RobotRecord
 from shared.planning.task import PlanResult
+
+log = logging.getLogger(__name__)
+BATCH = 500
+
+
+def mark_of(spec_id: str, version: int, result: PlanResult) -> str:
+    """What a path was planned for: the same mark again means the robot drives that path already."""
+    return f"{spec_id}@{version}:{result.task_id}:{round(float(result.cost), 9)!r}"
+
+
+def record_of(stored: st.StoredRobotPath) -> RobotRecord:
+    p = stored.path
+    return RobotRecord(
+        robot_id=p.robot_id,
+        spec_id=p.spec_id,
+        spec_version=p.spec_version,
+        task_id=p.task_id,
+        duration_s=float(p.times[-1]) if p.times.size else 0.0,
+        reason=p.reason,
+        published_at=stored.published_at,
+        poses=np.round(p.poses[:, :2], 3).tolist(),
+    )
 
 
 class RobotPublisher:
     """The robot sink: puts each robot's path on ``.../robots/<robot_id>/path`` (an unchanged path
-    is not re-sent) and a notice on ``.../events/robot/<robot_id>`` for server push."""
+    is not re-sent) and a notice on ``.../events/robot/<robot_id>`` for server push.
 
-    def __init__(self, session: zenoh.Session, site: str, registry: CollectorRegistry | None = None) -> None:
+    ``persist`` stores a batch of records (spec_store's ``robots/put``); :meth:`load` gives the
+    publisher the stored ones back after a restart.
+    """
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        site: str,
+        registry: CollectorRegistry | None = None,
+        persist: Callable[[list[st.StoredRobotPath]], object] | None = None,
+    ) -> None:
         self.session, self.site = session, site
-        self._marks: dict[str, tuple[str, int, str, float]] = {}
-        self._last: dict[str, RobotRecord] = {}
+        self._stored: dict[str, st.StoredRobotPath] = {}
         self._guard = threading.Lock()
+        self._persist = persist
+        self._outbox: queue.Queue[st.StoredRobotPath | threading.Event] = queue.Queue()
+        self._writer: threading.Thread | None = None
+        if persist is not None:
+            self._writer = threading.Thread(target=self._write, name="robot-paths", daemon=True)
+            self._writer.start()
         self._count = (
             Counter("prefleet_robot_path_updates", "Robot path updates published", registry=registry)
             if registry
             else None
         )
 
+    def load(self, stored: list[st.StoredRobotPath]) -> None:
+        """Take back the records stored before a restart (newer ones in memory win)."""
+        with self._guard:
+            for s in stored:
+                mine = self._stored.get(s.path.robot_id)
+                if mine is None or mine.published_at < s.published_at:
+                    self._stored[s.path.robot_id] = s
+
     def publish(self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str) -> None:
         """Send ``result`` to ``robot_id`` unless it already drives that path."""
-        mark = (spec_id, version, result.task_id, round(result.cost, 9))
+        mark = mark_of(spec_id, version, result)
         with self._guard:
-            if self._marks.get(robot_id) == mark:
+            last = self._stored.get(robot_id)
+            if last is not None and last.mark == mark:
                 return
             msg = RobotPathMsg(
                 robot_id=robot_id,
@@ -46,23 +104,49 @@ class RobotPublisher:
                 poses=result.poses,
                 reason=reason,
             )
+            stored = self._stored[robot_id] = st.StoredRobotPath(path=msg, published_at=time.time(), mark=mark)
             self.session.put(keys.robot_path(self.site, robot_id), encode(msg))
-            self._marks[robot_id] = mark
-            record = self._last[robot_id] = RobotRecord(
-                robot_id=robot_id,
-                spec_id=spec_id,
-                spec_version=version,
-                task_id=result.task_id,
-                duration_s=float(result.travel_time),
-                reason=reason,
-                published_at=time.time(),
-                poses=np.round(result.poses[:, :2], 3).tolist(),
-            )
+        if self._persist is not None:
+            self._outbox.put(stored)
         if self._count is not None:
             self._count.inc()
-        self.session.put(keys.learner_event(self.site, "robot", robot_id), encode(RobotNotice(robot=record)))
+        self.session.put(keys.learner_event(self.site, "robot", robot_id), encode(RobotNotice(robot=record_of(stored))))
+
+    def current(self, robot_id: str) -> RobotPathMsg | None:
+        """The path ``robot_id`` should drive now (None: it was never sent one)."""
+        with self._guard:
+            s = self._stored.get(robot_id)
+        return s.path if s is not None else None
 
     def paths(self) -> list[RobotRecord]:
         """The last path sent to each robot, by robot id."""
         with self._guard:
-            return [self._last[r] for r in sorted(self._last)]
+            stored = [self._stored[r] for r in sorted(self._stored)]
+        return [record_of(s) for s in stored]
+
+    def flush(self, timeout: float = 10.0) -> bool:
+        """Wait until every record published so far is stored (tests, shutdown)."""
+        if self._writer is None:
+            return True
+        done = threading.Event()
+        self._outbox.put(done)
+        return done.wait(timeout)
+
+    def _write(self) -> None:
+        assert self._persist is not None
+        while True:
+            items = [self._outbox.get()]
+            while len(items) < BATCH:
+                try:
+                    items.append(self._outbox.get_nowait())
+                except queue.Empty:
+                    break
+            latest = {s.path.robot_id: s for s in items if isinstance(s, st.StoredRobotPath)}
+            if latest:  # a robot's newest record is enough
+                try:
+                    self._persist(list(latest.values()))
+                except Exception:  # the store is down: the paths stay in memory and answer robots
+                    log.exception("could not store %d robot path record(s)", len(latest))
+            for marker in items:
+                if isinstance(marker, threading.Event):
+                    marker.set()

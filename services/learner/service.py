@@ -2,8 +2,12 @@
 
 Adapters: spec_store's event logs and spec versions (typed calls), the planner pool (one
 :class:`~services.planner.dispatcher.PoolPlanner` per spec version), robot paths and change
-notices (Zenoh publications). Robots assigned in the fleet document are re-planned when a new
-version of their specification is announced.
+notices (Zenoh publications, the last path of every robot kept in spec_store). Robots assigned
+in the fleet document are re-planned when a new version of their specification is announced.
+
+Writes name their caller (the bus user the router authenticated, :mod:`shared.keys`). Only the
+gateway and the administrator may move robots: assign them, re-plan them, or name them in a
+session (the gateway checks its human caller's role for that).
 """
 
 from __future__ import annotations
@@ -18,21 +22,28 @@ from typing import Any
 import zenoh
 from prometheus_client import CollectorRegistry, Counter, Gauge
 
-from services.bus.rpc import BusClient
+from services.bus.rpc import BusClient, author_of
 from services.learner.robots import RobotPublisher
 from services.planner.dispatcher import PoolPlanner, WorkerPool
 from shared import keys
+from shared.contracts import events as ev
 from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import store as st
 from shared.contracts.base import Contract, decode, encode
 from shared.contracts.events import SessionNotice, SpecAnnouncement
-from shared.errors import NotFound
+from shared.errors import Forbidden, InvalidInput, NotFound
 from shared.learning import defaults, registry
-from shared.sessions.fleet import replan_assignments
+from shared.sessions.fleet import plan_assignments, replan_assignments
 from shared.sessions.service import SessionService
 
 log = logging.getLogger(__name__)
+ROBOT_MOVERS = ("gateway", "admin")  # bus users that may move robots
+
+
+def may_move_robots(caller: str) -> None:
+    if caller not in ROBOT_MOVERS:
+        raise Forbidden(caller, "move robots", ROBOT_MOVERS)
 
 
 class StoreEvents:
@@ -115,11 +126,14 @@ class LearnerService:
         pool: WorkerPool,
         *,
         timeout_s: float,
+        user: str = "learner",
         registry_: CollectorRegistry | None = None,
     ) -> None:
         self.session, self.site = session, site
-        self.store = BusClient(session, site, timeout_s)
-        self.robots = RobotPublisher(session, site, registry_)
+        self.store = BusClient(session, site, timeout_s, user=user)
+        self.robots = RobotPublisher(
+            session, site, registry_, lambda paths: self.store(ops.ROBOT_PATHS_PUT, st.RobotPathsPut(paths=paths))
+        )
         self.planners = PoolPlanners(pool)
         self.sessions = SessionService(
             events=StoreEvents(self.store),
@@ -134,29 +148,66 @@ class LearnerService:
             self._open = Gauge("prefleet_learner_sessions_open", "Open learning sessions", registry=registry_)
             self._answers = Counter("prefleet_learner_answers", "Answers received", registry=registry_)
 
-    def handlers(self) -> dict[ops.Op[Any, Any], Callable[[Any], Contract]]:
+    def handlers(self) -> dict[ops.Op[Any, Any], Callable[..., Contract]]:
+        """Every learner operation; a write's handler also gets its caller, robots/current its robot."""
         return {
             ops.SESSION_CREATE: self.create,
             ops.SESSION_STATUS: lambda r: self.sessions.status(r.session_id, detail=r.detail),
             ops.SESSION_ANSWER: self.answer,
-            ops.SESSION_ACCEPT: lambda r: ln.SessionAcceptReply(version=self.sessions.accept(r.session_id, r.author)),
+            ops.SESSION_ACCEPT: self.accept,
             ops.SESSION_REPORT: lambda r: self.sessions.report(r.session_id),
             ops.SESSION_LIST: lambda r: ln.SessionListReply(sessions=self.sessions.sessions()),
             ops.STRATEGIES: lambda r: ln.StrategyListReply(strategies=list(registry.STRATEGIES)),
-            ops.ROBOTS_REFRESH: lambda r: ln.RobotsRefreshReply(robots=self.replan(r.spec_id)),
+            ops.ROBOTS_REFRESH: self.refresh,
             ops.ROBOTS_PATHS: lambda r: ln.RobotPathsReply(robots=self.robots.paths()),
+            ops.ROBOTS_ASSIGN: self.assign,
+            ops.ROBOT_CURRENT: lambda r, robot: self.current(robot),
         }
 
     def _count_open(self) -> None:
         if self._open is not None:
             self._open.set(self.sessions.open_sessions)
 
-    def create(self, req: ln.SessionCreate) -> ln.SessionView:
+    def create(self, req: ln.SessionCreate, caller: str) -> ln.SessionView:
+        if any(req.robots.values()):
+            may_move_robots(caller)
         view = self.sessions.create(req)
         self._count_open()
         return view
 
-    def answer(self, req: ln.SessionAnswer) -> ln.SessionView:
+    def accept(self, req: ln.SessionAccept, caller: str) -> ln.SessionAcceptReply:
+        return ln.SessionAcceptReply(version=self.sessions.accept(req.session_id, author_of(req.author, caller)))
+
+    def refresh(self, req: ln.RobotsRefresh, caller: str) -> ln.RobotsRefreshReply:
+        may_move_robots(caller)
+        return ln.RobotsRefreshReply(robots=self.replan(req.spec_id))
+
+    def assign(self, req: ln.RobotsAssign, caller: str) -> ln.RobotsRefreshReply:
+        """Plan every assignment (refusing the document if one cannot be planned), store the
+        document, then send every robot its path: a refused document changes nothing."""
+        may_move_robots(caller)
+        robots = [a.robot_id for a in req.doc.assignments]
+        if len(set(robots)) != len(robots):
+            raise InvalidInput(
+                "assignments", "each robot assigned once", sorted({r for r in robots if robots.count(r) > 1})
+            )
+        planned = []
+        for spec_id in dict.fromkeys(a.spec_id for a in req.doc.assignments):
+            v = self.store(ops.SPEC_GET, st.SpecGet(spec_id=spec_id))
+            planned.append((v, plan_assignments(req.doc, v, self.planners.planner(spec_id, v.version))))
+        self.store(ops.FLEET_PUT, st.FleetPut(name=defaults.FLEET_DOC, doc=req.doc))
+        reason = "assigned"
+        for v, results in planned:
+            for robot_id, result in results:
+                self.robots.publish(
+                    robot_id, v.spec_id, v.version, result, f"{reason}: spec {v.spec_id} version {v.version}"
+                )
+        return ln.RobotsRefreshReply(robots=sum(len(r) for _, r in planned))
+
+    def current(self, robot_id: str) -> ev.RobotCurrentReply:
+        return ev.RobotCurrentReply(path=self.robots.current(robot_id))
+
+    def answer(self, req: ln.SessionAnswer, caller: str) -> ln.SessionView:
         view = self.sessions.answer(req.session_id, req.iteration, req.choice)
         if self._answers is not None:
             self._answers.inc()
@@ -164,6 +215,8 @@ class LearnerService:
         return view
 
     def recover(self) -> int:
+        """Take back the robots' last paths and every session from spec_store."""
+        self.robots.load(self.store(ops.ROBOT_PATHS_GET, st.RobotPathsGet()).paths)
         n = self.sessions.replay()
         self._count_open()
         log.info("recovered %d learning session(s); %d quarantined", n, len(self.sessions.quarantined))

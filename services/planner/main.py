@@ -34,7 +34,7 @@ def run(args: argparse.Namespace) -> int:
     serve_metrics(registry, args.metrics_port)
     with service_session(cfg) as session:
         cache = PlannerCache(
-            *store_fetchers(BusClient(session, cfg.site, cfg.timeout_s)), max_bytes=args.cache_mb * 2**20
+            *store_fetchers(BusClient(session, cfg.site, cfg.timeout_s, user=cfg.user)), max_bytes=args.cache_mb * 2**20
         )
         handlers = PlannerOps(cache, registry).handlers()
         metrics = RequestMetrics("planner", registry)

@@ -1,20 +1,29 @@
-"""``prefleet robots --count N``: N simulated robots that log and record the paths they receive."""
+"""``prefleet robots --count N``: N simulated robots that log and record the paths they receive.
+
+On start each robot subscribes to its path key and then asks the learner for the path it
+should drive now (``.../learner/robots/current/<robot_id>``), so that a restarted robot drives
+on at once instead of waiting for the next change.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
 import queue
+import threading
 import time
 from pathlib import Path
 from typing import Any
 
 import zenoh
 
+from services.bus.rpc import BusClient
 from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log, service_session, setup_logging
 from shared import keys
-from shared.contracts.base import decode
-from shared.contracts.events import RobotPathMsg
+from shared.contracts import ops
+from shared.contracts.base import decode, encode
+from shared.contracts.events import RobotCurrent, RobotPathMsg
+from shared.errors import PrefleetError, Unavailable
 
 
 def add_parser(sub: Any, help_text: str) -> None:
@@ -41,6 +50,30 @@ def record_line(msg: RobotPathMsg) -> dict[str, Any]:
     }
 
 
+def ask_current(
+    call: BusClient, robots: list[str], inbox: queue.Queue[bytes], stop: threading.Event, attempts: int = 60
+) -> None:
+    """Ask the learner for each robot's current path until it answers (it may start later)."""
+    pending = list(robots)
+    for _ in range(attempts):
+        left = []
+        for robot in pending:
+            try:
+                reply = call(ops.ROBOT_CURRENT, RobotCurrent(), subject=robot)
+            except Unavailable:
+                left.append(robot)
+                continue
+            except PrefleetError as exc:
+                log.warning("%s: no current path: %s", robot, exc.message)
+                continue
+            if reply.path is not None:
+                inbox.put(encode(reply.path))
+        pending = left
+        if not pending or stop.wait(1.0):
+            return
+    log.warning("the learner did not tell %s their current paths", ", ".join(pending))
+
+
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.log_level)
     if args.count < 1:
@@ -55,6 +88,10 @@ def run(args: argparse.Namespace) -> int:
             session.declare_subscriber(keys.robot_path(cfg.site, r), lambda s: inbox.put(s.payload.to_bytes()))
             for r in robots
         ]
+        call = BusClient(session, cfg.site, min(cfg.timeout_s, 5.0), user=cfg.user)
+        threading.Thread(
+            target=ask_current, args=(call, robots, inbox, shutdown.event), name="current-paths", daemon=True
+        ).start()
         try:
             with alive(session, cfg.site, "robots", args.prefix):
                 log.info("robots %s listening on site %s", ", ".join(robots), cfg.site)

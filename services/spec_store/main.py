@@ -10,7 +10,16 @@ from prometheus_client import CollectorRegistry
 
 from services.bus.rpc import Server, routes
 from services.metrics import RequestMetrics, serve_metrics
-from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log, service_session, setup_logging
+from services.runtime import (
+    Shutdown,
+    add_bus_arguments,
+    alive,
+    bus_config,
+    limits_of,
+    log,
+    service_session,
+    setup_logging,
+)
 from services.spec_store.repository import SqliteRepository
 from services.spec_store.service import SpecStoreService
 
@@ -32,9 +41,14 @@ def run(args: argparse.Namespace) -> int:
     serve_metrics(registry, args.metrics_port)
     try:
         with service_session(cfg) as session:
-            service = SpecStoreService(repo, session, cfg.site, registry)
+            service = SpecStoreService(repo, session, cfg.site, registry, limits_of(args))
             server = Server(
-                session, routes(cfg.site, service.handlers()), name="spec_store", threads=2, metrics=metrics
+                session,
+                routes(cfg.site, service.handlers()),
+                name="spec_store",
+                threads=2,
+                read_threads=2,
+                metrics=metrics,
             )
             with server, alive(session, cfg.site, "spec_store", "main"):
                 log.info("spec_store ready: %s, site %s", repo.path, cfg.site)

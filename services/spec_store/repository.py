@@ -62,6 +62,9 @@ MIGRATIONS: tuple[str, ...] = (
     ALTER TABLE maps ADD COLUMN lattice TEXT NOT NULL DEFAULT '{LEGACY_LATTICE}';
     ALTER TABLE spec_versions ADD COLUMN lattice TEXT NOT NULL DEFAULT '{LEGACY_LATTICE}';
     """,
+    """
+    CREATE TABLE robot_paths (robot_id TEXT PRIMARY KEY, record BLOB NOT NULL, published_at REAL NOT NULL);
+    """,
 )
 
 
@@ -124,6 +127,8 @@ class SpecRepository(Protocol):
     def sessions(self) -> list[tuple[str, str, int]]: ...
     def put_fleet(self, name: str, doc: dict[str, Any]) -> None: ...
     def get_fleet(self, name: str) -> dict[str, Any]: ...
+    def put_robot_paths(self, records: list[tuple[str, float, bytes]]) -> None: ...
+    def robot_paths(self) -> list[bytes]: ...
 
 
 def _now() -> str:
@@ -370,3 +375,17 @@ class SqliteRepository:
             raise NotFound("fleet", name)
         result: dict[str, Any] = json.loads(row[0])
         return result
+
+    # -- robots' last paths ----------------------------------------------------------------
+    def put_robot_paths(self, records: list[tuple[str, float, bytes]]) -> None:
+        """Keep each robot's newest record: (robot id, published at (s since the epoch), record)."""
+        with self._tx() as db:
+            db.executemany(
+                "INSERT INTO robot_paths VALUES (?, ?, ?) ON CONFLICT(robot_id) DO UPDATE SET"
+                " record = excluded.record, published_at = excluded.published_at"
+                " WHERE excluded.published_at >= robot_paths.published_at",
+                [(r, b, t) for r, t, b in records],
+            )
+
+    def robot_paths(self) -> list[bytes]:
+        return [bytes(r[0]) for r in self._db.execute("SELECT record FROM robot_paths ORDER BY robot_id")]

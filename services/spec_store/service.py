@@ -1,7 +1,8 @@
 """spec_store on the bus: each operation takes its typed request, calls the repository, replies.
 
-Specifications and lattices are validated against their map before anything is written;
-every new version is announced on ``prefleet/@v1/<site>/spec/<spec_id>/<version>``.
+Specifications and lattices are validated against their map (and :mod:`shared.limits`) before
+anything is written; every new version is announced on
+``prefleet/@v1/<site>/spec/<spec_id>/<version>``. Every write knows its authenticated caller.
 """
 
 from __future__ import annotations
@@ -12,15 +13,17 @@ from typing import Any
 import zenoh
 from prometheus_client import CollectorRegistry, Counter
 
+from services.bus.rpc import author_of
 from services.spec_store.repository import SpecRepository, SpecVersion
 from shared import keys
 from shared.contracts import ops
 from shared.contracts import store as st
-from shared.contracts.base import Contract, encode
+from shared.contracts.base import Contract, decode, encode
 from shared.contracts.common import GridMsg, LatticeSettings
 from shared.contracts.events import SpecAnnouncement
 from shared.errors import NotFound
 from shared.lattice.config import LatticeConfig
+from shared.limits import DEFAULT_LIMITS, Limits, at_most
 from shared.rules.diff import diff_specs
 from shared.rules.geojson import spec_from_geojson
 
@@ -50,9 +53,15 @@ class SpecStoreService:
     """The request handlers of spec_store for one site."""
 
     def __init__(
-        self, repo: SpecRepository, session: zenoh.Session, site: str, registry: CollectorRegistry | None = None
+        self,
+        repo: SpecRepository,
+        session: zenoh.Session,
+        site: str,
+        registry: CollectorRegistry | None = None,
+        limits: Limits = DEFAULT_LIMITS,
     ) -> None:
         self.repo = repo
+        self.limits = limits
         self.session = session
         self.site = site
         self._written = (
@@ -61,7 +70,7 @@ class SpecStoreService:
             else None
         )
 
-    def handlers(self) -> dict[ops.Op[Any, Any], Callable[[Any], Contract]]:
+    def handlers(self) -> dict[ops.Op[Any, Any], Callable[..., Contract]]:
         return {
             ops.MAP_PUT: self.map_put,
             ops.MAP_GET: self.map_get,
@@ -76,6 +85,8 @@ class SpecStoreService:
             ops.LOG_SESSIONS: self.log_sessions,
             ops.FLEET_PUT: self.fleet_put,
             ops.FLEET_GET: self.fleet_get,
+            ops.ROBOT_PATHS_PUT: self.robot_paths_put,
+            ops.ROBOT_PATHS_GET: self.robot_paths_get,
         }
 
     def _announce(self, v: SpecVersion) -> st.SpecVersionMsg:
@@ -87,9 +98,10 @@ class SpecStoreService:
 
     def _validated(self, map_hash: str, geojson: dict[str, Any]) -> None:
         grid = self.repo.get_map(map_hash)
-        spec_from_geojson(geojson, bounds=grid.bounds)
+        spec_from_geojson(geojson, bounds=grid.bounds, limits=self.limits)
 
-    def map_put(self, req: st.MapPut) -> st.MapPutReply:
+    def map_put(self, req: st.MapPut, caller: str) -> st.MapPutReply:
+        at_most("map.cells", "cells", req.map.cells.size, self.limits.map_cells)
         grid = req.map.grid()
         lattice = checked_lattice(req.lattice) if req.lattice is not None else None
         if lattice is None and not self._has_map(grid.content_hash()):
@@ -110,27 +122,27 @@ class SpecStoreService:
         lattice = LatticeSettings.model_validate(self.repo.map_lattice(req.map_hash), strict=False)
         return st.MapGetReply(map=GridMsg.of(grid), lattice=lattice)
 
-    def spec_create(self, req: st.SpecCreate) -> st.SpecVersionMsg:
+    def spec_create(self, req: st.SpecCreate, caller: str) -> st.SpecVersionMsg:
         self._validated(req.map_hash, req.geojson)
         lattice = checked_lattice(req.lattice) if req.lattice is not None else self.repo.map_lattice(req.map_hash)
         v = self.repo.create_spec(
             req.spec_id,
             map_hash=req.map_hash,
             geojson=req.geojson,
-            author=req.author,
+            author=author_of(req.author, caller),
             message=req.message,
             lattice=lattice,
         )
         return self._announce(v)
 
-    def spec_update(self, req: st.SpecUpdate) -> st.SpecVersionMsg:
+    def spec_update(self, req: st.SpecUpdate, caller: str) -> st.SpecVersionMsg:
         current = self.repo.get_spec(req.spec_id)
         self._validated(current.map_hash, req.geojson)
         v = self.repo.add_version(
             req.spec_id,
             base_version=req.base_version,
             geojson=req.geojson,
-            author=req.author,
+            author=author_of(req.author, caller),
             message=req.message,
             weights=tuple(req.weights) if req.weights is not None else None,
             lattice=checked_lattice(req.lattice) if req.lattice is not None else None,
@@ -149,21 +161,21 @@ class SpecStoreService:
         d = diff_specs(spec_from_geojson(va.geojson), spec_from_geojson(vb.geojson))
         return st.SpecDiffReply(added=list(d.added), removed=list(d.removed), changed=list(d.changed))
 
-    def spec_revert(self, req: st.SpecRevert) -> st.SpecVersionMsg:
+    def spec_revert(self, req: st.SpecRevert, caller: str) -> st.SpecVersionMsg:
         target = self.repo.get_spec(req.spec_id, req.to_version)
         latest = self.repo.get_spec(req.spec_id)
         v = self.repo.add_version(
             req.spec_id,
             base_version=latest.version,
             geojson=target.geojson,
-            author=req.author,
+            author=author_of(req.author, caller),
             message=req.message or f"revert to version {target.version}",
             weights=target.weights,
             lattice=target.lattice,
         )
         return self._announce(v)
 
-    def log_append(self, req: st.LogAppend) -> st.LogAppendReply:
+    def log_append(self, req: st.LogAppend, caller: str) -> st.LogAppendReply:
         seq, created = self.repo.append_event(req.session_id, req.idem_key, req.kind, req.body)
         return st.LogAppendReply(seq=seq, created=created)
 
@@ -181,9 +193,16 @@ class SpecStoreService:
             sessions=[st.LoggedSession(session_id=s, last_kind=k, events=n) for s, k, n in self.repo.sessions()]
         )
 
-    def fleet_put(self, req: st.FleetPut) -> st.Ok:
+    def fleet_put(self, req: st.FleetPut, caller: str) -> st.Ok:
         self.repo.put_fleet(req.name, req.doc.model_dump(mode="json"))
         return st.Ok()
+
+    def robot_paths_put(self, req: st.RobotPathsPut, caller: str) -> st.Ok:
+        self.repo.put_robot_paths([(p.path.robot_id, p.published_at, encode(p)) for p in req.paths])
+        return st.Ok()
+
+    def robot_paths_get(self, req: st.RobotPathsGet) -> st.RobotPathsGetReply:
+        return st.RobotPathsGetReply(paths=[decode(b, st.StoredRobotPath) for b in self.repo.robot_paths()])
 
     def fleet_get(self, req: st.FleetGet) -> st.FleetGetReply:
         return st.FleetGetReply(doc=st.FleetDoc.model_validate(self.repo.get_fleet(req.name), strict=False))

@@ -94,6 +94,18 @@ class PlanResultMsg(Contract):
         )
 
 
+class RobotPathMsg(Contract):
+    """What a robot receives: the path to drive, and why it changed."""
+
+    robot_id: Id
+    spec_id: Id
+    spec_version: int
+    task_id: str
+    times: Floats = Field(description="seconds from the start, one per pose")
+    poses: Floats2 = Field(description="(n, 4): x m, y m, heading rad, speed m/s")
+    reason: str
+
+
 class PointOfInterestMsg(Contract):
     name: Annotated[str, Field(min_length=1, max_length=200)]
     x: Coordinate

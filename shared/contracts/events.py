@@ -6,8 +6,8 @@ from typing import Literal
 
 from pydantic import Field
 
-from shared.contracts.base import Contract, Floats, Floats2
-from shared.contracts.common import Id
+from shared.contracts.base import Contract
+from shared.contracts.common import Id, RobotPathMsg
 from shared.contracts.learner import RobotRecord, SessionView
 
 
@@ -18,18 +18,6 @@ class SpecAnnouncement(Contract):
     version: int
     map_hash: str
     author: str
-
-
-class RobotPathMsg(Contract):
-    """What a robot receives: the path to drive, and why it changed."""
-
-    robot_id: Id
-    spec_id: Id
-    spec_version: int
-    task_id: str
-    times: Floats = Field(description="seconds from the start, one per pose")
-    poses: Floats2 = Field(description="(n, 4): x m, y m, heading rad, speed m/s")
-    reason: str
 
 
 class SessionNotice(Contract):
@@ -45,8 +33,26 @@ class SessionNotice(Contract):
     view: SessionView
 
 
+class RobotCurrent(Contract):
+    """A robot asks for the path it should drive now (the robot is the last segment of the key)."""
+
+
+class RobotCurrentReply(Contract):
+    path: RobotPathMsg | None = Field(description="none: the robot has no path yet")
+
+
 class RobotNotice(Contract):
     """A robot was sent a new path."""
 
     kind: Literal["robot"] = "robot"
     robot: RobotRecord
+
+
+__all__ = [  # RobotPathMsg lives in common (spec_store stores it) and is found here too
+    "RobotCurrent",
+    "RobotCurrentReply",
+    "RobotNotice",
+    "RobotPathMsg",
+    "SessionNotice",
+    "SpecAnnouncement",
+]

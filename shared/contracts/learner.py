@@ -8,7 +8,7 @@ from pydantic import Field
 
 from shared.contracts.base import Contract
 from shared.contracts.common import ConstraintInfo, Id, Name, TaskMsg, Version
-from shared.contracts.store import SpecVersionMsg
+from shared.contracts.store import FleetDoc, SpecVersionMsg
 
 Choice = Literal["a", "b", "same"]
 
@@ -170,6 +170,13 @@ class RobotsRefresh(Contract):
 
 class RobotsRefreshReply(Contract):
     robots: int
+
+
+class RobotsAssign(Contract):
+    """A new fleet document: every task is planned before it is stored and the robots are sent
+    their paths, so that a document with a task that cannot be planned changes nothing."""
+
+    doc: FleetDoc
 
 
 class RobotRecord(Contract):

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Generic, Literal, TypeVar
 
+from shared.contracts import events as ev
 from shared.contracts import learner as ln
 from shared.contracts import planner as pl
 from shared.contracts import store as st
@@ -22,13 +23,23 @@ Service = Literal["store", "planner", "learner"]
 
 @dataclass(frozen=True)
 class Op(Generic[Req, Rep]):
-    """One request/reply operation of a service; ``writes``: it may change stored state."""
+    """One request/reply operation of a service; ``writes``: it may change stored state.
+
+    ``subject`` says what the last segment of the operation's key names (:mod:`shared.keys`):
+    the bus user who calls a write (``caller``: ``.../<op>/by/<user>``, so that the router's
+    access rules authenticate it), or the id a read is about (``robot_id``: ``.../<op>/<id>``).
+    """
 
     service: Service
     name: str
     request: type[Req]
     reply: type[Rep]
     writes: bool = False
+    keyed_by: str | None = None
+
+    @property
+    def subject(self) -> str | None:
+        return "caller" if self.writes else self.keyed_by
 
 
 MAP_PUT = Op("store", "map/put", st.MapPut, st.MapPutReply, writes=True)
@@ -44,6 +55,8 @@ LOG_READ = Op("store", "log/read", st.LogRead, st.LogReadReply)
 LOG_SESSIONS = Op("store", "log/sessions", st.LogSessions, st.LogSessionsReply)
 FLEET_PUT = Op("store", "fleet/put", st.FleetPut, st.Ok, writes=True)
 FLEET_GET = Op("store", "fleet/get", st.FleetGet, st.FleetGetReply)
+ROBOT_PATHS_PUT = Op("store", "robots/put", st.RobotPathsPut, st.Ok, writes=True)
+ROBOT_PATHS_GET = Op("store", "robots/get", st.RobotPathsGet, st.RobotPathsGetReply)
 
 PLAN = Op("planner", "plan", pl.PlanBatch, pl.PlanBatchReply)
 CONSTRAINTS = Op("planner", "constraints", pl.ConstraintsGet, pl.ConstraintsReply)
@@ -59,6 +72,8 @@ SESSION_LIST = Op("learner", "session/list", ln.SessionList, ln.SessionListReply
 STRATEGIES = Op("learner", "strategies", ln.StrategyList, ln.StrategyListReply)
 ROBOTS_REFRESH = Op("learner", "robots/refresh", ln.RobotsRefresh, ln.RobotsRefreshReply, writes=True)
 ROBOTS_PATHS = Op("learner", "robots/paths", ln.RobotPaths, ln.RobotPathsReply)
+ROBOTS_ASSIGN = Op("learner", "robots/assign", ln.RobotsAssign, ln.RobotsRefreshReply, writes=True)
+ROBOT_CURRENT = Op("learner", "robots/current", ev.RobotCurrent, ev.RobotCurrentReply, keyed_by="robot_id")
 
 OPS: tuple[Op[Contract, Contract], ...] = (
     MAP_PUT,
@@ -74,6 +89,8 @@ OPS: tuple[Op[Contract, Contract], ...] = (
     LOG_SESSIONS,
     FLEET_PUT,
     FLEET_GET,
+    ROBOT_PATHS_PUT,
+    ROBOT_PATHS_GET,
     PLAN,
     CONSTRAINTS,
     EVALUATE,
@@ -87,11 +104,17 @@ OPS: tuple[Op[Contract, Contract], ...] = (
     STRATEGIES,
     ROBOTS_REFRESH,
     ROBOTS_PATHS,
+    ROBOTS_ASSIGN,
+    ROBOT_CURRENT,
 )  # type: ignore[assignment]
 
 
 def op_names(service: Service) -> tuple[str, ...]:
     return tuple(op.name for op in OPS if op.service == service)
+
+
+def op_named(service: Service, name: str) -> Op[Contract, Contract]:
+    return next(op for op in OPS if op.service == service and op.name == name)
 
 
 EVENTS: dict[str, type[Contract]] = {

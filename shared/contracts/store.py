@@ -7,7 +7,7 @@ from typing import Annotated, Any
 from pydantic import Field
 
 from shared.contracts.base import Contract
-from shared.contracts.common import GridMsg, Id, LatticeSettings, MapHash, Name, TaskMsg, Text, Version
+from shared.contracts.common import GridMsg, Id, LatticeSettings, MapHash, Name, RobotPathMsg, TaskMsg, Text, Version
 
 GeoJson = Annotated[dict[str, Any], Field(description="a GeoJSON FeatureCollection of rules, map-frame metres")]
 Weights = Annotated[list[float], Field(max_length=100_000)]
@@ -169,3 +169,24 @@ class FleetGetReply(Contract):
 
 class Ok(Contract):
     ok: bool = True
+
+
+class StoredRobotPath(Contract):
+    """The last path sent to a robot, as stored: the message, when, and what it was planned for
+    (spec, version, task and cost: a path planned for the same again is not re-sent)."""
+
+    path: RobotPathMsg
+    published_at: float
+    mark: Annotated[str, Field(max_length=400)]
+
+
+class RobotPathsPut(Contract):
+    paths: Annotated[list[StoredRobotPath], Field(max_length=10_000)]
+
+
+class RobotPathsGet(Contract):
+    pass
+
+
+class RobotPathsGetReply(Contract):
+    paths: list[StoredRobotPath]

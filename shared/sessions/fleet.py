@@ -5,15 +5,17 @@ from __future__ import annotations
 import numpy as np
 
 from shared.contracts.store import FleetDoc, SpecVersionMsg
+from shared.planning.task import PlanResult
 from shared.sessions.ports import RobotSink, SessionPlanner
 
 
-def replan_assignments(doc: FleetDoc, version: SpecVersionMsg, planner: SessionPlanner, robots: RobotSink) -> int:
-    """Plan every robot assigned to ``version``'s spec under its weights (the written spec's ``w0``
-    when it has none yet, thesis 5.2.2) and send each its path; returns how many were planned."""
+def plan_assignments(doc: FleetDoc, version: SpecVersionMsg, planner: SessionPlanner) -> list[tuple[str, PlanResult]]:
+    """Each robot assigned to ``version``'s spec with its optimal path under the version's weights
+    (the written spec's ``w0`` when it has none yet, thesis 5.2.2), in the document's order.
+    Raises the planner's error (a blocked start, an unreachable goal) for the first bad task."""
     chosen = [a for a in doc.assignments if a.spec_id == version.spec_id]
     if not chosen:
-        return 0
+        return []
     table = planner.constraints().constraints
     w = (
         np.array(version.weights, dtype=np.float64)
@@ -21,7 +23,14 @@ def replan_assignments(doc: FleetDoc, version: SpecVersionMsg, planner: SessionP
         else np.array([c.initial for c in table], dtype=np.float64)
     )
     [results] = planner.plan_batch([a.task.task() for a in chosen], w[None, :])
+    return [(a.robot_id, r) for a, r in zip(chosen, results, strict=True)]
+
+
+def replan_assignments(doc: FleetDoc, version: SpecVersionMsg, planner: SessionPlanner, robots: RobotSink) -> int:
+    """Plan every robot assigned to ``version``'s spec and send each its path (an unchanged path
+    is not re-sent); returns how many were planned."""
+    planned = plan_assignments(doc, version, planner)
     reason = f"spec {version.spec_id} version {version.version}"
-    for a, r in zip(chosen, results, strict=True):
-        robots.publish(a.robot_id, version.spec_id, version.version, r, reason)
-    return len(chosen)
+    for robot_id, r in planned:
+        robots.publish(robot_id, version.spec_id, version.version, r, reason)
+    return len(planned)

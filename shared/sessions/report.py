@@ -24,6 +24,12 @@ def _brief(r: PlanResult, constraints: list[ConstraintInfo]) -> PathBrief:
     return PathBrief(travel_time=float(r.travel_time), violations=broken, poses=np.round(r.poses[:, :2], 3).tolist())
 
 
+def _ratio(paths: list[PlanResult], fastest_mean_s: float) -> float:
+    """Mean duration over the fastest mean; 1 when every task is already at its goal (0 / 0)."""
+    mean = float(np.mean([r.travel_time for r in paths]))
+    return mean / fastest_mean_s if fastest_mean_s > 0 else 1.0
+
+
 def session_report(state: SessionState, planner: SessionPlanner, estimate: FloatArray) -> SessionReport:
     """Before/after figures of one session, planned on the session's spec version.
 
@@ -65,10 +71,7 @@ def session_report(state: SessionState, planner: SessionPlanner, estimate: Float
     return SessionReport(
         session_id=state.config.session_id,
         iteration=state.answers,
-        time_ratio=BeforeAfter(
-            before=float(np.mean([r.travel_time for r in before])) / fast,
-            after=float(np.mean([r.travel_time for r in after])) / fast,
-        ),
+        time_ratio=BeforeAfter(before=_ratio(before, fast), after=_ratio(after, fast)),
         entropy_ratio=BeforeAfter(before=eta_before, after=eta_after),
         tasks=rows,
         tasks_converged=converged,

@@ -159,6 +159,9 @@ class SessionService:
         tasks = tuple(t.task() for t in req.tasks)
         if len({t.task_id for t in tasks}) != len(tasks):
             raise InvalidInput("tasks", "distinct task ids")
+        for i, t in enumerate(tasks):
+            if (t.start.x, t.start.y) == (t.goal.x, t.goal.y):
+                raise InvalidInput(f"tasks[{i}].goal", "a goal apart from the start (else nothing to ask about)")
         unknown = set(req.robots) - {t.task_id for t in tasks}
         if unknown:
             raise InvalidInput("robots", "task ids of this session", sorted(unknown))

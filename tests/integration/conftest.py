@@ -47,7 +47,7 @@ class Fleet:
     procs: list[Proc] = field(default_factory=list)
 
     def call(self, timeout: float = 10.0) -> BusClient:
-        return BusClient(self.session, SITE, timeout)
+        return BusClient(self.session, SITE, timeout, user="admin")
 
     def bus_args(self, user: str) -> list[str]:
         """Bus arguments of a service logged in as ``user``."""

@@ -68,21 +68,24 @@ def barrier(session: zenoh.Session) -> None:
     list(session.get(keys.learner(SITE, "session/list"), payload=pack({}), timeout=5))
 
 
-def refuse(key: str, *allowed: str) -> list[tuple[str, str, bool]]:
-    return [(key, user, user in allowed) for user in USERS]
+def refuse(service: str, op: str, *allowed: str) -> list[tuple[str, str, bool]]:
+    key = keys.store if service == "store" else keys.learner
+    return [(key(SITE, op, user), user, user in allowed) for user in USERS]
 
 
 STORE_WRITES = [
-    *refuse(keys.store(SITE, "spec/create"), "gateway", "admin"),
-    *refuse(keys.store(SITE, "spec/update"), "gateway", "learner", "admin"),
-    *refuse(keys.store(SITE, "spec/revert"), "gateway", "admin"),
-    *refuse(keys.store(SITE, "fleet/put"), "gateway", "admin"),
-    *refuse(keys.store(SITE, "map/put"), "gateway", "admin"),
-    *refuse(keys.store(SITE, "log/append"), "learner", "admin"),
-    *refuse(keys.learner(SITE, "session/create"), "gateway", "admin"),
-    *refuse(keys.learner(SITE, "session/answer"), "gateway", "admin"),
-    *refuse(keys.learner(SITE, "session/accept"), "gateway", "admin"),
-    *refuse(keys.learner(SITE, "robots/refresh"), "gateway", "admin"),
+    *refuse("store", "spec/create", "gateway", "admin"),
+    *refuse("store", "spec/update", "gateway", "learner", "admin"),
+    *refuse("store", "spec/revert", "gateway", "admin"),
+    *refuse("store", "fleet/put", "learner", "admin"),
+    *refuse("store", "robots/put", "learner", "admin"),
+    *refuse("store", "map/put", "gateway", "admin"),
+    *refuse("store", "log/append", "learner", "admin"),
+    *refuse("learner", "session/create", "gateway", "admin"),
+    *refuse("learner", "session/answer", "gateway", "admin"),
+    *refuse("learner", "session/accept", "gateway", "admin"),
+    *refuse("learner", "robots/refresh", "gateway", "admin"),
+    *refuse("learner", "robots/assign", "gateway", "admin"),
 ]
 
 
@@ -93,6 +96,26 @@ def test_only_the_writing_roles_reach_a_write(
     fleet: Fleet, as_user: dict[str, zenoh.Session], key: str, user: str, allowed: bool
 ) -> None:
     assert reaches(as_user[user], key) == allowed
+
+
+@pytest.mark.parametrize("op", ["spec/create", "log/append", "fleet/put"])
+def test_no_user_reaches_a_write_in_another_users_name(
+    fleet: Fleet, as_user: dict[str, zenoh.Session], op: str
+) -> None:
+    for user in USERS:
+        for other in USERS:
+            if other != user:
+                assert not reaches(as_user[user], keys.store(SITE, op, other)), (user, other)
+
+
+def test_a_version_records_its_human_author_and_the_authenticated_caller(
+    fleet: Fleet, as_user: dict[str, zenoh.Session]
+) -> None:
+    wh = fleet.call()(ops.SPEC_GET, st.SpecGet(spec_id="wh"))
+    create = st.SpecCreate(spec_id="authored", map_hash=wh.map_hash, geojson=wh.geojson, author="ann", message="m")
+    v = BusClient(as_user["gateway"], SITE, 10, user="gateway")(ops.SPEC_CREATE, create)
+    assert v.author == "ann via gateway"
+    assert fleet.call()(ops.SPEC_GET, st.SpecGet(spec_id="authored")).author == "ann via gateway"
 
 
 def test_a_forged_spec_version_with_a_valid_body_changes_nothing(
@@ -108,10 +131,11 @@ def test_a_forged_spec_version_with_a_valid_body_changes_nothing(
         weights=[0.0] * 8,
     )
     for user in ("planner", "robots", "spec_store"):
-        with pytest.raises(Unavailable):
-            BusClient(as_user[user], SITE, 5)(ops.SPEC_UPDATE, forged)
+        for name in (user, "gateway", "learner"):  # in its own name, or posing as a writer
+            with pytest.raises(Unavailable):
+                BusClient(as_user[user], SITE, 5, user=name)(ops.SPEC_UPDATE, forged)
     after = fleet.call()(ops.SPEC_LIST, st.SpecList(spec_id="wh")).versions
-    assert [v.version for v in after] == [before.version] and after[0].author == before.author
+    assert after[-1].version == before.version and after[-1].author == before.author
 
 
 def test_no_client_connects_without_the_right_login_and_certificate(fleet: Fleet, tmp_path: Path) -> None:
@@ -237,7 +261,7 @@ def test_only_spec_store_answers_on_its_queryables(fleet: Fleet, as_user: dict[s
             barrier(as_user[u])
         for _ in range(10):
             got = fleet.call()(ops.SPEC_GET, st.SpecGet(spec_id="wh"))
-            assert got.author == "t" and got.version == 1
+            assert got.author == "t via admin" and got.version == 1
         assert asked.empty()
     finally:
         for r in rogues:

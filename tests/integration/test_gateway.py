@@ -37,7 +37,7 @@ def test_spec_lifecycle_plan_and_session_over_http(fleet: Fleet) -> None:
         ),
         201,
     )
-    assert spec["version"] == 1 and spec["author"] == "dev-fleet-manager"
+    assert spec["version"] == 1 and spec["author"] == "dev-fleet-manager via gateway"
     pois = [p["name"] for p in m["points_of_interest"]]
     plan = ok(c.post("/plan", json={"spec_id": "wh", "tasks": [{"from": pois[0], "to": pois[5]}]}, headers=OPERATOR))
     [path] = plan["paths"]

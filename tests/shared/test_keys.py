@@ -2,18 +2,25 @@ import pytest
 import zenoh
 
 from shared import keys
+from shared.contracts.ops import op_named
 from shared.errors import InvalidInput
+
+
+def subject(service: str, op: str) -> str | None:
+    kind = op_named(service, op).subject  # type: ignore[arg-type]
+    return {"caller": "gateway", "robot_id": "robot-1", None: None}[kind]
 
 
 def every_key() -> list[str]:
     s = "site-a"
     return [
-        *(keys.store(s, op) for op in keys.STORE_OPS),
+        *(keys.store(s, op, subject("store", op)) for op in keys.STORE_OPS),
         keys.store_all(s),
         keys.spec_version(s, "spec1", 3),
         keys.spec_versions_all(s),
         *(keys.planner(s, "w-1", op) for op in keys.PLANNER_OPS),
-        *(keys.learner(s, op) for op in keys.LEARNER_OPS),
+        *(keys.learner(s, op, subject("learner", op)) for op in keys.LEARNER_OPS),
+        *(keys.learner(s, op, keys.ANY) for op in keys.LEARNER_OPS if subject("learner", op)),
         keys.learner_all(s),
         keys.alive(s, "planner", "w-1"),
         keys.alive_all(s, "planner"),
@@ -46,3 +53,18 @@ def test_unknown_operations_and_versions_are_refused() -> None:
         keys.store("s", "drop/everything")
     with pytest.raises(InvalidInput):
         keys.spec_version("s", "spec", 0)
+
+
+def test_a_write_names_its_caller_last_and_a_read_has_no_caller() -> None:
+    assert keys.store("s", "spec/create", "gateway") == "prefleet/@v1/s/store/spec/create/by/gateway"
+    assert keys.learner("s", "robots/current", "robot-7") == "prefleet/@v1/s/learner/robots/current/robot-7"
+    served = zenoh.KeyExpr(keys.store("s", "spec/create", keys.ANY))
+    assert served.intersects(zenoh.KeyExpr(keys.store("s", "spec/create", "learner")))
+    assert not served.intersects(zenoh.KeyExpr(keys.store("s", "spec/create", "a") + "/by/b"))
+    with pytest.raises(InvalidInput, match="caller"):
+        keys.store("s", "spec/create")  # a write without its caller
+    with pytest.raises(InvalidInput, match="subject"):
+        keys.store("s", "spec/get", "gateway")  # a read has none
+    for bad in ("", "a/b", "**", "x y"):
+        with pytest.raises(InvalidInput):
+            keys.store("s", "spec/create", bad)

@@ -5,8 +5,9 @@ from __future__ import annotations
 import pytest
 import zenoh
 
-from services.bus import acl
+from services.bus import acl, rpc
 from shared import keys
+from shared.contracts.ops import op_named
 from shared.errors import InvalidInput
 
 SITE = "site-a"
@@ -17,11 +18,43 @@ def keys_of(user: str, message: str, flow: str, groups: dict[str, list[str]] | N
     return {k for g in table[user] if g.flow == flow and message in g.messages for k in g.key_exprs}
 
 
+def asks(user: str, key: str) -> bool:
+    return any(zenoh.KeyExpr(a).includes(zenoh.KeyExpr(key)) for a in keys_of(user, "query", acl.INGRESS))
+
+
 def test_every_store_and_learner_operation_has_a_caller_besides_admin() -> None:
-    asked = set().union(*(keys_of(u, "query", acl.INGRESS) for u in ("planner", "learner", "gateway")))
-    wanted = [keys.store(SITE, op) for op in keys.STORE_OPS] + [keys.learner(SITE, op) for op in keys.LEARNER_OPS]
-    missing = [k for k in wanted if not any(zenoh.KeyExpr(a).includes(zenoh.KeyExpr(k)) for a in asked)]
+    callers = ("planner", "learner", "gateway")
+    missing = [
+        f"{service}/{op.name}"
+        for service, names in (("store", keys.STORE_OPS), ("learner", keys.LEARNER_OPS))
+        for op in (op_named(service, n) for n in names)  # type: ignore[arg-type]
+        if not any(
+            asks(u, rpc.key_of(SITE, op, subject={"caller": u, None: None}.get(op.subject, "r1"))) for u in callers
+        )
+    ]
     assert not missing
+
+
+def test_a_user_may_call_a_write_in_its_own_name_only() -> None:
+    table = acl.grants(SITE, {"robots": ["robot-1"]})
+    for user in table:
+        if user == "router":
+            continue
+        for name in keys.STORE_OPS:
+            if op_named("store", name).writes:
+                assert not any(asks(user, keys.store(SITE, name, other)) for other in table if other != user)
+        for name in keys.LEARNER_OPS:
+            if op_named("learner", name).writes:
+                assert not any(asks(user, keys.learner(SITE, name, other)) for other in table if other != user)
+    assert asks("gateway", keys.store(SITE, "spec/create", "gateway"))
+    assert not asks("gateway", keys.store(SITE, "fleet/put", "gateway"))  # only the learner writes the fleet
+    assert asks("learner", keys.store(SITE, "fleet/put", "learner"))
+
+
+def test_a_robots_user_asks_for_its_own_robots_current_paths_only() -> None:
+    groups = {"dock-robots": ["robot-1", "robot-2"]}
+    asked = keys_of("dock-robots", "query", acl.INGRESS, groups)
+    assert asked == {keys.learner(SITE, "robots/current", r) for r in ("robot-1", "robot-2")}
 
 
 def test_only_one_role_serves_each_queryable_and_receives_its_queries() -> None:

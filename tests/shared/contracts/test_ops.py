@@ -19,7 +19,14 @@ from shared.contracts import planner as pl
 from shared.contracts import store as st
 from shared.contracts.base import Contract, decode, encode, encode_error, pack, unpack
 from shared.contracts.common import ConstraintInfo, GridMsg, LatticeSettings, LatticeStats, PlanResultMsg, TaskMsg
-from shared.contracts.events import RobotNotice, RobotPathMsg, SessionNotice, SpecAnnouncement
+from shared.contracts.events import (
+    RobotCurrent,
+    RobotCurrentReply,
+    RobotNotice,
+    RobotPathMsg,
+    SessionNotice,
+    SpecAnnouncement,
+)
 from shared.contracts.ops import EVENTS, OPS
 from shared.errors import Conflict, FormatError, InvalidInput, NotFound, PlanningError, Unavailable
 from shared.lattice.config import LatticeConfig
@@ -104,6 +111,10 @@ def _examples() -> dict[type[Contract], Contract]:
         poses=[[0.0, 0.0]],
     )
     ref = pl.SpecRef(spec_id="wh", spec_version=1)
+    robot_path = RobotPathMsg(
+        robot_id="r1", spec_id="wh", spec_version=1, task_id="t", times=r.arrival, poses=r.poses, reason="x"
+    )
+    stored = st.StoredRobotPath(path=robot_path, published_at=2.5, mark="wh@1:t:4.0")
     out: list[Contract] = [
         st.MapPut(map=grid, lattice=LAT),
         st.MapPutReply(map_hash=H, created=True, lattice=LAT),
@@ -180,9 +191,13 @@ def _examples() -> dict[type[Contract], Contract]:
         ln.RobotPaths(),
         ln.RobotPathsReply(robots=[record]),
         SpecAnnouncement(spec_id="wh", version=2, map_hash=H, author="ann"),
-        RobotPathMsg(
-            robot_id="r1", spec_id="wh", spec_version=1, task_id="t", times=r.arrival, poses=r.poses, reason="x"
-        ),
+        robot_path,
+        st.RobotPathsPut(paths=[stored]),
+        st.RobotPathsGet(),
+        st.RobotPathsGetReply(paths=[stored]),
+        ln.RobotsAssign(doc=st.FleetDoc(assignments=[st.AssignmentMsg(robot_id="r1", spec_id="wh", task=task)])),
+        RobotCurrent(),
+        RobotCurrentReply(path=robot_path),
         SessionNotice(session_id="s1", what="answered", iteration=1, done=False, pending=2, view=view),
         RobotNotice(robot=record),
     ]
