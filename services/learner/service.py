@@ -173,6 +173,7 @@ class LearnerService:
             may_move_robots(caller)
         view = self.sessions.create(req)
         self._count_open()
+        self.robots.flush()  # the robots' new paths are stored before the reply
         return view
 
     def accept(self, req: ln.SessionAccept, caller: str) -> ln.SessionAcceptReply:
@@ -180,7 +181,9 @@ class LearnerService:
 
     def refresh(self, req: ln.RobotsRefresh, caller: str) -> ln.RobotsRefreshReply:
         may_move_robots(caller)
-        return ln.RobotsRefreshReply(robots=self.replan(req.spec_id))
+        n = self.replan(req.spec_id)
+        self.robots.flush()
+        return ln.RobotsRefreshReply(robots=n)
 
     def assign(self, req: ln.RobotsAssign, caller: str) -> ln.RobotsRefreshReply:
         """Plan every assignment (refusing the document if one cannot be planned), store the
@@ -196,12 +199,10 @@ class LearnerService:
             v = self.store(ops.SPEC_GET, st.SpecGet(spec_id=spec_id))
             planned.append((v, plan_assignments(req.doc, v, self.planners.planner(spec_id, v.version))))
         self.store(ops.FLEET_PUT, st.FleetPut(name=defaults.FLEET_DOC, doc=req.doc))
-        reason = "assigned"
         for v, results in planned:
             for robot_id, result in results:
-                self.robots.publish(
-                    robot_id, v.spec_id, v.version, result, f"{reason}: spec {v.spec_id} version {v.version}"
-                )
+                self.robots.publish(robot_id, v.spec_id, v.version, result, f"assigned: spec {v.spec_id} v{v.version}")
+        self.robots.flush()  # sent at once, stored in one batch before the reply
         return ln.RobotsRefreshReply(robots=sum(len(r) for _, r in planned))
 
     def current(self, robot_id: str) -> ev.RobotCurrentReply:
@@ -212,6 +213,7 @@ class LearnerService:
         if self._answers is not None:
             self._answers.inc()
         self._count_open()
+        self.robots.flush()
         return view
 
     def recover(self) -> int:

@@ -141,7 +141,7 @@ def test_the_command_line_imports_a_nav2_site_into_the_fleet(fleet: Fleet) -> No
     assert run.returncode == 0, run.stderr
     assert "created spec yard version 1" in run.stdout
     v = fleet.call()(ops.SPEC_GET, st.SpecGet(spec_id="yard"))
-    assert v.lattice.step_m == 1.0 and v.lattice.features == "length" and v.author == "prefleet import"
+    assert v.lattice.step_m == 1.0 and v.lattice.features == "length" and v.author == "prefleet import via admin"
     bad = subprocess.run(
         [sys.executable, "-m", "services.cli", "import", "nav2", "--map", str(d / "depot.yaml"), "--step", "0", *argv],
         capture_output=True,

@@ -19,9 +19,9 @@ from shared.contracts import ops
 from shared.contracts import store as st
 from shared.contracts.base import decode, encode
 from shared.contracts.common import TaskMsg
-from shared.contracts.events import RobotPathMsg
+from shared.contracts.events import RobotCurrent, RobotPathMsg
 from shared.contracts.log import AnswerEvent
-from shared.errors import Conflict, InvalidInput, NotFound
+from shared.errors import Conflict, InvalidInput, NotFound, PlanningError
 from shared.rules.geojson import spec_to_geojson
 from shared.rules.model import Rule, RuleKind, Spec
 from tests.integration.conftest import SITE, Fleet, store_site
@@ -169,3 +169,120 @@ def test_a_log_that_cannot_be_replayed_is_quarantined_and_the_learner_starts(fle
     assert status(fleet, "good").pending is not None
     with pytest.raises(NotFound):
         status(fleet, "poisoned")
+
+
+def test_a_learner_killed_mid_answer_loses_no_acknowledged_answer(fleet: Fleet) -> None:
+    """Three operators answer as fast as they can; the learner is killed with SIGKILL while answers
+    are in flight. Every answer acknowledged before the kill is there after the restart, a retry
+    of an answer in flight is accepted once, and every open session has its next query logged."""
+    import threading
+
+    fleet.spec_store()
+    fleet.planner("w1")
+    proc = fleet.learner()
+    _, site = store_site(fleet)
+    sids = [f"k{i}" for i in range(3)]
+    for i, sid in enumerate(sids):
+        create(
+            fleet, session_id=sid, spec_id="wh", strategy="random", budget=40, seed=i, tasks=[TaskMsg.of(site.tasks[i])]
+        )
+    acked: dict[str, int] = dict.fromkeys(sids, 0)
+    in_flight: dict[str, int | None] = dict.fromkeys(sids, None)
+    several = threading.Semaphore(0)
+    call = fleet.call(5)
+
+    def operator(sid: str) -> None:
+        for it in range(1, 41):
+            in_flight[sid] = it
+            try:
+                call(ops.SESSION_ANSWER, ln.SessionAnswer(session_id=sid, iteration=it, choice="ab"[it % 2]))  # type: ignore[arg-type]
+            except Exception:  # the learner died under this answer
+                return
+            acked[sid] = it
+            in_flight[sid] = None
+            several.release()
+
+    threads = [threading.Thread(target=operator, args=(s,)) for s in sids]
+    for t in threads:
+        t.start()
+    for _ in range(6):  # some answers acknowledged, the others going on
+        assert several.acquire(timeout=60)
+    os.kill(proc.popen.pid, signal.SIGKILL)
+    proc.popen.wait(timeout=10)
+    for t in threads:
+        t.join(timeout=60)
+    fleet.learner()
+    for sid in sids:
+        s = status(fleet, sid)
+        assert s.iteration >= acked[sid], (sid, s.iteration, acked[sid])  # nothing acknowledged was lost
+        retry = in_flight[sid]
+        if retry is not None and not (s.done and retry > s.iteration):  # in flight: applied once, logged or not
+            choice = "ab"[retry % 2]
+            assert answer(fleet, sid, retry, choice).iteration == retry
+            assert answer(fleet, sid, retry, choice).iteration == retry
+            s = status(fleet, sid)
+        log = fleet.call()(ops.LOG_READ, st.LogRead(session_id=sid)).events
+        if s.done:  # the strategy ran out of new paths: the session was closed, and says why
+            assert s.closed and log[-1].kind == "closed"
+        else:
+            assert s.pending is not None and s.pending.iteration == s.iteration + 1
+            assert log[-1].kind == "query"  # the pending query is in the log, not only in memory
+        answers = [e for e in log if e.kind == "answer"]
+        assert len(answers) == s.iteration == len({e.idem_key for e in answers})
+
+
+def test_robots_get_their_current_path_after_a_restart_of_learner_and_robots(fleet: Fleet) -> None:
+    fleet.spec_store()
+    fleet.planner("w1")
+    proc = fleet.learner()
+    _, site = store_site(fleet)
+    robots = Robots(fleet.session)
+    doc = st.FleetDoc(
+        assignments=[
+            st.AssignmentMsg(robot_id=f"robot-{k + 1}", spec_id="wh", task=TaskMsg.of(t))
+            for k, t in enumerate(site.tasks[:2])
+        ]
+    )
+    assert fleet.call(60)(ops.ROBOTS_ASSIGN, ln.RobotsAssign(doc=doc)).robots == 2
+    sent = robots.next("robot-1")
+    os.kill(proc.popen.pid, signal.SIGKILL)
+    proc.popen.wait(timeout=10)
+    fleet.learner()
+    current = fleet.call()(ops.ROBOT_CURRENT, RobotCurrent(), subject="robot-1").path
+    assert current is not None and np.array_equal(current.poses, sent.poses)  # kept in spec_store
+    assert fleet.call()(ops.ROBOT_CURRENT, RobotCurrent(), subject="robot-8").path is None
+    paths = fleet.call()(ops.ROBOTS_PATHS, ln.RobotPaths()).robots
+    assert [r.robot_id for r in paths] == ["robot-1", "robot-2"]  # the fleet view survives too
+    assert fleet.call(60)(ops.ROBOTS_REFRESH, ln.RobotsRefresh(spec_id="wh")).robots == 2
+    with pytest.raises(AssertionError):
+        robots.next("robot-1", timeout=2)  # an unchanged path is not sent again after the restart
+    record = fleet.tmp / "robot-paths.jsonl"
+    fleet.robots(2, record)  # a robots process that starts now asks for its paths
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and (not record.exists() or len(record.read_text().splitlines()) < 2):
+        time.sleep(0.2)
+    lines = [line for line in record.read_text().splitlines()]
+    assert len(lines) == 2 and '"robot-1"' in "".join(lines) and '"robot-2"' in "".join(lines)
+
+
+def test_a_fleet_document_that_cannot_be_planned_changes_nothing(fleet: Fleet) -> None:
+    fleet.spec_store()
+    fleet.planner("w1")
+    fleet.learner()
+    _, site = store_site(fleet)
+    good = st.AssignmentMsg(robot_id="robot-1", spec_id="wh", task=TaskMsg.of(site.tasks[0]))
+    call = fleet.call(60)
+    call(ops.ROBOTS_ASSIGN, ln.RobotsAssign(doc=st.FleetDoc(assignments=[good])))
+    row, col = np.argwhere(site.grid.cells >= 50)[0]
+    blocked = site.grid.cell_center(row, col)
+    bad_task = TaskMsg(
+        task_id="into-a-wall",
+        start=TaskMsg.of(site.tasks[1]).start.model_copy(update={"x": float(blocked[0]), "y": float(blocked[1])}),
+        goal=TaskMsg.of(site.tasks[1]).goal,
+    )
+    bad = st.AssignmentMsg(robot_id="robot-2", spec_id="wh", task=bad_task)
+    for doc in ([good, bad], [good, good.model_copy(update={"spec_id": "nope"})], [good, good]):
+        with pytest.raises((PlanningError, InvalidInput, NotFound)):
+            call(ops.ROBOTS_ASSIGN, ln.RobotsAssign(doc=st.FleetDoc(assignments=doc)))
+    assert call(ops.FLEET_GET, st.FleetGet(name="default")).doc.assignments == [good]
+    assert [r.robot_id for r in call(ops.ROBOTS_PATHS, ln.RobotPaths()).robots] == ["robot-1"]

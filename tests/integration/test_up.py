@@ -84,7 +84,7 @@ def test_one_command_brings_up_the_fleet_and_stops_it_cleanly(tmp_path: Path) ->
         assert set(first) == {"robot-1", "robot-2", "robot-3"}
         assert all(r["spec_version"] == 1 and r["duration_s"] > 0 for r in first.values())
         spec = c.get("/specs/warehouse", headers=MANAGER).json()
-        assert spec["version"] == 1 and spec["author"] == "prefleet up"
+        assert spec["version"] == 1 and spec["author"] == "prefleet up via admin"
         # Close an area on robot-1's route: the robot must receive a new path for version 2.
         start, goal = first["robot-1"]["start"], first["robot-1"]["goal"]
         plan = c.post(
