@@ -142,7 +142,8 @@ def _read_pixels(
     except FileNotFoundError as exc:
         raise FormatError(str(image_path), "file", "an existing image file") from exc
     except (UnidentifiedImageError, OSError, Image.DecompressionBombError) as exc:
-        raise FormatError(str(image_path), "file", "a PGM or PNG image", str(exc)[:80]) from exc
+        said = str(exc).replace(str(image_path), image_path.name)  # the reader's words, without the folder
+        raise FormatError(str(image_path), "file", "a PGM or PNG image", said[:80]) from exc
     grey = rgba[..., :3].sum(axis=2, dtype=np.uint16) / 3.0
     transparent = (rgba[..., 3] == 0) if has_alpha else np.zeros(grey.shape, dtype=np.bool_)
     return grey, transparent

@@ -103,7 +103,8 @@ def generate_warehouse(cfg: WarehouseConfig | None = None) -> Site:
     rules.append(_rule("main-road", RuleKind.TWO_WAY_ROAD, box(4.0, 3.0, W - 9.5, 5.4), "Main road", direction=EAST))
 
     # Rack rows with aisles between them; two cross aisles cut through the rows.
-    cross = sorted(rng.uniform(rack_x0 + 6.0, rack_x1 - 6.0, 2))
+    lo, hi = rack_x0 + 6.0, rack_x1 - 6.0
+    cross = sorted(rng.uniform(lo, hi, 2)) if hi > lo else [lo, lo]  # the narrowest sites: thirds below
     if cross[1] - cross[0] < 6.0:
         cross = [rack_x0 + (rack_x1 - rack_x0) / 3, rack_x0 + 2 * (rack_x1 - rack_x0) / 3]
     cross_w = 2.4

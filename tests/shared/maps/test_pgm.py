@@ -43,3 +43,27 @@ def test_malformed_pgm_names_the_place(tmp_path: Path, content: bytes, where: st
     assert err.value.path == str(p)
     assert where in err.value.location
     assert expected in err.value.expected
+
+
+def test_a_large_plain_pgm_is_read_whole_and_errors_name_their_line(tmp_path: Path) -> None:
+    rng = np.random.default_rng(3)
+    img = rng.integers(0, 256, (400, 500))
+    rows = [" ".join(str(v) for v in row) for row in img]
+    p = tmp_path / "big.pgm"
+    p.write_bytes(("P2\n# a comment\n500 400\n255\n" + "\n".join(rows) + "\n").encode())
+    assert np.array_equal(read_pgm(p), img.astype(np.float64))
+    rows[-1] = rows[-1][:-3] + " 1x"
+    p.write_bytes(("P2\n500 400\n255\n" + "\n".join(rows) + "\n").encode())
+    with pytest.raises(FormatError) as err:
+        read_pgm(p)
+    assert err.value.location == "line 403" and err.value.got == "'1x'"
+
+
+def test_a_pgm_over_the_pixel_limit_is_refused_before_its_raster(tmp_path: Path) -> None:
+    from shared.errors import TooLarge
+    from shared.limits import Limits
+
+    p = tmp_path / "wide.pgm"
+    p.write_bytes(b"P5\n70000 70000\n255\n\x00")
+    with pytest.raises(TooLarge):
+        read_pgm(p, limits=Limits(map_cells=10_000))

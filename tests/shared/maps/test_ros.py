@@ -103,3 +103,32 @@ def test_real_depot_map_imports() -> None:
 def test_bundled_depot_is_an_unmodified_copy() -> None:
     for f in REFERENCE_DEPOT.iterdir():
         assert filecmp.cmp(f, DEPOT_DIR / f.name, shallow=False), f.name
+
+
+def test_a_map_yaml_with_aliases_or_too_long_is_refused(tmp_path: Path) -> None:
+    from shared.errors import TooLarge
+    from shared.limits import Limits
+    from shared.maps.ros import read_ros_meta
+
+    bomb = tmp_path / "bomb.yaml"
+    bomb.write_text('a: &a ["l", "l"]\nb: &b [*a, *a]\nimage: *b\nresolution: 1\norigin: [0, 0, 0]\n')
+    with pytest.raises(FormatError, match="aliases"):
+        read_ros_meta(bomb)
+    long = tmp_path / "long.yaml"
+    long.write_text("image: m.pgm\nresolution: 1\norigin: [0, 0, 0]\n# " + "c" * 200 + "\n")
+    with pytest.raises(TooLarge):
+        read_ros_meta(long, limits=Limits(yaml_bytes=100))
+
+
+def test_an_image_over_the_pixel_limit_is_refused_from_its_header(tmp_path: Path) -> None:
+    from PIL import Image
+
+    from shared.errors import TooLarge
+    from shared.limits import Limits
+    from shared.maps.ros import load_ros_map
+
+    Image.new("L", (40, 30), 255).save(tmp_path / "m.png")
+    (tmp_path / "m.yaml").write_text("image: m.png\nresolution: 0.1\norigin: [0, 0, 0]\n")
+    assert load_ros_map(tmp_path / "m.yaml").cells.shape == (30, 40)
+    with pytest.raises(TooLarge, match="pixels"):
+        load_ros_map(tmp_path / "m.yaml", limits=Limits(map_cells=1000))

@@ -46,3 +46,10 @@ def test_size_limits_are_validated() -> None:
     with pytest.raises(InvalidInput) as err:
         WarehouseConfig(width_m=5.0)
     assert err.value.field == "size"
+
+
+def test_the_smallest_documented_warehouse_is_generated() -> None:
+    from shared.sites.warehouse import WarehouseConfig, generate_warehouse
+
+    site = generate_warehouse(WarehouseConfig(width_m=30.0, height_m=22.0, seed=7, n_tasks=2))
+    assert site.grid.cells.shape == (220, 300) and site.spec.rules
