@@ -34,6 +34,8 @@ class GatewayBus:
         ]
 
     def _on_learner_event(self, sample: zenoh.Sample) -> None:
+        if not len(self.hub):  # nobody listens: skip decoding (a session notice holds the whole view)
+            return
         kind = keys.last_segment(str(sample.key_expr), 2)
         try:
             notice = decode(sample.payload.to_bytes(), NOTICES[kind])
@@ -43,6 +45,8 @@ class GatewayBus:
         self.hub.publish(kind, notice.model_dump(mode="json"))
 
     def _on_spec_version(self, sample: zenoh.Sample) -> None:
+        if not len(self.hub):
+            return
         try:
             note = decode(sample.payload.to_bytes(), SpecAnnouncement)
         except Exception as exc:

@@ -105,7 +105,11 @@ class RobotPublisher:
                 reason=reason,
             )
             stored = self._stored[robot_id] = st.StoredRobotPath(path=msg, published_at=time.time(), mark=mark)
-            self.session.put(keys.robot_path(self.site, robot_id), encode(msg))
+            # BLOCK: a robot's path is never dropped when the link is busy (a fan-out to many robots);
+            # the default congestion control drops samples that do not fit the queue.
+            self.session.put(
+                keys.robot_path(self.site, robot_id), encode(msg), congestion_control=zenoh.CongestionControl.BLOCK
+            )
         if self._persist is not None:
             self._outbox.put(stored)
         if self._count is not None:

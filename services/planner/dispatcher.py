@@ -2,7 +2,8 @@
 
 Workers are discovered by their liveliness tokens (history on, so workers that were up
 before the pool are seen too). A batch is split along its larger dimension into about two
-chunks per live worker; each chunk goes to the worker with the fewest chunks in flight. When
+chunks per live worker (fewer while other batches are in flight); each chunk goes to the
+worker with the fewest chunks in flight. When
 a worker's token disappears its in-flight requests are cancelled and re-sent elsewhere, as
 are requests that time out; errors a worker *answers* (bad input, unreachable goals) are not
 retried, because another worker would answer the same.
@@ -101,6 +102,12 @@ class WorkerPool:
         with self._cond:
             return sorted(self._inflight)
 
+    @property
+    def in_flight(self) -> int:
+        """Chunks sent and not answered yet, over all workers."""
+        with self._cond:
+            return sum(self._inflight.values())
+
     def wait_for_workers(self, n: int = 1, timeout: float = 10.0) -> list[str]:
         deadline = time.monotonic() + timeout
         with self._cond:
@@ -186,7 +193,10 @@ class PoolPlanner:
 
     def plan_batch(self, tasks: Sequence[Task], weights: npt.NDArray[np.float64]) -> list[list[PlanResult]]:
         wm = np.atleast_2d(np.asarray(weights, dtype=np.float64))
-        n_chunks = max(1, 2 * len(self.pool.workers))
+        # About two chunks per worker when the pool is idle; fewer when other batches keep the
+        # workers busy already (many sessions at once), down to one: splitting then only adds
+        # messages, not parallelism.
+        n_chunks = max(1, 2 * len(self.pool.workers) - self.pool.in_flight)
         task_list = [TaskMsg.of(t) for t in tasks]
 
         def req(t: Sequence[TaskMsg], w: npt.NDArray[np.float64]) -> pl.PlanBatch:

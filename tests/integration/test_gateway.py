@@ -195,7 +195,10 @@ ENDPOINTS = [
     ("GET", "/strategies", ALL),
     ("GET", "/specs/nope/versions/1/constraints", ALL),
     ("POST", "/imports/nav2", {"admin", "fleet-manager"}),
+    ("POST", "/maps", {"admin", "fleet-manager"}),
+    ("GET", "/events", ALL),
 ]
+PUBLIC = {("GET", "/health"), ("GET", "/ready"), ("GET", "/metrics")}
 
 
 def test_every_role_endpoint_pair_and_bad_tokens(fleet: Fleet) -> None:
@@ -204,9 +207,14 @@ def test_every_role_endpoint_pair_and_bad_tokens(fleet: Fleet) -> None:
     c = httpx.Client(base_url=url, timeout=60)
     for method, path, allowed in ENDPOINTS:
         body = None if method == "GET" else {}
-        assert c.request(method, path, json=body).status_code == 401, path
-        assert c.request(method, path, json=body, headers={"Authorization": "Bearer wrong"}).status_code == 401
+        for bad in ({}, {"Authorization": "Bearer wrong"}, {"Authorization": "Basic YTpi"}):
+            r = c.request(method, path, content=b"{not json" if body is not None else None, headers=bad)
+            assert r.status_code == 401 and r.json()["error"]["code"] == "unauthorized", (path, bad)
         for role, token in DEVELOPMENT_TOKENS.items():
+            if path == "/events" and role in allowed:  # a stream: its status, then hang up
+                with c.stream("GET", path, headers={"Authorization": f"Bearer {token}"}) as r:
+                    assert r.status_code == 200
+                continue
             r = c.request(method, path, json=body, headers={"Authorization": f"Bearer {token}"})
             if role in allowed:
                 assert r.status_code not in (401, 403), (role, method, path, r.text)
@@ -215,6 +223,11 @@ def test_every_role_endpoint_pair_and_bad_tokens(fleet: Fleet) -> None:
                 assert r.status_code == 403, (role, method, path, r.status_code)
                 assert r.json()["error"]["code"] == "forbidden"
     schema = ok(c.get("/openapi.json"))
+    listed = {(m, p.split("?")[0]) for m, p, _ in ENDPOINTS}
+    for template, item in schema["paths"].items():
+        for method in item:
+            if (method.upper(), template) not in PUBLIC:  # every endpoint of the API is in the matrix
+                assert any(m == method.upper() and _matches(template, p) for m, p in listed), (method, template)
     for method, path, allowed in ENDPOINTS:
         template = next(p for p in schema["paths"] if _matches(p, path.split("?")[0]))
         doc = schema["paths"][template][method.lower()]["description"]
@@ -222,7 +235,8 @@ def test_every_role_endpoint_pair_and_bad_tokens(fleet: Fleet) -> None:
         assert doc.startswith(f"Roles: {roles} ("), (path, doc)
         replies = schema["paths"][template][method.lower()]["responses"]
         ok_reply = next(v for k, v in replies.items() if k.startswith("2"))
-        assert ok_reply["content"]["application/json"]["schema"], path  # every reply has a schema
+        if path != "/events":  # a stream of events, described in words
+            assert ok_reply["content"]["application/json"]["schema"], path  # every reply has a schema
     for public in ("/health", "/metrics", "/openapi.json"):
         assert c.get(public).status_code == 200
 

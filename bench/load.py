@@ -1,0 +1,255 @@
+"""Load benchmark: many operators at once, and a thousand robots told of a new version.
+
+Brings up the whole fleet on loopback as a user does (``prefleet up``), then:
+
+* **answers**: ``--sessions`` (40) learning sessions on the bundled warehouse, each answered as
+  fast as possible by its own simulated operator (a thread with its own HTTP client and hidden
+  weights); times each answer from its ``POST`` to its reply (which carries the next query), and
+  counts errors. Meanwhile a reader polls ``GET /sessions/{id}/query`` round-robin: a read must
+  not wait behind other sessions' answers. The baseline, measured first in the same run, is one
+  session answered alone; the ratio printed is p99 under load over that p50.
+* **fan-out**: ``--robots`` (1,000) robots assigned to warehouse tasks (``PUT
+  /fleet/assignments``), one Zenoh subscriber each (the bench's own session, logged in as the
+  bus administrator); then one new spec version is written. Each robot's delay is from the
+  moment the learner published its path (``published_at`` of the robot notice) to the moment
+  its subscriber had it; also the time from the version's write to the last robot served (this
+  includes re-planning every robot). The baseline is the same for the 3 robots of ``prefleet up``.
+
+Targets on 2 cores: answer p99 <= 1 s with 40 sessions; fan-out p99 <= 500 ms for 1,000 robots.
+Run: ``./dev bench load`` (``--sessions``, ``--budget``, ``--robots`` to change the load).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+import zenoh
+from e2e import MANAGER, OPERATOR, cost, free_port, hidden_weights, ok, tasks_between
+
+from services.bus.config import Credentials, client_config
+from shared import keys
+from shared.contracts.base import decode
+from shared.contracts.events import RobotNotice, RobotPathMsg
+
+SITE = "default"
+
+
+class Up:
+    """``prefleet up`` in a temporary folder, on free ports; its bus reachable as the administrator."""
+
+    def __init__(self, data: Path) -> None:
+        self.http_port, self.bus_port, self.data = free_port(), free_port(), data
+        argv = ["up", "--port", str(self.bus_port), "--http-port", str(self.http_port), "--metrics-base", "0"]
+        argv += ["--data-dir", str(data), "--log-level", "WARNING", "--workers", "2"]
+        self.proc = subprocess.Popen([sys.executable, "-m", "services.cli", *argv], stdout=subprocess.PIPE, text=True)
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            if line.startswith("Ctrl-C stops everything"):
+                break
+        else:
+            raise SystemExit(f"prefleet up exited with {self.proc.wait()}")
+        self.url = f"http://127.0.0.1:{self.http_port}"
+
+    def bus(self) -> zenoh.Session:
+        admin = Credentials.load(self.data / "secrets" / "admin.json")
+        return zenoh.open(client_config(self.bus_port, SITE, credentials=admin).zenoh_config())
+
+    def stop(self) -> None:
+        self.proc.send_signal(signal.SIGTERM)
+        self.proc.wait(timeout=30)
+
+
+def pct(values: list[float], q: float) -> float:
+    return float(np.percentile(values, q)) if values else float("nan")
+
+
+def show(label: str, seconds: list[float], extra: str = "") -> None:
+    ms = [s * 1000 for s in seconds]
+    print(f"  {label:44s} n {len(ms):5d}  p50 {pct(ms, 50):8.1f} ms  p99 {pct(ms, 99):8.1f} ms{extra}")
+
+
+def operator(url: str, body: dict[str, Any], seed: int, times: list[float], errors: list[str]) -> str | None:
+    """Create one session and answer it to its end as fast as possible; the session id."""
+    with httpx.Client(base_url=url, timeout=120) as http:
+        r = http.post("/sessions", json=body, headers=OPERATOR)
+        if r.status_code != 201:
+            errors.append(f"create {r.status_code}")
+            return None
+        view = r.json()
+        w = hidden_weights(view["constraints"], np.random.default_rng(seed))
+        while not view["done"] and view["pending"] is not None:
+            q = view["pending"]
+            ca, cb = cost(q["a"], w), cost(q["b"], w)
+            choice = "same" if abs(ca - cb) < 1e-9 else ("a" if ca < cb else "b")
+            started = time.perf_counter()
+            try:
+                r = http.post(
+                    f"/sessions/{view['session_id']}/answers",
+                    json={"iteration": q["iteration"], "choice": choice},
+                    headers=OPERATOR,
+                )
+            except httpx.HTTPError as exc:
+                errors.append(type(exc).__name__)
+                return str(view["session_id"])
+            times.append(time.perf_counter() - started)
+            if r.status_code != 200:
+                errors.append(f"answer {r.status_code}")
+                return str(view["session_id"])
+            view = r.json()
+        return str(view["session_id"])
+
+
+def answers(up: Up, n_sessions: int, budget: int, seed: int) -> None:
+    http = httpx.Client(base_url=up.url, timeout=120)
+    spec = ok(http.get("/specs/warehouse", headers=OPERATOR))
+    pois = ok(http.get(f"/maps/{spec['map_hash']}", headers=OPERATOR))["points_of_interest"]
+    rng = np.random.default_rng(seed)
+
+    def body(k: int) -> dict[str, Any]:
+        return {"spec_id": "warehouse", "tasks": tasks_between(pois, 5, rng), "budget": budget, "seed": seed + k}
+
+    alone: list[float] = []
+    errors: list[str] = []
+    operator(up.url, body(0), seed, alone, errors)
+    print(f"answer POST -> reply with the next query (deterministic, warehouse, budget {budget}):")
+    show("1 session alone (baseline)", alone)
+    times: list[float] = []
+    reads: list[float] = []
+    ids: list[str] = []
+    done = threading.Event()
+
+    def reader() -> None:
+        k = 0
+        while not done.is_set():
+            listed = [s["session_id"] for s in ok(http.get("/sessions", headers=OPERATOR))[1:]]
+            if not listed:
+                done.wait(0.05)
+                continue
+            sid = listed[k % len(listed)]
+            k += 1
+            started = time.perf_counter()
+            r = http.get(f"/sessions/{sid}/query", headers=OPERATOR)
+            reads.append(time.perf_counter() - started)
+            if r.status_code != 200:
+                errors.append(f"query {r.status_code}")
+
+    bodies = [body(k) for k in range(1, n_sessions + 1)]
+    threads = [
+        threading.Thread(target=lambda b=b, k=k: ids.append(operator(up.url, b, seed + k, times, errors) or ""))
+        for k, b in enumerate(bodies, 1)
+    ]
+    polling = threading.Thread(target=reader)
+    started = time.perf_counter()
+    polling.start()
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    done.set()
+    polling.join()
+    wall = time.perf_counter() - started
+    p99 = pct(times, 99)
+    show(f"{n_sessions} sessions at once", times, f"  (target p99 <= 1000 ms) errors {len(errors)}")
+    show("GET /sessions/{id}/query meanwhile", reads)
+    print(f"  {len(times)} answers in {wall:.1f} s ({len(times) / wall:.1f} answers/s)")
+    if errors:
+        print("  errors: " + ", ".join(sorted(set(errors))))
+    print(f"  p99 under load / p50 alone: {p99 / statistics.median(alone):.1f}x")
+
+
+def fan_out(up: Up, n_robots: int, seed: int) -> None:
+    http = httpx.Client(base_url=up.url, timeout=600)
+    spec = ok(http.get("/specs/warehouse", headers=MANAGER))
+    pois = ok(http.get(f"/maps/{spec['map_hash']}", headers=MANAGER))["points_of_interest"]
+    rng = np.random.default_rng(seed)
+    robots = [f"bench-{k}" for k in range(1, n_robots + 1)]
+    tasks = tasks_between(pois, 2 * n_robots, rng)[:n_robots]
+    assignments = [{"robot_id": r, "spec_id": "warehouse", "task": t} for r, t in zip(robots, tasks, strict=True)]
+    received: list[tuple[float, bytes]] = []
+    notices: list[bytes] = []
+    enough = threading.Event()
+    want = [0, 0, 0]  # robots, spec version, robots served with it
+
+    def on_path(sample: zenoh.Sample) -> None:
+        at, raw = time.time(), sample.payload.to_bytes()
+        received.append((at, raw))
+        if decode(raw, RobotPathMsg).spec_version == want[1]:
+            want[2] += 1
+            if want[2] >= want[0]:
+                enough.set()
+
+    print(f"fan-out of a new spec version (one subscriber per robot, {n_robots} robots at most):")
+    with up.bus() as session:
+        subs = [session.declare_subscriber(keys.robot_path(SITE, r), on_path) for r in robots]
+        events = keys.learner_events_all(SITE)
+        subs.append(session.declare_subscriber(events, lambda s: notices.append(s.payload.to_bytes())))
+        base = float("nan")
+        for count in (3, n_robots):
+            ok(http.put("/fleet/assignments", json={"assignments": assignments[:count]}, headers=MANAGER))
+            received.clear()
+            notices.clear()
+            enough.clear()
+            v = ok(http.get("/specs/warehouse", headers=MANAGER))
+            want[:] = [count, v["version"] + 1, 0]
+            written = time.time()
+            body = {"base_version": v["version"], "geojson": v["geojson"], "message": "bench fan-out"}
+            ok(http.post("/specs/warehouse/versions", json=body, headers=MANAGER), 201)
+            enough.wait(120)
+            served = time.time() - written
+            published = {}
+            for raw in list(notices):
+                try:
+                    rec = decode(raw, RobotNotice).robot
+                except Exception:  # a session notice
+                    continue
+                if rec.spec_version == v["version"] + 1:
+                    published[rec.robot_id] = rec.published_at
+            delays = []
+            for at, raw in list(received):
+                msg = decode(raw, RobotPathMsg)
+                if msg.spec_version == v["version"] + 1 and msg.robot_id in published:
+                    delays.append(at - published[msg.robot_id])
+            label = f"{count} robots" + (" (baseline)" if count == 3 else "")
+            target = "  (target p99 <= 500 ms)" if count > 3 else ""
+            show(f"{label}: publication -> delivery", delays, f"{target}, {len(delays)}/{count} delivered")
+            print(f"  {label}: version written -> last robot served (re-planning included) {served:.2f} s")
+            if count == 3:
+                base = statistics.median(delays) if delays else float("nan")
+        print(f"  p99 for {n_robots} robots / p50 for 3: {pct(delays, 99) / base:.1f}x")
+        for s in subs:
+            s.undeclare()  # type: ignore[no-untyped-call]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--sessions", type=int, default=40)
+    parser.add_argument("--budget", type=int, default=10, help="answers per session")
+    parser.add_argument("--robots", type=int, default=1000)
+    parser.add_argument("--seed", type=int, default=7)
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        up = Up(Path(tmp))
+        try:
+            print(f"fleet up in {time.perf_counter() - t0:.1f} s on {os.cpu_count()} cores")
+            answers(up, args.sessions, args.budget, args.seed)
+            fan_out(up, args.robots, args.seed)
+        finally:
+            up.stop()
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("PYTHONUNBUFFERED", "1")
+    main()

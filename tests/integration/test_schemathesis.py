@@ -1,0 +1,48 @@
+"""A bounded schemathesis run against a real gateway and fleet: no generated request gets a 5xx.
+
+Schemathesis reads ``/openapi.json`` and sends, for every operation, boundary values of every
+documented constraint (its coverage phase) and up to 25 random requests (fuzzing), valid and
+invalid, with an administrator's token (every route reachable). ``GET /events`` is left out
+(a stream that never ends). A fixed seed makes the run repeatable.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import httpx
+
+from services.gateway.config import DEVELOPMENT_TOKENS
+from tests.integration.conftest import Fleet
+
+ADMIN = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['admin']}"}
+
+
+def test_no_generated_request_gets_a_server_error(fleet: Fleet, tmp_path: Path) -> None:
+    fleet.spec_store()
+    fleet.planner("w1")
+    fleet.learner()
+    url = fleet.gateway()
+    m = httpx.post(f"{url}/maps/generate", json={"seed": 5, "width_m": 36, "height_m": 24}, headers=ADMIN, timeout=60)
+    spec = {"spec_id": "wh", "map_hash": m.json()["map_hash"], "geojson": m.json()["sample_spec"]}
+    assert httpx.post(f"{url}/specs", json=spec, headers=ADMIN, timeout=60).status_code == 201
+    run = subprocess.run(
+        [
+            *(str(Path(sys.executable).with_name("schemathesis")), "run", f"{url}/openapi.json"),
+            *("--checks", "not_a_server_error"),
+            *("--header", f"Authorization: {ADMIN['Authorization']}"),
+            *("--phases", "examples,coverage,fuzzing"),
+            *("--max-examples", "25", "--seed", "1", "--workers", "2"),
+            *("--generation-database", "none", "--exclude-path", "/events"),
+            *("--request-timeout", "60", "--no-color"),
+            *("--suppress-health-check", "all", "--report", "junit", "--report-dir", str(tmp_path)),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=400,
+        check=False,
+    )
+    assert run.returncode == 0, run.stdout[-6000:] + run.stderr[-2000:]
+    assert " passed" in run.stdout and "failed" not in run.stdout.split("Test cases:")[-1], run.stdout[-3000:]
