@@ -14,6 +14,7 @@ from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
 from typing import Any
 
+import anyio.to_thread
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
@@ -35,6 +36,7 @@ from shared.errors import InvalidInput, PrefleetError
 from shared.limits import DEFAULT_LIMITS, Limits
 
 log = logging.getLogger(__name__)
+THREADS = 200  # worker threads for the routes
 HTTP_CODES = {400: "bad_request", 404: "not_found", 405: "method_not_allowed", 413: "too_large"}
 
 
@@ -55,6 +57,9 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        # Routes are plain functions run on worker threads that mostly wait for the bus; with the
+        # default 40 threads, 40 operators waiting for their answers would hold up every read.
+        anyio.to_thread.current_default_thread_limiter().total_tokens = THREADS
         app.state.bus = make_bus()
         try:
             yield

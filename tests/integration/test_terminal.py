@@ -154,7 +154,7 @@ def test_a_fleet_manager_draws_a_one_way_road_and_an_avoid_zone_and_saves_them(
     after = terminal.latest("draw")
     assert after["version"] == before["version"] + 1 == 2
     assert after["message"] == "a one-way road and an avoid zone"
-    assert after["author"] == "dev-fleet-manager"
+    assert after["author"] == "dev-fleet-manager via gateway"
     new = {f["id"]: f for f in after["geojson"]["features"]}
     old_ids = {f["id"] for f in before["geojson"]["features"]}
     added = {k: v for k, v in new.items() if k not in old_ids}
