@@ -79,8 +79,8 @@ class Fleet:
     """``prefleet up`` in a temporary folder, on free ports."""
 
     def __init__(self, data: Path) -> None:
-        self.http_port, bus_port = free_port(), free_port()
-        argv = ["up", "--port", str(bus_port), "--http-port", str(self.http_port), "--metrics-base", "0"]
+        self.http_port, self.bus_port, self.data = free_port(), free_port(), data
+        argv = ["up", "--port", str(self.bus_port), "--http-port", str(self.http_port), "--metrics-base", "0"]
         argv += ["--data-dir", str(data), "--log-level", "WARNING"]
         self.proc = subprocess.Popen([sys.executable, "-m", "services.cli", *argv], stdout=subprocess.PIPE, text=True)
         assert self.proc.stdout is not None

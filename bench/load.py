@@ -23,10 +23,7 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import statistics
-import subprocess
-import sys
 import tempfile
 import threading
 import time
@@ -36,7 +33,7 @@ from typing import Any
 import httpx
 import numpy as np
 import zenoh
-from e2e import MANAGER, OPERATOR, cost, free_port, hidden_weights, ok, tasks_between
+from e2e import MANAGER, OPERATOR, Fleet, cost, hidden_weights, ok, tasks_between
 
 from services.bus.config import Credentials, client_config
 from shared import keys
@@ -46,29 +43,10 @@ from shared.contracts.events import RobotNotice, RobotPathMsg
 SITE = "default"
 
 
-class Up:
-    """``prefleet up`` in a temporary folder, on free ports; its bus reachable as the administrator."""
-
-    def __init__(self, data: Path) -> None:
-        self.http_port, self.bus_port, self.data = free_port(), free_port(), data
-        argv = ["up", "--port", str(self.bus_port), "--http-port", str(self.http_port), "--metrics-base", "0"]
-        argv += ["--data-dir", str(data), "--log-level", "WARNING", "--workers", "2"]
-        self.proc = subprocess.Popen([sys.executable, "-m", "services.cli", *argv], stdout=subprocess.PIPE, text=True)
-        assert self.proc.stdout is not None
-        for line in self.proc.stdout:
-            if line.startswith("Ctrl-C stops everything"):
-                break
-        else:
-            raise SystemExit(f"prefleet up exited with {self.proc.wait()}")
-        self.url = f"http://127.0.0.1:{self.http_port}"
-
-    def bus(self) -> zenoh.Session:
-        admin = Credentials.load(self.data / "secrets" / "admin.json")
-        return zenoh.open(client_config(self.bus_port, SITE, credentials=admin).zenoh_config())
-
-    def stop(self) -> None:
-        self.proc.send_signal(signal.SIGTERM)
-        self.proc.wait(timeout=30)
+def admin_bus(fleet: Fleet) -> zenoh.Session:
+    """A session of the bench on the fleet's bus, logged in as the administrator (may watch all)."""
+    admin = Credentials.load(fleet.data / "secrets" / "admin.json")
+    return zenoh.open(client_config(fleet.bus_port, SITE, credentials=admin).zenoh_config())
 
 
 def pct(values: list[float], q: float) -> float:
@@ -111,8 +89,9 @@ def operator(url: str, body: dict[str, Any], seed: int, times: list[float], erro
         return str(view["session_id"])
 
 
-def answers(up: Up, n_sessions: int, budget: int, seed: int) -> None:
-    http = httpx.Client(base_url=up.url, timeout=120)
+def answers(up: Fleet, n_sessions: int, budget: int, seed: int) -> None:
+    url = f"http://127.0.0.1:{up.http_port}"
+    http = httpx.Client(base_url=url, timeout=120)
     spec = ok(http.get("/specs/warehouse", headers=OPERATOR))
     pois = ok(http.get(f"/maps/{spec['map_hash']}", headers=OPERATOR))["points_of_interest"]
     rng = np.random.default_rng(seed)
@@ -122,7 +101,7 @@ def answers(up: Up, n_sessions: int, budget: int, seed: int) -> None:
 
     alone: list[float] = []
     errors: list[str] = []
-    operator(up.url, body(0), seed, alone, errors)
+    operator(url, body(0), seed, alone, errors)
     print(f"answer POST -> reply with the next query (deterministic, warehouse, budget {budget}):")
     show("1 session alone (baseline)", alone)
     times: list[float] = []
@@ -147,7 +126,7 @@ def answers(up: Up, n_sessions: int, budget: int, seed: int) -> None:
 
     bodies = [body(k) for k in range(1, n_sessions + 1)]
     threads = [
-        threading.Thread(target=lambda b=b, k=k: ids.append(operator(up.url, b, seed + k, times, errors) or ""))
+        threading.Thread(target=lambda b=b, k=k: ids.append(operator(url, b, seed + k, times, errors) or ""))
         for k, b in enumerate(bodies, 1)
     ]
     polling = threading.Thread(target=reader)
@@ -169,8 +148,8 @@ def answers(up: Up, n_sessions: int, budget: int, seed: int) -> None:
     print(f"  p99 under load / p50 alone: {p99 / statistics.median(alone):.1f}x")
 
 
-def fan_out(up: Up, n_robots: int, seed: int) -> None:
-    http = httpx.Client(base_url=up.url, timeout=600)
+def fan_out(up: Fleet, n_robots: int, seed: int) -> None:
+    http = up.http
     spec = ok(http.get("/specs/warehouse", headers=MANAGER))
     pois = ok(http.get(f"/maps/{spec['map_hash']}", headers=MANAGER))["points_of_interest"]
     rng = np.random.default_rng(seed)
@@ -179,8 +158,8 @@ def fan_out(up: Up, n_robots: int, seed: int) -> None:
     assignments = [{"robot_id": r, "spec_id": "warehouse", "task": t} for r, t in zip(robots, tasks, strict=True)]
     received: list[tuple[float, bytes]] = []
     notices: list[bytes] = []
-    enough = threading.Event()
-    want = [0, 0, 0]  # robots, spec version, robots served with it
+    enough, noticed = threading.Event(), threading.Event()  # every path / every notice received
+    want = [0, 0, 0, 0]  # robots, spec version, paths and notices of that version received
 
     def on_path(sample: zenoh.Sample) -> None:
         at, raw = time.time(), sample.payload.to_bytes()
@@ -190,40 +169,50 @@ def fan_out(up: Up, n_robots: int, seed: int) -> None:
             if want[2] >= want[0]:
                 enough.set()
 
+    def on_notice(sample: zenoh.Sample) -> None:  # notices are for server push: they may be dropped
+        raw = sample.payload.to_bytes()
+        notices.append(raw)
+        if decode(raw, RobotNotice).robot.spec_version == want[1]:
+            want[3] += 1
+            if want[3] >= want[0]:
+                noticed.set()
+
     print(f"fan-out of a new spec version (one subscriber per robot, {n_robots} robots at most):")
-    with up.bus() as session:
+    with admin_bus(up) as session:
         subs = [session.declare_subscriber(keys.robot_path(SITE, r), on_path) for r in robots]
-        events = keys.learner_events_all(SITE)
-        subs.append(session.declare_subscriber(events, lambda s: notices.append(s.payload.to_bytes())))
+        robot_notices = keys.learner_event(SITE, "robot", "any").rsplit("/", 1)[0] + "/*"
+        subs.append(session.declare_subscriber(robot_notices, on_notice))
         base = float("nan")
         for count in (3, n_robots):
             ok(http.put("/fleet/assignments", json={"assignments": assignments[:count]}, headers=MANAGER))
             received.clear()
             notices.clear()
             enough.clear()
+            noticed.clear()
             v = ok(http.get("/specs/warehouse", headers=MANAGER))
-            want[:] = [count, v["version"] + 1, 0]
+            want[:] = [count, v["version"] + 1, 0, 0]
             written = time.time()
             body = {"base_version": v["version"], "geojson": v["geojson"], "message": "bench fan-out"}
             ok(http.post("/specs/warehouse/versions", json=body, headers=MANAGER), 201)
             enough.wait(120)
             served = time.time() - written
+            noticed.wait(2.0)  # the last notices (each follows its path)
             published = {}
             for raw in list(notices):
-                try:
-                    rec = decode(raw, RobotNotice).robot
-                except Exception:  # a session notice
-                    continue
+                rec = decode(raw, RobotNotice).robot
                 if rec.spec_version == v["version"] + 1:
                     published[rec.robot_id] = rec.published_at
             delays = []
+            paths = 0
             for at, raw in list(received):
                 msg = decode(raw, RobotPathMsg)
-                if msg.spec_version == v["version"] + 1 and msg.robot_id in published:
-                    delays.append(at - published[msg.robot_id])
+                if msg.spec_version == v["version"] + 1:
+                    paths += 1
+                    if msg.robot_id in published:
+                        delays.append(at - published[msg.robot_id])
             label = f"{count} robots" + (" (baseline)" if count == 3 else "")
             target = "  (target p99 <= 500 ms)" if count > 3 else ""
-            show(f"{label}: publication -> delivery", delays, f"{target}, {len(delays)}/{count} delivered")
+            show(f"{label}: publication -> delivery", delays, f"{target}; {paths}/{count} paths delivered")
             print(f"  {label}: version written -> last robot served (re-planning included) {served:.2f} s")
             if count == 3:
                 base = statistics.median(delays) if delays else float("nan")
@@ -241,7 +230,7 @@ def main() -> None:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        up = Up(Path(tmp))
+        up = Fleet(Path(tmp))
         try:
             print(f"fleet up in {time.perf_counter() - t0:.1f} s on {os.cpu_count()} cores")
             answers(up, args.sessions, args.budget, args.seed)
