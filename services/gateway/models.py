@@ -8,7 +8,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from shared.contracts.common import ConstraintInfo, LatticeSettings, PointOfInterestMsg
-from shared.contracts.learner import PathView, QueryView, RegionView
+from shared.contracts.learner import PathView, QueryView
 from shared.contracts.store import AssignmentMsg, SpecVersionMsg
 from shared.learning import defaults
 from shared.learning.registry import NAMES
@@ -25,6 +25,10 @@ class GenerateMap(Strict):
     width_m: float = Field(44.0, ge=30, le=400)
     height_m: float = Field(30.0, ge=22, le=400)
     lattice: LatticeSettings | None = None
+
+
+class PointsOfInterest(Strict):
+    points_of_interest: list[PointOfInterestMsg] = Field(max_length=10_000, description="x, y in metres")
 
 
 class CreateSpec(Strict):
@@ -88,12 +92,19 @@ class CreateSession(Strict):
     tasks: list[TaskIn] = Field(min_length=1, max_length=1000)
     robots: dict[str, list[str]] = {}
     strategy: Strategy = Field("deterministic", description="see GET /strategies")
-    policy: Literal["minSearch", "vertexSearch"] | None = Field(None, description=f"default {defaults.POLICY}")
+    policy: Literal[defaults.POLICIES] | None = Field(None, description=f"default {defaults.POLICY}")  # type: ignore[valid-type]
     subset: int | None = Field(None, ge=1, le=1000, description=f"|L'| (Algorithm 4), default {defaults.SUBSET}")
     budget: int | None = Field(None, ge=1, le=10_000, description=f"queries K, default {defaults.BUDGET}")
     seed: int | None = Field(None, ge=0, le=2**32 - 1, description=f"default {defaults.SEED}")
     p_hat: float | None = Field(None, description=f"assumed accuracy in (0.5, 1], default {defaults.P_HAT}")
     eps: float | None = Field(None, description=f"seconds (eq. 4.5), default {defaults.EPS_S}")
+    publish: Literal[defaults.PUBLISH_POLICIES] | None = Field(  # type: ignore[valid-type]
+        None, description=f"when approved paths reach robots, default {defaults.PUBLISH}"
+    )
+
+
+class AcceptIn(Strict):
+    iteration: int | None = Field(None, ge=0, le=2**31, description="the iteration previewed")
 
 
 class AnswerIn(Strict):
@@ -141,29 +152,6 @@ class PendingQuery(Strict):
     iteration: int
     budget: int
     query: QueryView | None
-
-
-class RuleWeight(Strict):
-    constraint: str
-    rule_id: str
-    rule_name: str
-    sign: Literal["penalty", "reward"]
-    unit: str
-    weight: float
-    interval: list[float] | None
-    posterior_std: float | None
-    soft: bool | None
-
-
-class RevisedSpec(Strict):
-    session_id: str
-    spec_id: str
-    spec_version: int
-    iteration: int
-    strategy: str
-    conflicts: list[int]
-    regions: list[RegionView] = Field(default_factory=list, description="MERR: the most likely paths per task")
-    rules: list[RuleWeight]
 
 
 class Me(Strict):

@@ -87,6 +87,12 @@ class StoreSpecs:
         )
         return self.store(ops.SPEC_UPDATE, req)
 
+    def assignments(self) -> list[st.AssignmentMsg]:
+        try:
+            return self.store(ops.FLEET_GET, st.FleetGet(name=defaults.FLEET_DOC)).doc.assignments
+        except NotFound:
+            return []
+
 
 class PoolPlanners:
     """One pool planner per spec version (each remembers its version's constraints)."""
@@ -156,6 +162,8 @@ class LearnerService:
             ops.SESSION_ANSWER: self.answer,
             ops.SESSION_ACCEPT: self.accept,
             ops.SESSION_REPORT: lambda r: self.sessions.report(r.session_id),
+            ops.SESSION_REVISION: lambda r: self.sessions.revision(r.session_id),
+            ops.SESSION_PREVIEW: lambda r: self.sessions.preview(r.session_id),
             ops.SESSION_LIST: lambda r: ln.SessionListReply(sessions=self.sessions.sessions()),
             ops.STRATEGIES: lambda r: ln.StrategyListReply(strategies=list(registry.STRATEGIES)),
             ops.ROBOTS_REFRESH: self.refresh,
@@ -177,7 +185,9 @@ class LearnerService:
         return view
 
     def accept(self, req: ln.SessionAccept, caller: str) -> ln.SessionAcceptReply:
-        return ln.SessionAcceptReply(version=self.sessions.accept(req.session_id, author_of(req.author, caller)))
+        version = self.sessions.accept(req.session_id, author_of(req.author, caller), req.iteration)
+        self.robots.flush()  # the robots' new paths are stored before the reply
+        return ln.SessionAcceptReply(version=version)
 
     def refresh(self, req: ln.RobotsRefresh, caller: str) -> ln.RobotsRefreshReply:
         may_move_robots(caller)

@@ -222,6 +222,9 @@ class ConstraintInfo(Contract):
     upper: float
     initial: float
     unit: str
+    edge_violation: float = Field(
+        default=1.0, description="the median violation of one violating edge, in the feature's unit (s, m or 1)"
+    )
 
 
 class LatticeStats(Contract):

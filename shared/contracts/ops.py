@@ -44,6 +44,7 @@ class Op(Generic[Req, Rep]):
 
 MAP_PUT = Op("store", "map/put", st.MapPut, st.MapPutReply, writes=True)
 MAP_GET = Op("store", "map/get", st.MapGet, st.MapGetReply)
+MAP_POIS = Op("store", "map/pois", st.MapPoisPut, st.MapPoisReply, writes=True)
 SPEC_CREATE = Op("store", "spec/create", st.SpecCreate, st.SpecVersionMsg, writes=True)
 SPEC_UPDATE = Op("store", "spec/update", st.SpecUpdate, st.SpecVersionMsg, writes=True)
 SPEC_GET = Op("store", "spec/get", st.SpecGet, st.SpecVersionMsg)
@@ -68,6 +69,8 @@ SESSION_STATUS = Op("learner", "session/status", ln.SessionStatus, ln.SessionVie
 SESSION_ANSWER = Op("learner", "session/answer", ln.SessionAnswer, ln.SessionView, writes=True)
 SESSION_ACCEPT = Op("learner", "session/accept", ln.SessionAccept, ln.SessionAcceptReply, writes=True)
 SESSION_REPORT = Op("learner", "session/report", ln.SessionRef, ln.SessionReport)
+SESSION_REVISION = Op("learner", "session/revision", ln.SessionRef, ln.Revision)
+SESSION_PREVIEW = Op("learner", "session/preview", ln.SessionPreview, ln.AcceptPreview)
 SESSION_LIST = Op("learner", "session/list", ln.SessionList, ln.SessionListReply)
 STRATEGIES = Op("learner", "strategies", ln.StrategyList, ln.StrategyListReply)
 ROBOTS_REFRESH = Op("learner", "robots/refresh", ln.RobotsRefresh, ln.RobotsRefreshReply, writes=True)
@@ -78,6 +81,7 @@ ROBOT_CURRENT = Op("learner", "robots/current", ev.RobotCurrent, ev.RobotCurrent
 OPS: tuple[Op[Contract, Contract], ...] = (
     MAP_PUT,
     MAP_GET,
+    MAP_POIS,
     SPEC_CREATE,
     SPEC_UPDATE,
     SPEC_GET,
@@ -100,6 +104,8 @@ OPS: tuple[Op[Contract, Contract], ...] = (
     SESSION_ANSWER,
     SESSION_ACCEPT,
     SESSION_REPORT,
+    SESSION_REVISION,
+    SESSION_PREVIEW,
     SESSION_LIST,
     STRATEGIES,
     ROBOTS_REFRESH,

@@ -29,11 +29,24 @@ PER_ITERATION = 8
 I_MAX = 50
 """Vertices pi_vertexSearch visits at most per query (thesis Algorithm 2)."""
 
-POLICIES = ("minSearch", "vertexSearch")
-"""The deterministic strategy's policies: thesis Algorithms 3 and 2."""
+VERTEX_PLANS = 64
+"""Shortest paths pi_vertexSearch may plan for one task per query."""
 
-POLICY = "minSearch"
-"""The deterministic strategy's default policy."""
+VERTEX_SECONDS = 1.0
+"""Seconds pi_vertexSearch may search for one task per query (the experiments set no limit)."""
+
+POLICIES = ("ruleSearch", "minSearch", "vertexSearch")
+"""The deterministic strategy's policies: thesis Algorithms 3 (minSearch) and 2 (vertexSearch), and
+ruleSearch: one rule soft at a time, then minSearch (see ``TaskSearch.rule_search``)."""
+
+POLICY = "ruleSearch"
+"""The deterministic strategy's default policy in sessions (the experiments name theirs)."""
+
+PUBLISH_POLICIES = ("confirmed", "at once", "on accept")
+"""When an approved path reaches robots: *confirmed* (a doubtful answer, one that approves a new path
+or contradicts earlier answers, is asked again first), *at once*, or only *on accept*."""
+
+PUBLISH = "confirmed"
 
 FLEET_DOC = "default"
 """Name of the fleet document (robot assignments) in spec_store."""

@@ -115,11 +115,40 @@ def _examples() -> dict[type[Contract], Contract]:
         robot_id="r1", spec_id="wh", spec_version=1, task_id="t", times=r.arrival, poses=r.poses, reason="x"
     )
     stored = st.StoredRobotPath(path=robot_path, published_at=2.5, mark="wh@1:t:4.0")
+    outcome = ln.ConstraintOutcome(
+        index=0,
+        label="c1/enter",
+        rule_id="c1",
+        rule_name="C one",
+        kind="enter",
+        sign=1,
+        unit="s per s of violation",
+        status="made soft",
+        weight=3.5,
+        interval=[0.0, 3.9],
+        posterior_std=None,
+        asked=True,
+        words="learned: the site accepts up to 3.5 s of detour to avoid one second in this zone",
+    )
+    revision = ln.Revision(
+        session_id="s1",
+        spec_id="wh",
+        spec_version=1,
+        iteration=2,
+        strategy="deterministic",
+        closed=None,
+        conflicts=[],
+        weights=[3.5, 0.0],
+        constraints=[outcome],
+        rules=[ln.RuleOutcome(rule_id="c1", rule_name="C one", status="made soft", words="w", constraints=[0])],
+    )
     out: list[Contract] = [
         st.MapPut(map=grid, lattice=LAT),
         st.MapPutReply(map_hash=H, created=True, lattice=LAT),
         st.MapGet(map_hash=H),
         st.MapGetReply(map=grid, lattice=LAT),
+        st.MapPoisPut(map_hash=H, pois=grid.pois),
+        st.MapPoisReply(map_hash=H, pois=grid.pois),
         version,
         st.SpecCreate(spec_id="wh", map_hash=H, geojson=version.geojson, author="ann", message="m", lattice=LAT),
         st.SpecUpdate(spec_id="wh", base_version=1, geojson=version.geojson, author="a", message="m", weights=[1.0]),
@@ -127,7 +156,12 @@ def _examples() -> dict[type[Contract], Contract]:
         st.SpecList(spec_id="wh"),
         st.SpecListReply(versions=[version]),
         st.SpecDiff(spec_id="wh", a=1, b=2),
-        st.SpecDiffReply(added=["x"], removed=[], changed=["y"]),
+        st.SpecDiffReply(
+            added=["x"],
+            removed=[],
+            changed=["y"],
+            weights=[st.WeightChange(constraint="y/enter", rule_id="y", rule_name="Y", old=None, new=2.5)],
+        ),
         st.SpecRevert(spec_id="wh", to_version=1, author="ann", message=None),
         st.LogAppend(session_id="s1", idem_key="answer:1", kind="answer", body=b"\x81\xa1v\x01"),
         st.LogAppendReply(seq=3, created=False),
@@ -158,7 +192,7 @@ def _examples() -> dict[type[Contract], Contract]:
         view,
         ln.SessionStatus(session_id="s1", detail=True),
         ln.SessionAnswer(session_id="s1", iteration=2, choice="same"),
-        ln.SessionAccept(session_id="s1", author="ann"),
+        ln.SessionAccept(session_id="s1", author="ann", iteration=2),
         ln.SessionAcceptReply(version=version),
         ln.SessionRef(session_id="s1"),
         ln.SessionReport(
@@ -168,6 +202,12 @@ def _examples() -> dict[type[Contract], Contract]:
             entropy_ratio=ln.BeforeAfter(before=1.2, after=1.0),
             tasks=[ln.TaskReport(task_id="t", before=brief, after=brief, changed=False)],
             tasks_converged=1,
+        ),
+        revision,
+        ln.SessionPreview(session_id="s1"),
+        ln.AcceptPreview(
+            revision=revision,
+            robots=[ln.RobotPreview(robot_id="r1", task_id="t", before=brief, after=brief, changed=False)],
         ),
         ln.SessionList(),
         ln.SessionListReply(

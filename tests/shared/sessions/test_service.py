@@ -7,133 +7,31 @@ notifier that record what they get.
 
 from __future__ import annotations
 
-import itertools
-from collections.abc import Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import pytest
 
 from shared.contracts.common import LatticeSettings, TaskMsg
-from shared.contracts.events import SessionNotice
 from shared.contracts.learner import SessionCreate
-from shared.contracts.store import SpecVersionMsg
+from shared.contracts.store import AssignmentMsg
 from shared.errors import Conflict, InvalidInput, NotFound
 from shared.lattice.config import LatticeConfig
 from shared.lattice.graph import MotionGraph
 from shared.planning import InProcessPlanner
-from shared.planning.task import PlanResult
 from shared.rules.features import explicit_feature_matrix
 from shared.rules.model import Spec
 from shared.sessions.local import LocalPlanner
-from shared.sessions.service import SessionService
+from shared.sessions.memory import World
 from tests.thesis_example import TASK, example_session_planner
 
 LAT = LatticeSettings.of(LatticeConfig())
-
-
-@dataclass
-class MemoryLog:
-    logs: dict[str, list[tuple[str, str, bytes]]] = field(default_factory=dict)
-
-    def append(self, session_id: str, idem_key: str, kind: str, body: bytes) -> bool:
-        log = self.logs.setdefault(session_id, [])
-        for key, k, b in log:
-            if key == idem_key:
-                if (k, b) != (kind, body):
-                    raise Conflict(f"idempotency key {idem_key!r} was used for another event")
-                return False
-        log.append((idem_key, kind, body))
-        return True
-
-    def read(self, session_id: str) -> list[tuple[str, bytes]]:
-        return [(k, b) for _, k, b in self.logs.get(session_id, [])]
-
-    def sessions(self) -> list[str]:
-        return sorted(self.logs)
-
-
-@dataclass
-class MemorySpecs:
-    versions: dict[str, list[SpecVersionMsg]] = field(default_factory=dict)
-
-    def add(self, spec_id: str) -> None:
-        self.versions[spec_id] = [self._version(spec_id, 1, None)]
-
-    def _version(self, spec_id: str, n: int, weights: list[float] | None) -> SpecVersionMsg:
-        geo: dict[str, Any] = {"type": "FeatureCollection", "features": []}
-        return SpecVersionMsg(
-            spec_id=spec_id,
-            version=n,
-            parent=n - 1 or None,
-            map_hash="0" * 64,
-            author="t",
-            message="m",
-            created_at="t",
-            geojson=geo,
-            weights=weights,
-            lattice=LAT,
-        )
-
-    def version(self, spec_id: str, version: int | None = None) -> SpecVersionMsg:
-        if spec_id not in self.versions:
-            raise NotFound("spec", spec_id)
-        vs = self.versions[spec_id]
-        if version is None:
-            return vs[-1]
-        if not 1 <= version <= len(vs):
-            raise NotFound("spec version", f"{spec_id}@{version}")
-        return vs[version - 1]
-
-    def revise(
-        self, spec_id: str, base_version: int, weights: Sequence[float], *, author: str, message: str
-    ) -> SpecVersionMsg:
-        vs = self.versions[spec_id]
-        if base_version != len(vs):
-            raise Conflict(f"spec {spec_id}: base_version {base_version} is not the latest version {len(vs)}")
-        vs.append(self._version(spec_id, len(vs) + 1, list(weights)))
-        return vs[-1]
-
-
-@dataclass
-class Recorder:
-    paths: list[tuple[str, int, PlanResult, str]] = field(default_factory=list)
-    notices: list[SessionNotice] = field(default_factory=list)
-
-    def publish(self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str) -> None:
-        self.paths.append((robot_id, version, result, reason))
-
-    def session_changed(self, notice: SessionNotice) -> None:
-        self.notices.append(notice)
 
 
 def rule_free_planner() -> LocalPlanner:
     g, _ = MotionGraph.from_edges(2, [0], [1], np.ones(1))
     features = explicit_feature_matrix(np.zeros((1, 0)), np.zeros(0), g.edge_duration)
     return LocalPlanner(InProcessPlanner(g, features), Spec(()), map_hash="0" * 64, lattice=LAT)
-
-
-@dataclass
-class World:
-    log: MemoryLog = field(default_factory=MemoryLog)
-    specs: MemorySpecs = field(default_factory=MemorySpecs)
-    out: Recorder = field(default_factory=Recorder)
-    planners: dict[str, LocalPlanner] = field(default_factory=dict)
-    ids: itertools.count[int] = field(default_factory=itertools.count)
-
-    def planner(self, spec_id: str, spec_version: int) -> LocalPlanner:
-        return self.planners[spec_id]
-
-    def service(self) -> SessionService:
-        return SessionService(
-            events=self.log,
-            specs=self.specs,
-            planners=self,
-            robots=self.out,
-            notify=self.out,
-            new_id=lambda: f"gen-{next(self.ids)}",
-        )
 
 
 @pytest.fixture
@@ -152,6 +50,7 @@ def req(**changes: Any) -> SessionCreate:
         "robots": {TASK.task_id: ["r1"]},
         "strategy": "deterministic",
         "budget": 4,
+        "publish": "at once",  # answers count at once; the confirmation policy has tests of its own
     }
     return SessionCreate(**{**base, **changes})
 
@@ -159,7 +58,14 @@ def req(**changes: Any) -> SessionCreate:
 def test_a_session_starts_with_every_rule_obeyed_and_its_first_query_logged(world: World) -> None:
     view = world.service().create(req())
     assert view.pending is not None and view.pending.iteration == 1 and view.iteration == 0
-    assert view.params == {"budget": 4, "seed": 0, "policy": "minSearch", "subset": 5, "eps": 0.001}
+    assert view.params == {
+        "budget": 4,
+        "seed": 0,
+        "policy": "ruleSearch",
+        "subset": 5,
+        "eps": 0.001,
+        "publish": "at once",
+    }
     assert [k for k, _ in world.log.read("s1")] == ["created", "query"]
     [(robot, version, path, reason)] = world.out.paths
     assert (robot, version) == ("r1", 1) and path.travel_time == 8.0 and "every rule obeyed" in reason
@@ -258,15 +164,45 @@ def test_a_log_that_cannot_be_folded_is_quarantined(world: World) -> None:
     assert again.status("s1").pending is not None
 
 
-def test_accept_writes_the_estimate_as_a_new_version(world: World) -> None:
+def test_accept_writes_the_revision_and_sends_the_previewed_paths(world: World) -> None:
+    world.specs.fleet = [AssignmentMsg(robot_id="r9", spec_id="fig", task=TaskMsg.of(TASK))]
     svc = world.service()
     svc.create(req())
-    view = svc.answer("s1", 1, "b")
-    version = svc.accept("s1", "ann")
-    assert version.version == 2 and version.weights == view.estimate
+    svc.answer("s1", 1, "b")
+    preview = svc.preview("s1")
+    assert [r.robot_id for r in preview.robots] == ["r9", "r1"]  # the fleet's robot, then the session's
+    r9 = preview.robots[0]
+    assert r9.before.travel_time == 8.0 and r9.after.travel_time < 8.0 and r9.changed
+    with pytest.raises(Conflict, match="preview it again"):
+        svc.accept("s1", "ann", iteration=0)  # the caller previewed an older state
+    sent_before = len(world.out.paths)
+    version = svc.accept("s1", "ann", iteration=1)
+    assert version.version == 2 and version.weights == preview.revision.weights
+    sent = world.out.paths[sent_before:]
+    assert [(p[0], p[1], p[2].travel_time) for p in sent] == [
+        ("r9", 2, r9.after.travel_time),
+        ("r1", 2, preview.robots[1].after.travel_time),
+    ]
     assert world.out.notices[-1].what == "accepted" and world.out.notices[-1].version == 2
     with pytest.raises(Conflict):
         svc.accept("s1", "ann")  # the session learned on version 1, the spec has moved on
+
+
+def test_the_revision_keeps_unasked_rules_as_written_and_says_why(world: World) -> None:
+    svc = world.service()
+    svc.create(req(policy="minSearch"))  # minSearch asks first about P1, which breaks both rules
+    unasked = svc.revision("s1")
+    assert {c.status for c in unasked.constraints} == {"kept hard"} and all(
+        c.weight is None for c in unasked.constraints
+    )
+    assert all("never asked" in c.words for c in unasked.constraints)
+    w0 = [c.initial for c in world.planners["fig"].constraints().constraints]
+    assert unasked.weights == w0
+    svc.answer("s1", 1, "b")  # the operator prefers P1, which breaks c1 and c2 to save 4 s
+    learned = svc.revision("s1")
+    assert [c.status for c in learned.constraints] == ["made soft", "made soft"]
+    assert all(c.weight is not None and c.weight < 4.0 for c in learned.constraints)
+    assert "accepts up to" in learned.constraints[0].words and learned.rules[0].status == "made soft"
 
 
 def test_the_report_plans_before_and_after(world: World) -> None:
@@ -287,3 +223,40 @@ def test_detail_adds_intervals_that_narrow_with_answers(world: World) -> None:
     assert before.intervals is not None and after.intervals is not None
     widths = lambda v: [hi - lo for lo, hi in v.intervals]  # noqa: E731
     assert sum(widths(after)) < sum(widths(before))
+
+
+def test_an_answer_approving_a_new_path_is_asked_again_before_robots_get_it(world: World) -> None:
+    svc = world.service()
+    first = svc.create(req(publish="confirmed"))
+    assert first.pending is not None
+    sent = len(world.out.paths)
+    held = svc.answer("s1", 1, "b")
+    assert held.pending is not None and held.pending.confirms == 1 and "approves a new path" in (held.pending.why or "")
+    assert held.pending.b == first.pending.b and held.best[0].travel_time == 8.0  # not approved yet
+    assert len(world.out.paths) == sent  # no robot got the path
+    confirmed = svc.answer("s1", 2, "b")
+    assert confirmed.best[0].travel_time == first.pending.b.travel_time and len(world.out.paths) == sent + 1
+    assert confirmed.pending is not None and confirmed.pending.confirms is None  # the strategy asks again
+
+
+def test_a_confirmation_that_disagrees_is_settled_by_a_third_answer(world: World) -> None:
+    svc = world.service()
+    svc.create(req(publish="confirmed", budget=6))
+    svc.answer("s1", 1, "b")
+    split = svc.answer("s1", 2, "a")
+    assert split.pending is not None and split.pending.confirms == 1  # one vote each: asked a third time
+    settled = svc.answer("s1", 3, "a")
+    assert settled.overruled == [1] and settled.best[0].travel_time == 8.0
+    assert any("outvoted" in n for n in settled.notes)
+    again = world.service()
+    again.replay()
+    assert again.status("s1").overruled == [1]  # the log replays the votes exactly
+
+
+def test_on_accept_no_path_reaches_robots_during_the_session(world: World) -> None:
+    svc = world.service()
+    svc.create(req(publish="on accept"))
+    sent = len(world.out.paths)
+    svc.answer("s1", 1, "b")
+    view = svc.answer("s1", 2, "b")
+    assert view.best[0].travel_time < 8.0 and len(world.out.paths) == sent
