@@ -199,6 +199,7 @@ ENDPOINTS = [
     ("POST", "/imports/nav2", {"admin", "fleet-manager"}),
     ("POST", "/maps", {"admin", "fleet-manager"}),
     ("GET", "/events", ALL),
+    ("GET", "/sessions/nope/accept-preview", ALL),
     ("PUT", "/maps/nope/points-of-interest", {"admin", "fleet-manager"}),
 ]
 PUBLIC = {("GET", "/health"), ("GET", "/ready"), ("GET", "/metrics")}
