@@ -14,6 +14,7 @@ from shared.contracts.common import (
     MapHash,
     Name,
     PointOfInterestMsg,
+    RobotPathMsg,
     TaskMsg,
     Text,
     Version,
@@ -203,3 +204,24 @@ class FleetGetReply(Contract):
 
 class Ok(Contract):
     ok: bool = True
+
+
+class StoredRobotPath(Contract):
+    """The last path sent to a robot, as stored: the message, when, and what it was planned for
+    (spec, version, task and cost: a path planned for the same again is not re-sent)."""
+
+    path: RobotPathMsg
+    published_at: float
+    mark: Annotated[str, Field(max_length=400)]
+
+
+class RobotPathsPut(Contract):
+    paths: Annotated[list[StoredRobotPath], Field(max_length=10_000)]
+
+
+class RobotPathsGet(Contract):
+    pass
+
+
+class RobotPathsGetReply(Contract):
+    paths: list[StoredRobotPath]

@@ -82,7 +82,7 @@ def test_a_fleet_manager_draws_a_one_way_road_and_an_avoid_zone_and_saves_them(
 
     after = terminal.latest("draw")
     assert after["version"] == 2 and after["message"] == "a one-way road and an avoid zone"
-    assert after["author"] == "dev-fleet-manager"
+    assert after["author"] == "dev-fleet-manager via gateway"
     new = {f["id"]: f for f in after["geojson"]["features"]}
     added = {k: v for k, v in new.items() if k not in {f["id"] for f in before["geojson"]["features"]}}
     road = added["new-road"]
