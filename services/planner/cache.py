@@ -21,6 +21,7 @@ from shared.errors import InvalidInput
 from shared.lattice import MotionGraph, build_graph
 from shared.maps.grid import OccupancyGrid
 from shared.planning import InProcessPlanner
+from shared.planning.memo import PLAN_MEMO_ENTRIES
 from shared.rules.features import feature_matrix
 from shared.rules.geojson import spec_from_geojson
 from shared.sessions.local import LocalPlanner, phi_bytes
@@ -115,7 +116,7 @@ class PlannerCache:
         graph = self._graph(grid, gkey, v.lattice)
         features = feature_matrix(graph, spec, mode=v.lattice.features)
         local = LocalPlanner(
-            InProcessPlanner(graph, features),
+            InProcessPlanner(graph, features, memo=PLAN_MEMO_ENTRIES),
             spec,
             map_hash=v.map_hash,
             lattice=v.lattice,

@@ -18,6 +18,7 @@ import numpy.typing as npt
 from shared.errors import InvalidInput, PlanningError
 from shared.lattice.graph import MotionGraph
 from shared.planning._dijkstra import search
+from shared.planning.memo import PlanMemo, memo_key
 from shared.planning.task import PlanResult, Pose, Task
 from shared.rules.features import FeatureMatrix
 
@@ -28,7 +29,7 @@ IntArray = npt.NDArray[np.int64]
 class InProcessPlanner:
     """Shortest paths on one motion graph with one feature matrix, for any weights."""
 
-    def __init__(self, graph: MotionGraph, features: FeatureMatrix) -> None:
+    def __init__(self, graph: MotionGraph, features: FeatureMatrix, *, memo: int = 0) -> None:
         if features.phi.shape[0] != graph.n_edges:
             raise InvalidInput("features", f"a matrix with one row per edge ({graph.n_edges})", features.phi.shape)
         self.graph = graph
@@ -36,6 +37,8 @@ class InProcessPlanner:
         self._phi = features.phi.tocsr()
         # In-edges of every state, for the backward half of the bidirectional search.
         self._rev_edge, self._rev_indptr = graph.reverse_index
+        # Optimal paths already found (``memo`` entries; 0 = none): see shared.planning.memo.
+        self.memo = PlanMemo(memo)
 
     @property
     def dim(self) -> int:
@@ -181,7 +184,9 @@ class InProcessPlanner:
     def plan_batch(self, tasks: Sequence[Task], weights: npt.NDArray[np.float64]) -> list[list[PlanResult]]:
         """All tasks for all weight rows. Edge costs are computed once per weight; from the second
         weight on, each task's previous optimum evaluated under the new weights bounds the
-        search (``limit``), so Dijkstra stops expanding beyond the cost that is already known."""
+        search (``limit``), so Dijkstra stops expanding beyond the cost that is already known. A task
+        already planned for the same weights comes from the memo (``memo`` > 0), and a weight row
+        whose tasks are all known computes no edge costs."""
         wm = np.atleast_2d(np.asarray(weights, dtype=np.float64))
         if wm.ndim != 2 or wm.shape[1] != self.dim:
             raise InvalidInput("weights", f"an m x {self.dim} matrix of weight vectors", wm.shape)
@@ -189,15 +194,21 @@ class InProcessPlanner:
         out: list[list[PlanResult]] = []
         previous: list[PlanResult | None] = [None] * len(tasks)
         for w in wm:
-            costs = self.edge_costs(w)
-            row = []
+            costs: FloatArray | None = None
+            row: list[PlanResult] = []
             for j, (task, (src, dst)) in enumerate(zip(tasks, ends, strict=True)):
-                prev = previous[j]
-                limit = np.inf
-                if prev is not None:
-                    bound = float(costs[prev.edges].sum())
-                    limit = bound * (1 + 1e-9) + 1e-9 if np.isfinite(bound) else np.inf
-                res = self.plan_states(task.task_id, sources=src, targets=dst, costs=costs, w=w, limit=limit)
+                key = memo_key(src, dst, w)
+                res = self.memo.get(key, task.task_id)
+                if res is None:
+                    if costs is None:
+                        costs = self.edge_costs(w)
+                    prev = previous[j]
+                    limit = np.inf
+                    if prev is not None:
+                        bound = float(costs[prev.edges].sum())
+                        limit = bound * (1 + 1e-9) + 1e-9 if np.isfinite(bound) else np.inf
+                    res = self.plan_states(task.task_id, sources=src, targets=dst, costs=costs, w=w, limit=limit)
+                    self.memo.put(key, res)
                 previous[j] = res
                 row.append(res)
             out.append(row)

@@ -1,0 +1,65 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from shared.lattice.graph import MotionGraph
+from shared.planning import InProcessPlanner, Pose, Task
+from shared.planning.memo import PlanMemo, memo_key
+from shared.rules.features import explicit_feature_matrix
+
+
+def _planner(memo: int) -> InProcessPlanner:
+    # 0 -> 1 -> 3 (fast, breaks rule 0) and 0 -> 2 -> 3 (slow, clean)
+    graph, order = MotionGraph.from_edges(4, [0, 1, 0, 2], [1, 3, 2, 3], [1.0, 1.0, 2.0, 2.0])
+    phi = np.array([[1.0], [0.0], [0.0], [0.0]])[order]
+    return InProcessPlanner(graph, explicit_feature_matrix(phi, np.ones(1), graph.edge_duration), memo=memo)
+
+
+TASKS = [Task("a", Pose(0, 0), Pose(3, 0)), Task("b", Pose(0, 0), Pose(3, 0))]
+
+
+def test_a_memo_returns_what_planning_afresh_returns_and_counts_its_hits() -> None:
+    fresh, memo = _planner(0), _planner(8)
+    weights = np.array([[0.5], [5.0], [0.5]])
+    for _ in range(2):
+        got = memo.plan_batch(TASKS, weights)
+        want = fresh.plan_batch(TASKS, weights)
+        for row_g, row_w in zip(got, want, strict=True):
+            for g, w in zip(row_g, row_w, strict=True):
+                assert g.task_id == w.task_id
+                assert g.cost == pytest.approx(w.cost)
+                assert np.array_equal(g.edges, w.edges)
+    # two distinct weights; task "b" has task "a"'s ends, so only 2 searches ever ran
+    assert len(memo.memo) == 2
+    assert memo.memo.misses == 2 and memo.memo.hits == 10  # 12 lookups
+    assert [r.cost for r in got[1]] == pytest.approx([4.0, 4.0])  # w = 5 takes the clean detour
+
+
+def test_stored_paths_are_read_only() -> None:
+    planner = _planner(4)
+    res = planner.plan_batch(TASKS[:1], np.array([[0.5]]))[0][0]
+    with pytest.raises(ValueError):
+        res.phi[0] = 0.0
+
+
+def test_the_least_recently_used_entry_goes_first_and_zero_disables() -> None:
+    memo = PlanMemo(2)
+    planner = _planner(0)
+    results = [planner.plan_batch(TASKS[:1], np.array([[w]]))[0][0] for w in (0.1, 0.2, 0.3)]
+    keys = [memo_key(np.array([0]), np.array([3]), np.array([w])) for w in (0.1, 0.2, 0.3)]
+    memo.put(keys[0], results[0])
+    memo.put(keys[1], results[1])
+    assert memo.get(keys[0], "a") is not None  # 0 is now the most recent
+    memo.put(keys[2], results[2])
+    assert memo.get(keys[1], "a") is None and memo.get(keys[0], "a") is not None
+    off = PlanMemo(0)
+    off.put(keys[0], results[0])
+    assert off.get(keys[0], "a") is None and len(off) == 0
+
+
+def test_the_key_tells_apart_ends_and_weights_but_not_the_sign_of_zero() -> None:
+    s, t = np.array([0, 1]), np.array([3])
+    assert memo_key(s, t, np.array([0.0])) == memo_key(s, t, np.array([-0.0]))
+    assert memo_key(s, t, np.array([1.0])) != memo_key(s, t, np.array([1.0 + 1e-15]))
+    assert memo_key(np.array([0]), np.array([1, 3]), np.array([1.0])) != memo_key(s, t, np.array([1.0]))
