@@ -28,10 +28,12 @@ from local_fleet import SITE, local_fleet
 
 
 def timed(planner: InProcessPlanner | PoolPlanner, tasks: list, weights: np.ndarray, repeats: int) -> float:  # type: ignore[type-arg]
+    """Median seconds of ``repeats`` batches; each repeat scales the weights by its own factor
+    (1 + (r + 1) 1e-9: the same paths), so that a worker's memo of optimal paths never answers."""
     runs = []
-    for _ in range(repeats):
+    for r in range(repeats):
         t0 = time.perf_counter()
-        planner.plan_batch(tasks, weights)
+        planner.plan_batch(tasks, weights * (1.0 + (r + 1) * 1e-9))
         runs.append(time.perf_counter() - t0)
     return statistics.median(runs)
 
