@@ -12,6 +12,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import httpx
 import pytest
@@ -147,3 +148,31 @@ def store_site(fleet: Fleet, spec_id: str = "wh") -> tuple[str, Site]:
     spec = st.SpecCreate(spec_id=spec_id, map_hash=h, geojson=spec_to_geojson(site.spec), author="t", message="m")
     call(ops.SPEC_CREATE, spec)
     return h, site
+
+
+# -- the terminal's browser tests (tests/integration/test_terminal*.py) ------------------------------
+# One fleet per module (each test starts from its own specification), one Chromium per module, and
+# a fresh logged-in browser context per role and test.
+
+
+@pytest.fixture(scope="module")
+def terminal(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
+    from tests.integration.terminal_support import terminal_fleet
+
+    yield from terminal_fleet(tmp_path_factory.mktemp(request.module.__name__.rsplit(".", 1)[-1]))
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    from tests.integration.terminal_support import chromium
+
+    yield from chromium(pytest.importorskip("playwright.sync_api"))
+
+
+@pytest.fixture
+def page_for(browser: Any, terminal: Any) -> Iterator[Any]:
+    from tests.integration.terminal_support import Pages
+
+    pages = Pages(browser, terminal)
+    yield pages
+    pages.close()

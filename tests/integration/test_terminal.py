@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import os
 import shutil
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +18,6 @@ from tests.integration.terminal_support import (
     Terminal,
     accessible,
     auth,
-    chromium,
     corners,
     doc,
     drag_world,
@@ -28,28 +26,10 @@ from tests.integration.terminal_support import (
     open_spec,
     screen,
     shot,
-    terminal_fleet,
 )
 
 playwright_api = pytest.importorskip("playwright.sync_api")
 pytestmark = needs_browser
-
-
-@pytest.fixture(scope="module")
-def terminal(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Terminal]:
-    yield from terminal_fleet(tmp_path_factory.mktemp("terminal"))
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
-    yield from chromium(playwright_api)
-
-
-@pytest.fixture
-def page_for(browser: Any, terminal: Terminal) -> Iterator[Pages]:
-    pages = Pages(browser, terminal)
-    yield pages
-    pages.close()
 
 
 def select_rule(page: Any, rule_id: str) -> int:

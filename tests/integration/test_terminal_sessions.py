@@ -8,7 +8,6 @@ import json
 import os
 import shutil
 import time
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -20,31 +19,12 @@ from tests.integration.terminal_support import (
     Terminal,
     accessible,
     auth,
-    chromium,
     needs_browser,
     shot,
-    terminal_fleet,
 )
 
 playwright_api = pytest.importorskip("playwright.sync_api")
 pytestmark = needs_browser
-
-
-@pytest.fixture(scope="module")
-def terminal(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Terminal]:
-    yield from terminal_fleet(tmp_path_factory.mktemp("terminal-sessions"))
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
-    yield from chromium(playwright_api)
-
-
-@pytest.fixture
-def page_for(browser: Any, terminal: Terminal) -> Iterator[Pages]:
-    pages = Pages(browser, terminal)
-    yield pages
-    pages.close()
 
 
 def wait_iteration(page: Any, n: int, budget: int) -> None:

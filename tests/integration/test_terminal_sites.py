@@ -4,9 +4,7 @@ the file. One fleet for the module."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
@@ -19,35 +17,16 @@ from tests.integration.terminal_support import (
     Terminal,
     accessible,
     auth,
-    chromium,
     click_world,
     doc,
     drag_world,
     draw_rule,
     needs_browser,
     screen,
-    terminal_fleet,
 )
 
 playwright_api = pytest.importorskip("playwright.sync_api")
 pytestmark = needs_browser
-
-
-@pytest.fixture(scope="module")
-def terminal(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Terminal]:
-    yield from terminal_fleet(tmp_path_factory.mktemp("terminal-sites"))
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
-    yield from chromium(playwright_api)
-
-
-@pytest.fixture
-def page_for(browser: Any, terminal: Terminal) -> Iterator[Pages]:
-    pages = Pages(browser, terminal)
-    yield pages
-    pages.close()
 
 
 def own_map(folder: Path) -> list[str]:
