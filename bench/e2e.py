@@ -151,9 +151,17 @@ def run_session(fleet: Fleet, body: dict[str, Any], seed: int) -> list[float]:
     return times
 
 
-def tasks_between(pois: list[dict[str, Any]], n: int, rng: np.random.Generator) -> list[dict[str, str]]:
+def tasks_between(
+    pois: list[dict[str, Any]], n: int, rng: np.random.Generator, apart_m: float = 2.0
+) -> list[dict[str, str]]:
+    """Up to ``n`` tasks between random points of interest at least ``apart_m`` apart (two route
+    nodes of a Nav2 graph can sit so close that both snap to the same lattice state)."""
     picks = rng.choice(len(pois), size=(n, 2), replace=True)
-    return [{"from": pois[a]["name"], "to": pois[b]["name"]} for a, b in picks if a != b]
+    return [
+        {"from": pois[a]["name"], "to": pois[b]["name"]}
+        for a, b in picks
+        if np.hypot(pois[a]["x"] - pois[b]["x"], pois[a]["y"] - pois[b]["y"]) >= apart_m
+    ]
 
 
 def import_depot(fleet: Fleet) -> dict[str, Any]:
