@@ -28,7 +28,8 @@ from shared.lattice.config import LatticeConfig, RoadmapConfig
 
 HEADING_STEPS: tuple[tuple[int, int], ...] = ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1))
 STRAIGHT, ARC, ROTATE, MOVE = 0, 1, 2, 3
-KIND_NAMES = ("straight", "arc", "rotate", "move")
+TRAJECTORY = 4  # a trajectory of a learned control set (shared.control_sets)
+KIND_NAMES = ("straight", "arc", "rotate", "move", "trajectory")
 _DENSE = 65  # points of the dense polyline kept per geometry
 
 
@@ -148,6 +149,14 @@ def _table(
         sample_xy=np.stack([s[0] for s in samples]),
         sample_tangent=np.stack([s[1] for s in samples]),
     )
+
+
+def primitive_table(
+    rows: list[tuple[int, int, int, int, int, int, float, float]], geometries: list[Geometry], feature_samples: int
+) -> PrimitiveTable:
+    """A table from rows ``(start heading, start speed, end heading, end speed, kind, geometry index,
+    duration s, top speed m/s)`` and their geometries, sampled at ``feature_samples`` points each."""
+    return _table(rows, geometries, feature_samples)
 
 
 def lattice_primitives(cfg: LatticeConfig) -> PrimitiveTable:
