@@ -55,12 +55,13 @@ class ControlSetSolution:
     k: int
     t_error: float
     method: str  # "milp" (optimal or the incumbent at the time limit), "greedy", or "none" (nothing found)
-    status: str  # "optimal", "time_limit" (the MILP stopped), "greedy_only" (it had no incumbent)
+    status: str  # "optimal", "time_limit" (the MILP stopped), "greedy_only" (it had no incumbent), "too_large"
     bound: float
     gap: float
     greedy_t_error: float
     seconds: float
     variables: int
+    greedy_threshold: float = np.inf  # the greedy's t, a valid ``upper`` for a larger k
 
     @property
     def size(self) -> int:
@@ -166,13 +167,22 @@ def _program(graph: NeighbourhoodGraph, k: int, t_up: float) -> _Program:
     )
 
 
-def solve_mkscs(graph: NeighbourhoodGraph, k: int, *, time_limit_s: float = 60.0) -> ControlSetSolution:
+def solve_mkscs(
+    graph: NeighbourhoodGraph,
+    k: int,
+    *,
+    time_limit_s: float = 60.0,
+    max_variables: int | None = None,
+    upper: float | None = None,
+) -> ControlSetSolution:
     """The MKSCS of ``graph`` with at most ``k`` connections per start class (module docstring).
 
     The greedy spanner gives the upper bound ``t_up`` and the fallback. When it cannot stay
     within ``k``, ``t_up`` is the safe bound ``N max_b c_b / min_j c_s(j)`` (no simple path is
     longer) and there is no fallback. Raises :class:`InvalidInput` when no set of ``k``
-    connections per start reaches every state of the box.
+    connections per start reaches every state of the box. A program of more than
+    ``max_variables`` variables is not attempted (status ``"too_large"``: the greedy set);
+    ``upper`` is handed to :func:`greedy_spanner`.
     """
     if not (isinstance(k, int) and k >= 1):
         raise InvalidInput("k", "a positive number of connections per start", k)
@@ -180,19 +190,33 @@ def solve_mkscs(graph: NeighbourhoodGraph, k: int, *, time_limit_s: float = 60.0
         raise InvalidInput("time_limit_s", "a positive number of seconds", time_limit_s)
     t0 = time.perf_counter()
     try:
-        greedy: GreedyResult | None = greedy_spanner(graph, k)
+        greedy: GreedyResult | None = greedy_spanner(graph, k, upper=upper)
     except InvalidInput:
         greedy = None
-    if greedy is not None and greedy.t_error <= 1.0 + 1e-12:  # every state at its reference cost
+    g_tau = greedy.t_error if greedy is not None else np.inf
+    g_thr = greedy.threshold if greedy is not None else np.inf
+
+    def done(
+        chosen: BoolArray, tau: float, method: str, status: str, *, bound: float, n_var: int
+    ) -> ControlSetSolution:
+        gap = max(0.0, (tau - bound) / tau) if np.isfinite(tau) else np.inf
         return ControlSetSolution(
-            greedy.chosen, k, greedy.t_error, "greedy", "optimal", 1.0, 0.0, greedy.t_error, time.perf_counter() - t0, 0
+            chosen, k, tau, method, status, bound, gap, g_tau, time.perf_counter() - t0, n_var, g_thr
         )
+
+    if greedy is not None and greedy.t_error <= 1.0 + 1e-12:  # every state at its reference cost
+        return done(greedy.chosen, greedy.t_error, "greedy", "optimal", bound=1.0, n_var=0)
     s_all, j_all = graph.targets()
-    safe = (
-        graph.n_nodes * float(np.max(graph.cost[np.isfinite(graph.cost)])) / float(graph.reference[s_all, j_all].min())
+    finite = graph.cost[np.isfinite(graph.cost)]
+    t_up = (
+        g_tau
+        if greedy is not None
+        else graph.n_nodes * float(finite.max()) / float(graph.reference[s_all, j_all].min())
     )
-    t_up = greedy.t_error if greedy is not None else safe
     prog = _program(graph, k, t_up)
+    n_var = int(prog.c.shape[0])
+    if greedy is not None and max_variables is not None and n_var > max_variables:
+        return done(greedy.chosen, g_tau, "greedy", "too_large", bound=1.0, n_var=n_var)
     left = max(0.1, time_limit_s - (time.perf_counter() - t0))
     res = milp(
         prog.c,
@@ -201,46 +225,21 @@ def solve_mkscs(graph: NeighbourhoodGraph, k: int, *, time_limit_s: float = 60.0
         constraints=prog.constraints,
         options={"time_limit": left, "mip_rel_gap": 1e-6, "presolve": True},
     )
-    n_var = int(prog.c.shape[0])
     if res.status == 2 and greedy is None:
         raise InvalidInput("k", "a budget per start that reaches every state of the box", k)
     dual = getattr(res, "mip_dual_bound", None)
     bound = max(1.0, min(float(dual) if dual is not None and np.isfinite(dual) else 1.0, t_up))
     status = "optimal" if res.status == 0 else "time_limit"
-    g_tau = greedy.t_error if greedy is not None else np.inf
     if res.x is not None:
         chosen = np.zeros(graph.cost.shape[0], dtype=np.bool_)
         chosen[prog.usable[np.asarray(res.x[: prog.n_x]) > 0.5]] = True
         tau = graph.t_error(chosen)
         if tau <= g_tau:
-            if status == "optimal":
-                bound = min(bound, tau)
-            return ControlSetSolution(
-                chosen,
-                k,
-                tau,
-                "milp",
-                status,
-                bound,
-                max(0.0, (tau - bound) / tau),
-                g_tau,
-                time.perf_counter() - t0,
-                n_var,
+            return done(
+                chosen, tau, "milp", status, bound=min(bound, tau) if status == "optimal" else bound, n_var=n_var
             )
     if greedy is None:
-        empty = np.zeros(graph.cost.shape[0], dtype=np.bool_)
-        return ControlSetSolution(
-            empty, k, np.inf, "none", "time_limit", bound, np.inf, np.inf, time.perf_counter() - t0, n_var
+        return done(
+            np.zeros(graph.cost.shape[0], dtype=np.bool_), np.inf, "none", "time_limit", bound=bound, n_var=n_var
         )
-    return ControlSetSolution(
-        greedy.chosen,
-        k,
-        g_tau,
-        "greedy",
-        "greedy_only" if res.x is None else status,
-        bound,
-        max(0.0, (g_tau - bound) / g_tau),
-        g_tau,
-        time.perf_counter() - t0,
-        n_var,
-    )
+    return done(greedy.chosen, g_tau, "greedy", "greedy_only" if res.x is None else status, bound=bound, n_var=n_var)

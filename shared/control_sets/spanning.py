@@ -65,6 +65,15 @@ class NeighbourhoodGraph:
         mask = np.asarray(chosen, dtype=np.bool_)[self.connection]
         return _shortest(self.n_nodes, self.src[mask], self.dst[mask], self.cost[self.connection[mask]], self.n_starts)
 
+    def distances_from(self, s: int, chosen: npt.ArrayLike) -> FloatArray:
+        """(N,) cheapest path costs from start ``s`` using only connections with ``chosen[b]``."""
+        mask = np.asarray(chosen, dtype=np.bool_)[self.connection]
+        m = sp.csr_matrix(
+            (self.cost[self.connection[mask]], (self.src[mask], self.dst[mask])), shape=(self.n_nodes,) * 2
+        )
+        d = np.asarray(dijkstra(m, directed=True, indices=np.array([s])), dtype=np.float64)
+        return np.asarray(d[0], dtype=np.float64)
+
     def t_error(self, chosen: npt.ArrayLike) -> float:
         """``tau(E) = max_{s, j} c_j^E / c_j^B`` (eq. 3.1); ``inf`` when ``E`` misses a reachable state."""
         d = self.distances(chosen)
@@ -186,10 +195,12 @@ class GreedyResult:
 
 
 def _greedy_at(graph: NeighbourhoodGraph, t: float, budget: int) -> npt.NDArray[np.bool_] | None:
-    """Greedy t-spanner: visit (s, j) by increasing ``c^B_s(j)``; if ``c^E_s(j) > t c^B_s(j)`` add
-    the direct connection ``(s, j)``, or, when that costs more than ``t c^B_s(j)``, the last
-    connection of the cheapest ``G^B`` path to ``j`` (its predecessor was visited before and is
-    t-spanned, so either choice t-spans ``j``). ``None`` when a start class needs more than ``budget``."""
+    """Greedy t-spanner: visit (s, j) by increasing ``c^B_s(j)``; if ``c^E_s(j) > t c^B_s(j)``, add the
+    connection of an edge ``i -> j`` with ``c^E_s(i) + c_e <= t c^B_s(j)``: the direct connection
+    ``(s, j)`` if it qualifies and its class has budget left, else the cheapest qualifying edge,
+    from a class with budget left if there is one. One always qualifies: the last edge of the cheapest
+    ``G^B`` path, whose predecessor was visited before and is t-spanned. ``None`` when a class
+    would exceed ``budget``."""
     s_all, j_all = graph.targets()
     ref = graph.reference[s_all, j_all]
     order = np.argsort(ref, kind="stable")
@@ -204,8 +215,10 @@ def _greedy_at(graph: NeighbourhoodGraph, t: float, budget: int) -> npt.NDArray[
         if check.within(s, j, limit):
             continue
         b = s * n_box + (j - graph.n_starts)
-        if not (np.isfinite(graph.cost[b]) and graph.cost[b] <= limit):  # infeasible, or beaten by a concatenation
-            b = _last_connection(graph, s, j)
+        if not np.isfinite(t):
+            b = _widest(graph, chosen, used, budget=budget, s=s, j=j)
+        elif not (np.isfinite(graph.cost[b]) and graph.cost[b] <= limit and used[s] < budget):
+            b = _qualifying(graph, chosen, used, budget=budget, s=s, j=j, limit=limit)
         chosen[b] = True
         check.add(b)
         used[classes[b]] += 1
@@ -214,59 +227,114 @@ def _greedy_at(graph: NeighbourhoodGraph, t: float, budget: int) -> npt.NDArray[
     return chosen
 
 
-def _last_connection(graph: NeighbourhoodGraph, s: int, j: int) -> int:
-    """Connection of the cheapest edge into ``j`` from a node reached from ``s``, by ``c^B`` + edge cost."""
-    into = np.nonzero((graph.dst == j) & (np.isfinite(graph.reference[s, graph.src])))[0]
-    total = graph.reference[s, graph.src[into]] + graph.cost[graph.connection[into]]
-    return int(graph.connection[into[int(np.argmin(total))]])
+def _widest(
+    graph: NeighbourhoodGraph, chosen: npt.NDArray[np.bool_], used: IntArray, *, budget: int, s: int, j: int
+) -> int:
+    """For reaching alone (``t = inf``): of the connections of edges into ``j`` from a node already
+    reached from ``s``, the one whose edges newly reach the most (start, node) pairs in one step
+    (from a class with budget left if there is one)."""
+    mask = chosen[graph.connection]
+    m = sp.csr_matrix((np.ones(int(mask.sum())), (graph.src[mask], graph.dst[mask])), shape=(graph.n_nodes,) * 2)
+    reached = np.isfinite(dijkstra(m, directed=True, indices=np.arange(graph.n_starts), unweighted=True))
+    into = np.nonzero((graph.dst == j) & reached[s, graph.src])[0]
+    cand = np.unique(graph.connection[into])
+    pos = np.searchsorted(cand, graph.connection)
+    mine = (pos < cand.size) & (cand[np.minimum(pos, cand.size - 1)] == graph.connection)
+    e = np.nonzero(mine)[0]
+    gain = np.zeros(cand.size)
+    for start in range(graph.n_starts):
+        new = reached[start, graph.src[e]] & ~reached[start, graph.dst[e]]
+        gain += np.bincount(pos[e][new], minlength=cand.size)
+    full = used[graph.library.connections.cls[cand]] >= budget
+    return int(cand[np.lexsort((graph.cost[cand], -gain, full))[0]])
 
 
-def greedy_spanner(graph: NeighbourhoodGraph, k: int, *, iterations: int = 30) -> GreedyResult:
-    """The smallest threshold ``t`` (bisection) whose greedy t-spanner has at most ``k`` connections
-    per start class, then the remaining budget spent on the direct connections of the worst
-    (s, j), one at a time.
+def _qualifying(
+    graph: NeighbourhoodGraph,
+    chosen: npt.NDArray[np.bool_],
+    used: IntArray,
+    *,
+    budget: int,
+    s: int,
+    j: int,
+    limit: float,
+) -> int:
+    """The connection to add for ``(s, j)`` when the direct one does not do (see :func:`_greedy_at`)."""
+    d = graph.distances_from(s, chosen)
+    into = np.nonzero(graph.dst == j)[0]
+    total = d[graph.src[into]] + graph.cost[graph.connection[into]]
+    ok = into[total <= limit]
+    if ok.size == 0:  # cannot happen for a visit in order; keep the cheapest G^B edge
+        ok = into[np.argmin(graph.reference[s, graph.src[into]] + graph.cost[graph.connection[into]])][None]
+    full = used[graph.library.connections.cls[graph.connection[ok]]] >= budget
+    cost = d[graph.src[ok]] + graph.cost[graph.connection[ok]]
+    return int(graph.connection[ok[np.lexsort((cost, full))[0]]])
+
+
+def greedy_spanner(
+    graph: NeighbourhoodGraph, k: int, *, upper: float | None = None, tol: float = 0.005
+) -> GreedyResult:
+    """The smallest threshold ``t`` (bisection to a relative ``tol``) whose greedy t-spanner has at most
+    ``k`` connections per start class, then the remaining budget spent by :func:`_fill`.
 
     The classic greedy spanner (Althoefer et al., 1993) applied to control sets; it is the
     fallback of, and the upper bound handed to, the MILP of :mod:`shared.control_sets.mkscs`.
+    ``upper`` is a threshold known to fit (the result's ``threshold`` for a smaller ``k``: a larger
+    budget only ever fails later), which shortens the search.
     """
     if k < 1:
         raise InvalidInput("k", "a budget of at least one connection", k)
     reach = _greedy_at(graph, np.inf, k)
     if reach is None:
         raise InvalidInput("k", f"a budget per start that reaches every state of the box (more than {k})", k)
-    lo, hi, best = 1.0, 2.0, None
-    while (c := _greedy_at(graph, hi, k)) is None:
+    best, best_t = reach, np.inf
+    lo, hi = 1.0, upper if upper is not None and np.isfinite(upper) else 2.0
+    while upper is None and (c := _greedy_at(graph, hi, k)) is None:
         lo, hi = hi, hi * 2
         if hi > 1e6:
-            c = reach
             break
-    best, best_t = c, hi
-    for _ in range(iterations):
+    else:
+        c = _greedy_at(graph, hi, k)
+        if c is not None:
+            best, best_t = c, hi
+    while hi - lo > tol * lo and np.isfinite(best_t):
         mid = 0.5 * (lo + hi)
         c = _greedy_at(graph, mid, k)
         if c is None:
             lo = mid
         else:
             hi, best, best_t = mid, c, mid
-        if hi - lo < 2e-3 * lo:
-            break
     best = _fill(graph, best, k)
     return GreedyResult(best, graph.t_error(best), best_t)
 
 
 def _fill(graph: NeighbourhoodGraph, chosen: npt.NDArray[np.bool_], k: int) -> npt.NDArray[np.bool_]:
-    """Spend what is left of each class's budget on the direct connections of the worst pairs."""
+    """Spend what is left of each class's budget on the worst pairs: for the pair of largest ratio
+    ``c^E_s(j) / c^B_s(j)`` that some edge ``i -> j`` of a class with budget left would shorten,
+    add the connection of the edge minimising ``c^E_s(i) + c_e``; repeat."""
     out = chosen.copy()
     classes = graph.library.connections.cls
     s_all, j_all = graph.targets()
-    n_box = graph.library.neighbourhood.n_box_states
+    ref = graph.reference[s_all, j_all]
+    into_ptr = graph.rev_indptr
     while True:
         room = k - np.bincount(classes[out], minlength=graph.n_starts)
-        d = graph.distances(out)
-        ratio = d[s_all, j_all] / graph.reference[s_all, j_all]
-        b_all = s_all * n_box + (j_all - graph.n_starts)
-        open_ = (room[s_all] > 0) & np.isfinite(graph.cost[b_all]) & ~out[b_all] & (ratio > 1 + 1e-12)
-        if not open_.any():
+        if not (room > 0).any():
             return out
-        worst = int(np.argmax(np.where(open_, ratio, -np.inf)))
-        out[b_all[worst]] = True
+        d = graph.distances(out)
+        ratio = d[s_all, j_all] / ref
+        added = False
+        for w in np.argsort(-ratio, kind="stable"):
+            if ratio[w] <= 1 + 1e-12:
+                return out
+            s, j = int(s_all[w]), int(j_all[w])
+            into = graph.rev_edge[into_ptr[j] : into_ptr[j + 1]]
+            conn = graph.connection[into]
+            val = d[s, graph.src[into]] + graph.cost[conn]
+            ok = (val < d[s, j] * (1 - 1e-12)) & (room[classes[conn]] > 0) & ~out[conn]
+            if ok.any():
+                out[conn[ok][np.argmin(val[ok])]] = True
+                added = True
+                break
+        if not added:
+            return out
