@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from tqdm import tqdm
 
-from services.cli import experiment_probabilistic
+from services.cli import experiment_control_sets, experiment_probabilistic
 from services.cli.reports import finish_report
 from shared.errors import PrefleetError
 from shared.experiments.deterministic import Trial, carried, run_multi_task, run_trial
@@ -66,12 +66,13 @@ SETUP_NOTES = [
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("experiment", help="run the thesis' simulated experiments")
-    p.add_argument("kind", choices=("deterministic", "probabilistic"))
-    p.add_argument("--trials", type=int, default=20, help="trials per table cell")
+    p.add_argument("kind", choices=("deterministic", "probabilistic", "control-sets"))
+    p.add_argument("--trials", type=int, default=None, help="trials per table cell (deterministic 20, control-sets 40)")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--out", type=Path, default=None, help="default: out/experiment-<kind>")
     p.add_argument("--sites", default="warehouse,depot", help="deterministic: the sites to run on")
     experiment_probabilistic.add_arguments(p)
+    experiment_control_sets.add_arguments(p)
     p.set_defaults(run=run)
 
 
@@ -100,6 +101,9 @@ def run(args: argparse.Namespace) -> int:
     args.out = args.out or Path(f"out/experiment-{args.kind}")
     if args.kind == "probabilistic":
         return experiment_probabilistic.run(args)
+    if args.kind == "control-sets":
+        return experiment_control_sets.run(args)
+    args.trials = 20 if args.trials is None else args.trials
     args.out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(args.seed)
     report: list[str] = ["# Deterministic specification revision: thesis chapters 4-5 reproduced", ""]

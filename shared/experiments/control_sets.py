@@ -37,6 +37,7 @@ from shared.planning.metrics import weight_error
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 SIZE_M, RESOLUTION_M = 15.0, 0.25
+REPEATS = 3  # plans timed per task and lattice
 # obstacles (x0, y0, x1, y1) in metres and tasks (start x, y, heading index, speed level; goal x, y)
 LAYOUTS: dict[
     str, tuple[list[tuple[float, float, float, float]], list[tuple[float, float, int, int, float, float]]]
@@ -91,7 +92,8 @@ class Setup:
     samples: int = 10
     sigma: float = 0.1
     sigma_hat: float = 0.05
-    milp_seconds: float = 20.0
+    milp_seconds: float = 10.0
+    milp_max_variables: int = 60_000
     seed: int = 1
 
 
@@ -121,16 +123,20 @@ class Experiment:
         return self.envs[0]
 
     def _plans(self, env: Environment, lattice: StyleLattice, w: FloatArray) -> list[tuple[IntArray | None, float]]:
-        """Per task: edges of the path minimising ``phi . w`` (None if unreachable) and the CPU seconds."""
+        """Per task: edges of the path minimising ``phi . w`` (None if unreachable) and the least CPU
+        seconds of :data:`REPEATS` plans (the least is the one least disturbed by the machine)."""
         planner = style_planner(lattice)
         out: list[tuple[IntArray | None, float]] = []
         for task in env.tasks:
-            t0 = time.process_time()
-            try:
-                edges: IntArray | None = plan_style(planner, lattice, task, w)
-            except PlanningError:
-                edges = None
-            out.append((edges, time.process_time() - t0))
+            best, edges = np.inf, None
+            for _ in range(REPEATS):
+                t0 = time.process_time()
+                try:
+                    edges = plan_style(planner, lattice, task, w)
+                except PlanningError:
+                    edges = None
+                best = min(best, time.process_time() - t0)
+            out.append((edges, best))
         return out
 
     def optimum(self, user: SimulatedDriver, env: Environment) -> list[tuple[float, FloatArray, FloatArray]]:
@@ -187,14 +193,32 @@ class Experiment:
     def _method(self, out: TrialResult, user: SimulatedDriver, trial: int, method: str, w: FloatArray) -> None:
         graph = neighbourhood_graph(self.library, w)
         sets: dict[int, ControlSetSolution] = {}
-        for k in self.setup.ks:
-            sol = solve_mkscs(graph, k, time_limit_s=self.setup.milp_seconds)
-            sets[k] = sol
-            out.sets.append({
-                "trial": trial, "user": user.name, "method": method, "k": k, "t_error": sol.t_error,
-                "greedy_t_error": sol.greedy_t_error, "bound": sol.bound, "gap": sol.gap, "solver": sol.method,
-                "status": sol.status, "seconds": sol.seconds, "variables": sol.variables,
-            })  # fmt: skip
+        upper = None
+        for k in sorted(self.setup.ks):
+            sol = solve_mkscs(
+                graph,
+                k,
+                time_limit_s=self.setup.milp_seconds,
+                max_variables=self.setup.milp_max_variables,
+                upper=upper,
+            )
+            sets[k], upper = sol, sol.greedy_threshold
+            out.sets.append(
+                {
+                    "trial": trial,
+                    "user": user.name,
+                    "method": method,
+                    "k": k,
+                    "t_error": sol.t_error,
+                    "greedy_t_error": sol.greedy_t_error,
+                    "bound": sol.bound,
+                    "gap": sol.gap,
+                    "solver": sol.method,
+                    "status": sol.status,
+                    "seconds": sol.seconds,
+                    "variables": sol.variables,
+                }
+            )
         w_user = np.asarray(user.weights)
         for env in self.envs:
             builder = self.builders[env.name]
@@ -205,11 +229,19 @@ class Experiment:
             for k, lat in lattices.items():
                 for i, (e, seconds) in enumerate(self._plans(env, lat, w)):
                     ratio = np.inf if e is None else float(lat.features[e].sum(axis=0) @ w_user) / best[i][0]
-                    out.tasks.append({
-                        "trial": trial, "user": user.name, "method": method, "environment": env.name,
-                        "task": env.tasks[i].task_id, "k": k, "error": ratio, "plan_ms": 1000 * seconds,
-                        "edges": lat.graph.n_edges,
-                    })  # fmt: skip
+                    out.tasks.append(
+                        {
+                            "trial": trial,
+                            "user": user.name,
+                            "method": method,
+                            "environment": env.name,
+                            "task": env.tasks[i].task_id,
+                            "k": k,
+                            "error": ratio,
+                            "plan_ms": 1000 * seconds,
+                            "edges": lat.graph.n_edges,
+                        }
+                    )
                     if env is self.training and i == 0 and method == "learned" and k in (0, min(self.setup.ks)):
                         start = lat.graph.state_xy(style_planner(lat).resolve_start(env.tasks[0])[:1])[0]
                         out.paths[f"{user.name} (E, w_hat) k={k}" if k else f"{user.name} (B, w_hat)"] = (
