@@ -56,7 +56,7 @@ def _speedups(tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return [
         {**r, "speedup": full[(r["trial"], r["user"], r["method"], r["task"])] / max(r["plan_ms"], 1e-6)}
         for r in tasks
-        if r["k"] > 0
+        if r["k"] > 0 and np.isfinite(r["plan_ms"])
     ]
 
 
@@ -93,6 +93,8 @@ def per_k_table(tasks: list[dict[str, Any]], ks: tuple[int, ...], report: list[s
         for user in (d.name for d in DRIVERS):
             for k in ks:
                 sel = [r for r in rows if r["user"] == user and r["k"] == k]
+                if not sel:
+                    continue
                 stat, _ = _stats([r["error"] for r in sel])
                 sp = np.array([r["speedup"] for r in sel])
                 full = [r["edges"] for r in _group(tasks, env) if r["user"] == user and r["k"] == 0]
@@ -132,6 +134,8 @@ def estimate_table(estimates: list[dict[str, Any]], report: list[str]) -> None:
     ]
     for d in DRIVERS:
         sel = [e for e in estimates if e["user"] == d.name]
+        if not sel:
+            continue
         w = np.mean([e["w_hat"] for e in sel], axis=0)
         mean = {key: np.mean([e[key] for e in sel]) for key in sel[0] if key.startswith(("weight_", "effective"))}
         report.append(

@@ -21,6 +21,7 @@ Fixture (x right, y up; ``s`` the start, ``o`` the box ``V`` for x 1..4, y -1..1
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import dataclass
@@ -91,13 +92,15 @@ class Neighbourhood:
         """Start classes ``(p, v)``: 2 headings (0 and 45 degrees) times the speed levels."""
         return 2 * self.n_speeds
 
-    @property
+    @functools.cached_property
     def positions(self) -> IntArray:
-        """(P, 2) cell offsets of the box ``V``, x-major."""
+        """(P, 2) cell offsets of the box ``V``, x-major (read-only)."""
         xs = np.arange(self.x_cells[0], self.x_cells[1] + 1)
         ys = np.arange(self.y_cells[0], self.y_cells[1] + 1)
         gx, gy = np.meshgrid(xs, ys, indexing="ij")
-        return np.stack([gx.ravel(), gy.ravel()], axis=1).astype(np.int64)
+        out = np.stack([gx.ravel(), gy.ravel()], axis=1).astype(np.int64)
+        out.setflags(write=False)
+        return out
 
     @property
     def states_per_position(self) -> int:

@@ -220,26 +220,40 @@ class Experiment:
                 }
             )
         w_user = np.asarray(user.weights)
+        base = {"trial": trial, "user": user.name, "method": method}
         for env in self.envs:
             builder = self.builders[env.name]
             lattices: dict[int, StyleLattice] = {0: builder.build(np.isfinite(graph.cost), graph.member)}
             for k, sol in sets.items():
-                lattices[k] = builder.build(sol.chosen, graph.member)
+                if sol.size:
+                    lattices[k] = builder.build(sol.chosen, graph.member)
+                else:  # nothing within k reached every box state (sets.csv says so): no path
+                    out.tasks += [
+                        {
+                            **base,
+                            "environment": env.name,
+                            "task": t.task_id,
+                            "k": k,
+                            "error": np.inf,
+                            "plan_ms": np.nan,
+                            "edges": 0,
+                        }
+                        for t in env.tasks
+                    ]
             best = self.optimum(user, env)
             for k, lat in lattices.items():
                 for i, (e, seconds) in enumerate(self._plans(env, lat, w)):
                     ratio = np.inf if e is None else float(lat.features[e].sum(axis=0) @ w_user) / best[i][0]
+                    task_id, edges = env.tasks[i].task_id, lat.graph.n_edges
                     out.tasks.append(
                         {
-                            "trial": trial,
-                            "user": user.name,
-                            "method": method,
+                            **base,
                             "environment": env.name,
-                            "task": env.tasks[i].task_id,
+                            "task": task_id,
                             "k": k,
                             "error": ratio,
                             "plan_ms": 1000 * seconds,
-                            "edges": lat.graph.n_edges,
+                            "edges": edges,
                         }
                     )
                     if env is self.training and i == 0 and method == "learned" and k in (0, min(self.setup.ks)):

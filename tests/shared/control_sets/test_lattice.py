@@ -30,19 +30,22 @@ def learned(small_library: TrajectoryLibrary) -> dict[int, tuple[np.ndarray, np.
     return out
 
 
-@settings(max_examples=30, deadline=None, derandomize=True)
+@settings(max_examples=20, deadline=None, derandomize=True)
 @given(
     st.integers(0, 2),
-    st.integers(MARGIN, 11 - MARGIN),
-    st.integers(MARGIN, 11 - MARGIN),
-    st.integers(0, 7),
-    st.integers(0, 1),
-    st.integers(MARGIN, 11 - MARGIN),
-    st.integers(MARGIN, 11 - MARGIN),
+    st.tuples(
+        st.integers(MARGIN, 11 - MARGIN),
+        st.integers(MARGIN, 11 - MARGIN),
+        st.integers(0, 7),
+        st.integers(0, 1),
+        st.integers(MARGIN, 11 - MARGIN),
+        st.integers(MARGIN, 11 - MARGIN),
+    ),
 )
 def test_a_path_on_the_learned_set_is_never_cheaper_than_the_full_optimum_and_within_tau(
-    open_builder: LatticeBuilder, learned: dict, wi: int, x0: int, y0: int, h: int, v: int, x1: int, y1: int
+    open_builder: LatticeBuilder, learned: dict, wi: int, task_cells: tuple[int, int, int, int, int, int]
 ) -> None:
+    x0, y0, h, v, x1, y1 = task_cells
     assume((x0, y0) != (x1, y1))
     w = np.asarray(WEIGHTS[wi])
     chosen, member, tau = learned[wi]

@@ -1,0 +1,129 @@
+"""The DrivingStyle value (learned end to end, serialised, validated) and rule learning on its lattice."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import numpy as np
+import pytest
+from shapely.geometry import box
+
+from shared.control_sets.demonstrations import SimulatedDriver
+from shared.control_sets.lattice import LatticeBuilder
+from shared.control_sets.style import DrivingStyle, full_lattice, learn_style, plan_style, style_planner
+from shared.control_sets.trajectories import TrajectoryLibrary
+from shared.errors import InvalidInput
+from shared.learning import session as ls
+from shared.learning.deterministic import Deterministic
+from shared.learning.operators import DeterministicOperator
+from shared.maps.grid import OccupancyGrid
+from shared.planning import InProcessPlanner, Pose, Task
+from shared.rules.features import feature_matrix
+from shared.rules.model import Rule, RuleKind, Spec
+
+GRID = OccupancyGrid(np.zeros((16, 16), dtype=np.int8), 0.5, name="floor")  # 8 m x 8 m
+TASKS = (Task("a", Pose(0.5, 0.5, 0, 1), Pose(6.5, 7.5)), Task("b", Pose(7.5, 1.5, 3, 0), Pose(1.5, 6.5)))
+
+
+@pytest.fixture(scope="module")
+def learned(small_library: TrajectoryLibrary) -> tuple[DrivingStyle, Any, Any]:
+    user = SimulatedDriver("careful", (0.2, 0.9, 0.6))
+    builder = LatticeBuilder(GRID, small_library)
+    lat = full_lattice(builder, user.weights)
+    planner = style_planner(lat)
+    rng = np.random.default_rng(3)
+    demos = []
+    for t in TASKS:
+        edges = plan_style(planner, lat, t, user.weights)
+        demos.append(user.demonstrate(lat.features[edges].sum(axis=0), t.start, t.goal, np.zeros((0, 5)), rng))
+    return learn_style(
+        "careful", GRID, demos, library=small_library, k=8, rng=rng, samples=8, time_limit_s=1.0, builder=builder
+    )
+
+
+def test_a_style_round_trips_through_json(learned: tuple[DrivingStyle, Any, Any]) -> None:
+    style, est, sol = learned
+    text = json.dumps(style.to_dict())
+    back = DrivingStyle.from_dict(json.loads(text))
+    assert back.to_dict() == style.to_dict()
+    assert back.content_hash() == style.content_hash()
+    assert back.weights == pytest.approx(tuple(est.weights))
+    assert len(back.connections) == sol.size and back.t_error == pytest.approx(sol.t_error)
+    assert back.solver["method"] in ("milp", "greedy") and back.estimate["samples"] == 8
+
+
+def test_the_stored_control_set_is_the_learned_one(
+    learned: tuple[DrivingStyle, Any, Any], small_library: TrajectoryLibrary
+) -> None:
+    style, est, sol = learned
+    chosen, member = style.control_set(small_library)
+    assert np.array_equal(chosen, sol.chosen)
+    expected, _ = small_library.optimal_members(est.weights)
+    assert np.array_equal(member[chosen], expected[chosen])
+
+
+def _bad(style: DrivingStyle, **changes: Any) -> dict[str, Any]:
+    return {**style.to_dict(), **changes}
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        ({"version": 2}, "style.version"),
+        ({"weights": [1.0, -1.0, 0.0]}, "style.weights"),
+        ({"k": 0}, "style.k"),
+        ({"connections": [[0, 0, 9, 0, 0, 0, 0]]}, "style.connections[0]"),
+        ({"connections": [[0, 0, 1, 0, 0, 0, 0], [0, 0, 1, 0, 0, 0, 1]]}, "style.connections[1]"),
+        ({"connections": [[0, 0, 1, 0, 0, 0, 0], [0, 0, 2, 0, 0, 0, 0]], "k": 1}, "style.connections"),
+        ({"t_error": 0.5}, "style.t_error"),
+        ({"colour": "red"}, "style.colour"),
+        ({"neighbourhood": {"step_m": 1.0}}, "style.neighbourhood.speeds_mps"),
+    ],
+)
+def test_a_bad_style_names_the_field(learned: tuple[DrivingStyle, Any, Any], change: dict, field: str) -> None:  # type: ignore[type-arg]
+    with pytest.raises(InvalidInput) as err:
+        DrivingStyle.from_dict(_bad(learned[0], **change))
+    assert err.value.field == field
+
+
+def test_a_member_the_library_finds_infeasible_is_refused(
+    learned: tuple[DrivingStyle, Any, Any], small_library: TrajectoryLibrary
+) -> None:
+    style = learned[0]
+    p, v, dx, dy, h, v2, _ = style.connections[0]
+    nb = small_library.neighbourhood
+    b = (p * nb.n_speeds + v) * nb.n_box_states + int(nb.box_state(nb.box_position(dx, dy), h, v2))
+    infeasible = np.nonzero(~small_library.feasible[b])[0]
+    assert infeasible.size > 0
+    rows = [[p, v, dx, dy, h, v2, int(infeasible[0])], *map(list, style.connections[1:])]
+    bad = DrivingStyle.from_dict(_bad(style, connections=rows))
+    with pytest.raises(InvalidInput, match=r"style.connections\[0\]"):
+        bad.control_set(small_library)
+
+
+def test_rule_weights_are_learned_unchanged_on_a_learned_lattice(learned: tuple[DrivingStyle, Any, Any]) -> None:
+    """An avoid zone and a one-way road on the style's lattice: the deterministic learner (Alg. 3) with a
+    simulated operator ends on the operator's optimal path, as on any lattice."""
+    style = learned[0]
+    lat = style.lattice(GRID)
+    spec = Spec(
+        (
+            Rule("zone", RuleKind.AVOID_ZONE, box(3.0, 3.0, 5.0, 5.5)),
+            Rule("lane", RuleKind.ONE_WAY_ROAD, box(0.0, 0.0, 8.0, 2.0), direction=(1.0, 0.0)),
+        )
+    )
+    features = feature_matrix(lat.graph, spec)
+    assert features.phi.nnz > 0 and features.dim == 3  # the road: against (penalty) and along (reward)
+    planner = InProcessPlanner(lat.graph, features)
+    w_user = np.array([4.0, 3.0, 0.0]) * np.where(features.signs > 0, 1.0, 0.0)
+    cfg = ls.SessionConfig("s", "spec", 1, "h", TASKS, {}, "deterministic", 30, 0, features.lower, features.upper, 1e-3)
+    w0 = features.initial_weights()
+    state = ls.start(cfg, tuple(ls.Candidate(w0, r) for r in planner.plan_batch(list(TASKS), w0[None, :])[0]))
+    strategy, operator = Deterministic("minSearch"), DeterministicOperator(w_user)
+    while not state.done and (q := strategy.propose(state, planner)) is not None:
+        state = ls.answer(ls.pose_query(state, q), q.iteration, operator.answer(q))
+    assert state.answers >= 1
+    for task, best in zip(TASKS, state.best, strict=True):
+        optimum = planner.plan(task, w_user)
+        assert best.result.travel_time + best.result.phi @ w_user == pytest.approx(optimum.cost, rel=1e-9)
