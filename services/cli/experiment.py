@@ -99,11 +99,12 @@ def penalty_columns(planner: InProcessPlanner) -> np.ndarray:
 
 def run(args: argparse.Namespace) -> int:
     args.out = args.out or Path(f"out/experiment-{args.kind}")
+    if args.trials is None:
+        args.trials = experiment_control_sets.DEFAULT_TRIALS if args.kind == "control-sets" else 20
     if args.kind == "probabilistic":
         return experiment_probabilistic.run(args)
     if args.kind == "control-sets":
         return experiment_control_sets.run(args)
-    args.trials = 20 if args.trials is None else args.trials
     args.out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(args.seed)
     report: list[str] = ["# Deterministic specification revision: thesis chapters 4-5 reproduced", ""]

@@ -46,7 +46,7 @@ def _ks(text: str) -> tuple[int, ...]:
 def run(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
-    trials = DEFAULT_TRIALS if args.trials is None else args.trials
+    trials = args.trials
     setup = Setup(
         trials=trials,
         ks=_ks(args.ks),

@@ -39,6 +39,46 @@ THESIS_PER_K = {
 }
 
 
+def setup_notes(setup: Any, usable: int, per_start: str) -> list[str]:
+    """How this set-up differs from the thesis', and why."""
+    return [
+        "## How this set-up differs from the thesis'",
+        "",
+        "- Trajectories: cubic Bezier paths (4 tangent lengths) times quintic speed profiles (7 durations), not "
+        "clothoids: one clothoid between two poses has no free parameter, and the clothoid family that trades "
+        "curvature for length needs root finding per connection; the Bezier family gives the same trade-off in "
+        "closed form (`shared/control_sets/trajectories.py`).",
+        "- Features: travel time and the integrated squares of longitudinal and lateral acceleration, so a path's "
+        "cost is the sum of its edges' (Dijkstra and eq. 3.1 stay exact); peak accelerations are kept as maximum "
+        "features (eq. 8.3) to describe a style. Each feature is divided by its median over all feasible "
+        "trajectories. The thesis names the three features but not their form.",
+        f"- Dynamic limits (1.5 m/s^2 longitudinal, 2 m/s^2 lateral, no cusp, no speed above 1.5 m/s) leave {usable} "
+        f"of the 4,032 connections ({per_start} per start); the thesis has 'up to 672' per start. The box is x 1..4, "
+        "y -3..3 (4 x 7 x 24 = 672, the thesis' count); the t-error of a set (eq. 3.1) is over paths inside it.",
+        "- k counts connections per start (each of the 6 start classes), the reading under which k = 25 reaches "
+        "every state of the box: the greedy needs 6 to 11 per start for that alone, so 25 over all six starts "
+        "cannot. `./dev bench control_sets` also reports k = 17 per start (100 in all).",
+        f"- The MKSCS: the MILP of 8.2.5 is exact (tested against brute force) but here it has up to 400,000 "
+        f"variables and HiGHS does not finish on this machine. It is tried with a {setup.milp_seconds:g} s limit "
+        f"when it has at most {setup.milp_max_variables:,} variables; every other set is the greedy spanner's. Most "
+        "sets are therefore greedy sets whose tau bounds the MKSCS' from above.",
+        "- Users: weights (1, 0.1, 0.1), (0.1, 1, 1), (0.5, 0.5, 0.5) on the normalised features; the thesis "
+        "describes them in words only. sigma = 0.1 and 0.05 are standard deviations per normalised feature (the "
+        "thesis says covariance).",
+        "- The estimate multiplies the demonstrations' likelihoods (the posterior given all of them); eq. 8.10 as "
+        "printed averages per-demonstration posteriors, whose weight error is shown beside. Both are "
+        "self-normalised over the N prior samples.",
+        "- Environments: three layouts of our own (the thesis does not give Figure 8.2's), 1 m cells, speeds 0.5, "
+        "1, 1.5 m/s, obstacles inflated by 0.3 m.",
+        f"- Trials: {setup.trials} per user (thesis 40). One trial of one user takes about 38 s here, so 40 would "
+        "take about 76 min on this shared 2-core machine.",
+        "- Planning time: CPU time of our planner. It follows the number of edges: k = 25 keeps about 9 % of the "
+        "full set's edges here, k = 100 about 30 %. The thesis' speed-ups exceed its edge ratios (35x at k = 25, "
+        "where 672 / 25 = 27).",
+        "",
+    ]
+
+
 def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
     with path.open("w", newline="", encoding="utf-8") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
@@ -286,4 +326,5 @@ def write_report(out: Path, results: list[TrialResult], info: dict[str, Any]) ->
     report += ["## The estimate w_hat (eq. 8.11)", ""]
     estimate_table(estimates, report)
     report += ["![Figure 8.2](figure-8-2.png)", ""]
+    report += setup_notes(setup, int(lib.usable.sum()), ", ".join(map(str, per_class)))
     return report

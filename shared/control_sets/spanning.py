@@ -288,15 +288,15 @@ def greedy_spanner(
     if reach is None:
         raise InvalidInput("k", f"a budget per start that reaches every state of the box (more than {k})", k)
     best, best_t = reach, np.inf
-    lo, hi = 1.0, upper if upper is not None and np.isfinite(upper) else 2.0
-    while upper is None and (c := _greedy_at(graph, hi, k)) is None:
-        lo, hi = hi, hi * 2
-        if hi > 1e6:
-            break
-    else:
+    if upper is not None and np.isfinite(upper):
+        lo, hi = 1.0, upper
         c = _greedy_at(graph, hi, k)
-        if c is not None:
-            best, best_t = c, hi
+    else:  # double the threshold until the greedy fits
+        lo, hi = 1.0, 2.0
+        while (c := _greedy_at(graph, hi, k)) is None and hi < 1e6:
+            lo, hi = hi, 2 * hi
+    if c is not None:
+        best, best_t = c, hi
     while hi - lo > tol * lo and np.isfinite(best_t):
         mid = 0.5 * (lo + hi)
         c = _greedy_at(graph, mid, k)

@@ -35,6 +35,7 @@ from shared.planning import InProcessPlanner, Task
 from shared.rules.features import explicit_feature_matrix
 
 STYLE_VERSION = 1
+ConnectionRow = tuple[int, int, int, int, int, int, int]  # p, v, dx, dy, end heading, end speed, member
 _KEYS = {
     "version",
     "name",
@@ -73,7 +74,7 @@ class DrivingStyle:
     family: Family
     weights: tuple[float, float, float]
     k: int
-    connections: tuple[tuple[int, int, int, int, int, int, int], ...]
+    connections: tuple[ConnectionRow, ...]
     t_error: float
     solver: dict[str, Any] = field(default_factory=dict)
     demonstrations: tuple[Demonstration, ...] = ()
@@ -179,9 +180,7 @@ class DrivingStyle:
         return b.build(chosen, member, with_primitives=with_primitives)
 
 
-def _connections(
-    v: object, nb: Neighbourhood, fam: Family, k: int
-) -> tuple[tuple[int, int, int, int, int, int, int], ...]:
+def _connections(v: object, nb: Neighbourhood, fam: Family, k: int) -> tuple[ConnectionRow, ...]:
     if not isinstance(v, list) or not v:
         raise InvalidInput("style.connections", "a non-empty list of [p, v, dx, dy, h, v', member]", v)
     rows, seen, per_class = [], set(), np.zeros(nb.n_classes, dtype=np.int64)
@@ -208,7 +207,7 @@ def _connections(
     return tuple(sorted(rows))
 
 
-def style_rows(library: TrajectoryLibrary, chosen: npt.ArrayLike, member: npt.ArrayLike) -> tuple[tuple[int, ...], ...]:
+def style_rows(library: TrajectoryLibrary, chosen: npt.ArrayLike, member: npt.ArrayLike) -> tuple[ConnectionRow, ...]:
     """The ``connections`` rows of a ``(chosen, member)`` control set on ``library``."""
     c = library.connections
     b = np.nonzero(np.asarray(chosen, dtype=np.bool_))[0]
@@ -289,7 +288,7 @@ def learn_style(
         family=library.family,
         weights=(float(est.weights[0]), float(est.weights[1]), float(est.weights[2])),
         k=k,
-        connections=style_rows(library, sol.chosen, graph.member),  # type: ignore[arg-type]
+        connections=style_rows(library, sol.chosen, graph.member),
         t_error=sol.t_error,
         solver={
             "method": sol.method,
