@@ -72,9 +72,10 @@ def setup_notes(setup: Any, usable: int, per_start: str) -> list[str]:
         "1, 1.5 m/s, obstacles inflated by 0.3 m.",
         f"- Trials: {setup.trials} per user (thesis 40). One trial of one user takes about 38 s here, so 40 would "
         "take about 76 min on this shared 2-core machine.",
-        "- Planning time: CPU time of our planner. It follows the number of edges: k = 25 keeps about 9 % of the "
-        "full set's edges here, k = 100 about 30 %. The thesis' speed-ups exceed its edge ratios (35x at k = 25, "
-        "where 672 / 25 = 27).",
+        "- Planning time: CPU time of our planner per plan, edge costs computed beforehand. It scales with the "
+        "edges the search scans (the last column above: about 9 % of the full set's at k = 25, 30 % at k = 100), "
+        "plus a path assembly in Python of a few tenths of a millisecond that weighs most on the small sets. The "
+        "thesis' speed-ups exceed its edge ratios (35x at k = 25, where 672 / 25 = 27).",
         "",
     ]
 
@@ -91,13 +92,16 @@ def _group(tasks: list[dict[str, Any]], env: str) -> list[dict[str, Any]]:
 
 
 def _speedups(tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Each E-row with ``speedup`` = planning time on B over that on E for the same plan."""
-    full = {(r["trial"], r["user"], r["method"], r["task"]): r["plan_ms"] for r in tasks if r["k"] == 0}
-    return [
-        {**r, "speedup": full[(r["trial"], r["user"], r["method"], r["task"])] / max(r["plan_ms"], 1e-6)}
-        for r in tasks
-        if r["k"] > 0 and np.isfinite(r["plan_ms"])
-    ]
+    """Each E-row with ``speedup`` (planner) and ``search_speedup`` (compiled search alone): the time on
+    B over that on E for the same plan."""
+    full = {(r["trial"], r["user"], r["method"], r["task"]): r for r in tasks if r["k"] == 0}
+    out = []
+    for r in tasks:
+        if r["k"] > 0 and np.isfinite(r["plan_ms"]):
+            b = full[(r["trial"], r["user"], r["method"], r["task"])]
+            speed = b["plan_ms"] / max(r["plan_ms"], 1e-6)
+            out.append({**r, "speedup": speed, "search_speedup": b["search_ms"] / max(r["search_ms"], 1e-6)})
+    return out
 
 
 def _stats(values: list[float]) -> tuple[str, int]:
@@ -125,8 +129,9 @@ def overall_table(tasks: list[dict[str, Any]], report: list[str]) -> None:
 def per_k_table(tasks: list[dict[str, Any]], ks: tuple[int, ...], report: list[str]) -> None:
     sped = _speedups([r for r in tasks if r["method"] == "learned"])
     report += [
-        "| environment | user | k | t-error mean / median (E, w_hat) | speed-up median (min-max) | edges E / B |",
-        "|---|---|---|---|---|---|",
+        "| environment | user | k | t-error mean / median (E, w_hat) | planner speed-up median (min-max) "
+        "| search alone | edges E / B |",
+        "|---|---|---|---|---|---|---|",
     ]
     for env in ("training", "test"):
         rows = _group(sped, env)
@@ -137,10 +142,11 @@ def per_k_table(tasks: list[dict[str, Any]], ks: tuple[int, ...], report: list[s
                     continue
                 stat, _ = _stats([r["error"] for r in sel])
                 sp = np.array([r["speedup"] for r in sel])
+                ss = np.median([r["search_speedup"] for r in sel])
                 full = [r["edges"] for r in _group(tasks, env) if r["user"] == user and r["k"] == 0]
                 report.append(
                     f"| {env} | {user} | {k} | {stat} | {np.median(sp):.1f} ({sp.min():.1f}-{sp.max():.1f}) "
-                    f"| {np.mean([r['edges'] for r in sel]) / np.mean(full):.3f} |"
+                    f"| {ss:.1f} | {np.mean([r['edges'] for r in sel]) / np.mean(full):.3f} |"
                 )
     report += ["", f"- Thesis, training: {THESIS_PER_K['training']}", f"- Thesis, test: {THESIS_PER_K['test']}", ""]
 
@@ -157,11 +163,11 @@ def solver_table(sets: list[dict[str, Any]], ks: tuple[int, ...], report: list[s
             tau, _ = _stats([s["t_error"] for s in sel])
             milp = [s for s in sel if s["solver"] == "milp"]
             tried = [s for s in sel if s["status"] != "too_large"]
-            gap = np.mean([s["gap"] for s in tried]) if tried else np.nan
+            gap = f"{np.mean([s['gap'] for s in tried]):.1%}" if tried else "-"
             imp = ", ".join(f"{s['greedy_t_error']:.3f} -> {s['t_error']:.3f}" for s in milp[:4]) or "-"
             report.append(
                 f"| {k} | {method} | {len(sel)} | {tau} | {len(milp)} | {sum(s['status'] == 'optimal' for s in sel)} "
-                f"| {sum(s['status'] == 'too_large' for s in sel)} | {gap:.1%} | {imp} |"
+                f"| {sum(s['status'] == 'too_large' for s in sel)} | {gap} | {imp} |"
             )
     report.append("")
 
@@ -307,7 +313,8 @@ def write_report(out: Path, results: list[TrialResult], info: dict[str, Any]) ->
         "## By user and k: t-error and planning speed-up (Figures 8.4, 8.5)",
         "",
         "Speed-up: CPU time of a plan on `(B, w_hat)` over that on `(E, w_hat)`, the same task, the "
-        "least of 3 plans each (compiled bidirectional Dijkstra of `shared/planning`).",
+        "least of 3 plans each (the in-process planner: compiled bidirectional Dijkstra and path assembly; the "
+        "edge costs of the weight are computed once per lattice and not timed, as for a batch of plans).",
         "",
     ]
     per_k_table(tasks, setup.ks, report)

@@ -242,14 +242,22 @@ def style_planner(lattice: StyleLattice) -> InProcessPlanner:
     )
 
 
-def plan_style(planner: InProcessPlanner, lattice: StyleLattice, task: Task, w: npt.ArrayLike) -> npt.NDArray[np.int64]:
-    """Edges of the path of ``task`` that minimises ``sum_e phi(T_e) . w`` on ``lattice`` (eqs. 8.4-8.5)."""
+def plan_style(
+    planner: InProcessPlanner,
+    lattice: StyleLattice,
+    task: Task,
+    w: npt.ArrayLike,
+    *,
+    costs: npt.NDArray[np.float64] | None = None,
+) -> npt.NDArray[np.int64]:
+    """Edges of the path of ``task`` that minimises ``sum_e phi(T_e) . w`` on ``lattice`` (eqs. 8.4-8.5).
+
+    ``costs`` are :meth:`StyleLattice.edge_costs` of ``w`` when already computed (one mat-vec per
+    weight, shared by every plan with that weight, as :meth:`InProcessPlanner.plan_batch` does).
+    """
+    c = lattice.edge_costs(w) if costs is None else costs
     res = planner.plan_states(
-        task.task_id,
-        sources=planner.resolve_start(task),
-        targets=planner.resolve_goal(task),
-        costs=lattice.edge_costs(w),
-        w=np.zeros(0),
+        task.task_id, sources=planner.resolve_start(task), targets=planner.resolve_goal(task), costs=c, w=np.zeros(0)
     )
     return res.edges
 
@@ -275,7 +283,8 @@ def learn_style(
     def optimal_features(w: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         lat = full_lattice(b, w)
         planner = style_planner(lat)
-        return np.stack([lat.features[plan_style(planner, lat, t, w)].sum(axis=0) for t in tasks])
+        costs = lat.edge_costs(w)
+        return np.stack([lat.features[plan_style(planner, lat, t, w, costs=costs)].sum(axis=0) for t in tasks])
 
     est = estimate_weights(
         demonstrations, optimal_features, samples=samples, sigma_hat=sigma_hat, rng=rng, pooling=pooling

@@ -9,8 +9,8 @@ and user: three demonstrations in the training environment, ``w_hat`` from 10 pr
 Every task of every environment is then planned with the full set ``(B, w)`` and with each
 ``(E_k, w)``; its error is ``u(P, w*) / c*(w*)`` (eq. 8.8 per task, the thesis' "t-error" of
 Figures 8.3-8.5), ``c*(w*)`` the user's optimum on ``(B, w*)``, and the speed-up is the planning
-time on ``B`` over that on ``E_k`` (CPU time of the compiled Dijkstra, so other processes on the
-machine do not distort it).
+time on ``B`` over that on ``E_k``: CPU time of the in-process planner (compiled bidirectional
+Dijkstra and path assembly) with the edge costs of the weight computed beforehand, as for a batch.
 """
 
 from __future__ import annotations
@@ -32,6 +32,7 @@ from shared.control_sets.trajectories import TrajectoryLibrary, build_library
 from shared.errors import PlanningError
 from shared.maps.grid import OCCUPIED, OccupancyGrid
 from shared.planning import Pose, Task
+from shared.planning._dijkstra import search
 from shared.planning.metrics import weight_error
 
 FloatArray = npt.NDArray[np.float64]
@@ -108,6 +109,39 @@ class TrialResult:
     paths: dict[str, FloatArray] = field(default_factory=dict)  # label -> poses (first training task)
 
 
+class SearchTimer:
+    """CPU seconds of the compiled bidirectional search alone on one lattice (least of :data:`REPEATS`)."""
+
+    def __init__(self, lattice: StyleLattice) -> None:
+        g = lattice.graph
+        self.graph = g
+        self.rev_edge = np.argsort(g.edge_dst, kind="stable").astype(np.int64)
+        in_degree = np.bincount(g.edge_dst, minlength=g.n_states)
+        self.rev_indptr = np.concatenate([[0], np.cumsum(in_degree)]).astype(np.int64)
+        self._pf = np.empty(g.n_states, dtype=np.int64)
+        self._pb = np.empty(g.n_states, dtype=np.int64)
+
+    def seconds(self, sources: IntArray, targets: IntArray, costs: FloatArray) -> float:
+        g, best = self.graph, np.inf
+        for _ in range(REPEATS):
+            t0 = time.process_time()
+            search(
+                g.indptr,
+                g.edge_dst,
+                self.rev_indptr,
+                self.rev_edge,
+                g.edge_src,
+                costs,
+                sources,
+                targets,
+                self._pf,
+                self._pb,
+                np.inf,
+            )
+            best = min(best, time.process_time() - t0)
+        return best
+
+
 class Experiment:
     """Thesis 8.3 (module docstring); builders and the users' optima are shared across trials."""
 
@@ -122,21 +156,30 @@ class Experiment:
     def training(self) -> Environment:
         return self.envs[0]
 
-    def _plans(self, env: Environment, lattice: StyleLattice, w: FloatArray) -> list[tuple[IntArray | None, float]]:
+    def _plans(
+        self, env: Environment, lattice: StyleLattice, w: FloatArray
+    ) -> list[tuple[IntArray | None, float, float]]:
         """Per task: edges of the path minimising ``phi . w`` (None if unreachable) and the least CPU
-        seconds of :data:`REPEATS` plans (the least is the one least disturbed by the machine)."""
+        seconds of :data:`REPEATS` plans and of as many runs of the compiled search alone. The edge
+        costs are computed once per lattice, outside the timing, as the in-process planner does for
+        a batch."""
         planner = style_planner(lattice)
-        out: list[tuple[IntArray | None, float]] = []
+        costs = lattice.edge_costs(w)
+        timer = SearchTimer(lattice)
+        out: list[tuple[IntArray | None, float, float]] = []
         for task in env.tasks:
-            best, edges = np.inf, None
+            try:
+                edges: IntArray | None = plan_style(planner, lattice, task, w, costs=costs)
+            except PlanningError:
+                out.append((None, np.nan, np.nan))
+                continue
+            best = np.inf
             for _ in range(REPEATS):
                 t0 = time.process_time()
-                try:
-                    edges = plan_style(planner, lattice, task, w)
-                except PlanningError:
-                    edges = None
+                plan_style(planner, lattice, task, w, costs=costs)
                 best = min(best, time.process_time() - t0)
-            out.append((edges, best))
+            src, dst = planner.resolve_start(task), planner.resolve_goal(task)
+            out.append((edges, best, timer.seconds(src, dst, costs)))
         return out
 
     def optimum(self, user: SimulatedDriver, env: Environment) -> list[tuple[float, FloatArray, FloatArray]]:
@@ -146,9 +189,10 @@ class Experiment:
             w = np.asarray(user.weights)
             lat = full_lattice(self.builders[env.name], w)
             planner = style_planner(lat)
+            costs = lat.edge_costs(w)
             rows = []
             for task in env.tasks:
-                e = plan_style(planner, lat, task, w)
+                e = plan_style(planner, lat, task, w, costs=costs)
                 start = lat.graph.state_xy(planner.resolve_start(task)[:1])[0]
                 rows.append(
                     (float(lat.features[e].sum(axis=0) @ w), lat.features[e].sum(axis=0), path_poses(lat, e, start))
@@ -159,7 +203,8 @@ class Experiment:
     def _predict(self, w: FloatArray, tasks: tuple[Task, ...]) -> FloatArray:
         lat = full_lattice(self.builders[self.training.name], w)
         planner = style_planner(lat)
-        return np.stack([lat.features[plan_style(planner, lat, t, w)].sum(axis=0) for t in tasks])
+        costs = lat.edge_costs(w)
+        return np.stack([lat.features[plan_style(planner, lat, t, w, costs=costs)].sum(axis=0) for t in tasks])
 
     def trial(self, user: SimulatedDriver, trial: int) -> TrialResult:
         """One trial of one user (module docstring)."""
@@ -236,13 +281,14 @@ class Experiment:
                             "k": k,
                             "error": np.inf,
                             "plan_ms": np.nan,
+                            "search_ms": np.nan,
                             "edges": 0,
                         }
                         for t in env.tasks
                     ]
             best = self.optimum(user, env)
             for k, lat in lattices.items():
-                for i, (e, seconds) in enumerate(self._plans(env, lat, w)):
+                for i, (e, seconds, search_s) in enumerate(self._plans(env, lat, w)):
                     ratio = np.inf if e is None else float(lat.features[e].sum(axis=0) @ w_user) / best[i][0]
                     task_id, edges = env.tasks[i].task_id, lat.graph.n_edges
                     out.tasks.append(
@@ -253,6 +299,7 @@ class Experiment:
                             "k": k,
                             "error": ratio,
                             "plan_ms": 1000 * seconds,
+                            "search_ms": 1000 * search_s,
                             "edges": edges,
                         }
                     )
