@@ -274,9 +274,11 @@ def learn_style(
     sigma_hat: float = 0.05,
     pooling: Pooling = "joint",
     time_limit_s: float = 60.0,
+    max_variables: int | None = None,
     builder: LatticeBuilder | None = None,
 ) -> tuple[DrivingStyle, Estimate, ControlSetSolution]:
-    """Learn a driving style from demonstrations on ``grid`` (module docstring)."""
+    """Learn a driving style from demonstrations on ``grid`` (module docstring); ``time_limit_s`` and
+    ``max_variables`` go to :func:`~shared.control_sets.mkscs.solve_mkscs`."""
     b = builder or LatticeBuilder(grid, library)
     tasks = [Task(f"demo-{i}", d.start, d.goal) for i, d in enumerate(demonstrations)]
 
@@ -290,7 +292,7 @@ def learn_style(
         demonstrations, optimal_features, samples=samples, sigma_hat=sigma_hat, rng=rng, pooling=pooling
     )
     graph = neighbourhood_graph(library, est.weights)
-    sol = solve_mkscs(graph, k, time_limit_s=time_limit_s)
+    sol = solve_mkscs(graph, k, time_limit_s=time_limit_s, max_variables=max_variables)
     style = DrivingStyle(
         name=name,
         neighbourhood=library.neighbourhood,
