@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from tqdm import tqdm
 
-from services.cli import experiment_control_sets, experiment_probabilistic
+from services.cli import experiment_control_sets, experiment_corrections, experiment_peers, experiment_probabilistic
 from services.cli.reports import finish_report
 from shared.errors import PrefleetError
 from shared.experiments.deterministic import Trial, carried, run_multi_task, run_trial
@@ -64,14 +64,16 @@ SETUP_NOTES = [
 ]
 
 
-def add_parser(sub: Any) -> None:
-    p = sub.add_parser("experiment", help="run the thesis' simulated experiments")
-    p.add_argument("kind", choices=("deterministic", "probabilistic", "control-sets"))
-    p.add_argument("--trials", type=int, default=None, help="trials per table cell (deterministic 20, control-sets 40)")
+def add_parser(sub: Any, help_text: str) -> None:
+    p = sub.add_parser("experiment", help=help_text)
+    p.add_argument("kind", choices=("deterministic", "probabilistic", "peers", "corrections", "control-sets"))
+    p.add_argument("--trials", type=int, default=None, help="trials per table cell (control-sets 40, others 20)")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--out", type=Path, default=None, help="default: out/experiment-<kind>")
     p.add_argument("--sites", default="warehouse,depot", help="deterministic: the sites to run on")
     experiment_probabilistic.add_arguments(p)
+    experiment_peers.add_arguments(p)
+    experiment_corrections.add_arguments(p)
     experiment_control_sets.add_arguments(p)
     p.set_defaults(run=run)
 
@@ -81,7 +83,7 @@ def site_graph(name: str) -> tuple[Site, InProcessPlanner, list[Task]]:
     site = depot_site(n_tasks=40) if name == "depot" else generate_warehouse(WarehouseConfig(seed=7, n_tasks=40))
     step = 0.35 if name == "depot" else 0.5
     graph = build_roadmap(site.grid, RoadmapConfig(step_m=step, speeds_mps=(0.5, 1.0), connectivity=4))
-    planner = InProcessPlanner(graph, feature_matrix(graph, site.spec))
+    planner = InProcessPlanner(graph, feature_matrix(graph, site.spec, mode="count"))  # thesis 4.2.1
     hard = np.where(planner.features.signs > 0, np.inf, 0.0)
     tasks = []
     for t in site.tasks:  # Lemma 2 needs a path that violates no penalty constraint
@@ -105,6 +107,11 @@ def run(args: argparse.Namespace) -> int:
         return experiment_probabilistic.run(args)
     if args.kind == "control-sets":
         return experiment_control_sets.run(args)
+    if args.kind == "peers":
+        return experiment_peers.run(args)
+    if args.kind == "corrections":
+        _, planner, tasks = site_graph("warehouse")
+        return experiment_corrections.run(args, (planner, tasks))
     args.out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(args.seed)
     report: list[str] = ["# Deterministic specification revision: thesis chapters 4-5 reproduced", ""]

@@ -26,7 +26,7 @@ DEFAULT_TRIALS = 40
 def add_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("control-sets")
     g.add_argument("--ks", default="25,50,100", help="control-set sizes k (connections per start)")
-    g.add_argument("--samples", type=int, default=10, help="prior samples N of the estimate (eq. 8.11)")
+    g.add_argument("--prior-samples", type=int, default=10, help="prior samples N of the estimate (eq. 8.11)")
     g.add_argument("--milp-seconds", type=float, default=10.0, help="time limit of each MILP (wall clock)")
     g.add_argument(
         "--milp-max-vars", type=int, default=60_000, help="larger MILPs are not attempted (the greedy set is used)"
@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
     setup = Setup(
         trials=trials,
         ks=_ks(args.ks),
-        samples=args.samples,
+        samples=args.prior_samples,
         milp_seconds=args.milp_seconds,
         milp_max_variables=args.milp_max_vars,
         seed=args.seed,
@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     info: dict[str, Any] = {"setup": setup, "experiment": experiment, "seconds": time.perf_counter() - started}
     command = (
         f"prefleet experiment control-sets --trials {trials} --ks {','.join(map(str, setup.ks))} "
-        f"--samples {setup.samples} --milp-seconds {setup.milp_seconds:g} --milp-max-vars {setup.milp_max_variables} "
+        f"--prior-samples {setup.samples} --milp-seconds {setup.milp_seconds:g} --milp-max-vars {setup.milp_max_variables} "
         f"--seed {setup.seed}"
     )
     finish_report(args.out, rc.write_report(args.out, results, info), command, started)

@@ -1,54 +1,65 @@
 """The HTTP API (FastAPI, OpenAPI at ``/openapi.json``): errors translated at this edge only.
 
-Every error is ``{"error": {"code", "message", "field"}}``: invalid input 422, unknown ids
-404, conflicts 409, missing or unknown token 401, a role not allowed 403, and 503 with a
-``Retry-After`` header when the bus or a service does not answer.
+Every error is ``{"error": {"code", "message", "field"}}`` (:mod:`services.gateway.errors`),
+the message one plain sentence, the framework's own 400/404/405 and failures included. The
+token, the body's size and the JSON body's form are checked before any route
+(:mod:`services.gateway.guard`).
 """
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
 from typing import Any
 
+import anyio.to_thread
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
 from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, generate_latest
+from pydantic import ValidationError
+from starlette.exceptions import HTTPException
 
-from services.gateway import routes_sessions, routes_specs, routes_ui
-from services.gateway.auth import Forbidden, Unauthorized
+from services.gateway import routes_imports, routes_sessions, routes_specs, routes_ui
+from services.gateway.auth import Unauthorized
 from services.gateway.bus import GatewayBus
 from services.gateway.config import GatewayConfig
+from services.gateway.errors import error, response_of, unauthorized
+from services.gateway.guard import Guard
+from services.gateway.models import Health, Ready
 from services.metrics import RequestMetrics
-from shared.errors import PrefleetError, Unavailable
-from shared.wire import RemoteError
+from shared.contracts.base import from_error, invalid_input
+from shared.errors import InvalidInput, PrefleetError
+from shared.limits import DEFAULT_LIMITS, Limits
 
-STATUS = {
-    "invalid_input": 422,
-    "format_error": 422,
-    "planning_error": 422,
-    "not_found": 404,
-    "already_exists": 409,
-    "conflict": 409,
-    "unavailable": 503,
-}
+log = logging.getLogger(__name__)
+THREADS = 200  # worker threads for the routes
+HTTP_CODES = {400: "bad_request", 404: "not_found", 405: "method_not_allowed", 413: "too_large"}
 
 
-def _error(
-    status: int, code: str, message: str, field: str | None = None, headers: dict[str, str] | None = None
-) -> JSONResponse:
-    return JSONResponse({"error": {"code": code, "message": message, "field": field}}, status, headers=headers)
+def _request_error(exc: RequestValidationError) -> InvalidInput:
+    """The first problem of a request, its field named without FastAPI's ``body``/``query`` prefix."""
+    first: dict[str, Any] = dict(exc.errors()[0]) if exc.errors() else {}
+    if first.get("type") == "json_invalid":
+        return InvalidInput("body", "a valid JSON document", (first.get("ctx") or {}).get("error"))
+    loc = first.get("loc", ())
+    if loc and loc[0] in ("body", "query", "path", "form", "header"):
+        first["loc"] = loc[1:] or (loc[0],)
+    return from_error(first)
 
 
-def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus]) -> FastAPI:
+def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits: Limits = DEFAULT_LIMITS) -> FastAPI:
     registry = CollectorRegistry()
     metrics = RequestMetrics("gateway", registry)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        # Routes are plain functions run on worker threads that mostly wait for the bus; with the
+        # default 40 threads, 40 operators waiting for their answers would hold up every read.
+        anyio.to_thread.current_default_thread_limiter().total_tokens = THREADS
         app.state.bus = make_bus()
         try:
             yield
@@ -62,32 +73,35 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus]) -> Fas
         description="Maps, traffic-rule specifications, robot tasks and learning sessions.",
     )
     app.state.config = config
+    app.state.limits = limits
 
     @app.exception_handler(PrefleetError)
     async def prefleet_error(request: Request, exc: PrefleetError) -> JSONResponse:
-        code = exc.code
-        if isinstance(exc, RemoteError):
-            code = exc.code if exc.code in STATUS else "internal"
-        headers = None
-        if isinstance(exc, Unavailable):
-            headers = {"Retry-After": str(max(1, round(exc.retry_after_s)))}
-        return _error(STATUS.get(code, 500), code, exc.message, getattr(exc, "field", None), headers)
+        return response_of(exc)
 
     @app.exception_handler(Unauthorized)
-    async def unauthorized(request: Request, exc: Unauthorized) -> JSONResponse:
-        return _error(
-            401, "unauthorized", "a valid bearer token is required", "Authorization", {"WWW-Authenticate": "Bearer"}
-        )
-
-    @app.exception_handler(Forbidden)
-    async def forbidden(request: Request, exc: Forbidden) -> JSONResponse:
-        return _error(403, "forbidden", str(exc))
+    async def no_token(request: Request, exc: Unauthorized) -> JSONResponse:
+        return unauthorized()
 
     @app.exception_handler(RequestValidationError)
-    async def validation(request: Request, exc: RequestValidationError) -> JSONResponse:
-        first: dict[str, Any] = exc.errors()[0] if exc.errors() else {}
-        field = ".".join(str(p) for p in first.get("loc", ()) if p != "body") or None
-        return _error(422, "invalid_input", f"{field}: {first.get('msg', 'invalid request')}", field)
+    async def request_validation(request: Request, exc: RequestValidationError) -> JSONResponse:
+        err = _request_error(exc)
+        return error(422, err.code, err.message, err.field)
+
+    @app.exception_handler(ValidationError)
+    async def validation(request: Request, exc: ValidationError) -> JSONResponse:
+        err = invalid_input(exc)
+        return error(422, err.code, err.message, err.field)
+
+    @app.exception_handler(HTTPException)
+    async def http_error(request: Request, exc: HTTPException) -> JSONResponse:
+        code = HTTP_CODES.get(exc.status_code, "http_error")
+        return error(exc.status_code, code, str(exc.detail), None, getattr(exc, "headers", None))
+
+    @app.exception_handler(Exception)
+    async def internal(request: Request, exc: Exception) -> JSONResponse:
+        log.exception("%s %s failed", request.method, request.url.path)
+        return error(500, "internal", "the gateway failed; its log says why")
 
     @app.middleware("http")
     async def observe(request: Request, call_next: Callable[[Request], Any]) -> Response:
@@ -99,23 +113,30 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus]) -> Fas
         return response
 
     @app.get("/health", tags=["health"], summary="Liveness of the gateway process. No token needed.")
-    def health() -> dict[str, str]:
-        return {"status": "ok"}
+    def health() -> Health:
+        return Health()
 
-    @app.get("/ready", tags=["health"], summary="Readiness: the services the gateway needs answer. No token needed.")
+    @app.get(
+        "/ready",
+        tags=["health"],
+        summary="Readiness: the services the gateway needs answer. No token needed.",
+        response_model=Ready,
+        responses={503: {"model": Ready}},
+    )
     def ready(request: Request) -> JSONResponse:
         state = request.app.state.bus.ready()
         ok = all(state.values())
-        return JSONResponse(
-            {"ready": ok, "services": state}, 200 if ok else 503, headers=None if ok else {"Retry-After": "2"}
-        )
+        body = Ready(ready=ok, services=state).model_dump()
+        return JSONResponse(body, 200 if ok else 503, headers=None if ok else {"Retry-After": "2"})
 
-    @app.get("/metrics", tags=["health"], summary="Prometheus metrics. No token needed.")
+    @app.get("/metrics", tags=["health"], summary="Prometheus metrics. No token needed.", response_class=Response)
     def prometheus() -> Response:
         return Response(generate_latest(registry), media_type=CONTENT_TYPE_LATEST)
 
     app.include_router(routes_ui.router)
     app.mount("/ui", StaticFiles(directory=routes_ui.STATIC_DIR, html=True), name="ui")
     app.include_router(routes_specs.router)
+    app.include_router(routes_imports.router)
     app.include_router(routes_sessions.router)
+    app.add_middleware(Guard, config=config, limits=limits, routes=lambda: app.router.routes)
     return app

@@ -1,23 +1,33 @@
-"""``prefleet robots --count N``: N simulated robots that log and record the paths they receive."""
+"""``prefleet robots --count N``: N simulated robots that log and record the paths they receive.
+
+On start each robot subscribes to its path key and then asks the learner for the path it
+should drive now (``.../learner/robots/current/<robot_id>``), so that a restarted robot drives
+on at once instead of waiting for the next change.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
 import queue
+import threading
 import time
 from pathlib import Path
 from typing import Any
 
 import zenoh
 
+from services.bus.rpc import BusClient
 from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log, service_session, setup_logging
 from shared import keys
-from shared.wire import RobotPath
+from shared.contracts import ops
+from shared.contracts.base import decode, encode
+from shared.contracts.events import RobotCurrent, RobotPathMsg
+from shared.errors import PrefleetError, Unavailable
 
 
-def add_parser(sub: Any) -> None:
-    p = sub.add_parser("robots", help="run simulated robots that record their path updates")
+def add_parser(sub: Any, help_text: str) -> None:
+    p = sub.add_parser("robots", help=help_text)
     add_bus_arguments(p)
     p.add_argument("--count", type=int, default=3, help="number of robots")
     p.add_argument("--prefix", default="robot", help="robot ids are PREFIX-1 .. PREFIX-N")
@@ -25,7 +35,7 @@ def add_parser(sub: Any) -> None:
     p.set_defaults(run=run)
 
 
-def record_line(msg: RobotPath) -> dict[str, Any]:
+def record_line(msg: RobotPathMsg) -> dict[str, Any]:
     return {
         "received_at": time.time(),
         "robot_id": msg.robot_id,
@@ -38,6 +48,30 @@ def record_line(msg: RobotPath) -> dict[str, Any]:
         "start": msg.poses[0, :2].tolist() if msg.times.size else None,
         "goal": msg.poses[-1, :2].tolist() if msg.times.size else None,
     }
+
+
+def ask_current(
+    call: BusClient, robots: list[str], inbox: queue.Queue[bytes], stop: threading.Event, attempts: int = 60
+) -> None:
+    """Ask the learner for each robot's current path until it answers (it may start later)."""
+    pending = list(robots)
+    for _ in range(attempts):
+        left = []
+        for robot in pending:
+            try:
+                reply = call(ops.ROBOT_CURRENT, RobotCurrent(), subject=robot)
+            except Unavailable:
+                left.append(robot)
+                continue
+            except PrefleetError as exc:
+                log.warning("%s: no current path: %s", robot, exc.message)
+                continue
+            if reply.path is not None:
+                inbox.put(encode(reply.path))
+        pending = left
+        if not pending or stop.wait(1.0):
+            return
+    log.warning("the learner did not tell %s their current paths", ", ".join(pending))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -54,6 +88,10 @@ def run(args: argparse.Namespace) -> int:
             session.declare_subscriber(keys.robot_path(cfg.site, r), lambda s: inbox.put(s.payload.to_bytes()))
             for r in robots
         ]
+        call = BusClient(session, cfg.site, min(cfg.timeout_s, 5.0), user=cfg.user)
+        threading.Thread(
+            target=ask_current, args=(call, robots, inbox, shutdown.event), name="current-paths", daemon=True
+        ).start()
         try:
             with alive(session, cfg.site, "robots", args.prefix):
                 log.info("robots %s listening on site %s", ", ".join(robots), cfg.site)
@@ -63,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
                     except queue.Empty:
                         continue
                     try:
-                        msg = RobotPath.from_wire(payload)
+                        msg = decode(payload, RobotPathMsg)
                     except Exception as exc:  # a garbled message is logged, never fatal
                         log.warning("ignored a path message: %s", exc)
                         continue

@@ -8,15 +8,24 @@ from typing import Any
 
 from prometheus_client import CollectorRegistry
 
-from services.bus.rpc import Server
+from services.bus.rpc import Server, routes
 from services.metrics import RequestMetrics, serve_metrics
-from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log, service_session, setup_logging
+from services.runtime import (
+    Shutdown,
+    add_bus_arguments,
+    alive,
+    bus_config,
+    limits_of,
+    log,
+    service_session,
+    setup_logging,
+)
 from services.spec_store.repository import SqliteRepository
 from services.spec_store.service import SpecStoreService
 
 
-def add_parser(sub: Any) -> None:
-    p = sub.add_parser("spec-store", help="run the spec store (SQLite) on the bus")
+def add_parser(sub: Any, help_text: str) -> None:
+    p = sub.add_parser("spec-store", help=help_text)
     add_bus_arguments(p)
     p.add_argument("--data-dir", type=Path, default=Path("data"), help="folder of the SQLite file")
     p.set_defaults(run=run)
@@ -32,8 +41,15 @@ def run(args: argparse.Namespace) -> int:
     serve_metrics(registry, args.metrics_port)
     try:
         with service_session(cfg) as session:
-            service = SpecStoreService(repo, session, cfg.site, registry)
-            server = Server(session, service.handlers(), name="spec_store", threads=2, metrics=metrics)
+            service = SpecStoreService(repo, session, cfg.site, registry, limits_of(args))
+            server = Server(
+                session,
+                routes(cfg.site, service.handlers()),
+                name="spec_store",
+                threads=2,
+                read_threads=2,
+                metrics=metrics,
+            )
             with server, alive(session, cfg.site, "spec_store", "main"):
                 log.info("spec_store ready: %s, site %s", repo.path, cfg.site)
                 shutdown.wait()

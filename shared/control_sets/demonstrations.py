@@ -152,7 +152,9 @@ def read_demonstration_csv(path: str | Path, library: TrajectoryLibrary) -> Demo
     try:
         return demonstration_from_poses(np.array(values).reshape(-1, 5), library)
     except InvalidInput as exc:
-        raise FormatError(name, exc.field, exc.expected, exc.got) from None
+        raise FormatError(
+            name, exc.field or "demonstration", exc.expected or "a valid demonstration", exc.got
+        ) from None
 
 
 def write_demonstration_csv(path: str | Path, demo: Demonstration) -> None:

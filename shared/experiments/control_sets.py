@@ -33,7 +33,7 @@ from shared.errors import PlanningError
 from shared.maps.grid import OCCUPIED, OccupancyGrid
 from shared.planning import Pose, Task
 from shared.planning._dijkstra import search
-from shared.planning.metrics import weight_error
+from shared.planning.accuracy import weight_error
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]

@@ -1,7 +1,6 @@
-"""Evaluation metrics of the thesis.
+"""Metrics of a specification on a motion graph (thesis 5.2.4); learning errors are in
+:mod:`shared.planning.accuracy`.
 
-* relative path error (eq. 4.8) / path error (eq. 7.4): ``c(P, w_user) / c*(w_user) - 1``;
-* weight error (eq. 7.3): ``(1 - cos(w, w_user)) / 2`` in [0, 1];
 * task and global time ratio (5.2.4): mean duration of the optimal paths under the
   specification over the mean duration of the fastest paths without it;
 * entropy ratio (eqs. 5.4-5.6): ``H_G / H_G'`` with ``H(v) = -sum_j p(v, j) log2 p(v, j)``
@@ -20,30 +19,9 @@ from scipy.sparse.csgraph import dijkstra
 from shared.errors import InvalidInput
 from shared.lattice.graph import MotionGraph
 from shared.planning.dijkstra import InProcessPlanner
-from shared.planning.task import PlanResult, Task
+from shared.planning.task import Task
 
 FloatArray = npt.NDArray[np.float64]
-
-
-def path_cost(phi: FloatArray, travel_time: float, w: FloatArray) -> float:
-    """``c(P, w) = phi(P) . w + t(P)`` in seconds (thesis eq. 4.3)."""
-    return float(travel_time + np.dot(phi, w))
-
-
-def path_error(path: PlanResult, optimal: PlanResult, w_user: FloatArray) -> float:
-    """``Err_Path = c(P, w_user) / c(P_user, w_user) - 1`` (thesis eqs. 4.8, 7.4); 0 when P is optimal."""
-    best = path_cost(optimal.phi, optimal.travel_time, w_user)
-    if best <= 0:
-        raise InvalidInput("optimal", "a path with positive cost under the user weights", best)
-    return path_cost(path.phi, path.travel_time, w_user) / best - 1.0
-
-
-def weight_error(w: FloatArray, w_user: FloatArray) -> float:
-    """``Err_Weight = (1 - w . w_user / (|w| |w_user|)) / 2`` (thesis eq. 7.3)."""
-    nw, nu = float(np.linalg.norm(w)), float(np.linalg.norm(w_user))
-    if nw == 0.0 or nu == 0.0:
-        raise InvalidInput("w", "non-zero weight vectors (the angle of a zero vector is undefined)")
-    return 0.5 * (1.0 - float(np.dot(w, w_user)) / (nw * nu))
 
 
 def task_time_ratio(planner: InProcessPlanner, tasks: Sequence[Task], w: FloatArray) -> float:

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -31,9 +30,9 @@ from shapely.geometry import Polygon
 from shared.errors import InvalidInput
 from shared.lattice.graph import MotionGraph
 from shared.rules.constraints import Constraint, ConstraintKind, constraints_of
+from shared.rules.measure import DEFAULT_MODE, MODES, FeatureMode
 from shared.rules.model import Spec
 
-FeatureMode = Literal["count", "time", "length"]
 _COS45 = math.cos(math.pi / 4)
 _TOL = 1e-9
 
@@ -55,6 +54,18 @@ class FeatureMatrix:
     @property
     def signs(self) -> npt.NDArray[np.int64]:
         return np.array([c.sign for c in self.constraints], dtype=np.int64)
+
+    def edge_violation(self) -> npt.NDArray[np.float64]:
+        """Per constraint, the median positive ``Phi[e, i]`` of the edges violating it: what one edge
+        typically adds (1 for ``count``, seconds or metres otherwise); 1 for a constraint without edges."""
+        csc = self.phi.tocsc()
+        out = np.ones(self.dim)
+        for i in range(self.dim):
+            col = csc.data[csc.indptr[i] : csc.indptr[i + 1]]
+            col = col[col > 0]
+            if col.size:
+                out[i] = float(np.median(col))
+        return out
 
     def initial_weights(self) -> npt.NDArray[np.float64]:
         """``w0`` of thesis 5.2.2: penalties at their upper, rewards at their lower bound."""
@@ -156,10 +167,12 @@ def weight_bounds(
     return lower, upper
 
 
-def feature_matrix(graph: MotionGraph, spec: Spec, mode: FeatureMode = "count", eps: float = 1e-3) -> FeatureMatrix:
+def feature_matrix(
+    graph: MotionGraph, spec: Spec, mode: FeatureMode = DEFAULT_MODE, eps: float = 1e-3
+) -> FeatureMatrix:
     """Map a specification onto a lattice or roadmap graph: ``Phi`` plus bounds."""
-    if mode not in ("count", "time", "length"):
-        raise InvalidInput("mode", "one of count, time, length", mode)
+    if mode not in MODES:
+        raise InvalidInput("mode", "one of " + ", ".join(MODES), mode)
     cons = constraints_of(spec)
     rows, cols, vals = [], [], []
     src_xy = edge_source_xy(graph) if cons else None

@@ -23,7 +23,7 @@ from shared.control_sets.trajectories import TrajectoryLibrary
 from shared.errors import FormatError, InvalidInput
 from shared.maps.grid import OccupancyGrid
 from shared.planning import Pose, Task
-from shared.planning.metrics import weight_error
+from shared.planning.accuracy import weight_error
 
 
 @pytest.fixture(scope="module")

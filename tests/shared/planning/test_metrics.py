@@ -3,7 +3,6 @@ import math
 import numpy as np
 import pytest
 
-from shared.errors import InvalidInput
 from shared.lattice.graph import MotionGraph
 from shared.planning import InProcessPlanner, Pose, Task
 from shared.planning.metrics import (
@@ -11,19 +10,9 @@ from shared.planning.metrics import (
     entropy_ratio,
     global_time_ratio,
     graph_entropy,
-    path_error,
     task_time_ratio,
-    weight_error,
 )
 from shared.rules.features import explicit_feature_matrix
-
-
-def test_weight_error_is_half_one_minus_cosine() -> None:
-    assert weight_error(np.array([1.0, 0.0]), np.array([2.0, 0.0])) == 0.0
-    assert weight_error(np.array([1.0, 0.0]), np.array([-1.0, 0.0])) == 1.0
-    assert weight_error(np.array([1.0, 0.0]), np.array([0.0, 3.0])) == pytest.approx(0.5)
-    with pytest.raises(InvalidInput):
-        weight_error(np.zeros(2), np.ones(2))
 
 
 def diamond() -> InProcessPlanner:
@@ -34,16 +23,6 @@ def diamond() -> InProcessPlanner:
     graph, order = MotionGraph.from_edges(4, [0, 1, 0, 2], [1, 3, 2, 3], [1.0, 1.0, 2.0, 2.0])
     phi = np.array([[0.0], [1.0], [0.0], [0.0]])[order]
     return InProcessPlanner(graph, explicit_feature_matrix(phi, [1], graph.edge_duration))
-
-
-def test_path_error_eq_7_4_by_hand() -> None:
-    p = diamond()
-    task = Task("t", Pose(0, 0), Pose(3, 0))
-    upper, lower = p.plan(task, [0.0]), p.plan(task, [5.0])
-    assert upper.travel_time == 2 and lower.travel_time == 4
-    w_user = np.array([1.0])  # upper costs 3, lower 4: upper is optimal
-    assert path_error(upper, upper, w_user) == 0.0
-    assert path_error(lower, upper, w_user) == pytest.approx(4 / 3 - 1)
 
 
 def test_time_ratios_by_hand() -> None:

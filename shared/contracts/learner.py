@@ -1,0 +1,302 @@
+"""The learner's operations and what clients see of a learning session."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field
+
+from shared.contracts.base import Contract
+from shared.contracts.common import ConstraintInfo, Id, Name, TaskMsg, Version
+from shared.contracts.store import FleetDoc, SpecVersionMsg
+
+Choice = Literal["a", "b", "same"]
+
+
+class PathView(Contract):
+    """What an operator sees of a path: duration (s), rules broken and followed, timed poses."""
+
+    task_id: str
+    travel_time: float
+    cost: float | None = None
+    violations: list[str] = Field(description="labels of the penalty constraints the path violates")
+    follows: list[str] = Field(description="labels of the lanes the path follows (rewards)")
+    phi: list[float]
+    times: list[float]
+    poses: list[list[float]] = Field(description="x m, y m, heading rad, speed m/s per state")
+
+
+class QueryView(Contract):
+    """The pending query: path ``a`` is the task's current best path, ``b`` the new candidate."""
+
+    iteration: int
+    task_index: int
+    task_id: str
+    a: PathView
+    b: PathView
+    confirms: int | None = Field(default=None, description="the query whose answer this one asks again")
+    why: str | None = Field(default=None, description="why an answer is asked again")
+
+
+class PosteriorView(Contract):
+    mean: list[float]
+    std: list[float]
+
+
+class RegionView(Contract):
+    task_id: str
+    posterior: float
+    travel_time: float
+    weights: list[float]
+
+
+class SessionView(Contract):
+    """A session's status: configuration, pending query, what was learned, each task's best path."""
+
+    session_id: str
+    spec_id: str
+    spec_version: int
+    strategy: str
+    params: dict[str, float | int | str]
+    tasks: list[TaskMsg]
+    robots: dict[str, list[str]]
+    iteration: int = Field(description="answers received")
+    budget: int
+    done: bool
+    closed: str | None = Field(description="why the session ended, when it did")
+    pending: QueryView | None
+    estimate: list[float] = Field(description="learned weights, one per constraint (seconds per feature unit)")
+    intervals: list[list[float]] | None = Field(
+        default=None, description="[min, max] of each weight over the feasible set (deterministic; with detail=true)"
+    )
+    conflicts: list[int] = Field(
+        default_factory=list, description="iterations whose answers were dropped as contradictory"
+    )
+    overruled: list[int] = Field(default_factory=list, description="answers outvoted by their confirmations")
+    notes: list[str] = Field(default_factory=list, description="conflicts and overruled answers, in words")
+    posterior: PosteriorView | None = None
+    observations: int | None = None
+    regions: list[RegionView] = Field(default_factory=list)
+    constraints: list[ConstraintInfo]
+    best: list[PathView] = Field(description="each task's best path approved so far (robots drive these)")
+
+
+class SessionCreate(Contract):
+    session_id: Id | None = None
+    spec_id: Id
+    spec_version: Version | None = None
+    tasks: Annotated[list[TaskMsg], Field(min_length=1, max_length=1000)]
+    robots: dict[str, list[Id]] = Field(default_factory=dict)
+    strategy: Annotated[str, Field(max_length=32)]
+    policy: Annotated[str, Field(max_length=32)] | None = None
+    budget: Annotated[int, Field(ge=1, le=10_000)] | None = None
+    seed: Annotated[int, Field(ge=0, le=2**32 - 1)] | None = None
+    subset: Annotated[int, Field(ge=1, le=1000)] | None = None
+    p_hat: float | None = None
+    eps: float | None = None
+    publish: Annotated[str, Field(max_length=32)] | None = None
+
+
+class SessionRef(Contract):
+    session_id: Id
+
+
+class SessionStatus(Contract):
+    session_id: Id
+    detail: bool = False
+
+
+class SessionAnswer(Contract):
+    session_id: Id
+    iteration: Annotated[int, Field(ge=1, le=2**31)]
+    choice: Choice
+
+
+class SessionAccept(Contract):
+    session_id: Id
+    author: Name
+    iteration: Annotated[int, Field(ge=0, le=2**31)] | None = Field(
+        default=None, description="the iteration the caller previewed: a session changed since is a conflict"
+    )
+
+
+class SessionAcceptReply(Contract):
+    version: SpecVersionMsg
+
+
+class SessionSummary(Contract):
+    session_id: str
+    spec_id: str
+    spec_version: int
+    strategy: str
+    iteration: int
+    budget: int
+    done: bool
+    tasks: int
+
+
+class SessionList(Contract):
+    pass
+
+
+class SessionListReply(Contract):
+    sessions: list[SessionSummary]
+
+
+class PathBrief(Contract):
+    travel_time: float
+    violations: list[str]
+    poses: list[list[float]]
+
+
+class TaskReport(Contract):
+    task_id: str
+    before: PathBrief
+    after: PathBrief
+    changed: bool
+
+
+class BeforeAfter(Contract):
+    before: float
+    after: float
+
+
+class SessionReport(Contract):
+    """Thesis 5.2.4 ratios and each task's path before (rules obeyed) and after (the estimate)."""
+
+    session_id: str
+    iteration: int
+    time_ratio: BeforeAfter
+    entropy_ratio: BeforeAfter
+    tasks: list[TaskReport]
+    tasks_converged: int
+
+
+class RobotsRefresh(Contract):
+    spec_id: Id
+
+
+class RobotsRefreshReply(Contract):
+    robots: int
+
+
+class RobotsAssign(Contract):
+    """A new fleet document: every task is planned before it is stored and the robots are sent
+    their paths, so that a document with a task that cannot be planned changes nothing."""
+
+    doc: FleetDoc
+
+
+class RobotRecord(Contract):
+    """The last path sent to a robot."""
+
+    robot_id: str
+    spec_id: str
+    spec_version: int
+    task_id: str
+    duration_s: float
+    reason: str
+    published_at: float
+    poses: list[list[float]] = Field(description="x, y in metres")
+
+
+class RobotPaths(Contract):
+    pass
+
+
+class RobotPathsReply(Contract):
+    robots: list[RobotRecord]
+
+
+class ParamInfo(Contract):
+    name: str
+    kind: Literal["integer", "number", "choice"]
+    default: float | int | str | None
+    minimum: float | None = None
+    maximum: float | None = None
+    choices: list[str] = Field(default_factory=list)
+    description: str
+
+
+class StrategyInfo(Contract):
+    name: str
+    label: str
+    thesis: str
+    params: list[ParamInfo]
+
+
+class StrategyList(Contract):
+    pass
+
+
+class StrategyListReply(Contract):
+    strategies: list[StrategyInfo]
+
+
+Status = Literal["kept hard", "made soft", "learned", "kept"]
+
+
+class ConstraintOutcome(Contract):
+    """What a session concluded about one constraint, in its unit and in words."""
+
+    index: int
+    label: str
+    rule_id: str
+    rule_name: str
+    kind: Literal["enter", "speeding", "against", "follow"]
+    sign: Literal[1, -1]
+    unit: str
+    status: Status = Field(
+        description="kept hard: robots avoid it whenever they can; made soft: they break it when that saves more"
+        " than its weight; learned / kept: a lane's reward"
+    )
+    weight: float | None = Field(description="the revised weight; none for a penalty kept hard without asking")
+    interval: list[float] | None = None
+    posterior_std: float | None = None
+    asked: bool = Field(description="whether any answered pair differed in this constraint")
+    words: str
+
+
+class RuleOutcome(Contract):
+    rule_id: str
+    rule_name: str
+    status: Status
+    words: str
+    constraints: list[int] = Field(description="indices of the rule's constraints")
+
+
+class Revision(Contract):
+    """The revised specification a session would write (``POST /sessions/{id}/accept``)."""
+
+    session_id: str
+    spec_id: str
+    spec_version: int
+    iteration: int
+    strategy: str
+    closed: str | None
+    conflicts: list[int]
+    weights: list[float]
+    constraints: list[ConstraintOutcome]
+    rules: list[RuleOutcome]
+    regions: list[RegionView] = Field(default_factory=list)
+
+
+class RobotPreview(Contract):
+    """A robot's path under the specification it drives now and under the revised one."""
+
+    robot_id: str
+    task_id: str
+    before: PathBrief
+    after: PathBrief
+    changed: bool
+
+
+class AcceptPreview(Contract):
+    """What accepting would do: the revision and every affected robot's new path (exactly what is sent)."""
+
+    revision: Revision
+    robots: list[RobotPreview]
+
+
+class SessionPreview(Contract):
+    session_id: Id

@@ -1,0 +1,262 @@
+"""The session application with in-memory ports, on thesis Fig. 4.3 (tests/thesis_example.py).
+
+The ports are the smallest honest implementations: an event log with idempotency keys, a
+spec source with linear versions, the in-process planner behind the planner port, robots and a
+notifier that record what they get.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from shared.contracts.common import LatticeSettings, TaskMsg
+from shared.contracts.learner import SessionCreate
+from shared.contracts.store import AssignmentMsg
+from shared.errors import Conflict, InvalidInput, NotFound
+from shared.lattice.config import LatticeConfig
+from shared.lattice.graph import MotionGraph
+from shared.planning import InProcessPlanner
+from shared.rules.features import explicit_feature_matrix
+from shared.rules.model import Spec
+from shared.sessions.local import LocalPlanner
+from shared.sessions.memory import World
+from tests.thesis_example import TASK, example_session_planner
+
+LAT = LatticeSettings.of(LatticeConfig())
+
+
+def rule_free_planner() -> LocalPlanner:
+    g, _ = MotionGraph.from_edges(2, [0], [1], np.ones(1))
+    features = explicit_feature_matrix(np.zeros((1, 0)), np.zeros(0), g.edge_duration)
+    return LocalPlanner(InProcessPlanner(g, features), Spec(()), map_hash="0" * 64, lattice=LAT)
+
+
+@pytest.fixture
+def world() -> World:
+    w = World()
+    w.specs.add("fig")
+    w.planners["fig"] = example_session_planner()
+    return w
+
+
+def req(**changes: Any) -> SessionCreate:
+    base: dict[str, Any] = {
+        "session_id": "s1",
+        "spec_id": "fig",
+        "tasks": [TaskMsg.of(TASK)],
+        "robots": {TASK.task_id: ["r1"]},
+        "strategy": "deterministic",
+        "budget": 4,
+        "publish": "at once",  # answers count at once; the confirmation policy has tests of its own
+    }
+    return SessionCreate(**{**base, **changes})
+
+
+def test_a_session_starts_with_every_rule_obeyed_and_its_first_query_logged(world: World) -> None:
+    view = world.service().create(req())
+    assert view.pending is not None and view.pending.iteration == 1 and view.iteration == 0
+    assert view.params == {
+        "budget": 4,
+        "seed": 0,
+        "policy": "ruleSearch",
+        "subset": 5,
+        "eps": 0.001,
+        "publish": "at once",
+    }
+    assert [k for k, _ in world.log.read("s1")] == ["created", "query"]
+    [(robot, version, path, reason)] = world.out.paths
+    assert (robot, version) == ("r1", 1) and path.travel_time == 8.0 and "every rule obeyed" in reason
+    assert [n.what for n in world.out.notices] == ["created"] and world.out.notices[0].view == view
+    assert view.intervals is None  # intervals only when asked for
+
+
+@pytest.mark.parametrize(
+    ("changes", "field"),
+    [
+        ({"strategy": "bayes"}, "strategy"),
+        ({"strategy": "merr", "policy": "minSearch"}, "policy"),
+        ({"strategy": "merr", "p_hat": 0.5}, "p_hat"),
+        ({"strategy": "merr", "p_hat": 0.0}, "p_hat"),  # never silently replaced by the default
+        ({"eps": -1.0}, "eps"),
+        ({"robots": {"no-task": ["r1"]}}, "robots"),
+        ({"tasks": [TaskMsg.of(TASK), TaskMsg.of(TASK)]}, "tasks"),
+    ],
+)
+def test_bad_requests_are_refused_before_anything_is_written(world: World, changes: dict[str, Any], field: str) -> None:
+    with pytest.raises(InvalidInput) as err:
+        world.service().create(req(**changes))
+    assert err.value.field == field
+    assert world.log.logs == {} and world.out.paths == [] and world.out.notices == []
+
+
+def test_a_specification_without_rules_cannot_be_learned(world: World) -> None:
+    world.specs.add("empty")
+    world.planners["empty"] = rule_free_planner()
+    with pytest.raises(InvalidInput, match="at least one rule"):
+        world.service().create(req(spec_id="empty"))
+    assert world.log.logs == {}
+
+
+def test_answers_are_logged_before_they_act_and_a_retry_is_not_applied_twice(world: World) -> None:
+    svc = world.service()
+    first = svc.create(req())
+    assert first.pending is not None
+    after = svc.answer("s1", 1, "b")
+    assert after.iteration == 1 and after.pending is not None and after.pending.iteration == 2
+    assert after.best[0].travel_time == first.pending.b.travel_time
+    assert [p[3] for p in world.out.paths][-1] == "operator preferred a new path (query 1)"
+    events = len(world.log.read("s1"))
+    assert svc.answer("s1", 1, "b") == after and len(world.log.read("s1")) == events  # a retry
+    with pytest.raises(Conflict, match="answered 'b' already"):
+        svc.answer("s1", 1, "a")
+    with pytest.raises(Conflict):
+        svc.answer("s1", 5, "a")  # not the pending query
+    with pytest.raises(NotFound):
+        svc.answer("nope", 1, "a")
+
+
+def test_the_same_session_id_with_other_parameters_is_a_conflict(world: World) -> None:
+    svc = world.service()
+    view = svc.create(req())
+    assert svc.create(req()) == view  # a retried create
+    with pytest.raises(Conflict, match="other parameters"):
+        svc.create(req(budget=5))
+    assert svc.create(req(session_id=None)).session_id == "gen-0"
+
+
+def test_a_new_service_replays_every_session_exactly(world: World) -> None:
+    svc = world.service()
+    svc.create(req())
+    svc.answer("s1", 1, "b")
+    live = svc.status("s1", detail=True)
+    again = world.service()
+    assert again.replay() == 1
+    replayed = again.status("s1", detail=True)
+    assert replayed.model_copy(update={"estimate": live.estimate, "intervals": live.intervals}) == live
+    assert replayed.estimate == pytest.approx(live.estimate, abs=1e-6)  # the interior-point LPs agree to 1e-6 s
+    assert np.allclose(replayed.intervals or [], live.intervals or [], atol=1e-6)
+    assert again.sessions()[0].iteration == 1
+
+
+def test_a_session_whose_next_query_was_never_logged_gets_it_after_replay(world: World) -> None:
+    svc = world.service()
+    svc.create(req())
+    svc.answer("s1", 1, "a")
+    world.log.logs["s1"] = [e for e in world.log.logs["s1"] if e[0] != "query:2"]  # crashed before logging it
+    again = world.service()
+    again.replay()
+    assert again.heal() == 1
+    view = again.status("s1")
+    assert view.pending is not None and view.pending.iteration == 2
+    assert [k for k, _ in world.log.read("s1")][-1] == "query"
+
+
+def test_a_log_that_cannot_be_folded_is_quarantined(world: World) -> None:
+    svc = world.service()
+    svc.create(req())
+    world.log.append("bad", "answer:1", "answer", b"\x81\xa1v\x01")  # an answer without a created event
+    again = world.service()
+    assert again.replay() == 1 and list(again.quarantined) == ["bad"]
+    assert "iteration" in again.quarantined["bad"]
+    assert again.status("s1").pending is not None
+
+
+def test_accept_writes_the_revision_and_sends_the_previewed_paths(world: World) -> None:
+    world.specs.fleet = [AssignmentMsg(robot_id="r9", spec_id="fig", task=TaskMsg.of(TASK))]
+    svc = world.service()
+    svc.create(req())
+    svc.answer("s1", 1, "b")
+    preview = svc.preview("s1")
+    assert [r.robot_id for r in preview.robots] == ["r9", "r1"]  # the fleet's robot, then the session's
+    r9 = preview.robots[0]
+    assert r9.before.travel_time == 8.0 and r9.after.travel_time < 8.0 and r9.changed
+    with pytest.raises(Conflict, match="preview it again"):
+        svc.accept("s1", "ann", iteration=0)  # the caller previewed an older state
+    sent_before = len(world.out.paths)
+    version = svc.accept("s1", "ann", iteration=1)
+    assert version.version == 2 and version.weights == preview.revision.weights
+    sent = world.out.paths[sent_before:]
+    assert [(p[0], p[1], p[2].travel_time) for p in sent] == [
+        ("r9", 2, r9.after.travel_time),
+        ("r1", 2, preview.robots[1].after.travel_time),
+    ]
+    assert world.out.notices[-1].what == "accepted" and world.out.notices[-1].version == 2
+    with pytest.raises(Conflict):
+        svc.accept("s1", "ann")  # the session learned on version 1, the spec has moved on
+
+
+def test_the_revision_keeps_unasked_rules_as_written_and_says_why(world: World) -> None:
+    svc = world.service()
+    svc.create(req(policy="minSearch"))  # minSearch asks first about P1, which breaks both rules
+    unasked = svc.revision("s1")
+    assert {c.status for c in unasked.constraints} == {"kept hard"} and all(
+        c.weight is None for c in unasked.constraints
+    )
+    assert all("never asked" in c.words for c in unasked.constraints)
+    w0 = [c.initial for c in world.planners["fig"].constraints().constraints]
+    assert unasked.weights == w0
+    svc.answer("s1", 1, "b")  # the operator prefers P1, which breaks c1 and c2 to save 4 s
+    learned = svc.revision("s1")
+    assert [c.status for c in learned.constraints] == ["made soft", "made soft"]
+    assert all(c.weight is not None and c.weight < 4.0 for c in learned.constraints)
+    assert "accepts up to" in learned.constraints[0].words and learned.rules[0].status == "made soft"
+
+
+def test_the_report_plans_before_and_after(world: World) -> None:
+    svc = world.service()
+    svc.create(req())
+    svc.answer("s1", 1, "b")
+    report = svc.report("s1")
+    assert report.tasks[0].before.travel_time == 8.0 and report.time_ratio.before == pytest.approx(2.0)
+    assert svc.report("s1") is report  # computed once per answer count
+
+
+def test_detail_adds_intervals_that_narrow_with_answers(world: World) -> None:
+    svc = world.service()
+    svc.create(req())
+    before = svc.status("s1", detail=True)
+    svc.answer("s1", 1, "b")
+    after = svc.status("s1", detail=True)
+    assert before.intervals is not None and after.intervals is not None
+    widths = lambda v: [hi - lo for lo, hi in v.intervals]  # noqa: E731
+    assert sum(widths(after)) < sum(widths(before))
+
+
+def test_an_answer_approving_a_new_path_is_asked_again_before_robots_get_it(world: World) -> None:
+    svc = world.service()
+    first = svc.create(req(publish="confirmed"))
+    assert first.pending is not None
+    sent = len(world.out.paths)
+    held = svc.answer("s1", 1, "b")
+    assert held.pending is not None and held.pending.confirms == 1 and "approves a new path" in (held.pending.why or "")
+    assert held.pending.b == first.pending.b and held.best[0].travel_time == 8.0  # not approved yet
+    assert len(world.out.paths) == sent  # no robot got the path
+    confirmed = svc.answer("s1", 2, "b")
+    assert confirmed.best[0].travel_time == first.pending.b.travel_time and len(world.out.paths) == sent + 1
+    assert confirmed.pending is not None and confirmed.pending.confirms is None  # the strategy asks again
+
+
+def test_a_confirmation_that_disagrees_is_settled_by_a_third_answer(world: World) -> None:
+    svc = world.service()
+    svc.create(req(publish="confirmed", budget=6))
+    svc.answer("s1", 1, "b")
+    split = svc.answer("s1", 2, "a")
+    assert split.pending is not None and split.pending.confirms == 1  # one vote each: asked a third time
+    settled = svc.answer("s1", 3, "a")
+    assert settled.overruled == [1] and settled.best[0].travel_time == 8.0
+    assert any("outvoted" in n for n in settled.notes)
+    again = world.service()
+    again.replay()
+    assert again.status("s1").overruled == [1]  # the log replays the votes exactly
+
+
+def test_on_accept_no_path_reaches_robots_during_the_session(world: World) -> None:
+    svc = world.service()
+    svc.create(req(publish="on accept"))
+    sent = len(world.out.paths)
+    svc.answer("s1", 1, "b")
+    view = svc.answer("s1", 2, "b")
+    assert view.best[0].travel_time < 8.0 and len(world.out.paths) == sent
