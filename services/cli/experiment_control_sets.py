@@ -65,8 +65,8 @@ def run(args: argparse.Namespace) -> int:
     info: dict[str, Any] = {"setup": setup, "experiment": experiment, "seconds": time.perf_counter() - started}
     command = (
         f"prefleet experiment control-sets --trials {trials} --ks {','.join(map(str, setup.ks))} "
-        f"--prior-samples {setup.samples} --milp-seconds {setup.milp_seconds:g} --milp-max-vars {setup.milp_max_variables} "
-        f"--seed {setup.seed}"
+        f"--prior-samples {setup.samples} --milp-seconds {setup.milp_seconds:g} "
+        f"--milp-max-vars {setup.milp_max_variables} --seed {setup.seed}"
     )
     finish_report(args.out, rc.write_report(args.out, results, info), command, started)
     return 0
