@@ -14,7 +14,7 @@ Users are roles, one per kind of service, plus one user per group of robots:
 user          may
 ============  ==================================================================================
 spec_store    serve ``store/**``; announce spec versions (``spec/*/*``)
-planner       serve ``planner/*/*``; read maps and spec versions; watch spec announcements
+planner       serve ``planner/*/*``; read maps, spec versions and robot types' styles; watch spec announcements
 learner       serve ``learner/**``; read the store, append to session logs, write spec versions
               (accepted sessions), the fleet document and robots' last paths; ask planners;
               publish robot paths and change notices
@@ -56,7 +56,7 @@ ALL_MESSAGES = (
     "liveliness_query",
 )
 # spec_store operations each caller may ask; every other caller's query is dropped by the router
-PLANNER_STORE_OPS = ("map/get", "spec/get")
+PLANNER_STORE_OPS = ("map/get", "spec/get", "style/get")
 LEARNER_STORE_OPS = (
     "map/get",
     "spec/get",

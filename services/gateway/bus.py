@@ -12,6 +12,7 @@ from services.gateway.events import EventHub
 from services.planner.dispatcher import PoolPlanner, WorkerPool
 from shared import keys
 from shared.contracts import ops
+from shared.contracts import planner as pl
 from shared.contracts import store as st
 from shared.contracts.base import Contract, decode
 from shared.contracts.events import RobotNotice, SessionNotice, SpecAnnouncement
@@ -67,8 +68,9 @@ class GatewayBus:
     def version(self, spec_id: str, version: int | None = None) -> st.SpecVersionMsg:
         return self.call(ops.SPEC_GET, st.SpecGet(spec_id=spec_id, version=version))
 
-    def planner(self, spec_id: str, version: int) -> PoolPlanner:
-        return self.pool.planner(spec_id, version)
+    def planner(self, spec_id: str, version: int, style: pl.StyleRef | None = None) -> PoolPlanner:
+        """Planners of a spec version, on its own lattice or on a robot type's style lattice."""
+        return self.pool.planner(spec_id, version, style)
 
     def ready(self) -> dict[str, bool]:
         """Which services answer right now (liveliness tokens)."""

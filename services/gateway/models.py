@@ -83,6 +83,8 @@ class PlanIn(Strict):
     version: int | None = Field(None, ge=1, le=2**53)
     tasks: list[TaskIn] = Field(min_length=1, max_length=200)
     weights: list[float] | None = Field(None, max_length=100_000)
+    robot_type: str | None = Field(None, max_length=64, description="plan on this robot type's style lattice")
+    control_set: Literal["learned", "full"] = Field("learned", description="with robot_type: which control set")
 
 
 class CreateSession(Strict):
@@ -141,6 +143,9 @@ class AssignmentsReply(Strict):
 class PlanReply(Strict):
     spec_id: str
     version: int
+    robot_type: str | None = None
+    style_version: int | None = None
+    control_set: Literal["learned", "full"] | None = None
     weights: list[float]
     constraints: list[ConstraintInfo]
     paths: list[PathView]
@@ -175,3 +180,42 @@ class ImportReply(Strict):
     map: MapSummary
     spec: SpecVersionMsg
     rules: int
+
+
+class StyleIn(Strict):
+    """A driving style as ``DrivingStyle.to_dict`` writes it (``prefleet``'s Python API or a file)."""
+
+    style: dict[str, Any] = Field(description="the style JSON (version 1): demonstrations, w_hat, control set")
+    message: str = Field("", max_length=2000)
+    base_version: int | None = Field(None, ge=1, le=2**53, description="the latest version this one replaces")
+
+
+class ComparePlanIn(Strict):
+    """Plan the same tasks on a robot type's full and learned control sets."""
+
+    spec_id: str = Field(min_length=1, max_length=64)
+    version: int | None = Field(None, ge=1, le=2**53)
+    robot_type: str = Field(min_length=1, max_length=64)
+    style_version: int | None = Field(None, ge=1, le=2**53, description="default: the robot type's latest")
+    tasks: list[TaskIn] = Field(min_length=1, max_length=200)
+    weights: list[float] | None = Field(None, max_length=100_000)
+
+
+class PlansOnSet(Strict):
+    control_set: Literal["learned", "full"]
+    states: int
+    edges: int
+    paths: list[PathView]
+    total_travel_time: float | None = Field(description="s, sum over the tasks (null if one is unreachable)")
+
+
+class CompareReply(Strict):
+    spec_id: str
+    version: int
+    robot_type: str
+    style_version: int
+    t_error: float | None = Field(description="the style's tau(E) on its neighbourhood (eq. 3.1)")
+    weights: list[float]
+    constraints: list[ConstraintInfo]
+    sets: list[PlansOnSet]
+    time_ratio: list[float | None] = Field(description="per task: learned travel time / full travel time")

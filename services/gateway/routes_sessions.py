@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 from fastapi import APIRouter, Request
 
 from services.gateway.auth import Accepter, Answerer, FleetAssigner, PlanUser, Reader, Starter, roles_doc
@@ -20,8 +21,9 @@ from services.gateway.models import (
 )
 from shared.contracts import learner as ln
 from shared.contracts import ops
+from shared.contracts import planner as pl
 from shared.contracts import store as st
-from shared.contracts.common import TaskMsg
+from shared.contracts.common import ConstraintInfo, TaskMsg
 from shared.errors import Forbidden, InvalidInput, NotFound
 from shared.keys import check_id
 from shared.learning import defaults
@@ -121,25 +123,49 @@ def plan(request: Request, body: PlanIn, user: PlanUser) -> PlanReply:
     bus: GatewayBus = request.app.state.bus
     at_most("tasks", "tasks", len(body.tasks), request.app.state.limits.tasks)
     v = bus.version(body.spec_id, body.version)
-    planner = bus.planner(v.spec_id, v.version)
+    style = None
+    if body.robot_type is not None:
+        style = style_ref(bus, check_id("robot_type", body.robot_type), None, body.control_set)
+    planner = bus.planner(v.spec_id, v.version, style)
     table = planner.constraints().constraints
-    if body.weights is not None:
-        w = np.array(body.weights, dtype=np.float64)
-        if w.shape != (len(table),):
-            raise InvalidInput("weights", f"{len(table)} weights, one per constraint", len(body.weights))
-    elif v.weights is not None:
-        w = np.array(v.weights, dtype=np.float64)
-    else:
-        w = np.array([c.initial for c in table], dtype=np.float64)
+    w = plan_weights(body.weights, v, table)
     tasks = resolve_tasks(bus, v.map_hash, body.tasks)
     [results] = planner.plan_batch(tasks, w[None, :])
     return PlanReply(
         spec_id=body.spec_id,
         version=v.version,
+        robot_type=style.robot_type if style else None,
+        style_version=style.version if style else None,
+        control_set=style.control_set if style else None,
         weights=w.tolist(),
         constraints=table,
         paths=[path_view(r, table, cost=r.cost) for r in results],
     )
+
+
+def plan_weights(
+    given: list[float] | None, v: st.SpecVersionMsg, table: list[ConstraintInfo]
+) -> npt.NDArray[np.float64]:
+    """The weights a plan uses: those given (one per constraint), else the version's learned, else initial."""
+    if given is not None:
+        w = np.array(given, dtype=np.float64)
+        if w.shape != (len(table),):
+            raise InvalidInput("weights", f"{len(table)} weights, one per constraint", len(given))
+        return w
+    if v.weights is not None and len(v.weights) == len(table):
+        return np.array(v.weights, dtype=np.float64)
+    return np.array([c.initial for c in table], dtype=np.float64)
+
+
+def style_ref(bus: GatewayBus, robot_type: str, version: int | None, control_set: str) -> pl.StyleRef:
+    """The robot type's style version (default: its latest) as planners take it."""
+    found = bus.call(ops.STYLE_LIST, st.StyleList(robot_type=robot_type)).styles
+    if not found:
+        raise NotFound("robot type style", robot_type)
+    if version is not None and version not in {s.version for s in found}:
+        raise NotFound("robot type style", f"{robot_type}@{version}")
+    chosen = version if version is not None else max(s.version for s in found)
+    return pl.StyleRef(robot_type=robot_type, version=chosen, control_set=control_set)  # type: ignore[arg-type]
 
 
 @router.post(

@@ -1,7 +1,9 @@
 """The planner worker's cache: motion graphs per (map, lattice), feature matrices per spec version.
 
 Spec versions on the same map and lattice share one graph; each version adds only its
-feature matrix ``Phi``. Entries are kept least-recently-used first out within a byte budget
+feature matrix ``Phi``. A request that names a robot type's style version plans on the lattice
+of that style's control set (learned or full) on the version's map instead, cached per (map,
+style version, control set) like any other graph. Entries are kept least-recently-used first out within a byte budget
 (the newest always stays); a graph is dropped with the last version that uses it. Each key
 is built once even when several threads ask for it at the same time.
 """
@@ -16,8 +18,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from shared.contracts.common import LatticeSettings
+from shared.contracts.planner import StyleRef
 from shared.contracts.store import SpecVersionMsg
-from shared.errors import InvalidInput
+from shared.control_sets.style import DrivingStyle, control_set_lattice
+from shared.errors import InvalidInput, NotFound
 from shared.lattice import MotionGraph, build_graph
 from shared.maps.grid import OccupancyGrid
 from shared.planning import InProcessPlanner
@@ -27,8 +31,9 @@ from shared.sessions.local import LocalPlanner, phi_bytes
 
 SpecFetch = Callable[[str, int], SpecVersionMsg]
 MapFetch = Callable[[str], OccupancyGrid]
-GraphKey = tuple[str, str]  # (map hash, lattice settings as canonical JSON)
-VersionKey = tuple[str, int]  # (spec id, version)
+StyleFetch = Callable[[str, int], DrivingStyle]
+GraphKey = tuple[str, str]  # (map hash, lattice settings as canonical JSON, or the style's name)
+VersionKey = tuple[str, int, str]  # (spec id, version, style or "")
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,18 +46,30 @@ class Cached:
     nbytes: int  # of the feature matrix
 
 
-def graph_key(map_hash: str, settings: LatticeSettings) -> GraphKey:
+def style_name(style: StyleRef | None) -> str:
+    return "" if style is None else f"style:{style.robot_type}@{style.version}:{style.control_set}"
+
+
+def graph_key(map_hash: str, settings: LatticeSettings, style: StyleRef | None = None) -> GraphKey:
     """Versions with equal keys plan on the same graph (the features mode is not part of it)."""
     doc = settings.model_dump(mode="json")
     doc.pop("features")
+    if style is not None:  # a style's lattice depends on the footprint only of the site's settings
+        return map_hash, f"{style_name(style)}:{settings.footprint_radius_m!r}"
     return map_hash, json.dumps(doc, sort_keys=True)
+
+
+def no_styles(robot_type: str, version: int) -> DrivingStyle:
+    raise NotFound("robot type style", f"{robot_type}@{version}")
 
 
 class PlannerCache:
     """Spec versions -> planners, within ``max_bytes`` of graphs and feature matrices."""
 
-    def __init__(self, fetch_spec: SpecFetch, fetch_map: MapFetch, *, max_bytes: int) -> None:
-        self._fetch_spec, self._fetch_map = fetch_spec, fetch_map
+    def __init__(
+        self, fetch_spec: SpecFetch, fetch_map: MapFetch, fetch_style: StyleFetch = no_styles, *, max_bytes: int
+    ) -> None:
+        self._fetch_spec, self._fetch_map, self._fetch_style = fetch_spec, fetch_map, fetch_style
         self._max = max_bytes
         self._versions: OrderedDict[VersionKey, Cached] = OrderedDict()
         self._graphs: dict[GraphKey, MotionGraph] = {}
@@ -78,8 +95,8 @@ class PlannerCache:
         with self._lock:
             return self._building.setdefault(key, threading.Lock())
 
-    def get(self, spec_id: str, version: int) -> Cached:
-        key = (spec_id, version)
+    def get(self, spec_id: str, version: int, style: StyleRef | None = None) -> Cached:
+        key = (spec_id, version, style_name(style))
         with self._lock:
             if key in self._versions:
                 self._versions.move_to_end(key)
@@ -88,31 +105,39 @@ class PlannerCache:
             with self._lock:
                 if key in self._versions:
                     return self._versions[key]
-            entry = self._build(spec_id, version)
+            entry = self._build(spec_id, version, style)
             with self._lock:
                 self._versions[key] = entry
                 self._evict()
             return entry
 
-    def _graph(self, grid: OccupancyGrid, gkey: GraphKey, settings: LatticeSettings) -> MotionGraph:
+    def _graph(
+        self, grid: OccupancyGrid, gkey: GraphKey, settings: LatticeSettings, style: StyleRef | None
+    ) -> MotionGraph:
         with self._key_lock(gkey):
             with self._lock:
                 graph = self._graphs.get(gkey)
             if graph is None:
-                graph = build_graph(grid, settings.config())
+                if style is None:
+                    graph = build_graph(grid, settings.config())
+                else:
+                    driving = self._fetch_style(style.robot_type, style.version)
+                    graph = control_set_lattice(
+                        driving, grid, style.control_set, footprint_radius_m=settings.footprint_radius_m
+                    ).graph
                 with self._lock:
                     self._graphs[gkey] = graph
         return graph
 
-    def _build(self, spec_id: str, version: int) -> Cached:
+    def _build(self, spec_id: str, version: int, style: StyleRef | None) -> Cached:
         v = self._fetch_spec(spec_id, version)
         grid = self._fetch_map(v.map_hash)
         if grid.content_hash() != v.map_hash:
             raise InvalidInput("map_hash", "the hash of the map the spec version was written for", v.map_hash)
         spec = spec_from_geojson(v.geojson)
         started = time.perf_counter()
-        gkey = graph_key(v.map_hash, v.lattice)
-        graph = self._graph(grid, gkey, v.lattice)
+        gkey = graph_key(v.map_hash, v.lattice, style)
+        graph = self._graph(grid, gkey, v.lattice, style)
         features = feature_matrix(graph, spec, mode=v.lattice.features)
         local = LocalPlanner(
             InProcessPlanner(graph, features),

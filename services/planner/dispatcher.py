@@ -163,8 +163,8 @@ class WorkerPool:
             return decode(reply, op.reply)
         raise Unavailable(f"planner workers on site {self._site} (tried {sorted(tried)})", retry_after_s=2.0)
 
-    def planner(self, spec_id: str, spec_version: int) -> PoolPlanner:
-        return PoolPlanner(self, pl.SpecRef(spec_id=spec_id, spec_version=spec_version))
+    def planner(self, spec_id: str, spec_version: int, style: pl.StyleRef | None = None) -> PoolPlanner:
+        return PoolPlanner(self, pl.SpecRef(spec_id=spec_id, spec_version=spec_version, style=style))
 
     def map_chunks(self, requests: Sequence[pl.PlanBatch]) -> list[pl.PlanBatchReply]:
         return list(self._executor.map(lambda r: self.call(ops.PLAN, r), requests))

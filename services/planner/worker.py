@@ -27,6 +27,7 @@ from shared.contracts import store as st
 from shared.contracts.base import Contract, decode
 from shared.contracts.common import PlanResultMsg
 from shared.contracts.events import SpecAnnouncement
+from shared.control_sets.style import DrivingStyle
 from shared.errors import InvalidInput
 from shared.maps.grid import OccupancyGrid
 
@@ -64,7 +65,7 @@ class PlannerOps:
         }
 
     def _get(self, ref: pl.SpecRef) -> Cached:
-        entry = self.cache.get(ref.spec_id, ref.spec_version)
+        entry = self.cache.get(ref.spec_id, ref.spec_version, ref.style)
         if self._metrics is not None:
             self._metrics[2].set(self.cache.nbytes)
         return entry
@@ -132,8 +133,8 @@ class Prewarm:
 
 def store_fetchers(
     client: BusClient,
-) -> tuple[Callable[[str, int], st.SpecVersionMsg], Callable[[str], OccupancyGrid]]:
-    """Fetch spec versions and maps from spec_store over the bus."""
+) -> tuple[Callable[[str, int], st.SpecVersionMsg], Callable[[str], OccupancyGrid], Callable[[str, int], DrivingStyle]]:
+    """Fetch spec versions, maps and robot types' styles from spec_store over the bus."""
 
     def fetch_spec(spec_id: str, version: int) -> st.SpecVersionMsg:
         return client(ops.SPEC_GET, st.SpecGet(spec_id=spec_id, version=version))
@@ -141,4 +142,8 @@ def store_fetchers(
     def fetch_map(map_hash: str) -> OccupancyGrid:
         return client(ops.MAP_GET, st.MapGet(map_hash=map_hash)).map.grid()
 
-    return fetch_spec, fetch_map
+    def fetch_style(robot_type: str, version: int) -> DrivingStyle:
+        doc = client(ops.STYLE_GET, st.StyleGet(robot_type=robot_type, version=version)).style
+        return DrivingStyle.from_dict(doc)
+
+    return fetch_spec, fetch_map, fetch_style

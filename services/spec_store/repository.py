@@ -20,6 +20,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from services.spec_store.styles import STYLES_MIGRATION, StyleStorage, StyleVersion
 from shared.errors import AlreadyExists, Conflict, InvalidInput, NotFound
 from shared.maps.grid import OccupancyGrid, PointOfInterest
 
@@ -65,6 +66,7 @@ MIGRATIONS: tuple[str, ...] = (
     """
     CREATE TABLE robot_paths (robot_id TEXT PRIMARY KEY, record BLOB NOT NULL, published_at REAL NOT NULL);
     """,
+    STYLES_MIGRATION,
 )
 
 
@@ -130,13 +132,18 @@ class SpecRepository(Protocol):
     def get_fleet(self, name: str) -> dict[str, Any]: ...
     def put_robot_paths(self, records: list[tuple[str, float, bytes]]) -> None: ...
     def robot_paths(self) -> list[bytes]: ...
+    def put_style(
+        self, robot_type: str, style: dict[str, Any], *, author: str, message: str, base_version: int | None
+    ) -> StyleVersion: ...
+    def get_style(self, robot_type: str, version: int | None = None) -> StyleVersion: ...
+    def list_styles(self, robot_type: str | None = None) -> list[StyleVersion]: ...
 
 
 def _now() -> str:
     return datetime.now(UTC).isoformat(timespec="milliseconds")
 
 
-class SqliteRepository:
+class SqliteRepository(StyleStorage):
     """:class:`SpecRepository` on one SQLite file (WAL; one connection guarded by a lock)."""
 
     def __init__(self, path: Path | str) -> None:

@@ -15,12 +15,14 @@ from prometheus_client import CollectorRegistry, Counter
 
 from services.bus.rpc import author_of
 from services.spec_store.repository import SpecRepository, SpecVersion
+from services.spec_store.styles import StyleVersion
 from shared import keys
 from shared.contracts import ops
 from shared.contracts import store as st
 from shared.contracts.base import Contract, decode, encode
 from shared.contracts.common import GridMsg, LatticeSettings, PointOfInterestMsg
 from shared.contracts.events import SpecAnnouncement
+from shared.control_sets.style import DrivingStyle
 from shared.errors import InvalidInput, NotFound
 from shared.lattice.config import LatticeConfig
 from shared.limits import DEFAULT_LIMITS, Limits, at_most
@@ -89,6 +91,9 @@ class SpecStoreService:
             ops.FLEET_GET: self.fleet_get,
             ops.ROBOT_PATHS_PUT: self.robot_paths_put,
             ops.ROBOT_PATHS_GET: self.robot_paths_get,
+            ops.STYLE_PUT: self.style_put,
+            ops.STYLE_GET: self.style_get,
+            ops.STYLE_LIST: self.style_list,
         }
 
     def _announce(self, v: SpecVersion) -> st.SpecVersionMsg:
@@ -227,3 +232,41 @@ class SpecStoreService:
 
     def fleet_get(self, req: st.FleetGet) -> st.FleetGetReply:
         return st.FleetGetReply(doc=st.FleetDoc.model_validate(self.repo.get_fleet(req.name), strict=False))
+
+    # -- robot types' driving styles ---------------------------------------------------------
+    def style_put(self, req: st.StylePut, caller: str) -> st.StyleVersionMsg:
+        """Validate the style (every field, :meth:`DrivingStyle.from_dict`) and store it canonically."""
+        style = DrivingStyle.from_dict(req.style)
+        v = self.repo.put_style(
+            req.robot_type,
+            style.to_dict(),
+            author=author_of(req.author, caller),
+            message=req.message,
+            base_version=req.base_version,
+        )
+        return style_msg(v, full=True)
+
+    def style_get(self, req: st.StyleGet) -> st.StyleVersionMsg:
+        return style_msg(self.repo.get_style(req.robot_type, req.version), full=True)
+
+    def style_list(self, req: st.StyleList) -> st.StyleListReply:
+        return st.StyleListReply(styles=[style_msg(v, full=False) for v in self.repo.list_styles(req.robot_type)])
+
+
+def style_msg(v: StyleVersion, *, full: bool) -> st.StyleVersionMsg:
+    doc = v.style
+    return st.StyleVersionMsg(
+        robot_type=v.robot_type,
+        version=v.version,
+        parent=v.parent,
+        author=v.author,
+        message=v.message,
+        created_at=v.created_at,
+        name=doc["name"],
+        weights=[float(w) for w in doc["weights"]],
+        k=int(doc["k"]),
+        connections=len(doc["connections"]),
+        t_error=doc["t_error"],
+        demonstrations=len(doc["demonstrations"]),
+        style=doc if full else None,
+    )

@@ -58,6 +58,9 @@ FLEET_PUT = Op("store", "fleet/put", st.FleetPut, st.Ok, writes=True)
 FLEET_GET = Op("store", "fleet/get", st.FleetGet, st.FleetGetReply)
 ROBOT_PATHS_PUT = Op("store", "robots/put", st.RobotPathsPut, st.Ok, writes=True)
 ROBOT_PATHS_GET = Op("store", "robots/get", st.RobotPathsGet, st.RobotPathsGetReply)
+STYLE_PUT = Op("store", "style/put", st.StylePut, st.StyleVersionMsg, writes=True)
+STYLE_GET = Op("store", "style/get", st.StyleGet, st.StyleVersionMsg)
+STYLE_LIST = Op("store", "style/list", st.StyleList, st.StyleListReply)
 
 PLAN = Op("planner", "plan", pl.PlanBatch, pl.PlanBatchReply)
 CONSTRAINTS = Op("planner", "constraints", pl.ConstraintsGet, pl.ConstraintsReply)
@@ -95,6 +98,9 @@ OPS: tuple[Op[Contract, Contract], ...] = (
     FLEET_GET,
     ROBOT_PATHS_PUT,
     ROBOT_PATHS_GET,
+    STYLE_PUT,
+    STYLE_GET,
+    STYLE_LIST,
     PLAN,
     CONSTRAINTS,
     EVALUATE,

@@ -8,7 +8,7 @@ same map and lattice share them.
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import Field
 
@@ -18,11 +18,28 @@ from shared.contracts.common import ConstraintInfo, Id, LatticeSettings, Lattice
 MAX_PLANS = 20_000
 
 
+class StyleRef(Contract):
+    """A robot type's style version and which control set of it to plan on (thesis chapter 8).
+
+    ``learned``: the style's control set ``E``; ``full``: every feasible connection ``B``, each
+    with its trajectory optimal for the style's ``w_hat`` (the baseline ``E`` is compared with).
+    """
+
+    robot_type: Id
+    version: Version
+    control_set: Literal["learned", "full"] = "learned"
+
+
 class SpecRef(Contract):
-    """A spec version, the unit every planner operation works on."""
+    """A spec version, the unit every planner operation works on, optionally on a robot type's lattice.
+
+    Without ``style`` the version's own lattice is used; with it, the lattice of the style's
+    control set on the version's map (edge durations are the trajectories' travel times).
+    """
 
     spec_id: Id
     spec_version: Version
+    style: StyleRef | None = None
 
 
 class PlanBatch(Contract):

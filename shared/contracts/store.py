@@ -225,3 +225,49 @@ class RobotPathsGet(Contract):
 
 class RobotPathsGetReply(Contract):
     paths: list[StoredRobotPath]
+
+
+Style = Annotated[
+    dict[str, Any], Field(description="a driving style as DrivingStyle.to_dict writes it (version 1, chapter 8)")
+]
+
+
+class StylePut(Contract):
+    """A new style version of a robot type (validated by spec_store before it is written)."""
+
+    robot_type: Id
+    style: Style
+    author: Name
+    message: Text
+    base_version: Version | None = Field(default=None, description="the latest version this one replaces, if any")
+
+
+class StyleGet(Contract):
+    robot_type: Id
+    version: Version | None = None
+
+
+class StyleList(Contract):
+    robot_type: Id | None = None
+
+
+class StyleVersionMsg(Contract):
+    """One immutable style version of a robot type, with the figures a fleet manager reads first."""
+
+    robot_type: str
+    version: int
+    parent: int | None
+    author: str
+    message: str
+    created_at: str
+    name: str
+    weights: list[float] = Field(description="w_hat over (time, lon, lat), eq. 8.11")
+    k: int
+    connections: int = Field(description="connections of the control set (at most k per start)")
+    t_error: float | None = Field(description="tau(E) of eq. 3.1; null for infinite")
+    demonstrations: int
+    style: Style | None = Field(default=None, description="the whole style (left out of lists)")
+
+
+class StyleListReply(Contract):
+    styles: list[StyleVersionMsg]

@@ -234,6 +234,26 @@ def full_lattice(builder: LatticeBuilder, w: npt.ArrayLike) -> StyleLattice:
     return builder.build(np.isfinite(cost), member)
 
 
+def control_set_lattice(
+    style: DrivingStyle, grid: OccupancyGrid, control_set: str, *, footprint_radius_m: float = 0.3
+) -> StyleLattice:
+    """The lattice a robot type of ``style`` plans on: its learned set or the full set, with rule geometry.
+
+    ``learned``: the connections ``E`` of the style, each with its stored member (eq. 8.13);
+    ``full``: every feasible connection ``B`` with the member optimal for ``w_hat`` (eq. 8.2), the
+    baseline whose paths ``E``'s are within ``tau(E)`` of (eq. 3.1, on the neighbourhood). Edge
+    durations are the trajectories' travel times ``T`` (s); primitives carry the geometry that
+    :func:`shared.rules.features.feature_matrix` needs, so rule weights are learned unchanged.
+    """
+    builder = LatticeBuilder(grid, style.library(), footprint_radius_m=footprint_radius_m)
+    if control_set == "learned":
+        return style.lattice(grid, builder=builder)
+    if control_set == "full":
+        member, cost = builder.library.optimal_members(style.weights)
+        return builder.build(np.isfinite(cost), member, with_primitives=True)
+    raise InvalidInput("control_set", "learned or full", control_set)
+
+
 def style_planner(lattice: StyleLattice) -> InProcessPlanner:
     """An in-process planner on a style lattice without rules (costs are passed per plan)."""
     g = lattice.graph

@@ -111,6 +111,21 @@ def _examples() -> dict[type[Contract], Contract]:
         poses=[[0.0, 0.0]],
     )
     ref = pl.SpecRef(spec_id="wh", spec_version=1)
+    style_version = st.StyleVersionMsg(
+        robot_type="tugger",
+        version=2,
+        parent=1,
+        author="ann",
+        message="m",
+        created_at="2026-12-15T00:00:00.000+00:00",
+        name="careful",
+        weights=[0.2, 0.9, 0.6],
+        k=8,
+        connections=40,
+        t_error=1.25,
+        demonstrations=2,
+        style={"version": 1, "name": "careful"},
+    )
     robot_path = RobotPathMsg(
         robot_id="r1", spec_id="wh", spec_version=1, task_id="t", times=r.arrival, poses=r.poses, reason="x"
     )
@@ -174,8 +189,20 @@ def _examples() -> dict[type[Contract], Contract]:
         ),
         st.FleetGet(name="default"),
         st.FleetGetReply(doc=st.FleetDoc()),
+        st.StylePut(robot_type="tugger", style={"version": 1}, author="ann", message="m", base_version=2),
+        st.StyleGet(robot_type="tugger", version=3),
+        st.StyleList(robot_type=None),
+        style_version,
+        st.StyleListReply(styles=[style_version.model_copy(update={"style": None})]),
         st.Ok(),
         pl.PlanBatch(spec=ref, tasks=[task], weights=np.array([[0.5, 0.5], [1.0, np.inf]])),
+        pl.PlanBatch(
+            spec=pl.SpecRef(
+                spec_id="wh", spec_version=1, style=pl.StyleRef(robot_type="tugger", version=2, control_set="full")
+            ),
+            tasks=[task],
+            weights=np.array([[0.5, 0.5]]),
+        ),
         pl.PlanBatchReply(results=[[result], [result]]),
         pl.ConstraintsGet(spec=ref),
         pl.ConstraintsReply(

@@ -1,0 +1,116 @@
+"""Robot types' driving styles (thesis chapter 8) and plans on their full and learned control sets."""
+
+from __future__ import annotations
+
+import math
+
+from fastapi import APIRouter, Request
+
+from services.gateway.auth import PlanUser, Reader, StyleWriter, roles_doc
+from services.gateway.bus import GatewayBus
+from services.gateway.models import ComparePlanIn, CompareReply, PlansOnSet, StyleIn
+from services.gateway.routes_sessions import plan_weights, resolve_tasks, style_ref
+from shared.contracts import ops
+from shared.contracts import store as st
+from shared.keys import check_id
+from shared.limits import at_most
+from shared.sessions.views import path_view
+
+router = APIRouter()
+
+
+@router.put(
+    "/robot-types/{robot_type}/style",
+    tags=["styles"],
+    summary="Store a new driving style version of a robot type (its demonstrations, w_hat and control set)",
+    description=roles_doc("style.write")
+    + " The style JSON is what DrivingStyle.to_dict writes; every field is validated and an invalid one"
+    " is named. Planners build the robot type's lattice from the new version on first use.",
+    response_model=st.StyleVersionMsg,
+)
+def put_style(request: Request, robot_type: str, body: StyleIn, user: StyleWriter) -> st.StyleVersionMsg:
+    bus: GatewayBus = request.app.state.bus
+    req = st.StylePut(
+        robot_type=check_id("robot_type", robot_type),
+        style=body.style,
+        author=user.name,
+        message=body.message,
+        base_version=body.base_version,
+    )
+    return bus.call(ops.STYLE_PUT, req)
+
+
+@router.get(
+    "/robot-types",
+    tags=["styles"],
+    summary="Every robot type with a driving style: its latest version, w_hat, k, t-error",
+    description=roles_doc("read"),
+    response_model=list[st.StyleVersionMsg],
+)
+def list_styles(request: Request, user: Reader) -> list[st.StyleVersionMsg]:
+    return request.app.state.bus.call(ops.STYLE_LIST, st.StyleList()).styles  # type: ignore[no-any-return]
+
+
+@router.get(
+    "/robot-types/{robot_type}/style",
+    tags=["styles"],
+    summary="A robot type's driving style (latest version, or ?version=N), the whole JSON",
+    description=roles_doc("read"),
+    response_model=st.StyleVersionMsg,
+)
+def get_style(request: Request, robot_type: str, user: Reader, version: int | None = None) -> st.StyleVersionMsg:
+    req = st.StyleGet(robot_type=check_id("robot_type", robot_type), version=version)
+    return request.app.state.bus.call(ops.STYLE_GET, req)  # type: ignore[no-any-return]
+
+
+@router.post(
+    "/plan/compare",
+    tags=["plan"],
+    summary="Plan the same tasks on a robot type's full and learned control sets, with durations",
+    description=roles_doc("plan")
+    + " Both sets use the spec version's rules and weights (default: the version's); the full set is"
+    " every feasible connection with the trajectory optimal for the style's w_hat.",
+    response_model=CompareReply,
+)
+def compare(request: Request, body: ComparePlanIn, user: PlanUser) -> CompareReply:
+    bus: GatewayBus = request.app.state.bus
+    at_most("tasks", "tasks", len(body.tasks), request.app.state.limits.tasks)
+    v = bus.version(body.spec_id, body.version)
+    robot_type = check_id("robot_type", body.robot_type)
+    tasks = resolve_tasks(bus, v.map_hash, body.tasks)
+    sets, table, w = [], None, None
+    for control_set in ("full", "learned"):
+        ref = style_ref(bus, robot_type, body.style_version, control_set)
+        planner = bus.planner(v.spec_id, v.version, ref)
+        reply = planner.constraints()
+        table = reply.constraints
+        w = plan_weights(body.weights, v, table) if w is None else w
+        [results] = planner.plan_batch(tasks, w[None, :])
+        paths = [path_view(r, table, cost=r.cost) for r in results]
+        times = [p.travel_time for p in paths]
+        sets.append(
+            PlansOnSet(
+                control_set=control_set,
+                states=reply.stats.states,
+                edges=reply.stats.edges,
+                paths=paths,
+                total_travel_time=sum(times) if all(math.isfinite(t) for t in times) else None,
+            )
+        )
+    assert table is not None and w is not None
+    style = bus.call(ops.STYLE_GET, st.StyleGet(robot_type=robot_type, version=ref.version))
+    ratio = [
+        b.travel_time / a.travel_time if a.travel_time > 0 and math.isfinite(a.travel_time * b.travel_time) else None
+        for a, b in zip(sets[0].paths, sets[1].paths, strict=True)
+    ]
+    return CompareReply(
+        spec_id=v.spec_id,
+        version=v.version,
+        robot_type=robot_type,
+        style_version=ref.version,
+        t_error=style.t_error,
+        weights=w.tolist(),
+        constraints=table,
+        sets=sets,
+        time_ratio=ratio,
+    )
