@@ -45,7 +45,7 @@ LIMITS = [
 ]
 HTTP = [*field_cases(), *geojson_cases(), *file_cases(), *semantic_cases()]
 BUS = bus_cases()
-TABLES = ("maps", "spec_versions", "events", "fleet", "robot_paths")
+TABLES = ("maps", "spec_versions", "events", "fleet", "robot_paths", "robot_styles")
 
 
 class Site:

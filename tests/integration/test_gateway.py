@@ -201,6 +201,10 @@ ENDPOINTS = [
     ("GET", "/events", ALL),
     ("GET", "/sessions/nope/accept-preview", ALL),
     ("PUT", "/maps/nope/points-of-interest", {"admin", "fleet-manager"}),
+    ("PUT", "/robot-types/nope/style", {"admin", "fleet-manager"}),
+    ("GET", "/robot-types", ALL),
+    ("GET", "/robot-types/nope/style", ALL),
+    ("POST", "/plan/compare", {"admin", "fleet-manager", "operator"}),
 ]
 PUBLIC = {("GET", "/health"), ("GET", "/ready"), ("GET", "/metrics")}
 

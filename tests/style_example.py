@@ -1,0 +1,37 @@
+"""A small driving style learned end to end (3 s): two simulated demonstrations on an open floor.
+
+The neighbourhood and family are those of ``tests/shared/control_sets/conftest.py``; ``k = 8``
+connections per start, so the learned set is much smaller than the full one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from shared.control_sets.demonstrations import SimulatedDriver
+from shared.control_sets.lattice import LatticeBuilder
+from shared.control_sets.style import DrivingStyle, full_lattice, learn_style, plan_style, style_planner
+from shared.control_sets.trajectories import build_library
+from shared.maps.grid import OccupancyGrid
+from shared.planning import Pose, Task
+from tests.shared.control_sets.conftest import FAMILY, SMALL
+
+FLOOR = OccupancyGrid(np.zeros((16, 16), dtype=np.int8), 0.5, name="floor")  # 8 m x 8 m
+DRIVES = (Task("a", Pose(0.5, 0.5, 0, 1), Pose(6.5, 7.5)), Task("b", Pose(7.5, 1.5, 3, 0), Pose(1.5, 6.5)))
+
+
+def small_style(name: str = "careful", weights: tuple[float, float, float] = (0.2, 0.9, 0.6)) -> DrivingStyle:
+    library = build_library(SMALL, FAMILY)
+    user = SimulatedDriver(name, weights)
+    builder = LatticeBuilder(FLOOR, library)
+    lattice = full_lattice(builder, user.weights)
+    planner = style_planner(lattice)
+    rng = np.random.default_rng(3)
+    demos = []
+    for t in DRIVES:
+        edges = plan_style(planner, lattice, t, user.weights)
+        demos.append(user.demonstrate(lattice.features[edges].sum(axis=0), t.start, t.goal, np.zeros((0, 5)), rng))
+    style, _, _ = learn_style(
+        name, FLOOR, demos, library=library, k=8, rng=rng, samples=8, time_limit_s=1.0, builder=builder
+    )
+    return style
