@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from shared.control_sets.demonstrations import SimulatedDriver
+from shared.control_sets.demonstrations import POSE_COLUMNS, SimulatedDriver, path_poses
 from shared.control_sets.lattice import LatticeBuilder
 from shared.control_sets.style import DrivingStyle, full_lattice, learn_style, plan_style, style_planner
 from shared.control_sets.trajectories import build_library
@@ -35,3 +35,15 @@ def small_style(name: str = "careful", weights: tuple[float, float, float] = (0.
         name, FLOOR, demos, library=library, k=8, rng=rng, samples=8, time_limit_s=1.0, builder=builder
     )
     return style
+
+
+def demonstration_csvs(weights: tuple[float, float, float] = (0.2, 0.9, 0.6)) -> list[str]:
+    """The drives of :data:`DRIVES` a driver of ``weights`` would make, as CSV text (16 poses per edge)."""
+    lattice = full_lattice(LatticeBuilder(FLOOR, build_library(SMALL, FAMILY)), weights)
+    planner = style_planner(lattice)
+    out = []
+    for t in DRIVES:
+        edges = plan_style(planner, lattice, t, weights)
+        poses = path_poses(lattice, edges, [t.start.x, t.start.y])
+        out.append("\n".join([",".join(POSE_COLUMNS), *(",".join(f"{v:.6g}" for v in row) for row in poses)]))
+    return out

@@ -3,17 +3,24 @@
 from __future__ import annotations
 
 import math
+from typing import Annotated, Any
 
-from fastapi import APIRouter, Request
+import numpy as np
+from fastapi import APIRouter, File, Form, Request, UploadFile
 
 from services.gateway.auth import PlanUser, Reader, StyleWriter, roles_doc
 from services.gateway.bus import GatewayBus
+from services.gateway.guard import parse_json
 from services.gateway.models import ComparePlanIn, CompareReply, PlansOnSet, StyleIn
 from services.gateway.routes_sessions import plan_weights, resolve_tasks, style_ref
+from services.gateway.uploads import uploads
 from shared.contracts import ops
+from shared.contracts import planner as pl
 from shared.contracts import store as st
+from shared.control_sets.demonstrations import parse_demonstration_csv
+from shared.errors import InvalidInput
 from shared.keys import check_id
-from shared.limits import at_most
+from shared.limits import DEFAULT_LIMITS, at_most
 from shared.sessions.views import path_view
 
 router = APIRouter()
@@ -38,6 +45,73 @@ def put_style(request: Request, robot_type: str, body: StyleIn, user: StyleWrite
         base_version=body.base_version,
     )
     return bus.call(ops.STYLE_PUT, req)
+
+
+def json_form(text: str | None, field: str) -> dict[str, Any] | None:
+    """An optional JSON object given as a form field."""
+    if text is None or not text.strip():
+        return None
+    try:
+        doc = parse_json(text.encode("utf-8", "surrogatepass"), DEFAULT_LIMITS)
+    except InvalidInput as exc:
+        raise InvalidInput(field, "a JSON object", exc.expected) from None
+    if not isinstance(doc, dict):
+        raise InvalidInput(field, "a JSON object", type(doc).__name__)
+    return doc
+
+
+@router.post(
+    "/robot-types/{robot_type}/style/demonstrations",
+    tags=["styles"],
+    summary="Learn and store a robot type's driving style from demonstrated drives (CSV t,x,y,heading,speed)",
+    description=roles_doc("style.write")
+    + " One CSV per drive, driven on the stored map `map_hash`. A planner worker estimates w_hat"
+    " (eq. 8.11) and picks at most `k` connections per start (the MKSCS, eq. 8.14); the style is then"
+    " stored as the robot type's next version. It must finish within the planner timeout (60 s).",
+    response_model=st.StyleVersionMsg,
+)
+def learn_from_demonstrations(
+    request: Request,
+    robot_type: str,
+    *,
+    demonstrations: Annotated[list[UploadFile], File()],
+    map_hash: Annotated[str, Form(min_length=64, max_length=64)],
+    user: StyleWriter,
+    name: Annotated[str | None, Form(max_length=200)] = None,
+    k: Annotated[int, Form(ge=1, le=10_000)] = 50,
+    samples: Annotated[int, Form(ge=1, le=1000)] = 10,
+    seed: Annotated[int, Form(ge=0, le=2**53)] = 1,
+    neighbourhood: Annotated[str | None, Form()] = None,
+    family: Annotated[str | None, Form()] = None,
+    message: Annotated[str, Form(max_length=2000)] = "",
+    base_version: Annotated[int | None, Form(ge=1, le=2**53)] = None,
+) -> st.StyleVersionMsg:
+    bus: GatewayBus = request.app.state.bus
+    robot_type = check_id("robot_type", robot_type)
+    if len(demonstrations) > 50:
+        raise InvalidInput("demonstrations", "at most 50 files", len(demonstrations))
+    with uploads(request.app.state.limits) as up:
+        names = [up.add(f"demonstrations[{i}]", f) for i, f in enumerate(demonstrations)]
+        poses = [parse_demonstration_csv(up.text(n), n) for n in names]
+    req = pl.StyleLearn(
+        name=name or robot_type,
+        map_hash=map_hash,
+        demonstrations=[np.asarray(p) for p in poses],
+        k=k,
+        samples=samples,
+        seed=seed,
+        neighbourhood=json_form(neighbourhood, "neighbourhood"),
+        family=json_form(family, "family"),
+    )
+    style = bus.pool.call(ops.LEARN_STYLE, req).style
+    put = st.StylePut(
+        robot_type=robot_type,
+        style=style,
+        author=user.name,
+        message=message or f"learned from {len(poses)} demonstrations",
+        base_version=base_version,
+    )
+    return bus.call(ops.STYLE_PUT, put)
 
 
 @router.get(

@@ -91,6 +91,13 @@ class PlannerCache:
         with self._lock:
             return {k[0] for k in self._versions}
 
+    def grid(self, map_hash: str) -> OccupancyGrid:
+        """A stored map, checked against its hash (not cached: styles are learned rarely)."""
+        grid = self._fetch_map(map_hash)
+        if grid.content_hash() != map_hash:
+            raise InvalidInput("map_hash", "the hash of a stored map", map_hash)
+        return grid
+
     def _key_lock(self, key: object) -> threading.Lock:
         with self._lock:
             return self._building.setdefault(key, threading.Lock())

@@ -16,6 +16,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
 import zenoh
 from prometheus_client import CollectorRegistry, Gauge, Histogram
 
@@ -27,11 +28,15 @@ from shared.contracts import store as st
 from shared.contracts.base import Contract, decode
 from shared.contracts.common import PlanResultMsg
 from shared.contracts.events import SpecAnnouncement
-from shared.control_sets.style import DrivingStyle
+from shared.control_sets.demonstrations import demonstration_from_poses
+from shared.control_sets.neighbourhood import Neighbourhood
+from shared.control_sets.style import DrivingStyle, learn_style
+from shared.control_sets.trajectories import Family, build_library
 from shared.errors import InvalidInput
 from shared.maps.grid import OccupancyGrid
 
 log = logging.getLogger(__name__)
+MILP_MAX_VARIABLES = 60_000  # larger control-set programs use the greedy set (as the experiment does)
 
 
 class PlannerOps:
@@ -62,6 +67,7 @@ class PlannerOps:
             ops.CONSTRAINTS: self.constraints,
             ops.EVALUATE: self.evaluate,
             ops.ENTROPY: self.entropy,
+            ops.LEARN_STYLE: self.learn_style,
         }
 
     def _get(self, ref: pl.SpecRef) -> Cached:
@@ -94,6 +100,31 @@ class PlannerOps:
 
     def entropy(self, req: pl.Entropy) -> pl.EntropyReply:
         return pl.EntropyReply(ratios=self._get(req.spec).local.entropy_ratios(req.weights))
+
+    def learn_style(self, req: pl.StyleLearn) -> pl.StyleLearnReply:
+        """A driving style from demonstrations on a stored map (thesis 8.2.5, :func:`learn_style`)."""
+        grid = self.cache.grid(req.map_hash)
+        nb = Neighbourhood(step_m=1.0) if req.neighbourhood is None else Neighbourhood.from_dict(req.neighbourhood)
+        family = Family() if req.family is None else Family.from_dict(req.family)
+        library = build_library(nb, family)
+        demos = []
+        for i, poses in enumerate(req.demonstrations):
+            try:
+                demos.append(demonstration_from_poses(poses, library))
+            except InvalidInput as exc:
+                raise InvalidInput(f"demonstrations[{i}].{exc.field}", exc.expected or "", exc.got) from None
+        style, _, _ = learn_style(
+            req.name,
+            grid,
+            demos,
+            library=library,
+            k=req.k,
+            rng=np.random.default_rng(req.seed),
+            samples=req.samples,
+            time_limit_s=req.time_limit_s,
+            max_variables=MILP_MAX_VARIABLES,
+        )
+        return pl.StyleLearnReply(style=style.to_dict())
 
 
 class Prewarm:

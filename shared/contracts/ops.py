@@ -66,6 +66,7 @@ PLAN = Op("planner", "plan", pl.PlanBatch, pl.PlanBatchReply)
 CONSTRAINTS = Op("planner", "constraints", pl.ConstraintsGet, pl.ConstraintsReply)
 EVALUATE = Op("planner", "evaluate", pl.Evaluate, pl.EvaluateReply)
 ENTROPY = Op("planner", "entropy", pl.Entropy, pl.EntropyReply)
+LEARN_STYLE = Op("planner", "learn-style", pl.StyleLearn, pl.StyleLearnReply)
 
 SESSION_CREATE = Op("learner", "session/create", ln.SessionCreate, ln.SessionView, writes=True)
 SESSION_STATUS = Op("learner", "session/status", ln.SessionStatus, ln.SessionView)
@@ -105,6 +106,7 @@ OPS: tuple[Op[Contract, Contract], ...] = (
     CONSTRAINTS,
     EVALUATE,
     ENTROPY,
+    LEARN_STYLE,
     SESSION_CREATE,
     SESSION_STATUS,
     SESSION_ANSWER,

@@ -8,12 +8,21 @@ same map and lattice share them.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import Field
 
 from shared.contracts.base import Contract, Floats, Floats2, Ints
-from shared.contracts.common import ConstraintInfo, Id, LatticeSettings, LatticeStats, PlanResultMsg, TaskMsg, Version
+from shared.contracts.common import (
+    ConstraintInfo,
+    Id,
+    LatticeSettings,
+    LatticeStats,
+    MapHash,
+    PlanResultMsg,
+    TaskMsg,
+    Version,
+)
 
 MAX_PLANS = 20_000
 
@@ -104,3 +113,26 @@ class Entropy(Contract):
 
 class EntropyReply(Contract):
     ratios: list[float]
+
+
+class StyleLearn(Contract):
+    """Learn a driving style from demonstrated drives on a stored map (thesis 8.2.5).
+
+    Each demonstration is ``n x 5`` timed poses ``t, x, y, heading, speed`` (s, m, m, rad, m/s).
+    ``neighbourhood`` and ``family`` are the forms of ``Neighbourhood.to_dict`` and
+    ``Family.to_dict`` (default: the 1 m neighbourhood and the default family).
+    """
+
+    name: Annotated[str, Field(min_length=1, max_length=200)]
+    map_hash: MapHash
+    demonstrations: Annotated[list[Floats2], Field(min_length=1, max_length=50)]
+    k: Annotated[int, Field(ge=1, le=10_000)] = 50
+    samples: Annotated[int, Field(ge=1, le=1000)] = 10
+    seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = 1
+    time_limit_s: Annotated[float, Field(gt=0, le=50)] = 10.0
+    neighbourhood: dict[str, Any] | None = None
+    family: dict[str, Any] | None = None
+
+
+class StyleLearnReply(Contract):
+    style: dict[str, Any] = Field(description="the learned style as DrivingStyle.to_dict writes it")

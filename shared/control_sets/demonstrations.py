@@ -130,13 +130,11 @@ def demonstration_from_poses(poses: npt.ArrayLike, library: TrajectoryLibrary) -
     return Demonstration(start, Pose(float(p[-1, 1]), float(p[-1, 2])), f, p)
 
 
-def read_demonstration_csv(path: str | Path, library: TrajectoryLibrary) -> Demonstration:
-    """Read a demonstration from a CSV with the header ``t,x,y,heading,speed`` (s, m, m, rad, m/s)."""
-    name = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise FormatError(name, "file", "a readable CSV file", exc.strerror) from None
+def parse_demonstration_csv(text: str, name: str) -> FloatArray:
+    """Timed poses ``(n, 5)`` from CSV text with the header ``t,x,y,heading,speed`` (s, m, m, rad, m/s).
+
+    ``name`` is the file's name in errors (:class:`FormatError` names the line and what was expected).
+    """
     rows = list(csv.reader(text.splitlines()))
     if not rows or [c.strip() for c in rows[0]] != list(POSE_COLUMNS):
         raise FormatError(name, "line 1", "the header " + ",".join(POSE_COLUMNS), rows[0] if rows else "")
@@ -149,8 +147,19 @@ def read_demonstration_csv(path: str | Path, library: TrajectoryLibrary) -> Demo
         if len(vals) != 5 or not all(math.isfinite(v) for v in vals):
             raise FormatError(name, f"line {n}", "5 finite numbers", ",".join(row))
         values.append(vals)
+    return np.array(values, dtype=np.float64).reshape(-1, 5)
+
+
+def read_demonstration_csv(path: str | Path, library: TrajectoryLibrary) -> Demonstration:
+    """Read a demonstration from a CSV file (:func:`parse_demonstration_csv`) and compute its features."""
+    name = str(path)
     try:
-        return demonstration_from_poses(np.array(values).reshape(-1, 5), library)
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise FormatError(name, "file", "a readable CSV file", exc.strerror) from None
+    poses = parse_demonstration_csv(text, name)
+    try:
+        return demonstration_from_poses(poses, library)
     except InvalidInput as exc:
         raise FormatError(
             name, exc.field or "demonstration", exc.expected or "a valid demonstration", exc.got

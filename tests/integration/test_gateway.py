@@ -202,6 +202,7 @@ ENDPOINTS = [
     ("GET", "/sessions/nope/accept-preview", ALL),
     ("PUT", "/maps/nope/points-of-interest", {"admin", "fleet-manager"}),
     ("PUT", "/robot-types/nope/style", {"admin", "fleet-manager"}),
+    ("POST", "/robot-types/nope/style/demonstrations", {"admin", "fleet-manager"}),
     ("GET", "/robot-types", ALL),
     ("GET", "/robot-types/nope/style", ALL),
     ("POST", "/plan/compare", {"admin", "fleet-manager", "operator"}),

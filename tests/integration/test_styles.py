@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
 import httpx
 
+from shared.contracts import ops
+from shared.contracts import store as st
+from shared.contracts.common import GridMsg
 from tests.integration.conftest import Fleet
 from tests.integration.test_gateway import MANAGER, OPERATOR, VIEWER, ok
-from tests.style_example import small_style
+from tests.shared.control_sets.conftest import FAMILY, SMALL
+from tests.style_example import FLOOR, demonstration_csvs, small_style
 
 
 def test_a_robot_type_plans_on_its_learned_control_set(fleet: Fleet) -> None:
@@ -65,3 +70,43 @@ def test_a_robot_type_plans_on_its_learned_control_set(fleet: Fleet) -> None:
     assert cmp["t_error"] == style["t_error"]
     assert c.post("/plan/compare", json={"spec_id": "wh", "tasks": tasks}, headers=OPERATOR).status_code == 422
     assert c.post("/plan/compare", json={**body, "robot_type": "tugger"}, headers=VIEWER).status_code == 403
+
+
+def test_a_style_is_learned_from_uploaded_demonstrations(fleet: Fleet) -> None:
+    fleet.spec_store()
+    fleet.planner("w1")
+    c = httpx.Client(base_url=fleet.gateway(), timeout=120)
+    floor = fleet.call()(ops.MAP_PUT, st.MapPut(map=GridMsg.of(FLOOR))).map_hash
+    csvs = demonstration_csvs()
+    form = {
+        "map_hash": floor,
+        "k": "8",
+        "samples": "8",
+        "neighbourhood": json.dumps(SMALL.to_dict()),
+        "family": json.dumps(FAMILY.to_dict()),
+    }
+    files = [("demonstrations", (f"drive-{i}.csv", text.encode(), "text/csv")) for i, text in enumerate(csvs)]
+    url = "/robot-types/tugger/style/demonstrations"
+    broken = [("demonstrations", ("bad.csv", b"t,x,y,heading,speed\n0,1,2,x,1\n", "text/csv"))]
+    bad = c.post(url, data=form, files=broken, headers=MANAGER)
+    assert bad.status_code == 422 and bad.json()["error"]["field"] == "bad.csv:line 2", bad.text
+    one_pose = [("demonstrations", ("short.csv", b"t,x,y,heading,speed\n0,1,2,0,1\n", "text/csv"))]
+    bad = c.post(url, data=form, files=one_pose, headers=MANAGER)
+    assert bad.status_code == 422 and bad.json()["error"]["field"] == "demonstrations[0].poses", bad.text
+    bad = c.post(url, data={**form, "family": "[1]"}, files=files, headers=MANAGER)
+    assert bad.status_code == 422 and bad.json()["error"]["field"] == "family", bad.text
+    assert c.post(url, data=form, files=files, headers=OPERATOR).status_code == 403
+    assert ok(c.get("/robot-types", headers=VIEWER)) == []  # nothing was stored
+    v1 = ok(c.post(url, data=form, files=files, headers=MANAGER))
+    assert (v1["version"], v1["name"], v1["k"], v1["demonstrations"]) == (1, "tugger", 8, 2)
+    assert v1["message"] == "learned from 2 demonstrations" and 0 < v1["connections"] <= 8 * 4
+    assert v1["style"]["neighbourhood"] == SMALL.to_dict()
+    tasks = [{"start": {"x": 0.5, "y": 0.5}, "goal": {"x": 6.5, "y": 7.5}}]
+    spec = {"type": "FeatureCollection", "features": []}
+    ok(c.post("/specs", json={"spec_id": "floor", "map_hash": floor, "geojson": spec}, headers=MANAGER), 201)
+    cmp = ok(
+        c.post("/plan/compare", json={"spec_id": "floor", "tasks": tasks, "robot_type": "tugger"}, headers=MANAGER)
+    )
+    full, mine = cmp["sets"]
+    [a], [b] = full["paths"], mine["paths"]  # no rules: the cost is the travel time, E's never shorter than B's
+    assert a["cost"] == a["travel_time"] and b["cost"] == b["travel_time"] and b["travel_time"] >= a["travel_time"]

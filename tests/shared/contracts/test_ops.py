@@ -196,6 +196,14 @@ def _examples() -> dict[type[Contract], Contract]:
         st.StyleListReply(styles=[style_version.model_copy(update={"style": None})]),
         st.Ok(),
         pl.PlanBatch(spec=ref, tasks=[task], weights=np.array([[0.5, 0.5], [1.0, np.inf]])),
+        pl.StyleLearn(
+            name="careful",
+            map_hash=H,
+            demonstrations=[np.array([[0.0, 0.5, 0.5, 0.0, 1.0], [1.0, 1.5, 0.5, 0.0, 1.0]])],
+            neighbourhood={"step_m": 1.0},
+            family={"tangents": [0.4]},
+        ),
+        pl.StyleLearnReply(style={"version": 1, "name": "careful"}),
         pl.PlanBatch(
             spec=pl.SpecRef(
                 spec_id="wh", spec_version=1, style=pl.StyleRef(robot_type="tugger", version=2, control_set="full")
