@@ -103,6 +103,9 @@ class CreateSession(Strict):
     publish: Literal[defaults.PUBLISH_POLICIES] | None = Field(  # type: ignore[valid-type]
         None, description=f"when approved paths reach robots, default {defaults.PUBLISH}"
     )
+    robot_type: str | None = Field(
+        None, max_length=64, description="learn on this robot type's learned control set (its latest style)"
+    )
 
 
 class AcceptIn(Strict):

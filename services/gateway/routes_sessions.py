@@ -188,6 +188,9 @@ def create_session(request: Request, body: CreateSession, user: Starter) -> ln.S
         raise Forbidden(user.role, DESCRIPTIONS["fleet.assign"], ACTIONS["fleet.assign"])
     v = bus.version(body.spec_id, body.spec_version)
     tasks = resolve_tasks(bus, v.map_hash, body.tasks)
+    style = None
+    if body.robot_type is not None:
+        style = style_ref(bus, check_id("robot_type", body.robot_type), None, "learned")
     req = ln.SessionCreate(
         session_id=body.session_id,
         spec_id=body.spec_id,
@@ -202,6 +205,7 @@ def create_session(request: Request, body: CreateSession, user: Starter) -> ln.S
         p_hat=body.p_hat,
         eps=body.eps,
         publish=body.publish,
+        style=style,
     )
     return bus.learner(ops.SESSION_CREATE, req)
 

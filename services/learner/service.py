@@ -32,6 +32,7 @@ from shared.contracts import ops
 from shared.contracts import store as st
 from shared.contracts.base import Contract, decode, encode
 from shared.contracts.events import SessionNotice, SpecAnnouncement
+from shared.contracts.planner import StyleRef
 from shared.errors import Forbidden, InvalidInput, NotFound
 from shared.learning import defaults, registry
 from shared.sessions.fleet import plan_assignments, replan_assignments
@@ -99,15 +100,15 @@ class PoolPlanners:
 
     def __init__(self, pool: WorkerPool, keep: int = 256) -> None:
         self.pool, self.keep = pool, keep
-        self._planners: OrderedDict[tuple[str, int], PoolPlanner] = OrderedDict()
+        self._planners: OrderedDict[tuple[str, int, StyleRef | None], PoolPlanner] = OrderedDict()
         self._guard = threading.Lock()
 
-    def planner(self, spec_id: str, spec_version: int) -> PoolPlanner:
-        key = (spec_id, spec_version)
+    def planner(self, spec_id: str, spec_version: int, style: StyleRef | None = None) -> PoolPlanner:
+        key = (spec_id, spec_version, style)
         with self._guard:
             p = self._planners.get(key)
             if p is None:
-                p = self._planners[key] = self.pool.planner(spec_id, spec_version)
+                p = self._planners[key] = self.pool.planner(spec_id, spec_version, style)
                 while len(self._planners) > self.keep:
                     self._planners.popitem(last=False)
             self._planners.move_to_end(key)

@@ -8,6 +8,7 @@ from pydantic import Field
 
 from shared.contracts.base import Contract
 from shared.contracts.common import ConstraintInfo, Id, Name, TaskMsg, Version
+from shared.contracts.planner import StyleRef
 from shared.contracts.store import FleetDoc, SpecVersionMsg
 
 Choice = Literal["a", "b", "same"]
@@ -95,6 +96,7 @@ class SessionCreate(Contract):
     p_hat: float | None = None
     eps: float | None = None
     publish: Annotated[str, Field(max_length=32)] | None = None
+    style: StyleRef | None = Field(default=None, description="learn on a robot type's style lattice")
 
 
 class SessionRef(Contract):

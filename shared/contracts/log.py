@@ -8,6 +8,7 @@ from pydantic import Field
 
 from shared.contracts.base import Contract, Floats
 from shared.contracts.common import Id, PlanResultMsg, TaskMsg
+from shared.contracts.planner import StyleRef
 
 Choice = Literal["a", "b", "same"]
 
@@ -36,6 +37,7 @@ class CreatedEvent(Contract):
     p_hat: float
     edge_violation: Floats | None = None  # absent in logs written before violations had units
     publish: Annotated[str, Field(max_length=32)] | None = None
+    style: StyleRef | None = None  # the robot type's lattice the session plans on (absent: the spec's own)
     initial: list[CandidateMsg]
 
 

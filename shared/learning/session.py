@@ -19,6 +19,7 @@ import numpy.typing as npt
 from shared.contracts.base import Contract, decode
 from shared.contracts.common import PlanResultMsg, TaskMsg
 from shared.contracts.log import EVENT_TYPES, AnswerEvent, CandidateMsg, ClosedEvent, CreatedEvent, QueryEvent
+from shared.contracts.planner import StyleRef
 from shared.errors import Conflict, InvalidInput
 from shared.learning import defaults
 from shared.learning.feedback import HalfSpaces, indifference, preference
@@ -54,6 +55,7 @@ class SessionConfig:
     p_hat: float = defaults.P_HAT  # accuracy the probabilistic strategies assume (thesis eqs. 6.2, 7.6)
     edge_violation: FloatArray | None = None  # per constraint, the median violation of one edge (s, m or 1)
     publish: str = defaults.PUBLISH  # when approved paths reach robots (defaults.PUBLISH_POLICIES)
+    style: StyleRef | None = None  # plan on a robot type's control-set lattice (thesis ch. 8), else the spec's
 
     @property
     def dim(self) -> int:
@@ -259,6 +261,7 @@ def created_event(config: SessionConfig, initial: tuple[Candidate, ...]) -> Crea
         p_hat=config.p_hat,
         edge_violation=config.edge_violation,
         publish=config.publish,
+        style=config.style,
         initial=[candidate_msg(c) for c in initial],
     )
 
@@ -287,6 +290,7 @@ def config_of(e: CreatedEvent) -> tuple[SessionConfig, tuple[Candidate, ...]]:
         p_hat=e.p_hat,
         edge_violation=e.edge_violation,
         publish=e.publish or "at once",  # logs written before the policy existed published at once
+        style=e.style,
     )
     return config, tuple(candidate_of(c) for c in e.initial)
 

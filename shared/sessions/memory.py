@@ -10,6 +10,7 @@ from typing import Any
 
 from shared.contracts.common import LatticeSettings
 from shared.contracts.events import SessionNotice
+from shared.contracts.planner import StyleRef
 from shared.contracts.store import AssignmentMsg, SpecVersionMsg
 from shared.errors import Conflict, NotFound
 from shared.lattice.config import LatticeConfig
@@ -118,7 +119,9 @@ class World:
         self.specs.add(spec_id)
         self.planners[spec_id] = planner
 
-    def planner(self, spec_id: str, spec_version: int) -> LocalPlanner:
+    def planner(self, spec_id: str, spec_version: int, style: StyleRef | None = None) -> LocalPlanner:
+        if style is not None:
+            raise NotFound("robot type style", f"{style.robot_type}@{style.version}")
         return self.planners[spec_id]
 
     def service(self) -> SessionService:

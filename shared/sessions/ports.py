@@ -9,7 +9,7 @@ import numpy as np
 import numpy.typing as npt
 
 from shared.contracts.events import SessionNotice
-from shared.contracts.planner import ConstraintsReply, EvaluatedPath
+from shared.contracts.planner import ConstraintsReply, EvaluatedPath, StyleRef
 from shared.contracts.store import AssignmentMsg, SpecVersionMsg
 from shared.planning.task import PlanResult, Task
 
@@ -66,7 +66,7 @@ class SessionPlanner(Protocol):
 
 
 class Planners(Protocol):
-    def planner(self, spec_id: str, spec_version: int) -> SessionPlanner: ...
+    def planner(self, spec_id: str, spec_version: int, style: StyleRef | None = None) -> SessionPlanner: ...
 
 
 class RobotSink(Protocol):

@@ -74,7 +74,7 @@ class SessionService:
         return rt
 
     def _planner(self, cfg: ls.SessionConfig) -> SessionPlanner:
-        return self.planners.planner(cfg.spec_id, cfg.spec_version)
+        return self.planners.planner(cfg.spec_id, cfg.spec_version, cfg.style)
 
     def _constraints(self, cfg: ls.SessionConfig) -> list[ConstraintInfo]:
         return self._planner(cfg).constraints().constraints
@@ -170,7 +170,7 @@ class SessionService:
             raise InvalidInput("robots", "task ids of this session", sorted(unknown))
         sid = check_id("session_id", req.session_id or self.new_id())
         v = self.specs.version(req.spec_id, req.spec_version)
-        planner = self.planners.planner(v.spec_id, v.version)
+        planner = self.planners.planner(v.spec_id, v.version, req.style)
         table = planner.constraints().constraints
         if not table:
             raise InvalidInput("spec_id", "a specification with at least one rule to learn", req.spec_id)
@@ -191,6 +191,7 @@ class SessionService:
             p_hat=choice.p_hat,
             edge_violation=np.array([c.edge_violation for c in table]),
             publish=choice.publish,
+            style=req.style,
         )
         with self._guard:
             existing = self._sessions.get(sid)
@@ -374,6 +375,7 @@ def same_request(a: ls.SessionConfig, b: ls.SessionConfig) -> bool:
         and a.spec_version == b.spec_version
         and a.tasks == b.tasks
         and dict(a.robots) == dict(b.robots)
+        and a.style == b.style
         and (a.strategy, a.budget, a.seed, a.subset, a.eps, a.p_hat, a.publish)
         == (b.strategy, b.budget, b.seed, b.subset, b.eps, b.p_hat, b.publish)
     )

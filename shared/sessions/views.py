@@ -36,6 +36,8 @@ def params_of(cfg: ls.SessionConfig) -> dict[str, float | int | str]:
         out["eps"] = cfg.eps
     elif cfg.strategy in ("merr", "regret", "regret-incremental"):
         out["p_hat"] = cfg.p_hat
+    if cfg.style is not None:  # learning on a robot type's learned control set
+        out.update(robot_type=cfg.style.robot_type, style_version=cfg.style.version)
     return out
 
 

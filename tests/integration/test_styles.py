@@ -6,6 +6,7 @@ import json
 from typing import Any
 
 import httpx
+import numpy as np
 
 from shared.contracts import ops
 from shared.contracts import store as st
@@ -20,6 +21,7 @@ def test_a_robot_type_plans_on_its_learned_control_set(fleet: Fleet) -> None:
     style = small_style().to_dict()
     fleet.spec_store()
     fleet.planner("w1")
+    fleet.learner()
     c = httpx.Client(base_url=fleet.gateway(), timeout=120)
     m = ok(c.post("/maps/generate", json={"seed": 5, "width_m": 36, "height_m": 24}, headers=MANAGER))
     body = {"spec_id": "wh", "map_hash": m["map_hash"], "geojson": m["sample_spec"]}
@@ -70,6 +72,30 @@ def test_a_robot_type_plans_on_its_learned_control_set(fleet: Fleet) -> None:
     assert cmp["t_error"] == style["t_error"]
     assert c.post("/plan/compare", json={"spec_id": "wh", "tasks": tasks}, headers=OPERATOR).status_code == 422
     assert c.post("/plan/compare", json={**body, "robot_type": "tugger"}, headers=VIEWER).status_code == 403
+
+    # rule weights are learned on the robot type's lattice as on any other (thesis chapters 4-5)
+    create = {"spec_id": "wh", "tasks": tasks, "budget": 6, "seed": 2, "robot_type": "tugger"}
+    view = ok(c.post("/sessions", json=create, headers=OPERATOR), 201)
+    assert (view["params"]["robot_type"], view["params"]["style_version"]) == ("tugger", 1)
+    assert [k["label"] for k in view["constraints"]] == labels
+    first = ok(c.post("/plan", json={"spec_id": "wh", "tasks": tasks, "robot_type": "tugger"}, headers=OPERATOR))
+    assert [b["travel_time"] for b in view["best"]] == [p["travel_time"] for p in first["paths"]]
+    signs = np.array([k["sign"] for k in view["constraints"]])
+    lo = np.array([k["lower"] for k in view["constraints"]])
+    rng = np.random.default_rng(4)
+    w_user = np.where(signs > 0, rng.uniform(0, 15, signs.size), rng.uniform(0.5, 1.0, signs.size) * lo)
+    while not view["done"] and view["pending"] is not None:
+        q = view["pending"]
+        ca, cb = (p["travel_time"] + np.dot(p["phi"], w_user) for p in (q["a"], q["b"]))
+        choice = "same" if abs(ca - cb) < 1e-9 else ("a" if ca < cb else "b")
+        answer = {"iteration": q["iteration"], "choice": choice}
+        view = ok(c.post(f"/sessions/{view['session_id']}/answers", json=answer, headers=OPERATOR))
+    revised = ok(c.get(f"/sessions/{view['session_id']}/revised-spec", headers=VIEWER))
+    for rule, w in zip(revised["constraints"], w_user, strict=True):
+        lo_i, hi_i = rule["interval"]
+        assert lo_i - 1e-6 <= w <= hi_i + 1e-6, rule  # the answers never cut off the operator's own weights
+    bad = {**create, "robot_type": "crane"}
+    assert c.post("/sessions", json=bad, headers=OPERATOR).status_code == 404
 
 
 def test_a_style_is_learned_from_uploaded_demonstrations(fleet: Fleet) -> None:
