@@ -16,7 +16,8 @@ from shared.learning import registry
 from shared.roles import actions_of
 
 STATIC_DIR = Path(__file__).with_name("static")
-VIEWS = ("specs", "sessions", "robots", "sites")  # the page's own paths under /ui/ (static files are elsewhere)
+# the page's own paths under /ui/ (static files are elsewhere)
+VIEWS = ("specs", "sessions", "robots", "sites", "styles")
 router = APIRouter()
 
 

@@ -8,6 +8,7 @@ import { RobotsView } from "./robots.js";
 import { RulesView } from "./rules.js";
 import { SessionsView } from "./sessions.js";
 import { SitesView } from "./sites.js";
+import { StylesView } from "./styles.js";
 
 const $ = (sel) => document.querySelector(sel);
 
@@ -18,10 +19,11 @@ export function parseRoute(path) {
   if (parts[0] === "sites") return { view: "sites" };
   if (parts[0] === "sessions") return { view: "sessions", session: parts[1] || null };
   if (parts[0] === "robots") return { view: "robots" };
+  if (parts[0] === "styles") return { view: "styles" };
   return { view: null };
 }
 
-const TAB = { rules: "rules", sites: "rules", sessions: "sessions", robots: "robots" };
+const TAB = { rules: "rules", sites: "rules", sessions: "sessions", robots: "robots", styles: "styles" };
 
 class App {
   constructor() {
@@ -80,6 +82,7 @@ class App {
       sites: new SitesView(this, $("#panel")),
       sessions: new SessionsView(this, $("#panel")),
       robots: new RobotsView(this, $("#panel")),
+      styles: new StylesView(this, $("#panel")),
     };
     this.stopEvents = api.listen(
       (kind, body) => this.onEvent(kind, body),
@@ -159,7 +162,7 @@ class App {
 
   title() {
     const v = this.views[this.current];
-    return v?.title?.() || { rules: "Map & rules", sites: "New site", sessions: "Sessions", robots: "Robots" }[this.current];
+    return v?.title?.() || { rules: "Map & rules", sites: "New site", sessions: "Sessions", robots: "Robots", styles: "Driving styles" }[this.current];
   }
 
   onKey(e) {
