@@ -24,6 +24,7 @@ from shared.limits import DEFAULT_LIMITS, at_most
 from shared.sessions.views import path_view
 
 router = APIRouter()
+LEARN_TIMEOUT_S = 600.0  # learning a style on the default 1 m neighbourhood takes minutes on a large map
 
 
 @router.put(
@@ -67,7 +68,7 @@ def json_form(text: str | None, field: str) -> dict[str, Any] | None:
     description=roles_doc("style.write")
     + " One CSV per drive, driven on the stored map `map_hash`. A planner worker estimates w_hat"
     " (eq. 8.11) and picks at most `k` connections per start (the MKSCS, eq. 8.14); the style is then"
-    " stored as the robot type's next version. It must finish within the planner timeout (60 s).",
+    " stored as the robot type's next version. It must finish within 600 s.",
     response_model=st.StyleVersionMsg,
 )
 def learn_from_demonstrations(
@@ -103,7 +104,8 @@ def learn_from_demonstrations(
         neighbourhood=json_form(neighbourhood, "neighbourhood"),
         family=json_form(family, "family"),
     )
-    style = bus.pool.call(ops.LEARN_STYLE, req).style
+    # one attempt: a worker that does not answer in time is not asked to repeat minutes of work elsewhere
+    style = bus.pool.call(ops.LEARN_STYLE, req, timeout_s=LEARN_TIMEOUT_S, attempts=1).style
     put = st.StylePut(
         robot_type=robot_type,
         style=style,

@@ -139,18 +139,22 @@ class WorkerPool:
                 self._inflight[worker] -= 1
                 self._tokens[worker].discard(token)
 
-    def call(self, op: Op[Req, Rep], request: Req) -> Rep:
+    def call(
+        self, op: Op[Req, Rep], request: Req, *, timeout_s: float | None = None, attempts: int | None = None
+    ) -> Rep:
         """One request to the least-loaded worker, re-sent to another when its worker dies or stalls.
 
         Errors a worker *answers* (bad input, unreachable goals) are raised, not retried.
+        ``timeout_s`` and ``attempts`` default to the pool's (a long job passes its own).
         """
         payload = encode(request)
         tried: set[str] = set()
-        for attempt in range(self.attempts):
+        for attempt in range(self.attempts if attempts is None else attempts):
             worker, token = self._acquire(tried)
             try:
                 key = keys.planner(self._site, worker, op.name)
-                reply = call_raw(self._session, key, payload, timeout=self.timeout_s, cancel=token)
+                wait = self.timeout_s if timeout_s is None else timeout_s
+                reply = call_raw(self._session, key, payload, timeout=wait, cancel=token)
             except Unavailable:
                 tried.add(worker)
                 self.resent += 1
