@@ -72,6 +72,9 @@ class Assignment(Strict):
     robot_id: str = Field(min_length=1, max_length=64)
     spec_id: str = Field(min_length=1, max_length=64)
     task: TaskIn
+    robot_type: str | None = Field(
+        None, max_length=64, description="the robot drives with this type's latest driving style (learned set)"
+    )
 
 
 class Assignments(Strict):

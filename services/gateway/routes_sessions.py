@@ -87,12 +87,19 @@ def put_assignments(request: Request, body: Assignments, user: FleetAssigner) ->
     doc = []
     versions: dict[str, st.SpecVersionMsg] = {}
     places: dict[str, dict[str, PointOfInterest]] = {}
+    styles: dict[str, pl.StyleRef] = {}
     for i, a in enumerate(body.assignments):
         check_id(f"assignments[{i}].robot_id", a.robot_id)
         if a.spec_id not in versions:
             versions[a.spec_id] = bus.version(check_id(f"assignments[{i}].spec_id", a.spec_id))
         [task] = resolve_tasks(bus, versions[a.spec_id].map_hash, [a.task], f"assignments[{i}].task", places)
-        doc.append(st.AssignmentMsg(robot_id=a.robot_id, spec_id=a.spec_id, task=TaskMsg.of(task)))
+        style = None
+        if a.robot_type is not None:
+            kind = check_id(f"assignments[{i}].robot_type", a.robot_type)
+            if kind not in styles:
+                styles[kind] = style_ref(bus, kind, None, "learned")
+            style = styles[kind]
+        doc.append(st.AssignmentMsg(robot_id=a.robot_id, spec_id=a.spec_id, task=TaskMsg.of(task), style=style))
     fleet = st.FleetDoc(assignments=doc)
     published = bus.learner(ops.ROBOTS_ASSIGN, ln.RobotsAssign(doc=fleet)).robots  # plans, then stores
     return AssignmentsReply(assignments=doc, robots_updated=published)

@@ -208,7 +208,7 @@ class LearnerService:
         planned = []
         for spec_id in dict.fromkeys(a.spec_id for a in req.doc.assignments):
             v = self.store(ops.SPEC_GET, st.SpecGet(spec_id=spec_id))
-            planned.append((v, plan_assignments(req.doc, v, self.planners.planner(spec_id, v.version))))
+            planned.append((v, plan_assignments(req.doc, v, self.planners)))
         self.store(ops.FLEET_PUT, st.FleetPut(name=defaults.FLEET_DOC, doc=req.doc))
         for v, results in planned:
             for robot_id, result in results:
@@ -256,4 +256,4 @@ class LearnerService:
         if not any(a.spec_id == spec_id for a in doc.assignments):
             return 0
         v = self.store(ops.SPEC_GET, st.SpecGet(spec_id=spec_id, version=version))
-        return replan_assignments(doc, v, self.planners.planner(spec_id, v.version), self.robots)
+        return replan_assignments(doc, v, self.planners, self.robots)

@@ -19,6 +19,7 @@ from shared.contracts.common import (
     Text,
     Version,
 )
+from shared.contracts.planner import StyleRef
 
 GeoJson = Annotated[dict[str, Any], Field(description="a GeoJSON FeatureCollection of rules, map-frame metres")]
 Weights = Annotated[list[float], Field(max_length=100_000)]
@@ -181,6 +182,7 @@ class AssignmentMsg(Contract):
     robot_id: Id
     spec_id: Id
     task: TaskMsg
+    style: StyleRef | None = Field(default=None, description="the robot type's style version it drives with")
 
 
 class FleetDoc(Contract):

@@ -1,4 +1,8 @@
-"""Robots assigned to a specification drive its latest version's optimal paths."""
+"""Robots assigned to a specification drive its latest version's optimal paths.
+
+A robot assigned with a robot type's style version drives on that style's learned control-set
+lattice (thesis chapter 8); the others on the version's own lattice.
+"""
 
 from __future__ import annotations
 
@@ -6,30 +10,34 @@ import numpy as np
 
 from shared.contracts.store import FleetDoc, SpecVersionMsg
 from shared.planning.task import PlanResult
-from shared.sessions.ports import RobotSink, SessionPlanner
+from shared.sessions.ports import Planners, RobotSink
 
 
-def plan_assignments(doc: FleetDoc, version: SpecVersionMsg, planner: SessionPlanner) -> list[tuple[str, PlanResult]]:
+def plan_assignments(doc: FleetDoc, version: SpecVersionMsg, planners: Planners) -> list[tuple[str, PlanResult]]:
     """Each robot assigned to ``version``'s spec with its optimal path under the version's weights
-    (the written spec's ``w0`` when it has none yet, thesis 5.2.2), in the document's order.
+    (the written spec's ``w0`` when it has none yet, thesis 5.2.2), in the document's order; one
+    batch per lattice (the version's own, or each robot type's style lattice).
     Raises the planner's error (a blocked start, an unreachable goal) for the first bad task."""
     chosen = [a for a in doc.assignments if a.spec_id == version.spec_id]
-    if not chosen:
-        return []
-    table = planner.constraints().constraints
-    w = (
-        np.array(version.weights, dtype=np.float64)
-        if version.weights is not None
-        else np.array([c.initial for c in table], dtype=np.float64)
-    )
-    [results] = planner.plan_batch([a.task.task() for a in chosen], w[None, :])
-    return [(a.robot_id, r) for a, r in zip(chosen, results, strict=True)]
+    out: dict[str, PlanResult] = {}
+    for style in dict.fromkeys(a.style for a in chosen):
+        group = [a for a in chosen if a.style == style]
+        planner = planners.planner(version.spec_id, version.version, style)
+        table = planner.constraints().constraints
+        w = (
+            np.array(version.weights, dtype=np.float64)
+            if version.weights is not None
+            else np.array([c.initial for c in table], dtype=np.float64)
+        )
+        [results] = planner.plan_batch([a.task.task() for a in group], w[None, :])
+        out.update((a.robot_id, r) for a, r in zip(group, results, strict=True))
+    return [(a.robot_id, out[a.robot_id]) for a in chosen]
 
 
-def replan_assignments(doc: FleetDoc, version: SpecVersionMsg, planner: SessionPlanner, robots: RobotSink) -> int:
+def replan_assignments(doc: FleetDoc, version: SpecVersionMsg, planners: Planners, robots: RobotSink) -> int:
     """Plan every robot assigned to ``version``'s spec and send each its path (an unchanged path
     is not re-sent); returns how many were planned."""
-    planned = plan_assignments(doc, version, planner)
+    planned = plan_assignments(doc, version, planners)
     reason = f"spec {version.spec_id} version {version.version}"
     for robot_id, r in planned:
         robots.publish(robot_id, version.spec_id, version.version, r, reason)

@@ -7,6 +7,7 @@ from typing import Any
 
 import httpx
 import numpy as np
+import pytest
 
 from shared.contracts import ops
 from shared.contracts import store as st
@@ -96,6 +97,19 @@ def test_a_robot_type_plans_on_its_learned_control_set(fleet: Fleet) -> None:
         assert lo_i - 1e-6 <= w <= hi_i + 1e-6, rule  # the answers never cut off the operator's own weights
     bad = {**create, "robot_type": "crane"}
     assert c.post("/sessions", json=bad, headers=OPERATOR).status_code == 404
+
+    # a robot assigned with its type drives on the type's learned lattice, the other on the site's
+    assign = [
+        {"robot_id": "robot-1", "spec_id": "wh", "task": tasks[0], "robot_type": "tugger"},
+        {"robot_id": "robot-2", "spec_id": "wh", "task": tasks[0]},
+    ]
+    done = ok(c.put("/fleet/assignments", json={"assignments": assign}, headers=MANAGER))
+    assert done["robots_updated"] == 2 and done["assignments"][0]["style"]["robot_type"] == "tugger"
+    robots = {r["robot_id"]: r for r in ok(c.get("/fleet/robots", headers=VIEWER))["robots"]}
+    assert robots["robot-1"]["duration_s"] == pytest.approx(learned["paths"][0]["travel_time"], rel=1e-9)
+    assert robots["robot-2"]["duration_s"] == pytest.approx(site["paths"][0]["travel_time"], rel=1e-9)
+    unknown = [{**assign[0], "robot_type": "crane"}]
+    assert c.put("/fleet/assignments", json={"assignments": unknown}, headers=MANAGER).status_code == 404
 
 
 def test_a_style_is_learned_from_uploaded_demonstrations(fleet: Fleet) -> None:
