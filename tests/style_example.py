@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from shared.control_sets.demonstrations import POSE_COLUMNS, SimulatedDriver, path_poses
+from shared.control_sets.demonstrations import POSE_COLUMNS, Estimate, SimulatedDriver, path_poses
 from shared.control_sets.lattice import LatticeBuilder
+from shared.control_sets.mkscs import ControlSetSolution
 from shared.control_sets.style import DrivingStyle, full_lattice, learn_style, plan_style, style_planner
-from shared.control_sets.trajectories import build_library
+from shared.control_sets.trajectories import TrajectoryLibrary, build_library
 from shared.maps.grid import OccupancyGrid
 from shared.planning import Pose, Task
 from tests.shared.control_sets.conftest import FAMILY, SMALL
@@ -20,8 +21,13 @@ FLOOR = OccupancyGrid(np.zeros((16, 16), dtype=np.int8), 0.5, name="floor")  # 8
 DRIVES = (Task("a", Pose(0.5, 0.5, 0, 1), Pose(6.5, 7.5)), Task("b", Pose(7.5, 1.5, 3, 0), Pose(1.5, 6.5)))
 
 
-def small_style(name: str = "careful", weights: tuple[float, float, float] = (0.2, 0.9, 0.6)) -> DrivingStyle:
-    library = build_library(SMALL, FAMILY)
+def learn_small(
+    library: TrajectoryLibrary | None = None,
+    name: str = "careful",
+    weights: tuple[float, float, float] = (0.2, 0.9, 0.6),
+) -> tuple[DrivingStyle, Estimate, ControlSetSolution]:
+    """The style, estimate and control-set solution of a driver of ``weights`` from :data:`DRIVES` on :data:`FLOOR`."""
+    library = library or build_library(SMALL, FAMILY)
     user = SimulatedDriver(name, weights)
     builder = LatticeBuilder(FLOOR, library)
     lattice = full_lattice(builder, user.weights)
@@ -31,10 +37,11 @@ def small_style(name: str = "careful", weights: tuple[float, float, float] = (0.
     for t in DRIVES:
         edges = plan_style(planner, lattice, t, user.weights)
         demos.append(user.demonstrate(lattice.features[edges].sum(axis=0), t.start, t.goal, np.zeros((0, 5)), rng))
-    style, _, _ = learn_style(
-        name, FLOOR, demos, library=library, k=8, rng=rng, samples=8, time_limit_s=1.0, builder=builder
-    )
-    return style
+    return learn_style(name, FLOOR, demos, library=library, k=8, rng=rng, samples=8, time_limit_s=1.0, builder=builder)
+
+
+def small_style() -> DrivingStyle:
+    return learn_small()[0]
 
 
 def demonstration_csvs(weights: tuple[float, float, float] = (0.2, 0.9, 0.6)) -> list[str]:

@@ -9,37 +9,23 @@ import numpy as np
 import pytest
 from shapely.geometry import box
 
-from shared.control_sets.demonstrations import SimulatedDriver
-from shared.control_sets.lattice import LatticeBuilder
-from shared.control_sets.style import DrivingStyle, full_lattice, learn_style, plan_style, style_planner
+from shared.control_sets.style import DrivingStyle
 from shared.control_sets.trajectories import TrajectoryLibrary
 from shared.errors import InvalidInput
 from shared.learning import session as ls
 from shared.learning.deterministic import Deterministic
 from shared.learning.operators import DeterministicOperator
-from shared.maps.grid import OccupancyGrid
-from shared.planning import InProcessPlanner, Pose, Task
+from shared.planning import InProcessPlanner
 from shared.rules.features import feature_matrix
 from shared.rules.model import Rule, RuleKind, Spec
+from tests.style_example import DRIVES, FLOOR, learn_small
 
-GRID = OccupancyGrid(np.zeros((16, 16), dtype=np.int8), 0.5, name="floor")  # 8 m x 8 m
-TASKS = (Task("a", Pose(0.5, 0.5, 0, 1), Pose(6.5, 7.5)), Task("b", Pose(7.5, 1.5, 3, 0), Pose(1.5, 6.5)))
+GRID, TASKS = FLOOR, DRIVES
 
 
 @pytest.fixture(scope="module")
 def learned(small_library: TrajectoryLibrary) -> tuple[DrivingStyle, Any, Any]:
-    user = SimulatedDriver("careful", (0.2, 0.9, 0.6))
-    builder = LatticeBuilder(GRID, small_library)
-    lat = full_lattice(builder, user.weights)
-    planner = style_planner(lat)
-    rng = np.random.default_rng(3)
-    demos = []
-    for t in TASKS:
-        edges = plan_style(planner, lat, t, user.weights)
-        demos.append(user.demonstrate(lat.features[edges].sum(axis=0), t.start, t.goal, np.zeros((0, 5)), rng))
-    return learn_style(
-        "careful", GRID, demos, library=small_library, k=8, rng=rng, samples=8, time_limit_s=1.0, builder=builder
-    )
+    return learn_small(small_library)
 
 
 def test_a_style_round_trips_through_json(learned: tuple[DrivingStyle, Any, Any]) -> None:
