@@ -100,3 +100,11 @@ def test_the_configuration_denies_by_default_and_refers_to_what_it_defines() -> 
 def test_bad_robot_groups_are_refused(groups: dict[str, list[str]], field: str) -> None:
     with pytest.raises(InvalidInput, match=field):
         acl.access_control(SITE, groups)
+
+
+def test_planners_read_robot_types_styles_and_only_the_gateway_writes_them() -> None:
+    assert asks("planner", keys.store(SITE, "style/get"))  # to build a robot type's lattice
+    assert not asks("planner", keys.store(SITE, "style/put", "planner"))
+    assert not asks("learner", keys.store(SITE, "style/put", "learner"))
+    assert asks("gateway", keys.store(SITE, "style/put", "gateway"))
+    assert asks("gateway", keys.planner(SITE, "w1", "learn-style"))  # learning runs on a worker
