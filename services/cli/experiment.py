@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from tqdm import tqdm
 
-from services.cli import experiment_corrections, experiment_peers, experiment_probabilistic
+from services.cli import experiment_control_sets, experiment_corrections, experiment_peers, experiment_probabilistic
 from services.cli.reports import finish_report
 from shared.errors import PrefleetError
 from shared.experiments.deterministic import Trial, carried, run_multi_task, run_trial
@@ -66,14 +66,15 @@ SETUP_NOTES = [
 
 def add_parser(sub: Any, help_text: str) -> None:
     p = sub.add_parser("experiment", help=help_text)
-    p.add_argument("kind", choices=("deterministic", "probabilistic", "peers", "corrections"))
-    p.add_argument("--trials", type=int, default=20, help="trials per table cell")
+    p.add_argument("kind", choices=("deterministic", "probabilistic", "peers", "corrections", "control-sets"))
+    p.add_argument("--trials", type=int, default=None, help="trials per table cell (control-sets 40, others 20)")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--out", type=Path, default=None, help="default: out/experiment-<kind>")
     p.add_argument("--sites", default="warehouse,depot", help="deterministic: the sites to run on")
     experiment_probabilistic.add_arguments(p)
     experiment_peers.add_arguments(p)
     experiment_corrections.add_arguments(p)
+    experiment_control_sets.add_arguments(p)
     p.set_defaults(run=run)
 
 
@@ -100,8 +101,12 @@ def penalty_columns(planner: InProcessPlanner) -> np.ndarray:
 
 def run(args: argparse.Namespace) -> int:
     args.out = args.out or Path(f"out/experiment-{args.kind}")
+    if args.trials is None:
+        args.trials = experiment_control_sets.DEFAULT_TRIALS if args.kind == "control-sets" else 20
     if args.kind == "probabilistic":
         return experiment_probabilistic.run(args)
+    if args.kind == "control-sets":
+        return experiment_control_sets.run(args)
     if args.kind == "peers":
         return experiment_peers.run(args)
     if args.kind == "corrections":

@@ -32,6 +32,7 @@ from shared.contracts import ops
 from shared.contracts import store as st
 from shared.contracts.base import Contract, decode, encode
 from shared.contracts.events import SessionNotice, SpecAnnouncement
+from shared.contracts.planner import StyleRef
 from shared.errors import Forbidden, InvalidInput, NotFound
 from shared.learning import defaults, registry
 from shared.sessions.fleet import plan_assignments, replan_assignments
@@ -99,15 +100,15 @@ class PoolPlanners:
 
     def __init__(self, pool: WorkerPool, keep: int = 256) -> None:
         self.pool, self.keep = pool, keep
-        self._planners: OrderedDict[tuple[str, int], PoolPlanner] = OrderedDict()
+        self._planners: OrderedDict[tuple[str, int, StyleRef | None], PoolPlanner] = OrderedDict()
         self._guard = threading.Lock()
 
-    def planner(self, spec_id: str, spec_version: int) -> PoolPlanner:
-        key = (spec_id, spec_version)
+    def planner(self, spec_id: str, spec_version: int, style: StyleRef | None = None) -> PoolPlanner:
+        key = (spec_id, spec_version, style)
         with self._guard:
             p = self._planners.get(key)
             if p is None:
-                p = self._planners[key] = self.pool.planner(spec_id, spec_version)
+                p = self._planners[key] = self.pool.planner(spec_id, spec_version, style)
                 while len(self._planners) > self.keep:
                     self._planners.popitem(last=False)
             self._planners.move_to_end(key)
@@ -207,7 +208,7 @@ class LearnerService:
         planned = []
         for spec_id in dict.fromkeys(a.spec_id for a in req.doc.assignments):
             v = self.store(ops.SPEC_GET, st.SpecGet(spec_id=spec_id))
-            planned.append((v, plan_assignments(req.doc, v, self.planners.planner(spec_id, v.version))))
+            planned.append((v, plan_assignments(req.doc, v, self.planners)))
         self.store(ops.FLEET_PUT, st.FleetPut(name=defaults.FLEET_DOC, doc=req.doc))
         for v, results in planned:
             for robot_id, result in results:
@@ -255,4 +256,4 @@ class LearnerService:
         if not any(a.spec_id == spec_id for a in doc.assignments):
             return 0
         v = self.store(ops.SPEC_GET, st.SpecGet(spec_id=spec_id, version=version))
-        return replan_assignments(doc, v, self.planners.planner(spec_id, v.version), self.robots)
+        return replan_assignments(doc, v, self.planners, self.robots)

@@ -19,6 +19,7 @@ from shared.contracts.common import (
     Text,
     Version,
 )
+from shared.contracts.planner import StyleRef
 
 GeoJson = Annotated[dict[str, Any], Field(description="a GeoJSON FeatureCollection of rules, map-frame metres")]
 Weights = Annotated[list[float], Field(max_length=100_000)]
@@ -181,6 +182,7 @@ class AssignmentMsg(Contract):
     robot_id: Id
     spec_id: Id
     task: TaskMsg
+    style: StyleRef | None = Field(default=None, description="the robot type's style version it drives with")
 
 
 class FleetDoc(Contract):
@@ -225,3 +227,49 @@ class RobotPathsGet(Contract):
 
 class RobotPathsGetReply(Contract):
     paths: list[StoredRobotPath]
+
+
+Style = Annotated[
+    dict[str, Any], Field(description="a driving style as DrivingStyle.to_dict writes it (version 1, chapter 8)")
+]
+
+
+class StylePut(Contract):
+    """A new style version of a robot type (validated by spec_store before it is written)."""
+
+    robot_type: Id
+    style: Style
+    author: Name
+    message: Text
+    base_version: Version | None = Field(default=None, description="the latest version this one replaces, if any")
+
+
+class StyleGet(Contract):
+    robot_type: Id
+    version: Version | None = None
+
+
+class StyleList(Contract):
+    robot_type: Id | None = None
+
+
+class StyleVersionMsg(Contract):
+    """One immutable style version of a robot type, with the figures a fleet manager reads first."""
+
+    robot_type: str
+    version: int
+    parent: int | None
+    author: str
+    message: str
+    created_at: str
+    name: str
+    weights: list[float] = Field(description="w_hat over (time, lon, lat), eq. 8.11")
+    k: int
+    connections: int = Field(description="connections of the control set (at most k per start)")
+    t_error: float | None = Field(description="tau(E) of eq. 3.1; null for infinite")
+    demonstrations: int
+    style: Style | None = Field(default=None, description="the whole style (left out of lists)")
+
+
+class StyleListReply(Contract):
+    styles: list[StyleVersionMsg]

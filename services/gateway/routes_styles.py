@@ -1,0 +1,192 @@
+"""Robot types' driving styles (thesis chapter 8) and plans on their full and learned control sets."""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any
+
+import numpy as np
+from fastapi import APIRouter, File, Form, Request, UploadFile
+
+from services.gateway.auth import PlanUser, Reader, StyleWriter, roles_doc
+from services.gateway.bus import GatewayBus
+from services.gateway.guard import parse_json
+from services.gateway.models import ComparePlanIn, CompareReply, PlansOnSet, StyleIn
+from services.gateway.routes_sessions import plan_weights, resolve_tasks, style_ref
+from services.gateway.uploads import uploads
+from shared.contracts import ops
+from shared.contracts import planner as pl
+from shared.contracts import store as st
+from shared.control_sets.demonstrations import parse_demonstration_csv
+from shared.errors import InvalidInput
+from shared.keys import check_id
+from shared.limits import DEFAULT_LIMITS, at_most
+from shared.sessions.views import path_view
+
+router = APIRouter()
+LEARN_TIMEOUT_S = 600.0  # learning a style on the default 1 m neighbourhood takes minutes on a large map
+
+
+@router.put(
+    "/robot-types/{robot_type}/style",
+    tags=["styles"],
+    summary="Store a new driving style version of a robot type (its demonstrations, w_hat and control set)",
+    description=roles_doc("style.write")
+    + " The style JSON is what DrivingStyle.to_dict writes; every field is validated and an invalid one"
+    " is named. Planners build the robot type's lattice from the new version on first use.",
+    response_model=st.StyleVersionMsg,
+)
+def put_style(request: Request, robot_type: str, body: StyleIn, user: StyleWriter) -> st.StyleVersionMsg:
+    bus: GatewayBus = request.app.state.bus
+    req = st.StylePut(
+        robot_type=check_id("robot_type", robot_type),
+        style=body.style,
+        author=user.name,
+        message=body.message,
+        base_version=body.base_version,
+    )
+    return bus.call(ops.STYLE_PUT, req)
+
+
+def json_form(text: str | None, field: str) -> dict[str, Any] | None:
+    """An optional JSON object given as a form field."""
+    if text is None or not text.strip():
+        return None
+    try:
+        doc = parse_json(text.encode("utf-8", "surrogatepass"), DEFAULT_LIMITS)
+    except InvalidInput as exc:
+        raise InvalidInput(field, "a JSON object", exc.expected) from None
+    if not isinstance(doc, dict):
+        raise InvalidInput(field, "a JSON object", type(doc).__name__)
+    return doc
+
+
+@router.post(
+    "/robot-types/{robot_type}/style/demonstrations",
+    tags=["styles"],
+    summary="Learn and store a robot type's driving style from demonstrated drives (CSV t,x,y,heading,speed)",
+    description=roles_doc("style.write")
+    + " One CSV per drive, driven on the stored map `map_hash`. A planner worker estimates w_hat"
+    " (eq. 8.11) and picks at most `k` connections per start (the MKSCS, eq. 8.14); the style is then"
+    " stored as the robot type's next version. It must finish within 600 s.",
+    response_model=st.StyleVersionMsg,
+)
+def learn_from_demonstrations(
+    request: Request,
+    robot_type: str,
+    *,
+    demonstrations: Annotated[list[UploadFile], File()],
+    map_hash: Annotated[str, Form(min_length=64, max_length=64)],
+    user: StyleWriter,
+    name: Annotated[str | None, Form(max_length=200)] = None,
+    k: Annotated[int, Form(ge=1, le=10_000)] = 50,
+    samples: Annotated[int, Form(ge=1, le=1000)] = 10,
+    seed: Annotated[int, Form(ge=0, le=2**53)] = 1,
+    neighbourhood: Annotated[str | None, Form()] = None,
+    family: Annotated[str | None, Form()] = None,
+    message: Annotated[str, Form(max_length=2000)] = "",
+    base_version: Annotated[int | None, Form(ge=1, le=2**53)] = None,
+) -> st.StyleVersionMsg:
+    bus: GatewayBus = request.app.state.bus
+    robot_type = check_id("robot_type", robot_type)
+    if len(demonstrations) > 50:
+        raise InvalidInput("demonstrations", "at most 50 files", len(demonstrations))
+    with uploads(request.app.state.limits) as up:
+        names = [up.add(f"demonstrations[{i}]", f) for i, f in enumerate(demonstrations)]
+        poses = [parse_demonstration_csv(up.text(n), n) for n in names]
+    req = pl.StyleLearn(
+        name=name or robot_type,
+        map_hash=map_hash,
+        demonstrations=[np.asarray(p) for p in poses],
+        k=k,
+        samples=samples,
+        seed=seed,
+        neighbourhood=json_form(neighbourhood, "neighbourhood"),
+        family=json_form(family, "family"),
+    )
+    # one attempt: a worker that does not answer in time is not asked to repeat minutes of work elsewhere
+    style = bus.pool.call(ops.LEARN_STYLE, req, timeout_s=LEARN_TIMEOUT_S, attempts=1).style
+    put = st.StylePut(
+        robot_type=robot_type,
+        style=style,
+        author=user.name,
+        message=message or f"learned from {len(poses)} demonstrations",
+        base_version=base_version,
+    )
+    return bus.call(ops.STYLE_PUT, put)
+
+
+@router.get(
+    "/robot-types",
+    tags=["styles"],
+    summary="Every robot type with a driving style: its latest version, w_hat, k, t-error",
+    description=roles_doc("read"),
+    response_model=list[st.StyleVersionMsg],
+)
+def list_styles(request: Request, user: Reader) -> list[st.StyleVersionMsg]:
+    return request.app.state.bus.call(ops.STYLE_LIST, st.StyleList()).styles  # type: ignore[no-any-return]
+
+
+@router.get(
+    "/robot-types/{robot_type}/style",
+    tags=["styles"],
+    summary="A robot type's driving style (latest version, or ?version=N), the whole JSON",
+    description=roles_doc("read"),
+    response_model=st.StyleVersionMsg,
+)
+def get_style(request: Request, robot_type: str, user: Reader, version: int | None = None) -> st.StyleVersionMsg:
+    req = st.StyleGet(robot_type=check_id("robot_type", robot_type), version=version)
+    return request.app.state.bus.call(ops.STYLE_GET, req)  # type: ignore[no-any-return]
+
+
+@router.post(
+    "/plan/compare",
+    tags=["plan"],
+    summary="Plan the same tasks on a robot type's full and learned control sets, with durations",
+    description=roles_doc("plan")
+    + " Both sets use the spec version's rules and weights (default: the version's); the full set is"
+    " every feasible connection with the trajectory optimal for the style's w_hat.",
+    response_model=CompareReply,
+)
+def compare(request: Request, body: ComparePlanIn, user: PlanUser) -> CompareReply:
+    bus: GatewayBus = request.app.state.bus
+    at_most("tasks", "tasks", len(body.tasks), request.app.state.limits.tasks)
+    v = bus.version(body.spec_id, body.version)
+    robot_type = check_id("robot_type", body.robot_type)
+    tasks = resolve_tasks(bus, v.map_hash, body.tasks)
+    sets, table, w = [], None, None
+    for control_set in ("full", "learned"):
+        ref = style_ref(bus, robot_type, body.style_version, control_set)
+        planner = bus.planner(v.spec_id, v.version, ref)
+        reply = planner.constraints()
+        table = reply.constraints
+        w = plan_weights(body.weights, v, table) if w is None else w
+        [results] = planner.plan_batch(tasks, w[None, :])
+        paths = [path_view(r, table, cost=r.cost) for r in results]
+        times = [p.travel_time for p in paths]
+        sets.append(
+            PlansOnSet(
+                control_set=control_set,
+                states=reply.stats.states,
+                edges=reply.stats.edges,
+                paths=paths,
+                total_travel_time=sum(times) if all(math.isfinite(t) for t in times) else None,
+            )
+        )
+    assert table is not None and w is not None
+    style = bus.call(ops.STYLE_GET, st.StyleGet(robot_type=robot_type, version=ref.version))
+    ratio = [
+        b.travel_time / a.travel_time if a.travel_time > 0 and math.isfinite(a.travel_time * b.travel_time) else None
+        for a, b in zip(sets[0].paths, sets[1].paths, strict=True)
+    ]
+    return CompareReply(
+        spec_id=v.spec_id,
+        version=v.version,
+        robot_type=robot_type,
+        style_version=ref.version,
+        t_error=style.t_error,
+        weights=w.tolist(),
+        constraints=table,
+        sets=sets,
+        time_ratio=ratio,
+    )

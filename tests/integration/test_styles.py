@@ -1,0 +1,152 @@
+"""Driving styles in the fleet over HTTP: store a robot type's style, plan on its learned and full sets."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import httpx
+import numpy as np
+import pytest
+
+from shared.contracts import ops
+from shared.contracts import store as st
+from shared.contracts.common import GridMsg
+from tests.integration.conftest import Fleet
+from tests.integration.test_gateway import MANAGER, OPERATOR, VIEWER, ok
+from tests.shared.control_sets.conftest import FAMILY, SMALL
+from tests.style_example import FLOOR, demonstration_csvs, small_style
+
+
+def test_a_robot_type_plans_on_its_learned_control_set(fleet: Fleet) -> None:
+    style = small_style().to_dict()
+    fleet.spec_store()
+    fleet.planner("w1")
+    fleet.learner()
+    c = httpx.Client(base_url=fleet.gateway(), timeout=120)
+    m = ok(c.post("/maps/generate", json={"seed": 5, "width_m": 36, "height_m": 24}, headers=MANAGER))
+    body = {"spec_id": "wh", "map_hash": m["map_hash"], "geojson": m["sample_spec"]}
+    ok(c.post("/specs", json=body, headers=MANAGER), 201)
+    # only a fleet manager (or admin) stores styles; a bad field is named
+    assert c.put("/robot-types/tugger/style", json={"style": style}, headers=OPERATOR).status_code == 403
+    bad = c.put("/robot-types/tugger/style", json={"style": {**style, "k": 0}}, headers=MANAGER)
+    assert bad.status_code == 422 and bad.json()["error"]["field"] == "style.k", bad.text
+    rows = [list(r) for r in style["connections"]]
+    rows[0][6] = 99  # no such family member
+    bad = c.put("/robot-types/tugger/style", json={"style": {**style, "connections": rows}}, headers=MANAGER)
+    assert bad.status_code == 422 and bad.json()["error"]["field"].startswith("style.connections[0]"), bad.text
+    assert c.put("/robot-types/no way/style", json={"style": style}, headers=MANAGER).status_code == 422
+    v1 = ok(c.put("/robot-types/tugger/style", json={"style": style, "message": "from 2 drives"}, headers=MANAGER))
+    assert (v1["version"], v1["k"], v1["connections"], v1["demonstrations"]) == (1, 8, len(rows), 2)
+    assert v1["author"] == "dev-fleet-manager via gateway" and v1["weights"] == style["weights"]
+    stale = c.put("/robot-types/tugger/style", json={"style": style, "base_version": 2}, headers=MANAGER)
+    assert stale.status_code == 409
+    [listed] = ok(c.get("/robot-types", headers=VIEWER))
+    assert listed["robot_type"] == "tugger" and listed["style"] is None
+    assert ok(c.get("/robot-types/tugger/style", headers=VIEWER))["style"] == style
+    assert c.get("/robot-types/forklift/style", headers=VIEWER).status_code == 404
+
+    pois = [p["name"] for p in m["points_of_interest"]]
+    tasks = [{"from": pois[0], "to": pois[5]}, {"from": pois[2], "to": pois[1]}]
+    site = ok(c.post("/plan", json={"spec_id": "wh", "tasks": tasks}, headers=OPERATOR))
+    learned = ok(c.post("/plan", json={"spec_id": "wh", "tasks": tasks, "robot_type": "tugger"}, headers=OPERATOR))
+    assert (learned["robot_type"], learned["style_version"], learned["control_set"]) == ("tugger", 1, "learned")
+    labels = [k["label"] for k in site["constraints"]]
+    assert [k["label"] for k in learned["constraints"]] == labels  # the same rules, on another lattice
+    assert [p["travel_time"] for p in learned["paths"]] != [p["travel_time"] for p in site["paths"]]
+    assert (
+        c.post("/plan", json={"spec_id": "wh", "tasks": tasks, "robot_type": "crane"}, headers=OPERATOR).status_code
+        == 404
+    )
+
+    cmp: dict[str, Any] = ok(
+        c.post("/plan/compare", json={"spec_id": "wh", "tasks": tasks, "robot_type": "tugger"}, headers=OPERATOR)
+    )
+    full, mine = cmp["sets"]
+    assert (full["control_set"], mine["control_set"], cmp["style_version"]) == ("full", "learned", 1)
+    assert mine["states"] == full["states"] and mine["edges"] < full["edges"]  # E is a subset of B
+    for a, b, r in zip(full["paths"], mine["paths"], cmp["time_ratio"], strict=True):
+        assert b["cost"] >= a["cost"] - 1e-6  # the learned lattice is a subgraph: never cheaper
+        assert r == b["travel_time"] / a["travel_time"]
+    assert [p["travel_time"] for p in mine["paths"]] == [p["travel_time"] for p in learned["paths"]]
+    assert mine["total_travel_time"] == sum(p["travel_time"] for p in mine["paths"])
+    assert cmp["t_error"] == style["t_error"]
+    assert c.post("/plan/compare", json={"spec_id": "wh", "tasks": tasks}, headers=OPERATOR).status_code == 422
+    assert c.post("/plan/compare", json={**body, "robot_type": "tugger"}, headers=VIEWER).status_code == 403
+
+    # rule weights are learned on the robot type's lattice as on any other (thesis chapters 4-5)
+    create = {"spec_id": "wh", "tasks": tasks, "budget": 6, "seed": 2, "robot_type": "tugger"}
+    view = ok(c.post("/sessions", json=create, headers=OPERATOR), 201)
+    assert (view["params"]["robot_type"], view["params"]["style_version"]) == ("tugger", 1)
+    assert [k["label"] for k in view["constraints"]] == labels
+    first = ok(c.post("/plan", json={"spec_id": "wh", "tasks": tasks, "robot_type": "tugger"}, headers=OPERATOR))
+    assert [b["travel_time"] for b in view["best"]] == [p["travel_time"] for p in first["paths"]]
+    signs = np.array([k["sign"] for k in view["constraints"]])
+    lo = np.array([k["lower"] for k in view["constraints"]])
+    rng = np.random.default_rng(4)
+    w_user = np.where(signs > 0, rng.uniform(0, 15, signs.size), rng.uniform(0.5, 1.0, signs.size) * lo)
+    while not view["done"] and view["pending"] is not None:
+        q = view["pending"]
+        ca, cb = (p["travel_time"] + np.dot(p["phi"], w_user) for p in (q["a"], q["b"]))
+        choice = "same" if abs(ca - cb) < 1e-9 else ("a" if ca < cb else "b")
+        answer = {"iteration": q["iteration"], "choice": choice}
+        view = ok(c.post(f"/sessions/{view['session_id']}/answers", json=answer, headers=OPERATOR))
+    revised = ok(c.get(f"/sessions/{view['session_id']}/revised-spec", headers=VIEWER))
+    for rule, w in zip(revised["constraints"], w_user, strict=True):
+        lo_i, hi_i = rule["interval"]
+        assert lo_i - 1e-6 <= w <= hi_i + 1e-6, rule  # the answers never cut off the operator's own weights
+    bad = {**create, "robot_type": "crane"}
+    assert c.post("/sessions", json=bad, headers=OPERATOR).status_code == 404
+
+    # a robot assigned with its type drives on the type's learned lattice, the other on the site's
+    assign = [
+        {"robot_id": "robot-1", "spec_id": "wh", "task": tasks[0], "robot_type": "tugger"},
+        {"robot_id": "robot-2", "spec_id": "wh", "task": tasks[0]},
+    ]
+    done = ok(c.put("/fleet/assignments", json={"assignments": assign}, headers=MANAGER))
+    assert done["robots_updated"] == 2 and done["assignments"][0]["style"]["robot_type"] == "tugger"
+    robots = {r["robot_id"]: r for r in ok(c.get("/fleet/robots", headers=VIEWER))["robots"]}
+    assert robots["robot-1"]["duration_s"] == pytest.approx(learned["paths"][0]["travel_time"], rel=1e-9)
+    assert robots["robot-2"]["duration_s"] == pytest.approx(site["paths"][0]["travel_time"], rel=1e-9)
+    unknown = [{**assign[0], "robot_type": "crane"}]
+    assert c.put("/fleet/assignments", json={"assignments": unknown}, headers=MANAGER).status_code == 404
+
+
+def test_a_style_is_learned_from_uploaded_demonstrations(fleet: Fleet) -> None:
+    fleet.spec_store()
+    fleet.planner("w1")
+    c = httpx.Client(base_url=fleet.gateway(), timeout=120)
+    floor = fleet.call()(ops.MAP_PUT, st.MapPut(map=GridMsg.of(FLOOR))).map_hash
+    csvs = demonstration_csvs()
+    form = {
+        "map_hash": floor,
+        "k": "8",
+        "samples": "8",
+        "neighbourhood": json.dumps(SMALL.to_dict()),
+        "family": json.dumps(FAMILY.to_dict()),
+    }
+    files = [("demonstrations", (f"drive-{i}.csv", text.encode(), "text/csv")) for i, text in enumerate(csvs)]
+    url = "/robot-types/tugger/style/demonstrations"
+    broken = [("demonstrations", ("bad.csv", b"t,x,y,heading,speed\n0,1,2,x,1\n", "text/csv"))]
+    bad = c.post(url, data=form, files=broken, headers=MANAGER)
+    assert bad.status_code == 422 and bad.json()["error"]["field"] == "bad.csv:line 2", bad.text
+    one_pose = [("demonstrations", ("short.csv", b"t,x,y,heading,speed\n0,1,2,0,1\n", "text/csv"))]
+    bad = c.post(url, data=form, files=one_pose, headers=MANAGER)
+    assert bad.status_code == 422 and bad.json()["error"]["field"] == "demonstrations[0].poses", bad.text
+    bad = c.post(url, data={**form, "family": "[1]"}, files=files, headers=MANAGER)
+    assert bad.status_code == 422 and bad.json()["error"]["field"] == "family", bad.text
+    assert c.post(url, data=form, files=files, headers=OPERATOR).status_code == 403
+    assert ok(c.get("/robot-types", headers=VIEWER)) == []  # nothing was stored
+    v1 = ok(c.post(url, data=form, files=files, headers=MANAGER))
+    assert (v1["version"], v1["name"], v1["k"], v1["demonstrations"]) == (1, "tugger", 8, 2)
+    assert v1["message"] == "learned from 2 demonstrations" and 0 < v1["connections"] <= 8 * 4
+    assert v1["style"]["neighbourhood"] == SMALL.to_dict()
+    tasks = [{"start": {"x": 0.5, "y": 0.5}, "goal": {"x": 6.5, "y": 7.5}}]
+    spec = {"type": "FeatureCollection", "features": []}
+    ok(c.post("/specs", json={"spec_id": "floor", "map_hash": floor, "geojson": spec}, headers=MANAGER), 201)
+    cmp = ok(
+        c.post("/plan/compare", json={"spec_id": "floor", "tasks": tasks, "robot_type": "tugger"}, headers=MANAGER)
+    )
+    full, mine = cmp["sets"]
+    [a], [b] = full["paths"], mine["paths"]  # no rules: the cost is the travel time, E's never shorter than B's
+    assert a["cost"] == a["travel_time"] and b["cost"] == b["travel_time"] and b["travel_time"] >= a["travel_time"]
