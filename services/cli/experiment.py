@@ -3,22 +3,19 @@
 from __future__ import annotations
 
 import argparse
-import csv
 import time
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 from tqdm import tqdm
 
 from services.cli import experiment_corrections, experiment_peers, experiment_probabilistic
+from services.cli import report_deterministic as rd
 from services.cli.reports import finish_report
 from shared.errors import PrefleetError
-from shared.experiments.deterministic import Trial, carried, run_multi_task, run_trial
+from shared.experiments.designed import SOURCES, RuleSource
+from shared.experiments.deterministic import MultiTaskResult, carried, run_multi_task, run_trial, study_user
 from shared.lattice import RoadmapConfig, build_roadmap
 from shared.learning.operators import USER_TYPES
 from shared.planning import InProcessPlanner
@@ -28,39 +25,32 @@ from shared.sites.depot import depot_site
 from shared.sites.site import Site
 from shared.sites.warehouse import WarehouseConfig, generate_warehouse
 
-THESIS_4_2 = {
-    "minSearch": [0, 27, 24, 23, 20, 7, 3, 1, 0],
-    "vertexSearch": [0, 10, 10, 9, 2, 0, 0, 0, 0],
-    "tie": [100, 63, 66, 68, 78, 93, 97, 99, 100],
-}
-THESIS_4_3 = {
-    (5, 0.005): (7, 1, 24.9, 59, 33.1),
-    (5, 0.05): (9, 9, 22.3, 66, 40.2),
-    (5, 0.5): (4, 1, 8.1, 28, 27.5),
-    (10, 0.005): (6, 1, 27.6, 72, 38.3),
-    (10, 0.05): (9, 9, 26.1, 72, 34.7),
-    (10, 0.5): (12, 1, 9.7, 58, 30.6),
-    (20, 0.005): (11, 2, 38.1, 131, 54.0),
-    (20, 0.05): (11, 8, 33.5, 113, 42.9),
-    (20, 0.5): (11, 1, 15.4, 56, 22.5),
-}
-J = 30
 SETUP_NOTES = [
-    "## How this setup differs from the thesis'",
+    "## How these set-ups differ from the thesis'",
     "",
     "- Graphs: the bundled warehouse and the Nav2 depot as 4-connected roadmaps (0.5 m and 0.35 m) with parallel "
-    "edges at 0.5 and 1.0 m/s (thesis 4.1), not the thesis' industrial layouts (3,646 vertices, 12,456 edges).",
-    "- Constraints: n penalty constraints drawn at random from each site's rules (avoid zones, speed limits, "
-    "wrong-way lanes). Many of them never touch a given task's candidate paths, so fewer of the n matter per "
-    "trial than in the thesis' hand-made instances: expect fewer iterations (I) and smaller improvements (Delta C).",
+    "edges at 0.5 and 1.0 m/s (thesis 4.1), not the thesis' industrial layout (3,646 vertices, 12,456 edges).",
+    "- Rules, *designed*: per trial, rules drawn on or beside the trial task's fastest path (at most 1 m beside it) "
+    "as the thesis' users drew theirs where the tasks pass (`shared/experiments/corridors.py`): avoid zones, "
+    "0.5 m/s speed zones and one-way roads (along or against the task, 1/2 each) in the study's median "
+    "proportions 13 : 5 : 7 (Table 5.1); each yields one penalty constraint in chapter 4 (a road's reward is "
+    "not learned there). Chapter 5 sessions get 21 such rules (the study's median) along their ten tasks, roads "
+    "with their rewards. *Its own rules*: the site's specification (the warehouse's sample spec, the depot's "
+    "Nav2 keep-out and speed masks and route graph); a chapter 4 trial learns the n penalty constraints nearest "
+    "its task's fastest path, a chapter 5 session every constraint.",
+    "- Tasks: chapter 4 trials draw a site task at least 8 m long (a transport task); chapter 5 sessions ten tasks "
+    "at random. Violations count edges (thesis 4.2.1).",
     "- Bounds and users follow the thesis: w_max = t(P_inf) per trial (Lemma 2), Experiment 2 draws "
     "w ~ U[0, lambda w_max]; the thesis gives Table 4.1's users only in words, so their weights are the "
     "fractions of w_max in `shared/learning/operators.py`.",
     "- Counting: I is the number of answered queries until the policy finds no new non-equivalent weight (30 if "
     "never); I10% counts P0 as iteration 0; shortest paths include the per-trial Lemma 2 and optimum plans; "
-    "t_mean is wall time per new weight on 2 cores (ms here, s in the thesis).",
-    "- Chapter 5 uses simulated users with weights on every constraint (penalties and rewards) instead of the "
-    "study's 31 people, so its improvement is not comparable with the study's 14 %.",
+    "t_mean is wall time per new weight on 2 shared cores (ms here, s in the thesis).",
+    "- Chapter 5 replaces the study's 31 people by simulated participants, a third of each Table 4.1 type, "
+    "weighing every penalty by a fraction of the session's Lemma 2 bound and every road's reward by a fraction "
+    "of its largest (`study_user` in `shared/experiments/deterministic.py`). w_final is the thesis' "
+    "argmax 1.w over the feasible set (5.3.2), which drops every reward no answer holds; the sessions' own "
+    "estimate keeps them (column 'rewards kept').",
 ]
 
 
@@ -71,6 +61,10 @@ def add_parser(sub: Any, help_text: str) -> None:
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--out", type=Path, default=None, help="default: out/experiment-<kind>")
     p.add_argument("--sites", default="warehouse,depot", help="deterministic: the sites to run on")
+    p.add_argument(
+        "--rules", default=",".join(SOURCES), help="deterministic: designed (along the tasks) and/or own (the site's)"
+    )
+    p.add_argument("--sessions", type=int, default=30, help="deterministic: chapter 5 sessions per set-up")
     experiment_probabilistic.add_arguments(p)
     experiment_peers.add_arguments(p)
     experiment_corrections.add_arguments(p)
@@ -107,213 +101,104 @@ def run(args: argparse.Namespace) -> int:
     if args.kind == "corrections":
         _, planner, tasks = site_graph("warehouse")
         return experiment_corrections.run(args, (planner, tasks))
+    return run_deterministic(args)
+
+
+def run_deterministic(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(args.seed)
     report: list[str] = ["# Deterministic specification revision: thesis chapters 4-5 reproduced", ""]
     started = time.perf_counter()
+    kinds = [k for k in args.rules.split(",") if k]
     for name in args.sites.split(","):
-        _, planner, tasks = site_graph(name)
-        pens = penalty_columns(planner)
+        site, planner, tasks = site_graph(name)
         g = planner.graph
-        report += [
-            f"## {name}: {g.n_states:,}-vertex roadmap, {g.n_edges:,} edges, {pens.size} penalty constraints",
-            "",
-        ]
-        pairs: list[dict[str, Any]] = []
-        # Experiment 2 (Tables 4.2, 4.3): both policies on the same trials
-        cells = [(n, lam) for n in (5, 10, 20) for lam in (0.005, 0.05, 0.5) if n <= pens.size]
-        with tqdm(total=len(cells) * args.trials, desc=f"{name} experiment 2", unit="trial") as bar:
-            for n, lam in cells:
-                for t in range(args.trials):
-                    task = tasks[int(rng.integers(len(tasks)))]
-                    cols = np.sort(rng.choice(pens, n, replace=False))
-                    seed = int(rng.integers(1 << 30))
-
-                    def draw(w_max: float, seed: int = seed, n: int = n, lam: float = lam) -> np.ndarray:
-                        return np.random.default_rng(seed).uniform(0.0, lam * w_max, n)
-
-                    runs = {
-                        p: run_trial(planner, task, cols, draw, policy=p, iterations=J)
-                        for p in ("minSearch", "vertexSearch")
-                    }
-                    pairs.append({"n": n, "lambda": lam, "trial": t, **runs})
-                    bar.update()
-        write_table_4_3(args.out / f"{name}-table-4-3.csv", pairs, report)
-        write_table_4_2(args.out / f"{name}-table-4-2.csv", pairs, report)
-        # Experiment 1 (Figure 4.6): the three user types of Table 4.1
-        curves: dict[tuple[str, str], list[list[float]]] = {}
-        with tqdm(total=len(USER_TYPES) * args.trials, desc=f"{name} experiment 1", unit="trial") as bar:
-            for kind, (n, (lo, hi)) in USER_TYPES.items():
-                n_use = min(n, pens.size)
-                for _ in range(args.trials):
-                    task = tasks[int(rng.integers(len(tasks)))]
-                    cols = np.sort(rng.choice(pens, n_use, replace=False))
-                    seed = int(rng.integers(1 << 30))
-
-                    def users(
-                        w_max: float, seed: int = seed, n: int = n_use, lo: float = lo, hi: float = hi
-                    ) -> np.ndarray:
-                        return np.random.default_rng(seed).uniform(lo, hi, n) * w_max
-
-                    for policy in ("minSearch", "vertexSearch"):
-                        tr = run_trial(planner, task, cols, users, policy=policy, iterations=J)
-                        curves.setdefault((kind, policy), []).append(
-                            [*carried(tr.errors_best, J, tr.error0), *carried(tr.errors_shown, J, 0.0)]
-                        )
-                    bar.update()
-        plot_figure_4_6(args.out / f"{name}-figure-4-6.png", curves, name, report)
-        # Chapter 5: multi-task sessions, 20 iterations, all constraints
-        multi = []
-        f = planner.features
-        for _ in tqdm(range(max(3, args.trials // 4)), desc=f"{name} chapter 5", unit="session"):
-            pick = [tasks[int(i)] for i in rng.choice(len(tasks), min(10, len(tasks)), replace=False)]
-            w_user = np.where(
-                f.signs > 0,
-                rng.uniform(0, 0.05, f.dim) * float(g.edge_duration.sum()) / 50,
-                rng.uniform(0.2, 1.0, f.dim) * f.lower,
-            )
-            multi.append(run_multi_task(planner, pick, w_user, iterations=20, rng=rng))
-        write_chapter_5(args.out / f"{name}-chapter-5.csv", multi, report)
+        for kind in kinds:
+            source = RuleSource(name, site, planner, tuple(tasks), kind)
+            report += [f"## {source.name}: {g.n_states:,}-vertex roadmap, {g.n_edges:,} edges", ""]
+            if kind == "own":
+                report += [
+                    f"The site's specification: {len(site.spec.rules)} rules, {planner.dim} constraints, "
+                    f"{int(np.sum(planner.features.signs > 0))} of them penalties.",
+                    "",
+                ]
+            chapter_4(args, source, rng, report)
+            chapter_5(args, source, rng, report)
     report += [*SETUP_NOTES, ""]
-    finish_report(
-        args.out, report, f"prefleet experiment deterministic --trials {args.trials} --seed {args.seed}", started
+    command = (
+        f"prefleet experiment deterministic --trials {args.trials} --sessions {args.sessions} "
+        f"--sites {args.sites} --rules {args.rules} --seed {args.seed}"
     )
+    finish_report(args.out, report, command, started)
     return 0
 
 
-def write_table_4_3(path: Path, pairs: list[dict[str, Any]], report: list[str]) -> None:
-    rows = []
-    for (n, lam), thesis in THESIS_4_3.items():
-        trials: list[Trial] = [p["minSearch"] for p in pairs if p["n"] == n and p["lambda"] == lam]
-        if not trials:
-            continue
-        it = np.mean([t.converged_at if t.converged_at is not None else J for t in trials])
-        i10 = np.mean([t.iterations_to(0.10) for t in trials])
-        dc = np.mean([t.improvement for t in trials])
-        sp = np.mean([t.plans for t in trials])
-        tm = np.mean([np.mean(t.seconds_per_weight) for t in trials]) * 1000
-        rows.append((n, lam, it, i10, dc, sp, tm, *thesis))
-    with path.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(
-            [
-                "n",
-                "lambda",
-                "I",
-                "I10",
-                "dC_percent",
-                "shortest_paths",
-                "t_mean_ms",
-                "thesis_I",
-                "thesis_I10",
-                "thesis_dC",
-                "thesis_A_star",
-                "thesis_t_mean_s",
-            ]
-        )
-        w.writerows(rows)
+def chapter_4(args: argparse.Namespace, source: RuleSource, rng: np.random.Generator, report: list[str]) -> None:
+    """Experiment 2 (Tables 4.2, 4.3: both policies on the same trials) and Experiment 1 (Figure 4.6)."""
+    transport = source.transport_tasks()
+    pairs: list[dict[str, Any]] = []
+    shares: list[float] = []
+    sizes: list[int] = []
+    cells = [(n, lam) for n in (5, 10, 20) for lam in (0.005, 0.05, 0.5)]
+    with tqdm(total=len(cells) * args.trials, desc=f"{source.name}: experiment 2", unit="trial") as bar:
+        for n, lam in cells:
+            for t in range(args.trials):
+                task = transport[int(rng.integers(len(transport)))]
+                inst = source.single_task(task, n, rng)
+                shares.append(inst.on_corridor)
+                sizes.append(int(inst.columns.size))
+                seed = int(rng.integers(1 << 30))
+
+                def draw(w_max: float, seed: int = seed, k: int = inst.columns.size, lam: float = lam) -> np.ndarray:
+                    return np.random.default_rng(seed).uniform(0.0, lam * w_max, k)
+
+                runs = {
+                    p: run_trial(inst.planner, task, inst.columns, draw, policy=p, iterations=rd.J)
+                    for p in ("minSearch", "vertexSearch")
+                }
+                pairs.append({"n": n, "lambda": lam, "trial": t, **runs})
+                bar.update()
     report += [
-        "### Table 4.3 (pi_minSearch; ours / thesis)",
-        "",
-        "| n | lambda | I | I10% | Delta C [%] | shortest paths | t_mean |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for n, lam, it, i10, dc, sp, tm, ti, ti10, tdc, tsp, ttm in rows:
-        report.append(
-            f"| {n} | {lam} | {it:.1f} / {ti} | {i10:.1f} / {ti10} | {dc:.1f} / {tdc} | {sp:.0f} / {tsp} "
-            f"| {tm:.1f} ms / {ttm} s |"
-        )
-    report.append("")
-
-
-def write_table_4_2(path: Path, pairs: list[dict[str, Any]], report: list[str]) -> None:
-    counts = {"minSearch": [0] * 9, "vertexSearch": [0] * 9, "tie": [0] * 9}
-    for p in pairs:
-        a = carried(p["minSearch"].costs_best, 9, np.inf)
-        b = carried(p["vertexSearch"].costs_best, 9, np.inf)
-        for j in range(9):
-            if np.isclose(a[j], b[j], rtol=1e-9):
-                counts["tie"][j] += 1
-            elif a[j] < b[j]:
-                counts["minSearch"][j] += 1
-            else:
-                counts["vertexSearch"][j] += 1
-    total = max(len(pairs), 1)
-    pct = {k: [100.0 * c / total for c in v] for k, v in counts.items()}
-    with path.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["row", *[f"j{j + 1}" for j in range(9)]])
-        for k, values in pct.items():
-            w.writerow([k, *[f"{x:.1f}" for x in values]])
-            w.writerow([f"thesis {k}", *THESIS_4_2[k]])
-    report += [
-        "### Table 4.2 (% of trials with the lower c(P_best) at iteration j; ours / thesis)",
-        "",
-        "| iteration | " + " | ".join(str(j + 1) for j in range(9)) + " |",
-        "|---" * 10 + "|",
-    ]
-    for k, values in pct.items():
-        cells = " | ".join(f"{o:.0f} / {t}" for o, t in zip(values, THESIS_4_2[k], strict=True))
-        report.append(f"| {k} | {cells} |")
-    report.append("")
-
-
-def plot_figure_4_6(path: Path, curves: dict[tuple[str, str], list[list[float]]], name: str, report: list[str]) -> None:
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4), dpi=110)
-    for (kind, policy), rows in curves.items():
-        arr = np.array(rows)
-        style = "-" if policy == "minSearch" else "--"
-        for ax, part in zip(axes, (arr[:, :J], arr[:, J:]), strict=True):
-            ax.plot(range(1, J + 1), part.mean(axis=0), style, label=f"{kind} {policy}")
-    axes[0].set_title(f"{name}: relative error of P_best (eq. 4.8)")
-    axes[1].set_title("relative error of the presented path P^j")
-    for ax in axes:
-        ax.set_xlabel("iteration j")
-        ax.set_yscale("symlog", linthresh=0.01)
-        ax.grid(alpha=0.3)
-    axes[1].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    final = {k: float(np.mean([r[J - 1] for r in v])) for k, v in curves.items()}
-    start = {k: float(np.mean([r[0] for r in v])) for k, v in curves.items()}
-    report += [
-        f"### Figure 4.6: `{path.name}`",
-        "",
-        "| user | policy | error of P_best at j=1 | at j=30 |",
-        "|---|---|---|---|",
-    ]
-    for (kind, policy), v in final.items():
-        report.append(f"| {kind} | {policy} | {start[(kind, policy)]:.3f} | {v:.3f} |")
-    report.append("")
-
-
-def write_chapter_5(path: Path, results: list[Any], report: list[str]) -> None:
-    with path.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(
-            [
-                "iterations",
-                "task_time_ratio_initial",
-                "task_time_ratio_final",
-                "global_time_ratio_initial",
-                "global_time_ratio_final",
-                "entropy_ratio_initial",
-                "entropy_ratio_final",
-                "improvement_percent",
-            ]
-        )
-        for r in results:
-            w.writerow([r.iterations, *r.task_time_ratio, *r.global_time_ratio, *r.entropy_ratio, r.improvement])
-    m = np.array([[*r.task_time_ratio, *r.global_time_ratio, *r.entropy_ratio, r.improvement] for r in results])
-    report += [
-        "### Chapter 5: multi-task sessions (10 tasks, 20 iterations, Algorithm 4 with |L'| = 5)",
-        "",
-        "| metric | initial spec (w0) | revised spec (w_final) |",
-        "|---|---|---|",
-        f"| task time ratio | {m[:, 0].mean():.3f} | {m[:, 1].mean():.3f} |",
-        f"| global time ratio | {m[:, 2].mean():.3f} | {m[:, 3].mean():.3f} |",
-        f"| entropy ratio | {m[:, 4].mean():.3f} | {m[:, 5].mean():.3f} |",
-        f"| cost improvement of the approved paths | | {m[:, 6].mean():.1f} % (thesis user study: 14 %) |",
+        f"Chapter 4 trials on {len(transport)} tasks of at least 8 m; constraints learned per trial "
+        f"{min(sizes)}-{max(sizes)} (n asked: 5, 10, 20); {np.mean(shares):.0%} of them on or within 1 m of the "
+        "trial task's fastest path.",
         "",
     ]
+    rd.table_4_3(args.out, source.name, pairs, report)
+    rd.table_4_2(args.out, source.name, pairs, report)
+    curves: dict[tuple[str, str], list[list[float]]] = {}
+    with tqdm(total=len(USER_TYPES) * args.trials, desc=f"{source.name}: experiment 1", unit="trial") as bar:
+        for kind, (n, (lo, hi)) in USER_TYPES.items():
+            for _ in range(args.trials):
+                task = transport[int(rng.integers(len(transport)))]
+                inst = source.single_task(task, n, rng)
+                seed = int(rng.integers(1 << 30))
+
+                def users(
+                    w_max: float, seed: int = seed, k: int = inst.columns.size, lo: float = lo, hi: float = hi
+                ) -> np.ndarray:
+                    return np.random.default_rng(seed).uniform(lo, hi, k) * w_max
+
+                for policy in ("minSearch", "vertexSearch"):
+                    tr = run_trial(inst.planner, task, inst.columns, users, policy=policy, iterations=rd.J)
+                    curves.setdefault((kind, policy), []).append(
+                        [*carried(tr.errors_best, rd.J, tr.error0), *carried(tr.errors_shown, rd.J, 0.0)]
+                    )
+                bar.update()
+    rd.figure_4_6(args.out, source.name, curves, report)
+
+
+def chapter_5(args: argparse.Namespace, source: RuleSource, rng: np.random.Generator, report: list[str]) -> None:
+    """Multi-task sessions with simulated participants, a third of each Table 4.1 type."""
+    results: list[tuple[str, MultiTaskResult]] = []
+    kinds = list(USER_TYPES)
+    for s in tqdm(range(args.sessions), desc=f"{source.name}: chapter 5", unit="session"):
+        pick = [source.tasks[int(i)] for i in rng.choice(len(source.tasks), min(10, len(source.tasks)), replace=False)]
+        planner = source.multi_task(pick, rng)
+        f = planner.features
+        hard = np.where(f.signs > 0, np.inf, 0.0)
+        scale = float(np.mean([planner.plan(t, hard).travel_time for t in pick]))  # Lemma 2, per task
+        kind = kinds[s % len(kinds)]
+        w_user = study_user(kind, f, scale, rng)
+        results.append((kind, run_multi_task(planner, pick, w_user, iterations=20, rng=rng)))
+    rd.chapter_5(args.out, source.name, results, report)

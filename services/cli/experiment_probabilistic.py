@@ -1,10 +1,11 @@
-"""``prefleet experiment probabilistic``: thesis chapters 6, 7 and 10.3 on warehouse area specifications.
+"""``prefleet experiment probabilistic``: thesis chapters 6, 7 and 10.3 on specifications designed along the tasks.
 
 Runs, on the bundled warehouse as a 4-connected 0.5 m roadmap (parallel edges at 0.5 and 1 m/s):
 
-* chapter 6, Experiments 1-3: MERR (volume and uniform region priors) vs MVR on 26- and 52-area
-  specifications, posterior of the user's region over 30 iterations (Figures 6.1-6.3);
-* chapter 7, *Mobile*: Regret vs Entropy on an 18-area specification (19 weights), three
+* chapter 6, Experiments 1-3: MERR (volume and uniform region priors) vs MVR on specifications of
+  26, 41 and 52 constraints drawn along two tasks (Experiment 3: 26 and 52), posterior of the
+  user's region over 30 iterations (Figures 6.1-6.3);
+* chapter 7, *Mobile*: Regret vs Entropy on 18 areas drawn along three tasks (19 weights), three
   start-goal pairs, weight and path error over 10 iterations and the probability of a correct
   answer (Figures 7.3c, 7.4);
 * thesis 10.3: sample-free (incremental) vs pre-sampled regret, path error against shortest-path calls;
@@ -25,16 +26,20 @@ from tqdm import tqdm
 from services.cli import report_probabilistic as rp
 from services.cli.reports import finish_report
 from shared.experiments.areas import Setup, build_setup, calibrated_beta, unit_sphere_weights
+from shared.experiments.corridors import study_mix
 from shared.experiments.probabilistic import SessionRecord, simulate
 from shared.lattice import RoadmapConfig, build_roadmap
 from shared.lattice.graph import MotionGraph
+from shared.learning.probabilistic.candidates import within
 from shared.learning.probabilistic.learners import LearnerConfig
 from shared.learning.probabilistic.users import SimulatedUser
 from shared.planning.accuracy import weight_error
+from shared.rules.model import RuleKind
 from shared.sites.site import Site
 from shared.sites.warehouse import WarehouseConfig, generate_warehouse
 
 UNIFORM = "MERR, uniform regions"  # the thesis' region prior, beside the default volume prior
+SPECS = (26, 41, 52)  # constraints of the thesis' three chapter 6 specifications (a road counts two)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -57,12 +62,28 @@ def session(setup: Setup, task: int, cfg: LearnerConfig, user: SimulatedUser, *,
 
 def chapter_6(args: argparse.Namespace, site: Site, graph: MotionGraph, rng: np.random.Generator) -> dict[str, Any]:
     setups = {
-        n: build_setup(site, graph, areas=n, n_tasks=2, rng=rng, presample=args.presample, revision=True)
-        for n in (26, 52)
+        n: build_setup(
+            site,
+            graph,
+            mix=study_mix(n, road_constraints=2),
+            mode="count",
+            n_tasks=2,
+            rng=rng,
+            presample=args.presample,
+            revision=True,
+        )
+        for n in SPECS
     }
     users = {
         n: [rng.uniform(s.lower, s.upper) for _ in range(3)] for n, s in setups.items()
     }  # three hidden weights per specification (thesis 6.3)
+    missed = 0
+    for n, s in setups.items():  # O' holds the users' regions (the thesis' O holds every region)
+        for t in range(len(s.tasks)):
+            found, pool = s.oracle(t).optimal(np.array(users[n])), s.pools[t]
+            missed += sum(not within(pool.features, r, pool.scale, pool.tolerance).any() for r in found)
+            s.add_paths(t, np.array(users[n]))
+    n_users = sum(3 * len(s.tasks) for s in setups.values())
     betas = {n: calibrated_beta(s.pools[0], users[n]) for n, s in setups.items()}
     trials = [
         (n, t, u, r) for n, s in setups.items() for t in range(len(s.tasks)) for u in range(3) for r in range(args.reps)
@@ -109,11 +130,20 @@ def chapter_6(args: argparse.Namespace, site: Site, graph: MotionGraph, rng: np.
     for n in (26, 52):
         cells = [(f"{n} p={p} p_hat={ph:.2f}", "merr", (p, ph)) for p in (0.7, 0.85) for ph in (p - 0.1, p, p + 0.1)]
         run(3, 20, exp3, cells, only=n)
-    return {"setups": setups, "betas": betas, "rows": rows}
+    return {"setups": setups, "betas": betas, "rows": rows, "missed": missed, "users": n_users}
 
 
 def chapter_7(args: argparse.Namespace, site: Site, graph: MotionGraph, rng: np.random.Generator) -> dict[str, Any]:
-    setup = build_setup(site, graph, areas=18, n_tasks=3, rng=rng, presample=args.presample, revision=False)
+    setup = build_setup(
+        site,
+        graph,
+        mix={RuleKind.AVOID_ZONE: 18},
+        mode="length",
+        n_tasks=3,
+        rng=rng,
+        presample=args.presample,
+        revision=False,
+    )
     d = setup.planner.dim + 1
     probe = [unit_sphere_weights(d, rng) for _ in range(20)]
     # the thesis' Mobile users answered 99 % of the queries right (Fig. 7.4): the same accuracy on a median pair

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -13,6 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 from shared.lattice.graph import MotionGraph
+from shared.learning.probabilistic import merr
 
 THESIS_6 = {
     "1": "MERR: 70 % of trials pass 0.5 within 30 iterations, median passes 0.5 at iteration 17 and 0.9 at 21; "
@@ -38,9 +40,9 @@ def _first_at(curve: np.ndarray, level: float) -> str:
 
 def chapter_6_table(rows: list[dict[str, Any]], report: list[str]) -> None:
     report += [
-        "| experiment | cell | trials | final >= 0.5 | final >= 0.9 | median at 10 / 20 / last "
+        "| experiment | cell | trials | final >= 0.5 | reached 0.5 | final >= 0.9 | median at 10 / 20 / last "
         "| median passes 0.5 / 0.9 |",
-        "|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for exp in (1, 2, 3):
         cells = list(dict.fromkeys(r["cell"] for r in rows if r["experiment"] == exp))
@@ -48,11 +50,27 @@ def chapter_6_table(rows: list[dict[str, Any]], report: list[str]) -> None:
             a = _posteriors([r for r in rows if r["experiment"] == exp and r["cell"] == cell])
             med = np.median(a, axis=0)
             report.append(
-                f"| {exp} | {cell} | {a.shape[0]} | {np.mean(a[:, -1] >= 0.5):.0%} | {np.mean(a[:, -1] >= 0.9):.0%} "
+                f"| {exp} | {cell} | {a.shape[0]} | {np.mean(a[:, -1] >= 0.5):.0%} "
+                f"| {np.mean(a.max(axis=1) >= 0.5):.0%} | {np.mean(a[:, -1] >= 0.9):.0%} "
                 f"| {med[9]:.2f} / {med[min(19, med.size - 1)]:.2f} / {med[-1]:.2f} "
                 f"| {_first_at(med, 0.5)} / {_first_at(med, 0.9)} |"
             )
-    report += ["", *(f"- Thesis, experiment {k}: {v}" for k, v in THESIS_6.items()), ""]
+    one = {c: _posteriors([r for r in rows if r["experiment"] == 1 and r["cell"] == c]) for c in ("MERR", "MVR")}
+    if all(v.size for v in one.values()):
+        m_rate, v_rate = (float(np.mean(one[c][:, -1] >= 0.5)) for c in ("MERR", "MVR"))
+        report += [
+            "",
+            f"Target (experiment 1, final posterior >= 0.5 after 30 answers): MERR >= 70 %, MVR <= 40 %; "
+            f"here MERR {m_rate:.0%} ({'met' if m_rate >= 0.7 else 'missed'}), MVR {v_rate:.0%} "
+            f"({'met' if v_rate <= 0.4 else 'missed'}).",
+        ]
+    report += [
+        "",
+        "'final' is the posterior of the user's region after the last answer, 'reached' at any answer up to it.",
+        "",
+        *(f"- Thesis, experiment {k}: {v}" for k, v in THESIS_6.items()),
+        "",
+    ]
 
 
 def chapter_6_figures(out: Path, rows: list[dict[str, Any]]) -> None:
@@ -235,13 +253,19 @@ def write_report(out: Path, graph: MotionGraph, ch6: dict[str, Any], ch7: dict[s
         "",
     ]
     for n, s in ch6["setups"].items():
+        kinds = Counter(r.kind.value.replace("_", " ") for r in s.spec.rules)
+        made = ", ".join(f"{v} {k}s" for k, v in kinds.items())
         report.append(
-            f"- {n} areas covering {s.coverage:.0%} of the free space "
-            "(thesis: 26 constraints 33 %, 52 constraints 73 %); "
-            f"{len(s.tasks)} tasks with " + ", ".join(str(p.n) for p in s.pools) + " candidate paths "
-            f"from {len(s.pools[0].weights)} pre-sampled weights; MVR users' beta = {ch6['betas'][n]:.3g}."
+            f"- {s.planner.dim} constraints ({len(s.spec.rules)} rules: {made}) covering {s.coverage:.0%} of the "
+            "free space (thesis: 26 constraints 33 %, 41 constraints 40 %, 52 constraints 73 %); tasks "
+            + ", ".join(
+                f"{t.task_id} ({p.n} candidates, {len(merr.exact_regions(p))} of them regions no draw hit)"
+                for t, p in zip(s.tasks, s.pools, strict=True)
+            )
+            + f" from {len(s.pools[0].weights)} pre-sampled weights each; penalties in [0, {s.upper[0]:.2f}] s per "
+            f"edge; MVR users' beta = {ch6['betas'][n]:.3g}."
         )
-    report.append("")
+    report += ["", f"Users' paths that no pre-sampled weight found: {ch6['missed']} of {ch6['users']}.", ""]
     chapter_6_table(ch6["rows"], report)
     chapter_6_figures(out, ch6["rows"])
     report += [
@@ -266,13 +290,29 @@ def write_report(out: Path, graph: MotionGraph, ch6: dict[str, Any], ch7: dict[s
 SETUP_NOTES = [
     "## How this set-up differs from the thesis'",
     "",
-    "- Specifications are random rectangles (2-8 m sides) on the bundled warehouse, each one penalty constraint "
-    "measured in metres driven inside (the thesis' chapter 6 specs were drawn by users on an industrial layout; "
-    "its Mobile spec had 18 areas on a lattice).",
-    "- Regions (chapter 6) are approximated by the pre-sampled weights whose optimal path a candidate is; the user's "
-    "region is the one of the user's optimal path (posterior 0 when the pool never found that path).",
-    "- MERR's region prior is each region's share of the pre-sampled weights (its volume under the uniform weight "
-    'prior); the thesis\' uniform prior over regions runs beside it as "MERR, uniform regions".',
+    "- Specifications are designed along the set-up's tasks, as the thesis' users drew theirs where the tasks "
+    "pass (`shared/experiments/corridors.py`): chapter 6's 26, 41 and 52 constraints are one-way roads (two "
+    "constraints each, thesis 6.3 footnote), avoid zones and 0.5 m/s speed zones in the study's median "
+    "proportions 13 : 5 : 7, each across one of the two tasks' fastest paths from wall to wall (at most 3 m "
+    "to either side); Mobile's 18 areas are avoid zones across the three tasks' paths. The thesis' chapter 6 "
+    "specifications were drawn by users on an industrial layout, so their coverage differs from ours "
+    "(above).",
+    "- Features: chapter 6 counts the edges in each constraint (6.2.1); Mobile measures the metres driven in "
+    "each area (7.4: 'the length of path P in the i-th constraint'), so its weights are seconds per metre.",
+    "- Tasks: the site's longest tasks, no two between the same points (two in chapter 6, three in Mobile).",
+    "- Bounds: chapter 6's penalties lie in [0, 0.05 w_max] s per edge, w_max the largest Lemma 2 bound "
+    "t(P_inf) of the tasks, rewards in [l_i, 0] (5.2.2), time weight 1. The thesis gives no value for its "
+    "w_max; with Lemma 2's own (a single violating edge may cost a whole path's time) a trial run had pools of "
+    "5-10 candidates and every user's path in the initial path's region (60-98 % of the volume), whereas the "
+    "thesis' users' paths often differ from the initial one (6.3.1). 0.05 is Table 4.3's middle lambda.",
+    "- Regions (chapter 6) are the paths of 1000 pre-sampled weights per task, the initial path and the "
+    "users' paths (the thesis' O holds every region, so the user's too). A region with pre-sampled weights is "
+    "decided on them; one no draw hit is decided exactly by LPs (`shared/learning/probabilistic/merr.py`: "
+    "an interior point, min and max of h.w over the region for each answer) with the volume share "
+    "1/(M + 2) instead of being dropped.",
+    "- MERR's region prior is each region's share of the pre-sampled weights (its volume under the uniform "
+    'weight prior); the thesis\' uniform prior over regions runs beside it as "MERR, uniform regions". MERR '
+    "starts from the path of w0 (every penalty at its bound, every road reward at its largest, 5.2.2).",
     "- MVR is Sadigh et al. 2017's volume removal: its user model min(1, exp(-beta (c_i - c_j))) scores the queries "
     "and samples the posterior, with the current path kept as the thesis ran it; the simulated users of "
     "experiment 1 answer by the logistic model. MVR's posterior of the user's region is the share of its "

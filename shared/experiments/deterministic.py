@@ -16,8 +16,9 @@ import numpy as np
 import numpy.typing as npt
 
 from shared.learning import session as ls
-from shared.learning.deterministic import Deterministic
-from shared.learning.operators import DeterministicOperator
+from shared.learning.deterministic import Deterministic, consistent_rows
+from shared.learning.feasible import LpOptimal
+from shared.learning.operators import USER_TYPES, DeterministicOperator
 from shared.planning import InProcessPlanner
 from shared.planning.metrics import entropy_ratio, global_time_ratio, task_time_ratio
 from shared.planning.protocol import Planner
@@ -166,13 +167,41 @@ def simulate_session(
     return Simulated(state, strategy, latencies, tuple(p0))
 
 
+def study_user(kind: str, features: FeatureMatrix, scale: float, rng: np.random.Generator) -> FloatArray:
+    """A simulated study participant of Table 4.1's ``kind``: every rule weighed by a fraction of its range.
+
+    For fractions ``f_i ~ U(lo, hi)`` of the kind (:data:`~shared.learning.operators.USER_TYPES`):
+    a penalty weighs ``f_i * scale`` seconds per violating edge (``scale`` the session's Lemma 2
+    bound, the mean ``t(P_inf)`` of its tasks), a road's reward ``f_i * l_i`` (``l_i < 0`` the
+    strongest reward, thesis 5.2.2): a high-trust user keeps every rule and drives the roads, a
+    low-trust user gives little for any of them.
+    """
+    _, (lo, hi) = USER_TYPES[kind]
+    f = rng.uniform(lo, hi, features.dim)
+    return np.asarray(np.where(features.signs > 0, f * scale, f * features.lower), dtype=np.float64)
+
+
+def thesis_final_weights(strategy: Deterministic, state: ls.SessionState) -> FloatArray:
+    """``w_final = argmax 1 . w`` over the feasible set (thesis 5.3.2; contradicting answers dropped, 5.5.3).
+
+    Rewards go to 0 unless an answer holds them, penalties to the highest weight the answers allow.
+    """
+    lp = strategy.lp(state)
+    feasible = consistent_rows(lp, state)
+    r = lp.solve(-np.ones(state.config.dim), feasible.a, feasible.b)
+    return r.w if isinstance(r, LpOptimal) else state.estimate()
+
+
 @dataclass
 class MultiTaskResult:
     iterations: int
-    task_time_ratio: tuple[float, float]  # initial (w0), final (w_final)
+    task_time_ratio: tuple[float, float]  # initial (w0), final (thesis w_final)
     global_time_ratio: tuple[float, float]
     entropy_ratio: tuple[float, float]
     improvement: float  # mean over tasks of (c(P0) - c(P_best)) / c(P0) under w_user, percent
+    task_time_ratio_kept: float  # final, with the sessions' estimate (rewards kept as strong as answers allow)
+    accepted: float  # alpha_all of thesis 5.4.3: share of answers preferring the new path
+    accepted_tasks: float  # alpha_tasks: share of the tasks asked about where some new path was preferred
 
 
 def run_multi_task(
@@ -184,17 +213,23 @@ def run_multi_task(
     rng: np.random.Generator,
     subset: int = 5,
 ) -> MultiTaskResult:
-    """Chapter 5: one feasible set for all tasks (Algorithm 4), all constraints, 20 iterations."""
+    """Chapter 5: one feasible set for all tasks (Algorithm 4), all constraints, ``iterations`` answers.
+
+    Time and entropy ratios (5.2.4) of the initial specification ``w0`` and of the revised one
+    ``w_final`` (:func:`thesis_final_weights`).
+    """
     f = planner.features
     sim = simulate_session(planner, f, tasks, w_user, budget=iterations, seed=int(rng.integers(1 << 30)), subset=subset)
     state, strategy, p0 = sim.state, sim.strategy, sim.initial
     w0 = f.initial_weights()
-    w_final = strategy.final_weights(state)
+    w_final = thesis_final_weights(strategy, state)
 
     def c(r: object) -> float:
         return float(r.travel_time + r.phi @ w_user)  # type: ignore[attr-defined]
 
     gain = float(np.mean([100 * (c(a) - c(b.result)) / c(a) for a, b in zip(p0, state.best, strict=True)]))
+    asked = [(t, choice) for _, t, _, _, choice in state.evidence()]
+    won = {t for t, choice in asked if choice == "b"}
     seed = int(rng.integers(1 << 30))
     return MultiTaskResult(
         state.answers,
@@ -205,4 +240,7 @@ def run_multi_task(
         ),
         (entropy_ratio(planner, w0), entropy_ratio(planner, w_final)),
         gain,
+        task_time_ratio(planner, tasks, strategy.final_weights(state)),
+        float(np.mean([choice == "b" for _, choice in asked])) if asked else 0.0,
+        len(won) / max(len({t for t, _ in asked}), 1),
     )

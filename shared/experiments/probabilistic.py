@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from shared.errors import InvalidInput
-from shared.learning.probabilistic.candidates import TOLERANCE, CandidateFile, Pool, distinct
+from shared.learning.probabilistic.candidates import TOLERANCE, CandidateFile, Pool, distinct, within
 from shared.learning.probabilistic.learners import Learner, LearnerConfig
 from shared.learning.probabilistic.merr import region_weight
 from shared.learning.probabilistic.priors import Prior
@@ -33,6 +33,7 @@ class Oracle(Protocol):
     prior: Prior
     tolerance: float
     calls: int
+    initial: FloatArray | None  # the first current weight; None: the prior's start (Algorithm 5, line 1)
 
     def optimal(self, weights: FloatArray) -> FloatArray:
         """Feature rows of the optimal paths for weight rows (k x D) -> (k x D)."""
@@ -49,6 +50,7 @@ class FileOracle:
 
     def __init__(self, source: CandidateFile) -> None:
         self.source, self.prior, self.tolerance, self.calls = source, source.prior, source.tolerance, 0
+        self.initial: FloatArray | None = None
 
     def optimal(self, weights: FloatArray) -> FloatArray:
         self.calls += weights.shape[0]
@@ -62,9 +64,16 @@ class FileOracle:
 class PlannerOracle:
     """Shortest paths of one task: features ``[phi, t]`` for weights ``[w, w_time]`` (eq. 7.1 = eq. 4.3 x w_time)."""
 
-    def __init__(self, planner: InProcessPlanner, task: Task, lower: FloatArray, upper: FloatArray) -> None:
+    def __init__(
+        self,
+        planner: InProcessPlanner,
+        task: Task,
+        lower: FloatArray,
+        upper: FloatArray,
+        initial: FloatArray | None = None,
+    ) -> None:
         self.planner, self.task, self.calls = planner, task, 0
-        self.prior, self.tolerance = Prior.box(lower, upper), TOLERANCE
+        self.prior, self.tolerance, self.initial = Prior.box(lower, upper), TOLERANCE, initial
 
     def optimal(self, weights: FloatArray) -> FloatArray:
         self.calls += weights.shape[0]
@@ -129,8 +138,11 @@ def simulate(
 ) -> SessionRecord:
     """One session of ``iterations`` queries; ``pool`` (pre-sampled, shared across trials) or built here.
 
-    The first current path is the one for the upper weight bound of a box prior (Algorithm 5,
-    line 1: every rule obeyed), a prior draw on the ball or sphere; ``regret-incremental``
+    The first current path is the one for the oracle's ``initial`` weight, else for the upper
+    weight bound of a box prior (Algorithm 5, line 1: every rule obeyed) or a prior draw on the
+    ball or sphere. A pool given with an ``initial`` weight should hold that path already (it is
+    added, without a weight, when it does not); otherwise the path and its weight are added.
+    ``regret-incremental``
     starts from it and ``per_iteration`` prior draws and grows by ``per_iteration`` informative
     weights per query (thesis 10.3). The user's weight must lie in the prior.
     """
@@ -138,14 +150,17 @@ def simulate(
     learner = Learner(config, rng)
     incremental = config.strategy == "regret-incremental"
     calls0 = oracle.calls
-    w_cur = oracle.prior.start(rng)
+    w_cur = oracle.prior.start(rng) if oracle.initial is None else oracle.initial.copy()
     f_cur = oracle.optimal(w_cur[None, :])[0]
     if incremental:
         w = np.vstack([w_cur, oracle.prior.sample(config.per_iteration, rng)])
         pool = _pool_from(oracle.optimal(w), w, oracle)
     elif pool is None:
         pool = presampled_pool(oracle, presample, rng)
-    pool = pool.extended(f_cur[None, :], w_cur[None, :])
+    if oracle.initial is None or incremental:
+        pool = pool.extended(f_cur[None, :], w_cur[None, :])
+    elif not within(pool.features, f_cur, pool.scale, pool.tolerance).any():
+        pool = pool.extended(f_cur[None, :])  # a shared pool stays the same object: its LP regions are cached
     user_calls = oracle.calls
     user_row = oracle.optimal(user.weights[None, :])[0]
     oracle.calls = user_calls  # the user's own optimum is evaluation, not learning

@@ -14,8 +14,8 @@ def test_the_report_has_every_section_and_figure(tmp_path: Path) -> None:
         assert heading in report
     for fig in ("6-1", "6-2", "6-3", "7-3", "7-4", "7-5", "10-3"):
         assert f"figure-{fig}.png" in report and (out / f"figure-{fig}.png").stat().st_size > 5000
-    assert "| 1 | MERR | 12 |" in report  # 2 specs x 2 tasks x 3 user weights x 1 repetition
+    assert "| 1 | MERR | 18 |" in report  # 3 specs x 2 tasks x 3 user weights x 1 repetition
     lines = (out / "chapter-6.csv").read_text().splitlines()
     assert lines[0].startswith("experiment,cell,spec")
-    assert len(lines) > 1 + 12 * 30
+    assert len(lines) > 1 + 18 * 30
     assert len((out / "mobile.csv").read_text().splitlines()) == 1 + 2 * 3 * 10

@@ -38,3 +38,27 @@ def test_multi_task_runner_on_example_3_gives_the_known_ratios() -> None:
     result = run_multi_task(planner, [TASK], w_user, iterations=10, rng=np.random.default_rng(0))
     assert result.improvement == pytest.approx(100 * (8 - 7) / 8)  # P0 costs the user 8, P2 costs 7
     assert result.task_time_ratio == pytest.approx((8 / 4, 6 / 4))  # w0 drives P0 (8 s), w_final drives P2 (6 s)
+
+
+def test_study_users_weigh_penalties_by_the_scale_and_rewards_by_their_bound() -> None:
+    from shared.experiments.deterministic import study_user
+    from shared.learning.operators import USER_TYPES
+    from shared.rules.features import explicit_feature_matrix
+
+    f = explicit_feature_matrix(np.eye(3), [1, 1, -1], np.full(3, 2.0))  # two penalties, one road reward
+    for kind, (_, (lo, hi)) in USER_TYPES.items():
+        w = study_user(kind, f, 40.0, np.random.default_rng(0))
+        assert (lo * 40 <= w[:2]).all() and (w[:2] <= hi * 40).all()
+        assert hi * f.lower[2] <= w[2] <= lo * f.lower[2] < 0
+
+
+def test_the_thesis_final_weight_maximizes_the_sum_over_the_feasible_set() -> None:
+    """Fig. 4.3 with w_user = (1, 2.5): P1 over P0 gives w1 + w2 <= 4 - eps, P2 over P1 w2 >= 2 + eps;
+    the largest sum of weights there is 4 - eps."""
+    from shared.experiments.deterministic import simulate_session, thesis_final_weights
+    from tests.thesis_example import TASK
+
+    planner = example_planner()
+    sim = simulate_session(planner, planner.features, [TASK], np.array([1.0, 2.5]), budget=10, seed=0)
+    w = thesis_final_weights(sim.strategy, sim.state)
+    assert w.sum() == pytest.approx(4.0 - 1e-6, abs=1e-9) and w[1] >= 2.0 + 1e-6 - 1e-9 and w[0] >= 0

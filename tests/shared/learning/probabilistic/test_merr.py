@@ -107,3 +107,31 @@ def test_the_posterior_of_the_users_region_converges_to_one_in_probability() -> 
                 (at5 if k + 1 == 5 else at40).append(learner.region_posterior(pool)[0])
     assert np.mean(at40) > 0.95 > np.mean(at5)
     assert np.mean(np.array(at40) > 0.9) >= 0.9
+
+
+def test_a_region_no_weight_lies_in_is_decided_by_lps_as_brute_force_finds_it() -> None:
+    """F3 = [.6, .25] is optimal only in the wedge 4/3 a < b < 1.6 a, where none of the toy's weights lie.
+
+    On a 401 x 401 grid of [0, 1]^2 the weights F3 is optimal for give the exact span of
+    ``h . w`` over its region; the LPs must agree, and the region keeps the rule-of-succession
+    prior ``1 / (M + 2)`` instead of 0. A candidate no weight can prefer (F4, dominated) is dropped.
+    """
+    f = np.vstack([F, [0.6, 0.25], [1.0, 1.0]])
+    pool = Pool.build(f, W, np.zeros(2), np.ones(2))
+    exact = merr.exact_regions(pool)
+    assert list(exact) == [3]
+    g = np.stack(np.meshgrid(np.linspace(0, 1, 401), np.linspace(0, 1, 401)), -1).reshape(-1, 2)
+    inside = g[np.argmin(g @ f.T, axis=1) == 3]
+    assert inside.size and np.argmin(f @ exact[3].centre) == 3
+    for h in (np.array([1.0, -1.0]), np.array([-1.0, 1.5]), np.array([-2.0, 1.6]), np.array([-1.5, 1.0])):
+        lo, hi = exact[3].span(h)
+        assert lo == pytest.approx((inside @ h).min(), abs=1e-2) and hi == pytest.approx((inside @ h).max(), abs=1e-2)
+        brute = 1.0 if (inside @ h).max() <= 0 else (-1.0 if (inside @ h).min() > 0 else 0.0)
+        assert merr.region_relation(pool, h[None, :])[3, 0] == brute
+    prior = merr.region_prior(pool)
+    m = W.shape[0]
+    assert prior == pytest.approx(np.array([2 / m, 2 / m, 2 / m, 1 / (m + 2), 0.0]) / (1 + 1 / (m + 2)))
+    assert merr.region_prior(pool, "uniform") == pytest.approx([0.25, 0.25, 0.25, 0.25, 0.0])
+    left = merr.expected_left(pool, prior, 2, 0.8)
+    assert np.isfinite(left[3]) and left[4] == np.inf  # the LP region may be asked about, the empty one not
+    assert merr.region_weight(pool, 3) == pytest.approx(exact[3].centre)
