@@ -58,11 +58,13 @@ def chapter_6_table(rows: list[dict[str, Any]], report: list[str]) -> None:
     one = {c: _posteriors([r for r in rows if r["experiment"] == 1 and r["cell"] == c]) for c in ("MERR", "MVR")}
     if all(v.size for v in one.values()):
         m_rate, v_rate = (float(np.mean(one[c][:, -1] >= 0.5)) for c in ("MERR", "MVR"))
+        m_seen, v_seen = (float(np.mean(one[c].max(axis=1) >= 0.5)) for c in ("MERR", "MVR"))
         report += [
             "",
             f"Target (experiment 1, final posterior >= 0.5 after 30 answers): MERR >= 70 %, MVR <= 40 %; "
             f"here MERR {m_rate:.0%} ({'met' if m_rate >= 0.7 else 'missed'}), MVR {v_rate:.0%} "
-            f"({'met' if v_rate <= 0.4 else 'missed'}).",
+            f"({'met' if v_rate <= 0.4 else 'missed'}). Passing 0.5 at some answer: MERR {m_seen:.0%}, "
+            f"MVR {v_seen:.0%} (in the thesis every trial that passed 0.5 stayed above it, 6.3.1).",
         ]
     report += [
         "",
