@@ -63,6 +63,7 @@ def table_4_3(out: Path, name: str, pairs: list[dict[str, Any]], report: list[st
         )
         w.writerows(rows)
     inside = sum(4 <= r[3] <= 12 and 8 <= r[5] <= 38 for r in rows)
+    beaten = np.mean([p["minSearch"].improvement > 1e-9 for p in pairs]) if pairs else 0.0
     report += [
         "### Table 4.3 (pi_minSearch; ours / thesis)",
         "",
@@ -76,7 +77,8 @@ def table_4_3(out: Path, name: str, pairs: list[dict[str, Any]], report: list[st
         )
     report += [
         "",
-        f"Cells with I in 4-12 and Delta C in the thesis' 8-38 % band: {inside} of {len(rows)}.",
+        f"Cells with I in 4-12 and Delta C in the thesis' 8-38 % band: {inside} of {len(rows)}. "
+        f"The final path beats P0 in {beaten:.1%} of the trials (thesis: 57.4 %).",
         "",
     ]
 
