@@ -64,7 +64,9 @@ def chapter_6_table(rows: list[dict[str, Any]], report: list[str]) -> None:
             f"Target (experiment 1, final posterior >= 0.5 after 30 answers): MERR >= 70 %, MVR <= 40 %; "
             f"here MERR {m_rate:.0%} ({'met' if m_rate >= 0.7 else 'missed'}), MVR {v_rate:.0%} "
             f"({'met' if v_rate <= 0.4 else 'missed'}). Passing 0.5 at some answer: MERR {m_seen:.0%}, "
-            f"MVR {v_seen:.0%} (in the thesis every trial that passed 0.5 stayed above it, 6.3.1).",
+            f"MVR {v_seen:.0%} (in the thesis every trial that passed 0.5 stayed above it, 6.3.1). Already at "
+            f"0.5 after the first answer (the user's region holds much of the prior volume): MERR "
+            f"{np.mean(one['MERR'][:, 0] >= 0.5):.0%}, MVR {np.mean(one['MVR'][:, 0] >= 0.5):.0%}.",
         ]
     report += [
         "",
