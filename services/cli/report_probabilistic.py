@@ -287,7 +287,7 @@ def write_report(out: Path, graph: MotionGraph, ch6: dict[str, Any], ch7: dict[s
             for k, v in enumerate(r["rec"].user_region_posterior):
                 w.writerow([r["experiment"], r["cell"], r["spec"], r["task"], r["user"], r["rep"], k + 1, v])
     chapter_7(out, ch7, report)
-    report += [*SETUP_NOTES, ""]
+    report += [*SETUP_NOTES, "", *DIFFERENCES, ""]
     return report
 
 
@@ -328,4 +328,30 @@ SETUP_NOTES = [
     "- Chapter 7 weights, time included, lie on the positive unit sphere (the planner needs non-negative costs); "
     "the thesis sampled the whole sphere for Driver.",
     "- Entropy chooses among all pairs of the same pre-sampled candidates as Regret (as the thesis did for Mobile).",
+]
+
+DIFFERENCES = [
+    "## Why our numbers differ from the thesis'",
+    "",
+    "- Chapter 6, MVR: its successes are the trials whose user's region holds much of the prior volume (the "
+    "'already at 0.5 after the first answer' share above); elsewhere its volume-removal queries hardly move "
+    "the posterior of the user's region, as in the thesis (its median stays below 0.2 there, 0.3 here).",
+    "- Chapter 6, MERR, experiment 1: more trials pass 0.5 at some answer than end above it. The users of "
+    "experiment 1 answer by the logistic model of Sadigh et al., right with probability near 1/2 on a pair "
+    "of nearly equal cost, whereas MERR assumes a fixed p_hat; a run of such answers moves the mass to a "
+    "neighbouring region. The thesis saw no trial fall back. With a fixed accuracy (experiment 2) final "
+    "and passing shares nearly agree.",
+    "- Chapter 6, experiments 2 and 3 learn better than the thesis' (p = 0.8, and p = 0.7 on 52 constraints): "
+    "our specifications lie along only two tasks' corridors (a third of the free space, the thesis' 52 "
+    "covered 73 %), so 52 constraints give pools no larger than 26 do, and the volume prior starts the "
+    "user's region high when it is a large one. The thesis' uniform region prior learns less here too.",
+    "- LP-decided regions: every user's path and every candidate was found by some pre-sampled weight in "
+    "this run, so no region needed the LPs; they act when a pool misses one (tested in "
+    "`tests/shared/learning/probabilistic/test_merr.py`).",
+    "- Mobile: the pools hold few paths (thesis 5-32). The three longest tasks cross open floor, where a "
+    "zone reaching at most 3 m across leaves paths beside it, and a 4-connected roadmap has many paths of "
+    "the fastest time; metres inside a zone weigh little against a detour's seconds, so most weights of the "
+    "sphere pick the same path. With so few candidates both strategies reach path error 0 in a few answers "
+    "(the thesis' Entropy kept a mean of 0.15 at iteration 8), the 10.3 variants tie, and P(correct) stays "
+    "below the calibrated 0.99, presumably because the queries pick pairs closer in cost than the median pair.",
 ]
