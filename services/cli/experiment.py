@@ -124,7 +124,7 @@ def run_deterministic(args: argparse.Namespace) -> int:
                 ]
             chapter_4(args, source, rng, report)
             chapter_5(args, source, rng, report)
-    report += [*SETUP_NOTES, ""]
+    report += [*SETUP_NOTES, "", *rd.DIFFERENCES, ""]
     command = (
         f"prefleet experiment deterministic --trials {args.trials} --sessions {args.sessions} "
         f"--sites {args.sites} --rules {args.rules} --seed {args.seed}"
