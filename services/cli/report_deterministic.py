@@ -203,7 +203,7 @@ DIFFERENCES = [
     "rules nearest the task, not all on its path, grow I more slowly.",
     "- Table 4.3, Delta C: in the band for lambda = 0.005, below it for 0.05 and 0.5, where the 'P0 optimal' "
     "column shows how often P0 (every rule obeyed) is already the user's optimum (Delta C = 0). A violation "
-    "counts every edge inside the rule (4.2.1); a designed rule is 1.5-16 m long across the passage, 3-46 "
+    "counts every edge inside the rule (4.2.1); a designed rule is 1.5-16 m long along the path, 3-46 "
     "edges of 0.5 or 0.35 m, so at lambda w_max per edge crossing it costs more than any detour saves. The "
     "thesis' 8-15 % at lambda = 0.5 means its violations spanned fewer edges or its detours were longer; it "
     "does not give its constraints' sizes.",
