@@ -201,25 +201,28 @@ DIFFERENCES = [
     "bounds some candidate path and minSearch has more weights to settle; I grows with n faster than the "
     "thesis' (11 at n = 20), where 'additional constraints are not always relevant' (4.3). The sites' own "
     "rules nearest the task, not all on its path, grow I more slowly.",
-    "- Table 4.3, Delta C: in the band for lambda = 0.005, below it for 0.05 and 0.5, where the 'P0 optimal' "
-    "column shows how often P0 (every rule obeyed) is already the user's optimum (Delta C = 0). A violation "
-    "counts every edge inside the rule (4.2.1); a designed rule is 1.5-16 m long along the path, 3-46 "
-    "edges of 0.5 or 0.35 m, so at lambda w_max per edge crossing it costs more than any detour saves. The "
-    "thesis' 8-15 % at lambda = 0.5 means its violations spanned fewer edges or its detours were longer; it "
-    "does not give its constraints' sizes.",
+    "- Table 4.3, Delta C: mostly in the band for lambda = 0.005, below it for 0.05 and 0.5, where the 'P0 "
+    "optimal' column shows how often P0 (every rule obeyed) is already the user's optimum (Delta C = 0). A "
+    "violation counts every edge inside the rule (4.2.1); a designed rule is 1.5-16 m long along the path, "
+    "3-46 edges of 0.5 or 0.35 m, so at lambda w_max per edge crossing it costs more than most detours save. "
+    "The thesis' 8-15 % at lambda = 0.5 means its violations spanned fewer edges or its detours were longer; "
+    "it does not give its constraints' sizes. The same makes the final path beat P0 in fewer trials than the "
+    "thesis' 57.4 %.",
     "- I10%: ours reach the 10 % approximation within a few answers where the thesis needed 8-9 at "
     "lambda = 0.05: detours around our rules are short (the warehouse's parallel aisles, the depot's open "
     "floor), so P0 is within 10 % of the optimum in most trials (Figure 4.6's error of P_best at j = 1).",
     "- Shortest paths: ours include the Lemma 2 and optimum plans of each trial and grow with I; t_mean is "
     "this implementation's Dijkstra on a few thousand vertices (ms), not comparable with the thesis' seconds.",
     "- Table 4.2: ties are more frequent at iterations 2-4 (P0 often optimal) and less frequent at 6-9 "
-    "(our trials run longer, so the policies still differ); minSearch leads vertexSearch early, as in the thesis.",
-    "- Figure 4.6: the thesis' low-trust user's optimum beats P0 by over 80 %, ours by a few to 16 %: a "
+    "(our trials run longer, so the policies still differ). The thesis' minSearch led at iterations 2-8; "
+    "here the lead is smaller and not always minSearch's (see each site's table).",
+    "- Figure 4.6: the thesis' low-trust user's optimum beats P0 by over 80 %, ours by a few percent: a "
     "designed rule is redrawn when it leaves a task no violation-free path (Lemma 2), and on these sites that "
-    "path is only slightly longer. Moderate and high-trust users' P0 is optimal, as the thesis' high-trust one's.",
+    "path is only slightly longer. Moderate and high-trust users' P0 is (nearly) always optimal, as the "
+    "thesis' high-trust one's.",
     "- Chapter 5: the study's people preferred the new path in 44 % of answers (alpha_all); our simulated "
-    "participants far less, a third of them (high-trust) hardly ever. The time ratio's reduction comes partly "
-    "from w_final = argmax 1.w dropping every reward no answer holds (compare 'rewards kept'); it reaches the "
-    "thesis' 14 % for the low-trust participants only. The initial entropy ratio is lower than the thesis' "
+    "participants far less, a third of them (high-trust) hardly ever, so the time ratio falls mostly in the "
+    "low-trust participants' sessions. Part of the fall comes from w_final = argmax 1.w dropping every "
+    "reward no answer holds (compare 'rewards kept'). The initial entropy ratio is lower than the thesis' "
     "because 21 rules along ten tasks' corridors, or the sites' own lanes, pull the paths onto the same edges.",
 ]
