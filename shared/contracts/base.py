@@ -124,6 +124,7 @@ def array(dtype: type[np.generic], ndim: int = 1, max_size: int = 50_000_000) ->
 Floats = array(np.float64, 1)
 Floats2 = array(np.float64, 2)
 Ints = array(np.int64, 1)
+Ints2 = array(np.int64, 2)
 Cells = array(np.int8, 2, max_size=64_000_000)
 
 

@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import Field
 
-from shared.contracts.base import Contract
+from shared.contracts.base import Contract, Floats2, Ints
 from shared.contracts.common import ConstraintInfo, Id, Name, TaskMsg, Version
 from shared.contracts.store import SpecVersionMsg
 
-Choice = Literal["a", "b", "same"]
+Choice = Literal["a", "b", "same", "fine"]
 
 
 class PathView(Contract):
@@ -27,13 +27,48 @@ class PathView(Contract):
 
 
 class QueryView(Contract):
-    """The pending query: path ``a`` is the task's current best path, ``b`` the new candidate."""
+    """The pending query: path ``a`` is the task's current best path, ``b`` the new candidate.
+
+    ``kind`` single (the corrections strategy, Algorithm 7): only ``a`` is shown, the current
+    best path; the answer is a correction or ``fine``.
+    """
 
     iteration: int
     task_index: int
     task_id: str
+    kind: Literal["pair", "single"] = "pair"
     a: PathView
-    b: PathView
+    b: PathView | None
+
+
+class ProposalView(Contract):
+    """A rule proposed from a correction the specification could not explain (10.2)."""
+
+    proposal_id: int
+    iteration: int = Field(description="the query whose correction it explains")
+    rule: dict[str, Any] = Field(description="GeoJSON Feature (avoid_zone), map-frame metres")
+    weight: float = Field(description="learned extra cost inside, s per m (mean cell weight above the prior)")
+    cells: int
+    status: Literal["open", "accepted", "edited", "rejected"]
+    spec_version: int | None = Field(description="the version written when it was accepted or edited")
+
+
+class CostMapView(Contract):
+    """What the corrections strategy learned (thesis 9.1): a weight per cell and per motion primitive.
+
+    Cell ``j`` is the square ``[x0 + c cell_m, x0 + (c + 1) cell_m] x [y0 + r cell_m, ...]`` with
+    ``(r, c) = rc[j]`` and ``(x0, y0) = origin``; ``w[j]`` its weight in s per m driven in it (1 is
+    the prior: above a penalty, below a reward); ``u[l]`` the factor on primitive ``motions[l]``'s
+    duration (>= 1).
+    """
+
+    origin: list[float]
+    cell_m: float
+    shape: list[int]
+    rc: list[list[int]]
+    w: list[float]
+    motions: list[str]
+    u: list[float]
 
 
 class PosteriorView(Contract):
@@ -75,6 +110,12 @@ class SessionView(Contract):
     regions: list[RegionView] = Field(default_factory=list)
     constraints: list[ConstraintInfo]
     best: list[PathView] = Field(description="each task's best path approved so far (robots drive these)")
+    corrections: list[int] = Field(default_factory=list, description="iterations answered by a correction")
+    versions: list[int] = Field(
+        default_factory=list, description="the spec versions the session ran under, oldest first (modifications)"
+    )
+    proposals: list[ProposalView] = Field(default_factory=list)
+    cost_map: CostMapView | None = Field(default=None, description="the corrections strategy's learned weights")
 
 
 class SessionCreate(Contract):
@@ -90,6 +131,8 @@ class SessionCreate(Contract):
     subset: Annotated[int, Field(ge=1, le=1000)] | None = None
     p_hat: float | None = None
     eps: float | None = None
+    cell_m: float | None = None
+    lam: float | None = None
 
 
 class SessionRef(Contract):
@@ -105,6 +148,54 @@ class SessionAnswer(Contract):
     session_id: Id
     iteration: Annotated[int, Field(ge=1, le=2**31)]
     choice: Choice
+
+
+class CorrectionMsg(Contract):
+    """An operator's correction of the pending query, before snapping (exactly one way given).
+
+    ``via``: points (x, y in m) the path must pass in order (the cheapest lattice path through them
+    under the session's current weights); ``drawn``: a drawn sub-path (x, y in m) joined to the
+    shown path ``of`` where it leaves and rejoins it; ``edges``: a path already previewed (its
+    lattice edges, as the preview returned them).
+    """
+
+    via: Annotated[Floats2, Field(description="[[x, y], ...] in metres")] | None = None
+    drawn: Annotated[Floats2, Field(description="[[x, y], ...] in metres")] | None = None
+    of: Literal["a", "b"] = "a"
+    edges: Ints | None = None
+
+
+class SessionCorrect(Contract):
+    session_id: Id
+    iteration: Annotated[int, Field(ge=1, le=2**31)]
+    correction: CorrectionMsg
+
+
+class CorrectionPreview(Contract):
+    """A correction snapped to the lattice, not sent: duration, rules it breaks, and its edges."""
+
+    session_id: str
+    iteration: int
+    task_id: str
+    path: PathView
+    edges: list[int] = Field(description="send these back as the correction's edges to send this very path")
+    explained: bool = Field(
+        description="whether the specification can explain it (else sending it proposes a new rule)"
+    )
+
+
+class SessionModify(Contract):
+    session_id: Id
+    spec_version: Version
+    author: Name = ""
+
+
+class ProposalDecide(Contract):
+    session_id: Id
+    proposal_id: Annotated[int, Field(ge=1)]
+    decision: Literal["accept", "edit", "reject"]
+    rule: dict[str, Any] | None = Field(default=None, description="edit: the rule as the fleet manager edited it")
+    author: Name = ""
 
 
 class SessionAccept(Contract):

@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import Field
 
-from shared.contracts.base import Contract, Floats
-from shared.contracts.common import Id, PlanResultMsg, TaskMsg
+from shared.contracts.base import Contract, Floats, Ints
+from shared.contracts.common import Id, Name, PlanResultMsg, TaskMsg, Version
+from shared.contracts.planner import CostMapMsg
 
-Choice = Literal["a", "b", "same"]
+Choice = Literal["a", "b", "same", "fine"]
 
 
 class CandidateMsg(Contract):
@@ -35,18 +36,83 @@ class CreatedEvent(Contract):
     subset: Annotated[int, Field(ge=1)]
     p_hat: float
     initial: list[CandidateMsg]
+    cells_m: float | None = None  # the corrections strategy: cost-map cell side (m)
+    lam: float | None = None  # the corrections strategy: lambda of eq. 9.12
+    cost_map: CostMapMsg | None = None  # the corrections strategy: the cells and primitives it learns
 
 
 class QueryEvent(Contract):
+    """Query ``iteration``: task ``task_index``, paths ``a`` and ``b`` (no ``b``: one path shown, Algorithm 7)."""
+
     iteration: Annotated[int, Field(ge=1)]
     task_index: Annotated[int, Field(ge=0)]
     a: CandidateMsg
-    b: CandidateMsg
+    b: CandidateMsg | None = None
 
 
 class AnswerEvent(Contract):
     iteration: Annotated[int, Field(ge=1)]
     choice: Choice
+
+
+class CorrectionEvent(Contract):
+    """The operator corrected query ``iteration``: ``correction`` beats each path shown (10.2).
+
+    ``explained``: the specification's feasible set holds weights making it cheaper than each
+    (else its comparisons wait for a modification and a rule is proposed).
+    """
+
+    iteration: Annotated[int, Field(ge=1)]
+    task_index: Annotated[int, Field(ge=0)]
+    correction: CandidateMsg
+    explained: bool = True
+
+
+class PathFeatures(Contract):
+    """A path (edges of the lattice) with its time (s) and features under a spec version."""
+
+    edges: Ints
+    travel_time: float
+    phi: Floats
+
+
+class ModificationEvent(Contract):
+    """The session continues under ``spec_version`` of its spec (10.2), on the same lattice.
+
+    Every path of the session re-evaluated under the new version (``paths``), its weight bounds
+    and initial weights, and for each new weight the index of the old one it continues (``carry``,
+    -1 for a new constraint). ``unexplained``: iterations whose corrections the new version cannot
+    explain either. ``proposal_id``/``decision``: the proposed rule whose acceptance made it.
+    """
+
+    spec_version: Version
+    lower: Floats
+    upper: Floats
+    initial: Floats
+    carry: Ints
+    paths: list[PathFeatures]
+    unexplained: list[int] = Field(default_factory=list)
+    author: Name = ""
+    proposal_id: int | None = None
+    decision: Literal["accept", "edit"] | None = None
+
+
+class ProposalEvent(Contract):
+    """A rule proposed after the correction of ``iteration`` could not be explained (10.2)."""
+
+    proposal_id: Annotated[int, Field(ge=1)]
+    iteration: Annotated[int, Field(ge=1)]
+    rule: dict[str, Any] = Field(description="a GeoJSON Feature: an avoid_zone polygon, map-frame metres")
+    weight: float = Field(description="the mean learned cell weight above the prior inside it, s per m")
+    cells: Annotated[int, Field(ge=1)]
+
+
+class ProposalDecisionEvent(Contract):
+    """A proposed rule rejected (accepting or editing one is a :class:`ModificationEvent`)."""
+
+    proposal_id: Annotated[int, Field(ge=1)]
+    decision: Literal["reject"]
+    author: Name = ""
 
 
 class ClosedEvent(Contract):
@@ -57,5 +123,9 @@ EVENT_TYPES: dict[str, type[Contract]] = {
     "created": CreatedEvent,
     "query": QueryEvent,
     "answer": AnswerEvent,
+    "correction": CorrectionEvent,
+    "modification": ModificationEvent,
+    "proposal": ProposalEvent,
+    "proposal-decision": ProposalDecisionEvent,
     "closed": ClosedEvent,
 }

@@ -49,10 +49,16 @@ PLAN = Op("planner", "plan", pl.PlanBatch, pl.PlanBatchReply)
 CONSTRAINTS = Op("planner", "constraints", pl.ConstraintsGet, pl.ConstraintsReply)
 EVALUATE = Op("planner", "evaluate", pl.Evaluate, pl.EvaluateReply)
 ENTROPY = Op("planner", "entropy", pl.Entropy, pl.EntropyReply)
+SNAP = Op("planner", "snap", pl.Snap, pl.SnapReply)
+COST_MAP = Op("planner", "cost-map", pl.CostMapGet, pl.CostMapMsg)
 
 SESSION_CREATE = Op("learner", "session/create", ln.SessionCreate, ln.SessionView, writes=True)
 SESSION_STATUS = Op("learner", "session/status", ln.SessionStatus, ln.SessionView)
 SESSION_ANSWER = Op("learner", "session/answer", ln.SessionAnswer, ln.SessionView, writes=True)
+SESSION_CORRECT = Op("learner", "session/correct", ln.SessionCorrect, ln.SessionView, writes=True)
+SESSION_PREVIEW = Op("learner", "session/preview", ln.SessionCorrect, ln.CorrectionPreview)
+SESSION_MODIFY = Op("learner", "session/modify", ln.SessionModify, ln.SessionView, writes=True)
+SESSION_PROPOSAL = Op("learner", "session/proposal", ln.ProposalDecide, ln.SessionView, writes=True)
 SESSION_ACCEPT = Op("learner", "session/accept", ln.SessionAccept, ln.SessionAcceptReply, writes=True)
 SESSION_REPORT = Op("learner", "session/report", ln.SessionRef, ln.SessionReport)
 SESSION_LIST = Op("learner", "session/list", ln.SessionList, ln.SessionListReply)
@@ -78,9 +84,15 @@ OPS: tuple[Op[Contract, Contract], ...] = (
     CONSTRAINTS,
     EVALUATE,
     ENTROPY,
+    SNAP,
+    COST_MAP,
     SESSION_CREATE,
     SESSION_STATUS,
     SESSION_ANSWER,
+    SESSION_CORRECT,
+    SESSION_PREVIEW,
+    SESSION_MODIFY,
+    SESSION_PROPOSAL,
     SESSION_ACCEPT,
     SESSION_REPORT,
     SESSION_LIST,

@@ -12,17 +12,24 @@ from typing import Annotated
 
 from pydantic import Field
 
-from shared.contracts.base import Contract, Floats, Floats2, Ints
+from shared.contracts.base import Contract, Floats, Floats2, Ints, Ints2
 from shared.contracts.common import ConstraintInfo, Id, LatticeSettings, LatticeStats, PlanResultMsg, TaskMsg, Version
 
 MAX_PLANS = 20_000
+MAX_POINTS = 500
 
 
 class SpecRef(Contract):
-    """A spec version, the unit every planner operation works on."""
+    """A spec version, the unit every planner operation works on.
+
+    With ``cells_m`` the operation works on the version's lattice with the features of learning
+    from corrections instead of its rules (thesis 9.1): one weight per cost-map cell of that side
+    (metres driven in it) and one per motion primitive (its duration), weights ``[w, u - 1]``.
+    """
 
     spec_id: Id
     spec_version: Version
+    cells_m: Annotated[float, Field(ge=0.05, le=20.0)] | None = None
 
 
 class PlanBatch(Contract):
@@ -87,3 +94,48 @@ class Entropy(Contract):
 
 class EntropyReply(Contract):
     ratios: list[float]
+
+
+class Snap(Contract):
+    """Snap an operator's correction of ``task`` to the lattice under ``weights`` (thesis 9.1).
+
+    Exactly one of: ``via`` (points x, y in m: the cheapest path through them in order),
+    ``drawn`` (a drawn sub-path, joined to the path ``shown``: it leaves and rejoins it at its
+    states nearest the first and last drawn points) or ``edges`` (a path already snapped, checked
+    to be connected and to run from the task's start to its goal).
+    """
+
+    spec: SpecRef
+    task: TaskMsg
+    weights: Floats
+    via: Floats2 | None = None
+    drawn: Floats2 | None = None
+    shown: Ints | None = None
+    edges: Ints | None = None
+
+
+class SnapReply(Contract):
+    result: PlanResultMsg
+
+
+class CostMapGet(Contract):
+    """The cost map and motion primitives of a ``cells_m`` spec reference."""
+
+    spec: SpecRef
+
+
+class CostMapMsg(Contract):
+    """Cells of the cost map (row, col from ``origin``, side ``cell_m``) and the primitives' names.
+
+    Weight ``j < |M|`` is cell ``rc[j]``'s, weight ``|M| + l`` primitive ``motions[l]``'s.
+    """
+
+    origin: Annotated[list[float], Field(min_length=2, max_length=2)]
+    cell_m: float
+    shape: Annotated[list[int], Field(min_length=2, max_length=2)]
+    rc: Ints2
+    motions: list[str]
+
+    @property
+    def dim(self) -> int:
+        return int(self.rc.shape[0]) + len(self.motions)

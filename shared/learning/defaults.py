@@ -37,3 +37,15 @@ POLICY = "minSearch"
 
 FLEET_DOC = "default"
 """Name of the fleet document (robot assignments) in spec_store."""
+
+CELL_M = 1.0
+"""Side of a cost-map cell of the corrections strategy (thesis 9.1), metres."""
+
+LAMBDA = 0.5
+"""lambda of thesis eq. 9.12: generalisation over neighbouring cells (the thesis' choice, 9.3)."""
+
+CORRECTION_EPS = 0.01
+"""eps of thesis eq. 9.10: how much cheaper a correction is than the path it corrects (cost units)."""
+
+PROPOSAL_CELL_M = 1.0
+"""Side of the cost-map cells a rule is proposed on from an unexplained correction (10.2), metres."""

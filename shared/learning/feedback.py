@@ -13,12 +13,14 @@ Example (thesis Example 2, Fig. 4.3): ``phi^2 = [1, 0], t^2 = 6`` preferred over
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
 from shared.errors import InvalidInput
+from shared.planning.task import PlanResult
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -55,3 +57,18 @@ def indifference(phi_i: npt.ArrayLike, t_i: float, phi_j: npt.ArrayLike, t_j: fl
     """Both inequalities of eq. 4.5 for ``u_i = u_j``: the two paths cost the same."""
     pi, pj = _check(phi_i, phi_j)
     return HalfSpaces(np.vstack([pi - pj, pj - pi]), np.array([t_j - t_i, t_i - t_j]))
+
+
+def choice_rows(a: PlanResult, b: PlanResult, choice: str, eps: float) -> HalfSpaces:
+    """The half-space(s) of eq. 4.5 of a choice: the chosen path cheaper by ``eps`` s, or a tie both ways."""
+    if choice == "a":
+        return preference(a.phi, a.travel_time, b.phi, b.travel_time, eps)
+    if choice == "b":
+        return preference(b.phi, b.travel_time, a.phi, a.travel_time, eps)
+    return indifference(a.phi, a.travel_time, b.phi, b.travel_time)
+
+
+def correction_rows(q: PlanResult, shown: Sequence[PlanResult], eps: float) -> HalfSpaces:
+    """``Q`` over each shown path ``P``: ``(phi(Q) - phi(P)) w <= t(P) - t(Q) - eps`` (eq. 4.5, 10.2)."""
+    rows = [preference(q.phi, q.travel_time, p.phi, p.travel_time, eps) for p in shown]
+    return HalfSpaces(np.vstack([h.a for h in rows]), np.concatenate([h.b for h in rows]))

@@ -2,95 +2,75 @@
 
 Events, in log order: ``created`` (configuration and each task's initial best path P0),
 then ``query`` (iteration i: task j, path ``a`` = the task's current best, path ``b`` = a
-new candidate) and ``answer`` (``a``, ``b`` or ``same``) alternating, and finally ``closed``.
-An answer adds the half-space(s) of thesis eq. 4.5 to the feasible set, and a preferred ``b``
-becomes the task's best path. :func:`replay` rebuilds a session from its log exactly; no
-planning happens while folding.
+new candidate; or ``a`` alone, Algorithm 7) and its answer alternating, and finally ``closed``.
+An answer is a choice (``a``, ``b``, ``same``; ``fine`` for a single path) or a ``correction``
+(10.2). A choice adds the half-space(s) of thesis eq. 4.5 to the feasible set, and a preferred
+``b`` becomes the task's best path; a correction ``Q`` adds "``Q`` over each shown path" and
+becomes the best path. A ``modification`` (10.2) moves the session to another version of its
+spec: every path is re-evaluated under it (the results are in the event) and the feasible set
+is rebuilt from every answer, so nothing the operator said is lost. ``proposal`` and
+``proposal-decision`` record rules proposed from corrections and their rejection.
+:func:`replay` rebuilds a session from its log exactly; no planning happens while folding.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, replace
+from collections.abc import Iterable
+from dataclasses import replace
 
 import numpy as np
 import numpy.typing as npt
 
 from shared.contracts.base import Contract, decode
 from shared.contracts.common import PlanResultMsg, TaskMsg
-from shared.contracts.log import EVENT_TYPES, AnswerEvent, CandidateMsg, ClosedEvent, CreatedEvent, QueryEvent
+from shared.contracts.log import (
+    EVENT_TYPES,
+    AnswerEvent,
+    CandidateMsg,
+    ClosedEvent,
+    CorrectionEvent,
+    CreatedEvent,
+    ModificationEvent,
+    ProposalDecisionEvent,
+    ProposalEvent,
+    QueryEvent,
+)
+from shared.contracts.planner import CostMapMsg
 from shared.errors import Conflict, InvalidInput
 from shared.learning import defaults
-from shared.learning.feedback import HalfSpaces, indifference, preference
-from shared.planning.task import PlanResult, Task
+from shared.learning import modification as mod
+from shared.learning.corrections.costmap import CostMapSpace, cost_map_of
+from shared.learning.feedback import HalfSpaces, choice_rows, correction_rows
+from shared.learning.state import (
+    Candidate,
+    Corrected,
+    Proposed,
+    Query,
+    SessionConfig,
+    SessionState,
+    penalty_horizon,
+)
+
+__all__ = [
+    "Candidate",
+    "Corrected",
+    "Proposed",
+    "Query",
+    "SessionConfig",
+    "SessionState",
+    "answer",
+    "close",
+    "correct",
+    "fold",
+    "penalty_horizon",
+    "pose_query",
+    "replay",
+    "start",
+]
 
 FloatArray = npt.NDArray[np.float64]
 CHOICES = ("a", "b", "same")
-
-
-@dataclass(frozen=True, eq=False)
-class Candidate:
-    """A weight vector and its optimal path for one task."""
-
-    weights: FloatArray
-    result: PlanResult
-
-
-@dataclass(frozen=True, eq=False)
-class SessionConfig:
-    session_id: str
-    spec_id: str
-    spec_version: int
-    map_hash: str
-    tasks: tuple[Task, ...]
-    robots: Mapping[str, tuple[str, ...]]  # task id -> robots driving it
-    strategy: str
-    budget: int
-    seed: int
-    lower: FloatArray
-    upper: FloatArray
-    eps: float = defaults.EPS_S  # seconds, thesis eq. 4.5
-    subset: int = defaults.SUBSET  # |L'| of thesis Algorithm 4: tasks considered per query
-    p_hat: float = defaults.P_HAT  # accuracy the probabilistic strategies assume (thesis eqs. 6.2, 7.6)
-
-    @property
-    def dim(self) -> int:
-        return int(self.lower.shape[0])
-
-
-@dataclass(frozen=True, eq=False)
-class Query:
-    iteration: int
-    task_index: int
-    a: Candidate
-    b: Candidate
-
-
-@dataclass(frozen=True, eq=False)
-class SessionState:
-    config: SessionConfig
-    best: tuple[Candidate, ...]
-    feasible: HalfSpaces
-    answers: int = 0
-    pending: Query | None = None
-    closed: str | None = None
-    last_task: int | None = None
-    shown: tuple[tuple[int, Candidate], ...] = ()  # (task index, candidate) of every query posed
-    row_answer: tuple[int, ...] = ()  # the iteration whose answer added each row of ``feasible``
-    answered: tuple[tuple[int, Candidate, Candidate, str], ...] = ()  # (task, a, b, choice) per answer
-
-    @property
-    def done(self) -> bool:
-        return self.closed is not None or self.answers >= self.config.budget
-
-    def estimate(self) -> FloatArray:
-        """Weights of the best path last approved (P0's weights before any answer)."""
-        return self.best[self.last_task if self.last_task is not None else 0].weights
-
-
-def penalty_horizon(state: SessionState) -> float:
-    """Twice the longest best path plus 1 s: a penalty beyond it changes no optimal path (seconds)."""
-    return 2.0 * max(c.result.travel_time for c in state.best) + 1.0
+SINGLE_CHOICES = ("fine",)  # the answer to one shown path that needs no correction (Algorithm 7, line 7)
 
 
 def start(config: SessionConfig, initial: tuple[Candidate, ...]) -> SessionState:
@@ -114,16 +94,15 @@ def answer(state: SessionState, iteration: int, choice: str) -> SessionState:
     if q is None or q.iteration != iteration:
         pending = q.iteration if q is not None else None
         raise Conflict(f"session {state.config.session_id}: no pending query {iteration} (pending: {pending})")
+    if q.single:
+        if choice not in SINGLE_CHOICES:
+            raise InvalidInput("choice", "fine or a correction (one path is shown)", choice)
+        return replace(
+            state, answers=state.answers + 1, answered=(*state.answered, (q.task_index, q.a, q.a, choice)), pending=None
+        )
     if choice not in CHOICES:
         raise InvalidInput("choice", "one of a, b, same", choice)
-    a, b = q.a.result, q.b.result
-    eps = state.config.eps
-    if choice == "a":
-        learned = preference(a.phi, a.travel_time, b.phi, b.travel_time, eps)
-    elif choice == "b":
-        learned = preference(b.phi, b.travel_time, a.phi, a.travel_time, eps)
-    else:
-        learned = indifference(a.phi, a.travel_time, b.phi, b.travel_time)
+    learned = choice_rows(q.a.result, q.b.result, choice, state.config.eps)
     feasible = HalfSpaces(np.vstack([state.feasible.a, learned.a]), np.concatenate([state.feasible.b, learned.b]))
     best = state.best
     if choice == "b":
@@ -137,6 +116,39 @@ def answer(state: SessionState, iteration: int, choice: str) -> SessionState:
         answered=(*state.answered, (q.task_index, q.a, q.b, choice)),
         pending=None,
         last_task=q.task_index if choice == "b" else state.last_task,
+    )
+
+
+def correct(state: SessionState, iteration: int, correction: Candidate, *, explained: bool = True) -> SessionState:
+    """Apply a correction ``Q`` to the pending query ``(A, B)`` (or its one path ``P``) (10.2).
+
+    Adds the half-spaces ``Q`` over ``A`` and ``Q`` over ``B`` (eq. 4.5 with the session's
+    ``eps``; only when ``explained``: a correction the specification cannot explain waits for a
+    modification), makes ``Q`` the task's best path (robots drive it) and records it as shown, so no
+    strategy proposes an equivalent path again. ``correction.weights`` are the weights the caller
+    attributes to ``Q`` (e.g. a point of the new feasible set); ``Q`` need not be optimal for any.
+    """
+    q = state.pending
+    if q is None or q.iteration != iteration:
+        pending = q.iteration if q is not None else None
+        raise Conflict(f"session {state.config.session_id}: no pending query {iteration} (pending: {pending})")
+    record = Corrected(iteration, q.task_index, correction, q.paths, explained)
+    rows = correction_rows(correction.result, [c.result for c in q.paths], state.config.eps) if explained else None
+    feasible = state.feasible
+    if rows is not None:
+        feasible = HalfSpaces(np.vstack([feasible.a, rows.a]), np.concatenate([feasible.b, rows.b]))
+    best = (*state.best[: q.task_index], correction, *state.best[q.task_index + 1 :])
+    return replace(
+        state,
+        best=best,
+        feasible=feasible,
+        row_answer=(*state.row_answer, *([iteration] * (0 if rows is None else rows.b.size))),
+        answers=state.answers + 1,
+        answered=(*state.answered, (q.task_index, q.a, q.b, "correct")),
+        corrections=(*state.corrections, record),
+        shown=(*state.shown, (q.task_index, correction)),
+        pending=None,
+        last_task=q.task_index,
     )
 
 
@@ -170,11 +182,54 @@ def created_event(config: SessionConfig, initial: tuple[Candidate, ...]) -> Crea
         subset=config.subset,
         p_hat=config.p_hat,
         initial=[candidate_msg(c) for c in initial],
+        cells_m=config.cells_m,
+        lam=config.lam if config.cells_m is not None else None,
+        cost_map=cost_map_msg(config.cost_map) if config.cost_map is not None else None,
+    )
+
+
+def cost_map_msg(space: CostMapSpace) -> CostMapMsg:
+    cm = space.cost_map
+    return CostMapMsg(
+        origin=list(cm.origin), cell_m=cm.cell_m, shape=list(cm.shape), rc=cm.rc, motions=list(space.motion_names)
+    )
+
+
+def cost_map_space(m: CostMapMsg) -> CostMapSpace:
+    return CostMapSpace(
+        cost_map_of((m.origin[0], m.origin[1]), m.cell_m, (m.shape[0], m.shape[1]), m.rc), tuple(m.motions)
     )
 
 
 def query_event(q: Query) -> QueryEvent:
-    return QueryEvent(iteration=q.iteration, task_index=q.task_index, a=candidate_msg(q.a), b=candidate_msg(q.b))
+    b = None if q.single else candidate_msg(q.b)
+    return QueryEvent(iteration=q.iteration, task_index=q.task_index, a=candidate_msg(q.a), b=b)
+
+
+def correction_event(iteration: int, task_index: int, q: Candidate, explained: bool) -> CorrectionEvent:
+    return CorrectionEvent(iteration=iteration, task_index=task_index, correction=candidate_msg(q), explained=explained)
+
+
+def proposal_of(e: ProposalEvent) -> Proposed:
+    return Proposed(e.proposal_id, e.iteration, dict(e.rule), e.weight, e.cells)
+
+
+def apply_modification(state: SessionState, e: ModificationEvent) -> SessionState:
+    """Fold a :class:`ModificationEvent` (:func:`shared.learning.modification.modify`)."""
+    moved = mod.modify(
+        state,
+        spec_version=e.spec_version,
+        lower=e.lower,
+        upper=e.upper,
+        initial=e.initial,
+        carry=e.carry,
+        paths=[(p.edges, p.travel_time, p.phi) for p in e.paths],
+        unexplained=set(e.unexplained),
+    )
+    if e.proposal_id is None:
+        return moved
+    status = "edited" if e.decision == "edit" else "accepted"
+    return mod.decide(moved, e.proposal_id, status, e.spec_version)
 
 
 def config_of(e: CreatedEvent) -> tuple[SessionConfig, tuple[Candidate, ...]]:
@@ -193,6 +248,9 @@ def config_of(e: CreatedEvent) -> tuple[SessionConfig, tuple[Candidate, ...]]:
         eps=e.eps,
         subset=e.subset,
         p_hat=e.p_hat,
+        cells_m=e.cells_m,
+        lam=e.lam if e.lam is not None else defaults.LAMBDA,
+        cost_map=cost_map_space(e.cost_map) if e.cost_map is not None else None,
     )
     return config, tuple(candidate_of(c) for c in e.initial)
 
@@ -210,13 +268,26 @@ def fold(state: SessionState | None, event: Contract) -> SessionState:
             raise InvalidInput(
                 "task_index", f"a task of the session (0..{len(state.config.tasks) - 1})", event.task_index
             )
-        query = Query(event.iteration, event.task_index, candidate_of(event.a), candidate_of(event.b))
-        return pose_query(state, query)
+        a = candidate_of(event.a)
+        single = event.b is None
+        b = a if event.b is None else candidate_of(event.b)
+        return pose_query(state, Query(event.iteration, event.task_index, a, b, single))
     if isinstance(event, AnswerEvent):
         return answer(state, event.iteration, event.choice)
+    if isinstance(event, CorrectionEvent):
+        pending = state.pending
+        if pending is not None and pending.task_index != event.task_index:
+            raise InvalidInput("task_index", f"the task of query {pending.iteration}", event.task_index)
+        return correct(state, event.iteration, candidate_of(event.correction), explained=event.explained)
+    if isinstance(event, ModificationEvent):
+        return apply_modification(state, event)
+    if isinstance(event, ProposalEvent):
+        return mod.propose(state, proposal_of(event))
+    if isinstance(event, ProposalDecisionEvent):
+        return mod.decide(state, event.proposal_id, "rejected")
     if isinstance(event, ClosedEvent):
         return close(state, event.reason)
-    raise InvalidInput("kind", "created, query, answer or closed", type(event).__name__)
+    raise InvalidInput("kind", "one of " + ", ".join(EVENT_TYPES), type(event).__name__)
 
 
 def parse_event(kind: str, body: bytes) -> Contract:

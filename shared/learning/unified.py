@@ -12,8 +12,8 @@ re-evaluated under the new feature matrix and the feasible set is rebuilt from a
 
 :func:`feasible_set` is that rebuild, a pure function of the feedback and the features;
 :class:`FeedbackLog` keeps it incrementally and rebuilds on :meth:`FeedbackLog.modified`.
-:func:`correct` applies a correction to a choice-based :class:`SessionState` (the deterministic
-strategies then treat ``Q`` as the task's best path, shown and approved).
+:func:`correct` (:func:`shared.learning.session.correct`) applies a correction to a session's
+state (every strategy then treats ``Q`` as the task's best path, shown and approved).
 """
 
 from __future__ import annotations
@@ -24,13 +24,26 @@ from dataclasses import dataclass, replace
 import numpy as np
 import numpy.typing as npt
 
-from shared.errors import Conflict, InvalidInput
-from shared.learning.feedback import HalfSpaces, indifference, preference
-from shared.learning.session import Candidate, SessionState
+from shared.errors import InvalidInput
+from shared.learning.comparisons import Comparison, half_spaces, preference_rows
+from shared.learning.feedback import HalfSpaces
+from shared.learning.session import correct
 from shared.rules.features import FeatureMatrix
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
+__all__ = [
+    "ChoiceFeedback",
+    "Comparison",
+    "CorrectionFeedback",
+    "FeedbackLog",
+    "comparisons",
+    "correct",
+    "feasible_set",
+    "half_spaces",
+    "path_features",
+    "preference_rows",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,17 +74,6 @@ class CorrectionFeedback:
 Feedback = ChoiceFeedback | CorrectionFeedback
 
 
-@dataclass(frozen=True, eq=False)
-class Comparison:
-    """``better`` costs less than ``other`` (or the same, ``tied``): features ``phi`` and times ``t`` in s."""
-
-    better_phi: FloatArray
-    better_t: float
-    other_phi: FloatArray
-    other_t: float
-    tied: bool = False
-
-
 def path_features(features: FeatureMatrix, duration: FloatArray, edges: IntArray) -> tuple[FloatArray, float]:
     """``phi(P) = sum_{e in P} Phi[e]`` and ``t(P) = sum_{e in P} t(e)`` of a path given by its edges."""
     e = np.asarray(edges, dtype=np.int64)
@@ -99,30 +101,6 @@ def comparisons(items: Sequence[Feedback], features: FeatureMatrix, duration: Fl
             pq, tq = f(item.correction)
             out += [Comparison(pq, tq, *f(s)) for s in item.shown]
     return out
-
-
-def half_spaces(items: Sequence[Comparison], dim: int, eps: float) -> HalfSpaces:
-    """Eq. 4.5 for each comparison: ``(phi_better - phi_other) w <= t_other - t_better - eps``, ties both ways."""
-    rows = [
-        indifference(c.better_phi, c.better_t, c.other_phi, c.other_t)
-        if c.tied
-        else preference(c.better_phi, c.better_t, c.other_phi, c.other_t, eps)
-        for c in items
-    ]
-    if not rows:
-        return HalfSpaces(np.zeros((0, dim)), np.zeros(0))
-    return HalfSpaces(np.vstack([r.a for r in rows]), np.concatenate([r.b for r in rows]))
-
-
-def preference_rows(items: Sequence[Comparison]) -> FloatArray:
-    """``h_k = [phi_better - phi_other, t_better - t_other]`` per untied comparison, for the posteriors
-    of ``shared/learning/probabilistic`` (weights ``[w, 1]``): each row is one likelihood term, so a
-    correction brings ``p^QA`` and ``p^QB`` (eqs. 6.2, 7.6); a tie teaches these models nothing."""
-    rows = [np.append(c.better_phi - c.other_phi, c.better_t - c.other_t) for c in items if not c.tied]
-    if not rows:
-        dim = items[0].better_phi.size + 1 if items else 0
-        return np.zeros((0, dim))
-    return np.vstack(rows)
 
 
 def feasible_set(items: Sequence[Feedback], features: FeatureMatrix, duration: FloatArray, eps: float) -> HalfSpaces:
@@ -155,34 +133,3 @@ class FeedbackLog:
         if features.phi.shape[0] != self.features.phi.shape[0]:
             raise InvalidInput("features", f"a feature matrix of the same graph ({self.features.phi.shape[0]} edges)")
         return replace(self, features=features, feasible=feasible_set(self.items, features, self.duration, self.eps))
-
-
-def correct(state: SessionState, iteration: int, correction: Candidate) -> SessionState:
-    """Apply a correction ``Q`` to the pending query ``(A, B)`` of a choice-based session (10.2).
-
-    Adds the two half-spaces ``Q`` over ``A`` and ``Q`` over ``B`` (eq. 4.5 with the session's
-    ``eps``), makes ``Q`` the task's best path (robots drive it) and records it as shown, so no
-    strategy proposes an equivalent path again. ``correction.weights`` are the weights the caller
-    attributes to ``Q`` (e.g. a point of the new feasible set); ``Q`` need not be optimal for any.
-    """
-    q = state.pending
-    if q is None or q.iteration != iteration:
-        pending = q.iteration if q is not None else None
-        raise Conflict(f"session {state.config.session_id}: no pending query {iteration} (pending: {pending})")
-    r, eps = correction.result, state.config.eps
-    learned = [preference(r.phi, r.travel_time, s.result.phi, s.result.travel_time, eps) for s in (q.a, q.b)]
-    feasible = HalfSpaces(
-        np.vstack([state.feasible.a, *[h.a for h in learned]]),
-        np.concatenate([state.feasible.b, *[h.b for h in learned]]),
-    )
-    best = (*state.best[: q.task_index], correction, *state.best[q.task_index + 1 :])
-    return replace(
-        state,
-        best=best,
-        feasible=feasible,
-        row_answer=(*state.row_answer, iteration, iteration),
-        answers=state.answers + 1,
-        shown=(*state.shown, (q.task_index, correction)),
-        pending=None,
-        last_task=q.task_index,
-    )

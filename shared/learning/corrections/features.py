@@ -32,60 +32,12 @@ import scipy.sparse as sp
 from shared.errors import InvalidInput
 from shared.lattice.graph import MotionGraph
 from shared.lattice.primitives import KIND_NAMES, ROTATE
+from shared.learning.corrections.costmap import CostMap, planner_weights
 from shared.rules.features import FeatureMatrix, edge_source_xy
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
-
-
-@dataclass(frozen=True, eq=False)
-class CostMap:
-    """The cells of ``M``: square cells of side ``cell_m`` on a ``shape`` grid from ``origin``.
-
-    ``rc[j]`` is (row, col) of cell ``j`` (row 0 at the bottom), ``lookup[row, col]`` its index or -1.
-    """
-
-    origin: tuple[float, float]
-    cell_m: float
-    shape: tuple[int, int]
-    rc: IntArray  # (|M|, 2)
-    lookup: IntArray  # shape -> cell index or -1
-
-    @property
-    def size(self) -> int:
-        return int(self.rc.shape[0])
-
-    def centres(self) -> FloatArray:
-        """(|M|, 2) map-frame centres of the cells, metres."""
-        x = self.origin[0] + (self.rc[:, 1] + 0.5) * self.cell_m
-        y = self.origin[1] + (self.rc[:, 0] + 0.5) * self.cell_m
-        return np.column_stack([x, y])
-
-    def cell_at(self, x: float, y: float) -> int:
-        """Index of the cell of ``M`` containing (x, y), or -1."""
-        col, row = int((x - self.origin[0]) // self.cell_m), int((y - self.origin[1]) // self.cell_m)
-        if not (0 <= row < self.shape[0] and 0 <= col < self.shape[1]):
-            return -1
-        return int(self.lookup[row, col])
-
-    def neighbour_pairs(self) -> IntArray:
-        """(k, 2) unordered pairs ``(i, j)``, ``i < j``, of 4-adjacent cells of ``M`` (``N(mu)`` of eq. 9.12)."""
-        pairs = []
-        for dr, dc in ((0, 1), (1, 0)):
-            a = self.lookup[: self.shape[0] - dr, : self.shape[1] - dc]
-            b = self.lookup[dr:, dc:]
-            both = (a >= 0) & (b >= 0)
-            pairs.append(np.column_stack([a[both], b[both]]))
-        out = np.vstack(pairs).astype(np.int64)
-        return np.sort(out, axis=1)
-
-    @classmethod
-    def line(cls, n: int, cell_m: float = 1.0) -> CostMap:
-        """``n`` cells in one row: the cost map of abstract graphs and of the thesis-sized examples."""
-        if n < 1:
-            raise InvalidInput("cells", "at least one cell", n)
-        rc = np.column_stack([np.zeros(n, dtype=np.int64), np.arange(n, dtype=np.int64)])
-        return cls((0.0, 0.0), cell_m, (1, n), rc, np.arange(n, dtype=np.int64)[None, :])
+__all__ = ["CorrectionFeatures", "CostMap", "correction_features", "motion_primitives", "planner_weights"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -136,11 +88,6 @@ class CorrectionFeatures:
             raise InvalidInput("env", "non-negative lengths and motion ids")
         n_motions = int(mo.max()) + 1 if mo.size else 1
         return cls(cmap, m, mo, tuple(f"b{i + 1}" for i in range(n_motions)), duration)
-
-
-def planner_weights(w: FloatArray, u: FloatArray) -> FloatArray:
-    """``v = [w, u - 1]``: the planner weights for which ``t(e) + Phi[e] . v`` is eq. 9.1."""
-    return np.concatenate([np.maximum(w, 0.0), np.maximum(u - 1.0, 0.0)])
 
 
 def motion_primitives(graph: MotionGraph) -> tuple[IntArray, tuple[str, ...]]:

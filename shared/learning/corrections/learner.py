@@ -34,7 +34,7 @@ import numpy as np
 import numpy.typing as npt
 
 from shared.errors import Conflict, InvalidInput
-from shared.learning.corrections.features import CorrectionFeatures, planner_weights
+from shared.learning.corrections.costmap import CorrectionSpace, planner_weights
 from shared.learning.corrections.qp import CorrectionQP, QpInfeasible, QpOptimal, naive_update
 from shared.planning.protocol import Planner
 from shared.planning.task import PlanResult, Task
@@ -90,7 +90,8 @@ class CorrectionsLearner:
     Parameters
     ----------
     features:
-        The cost map cells and motion primitives (``|M| + |B|`` weights).
+        The cost map cells and motion primitives (``|M| + |B|`` weights): the features of the
+        graph, or only their space (:class:`~shared.learning.corrections.costmap.CostMapSpace`).
     lam:
         ``lambda`` of eq. 9.12.
     eps:
@@ -99,7 +100,7 @@ class CorrectionsLearner:
 
     def __init__(
         self,
-        features: CorrectionFeatures,
+        features: CorrectionSpace,
         *,
         method: str = "qp",
         lam: float = 0.5,

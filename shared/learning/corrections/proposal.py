@@ -26,11 +26,11 @@ from scipy import ndimage
 from shapely.geometry import Polygon, box
 
 from shared.errors import InvalidInput
-from shared.learning.corrections.features import CorrectionFeatures
+from shared.learning.comparisons import Comparison, half_spaces
+from shared.learning.corrections.costmap import CorrectionSpace
 from shared.learning.corrections.qp import CorrectionQP, QpOptimal
 from shared.learning.feasible import FeasibleSetLP
 from shared.learning.feedback import HalfSpaces
-from shared.learning.unified import Comparison, half_spaces
 from shared.rules.model import Rule, RuleKind
 
 FloatArray = npt.NDArray[np.float64]
@@ -60,7 +60,7 @@ class ProposedRule:
 
 
 def propose_rule(
-    features: CorrectionFeatures,
+    features: CorrectionSpace,
     corrections: Sequence[tuple[FloatArray, FloatArray]],
     *,
     lam: float = 0.5,
