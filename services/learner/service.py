@@ -26,6 +26,7 @@ from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import store as st
 from shared.contracts.base import Contract, decode, encode
+from shared.contracts.common import LatticeSettings
 from shared.contracts.events import SessionNotice, SpecAnnouncement
 from shared.errors import NotFound
 from shared.learning import defaults, registry
@@ -76,21 +77,43 @@ class StoreSpecs:
         )
         return self.store(ops.SPEC_UPDATE, req)
 
+    def write(
+        self,
+        spec_id: str,
+        base_version: int,
+        geojson: dict[str, Any],
+        *,
+        weights: Sequence[float] | None,
+        lattice: LatticeSettings | None,
+        author: str,
+        message: str,
+    ) -> st.SpecVersionMsg:
+        req = st.SpecUpdate(
+            spec_id=spec_id,
+            base_version=base_version,
+            geojson=geojson,
+            author=author,
+            message=message,
+            weights=None if weights is None else list(weights),
+            lattice=lattice,
+        )
+        return self.store(ops.SPEC_UPDATE, req)
+
 
 class PoolPlanners:
-    """One pool planner per spec version (each remembers its version's constraints)."""
+    """One pool planner per spec version and feature set (each remembers its version's constraints)."""
 
     def __init__(self, pool: WorkerPool, keep: int = 256) -> None:
         self.pool, self.keep = pool, keep
-        self._planners: OrderedDict[tuple[str, int], PoolPlanner] = OrderedDict()
+        self._planners: OrderedDict[tuple[str, int, float | None], PoolPlanner] = OrderedDict()
         self._guard = threading.Lock()
 
-    def planner(self, spec_id: str, spec_version: int) -> PoolPlanner:
-        key = (spec_id, spec_version)
+    def planner(self, spec_id: str, spec_version: int, *, cells_m: float | None = None) -> PoolPlanner:
+        key = (spec_id, spec_version, cells_m)
         with self._guard:
             p = self._planners.get(key)
             if p is None:
-                p = self._planners[key] = self.pool.planner(spec_id, spec_version)
+                p = self._planners[key] = self.pool.planner(spec_id, spec_version, cells_m=cells_m)
                 while len(self._planners) > self.keep:
                     self._planners.popitem(last=False)
             self._planners.move_to_end(key)
@@ -139,6 +162,12 @@ class LearnerService:
             ops.SESSION_CREATE: self.create,
             ops.SESSION_STATUS: lambda r: self.sessions.status(r.session_id, detail=r.detail),
             ops.SESSION_ANSWER: self.answer,
+            ops.SESSION_CORRECT: lambda r: self.sessions.feedback.correct(r.session_id, r.iteration, r.correction),
+            ops.SESSION_PREVIEW: lambda r: self.sessions.feedback.preview(r.session_id, r.iteration, r.correction),
+            ops.SESSION_MODIFY: lambda r: self.sessions.feedback.modify(r.session_id, r.spec_version, r.author),
+            ops.SESSION_PROPOSAL: lambda r: self.sessions.feedback.decide(
+                r.session_id, r.proposal_id, r.decision, r.author, r.rule
+            ),
             ops.SESSION_ACCEPT: lambda r: ln.SessionAcceptReply(version=self.sessions.accept(r.session_id, r.author)),
             ops.SESSION_REPORT: lambda r: self.sessions.report(r.session_id),
             ops.SESSION_LIST: lambda r: ln.SessionListReply(sessions=self.sessions.sessions()),

@@ -156,8 +156,9 @@ class WorkerPool:
             return decode(reply, op.reply)
         raise Unavailable(f"planner workers on site {self._site} (tried {sorted(tried)})", retry_after_s=2.0)
 
-    def planner(self, spec_id: str, spec_version: int) -> PoolPlanner:
-        return PoolPlanner(self, pl.SpecRef(spec_id=spec_id, spec_version=spec_version))
+    def planner(self, spec_id: str, spec_version: int, *, cells_m: float | None = None) -> PoolPlanner:
+        """The version's planner on its rules, or with ``cells_m`` on the corrections features (thesis 9.1)."""
+        return PoolPlanner(self, pl.SpecRef(spec_id=spec_id, spec_version=spec_version, cells_m=cells_m))
 
     def map_chunks(self, requests: Sequence[pl.PlanBatch]) -> list[pl.PlanBatchReply]:
         return list(self._executor.map(lambda r: self.call(ops.PLAN, r), requests))
@@ -168,20 +169,29 @@ class PoolPlanner:
 
     Implements :class:`~shared.planning.protocol.Planner` (batches split into about two chunks
     per live worker, along their larger dimension) and the graph questions a session asks:
-    the version's constraints, entropy ratios and path evaluation.
+    the version's constraints, entropy ratios, path evaluation, snapping corrections and (on the
+    corrections features) the cost map.
     """
 
     def __init__(self, pool: WorkerPool, spec: pl.SpecRef) -> None:
         self.pool, self.spec = pool, spec
         self._constraints: pl.ConstraintsReply | None = None
+        self._cost_map: pl.CostMapMsg | None = None
 
     def constraints(self) -> pl.ConstraintsReply:
         if self._constraints is None:
             self._constraints = self.pool.call(ops.CONSTRAINTS, pl.ConstraintsGet(spec=self.spec))
         return self._constraints
 
+    def cost_map(self) -> pl.CostMapMsg:
+        if self._cost_map is None:
+            self._cost_map = self.pool.call(ops.COST_MAP, pl.CostMapGet(spec=self.spec))
+        return self._cost_map
+
     @property
     def dim(self) -> int:
+        if self.spec.cells_m is not None:
+            return self.cost_map().dim
         return len(self.constraints().constraints)
 
     def plan_batch(self, tasks: Sequence[Task], weights: npt.NDArray[np.float64]) -> list[list[PlanResult]]:
@@ -208,3 +218,18 @@ class PoolPlanner:
     ) -> list[pl.EvaluatedPath]:
         items = [pl.PathEdges(task_id=p.task_id, edges=p.edges) for p in paths]
         return self.pool.call(ops.EVALUATE, pl.Evaluate(spec=self.spec, paths=items, weights=weights)).paths
+
+    def snap(
+        self,
+        task: Task,
+        weights: npt.NDArray[np.float64],
+        *,
+        via: npt.NDArray[np.float64] | None = None,
+        drawn: npt.NDArray[np.float64] | None = None,
+        shown: npt.NDArray[np.int64] | None = None,
+        edges: npt.NDArray[np.int64] | None = None,
+    ) -> PlanResult:
+        req = pl.Snap(
+            spec=self.spec, task=TaskMsg.of(task), weights=weights, via=via, drawn=drawn, shown=shown, edges=edges
+        )
+        return self.pool.call(ops.SNAP, req).result.result()

@@ -1,4 +1,4 @@
-"""A planner worker's operations: plans, constraints, path evaluation and entropy ratios.
+"""A planner worker's operations: plans, constraints, path evaluation, entropy ratios, snapping.
 
 The worker is the only kind of process that builds motion graphs and feature matrices; it
 fetches maps and spec versions from spec_store on first use and keeps them in a
@@ -61,10 +61,12 @@ class PlannerOps:
             ops.CONSTRAINTS: self.constraints,
             ops.EVALUATE: self.evaluate,
             ops.ENTROPY: self.entropy,
+            ops.SNAP: self.snap,
+            ops.COST_MAP: self.cost_map,
         }
 
     def _get(self, ref: pl.SpecRef) -> Cached:
-        entry = self.cache.get(ref.spec_id, ref.spec_version)
+        entry = self.cache.get(ref.spec_id, ref.spec_version, ref.cells_m)
         if self._metrics is not None:
             self._metrics[2].set(self.cache.nbytes)
         return entry
@@ -93,6 +95,15 @@ class PlannerOps:
 
     def entropy(self, req: pl.Entropy) -> pl.EntropyReply:
         return pl.EntropyReply(ratios=self._get(req.spec).local.entropy_ratios(req.weights))
+
+    def snap(self, req: pl.Snap) -> pl.SnapReply:
+        """An operator's correction as a lattice path under the request's weights (thesis 9.1)."""
+        local = self._get(req.spec).local
+        r = local.snap(req.task.task(), req.weights, via=req.via, drawn=req.drawn, shown=req.shown, edges=req.edges)
+        return pl.SnapReply(result=PlanResultMsg.of(r))
+
+    def cost_map(self, req: pl.CostMapGet) -> pl.CostMapMsg:
+        return self._get(req.spec).local.cost_map()
 
 
 class Prewarm:

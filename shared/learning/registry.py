@@ -50,6 +50,23 @@ P_HAT = ParamInfo(
     description="the operator's assumed accuracy, in (0.5, 1] (eqs. 6.2, 7.6)",
 )
 
+CELL_M = ParamInfo(
+    name="cell_m",
+    kind="number",
+    default=defaults.CELL_M,
+    minimum=0.05,
+    maximum=20.0,
+    description="side of a cost-map cell in metres (thesis 9.1)",
+)
+LAMBDA = ParamInfo(
+    name="lam",
+    kind="number",
+    default=defaults.LAMBDA,
+    minimum=0.0,
+    maximum=0.99,
+    description="lambda of eq. 9.12: how far a correction's lesson spreads to neighbouring cells",
+)
+
 STRATEGIES: tuple[StrategyInfo, ...] = (
     StrategyInfo(
         name="deterministic",
@@ -65,6 +82,12 @@ STRATEGIES: tuple[StrategyInfo, ...] = (
     StrategyInfo(name="mvr", label="max volume removal", thesis="6.3 (Sadigh et al. 2017)", params=[BUDGET, SEED]),
     StrategyInfo(name="entropy", label="max information gain", thesis="7.4 (Biyik et al. 2019)", params=[BUDGET, SEED]),
     StrategyInfo(name="random", label="random feasible weights", thesis="baseline", params=[EPS, BUDGET, SEED]),
+    StrategyInfo(
+        name="corrections",
+        label="learning from corrections, no specification needed",
+        thesis="chapter 9 (Algorithm 7)",
+        params=[CELL_M, LAMBDA, BUDGET, SEED],
+    ),
 )
 NAMES = tuple(s.name for s in STRATEGIES)
 
@@ -79,6 +102,8 @@ class Choice:
     subset: int
     eps: float
     p_hat: float
+    cell_m: float | None = None  # the corrections strategy only
+    lam: float = defaults.LAMBDA
 
 
 def info(name: str) -> StrategyInfo:
@@ -115,10 +140,13 @@ def choose(
     subset: int | None = None,
     eps: float | None = None,
     p_hat: float | None = None,
+    cell_m: float | None = None,
+    lam: float | None = None,
 ) -> Choice:
     """Validate a strategy and its parameters; unset ones take their defaults, foreign ones are refused."""
     s = info(strategy)
     given = {"policy": policy, "budget": budget, "seed": seed, "subset": subset, "eps": eps, "p_hat": p_hat}
+    given |= {"cell_m": cell_m, "lam": lam}
     own = {p.name: p for p in s.params}
     for name, value in given.items():
         if value is not None and name not in own:
@@ -132,4 +160,6 @@ def choose(
         subset=int(v.get("subset", defaults.SUBSET)),
         eps=float(v.get("eps", defaults.EPS_S)),
         p_hat=float(v.get("p_hat", defaults.P_HAT)),
+        cell_m=float(v["cell_m"]) if "cell_m" in v else None,
+        lam=float(v.get("lam", defaults.LAMBDA)),
     )

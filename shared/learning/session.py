@@ -97,8 +97,14 @@ def answer(state: SessionState, iteration: int, choice: str) -> SessionState:
     if q.single:
         if choice not in SINGLE_CHOICES:
             raise InvalidInput("choice", "fine or a correction (one path is shown)", choice)
+        best = (*state.best[: q.task_index], q.a, *state.best[q.task_index + 1 :])  # the path shown is approved
         return replace(
-            state, answers=state.answers + 1, answered=(*state.answered, (q.task_index, q.a, q.a, choice)), pending=None
+            state,
+            best=best,
+            answers=state.answers + 1,
+            answered=(*state.answered, (q.task_index, q.a, q.a, choice)),
+            pending=None,
+            last_task=q.task_index,
         )
     if choice not in CHOICES:
         raise InvalidInput("choice", "one of a, b, same", choice)

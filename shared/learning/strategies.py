@@ -18,6 +18,8 @@ import numpy.typing as npt
 
 from shared.errors import InvalidInput
 from shared.learning import defaults, registry
+from shared.learning.corrections.fleet import NAME as CORRECTIONS
+from shared.learning.corrections.fleet import FleetCorrections
 from shared.learning.deterministic import Deterministic
 from shared.learning.probabilistic.fleet import FleetProbabilistic
 from shared.learning.session import Candidate, Query, SessionConfig, SessionState, penalty_horizon
@@ -87,6 +89,10 @@ def make_strategy(config: SessionConfig) -> Strategy:
         return Deterministic(name.split(":", 1)[1], subset=config.subset, i_max=defaults.I_MAX)
     if name == "random":
         return RandomFeasible()
+    if name == CORRECTIONS:
+        if config.cost_map is None:
+            raise InvalidInput("cost_map", "the cells and primitives of a corrections session")
+        return FleetCorrections(config.cost_map, lam=config.lam, eps=defaults.CORRECTION_EPS)
     if name in registry.NAMES:
         return FleetProbabilistic(
             name, samples=defaults.POOL_SAMPLES, per_iteration=defaults.PER_ITERATION, beta_hat=defaults.BETA_HAT

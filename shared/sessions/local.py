@@ -8,8 +8,9 @@ import numpy as np
 import numpy.typing as npt
 
 from shared.contracts.common import ConstraintInfo, LatticeSettings, LatticeStats
-from shared.contracts.planner import ConstraintsReply, EvaluatedPath
+from shared.contracts.planner import ConstraintsReply, CostMapMsg, EvaluatedPath
 from shared.errors import InvalidInput
+from shared.learning.corrections.features import CorrectionFeatures
 from shared.planning.dijkstra import InProcessPlanner
 from shared.planning.metrics import entropy_ratio
 from shared.planning.task import PlanResult, Task
@@ -17,6 +18,7 @@ from shared.rules.features import FeatureMatrix
 from shared.rules.measure import UNITS
 from shared.rules.model import Spec
 from shared.sessions.ports import FloatArray
+from shared.sessions.snapping import snap_correction
 
 IntArray = npt.NDArray[np.int64]
 
@@ -46,12 +48,23 @@ def constraint_table(features: FeatureMatrix, spec: Spec) -> list[ConstraintInfo
 
 
 class LocalPlanner:
-    """:class:`~shared.sessions.ports.SessionPlanner` on one in-process planner."""
+    """:class:`~shared.sessions.ports.SessionPlanner` on one in-process planner.
+
+    With ``cells`` the planner plans on the features of learning from corrections (its
+    ``features`` are ``cells.matrix()``) and answers :meth:`cost_map`.
+    """
 
     def __init__(
-        self, planner: InProcessPlanner, spec: Spec, *, map_hash: str, lattice: LatticeSettings, build_s: float = 0.0
+        self,
+        planner: InProcessPlanner,
+        spec: Spec,
+        *,
+        map_hash: str,
+        lattice: LatticeSettings,
+        build_s: float = 0.0,
+        cells: CorrectionFeatures | None = None,
     ) -> None:
-        self.planner, self.spec = planner, spec
+        self.planner, self.spec, self.cells = planner, spec, cells
         self._reply = ConstraintsReply(
             map_hash=map_hash,
             lattice=lattice,
@@ -106,6 +119,32 @@ class LocalPlanner:
             cost = None if weights is None else travel + float(phi @ np.where(phi > 0, weights, 0.0))
             out.append(EvaluatedPath(task_id=task_id, travel_time=travel, phi=phi, cost=cost))
         return out
+
+    def snap(
+        self,
+        task: Task,
+        weights: FloatArray,
+        *,
+        via: FloatArray | None = None,
+        drawn: FloatArray | None = None,
+        shown: IntArray | None = None,
+        edges: IntArray | None = None,
+    ) -> PlanResult:
+        """An operator's correction of ``task`` as a lattice path under ``weights`` (see ``snapping``)."""
+        return snap_correction(self.planner, task, weights, via=via, drawn=drawn, shown=shown, edges=edges)
+
+    def cost_map(self) -> CostMapMsg:
+        """The cost map and motion primitives of a planner on the corrections features."""
+        if self.cells is None:
+            raise InvalidInput("spec.cells_m", "a cost-map cell side (this planner plans on the rules)")
+        cm = self.cells.cost_map
+        return CostMapMsg(
+            origin=list(cm.origin),
+            cell_m=cm.cell_m,
+            shape=list(cm.shape),
+            rc=cm.rc,
+            motions=list(self.cells.motion_names),
+        )
 
 
 def phi_bytes(f: FeatureMatrix) -> int:

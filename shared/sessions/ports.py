@@ -3,17 +3,19 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
 
+from shared.contracts.common import LatticeSettings
 from shared.contracts.events import SessionNotice
-from shared.contracts.planner import ConstraintsReply, EvaluatedPath
+from shared.contracts.planner import ConstraintsReply, CostMapMsg, EvaluatedPath
 from shared.contracts.store import SpecVersionMsg
 from shared.planning.task import PlanResult, Task
 
 FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
 
 
 class EventLog(Protocol):
@@ -45,6 +47,20 @@ class SpecSource(Protocol):
         """A new version with the rules of ``base_version`` and the given weights."""
         ...
 
+    def write(
+        self,
+        spec_id: str,
+        base_version: int,
+        geojson: dict[str, Any],
+        *,
+        weights: Sequence[float] | None,
+        lattice: LatticeSettings | None,
+        author: str,
+        message: str,
+    ) -> SpecVersionMsg:
+        """A new version with these rules (and lattice: the base's when None) after ``base_version``."""
+        ...
+
 
 class SessionPlanner(Protocol):
     """Everything a session asks of one spec version's motion graph (planner workers)."""
@@ -60,9 +76,28 @@ class SessionPlanner(Protocol):
 
     def evaluate(self, paths: Sequence[PlanResult], weights: FloatArray | None = None) -> list[EvaluatedPath]: ...
 
+    def snap(
+        self,
+        task: Task,
+        weights: FloatArray,
+        *,
+        via: FloatArray | None = None,
+        drawn: FloatArray | None = None,
+        shown: IntArray | None = None,
+        edges: IntArray | None = None,
+    ) -> PlanResult:
+        """An operator's correction as a lattice path (thesis 9.1): via-points, a drawn sub-path or edges."""
+        ...
+
+    def cost_map(self) -> CostMapMsg:
+        """The cells and primitives of a planner on the corrections features (``cells_m``)."""
+        ...
+
 
 class Planners(Protocol):
-    def planner(self, spec_id: str, spec_version: int) -> SessionPlanner: ...
+    def planner(self, spec_id: str, spec_version: int, *, cells_m: float | None = None) -> SessionPlanner:
+        """The spec version's planner on its rules, or with ``cells_m`` on the corrections features."""
+        ...
 
 
 class RobotSink(Protocol):

@@ -19,7 +19,7 @@ from shared.planning.task import PlanResult
 from shared.sessions.ports import FloatArray, SessionPlanner
 
 
-def _brief(r: PlanResult, constraints: list[ConstraintInfo]) -> PathBrief:
+def path_brief(r: PlanResult, constraints: list[ConstraintInfo]) -> PathBrief:
     broken = [constraints[i].label for i in np.nonzero(r.phi > 0)[0] if constraints[i].sign > 0]
     return PathBrief(travel_time=float(r.travel_time), violations=broken, poses=np.round(r.poses[:, :2], 3).tolist())
 
@@ -56,8 +56,8 @@ def session_report(state: SessionState, planner: SessionPlanner, estimate: Float
         rows.append(
             TaskReport(
                 task_id=t.task_id,
-                before=_brief(b, constraints),
-                after=_brief(a, constraints),
+                before=path_brief(b, constraints),
+                after=path_brief(a, constraints),
                 changed=not a.equivalent_to(b, tol=1e-6),
             )
         )

@@ -25,7 +25,10 @@ from shared.errors import Conflict, InvalidInput, NotFound, PrefleetError
 from shared.keys import check_id
 from shared.learning import registry
 from shared.learning import session as ls
+from shared.learning.corrections.fleet import FleetCorrections
 from shared.learning.strategies import Strategy, make_strategy
+from shared.sessions import cells
+from shared.sessions.feedback import SessionFeedback
 from shared.sessions.ports import EventLog, Notifier, Planners, RobotSink, SessionPlanner, SpecSource
 from shared.sessions.report import session_report
 from shared.sessions.views import session_summary, session_view
@@ -42,6 +45,7 @@ class Runtime:
     lock: threading.RLock = field(default_factory=threading.RLock)
     learned: tuple[int, bool, dict[str, object]] | None = None  # (answers, detail, estimate and summary)
     report: tuple[int, SessionReport] | None = None
+    shown: tuple[tuple[int, int, int], ls.SessionState] | None = None  # corrections: paths in the rules' terms
 
 
 class SessionService:
@@ -62,6 +66,7 @@ class SessionService:
         self._sessions: dict[str, Runtime] = {}
         self._guard = threading.Lock()
         self.quarantined: dict[str, str] = {}
+        self.feedback = SessionFeedback(self)  # corrections, previews, modifications, proposed rules (10.2)
 
     # -- plumbing ---------------------------------------------------------------------------
     def _runtime(self, session_id: str) -> Runtime:
@@ -72,10 +77,13 @@ class SessionService:
         return rt
 
     def _planner(self, cfg: ls.SessionConfig) -> SessionPlanner:
+        """The planner the session learns on: its spec version's rules, or its cost map (corrections)."""
+        if cfg.cells_m is not None:
+            return self.planners.planner(cfg.spec_id, cfg.spec_version, cells_m=cfg.cells_m)
         return self.planners.planner(cfg.spec_id, cfg.spec_version)
 
     def _constraints(self, cfg: ls.SessionConfig) -> list[ConstraintInfo]:
-        return self._planner(cfg).constraints().constraints
+        return self.planners.planner(cfg.spec_id, cfg.spec_version).constraints().constraints
 
     def _append(self, session_id: str, idem_key: str, kind: str, event: object) -> None:
         self.events.append(session_id, idem_key, kind, encode(event))  # type: ignore[arg-type]
@@ -101,7 +109,17 @@ class SessionService:
             self._advance(rt)
 
     def _view(self, rt: Runtime, detail: bool = False) -> SessionView:
-        return session_view(rt.state, self._constraints(rt.state.config), self._learned(rt, detail))
+        return session_view(self._shown(rt), self._constraints(rt.state.config), self._learned(rt, detail))
+
+    def _shown(self, rt: Runtime) -> ls.SessionState:
+        """The state as views show it (a corrections session's paths in its rules' terms, once per change)."""
+        s = rt.state
+        if s.config.cells_m is None:
+            return s
+        key = (s.answers, s.config.spec_version, s.pending.iteration if s.pending else 0)
+        if rt.shown is None or rt.shown[0] != key:
+            rt.shown = (key, cells.in_rules(s, self.planners.planner(s.config.spec_id, s.config.spec_version)))
+        return rt.shown[1]
 
     def _publish(self, state: ls.SessionState, indices: list[int], reason: str) -> None:
         cfg = state.config
@@ -155,6 +173,8 @@ class SessionService:
             subset=req.subset,
             eps=req.eps,
             p_hat=req.p_hat,
+            cell_m=req.cell_m,
+            lam=req.lam,
         )
         tasks = tuple(t.task() for t in req.tasks)
         if len({t.task_id for t in tasks}) != len(tasks):
@@ -166,8 +186,17 @@ class SessionService:
         v = self.specs.version(req.spec_id, req.spec_version)
         planner = self.planners.planner(v.spec_id, v.version)
         table = planner.constraints().constraints
-        if not table:
+        if choice.cell_m is not None:  # learning from corrections needs no rules (thesis chapter 9)
+            cells.check_base(table, v)
+            planner = self.planners.planner(v.spec_id, v.version, cells_m=choice.cell_m)
+            space = ls.cost_map_space(planner.cost_map())
+            lower, upper = cells.bounds(space)
+            table = []
+        elif not table:
             raise InvalidInput("spec_id", "a specification with at least one rule to learn", req.spec_id)
+        else:
+            space = None
+            lower, upper = np.array([c.lower for c in table]), np.array([c.upper for c in table])
         cfg = ls.SessionConfig(
             session_id=sid,
             spec_id=v.spec_id,
@@ -178,11 +207,14 @@ class SessionService:
             strategy=choice.name,
             budget=choice.budget,
             seed=choice.seed,
-            lower=np.array([c.lower for c in table]),
-            upper=np.array([c.upper for c in table]),
+            lower=lower,
+            upper=upper,
             eps=choice.eps,
             subset=choice.subset,
             p_hat=choice.p_hat,
+            cells_m=choice.cell_m,
+            lam=choice.lam,
+            cost_map=space,
         )
         with self._guard:
             existing = self._sessions.get(sid)
@@ -190,7 +222,7 @@ class SessionService:
             if not same_request(existing.state.config, cfg):
                 raise Conflict(f"session {sid} exists with other parameters; choose another session_id")
             return self._view(existing)
-        w0 = np.array([c.initial for c in table], dtype=np.float64)
+        w0 = np.array([c.initial for c in table], dtype=np.float64) if space is None else cells.prior(space)
         [p0] = planner.plan_batch(list(tasks), w0[None, :])  # planning errors are refused before any write
         initial = tuple(ls.Candidate(w0, r) for r in p0)
         rt = Runtime(ls.start(cfg, initial), make_strategy(cfg))
@@ -232,6 +264,8 @@ class SessionService:
             rt.state = ls.answer(state, iteration, choice)
             if choice == "b":
                 self._publish(rt.state, [task_index], f"operator preferred a new path (query {iteration})")
+            elif choice == "fine":
+                self._publish(rt.state, [task_index], f"operator approved the path shown (query {iteration})")
             self._advance(rt)
             return self._notice(rt, "answered")
 
@@ -241,7 +275,13 @@ class SessionService:
         with rt.lock:
             if rt.report is None or rt.report[0] != rt.state.answers:
                 estimate = np.asarray(self._learned(rt, False)["estimate"], dtype=np.float64)
-                rt.report = (rt.state.answers, session_report(rt.state, self._planner(rt.state.config), estimate))
+                cfg = rt.state.config
+                if cfg.cells_m is not None:
+                    rules = self.planners.planner(cfg.spec_id, cfg.spec_version)
+                    report = cells.corrections_report(rt.state, self._planner(cfg), rules, estimate)
+                else:
+                    report = session_report(rt.state, self._planner(cfg), estimate)
+                rt.report = (rt.state.answers, report)
             return rt.report[1]
 
     def accept(self, session_id: str, author: str) -> SpecVersionMsg:
@@ -249,6 +289,8 @@ class SessionService:
         rt = self._runtime(session_id)
         with rt.lock:
             cfg = rt.state.config
+            if cfg.cells_m is not None:
+                return self._accept_cost_map(rt, author)
             estimate: list[float] = list(self._learned(rt, False)["estimate"])  # type: ignore[call-overload]
             version = self.specs.revise(
                 cfg.spec_id,
@@ -259,6 +301,25 @@ class SessionService:
             )
             self._notice(rt, "accepted", version=version.version)
             return version
+
+    def _accept_cost_map(self, rt: Runtime, author: str) -> SpecVersionMsg:
+        """A corrections session's result as rules: its learned penalty areas (:mod:`shared.sessions.cells`)."""
+        cfg = rt.state.config
+        strategy = rt.strategy
+        assert isinstance(strategy, FleetCorrections)
+        base = self.specs.version(cfg.spec_id, cfg.spec_version)
+        geojson, weights = cells.revised_version(base, self._constraints(cfg), strategy.zones(rt.state), cfg.session_id)
+        version = self.specs.write(
+            cfg.spec_id,
+            cfg.spec_version,
+            geojson,
+            weights=weights,
+            lattice=base.lattice.model_copy(update={"features": "length"}),
+            author=author,
+            message=f"learned by session {cfg.session_id} from {len(rt.state.corrections)} correction(s)",
+        )
+        self._notice(rt, "accepted", version=version.version)
+        return version
 
     def sessions(self) -> list[SessionSummary]:
         with self._guard:
@@ -312,6 +373,6 @@ def same_request(a: ls.SessionConfig, b: ls.SessionConfig) -> bool:
         and a.spec_version == b.spec_version
         and a.tasks == b.tasks
         and dict(a.robots) == dict(b.robots)
-        and (a.strategy, a.budget, a.seed, a.subset, a.eps, a.p_hat)
-        == (b.strategy, b.budget, b.seed, b.subset, b.eps, b.p_hat)
+        and (a.strategy, a.budget, a.seed, a.subset, a.eps, a.p_hat, a.cells_m, a.lam)
+        == (b.strategy, b.budget, b.seed, b.subset, b.eps, b.p_hat, b.cells_m, b.lam)
     )

@@ -7,7 +7,16 @@ from typing import Any
 import numpy as np
 
 from shared.contracts.common import ConstraintInfo, TaskMsg
-from shared.contracts.learner import PathView, PosteriorView, QueryView, RegionView, SessionSummary, SessionView
+from shared.contracts.learner import (
+    CostMapView,
+    PathView,
+    PosteriorView,
+    ProposalView,
+    QueryView,
+    RegionView,
+    SessionSummary,
+    SessionView,
+)
 from shared.learning import session as ls
 from shared.planning.task import PlanResult
 
@@ -36,6 +45,8 @@ def params_of(cfg: ls.SessionConfig) -> dict[str, float | int | str]:
         out["eps"] = cfg.eps
     elif cfg.strategy in ("merr", "regret", "regret-incremental"):
         out["p_hat"] = cfg.p_hat
+    elif cfg.cells_m is not None:
+        out.update(cell_m=cfg.cells_m, lam=cfg.lam)
     return out
 
 
@@ -53,10 +64,12 @@ def session_view(state: ls.SessionState, constraints: list[ConstraintInfo], lear
             iteration=q.iteration,
             task_index=q.task_index,
             task_id=cfg.tasks[q.task_index].task_id,
+            kind="single" if q.single else "pair",
             a=path_view(q.a.result, constraints),
-            b=path_view(q.b.result, constraints),
+            b=None if q.single else path_view(q.b.result, constraints),
         )
     posterior = learned.get("posterior")
+    cost_map = learned.get("cost_map")
     return SessionView(
         session_id=cfg.session_id,
         spec_id=cfg.spec_id,
@@ -70,7 +83,7 @@ def session_view(state: ls.SessionState, constraints: list[ConstraintInfo], lear
         done=state.done,
         closed=state.closed,
         pending=pending,
-        estimate=[float(x) for x in learned["estimate"]],
+        estimate=[] if cost_map else [float(x) for x in learned["estimate"]],
         intervals=learned.get("intervals"),
         conflicts=list(learned.get("conflicts", [])),
         posterior=PosteriorView.model_validate(posterior, strict=False) if posterior else None,
@@ -78,6 +91,22 @@ def session_view(state: ls.SessionState, constraints: list[ConstraintInfo], lear
         regions=[RegionView.model_validate(r, strict=False) for r in learned.get("regions", [])],
         constraints=constraints,
         best=[path_view(c.result, constraints) for c in state.best],
+        corrections=[c.iteration for c in state.corrections],
+        versions=[*state.history, cfg.spec_version],
+        proposals=[proposal_view(p) for p in state.proposals],
+        cost_map=CostMapView.model_validate(cost_map, strict=False) if cost_map else None,
+    )
+
+
+def proposal_view(p: ls.Proposed) -> ProposalView:
+    return ProposalView(
+        proposal_id=p.proposal_id,
+        iteration=p.iteration,
+        rule=dict(p.rule),
+        weight=p.weight,
+        cells=p.cells,
+        status=p.status,  # type: ignore[arg-type]
+        spec_version=p.spec_version,
     )
 
 

@@ -84,6 +84,9 @@ class CorrectionSpace(Protocol):
     def cost_map(self) -> CostMap: ...
 
     @property
+    def motion_names(self) -> tuple[str, ...]: ...
+
+    @property
     def n_cells(self) -> int: ...
 
     @property

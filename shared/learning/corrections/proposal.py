@@ -27,7 +27,7 @@ from shapely.geometry import Polygon, box
 
 from shared.errors import InvalidInput
 from shared.learning.comparisons import Comparison, half_spaces
-from shared.learning.corrections.costmap import CorrectionSpace
+from shared.learning.corrections.costmap import CorrectionSpace, CostMap
 from shared.learning.corrections.qp import CorrectionQP, QpOptimal
 from shared.learning.feasible import FeasibleSetLP
 from shared.learning.feedback import HalfSpaces
@@ -84,26 +84,39 @@ def propose_rule(
     if not isinstance(result, QpOptimal):
         return None
     delta = result.w - 1.0
-    top = float(np.abs(delta).max())
-    if top <= 1e-9:
+    groups = moved_groups(features.cost_map, delta, share)
+    if not groups:
         return None
-    cmap = features.cost_map
-    best: tuple[float, IntArray, int] | None = None
+    cells, sign = groups[0]
+    return ProposedRule(cells_polygon(features.cost_map, cells), cells, float(delta[cells].mean()), sign)
+
+
+def moved_groups(cmap: CostMap, delta: FloatArray, share: float) -> list[tuple[IntArray, int]]:
+    """8-connected groups of cells with ``sign * delta_j >= share * max |delta|``, heaviest first.
+
+    Penalty groups (``delta > 0``, sign +1) come before reward groups (sign -1); within a sign,
+    groups are ordered by their total ``|delta|``.
+    """
+    top = float(np.abs(delta).max()) if delta.size else 0.0
+    if top <= 1e-9:
+        return []
+    out: list[tuple[float, IntArray, int]] = []
     for sign in (1, -1):
         moved = np.zeros(cmap.shape, dtype=bool)
         hit = sign * delta >= share * top
         moved[cmap.rc[hit, 0], cmap.rc[hit, 1]] = True
         labels, n = ndimage.label(moved, structure=np.ones((3, 3)))
+        found = []
         for k in range(1, n + 1):
             rows, cols = np.nonzero(labels == k)
-            cells = cmap.lookup[rows, cols]
-            mass = float(np.abs(delta[cells]).sum())
-            if best is None or (sign > 0 and best[2] < 0) or (sign == best[2] and mass > best[0]):
-                best = (mass, np.sort(cells), sign)
-        if best is not None:
-            break  # a penalty group wins over any reward group
-    assert best is not None
-    _, cells, sign = best
+            cells = np.sort(cmap.lookup[rows, cols])
+            found.append((float(np.abs(delta[cells]).sum()), cells, sign))
+        out += sorted(found, key=lambda g: -g[0])
+    return [(cells, sign) for _, cells, sign in out]
+
+
+def cells_polygon(cmap: CostMap, cells: IntArray) -> Polygon:
+    """The union of the cells' squares (each grown by 1 % so that corner neighbours join); the largest part."""
     grow = 0.01 * cmap.cell_m
     (ox, oy), s = cmap.origin, cmap.cell_m
     squares = [
@@ -111,5 +124,23 @@ def propose_rule(
         for r, c in cmap.rc[cells]
     ]
     union = shapely.union_all(squares)
-    polygon = union if isinstance(union, Polygon) else max(union.geoms, key=lambda g: g.area)  # type: ignore[attr-defined]
-    return ProposedRule(polygon, cells, float(delta[cells].mean()), sign)
+    return union if isinstance(union, Polygon) else max(union.geoms, key=lambda g: g.area)  # type: ignore[attr-defined]
+
+
+def penalty_zones(space: CorrectionSpace, w: FloatArray, *, share: float = 0.25, limit: int = 8) -> list[ProposedRule]:
+    """A learned cost map as avoid zones: its ``limit`` heaviest penalty groups (``w_j - 1 > 0``).
+
+    Each zone's weight is the mean ``w_j - 1`` of its cells: the extra seconds per metre the cost
+    map charges inside over the prior ``w = 1``. Rewards (``w_j < 1``) and motion weights have no
+    rule kind and are left out.
+    """
+    if not 0 < share <= 1:
+        raise InvalidInput("share", "a fraction in (0, 1]", share)
+    delta = np.asarray(w, dtype=np.float64) - 1.0
+    if delta.shape != (space.n_cells,):
+        raise InvalidInput("w", f"one weight per cell ({space.n_cells})", delta.shape)
+    groups = [(c, s) for c, s in moved_groups(space.cost_map, np.maximum(delta, 0.0), share) if s > 0]
+    return [
+        ProposedRule(cells_polygon(space.cost_map, cells), cells, float(delta[cells].mean()), 1)
+        for cells, _ in groups[:limit]
+    ]

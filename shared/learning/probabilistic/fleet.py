@@ -33,6 +33,17 @@ def row(r: PlanResult) -> FloatArray:
     return np.array([*r.phi, r.travel_time])
 
 
+def observe_corrections(learner: Learner, state: SessionState, answers: int | None = None) -> None:
+    """A correction ``Q`` of the shown paths ``P^i`` is one observation "``Q`` over ``P^i``" per path:
+    the likelihood terms ``p^QA`` and ``p^QB`` of 10.2. A correction no prior weight explains
+    (``explained`` false) waits for a modification of the specification, as in the feasible set."""
+    last = state.answers if answers is None else answers
+    for c in state.corrections:
+        if c.iteration <= last and c.explained:
+            for s in c.shown:
+                learner.observe(row(c.q.result), row(s.result))
+
+
 @dataclass
 class TaskPool:
     """One task's candidates (by equivalence class) and the weights planned or shown for it."""
@@ -99,6 +110,7 @@ class FleetProbabilistic:
                 learner.observe(row(a.result), row(b.result))
             elif choice == "b":
                 learner.observe(row(b.result), row(a.result))
+        observe_corrections(learner, state, answers)
         return learner
 
     def _status_learner(self, state: SessionState) -> Learner:

@@ -91,6 +91,22 @@ def _examples() -> dict[type[Contract], Contract]:
         regions=[ln.RegionView(task_id="t", posterior=0.7, travel_time=4.0, weights=[1.0, 2.0])],
         constraints=[info],
         best=[path],
+        corrections=[1],
+        versions=[1, 2],
+        proposals=[
+            ln.ProposalView(
+                proposal_id=1,
+                iteration=1,
+                rule={"type": "Feature"},
+                weight=2.5,
+                cells=4,
+                status="open",
+                spec_version=None,
+            )
+        ],
+        cost_map=ln.CostMapView(
+            origin=[0.0, 0.0], cell_m=1.0, shape=[1, 2], rc=[[0, 0], [0, 1]], w=[1.0, 3.0], motions=["fwd"], u=[1.0]
+        ),
     )
     brief = ln.PathBrief(travel_time=4.0, violations=[], poses=[[0.0, 0.0]])
     record = ln.RobotRecord(
@@ -143,6 +159,14 @@ def _examples() -> dict[type[Contract], Contract]:
         pl.EvaluateReply(paths=[pl.EvaluatedPath(task_id="t", travel_time=4.0, phi=r.phi, cost=None)]),
         pl.Entropy(spec=ref, weights=np.array([[0.0, 0.0]])),
         pl.EntropyReply(ratios=[1.0, 1.25]),
+        pl.Snap(spec=ref, task=task, weights=np.array([1.0, 2.0]), via=np.array([[1.0, 0.5]])),
+        pl.SnapReply(result=result),
+        pl.CostMapGet(spec=pl.SpecRef(spec_id="wh", spec_version=1, cells_m=0.5)),
+        pl.CostMapMsg(origin=[0.0, -1.0], cell_m=0.5, shape=[2, 3], rc=np.array([[0, 1], [1, 2]]), motions=["fwd"]),
+        ln.SessionCorrect(session_id="s1", iteration=2, correction=ln.CorrectionMsg(drawn=np.ones((2, 2)), of="b")),
+        ln.CorrectionPreview(session_id="s1", iteration=2, task_id="t", path=path, edges=[0, 3], explained=False),
+        ln.SessionModify(session_id="s1", spec_version=3, author="ann"),
+        ln.ProposalDecide(session_id="s1", proposal_id=1, decision="edit", rule={"type": "Feature"}, author="ann"),
         ln.SessionCreate(spec_id="wh", tasks=[task], strategy="merr", p_hat=0.9, robots={"t": ["r1"]}),
         view,
         ln.SessionStatus(session_id="s1", detail=True),

@@ -1,0 +1,92 @@
+"""Learning from corrections as a fleet session's strategy (``corrections``, thesis Algorithm 7).
+
+The session needs no initial specification: it plans on the lattice's cost-map cells and motion
+primitives (features of thesis 9.1, planner weights ``v = [w, u - 1]``, prior ``w = u = 1``).
+Each query shows one path, the current optimum ``P^k`` of a task sampled uniformly from the
+active set ``Z`` (line 5); the operator corrects it or answers ``fine`` (line 7: the task leaves
+``Z``). A correction adds the half-space of eq. 9.10 and the QP of eqs. 9.11-9.12 gives the new
+weights (line 11).
+
+The learning state is folded from the session's answers (:class:`CorrectionsLearner` over the
+logged shown paths and corrections), each answer once, so a restarted learner rebuilds it from
+the log. ``Z`` is Algorithm 7's active set plus every task found fine whose optimum under the
+current weights is no longer the path approved (:meth:`CorrectionsLearner.revisit`, planned when
+the next query is chosen): the session ends when every task's optimal path was approved.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from shared.errors import InvalidInput
+from shared.learning.corrections.costmap import CorrectionSpace
+from shared.learning.corrections.learner import CorrectionsLearner, CorrectionsState, Shown
+from shared.learning.corrections.proposal import ProposedRule, penalty_zones
+from shared.learning.state import Candidate, Query, SessionState
+from shared.planning.protocol import Planner
+
+FloatArray = npt.NDArray[np.float64]
+NAME = "corrections"
+
+
+class FleetCorrections:
+    """The ``Strategy`` of a corrections session: one object per session, its QP warm between answers."""
+
+    name = NAME
+
+    def __init__(self, space: CorrectionSpace, *, lam: float, eps: float) -> None:
+        self.space = space
+        self.learner = CorrectionsLearner(space, method="qp", lam=lam, eps=eps)
+        self._state: CorrectionsState | None = None
+        self._folded = 0
+
+    def learned(self, state: SessionState) -> CorrectionsState:
+        """Algorithm 7's state after the session's answers (each answer folded once)."""
+        if self._state is None or self._folded > state.answers:
+            self._state, self._folded = self.learner.start(len(state.config.tasks)), 0
+        fixes = {c.iteration: c for c in state.corrections}
+        for it in range(self._folded + 1, state.answers + 1):
+            task, a, _, choice = state.answered[it - 1]
+            q = fixes[it].q.result if choice == "correct" else None
+            self._state = self.learner.update(self._state, Shown(it, task, a.result), q)
+            self._folded = it
+        return self._state
+
+    def propose(self, state: SessionState, planner: Planner) -> Query | None:
+        """Line 5: the optimum under ``[w^k, u^k]`` of a task sampled from ``Z`` (None: ``Z`` is empty)."""
+        if planner.dim != self.space.dim:
+            raise InvalidInput("planner", f"a planner over the {self.space.dim} cells and primitives", planner.dim)
+        cfg = state.config
+        active = self.learner.revisit(self.learned(state), planner, cfg.tasks)
+        rng = np.random.default_rng([cfg.seed, state.answers + 1])
+        shown = self.learner.propose(active, planner, cfg.tasks, rng)
+        if shown is None:
+            return None
+        c = Candidate(active.weights(), shown.path)
+        return Query(state.answers + 1, shown.task_index, c, c, single=True)
+
+    def final_weights(self, state: SessionState) -> FloatArray:
+        """The planner weights ``[w, u - 1]`` of the current estimate."""
+        return self.learned(state).weights()
+
+    def summary(self, state: SessionState, *, detail: bool = False) -> dict[str, object]:
+        """The learned cost map and motion weights, and the corrections set aside as contradictory."""
+        s = self.learned(state)
+        cm = self.space.cost_map
+        cost_map: dict[str, Any] = {
+            "origin": list(cm.origin),
+            "cell_m": cm.cell_m,
+            "shape": list(cm.shape),
+            "rc": cm.rc.tolist(),
+            "w": s.w.tolist(),
+            "motions": list(self.space.motion_names),
+            "u": s.u.tolist(),
+        }
+        return {"conflicts": list(s.dropped), "cost_map": cost_map}
+
+    def zones(self, state: SessionState) -> list[ProposedRule]:
+        """The learned penalty areas, each one polygon with its weight in s per m (:func:`penalty_zones`)."""
+        return penalty_zones(self.space, self.learned(state).w)

@@ -1,0 +1,134 @@
+"""Sessions of the corrections strategy (thesis chapter 9) in the session application.
+
+Such a session learns on the lattice's cost-map cells and motion primitives, not on its spec's
+rules: it plans through the planner port with ``cells_m`` (weights ``v = [w, u - 1]``, prior
+``w = u = 1``). What the operator sees is still said in the spec's terms: the paths shown are
+evaluated under the spec version's rules for their durations and the rules they break.
+
+**Its result as a specification.** On accept, the learned cost map becomes rules: each of its
+heaviest connected groups of penalised cells (``w_j - 1`` at least a quarter of the largest)
+is one ``avoid_zone`` polygon whose weight is the group's mean ``w_j - 1``: seconds per metre
+driven inside, so the written version measures violations in metres (lattice features
+``length``). The version keeps the base version's rules (with their learned weights, else
+their initial ones) and adds the zones; robots planned on it avoid the zones as the cost map
+says. Rewards (``w_j < 1``) and motion weights (``u``) have no rule kind and are not written,
+so only a base without rules, or one already measured in metres, can be revised this way.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from shared.contracts.common import ConstraintInfo
+from shared.contracts.learner import BeforeAfter, SessionReport, TaskReport
+from shared.contracts.store import SpecVersionMsg
+from shared.errors import InvalidInput
+from shared.learning.corrections.costmap import CostMapSpace, planner_weights
+from shared.learning.corrections.proposal import ProposedRule
+from shared.learning.session import Candidate, Query, SessionState
+from shared.rules.geojson import rule_to_feature
+from shared.sessions.ports import FloatArray, SessionPlanner
+from shared.sessions.report import path_brief
+
+
+def check_base(table: list[ConstraintInfo], version: SpecVersionMsg) -> None:
+    """A corrections session revises a specification without rules or one measured in metres."""
+    if table and version.lattice.features != "length":
+        raise InvalidInput(
+            "spec_id",
+            "for the corrections strategy a specification without rules, or one measuring violations in "
+            "metres (lattice features 'length'): the learned cost map is in seconds per metre",
+            f"{version.spec_id} version {version.version} ({version.lattice.features})",
+        )
+
+
+def prior(space: CostMapSpace) -> FloatArray:
+    """``v0 = [w0, u0 - 1]`` with ``w0 = u0 = 1`` (Algorithm 7, line 1)."""
+    return planner_weights(np.ones(space.n_cells), np.ones(space.n_motions))
+
+
+def bounds(space: CostMapSpace) -> tuple[FloatArray, FloatArray]:
+    """``v >= 0`` (``w >= 0``, ``u >= 1``, eq. 9.7), no upper bound."""
+    return np.zeros(space.dim), np.full(space.dim, np.inf)
+
+
+def in_rules(state: SessionState, rules: SessionPlanner) -> SessionState:
+    """The session with its best and pending paths' features under the spec's rules (what views show)."""
+    q = state.pending
+    cands = [*state.best, *(q.paths if q is not None else ())]
+    if rules.dim == 0:
+        evaluated = [np.zeros(0) for _ in cands]
+    else:
+        evaluated = [e.phi for e in rules.evaluate([c.result for c in cands])]
+    shown = []
+    for c, phi in zip(cands, evaluated, strict=True):
+        r = c.result
+        shown.append(Candidate(c.weights, replace(r, phi=phi, cost=r.travel_time)))
+    best = tuple(shown[: len(state.best)])
+    pending = None
+    if q is not None:
+        a = shown[len(state.best)]
+        pending = Query(q.iteration, q.task_index, a, shown[-1] if not q.single else a, q.single)
+    return replace(state, best=best, pending=pending)
+
+
+def revised_version(
+    base: SpecVersionMsg, table: list[ConstraintInfo], zones: list[ProposedRule], session_id: str
+) -> tuple[dict[str, Any], list[float]]:
+    """GeoJSON and weights of the revised specification (see the module): the base's rules and weights
+    (their initial weights when it has none) followed by one avoid zone per learned penalty area."""
+    if not zones:
+        raise InvalidInput("session", "a learned penalty area to write (every correction so far is a reward or none)")
+    features = [
+        rule_to_feature(z.to_rule(f"{session_id}-area-{k}", f"Learned by session {session_id}"))
+        for k, z in enumerate(zones, start=1)
+    ]
+    geojson = {**base.geojson, "features": [*base.geojson.get("features", []), *features]}
+    kept = list(base.weights) if base.weights is not None else [c.initial for c in table]
+    return geojson, [*kept, *(z.weight for z in zones)]
+
+
+def corrections_report(
+    state: SessionState, cells: SessionPlanner, rules: SessionPlanner, estimate: FloatArray
+) -> SessionReport:
+    """Thesis 5.2.4 figures of a corrections session: "before" the spec's rules obeyed (its initial
+    weights), "after" the learned cost map; durations in s, violations of the spec's rules."""
+    constraints = rules.constraints().constraints
+    tasks = list(state.config.tasks)
+    w0 = np.array([c.initial for c in constraints], dtype=np.float64)
+    before, fastest = rules.plan_batch(tasks, np.vstack([w0, np.zeros(rules.dim)]))
+    [after] = cells.plan_batch(tasks, estimate[None, :])
+    if rules.dim:
+        after_phi = [e.phi for e in rules.evaluate(after)]
+        eta_before = rules.entropy_ratios(w0[None, :])[0]
+    else:
+        after_phi, eta_before = [np.zeros(0) for _ in after], 1.0
+    [eta_after] = cells.entropy_ratios(estimate[None, :])
+    fast = float(np.mean([r.travel_time for r in fastest]))
+    rows, converged = [], 0
+    for t, b, a, phi, best in zip(tasks, before, after, after_phi, state.best, strict=True):
+        converged += a.equivalent_to(best.result, tol=1e-6)
+        shown_after = replace(a, phi=phi)
+        changed = not np.array_equal(a.edges, b.edges)
+        rows.append(
+            TaskReport(
+                task_id=t.task_id,
+                before=path_brief(b, constraints),
+                after=path_brief(shown_after, constraints),
+                changed=changed,
+            )
+        )
+    return SessionReport(
+        session_id=state.config.session_id,
+        iteration=state.answers,
+        time_ratio=BeforeAfter(
+            before=float(np.mean([r.travel_time for r in before])) / fast,
+            after=float(np.mean([r.travel_time for r in after])) / fast,
+        ),
+        entropy_ratio=BeforeAfter(before=eta_before, after=eta_after),
+        tasks=rows,
+        tasks_converged=converged,
+    )
