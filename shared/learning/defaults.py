@@ -46,6 +46,3 @@ LAMBDA = 0.5
 
 CORRECTION_EPS = 0.01
 """eps of thesis eq. 9.10: how much cheaper a correction is than the path it corrects (cost units)."""
-
-PROPOSAL_CELL_M = 1.0
-"""Side of the cost-map cells a rule is proposed on from an unexplained correction (10.2), metres."""

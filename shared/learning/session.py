@@ -207,6 +207,12 @@ def cost_map_space(m: CostMapMsg) -> CostMapSpace:
     )
 
 
+def query_key(state: SessionState, iteration: int) -> str:
+    """The idempotency key of query ``iteration``: a modification withdraws a pending query, and the
+    query posed again under the new version is another event (``query:<i>:<modifications>``)."""
+    return f"query:{iteration}" if not state.history else f"query:{iteration}:{len(state.history)}"
+
+
 def query_event(q: Query) -> QueryEvent:
     b = None if q.single else candidate_msg(q.b)
     return QueryEvent(iteration=q.iteration, task_index=q.task_index, a=candidate_msg(q.a), b=b)

@@ -6,13 +6,17 @@ rules: it plans through the planner port with ``cells_m`` (weights ``v = [w, u -
 evaluated under the spec version's rules for their durations and the rules they break.
 
 **Its result as a specification.** On accept, the learned cost map becomes rules: each of its
-heaviest connected groups of penalised cells (``w_j - 1`` at least a quarter of the largest)
-is one ``avoid_zone`` polygon whose weight is the group's mean ``w_j - 1``: seconds per metre
-driven inside, so the written version measures violations in metres (lattice features
-``length``). The version keeps the base version's rules (with their learned weights, else
-their initial ones) and adds the zones; robots planned on it avoid the zones as the cost map
-says. Rewards (``w_j < 1``) and motion weights (``u``) have no rule kind and are not written,
-so only a base without rules, or one already measured in metres, can be revised this way.
+heaviest connected groups of penalised cells (``w_j - 1`` at least a quarter of the largest;
+cells a correction drives in are left out) is one ``avoid_zone`` polygon, measured in metres
+(the written version's lattice features are ``length``). The QP's cell weights are the least
+change that explains the corrections *together with* the other cells and the motion weights,
+which rules cannot carry, so each zone's weight is fitted instead: the least seconds per metre
+inside under which every correction stays cheaper than the path it corrected
+(:func:`shared.learning.corrections.fleet.fit_zone_weights`). The version keeps the base
+version's rules (with their learned weights, else their initial ones) and adds the zones, so
+robots planned on it drive the corrections. Rewards (``w_j < 1``) and motion weights (``u``)
+have no rule kind and are not written; only a base without rules, or one already measured in
+metres, can be revised this way.
 """
 
 from __future__ import annotations

@@ -13,8 +13,8 @@ or modify the specification:
   ``Q`` cheaper than every shown path (otherwise its likelihood is at most ``1 - p_hat`` per term
   under every weight, "negligible"); the corrections strategy's cost map explains every
   correction. An unexplained correction is kept, its rows wait, and a rule is proposed: the QP
-  of eqs. 9.11-9.12 on a cost map of ``PROPOSAL_CELL_M`` cells, the connected group of cells it
-  moved as one avoid zone (:mod:`shared.learning.corrections.proposal`).
+  of eqs. 9.11-9.12 on a cost map with cells of the lattice's step, the connected group of
+  cells it moved as one avoid zone (:mod:`shared.learning.corrections.proposal`).
 * **modify** — the session continues under another version of its spec on the same lattice:
   every path is re-evaluated by the planner workers and the results logged
   (:class:`~shared.contracts.log.ModificationEvent`), so replay needs no planning; the strategy
@@ -191,10 +191,13 @@ class SessionFeedback:
         state = rt.state
         cfg = state.config
         fix = next(c for c in state.corrections if c.iteration == iteration)
-        cells = self.s.planners.planner(cfg.spec_id, cfg.spec_version, cells_m=defaults.PROPOSAL_CELL_M)
+        step = self.s.planners.planner(cfg.spec_id, cfg.spec_version).constraints().lattice.step_m
+        cells = self.s.planners.planner(cfg.spec_id, cfg.spec_version, cells_m=step)
         x = [e.phi for e in cells.evaluate([fix.q.result, *(p.result for p in fix.shown)])]
         space = ls.cost_map_space(cells.cost_map())
-        found = propose_rule(space, [(p, x[0]) for p in x[1:]], lam=defaults.LAMBDA, eps=defaults.CORRECTION_EPS)
+        pairs = [(p, x[0]) for p in x[1:]]
+        keep_out = fix.q.result.poses[:, :2]  # the rule must not charge the correction itself
+        found = propose_rule(space, pairs, lam=defaults.LAMBDA, eps=defaults.CORRECTION_EPS, keep_out=keep_out)
         if found is None or found.sign < 0:
             return
         pid = len(state.proposals) + 1
@@ -219,7 +222,7 @@ class SessionFeedback:
         rt = self.s._runtime(session_id)
         with rt.lock:
             self._modify(rt, spec_version, author, proposal)
-            self.s._advance(rt)
+            self.s._ensure_pending(rt)
             return self.s._notice(rt, "modified", version=spec_version)
 
     def _modify(self, rt: Runtime, spec_version: int, author: str, proposal: Decided | None) -> None:
@@ -296,8 +299,12 @@ class SessionFeedback:
                 return self.s._notice(rt, "decided")
             if decision == "edit" and rule is None:
                 raise InvalidInput("rule", "the edited rule (a GeoJSON Feature)")
-            feature = dict(p.rule) if decision == "accept" else dict(rule or {})
-            rule_from_feature(0, feature, None)  # refused here, with its field, before anything is written
+            feature = dict(p.rule) if decision == "accept" else _plain(dict(rule or {}))
+            try:  # refused here, with its field, before anything is written
+                rule_from_feature(0, feature, None)
+            except InvalidInput as exc:
+                field = "rule" + (exc.field or "").removeprefix("features[0]")
+                raise InvalidInput(field, exc.expected or "a rule", exc.got) from None
             base = self.s.specs.version(cfg.spec_id, cfg.spec_version)
             geojson = {**base.geojson, "features": [*base.geojson.get("features", []), feature]}
             message = f"rule proposed by learning session {session_id} (query {p.iteration}), {decision}ed"
@@ -305,7 +312,7 @@ class SessionFeedback:
                 cfg.spec_id, cfg.spec_version, geojson, weights=None, lattice=None, author=author, message=message
             )
             self._modify(rt, v.version, author, (proposal_id, decision))
-            self.s._advance(rt)
+            self.s._ensure_pending(rt)
             return self.s._notice(rt, "decided", version=v.version)
 
 

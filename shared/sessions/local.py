@@ -68,7 +68,7 @@ class LocalPlanner:
         self._reply = ConstraintsReply(
             map_hash=map_hash,
             lattice=lattice,
-            constraints=constraint_table(planner.features, spec),
+            constraints=[] if cells is not None else constraint_table(planner.features, spec),
             stats=LatticeStats(
                 states=planner.graph.n_states,
                 edges=planner.graph.n_edges,

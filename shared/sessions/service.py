@@ -155,7 +155,7 @@ class SessionService:
         if q is None:
             self._close(rt, "no new path: every path the strategy can find was shown already")
             return
-        self._append(sid, f"query:{q.iteration}", "query", ls.query_event(q))
+        self._append(sid, ls.query_key(state, q.iteration), "query", ls.query_event(q))
         rt.state = ls.pose_query(state, q)
 
     def _close(self, rt: Runtime, reason: str) -> None:

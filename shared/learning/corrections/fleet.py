@@ -16,14 +16,17 @@ the next query is chosen): the session ends when every task's optimal path was a
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from scipy.optimize import linprog
 
 from shared.errors import InvalidInput
 from shared.learning.corrections.costmap import CorrectionSpace
-from shared.learning.corrections.learner import CorrectionsLearner, CorrectionsState, Shown
+from shared.learning.corrections.learner import Correction, CorrectionsLearner, CorrectionsState, Shown
 from shared.learning.corrections.proposal import ProposedRule, penalty_zones
 from shared.learning.state import Candidate, Query, SessionState
 from shared.planning.protocol import Planner
@@ -88,5 +91,47 @@ class FleetCorrections:
         return {"conflicts": list(s.dropped), "cost_map": cost_map}
 
     def zones(self, state: SessionState) -> list[ProposedRule]:
-        """The learned penalty areas, each one polygon with its weight in s per m (:func:`penalty_zones`)."""
-        return penalty_zones(self.space, self.learned(state).w)
+        """The learned penalty areas as rules, each one polygon with one weight in s per m.
+
+        The areas are :func:`penalty_zones` of the learned ``w``, left out the cells a correction
+        drives in; their weights are fitted by :func:`fit_zone_weights` (the QP's cell weights are
+        the least change that makes each correction cheaper *with* the other cells and the motion
+        weights, which rules cannot carry).
+        """
+        s = self.learned(state)
+        kept = [c for c in s.corrections if c.iteration not in s.dropped]
+        used = np.zeros(self.space.n_cells, dtype=bool)
+        for c in kept:
+            used |= self.space.split(c.x_q)[0] > 0
+        zones = penalty_zones(self.space, np.where(used, np.minimum(s.w, 1.0), s.w))
+        return fit_zone_weights(self.space, zones, kept, self.learner.eps)
+
+
+def fit_zone_weights(
+    space: CorrectionSpace, zones: list[ProposedRule], corrections: Sequence[Correction], eps: float
+) -> list[ProposedRule]:
+    """Zone weights ``omega >= 0`` (s per m inside) under which each correction stays cheaper, by LP.
+
+    A zone's feature of a path is its metres in the zone's cells, ``z_k(P) = sum_{j in k} phi_j(P)``
+    (eq. 9.3), and ``t(P) = sum_l eta_l(P)`` (each edge is one primitive, eq. 9.4). The LP is
+
+        min  sum_k omega_k + M sum_i s_i
+        s.t. (z(Q_i) - z(P_i)) . omega - s_i <= t(P_i) - t(Q_i) - eps,   0 <= omega <= 100,  s >= 0,
+
+    the least weights making every correction ``Q_i`` cheaper than its shown path ``P_i`` under the
+    zones alone (eq. 9.10 with one weight per zone), a correction the zones cannot explain paying
+    ``M = 1000`` per second it misses by. Zones left at weight 0 are dropped.
+    """
+    if not zones or not corrections:
+        return []
+    z = np.array([[space.split(x)[0][zone.cells].sum() for zone in zones] for c in corrections for x in (c.x_p, c.x_q)])
+    t = np.array([space.split(x)[1].sum() for c in corrections for x in (c.x_p, c.x_q)])
+    zp, zq, tp, tq = z[0::2], z[1::2], t[0::2], t[1::2]
+    k, n = len(zones), len(corrections)
+    cost = np.concatenate([np.ones(k), np.full(n, 1000.0)])
+    a_ub = np.hstack([zq - zp, -np.eye(n)])
+    res = linprog(cost, A_ub=a_ub, b_ub=tp - tq - eps, bounds=[(0.0, 100.0)] * k + [(0.0, None)] * n, method="highs")
+    if res.status != 0 or res.x is None:
+        return []
+    omega = np.asarray(res.x[:k], dtype=np.float64)
+    return [replace(zone, weight=float(w)) for zone, w in zip(zones, omega, strict=True) if w > 1e-9]

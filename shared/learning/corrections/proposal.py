@@ -7,11 +7,13 @@ the half-spaces ``(phi(Q) - phi(P^i)) w <= t(P^i) - t(Q) - eps`` (eq. 4.5) is no
 If it is empty, the correction is learned on the cost map instead (the QP of eqs. 9.11-9.12 from
 ``w = 1``, motion weights fixed at 1 since they are no rule of the specification), and the cells
 whose weight moved form the proposal: cells with ``|w_j - 1|`` at least ``share`` of the largest
-move, grouped into 8-connected components; the component with the largest total increase (a
-penalty; a reward only if nothing increased) becomes one polygon (the union of its cells, each
-grown by 1 % so that cells touching at a corner join) with one weight, the mean ``w_j - 1`` of its
-cells: the extra cost per metre driven inside, i.e. the weight of an ``avoid_zone`` measured in
-metres (feature mode ``length``).
+move, grouped into 8-connected components, leaving out penalised cells the correction itself
+drives in and rewarded cells it does not (such a rule would not favour it); the component with
+the largest total increase (a penalty; a reward only if nothing increased) becomes one polygon
+(the union of its cells, each grown by 1 % so that cells touching at a corner join, minus small
+disks around the correction's states, which may lie on a cell's corner) with one weight, the
+mean ``w_j - 1`` of its cells: the extra cost per metre driven inside, i.e. the weight of an
+``avoid_zone`` measured in metres (feature mode ``length``).
 """
 
 from __future__ import annotations
@@ -66,11 +68,13 @@ def propose_rule(
     lam: float = 0.5,
     eps: float = 0.01,
     share: float = 0.25,
+    keep_out: FloatArray | None = None,
 ) -> ProposedRule | None:
     """The rule that explains ``corrections`` (pairs ``(x_P, x_Q)`` of correction features), or None.
 
     ``x = [phi, eta]`` as planned by the correction features' planner. Motion weights stay 1, so a
-    row reads ``(phi(Q) - phi(P)) w <= -eps - (eta(Q) - eta(P)) . 1``.
+    row reads ``(phi(Q) - phi(P)) w <= -eps - (eta(Q) - eta(P)) . 1``. ``keep_out``: points (x, y
+    in m, e.g. the correction's states) the polygon must not contain, not even on its boundary.
     """
     if not corrections:
         raise InvalidInput("corrections", "at least one (shown, corrected) pair")
@@ -84,11 +88,21 @@ def propose_rule(
     if not isinstance(result, QpOptimal):
         return None
     delta = result.w - 1.0
+    used = np.any(np.vstack([q[:m] for _, q in corrections]) > 0, axis=0)  # cells a correction drives in
+    delta = np.where((delta > 0) & used, 0.0, delta)  # a penalty there would charge the correction too
+    delta = np.where((delta < 0) & ~used, 0.0, delta)  # a reward elsewhere would not favour it
     groups = moved_groups(features.cost_map, delta, share)
     if not groups:
         return None
     cells, sign = groups[0]
-    return ProposedRule(cells_polygon(features.cost_map, cells), cells, float(delta[cells].mean()), sign)
+    polygon = cells_polygon(features.cost_map, cells)
+    if keep_out is not None and len(keep_out):
+        holes = shapely.MultiPoint(np.asarray(keep_out, dtype=np.float64)[:, :2]).buffer(
+            0.02 * features.cost_map.cell_m
+        )
+        cut = polygon.difference(holes)
+        polygon = cut if isinstance(cut, Polygon) else max(cut.geoms, key=lambda g: g.area)  # type: ignore[attr-defined]
+    return ProposedRule(polygon, cells, float(delta[cells].mean()), sign)
 
 
 def moved_groups(cmap: CostMap, delta: FloatArray, share: float) -> list[tuple[IntArray, int]]:
