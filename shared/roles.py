@@ -20,6 +20,7 @@ ACTIONS: dict[str, tuple[Role, ...]] = {
     "plan": ("admin", "fleet-manager", "operator"),
     "session.create": ("admin", "fleet-manager", "operator"),
     "session.answer": ("admin", "operator"),
+    "session.modify": ("admin", "fleet-manager", "operator"),
 }
 DESCRIPTIONS = {
     "read": "see maps, specifications, sessions, robots",
@@ -30,6 +31,7 @@ DESCRIPTIONS = {
     "plan": "plan paths",
     "session.create": "start learning sessions",
     "session.answer": "answer queries",
+    "session.modify": "change a session's specification mid-session",
 }
 
 

@@ -22,7 +22,7 @@ from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, generate_l
 from pydantic import ValidationError
 from starlette.exceptions import HTTPException
 
-from services.gateway import routes_imports, routes_sessions, routes_specs, routes_ui
+from services.gateway import routes_feedback, routes_imports, routes_sessions, routes_specs, routes_ui
 from services.gateway.auth import Unauthorized
 from services.gateway.bus import GatewayBus
 from services.gateway.config import GatewayConfig
@@ -151,4 +151,5 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus]) -> Fas
     app.include_router(routes_specs.router)
     app.include_router(routes_imports.router)
     app.include_router(routes_sessions.router)
+    app.include_router(routes_feedback.router)
     return app

@@ -94,11 +94,52 @@ class CreateSession(Strict):
     seed: int | None = Field(None, ge=0, le=2**32 - 1, description=f"default {defaults.SEED}")
     p_hat: float | None = Field(None, description=f"assumed accuracy in (0.5, 1], default {defaults.P_HAT}")
     eps: float | None = Field(None, description=f"seconds (eq. 4.5), default {defaults.EPS_S}")
+    cell_m: float | None = Field(None, description=f"corrections: cost-map cell side in m, default {defaults.CELL_M}")
+    lam: float | None = Field(None, description=f"corrections: lambda of eq. 9.12, default {defaults.LAMBDA}")
+
+
+Point = tuple[float, float]
+
+
+class CorrectionIn(Strict):
+    """A correction of the pending query: exactly one of ``via``, ``drawn`` or ``edges``."""
+
+    via: list[Point] | None = Field(
+        None, max_length=500, description="[[x, y], ...] m: the path passes these in order (snapped to the lattice)"
+    )
+    drawn: list[Point] | None = Field(
+        None, max_length=500, description="[[x, y], ...] m: a drawn sub-path, joined to the shown path `of`"
+    )
+    of: Literal["a", "b"] = Field("a", description="the shown path a drawn sub-path is joined to")
+    edges: list[int] | None = Field(None, max_length=100_000, description="a previewed path: its `edges`, sent back")
 
 
 class AnswerIn(Strict):
+    """An answer: a ``choice`` (``a``, ``b``, ``same``; ``fine`` when one path is shown) or a ``correction``."""
+
     iteration: int = Field(ge=1, le=2**31)
-    choice: Literal["a", "b", "same"]
+    choice: Literal["a", "b", "same", "fine"] | None = None
+    correction: CorrectionIn | None = None
+
+
+class PreviewIn(Strict):
+    iteration: int = Field(ge=1, le=2**31)
+    correction: CorrectionIn
+
+
+class ModificationIn(Strict):
+    """The specification the session continues under: a version written already (``spec_version``),
+    or a new one written now from ``base_version`` with ``geojson`` (as POST /specs/{id}/versions)."""
+
+    spec_version: int | None = Field(None, ge=1, le=2**53)
+    base_version: int | None = Field(None, ge=1, le=2**53)
+    geojson: dict[str, Any] | None = None
+    message: str = Field("", max_length=2000)
+
+
+class ProposalDecisionIn(Strict):
+    decision: Literal["accept", "edit", "reject"]
+    rule: dict[str, Any] | None = Field(None, description="edit: the proposed rule as edited (a GeoJSON Feature)")
 
 
 # -- replies that exist only over HTTP -------------------------------------------------------

@@ -11,6 +11,7 @@ from services.gateway.models import (
     AnswerIn,
     Assignments,
     AssignmentsReply,
+    CorrectionIn,
     CreateSession,
     PendingQuery,
     PlanIn,
@@ -22,6 +23,7 @@ from services.gateway.models import (
 from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import store as st
+from shared.contracts.base import validate
 from shared.contracts.common import TaskMsg
 from shared.errors import InvalidInput, NotFound
 from shared.learning import defaults
@@ -30,6 +32,12 @@ from shared.planning.task import Pose, Task
 from shared.sessions.views import path_view
 
 router = APIRouter()
+
+
+def correction_msg(c: CorrectionIn) -> ln.CorrectionMsg:
+    """The bus form of a correction (arrays checked; problems named under ``correction``)."""
+    doc = {"via": c.via, "drawn": c.drawn, "of": c.of, "edges": c.edges}
+    return validate(ln.CorrectionMsg, {k: v for k, v in doc.items() if v is not None}, ("correction",))
 
 
 def resolve_tasks(bus: GatewayBus, map_hash: str, tasks: list[TaskIn], field: str = "tasks") -> list[Task]:
@@ -151,6 +159,8 @@ def create_session(request: Request, body: CreateSession, user: Starter) -> ln.S
         seed=body.seed,
         p_hat=body.p_hat,
         eps=body.eps,
+        cell_m=body.cell_m,
+        lam=body.lam,
     )
     return bus.learner(ops.SESSION_CREATE, req)
 
@@ -204,11 +214,22 @@ def pending_query(request: Request, session_id: str, user: PlanUser) -> PendingQ
 @router.post(
     "/sessions/{session_id}/answers",
     tags=["sessions"],
-    summary="Answer the pending query: a, b or same; the reply is the session with its next query",
-    description=roles_doc("session.answer") + " 409 for a query not pending or a different answer to an answered one.",
+    summary="Answer the pending query: a choice (a, b, same; fine for one path) or a correction; the reply "
+    "is the session with its next query",
+    description=roles_doc("session.answer")
+    + " Exactly one of `choice` and `correction`. 409 for a query not pending or a different answer to an answered"
+    " one; an unexplained correction adds a proposed rule to the session's `proposals`.",
     response_model=ln.SessionView,
 )
 def answer(request: Request, session_id: str, body: AnswerIn, user: Answerer) -> ln.SessionView:
+    if (body.choice is None) == (body.correction is None):
+        raise InvalidInput("choice", "exactly one of choice and correction")
+    if body.correction is not None:
+        fix = ln.SessionCorrect(
+            session_id=session_id, iteration=body.iteration, correction=correction_msg(body.correction)
+        )
+        return request.app.state.bus.learner(ops.SESSION_CORRECT, fix)  # type: ignore[no-any-return]
+    assert body.choice is not None
     req = ln.SessionAnswer(session_id=session_id, iteration=body.iteration, choice=body.choice)
     return request.app.state.bus.learner(ops.SESSION_ANSWER, req)  # type: ignore[no-any-return]
 
