@@ -8,7 +8,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from shared.contracts.common import ConstraintInfo, LatticeSettings, PointOfInterestMsg
-from shared.contracts.learner import PathView, QueryView, RegionView
+from shared.contracts.learner import CostMapView, PathView, QueryView, RegionView
 from shared.contracts.store import AssignmentMsg, SpecVersionMsg
 from shared.learning import defaults
 from shared.learning.registry import NAMES
@@ -205,6 +205,9 @@ class RevisedSpec(Strict):
     conflicts: list[int]
     regions: list[RegionView] = Field(default_factory=list, description="MERR: the most likely paths per task")
     rules: list[RuleWeight]
+    cost_map: CostMapView | None = Field(
+        default=None, description="the corrections strategy: learned cell and motion weights"
+    )
 
 
 class Me(Strict):

@@ -246,6 +246,17 @@ def revised_spec(request: Request, session_id: str, user: Reader) -> RevisedSpec
         ops.SESSION_STATUS, ln.SessionStatus(session_id=session_id, detail=True)
     )
     broken = {label for p in s.best for label in p.violations}
+    if s.cost_map is not None:  # the corrections strategy learns cells, not rule weights: see cost_map
+        return RevisedSpec(
+            session_id=session_id,
+            spec_id=s.spec_id,
+            spec_version=s.spec_version,
+            iteration=s.iteration,
+            strategy=s.strategy,
+            conflicts=s.conflicts,
+            rules=[],
+            cost_map=s.cost_map,
+        )
     n = len(s.constraints)
     intervals: list[list[float] | None] = list(s.intervals) if s.intervals else [None] * n
     spread: list[float | None] = list(s.posterior.std) if s.posterior else [None] * n

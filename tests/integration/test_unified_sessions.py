@@ -187,6 +187,8 @@ def test_a_corrections_session_over_http_sends_robots_around_what_the_operator_a
     assert corrections >= 1 and s["done"]
     assert max(s["cost_map"]["w"]) > 1.0  # the area costs more than the prior
     assert ok(c.get(f"/sessions/{sid}/report", headers=H["viewer"]))["tasks"][0]["changed"]
+    revised = ok(c.get(f"/sessions/{sid}/revised-spec", headers=H["viewer"]))
+    assert revised["rules"] == [] and revised["cost_map"]["w"] == s["cost_map"]["w"]
     v2 = ok(c.post(f"/sessions/{sid}/accept", headers=fm), 201)
     assert v2["version"] == 2 and v2["lattice"]["features"] == "length" and v2["weights"]
     assert len(v2["geojson"]["features"]) == len(v2["weights"])

@@ -24,6 +24,14 @@ def test_every_store_and_learner_operation_has_a_caller_besides_admin() -> None:
     assert not missing
 
 
+def test_the_learner_and_the_gateway_may_ask_every_planner_operation_of_any_worker() -> None:
+    for user in ("learner", "gateway"):
+        asked = keys_of(user, "query", acl.INGRESS)
+        for op in keys.PLANNER_OPS:  # plan, constraints, evaluate, entropy, snap, cost-map
+            key = zenoh.KeyExpr(keys.planner(SITE, "w-1", op))
+            assert any(zenoh.KeyExpr(a).includes(key) for a in asked), (user, op)
+
+
 def test_only_one_role_serves_each_queryable_and_receives_its_queries() -> None:
     serves = {u: keys_of(u, "declare_queryable", acl.INGRESS) for u in acl.grants(SITE, {"robots": ["r1"]})}
     assert serves["spec_store"] == {keys.store_all(SITE)}
