@@ -246,34 +246,27 @@ def revised_spec(request: Request, session_id: str, user: Reader) -> RevisedSpec
         ops.SESSION_STATUS, ln.SessionStatus(session_id=session_id, detail=True)
     )
     broken = {label for p in s.best for label in p.violations}
-    if s.cost_map is not None:  # the corrections strategy learns cells, not rule weights: see cost_map
-        return RevisedSpec(
-            session_id=session_id,
-            spec_id=s.spec_id,
-            spec_version=s.spec_version,
-            iteration=s.iteration,
-            strategy=s.strategy,
-            conflicts=s.conflicts,
-            rules=[],
-            cost_map=s.cost_map,
-        )
     n = len(s.constraints)
     intervals: list[list[float] | None] = list(s.intervals) if s.intervals else [None] * n
     spread: list[float | None] = list(s.posterior.std) if s.posterior else [None] * n
-    rules = [
-        RuleWeight(
-            constraint=c.label,
-            rule_id=c.rule_id,
-            rule_name=c.rule_name,
-            sign="penalty" if c.sign > 0 else "reward",
-            unit=c.unit,
-            weight=w,
-            interval=interval,
-            posterior_std=sd,
-            soft=c.label in broken if c.sign > 0 else None,
-        )
-        for c, w, interval, sd in zip(s.constraints, s.estimate, intervals, spread, strict=True)
-    ]
+    rules = (
+        []  # the corrections strategy learns cells (its cost_map), not rule weights
+        if s.cost_map is not None
+        else [
+            RuleWeight(
+                constraint=c.label,
+                rule_id=c.rule_id,
+                rule_name=c.rule_name,
+                sign="penalty" if c.sign > 0 else "reward",
+                unit=c.unit,
+                weight=w,
+                interval=interval,
+                posterior_std=sd,
+                soft=c.label in broken if c.sign > 0 else None,
+            )
+            for c, w, interval, sd in zip(s.constraints, s.estimate, intervals, spread, strict=True)
+        ]
+    )
     return RevisedSpec(
         session_id=session_id,
         spec_id=s.spec_id,
@@ -283,6 +276,7 @@ def revised_spec(request: Request, session_id: str, user: Reader) -> RevisedSpec
         conflicts=s.conflicts,
         regions=s.regions,
         rules=rules,
+        cost_map=s.cost_map,
     )
 
 

@@ -37,7 +37,7 @@ class SessionNotice(Contract):
 
     kind: Literal["session"] = "session"
     session_id: str
-    what: Literal["created", "answered", "corrected", "modified", "proposed", "decided", "accepted", "closed"]
+    what: Literal["created", "answered", "corrected", "modified", "decided", "accepted", "closed"]
     iteration: int
     done: bool
     pending: int | None

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from shared.contracts.common import ConstraintInfo
-from shared.contracts.learner import BeforeAfter, SessionReport, TaskReport
+from shared.contracts.learner import BeforeAfter, SessionReport
 from shared.contracts.store import SpecVersionMsg
 from shared.errors import InvalidInput
 from shared.learning.corrections.costmap import CostMapSpace, planner_weights
@@ -35,7 +35,7 @@ from shared.learning.corrections.proposal import ProposedRule
 from shared.learning.session import Candidate, Query, SessionState
 from shared.rules.geojson import rule_to_feature
 from shared.sessions.ports import FloatArray, SessionPlanner
-from shared.sessions.report import path_brief
+from shared.sessions.report import assemble
 
 
 def check_base(table: list[ConstraintInfo], version: SpecVersionMsg) -> None:
@@ -111,28 +111,15 @@ def corrections_report(
     else:
         after_phi, eta_before = [np.zeros(0) for _ in after], 1.0
     [eta_after] = cells.entropy_ratios(estimate[None, :])
-    fast = float(np.mean([r.travel_time for r in fastest]))
-    rows, converged = [], 0
-    for t, b, a, phi, best in zip(tasks, before, after, after_phi, state.best, strict=True):
-        converged += a.equivalent_to(best.result, tol=1e-6)
-        shown_after = replace(a, phi=phi)
-        changed = not np.array_equal(a.edges, b.edges)
-        rows.append(
-            TaskReport(
-                task_id=t.task_id,
-                before=path_brief(b, constraints),
-                after=path_brief(shown_after, constraints),
-                changed=changed,
-            )
-        )
-    return SessionReport(
-        session_id=state.config.session_id,
-        iteration=state.answers,
-        time_ratio=BeforeAfter(
-            before=float(np.mean([r.travel_time for r in before])) / fast,
-            after=float(np.mean([r.travel_time for r in after])) / fast,
-        ),
-        entropy_ratio=BeforeAfter(before=eta_before, after=eta_after),
-        tasks=rows,
-        tasks_converged=converged,
+    converged = sum(a.equivalent_to(best.result, tol=1e-6) for a, best in zip(after, state.best, strict=True))
+    shown = [replace(a, phi=phi) for a, phi in zip(after, after_phi, strict=True)]
+    entropy = BeforeAfter(before=eta_before, after=eta_after)
+    return assemble(
+        state,
+        constraints=constraints,
+        before=before,
+        after=shown,
+        fastest=fastest,
+        entropy=entropy,
+        converged=converged,
     )

@@ -48,20 +48,41 @@ def session_report(state: SessionState, planner: SessionPlanner, estimate: Float
     tasks = list(state.config.tasks)
     w0 = np.array([c.initial for c in constraints], dtype=np.float64)
     before, after, fastest = planner.plan_batch(tasks, np.vstack([w0, estimate, np.zeros(planner.dim)]))
-    fast = float(np.mean([r.travel_time for r in fastest]))
-    rows = []
-    converged = 0
-    for t, b, a, best in zip(tasks, before, after, state.best, strict=True):
-        converged += a.equivalent_to(best.result, tol=1e-6)
-        rows.append(
-            TaskReport(
-                task_id=t.task_id,
-                before=path_brief(b, constraints),
-                after=path_brief(a, constraints),
-                changed=not a.equivalent_to(b, tol=1e-6),
-            )
-        )
     eta_before, eta_after = planner.entropy_ratios(np.vstack([w0, estimate]))
+    converged = sum(a.equivalent_to(best.result, tol=1e-6) for a, best in zip(after, state.best, strict=True))
+    entropy = BeforeAfter(before=eta_before, after=eta_after)
+    return assemble(
+        state,
+        constraints=constraints,
+        before=before,
+        after=after,
+        fastest=fastest,
+        entropy=entropy,
+        converged=converged,
+    )
+
+
+def assemble(
+    state: SessionState,
+    *,
+    constraints: list[ConstraintInfo],
+    before: list[PlanResult],
+    after: list[PlanResult],
+    fastest: list[PlanResult],
+    entropy: BeforeAfter,
+    converged: int,
+) -> SessionReport:
+    """The report of the tasks' paths before, after and fastest (features in ``constraints``' terms)."""
+    fast = float(np.mean([r.travel_time for r in fastest]))
+    rows = [
+        TaskReport(
+            task_id=t.task_id,
+            before=path_brief(b, constraints),
+            after=path_brief(a, constraints),
+            changed=not a.equivalent_to(b, tol=1e-6),
+        )
+        for t, b, a in zip(state.config.tasks, before, after, strict=True)
+    ]
     return SessionReport(
         session_id=state.config.session_id,
         iteration=state.answers,
@@ -69,7 +90,7 @@ def session_report(state: SessionState, planner: SessionPlanner, estimate: Float
             before=float(np.mean([r.travel_time for r in before])) / fast,
             after=float(np.mean([r.travel_time for r in after])) / fast,
         ),
-        entropy_ratio=BeforeAfter(before=eta_before, after=eta_after),
+        entropy_ratio=entropy,
         tasks=rows,
         tasks_converged=converged,
     )

@@ -98,9 +98,8 @@ class CorrectionSpace(Protocol):
     def split(self, x: FloatArray) -> tuple[FloatArray, FloatArray]: ...
 
 
-@dataclass(frozen=True, eq=False)
-class CostMapSpace:
-    """A :class:`CorrectionSpace` without edge rows: the cost map and the names of ``B``."""
+class CorrectionSizes:
+    """``|M|``, ``|B|`` and the split of ``[w, u]`` of anything with a ``cost_map`` and ``motion_names``."""
 
     cost_map: CostMap
     motion_names: tuple[str, ...]
@@ -121,6 +120,14 @@ class CostMapSpace:
     def split(self, x: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``[phi(P), eta(P)]`` (or ``[w, u]``) -> its environment and motion parts."""
         return x[: self.n_cells], x[self.n_cells :]
+
+
+@dataclass(frozen=True, eq=False)
+class CostMapSpace(CorrectionSizes):
+    """A :class:`CorrectionSpace` without edge rows: the cost map and the names of ``B``."""
+
+    cost_map: CostMap
+    motion_names: tuple[str, ...]
 
 
 def cost_map_of(origin: tuple[float, float], cell_m: float, shape: tuple[int, int], rc: IntArray) -> CostMap:

@@ -32,7 +32,7 @@ import scipy.sparse as sp
 from shared.errors import InvalidInput
 from shared.lattice.graph import MotionGraph
 from shared.lattice.primitives import KIND_NAMES, ROTATE
-from shared.learning.corrections.costmap import CostMap, planner_weights
+from shared.learning.corrections.costmap import CorrectionSizes, CostMap, planner_weights
 from shared.rules.features import FeatureMatrix, edge_source_xy
 
 FloatArray = npt.NDArray[np.float64]
@@ -41,7 +41,7 @@ __all__ = ["CorrectionFeatures", "CostMap", "correction_features", "motion_primi
 
 
 @dataclass(frozen=True, eq=False)
-class CorrectionFeatures:
+class CorrectionFeatures(CorrectionSizes):
     """Per-edge environment features ``phi`` (E x |M|, metres) and motion primitive ids (E,)."""
 
     cost_map: CostMap
@@ -50,29 +50,12 @@ class CorrectionFeatures:
     motion_names: tuple[str, ...]
     duration: FloatArray
 
-    @property
-    def n_cells(self) -> int:
-        return self.cost_map.size
-
-    @property
-    def n_motions(self) -> int:
-        return len(self.motion_names)
-
-    @property
-    def dim(self) -> int:
-        """``|M| + |B|``: the length of ``[w, u]``."""
-        return self.n_cells + self.n_motions
-
     def matrix(self) -> FeatureMatrix:
         """``Phi = [phi | eta]`` (edges x (|M| + |B|)) for the planner, weights ``v = [w, u - 1] >= 0``."""
         e = self.duration.shape[0]
         eta = sp.csr_matrix((self.duration, (np.arange(e), self.motion)), shape=(e, self.n_motions))
         phi = sp.hstack([self.env, eta], format="csr")
         return FeatureMatrix(phi, (), np.zeros(self.dim), np.full(self.dim, np.inf), "length")
-
-    def split(self, x: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """``[phi(P), eta(P)]`` (or ``[w, u]``) -> its environment and motion parts."""
-        return x[: self.n_cells], x[self.n_cells :]
 
     @classmethod
     def explicit(
