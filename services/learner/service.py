@@ -162,7 +162,7 @@ class LearnerService:
             ops.SESSION_CREATE: self.create,
             ops.SESSION_STATUS: lambda r: self.sessions.status(r.session_id, detail=r.detail),
             ops.SESSION_ANSWER: self.answer,
-            ops.SESSION_CORRECT: lambda r: self.sessions.feedback.correct(r.session_id, r.iteration, r.correction),
+            ops.SESSION_CORRECT: self.correct,
             ops.SESSION_PREVIEW: lambda r: self.sessions.feedback.preview(r.session_id, r.iteration, r.correction),
             ops.SESSION_MODIFY: lambda r: self.sessions.feedback.modify(r.session_id, r.spec_version, r.author),
             ops.SESSION_PROPOSAL: lambda r: self.sessions.feedback.decide(
@@ -187,6 +187,13 @@ class LearnerService:
 
     def answer(self, req: ln.SessionAnswer) -> ln.SessionView:
         view = self.sessions.answer(req.session_id, req.iteration, req.choice)
+        if self._answers is not None:
+            self._answers.inc()
+        self._count_open()
+        return view
+
+    def correct(self, req: ln.SessionCorrect) -> ln.SessionView:
+        view = self.sessions.feedback.correct(req.session_id, req.iteration, req.correction)
         if self._answers is not None:
             self._answers.inc()
         self._count_open()

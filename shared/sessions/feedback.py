@@ -48,6 +48,7 @@ from shared.learning.feedback import HalfSpaces
 from shared.learning.strategies import make_strategy
 from shared.planning.task import PlanResult
 from shared.rules.geojson import rule_from_feature
+from shared.sessions import cells
 from shared.sessions.views import path_view
 
 if TYPE_CHECKING:
@@ -248,6 +249,7 @@ class SessionFeedback:
             initial = np.array([c.initial for c in new.constraints])
             moves = carry(old.constraints, new.constraints)
         else:  # the cost map does not depend on the rules: the weights carry over as they are
+            cells.check_base(new.constraints, v)  # its result must still be writable as rules in metres
             lower, upper, initial, moves = cfg.lower, cfg.upper, cfg.lower, np.arange(cfg.dim, dtype=np.int64)
         learning = self.s.planners.planner(cfg.spec_id, v.version, cells_m=cfg.cells_m)
         paths = mod.session_paths(state)

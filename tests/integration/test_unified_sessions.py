@@ -194,3 +194,48 @@ def test_a_corrections_session_over_http_sends_robots_around_what_the_operator_a
     assert len(v2["geojson"]["features"]) == len(v2["weights"])
     moved = robots.next("robot-2", where=lambda r: r.spec_id == "open" and r.spec_version == 2)
     assert not crosses(zone, moved.poses)  # the robot now drives around it
+
+
+def test_a_correction_the_rules_cannot_explain_proposes_a_rule_the_fleet_manager_accepts(
+    gateway: tuple[httpx.Client, dict[str, Any], Robots],
+) -> None:
+    c, m, _ = gateway
+    fm, op = H["fleet-manager"], H["operator"]
+    body = {"spec_id": "proposed", "map_hash": m["map_hash"], "geojson": rules(m, ("junction-1",))}
+    ok(c.post("/specs", json=body, headers=fm), 201)
+    task = TASKS[0]
+    [fastest] = ok(c.post("/plan", json={"spec_id": "proposed", "tasks": [task]}, headers=op))["paths"]
+    mid = np.array(fastest["poses"][len(fastest["poses"]) * 3 // 4][:2])
+    zone = box(*(mid - 1.2), *(mid + 1.2))  # off the junction: no rule of the spec says anything here
+    s = ok(c.post("/sessions", json={"spec_id": "proposed", "tasks": [task], "budget": 6}, headers=op), 201)
+    sid, q = s["session_id"], s["pending"]
+    assert crosses(zone, q["a"]["poses"])
+    geometry = shapely.geometry.mapping(zone)
+    hidden = {
+        "type": "FeatureCollection",
+        "features": [
+            *rules(m, ("junction-1",))["features"],
+            {"type": "Feature", "id": "zone", "geometry": geometry, "properties": {"kind": "avoid_zone"}},
+        ],
+    }
+    ok(c.post("/specs", json={"spec_id": "in-mind", "map_hash": m["map_hash"], "geojson": hidden}, headers=fm), 201)
+    [around] = ok(c.post("/plan", json={"spec_id": "in-mind", "tasks": [task]}, headers=op))["paths"]
+    fix = {"iteration": q["iteration"], "correction": {"via": [p[:2] for p in around["poses"][1:-1]]}}
+    p = ok(c.post(f"/sessions/{sid}/corrections/preview", json=fix, headers=op))
+    assert not crosses(zone, p["path"]["poses"]) and p["path"]["violations"] == q["a"]["violations"]
+    assert not p["explained"]  # as the rules see it, the detour only costs time
+    s = ok(
+        c.post(
+            f"/sessions/{sid}/answers", json={"iteration": q["iteration"], "correction": fix["correction"]}, headers=op
+        )
+    )
+    [proposal] = s["proposals"]
+    assert proposal["status"] == "open" and proposal["rule"]["properties"]["kind"] == "avoid_zone"
+    assert shapely.geometry.shape(proposal["rule"]["geometry"]).intersects(zone)
+    url = f"/sessions/{sid}/proposals/{proposal['proposal_id']}"
+    assert c.post(url, json={"decision": "accept"}, headers=op).status_code == 403  # fleet managers decide
+    s = ok(c.post(url, json={"decision": "accept"}, headers=fm))
+    assert s["spec_version"] == 2 and s["versions"] == [1, 2] and s["proposals"][0]["status"] == "accepted"
+    v2 = ok(c.get("/specs/proposed/versions/2", headers=H["viewer"]))
+    assert v2["author"] == "dev-fleet-manager" and v2["geojson"]["features"][-1]["id"] == proposal["rule"]["id"]
+    assert s["corrections"] == [q["iteration"]] and s["iteration"] == 1  # the correction was kept

@@ -19,7 +19,7 @@ from shared.learning.corrections.features import planner_weights
 from shared.planning import Pose, Task
 from shared.rules.geojson import spec_from_geojson
 from tests.shared.learning.floor import ACROSS, BLOCK, CORNER
-from tests.shared.sessions.floor_world import FloorWorld, create
+from tests.shared.sessions.floor_world import LATTICE, FloorWorld, create
 
 BACK = Task("back", Pose(7.25, 1.75, heading=4), Pose(0.75, 2.25))
 CELL = 0.5
@@ -70,7 +70,9 @@ def test_a_corrections_session_learns_the_hidden_cost_map_and_its_result_steers_
     # a restarted service folds the same learning state from the log
     again = w.service()
     again.replay()
-    np.testing.assert_allclose(again._runtime(sid).strategy.final_weights(again._runtime(sid).state), learned, atol=1e-6)
+    np.testing.assert_allclose(
+        again._runtime(sid).strategy.final_weights(again._runtime(sid).state), learned, atol=1e-6
+    )
 
     # accepted: the learned penalty areas as avoid zones, measured in metres; robots keep out of the block
     v2 = svc.accept(sid, "fm")
@@ -104,3 +106,22 @@ def test_the_corrections_strategy_shows_one_path_and_takes_only_corrections_or_f
     xy = np.array(drawn.path.poses)[:, :2]
     assert drawn.explained and xy[:, 1].min() <= 0.75  # the drawn detour below the block is in the path
     assert drawn.path.violations == []  # no rules to break
+
+
+def test_a_corrections_session_continues_under_a_version_with_rules_in_metres_only() -> None:
+    w = FloorWorld()
+    w.specs.add("open", [])
+    w.specs.add("open", [CORNER], lattice=LATTICE.model_copy(update={"features": "length"}))
+    w.specs.add("open", [CORNER])  # measured per edge
+    svc = w.service()
+    view = create(svc, "open", [ACROSS], "corrections", budget=5, cell_m=CELL, spec_version=1)
+    sid = view.session_id
+    view = svc.answer(sid, 1, "fine")
+    learned = svc._runtime(sid).strategy.final_weights(svc._runtime(sid).state)
+    with pytest.raises(InvalidInput, match="spec_id"):
+        svc.feedback.modify(sid, 3, "ann")
+    view = svc.feedback.modify(sid, 2, "ann")
+    assert view.versions == [1, 2] and view.iteration == 1 and [c.rule_id for c in view.constraints] == ["corner"]
+    again = svc._runtime(sid)
+    np.testing.assert_allclose(again.strategy.final_weights(again.state), learned)  # the cost map is the same
+    assert view.pending is None or view.pending.kind == "single"
