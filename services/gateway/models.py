@@ -8,7 +8,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from shared.contracts.common import ConstraintInfo, LatticeSettings, PointOfInterestMsg
-from shared.contracts.learner import CostMapView, PathView, QueryView, RegionView
+from shared.contracts.learner import PathView, QueryView
 from shared.contracts.store import AssignmentMsg, SpecVersionMsg
 from shared.learning import defaults
 from shared.learning.registry import NAMES
@@ -114,6 +114,10 @@ class CorrectionIn(Strict):
     edges: list[int] | None = Field(None, max_length=100_000, description="a previewed path: its `edges`, sent back")
 
 
+class AcceptIn(Strict):
+    iteration: int | None = Field(None, ge=0, le=2**31, description="the iteration previewed")
+
+
 class AnswerIn(Strict):
     """An answer: a ``choice`` (``a``, ``b``, ``same``; ``fine`` when one path is shown) or a ``correction``."""
 
@@ -182,32 +186,6 @@ class PendingQuery(Strict):
     iteration: int
     budget: int
     query: QueryView | None
-
-
-class RuleWeight(Strict):
-    constraint: str
-    rule_id: str
-    rule_name: str
-    sign: Literal["penalty", "reward"]
-    unit: str
-    weight: float
-    interval: list[float] | None
-    posterior_std: float | None
-    soft: bool | None
-
-
-class RevisedSpec(Strict):
-    session_id: str
-    spec_id: str
-    spec_version: int
-    iteration: int
-    strategy: str
-    conflicts: list[int]
-    regions: list[RegionView] = Field(default_factory=list, description="MERR: the most likely paths per task")
-    rules: list[RuleWeight]
-    cost_map: CostMapView | None = Field(
-        default=None, description="the corrections strategy: learned cell and motion weights"
-    )
 
 
 class Me(Strict):

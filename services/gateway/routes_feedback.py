@@ -27,7 +27,7 @@ router = APIRouter()
 )
 def preview(request: Request, session_id: str, body: PreviewIn, user: PlanUser) -> ln.CorrectionPreview:
     req = ln.SessionCorrect(session_id=session_id, iteration=body.iteration, correction=correction_msg(body.correction))
-    return request.app.state.bus.learner(ops.SESSION_PREVIEW, req)  # type: ignore[no-any-return]
+    return request.app.state.bus.learner(ops.SESSION_CORRECTION_PREVIEW, req)  # type: ignore[no-any-return]
 
 
 @router.post(

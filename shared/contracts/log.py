@@ -35,6 +35,8 @@ class CreatedEvent(Contract):
     eps: float
     subset: Annotated[int, Field(ge=1)]
     p_hat: float
+    edge_violation: Floats | None = None  # absent in logs written before violations had units
+    publish: Annotated[str, Field(max_length=32)] | None = None
     initial: list[CandidateMsg]
     cells_m: float | None = None  # the corrections strategy: cost-map cell side (m)
     lam: float | None = None  # the corrections strategy: lambda of eq. 9.12
@@ -48,11 +50,13 @@ class QueryEvent(Contract):
     task_index: Annotated[int, Field(ge=0)]
     a: CandidateMsg
     b: CandidateMsg | None = None
+    confirms: int | None = None  # the query whose answer this one asks again
 
 
 class AnswerEvent(Contract):
     iteration: Annotated[int, Field(ge=1)]
     choice: Choice
+    doubt: Annotated[str, Field(max_length=500)] | None = None  # why the answer waits for a confirmation
 
 
 class CorrectionEvent(Contract):
@@ -92,6 +96,7 @@ class ModificationEvent(Contract):
     carry: Ints
     paths: list[PathFeatures]
     unexplained: list[int] = Field(default_factory=list)
+    edge_violation: Floats | None = None
     author: Name = ""
     proposal_id: int | None = None
     decision: Literal["accept", "edit"] | None = None

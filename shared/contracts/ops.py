@@ -56,11 +56,13 @@ SESSION_CREATE = Op("learner", "session/create", ln.SessionCreate, ln.SessionVie
 SESSION_STATUS = Op("learner", "session/status", ln.SessionStatus, ln.SessionView)
 SESSION_ANSWER = Op("learner", "session/answer", ln.SessionAnswer, ln.SessionView, writes=True)
 SESSION_CORRECT = Op("learner", "session/correct", ln.SessionCorrect, ln.SessionView, writes=True)
-SESSION_PREVIEW = Op("learner", "session/preview", ln.SessionCorrect, ln.CorrectionPreview)
+SESSION_CORRECTION_PREVIEW = Op("learner", "session/correction-preview", ln.SessionCorrect, ln.CorrectionPreview)
 SESSION_MODIFY = Op("learner", "session/modify", ln.SessionModify, ln.SessionView, writes=True)
 SESSION_PROPOSAL = Op("learner", "session/proposal", ln.ProposalDecide, ln.SessionView, writes=True)
 SESSION_ACCEPT = Op("learner", "session/accept", ln.SessionAccept, ln.SessionAcceptReply, writes=True)
 SESSION_REPORT = Op("learner", "session/report", ln.SessionRef, ln.SessionReport)
+SESSION_REVISION = Op("learner", "session/revision", ln.SessionRef, ln.Revision)
+SESSION_PREVIEW = Op("learner", "session/preview", ln.SessionPreview, ln.AcceptPreview)
 SESSION_LIST = Op("learner", "session/list", ln.SessionList, ln.SessionListReply)
 STRATEGIES = Op("learner", "strategies", ln.StrategyList, ln.StrategyListReply)
 ROBOTS_REFRESH = Op("learner", "robots/refresh", ln.RobotsRefresh, ln.RobotsRefreshReply, writes=True)
@@ -90,11 +92,13 @@ OPS: tuple[Op[Contract, Contract], ...] = (
     SESSION_STATUS,
     SESSION_ANSWER,
     SESSION_CORRECT,
-    SESSION_PREVIEW,
+    SESSION_CORRECTION_PREVIEW,
     SESSION_MODIFY,
     SESSION_PROPOSAL,
     SESSION_ACCEPT,
     SESSION_REPORT,
+    SESSION_REVISION,
+    SESSION_PREVIEW,
     SESSION_LIST,
     STRATEGIES,
     ROBOTS_REFRESH,

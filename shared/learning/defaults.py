@@ -29,11 +29,23 @@ PER_ITERATION = 8
 I_MAX = 50
 """Vertices pi_vertexSearch visits at most per query (thesis Algorithm 2)."""
 
+VERTEX_PLANS = 64
+"""Shortest paths pi_vertexSearch may plan for one task per query."""
+
+VERTEX_SECONDS = 1.0
+"""Seconds pi_vertexSearch may search for one task per query (the experiments set no limit)."""
+
 POLICIES = ("minSearch", "vertexSearch")
 """The deterministic strategy's policies: thesis Algorithms 3 and 2."""
 
 POLICY = "minSearch"
 """The deterministic strategy's default policy."""
+
+PUBLISH_POLICIES = ("confirmed", "at once", "on accept")
+"""When an approved path reaches robots: *confirmed* (a doubtful answer, one that approves a new path
+or contradicts earlier answers, is asked again first), *at once*, or only *on accept*."""
+
+PUBLISH = "confirmed"
 
 FLEET_DOC = "default"
 """Name of the fleet document (robot assignments) in spec_store."""

@@ -18,6 +18,7 @@ shown for that task.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -27,12 +28,13 @@ import numpy.typing as npt
 from shared.learning import defaults
 from shared.learning.feasible import FeasibleSetLP, LpInfeasible, LpOptimal
 from shared.learning.polytope import adjacent_vertices, stack, to_vertex
-from shared.learning.session import Candidate, Query, SessionState
+from shared.learning.session import Candidate, Query, SessionState, answer_rows, prior_upper
 from shared.planning.protocol import Planner
 from shared.planning.task import PlanResult
 
 FloatArray = npt.NDArray[np.float64]
 POLICIES = defaults.POLICIES
+BATCH = 8  # vertices planned together by pi_vertexSearch
 
 
 def path_key(r: PlanResult) -> tuple[float, tuple[float, ...]]:
@@ -50,7 +52,8 @@ class Effective:
 
 def consistent_rows(lp: FeasibleSetLP, state: SessionState) -> Effective:
     """Drop the oldest answers that make F empty until it is not (thesis 5.5.3)."""
-    a, b, rows = state.feasible.a, state.feasible.b, np.array(state.row_answer, dtype=np.int64)
+    active, tags = state.active()
+    a, b, rows = active.a, active.b, np.array(tags, dtype=np.int64)
     if not lp.is_empty(a, b):
         return Effective(a, b)
     answers = sorted(set(rows.tolist()))
@@ -69,6 +72,32 @@ def consistent_rows(lp: FeasibleSetLP, state: SessionState) -> Effective:
     return Effective(a[keep], b[keep], tuple(answers[:-1]))
 
 
+def conservative_weights(state: SessionState, lp: FeasibleSetLP | None = None) -> FloatArray:
+    """The most conservative weights the answers that count allow: ``argmax sum_i s_i w_i / S_i``
+    over F (after dropping contradictory answers, 5.5.3), ``s_i`` +1 for a penalty and -1 for a
+    reward, ``S_i = max(|l_i|, |u_i|, 1)``: penalties as high and lane rewards as strong as the
+    answers permit. Thesis 5.3.2 takes ``argmax 1 . w``, which pushes every reward to 0, so robots
+    would stop preferring lanes nobody asked about. With no answer these are ``w0``."""
+    cfg = state.config
+    lp = lp if lp is not None else FeasibleSetLP(cfg.lower, cfg.upper)
+    feasible = consistent_rows(lp, state)
+    signs = np.where(cfg.upper > 0, 1.0, -1.0)
+    r = lp.solve(-signs / lp.scale, feasible.a, feasible.b)
+    return r.w if isinstance(r, LpOptimal) else state.estimate()
+
+
+def answer_intervals(state: SessionState, lp: FeasibleSetLP | None = None) -> FloatArray:
+    """``[min w_i, max w_i]`` over F for every i (2d LPs), a penalty's top clipped where it stops
+    mattering (:func:`~shared.learning.session.prior_upper`): what the answers pinned down, in
+    seconds per unit of violation. An interval's top at the clip means "at least its bottom"."""
+    cfg = state.config
+    lp = lp if lp is not None else FeasibleSetLP(cfg.lower, cfg.upper)
+    feasible = consistent_rows(lp, state)
+    lo, hi = lp.intervals(feasible.a, feasible.b)
+    cap = prior_upper(state)
+    return np.column_stack([np.minimum(lo, cap), np.minimum(hi, cap)])
+
+
 @dataclass
 class TaskSearch:
     """pi_minSearch / pi_vertexSearch for one task, counting shortest-path calls."""
@@ -79,6 +108,8 @@ class TaskSearch:
     lp: FeasibleSetLP
     feasible: Effective
     i_max: int = 50
+    plan_budget: int = defaults.VERTEX_PLANS
+    seconds: float | None = defaults.VERTEX_SECONDS
     plans: int = 0
     seen: set[tuple[float, tuple[float, ...]]] = field(default_factory=set)
     directions: dict[int, FloatArray | None] = field(default_factory=dict)  # shared by the tasks of one query
@@ -128,7 +159,11 @@ class TaskSearch:
         return self.vertex_search(w_min) if fallback else None
 
     def vertex_search(self, start: FloatArray | None = None) -> Candidate | None:
-        """Algorithm 2 with k = 1: DFS over vertices of F from the best weight, ``i_max`` at most."""
+        """Algorithm 2 with k = 1: DFS over vertices of F from the best weight, ``i_max`` at most.
+
+        Vertices are planned ``BATCH`` at a time; the search stops at its plan budget or time
+        budget (``seconds``, None: none) and then finds nothing for this task, which passes its turn.
+        """
         cfg = self.state.config
         g, h = stack(cfg.lower, cfg.upper, self.feasible.a, self.feasible.b)
         origin = self.state.best[self.task_index].weights if start is None else start
@@ -144,30 +179,48 @@ class TaskSearch:
 
         first = to_vertex(g, h, origin)
         open_list, queued, discovered = [first], {key(first)}, set()
-        for _ in range(self.i_max):
-            if not open_list:
-                return None
-            v = open_list.pop()
-            found = self._first_new([v])
+        started, visited = time.monotonic(), 0
+        while open_list and visited < self.i_max:
+            if self.plans >= self.plan_budget or (
+                self.seconds is not None and time.monotonic() - started > self.seconds
+            ):
+                return None  # out of budget: this task passes its turn
+            batch: list[FloatArray] = []
+            while open_list and len(batch) < BATCH and visited + len(batch) < self.i_max:
+                v = open_list.pop()
+                if key(v) not in discovered:
+                    discovered.add(key(v))
+                    batch.append(v)
+            if not batch:
+                continue
+            visited += len(batch)
+            found = self._first_new(batch)  # one batch: in the fleet, planned in parallel on the pool
             if found is not None:
                 return found
-            if key(v) in discovered:
-                continue
-            discovered.add(key(v))
-            for n in adjacent_vertices(g, h, v):
-                if key(n) not in queued:
-                    queued.add(key(n))
-                    open_list.append(n)
+            for v in batch:
+                for n in adjacent_vertices(g, h, v):
+                    if key(n) not in queued:
+                        queued.add(key(n))
+                        open_list.append(n)
         return None
 
 
 class Deterministic:
     """The thesis' deterministic strategy, policy ``minSearch`` or ``vertexSearch``."""
 
-    def __init__(self, policy: str = "minSearch", subset: int = 5, i_max: int = 50) -> None:
+    def __init__(
+        self,
+        policy: str = "minSearch",
+        subset: int = 5,
+        i_max: int = 50,
+        *,
+        plan_budget: int = defaults.VERTEX_PLANS,
+        seconds: float | None = defaults.VERTEX_SECONDS,
+    ) -> None:
         if policy not in POLICIES:
             raise ValueError(policy)
         self.policy, self.subset, self.i_max = policy, subset, i_max
+        self.plan_budget, self.seconds = plan_budget, seconds
         self.name = f"deterministic:{policy}"
         self.plans = 0
         self._lp: FeasibleSetLP | None = None
@@ -198,7 +251,20 @@ class Deterministic:
                 continue
             [p_mins] = planner.plan_batch([cfg.tasks[i] for i in group], w_min.w[None, :])
             self.plans += len(group)
-            searches = [TaskSearch(planner, state, i, lp, feasible, self.i_max, directions=directions) for i in group]
+            searches = [
+                TaskSearch(
+                    planner,
+                    state,
+                    i,
+                    lp,
+                    feasible,
+                    self.i_max,
+                    plan_budget=self.plan_budget,
+                    seconds=self.seconds,
+                    directions=directions,
+                )
+                for i in group
+            ]
             # The cheap steps first for every task of the subset (Algorithm 4); the vertex search only
             # when none of them found a new path.
             for phase in ("cheap", "vertex"):
@@ -224,11 +290,27 @@ class Deterministic:
         return None
 
     def final_weights(self, state: SessionState) -> FloatArray:
-        """``w_final = argmax 1 . w`` over F (thesis 5.3.2)."""
+        """:func:`conservative_weights` on the session's LP (thesis 5.3.2, rewards kept)."""
+        return conservative_weights(state, self.lp(state))
+
+    def contradiction(self, state: SessionState, query: Query, choice: str) -> str | None:
+        """Whether the answer leaves no weights consistent with the answers that count (F empty)."""
         lp = self.lp(state)
-        feasible = consistent_rows(lp, state)
-        r = lp.solve(-np.ones(state.config.dim), feasible.a, feasible.b)
-        return r.w if isinstance(r, LpOptimal) else state.estimate()
+        active, tags = state.active()
+        new = answer_rows(query, choice, state.config.eps)
+        a, b = np.vstack([active.a, new.a]), np.concatenate([active.b, new.b])
+        if not lp.is_empty(a, b):
+            return None
+        rows = np.array([*tags, *([query.iteration] * new.b.size)], dtype=np.int64)
+        against = []
+        for it in sorted(set(tags)):  # the earliest answers whose removal makes room for this one
+            against.append(it)
+            keep = ~np.isin(rows, against)
+            if not lp.is_empty(a[keep], b[keep]):
+                break
+        listed = ", ".join(str(i) for i in against)
+        many = len(against) > 1
+        return f"it contradicts the answer{'s' if many else ''} to quer{'ies' if many else 'y'} {listed}"
 
     def summary(self, state: SessionState, *, detail: bool = False) -> dict[str, object]:
         """Conflicts (5.5.3); with ``detail`` each weight's interval over F (2d LPs)."""
@@ -236,6 +318,5 @@ class Deterministic:
         feasible = consistent_rows(lp, state)
         out: dict[str, object] = {"conflicts": list(feasible.dropped)}
         if detail:
-            lo, hi = lp.intervals(feasible.a, feasible.b)
-            out["intervals"] = np.column_stack([lo, hi]).tolist()
+            out["intervals"] = answer_intervals(state, lp).tolist()
         return out

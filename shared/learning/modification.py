@@ -43,13 +43,15 @@ def path_key(edges: IntArray) -> bytes:
 def session_paths(state: SessionState) -> list[PlanResult]:
     """Every distinct path the session holds (by its edges), in a fixed order."""
     seen: dict[bytes, PlanResult] = {}
-    cands: list[Candidate] = [*state.best, *(c for _, c in state.shown)]
+    cands: list[Candidate] = [*state.best, *state.initial, *(c for _, c in state.shown)]
     for _, a, b, _ in state.answered:
         cands += [a, b]
     for fix in state.corrections:
         cands += [fix.q, *fix.shown]
     if state.pending is not None:
         cands += list(state.pending.paths)
+    if state.doubt is not None:
+        cands += [state.doubt.a, state.doubt.b]
     for c in cands:
         seen.setdefault(path_key(c.result.edges), c.result)
     return list(seen.values())
@@ -106,11 +108,14 @@ def modify(
     carry: IntArray,
     paths: Sequence[tuple[IntArray, float, FloatArray]],
     unexplained: Collection[int] = (),
+    edge_violation: FloatArray | None = None,
 ) -> SessionState:
     """The session under ``spec_version``: paths re-evaluated, ``F`` rebuilt, the pending query withdrawn.
 
     ``paths``: (edges, t(P) in s, phi(P) under the new version) of every path of
-    :func:`session_paths`; ``carry``: per new weight the old weight it continues, or -1.
+    :func:`session_paths`; ``carry``: per new weight the old weight it continues, or -1;
+    ``edge_violation``: the new constraints' median violation of one edge. An answer waiting for
+    its confirmation keeps waiting, its pair re-evaluated like every other path.
     """
     cfg = state.config
     d = lower.shape[0]
@@ -128,10 +133,13 @@ def modify(
             memo[id(c)] = remap(c, table, carry_weights(c.weights, carry, initial, lower, upper))
         return memo[id(c)]
 
+    doubt = state.doubt
     moved = replace(
         state,
-        config=replace(cfg, spec_version=spec_version, lower=lower, upper=upper),
+        config=replace(cfg, spec_version=spec_version, lower=lower, upper=upper, edge_violation=edge_violation),
         best=tuple(m(c) for c in state.best),
+        initial=tuple(m(c) for c in state.initial),
+        doubt=None if doubt is None else replace(doubt, a=m(doubt.a), b=m(doubt.b)),
         shown=tuple((t, m(c)) for t, c in state.shown),
         answered=tuple((t, m(a), m(b), ch) for t, a, b, ch in state.answered),
         corrections=tuple(

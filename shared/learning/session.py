@@ -44,16 +44,19 @@ from shared.learning.feedback import HalfSpaces, choice_rows, correction_rows
 from shared.learning.state import (
     Candidate,
     Corrected,
+    Doubt,
     Proposed,
     Query,
     SessionConfig,
     SessionState,
     penalty_horizon,
+    prior_upper,
 )
 
 __all__ = [
     "Candidate",
     "Corrected",
+    "Doubt",
     "Proposed",
     "Query",
     "SessionConfig",
@@ -64,6 +67,7 @@ __all__ = [
     "fold",
     "penalty_horizon",
     "pose_query",
+    "prior_upper",
     "replay",
     "start",
 ]
@@ -77,7 +81,7 @@ def start(config: SessionConfig, initial: tuple[Candidate, ...]) -> SessionState
     if len(initial) != len(config.tasks):
         raise InvalidInput("initial", f"one initial path per task ({len(config.tasks)})", len(initial))
     empty = HalfSpaces(np.zeros((0, config.dim)), np.zeros(0))
-    return SessionState(config, initial, empty)
+    return SessionState(config, initial, empty, initial=initial)
 
 
 def pose_query(state: SessionState, query: Query) -> SessionState:
@@ -88,8 +92,14 @@ def pose_query(state: SessionState, query: Query) -> SessionState:
     return replace(state, pending=query, shown=(*state.shown, (query.task_index, query.b)))
 
 
-def answer(state: SessionState, iteration: int, choice: str) -> SessionState:
-    """Apply an answer to the pending query (thesis eq. 4.5; ``b`` preferred becomes the best)."""
+def answer(state: SessionState, iteration: int, choice: str, doubt: str | None = None) -> SessionState:
+    """Apply an answer to the pending query (thesis eq. 4.5; ``b`` preferred becomes the best).
+
+    ``doubt`` (a reason) holds the answer back until it is confirmed: its half-spaces do not
+    count and its path is not approved until a second answer to the same pair agrees with it
+    (:class:`Doubt`). An answer to a confirming query is a vote; when two agree, the answers
+    that disagree are overruled, and a ``b`` that won becomes the task's best path.
+    """
     q = state.pending
     if q is None or q.iteration != iteration:
         pending = q.iteration if q is not None else None
@@ -108,10 +118,23 @@ def answer(state: SessionState, iteration: int, choice: str) -> SessionState:
         )
     if choice not in CHOICES:
         raise InvalidInput("choice", "one of a, b, same", choice)
-    learned = choice_rows(q.a.result, q.b.result, choice, state.config.eps)
+    if q.confirms is not None and (state.doubt is None or state.doubt.original != q.confirms):
+        raise Conflict(f"session {state.config.session_id}: query {iteration} confirms no answer waiting for it")
+    learned = answer_rows(q, choice, state.config.eps)
     feasible = HalfSpaces(np.vstack([state.feasible.a, learned.a]), np.concatenate([state.feasible.b, learned.b]))
+    held, overruled, approve = state.doubt, state.overruled, choice == "b"
+    if q.confirms is not None and held is not None:
+        held = replace(held, votes=(*held.votes, (iteration, choice)))
+        won = held.winner()
+        if won is not None:
+            overruled = (*overruled, *(it for it, c in held.votes if c != won))
+            approve, held = won == "b", None
+        else:
+            approve = False
+    elif doubt is not None:
+        held, approve = Doubt(iteration, q.task_index, q.a, q.b, doubt, ((iteration, choice),)), False
     best = state.best
-    if choice == "b":
+    if approve:
         best = (*best[: q.task_index], q.b, *best[q.task_index + 1 :])
     return replace(
         state,
@@ -121,7 +144,9 @@ def answer(state: SessionState, iteration: int, choice: str) -> SessionState:
         answers=state.answers + 1,
         answered=(*state.answered, (q.task_index, q.a, q.b, choice)),
         pending=None,
-        last_task=q.task_index if choice == "b" else state.last_task,
+        last_task=q.task_index if approve else state.last_task,
+        doubt=held,
+        overruled=overruled,
     )
 
 
@@ -158,6 +183,19 @@ def correct(state: SessionState, iteration: int, correction: Candidate, *, expla
     )
 
 
+def answer_rows(q: Query, choice: str, eps: float) -> HalfSpaces:
+    """The half-spaces of eq. 4.5 an answer adds (two for "about the same")."""
+    return choice_rows(q.a.result, q.b.result, choice, eps)
+
+
+def confirming_query(state: SessionState) -> Query | None:
+    """The next query when an answer waits for its confirmation: the same pair again."""
+    d = state.doubt
+    if d is None or state.pending is not None:
+        return None
+    return Query(state.answers + 1, d.task_index, d.a, d.b, confirms=d.original)
+
+
 def close(state: SessionState, reason: str) -> SessionState:
     return replace(state, closed=reason, pending=None)
 
@@ -187,6 +225,8 @@ def created_event(config: SessionConfig, initial: tuple[Candidate, ...]) -> Crea
         eps=config.eps,
         subset=config.subset,
         p_hat=config.p_hat,
+        edge_violation=config.edge_violation,
+        publish=config.publish,
         initial=[candidate_msg(c) for c in initial],
         cells_m=config.cells_m,
         lam=config.lam if config.cells_m is not None else None,
@@ -215,7 +255,7 @@ def query_key(state: SessionState, iteration: int) -> str:
 
 def query_event(q: Query) -> QueryEvent:
     b = None if q.single else candidate_msg(q.b)
-    return QueryEvent(iteration=q.iteration, task_index=q.task_index, a=candidate_msg(q.a), b=b)
+    return QueryEvent(iteration=q.iteration, task_index=q.task_index, a=candidate_msg(q.a), b=b, confirms=q.confirms)
 
 
 def correction_event(iteration: int, task_index: int, q: Candidate, explained: bool) -> CorrectionEvent:
@@ -237,6 +277,7 @@ def apply_modification(state: SessionState, e: ModificationEvent) -> SessionStat
         carry=e.carry,
         paths=[(p.edges, p.travel_time, p.phi) for p in e.paths],
         unexplained=set(e.unexplained),
+        edge_violation=e.edge_violation,
     )
     if e.proposal_id is None:
         return moved
@@ -263,6 +304,8 @@ def config_of(e: CreatedEvent) -> tuple[SessionConfig, tuple[Candidate, ...]]:
         cells_m=e.cells_m,
         lam=e.lam if e.lam is not None else defaults.LAMBDA,
         cost_map=cost_map_space(e.cost_map) if e.cost_map is not None else None,
+        edge_violation=e.edge_violation,
+        publish=e.publish or "at once",  # logs written before the policy existed published at once
     )
     return config, tuple(candidate_of(c) for c in e.initial)
 
@@ -283,9 +326,9 @@ def fold(state: SessionState | None, event: Contract) -> SessionState:
         a = candidate_of(event.a)
         single = event.b is None
         b = a if event.b is None else candidate_of(event.b)
-        return pose_query(state, Query(event.iteration, event.task_index, a, b, single))
+        return pose_query(state, Query(event.iteration, event.task_index, a, b, single, event.confirms))
     if isinstance(event, AnswerEvent):
-        return answer(state, event.iteration, event.choice)
+        return answer(state, event.iteration, event.choice, event.doubt)
     if isinstance(event, CorrectionEvent):
         pending = state.pending
         if pending is not None and pending.task_index != event.task_index:

@@ -1,8 +1,9 @@
 """Query strategies: each proposes the next (task, candidate) pair of a session.
 
-``random`` is the simplest admissible-by-construction strategy: it samples weights uniformly
-from the bounds intersected with the learned half-spaces (rejection sampling), plans them in
-one batch, and shows the first path not equivalent (thesis Definition 3) to the task's best.
+``random`` is the simplest admissible-by-construction strategy: it samples weights from the
+session's box (penalties log-uniform below where they stop mattering, as the probabilistic pools
+are drawn) intersected with the learned half-spaces (rejection sampling), plans them in one
+batch, and shows the first path not equivalent (thesis Definition 3) to the task's best.
 Tasks take turns. The deterministic (thesis chapters 4-5) and probabilistic strategies
 (chapters 6, 7, 10.3: ``shared/learning/probabilistic``) plug in behind the same
 :class:`Strategy` protocol; :mod:`shared.learning.registry` lists them. A strategy object
@@ -21,8 +22,8 @@ from shared.learning import defaults, registry
 from shared.learning.corrections.fleet import NAME as CORRECTIONS
 from shared.learning.corrections.fleet import FleetCorrections
 from shared.learning.deterministic import Deterministic
-from shared.learning.probabilistic.fleet import FleetProbabilistic
-from shared.learning.session import Candidate, Query, SessionConfig, SessionState, penalty_horizon
+from shared.learning.probabilistic.fleet import FleetProbabilistic, site_draws
+from shared.learning.session import Candidate, Query, SessionConfig, SessionState, prior_upper
 from shared.planning.protocol import Planner
 
 FloatArray = npt.NDArray[np.float64]
@@ -43,26 +44,30 @@ class Strategy(Protocol):
         """What the strategy knows beyond the estimate (conflicts, posteriors; intervals with ``detail``)."""
         ...
 
+    def contradiction(self, state: SessionState, query: Query, choice: str) -> str | None:
+        """Why ``choice`` contradicts the answers so far, if it does (None: it does not, or the
+        strategy's model absorbs contradictions, as the probabilistic ones do)."""
+        ...
+
 
 class RandomFeasible:
     name = "random"
 
-    def __init__(self, draws: int = 64, batch: int = 8, rounds: int = 4) -> None:
-        self.draws, self.batch, self.rounds = draws, batch, rounds
+    def __init__(self, draws: int = 256, batch: int = 16, rounds: int = 2) -> None:
+        self.draws, self.batch, self.rounds = draws, batch, rounds  # rounds: passes over every task
 
     def propose(self, state: SessionState, planner: Planner) -> Query | None:
         cfg = state.config
         iteration = state.answers + 1
         rng = np.random.default_rng([cfg.seed, iteration])
         n = len(cfg.tasks)
-        hi = np.minimum(cfg.upper, penalty_horizon(state))
-        for r in range(self.rounds):
+        hi = prior_upper(state)
+        for r in range(self.rounds * n):
             task_index = (iteration - 1 + r) % n
-            draws = rng.uniform(cfg.lower, hi, (self.draws, cfg.dim))
+            draws = site_draws(cfg.lower, hi, self.draws, rng)
+            learned, _ = state.active()
             ok = (
-                np.all(draws @ state.feasible.a.T <= state.feasible.b + 1e-9, axis=1)
-                if state.feasible.b.size
-                else np.ones(self.draws, bool)
+                np.all(draws @ learned.a.T <= learned.b + 1e-9, axis=1) if learned.b.size else np.ones(self.draws, bool)
             )
             feasible = draws[ok][: self.batch]
             if feasible.shape[0] == 0:
@@ -79,6 +84,9 @@ class RandomFeasible:
 
     def summary(self, state: SessionState, *, detail: bool = False) -> dict[str, object]:
         return {}
+
+    def contradiction(self, state: SessionState, query: Query, choice: str) -> str | None:
+        return None
 
 
 def make_strategy(config: SessionConfig) -> Strategy:

@@ -27,15 +27,17 @@ from typing import Any
 import numpy as np
 
 from shared.contracts.common import ConstraintInfo
-from shared.contracts.learner import BeforeAfter, SessionReport
+from shared.contracts.learner import BeforeAfter, ConstraintOutcome, Revision, RuleOutcome, SessionReport
 from shared.contracts.store import SpecVersionMsg
 from shared.errors import InvalidInput
 from shared.learning.corrections.costmap import CostMapSpace, planner_weights
 from shared.learning.corrections.proposal import ProposedRule
-from shared.learning.session import Candidate, Query, SessionState
+from shared.learning.session import Candidate, SessionState
 from shared.rules.geojson import rule_to_feature
+from shared.rules.measure import UNITS
 from shared.sessions.ports import FloatArray, SessionPlanner
 from shared.sessions.report import assemble
+from shared.sessions.revision import outcomes
 
 
 def check_base(table: list[ConstraintInfo], version: SpecVersionMsg) -> None:
@@ -75,7 +77,7 @@ def in_rules(state: SessionState, rules: SessionPlanner) -> SessionState:
     pending = None
     if q is not None:
         a = shown[len(state.best)]
-        pending = Query(q.iteration, q.task_index, a, shown[-1] if not q.single else a, q.single)
+        pending = replace(q, a=a, b=shown[-1] if not q.single else a)
     return replace(state, best=best, pending=pending)
 
 
@@ -122,4 +124,58 @@ def corrections_report(
         fastest=fastest,
         entropy=entropy,
         converged=converged,
+    )
+
+
+def cost_map_revision(
+    state: SessionState,
+    table: list[ConstraintInfo],
+    base: SpecVersionMsg,
+    zones: list[ProposedRule],
+    conflicts: list[int],
+) -> Revision:
+    """What accepting a corrections session writes, said as a revision: the base's rules as written
+    (the session asked nothing about them) and one learned avoid zone per penalty area."""
+    _, weights = revised_version(base, table, zones, state.config.session_id) if zones else (None, [])
+    kept, _ = outcomes(state, table, np.array(weights[: len(table)], dtype=np.float64)) if zones else ([], [])
+    learned, rules = [], []
+    for k, z in enumerate(zones, start=1):
+        rule_id, index = f"{state.config.session_id}-area-{k}", len(table) + k - 1
+        words = f"learned from corrections: the site accepts up to {z.weight:.2f} s of detour per metre avoided here"
+        learned.append(
+            ConstraintOutcome(
+                index=index,
+                label=f"{rule_id}/enter",
+                rule_id=rule_id,
+                rule_name=f"Learned by session {state.config.session_id}",
+                kind="enter",
+                sign=1,
+                unit=UNITS["length"],
+                status="made soft",
+                weight=z.weight,
+                asked=True,
+                words=words,
+            )
+        )
+        rules.append(
+            RuleOutcome(
+                rule_id=rule_id, rule_name=learned[-1].rule_name, status="made soft", words=words, constraints=[index]
+            )
+        )
+    base_rules = [
+        RuleOutcome(rule_id=o.rule_id, rule_name=o.rule_name, status=o.status, words=o.words, constraints=[o.index])
+        for o in kept
+    ]
+    cfg = state.config
+    return Revision(
+        session_id=cfg.session_id,
+        spec_id=cfg.spec_id,
+        spec_version=cfg.spec_version,
+        iteration=state.answers,
+        strategy=cfg.strategy,
+        closed=state.closed,
+        conflicts=conflicts,
+        weights=[float(w) for w in weights],
+        constraints=[*kept, *learned],
+        rules=[*base_rules, *rules],
     )

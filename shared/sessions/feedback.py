@@ -42,13 +42,14 @@ from shared.learning import modification as mod
 from shared.learning import session as ls
 from shared.learning.comparisons import Comparison, half_spaces
 from shared.learning.corrections.proposal import propose_rule
-from shared.learning.deterministic import consistent_rows
+from shared.learning.deterministic import conservative_weights, consistent_rows
 from shared.learning.feasible import FeasibleSetLP
 from shared.learning.feedback import HalfSpaces
 from shared.learning.strategies import make_strategy
 from shared.planning.task import PlanResult
 from shared.rules.geojson import rule_from_feature
 from shared.sessions import cells
+from shared.sessions.revision import revised_weights
 from shared.sessions.views import path_view
 
 if TYPE_CHECKING:
@@ -181,7 +182,8 @@ class SessionFeedback:
                 ls.correction_event(iteration, q.task_index, fix, explained),
             )
             rt.state = ls.correct(state, iteration, fix, explained=explained)
-            self.s._publish(rt.state, [q.task_index], f"operator corrected the path (query {iteration})")
+            if rt.state.config.publish != "on accept":  # a correction is deliberate: never asked again
+                self.s._publish(rt.state, [q.task_index], f"operator corrected the path (query {iteration})")
             if not explained:
                 self._propose(rt, iteration)
             self.s._advance(rt)
@@ -214,6 +216,29 @@ class SessionFeedback:
         )
         self.s._append(cfg.session_id, f"proposal:{pid}", "proposal", event)
         rt.state = mod.propose(state, ls.proposal_of(event))
+
+    # -- the last query -----------------------------------------------------------------------
+    def revision_query(self, rt: Runtime) -> ls.Query | None:
+        """When the strategy finds no new path: a task whose optimum under the weights accepting would
+        write (:func:`~shared.sessions.revision.revised_weights`) is a path never shown for it.
+
+        The strategies search the feasible set from its cheap end (Algorithms 2-4), the revision
+        takes its conservative end; a path only that end makes optimal would reach robots unasked
+        (it would beat a correction by less than anyone compared). It is shown beside the task's
+        best path, so a session ends with weights under which every approved path is optimal,
+        ties and set-aside answers apart. Not for the corrections strategy (its weights are cells).
+        """
+        state, cfg = rt.state, rt.state.config
+        if cfg.cells_m is not None or state.doubt is not None:
+            return None
+        table = self.s._constraints(cfg)
+        weights = revised_weights(state, conservative_weights(state), np.array([c.initial for c in table]))
+        [paths] = self.s._planner(cfg).plan_batch(list(cfg.tasks), weights[None, :])
+        for i, r in enumerate(paths):
+            seen = [state.best[i], *(c for t, c in state.shown if t == i)]
+            if not any(r.equivalent_to(c.result) for c in seen):
+                return ls.Query(state.answers + 1, i, state.best[i], ls.Candidate(weights, r))
+        return None
 
     # -- modifications ------------------------------------------------------------------------
     def modify(
@@ -248,9 +273,13 @@ class SessionFeedback:
             upper = np.array([c.upper for c in new.constraints])
             initial = np.array([c.initial for c in new.constraints])
             moves = carry(old.constraints, new.constraints)
+            violation: np.ndarray[Any, np.dtype[np.float64]] | None = np.array(
+                [c.edge_violation for c in new.constraints]
+            )
         else:  # the cost map does not depend on the rules: the weights carry over as they are
             cells.check_base(new.constraints, v)  # its result must still be writable as rules in metres
             lower, upper, initial, moves = cfg.lower, cfg.upper, cfg.lower, np.arange(cfg.dim, dtype=np.int64)
+            violation = None
         learning = self.s.planners.planner(cfg.spec_id, v.version, cells_m=cfg.cells_m)
         paths = mod.session_paths(state)
         evaluated = learning.evaluate(paths)
@@ -258,7 +287,13 @@ class SessionFeedback:
             PathFeatures(edges=p.edges, travel_time=e.travel_time, phi=e.phi)
             for p, e in zip(paths, evaluated, strict=True)
         ]
-        args: dict[str, Any] = {"lower": lower, "upper": upper, "initial": initial, "carry": moves}
+        args: dict[str, Any] = {
+            "lower": lower,
+            "upper": upper,
+            "initial": initial,
+            "carry": moves,
+            "edge_violation": violation,
+        }
         moved = mod.modify(
             state, spec_version=v.version, paths=[(t.edges, t.travel_time, t.phi) for t in table], **args
         )

@@ -11,7 +11,7 @@ import numpy.typing as npt
 from shared.contracts.common import LatticeSettings
 from shared.contracts.events import SessionNotice
 from shared.contracts.planner import ConstraintsReply, CostMapMsg, EvaluatedPath
-from shared.contracts.store import SpecVersionMsg
+from shared.contracts.store import AssignmentMsg, SpecVersionMsg
 from shared.planning.task import PlanResult, Task
 
 FloatArray = npt.NDArray[np.float64]
@@ -59,6 +59,10 @@ class SpecSource(Protocol):
         message: str,
     ) -> SpecVersionMsg:
         """A new version with these rules (and lattice: the base's when None) after ``base_version``."""
+        ...
+
+    def assignments(self) -> list[AssignmentMsg]:
+        """The fleet document's robot assignments (none when there is no document)."""
         ...
 
 

@@ -18,16 +18,18 @@ import numpy as np
 from shared.contracts.base import encode
 from shared.contracts.common import ConstraintInfo
 from shared.contracts.events import SessionNotice
-from shared.contracts.learner import SessionCreate, SessionReport, SessionSummary, SessionView
+from shared.contracts.learner import AcceptPreview, Revision, SessionCreate, SessionReport, SessionSummary, SessionView
 from shared.contracts.log import AnswerEvent, ClosedEvent
 from shared.contracts.store import SpecVersionMsg
 from shared.errors import Conflict, InvalidInput, NotFound, PrefleetError
 from shared.keys import check_id
 from shared.learning import registry
 from shared.learning import session as ls
-from shared.learning.corrections.fleet import FleetCorrections
 from shared.learning.strategies import Strategy, make_strategy
+from shared.planning.task import PlanResult
 from shared.sessions import cells
+from shared.sessions.accept import affected_robots, preview_of, revision_of
+from shared.sessions.corrections import CorrectionSessions
 from shared.sessions.feedback import SessionFeedback
 from shared.sessions.ports import EventLog, Notifier, Planners, RobotSink, SessionPlanner, SpecSource
 from shared.sessions.report import session_report
@@ -67,6 +69,7 @@ class SessionService:
         self._guard = threading.Lock()
         self.quarantined: dict[str, str] = {}
         self.feedback = SessionFeedback(self)  # corrections, previews, modifications, proposed rules (10.2)
+        self.corrections = CorrectionSessions(self)  # what differs for the corrections strategy (chapter 9)
 
     # -- plumbing ---------------------------------------------------------------------------
     def _runtime(self, session_id: str) -> Runtime:
@@ -112,14 +115,8 @@ class SessionService:
         return session_view(self._shown(rt), self._constraints(rt.state.config), self._learned(rt, detail))
 
     def _shown(self, rt: Runtime) -> ls.SessionState:
-        """The state as views show it (a corrections session's paths in its rules' terms, once per change)."""
-        s = rt.state
-        if s.config.cells_m is None:
-            return s
-        key = (s.answers, s.config.spec_version, s.pending.iteration if s.pending else 0)
-        if rt.shown is None or rt.shown[0] != key:
-            rt.shown = (key, cells.in_rules(s, self.planners.planner(s.config.spec_id, s.config.spec_version)))
-        return rt.shown[1]
+        """The state as views show it (a corrections session's paths in its rules' terms)."""
+        return rt.state if rt.state.config.cells_m is None else self.corrections.shown(rt)
 
     def _publish(self, state: ls.SessionState, indices: list[int], reason: str) -> None:
         cfg = state.config
@@ -151,7 +148,8 @@ class SessionService:
             if state.closed is None:
                 self._close(rt, "budget spent: every query of the session was answered")
             return
-        q = rt.strategy.propose(state, self._planner(state.config))
+        q = ls.confirming_query(state) or rt.strategy.propose(state, self._planner(state.config))
+        q = q or self.feedback.revision_query(rt)
         if q is None:
             self._close(rt, "no new path: every path the strategy can find was shown already")
             return
@@ -173,6 +171,7 @@ class SessionService:
             subset=req.subset,
             eps=req.eps,
             p_hat=req.p_hat,
+            publish=req.publish,
             cell_m=req.cell_m,
             lam=req.lam,
         )
@@ -212,6 +211,8 @@ class SessionService:
             eps=choice.eps,
             subset=choice.subset,
             p_hat=choice.p_hat,
+            edge_violation=np.array([c.edge_violation for c in table]) if space is None else None,
+            publish=choice.publish,
             cells_m=choice.cell_m,
             lam=choice.lam,
             cost_map=space,
@@ -258,16 +259,34 @@ class SessionService:
                 if given != choice:
                     raise Conflict(f"query {iteration} of session {session_id} was answered {given!r} already")
                 return self._view(rt)
-            ls.answer(state, iteration, choice)  # validate before logging
-            self._append(session_id, f"answer:{iteration}", "answer", AnswerEvent(iteration=iteration, choice=choice))  # type: ignore[arg-type]
-            task_index = state.pending.task_index if state.pending else 0
-            rt.state = ls.answer(state, iteration, choice)
-            if choice == "b":
-                self._publish(rt.state, [task_index], f"operator preferred a new path (query {iteration})")
-            elif choice == "fine":
-                self._publish(rt.state, [task_index], f"operator approved the path shown (query {iteration})")
+            doubt = self._doubt(rt, choice)
+            ls.answer(state, iteration, choice, doubt)  # validate before logging
+            event = AnswerEvent(iteration=iteration, choice=choice, doubt=doubt)  # type: ignore[arg-type]
+            self._append(session_id, f"answer:{iteration}", "answer", event)
+            rt.state = ls.answer(state, iteration, choice, doubt)
+            changed = [i for i, (old, new) in enumerate(zip(state.best, rt.state.best, strict=True)) if old is not new]
+            if changed and rt.state.config.publish != "on accept":
+                what = "approved the path shown" if choice == "fine" else "preferred a new path"
+                self._publish(rt.state, changed, f"operator {what} (query {iteration})")
             self._advance(rt)
             return self._notice(rt, "answered")
+
+    def _doubt(self, rt: Runtime, choice: str) -> str | None:
+        """Why the answer to the pending query should be confirmed before it counts, if it should.
+
+        Under the ``at once`` policy nothing is confirmed. Otherwise an answer is asked again when
+        it contradicts the answers so far (the strategy says so), or when it approves a new path:
+        one wrong answer would otherwise send robots a path worse for the site.
+        """
+        q, cfg = rt.state.pending, rt.state.config
+        if q is None or q.confirms is not None or cfg.publish == "at once":
+            return None
+        contradiction = rt.strategy.contradiction(rt.state, q, choice)
+        if contradiction is not None:
+            return contradiction
+        if choice == "b":
+            return f"it approves a new path for task {cfg.tasks[q.task_index].task_id}"
+        return None
 
     def report(self, session_id: str) -> SessionReport:
         """Thesis 5.2.4 figures before and after, computed once per answer count."""
@@ -277,49 +296,74 @@ class SessionService:
                 estimate = np.asarray(self._learned(rt, False)["estimate"], dtype=np.float64)
                 cfg = rt.state.config
                 if cfg.cells_m is not None:
-                    rules = self.planners.planner(cfg.spec_id, cfg.spec_version)
-                    report = cells.corrections_report(rt.state, self._planner(cfg), rules, estimate)
+                    report = self.corrections.report(rt, estimate)
                 else:
                     report = session_report(rt.state, self._planner(cfg), estimate)
                 rt.report = (rt.state.answers, report)
             return rt.report[1]
 
-    def accept(self, session_id: str, author: str) -> SpecVersionMsg:
-        """Write the revised specification: the session's estimate as the new version's weights."""
+    def revision(self, session_id: str) -> Revision:
+        """Each rule learned, kept hard or made soft, with its weight, interval and sentence."""
         rt = self._runtime(session_id)
         with rt.lock:
             cfg = rt.state.config
             if cfg.cells_m is not None:
-                return self._accept_cost_map(rt, author)
-            estimate: list[float] = list(self._learned(rt, False)["estimate"])  # type: ignore[call-overload]
+                return self.corrections.revision(rt)
+            return revision_of(rt.state, self._constraints(rt.state.config), self._learned(rt, True))
+
+    def _preview(self, rt: Runtime) -> tuple[AcceptPreview, list[tuple[str, PlanResult]]]:
+        cfg = rt.state.config
+        if cfg.cells_m is not None:
+            raise InvalidInput(
+                "session_id",
+                "a session that learns rule weights: accepting a corrections session writes new rules (see its"
+                " revised specification), and robots are planned on them once they are written",
+                cfg.session_id,
+            )
+        revision = revision_of(rt.state, self._constraints(cfg), self._learned(rt, True))
+        version = self.specs.version(cfg.spec_id)
+        if version.version != cfg.spec_version:
+            raise Conflict(
+                f"spec {cfg.spec_id} is at version {version.version}; session {cfg.session_id} learned on "
+                f"version {cfg.spec_version}, so its revision can no longer be accepted"
+            )
+        robots = affected_robots(rt.state, self.specs.assignments())
+        return preview_of(revision, version, self._planner(cfg), robots)
+
+    def preview(self, session_id: str) -> AcceptPreview:
+        """What :meth:`accept` would write and send, without doing it."""
+        rt = self._runtime(session_id)
+        with rt.lock:
+            return self._preview(rt)[0]
+
+    def accept(self, session_id: str, author: str, iteration: int | None = None) -> SpecVersionMsg:
+        """Write the revision as a new version and send every affected robot its previewed path.
+
+        ``iteration``, when given, is the iteration the caller previewed: a session that has
+        changed since is a conflict, so what is accepted is what was shown.
+        """
+        rt = self._runtime(session_id)
+        with rt.lock:
+            cfg = rt.state.config
+            if iteration is not None and iteration != rt.state.answers:
+                raise Conflict(
+                    f"session {session_id} has {rt.state.answers} answer(s) now, not the {iteration} previewed;"
+                    " preview it again"
+                )
+            if cfg.cells_m is not None:
+                return self.corrections.accept(rt, author)
+            preview, sends = self._preview(rt)
             version = self.specs.revise(
                 cfg.spec_id,
                 cfg.spec_version,  # a rule edited meanwhile makes this a conflict, not a loss
-                estimate,
+                preview.revision.weights,
                 author=author,
                 message=f"revised by learning session {session_id} after {rt.state.answers} answer(s)",
             )
+            for robot, path in sends:
+                self.robots.publish(robot, cfg.spec_id, version.version, path, f"accepted session {session_id}")
             self._notice(rt, "accepted", version=version.version)
             return version
-
-    def _accept_cost_map(self, rt: Runtime, author: str) -> SpecVersionMsg:
-        """A corrections session's result as rules: its learned penalty areas (:mod:`shared.sessions.cells`)."""
-        cfg = rt.state.config
-        strategy = rt.strategy
-        assert isinstance(strategy, FleetCorrections)
-        base = self.specs.version(cfg.spec_id, cfg.spec_version)
-        geojson, weights = cells.revised_version(base, self._constraints(cfg), strategy.zones(rt.state), cfg.session_id)
-        version = self.specs.write(
-            cfg.spec_id,
-            cfg.spec_version,
-            geojson,
-            weights=weights,
-            lattice=base.lattice.model_copy(update={"features": "length"}),
-            author=author,
-            message=f"learned by session {cfg.session_id} from {len(rt.state.corrections)} correction(s)",
-        )
-        self._notice(rt, "accepted", version=version.version)
-        return version
 
     def sessions(self) -> list[SessionSummary]:
         with self._guard:
@@ -373,6 +417,6 @@ def same_request(a: ls.SessionConfig, b: ls.SessionConfig) -> bool:
         and a.spec_version == b.spec_version
         and a.tasks == b.tasks
         and dict(a.robots) == dict(b.robots)
-        and (a.strategy, a.budget, a.seed, a.subset, a.eps, a.p_hat, a.cells_m, a.lam)
-        == (b.strategy, b.budget, b.seed, b.subset, b.eps, b.p_hat, b.cells_m, b.lam)
+        and (a.strategy, a.budget, a.seed, a.subset, a.eps, a.p_hat, a.publish, a.cells_m, a.lam)
+        == (b.strategy, b.budget, b.seed, b.subset, b.eps, b.p_hat, b.publish, b.cells_m, b.lam)
     )

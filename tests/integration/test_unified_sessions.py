@@ -121,15 +121,15 @@ def test_choices_a_correction_and_a_modification_end_with_weights_that_make_the_
             assert all(len(b["phi"]) == len(s["constraints"]) for b in s["best"])  # re-evaluated under version 2
             modified = True
     assert fixed is not None and modified and s["done"]
-    # the learned weights make the correction optimal: planning its task under them finds a path as cheap
-    est = np.array(s["estimate"])
+    # the weights accepting writes make the correction optimal: planning its task under them finds no cheaper path
+    est = np.array(ok(c.get(f"/sessions/{sid}/revised-spec", headers=H["viewer"]))["weights"])
     corrected = s["best"][fixed["task"]]
     assert corrected["travel_time"] == pytest.approx(fixed["travel_time"])  # still the task's best path
     plan = {"spec_id": "mixed", "version": 2, "tasks": [TASKS[fixed["task"]]], "weights": est.tolist()}
     [under_est] = ok(c.post("/plan", json=plan, headers=H["operator"]))["paths"]
     assert cost(corrected, est) == pytest.approx(cost(under_est, est), rel=1e-6, abs=1e-6)
     accepted = ok(c.post(f"/sessions/{sid}/accept", headers=H["fleet-manager"]), 201)
-    assert accepted["version"] == 3 and accepted["parent"] == 2 and accepted["weights"] == pytest.approx(s["estimate"])
+    assert accepted["version"] == 3 and accepted["parent"] == 2 and accepted["weights"] == pytest.approx(est.tolist())
 
 
 def crosses(zone: Any, poses: list[list[float]] | np.ndarray[Any, Any]) -> bool:
@@ -188,10 +188,10 @@ def test_a_corrections_session_over_http_sends_robots_around_what_the_operator_a
     assert max(s["cost_map"]["w"]) > 1.0  # the area costs more than the prior
     assert ok(c.get(f"/sessions/{sid}/report", headers=H["viewer"]))["tasks"][0]["changed"]
     revised = ok(c.get(f"/sessions/{sid}/revised-spec", headers=H["viewer"]))
-    assert revised["rules"] == [] and revised["cost_map"]["w"] == s["cost_map"]["w"]
+    assert revised["rules"] and {r["status"] for r in revised["rules"]} == {"made soft"}  # the learned areas
     v2 = ok(c.post(f"/sessions/{sid}/accept", headers=fm), 201)
     assert v2["version"] == 2 and v2["lattice"]["features"] == "length" and v2["weights"]
-    assert len(v2["geojson"]["features"]) == len(v2["weights"])
+    assert len(v2["geojson"]["features"]) == len(v2["weights"]) and v2["weights"] == pytest.approx(revised["weights"])
     moved = robots.next("robot-2", where=lambda r: r.spec_id == "open" and r.spec_version == 2)
     assert not crosses(zone, moved.poses)  # the robot now drives around it
 

@@ -90,6 +90,11 @@ class FleetCorrections:
         }
         return {"conflicts": list(s.dropped), "cost_map": cost_map}
 
+    def contradiction(self, state: SessionState, query: Query, choice: str) -> str | None:
+        """None: a correction or "fine" is the operator's own statement, and the QP sets aside the
+        oldest corrections that contradict newer ones (Algorithm 7 has no pair to ask again)."""
+        return None
+
     def zones(self, state: SessionState) -> list[ProposedRule]:
         """The learned penalty areas as rules, each one polygon with one weight in s per m.
 

@@ -31,7 +31,7 @@ def test_a_corrections_session_learns_the_hidden_cost_map_and_its_result_steers_
     svc = w.service()
     view = create(svc, "open", [ACROSS, BACK], "corrections", budget=20, seed=4, cell_m=CELL)
     sid = view.session_id
-    assert view.params == {"budget": 20, "seed": 4, "cell_m": CELL, "lam": 0.5}
+    assert view.params == {"budget": 20, "seed": 4, "publish": "confirmed", "cell_m": CELL, "lam": 0.5}
     assert view.constraints == [] and view.estimate == [] and view.cost_map is not None
     cells = w.planners.planner("open", 1, cells_m=CELL)
     cf = cells.cells

@@ -188,8 +188,9 @@ def test_a_modification_onto_another_lattice_is_refused_and_changes_nothing() ->
 def proposal_world() -> tuple[FloorWorld, SessionService, str, PlanResult]:
     """Version 1 knows nothing of the block; the operator avoids it and corrects query 1 around it."""
     w = FloorWorld()
-    w.specs.add("floor", [CORNER, LANE])
-    w.specs.add("truth", [CORNER, LANE, AVOID])  # what the operator has in mind, on the same lattice
+    high = Rule("lane", RuleKind.ONE_WAY_ROAD, box(0.0, 3.5, 8.0, 4.0), direction=(1.0, 0.0))  # above Q
+    w.specs.add("floor", [CORNER, high])
+    w.specs.add("truth", [CORNER, high, AVOID])  # what the operator has in mind, on the same lattice
     svc = w.service()
     sid = create(svc, "floor", [ACROSS], "deterministic", budget=6, seed=2).session_id
     truth = w.planners.planner("truth", 1)
