@@ -27,6 +27,10 @@ class GenerateMap(Strict):
     lattice: LatticeSettings | None = None
 
 
+class PointsOfInterest(Strict):
+    points_of_interest: list[PointOfInterestMsg] = Field(max_length=10_000, description="x, y in metres")
+
+
 class CreateSpec(Strict):
     spec_id: str = Field(min_length=1, max_length=64)
     map_hash: str = Field(min_length=64, max_length=64)
@@ -88,7 +92,7 @@ class CreateSession(Strict):
     tasks: list[TaskIn] = Field(min_length=1, max_length=1000)
     robots: dict[str, list[str]] = {}
     strategy: Strategy = Field("deterministic", description="see GET /strategies")
-    policy: Literal["minSearch", "vertexSearch"] | None = Field(None, description=f"default {defaults.POLICY}")
+    policy: Literal[defaults.POLICIES] | None = Field(None, description=f"default {defaults.POLICY}")  # type: ignore[valid-type]
     subset: int | None = Field(None, ge=1, le=1000, description=f"|L'| (Algorithm 4), default {defaults.SUBSET}")
     budget: int | None = Field(None, ge=1, le=10_000, description=f"queries K, default {defaults.BUDGET}")
     seed: int | None = Field(None, ge=0, le=2**32 - 1, description=f"default {defaults.SEED}")
@@ -96,6 +100,9 @@ class CreateSession(Strict):
     eps: float | None = Field(None, description=f"seconds (eq. 4.5), default {defaults.EPS_S}")
     cell_m: float | None = Field(None, description=f"corrections: cost-map cell side in m, default {defaults.CELL_M}")
     lam: float | None = Field(None, description=f"corrections: lambda of eq. 9.12, default {defaults.LAMBDA}")
+    publish: Literal[defaults.PUBLISH_POLICIES] | None = Field(  # type: ignore[valid-type]
+        None, description=f"when approved paths reach robots, default {defaults.PUBLISH}"
+    )
 
 
 Point = tuple[float, float]

@@ -160,6 +160,7 @@ def create_session(request: Request, body: CreateSession, user: Starter) -> ln.S
         eps=body.eps,
         cell_m=body.cell_m,
         lam=body.lam,
+        publish=body.publish,
     )
     return bus.learner(ops.SESSION_CREATE, req)
 

@@ -26,9 +26,9 @@ from shared.rules.features import feature_matrix
 from shared.rules.geojson import spec_from_geojson, spec_to_geojson
 from shared.rules.model import Rule, Spec
 from shared.sessions.local import LocalPlanner
+from shared.sessions.memory import MemoryLog, Recorder
 from shared.sessions.service import SessionService
 from tests.shared.learning.floor import floor
-from tests.shared.sessions.test_service import MemoryLog, Recorder
 
 LATTICE = LatticeSettings.of(LatticeConfig(step_m=0.5, speeds_mps=(0.0, 0.5, 1.0), footprint_radius_m=0.0))
 MAP = "f" * 64
