@@ -307,6 +307,11 @@ class StrategyInfo(Contract):
     label: str
     thesis: str
     params: list[ParamInfo]
+    query_kind: Literal["pair", "single"] = Field(
+        default="pair",
+        description="pair: two paths to choose from (or correct); single: one path to correct or approve"
+        " (learning from corrections: it learns a cost map, not the rules' weights)",
+    )
 
 
 class StrategyList(Contract):

@@ -106,9 +106,12 @@ STRATEGIES: tuple[StrategyInfo, ...] = (
         label="learning from corrections, no specification needed",
         thesis="chapter 9 (Algorithm 7)",
         params=[CELL_M, LAMBDA, PUBLISH, BUDGET, SEED],
+        query_kind="single",
     ),
 )
 NAMES = tuple(s.name for s in STRATEGIES)
+RULE_LEARNERS = tuple(s.name for s in STRATEGIES if s.query_kind == "pair")
+"""The strategies that learn the rules' weights from choices between two paths."""
 
 
 @dataclass(frozen=True)

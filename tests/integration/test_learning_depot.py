@@ -1,4 +1,4 @@
-"""Learning on a real site over HTTP: the Nav2 depot with all its rules, every strategy.
+"""Learning on a real site over HTTP: the Nav2 depot with all its rules, every strategy that learns rule weights.
 
 The depot is imported through ``POST /imports/nav2`` (keep-out and speed masks, route graph:
 67 rules, 184 constraints, violations in seconds). For each strategy one session of six tasks
@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 from services.gateway.config import DEVELOPMENT_TOKENS
-from shared.learning.registry import NAMES
+from shared.learning.registry import RULE_LEARNERS
 from tests.integration.conftest import open_fleet
 from tests.integration.test_imports import depot_files
 
@@ -59,7 +59,7 @@ GAINS: dict[str, float] = {}
 POOL_POSTERIORS = ("merr", "regret", "regret-incremental")
 
 
-@pytest.mark.parametrize("strategy", NAMES)
+@pytest.mark.parametrize("strategy", RULE_LEARNERS)  # corrections: tests/integration/test_unified_sessions.py
 def test_every_strategy_learns_the_corridors_rules_and_the_accepted_paths_are_cheaper(
     depot: tuple[httpx.Client, dict[str, Any]], strategy: str
 ) -> None:
@@ -117,5 +117,5 @@ def test_every_strategy_learns_the_corridors_rules_and_the_accepted_paths_are_ch
 
 
 def test_the_accepted_specifications_save_eight_percent_on_average() -> None:
-    assert set(GAINS) == set(NAMES), "runs after the sessions above"
+    assert set(GAINS) == set(RULE_LEARNERS), "runs after the sessions above"
     assert sum(GAINS.values()) / len(GAINS) >= 0.08, GAINS

@@ -9,8 +9,10 @@ import { renderResult } from "./result.js";
 import { pointTool } from "./tools.js";
 
 // The strategy menu from GET /strategies: a strategy with a policy parameter gets one entry per policy.
+// Strategies whose queries show one path (query_kind "single", learning from corrections) need the
+// correction tools this page does not have yet; they are started over the API.
 const strategyOptions = (strategies) =>
-  strategies.flatMap((s) => {
+  strategies.filter((s) => (s.query_kind ?? "pair") === "pair").flatMap((s) => {
     const policy = s.params.find((p) => p.name === "policy");
     const label = `${s.label} (${s.thesis})`;
     return policy ? policy.choices.map((c) => [`${s.name}:${c}`, `${label}, ${c}`]) : [[s.name, label]];
