@@ -25,6 +25,7 @@ export function drawScene(m) {
   for (const p of m.layers.pois) poi(m, p, labels);
   for (const t of m.layers.tasks) task(m, t, labels);
   if (m.layers.draft) draft(m, m.layers.draft);
+  (m.layers.vias || []).forEach((v, k) => via(m, v, k, labels));
   if (m.highlight.selected !== null && m.highlight.selected !== undefined) handles(m, m.layers.rules[m.highlight.selected]);
   placeLabels(ctx, labels, m.canvas.clientWidth, m.canvas.clientHeight);
   if (m.cursor && m.canvas.matches(":focus-visible")) cursor(m);
@@ -245,6 +246,20 @@ function task(m, t, labels) {
     ctx.fillText(mark, sx, sy + 3.5);
     if (t.label) labels.push({ at: [sx, sy], text: t.label, colour, prio: 2, gap: 10 });
   }
+}
+
+// A via-point of a correction: a numbered ring (the one being dragged filled).
+function via(m, v, k, labels) {
+  const ctx = m.ctx;
+  const [sx, sy] = m.toScreen(v.at);
+  ctx.beginPath();
+  ctx.arc(sx, sy, 7, 0, 2 * Math.PI);
+  ctx.fillStyle = v.active ? v.colour : "#fff";
+  ctx.fill();
+  ctx.lineWidth = 3;
+  ctx.strokeStyle = v.colour;
+  ctx.stroke();
+  labels.push({ at: [sx, sy], text: String(k + 1), colour: v.colour, prio: 5, gap: 9, bold: true });
 }
 
 function draft(m, d) {

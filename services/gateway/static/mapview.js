@@ -60,7 +60,7 @@ export class MapView {
   }
 
   clear() {
-    this.layers = { rules: [], pois: [], tasks: [], paths: [], draft: null, ghosts: [] };
+    this.layers = { rules: [], pois: [], tasks: [], paths: [], draft: null, ghosts: [], vias: [] };
     this.highlight = { rules: new Set(), colour: "#7a1fa2", selected: null, vertex: null, errors: new Set(), marks: new Map(), poi: null };
   }
 
@@ -225,7 +225,7 @@ export class MapView {
   }
 
   // Keys on the focused map: arrows move the cursor (Shift: move the selection instead),
-  // Enter or Space click at the cursor, + / − zoom, 0 fits; the tool gets every other key.
+  // Enter or Space click at the cursor (Enter goes to the tool first if it takes it), + / − zoom, 0 fits; the tool gets every other key.
   _key(e) {
     if (e.ctrlKey || e.metaKey || e.altKey) return;
     const arrows = { ArrowLeft: [-1, 0], ArrowRight: [1, 0], ArrowUp: [0, 1], ArrowDown: [0, -1] };
@@ -241,6 +241,8 @@ export class MapView {
       this.tool?.hover?.(this.cursor);
       this.show(this.cursor);
       this.redraw();
+    } else if (e.key === "Enter" && this.tool?.enter?.(e)) {
+      e.preventDefault(); // the tool has its own use for Enter (sending a correction)
     } else if (e.key === "Enter" || e.key === " ") {
       e.preventDefault();
       this.tool?.click?.(this.cursor, e);

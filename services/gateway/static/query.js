@@ -2,18 +2,23 @@
 // rules each breaks by name; the picked path's rules are highlighted on the map. Both paths
 // stay visible where they overlap: B is dashed and drawn a few pixels aside.
 //
-// The map has modes: "compare" (look at the paths; the keys A, B, S answer). A "correct" mode
-// (drawing via-points on the shown path) plugs in here as another entry of MODES with its own
-// map tool and panel controls.
+// A query of the corrections strategy (kind "single") shows path A alone: it is fine, or corrected.
+//
+// The map has modes: "compare" (look at the paths; the keys A, B, S, F answer, C starts
+// correcting) and "correct" (correct.js: via-points on the shown path, snapped and previewed).
+// Open proposed rules (proposals.js) are drawn and decided in either mode.
 
-import { h, seconds, signed } from "./dom.js";
+import { correctionLayers, correctionPanel, correctTool, startCorrecting } from "./correct.js";
+import { fill, h, seconds, signed } from "./dom.js";
+import { proposalGhosts, proposalsBlock } from "./proposals.js";
 import { ruleOf } from "./sessions.js";
 import { constraintWords } from "./wording.js";
 
 export const COLOUR = { a: "#1565c0", b: "#c43e00" };
 
 const MODES = {
-  compare: { label: "Compare", tool: () => null },
+  compare: { label: "Compare", tool: () => null, layers: compareLayers, panel: comparePanel },
+  correct: { label: "Correct", tool: correctTool, layers: correctionLayers, panel: correctionPanel },
 };
 
 // "Main road: driving against its direction (lane 2)" for a constraint label.
@@ -27,7 +32,7 @@ function card(view, which, q) {
   const p = q[which];
   const other = q[which === "a" ? "b" : "a"];
   const cons = view.status.constraints;
-  const delta = p.travel_time - other.travel_time;
+  const delta = other ? p.travel_time - other.travel_time : null;
   return h(
     "div",
     {
@@ -40,9 +45,9 @@ function card(view, which, q) {
       "button",
       { type: "button", class: "candidate-pick", "aria-pressed": view.picked === which ? "true" : "false", onclick: () => ((view.picked = which), renderQuery(view)) },
       h("span", { class: "candidate-title", style: `color: ${COLOUR[which]}` }, `Path ${which.toUpperCase()}`),
-      h("span", { class: "hint" }, which === "a" ? " current best, solid" : " new candidate, dashed"),
+      h("span", { class: "hint" }, !other ? " current best" : which === "a" ? " current best, solid" : " new candidate, dashed"),
     ),
-    h("p", { class: "duration" }, seconds(p.travel_time), h("span", { class: "hint" }, ` (${signed(delta)})`)),
+    h("p", { class: "duration" }, seconds(p.travel_time), delta === null ? null : h("span", { class: "hint" }, ` (${signed(delta)})`)),
     h("p", {}, p.violations.length ? "Breaks:" : "Breaks no rule"),
     h(
       "ul",
@@ -52,46 +57,86 @@ function card(view, which, q) {
   );
 }
 
+function compareLayers(view, m) {
+  const q = view.status.pending;
+  const picked = view.picked;
+  const a = q.a.poses.map((p) => [p[0], p[1]]);
+  m.layers.paths = [{ points: a, colour: COLOUR.a, width: picked === "a" ? 4.5 : 3, halo: true, label: "A", labelAt: 0.4 }];
+  if (q.b) {
+    const b = q.b.poses.map((p) => [p[0], p[1]]);
+    m.layers.paths.push({ points: b, colour: COLOUR.b, width: picked === "b" ? 4.5 : 3, dash: [9, 6], offset: 4, halo: true, label: "B", labelAt: 0.6 });
+  }
+  m.highlight.rules = new Set(q[picked].violations.map((v) => ruleOf(v)));
+  m.highlight.colour = COLOUR[picked];
+}
+
+function comparePanel(view) {
+  const q = view.status.pending;
+  const single = !q.b;
+  const correct = h("button", { type: "button", class: "answer", id: "correct", onclick: () => startCorrecting(view) }, single ? "Correct it (C)" : `Correct path ${view.picked.toUpperCase()} (C)`);
+  const buttons = !view.canAnswer
+    ? h("p", { class: "muted" }, "Your role can watch this session but not answer.")
+    : single
+      ? h("div", { class: "answers" }, h("button", { type: "button", class: "answer primary", id: "fine", onclick: () => view.answer("fine") }, "Fine (F)"), correct)
+      : h(
+          "div",
+          { class: "answers" },
+          h("button", { type: "button", class: "answer primary", id: "prefer-a", onclick: () => view.answer("a") }, "Prefer A (A)"),
+          h("button", { type: "button", class: "answer primary", id: "prefer-b", onclick: () => view.answer("b") }, "Prefer B (B)"),
+          h("button", { type: "button", class: "answer", id: "same", onclick: () => view.answer("same") }, "About the same (S)"),
+          correct,
+        );
+  return [
+    h("p", { id: "query-task" }, `Query ${q.iteration}: task ${q.task_id} — ${single ? "is this the path the robot should drive?" : "which path should the robot drive?"}`),
+    q.why ? h("p", { class: "notice", id: "query-why", role: "status" }, `Asked again: ${q.why}.`) : null,
+    buttons,
+    h("div", { class: "candidates" }, card(view, "a", q), single ? null : card(view, "b", q)),
+    h(
+      "p",
+      { class: "hint" },
+      single ? "Keys: F (fine), C (correct: drag the path on the map or click the points it should pass)." : "Pick a path to see the rules it breaks highlighted on the map. Keys: A, B, S; C corrects the picked path.",
+    ),
+  ];
+}
+
 export function renderQuery(view) {
   const s = view.status;
   const q = s.pending;
+  if (view.queryMode === "correct" && (!view.fix || view.fix.iteration !== q.iteration)) {
+    view.fix = null; // the query changed meanwhile (an answer elsewhere, a modification)
+    view.queryMode = "compare";
+  }
   view.queryMode ??= "compare";
-  const a = q.a.poses.map((p) => [p[0], p[1]]);
-  const b = q.b.poses.map((p) => [p[0], p[1]]);
-  const picked = view.picked;
+  if (!q.b) view.picked = "a";
+  const mode = MODES[view.queryMode];
   const m = view.app.map;
   m.clear();
   m.layers.rules = view.features || [];
   m.layers.pois = m.grid?.points_of_interest || [];
-  m.layers.paths = [
-    { points: a, colour: COLOUR.a, width: picked === "a" ? 4.5 : 3, halo: true, label: "A", labelAt: 0.4 },
-    { points: b, colour: COLOUR.b, width: picked === "b" ? 4.5 : 3, dash: [9, 6], offset: 4, halo: true, label: "B", labelAt: 0.6 },
-  ];
-  m.layers.tasks = [{ start: a[0], goal: a[a.length - 1], label: q.task_id }];
-  m.highlight.rules = new Set(q[picked].violations.map((v) => ruleOf(v)));
-  m.highlight.colour = COLOUR[picked];
-  m.tool = MODES[view.queryMode].tool(view);
+  mode.layers(view, m);
+  m.layers.ghosts = proposalGhosts(s);
+  m.layers.tasks = [{ start: q.a.poses[0], goal: q.a.poses.at(-1), label: q.task_id }];
+  m.tool = mode.tool(view);
   m.redraw();
-  const buttons = view.canAnswer
-    ? h(
-        "div",
-        { class: "answers" },
-        h("button", { type: "button", class: "answer primary", id: "prefer-a", onclick: () => view.answer("a") }, "Prefer A (A)"),
-        h("button", { type: "button", class: "answer primary", id: "prefer-b", onclick: () => view.answer("b") }, "Prefer B (B)"),
-        h("button", { type: "button", class: "answer", id: "same", onclick: () => view.answer("same") }, "About the same (S)"),
-      )
-    : h("p", { class: "muted" }, "Your role can watch this session but not answer.");
-  view.panel.replaceChildren(
+  fill(
+    view.panel,
     h("a", { href: "/ui/sessions", class: "back", onclick: (e) => (e.preventDefault(), view.app.navigate("/ui/sessions")) }, "← all sessions"),
     h("h2", {}, `Session ${s.session_id}`),
     h("p", { class: "muted" }, `${view.strategyLabel(s)} on ${s.spec_id} v${s.spec_version}`),
     progress(view),
-    h("p", { id: "query-task" }, `Query ${q.iteration}: task ${q.task_id} — which path should the robot drive?`),
-    q.why ? h("p", { class: "notice", id: "query-why", role: "status" }, `Asked again: ${q.why}.`) : null,
-    buttons,
-    h("div", { class: "candidates" }, card(view, "a", q), card(view, "b", q)),
-    h("p", { class: "hint" }, "Pick a path to see the rules it breaks highlighted on the map. Keys: A, B, S."),
+    mode.panel(view),
+    proposalsBlock(view),
   );
+}
+
+// Redraw the map layers of the current mode only (while dragging: the panel stays as it is).
+export function queryLayers(view) {
+  const m = view.app.map;
+  const keep = { ghosts: m.layers.ghosts, tasks: m.layers.tasks };
+  m.layers.paths = [];
+  MODES[view.queryMode].layers(view, m);
+  Object.assign(m.layers, keep);
+  m.redraw();
 }
 
 export function progress(view) {

@@ -4,6 +4,7 @@
 
 import { describe } from "./api.js";
 import { fill, fmt, h, seconds, signed } from "./dom.js";
+import { proposalGhosts, proposalsBlock } from "./proposals.js";
 import { progress, violationText } from "./query.js";
 
 const STATUS_CLASS = { "made soft": "soft", learned: "learned", "kept hard": "hard", kept: "hard" };
@@ -34,6 +35,7 @@ function resultLayers(view) {
     }
     m.layers.tasks = view.report.tasks.map((t) => ({ start: t.after.poses[0], goal: t.after.poses.at(-1), label: t.task_id }));
   }
+  m.layers.ghosts = proposalGhosts(view.status);
   const soft = new Set(view.revised.rules.filter((x) => x.status === "made soft").map((x) => x.rule_id));
   m.highlight.rules = soft;
   m.highlight.colour = "#2e7d32";
@@ -205,6 +207,7 @@ export async function renderResult(view) {
     progress(view),
     h("p", { id: "ended" }, h("b", {}, "Why it ended: "), s.closed || (s.done ? "done" : "still open: answer its next query")),
     acceptBlock(view),
+    proposalsBlock(view),
     ...(s.notes || []).map((n) => h("p", { class: "warn" }, n)),
     h("h3", {}, "What was learned, rule by rule"),
     learnedList(view),

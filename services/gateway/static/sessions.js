@@ -4,15 +4,14 @@
 
 import { describe } from "./api.js";
 import { h } from "./dom.js";
-import { renderQuery } from "./query.js";
+import { startCorrecting } from "./correct.js";
+import { queryLayers, renderQuery } from "./query.js";
 import { renderResult } from "./result.js";
 import { pointTool } from "./tools.js";
 
 // The strategy menu from GET /strategies: a strategy with a policy parameter gets one entry per policy.
-// Strategies whose queries show one path (query_kind "single", learning from corrections) need the
-// correction tools this page does not have yet; they are started over the API.
 const strategyOptions = (strategies) =>
-  strategies.filter((s) => (s.query_kind ?? "pair") === "pair").flatMap((s) => {
+  strategies.flatMap((s) => {
     const policy = s.params.find((p) => p.name === "policy");
     const label = `${s.label} (${s.thesis})`;
     return policy ? policy.choices.map((c) => [`${s.name}:${c}`, `${label}, ${c}`]) : [[s.name, label]];
@@ -302,7 +301,9 @@ export class SessionsView {
     if (body.session_id !== this.sessionId || this.app.current !== "sessions" || this.mode === "list") return;
     if (body.what === "accepted" && body.version) this.accepted = { version: body.version };
     if (this.status && body.iteration < this.status.iteration) return; // an older state, arrived late
-    if (this.mode === "query" && this.status && body.iteration === this.status.iteration && !body.done) return;
+    const v = body.view;
+    const same = this.status && body.iteration === this.status.iteration && v?.spec_version === this.status.spec_version && JSON.stringify(v?.proposals) === JSON.stringify(this.status.proposals);
+    if (this.mode === "query" && same && !body.done) return; // nothing new: another answer to this query's state
     if (this.mode === "result" && this.preview) return; // do not pull the preview away from under the manager
     this.app.notice(body.what === "answered" && body.done ? "The last query was answered." : "");
     await this.present(body.view);
@@ -326,6 +327,14 @@ export class SessionsView {
     }
   }
 
+  rerender() {
+    if (this.mode === "query" && this.status?.pending) renderQuery(this);
+  }
+
+  layers() {
+    if (this.mode === "query" && this.status?.pending) queryLayers(this);
+  }
+
   strategyLabel(s) {
     return s.params.policy ? `${s.strategy} (${s.params.policy})` : s.strategy;
   }
@@ -333,7 +342,18 @@ export class SessionsView {
   key(e) {
     if (this.mode !== "query" || !this.status?.pending) return;
     const k = e.key.toLowerCase();
-    if (k === "a" || k === "1") this.answer("a");
+    if (this.queryMode === "correct") {
+      if (e.key === "Escape") this.app.map.tool?.key?.(e);
+      else if (e.key === "Enter" && e.target === document.body) this.app.map.tool?.enter?.(e);
+      return;
+    }
+    const single = !this.status.pending.b;
+    if (k === "c" && this.canAnswer) {
+      e.preventDefault();
+      startCorrecting(this);
+    } else if (single) {
+      if (k === "f") this.answer("fine");
+    } else if (k === "a" || k === "1") this.answer("a");
     else if (k === "b" || k === "2") this.answer("b");
     else if (k === "s" || k === "0" || k === "=") this.answer("same");
   }
