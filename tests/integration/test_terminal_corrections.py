@@ -25,6 +25,7 @@ from tests.integration.terminal_support import (
     chromium,
     drag_world,
     needs_browser,
+    screen,
     shot,
     terminal_fleet,
 )
@@ -64,30 +65,42 @@ def xy(poses: list[list[float]]) -> np.ndarray[Any, Any]:
     return np.asarray(poses, dtype=float)[:, :2]
 
 
-def test_a_dragged_correction_is_previewed_sent_and_its_proposed_rule_accepted(
-    terminal: Terminal, page_for: Pages
-) -> None:
+def avoided_area(terminal: Terminal, spec_id: str) -> dict[str, Any]:
+    """A session on a one-rule spec whose first path A crosses an area the operator avoids; the
+    via-point is the position of the operator's own path farthest from A, ``grab`` the point of A
+    nearest to it."""
     c, fm, op = terminal.http, auth("fleet-manager"), auth("operator")
     m = ok(c.post("/maps/generate", json={"seed": 5, "width_m": 36, "height_m": 24}, headers=fm))
     junction = [f for f in m["sample_spec"]["features"] if f["id"] == "junction-1"]
     geo = {"type": "FeatureCollection", "features": junction}
-    ok(c.post("/specs", json={"spec_id": "proposed", "map_hash": m["map_hash"], "geojson": geo}, headers=fm), 201)
-    [fastest] = ok(c.post("/plan", json={"spec_id": "proposed", "tasks": [TASK]}, headers=op))["paths"]
+    ok(c.post("/specs", json={"spec_id": spec_id, "map_hash": m["map_hash"], "geojson": geo}, headers=fm), 201)
+    [fastest] = ok(c.post("/plan", json={"spec_id": spec_id, "tasks": [TASK]}, headers=op))["paths"]
     mid = xy(fastest["poses"])[len(fastest["poses"]) * 3 // 4]
     zone = box(*(mid - 1.2), *(mid + 1.2))  # where the operator will not let robots drive; no rule says so
-    in_mind = {"type": "Feature", "id": "zone", "geometry": shapely.geometry.mapping(zone), "properties": {"kind": "avoid_zone"}}
+    kind = {"kind": "avoid_zone"}
+    in_mind = {"type": "Feature", "id": "zone", "geometry": shapely.geometry.mapping(zone), "properties": kind}
     hidden = {"type": "FeatureCollection", "features": [*junction, in_mind]}
-    ok(c.post("/specs", json={"spec_id": "in-mind", "map_hash": m["map_hash"], "geojson": hidden}, headers=fm), 201)
-    [around] = ok(c.post("/plan", json={"spec_id": "in-mind", "tasks": [TASK]}, headers=op))["paths"]
-    start = {"spec_id": "proposed", "strategy": "deterministic", "tasks": [TASK], "budget": 6}
+    ok(
+        c.post("/specs", json={"spec_id": f"{spec_id}-mind", "map_hash": m["map_hash"], "geojson": hidden}, headers=fm),
+        201,
+    )
+    [around] = ok(c.post("/plan", json={"spec_id": f"{spec_id}-mind", "tasks": [TASK]}, headers=op))["paths"]
+    start = {"spec_id": spec_id, "strategy": "deterministic", "tasks": [TASK], "budget": 6}
     s = ok(c.post("/sessions", json=start, headers=op), 201)
-    sid, q = s["session_id"], s["pending"]
-    shown = xy(q["a"]["poses"])
+    shown = xy(s["pending"]["a"]["poses"])
     assert crosses(zone, shown)
-    # the via-point: the position of the operator's own path farthest from the shown path A
     gap = [float(np.min(np.linalg.norm(shown - p, axis=1))) for p in xy(around["poses"])]
     target = tuple(xy(around["poses"])[int(np.argmax(gap))])
     grab = tuple(shown[int(np.argmin(np.linalg.norm(shown - np.array(target), axis=1)))])
+    return {"sid": s["session_id"], "q": s["pending"], "zone": zone, "target": target, "grab": grab}
+
+
+def test_a_dragged_correction_is_previewed_sent_and_its_proposed_rule_accepted(
+    terminal: Terminal, page_for: Pages
+) -> None:
+    c, op = terminal.http, auth("operator")
+    a = avoided_area(terminal, "proposed")
+    sid, q, zone, target, grab = a["sid"], a["q"], a["zone"], a["target"], a["grab"]
 
     page = page_for("operator")
     page.wait_for_selector("#session-strategy")
@@ -143,3 +156,90 @@ def test_a_dragged_correction_is_previewed_sent_and_its_proposed_rule_accepted(
     s = ok(c.get(f"/sessions/{sid}", headers=op))
     assert s["spec_version"] == 2 and s["proposals"][0]["status"] == "accepted"
     page.wait_for_function("window.prefleet.views.sessions.status.spec_version === 2")  # the operator's too
+
+
+def test_a_clicked_correction_and_a_proposed_rule_edited_before_it_is_accepted(
+    terminal: Terminal, page_for: Pages
+) -> None:
+    c, op = terminal.http, auth("operator")
+    a = avoided_area(terminal, "edited")
+    sid = a["sid"]
+    page = page_for("operator", path=f"/ui/sessions/{sid}")
+    page.wait_for_selector("#correct")
+    page.click("#correct")
+    page.wait_for_selector("#correcting")
+    sx, sy = screen(page, *a["target"])
+    page.mouse.click(sx, sy)  # a click off the path: the path passes there
+    page.wait_for_selector("#fix-preview")
+    assert page.text_content("#fix-count") == "1 via-point"
+    fix = page.evaluate("window.prefleet.views.sessions.fix.preview")
+    assert not crosses(a["zone"], fix["path"]["poses"])
+    page.click("#send-fix")
+    page.wait_for_selector("#proposals")  # the operator sees it, a fleet manager decides
+    [proposal] = ok(c.get(f"/sessions/{sid}", headers=op))["proposals"]
+
+    manager = page_for("fleet-manager", path=f"/ui/sessions/{sid}")
+    manager.click(".proposal-edit-open")
+    n = proposal["proposal_id"]
+    manager.fill(f"#proposal-{n}-name", "Packing area")
+    manager.select_option(f"#proposal-{n}-kind", "speed_limit_zone")
+    manager.fill(f"#proposal-{n}-speed", "0.3")
+    manager.select_option(f"#proposal-{n}-shape", "box")
+    accessible(manager, "editing a proposed rule")
+    manager.click(".proposal-save")
+    manager.wait_for_function("window.prefleet.views.sessions.status.spec_version === 2")
+    rule = ok(c.get("/specs/edited/versions/2", headers=op))["geojson"]["features"][-1]
+    assert rule["properties"] == {"kind": "speed_limit_zone", "name": "Packing area", "max_speed": 0.3}
+    cells = shapely.geometry.shape(proposal["rule"]["geometry"])
+    assert shapely.geometry.shape(rule["geometry"]).equals(box(*cells.bounds))  # its bounding rectangle
+    assert ok(c.get(f"/sessions/{sid}", headers=op))["proposals"][0]["status"] == "edited"
+
+
+def test_a_corrections_session_from_the_menu_shows_one_path_fine_or_corrected_by_keyboard(
+    terminal: Terminal, page_for: Pages
+) -> None:
+    terminal.new_spec("site")
+    site = ok(terminal.http.get("/specs/site", headers=auth("viewer")))
+    empty = {"spec_id": "cells", "map_hash": site["map_hash"], "geojson": {"type": "FeatureCollection", "features": []}}
+    ok(
+        terminal.http.post("/specs", json=empty, headers=auth("fleet-manager")), 201
+    )  # the strategy learns without rules
+    page = page_for("operator")
+    page.select_option("#session-spec", "cells")
+    page.wait_for_function("window.prefleet.views.sessions.form.spec === 'cells'")
+    page.select_option("#session-strategy", "corrections")
+    page.fill("#session-budget", "3")
+    page.click("#add-task")
+    page.click("#start-session")
+    page.wait_for_selector("#fine, #error:not([hidden]), #ended", timeout=120_000)
+    assert page.locator("#fine").count(), page.text_content("#panel") + page.text_content("#error")
+    assert page.locator("#path-b").count() == 0 and page.locator("#prefer-a").count() == 0  # one path
+    assert len(page.evaluate("window.prefleet.map.layers.paths")) == 1
+    accessible(page, "a one-path query")
+    sid = page.evaluate("window.prefleet.views.sessions.sessionId")
+    shown = page.evaluate("window.prefleet.views.sessions.status.pending.a.poses")
+    page.locator("body").press("c")
+    page.wait_for_selector("#correcting")
+    # by keyboard: the arrows move the cursor to a point of interest off the path, Space places a via-point
+    pois = {p["name"]: (p["x"], p["y"]) for p in page.evaluate("window.prefleet.map.grid.points_of_interest")}
+    goal = pois["charger-2"]
+    page.focus("#map")
+    x, y = page.evaluate("window.prefleet.map.cursor")
+    for key, n in (("ArrowRight", (goal[0] - x) / 0.5), ("ArrowUp", (goal[1] - y) / 0.5)):
+        for _ in range(abs(round(n))):
+            page.keyboard.press(key if n > 0 else {"ArrowRight": "ArrowLeft", "ArrowUp": "ArrowDown"}[key])
+    cur = page.evaluate("window.prefleet.map.cursor")
+    assert cur == pytest.approx(goal, abs=0.26)
+    page.keyboard.press("Space")
+    page.wait_for_selector("#fix-preview")
+    assert page.evaluate("window.prefleet.views.sessions.fix.via") == [cur]
+    fix = page.evaluate("window.prefleet.views.sessions.fix.preview")
+    assert min(np.hypot(p[0] - cur[0], p[1] - cur[1]) for p in fix["path"]["poses"]) < 0.5  # it passes there
+    page.keyboard.press("Enter")
+    page.wait_for_function("window.prefleet.views.sessions.status.iteration === 1", timeout=120_000)
+    s = ok(terminal.http.get(f"/sessions/{sid}", headers=auth("operator")))
+    assert s["corrections"] == [1] and s["best"][0]["poses"] == fix["path"]["poses"] != shown
+    if s["pending"] is not None:  # the next path, found fine by its key
+        page.wait_for_selector("#fine")
+        page.locator("body").press("f")
+        page.wait_for_function("window.prefleet.views.sessions.status.iteration === 2", timeout=120_000)

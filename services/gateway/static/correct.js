@@ -106,6 +106,7 @@ export async function sendCorrection(view) {
     view.picked = "a";
     view.app.notice(`Correction of query ${q.iteration} sent.`);
     await view.present(next);
+    view.panel.focus(); // off the map: the keys of the next query answer it
   } catch (err) {
     view.app.showError(describe(err));
   } finally {

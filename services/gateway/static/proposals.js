@@ -1,6 +1,7 @@
 // Rules proposed from corrections the specification could not explain (thesis 10.2): drawn on the
 // map as dashed outlines; a fleet manager accepts one (a new version of the specification with
-// the rule, the session continues under it) or rejects it (the correction is kept).
+// the rule, the session continues under it), edits it first (its name, its kind, a speed limit,
+// its bounding rectangle instead of the cells) or rejects it (the correction is kept).
 
 import { describe } from "./api.js";
 import { fmt, h, kindWords } from "./dom.js";
@@ -13,15 +14,67 @@ export function proposalGhosts(status) {
   return openProposals(status).map((p) => ({ ring: p.rule.geometry.coordinates[0], colour: PROPOSAL_COLOUR, label: `proposed ${p.proposal_id}` }));
 }
 
-async function decide(view, p, decision, button) {
-  button.disabled = true;
+// The proposal as the edit form says: name, kind (a speed limit with its maximum), shape.
+function edited(p, form) {
+  const f = new FormData(form);
+  const kind = f.get("kind");
+  const properties = { kind, name: String(f.get("name") || p.rule.properties.name) };
+  if (kind === "speed_limit_zone") properties.max_speed = Number(f.get("max_speed"));
+  let geometry = p.rule.geometry;
+  if (f.get("shape") === "box") {
+    const ring = geometry.coordinates[0];
+    const xs = ring.map((q) => q[0]);
+    const ys = ring.map((q) => q[1]);
+    const [x0, x1, y0, y1] = [Math.min(...xs), Math.max(...xs), Math.min(...ys), Math.max(...ys)];
+    geometry = { type: "Polygon", coordinates: [[[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]]] };
+  }
+  return { type: "Feature", id: p.rule.id, geometry, properties };
+}
+
+function editForm(view, p) {
+  const id = (k) => `proposal-${p.proposal_id}-${k}`;
+  const form = h(
+    "form",
+    { class: "form proposal-edit", onsubmit: (e) => (e.preventDefault(), decide(view, p, "edit", e.submitter, edited(p, form))) },
+    h("label", { for: id("name") }, "Name"),
+    h("input", { id: id("name"), name: "name", value: p.rule.properties.name }),
+    h("label", { for: id("kind") }, "Kind"),
+    h(
+      "select",
+      { id: id("kind"), name: "kind" },
+      h("option", { value: "avoid_zone", selected: true }, "avoid zone"),
+      h("option", { value: "speed_limit_zone" }, "speed limit zone"),
+    ),
+    h("label", { for: id("speed") }, "Speed limit (m/s, for a speed limit zone)"),
+    h("input", { id: id("speed"), name: "max_speed", type: "number", min: 0.1, step: 0.1, value: 0.5 }),
+    h("label", { for: id("shape") }, "Shape"),
+    h(
+      "select",
+      { id: id("shape"), name: "shape" },
+      h("option", { value: "cells", selected: true }, "the cells as proposed"),
+      h("option", { value: "box" }, "their bounding rectangle"),
+    ),
+    h(
+      "div",
+      { class: "toolbar" },
+      h("button", { type: "submit", class: "primary proposal-save" }, "Accept as edited"),
+      h("button", { type: "button", onclick: () => ((view.editing = null), view.rerenderAny()) }, "Cancel"),
+    ),
+  );
+  return form;
+}
+
+async function decide(view, p, decision, button, rule = null) {
+  if (button) button.disabled = true;
   try {
-    const next = await view.app.api.post(`/sessions/${view.sessionId}/proposals/${p.proposal_id}`, { decision });
+    const body = rule ? { decision, rule } : { decision };
+    const next = await view.app.api.post(`/sessions/${view.sessionId}/proposals/${p.proposal_id}`, body);
+    view.editing = null;
     view.app.notice(decision === "reject" ? `Proposal ${p.proposal_id} rejected.` : `Proposal ${p.proposal_id} accepted: ${next.spec_id} version ${next.spec_version}; the session continues under it.`);
     await view.present(next);
   } catch (err) {
     view.app.showError(describe(err));
-    button.disabled = false;
+    if (button) button.disabled = false;
   }
 }
 
@@ -48,9 +101,11 @@ export function proposalsBlock(view) {
                 "div",
                 { class: "toolbar" },
                 h("button", { type: "button", class: "primary proposal-accept", "aria-label": `Accept proposal ${p.proposal_id} as a new spec version`, onclick: (e) => decide(view, p, "accept", e.target) }, "Accept"),
+                h("button", { type: "button", class: "proposal-edit-open", "aria-label": `Edit proposal ${p.proposal_id}`, "aria-expanded": view.editing === p.proposal_id ? "true" : "false", onclick: () => ((view.editing = p.proposal_id), view.rerenderAny()) }, "Edit…"),
                 h("button", { type: "button", class: "proposal-reject", "aria-label": `Reject proposal ${p.proposal_id}`, onclick: (e) => decide(view, p, "reject", e.target) }, "Reject"),
               )
-            : h("p", { class: "muted" }, "A fleet manager accepts or rejects it."),
+            : h("p", { class: "muted" }, "A fleet manager accepts, edits or rejects it."),
+          may && view.editing === p.proposal_id ? editForm(view, p) : null,
         ),
       ),
     ),

@@ -331,6 +331,12 @@ export class SessionsView {
     if (this.mode === "query" && this.status?.pending) renderQuery(this);
   }
 
+  // The current page again (a query or a result), as it is.
+  rerenderAny() {
+    if (this.mode === "result") return renderResult(this);
+    this.rerender();
+  }
+
   layers() {
     if (this.mode === "query" && this.status?.pending) queryLayers(this);
   }
