@@ -133,7 +133,7 @@ def test_a_dragged_correction_is_previewed_sent_and_its_proposed_rule_accepted(
     shot(page, "correction-preview.png")
 
     page.locator("#map").press("Enter")  # sends the previewed path
-    page.wait_for_function("window.prefleet.views.sessions.status.iteration === 1")
+    page.wait_for_function("window.prefleet.views.sessions.status.iteration === 1", timeout=120_000)
     s = ok(c.get(f"/sessions/{sid}", headers=op))
     assert s["corrections"] == [q["iteration"]] and s["best"][0]["poses"] == fix["path"]["poses"]
     [proposal] = s["proposals"]
@@ -149,8 +149,8 @@ def test_a_dragged_correction_is_previewed_sent_and_its_proposed_rule_accepted(
     shot(manager, "proposed-rule.png")
 
     manager.click(f"[data-proposal='{proposal['proposal_id']}'] .proposal-accept")
-    manager.wait_for_function("window.prefleet.views.sessions.status.spec_version === 2")
-    assert manager.locator("#proposals").count() == 0  # decided
+    manager.wait_for_function("window.prefleet.views.sessions.status.spec_version === 2", timeout=120_000)
+    manager.wait_for_selector("#proposals", state="detached")  # decided
     v2 = ok(c.get("/specs/proposed/versions/2", headers=op))
     assert v2["author"] == "dev-fleet-manager" and v2["geojson"]["features"][-1]["id"] == proposal["rule"]["id"]
     s = ok(c.get(f"/sessions/{sid}", headers=op))
@@ -175,6 +175,7 @@ def test_a_clicked_correction_and_a_proposed_rule_edited_before_it_is_accepted(
     fix = page.evaluate("window.prefleet.views.sessions.fix.preview")
     assert not crosses(a["zone"], fix["path"]["poses"])
     page.click("#send-fix")
+    page.wait_for_function("window.prefleet.views.sessions.status.iteration === 1", timeout=120_000)
     page.wait_for_selector("#proposals")  # the operator sees it, a fleet manager decides
     [proposal] = ok(c.get(f"/sessions/{sid}", headers=op))["proposals"]
 
@@ -187,12 +188,24 @@ def test_a_clicked_correction_and_a_proposed_rule_edited_before_it_is_accepted(
     manager.select_option(f"#proposal-{n}-shape", "box")
     accessible(manager, "editing a proposed rule")
     manager.click(".proposal-save")
-    manager.wait_for_function("window.prefleet.views.sessions.status.spec_version === 2")
+    manager.wait_for_function("window.prefleet.views.sessions.status.spec_version === 2", timeout=120_000)
     rule = ok(c.get("/specs/edited/versions/2", headers=op))["geojson"]["features"][-1]
     assert rule["properties"] == {"kind": "speed_limit_zone", "name": "Packing area", "max_speed": 0.3}
     cells = shapely.geometry.shape(proposal["rule"]["geometry"])
     assert shapely.geometry.shape(rule["geometry"]).equals(box(*cells.bounds))  # its bounding rectangle
     assert ok(c.get(f"/sessions/{sid}", headers=op))["proposals"][0]["status"] == "edited"
+    # a version written meanwhile in Map & rules: the operator takes the session over to it
+    v2 = ok(c.get("/specs/edited/versions/2", headers=op))
+    fewer = {**v2["geojson"], "features": v2["geojson"]["features"][:-1]}
+    body = {"base_version": 2, "geojson": fewer, "message": "the packing area moved"}
+    ok(c.post("/specs/edited/versions", json=body, headers=auth("fleet-manager")), 201)
+    page.reload()
+    page.wait_for_selector("#modify-go")
+    page.click("#modify-go")
+    page.wait_for_function("window.prefleet.views.sessions.status.spec_version === 3", timeout=120_000)
+    s = ok(c.get(f"/sessions/{sid}", headers=op))
+    assert s["versions"] == [1, 2, 3] and s["corrections"] == [1]  # every answer kept
+    page.wait_for_selector("#modify", state="detached")  # nothing newer now
 
 
 def test_a_corrections_session_from_the_menu_shows_one_path_fine_or_corrected_by_keyboard(

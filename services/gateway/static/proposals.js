@@ -1,7 +1,9 @@
 // Rules proposed from corrections the specification could not explain (thesis 10.2): drawn on the
 // map as dashed outlines; a fleet manager accepts one (a new version of the specification with
 // the rule, the session continues under it), edits it first (its name, its kind, a speed limit,
-// its bounding rectangle instead of the cells) or rejects it (the correction is kept).
+// its bounding rectangle instead of the cells) or rejects it (the correction is kept). A newer
+// version of the session's specification (written in Map & rules meanwhile) can be taken up too:
+// the session continues under it with every answer kept.
 
 import { describe } from "./api.js";
 import { fmt, h, kindWords } from "./dom.js";
@@ -109,5 +111,30 @@ export function proposalsBlock(view) {
         ),
       ),
     ),
+  );
+}
+
+// "Continue under version n" when the specification has moved on (session.modify).
+export function modifyBlock(view) {
+  const s = view.status;
+  const latest = view.latestVersion;
+  if (!view.app.may("session.modify") || !latest || latest <= s.spec_version || s.done) return null;
+  const go = async (button) => {
+    button.disabled = true;
+    try {
+      const next = await view.app.api.post(`/sessions/${view.sessionId}/modifications`, { spec_version: latest });
+      view.app.notice(`The session continues under ${s.spec_id} version ${latest}; every answer is kept.`);
+      await view.present(next);
+    } catch (err) {
+      view.app.showError(describe(err));
+      button.disabled = false;
+    }
+  };
+  return h(
+    "section",
+    { id: "modify", "aria-labelledby": "modify-title" },
+    h("h3", { id: "modify-title" }, "Newer specification"),
+    h("p", {}, `${s.spec_id} has version ${latest}; this session runs on version ${s.spec_version}.`),
+    h("button", { type: "button", id: "modify-go", onclick: (e) => go(e.target) }, `Continue under version ${latest}`),
   );
 }

@@ -10,7 +10,7 @@
 
 import { correctionLayers, correctionPanel, correctTool, startCorrecting } from "./correct.js";
 import { fill, h, seconds, signed } from "./dom.js";
-import { proposalGhosts, proposalsBlock } from "./proposals.js";
+import { modifyBlock, proposalGhosts, proposalsBlock } from "./proposals.js";
 import { ruleOf } from "./sessions.js";
 import { constraintWords } from "./wording.js";
 
@@ -126,6 +126,7 @@ export function renderQuery(view) {
     progress(view),
     mode.panel(view),
     proposalsBlock(view),
+    modifyBlock(view),
   );
 }
 

@@ -291,6 +291,7 @@ export class SessionsView {
     } else {
       this.mode = "query";
       this.picked ??= "a";
+      if (this.app.may("session.modify")) this.latestVersion = (await this.app.api.get(`/specs/${status.spec_id}/versions`)).at(-1)?.version;
       renderQuery(this);
     }
     document.title = `Session ${status.session_id} — prefleet`;
