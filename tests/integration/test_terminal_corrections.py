@@ -29,6 +29,7 @@ from tests.integration.terminal_support import (
     shot,
     terminal_fleet,
 )
+from tests.integration.test_unified_sessions import crosses, ok
 
 playwright_api = pytest.importorskip("playwright.sync_api")
 pytestmark = needs_browser
@@ -50,15 +51,6 @@ def page_for(browser: Any, terminal: Terminal) -> Iterator[Pages]:
     pages = Pages(browser, terminal)
     yield pages
     pages.close()
-
-
-def ok(r: Any, status: int = 200) -> Any:
-    assert r.status_code == status, r.text
-    return r.json()
-
-
-def crosses(zone: Any, poses: Any) -> bool:
-    return bool(shapely.intersects_xy(zone, *np.asarray(poses)[:, :2].T).any())
 
 
 def xy(poses: list[list[float]]) -> np.ndarray[Any, Any]:

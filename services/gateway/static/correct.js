@@ -11,6 +11,7 @@
 import { describe } from "./api.js";
 import { h, seconds, signed } from "./dom.js";
 import { violationText } from "./query.js";
+import { ruleOf } from "./sessions.js";
 
 export const FIX_COLOUR = "#2e7d32";
 const NEAR_PX = 9;
@@ -180,7 +181,7 @@ export function correctionLayers(view, m) {
   if (fix.preview) {
     const pts = fix.preview.path.poses.map((p) => [p[0], p[1]]);
     m.layers.paths.push({ points: pts, colour: FIX_COLOUR, width: 4.5, halo: true, label: "correction", labelAt: 0.6 });
-    m.highlight.rules = new Set(fix.preview.path.violations.map((v) => v.replace(/(\/lane\d+)?\/[a-z_]+$/, "")));
+    m.highlight.rules = new Set(fix.preview.path.violations.map(ruleOf));
     m.highlight.colour = FIX_COLOUR;
   }
   m.layers.vias = fix.via.map((at) => ({ at, colour: FIX_COLOUR }));
