@@ -100,6 +100,8 @@ export async function sendCorrection(view) {
   const q = view.status?.pending;
   if (!fix?.preview || view.busy || !q) return false;
   view.busy = true;
+  view.panel.querySelectorAll("#correcting button").forEach((b) => (b.disabled = true));
+  view.app.notice("Sending the correction: learning from it…");
   try {
     const next = await view.app.api.post(`/sessions/${view.sessionId}/answers`, { iteration: q.iteration, correction: { edges: fix.preview.edges } });
     view.fix = null;
@@ -109,7 +111,9 @@ export async function sendCorrection(view) {
     await view.present(next);
     view.panel.focus(); // off the map: the keys of the next query answer it
   } catch (err) {
+    view.app.notice("");
     view.app.showError(describe(err));
+    view.rerender();
   } finally {
     view.busy = false;
   }
