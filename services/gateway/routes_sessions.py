@@ -13,6 +13,7 @@ from services.gateway.models import (
     AnswerIn,
     Assignments,
     AssignmentsReply,
+    CorrectionIn,
     CreateSession,
     PendingQuery,
     PlanIn,
@@ -23,6 +24,7 @@ from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import planner as pl
 from shared.contracts import store as st
+from shared.contracts.base import validate
 from shared.contracts.common import ConstraintInfo, TaskMsg
 from shared.errors import Forbidden, InvalidInput, NotFound
 from shared.keys import check_id
@@ -34,6 +36,12 @@ from shared.roles import ACTIONS, DESCRIPTIONS, may
 from shared.sessions.views import path_view
 
 router = APIRouter()
+
+
+def correction_msg(c: CorrectionIn) -> ln.CorrectionMsg:
+    """The bus form of a correction (arrays checked; problems named under ``correction``)."""
+    doc = {"via": c.via, "drawn": c.drawn, "of": c.of, "edges": c.edges}
+    return validate(ln.CorrectionMsg, {k: v for k, v in doc.items() if v is not None}, ("correction",))
 
 
 def resolve_tasks(
@@ -211,6 +219,8 @@ def create_session(request: Request, body: CreateSession, user: Starter) -> ln.S
         seed=body.seed,
         p_hat=body.p_hat,
         eps=body.eps,
+        cell_m=body.cell_m,
+        lam=body.lam,
         publish=body.publish,
         style=style,
     )
@@ -266,11 +276,22 @@ def pending_query(request: Request, session_id: str, user: PlanUser) -> PendingQ
 @router.post(
     "/sessions/{session_id}/answers",
     tags=["sessions"],
-    summary="Answer the pending query: a, b or same; the reply is the session with its next query",
-    description=roles_doc("session.answer") + " 409 for a query not pending or a different answer to an answered one.",
+    summary="Answer the pending query: a choice (a, b, same; fine for one path) or a correction; the reply "
+    "is the session with its next query",
+    description=roles_doc("session.answer")
+    + " Exactly one of `choice` and `correction`. 409 for a query not pending or a different answer to an answered"
+    " one; an unexplained correction adds a proposed rule to the session's `proposals`.",
     response_model=ln.SessionView,
 )
 def answer(request: Request, session_id: str, body: AnswerIn, user: Answerer) -> ln.SessionView:
+    if (body.choice is None) == (body.correction is None):
+        raise InvalidInput("choice", "exactly one of choice and correction")
+    if body.correction is not None:
+        fix = ln.SessionCorrect(
+            session_id=session_id, iteration=body.iteration, correction=correction_msg(body.correction)
+        )
+        return request.app.state.bus.learner(ops.SESSION_CORRECT, fix)  # type: ignore[no-any-return]
+    assert body.choice is not None
     req = ln.SessionAnswer(session_id=session_id, iteration=body.iteration, choice=body.choice)
     return request.app.state.bus.learner(ops.SESSION_ANSWER, req)  # type: ignore[no-any-return]
 

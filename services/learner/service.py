@@ -31,6 +31,7 @@ from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import store as st
 from shared.contracts.base import Contract, decode, encode
+from shared.contracts.common import LatticeSettings
 from shared.contracts.events import SessionNotice, SpecAnnouncement
 from shared.contracts.planner import StyleRef
 from shared.errors import Forbidden, InvalidInput, NotFound
@@ -88,6 +89,28 @@ class StoreSpecs:
         )
         return self.store(ops.SPEC_UPDATE, req)
 
+    def write(
+        self,
+        spec_id: str,
+        base_version: int,
+        geojson: dict[str, Any],
+        *,
+        weights: Sequence[float] | None,
+        lattice: LatticeSettings | None,
+        author: str,
+        message: str,
+    ) -> st.SpecVersionMsg:
+        req = st.SpecUpdate(
+            spec_id=spec_id,
+            base_version=base_version,
+            geojson=geojson,
+            author=author,
+            message=message,
+            weights=None if weights is None else list(weights),
+            lattice=lattice,
+        )
+        return self.store(ops.SPEC_UPDATE, req)
+
     def assignments(self) -> list[st.AssignmentMsg]:
         try:
             return self.store(ops.FLEET_GET, st.FleetGet(name=defaults.FLEET_DOC)).doc.assignments
@@ -96,19 +119,21 @@ class StoreSpecs:
 
 
 class PoolPlanners:
-    """One pool planner per spec version (each remembers its version's constraints)."""
+    """One pool planner per spec version and feature set (each remembers its version's constraints)."""
 
     def __init__(self, pool: WorkerPool, keep: int = 256) -> None:
         self.pool, self.keep = pool, keep
-        self._planners: OrderedDict[tuple[str, int, StyleRef | None], PoolPlanner] = OrderedDict()
+        self._planners: OrderedDict[tuple[str, int, StyleRef | None, float | None], PoolPlanner] = OrderedDict()
         self._guard = threading.Lock()
 
-    def planner(self, spec_id: str, spec_version: int, style: StyleRef | None = None) -> PoolPlanner:
-        key = (spec_id, spec_version, style)
+    def planner(
+        self, spec_id: str, spec_version: int, style: StyleRef | None = None, *, cells_m: float | None = None
+    ) -> PoolPlanner:
+        key = (spec_id, spec_version, style, cells_m)
         with self._guard:
             p = self._planners.get(key)
             if p is None:
-                p = self._planners[key] = self.pool.planner(spec_id, spec_version, style)
+                p = self._planners[key] = self.pool.planner(spec_id, spec_version, style, cells_m=cells_m)
                 while len(self._planners) > self.keep:
                     self._planners.popitem(last=False)
             self._planners.move_to_end(key)
@@ -161,6 +186,16 @@ class LearnerService:
             ops.SESSION_CREATE: self.create,
             ops.SESSION_STATUS: lambda r: self.sessions.status(r.session_id, detail=r.detail),
             ops.SESSION_ANSWER: self.answer,
+            ops.SESSION_CORRECT: self.correct,
+            ops.SESSION_CORRECTION_PREVIEW: lambda r: self.sessions.feedback.preview(
+                r.session_id, r.iteration, r.correction
+            ),
+            ops.SESSION_MODIFY: lambda r, caller: self.sessions.feedback.modify(
+                r.session_id, r.spec_version, author_of(r.author, caller)
+            ),
+            ops.SESSION_PROPOSAL: lambda r, caller: self.sessions.feedback.decide(
+                r.session_id, r.proposal_id, r.decision, author_of(r.author, caller), r.rule
+            ),
             ops.SESSION_ACCEPT: self.accept,
             ops.SESSION_REPORT: lambda r: self.sessions.report(r.session_id),
             ops.SESSION_REVISION: lambda r: self.sessions.revision(r.session_id),
@@ -221,6 +256,14 @@ class LearnerService:
 
     def answer(self, req: ln.SessionAnswer, caller: str) -> ln.SessionView:
         view = self.sessions.answer(req.session_id, req.iteration, req.choice)
+        if self._answers is not None:
+            self._answers.inc()
+        self._count_open()
+        self.robots.flush()
+        return view
+
+    def correct(self, req: ln.SessionCorrect, caller: str) -> ln.SessionView:
+        view = self.sessions.feedback.correct(req.session_id, req.iteration, req.correction)
         if self._answers is not None:
             self._answers.inc()
         self._count_open()

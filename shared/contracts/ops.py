@@ -67,10 +67,16 @@ CONSTRAINTS = Op("planner", "constraints", pl.ConstraintsGet, pl.ConstraintsRepl
 EVALUATE = Op("planner", "evaluate", pl.Evaluate, pl.EvaluateReply)
 ENTROPY = Op("planner", "entropy", pl.Entropy, pl.EntropyReply)
 LEARN_STYLE = Op("planner", "learn-style", pl.StyleLearn, pl.StyleLearnReply)
+SNAP = Op("planner", "snap", pl.Snap, pl.SnapReply)
+COST_MAP = Op("planner", "cost-map", pl.CostMapGet, pl.CostMapMsg)
 
 SESSION_CREATE = Op("learner", "session/create", ln.SessionCreate, ln.SessionView, writes=True)
 SESSION_STATUS = Op("learner", "session/status", ln.SessionStatus, ln.SessionView)
 SESSION_ANSWER = Op("learner", "session/answer", ln.SessionAnswer, ln.SessionView, writes=True)
+SESSION_CORRECT = Op("learner", "session/correct", ln.SessionCorrect, ln.SessionView, writes=True)
+SESSION_CORRECTION_PREVIEW = Op("learner", "session/correction-preview", ln.SessionCorrect, ln.CorrectionPreview)
+SESSION_MODIFY = Op("learner", "session/modify", ln.SessionModify, ln.SessionView, writes=True)
+SESSION_PROPOSAL = Op("learner", "session/proposal", ln.ProposalDecide, ln.SessionView, writes=True)
 SESSION_ACCEPT = Op("learner", "session/accept", ln.SessionAccept, ln.SessionAcceptReply, writes=True)
 SESSION_REPORT = Op("learner", "session/report", ln.SessionRef, ln.SessionReport)
 SESSION_REVISION = Op("learner", "session/revision", ln.SessionRef, ln.Revision)
@@ -107,9 +113,15 @@ OPS: tuple[Op[Contract, Contract], ...] = (
     EVALUATE,
     ENTROPY,
     LEARN_STYLE,
+    SNAP,
+    COST_MAP,
     SESSION_CREATE,
     SESSION_STATUS,
     SESSION_ANSWER,
+    SESSION_CORRECT,
+    SESSION_CORRECTION_PREVIEW,
+    SESSION_MODIFY,
+    SESSION_PROPOSAL,
     SESSION_ACCEPT,
     SESSION_REPORT,
     SESSION_REVISION,

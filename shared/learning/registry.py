@@ -59,6 +59,22 @@ PUBLISH = ParamInfo(
     description="when an approved path reaches robots: confirmed (a doubtful answer is asked again first),"
     " at once, or on accept",
 )
+CELL_M = ParamInfo(
+    name="cell_m",
+    kind="number",
+    default=defaults.CELL_M,
+    minimum=0.05,
+    maximum=20.0,
+    description="side of a cost-map cell in metres (thesis 9.1)",
+)
+LAMBDA = ParamInfo(
+    name="lam",
+    kind="number",
+    default=defaults.LAMBDA,
+    minimum=0.0,
+    maximum=0.99,
+    description="lambda of eq. 9.12: how far a correction's lesson spreads to neighbouring cells",
+)
 
 STRATEGIES: tuple[StrategyInfo, ...] = (
     StrategyInfo(
@@ -85,8 +101,17 @@ STRATEGIES: tuple[StrategyInfo, ...] = (
     StrategyInfo(
         name="random", label="random feasible weights", thesis="baseline", params=[EPS, PUBLISH, BUDGET, SEED]
     ),
+    StrategyInfo(
+        name="corrections",
+        label="learning from corrections, no specification needed",
+        thesis="chapter 9 (Algorithm 7)",
+        params=[CELL_M, LAMBDA, PUBLISH, BUDGET, SEED],
+        query_kind="single",
+    ),
 )
 NAMES = tuple(s.name for s in STRATEGIES)
+RULE_LEARNERS = tuple(s.name for s in STRATEGIES if s.query_kind == "pair")
+"""The strategies that learn the rules' weights from choices between two paths."""
 
 
 @dataclass(frozen=True)
@@ -100,6 +125,8 @@ class Choice:
     eps: float
     p_hat: float
     publish: str
+    cell_m: float | None = None  # the corrections strategy only
+    lam: float = defaults.LAMBDA
 
 
 def info(name: str) -> StrategyInfo:
@@ -137,6 +164,8 @@ def choose(
     eps: float | None = None,
     p_hat: float | None = None,
     publish: str | None = None,
+    cell_m: float | None = None,
+    lam: float | None = None,
 ) -> Choice:
     """Validate a strategy and its parameters; unset ones take their defaults, foreign ones are refused."""
     s = info(strategy)
@@ -148,6 +177,8 @@ def choose(
         "eps": eps,
         "p_hat": p_hat,
         "publish": publish,
+        "cell_m": cell_m,
+        "lam": lam,
     }
     own = {p.name: p for p in s.params}
     for name, value in given.items():
@@ -163,4 +194,6 @@ def choose(
         eps=float(v.get("eps", defaults.EPS_S)),
         p_hat=float(v.get("p_hat", defaults.P_HAT)),
         publish=str(v["publish"]),
+        cell_m=float(v["cell_m"]) if "cell_m" in v else None,
+        lam=float(v.get("lam", defaults.LAMBDA)),
     )

@@ -12,7 +12,7 @@ from shared.contracts.common import LatticeSettings
 from shared.contracts.events import SessionNotice
 from shared.contracts.planner import StyleRef
 from shared.contracts.store import AssignmentMsg, SpecVersionMsg
-from shared.errors import Conflict, NotFound
+from shared.errors import Conflict, InvalidInput, NotFound
 from shared.lattice.config import LatticeConfig
 from shared.planning.task import PlanResult
 from shared.sessions.local import LocalPlanner
@@ -90,6 +90,24 @@ class MemorySpecs:
         vs.append(self._version(spec_id, len(vs) + 1, list(weights)))
         return vs[-1]
 
+    def write(
+        self,
+        spec_id: str,
+        base_version: int,
+        geojson: dict[str, Any],
+        *,
+        weights: Sequence[float] | None,
+        lattice: LatticeSettings | None,
+        author: str,
+        message: str,
+    ) -> SpecVersionMsg:
+        vs = self.versions[spec_id]
+        if base_version != len(vs):
+            raise Conflict(f"spec {spec_id}: base_version {base_version} is not the latest version {len(vs)}")
+        v = self._version(spec_id, len(vs) + 1, None if weights is None else list(weights))
+        vs.append(v.model_copy(update={"geojson": geojson, "lattice": lattice or v.lattice, "author": author}))
+        return vs[-1]
+
 
 @dataclass
 class Recorder:
@@ -119,9 +137,13 @@ class World:
         self.specs.add(spec_id)
         self.planners[spec_id] = planner
 
-    def planner(self, spec_id: str, spec_version: int, style: StyleRef | None = None) -> LocalPlanner:
+    def planner(
+        self, spec_id: str, spec_version: int, style: StyleRef | None = None, *, cells_m: float | None = None
+    ) -> LocalPlanner:
         if style is not None:
             raise NotFound("robot type style", f"{style.robot_type}@{style.version}")
+        if cells_m is not None:
+            raise InvalidInput("cells_m", "a world whose planners plan on the rules only (no cost map here)", cells_m)
         return self.planners[spec_id]
 
     def service(self) -> SessionService:

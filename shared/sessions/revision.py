@@ -23,10 +23,15 @@ WHAT = {"enter": "in this zone", "speeding": "of speeding here", "against": "aga
 
 
 def touched(state: SessionState) -> np.ndarray:
-    """Which constraints some answered pair differed in (``|phi_i(a) - phi_i(b)| > 1e-9``)."""
+    """Which constraints some answered pair (or a correction and a path it corrected) differed in
+    (``|phi_i(a) - phi_i(b)| > 1e-9``)."""
     out = np.zeros(state.config.dim, dtype=bool)
     for _, _, a, b, _ in state.evidence():
         out |= np.abs(a.result.phi - b.result.phi) > 1e-9
+    for fix in state.corrections:  # a correction compares Q with each path shown (10.2)
+        if fix.explained:
+            for shown in fix.shown:
+                out |= np.abs(fix.q.result.phi - shown.result.phi) > 1e-9
     return out
 
 

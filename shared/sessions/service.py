@@ -27,7 +27,10 @@ from shared.learning import registry
 from shared.learning import session as ls
 from shared.learning.strategies import Strategy, make_strategy
 from shared.planning.task import PlanResult
+from shared.sessions import cells
 from shared.sessions.accept import affected_robots, preview_of, revision_of
+from shared.sessions.corrections import CorrectionSessions
+from shared.sessions.feedback import SessionFeedback
 from shared.sessions.ports import EventLog, Notifier, Planners, RobotSink, SessionPlanner, SpecSource
 from shared.sessions.report import session_report
 from shared.sessions.views import session_summary, session_view
@@ -44,6 +47,7 @@ class Runtime:
     lock: threading.RLock = field(default_factory=threading.RLock)
     learned: tuple[int, bool, dict[str, object]] | None = None  # (answers, detail, estimate and summary)
     report: tuple[int, SessionReport] | None = None
+    shown: tuple[tuple[int, int, int], ls.SessionState] | None = None  # corrections: paths in the rules' terms
 
 
 class SessionService:
@@ -64,6 +68,8 @@ class SessionService:
         self._sessions: dict[str, Runtime] = {}
         self._guard = threading.Lock()
         self.quarantined: dict[str, str] = {}
+        self.feedback = SessionFeedback(self)  # corrections, previews, modifications, proposed rules (10.2)
+        self.corrections = CorrectionSessions(self)  # what differs for the corrections strategy (chapter 9)
 
     # -- plumbing ---------------------------------------------------------------------------
     def _runtime(self, session_id: str) -> Runtime:
@@ -74,10 +80,16 @@ class SessionService:
         return rt
 
     def _planner(self, cfg: ls.SessionConfig) -> SessionPlanner:
+        """The planner the session learns on: its spec version's rules (on a robot type's learned
+        lattice if it has a style), or its cost map (corrections)."""
+        if cfg.cells_m is not None:
+            return self.planners.planner(cfg.spec_id, cfg.spec_version, cells_m=cfg.cells_m)
         return self.planners.planner(cfg.spec_id, cfg.spec_version, cfg.style)
 
     def _constraints(self, cfg: ls.SessionConfig) -> list[ConstraintInfo]:
-        return self._planner(cfg).constraints().constraints
+        """The rules' constraints (of the spec version on the session's lattice; a corrections
+        session's spec too, for what it shows next to its cells)."""
+        return self.planners.planner(cfg.spec_id, cfg.spec_version, cfg.style).constraints().constraints
 
     def _append(self, session_id: str, idem_key: str, kind: str, event: object) -> None:
         self.events.append(session_id, idem_key, kind, encode(event))  # type: ignore[arg-type]
@@ -103,7 +115,11 @@ class SessionService:
             self._advance(rt)
 
     def _view(self, rt: Runtime, detail: bool = False) -> SessionView:
-        return session_view(rt.state, self._constraints(rt.state.config), self._learned(rt, detail))
+        return session_view(self._shown(rt), self._constraints(rt.state.config), self._learned(rt, detail))
+
+    def _shown(self, rt: Runtime) -> ls.SessionState:
+        """The state as views show it (a corrections session's paths in its rules' terms)."""
+        return rt.state if rt.state.config.cells_m is None else self.corrections.shown(rt)
 
     def _publish(self, state: ls.SessionState, indices: list[int], reason: str) -> None:
         cfg = state.config
@@ -136,10 +152,11 @@ class SessionService:
                 self._close(rt, "budget spent: every query of the session was answered")
             return
         q = ls.confirming_query(state) or rt.strategy.propose(state, self._planner(state.config))
+        q = q or self.feedback.revision_query(rt)
         if q is None:
             self._close(rt, "no new path: every path the strategy can find was shown already")
             return
-        self._append(sid, f"query:{q.iteration}", "query", ls.query_event(q))
+        self._append(sid, ls.query_key(state, q.iteration), "query", ls.query_event(q))
         rt.state = ls.pose_query(state, q)
 
     def _close(self, rt: Runtime, reason: str) -> None:
@@ -158,6 +175,8 @@ class SessionService:
             eps=req.eps,
             p_hat=req.p_hat,
             publish=req.publish,
+            cell_m=req.cell_m,
+            lam=req.lam,
         )
         tasks = tuple(t.task() for t in req.tasks)
         if len({t.task_id for t in tasks}) != len(tasks):
@@ -172,8 +191,19 @@ class SessionService:
         v = self.specs.version(req.spec_id, req.spec_version)
         planner = self.planners.planner(v.spec_id, v.version, req.style)
         table = planner.constraints().constraints
-        if not table:
+        if choice.cell_m is not None:  # learning from corrections needs no rules (thesis chapter 9)
+            if req.style is not None:
+                raise InvalidInput("robot_type", "none with the corrections strategy (it learns on the spec's lattice)")
+            cells.check_base(table, v)
+            planner = self.planners.planner(v.spec_id, v.version, cells_m=choice.cell_m)
+            space = ls.cost_map_space(planner.cost_map())
+            lower, upper = cells.bounds(space)
+            table = []
+        elif not table:
             raise InvalidInput("spec_id", "a specification with at least one rule to learn", req.spec_id)
+        else:
+            space = None
+            lower, upper = np.array([c.lower for c in table]), np.array([c.upper for c in table])
         cfg = ls.SessionConfig(
             session_id=sid,
             spec_id=v.spec_id,
@@ -184,14 +214,17 @@ class SessionService:
             strategy=choice.name,
             budget=choice.budget,
             seed=choice.seed,
-            lower=np.array([c.lower for c in table]),
-            upper=np.array([c.upper for c in table]),
+            lower=lower,
+            upper=upper,
             eps=choice.eps,
             subset=choice.subset,
             p_hat=choice.p_hat,
-            edge_violation=np.array([c.edge_violation for c in table]),
+            edge_violation=np.array([c.edge_violation for c in table]) if space is None else None,
             publish=choice.publish,
             style=req.style,
+            cells_m=choice.cell_m,
+            lam=choice.lam,
+            cost_map=space,
         )
         with self._guard:
             existing = self._sessions.get(sid)
@@ -199,7 +232,7 @@ class SessionService:
             if not same_request(existing.state.config, cfg):
                 raise Conflict(f"session {sid} exists with other parameters; choose another session_id")
             return self._view(existing)
-        w0 = np.array([c.initial for c in table], dtype=np.float64)
+        w0 = np.array([c.initial for c in table], dtype=np.float64) if space is None else cells.prior(space)
         [p0] = planner.plan_batch(list(tasks), w0[None, :])  # planning errors are refused before any write
         initial = tuple(ls.Candidate(w0, r) for r in p0)
         rt = Runtime(ls.start(cfg, initial), make_strategy(cfg))
@@ -242,7 +275,8 @@ class SessionService:
             rt.state = ls.answer(state, iteration, choice, doubt)
             changed = [i for i, (old, new) in enumerate(zip(state.best, rt.state.best, strict=True)) if old is not new]
             if changed and rt.state.config.publish != "on accept":
-                self._publish(rt.state, changed, f"operator preferred a new path (query {iteration})")
+                what = "approved the path shown" if choice == "fine" else "preferred a new path"
+                self._publish(rt.state, changed, f"operator {what} (query {iteration})")
             self._advance(rt)
             return self._notice(rt, "answered")
 
@@ -269,17 +303,32 @@ class SessionService:
         with rt.lock:
             if rt.report is None or rt.report[0] != rt.state.answers:
                 estimate = np.asarray(self._learned(rt, False)["estimate"], dtype=np.float64)
-                rt.report = (rt.state.answers, session_report(rt.state, self._planner(rt.state.config), estimate))
+                cfg = rt.state.config
+                if cfg.cells_m is not None:
+                    report = self.corrections.report(rt, estimate)
+                else:
+                    report = session_report(rt.state, self._planner(cfg), estimate)
+                rt.report = (rt.state.answers, report)
             return rt.report[1]
 
     def revision(self, session_id: str) -> Revision:
         """Each rule learned, kept hard or made soft, with its weight, interval and sentence."""
         rt = self._runtime(session_id)
         with rt.lock:
+            cfg = rt.state.config
+            if cfg.cells_m is not None:
+                return self.corrections.revision(rt)
             return revision_of(rt.state, self._constraints(rt.state.config), self._learned(rt, True))
 
     def _preview(self, rt: Runtime) -> tuple[AcceptPreview, list[tuple[str, PlanResult]]]:
         cfg = rt.state.config
+        if cfg.cells_m is not None:
+            raise InvalidInput(
+                "session_id",
+                "a session that learns rule weights: accepting a corrections session writes new rules (see its"
+                " revised specification), and robots are planned on them once they are written",
+                cfg.session_id,
+            )
         revision = revision_of(rt.state, self._constraints(cfg), self._learned(rt, True))
         version = self.specs.version(cfg.spec_id)
         if version.version != cfg.spec_version:
@@ -310,6 +359,8 @@ class SessionService:
                     f"session {session_id} has {rt.state.answers} answer(s) now, not the {iteration} previewed;"
                     " preview it again"
                 )
+            if cfg.cells_m is not None:
+                return self.corrections.accept(rt, author)
             preview, sends = self._preview(rt)
             version = self.specs.revise(
                 cfg.spec_id,
@@ -376,6 +427,6 @@ def same_request(a: ls.SessionConfig, b: ls.SessionConfig) -> bool:
         and a.tasks == b.tasks
         and dict(a.robots) == dict(b.robots)
         and a.style == b.style
-        and (a.strategy, a.budget, a.seed, a.subset, a.eps, a.p_hat, a.publish)
-        == (b.strategy, b.budget, b.seed, b.subset, b.eps, b.p_hat, b.publish)
+        and (a.strategy, a.budget, a.seed, a.subset, a.eps, a.p_hat, a.publish, a.cells_m, a.lam)
+        == (b.strategy, b.budget, b.seed, b.subset, b.eps, b.p_hat, b.publish, b.cells_m, b.lam)
     )

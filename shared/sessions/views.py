@@ -7,7 +7,16 @@ from typing import Any
 import numpy as np
 
 from shared.contracts.common import ConstraintInfo, TaskMsg
-from shared.contracts.learner import PathView, PosteriorView, QueryView, RegionView, SessionSummary, SessionView
+from shared.contracts.learner import (
+    CostMapView,
+    PathView,
+    PosteriorView,
+    ProposalView,
+    QueryView,
+    RegionView,
+    SessionSummary,
+    SessionView,
+)
 from shared.learning import session as ls
 from shared.planning.task import PlanResult
 
@@ -36,6 +45,8 @@ def params_of(cfg: ls.SessionConfig) -> dict[str, float | int | str]:
         out["eps"] = cfg.eps
     elif cfg.strategy in ("merr", "regret", "regret-incremental"):
         out["p_hat"] = cfg.p_hat
+    elif cfg.cells_m is not None:
+        out.update(cell_m=cfg.cells_m, lam=cfg.lam)
     if cfg.style is not None:  # learning on a robot type's learned control set
         out.update(robot_type=cfg.style.robot_type, style_version=cfg.style.version)
     return out
@@ -55,8 +66,9 @@ def session_view(state: ls.SessionState, constraints: list[ConstraintInfo], lear
             iteration=q.iteration,
             task_index=q.task_index,
             task_id=cfg.tasks[q.task_index].task_id,
+            kind="single" if q.single else "pair",
             a=path_view(q.a.result, constraints),
-            b=path_view(q.b.result, constraints),
+            b=None if q.single else path_view(q.b.result, constraints),
             confirms=q.confirms,
             why=(
                 f"query {q.confirms} is asked again because {state.doubt.reason}"
@@ -65,6 +77,7 @@ def session_view(state: ls.SessionState, constraints: list[ConstraintInfo], lear
             ),
         )
     posterior = learned.get("posterior")
+    cost_map = learned.get("cost_map")
     return SessionView(
         session_id=cfg.session_id,
         spec_id=cfg.spec_id,
@@ -78,7 +91,7 @@ def session_view(state: ls.SessionState, constraints: list[ConstraintInfo], lear
         done=state.done,
         closed=state.closed,
         pending=pending,
-        estimate=[float(x) for x in learned["estimate"]],
+        estimate=[] if cost_map else [float(x) for x in learned["estimate"]],
         intervals=learned.get("intervals"),
         conflicts=list(learned.get("conflicts", [])),
         overruled=list(state.overruled),
@@ -88,12 +101,30 @@ def session_view(state: ls.SessionState, constraints: list[ConstraintInfo], lear
         regions=[RegionView.model_validate(r, strict=False) for r in learned.get("regions", [])],
         constraints=constraints,
         best=[path_view(c.result, constraints) for c in state.best],
+        corrections=[c.iteration for c in state.corrections],
+        versions=[*state.history, cfg.spec_version],
+        proposals=[proposal_view(p) for p in state.proposals],
+        cost_map=CostMapView.model_validate(cost_map, strict=False) if cost_map else None,
+    )
+
+
+def proposal_view(p: ls.Proposed) -> ProposalView:
+    return ProposalView(
+        proposal_id=p.proposal_id,
+        iteration=p.iteration,
+        rule=dict(p.rule),
+        weight=p.weight,
+        cells=p.cells,
+        status=p.status,  # type: ignore[arg-type]
+        spec_version=p.spec_version,
     )
 
 
 def _rules_apart(state: ls.SessionState, iteration: int, constraints: list[ConstraintInfo]) -> str:
     """The rules the two paths of an answered query differ in, by name."""
     _, a, b, _ = state.answered[iteration - 1]
+    if a.result.phi.size != len(constraints):  # the corrections strategy: its paths are on the cost map
+        return "the cells and motions of the cost map"
     names = {constraints[i].rule_name for i in np.nonzero(np.abs(a.result.phi - b.result.phi) > 1e-9)[0]}
     return ", ".join(sorted(names)) or "no rule (only their times differ)"
 

@@ -4,7 +4,8 @@
 
 import { describe } from "./api.js";
 import { h } from "./dom.js";
-import { renderQuery } from "./query.js";
+import { startCorrecting } from "./correct.js";
+import { queryLayers, renderQuery } from "./query.js";
 import { renderResult } from "./result.js";
 import { pointTool } from "./tools.js";
 
@@ -290,6 +291,7 @@ export class SessionsView {
     } else {
       this.mode = "query";
       this.picked ??= "a";
+      if (this.app.may("session.modify")) this.latestVersion = (await this.app.api.get(`/specs/${status.spec_id}/versions`)).at(-1)?.version;
       renderQuery(this);
     }
     document.title = `Session ${status.session_id} — prefleet`;
@@ -300,7 +302,9 @@ export class SessionsView {
     if (body.session_id !== this.sessionId || this.app.current !== "sessions" || this.mode === "list") return;
     if (body.what === "accepted" && body.version) this.accepted = { version: body.version };
     if (this.status && body.iteration < this.status.iteration) return; // an older state, arrived late
-    if (this.mode === "query" && this.status && body.iteration === this.status.iteration && !body.done) return;
+    const v = body.view;
+    const same = this.status && body.iteration === this.status.iteration && v?.spec_version === this.status.spec_version && JSON.stringify(v?.proposals) === JSON.stringify(this.status.proposals);
+    if (this.mode === "query" && same && !body.done) return; // nothing new: another answer to this query's state
     if (this.mode === "result" && this.preview) return; // do not pull the preview away from under the manager
     this.app.notice(body.what === "answered" && body.done ? "The last query was answered." : "");
     await this.present(body.view);
@@ -324,6 +328,20 @@ export class SessionsView {
     }
   }
 
+  rerender() {
+    if (this.mode === "query" && this.status?.pending) renderQuery(this);
+  }
+
+  // The current page again (a query or a result), as it is.
+  rerenderAny() {
+    if (this.mode === "result") return renderResult(this);
+    this.rerender();
+  }
+
+  layers() {
+    if (this.mode === "query" && this.status?.pending) queryLayers(this);
+  }
+
   strategyLabel(s) {
     return s.params.policy ? `${s.strategy} (${s.params.policy})` : s.strategy;
   }
@@ -331,7 +349,18 @@ export class SessionsView {
   key(e) {
     if (this.mode !== "query" || !this.status?.pending) return;
     const k = e.key.toLowerCase();
-    if (k === "a" || k === "1") this.answer("a");
+    if (this.queryMode === "correct") {
+      if (e.key === "Escape") this.app.map.tool?.key?.(e);
+      else if (e.key === "Enter" && e.target === document.body) this.app.map.tool?.enter?.(e);
+      return;
+    }
+    const single = !this.status.pending.b;
+    if (k === "c" && this.canAnswer) {
+      e.preventDefault();
+      startCorrecting(this);
+    } else if (single) {
+      if (k === "f") this.answer("fine");
+    } else if (k === "a" || k === "1") this.answer("a");
     else if (k === "b" || k === "2") this.answer("b");
     else if (k === "s" || k === "0" || k === "=") this.answer("same");
   }

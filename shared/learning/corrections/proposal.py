@@ -7,11 +7,13 @@ the half-spaces ``(phi(Q) - phi(P^i)) w <= t(P^i) - t(Q) - eps`` (eq. 4.5) is no
 If it is empty, the correction is learned on the cost map instead (the QP of eqs. 9.11-9.12 from
 ``w = 1``, motion weights fixed at 1 since they are no rule of the specification), and the cells
 whose weight moved form the proposal: cells with ``|w_j - 1|`` at least ``share`` of the largest
-move, grouped into 8-connected components; the component with the largest total increase (a
-penalty; a reward only if nothing increased) becomes one polygon (the union of its cells, each
-grown by 1 % so that cells touching at a corner join) with one weight, the mean ``w_j - 1`` of its
-cells: the extra cost per metre driven inside, i.e. the weight of an ``avoid_zone`` measured in
-metres (feature mode ``length``).
+move, grouped into 8-connected components, leaving out penalised cells the correction itself
+drives in and rewarded cells it does not (such a rule would not favour it); the component with
+the largest total increase (a penalty; a reward only if nothing increased) becomes one polygon
+(the union of its cells, each grown by 1 % so that cells touching at a corner join, minus small
+disks around the correction's states, which may lie on a cell's corner) with one weight, the
+mean ``w_j - 1`` of its cells: the extra cost per metre driven inside, i.e. the weight of an
+``avoid_zone`` measured in metres (feature mode ``length``).
 """
 
 from __future__ import annotations
@@ -26,11 +28,11 @@ from scipy import ndimage
 from shapely.geometry import Polygon, box
 
 from shared.errors import InvalidInput
-from shared.learning.corrections.features import CorrectionFeatures
+from shared.learning.comparisons import Comparison, half_spaces
+from shared.learning.corrections.costmap import CorrectionSpace, CostMap
 from shared.learning.corrections.qp import CorrectionQP, QpOptimal
 from shared.learning.feasible import FeasibleSetLP
 from shared.learning.feedback import HalfSpaces
-from shared.learning.unified import Comparison, half_spaces
 from shared.rules.model import Rule, RuleKind
 
 FloatArray = npt.NDArray[np.float64]
@@ -60,17 +62,19 @@ class ProposedRule:
 
 
 def propose_rule(
-    features: CorrectionFeatures,
+    features: CorrectionSpace,
     corrections: Sequence[tuple[FloatArray, FloatArray]],
     *,
     lam: float = 0.5,
     eps: float = 0.01,
     share: float = 0.25,
+    keep_out: FloatArray | None = None,
 ) -> ProposedRule | None:
     """The rule that explains ``corrections`` (pairs ``(x_P, x_Q)`` of correction features), or None.
 
     ``x = [phi, eta]`` as planned by the correction features' planner. Motion weights stay 1, so a
-    row reads ``(phi(Q) - phi(P)) w <= -eps - (eta(Q) - eta(P)) . 1``.
+    row reads ``(phi(Q) - phi(P)) w <= -eps - (eta(Q) - eta(P)) . 1``. ``keep_out``: points (x, y
+    in m, e.g. the correction's states) the polygon must not contain, not even on its boundary.
     """
     if not corrections:
         raise InvalidInput("corrections", "at least one (shown, corrected) pair")
@@ -84,26 +88,49 @@ def propose_rule(
     if not isinstance(result, QpOptimal):
         return None
     delta = result.w - 1.0
-    top = float(np.abs(delta).max())
-    if top <= 1e-9:
+    used = np.any(np.vstack([q[:m] for _, q in corrections]) > 0, axis=0)  # cells a correction drives in
+    delta = np.where((delta > 0) & used, 0.0, delta)  # a penalty there would charge the correction too
+    delta = np.where((delta < 0) & ~used, 0.0, delta)  # a reward elsewhere would not favour it
+    groups = moved_groups(features.cost_map, delta, share)
+    if not groups:
         return None
-    cmap = features.cost_map
-    best: tuple[float, IntArray, int] | None = None
+    cells, sign = groups[0]
+    polygon = cells_polygon(features.cost_map, cells)
+    if keep_out is not None and len(keep_out):
+        holes = shapely.MultiPoint(np.asarray(keep_out, dtype=np.float64)[:, :2]).buffer(
+            0.02 * features.cost_map.cell_m
+        )
+        cut = polygon.difference(holes)
+        polygon = cut if isinstance(cut, Polygon) else max(cut.geoms, key=lambda g: g.area)  # type: ignore[attr-defined]
+    return ProposedRule(polygon, cells, float(delta[cells].mean()), sign)
+
+
+def moved_groups(cmap: CostMap, delta: FloatArray, share: float) -> list[tuple[IntArray, int]]:
+    """8-connected groups of cells with ``sign * delta_j >= share * max |delta|``, heaviest first.
+
+    Penalty groups (``delta > 0``, sign +1) come before reward groups (sign -1); within a sign,
+    groups are ordered by their total ``|delta|``.
+    """
+    top = float(np.abs(delta).max()) if delta.size else 0.0
+    if top <= 1e-9:
+        return []
+    out: list[tuple[float, IntArray, int]] = []
     for sign in (1, -1):
         moved = np.zeros(cmap.shape, dtype=bool)
         hit = sign * delta >= share * top
         moved[cmap.rc[hit, 0], cmap.rc[hit, 1]] = True
         labels, n = ndimage.label(moved, structure=np.ones((3, 3)))
+        found = []
         for k in range(1, n + 1):
             rows, cols = np.nonzero(labels == k)
-            cells = cmap.lookup[rows, cols]
-            mass = float(np.abs(delta[cells]).sum())
-            if best is None or (sign > 0 and best[2] < 0) or (sign == best[2] and mass > best[0]):
-                best = (mass, np.sort(cells), sign)
-        if best is not None:
-            break  # a penalty group wins over any reward group
-    assert best is not None
-    _, cells, sign = best
+            cells = np.sort(cmap.lookup[rows, cols])
+            found.append((float(np.abs(delta[cells]).sum()), cells, sign))
+        out += sorted(found, key=lambda g: -g[0])
+    return [(cells, sign) for _, cells, sign in out]
+
+
+def cells_polygon(cmap: CostMap, cells: IntArray) -> Polygon:
+    """The union of the cells' squares (each grown by 1 % so that corner neighbours join); the largest part."""
     grow = 0.01 * cmap.cell_m
     (ox, oy), s = cmap.origin, cmap.cell_m
     squares = [
@@ -111,5 +138,23 @@ def propose_rule(
         for r, c in cmap.rc[cells]
     ]
     union = shapely.union_all(squares)
-    polygon = union if isinstance(union, Polygon) else max(union.geoms, key=lambda g: g.area)  # type: ignore[attr-defined]
-    return ProposedRule(polygon, cells, float(delta[cells].mean()), sign)
+    return union if isinstance(union, Polygon) else max(union.geoms, key=lambda g: g.area)  # type: ignore[attr-defined]
+
+
+def penalty_zones(space: CorrectionSpace, w: FloatArray, *, share: float = 0.25, limit: int = 8) -> list[ProposedRule]:
+    """A learned cost map as avoid zones: its ``limit`` heaviest penalty groups (``w_j - 1 > 0``).
+
+    Each zone's weight is the mean ``w_j - 1`` of its cells: the extra seconds per metre the cost
+    map charges inside over the prior ``w = 1``. Rewards (``w_j < 1``) and motion weights have no
+    rule kind and are left out.
+    """
+    if not 0 < share <= 1:
+        raise InvalidInput("share", "a fraction in (0, 1]", share)
+    delta = np.asarray(w, dtype=np.float64) - 1.0
+    if delta.shape != (space.n_cells,):
+        raise InvalidInput("w", f"one weight per cell ({space.n_cells})", delta.shape)
+    groups = [(c, s) for c, s in moved_groups(space.cost_map, np.maximum(delta, 0.0), share) if s > 0]
+    return [
+        ProposedRule(cells_polygon(space.cost_map, cells), cells, float(delta[cells].mean()), 1)
+        for cells, _ in groups[:limit]
+    ]
