@@ -206,6 +206,9 @@ ENDPOINTS = [
     ("GET", "/robot-types", ALL),
     ("GET", "/robot-types/nope/style", ALL),
     ("POST", "/plan/compare", {"admin", "fleet-manager", "operator"}),
+    ("POST", "/sessions/nope/corrections/preview", {"admin", "fleet-manager", "operator"}),
+    ("POST", "/sessions/nope/modifications", {"admin", "fleet-manager", "operator"}),
+    ("POST", "/sessions/nope/proposals/1", {"admin", "fleet-manager"}),
 ]
 PUBLIC = {("GET", "/health"), ("GET", "/ready"), ("GET", "/metrics")}
 

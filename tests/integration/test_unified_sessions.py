@@ -71,7 +71,8 @@ def test_choices_a_correction_and_a_modification_end_with_weights_that_make_the_
     body = {"spec_id": "mixed", "map_hash": m["map_hash"], "geojson": rules(m, V1_RULES)}
     ok(c.post("/specs", json=body, headers=H["fleet-manager"]), 201)
     start = {"spec_id": "mixed", "strategy": "deterministic", "tasks": TASKS, "budget": 30, "seed": 3}
-    s = ok(c.post("/sessions", json={**start, "robots": {"dock-1->rack-1b": ["robot-1"]}}, headers=H["operator"]), 201)
+    robots_of = {"dock-1->rack-1b": ["robot-1"]}  # naming robots takes fleet.assign: a fleet manager starts it
+    s = ok(c.post("/sessions", json={**start, "robots": robots_of}, headers=H["fleet-manager"]), 201)
     sid = s["session_id"]
     rng = np.random.default_rng(11)
     minds: dict[str, float] = {}  # the operator's seconds per unit of each constraint, by label
@@ -237,5 +238,6 @@ def test_a_correction_the_rules_cannot_explain_proposes_a_rule_the_fleet_manager
     s = ok(c.post(url, json={"decision": "accept"}, headers=fm))
     assert s["spec_version"] == 2 and s["versions"] == [1, 2] and s["proposals"][0]["status"] == "accepted"
     v2 = ok(c.get("/specs/proposed/versions/2", headers=H["viewer"]))
-    assert v2["author"] == "dev-fleet-manager" and v2["geojson"]["features"][-1]["id"] == proposal["rule"]["id"]
+    assert v2["author"].startswith("dev-fleet-manager via gateway")  # the human, then the services that wrote it
+    assert v2["geojson"]["features"][-1]["id"] == proposal["rule"]["id"]
     assert s["corrections"] == [q["iteration"]] and s["iteration"] == 1  # the correction was kept

@@ -16,6 +16,7 @@ import numpy as np
 
 from shared.contracts.common import LatticeSettings, TaskMsg
 from shared.contracts.learner import SessionCreate, SessionView
+from shared.contracts.planner import StyleRef
 from shared.contracts.store import SpecVersionMsg
 from shared.errors import Conflict, NotFound
 from shared.lattice.config import LatticeConfig
@@ -123,7 +124,11 @@ class FloorPlanners:
     specs: Specs
     built: dict[tuple[str, int, float | None], LocalPlanner] = field(default_factory=dict)
 
-    def planner(self, spec_id: str, spec_version: int, *, cells_m: float | None = None) -> LocalPlanner:
+    def planner(
+        self, spec_id: str, spec_version: int, style: StyleRef | None = None, *, cells_m: float | None = None
+    ) -> LocalPlanner:
+        if style is not None:
+            raise NotFound("robot type style", f"{style.robot_type}@{style.version}")
         key = (spec_id, spec_version, cells_m)
         if key not in self.built:
             v = self.specs.version(spec_id, spec_version)
