@@ -9,7 +9,6 @@ whose specification has one rule, and an operator who avoids an area no rule cov
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -22,35 +21,16 @@ from tests.integration.terminal_support import (
     Terminal,
     accessible,
     auth,
-    chromium,
     drag_world,
     needs_browser,
     screen,
     shot,
-    terminal_fleet,
 )
 from tests.integration.test_unified_sessions import crosses, ok
 
 playwright_api = pytest.importorskip("playwright.sync_api")
 pytestmark = needs_browser
 TASK = {"from": "dock-1", "to": "rack-1b"}
-
-
-@pytest.fixture(scope="module")
-def terminal(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Terminal]:
-    yield from terminal_fleet(tmp_path_factory.mktemp("terminal-corrections"))
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
-    yield from chromium(playwright_api)
-
-
-@pytest.fixture
-def page_for(browser: Any, terminal: Terminal) -> Iterator[Pages]:
-    pages = Pages(browser, terminal)
-    yield pages
-    pages.close()
 
 
 def xy(poses: list[list[float]]) -> np.ndarray[Any, Any]:
@@ -144,7 +124,8 @@ def test_a_dragged_correction_is_previewed_sent_and_its_proposed_rule_accepted(
     manager.wait_for_function("window.prefleet.views.sessions.status.spec_version === 2", timeout=120_000)
     manager.wait_for_selector("#proposals", state="detached")  # decided
     v2 = ok(c.get("/specs/proposed/versions/2", headers=op))
-    assert v2["author"] == "dev-fleet-manager" and v2["geojson"]["features"][-1]["id"] == proposal["rule"]["id"]
+    assert v2["author"].startswith("dev-fleet-manager via gateway")  # the human, then the services that wrote it
+    assert v2["geojson"]["features"][-1]["id"] == proposal["rule"]["id"]
     s = ok(c.get(f"/sessions/{sid}", headers=op))
     assert s["spec_version"] == 2 and s["proposals"][0]["status"] == "accepted"
     page.wait_for_function("window.prefleet.views.sessions.status.spec_version === 2")  # the operator's too

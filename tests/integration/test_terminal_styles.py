@@ -4,12 +4,11 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import pytest
 
 from tests.integration.conftest import open_fleet, store_site
-from tests.integration.terminal_support import Pages, Terminal, accessible, auth, chromium, needs_browser, shot
+from tests.integration.terminal_support import Pages, Terminal, accessible, auth, needs_browser, shot
 from tests.style_example import small_style
 
 playwright_api = pytest.importorskip("playwright.sync_api")
@@ -24,18 +23,6 @@ def terminal(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Terminal]:
         fleet.planner("w1")
         store_site(fleet, "wh")
         yield Terminal(fleet, fleet.gateway(), Path(tmp) / "unused.jsonl")
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
-    yield from chromium(playwright_api)
-
-
-@pytest.fixture
-def page_for(browser: Any, terminal: Terminal) -> Iterator[Pages]:
-    pages = Pages(browser, terminal)
-    yield pages
-    pages.close()
 
 
 def test_the_styles_view_lists_a_robot_type_and_compares_its_control_sets(terminal: Terminal, page_for: Pages) -> None:
