@@ -278,20 +278,37 @@ export class SessionsView {
   }
 
   // Show a session state the server sent (a reply or a push); a finished session shows its result.
+  // Answer replies and push notices can overlap, and presenting a state waits for the server
+  // (rules, map, report): a state older than one already asked for is dropped, and a
+  // presentation overtaken by a newer one stops at its next wait instead of drawing stale data.
   async present(status) {
+    const rank = 2 * status.iteration + (status.done ? 1 : 0);
+    const newest = this.newest?.sid === status.session_id ? this.newest.rank : -1;
+    if (rank < newest) return;
+    const turn = (this.turn = (this.turn ?? 0) + 1);
+    this.newest = { sid: status.session_id, rank };
+    const stale = () => turn !== this.turn;
     const spec = await this.rulesOf(status.spec_id, status.spec_version);
+    if (stale()) return;
     this.status = status;
     this.features = spec.geojson.features;
     await this.app.showMap(spec.map_hash);
+    if (stale()) return;
     if (status.done || !status.pending) {
       this.mode = "result";
       const sid = status.session_id;
-      [this.report, this.revised] = await Promise.all([this.app.api.get(`/sessions/${sid}/report`), this.app.api.get(`/sessions/${sid}/revised-spec`)]);
+      const [report, revised] = await Promise.all([this.app.api.get(`/sessions/${sid}/report`), this.app.api.get(`/sessions/${sid}/revised-spec`)]);
+      if (stale()) return;
+      [this.report, this.revised] = [report, revised];
       await renderResult(this);
     } else {
       this.mode = "query";
       this.picked ??= "a";
-      if (this.app.may("session.modify")) this.latestVersion = (await this.app.api.get(`/specs/${status.spec_id}/versions`)).at(-1)?.version;
+      if (this.app.may("session.modify")) {
+        const latest = (await this.app.api.get(`/specs/${status.spec_id}/versions`)).at(-1)?.version;
+        if (stale()) return;
+        this.latestVersion = latest;
+      }
       renderQuery(this);
     }
     document.title = `Session ${status.session_id} — prefleet`;
