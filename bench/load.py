@@ -185,12 +185,13 @@ def fan_out(up: Fleet, n_robots: int, seed: int) -> None:
         base = float("nan")
         for count in (3, n_robots):
             ok(http.put("/fleet/assignments", json={"assignments": assignments[:count]}, headers=MANAGER))
+            v = ok(http.get("/specs/warehouse", headers=MANAGER))
+            # the version waited for first: a late path of the last round must not set ``enough``
+            want[:] = [count, v["version"] + 1, 0, 0]
             received.clear()
             notices.clear()
             enough.clear()
             noticed.clear()
-            v = ok(http.get("/specs/warehouse", headers=MANAGER))
-            want[:] = [count, v["version"] + 1, 0, 0]
             written = time.time()
             body = {"base_version": v["version"], "geojson": v["geojson"], "message": "bench fan-out"}
             ok(http.post("/specs/warehouse/versions", json=body, headers=MANAGER), 201)
