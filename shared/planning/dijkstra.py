@@ -197,7 +197,7 @@ class InProcessPlanner:
             costs: FloatArray | None = None
             row: list[PlanResult] = []
             for j, (task, (src, dst)) in enumerate(zip(tasks, ends, strict=True)):
-                key = memo_key(src, dst, w)
+                key = memo_key(src, dst, w) if self.memo.capacity else b""  # no hashing without a memo
                 res = self.memo.get(key, task.task_id)
                 if res is None:
                     if costs is None:

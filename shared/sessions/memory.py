@@ -42,6 +42,18 @@ class MemoryLog:
         return sorted(self.logs)
 
 
+def linear_version(versions: dict[str, list[SpecVersionMsg]], spec_id: str, version: int | None) -> SpecVersionMsg:
+    """Version ``version`` (1-based; None: the latest) of a spec whose versions form one line."""
+    if spec_id not in versions:
+        raise NotFound("spec", spec_id)
+    vs = versions[spec_id]
+    if version is None:
+        return vs[-1]
+    if not 1 <= version <= len(vs):
+        raise NotFound("spec version", f"{spec_id}@{version}")
+    return vs[version - 1]
+
+
 @dataclass
 class MemorySpecs:
     """Linear spec versions (no rules stored: the planners hold them) and a fleet document."""
@@ -72,14 +84,7 @@ class MemorySpecs:
         )
 
     def version(self, spec_id: str, version: int | None = None) -> SpecVersionMsg:
-        if spec_id not in self.versions:
-            raise NotFound("spec", spec_id)
-        vs = self.versions[spec_id]
-        if version is None:
-            return vs[-1]
-        if not 1 <= version <= len(vs):
-            raise NotFound("spec version", f"{spec_id}@{version}")
-        return vs[version - 1]
+        return linear_version(self.versions, spec_id, version)
 
     def revise(
         self, spec_id: str, base_version: int, weights: Sequence[float], *, author: str, message: str

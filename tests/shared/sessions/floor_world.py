@@ -27,7 +27,7 @@ from shared.rules.features import feature_matrix
 from shared.rules.geojson import spec_from_geojson, spec_to_geojson
 from shared.rules.model import Rule, Spec
 from shared.sessions.local import LocalPlanner
-from shared.sessions.memory import MemoryLog, Recorder
+from shared.sessions.memory import MemoryLog, Recorder, linear_version
 from shared.sessions.service import SessionService
 from tests.shared.learning.floor import floor
 
@@ -77,14 +77,7 @@ class Specs:
         return v
 
     def version(self, spec_id: str, version: int | None = None) -> SpecVersionMsg:
-        if spec_id not in self.versions:
-            raise NotFound("spec", spec_id)
-        vs = self.versions[spec_id]
-        if version is None:
-            return vs[-1]
-        if not 1 <= version <= len(vs):
-            raise NotFound("spec version", f"{spec_id}@{version}")
-        return vs[version - 1]
+        return linear_version(self.versions, spec_id, version)
 
     def revise(
         self, spec_id: str, base_version: int, weights: Sequence[float], *, author: str, message: str
