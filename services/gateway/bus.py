@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import threading
 
 import zenoh
 
@@ -29,10 +30,23 @@ class GatewayBus:
         self.call = BusClient(self.session, cfg.site, cfg.timeout_s, user=cfg.user)
         self.pool = WorkerPool(self.session, cfg.site, timeout_s=60.0)
         self.hub = EventHub()
+        self._alive_lock = threading.Lock()
+        self._alive: set[str] = set()  # liveliness tokens seen and not yet dropped
+        self._alive_sub = self.session.liveliness().declare_subscriber(
+            keys.alive_any(cfg.site), self._on_token, history=True
+        )
         self._subs = [
             self.session.declare_subscriber(keys.learner_events_all(cfg.site), self._on_learner_event),
             self.session.declare_subscriber(keys.spec_versions_all(cfg.site), self._on_spec_version),
         ]
+
+    def _on_token(self, sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
+        with self._alive_lock:
+            if sample.kind == zenoh.SampleKind.PUT:
+                self._alive.add(key)
+            else:
+                self._alive.discard(key)
 
     def _on_learner_event(self, sample: zenoh.Sample) -> None:
         if not len(self.hub):  # nobody listens: skip decoding (a session notice holds the whole view)
@@ -58,6 +72,7 @@ class GatewayBus:
     def close(self) -> None:
         for sub in reversed(self._subs):
             sub.undeclare()  # type: ignore[no-untyped-call]
+        self._alive_sub.undeclare()  # type: ignore[no-untyped-call]
         self.pool.close()
         self.session.close()  # type: ignore[no-untyped-call]
 
@@ -73,10 +88,11 @@ class GatewayBus:
         return self.pool.planner(spec_id, version, style)
 
     def ready(self) -> dict[str, bool]:
-        """Which services answer right now (liveliness tokens)."""
+        """Which services hold a liveliness token right now.
 
-        def alive(service: str) -> bool:
-            key = keys.alive_all(self.cfg.site, service)
-            return any(r.ok is not None for r in self.session.liveliness().get(key, timeout=1.0))
-
-        return {s: alive(s) for s in ("spec_store", "planner", "learner")}
+        The tokens come from a liveliness subscriber (with history), so the answer is local and
+        immediate: a busy router or a loaded machine cannot make a live fleet look unready.
+        """
+        with self._alive_lock:
+            services = {keys.last_segment(k, 2) for k in self._alive}
+        return {s: s in services for s in ("spec_store", "planner", "learner")}

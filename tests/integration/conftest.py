@@ -33,6 +33,17 @@ SITE = "itest"
 ROBOTS = tuple(f"robot-{k}" for k in range(1, 9))  # what the simulated robots' bus user may receive
 
 
+def wait_for(check: Any, timeout: float, what: str) -> Any:
+    """Poll ``check`` until it returns something truthy (for state that reaches a process asynchronously)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        got = check()
+        if got:
+            return got
+        time.sleep(0.1)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))

@@ -11,7 +11,7 @@ from typing import Any
 import httpx
 
 from services.gateway.config import DEVELOPMENT_TOKENS
-from tests.integration.conftest import Fleet
+from tests.integration.conftest import Fleet, wait_for
 
 MANAGER = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['fleet-manager']}"}
 OPERATOR = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['operator']}"}
@@ -413,3 +413,23 @@ def test_a_deterministic_session_with_a_simulated_operator_over_http(fleet: Flee
         ).status_code
         == 422
     )
+
+
+def test_ready_follows_the_services_liveliness(fleet: Fleet) -> None:
+    """/ready answers from the tokens the gateway follows: all up gives 200, a killed learner gives 503."""
+    fleet.spec_store()
+    fleet.planner("w1")
+    learner = fleet.learner()
+    url = fleet.gateway()
+    c = httpx.Client(base_url=url, timeout=30)
+
+    def ready_is(status: int) -> dict[str, Any] | None:
+        r = c.get("/ready")
+        return r.json() if r.status_code == status else None
+
+    up = wait_for(lambda: ready_is(200), 30, "every service to be ready")
+    assert up == {"ready": True, "services": {"spec_store": True, "planner": True, "learner": True}}
+    learner.popen.kill()
+    learner.popen.wait(timeout=10)
+    down = wait_for(lambda: ready_is(503), 30, "the killed learner to be seen gone")
+    assert down["services"] == {"spec_store": True, "planner": True, "learner": False}

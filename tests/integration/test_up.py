@@ -15,7 +15,7 @@ import httpx
 from shapely.geometry import Point, mapping
 
 from services.gateway.config import DEVELOPMENT_TOKENS
-from tests.integration.conftest import free_port
+from tests.integration.conftest import free_port, wait_for
 
 MANAGER = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['fleet-manager']}"}
 
@@ -24,16 +24,6 @@ def records(path: Path) -> list[dict[str, Any]]:
     if not path.exists():
         return []
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
-
-
-def wait_for(check: Any, timeout: float, what: str) -> Any:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        got = check()
-        if got:
-            return got
-        time.sleep(0.2)
-    raise AssertionError(f"timed out waiting for {what}")
 
 
 def children_of(data_dir: Path) -> list[str]:
@@ -122,5 +112,4 @@ def test_one_command_brings_up_the_fleet_and_stops_it_cleanly(tmp_path: Path) ->
     assert code == 0, output
     assert took < 5.0, f"shutdown took {took:.1f} s"
     assert "prefleet is up" in output and f"http://127.0.0.1:{http}" in output
-    time.sleep(0.5)
-    assert children_of(data) == []
+    wait_for(lambda: not children_of(data), 10, "every child process to exit")
