@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -63,6 +64,18 @@ class StyleLattice:
         return np.concatenate([self.features[e].sum(axis=0), self.peaks[e].max(axis=0)])
 
 
+class Primitives(NamedTuple):
+    """Motion primitives of a control set, one entry each: connection, member, quarter turns, start and
+    end offsets (heading * n_speeds + speed level) and the (shape, rotation) key of its swept path."""
+
+    connection: IntArray
+    member: IntArray
+    rotation: IntArray
+    start_offset: IntArray
+    end_offset: IntArray
+    key: IntArray
+
+
 class LatticeBuilder:
     """Builds the lattices of one map for any control set of one trajectory library (module docstring)."""
 
@@ -89,6 +102,11 @@ class LatticeBuilder:
         self._end: dict[int, npt.NDArray[np.int32]] = {}  # (shape * 4 + r) -> end position or -1 per position
 
     @property
+    def blocked(self) -> BoolArray:
+        """The map's cells a robot centre may not enter (obstacles inflated by the footprint)."""
+        return self._blocked
+
+    @property
     def n_positions(self) -> int:
         return int(self.pos_i.size)
 
@@ -99,20 +117,25 @@ class LatticeBuilder:
         out[inside] = ~self._blocked[row[inside], col[inside]]
         return out
 
+    def swept(self, key: IntArray) -> tuple[FloatArray, FloatArray, IntArray, IntArray]:
+        """Of (shape, rotation) keys ``shape * 4 + r``: the swept points ``(x, y)`` (K, 65) in metres
+        relative to the start position, and the end position's offset ``(dx, dy)`` in lattice cells."""
+        shapes = self.library.shapes
+        s, r = key // 4, key % 4
+        pts = shapes.points[s][:, :: (shapes.points.shape[1] - 1) // (_SWEPT - 1)]  # (K, 65, 2)
+        x, y = _rotate_xy(pts[..., 0], pts[..., 1], r[:, None])
+        end = np.rint(pts[:, -1] / self.library.neighbourhood.step_m).astype(np.int64)
+        dx, dy = rotate_cells(end[:, 0], end[:, 1], r)
+        return x, y, np.asarray(dx, dtype=np.int64), np.asarray(dy, dtype=np.int64)
+
     def _ensure(self, keys: IntArray) -> None:
         """Swept-path checks of (shape, rotation) keys not yet cached, in memory-bounded batches."""
         todo = np.array(sorted({int(k) for k in keys} - self._end.keys()), dtype=np.int64)
-        shapes = self.library.shapes
-        step = self.library.neighbourhood.step_m
         batch = max(1, 2_000_000 // max(1, self.n_positions * _SWEPT))
         ni, nj = self.lookup.shape
         for c in range(0, todo.size, batch):
             key = todo[c : c + batch]
-            s, r = key // 4, key % 4
-            pts = shapes.points[s][:, :: (shapes.points.shape[1] - 1) // (_SWEPT - 1)]  # (K, 65, 2)
-            x, y = _rotate_xy(pts[..., 0], pts[..., 1], r[:, None])
-            end = np.rint(pts[:, -1] / step).astype(np.int64)
-            dx, dy = rotate_cells(end[:, 0], end[:, 1], r)
+            x, y, dx, dy = self.swept(key)
             ti, tj = self.pos_i[None, :] + dx[:, None], self.pos_j[None, :] + dy[:, None]
             ok = (ti >= 0) & (ti < ni) & (tj >= 0) & (tj < nj)
             target = np.full(ok.shape, -1, dtype=np.int32)
@@ -124,16 +147,10 @@ class LatticeBuilder:
             for k, row in zip(key.tolist(), target, strict=True):
                 self._end[k] = row
 
-    def build(
-        self, chosen: npt.ArrayLike, member: npt.ArrayLike, *, with_primitives: bool = False, feature_samples: int = 4
-    ) -> StyleLattice:
-        """The lattice of connections ``chosen`` (B bools) with trajectories ``member`` (B member ids).
-
-        ``with_primitives`` attaches a :class:`PrimitiveTable` (geometry and rule sample points per
-        primitive), which :func:`shared.rules.features.feature_matrix` needs.
-        """
+    def primitives(self, chosen: npt.ArrayLike, member: npt.ArrayLike) -> Primitives:
+        """The motion primitives of a control set: four rotations of each chosen connection, sorted by
+        start offset (heading * n_speeds + speed level), in the order of the lattice's primitive ids."""
         lib = self.library
-        nb = lib.neighbourhood
         ch = np.asarray(chosen, dtype=np.bool_)
         mem = np.asarray(member, dtype=np.int64)
         if ch.shape != (lib.connections.count,) or mem.shape != ch.shape:
@@ -145,7 +162,7 @@ class LatticeBuilder:
         if bool(((m < 0) | (m >= lib.family.size)).any()) or not bool(lib.feasible[b, m].all()):
             raise InvalidInput("control_set.members", "a feasible family member for every chosen connection")
         conns = lib.connections
-        n_s = nb.n_speeds
+        n_s = lib.neighbourhood.n_speeds
         pb, pr = np.repeat(b, 4), np.tile(np.arange(4), b.size)
         pm = np.repeat(m, 4)
         start_off = (conns.start_heading[pb] + 2 * pr) * n_s + conns.start_speed[pb]
@@ -154,7 +171,20 @@ class LatticeBuilder:
         if pb.size > np.iinfo(np.int16).max:
             raise InvalidInput("control_set", f"at most {np.iinfo(np.int16).max // 4} connections", b.size)
         end_off = ((conns.end_heading[pb] + 2 * pr) % N_HEADINGS) * n_s + conns.end_speed[pb]
-        key = lib.shape[pb, pm] * 4 + pr
+        return Primitives(pb, pm, pr, start_off, end_off, lib.shape[pb, pm] * 4 + pr)
+
+    def build(
+        self, chosen: npt.ArrayLike, member: npt.ArrayLike, *, with_primitives: bool = False, feature_samples: int = 4
+    ) -> StyleLattice:
+        """The lattice of connections ``chosen`` (B bools) with trajectories ``member`` (B member ids).
+
+        ``with_primitives`` attaches a :class:`PrimitiveTable` (geometry and rule sample points per
+        primitive), which :func:`shared.rules.features.feature_matrix` needs.
+        """
+        lib = self.library
+        nb = lib.neighbourhood
+        n_s = nb.n_speeds
+        pb, pm, pr, start_off, end_off, key = self.primitives(chosen, member)
         self._ensure(key)
         ends = np.stack([self._end[int(k)] for k in key], axis=1)  # (positions, P)
         pos, prim = np.nonzero(ends >= 0)

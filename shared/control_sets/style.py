@@ -273,13 +273,14 @@ def plan_style(
     """Edges of the path of ``task`` that minimises ``sum_e phi(T_e) . w`` on ``lattice`` (eqs. 8.4-8.5).
 
     ``costs`` are :meth:`StyleLattice.edge_costs` of ``w`` when already computed (one mat-vec per
-    weight, shared by every plan with that weight, as :meth:`InProcessPlanner.plan_batch` does).
+    weight, shared by every plan with that weight, as :meth:`InProcessPlanner.plan_batch` does). Only
+    the search runs (:meth:`InProcessPlanner.path_edges`): no :class:`PlanResult` is assembled.
     """
     c = lattice.edge_costs(w) if costs is None else costs
-    res = planner.plan_states(
-        task.task_id, sources=planner.resolve_start(task), targets=planner.resolve_goal(task), costs=c, w=np.zeros(0)
+    edges, _ = planner.path_edges(
+        task.task_id, sources=planner.resolve_start(task), targets=planner.resolve_goal(task), costs=c
     )
-    return res.edges
+    return edges
 
 
 def learn_style(

@@ -101,6 +101,15 @@ class InProcessPlanner:
 
         ``limit`` (seconds of cost) prunes states costlier than a known upper bound on the optimum.
         """
+        edges, start = self.path_edges(task_id, sources=sources, targets=targets, costs=costs, limit=limit)
+        return self.path_result(task_id, edges, w, start=start)
+
+    def path_edges(
+        self, task_id: str, *, sources: IntArray, targets: IntArray, costs: FloatArray, limit: float = np.inf
+    ) -> tuple[IntArray, int]:
+        """The search alone: edges of the cheapest path (``min sum_e c(e)``) and its start state, with no
+        :class:`PlanResult` assembled (for callers that need only the path, e.g. the motion-feature
+        cost of a driving style)."""
         g = self.graph
         pred_fwd = np.empty(g.n_states, dtype=np.int64)
         pred_bwd = np.empty(g.n_states, dtype=np.int64)
@@ -119,7 +128,7 @@ class InProcessPlanner:
         )
         if meet < 0:
             if np.isfinite(limit):  # the bound was too tight (cannot happen for a valid bound)
-                return self.plan_states(task_id, sources=sources, targets=targets, costs=costs, w=w)
+                return self.path_edges(task_id, sources=sources, targets=targets, costs=costs)
             raise PlanningError(f"task {task_id}: the goal is unreachable from the start")
         head: list[int] = []
         state = meet
@@ -132,8 +141,7 @@ class InProcessPlanner:
         while pred_bwd[state] >= 0:
             tail_edges.append(int(pred_bwd[state]))
             state = int(g.edge_dst[pred_bwd[state]])
-        edges = np.array(head[::-1] + tail_edges, dtype=np.int64)
-        return self.path_result(task_id, edges, w, start=start)
+        return np.array(head[::-1] + tail_edges, dtype=np.int64), start
 
     def path_result(self, task_id: str, edges: IntArray, w: FloatArray, *, start: int | None = None) -> PlanResult:
         """The :class:`PlanResult` of a path given by its edges (from ``start`` when it has none)."""
