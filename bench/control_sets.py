@@ -18,10 +18,12 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from collections.abc import Callable
 
 import numpy as np
 
 from shared.control_sets.demonstrations import DRIVERS
+from shared.control_sets.expansion import ExpansionPlanner
 from shared.control_sets.lattice import LatticeBuilder
 from shared.control_sets.mkscs import solve_mkscs
 from shared.control_sets.neighbourhood import Neighbourhood
@@ -53,35 +55,74 @@ def scenarios(site: str, extra: int, rng: np.random.Generator) -> list[tuple[Occ
     return out
 
 
+MEASURES = {
+    "expansion": "expansion planner (successors generated and collision-checked per expanded state)",
+    "search": "compiled bidirectional search alone on the precomputed lattice",
+    "plan": "in-process planner on the precomputed lattice (search and path edges)",
+    "result": "the same with a full PlanResult assembled (the measure printed before)",
+}
+
+
+def _least_ms(run: Callable[[], object]) -> float:
+    best = np.inf
+    for _ in range(REPEATS):
+        t0 = time.process_time()
+        run()
+        best = min(best, time.process_time() - t0)
+    return 1000 * best
+
+
 def plan_ms(
     builder: LatticeBuilder, chosen: np.ndarray, member: np.ndarray, tasks: list[Task], w: np.ndarray
-) -> tuple[list[float], list[float]]:
-    """Per task the least CPU milliseconds of REPEATS plans, and of the compiled search alone (nan where the
-    goal cannot be reached); the edge costs of ``w`` are computed once, untimed, as for a batch."""
+) -> tuple[dict[str, list[float]], int]:
+    """Per measure (:data:`MEASURES`) and task the least CPU milliseconds of REPEATS plans (nan where the
+    goal cannot be reached), and the lattice's edge count. The edge costs of ``w`` (and the expansion
+    planner's primitive costs and swept points) are computed once, untimed, as for a batch."""
     lat = builder.build(chosen, member)
     planner = style_planner(lat)
     costs = lat.edge_costs(w)
     timer = SearchTimer(lat)
-    plans, searches = [], []
+    expansion = ExpansionPlanner(builder, chosen, member, w)
+    out: dict[str, list[float]] = {m: [] for m in MEASURES}
+    nil = np.zeros(0)
     for task in tasks:
         try:
-            plan_style(planner, lat, task, w, costs=costs)
+            edges = plan_style(planner, lat, task, w, costs=costs)
         except PlanningError:
-            plans.append(np.nan)
-            searches.append(np.nan)
+            for values in out.values():
+                values.append(np.nan)
             continue
-        best = np.inf
-        for _ in range(REPEATS):
-            t0 = time.process_time()
-            plan_style(planner, lat, task, w, costs=costs)
-            best = min(best, time.process_time() - t0)
-        plans.append(1000 * best)
-        searches.append(1000 * timer.seconds(planner.resolve_start(task), planner.resolve_goal(task), costs))
-    return plans, searches
+        src, dst = planner.resolve_start(task), planner.resolve_goal(task)
+        if abs(expansion.plan(task.task_id, src, dst).cost - float(costs[edges].sum())) > 1e-9:
+            raise AssertionError(f"{task.task_id}: the expansion planner disagrees with the lattice's optimum")
+        out["expansion"].append(_least_ms(lambda: expansion.plan(task.task_id, src, dst)))  # noqa: B023
+        out["search"].append(1000 * timer.seconds(src, dst, costs))
+        out["plan"].append(_least_ms(lambda: plan_style(planner, lat, task, w, costs=costs)))  # noqa: B023
+        out["result"].append(
+            _least_ms(lambda: planner.plan_states(task.task_id, sources=src, targets=dst, costs=costs, w=nil))  # noqa: B023
+        )
+    return out, lat.graph.n_edges
 
 
 def _ratios(base: list[float], other: list[float]) -> list[float]:
     return [a / b for a, b in zip(base, other, strict=True) if np.isfinite(a) and np.isfinite(b) and b > 0]
+
+
+def _times(
+    builders: list[LatticeBuilder],
+    scen: list[tuple[OccupancyGrid, list[Task]]],
+    chosen: np.ndarray,
+    member: np.ndarray,
+    w: np.ndarray,
+) -> tuple[dict[str, list[float]], int]:
+    out: dict[str, list[float]] = {m: [] for m in MEASURES}
+    n_edges = 0
+    for b, (_, tasks) in zip(builders, scen, strict=True):
+        ms, edges = plan_ms(b, chosen, member, tasks, w)
+        n_edges += edges
+        for m, values in ms.items():
+            out[m] += values
+    return out, n_edges
 
 
 def main() -> None:
@@ -97,38 +138,51 @@ def main() -> None:
     builders = [LatticeBuilder(grid, library) for grid, _ in scen]
     n_tasks = sum(len(t) for _, t in scen)
     print(f"{args.site}: {n_tasks} tasks in {len(scen)} environments; {len(DRIVERS)} users; k = 25, 50, 100")
+    for m, text in MEASURES.items():
+        print(f"  measure {m}: {text}")
     # 17 per start = 100 connections over all 6 starts: the other reading of the thesis' k, for comparison only
-    speedups: dict[int, list[float]] = {17: [], 25: [], 50: [], 100: []}
-    search_speedups: dict[int, list[float]] = {k: [] for k in speedups}
+    ks = (17, 25, 50, 100)
+    speedups: dict[tuple[str, int], list[float]] = {(m, k): [] for m in MEASURES for k in ks}
+    branching: dict[int, list[float]] = {k: [] for k in ks}
+    edge_ratio: dict[int, list[float]] = {k: [] for k in ks}
     for user in DRIVERS:
         w = np.asarray(user.weights)
         graph = neighbourhood_graph(library, w)
         full = np.isfinite(graph.cost)
-        base = [plan_ms(b, full, graph.member, tasks, w) for b, (_, tasks) in zip(builders, scen, strict=True)]
-        base_plan, base_search = [m for p, _ in base for m in p], [m for _, q in base for m in q]
+        per_start = full.reshape(graph.n_starts, -1).sum(axis=1)
+        base, base_edges = _times(builders, scen, full, graph.member, w)
         upper = None
-        line = [f"{user.name}: B {int(full.sum())} connections, median {np.nanmedian(base_plan):.2f} ms"]
-        for k in speedups:
+        line = [
+            f"{user.name}: B {int(full.sum())} connections ({int(per_start.min())}-{int(per_start.max())} per start), "
+            f"median {np.nanmedian(base['expansion']):.1f} ms expansion, {np.nanmedian(base['plan']):.2f} ms plan"
+        ]
+        for k in ks:
             sol = solve_mkscs(graph, k, time_limit_s=args.milp_seconds, max_variables=60_000, upper=upper)
             upper = sol.greedy_threshold
-            runs = [
-                plan_ms(b, sol.chosen, graph.member, tasks, w) for b, (_, tasks) in zip(builders, scen, strict=True)
-            ]
-            ms = [m for p, _ in runs for m in p]
-            speedups[k] += _ratios(base_plan, ms)
-            search_speedups[k] += _ratios(base_search, [m for _, q in runs for m in q])
+            ms, edges = _times(builders, scen, sol.chosen, graph.member, w)
+            for m in MEASURES:
+                speedups[m, k] += _ratios(base[m], ms[m])
+            chosen_per_start = sol.chosen.reshape(graph.n_starts, -1).sum(axis=1)
+            branching[k].append(float(per_start.sum() / chosen_per_start.sum()))
+            edge_ratio[k].append(edges / base_edges)
+            fast = {m: statistics.median(_ratios(base[m], ms[m])) for m in ("expansion", "plan")}
             line.append(
-                f"k={k} ({sol.method}, tau {sol.t_error:.2f}) median {np.nanmedian(ms):.2f} ms, "
-                f"speed-up {statistics.median(_ratios(base_plan, ms)):.1f}x"
+                f"k={k} ({sol.method}, tau {sol.t_error:.2f}) speed-up {fast['expansion']:.1f}x expansion, "
+                f"{fast['plan']:.1f}x plan"
             )
         print("; ".join(line))
-    for k, values in speedups.items():
+    for k in ks:
         note = " (100 connections over all starts)" if k == 17 else ""
+        parts = ", ".join(f"{m} {statistics.median(speedups[m, k]):.1f}x" for m in MEASURES)
         print(
-            f"k = {k} per start{note}: median speed-up {statistics.median(values):.1f}x over {len(values)} plans "
-            f"(the compiled search alone: {statistics.median(search_speedups[k]):.1f}x)"
+            f"k = {k} per start{note}: median speed-up over {len(speedups['plan', k])} plans: {parts}; "
+            f"|B| / |E| per start {statistics.mean(branching[k]):.1f}, "
+            f"edges B / E {1 / statistics.mean(edge_ratio[k]):.1f}"
         )
-    print(f"speed-up at k = 100: {statistics.median(speedups[100]):.1f}x (target >= 10x; thesis: at least 10x)")
+    print(
+        f"speed-up at k = 100 (expansion planner): {statistics.median(speedups['expansion', 100]):.1f}x "
+        "(target >= 10x; thesis: at least 10x)"
+    )
 
 
 if __name__ == "__main__":
