@@ -4,18 +4,35 @@ For each simulated user (aggressive, cautious, moderate) the control set is the 
 lattice whose trajectories are optimal for the user's weights (greedy spanner, refined by the
 MILP where it is small enough); every task of the thesis-sized environments (15 x 15 x 8 x 3
 states: the three of ``prefleet experiment control-sets`` plus random start-goal pairs) is
-planned on the full set ``B`` and on each ``E_k``. Times are CPU seconds of the in-process
-planner (compiled bidirectional Dijkstra plus path assembly in Python) with the edge costs of
-the weight computed beforehand, as for a batch; the least of 3 plans, so other processes on the
-machine distort them little. The compiled search alone is timed too.
+planned on the full set ``B`` and on each ``E_k``. Times are CPU seconds, the least of 3 plans,
+all measured in this one process, under four measures (:data:`MEASURES`):
+
+- ``expansion``: :class:`~shared.control_sets.expansion.ExpansionPlanner`, a lattice planner
+  that has not precomputed the graph: expanding a state generates every primitive of its
+  heading and speed, translated to its position and collision-checked (65 swept points), so
+  its work is (states expanded) x (primitives per state), the branching factor thesis 8 names.
+  Its optimum is checked against the precomputed lattice's on every task.
+- ``search``: the compiled bidirectional Dijkstra alone on the precomputed lattice, whose edges
+  were collision-checked when it was built; a scanned edge costs a memory read.
+- ``plan``: the in-process planner on that lattice (search plus the path's edges in Python).
+- ``result``: the same with a full ``PlanResult`` (rule features, poses), the measure printed
+  before; its fixed ~0.4 ms per plan is not search work.
+
+Edge and primitive costs of the weight are computed once per lattice, untimed, as for a batch.
+Speed-ups are medians of per-task ratios ``t(B) / t(E_k)``; the last columns give the ratios that
+bound them: connections per start ``|B| / |E|`` (the branching factor, which bounds the expansion
+planner's speed-up up to the ratio of states expanded) and edges of the lattices.
+``--count`` prints the searches' work (states settled, edges scanned, heap pushes, states
+expanded, primitives generated) instead, from a plain-Python replica of both searches.
 ``--site warehouse`` plans on the bundled warehouse instead. k = 17 per start (100 over all six
 starts, the other reading of the thesis' k) is printed for comparison. The last line is the
-median speed-up of the planner at k = 100 per start. Run: ``./dev bench control_sets``.
+median speed-up of the expansion planner at k = 100 per start. Run: ``./dev bench control_sets``.
 """
 
 from __future__ import annotations
 
 import argparse
+import heapq
 import statistics
 import time
 from collections.abc import Callable
@@ -24,12 +41,12 @@ import numpy as np
 
 from shared.control_sets.demonstrations import DRIVERS
 from shared.control_sets.expansion import ExpansionPlanner
-from shared.control_sets.lattice import LatticeBuilder
+from shared.control_sets.lattice import LatticeBuilder, StyleLattice
 from shared.control_sets.mkscs import solve_mkscs
 from shared.control_sets.neighbourhood import Neighbourhood
 from shared.control_sets.spanning import neighbourhood_graph
 from shared.control_sets.style import plan_style, style_planner
-from shared.control_sets.trajectories import build_library
+from shared.control_sets.trajectories import TrajectoryLibrary, build_library
 from shared.errors import PlanningError
 from shared.experiments.control_sets import REPEATS, SearchTimer, environments
 from shared.maps.grid import OccupancyGrid
@@ -125,12 +142,110 @@ def _times(
     return out, n_edges
 
 
+def search_counts(lat: StyleLattice, costs: np.ndarray, sources: np.ndarray, targets: np.ndarray) -> tuple[int, ...]:
+    """The work of one plan, counted by a plain-Python replica of the two searches (same rules as
+    the compiled ones): bidirectional Dijkstra on the precomputed lattice (states settled, edges
+    scanned, heap pushes) and forward Dijkstra of the expansion planner (states expanded,
+    successors generated, i.e. primitives translated and collision-checked)."""
+    g = lat.graph
+    rev_edge, rev_ptr = g.reverse_index
+    dist = [np.full(g.n_states, np.inf), np.full(g.n_states, np.inf)]
+    heaps: list[list[tuple[float, int]]] = [[], []]
+    for side, states in ((0, sources), (1, targets)):
+        for q in states.tolist():
+            dist[side][q] = 0.0
+            heapq.heappush(heaps[side], (0.0, q))
+    mu, settled, scanned, pushes = np.inf, 0, 0, 0
+    while True:
+        for side in (0, 1):
+            while heaps[side] and heaps[side][0][0] > dist[side][heaps[side][0][1]]:
+                heapq.heappop(heaps[side])
+        if not heaps[0] or not heaps[1] or heaps[0][0][0] + heaps[1][0][0] >= mu:
+            break
+        side = 0 if heaps[0][0][0] <= heaps[1][0][0] else 1
+        key, u = heapq.heappop(heaps[side])
+        settled += 1
+        edges = range(g.indptr[u], g.indptr[u + 1]) if side == 0 else rev_edge[rev_ptr[u] : rev_ptr[u + 1]].tolist()
+        ends = g.edge_dst if side == 0 else g.edge_src
+        for e in edges:
+            scanned += 1
+            nd, v = key + costs[e], int(ends[e])
+            if nd < dist[side][v]:
+                dist[side][v] = nd
+                pushes += 1
+                mu = min(mu, nd + dist[1 - side][v])
+                heapq.heappush(heaps[side], (nd, v))
+    # forward Dijkstra: a state expanded generates every primitive of its offset, kept or not
+    conns = lat.library.connections
+    offset = (conns.start_heading[lat.connection] + 2 * lat.rotation) * g.n_speeds + conns.start_speed[lat.connection]
+    n_prims = np.bincount(offset, minlength=g.states_per_position)
+    d, heap, goal = np.full(g.n_states, np.inf), [(0.0, int(q)) for q in sources], {int(q) for q in targets}
+    d[sources] = 0.0
+    heapq.heapify(heap)
+    expanded, generated = 0, 0
+    while heap:
+        key, u = heapq.heappop(heap)
+        if key > d[u]:
+            continue
+        if u in goal:
+            break
+        expanded += 1
+        generated += int(n_prims[u % g.states_per_position])
+        for e in range(g.indptr[u], g.indptr[u + 1]):
+            nd, v = key + costs[e], int(g.edge_dst[e])
+            if nd < d[v]:
+                d[v] = nd
+                heapq.heappush(heap, (nd, v))
+    return settled, scanned, pushes, expanded, generated
+
+
+def count_work(
+    library: TrajectoryLibrary,
+    builders: list[LatticeBuilder],
+    scen: list[tuple[OccupancyGrid, list[Task]]],
+    milp_seconds: float,
+) -> None:
+    """Print the work of :func:`search_counts` summed over every reachable task, per user and set."""
+    names = ("settled", "scanned", "pushes", "expanded", "generated")
+    for user in DRIVERS:
+        w = np.asarray(user.weights)
+        graph = neighbourhood_graph(library, w)
+        sets = {"B": np.isfinite(graph.cost)}
+        upper = None
+        for k in (17, 25, 50, 100):
+            sol = solve_mkscs(graph, k, time_limit_s=milp_seconds, max_variables=60_000, upper=upper)
+            upper, sets[f"k={k}"] = sol.greedy_threshold, sol.chosen
+        per_task: dict[str, dict[str, tuple[int, ...]]] = {}
+        for name, chosen in sets.items():
+            per_task[name] = {}
+            for b, (_, tasks) in zip(builders, scen, strict=True):
+                lat = b.build(chosen, graph.member)
+                planner, costs = style_planner(lat), lat.edge_costs(w)
+                for task in tasks:
+                    try:
+                        plan_style(planner, lat, task, w, costs=costs)
+                    except PlanningError:
+                        continue
+                    src, dst = planner.resolve_start(task), planner.resolve_goal(task)
+                    per_task[name][task.task_id] = search_counts(lat, costs, src, dst)
+        common = set.intersection(*(set(v) for v in per_task.values()))  # tasks reachable on every set
+        totals = {name: np.sum([v[t] for t in sorted(common)], axis=0) for name, v in per_task.items()}
+        print(f"{user.name}: {len(common)} tasks reachable on every set")
+        for name, total in totals.items():
+            ratio = totals["B"] / total
+            print(
+                f"{user.name} {name}: "
+                + ", ".join(f"{n} {int(v)} (B / this {r:.1f})" for n, v, r in zip(names, total, ratio, strict=True))
+            )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seed", type=int, default=3)
     parser.add_argument("--extra-tasks", type=int, default=7, help="random tasks added per environment")
     parser.add_argument("--site", choices=("thesis", "warehouse"), default="thesis")
     parser.add_argument("--milp-seconds", type=float, default=10.0)
+    parser.add_argument("--count", action="store_true", help="count the searches' work instead of timing them")
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     library = build_library(Neighbourhood(step_m=1.0))
@@ -138,6 +253,9 @@ def main() -> None:
     builders = [LatticeBuilder(grid, library) for grid, _ in scen]
     n_tasks = sum(len(t) for _, t in scen)
     print(f"{args.site}: {n_tasks} tasks in {len(scen)} environments; {len(DRIVERS)} users; k = 25, 50, 100")
+    if args.count:
+        count_work(library, builders, scen, args.milp_seconds)
+        return
     for m, text in MEASURES.items():
         print(f"  measure {m}: {text}")
     # 17 per start = 100 connections over all 6 starts: the other reading of the thesis' k, for comparison only

@@ -72,10 +72,14 @@ def setup_notes(setup: Any, usable: int, per_start: str) -> list[str]:
         "1, 1.5 m/s, obstacles inflated by 0.3 m.",
         f"- Trials: {setup.trials} per user (thesis 40). One trial of one user takes about 38 s here, so 40 would "
         "take about 76 min on this shared 2-core machine.",
-        "- Planning time: CPU time of our planner per plan, edge costs computed beforehand. It scales with the "
-        "edges the search scans (the last column above: about 9 % of the full set's at k = 25, 30 % at k = 100), "
-        "plus a path assembly in Python of a few tenths of a millisecond that weighs most on the small sets. The "
-        "thesis' speed-ups exceed its edge ratios (35x at k = 25, where 672 / 25 = 27).",
+        "- Planning time: CPU time of our planner per plan on the precomputed lattice, edge costs computed "
+        "beforehand. Its edges were collision-checked when the lattice was built, so a scanned edge costs a memory "
+        "read, and heap pushes, which fall far less than the edges (1.4-2.1x fewer at k = 100), weigh as much: "
+        "the speed-up stays below the edge ratio (last column). A planner that generates and collision-checks each "
+        "state's primitives when it expands it (`./dev bench control_sets`, `speed-up.md` here) gains about the "
+        "ratio of connections per start, 3.7 at k = 100 and 14.6 at k = 25 for our 366 feasible connections per "
+        "start (thesis: up to 672). The thesis' speed-ups exceed its connection ratios (35x at k = 25, where "
+        "672 / 25 = 27).",
         "",
     ]
 
@@ -313,7 +317,7 @@ def write_report(out: Path, results: list[TrialResult], info: dict[str, Any]) ->
         "## By user and k: t-error and planning speed-up (Figures 8.4, 8.5)",
         "",
         "Speed-up: CPU time of a plan on `(B, w_hat)` over that on `(E, w_hat)`, the same task, the "
-        "least of 3 plans each (the in-process planner: compiled bidirectional Dijkstra and path assembly; the "
+        "least of 3 plans each (the in-process planner: compiled bidirectional Dijkstra and the path's edges; the "
         "edge costs of the weight are computed once per lattice and not timed, as for a batch of plans).",
         "",
     ]

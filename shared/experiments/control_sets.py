@@ -9,8 +9,10 @@ and user: three demonstrations in the training environment, ``w_hat`` from 10 pr
 Every task of every environment is then planned with the full set ``(B, w)`` and with each
 ``(E_k, w)``; its error is ``u(P, w*) / c*(w*)`` (eq. 8.8 per task, the thesis' "t-error" of
 Figures 8.3-8.5), ``c*(w*)`` the user's optimum on ``(B, w*)``, and the speed-up is the planning
-time on ``B`` over that on ``E_k``: CPU time of the in-process planner (compiled bidirectional
-Dijkstra and path assembly) with the edge costs of the weight computed beforehand, as for a batch.
+time on ``B`` over that on ``E_k``: CPU time of the in-process planner on the precomputed
+lattice (compiled bidirectional Dijkstra and the path's edges) with the edge costs of the weight
+computed beforehand, as for a batch. ``./dev bench control_sets`` also times a planner that
+expands states by the control set's primitives (:mod:`shared.control_sets.expansion`).
 """
 
 from __future__ import annotations
@@ -160,9 +162,9 @@ class Experiment:
         self, env: Environment, lattice: StyleLattice, w: FloatArray
     ) -> list[tuple[IntArray | None, float, float]]:
         """Per task: edges of the path minimising ``phi . w`` (None if unreachable) and the least CPU
-        seconds of :data:`REPEATS` plans and of as many runs of the compiled search alone. The edge
-        costs are computed once per lattice, outside the timing, as the in-process planner does for
-        a batch."""
+        seconds of :data:`REPEATS` plans (search and path edges) and of as many runs of the compiled
+        search alone. The edge costs are computed once per lattice, outside the timing, as the
+        in-process planner does for a batch."""
         planner = style_planner(lattice)
         costs = lattice.edge_costs(w)
         timer = SearchTimer(lattice)
