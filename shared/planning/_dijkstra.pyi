@@ -15,7 +15,6 @@ def search(
     limit: float,
     /,
 ) -> int: ...
-
 def lattice_search(
     blocked: npt.NDArray[np.uint8],
     lookup: npt.NDArray[np.int32],
