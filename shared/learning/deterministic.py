@@ -138,11 +138,23 @@ class TaskSearch:
     def _first_new(
         self, weights: Sequence[FloatArray], results: Sequence[PlanResult] | None = None
     ) -> Candidate | None:
+        """The first weight (in order) whose path was not seen; the paths before it become seen."""
         results = results if results is not None else self._plan(weights)
         for w, r in zip(weights, results, strict=True):
             if path_key(r) not in self.seen:
                 return Candidate(np.asarray(w), r)
             self.seen.add(path_key(r))
+        return None
+
+    def _first_new_lazily(self, weights: Sequence[FloatArray]) -> Candidate | None:
+        """:meth:`_first_new`, planning 1, then 2, 4, ... weights at a time: the same candidate,
+        without planning the weights after it (the first weight's path is usually new already)."""
+        start, size = 0, 1
+        while start < len(weights):
+            found = self._first_new(weights[start : start + size])
+            if found is not None:
+                return found
+            start, size = start + size, 2 * size
         return None
 
     def inverted(self, i: int) -> FloatArray | None:
@@ -165,7 +177,7 @@ class TaskSearch:
             return found
         directions = [w for i in np.nonzero(p_min.phi != 0)[0] if (w := self.inverted(int(i))) is not None]
         if directions:
-            found = self._first_new(directions)
+            found = self._first_new_lazily(directions)
             if found is not None:
                 return found
         return self.vertex_search(w_min) if fallback else None
@@ -192,7 +204,7 @@ class TaskSearch:
             r = self.lp.solve(c, self.feasible.a, self.feasible.b)
             if isinstance(r, LpOptimal):
                 weights.append(r.w)
-        return self._first_new(weights) if weights else None
+        return self._first_new_lazily(weights)
 
     def vertex_search(self, start: FloatArray | None = None) -> Candidate | None:
         """Algorithm 2 with k = 1: DFS over vertices of F from the best weight, ``i_max`` at most.

@@ -16,11 +16,13 @@ import dataclasses
 import hashlib
 import threading
 from collections import OrderedDict
+from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
 
-from shared.planning.task import PlanResult
+from shared.planning.protocol import Planner
+from shared.planning.task import PlanResult, Task
 
 PLAN_MEMO_ENTRIES = 1024
 """Default capacity of a planner worker's memo per spec version (a path of 100 states holds
@@ -71,6 +73,11 @@ class PlanMemo:
             self.hits += 1
         return res if res.task_id == task_id else dataclasses.replace(res, task_id=task_id)
 
+    def clear(self) -> None:
+        """Forget every entry (the counts stay)."""
+        with self._lock:
+            self._items.clear()
+
     def put(self, key: bytes, res: PlanResult) -> None:
         """Store ``res`` (its arrays become read-only, so no caller can change a shared path)."""
         if not self.capacity:
@@ -82,3 +89,77 @@ class PlanMemo:
             self._items.move_to_end(key)
             while len(self._items) > self.capacity:
                 self._items.popitem(last=False)
+
+
+def task_memo_key(scope: bytes, task: Task, w: npt.NDArray[np.float64]) -> bytes:
+    """A digest of a scope (the graph and features planned on), the task's start and goal poses and
+    the weights (float64 bytes; -0.0 == 0.0). Two tasks with the same poses share an entry."""
+    h = hashlib.blake2b(digest_size=20)
+    h.update(len(scope).to_bytes(8, "little"))
+    h.update(scope)
+    for pose in (task.start, task.goal):
+        h.update(repr((float(pose.x), float(pose.y), pose.heading, pose.speed)).encode())
+    h.update(np.ascontiguousarray(w, np.float64).__add__(0.0).tobytes())
+    return h.digest()
+
+
+class MemoPlanner:
+    """A :class:`~shared.planning.protocol.Planner` that asks ``inner`` only for the (task, weight)
+    pairs its memo lacks.
+
+    ``result[k][j]`` is the optimal path of task ``j`` under weight row ``k`` (thesis eq. 4.2), a
+    function of the graph, the features, the task's poses and ``w_k`` alone; the memo keeps the
+    first result found for each (``scope``, poses, ``w``). The missing pairs are planned in one
+    ``inner.plan_batch`` per set of rows missing the same tasks, so a batch that is entirely new
+    is one call, as without the memo. A learner keeps one per session: its queries re-plan the
+    same tasks under the same weights (``argmin 1 . w`` while the feasible set keeps it, the
+    rules' weights), and those answers then never leave the process.
+
+    Parameters
+    ----------
+    inner:
+        The planner asked for what the memo lacks.
+    memo:
+        Where results are kept (shared by the calls of one session).
+    scope:
+        What the results depend on besides tasks and weights (spec, version, lattice): entries of
+        one scope are never returned for another.
+    """
+
+    def __init__(self, inner: Planner, memo: PlanMemo, scope: bytes) -> None:
+        self.inner, self.memo, self.scope = inner, memo, scope
+
+    @property
+    def dim(self) -> int:
+        return self.inner.dim
+
+    def plan_batch(self, tasks: Sequence[Task], weights: npt.NDArray[np.float64]) -> list[list[PlanResult]]:
+        wm = np.atleast_2d(np.asarray(weights, dtype=np.float64))
+        keys = [[task_memo_key(self.scope, t, w) for t in tasks] for w in wm]
+        out: list[list[PlanResult | None]] = [
+            [self.memo.get(key, t.task_id) for key, t in zip(row, tasks, strict=True)] for row in keys
+        ]
+        groups: dict[tuple[int, ...], list[int]] = {}
+        first: dict[bytes, tuple[int, int]] = {}  # a pair asked twice in the batch is planned once
+        for k, row in enumerate(out):
+            missing = []
+            for j, r in enumerate(row):
+                if r is None and first.setdefault(keys[k][j], (k, j)) == (k, j):
+                    missing.append(j)
+            if missing:
+                groups.setdefault(tuple(missing), []).append(k)
+        found: dict[bytes, PlanResult] = {}
+        for missing, rows in groups.items():
+            planned = self.inner.plan_batch([tasks[j] for j in missing], wm[rows])
+            for k, got in zip(rows, planned, strict=True):
+                for j, res in zip(missing, got, strict=True):
+                    self.memo.put(keys[k][j], res)
+                    found[keys[k][j]] = res
+        return [
+            [r if r is not None else self._as(found[key], t.task_id) for r, key, t in zip(row, ks, tasks, strict=True)]
+            for row, ks in zip(out, keys, strict=True)
+        ]
+
+    @staticmethod
+    def _as(res: PlanResult, task_id: str) -> PlanResult:
+        return res if res.task_id == task_id else dataclasses.replace(res, task_id=task_id)

@@ -26,6 +26,7 @@ from shared.keys import check_id
 from shared.learning import registry
 from shared.learning import session as ls
 from shared.learning.strategies import Strategy, make_strategy
+from shared.planning.memo import MemoPlanner, PlanMemo
 from shared.planning.task import PlanResult
 from shared.sessions import cells
 from shared.sessions.accept import affected_robots, preview_of, revision_of
@@ -36,6 +37,10 @@ from shared.sessions.report import session_report
 from shared.sessions.views import session_summary, session_view
 
 log = logging.getLogger(__name__)
+
+SESSION_PLAN_ENTRIES = 128
+"""Optimal paths a session keeps for its next queries (:class:`~shared.planning.memo.MemoPlanner`;
+a warehouse path of 100-200 states holds 5-10 KB, so about 1 MB per open session)."""
 
 
 @dataclass
@@ -48,6 +53,7 @@ class Runtime:
     learned: tuple[int, bool, dict[str, object]] | None = None  # (answers, detail, estimate and summary)
     report: tuple[int, SessionReport] | None = None
     shown: tuple[tuple[int, int, int], ls.SessionState] | None = None  # corrections: paths in the rules' terms
+    plans: PlanMemo = field(default_factory=lambda: PlanMemo(SESSION_PLAN_ENTRIES))  # paths its queries found
 
 
 class SessionService:
@@ -85,6 +91,14 @@ class SessionService:
         if cfg.cells_m is not None:
             return self.planners.planner(cfg.spec_id, cfg.spec_version, cells_m=cfg.cells_m)
         return self.planners.planner(cfg.spec_id, cfg.spec_version, cfg.style)
+
+    def _query_planner(self, rt: Runtime) -> MemoPlanner:
+        """The session's planner behind its memo: a (task, weights) pair an earlier query of the
+        session planned is not planned again."""
+        cfg = rt.state.config
+        style = "" if cfg.style is None else f"{cfg.style.robot_type}@{cfg.style.version}:{cfg.style.control_set}"
+        scope = f"{cfg.spec_id}@{cfg.spec_version}|{style}|{cfg.cells_m!r}".encode()
+        return MemoPlanner(self._planner(cfg), rt.plans, scope)
 
     def _constraints(self, cfg: ls.SessionConfig) -> list[ConstraintInfo]:
         """The rules' constraints (of the spec version on the session's lattice; a corrections
@@ -151,7 +165,7 @@ class SessionService:
             if state.closed is None:
                 self._close(rt, "budget spent: every query of the session was answered")
             return
-        q = ls.confirming_query(state) or rt.strategy.propose(state, self._planner(state.config))
+        q = ls.confirming_query(state) or rt.strategy.propose(state, self._query_planner(rt))
         q = q or self.feedback.revision_query(rt)
         if q is None:
             self._close(rt, "no new path: every path the strategy can find was shown already")
@@ -162,6 +176,7 @@ class SessionService:
     def _close(self, rt: Runtime, reason: str) -> None:
         self._append(rt.state.config.session_id, "closed", "closed", ClosedEvent(reason=reason))
         rt.state = ls.close(rt.state, reason)
+        rt.plans.clear()  # a closed session asks no more queries
 
     # -- operations -------------------------------------------------------------------------
     def create(self, req: SessionCreate) -> SessionView:

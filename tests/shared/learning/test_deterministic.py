@@ -10,9 +10,10 @@ import pytest
 
 from shared.lattice.graph import MotionGraph
 from shared.learning import session as ls
-from shared.learning.deterministic import Deterministic, consistent_rows
+from shared.learning.deterministic import Deterministic, TaskSearch, consistent_rows
 from shared.learning.operators import DeterministicOperator, uniform_weights, user_type_weights
 from shared.planning import InProcessPlanner, Pose, Task
+from shared.planning.protocol import Planner
 from shared.rules.features import explicit_feature_matrix
 from tests.thesis_example import TASK, V2, V3, V4, V5, V8, G, S, example_planner
 
@@ -20,7 +21,7 @@ EPS = 1e-3
 
 
 def run(
-    planner: InProcessPlanner,
+    planner: Planner,
     tasks: list[Task],
     w_user: np.ndarray,
     *,
@@ -158,3 +159,46 @@ def test_an_answer_contradicting_the_answers_so_far_is_named() -> None:
     strategy = Deterministic("minSearch")
     assert strategy.contradiction(state, again, "a") is None
     assert strategy.contradiction(state, again, "b") == "it contradicts the answer to query 1"
+
+
+class CountingPlanner:
+    """Counts the shortest paths asked of an in-process planner."""
+
+    def __init__(self, inner: InProcessPlanner) -> None:
+        self.inner, self.plans = inner, 0
+
+    @property
+    def dim(self) -> int:
+        return self.inner.dim
+
+    def plan_batch(self, tasks: list[Task], weights: np.ndarray) -> list[list[ls.PlanResult]]:
+        self.plans += len(tasks) * np.atleast_2d(weights).shape[0]
+        return self.inner.plan_batch(tasks, weights)
+
+
+def cheap_session(seed: int, policy: str) -> tuple[list[ls.Query], int]:
+    """A three-task session on :func:`random_problem`: the queries shown and the paths planned."""
+    planner, task, w_user, lower, upper, _ = random_problem(seed)
+    n = planner.graph.n_states
+    tasks = [task, Task("back", Pose(n - 1, 0), Pose(0, 0)), Task("mid", Pose(1, 0), Pose(n - 2, 0))]
+    counting = CountingPlanner(planner)
+    _, shown = run(counting, tasks, w_user, lower=lower, upper=upper, strategy=Deterministic(policy, subset=2))
+    return shown, counting.plans
+
+
+def test_the_cheap_steps_plan_no_weight_after_the_first_new_path_and_ask_the_same(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    lazy_plans = eager_plans = 0
+    for seed, policy in itertools.product(range(6), ["ruleSearch", "minSearch"]):
+        lazy, plans = cheap_session(seed, policy)
+        lazy_plans += plans
+        with monkeypatch.context() as m:  # every candidate weight of a step planned at once, as before
+            m.setattr(TaskSearch, "_first_new_lazily", lambda self, w: TaskSearch._first_new(self, w) if w else None)
+            eager, plans = cheap_session(seed, policy)
+        eager_plans += plans
+        assert [(q.iteration, q.task_index) for q in lazy] == [(q.iteration, q.task_index) for q in eager]
+        for a, b in zip(lazy, eager, strict=True):
+            np.testing.assert_array_equal(a.b.weights, b.b.weights)
+            np.testing.assert_array_equal(a.b.result.edges, b.b.result.edges)
+    assert lazy_plans < eager_plans

@@ -5,7 +5,8 @@ import pytest
 
 from shared.lattice.graph import MotionGraph
 from shared.planning import InProcessPlanner, Pose, Task
-from shared.planning.memo import PlanMemo, memo_key
+from shared.planning.memo import MemoPlanner, PlanMemo, memo_key
+from shared.planning.task import PlanResult
 from shared.rules.features import explicit_feature_matrix
 
 
@@ -63,3 +64,56 @@ def test_the_key_tells_apart_ends_and_weights_but_not_the_sign_of_zero() -> None
     assert memo_key(s, t, np.array([0.0])) == memo_key(s, t, np.array([-0.0]))
     assert memo_key(s, t, np.array([1.0])) != memo_key(s, t, np.array([1.0 + 1e-15]))
     assert memo_key(np.array([0]), np.array([1, 3]), np.array([1.0])) != memo_key(s, t, np.array([1.0]))
+
+
+class Counting:
+    """A planner that records the (task id, weight) pairs it was asked for."""
+
+    def __init__(self, inner: InProcessPlanner) -> None:
+        self.inner, self.asked, self.calls = inner, [], 0
+
+    @property
+    def dim(self) -> int:
+        return self.inner.dim
+
+    def plan_batch(self, tasks: list[Task], weights: np.ndarray) -> list[list[PlanResult]]:
+        self.calls += 1
+        self.asked += [(t.task_id, float(w[0])) for w in weights for t in tasks]
+        return self.inner.plan_batch(tasks, weights)
+
+
+def test_a_memo_planner_asks_only_for_the_pairs_it_lacks_and_returns_what_planning_returns() -> None:
+    fresh = _planner(0)
+    inner = Counting(_planner(0))
+    planner = MemoPlanner(inner, PlanMemo(16), b"spec@1")
+    first = planner.plan_batch(TASKS[:1], np.array([[0.5], [5.0]]))
+    assert inner.asked == [("a", 0.5), ("a", 5.0)] and inner.calls == 1  # all new: one call
+    c = Task("c", Pose(1, 0), Pose(3, 0))
+    got = planner.plan_batch([TASKS[1], c], np.array([[5.0], [0.5], [7.0]]))
+    # "b" has "a"'s poses: known for 5.0 and 0.5; "c" is new for all three rows, "b" only for 7.0
+    assert inner.asked[2:] == [("c", 5.0), ("c", 0.5), ("b", 7.0), ("c", 7.0)] and inner.calls == 3
+    want = fresh.plan_batch([TASKS[1], c], np.array([[5.0], [0.5], [7.0]]))
+    for row_g, row_w in zip(got, want, strict=True):
+        for g, w in zip(row_g, row_w, strict=True):
+            assert g.task_id == w.task_id and np.array_equal(g.edges, w.edges) and g.cost == pytest.approx(w.cost)
+    assert first[1][0].cost == pytest.approx(4.0)  # w = 5 takes the clean detour
+
+
+def test_a_memo_planner_keeps_scopes_apart() -> None:
+    memo = PlanMemo(16)
+    one, other = Counting(_planner(0)), Counting(_planner(0))
+    MemoPlanner(one, memo, b"spec@1").plan_batch(TASKS[:1], np.array([[0.5]]))
+    MemoPlanner(other, memo, b"spec@2").plan_batch(TASKS[:1], np.array([[0.5]]))
+    MemoPlanner(one, memo, b"spec@1").plan_batch(TASKS[:1], np.array([[0.5]]))
+    assert (one.calls, other.calls) == (1, 1)
+    memo.clear()
+    MemoPlanner(one, memo, b"spec@1").plan_batch(TASKS[:1], np.array([[0.5]]))
+    assert one.calls == 2
+
+
+def test_a_pair_asked_twice_in_one_batch_is_planned_once() -> None:
+    inner = Counting(_planner(0))
+    got = MemoPlanner(inner, PlanMemo(16), b"s").plan_batch(TASKS, np.array([[0.5], [0.5]]))
+    assert inner.asked == [("a", 0.5)]  # "b" has "a"'s poses
+    assert [[r.task_id for r in row] for row in got] == [["a", "b"], ["a", "b"]]
+    assert np.array_equal(got[1][1].edges, got[0][0].edges)

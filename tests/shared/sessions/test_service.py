@@ -260,3 +260,23 @@ def test_on_accept_no_path_reaches_robots_during_the_session(world: World) -> No
     svc.answer("s1", 1, "b")
     view = svc.answer("s1", 2, "b")
     assert view.best[0].travel_time < 8.0 and len(world.out.paths) == sent
+
+
+def test_a_session_plans_each_task_and_weight_once_and_forgets_its_paths_when_closed(world: World) -> None:
+    asked: list[tuple[str, bytes]] = []
+    local = world.planners["fig"]
+    inner = local.plan_batch
+
+    def counting(tasks: Any, weights: np.ndarray) -> Any:
+        asked.extend((t.task_id, w.tobytes()) for w in np.atleast_2d(weights) for t in tasks)
+        return inner(tasks, weights)
+
+    local.plan_batch = counting  # type: ignore[method-assign]
+    service = world.service()
+    view = service.create(req(budget=6))
+    start = len(asked)  # the initial paths are planned before the session has a memo
+    while not view.done and view.pending is not None:
+        view = service.answer("s1", view.pending.iteration, "b")
+    queries = asked[start:]
+    assert queries and len(set(queries)) == len(queries)  # the strategy asks again; the memo answers
+    assert len(service._runtime("s1").plans) == 0 and view.closed is not None
