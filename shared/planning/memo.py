@@ -149,10 +149,10 @@ class MemoPlanner:
             if missing:
                 groups.setdefault(tuple(missing), []).append(k)
         found: dict[bytes, PlanResult] = {}
-        for missing, rows in groups.items():
-            planned = self.inner.plan_batch([tasks[j] for j in missing], wm[rows])
+        for group, rows in groups.items():
+            planned = self.inner.plan_batch([tasks[j] for j in group], wm[rows])
             for k, got in zip(rows, planned, strict=True):
-                for j, res in zip(missing, got, strict=True):
+                for j, res in zip(group, got, strict=True):
                     self.memo.put(keys[k][j], res)
                     found[keys[k][j]] = res
         return [
