@@ -38,14 +38,16 @@ from shared.sessions.views import session_summary, session_view
 
 log = logging.getLogger(__name__)
 
-SESSION_PLAN_ENTRIES = 128
-"""Optimal paths a session keeps for its next queries (:class:`~shared.planning.memo.MemoPlanner`;
-a warehouse path of 100-200 states holds 5-10 KB, so about 1 MB per open session)."""
+QUERY_PLAN_ENTRIES = 2048
+"""Optimal paths the sessions' queries keep for the next queries, all sessions together
+(:class:`~shared.planning.memo.MemoPlanner`; a warehouse path of 100-200 states holds 5-10 KB, so
+at most about 20 MB). Sessions on the same spec version start from the same feasible set, so
+their first queries share weights, and tasks between the same points share paths."""
 
 
 @dataclass
 class Runtime:
-    """One session in memory: its folded state, its strategy object, its lock, its memo."""
+    """One session in memory: its folded state, its strategy object, its lock, its memos."""
 
     state: ls.SessionState
     strategy: Strategy
@@ -53,7 +55,6 @@ class Runtime:
     learned: tuple[int, bool, dict[str, object]] | None = None  # (answers, detail, estimate and summary)
     report: tuple[int, SessionReport] | None = None
     shown: tuple[tuple[int, int, int], ls.SessionState] | None = None  # corrections: paths in the rules' terms
-    plans: PlanMemo = field(default_factory=lambda: PlanMemo(SESSION_PLAN_ENTRIES))  # paths its queries found
 
 
 class SessionService:
@@ -74,6 +75,7 @@ class SessionService:
         self._sessions: dict[str, Runtime] = {}
         self._guard = threading.Lock()
         self.quarantined: dict[str, str] = {}
+        self.plans = PlanMemo(QUERY_PLAN_ENTRIES)  # the paths the sessions' queries planned
         self.feedback = SessionFeedback(self)  # corrections, previews, modifications, proposed rules (10.2)
         self.corrections = CorrectionSessions(self)  # what differs for the corrections strategy (chapter 9)
 
@@ -93,12 +95,12 @@ class SessionService:
         return self.planners.planner(cfg.spec_id, cfg.spec_version, cfg.style)
 
     def _query_planner(self, rt: Runtime) -> MemoPlanner:
-        """The session's planner behind its memo: a (task, weights) pair an earlier query of the
-        session planned is not planned again."""
+        """The session's planner behind the sessions' memo: a (task, weights) pair an earlier query
+        planned on the same spec version and lattice is not planned again."""
         cfg = rt.state.config
         style = "" if cfg.style is None else f"{cfg.style.robot_type}@{cfg.style.version}:{cfg.style.control_set}"
-        scope = f"{cfg.spec_id}@{cfg.spec_version}|{style}|{cfg.cells_m!r}".encode()
-        return MemoPlanner(self._planner(cfg), rt.plans, scope)
+        scope = f"{cfg.spec_id}@{cfg.spec_version}|{cfg.map_hash}|{style}|{cfg.cells_m!r}".encode()
+        return MemoPlanner(self._planner(cfg), self.plans, scope)
 
     def _constraints(self, cfg: ls.SessionConfig) -> list[ConstraintInfo]:
         """The rules' constraints (of the spec version on the session's lattice; a corrections
@@ -176,7 +178,6 @@ class SessionService:
     def _close(self, rt: Runtime, reason: str) -> None:
         self._append(rt.state.config.session_id, "closed", "closed", ClosedEvent(reason=reason))
         rt.state = ls.close(rt.state, reason)
-        rt.plans.clear()  # a closed session asks no more queries
 
     # -- operations -------------------------------------------------------------------------
     def create(self, req: SessionCreate) -> SessionView:
