@@ -81,6 +81,7 @@ class PlannerCache:
         self._cells: dict[CellsKey, tuple[CorrectionFeatures, InProcessPlanner]] = {}
         self._lock = threading.Lock()
         self._building: dict[object, threading.Lock] = {}
+        self._gone = [0, 0]  # memo hits and misses of evicted planners
 
     @property
     def nbytes(self) -> int:
@@ -93,6 +94,18 @@ class PlannerCache:
 
     def __len__(self) -> int:
         return len(self._versions)
+
+    def memo_counts(self) -> tuple[int, int]:
+        """Hits and misses of the plan memos (shared.planning.memo) since the cache was made."""
+        with self._lock:
+            live = {id(c.local.planner): c.local.planner for c in self._versions.values()}
+            live.update({id(p): p for _, p in self._cells.values()})
+            hits = self._gone[0] + sum(p.memo.hits for p in live.values())
+            return hits, self._gone[1] + sum(p.memo.misses for p in live.values())
+
+    def _forget(self, planner: InProcessPlanner) -> None:
+        self._gone[0] += planner.memo.hits
+        self._gone[1] += planner.memo.misses
 
     def spec_ids(self) -> set[str]:
         with self._lock:
@@ -186,7 +199,9 @@ class PlannerCache:
     def _evict(self) -> None:
         while len(self._versions) > 1 and self._nbytes() > self._max:
             _, old = self._versions.popitem(last=False)
+            if old.local.cells is None:
+                self._forget(old.local.planner)
             if not any(c.graph_key == old.graph_key for c in self._versions.values()):
                 self._graphs.pop(old.graph_key, None)
                 for key in [k for k in self._cells if k[0] == old.graph_key]:
-                    self._cells.pop(key)
+                    self._forget(self._cells.pop(key)[1])

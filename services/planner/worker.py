@@ -59,6 +59,10 @@ class PlannerOps:
                 registry=registry,
             )
             nbytes = Gauge("prefleet_planner_cache_bytes", "Bytes of cached graphs and features", registry=registry)
+            hits = Gauge("prefleet_planner_memo_hits", "Plans found in the memo since start", registry=registry)
+            misses = Gauge("prefleet_planner_memo_misses", "Plans searched since start", registry=registry)
+            hits.set_function(lambda: cache.memo_counts()[0])
+            misses.set_function(lambda: cache.memo_counts()[1])
             self._metrics = (batch, per_plan, nbytes)
 
     def handlers(self) -> dict[ops.Op[Any, Any], Callable[[Any], Contract]]:

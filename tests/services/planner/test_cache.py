@@ -66,3 +66,29 @@ def test_style_lattices_are_built_once_per_style_version_and_control_set(style: 
     no_styles = PlannerCache(lambda s, v: version, lambda h: GRID, max_bytes=2**30)
     with pytest.raises(NotFound, match="tugger@1"):
         no_styles.get("floor", 1, StyleRef(robot_type="tugger", version=1))
+
+
+def test_memo_counts_add_up_over_versions_and_outlive_eviction() -> None:
+    def version(v: int) -> SpecVersionMsg:
+        return SpecVersionMsg(
+            spec_id="floor",
+            version=v,
+            parent=v - 1 or None,
+            map_hash=GRID.content_hash(),
+            author="a",
+            message="m",
+            created_at="t",
+            geojson=spec_to_geojson(SPEC),
+            weights=None,
+            lattice=LatticeSettings.of(LatticeConfig()),
+        )
+
+    cache = PlannerCache(lambda s, v: version(v), lambda h: GRID, max_bytes=1)  # keeps the newest version only
+    task = Task("t", Pose(1.0, 1.0), Pose(7.0, 7.0))
+    first = cache.get("floor", 1).local
+    w = np.array([[float(c.initial) for c in first.constraints().constraints]])
+    for _ in range(2):
+        first.plan_batch([task], w)
+    assert cache.memo_counts() == (1, 1)
+    cache.get("floor", 2).local.plan_batch([task], w)
+    assert len(cache) == 1 and cache.memo_counts() == (1, 2)  # version 1 is gone, its counts are not
