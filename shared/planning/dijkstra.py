@@ -52,12 +52,14 @@ class InProcessPlanner:
             raise InvalidInput("weights", f"a vector of {self.dim} constraint weights", wv.shape)
         if np.isnan(wv).any() or np.isneginf(wv).any():
             raise InvalidInput("weights", "numbers (or +inf for a hard penalty), not NaN or -inf")
+        hard_w = np.isinf(wv)
         with np.errstate(invalid="ignore"):
-            costs = self.graph.edge_duration + self._phi @ np.where(np.isinf(wv), 0.0, wv)
-            if np.isinf(wv).any():
-                hard = (self._phi[:, np.isinf(wv)] > 0).sum(axis=1).A1 > 0
+            costs = np.asarray(self._phi @ np.where(hard_w, 0.0, wv), dtype=np.float64)
+            costs += self.graph.edge_duration  # in place: one array of edge costs, not two
+            if hard_w.any():
+                hard = (self._phi[:, hard_w] > 0).sum(axis=1).A1 > 0
                 costs = np.where(hard, np.inf, costs)
-        if not bool((costs > 0).all()):
+        if not costs.min(initial=np.inf) > 0:  # NaN is not > 0 either
             raise InvalidInput("weights", "weights within the bounds [l, u], so that every edge cost is positive")
         return np.asarray(costs, dtype=np.float64)
 
@@ -145,7 +147,7 @@ class InProcessPlanner:
             raise InvalidInput("start", "the start state of a path without edges")
         states = np.concatenate([[first], g.edge_dst[edges]]).astype(np.int64)
         durations = g.edge_duration[edges]
-        phi = np.asarray(self._phi[edges].sum(axis=0), dtype=np.float64).ravel()
+        phi = self.path_phi(edges)
         travel = float(durations.sum())
         finite_w = np.where(phi > 0, w, 0.0)
         return PlanResult(
@@ -159,6 +161,16 @@ class InProcessPlanner:
             cost=travel + float(phi @ finite_w),
             poses=self.poses(states),
         )
+
+    def path_phi(self, edges: IntArray) -> FloatArray:
+        """``phi(P) = sum_{e in P} Phi[e]`` (thesis 4.2.1): the stored entries of the path's rows of
+        ``Phi``, added in path order (the order and so the rounding of ``ones @ Phi[edges]``), read
+        straight from the CSR arrays instead of building the sub-matrix."""
+        indptr = self._phi.indptr
+        starts = indptr[edges]
+        counts = indptr[edges + 1] - starts
+        pos = np.repeat(starts - (np.cumsum(counts) - counts), counts) + np.arange(int(counts.sum()))
+        return np.bincount(self._phi.indices[pos], weights=self._phi.data[pos], minlength=self.dim).astype(np.float64)
 
     def poses(self, states: IntArray) -> FloatArray:
         """(n, 4) x m, y m, heading rad, speed m/s of states (empty for abstract graphs)."""

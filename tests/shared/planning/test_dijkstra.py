@@ -147,3 +147,16 @@ def test_kernel_refuses_inconsistent_arrays() -> None:
         search(indptr, dst, indptr, edge, dst, cost.astype(np.float32), one, one, out, out.copy(), np.inf)
     with pytest.raises(ValueError, match="lengths"):
         search(indptr, dst, indptr, edge, dst, cost, one, one, out[:1], out.copy(), np.inf)
+
+
+def test_a_paths_violations_are_the_sum_of_its_rows_of_phi_to_the_last_bit() -> None:
+    rng = np.random.default_rng(3)
+    n_edges = 40
+    graph, order = MotionGraph.from_edges(41, list(range(40)), list(range(1, 41)), rng.uniform(1, 2, n_edges))
+    magnitudes = 10.0 ** rng.integers(-6, 6, (n_edges, 5))  # sums that round differently in another order
+    phi = np.where(rng.random((n_edges, 5)) < 0.4, rng.uniform(0, 1, (n_edges, 5)) * magnitudes, 0.0)
+    planner = InProcessPlanner(graph, explicit_feature_matrix(phi[order], np.ones(5), graph.edge_duration))
+    for edges in (rng.permutation(n_edges)[:25], np.arange(n_edges), np.zeros(0, dtype=np.int64)):
+        want = planner.features.phi.tocsr()[edges].sum(axis=0)  # the sub-matrix's column sums
+        got = planner.path_phi(edges)
+        assert got.shape == (5,) and got.tobytes() == np.asarray(want, dtype=np.float64).ravel().tobytes()
