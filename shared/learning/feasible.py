@@ -9,14 +9,18 @@ also where several vertices are optimal). Variables are scaled to ``z = w / s`` 
 ``s_i = max(|l_i|, |u_i|, 1)`` and each learned row normalised, so that bounds of 10^6 s and
 answers of a few seconds condition the same problem. Every solver status maps to a typed result.
 (Through a modelling layer the same LP took about 20 ms; solved in place it takes 1-2 ms at 184
-constraints, which keeps answers and intervals fast on real sites.)
+constraints, which keeps answers and intervals fast on real sites.) Because a solve depends on
+``c``, ``A`` and ``b`` alone, the last results are remembered: one answer asks the same LP
+several times (whether F is empty, ``argmin 1 . w``, each rule's weights for every task).
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import sys
 import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import highspy
@@ -46,6 +50,7 @@ class LpFailed:
 
 
 LpResult = LpOptimal | LpInfeasible | LpFailed
+LP_MEMO_ENTRIES = 64  # solves a session's LP remembers
 _banner_once = threading.Lock()
 _banner_shown: list[bool] = []  # empty until the library's one banner was swallowed
 
@@ -85,6 +90,7 @@ class FeasibleSetLP:
         self._rows = np.zeros((0, self.dim))
         self._rhs = np.zeros(0)
         self._cols = np.arange(self.dim, dtype=np.int32)
+        self._memo: OrderedDict[bytes, LpResult] = OrderedDict()
 
     def _set_rows(self, a: FloatArray, b: FloatArray) -> None:
         """Make the model's rows ``a z <= b`` (scaled); rows already there stay, so does the basis."""
@@ -106,9 +112,26 @@ class FeasibleSetLP:
         self._rows, self._rhs = a_n, b_n
 
     def solve(self, c: FloatArray, a: FloatArray, b: FloatArray) -> LpResult:
-        """``argmin c . w`` subject to the bounds and ``a w <= b``."""
-        self._set_rows(np.asarray(a, dtype=np.float64).reshape(-1, self.dim), np.asarray(b, dtype=np.float64))
-        c_scaled = np.asarray(c, dtype=np.float64) * self.scale
+        """``argmin c . w`` subject to the bounds and ``a w <= b`` (a repeated LP is not solved again)."""
+        cv = np.ascontiguousarray(c, dtype=np.float64)
+        av = np.ascontiguousarray(a, dtype=np.float64).reshape(-1, self.dim)
+        bv = np.ascontiguousarray(b, dtype=np.float64)
+        h = hashlib.blake2b(digest_size=20)
+        for part in (cv, av, bv):
+            h.update(part.size.to_bytes(8, "little"))
+            h.update(part.tobytes())
+        key = h.digest()
+        known = self._memo.get(key)
+        if known is None:
+            known = self._memo[key] = self._solve(cv, av, bv)
+            while len(self._memo) > LP_MEMO_ENTRIES:
+                self._memo.popitem(last=False)
+        self._memo.move_to_end(key)
+        return LpOptimal(known.w.copy(), known.value) if isinstance(known, LpOptimal) else known
+
+    def _solve(self, c: FloatArray, a: FloatArray, b: FloatArray) -> LpResult:
+        self._set_rows(a, b)
+        c_scaled = c * self.scale
         self._h.changeColsCost(self.dim, self._cols, c_scaled / max(float(np.abs(c_scaled).max()), 1e-12))
         self._h.clearSolver()  # from scratch: the same rows and objective give the same vertex, whatever came before
         self._h.run()
