@@ -233,7 +233,7 @@ class SessionFeedback:
             return None
         table = self.s._constraints(cfg)
         weights = revised_weights(state, conservative_weights(state), np.array([c.initial for c in table]))
-        [paths] = self.s._query_planner(rt).plan_batch(list(cfg.tasks), weights[None, :])
+        [paths] = self.s._query_planner(cfg).plan_batch(list(cfg.tasks), weights[None, :])
         for i, r in enumerate(paths):
             seen = [state.best[i], *(c for t, c in state.shown if t == i)]
             if not any(r.equivalent_to(c.result) for c in seen):

@@ -94,10 +94,9 @@ class SessionService:
             return self.planners.planner(cfg.spec_id, cfg.spec_version, cells_m=cfg.cells_m)
         return self.planners.planner(cfg.spec_id, cfg.spec_version, cfg.style)
 
-    def _query_planner(self, rt: Runtime) -> MemoPlanner:
-        """The session's planner behind the sessions' memo: a (task, weights) pair an earlier query
+    def _query_planner(self, cfg: ls.SessionConfig) -> MemoPlanner:
+        """The session's planner behind the sessions' memo: a (task, weights) pair a session
         planned on the same spec version and lattice is not planned again."""
-        cfg = rt.state.config
         style = "" if cfg.style is None else f"{cfg.style.robot_type}@{cfg.style.version}:{cfg.style.control_set}"
         scope = f"{cfg.spec_id}@{cfg.spec_version}|{cfg.map_hash}|{style}|{cfg.cells_m!r}".encode()
         return MemoPlanner(self._planner(cfg), self.plans, scope)
@@ -167,7 +166,7 @@ class SessionService:
             if state.closed is None:
                 self._close(rt, "budget spent: every query of the session was answered")
             return
-        q = ls.confirming_query(state) or rt.strategy.propose(state, self._query_planner(rt))
+        q = ls.confirming_query(state) or rt.strategy.propose(state, self._query_planner(state.config))
         q = q or self.feedback.revision_query(rt)
         if q is None:
             self._close(rt, "no new path: every path the strategy can find was shown already")
@@ -249,7 +248,7 @@ class SessionService:
                 raise Conflict(f"session {sid} exists with other parameters; choose another session_id")
             return self._view(existing)
         w0 = np.array([c.initial for c in table], dtype=np.float64) if space is None else cells.prior(space)
-        [p0] = planner.plan_batch(list(tasks), w0[None, :])  # planning errors are refused before any write
+        [p0] = self._query_planner(cfg).plan_batch(list(tasks), w0[None, :])  # errors are refused before any write
         initial = tuple(ls.Candidate(w0, r) for r in p0)
         rt = Runtime(ls.start(cfg, initial), make_strategy(cfg))
         with rt.lock:

@@ -262,7 +262,7 @@ def test_on_accept_no_path_reaches_robots_during_the_session(world: World) -> No
     assert view.best[0].travel_time < 8.0 and len(world.out.paths) == sent
 
 
-def test_the_queries_plan_each_task_and_weight_once_across_sessions(world: World) -> None:
+def test_the_sessions_plan_each_task_and_weight_once(world: World) -> None:
     asked: list[tuple[str, bytes]] = []
     local = world.planners["fig"]
     inner = local.plan_batch
@@ -276,12 +276,11 @@ def test_the_queries_plan_each_task_and_weight_once_across_sessions(world: World
     view = service.create(req(budget=6))
     assert view.pending is not None and view.pending.b is not None
     first = view.pending.b
-    start = len(asked)  # the initial paths are planned outside the memo
     while not view.done and view.pending is not None:
         view = service.answer("s1", view.pending.iteration, "b")
-    queries = asked[start:]
+    queries = list(asked)
     assert queries and len(set(queries)) == len(queries)  # the strategy asks again; the memo answers
     before = len(asked)
     other = service.create(req(session_id="s2", budget=6))
-    assert len(asked) == before + 1  # its initial path only: s1's first query answers its first query
+    assert len(asked) == before  # s1 planned its initial path and first query already
     assert other.pending is not None and other.pending.b == first
