@@ -91,19 +91,39 @@ class Fleet:
             raise SystemExit(f"prefleet up exited with {self.proc.wait()}")
         self.http = httpx.Client(base_url=f"http://127.0.0.1:{self.http_port}", timeout=300)
 
-    def memory(self) -> dict[str, int]:
-        """Resident bytes of each fleet process, by its prefleet command."""
-        out: dict[str, int] = {}
+    def processes(self) -> list[tuple[str, int]]:
+        """(prefleet command, pid) of every fleet process; a planner is named with its id."""
+        out = []
         for pid in tree(self.proc.pid):
             try:
                 argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
             except OSError:
                 continue
             words = [a.decode() for a in argv if a]
+            if not words:
+                continue
             name = words[words.index("services.cli") + 1] if "services.cli" in words else Path(words[0]).name
             if name == "planner" and "--id" in words:
                 name = f"planner {words[words.index('--id') + 1]}"
+            out.append((name, pid))
+        return out
+
+    def memory(self) -> dict[str, int]:
+        """Resident bytes of each fleet process, by its prefleet command."""
+        out: dict[str, int] = {}
+        for name, pid in self.processes():
             out[name] = out.get(name, 0) + rss_bytes(pid)
+        return out
+
+    def cpu_seconds(self) -> dict[str, float]:
+        """CPU seconds (user + system) each fleet process has used, by its prefleet command."""
+        out: dict[str, float] = {}
+        for name, pid in self.processes():
+            try:
+                fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            out[name] = out.get(name, 0.0) + (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
         return out
 
     def stop(self) -> None:

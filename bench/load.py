@@ -7,7 +7,9 @@ Brings up the whole fleet on loopback as a user does (``prefleet up``), then:
   weights); times each answer from its ``POST`` to its reply (which carries the next query), and
   counts errors. Meanwhile a reader polls ``GET /sessions/{id}/query`` round-robin: a read must
   not wait behind other sessions' answers. The baseline, measured first in the same run, is one
-  session answered alone; the ratio printed is p99 under load over that p50.
+  session answered alone; the ratio printed is p99 under load over that p50. Also printed: the
+  CPU seconds each fleet process used per answer (from /proc: less sensitive than wall-clock
+  times to other work on the machine).
 * **fan-out**: ``--robots`` (1,000) robots assigned to warehouse tasks (``PUT
   /fleet/assignments``), one Zenoh subscriber each (the bench's own session, logged in as the
   bus administrator); then one new spec version is written. Each robot's delay is from the
@@ -130,6 +132,7 @@ def answers(up: Fleet, n_sessions: int, budget: int, seed: int) -> None:
         for k, b in enumerate(bodies, 1)
     ]
     polling = threading.Thread(target=reader)
+    cpu_before = up.cpu_seconds()
     started = time.perf_counter()
     polling.start()
     for t in threads:
@@ -139,6 +142,7 @@ def answers(up: Fleet, n_sessions: int, budget: int, seed: int) -> None:
     done.set()
     polling.join()
     wall = time.perf_counter() - started
+    cpu = {k: v - cpu_before.get(k, 0.0) for k, v in up.cpu_seconds().items()}
     p99 = pct(times, 99)
     show(f"{n_sessions} sessions at once", times, f"  (target p99 <= 1000 ms) errors {len(errors)}")
     show("GET /sessions/{id}/query meanwhile", reads)
@@ -146,6 +150,9 @@ def answers(up: Fleet, n_sessions: int, budget: int, seed: int) -> None:
     if errors:
         print("  errors: " + ", ".join(sorted(set(errors))))
     print(f"  p99 under load / p50 alone: {p99 / statistics.median(alone):.1f}x")
+    per = ", ".join(f"{k} {1000 * v / len(times):.1f}" for k, v in sorted(cpu.items()) if v >= 0.005)
+    print(f"  CPU per answer (ms, from /proc; sessions' creation included): {per};", end=" ")
+    print(f"fleet {1000 * sum(cpu.values()) / len(times):.1f} (load average {os.getloadavg()[0]:.1f})")
 
 
 def fan_out(up: Fleet, n_robots: int, seed: int) -> None:

@@ -8,6 +8,11 @@ four sessions of ten answers). For a fixed graph and feature matrix the optimum 
 the start states, the goal states and the weights, so the memo's key is exactly those bytes; a
 hit returns the stored :class:`~shared.planning.task.PlanResult` (its arrays are made read-only)
 under the asking task's id.
+
+There are two: each planner worker keeps a :class:`PlanMemo` per spec version (keyed by start
+and goal states), and the learner keeps one for the queries of all its sessions behind a
+:class:`MemoPlanner` (keyed by scope and task poses), so that a repeated pair is answered
+before it crosses the bus, whichever worker planned it first.
 """
 
 from __future__ import annotations
