@@ -25,17 +25,12 @@ GRID = OccupancyGrid(np.zeros((16, 16), dtype=np.int8), 0.5, name="floor")
 SPEC = Spec((Rule("slow", RuleKind.SPEED_LIMIT_ZONE, box(2, 2, 6, 6), name="Slow", max_speed=0.5),))
 
 
-@pytest.fixture(scope="module")
-def style() -> DrivingStyle:
-    return small_style()
-
-
-def test_style_lattices_are_built_once_per_style_version_and_control_set(style: DrivingStyle) -> None:
-    fetched: Counter[str] = Counter()
-    version = SpecVersionMsg(
+def floor_version(v: int) -> SpecVersionMsg:
+    """Version ``v`` of the floor's spec (every version the same rules)."""
+    return SpecVersionMsg(
         spec_id="floor",
-        version=1,
-        parent=None,
+        version=v,
+        parent=v - 1 or None,
         map_hash=GRID.content_hash(),
         author="a",
         message="m",
@@ -44,6 +39,16 @@ def test_style_lattices_are_built_once_per_style_version_and_control_set(style: 
         weights=None,
         lattice=LatticeSettings.of(LatticeConfig()),
     )
+
+
+@pytest.fixture(scope="module")
+def style() -> DrivingStyle:
+    return small_style()
+
+
+def test_style_lattices_are_built_once_per_style_version_and_control_set(style: DrivingStyle) -> None:
+    fetched: Counter[str] = Counter()
+    version = floor_version(1)
 
     def fetch_style(robot_type: str, v: int) -> DrivingStyle:
         fetched[f"{robot_type}@{v}"] += 1
@@ -69,21 +74,7 @@ def test_style_lattices_are_built_once_per_style_version_and_control_set(style: 
 
 
 def test_memo_counts_add_up_over_versions_and_outlive_eviction() -> None:
-    def version(v: int) -> SpecVersionMsg:
-        return SpecVersionMsg(
-            spec_id="floor",
-            version=v,
-            parent=v - 1 or None,
-            map_hash=GRID.content_hash(),
-            author="a",
-            message="m",
-            created_at="t",
-            geojson=spec_to_geojson(SPEC),
-            weights=None,
-            lattice=LatticeSettings.of(LatticeConfig()),
-        )
-
-    cache = PlannerCache(lambda s, v: version(v), lambda h: GRID, max_bytes=1)  # keeps the newest version only
+    cache = PlannerCache(lambda s, v: floor_version(v), lambda h: GRID, max_bytes=1)  # keeps the newest version only
     task = Task("t", Pose(1.0, 1.0), Pose(7.0, 7.0))
     first = cache.get("floor", 1).local
     w = np.array([[float(c.initial) for c in first.constraints().constraints]])
