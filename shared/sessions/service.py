@@ -26,6 +26,7 @@ from shared.keys import check_id
 from shared.learning import registry
 from shared.learning import session as ls
 from shared.learning.strategies import Strategy, make_strategy
+from shared.planning.memo import MemoPlanner, PlanMemo
 from shared.planning.task import PlanResult
 from shared.sessions import cells
 from shared.sessions.accept import affected_robots, preview_of, revision_of
@@ -37,10 +38,16 @@ from shared.sessions.views import session_summary, session_view
 
 log = logging.getLogger(__name__)
 
+QUERY_PLAN_ENTRIES = 2048
+"""Optimal paths the sessions' queries keep for the next queries, all sessions together
+(:class:`~shared.planning.memo.MemoPlanner`; a warehouse path of 100-200 states holds 5-10 KB, so
+at most about 20 MB). Sessions on the same spec version start from the same feasible set, so
+their first queries share weights, and tasks between the same points share paths."""
+
 
 @dataclass
 class Runtime:
-    """One session in memory: its folded state, its strategy object, its lock, its memo."""
+    """One session in memory: its folded state, its strategy object, its lock, its memos."""
 
     state: ls.SessionState
     strategy: Strategy
@@ -68,6 +75,7 @@ class SessionService:
         self._sessions: dict[str, Runtime] = {}
         self._guard = threading.Lock()
         self.quarantined: dict[str, str] = {}
+        self.plans = PlanMemo(QUERY_PLAN_ENTRIES)  # the paths the sessions' queries planned
         self.feedback = SessionFeedback(self)  # corrections, previews, modifications, proposed rules (10.2)
         self.corrections = CorrectionSessions(self)  # what differs for the corrections strategy (chapter 9)
 
@@ -85,6 +93,13 @@ class SessionService:
         if cfg.cells_m is not None:
             return self.planners.planner(cfg.spec_id, cfg.spec_version, cells_m=cfg.cells_m)
         return self.planners.planner(cfg.spec_id, cfg.spec_version, cfg.style)
+
+    def _query_planner(self, cfg: ls.SessionConfig) -> MemoPlanner:
+        """The session's planner behind the sessions' memo: a (task, weights) pair a session
+        planned on the same spec version and lattice is not planned again."""
+        style = "" if cfg.style is None else f"{cfg.style.robot_type}@{cfg.style.version}:{cfg.style.control_set}"
+        scope = f"{cfg.spec_id}@{cfg.spec_version}|{cfg.map_hash}|{style}|{cfg.cells_m!r}".encode()
+        return MemoPlanner(self._planner(cfg), self.plans, scope)
 
     def _constraints(self, cfg: ls.SessionConfig) -> list[ConstraintInfo]:
         """The rules' constraints (of the spec version on the session's lattice; a corrections
@@ -151,7 +166,7 @@ class SessionService:
             if state.closed is None:
                 self._close(rt, "budget spent: every query of the session was answered")
             return
-        q = ls.confirming_query(state) or rt.strategy.propose(state, self._planner(state.config))
+        q = ls.confirming_query(state) or rt.strategy.propose(state, self._query_planner(state.config))
         q = q or self.feedback.revision_query(rt)
         if q is None:
             self._close(rt, "no new path: every path the strategy can find was shown already")
@@ -233,7 +248,7 @@ class SessionService:
                 raise Conflict(f"session {sid} exists with other parameters; choose another session_id")
             return self._view(existing)
         w0 = np.array([c.initial for c in table], dtype=np.float64) if space is None else cells.prior(space)
-        [p0] = planner.plan_batch(list(tasks), w0[None, :])  # planning errors are refused before any write
+        [p0] = self._query_planner(cfg).plan_batch(list(tasks), w0[None, :])  # errors are refused before any write
         initial = tuple(ls.Candidate(w0, r) for r in p0)
         rt = Runtime(ls.start(cfg, initial), make_strategy(cfg))
         with rt.lock:

@@ -260,3 +260,27 @@ def test_on_accept_no_path_reaches_robots_during_the_session(world: World) -> No
     svc.answer("s1", 1, "b")
     view = svc.answer("s1", 2, "b")
     assert view.best[0].travel_time < 8.0 and len(world.out.paths) == sent
+
+
+def test_the_sessions_plan_each_task_and_weight_once(world: World) -> None:
+    asked: list[tuple[str, bytes]] = []
+    local = world.planners["fig"]
+    inner = local.plan_batch
+
+    def counting(tasks: Any, weights: np.ndarray) -> Any:
+        asked.extend((t.task_id, w.tobytes()) for w in np.atleast_2d(weights) for t in tasks)
+        return inner(tasks, weights)
+
+    local.plan_batch = counting  # type: ignore[method-assign]
+    service = world.service()
+    view = service.create(req(budget=6))
+    assert view.pending is not None and view.pending.b is not None
+    first = view.pending.b
+    while not view.done and view.pending is not None:
+        view = service.answer("s1", view.pending.iteration, "b")
+    queries = list(asked)
+    assert queries and len(set(queries)) == len(queries)  # the strategy asks again; the memo answers
+    before = len(asked)
+    other = service.create(req(session_id="s2", budget=6))
+    assert len(asked) == before  # s1 planned its initial path and first query already
+    assert other.pending is not None and other.pending.b == first
