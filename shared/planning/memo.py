@@ -13,6 +13,10 @@ There are two: each planner worker keeps a :class:`PlanMemo` per spec version (k
 and goal states), and the learner keeps one for the queries of all its sessions behind a
 :class:`MemoPlanner` (keyed by scope and task poses), so that a repeated pair is answered
 before it crosses the bus, whichever worker planned it first.
+
+The learner's memo also answers pairs it never planned when optimality carries over: rule
+features are non-negative (seconds or metres of violation), so raising weights never makes a
+path cheaper, and a path the raise does not touch stays optimal (:meth:`MemoPlanner.carried`).
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import threading
-from collections import OrderedDict
+from collections import OrderedDict, deque
 from collections.abc import Sequence
 
 import numpy as np
@@ -28,6 +32,9 @@ import numpy.typing as npt
 
 from shared.planning.protocol import Planner
 from shared.planning.task import PlanResult, Task
+
+RECENT = 8
+"""Optima remembered per task for carrying optimality over to raised weights."""
 
 PLAN_MEMO_ENTRIES = 1024
 """Default capacity of a planner worker's memo per spec version (a path of 100 states holds
@@ -59,7 +66,9 @@ class PlanMemo:
         self.capacity = capacity
         self.hits = 0
         self.misses = 0
+        self.carried = 0  # misses answered by a stored path proven optimal for the new weights
         self._items: OrderedDict[bytes, PlanResult] = OrderedDict()
+        self._recent: OrderedDict[bytes, deque[tuple[npt.NDArray[np.float64], PlanResult]]] = OrderedDict()
         self._lock = threading.Lock()
 
     def __len__(self) -> int:
@@ -82,6 +91,28 @@ class PlanMemo:
         """Forget every entry (the counts stay)."""
         with self._lock:
             self._items.clear()
+            self._recent.clear()
+
+    def remember(self, task_key: bytes, w: npt.NDArray[np.float64], res: PlanResult) -> None:
+        """Keep ``(w, res)`` among the last :data:`RECENT` optima of one task (``task_key``: scope
+        and poses, no weights), for :meth:`MemoPlanner.carried`."""
+        if not self.capacity:
+            return
+        w = np.array(w, dtype=np.float64)
+        w.flags.writeable = False
+        with self._lock:
+            recent = self._recent.get(task_key)
+            if recent is None:
+                recent = self._recent[task_key] = deque(maxlen=RECENT)
+            recent.append((w, res))
+            self._recent.move_to_end(task_key)
+            while len(self._recent) > self.capacity:
+                self._recent.popitem(last=False)
+
+    def recent(self, task_key: bytes) -> list[tuple[npt.NDArray[np.float64], PlanResult]]:
+        """The remembered optima of one task, newest first."""
+        with self._lock:
+            return list(reversed(self._recent.get(task_key, ())))
 
     def put(self, key: bytes, res: PlanResult) -> None:
         """Store ``res`` (its arrays become read-only, so no caller can change a shared path)."""
@@ -96,15 +127,17 @@ class PlanMemo:
                 self._items.popitem(last=False)
 
 
-def task_memo_key(scope: bytes, task: Task, w: npt.NDArray[np.float64]) -> bytes:
+def task_memo_key(scope: bytes, task: Task, w: npt.NDArray[np.float64] | None) -> bytes:
     """A digest of a scope (the graph and features planned on), the task's start and goal poses and
-    the weights (float64 bytes; -0.0 == 0.0). Two tasks with the same poses share an entry."""
+    the weights (float64 bytes; -0.0 == 0.0; None: the task alone). Two tasks with the same poses
+    share an entry."""
     h = hashlib.blake2b(digest_size=20)
     h.update(len(scope).to_bytes(8, "little"))
     h.update(scope)
     for pose in (task.start, task.goal):
         h.update(repr((float(pose.x), float(pose.y), pose.heading, pose.speed)).encode())
-    h.update(np.ascontiguousarray(w, np.float64).__add__(0.0).tobytes())
+    if w is not None:
+        h.update(np.ascontiguousarray(w, np.float64).__add__(0.0).tobytes())
     return h.digest()
 
 
@@ -129,10 +162,36 @@ class MemoPlanner:
     scope:
         What the results depend on besides tasks and weights (spec, version, lattice): entries of
         one scope are never returned for another.
+    monotone:
+        The inner planner's cost is a base cost plus ``phi(P) . w`` with a non-negative feature
+        matrix (the rules' features), so :meth:`carried` may answer a miss.
     """
 
-    def __init__(self, inner: Planner, memo: PlanMemo, scope: bytes) -> None:
-        self.inner, self.memo, self.scope = inner, memo, scope
+    def __init__(self, inner: Planner, memo: PlanMemo, scope: bytes, *, monotone: bool = False) -> None:
+        self.inner, self.memo, self.scope, self.monotone = inner, memo, scope, monotone
+
+    def carried(self, task: Task, w: npt.NDArray[np.float64]) -> PlanResult | None:
+        """A remembered optimum of ``task`` that is provably optimal under ``w`` as well.
+
+        With ``Phi >= 0`` the cost ``c(Q, w) = t(Q) + phi(Q) . w`` (thesis eq. 4.3; ``t`` may be any
+        cost that does not depend on ``w``, e.g. a driving style's) is non-decreasing in every
+        weight. If ``P`` is optimal under ``w0``, ``w >= w0`` componentwise
+        and ``(w - w0) . phi(P) = 0``, then for every path ``Q``
+        ``c(Q, w) >= c(Q, w0) >= c(P, w0) = c(P, w)``: ``P`` is optimal under ``w``, with the same
+        edges, time and violations, and the cost under ``w`` (seconds). A learning session's
+        ``argmin 1 . w`` mostly moves this way: an answer raises the weights of the rules it
+        bounds, and the tasks whose paths break none of them keep their paths. Ties aside (another
+        path of equal cost), the result is the one a search would return.
+        """
+        if not self.monotone:
+            return None
+        for w0, res in self.memo.recent(task_memo_key(self.scope, task, None)):
+            dw = w - w0
+            scale = max(1.0, abs(res.cost))
+            if w0.shape == w.shape and float(dw.min(initial=0.0)) >= 0.0 and abs(float(dw @ res.phi)) <= 1e-12 * scale:
+                cost = float(res.cost + dw @ res.phi)  # c(P, w0) + (w - w0) . phi(P): any base cost
+                return dataclasses.replace(res, task_id=task.task_id, cost=cost)
+        return None
 
     @property
     def dim(self) -> int:
@@ -149,7 +208,11 @@ class MemoPlanner:
         for k, row in enumerate(out):
             missing = []
             for j, r in enumerate(row):
-                if r is None and first.setdefault(keys[k][j], (k, j)) == (k, j):
+                if r is None and (carried := self.carried(tasks[j], wm[k])) is not None:
+                    self.memo.carried += 1
+                    self.memo.put(keys[k][j], carried)
+                    row[j] = carried
+                elif r is None and first.setdefault(keys[k][j], (k, j)) == (k, j):
                     missing.append(j)
             if missing:
                 groups.setdefault(tuple(missing), []).append(k)
@@ -159,6 +222,8 @@ class MemoPlanner:
             for k, got in zip(rows, planned, strict=True):
                 for j, res in zip(group, got, strict=True):
                     self.memo.put(keys[k][j], res)
+                    if self.monotone:
+                        self.memo.remember(task_memo_key(self.scope, tasks[j], None), wm[k], res)
                     found[keys[k][j]] = res
         return [
             [r if r is not None else self._as(found[key], t.task_id) for r, key, t in zip(row, ks, tasks, strict=True)]

@@ -99,7 +99,7 @@ class SessionService:
         planned on the same spec version and lattice is not planned again."""
         style = "" if cfg.style is None else f"{cfg.style.robot_type}@{cfg.style.version}:{cfg.style.control_set}"
         scope = f"{cfg.spec_id}@{cfg.spec_version}|{cfg.map_hash}|{style}|{cfg.cells_m!r}".encode()
-        return MemoPlanner(self._planner(cfg), self.plans, scope)
+        return MemoPlanner(self._planner(cfg), self.plans, scope, monotone=cfg.cells_m is None)
 
     def _constraints(self, cfg: ls.SessionConfig) -> list[ConstraintInfo]:
         """The rules' constraints (of the spec version on the session's lattice; a corrections

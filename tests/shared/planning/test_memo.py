@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -117,3 +119,34 @@ def test_a_pair_asked_twice_in_one_batch_is_planned_once() -> None:
     assert inner.asked == [("a", 0.5)]  # "b" has "a"'s poses
     assert [[r.task_id for r in row] for row in got] == [["a", "b"], ["a", "b"]]
     assert np.array_equal(got[1][1].edges, got[0][0].edges)
+
+
+def test_a_path_untouched_by_raised_weights_is_carried_over_and_others_are_searched() -> None:
+    """``w >= w0`` and ``(w - w0) . phi(P) = 0`` keep ``P`` optimal: the memo answers without a search."""
+    asked: list[float] = []
+    base = _planner(0)
+    inner = base.plan_batch
+
+    def counting(tasks: Any, weights: np.ndarray) -> Any:
+        asked.extend(float(w[0]) for w in np.atleast_2d(weights) for _ in tasks)
+        return inner(tasks, weights)
+
+    base.plan_batch = counting  # type: ignore[method-assign]
+    memo = PlanMemo(8)
+    planner = MemoPlanner(base, memo, b"scope", monotone=True)
+    slow = planner.plan_batch(TASKS[:1], np.array([[5.0]]))[0][0]  # the clean detour: phi = 0
+    carried = planner.plan_batch(TASKS[:1], np.array([[9.0]]))[0][0]  # raised: the detour stays optimal
+    assert asked == [5.0] and memo.carried == 1
+    assert np.array_equal(carried.edges, slow.edges) and carried.cost == pytest.approx(4.0)
+    fast = planner.plan_batch(TASKS[:1], np.array([[0.5]]))[0][0]  # lowered: searched
+    assert asked == [5.0, 0.5] and fast.cost == pytest.approx(2.5)
+    planner.plan_batch(TASKS[:1], np.array([[0.7]]))  # raised, but the fast path breaks the rule: searched
+    assert asked == [5.0, 0.5, 0.7]
+    plain = MemoPlanner(base, PlanMemo(8), b"scope")  # not monotone (a cost map): never carried
+    plain.plan_batch(TASKS[:1], np.array([[5.0]]))
+    plain.plan_batch(TASKS[:1], np.array([[9.0]]))
+    assert asked[-2:] == [5.0, 9.0]
+    for w in (9.0, 0.7, 0.5):
+        want = _planner(0).plan_batch(TASKS[:1], np.array([[w]]))[0][0]
+        got = planner.plan_batch(TASKS[:1], np.array([[w]]))[0][0]
+        assert got.cost == pytest.approx(want.cost) and np.array_equal(got.edges, want.edges)
