@@ -27,6 +27,7 @@ from services.cli.reports import finish_report
 from shared.errors import InvalidInput
 from shared.experiments.peers import PeerRun, public_style_set, run_peers
 from shared.learning.probabilistic.candidates import CandidateFile, save_candidates
+from shared.learning.probabilistic.guard import MIN_ACCURACY, check_min_accuracy
 
 GENERATED = {"driving-style": (350, 4, 30000), "manipulation-style": (150, 10, 20000)}  # weights, D, cloud
 THESIS = (
@@ -44,6 +45,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--sense", choices=("cost", "reward"), default=None, help="peers: features are costs or rewards")
     g.add_argument("--prior", choices=("sphere", "ball"), default="sphere", help="peers: the learners' prior")
     g.add_argument("--tolerance", type=float, default=1e-3, help="peers: equivalence tolerance (see learn)")
+    g.add_argument(
+        "--min-accuracy",
+        type=float,
+        default=MIN_ACCURACY,
+        help="peers: answerability guard, the least posterior-predicted P(correct) of a query (0: off)",
+    )
     g.add_argument(
         "--regret-form",
         choices=("ratio", "reward-ratio", "difference"),
@@ -68,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
     betas = tuple(float(b) for b in args.betas.split(",") if b.strip())
     if not betas or min(betas) <= 0 or args.trials < 1 or args.iterations < 1:
         raise InvalidInput("betas", "positive scales, at least one trial and one iteration", args.betas)
+    check_min_accuracy(args.min_accuracy)
     paths = args.candidates or generate_sets(args.out, args.seed)
     runs: list[PeerRun] = []
     sources: dict[str, tuple[CandidateFile, str, str]] = {}
@@ -77,13 +85,14 @@ def run(args: argparse.Namespace) -> int:
         bar = lambda it, name=path.stem: tqdm(it, total=args.trials, desc=f"peers {name}", unit="trial")  # noqa: E731
         runs += run_peers(
             path.stem, source, form=form, betas=betas, trials=args.trials, iterations=args.iterations,
-            samples=args.samples, seed=args.seed, progress=bar,
+            samples=args.samples, seed=args.seed, progress=bar, min_accuracy=args.min_accuracy,
         )  # fmt: skip
-    report = write_report(args.out, runs, sources, betas)
+    report = write_report(args.out, runs, sources, betas, args.min_accuracy)
     files = f" --candidates {' '.join(str(p) for p in args.candidates)}" if args.candidates else ""
     command = (
         f"prefleet experiment peers{files} --trials {args.trials} --betas {args.betas} --iterations "
-        f"{args.iterations} --samples {args.samples} --prior {args.prior} --seed {args.seed}"
+        f"{args.iterations} --samples {args.samples} --prior {args.prior} --min-accuracy {args.min_accuracy:g} "
+        f"--seed {args.seed}"
     )
     finish_report(args.out, report, command, started)
     return 0
@@ -112,7 +121,11 @@ def flips(runs: list[PeerRun]) -> float:
 
 
 def write_report(
-    out: Path, runs: list[PeerRun], sources: dict[str, tuple[CandidateFile, str, str]], betas: tuple[float, ...]
+    out: Path,
+    runs: list[PeerRun],
+    sources: dict[str, tuple[CandidateFile, str, str]],
+    betas: tuple[float, ...],
+    min_accuracy: float = MIN_ACCURACY,
 ) -> list[str]:
     write_csv(out / "peers.csv", runs)
     strategies = list(dict.fromkeys(r.strategy for r in runs))
@@ -124,6 +137,8 @@ def write_report(
         "",
         f"{trials} unit-sphere users per set, the same for every strategy and beta; {k} queries each; "
         "learners know beta and put a uniform prior on the unit sphere.",
+        "",
+        guard_text(min_accuracy),
         "",
     ]
     for name, (source, form, about) in sources.items():
@@ -184,6 +199,18 @@ def targets(sel: list[PeerRun], strategies: list[str], k: int) -> list[str]:
     return lines
 
 
+def guard_text(min_accuracy: float) -> str:
+    if min_accuracy <= 0.5:
+        return "Answerability guard: off (every pair the equivalence tolerance lets through may be asked)."
+    return (
+        f"Answerability guard: every strategy but random drops the pairs whose posterior-predicted accuracy "
+        f"E_post[max(P, 1 - P)] is below {min_accuracy:g} (P the Boltzmann likelihood of the answer under its "
+        "posterior; MVR and entropy with their beta, MERR and regret with the beta at which a Boltzmann user is as "
+        "accurate on a random question of the pool as their p_hat) and asks its best pair among the rest (its best "
+        "pair when none is left)."
+    )
+
+
 def plot(path: Path, sel: list[PeerRun], strategies: list[str], betas: tuple[float, ...], name: str) -> None:
     fig, axes = plt.subplots(2, len(betas), figsize=(5 * len(betas), 7.5), squeeze=False)
     for col, beta in enumerate(betas):
@@ -234,7 +261,8 @@ NOTES = [
     "8 per query (thesis 10.3). MERR and regret-incremental keep the current path (Algorithm 5, eq. 10.1); the "
     "others choose both candidates, as published.",
     "- MERR and regret assume the thesis' constant accuracy (p_hat 0.9 and 0.85), not the users' beta: their "
-    "queries do not see how hard a pair is to answer.",
+    "likelihoods do not see how hard a pair is to answer; only the answerability guard does, with the Boltzmann "
+    "scale their p_hat implies on the pool (not the users' beta).",
     "- Where MERR misses the coin-flip target: under the constant accuracy of eq. 6.2 every answer is equally "
     "informative whatever the pair's reward gap, so eq. 6.10 picks the pair that splits the regions' posterior most "
     "evenly, and near the user's optimum that pair is often one the user can hardly tell apart (thesis 6.4 names "

@@ -28,6 +28,7 @@ import numpy.typing as npt
 
 from shared.experiments.probabilistic import FileOracle, SessionRecord, simulate
 from shared.learning.probabilistic.candidates import CandidateFile
+from shared.learning.probabilistic.guard import MIN_ACCURACY
 from shared.learning.probabilistic.learners import LearnerConfig
 from shared.learning.probabilistic.priors import Prior
 from shared.learning.probabilistic.users import HiddenWeights, SimulatedUser
@@ -36,19 +37,22 @@ FloatArray = npt.NDArray[np.float64]
 BETAS = (1.0, 5.0, 20.0)
 
 
-def peer_strategies(beta: float, form: str) -> list[tuple[str, LearnerConfig]]:
+def peer_strategies(beta: float, form: str, min_accuracy: float = MIN_ACCURACY) -> list[tuple[str, LearnerConfig]]:
     """The strategies compared, each with its thesis or published settings, knowing the users' beta.
 
     MERR with ``p_hat = 0.9`` (thesis 6.3, experiment 1) and both region priors; regret with
-    ``p_hat = 0.85`` (thesis 7.4) in ``form``; MVR, entropy and random on their models with ``beta``.
+    ``p_hat = 0.85`` (thesis 7.4) in ``form``; MVR, entropy and random on their models with ``beta``;
+    all with the answerability guard at ``min_accuracy`` (:mod:`~shared.learning.probabilistic.guard`;
+    random ignores it).
     """
+    g = min_accuracy
     return [
-        ("merr", LearnerConfig("merr", p_hat=0.9)),
-        ("merr (uniform regions)", LearnerConfig("merr", p_hat=0.9, region_prior="uniform")),
-        ("regret", LearnerConfig("regret", p_hat=0.85, regret_form=form)),
-        ("regret-incremental", LearnerConfig("regret-incremental", p_hat=0.85, regret_form=form)),
-        ("mvr", LearnerConfig("mvr", beta_hat=beta)),
-        ("entropy", LearnerConfig("entropy", beta_hat=beta)),
+        ("merr", LearnerConfig("merr", p_hat=0.9, min_accuracy=g)),
+        ("merr (uniform regions)", LearnerConfig("merr", p_hat=0.9, region_prior="uniform", min_accuracy=g)),
+        ("regret", LearnerConfig("regret", p_hat=0.85, regret_form=form, min_accuracy=g)),
+        ("regret-incremental", LearnerConfig("regret-incremental", p_hat=0.85, regret_form=form, min_accuracy=g)),
+        ("mvr", LearnerConfig("mvr", beta_hat=beta, min_accuracy=g)),
+        ("entropy", LearnerConfig("entropy", beta_hat=beta, min_accuracy=g)),
         ("random", LearnerConfig("random", beta_hat=beta, model="logistic")),
     ]
 
@@ -73,6 +77,7 @@ def run_peers(
     samples: int = 1000,
     seed: int = 0,
     progress: Callable[[Iterator[int]], Iterator[int]] | None = None,
+    min_accuracy: float = MIN_ACCURACY,
 ) -> list[PeerRun]:
     """Every strategy of :func:`peer_strategies` at every beta on ``trials`` unit-sphere users."""
     users = HiddenWeights(Prior.named("sphere", source.lower, source.upper))
@@ -83,7 +88,7 @@ def run_peers(
         pool = source.pool(np.random.default_rng([seed, trial, 1]), samples)
         for b, beta in enumerate(betas):
             user = SimulatedUser(w_user, "boltzmann", beta=beta)
-            for s, (label, cfg) in enumerate(peer_strategies(beta, form)):
+            for s, (label, cfg) in enumerate(peer_strategies(beta, form, min_accuracy)):
                 rng = np.random.default_rng([seed, trial, 2, b, s])
                 given = None if cfg.strategy == "regret-incremental" else pool
                 rec = simulate(

@@ -19,6 +19,18 @@ posterior by Metropolis-Hastings; the others weigh the pool's weights. ``keep_cu
 forces every strategy to keep the current path (the fleet does: the robot drives it while the
 operator answers). No strategy ever asks about two equivalent candidates (``Pool.equivalent``,
 the scale-aware tolerance of :mod:`.candidates`).
+
+The answerability guard (:mod:`.guard`, ``min_accuracy``, default 0.55) then drops, for every
+strategy but ``random``, the pairs whose posterior-predicted accuracy
+``a(i, j) = E_post[max(P, 1 - P)]`` is below ``min_accuracy``, ``P`` the Boltzmann likelihood of
+the answer (:func:`.guard.predicted_accuracy`), and the strategy maximizes its score over the
+rest (its best pair when none is left). The posterior is the strategy's own: its samples
+(MVR, entropy), its weights of the pool (regret), its region posterior spread evenly over each
+region's weights (MERR). So is the scale: ``beta_hat`` for the logistic and volume models (Sadigh
+et al.'s potential normalized over the two answers is the logistic), and for the constant
+accuracy, which predicts ``p_hat`` for every pair, the scale of the Boltzmann user whose accuracy
+on a random question of the pool is ``p_hat`` (:func:`.guard.implied_beta`). ``random`` stays the
+peers' unfiltered baseline.
 """
 
 from __future__ import annotations
@@ -29,7 +41,7 @@ import numpy as np
 import numpy.typing as npt
 
 from shared.errors import InvalidInput
-from shared.learning.probabilistic import baselines, merr, regret
+from shared.learning.probabilistic import baselines, guard, merr, regret
 from shared.learning.probabilistic.candidates import Pool
 from shared.learning.probabilistic.posterior import check_accuracy, metropolis, model_loglik, normalized
 from shared.planning.accuracy import ERROR_FORMS
@@ -60,6 +72,7 @@ class LearnerConfig:
     model: str | None = None  # the user model assumed; None: the strategy's default (MODELS_OF)
     regret_form: str = "ratio"  # ratio (eq. 7.7), reward-ratio (thesis 7.4) or difference
     region_prior: str = "volume"  # MERR's region prior: volume under the weight prior, or uniform
+    min_accuracy: float = guard.MIN_ACCURACY  # the answerability guard (:mod:`.guard`); 0 turns it off
 
     def __post_init__(self) -> None:
         if self.strategy not in STRATEGIES:
@@ -76,6 +89,7 @@ class LearnerConfig:
             raise InvalidInput("regret_form", "one of " + ", ".join(ERROR_FORMS), self.regret_form)
         if self.region_prior not in merr.REGION_PRIORS:
             raise InvalidInput("region_prior", "one of " + ", ".join(merr.REGION_PRIORS), self.region_prior)
+        guard.check_min_accuracy(self.min_accuracy)
 
     @property
     def keeps_current(self) -> bool:
@@ -143,28 +157,58 @@ class Learner:
 
     # -- queries -----------------------------------------------------------------------------
     def query(self, pool: Pool, current: int, w_current: FloatArray) -> tuple[int, int] | None:
-        """The next pair of candidate indices (first = the current path when it is kept); never equivalent ones."""
+        """The next pair of candidate indices (first = the current path when it is kept); never equivalent ones.
+
+        Each strategy scores its candidate pairs and :func:`.guard.first_answerable` picks the best
+        one the learner predicts to be answered right with probability ``min_accuracy`` or more.
+        """
         cfg = self.config
-        keep = cfg.keeps_current
+        keep, truncated = cfg.keeps_current, False
         if cfg.strategy == "merr":
-            j = merr.greedy_new_path(pool, self.region_posterior(pool), current, cfg.p_hat)
-            return None if j is None else (current, j)
-        if cfg.strategy in ("regret", "regret-incremental"):
-            post = self.pool_posterior(pool)
+            q = self.region_posterior(pool)
+            pairs = baselines.pairs_with(current, pool.n)
+            scores = -merr.expected_left(pool, q, current, cfg.p_hat)[pairs[:, 1]]
+            pi = merr.weight_posterior(pool, q)
+        elif cfg.strategy in ("regret", "regret-incremental"):
+            pi = self.pool_posterior(pool)
             if keep:
-                n = regret.max_regret_against(pool, post, current, w_current, 1.0, form=cfg.regret_form)
-                return None if n is None else (current, int(pool.opt[n]))
-            pair = regret.max_regret_pair(pool, post, cfg.regret_form)
-            return None if pair is None else (int(pool.opt[pair[0]]), int(pool.opt[pair[1]]))
-        pairs = distinguishable(pool, baselines.pairs_with(current, pool.n) if keep else baselines.all_pairs(pool.n))
-        if not len(pairs):
-            return None
-        if cfg.strategy == "random":
-            best = pairs[int(self.rng.integers(len(pairs)))]
+                per_weight = regret.regret_against_scores(pool, pi, current, w_current, 1.0, form=cfg.regret_form)
+                best = np.full(pool.n, -np.inf)
+                np.maximum.at(best, pool.opt, per_weight)
+                pairs = baselines.pairs_with(current, pool.n)
+                scores = best[pairs[:, 1]]
+            else:
+                pairs, scores = candidate_pairs(pool, regret.regret_pair_scores(pool, pi, cfg.regret_form))
+                truncated = True
         else:
+            pairs = distinguishable(
+                pool, baselines.pairs_with(current, pool.n) if keep else baselines.all_pairs(pool.n)
+            )
+            if not len(pairs):
+                return None
+            if cfg.strategy == "random":
+                best_pair = pairs[int(self.rng.integers(len(pairs)))]
+                return int(best_pair[0]), int(best_pair[1])
             score_of = baselines.volume_removal if cfg.strategy == "mvr" else baselines.information_gain
-            best = pairs[int(np.argmax(score_of(self.samples(pool), pool.features, pairs, cfg.beta_hat)))]
-        return int(best[0]), int(best[1])
+            weights = self.samples(pool)
+            scores = score_of(weights, pool.features, pairs, cfg.beta_hat)
+            pi = np.full(weights.shape[0], 1.0 / weights.shape[0])
+        weights = self.samples(pool) if cfg.sampled else pool.weights
+        beta = self.guard_beta(pool)
+
+        def accuracy(part: IntArray) -> FloatArray:
+            return guard.predicted_accuracy(weights, pi, pool.features, part, beta)
+
+        k = guard.first_answerable(pairs, scores, accuracy, cfg.min_accuracy)
+        if k is not None and truncated and accuracy(pairs[k : k + 1])[0] < cfg.min_accuracy:  # look at every pair
+            pairs, scores = candidate_pairs(pool, regret.regret_pair_scores(pool, pi, cfg.regret_form), top=None)
+            k = guard.first_answerable(pairs, scores, accuracy, cfg.min_accuracy)
+        return None if k is None else (int(pairs[k, 0]), int(pairs[k, 1]))
+
+    def guard_beta(self, pool: Pool) -> float:
+        """The guard's Boltzmann scale: ``beta_hat``, or the one ``p_hat`` implies (:func:`.guard.implied_beta`)."""
+        cfg = self.config
+        return cfg.beta_hat if cfg.user_model in ("logistic", "volume") else guard.implied_beta(pool, cfg.p_hat)
 
     def proposal(self, pool: Pool, count: int) -> FloatArray:
         """``count`` informative new weights (thesis 10.3): posterior draws of the pool, jittered.
@@ -204,6 +248,26 @@ class Learner:
             order = np.argsort(-rp)[:top]
             out["regions"] = [{"candidate": int(i), "posterior": float(rp[i])} for i in order if rp[i] > 0]
         return out
+
+
+def candidate_pairs(pool: Pool, by_weight: FloatArray, top: int | None = 4096) -> tuple[IntArray, FloatArray]:
+    """Candidate pairs (i < j) in descending order of their best weight pair's score, and that score.
+
+    ``by_weight[m, n]`` scores the pair of weights (m, n), i.e. the candidates ``(opt[m], opt[n])``;
+    a candidate pair scores the best of its weight pairs. Only the ``top`` best weight pairs are
+    read (all with None): the guard rarely needs to look further. Equivalent pairs are left out.
+    """
+    flat = by_weight.ravel()
+    k = flat.size if top is None else min(flat.size, top)
+    best = np.argpartition(-flat, k - 1)[:k] if k < flat.size else np.arange(flat.size)
+    best = best[np.argsort(-flat[best], kind="stable")]
+    m, n = np.divmod(best, by_weight.shape[1])
+    a, b = pool.opt[m], pool.opt[n]
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    _, first = np.unique(lo * pool.n + hi, return_index=True)
+    first.sort()
+    first = first[~pool.equivalent[lo[first], hi[first]]]
+    return np.column_stack([lo[first], hi[first]]).astype(np.int64), np.asarray(flat[best[first]], dtype=np.float64)
 
 
 def distinguishable(pool: Pool, pairs: IntArray) -> IntArray:

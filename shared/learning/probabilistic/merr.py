@@ -215,6 +215,19 @@ def greedy_new_path(pool: Pool, posterior: FloatArray, current: int, p: float) -
     return j if np.isfinite(left[j]) else None
 
 
+def weight_posterior(pool: Pool, posterior: FloatArray) -> FloatArray:
+    """The region posterior spread evenly over each region's pool weights: ``pi_m = q_{opt[m]} / |Omega_{opt[m]}|``.
+
+    ``|Omega_n|`` is the number of the pool's weights in region n; the mass of regions no weight
+    lies in (:func:`exact_regions`) is left out and the rest renormalized. This is the posterior
+    over weights the answerability guard (:mod:`.guard`) averages over.
+    """
+    counts = np.bincount(pool.opt, minlength=pool.n)
+    pi = posterior[pool.opt] / counts[pool.opt]
+    total = float(pi.sum())
+    return np.asarray(pi / total if total > 0 else np.full(pi.size, 1.0 / pi.size), dtype=np.float64)
+
+
 def region_weight(pool: Pool, region: int) -> FloatArray:
     """A representative weight of a region: the mean of its weights (in the region's hull), projected on the prior.
 

@@ -66,10 +66,10 @@ def probabilistic_regret(pool: Pool, posterior: FloatArray, form: str = "ratio")
     return np.asarray(posterior[:, None] * sym * posterior[None, :], dtype=np.float64)
 
 
-def max_regret_pair(pool: Pool, posterior: FloatArray, form: str = "ratio") -> tuple[int, int] | None:
-    """Weights (m, n) maximizing eq. 7.12 over all pairs whose optimal paths are not equivalent (eq. 7.13).
+def regret_pair_scores(pool: Pool, posterior: FloatArray, form: str = "ratio") -> FloatArray:
+    """Eq. 7.12 for all weight pairs, -1 (times the posteriors) where the optimal paths are equivalent.
 
-    Regrets are >= 0, so the pairs with equivalent paths get the score -1 (times the posteriors).
+    Regrets are >= 0, so a masked pair never beats a real one; the mask is kept in ``pool.memo``.
     """
     key = ("masked symmetric regret", form)
     if key not in pool.memo:
@@ -77,9 +77,38 @@ def max_regret_pair(pool: Pool, posterior: FloatArray, form: str = "ratio") -> t
         pool.memo[key] = np.where(same, -1.0, sym)
     masked = pool.memo[key]
     assert isinstance(masked, np.ndarray)
-    score = posterior[:, None] * masked * posterior[None, :]
+    return np.asarray(posterior[:, None] * masked * posterior[None, :], dtype=np.float64)
+
+
+def max_regret_pair(pool: Pool, posterior: FloatArray, form: str = "ratio") -> tuple[int, int] | None:
+    """Weights (m, n) maximizing eq. 7.12 over all pairs whose optimal paths are not equivalent (eq. 7.13)."""
+    score = regret_pair_scores(pool, posterior, form)
     m, n = divmod(int(np.argmax(score)), score.shape[1])
-    return None if masked[m, n] < 0 else (m, n)
+    return None if pool.equivalent[pool.opt[m], pool.opt[n]] else (m, n)
+
+
+def regret_against_scores(
+    pool: Pool,
+    posterior: FloatArray,
+    current: int,
+    w_current: FloatArray,
+    post_current: float,
+    *,
+    form: str = "ratio",
+) -> FloatArray:
+    """Eq. 10.1's ``R(w^P, w_n)`` for every pool weight n, with P = candidate ``current`` kept.
+
+    ``w_current`` is the weight P was found optimal for and ``post_current`` its posterior;
+    ``c*(w^P)`` is the best cost over the pool's candidates; -inf where ``opt[n]`` is equivalent to P.
+    """
+    c_p = pool.features @ w_current
+    r_pq = relative_error(
+        pool.costs[:, current], optimal_costs(pool), form, candidate=current, weight=np.arange(pool.weights.shape[0])
+    )
+    r_qp = relative_error(c_p[pool.opt], float(c_p.min()), form, candidate=pool.opt, weight="w^P")
+    score = post_current * posterior * (r_pq + r_qp + 2.0 * offset(form))
+    score[pool.equivalent[current, pool.opt]] = -np.inf
+    return np.asarray(score, dtype=np.float64)
 
 
 def max_regret_against(
@@ -91,17 +120,7 @@ def max_regret_against(
     *,
     form: str = "ratio",
 ) -> int | None:
-    """Eq. 10.1: the weight n maximizing ``R(w^P, w_n)`` for the kept path P = candidate ``current``.
-
-    ``w_current`` is the weight P was found optimal for and ``post_current`` its posterior;
-    ``c*(w^P)`` is the best cost over the pool's candidates.
-    """
-    c_p = pool.features @ w_current
-    r_pq = relative_error(
-        pool.costs[:, current], optimal_costs(pool), form, candidate=current, weight=np.arange(pool.weights.shape[0])
-    )
-    r_qp = relative_error(c_p[pool.opt], float(c_p.min()), form, candidate=pool.opt, weight="w^P")
-    score = post_current * posterior * (r_pq + r_qp + 2.0 * offset(form))
-    score[pool.equivalent[current, pool.opt]] = -np.inf
+    """Eq. 10.1: the weight n maximizing :func:`regret_against_scores` (None: every path is equivalent to P)."""
+    score = regret_against_scores(pool, posterior, current, w_current, post_current, form=form)
     n = int(np.argmax(score))
     return None if not np.isfinite(score[n]) else n
