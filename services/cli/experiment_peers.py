@@ -49,7 +49,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--min-accuracy",
         type=float,
         default=MIN_ACCURACY,
-        help="peers: answerability guard, the least posterior-predicted P(correct) of a query (0: off)",
+        help="peers, probabilistic: answerability guard, the least posterior-predicted P(correct) of a query (0: off)",
     )
     g.add_argument(
         "--regret-form",

@@ -99,9 +99,13 @@ def chapter_6(args: argparse.Namespace, site: Site, graph: MotionGraph, rng: np.
                 rec = session(setups[n], t, cfg, user, k=k, seed=seed)
                 rows.append({"experiment": exp, "cell": label, "spec": n, "task": t, "user": u, "rep": r, "rec": rec})
 
+    guarded = args.min_accuracy  # the answerability guard (shared.learning.probabilistic.guard)
+
     def learner(strategy: str, regions: str, p_hat: float, beta_hat: float) -> LearnerConfig:
         # MVR keeps the current path as the thesis ran it (6.3); MERR keeps it by definition
-        return LearnerConfig(strategy, p_hat=p_hat, beta_hat=beta_hat, keep_current=True, region_prior=regions)
+        return LearnerConfig(
+            strategy, p_hat=p_hat, beta_hat=beta_hat, keep_current=True, region_prior=regions, min_accuracy=guarded
+        )
 
     def exp1(n: int, w: np.ndarray, strategy: str, regions: str) -> tuple[SimulatedUser, LearnerConfig]:
         return SimulatedUser(w, "boltzmann", beta=betas[n]), learner(strategy, regions, 0.9, betas[n])
@@ -110,7 +114,7 @@ def chapter_6(args: argparse.Namespace, site: Site, graph: MotionGraph, rng: np.
         return SimulatedUser(w, "accuracy", p=pr[0]), learner(strategy, pr[1], pr[0], betas[n])
 
     def exp3(n: int, w: np.ndarray, strategy: str, pp: tuple[float, float]) -> tuple[SimulatedUser, LearnerConfig]:
-        return SimulatedUser(w, "accuracy", p=pp[0]), LearnerConfig(strategy, p_hat=pp[1])
+        return SimulatedUser(w, "accuracy", p=pp[0]), LearnerConfig(strategy, p_hat=pp[1], min_accuracy=guarded)
 
     run(1, 30, exp1, [("MERR", "merr", "volume"), (UNIFORM, "merr", "uniform"), ("MVR", "mvr", "volume")])
     run(
@@ -150,8 +154,8 @@ def chapter_7(args: argparse.Namespace, site: Site, graph: MotionGraph, rng: np.
     beta = float(np.median([calibrated_beta(p, probe, accuracy=0.99) for p in setup.pools]))
     mobile: list[dict[str, Any]] = []
     for strategy, cfg in (
-        ("Regret", LearnerConfig("regret", p_hat=0.85)),
-        ("Entropy", LearnerConfig("entropy", beta_hat=beta)),
+        ("Regret", LearnerConfig("regret", p_hat=0.85, min_accuracy=args.min_accuracy)),
+        ("Entropy", LearnerConfig("entropy", beta_hat=beta, min_accuracy=args.min_accuracy)),
     ):
         for trial in tqdm(range(args.mobile_trials), desc=f"chapter 7 {strategy}", unit="trial"):
             trng = np.random.default_rng([args.seed, 7, trial])
@@ -159,11 +163,12 @@ def chapter_7(args: argparse.Namespace, site: Site, graph: MotionGraph, rng: np.
             rec = session(setup, trial % 3, cfg, user, k=10, seed=int(trng.integers(1 << 31)))
             mobile.append({"strategy": strategy, "trial": trial, "rec": rec})
     sample_free: list[dict[str, Any]] = []
+    g = args.min_accuracy
     variants = [
-        ("pre-sampled (Alg. 6)", LearnerConfig("regret", p_hat=0.85)),
-        ("pre-sampled, current kept", LearnerConfig("regret", p_hat=0.85, keep_current=True)),
-        ("incremental l=4", LearnerConfig("regret-incremental", p_hat=0.85, per_iteration=4)),
-        ("incremental l=8", LearnerConfig("regret-incremental", p_hat=0.85, per_iteration=8)),
+        ("pre-sampled (Alg. 6)", LearnerConfig("regret", p_hat=0.85, min_accuracy=g)),
+        ("pre-sampled, current kept", LearnerConfig("regret", p_hat=0.85, keep_current=True, min_accuracy=g)),
+        ("incremental l=4", LearnerConfig("regret-incremental", p_hat=0.85, per_iteration=4, min_accuracy=g)),
+        ("incremental l=8", LearnerConfig("regret-incremental", p_hat=0.85, per_iteration=8, min_accuracy=g)),
     ]
     n_sf = min(args.mobile_trials, 60)
     for label, cfg in variants:
@@ -210,7 +215,7 @@ def run(args: argparse.Namespace) -> int:
     ch7 = chapter_7(args, site, graph, rng)
     command = (
         f"prefleet experiment probabilistic --reps {args.reps} --mobile-trials {args.mobile_trials} "
-        f"--presample {args.presample} --seed {args.seed}"
+        f"--presample {args.presample} --min-accuracy {args.min_accuracy:g} --seed {args.seed}"
     )
     finish_report(args.out, rp.write_report(args.out, graph, ch6, ch7), command, started)
     return 0

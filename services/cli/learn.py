@@ -28,6 +28,7 @@ import matplotlib.pyplot as plt
 from shared.errors import FormatError, InvalidInput
 from shared.experiments.probabilistic import FileOracle, SessionRecord, simulate
 from shared.learning.probabilistic.candidates import SENSES, TOLERANCE, CandidateFile, load_candidates
+from shared.learning.probabilistic.guard import MIN_ACCURACY
 from shared.learning.probabilistic.learners import MODELS_OF, STRATEGIES, LearnerConfig
 from shared.learning.probabilistic.merr import REGION_PRIORS
 from shared.learning.probabilistic.priors import PRIORS
@@ -79,6 +80,12 @@ def add_parser(sub: Any, help_text: str) -> None:
         help="the user model regret and random assume (MERR: accuracy; MVR: Sadigh's; entropy: logistic)",
     )
     p.add_argument("--region-prior", choices=REGION_PRIORS, default="volume", help="MERR's prior over regions")
+    p.add_argument(
+        "--min-accuracy",
+        type=float,
+        default=MIN_ACCURACY,
+        help="answerability guard: the least posterior-predicted P(correct) of a query (default 0.55; 0: off)",
+    )
     p.add_argument("--iterations", type=int, default=10)
     p.add_argument("--trials", type=int, default=20)
     p.add_argument("--samples", type=int, default=0, help="prior weights added to the file's (default: 1000 if none)")
@@ -130,6 +137,7 @@ def run(args: argparse.Namespace) -> int:
             model=args.model if s in MODELS_OF and args.model in MODELS_OF[s] else None,
             regret_form=form,
             region_prior=args.region_prior,
+            min_accuracy=args.min_accuracy,
         )
         for s in names
     ]
