@@ -49,7 +49,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--min-accuracy",
         type=float,
         default=MIN_ACCURACY,
-        help="peers, probabilistic: answerability guard, the least posterior-predicted P(correct) of a query (0: off)",
+        help="peers, probabilistic: answerability guard, the least posterior-predicted P(correct) of a query "
+        "(default 0: off; 0.55 drops predicted coin flips)",
     )
     g.add_argument(
         "--regret-form",
@@ -261,11 +262,15 @@ NOTES = [
     "8 per query (thesis 10.3). MERR and regret-incremental keep the current path (Algorithm 5, eq. 10.1); the "
     "others choose both candidates, as published.",
     "- MERR and regret assume the thesis' constant accuracy (p_hat 0.9 and 0.85), not the users' beta: their "
-    "likelihoods do not see how hard a pair is to answer; only the answerability guard does, with the Boltzmann "
-    "scale their p_hat implies on the pool (not the users' beta).",
+    "likelihoods do not see how hard a pair is to answer; only the answerability guard (when on) does, with the "
+    "Boltzmann scale their p_hat implies on the pool (not the users' beta).",
     "- Where MERR misses the coin-flip target: under the constant accuracy of eq. 6.2 every answer is equally "
     "informative whatever the pair's reward gap, so eq. 6.10 picks the pair that splits the regions' posterior most "
     "evenly, and near the user's optimum that pair is often one the user can hardly tell apart (thesis 6.4 names "
     "this limitation of the model). Such pairs differ by far more than the equivalence tolerance: they are hard for "
     "this user, not near-duplicates. At beta 1 every strategy's share is high because the users themselves are noisy.",
+    "- The answerability guard cannot close that gap: it predicts a pair's accuracy as a posterior mean, and while "
+    "MERR's posterior is broad a pair the user can hardly tell apart still has a large gap under most posterior "
+    "weights (MERR's coin-flip queries are predicted at about 0.6-0.8). MVR's and entropy's own scores already avoid "
+    "pairs they predict to be coin flips, so the guard changes none of their queries.",
 ]

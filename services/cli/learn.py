@@ -84,7 +84,8 @@ def add_parser(sub: Any, help_text: str) -> None:
         "--min-accuracy",
         type=float,
         default=MIN_ACCURACY,
-        help="answerability guard: the least posterior-predicted P(correct) of a query (default 0.55; 0: off)",
+        help="answerability guard: the least posterior-predicted P(correct) of a query "
+        "(default 0: off; 0.55 drops predicted coin flips)",
     )
     p.add_argument("--iterations", type=int, default=10)
     p.add_argument("--trials", type=int, default=20)

@@ -6,6 +6,18 @@ cost gap under the weights the learner believes in is tiny. Its answer then carr
 information about the user and mostly noise; under a query-independent accuracy (eq. 6.2) the
 learner cannot see this (thesis 6.4 names the limitation). This guard drops such pairs, for every
 strategy but the random baseline, before the strategy's own maximizer picks one.
+
+It is off by default (``min_accuracy`` 0; :data:`COIN_FLIP`, 0.55, turns it on at the coin-flip
+line). Measured at 0.55: on the peers' driving-style set at beta 5 it moved MERR's share of
+coin-flip queries from 17 % to 16 % and changed no MVR or entropy query (their own scores already
+avoid such pairs); on chapter 6's experiments (one repetition) MERR's trials ending with the
+user's region above 0.5 fell from 61 % to 44 % (experiment 1), 94 % to 83 % (2, p = 0.9) and 83 %
+to 56 % (2, p = 0.8). Two reasons. The predicted accuracy is a posterior mean: while the posterior
+is broad, a pair the user can hardly tell apart has a large cost gap under most posterior weights
+and is predicted to be answered right (MERR's coin-flip queries were predicted at 0.57-0.77 where
+the user's true P(correct) was 0.51-0.55). And the pairs it does drop are the user's region
+against its neighbours, the comparisons eq. 6.10 needs to single the region out (Lemma 3); users
+of constant accuracy (chapter 6, experiments 2 and 3) answer those as well as any other.
 """
 
 from __future__ import annotations
@@ -20,7 +32,8 @@ from shared.learning.probabilistic.candidates import Pool
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
-MIN_ACCURACY = 0.55  # a coin-flip query: P(correct) below this (the peers' protocol's definition)
+COIN_FLIP = 0.55  # a coin-flip query: P(correct) below this (the peers' protocol's definition)
+MIN_ACCURACY = 0.0  # the default: off (see the module docstring)
 CHUNK = 64  # pairs checked at once, in the strategy's score order
 CALIBRATION_WEIGHTS = 100
 CALIBRATION_PAIRS = 2000

@@ -20,7 +20,8 @@ forces every strategy to keep the current path (the fleet does: the robot drives
 operator answers). No strategy ever asks about two equivalent candidates (``Pool.equivalent``,
 the scale-aware tolerance of :mod:`.candidates`).
 
-The answerability guard (:mod:`.guard`, ``min_accuracy``, default 0.55) then drops, for every
+The answerability guard (:mod:`.guard`, ``min_accuracy``; off by default, 0.55 at the coin-flip
+line) drops, for every
 strategy but ``random``, the pairs whose posterior-predicted accuracy
 ``a(i, j) = E_post[max(P, 1 - P)]`` is below ``min_accuracy``, ``P`` the Boltzmann likelihood of
 the answer (:func:`.guard.predicted_accuracy`), and the strategy maximizes its score over the

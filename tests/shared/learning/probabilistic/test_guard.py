@@ -70,7 +70,7 @@ def test_merr_skips_its_greedy_choice_when_that_is_a_near_tie() -> None:
     pool = Pool.over(SPLIT, prior.sample(400, np.random.default_rng(1)), prior)
     assert not pool.equivalent[0, 1]
     off = Learner(LearnerConfig("merr", p_hat=0.9, min_accuracy=0.0), np.random.default_rng(0))
-    on = Learner(LearnerConfig("merr", p_hat=0.9), np.random.default_rng(0))
+    on = Learner(LearnerConfig("merr", p_hat=0.9, min_accuracy=guard.COIN_FLIP), np.random.default_rng(0))
     w0 = pool.weights[pool.opt == 0].mean(axis=0)
     pi = merr.weight_posterior(pool, on.region_posterior(pool))
     acc = guard.predicted_accuracy(
@@ -95,7 +95,7 @@ def test_merr_never_asks_a_predicted_coin_flip_on_a_set_with_near_ties() -> None
         rng = np.random.default_rng([trial, 0])
         user = SimulatedUser(users.sample(1, rng)[0], "boltzmann", beta=5.0)
         pool = source.pool(np.random.default_rng([trial, 1]), 300)
-        learner = Learner(LearnerConfig("merr", p_hat=0.9), rng)
+        learner = Learner(LearnerConfig("merr", p_hat=0.9, min_accuracy=guard.COIN_FLIP), rng)
         off = LearnerConfig("merr", p_hat=0.9, min_accuracy=0.0)
         current = int(pool.opt[0])
         for _ in range(10):
@@ -107,7 +107,7 @@ def test_merr_never_asks_a_predicted_coin_flip_on_a_set_with_near_ties() -> None
             pairs = np.column_stack([np.full(others.size, current), others])
             acc = guard.predicted_accuracy(pool.weights, pi, pool.features, pairs, learner.guard_beta(pool))
             asked = float(acc[others == pair[1]][0])
-            assert asked >= guard.MIN_ACCURACY or acc.max() < guard.MIN_ACCURACY
+            assert asked >= guard.COIN_FLIP or acc.max() < guard.COIN_FLIP
             unguarded = Learner(off, rng)
             unguarded.h = learner.h
             dropped += unguarded.query(pool, current, pool.weights[pool.opt == current].mean(axis=0)) != pair
