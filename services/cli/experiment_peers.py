@@ -25,7 +25,7 @@ import matplotlib.pyplot as plt
 from services.cli.learn import COIN_FLIP, FORM_TEXT, read_source
 from services.cli.reports import finish_report
 from shared.errors import InvalidInput
-from shared.experiments.peers import PeerRun, public_style_set, run_peers
+from shared.experiments.peers import MERR_MODELS, PeerRun, public_style_set, run_peers
 from shared.learning.probabilistic.candidates import CandidateFile, save_candidates
 from shared.learning.probabilistic.guard import MIN_ACCURACY, check_min_accuracy
 
@@ -51,6 +51,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=MIN_ACCURACY,
         help="peers, probabilistic: answerability guard, the least posterior-predicted P(correct) of a query "
         "(default 0: off; 0.55 drops predicted coin flips)",
+    )
+    g.add_argument(
+        "--merr-model",
+        choices=MERR_MODELS,
+        default="accuracy",
+        help="peers: MERR's user model, the thesis' constant p_hat (accuracy), the users' Boltzmann beta "
+        "averaged over each region (logistic), or both as two rows",
     )
     g.add_argument(
         "--regret-form",
@@ -87,13 +94,14 @@ def run(args: argparse.Namespace) -> int:
         runs += run_peers(
             path.stem, source, form=form, betas=betas, trials=args.trials, iterations=args.iterations,
             samples=args.samples, seed=args.seed, progress=bar, min_accuracy=args.min_accuracy,
+            merr_model=args.merr_model,
         )  # fmt: skip
     report = write_report(args.out, runs, sources, betas, args.min_accuracy)
     files = f" --candidates {' '.join(str(p) for p in args.candidates)}" if args.candidates else ""
     command = (
         f"prefleet experiment peers{files} --trials {args.trials} --betas {args.betas} --iterations "
         f"{args.iterations} --samples {args.samples} --prior {args.prior} --min-accuracy {args.min_accuracy:g} "
-        f"--seed {args.seed}"
+        f"{'' if args.merr_model == 'accuracy' else f'--merr-model {args.merr_model} '}--seed {args.seed}"
     )
     finish_report(args.out, report, command, started)
     return 0
@@ -192,6 +200,13 @@ def targets(sel: list[PeerRun], strategies: list[str], k: int) -> list[str]:
             f"- (measured, no target) MERR's relative reward, volume vs uniform region prior: {a:.3f} vs {b:.3f}"
         )
     shares = {s: flips([r for r in sel if r.beta == beta and r.strategy == s]) for s in strategies}
+    if {"merr", "merr (logistic)"} <= set(strategies):
+        lines.append(
+            "- (measured, no target) MERR's user model, constant p_hat vs logistic with the users' beta: coin flips "
+            f"{shares['merr']:.0%} vs {shares['merr (logistic)']:.0%}, alignment {mean('merr', 'alignment'):.3f} vs "
+            f"{mean('merr (logistic)', 'alignment'):.3f}, relative reward {mean('merr', 'relative_reward'):.3f} vs "
+            f"{mean('merr (logistic)', 'relative_reward'):.3f}"
+        )
     over = [f"{s} {v:.0%}" for s, v in shares.items() if v > 0.10]
     lines.append(
         "- no strategy above 10 % coin-flip queries (P(correct) < 0.55): "
@@ -261,9 +276,17 @@ NOTES = [
     "entropy and random use 100 Metropolis-Hastings samples. regret-incremental starts from 8 prior draws and adds "
     "8 per query (thesis 10.3). MERR and regret-incremental keep the current path (Algorithm 5, eq. 10.1); the "
     "others choose both candidates, as published.",
-    "- MERR and regret assume the thesis' constant accuracy (p_hat 0.9 and 0.85), not the users' beta: their "
-    "likelihoods do not see how hard a pair is to answer; only the answerability guard (when on) does, with the "
-    "Boltzmann scale their p_hat implies on the pool (not the users' beta).",
+    "- MERR (the rows merr and merr (uniform regions)) and regret assume the thesis' constant accuracy (p_hat 0.9 "
+    "and 0.85), not the users' beta: their likelihoods do not see how hard a pair is to answer; only the "
+    "answerability guard (when on) does, with the Boltzmann scale their p_hat implies on the pool (not the users' "
+    "beta).",
+    "- merr (logistic) is MERR told the users' beta, as MVR and entropy are (the users here are Boltzmann with a "
+    "known beta, so this is the same information, not a tuned setting): eq. 6.3 with the pair-dependent accuracy "
+    "eq. 6.2 allows, p^ij = sigma(beta gap_ij(w)) averaged over each region's pool weights, and as query score the "
+    "expected error of the region posterior instead of eq. 6.10's expected posterior measure, which under any "
+    "pair-dependent accuracy is lowest for a near tie (shared/learning/probabilistic/merr_logistic.py). Its guard "
+    "uses the users' beta. Only --merr-model logistic or both adds this row; the other rows keep their random "
+    "streams, so they are the same with or without it.",
     "- Where MERR misses the coin-flip target: under the constant accuracy of eq. 6.2 every answer is equally "
     "informative whatever the pair's reward gap, so eq. 6.10 picks the pair that splits the regions' posterior most "
     "evenly, and near the user's optimum that pair is often one the user can hardly tell apart (thesis 6.4 names "

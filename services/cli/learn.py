@@ -77,7 +77,8 @@ def add_parser(sub: Any, help_text: str) -> None:
         "--model",
         choices=("accuracy", "logistic"),
         default="accuracy",
-        help="the user model regret and random assume (MERR: accuracy; MVR: Sadigh's; entropy: logistic)",
+        help="the user model MERR, regret and random assume (logistic: Boltzmann with --beta-hat; MVR: "
+        "Sadigh's; entropy: logistic)",
     )
     p.add_argument("--region-prior", choices=REGION_PRIORS, default="volume", help="MERR's prior over regions")
     p.add_argument(

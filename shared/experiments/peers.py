@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from shared.errors import InvalidInput
 from shared.experiments.probabilistic import FileOracle, SessionRecord, simulate
 from shared.learning.probabilistic.candidates import CandidateFile
 from shared.learning.probabilistic.guard import MIN_ACCURACY
@@ -35,18 +36,27 @@ from shared.learning.probabilistic.users import HiddenWeights, SimulatedUser
 
 FloatArray = npt.NDArray[np.float64]
 BETAS = (1.0, 5.0, 20.0)
+MERR_MODELS = ("accuracy", "logistic", "both")
 
 
-def peer_strategies(beta: float, form: str, min_accuracy: float = MIN_ACCURACY) -> list[tuple[str, LearnerConfig]]:
+def peer_strategies(
+    beta: float, form: str, min_accuracy: float = MIN_ACCURACY, merr_model: str = "accuracy"
+) -> list[tuple[str, LearnerConfig]]:
     """The strategies compared, each with its thesis or published settings, knowing the users' beta.
 
     MERR with ``p_hat = 0.9`` (thesis 6.3, experiment 1) and both region priors; regret with
     ``p_hat = 0.85`` (thesis 7.4) in ``form``; MVR, entropy and random on their models with ``beta``;
     all with the answerability guard at ``min_accuracy`` (:mod:`~shared.learning.probabilistic.guard`;
-    random ignores it).
+    random ignores it). ``merr_model`` (:data:`MERR_MODELS`): ``accuracy``, the thesis' constant
+    ``p_hat``; ``logistic``, MERR told the users' ``beta`` like MVR and entropy
+    (:mod:`~shared.learning.probabilistic.merr_logistic`), as ``merr (logistic)``; ``both``. The logistic
+    row comes last and :func:`run_peers` seeds every row by its place in the full list, so no row's
+    random stream depends on the choice.
     """
+    if merr_model not in MERR_MODELS:
+        raise InvalidInput("merr_model", "one of " + ", ".join(MERR_MODELS), merr_model)
     g = min_accuracy
-    return [
+    rows = [
         ("merr", LearnerConfig("merr", p_hat=0.9, min_accuracy=g)),
         ("merr (uniform regions)", LearnerConfig("merr", p_hat=0.9, region_prior="uniform", min_accuracy=g)),
         ("regret", LearnerConfig("regret", p_hat=0.85, regret_form=form, min_accuracy=g)),
@@ -54,7 +64,14 @@ def peer_strategies(beta: float, form: str, min_accuracy: float = MIN_ACCURACY) 
         ("mvr", LearnerConfig("mvr", beta_hat=beta, min_accuracy=g)),
         ("entropy", LearnerConfig("entropy", beta_hat=beta, min_accuracy=g)),
         ("random", LearnerConfig("random", beta_hat=beta, model="logistic")),
+        ("merr (logistic)", LearnerConfig("merr", beta_hat=beta, model="logistic", min_accuracy=g)),
     ]
+    return [row for row in rows if runs_under(row[1], merr_model)]
+
+
+def runs_under(cfg: LearnerConfig, merr_model: str) -> bool:
+    """Whether a strategy of :func:`peer_strategies` runs under ``merr_model`` (every non-MERR one does)."""
+    return cfg.strategy != "merr" or merr_model in ("both", cfg.user_model)
 
 
 @dataclass
@@ -78,6 +95,7 @@ def run_peers(
     seed: int = 0,
     progress: Callable[[Iterator[int]], Iterator[int]] | None = None,
     min_accuracy: float = MIN_ACCURACY,
+    merr_model: str = "accuracy",
 ) -> list[PeerRun]:
     """Every strategy of :func:`peer_strategies` at every beta on ``trials`` unit-sphere users."""
     users = HiddenWeights(Prior.named("sphere", source.lower, source.upper))
@@ -88,7 +106,9 @@ def run_peers(
         pool = source.pool(np.random.default_rng([seed, trial, 1]), samples)
         for b, beta in enumerate(betas):
             user = SimulatedUser(w_user, "boltzmann", beta=beta)
-            for s, (label, cfg) in enumerate(peer_strategies(beta, form, min_accuracy)):
+            for s, (label, cfg) in enumerate(peer_strategies(beta, form, min_accuracy, "both")):
+                if not runs_under(cfg, merr_model):
+                    continue  # skipped, so that the others keep their random streams
                 rng = np.random.default_rng([seed, trial, 2, b, s])
                 given = None if cfg.strategy == "regret-incremental" else pool
                 rec = simulate(

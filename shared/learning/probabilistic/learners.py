@@ -12,7 +12,9 @@ strategy               query                               keeps current      es
 =====================  ==================================  =================  =====================
 
 The user model each assumes (``model``, :data:`~.posterior.MODELS`): MERR the constant accuracy
-``p_hat`` (eqs. 6.2, 6.3); regret and random that one by default (eqs. 7.6, 7.11) or the logistic
+``p_hat`` (eqs. 6.2, 6.3) by default or the logistic model with ``beta_hat`` averaged over each
+region (the pair-dependent ``p^{ij}`` eq. 6.2 allows; :mod:`.merr_logistic`, which also replaces
+eq. 6.10's score by the expected region error); regret and random that one by default (eqs. 7.6, 7.11) or the logistic
 model; MVR Sadigh et al.'s ``min(1, exp(...))`` potential and entropy the logistic model, both
 with scale ``beta_hat``. Strategies on the logistic or volume model (``sampled``) draw their
 posterior by Metropolis-Hastings; the others weigh the pool's weights. ``keep_current=True``
@@ -42,7 +44,7 @@ import numpy as np
 import numpy.typing as npt
 
 from shared.errors import InvalidInput
-from shared.learning.probabilistic import baselines, guard, merr, regret
+from shared.learning.probabilistic import baselines, guard, merr, merr_logistic, regret
 from shared.learning.probabilistic.candidates import Pool
 from shared.learning.probabilistic.posterior import check_accuracy, metropolis, model_loglik, normalized
 from shared.planning.accuracy import ERROR_FORMS
@@ -52,7 +54,7 @@ IntArray = npt.NDArray[np.int64]
 STRATEGIES = ("merr", "regret", "regret-incremental", "mvr", "entropy", "random")
 KEEPS_CURRENT = {"merr": True, "regret": False, "regret-incremental": True, "mvr": False, "entropy": False}
 MODELS_OF = {  # the user models a strategy may assume; the first is its default
-    "merr": ("accuracy",),
+    "merr": ("accuracy", "logistic"),
     "regret": ("accuracy", "logistic"),
     "regret-incremental": ("accuracy", "logistic"),
     "mvr": ("volume",),
@@ -154,7 +156,11 @@ class Learner:
         self._chains, self._chains_at = None, -1
 
     def region_posterior(self, pool: Pool) -> FloatArray:
-        return merr.region_posterior(pool, self._h(pool.dim), self.config.p_hat, self.config.region_prior)
+        """MERR's posterior over regions (eq. 6.5) under its user model: constant ``p_hat`` or logistic ``beta_hat``."""
+        cfg = self.config
+        if cfg.user_model == "logistic":
+            return merr_logistic.region_posterior(pool, self._h(pool.dim), cfg.beta_hat, cfg.region_prior)
+        return merr.region_posterior(pool, self._h(pool.dim), cfg.p_hat, cfg.region_prior)
 
     # -- queries -----------------------------------------------------------------------------
     def query(self, pool: Pool, current: int, w_current: FloatArray) -> tuple[int, int] | None:
@@ -168,7 +174,10 @@ class Learner:
         if cfg.strategy == "merr":
             q = self.region_posterior(pool)
             pairs = baselines.pairs_with(current, pool.n)
-            scores = -merr.expected_left(pool, q, current, cfg.p_hat)[pairs[:, 1]]
+            if cfg.user_model == "logistic":  # the expected region error (:mod:`.merr_logistic`)
+                scores = -merr_logistic.expected_error(pool, q, current, cfg.beta_hat)[pairs[:, 1]]
+            else:  # eq. 6.10
+                scores = -merr.expected_left(pool, q, current, cfg.p_hat)[pairs[:, 1]]
             pi = merr.weight_posterior(pool, q)
         elif cfg.strategy in ("regret", "regret-incremental"):
             pi = self.pool_posterior(pool)
