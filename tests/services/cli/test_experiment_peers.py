@@ -24,3 +24,15 @@ def test_the_report_has_a_section_per_file_with_curves_and_targets(tmp_path: Pat
     lines = (out / "peers.csv").read_text().splitlines()
     assert lines[0].startswith("candidates,beta,strategy,trial,iteration,alignment,relative_reward")
     assert len(lines) == 1 + 2 * 7 * 2 * 2  # betas x strategies x trials x iterations
+
+
+def test_merr_model_both_adds_the_logistic_row_and_names_it_in_the_command(tmp_path: Path) -> None:
+    f, w = public_style_set(40, 3, near_duplicates=2, rng=np.random.default_rng(4), cloud=2000)
+    path = tmp_path / "small.npz"
+    save_candidates(path, f, w, sense="reward")
+    out = tmp_path / "peers"
+    argv = ["experiment", "peers", "--candidates", str(path), "--trials", "1", "--iterations", "2", "--betas", "5"]
+    assert main([*argv, "--samples", "30", "--merr-model", "both", "--out", str(out)]) == 0
+    report = (out / "report.md").read_text()
+    assert "| 5 | merr |" in report and "| 5 | merr (logistic) |" in report and "--merr-model both" in report
+    assert "constant p_hat vs logistic with the users' beta: coin flips" in report

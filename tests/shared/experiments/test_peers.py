@@ -29,3 +29,20 @@ def test_every_strategy_meets_the_same_unit_sphere_users() -> None:
         rec = r.record
         assert len(rec.alignment) == len(rec.relative_reward) == 2
         assert min(rec.path_error) >= 0 and all(0 <= x <= 1 for x in rec.relative_reward)
+
+
+def test_merr_model_adds_or_swaps_merr_rows_and_leaves_the_other_rows_unchanged() -> None:
+    labels = {m: [label for label, _ in peer_strategies(5.0, "difference", merr_model=m)] for m in ("accuracy", "both")}
+    assert "merr (logistic)" not in labels["accuracy"] and labels["both"] == [*labels["accuracy"], "merr (logistic)"]
+    merrs = [
+        (lb, cfg) for lb, cfg in peer_strategies(5.0, "difference", merr_model="logistic") if cfg.strategy == "merr"
+    ]
+    assert [lb for lb, _ in merrs] == ["merr (logistic)"] and merrs[0][1].beta_hat == 5.0
+    f, w = public_style_set(60, 3, near_duplicates=4, rng=np.random.default_rng(1), cloud=3000)
+    keep = distinct(-f)
+    source = CandidateFile(-f[keep], w[keep], -np.ones(3), np.ones(3), "reward", "sphere")
+    kw = {"form": "difference", "betas": (5.0,), "trials": 1, "iterations": 2, "samples": 50}
+    base = {r.strategy: r.record for r in run_peers("toy", source, **kw)}  # type: ignore[arg-type]
+    both = {r.strategy: r.record for r in run_peers("toy", source, merr_model="both", **kw)}  # type: ignore[arg-type]
+    assert set(both) == set(base) | {"merr (logistic)"}
+    assert all(both[s] == base[s] for s in base)

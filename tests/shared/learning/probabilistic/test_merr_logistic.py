@@ -110,14 +110,6 @@ def test_bad_scales_and_models_are_refused() -> None:
         peer_strategies(5.0, "difference", merr_model="boltzmann")
 
 
-def test_peer_rows_by_merr_model() -> None:
-    labels = {m: [label for label, _ in peer_strategies(5.0, "difference", merr_model=m)] for m in ("accuracy", "both")}
-    assert "merr (logistic)" not in labels["accuracy"] and labels["both"][:-1] == labels["accuracy"]
-    logistic = [(label, cfg) for label, cfg in peer_strategies(5.0, "difference", merr_model="logistic")]
-    merrs = [(label, cfg) for label, cfg in logistic if cfg.strategy == "merr"]
-    assert [label for label, _ in merrs] == ["merr (logistic)"] and merrs[0][1].beta_hat == 5.0
-
-
 def coin_flip_share(source: CandidateFile, cfg: LearnerConfig) -> float:
     """The share of queries a Boltzmann user (beta 5) answers right with probability below 0.55."""
     users = HiddenWeights(source.prior)
