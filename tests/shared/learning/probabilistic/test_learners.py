@@ -49,8 +49,9 @@ def test_the_assumed_model_is_checked_per_strategy() -> None:
     assert LearnerConfig("random", model="logistic").sampled
     assert LearnerConfig("mvr").user_model == "volume" and LearnerConfig("entropy").user_model == "logistic"
     assert LearnerConfig("regret", model="logistic").user_model == "logistic"
+    assert LearnerConfig("merr").user_model == "accuracy" and not LearnerConfig("merr", model="logistic").sampled
     with pytest.raises(InvalidInput, match="model"):
-        LearnerConfig("merr", model="logistic")
+        LearnerConfig("merr", model="volume")
     with pytest.raises(InvalidInput, match="regret_form"):
         LearnerConfig("regret", regret_form="log")
     with pytest.raises(InvalidInput, match="region_prior"):
