@@ -102,3 +102,16 @@ def test_users_outside_the_prior_are_refused_with_their_index(
     assert "users[1]" in capsys.readouterr().err
     ball = ["--prior", "ball", "--iterations", "1", "--trials", "3", "--out", str(tmp_path / "b")]
     assert main([*argv[:-2], *ball]) == 0
+
+
+def test_learn_gives_merr_the_logistic_model_with_the_users_beta(tmp_path: Path) -> None:
+    rng = np.random.default_rng(1)
+    path = tmp_path / "c.npz"
+    save_candidates(path, rng.uniform(0.1, 1.0, (30, 3)))
+    argv = ["learn", "--candidates", str(path), "--strategy", "merr", "--beta", "5", "--iterations", "4"]
+    outs = {}
+    for model in ("accuracy", "logistic"):
+        outs[model] = tmp_path / model
+        assert main([*argv, "--trials", "3", "--model", model, "--out", str(outs[model])]) == 0
+    constant = (outs["accuracy"] / "sessions.csv").read_text()
+    assert constant != (outs["logistic"] / "sessions.csv").read_text()  # another posterior and other queries
