@@ -11,9 +11,10 @@ pool's weights ``W_n`` and an answer ``h = phi(preferred) - phi(other)``,
 
     ``L_n(h) = (1 / |W_n|) sum_{w in W_n} sigma(-beta h . w)``
 
-(dimensionless, in (0, 1)): close to 1 or 0 where the whole region sees a clear gap, 1/2 where
-the pair is a near tie for the region (the thesis' "cut" case 1/2 is the limit of a region split
-evenly by the hyperplane). The posterior over regions is eq. 6.5 with these likelihoods.
+(dimensionless, in (0, 1)): close to 1 or 0 where the whole region sees a clear gap, close to 1/2
+where the pair is a near tie for the region's weights, and near 1/2 too for a region the
+hyperplane cuts evenly (the thesis' "cut" case). The posterior over regions is eq. 6.5 with these
+likelihoods.
 
 The query score departs from eq. 6.10. With any likelihood, eq. 6.10's expected posterior measure
 left after the query (current, j) is ``m^2 + (1 - m)^2``, ``m = sum_n q_n L_n`` the predicted
@@ -28,10 +29,11 @@ after the answer is not the user's,
 
 (``sum_n q'_n^2`` with ``q'_n = q_n L_n(a) / m_a`` the posterior after answer a, averaged over
 the predicted answers). A pair with ``L_n = 1/2`` for every region leaves it at its value before
-the query, ``1 - sum_n q_n^2``; any pair whose answer some region predicts better lowers it
-(Cauchy-Schwarz), most when the regions that predict "current" and those that predict "j" hold
-equal mass and predict it surely: the even split eq. 6.10 aims at, weighed by how answerable
-the pair is. Minimized over j with the current path kept (Algorithm 5).
+the query, ``1 - sum_n q_n^2``, and so does any pair every region predicts alike; a pair on which
+the regions disagree lowers it (Cauchy-Schwarz: ``sum_a L_n(a)^2 / m_a >= 1`` for every region,
+equal only when ``L_n(a) = m_a``), most when the regions that predict "current" and those that
+predict "j" hold equal mass and predict it surely: the even split eq. 6.10 aims at, weighed by
+how answerable the pair is. Minimized over j with the current path kept (Algorithm 5).
 """
 
 from __future__ import annotations
