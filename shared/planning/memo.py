@@ -170,7 +170,7 @@ class MemoPlanner:
     def __init__(self, inner: Planner, memo: PlanMemo, scope: bytes, *, monotone: bool = False) -> None:
         self.inner, self.memo, self.scope, self.monotone = inner, memo, scope, monotone
 
-    def carried(self, task: Task, w: npt.NDArray[np.float64]) -> PlanResult | None:
+    def carried(self, task: Task, w: npt.NDArray[np.float64], task_key: bytes | None = None) -> PlanResult | None:
         """A remembered optimum of ``task`` that is provably optimal under ``w`` as well.
 
         With ``Phi >= 0`` the cost ``c(Q, w) = t(Q) + phi(Q) . w`` (thesis eq. 4.3; ``t`` may be any
@@ -185,7 +185,8 @@ class MemoPlanner:
         """
         if not self.monotone:
             return None
-        for w0, res in self.memo.recent(task_memo_key(self.scope, task, None)):
+        task_key = task_key if task_key is not None else task_memo_key(self.scope, task, None)
+        for w0, res in self.memo.recent(task_key):
             dw = w - w0
             scale = max(1.0, abs(res.cost))
             if w0.shape == w.shape and float(dw.min(initial=0.0)) >= 0.0 and abs(float(dw @ res.phi)) <= 1e-12 * scale:
@@ -200,6 +201,7 @@ class MemoPlanner:
     def plan_batch(self, tasks: Sequence[Task], weights: npt.NDArray[np.float64]) -> list[list[PlanResult]]:
         wm = np.atleast_2d(np.asarray(weights, dtype=np.float64))
         keys = [[task_memo_key(self.scope, t, w) for t in tasks] for w in wm]
+        task_keys = [task_memo_key(self.scope, t, None) for t in tasks]
         out: list[list[PlanResult | None]] = [
             [self.memo.get(key, t.task_id) for key, t in zip(row, tasks, strict=True)] for row in keys
         ]
@@ -208,7 +210,7 @@ class MemoPlanner:
         for k, row in enumerate(out):
             missing = []
             for j, r in enumerate(row):
-                if r is None and (carried := self.carried(tasks[j], wm[k])) is not None:
+                if r is None and (carried := self.carried(tasks[j], wm[k], task_keys[j])) is not None:
                     self.memo.carried += 1
                     self.memo.put(keys[k][j], carried)
                     row[j] = carried
@@ -223,7 +225,7 @@ class MemoPlanner:
                 for j, res in zip(group, got, strict=True):
                     self.memo.put(keys[k][j], res)
                     if self.monotone:
-                        self.memo.remember(task_memo_key(self.scope, tasks[j], None), wm[k], res)
+                        self.memo.remember(task_keys[j], wm[k], res)
                     found[keys[k][j]] = res
         return [
             [r if r is not None else self._as(found[key], t.task_id) for r, key, t in zip(row, ks, tasks, strict=True)]
