@@ -55,9 +55,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--merr-model",
         choices=MERR_MODELS,
-        default="accuracy",
-        help="peers: MERR's user model, the thesis' constant p_hat (accuracy), the users' Boltzmann beta "
-        "averaged over each region (logistic), or both as two rows",
+        default="logistic",
+        help="peers: MERR's user model, the users' Boltzmann beta averaged over each region (logistic, the "
+        "protocol's: every learner is told the users' model), the thesis' constant p_hat 0.9 (accuracy), or both",
     )
     g.add_argument(
         "--regret-form",
@@ -101,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
     command = (
         f"prefleet experiment peers{files} --trials {args.trials} --betas {args.betas} --iterations "
         f"{args.iterations} --samples {args.samples} --prior {args.prior} --min-accuracy {args.min_accuracy:g} "
-        f"{'' if args.merr_model == 'accuracy' else f'--merr-model {args.merr_model} '}--seed {args.seed}"
+        f"{'' if args.merr_model == 'logistic' else f'--merr-model {args.merr_model} '}--seed {args.seed}"
     )
     finish_report(args.out, report, command, started)
     return 0
@@ -177,6 +177,9 @@ def write_report(
     return report
 
 
+THESIS_MERR = ("merr (p_hat 0.9)", "merr (p_hat 0.9, uniform regions)")
+
+
 def targets(sel: list[PeerRun], strategies: list[str], k: int) -> list[str]:
     """The three targets at beta 5 (or the beta nearest to it), each met or missed."""
     beta = min({r.beta for r in sel}, key=lambda b: abs(b - 5.0))
@@ -194,24 +197,26 @@ def targets(sel: list[PeerRun], strategies: list[str], k: int) -> list[str]:
         lines.append(
             f"- regret within 0.05 of entropy in relative reward: {a:.3f} vs {b:.3f} ({'met' if ok else 'missed'})"
         )
-    if {"merr", "merr (uniform regions)"} <= set(strategies):
-        a, b = mean("merr", "relative_reward"), mean("merr (uniform regions)", "relative_reward")
-        lines.append(
-            f"- (measured, no target) MERR's relative reward, volume vs uniform region prior: {a:.3f} vs {b:.3f}"
-        )
+    for m in ("merr", "merr (p_hat 0.9)"):
+        u = "merr (p_hat 0.9, uniform regions)" if m != "merr" else "merr (uniform regions)"
+        if {m, u} <= set(strategies):
+            lines.append(
+                f"- (measured, no target) {m}'s relative reward, volume vs uniform region prior: "
+                f"{mean(m, 'relative_reward'):.3f} vs {mean(u, 'relative_reward'):.3f}"
+            )
     shares = {s: flips([r for r in sel if r.beta == beta and r.strategy == s]) for s in strategies}
-    if {"merr", "merr (logistic)"} <= set(strategies):
-        lines.append(
-            "- (measured, no target) MERR's user model, constant p_hat vs logistic with the users' beta: coin flips "
-            f"{shares['merr']:.0%} vs {shares['merr (logistic)']:.0%}, alignment {mean('merr', 'alignment'):.3f} vs "
-            f"{mean('merr (logistic)', 'alignment'):.3f}, relative reward {mean('merr', 'relative_reward'):.3f} vs "
-            f"{mean('merr (logistic)', 'relative_reward'):.3f}"
-        )
-    over = [f"{s} {v:.0%}" for s, v in shares.items() if v > 0.10]
+    over = [f"{s} {v:.0%}" for s, v in shares.items() if v > 0.10 and s not in THESIS_MERR]
     lines.append(
-        "- no strategy above 10 % coin-flip queries (P(correct) < 0.55): "
+        "- no strategy of the protocol above 10 % coin-flip queries (P(correct) < 0.55): "
         + ("met" if not over else "missed by " + ", ".join(over))
     )
+    if THESIS_MERR[0] in strategies:
+        told = f" (told the users' beta: merr {shares['merr']:.0%})" if "merr" in shares else ""
+        lines.append(
+            "- (measured, no target) the thesis' constant-accuracy MERR, which the protocol does not run: coin flips "
+            + ", ".join(f"{s} {shares[s]:.0%}" for s in THESIS_MERR if s in shares)
+            + told
+        )
     return lines
 
 
@@ -221,9 +226,9 @@ def guard_text(min_accuracy: float) -> str:
     return (
         f"Answerability guard: every strategy but random drops the pairs whose posterior-predicted accuracy "
         f"E_post[max(P, 1 - P)] is below {min_accuracy:g} (P the Boltzmann likelihood of the answer under its "
-        "posterior; MVR and entropy with their beta, MERR and regret with the beta at which a Boltzmann user is as "
-        "accurate on a random question of the pool as their p_hat) and asks its best pair among the rest (its best "
-        "pair when none is left)."
+        "posterior; MVR, entropy and MERR with the users' beta; regret and MERR with p_hat with the beta at which a "
+        "Boltzmann user is as accurate on a random question of the pool as their p_hat) and asks its best pair among "
+        "the rest (its best pair when none is left)."
     )
 
 
@@ -276,18 +281,20 @@ NOTES = [
     "entropy and random use 100 Metropolis-Hastings samples. regret-incremental starts from 8 prior draws and adds "
     "8 per query (thesis 10.3). MERR and regret-incremental keep the current path (Algorithm 5, eq. 10.1); the "
     "others choose both candidates, as published.",
-    "- MERR (the rows merr and merr (uniform regions)) and regret assume the thesis' constant accuracy (p_hat 0.9 "
-    "and 0.85), not the users' beta: their likelihoods do not see how hard a pair is to answer; only the "
-    "answerability guard (when on) does, with the Boltzmann scale their p_hat implies on the pool (not the users' "
-    "beta).",
-    "- merr (logistic) is MERR told the users' beta, as MVR and entropy are (the users here are Boltzmann with a "
-    "known beta, so this is the same information, not a tuned setting): eq. 6.3 with the pair-dependent accuracy "
-    "eq. 6.2 allows, p^ij = sigma(beta gap_ij(w)) averaged over each region's pool weights, and as query score the "
-    "expected error of the region posterior instead of eq. 6.10's expected posterior measure, which under any "
-    "pair-dependent accuracy is lowest for a near tie (shared/learning/probabilistic/merr_logistic.py). Its guard "
-    "uses the users' beta. Only --merr-model logistic or both adds this row; the other rows keep their random "
-    "streams, so they are the same with or without it.",
-    "- Where MERR misses the coin-flip target: under the constant accuracy of eq. 6.2 every answer is equally "
+    "- MERR (the rows merr and merr (uniform regions)) is told the users' beta, as MVR and entropy are: the users "
+    "here are Boltzmann with a known beta, and the protocol gives every learner the users' model, so this is the "
+    "same information, not a tuned setting. It is eq. 6.3 with the pair-dependent accuracy eq. 6.2 allows, "
+    "p^ij = sigma(beta gap_ij(w)) averaged over each region's pool weights, and as query score the expected error of "
+    "the region posterior instead of eq. 6.10's expected posterior measure, which under any pair-dependent accuracy "
+    "is lowest for a near tie (shared/learning/probabilistic/merr_logistic.py).",
+    "- Regret assumes the thesis' constant accuracy p_hat 0.85, as thesis 7.4 ran it on Driver; its likelihood does "
+    "not see how hard a pair is to answer; only the answerability guard (when on) does, with the Boltzmann scale "
+    "its p_hat implies on the pool.",
+    "- The rows merr (p_hat 0.9) (--merr-model accuracy or both) are the thesis' chapter 6 MERR with its constant "
+    "accuracy p_hat 0.9 (experiment 1), kept for comparison and not part of the protocol: they ignore the users' "
+    "beta that the protocol gives every learner. Every row is seeded by its place in the full list, so each is the "
+    "same whichever --merr-model runs it.",
+    "- Why the constant-accuracy MERR asks coin flips: under the constant accuracy of eq. 6.2 every answer is equally "
     "informative whatever the pair's reward gap, so eq. 6.10 picks the pair that splits the regions' posterior most "
     "evenly, and near the user's optimum that pair is often one the user can hardly tell apart (thesis 6.4 names "
     "this limitation of the model). Such pairs differ by far more than the equivalence tolerance: they are hard for "

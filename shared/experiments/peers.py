@@ -36,35 +36,41 @@ from shared.learning.probabilistic.users import HiddenWeights, SimulatedUser
 
 FloatArray = npt.NDArray[np.float64]
 BETAS = (1.0, 5.0, 20.0)
-MERR_MODELS = ("accuracy", "logistic", "both")
+MERR_MODELS = ("logistic", "accuracy", "both")
 
 
 def peer_strategies(
-    beta: float, form: str, min_accuracy: float = MIN_ACCURACY, merr_model: str = "accuracy"
+    beta: float, form: str, min_accuracy: float = MIN_ACCURACY, merr_model: str = "logistic"
 ) -> list[tuple[str, LearnerConfig]]:
     """The strategies compared, each with its thesis or published settings, knowing the users' beta.
 
-    MERR with ``p_hat = 0.9`` (thesis 6.3, experiment 1) and both region priors; regret with
-    ``p_hat = 0.85`` (thesis 7.4) in ``form``; MVR, entropy and random on their models with ``beta``;
-    all with the answerability guard at ``min_accuracy`` (:mod:`~shared.learning.probabilistic.guard`;
-    random ignores it). ``merr_model`` (:data:`MERR_MODELS`): ``accuracy``, the thesis' constant
-    ``p_hat``; ``logistic``, MERR told the users' ``beta`` like MVR and entropy
-    (:mod:`~shared.learning.probabilistic.merr_logistic`), as ``merr (logistic)``; ``both``. The logistic
-    row comes last and :func:`run_peers` seeds every row by its place in the full list, so no row's
-    random stream depends on the choice.
+    Under the peers' protocol every learner is told the users' model, so MERR (both region priors)
+    uses the users' Boltzmann ``beta`` through the pair-dependent accuracy eq. 6.2 allows
+    (:mod:`~shared.learning.probabilistic.merr_logistic`), as MVR and entropy do. Regret keeps
+    ``p_hat = 0.85`` in ``form``, as thesis 7.4 ran it on *Driver*; random estimates by the logistic
+    posterior. All but random with the answerability guard at ``min_accuracy``
+    (:mod:`~shared.learning.probabilistic.guard`). ``merr_model`` (:data:`MERR_MODELS`): ``logistic``
+    (the protocol's MERR, rows ``merr`` and ``merr (uniform regions)``); ``accuracy``, the thesis'
+    constant ``p_hat = 0.9`` of 6.3 instead (rows ``merr (p_hat 0.9)``, ...), which ignores how hard a
+    pair is to answer; ``both``. :func:`run_peers` seeds every row by its place in the full list, so no
+    row's random stream depends on the choice.
     """
     if merr_model not in MERR_MODELS:
         raise InvalidInput("merr_model", "one of " + ", ".join(MERR_MODELS), merr_model)
     g = min_accuracy
     rows = [
-        ("merr", LearnerConfig("merr", p_hat=0.9, min_accuracy=g)),
-        ("merr (uniform regions)", LearnerConfig("merr", p_hat=0.9, region_prior="uniform", min_accuracy=g)),
+        ("merr (p_hat 0.9)", LearnerConfig("merr", p_hat=0.9, min_accuracy=g)),
+        ("merr (p_hat 0.9, uniform regions)", LearnerConfig("merr", p_hat=0.9, region_prior="uniform", min_accuracy=g)),
         ("regret", LearnerConfig("regret", p_hat=0.85, regret_form=form, min_accuracy=g)),
         ("regret-incremental", LearnerConfig("regret-incremental", p_hat=0.85, regret_form=form, min_accuracy=g)),
         ("mvr", LearnerConfig("mvr", beta_hat=beta, min_accuracy=g)),
         ("entropy", LearnerConfig("entropy", beta_hat=beta, min_accuracy=g)),
         ("random", LearnerConfig("random", beta_hat=beta, model="logistic")),
-        ("merr (logistic)", LearnerConfig("merr", beta_hat=beta, model="logistic", min_accuracy=g)),
+        ("merr", LearnerConfig("merr", beta_hat=beta, model="logistic", min_accuracy=g)),
+        (
+            "merr (uniform regions)",
+            LearnerConfig("merr", beta_hat=beta, model="logistic", region_prior="uniform", min_accuracy=g),
+        ),
     ]
     return [row for row in rows if runs_under(row[1], merr_model)]
 
@@ -95,7 +101,7 @@ def run_peers(
     seed: int = 0,
     progress: Callable[[Iterator[int]], Iterator[int]] | None = None,
     min_accuracy: float = MIN_ACCURACY,
-    merr_model: str = "accuracy",
+    merr_model: str = "logistic",
 ) -> list[PeerRun]:
     """Every strategy of :func:`peer_strategies` at every beta on ``trials`` unit-sphere users."""
     users = HiddenWeights(Prior.named("sphere", source.lower, source.upper))

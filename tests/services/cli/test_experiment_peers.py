@@ -26,7 +26,7 @@ def test_the_report_has_a_section_per_file_with_curves_and_targets(tmp_path: Pat
     assert len(lines) == 1 + 2 * 7 * 2 * 2  # betas x strategies x trials x iterations
 
 
-def test_merr_model_both_adds_the_logistic_row_and_names_it_in_the_command(tmp_path: Path) -> None:
+def test_merr_model_both_adds_the_thesis_constant_accuracy_rows_and_names_it_in_the_command(tmp_path: Path) -> None:
     f, w = public_style_set(40, 3, near_duplicates=2, rng=np.random.default_rng(4), cloud=2000)
     path = tmp_path / "small.npz"
     save_candidates(path, f, w, sense="reward")
@@ -34,5 +34,6 @@ def test_merr_model_both_adds_the_logistic_row_and_names_it_in_the_command(tmp_p
     argv = ["experiment", "peers", "--candidates", str(path), "--trials", "1", "--iterations", "2", "--betas", "5"]
     assert main([*argv, "--samples", "30", "--merr-model", "both", "--out", str(out)]) == 0
     report = (out / "report.md").read_text()
-    assert "| 5 | merr |" in report and "| 5 | merr (logistic) |" in report and "--merr-model both" in report
-    assert "constant p_hat vs logistic with the users' beta: coin flips" in report
+    assert "| 5 | merr |" in report and "| 5 | merr (p_hat 0.9) |" in report and "--merr-model both" in report
+    assert "the thesis' constant-accuracy MERR, which the protocol does not run: coin flips merr (p_hat 0.9)" in report
+    assert "no strategy of the protocol above 10 % coin-flip queries" in report

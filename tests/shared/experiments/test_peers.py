@@ -31,18 +31,22 @@ def test_every_strategy_meets_the_same_unit_sphere_users() -> None:
         assert min(rec.path_error) >= 0 and all(0 <= x <= 1 for x in rec.relative_reward)
 
 
-def test_merr_model_adds_or_swaps_merr_rows_and_leaves_the_other_rows_unchanged() -> None:
-    labels = {m: [label for label, _ in peer_strategies(5.0, "difference", merr_model=m)] for m in ("accuracy", "both")}
-    assert "merr (logistic)" not in labels["accuracy"] and labels["both"] == [*labels["accuracy"], "merr (logistic)"]
-    merrs = [
-        (lb, cfg) for lb, cfg in peer_strategies(5.0, "difference", merr_model="logistic") if cfg.strategy == "merr"
-    ]
-    assert [lb for lb, _ in merrs] == ["merr (logistic)"] and merrs[0][1].beta_hat == 5.0
+def test_the_protocols_merr_is_told_beta_and_the_thesis_constant_accuracy_rows_leave_the_others_unchanged() -> None:
+    rows = {m: dict(peer_strategies(5.0, "difference", merr_model=m)) for m in ("logistic", "accuracy", "both")}
+    told = {lb: cfg for lb, cfg in rows["logistic"].items() if cfg.strategy == "merr"}
+    assert set(told) == {"merr", "merr (uniform regions)"}
+    assert all(cfg.user_model == "logistic" and cfg.beta_hat == 5.0 for cfg in told.values())
+    assert told["merr (uniform regions)"].region_prior == "uniform" and told["merr"].region_prior == "volume"
+    constant = {lb for lb, cfg in rows["accuracy"].items() if cfg.strategy == "merr"}
+    assert constant == {"merr (p_hat 0.9)", "merr (p_hat 0.9, uniform regions)"}
+    assert all(rows["accuracy"][lb].p_hat == 0.9 and rows["accuracy"][lb].user_model != "logistic" for lb in constant)
+    assert set(rows["both"]) == set(rows["logistic"]) | constant
     f, w = public_style_set(60, 3, near_duplicates=4, rng=np.random.default_rng(1), cloud=3000)
     keep = distinct(-f)
     source = CandidateFile(-f[keep], w[keep], -np.ones(3), np.ones(3), "reward", "sphere")
     kw = {"form": "difference", "betas": (5.0,), "trials": 1, "iterations": 2, "samples": 50}
     base = {r.strategy: r.record for r in run_peers("toy", source, **kw)}  # type: ignore[arg-type]
     both = {r.strategy: r.record for r in run_peers("toy", source, merr_model="both", **kw)}  # type: ignore[arg-type]
-    assert set(both) == set(base) | {"merr (logistic)"}
+    assert set(both) == set(base) | {"merr (p_hat 0.9)", "merr (p_hat 0.9, uniform regions)"}
     assert all(both[s] == base[s] for s in base)
+    assert both["merr"] != both["merr (p_hat 0.9)"]  # the two models ask differently
