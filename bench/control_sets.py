@@ -24,7 +24,10 @@ bound them: connections per start ``|B| / |E|`` (the branching factor, which bou
 planner's speed-up up to the ratio of states expanded) and edges of the lattices.
 ``--count`` prints the searches' work (states settled, edges scanned, heap pushes, states
 expanded, primitives generated) instead, from a plain-Python replica of both searches.
-``--site warehouse`` plans on the bundled warehouse instead. k = 17 per start (100 over all six
+``--site warehouse`` plans on the bundled warehouse instead. ``--family unlimited`` builds the
+trajectories without acceleration limits (:data:`FAMILIES`: only no cusp, no reversing and the top
+speed remain), which leaves about 658 of the 672 connections per start, the size of the thesis'
+``B`` ("up to 672"), instead of the 307-403 the experiment's limits leave. k = 17 per start (100 over all six
 starts, the other reading of the thesis' k) is printed for comparison. The last line is the
 median speed-up of the expansion planner at k = 100 per start. Run: ``./dev bench control_sets``.
 """
@@ -46,7 +49,7 @@ from shared.control_sets.mkscs import solve_mkscs
 from shared.control_sets.neighbourhood import Neighbourhood
 from shared.control_sets.spanning import neighbourhood_graph
 from shared.control_sets.style import plan_style, style_planner
-from shared.control_sets.trajectories import TrajectoryLibrary, build_library
+from shared.control_sets.trajectories import Family, TrajectoryLibrary, build_library
 from shared.errors import PlanningError
 from shared.experiments.control_sets import REPEATS, SearchTimer, environments
 from shared.maps.grid import OccupancyGrid
@@ -72,6 +75,12 @@ def scenarios(site: str, extra: int, rng: np.random.Generator) -> list[tuple[Occ
     return out
 
 
+# the trajectory families the bench can plan with; "experiment" is the one of `prefleet experiment control-sets`
+FAMILIES = {
+    "experiment": Family(),
+    "unlimited": Family(max_lon_mps2=1e9, max_lat_mps2=1e9),  # no limit binds: the largest peak is ~360 m/s^2
+}
+
 MEASURES = {
     "expansion": "expansion planner (successors generated and collision-checked per expanded state)",
     "search": "compiled bidirectional search alone on the precomputed lattice",
@@ -91,9 +100,10 @@ def _least_ms(run: Callable[[], object]) -> float:
 
 def plan_ms(
     builder: LatticeBuilder, chosen: np.ndarray, member: np.ndarray, tasks: list[Task], w: np.ndarray
-) -> tuple[dict[str, list[float]], int]:
+) -> tuple[dict[str, list[float]], int, list[float]]:
     """Per measure (:data:`MEASURES`) and task the least CPU milliseconds of REPEATS plans (nan where the
-    goal cannot be reached), and the lattice's edge count. The edge costs of ``w`` (and the expansion
+    goal cannot be reached), the lattice's edge count and each task's optimal cost ``sum_e phi(T_e) . w``
+    on the set (nan where unreachable). The edge costs of ``w`` (and the expansion
     planner's primitive costs and swept points) are computed once, untimed, as for a batch."""
     lat = builder.build(chosen, member)
     planner = style_planner(lat)
@@ -101,6 +111,7 @@ def plan_ms(
     timer = SearchTimer(lat)
     expansion = ExpansionPlanner(builder, chosen, member, w)
     out: dict[str, list[float]] = {m: [] for m in MEASURES}
+    cost: list[float] = []
     nil = np.zeros(0)
     for task in tasks:
         try:
@@ -108,7 +119,9 @@ def plan_ms(
         except PlanningError:
             for values in out.values():
                 values.append(np.nan)
+            cost.append(np.nan)
             continue
+        cost.append(float(costs[edges].sum()))
         src, dst = planner.resolve_start(task), planner.resolve_goal(task)
         if abs(expansion.plan(task.task_id, src, dst).cost - float(costs[edges].sum())) > 1e-9:
             raise AssertionError(f"{task.task_id}: the expansion planner disagrees with the lattice's optimum")
@@ -118,7 +131,7 @@ def plan_ms(
         out["result"].append(
             _least_ms(lambda: planner.plan_states(task.task_id, sources=src, targets=dst, costs=costs, w=nil))  # noqa: B023
         )
-    return out, lat.graph.n_edges
+    return out, lat.graph.n_edges, cost
 
 
 def _ratios(base: list[float], other: list[float]) -> list[float]:
@@ -131,15 +144,16 @@ def _times(
     chosen: np.ndarray,
     member: np.ndarray,
     w: np.ndarray,
-) -> tuple[dict[str, list[float]], int]:
+) -> tuple[dict[str, list[float]], int, list[float]]:
     out: dict[str, list[float]] = {m: [] for m in MEASURES}
-    n_edges = 0
+    n_edges, cost = 0, []
     for b, (_, tasks) in zip(builders, scen, strict=True):
-        ms, edges = plan_ms(b, chosen, member, tasks, w)
+        ms, edges, c = plan_ms(b, chosen, member, tasks, w)
         n_edges += edges
+        cost += c
         for m, values in ms.items():
             out[m] += values
-    return out, n_edges
+    return out, n_edges, cost
 
 
 def search_counts(lat: StyleLattice, costs: np.ndarray, sources: np.ndarray, targets: np.ndarray) -> tuple[int, ...]:
@@ -244,15 +258,21 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=3)
     parser.add_argument("--extra-tasks", type=int, default=7, help="random tasks added per environment")
     parser.add_argument("--site", choices=("thesis", "warehouse"), default="thesis")
+    parser.add_argument("--family", choices=tuple(FAMILIES), default="experiment", help="trajectory family (FAMILIES)")
     parser.add_argument("--milp-seconds", type=float, default=10.0)
     parser.add_argument("--count", action="store_true", help="count the searches' work instead of timing them")
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
-    library = build_library(Neighbourhood(step_m=1.0))
+    family = FAMILIES[args.family]
+    library = build_library(Neighbourhood(step_m=1.0), family)
     scen = scenarios(args.site, args.extra_tasks, rng)
     builders = [LatticeBuilder(grid, library) for grid, _ in scen]
     n_tasks = sum(len(t) for _, t in scen)
     print(f"{args.site}: {n_tasks} tasks in {len(scen)} environments; {len(DRIVERS)} users; k = 25, 50, 100")
+    print(
+        f"family {args.family}: max |a_lon| {family.max_lon_mps2:g}, max |a_lat| {family.max_lat_mps2:g} m/s^2; "
+        f"{int(library.feasible.any(axis=1).sum())} of {library.connections.count} connections feasible"
+    )
     if args.count:
         count_work(library, builders, scen, args.milp_seconds)
         return
@@ -263,12 +283,14 @@ def main() -> None:
     speedups: dict[tuple[str, int], list[float]] = {(m, k): [] for m in MEASURES for k in ks}
     branching: dict[int, list[float]] = {k: [] for k in ks}
     edge_ratio: dict[int, list[float]] = {k: [] for k in ks}
+    t_error: dict[int, list[float]] = {k: [] for k in ks}  # per task: cost on E_k / cost on B (eq. 3.1)
+    box_tau: dict[int, list[float]] = {k: [] for k in ks}  # the set's t-error over the neighbourhood box
     for user in DRIVERS:
         w = np.asarray(user.weights)
         graph = neighbourhood_graph(library, w)
         full = np.isfinite(graph.cost)
         per_start = full.reshape(graph.n_starts, -1).sum(axis=1)
-        base, base_edges = _times(builders, scen, full, graph.member, w)
+        base, base_edges, base_cost = _times(builders, scen, full, graph.member, w)
         upper = None
         line = [
             f"{user.name}: B {int(full.sum())} connections ({int(per_start.min())}-{int(per_start.max())} per start), "
@@ -277,7 +299,9 @@ def main() -> None:
         for k in ks:
             sol = solve_mkscs(graph, k, time_limit_s=args.milp_seconds, max_variables=60_000, upper=upper)
             upper = sol.greedy_threshold
-            ms, edges = _times(builders, scen, sol.chosen, graph.member, w)
+            ms, edges, cost = _times(builders, scen, sol.chosen, graph.member, w)
+            t_error[k] += _ratios(cost, base_cost)
+            box_tau[k].append(sol.t_error)
             for m in MEASURES:
                 speedups[m, k] += _ratios(base[m], ms[m])
             chosen_per_start = sol.chosen.reshape(graph.n_starts, -1).sum(axis=1)
@@ -295,7 +319,9 @@ def main() -> None:
         print(
             f"k = {k} per start{note}: median speed-up over {len(speedups['plan', k])} plans: {parts}; "
             f"|B| / |E| per start {statistics.mean(branching[k]):.1f}, "
-            f"edges B / E {1 / statistics.mean(edge_ratio[k]):.1f}"
+            f"edges B / E {1 / statistics.mean(edge_ratio[k]):.1f}; t-error on the tasks: median "
+            f"{statistics.median(t_error[k]):.3f}, mean {statistics.mean(t_error[k]):.3f}, max {max(t_error[k]):.3f}"
+            f" (over the box: {', '.join(f'{t:.2f}' for t in box_tau[k])})"
         )
     print(
         f"speed-up at k = 100 (expansion planner): {statistics.median(speedups['expansion', 100]):.1f}x "
