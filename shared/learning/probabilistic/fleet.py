@@ -26,6 +26,7 @@ import numpy.typing as npt
 from shared.learning.probabilistic.candidates import Pool, feature_keys
 from shared.learning.probabilistic.learners import Learner, LearnerConfig
 from shared.learning.probabilistic.merr import region_weight
+from shared.learning.probabilistic.priors import Prior
 from shared.learning.session import Candidate, Query, SessionState, prior_upper
 from shared.planning.protocol import Planner
 from shared.planning.task import PlanResult
@@ -138,7 +139,9 @@ class FleetProbabilistic:
 
     def _learner(self, state: SessionState, answers: int | None = None) -> Learner:
         cfg = state.config
-        learner = Learner(self._config(state), np.random.default_rng([cfg.seed, 7, state.answers]))
+        learner = Learner(
+            self._config(state), np.random.default_rng([cfg.seed, 7, state.answers]), Prior.site(*self._box(state))
+        )
         for it, _, a, b, choice in state.evidence():
             if answers is not None and it > answers:
                 break

@@ -47,6 +47,7 @@ from shared.errors import InvalidInput
 from shared.learning.probabilistic import baselines, guard, merr, merr_logistic, regret
 from shared.learning.probabilistic.candidates import Pool
 from shared.learning.probabilistic.posterior import check_accuracy, metropolis, model_loglik, normalized
+from shared.learning.probabilistic.priors import Prior
 from shared.planning.accuracy import ERROR_FORMS
 
 FloatArray = npt.NDArray[np.float64]
@@ -111,8 +112,9 @@ class LearnerConfig:
 class Learner:
     """One simulated or live learning run: answers are rows ``h = phi(preferred) - phi(other)``."""
 
-    def __init__(self, config: LearnerConfig, rng: np.random.Generator) -> None:
+    def __init__(self, config: LearnerConfig, rng: np.random.Generator, sampler: Prior | None = None) -> None:
         self.config, self.rng = config, rng
+        self.sampler = sampler  # the prior the posterior samples are drawn under; None: the pool's
         self.h = np.zeros((0, 0))
         self._chains: FloatArray | None = None
         self._chains_at = -1
@@ -138,16 +140,16 @@ class Learner:
         return normalized(self._loglik(pool.dim, pool.weights))
 
     def samples(self, pool: Pool) -> FloatArray:
-        """Posterior samples under the assumed model (one per chain), updated once per answer."""
+        """Posterior samples under the assumed model (one per chain), updated once per answer, drawn
+        under ``sampler`` (the pool's prior when None)."""
         cfg = self.config
+        prior = self.sampler or pool.prior
         if self._chains is None:
-            self._chains = pool.prior.sample(cfg.posterior_samples, self.rng)
+            self._chains = prior.sample(cfg.posterior_samples, self.rng)
             self._chains_at = -1
         if self._chains_at != self.answers:
             steps = cfg.mh_steps * (3 if self._chains_at < 0 else 1)
-            self._chains = metropolis(
-                lambda w: self._loglik(pool.dim, w), pool.prior, self._chains, self.rng, steps=steps
-            )
+            self._chains = metropolis(lambda w: self._loglik(pool.dim, w), prior, self._chains, self.rng, steps=steps)
             self._chains_at = self.answers
         return self._chains
 

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from shared.errors import InvalidInput
+from shared.learning.probabilistic.posterior import metropolis
 from shared.learning.probabilistic.priors import Prior
 
 
@@ -40,3 +41,19 @@ def test_projections_and_the_first_weight() -> None:
     assert box.start(rng).tolist() == [2.0, 3.0] and sphere.inside(sphere.start(rng)[None, :]).all()
     steps = sphere.propose(sphere.sample(100, rng), 0.15, rng)
     assert sphere.inside(steps).all()
+
+
+def test_a_site_prior_draws_penalties_log_uniform_and_its_chains_keep_that_prior() -> None:
+    rng = np.random.default_rng(3)
+    site = Prior.site(np.array([0.0, -1.0, 1.0]), np.array([100.0, 0.0, 1.0]))  # penalty, lane reward, time
+    w = site.sample(6000, rng)
+    assert site.inside(w).all() and (w[:, 2] == 1.0).all()
+    logs = np.log10(w[:, 0])
+    assert logs.min() >= -1.0 - 1e-9 and logs.max() <= 2.0  # three decades below the bound
+    assert np.quantile(logs, [0.25, 0.5, 0.75]) == pytest.approx([-0.25, 0.5, 1.25], abs=0.08)
+    assert w[:, 1].mean() == pytest.approx(-0.5, abs=0.03)  # the reward stays uniform
+    assert not site.inside(np.array([[0.05, -0.5, 1.0]])).any()  # below the floor
+    chains = metropolis(lambda x: np.zeros(x.shape[0]), site, site.sample(3000, rng), rng, steps=40)
+    assert site.inside(chains).all()  # no likelihood: the walk in log w keeps the log-uniform prior
+    assert np.quantile(np.log10(chains[:, 0]), [0.25, 0.5, 0.75]) == pytest.approx([-0.25, 0.5, 1.25], abs=0.12)
+    assert site.project(np.array([0.0, -2.0, 1.0])).tolist() == [0.1, -1.0, 1.0]
