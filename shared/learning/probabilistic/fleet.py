@@ -8,7 +8,11 @@ of the session (:func:`~shared.learning.session.prior_upper`). The draws are sca
 penalties log-uniform over three decades below the cap (a uniform draw would put nearly every
 penalty far above what breaking a rule saves, so no candidate would break one), rewards uniform,
 and for every rule on the task's corridor (broken by its fastest path) one weight that makes
-that rule alone soft, so that each such rule appears in some candidate. All pools are built
+that rule alone soft, so that each such rule appears in some candidate. The sampled posteriors
+(MVR, information gain) draw under the same distribution (the ``site`` prior of
+:mod:`.priors`): uniform on ``[0, cap]`` a penalty would almost surely exceed what breaking its
+rule saves, every pair breaking a rule would look foregone, and those strategies would ask only
+about lanes. All pools are built
 when the session starts. Every answer, on any task, is one observation
 for the shared weights; "about the same" teaches these models nothing. Tasks take turns; the
 query always keeps the task's current best path (the robot drives it meanwhile), and the
