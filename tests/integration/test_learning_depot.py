@@ -8,10 +8,12 @@ never errs (so answers count at once: nothing to confirm). Within 20 answers, ev
 accepted specification must make the tasks cheaper for the operator than the initial paths, which
 obey every rule, by at least 5 % and by 8 % on average over the strategies; and it must narrow the
 interval (or posterior) of rules on the tasks' corridors (the penalties the tasks' fastest paths
-break): at least half of them for the strategies whose posterior lives on the candidate pool
-(MERR, regret), at least one for the others. On the depot every alternative path also changes
-which of its 39 two-way roads it follows, so most answers bound a sum of weights rather than one
-weight; a feasible-set interval or a sampled marginal narrows only for rules an answer isolates.
+break): at least half of them for the strategies with a posterior (MERR, regret, MVR, information
+gain; the sampled ones draw penalties log-uniform under the site prior, as the pools are drawn),
+at least one for the deterministic strategy and the random baseline. On the depot every
+alternative path also changes which of its 39 two-way roads it follows, and a lane's reward can
+make a detour along it nearly free, so an answer that keeps a rule rarely bounds its penalty in
+the feasible set; random weights break several rules at once and bound only their sum.
 """
 
 from __future__ import annotations
@@ -56,7 +58,7 @@ def cost(path: dict[str, Any], w: np.ndarray) -> float:
 
 
 GAINS: dict[str, float] = {}
-POOL_POSTERIORS = ("merr", "regret", "regret-incremental")
+POSTERIORS = ("merr", "regret", "regret-incremental", "mvr", "entropy")
 
 
 @pytest.mark.parametrize("strategy", RULE_LEARNERS)  # corrections: tests/integration/test_unified_sessions.py
@@ -112,7 +114,7 @@ def test_every_strategy_learns_the_corridors_rules_and_the_accepted_paths_are_ch
     initial, accepted = plan([k["initial"] for k in table]), plan(after["weights"])
     gain = float(np.mean([1 - cost(x, w) / cost(y, w) for x, y in zip(accepted, initial, strict=True)]))
     GAINS[strategy] = gain
-    assert share >= (0.5 if strategy in POOL_POSTERIORS else 1 / len(corridor)), (strategy, sorted(corridor - learned))
+    assert share >= (0.5 if strategy in POSTERIORS else 1 / len(corridor)), (strategy, sorted(corridor - learned))
     assert gain >= 0.05, (strategy, gain)
 
 
