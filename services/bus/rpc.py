@@ -7,12 +7,23 @@ their own (``read_threads``), so that a read never waits behind long writes. Eve
 an error reply (``reply_err``, the error envelope of :mod:`shared.contracts.base`) and the
 server keeps serving. :func:`call` sends one typed request and waits at most ``timeout``
 seconds; an error reply is raised again as the error the server raised.
+
+Queued requests are served oldest first, and a request made while serving another is as old as
+that one: its query carries the time its origin arrived (an attachment, :func:`origin`). A
+learner answer that needs three rounds of plans on the planner workers thus gets its second and
+third rounds ahead of the first rounds of answers that came after it, so answers finish about
+in the order they came, instead of each round queueing behind all newer work (the answers
+needing more rounds would otherwise wait several times as long as the others).
 """
 
 from __future__ import annotations
 
+import contextvars
+import itertools
 import logging
+import math
 import queue
+import struct
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -29,6 +40,32 @@ from shared.contracts.ops import Op, Rep, Req
 from shared.errors import InvalidInput, Unavailable
 
 log = logging.getLogger(__name__)
+
+_ORIGIN: contextvars.ContextVar[float | None] = contextvars.ContextVar("prefleet_rpc_origin", default=None)
+ORIGIN_SLACK_S = 60.0
+"""An origin time older than this (another host's clock far behind) counts as this old, so a
+skewed clock can put its requests first but never keep other requests waiting indefinitely."""
+
+
+def origin() -> float | None:
+    """When the request this thread is serving arrived (wall-clock seconds), None outside one."""
+    return _ORIGIN.get()
+
+
+def _attachment(since: float | None) -> bytes | None:
+    return None if since is None else struct.pack("<d", since)
+
+
+def _since(query: zenoh.Query, now: float) -> float:
+    """The origin time a query carries (its arrival if none or garbled), at most the slack old."""
+    raw = query.attachment
+    if raw is not None:
+        data = raw.to_bytes()
+        if len(data) == 8:
+            t = float(struct.unpack("<d", data)[0])
+            if math.isfinite(t):
+                return min(now, max(now - ORIGIN_SLACK_S, t))
+    return now
 
 
 @dataclass(frozen=True)
@@ -77,8 +114,11 @@ def key_of(site: str, op: Op[Any, Any], worker: str | None = None, subject: str 
     return keys.planner(site, worker, op.name)
 
 
+_Item = tuple[float, int, "Route[Any, Any] | None", "zenoh.Query | None"]
+
+
 class Server:
-    """Serve ``routes`` with ``threads`` worker threads."""
+    """Serve ``routes`` with ``threads`` worker threads, the oldest queued request first."""
 
     def __init__(
         self,
@@ -93,8 +133,9 @@ class Server:
         self._session = session
         self._routes = {r.key: r for r in routes}
         self._name = name
-        self._queue: queue.Queue[tuple[Route[Any, Any], zenoh.Query] | None] = queue.Queue()
-        self._reads = queue.Queue() if read_threads > 0 else self._queue
+        self._queue: queue.PriorityQueue[_Item] = queue.PriorityQueue()
+        self._reads: queue.PriorityQueue[_Item] = queue.PriorityQueue() if read_threads > 0 else self._queue
+        self._seq = itertools.count()  # ties (same origin) in arrival order
         lanes = [(self._queue, f"{name}-{i}") for i in range(threads)]
         lanes += [(self._reads, f"{name}-read-{i}") for i in range(read_threads)]
         self._threads = [threading.Thread(target=self._work, args=(q,), name=n, daemon=True) for q, n in lanes]
@@ -117,7 +158,7 @@ class Server:
             q.undeclare()  # type: ignore[no-untyped-call]
         self._queryables.clear()
         for t in self._threads:
-            (self._reads if "-read-" in t.name else self._queue).put(None)
+            (self._reads if "-read-" in t.name else self._queue).put((float("inf"), next(self._seq), None, None))
         for t in self._threads:
             t.join(timeout=5)
 
@@ -125,19 +166,18 @@ class Server:
         lane = self._queue if r.op.writes else self._reads
 
         def on_query(query: zenoh.Query) -> None:
-            lane.put((r, query))
+            lane.put((_since(query, time.time()), next(self._seq), r, query))
             if self._metrics is not None:
                 self._metrics.set_queue_depth(self.queue_depth)
 
         return on_query
 
-    def _work(self, lane: queue.Queue[tuple[Route[Any, Any], zenoh.Query] | None]) -> None:
+    def _work(self, lane: queue.PriorityQueue[_Item]) -> None:
         while True:
-            item = lane.get()
-            if item is None:
+            since, _, r, query = lane.get()
+            if r is None or query is None:
                 return
-            r, query = item
-            del item  # the query's final reply goes out when its last reference is dropped
+            _ORIGIN.set(since)  # calls made while serving it carry its origin
             started = time.perf_counter()
             outcome = "ok"
             try:
@@ -152,16 +192,26 @@ class Server:
                 except Exception:  # the querier is gone; nothing left to tell it
                     log.warning("%s: could not send the error reply for %s", self._name, r.op.name)
             finally:
-                del query
+                del query  # the query's final reply goes out when its last reference is dropped
+                _ORIGIN.set(None)
                 if self._metrics is not None:
                     self._metrics.observe(r.op.name, outcome, time.perf_counter() - started)
                     self._metrics.set_queue_depth(self.queue_depth)
 
 
 def call_raw(
-    session: zenoh.Session, key: str, payload: bytes, *, timeout: float, cancel: zenoh.CancellationToken | None = None
+    session: zenoh.Session,
+    key: str,
+    payload: bytes,
+    *,
+    timeout: float,
+    cancel: zenoh.CancellationToken | None = None,
+    since: float | None = None,
 ) -> bytes:
-    """One request; the first reply's payload (OK or error), :class:`Unavailable` if none comes."""
+    """One request; the first reply's payload (OK or error), :class:`Unavailable` if none comes.
+
+    ``since``: the origin time the request carries (default: that of the request this thread
+    serves, :func:`origin`; none outside one, and the server takes its arrival)."""
     replies: queue.Queue[zenoh.Reply | None] = queue.Queue()
     session.get(
         key,
@@ -169,6 +219,7 @@ def call_raw(
         payload=payload,
         timeout=timeout,
         cancellation_token=cancel,
+        attachment=_attachment(since if since is not None else origin()),
     )
     deadline = time.monotonic() + timeout + 1.0
     while True:
@@ -192,9 +243,10 @@ def call(
     *,
     timeout: float,
     cancel: zenoh.CancellationToken | None = None,
+    since: float | None = None,
 ) -> Rep:
     """A typed request to ``key``; an error reply raises the error the server raised."""
-    return decode(call_raw(session, key, encode(request), timeout=timeout, cancel=cancel), op.reply)
+    return decode(call_raw(session, key, encode(request), timeout=timeout, cancel=cancel, since=since), op.reply)
 
 
 def author_of(named: str, caller: str) -> str:

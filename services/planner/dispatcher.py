@@ -22,7 +22,7 @@ import numpy.typing as npt
 import zenoh
 from prometheus_client import CollectorRegistry, Counter, Gauge
 
-from services.bus.rpc import call_raw
+from services.bus.rpc import call_raw, origin
 from shared import keys
 from shared.contracts import ops
 from shared.contracts import planner as pl
@@ -140,21 +140,30 @@ class WorkerPool:
                 self._tokens[worker].discard(token)
 
     def call(
-        self, op: Op[Req, Rep], request: Req, *, timeout_s: float | None = None, attempts: int | None = None
+        self,
+        op: Op[Req, Rep],
+        request: Req,
+        *,
+        timeout_s: float | None = None,
+        attempts: int | None = None,
+        since: float | None = None,
     ) -> Rep:
         """One request to the least-loaded worker, re-sent to another when its worker dies or stalls.
 
         Errors a worker *answers* (bad input, unreachable goals) are raised, not retried.
         ``timeout_s`` and ``attempts`` default to the pool's (a long job passes its own).
+        ``since``: when the request's origin arrived (workers serve the oldest first); default
+        that of the request this thread serves (:func:`~services.bus.rpc.origin`).
         """
         payload = encode(request)
+        since = since if since is not None else origin()
         tried: set[str] = set()
         for attempt in range(self.attempts if attempts is None else attempts):
             worker, token = self._acquire(tried)
             try:
                 key = keys.planner(self._site, worker, op.name)
                 wait = self.timeout_s if timeout_s is None else timeout_s
-                reply = call_raw(self._session, key, payload, timeout=wait, cancel=token)
+                reply = call_raw(self._session, key, payload, timeout=wait, cancel=token, since=since)
             except Unavailable:
                 tried.add(worker)
                 self.resent += 1
@@ -176,7 +185,8 @@ class WorkerPool:
         return PoolPlanner(self, ref)
 
     def map_chunks(self, requests: Sequence[pl.PlanBatch]) -> list[pl.PlanBatchReply]:
-        return list(self._executor.map(lambda r: self.call(ops.PLAN, r), requests))
+        since = origin()  # the pool's threads serve no request: the chunks carry the caller's origin
+        return list(self._executor.map(lambda r: self.call(ops.PLAN, r, since=since), requests))
 
 
 class PoolPlanner:
