@@ -7,9 +7,14 @@ Brings up the whole fleet on loopback as a user does (``prefleet up``), then:
   weights); times each answer from its ``POST`` to its reply (which carries the next query), and
   counts errors. Meanwhile a reader polls ``GET /sessions/{id}/query`` round-robin: a read must
   not wait behind other sessions' answers. The baseline, measured first in the same run, is one
-  session answered alone; the ratio printed is p99 under load over that p50. Also printed: the
-  CPU seconds each fleet process used per answer (from /proc: less sensitive than wall-clock
-  times to other work on the machine).
+  session answered alone; the ratio printed is p99 under load over that p50. The headline is
+  every answer; printed beside it, the answers sent while other sessions were still being
+  created (all 40 start at once, and a creation costs about two answers) and those sent after
+  the last creation's reply. Also printed: the CPU seconds each fleet process used per answer
+  (from /proc: less sensitive than wall-clock times to other work on the machine), those of the
+  bench's own simulated operators (they share the cores), and the mean latency Little's law
+  gives for the throughput (sessions / answers per second: a closed loop of operators who
+  answer at once, so no scheduling can make the mean answer faster than that).
 * **fan-out**: ``--robots`` (1,000) robots assigned to warehouse tasks (``PUT
   /fleet/assignments``), one Zenoh subscriber each (the bench's own session, logged in as the
   bus administrator); then one new spec version is written. Each robot's delay is from the
@@ -60,10 +65,24 @@ def show(label: str, seconds: list[float], extra: str = "") -> None:
     print(f"  {label:44s} n {len(ms):5d}  p50 {pct(ms, 50):8.1f} ms  p99 {pct(ms, 99):8.1f} ms{extra}")
 
 
-def operator(url: str, body: dict[str, Any], seed: int, times: list[float], errors: list[str]) -> str | None:
+class Timings:
+    """What the operators measured: each answer's latency and when it was sent, each creation's
+    latency and when its reply came (``time.perf_counter`` seconds)."""
+
+    def __init__(self) -> None:
+        self.answers: list[float] = []
+        self.sent: list[float] = []
+        self.creations: list[float] = []
+        self.created: list[float] = []
+
+
+def operator(url: str, body: dict[str, Any], seed: int, times: Timings, errors: list[str]) -> str | None:
     """Create one session and answer it to its end as fast as possible; the session id."""
     with httpx.Client(base_url=url, timeout=120) as http:
+        started = time.perf_counter()
         r = http.post("/sessions", json=body, headers=OPERATOR)
+        times.created.append(time.perf_counter())
+        times.creations.append(times.created[-1] - started)
         if r.status_code != 201:
             errors.append(f"create {r.status_code}")
             return None
@@ -83,7 +102,8 @@ def operator(url: str, body: dict[str, Any], seed: int, times: list[float], erro
             except httpx.HTTPError as exc:
                 errors.append(type(exc).__name__)
                 return str(view["session_id"])
-            times.append(time.perf_counter() - started)
+            times.answers.append(time.perf_counter() - started)
+            times.sent.append(started)
             if r.status_code != 200:
                 errors.append(f"answer {r.status_code}")
                 return str(view["session_id"])
@@ -101,12 +121,13 @@ def answers(up: Fleet, n_sessions: int, budget: int, seed: int) -> None:
     def body(k: int) -> dict[str, Any]:
         return {"spec_id": "warehouse", "tasks": tasks_between(pois, 5, rng), "budget": budget, "seed": seed + k}
 
-    alone: list[float] = []
+    solo = Timings()
     errors: list[str] = []
-    operator(url, body(0), seed, alone, errors)
+    operator(url, body(0), seed, solo, errors)
+    alone = solo.answers
     print(f"answer POST -> reply with the next query (deterministic, warehouse, budget {budget}):")
     show("1 session alone (baseline)", alone)
-    times: list[float] = []
+    log = Timings()
     reads: list[float] = []
     ids: list[str] = []
     done = threading.Event()
@@ -128,11 +149,12 @@ def answers(up: Fleet, n_sessions: int, budget: int, seed: int) -> None:
 
     bodies = [body(k) for k in range(1, n_sessions + 1)]
     threads = [
-        threading.Thread(target=lambda b=b, k=k: ids.append(operator(url, b, seed + k, times, errors) or ""))
+        threading.Thread(target=lambda b=b, k=k: ids.append(operator(url, b, seed + k, log, errors) or ""))
         for k, b in enumerate(bodies, 1)
     ]
     polling = threading.Thread(target=reader)
     cpu_before = up.cpu_seconds()
+    own_before = time.process_time()
     started = time.perf_counter()
     polling.start()
     for t in threads:
@@ -142,17 +164,28 @@ def answers(up: Fleet, n_sessions: int, budget: int, seed: int) -> None:
     done.set()
     polling.join()
     wall = time.perf_counter() - started
+    own = time.process_time() - own_before
     cpu = {k: v - cpu_before.get(k, 0.0) for k, v in up.cpu_seconds().items()}
+    times = log.answers
     p99 = pct(times, 99)
     show(f"{n_sessions} sessions at once", times, f"  (target p99 <= 1000 ms) errors {len(errors)}")
+    last = max(log.created, default=started)
+    during = [t for t, at in zip(times, log.sent, strict=True) if at < last]
+    show(f"  sent during the creations (first {last - started:.1f} s)", during)
+    show("  sent after the last creation's reply", [t for t, at in zip(times, log.sent, strict=True) if at >= last])
+    show(f"{n_sessions} creations: POST /sessions -> reply", log.creations)
     show("GET /sessions/{id}/query meanwhile", reads)
-    print(f"  {len(times)} answers in {wall:.1f} s ({len(times) / wall:.1f} answers/s)")
+    rate = len(times) / wall
+    print(f"  {len(times)} answers in {wall:.1f} s ({rate:.1f} answers/s); by Little's law", end=" ")
+    print(f"{n_sessions} operators who answer at once wait about {n_sessions / rate:.2f} s", end=" ")
+    print(f"for each (measured mean {statistics.fmean(times):.2f} s)")
     if errors:
         print("  errors: " + ", ".join(sorted(set(errors))))
     print(f"  p99 under load / p50 alone: {p99 / statistics.median(alone):.1f}x")
     per = ", ".join(f"{k} {1000 * v / len(times):.1f}" for k, v in sorted(cpu.items()) if v >= 0.005)
     print(f"  CPU per answer (ms, from /proc; sessions' creation included): {per};", end=" ")
     print(f"fleet {1000 * sum(cpu.values()) / len(times):.1f} (load average {os.getloadavg()[0]:.1f})")
+    print(f"  the bench's {n_sessions} simulated operators and reader: {1000 * own / len(times):.1f} ms CPU per answer")
 
 
 def fan_out(up: Fleet, n_robots: int, seed: int) -> None:
