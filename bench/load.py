@@ -9,12 +9,13 @@ Brings up the whole fleet on loopback as a user does (``prefleet up``), then:
   not wait behind other sessions' answers. The baseline, measured first in the same run, is one
   session answered alone; the ratio printed is p99 under load over that p50. The headline is
   every answer; printed beside it, the answers sent while other sessions were still being
-  created (all 40 start at once, and a creation costs about two answers) and those sent after
-  the last creation's reply. Also printed: the CPU seconds each fleet process used per answer
-  (from /proc: less sensitive than wall-clock times to other work on the machine), those of the
-  bench's own simulated operators (they share the cores), and the mean latency Little's law
-  gives for the throughput (sessions / answers per second: a closed loop of operators who
-  answer at once, so no scheduling can make the mean answer faster than that).
+  created (all 40 start at once, and a creation plans about six times as many paths as an
+  answer) and those sent after the last creation's reply. Also printed: the CPU seconds each
+  fleet process used per answer (from /proc: less sensitive than wall-clock times to other work
+  on the machine) and those of the bench's own simulated operators (they share the cores), both
+  again from the last creation's reply on; and the mean latency Little's law gives for the
+  throughput (sessions / answers per second: a closed loop of operators who answer at once, so
+  no scheduling can make the mean answer faster than that).
 * **fan-out**: ``--robots`` (1,000) robots assigned to warehouse tasks (``PUT
   /fleet/assignments``), one Zenoh subscriber each (the bench's own session, logged in as the
   bus administrator); then one new spec version is written. Each robot's delay is from the
@@ -30,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import ssl
 import statistics
 import tempfile
 import threading
@@ -48,6 +50,9 @@ from shared.contracts.base import decode
 from shared.contracts.events import RobotNotice, RobotPathMsg
 
 SITE = "default"
+TLS = ssl.create_default_context()
+"""One context for every client: httpx makes one per client otherwise, about 35 ms of CPU each,
+which 40 operators would spend on the fleet's cores while their sessions are created."""
 
 
 def admin_bus(fleet: Fleet) -> zenoh.Session:
@@ -69,20 +74,24 @@ class Timings:
     """What the operators measured: each answer's latency and when it was sent, each creation's
     latency and when its reply came (``time.perf_counter`` seconds)."""
 
-    def __init__(self) -> None:
+    def __init__(self, sessions: int = 1) -> None:
         self.answers: list[float] = []
         self.sent: list[float] = []
         self.creations: list[float] = []
         self.created: list[float] = []
+        self.sessions = sessions
+        self.all_created = threading.Event()  # every session's creation has replied
 
 
 def operator(url: str, body: dict[str, Any], seed: int, times: Timings, errors: list[str]) -> str | None:
     """Create one session and answer it to its end as fast as possible; the session id."""
-    with httpx.Client(base_url=url, timeout=120) as http:
+    with httpx.Client(base_url=url, timeout=120, verify=TLS) as http:
         started = time.perf_counter()
         r = http.post("/sessions", json=body, headers=OPERATOR)
         times.created.append(time.perf_counter())
         times.creations.append(times.created[-1] - started)
+        if len(times.created) >= times.sessions:
+            times.all_created.set()
         if r.status_code != 201:
             errors.append(f"create {r.status_code}")
             return None
@@ -113,7 +122,7 @@ def operator(url: str, body: dict[str, Any], seed: int, times: Timings, errors: 
 
 def answers(up: Fleet, n_sessions: int, budget: int, seed: int) -> None:
     url = f"http://127.0.0.1:{up.http_port}"
-    http = httpx.Client(base_url=url, timeout=120)
+    http = httpx.Client(base_url=url, timeout=120, verify=TLS)
     spec = ok(http.get("/specs/warehouse", headers=OPERATOR))
     pois = ok(http.get(f"/maps/{spec['map_hash']}", headers=OPERATOR))["points_of_interest"]
     rng = np.random.default_rng(seed)
@@ -127,7 +136,7 @@ def answers(up: Fleet, n_sessions: int, budget: int, seed: int) -> None:
     alone = solo.answers
     print(f"answer POST -> reply with the next query (deterministic, warehouse, budget {budget}):")
     show("1 session alone (baseline)", alone)
-    log = Timings()
+    log = Timings(n_sessions)
     reads: list[float] = []
     ids: list[str] = []
     done = threading.Event()
@@ -153,6 +162,14 @@ def answers(up: Fleet, n_sessions: int, budget: int, seed: int) -> None:
         for k, b in enumerate(bodies, 1)
     ]
     polling = threading.Thread(target=reader)
+    steady: list[Any] = []  # answers, fleet CPU and the bench's CPU when the last creation replied
+
+    def after_creations() -> None:
+        if log.all_created.wait(600):
+            steady.extend([len(log.answers), up.cpu_seconds(), time.process_time()])
+
+    watcher = threading.Thread(target=after_creations, daemon=True)
+    watcher.start()
     cpu_before = up.cpu_seconds()
     own_before = time.process_time()
     started = time.perf_counter()
@@ -164,8 +181,11 @@ def answers(up: Fleet, n_sessions: int, budget: int, seed: int) -> None:
     done.set()
     polling.join()
     wall = time.perf_counter() - started
-    own = time.process_time() - own_before
-    cpu = {k: v - cpu_before.get(k, 0.0) for k, v in up.cpu_seconds().items()}
+    own_after = time.process_time()
+    own = own_after - own_before
+    cpu_after = up.cpu_seconds()
+    cpu = {k: v - cpu_before.get(k, 0.0) for k, v in cpu_after.items()}
+    watcher.join(1.0)
     times = log.answers
     p99 = pct(times, 99)
     show(f"{n_sessions} sessions at once", times, f"  (target p99 <= 1000 ms) errors {len(errors)}")
@@ -186,6 +206,12 @@ def answers(up: Fleet, n_sessions: int, budget: int, seed: int) -> None:
     print(f"  CPU per answer (ms, from /proc; sessions' creation included): {per};", end=" ")
     print(f"fleet {1000 * sum(cpu.values()) / len(times):.1f} (load average {os.getloadavg()[0]:.1f})")
     print(f"  the bench's {n_sessions} simulated operators and reader: {1000 * own / len(times):.1f} ms CPU per answer")
+    if steady and len(times) > steady[0]:
+        n_after = len(times) - steady[0]
+        fleet = sum(v - steady[1].get(k, 0.0) for k, v in cpu_after.items())
+        print(f"  after the last creation's reply ({n_after} answers):", end=" ")
+        print(f"fleet {1000 * fleet / n_after:.1f} ms CPU per answer,", end=" ")
+        print(f"the bench's operators {1000 * (own_after - steady[2]) / n_after:.1f}")
 
 
 def fan_out(up: Fleet, n_robots: int, seed: int) -> None:
