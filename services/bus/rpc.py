@@ -8,14 +8,12 @@ an error reply (``reply_err``, the error envelope of :mod:`shared.contracts.base
 server keeps serving. :func:`call` sends one typed request and waits at most ``timeout``
 seconds; an error reply is raised again as the error the server raised.
 
-Queued requests are served oldest first, and a request made while serving another counts from
-when that one arrived: its query carries that origin time (an attachment, :func:`origin`), at
-most :data:`HEAD_START_S` before its own arrival. A learner answer that needs three rounds of
-plans on the planner workers thus gets its second and third rounds ahead of the chunks that
-reached the workers meanwhile, instead of each round queueing behind all newer work (the answers
-needing more rounds waited several times as long as the others). The cap keeps a burst of long
-operations (forty sessions created at once, each planning many paths) from holding up every
-request that arrives after it until the whole burst is done.
+Queued requests are served oldest first, and a request made while serving another is as old as
+that one: its query carries the time its origin arrived (an attachment, :func:`origin`). A
+learner answer that needs three rounds of plans on the planner workers thus gets its second and
+third rounds ahead of the first rounds of answers that came after it, so answers finish about
+in the order they came, instead of each round queueing behind all newer work (the answers
+needing more rounds would otherwise wait several times as long as the others).
 """
 
 from __future__ import annotations
@@ -44,12 +42,9 @@ from shared.errors import InvalidInput, Unavailable
 log = logging.getLogger(__name__)
 
 _ORIGIN: contextvars.ContextVar[float | None] = contextvars.ContextVar("prefleet_rpc_origin", default=None)
-HEAD_START_S = 1.0
-"""How much earlier than its arrival a request may count, seconds: it goes ahead of the requests
-that arrived up to this long after it (a planner worker's queue holds a few hundred
-milliseconds of chunks under load, so an answer's later rounds still go first), but work that
-came before it can no longer keep it waiting for longer than this, and neither can a host whose
-clock lags."""
+ORIGIN_SLACK_S = 60.0
+"""An origin time older than this (another host's clock far behind) counts as this old, so a
+skewed clock can put its requests first but never keep other requests waiting indefinitely."""
 
 
 def origin() -> float | None:
@@ -62,15 +57,14 @@ def _attachment(since: float | None) -> bytes | None:
 
 
 def _since(query: zenoh.Query, now: float) -> float:
-    """The time a query counts from: its origin (its arrival if none or garbled), at most
-    :data:`HEAD_START_S` before its arrival ``now``."""
+    """The origin time a query carries (its arrival if none or garbled), at most the slack old."""
     raw = query.attachment
     if raw is not None:
         data = raw.to_bytes()
         if len(data) == 8:
             t = float(struct.unpack("<d", data)[0])
             if math.isfinite(t):
-                return min(now, max(now - HEAD_START_S, t))
+                return min(now, max(now - ORIGIN_SLACK_S, t))
     return now
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import threading
 import time
 
-from services.bus.rpc import HEAD_START_S, Server, call, key_of, origin, routes
+from services.bus.rpc import Server, call, key_of, origin, routes
 from shared.contracts import learner as ln
 from shared.contracts import ops
 from tests.integration.conftest import SITE, Fleet, wait_for
@@ -40,7 +40,7 @@ def test_a_request_carrying_an_older_origin_is_served_before_newer_ones(fleet: F
         wait_for(lambda: len(served) == 1, 30, "the first request served")
         newer = ask()  # no origin: its arrival counts
         wait_for(lambda: server.queue_depth == 1, 30, "the newer request queued")
-        older = time.time() - HEAD_START_S / 2
+        older = time.time() - 5.0
         oldest = ask(since=older)
         wait_for(lambda: server.queue_depth == 2, 30, "both requests queued")
         release.set()

@@ -30,12 +30,12 @@ NOW = 1_000_000.0
     ("attachment", "expected"),
     [
         (None, NOW),  # no origin: its arrival
-        (Attachment(struct.pack("<d", NOW - 0.25)), NOW - 0.25),
+        (Attachment(struct.pack("<d", NOW - 2.5)), NOW - 2.5),
         (Attachment(struct.pack("<d", NOW + 30.0)), NOW),  # a clock ahead: no later than now
-        (Attachment(struct.pack("<d", NOW - 3600.0)), NOW - rpc.HEAD_START_S),  # a head start of at most this
+        (Attachment(struct.pack("<d", NOW - 3600.0)), NOW - rpc.ORIGIN_SLACK_S),  # far behind: the slack
         (Attachment(struct.pack("<d", float("nan"))), NOW),
         (Attachment(b"garbled"), NOW),
     ],
 )
-def test_a_query_counts_at_most_a_head_start_early(attachment: Attachment | None, expected: float) -> None:
+def test_a_query_counts_from_its_origin_within_the_slack(attachment: Attachment | None, expected: float) -> None:
     assert rpc._since(Query(attachment), NOW) == expected  # type: ignore[arg-type]
