@@ -13,11 +13,14 @@ that one: its query carries the time its origin arrived (an attachment, :func:`o
 learner answer that needs three rounds of plans on the planner workers thus gets its second and
 third rounds ahead of the first rounds of answers that came after it, so answers finish about
 in the order they came, instead of each round queueing behind all newer work (the answers
-needing more rounds would otherwise wait several times as long as the others).
+needing more rounds would otherwise wait several times as long as the others). Long operations
+may opt out (:func:`arrival_order`): the learner's session creations do, so that a burst of
+them does not go ahead of every answer sent meanwhile.
 """
 
 from __future__ import annotations
 
+import contextlib
 import contextvars
 import itertools
 import logging
@@ -26,7 +29,7 @@ import queue
 import struct
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from types import TracebackType
 from typing import Any, Generic
@@ -50,6 +53,17 @@ skewed clock can put its requests first but never keep other requests waiting in
 def origin() -> float | None:
     """When the request this thread is serving arrived (wall-clock seconds), None outside one."""
     return _ORIGIN.get()
+
+
+@contextlib.contextmanager
+def arrival_order() -> Iterator[None]:
+    """Within it, calls carry no origin: the servers they reach queue them by their arrival, as
+    a request of no one's (for long operations that should not go ahead of shorter ones)."""
+    token = _ORIGIN.set(None)
+    try:
+        yield
+    finally:
+        _ORIGIN.reset(token)
 
 
 def _attachment(since: float | None) -> bytes | None:

@@ -22,7 +22,7 @@ from typing import Any
 import zenoh
 from prometheus_client import CollectorRegistry, Counter, Gauge
 
-from services.bus.rpc import BusClient, author_of
+from services.bus.rpc import BusClient, arrival_order, author_of
 from services.learner.robots import RobotPublisher
 from services.planner.dispatcher import PoolPlanner, WorkerPool
 from shared import keys
@@ -215,7 +215,11 @@ class LearnerService:
     def create(self, req: ln.SessionCreate, caller: str) -> ln.SessionView:
         if any(req.robots.values()):
             may_move_robots(caller)
-        view = self.sessions.create(req)
+        # A creation plans about six times as many paths as an answer, in several rounds: its plans
+        # queue at the workers in arrival order, so a burst of creations does not go ahead of the
+        # later rounds of the answers being served (theirs carry the answer's arrival).
+        with arrival_order():
+            view = self.sessions.create(req)
         self._count_open()
         self.robots.flush()  # the robots' new paths are stored before the reply
         return view
