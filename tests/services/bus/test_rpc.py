@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextvars
 import struct
 from dataclasses import dataclass
 
@@ -39,3 +40,13 @@ NOW = 1_000_000.0
 )
 def test_a_query_counts_from_its_origin_within_the_slack(attachment: Attachment | None, expected: float) -> None:
     assert rpc._since(Query(attachment), NOW) == expected  # type: ignore[arg-type]
+
+
+def test_calls_made_in_arrival_order_carry_no_origin_and_the_origin_comes_back_after() -> None:
+    def serving() -> tuple[float | None, float | None]:
+        rpc._ORIGIN.set(NOW)  # as a server thread does for the request it serves
+        with rpc.arrival_order():
+            inside = rpc.origin()
+        return inside, rpc.origin()
+
+    assert contextvars.copy_context().run(serving) == (None, NOW)
