@@ -54,19 +54,11 @@ def observe_corrections(learner: Learner, state: SessionState, answers: int | No
                 learner.observe(row(c.q.result), row(s.result))
 
 
-DECADES = 3.0  # log-uniform penalties span [cap 10^-DECADES, cap]
-
-
 def site_draws(lower: FloatArray, upper: FloatArray, n: int, rng: np.random.Generator) -> FloatArray:
-    """``n`` weights in the box: coordinates with ``lower >= 0`` (penalties) log-uniform over
-    ``[upper 10^-3, upper]``, the others (rewards) uniform in ``[lower, upper]``; a fixed
-    coordinate (``lower == upper``, the time weight) stays fixed."""
-    u = rng.uniform(0.0, 1.0, (n, lower.size))
-    out = lower + u * (upper - lower)
-    penalty = (lower >= 0) & (upper > lower)
-    top = upper[penalty]
-    out[:, penalty] = top * 10.0 ** (-DECADES * (1.0 - u[:, penalty]))
-    return np.clip(out, lower, upper)
+    """``n`` weights of the site prior on the box (:meth:`.priors.Prior.site`): penalties
+    (``lower >= 0``) log-uniform over ``[upper 10^-DECADES, upper]``, rewards uniform in
+    ``[lower, upper]``; a fixed coordinate (``lower == upper``, the time weight) stays fixed."""
+    return Prior.site(lower, upper).sample(n, rng)
 
 
 def corridor_draws(state: SessionState, task: int, fastest: PlanResult, upper: FloatArray) -> FloatArray:
