@@ -197,8 +197,7 @@ def targets(sel: list[PeerRun], strategies: list[str], k: int) -> list[str]:
         lines.append(
             f"- regret within 0.05 of entropy in relative reward: {a:.3f} vs {b:.3f} ({'met' if ok else 'missed'})"
         )
-    for m in ("merr", "merr (p_hat 0.9)"):
-        u = "merr (p_hat 0.9, uniform regions)" if m != "merr" else "merr (uniform regions)"
+    for m, u in (("merr", "merr (uniform regions)"), THESIS_MERR):  # volume and uniform region prior
         if {m, u} <= set(strategies):
             lines.append(
                 f"- (measured, no target) {m}'s relative reward, volume vs uniform region prior: "
