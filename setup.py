@@ -4,6 +4,11 @@ from setuptools import Extension, setup
 
 setup(
     ext_modules=[
-        Extension("shared.planning._dijkstra", sources=["shared/planning/_dijkstra.c"], extra_compile_args=["-O3"]),
+        Extension(
+            "shared.planning._dijkstra",
+            sources=["shared/planning/_dijkstra.c", "shared/planning/_astar.c"],
+            depends=["shared/planning/_heap.h"],
+            extra_compile_args=["-O3"],
+        ),
     ]
 )

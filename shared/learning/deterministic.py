@@ -27,7 +27,7 @@ import numpy.typing as npt
 
 from shared.learning import defaults
 from shared.learning.feasible import FeasibleSetLP, LpInfeasible, LpOptimal
-from shared.learning.polytope import adjacent_vertices, stack, to_vertex
+from shared.learning.polytope import adjacent_vertices, stack, to_vertex, vertex_basis
 from shared.learning.session import Candidate, Query, SessionState, answer_rows, prior_upper
 from shared.planning.protocol import Planner
 from shared.planning.task import PlanResult
@@ -226,30 +226,32 @@ class TaskSearch:
             return tuple(np.round(v / scale, 9).tolist())
 
         first = to_vertex(g, h, origin)
-        open_list, queued, discovered = [first], {key(first)}, set()
+        open_list = [(first, vertex_basis(g, h, first))]
+        queued: set[tuple[float, ...]] = {key(first)}
+        discovered: set[tuple[float, ...]] = set()
         started, visited = time.monotonic(), 0
         while open_list and visited < self.i_max:
             if self.plans >= self.plan_budget or (
                 self.seconds is not None and time.monotonic() - started > self.seconds
             ):
                 return None  # out of budget: this task passes its turn
-            batch: list[FloatArray] = []
+            batch: list[tuple[FloatArray, list[int]]] = []
             while open_list and len(batch) < BATCH and visited + len(batch) < self.i_max:
-                v = open_list.pop()
+                v, basis = open_list.pop()
                 if key(v) not in discovered:
                     discovered.add(key(v))
-                    batch.append(v)
+                    batch.append((v, basis))
             if not batch:
                 continue
             visited += len(batch)
-            found = self._first_new(batch)  # one batch: in the fleet, planned in parallel on the pool
+            found = self._first_new([v for v, _ in batch])  # one batch: planned in parallel on the pool
             if found is not None:
                 return found
-            for v in batch:
-                for n in adjacent_vertices(g, h, v):
+            for v, basis in batch:
+                for n, nb in adjacent_vertices(g, h, v, basis):
                     if key(n) not in queued:
                         queued.add(key(n))
-                        open_list.append(n)
+                        open_list.append((n, nb))
         return None
 
 

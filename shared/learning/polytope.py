@@ -35,14 +35,29 @@ def _ratio(g: FloatArray, h: FloatArray, w: FloatArray, direction: FloatArray) -
 
 
 def _basis(g: FloatArray, active: npt.NDArray[np.int64]) -> list[int]:
-    """Greedy choice of linearly independent active rows."""
+    """Greedy choice of linearly independent active rows, in order.
+
+    Row ``i`` joins when its component orthogonal to the rows chosen so far (Gram-Schmidt, with
+    a second pass for accuracy) has norm above ``1e-9`` times its own: one ``O(d^2)`` projection
+    per candidate instead of a rank (an SVD) of the growing matrix.
+    """
+    d = g.shape[1]
     chosen: list[int] = []
+    q = np.empty((d, d))  # orthonormal rows spanning the chosen ones
     for i in active:
-        trial = g[[*chosen, int(i)]]
-        if np.linalg.matrix_rank(trial, tol=1e-9) == len(chosen) + 1:
+        row = g[int(i)]
+        scale = float(np.linalg.norm(row))
+        if scale == 0.0:
+            continue
+        k = len(chosen)
+        r = row - q[:k].T @ (q[:k] @ row)
+        r -= q[:k].T @ (q[:k] @ r)
+        norm = float(np.linalg.norm(r))
+        if norm > 1e-9 * scale:
+            q[k] = r / norm
             chosen.append(int(i))
-        if len(chosen) == g.shape[1]:
-            break
+            if len(chosen) == d:
+                break
     return chosen
 
 
@@ -70,20 +85,39 @@ def to_vertex(g: FloatArray, h: FloatArray, w: FloatArray, c: FloatArray | None 
     return v
 
 
-def adjacent_vertices(g: FloatArray, h: FloatArray, v: FloatArray) -> list[FloatArray]:
-    """The vertices joined to vertex ``v`` by an edge (one pivot per row of its basis)."""
+def vertex_basis(g: FloatArray, h: FloatArray, v: FloatArray) -> list[int]:
+    """A basis of vertex ``v``: ``d`` linearly independent rows active at ``v`` (fewer if ``v`` is no vertex)."""
+    return _basis(g, np.nonzero(h - g @ v <= _tol(h))[0])
+
+
+def adjacent_vertices(
+    g: FloatArray, h: FloatArray, v: FloatArray, basis: list[int] | None = None
+) -> list[tuple[FloatArray, list[int]]]:
+    """The vertices joined to vertex ``v`` by an edge, each with its basis (one pivot per basis row).
+
+    Leaving basis row ``j`` while keeping the others active is the direction ``D e_j`` with
+    ``D = -G_B^{-1}``; the step is the ratio test ``min_{r: G_r D e_j > 0} (h_r - G_r v) / G_r D e_j``
+    and the blocking row ``r`` replaces ``j`` in the neighbour's basis (it is independent of
+    the rows kept, since ``G_r D e_j != 0``), so no basis is searched for again. All ``d``
+    directions and ratio tests are one solve and one matrix product. ``basis`` defaults to
+    :func:`vertex_basis`.
+    """
     d = v.shape[0]
     tol = _tol(h)
-    basis = _basis(g, np.nonzero(h - g @ v <= tol)[0])
+    basis = vertex_basis(g, h, v) if basis is None else basis
     if len(basis) < d:
         return []
-    gb = g[basis]
-    out: list[FloatArray] = []
+    directions = np.asarray(np.linalg.solve(g[basis], -np.eye(d)), dtype=np.float64)  # column j leaves row j
+    rate = g @ directions
+    slack = h - g @ v
+    moving = rate > 1e-12
+    ratio = np.where(moving, slack[:, None] / np.where(moving, rate, 1.0), np.inf)
+    entering = np.argmin(ratio, axis=0)
+    steps = np.maximum(0.0, ratio[entering, np.arange(d)])
+    out: list[tuple[FloatArray, list[int]]] = []
     for j in range(d):
-        rhs = np.zeros(d)
-        rhs[j] = -1.0  # leave row j, keep the others of the basis active
-        direction = np.asarray(np.linalg.solve(gb, rhs), dtype=np.float64)
-        step = _ratio(g, h, v, direction)
-        if np.isfinite(step) and step > tol:
-            out.append(v + step * direction)
+        if np.isfinite(steps[j]) and steps[j] > tol:
+            nb = list(basis)
+            nb[j] = int(entering[j])
+            out.append((v + steps[j] * directions[:, j], nb))
     return out

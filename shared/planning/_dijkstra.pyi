@@ -42,3 +42,23 @@ def lattice_search(
     resolution: float,
     /,
 ) -> tuple[int, float]: ...
+def distances(
+    rev_indptr: npt.NDArray[np.int64],
+    rev_edge: npt.NDArray[np.int64],
+    src: npt.NDArray[np.int32],
+    cost: npt.NDArray[np.float64],
+    targets: npt.NDArray[np.int64],
+    dist: npt.NDArray[np.float64],
+    /,
+) -> None: ...
+def astar(
+    indptr: npt.NDArray[np.int64],
+    dst: npt.NDArray[np.int32],
+    cost: npt.NDArray[np.float64],
+    h: npt.NDArray[np.float64],
+    sources: npt.NDArray[np.int64],
+    targets: npt.NDArray[np.int64],
+    pred: npt.NDArray[np.int64],
+    limit: float,
+    /,
+) -> tuple[int, float]: ...

@@ -1,11 +1,14 @@
-"""In-process planner: Dijkstra (thesis 3.1: A* gains nothing when rule weights can make
-edge costs arbitrarily small) in compiled code (``_dijkstra.c``), one call per plan.
+"""In-process planner: shortest paths in compiled code (``_dijkstra.c``, ``_astar.c``), one call per plan.
 
 For weights ``w`` the edge costs are ``c = t + Phi w`` (thesis eq. 4.2), recomputed with
-one sparse mat-vec; the CSR structure of the graph is reused as is. The search is
-bidirectional (from the start states forwards, from every goal state backwards) and stops as
-soon as the optimum is certain; it records the edge on each state's best label, so parallel
-edges (the roadmap's speeds) need no second lookup.
+one sparse mat-vec; the CSR structure of the graph is reused as is. When the costs are at
+least the lowest the weight bounds allow (every weight in ``[l, u]``), the search is A* guided
+by the exact cost-to-goal under those lowest costs (:mod:`shared.planning.guide`: thesis 3.1
+plans with Dijkstra because a geometric heuristic is useless when weights make edges arbitrarily
+cheap; this one is not geometric). Otherwise it is a bidirectional Dijkstra (from the start
+states forwards, from every goal state backwards) that stops as soon as the optimum is certain.
+Both record the edge on each state's best label, so parallel edges (the roadmap's speeds) need
+no second lookup.
 """
 
 from __future__ import annotations
@@ -17,7 +20,8 @@ import numpy.typing as npt
 
 from shared.errors import InvalidInput, PlanningError
 from shared.lattice.graph import MotionGraph
-from shared.planning._dijkstra import search
+from shared.planning._dijkstra import astar, search
+from shared.planning.guide import GoalGuide, floor_costs
 from shared.planning.memo import PlanMemo, memo_key
 from shared.planning.task import PlanResult, Pose, Task
 from shared.rules.features import FeatureMatrix
@@ -29,7 +33,7 @@ IntArray = npt.NDArray[np.int64]
 class InProcessPlanner:
     """Shortest paths on one motion graph with one feature matrix, for any weights."""
 
-    def __init__(self, graph: MotionGraph, features: FeatureMatrix, *, memo: int = 0) -> None:
+    def __init__(self, graph: MotionGraph, features: FeatureMatrix, *, memo: int = 0, guide: bool = True) -> None:
         if features.phi.shape[0] != graph.n_edges:
             raise InvalidInput("features", f"a matrix with one row per edge ({graph.n_edges})", features.phi.shape)
         self.graph = graph
@@ -39,6 +43,9 @@ class InProcessPlanner:
         self._rev_edge, self._rev_indptr = graph.reverse_index
         # Optimal paths already found (``memo`` entries; 0 = none): see shared.planning.memo.
         self.memo = PlanMemo(memo)
+        # A* heuristics per goal for costs within the weight bounds (``guide=False``: Dijkstra only).
+        floor = floor_costs(graph.edge_duration, self._phi @ np.minimum(features.lower, 0.0))
+        self.guide = GoalGuide(floor, self._rev_indptr, self._rev_edge, graph.edge_src, capacity=32 if guide else 0)
 
     @property
     def dim(self) -> int:
@@ -56,9 +63,8 @@ class InProcessPlanner:
         with np.errstate(invalid="ignore"):
             costs = np.asarray(self._phi @ np.where(hard_w, 0.0, wv), dtype=np.float64)
             costs += self.graph.edge_duration  # in place: one array of edge costs, not two
-            if hard_w.any():
-                hard = (self._phi[:, hard_w] > 0).sum(axis=1).A1 > 0
-                costs = np.where(hard, np.inf, costs)
+            if hard_w.any():  # edges with any feature of a hard constraint (Phi's stored entries are > 0)
+                costs[self._phi @ hard_w.astype(np.float64) > 0] = np.inf
         if not costs.min(initial=np.inf) > 0:  # NaN is not > 0 either
             raise InvalidInput("weights", "weights within the bounds [l, u], so that every edge cost is positive")
         return np.asarray(costs, dtype=np.float64)
@@ -98,22 +104,39 @@ class InProcessPlanner:
         costs: FloatArray,
         w: FloatArray,
         limit: float = np.inf,
+        guided: bool | None = None,
     ) -> PlanResult:
         """Cheapest path from any source state to any target state for precomputed edge costs.
 
         ``limit`` (seconds of cost) prunes states costlier than a known upper bound on the optimum.
+        ``guided``: whether ``costs`` are at least the guide's floor (None: compared here).
         """
-        edges, start = self.path_edges(task_id, sources=sources, targets=targets, costs=costs, limit=limit)
+        edges, start = self.path_edges(
+            task_id, sources=sources, targets=targets, costs=costs, limit=limit, guided=guided
+        )
         return self.path_result(task_id, edges, w, start=start)
 
     def path_edges(
-        self, task_id: str, *, sources: IntArray, targets: IntArray, costs: FloatArray, limit: float = np.inf
+        self,
+        task_id: str,
+        *,
+        sources: IntArray,
+        targets: IntArray,
+        costs: FloatArray,
+        limit: float = np.inf,
+        guided: bool | None = None,
     ) -> tuple[IntArray, int]:
         """The search alone: edges of the cheapest path (``min sum_e c(e)``) and its start state, with no
         :class:`PlanResult` assembled (for callers that need only the path, e.g. the motion-feature
-        cost of a driving style)."""
+        cost of a driving style). A* when ``costs`` are at least the guide's floor (``guided``; None:
+        compared here), else bidirectional Dijkstra."""
         g = self.graph
         pred_fwd = np.empty(g.n_states, dtype=np.int64)
+        if self.guide.admits(costs) if guided is None else guided and bool(self.guide.capacity):
+            meet, _ = astar(
+                g.indptr, g.edge_dst, costs, self.guide.heuristic(targets), sources, targets, pred_fwd, float(limit)
+            )
+            return self._walk(task_id, meet, pred_fwd, None, limit, sources=sources, targets=targets, costs=costs)
         pred_bwd = np.empty(g.n_states, dtype=np.int64)
         meet = search(
             g.indptr,
@@ -128,6 +151,23 @@ class InProcessPlanner:
             pred_bwd,
             float(limit),
         )
+        return self._walk(task_id, meet, pred_fwd, pred_bwd, limit, sources=sources, targets=targets, costs=costs)
+
+    def _walk(
+        self,
+        task_id: str,
+        meet: int,
+        pred_fwd: IntArray,
+        pred_bwd: IntArray | None,
+        limit: float,
+        *,
+        sources: IntArray,
+        targets: IntArray,
+        costs: FloatArray,
+    ) -> tuple[IntArray, int]:
+        """The path through ``meet``: back to a start along ``pred_fwd``, on to a goal along
+        ``pred_bwd`` (None: ``meet`` is the goal)."""
+        g = self.graph
         if meet < 0:
             if np.isfinite(limit):  # the bound was too tight (cannot happen for a valid bound)
                 return self.path_edges(task_id, sources=sources, targets=targets, costs=costs)
@@ -140,7 +180,7 @@ class InProcessPlanner:
         start = state
         tail_edges: list[int] = []
         state = meet
-        while pred_bwd[state] >= 0:
+        while pred_bwd is not None and pred_bwd[state] >= 0:
             tail_edges.append(int(pred_bwd[state]))
             state = int(g.edge_dst[pred_bwd[state]])
         return np.array(head[::-1] + tail_edges, dtype=np.int64), start
@@ -215,6 +255,7 @@ class InProcessPlanner:
         previous: list[PlanResult | None] = [None] * len(tasks)
         for w in wm:
             costs: FloatArray | None = None
+            guided = self.guide.admits_weights(w, self.features.lower)
             row: list[PlanResult] = []
             for j, (task, (src, dst)) in enumerate(zip(tasks, ends, strict=True)):
                 key = memo_key(src, dst, w) if self.memo.capacity else b""  # no hashing without a memo
@@ -227,7 +268,9 @@ class InProcessPlanner:
                     if prev is not None:
                         bound = float(costs[prev.edges].sum())
                         limit = bound * (1 + 1e-9) + 1e-9 if np.isfinite(bound) else np.inf
-                    res = self.plan_states(task.task_id, sources=src, targets=dst, costs=costs, w=w, limit=limit)
+                    res = self.plan_states(
+                        task.task_id, sources=src, targets=dst, costs=costs, w=w, limit=limit, guided=guided
+                    )
                     self.memo.put(key, res)
                 previous[j] = res
                 row.append(res)

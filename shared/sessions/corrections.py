@@ -48,14 +48,14 @@ class CorrectionSessions:
         cfg = rt.state.config
         base = self.s.specs.version(cfg.spec_id, cfg.spec_version)
         conflicts = [int(x) for x in self._strategy(rt).learned(rt.state).dropped]
-        zones = self._strategy(rt).zones(rt.state)
+        zones = self._strategy(rt).zones(rt.state, self.s._planner(cfg))
         return cells.cost_map_revision(rt.state, self.s._constraints(cfg), base, zones, conflicts)
 
     def accept(self, rt: Runtime, author: str) -> SpecVersionMsg:
         """Write the learned penalty areas as a new version measured in metres (:mod:`shared.sessions.cells`)."""
         cfg = rt.state.config
         base = self.s.specs.version(cfg.spec_id, cfg.spec_version)
-        zones = self._strategy(rt).zones(rt.state)
+        zones = self._strategy(rt).zones(rt.state, self.s._planner(cfg))
         geojson, weights = cells.revised_version(base, self.s._constraints(cfg), zones, cfg.session_id)
         version = self.s.specs.write(
             cfg.spec_id,

@@ -30,6 +30,7 @@ from shared.learning.corrections.learner import Correction, CorrectionsLearner, 
 from shared.learning.corrections.proposal import ProposedRule, penalty_zones
 from shared.learning.state import Candidate, Query, SessionState
 from shared.planning.protocol import Planner
+from shared.planning.task import PlanResult, Task
 
 FloatArray = npt.NDArray[np.float64]
 NAME = "corrections"
@@ -95,13 +96,14 @@ class FleetCorrections:
         oldest corrections that contradict newer ones (Algorithm 7 has no pair to ask again)."""
         return None
 
-    def zones(self, state: SessionState) -> list[ProposedRule]:
+    def zones(self, state: SessionState, planner: Planner | None = None) -> list[ProposedRule]:
         """The learned penalty areas as rules, each one polygon with one weight in s per m.
 
         The areas are :func:`penalty_zones` of the learned ``w``, left out the cells a correction
         drives in; their weights are fitted by :func:`fit_zone_weights` (the QP's cell weights are
         the least change that makes each correction cheaper *with* the other cells and the motion
-        weights, which rules cannot carry).
+        weights, which rules cannot carry). With ``planner`` (the session's, on these cells), the
+        fit also keeps each task's approved path the cheapest under the zones alone.
         """
         s = self.learned(state)
         kept = [c for c in s.corrections if c.iteration not in s.dropped]
@@ -109,11 +111,30 @@ class FleetCorrections:
         for c in kept:
             used |= self.space.split(c.x_q)[0] > 0
         zones = penalty_zones(self.space, np.where(used, np.minimum(s.w, 1.0), s.w))
-        return fit_zone_weights(self.space, zones, kept, self.learner.eps)
+        approved = None
+        if planner is not None:
+            approved = [(t, b.result) for t, b in zip(state.config.tasks, state.best, strict=True)]
+        return fit_zone_weights(self.space, zones, kept, self.learner.eps, planner=planner, approved=approved)
+
+
+ZONE_FIT_ROUNDS = 6
+"""Rounds of planning and refitting that keep approved paths the cheapest under the zones."""
+
+ZONE_MARGIN = 0.01
+"""Share of a path's time by which the path preferred must stay cheaper under the zones: the
+zones are measured on polygons, the cost map on cells, and a path along a cell's edge is in
+one and not the other, so a fit that only just prefers it would not survive the change of
+measure."""
 
 
 def fit_zone_weights(
-    space: CorrectionSpace, zones: list[ProposedRule], corrections: Sequence[Correction], eps: float
+    space: CorrectionSpace,
+    zones: list[ProposedRule],
+    corrections: Sequence[Correction],
+    eps: float,
+    *,
+    planner: Planner | None = None,
+    approved: Sequence[tuple[Task, PlanResult]] | None = None,
 ) -> list[ProposedRule]:
     """Zone weights ``omega >= 0`` (s per m inside) under which each correction stays cheaper, by LP.
 
@@ -121,22 +142,70 @@ def fit_zone_weights(
     (eq. 9.3), and ``t(P) = sum_l eta_l(P)`` (each edge is one primitive, eq. 9.4). The LP is
 
         min  sum_k omega_k + M sum_i s_i
-        s.t. (z(Q_i) - z(P_i)) . omega - s_i <= t(P_i) - t(Q_i) - eps,   0 <= omega <= 100,  s >= 0,
+        s.t. (z(Q_i) - z(P_i)) . omega - s_i <= t(P_i) - t(Q_i) - eps - m t(P_i),   0 <= omega <= 100,  s >= 0,
 
     the least weights making every correction ``Q_i`` cheaper than its shown path ``P_i`` under the
-    zones alone (eq. 9.10 with one weight per zone), a correction the zones cannot explain paying
-    ``M = 1000`` per second it misses by. Zones left at weight 0 are dropped.
+    zones alone (eq. 9.10 with one weight per zone; ``m`` is :data:`ZONE_MARGIN`), a correction
+    the zones cannot explain paying ``M = 1000`` per second it misses by.
+
+    With a ``planner`` on these cells and the ``approved`` path ``B_j`` of each task, rows are
+    generated as in eq. 9.10: each round plans every task under the zones alone (cell weights
+    ``omega_k`` inside zone ``k``, 0 elsewhere, motion weights 1), adds ``(z(B_j) - z(R_j)) .
+    omega - s <= t(R_j) - t(B_j) - eps - m t(R_j)`` for each optimum ``R_j`` cheaper than
+    ``B_j``, and refits (at most :data:`ZONE_FIT_ROUNDS` rounds), so that robots planned on the
+    accepted zones drive the paths the operator approved. Zones left at
+    weight 0 are dropped.
     """
     if not zones or not corrections:
         return []
-    z = np.array([[space.split(x)[0][zone.cells].sum() for zone in zones] for c in corrections for x in (c.x_p, c.x_q)])
-    t = np.array([space.split(x)[1].sum() for c in corrections for x in (c.x_p, c.x_q)])
-    zp, zq, tp, tq = z[0::2], z[1::2], t[0::2], t[1::2]
-    k, n = len(zones), len(corrections)
+    rows = [(*_cells_time(space, c.x_q), *_cells_time(space, c.x_p)) for c in corrections]
+    omega = _fit(zones, rows, eps)
+    for _ in range(ZONE_FIT_ROUNDS if approved else 0):
+        if omega is None or planner is None:
+            break
+        w = np.zeros(space.dim)
+        for zone, wk in zip(zones, omega, strict=True):
+            w[zone.cells] = wk
+        tasks = [t for t, _ in approved or ()]
+        found = planner.plan_batch(tasks, w[None, :])[0]
+        new = []
+        for (_, best), r in zip(approved or (), found, strict=True):
+            b_cells, b_time = _cells_time(space, best.phi)
+            if r.cost < b_time + float(_zone_metres(zones, b_cells) @ omega) - 1e-9:
+                new.append((b_cells, b_time, *_cells_time(space, r.phi)))
+        if not new:
+            break
+        rows += new
+        omega = _fit(zones, rows, eps)
+    if omega is None:
+        return []
+    return [replace(zone, weight=float(w)) for zone, w in zip(zones, omega, strict=True) if w > 1e-9]
+
+
+def _cells_time(space: CorrectionSpace, x: FloatArray) -> tuple[FloatArray, float]:
+    """A path's metres per cell and its time ``t = sum_l eta_l`` from its correction features."""
+    cells, motions = space.split(x)
+    return cells, float(motions.sum())
+
+
+def _zone_metres(zones: list[ProposedRule], cells_metres: FloatArray) -> FloatArray:
+    return np.array([cells_metres[zone.cells].sum() for zone in zones], dtype=np.float64)
+
+
+def _fit(
+    zones: list[ProposedRule], rows: Sequence[tuple[FloatArray, float, FloatArray, float]], eps: float
+) -> FloatArray | None:
+    """The LP of :func:`fit_zone_weights` over rows ``(cells of Q, t(Q), cells of P, t(P))``: ``Q``
+    cheaper than ``P`` by ``eps + ZONE_MARGIN t(P)``; None when HiGHS finds no solution."""
+    zq = np.array([_zone_metres(zones, q) for q, _, _, _ in rows])
+    zp = np.array([_zone_metres(zones, p) for _, _, p, _ in rows])
+    tq = np.array([t for _, t, _, _ in rows])
+    tp = np.array([t for _, _, _, t in rows])
+    k, n = len(zones), len(rows)
     cost = np.concatenate([np.ones(k), np.full(n, 1000.0)])
     a_ub = np.hstack([zq - zp, -np.eye(n)])
-    res = linprog(cost, A_ub=a_ub, b_ub=tp - tq - eps, bounds=[(0.0, 100.0)] * k + [(0.0, None)] * n, method="highs")
+    b_ub = tp - tq - eps - ZONE_MARGIN * tp
+    res = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=[(0.0, 100.0)] * k + [(0.0, None)] * n, method="highs")
     if res.status != 0 or res.x is None:
-        return []
-    omega = np.asarray(res.x[:k], dtype=np.float64)
-    return [replace(zone, weight=float(w)) for zone, w in zip(zones, omega, strict=True) if w > 1e-9]
+        return None
+    return np.asarray(res.x[:k], dtype=np.float64)

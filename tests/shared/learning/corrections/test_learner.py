@@ -43,7 +43,8 @@ def brute_force_corrector(edges: list[tuple[int, int]], w: np.ndarray, u: np.nda
 
 @pytest.mark.parametrize(
     ("seed", "adversarial", "lam", "revisit"),
-    [(0, False, 0.5, True), (1, True, 0.5, True), (2, True, 0.0, True), (3, False, 0.9, True), (2, True, 0.0, False)],
+    # the adversarial seeds are ones whose slow user needs more corrections than there are tasks
+    [(0, False, 0.5, True), (0, True, 0.5, True), (2, True, 0.0, True), (3, False, 0.9, True), (2, True, 0.0, False)],
 )
 def test_completeness_against_brute_force(seed: int, adversarial: bool, lam: float, revisit: bool) -> None:
     """Finitely many iterations, no corrected path shown twice (Proposition 5), and with revisiting
