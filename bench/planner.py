@@ -99,11 +99,22 @@ def main() -> None:
         planner.plan(task, w)
         singles.append(time.perf_counter() - t0)
     single_ms = statistics.median(singles) * 1000
+    plain, unguided = InProcessPlanner(graph, features, guide=False), []
+    for k in range(3 * len(site.tasks)):
+        task, w = site.tasks[k % len(site.tasks)], weights[k % len(weights)]
+        t0 = time.perf_counter()
+        plain.plan(task, w)
+        unguided.append(time.perf_counter() - t0)
     t0 = time.perf_counter()
     planner.plan_batch(site.tasks, weights)
     batch_s = time.perf_counter() - t0
     n_batch = len(site.tasks) * len(weights)
-    print(f"single plan: median {single_ms:.1f} ms over {len(singles)} plans")
+    print(
+        f"single plan: median {single_ms:.1f} ms over {len(singles)} plans (A* guided by the weight bounds; the "
+        f"first plan to each of the {planner.guide.built} goals includes its backward search, median "
+        f"{statistics.median(singles[: len(site.tasks)]) * 1000:.1f} ms); bidirectional Dijkstra alone: median "
+        f"{statistics.median(unguided) * 1000:.1f} ms"
+    )
     print(
         f"batch: {n_batch} plans ({len(weights)} weights x {len(site.tasks)} tasks) in {batch_s:.2f} s "
         f"= {n_batch / batch_s:.1f} plans/s"

@@ -14,6 +14,7 @@ In this order, each refusal in the one error format:
 from __future__ import annotations
 
 import json
+from collections import OrderedDict
 from collections.abc import Callable
 from typing import Any
 
@@ -67,6 +68,10 @@ def parse_json(body: bytes, limits: Limits) -> Any:
     return doc
 
 
+ROUTES_REMEMBERED = 4096
+"""(method, path) pairs whose route action the guard remembers."""
+
+
 class Guard:
     """The middleware; ``routes`` gives the application's routes (matched as the router will)."""
 
@@ -75,15 +80,27 @@ class Guard:
     ) -> None:
         self.app, self.config, self.limits, self.routes = app, config, limits, routes
         self._table: list[tuple[BaseRoute, str | None]] | None = None
+        self._seen: OrderedDict[tuple[str, str], str | None] = OrderedDict()  # (method, path) -> action
 
     def _action(self, scope: Scope) -> str | None:
+        """The action of the route the router will pick (the same routes, matched in order; the
+        answer for a method and path is remembered, as routes do not change)."""
+        key = (str(scope.get("method", "")), str(scope.get("path", "")))
+        if key in self._seen:
+            self._seen.move_to_end(key)
+            return self._seen[key]
         if self._table is None:  # the routes are complete once the first request arrives
             self._table = [(r, route_action(r)) for r in flat(self.routes())]
+        found: str | None = None
         for route, action in self._table:
             match, _ = route.matches(scope)
             if match is Match.FULL:
-                return action
-        return None
+                found = action
+                break
+        self._seen[key] = found
+        while len(self._seen) > ROUTES_REMEMBERED:
+            self._seen.popitem(last=False)
+        return found
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":

@@ -145,7 +145,7 @@ class BusNotifier:
         self.session, self.site = session, site
 
     def session_changed(self, notice: SessionNotice) -> None:
-        self.session.put(keys.learner_event(self.site, "session", notice.session_id), encode(notice))
+        self.session.put(keys.learner_event(self.site, "session", notice.session_id), encode(notice, reuse=("view",)))
 
 
 class LearnerService:

@@ -118,6 +118,17 @@ class WorkerPool:
                 self._cond.wait(left)
             return sorted(self._inflight)
 
+    def wait_busy(self, worker: str, timeout: float = 10.0) -> bool:
+        """Wait until ``worker`` has a chunk in flight; False if it had none within ``timeout`` s."""
+        deadline = time.monotonic() + timeout
+        with self._cond:
+            while self._inflight.get(worker, 0) < 1:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return False
+                self._cond.wait(left)
+            return True
+
     def _acquire(self, tried: set[str]) -> tuple[str, zenoh.CancellationToken]:
         deadline = time.monotonic() + self.timeout_s
         with self._cond:
@@ -131,6 +142,7 @@ class WorkerPool:
             self._inflight[worker] += 1
             token = zenoh.CancellationToken()
             self._tokens[worker].add(token)
+            self._cond.notify_all()  # for wait_busy
             return worker, token
 
     def _release(self, worker: str, token: zenoh.CancellationToken) -> None:

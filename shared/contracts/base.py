@@ -12,8 +12,10 @@ and as plain lists in JSON. An error reply is ``{"v": 1, "error": {"code", "mess
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from collections.abc import Callable
-from typing import Annotated, Any, TypeVar
+from typing import Annotated, Any, ClassVar, TypeVar
 
 import msgpack
 import numpy as np
@@ -39,6 +41,8 @@ class Contract(BaseModel):
         ser_json_bytes="base64",
         ser_json_inf_nan="strings",
     )
+    remember_dump: ClassVar[bool] = False
+    """Whether :func:`dump` remembers this kind's documents (a message sent more than once)."""
 
 
 class Problem(ValueError):
@@ -216,9 +220,42 @@ def pack(doc: dict[str, Any]) -> bytes:
     return msgpack.packb({"v": SCHEMA_VERSION, **doc}, default=_pack_default, use_bin_type=True)
 
 
-def encode(msg: Contract) -> bytes:
-    """The msgpack payload of a contract."""
-    return pack(msg.model_dump(mode="python", exclude_none=False))
+_DUMPS: OrderedDict[int, tuple[Contract, dict[str, Any]]] = OrderedDict()
+_DUMPS_LOCK = threading.Lock()
+DUMPS_KEPT = 32
+"""Documents of the last contracts dumped: a session's view goes out twice per answer (its
+change notice and the reply) and is dumped once. Contracts are frozen, so a document stays
+true to its message; each entry holds its message, so no other object can take its id."""
+
+
+def dump(msg: Contract) -> dict[str, Any]:
+    """The plain document of a contract; of a kind that says so (:attr:`Contract.remember_dump`)
+    remembered for the last :data:`DUMPS_KEPT` (do not mutate it)."""
+    if not msg.remember_dump:
+        return msg.model_dump(mode="python", exclude_none=False)
+    with _DUMPS_LOCK:
+        hit = _DUMPS.get(id(msg))
+        if hit is not None and hit[0] is msg:
+            _DUMPS.move_to_end(id(msg))
+            return hit[1]
+    doc = msg.model_dump(mode="python", exclude_none=False)
+    with _DUMPS_LOCK:
+        _DUMPS[id(msg)] = (msg, doc)
+        while len(_DUMPS) > DUMPS_KEPT:
+            _DUMPS.popitem(last=False)
+    return doc
+
+
+def encode(msg: Contract, *, reuse: tuple[str, ...] = ()) -> bytes:
+    """The msgpack payload of a contract; the contracts in fields ``reuse`` are dumped through
+    :func:`dump` (a document already made for them is used again)."""
+    if not reuse:
+        return pack(dump(msg))
+    doc = msg.model_dump(mode="python", exclude_none=False, exclude=set(reuse))
+    for name in reuse:
+        value = getattr(msg, name)
+        doc[name] = dump(value) if isinstance(value, Contract) else value
+    return pack(doc)
 
 
 def encode_error(exc: BaseException) -> bytes:

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
+import numpy as np
 from pydantic import Field
 
-from shared.contracts.base import Contract, Floats2, Ints
+from shared.contracts.base import Contract, Floats, Floats2, Ints
 from shared.contracts.common import ConstraintInfo, Id, Name, TaskMsg, Version
 from shared.contracts.planner import StyleRef
 from shared.contracts.store import FleetDoc, SpecVersionMsg
@@ -22,9 +23,20 @@ class PathView(Contract):
     cost: float | None = None
     violations: list[str] = Field(description="labels of the penalty constraints the path violates")
     follows: list[str] = Field(description="labels of the lanes the path follows (rewards)")
-    phi: list[float]
-    times: list[float]
-    poses: list[list[float]] = Field(description="x m, y m, heading rad, speed m/s per state")
+    phi: Floats
+    times: Floats
+    poses: Floats2 = Field(description="x m, y m, heading rad, speed m/s per state")
+
+    def __eq__(self, other: object) -> bool:
+        """Field by field, the arrays by value."""
+        if not isinstance(other, PathView):
+            return NotImplemented
+        return all(
+            np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b
+            for a, b in zip(self.__dict__.values(), other.__dict__.values(), strict=True)
+        )
+
+    __hash__ = None  # type: ignore[assignment]  # arrays have no hash
 
 
 class QueryView(Contract):
@@ -88,6 +100,8 @@ class RegionView(Contract):
 
 class SessionView(Contract):
     """A session's status: configuration, pending query, what was learned, each task's best path."""
+
+    remember_dump: ClassVar[bool] = True  # sent in the change notice and as the reply
 
     session_id: str
     spec_id: str

@@ -18,8 +18,9 @@ shown for that task.
 
 from __future__ import annotations
 
+import itertools
 import time
-from collections.abc import Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -146,15 +147,16 @@ class TaskSearch:
             self.seen.add(path_key(r))
         return None
 
-    def _first_new_lazily(self, weights: Sequence[FloatArray]) -> Candidate | None:
+    def _first_new_lazily(self, weights: Iterable[FloatArray]) -> Candidate | None:
         """:meth:`_first_new`, planning 1, then 2, 4, ... weights at a time: the same candidate,
-        without planning the weights after it (the first weight's path is usually new already)."""
-        start, size = 0, 1
-        while start < len(weights):
-            found = self._first_new(weights[start : start + size])
+        without planning (or, from an iterator, computing) the weights after it (the first
+        weight's path is usually new already)."""
+        it, size = iter(weights), 1
+        while chunk := list(itertools.islice(it, size)):
+            found = self._first_new(chunk)
             if found is not None:
                 return found
-            start, size = start + size, 2 * size
+            size *= 2
         return None
 
     def inverted(self, i: int) -> FloatArray | None:
@@ -175,11 +177,10 @@ class TaskSearch:
         found = self._first_new([w_min], [p_min])
         if found is not None:
             return found
-        directions = [w for i in np.nonzero(p_min.phi != 0)[0] if (w := self.inverted(int(i))) is not None]
-        if directions:
-            found = self._first_new_lazily(directions)
-            if found is not None:
-                return found
+        directions = (w for i in np.nonzero(p_min.phi != 0)[0] if (w := self.inverted(int(i))) is not None)
+        found = self._first_new_lazily(directions)
+        if found is not None:
+            return found
         return self.vertex_search(w_min) if fallback else None
 
     def rule_search(self, p_min: PlanResult, limit: int = 8) -> Candidate | None:
@@ -197,14 +198,16 @@ class TaskSearch:
         done = isolated_rules(self.state, self.task_index)
         signs = np.where(cfg.upper > 0, 1.0, -1.0)
         rules = [int(i) for i in np.nonzero(p_min.phi > 0)[0] if cfg.upper[i] > 0 and int(i) not in done][:limit]
-        weights = []
-        for i in rules:
-            c = -signs / self.lp.scale
-            c[i] = cfg.dim / self.lp.scale[i]
-            r = self.lp.solve(c, self.feasible.a, self.feasible.b)
-            if isinstance(r, LpOptimal):
-                weights.append(r.w)
-        return self._first_new_lazily(weights)
+
+        def weights() -> Iterator[FloatArray]:  # one LP per rule, solved only when its turn comes
+            for i in rules:
+                c = -signs / self.lp.scale
+                c[i] = cfg.dim / self.lp.scale[i]
+                r = self.lp.solve(c, self.feasible.a, self.feasible.b)
+                if isinstance(r, LpOptimal):
+                    yield r.w
+
+        return self._first_new_lazily(weights())
 
     def vertex_search(self, start: FloatArray | None = None) -> Candidate | None:
         """Algorithm 2 with k = 1: DFS over vertices of F from the best weight, ``i_max`` at most.

@@ -31,9 +31,9 @@ def path_view(r: PlanResult, constraints: list[ConstraintInfo], *, cost: float |
         cost=cost,
         violations=broken,
         follows=followed,
-        phi=r.phi.tolist(),
-        times=r.arrival.tolist(),
-        poses=r.poses.tolist(),
+        phi=r.phi,
+        times=r.arrival,
+        poses=r.poses.reshape(-1, 4) if r.poses.size else np.zeros((0, 4)),
     )
 
 

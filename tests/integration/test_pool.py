@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 import signal
 import threading
-import time
 
 import numpy as np
 import pytest
@@ -64,7 +63,8 @@ def test_killing_a_worker_mid_batch_still_completes_the_batch(fleet: Fleet) -> N
     _, local = load_site(fleet)
     site = generate_warehouse(SITE_CFG)
     f = local.features
-    weights = np.random.default_rng(1).uniform(f.lower, np.minimum(f.upper, 20), (80, f.dim))
+    # enough plans that each worker's chunk takes a while: the victim dies with its chunk in flight
+    weights = np.random.default_rng(1).uniform(f.lower, np.minimum(f.upper, 20), (240, f.dim))
     with WorkerPool(fleet.session, SITE, timeout_s=60) as pool:
         pool.wait_for_workers(2)
         planner = pool.planner("wh", 1)
@@ -77,7 +77,7 @@ def test_killing_a_worker_mid_batch_still_completes_the_batch(fleet: Fleet) -> N
 
         t = threading.Thread(target=run)
         t.start()
-        time.sleep(0.4)
+        assert pool.wait_busy("w2", timeout=30)
         os.kill(victim.popen.pid, signal.SIGKILL)
         t.join(timeout=120)
         assert not t.is_alive()

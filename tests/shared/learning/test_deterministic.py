@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+from collections.abc import Iterable
 
 import networkx as nx
 import numpy as np
@@ -12,6 +13,7 @@ from shared.lattice.graph import MotionGraph
 from shared.learning import session as ls
 from shared.learning.deterministic import Deterministic, TaskSearch, consistent_rows
 from shared.learning.operators import DeterministicOperator, uniform_weights, user_type_weights
+from shared.learning.session import Candidate
 from shared.planning import InProcessPlanner, Pose, Task
 from shared.planning.protocol import Planner
 from shared.rules.features import explicit_feature_matrix
@@ -186,6 +188,11 @@ def cheap_session(seed: int, policy: str) -> tuple[list[ls.Query], int]:
     return shown, counting.plans
 
 
+def eager_first_new(self: TaskSearch, weights: Iterable[np.ndarray]) -> Candidate | None:
+    every = list(weights)  # every candidate weight computed and planned at once
+    return TaskSearch._first_new(self, every) if every else None
+
+
 def test_the_cheap_steps_plan_no_weight_after_the_first_new_path_and_ask_the_same(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
@@ -194,7 +201,7 @@ def test_the_cheap_steps_plan_no_weight_after_the_first_new_path_and_ask_the_sam
         lazy, plans = cheap_session(seed, policy)
         lazy_plans += plans
         with monkeypatch.context() as m:  # every candidate weight of a step planned at once, as before
-            m.setattr(TaskSearch, "_first_new_lazily", lambda self, w: TaskSearch._first_new(self, w) if w else None)
+            m.setattr(TaskSearch, "_first_new_lazily", eager_first_new)
             eager, plans = cheap_session(seed, policy)
         eager_plans += plans
         assert [(q.iteration, q.task_index) for q in lazy] == [(q.iteration, q.task_index) for q in eager]
