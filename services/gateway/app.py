@@ -22,6 +22,7 @@ from fastapi.staticfiles import StaticFiles
 from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, generate_latest
 from pydantic import ValidationError
 from starlette.exceptions import HTTPException
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from services.gateway import routes_feedback, routes_imports, routes_sessions, routes_specs, routes_styles, routes_ui
 from services.gateway.auth import Unauthorized
@@ -103,15 +104,6 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits
         log.exception("%s %s failed", request.method, request.url.path)
         return error(500, "internal", "the gateway failed; its log says why")
 
-    @app.middleware("http")
-    async def observe(request: Request, call_next: Callable[[Request], Any]) -> Response:
-        started = time.perf_counter()
-        response: Response = await call_next(request)
-        route = request.scope.get("route")
-        op = f"{request.method} {getattr(route, 'path', 'unmatched')}"
-        metrics.observe(op, str(response.status_code), time.perf_counter() - started)
-        return response
-
     @app.get("/health", tags=["health"], summary="Liveness of the gateway process. No token needed.")
     def health() -> Health:
         return Health()
@@ -141,4 +133,31 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits
     app.include_router(routes_styles.router)
     app.include_router(routes_feedback.router)
     app.add_middleware(Guard, config=config, limits=limits, routes=lambda: app.router.routes)
+    app.add_middleware(Observe, metrics=metrics)
     return app
+
+
+class Observe:
+    """Every request's seconds and status by route template (plain ASGI: no response is wrapped)."""
+
+    def __init__(self, app: ASGIApp, *, metrics: RequestMetrics) -> None:
+        self.app, self.metrics = app, metrics
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        started = time.perf_counter()
+        status = 500  # if the application fails before it answers
+
+        async def sent(message: Message) -> None:
+            nonlocal status
+            if message["type"] == "http.response.start":
+                status = int(message["status"])
+            await send(message)
+
+        try:
+            await self.app(scope, receive, sent)
+        finally:
+            op = f"{scope.get('method', '')} {getattr(scope.get('route'), 'path', 'unmatched')}"
+            self.metrics.observe(op, str(status), time.perf_counter() - started)

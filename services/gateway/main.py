@@ -37,6 +37,8 @@ def run(args: argparse.Namespace) -> int:
         port=args.port,
         log_level=args.log_level.lower(),
         access_log=False,
+        loop="uvloop",  # compiled event loop and HTTP parser: a third less CPU per request than asyncio + h11
+        http="httptools",
         timeout_graceful_shutdown=2,  # open event streams never end by themselves
     )
     return 0
