@@ -27,7 +27,7 @@ from shared.errors import InvalidInput, NotFound
 from shared.lattice import MotionGraph, build_graph
 from shared.learning.corrections.features import CorrectionFeatures, correction_features
 from shared.maps.grid import OccupancyGrid
-from shared.planning import InProcessPlanner
+from shared.planning import InProcessPlanner, Pose
 from shared.planning.memo import PLAN_MEMO_ENTRIES
 from shared.rules.features import feature_matrix
 from shared.rules.geojson import spec_from_geojson
@@ -183,6 +183,9 @@ class PlannerCache:
             features = feature_matrix(graph, spec, mode=v.lattice.features)
             planner = InProcessPlanner(graph, features, memo=PLAN_MEMO_ENTRIES)
             cells, nbytes = None, phi_bytes(planner.features)
+            # tasks run between the map's points of interest: their heuristics off the request path
+            goals = [Pose(p.x, p.y) for p in grid.points_of_interest]
+            threading.Thread(target=planner.guide_goals, args=(goals,), name="guide", daemon=True).start()
         else:
             planner = self._cell_planner(graph, gkey, cells_m)
             cells, nbytes = self._cells[(gkey, cells_m)][0], 0  # counted once, with the graph

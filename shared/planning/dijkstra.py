@@ -69,6 +69,18 @@ class InProcessPlanner:
             raise InvalidInput("weights", "weights within the bounds [l, u], so that every edge cost is positive")
         return np.asarray(costs, dtype=np.float64)
 
+    def guide_goals(self, goals: Sequence[Pose]) -> int:
+        """Compute the A* heuristic of each goal pose ahead of its first plan (as many as the guide
+        keeps; a pose off the lattice is skipped). Returns the number computed."""
+        done = 0
+        for pose in goals[: self.guide.capacity]:
+            try:
+                self.guide.heuristic(self.resolve_goal(Task("guide", pose, pose)))
+            except PlanningError:
+                continue
+            done += 1
+        return done
+
     def resolve_start(self, task: Task) -> IntArray:
         return self._resolve(task, task.start, "start", default_speed=0)
 

@@ -98,3 +98,16 @@ def test_the_guide_keeps_its_newest_goals() -> None:
     assert not GoalGuide(graph.edge_duration, rev_indptr, rev_edge, graph.edge_src, capacity=0).admits(
         graph.edge_duration
     )
+
+
+def test_goals_guided_ahead_are_not_searched_again(warehouse, warehouse_lattice, warehouse_features) -> None:  # type: ignore[no-untyped-def]
+    from shared.planning import Pose, Task
+
+    planner = InProcessPlanner(warehouse_lattice, warehouse_features)
+    pois = warehouse.grid.points_of_interest
+    goals = [Pose(p.x, p.y) for p in pois] + [Pose(-100.0, -100.0)]  # the last is off the map: skipped
+    assert planner.guide_goals(goals) == min(len(pois), planner.guide.capacity)
+    built = planner.guide.built
+    a, b = pois[0], pois[1]
+    planner.plan(Task("t", Pose(a.x, a.y), Pose(b.x, b.y)), warehouse_features.initial_weights())
+    assert planner.guide.built == built
