@@ -62,3 +62,18 @@ def astar(
     limit: float,
     /,
 ) -> tuple[int, float]: ...
+def astar_w(
+    indptr: npt.NDArray[np.int64],
+    dst: npt.NDArray[np.int32],
+    duration: npt.NDArray[np.float64],
+    phi_ptr: npt.NDArray[np.int64],
+    phi_col: npt.NDArray[np.int64],
+    phi_val: npt.NDArray[np.float64],
+    w: npt.NDArray[np.float64],
+    h: npt.NDArray[np.float64],
+    sources: npt.NDArray[np.int64],
+    targets: npt.NDArray[np.int64],
+    pred: npt.NDArray[np.int64],
+    limit: float,
+    /,
+) -> tuple[int, float]: ...

@@ -20,7 +20,7 @@ import numpy.typing as npt
 
 from shared.errors import InvalidInput, PlanningError
 from shared.lattice.graph import MotionGraph
-from shared.planning._dijkstra import astar, search
+from shared.planning._dijkstra import astar, astar_w, search
 from shared.planning.guide import GoalGuide, floor_costs
 from shared.planning.memo import PlanMemo, memo_key
 from shared.planning.task import PlanResult, Pose, Task
@@ -46,6 +46,12 @@ class InProcessPlanner:
         # A* heuristics per goal for costs within the weight bounds (``guide=False``: Dijkstra only).
         floor = floor_costs(graph.edge_duration, self._phi @ np.minimum(features.lower, 0.0))
         self.guide = GoalGuide(floor, self._rev_indptr, self._rev_edge, graph.edge_src, capacity=32 if guide else 0)
+        # Phi's rows as int64 CSR arrays, for the A* that costs edges as it reaches them
+        self._phi_rows = (
+            self._phi.indptr.astype(np.int64),
+            self._phi.indices.astype(np.int64),
+            np.ascontiguousarray(self._phi.data, dtype=np.float64),
+        )
 
     @property
     def dim(self) -> int:
@@ -165,6 +171,29 @@ class InProcessPlanner:
         )
         return self._walk(task_id, meet, pred_fwd, pred_bwd, limit, sources=sources, targets=targets, costs=costs)
 
+    def _path_cost(self, path: PlanResult, w: FloatArray) -> float:
+        """``t(P) + phi(P) . w`` (+inf if the path has a feature of a hard rule)."""
+        used = path.phi > 0
+        if bool(np.isinf(w[used]).any()):
+            return float(np.inf)
+        return float(path.travel_time + path.phi[used] @ w[used])
+
+    def _guided_edges(
+        self, task_id: str, sources: IntArray, targets: IntArray, w: FloatArray, limit: float
+    ) -> tuple[IntArray, int]:
+        """A* for weights within the bounds, each edge costed from its row of ``Phi`` when reached."""
+        g = self.graph
+        pred = np.empty(g.n_states, dtype=np.int64)
+        phi_ptr, phi_col, phi_val = self._phi_rows
+        h = self.guide.heuristic(targets)
+        wv = np.ascontiguousarray(w, dtype=np.float64)
+        meet, _ = astar_w(
+            g.indptr, g.edge_dst, g.edge_duration, phi_ptr, phi_col, phi_val, wv, h, sources, targets, pred, limit
+        )
+        if meet < 0 and np.isfinite(limit):  # the bound was too tight (cannot happen for a valid bound)
+            return self._guided_edges(task_id, sources, targets, w, np.inf)
+        return self._walk(task_id, meet, pred, None, np.inf, sources=sources, targets=targets, costs=g.edge_duration)
+
     def _walk(
         self,
         task_id: str,
@@ -267,22 +296,26 @@ class InProcessPlanner:
         previous: list[PlanResult | None] = [None] * len(tasks)
         for w in wm:
             costs: FloatArray | None = None
-            guided = self.guide.admits_weights(w, self.features.lower)
+            guided = bool(self.guide.capacity) and self.guide.admits_weights(w, self.features.lower)
             row: list[PlanResult] = []
             for j, (task, (src, dst)) in enumerate(zip(tasks, ends, strict=True)):
                 key = memo_key(src, dst, w) if self.memo.capacity else b""  # no hashing without a memo
                 res = self.memo.get(key, task.task_id)
                 if res is None:
-                    if costs is None:
-                        costs = self.edge_costs(w)
                     prev = previous[j]
-                    limit = np.inf
-                    if prev is not None:
-                        bound = float(costs[prev.edges].sum())
+                    if guided:  # no edge-cost array: A* costs the edges it reaches
+                        bound = np.inf if prev is None else self._path_cost(prev, w)
                         limit = bound * (1 + 1e-9) + 1e-9 if np.isfinite(bound) else np.inf
-                    res = self.plan_states(
-                        task.task_id, sources=src, targets=dst, costs=costs, w=w, limit=limit, guided=guided
-                    )
+                        edges, start = self._guided_edges(task.task_id, src, dst, w, limit)
+                        res = self.path_result(task.task_id, edges, w, start=start)
+                    else:
+                        if costs is None:
+                            costs = self.edge_costs(w)
+                        bound = np.inf if prev is None else float(costs[prev.edges].sum())
+                        limit = bound * (1 + 1e-9) + 1e-9 if np.isfinite(bound) else np.inf
+                        res = self.plan_states(
+                            task.task_id, sources=src, targets=dst, costs=costs, w=w, limit=limit, guided=False
+                        )
                     self.memo.put(key, res)
                 previous[j] = res
                 row.append(res)
