@@ -67,8 +67,10 @@ class PlanResultMsg(Contract):
 
     @classmethod
     def of(cls, r: PlanResult) -> PlanResultMsg:
+        """The message of a planner's own result: its arrays are typed already, so they are not
+        validated again here (the receiver validates what it decodes)."""
         poses = r.poses if r.poses.ndim == 2 else np.zeros((0, 4))
-        return cls(
+        return cls.model_construct(
             task_id=r.task_id,
             states=r.states,
             edges=r.edges,

@@ -25,7 +25,7 @@ def path_view(r: PlanResult, constraints: list[ConstraintInfo], *, cost: float |
     """Duration, the penalties a path violates and the lanes it follows, timed poses."""
     broken = [constraints[i].label for i in np.nonzero(r.phi > 0)[0] if constraints[i].sign > 0]
     followed = [constraints[i].label for i in np.nonzero(r.phi > 0)[0] if constraints[i].sign < 0]
-    return PathView(
+    return PathView.model_construct(  # a planner's typed arrays: validated where a view is decoded
         task_id=r.task_id,
         travel_time=float(r.travel_time),
         cost=cost,
