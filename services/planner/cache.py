@@ -28,8 +28,9 @@ from shared.lattice import MotionGraph, build_graph
 from shared.learning.corrections.features import CorrectionFeatures, correction_features
 from shared.maps.grid import OccupancyGrid
 from shared.planning import InProcessPlanner, Pose
+from shared.planning.guide import GoalGuide, floor_key
 from shared.planning.memo import PLAN_MEMO_ENTRIES
-from shared.rules.features import feature_matrix
+from shared.rules.features import FeatureMatrix, feature_matrix
 from shared.rules.geojson import spec_from_geojson
 from shared.sessions.local import LocalPlanner, phi_bytes
 
@@ -79,6 +80,7 @@ class PlannerCache:
         self._versions: OrderedDict[VersionKey, Cached] = OrderedDict()
         self._graphs: dict[GraphKey, MotionGraph] = {}
         self._cells: dict[CellsKey, tuple[CorrectionFeatures, InProcessPlanner]] = {}
+        self._guides: dict[tuple[GraphKey, bytes], GoalGuide] = {}
         self._lock = threading.Lock()
         self._building: dict[object, threading.Lock] = {}
         self._gone = [0, 0]  # memo hits and misses of evicted planners
@@ -89,8 +91,10 @@ class PlannerCache:
             return self._nbytes()
 
     def _nbytes(self) -> int:
-        cells = sum(phi_bytes(p.features) for _, p in self._cells.values())
-        return sum(c.nbytes for c in self._versions.values()) + sum(g.nbytes for g in self._graphs.values()) + cells
+        cells = sum(phi_bytes(p.features) + p.guide.nbytes for _, p in self._cells.values())
+        guides = sum(g.nbytes for g in self._guides.values())
+        versions = sum(c.nbytes for c in self._versions.values())
+        return versions + sum(g.nbytes for g in self._graphs.values()) + cells + guides
 
     def __len__(self) -> int:
         return len(self._versions)
@@ -170,6 +174,19 @@ class PlannerCache:
                     self._cells[key] = hit
         return hit[1]
 
+    def _guide(self, graph: MotionGraph, gkey: GraphKey, features: FeatureMatrix) -> tuple[GoalGuide, bool]:
+        """The A* guide of a graph and floor (shared by the versions that differ only in weights),
+        and whether it was made now."""
+        floor = InProcessPlanner.floor_of(graph, features)
+        key = (gkey, floor_key(floor))
+        with self._lock:
+            guide = self._guides.get(key)
+            if guide is not None:
+                return guide, False
+            rev_edge, rev_indptr = graph.reverse_index
+            guide = self._guides[key] = GoalGuide(floor, rev_indptr, rev_edge, graph.edge_src)
+            return guide, True
+
     def _build(self, spec_id: str, version: int, style: StyleRef | None, cells_m: float | None = None) -> Cached:
         v = self._fetch_spec(spec_id, version)
         grid = self._fetch_map(v.map_hash)
@@ -181,11 +198,12 @@ class PlannerCache:
         graph = self._graph(grid, gkey, v.lattice, style)
         if cells_m is None:
             features = feature_matrix(graph, spec, mode=v.lattice.features)
-            planner = InProcessPlanner(graph, features, memo=PLAN_MEMO_ENTRIES)
+            guide, fresh = self._guide(graph, gkey, features)
+            planner = InProcessPlanner(graph, features, memo=PLAN_MEMO_ENTRIES, guide=guide)
             cells, nbytes = None, phi_bytes(planner.features)
-            # tasks run between the map's points of interest: their heuristics off the request path
-            goals = [Pose(p.x, p.y) for p in grid.points_of_interest]
-            threading.Thread(target=planner.guide_goals, args=(goals,), name="guide", daemon=True).start()
+            if fresh:  # tasks run between the map's points of interest: their heuristics off the request path
+                goals = [Pose(p.x, p.y) for p in grid.points_of_interest]
+                threading.Thread(target=planner.guide_goals, args=(goals,), name="guide", daemon=True).start()
         else:
             planner = self._cell_planner(graph, gkey, cells_m)
             cells, nbytes = self._cells[(gkey, cells_m)][0], 0  # counted once, with the graph
@@ -204,6 +222,9 @@ class PlannerCache:
             _, old = self._versions.popitem(last=False)
             if old.local.cells is None:
                 self._forget(old.local.planner)
+            used = {id(c.local.planner.guide) for c in self._versions.values()}
+            for gone in [k for k, g in self._guides.items() if id(g) not in used]:
+                del self._guides[gone]
             if not any(c.graph_key == old.graph_key for c in self._versions.values()):
                 self._graphs.pop(old.graph_key, None)
                 for key in [k for k in self._cells if k[0] == old.graph_key]:

@@ -21,7 +21,7 @@ import numpy.typing as npt
 from shared.errors import InvalidInput, PlanningError
 from shared.lattice.graph import MotionGraph
 from shared.planning._dijkstra import astar, astar_w, search
-from shared.planning.guide import GoalGuide, floor_costs
+from shared.planning.guide import GUIDED_GOALS, GoalGuide, floor_costs
 from shared.planning.memo import PlanMemo, memo_key
 from shared.planning.task import PlanResult, Pose, Task
 from shared.rules.features import FeatureMatrix
@@ -33,7 +33,9 @@ IntArray = npt.NDArray[np.int64]
 class InProcessPlanner:
     """Shortest paths on one motion graph with one feature matrix, for any weights."""
 
-    def __init__(self, graph: MotionGraph, features: FeatureMatrix, *, memo: int = 0, guide: bool = True) -> None:
+    def __init__(
+        self, graph: MotionGraph, features: FeatureMatrix, *, memo: int = 0, guide: bool | GoalGuide = True
+    ) -> None:
         if features.phi.shape[0] != graph.n_edges:
             raise InvalidInput("features", f"a matrix with one row per edge ({graph.n_edges})", features.phi.shape)
         self.graph = graph
@@ -43,15 +45,28 @@ class InProcessPlanner:
         self._rev_edge, self._rev_indptr = graph.reverse_index
         # Optimal paths already found (``memo`` entries; 0 = none): see shared.planning.memo.
         self.memo = PlanMemo(memo)
-        # A* heuristics per goal for costs within the weight bounds (``guide=False``: Dijkstra only).
-        floor = floor_costs(graph.edge_duration, self._phi @ np.minimum(features.lower, 0.0))
-        self.guide = GoalGuide(floor, self._rev_indptr, self._rev_edge, graph.edge_src, capacity=32 if guide else 0)
+        # A* heuristics per goal for costs within the weight bounds (``guide=False``: Dijkstra only;
+        # a GoalGuide of the same floor, e.g. another version of the spec, is shared).
+        floor = self.floor_of(graph, features)
+        if isinstance(guide, GoalGuide):
+            if not np.array_equal(guide.floor, np.maximum(floor, 0.0)):
+                raise InvalidInput("guide", "a guide made for this graph and these weight bounds")
+            self.guide = guide
+        else:
+            self.guide = GoalGuide(
+                floor, self._rev_indptr, self._rev_edge, graph.edge_src, capacity=GUIDED_GOALS if guide else 0
+            )
         # Phi's rows as int64 CSR arrays, for the A* that costs edges as it reaches them
         self._phi_rows = (
             self._phi.indptr.astype(np.int64),
             self._phi.indices.astype(np.int64),
             np.ascontiguousarray(self._phi.data, dtype=np.float64),
         )
+
+    @staticmethod
+    def floor_of(graph: MotionGraph, features: FeatureMatrix) -> FloatArray:
+        """``c_floor`` of :mod:`shared.planning.guide` for a graph and its features (seconds per edge)."""
+        return floor_costs(graph.edge_duration, features.phi.tocsr() @ np.minimum(features.lower, 0.0))
 
     @property
     def dim(self) -> int:

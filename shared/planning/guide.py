@@ -24,6 +24,7 @@ style's) are planned without it.
 
 from __future__ import annotations
 
+import hashlib
 import threading
 from collections import OrderedDict
 
@@ -68,6 +69,12 @@ class GoalGuide:
         self._lock = threading.Lock()
         self.built = 0
 
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the heuristics held."""
+        with self._lock:
+            return sum(h.nbytes for h in self._items.values())
+
     def admits(self, costs: FloatArray) -> bool:
         """Whether ``costs >= c_floor`` on every edge (then ``h`` is consistent for them)."""
         return bool(self.capacity) and bool(np.all(costs >= self.floor))
@@ -96,6 +103,12 @@ class GoalGuide:
             while len(self._items) > self.capacity:
                 self._items.popitem(last=False)
         return h
+
+
+def floor_key(floor: FloatArray) -> bytes:
+    """A digest of a floor: planners whose floors are equal (spec versions that differ only in
+    weights) can share one :class:`GoalGuide`."""
+    return hashlib.blake2b(np.ascontiguousarray(floor, dtype=np.float64).tobytes(), digest_size=20).digest()
 
 
 def floor_costs(duration: FloatArray, phi_reward_bound: FloatArray) -> FloatArray:

@@ -83,3 +83,16 @@ def test_memo_counts_add_up_over_versions_and_outlive_eviction() -> None:
     assert cache.memo_counts() == (1, 1)
     cache.get("floor", 2).local.plan_batch([task], w)
     assert len(cache) == 1 and cache.memo_counts() == (1, 2)  # version 1 is gone, its counts are not
+
+
+def test_versions_with_the_same_rules_share_one_a_star_guide_and_its_bytes_count() -> None:
+    cache = PlannerCache(lambda s, v: floor_version(v), lambda h: GRID, max_bytes=2**30)
+    task = Task("t", Pose(1.0, 1.0), Pose(7.0, 7.0))
+    one, two = cache.get("floor", 1).local, cache.get("floor", 2).local
+    assert one.planner.guide is two.planner.guide  # the same rules, so the same floor
+    before = cache.nbytes
+    w = np.array([[float(c.initial) for c in one.constraints().constraints]])
+    one.plan_batch([task], w)
+    two.plan_batch([task], w)
+    assert one.planner.guide.built == 1  # the second version reuses the first's heuristic
+    assert cache.nbytes == before + one.planner.graph.n_states * 8
