@@ -92,6 +92,9 @@ def main() -> None:
 
     lo, hi = features.lower, np.minimum(features.upper, 60.0)
     weights = np.vstack([features.initial_weights(), rng.uniform(lo, hi, (args.weights - 1, features.dim))])
+    t0 = time.perf_counter()
+    goals = planner.guide_goals([t.goal for t in site.tasks])  # each goal's backward search, as a worker does on build
+    guide_ms = (time.perf_counter() - t0) * 1000 / max(goals, 1)
     singles = []
     for k in range(3 * len(site.tasks)):
         task, w = site.tasks[k % len(site.tasks)], weights[k % len(weights)]
@@ -110,9 +113,8 @@ def main() -> None:
     batch_s = time.perf_counter() - t0
     n_batch = len(site.tasks) * len(weights)
     print(
-        f"single plan: median {single_ms:.1f} ms over {len(singles)} plans (A* guided by the weight bounds; the "
-        f"first plan to each of the {planner.guide.built} goals includes its backward search, median "
-        f"{statistics.median(singles[: len(site.tasks)]) * 1000:.1f} ms); bidirectional Dijkstra alone: median "
+        f"single plan: median {single_ms:.1f} ms over {len(singles)} plans (A* guided by the weight bounds, after one "
+        f"backward search per goal: {goals} goals, {guide_ms:.1f} ms each); bidirectional Dijkstra alone: median "
         f"{statistics.median(unguided) * 1000:.1f} ms"
     )
     print(

@@ -289,6 +289,10 @@ class InProcessPlanner:
     def plan(self, task: Task, w: npt.ArrayLike) -> PlanResult:
         """The optimal path of one task for weights ``w`` (thesis eq. 4.2)."""
         wv = np.asarray(w, dtype=np.float64)
+        if wv.shape == (self.dim,) and self.guide.capacity and self.guide.admits_weights(wv, self.features.lower):
+            src, dst = self.resolve_start(task), self.resolve_goal(task)
+            edges, start = self._guided_edges(task.task_id, src, dst, wv, np.inf)
+            return self.path_result(task.task_id, edges, wv, start=start)
         return self.plan_states(
             task.task_id,
             sources=self.resolve_start(task),
