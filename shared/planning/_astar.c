@@ -7,14 +7,12 @@
  *   Backward Dijkstra from every target over in-edges: dist[v] = min over paths from v to any
  *   target of the summed cost (+inf where no target is reachable). Costs must be >= 0 or +inf.
  *
- * astar(indptr int64[N+1], dst int32[E], cost float64[E], h float64[N], sources int64[k],
- *       targets int64[m], pred int64[N] (out), limit float) -> (reached target or -1, its cost)
- *
- *   Forward search from the sources ordered by g(v) + h(v). With h the `distances` of costs
- *   c_h <= cost, h is consistent (h(u) <= cost(u, v) + h(v) for every edge), so the first target
- *   popped is optimal and no state is expanded twice. pred[v] is the edge reaching v (-1 if
- *   none). States whose g + h exceeds `limit` are not queued; a state with h = +inf cannot reach
- *   a target and is never queued.
+ * astar_w (below): A* from the sources ordered by g(v) + h(v). With h the `distances` of costs
+ *   c_h <= the edges' costs, h is consistent (h(u) <= c(u, v) + h(v) for every edge), so the
+ *   first target popped is optimal and no state is expanded twice. pred[v] is the edge reaching
+ *   v (-1 if none). States whose g + h exceeds `limit` are not queued; a state with h = +inf
+ *   cannot reach a target and is never queued. Precomputed edge costs are planned as `duration`
+ *   with an empty Phi.
  *
  * Arrays are read through the buffer protocol; the GIL is released during the search.
  */
@@ -76,97 +74,12 @@ fail:
     return NULL;
 }
 
-PyObject *astar(PyObject *self, PyObject *args) {
-    PyObject *obj[7];
-    double limit;
-    if (!PyArg_ParseTuple(args, "OOOOOOOd", &obj[0], &obj[1], &obj[2], &obj[3], &obj[4], &obj[5], &obj[6], &limit))
-        return NULL;
-    static const char *names[7] = {"indptr", "dst", "cost", "h", "sources", "targets", "pred"};
-    static const Py_ssize_t sizes[7] = {8, 4, 8, 8, 8, 8, 8};
-    Py_buffer b[7];
-    int held = 0;
-    for (; held < 7; held++)
-        if (get(obj[held], &b[held], names[held], sizes[held], held == 6) < 0) goto fail;
-    Py_ssize_t n = b[0].shape[0] - 1, m = b[1].shape[0], ns = b[4].shape[0], nt = b[5].shape[0];
-    if (n < 0 || b[2].shape[0] != m || b[3].shape[0] != n || b[6].shape[0] != n ||
-        ((const int64_t *)b[0].buf)[n] != m) {
-        PyErr_SetString(PyExc_ValueError, "array lengths do not match the graph (N states, E edges)");
-        goto fail;
-    }
-    const int64_t *indptr = b[0].buf, *sources = b[4].buf, *targets = b[5].buf;
-    const int32_t *dst = b[1].buf;
-    const double *cost = b[2].buf, *h = b[3].buf;
-    int64_t *pred = b[6].buf;
-    for (Py_ssize_t i = 0; i < ns + nt; i++) {
-        int64_t s = i < ns ? sources[i] : targets[i - ns];
-        if (s < 0 || s >= n) {
-            PyErr_SetString(PyExc_ValueError, "source or target state out of range");
-            goto fail;
-        }
-    }
-    double *g = malloc(sizeof(double) * (size_t)(n ? n : 1));
-    uint8_t *flag = calloc((size_t)(n ? n : 1), 1); /* bit 0: target, bit 1: settled */
-    if (!g || !flag) {
-        free(g);
-        free(flag);
-        for (int i = held - 1; i >= 0; i--) PyBuffer_Release(&b[i]);
-        return PyErr_NoMemory();
-    }
-    int64_t reached = -1;
-    double best = INFINITY;
-    int oom = 0;
-    Py_BEGIN_ALLOW_THREADS
-    heap hp = {NULL, 0, 0};
-    for (Py_ssize_t v = 0; v < n; v++) {
-        g[v] = INFINITY;
-        pred[v] = -1;
-    }
-    for (Py_ssize_t i = 0; i < nt; i++) flag[targets[i]] |= 1;
-    for (Py_ssize_t i = 0; i < ns && !oom; i++) {
-        int64_t s = sources[i];
-        if (!isfinite(h[s]) || !(h[s] <= limit)) continue;
-        g[s] = 0.0;
-        oom = heap_push(&hp, h[s], s) < 0;
-    }
-    while (!oom && hp.size > 0) {
-        entry top = heap_pop(&hp);
-        int64_t u = top.node;
-        if (flag[u] & 2 || top.key > g[u] + h[u]) continue;
-        flag[u] |= 2;
-        if (flag[u] & 1) {
-            reached = u;
-            best = g[u];
-            break;
-        }
-        for (int64_t k = indptr[u]; k < indptr[u + 1] && !oom; k++) {
-            int64_t v = dst[k];
-            double nd = g[u] + cost[k], f = nd + h[v];
-            if (nd < g[v] && isfinite(h[v]) && f <= limit) { /* h = +inf: v reaches no target */
-                g[v] = nd;
-                pred[v] = k;
-                oom = heap_push(&hp, f, v) < 0;
-            }
-        }
-    }
-    free(hp.data);
-    Py_END_ALLOW_THREADS
-    free(g);
-    free(flag);
-    for (int i = held - 1; i >= 0; i--) PyBuffer_Release(&b[i]);
-    if (oom) return PyErr_NoMemory();
-    return Py_BuildValue("(Ld)", (long long)reached, best);
-
-fail:
-    for (int i = held - 1; i >= 0; i--) PyBuffer_Release(&b[i]);
-    return NULL;
-}
-
 /*
  * astar_w(indptr int64[N+1], dst int32[E], duration float64[E], phi_ptr int64[E+1], phi_col int64[K],
  *         phi_val float64[K], w float64[d], h float64[N], sources int64[k], targets int64[m],
  *         pred int64[N] (out), limit float) -> (reached target or -1, its cost)
  *
- *   astar with each edge's cost computed when the search relaxes it, from the CSR rows of Phi:
+ *   A* with each edge's cost computed when the search relaxes it, from the CSR rows of Phi:
  *   c(e) = (sum_k phi_val[k] w[phi_col[k]]) + duration[e] over k in phi_ptr[e]..phi_ptr[e+1] (the
  *   order and so the rounding of Phi @ w + t), +inf if a weight of the row is +inf (a hard rule).
  *   Only the edges the search reaches are costed, not all E.
@@ -192,11 +105,6 @@ PyObject *astar_w(PyObject *self, PyObject *args) {
         PyErr_SetString(PyExc_ValueError, "array lengths do not match the graph (N states, E edges) or Phi");
         goto fail;
     }
-    for (Py_ssize_t k = 0; k < nk; k++)
-        if (phi_col[k] < 0 || phi_col[k] >= d) {
-            PyErr_SetString(PyExc_ValueError, "a column of Phi is out of range of the weights");
-            goto fail;
-        }
     const int64_t *sources = b[8].buf, *targets = b[9].buf;
     const int32_t *dst = b[1].buf;
     const double *duration = b[2].buf, *phi_val = b[5].buf, *w = b[6].buf, *h = b[7].buf;
@@ -218,7 +126,7 @@ PyObject *astar_w(PyObject *self, PyObject *args) {
     }
     int64_t reached = -1;
     double best = INFINITY;
-    int oom = 0;
+    int oom = 0, bad = 0;
     Py_BEGIN_ALLOW_THREADS
     heap hp = {NULL, 0, 0};
     for (Py_ssize_t v = 0; v < n; v++) {
@@ -232,7 +140,7 @@ PyObject *astar_w(PyObject *self, PyObject *args) {
         g[s] = 0.0;
         oom = heap_push(&hp, h[s], s) < 0;
     }
-    while (!oom && hp.size > 0) {
+    while (!oom && !bad && hp.size > 0) {
         entry top = heap_pop(&hp);
         int64_t u = top.node;
         if (flag[u] & 2 || top.key > g[u] + h[u]) continue;
@@ -247,6 +155,10 @@ PyObject *astar_w(PyObject *self, PyObject *args) {
             if (flag[v] & 2 || !isfinite(h[v])) continue;
             double acc = 0.0;
             for (int64_t k = phi_ptr[e]; k < phi_ptr[e + 1]; k++) {
+                if (phi_col[k] < 0 || phi_col[k] >= d || k < 0 || k >= nk) { /* checked where read: O(edges reached) */
+                    bad = 1;
+                    break;
+                }
                 double wk = w[phi_col[k]];
                 if (isinf(wk)) {
                     acc = INFINITY;
@@ -254,6 +166,7 @@ PyObject *astar_w(PyObject *self, PyObject *args) {
                 }
                 acc += phi_val[k] * wk;
             }
+            if (bad) break;
             double nd = g[u] + (acc + duration[e]), f = nd + h[v];
             if (nd < g[v] && f <= limit) {
                 g[v] = nd;
@@ -268,6 +181,10 @@ PyObject *astar_w(PyObject *self, PyObject *args) {
     free(flag);
     for (int i = held - 1; i >= 0; i--) PyBuffer_Release(&b[i]);
     if (oom) return PyErr_NoMemory();
+    if (bad) {
+        PyErr_SetString(PyExc_ValueError, "Phi's rows point outside its columns or the weights");
+        return NULL;
+    }
     return Py_BuildValue("(Ld)", (long long)reached, best);
 
 fail:

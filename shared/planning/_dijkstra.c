@@ -275,15 +275,13 @@ fail:
 }
 
 PyObject *distances(PyObject *self, PyObject *args); /* _astar.c */
-PyObject *astar(PyObject *self, PyObject *args);
 PyObject *astar_w(PyObject *self, PyObject *args);
 
 static PyMethodDef methods[] = {
     {"search", search, METH_VARARGS, "Bidirectional Dijkstra between two state sets; returns the meeting state."},
     {"lattice_search", lattice_search, METH_VARARGS, "Forward Dijkstra expanding states by their primitives."},
     {"distances", distances, METH_VARARGS, "Backward Dijkstra: every state's cheapest cost to a target."},
-    {"astar", astar, METH_VARARGS, "A* with a consistent heuristic; returns the reached target and its cost."},
-    {"astar_w", astar_w, METH_VARARGS, "astar costing each edge from Phi's row and the weights when reached."},
+    {"astar_w", astar_w, METH_VARARGS, "A* with a consistent heuristic, costing each edge from Phi's row and the weights when reached."},
     {NULL, NULL, 0, NULL},
 };
 

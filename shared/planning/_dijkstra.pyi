@@ -51,17 +51,6 @@ def distances(
     dist: npt.NDArray[np.float64],
     /,
 ) -> None: ...
-def astar(
-    indptr: npt.NDArray[np.int64],
-    dst: npt.NDArray[np.int32],
-    cost: npt.NDArray[np.float64],
-    h: npt.NDArray[np.float64],
-    sources: npt.NDArray[np.int64],
-    targets: npt.NDArray[np.int64],
-    pred: npt.NDArray[np.int64],
-    limit: float,
-    /,
-) -> tuple[int, float]: ...
 def astar_w(
     indptr: npt.NDArray[np.int64],
     dst: npt.NDArray[np.int32],

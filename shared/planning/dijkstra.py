@@ -20,7 +20,7 @@ import numpy.typing as npt
 
 from shared.errors import InvalidInput, PlanningError
 from shared.lattice.graph import MotionGraph
-from shared.planning._dijkstra import astar, astar_w, search
+from shared.planning._dijkstra import astar_w, search
 from shared.planning.guide import GUIDED_GOALS, GoalGuide, floor_costs
 from shared.planning.memo import PlanMemo, memo_key
 from shared.planning.task import PlanResult, Pose, Task
@@ -62,6 +62,7 @@ class InProcessPlanner:
             self._phi.indices.astype(np.int64),
             np.ascontiguousarray(self._phi.data, dtype=np.float64),
         )
+        self._no_phi = (np.zeros(graph.n_edges + 1, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0))
 
     @staticmethod
     def floor_of(graph: MotionGraph, features: FeatureMatrix) -> FloatArray:
@@ -166,8 +167,10 @@ class InProcessPlanner:
         g = self.graph
         pred_fwd = np.empty(g.n_states, dtype=np.int64)
         if self.guide.admits(costs) if guided is None else guided and bool(self.guide.capacity):
-            meet, _ = astar(
-                g.indptr, g.edge_dst, costs, self.guide.heuristic(targets), sources, targets, pred_fwd, float(limit)
+            no_phi, no_col, no_val = self._no_phi  # the costs as they are: an empty Phi
+            h = self.guide.heuristic(targets)
+            meet, _ = astar_w(
+                g.indptr, g.edge_dst, costs, no_phi, no_col, no_val, no_val, h, sources, targets, pred_fwd, float(limit)
             )
             return self._walk(task_id, meet, pred_fwd, None, limit, sources=sources, targets=targets, costs=costs)
         pred_bwd = np.empty(g.n_states, dtype=np.int64)

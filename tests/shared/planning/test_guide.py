@@ -7,9 +7,17 @@ import pytest
 
 from shared.lattice.graph import MotionGraph
 from shared.planning import InProcessPlanner
-from shared.planning._dijkstra import astar, distances
+from shared.planning._dijkstra import astar_w, distances
 from shared.planning.guide import GoalGuide
 from shared.rules.features import explicit_feature_matrix
+
+
+def astar(g, cost, h, sources, targets, *, limit=np.inf):  # type: ignore[no-untyped-def]
+    """A* on precomputed edge costs: the kernel with an empty Phi."""
+    empty = np.zeros(cost.shape[0] + 1, dtype=np.int64)
+    none, w = np.zeros(0, dtype=np.int64), np.zeros(0)
+    pred = np.empty(g.n_states, dtype=np.int64)
+    return astar_w(g.indptr, g.edge_dst, cost, empty, none, w, w, h, sources, targets, pred, limit)
 
 
 def _weights(planner: InProcessPlanner, rng: np.random.Generator, kind: str) -> np.ndarray:
@@ -51,8 +59,7 @@ def test_the_heuristic_is_consistent_and_exact_under_the_floor(warehouse, wareho
     assert np.all(h[targets] == 0.0)
     # A* under the floor costs themselves reaches the goal at exactly h(start)
     src = warehouse_planner.resolve_start(warehouse.tasks[1])
-    pred = np.empty(g.n_states, dtype=np.int64)
-    reached, cost = astar(g.indptr, g.edge_dst, guide.floor, h, src, targets, pred, np.inf)
+    reached, cost = astar(g, guide.floor, h, src, targets)
     assert reached in set(targets.tolist()) and cost == pytest.approx(float(h[src].min()))
 
 
@@ -77,13 +84,12 @@ def test_an_unreachable_goal_and_a_tight_limit_on_a_tiny_graph() -> None:
     rev_edge, rev_indptr = g.reverse_index
     distances(rev_indptr, rev_edge, g.edge_src, g.edge_duration, np.array([2], dtype=np.int64), h)
     assert h.tolist() == [3.0, 2.0, 0.0, np.inf]
-    pred = np.empty(4, dtype=np.int64)
     one = np.array([0], dtype=np.int64)
-    assert astar(g.indptr, g.edge_dst, g.edge_duration, h, one, np.array([3], dtype=np.int64), pred, np.inf)[0] == -1
-    assert astar(g.indptr, g.edge_dst, g.edge_duration, h, one, np.array([2], dtype=np.int64), pred, 2.5)[0] == -1
-    assert astar(g.indptr, g.edge_dst, g.edge_duration, h, one, np.array([2], dtype=np.int64), pred, 3.0) == (2, 3.0)
+    assert astar(g, g.edge_duration, h, one, np.array([3], dtype=np.int64))[0] == -1
+    assert astar(g, g.edge_duration, h, one, np.array([2], dtype=np.int64), limit=2.5)[0] == -1
+    assert astar(g, g.edge_duration, h, one, np.array([2], dtype=np.int64), limit=3.0) == (2, 3.0)
     with pytest.raises(ValueError, match="out of range"):
-        astar(g.indptr, g.edge_dst, g.edge_duration, h, one + 9, one, pred, np.inf)
+        astar(g, g.edge_duration, h, one + 9, one)
     with pytest.raises(ValueError, match="lengths"):
         distances(rev_indptr, rev_edge, g.edge_src, g.edge_duration, one, h[:2])
 
@@ -111,3 +117,30 @@ def test_goals_guided_ahead_are_not_searched_again(warehouse, warehouse_lattice,
     a, b = pois[0], pois[1]
     planner.plan(Task("t", Pose(a.x, a.y), Pose(b.x, b.y)), warehouse_features.initial_weights())
     assert planner.guide.built == built
+
+
+def test_the_kernel_refuses_phi_columns_beyond_the_weights() -> None:
+    graph, _ = MotionGraph.from_edges(3, [0, 1], [1, 2], np.array([1.0, 1.0]))
+    h = np.zeros(3)
+    pred = np.empty(3, dtype=np.int64)
+    ptr, col, val = np.array([0, 1, 1], dtype=np.int64), np.array([5], dtype=np.int64), np.array([1.0])
+    one, two = np.array([0], dtype=np.int64), np.array([2], dtype=np.int64)
+    with pytest.raises(ValueError, match="outside its columns"):
+        astar_w(
+            graph.indptr, graph.edge_dst, graph.edge_duration, ptr, col, val, np.zeros(2), h, one, two, pred, np.inf
+        )
+    col[0] = 1  # in range: planned, the edge costing 1 + 1.0 x w[1]
+    assert astar_w(
+        graph.indptr,
+        graph.edge_dst,
+        graph.edge_duration,
+        ptr,
+        col,
+        val,
+        np.array([0.0, 2.0]),
+        h,
+        one,
+        two,
+        pred,
+        np.inf,
+    ) == (2, 4.0)
