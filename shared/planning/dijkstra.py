@@ -165,14 +165,11 @@ class InProcessPlanner:
         cost of a driving style). A* when ``costs`` are at least the guide's floor (``guided``; None:
         compared here), else bidirectional Dijkstra."""
         g = self.graph
-        pred_fwd = np.empty(g.n_states, dtype=np.int64)
         if self.guide.admits(costs) if guided is None else guided and bool(self.guide.capacity):
-            no_phi, no_col, no_val = self._no_phi  # the costs as they are: an empty Phi
-            h = self.guide.heuristic(targets)
-            meet, _ = astar_w(
-                g.indptr, g.edge_dst, costs, no_phi, no_col, no_val, no_val, h, sources, targets, pred_fwd, float(limit)
+            return self._astar(
+                task_id, sources, targets, base=costs, phi_rows=self._no_phi, w=np.zeros(0), limit=float(limit)
             )
-            return self._walk(task_id, meet, pred_fwd, None, limit, sources=sources, targets=targets, costs=costs)
+        pred_fwd = np.empty(g.n_states, dtype=np.int64)
         pred_bwd = np.empty(g.n_states, dtype=np.int64)
         meet = search(
             g.indptr,
@@ -196,21 +193,39 @@ class InProcessPlanner:
             return float(np.inf)
         return float(path.travel_time + path.phi[used] @ w[used])
 
+    def _guides(self, w: FloatArray) -> bool:
+        """Whether plans for ``w`` may be guided (``w`` within the bounds the guide's floor assumes)."""
+        return bool(self.guide.capacity) and self.guide.admits_weights(w, self.features.lower)
+
     def _guided_edges(
         self, task_id: str, sources: IntArray, targets: IntArray, w: FloatArray, limit: float
     ) -> tuple[IntArray, int]:
         """A* for weights within the bounds, each edge costed from its row of ``Phi`` when reached."""
+        wv = np.ascontiguousarray(w, dtype=np.float64)
+        return self._astar(
+            task_id, sources, targets, base=self.graph.edge_duration, phi_rows=self._phi_rows, w=wv, limit=limit
+        )
+
+    def _astar(
+        self,
+        task_id: str,
+        sources: IntArray,
+        targets: IntArray,
+        *,
+        base: FloatArray,
+        phi_rows: tuple[IntArray, IntArray, FloatArray],
+        w: FloatArray,
+        limit: float,
+    ) -> tuple[IntArray, int]:
+        """The A* kernel: edge cost ``base(e) + sum_k Phi[e, k] w_k`` over ``phi_rows`` (an empty
+        ``Phi`` for precomputed costs), guided by the goal's heuristic; a too tight ``limit`` is retried."""
         g = self.graph
         pred = np.empty(g.n_states, dtype=np.int64)
-        phi_ptr, phi_col, phi_val = self._phi_rows
         h = self.guide.heuristic(targets)
-        wv = np.ascontiguousarray(w, dtype=np.float64)
-        meet, _ = astar_w(
-            g.indptr, g.edge_dst, g.edge_duration, phi_ptr, phi_col, phi_val, wv, h, sources, targets, pred, limit
-        )
+        meet, _ = astar_w(g.indptr, g.edge_dst, base, *phi_rows, w, h, sources, targets, pred, limit)
         if meet < 0 and np.isfinite(limit):  # the bound was too tight (cannot happen for a valid bound)
-            return self._guided_edges(task_id, sources, targets, w, np.inf)
-        return self._walk(task_id, meet, pred, None, np.inf, sources=sources, targets=targets, costs=g.edge_duration)
+            return self._astar(task_id, sources, targets, base=base, phi_rows=phi_rows, w=w, limit=np.inf)
+        return self._walk(task_id, meet, pred, None, np.inf, sources=sources, targets=targets, costs=base)
 
     def _walk(
         self,
@@ -292,7 +307,7 @@ class InProcessPlanner:
     def plan(self, task: Task, w: npt.ArrayLike) -> PlanResult:
         """The optimal path of one task for weights ``w`` (thesis eq. 4.2)."""
         wv = np.asarray(w, dtype=np.float64)
-        if wv.shape == (self.dim,) and self.guide.capacity and self.guide.admits_weights(wv, self.features.lower):
+        if wv.shape == (self.dim,) and self._guides(wv):
             src, dst = self.resolve_start(task), self.resolve_goal(task)
             edges, start = self._guided_edges(task.task_id, src, dst, wv, np.inf)
             return self.path_result(task.task_id, edges, wv, start=start)
@@ -318,7 +333,7 @@ class InProcessPlanner:
         previous: list[PlanResult | None] = [None] * len(tasks)
         for w in wm:
             costs: FloatArray | None = None
-            guided = bool(self.guide.capacity) and self.guide.admits_weights(w, self.features.lower)
+            guided = self._guides(w)
             row: list[PlanResult] = []
             for j, (task, (src, dst)) in enumerate(zip(tasks, ends, strict=True)):
                 key = memo_key(src, dst, w) if self.memo.capacity else b""  # no hashing without a memo
