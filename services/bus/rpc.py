@@ -20,6 +20,7 @@ them does not go ahead of every answer sent meanwhile.
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import contextvars
 import itertools
@@ -249,6 +250,36 @@ def call_raw(
             return reply.err.payload.to_bytes()
 
 
+async def acall_raw(session: zenoh.Session, key: str, payload: bytes, *, timeout: float) -> bytes:
+    """:func:`call_raw` for an event loop: the reply resolves a future (Zenoh's callback thread
+    hands it over), so no thread waits for it; the request carries no origin (it starts one)."""
+    loop = asyncio.get_running_loop()
+    reply: asyncio.Future[bytes] = loop.create_future()
+
+    def settle(payload_: bytes | None) -> None:
+        if not reply.done():
+            if payload_ is None:
+                reply.set_exception(Unavailable(key))
+            else:
+                reply.set_result(payload_)
+
+    def on_reply(r: zenoh.Reply) -> None:
+        got = r.ok if r.ok is not None else r.err
+        if got is not None:
+            loop.call_soon_threadsafe(settle, got.payload.to_bytes())
+
+    session.get(
+        key,
+        zenoh.handlers.Callback(on_reply, lambda: loop.call_soon_threadsafe(settle, None)),
+        payload=payload,
+        timeout=timeout,
+    )
+    try:
+        return await asyncio.wait_for(reply, timeout + 1.0)
+    except TimeoutError:
+        raise Unavailable(key) from None
+
+
 def call(
     session: zenoh.Session,
     key: str,
@@ -283,3 +314,9 @@ class BusClient:
         """One call; ``subject``: the id of a keyed read (a write's is always this client's user)."""
         key = key_of(self.site, op, subject=self.user if op.writes else subject)
         return call(self.session, key, op, request, timeout=timeout or self.timeout_s)
+
+    async def acall(self, op: Op[Req, Rep], request: Req, *, timeout: float | None = None) -> Rep:
+        """One call from an event loop (:func:`acall_raw`); keyed reads are not needed there."""
+        key = key_of(self.site, op, subject=self.user if op.writes else None)
+        raw = await acall_raw(self.session, key, encode(request), timeout=timeout or self.timeout_s)
+        return decode(raw, op.reply)

@@ -7,7 +7,7 @@ the body is read, so that no request without a valid token ever gets a body erro
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Awaitable, Callable
 from typing import Annotated
 
 from fastapi import Depends, Request
@@ -24,7 +24,7 @@ class Unauthorized(Exception):
     """No token, or a token the gateway does not know (401)."""
 
 
-CHECKS: dict[Callable[..., Principal], str] = {}
+CHECKS: dict[Callable[..., Awaitable[Principal]], str] = {}
 
 
 def authorize(config: GatewayConfig, authorization: str | None, action: str) -> Principal:
@@ -39,10 +39,13 @@ def authorize(config: GatewayConfig, authorization: str | None, action: str) -> 
     return principal
 
 
-def require(action: str) -> Callable[..., Principal]:
-    """A dependency admitting only the roles that may take ``action``."""
+def require(action: str) -> Callable[..., Awaitable[Principal]]:
+    """A dependency admitting only the roles that may take ``action`` (``async``: a check that
+    does no I/O runs on the event loop, not on a thread of the pool)."""
 
-    def check(request: Request, cred: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)]) -> Principal:
+    async def check(
+        request: Request, cred: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)]
+    ) -> Principal:
         header = f"{cred.scheme} {cred.credentials}" if cred is not None else None
         return authorize(request.app.state.config, header, action)
 

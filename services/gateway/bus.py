@@ -80,6 +80,10 @@ class GatewayBus:
         """A learner operation; learning may plan on many workers, so it may take longer."""
         return self.call(op, request, timeout=120.0)
 
+    async def alearner(self, op: Op[Req, Rep], request: Req) -> Rep:
+        """:meth:`learner` for an ``async`` route: no thread of the pool waits for the reply."""
+        return await self.call.acall(op, request, timeout=120.0)
+
     def version(self, spec_id: str, version: int | None = None) -> st.SpecVersionMsg:
         return self.call(ops.SPEC_GET, st.SpecGet(spec_id=spec_id, version=version))
 

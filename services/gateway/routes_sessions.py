@@ -234,8 +234,8 @@ def create_session(request: Request, body: CreateSession, user: Starter) -> ln.S
     description=roles_doc("read"),
     response_model=list[ln.SessionSummary],
 )
-def list_sessions(request: Request, user: Reader) -> list[ln.SessionSummary]:
-    return request.app.state.bus.learner(ops.SESSION_LIST, ln.SessionList()).sessions  # type: ignore[no-any-return]
+async def list_sessions(request: Request, user: Reader) -> list[ln.SessionSummary]:
+    return (await request.app.state.bus.alearner(ops.SESSION_LIST, ln.SessionList())).sessions  # type: ignore[no-any-return]
 
 
 @router.get(
@@ -256,9 +256,9 @@ def session_report(request: Request, session_id: str, user: Reader) -> ln.Sessio
     description=roles_doc("read"),
     response_model=ln.SessionView,
 )
-def session_status(request: Request, session_id: str, user: Reader, detail: bool = False) -> ln.SessionView:
+async def session_status(request: Request, session_id: str, user: Reader, detail: bool = False) -> ln.SessionView:
     req = ln.SessionStatus(session_id=session_id, detail=detail)
-    return request.app.state.bus.learner(ops.SESSION_STATUS, req)  # type: ignore[no-any-return]
+    return await request.app.state.bus.alearner(ops.SESSION_STATUS, req)  # type: ignore[no-any-return]
 
 
 @router.get(
@@ -268,8 +268,8 @@ def session_status(request: Request, session_id: str, user: Reader, detail: bool
     description=roles_doc("plan"),
     response_model=PendingQuery,
 )
-def pending_query(request: Request, session_id: str, user: PlanUser) -> PendingQuery:
-    s = request.app.state.bus.learner(ops.SESSION_STATUS, ln.SessionStatus(session_id=session_id))
+async def pending_query(request: Request, session_id: str, user: PlanUser) -> PendingQuery:
+    s = await request.app.state.bus.alearner(ops.SESSION_STATUS, ln.SessionStatus(session_id=session_id))
     return PendingQuery(session_id=session_id, done=s.done, iteration=s.iteration, budget=s.budget, query=s.pending)
 
 
@@ -283,17 +283,17 @@ def pending_query(request: Request, session_id: str, user: PlanUser) -> PendingQ
     " one; an unexplained correction adds a proposed rule to the session's `proposals`.",
     response_model=ln.SessionView,
 )
-def answer(request: Request, session_id: str, body: AnswerIn, user: Answerer) -> ln.SessionView:
+async def answer(request: Request, session_id: str, body: AnswerIn, user: Answerer) -> ln.SessionView:
     if (body.choice is None) == (body.correction is None):
         raise InvalidInput("choice", "exactly one of choice and correction")
     if body.correction is not None:
         fix = ln.SessionCorrect(
             session_id=session_id, iteration=body.iteration, correction=correction_msg(body.correction)
         )
-        return request.app.state.bus.learner(ops.SESSION_CORRECT, fix)  # type: ignore[no-any-return]
+        return await request.app.state.bus.alearner(ops.SESSION_CORRECT, fix)  # type: ignore[no-any-return]
     assert body.choice is not None
     req = ln.SessionAnswer(session_id=session_id, iteration=body.iteration, choice=body.choice)
-    return request.app.state.bus.learner(ops.SESSION_ANSWER, req)  # type: ignore[no-any-return]
+    return await request.app.state.bus.alearner(ops.SESSION_ANSWER, req)  # type: ignore[no-any-return]
 
 
 @router.get(
