@@ -1,13 +1,18 @@
-"""A server's queue through a real router: queued requests are served oldest origin first."""
+"""A server's queue through a real router: queued requests are served oldest origin first; calls
+from an event loop."""
 
 from __future__ import annotations
 
+import asyncio
 import threading
 import time
 
-from services.bus.rpc import Server, call, key_of, origin, routes
+import pytest
+
+from services.bus.rpc import BusClient, Server, call, key_of, origin, routes
 from shared.contracts import learner as ln
 from shared.contracts import ops
+from shared.errors import NotFound, Unavailable
 from tests.integration.conftest import SITE, Fleet, wait_for
 
 
@@ -49,3 +54,33 @@ def test_a_request_carrying_an_older_origin_is_served_before_newer_ones(fleet: F
     assert len(served) == 3
     assert abs(served[1] - older) < 1e-6  # the older origin overtook the request queued before it
     assert served[2] > served[0] > served[1]
+
+
+def test_a_call_from_an_event_loop_gets_the_reply_the_error_or_unavailable(fleet: Fleet) -> None:
+    failing = threading.Event()
+
+    def handler(req: ln.SessionList) -> ln.SessionListReply:
+        if failing.is_set():
+            raise NotFound("learning session", "missing")
+        return ln.SessionListReply(sessions=[])
+
+    client = fleet.call()
+    with (
+        fleet.client("learner") as serving,
+        Server(serving, routes(SITE, {ops.SESSION_LIST: handler}), name="t", threads=1),
+    ):
+        wait_for(lambda: _served(client), 30, "the test's server reachable")
+        assert asyncio.run(client.acall(ops.SESSION_LIST, ln.SessionList())) == ln.SessionListReply(sessions=[])
+        failing.set()
+        with pytest.raises(NotFound, match="missing"):
+            asyncio.run(client.acall(ops.SESSION_LIST, ln.SessionList()))
+    with pytest.raises(Unavailable):  # nobody serves it any more
+        asyncio.run(client.acall(ops.SESSION_LIST, ln.SessionList(), timeout=0.5))
+
+
+def _served(client: BusClient) -> bool:
+    try:
+        asyncio.run(client.acall(ops.SESSION_LIST, ln.SessionList(), timeout=1.0))
+    except Unavailable:
+        return False
+    return True
