@@ -227,27 +227,25 @@ def call_raw(
 
     ``since``: the origin time the request carries (default: that of the request this thread
     serves, :func:`origin`; none outside one, and the server takes its arrival)."""
-    replies: queue.Queue[zenoh.Reply | None] = queue.Queue()
-    session.get(
+    # Zenoh's own channel: the replies wait in it, and this thread waits for them with the GIL
+    # released (no Python callback on Zenoh's threads, no queue handing a reply over). The query
+    # ends, and the channel closes, at its timeout, its cancellation or its last reply.
+    replies = session.get(
         key,
-        zenoh.handlers.Callback(replies.put, lambda: replies.put(None)),
         payload=payload,
         timeout=timeout,
         cancellation_token=cancel,
         attachment=_attachment(since if since is not None else origin()),
     )
-    deadline = time.monotonic() + timeout + 1.0
-    while True:
-        try:
-            reply = replies.get(timeout=max(0.0, deadline - time.monotonic()))
-        except queue.Empty:
-            raise Unavailable(key) from None
-        if reply is None:
-            raise Unavailable(key)
-        if reply.ok is not None:
-            return reply.ok.payload.to_bytes()
-        if reply.err is not None:
-            return reply.err.payload.to_bytes()
+    try:
+        for reply in replies:
+            if reply.ok is not None:
+                return reply.ok.payload.to_bytes()
+            if reply.err is not None:
+                return reply.err.payload.to_bytes()
+    except zenoh.ZError:
+        pass
+    raise Unavailable(key)
 
 
 async def acall_raw(session: zenoh.Session, key: str, payload: bytes, *, timeout: float) -> bytes:

@@ -197,6 +197,8 @@ class WorkerPool:
         return PoolPlanner(self, ref)
 
     def map_chunks(self, requests: Sequence[pl.PlanBatch]) -> list[pl.PlanBatchReply]:
+        if len(requests) == 1:  # one chunk: sent from this thread (a hand-over to the pool costs switches)
+            return [self.call(ops.PLAN, requests[0])]
         since = origin()  # the pool's threads serve no request: the chunks carry the caller's origin
         return list(self._executor.map(lambda r: self.call(ops.PLAN, r, since=since), requests))
 

@@ -6,6 +6,8 @@ router's access rules; the test's own session is the ``admin`` user.
 
 from __future__ import annotations
 
+import os
+import signal
 import socket
 import time
 from collections.abc import Iterator
@@ -22,6 +24,7 @@ from services.bus import acl, security
 from services.bus.config import client_config, router_config
 from services.bus.rpc import BusClient
 from services.launcher import Proc, spawn, stop, wait_alive
+from shared import keys
 from shared.contracts import ops
 from shared.contracts import store as st
 from shared.contracts.common import GridMsg
@@ -87,6 +90,18 @@ class Fleet:
         self.procs.append(proc)
         wait_alive(self.session, SITE, service, instance, timeout=60, proc=proc)
         return proc
+
+    def kill(self, proc: Proc, service: str, instance: str = "main") -> None:
+        """SIGKILL ``proc`` and wait until the router has dropped its liveliness token, so that a
+        service started next is waited for by its own token, not the dead one's."""
+        os.kill(proc.popen.pid, signal.SIGKILL)
+        proc.popen.wait(timeout=10)
+        key = keys.alive(SITE, service, instance)
+        wait_for(
+            lambda: not any(r.ok is not None for r in self.session.liveliness().get(key, timeout=0.5)),
+            30,
+            f"the token of the killed {service}/{instance} dropped",
+        )
 
     def spec_store(self, metrics_port: int = 0) -> Proc:
         argv = ["spec-store", "--data-dir", str(self.tmp / "data"), "--metrics-port", str(metrics_port)]

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import os
 import queue
-import signal
 import time
 from typing import Any
 
@@ -94,8 +92,7 @@ def test_a_killed_learner_resumes_every_session_from_the_log(fleet: Fleet) -> No
     with pytest.raises(Conflict, match="answered 'a' already"):
         answer(fleet, "s1", 2, "b")  # another answer to an answered query
     before = status(fleet, "s1")
-    os.kill(proc.popen.pid, signal.SIGKILL)
-    proc.popen.wait(timeout=10)
+    fleet.kill(proc, "learner")
     fleet.learner()
     after = status(fleet, "s1")
     assert after.iteration == 2 and after.pending == before.pending
@@ -164,8 +161,7 @@ def test_a_log_that_cannot_be_replayed_is_quarantined_and_the_learner_starts(fle
         session_id="poisoned", idem_key="answer:1", kind="answer", body=encode(AnswerEvent(iteration=1, choice="a"))
     )
     fleet.call()(ops.LOG_APPEND, poison)  # an answer with no 'created' before it
-    os.kill(proc.popen.pid, signal.SIGKILL)
-    proc.popen.wait(timeout=10)
+    fleet.kill(proc, "learner")
     fleet.learner()
     assert status(fleet, "good").pending is not None
     with pytest.raises(NotFound):
@@ -208,8 +204,7 @@ def test_a_learner_killed_mid_answer_loses_no_acknowledged_answer(fleet: Fleet) 
         t.start()
     for _ in range(6):  # some answers acknowledged, the others going on
         assert several.acquire(timeout=60)
-    os.kill(proc.popen.pid, signal.SIGKILL)
-    proc.popen.wait(timeout=10)
+    fleet.kill(proc, "learner")
     for t in threads:
         t.join(timeout=60)
     fleet.learner()
@@ -246,8 +241,7 @@ def test_robots_get_their_current_path_after_a_restart_of_learner_and_robots(fle
     )
     assert fleet.call(60)(ops.ROBOTS_ASSIGN, ln.RobotsAssign(doc=doc)).robots == 2
     sent = robots.next("robot-1")
-    os.kill(proc.popen.pid, signal.SIGKILL)
-    proc.popen.wait(timeout=10)
+    fleet.kill(proc, "learner")
     fleet.learner()
     current = fleet.call()(ops.ROBOT_CURRENT, RobotCurrent(), subject="robot-1").path
     assert current is not None and np.array_equal(current.poses, sent.poses)  # kept in spec_store
