@@ -261,14 +261,18 @@ async def acall_raw(session: zenoh.Session, key: str, payload: bytes, *, timeout
             else:
                 reply.set_result(payload_)
 
+    def hand_over(payload_: bytes | None) -> None:
+        with contextlib.suppress(RuntimeError):  # the loop closed meanwhile: nobody waits any more
+            loop.call_soon_threadsafe(settle, payload_)
+
     def on_reply(r: zenoh.Reply) -> None:
         got = r.ok if r.ok is not None else r.err
         if got is not None:
-            loop.call_soon_threadsafe(settle, got.payload.to_bytes())
+            hand_over(got.payload.to_bytes())
 
     session.get(
         key,
-        zenoh.handlers.Callback(on_reply, lambda: loop.call_soon_threadsafe(settle, None)),
+        zenoh.handlers.Callback(on_reply, lambda: hand_over(None)),
         payload=payload,
         timeout=timeout,
     )
