@@ -12,6 +12,7 @@ and as plain lists in JSON. An error reply is ``{"v": 1, "error": {"code", "mess
 
 from __future__ import annotations
 
+import math
 import threading
 from collections import OrderedDict
 from collections.abc import Callable
@@ -27,6 +28,7 @@ from shared.errors import Internal, InvalidInput, PrefleetError, rebuild
 SCHEMA_VERSION = 1
 MAX_PAYLOAD_BYTES = 64 * 2**20
 DTYPES = ("<f8", "<i8", "<i4", "|i1", "|u1")
+_ITEMSIZE = {d: np.dtype(d).itemsize for d in DTYPES}
 M = TypeVar("M", bound="Contract")
 
 
@@ -72,10 +74,10 @@ def _array_validator(dtype: type[np.generic], ndim: int, max_size: int) -> Calla
                 raise Problem("nd", "one of " + ", ".join(DTYPES), v["nd"])
             if not isinstance(shape, list) or not all(type(s) is int and s >= 0 for s in shape):
                 raise Problem("shape", "a list of non-negative integers", shape)
-            size = int(np.prod(shape)) if shape else 1
+            size = math.prod(shape)
             if size > max_size:
                 raise Problem("shape", f"at most {max_size} elements", size)
-            item = np.dtype(v["nd"]).itemsize
+            item = _ITEMSIZE[v["nd"]]
             if not isinstance(data, bytes) or len(data) != size * item:
                 raise Problem("data", f"{size * item} bytes for shape {shape}")
             arr = np.frombuffer(data, dtype=v["nd"]).reshape(shape)
@@ -96,7 +98,7 @@ def _array_validator(dtype: type[np.generic], ndim: int, max_size: int) -> Calla
             if want.kind in "iu" and arr.dtype.kind == "f":
                 raise Problem("", f"integers ({want})", str(arr.dtype))
             arr = arr.astype(want)
-        if arr.dtype.kind == "f" and not bool(np.isfinite(arr[~np.isposinf(arr)]).all()):
+        if arr.dtype.kind == "f" and not bool((arr > -np.inf).all()):  # False for NaN and -inf
             raise Problem("", "finite numbers (or +inf)")
         return arr
 
