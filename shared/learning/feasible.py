@@ -9,7 +9,12 @@ also where several vertices are optimal). Variables are scaled to ``z = w / s`` 
 ``s_i = max(|l_i|, |u_i|, 1)`` and each learned row normalised, so that bounds of 10^6 s and
 answers of a few seconds condition the same problem. Every solver status maps to a typed result.
 (Through a modelling layer the same LP took about 20 ms; solved in place it takes 1-2 ms at 184
-constraints, which keeps answers and intervals fast on real sites.) Because a solve depends on
+constraints, which keeps answers and intervals fast on real sites.)
+
+An LP whose corner of the bounds alone (``w_i = l_i`` where ``c_i >= 0``, ``u_i`` where
+``c_i < 0``: the optimum over the box) obeys every learned row is answered with that corner and
+not solved: the box contains F, so the corner is optimal over F too (the only optimum when no
+``c_i`` is 0). In warehouse sessions two LPs in five are such. Because a solve depends on
 ``c``, ``A`` and ``b`` alone, the last results are remembered: one answer asks the same LP
 several times (whether F is empty, ``argmin 1 . w``, each rule's weights for every task).
 """
@@ -130,6 +135,9 @@ class FeasibleSetLP:
         return LpOptimal(known.w.copy(), known.value) if isinstance(known, LpOptimal) else known
 
     def _solve(self, c: FloatArray, a: FloatArray, b: FloatArray) -> LpResult:
+        corner = np.where(c < 0, self.upper, self.lower)  # argmin c . w over the bounds alone
+        if bool(np.isfinite(corner).all()) and (a.shape[0] == 0 or bool((a @ corner <= b).all())):
+            return LpOptimal(corner, float(np.dot(c, corner)))  # it obeys every row: optimal over F too
         self._set_rows(a, b)
         c_scaled = c * self.scale
         self._h.changeColsCost(self.dim, self._cols, c_scaled / max(float(np.abs(c_scaled).max()), 1e-12))
@@ -145,7 +153,8 @@ class FeasibleSetLP:
         return LpFailed(self._h.modelStatusToString(status))
 
     def is_empty(self, a: FloatArray, b: FloatArray) -> bool:
-        return isinstance(self.solve(np.zeros(self.dim), a, b), LpInfeasible)
+        """Whether F is empty; asks ``argmin 1 . w`` (which a strategy asks next anyway, remembered)."""
+        return isinstance(self.solve(np.ones(self.dim), a, b), LpInfeasible)
 
     def intervals(self, a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``[min w_i, max w_i]`` over F for every i (2d LPs): what the answers pinned down."""
