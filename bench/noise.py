@@ -44,7 +44,11 @@ def session(
     lower = np.array([c.lower for c in table])
     w = np.where(signs > 0, 10 ** rng.uniform(-1.5, 1.5, signs.size), rng.uniform(0.0, 1.0, signs.size) * lower)
     picks = rng.choice(len(pois), size=(6, 2), replace=False)
-    tasks = [Task(f"t{k}", Pose(pois[a].x, pois[a].y), Pose(pois[b].x, pois[b].y)) for k, (a, b) in enumerate(picks)]
+    tasks = [  # two route nodes may share a position: such a pair is no task
+        Task(f"t{k}", Pose(pois[a].x, pois[a].y), Pose(pois[b].x, pois[b].y))
+        for k, (a, b) in enumerate(picks)
+        if (pois[a].x, pois[a].y) != (pois[b].x, pois[b].y)
+    ]
     mistakes = rng.random(64) < wrong  # the k-th answer is wrong when mistakes[k]
     world = World()
     world.add("depot", local)
