@@ -15,23 +15,35 @@ from shared.contracts.common import ConstraintInfo
 from shared.contracts.learner import AcceptPreview, PathBrief, RegionView, Revision, RobotPreview
 from shared.contracts.store import AssignmentMsg, SpecVersionMsg
 from shared.learning import session as ls
+from shared.learning.approved import keep_approved
 from shared.learning.deterministic import answer_intervals, conservative_weights
+from shared.planning.protocol import Planner
 from shared.planning.task import PlanResult, Task
 from shared.sessions.ports import SessionPlanner
-from shared.sessions.revision import outcomes, revised_weights
+from shared.sessions.revision import outcomes, revised_weights, touched
 from shared.sessions.views import strategy_of
 
 
-def revision_of(state: ls.SessionState, constraints: list[ConstraintInfo], learned: dict[str, Any]) -> Revision:
+def revision_of(
+    state: ls.SessionState,
+    constraints: list[ConstraintInfo],
+    learned: dict[str, Any],
+    planner: Planner | None = None,
+) -> Revision:
     """The revision of a session: the most conservative weights its answers allow.
 
     Whatever the strategy, what is written is :func:`conservative_weights` of the answers that
     count: a rule is only as soft as some answer requires, and one no answer touched stays as
     written. A probabilistic strategy's estimate can pick, for a task, a path nobody was shown
     (its posterior spreads over weights no answer ruled out); its posterior is reported beside.
+    With ``planner`` the weights also keep every task's approved path its cheapest
+    (:func:`~shared.learning.approved.keep_approved`), so that accepting sends the session's
+    robots the paths the operator approved, not paths nobody was shown.
     """
     initial = np.array([c.initial for c in constraints], dtype=np.float64)
     weights = revised_weights(state, conservative_weights(state), initial)
+    if planner is not None:
+        weights = keep_approved(state, weights, touched(state), planner)
     posterior = learned.get("posterior")
     intervals = learned.get("intervals") or answer_intervals(state).tolist()
     per_constraint, per_rule = outcomes(

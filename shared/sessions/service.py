@@ -333,7 +333,12 @@ class SessionService:
             cfg = rt.state.config
             if cfg.cells_m is not None:
                 return self.corrections.revision(rt)
-            return revision_of(rt.state, self._constraints(rt.state.config), self._learned(rt, True))
+            return revision_of(
+                rt.state,
+                self._constraints(rt.state.config),
+                self._learned(rt, True),
+                self._query_planner(rt.state.config),
+            )
 
     def _preview(self, rt: Runtime) -> tuple[AcceptPreview, list[tuple[str, PlanResult]]]:
         cfg = rt.state.config
@@ -344,7 +349,7 @@ class SessionService:
                 " revised specification), and robots are planned on them once they are written",
                 cfg.session_id,
             )
-        revision = revision_of(rt.state, self._constraints(cfg), self._learned(rt, True))
+        revision = revision_of(rt.state, self._constraints(cfg), self._learned(rt, True), self._query_planner(cfg))
         version = self.specs.version(cfg.spec_id)
         if version.version != cfg.spec_version:
             raise Conflict(

@@ -121,6 +121,7 @@ def test_answers_result_in_words_accept_with_preview_diff_of_weights_back_and_re
     manager = page_for("fleet-manager", f"/ui/sessions/{sid}")  # a session's URL opens it after logging in
     manager.wait_for_selector("#learned")
     assert manager.locator("#accept-block").bounding_box()["y"] < manager.locator("#learned").bounding_box()["y"]
+    revised = http.get(f"/sessions/{sid}/revised-spec", headers=auth("operator")).json()["weights"]
     manager.click("#accept")
     manager.wait_for_selector("#accept-preview tr[data-robot=robot-2]")
     preview = manager.locator("#accept-preview tr[data-robot=robot-2] td").all_text_contents()
@@ -131,7 +132,7 @@ def test_answers_result_in_words_accept_with_preview_diff_of_weights_back_and_re
     manager.click("#accept-confirm")
     manager.wait_for_function("document.querySelector('#accepted')?.textContent.includes('learn version 2')")
     assert manager.is_disabled("#accept")
-    assert terminal.latest("learn")["weights"] == pytest.approx(status["estimate"])
+    assert terminal.latest("learn")["weights"] == pytest.approx(revised)  # what the revision showed
 
     deadline = time.monotonic() + 30
     while time.monotonic() < deadline and not any(

@@ -1,0 +1,86 @@
+"""Revised weights that keep each task's approved path the cheapest (thesis 5.3.2, rows by planning).
+
+The most conservative weights the answers allow (:func:`~shared.learning.deterministic.conservative_weights`)
+need not make a task's approved path optimal: F only says that the approved path is no costlier
+than the paths it was compared with, and under the chosen point another path, never shown, can
+be cheaper. Accepting the session would then send that robot a path nobody saw. So the revision
+adds, for each task whose optimum under the current weights is not its approved path ``P*``, the
+row of eq. 4.5 that keeps ``P*`` ahead of that optimum ``P`` by a tie margin, and solves again,
+planning the tasks anew after each round (the constraint generation of eq. 9.10). Constraints no
+answer touched keep their written weights, so a row's part on them moves to its right-hand side.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from shared.learning.deterministic import consistent_rows
+from shared.learning.feasible import FeasibleSetLP, FloatArray, LpOptimal
+from shared.learning.session import SessionState
+from shared.planning.protocol import Planner
+from shared.planning.task import PlanResult
+
+ROUNDS = 4
+"""Rounds of planning and solving at most (a round plans every task once)."""
+TIE_S = 1e-3
+"""Seconds by which an approved path must stay cheaper than a path that displaced it."""
+
+
+def _rows(
+    state: SessionState, paths: Sequence[PlanResult], w: FloatArray, touched: npt.NDArray[np.bool_]
+) -> tuple[list[FloatArray], list[float]]:
+    """Rows ``(phi(P*) - phi(P))_T . w_T <= t(P) - t(P*) - tie - (phi(P*) - phi(P))_U . w_U``."""
+    rows: list[FloatArray] = []
+    rhs: list[float] = []
+    for best_c, p in zip(state.best, paths, strict=True):
+        best = best_c.result
+        if p.equivalent_to(best, tol=1e-6):
+            continue
+        d = best.phi - p.phi
+        if not bool(np.any(d[touched] != 0)):  # no learned weight can change this comparison
+            continue
+        rows.append(np.where(touched, d, 0.0))
+        rhs.append(float(p.travel_time - best.travel_time - TIE_S - d[~touched] @ w[~touched]))
+    return rows, rhs
+
+
+def keep_approved(
+    state: SessionState,
+    weights: FloatArray,
+    touched: npt.NDArray[np.bool_],
+    planner: Planner,
+    *,
+    rounds: int = ROUNDS,
+) -> FloatArray:
+    """Weights under which every task of the session plans its approved path.
+
+    Starts from ``weights`` (the revision: conservative where ``touched``, as written elsewhere).
+    Each round plans every task under the current weights; a task whose optimum ``P`` is not its
+    approved path ``P*`` adds the row ``c_w(P*) <= c_w(P) - TIE_S`` (eq. 4.5), and the touched
+    weights become ``argmax sum_i s_i w_i / S_i`` (thesis 5.3.2 with rewards kept) over F and the
+    rows so far. Stops when every task plans its approved path, after ``rounds`` rounds, or when
+    the rows leave no weights (approved paths that no single weight vector keeps cheapest: then
+    the last weights stand). Weights in seconds per unit of each constraint's feature.
+    """
+    cfg = state.config
+    if not bool(touched.any()):
+        return weights
+    lp = FeasibleSetLP(cfg.lower, cfg.upper)
+    feasible = consistent_rows(lp, state)
+    a, b = feasible.a, feasible.b
+    objective = -np.where(cfg.upper > 0, 1.0, -1.0) / lp.scale
+    w = np.asarray(weights, dtype=np.float64).copy()
+    for _ in range(rounds):
+        [paths] = planner.plan_batch(list(cfg.tasks), w[None, :])
+        rows, rhs = _rows(state, paths, w, touched)
+        if not rows:
+            return w
+        a, b = np.vstack([a, *rows]), np.concatenate([b, rhs])
+        r = lp.solve(objective, a, b)
+        if not isinstance(r, LpOptimal):
+            return w
+        w = np.where(touched, r.w, weights)
+    return w
