@@ -54,6 +54,7 @@ def keep_approved(
     planner: Planner,
     *,
     rounds: int = ROUNDS,
+    lp: FeasibleSetLP | None = None,
 ) -> FloatArray:
     """Weights under which every task of the session plans its approved path.
 
@@ -63,12 +64,13 @@ def keep_approved(
     weights become ``argmax sum_i s_i w_i / S_i`` (thesis 5.3.2 with rewards kept) over F and the
     rows so far. Stops when every task plans its approved path, after ``rounds`` rounds, or when
     the rows leave no weights (approved paths that no single weight vector keeps cheapest: then
-    the last weights stand). Weights in seconds per unit of each constraint's feature.
+    the last weights stand). Weights in seconds per unit of each constraint's feature. ``lp``:
+    the session's LP if the caller has one (the solves that made ``weights`` are remembered there).
     """
     cfg = state.config
     if not bool(touched.any()):
         return weights
-    lp = FeasibleSetLP(cfg.lower, cfg.upper)
+    lp = lp if lp is not None else FeasibleSetLP(cfg.lower, cfg.upper)
     feasible = consistent_rows(lp, state)
     a, b = feasible.a, feasible.b
     objective = -np.where(cfg.upper > 0, 1.0, -1.0) / lp.scale

@@ -17,6 +17,7 @@ from shared.contracts.store import AssignmentMsg, SpecVersionMsg
 from shared.learning import session as ls
 from shared.learning.approved import keep_approved
 from shared.learning.deterministic import answer_intervals, conservative_weights
+from shared.learning.feasible import FeasibleSetLP
 from shared.planning.protocol import Planner
 from shared.planning.task import PlanResult, Task
 from shared.sessions.ports import SessionPlanner
@@ -41,11 +42,12 @@ def revision_of(
     robots the paths the operator approved, not paths nobody was shown.
     """
     initial = np.array([c.initial for c in constraints], dtype=np.float64)
-    weights = revised_weights(state, conservative_weights(state), initial)
+    lp = FeasibleSetLP(state.config.lower, state.config.upper)  # one LP: its solves are remembered
+    weights = revised_weights(state, conservative_weights(state, lp), initial)
     if planner is not None:
-        weights = keep_approved(state, weights, touched(state), planner)
+        weights = keep_approved(state, weights, touched(state), planner, lp=lp)
     posterior = learned.get("posterior")
-    intervals = learned.get("intervals") or answer_intervals(state).tolist()
+    intervals = learned.get("intervals") or answer_intervals(state, lp).tolist()
     per_constraint, per_rule = outcomes(
         state,
         constraints,
