@@ -369,3 +369,17 @@ def test_a_got_value_is_cut_short() -> None:
     assert len(err.message) < 120 and err.got is not None and err.got.endswith("…")
     again = InvalidInput(err.field or "", err.expected or "", err.got)
     assert again.got == err.got  # an excerpt is not rendered twice
+
+
+@pytest.mark.parametrize(("bad", "refused"), [(np.nan, True), (-np.inf, True), (np.inf, False), (-1e308, False)])
+def test_an_array_on_the_bus_refuses_nan_and_minus_inf_and_names_its_field(bad: float, refused: bool) -> None:
+    msg = pl.PlanBatch.model_construct(
+        spec=pl.SpecRef(spec_id="wh", spec_version=1), tasks=[TaskMsg.of(TASK)], weights=np.array([[0.5, bad]])
+    )
+    payload = encode(msg)
+    if refused:
+        with pytest.raises(InvalidInput, match="weights") as err:
+            decode(payload, pl.PlanBatch)
+        assert "finite numbers" in str(err.value)
+    else:
+        assert decode(payload, pl.PlanBatch).weights[0, 1] == bad
