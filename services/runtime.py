@@ -25,6 +25,7 @@ from shared.limits import Limits, limits_from
 log = logging.getLogger("prefleet")
 PARENT_ENV = "PREFLEET_PARENT_PID"  # set by the launcher: the process that started this one
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
+STOP_GRACE_S = 10.0  # a process still stopping this long after SIGTERM (or its parent's death) exits at once
 
 
 def add_bus_arguments(p: argparse.ArgumentParser) -> None:
@@ -133,12 +134,16 @@ class Shutdown:
     """Set on SIGTERM or SIGINT; ``wait()`` blocks the main thread until then.
 
     ``wake`` is set with ``event`` and by whatever else the main thread waits for (the
-    supervisor of ``prefleet up`` sets it when a child exits).
+    supervisor of ``prefleet up`` sets it when a child exits). Stopping is bounded: a process
+    that has not exited ``grace_s`` seconds after the signal (a request still being served, a
+    bus that went away with its router) ends with exit code 70 and a log line saying so.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, grace_s: float = STOP_GRACE_S) -> None:
         self.event = threading.Event()
         self.wake = threading.Event()
+        self._grace_s = grace_s
+        self._deadline: threading.Timer | None = None
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, self._on_signal)
         parent = os.environ.get(PARENT_ENV)
@@ -150,13 +155,25 @@ class Shutdown:
         while not self.event.wait(1.0):
             if os.getppid() != parent:
                 log.warning("parent process %d is gone: shutting down", parent)
-                self.event.set()
-                self.wake.set()
+                self._begin()
 
     def _on_signal(self, signum: int, frame: FrameType | None) -> None:
         log.info("signal %d: shutting down", signum)
+        self._begin()
+
+    def _begin(self) -> None:
         self.event.set()
         self.wake.set()
+        if self._deadline is None:
+            self._deadline = threading.Timer(self._grace_s, self._give_up)
+            self._deadline.daemon = True
+            self._deadline.start()
+
+    def _give_up(self) -> None:
+        with contextlib.suppress(OSError, ValueError):
+            sys.stderr.write(f"prefleet: still stopping {self._grace_s:g} s after the signal; exiting now\n")
+            sys.stderr.flush()
+        os._exit(70)
 
     def wait(self) -> None:
         while not self.event.wait(0.5):

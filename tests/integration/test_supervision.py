@@ -107,5 +107,9 @@ def test_a_killed_planner_is_restarted_and_children_die_with_up(tmp_path: Path) 
     finally:
         os.kill(up.pid, signal.SIGKILL)
         up.wait(timeout=10)
-    wait_for(lambda: not any(running(pid) for pid in procs), 30, "every child to exit after up was killed")
+    try:
+        wait_for(lambda: not any(running(pid) for pid in procs), 30, "every child to exit after up was killed")
+    except AssertionError as exc:
+        left = {pid: args for pid, args in procs.items() if running(pid)}
+        raise AssertionError(f"{exc}; still running: {left}") from None
     wait_for(lambda: port_free(http), 30, "the gateway's port to be free")
