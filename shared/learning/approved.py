@@ -23,7 +23,7 @@ from shared.learning.session import SessionState
 from shared.planning.protocol import Planner
 from shared.planning.task import PlanResult
 
-ROUNDS = 4
+ROUNDS = 8
 """Rounds of planning and solving at most (a round plans every task once)."""
 TIE_S = 1e-3
 """Seconds by which an approved path must stay cheaper than a path that displaced it."""
@@ -31,20 +31,22 @@ TIE_S = 1e-3
 
 def _rows(
     state: SessionState, paths: Sequence[PlanResult], w: FloatArray, touched: npt.NDArray[np.bool_]
-) -> tuple[list[FloatArray], list[float]]:
-    """Rows ``(phi(P*) - phi(P))_T . w_T <= t(P) - t(P*) - tie - (phi(P*) - phi(P))_U . w_U``."""
-    rows: list[FloatArray] = []
-    rhs: list[float] = []
-    for best_c, p in zip(state.best, paths, strict=True):
+) -> tuple[int, dict[int, tuple[FloatArray, float]]]:
+    """Tasks off their approved path, and for each one some learned weight can help, its row
+    ``(phi(P*) - phi(P))_T . w_T <= t(P) - t(P*) - tie - (phi(P*) - phi(P))_U . w_U``."""
+    off = 0
+    rows: dict[int, tuple[FloatArray, float]] = {}
+    for task, (best_c, p) in enumerate(zip(state.best, paths, strict=True)):
         best = best_c.result
         if p.equivalent_to(best, tol=1e-6):
             continue
+        off += 1
         d = best.phi - p.phi
         if not bool(np.any(d[touched] != 0)):  # no learned weight can change this comparison
             continue
-        rows.append(np.where(touched, d, 0.0))
-        rhs.append(float(p.travel_time - best.travel_time - TIE_S - d[~touched] @ w[~touched]))
-    return rows, rhs
+        rhs = float(p.travel_time - best.travel_time - TIE_S - d[~touched] @ w[~touched])
+        rows[task] = (np.where(touched, d, 0.0), rhs)
+    return off, rows
 
 
 def keep_approved(
@@ -56,16 +58,19 @@ def keep_approved(
     rounds: int = ROUNDS,
     lp: FeasibleSetLP | None = None,
 ) -> FloatArray:
-    """Weights under which every task of the session plans its approved path.
+    """Weights under which as many tasks of the session as possible plan their approved path.
 
     Starts from ``weights`` (the revision: conservative where ``touched``, as written elsewhere).
     Each round plans every task under the current weights; a task whose optimum ``P`` is not its
     approved path ``P*`` adds the row ``c_w(P*) <= c_w(P) - TIE_S`` (eq. 4.5), and the touched
     weights become ``argmax sum_i s_i w_i / S_i`` (thesis 5.3.2 with rewards kept) over F and the
-    rows so far. Stops when every task plans its approved path, after ``rounds`` rounds, or when
-    the rows leave no weights (approved paths that no single weight vector keeps cheapest: then
-    the last weights stand). Weights in seconds per unit of each constraint's feature. ``lp``:
-    the session's LP if the caller has one (the solves that made ``weights`` are remembered there).
+    rows so far. A row that leaves no weights (no point of F keeps that task's approved path
+    ahead of ``P``) is not added and its task is given up: its robots get its optimum, and the
+    other tasks still keep theirs. Stops when every task plans its approved path, when no row
+    is left to add, or after ``rounds`` rounds; returns the weights, among those planned, with
+    the fewest tasks off their approved path (the earliest of equals). Weights in seconds per
+    unit of each constraint's feature. ``lp``: the session's LP if the caller has one (the solves
+    that made ``weights`` are remembered there).
     """
     cfg = state.config
     if not bool(touched.any()):
@@ -75,14 +80,31 @@ def keep_approved(
     a, b = feasible.a, feasible.b
     objective = -np.where(cfg.upper > 0, 1.0, -1.0) / lp.scale
     w = np.asarray(weights, dtype=np.float64).copy()
-    for _ in range(rounds):
+    given_up: set[int] = set()
+    kept: tuple[int, FloatArray] | None = None  # (tasks off their approved path, weights)
+    for k in range(rounds + 1):
         [paths] = planner.plan_batch(list(cfg.tasks), w[None, :])
-        rows, rhs = _rows(state, paths, w, touched)
-        if not rows:
-            return w
-        a, b = np.vstack([a, *rows]), np.concatenate([b, rhs])
-        r = lp.solve(objective, a, b)
+        off, rows = _rows(state, paths, w, touched)
+        if kept is None or off < kept[0]:
+            kept = (off, w)
+        candidates = [row for task, row in rows.items() if task not in given_up]
+        if off == 0 or k == rounds or not candidates:
+            break
+        a_all = np.vstack([a, *(g for g, _ in candidates)])
+        b_all = np.concatenate([b, [h for _, h in candidates]])
+        r = lp.solve(objective, a_all, b_all)
+        if isinstance(r, LpOptimal):
+            a, b = a_all, b_all
+        else:  # some rows leave no weights: add them one at a time, giving up the tasks whose row does
+            for task, (g, h) in rows.items():
+                if task in given_up:
+                    continue
+                if lp.is_empty(np.vstack([a, g]), np.append(b, h)):
+                    given_up.add(task)
+                else:
+                    a, b = np.vstack([a, g]), np.append(b, h)
+            r = lp.solve(objective, a, b)
         if not isinstance(r, LpOptimal):
-            return w
+            break
         w = np.where(touched, r.w, weights)
-    return w
+    return kept[1] if kept is not None else w

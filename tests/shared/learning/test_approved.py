@@ -36,10 +36,10 @@ ALONG_LANE = path(12.0, [0.0, 10.0], 3)  # never shown: ten seconds along the la
 
 
 class Menu:
-    """A planner whose optimum is the cheapest of a fixed set of paths (ties: the first)."""
+    """A planner whose optimum is the cheapest of a fixed set of paths per task (ties: the first)."""
 
-    def __init__(self, paths: Sequence[PlanResult]) -> None:
-        self.paths, self.calls = list(paths), 0
+    def __init__(self, paths: Sequence[PlanResult], **per_task: Sequence[PlanResult]) -> None:
+        self.paths, self.per_task, self.calls = list(paths), per_task, 0
 
     @property
     def dim(self) -> int:
@@ -47,18 +47,20 @@ class Menu:
 
     def plan_batch(self, tasks: Sequence[Task], weights: np.ndarray) -> list[list[PlanResult]]:
         self.calls += 1
-        return [[min(self.paths, key=lambda p: p.travel_time + float(p.phi @ w)) for _ in tasks] for w in weights]
+        menus = [self.per_task.get(t.task_id, self.paths) for t in tasks]
+        return [[min(m, key=lambda p: p.travel_time + float(p.phi @ w)) for m in menus] for w in weights]
 
 
-def approved_shortcut() -> tuple[ls.SessionState, np.ndarray]:
+def approved_shortcut(tasks: tuple[Task, ...] = (TASK,)) -> tuple[ls.SessionState, np.ndarray]:
     """The operator preferred the shortcut through the zone over the detour (constraint 0, a
-    penalty up to 20 s/s); nobody was asked about the lane (constraint 1, a reward)."""
+    penalty up to 20 s/s) for the first task; nobody was asked about the lane (constraint 1, a
+    reward). Every other task starts on the detour too, unasked."""
     cfg = ls.SessionConfig(
         "s",
         "spec",
         1,
         "h" * 64,
-        (TASK,),
+        tasks,
         {},
         "deterministic:ruleSearch",
         5,
@@ -67,7 +69,7 @@ def approved_shortcut() -> tuple[ls.SessionState, np.ndarray]:
         np.array([20.0, 0.0]),
     )
     w0 = np.array([20.0, LANE_AS_WRITTEN])
-    start = ls.start(cfg, (ls.Candidate(w0, DETOUR),))
+    start = ls.start(cfg, tuple(ls.Candidate(w0, DETOUR) for _ in tasks))
     query = ls.Query(1, 0, start.best[0], ls.Candidate(np.array([0.0, LANE_AS_WRITTEN]), SHORTCUT))
     state = ls.answer(ls.pose_query(start, query), 1, "b")
     weights = revised_weights(state, conservative_weights(state), w0)
@@ -110,3 +112,33 @@ def test_rows_that_leave_no_weights_keep_the_last_weights() -> None:
     menu = Menu([DETOUR, SHORTCUT, path(6.0, [0.0, 0.0], 6)])
     w = keep_approved(state, weights, touched(state), menu, rounds=3)
     np.testing.assert_array_equal(w, weights)
+
+
+def test_a_task_whose_approved_path_cannot_be_kept_does_not_cost_the_others_theirs() -> None:
+    other = Task("u", Pose(0.0, 1.0), Pose(1.0, 1.0))
+    state, weights = approved_shortcut((TASK, other))
+    # The answer says the zone is worth under 3 s/s, so this 6 s path through it beats the other
+    # task's approved detour (10 s) for every weight the answers allow: no row can keep the detour.
+    through = path(6.0, [1.0, 0.0], 7)
+    menu = Menu([DETOUR, SHORTCUT, ALONG_LANE], u=[DETOUR, through])
+    w = keep_approved(state, weights, touched(state), menu)
+    [[first, second]] = menu.plan_batch([TASK, other], w[None, :])
+    assert first is SHORTCUT  # the first task still drives what the operator approved
+    assert second is through
+    np.testing.assert_allclose(w[0], 12.0 - 7.0 - 10.0 * -LANE_AS_WRITTEN - TIE_S, atol=1e-6)
+
+
+def test_of_the_weights_tried_the_earliest_with_the_fewest_tasks_off_their_approved_path_stand() -> None:
+    state, weights = approved_shortcut()
+    # a ladder of unseen paths partly through the zone: each row lowers the zone's weight and the next one
+    # comes ahead, so keeping the shortcut takes more than one round
+    ladder = [path(7.0 + (2.8 - 0.4 * k) * (1 - 0.18 * k), [0.18 * k, 0.0], 10 + k) for k in range(1, 5)]
+    menu = Menu([DETOUR, SHORTCUT, *ladder])
+    w = keep_approved(state, weights, touched(state), menu, rounds=1)
+    [[after]] = menu.plan_batch([TASK], w[None, :])
+    assert after in ladder  # one round is not enough here, and the weights it tried are no better ...
+    np.testing.assert_array_equal(w, weights)  # ... than the revision's own, which stand
+    w = keep_approved(state, weights, touched(state), menu)
+    [[after]] = menu.plan_batch([TASK], w[None, :])
+    assert after is SHORTCUT
+    assert w[0] < weights[0]
