@@ -25,15 +25,19 @@ from shared.planning.task import PlanResult
 
 ROUNDS = 8
 """Rounds of planning and solving at most (a round plans every task once)."""
+MARGIN_S = 0.5
+"""Seconds by which an approved path is kept cheaper than a path that displaced it, where the
+answers allow: at the margin's edge another unseen variant of that path is cheaper again, so a
+tie margin alone makes the rounds chase variants one at a time."""
 TIE_S = 1e-3
-"""Seconds by which an approved path must stay cheaper than a path that displaced it."""
+"""Seconds by which an approved path must stay cheaper than a path that displaced it, at least."""
 
 
 def _rows(
     state: SessionState, paths: Sequence[PlanResult], w: FloatArray, touched: npt.NDArray[np.bool_]
 ) -> tuple[int, dict[int, tuple[FloatArray, float]]]:
     """Tasks off their approved path, and for each one some learned weight can help, its row
-    ``(phi(P*) - phi(P))_T . w_T <= t(P) - t(P*) - tie - (phi(P*) - phi(P))_U . w_U``."""
+    ``(phi(P*) - phi(P))_T . w_T <= t(P) - t(P*) - (phi(P*) - phi(P))_U . w_U`` without its margin."""
     off = 0
     rows: dict[int, tuple[FloatArray, float]] = {}
     for task, (best_c, p) in enumerate(zip(state.best, paths, strict=True)):
@@ -44,7 +48,7 @@ def _rows(
         d = best.phi - p.phi
         if not bool(np.any(d[touched] != 0)):  # no learned weight can change this comparison
             continue
-        rhs = float(p.travel_time - best.travel_time - TIE_S - d[~touched] @ w[~touched])
+        rhs = float(p.travel_time - best.travel_time - d[~touched] @ w[~touched])
         rows[task] = (np.where(touched, d, 0.0), rhs)
     return off, rows
 
@@ -62,9 +66,10 @@ def keep_approved(
 
     Starts from ``weights`` (the revision: conservative where ``touched``, as written elsewhere).
     Each round plans every task under the current weights; a task whose optimum ``P`` is not its
-    approved path ``P*`` adds the row ``c_w(P*) <= c_w(P) - TIE_S`` (eq. 4.5), and the touched
-    weights become ``argmax sum_i s_i w_i / S_i`` (thesis 5.3.2 with rewards kept) over F and the
-    rows so far. A row that leaves no weights (no point of F keeps that task's approved path
+    approved path ``P*`` adds the row ``c_w(P*) <= c_w(P) - MARGIN_S`` (eq. 4.5 with a margin;
+    every row at ``TIE_S`` where the margin leaves no weights), and the touched weights become
+    ``argmax sum_i s_i w_i / S_i`` (thesis 5.3.2 with rewards kept) over F and the rows so far. A
+    row that leaves no weights even at the tie (no point of F keeps that task's approved path
     ahead of ``P``) is not added and its task is given up: its robots get its optimum, and the
     other tasks still keep theirs. Stops when every task plans its approved path, when no row
     is left to add, or after ``rounds`` rounds; returns the weights, among those planned, with
@@ -77,34 +82,43 @@ def keep_approved(
         return weights
     lp = lp if lp is not None else FeasibleSetLP(cfg.lower, cfg.upper)
     feasible = consistent_rows(lp, state)
-    a, b = feasible.a, feasible.b
     objective = -np.where(cfg.upper > 0, 1.0, -1.0) / lp.scale
+
+    def with_rows(rows: list[tuple[FloatArray, float]], margin: float) -> tuple[FloatArray, FloatArray]:
+        return np.vstack([feasible.a, *(g for g, _ in rows)]), np.concatenate(
+            [feasible.b, [h - margin for _, h in rows]]
+        )
+
+    def solve(rows: list[tuple[FloatArray, float]]) -> LpOptimal | None:
+        for margin in (MARGIN_S, TIE_S):
+            r = lp.solve(objective, *with_rows(rows, margin))
+            if isinstance(r, LpOptimal):
+                return r
+        return None
+
     w = np.asarray(weights, dtype=np.float64).copy()
+    kept_rows: list[tuple[FloatArray, float]] = []
     given_up: set[int] = set()
-    kept: tuple[int, FloatArray] | None = None  # (tasks off their approved path, weights)
+    best: tuple[int, FloatArray] | None = None  # (tasks off their approved path, weights)
     for k in range(rounds + 1):
         [paths] = planner.plan_batch(list(cfg.tasks), w[None, :])
         off, rows = _rows(state, paths, w, touched)
-        if kept is None or off < kept[0]:
-            kept = (off, w)
-        candidates = [row for task, row in rows.items() if task not in given_up]
-        if off == 0 or k == rounds or not candidates:
+        if best is None or off < best[0]:
+            best = (off, w)
+        new = {task: row for task, row in rows.items() if task not in given_up}
+        if off == 0 or k == rounds or not new:
             break
-        a_all = np.vstack([a, *(g for g, _ in candidates)])
-        b_all = np.concatenate([b, [h for _, h in candidates]])
-        r = lp.solve(objective, a_all, b_all)
-        if isinstance(r, LpOptimal):
-            a, b = a_all, b_all
-        else:  # some rows leave no weights: add them one at a time, giving up the tasks whose row does
-            for task, (g, h) in rows.items():
-                if task in given_up:
-                    continue
-                if lp.is_empty(np.vstack([a, g]), np.append(b, h)):
+        r = solve([*kept_rows, *new.values()])
+        if r is None:  # some rows leave no weights even at the tie: add them one at a time, giving up those that do
+            for task, row in new.items():
+                if lp.is_empty(*with_rows([*kept_rows, row], TIE_S)):
                     given_up.add(task)
                 else:
-                    a, b = np.vstack([a, g]), np.append(b, h)
-            r = lp.solve(objective, a, b)
-        if not isinstance(r, LpOptimal):
+                    kept_rows.append(row)
+            r = solve(kept_rows)
+        else:
+            kept_rows.extend(new.values())
+        if r is None:
             break
         w = np.where(touched, r.w, weights)
-    return kept[1] if kept is not None else w
+    return best[1] if best is not None else w

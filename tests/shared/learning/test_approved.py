@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from shared.learning import session as ls
-from shared.learning.approved import TIE_S, keep_approved
+from shared.learning.approved import MARGIN_S, TIE_S, keep_approved
 from shared.learning.deterministic import conservative_weights
 from shared.planning import Pose, Task
 from shared.planning.task import PlanResult
@@ -85,8 +85,8 @@ def test_a_path_nobody_was_shown_is_kept_behind_the_approved_one() -> None:
     [[after]] = menu.plan_batch([TASK], w[None, :])
     assert after is SHORTCUT
     assert w[1] == LANE_AS_WRITTEN  # the lane no answer touched stays as written
-    # the zone's weight is the most conservative one keeping the shortcut ahead of the lane by the tie margin
-    np.testing.assert_allclose(w[0], 12.0 - 7.0 - 10.0 * -LANE_AS_WRITTEN - TIE_S, atol=1e-6)
+    # the zone's weight is the most conservative one keeping the shortcut ahead of the lane by the margin
+    np.testing.assert_allclose(w[0], 12.0 - 7.0 - 10.0 * -LANE_AS_WRITTEN - MARGIN_S, atol=1e-6)
 
 
 def test_weights_that_already_plan_the_approved_paths_are_not_changed() -> None:
@@ -125,20 +125,35 @@ def test_a_task_whose_approved_path_cannot_be_kept_does_not_cost_the_others_thei
     [[first, second]] = menu.plan_batch([TASK, other], w[None, :])
     assert first is SHORTCUT  # the first task still drives what the operator approved
     assert second is through
-    np.testing.assert_allclose(w[0], 12.0 - 7.0 - 10.0 * -LANE_AS_WRITTEN - TIE_S, atol=1e-6)
+    np.testing.assert_allclose(w[0], 12.0 - 7.0 - 10.0 * -LANE_AS_WRITTEN - MARGIN_S, atol=1e-6)
 
 
 def test_of_the_weights_tried_the_earliest_with_the_fewest_tasks_off_their_approved_path_stand() -> None:
     state, weights = approved_shortcut()
-    # a ladder of unseen paths partly through the zone: each row lowers the zone's weight and the next one
-    # comes ahead, so keeping the shortcut takes more than one round
-    ladder = [path(7.0 + (2.8 - 0.4 * k) * (1 - 0.18 * k), [0.18 * k, 0.0], 10 + k) for k in range(1, 5)]
-    menu = Menu([DETOUR, SHORTCUT, *ladder])
+    # Under the revision's zone weight (3 s/s) the first path is cheapest; behind it by the margin
+    # (zone weight 1.89) the second, which only a tie margin can put behind the shortcut (1.245).
+    first, second = path(9.2, [0.1, 0.0], 11), path(7.25, [0.8, 0.0], 12)
+    menu = Menu([DETOUR, SHORTCUT, first, second])
     w = keep_approved(state, weights, touched(state), menu, rounds=1)
     [[after]] = menu.plan_batch([TASK], w[None, :])
-    assert after in ladder  # one round is not enough here, and the weights it tried are no better ...
+    assert after is first  # one round is not enough, and the weights it tried are no better ...
     np.testing.assert_array_equal(w, weights)  # ... than the revision's own, which stand
     w = keep_approved(state, weights, touched(state), menu)
     [[after]] = menu.plan_batch([TASK], w[None, :])
     assert after is SHORTCUT
-    assert w[0] < weights[0]
+    np.testing.assert_allclose(w[0], (7.25 - 7.0 - TIE_S) / (1.0 - 0.8), atol=1e-6)
+
+
+def test_rows_that_fit_only_at_the_tie_margin_are_kept_for_every_task() -> None:
+    other = Task("u", Pose(0.0, 1.0), Pose(1.0, 1.0))
+    state, weights = approved_shortcut((TASK, other))
+    # The first task keeps its shortcut ahead of the lane path only below 2 s/s (1.5 s/s with the
+    # margin: the first round's weight). There the other task's detour (10 s) falls behind this path
+    # through the zone, and keeping it ahead takes 1.8 s/s (2.3 s/s with the margin): both rows fit
+    # only at the tie margin.
+    through = path(8.2, [1.0, 0.0], 8)
+    menu = Menu([DETOUR, SHORTCUT, ALONG_LANE], u=[DETOUR, through])
+    w = keep_approved(state, weights, touched(state), menu)
+    [[first, second]] = menu.plan_batch([TASK, other], w[None, :])
+    assert first is SHORTCUT and second is DETOUR
+    np.testing.assert_allclose(w[0], 12.0 - 7.0 - 10.0 * -LANE_AS_WRITTEN - TIE_S, atol=1e-6)
