@@ -16,7 +16,10 @@ Run: ``./dev bench noise [--sessions N] [--strategies deterministic,merr]``.
 from __future__ import annotations
 
 import argparse
+import os
 import time
+from concurrent.futures import ProcessPoolExecutor
+from functools import partial
 
 import numpy as np
 from tqdm import tqdm
@@ -80,12 +83,24 @@ def session(
     return bool(c1 > c0 * (1 + 1e-9)), float(1 - c1 / c0)
 
 
+_SITE: dict[str, tuple[LocalPlanner, list[PointOfInterest]]] = {}  # a worker process's depot
+
+
+def _start(local: LocalPlanner, pois: list[PointOfInterest]) -> None:
+    _SITE["depot"] = (local, pois)
+
+
+def _session(seed: int, *, strategy: str, publish: str, wrong: float) -> tuple[bool, float]:
+    return session(*_SITE["depot"], strategy=strategy, publish=publish, seed=seed, wrong=wrong)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--sessions", type=int, default=40, help="sessions per strategy and policy")
     parser.add_argument("--strategies", default="deterministic,merr")
     parser.add_argument("--wrong", type=float, default=0.10, help="share of wrong answers")
     parser.add_argument("--seed", type=int, default=11)
+    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="sessions run at once (processes)")
     args = parser.parse_args()
     site = depot_site()
     graph = build_lattice(site.grid, LatticeConfig())
@@ -103,10 +118,10 @@ def main() -> None:
         shares = {}
         for publish in ("at once", "confirmed"):
             started = time.perf_counter()
-            runs = [
-                session(local, pois, strategy=strategy, publish=publish, seed=args.seed + n, wrong=args.wrong)
-                for n in tqdm(range(args.sessions), desc=f"{strategy}, {publish}", leave=False)
-            ]
+            one = partial(_session, strategy=strategy, publish=publish, wrong=args.wrong)
+            seeds = [args.seed + n for n in range(args.sessions)]
+            with ProcessPoolExecutor(max(1, args.jobs), initializer=_start, initargs=(local, pois)) as pool:
+                runs = list(tqdm(pool.map(one, seeds), total=len(seeds), desc=f"{strategy}, {publish}", leave=False))
             worse = sum(r[0] for r in runs) / len(runs)
             gain = float(np.mean([r[1] for r in runs]))
             shares[publish] = worse
