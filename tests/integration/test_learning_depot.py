@@ -13,7 +13,9 @@ gain; the sampled ones draw penalties log-uniform under the site prior, as the p
 at least one for the deterministic strategy and the random baseline. On the depot every
 alternative path also changes which of its 39 two-way roads it follows, and a lane's reward can
 make a detour along it nearly free, so an answer that keeps a rule rarely bounds its penalty in
-the feasible set; random weights break several rules at once and bound only their sum.
+the feasible set, and when it does it raises the bottom of an interval whose top is the clip (a
+rule's interval narrows when its width falls by 1 % or its bottom rises by 1 ms per unit); random
+weights break several rules at once and bound only their sum.
 """
 
 from __future__ import annotations
@@ -99,12 +101,12 @@ def test_every_strategy_learns_the_corridors_rules_and_the_accepted_paths_are_ch
     corridor = {table[i]["rule_id"] for p in fastest for i in np.nonzero(np.array(p["phi"]) > 0)[0] if signs[i] > 0}
 
     def narrowed(b: dict[str, Any], a: dict[str, Any]) -> bool:
-        if (
-            b["interval"]
-            and a["interval"]
-            and a["interval"][1] - a["interval"][0] < 0.99 * (b["interval"][1] - b["interval"][0])
-        ):
-            return True
+        if b["interval"] and a["interval"]:
+            (lo0, hi0), (lo1, hi1) = b["interval"], a["interval"]
+            # a bottom that rose by a millisecond per unit counts: an interval's top at the clip means
+            # "at least its bottom", so a kept rule's new bottom is a small share of its width
+            if hi1 - lo1 < 0.99 * (hi0 - lo0) or lo1 - lo0 >= 1e-3:
+                return True
         return bool(
             b["posterior_std"] and a["posterior_std"] is not None and a["posterior_std"] < 0.9 * b["posterior_std"]
         )
