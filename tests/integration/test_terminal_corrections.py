@@ -192,7 +192,7 @@ def test_a_corrections_session_from_the_menu_shows_one_path_fine_or_corrected_by
     )  # the strategy learns without rules
     page = page_for("operator")
     page.select_option("#session-spec", "cells")
-    page.wait_for_function("window.prefleet.views.sessions.form.spec === 'cells'")
+    page.wait_for_function("window.prefleet.views.sessions.listed === 'cells'")  # drawn: typing now stays
     page.select_option("#session-strategy", "corrections")
     page.fill("#session-budget", "3")
     page.click("#add-task")

@@ -58,7 +58,7 @@ def test_answers_result_in_words_accept_with_preview_diff_of_weights_back_and_re
 
     page = page_for("operator")
     page.select_option("#session-spec", "learn")
-    page.wait_for_function("window.prefleet.views.sessions.form.spec === 'learn'")
+    page.wait_for_function("window.prefleet.views.sessions.listed === 'learn'")  # drawn: typing now stays
     budget = 6
     page.select_option("#session-strategy", "deterministic:vertexSearch")
     page.fill("#session-budget", str(budget))
@@ -260,7 +260,7 @@ def test_the_whole_flow_by_keyboard_only(terminal: Terminal, page_for: Pages, br
     page.wait_for_selector("#session-spec")
     tab_to(page, "#session-spec")
     page.keyboard.type("keys")  # type-ahead picks the option
-    page.wait_for_function("window.prefleet.views.sessions.form.spec === 'keys'")
+    page.wait_for_function("window.prefleet.views.sessions.listed === 'keys'")  # drawn: typing now stays
     tab_to(page, "#session-budget")
     page.keyboard.press("Control+a")
     page.keyboard.type("2")

@@ -73,7 +73,7 @@ def test_a_session_on_an_uploaded_map_with_tasks_clicked_on_the_map(
     # a session whose task is clicked on the map, the start's heading given by dragging
     page.click("nav [data-view=sessions]")
     page.select_option("#session-spec", "hall")
-    page.wait_for_function("window.prefleet.views.sessions.form.spec === 'hall'")
+    page.wait_for_function("window.prefleet.views.sessions.listed === 'hall'")  # drawn: typing now stays
     page.fill("#session-budget", "2")
     page.click("#add-task")
     page.click(".pick-start")

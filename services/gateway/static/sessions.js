@@ -29,6 +29,7 @@ export class SessionsView {
     this.canStart = app.may("session.create");
     this.canAccept = app.may("session.accept");
     this.sessionId = null;
+    this.listed = null;
     this.status = null;
     this.mode = "list";
     this.form = { spec: null, strategy: null, budget: 10, tasks: [] };
@@ -55,8 +56,11 @@ export class SessionsView {
     await this.present(given || (await this.app.api.get(`/sessions/${route.session}`)));
   }
 
+  // The list and the start form. `listed` is the spec the form was last drawn for, null while it is
+  // being drawn: a drawing replaces the form's inputs, so typing waits for it.
   async showList() {
     this.mode = "list";
+    this.listed = null;
     const [sessions, specs] = await Promise.all([this.app.api.get("/sessions"), this.app.api.get("/specs")]);
     this.strategies ??= await this.app.api.get("/strategies");
     this.specs = specs;
@@ -69,6 +73,7 @@ export class SessionsView {
       this.features = spec.geojson.features;
     }
     this.renderList();
+    this.listed = this.form.spec;
   }
 
   get pois() {
