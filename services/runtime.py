@@ -136,7 +136,7 @@ class Shutdown:
     ``wake`` is set with ``event`` and by whatever else the main thread waits for (the
     supervisor of ``prefleet up`` sets it when a child exits). Stopping is bounded: a process
     that has not exited ``grace_s`` seconds after the signal (a request still being served, a
-    bus that went away with its router) ends with exit code 70 and a log line saying so.
+    bus that went away with its router) ends with exit code 70 and a line on stderr saying so.
     """
 
     def __init__(self, grace_s: float = STOP_GRACE_S) -> None:

@@ -5,9 +5,10 @@ need not make a task's approved path optimal: F only says that the approved path
 than the paths it was compared with, and under the chosen point another path, never shown, can
 be cheaper. Accepting the session would then send that robot a path nobody saw. So the revision
 adds, for each task whose optimum under the current weights is not its approved path ``P*``, the
-row of eq. 4.5 that keeps ``P*`` ahead of that optimum ``P`` by a tie margin, and solves again,
+row of eq. 4.5 that keeps ``P*`` ahead of that optimum ``P`` by a margin, and solves again,
 planning the tasks anew after each round (the constraint generation of eq. 9.10). Constraints no
 answer touched keep their written weights, so a row's part on them moves to its right-hand side.
+A task whose approved path no point of F keeps ahead is given up alone.
 """
 
 from __future__ import annotations
@@ -99,12 +100,12 @@ def keep_approved(
     w = np.asarray(weights, dtype=np.float64).copy()
     kept_rows: list[tuple[FloatArray, float]] = []
     given_up: set[int] = set()
-    best: tuple[int, FloatArray] | None = None  # (tasks off their approved path, weights)
+    fewest: tuple[int, FloatArray] | None = None  # (tasks off their approved path, weights)
     for k in range(rounds + 1):
         [paths] = planner.plan_batch(list(cfg.tasks), w[None, :])
         off, rows = _rows(state, paths, w, touched)
-        if best is None or off < best[0]:
-            best = (off, w)
+        if fewest is None or off < fewest[0]:
+            fewest = (off, w)
         new = {task: row for task, row in rows.items() if task not in given_up}
         if off == 0 or k == rounds or not new:
             break
@@ -121,4 +122,4 @@ def keep_approved(
         if r is None:
             break
         w = np.where(touched, r.w, weights)
-    return best[1] if best is not None else w
+    return fewest[1] if fewest is not None else w
