@@ -114,15 +114,22 @@ def test_rows_that_leave_no_weights_keep_the_last_weights() -> None:
     np.testing.assert_array_equal(w, weights)
 
 
-def test_a_task_whose_approved_path_cannot_be_kept_does_not_cost_the_others_theirs() -> None:
+def with_another_task(through: PlanResult) -> tuple[np.ndarray, PlanResult, PlanResult]:
+    """The revision of :func:`approved_shortcut` with a second, unasked task on the detour, which
+    can also go ``through`` the zone: its weights and the two tasks' optima under them."""
     other = Task("u", Pose(0.0, 1.0), Pose(1.0, 1.0))
     state, weights = approved_shortcut((TASK, other))
-    # The answer says the zone is worth under 3 s/s, so this 6 s path through it beats the other
-    # task's approved detour (10 s) for every weight the answers allow: no row can keep the detour.
-    through = path(6.0, [1.0, 0.0], 7)
     menu = Menu([DETOUR, SHORTCUT, ALONG_LANE], u=[DETOUR, through])
     w = keep_approved(state, weights, touched(state), menu)
     [[first, second]] = menu.plan_batch([TASK, other], w[None, :])
+    return w, first, second
+
+
+def test_a_task_whose_approved_path_cannot_be_kept_does_not_cost_the_others_theirs() -> None:
+    # The answer says the zone is worth under 3 s/s, so this 6 s path through it beats the other
+    # task's approved detour (10 s) for every weight the answers allow: no row can keep the detour.
+    through = path(6.0, [1.0, 0.0], 7)
+    w, first, second = with_another_task(through)
     assert first is SHORTCUT  # the first task still drives what the operator approved
     assert second is through
     np.testing.assert_allclose(w[0], 12.0 - 7.0 - 10.0 * -LANE_AS_WRITTEN - MARGIN_S, atol=1e-6)
@@ -145,15 +152,10 @@ def test_of_the_weights_tried_the_earliest_with_the_fewest_tasks_off_their_appro
 
 
 def test_rows_that_fit_only_at_the_tie_margin_are_kept_for_every_task() -> None:
-    other = Task("u", Pose(0.0, 1.0), Pose(1.0, 1.0))
-    state, weights = approved_shortcut((TASK, other))
     # The first task keeps its shortcut ahead of the lane path only below 2 s/s (1.5 s/s with the
     # margin: the first round's weight). There the other task's detour (10 s) falls behind this path
     # through the zone, and keeping it ahead takes 1.8 s/s (2.3 s/s with the margin): both rows fit
     # only at the tie margin.
-    through = path(8.2, [1.0, 0.0], 8)
-    menu = Menu([DETOUR, SHORTCUT, ALONG_LANE], u=[DETOUR, through])
-    w = keep_approved(state, weights, touched(state), menu)
-    [[first, second]] = menu.plan_batch([TASK, other], w[None, :])
+    w, first, second = with_another_task(path(8.2, [1.0, 0.0], 8))
     assert first is SHORTCUT and second is DETOUR
     np.testing.assert_allclose(w[0], 12.0 - 7.0 - 10.0 * -LANE_AS_WRITTEN - TIE_S, atol=1e-6)
