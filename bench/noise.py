@@ -114,22 +114,23 @@ def main() -> None:
         f" policy, {args.wrong:.0%} wrong answers"
     )
     ratios = []
-    for strategy in args.strategies.split(","):
-        shares = {}
-        for publish in ("at once", "confirmed"):
-            started = time.perf_counter()
-            one = partial(_session, strategy=strategy, publish=publish, wrong=args.wrong)
-            seeds = [args.seed + n for n in range(args.sessions)]
-            with ProcessPoolExecutor(max(1, args.jobs), initializer=_start, initargs=(local, pois)) as pool:
+    seeds = [args.seed + n for n in range(args.sessions)]
+    # one pool of workers for every run: each holds the depot's lattice from its start
+    with ProcessPoolExecutor(max(1, args.jobs), initializer=_start, initargs=(local, pois)) as pool:
+        for strategy in args.strategies.split(","):
+            shares = {}
+            for publish in ("at once", "confirmed"):
+                started = time.perf_counter()
+                one = partial(_session, strategy=strategy, publish=publish, wrong=args.wrong)
                 runs = list(tqdm(pool.map(one, seeds), total=len(seeds), desc=f"{strategy}, {publish}", leave=False))
-            worse = sum(r[0] for r in runs) / len(runs)
-            gain = float(np.mean([r[1] for r in runs]))
-            shares[publish] = worse
-            print(
-                f"  {strategy:14s} {publish:10s} worse than the initial spec: {worse:5.1%} of sessions"
-                f"  (mean gain {gain:+.1%}; {time.perf_counter() - started:.0f} s)"
-            )
-        ratios.append(shares["at once"] / max(shares["confirmed"], 1 / args.sessions))
+                worse = sum(r[0] for r in runs) / len(runs)
+                gain = float(np.mean([r[1] for r in runs]))
+                shares[publish] = worse
+                print(
+                    f"  {strategy:14s} {publish:10s} worse than the initial spec: {worse:5.1%} of sessions"
+                    f"  (mean gain {gain:+.1%}; {time.perf_counter() - started:.0f} s)"
+                )
+            ratios.append(shares["at once"] / max(shares["confirmed"], 1 / args.sessions))
     print(f"worse sessions, answers counted at once / answers confirmed: {min(ratios):.1f}x or more")
 
 
