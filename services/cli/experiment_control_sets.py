@@ -10,7 +10,9 @@ two test environments (``shared/experiments/control_sets.py``). Everything is se
 from __future__ import annotations
 
 import argparse
+import os
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
 
 from tqdm import tqdm
@@ -29,8 +31,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--prior-samples", type=int, default=10, help="prior samples N of the estimate (eq. 8.11)")
     g.add_argument("--milp-seconds", type=float, default=10.0, help="time limit of each MILP (wall clock)")
     g.add_argument(
-        "--milp-max-vars", type=int, default=60_000, help="larger MILPs are not attempted (the greedy set is used)"
+        "--milp-max-vars", type=int, default=60_000, help="larger MILPs are not attempted (a heuristic set is used)"
     )
+    g.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="trials run at once (processes)")
+
+
+_WORKER: dict[str, Experiment] = {}  # a pool process's experiment
+
+
+def _start(setup: Setup) -> None:
+    _WORKER["experiment"] = Experiment(setup)
+
+
+def _trial(trial: int, user: int) -> TrialResult:
+    return _WORKER["experiment"].trial(DRIVERS[user], trial)
 
 
 def _ks(text: str) -> tuple[int, ...]:
@@ -56,12 +70,18 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
     )
     experiment = Experiment(setup)
-    results: list[TrialResult] = []
-    with tqdm(total=trials * len(DRIVERS), desc="control sets", unit="trial") as bar:
-        for trial in range(trials):
-            for user in DRIVERS:
-                results.append(experiment.trial(user, trial))
-                bar.update()
+    jobs = [(trial, user) for trial in range(trials) for user in range(len(DRIVERS))]
+    done: dict[tuple[int, int], TrialResult] = {}
+    # each trial seeds its own generator, so the results do not depend on --jobs
+    with (
+        tqdm(total=len(jobs), desc="control sets", unit="trial") as bar,
+        ProcessPoolExecutor(max(1, args.jobs), initializer=_start, initargs=(setup,)) as pool,
+    ):
+        futures = {pool.submit(_trial, *job): job for job in jobs}
+        for future in as_completed(futures):
+            done[futures[future]] = future.result()
+            bar.update()
+    results = [done[job] for job in jobs]
     info: dict[str, Any] = {"setup": setup, "experiment": experiment, "seconds": time.perf_counter() - started}
     command = (
         f"prefleet experiment control-sets --trials {trials} --ks {','.join(map(str, setup.ks))} "

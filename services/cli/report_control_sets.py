@@ -60,8 +60,11 @@ def setup_notes(setup: Any, usable: int, per_start: str) -> list[str]:
         "cannot. `./dev bench control_sets` also reports k = 17 per start (100 in all).",
         f"- The MKSCS: the MILP of 8.2.5 is exact (tested against brute force) but here it has up to 400,000 "
         f"variables and HiGHS does not finish on this machine. It is tried with a {setup.milp_seconds:g} s limit "
-        f"when it has at most {setup.milp_max_variables:,} variables; every other set is the greedy spanner's. Most "
-        "sets are therefore greedy sets whose tau bounds the MKSCS' from above.",
+        f"when it has at most {setup.milp_max_variables:,} variables; every other set is the better (lower tau) of "
+        "two heuristics, the greedy spanner (pairs in order of their reference cost, the direct connection "
+        "first) and the set-cover spanner (each round, per start class, the connection that brings the most "
+        "pairs within the threshold; `shared/control_sets/cover.py`). Most sets are therefore heuristic sets "
+        "whose tau bounds the MKSCS' from above.",
         "- Users: weights (1, 0.1, 0.1), (0.1, 1, 1), (0.5, 0.5, 0.5) on the normalised features; the thesis "
         "describes them in words only. sigma = 0.1 and 0.05 are standard deviations per normalised feature (the "
         "thesis says covariance).",
@@ -70,8 +73,7 @@ def setup_notes(setup: Any, usable: int, per_start: str) -> list[str]:
         "self-normalised over the N prior samples.",
         "- Environments: three layouts of our own (the thesis does not give Figure 8.2's), 1 m cells, speeds 0.5, "
         "1, 1.5 m/s, obstacles inflated by 0.3 m.",
-        f"- Trials: {setup.trials} per user (thesis 40). One trial of one user takes about 38 s here, so 40 would "
-        "take about 76 min on this shared 2-core machine.",
+        f"- Trials: {setup.trials} per user (thesis 40).",
         "- Planning time: CPU time of our planner per plan on the precomputed lattice, edge costs computed "
         "beforehand. Its edges were collision-checked when the lattice was built, so a scanned edge costs a memory "
         "read, and heap pushes, which fall far less than the edges (1.4-2.1x fewer at k = 100), weigh as much: "
@@ -157,21 +159,27 @@ def per_k_table(tasks: list[dict[str, Any]], ks: tuple[int, ...], report: list[s
 
 def solver_table(sets: list[dict[str, Any]], ks: tuple[int, ...], report: list[str]) -> None:
     report += [
-        "| k | weights | sets | tau mean / median | found by MILP | MILP optimal | too large for the MILP "
-        "| MILP gap mean | greedy tau where the MILP improved it |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| k | weights | sets | tau mean / median | greedy tau mean / median | set-cover lower | found by MILP "
+        "| MILP optimal | too large for the MILP | MILP gap mean | heuristic tau where the MILP improved it |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for k in ks:
         for method in ("learned", "naive"):
             sel = [s for s in sets if s["k"] == k and s["method"] == method]
             tau, _ = _stats([s["t_error"] for s in sel])
+            greedy, _ = _stats([s["greedy_t_error"] for s in sel])
+            cover = sum(s["cover_t_error"] < s["greedy_t_error"] for s in sel)
             milp = [s for s in sel if s["solver"] == "milp"]
             tried = [s for s in sel if s["status"] != "too_large"]
             gap = f"{np.mean([s['gap'] for s in tried]):.1%}" if tried else "-"
-            imp = ", ".join(f"{s['greedy_t_error']:.3f} -> {s['t_error']:.3f}" for s in milp[:4]) or "-"
+            imp = (
+                ", ".join(f"{min(s['greedy_t_error'], s['cover_t_error']):.3f} -> {s['t_error']:.3f}" for s in milp[:4])
+                or "-"
+            )
             report.append(
-                f"| {k} | {method} | {len(sel)} | {tau} | {len(milp)} | {sum(s['status'] == 'optimal' for s in sel)} "
-                f"| {sum(s['status'] == 'too_large' for s in sel)} | {gap} | {imp} |"
+                f"| {k} | {method} | {len(sel)} | {tau} | {greedy} | {cover} | {len(milp)} "
+                f"| {sum(s['status'] == 'optimal' for s in sel)} | {sum(s['status'] == 'too_large' for s in sel)} "
+                f"| {gap} | {imp} |"
             )
     report.append("")
 

@@ -21,8 +21,10 @@ t_up c_s(i) + c_e - c_s(j)`` with ``t_up`` the greedy spanner's t-error, and onl
 so the greedy set stays feasible and ``tau <= t_up``.
 
 Solved by HiGHS through :func:`scipy.optimize.milp` with a time limit; the result carries the
-best incumbent, the dual bound and the relative gap. Without an incumbent better than the
-greedy set, the greedy set is returned (``method = "greedy"``) with the MILP's bound.
+best incumbent, the dual bound and the relative gap. ``t_up`` and the fallback come from the
+better of two heuristics, the greedy spanner (:mod:`shared.control_sets.spanning`) and the
+set-cover spanner (:mod:`shared.control_sets.cover`). Without an incumbent better than the
+fallback, the fallback is returned (``method = "greedy"`` or ``"cover"``) with the MILP's bound.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ import numpy.typing as npt
 import scipy.sparse as sp
 from scipy.optimize import Bounds, LinearConstraint, milp
 
+from shared.control_sets.cover import cover_spanner
 from shared.control_sets.spanning import GreedyResult, NeighbourhoodGraph, greedy_spanner
 from shared.errors import InvalidInput
 
@@ -54,14 +57,15 @@ class ControlSetSolution:
     chosen: BoolArray
     k: int
     t_error: float
-    method: str  # "milp" (optimal or the incumbent at the time limit), "greedy", or "none" (nothing found)
-    status: str  # "optimal", "time_limit" (the MILP stopped), "greedy_only" (it had no incumbent), "too_large"
+    method: str  # "milp" (optimal or the incumbent at the time limit), "greedy", "cover", or "none" (nothing found)
+    status: str  # "optimal", "time_limit" (the MILP stopped), "heuristic_only" (the MILP had no incumbent), "too_large"
     bound: float
     gap: float
     greedy_t_error: float
     seconds: float
     variables: int
     greedy_threshold: float = np.inf  # the greedy's t, a valid ``upper`` for a larger k
+    cover_t_error: float = np.inf  # the set-cover spanner's (inf: it fitted no threshold below the greedy's t-error)
 
     @property
     def size(self) -> int:
@@ -177,7 +181,9 @@ def solve_mkscs(
 ) -> ControlSetSolution:
     """The MKSCS of ``graph`` with at most ``k`` connections per start class (module docstring).
 
-    The greedy spanner gives the upper bound ``t_up`` and the fallback. When it cannot stay
+    The better of two heuristics, the greedy spanner and the set-cover spanner
+    (:mod:`shared.control_sets.cover`), gives the upper bound ``t_up`` and the fallback
+    (``method`` says which). When neither can stay
     within ``k``, ``t_up`` is the safe bound ``N max_b c_b / min_j c_s(j)`` (no simple path is
     longer) and there is no fallback. Raises :class:`InvalidInput` when no set of ``k``
     connections per start reaches every state of the box. A program of more than
@@ -193,19 +199,25 @@ def solve_mkscs(
         greedy: GreedyResult | None = greedy_spanner(graph, k, upper=upper)
     except InvalidInput:
         greedy = None
-    g_tau = greedy.t_error if greedy is not None else np.inf
+    greedy_tau = greedy.t_error if greedy is not None else np.inf
     g_thr = greedy.threshold if greedy is not None else np.inf
+    cover = cover_spanner(graph, k, upper=greedy_tau)
+    cover_tau = cover.t_error if cover is not None else np.inf
+    heuristic = "greedy"
+    if cover is not None and cover_tau < greedy_tau:
+        greedy, heuristic = cover, "cover"
+    g_tau = min(greedy_tau, cover_tau)  # the fallback's
 
     def done(
         chosen: BoolArray, tau: float, method: str, status: str, *, bound: float, n_var: int
     ) -> ControlSetSolution:
         gap = max(0.0, (tau - bound) / tau) if np.isfinite(tau) else np.inf
         return ControlSetSolution(
-            chosen, k, tau, method, status, bound, gap, g_tau, time.perf_counter() - t0, n_var, g_thr
+            chosen, k, tau, method, status, bound, gap, greedy_tau, time.perf_counter() - t0, n_var, g_thr, cover_tau
         )
 
     if greedy is not None and greedy.t_error <= 1.0 + 1e-12:  # every state at its reference cost
-        return done(greedy.chosen, greedy.t_error, "greedy", "optimal", bound=1.0, n_var=0)
+        return done(greedy.chosen, greedy.t_error, heuristic, "optimal", bound=1.0, n_var=0)
     s_all, j_all = graph.targets()
     finite = graph.cost[np.isfinite(graph.cost)]
     t_up = (
@@ -216,7 +228,7 @@ def solve_mkscs(
     prog = _program(graph, k, t_up)
     n_var = int(prog.c.shape[0])
     if greedy is not None and max_variables is not None and n_var > max_variables:
-        return done(greedy.chosen, g_tau, "greedy", "too_large", bound=1.0, n_var=n_var)
+        return done(greedy.chosen, g_tau, heuristic, "too_large", bound=1.0, n_var=n_var)
     left = max(0.1, time_limit_s - (time.perf_counter() - t0))
     res = milp(
         prog.c,
@@ -242,4 +254,6 @@ def solve_mkscs(
         return done(
             np.zeros(graph.cost.shape[0], dtype=np.bool_), np.inf, "none", "time_limit", bound=bound, n_var=n_var
         )
-    return done(greedy.chosen, g_tau, "greedy", "greedy_only" if res.x is None else status, bound=bound, n_var=n_var)
+    return done(
+        greedy.chosen, g_tau, heuristic, "heuristic_only" if res.x is None else status, bound=bound, n_var=n_var
+    )

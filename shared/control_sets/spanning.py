@@ -275,7 +275,7 @@ def greedy_spanner(
     graph: NeighbourhoodGraph, k: int, *, upper: float | None = None, tol: float = 0.005
 ) -> GreedyResult:
     """The smallest threshold ``t`` (bisection to a relative ``tol``) whose greedy t-spanner has at most
-    ``k`` connections per start class, then the remaining budget spent by :func:`_fill`.
+    ``k`` connections per start class, then the remaining budget spent by :func:`fill_budget`.
 
     The classic greedy spanner (Althoefer et al., 1993) applied to control sets; it is the
     fallback of, and the upper bound handed to, the MILP of :mod:`shared.control_sets.mkscs`.
@@ -304,11 +304,11 @@ def greedy_spanner(
             lo = mid
         else:
             hi, best, best_t = mid, c, mid
-    best = _fill(graph, best, k)
+    best = fill_budget(graph, best, k)
     return GreedyResult(best, graph.t_error(best), best_t)
 
 
-def _fill(graph: NeighbourhoodGraph, chosen: npt.NDArray[np.bool_], k: int) -> npt.NDArray[np.bool_]:
+def fill_budget(graph: NeighbourhoodGraph, chosen: npt.NDArray[np.bool_], k: int) -> npt.NDArray[np.bool_]:
     """Spend what is left of each class's budget on the worst pairs: for the pair of largest ratio
     ``c^E_s(j) / c^B_s(j)`` that some edge ``i -> j`` of a class with budget left would shorten,
     add the connection of the edge minimising ``c^E_s(i) + c_e``; repeat."""

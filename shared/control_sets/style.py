@@ -64,7 +64,7 @@ class DrivingStyle:
     t_error:
         ``tau(E)`` of eq. 3.1 on the neighbourhood lattice for ``w_hat``.
     solver:
-        How ``E`` was found: method, status, bound, gap, greedy_t_error, seconds.
+        How ``E`` was found: method, status, bound, gap, greedy_t_error, cover_t_error, seconds.
     estimate:
         How ``w_hat`` was found: samples, sigma_hat, pooling, effective_samples.
     """
@@ -327,7 +327,8 @@ def learn_style(
             "status": sol.status,
             "bound": sol.bound,
             "gap": sol.gap,
-            "greedy_t_error": sol.greedy_t_error,
+            "greedy_t_error": sol.greedy_t_error if math.isfinite(sol.greedy_t_error) else None,
+            "cover_t_error": sol.cover_t_error if math.isfinite(sol.cover_t_error) else None,  # None: no better
             "seconds": round(sol.seconds, 3),
         },
         demonstrations=tuple(demonstrations),

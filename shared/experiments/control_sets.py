@@ -258,6 +258,7 @@ class Experiment:
                     "k": k,
                     "t_error": sol.t_error,
                     "greedy_t_error": sol.greedy_t_error,
+                    "cover_t_error": sol.cover_t_error,
                     "bound": sol.bound,
                     "gap": sol.gap,
                     "solver": sol.method,

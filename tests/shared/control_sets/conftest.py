@@ -9,6 +9,7 @@ from shared.control_sets.lattice import LatticeBuilder
 from shared.control_sets.neighbourhood import Neighbourhood
 from shared.control_sets.trajectories import Family, TrajectoryLibrary, build_library
 from shared.maps.grid import OccupancyGrid
+from tests.shared.control_sets.tiny import tiny_library
 
 SMALL = Neighbourhood(step_m=1.0, speeds_mps=(0.5, 1.0), x_cells=(1, 3), y_cells=(-2, 2))
 FAMILY = Family(tangents=(0.4, 0.75), durations=(0.9, 1.0, 1.3))
@@ -28,3 +29,9 @@ def open_grid() -> OccupancyGrid:
 @pytest.fixture(scope="session")
 def open_builder(open_grid: OccupancyGrid, small_library: TrajectoryLibrary) -> LatticeBuilder:
     return LatticeBuilder(open_grid, small_library)
+
+
+@pytest.fixture(scope="session")
+def tiny() -> TrajectoryLibrary:
+    """The enumerable neighbourhood of ``tests/shared/control_sets/tiny.py``."""
+    return tiny_library()

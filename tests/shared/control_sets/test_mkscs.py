@@ -1,69 +1,37 @@
 """The t-error (eq. 3.1), the greedy spanner and the MKSCS MILP, against brute force on a tiny neighbourhood.
 
-Tiny instance: one speed, box x 1..2, y -1..1 (2 start classes x 48 box states), and of each
-class's feasible connections only 6 are offered (a sub-library), so every subset of at most k
-per class can be enumerated: 2 x C(6, <= k) subsets.
+The tiny instance and its brute force are in ``tests/shared/control_sets/tiny.py``.
 """
 
 from __future__ import annotations
-
-import dataclasses
-import itertools
 
 import numpy as np
 import pytest
 
 from shared.control_sets.mkscs import solve_mkscs
-from shared.control_sets.neighbourhood import Neighbourhood
-from shared.control_sets.spanning import NeighbourhoodGraph, greedy_spanner, neighbourhood_graph
-from shared.control_sets.trajectories import Family, TrajectoryLibrary, build_library
+from shared.control_sets.spanning import greedy_spanner, neighbourhood_graph
+from shared.control_sets.trajectories import TrajectoryLibrary
 from shared.errors import InvalidInput
-
-TINY = Neighbourhood(step_m=1.0, speeds_mps=(1.0,), x_cells=(1, 2), y_cells=(-1, 1))
-W = [1.0, 0.3, 0.3]
-
-
-@pytest.fixture(scope="module")
-def tiny() -> TrajectoryLibrary:
-    return build_library(TINY, Family(tangents=(0.5, 1.0), durations=(1.0, 1.3)))
-
-
-def _offer(lib: TrajectoryLibrary, seed: int, per_class: int = 6) -> NeighbourhoodGraph:
-    rng = np.random.default_rng(seed)
-    keep = np.zeros(lib.connections.count, dtype=np.bool_)
-    for c in range(lib.neighbourhood.n_classes):
-        keep[rng.choice(np.nonzero(lib.usable & (lib.connections.cls == c))[0], per_class, replace=False)] = True
-    return neighbourhood_graph(dataclasses.replace(lib, feasible=lib.feasible & keep[:, None]), W)
-
-
-def _brute_force(graph: NeighbourhoodGraph, k: int) -> float:
-    offered = [np.nonzero(np.isfinite(graph.cost) & (graph.library.connections.cls == c))[0] for c in range(2)]
-    subsets = [[s for r in range(k + 1) for s in itertools.combinations(ids, r)] for ids in offered]
-    best = np.inf
-    for a in subsets[0]:
-        for b in subsets[1]:
-            chosen = np.zeros(graph.cost.shape[0], dtype=np.bool_)
-            chosen[list(a) + list(b)] = True
-            best = min(best, graph.t_error(chosen))
-    return best
+from tests.shared.control_sets.tiny import brute_force, offer
 
 
 @pytest.mark.parametrize("seed", [10, 58])
 def test_the_milp_finds_the_brute_force_optimum(tiny: TrajectoryLibrary, seed: int) -> None:
-    graph = _offer(tiny, seed)
+    graph = offer(tiny, seed)
     for k in (4, 5):
-        best = _brute_force(graph, k)
+        best = brute_force(graph, k)
         sol = solve_mkscs(graph, k, time_limit_s=30)
         assert np.isfinite(best)
         assert sol.status == "optimal" and sol.gap <= 1e-6
         assert sol.t_error == pytest.approx(best, rel=1e-9)
         assert np.bincount(graph.library.connections.cls[sol.chosen], minlength=2).max() <= k
-        assert sol.greedy_t_error >= best * (1 - 1e-12)  # the greedy is a heuristic: never better
+        assert sol.greedy_t_error >= best * (1 - 1e-12)  # the heuristics: never better
+        assert sol.cover_t_error >= best * (1 - 1e-12)
 
 
 def test_a_budget_that_cannot_reach_every_state_is_refused(tiny: TrajectoryLibrary) -> None:
-    graph = _offer(tiny, 10)
-    assert _brute_force(graph, 3) == np.inf
+    graph = offer(tiny, 10)
+    assert brute_force(graph, 3) == np.inf
     with pytest.raises(InvalidInput, match="reaches every state"):
         solve_mkscs(graph, 3, time_limit_s=10)
 

@@ -45,7 +45,10 @@ def test_a_trial_plans_every_task_with_every_set(experiment: Experiment) -> None
             assert r["error"] > 0.9 and r["plan_ms"] >= 0.0
     # 6 connections per start cannot reach every box state of this neighbourhood: recorded, not planned
     assert {r["error"] for r in res.tasks if r["k"] == 6} == {np.inf}
-    assert {(s["k"], s["solver"]) for s in res.sets} == {(6, "none"), (20, "greedy")}
+    assert {(s["k"], s["solver"]) for s in res.sets if s["k"] == 6} == {(6, "none")}
+    for s in (s for s in res.sets if s["k"] == 20):  # the MILP is not tried: the lower heuristic's set
+        assert s["solver"] == ("cover" if s["cover_t_error"] < s["greedy_t_error"] else "greedy")
+        assert s["t_error"] == min(s["greedy_t_error"], s["cover_t_error"])
     assert 0.0 <= res.estimate["weight_error"] <= 1.0 and len(res.estimate["w_hat"]) == 3
 
 
