@@ -1,11 +1,12 @@
 """Planning on a learned control set against the full set (thesis 8.3): the same tasks, k = 25, 50, 100.
 
 For each simulated user (aggressive, cautious, moderate) the control set is the MKSCS of the
-lattice whose trajectories are optimal for the user's weights (greedy spanner, refined by the
-MILP where it is small enough); every task of the thesis-sized environments (15 x 15 x 8 x 3
-states: the three of ``prefleet experiment control-sets`` plus random start-goal pairs) is
-planned on the full set ``B`` and on each ``E_k``. Times are CPU seconds, the least of 3 plans,
-all measured in this one process, under four measures (:data:`MEASURES`):
+lattice whose trajectories are optimal for the user's weights (the lower of the greedy and the
+set-cover spanner, refined by the MILP where it is small enough); every task of the
+thesis-sized environments (15 x 15 x 8 x 3 states: the three of ``prefleet experiment
+control-sets`` plus random start-goal pairs) is planned on the full set ``B`` and on each
+``E_k``. Times are CPU seconds, the least of 3 plans, all measured in this one process, under
+four measures (:data:`MEASURES`):
 
 - ``expansion``: :class:`~shared.control_sets.expansion.ExpansionPlanner`, a lattice planner
   that has not precomputed the graph: expanding a state generates every primitive of its

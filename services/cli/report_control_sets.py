@@ -64,7 +64,8 @@ def setup_notes(setup: Any, usable: int, per_start: str) -> list[str]:
         "two heuristics, the greedy spanner (pairs in order of their reference cost, the direct connection "
         "first) and the set-cover spanner (each round, per start class, the connection that brings the most "
         "pairs within the threshold; `shared/control_sets/cover.py`). Most sets are therefore heuristic sets "
-        "whose tau bounds the MKSCS' from above.",
+        "whose tau bounds the MKSCS' from above. A lower tau is a better worst case over the box's start-state "
+        "pairs, not a lower error on every task: the tasks' longer paths rarely need the pair that sets tau.",
         "- Users: weights (1, 0.1, 0.1), (0.1, 1, 1), (0.5, 0.5, 0.5) on the normalised features; the thesis "
         "describes them in words only. sigma = 0.1 and 0.05 are standard deviations per normalised feature (the "
         "thesis says covariance).",
@@ -335,7 +336,7 @@ def write_report(out: Path, results: list[TrialResult], info: dict[str, Any]) ->
         "",
         "![Figure 8.5](figure-8-5.png)",
         "",
-        "## The MKSCS: MILP and greedy",
+        "## The MKSCS: MILP and heuristics",
         "",
         "`tau` is eq. 3.1 on the neighbourhood lattice (the t-error of the set itself, a worst case over its "
         "4,032 start-state pairs, not the task error above).",
