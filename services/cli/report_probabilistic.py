@@ -61,13 +61,26 @@ def chapter_6_table(rows: list[dict[str, Any]], report: list[str]) -> None:
         m_seen, v_seen = (float(np.mean(one[c].max(axis=1) >= 0.5)) for c in ("MERR", "MVR"))
         report += [
             "",
-            f"Target (experiment 1, final posterior >= 0.5 after 30 answers): MERR >= 70 %, MVR <= 40 %; "
-            f"here MERR {m_rate:.0%} ({'met' if m_rate >= 0.7 else 'missed'}), MVR {v_rate:.0%} "
-            f"({'met' if v_rate <= 0.4 else 'missed'}). Passing 0.5 at some answer: MERR {m_seen:.0%}, "
-            f"MVR {v_seen:.0%} (in the thesis every trial that passed 0.5 stayed above it, 6.3.1). Already at "
+            f"Target (experiment 1, the user's region reaching posterior 0.5 within 30 answers, as the thesis "
+            f"counts in 6.3.1): MERR >= 70 %, MVR <= 40 %; here MERR {m_seen:.0%} "
+            f"({'met' if m_seen >= 0.7 else 'missed'}), MVR {v_seen:.0%} ({'met' if v_seen <= 0.4 else 'missed'}). "
+            f"Still at or above 0.5 after the 30th answer: MERR {m_rate:.0%}, MVR {v_rate:.0%} (in the thesis every "
+            f"trial that passed 0.5 stayed above it; here some fall back, see below). Already at "
             f"0.5 after the first answer (the user's region holds much of the prior volume): MERR "
             f"{np.mean(one['MERR'][:, 0] >= 0.5):.0%}, MVR {np.mean(one['MVR'][:, 0] >= 0.5):.0%}.",
         ]
+        later = {c: v[v[:, 0] < 0.5] for c, v in one.items()}  # the trials a query has to move
+        if all(v.size for v in later.values()):
+            report.append("")
+            report.append(
+                "Of the trials below 0.5 after the first answer, reaching 0.5 within 30 answers: MERR "
+                + ", MVR ".join(
+                    f"{np.mean(later[c].max(axis=1) >= 0.5):.0%} of {later[c].shape[0]} (median posterior after "
+                    f"the last answer {np.median(later[c][:, -1]):.2f})"
+                    for c in ("MERR", "MVR")
+                )
+                + "."
+            )
     report += [
         "",
         "'final' is the posterior of the user's region after the last answer, 'reached' at any answer up to it.",
@@ -335,7 +348,8 @@ DIFFERENCES = [
     "",
     "- Chapter 6, MVR: its successes are the trials whose user's region holds much of the prior volume (the "
     "'already at 0.5 after the first answer' share above); elsewhere its volume-removal queries hardly move "
-    "the posterior of the user's region, as in the thesis (its median stays below 0.2 there, 0.3 here).",
+    "the posterior of the user's region, as in the thesis, where its median stays below 0.2 (the trials below "
+    "0.5 after the first answer, above).",
     "- Chapter 6, MERR, experiment 1: more trials pass 0.5 at some answer than end above it. The users of "
     "experiment 1 answer by the logistic model of Sadigh et al., right with probability near 1/2 on a pair "
     "of nearly equal cost, whereas MERR assumes a fixed p_hat; a run of such answers moves the mass to a "
