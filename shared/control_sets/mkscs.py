@@ -16,9 +16,9 @@ carrying connection ``b(e)`` at cost ``c_e``, reference costs ``c_s(j) = c^B_s(j
 The picks form a tree from ``s`` (costs are positive, so ``d`` grows along a pick and no cycle
 is feasible); ``d_sj`` is the cost of its path, at least the cheapest path with ``E``, and the
 cheapest paths form such a tree, so the optimum is ``tau`` of eq. 3.1 exactly. ``M_se =
-t_up c_s(i) + c_e - c_s(j)`` with ``t_up`` the greedy spanner's t-error, and only edges with
+t_up c_s(i) + c_e - c_s(j)`` with ``t_up`` the fallback heuristic's t-error, and only edges with
 ``c_s(i) + c_e <= t_up c_s(j)`` get a ``y`` (no other edge can lie on a path within ``t_up``),
-so the greedy set stays feasible and ``tau <= t_up``.
+so the fallback set stays feasible and ``tau <= t_up``.
 
 Solved by HiGHS through :func:`scipy.optimize.milp` with a time limit; the result carries the
 best incumbent, the dual bound and the relative gap. ``t_up`` and the fallback come from the
@@ -187,7 +187,7 @@ def solve_mkscs(
     within ``k``, ``t_up`` is the safe bound ``N max_b c_b / min_j c_s(j)`` (no simple path is
     longer) and there is no fallback. Raises :class:`InvalidInput` when no set of ``k``
     connections per start reaches every state of the box. A program of more than
-    ``max_variables`` variables is not attempted (status ``"too_large"``: the greedy set);
+    ``max_variables`` variables is not attempted (status ``"too_large"``: the fallback set);
     ``upper`` is handed to :func:`greedy_spanner`.
     """
     if not (isinstance(k, int) and k >= 1):
@@ -203,9 +203,9 @@ def solve_mkscs(
     g_thr = greedy.threshold if greedy is not None else np.inf
     cover = cover_spanner(graph, k, upper=greedy_tau)
     cover_tau = cover.t_error if cover is not None else np.inf
-    heuristic = "greedy"
+    fallback, heuristic = greedy, "greedy"
     if cover is not None and cover_tau < greedy_tau:
-        greedy, heuristic = cover, "cover"
+        fallback, heuristic = cover, "cover"
     g_tau = min(greedy_tau, cover_tau)  # the fallback's
 
     def done(
@@ -216,19 +216,19 @@ def solve_mkscs(
             chosen, k, tau, method, status, bound, gap, greedy_tau, time.perf_counter() - t0, n_var, g_thr, cover_tau
         )
 
-    if greedy is not None and greedy.t_error <= 1.0 + 1e-12:  # every state at its reference cost
-        return done(greedy.chosen, greedy.t_error, heuristic, "optimal", bound=1.0, n_var=0)
+    if fallback is not None and fallback.t_error <= 1.0 + 1e-12:  # every state at its reference cost
+        return done(fallback.chosen, fallback.t_error, heuristic, "optimal", bound=1.0, n_var=0)
     s_all, j_all = graph.targets()
     finite = graph.cost[np.isfinite(graph.cost)]
     t_up = (
         g_tau
-        if greedy is not None
+        if fallback is not None
         else graph.n_nodes * float(finite.max()) / float(graph.reference[s_all, j_all].min())
     )
     prog = _program(graph, k, t_up)
     n_var = int(prog.c.shape[0])
-    if greedy is not None and max_variables is not None and n_var > max_variables:
-        return done(greedy.chosen, g_tau, heuristic, "too_large", bound=1.0, n_var=n_var)
+    if fallback is not None and max_variables is not None and n_var > max_variables:
+        return done(fallback.chosen, g_tau, heuristic, "too_large", bound=1.0, n_var=n_var)
     left = max(0.1, time_limit_s - (time.perf_counter() - t0))
     res = milp(
         prog.c,
@@ -237,7 +237,7 @@ def solve_mkscs(
         constraints=prog.constraints,
         options={"time_limit": left, "mip_rel_gap": 1e-6, "presolve": True},
     )
-    if res.status == 2 and greedy is None:
+    if res.status == 2 and fallback is None:
         raise InvalidInput("k", "a budget per start that reaches every state of the box", k)
     dual = getattr(res, "mip_dual_bound", None)
     bound = max(1.0, min(float(dual) if dual is not None and np.isfinite(dual) else 1.0, t_up))
@@ -250,10 +250,10 @@ def solve_mkscs(
             return done(
                 chosen, tau, "milp", status, bound=min(bound, tau) if status == "optimal" else bound, n_var=n_var
             )
-    if greedy is None:
+    if fallback is None:
         return done(
             np.zeros(graph.cost.shape[0], dtype=np.bool_), np.inf, "none", "time_limit", bound=bound, n_var=n_var
         )
     return done(
-        greedy.chosen, g_tau, heuristic, "heuristic_only" if res.x is None else status, bound=bound, n_var=n_var
+        fallback.chosen, g_tau, heuristic, "heuristic_only" if res.x is None else status, bound=bound, n_var=n_var
     )

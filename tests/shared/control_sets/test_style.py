@@ -36,7 +36,7 @@ def test_a_style_round_trips_through_json(learned: tuple[DrivingStyle, Any, Any]
     assert back.content_hash() == style.content_hash()
     assert back.weights == pytest.approx(tuple(est.weights))
     assert len(back.connections) == sol.size and back.t_error == pytest.approx(sol.t_error)
-    assert back.solver["method"] in ("milp", "greedy") and back.estimate["samples"] == 8
+    assert back.solver["method"] in ("milp", "greedy", "cover") and back.estimate["samples"] == 8
 
 
 def test_the_stored_control_set_is_the_learned_one(
