@@ -226,7 +226,6 @@ def write_unified(out: Path, rows: list[dict[str, Any]], report: list[str]) -> N
         target = r["choice"].errors[-1]
         reach_c.append(r["choice"].iterations_to(target))
         reach_u.append(r["unified"].iterations_to(target))
-    ic, iu = np.array(reach_c, dtype=float), np.array(reach_u, dtype=float)
     corr = [r["unified"].corrections for r in rows]
     report += [
         "### 10.2: the unified session against choice-only (`unified.png`)",
@@ -239,9 +238,9 @@ def write_unified(out: Path, rows: list[dict[str, Any]], report: list[str]) -> N
         "error (median / mean) | corrections per session |",
         "|---|---|---|---|---|---|",
         f"| choice only | {choice[:, 0].mean():.4f} | {choice[:, -1].mean():.4f} | {np.median(choice[:, -1]):.4f} "
-        f"| {np.median(ic):.0f} / {ic.mean():.1f} | 0 |",
+        f"| {_reach(reach_c)} | 0 |",
         f"| choices and corrections | {both[:, 0].mean():.4f} | {both[:, -1].mean():.4f} "
-        f"| {np.median(both[:, -1]):.4f} | {np.median(iu):.0f} / {iu.mean():.1f} | {np.mean(corr):.1f} |",
+        f"| {np.median(both[:, -1]):.4f} | {_reach(reach_u)} | {np.mean(corr):.1f} |",
         "",
         "The thesis outlines this framework (10.2) but gives no numbers to compare with.",
         "",
@@ -315,3 +314,13 @@ def run(args: argparse.Namespace, roadmap: tuple[InProcessPlanner, list[Task]]) 
     )
     finish_report(args.out, report, command, started)
     return 0
+
+
+def _reach(answers: list[int | None]) -> str:
+    """Median / mean answers to a target over the sessions that reach it, and how many never do."""
+    got = np.array([a for a in answers if a is not None], dtype=float)
+    never = len(answers) - got.size
+    if got.size == 0:
+        return "never"
+    text = f"{np.median(got):.0f} / {got.mean():.1f}"
+    return text + (f" ({never} of {len(answers)} never)" if never else "")

@@ -3,6 +3,7 @@
 from pathlib import Path
 
 from services.cli import main
+from services.cli.experiment_corrections import _reach
 
 
 def test_the_report_has_every_figure_and_table(tmp_path: Path) -> None:
@@ -26,3 +27,10 @@ def test_the_report_has_every_figure_and_table(tmp_path: Path) -> None:
         assert f"| {label.strip()}" in report
     assert len((out / "trials.csv").read_text().splitlines()) == 1 + 7 * 1 * 3  # 7 configurations, iterations 0..2
     assert len((out / "unified.csv").read_text().splitlines()) == 1 + 2 * 3
+    assert "nan" not in report
+
+
+def test_sessions_that_never_reach_the_target_are_counted_apart() -> None:
+    assert _reach([1, 3, None, 2]) == "2 / 2.0 (1 of 4 never)"
+    assert _reach([4, 4]) == "4 / 4.0"
+    assert _reach([None]) == "never"
