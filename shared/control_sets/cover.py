@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from shared.control_sets.spanning import GreedyResult, NeighbourhoodGraph, fill_budget
+from shared.control_sets.spanning import GreedyResult, NeighbourhoodGraph, fill_budget, smallest_threshold
 from shared.errors import InvalidInput
 
 BoolArray = npt.NDArray[np.bool_]
@@ -85,22 +85,8 @@ def cover_spanner(
     """
     if k < 1:
         raise InvalidInput("k", "a budget of at least one connection", k)
-    if upper is not None and np.isfinite(upper):
-        lo, hi = 1.0, float(upper)
-        c = _cover_at(graph, hi, k)
-    else:  # double the threshold until the cover fits
-        lo, hi = 1.0, 2.0
-        while (c := _cover_at(graph, hi, k)) is None and hi < 1e6:
-            lo, hi = hi, 2 * hi
-    if c is None:
+    best, best_t = smallest_threshold(lambda t: _cover_at(graph, t, k), upper=upper, tol=tol)
+    if best is None:
         return None
-    best, best_t = c, hi
-    while hi - lo > tol * lo:
-        mid = 0.5 * (lo + hi)
-        c = _cover_at(graph, mid, k)
-        if c is None:
-            lo = mid
-        else:
-            hi, best, best_t = mid, c, mid
     best = fill_budget(graph, best, k)
     return GreedyResult(best, graph.t_error(best), best_t)

@@ -16,6 +16,7 @@ path keeps ``tau(B) = 1`` also where the assumption fails. States that ``G^B`` c
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -271,6 +272,32 @@ def _qualifying(
     return int(graph.connection[ok[np.lexsort((cost, full))[0]]])
 
 
+def smallest_threshold(
+    fits: Callable[[float], npt.NDArray[np.bool_] | None], *, upper: float | None, tol: float
+) -> tuple[npt.NDArray[np.bool_] | None, float]:
+    """The set ``fits(t)`` builds at the smallest threshold ``t >= 1`` where it builds one (None: not
+    there), found by bisection to a relative ``tol``: from ``upper`` if it is finite, else after
+    doubling ``t`` from 2 until it fits (up to 1e6). ``(None, inf)`` when no threshold tried fits."""
+    if upper is not None and np.isfinite(upper):
+        lo, hi = 1.0, float(upper)
+        c = fits(hi)
+    else:
+        lo, hi = 1.0, 2.0
+        while (c := fits(hi)) is None and hi < 1e6:
+            lo, hi = hi, 2 * hi
+    if c is None:
+        return None, np.inf
+    best, best_t = c, hi
+    while hi - lo > tol * lo:
+        mid = 0.5 * (lo + hi)
+        c = fits(mid)
+        if c is None:
+            lo = mid
+        else:
+            hi, best, best_t = mid, c, mid
+    return best, best_t
+
+
 def greedy_spanner(
     graph: NeighbourhoodGraph, k: int, *, upper: float | None = None, tol: float = 0.005
 ) -> GreedyResult:
@@ -287,23 +314,8 @@ def greedy_spanner(
     reach = _greedy_at(graph, np.inf, k)
     if reach is None:
         raise InvalidInput("k", f"a budget per start that reaches every state of the box (more than {k})", k)
-    best, best_t = reach, np.inf
-    if upper is not None and np.isfinite(upper):
-        lo, hi = 1.0, upper
-        c = _greedy_at(graph, hi, k)
-    else:  # double the threshold until the greedy fits
-        lo, hi = 1.0, 2.0
-        while (c := _greedy_at(graph, hi, k)) is None and hi < 1e6:
-            lo, hi = hi, 2 * hi
-    if c is not None:
-        best, best_t = c, hi
-    while hi - lo > tol * lo and np.isfinite(best_t):
-        mid = 0.5 * (lo + hi)
-        c = _greedy_at(graph, mid, k)
-        if c is None:
-            lo = mid
-        else:
-            hi, best, best_t = mid, c, mid
+    found, best_t = smallest_threshold(lambda t: _greedy_at(graph, t, k), upper=upper, tol=tol)
+    best = reach if found is None else found
     best = fill_budget(graph, best, k)
     return GreedyResult(best, graph.t_error(best), best_t)
 
