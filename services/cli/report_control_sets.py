@@ -66,6 +66,11 @@ def setup_notes(setup: Any, usable: int, per_start: str) -> list[str]:
         "pairs within the threshold; `shared/control_sets/cover.py`). Most sets are therefore heuristic sets "
         "whose tau bounds the MKSCS' from above. A lower tau is a better worst case over the box's start-state "
         "pairs, not a lower error on every task: the tasks' longer paths rarely need the pair that sets tau.",
+        "- The cautious user's t-error at small k (`t-error.md` here, `./dev bench control_set_errors`, true "
+        "weights): the acceleration features are integrated squares, so a speed change over 1 m costs 3.4x the same "
+        "change over 4 m, and a small set must compose what one long trajectory of `B` does. With the true weights "
+        "the cautious training tasks are at 1.36 / 1.06 / 1.01 at k = 25 / 50 / 100; a swap search that lowers the "
+        "sets' tau by up to 17 % moves the tasks' error by at most 0.06.",
         "- Users: weights (1, 0.1, 0.1), (0.1, 1, 1), (0.5, 0.5, 0.5) on the normalised features; the thesis "
         "describes them in words only. sigma = 0.1 and 0.05 are standard deviations per normalised feature (the "
         "thesis says covariance).",
