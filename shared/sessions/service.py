@@ -22,18 +22,16 @@ from shared.contracts.learner import AcceptPreview, Revision, SessionCreate, Ses
 from shared.contracts.log import AnswerEvent, ClosedEvent
 from shared.contracts.store import SpecVersionMsg
 from shared.errors import Conflict, InvalidInput, NotFound, PrefleetError
-from shared.keys import check_id
-from shared.learning import registry
 from shared.learning import session as ls
 from shared.learning.strategies import Strategy, make_strategy
 from shared.planning.memo import MemoPlanner, PlanMemo
 from shared.planning.task import PlanResult
-from shared.sessions import cells
 from shared.sessions.accept import affected_robots, preview_of, revision_of
 from shared.sessions.corrections import CorrectionSessions
 from shared.sessions.feedback import SessionFeedback
 from shared.sessions.ports import EventLog, Notifier, Planners, RobotSink, SessionPlanner, SpecSource
 from shared.sessions.report import session_report
+from shared.sessions.request import session_config
 from shared.sessions.views import session_summary, session_view
 
 log = logging.getLogger(__name__)
@@ -181,73 +179,14 @@ class SessionService:
     # -- operations -------------------------------------------------------------------------
     def create(self, req: SessionCreate) -> SessionView:
         """Validate, plan each task's initial path (every rule obeyed), log, and pose query 1."""
-        choice = registry.choose(
-            req.strategy,
-            policy=req.policy,
-            budget=req.budget,
-            seed=req.seed,
-            subset=req.subset,
-            eps=req.eps,
-            p_hat=req.p_hat,
-            publish=req.publish,
-            cell_m=req.cell_m,
-            lam=req.lam,
-        )
-        tasks = tuple(t.task() for t in req.tasks)
-        if len({t.task_id for t in tasks}) != len(tasks):
-            raise InvalidInput("tasks", "distinct task ids")
-        for i, t in enumerate(tasks):
-            if (t.start.x, t.start.y) == (t.goal.x, t.goal.y):
-                raise InvalidInput(f"tasks[{i}].goal", "a goal apart from the start (else nothing to ask about)")
-        unknown = set(req.robots) - {t.task_id for t in tasks}
-        if unknown:
-            raise InvalidInput("robots", "task ids of this session", sorted(unknown))
-        sid = check_id("session_id", req.session_id or self.new_id())
-        v = self.specs.version(req.spec_id, req.spec_version)
-        planner = self.planners.planner(v.spec_id, v.version, req.style)
-        table = planner.constraints().constraints
-        if choice.cell_m is not None:  # learning from corrections needs no rules (thesis chapter 9)
-            if req.style is not None:
-                raise InvalidInput("robot_type", "none with the corrections strategy (it learns on the spec's lattice)")
-            cells.check_base(table, v)
-            planner = self.planners.planner(v.spec_id, v.version, cells_m=choice.cell_m)
-            space = ls.cost_map_space(planner.cost_map())
-            lower, upper = cells.bounds(space)
-            table = []
-        elif not table:
-            raise InvalidInput("spec_id", "a specification with at least one rule to learn", req.spec_id)
-        else:
-            space = None
-            lower, upper = np.array([c.lower for c in table]), np.array([c.upper for c in table])
-        cfg = ls.SessionConfig(
-            session_id=sid,
-            spec_id=v.spec_id,
-            spec_version=v.version,
-            map_hash=v.map_hash,
-            tasks=tasks,
-            robots={k: tuple(r) for k, r in req.robots.items()},
-            strategy=choice.name,
-            budget=choice.budget,
-            seed=choice.seed,
-            lower=lower,
-            upper=upper,
-            eps=choice.eps,
-            subset=choice.subset,
-            p_hat=choice.p_hat,
-            edge_violation=np.array([c.edge_violation for c in table]) if space is None else None,
-            publish=choice.publish,
-            style=req.style,
-            cells_m=choice.cell_m,
-            lam=choice.lam,
-            cost_map=space,
-        )
+        cfg, w0 = session_config(req, self.specs, self.planners, self.new_id)
+        sid, tasks = cfg.session_id, cfg.tasks
         with self._guard:
             existing = self._sessions.get(sid)
         if existing is not None:
             if not same_request(existing.state.config, cfg):
                 raise Conflict(f"session {sid} exists with other parameters; choose another session_id")
             return self._view(existing)
-        w0 = np.array([c.initial for c in table], dtype=np.float64) if space is None else cells.prior(space)
         [p0] = self._query_planner(cfg).plan_batch(list(tasks), w0[None, :])  # errors are refused before any write
         initial = tuple(ls.Candidate(w0, r) for r in p0)
         rt = Runtime(ls.start(cfg, initial), make_strategy(cfg))
