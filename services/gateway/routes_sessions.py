@@ -44,6 +44,35 @@ def correction_msg(c: CorrectionIn) -> ln.CorrectionMsg:
     return validate(ln.CorrectionMsg, {k: v for k, v in doc.items() if v is not None}, ("correction",))
 
 
+def resolve_task(
+    bus: GatewayBus,
+    map_hash: str,
+    t: TaskIn,
+    *,
+    field: str,
+    default_id: str,
+    places: dict[str, dict[str, PointOfInterest]],
+) -> Task:
+    """One task from POI names (``from``/``to``, id ``from->to``) or poses (id ``default_id``);
+    problems named under ``field`` (``tasks[2]``, ``assignments[0].task``)."""
+    if t.from_ is not None or t.to is not None:
+        if t.from_ is None or t.to is None or t.start is not None or t.goal is not None:
+            raise InvalidInput(field, "either from and to (points of interest) or start and goal")
+        if map_hash not in places:
+            grid = bus.call(ops.MAP_GET, st.MapGet(map_hash=map_hash)).map.grid()
+            places[map_hash] = {p.name: p for p in grid.points_of_interest}
+        names = places[map_hash]
+        for end, name in (("from", t.from_), ("to", t.to)):
+            if name not in names:
+                raise InvalidInput(f"{field}.{end}", "the name of one of the map's points of interest", name)
+        a, b = names[t.from_], names[t.to]
+        return Task(t.task_id or f"{t.from_}->{t.to}", Pose(a.x, a.y), Pose(b.x, b.y))
+    if t.start is not None and t.goal is not None:
+        s, g = t.start, t.goal
+        return Task(t.task_id or default_id, Pose(s.x, s.y, s.heading, s.speed), Pose(g.x, g.y, g.heading, g.speed))
+    raise InvalidInput(field, "either from and to (points of interest) or start and goal")
+
+
 def resolve_tasks(
     bus: GatewayBus,
     map_hash: str,
@@ -51,34 +80,14 @@ def resolve_tasks(
     field: str = "tasks",
     places: dict[str, dict[str, PointOfInterest]] | None = None,
 ) -> list[Task]:
-    """Tasks from POI names (``from``/``to``) or poses; ids default to ``from->to``.
+    """Tasks from POI names or poses (:func:`resolve_task`); ids of pose tasks default to ``task-<n>``.
 
     ``places`` caches each map's points of interest by name (one map fetch per map)."""
     places = {} if places is None else places
-    out = []
-    for i, t in enumerate(tasks):
-        if t.from_ is not None or t.to is not None:
-            if t.from_ is None or t.to is None or t.start is not None or t.goal is not None:
-                raise InvalidInput(f"{field}[{i}]", "either from and to (points of interest) or start and goal")
-            if map_hash not in places:
-                grid = bus.call(ops.MAP_GET, st.MapGet(map_hash=map_hash)).map.grid()
-                places[map_hash] = {p.name: p for p in grid.points_of_interest}
-            names = places[map_hash]
-            for end, name in (("from", t.from_), ("to", t.to)):
-                if name not in names:
-                    raise InvalidInput(f"{field}[{i}].{end}", "the name of one of the map's points of interest", name)
-            a, b = names[t.from_], names[t.to]
-            out.append(Task(t.task_id or f"{t.from_}->{t.to}", Pose(a.x, a.y), Pose(b.x, b.y)))
-        elif t.start is not None and t.goal is not None:
-            s, g = t.start, t.goal
-            out.append(
-                Task(
-                    t.task_id or f"task-{i + 1}", Pose(s.x, s.y, s.heading, s.speed), Pose(g.x, g.y, g.heading, g.speed)
-                )
-            )
-        else:
-            raise InvalidInput(f"{field}[{i}]", "either from and to (points of interest) or start and goal")
-    return out
+    return [
+        resolve_task(bus, map_hash, t, field=f"{field}[{i}]", default_id=f"task-{i + 1}", places=places)
+        for i, t in enumerate(tasks)
+    ]
 
 
 @router.put(
@@ -100,7 +109,14 @@ def put_assignments(request: Request, body: Assignments, user: FleetAssigner) ->
         check_id(f"assignments[{i}].robot_id", a.robot_id)
         if a.spec_id not in versions:
             versions[a.spec_id] = bus.version(check_id(f"assignments[{i}].spec_id", a.spec_id))
-        [task] = resolve_tasks(bus, versions[a.spec_id].map_hash, [a.task], f"assignments[{i}].task", places)
+        task = resolve_task(
+            bus,
+            versions[a.spec_id].map_hash,
+            a.task,
+            field=f"assignments[{i}].task",
+            default_id="task-1",
+            places=places,
+        )
         style = None
         if a.robot_type is not None:
             kind = check_id(f"assignments[{i}].robot_type", a.robot_type)

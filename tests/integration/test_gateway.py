@@ -337,7 +337,7 @@ def test_map_upload_and_robot_assignments_over_http(fleet: Fleet) -> None:
         json={"assignments": [{"robot_id": "r9", "spec_id": "wh", "task": {"from": "nowhere", "to": pois[0]}}]},
         headers=MANAGER,
     )
-    assert unknown.status_code == 422 and unknown.json()["error"]["field"] == "assignments[0].task[0].from"
+    assert unknown.status_code == 422 and unknown.json()["error"]["field"] == "assignments[0].task.from"
     sub.undeclare()
 
 
