@@ -47,7 +47,12 @@ def test_answers_result_in_words_accept_with_preview_diff_of_weights_back_and_re
     task = {"from": "dock-1", "to": "rack-3b"}
     r = http.put(
         "/fleet/assignments",
-        json={"assignments": [{"robot_id": "robot-2", "spec_id": "learn", "task": task}]},
+        json={
+            "assignments": [
+                {"robot_id": "robot-2", "spec_id": "learn", "task": task},
+                {"robot_id": "robot-3", "spec_id": "learn", "task": {"from": "charger-1", "to": "charger-2"}},
+            ]
+        },
         headers=auth("fleet-manager"),
     )
     assert r.status_code == 200, r.text
@@ -127,6 +132,17 @@ def test_answers_result_in_words_accept_with_preview_diff_of_weights_back_and_re
     preview = manager.locator("#accept-preview tr[data-robot=robot-2] td").all_text_contents()
     assert preview[1] == "dock-1->rack-3b" and preview[2].endswith(" s") and preview[3].endswith(" s")
     assert terminal.latest("learn")["version"] == 1  # the preview writes nothing
+    # the preview says which robots' paths change and which keep theirs, as the server planned them
+    planned = http.get(f"/sessions/{sid}/accept-preview", headers=auth("fleet-manager")).json()["robots"]
+    moved = [r["robot_id"] for r in planned if r["changed"]]
+    kept = [r["robot_id"] for r in planned if not r["changed"]]
+    assert {r["robot_id"] for r in planned} == {"robot-2", "robot-3"} and kept, planned
+    said = manager.text_content("#accept-said")
+    assert said.startswith(f"{len(moved)} of the 2 robots") and "others keep theirs" in said, said
+    for robot in kept:
+        assert manager.locator(f"#accept-preview tr[data-robot={robot}] td").nth(4).text_content() == "unchanged"
+    for robot in moved:
+        assert manager.locator(f"#accept-preview tr[data-robot={robot}] td").nth(4).text_content() != "unchanged"
     accessible(manager, "the accept preview")
     shot(manager, "accept-preview.png")
     manager.click("#accept-confirm")

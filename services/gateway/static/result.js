@@ -77,11 +77,18 @@ function acceptBlock(view) {
       h("td", {}, r.task_id),
       h("td", { class: "num" }, seconds(r.before.travel_time)),
       h("td", { class: "num" }, seconds(r.after.travel_time)),
-      h("td", { class: "num" }, signed(r.after.travel_time - r.before.travel_time)),
+      h("td", { class: "num" }, r.changed ? signed(r.after.travel_time - r.before.travel_time) : "unchanged"),
     ),
   );
+  const n = view.preview.robots.length;
+  const moved = view.preview.robots.filter((r) => r.changed).length;
+  const said = !n
+    ? "No robot drives on this specification: accepting changes no robot's path."
+    : moved === n
+      ? `${n === 1 ? "This robot gets" : `These ${n} robots get`} a new path (dashed grey: now; coloured: after accepting):`
+      : `${moved} of the ${n} robots on this specification get${moved === 1 ? "s" : ""} a new path; the others keep theirs (dashed grey: now; coloured: after accepting):`;
   return box(
-    h("p", {}, view.preview.robots.length ? `These robots get a new path (dashed grey: now; coloured: after accepting):` : "No robot drives on this specification: accepting changes no robot's path."),
+    h("p", { id: "accept-said" }, said),
     rows.length
       ? h("table", { id: "accept-preview" }, h("tr", {}, ["robot", "task", "now", "after", "change"].map((c) => h("th", { scope: "col" }, c))), rows)
       : null,
