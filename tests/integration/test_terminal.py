@@ -230,6 +230,7 @@ def test_an_invalid_polygon_shows_the_servers_error_next_to_the_rule(terminal: T
     err = page.wait_for_selector(".rule-error")
     text = err.text_content()
     assert "geometry.coordinates" in text and "simple polygon" in text and "Self-intersection" in text
+    assert text.count("geometry.coordinates") == 1, text  # the field named once
     assert "rule selected" in (page.locator("li.rule", has=page.locator(".rule-error")).get_attribute("class") or "")
     assert terminal.latest("invalid")["version"] == 1  # nothing stored
     page.click("#delete-rule")

@@ -120,3 +120,24 @@ def test_a_nav2_site_imported_through_the_page(terminal: Terminal, page_for: Pag
     assert rules > 0 and page.locator("#rule-list li").count() == rules
     assert f"{rules} rules" in page.text_content("#notice")
     assert page.locator("#poi-list li").count() > 0  # route nodes became points of interest
+    node = terminal.http.get(f"/maps/{terminal.latest('depot-ui')['map_hash']}", headers=auth("viewer"))
+    first = node.json()["points_of_interest"][0]
+    assert page.text_content("#poi-list li >> nth=0") == f"{first['name']} ({first['x']:.2f}, {first['y']:.2f})"
+
+    # the same id again: said next to the id, as the server says it (nobody changed anything meanwhile)
+    page.goto(f"{terminal.url}/ui/sites/new")
+    page.wait_for_selector("#nav2-form")
+    page.fill("#nav2-spec", "depot-ui")
+    page.set_input_files("#nav2-map", [str(d / "depot.yaml"), str(d / "depot.pgm")])
+    page.set_input_files("#nav2-graph", str(d / "depot_graph.geojson"))
+    page.click("#nav2-go")
+    page.wait_for_selector("#nav2-spec-error:not([hidden])")
+    assert page.text_content("#nav2-spec-error") == "Spec 'depot-ui' already exists."
+    assert page.is_hidden("#error")
+    # a YAML without its image: the file is named as it was uploaded (not capitalised)
+    page.fill("#nav2-spec", "depot-ui-2")
+    page.set_input_files("#nav2-map", [str(d / "depot.yaml")])
+    page.click("#nav2-go")
+    page.wait_for_selector("#nav2-map-error:not([hidden])")
+    assert page.text_content("#nav2-map-error").startswith("depot.yaml:image: expected the name of an image file")
+    assert page.is_hidden("#nav2-spec-error") and page.is_hidden("#error")

@@ -25,8 +25,11 @@ export function describe(err) {
   const head = PLAIN[err.status] || `The gateway answered ${err.status}.`;
   if (err.status === 503) return err.retryAfter ? `${head} Retry in ${err.retryAfter} s.` : head;
   if (!err.message) return head;
-  const sentence = `${err.message[0].toUpperCase()}${err.message.slice(1)}.`;
-  return err.status === 409 ? `${head} ${sentence}` : sentence;
+  // a message that starts with its field (a file name, "tasks[0].to") keeps the field's spelling
+  const named = err.field && err.message.startsWith(err.field);
+  const sentence = `${named ? err.message[0] : err.message[0].toUpperCase()}${err.message.slice(1)}.`;
+  // an id that is taken is no edit by someone else: the server's sentence says it all
+  return err.status === 409 && err.code !== "already_exists" ? `${head} ${sentence}` : sentence;
 }
 
 export class Api {

@@ -2,7 +2,7 @@
 // selected point of interest. Inputs apply on change and never rebuild themselves, so moving
 // from one field to the next keeps what was typed.
 
-import { confirmDialog, h, kindWords } from "./dom.js";
+import { confirmDialog, fmt, h, kindWords } from "./dom.js";
 import { verticesOf } from "./editor.js";
 
 export const KINDS = ["one_way_road", "two_way_road", "speed_limit_zone", "avoid_zone"];
@@ -135,7 +135,7 @@ export function ruleDetails(view, i) {
 export function poiDetails(view, name) {
   const p = view.doc.pois.find((q) => q.name === name);
   if (!p) return null;
-  if (!view.canEditPois) return h("p", { class: "muted" }, `${p.name}: x ${p.x} m, y ${p.y} m`);
+  if (!view.canEditPois) return h("p", { class: "muted" }, `${p.name}: x ${fmt(p.x)} m, y ${fmt(p.y)} m`);
   const err = h("p", { class: "rule-error", id: "poi-name-error", role: "alert", hidden: true });
   const num = (axis) =>
     field(

@@ -3,7 +3,7 @@
 // read-only until "Edit from this version". Versions, revert and the diff are in history.js.
 
 import { describe } from "./api.js";
-import { confirmDialog, h, kindWords } from "./dom.js";
+import { confirmDialog, fmt, h, kindWords } from "./dom.js";
 import { RuleDocument, verticesOf } from "./editor.js";
 import { historySection } from "./history.js";
 import { RULE_COLOURS } from "./mapview.js";
@@ -233,7 +233,7 @@ export class RulesView {
     } catch (err) {
       const m = /^features\[(\d+)\]/.exec(err.field || "");
       if (err.status === 422 && m) {
-        this.errors = new Map([[Number(m[1]), `${err.field}: ${err.message}`]]);
+        this.errors = new Map([[Number(m[1]), describe(err)]]); // the message names the field
         d.select(Number(m[1]));
         this.update();
       } else this.app.showError(describe(err));
@@ -380,7 +380,7 @@ export class RulesView {
         "li",
         { "data-poi": p.name, class: p.name === d.poi ? "selected" : "" },
         h("button", { type: "button", class: "link", "aria-pressed": p.name === d.poi ? "true" : "false", onclick: () => ((d.poi = p.name), d.select(null), this.changed()) }, p.name),
-        ` (${p.x}, ${p.y})`,
+        ` (${fmt(p.x)}, ${fmt(p.y)})`, // an imported point's 15 decimals say nothing more
       ),
     );
     return [

@@ -85,10 +85,12 @@ export class SitesView {
 
   // Show an error next to the field it names (files[1] -> upload-files, keepout[0] -> nav2-keepout).
   fieldError(form, prefix, err) {
+    this.app.clearError(); // an earlier attempt's banner is not about this one
     for (const p of form.querySelectorAll(".rule-error")) p.hidden = true;
     const base = String(err.field || "").replace(/\[\d+\].*$/, "").replace(/\..*$/, "");
     const map = { files: "files", resolution: "files", lattice: "step", map: "map", keepout: "keepout", speed: "speed", graph: "graph", spec_id: "spec", two_way: "two-way" };
-    let target = form.querySelector(`#${prefix}-${map[base] || base}-error`);
+    // a specification id that is taken belongs next to the id
+    let target = form.querySelector(`#${prefix}-${err.code === "already_exists" ? "spec" : map[base] || base}-error`);
     if (!target && err.status === 422) {
       // a file's own error names the file: find the input holding it
       for (const input of form.querySelectorAll("input[type=file]")) {
