@@ -92,6 +92,20 @@ def pose_query(state: SessionState, query: Query) -> SessionState:
     return replace(state, pending=query, shown=(*state.shown, (query.task_index, query.b)))
 
 
+def not_pending(state: SessionState, iteration: int) -> Conflict:
+    """The conflict of an answer or correction to ``iteration`` when it is not the pending query,
+    saying which query is pending, or that none is (the session is done, or the next query is not
+    posed yet)."""
+    sid, q = state.config.session_id, state.pending
+    if q is not None:
+        now = f"query {q.iteration} is pending"
+    elif state.done:
+        now = "the session is done"
+    else:
+        now = "no query is pending yet"
+    return Conflict(f"session {sid}: query {iteration} is not pending ({now})")
+
+
 def answer(state: SessionState, iteration: int, choice: str, doubt: str | None = None) -> SessionState:
     """Apply an answer to the pending query (thesis eq. 4.5; ``b`` preferred becomes the best).
 
@@ -102,8 +116,7 @@ def answer(state: SessionState, iteration: int, choice: str, doubt: str | None =
     """
     q = state.pending
     if q is None or q.iteration != iteration:
-        pending = q.iteration if q is not None else None
-        raise Conflict(f"session {state.config.session_id}: no pending query {iteration} (pending: {pending})")
+        raise not_pending(state, iteration)
     if q.single:
         if choice not in SINGLE_CHOICES:
             raise InvalidInput("choice", "fine or a correction (one path is shown)", choice)
@@ -161,8 +174,7 @@ def correct(state: SessionState, iteration: int, correction: Candidate, *, expla
     """
     q = state.pending
     if q is None or q.iteration != iteration:
-        pending = q.iteration if q is not None else None
-        raise Conflict(f"session {state.config.session_id}: no pending query {iteration} (pending: {pending})")
+        raise not_pending(state, iteration)
     record = Corrected(iteration, q.task_index, correction, q.paths, explained)
     rows = correction_rows(correction.result, [c.result for c in q.paths], state.config.eps) if explained else None
     feasible = state.feasible

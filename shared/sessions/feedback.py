@@ -125,8 +125,7 @@ class SessionFeedback:
         state = rt.state
         q = state.pending
         if q is None or q.iteration != iteration:
-            pending = q.iteration if q is not None else None
-            raise Conflict(f"session {state.config.session_id}: no pending query {iteration} (pending: {pending})")
+            raise ls.not_pending(state, iteration)
         if msg.of == "b" and q.single:
             raise InvalidInput("correction.of", "a (one path is shown)", "b")
         shown = (q.b if msg.of == "b" else q.a).result.edges if msg.drawn is not None else None

@@ -346,7 +346,7 @@ def test_garbled_payloads_are_one_invalid_input(model: type[Contract]) -> None:
         InvalidInput("tasks[0].start.x", "a finite number", float("nan")),
         FormatError("depot.yaml", "line 3", "valid YAML", "mapping values are not allowed"),
         NotFound("spec", "warehouse"),
-        Conflict("session s1: no pending query 3 (pending: 2)"),
+        Conflict("session s1: query 3 is not pending (query 2 is pending)"),
         PlanningError("task t: the goal is unreachable from the start"),
         Unavailable("planner workers on site a", retry_after_s=2.0),
     ],
