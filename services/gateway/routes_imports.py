@@ -15,7 +15,7 @@ from services.gateway.routes_specs import lattice_form, store_map
 from services.gateway.uploads import Uploads, uploads
 from shared.contracts import ops
 from shared.contracts import store as st
-from shared.errors import FormatError, InvalidInput
+from shared.errors import AlreadyExists, FormatError, InvalidInput, NotFound
 from shared.keys import check_id
 from shared.rules.geojson import spec_to_geojson
 from shared.sites.nav2 import Nav2Options, nav2_site
@@ -32,6 +32,15 @@ def _yaml(up: Uploads, field: str, files: list[UploadFile] | None) -> str | None
     if len(yamls) != 1:
         raise InvalidInput(field, "one .yaml file with its image", names)
     return yamls[0]
+
+
+def _refuse_taken(bus: GatewayBus, spec_id: str) -> None:
+    """409 when ``spec_id`` names a specification already (spec_store refuses it again on create)."""
+    try:
+        bus.version(spec_id)
+    except NotFound:
+        return
+    raise AlreadyExists("spec", spec_id)
 
 
 @router.post(
@@ -91,6 +100,7 @@ def import_nav2(
     )
     if not spec.rules:
         raise InvalidInput("keepout", "at least one rule from a mask or a route graph")
+    _refuse_taken(bus, spec_id)  # before the map is stored: a refused import stores nothing
     summary = store_map(bus, grid, settings)
     version = bus.call(
         ops.SPEC_CREATE,

@@ -108,6 +108,19 @@ def test_bad_imports_name_the_file_or_field_and_store_nothing(
     assert ok(c.get("/specs", headers=VIEWER)) == []
 
 
+def test_an_import_under_a_taken_id_is_refused_before_its_map_is_stored(fleet: Fleet) -> None:
+    fleet.spec_store()
+    c = httpx.Client(base_url=fleet.gateway(), timeout=120)
+    ok(c.post("/imports/nav2", files=depot_files("map", "graph"), data={"spec_id": "depot"}, headers=MANAGER), 201)
+    # another map (the keep-out mask read as a map) under the same id
+    other = [("map", f[1]) for f in depot_files("keepout")] + depot_files("graph")
+    r = c.post("/imports/nav2", files=other, data={"spec_id": "depot"}, headers=MANAGER)
+    assert r.status_code == 409 and r.json()["error"]["message"] == "spec 'depot' already exists", r.text
+    assert [s["spec_id"] for s in ok(c.get("/specs", headers=VIEWER))] == ["depot"]
+    fresh = ok(c.post("/imports/nav2", files=other, data={"spec_id": "depot-2"}, headers=MANAGER), 201)
+    assert fresh["map"]["created"] is True  # the refused import had not stored it
+
+
 def test_the_command_line_imports_a_nav2_site_into_the_fleet(fleet: Fleet) -> None:
     fleet.spec_store()
     argv = fleet.bus_args("admin")  # the command logs in like any client of the secured bus
