@@ -238,6 +238,25 @@ def test_an_invalid_polygon_shows_the_servers_error_next_to_the_rule(terminal: T
     assert page.locator(".rule-error").count() == 0
 
 
+def test_a_cleared_speed_limit_or_direction_is_not_read_as_zero(terminal: Terminal, page_for: Pages) -> None:
+    terminal.new_spec("cleared")
+    page = page_for("fleet-manager", "/ui/specs/cleared")
+    page.wait_for_function("window.prefleet.views.rules.spec?.spec_id === 'cleared'")
+    page.click("li[data-rule='cross-aisle-1'] .rule-pick")
+    before = page.input_value("#prop-direction")
+    assert before == "90"
+    page.fill("#prop-direction", "")
+    page.press("#prop-direction", "Tab")
+    assert page.input_value("#prop-direction") == before and doc(page)["edits"] == 0  # put back, no edit
+    page.click("li[data-rule='dock-apron'] .rule-pick")
+    page.fill("#prop-speed", "")
+    page.press("#prop-speed", "Tab")
+    page.click("#save-spec")
+    err = page.wait_for_selector("li[data-rule='dock-apron'] .rule-error").text_content()
+    assert "max_speed: expected a positive speed limit" in err and "got" not in err, err  # not "got 0"
+    assert terminal.latest("cleared")["version"] == 1
+
+
 def test_an_operator_cannot_edit_rules_a_viewer_reads_a_rule_and_the_api_refuses(
     terminal: Terminal, page_for: Pages
 ) -> None:

@@ -114,17 +114,21 @@ export function ruleDetails(view, i) {
             id: "prop-direction",
             type: "number",
             value: degrees(p),
-            onchange: set("change direction", (g, v) => {
-              const r = (Number(v) * Math.PI) / 180;
-              g.properties.direction = [+Math.cos(r).toFixed(6), +Math.sin(r).toFixed(6)];
-            }),
+            // a cleared field is no direction (Number("") would turn the road to 0°): put it back
+            onchange: (e) =>
+              e.target.value.trim() === ""
+                ? (e.target.value = degrees(p))
+                : set("change direction", (g, v) => {
+                    const r = (Number(v) * Math.PI) / 180;
+                    g.properties.direction = [+Math.cos(r).toFixed(6), +Math.sin(r).toFixed(6)];
+                  })(e),
           }),
         )
       : null,
     p.kind === "speed_limit_zone"
       ? field(
           "Speed limit (m/s)",
-          h("input", { id: "prop-speed", type: "number", step: "0.1", min: "0", value: p.max_speed, onchange: set("change speed limit", (g, v) => (g.properties.max_speed = Number(v))) }),
+          h("input", { id: "prop-speed", type: "number", step: "0.1", min: "0", value: p.max_speed, onchange: set("change speed limit", (g, v) => (g.properties.max_speed = v.trim() === "" ? null : Number(v))) }),
         )
       : null,
     vertex,
