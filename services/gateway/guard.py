@@ -26,7 +26,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from services.gateway.auth import CHECKS, Unauthorized, authorize
 from services.gateway.config import GatewayConfig
 from services.gateway.errors import response_of, unauthorized
-from shared.errors import Forbidden, InvalidInput, TooLarge
+from shared.errors import Excerpt, Forbidden, InvalidInput, TooLarge
 from shared.limits import Limits, check_document
 
 
@@ -135,7 +135,7 @@ class Guard:
         limit = self.limits.json_bytes if is_json else self.limits.body_bytes
         length = headers.get("content-length", "")
         if length.isdigit() and int(length) > limit:
-            raise TooLarge("body", f"a request body of at most {limit:,} bytes", int(length))
+            raise TooLarge("body", f"a request body of at most {limit:,} bytes", Excerpt(f"{int(length):,} bytes"))
         chunks: list[bytes] = []
         size = 0
         while True:
@@ -145,7 +145,9 @@ class Guard:
             chunk = message.get("body", b"")
             size += len(chunk)
             if size > limit:
-                raise TooLarge("body", f"a request body of at most {limit:,} bytes", f"more than {limit:,} bytes")
+                raise TooLarge(
+                    "body", f"a request body of at most {limit:,} bytes", Excerpt(f"more than {limit:,} bytes")
+                )
             chunks.append(chunk)
             if not message.get("more_body", False):
                 break

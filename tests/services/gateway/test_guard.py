@@ -101,9 +101,13 @@ def test_uploads_are_counted_while_they_stream(client: tuple[TestClient, NoBus])
             yield b"y" * 1000
 
     r = c.post("/maps", content=chunks(), headers={**MANAGER, "content-type": "multipart/form-data; boundary=b"})
-    assert error_of(r, 413)["code"] == "too_large"
+    streamed = error_of(r, 413)
+    assert streamed["code"] == "too_large"
+    assert streamed["message"] == "body: expected a request body of at most 8,192 bytes, got more than 8,192 bytes"
     r = c.post("/maps", files=[("files", ("a.map", b"z" * 9000))], headers=MANAGER)
-    assert error_of(r, 413)["code"] == "too_large"
+    said = error_of(r, 413)
+    assert said["code"] == "too_large" and said["message"].startswith("body: expected a request body of at most 8,192")
+    assert said["message"].endswith(f", got {int(r.request.headers['content-length']):,} bytes")  # both with commas
     assert bus.calls == 0
 
 
