@@ -101,7 +101,7 @@ def test_a_session_on_an_uploaded_map_with_tasks_clicked_on_the_map(
     assert page.locator("#learned > li").count() == 1
 
 
-def test_a_nav2_site_imported_through_the_page(terminal: Terminal, page_for: Pages) -> None:
+def test_a_nav2_site_imported_through_the_page(terminal: Terminal, page_for: Pages, tmp_path: Path) -> None:
     page = page_for("fleet-manager", "/ui/sites/new")
     page.wait_for_selector("#nav2-form")
     d = Path(DEPOT_DIR)
@@ -141,3 +141,12 @@ def test_a_nav2_site_imported_through_the_page(terminal: Terminal, page_for: Pag
     page.wait_for_selector("#nav2-map-error:not([hidden])")
     assert page.text_content("#nav2-map-error").startswith("depot.yaml:image: expected the name of an image file")
     assert page.is_hidden("#nav2-spec-error") and page.is_hidden("#error")
+    # an image over the request limit: said next to the file that made the request too large
+    huge = tmp_path / "huge.pgm"
+    huge.write_bytes(b"\0" * (33 * 2**20))
+    page.set_input_files("#nav2-map", [str(d / "depot.yaml"), str(huge)])
+    page.click("#nav2-go")
+    page.wait_for_function("document.querySelector('#nav2-map-error').textContent.includes('huge.pgm')")
+    said = page.text_content("#nav2-map-error")
+    assert said.startswith("huge.pgm is 33.0 MiB: body: expected a request body of at most 33,554,432 bytes"), said
+    assert page.is_hidden("#error")

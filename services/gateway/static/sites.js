@@ -97,7 +97,16 @@ export class SitesView {
         if ([...input.files].some((f) => f.name === err.field || String(err.message).includes(f.name))) target = form.querySelector(`#${input.id}-error`);
       }
     }
-    const text = describe(err);
+    let text = describe(err);
+    if (!target && err.status === 413 && base === "body") {
+      // the request as a whole is too large: say it next to the largest file, which made it so
+      let big = null;
+      for (const input of form.querySelectorAll("input[type=file]")) for (const f of input.files) if (!big || f.size > big.file.size) big = { file: f, input };
+      if (big) {
+        target = form.querySelector(`#${big.input.id}-error`);
+        text = `${big.file.name} is ${(big.file.size / 2 ** 20).toFixed(1)} MiB: ${text}`;
+      }
+    }
     if (target) {
       target.textContent = text;
       target.hidden = false;
