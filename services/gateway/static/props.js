@@ -2,7 +2,7 @@
 // selected point of interest. Inputs apply on change and never rebuild themselves, so moving
 // from one field to the next keeps what was typed.
 
-import { confirmDialog, h, kindWords } from "./dom.js";
+import { confirmDialog, fmt, h, kindWords } from "./dom.js";
 import { verticesOf } from "./editor.js";
 
 export const KINDS = ["one_way_road", "two_way_road", "speed_limit_zone", "avoid_zone"];
@@ -114,17 +114,21 @@ export function ruleDetails(view, i) {
             id: "prop-direction",
             type: "number",
             value: degrees(p),
-            onchange: set("change direction", (g, v) => {
-              const r = (Number(v) * Math.PI) / 180;
-              g.properties.direction = [+Math.cos(r).toFixed(6), +Math.sin(r).toFixed(6)];
-            }),
+            // a cleared field is no direction (Number("") would turn the road to 0°): put it back
+            onchange: (e) =>
+              e.target.value.trim() === ""
+                ? (e.target.value = degrees(p))
+                : set("change direction", (g, v) => {
+                    const r = (Number(v) * Math.PI) / 180;
+                    g.properties.direction = [+Math.cos(r).toFixed(6), +Math.sin(r).toFixed(6)];
+                  })(e),
           }),
         )
       : null,
     p.kind === "speed_limit_zone"
       ? field(
           "Speed limit (m/s)",
-          h("input", { id: "prop-speed", type: "number", step: "0.1", min: "0", value: p.max_speed, onchange: set("change speed limit", (g, v) => (g.properties.max_speed = Number(v))) }),
+          h("input", { id: "prop-speed", type: "number", step: "0.1", min: "0", value: p.max_speed, onchange: set("change speed limit", (g, v) => (g.properties.max_speed = v.trim() === "" ? null : Number(v))) }),
         )
       : null,
     vertex,
@@ -135,7 +139,7 @@ export function ruleDetails(view, i) {
 export function poiDetails(view, name) {
   const p = view.doc.pois.find((q) => q.name === name);
   if (!p) return null;
-  if (!view.canEditPois) return h("p", { class: "muted" }, `${p.name}: x ${p.x} m, y ${p.y} m`);
+  if (!view.canEditPois) return h("p", { class: "muted" }, `${p.name}: x ${fmt(p.x)} m, y ${fmt(p.y)} m`);
   const err = h("p", { class: "rule-error", id: "poi-name-error", role: "alert", hidden: true });
   const num = (axis) =>
     field(
