@@ -33,6 +33,7 @@ from shared.limits import at_most
 from shared.maps.grid import PointOfInterest
 from shared.planning.task import Pose, Task
 from shared.roles import ACTIONS, DESCRIPTIONS, may
+from shared.sessions.fleet import version_weights
 from shared.sessions.views import path_view
 
 router = APIRouter()
@@ -183,9 +184,9 @@ def plan_weights(
         if w.shape != (len(table),):
             raise InvalidInput("weights", f"{len(table)} weights, one per constraint", len(given))
         return w
-    if v.weights is not None and len(v.weights) == len(table):
-        return np.array(v.weights, dtype=np.float64)
-    return np.array([c.initial for c in table], dtype=np.float64)
+    if v.weights is not None and len(v.weights) != len(table):
+        return np.array([c.initial for c in table], dtype=np.float64)  # weights of another constraint table
+    return version_weights(v, table)
 
 
 def style_ref(bus: GatewayBus, robot_type: str, version: int | None, control_set: str) -> pl.StyleRef:

@@ -80,7 +80,7 @@ class SpecVersion:
     message: str
     created_at: str
     geojson: dict[str, Any]
-    weights: tuple[float, ...] | None
+    weights: tuple[float | None, ...] | None
     lattice: dict[str, Any]
 
 
@@ -119,7 +119,7 @@ class SpecRepository(Protocol):
         geojson: dict[str, Any],
         author: str,
         message: str,
-        weights: tuple[float, ...] | None = None,
+        weights: tuple[float | None, ...] | None = None,
         lattice: dict[str, Any] | None = None,
     ) -> SpecVersion: ...
     def get_spec(self, spec_id: str, version: int | None = None) -> SpecVersion: ...
@@ -294,7 +294,7 @@ class SqliteRepository(StyleStorage):
         geojson: dict[str, Any],
         author: str,
         message: str,
-        weights: tuple[float, ...] | None = None,
+        weights: tuple[float | None, ...] | None = None,
         lattice: dict[str, Any] | None = None,
     ) -> SpecVersion:
         """Version ``latest + 1``; refuses a ``base_version`` that is not the latest (a lost update).

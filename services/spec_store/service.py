@@ -27,7 +27,7 @@ from shared.errors import InvalidInput, NotFound
 from shared.lattice.config import LatticeConfig
 from shared.limits import DEFAULT_LIMITS, Limits, at_most
 from shared.maps.grid import PointOfInterest
-from shared.rules.diff import diff_specs
+from shared.rules.diff import carried_weights, diff_specs
 from shared.rules.geojson import spec_from_geojson
 
 
@@ -158,15 +158,22 @@ class SpecStoreService:
         return self._announce(v)
 
     def spec_update(self, req: st.SpecUpdate, caller: str) -> st.SpecVersionMsg:
+        """A new version; one written without weights (an edit, a proposal, a modification) keeps
+        the learned weights of the rules it does not change (:func:`shared.rules.diff.carried_weights`)."""
         current = self.repo.get_spec(req.spec_id)
         self._validated(current.map_hash, req.geojson)
+        weights: tuple[float | None, ...] | None = tuple(req.weights) if req.weights is not None else None
+        if req.weights is None and current.version == req.base_version:  # else add_version refuses it
+            weights = carried_weights(
+                spec_from_geojson(current.geojson), spec_from_geojson(req.geojson), current.weights
+            )
         v = self.repo.add_version(
             req.spec_id,
             base_version=req.base_version,
             geojson=req.geojson,
             author=author_of(req.author, caller),
             message=req.message,
-            weights=tuple(req.weights) if req.weights is not None else None,
+            weights=weights,
             lattice=checked_lattice(req.lattice) if req.lattice is not None else None,
         )
         return self._announce(v)

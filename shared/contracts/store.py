@@ -68,7 +68,10 @@ class SpecVersionMsg(Contract):
     message: str
     created_at: str
     geojson: dict[str, Any]
-    weights: list[float] | None = Field(description="learned weights (one per constraint), none before learning")
+    weights: list[float | None] | None = Field(
+        description="learned weights (one per constraint, seconds per unit of its feature; null: not learned, the"
+        " constraint's written weight), none before learning"
+    )
     lattice: LatticeSettings
 
 

@@ -1,14 +1,16 @@
 """Differences between two specification versions: rules added, removed and changed (by id),
-and the learned weights that changed (by constraint label)."""
+and the learned weights that changed (by constraint label); the learned weights a new version
+keeps from the version it was edited from."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Any
 
 from shared.rules.constraints import constraints_of
 from shared.rules.geojson import rule_to_feature
-from shared.rules.model import Spec
+from shared.rules.model import Rule, Spec
 
 
 @dataclass(frozen=True)
@@ -35,23 +37,51 @@ class SpecDiff:
         return not (self.added or self.removed or self.changed or self.weights)
 
 
-def _weights_by_label(spec: Spec, weights: Sequence[float] | None) -> dict[str, tuple[str, str, float | None]]:
-    """Each constraint's label -> (rule id, rule name, weight or None)."""
+def _weights_by_label(spec: Spec, weights: Sequence[float | None] | None) -> dict[str, tuple[str, str, float | None]]:
+    """Each constraint's label -> (rule id, rule name, weight or None: not learned)."""
     names = {r.rule_id: r.name for r in spec.rules}
     cons = constraints_of(spec)
     if weights is not None and len(weights) != len(cons):
         weights = None  # weights of another constraint table cannot be matched by label
-    return {
-        c.label: (c.rule_id, names.get(c.rule_id, ""), None if weights is None else float(weights[c.index]))
-        for c in cons
-    }
+    out: dict[str, tuple[str, str, float | None]] = {}
+    for c in cons:
+        w = None if weights is None else weights[c.index]
+        out[c.label] = (c.rule_id, names.get(c.rule_id, ""), None if w is None else float(w))
+    return out
+
+
+def _meaning(rule: Rule) -> dict[str, Any]:
+    """What a rule's constraints depend on: its feature without the name (a renamed rule is the same rule)."""
+    return rule_to_feature(replace(rule, name=""))
+
+
+def carried_weights(
+    old: Spec, new: Spec, old_weights: Sequence[float | None] | None
+) -> tuple[float | None, ...] | None:
+    """The learned weights ``new`` keeps from ``old``, the version it was edited from: one entry per
+    constraint of ``new`` (:func:`shared.rules.constraints.constraints_of` order).
+
+    A constraint keeps ``old``'s weight (seconds per unit of its feature) when its rule is in both
+    versions unchanged (the same kind, polygon, direction and speed limit; a new name is no change)
+    and ``old`` learned it, matched by label; a
+    constraint of a new or changed rule gets ``None``, its written (initial) weight, as before any
+    learning (thesis 5.2.2). ``None`` when nothing is kept (``old`` learned nothing, or every
+    learned rule changed).
+    """
+    if old_weights is None:
+        return None
+    before = {r.rule_id: _meaning(r) for r in old.rules}
+    same = {r.rule_id for r in new.rules if before.get(r.rule_id) == _meaning(r)}
+    learned = _weights_by_label(old, old_weights)
+    kept = tuple(learned.get(c.label, ("", "", None))[2] if c.rule_id in same else None for c in constraints_of(new))
+    return kept if any(w is not None for w in kept) else None
 
 
 def diff_specs(
     old: Spec,
     new: Spec,
-    old_weights: Sequence[float] | None = None,
-    new_weights: Sequence[float] | None = None,
+    old_weights: Sequence[float | None] | None = None,
+    new_weights: Sequence[float | None] | None = None,
     *,
     rel_tol: float = 1e-9,
 ) -> SpecDiff:

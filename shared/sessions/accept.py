@@ -20,6 +20,7 @@ from shared.learning.deterministic import answer_intervals, conservative_weights
 from shared.learning.feasible import FeasibleSetLP
 from shared.planning.protocol import Planner
 from shared.planning.task import PlanResult, Task
+from shared.sessions.fleet import version_weights
 from shared.sessions.ports import SessionPlanner
 from shared.sessions.revision import outcomes, revised_weights, touched
 from shared.sessions.views import strategy_of
@@ -95,11 +96,7 @@ def preview_of(
 ) -> tuple[AcceptPreview, list[tuple[str, PlanResult]]]:
     """The preview, and each robot's new path as it will be sent."""
     constraints = planner.constraints().constraints
-    now = (
-        np.array(version.weights, dtype=np.float64)
-        if version.weights is not None
-        else np.array([c.initial for c in constraints], dtype=np.float64)
-    )
+    now = version_weights(version, constraints)
     rows: list[RobotPreview] = []
     sends: list[tuple[str, PlanResult]] = []
     if robots:

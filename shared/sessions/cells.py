@@ -35,6 +35,7 @@ from shared.learning.corrections.proposal import ProposedRule
 from shared.learning.session import Candidate, SessionState
 from shared.rules.geojson import rule_to_feature
 from shared.rules.measure import UNITS
+from shared.sessions.fleet import version_weights
 from shared.sessions.ports import FloatArray, SessionPlanner
 from shared.sessions.report import assemble
 from shared.sessions.revision import outcomes
@@ -93,7 +94,7 @@ def revised_version(
         for k, z in enumerate(zones, start=1)
     ]
     geojson = {**base.geojson, "features": [*base.geojson.get("features", []), *features]}
-    kept = list(base.weights) if base.weights is not None else [c.initial for c in table]
+    kept = version_weights(base, table).tolist()
     return geojson, [*kept, *(z.weight for z in zones)]
 
 

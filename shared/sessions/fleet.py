@@ -6,11 +6,26 @@ lattice (thesis chapter 8); the others on the version's own lattice.
 
 from __future__ import annotations
 
-import numpy as np
+from collections.abc import Sequence
 
+import numpy as np
+import numpy.typing as npt
+
+from shared.contracts.common import ConstraintInfo
 from shared.contracts.store import FleetDoc, SpecVersionMsg
+from shared.errors import InvalidInput
 from shared.planning.task import PlanResult
 from shared.sessions.ports import Planners, RobotSink
+
+
+def version_weights(version: SpecVersionMsg, table: Sequence[ConstraintInfo]) -> npt.NDArray[np.float64]:
+    """The weights robots drive ``version`` with: each constraint's learned weight, or its written
+    (initial) weight ``w0`` where the version learned none (thesis 5.2.2), seconds per unit of its
+    feature, in the order of ``table`` (the version's constraints)."""
+    learned = version.weights if version.weights is not None else [None] * len(table)
+    if len(learned) != len(table):
+        raise InvalidInput("weights", f"one weight per constraint of the version ({len(table)})", len(learned))
+    return np.array([c.initial if w is None else w for c, w in zip(table, learned, strict=True)], dtype=np.float64)
 
 
 def plan_assignments(doc: FleetDoc, version: SpecVersionMsg, planners: Planners) -> list[tuple[str, PlanResult]]:
@@ -23,12 +38,7 @@ def plan_assignments(doc: FleetDoc, version: SpecVersionMsg, planners: Planners)
     for style in dict.fromkeys(a.style for a in chosen):
         group = [a for a in chosen if a.style == style]
         planner = planners.planner(version.spec_id, version.version, style)
-        table = planner.constraints().constraints
-        w = (
-            np.array(version.weights, dtype=np.float64)
-            if version.weights is not None
-            else np.array([c.initial for c in table], dtype=np.float64)
-        )
+        w = version_weights(version, planner.constraints().constraints)
         [results] = planner.plan_batch([a.task.task() for a in group], w[None, :])
         out.update((a.robot_id, r) for a, r in zip(group, results, strict=True))
     return [(a.robot_id, out[a.robot_id]) for a in chosen]

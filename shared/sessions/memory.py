@@ -15,6 +15,8 @@ from shared.contracts.store import AssignmentMsg, SpecVersionMsg
 from shared.errors import Conflict, InvalidInput, NotFound
 from shared.lattice.config import LatticeConfig
 from shared.planning.task import PlanResult
+from shared.rules.diff import carried_weights
+from shared.rules.geojson import spec_from_geojson
 from shared.sessions.local import LocalPlanner
 from shared.sessions.service import SessionService
 
@@ -68,7 +70,7 @@ class MemorySpecs:
     def add(self, spec_id: str) -> None:
         self.versions[spec_id] = [self._version(spec_id, 1, None)]
 
-    def _version(self, spec_id: str, n: int, weights: list[float] | None) -> SpecVersionMsg:
+    def _version(self, spec_id: str, n: int, weights: Sequence[float | None] | None) -> SpecVersionMsg:
         geo: dict[str, Any] = {"type": "FeatureCollection", "features": []}
         return SpecVersionMsg(
             spec_id=spec_id,
@@ -79,7 +81,7 @@ class MemorySpecs:
             message="m",
             created_at="t",
             geojson=geo,
-            weights=weights,
+            weights=None if weights is None else list(weights),
             lattice=self.lattice,
         )
 
@@ -109,7 +111,12 @@ class MemorySpecs:
         vs = self.versions[spec_id]
         if base_version != len(vs):
             raise Conflict(f"spec {spec_id}: base_version {base_version} is not the latest version {len(vs)}")
-        v = self._version(spec_id, len(vs) + 1, None if weights is None else list(weights))
+        kept = (
+            carried_weights(spec_from_geojson(vs[-1].geojson), spec_from_geojson(geojson), vs[-1].weights)
+            if weights is None
+            else list(weights)
+        )  # as spec_store: a version written without weights keeps those of its unchanged rules
+        v = self._version(spec_id, len(vs) + 1, kept)
         vs.append(v.model_copy(update={"geojson": geojson, "lattice": lattice or v.lattice, "author": author}))
         return vs[-1]
 

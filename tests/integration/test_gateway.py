@@ -89,6 +89,25 @@ def test_spec_lifecycle_plan_and_session_over_http(fleet: Fleet) -> None:
     assert status["iteration"] == revised["iteration"]
     again = c.post(f"/sessions/{sid}/accept", headers=MANAGER)
     assert again.status_code == 409  # the spec has moved on from the version the session learned on
+    # an edit keeps the learned weights of the rules it does not change; the changed rule's are written again
+    slower = [
+        {**f, "properties": {**f["properties"], "max_speed": 0.4}} if f["id"] == "dock-apron" else f
+        for f in accepted["geojson"]["features"]
+    ]
+    v5 = ok(
+        c.post(
+            "/specs/wh/versions",
+            json={"base_version": 4, "geojson": {**accepted["geojson"], "features": slower}},
+            headers=MANAGER,
+        ),
+        201,
+    )
+    rules = [k["rule_id"] for k in s["constraints"]]
+    assert "dock-apron" in rules
+    assert v5["weights"] == [None if r == "dock-apron" else w for r, w in zip(rules, accepted["weights"], strict=True)]
+    d = ok(c.get("/specs/wh/diff", params={"a": 4, "b": 5}, headers=VIEWER))
+    assert d["changed"] == ["dock-apron"] and {w["rule_id"] for w in d["weights"]} == {"dock-apron"}
+    assert all(w["new"] is None for w in d["weights"])
 
 
 def test_errors_name_the_field_and_never_change_stored_data(fleet: Fleet) -> None:

@@ -2,7 +2,7 @@ from dataclasses import replace
 
 from shapely.geometry import box
 
-from shared.rules.diff import WeightDelta, diff_specs
+from shared.rules.diff import WeightDelta, carried_weights, diff_specs
 from shared.rules.model import Rule, RuleKind, Spec
 
 ZONE = Rule("zone", RuleKind.AVOID_ZONE, box(0, 0, 1, 1), name="Charging bay")
@@ -36,3 +36,26 @@ def test_weights_are_matched_by_label_when_a_rule_before_them_is_removed() -> No
     d = diff_specs(SPEC, only_road, [12.0, 400.0, -0.25], [400.0, -0.25])
     assert d.removed == ("zone",)
     assert d.weights == (WeightDelta("zone/enter", "zone", "Charging bay", 12.0, None),)
+
+
+def test_a_new_version_keeps_the_learned_weights_of_its_unchanged_rules_only() -> None:
+    moved = replace(ZONE, polygon=box(1, 0, 2, 1))
+    bay = Rule("bay", RuleKind.AVOID_ZONE, box(5, 5, 6, 6))
+    new = Spec((bay, moved, ROAD))  # constraints: bay/enter, zone/enter, road/against, road/follow
+    assert carried_weights(SPEC, new, [12.0, 400.0, -0.25]) == (None, None, 400.0, -0.25)
+    assert carried_weights(SPEC, SPEC, [12.0, None, -0.25]) == (12.0, None, -0.25)  # not learned stays so
+    assert carried_weights(SPEC, new, None) is None  # nothing learned: nothing to keep
+    assert carried_weights(SPEC, Spec((moved,)), [12.0, 400.0, -0.25]) is None  # every learned rule changed
+
+
+def test_a_renamed_rule_keeps_its_weights_and_a_moved_one_shows_as_not_learned() -> None:
+    renamed, moved = replace(ZONE, name="Bay"), replace(ROAD, polygon=box(0, 2, 9, 4))
+    assert carried_weights(SPEC, Spec((renamed, ROAD)), [12.0, 400.0, -0.25]) == (12.0, 400.0, -0.25)
+    new = Spec((ZONE, moved))
+    kept = carried_weights(SPEC, new, [12.0, 400.0, -0.25])
+    d = diff_specs(SPEC, new, [12.0, 400.0, -0.25], kept)
+    assert d.changed == ("road",)
+    assert d.weights == (
+        WeightDelta("road/against", "road", "Main road", 400.0, None),
+        WeightDelta("road/follow", "road", "Main road", -0.25, None),
+    )
