@@ -13,7 +13,12 @@ from shared.errors import InvalidInput
 from shared.learning import defaults
 
 BUDGET = ParamInfo(
-    name="budget", kind="integer", default=defaults.BUDGET, minimum=1, maximum=10_000, description="K: queries at most"
+    name="budget",
+    kind="integer",
+    default=defaults.BUDGET,
+    minimum=1,
+    maximum=10_000,
+    description="K: queries at most; a doubtful answer to the last is asked again until two agree (at most twice more)",
 )
 SEED = ParamInfo(
     name="seed", kind="integer", default=defaults.SEED, minimum=0, maximum=2**32 - 1, description="random seed"

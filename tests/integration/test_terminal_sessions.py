@@ -279,7 +279,7 @@ def test_the_whole_flow_by_keyboard_only(terminal: Terminal, page_for: Pages, br
     page.wait_for_function("window.prefleet.views.sessions.listed === 'keys'")  # drawn: typing now stays
     tab_to(page, "#session-budget")
     page.keyboard.press("Control+a")
-    page.keyboard.type("2")
+    page.keyboard.type("1")  # K = 1: the confirmation of the one answer comes past K, and says so
     tab_to(page, "#add-task")
     page.keyboard.press("Enter")
     pois = {p["name"]: p for p in page.evaluate("window.prefleet.map.grid.points_of_interest")}
@@ -297,7 +297,11 @@ def test_the_whole_flow_by_keyboard_only(terminal: Terminal, page_for: Pages, br
     assert task["start"]["x"] == pytest.approx(pois["dock-1"]["x"], abs=0.3)
     assert task["goal"]["y"] == pytest.approx(pois["rack-3b"]["y"], abs=0.3)
     page.keyboard.press("b")
-    wait_iteration(page, 2, 2)
+    page.wait_for_function(
+        "document.querySelector('#progress')?.textContent.startsWith("
+        "'Iteration 2: the query is asked; this one confirms a doubtful answer')",
+        timeout=120_000,
+    )
     assert "Asked again" in page.text_content("#query-why")  # a new path is confirmed before robots get it
     page.keyboard.press("b")
     page.wait_for_selector("#learned", timeout=120_000)
@@ -308,5 +312,9 @@ def test_the_whole_flow_by_keyboard_only(terminal: Terminal, page_for: Pages, br
     page.keyboard.press("Enter")
     page.wait_for_selector("#accepted")
     assert terminal.latest("keys")["version"] == 3
+    page.goto(f"{terminal.url}/ui/sessions")
+    page.wait_for_selector(f"#session-list li[data-session='{sid}']")
+    listed = page.text_content(f"#session-list li[data-session='{sid}']") or ""
+    assert "2 answers (K = 1, and 1 to confirm a doubtful answer)" in listed
     ctx.close()
     assert errors == []

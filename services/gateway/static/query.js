@@ -140,13 +140,19 @@ export function queryLayers(view) {
   m.redraw();
 }
 
+// "Iteration 4 of 10"; past K, the queries that confirm a doubtful last answer say so
+export function iterationWords(n, budget) {
+  if (n <= budget) return `Iteration ${n} of ${budget}`;
+  return `Iteration ${n}: ${budget === 1 ? "the query is" : `the ${budget} queries are`} asked; this one confirms a doubtful answer`;
+}
+
 export function progress(view) {
   const s = view.status;
   const r = view.mode === "result" ? view.report : null;
   return h(
     "p",
     { id: "progress" },
-    `Iteration ${Math.min(s.iteration + (s.pending ? 1 : 0), s.budget)} of ${s.budget}`,
+    iterationWords(s.iteration + (s.pending ? 1 : 0), s.budget),
     r ? ` · tasks converged ${r.tasks_converged} of ${r.tasks.length}` : "",
     h("span", { class: "hint" }, " (a task has converged when the learned weights pick its approved path)"),
   );

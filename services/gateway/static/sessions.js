@@ -6,6 +6,10 @@ import { describe } from "./api.js";
 import { h } from "./dom.js";
 import { startCorrecting } from "./correct.js";
 import { queryLayers, renderQuery } from "./query.js";
+
+// "7/10 answers"; answers past K confirmed a doubtful last answer
+const answerWords = (n, budget) =>
+  n <= budget ? `${n}/${budget} answers` : `${n} answers (K = ${budget}, and ${n - budget} to confirm a doubtful answer)`;
 import { renderResult } from "./result.js";
 import { pointTool } from "./tools.js";
 
@@ -109,7 +113,7 @@ export class SessionsView {
         "li",
         { "data-session": s.session_id },
         h("a", { href: `/ui/sessions/${s.session_id}`, onclick: (e) => (e.preventDefault(), this.app.navigate(`/ui/sessions/${s.session_id}`)) }, s.session_id),
-        ` ${s.spec_id} v${s.spec_version}, ${s.strategy}, ${s.iteration}/${s.budget} answers${s.done ? ", done" : ""}`,
+        ` ${s.spec_id} v${s.spec_version}, ${s.strategy}, ${answerWords(s.iteration, s.budget)}${s.done ? ", done" : ""}`,
       ),
     );
     const kids = [h("h2", {}, "Learning sessions"), h("ul", { id: "session-list" }, rows.length ? rows : h("li", {}, "none yet"))];
