@@ -138,9 +138,20 @@ class AlreadyExists(PrefleetError):
 
 
 class PlanningError(PrefleetError):
-    """A planning request cannot be answered (start blocked, goal unreachable)."""
+    """A planning request cannot be answered (start blocked, goal unreachable).
+
+    ``task_id`` and ``end`` (``start`` or ``goal``) say which task and which of its ends, when one
+    is to blame; an edge that knows the request names the field (``tasks[2].start``) in ``field``.
+    """
 
     code = "planning_error"
+    _details = ("task_id", "end", "field")
+
+    def __init__(self, message: str, *, task_id: str | None = None, end: str | None = None) -> None:
+        super().__init__(message)
+        self.task_id: str | None = task_id
+        self.end: str | None = end
+        self.field: str | None = None
 
 
 class Unavailable(PrefleetError):

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+
 import numpy as np
 import numpy.typing as npt
 from fastapi import APIRouter, Request
@@ -26,7 +29,7 @@ from shared.contracts import planner as pl
 from shared.contracts import store as st
 from shared.contracts.base import validate
 from shared.contracts.common import ConstraintInfo, TaskMsg
-from shared.errors import Forbidden, InvalidInput, NotFound
+from shared.errors import Forbidden, InvalidInput, NotFound, PlanningError
 from shared.keys import check_id
 from shared.learning import defaults
 from shared.limits import at_most
@@ -91,6 +94,23 @@ def resolve_tasks(
     ]
 
 
+@contextmanager
+def naming_tasks(given: Sequence[TaskIn], tasks: Sequence[Task], field: Callable[[int], str]) -> Iterator[None]:
+    """A planning error about one of ``tasks`` names its field in the request: ``field(i)`` and the
+    end to blame, as the caller wrote it (``tasks[2].from`` for a point of interest, ``.start``
+    for a pose); the first task of that id where ids repeat."""
+    try:
+        yield
+    except PlanningError as err:
+        index = next((i for i, t in enumerate(tasks) if t.task_id == err.task_id), None)
+        if index is not None and err.field is None:
+            end = err.end
+            if end is not None and given[index].from_ is not None:
+                end = {"start": "from", "goal": "to"}.get(end, end)
+            err.field = field(index) + ("" if end is None else f".{end}")
+        raise
+
+
 @router.put(
     "/fleet/assignments",
     tags=["fleet"],
@@ -126,7 +146,9 @@ def put_assignments(request: Request, body: Assignments, user: FleetAssigner) ->
             style = styles[kind]
         doc.append(st.AssignmentMsg(robot_id=a.robot_id, spec_id=a.spec_id, task=TaskMsg.of(task), style=style))
     fleet = st.FleetDoc(assignments=doc)
-    published = bus.learner(ops.ROBOTS_ASSIGN, ln.RobotsAssign(doc=fleet)).robots  # plans, then stores
+    given = [a.task for a in body.assignments]
+    with naming_tasks(given, [a.task.task() for a in doc], lambda i: f"assignments[{i}].task"):
+        published = bus.learner(ops.ROBOTS_ASSIGN, ln.RobotsAssign(doc=fleet)).robots  # plans, then stores
     return AssignmentsReply(assignments=doc, robots_updated=published)
 
 
@@ -162,7 +184,8 @@ def plan(request: Request, body: PlanIn, user: PlanUser) -> PlanReply:
     table = planner.constraints().constraints
     w = plan_weights(body.weights, v, table)
     tasks = resolve_tasks(bus, v.map_hash, body.tasks)
-    [results] = planner.plan_batch(tasks, w[None, :])
+    with naming_tasks(body.tasks, tasks, lambda i: f"tasks[{i}]"):
+        [results] = planner.plan_batch(tasks, w[None, :])
     return PlanReply(
         spec_id=body.spec_id,
         version=v.version,
@@ -241,7 +264,8 @@ def create_session(request: Request, body: CreateSession, user: Starter) -> ln.S
         publish=body.publish,
         style=style,
     )
-    return bus.learner(ops.SESSION_CREATE, req)
+    with naming_tasks(body.tasks, tasks, lambda i: f"tasks[{i}]"):
+        return bus.learner(ops.SESSION_CREATE, req)
 
 
 @router.get(

@@ -114,7 +114,7 @@ class ExpansionPlanner:
         """The cheapest path from any source state to any target state (eqs. 8.4-8.5)."""
         reached, cost = self.search(sources, targets)
         if reached < 0:
-            raise PlanningError(f"task {task_id}: the goal is unreachable from the start")
+            raise PlanningError(f"task {task_id}: the goal is unreachable from the start", task_id=task_id, end="goal")
         states, prims = [reached], []
         while self._pred_state[states[-1]] >= 0:
             prims.append(int(self._pred_prim[states[-1]]))

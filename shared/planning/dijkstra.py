@@ -114,13 +114,19 @@ class InProcessPlanner:
         if g.kind == "abstract":
             vertex = int(pose.x)
             if pose.x != vertex or not 0 <= vertex < g.n_states:
-                raise PlanningError(f"task {task.task_id}: {which} vertex {pose.x!r} is not a vertex of the graph")
+                raise PlanningError(
+                    f"task {task.task_id}: {which} vertex {pose.x!r} is not a vertex of the graph",
+                    task_id=task.task_id,
+                    end=which,
+                )
             return np.array([vertex], dtype=np.int64)
         pos = g.nearest_position(pose.x, pose.y)
         if pos < 0:
             raise PlanningError(
                 f"task {task.task_id}: {which} ({pose.x:.2f}, {pose.y:.2f}) m is inside an obstacle "
-                "(inflated by the robot footprint) or off the map"
+                "(inflated by the robot footprint) or off the map",
+                task_id=task.task_id,
+                end=which,
             )
         speed = pose.speed if pose.speed is not None else default_speed
         if g.n_speeds == 1:
@@ -245,7 +251,7 @@ class InProcessPlanner:
         if meet < 0:
             if np.isfinite(limit):  # the bound was too tight (cannot happen for a valid bound)
                 return self.path_edges(task_id, sources=sources, targets=targets, costs=costs)
-            raise PlanningError(f"task {task_id}: the goal is unreachable from the start")
+            raise PlanningError(f"task {task_id}: the goal is unreachable from the start", task_id=task_id, end="goal")
         head: list[int] = []
         state = meet
         while pred_fwd[state] >= 0:

@@ -42,6 +42,15 @@ def test_spec_lifecycle_plan_and_session_over_http(fleet: Fleet) -> None:
     plan = ok(c.post("/plan", json={"spec_id": "wh", "tasks": [{"from": pois[0], "to": pois[5]}]}, headers=OPERATOR))
     [path] = plan["paths"]
     assert path["travel_time"] > 0 and path["violations"] == [] and len(path["poses"]) == len(path["times"])
+    # a task that starts in the wall: the error names that task's end, as the request wrote it
+    wall = {"start": {"x": 0.1, "y": 0.1}, "goal": {"x": 18.0, "y": 12.0}}
+    r = c.post("/plan", json={"spec_id": "wh", "tasks": [{"from": pois[0], "to": pois[5]}, wall]}, headers=OPERATOR)
+    assert r.status_code == 422 and r.json()["error"]["field"] == "tasks[1].start", r.text
+    assert "inside an obstacle" in r.json()["error"]["message"]
+    walled = {"spec_id": "wh", "tasks": [{"from": pois[0], "to": pois[5]}, wall], "budget": 2}
+    r = c.post("/sessions", json=walled, headers=OPERATOR)
+    assert r.status_code == 422 and r.json()["error"]["field"] == "tasks[1].start", r.text
+    assert ok(c.get("/sessions", headers=VIEWER)) == []  # refused before anything was logged
     # versions, diff, revert
     geo = m["sample_spec"]
     edited = {**geo, "features": geo["features"][1:]}

@@ -82,7 +82,9 @@ def through(
         dist = np.full(n, np.inf)
         dist[layer] = d[layer] - offset
     if not np.isfinite(dist).any() or len(preds) < len(layers) - 1:
-        raise PlanningError(f"task {task_id}: no path from the start through every via-point to the goal")
+        raise PlanningError(
+            f"task {task_id}: no path from the start through every via-point to the goal", task_id=task_id
+        )
     state = int(np.argmin(dist))
     chain: list[int] = []
     for pred in reversed(preds):  # backtrack each layer to the state where it left the virtual source
