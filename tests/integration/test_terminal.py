@@ -279,12 +279,29 @@ def test_an_operator_cannot_edit_rules_a_viewer_reads_a_rule_and_the_api_refuses
     page.wait_for_selector("#error:not([hidden])")
     assert "token was not accepted" in page.text_content("#error-text")
 
-    viewer = page_for("viewer", "/ui/specs/readonly")
-    viewer.wait_for_function("window.prefleet.views.rules.spec?.spec_id === 'readonly'")
+    # a corner with float noise, as an import can write it, is shown to the micrometre
     first = v["geojson"]["features"][0]
+    ring = first["geometry"]["coordinates"][0]
+    x0 = ring[0][0]
+    noisy = {
+        **first,
+        "geometry": {
+            **first["geometry"],
+            "coordinates": [[[x0 + 1e-12, ring[0][1]], *ring[1:-1], [x0 + 1e-12, ring[0][1]]]],
+        },
+    }
+    r = terminal.http.post(
+        "/specs/readonly/versions",
+        json={"base_version": 1, "geojson": {**v["geojson"], "features": [noisy, *v["geojson"]["features"][1:]]}},
+        headers=auth("fleet-manager"),
+    )
+    assert r.status_code == 201, r.text
+    viewer = page_for("viewer", "/ui/specs/readonly")
+    viewer.wait_for_function("window.prefleet.views.rules.spec?.version === 2")
     viewer.click(f"#rule-list li[data-rule='{first['id']}'] button")
-    details = viewer.text_content("[data-testid=rule-props]")
+    details = viewer.text_content("[data-testid=rule-props]") or ""
     assert first["properties"]["name"] in details and "Corners" in details
+    assert repr(x0 + 1e-12) not in details and f"({x0:g}, " in details
     assert viewer.locator("#prop-id").count() == 0  # read, not edit
     drag_world(viewer, (10.0, 10.0), (12.0, 10.0))  # a viewer's drag pans, never edits
     assert doc(viewer)["edits"] == 0

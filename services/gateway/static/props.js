@@ -13,6 +13,9 @@ function field(label, input, error = null) {
   return h("div", { class: "field" }, h("label", { for: input.id }, label), input, error);
 }
 
+// a coordinate to the micrometre: an imported corner's float noise (2.4000000000000004) says nothing
+const metres = (v) => +Number(v).toFixed(6);
+
 export function ruleDetails(view, i) {
   const doc = view.doc;
   const f = doc.features[i];
@@ -24,7 +27,7 @@ export function ruleDetails(view, i) {
       ["Kind", kindWords(p.kind)],
       p.kind.endsWith("road") ? ["Direction", `${degrees(p)}° (0 = +x, counter-clockwise)`] : null,
       p.kind === "speed_limit_zone" ? ["Speed limit", `${p.max_speed} m/s`] : null,
-      ["Corners", verticesOf(f).map(([x, y]) => `(${x}, ${y})`).join(" ")],
+      ["Corners", verticesOf(f).map(([x, y]) => `(${metres(x)}, ${metres(y)})`).join(" ")],
     ].filter(Boolean);
     return h("dl", { class: "props", "data-testid": "rule-props" }, rows.map(([k, v]) => [h("dt", {}, k), h("dd", {}, v)]));
   }
@@ -82,7 +85,7 @@ export function ruleDetails(view, i) {
                 id: `vertex-${axis}`,
                 type: "number",
                 step: "0.1",
-                value: corners[k][a],
+                value: metres(corners[k][a]),
                 onchange: (e) => {
                   doc.begin("move corner");
                   const pt = [...corners[k]];
