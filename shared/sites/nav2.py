@@ -136,6 +136,15 @@ def route_graph_rules(
         raise InvalidInput("lane_width_m", "a lane width in metres between 0.1 and 20", lane_width_m)
     if not isinstance(doc, dict) or not isinstance(doc.get("features"), list):
         raise InvalidInput("features", "a GeoJSON FeatureCollection of route nodes and edges")
+    nodes = {
+        f["properties"]["id"]
+        for f in doc["features"]
+        if isinstance(f, dict)
+        and isinstance(f.get("geometry"), dict)
+        and f["geometry"].get("type") == "Point"
+        and isinstance(f.get("properties"), dict)
+        and isinstance(f["properties"].get("id"), int)
+    }
     directed: dict[tuple[int, int], list[tuple[float, float]]] = {}
     for i, f in enumerate(doc["features"]):
         geom = f.get("geometry") if isinstance(f, dict) else None
@@ -148,6 +157,11 @@ def route_graph_rules(
             or not isinstance(props.get("endid"), int)
         ):
             raise InvalidInput(f"features[{i}].properties", "integer startid and endid of a route edge")
+        for end in ("startid", "endid"):
+            if props[end] not in nodes:
+                raise InvalidInput(
+                    f"features[{i}].properties.{end}", "the id of a route node (a Point feature)", props[end]
+                )
         directed[(props["startid"], props["endid"])] = _segment_coords(f"features[{i}].geometry", geom)
     rules: list[Rule] = []
     done: set[tuple[int, int]] = set()

@@ -52,3 +52,18 @@ def test_route_graph_errors_name_the_feature() -> None:
     with pytest.raises(InvalidInput) as err:
         route_graph_rules(doc)
     assert err.value.field == "features[0].properties"
+
+
+def test_a_route_edge_to_a_node_that_does_not_exist_is_refused_naming_its_end() -> None:
+    node = {"type": "Feature", "properties": {"id": 1}, "geometry": {"type": "Point", "coordinates": [0, 0]}}
+    edge = {
+        "type": "Feature",
+        "properties": {"startid": 1, "endid": 7},
+        "geometry": {"type": "LineString", "coordinates": [[0, 0], [4, 0]]},
+    }
+    with pytest.raises(InvalidInput) as err:
+        route_graph_rules({"features": [node, edge]})
+    assert err.value.field == "features[1].properties.endid" and err.value.got == "7"
+    known = {"type": "Feature", "properties": {"id": 7}, "geometry": {"type": "Point", "coordinates": [4, 0]}}
+    [road] = route_graph_rules({"features": [node, known, edge]})
+    assert road.rule_id == "lane-1-7"
