@@ -134,6 +134,15 @@ def test_a_nav2_site_imported_through_the_page(terminal: Terminal, page_for: Pag
     page.wait_for_selector("#nav2-spec-error:not([hidden])")
     assert page.text_content("#nav2-spec-error") == "Spec 'depot-ui' already exists."
     assert page.is_hidden("#error")
+    # a ROS map uploaded under a taken id: refused before the map is sent
+    posted: list[str] = []
+    page.on("request", lambda r: posted.append(r.url) if r.method == "POST" else None)
+    page.fill("#upload-spec", "depot-ui")
+    page.set_input_files("#upload-files", [str(d / "depot.yaml"), str(d / "depot.pgm")])
+    page.click("#upload-go")
+    page.wait_for_selector("#upload-spec-error:not([hidden])")
+    assert page.text_content("#upload-spec-error") == "Spec 'depot-ui' already exists."
+    assert posted == []
     # a YAML without its image: the file is named as it was uploaded (not capitalised)
     page.fill("#nav2-spec", "depot-ui-2")
     page.set_input_files("#nav2-map", [str(d / "depot.yaml")])

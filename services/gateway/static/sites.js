@@ -3,7 +3,7 @@
 // becomes a map with points of interest and a specification with its rules. Upload progress and
 // the server's errors are shown next to the file they are about.
 
-import { describe } from "./api.js";
+import { ApiError, describe } from "./api.js";
 import { h } from "./dom.js";
 
 const ID = /^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$/;
@@ -131,6 +131,17 @@ export class SitesView {
     return ok ? v : null;
   }
 
+  // Throws the server's own 409 wording when a specification of this id exists already.
+  async idIsFree(spec) {
+    try {
+      await this.app.api.get(`/specs/${encodeURIComponent(spec)}`);
+    } catch (err) {
+      if (err instanceof ApiError && err.status === 404) return;
+      throw err;
+    }
+    throw new ApiError(409, "already_exists", `spec '${spec}' already exists`, "spec_id");
+  }
+
   async upload(form) {
     const spec = this.checkId(form, "upload-spec");
     if (!spec) return;
@@ -142,6 +153,7 @@ export class SitesView {
     const go = form.querySelector("#upload-go");
     go.disabled = true;
     try {
+      await this.idIsFree(spec); // before the map is stored: a taken id stores nothing
       this.progress(form, "upload-progress", 0);
       const map = await this.app.api.upload("/maps", fd, (x) => this.progress(form, "upload-progress", x));
       await this.app.api.post("/specs", { spec_id: spec, map_hash: map.map_hash, geojson: { type: "FeatureCollection", features: [] }, message: `new site from ${files[0]?.name || "an upload"}` });
