@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import ctypes
+import faulthandler
 import logging
 import os
 import signal
@@ -26,6 +27,7 @@ log = logging.getLogger("prefleet")
 PARENT_ENV = "PREFLEET_PARENT_PID"  # set by the launcher: the process that started this one
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
 STOP_GRACE_S = 10.0  # a process still stopping this long after SIGTERM (or its parent's death) exits at once
+BACKSTOP_S = 3.0  # and one whose interpreter lock is held then, this much later (faulthandler, exit code 1)
 
 
 def add_bus_arguments(p: argparse.ArgumentParser) -> None:
@@ -168,6 +170,12 @@ class Shutdown:
             self._deadline = threading.Timer(self._grace_s, self._give_up)
             self._deadline.daemon = True
             self._deadline.start()
+            # The timer needs the interpreter lock; a call that holds it (a native library blocking
+            # in close) would keep it from firing. faulthandler's watchdog is a C thread that needs
+            # no lock: BACKSTOP_S later it writes every thread's stack to stderr (the child's log
+            # says where it hung) and exits with code 1.
+            with contextlib.suppress(OSError, ValueError, RuntimeError):  # stderr closed: the timer alone
+                faulthandler.dump_traceback_later(self._grace_s + BACKSTOP_S, exit=True)
 
     def _give_up(self) -> None:
         with contextlib.suppress(OSError, ValueError):

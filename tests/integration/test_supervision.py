@@ -3,6 +3,7 @@ completes; when ``up`` itself is killed with SIGKILL, every child exits and the 
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import socket
@@ -111,5 +112,9 @@ def test_a_killed_planner_is_restarted_and_children_die_with_up(tmp_path: Path) 
         wait_for(lambda: not any(running(pid) for pid in procs), 30, "every child to exit after up was killed")
     except AssertionError as exc:
         left = {pid: args for pid, args in procs.items() if running(pid)}
-        raise AssertionError(f"{exc}; still running: {left}") from None
+        for pid in left:  # no orphan outlives the test
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+        logs = {p.name: p.read_text(errors="replace")[-1500:] for p in sorted((data / "logs").glob("*.log"))}
+        raise AssertionError(f"{exc}; still running: {left}; logs: {logs}") from None
     wait_for(lambda: port_free(http), 30, "the gateway's port to be free")

@@ -18,6 +18,10 @@ CHILD = textwrap.dedent(
     shutdown.wait()
     if sys.argv[1] == "hang":
         threading.Event().wait()  # a clean-up that never finishes
+    if sys.argv[1] == "lock":
+        sys.setswitchinterval(1e6)  # a clean-up that keeps the interpreter lock (as a native call may)
+        while True:
+            pass
     sys.exit(0)
     """
 )
@@ -29,7 +33,11 @@ def _run(mode: str) -> subprocess.CompletedProcess[str]:
     ) as proc:
         assert proc.stdout is not None and proc.stdout.readline() == "ready\n"
         proc.send_signal(signal.SIGTERM)
-        out, err = proc.communicate(timeout=30)
+        try:
+            out, err = proc.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()  # a stop that never ends fails the test instead of hanging it
+            raise
         return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
 
 
@@ -38,3 +46,10 @@ def test_a_stop_that_hangs_ends_after_the_grace_period(mode: str, code: int) -> 
     done = _run(mode)
     assert done.returncode == code
     assert ("still stopping 0.5 s after the signal; exiting now" in done.stderr) == (mode == "hang")
+
+
+def test_a_stop_that_keeps_the_interpreter_lock_still_ends_and_says_where() -> None:
+    done = _run("lock")
+    assert done.returncode == 1  # faulthandler's watchdog: the grace timer could not run
+    assert "still stopping" not in done.stderr
+    assert "most recent call first" in done.stderr and "<string>" in done.stderr  # where it was stuck
