@@ -61,12 +61,11 @@ def carried_weights(
     """The learned weights ``new`` keeps from ``old``, the version it was edited from: one entry per
     constraint of ``new`` (:func:`shared.rules.constraints.constraints_of` order).
 
-    A constraint keeps ``old``'s weight (seconds per unit of its feature) when its rule is in both
-    versions unchanged (the same kind, polygon, direction and speed limit; a new name is no change)
-    and ``old`` learned it, matched by label; a
-    constraint of a new or changed rule gets ``None``, its written (initial) weight, as before any
-    learning (thesis 5.2.2). ``None`` when nothing is kept (``old`` learned nothing, or every
-    learned rule changed).
+    A constraint keeps ``old``'s weight (seconds per unit of its feature), matched by label, when
+    its rule is in both versions unchanged (the same kind, polygon, direction and speed limit; a new
+    name is no change) and ``old`` learned it. A constraint of a new or changed rule gets ``None``,
+    its written (initial) weight, as before any learning (thesis 5.2.2). ``None`` when nothing is
+    kept (``old`` learned nothing, or every learned rule changed).
     """
     if old_weights is None:
         return None
