@@ -139,6 +139,12 @@ class Shutdown:
     supervisor of ``prefleet up`` sets it when a child exits). Stopping is bounded: a process
     that has not exited ``grace_s`` seconds after the signal (a request still being served, a
     bus that went away with its router) ends with exit code 70 and a line on stderr saying so.
+
+    The signal handler only writes a byte to a pipe; a thread reading it starts the stop. A
+    handler runs on the main thread between two bytecodes, also while that thread holds the lock
+    inside ``event.wait()`` or ``event.set()``, so a handler that set the event itself could wait
+    for a lock its own thread holds, for ever (a second signal during the first one's ``set()``
+    did: a planner outlived its parent).
     """
 
     def __init__(self, grace_s: float = STOP_GRACE_S) -> None:
@@ -146,6 +152,11 @@ class Shutdown:
         self.wake = threading.Event()
         self._grace_s = grace_s
         self._deadline: threading.Timer | None = None
+        self._once = threading.Lock()
+        self._armed = False
+        self._signals_r, self._signals_w = os.pipe()
+        os.set_blocking(self._signals_w, False)  # a handler never blocks: one byte pending is enough
+        threading.Thread(target=self._read_signals, daemon=True, name="shutdown-signals").start()
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, self._on_signal)
         parent = os.environ.get(PARENT_ENV)
@@ -160,22 +171,39 @@ class Shutdown:
                 self._begin()
 
     def _on_signal(self, signum: int, frame: FrameType | None) -> None:
-        log.info("signal %d: shutting down", signum)
-        self._begin()
+        with contextlib.suppress(OSError):  # full: a byte is waiting already
+            os.write(self._signals_w, bytes([signum]))
+        self._backstop()  # here too: the thread that starts the stop needs the interpreter lock
+
+    def _backstop(self) -> None:
+        """Arm faulthandler's watchdog once: a C thread that needs no interpreter lock. If the process
+        still runs BACKSTOP_S after the grace period (its lock held by a native call that blocks, so
+        the grace timer cannot fire), it writes every thread's stack to stderr, the child's log says
+        where it hung, and exits with code 1."""
+        if self._armed:
+            return
+        self._armed = True
+        with contextlib.suppress(OSError, ValueError, RuntimeError):  # stderr closed: the timer alone
+            faulthandler.dump_traceback_later(self._grace_s + BACKSTOP_S, exit=True)
+
+    def _read_signals(self) -> None:
+        while True:
+            got = os.read(self._signals_r, 64)
+            if not got:
+                return
+            log.info("signal %d: shutting down", got[0])
+            self._begin()
 
     def _begin(self) -> None:
         self.event.set()
         self.wake.set()
-        if self._deadline is None:
+        with self._once:
+            if self._deadline is not None:
+                return
             self._deadline = threading.Timer(self._grace_s, self._give_up)
             self._deadline.daemon = True
             self._deadline.start()
-            # The timer needs the interpreter lock; a call that holds it (a native library blocking
-            # in close) would keep it from firing. faulthandler's watchdog is a C thread that needs
-            # no lock: BACKSTOP_S later it writes every thread's stack to stderr (the child's log
-            # says where it hung) and exits with code 1.
-            with contextlib.suppress(OSError, ValueError, RuntimeError):  # stderr closed: the timer alone
-                faulthandler.dump_traceback_later(self._grace_s + BACKSTOP_S, exit=True)
+            self._backstop()
 
     def _give_up(self) -> None:
         with contextlib.suppress(OSError, ValueError):

@@ -11,10 +11,15 @@ import pytest
 
 CHILD = textwrap.dedent(
     """
-    import os, signal, sys, threading
+    import os, signal, sys, threading, time
     from services.runtime import Shutdown
     shutdown = Shutdown(grace_s=0.5)
-    print("ready", flush=True)
+    if sys.argv[1] == "locked":
+        with shutdown.event._cond:  # the lock event.wait() and event.set() hold: a signal may come now
+            print("ready", flush=True)
+            time.sleep(1.0)
+    else:
+        print("ready", flush=True)
     shutdown.wait()
     if sys.argv[1] == "hang":
         threading.Event().wait()  # a clean-up that never finishes
@@ -41,7 +46,7 @@ def _run(mode: str) -> subprocess.CompletedProcess[str]:
         return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
 
 
-@pytest.mark.parametrize(("mode", "code"), [("clean", 0), ("hang", 70)])
+@pytest.mark.parametrize(("mode", "code"), [("clean", 0), ("hang", 70), ("locked", 0)])
 def test_a_stop_that_hangs_ends_after_the_grace_period(mode: str, code: int) -> None:
     done = _run(mode)
     assert done.returncode == code
