@@ -76,6 +76,22 @@ def test_a_nav2_site_imported_over_http_plans_on_its_own_lattice(fleet: Fleet) -
     assert plain["lattice"] == reply["spec"]["lattice"]
 
 
+# a route edge from node 0 to node 99, which the graph does not have
+DANGLING = json.dumps(
+    {
+        "type": "FeatureCollection",
+        "features": [
+            {"type": "Feature", "properties": {"id": 0}, "geometry": {"type": "Point", "coordinates": [0.62, 12.88]}},
+            {
+                "type": "Feature",
+                "properties": {"startid": 0, "endid": 99},
+                "geometry": {"type": "LineString", "coordinates": [[0.62, 12.88], [0.58, 7.84]]},
+            },
+        ],
+    }
+).encode()
+
+
 @pytest.mark.parametrize(
     ("files", "data", "field", "words"),
     [
@@ -93,6 +109,7 @@ def test_a_nav2_site_imported_over_http_plans_on_its_own_lattice(fleet: Fleet) -
             "ascending",
         ),
         (depot_files("map", "graph"), {"two_way": "both"}, "two_way", "road"),
+        ([*depot_files("map"), ("graph", ("g.geojson", DANGLING))], {}, "features[1].properties.endid", "route node"),
     ],
 )
 def test_bad_imports_name_the_file_or_field_and_store_nothing(
