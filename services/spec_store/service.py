@@ -29,6 +29,7 @@ from shared.limits import DEFAULT_LIMITS, Limits, at_most
 from shared.maps.grid import PointOfInterest
 from shared.rules.diff import carried_weights, diff_specs
 from shared.rules.geojson import spec_from_geojson
+from shared.rules.model import Spec
 
 
 def version_msg(v: SpecVersion) -> st.SpecVersionMsg:
@@ -103,9 +104,9 @@ class SpecStoreService:
             self._written.inc()
         return version_msg(v)
 
-    def _validated(self, map_hash: str, geojson: dict[str, Any]) -> None:
+    def _validated(self, map_hash: str, geojson: dict[str, Any]) -> Spec:
         grid = self.repo.get_map(map_hash)
-        spec_from_geojson(geojson, bounds=grid.bounds, limits=self.limits)
+        return spec_from_geojson(geojson, bounds=grid.bounds, limits=self.limits)
 
     def map_put(self, req: st.MapPut, caller: str) -> st.MapPutReply:
         at_most("map.cells", "cells", req.map.cells.size, self.limits.map_cells)
@@ -161,12 +162,10 @@ class SpecStoreService:
         """A new version; one written without weights (an edit, a proposal, a modification) keeps
         the learned weights of the rules it does not change (:func:`shared.rules.diff.carried_weights`)."""
         current = self.repo.get_spec(req.spec_id)
-        self._validated(current.map_hash, req.geojson)
+        spec = self._validated(current.map_hash, req.geojson)
         weights: tuple[float | None, ...] | None = tuple(req.weights) if req.weights is not None else None
         if req.weights is None and current.version == req.base_version:  # else add_version refuses it
-            weights = carried_weights(
-                spec_from_geojson(current.geojson), spec_from_geojson(req.geojson), current.weights
-            )
+            weights = carried_weights(spec_from_geojson(current.geojson), spec, current.weights)
         v = self.repo.add_version(
             req.spec_id,
             base_version=req.base_version,
