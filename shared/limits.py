@@ -24,6 +24,7 @@ geojson_depth      12              nesting of a specification's GeoJSON document
 tasks              200             tasks of one session or plan request
 assignments        2,000           robot assignments of the fleet document
 robots_per_task    64              robots named for one task of a session
+style_jobs         1               style learning jobs running at once (each holds a planner worker)
 =================  ==============  ===========================================================
 
 Numbers in JSON bodies are finite and integers within +-2**53 (what every JSON parser reads
@@ -59,6 +60,7 @@ class Limits:
     tasks: int = 200
     assignments: int = 2_000
     robots_per_task: int = 64
+    style_jobs: int = 1
 
     def __post_init__(self) -> None:
         for f in fields(self):

@@ -30,6 +30,7 @@ from services.gateway.bus import GatewayBus
 from services.gateway.config import GatewayConfig
 from services.gateway.errors import error, response_of, unauthorized
 from services.gateway.guard import Guard
+from services.gateway.jobs import StyleJobs
 from services.gateway.models import Health, Ready
 from services.metrics import RequestMetrics
 from shared.contracts.base import from_error, invalid_input
@@ -62,9 +63,11 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits
         # default 40 threads, 40 operators waiting for their answers would hold up every read.
         anyio.to_thread.current_default_thread_limiter().total_tokens = THREADS
         app.state.bus = make_bus()
+        app.state.style_jobs = StyleJobs(limits.style_jobs)
         try:
             yield
         finally:
+            app.state.style_jobs.close()
             app.state.bus.close()
 
     app = FastAPI(

@@ -6,11 +6,13 @@ import math
 from typing import Annotated, Any
 
 import numpy as np
-from fastapi import APIRouter, File, Form, Request, UploadFile
+from fastapi import APIRouter, File, Form, Query, Request, UploadFile
+from fastapi.responses import JSONResponse
 
 from services.gateway.auth import PlanUser, Reader, StyleWriter, roles_doc
 from services.gateway.bus import GatewayBus
 from services.gateway.guard import parse_json
+from services.gateway.jobs import StyleJob, StyleJobs
 from services.gateway.models import ComparePlanIn, CompareReply, PlansOnSet, StyleIn
 from services.gateway.routes_sessions import plan_weights, resolve_tasks, style_ref
 from services.gateway.uploads import uploads
@@ -18,7 +20,7 @@ from shared.contracts import ops
 from shared.contracts import planner as pl
 from shared.contracts import store as st
 from shared.control_sets.demonstrations import parse_demonstration_csv
-from shared.errors import InvalidInput
+from shared.errors import Conflict, InvalidInput
 from shared.keys import check_id
 from shared.limits import DEFAULT_LIMITS, at_most
 from shared.sessions.views import path_view
@@ -68,8 +70,11 @@ def json_form(text: str | None, field: str) -> dict[str, Any] | None:
     description=roles_doc("style.write")
     + " One CSV per drive, driven on the stored map `map_hash`. A planner worker estimates w_hat"
     " (eq. 8.11) and picks at most `k` connections per start (the MKSCS, eq. 8.14); the style is then"
-    " stored as the robot type's next version. It must finish within 600 s.",
+    " stored as the robot type's next version. It must finish within 600 s. With `background=true`"
+    " the request is checked, queued as a job and answered 202 with it (`Location: /style-jobs/{id}`);"
+    " `GET /style-jobs/{id}` says when it is done and which version it stored, or why it failed.",
     response_model=st.StyleVersionMsg,
+    responses={202: {"model": StyleJob, "description": "queued as a background job (background=true)"}},
 )
 def learn_from_demonstrations(
     request: Request,
@@ -86,7 +91,8 @@ def learn_from_demonstrations(
     family: Annotated[str | None, Form()] = None,
     message: Annotated[str, Form(max_length=2000)] = "",
     base_version: Annotated[int | None, Form(ge=1, le=2**53)] = None,
-) -> st.StyleVersionMsg:
+    background: bool = False,
+) -> st.StyleVersionMsg | JSONResponse:
     bus: GatewayBus = request.app.state.bus
     robot_type = check_id("robot_type", robot_type)
     if len(demonstrations) > 50:
@@ -94,6 +100,12 @@ def learn_from_demonstrations(
     with uploads(request.app.state.limits) as up:
         names = [up.add(f"demonstrations[{i}]", f) for i, f in enumerate(demonstrations)]
         poses = [parse_demonstration_csv(up.text(n), n) for n in names]
+    if base_version is not None:  # minutes of learning would end in a conflict: refuse it now
+        latest = next(
+            (v.version for v in bus.call(ops.STYLE_LIST, st.StyleList()).styles if v.robot_type == robot_type), None
+        )
+        if base_version != latest:
+            raise Conflict(st.stale_style(robot_type, base_version, latest))
     req = pl.StyleLearn(
         name=name or robot_type,
         map_hash=map_hash,
@@ -104,16 +116,49 @@ def learn_from_demonstrations(
         neighbourhood=json_form(neighbourhood, "neighbourhood"),
         family=json_form(family, "family"),
     )
-    # one attempt: a worker that does not answer in time is not asked to repeat minutes of work elsewhere
-    style = bus.pool.call(ops.LEARN_STYLE, req, timeout_s=LEARN_TIMEOUT_S, attempts=1).style
-    put = st.StylePut(
-        robot_type=robot_type,
-        style=style,
-        author=user.name,
-        message=message or f"learned from {len(poses)} demonstrations",
-        base_version=base_version,
-    )
-    return bus.call(ops.STYLE_PUT, put)
+
+    def learn_and_store() -> st.StyleVersionMsg:
+        # one attempt: a worker that does not answer in time is not asked to repeat minutes of work elsewhere
+        style = bus.pool.call(ops.LEARN_STYLE, req, timeout_s=LEARN_TIMEOUT_S, attempts=1).style
+        put = st.StylePut(
+            robot_type=robot_type,
+            style=style,
+            author=user.name,
+            message=message or f"learned from {len(poses)} demonstrations",
+            base_version=base_version,
+        )
+        return bus.call(ops.STYLE_PUT, put)
+
+    if not background:
+        return learn_and_store()
+    jobs: StyleJobs = request.app.state.style_jobs
+    job = jobs.submit(robot_type, user.name, len(poses), learn_and_store)
+    return JSONResponse(job.model_dump(), 202, headers={"Location": f"/style-jobs/{job.job_id}"})
+
+
+@router.get(
+    "/style-jobs",
+    tags=["styles"],
+    summary="Background style learning jobs kept by this gateway, newest first",
+    description=roles_doc("read") + " The gateway keeps the last 100 finished jobs and forgets all on restart.",
+    response_model=list[StyleJob],
+)
+def list_style_jobs(request: Request, user: Reader) -> list[StyleJob]:
+    return request.app.state.style_jobs.list()  # type: ignore[no-any-return]
+
+
+@router.get(
+    "/style-jobs/{job_id}",
+    tags=["styles"],
+    summary="One background style learning job: queued, running, done (with the version stored) or failed",
+    description=roles_doc("read")
+    + " With `wait_s`, the answer comes once the job finishes or after that many seconds.",
+    response_model=StyleJob,
+)
+def get_style_job(
+    request: Request, job_id: str, user: Reader, wait_s: Annotated[float, Query(ge=0, le=60)] = 0.0
+) -> StyleJob:
+    return request.app.state.style_jobs.get(job_id, wait_s)  # type: ignore[no-any-return]
 
 
 @router.get(

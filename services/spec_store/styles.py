@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from typing import Any, Protocol
 
+from shared.contracts.store import stale_style
 from shared.errors import Conflict, NotFound
 
 STYLES_MIGRATION = """
@@ -57,9 +58,7 @@ class StyleStorage:
             row = db.execute("SELECT MAX(version) FROM robot_styles WHERE robot_type = ?", (robot_type,)).fetchone()
             latest = row[0]
             if base_version is not None and base_version != latest:
-                raise Conflict(
-                    f"robot type {robot_type}: base_version {base_version} is not the latest style version {latest}"
-                )
+                raise Conflict(stale_style(robot_type, base_version, latest))
             v = StyleVersion(
                 robot_type,
                 (latest or 0) + 1,

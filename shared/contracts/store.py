@@ -256,6 +256,12 @@ class StyleList(Contract):
     robot_type: Id | None = None
 
 
+def stale_style(robot_type: str, base_version: int, latest: int | None) -> str:
+    """Why a ``base_version`` is refused: it is not the robot type's latest style version."""
+    now = "it has no style yet" if latest is None else f"the latest style version is {latest}"
+    return f"robot type {robot_type}: base_version {base_version} is not the latest; {now}"
+
+
 class StyleVersionMsg(Contract):
     """One immutable style version of a robot type, with the figures a fleet manager reads first."""
 

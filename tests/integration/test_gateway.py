@@ -233,6 +233,8 @@ ENDPOINTS = [
     ("POST", "/robot-types/nope/style/demonstrations", {"admin", "fleet-manager"}),
     ("GET", "/robot-types", ALL),
     ("GET", "/robot-types/nope/style", ALL),
+    ("GET", "/style-jobs", ALL),
+    ("GET", "/style-jobs/nope", ALL),
     ("POST", "/plan/compare", {"admin", "fleet-manager", "operator"}),
     ("POST", "/sessions/nope/corrections/preview", {"admin", "fleet-manager", "operator"}),
     ("POST", "/sessions/nope/modifications", {"admin", "fleet-manager", "operator"}),

@@ -141,6 +141,32 @@ def test_a_style_is_learned_from_uploaded_demonstrations(fleet: Fleet) -> None:
     assert (v1["version"], v1["name"], v1["k"], v1["demonstrations"]) == (1, "tugger", 8, 2)
     assert v1["message"] == "learned from 2 demonstrations" and 0 < v1["connections"] <= 8 * 4
     assert v1["style"]["neighbourhood"] == SMALL.to_dict()
+
+    # in the background: checked at once, queued, polled; a failure is the synchronous request's error
+    bad = c.post(url, params={"background": "true"}, data=form, files=broken, headers=MANAGER)
+    assert bad.status_code == 422 and bad.json()["error"]["field"] == "bad.csv:line 2", bad.text
+    assert c.post(url, params={"background": "true"}, data=form, files=files, headers=OPERATOR).status_code == 403
+    queued = c.post(
+        url, params={"background": "true"}, data={**form, "base_version": "1"}, files=files, headers=MANAGER
+    )
+    assert queued.status_code == 202, queued.text
+    job = queued.json()
+    assert queued.headers["location"] == f"/style-jobs/{job['job_id']}" and job["status"] in ("queued", "running")
+    assert (job["robot_type"], job["drives"], job["version"]) == ("tugger", 2, None)
+    done = ok(c.get(queued.headers["location"], params={"wait_s": 60}, headers=VIEWER))
+    assert (done["status"], done["version"], done["error"]) == ("done", 2, None), done
+    assert done["started_at"] >= done["submitted_at"] and done["finished_at"] >= done["started_at"]
+    assert ok(c.get("/robot-types/tugger/style", headers=VIEWER))["version"] == 2
+    stale = c.post(url, params={"background": "true"}, data={**form, "base_version": "1"}, files=files, headers=MANAGER)
+    assert stale.status_code == 409 and "latest style version is 2" in stale.text, stale.text  # refused before learning
+    short = c.post(url, params={"background": "true"}, data=form, files=one_pose, headers=MANAGER)
+    assert short.status_code == 202, short.text  # a drive too short to learn from is found by the worker
+    failed = ok(c.get(short.headers["location"], params={"wait_s": 60}, headers=VIEWER))
+    assert failed["status"] == "failed" and failed["version"] is None, failed
+    assert (failed["error"]["code"], failed["error"]["field"]) == ("invalid_input", "demonstrations[0].poses")
+    assert [j["status"] for j in ok(c.get("/style-jobs", headers=VIEWER))] == ["failed", "done"]
+    assert ok(c.get("/robot-types/tugger/style", headers=VIEWER))["version"] == 2  # the failed job stored nothing
+    assert c.get("/style-jobs/nope", headers=VIEWER).status_code == 404
     tasks = [{"start": {"x": 0.5, "y": 0.5}, "goal": {"x": 6.5, "y": 7.5}}]
     spec = {"type": "FeatureCollection", "features": []}
     ok(c.post("/specs", json={"spec_id": "floor", "map_hash": floor, "geojson": spec}, headers=MANAGER), 201)

@@ -20,8 +20,10 @@ def test_style_versions_are_linear_per_robot_type(tmp_path: Path) -> None:
     assert repo.get_style("tugger", 1).style == {"name": "a"}
     assert [(v.robot_type, v.version) for v in repo.list_styles()] == [("forklift", 1), ("tugger", 2)]
     assert [v.version for v in repo.list_styles("tugger")] == [1, 2]
-    with pytest.raises(Conflict, match="base_version 1 is not the latest style version 2"):
+    with pytest.raises(Conflict, match="base_version 1 is not the latest; the latest style version is 2"):
         repo.put_style("tugger", {"name": "x"}, author="c", message="", base_version=1)
+    with pytest.raises(Conflict, match="base_version 1 is not the latest; it has no style yet"):
+        repo.put_style("crane", {"name": "x"}, author="c", message="", base_version=1)
     with pytest.raises(NotFound):
         repo.get_style("tugger", 3)
     with pytest.raises(NotFound):
