@@ -11,7 +11,8 @@ from services.gateway.routes_sessions import correction_msg
 from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import store as st
-from shared.errors import InvalidInput
+from shared.errors import Forbidden, InvalidInput
+from shared.roles import ACTIONS, DESCRIPTIONS, may
 
 router = APIRouter()
 
@@ -35,8 +36,9 @@ def preview(request: Request, session_id: str, body: PreviewIn, user: PlanUser) 
     tags=["sessions"],
     summary="Continue the session under another version of its specification (every answer is kept)",
     description=roles_doc("session.modify")
-    + " Either `spec_version` (written already) or `base_version` with `geojson` (written now, by you). The"
-    " version must be on the session's map and lattice. The reply is the session, re-evaluated.",
+    + " Either `spec_version` (written already) or `base_version` with `geojson` (written now, by you: that"
+    " also needs spec.write, admin or fleet-manager). The version must be on the session's map and lattice."
+    " The reply is the session, re-evaluated.",
     response_model=ln.SessionView,
 )
 def modify(request: Request, session_id: str, body: ModificationIn, user: Modifier) -> ln.SessionView:
@@ -44,6 +46,8 @@ def modify(request: Request, session_id: str, body: ModificationIn, user: Modifi
     if (body.spec_version is None) == (body.geojson is None) or (body.geojson is None) != (body.base_version is None):
         raise InvalidInput("spec_version", "either spec_version, or base_version with geojson")
     version = body.spec_version
+    if body.geojson is not None and not may(user.role, "spec.write"):  # a new version moves every robot on it
+        raise Forbidden(user.role, DESCRIPTIONS["spec.write"], ACTIONS["spec.write"])
     if body.geojson is not None and body.base_version is not None:
         s: ln.SessionView = bus.learner(ops.SESSION_STATUS, ln.SessionStatus(session_id=session_id))
         written = bus.call(

@@ -83,6 +83,12 @@ def test_spec_lifecycle_plan_and_session_over_http(fleet: Fleet) -> None:
         201,
     )
     sid = s["session_id"]
+    # an operator may not write a version through a modification either (spec.write): robots would drive it
+    wipe = {"base_version": 3, "geojson": {**geo, "features": []}, "message": "no rules"}
+    r = c.post(f"/sessions/{sid}/modifications", json=wipe, headers=OPERATOR)
+    assert r.status_code == 403 and r.json()["error"]["code"] == "forbidden", r.text
+    assert "create and edit specifications" in r.json()["error"]["message"]
+    assert [v["version"] for v in ok(c.get("/specs/wh/versions", headers=VIEWER))] == [1, 2, 3]
     for i in range(1, 4):
         q = ok(c.get(f"/sessions/{sid}/query", headers=OPERATOR))
         if q["done"]:

@@ -114,9 +114,10 @@ def test_choices_a_correction_and_a_modification_end_with_weights_that_make_the_
         if fixed is not None and not modified:  # one more choice after the correction, then a new rule
             answered = s["iteration"]
             edit = {"base_version": 1, "geojson": rules(m, (*V1_RULES, ADDED_RULE)), "message": "reserve dock 3"}
-            denied = c.post(f"/sessions/{sid}/modifications", json=edit, headers=H["viewer"])
-            assert denied.status_code == 403
-            s = ok(c.post(f"/sessions/{sid}/modifications", json=edit, headers=H["operator"]))
+            for role in ("viewer", "operator"):  # writing the version takes spec.write
+                denied = c.post(f"/sessions/{sid}/modifications", json=edit, headers=H[role])
+                assert denied.status_code == 403, (role, denied.text)
+            s = ok(c.post(f"/sessions/{sid}/modifications", json=edit, headers=H["fleet-manager"]))
             assert s["spec_version"] == 2 and s["versions"] == [1, 2] and s["iteration"] == answered
             assert s["corrections"] == [fixed["iteration"]] and len(s["constraints"]) > len(minds)
             assert all(len(b["phi"]) == len(s["constraints"]) for b in s["best"])  # re-evaluated under version 2
