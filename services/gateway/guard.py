@@ -80,27 +80,28 @@ class Guard:
     ) -> None:
         self.app, self.config, self.limits, self.routes = app, config, limits, routes
         self._table: list[tuple[BaseRoute, str | None]] | None = None
-        self._seen: OrderedDict[tuple[str, str], str | None] = OrderedDict()  # (method, path) -> action
+        # (method, path) -> the route and its action
+        self._seen: OrderedDict[tuple[str, str], tuple[BaseRoute | None, str | None]] = OrderedDict()
 
     def _action(self, scope: Scope) -> str | None:
         """The action of the route the router will pick (the same routes, matched in order; the
-        answer for a method and path is remembered, as routes do not change)."""
+        answer for a method and path is remembered, as routes do not change). The route goes
+        into ``scope``, so a request refused here is counted under its route, not as unmatched."""
         key = (str(scope.get("method", "")), str(scope.get("path", "")))
         if key in self._seen:
             self._seen.move_to_end(key)
-            return self._seen[key]
-        if self._table is None:  # the routes are complete once the first request arrives
-            self._table = [(r, route_action(r)) for r in flat(self.routes())]
-        found: str | None = None
-        for route, action in self._table:
-            match, _ = route.matches(scope)
-            if match is Match.FULL:
-                found = action
-                break
-        self._seen[key] = found
-        while len(self._seen) > ROUTES_REMEMBERED:
-            self._seen.popitem(last=False)
-        return found
+            found = self._seen[key]
+        else:
+            if self._table is None:  # the routes are complete once the first request arrives
+                self._table = [(r, route_action(r)) for r in flat(self.routes())]
+            found = next(((r, a) for r, a in self._table if r.matches(scope)[0] is Match.FULL), (None, None))
+            self._seen[key] = found
+            while len(self._seen) > ROUTES_REMEMBERED:
+                self._seen.popitem(last=False)
+        route, action = found
+        if route is not None:
+            scope["route"] = route
+        return action
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":

@@ -118,3 +118,22 @@ def test_framework_errors_use_the_error_format(client: tuple[TestClient, NoBus])
     assert error_of(c.get("/specs/x/versions/notanumber", headers=VIEWER), 422)["field"] == "version"
     assert error_of(c.get("/specs/x", headers=VIEWER), 404)["message"] == "spec 'x' not found"
     assert c.get("/health").status_code == 200  # no token needed
+
+
+def test_refused_requests_are_counted_under_their_route(client: tuple[TestClient, NoBus]) -> None:
+    c, _ = client
+    assert error_of(c.post("/specs", json={}), 401)["code"] == "unauthorized"
+    assert error_of(c.post("/specs/wh/versions", json={}, headers=VIEWER), 403)["code"] == "forbidden"
+    assert error_of(c.post("/specs", content=b"[" * 50, headers=MANAGER), 422)["field"] == "body"
+    assert c.get("/openapi.json").status_code == 200
+    assert error_of(c.get("/no/such/path"), 404)["code"] == "not_found"
+    text = c.get("/metrics").text
+    for op, outcome in (
+        ("POST /specs", "401"),
+        ("POST /specs/{spec_id}/versions", "403"),
+        ("POST /specs", "422"),
+        ("GET /openapi.json", "200"),
+        ("GET unmatched", "404"),
+    ):
+        assert f'prefleet_requests_total{{op="{op}",outcome="{outcome}",service="gateway"}} 1.0' in text, (op, text)
+    assert 'op="POST unmatched"' not in text
