@@ -28,12 +28,12 @@ from services.gateway import routes_feedback, routes_imports, routes_sessions, r
 from services.gateway.auth import Unauthorized
 from services.gateway.bus import GatewayBus
 from services.gateway.config import GatewayConfig
-from services.gateway.errors import error, response_of, unauthorized
+from services.gateway.errors import STATUS, error, response_of, unauthorized
 from services.gateway.guard import Guard
 from services.gateway.models import Health, Ready
 from services.metrics import RequestMetrics
 from shared.contracts.base import from_error, invalid_input
-from shared.errors import InvalidInput, PrefleetError
+from shared.errors import InvalidInput, PrefleetError, Unavailable
 from shared.limits import DEFAULT_LIMITS, Limits
 
 log = logging.getLogger(__name__)
@@ -78,6 +78,9 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits
 
     @app.exception_handler(PrefleetError)
     async def prefleet_error(request: Request, exc: PrefleetError) -> JSONResponse:
+        # the caller's own mistakes are its to read; a service that did not answer or failed is the operators'
+        if isinstance(exc, Unavailable) or exc.code not in STATUS:
+            log.warning("%s %s answered %s: %s", request.method, request.url.path, exc.code, exc.message)
         return response_of(exc)
 
     @app.exception_handler(Unauthorized)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 from collections.abc import Iterator
 from typing import Any
 
@@ -11,7 +12,7 @@ from fastapi.testclient import TestClient
 
 from services.gateway.app import create_app
 from services.gateway.config import DEVELOPMENT_TOKENS, development_config
-from shared.errors import NotFound
+from shared.errors import NotFound, Unavailable
 from shared.limits import Limits
 
 MANAGER = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['fleet-manager']}"}
@@ -137,3 +138,32 @@ def test_refused_requests_are_counted_under_their_route(client: tuple[TestClient
     ):
         assert f'prefleet_requests_total{{op="{op}",outcome="{outcome}",service="gateway"}} 1.0' in text, (op, text)
     assert 'op="POST unmatched"' not in text
+
+
+class DownBus(NoBus):
+    """spec_store does not answer."""
+
+    def call(self, *args: Any, **kwargs: Any) -> Any:
+        self.calls += 1
+        raise Unavailable("prefleet/@v1/default/store/spec/get")
+
+
+def test_a_service_that_does_not_answer_is_logged_once_and_a_callers_mistake_not_at_all(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    for bus in (NoBus(), DownBus()):
+        app = create_app(development_config(), lambda b=bus: b, LIMITS)  # type: ignore[misc]
+        with TestClient(app, raise_server_exceptions=False) as c, caplog.at_level(logging.INFO):
+            caplog.clear()
+            r = c.get("/specs/wh", headers=VIEWER)
+            c.get("/specs/nope/versions/x", headers=VIEWER)  # a 422 of the caller's
+            c.post("/specs", json={}, headers=VIEWER)  # a 403
+        problems = [rec for rec in caplog.records if rec.levelno >= logging.WARNING]
+        if isinstance(bus, DownBus):
+            assert error_of(r, 503)["code"] == "unavailable" and r.headers["Retry-After"] == "1"
+            [line] = problems
+            assert line.getMessage() == (
+                "GET /specs/wh answered unavailable: prefleet/@v1/default/store/spec/get is unavailable; retry in 1 s"
+            )
+        else:
+            assert error_of(r, 404)["code"] == "not_found" and problems == []
