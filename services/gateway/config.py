@@ -7,14 +7,16 @@
                 {"name": "olu", "role": "operator", "token": "..."}]}
 
 Roles: ``admin``, ``fleet-manager``, ``operator``, ``viewer``. In production mode the gateway
-refuses to start with no tokens, a token shorter than 24 characters, or one of the
-development tokens below.
+refuses to start with no tokens, a token shorter than 24 characters, one of the
+development tokens below, or a token file that others than its owner may read (as the bus
+credentials files: ``chmod 600``).
 """
 
 from __future__ import annotations
 
 import hmac
 import json
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -90,6 +92,11 @@ def load_config(path: Path | None) -> GatewayConfig:
             raise FormatError(str(path), f"tokens[{i}]", "an object with string name, role and token")
         tokens.append((t["token"], Principal(t["name"], t["role"])))
     try:
-        return GatewayConfig(str(doc.get("mode", "development")), tuple(tokens))
+        config = GatewayConfig(str(doc.get("mode", "development")), tuple(tokens))
     except InvalidInput as exc:
         raise FormatError(str(path), exc.field or "document", exc.expected or "a valid value", exc.got) from exc
+    mode = path.stat().st_mode
+    if config.mode == "production" and mode & (stat.S_IRWXG | stat.S_IRWXO):
+        expected = "a token file only its owner may read (chmod 600): it holds every bearer token"
+        raise FormatError(str(path), "file", expected, oct(mode)[-3:])
+    return config
