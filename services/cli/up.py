@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import socket
 import sys
 import time
 from pathlib import Path
@@ -31,7 +32,7 @@ from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import store as st
 from shared.contracts.common import GridMsg, TaskMsg
-from shared.errors import AlreadyExists, NotFound
+from shared.errors import AlreadyExists, InvalidInput, NotFound
 from shared.learning import defaults
 from shared.rules.geojson import spec_to_geojson
 from shared.sites.warehouse import WarehouseConfig, generate_warehouse
@@ -49,7 +50,9 @@ def add_parser(sub: Any, help_text: str) -> None:
     p.add_argument("--robots", type=int, default=3, help="simulated robots")
     p.add_argument("--seed", type=int, default=7, help="seed of the bundled warehouse")
     p.add_argument("--data-dir", type=Path, default=Path(".prefleet"), help="SQLite file, logs, robot records")
-    p.add_argument("--metrics-base", type=int, default=9100, help="first Prometheus port (0: no metrics ports)")
+    p.add_argument(
+        "--metrics-base", type=int, default=9100, help="Prometheus ports from this one + 1 on (0: no metrics ports)"
+    )
     p.add_argument("--gateway-config", type=Path, default=None, help="token file for the gateway")
     p.add_argument("--log-level", default="INFO")
     p.set_defaults(run=run)
@@ -57,6 +60,23 @@ def add_parser(sub: Any, help_text: str) -> None:
 
 def _metrics(base: int, offset: int) -> list[str]:
     return ["--metrics-port", str(base + offset)] if base else []
+
+
+def check_free(ports: dict[str, list[int]]) -> None:
+    """Refuse, before anything starts, a port something already listens on (another fleet, most
+    likely): a router that cannot listen would fail with a trace, and a gateway that cannot would
+    leave ``http://127.0.0.1:<port>`` answering for the other fleet while this one says it is up."""
+    for flag, numbers in ports.items():
+        for port in numbers:
+            with socket.socket() as s:
+                s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the servers do: TIME_WAIT is free
+                try:
+                    s.bind(("127.0.0.1", port))
+                except OSError as exc:
+                    expected = (
+                        f"a free port on 127.0.0.1 (another fleet may be running: choose other ports with {flag})"
+                    )
+                    raise InvalidInput(flag, expected, f"{port} ({exc.strerror})") from None
 
 
 def seed_site(session: zenoh.Session, site: str, seed: int, robots: int, timeout: float = 30.0) -> str:
@@ -89,6 +109,8 @@ def seed_site(session: zenoh.Session, site: str, seed: int, robots: int, timeout
 
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.log_level)
+    metrics = [args.metrics_base + k for k in range(1, 3 + args.workers)] if args.metrics_base else []
+    check_free({"--port": [args.port], "--http-port": [args.http_port], "--metrics-base": metrics})
     shutdown = Shutdown()
     data = args.data_dir.resolve()
     logs = data / "logs"
@@ -152,8 +174,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"prefleet is up in {time.monotonic() - started:.1f} s (site {args.site})")
             print(f"  gateway     http://127.0.0.1:{args.http_port}  (API docs /docs, OpenAPI /openapi.json)")
             print(f"  bus         {admin.connect[0]}  (router in this process; mutual TLS, a login per service)")
-            if args.metrics_base:
-                ports = ", ".join(str(args.metrics_base + k) for k in range(1, 3 + args.workers))
+            if metrics:
+                ports = ", ".join(map(str, metrics))
                 print(f"  metrics     http://127.0.0.1:<port>/metrics on ports {ports}; gateway /metrics")
             print(f"  data, logs  {data}")
             print(f"  bus secrets {store.directory}")

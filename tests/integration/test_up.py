@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -113,3 +114,35 @@ def test_one_command_brings_up_the_fleet_and_stops_it_cleanly(tmp_path: Path) ->
     assert took < 5.0, f"shutdown took {took:.1f} s"
     assert "prefleet is up" in output and f"http://127.0.0.1:{http}" in output
     wait_for(lambda: not children_of(data), 10, "every child process to exit")
+
+
+def test_a_port_in_use_is_refused_before_anything_starts(tmp_path: Path) -> None:
+    """Another fleet on the bus, HTTP or a metrics port: one line naming the flag, exit 2, no child."""
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        taken = busy.getsockname()[1]
+        ports = {"--port": free_port(), "--http-port": free_port(), "--metrics-base": free_port()}
+        for flag in ports:
+            data = tmp_path / flag.strip("-")
+            argv = [
+                f"{k}={taken - 1 if k == '--metrics-base' else taken}" if k == flag else f"{k}={v}"
+                for k, v in ports.items()
+            ]
+            up = subprocess.Popen(
+                [sys.executable, "-m", "services.cli", "up", *argv, "--data-dir", str(data)],
+                stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE,
+                text=True,
+            )
+            try:
+                out, err = up.communicate(timeout=60)
+            finally:
+                up.kill()
+                up.wait()
+            assert up.returncode == 2, (flag, out, err)
+            assert err.strip().splitlines() == [
+                f"prefleet: error: {flag}: expected a free port on 127.0.0.1 (another fleet may be running: "
+                f"choose other ports with {flag}), got '{taken} (Address already in use)'"
+            ], err
+            assert "prefleet is up" not in out and not (data / "logs").exists() and children_of(data) == []
