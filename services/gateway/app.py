@@ -107,8 +107,9 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits
         log.exception("%s %s failed", request.method, request.url.path)
         return error(500, "internal", "the gateway failed; its log says why")
 
+    # /health, /ready and /metrics run on the event loop: they answer while every worker thread waits for the bus
     @app.get("/health", tags=["health"], summary="Liveness of the gateway process. No token needed.")
-    def health() -> Health:
+    async def health() -> Health:
         return Health()
 
     @app.get(
@@ -118,14 +119,15 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits
         response_model=Ready,
         responses={503: {"model": Ready}},
     )
-    def ready(request: Request) -> JSONResponse:
-        state = request.app.state.bus.ready()
+    async def ready(request: Request) -> JSONResponse:
+        state = request.app.state.bus.ready()  # local and immediate (liveliness tokens seen)
         ok = all(state.values())
         body = Ready(ready=ok, services=state).model_dump()
         return JSONResponse(body, 200 if ok else 503, headers=None if ok else {"Retry-After": "2"})
 
     @app.get("/metrics", tags=["health"], summary="Prometheus metrics. No token needed.", response_class=Response)
-    def prometheus() -> Response:
+    async def prometheus() -> Response:
+        metrics.set_queue_depth(anyio.to_thread.current_default_thread_limiter().statistics().tasks_waiting)
         return Response(generate_latest(registry), media_type=CONTENT_TYPE_LATEST)
 
     app.include_router(routes_ui.router)

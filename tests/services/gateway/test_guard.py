@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import json
 import logging
-from collections.abc import Iterator
+import threading
+import time
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
 
+from services.gateway import app as gateway_app
 from services.gateway.app import create_app
 from services.gateway.config import DEVELOPMENT_TOKENS, development_config
 from shared.errors import NotFound, Unavailable
@@ -167,3 +170,49 @@ def test_a_service_that_does_not_answer_is_logged_once_and_a_callers_mistake_not
             )
         else:
             assert error_of(r, 404)["code"] == "not_found" and problems == []
+
+
+def within(seconds: float, fn: Callable[[], Any]) -> Any:
+    """``fn()``'s result, or a failure when it has not returned within ``seconds``."""
+    out: list[Any] = []
+    t = threading.Thread(target=lambda: out.append(fn()), daemon=True)
+    t.start()
+    t.join(seconds)
+    assert out, f"no answer within {seconds} s"
+    return out[0]
+
+
+def test_health_ready_and_metrics_answer_while_every_route_thread_waits(monkeypatch: pytest.MonkeyPatch) -> None:
+    release = threading.Event()
+
+    class SlowBus(NoBus):
+        entered = 0  # requests that reached the bus
+
+        def ready(self) -> dict[str, bool]:
+            return {"spec_store": True, "planner": True, "learner": True}
+
+        def call(self, *args: Any, **kwargs: Any) -> Any:
+            self.entered += 1
+            release.wait(60)
+            return super().call()
+
+    monkeypatch.setattr(gateway_app, "THREADS", 1)
+    bus = SlowBus()
+    app = create_app(development_config(), lambda: bus, LIMITS)  # type: ignore[arg-type,return-value]
+    with TestClient(app, raise_server_exceptions=False) as c:
+        waiting = [threading.Thread(target=c.get, args=("/specs/wh",), kwargs={"headers": VIEWER}) for _ in range(3)]
+        for t in waiting:
+            t.start()
+        try:
+            depth = 'prefleet_queue_depth{service="gateway"}'
+            deadline = time.monotonic() + 30
+            while f"{depth} 2.0" not in within(5, lambda: c.get("/metrics").text):  # one served, two queued
+                assert time.monotonic() < deadline, "the two requests behind the first were never counted"
+            assert within(5, lambda: c.get("/health").status_code) == 200
+            assert within(5, lambda: c.get("/ready").status_code) == 200
+            assert bus.entered == 1
+        finally:
+            release.set()
+            for t in waiting:
+                t.join(30)
+        assert f"{depth} 0.0" in within(5, lambda: c.get("/metrics").text) and bus.entered == 3
