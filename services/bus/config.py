@@ -17,6 +17,13 @@ MODES = ("client", "peer", "router")
 LOOPBACK_HOSTS = ("127.", "localhost", "[::1]")
 
 
+def check_private(path: Path, field: str) -> None:
+    """Refuse a secret file (a password, a private key) that others than its owner may read."""
+    mode = path.stat().st_mode
+    if mode & (stat.S_IRWXG | stat.S_IRWXO):
+        raise InvalidInput(field, "a file only its owner may read (chmod 600)", f"mode {oct(mode)[-3:]} of {path}")
+
+
 @dataclass(frozen=True)
 class Credentials:
     """Who a process is on the bus: a password login and a client certificate (mTLS).
@@ -41,12 +48,10 @@ class Credentials:
     def load(cls, path: Path) -> Credentials:
         """Read a credentials file (JSON; paths relative to the file) that only its owner can read."""
         try:
-            mode = path.stat().st_mode
             doc = json.loads(path.read_text(encoding="utf-8"))
         except (OSError, ValueError) as exc:
             raise InvalidInput("credentials", "a readable JSON credentials file", f"{path}: {exc}") from None
-        if mode & (stat.S_IRWXG | stat.S_IRWXO):
-            raise InvalidInput("credentials", "a file only its owner may read (chmod 600)", f"{path}: {oct(mode)[-3:]}")
+        check_private(path, "credentials")
         if not isinstance(doc, dict):
             raise InvalidInput("credentials", "a JSON object", type(doc).__name__)
         fields = {}
@@ -56,12 +61,15 @@ class Credentials:
                 raise InvalidInput(f"credentials.{name}", "a non-empty string without ':'", value)
             fields[name] = value
         base = path.parent
+        key = base / fields["key"]
+        if key.exists():  # a missing key is Zenoh's to report when the session opens
+            check_private(key, "credentials.key")
         return cls(
             user=fields["user"],
             password=fields["password"],
             root_ca=base / fields["root_ca"],
             cert=base / fields["cert"],
-            key=base / fields["key"],
+            key=key,
         )
 
     def to_json(self, base: Path) -> str:

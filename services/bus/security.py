@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from services.bus import acl, certs
-from services.bus.config import Credentials, RouterAuth
+from services.bus.config import Credentials, RouterAuth, check_private
 from shared.errors import InvalidInput
 from shared.keys import check_id
 
@@ -75,7 +75,9 @@ class Secrets:
         return doc
 
     def router_auth(self, site: str, robot_groups: Mapping[str, Sequence[str]]) -> RouterAuth:
-        """The router's logins (the dictionary) and its access rules for ``site``."""
+        """The router's logins (the dictionary, owner-only: it holds every password) and its access rules."""
+        if self.dictionary.exists():
+            check_private(self.dictionary, "passwords")
         return RouterAuth(self.dictionary, json.dumps(acl.access_control(site, robot_groups)))
 
 

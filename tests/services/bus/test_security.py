@@ -36,6 +36,22 @@ def test_the_first_call_makes_everything_private_and_the_next_reuses_it(tmp_path
     assert written == [] and {p.name: p.read_bytes() for p in again.directory.iterdir()} == before
 
 
+@pytest.mark.parametrize("secret", ["planner.key", "passwords"])
+def test_a_private_key_or_the_passwords_others_may_read_are_refused(tmp_path: Path, secret: str) -> None:
+    """A bundle copied without its modes (scp without -p, a umask of 022) is refused, not used."""
+    store, _ = security.ensure(tmp_path / "s", users=USERS, router_hosts=HOSTS)
+    (store.directory / secret).chmod(0o644)
+    field = "credentials.key" if secret == "planner.key" else "passwords"
+    with pytest.raises(InvalidInput, match="chmod 600") as err:
+        store.credentials("planner") if secret == "planner.key" else store.router_auth("s", {"robots": ["r1"]})
+    assert err.value.field == field and err.value.message.startswith(
+        f"{field}: expected a file only its owner may read (chmod 600), got 'mode 644 of /"
+    )
+    (store.directory / secret).chmod(0o600)
+    assert store.credentials("planner").key == store.directory / "planner.key"
+    assert store.router_auth("s", {"robots": ["r1"]}).dictionary == store.dictionary
+
+
 def test_passwords_differ_between_users_and_rotate_on_demand(tmp_path: Path) -> None:
     store, _ = security.ensure(tmp_path, users=USERS, router_hosts=HOSTS)
     old = {u: store.credentials(u).password for u in USERS}
