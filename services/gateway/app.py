@@ -28,13 +28,13 @@ from services.gateway import routes_feedback, routes_imports, routes_sessions, r
 from services.gateway.auth import Unauthorized
 from services.gateway.bus import GatewayBus
 from services.gateway.config import GatewayConfig
-from services.gateway.errors import error, response_of, unauthorized
+from services.gateway.errors import STATUS, error, response_of, unauthorized
 from services.gateway.guard import Guard
 from services.gateway.jobs import StyleJobs
 from services.gateway.models import Health, Ready
 from services.metrics import RequestMetrics
 from shared.contracts.base import from_error, invalid_input
-from shared.errors import InvalidInput, PrefleetError
+from shared.errors import InvalidInput, PrefleetError, Unavailable
 from shared.limits import DEFAULT_LIMITS, Limits
 
 log = logging.getLogger(__name__)
@@ -81,6 +81,9 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits
 
     @app.exception_handler(PrefleetError)
     async def prefleet_error(request: Request, exc: PrefleetError) -> JSONResponse:
+        # the caller's own mistakes are its to read; a service that did not answer or failed is the operators'
+        if isinstance(exc, Unavailable) or exc.code not in STATUS:
+            log.warning("%s %s answered %s: %s", request.method, request.url.path, exc.code, exc.message)
         return response_of(exc)
 
     @app.exception_handler(Unauthorized)
@@ -107,8 +110,9 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits
         log.exception("%s %s failed", request.method, request.url.path)
         return error(500, "internal", "the gateway failed; its log says why")
 
+    # /health, /ready and /metrics run on the event loop: they answer while every worker thread waits for the bus
     @app.get("/health", tags=["health"], summary="Liveness of the gateway process. No token needed.")
-    def health() -> Health:
+    async def health() -> Health:
         return Health()
 
     @app.get(
@@ -118,14 +122,15 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits
         response_model=Ready,
         responses={503: {"model": Ready}},
     )
-    def ready(request: Request) -> JSONResponse:
-        state = request.app.state.bus.ready()
+    async def ready(request: Request) -> JSONResponse:
+        state = request.app.state.bus.ready()  # local and immediate (liveliness tokens seen)
         ok = all(state.values())
         body = Ready(ready=ok, services=state).model_dump()
         return JSONResponse(body, 200 if ok else 503, headers=None if ok else {"Retry-After": "2"})
 
     @app.get("/metrics", tags=["health"], summary="Prometheus metrics. No token needed.", response_class=Response)
-    def prometheus() -> Response:
+    async def prometheus() -> Response:
+        metrics.set_queue_depth(anyio.to_thread.current_default_thread_limiter().statistics().tasks_waiting)
         return Response(generate_latest(registry), media_type=CONTENT_TYPE_LATEST)
 
     app.include_router(routes_ui.router)

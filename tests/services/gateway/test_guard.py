@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
+import logging
+import threading
+import time
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
 
+from services.gateway import app as gateway_app
 from services.gateway.app import create_app
 from services.gateway.config import DEVELOPMENT_TOKENS, development_config
-from shared.errors import NotFound
+from shared.errors import NotFound, Unavailable
 from shared.limits import Limits
 
 MANAGER = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['fleet-manager']}"}
@@ -118,3 +122,97 @@ def test_framework_errors_use_the_error_format(client: tuple[TestClient, NoBus])
     assert error_of(c.get("/specs/x/versions/notanumber", headers=VIEWER), 422)["field"] == "version"
     assert error_of(c.get("/specs/x", headers=VIEWER), 404)["message"] == "spec 'x' not found"
     assert c.get("/health").status_code == 200  # no token needed
+
+
+def test_refused_requests_are_counted_under_their_route(client: tuple[TestClient, NoBus]) -> None:
+    c, _ = client
+    assert error_of(c.post("/specs", json={}), 401)["code"] == "unauthorized"
+    assert error_of(c.post("/specs/wh/versions", json={}, headers=VIEWER), 403)["code"] == "forbidden"
+    assert error_of(c.post("/specs", content=b"[" * 50, headers=MANAGER), 422)["field"] == "body"
+    assert c.get("/openapi.json").status_code == 200
+    assert error_of(c.get("/no/such/path"), 404)["code"] == "not_found"
+    text = c.get("/metrics").text
+    for op, outcome in (
+        ("POST /specs", "401"),
+        ("POST /specs/{spec_id}/versions", "403"),
+        ("POST /specs", "422"),
+        ("GET /openapi.json", "200"),
+        ("GET unmatched", "404"),
+    ):
+        assert f'prefleet_requests_total{{op="{op}",outcome="{outcome}",service="gateway"}} 1.0' in text, (op, text)
+    assert 'op="POST unmatched"' not in text
+
+
+class DownBus(NoBus):
+    """spec_store does not answer."""
+
+    def call(self, *args: Any, **kwargs: Any) -> Any:
+        self.calls += 1
+        raise Unavailable("prefleet/@v1/default/store/spec/get")
+
+
+def test_a_service_that_does_not_answer_is_logged_once_and_a_callers_mistake_not_at_all(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    for bus in (NoBus(), DownBus()):
+        app = create_app(development_config(), lambda b=bus: b, LIMITS)  # type: ignore[misc]
+        with TestClient(app, raise_server_exceptions=False) as c, caplog.at_level(logging.INFO):
+            caplog.clear()
+            r = c.get("/specs/wh", headers=VIEWER)
+            c.get("/specs/nope/versions/x", headers=VIEWER)  # a 422 of the caller's
+            c.post("/specs", json={}, headers=VIEWER)  # a 403
+        problems = [rec for rec in caplog.records if rec.levelno >= logging.WARNING]
+        if isinstance(bus, DownBus):
+            assert error_of(r, 503)["code"] == "unavailable" and r.headers["Retry-After"] == "1"
+            [line] = problems
+            assert line.getMessage() == (
+                "GET /specs/wh answered unavailable: prefleet/@v1/default/store/spec/get is unavailable; retry in 1 s"
+            )
+        else:
+            assert error_of(r, 404)["code"] == "not_found" and problems == []
+
+
+def within(seconds: float, fn: Callable[[], Any]) -> Any:
+    """``fn()``'s result, or a failure when it has not returned within ``seconds``."""
+    out: list[Any] = []
+    t = threading.Thread(target=lambda: out.append(fn()), daemon=True)
+    t.start()
+    t.join(seconds)
+    assert out, f"no answer within {seconds} s"
+    return out[0]
+
+
+def test_health_ready_and_metrics_answer_while_every_route_thread_waits(monkeypatch: pytest.MonkeyPatch) -> None:
+    release = threading.Event()
+
+    class SlowBus(NoBus):
+        entered = 0  # requests that reached the bus
+
+        def ready(self) -> dict[str, bool]:
+            return {"spec_store": True, "planner": True, "learner": True}
+
+        def call(self, *args: Any, **kwargs: Any) -> Any:
+            self.entered += 1
+            release.wait(60)
+            return super().call()
+
+    monkeypatch.setattr(gateway_app, "THREADS", 1)
+    bus = SlowBus()
+    app = create_app(development_config(), lambda: bus, LIMITS)  # type: ignore[arg-type,return-value]
+    with TestClient(app, raise_server_exceptions=False) as c:
+        waiting = [threading.Thread(target=c.get, args=("/specs/wh",), kwargs={"headers": VIEWER}) for _ in range(3)]
+        for t in waiting:
+            t.start()
+        try:
+            depth = 'prefleet_queue_depth{service="gateway"}'
+            deadline = time.monotonic() + 30
+            while f"{depth} 2.0" not in within(5, lambda: c.get("/metrics").text):  # one served, two queued
+                assert time.monotonic() < deadline, "the two requests behind the first were never counted"
+            assert within(5, lambda: c.get("/health").status_code) == 200
+            assert within(5, lambda: c.get("/ready").status_code) == 200
+            assert bus.entered == 1
+        finally:
+            release.set()
+            for t in waiting:
+                t.join(30)
+        assert f"{depth} 0.0" in within(5, lambda: c.get("/metrics").text) and bus.entered == 3
