@@ -13,6 +13,9 @@ from shared.contracts import ops
 from shared.contracts import store as st
 from shared.errors import Forbidden, InvalidInput
 from shared.roles import ACTIONS, DESCRIPTIONS, may
+from shared.rules.constraints import constraints_of
+from shared.rules.geojson import spec_from_geojson
+from shared.sessions.feedback import check_rules
 
 router = APIRouter()
 
@@ -50,6 +53,10 @@ def modify(request: Request, session_id: str, body: ModificationIn, user: Modifi
         raise Forbidden(user.role, DESCRIPTIONS["spec.write"], ACTIONS["spec.write"])
     if body.geojson is not None and body.base_version is not None:
         s: ln.SessionView = bus.learner(ops.SESSION_STATUS, ln.SessionStatus(session_id=session_id))
+        # what the session would refuse of the new version is refused before it is written
+        rules = constraints_of(spec_from_geojson(body.geojson, limits=request.app.state.limits))
+        base = bus.version(s.spec_id)  # spec_store refuses a base_version other than this latest one
+        check_rules(rules, base, cells_session="cell_m" in s.params, field="geojson", got=f"{len(rules)} constraints")
         written = bus.call(
             ops.SPEC_UPDATE,
             st.SpecUpdate(

@@ -21,6 +21,7 @@ metres, can be revised this way.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -41,11 +42,12 @@ from shared.sessions.report import assemble
 from shared.sessions.revision import outcomes
 
 
-def check_base(table: list[ConstraintInfo], version: SpecVersionMsg) -> None:
-    """A corrections session revises a specification without rules or one measured in metres."""
+def check_base(table: Sequence[object], version: SpecVersionMsg, field: str = "spec_id") -> None:
+    """A corrections session revises a specification without rules (``table`` its constraints) or one
+    measured in metres."""
     if table and version.lattice.features != "length":
         raise InvalidInput(
-            "spec_id",
+            field,
             "for the corrections strategy a specification without rules, or one measuring violations in "
             "metres (lattice features 'length'): the learned cost map is in seconds per metre",
             f"{version.spec_id} version {version.version} ({version.lattice.features})",

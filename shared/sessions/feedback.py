@@ -36,6 +36,7 @@ from shared.contracts.common import ConstraintInfo
 from shared.contracts.learner import CorrectionMsg, CorrectionPreview, SessionView
 from shared.contracts.log import ModificationEvent, PathFeatures, ProposalDecisionEvent, ProposalEvent
 from shared.contracts.planner import ConstraintsReply
+from shared.contracts.store import SpecVersionMsg
 from shared.errors import Conflict, InvalidInput
 from shared.learning import defaults
 from shared.learning import modification as mod
@@ -64,6 +65,22 @@ def same_lattice(a: ConstraintsReply, b: ConstraintsReply) -> bool:
     da.pop("features")
     db.pop("features")
     return a.map_hash == b.map_hash and da == db
+
+
+def check_rules(
+    constraints: Sequence[object], base: SpecVersionMsg, *, cells_session: bool, field: str, got: object
+) -> None:
+    """Refuse a version of a session's spec that the session cannot continue under.
+
+    ``constraints`` are the version's rules' constraints: a rule-weight session needs at least one;
+    a corrections session (``cells_session``, :func:`cells.check_base`) needs none, or rules measured
+    in metres. ``base`` is the version it is written on (the same lattice). The gateway checks this
+    before it writes a version for a modification, so that a refusal stores nothing.
+    """
+    if cells_session:
+        cells.check_base(constraints, base, field)
+    elif not constraints:
+        raise InvalidInput(field, "a version with at least one rule to learn", got)
 
 
 def carry(old: list[ConstraintInfo], new: list[ConstraintInfo]) -> np.ndarray[Any, np.dtype[np.int64]]:
@@ -265,9 +282,8 @@ class SessionFeedback:
                 "start a new session for another lattice",
                 spec_version,
             )
+        check_rules(new.constraints, v, cells_session=cfg.cells_m is not None, field="spec_version", got=spec_version)
         if cfg.cells_m is None:
-            if not new.constraints:
-                raise InvalidInput("spec_version", "a version with at least one rule to learn", spec_version)
             lower = np.array([c.lower for c in new.constraints])
             upper = np.array([c.upper for c in new.constraints])
             initial = np.array([c.initial for c in new.constraints])
@@ -276,7 +292,6 @@ class SessionFeedback:
                 [c.edge_violation for c in new.constraints]
             )
         else:  # the cost map does not depend on the rules: the weights carry over as they are
-            cells.check_base(new.constraints, v)  # its result must still be writable as rules in metres
             lower, upper, initial, moves = cfg.lower, cfg.upper, cfg.lower, np.arange(cfg.dim, dtype=np.int64)
             violation = None
         learning = self.s.planners.planner(cfg.spec_id, v.version, cells_m=cfg.cells_m)

@@ -89,6 +89,11 @@ def test_spec_lifecycle_plan_and_session_over_http(fleet: Fleet) -> None:
     assert r.status_code == 403 and r.json()["error"]["code"] == "forbidden", r.text
     assert "create and edit specifications" in r.json()["error"]["message"]
     assert [v["version"] for v in ok(c.get("/specs/wh/versions", headers=VIEWER))] == [1, 2, 3]
+    # a fleet manager's version the session could not continue under is refused before it is written
+    r = c.post(f"/sessions/{sid}/modifications", json=wipe, headers=MANAGER)
+    assert r.status_code == 422 and r.json()["error"]["field"] == "geojson", r.text
+    assert "at least one rule to learn" in r.json()["error"]["message"]
+    assert [v["version"] for v in ok(c.get("/specs/wh/versions", headers=VIEWER))] == [1, 2, 3]
     for i in range(1, 4):
         q = ok(c.get(f"/sessions/{sid}/query", headers=OPERATOR))
         if q["done"]:

@@ -118,7 +118,7 @@ def test_a_corrections_session_continues_under_a_version_with_rules_in_metres_on
     sid = view.session_id
     view = svc.answer(sid, 1, "fine")
     learned = svc._runtime(sid).strategy.final_weights(svc._runtime(sid).state)
-    with pytest.raises(InvalidInput, match="spec_id"):
+    with pytest.raises(InvalidInput, match="spec_version: expected for the corrections strategy"):
         svc.feedback.modify(sid, 3, "ann")
     view = svc.feedback.modify(sid, 2, "ann")
     assert view.versions == [1, 2] and view.iteration == 1 and [c.rule_id for c in view.constraints] == ["corner"]

@@ -20,11 +20,13 @@ from shapely.geometry import box
 
 from shared.contracts.common import LatticeSettings
 from shared.contracts.learner import CorrectionMsg
+from shared.contracts.store import SpecVersionMsg
 from shared.errors import Conflict, InvalidInput
 from shared.learning.unified import ChoiceFeedback, CorrectionFeedback, Feedback, feasible_set
 from shared.planning import Pose, Task
 from shared.planning.task import PlanResult
 from shared.rules.model import Rule, RuleKind
+from shared.sessions.feedback import check_rules
 from shared.sessions.service import SessionService
 from tests.shared.learning.floor import ACROSS, BLOCK, CORNER, floor
 from tests.shared.sessions.floor_world import LATTICE, FloorWorld, create
@@ -251,3 +253,21 @@ def test_a_proposed_rule_can_be_edited_or_rejected() -> None:
     view = svc.feedback.decide(sid, 1, "reject", "fm")
     assert view.proposals[0].status == "rejected" and view.spec_version == 1 and len(w.specs.versions["floor"]) == 1
     assert not svc._runtime(sid).state.corrections[0].explained  # kept, still waiting for a modification
+
+
+def test_a_version_is_checked_on_its_rules_before_it_is_written() -> None:
+    def version(features: str) -> SpecVersionMsg:
+        settings = LATTICE.model_copy(update={"features": features})
+        return SpecVersionMsg(
+            spec_id="open", version=3, parent=2, map_hash="m", author="a", message="", created_at="t",
+            geojson={}, weights=None, lattice=settings,
+        )  # fmt: skip
+
+    by_time, in_metres = version("time"), version("length")
+    check_rules(["c"], by_time, cells_session=False, field="geojson", got="1 constraint")
+    with pytest.raises(InvalidInput, match="geojson: expected a version with at least one rule to learn"):
+        check_rules([], by_time, cells_session=False, field="geojson", got="0 constraints")
+    check_rules([], by_time, cells_session=True, field="geojson", got="0 constraints")  # a cost map needs no rules
+    check_rules(["c"], in_metres, cells_session=True, field="geojson", got="1 constraint")
+    with pytest.raises(InvalidInput, match="geojson: expected for the corrections strategy"):
+        check_rules(["c"], by_time, cells_session=True, field="geojson", got="1 constraint")
