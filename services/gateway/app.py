@@ -157,15 +157,19 @@ class Observe:
             return
         started = time.perf_counter()
         status = 500  # if the application fails before it answers
+        stream_opened: float | None = None  # an event stream is served once it is open, not when it closes
 
         async def sent(message: Message) -> None:
-            nonlocal status
+            nonlocal status, stream_opened
             if message["type"] == "http.response.start":
                 status = int(message["status"])
+                types = [v for k, v in message.get("headers", ()) if k.lower() == b"content-type"]
+                if any(v.startswith(b"text/event-stream") for v in types):
+                    stream_opened = time.perf_counter()
             await send(message)
 
         try:
             await self.app(scope, receive, sent)
         finally:
             op = f"{scope.get('method', '')} {getattr(scope.get('route'), 'path', 'unmatched')}"
-            self.metrics.observe(op, str(status), time.perf_counter() - started)
+            self.metrics.observe(op, str(status), (stream_opened or time.perf_counter()) - started)

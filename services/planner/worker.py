@@ -13,12 +13,14 @@ import logging
 import queue
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
 import zenoh
 from prometheus_client import CollectorRegistry, Gauge, Histogram
+from prometheus_client.core import CounterMetricFamily
+from prometheus_client.registry import Collector
 
 from services.bus.rpc import BusClient
 from services.planner.cache import Cached, PlannerCache
@@ -37,6 +39,19 @@ from shared.maps.grid import OccupancyGrid
 
 log = logging.getLogger(__name__)
 MILP_MAX_VARIABLES = 60_000  # larger control-set programs use the greedy set (as the experiment does)
+
+
+class MemoCounts(Collector):
+    """``prefleet_planner_memo_hits_total`` and ``_misses_total``: plans found in the worker's memo and
+    plans searched, since start (counters read from the cache when scraped)."""
+
+    def __init__(self, cache: PlannerCache) -> None:
+        self.cache = cache
+
+    def collect(self) -> Iterator[CounterMetricFamily]:
+        hits, misses = self.cache.memo_counts()
+        yield CounterMetricFamily("prefleet_planner_memo_hits", "Plans found in the memo since start", value=hits)
+        yield CounterMetricFamily("prefleet_planner_memo_misses", "Plans searched since start", value=misses)
 
 
 class PlannerOps:
@@ -59,10 +74,7 @@ class PlannerOps:
                 registry=registry,
             )
             nbytes = Gauge("prefleet_planner_cache_bytes", "Bytes of cached graphs and features", registry=registry)
-            hits = Gauge("prefleet_planner_memo_hits", "Plans found in the memo since start", registry=registry)
-            misses = Gauge("prefleet_planner_memo_misses", "Plans searched since start", registry=registry)
-            hits.set_function(lambda: cache.memo_counts()[0])
-            misses.set_function(lambda: cache.memo_counts()[1])
+            registry.register(MemoCounts(cache))
             self._metrics = (batch, per_plan, nbytes)
 
     def handlers(self) -> dict[ops.Op[Any, Any], Callable[[Any], Contract]]:

@@ -7,14 +7,17 @@ import logging
 import threading
 import time
 from collections.abc import Callable, Iterator
+from types import SimpleNamespace
 from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
+from prometheus_client import CollectorRegistry
 
 from services.gateway import app as gateway_app
 from services.gateway.app import create_app
 from services.gateway.config import DEVELOPMENT_TOKENS, development_config
+from services.metrics import RequestMetrics
 from shared.errors import NotFound, Unavailable
 from shared.limits import Limits
 
@@ -216,3 +219,28 @@ def test_health_ready_and_metrics_answer_while_every_route_thread_waits(monkeypa
             for t in waiting:
                 t.join(30)
         assert f"{depth} 0.0" in within(5, lambda: c.get("/metrics").text) and bus.entered == 3
+
+
+def test_an_event_stream_is_timed_until_it_opens_not_until_it_closes(monkeypatch: pytest.MonkeyPatch) -> None:
+    clock = [1000.0]
+    monkeypatch.setattr(gateway_app.time, "perf_counter", lambda: clock[0])
+
+    async def inner(scope: Any, receive: Any, send: Any) -> None:
+        scope["route"] = SimpleNamespace(path=scope["path"])  # as the router would
+        kind = b"text/event-stream" if scope["path"] == "/stream" else b"text/plain"
+        clock[0] += 0.002  # until the headers
+        await send({"type": "http.response.start", "status": 200, "headers": [(b"content-type", kind)]})
+        clock[0] += 100.0  # a stream stays open for as long as its client listens
+        await send({"type": "http.response.body", "body": b"x"})
+
+    registry = CollectorRegistry()
+    metrics = RequestMetrics("gateway", registry)
+    c = TestClient(gateway_app.Observe(inner, metrics=metrics))  # no lifespan: the inner app serves http only
+    assert c.get("/stream").status_code == 200 and c.get("/slow").status_code == 200
+    sums = {
+        s.labels["op"]: s.value
+        for family in registry.collect()
+        for s in family.samples
+        if s.name == "prefleet_request_seconds_sum"
+    }
+    assert sums == {"GET /stream": pytest.approx(0.002), "GET /slow": pytest.approx(100.002)}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from prometheus_client import CollectorRegistry, generate_latest
 
 from services.planner.cache import PlannerCache
 from services.planner.worker import PlannerOps
@@ -70,3 +71,17 @@ def test_snap_and_cost_map_on_the_rules_and_on_the_corrections_features() -> Non
         with pytest.raises(InvalidInput) as err:
             worker.snap(pl.Snap(spec=rules, task=task, weights=w, **bad))
         assert err.value.field == field
+
+
+def test_the_memo_counts_are_exported_as_counters() -> None:
+    registry = CollectorRegistry()
+    worker = ops()
+    PlannerOps(worker.cache, registry)
+    plan = pl.PlanBatch(
+        spec=pl.SpecRef(spec_id="floor", spec_version=1), tasks=[TaskMsg.of(ACROSS)], weights=np.ones((1, 1))
+    )
+    for _ in range(3):
+        worker.plan(plan)
+    text = generate_latest(registry).decode()
+    assert "# TYPE prefleet_planner_memo_hits_total counter" in text
+    assert "prefleet_planner_memo_hits_total 2.0" in text and "prefleet_planner_memo_misses_total 1.0" in text
