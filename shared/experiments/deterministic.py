@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from shared.learning import defaults
 from shared.learning import session as ls
 from shared.learning.deterministic import Deterministic, consistent_rows
 from shared.learning.feasible import LpOptimal
@@ -132,7 +133,7 @@ def simulate_session(
     *,
     budget: int,
     seed: int,
-    subset: int = 5,
+    subset: int = defaults.SUBSET,
     eps: float = 1e-6,
 ) -> Simulated:
     """pi_minSearch with Algorithm 4 against a deterministic operator until converged or ``budget`` answers."""
@@ -211,7 +212,7 @@ def run_multi_task(
     *,
     iterations: int,
     rng: np.random.Generator,
-    subset: int = 5,
+    subset: int = defaults.SUBSET,
 ) -> MultiTaskResult:
     """Chapter 5: one feasible set for all tasks (Algorithm 4), all constraints, ``iterations`` answers.
 

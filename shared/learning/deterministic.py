@@ -120,7 +120,7 @@ class TaskSearch:
     task_index: int
     lp: FeasibleSetLP
     feasible: Effective
-    i_max: int = 50
+    i_max: int = defaults.I_MAX
     plan_budget: int = defaults.VERTEX_PLANS
     seconds: float | None = defaults.VERTEX_SECONDS
     plans: int = 0
@@ -263,9 +263,9 @@ class Deterministic:
 
     def __init__(
         self,
-        policy: str = "minSearch",
-        subset: int = 5,
-        i_max: int = 50,
+        policy: str,
+        subset: int = defaults.SUBSET,
+        i_max: int = defaults.I_MAX,
         *,
         plan_budget: int = defaults.VERTEX_PLANS,
         seconds: float | None = defaults.VERTEX_SECONDS,

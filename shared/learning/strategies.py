@@ -22,7 +22,7 @@ from shared.learning import defaults, registry
 from shared.learning.corrections.fleet import NAME as CORRECTIONS
 from shared.learning.corrections.fleet import FleetCorrections
 from shared.learning.deterministic import Deterministic
-from shared.learning.probabilistic.fleet import FleetProbabilistic, site_draws
+from shared.learning.probabilistic.fleet import FLEET_STRATEGIES, FleetProbabilistic, site_draws
 from shared.learning.session import Candidate, Query, SessionConfig, SessionState, prior_upper
 from shared.planning.protocol import Planner
 
@@ -101,7 +101,7 @@ def make_strategy(config: SessionConfig) -> Strategy:
         if config.cost_map is None:
             raise InvalidInput("cost_map", "the cells and primitives of a corrections session")
         return FleetCorrections(config.cost_map, lam=config.lam, eps=defaults.CORRECTION_EPS)
-    if name in registry.NAMES:
+    if name in FLEET_STRATEGIES:
         return FleetProbabilistic(
             name, samples=defaults.POOL_SAMPLES, per_iteration=defaults.PER_ITERATION, beta_hat=defaults.BETA_HAT
         )

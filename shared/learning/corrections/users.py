@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from shared.learning import defaults
 from shared.learning.corrections.features import planner_weights
 from shared.planning.protocol import Planner
 from shared.planning.task import PlanResult, Task
@@ -40,7 +41,7 @@ class OptimalCorrector:
 
     w_star: FloatArray
     u_star: FloatArray
-    tol: float = 0.01
+    tol: float = defaults.CORRECTION_EPS  # eps of eq. 9.10, cost units (seconds)
     _optimum: dict[str, PlanResult] = field(default_factory=dict)
 
     @property

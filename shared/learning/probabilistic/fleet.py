@@ -27,8 +27,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from shared.learning import defaults, registry
 from shared.learning.probabilistic.candidates import Pool, feature_keys
-from shared.learning.probabilistic.learners import Learner, LearnerConfig
+from shared.learning.probabilistic.learners import STRATEGIES, Learner, LearnerConfig
 from shared.learning.probabilistic.merr import region_weight
 from shared.learning.probabilistic.priors import Prior
 from shared.learning.session import Candidate, Query, SessionState, prior_upper
@@ -36,7 +37,9 @@ from shared.planning.protocol import Planner
 from shared.planning.task import PlanResult
 
 FloatArray = npt.NDArray[np.float64]
-FLEET_STRATEGIES = ("merr", "regret", "regret-incremental", "mvr", "entropy")
+FLEET_STRATEGIES = tuple(n for n in STRATEGIES if n in registry.NAMES and n != "random")
+"""The probabilistic learners a session can use (a session's ``random`` is :class:`RandomFeasible`
+of :mod:`shared.learning.strategies`, not the learners' baseline of that name)."""
 
 
 def row(r: PlanResult) -> FloatArray:
@@ -114,7 +117,14 @@ class FleetProbabilistic:
     One object per session: its pools and posterior belong to that session.
     """
 
-    def __init__(self, name: str, *, samples: int = 96, per_iteration: int = 8, beta_hat: float = 0.5) -> None:
+    def __init__(
+        self,
+        name: str,
+        *,
+        samples: int = defaults.POOL_SAMPLES,
+        per_iteration: int = defaults.PER_ITERATION,
+        beta_hat: float = defaults.BETA_HAT,
+    ) -> None:
         self.name, self.samples, self.per_iteration, self.beta_hat = name, samples, per_iteration, beta_hat
         self.pools: dict[int, TaskPool] = {}
         self.plans = 0

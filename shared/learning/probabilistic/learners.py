@@ -44,6 +44,7 @@ import numpy as np
 import numpy.typing as npt
 
 from shared.errors import InvalidInput
+from shared.learning import defaults
 from shared.learning.probabilistic import baselines, guard, merr, merr_logistic, regret
 from shared.learning.probabilistic.candidates import Pool
 from shared.learning.probabilistic.posterior import check_accuracy, metropolis, model_loglik, normalized
@@ -67,11 +68,11 @@ MODELS_OF = {  # the user models a strategy may assume; the first is its default
 @dataclass(frozen=True)
 class LearnerConfig:
     strategy: str
-    p_hat: float = 0.85
+    p_hat: float = defaults.P_HAT
     beta_hat: float = 1.0
     posterior_samples: int = 100
     mh_steps: int = 60
-    per_iteration: int = 8  # l of thesis 10.3: new weights planned per query (regret-incremental)
+    per_iteration: int = defaults.PER_ITERATION  # l of thesis 10.3: new weights planned per query (regret-incremental)
     keep_current: bool | None = None
     model: str | None = None  # the user model assumed; None: the strategy's default (MODELS_OF)
     regret_form: str = "ratio"  # ratio (eq. 7.7), reward-ratio (thesis 7.4) or difference
