@@ -17,6 +17,7 @@ from shared.contracts.learner import (
     SessionSummary,
     SessionView,
 )
+from shared.learning import registry
 from shared.learning import session as ls
 from shared.planning.task import PlanResult
 
@@ -38,15 +39,20 @@ def path_view(r: PlanResult, constraints: list[ConstraintInfo], *, cost: float |
 
 
 def params_of(cfg: ls.SessionConfig) -> dict[str, float | int | str]:
-    out: dict[str, float | int | str] = {"budget": cfg.budget, "seed": cfg.seed, "publish": cfg.publish}
-    if cfg.strategy.startswith("deterministic:"):
-        out.update(policy=cfg.strategy.split(":", 1)[1], subset=cfg.subset, eps=cfg.eps)
-    elif cfg.strategy == "random":
-        out["eps"] = cfg.eps
-    elif cfg.strategy in ("merr", "regret", "regret-incremental"):
-        out["p_hat"] = cfg.p_hat
-    elif cfg.cells_m is not None:
-        out.update(cell_m=cfg.cells_m, lam=cfg.lam)
+    """The session's values of its strategy's parameters (the registry's list for it), as chosen."""
+    own = {p.name for p in registry.info(strategy_of(cfg)).params}
+    values: dict[str, float | int | str | None] = {
+        "budget": cfg.budget,
+        "seed": cfg.seed,
+        "publish": cfg.publish,
+        "policy": cfg.strategy.split(":", 1)[1] if ":" in cfg.strategy else None,
+        "subset": cfg.subset,
+        "eps": cfg.eps,
+        "p_hat": cfg.p_hat,
+        "cell_m": cfg.cells_m,
+        "lam": cfg.lam,
+    }
+    out: dict[str, float | int | str] = {k: v for k, v in values.items() if k in own and v is not None}
     if cfg.style is not None:  # learning on a robot type's learned control set
         out.update(robot_type=cfg.style.robot_type, style_version=cfg.style.version)
     return out
