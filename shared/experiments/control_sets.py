@@ -124,6 +124,20 @@ class SearchTimer:
         self._pb = np.empty(g.n_states, dtype=np.int64)
 
     def seconds(self, sources: IntArray, targets: IntArray, costs: FloatArray) -> float:
+        """CPU seconds (``time.process_time``) of the search from ``sources`` to ``targets``, least of REPEATS.
+
+        Parameters
+        ----------
+        sources, targets : int arrays
+            State ids of the task's start and goal states.
+        costs : array (edges,)
+            Edge costs ``c(e) = phi(T_e) . w`` (eq. 8.1) of the planned weight on this lattice.
+
+        Returns
+        -------
+        float
+            The fastest of :data:`REPEATS` runs, seconds.
+        """
         g, best = self.graph, np.inf
         for _ in range(REPEATS):
             t0 = time.process_time()

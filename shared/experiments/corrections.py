@@ -107,6 +107,20 @@ def build_setup(
 
 
 def hidden_cells(setup: Setup, picked: list[int]) -> FloatArray:
+    """The hidden cell weights ``w*`` (|M|,): 1 on every cell, the weight of each picked area on its cells.
+
+    Parameters
+    ----------
+    setup : Setup
+        Holds the cost map and the predefined areas.
+    picked : list of int
+        Indices into ``setup.areas``, in order: a later area overwrites an earlier one's cells.
+
+    Returns
+    -------
+    array (|M|,)
+        ``w*_j``, the cost factor of cell ``j`` (1: neutral, above 1: a penalty, below 1: a reward).
+    """
     w = np.ones(setup.features.n_cells)
     for i in picked:
         w[setup.areas[i].cells] = setup.areas[i].weight
@@ -144,6 +158,24 @@ class TrialRecord:
 
 
 def mean_error(setup: Setup, user: OptimalCorrector, tasks: list[Task], v: FloatArray) -> float:
+    """``Err(Z, w, u) / |Z|`` (eq. 9.6): the mean over ``tasks`` of ``c(P_j, w*, u*) / c(P*_j, w*, u*) - 1``.
+
+    Parameters
+    ----------
+    setup : Setup
+        The lattice planner on the corrections features.
+    user : OptimalCorrector
+        Holds the hidden weights ``[w*, u*]`` and the optimal paths ``P*_j``.
+    tasks : list of Task
+        The tasks ``Z`` (training or test).
+    v : array
+        The learned weights as the planner takes them, ``[w, u - 1]``; ``P_j`` is optimal for them.
+
+    Returns
+    -------
+    float
+        The mean relative error, dimensionless (0: every path optimal for the user).
+    """
     [paths] = setup.planner.plan_batch(tasks, v[None, :])
     return float(np.mean([user.error(setup.planner, t, p) for t, p in zip(tasks, paths, strict=True)]))
 

@@ -66,6 +66,21 @@ def _hermite(d: tuple[float, float], th0: float, th1: float) -> Geometry:
 
 
 def straight_geometry(steps: tuple[int, int], step_m: float) -> Geometry:
+    """A straight move by ``steps`` lattice steps: the segment from (0, 0) to ``steps * step_m`` metres.
+
+    Parameters
+    ----------
+    steps : tuple of int
+        ``(dx, dy)`` in lattice steps.
+    step_m : float
+        Metres per lattice step.
+
+    Returns
+    -------
+    Geometry
+        A dense polyline along the segment, its constant tangent ``atan2(dy, dx)`` in radians and
+        its length ``step_m * hypot(dx, dy)`` in metres.
+    """
     d = (steps[0] * step_m, steps[1] * step_m)
     u = np.linspace(0.0, 1.0, _DENSE)
     pts = np.outer(u, d)
@@ -86,6 +101,7 @@ def arc_geometry(h: int, turn: int, step_m: float) -> Geometry:
 
 
 def in_place_geometry() -> Geometry:
+    """A turn on the spot: every point at (0, 0), tangents NaN (undefined), length 0 m."""
     return Geometry((0, 0), np.zeros((_DENSE, 2)), np.full(_DENSE, np.nan), 0.0)
 
 

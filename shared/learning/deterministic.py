@@ -39,6 +39,21 @@ BATCH = 8  # vertices planned together by pi_vertexSearch
 
 
 def path_key(r: PlanResult) -> tuple[float, tuple[float, ...]]:
+    """The equivalence class of a path (thesis Definition 3): ``(t(P), phi(P))`` rounded to 1e-6.
+
+    Two paths with the same key have the same cost ``c(P, w) = phi(P) . w + t(P)`` (eq. 4.3) for
+    every weight ``w``, so a search counts a path as seen when a path of its key was shown.
+
+    Parameters
+    ----------
+    r : PlanResult
+        A planned path: travel time ``t(P)`` in seconds and violation vector ``phi(P)``.
+
+    Returns
+    -------
+    tuple
+        ``(round(t, 6), tuple(round(phi_i, 6)))``.
+    """
     return (round(r.travel_time, 6), tuple(np.round(r.phi, 6).tolist()))
 
 
@@ -287,6 +302,35 @@ class Deterministic:
         return lp
 
     def propose(self, state: SessionState, planner: Planner) -> Query | None:
+        """The next query: task selection (thesis Algorithm 4) around the policy's search.
+
+        F is ``l <= w <= u, A w <= b`` after dropping contradictory answers (5.5.3). The tasks
+        are shuffled (seeded by the session's seed and the iteration); the first ``subset`` of
+        them are L' (the remark to Algorithm 4), the others are searched only when L' yields no
+        new path. ``w_min = argmin 1 . w`` over F is planned for every task of the group in one
+        batch. Each task then tries the policy's cheap steps: minSearch, Algorithm 3 lines 2-15
+        (``w_min``, then the direction ``c = 1, c_i = -1`` for each constraint ``i`` its path
+        violates); ruleSearch, :meth:`TaskSearch.rule_search` and then those; vertexSearch,
+        ``w_min`` alone. Only when no task of the group found a path not equivalent (Definition 3)
+        to one shown for it, pi_vertexSearch (Algorithm 2; from ``w_min``, or from the task's best
+        weight for vertexSearch) runs task by task up to the first that finds one. Of the tasks
+        with a new path, the query is the one maximizing the time saved,
+        ``t(P_best) - t(P_new)`` in seconds (Algorithm 4, line 7).
+
+        Parameters
+        ----------
+        state : SessionState
+            The session so far: configuration, answers, best and shown paths.
+        planner : Planner
+            Plans ``(tasks, weights)`` batches; the count of shortest paths planned is added to
+            :attr:`plans`.
+
+        Returns
+        -------
+        Query or None
+            Iteration ``answers + 1``: the task's best path as ``a``, the new candidate as ``b``;
+            None when F is empty or no task has a path left that was not shown.
+        """
         cfg = state.config
         lp = self.lp(state)
         feasible = consistent_rows(lp, state)

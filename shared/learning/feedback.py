@@ -33,6 +33,7 @@ class HalfSpaces:
     b: FloatArray  # (k,)
 
     def contains(self, w: npt.ArrayLike, tol: float = 1e-9) -> bool:
+        """Whether ``w`` satisfies every row: ``A w <= b + tol`` (``tol`` in the rows' units, seconds)."""
         return bool(np.all(self.a @ np.asarray(w, dtype=np.float64) <= self.b + tol))
 
 

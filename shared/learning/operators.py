@@ -21,10 +21,24 @@ FloatArray = npt.NDArray[np.float64]
 
 @dataclass(frozen=True, eq=False)
 class DeterministicOperator:
+    """An operator who always prefers the cheaper path under hidden weights ``w_user`` (thesis 4.2.3)."""
+
     w_user: FloatArray
     tol: float = 1e-9
 
     def answer(self, query: Query) -> str:
+        """The answer to a pair query by the costs ``c = phi . w_user + t`` of eq. 4.3 (seconds).
+
+        Parameters
+        ----------
+        query : Query
+            Paths ``a`` (the task's best) and ``b`` (the candidate).
+
+        Returns
+        -------
+        str
+            ``"same"`` when ``|c(a) - c(b)| <= tol`` seconds, else ``"a"`` or ``"b"``, the cheaper.
+        """
         ca = path_cost(query.a.result.phi, query.a.result.travel_time, self.w_user)
         cb = path_cost(query.b.result.phi, query.b.result.travel_time, self.w_user)
         if abs(ca - cb) <= self.tol:

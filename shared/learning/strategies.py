@@ -51,12 +51,37 @@ class Strategy(Protocol):
 
 
 class RandomFeasible:
+    """The ``random`` strategy (module docstring): random feasible weights, tasks in turn."""
+
     name = "random"
 
     def __init__(self, draws: int = 256, batch: int = 16, rounds: int = 2) -> None:
         self.draws, self.batch, self.rounds = draws, batch, rounds  # rounds: passes over every task
 
     def propose(self, state: SessionState, planner: Planner) -> Query | None:
+        """The next query: the first sampled feasible weight whose path is new for its task.
+
+        Task ``(i - 1 + r) mod n`` is tried in round ``r`` of iteration ``i`` (``n`` tasks,
+        ``rounds * n`` tries at most). Each try draws ``draws`` weights of the site prior
+        (:func:`~shared.learning.probabilistic.fleet.site_draws`: penalties log-uniform up to
+        :func:`~shared.learning.session.prior_upper`, rewards uniform on their bounds), keeps
+        those in the learned half-spaces ``A w <= b + 1e-9`` (rejection sampling), plans the
+        first ``batch`` of them and returns the first path not equivalent (Definition 3: the same
+        time and violation vector) to the task's best. The draws are seeded by the session's seed
+        and the iteration.
+
+        Parameters
+        ----------
+        state : SessionState
+            The session so far.
+        planner : Planner
+            Plans the kept weights of one task in one batch.
+
+        Returns
+        -------
+        Query or None
+            Path ``a`` the task's best, ``b`` the new path; None when no try found one.
+        """
         cfg = state.config
         iteration = state.answers + 1
         rng = np.random.default_rng([cfg.seed, iteration])

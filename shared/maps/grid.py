@@ -78,10 +78,12 @@ class OccupancyGrid:
 
     @property
     def width_m(self) -> float:
+        """Width of the mapped area in metres: ``cols * resolution``."""
         return self.cols * self.resolution
 
     @property
     def height_m(self) -> float:
+        """Height of the mapped area in metres: ``rows * resolution``."""
         return self.rows * self.resolution
 
     @property
@@ -122,7 +124,21 @@ class OccupancyGrid:
         return np.asarray(inflated[1:-1, 1:-1], dtype=np.bool_)
 
     def world_to_cell(self, x: npt.ArrayLike, y: npt.ArrayLike) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
-        """(row, col) indices of the cells containing map-frame points; may fall outside the grid."""
+        """(row, col) indices of the cells containing map-frame points; may fall outside the grid.
+
+        ``col = floor((x - origin_x) / resolution)``, ``row = floor((y - origin_y) / resolution)``
+        (row 0 is the bottom row, at ``origin_y``).
+
+        Parameters
+        ----------
+        x, y : array_like
+            Map-frame coordinates in metres (broadcast together).
+
+        Returns
+        -------
+        tuple of int64 arrays
+            ``(row, col)``; an index outside ``[0, rows)`` or ``[0, cols)`` lies off the map.
+        """
         ox, oy = self.origin
         col = np.floor((np.asarray(x, dtype=np.float64) - ox) / self.resolution).astype(np.int64)
         row = np.floor((np.asarray(y, dtype=np.float64) - oy) / self.resolution).astype(np.int64)
@@ -131,7 +147,20 @@ class OccupancyGrid:
     def cell_center(
         self, row: npt.ArrayLike, col: npt.ArrayLike
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-        """Map-frame (x, y) centres of cells."""
+        """Map-frame (x, y) centres of cells, metres: the inverse of :meth:`world_to_cell`.
+
+        ``x = origin_x + (col + 0.5) resolution``, ``y = origin_y + (row + 0.5) resolution``.
+
+        Parameters
+        ----------
+        row, col : array_like
+            Cell indices (broadcast together; row 0 the bottom row).
+
+        Returns
+        -------
+        tuple of float64 arrays
+            ``(x, y)`` in metres.
+        """
         ox, oy = self.origin
         x = ox + (np.asarray(col, dtype=np.float64) + 0.5) * self.resolution
         y = oy + (np.asarray(row, dtype=np.float64) + 0.5) * self.resolution

@@ -25,7 +25,26 @@ FloatArray = npt.NDArray[np.float64]
 
 
 def task_time_ratio(planner: InProcessPlanner, tasks: Sequence[Task], w: FloatArray) -> float:
-    """Mean optimal-path duration for ``w`` over the mean fastest duration (rules ignored)."""
+    """The task time ratio of thesis 5.2.4: ``mean_k t(P_k^w) / mean_k t(P_k^0)``, dimensionless.
+
+    ``P_k^w`` is task k's optimal path under the specification weighted by ``w`` (eq. 5.1),
+    ``P_k^0`` its fastest path with every rule ignored (``w = 0``); durations in seconds. 1 means
+    the rules cost no time; 1.2 means they make the paths 20 % longer on average.
+
+    Parameters
+    ----------
+    planner : InProcessPlanner
+        The motion graph and feature matrix of the specification.
+    tasks : sequence of Task
+        The start-goal pairs ``V'`` (at least one).
+    w : array (D,)
+        The constraint weights, seconds per unit of violation.
+
+    Returns
+    -------
+    float
+        The ratio of the mean durations.
+    """
     if not tasks:
         raise InvalidInput("tasks", "at least one task")
     both = planner.plan_batch(tasks, np.vstack([w, np.zeros(planner.dim)]))

@@ -54,6 +54,7 @@ class Constraint:
 
     @property
     def sign(self) -> int:
+        """+1 (:data:`PENALTY`) for enter, speeding and against; -1 (:data:`REWARD`) for follow (thesis 5.2.1)."""
         return REWARD if self.kind is ConstraintKind.FOLLOW else PENALTY
 
     @property

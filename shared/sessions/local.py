@@ -102,6 +102,7 @@ class LocalPlanner:
         return [entropy_ratio(self.planner, w) for w in wm]
 
     def evaluate(self, paths: Sequence[PlanResult], weights: FloatArray | None = None) -> list[EvaluatedPath]:
+        """:meth:`evaluate_edges` of planned paths: ``t(P)``, ``phi(P)`` and ``c(P, w)`` (eq. 4.3) by their edges."""
         return self.evaluate_edges([(p.task_id, p.edges) for p in paths], weights)
 
     def evaluate_edges(

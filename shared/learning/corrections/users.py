@@ -46,6 +46,7 @@ class OptimalCorrector:
 
     @property
     def v_star(self) -> FloatArray:
+        """The hidden weights as the planner takes them: ``[w*, u* - 1]`` (eq. 9.5 with ``t(P)`` apart)."""
         return planner_weights(self.w_star, self.u_star)
 
     def optimum(self, planner: Planner, task: Task) -> PlanResult:
@@ -61,6 +62,7 @@ class OptimalCorrector:
         return hidden_cost(path, v) / hidden_cost(self.optimum(planner, task), v) - 1.0
 
     def needs_correction(self, planner: Planner, task: Task, shown: PlanResult) -> bool:
+        """Assumption 2's test: ``c(P, w*, u*) > c(P*, w*, u*) + tol`` (eq. 9.5 costs, seconds)."""
         v = self.v_star
         return hidden_cost(shown, v) > hidden_cost(self.optimum(planner, task), v) + self.tol
 
@@ -72,6 +74,26 @@ class OptimalCorrector:
         learned: tuple[FloatArray, FloatArray],
         rng: np.random.Generator,
     ) -> PlanResult | None:
+        """The correction ``Q`` of the shown path ``P``: ``P*`` when :meth:`needs_correction`, else None.
+
+        Parameters
+        ----------
+        planner : Planner
+            Plans on the corrections features (weights ``[w, u - 1]``).
+        task : Task
+            The task ``P`` was planned for.
+        shown : PlanResult
+            The path ``P`` shown (optimal for the learner's weights).
+        learned : tuple of arrays
+            The learner's ``(w, u)``; unused by this corrector.
+        rng : numpy.random.Generator
+            Unused by this corrector.
+
+        Returns
+        -------
+        PlanResult or None
+            The optimal path under the hidden weights, or None ("this is fine").
+        """
         return self.optimum(planner, task) if self.needs_correction(planner, task, shown) else None
 
 
@@ -91,6 +113,31 @@ class UniformCorrector(OptimalCorrector):
         learned: tuple[FloatArray, FloatArray],
         rng: np.random.Generator,
     ) -> PlanResult | None:
+        """The correction ``Q`` of ``P`` for weights drawn between the learner's and the hidden ones (9.3).
+
+        ``tries`` weights ``v_bar ~ U[min(v, v*), max(v, v*)]`` (elementwise; ``v = [w, u - 1]``
+        the learner's, ``v* = [w*, u* - 1]`` the hidden ones) are planned in one batch; the first
+        path with ``c(Q, w*, u*) < c(P, w*, u*) - tol`` (eq. 9.5, seconds) is the correction.
+        When none is, the optimal path ``P*`` is returned and :attr:`fallbacks` counts it.
+
+        Parameters
+        ----------
+        planner : Planner
+            Plans on the corrections features.
+        task : Task
+            The task ``P`` was planned for.
+        shown : PlanResult
+            The path ``P`` shown.
+        learned : tuple of arrays
+            The learner's ``(w, u)``, for which ``P`` is optimal.
+        rng : numpy.random.Generator
+            Source of the drawn weights.
+
+        Returns
+        -------
+        PlanResult or None
+            The correction, or None when ``P`` is within ``tol`` of the optimum ("this is fine").
+        """
         if not self.needs_correction(planner, task, shown):
             return None
         self.corrections += 1

@@ -57,6 +57,18 @@ class ExactRegion:
     spans: dict[bytes, tuple[float, float]] = field(default_factory=dict)
 
     def span(self, h: FloatArray) -> tuple[float, float]:
+        """``(min h . w, max h . w)`` over the region ``{w in box : A w <= 0}`` (two LPs, memoised by ``h``).
+
+        Parameters
+        ----------
+        h : array (D,)
+            A hyperplane normal, e.g. the feature difference ``phi^i - phi^j`` of one comparison.
+
+        Returns
+        -------
+        tuple of float
+            The two extremes; an LP that finds no optimum gives ``h . centre`` for its side.
+        """
         key = np.round(h, 12).tobytes()
         if key not in self.spans:
             zero = np.zeros(self.rows.shape[0])

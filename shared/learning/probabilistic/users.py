@@ -38,10 +38,40 @@ class SimulatedUser:
             raise InvalidInput("beta", "a positive scale", self.beta)
 
     def cost(self, features: FloatArray) -> FloatArray:
+        """The user's cost ``c = phi . w_user`` of each feature row (the user model of eq. 7.5).
+
+        Parameters
+        ----------
+        features : array (D,) or (k, D)
+            Path features ``phi``; with a time coordinate, the costs are in seconds.
+
+        Returns
+        -------
+        array () or (k,)
+            ``features @ w_user``.
+        """
         return np.asarray(features, dtype=np.float64) @ self.weights
 
     def prob_first(self, fa: FloatArray, fb: FloatArray) -> float:
-        """Probability that the user prefers the path with features ``fa`` over ``fb``."""
+        """``P(user prefers a over b)`` for paths of features ``fa`` and ``fb`` under the user's model.
+
+        With ``c_a = fa . w_user`` and ``c_b = fb . w_user``:
+
+        * ``deterministic`` (eq. 7.5): 1 if ``c_a <= c_b``, else 0 (a tie goes to ``a``);
+        * ``accuracy`` (eqs. 6.2, 7.6): ``p`` if ``c_a <= c_b``, else ``1 - p``;
+        * ``boltzmann`` (eq. 7.14 for costs): ``1 / (1 + exp(beta (c_a - c_b)))``, ``beta`` per
+          unit of cost (the exponent clipped to +-700 so that it cannot overflow).
+
+        Parameters
+        ----------
+        fa, fb : array (D,)
+            Features of the two paths.
+
+        Returns
+        -------
+        float
+            A probability in [0, 1].
+        """
         ca, cb = float(self.cost(fa)), float(self.cost(fb))
         if self.model == "boltzmann":
             z = np.clip(self.beta * (ca - cb), -700.0, 700.0)
@@ -55,6 +85,7 @@ class SimulatedUser:
         return pa if float(self.cost(fa)) <= float(self.cost(fb)) else 1.0 - pa
 
     def prefers_first(self, fa: FloatArray, fb: FloatArray, rng: np.random.Generator) -> bool:
+        """One simulated answer: True ("a over b") with probability :meth:`prob_first`, drawn from ``rng``."""
         return bool(rng.random() < self.prob_first(fa, fb))
 
 
