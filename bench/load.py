@@ -246,8 +246,7 @@ def fan_out(up: Fleet, n_robots: int, seed: int) -> None:
     print(f"fan-out of a new spec version (one subscriber per robot, {n_robots} robots at most):")
     with admin_bus(up) as session:
         subs = [session.declare_subscriber(keys.robot_path(SITE, r), on_path) for r in robots]
-        robot_notices = keys.learner_event(SITE, "robot", "any").rsplit("/", 1)[0] + "/*"
-        subs.append(session.declare_subscriber(robot_notices, on_notice))
+        subs.append(session.declare_subscriber(keys.learner_events_all(SITE, "robot"), on_notice))
         base = float("nan")
         for count in (3, n_robots):
             ok(http.put("/fleet/assignments", json={"assignments": assignments[:count]}, headers=MANAGER))

@@ -141,8 +141,13 @@ def learner_event(site: str, kind: str, topic: str) -> str:
     return f"{_site(site)}/events/{kind}/{check_id('topic', topic)}"
 
 
-def learner_events_all(site: str) -> str:
-    return f"{_site(site)}/events/*/*"
+def learner_events_all(site: str, kind: str | None = None) -> str:
+    """Every change notice of the site, or of one ``kind`` (session or robot)."""
+    if kind is None:
+        return f"{_site(site)}/events/*/*"
+    if kind not in EVENT_KINDS:
+        raise InvalidInput("kind", "one of " + ", ".join(EVENT_KINDS), kind)
+    return f"{_site(site)}/events/{kind}/*"
 
 
 def last_segment(key: str, from_end: int = 1) -> str:

@@ -26,6 +26,9 @@ def every_key() -> list[str]:
         keys.alive_all(s, "planner"),
         keys.robot_path(s, "r1"),
         keys.robot_paths_all(s),
+        *(keys.learner_event(s, kind, "t1") for kind in keys.EVENT_KINDS),
+        keys.learner_events_all(s),
+        *(keys.learner_events_all(s, kind) for kind in keys.EVENT_KINDS),
     ]
 
 
@@ -68,3 +71,13 @@ def test_a_write_names_its_caller_last_and_a_read_has_no_caller() -> None:
     for bad in ("", "a/b", "**", "x y"):
         with pytest.raises(InvalidInput):
             keys.store("s", "spec/create", bad)
+
+
+def test_the_notices_of_one_kind_match_that_kinds_notices_only() -> None:
+    robots = zenoh.KeyExpr(keys.learner_events_all("s", "robot"))
+    assert robots.intersects(zenoh.KeyExpr(keys.learner_event("s", "robot", "r1")))
+    assert not robots.intersects(zenoh.KeyExpr(keys.learner_event("s", "session", "s1")))
+    assert zenoh.KeyExpr(keys.learner_events_all("s")).includes(robots)
+    with pytest.raises(InvalidInput) as err:
+        keys.learner_events_all("s", "fleet")
+    assert err.value.field == "kind"
