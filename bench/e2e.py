@@ -33,12 +33,13 @@ from typing import Any
 import httpx
 import numpy as np
 
+from services.gateway.config import DEVELOPMENT_TOKENS
+
 REPO = Path(__file__).resolve().parents[1]
 DEPOT = next(p for p in (REPO.parent / "shared" / "data" / "depot", REPO / "shared/sites/data/depot") if p.exists())
 THESIS_SECONDS = 22.0
-TOKENS = {"fleet-manager": "dev-fleet-manager-token", "operator": "dev-operator-token"}
-MANAGER = {"Authorization": f"Bearer {TOKENS['fleet-manager']}"}
-OPERATOR = {"Authorization": f"Bearer {TOKENS['operator']}"}
+MANAGER = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['fleet-manager']}"}
+OPERATOR = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['operator']}"}
 
 
 def free_port() -> int:
