@@ -6,10 +6,10 @@ and the operator terminal shows only the controls of those actions.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, get_args
 
 Role = Literal["admin", "fleet-manager", "operator", "viewer"]
-ROLES: tuple[Role, ...] = ("admin", "fleet-manager", "operator", "viewer")
+ROLES: tuple[Role, ...] = get_args(Role)
 
 ACTIONS: dict[str, tuple[Role, ...]] = {
     "read": ROLES,
@@ -38,8 +38,10 @@ DESCRIPTIONS = {
 
 
 def may(role: str, action: str) -> bool:
+    """Whether ``role`` may take ``action`` (an unknown role or action: no)."""
     return role in ACTIONS.get(action, ())
 
 
 def actions_of(role: str) -> list[str]:
+    """The actions ``role`` may take, in :data:`ACTIONS` order (what ``GET /whoami`` reports)."""
     return [a for a, roles in ACTIONS.items() if role in roles]
