@@ -8,10 +8,10 @@ spent violating (``time``, thesis 7.4, 9.1), metres (``length``) or as 1 per vio
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, get_args
 
 FeatureMode = Literal["count", "time", "length"]
-MODES: tuple[FeatureMode, ...] = ("count", "time", "length")
+MODES: tuple[FeatureMode, ...] = get_args(FeatureMode)
 DEFAULT_MODE: FeatureMode = "time"
 UNITS: dict[str, str] = {
     "count": "s per violating edge",
