@@ -11,7 +11,7 @@ from prometheus_client import CollectorRegistry
 from services.bus.rpc import Server, routes
 from services.learner.service import LearnerService
 from services.metrics import RequestMetrics, serve_metrics
-from services.planner.dispatcher import WorkerPool
+from services.planner.dispatcher import CHUNK_TIMEOUT_S, WorkerPool
 from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log, service_session, setup_logging
 from shared import keys
 
@@ -19,7 +19,9 @@ from shared import keys
 def add_parser(sub: Any, help_text: str) -> None:
     p = sub.add_parser("learner", help=help_text)
     add_bus_arguments(p)
-    p.add_argument("--plan-timeout", type=float, default=60.0, help="seconds a planner worker may take per chunk")
+    p.add_argument(
+        "--plan-timeout", type=float, default=CHUNK_TIMEOUT_S, help="seconds a planner worker may take per chunk"
+    )
     p.add_argument("--threads", type=int, default=16, help="threads serving writes (answers, sessions, robots)")
     p.set_defaults(run=run)
 

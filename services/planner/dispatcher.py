@@ -40,6 +40,10 @@ def _cancel_all(tokens: set[zenoh.CancellationToken]) -> None:
         t.cancel()  # type: ignore[no-untyped-call]
 
 
+CHUNK_TIMEOUT_S = 60.0
+"""Seconds a planner worker may take for one chunk before the chunk is sent to another worker."""
+
+
 class WorkerPool:
     """Live planner workers of a site and the requests in flight to each."""
 
@@ -48,7 +52,7 @@ class WorkerPool:
         session: zenoh.Session,
         site: str,
         *,
-        timeout_s: float = 60.0,
+        timeout_s: float = CHUNK_TIMEOUT_S,
         attempts: int = 4,
         registry: CollectorRegistry | None = None,
     ) -> None:
