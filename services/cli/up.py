@@ -24,7 +24,7 @@ import zenoh
 
 from services.bus import acl, security
 from services.bus.config import client_config, router_config
-from services.bus.rpc import BusClient
+from services.bus.rpc import LEARNER_TIMEOUT_S, BusClient
 from services.gateway.config import DEVELOPMENT_TOKENS
 from services.launcher import CrashLoop, Proc, Supervisor, stop, wait_alive
 from services.runtime import Shutdown, exit_now, log, setup_logging
@@ -103,7 +103,7 @@ def seed_site(session: zenoh.Session, site: str, seed: int, robots: int, timeout
             ]
         )
         call(ops.FLEET_PUT, st.FleetPut(name=defaults.FLEET_DOC, doc=doc))
-    call(ops.ROBOTS_REFRESH, ln.RobotsRefresh(spec_id=SPEC_ID), timeout=120)
+    call(ops.ROBOTS_REFRESH, ln.RobotsRefresh(spec_id=SPEC_ID), timeout=LEARNER_TIMEOUT_S)
     return h
 
 

@@ -8,7 +8,7 @@ import threading
 import zenoh
 
 from services.bus.config import BusConfig
-from services.bus.rpc import BusClient
+from services.bus.rpc import LEARNER_TIMEOUT_S, BusClient
 from services.gateway.events import EventHub
 from services.planner.dispatcher import PoolPlanner, WorkerPool
 from shared import keys
@@ -28,7 +28,7 @@ class GatewayBus:
         self.cfg = cfg
         self.session = zenoh.open(cfg.zenoh_config())
         self.call = BusClient(self.session, cfg.site, cfg.timeout_s, user=cfg.user)
-        self.pool = WorkerPool(self.session, cfg.site, timeout_s=60.0)
+        self.pool = WorkerPool(self.session, cfg.site)  # each chunk within dispatcher.CHUNK_TIMEOUT_S
         self.hub = EventHub()
         self._alive_lock = threading.Lock()
         self._alive: set[str] = set()  # liveliness tokens seen and not yet dropped
@@ -78,11 +78,11 @@ class GatewayBus:
 
     def learner(self, op: Op[Req, Rep], request: Req) -> Rep:
         """A learner operation; learning may plan on many workers, so it may take longer."""
-        return self.call(op, request, timeout=120.0)
+        return self.call(op, request, timeout=LEARNER_TIMEOUT_S)
 
     async def alearner(self, op: Op[Req, Rep], request: Req) -> Rep:
         """:meth:`learner` for an ``async`` route: no thread of the pool waits for the reply."""
-        return await self.call.acall(op, request, timeout=120.0)
+        return await self.call.acall(op, request, timeout=LEARNER_TIMEOUT_S)
 
     def version(self, spec_id: str, version: int | None = None) -> st.SpecVersionMsg:
         return self.call(ops.SPEC_GET, st.SpecGet(spec_id=spec_id, version=version))
