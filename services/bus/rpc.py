@@ -47,9 +47,10 @@ log = logging.getLogger(__name__)
 
 _ORIGIN: contextvars.ContextVar[float | None] = contextvars.ContextVar("prefleet_rpc_origin", default=None)
 ORIGIN_SLACK_S = 60.0
-LEARNER_TIMEOUT_S = 120.0  # a learner operation may plan on many workers (several chunks)
 """An origin time older than this (another host's clock far behind) counts as this old, so a
 skewed clock can put its requests first but never keep other requests waiting indefinitely."""
+LEARNER_TIMEOUT_S = 120.0
+"""How long a caller waits for a learner operation: one may plan on many workers (several chunks)."""
 
 
 def origin() -> float | None:
