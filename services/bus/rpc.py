@@ -51,6 +51,8 @@ ORIGIN_SLACK_S = 60.0
 skewed clock can put its requests first but never keep other requests waiting indefinitely."""
 LEARNER_TIMEOUT_S = 120.0
 """How long a caller waits for a learner operation: one may plan on many workers (several chunks)."""
+SERVICE_NAMES = {"store": "spec_store", "learner": "the learner", "planner": "a planner worker"}
+"""How an error names a service that does not answer (``Op.service`` to the process's name)."""
 
 
 def origin() -> float | None:
@@ -295,7 +297,17 @@ def call(
     since: float | None = None,
 ) -> Rep:
     """A typed request to ``key``; an error reply raises the error the server raised."""
-    return decode(call_raw(session, key, encode(request), timeout=timeout, cancel=cancel, since=since), op.reply)
+    try:
+        raw = call_raw(session, key, encode(request), timeout=timeout, cancel=cancel, since=since)
+    except Unavailable:
+        raise unavailable(op) from None
+    return decode(raw, op.reply)
+
+
+def unavailable(op: Op[Any, Any]) -> Unavailable:
+    """What a caller is told when ``op``'s service does not answer: the service and the operation,
+    not the bus key (``spec_store (spec/get) is unavailable; retry in 1 s``)."""
+    return Unavailable(f"{SERVICE_NAMES[op.service]} ({op.name})")
 
 
 def author_of(named: str, caller: str) -> str:
@@ -322,5 +334,8 @@ class BusClient:
     async def acall(self, op: Op[Req, Rep], request: Req, *, timeout: float | None = None) -> Rep:
         """One call from an event loop (:func:`acall_raw`); keyed reads are not needed there."""
         key = key_of(self.site, op, subject=self.user if op.writes else None)
-        raw = await acall_raw(self.session, key, encode(request), timeout=timeout or self.timeout_s)
+        try:
+            raw = await acall_raw(self.session, key, encode(request), timeout=timeout or self.timeout_s)
+        except Unavailable:
+            raise unavailable(op) from None
         return decode(raw, op.reply)

@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+import asyncio
 import contextvars
 import struct
 from dataclasses import dataclass
 
 import pytest
+import zenoh
 
 from services.bus import rpc
+from shared.contracts import learner as ln
+from shared.contracts import ops
+from shared.contracts import store as st
+from shared.errors import Unavailable
 
 
 @dataclass
@@ -50,3 +56,18 @@ def test_calls_made_in_arrival_order_carry_no_origin_and_the_origin_comes_back_a
         return inside, rpc.origin()
 
     assert contextvars.copy_context().run(serving) == (None, NOW)
+
+
+def test_a_service_that_does_not_answer_is_named_by_its_process_and_operation_not_its_key() -> None:
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"peer"')
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("listen/endpoints", "[]")
+    conf.insert_json5("connect/endpoints", "[]")
+    with zenoh.open(conf) as session:  # alone: nobody serves anything
+        client = rpc.BusClient(session, "s1", 0.2, user="gateway")
+        with pytest.raises(Unavailable) as err:
+            client(ops.SPEC_GET, st.SpecGet(spec_id="wh"))
+        assert err.value.message == "spec_store (spec/get) is unavailable; retry in 1 s"
+        with pytest.raises(Unavailable, match=r"^the learner \(session/status\) is unavailable"):
+            asyncio.run(client.acall(ops.SESSION_STATUS, ln.SessionStatus(session_id="x")))

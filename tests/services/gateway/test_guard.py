@@ -151,7 +151,7 @@ class DownBus(NoBus):
 
     def call(self, *args: Any, **kwargs: Any) -> Any:
         self.calls += 1
-        raise Unavailable("prefleet/@v1/default/store/spec/get")
+        raise Unavailable("spec_store (spec/get)")
 
 
 def test_a_service_that_does_not_answer_is_logged_once_and_a_callers_mistake_not_at_all(
@@ -169,7 +169,7 @@ def test_a_service_that_does_not_answer_is_logged_once_and_a_callers_mistake_not
             assert error_of(r, 503)["code"] == "unavailable" and r.headers["Retry-After"] == "1"
             [line] = problems
             assert line.getMessage() == (
-                "GET /specs/wh answered unavailable: prefleet/@v1/default/store/spec/get is unavailable; retry in 1 s"
+                "GET /specs/wh answered unavailable: spec_store (spec/get) is unavailable; retry in 1 s"
             )
         else:
             assert error_of(r, 404)["code"] == "not_found" and problems == []
