@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import socket
 import sys
 import time
@@ -112,7 +113,10 @@ def run(args: argparse.Namespace) -> int:
     metrics = [args.metrics_base + k for k in range(1, 3 + args.workers)] if args.metrics_base else []
     check_free({"--port": [args.port], "--http-port": [args.http_port], "--metrics-base": metrics})
     shutdown = Shutdown()
+    os.umask(0o077)  # the database, session logs and robot records are this user's only (children inherit it)
     data = args.data_dir.resolve()
+    data.mkdir(parents=True, exist_ok=True)
+    data.chmod(0o700)  # a data directory made before is closed too
     logs = data / "logs"
     robots = [f"robot-{k}" for k in range(1, args.robots + 1)]
     hosts = ("127.0.0.1", "localhost")

@@ -6,6 +6,7 @@ import json
 import os
 import signal
 import socket
+import stat
 import subprocess
 import sys
 import time
@@ -114,6 +115,11 @@ def test_one_command_brings_up_the_fleet_and_stops_it_cleanly(tmp_path: Path) ->
     assert took < 5.0, f"shutdown took {took:.1f} s"
     assert "prefleet is up" in output and f"http://127.0.0.1:{http}" in output
     wait_for(lambda: not children_of(data), 10, "every child process to exit")
+    # the database, logs and robot records are readable by this user only
+    assert stat.S_IMODE(data.stat().st_mode) == 0o700 and stat.S_IMODE((data / "logs").stat().st_mode) == 0o700
+    written = [p for p in data.rglob("*") if p.is_file() and "secrets" not in p.parts]
+    assert data / "prefleet.sqlite3" in written and paths in written
+    assert {p.name: oct(stat.S_IMODE(p.stat().st_mode)) for p in written if p.stat().st_mode & 0o077} == {}
 
 
 def test_a_port_in_use_is_refused_before_anything_starts(tmp_path: Path) -> None:
