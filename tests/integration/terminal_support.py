@@ -163,3 +163,16 @@ def shot(page: Any, name: str) -> Path:
     path = ARTIFACTS / name
     page.screenshot(path=str(path))
     return path
+
+
+def overflowing(page: Any) -> list[str]:
+    """Elements of the panel that run past its right edge (cut off, or the page scrolls sideways)."""
+    return page.evaluate(  # type: ignore[no-any-return]
+        """(() => {
+          const aside = document.querySelector('aside');
+          const edge = Math.min(aside.getBoundingClientRect().right, document.documentElement.clientWidth);
+          return [...aside.querySelectorAll('*')]
+            .filter((e) => { const r = e.getBoundingClientRect(); return r.width > 0 && r.right > edge + 1; })
+            .map((e) => `${e.tagName.toLowerCase()}${e.id ? '#' + e.id : ''}`);
+        })()"""
+    )

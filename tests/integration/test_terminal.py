@@ -24,6 +24,7 @@ from tests.integration.terminal_support import (
     draw_rule,
     needs_browser,
     open_spec,
+    overflowing,
     screen,
     shot,
 )
@@ -318,3 +319,14 @@ def test_the_map_stays_usable_on_a_narrow_screen(terminal: Terminal, page_for: P
     assert panel["y"] >= m["y"] + m["height"] - 1  # the panel below it
     assert page.evaluate("document.documentElement.scrollWidth") <= size[0]  # nothing runs off the side
     accessible(page, f"Map & rules at {size[0]} px")
+
+
+@pytest.mark.parametrize("size", [(1400, 860), (390, 844)])
+def test_the_start_form_fits_the_panel(terminal: Terminal, page_for: Pages, size: tuple[int, int]) -> None:
+    terminal.new_spec(f"form{size[0]}")
+    page = page_for("operator", "/ui/sessions", viewport=size)
+    page.wait_for_selector("#session-strategy")
+    page.click("#add-task")
+    page.wait_for_selector("#task-rows li")
+    assert overflowing(page) == []  # the strategy menu's long entries once pushed the form past the panel
+    assert page.evaluate("document.documentElement.scrollWidth") <= size[0]
