@@ -18,6 +18,7 @@ from tests.integration.terminal_support import (
     Terminal,
     accessible,
     auth,
+    click_world,
     corners,
     doc,
     drag_world,
@@ -200,6 +201,32 @@ def test_unsaved_edits_are_guarded_old_versions_are_read_only_and_ids_are_never_
     page.close(run_before_unload=True)
     page.wait_for_timeout(300)
     assert dialogs == ["beforeunload"]
+
+
+def test_a_rule_half_drawn_and_a_name_half_typed_are_guarded_too(terminal: Terminal, page_for: Pages) -> None:
+    terminal.new_spec("unfinished")
+    page = page_for("fleet-manager", "/ui/specs/unfinished")
+    page.wait_for_function("window.prefleet.views.rules.spec?.spec_id === 'unfinished'")
+    page.click("#draw-rule")
+    click_world(page, [(3.0, 3.0), (6.0, 3.0), (6.0, 6.0)], close=False)  # three corners, not finished
+    page.click("nav [data-view=sessions]")  # left silently, the corners lost, before
+    page.wait_for_selector("#confirm-discard")
+    assert "being drawn (3 corners)" in page.text_content("#confirm-discard")
+    page.click("#confirm-discard-cancel")
+    assert page.url.endswith("/ui/specs/unfinished")
+    assert len(page.evaluate("window.prefleet.views.rules.draft.points")) == 3
+    page.click("#finish-draw")
+    page.click("#save-spec")
+    page.wait_for_function("window.prefleet.views.rules.spec?.version === 2")
+
+    # a name typed but not yet applied (it applies when the field loses focus): closing asks
+    select_rule(page, doc(page)["features"][0]["id"])
+    page.fill("#prop-name", "Typed, not yet applied")
+    with page.expect_event("dialog") as asked:  # the page closed without asking, before
+        page.close(run_before_unload=True)
+    assert asked.value.type == "beforeunload"
+    asked.value.dismiss()
+    assert doc(page)["edits"] == 1 and doc(page)["features"][0]["properties"]["name"] == "Typed, not yet applied"
 
 
 def test_a_stale_edit_shows_the_conflict_and_keeps_the_newer_version(terminal: Terminal, page_for: Pages) -> None:

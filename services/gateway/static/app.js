@@ -12,6 +12,13 @@ import { StylesView } from "./styles.js";
 
 const $ = (sel) => document.querySelector(sel);
 
+// A field applies what was typed on "change", which fires when it loses focus: reloading, closing
+// or going Back with the keyboard does not move the focus, so before leaving, make it fire.
+function commitTyping() {
+  const el = document.activeElement;
+  if (el?.matches?.("input, select, textarea")) el.blur();
+}
+
 // A URL path -> {view, ...}; unknown paths go to the role's start view.
 export function parseRoute(path) {
   const parts = path.replace(/^\/ui\/?/, "").split("/").filter(Boolean).map(decodeURIComponent);
@@ -49,7 +56,8 @@ class App {
     document.addEventListener("keydown", (e) => this.onKey(e));
     window.addEventListener("popstate", () => this.onPop());
     window.addEventListener("beforeunload", (e) => {
-      if (this.views?.rules.dirty) {
+      commitTyping();
+      if (this.views?.rules.unsaved) {
         e.preventDefault();
         e.returnValue = "";
       }
@@ -106,8 +114,9 @@ class App {
 
   // Leaving unsaved edits asks first; true when it is fine to go on.
   async guard(to) {
+    commitTyping();
     const rules = this.views?.rules;
-    if (!rules?.dirty) return true;
+    if (!rules?.unsaved) return true;
     const next = parseRoute(to);
     if (next.view === "rules" && next.spec === rules.spec.spec_id && !next.version && this.current === "rules") return true;
     if (!(await rules.askDiscard())) return false;
@@ -196,7 +205,7 @@ class App {
     else if (kind === "robot") this.views.robots.onEvent(body);
     else if (kind === "spec" && this.current === "rules") safe(this.views.rules.onSpec?.(body));
     else if (kind === "resync" && this.current) {
-      if (this.current === "rules" && this.views.rules.dirty) return; // keep the edits; saving checks the version
+      if (this.current === "rules" && this.views.rules.unsaved) return; // keep the edits; saving checks the version
       safe(this.route(location.pathname));
     }
   }

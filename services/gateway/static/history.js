@@ -48,7 +48,7 @@ export function historySection(view) {
 }
 
 async function revert(view, version) {
-  if (view.dirty && !(await view.askDiscard())) return;
+  if (view.unsaved && !(await view.askDiscard())) return;
   try {
     const v = await view.app.api.post(`/specs/${view.spec.spec_id}/revert`, { to_version: version });
     view.discard();
@@ -118,7 +118,7 @@ async function runDiff(view) {
       h("p", { class: "hint" }, "On the map: added green, changed blue, new weights purple, removed red dashed."),
     );
     // the map shows version b with the differences marked
-    if (view.spec.version !== b && !view.dirty) await view.app.navigate(`/ui/specs/${id}/v/${b}`);
+    if (view.spec.version !== b && !view.unsaved) await view.app.navigate(`/ui/specs/${id}/v/${b}`);
     view.marks = new Map();
     for (const k of d.added) view.marks.set(k, { colour: MARK.added, label: `added: ${fb.get(k).properties.name || k}` });
     for (const k of d.changed) view.marks.set(k, { colour: MARK.changed, label: `changed: ${fb.get(k).properties.name || k}` });

@@ -34,6 +34,11 @@ export class RulesView {
     return Boolean(this.doc?.dirty);
   }
 
+  // Edits or a rule being drawn: leaving loses them, so leaving asks.
+  get unsaved() {
+    return this.dirty || Boolean(this.draft?.points.length);
+  }
+
   get latest() {
     return this.history?.at(-1)?.version ?? this.spec?.version;
   }
@@ -48,7 +53,10 @@ export class RulesView {
 
   unsavedText() {
     const labels = [...new Set(this.doc.undoStack.map((s) => s.label))].slice(0, 4).join(", ");
-    return `${this.doc.edits} unsaved edit${this.doc.edits === 1 ? "" : "s"} to ${this.spec.spec_id} (${labels}).`;
+    const n = this.draft?.points.length || 0;
+    const drawing = n ? `A rule being drawn (${n} corner${n === 1 ? "" : "s"}), not finished. ` : "";
+    if (!this.doc.edits) return drawing.trim();
+    return `${drawing}${this.doc.edits} unsaved edit${this.doc.edits === 1 ? "" : "s"} to ${this.spec.spec_id} (${labels}).`;
   }
 
   // route: {spec, version} from the URL (both optional).
@@ -64,7 +72,7 @@ export class RulesView {
     const version = route.version ?? null;
     const same =
       this.doc && this.spec?.spec_id === id && (version ? this.spec.version === version && !this.editFrom : this.spec.version === this.latest);
-    if (same && this.doc.dirty) this.render();
+    if (same && this.unsaved) this.render();
     else await this.load(id, version);
     this.app.map.tool = editTool(this);
   }
@@ -412,7 +420,7 @@ export class RulesView {
   // A new version was announced: follow it when nothing is edited, else say what it means.
   async onSpec(note) {
     if (note.spec_id !== this.spec?.spec_id || this.history?.some((v) => v.version === note.version)) return;
-    if (this.dirty) {
+    if (this.unsaved) {
       this.app.notice(`${note.author} saved version ${note.version} meanwhile: saving your edits would be refused. Undo them or discard them to see it.`);
       return;
     }
@@ -430,6 +438,8 @@ export class RulesView {
   discard() {
     this.doc = null;
     this.editFrom = null;
+    this.draft = null;
+    this.mode = "select";
   }
 
   async askDiscard() {
