@@ -229,3 +229,43 @@ def test_a_corrections_session_from_the_menu_shows_one_path_fine_or_corrected_by
         page.wait_for_selector("#fine")
         page.locator("body").press("f")
         page.wait_for_function("window.prefleet.views.sessions.status.iteration === 2", timeout=120_000)
+
+
+def test_a_proposal_being_edited_and_a_correction_being_drawn_when_someone_else_answers(
+    terminal: Terminal, page_for: Pages
+) -> None:
+    c, op = terminal.http, auth("operator")
+    a = avoided_area(terminal, "meanwhile")
+    sid = a["sid"]
+    corrected = {"iteration": a["q"]["iteration"], "correction": {"via": [list(a["target"])]}}
+    s = ok(c.post(f"/sessions/{sid}/answers", json=corrected, headers=op))
+    [proposal] = s["proposals"]
+    n = proposal["proposal_id"]
+    manager = page_for("fleet-manager", path=f"/ui/sessions/{sid}")
+    manager.click(".proposal-edit-open")
+    manager.select_option(f"#proposal-{n}-kind", "speed_limit_zone")
+    manager.fill(f"#proposal-{n}-name", "Packing area")  # typing, the focus in the field
+    page = page_for("operator", path=f"/ui/sessions/{sid}")
+    page.click("#correct")
+    page.mouse.click(*screen(page, *a["grab"]))  # one via-point, not sent
+    page.wait_for_selector("#fix-count")
+    page.wait_for_function("document.querySelector('#fix-count').textContent === '1 via-point'")
+
+    it = s["pending"]["iteration"]
+    ok(c.post(f"/sessions/{sid}/answers", json={"iteration": it, "choice": "a"}, headers=auth("admin")))
+    shown = f"document.querySelector('#query-task')?.textContent.startsWith('Query {it + 1}:')"
+    manager.wait_for_function(shown, timeout=60_000)
+    # the push redrew the panel: the edit is as the manager left it (reset to the proposal, before)
+    assert manager.input_value(f"#proposal-{n}-name") == "Packing area"
+    assert manager.input_value(f"#proposal-{n}-kind") == "speed_limit_zone"
+    assert manager.evaluate("document.activeElement.id") == f"proposal-{n}-name"
+    # the operator is told the correction was not sent (it vanished without a word, before)
+    page.wait_for_function(shown, timeout=60_000)
+    assert page.locator("#correcting").count() == 0
+    assert f"Query {it} was answered meanwhile: your correction (1 via-point) was not sent" in page.text_content(
+        "#notice"
+    )
+    manager.click(".proposal-save")
+    manager.wait_for_function("window.prefleet.views.sessions.status.spec_version === 2", timeout=120_000)
+    rule = ok(c.get("/specs/meanwhile/versions/2", headers=op))["geojson"]["features"][-1]
+    assert rule["properties"]["name"] == "Packing area" and rule["properties"]["kind"] == "speed_limit_zone"

@@ -19,6 +19,13 @@ export function fill(el, ...kids) {
   el.replaceChildren(...kids.flat(Infinity).filter((k) => k !== null && k !== undefined && k !== false && k !== ""));
 }
 
+// Give the focus back to `active` (the focused element before a redraw of `el`) when the redraw
+// kept it: a form being typed into that a push redrew around. Building the new children moves a
+// kept element out of the page already, so `active` is taken before building them.
+export function keepFocus(el, active) {
+  if (active && active !== document.activeElement && el.contains(active)) active.focus({ preventScroll: true });
+}
+
 // A modal question with two answers; resolves true for `confirm`, false for `cancel` or Esc.
 // Focus goes to the safe answer and back to where it was afterwards.
 export function confirmDialog({ title, body = [], confirm = "OK", cancel = "Cancel", danger = false, id = "confirm" }) {

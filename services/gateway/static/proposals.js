@@ -33,7 +33,10 @@ function edited(p, form) {
   return { type: "Feature", id: p.rule.id, geometry, properties };
 }
 
+// The form is made once per edit and kept across redraws (a push redraws the panel whenever
+// someone answers), so what the fleet manager typed stays.
 function editForm(view, p) {
+  if (view.editForm?.id === p.proposal_id) return view.editForm.form;
   const id = (k) => `proposal-${p.proposal_id}-${k}`;
   const form = h(
     "form",
@@ -60,9 +63,10 @@ function editForm(view, p) {
       "div",
       { class: "toolbar" },
       h("button", { type: "submit", class: "primary proposal-save" }, "Accept as edited"),
-      h("button", { type: "button", onclick: () => ((view.editing = null), view.rerenderAny()) }, "Cancel"),
+      h("button", { type: "button", onclick: () => ((view.editing = view.editForm = null), view.rerenderAny()) }, "Cancel"),
     ),
   );
+  view.editForm = { id: p.proposal_id, form };
   return form;
 }
 
@@ -71,7 +75,7 @@ async function decide(view, p, decision, button, rule = null) {
   try {
     const body = rule ? { decision, rule } : { decision };
     const next = await view.app.api.post(`/sessions/${view.sessionId}/proposals/${p.proposal_id}`, body);
-    view.editing = null;
+    view.editing = view.editForm = null;
     view.app.notice(decision === "reject" ? `Proposal ${p.proposal_id} rejected.` : `Proposal ${p.proposal_id} accepted: ${next.spec_id} version ${next.spec_version}; the session continues under it.`);
     await view.present(next);
   } catch (err) {
@@ -103,7 +107,7 @@ export function proposalsBlock(view) {
                 "div",
                 { class: "toolbar" },
                 h("button", { type: "button", class: "primary proposal-accept", "aria-label": `Accept proposal ${p.proposal_id} as a new spec version`, onclick: (e) => decide(view, p, "accept", e.target) }, "Accept"),
-                h("button", { type: "button", class: "proposal-edit-open", "aria-label": `Edit proposal ${p.proposal_id}`, "aria-expanded": view.editing === p.proposal_id ? "true" : "false", onclick: () => ((view.editing = p.proposal_id), view.rerenderAny()) }, "Edit…"),
+                h("button", { type: "button", class: "proposal-edit-open", "aria-label": `Edit proposal ${p.proposal_id}`, "aria-expanded": view.editing === p.proposal_id ? "true" : "false", onclick: () => ((view.editing = p.proposal_id), (view.editForm = null), view.rerenderAny()) }, "Edit…"),
                 h("button", { type: "button", class: "proposal-reject", "aria-label": `Reject proposal ${p.proposal_id}`, onclick: (e) => decide(view, p, "reject", e.target) }, "Reject"),
               )
             : h("p", { class: "muted" }, "A fleet manager accepts, edits or rejects it."),

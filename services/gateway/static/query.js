@@ -9,7 +9,7 @@
 // Open proposed rules (proposals.js) are drawn and decided in either mode.
 
 import { correctionLayers, correctionPanel, correctTool, startCorrecting } from "./correct.js";
-import { fill, h, seconds, signed } from "./dom.js";
+import { fill, h, keepFocus, seconds, signed } from "./dom.js";
 import { modifyBlock, proposalGhosts, proposalsBlock } from "./proposals.js";
 import { ruleOf } from "./sessions.js";
 import { constraintWords } from "./wording.js";
@@ -100,10 +100,15 @@ function comparePanel(view) {
 }
 
 export function renderQuery(view) {
+  const focused = document.activeElement;
   const s = view.status;
   const q = s.pending;
   if (view.queryMode === "correct" && (!view.fix || view.fix.iteration !== q.iteration)) {
-    view.fix = null; // the query changed meanwhile (an answer elsewhere, a modification)
+    // the query changed meanwhile (answered elsewhere): the correction was not sent, say so
+    const n = view.fix?.via.length || 0;
+    const was = view.fix ? `Query ${view.fix.iteration} was answered meanwhile` : "The query changed meanwhile";
+    view.app.notice(`${was}: your correction${n ? ` (${n} via-point${n === 1 ? "" : "s"})` : ""} was not sent. This is query ${q.iteration}.`);
+    view.fix = null;
     view.queryMode = "compare";
   }
   view.queryMode ??= "compare";
@@ -128,6 +133,7 @@ export function renderQuery(view) {
     proposalsBlock(view),
     modifyBlock(view),
   );
+  keepFocus(view.panel, focused);
 }
 
 // Redraw the map layers of the current mode only (while dragging: the panel stays as it is).

@@ -3,7 +3,7 @@
 // in words and units, each task's and robot's time before and after; the numbers last.
 
 import { describe } from "./api.js";
-import { fill, fmt, h, seconds, signed } from "./dom.js";
+import { fill, fmt, h, keepFocus, seconds, signed } from "./dom.js";
 import { proposalGhosts, proposalsBlock } from "./proposals.js";
 import { progress, violationText } from "./query.js";
 
@@ -206,6 +206,7 @@ export async function renderResult(view) {
     }),
   );
   const ratio = r.time_ratio;
+  const focused = document.activeElement;
   fill(
     view.panel,
     h("a", { href: "/ui/sessions", class: "back", onclick: (e) => (e.preventDefault(), view.app.navigate("/ui/sessions")) }, "← all sessions"),
@@ -243,4 +244,5 @@ export async function renderResult(view) {
       : null,
     rawTable(view),
   );
+  keepFocus(view.panel, focused);
 }

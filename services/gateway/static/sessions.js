@@ -53,6 +53,9 @@ export class SessionsView {
     if (this.sessionId !== route.session) {
       this.accepted = null;
       this.preview = null;
+      this.editing = this.editForm = null; // another session's proposal edit or correction
+      this.fix = null;
+      this.queryMode = "compare";
     }
     this.sessionId = route.session;
     const given = this.given?.session_id === route.session ? this.given : null;
