@@ -171,7 +171,9 @@ def overflowing(page: Any) -> list[str]:
         """(() => {
           const aside = document.querySelector('aside');
           const edge = Math.min(aside.getBoundingClientRect().right, document.documentElement.clientWidth);
+          const scrolls = (e) => e.closest('.scroll-x') !== null;  // a wide table scrolls in its own box
           return [...aside.querySelectorAll('*')]
+            .filter((e) => !scrolls(e))
             .filter((e) => { const r = e.getBoundingClientRect(); return r.width > 0 && r.right > edge + 1; })
             .map((e) => `${e.tagName.toLowerCase()}${e.id ? '#' + e.id : ''}`);
         })()"""

@@ -7,9 +7,21 @@ from pathlib import Path
 
 import pytest
 
+from shared.contracts import ops
+from shared.contracts import store as st
+from shared.contracts.common import GridMsg
 from tests.integration.conftest import open_fleet, store_site
-from tests.integration.terminal_support import Pages, Terminal, accessible, auth, needs_browser, shot
-from tests.style_example import small_style
+from tests.integration.terminal_support import (
+    Pages,
+    Terminal,
+    accessible,
+    auth,
+    needs_browser,
+    overflowing,
+    screen,
+    shot,
+)
+from tests.style_example import FLOOR, small_style
 
 playwright_api = pytest.importorskip("playwright.sync_api")
 pytestmark = needs_browser
@@ -48,3 +60,42 @@ def test_the_styles_view_lists_a_robot_type_and_compares_its_control_sets(termin
     assert page.evaluate("window.prefleet.map.layers.paths.map(p => p.label)") == ["full", "learned"]
     accessible(page, "styles")
     shot(page, "styles-compare.png")
+
+
+def test_the_comparison_plans_on_the_chosen_specifications_map_with_ends_picked_on_it(
+    terminal: Terminal, page_for: Pages
+) -> None:
+    style = small_style().to_dict()
+    r = terminal.http.put("/robot-types/tugger/style", json={"style": style}, headers=auth("fleet-manager"))
+    assert r.status_code == 200, r.text
+    floor = terminal.fleet.call()(ops.MAP_PUT, st.MapPut(map=GridMsg.of(FLOOR))).map_hash  # no points of interest
+    empty = {"type": "FeatureCollection", "features": []}
+    body = {"spec_id": "yard", "map_hash": floor, "geojson": empty}
+    assert terminal.http.post("/specs", json=body, headers=auth("fleet-manager")).status_code == 201
+
+    page = page_for("operator", "/ui/styles")
+    page.wait_for_selector("#compare")
+    page.select_option("#cmp-spec", "wh")
+    page.select_option("#cmp-spec", "yard")
+    # the chosen specification's map (the first one's stayed, with its points of interest, before)
+    page.wait_for_function(f"window.prefleet.map.grid.cols === {FLOOR.cols}")
+    assert page.eval_on_selector_all("#cmp-from option", "os => os.map(o => o.textContent)") == [
+        "– pick it on the map –"
+    ]
+    assert page.is_disabled("#cmp-go")
+    page.click("#cmp-from-pick")
+    page.mouse.click(*screen(page, 0.5, 0.5))
+    page.click("#cmp-to-pick")
+    page.mouse.click(*screen(page, 6.5, 7.5))
+    page.click("#cmp-go")
+    page.wait_for_selector("#compare-result")
+    assert page.locator("#error:not([hidden])").count() == 0
+    shown = page.locator("#compare-result tr[data-set] td.duration").all_inner_texts()
+    task = {"start": {"x": 0.5, "y": 0.5}, "goal": {"x": 6.5, "y": 7.5}}
+    want = {"spec_id": "yard", "robot_type": "tugger", "tasks": [task]}
+    api = terminal.http.post("/plan/compare", json=want, headers=auth("operator")).json()
+    assert shown == [f"{s['total_travel_time']:.1f} s" for s in api["sets"]]
+    accessible(page, "styles, ends picked on the map")
+
+    page.set_viewport_size({"width": 390, "height": 844})
+    assert overflowing(page) == [] and page.evaluate("document.documentElement.scrollWidth") <= 390

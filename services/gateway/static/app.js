@@ -194,9 +194,11 @@ class App {
     return this.actions?.has(action) ?? false;
   }
 
+  // Show a map; of two asked for in quick succession the later one stays, whichever arrives first.
   async showMap(hash) {
+    this.wantMap = hash;
     if (!this.maps.has(hash)) this.maps.set(hash, await this.api.get(`/maps/${hash}`));
-    this.map.setGrid(this.maps.get(hash));
+    if (this.wantMap === hash) this.map.setGrid(this.maps.get(hash));
   }
 
   onEvent(kind, body) {

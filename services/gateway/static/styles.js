@@ -1,7 +1,9 @@
 // Driving styles: every robot type's learned style (w_hat, k, t-error, demonstrations) and a
 // comparison of the same task planned on the type's full and learned control sets.
 
+import { describe } from "./api.js";
 import { h, fill } from "./dom.js";
+import { pointTool } from "./tools.js";
 
 const FULL = "#6a1b9a";
 const LEARNED = "#c43e00";
@@ -23,15 +25,66 @@ export class StylesView {
   async show() {
     [this.styles, this.specs] = await Promise.all([this.app.api.get("/robot-types"), this.app.api.get("/specs")]);
     this.result = null;
-    if (this.specs[0]) await this.app.showMap(this.specs[0].map_hash);
+    const c = (this.choice ??= { spec: null, type: null, from: null, to: null });
+    if (!this.specs.some((s) => s.spec_id === c.spec)) this.choice = { spec: this.specs[0]?.spec_id ?? null, type: c.type, from: null, to: null };
+    await this.showSpec();
     this.render();
+  }
+
+  get spec() {
+    return this.specs.find((s) => s.spec_id === this.choice.spec) || null;
+  }
+
+  get pois() {
+    return this.app.map.grid?.points_of_interest || [];
+  }
+
+  // The map of the chosen specification, and ends on it: its first and last point of interest.
+  async showSpec() {
+    const spec = this.spec;
+    const c = this.choice;
+    if (!spec) return;
+    await this.app.showMap(spec.map_hash);
+    if (this.choice !== c) return; // another specification was chosen meanwhile
+    const pois = this.pois;
+    c.from ??= pois.length ? { poi: pois[0].name } : null;
+    c.to ??= pois.length ? { poi: pois.at(-1).name } : null;
+  }
+
+  async chooseSpec(specId) {
+    this.choice = { ...this.choice, spec: specId, from: null, to: null };
+    this.result = null; // paths on another map
+    await this.showSpec();
+    if (this.choice.spec === specId) this.render(); // else a later choice draws
+  }
+
+  // Pick an end on the map: a click (or the arrows and Enter on the focused map).
+  pick(end) {
+    const m = this.app.map;
+    const back = () => {
+      m.tool = null;
+      this.app.notice("");
+      this.render();
+      this.panel.querySelector(`#cmp-${end}-pick`)?.focus();
+    };
+    m.tool = pointTool(
+      m,
+      ([x, y]) => {
+        this.choice[end] = { x: +x.toFixed(2), y: +y.toFixed(2) };
+        this.result = null;
+        back();
+      },
+      back,
+    );
+    this.app.notice(`Click the ${end === "from" ? "start" : "goal"} on the map, or focus the map, move with the arrows and press Enter. Esc cancels.`);
+    m.canvas.focus();
   }
 
   table() {
     if (!this.styles.length)
       return h("p", {}, "No robot type has a driving style yet. A fleet manager stores one with PUT /robot-types/<type>/style or learns one from demonstrations.");
     const head = ["robot type", "version", "style", "w_hat (time, lon, lat)", "k", "connections", "t-error", "drives"];
-    return h(
+    const table = h(
       "table",
       { id: "styles" },
       h("tr", {}, head.map((c) => h("th", { scope: "col" }, c))),
@@ -50,36 +103,75 @@ export class StylesView {
         ),
       ),
     );
+    return h("div", { class: "scroll-x", tabindex: 0, role: "region", "aria-label": "driving styles" }, table); // eight columns: on a phone it scrolls, the page does not
+  }
+
+  // One end of the task: a point of interest, or the point picked on the map.
+  end(key, label) {
+    const v = this.choice[key];
+    const id = `cmp-${key}`;
+    const select = h(
+      "select",
+      { id, onchange: (e) => ((this.choice[key] = e.target.value ? { poi: e.target.value } : v), (this.result = null), this.render()) },
+      v && !v.poi ? h("option", { value: "", selected: true }, `map point (${v.x.toFixed(1)}, ${v.y.toFixed(1)})`) : null,
+      !v ? h("option", { value: "", selected: true }, "– pick it on the map –") : null,
+      this.pois.map((p) => h("option", { value: p.name, selected: v?.poi === p.name }, p.name)),
+    );
+    return [
+      h("label", { for: id }, label),
+      " ",
+      select,
+      " ",
+      h("button", { type: "button", id: `${id}-pick`, "aria-label": `Pick the ${key === "from" ? "start" : "goal"} on map`, onclick: () => this.pick(key) }, "on map"),
+    ];
   }
 
   form() {
     if (!this.app.may("plan") || !this.styles.length || !this.specs.length) return null;
-    const spec = h("select", { id: "cmp-spec" }, this.specs.map((s) => h("option", { value: s.spec_id }, `${s.spec_id} v${s.version}`)));
-    const type = h("select", { id: "cmp-type" }, this.styles.map((s) => h("option", { value: s.robot_type }, s.robot_type)));
-    const pois = this.app.map.grid?.points_of_interest || [];
-    const place = (id, k) =>
-      h("select", { id }, pois.map((p, i) => h("option", { value: p.name, selected: i === k }, p.name)));
-    const from = place("cmp-from", 0);
-    const to = place("cmp-to", pois.length - 1);
-    const go = h("button", { id: "cmp-go", type: "submit", class: "primary" }, "Compare");
+    const c = this.choice;
+    c.type = this.styles.some((s) => s.robot_type === c.type) ? c.type : this.styles[0].robot_type;
+    const spec = h(
+      "select",
+      { id: "cmp-spec", onchange: (e) => this.chooseSpec(e.target.value) },
+      this.specs.map((s) => h("option", { value: s.spec_id, selected: s.spec_id === c.spec }, `${s.spec_id} v${s.version}`)),
+    );
+    const type = h(
+      "select",
+      { id: "cmp-type", onchange: (e) => ((c.type = e.target.value), (this.result = null), this.render()) },
+      this.styles.map((s) => h("option", { value: s.robot_type, selected: s.robot_type === c.type }, s.robot_type)),
+    );
+    const go = h("button", { id: "cmp-go", type: "submit", class: "primary", disabled: !c.from || !c.to }, "Compare");
     return h(
       "form",
       {
         id: "compare",
         onsubmit: (e) => {
           e.preventDefault();
-          this.compare(spec.value, type.value, from.value, to.value);
+          this.compare();
         },
       },
       h("h3", {}, "Full and learned control set"),
       h("p", {}, h("label", { for: "cmp-spec" }, "Specification "), spec, " ", h("label", { for: "cmp-type" }, "Robot type "), type),
-      h("p", {}, h("label", { for: "cmp-from" }, "From "), from, " ", h("label", { for: "cmp-to" }, "to "), to, " ", go),
+      h("p", {}, ...this.end("from", "From")),
+      h("p", {}, ...this.end("to", "To")),
+      this.pois.length ? null : h("p", { class: "hint" }, "This map has no points of interest: pick the start and the goal on the map."),
+      h("p", {}, go),
     );
   }
 
-  async compare(specId, robotType, from, to) {
-    const body = { spec_id: specId, robot_type: robotType, tasks: [{ from, to }] };
-    this.result = await this.app.api.post("/plan/compare", body);
+  async compare() {
+    const c = this.choice;
+    const at = (v) => (v.poi ? this.pois.find((p) => p.name === v.poi) : v);
+    const task = c.from.poi && c.to.poi ? { from: c.from.poi, to: c.to.poi } : { start: { x: at(c.from).x, y: at(c.from).y }, goal: { x: at(c.to).x, y: at(c.to).y } };
+    const body = { spec_id: c.spec, robot_type: c.type, tasks: [task] };
+    try {
+      this.result = await this.app.api.post("/plan/compare", body);
+    } catch (err) {
+      this.result = null;
+      this.app.showError(describe(err));
+      return this.render();
+    }
+    this.app.clearError();
     this.render();
     const [full, learned] = this.result.sets;
     this.app.announce(`Learned set ${fmt(learned.total_travel_time, 1)} s against full set ${fmt(full.total_travel_time, 1)} s.`);
@@ -109,7 +201,10 @@ export class StylesView {
   render() {
     const m = this.app.map;
     m.clear();
-    m.layers.pois = m.grid?.points_of_interest || [];
+    m.layers.pois = this.pois;
+    const at = (v) => (v?.poi ? this.pois.find((p) => p.name === v.poi) : v);
+    const [a, b] = [at(this.choice?.from), at(this.choice?.to)];
+    m.layers.tasks = a || b ? [{ start: a && [a.x, a.y], goal: b && [b.x, b.y], label: "task" }] : [];
     if (this.result)
       m.layers.paths = this.result.sets.map((s, i) => ({
         points: s.paths[0]?.poses || [],
