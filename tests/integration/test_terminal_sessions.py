@@ -318,3 +318,38 @@ def test_the_whole_flow_by_keyboard_only(terminal: Terminal, page_for: Pages, br
     assert "2 answers (K = 1, and 1 to confirm a doubtful answer)" in listed
     ctx.close()
     assert errors == []
+
+
+def test_a_failed_start_and_a_refused_answer_leave_no_stale_message(terminal: Terminal, page_for: Pages) -> None:
+    terminal.new_spec("stale-words")
+    site = terminal.http.get("/specs/stale-words", headers=auth("viewer")).json()
+    nothing = {"type": "FeatureCollection", "features": []}
+    empty = {"spec_id": "no-rules", "map_hash": site["map_hash"], "geojson": nothing}
+    assert terminal.http.post("/specs", json=empty, headers=auth("fleet-manager")).status_code == 201
+    page = page_for("operator")
+    page.select_option("#session-spec", "no-rules")
+    page.wait_for_function("window.prefleet.views.sessions.listed === 'no-rules'")
+    page.click("#add-task")
+    page.click("#start-session")  # nothing to learn: refused
+    page.wait_for_selector("#error:not([hidden])")
+    assert "at least one rule" in page.text_content("#error-text")
+    assert page.is_hidden("#notice")  # "Starting the session: planning every task…" stayed, before
+
+    page.select_option("#session-spec", "stale-words")
+    page.wait_for_function("window.prefleet.views.sessions.listed === 'stale-words'")
+    page.fill("#session-budget", "3")
+    page.click("#add-task")
+    page.click("#start-session")
+    page.wait_for_selector("#prefer-a", timeout=120_000)
+    busy = {"error": {"code": "unavailable", "message": "no planner worker", "field": None}}
+    page.route(
+        "**/answers",
+        lambda route: route.fulfill(status=503, headers={"Retry-After": "2"}, json=busy),
+    )
+    page.click("#prefer-a")
+    page.wait_for_selector("#error:not([hidden])")
+    assert page.text_content("#error-text") == "A fleet service is not answering right now. Retry in 2 s."
+    page.unroute("**/answers")
+    page.click("#prefer-a")  # the retry goes through
+    wait_iteration(page, 2, 3)
+    assert page.is_hidden("#error")  # the banner still said the service was not answering, before

@@ -33,8 +33,10 @@ export function describe(err) {
 }
 
 export class Api {
-  constructor(token) {
+  // onDone() after every change the server accepted: an error banner about an earlier attempt is stale then.
+  constructor(token, onDone = null) {
     this.token = token;
+    this.onDone = onDone;
   }
 
   async request(method, path, body) {
@@ -59,6 +61,7 @@ export class Api {
       err.retryAfter = res.headers.get("Retry-After");
       throw err;
     }
+    if (method !== "GET") this.onDone?.();
     return doc;
   }
 
@@ -89,7 +92,10 @@ export class Api {
         } catch {
           doc = null;
         }
-        if (xhr.status >= 200 && xhr.status < 300) return resolve(doc);
+        if (xhr.status >= 200 && xhr.status < 300) {
+          this.onDone?.();
+          return resolve(doc);
+        }
         const e = (doc && doc.error) || {};
         const err = new ApiError(xhr.status, e.code || "http_error", e.message || xhr.statusText, e.field || null);
         err.retryAfter = xhr.getResponseHeader("Retry-After");

@@ -69,7 +69,7 @@ class App {
 
   async login(token) {
     if (!token) return this.showError("Enter a token.");
-    const api = new Api(token);
+    const api = new Api(token, () => this.clearError());
     try {
       this.me = await api.get("/whoami");
     } catch (err) {

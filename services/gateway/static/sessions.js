@@ -276,6 +276,7 @@ export class SessionsView {
       this.given = s; // the reply is the session with its first query
       await this.app.navigate(`/ui/sessions/${s.session_id}`);
     } catch (err) {
+      this.app.notice(""); // it is not starting any more
       this.app.showError(describe(err));
     } finally {
       this.busy = false;

@@ -171,7 +171,6 @@ export class StylesView {
       this.app.showError(describe(err));
       return this.render();
     }
-    this.app.clearError();
     this.render();
     const [full, learned] = this.result.sets;
     this.app.announce(`Learned set ${fmt(learned.total_travel_time, 1)} s against full set ${fmt(full.total_travel_time, 1)} s.`);
