@@ -356,6 +356,8 @@ class Deterministic:
         a, b = np.vstack([active.a, new.a]), np.concatenate([active.b, new.b])
         if not lp.is_empty(a, b):
             return None
+        if lp.is_empty(new.a, new.b):  # no earlier answer is to blame: the weights' bounds are
+            return "no weights of the rules within their bounds explain it"
         rows = np.array([*tags, *([query.iteration] * new.b.size)], dtype=np.int64)
         against = []
         for it in sorted(set(tags)):  # the earliest answers whose removal makes room for this one

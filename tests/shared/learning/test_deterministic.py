@@ -163,6 +163,21 @@ def test_an_answer_contradicting_the_answers_so_far_is_named() -> None:
     assert strategy.contradiction(state, again, "b") == "it contradicts the answer to query 1"
 
 
+def test_an_answer_no_weights_explain_on_its_own_says_so() -> None:
+    """With weights up to 1 s each (w1 + w2 <= 2), keeping the detour over P1 (w1 + w2 >= 4 s) is
+    explained by no weights, and by no earlier answer: there is none to name."""
+    planner = example_planner()
+    upper = np.full(2, 1.0)
+    cfg = ls.SessionConfig("s", "spec", 1, "h", (TASK,), {}, "deterministic:minSearch", 10, 0, np.zeros(2), upper, EPS)
+    p0, p1 = planner.plan(TASK, np.full(2, 8.0)), planner.plan(TASK, [0.0, 0.0])
+    pair = (ls.Candidate(upper, p0), ls.Candidate(np.zeros(2), p1))
+    state = ls.start(cfg, (pair[0],))
+    strategy = Deterministic("minSearch")
+    first = ls.Query(1, 0, *pair)
+    assert strategy.contradiction(state, first, "b") is None
+    assert strategy.contradiction(state, first, "a") == "no weights of the rules within their bounds explain it"
+
+
 class CountingPlanner:
     """Counts the shortest paths asked of an in-process planner."""
 
