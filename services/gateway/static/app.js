@@ -206,6 +206,7 @@ class App {
     if (kind === "session") safe(this.views.sessions.onEvent(body));
     else if (kind === "robot") this.views.robots.onEvent(body);
     else if (kind === "spec" && this.current === "rules") safe(this.views.rules.onSpec?.(body));
+    else if (kind === "spec" && this.current === "sessions") this.views.sessions.onSpec(body);
     else if (kind === "resync" && this.current) {
       if (this.current === "rules" && this.views.rules.unsaved) return; // keep the edits; saving checks the version
       safe(this.route(location.pathname));

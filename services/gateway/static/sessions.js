@@ -340,6 +340,20 @@ export class SessionsView {
     await this.present(body.view);
   }
 
+  // A new version of a specification: the session on it may continue under it (query) or may no
+  // longer be accepted (result); an open accept preview stays, and its Confirm is refused and says so.
+  onSpec(note) {
+    const s = this.status;
+    if (this.mode === "list" || !s || note.spec_id !== s.spec_id) return;
+    if (this.mode === "query" && this.app.may("session.modify") && note.version > (this.latestVersion ?? 0)) {
+      this.latestVersion = note.version;
+      this.rerender();
+    } else if (this.mode === "result" && !this.preview && note.version > (this.latest ?? 0)) {
+      this.latest = note.version;
+      this.rerenderAny();
+    }
+  }
+
   async answer(choice) {
     const q = this.status?.pending;
     if (!q || this.busy || !this.canAnswer) return;
