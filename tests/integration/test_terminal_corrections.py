@@ -117,6 +117,7 @@ def test_a_dragged_correction_is_previewed_sent_and_its_proposed_rule_accepted(
     ghosts = manager.evaluate("window.prefleet.map.layers.ghosts.map(g => g.ring)")
     assert ghosts == [proposal["rule"]["geometry"]["coordinates"][0]]
     assert page.locator(".proposal-accept").count() == 0  # an operator sees it but does not decide
+    assert "Keys:" not in manager.text_content("#panel")  # a manager does not answer: no answer keys offered
     accessible(manager, "a proposed rule")
     shot(manager, "proposed-rule.png")
 

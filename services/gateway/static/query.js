@@ -94,7 +94,13 @@ function comparePanel(view) {
     h(
       "p",
       { class: "hint" },
-      single ? "Keys: F (fine), C (correct: drag the path on the map or click the points it should pass)." : "Pick a path to see the rules it breaks highlighted on the map. Keys: A, B, S; C corrects the picked path.",
+      !view.canAnswer
+        ? single
+          ? null
+          : "Pick a path to see the rules it breaks highlighted on the map."
+        : single
+          ? "Keys: F (fine), C (correct: drag the path on the map or click the points it should pass)."
+          : "Pick a path to see the rules it breaks highlighted on the map. Keys: A, B, S; C corrects the picked path.",
     ),
   ];
 }
