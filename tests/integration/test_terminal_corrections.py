@@ -265,6 +265,25 @@ def test_a_proposal_being_edited_and_a_correction_being_drawn_when_someone_else_
     assert f"Query {it} was answered meanwhile: your correction (1 via-point) was not sent" in page.text_content(
         "#notice"
     )
+    # leaving a correction not sent, or an edit not saved, asks first (both were dropped without a word, before)
+    page.click("#correct")
+    page.mouse.click(*screen(page, *a["grab"]))
+    page.wait_for_function("document.querySelector('#fix-count')?.textContent === '1 via-point'")
+    page.click("nav [data-view=robots]")
+    page.wait_for_selector("#confirm-discard")
+    assert f"correction of query {it + 1} (1 via-point) is not sent" in page.text_content("#confirm-discard")
+    page.click("#confirm-discard-cancel")
+    assert page.url.endswith(f"/ui/sessions/{sid}")
+    assert len(page.evaluate("window.prefleet.views.sessions.fix.via")) == 1
+    page.click("nav [data-view=robots]")
+    page.click("#confirm-discard-ok")
+    page.wait_for_selector("#robots, #panel h2:text('Robots')")
+    assert page.url.endswith("/ui/robots")
+    manager.click("a.back")  # to all sessions
+    manager.wait_for_selector("#confirm-discard")
+    assert f"edit of proposed rule {n} is not saved" in manager.text_content("#confirm-discard")
+    manager.click("#confirm-discard-cancel")
+
     manager.click(".proposal-save")
     manager.wait_for_function("window.prefleet.views.sessions.status.spec_version === 2", timeout=120_000)
     rule = ok(c.get("/specs/meanwhile/versions/2", headers=op))["geojson"]["features"][-1]

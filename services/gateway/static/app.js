@@ -57,7 +57,7 @@ class App {
     window.addEventListener("popstate", () => this.onPop());
     window.addEventListener("beforeunload", (e) => {
       commitTyping();
-      if (this.views?.rules.unsaved) {
+      if (Object.values(this.views || {}).some((v) => v.unsaved)) {
         e.preventDefault();
         e.returnValue = "";
       }
@@ -115,12 +115,12 @@ class App {
   // Leaving unsaved edits asks first; true when it is fine to go on.
   async guard(to) {
     commitTyping();
-    const rules = this.views?.rules;
-    if (!rules?.unsaved) return true;
     const next = parseRoute(to);
-    if (next.view === "rules" && next.spec === rules.spec.spec_id && !next.version && this.current === "rules") return true;
-    if (!(await rules.askDiscard())) return false;
-    rules.discard();
+    for (const v of Object.values(this.views || {})) {
+      if (!v.unsaved || v.keeps?.(next)) continue;
+      if (!(await v.askDiscard())) return false;
+      v.discard();
+    }
     return true;
   }
 

@@ -9,7 +9,8 @@
 // the keyboard cursor, Delete removes the last one, Enter sends, Esc cancels.
 
 import { describe } from "./api.js";
-import { h, seconds, signed } from "./dom.js";
+import { confirmDialog, h, seconds, signed } from "./dom.js";
+import { openProposals } from "./proposals.js";
 import { violationText } from "./query.js";
 import { ruleOf } from "./sessions.js";
 
@@ -49,6 +50,28 @@ export function startCorrecting(view, of = view.picked || "a") {
   view.rerender();
   view.app.notice("Drag the path to where it should go, or click points it should pass, in order. Enter sends, Esc cancels.");
   view.app.map.canvas.focus();
+}
+
+// What leaving the session page would lose: a correction drawn but not sent, a proposal's edit.
+export function unsentWork(view) {
+  if (view.app.current !== "sessions" || view.mode === "list") return null;
+  const n = view.queryMode === "correct" ? view.fix?.via.length || 0 : 0;
+  const out = [];
+  if (n) out.push(`Your correction of query ${view.fix.iteration} (${n} via-point${n === 1 ? "" : "s"}) is not sent.`);
+  const editing = view.editForm?.touched && openProposals(view.status).some((p) => p.proposal_id === view.editForm.id);
+  if (editing) out.push(`Your edit of proposed rule ${view.editForm.id} is not saved.`);
+  return out.length ? out.join(" ") : null;
+}
+
+export function askLeave(view) {
+  return confirmDialog({
+    title: "Leave without sending?",
+    body: [h("p", {}, unsentWork(view)), h("p", {}, "It is lost if you leave now.")],
+    confirm: "Leave",
+    cancel: "Stay",
+    danger: true,
+    id: "confirm-discard",
+  });
 }
 
 export function stopCorrecting(view, said = "Correction cancelled.") {

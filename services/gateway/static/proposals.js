@@ -66,7 +66,8 @@ function editForm(view, p) {
       h("button", { type: "button", onclick: () => ((view.editing = view.editForm = null), view.rerenderAny()) }, "Cancel"),
     ),
   );
-  view.editForm = { id: p.proposal_id, form };
+  view.editForm = { id: p.proposal_id, form, touched: false };
+  form.addEventListener("input", () => (view.editForm.touched = true));
   return form;
 }
 
@@ -141,4 +142,18 @@ export function modifyBlock(view) {
     h("p", {}, `${s.spec_id} has version ${latest}; this session runs on version ${s.spec_version}.`),
     h("button", { type: "button", id: "modify-go", onclick: (e) => go(e.target) }, `Continue under version ${latest}`),
   );
+}
+
+// A new version of a specification (a push): the session on it may continue under it (query) or
+// may no longer be accepted (result); an open accept preview stays, and its Confirm is refused and says so.
+export function newerVersion(view, note) {
+  const s = view.status;
+  if (view.mode === "list" || !s || note.spec_id !== s.spec_id) return;
+  if (view.mode === "query" && view.app.may("session.modify") && note.version > (view.latestVersion ?? 0)) {
+    view.latestVersion = note.version;
+    view.rerender();
+  } else if (view.mode === "result" && !view.preview && note.version > (view.latest ?? 0)) {
+    view.latest = note.version;
+    view.rerenderAny();
+  }
 }

@@ -435,6 +435,11 @@ export class RulesView {
     return this.spec ? `${this.spec.spec_id} v${this.spec.version}` : "Map & rules";
   }
 
+  // Going to `next` (a parsed route) keeps what is edited: the latest version of the same spec.
+  keeps(next) {
+    return next.view === "rules" && next.spec === this.spec?.spec_id && !next.version && this.app.current === "rules";
+  }
+
   discard() {
     this.doc = null;
     this.editFrom = null;

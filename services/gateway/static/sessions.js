@@ -4,7 +4,8 @@
 
 import { describe } from "./api.js";
 import { h } from "./dom.js";
-import { startCorrecting } from "./correct.js";
+import { askLeave, startCorrecting, unsentWork } from "./correct.js";
+import { newerVersion } from "./proposals.js";
 import { queryLayers, renderQuery } from "./query.js";
 
 // "7/10 answers"; answers past K confirmed a doubtful last answer
@@ -43,6 +44,17 @@ export class SessionsView {
 
   title() {
     return this.sessionId ? `Session ${this.sessionId}` : "Sessions";
+  }
+
+  // A correction drawn and not sent, a proposal being edited: leaving asks (app.guard).
+  get unsaved() {
+    return unsentWork(this) !== null;
+  }
+
+  keeps = (next) => next.view === "sessions" && next.session === this.sessionId;
+  askDiscard = () => askLeave(this);
+  discard() {
+    [this.fix, this.queryMode, this.editing, this.editForm] = [null, "compare", null, null];
   }
 
   async show(route = {}) {
@@ -340,18 +352,8 @@ export class SessionsView {
     await this.present(body.view);
   }
 
-  // A new version of a specification: the session on it may continue under it (query) or may no
-  // longer be accepted (result); an open accept preview stays, and its Confirm is refused and says so.
   onSpec(note) {
-    const s = this.status;
-    if (this.mode === "list" || !s || note.spec_id !== s.spec_id) return;
-    if (this.mode === "query" && this.app.may("session.modify") && note.version > (this.latestVersion ?? 0)) {
-      this.latestVersion = note.version;
-      this.rerender();
-    } else if (this.mode === "result" && !this.preview && note.version > (this.latest ?? 0)) {
-      this.latest = note.version;
-      this.rerenderAny();
-    }
+    newerVersion(this, note);
   }
 
   async answer(choice) {
