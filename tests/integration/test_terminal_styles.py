@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -21,7 +22,8 @@ from tests.integration.terminal_support import (
     screen,
     shot,
 )
-from tests.style_example import FLOOR, small_style
+from tests.shared.control_sets.conftest import FAMILY, SMALL
+from tests.style_example import FLOOR, demonstration_csvs, small_style
 
 playwright_api = pytest.importorskip("playwright.sync_api")
 pytestmark = needs_browser
@@ -99,3 +101,45 @@ def test_the_comparison_plans_on_the_chosen_specifications_map_with_ends_picked_
 
     page.set_viewport_size({"width": 390, "height": 844})
     assert overflowing(page) == [] and page.evaluate("document.documentElement.scrollWidth") <= 390
+
+
+def test_a_fleet_manager_learns_a_style_from_demonstrations_uploaded_through_the_page(
+    terminal: Terminal, page_for: Pages, tmp_path: Path
+) -> None:
+    floor = terminal.fleet.call()(ops.MAP_PUT, st.MapPut(map=GridMsg.of(FLOOR))).map_hash
+    body = {"spec_id": "demo-floor", "map_hash": floor, "geojson": {"type": "FeatureCollection", "features": []}}
+    assert terminal.http.post("/specs", json=body, headers=auth("fleet-manager")).status_code == 201
+    drives = []
+    for i, text in enumerate(demonstration_csvs()):
+        drives.append(tmp_path / f"drive-{i}.csv")
+        drives[-1].write_text(text)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,x,y,heading,speed\n0,1,2,x,1\n")
+    assert page_for("operator", "/ui/styles").locator("#demo-form").count() == 0  # style.write only
+
+    page = page_for("fleet-manager", "/ui/styles")
+    page.wait_for_selector("#demo-form")  # there was no way to learn one in the page, before
+    page.fill("#demo-type", "picker")
+    page.select_option("#demo-spec", label="demo-floor")
+    page.set_input_files("#demo-files", [str(bad)])
+    page.click("#demo-go")
+    page.wait_for_selector("#demo-error:not([hidden])")
+    assert "bad.csv:line 2" in page.text_content("#demo-error") and page.is_hidden("#error")
+    assert all(s["robot_type"] != "picker" for s in terminal.http.get("/robot-types", headers=auth("viewer")).json())
+
+    page.set_input_files("#demo-files", [str(p) for p in drives])
+    page.fill("#demo-k", "8")
+    page.click("#demo-form summary")
+    page.fill("#demo-neighbourhood", json.dumps(SMALL.to_dict()))
+    page.fill("#demo-family", json.dumps(FAMILY.to_dict()))
+    page.fill("#demo-samples", "8")
+    accessible(page, "learning a style")
+    page.click("#demo-go")
+    page.wait_for_selector("#styles tr[data-type='picker']", timeout=120_000)
+    [learned] = [
+        s for s in terminal.http.get("/robot-types", headers=auth("viewer")).json() if s["robot_type"] == "picker"
+    ]
+    assert (learned["k"], learned["demonstrations"], learned["author"]) == (8, 2, "dev-fleet-manager via gateway")
+    cells = page.locator("#styles tr[data-type='picker'] td").all_inner_texts()
+    assert cells[1] == "v1" and cells[-1] == "2" and cells[6] == f"{learned['t_error']:.3f}"
+    assert "Learned picker v1 from 2 demonstrations" in page.text_content("#notice")

@@ -2,7 +2,8 @@
 // comparison of the same task planned on the type's full and learned control sets.
 
 import { describe } from "./api.js";
-import { h, fill } from "./dom.js";
+import { demoForm } from "./demos.js";
+import { fill, h, keepFocus } from "./dom.js";
 import { pointTool } from "./tools.js";
 
 const FULL = "#6a1b9a";
@@ -25,6 +26,7 @@ export class StylesView {
   async show() {
     [this.styles, this.specs] = await Promise.all([this.app.api.get("/robot-types"), this.app.api.get("/specs")]);
     this.result = null;
+    this.demoForm = null; // drawn anew, with the specifications of now
     const c = (this.choice ??= { spec: null, type: null, from: null, to: null });
     if (!this.specs.some((s) => s.spec_id === c.spec)) this.choice = { spec: this.specs[0]?.spec_id ?? null, type: c.type, from: null, to: null };
     await this.showSpec();
@@ -82,7 +84,7 @@ export class StylesView {
 
   table() {
     if (!this.styles.length)
-      return h("p", {}, "No robot type has a driving style yet. A fleet manager stores one with PUT /robot-types/<type>/style or learns one from demonstrations.");
+      return h("p", { id: "no-styles" }, this.app.may("style.write") ? "No robot type has a driving style yet: learn one from demonstrations below." : "No robot type has a driving style yet. A fleet manager learns one from demonstrated drives.");
     const head = ["robot type", "version", "style", "w_hat (time, lon, lat)", "k", "connections", "t-error", "drives"];
     const table = h(
       "table",
@@ -214,6 +216,8 @@ export class StylesView {
         label: s.control_set,
       }));
     m.redraw();
-    fill(this.panel, h("h2", {}, "Driving styles"), this.table(), this.form(), this.outcome());
+    const focused = document.activeElement;
+    fill(this.panel, h("h2", {}, "Driving styles"), this.table(), this.form(), this.outcome(), demoForm(this));
+    keepFocus(this.panel, focused);
   }
 }

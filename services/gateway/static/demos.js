@@ -1,0 +1,86 @@
+// Learning a driving style from demonstrations (fleet managers): CSV drives (t,x,y,heading,speed)
+// on a stored map, sent to POST /robot-types/{type}/style/demonstrations; a planner worker learns
+// the style and the view lists its new version. A CSV's error is shown next to the files.
+
+import { describe } from "./api.js";
+import { h } from "./dom.js";
+
+const ID = /^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$/;
+
+function field(id, label, input, hint = null) {
+  return h("div", { class: "field" }, h("label", { for: id }, label), input, hint ? h("p", { class: "hint", id: `${id}-hint` }, hint) : null);
+}
+
+// Made once per visit of the view and kept across its redraws (a comparison), with what was typed.
+export function demoForm(view) {
+  if (!view.app.may("style.write") || !view.specs.length) return null;
+  view.demoForm ??= makeForm(view);
+  return view.demoForm;
+}
+
+function makeForm(view) {
+  const error = h("p", { class: "rule-error", id: "demo-error", role: "alert", hidden: true });
+  const form = h(
+    "form",
+    { id: "demo-form", class: "form", "aria-labelledby": "demo-title", onsubmit: (e) => (e.preventDefault(), learn(view, form, error)) },
+    h("h3", { id: "demo-title" }, "Learn a style from demonstrations"),
+    field("demo-type", "Robot type", h("input", { id: "demo-type", required: true, placeholder: "e.g. tugger" })),
+    field(
+      "demo-spec",
+      "Driven on the map of",
+      h("select", { id: "demo-spec" }, view.specs.map((s) => h("option", { value: s.map_hash }, s.spec_id))),
+    ),
+    field(
+      "demo-files",
+      "Drives (CSV)",
+      h("input", { id: "demo-files", type: "file", multiple: true, required: true, accept: ".csv,text/csv", "aria-describedby": "demo-files-hint demo-error" }),
+      "One file per drive, columns t,x,y,heading,speed (s, m, m, rad, m/s).",
+    ),
+    error,
+    field("demo-k", "Connections per start (k)", h("input", { id: "demo-k", type: "number", min: 1, value: 50 })),
+    h(
+      "details",
+      {},
+      h("summary", {}, "Neighbourhood and trajectory family (JSON, optional)"),
+      field("demo-neighbourhood", "Neighbourhood", h("input", { id: "demo-neighbourhood", placeholder: "the 1 m default" })),
+      field("demo-family", "Family", h("input", { id: "demo-family", placeholder: "the default" })),
+      field("demo-samples", "Prior samples (N)", h("input", { id: "demo-samples", type: "number", min: 1, value: 10 })),
+    ),
+    h("progress", { id: "demo-progress", max: 1, value: 0, hidden: true, "aria-label": "upload progress" }),
+    h("button", { id: "demo-go", type: "submit", class: "primary" }, "Learn the style"),
+  );
+  return form;
+}
+
+async function learn(view, form, error) {
+  const $ = (id) => form.querySelector(`#${id}`);
+  const type = $("demo-type").value.trim();
+  const say = (text) => ((error.textContent = text), (error.hidden = !text));
+  if (!ID.test(type)) return say("Robot type: letters, digits, '.', '_' or '-' (up to 64), starting with a letter or digit.");
+  const fd = new FormData();
+  for (const f of $("demo-files").files) fd.append("demonstrations", f, f.name);
+  fd.append("map_hash", $("demo-spec").value);
+  fd.append("k", $("demo-k").value || "50");
+  fd.append("samples", $("demo-samples").value || "10");
+  for (const k of ["neighbourhood", "family"]) if ($(`demo-${k}`).value.trim()) fd.append(k, $(`demo-${k}`).value.trim());
+  const go = $("demo-go");
+  const bar = $("demo-progress");
+  go.disabled = true;
+  say("");
+  view.app.notice("Learning the style: a planner worker estimates the weights and picks the control set (a minute or more with the default neighbourhood)…");
+  try {
+    bar.hidden = false;
+    const v = await view.app.api.upload(`/robot-types/${encodeURIComponent(type)}/style/demonstrations`, fd, (x) => (bar.value = x));
+    await view.show();
+    view.app.notice(`Learned ${v.robot_type} v${v.version} from ${v.demonstrations} demonstrations: ${v.connections} connections, t-error ${Number(v.t_error).toFixed(3)}.`);
+  } catch (err) {
+    view.app.notice("");
+    // a CSV's own error names the file ("drive.csv:line 2"); every other one goes to the banner
+    const files = [...$("demo-files").files].map((f) => f.name);
+    if (err.status === 422 && files.some((n) => String(err.field || "").startsWith(n) || String(err.message).includes(n))) say(describe(err));
+    else view.app.showError(describe(err));
+  } finally {
+    go.disabled = false;
+    bar.hidden = true;
+  }
+}
