@@ -117,6 +117,7 @@ def test_a_dragged_correction_is_previewed_sent_and_its_proposed_rule_accepted(
     ghosts = manager.evaluate("window.prefleet.map.layers.ghosts.map(g => g.ring)")
     assert ghosts == [proposal["rule"]["geometry"]["coordinates"][0]]
     assert page.locator(".proposal-accept").count() == 0  # an operator sees it but does not decide
+    assert "Keys:" not in manager.text_content("#panel")  # a manager does not answer: no answer keys offered
     accessible(manager, "a proposed rule")
     shot(manager, "proposed-rule.png")
 
@@ -172,8 +173,7 @@ def test_a_clicked_correction_and_a_proposed_rule_edited_before_it_is_accepted(
     fewer = {**v2["geojson"], "features": v2["geojson"]["features"][:-1]}
     body = {"base_version": 2, "geojson": fewer, "message": "the packing area moved"}
     ok(c.post("/specs/edited/versions", json=body, headers=auth("fleet-manager")), 201)
-    page.reload()
-    page.wait_for_selector("#modify-go")
+    page.wait_for_selector("#modify-go")  # announced by push (it took a reload, before)
     page.click("#modify-go")
     page.wait_for_function("window.prefleet.views.sessions.status.spec_version === 3", timeout=120_000)
     s = ok(c.get(f"/sessions/{sid}", headers=op))
@@ -229,3 +229,62 @@ def test_a_corrections_session_from_the_menu_shows_one_path_fine_or_corrected_by
         page.wait_for_selector("#fine")
         page.locator("body").press("f")
         page.wait_for_function("window.prefleet.views.sessions.status.iteration === 2", timeout=120_000)
+
+
+def test_a_proposal_being_edited_and_a_correction_being_drawn_when_someone_else_answers(
+    terminal: Terminal, page_for: Pages
+) -> None:
+    c, op = terminal.http, auth("operator")
+    a = avoided_area(terminal, "meanwhile")
+    sid = a["sid"]
+    corrected = {"iteration": a["q"]["iteration"], "correction": {"via": [list(a["target"])]}}
+    s = ok(c.post(f"/sessions/{sid}/answers", json=corrected, headers=op))
+    [proposal] = s["proposals"]
+    n = proposal["proposal_id"]
+    manager = page_for("fleet-manager", path=f"/ui/sessions/{sid}")
+    manager.click(".proposal-edit-open")
+    manager.select_option(f"#proposal-{n}-kind", "speed_limit_zone")
+    manager.fill(f"#proposal-{n}-name", "Packing area")  # typing, the focus in the field
+    page = page_for("operator", path=f"/ui/sessions/{sid}")
+    page.click("#correct")
+    page.mouse.click(*screen(page, *a["grab"]))  # one via-point, not sent
+    page.wait_for_selector("#fix-count")
+    page.wait_for_function("document.querySelector('#fix-count').textContent === '1 via-point'")
+
+    it = s["pending"]["iteration"]
+    ok(c.post(f"/sessions/{sid}/answers", json={"iteration": it, "choice": "a"}, headers=auth("admin")))
+    shown = f"document.querySelector('#query-task')?.textContent.startsWith('Query {it + 1}:')"
+    manager.wait_for_function(shown, timeout=60_000)
+    # the push redrew the panel: the edit is as the manager left it (reset to the proposal, before)
+    assert manager.input_value(f"#proposal-{n}-name") == "Packing area"
+    assert manager.input_value(f"#proposal-{n}-kind") == "speed_limit_zone"
+    assert manager.evaluate("document.activeElement.id") == f"proposal-{n}-name"
+    # the operator is told the correction was not sent (it vanished without a word, before)
+    page.wait_for_function(shown, timeout=60_000)
+    assert page.locator("#correcting").count() == 0
+    assert f"Query {it} was answered meanwhile: your correction (1 via-point) was not sent" in page.text_content(
+        "#notice"
+    )
+    # leaving a correction not sent, or an edit not saved, asks first (both were dropped without a word, before)
+    page.click("#correct")
+    page.mouse.click(*screen(page, *a["grab"]))
+    page.wait_for_function("document.querySelector('#fix-count')?.textContent === '1 via-point'")
+    page.click("nav [data-view=robots]")
+    page.wait_for_selector("#confirm-discard")
+    assert f"correction of query {it + 1} (1 via-point) is not sent" in page.text_content("#confirm-discard")
+    page.click("#confirm-discard-cancel")
+    assert page.url.endswith(f"/ui/sessions/{sid}")
+    assert len(page.evaluate("window.prefleet.views.sessions.fix.via")) == 1
+    page.click("nav [data-view=robots]")
+    page.click("#confirm-discard-ok")
+    page.wait_for_selector("#robots, #panel h2:text('Robots')")
+    assert page.url.endswith("/ui/robots")
+    manager.click("a.back")  # to all sessions
+    manager.wait_for_selector("#confirm-discard")
+    assert f"edit of proposed rule {n} is not saved" in manager.text_content("#confirm-discard")
+    manager.click("#confirm-discard-cancel")
+
+    manager.click(".proposal-save")
+    manager.wait_for_function("window.prefleet.views.sessions.status.spec_version === 2", timeout=120_000)
+    rule = ok(c.get("/specs/meanwhile/versions/2", headers=op))["geojson"]["features"][-1]
+    assert rule["properties"]["name"] == "Packing area" and rule["properties"]["kind"] == "speed_limit_zone"

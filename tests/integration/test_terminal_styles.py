@@ -2,14 +2,28 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
+from shared.contracts import ops
+from shared.contracts import store as st
+from shared.contracts.common import GridMsg
 from tests.integration.conftest import open_fleet, store_site
-from tests.integration.terminal_support import Pages, Terminal, accessible, auth, needs_browser, shot
-from tests.style_example import small_style
+from tests.integration.terminal_support import (
+    Pages,
+    Terminal,
+    accessible,
+    auth,
+    needs_browser,
+    overflowing,
+    screen,
+    shot,
+)
+from tests.shared.control_sets.conftest import FAMILY, SMALL
+from tests.style_example import FLOOR, demonstration_csvs, small_style
 
 playwright_api = pytest.importorskip("playwright.sync_api")
 pytestmark = needs_browser
@@ -48,3 +62,84 @@ def test_the_styles_view_lists_a_robot_type_and_compares_its_control_sets(termin
     assert page.evaluate("window.prefleet.map.layers.paths.map(p => p.label)") == ["full", "learned"]
     accessible(page, "styles")
     shot(page, "styles-compare.png")
+
+
+def test_the_comparison_plans_on_the_chosen_specifications_map_with_ends_picked_on_it(
+    terminal: Terminal, page_for: Pages
+) -> None:
+    style = small_style().to_dict()
+    r = terminal.http.put("/robot-types/tugger/style", json={"style": style}, headers=auth("fleet-manager"))
+    assert r.status_code == 200, r.text
+    floor = terminal.fleet.call()(ops.MAP_PUT, st.MapPut(map=GridMsg.of(FLOOR))).map_hash  # no points of interest
+    empty = {"type": "FeatureCollection", "features": []}
+    body = {"spec_id": "yard", "map_hash": floor, "geojson": empty}
+    assert terminal.http.post("/specs", json=body, headers=auth("fleet-manager")).status_code == 201
+
+    page = page_for("operator", "/ui/styles")
+    page.wait_for_selector("#compare")
+    page.select_option("#cmp-spec", "wh")
+    page.select_option("#cmp-spec", "yard")
+    # the chosen specification's map (the first one's stayed, with its points of interest, before)
+    page.wait_for_function(f"window.prefleet.map.grid.cols === {FLOOR.cols}")
+    assert page.eval_on_selector_all("#cmp-from option", "os => os.map(o => o.textContent)") == [
+        "– pick it on the map –"
+    ]
+    assert page.is_disabled("#cmp-go")
+    page.click("#cmp-from-pick")
+    page.mouse.click(*screen(page, 0.5, 0.5))
+    page.click("#cmp-to-pick")
+    page.mouse.click(*screen(page, 6.5, 7.5))
+    page.click("#cmp-go")
+    page.wait_for_selector("#compare-result")
+    assert page.locator("#error:not([hidden])").count() == 0
+    shown = page.locator("#compare-result tr[data-set] td.duration").all_inner_texts()
+    task = {"start": {"x": 0.5, "y": 0.5}, "goal": {"x": 6.5, "y": 7.5}}
+    want = {"spec_id": "yard", "robot_type": "tugger", "tasks": [task]}
+    api = terminal.http.post("/plan/compare", json=want, headers=auth("operator")).json()
+    assert shown == [f"{s['total_travel_time']:.1f} s" for s in api["sets"]]
+    accessible(page, "styles, ends picked on the map")
+
+    page.set_viewport_size({"width": 390, "height": 844})
+    assert overflowing(page) == [] and page.evaluate("document.documentElement.scrollWidth") <= 390
+
+
+def test_a_fleet_manager_learns_a_style_from_demonstrations_uploaded_through_the_page(
+    terminal: Terminal, page_for: Pages, tmp_path: Path
+) -> None:
+    floor = terminal.fleet.call()(ops.MAP_PUT, st.MapPut(map=GridMsg.of(FLOOR))).map_hash
+    body = {"spec_id": "demo-floor", "map_hash": floor, "geojson": {"type": "FeatureCollection", "features": []}}
+    assert terminal.http.post("/specs", json=body, headers=auth("fleet-manager")).status_code == 201
+    drives = []
+    for i, text in enumerate(demonstration_csvs()):
+        drives.append(tmp_path / f"drive-{i}.csv")
+        drives[-1].write_text(text)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,x,y,heading,speed\n0,1,2,x,1\n")
+    assert page_for("operator", "/ui/styles").locator("#demo-form").count() == 0  # style.write only
+
+    page = page_for("fleet-manager", "/ui/styles")
+    page.wait_for_selector("#demo-form")  # there was no way to learn one in the page, before
+    page.fill("#demo-type", "picker")
+    page.select_option("#demo-spec", label="demo-floor")
+    page.set_input_files("#demo-files", [str(bad)])
+    page.click("#demo-go")
+    page.wait_for_selector("#demo-error:not([hidden])")
+    assert "bad.csv:line 2" in page.text_content("#demo-error") and page.is_hidden("#error")
+    assert all(s["robot_type"] != "picker" for s in terminal.http.get("/robot-types", headers=auth("viewer")).json())
+
+    page.set_input_files("#demo-files", [str(p) for p in drives])
+    page.fill("#demo-k", "8")
+    page.click("#demo-form summary")
+    page.fill("#demo-neighbourhood", json.dumps(SMALL.to_dict()))
+    page.fill("#demo-family", json.dumps(FAMILY.to_dict()))
+    page.fill("#demo-samples", "8")
+    accessible(page, "learning a style")
+    page.click("#demo-go")
+    page.wait_for_selector("#styles tr[data-type='picker']", timeout=120_000)
+    [learned] = [
+        s for s in terminal.http.get("/robot-types", headers=auth("viewer")).json() if s["robot_type"] == "picker"
+    ]
+    assert (learned["k"], learned["demonstrations"], learned["author"]) == (8, 2, "dev-fleet-manager via gateway")
+    cells = page.locator("#styles tr[data-type='picker'] td").all_inner_texts()
+    assert cells[1] == "v1" and cells[-1] == "2" and cells[6] == f"{learned['t_error']:.3f}"
+    assert "Learned picker v1 from 2 demonstrations" in page.text_content("#notice")

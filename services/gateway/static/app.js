@@ -12,6 +12,13 @@ import { StylesView } from "./styles.js";
 
 const $ = (sel) => document.querySelector(sel);
 
+// A field applies what was typed on "change", which fires when it loses focus: reloading, closing
+// or going Back with the keyboard does not move the focus, so before leaving, make it fire.
+function commitTyping() {
+  const el = document.activeElement;
+  if (el?.matches?.("input, select, textarea")) el.blur();
+}
+
 // A URL path -> {view, ...}; unknown paths go to the role's start view.
 export function parseRoute(path) {
   const parts = path.replace(/^\/ui\/?/, "").split("/").filter(Boolean).map(decodeURIComponent);
@@ -49,7 +56,8 @@ class App {
     document.addEventListener("keydown", (e) => this.onKey(e));
     window.addEventListener("popstate", () => this.onPop());
     window.addEventListener("beforeunload", (e) => {
-      if (this.views?.rules.dirty) {
+      commitTyping();
+      if (Object.values(this.views || {}).some((v) => v.unsaved)) {
         e.preventDefault();
         e.returnValue = "";
       }
@@ -61,7 +69,7 @@ class App {
 
   async login(token) {
     if (!token) return this.showError("Enter a token.");
-    const api = new Api(token);
+    const api = new Api(token, () => this.clearError());
     try {
       this.me = await api.get("/whoami");
     } catch (err) {
@@ -106,12 +114,13 @@ class App {
 
   // Leaving unsaved edits asks first; true when it is fine to go on.
   async guard(to) {
-    const rules = this.views?.rules;
-    if (!rules?.dirty) return true;
+    commitTyping();
     const next = parseRoute(to);
-    if (next.view === "rules" && next.spec === rules.spec.spec_id && !next.version && this.current === "rules") return true;
-    if (!(await rules.askDiscard())) return false;
-    rules.discard();
+    for (const v of Object.values(this.views || {})) {
+      if (!v.unsaved || v.keeps?.(next)) continue;
+      if (!(await v.askDiscard())) return false;
+      v.discard();
+    }
     return true;
   }
 
@@ -185,9 +194,11 @@ class App {
     return this.actions?.has(action) ?? false;
   }
 
+  // Show a map; of two asked for in quick succession the later one stays, whichever arrives first.
   async showMap(hash) {
+    this.wantMap = hash;
     if (!this.maps.has(hash)) this.maps.set(hash, await this.api.get(`/maps/${hash}`));
-    this.map.setGrid(this.maps.get(hash));
+    if (this.wantMap === hash) this.map.setGrid(this.maps.get(hash));
   }
 
   onEvent(kind, body) {
@@ -195,8 +206,9 @@ class App {
     if (kind === "session") safe(this.views.sessions.onEvent(body));
     else if (kind === "robot") this.views.robots.onEvent(body);
     else if (kind === "spec" && this.current === "rules") safe(this.views.rules.onSpec?.(body));
+    else if (kind === "spec" && this.current === "sessions") this.views.sessions.onSpec(body);
     else if (kind === "resync" && this.current) {
-      if (this.current === "rules" && this.views.rules.dirty) return; // keep the edits; saving checks the version
+      if (this.current === "rules" && this.views.rules.unsaved) return; // keep the edits; saving checks the version
       safe(this.route(location.pathname));
     }
   }

@@ -4,7 +4,8 @@
 
 import { describe } from "./api.js";
 import { h } from "./dom.js";
-import { startCorrecting } from "./correct.js";
+import { askLeave, startCorrecting, unsentWork } from "./correct.js";
+import { newerVersion } from "./proposals.js";
 import { queryLayers, renderQuery } from "./query.js";
 
 // "7/10 answers"; answers past K confirmed a doubtful last answer
@@ -45,6 +46,17 @@ export class SessionsView {
     return this.sessionId ? `Session ${this.sessionId}` : "Sessions";
   }
 
+  // A correction drawn and not sent, a proposal being edited: leaving asks (app.guard).
+  get unsaved() {
+    return unsentWork(this) !== null;
+  }
+
+  keeps = (next) => next.view === "sessions" && next.session === this.sessionId;
+  askDiscard = () => askLeave(this);
+  discard() {
+    [this.fix, this.queryMode, this.editing, this.editForm] = [null, "compare", null, null];
+  }
+
   async show(route = {}) {
     if (!route.session) {
       this.sessionId = null;
@@ -53,6 +65,9 @@ export class SessionsView {
     if (this.sessionId !== route.session) {
       this.accepted = null;
       this.preview = null;
+      this.editing = this.editForm = null; // another session's proposal edit or correction
+      this.fix = null;
+      this.queryMode = "compare";
     }
     this.sessionId = route.session;
     const given = this.given?.session_id === route.session ? this.given : null;
@@ -273,6 +288,7 @@ export class SessionsView {
       this.given = s; // the reply is the session with its first query
       await this.app.navigate(`/ui/sessions/${s.session_id}`);
     } catch (err) {
+      this.app.notice(""); // it is not starting any more
       this.app.showError(describe(err));
     } finally {
       this.busy = false;
@@ -334,6 +350,10 @@ export class SessionsView {
     if (this.mode === "result" && this.preview) return; // do not pull the preview away from under the manager
     this.app.notice(body.what === "answered" && body.done ? "The last query was answered." : "");
     await this.present(body.view);
+  }
+
+  onSpec(note) {
+    newerVersion(this, note);
   }
 
   async answer(choice) {
