@@ -126,6 +126,14 @@ def test_a_fleet_manager_learns_a_style_from_demonstrations_uploaded_through_the
     page.wait_for_selector("#demo-error:not([hidden])")
     assert "bad.csv:line 2" in page.text_content("#demo-error") and page.is_hidden("#error")
     assert all(s["robot_type"] != "picker" for s in terminal.http.get("/robot-types", headers=auth("viewer")).json())
+    short = tmp_path / "short.csv"  # well-formed, but one pose is no drive: the worker finds it, in the job
+    short.write_text("t,x,y,heading,speed\n0,1,2,0,1\n")
+    page.set_input_files("#demo-files", [str(short)])
+    page.click("#demo-go")
+    page.wait_for_function("document.querySelector('#demo-error').textContent.startsWith('short.csv:')")
+    assert "demonstrations[0].poses" in page.text_content("#demo-error") and page.is_hidden("#error")
+    [failed] = terminal.http.get("/style-jobs", headers=auth("viewer")).json()
+    assert (failed["robot_type"], failed["status"]) == ("picker", "failed")
 
     page.set_input_files("#demo-files", [str(p) for p in drives])
     page.fill("#demo-k", "8")
@@ -143,3 +151,5 @@ def test_a_fleet_manager_learns_a_style_from_demonstrations_uploaded_through_the
     cells = page.locator("#styles tr[data-type='picker'] td").all_inner_texts()
     assert cells[1] == "v1" and cells[-1] == "2" and cells[6] == f"{learned['t_error']:.3f}"
     assert "Learned picker v1 from 2 demonstrations" in page.text_content("#notice")
+    done = terminal.http.get("/style-jobs", headers=auth("viewer")).json()[0]  # learned as a background job
+    assert (done["robot_type"], done["status"], done["version"]) == ("picker", "done", 1)

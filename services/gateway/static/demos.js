@@ -1,8 +1,10 @@
 // Learning a driving style from demonstrations (fleet managers): CSV drives (t,x,y,heading,speed)
-// on a stored map, sent to POST /robot-types/{type}/style/demonstrations; a planner worker learns
-// the style and the view lists its new version. A CSV's error is shown next to the files.
+// on a stored map, sent to POST /robot-types/{type}/style/demonstrations as a background job
+// (checked at once; then GET /style-jobs/{id} until it ends); a planner worker learns the style and
+// the view lists its new version. A CSV's error, found at once or by the worker, is shown next to
+// the files.
 
-import { describe } from "./api.js";
+import { ApiError, describe } from "./api.js";
 import { h } from "./dom.js";
 
 const ID = /^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$/;
@@ -70,14 +72,25 @@ async function learn(view, form, error) {
   view.app.notice("Learning the style: a planner worker estimates the weights and picks the control set (a minute or more with the default neighbourhood)…");
   try {
     bar.hidden = false;
-    const v = await view.app.api.upload(`/robot-types/${encodeURIComponent(type)}/style/demonstrations`, fd, (x) => (bar.value = x));
+    const path = `/robot-types/${encodeURIComponent(type)}/style/demonstrations?background=true`;
+    let job = await view.app.api.upload(path, fd, (x) => (bar.value = x));
+    bar.hidden = true;
+    // checked and queued: the job is asked until it ends (each ask waits up to 30 s on the server)
+    while (job.status === "queued" || job.status === "running") {
+      view.app.notice(`Learning the style of ${type} (job ${job.job_id}, ${job.status}): a planner worker estimates the weights and picks the control set…`);
+      job = await view.app.api.get(`/style-jobs/${job.job_id}?wait_s=30`);
+    }
+    if (job.status === "failed") throw new ApiError(422, job.error.code, job.error.message, job.error.field);
+    const v = await view.app.api.get(`/robot-types/${encodeURIComponent(type)}/style?version=${job.version}`);
     await view.show();
     view.app.notice(`Learned ${v.robot_type} v${v.version} from ${v.demonstrations} demonstrations: ${v.connections} connections, t-error ${Number(v.t_error).toFixed(3)}.`);
   } catch (err) {
     view.app.notice("");
     // a CSV's own error names the file ("drive.csv:line 2"); every other one goes to the banner
     const files = [...$("demo-files").files].map((f) => f.name);
-    if (err.status === 422 && files.some((n) => String(err.field || "").startsWith(n) || String(err.message).includes(n))) say(describe(err));
+    const drive = /^demonstrations\[(\d+)\]/.exec(String(err.field || "")); // found by the worker: drive i
+    if (err.status === 422 && drive && files[Number(drive[1])]) say(`${files[Number(drive[1])]}: ${describe(err)}`);
+    else if (err.status === 422 && files.some((n) => String(err.field || "").startsWith(n) || String(err.message).includes(n))) say(describe(err));
     else view.app.showError(describe(err));
   } finally {
     go.disabled = false;
