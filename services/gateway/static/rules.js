@@ -3,11 +3,11 @@
 // read-only until "Edit from this version". Versions, revert and the diff are in history.js.
 
 import { describe } from "./api.js";
-import { confirmDialog, fmt, h, kindWords } from "./dom.js";
+import { confirmDialog, h, kindWords } from "./dom.js";
 import { RuleDocument, verticesOf } from "./editor.js";
 import { historySection } from "./history.js";
-import { RULE_COLOURS } from "./mapview.js";
-import { confirmDelete, KINDS, poiDetails, ruleDetails } from "./props.js";
+import { editToolbar, poiList, ruleList, saveBar, versionBanner } from "./rulepanel.js";
+import { confirmDelete, ruleDetails } from "./props.js";
 import { editTool } from "./tools.js";
 
 export { h };
@@ -274,143 +274,14 @@ export class RulesView {
   update({ props = true } = {}) {
     if (!this.parts || !this.doc) return;
     const p = this.parts;
-    p.banner.replaceChildren(...this.banner());
-    p.tools.replaceChildren(...this.toolbar());
-    p.rules.replaceChildren(...this.ruleList());
+    p.banner.replaceChildren(...versionBanner(this));
+    p.tools.replaceChildren(...editToolbar(this));
+    p.rules.replaceChildren(...ruleList(this));
     if (props) p.props.replaceChildren(...(this.doc.selected !== null && this.doc.features[this.doc.selected] ? [ruleDetails(this, this.doc.selected)] : []));
-    if (props) p.pois.replaceChildren(...this.poiList().filter(Boolean));
-    p.save.replaceChildren(...this.saveBar());
+    if (props) p.pois.replaceChildren(...poiList(this).filter(Boolean));
+    p.save.replaceChildren(...saveBar(this));
     p.history.replaceChildren(...historySection(this));
     this.layers();
-  }
-
-  banner() {
-    const s = this.spec;
-    const lat = s.lattice;
-    const graph =
-      lat.kind === "roadmap"
-        ? `roadmap, ${lat.step_m} m step, ${lat.connectivity} neighbours`
-        : `lattice, ${lat.step_m} m step, ${lat.headings} headings, speeds ${lat.speeds_mps.join("/")} m/s`;
-    const out = [];
-    if (this.readOnly)
-      out.push(
-        h(
-          "div",
-          { class: "banner", id: "readonly-banner", role: "status" },
-          h("b", {}, `Version ${s.version} of ${this.latest} — read-only. `),
-          "You are looking at an older version.",
-          h(
-            "div",
-            { class: "toolbar" },
-            this.mayWrite ? h("button", { id: "edit-from", type: "button", class: "primary", onclick: () => this.editFromHere() }, `Edit from version ${s.version}`) : null,
-            h("button", { id: "to-latest", type: "button", onclick: () => this.app.navigate(`/ui/specs/${s.spec_id}`) }, `Go to the latest (v${this.latest})`),
-          ),
-        ),
-      );
-    if (this.editFrom) out.push(h("p", { class: "banner", role: "status" }, `Editing the rules of version ${this.editFrom} on top of version ${s.version}.`));
-    out.push(
-      h("p", { class: "muted" }, `Version ${s.version} by ${s.author}: ${s.message}`),
-      h("p", { class: "muted", id: "lattice" }, `Planned on a ${graph}, robot radius ${lat.footprint_radius_m} m; violations measured in ${lat.features}.`),
-    );
-    return out;
-  }
-
-  toolbar() {
-    if (!this.canEdit && !(this.canEditPois && !this.readOnly)) return [];
-    const d = this.doc;
-    const drawing = this.mode === "draw";
-    const out = [];
-    if (this.canEdit)
-      out.push(
-        h(
-          "div",
-          { class: "toolbar", id: "editor" },
-          h("label", { for: "new-kind" }, "New rule"),
-          h("select", { id: "new-kind", onchange: (e) => (this.newKind = e.target.value) }, KINDS.map((k) => h("option", { value: k, selected: k === this.newKind }, kindWords(k)))),
-          drawing
-            ? [
-                h("button", { id: "finish-draw", type: "button", class: "primary", disabled: (this.draft?.points.length || 0) < 3, onclick: () => this.finishDraft() }, "Finish shape (F)"),
-                h("button", { id: "cancel-draw", type: "button", onclick: () => this.cancelMode() }, "Cancel drawing (Esc)"),
-              ]
-            : h("button", { id: "draw-rule", type: "button", onclick: () => this.startDraw() }, "Draw rule"),
-        ),
-      );
-    out.push(
-      h(
-        "div",
-        { class: "toolbar" },
-        this.canEditPois ? h("button", { id: "add-poi", type: "button", onclick: () => this.startPoi() }, "Add point of interest") : null,
-        h("button", { id: "undo", type: "button", disabled: !d.undoLabel, "aria-label": d.undoLabel ? `Undo ${d.undoLabel}` : "Undo (nothing to undo)", title: "Ctrl+Z", onclick: () => this.undo() }, "Undo"),
-        h("button", { id: "redo", type: "button", disabled: !d.redoLabel, "aria-label": d.redoLabel ? `Redo ${d.redoLabel}` : "Redo (nothing to redo)", title: "Ctrl+Shift+Z", onclick: () => this.redo() }, "Redo"),
-        h("label", { for: "snap" }, "Snap"),
-        h(
-          "select",
-          { id: "snap", onchange: (e) => ((this.snapStep = Number(e.target.value)), (this.app.map.keyStep = this.snapStep || 0.1)) },
-          [0, 0.1, 0.25, 0.5, 1].map((v) => h("option", { value: v, selected: v === this.snapStep }, v ? `${v} m grid` : "off")),
-        ),
-      ),
-      h(
-        "p",
-        { class: "hint", id: "edit-hint" },
-        drawing
-          ? "Click the corners (or arrows + Enter on the focused map); double-click, F or the first corner closes; Esc cancels."
-          : this.mode === "poi"
-            ? "Click where the point goes (or arrows + Enter)."
-            : "Click a rule to select it, then drag it, its corners (squares) or an edge's circle (adds a corner). Double-click a corner to remove it. Keys on the map: arrows, Enter, Shift+arrows move, [ ] corners, I add, Delete.",
-      ),
-    );
-    return out;
-  }
-
-  ruleList() {
-    const d = this.doc;
-    const rows = d.features.map((f, i) =>
-      h(
-        "li",
-        { class: i === d.selected ? "rule selected" : "rule", "data-rule": f.id },
-        h(
-          "button",
-          { type: "button", class: "rule-pick", "aria-pressed": i === d.selected ? "true" : "false", onclick: () => (d.select(i), this.changed()) },
-          h("span", { class: "swatch", "aria-hidden": "true", style: `background: rgb(${RULE_COLOURS[f.properties.kind] || [90, 90, 90]})` }),
-          `${f.id}`,
-          h("span", { class: "muted" }, ` ${kindWords(f.properties.kind)} ${f.properties.name || ""}`),
-        ),
-        this.errors.has(i) ? h("div", { class: "rule-error", role: "alert" }, this.errors.get(i)) : null,
-      ),
-    );
-    return [h("h3", {}, `Rules (${d.features.length})`), h("ul", { class: "rules", id: "rule-list" }, rows)];
-  }
-
-  poiList() {
-    const d = this.doc;
-    const items = d.pois.map((p) =>
-      h(
-        "li",
-        { "data-poi": p.name, class: p.name === d.poi ? "selected" : "" },
-        h("button", { type: "button", class: "link", "aria-pressed": p.name === d.poi ? "true" : "false", onclick: () => ((d.poi = p.name), d.select(null), this.changed()) }, p.name),
-        ` (${fmt(p.x)}, ${fmt(p.y)})`, // an imported point's 15 decimals say nothing more
-      ),
-    );
-    return [
-      h("h3", {}, `Points of interest (${d.pois.length})`),
-      d.pois.length ? h("ul", { class: "pois", id: "poi-list" }, items) : h("p", { class: "hint" }, "None yet: tasks can still be picked on the map."),
-      d.poi ? poiDetails(this, d.poi) : null,
-    ];
-  }
-
-  saveBar() {
-    if (!this.canEdit && !(this.canEditPois && !this.readOnly)) return [];
-    const d = this.doc;
-    return [
-      h(
-        "div",
-        { class: "toolbar" },
-        h("label", { for: "save-message", class: "sr-only" }, "Version message"),
-        h("input", { id: "save-message", placeholder: "What changed (version message)" }),
-        h("button", { id: "save-spec", type: "button", class: "primary", disabled: !this.dirty, onclick: () => this.save() }, d.rulesChanged ? "Save as new version" : "Save"),
-      ),
-      h("p", { class: "hint", id: "unsaved", "aria-live": "polite" }, this.dirty ? this.unsavedText() : "No unsaved edits."),
-    ];
   }
 
   key(e) {
