@@ -21,6 +21,7 @@ import zenoh
 
 from services.bus.config import BusConfig, Credentials
 from shared import keys
+from shared.errors import InvalidInput
 from shared.limits import Limits, limits_from
 
 log = logging.getLogger("prefleet")
@@ -104,8 +105,20 @@ def setup_logging(level: str) -> None:
 
 @contextmanager
 def service_session(cfg: BusConfig) -> Iterator[zenoh.Session]:
-    """The process's one Zenoh session."""
-    with zenoh.open(cfg.zenoh_config()) as session:
+    """The process's one Zenoh session; a router it cannot reach is an :class:`InvalidInput` naming
+    ``--connect`` (or ``--listen``, an endpoint it cannot listen on), not a Zenoh traceback."""
+    try:
+        session = zenoh.open(cfg.zenoh_config())
+    except zenoh.ZError as exc:
+        if cfg.listen and "connect" not in str(exc).lower():
+            raise InvalidInput("--listen", "an endpoint this process can listen on", ", ".join(cfg.listen)) from None
+        expected = "a Zenoh router that is up and accepts this process"
+        if cfg.credentials is None:
+            expected += " (a fleet's router takes TLS only: add --credentials, e.g. .prefleet/secrets/admin.json)"
+        else:
+            expected += " with these --credentials (a CA and password of its own secrets folder)"
+        raise InvalidInput("--connect", expected, ", ".join(cfg.connect)) from None
+    with session:
         yield session
 
 

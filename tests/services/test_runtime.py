@@ -1,13 +1,17 @@
-"""Stopping a service process: SIGTERM starts a bounded stop."""
+"""A service process: SIGTERM starts a bounded stop; a router it cannot reach is one line naming --connect."""
 
 from __future__ import annotations
 
 import signal
+import socket
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import pytest
+
+from services.bus.security import ensure
 
 CHILD = textwrap.dedent(
     """
@@ -58,3 +62,25 @@ def test_a_stop_that_keeps_the_interpreter_lock_still_ends_and_says_where() -> N
     assert done.returncode == 1  # faulthandler's watchdog: the grace timer could not run
     assert "still stopping" not in done.stderr
     assert "most recent call first" in done.stderr and "<string>" in done.stderr  # where it was stuck
+
+
+def _closed_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.mark.parametrize("credentials", [False, True])
+def test_a_command_that_finds_no_router_says_so_in_one_line(tmp_path: Path, credentials: bool) -> None:
+    depot = Path(__file__).parents[2] / "shared" / "sites" / "data" / "depot" / "depot.yaml"
+    argv = [sys.executable, "-m", "services.cli", "import", "map", "--map", str(depot)]
+    if credentials:  # a fleet's own bus user: the default endpoint becomes tls/127.0.0.1:7447
+        ensure(tmp_path / "secrets", users=["admin"], router_hosts=["127.0.0.1"])
+        argv += ["--credentials", str(tmp_path / "secrets" / "admin.json")]
+    endpoint = f"{'tls' if credentials else 'tcp'}/127.0.0.1:{_closed_port()}"
+    done = subprocess.run([*argv, "--connect", endpoint], check=False, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2
+    assert "Traceback" not in done.stderr
+    error = [line for line in done.stderr.splitlines() if line.startswith("prefleet: error:")]
+    assert len(error) == 1 and "--connect" in error[0] and endpoint in error[0]
+    assert "--credentials" in error[0]  # the hint for a fleet's TLS router
