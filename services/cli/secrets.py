@@ -106,6 +106,7 @@ def run(args: argparse.Namespace) -> int:
         acl.access_control(args.site, groups)  # refuses bad names before anything is written
         store, written = security.ensure(directory, users=[*acl.SERVICE_USERS, *groups], router_hosts=args.router_host)
         security.write_manifest(store, site=args.site, robot_groups=groups, hosts=args.router_host)
+        written.append("bus.json")
     else:
         store = security.Secrets(directory)
         manifest = store.manifest()
@@ -121,6 +122,7 @@ def run(args: argparse.Namespace) -> int:
             new_ca=args.ca,
         )
     router_file = write_router_json5(store, args.listen or ["tls/0.0.0.0:7447"])
+    written.append(router_file.name)
     print(f"{directory}: {len(written)} file(s) written" + (f" ({', '.join(written)})" if written else ""))
     print(f"  router host   ca.pem router.pem router.key router.json passwords bus.json ({router_file.name})")
     for user in [u for u in (*acl.SERVICE_USERS, *groups) if u != security.ROUTER_USER]:
