@@ -15,6 +15,7 @@ The last line is the ratio of the thesis' 9 s per QP to ours. Run: ``./dev bench
 
 from __future__ import annotations
 
+import argparse
 import time
 
 import numpy as np
@@ -31,6 +32,9 @@ LATTICE = LatticeConfig(step_m=0.87, speeds_mps=(0.0, 0.5, 1.0), max_turn_speed_
 
 
 def main() -> None:
+    argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    ).parse_args()  # --help; no options
     site = depot_site(n_tasks=8)
     graph = build_lattice(site.grid, LATTICE)
     features = correction_features(graph, 0.35)

@@ -15,6 +15,7 @@ Run: ``./dev bench learner``.
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
@@ -60,6 +61,9 @@ def describe(name: str, times: list[float]) -> float:
 
 
 def main() -> None:
+    argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    ).parse_args()  # --help; no options
     site = generate_warehouse(WarehouseConfig(seed=7, n_tasks=10))
     tasks = list(site.tasks)
     spec20 = twenty_constraints(site.spec)

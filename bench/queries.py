@@ -13,6 +13,7 @@ Run: ``./dev bench queries``.
 
 from __future__ import annotations
 
+import argparse
 import time
 from collections.abc import Callable
 
@@ -73,6 +74,9 @@ def update_fn(learner: Learner, pool: Pool) -> Callable[[], object]:
 
 
 def main() -> None:
+    argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    ).parse_args()  # --help; no options
     results: dict[tuple[int, str], tuple[float, float]] = {}
     for n, d in ((312, 4), (1000, 19)):
         pool = front(n, d, seed=n)
