@@ -105,10 +105,16 @@ def setup_logging(level: str) -> None:
 
 @contextmanager
 def service_session(cfg: BusConfig) -> Iterator[zenoh.Session]:
-    """The process's one Zenoh session; a router it cannot reach is an :class:`InvalidInput` naming
-    ``--connect`` (or ``--listen``, an endpoint it cannot listen on), not a Zenoh traceback."""
+    """The process's one Zenoh session (:func:`open_session`), closed at the end."""
+    with open_session(cfg) as session:
+        yield session
+
+
+def open_session(cfg: BusConfig) -> zenoh.Session:
+    """A Zenoh session; a router it cannot reach is an :class:`InvalidInput` naming ``--connect``
+    (or ``--listen``, an endpoint it cannot listen on), not a Zenoh traceback."""
     try:
-        session = zenoh.open(cfg.zenoh_config())
+        return zenoh.open(cfg.zenoh_config())
     except zenoh.ZError as exc:
         if cfg.listen and "connect" not in str(exc).lower():
             raise InvalidInput("--listen", "an endpoint this process can listen on", ", ".join(cfg.listen)) from None
@@ -118,8 +124,6 @@ def service_session(cfg: BusConfig) -> Iterator[zenoh.Session]:
         else:
             expected += " with these --credentials (a CA and password of its own secrets folder)"
         raise InvalidInput("--connect", expected, ", ".join(cfg.connect)) from None
-    with session:
-        yield session
 
 
 @contextmanager

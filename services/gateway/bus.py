@@ -11,6 +11,7 @@ from services.bus.config import BusConfig
 from services.bus.rpc import LEARNER_TIMEOUT_S, BusClient
 from services.gateway.events import EventHub
 from services.planner.dispatcher import PoolPlanner, WorkerPool
+from services.runtime import open_session
 from shared import keys
 from shared.contracts import ops
 from shared.contracts import planner as pl
@@ -26,7 +27,7 @@ NOTICES: dict[str, type[Contract]] = {"session": SessionNotice, "robot": RobotNo
 class GatewayBus:
     def __init__(self, cfg: BusConfig) -> None:
         self.cfg = cfg
-        self.session = zenoh.open(cfg.zenoh_config())
+        self.session = open_session(cfg)  # no router: one error naming --connect
         self.call = BusClient(self.session, cfg.site, cfg.timeout_s, user=cfg.user)
         self.pool = WorkerPool(self.session, cfg.site)  # each chunk within dispatcher.CHUNK_TIMEOUT_S
         self.hub = EventHub()

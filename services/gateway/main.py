@@ -30,7 +30,8 @@ def run(args: argparse.Namespace) -> int:
     limits = limits_of(args)
     if config.mode == "development":
         log.warning("gateway in development mode: development tokens are accepted")
-    app = create_app(config, lambda: GatewayBus(cfg), limits)
+    bus = GatewayBus(cfg)  # before the server: a router it cannot reach ends the command with one line
+    app = create_app(config, lambda: bus, limits)
     uvicorn.run(
         app,
         host=args.host,

@@ -84,3 +84,13 @@ def test_a_command_that_finds_no_router_says_so_in_one_line(tmp_path: Path, cred
     error = [line for line in done.stderr.splitlines() if line.startswith("prefleet: error:")]
     assert len(error) == 1 and "--connect" in error[0] and endpoint in error[0]
     assert "--credentials" in error[0]  # the hint for a fleet's TLS router
+
+
+def test_the_gateway_that_finds_no_router_says_so_before_it_serves() -> None:
+    endpoint = f"tcp/127.0.0.1:{_closed_port()}"
+    argv = [sys.executable, "-m", "services.cli", "gateway", "--port", str(_closed_port()), "--connect", endpoint]
+    done = subprocess.run(argv, check=False, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
+    error = [line for line in done.stderr.splitlines() if line.startswith("prefleet: error:")]
+    assert len(error) == 1 and "--connect" in error[0] and endpoint in error[0]
+    assert "Uvicorn running" not in done.stderr  # it never served
