@@ -6,6 +6,7 @@ sees another's edits. Screenshots go to ``$PREFLEET_ARTIFACTS`` (default ``out/a
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 from pathlib import Path
@@ -247,6 +248,45 @@ def test_a_stale_edit_shows_the_conflict_and_keeps_the_newer_version(terminal: T
     assert "changed this meanwhile" in page.text_content("#error-text")
     assert terminal.latest("stale")["message"] == "other edit"
     assert doc(page)["edits"] == 1  # the edit is still there
+
+
+def test_edits_overtaken_by_another_version_are_put_on_top_of_it_and_saved_after_it(
+    terminal: Terminal, page_for: Pages
+) -> None:
+    terminal.new_spec("rebase")
+    page = page_for("fleet-manager", "/ui/specs/rebase")
+    page.wait_for_function("window.prefleet.views.rules.spec?.spec_id === 'rebase'")
+    v1 = terminal.latest("rebase")
+    first, second = (str(f["id"]) for f in v1["geojson"]["features"][:2])
+    draw_rule(page, "avoid_zone", [(3.0, 3.0), (6.0, 3.0), (6.0, 6.0), (3.0, 6.0)])  # mine: a new zone
+    drawn = str(doc(page)["features"][-1]["id"])
+    page.click(f"li.rule[data-rule='{first}'] .rule-pick")  # mine: the first rule renamed
+    page.fill("#prop-name", "Mine")
+    page.press("#prop-name", "Tab")
+    theirs = json.loads(json.dumps(v1["geojson"]))
+    theirs["features"][0]["properties"]["name"] = "Theirs too"  # both rename the first rule
+    theirs["features"][1]["properties"]["name"] = "Theirs"  # only they rename the second
+    r = terminal.http.post(
+        "/specs/rebase/versions",
+        json={"base_version": 1, "geojson": theirs, "message": "other edit"},
+        headers=auth("fleet-manager"),
+    )
+    assert r.status_code == 201, r.text
+    page.wait_for_selector("#behind-banner")  # before, the only way on was to discard the edits
+    assert "Put my edits on top of version 2" in page.text_content("#rebase")
+    page.click("#rebase")
+    page.wait_for_function("document.querySelector('#notice').textContent.includes('on top of version 2')")
+    assert f"changed {first} too: yours replace its" in page.text_content("#notice")
+    names = {str(f["id"]): f["properties"].get("name") for f in doc(page)["features"]}
+    assert (names[first], names[second], drawn in names) == ("Mine", "Theirs", True)
+    assert page.locator("#behind-banner").count() == 0 and doc(page)["edits"] == 1
+    page.fill("#save-message", "mine on top of theirs")
+    page.click("#save-spec")
+    page.wait_for_function("document.querySelector('#notice').textContent.includes('version 3')")
+    v3 = terminal.latest("rebase")
+    saved = {str(f["id"]): f["properties"].get("name") for f in v3["geojson"]["features"]}
+    assert (v3["version"], v3["parent"], v3["message"]) == (3, 2, "mine on top of theirs")
+    assert (saved[first], saved[second], drawn in saved, len(saved)) == ("Mine", "Theirs", True, len(names))
 
 
 def test_an_invalid_polygon_shows_the_servers_error_next_to_the_rule(terminal: Terminal, page_for: Pages) -> None:

@@ -10,6 +10,25 @@ function setVertices(f, pts) {
   f.geometry.coordinates[0] = [...pts.map(([x, y]) => [round(x), round(y)]), [round(pts[0][0]), round(pts[0][1])]];
 }
 
+// Your edits (the rules `base` -> `mine`) put on top of a newer version's rules (`base` -> `theirs`),
+// rule by rule (by id): a rule only you added, changed or removed is taken as you left it, one only
+// they changed stays theirs, and one both changed differently is yours and listed in `replaced`.
+export function mergeEdits(base, mine, theirs) {
+  const key = (f) => JSON.stringify(f ?? null);
+  const byId = (fs) => new Map(fs.map((f) => [String(f.id), f]));
+  const [was, now, other] = [byId(base), byId(mine), byId(theirs)];
+  const out = new Map(other); // their order, then the rules only you added
+  const replaced = [];
+  for (const id of new Set([...was.keys(), ...now.keys()])) {
+    if (key(was.get(id)) === key(now.get(id))) continue; // not yours to change
+    const theyChanged = key(was.get(id)) !== key(other.get(id));
+    if (theyChanged && key(other.get(id)) !== key(now.get(id))) replaced.push(id);
+    if (now.has(id)) out.set(id, clone(now.get(id)));
+    else out.delete(id);
+  }
+  return { features: [...out.values()], replaced };
+}
+
 export class RuleDocument {
   // features: the version's rules; pois: the map's points; knownIds: every rule id of every version.
   constructor(features, pois, knownIds = []) {

@@ -28,6 +28,16 @@ export function versionBanner(view) {
         ),
       ),
     );
+  if (view.behind && view.unsaved)
+    out.push(
+      h(
+        "div",
+        { class: "banner", id: "behind-banner", role: "status" },
+        h("b", {}, `Version ${view.behind} was saved meanwhile. `),
+        `Your edits are on version ${s.version}; saving them there would be refused.`,
+        h("div", { class: "toolbar" }, h("button", { id: "rebase", type: "button", class: "primary", onclick: () => view.rebase() }, `Put my edits on top of version ${view.behind}`)),
+      ),
+    );
   if (view.editFrom) out.push(h("p", { class: "banner", role: "status" }, `Editing the rules of version ${view.editFrom} on top of version ${s.version}.`));
   out.push(
     h("p", { class: "muted" }, `Version ${s.version} by ${s.author}: ${s.message}`),

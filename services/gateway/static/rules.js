@@ -4,7 +4,7 @@
 
 import { describe } from "./api.js";
 import { confirmDialog, h, kindWords } from "./dom.js";
-import { RuleDocument, verticesOf } from "./editor.js";
+import { mergeEdits, RuleDocument, verticesOf } from "./editor.js";
 import { historySection } from "./history.js";
 import { editToolbar, poiList, ruleList, saveBar, versionBanner } from "./rulepanel.js";
 import { confirmDelete, ruleDetails } from "./props.js";
@@ -26,6 +26,7 @@ export class RulesView {
     this.newKind = "one_way_road";
     this.snapStep = 0.5;
     this.editFrom = null; // an old version being edited on top of the latest
+    this.behind = null; // a version someone else saved while this one was edited
     this.marks = new Map();
     this.ghosts = [];
   }
@@ -86,6 +87,7 @@ export class RulesView {
     this.spec = spec; // set with the rest, once the map is there: the view is whole or old
     this.history = history;
     this.editFrom = null;
+    this.behind = null;
     this.startDoc(spec.geojson.features);
     this.marks = new Map();
     this.ghosts = [];
@@ -244,8 +246,32 @@ export class RulesView {
         this.errors = new Map([[Number(m[1]), describe(err)]]); // the message names the field
         d.select(Number(m[1]));
         this.update();
-      } else this.app.showError(describe(err));
+      } else {
+        if (err.status === 409 && d.rulesChanged) this.behind = (await this.app.api.get(`/specs/${this.spec.spec_id}`)).version;
+        this.update();
+        this.app.showError(describe(err));
+      }
     }
+  }
+
+  // Someone saved a newer version while this one was edited: the edits are put on top of it
+  // (mergeEdits) and stay unsaved, to be looked at and saved as the version after it.
+  async rebase() {
+    const id = this.spec.spec_id;
+    const [latest, history] = await Promise.all([this.app.api.get(`/specs/${id}`), this.app.api.get(`/specs/${id}/versions`)]);
+    const { features, replaced } = mergeEdits(this.spec.geojson.features, this.doc.features, latest.geojson.features);
+    const { pois, poisChanged } = this.doc;
+    this.spec = latest;
+    this.history = history;
+    this.behind = null;
+    this.startDoc(latest.geojson.features);
+    this.doc.begin(`your edits on top of version ${latest.version}`);
+    this.doc.features = features;
+    for (const f of features) this.doc.ids.add(String(f.id));
+    if (poisChanged) Object.assign(this.doc, { pois, poisChanged });
+    this.render();
+    const yours = replaced.length ? ` Version ${latest.version} changed ${replaced.join(", ")} too: yours replace its; look before you save.` : "";
+    this.app.notice(`Your edits are on top of version ${latest.version} (by ${latest.author}), with its changes.${yours} Saving makes version ${latest.version + 1}.`);
   }
 
   // -- rendering -----------------------------------------------------------------------------
@@ -292,8 +318,9 @@ export class RulesView {
   async onSpec(note) {
     if (note.spec_id !== this.spec?.spec_id || this.history?.some((v) => v.version === note.version)) return;
     if (this.unsaved) {
-      this.app.notice(`${note.author} saved version ${note.version} meanwhile: saving your edits would be refused. Undo them or discard them to see it.`);
-      return;
+      this.behind = Math.max(this.behind ?? 0, note.version);
+      this.app.notice(`${note.author} saved version ${note.version} meanwhile: your edits are kept; put them on top of it to save them.`);
+      return this.update();
     }
     if (this.readOnly) {
       this.history = await this.app.api.get(`/specs/${note.spec_id}/versions`);
