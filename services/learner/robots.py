@@ -1,10 +1,12 @@
 """Robot paths on the bus: publish a path when it changes, remember the last one per robot, and
 keep that memory in spec_store so that it survives a restart of the learner.
 
-A robot asks ``.../learner/robots/current/<robot_id>`` for the path it should drive now (on
-start, say); the fleet view (``robots/paths``) lists every robot's last path. Records are
-written to spec_store by a background writer in batches, in the order they were published,
-so that a fan-out to a thousand robots is not held up by a thousand store writes.
+A robot told to stop (taken off the fleet document, or its task cannot be planned under a new
+version) gets a path without poses whose reason says why. A robot asks
+``.../learner/robots/current/<robot_id>`` for the path it should drive now (on start, say); the
+fleet view (``robots/paths``) lists every robot's last path. Records are written to spec_store
+by a background writer in batches, in the order they were published, so that a fan-out to a
+thousand robots is not held up by a thousand store writes.
 """
 
 from __future__ import annotations
@@ -90,20 +92,36 @@ class RobotPublisher:
 
     def publish(self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str) -> None:
         """Send ``result`` to ``robot_id`` unless it already drives that path."""
-        mark = mark_of(spec_id, version, result)
+        msg = RobotPathMsg(
+            robot_id=robot_id,
+            spec_id=spec_id,
+            spec_version=version,
+            task_id=result.task_id,
+            times=result.arrival,
+            poses=result.poses,
+            reason=reason,
+        )
+        self._send(msg, mark_of(spec_id, version, result))
+
+    def withdraw(self, robot_id: str, spec_id: str, version: int, reason: str) -> None:
+        """Tell ``robot_id`` to stop: a path without poses and the reason (once while the reason holds)."""
+        msg = RobotPathMsg(
+            robot_id=robot_id,
+            spec_id=spec_id,
+            spec_version=version,
+            task_id="",
+            times=np.zeros(0),
+            poses=np.zeros((0, 4)),
+            reason=reason,
+        )
+        self._send(msg, f"stop:{spec_id}@{version}:{reason}")
+
+    def _send(self, msg: RobotPathMsg, mark: str) -> None:
+        robot_id, mark = msg.robot_id, mark[:400]
         with self._guard:
             last = self._stored.get(robot_id)
             if last is not None and last.mark == mark:
                 return
-            msg = RobotPathMsg(
-                robot_id=robot_id,
-                spec_id=spec_id,
-                spec_version=version,
-                task_id=result.task_id,
-                times=result.arrival,
-                poses=result.poses,
-                reason=reason,
-            )
             stored = self._stored[robot_id] = st.StoredRobotPath(path=msg, published_at=time.time(), mark=mark)
             # BLOCK: a robot's path is never dropped when the link is busy (a fan-out to many robots);
             # the default congestion control drops samples that do not fit the queue.

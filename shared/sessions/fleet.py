@@ -12,8 +12,8 @@ import numpy as np
 import numpy.typing as npt
 
 from shared.contracts.common import ConstraintInfo
-from shared.contracts.store import FleetDoc, SpecVersionMsg
-from shared.errors import InvalidInput
+from shared.contracts.store import AssignmentMsg, FleetDoc, SpecVersionMsg
+from shared.errors import InvalidInput, PlanningError
 from shared.planning.task import PlanResult
 from shared.sessions.ports import Planners, RobotSink
 
@@ -46,9 +46,31 @@ def plan_assignments(doc: FleetDoc, version: SpecVersionMsg, planners: Planners)
 
 def replan_assignments(doc: FleetDoc, version: SpecVersionMsg, planners: Planners, robots: RobotSink) -> int:
     """Plan every robot assigned to ``version``'s spec and send each its path (an unchanged path
-    is not re-sent); returns how many were planned."""
-    planned = plan_assignments(doc, version, planners)
+    is not re-sent); returns how many were planned.
+
+    A version may make a task unplannable (a lattice whose footprint puts a start in a wall): that
+    robot is told to stop, the reason naming the task's problem, and every other robot still gets
+    its path under the version (one bad task does not leave the fleet on the old rules). The
+    planners' other errors (none of them about one task) pass through.
+    """
     reason = f"spec {version.spec_id} version {version.version}"
+    try:
+        planned = plan_assignments(doc, version, planners)
+    except PlanningError:  # find the robots whose tasks cannot be planned, one distinct task at a time
+        chosen = [a for a in doc.assignments if a.spec_id == version.spec_id]
+        groups: dict[tuple[str, str], list[AssignmentMsg]] = {}
+        for a in chosen:
+            groups.setdefault((a.task.model_dump_json(), a.style.model_dump_json() if a.style else ""), []).append(a)
+        results: dict[str, PlanResult] = {}
+        for group in groups.values():
+            try:
+                [(_, r)] = plan_assignments(FleetDoc(assignments=group[:1]), version, planners)
+            except PlanningError as err:
+                for a in group:
+                    robots.withdraw(a.robot_id, version.spec_id, version.version, f"{reason} cannot plan it: {err}")
+                continue
+            results.update((a.robot_id, r) for a in group)
+        planned = [(a.robot_id, results[a.robot_id]) for a in chosen if a.robot_id in results]
     for robot_id, r in planned:
         robots.publish(robot_id, version.spec_id, version.version, r, reason)
     return len(planned)

@@ -123,13 +123,17 @@ class MemorySpecs:
 
 @dataclass
 class Recorder:
-    """The robot sink and the notifier: what robots and clients were sent."""
+    """The robot sink and the notifier: what robots and clients were sent (``stops``: robots told to stop)."""
 
     paths: list[tuple[str, int, PlanResult, str]] = field(default_factory=list)
     notices: list[SessionNotice] = field(default_factory=list)
+    stops: list[tuple[str, int, str]] = field(default_factory=list)
 
     def publish(self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str) -> None:
         self.paths.append((robot_id, version, result, reason))
+
+    def withdraw(self, robot_id: str, spec_id: str, version: int, reason: str) -> None:
+        self.stops.append((robot_id, version, reason))
 
     def session_changed(self, notice: SessionNotice) -> None:
         self.notices.append(notice)

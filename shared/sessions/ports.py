@@ -112,6 +112,10 @@ class RobotSink(Protocol):
 
     def publish(self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str) -> None: ...
 
+    def withdraw(self, robot_id: str, spec_id: str, version: int, reason: str) -> None:
+        """Tell ``robot_id`` to stop: a path without poses, saying why (not re-sent while the reason holds)."""
+        ...
+
 
 class Notifier(Protocol):
     """Who wants to know a session changed (server push)."""

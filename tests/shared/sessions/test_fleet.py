@@ -7,10 +7,11 @@ import pytest
 
 from shared.contracts.common import TaskMsg
 from shared.contracts.store import AssignmentMsg, FleetDoc
-from shared.errors import InvalidInput
-from shared.sessions.fleet import plan_assignments, version_weights
+from shared.errors import InvalidInput, PlanningError
+from shared.planning.task import Pose, Task
+from shared.sessions.fleet import plan_assignments, replan_assignments, version_weights
 from shared.sessions.memory import World
-from tests.thesis_example import TASK, example_session_planner
+from tests.thesis_example import TASK, S, example_session_planner
 
 
 @pytest.fixture
@@ -41,3 +42,23 @@ def test_robots_plan_with_the_learned_weight_where_there_is_one(world: World) ->
     free = v1.model_copy(update={"weights": [0.0] + [None] * (len(table) - 1)})  # the first rule costs nothing
     [(_, breaking)] = plan_assignments(doc, free, world)
     assert obeying.phi[0] == 0 and breaking.phi[0] > 0 and breaking.travel_time < obeying.travel_time
+
+
+def test_a_version_that_cannot_plan_one_task_stops_its_robots_and_moves_the_others(world: World) -> None:
+    lost = Task("s->nowhere", Pose(S, 0), Pose(99, 0))  # as a version whose lattice loses a goal
+    doc = FleetDoc(
+        assignments=[
+            AssignmentMsg(robot_id="r1", spec_id="fig", task=TaskMsg.of(TASK)),
+            AssignmentMsg(robot_id="r2", spec_id="fig", task=TaskMsg.of(lost)),
+            AssignmentMsg(robot_id="r3", spec_id="fig", task=TaskMsg.of(lost)),
+            AssignmentMsg(robot_id="r4", spec_id="fig", task=TaskMsg.of(TASK)),
+        ]
+    )
+    v1 = world.specs.version("fig")
+    with pytest.raises(PlanningError):  # a document is refused whole ...
+        plan_assignments(doc, v1, world)
+    # ... but a version already written must still move every robot that it can plan
+    assert replan_assignments(doc, v1, world, world.out) == 2
+    assert [(r, v, p.task_id) for r, v, p, _ in world.out.paths] == [("r1", 1, "s->g"), ("r4", 1, "s->g")]
+    assert [(r, v) for r, v, _ in world.out.stops] == [("r2", 1), ("r3", 1)]
+    assert all("vertex 99" in why and "spec fig version 1" in why for _, _, why in world.out.stops)
