@@ -248,10 +248,15 @@ class LearnerService:
         for spec_id in dict.fromkeys(a.spec_id for a in req.doc.assignments):
             v = self.store(ops.SPEC_GET, st.SpecGet(spec_id=spec_id))
             planned.append((v, plan_assignments(req.doc, v, self.planners)))
+        before = self._fleet().assignments
         self.store(ops.FLEET_PUT, st.FleetPut(name=defaults.FLEET_DOC, doc=req.doc))
         for v, results in planned:
             for robot_id, result in results:
                 self.robots.publish(robot_id, v.spec_id, v.version, result, f"assigned: spec {v.spec_id} v{v.version}")
+        for a in before:  # a robot taken off the document stops instead of driving its old task on
+            last = self.robots.current(a.robot_id)
+            if a.robot_id not in robots and last is not None:
+                self.robots.withdraw(a.robot_id, last.spec_id, last.spec_version, "unassigned: no task in the fleet")
         self.robots.flush()  # sent at once, stored in one batch before the reply
         return ln.RobotsRefreshReply(robots=sum(len(r) for _, r in planned))
 
@@ -296,11 +301,15 @@ class LearnerService:
 
     def replan(self, spec_id: str, version: int | None = None) -> int:
         """Plan every robot assigned to ``spec_id`` on its latest (or given) version; publish changes."""
-        try:
-            doc = self.store(ops.FLEET_GET, st.FleetGet(name=defaults.FLEET_DOC)).doc
-        except NotFound:
-            return 0
+        doc = self._fleet()
         if not any(a.spec_id == spec_id for a in doc.assignments):
             return 0
         v = self.store(ops.SPEC_GET, st.SpecGet(spec_id=spec_id, version=version))
         return replan_assignments(doc, v, self.planners, self.robots)
+
+    def _fleet(self) -> st.FleetDoc:
+        """The stored fleet document (empty before the first assignment)."""
+        try:
+            return self.store(ops.FLEET_GET, st.FleetGet(name=defaults.FLEET_DOC)).doc
+        except NotFound:
+            return st.FleetDoc()

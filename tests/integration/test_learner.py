@@ -281,3 +281,31 @@ def test_a_fleet_document_that_cannot_be_planned_changes_nothing(fleet: Fleet) -
             call(ops.ROBOTS_ASSIGN, ln.RobotsAssign(doc=st.FleetDoc(assignments=doc)))
     assert call(ops.FLEET_GET, st.FleetGet(name="default")).doc.assignments == [good]
     assert [r.robot_id for r in call(ops.ROBOTS_PATHS, ln.RobotPaths()).robots] == ["robot-1"]
+
+
+def test_a_robot_taken_off_the_fleet_document_is_told_to_stop(fleet: Fleet) -> None:
+    fleet.spec_store()
+    fleet.planner("w1")
+    fleet.learner()
+    _, site = store_site(fleet)
+    robots = Robots(fleet.session)
+    call = fleet.call(60)
+    one, two = (
+        st.AssignmentMsg(robot_id=f"robot-{k + 1}", spec_id="wh", task=TaskMsg.of(t))
+        for k, t in enumerate(site.tasks[:2])
+    )
+    call(ops.ROBOTS_ASSIGN, ln.RobotsAssign(doc=st.FleetDoc(assignments=[one, two])))
+    assert robots.next("robot-2").poses.shape[0] > 1
+    assert call(ops.ROBOTS_ASSIGN, ln.RobotsAssign(doc=st.FleetDoc(assignments=[one]))).robots == 1
+    stop = robots.next("robot-2")  # it drove its old task on, and the fleet view said it did
+    assert stop.poses.shape == (0, 4) and stop.times.size == 0 and stop.reason.startswith("unassigned")
+    current = call(ops.ROBOT_CURRENT, RobotCurrent(), subject="robot-2").path
+    assert current is not None and current.poses.size == 0  # a restarted robot is not sent its old task
+    view = {r.robot_id: r for r in call(ops.ROBOTS_PATHS, ln.RobotPaths()).robots}
+    assert view["robot-2"].poses == [] and view["robot-2"].reason.startswith("unassigned")
+    assert view["robot-1"].task_id == site.tasks[0].task_id and len(view["robot-1"].poses) > 1
+    call(ops.ROBOTS_ASSIGN, ln.RobotsAssign(doc=st.FleetDoc(assignments=[one])))
+    with pytest.raises(AssertionError):
+        robots.next("robot-2", timeout=2)  # told once
+    call(ops.ROBOTS_ASSIGN, ln.RobotsAssign(doc=st.FleetDoc(assignments=[one, two])))
+    assert robots.next("robot-2").poses.shape[0] > 1  # assigned again: it drives its task
