@@ -28,8 +28,8 @@ def session_config(
     ``w0`` is the specification's written weights (every rule as drawn), or the cost map's prior
     for the corrections strategy (thesis chapter 9). Raises :class:`InvalidInput` naming the field
     of a request that cannot start (duplicate task ids, a goal on its start, robots of no task, a
-    spec without rules, a robot type with the corrections strategy) and :class:`NotFound` for an
-    unknown spec or version.
+    robot named twice, a spec without rules, a robot type with the corrections strategy) and
+    :class:`NotFound` for an unknown spec or version.
     """
     choice = registry.choose(
         req.strategy,
@@ -52,6 +52,12 @@ def session_config(
     unknown = set(req.robots) - {t.task_id for t in tasks}
     if unknown:
         raise InvalidInput("robots", "task ids of this session", sorted(unknown))
+    seen: dict[str, str] = {}
+    for task_id, robots in req.robots.items():  # a robot on two tasks would get both paths in turn
+        for k, robot in enumerate(robots):
+            if robot in seen:
+                raise InvalidInput(f"robots.{task_id}[{k}]", f"each robot on one task (it drives {seen[robot]})", robot)
+            seen[robot] = task_id
     sid = check_id("session_id", req.session_id or new_id())
     v = specs.version(req.spec_id, req.spec_version)
     planner = planners.planner(v.spec_id, v.version, req.style)

@@ -49,3 +49,23 @@ def test_an_unknown_spec_or_version_is_not_found(world: World) -> None:
         session_config(ask(world, spec_id="nowhere"), world.specs, world, lambda: "x")
     with pytest.raises(NotFound):
         session_config(ask(world, spec_version=9), world.specs, world, lambda: "x")
+
+
+@pytest.mark.parametrize(
+    ("robots", "field"),
+    [
+        ({"s->g": ["r1", "r1"]}, "robots.s->g[1]"),  # twice on one task
+        ({"s->g": ["r1"], "g->s": ["r2", "r1"]}, "robots.g->s[1]"),  # on two tasks: it would get both paths
+    ],
+)
+def test_a_robot_named_twice_is_refused_naming_the_second_place(
+    world: World, robots: dict[str, list[str]], field: str
+) -> None:
+    back = Task("g->s", TASK.goal, TASK.start)
+    req = ask(world, tasks=[TaskMsg.of(TASK), TaskMsg.of(back)], robots=robots)
+    with pytest.raises(InvalidInput) as err:
+        session_config(req, world.specs, world, lambda: "x")
+    assert err.value.field == field and "r1" in err.value.message
+    ok = ask(world, tasks=[TaskMsg.of(TASK), TaskMsg.of(back)], robots={"s->g": ["r1", "r2"], "g->s": ["r3"]})
+    cfg, _ = session_config(ok, world.specs, world, lambda: "x")  # several robots on one task are fine
+    assert cfg.robots == {"s->g": ("r1", "r2"), "g->s": ("r3",)}
