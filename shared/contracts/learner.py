@@ -213,7 +213,7 @@ class SessionModify(Contract):
 
 class ProposalDecide(Contract):
     session_id: Id
-    proposal_id: Annotated[int, Field(ge=1)]
+    proposal_id: Annotated[int, Field(ge=1, le=2**31)]
     decision: Literal["accept", "edit", "reject"]
     rule: dict[str, Any] | None = Field(default=None, description="edit: the rule as the fleet manager edited it")
     author: Name = ""

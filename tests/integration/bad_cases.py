@@ -450,6 +450,10 @@ def semantic_cases() -> list[HttpCase]:
         HttpCase("accept-iteration-huge", "POST", "/sessions/s1/accept", 422, json={"iteration": 2**70}),
         HttpCase("accept-extra-field", "POST", "/sessions/s1/accept", 422, json={"iteration": 1, "zzz": 1}),
         HttpCase("preview-unknown", "GET", "/sessions/nope/accept-preview", 404, role="viewer"),
+        HttpCase("proposal-unknown", "POST", "/sessions/s1/proposals/1", 404, json={"decision": "reject"}),
+        HttpCase("proposal-id-zero", "POST", "/sessions/s1/proposals/0", 422, json={"decision": "reject"}),
+        HttpCase("proposal-id-huge", "POST", f"/sessions/s1/proposals/{10**23}", 422, json={"decision": "reject"}),
+        HttpCase("proposal-bad-decision", "POST", "/sessions/s1/proposals/1", 422, json={"decision": "maybe"}),
         HttpCase(
             "pois-duplicate-names",
             "PUT",
