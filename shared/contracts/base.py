@@ -90,6 +90,8 @@ def _array_validator(dtype: type[np.generic], ndim: int, max_size: int) -> Calla
                 raise Problem("", f"a {ndim}-dimensional array of numbers") from None
         else:
             raise Problem("", f"a {ndim}-dimensional array", type(v).__name__)
+        if arr.size == 0 and arr.ndim < ndim:  # [] is an empty array of any rank: its reader counts it
+            arr = arr.reshape((0,) * ndim)
         if arr.ndim != ndim:
             raise Problem("", f"{ndim} dimension(s)", arr.ndim)
         if arr.size > max_size:

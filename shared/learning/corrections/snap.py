@@ -33,16 +33,17 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 
 
-def _via_states(planner: InProcessPlanner, xy: tuple[float, float], k: int) -> IntArray:
+def _via_states(planner: InProcessPlanner, xy: tuple[float, float], k: int, field: str = "via") -> IntArray:
+    """The states at the lattice position nearest ``xy``, the ``k``-th point of ``field``."""
     g = planner.graph
     if g.kind == "abstract":
         v = int(xy[0])
         if v != xy[0] or not 0 <= v < g.n_states:
-            raise InvalidInput(f"via[{k}]", "a vertex of the graph", xy)
+            raise InvalidInput(f"{field}[{k}]", "a vertex of the graph", xy)
         return np.array([v], dtype=np.int64)
     pos = g.nearest_position(*xy)
     if pos < 0:
-        raise InvalidInput(f"via[{k}]", "a point on free floor of the map", xy)
+        raise InvalidInput(f"{field}[{k}]", "a point on free floor of the map", xy)
     return g.states_at_position(pos)
 
 
@@ -122,7 +123,7 @@ def join_drawn(
     xy = shown.poses[:, :2]
     leave = int(np.argmin(np.hypot(*(xy - np.asarray(drawn[0])).T)))
     rejoin = leave + int(np.argmin(np.hypot(*(xy[leave:] - np.asarray(drawn[-1])).T)))
-    layers = [shown.states[leave : leave + 1], *[_via_states(planner, p, k) for k, p in enumerate(drawn)]]
+    layers = [shown.states[leave : leave + 1], *[_via_states(planner, p, k, "drawn") for k, p in enumerate(drawn)]]
     layers.append(shown.states[rejoin : rejoin + 1])
     middle = through(planner, layers, wv, shown.task_id)
     edges = np.concatenate([shown.edges[:leave], middle, shown.edges[rejoin:]]).astype(np.int64)

@@ -13,6 +13,7 @@ from typing import Any
 import msgpack
 import numpy as np
 import pytest
+from pydantic import ValidationError
 
 from shared.contracts import learner as ln
 from shared.contracts import planner as pl
@@ -383,3 +384,14 @@ def test_an_array_on_the_bus_refuses_nan_and_minus_inf_and_names_its_field(bad: 
         assert "finite numbers" in str(err.value)
     else:
         assert decode(payload, pl.PlanBatch).weights[0, 1] == bad
+
+
+def test_an_empty_list_is_an_empty_array_of_the_fields_rank_for_its_reader_to_count() -> None:
+    empty = pl.PlanBatch.model_validate(
+        {"spec": {"spec_id": "wh", "spec_version": 1}, "tasks": [TaskMsg.of(TASK).model_dump()], "weights": []}
+    )
+    assert empty.weights.shape == (0, 0)  # said "expected 2 dimension(s), got 1" before
+    with pytest.raises(ValidationError, match="2 dimension"):  # a flat list of numbers is still refused
+        pl.PlanBatch.model_validate(
+            {"spec": {"spec_id": "wh", "spec_version": 1}, "tasks": [TaskMsg.of(TASK).model_dump()], "weights": [1.0]}
+        )

@@ -81,3 +81,5 @@ def test_drawn_sub_path_replaces_the_middle_of_the_shown_path() -> None:
     assert np.all(graph.edge_dst[q.edges[:-1]] == graph.edge_src[q.edges[1:]])
     with pytest.raises(InvalidInput, match="drawn"):
         join_drawn(planner, shown, drawn[:1], v)
+    with pytest.raises(InvalidInput, match=r"^drawn\[1\]: expected a point on free floor"):  # it named via[1]
+        join_drawn(planner, shown, [drawn[0], (40.0, 1.0), drawn[-1]], v)
