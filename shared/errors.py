@@ -114,15 +114,20 @@ class FormatError(InvalidInput):
 
 
 class NotFound(PrefleetError):
-    """A named thing (map, spec version, task, state) does not exist."""
+    """A named thing (map, spec version, task, state) does not exist.
+
+    ``field`` names where the request named it (``assignments[2].spec_id``), when an edge that
+    knows the request sets it.
+    """
 
     code = "not_found"
-    _details = ("kind", "key")
+    _details = ("kind", "key", "field")
 
-    def __init__(self, kind: str, key: object) -> None:
+    def __init__(self, kind: str, key: object, field: str | None = None) -> None:
         super().__init__(f"{kind} {excerpt(key)} not found")
         self.kind: str | None = kind
         self.key: str | None = str(key)
+        self.field: str | None = field
 
 
 class AlreadyExists(PrefleetError):

@@ -111,6 +111,16 @@ def naming_tasks(given: Sequence[TaskIn], tasks: Sequence[Task], field: Callable
         raise
 
 
+@contextmanager
+def naming_missing(field: str) -> Iterator[None]:
+    """A :class:`NotFound` raised inside names ``field`` of the request (unless it names one)."""
+    try:
+        yield
+    except NotFound as err:
+        err.field = err.field or field
+        raise
+
+
 @router.put(
     "/fleet/assignments",
     tags=["fleet"],
@@ -129,7 +139,8 @@ def put_assignments(request: Request, body: Assignments, user: FleetAssigner) ->
     for i, a in enumerate(body.assignments):
         check_id(f"assignments[{i}].robot_id", a.robot_id)
         if a.spec_id not in versions:
-            versions[a.spec_id] = bus.version(check_id(f"assignments[{i}].spec_id", a.spec_id))
+            with naming_missing(f"assignments[{i}].spec_id"):
+                versions[a.spec_id] = bus.version(check_id(f"assignments[{i}].spec_id", a.spec_id))
         task = resolve_task(
             bus,
             versions[a.spec_id].map_hash,
@@ -142,7 +153,8 @@ def put_assignments(request: Request, body: Assignments, user: FleetAssigner) ->
         if a.robot_type is not None:
             kind = check_id(f"assignments[{i}].robot_type", a.robot_type)
             if kind not in styles:
-                styles[kind] = style_ref(bus, kind, None, "learned")
+                with naming_missing(f"assignments[{i}].robot_type"):
+                    styles[kind] = style_ref(bus, kind, None, "learned")
             style = styles[kind]
         doc.append(st.AssignmentMsg(robot_id=a.robot_id, spec_id=a.spec_id, task=TaskMsg.of(task), style=style))
     fleet = st.FleetDoc(assignments=doc)

@@ -108,8 +108,13 @@ def test_a_robot_type_plans_on_its_learned_control_set(fleet: Fleet) -> None:
     robots = {r["robot_id"]: r for r in ok(c.get("/fleet/robots", headers=VIEWER))["robots"]}
     assert robots["robot-1"]["duration_s"] == pytest.approx(learned["paths"][0]["travel_time"], rel=1e-9)
     assert robots["robot-2"]["duration_s"] == pytest.approx(site["paths"][0]["travel_time"], rel=1e-9)
-    unknown = [{**assign[0], "robot_type": "crane"}]
-    assert c.put("/fleet/assignments", json={"assignments": unknown}, headers=MANAGER).status_code == 404
+    unknown = [assign[1], {**assign[0], "robot_type": "crane"}]
+    r = c.put("/fleet/assignments", json={"assignments": unknown}, headers=MANAGER)
+    assert r.status_code == 404 and r.json()["error"]["field"] == "assignments[1].robot_type", r.text
+    r = c.put(
+        "/fleet/assignments", json={"assignments": [assign[1], {**assign[1], "spec_id": "no-such"}]}, headers=MANAGER
+    )
+    assert r.status_code == 404 and r.json()["error"]["field"] == "assignments[1].spec_id", r.text
 
 
 def test_a_style_is_learned_from_uploaded_demonstrations(fleet: Fleet) -> None:
