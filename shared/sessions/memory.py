@@ -70,15 +70,17 @@ class MemorySpecs:
     def add(self, spec_id: str) -> None:
         self.versions[spec_id] = [self._version(spec_id, 1, None)]
 
-    def _version(self, spec_id: str, n: int, weights: Sequence[float | None] | None) -> SpecVersionMsg:
+    def _version(
+        self, spec_id: str, n: int, weights: Sequence[float | None] | None, author: str = "t", message: str = "m"
+    ) -> SpecVersionMsg:
         geo: dict[str, Any] = {"type": "FeatureCollection", "features": []}
         return SpecVersionMsg(
             spec_id=spec_id,
             version=n,
             parent=n - 1 or None,
             map_hash="0" * 64,
-            author="t",
-            message="m",
+            author=author,
+            message=message,
             created_at="t",
             geojson=geo,
             weights=None if weights is None else list(weights),
@@ -94,7 +96,7 @@ class MemorySpecs:
         vs = self.versions[spec_id]
         if base_version != len(vs):
             raise Conflict(f"spec {spec_id}: base_version {base_version} is not the latest version {len(vs)}")
-        vs.append(self._version(spec_id, len(vs) + 1, list(weights)))
+        vs.append(self._version(spec_id, len(vs) + 1, list(weights), author, message))
         return vs[-1]
 
     def write(
@@ -116,7 +118,7 @@ class MemorySpecs:
             if weights is None
             else list(weights)
         )  # as spec_store: a version written without weights keeps those of its unchanged rules
-        v = self._version(spec_id, len(vs) + 1, kept)
+        v = self._version(spec_id, len(vs) + 1, kept, author, message)
         vs.append(v.model_copy(update={"geojson": geojson, "lattice": lattice or v.lattice, "author": author}))
         return vs[-1]
 

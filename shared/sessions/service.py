@@ -43,6 +43,11 @@ at most about 20 MB). Sessions on the same spec version start from the same feas
 their first queries share weights, and tasks between the same points share paths."""
 
 
+def accepted_by(session_id: str) -> str:
+    """How the version an accept writes begins its message (``... after 12 answer(s)``)."""
+    return f"revised by learning session {session_id} after"
+
+
 @dataclass
 class Runtime:
     """One session in memory: its folded state, its strategy object, its lock, its memos."""
@@ -290,6 +295,11 @@ class SessionService:
             )
         revision = revision_of(rt.state, self._constraints(cfg), self._learned(rt, True), self._query_planner(cfg))
         version = self.specs.version(cfg.spec_id)
+        if version.parent == cfg.spec_version and version.message.startswith(accepted_by(cfg.session_id)):
+            raise Conflict(
+                f"session {cfg.session_id} was accepted already: {cfg.spec_id} version {version.version}"
+                f" ({version.message}, by {version.author})"
+            )
         if version.version != cfg.spec_version:
             raise Conflict(
                 f"spec {cfg.spec_id} is at version {version.version}; session {cfg.session_id} learned on "
@@ -326,7 +336,7 @@ class SessionService:
                 cfg.spec_version,  # a rule edited meanwhile makes this a conflict, not a loss
                 preview.revision.weights,
                 author=author,
-                message=f"revised by learning session {session_id} after {rt.state.answers} answer(s)",
+                message=f"{accepted_by(session_id)} {rt.state.answers} answer(s)",
             )
             for robot, path in sends:
                 self.robots.publish(robot, cfg.spec_id, version.version, path, f"accepted session {session_id}")

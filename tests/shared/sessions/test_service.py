@@ -184,8 +184,9 @@ def test_accept_writes_the_revision_and_sends_the_previewed_paths(world: World) 
         ("r1", 2, preview.robots[1].after.travel_time),
     ]
     assert world.out.notices[-1].what == "accepted" and world.out.notices[-1].version == 2
-    with pytest.raises(Conflict):
-        svc.accept("s1", "ann")  # the session learned on version 1, the spec has moved on
+    with pytest.raises(Conflict, match="session s1 was accepted already: fig version 2"):
+        svc.accept("s1", "ann")  # the session learned on version 1 and wrote version 2 (it said "moved on")
+    assert len(world.out.paths) == sent_before + 2  # no robot got anything more
 
 
 def test_the_revision_keeps_unasked_rules_as_written_and_says_why(world: World) -> None:
