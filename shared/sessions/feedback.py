@@ -357,6 +357,11 @@ class SessionFeedback:
                 field = "rule" + (exc.field or "").removeprefix("features[0]")
                 raise InvalidInput(field, exc.expected or "a rule", exc.got) from None
             base = self.s.specs.version(cfg.spec_id, cfg.spec_version)
+            taken = {str(f.get("id")) for f in base.geojson.get("features", [])}
+            if str(feature.get("id")) in taken:
+                raise InvalidInput(
+                    "rule.id", f"an id no rule of {cfg.spec_id} version {base.version} has", feature["id"]
+                )
             geojson = {**base.geojson, "features": [*base.geojson.get("features", []), feature]}
             message = f"rule proposed by learning session {session_id} (query {p.iteration}), {decision}ed"
             v = self.s.specs.write(

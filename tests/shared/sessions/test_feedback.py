@@ -238,6 +238,16 @@ def test_a_proposed_rule_can_be_edited_or_rejected() -> None:
             sid, 1, "edit", "fm", {"type": "Feature", "geometry": bowtie, "properties": {"kind": "avoid_zone"}}
         )
     assert len(w.specs.versions["floor"]) == 1  # nothing written
+    taken = str(w.specs.version("floor", 1).geojson["features"][0]["id"])
+    clash = {
+        "type": "Feature",
+        "id": taken,
+        "geometry": shapely.geometry.mapping(BLOCK),
+        "properties": {"kind": "avoid_zone"},
+    }
+    with pytest.raises(InvalidInput, match=rf"^rule\.id: expected an id no rule of floor version 1 has, got '?{taken}"):
+        svc.feedback.decide(sid, 1, "edit", "fm", clash)  # it was named features[n].id by the store
+    assert len(w.specs.versions["floor"]) == 1
     edited = {
         "type": "Feature",
         "id": "block",
