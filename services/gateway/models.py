@@ -201,9 +201,11 @@ class PlanReply(Strict):
 class PendingQuery(Strict):
     session_id: str
     done: bool
-    iteration: int
+    iteration: int = Field(
+        description="answers received so far (as in the session's status); answer with query.iteration, the next one"
+    )
     budget: int
-    query: QueryView | None
+    query: QueryView | None = Field(description="the query to answer (its iteration is the one to send), if any")
 
 
 class Me(Strict):
