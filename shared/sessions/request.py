@@ -12,10 +12,12 @@ import numpy as np
 import numpy.typing as npt
 
 from shared.contracts.learner import SessionCreate
+from shared.contracts.store import AssignmentMsg
 from shared.errors import InvalidInput
 from shared.keys import check_id
 from shared.learning import registry
 from shared.learning import session as ls
+from shared.planning.task import Task
 from shared.sessions import cells
 from shared.sessions.ports import Planners, SpecSource
 
@@ -60,6 +62,7 @@ def session_config(
             seen[robot] = task_id
     sid = check_id("session_id", req.session_id or new_id())
     v = specs.version(req.spec_id, req.spec_version)
+    check_fleet_robots(req.robots, {t.task_id: t for t in tasks}, v.spec_id, specs.assignments())
     planner = planners.planner(v.spec_id, v.version, req.style)
     table = planner.constraints().constraints
     if choice.cell_m is not None:  # learning from corrections needs no rules (thesis chapter 9)
@@ -99,3 +102,29 @@ def session_config(
     )
     w0 = np.array([c.initial for c in table], dtype=np.float64) if space is None else cells.prior(space)
     return cfg, w0
+
+
+def check_fleet_robots(
+    robots: dict[str, list[str]], tasks: dict[str, Task], spec_id: str, fleet: list[AssignmentMsg]
+) -> None:
+    """Refuse a session robot the fleet document assigns elsewhere (another task, or another spec's).
+
+    The session would send it its approved paths and the next version of the fleet's spec its fleet
+    task, in turn; one the fleet document assigns to the same task of the same spec is the
+    session's to move (the accept previews it with the others).
+    """
+    assigned = {a.robot_id: a for a in fleet}
+    for task_id, names in robots.items():
+        t = tasks[task_id]
+        for k, robot in enumerate(names):
+            a = assigned.get(robot)
+            if a is None:
+                continue
+            theirs = a.task.task()
+            if a.spec_id != spec_id or (theirs.start, theirs.goal) != (t.start, t.goal):
+                raise InvalidInput(
+                    f"robots.{task_id}[{k}]",
+                    "a robot the fleet document leaves free or assigns to this task "
+                    f"(it drives {theirs.task_id} of spec {a.spec_id} there: assign it anew or name another)",
+                    robot,
+                )

@@ -415,6 +415,13 @@ def semantic_cases() -> list[HttpCase]:
             robots={"{P0}->{P1}": ["robot-1"], "{P1}->{P0}": ["robot-1"]},
         ),
         session("robot-twice-on-a-task", 422, role="fleet-manager", robots={"{P0}->{P1}": ["robot-1", "robot-1"]}),
+        session(  # the fleet document has robot-1 on {P0}->{P1}: the session would move it off its task
+            "robot-of-another-fleet-task",
+            422,
+            role="fleet-manager",
+            tasks=[{"from": "{P1}", "to": "{P0}"}],
+            robots={"{P1}->{P0}": ["robot-1"]},
+        ),
         session("same-id-other-parameters", 409, session_id="s1", budget=4),
         session("id-with-slash", 422, session_id="a/b"),
         session("by-viewer", 403, role="viewer"),

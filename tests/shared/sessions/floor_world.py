@@ -17,7 +17,7 @@ import numpy as np
 from shared.contracts.common import LatticeSettings, TaskMsg
 from shared.contracts.learner import SessionCreate, SessionView
 from shared.contracts.planner import StyleRef
-from shared.contracts.store import SpecVersionMsg
+from shared.contracts.store import AssignmentMsg, SpecVersionMsg
 from shared.errors import Conflict, NotFound
 from shared.lattice.config import LatticeConfig
 from shared.learning.corrections.features import correction_features
@@ -40,6 +40,10 @@ class Specs:
     """Linear spec versions with real rules (the spec-source port)."""
 
     versions: dict[str, list[SpecVersionMsg]] = field(default_factory=dict)
+    fleet: list[AssignmentMsg] = field(default_factory=list)
+
+    def assignments(self) -> list[AssignmentMsg]:
+        return list(self.fleet)
 
     def add(self, spec_id: str, rules: Sequence[Rule], lattice: LatticeSettings = LATTICE) -> SpecVersionMsg:
         vs = self.versions.setdefault(spec_id, [])

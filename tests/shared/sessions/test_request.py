@@ -7,6 +7,7 @@ import pytest
 
 from shared.contracts.common import TaskMsg
 from shared.contracts.learner import SessionCreate
+from shared.contracts.store import AssignmentMsg
 from shared.errors import InvalidInput, NotFound
 from shared.planning import Pose, Task
 from shared.sessions.memory import World
@@ -69,3 +70,25 @@ def test_a_robot_named_twice_is_refused_naming_the_second_place(
     ok = ask(world, tasks=[TaskMsg.of(TASK), TaskMsg.of(back)], robots={"s->g": ["r1", "r2"], "g->s": ["r3"]})
     cfg, _ = session_config(ok, world.specs, world, lambda: "x")  # several robots on one task are fine
     assert cfg.robots == {"s->g": ("r1", "r2"), "g->s": ("r3",)}
+
+
+def test_a_robot_the_fleet_document_has_on_another_task_is_refused(world: World) -> None:
+    back = Task("g->s", TASK.goal, TASK.start)
+    tasks = [TaskMsg.of(TASK), TaskMsg.of(back)]
+    world.specs.fleet = [
+        AssignmentMsg(robot_id="r1", spec_id="fig", task=TaskMsg.of(TASK)),  # this very task: the session's to move
+        AssignmentMsg(robot_id="r2", spec_id="fig", task=TaskMsg.of(Task("t9", TASK.goal, TASK.start))),
+        AssignmentMsg(robot_id="r3", spec_id="other", task=TaskMsg.of(TASK)),  # the same poses on another spec
+    ]
+    cfg, _ = session_config(
+        ask(world, tasks=tasks, robots={"s->g": ["r1"], "g->s": ["r2", "r4"]}), world.specs, world, lambda: "x"
+    )
+    assert cfg.robots == {"s->g": ("r1",), "g->s": ("r2", "r4")}  # r2's fleet task is g->s's poses
+    for robots, field, where in (
+        ({"g->s": ["r1"]}, "robots.g->s[0]", "it drives s->g of spec fig"),  # it would get both tasks' paths
+        ({"s->g": ["r4", "r3"]}, "robots.s->g[1]", "it drives s->g of spec other"),
+    ):
+        with pytest.raises(InvalidInput) as err:
+            session_config(ask(world, tasks=tasks, robots=robots), world.specs, world, lambda: "x")
+        assert err.value.field == field and where in err.value.message
+    assert world.log.logs == {}
