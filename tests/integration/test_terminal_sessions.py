@@ -233,6 +233,30 @@ def walk_cursor_to(page: Any, x: float, y: float) -> None:
             page.keyboard.press(key if n > 0 else other)
 
 
+def test_the_result_view_says_at_once_when_the_spec_moves_on(terminal: Terminal, page_for: Pages) -> None:
+    terminal.new_spec("moves")
+    http = terminal.http
+    body = {"spec_id": "moves", "tasks": [{"from": "dock-1", "to": "rack-3b"}], "budget": 1}
+    r = http.post("/sessions", json=body, headers=auth("operator"))
+    assert r.status_code == 201, r.text
+    sid = r.json()["session_id"]
+    a = http.post(f"/sessions/{sid}/answers", json={"iteration": 1, "choice": "a"}, headers=auth("operator"))
+    assert a.status_code == 200 and a.json()["done"], a.text
+    manager = page_for("fleet-manager", f"/ui/sessions/{sid}")
+    manager.wait_for_selector("#accept:not([disabled])")  # nothing is previewed: the block offers to preview
+    v1 = terminal.latest("moves")
+    r = http.post(
+        "/specs/moves/versions",
+        json={"base_version": 1, "geojson": v1["geojson"], "message": "edited elsewhere"},
+        headers=auth("fleet-manager"),
+    )
+    assert r.status_code == 201, r.text
+    manager.wait_for_function(  # by server push, without a reload
+        "document.querySelector('#accepted')?.textContent.includes('has moved on to version 2')"
+    )
+    assert manager.is_disabled("#accept") and "accepting would be refused" in manager.text_content("#accepted")
+
+
 def test_the_whole_flow_by_keyboard_only(terminal: Terminal, page_for: Pages, browser: Any) -> None:
     terminal.new_spec("keys")
     ctx = browser.new_context(viewport={"width": 1400, "height": 860})
