@@ -14,7 +14,7 @@ from services.gateway.bus import GatewayBus
 from services.gateway.guard import parse_json
 from services.gateway.jobs import StyleJob, StyleJobs
 from services.gateway.models import ComparePlanIn, CompareReply, PlansOnSet, StyleIn
-from services.gateway.routes_sessions import plan_weights, resolve_tasks, style_ref
+from services.gateway.routes_sessions import naming_missing, plan_weights, resolve_tasks, style_ref
 from services.gateway.uploads import uploads
 from shared.contracts import ops
 from shared.contracts import planner as pl
@@ -100,6 +100,8 @@ def learn_from_demonstrations(
     with uploads(request.app.state.limits) as up:
         names = [up.add(f"demonstrations[{i}]", f) for i, f in enumerate(demonstrations)]
         poses = [parse_demonstration_csv(up.text(n), n) for n in names]
+    with naming_missing("map_hash"):  # an unknown map is said now, not after the job was accepted
+        bus.call(ops.MAP_GET, st.MapGet(map_hash=map_hash))
     if base_version is not None:  # minutes of learning would end in a conflict: refuse it now
         latest = next(
             (v.version for v in bus.call(ops.STYLE_LIST, st.StyleList()).styles if v.robot_type == robot_type), None

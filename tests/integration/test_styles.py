@@ -151,6 +151,10 @@ def test_a_style_is_learned_from_uploaded_demonstrations(fleet: Fleet) -> None:
     bad = c.post(url, params={"background": "true"}, data=form, files=broken, headers=MANAGER)
     assert bad.status_code == 422 and bad.json()["error"]["field"] == "bad.csv:line 2", bad.text
     assert c.post(url, params={"background": "true"}, data=form, files=files, headers=OPERATOR).status_code == 403
+    nowhere = c.post(
+        url, params={"background": "true"}, data={**form, "map_hash": "a" * 64}, files=files, headers=MANAGER
+    )
+    assert nowhere.status_code == 404 and nowhere.json()["error"]["field"] == "map_hash", nowhere.text  # no job
     queued = c.post(
         url, params={"background": "true"}, data={**form, "base_version": "1"}, files=files, headers=MANAGER
     )
