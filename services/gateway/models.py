@@ -68,12 +68,23 @@ class TaskIn(Strict):
     goal: PoseIn | None = None
 
 
+class AssignedStyle(Strict):
+    """A driving style version as ``GET /fleet/assignments`` shows it, so the document can be sent back."""
+
+    robot_type: str = Field(min_length=1, max_length=64)
+    version: int = Field(ge=1, le=2**53)
+    control_set: Literal["learned", "full"] = "learned"
+
+
 class Assignment(Strict):
     robot_id: str = Field(min_length=1, max_length=64)
     spec_id: str = Field(min_length=1, max_length=64)
     task: TaskIn
     robot_type: str | None = Field(
         None, max_length=64, description="the robot drives with this type's latest driving style (learned set)"
+    )
+    style: AssignedStyle | None = Field(
+        None, description="or this very style version (as GET /fleet/assignments shows it); not with robot_type"
     )
 
 

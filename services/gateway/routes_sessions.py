@@ -150,7 +150,17 @@ def put_assignments(request: Request, body: Assignments, user: FleetAssigner) ->
             places=places,
         )
         style = None
-        if a.robot_type is not None:
+        if a.style is not None:  # the document as GET showed it: the style version it was assigned with
+            if a.robot_type is not None:
+                raise InvalidInput(f"assignments[{i}].style", "either robot_type (its latest style) or style, not both")
+            with naming_missing(f"assignments[{i}].style"):
+                style = style_ref(
+                    bus,
+                    check_id(f"assignments[{i}].style.robot_type", a.style.robot_type),
+                    a.style.version,
+                    a.style.control_set,
+                )
+        elif a.robot_type is not None:
             kind = check_id(f"assignments[{i}].robot_type", a.robot_type)
             if kind not in styles:
                 with naming_missing(f"assignments[{i}].robot_type"):

@@ -108,6 +108,18 @@ def test_a_robot_type_plans_on_its_learned_control_set(fleet: Fleet) -> None:
     robots = {r["robot_id"]: r for r in ok(c.get("/fleet/robots", headers=VIEWER))["robots"]}
     assert robots["robot-1"]["duration_s"] == pytest.approx(learned["paths"][0]["travel_time"], rel=1e-9)
     assert robots["robot-2"]["duration_s"] == pytest.approx(site["paths"][0]["travel_time"], rel=1e-9)
+    # the document as GET shows it can be sent back as it is: robot-1 keeps the style version it has
+    shown = ok(c.get("/fleet/assignments", headers=VIEWER))["assignments"]
+    assert shown[0]["style"] == {"robot_type": "tugger", "version": 1, "control_set": "learned"}
+    again = ok(c.put("/fleet/assignments", json={"assignments": shown}, headers=MANAGER))  # 422 before: no field style
+    assert again["assignments"] == shown
+    both = [{**shown[0], "robot_type": "tugger"}]
+    r = c.put("/fleet/assignments", json={"assignments": both}, headers=MANAGER)
+    assert r.status_code == 422 and r.json()["error"]["field"] == "assignments[0].style", r.text
+    gone = [{**shown[0], "style": {**shown[0]["style"], "version": 9}}]
+    r = c.put("/fleet/assignments", json={"assignments": gone}, headers=MANAGER)
+    assert r.status_code == 404 and r.json()["error"]["field"] == "assignments[0].style", r.text
+    assert ok(c.get("/fleet/assignments", headers=VIEWER))["assignments"] == shown  # nothing stored by either
     unknown = [assign[1], {**assign[0], "robot_type": "crane"}]
     r = c.put("/fleet/assignments", json={"assignments": unknown}, headers=MANAGER)
     assert r.status_code == 404 and r.json()["error"]["field"] == "assignments[1].robot_type", r.text
