@@ -171,9 +171,15 @@ class Unavailable(PrefleetError):
 
 
 class Conflict(PrefleetError):
-    """The request contradicts the current state (a stale base version, a reused key)."""
+    """The request contradicts the current state (a stale base version, a reused key); ``field``
+    names the request's value that does (``base_version``), where one does."""
 
     code = "conflict"
+    _details = ("field",)
+
+    def __init__(self, message: str, field: str | None = None) -> None:
+        super().__init__(message)
+        self.field: str | None = field
 
 
 class Forbidden(PrefleetError):

@@ -107,7 +107,7 @@ def learn_from_demonstrations(
             (v.version for v in bus.call(ops.STYLE_LIST, st.StyleList()).styles if v.robot_type == robot_type), None
         )
         if base_version != latest:
-            raise Conflict(st.stale_style(robot_type, base_version, latest))
+            raise Conflict(st.stale_style(robot_type, base_version, latest), "base_version")
     req = pl.StyleLearn(
         name=name or robot_type,
         map_hash=map_hash,

@@ -310,7 +310,9 @@ class SqliteRepository(StyleStorage):
                 raise NotFound("spec", spec_id)
             latest, map_hash, parent_lattice = row
             if base_version != latest:
-                raise Conflict(f"spec {spec_id}: base_version {base_version} is not the latest version {latest}")
+                raise Conflict(
+                    f"spec {spec_id}: base_version {base_version} is not the latest version {latest}", "base_version"
+                )
             chosen = lattice if lattice is not None else json.loads(parent_lattice)
             v = SpecVersion(spec_id, latest + 1, latest, map_hash, author, message, _now(), geojson, weights, chosen)
             self._insert_version(db, v)

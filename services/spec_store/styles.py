@@ -58,7 +58,7 @@ class StyleStorage:
             row = db.execute("SELECT MAX(version) FROM robot_styles WHERE robot_type = ?", (robot_type,)).fetchone()
             latest = row[0]
             if base_version is not None and base_version != latest:
-                raise Conflict(stale_style(robot_type, base_version, latest))
+                raise Conflict(stale_style(robot_type, base_version, latest), "base_version")
             v = StyleVersion(
                 robot_type,
                 (latest or 0) + 1,

@@ -95,7 +95,9 @@ class MemorySpecs:
     ) -> SpecVersionMsg:
         vs = self.versions[spec_id]
         if base_version != len(vs):
-            raise Conflict(f"spec {spec_id}: base_version {base_version} is not the latest version {len(vs)}")
+            raise Conflict(
+                f"spec {spec_id}: base_version {base_version} is not the latest version {len(vs)}", "base_version"
+            )
         vs.append(self._version(spec_id, len(vs) + 1, list(weights), author, message))
         return vs[-1]
 
@@ -112,7 +114,9 @@ class MemorySpecs:
     ) -> SpecVersionMsg:
         vs = self.versions[spec_id]
         if base_version != len(vs):
-            raise Conflict(f"spec {spec_id}: base_version {base_version} is not the latest version {len(vs)}")
+            raise Conflict(
+                f"spec {spec_id}: base_version {base_version} is not the latest version {len(vs)}", "base_version"
+            )
         kept = (
             carried_weights(spec_from_geojson(vs[-1].geojson), spec_from_geojson(geojson), vs[-1].weights)
             if weights is None

@@ -63,6 +63,7 @@ def test_spec_lifecycle_plan_and_session_over_http(fleet: Fleet) -> None:
     assert v2["version"] == 2 and v2["parent"] == 1
     stale = c.post("/specs/wh/versions", json={"base_version": 1, "geojson": edited}, headers=MANAGER)
     assert stale.status_code == 409 and stale.json()["error"]["code"] == "conflict"
+    assert stale.json()["error"]["field"] == "base_version"  # across the bus from spec_store
     d = ok(c.get("/specs/wh/diff", params={"a": 1, "b": 2}, headers=VIEWER))
     assert d["removed"] == [geo["features"][0]["id"]] and d["added"] == [] and d["changed"] == []
     v3 = ok(c.post("/specs/wh/revert", json={"to_version": 1}, headers=MANAGER), 201)

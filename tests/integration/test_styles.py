@@ -40,7 +40,7 @@ def test_a_robot_type_plans_on_its_learned_control_set(fleet: Fleet) -> None:
     assert (v1["version"], v1["k"], v1["connections"], v1["demonstrations"]) == (1, 8, len(rows), 2)
     assert v1["author"] == "dev-fleet-manager via gateway" and v1["weights"] == style["weights"]
     stale = c.put("/robot-types/tugger/style", json={"style": style, "base_version": 2}, headers=MANAGER)
-    assert stale.status_code == 409
+    assert stale.status_code == 409 and stale.json()["error"]["field"] == "base_version", stale.text
     [listed] = ok(c.get("/robot-types", headers=VIEWER))
     assert listed["robot_type"] == "tugger" and listed["style"] is None
     assert ok(c.get("/robot-types/tugger/style", headers=VIEWER))["style"] == style
@@ -180,6 +180,7 @@ def test_a_style_is_learned_from_uploaded_demonstrations(fleet: Fleet) -> None:
     assert ok(c.get("/robot-types/tugger/style", headers=VIEWER))["version"] == 2
     stale = c.post(url, params={"background": "true"}, data={**form, "base_version": "1"}, files=files, headers=MANAGER)
     assert stale.status_code == 409 and "latest style version is 2" in stale.text, stale.text  # refused before learning
+    assert stale.json()["error"]["field"] == "base_version"
     short = c.post(url, params={"background": "true"}, data=form, files=one_pose, headers=MANAGER)
     assert short.status_code == 202, short.text  # a drive too short to learn from is found by the worker
     failed = ok(c.get(short.headers["location"], params={"wait_s": 60}, headers=VIEWER))
