@@ -103,9 +103,8 @@ def learn_from_demonstrations(
     with naming_missing("map_hash"):  # an unknown map is said now, not after the job was accepted
         bus.call(ops.MAP_GET, st.MapGet(map_hash=map_hash))
     if base_version is not None:  # minutes of learning would end in a conflict: refuse it now
-        latest = next(
-            (v.version for v in bus.call(ops.STYLE_LIST, st.StyleList()).styles if v.robot_type == robot_type), None
-        )
+        versions = [v.version for v in bus.call(ops.STYLE_LIST, st.StyleList(robot_type=robot_type)).styles]
+        latest = max(versions, default=None)
         if base_version != latest:
             raise Conflict(st.stale_style(robot_type, base_version, latest), "base_version")
     req = pl.StyleLearn(
