@@ -281,8 +281,8 @@ def test_edits_overtaken_by_another_version_are_put_on_top_of_it_and_saved_after
     assert (names[first], names[second], drawn in names) == ("Mine", "Theirs", True)
     assert page.locator("#behind-banner").count() == 0 and doc(page)["edits"] == 1
     page.fill("#save-message", "mine on top of theirs")
-    page.click("#save-spec")
-    page.wait_for_function("document.querySelector('#notice').textContent.includes('version 3')")
+    page.click("#save-spec")  # the rebase notice already said "Saving makes version 3"
+    page.wait_for_function("document.querySelector('#notice').textContent.includes('Saved rebase version 3')")
     v3 = terminal.latest("rebase")
     saved = {str(f["id"]): f["properties"].get("name") for f in v3["geojson"]["features"]}
     assert (v3["version"], v3["parent"], v3["message"]) == (3, 2, "mine on top of theirs")
