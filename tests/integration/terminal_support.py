@@ -178,3 +178,47 @@ def overflowing(page: Any) -> list[str]:
             .map((e) => `${e.tagName.toLowerCase()}${e.id ? '#' + e.id : ''}`);
         })()"""
     )
+
+
+def count_sends(page: Any, method: str, path_end: str) -> str:
+    """Count, in the page, the requests it sends (``method``, a path ending with ``path_end``):
+    fetch is called in the same turn as the press that sends, so the count read right after a
+    key press or a click says whether that press sent (no network event to wait for). Returns the
+    expression that reads the count."""
+    name = f"sent_{method}_{path_end}".replace("/", "_").replace("-", "_")
+    page.evaluate(
+        f"""(() => {{
+          window.{name} = 0;
+          const inner = window.fetch;
+          window.fetch = (url, opts) => {{
+            const u = new URL(String(url), location.href);
+            const method = opts?.method || 'GET';
+            if (method === {json.dumps(method)} && u.pathname.endsWith({json.dumps(path_end)})) window.{name}++;
+            return inner(url, opts);
+          }};
+        }})()"""
+    )
+    return f"window.{name}"
+
+
+def held(page: Any, pattern: str, method: str = "POST") -> list[Any]:
+    """Hold the page's requests matching ``pattern`` (and ``method``) until ``release(routes)``:
+    a fleet that is slow to answer, as the page sees it."""
+    routes: list[Any] = []
+
+    def hold(route: Any) -> None:
+        if route.request.method == method:
+            routes.append(route)
+        else:
+            route.continue_()
+
+    page.route(pattern, hold)
+    return routes
+
+
+def release(page: Any, pattern: str, routes: list[Any]) -> None:
+    """Let the held requests go on, and those after them."""
+    for route in routes:
+        route.continue_()
+    routes.clear()
+    page.unroute(pattern)

@@ -222,6 +222,10 @@ class App {
     $("#error").hidden = true;
   }
 
+  noticeText() {
+    return $("#notice").hidden ? "" : $("#notice").textContent;
+  }
+
   // A status line under the header (stays until the next view or the next notice).
   notice(text) {
     $("#notice").textContent = text;

@@ -9,7 +9,7 @@
 // the keyboard cursor, Delete removes the last one, Enter sends, Esc cancels.
 
 import { describe } from "./api.js";
-import { confirmDialog, h, seconds, signed } from "./dom.js";
+import { confirmDialog, h, repeated, seconds, signed } from "./dom.js";
 import { openProposals } from "./proposals.js";
 import { violationText } from "./query.js";
 import { ruleOf } from "./sessions.js";
@@ -45,11 +45,51 @@ function along(m, line, p) {
 export function startCorrecting(view, of = view.picked || "a") {
   if (!view.canAnswer || !view.status?.pending) return;
   const q = view.status.pending;
-  view.fix = { iteration: q.iteration, of: q[of] ? of : "a", via: [], preview: null, asked: 0, error: null, tool: null };
+  const which = q[of] ? of : "a";
+  view.fix = { iteration: q.iteration, of: which, via: [], preview: null, asked: 0, error: null, tool: null, ...shownTo(view, which) };
   view.queryMode = "correct";
   view.rerender();
   view.app.notice("Drag the path to where it should go, or click points it should pass, in order. Enter sends, Esc cancels.");
   view.app.map.canvas.focus();
+}
+
+// What a correction was drawn against: the task, the spec version and the path shown.
+const shownTo = (view, of) => ({ task: view.status.pending.task_id, version: view.status.spec_version, path: JSON.stringify(view.status.pending[of].poses) });
+
+// A correction being drawn belongs to the query it was started on; when the query changed under
+// it (answered elsewhere, or the session moved to another spec version), say what became of it.
+// The same query of the same task planned again keeps the via-points, previewed again (the
+// preview was planned on the old version: sending it would send a path the page no longer shows).
+export function reconcileFix(view) {
+  if (view.queryMode !== "correct") return;
+  const s = view.status;
+  const q = s.pending;
+  const fix = view.fix;
+  const n = fix?.via.length || 0;
+  const points = `${n} via-point${n === 1 ? "" : "s"}`;
+  if (!q) {
+    [view.fix, view.queryMode] = [null, "compare"];
+    if (n) view.app.notice(`${view.app.noticeText()} The session is done: your correction (${points}) was not sent.`.trim());
+    return;
+  }
+  if (fix && fix.iteration === q.iteration && fix.task === q.task_id && q[fix.of]) {
+    const now = shownTo(view, fix.of);
+    if (now.version === fix.version && now.path === fix.path) return;
+    Object.assign(fix, now);
+    if (!n) return;
+    view.app.notice(`The session now runs on ${s.spec_id} version ${s.spec_version}: path ${fix.of.toUpperCase()} of query ${q.iteration} was planned again. Your correction (${points}) is kept and previewed again.`);
+    queueMicrotask(() => refresh(view)); // after this drawing: a preview redraws
+    return;
+  }
+  // another query: the correction was not sent, say so
+  const was = !fix
+    ? "The query changed meanwhile"
+    : fix.iteration !== q.iteration
+      ? `Query ${fix.iteration} was answered meanwhile`
+      : `Query ${q.iteration} changed meanwhile (it now asks about task ${q.task_id} on ${s.spec_id} version ${s.spec_version})`;
+  view.app.notice(`${was}: your correction${n ? ` (${points})` : ""} was not sent. This is query ${q.iteration}.`);
+  view.fix = null;
+  view.queryMode = "compare";
 }
 
 // What leaving the session page would lose: a correction drawn but not sent, a proposal's edit.
@@ -118,28 +158,24 @@ export async function refresh(view) {
   view.rerender();
 }
 
-export async function sendCorrection(view) {
+export async function sendCorrection(view, e = null) {
   const fix = view.fix;
   const q = view.status?.pending;
-  if (!fix?.preview || view.busy || !q) return false;
-  view.busy = true;
-  view.panel.querySelectorAll("#correcting button").forEach((b) => (b.disabled = true));
-  view.app.notice("Sending the correction: learning from it…");
-  try {
-    const next = await view.app.api.post(`/sessions/${view.sessionId}/answers`, { iteration: q.iteration, correction: { edges: fix.preview.edges } });
-    view.fix = null;
-    view.queryMode = "compare";
-    view.picked = "a";
-    view.app.notice(`Correction of query ${q.iteration} sent.`);
-    await view.present(next);
-    view.panel.focus(); // off the map: the keys of the next query answer it
-  } catch (err) {
-    view.app.notice("");
-    view.app.showError(describe(err));
-    view.rerender();
-  } finally {
-    view.busy = false;
+  if (!fix?.preview || view.busy || !q || repeated(e)) return false;
+  const pressed = view.panel.querySelector("#send-fix");
+  const next = await view.act(pressed, "Sending…", async () => {
+    view.app.notice("Sending the correction: learning from it…");
+    return view.app.api.post(`/sessions/${view.sessionId}/answers`, { iteration: q.iteration, correction: { edges: fix.preview.edges } });
+  });
+  if (!next) {
+    view.app.notice(""); // not sent: the error says why, and the correction is still here to send again
+    return true;
   }
+  if (view.fix === fix) [view.fix, view.queryMode] = [null, "compare"];
+  view.picked = "a";
+  view.app.notice(`Correction of query ${q.iteration} sent.`);
+  await view.present(next);
+  view.focusTop(); // off the map: the keys of the next query answer it
   return true;
 }
 
@@ -251,7 +287,7 @@ export function correctionPanel(view) {
     h(
       "div",
       { class: "answers" },
-      h("button", { type: "button", class: "answer primary", id: "send-fix", disabled: !p, onclick: () => sendCorrection(view) }, "Send correction (Enter)"),
+      h("button", { type: "button", class: "answer primary", id: "send-fix", disabled: !p, onclick: (e) => sendCorrection(view, e) }, "Send correction (Enter)"),
       h("button", { type: "button", class: "answer", id: "undo-via", disabled: !fix.via.length, onclick: () => (fix.via.pop(), refresh(view)) }, "Remove last point (Delete)"),
       h("button", { type: "button", class: "answer", id: "cancel-fix", onclick: () => stopCorrecting(view) }, "Cancel (Esc)"),
     ),

@@ -21,9 +21,13 @@ export function fill(el, ...kids) {
 
 // Give the focus back to `active` (the focused element before a redraw of `el`) when the redraw
 // kept it: a form being typed into that a push redrew around. Building the new children moves a
-// kept element out of the page already, so `active` is taken before building them.
+// kept element out of the page already, so `active` is taken before building them. A redraw that
+// made a new element in its place (a push, a reconnect) focuses the one of the same id.
 export function keepFocus(el, active) {
-  if (active && active !== document.activeElement && el.contains(active)) active.focus({ preventScroll: true });
+  if (!active || active === document.activeElement) return;
+  if (el.contains(active)) return active.focus({ preventScroll: true });
+  const twin = !active.isConnected && active.id ? el.querySelector(`#${CSS.escape(active.id)}`) : null;
+  twin?.focus({ preventScroll: true });
 }
 
 // A modal question with two answers; resolves true for `confirm`, false for `cancel` or Esc.
@@ -54,6 +58,30 @@ export function confirmDialog({ title, body = [], confirm = "OK", cancel = "Canc
     no.focus();
   });
 }
+
+// While a request runs, `buttons` are marked busy: aria-disabled (not disabled: a disabled button
+// drops the focus, and a keyboard user would start again from the top of the page) and aria-busy
+// on the one pressed, whose text says what is happening. Returns the function that restores them.
+// Presses while busy are the caller's to ignore (a flag of its own: a redraw makes new buttons).
+export function markBusy(buttons, pressed = null, text = null) {
+  const was = buttons.filter(Boolean).map((b) => [b, b.getAttribute("aria-disabled"), b.textContent]);
+  for (const [b] of was) b.setAttribute("aria-disabled", "true");
+  if (pressed) {
+    pressed.setAttribute("aria-busy", "true");
+    if (text) pressed.textContent = text;
+  }
+  return () => {
+    for (const [b, disabled, label] of was) {
+      if (disabled === null) b.removeAttribute("aria-disabled");
+      else b.setAttribute("aria-disabled", disabled);
+      b.removeAttribute("aria-busy");
+      b.textContent = label;
+    }
+  };
+}
+
+// A second press of a double click (the first one acted already), or a key held down.
+export const repeated = (e) => Boolean(e && (e.detail > 1 || e.repeat));
 
 export const fmt = (x, d = 2) => (x === null || x === undefined || !Number.isFinite(Number(x)) ? "–" : Number(x).toFixed(d));
 

@@ -5,8 +5,7 @@
 // version of the session's specification (written in Map & rules meanwhile) can be taken up too:
 // the session continues under it with every answer kept.
 
-import { describe } from "./api.js";
-import { fmt, h, kindWords } from "./dom.js";
+import { fmt, h, kindWords, repeated } from "./dom.js";
 
 export const PROPOSAL_COLOUR = "#6a1b9a";
 
@@ -72,17 +71,18 @@ function editForm(view, p) {
 }
 
 async function decide(view, p, decision, button, rule = null) {
-  if (button) button.disabled = true;
-  try {
+  if (view.busy) return;
+  const doing = decision === "reject" ? `Rejecting proposal ${p.proposal_id}…` : `Accepting proposal ${p.proposal_id}: writing a new version of ${view.status.spec_id}…`;
+  const next = await view.act(button, decision === "reject" ? "Rejecting…" : "Accepting…", () => {
+    view.app.notice(doing);
     const body = rule ? { decision, rule } : { decision };
-    const next = await view.app.api.post(`/sessions/${view.sessionId}/proposals/${p.proposal_id}`, body);
-    view.editing = view.editForm = null;
-    view.app.notice(decision === "reject" ? `Proposal ${p.proposal_id} rejected.` : `Proposal ${p.proposal_id} accepted: ${next.spec_id} version ${next.spec_version}; the session continues under it.`);
-    await view.present(next);
-  } catch (err) {
-    view.app.showError(describe(err));
-    if (button) button.disabled = false;
-  }
+    return view.app.api.post(`/sessions/${view.sessionId}/proposals/${p.proposal_id}`, body);
+  });
+  if (!next) return view.app.notice("");
+  view.editing = view.editForm = null;
+  view.app.notice(decision === "reject" ? `Proposal ${p.proposal_id} rejected.` : `Proposal ${p.proposal_id} accepted: ${next.spec_id} version ${next.spec_version}; the session continues under it.`);
+  await view.present(next);
+  view.focusTop();
 }
 
 export function proposalsBlock(view) {
@@ -107,9 +107,9 @@ export function proposalsBlock(view) {
             ? h(
                 "div",
                 { class: "toolbar" },
-                h("button", { type: "button", class: "primary proposal-accept", "aria-label": `Accept proposal ${p.proposal_id} as a new spec version`, onclick: (e) => decide(view, p, "accept", e.target) }, "Accept"),
+                h("button", { type: "button", class: "primary proposal-accept", "aria-label": `Accept proposal ${p.proposal_id} as a new spec version`, onclick: (e) => repeated(e) || decide(view, p, "accept", e.currentTarget) }, "Accept"),
                 h("button", { type: "button", class: "proposal-edit-open", "aria-label": `Edit proposal ${p.proposal_id}`, "aria-expanded": view.editing === p.proposal_id ? "true" : "false", onclick: () => ((view.editing = p.proposal_id), (view.editForm = null), view.rerenderAny()) }, "Edit…"),
-                h("button", { type: "button", class: "proposal-reject", "aria-label": `Reject proposal ${p.proposal_id}`, onclick: (e) => decide(view, p, "reject", e.target) }, "Reject"),
+                h("button", { type: "button", class: "proposal-reject", "aria-label": `Reject proposal ${p.proposal_id}`, onclick: (e) => repeated(e) || decide(view, p, "reject", e.currentTarget) }, "Reject"),
               )
             : h("p", { class: "muted" }, "A fleet manager accepts, edits or rejects it."),
           may && view.editing === p.proposal_id ? editForm(view, p) : null,
@@ -125,22 +125,22 @@ export function modifyBlock(view) {
   const latest = view.latestVersion;
   if (!view.app.may("session.modify") || !latest || latest <= s.spec_version || s.done) return null;
   const go = async (button) => {
-    button.disabled = true;
-    try {
-      const next = await view.app.api.post(`/sessions/${view.sessionId}/modifications`, { spec_version: latest });
-      view.app.notice(`The session continues under ${s.spec_id} version ${latest}; every answer is kept.`);
-      await view.present(next);
-    } catch (err) {
-      view.app.showError(describe(err));
-      button.disabled = false;
-    }
+    if (view.busy) return;
+    const next = await view.act(button, "Moving…", () => {
+      view.app.notice(`Moving the session to ${s.spec_id} version ${latest}: its queries are planned again…`);
+      return view.app.api.post(`/sessions/${view.sessionId}/modifications`, { spec_version: latest });
+    });
+    if (!next) return view.app.notice("");
+    view.app.notice(`The session continues under ${s.spec_id} version ${latest}; every answer is kept.`);
+    await view.present(next);
+    view.focusTop();
   };
   return h(
     "section",
     { id: "modify", "aria-labelledby": "modify-title" },
     h("h3", { id: "modify-title" }, "Newer specification"),
     h("p", {}, `${s.spec_id} has version ${latest}; this session runs on version ${s.spec_version}.`),
-    h("button", { type: "button", id: "modify-go", onclick: (e) => go(e.target) }, `Continue under version ${latest}`),
+    h("button", { type: "button", id: "modify-go", onclick: (e) => repeated(e) || go(e.currentTarget) }, `Continue under version ${latest}`),
   );
 }
 

@@ -8,8 +8,9 @@
 // correcting) and "correct" (correct.js: via-points on the shown path, snapped and previewed).
 // Open proposed rules (proposals.js) are drawn and decided in either mode.
 
-import { correctionLayers, correctionPanel, correctTool, startCorrecting } from "./correct.js";
-import { fill, h, keepFocus, seconds, signed } from "./dom.js";
+import { correctionLayers, correctionPanel, correctTool, reconcileFix, startCorrecting } from "./correct.js";
+import { fill, h, keepFocus, markBusy, repeated, seconds, signed } from "./dom.js";
+import { queryKey } from "./meanwhile.js";
 import { modifyBlock, proposalGhosts, proposalsBlock } from "./proposals.js";
 import { ruleOf } from "./sessions.js";
 import { constraintWords } from "./wording.js";
@@ -43,7 +44,7 @@ function card(view, which, q) {
     },
     h(
       "button",
-      { type: "button", class: "candidate-pick", "aria-pressed": view.picked === which ? "true" : "false", onclick: () => ((view.picked = which), renderQuery(view)) },
+      { type: "button", id: `pick-${which}`, class: "candidate-pick", "aria-pressed": view.picked === which ? "true" : "false", onclick: () => ((view.picked = which), renderQuery(view)) },
       h("span", { class: "candidate-title", style: `color: ${COLOUR[which]}` }, `Path ${which.toUpperCase()}`),
       h("span", { class: "hint" }, !other ? " current best" : which === "a" ? " current best, solid" : " new candidate, dashed"),
     ),
@@ -73,21 +74,27 @@ function compareLayers(view, m) {
 function comparePanel(view) {
   const q = view.status.pending;
   const single = !q.b;
-  const correct = h("button", { type: "button", class: "answer", id: "correct", onclick: () => startCorrecting(view) }, single ? "Correct it (C)" : `Correct path ${view.picked.toUpperCase()} (C)`);
+  const answer = (id, choice, label, key, primary = true) =>
+    h("button", { type: "button", class: `answer${primary ? " primary" : ""}`, id, "aria-keyshortcuts": key, onclick: (e) => view.answer(choice, e) }, label);
+  const correct = h(
+    "button",
+    { type: "button", class: "answer", id: "correct", "aria-keyshortcuts": "C", onclick: (e) => repeated(e) || startCorrecting(view) },
+    single ? "Correct it (C)" : `Correct path ${view.picked.toUpperCase()} (C)`,
+  );
   const buttons = !view.canAnswer
     ? h("p", { class: "muted" }, "Your role can watch this session but not answer.")
     : single
-      ? h("div", { class: "answers" }, h("button", { type: "button", class: "answer primary", id: "fine", onclick: () => view.answer("fine") }, "Fine (F)"), correct)
+      ? h("div", { class: "answers", role: "group", "aria-labelledby": "query-task" }, answer("fine", "fine", "Fine (F)", "F"), correct)
       : h(
           "div",
-          { class: "answers" },
-          h("button", { type: "button", class: "answer primary", id: "prefer-a", onclick: () => view.answer("a") }, "Prefer A (A)"),
-          h("button", { type: "button", class: "answer primary", id: "prefer-b", onclick: () => view.answer("b") }, "Prefer B (B)"),
-          h("button", { type: "button", class: "answer", id: "same", onclick: () => view.answer("same") }, "About the same (S)"),
+          { class: "answers", role: "group", "aria-labelledby": "query-task" },
+          answer("prefer-a", "a", "Prefer A (A)", "A"),
+          answer("prefer-b", "b", "Prefer B (B)", "B"),
+          answer("same", "same", "About the same (S)", "S", false),
           correct,
         );
   return [
-    h("p", { id: "query-task" }, `Query ${q.iteration}: task ${q.task_id} — ${single ? "is this the path the robot should drive?" : "which path should the robot drive?"}`),
+    h("h3", { id: "query-task", tabindex: "-1" }, `Query ${q.iteration}: task ${q.task_id} — ${single ? "is this the path the robot should drive?" : "which path should the robot drive?"}`),
     q.why ? h("p", { class: "notice", id: "query-why", role: "status" }, `Asked again: ${q.why}.`) : null,
     buttons,
     h("div", { class: "candidates" }, card(view, "a", q), single ? null : card(view, "b", q)),
@@ -107,16 +114,10 @@ function comparePanel(view) {
 
 export function renderQuery(view) {
   const focused = document.activeElement;
+  const inPanel = view.panel.contains(focused);
   const s = view.status;
   const q = s.pending;
-  if (view.queryMode === "correct" && (!view.fix || view.fix.iteration !== q.iteration)) {
-    // the query changed meanwhile (answered elsewhere): the correction was not sent, say so
-    const n = view.fix?.via.length || 0;
-    const was = view.fix ? `Query ${view.fix.iteration} was answered meanwhile` : "The query changed meanwhile";
-    view.app.notice(`${was}: your correction${n ? ` (${n} via-point${n === 1 ? "" : "s"})` : ""} was not sent. This is query ${q.iteration}.`);
-    view.fix = null;
-    view.queryMode = "compare";
-  }
+  reconcileFix(view);
   view.queryMode ??= "compare";
   if (!q.b) view.picked = "a";
   const mode = MODES[view.queryMode];
@@ -139,7 +140,12 @@ export function renderQuery(view) {
     proposalsBlock(view),
     modifyBlock(view),
   );
-  keepFocus(view.panel, focused);
+  if (view.busy) markBusy(view.actions()); // drawn while a change of this page's is on its way
+  const fresh = view.drawn !== queryKey(s);
+  view.drawn = queryKey(s);
+  // what had the focus in the panel went with the old query: go on from the new one's question
+  if (fresh && inPanel && !focused.isConnected) view.focusTop();
+  else keepFocus(view.panel, focused);
 }
 
 // Redraw the map layers of the current mode only (while dragging: the panel stays as it is).

@@ -2,8 +2,7 @@
 // a preview of every affected robot's new path, then a confirmation), what was learned per rule
 // in words and units, each task's and robot's time before and after; the numbers last.
 
-import { describe } from "./api.js";
-import { fill, fmt, h, keepFocus, seconds, signed } from "./dom.js";
+import { fill, fmt, h, keepFocus, markBusy, repeated, seconds, signed } from "./dom.js";
 import { proposalGhosts, proposalsBlock } from "./proposals.js";
 import { progress, violationText } from "./query.js";
 
@@ -52,7 +51,8 @@ async function acceptState(view) {
 
 function acceptBlock(view) {
   const s = view.status;
-  if (!view.canAccept) return h("p", { class: "muted", id: "accept-block" }, "A fleet manager accepts the revised specification.");
+  if (!view.canAccept)
+    return h("p", { class: "muted", id: "accept-block" }, view.accepted ? `Accepted: ${s.spec_id} version ${view.accepted.version}.` : "A fleet manager accepts the revised specification.");
   const box = (...kids) => h("section", { class: "accept", id: "accept-block", "aria-labelledby": "accept-title" }, h("h3", { id: "accept-title" }, "Accept"), ...kids);
   if (view.accepted)
     return box(
@@ -67,7 +67,7 @@ function acceptBlock(view) {
   if (!view.preview)
     return box(
       h("p", {}, `Writes version ${s.spec_version + 1} of ${s.spec_id} with the learned weights; robots driving on it get new paths.`),
-      h("button", { id: "accept", type: "button", class: "primary", onclick: () => showPreview(view) }, "Preview and accept…"),
+      h("button", { id: "accept", type: "button", class: "primary", onclick: (e) => repeated(e) || showPreview(view, e.currentTarget) }, "Preview and accept…"),
     );
   const rows = view.preview.robots.map((r) =>
     h(
@@ -95,36 +95,39 @@ function acceptBlock(view) {
     h(
       "div",
       { class: "toolbar" },
-      h("button", { id: "accept-confirm", type: "button", class: "primary", onclick: (e) => accept(view, e.target) }, `Confirm: accept as version ${s.spec_version + 1}`),
-      h("button", { id: "accept-cancel", type: "button", onclick: () => ((view.preview = null), renderResult(view)) }, "Cancel"),
+      h("button", { id: "accept-confirm", type: "button", class: "primary", onclick: (e) => repeated(e) || accept(view, e.currentTarget) }, `Confirm: accept as version ${s.spec_version + 1}`),
+      h("button", { id: "accept-cancel", type: "button", onclick: () => view.busy || ((view.preview = null), renderResult(view)) }, "Cancel"),
     ),
   );
 }
 
-async function showPreview(view) {
-  try {
+async function showPreview(view, button) {
+  if (view.busy) return;
+  const preview = await view.act(button, "Planning…", async () => {
     view.app.notice("Planning every affected robot's new path…");
-    view.preview = await acceptPreview(view);
-    view.app.notice("");
-    await renderResult(view);
-    view.panel.querySelector("#accept-confirm")?.focus();
-  } catch (err) {
-    view.app.showError(describe(err));
-  }
+    return acceptPreview(view);
+  });
+  view.app.notice("");
+  if (!preview) return;
+  view.preview = preview;
+  await renderResult(view);
+  view.panel.querySelector("#accept-confirm")?.focus();
 }
 
 async function accept(view, button) {
-  button.disabled = true;
-  try {
-    // the iteration previewed: a session that changed since is refused rather than accepted unseen
-    const v = await view.app.api.post(`/sessions/${view.sessionId}/accept`, { iteration: view.preview.revision.iteration });
+  if (view.busy) return;
+  // the iteration previewed: a session that changed since is refused rather than accepted unseen
+  const iteration = view.preview.revision.iteration;
+  const v = await view.act(button, "Accepting…", () => view.app.api.post(`/sessions/${view.sessionId}/accept`, { iteration }));
+  if (v) {
     view.accepted = { version: v.version };
+    view.replied = `accepted ${v.version}`; // its push is no news from elsewhere
     view.preview = null;
-  } catch (err) {
-    view.app.showError(describe(err));
+  } else {
     await acceptState(view);
   }
   await renderResult(view);
+  view.panel.querySelector("#accept")?.focus();
 }
 
 // What was learned, rule by rule, in the server's words (GET /sessions/{id}/revised-spec).
@@ -185,7 +188,7 @@ function rawTable(view) {
 export async function renderResult(view) {
   const s = view.status;
   const r = view.report;
-  if (view.canAccept && !view.accepted) await acceptState(view);
+  if (!view.accepted) await acceptState(view); // every role is told when it was accepted
   resultLayers(view);
   const cons = s.constraints;
   const taskRow = (t) =>
@@ -210,7 +213,7 @@ export async function renderResult(view) {
   fill(
     view.panel,
     h("a", { href: "/ui/sessions", class: "back", onclick: (e) => (e.preventDefault(), view.app.navigate("/ui/sessions")) }, "← all sessions"),
-    h("h2", {}, `Result of session ${s.session_id}`),
+    h("h2", { id: "result-title", tabindex: "-1" }, `Result of session ${s.session_id}`),
     h("p", { class: "muted" }, `${view.strategyLabel(s)} on ${s.spec_id} v${s.spec_version}`),
     progress(view),
     h("p", { id: "ended" }, h("b", {}, "Why it ended: "), s.closed || (s.done ? "done" : "still open: answer its next query")),
@@ -244,5 +247,6 @@ export async function renderResult(view) {
       : null,
     rawTable(view),
   );
+  if (view.busy) markBusy(view.actions()); // drawn while a change of this page's is on its way
   keepFocus(view.panel, focused);
 }

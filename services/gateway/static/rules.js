@@ -3,7 +3,7 @@
 // read-only until "Edit from this version". Versions, revert and the diff are in history.js.
 
 import { describe } from "./api.js";
-import { confirmDialog, h, kindWords } from "./dom.js";
+import { confirmDialog, h, kindWords, markBusy } from "./dom.js";
 import { mergeEdits, RuleDocument, verticesOf } from "./editor.js";
 import { historySection } from "./history.js";
 import { editToolbar, poiList, ruleList, saveBar, versionBanner } from "./rulepanel.js";
@@ -222,7 +222,22 @@ export class RulesView {
     if (this.doc?.redo()) this.changed(`redone`);
   }
 
+  // One save at a time: a second press while the first is on its way would be refused as based on
+  // a version that is no longer the latest (the one the first press wrote), and say someone else did it.
   async save() {
+    if (this.saving) return;
+    this.saving = true;
+    const button = this.panel.querySelector("#save-spec");
+    const restore = markBusy([button], button, "Saving…");
+    try {
+      await this.saveNow();
+    } finally {
+      this.saving = false;
+      if (button.isConnected) restore();
+    }
+  }
+
+  async saveNow() {
     const d = this.doc;
     const message = this.panel.querySelector("#save-message")?.value.trim() || (this.editFrom ? `rules of version ${this.editFrom}` : "edited in the terminal");
     try {

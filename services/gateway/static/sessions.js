@@ -2,7 +2,9 @@
 // /ui/sessions/<id>: its query (query.js) or, once done, its result (result.js).
 
 import { describe } from "./api.js";
-import { askLeave, startCorrecting, unsentWork } from "./correct.js";
+import { askLeave, reconcileFix, startCorrecting, unsentWork } from "./correct.js";
+import { markBusy, repeated } from "./dom.js";
+import { elsewhere, queryKey, stateKey } from "./meanwhile.js";
 import { newerVersion } from "./proposals.js";
 import { queryLayers, renderQuery } from "./query.js";
 import { renderResult } from "./result.js";
@@ -75,7 +77,9 @@ export class SessionsView {
   // Answer replies and push notices can overlap, and presenting a state waits for the server
   // (rules, map, report): a state older than one already asked for is dropped, and a
   // presentation overtaken by a newer one stops at its next wait instead of drawing stale data.
-  async present(status) {
+  // The state shown stays `status` until the new one is drawn: what is pressed meanwhile answers
+  // the query on the screen, never the one not shown yet. `said` goes to the notice line with it.
+  async present(status, said = null) {
     const rank = 2 * status.iteration + (status.done ? 1 : 0);
     const newest = this.newest?.sid === status.session_id ? this.newest.rank : -1;
     if (rank < newest) return;
@@ -84,63 +88,100 @@ export class SessionsView {
     const stale = () => turn !== this.turn;
     const spec = await this.rulesOf(status.spec_id, status.spec_version);
     if (stale()) return;
-    this.status = status;
-    this.features = spec.geojson.features;
     await this.app.showMap(spec.map_hash);
     if (stale()) return;
-    if (status.done || !status.pending) {
-      this.mode = "result";
+    const result = status.done || !status.pending;
+    let [report, revised, latest] = [this.report, this.revised, this.latestVersion];
+    if (result) {
       const sid = status.session_id;
-      const [report, revised] = await Promise.all([this.app.api.get(`/sessions/${sid}/report`), this.app.api.get(`/sessions/${sid}/revised-spec`)]);
-      if (stale()) return;
-      [this.report, this.revised] = [report, revised];
-      await renderResult(this);
-    } else {
-      this.mode = "query";
-      this.picked ??= "a";
-      if (this.app.may("session.modify")) {
-        const latest = (await this.app.api.get(`/specs/${status.spec_id}/versions`)).at(-1)?.version;
-        if (stale()) return;
-        this.latestVersion = latest;
-      }
-      renderQuery(this);
+      [report, revised] = await Promise.all([this.app.api.get(`/sessions/${sid}/report`), this.app.api.get(`/sessions/${sid}/revised-spec`)]);
+    } else if (this.app.may("session.modify")) {
+      latest = (await this.app.api.get(`/specs/${status.spec_id}/versions`)).at(-1)?.version;
     }
+    if (stale()) return;
+    if (queryKey(status) !== queryKey(this.status)) this.picked = "a"; // a new query: nothing picked in it yet
+    [this.status, this.features, this.report, this.revised, this.latestVersion] = [status, spec.geojson.features, report, revised, latest];
+    this.mode = result ? "result" : "query";
+    if (said !== null) this.app.notice(said); // before drawing: a correction it drops says more
+    if (result) {
+      reconcileFix(this); // a correction being drawn is not sent: say so
+      await renderResult(this);
+    } else renderQuery(this);
     document.title = `Session ${status.session_id} — prefleet`;
   }
 
   // A push notice carries the session's new state: another answer, a new query, an acceptance.
+  // What someone else did is said (the notice line is a status region: screen readers read it);
+  // a change of this page's own, whose reply is on its way, is said by that reply.
   async onEvent(body) {
     if (body.session_id !== this.sessionId || this.app.current !== "sessions" || this.mode === "list") return;
+    await this.follow(body);
+    this.heard = { what: body.what, iteration: body.iteration, version: body.view?.spec_version }; // dealt with
+  }
+
+  async follow(body) {
     if (body.what === "accepted" && body.version) this.accepted = { version: body.version };
-    if (this.status && body.iteration < this.status.iteration) return; // an older state, arrived late
+    const shown = this.status?.session_id === body.session_id ? this.status : null; // not another session's, still shown
+    if (shown && body.iteration < shown.iteration) return; // an older state, arrived late
     const v = body.view;
-    const same = this.status && body.iteration === this.status.iteration && v?.spec_version === this.status.spec_version && JSON.stringify(v?.proposals) === JSON.stringify(this.status.proposals);
-    if (this.mode === "query" && same && !body.done) return; // nothing new: another answer to this query's state
+    const key = body.what === "accepted" ? `accepted ${body.version}` : stateKey(v);
+    if (key === stateKey(shown)) return; // nothing new: this page's own change, or one like it
     if (this.mode === "result" && this.preview) return; // do not pull the preview away from under the manager
-    this.app.notice(body.what === "answered" && body.done ? "The last query was answered." : "");
-    await this.present(body.view);
+    const mine = this.busy || key === this.replied; // on its way, or its reply is being drawn
+    await this.present(v, mine || !shown ? null : elsewhere(shown, body));
   }
 
   onSpec(note) {
     newerVersion(this, note);
   }
 
-  async answer(choice) {
-    const q = this.status?.pending;
-    if (!q || this.busy || !this.canAnswer) return;
+  // The buttons of what changes the session: while one request runs, the others wait.
+  actions() {
+    return [...this.panel.querySelectorAll("button.answer, #proposals button, #modify button, #accept-block button")];
+  }
+
+  // One change of the session at a time (an answer, a correction, a decision, a move to another
+  // version): presses while one is on its way are ignored, and the buttons say so (markBusy).
+  // `work` resolves to the next state, or null when it failed (it said why).
+  async act(pressed, text, work) {
+    if (this.busy) return null;
     this.busy = true;
-    this.panel.querySelectorAll(".answer").forEach((b) => (b.disabled = true));
+    const restore = markBusy(this.actions(), pressed, text);
+    let next = null;
     try {
-      const next = await this.app.api.post(`/sessions/${this.sessionId}/answers`, { iteration: q.iteration, choice });
-      this.app.notice(`Answer ${q.iteration} recorded.`);
-      this.picked = "a";
-      await this.present(next); // the reply carries the next query
+      next = await work();
+      if (next?.session_id) this.replied = stateKey(next); // its push is no news from elsewhere
     } catch (err) {
       this.app.showError(describe(err));
-      this.panel.querySelectorAll(".answer").forEach((b) => (b.disabled = false));
     } finally {
       this.busy = false;
+      restore();
     }
+    return next;
+  }
+
+  // Answer the query shown. `e` is the press: the second click of a double click, or a key held
+  // down, would otherwise answer the next query as soon as it is shown.
+  async answer(choice, e = null) {
+    const q = this.status?.pending;
+    if (!q || !this.canAnswer || this.busy || repeated(e)) return;
+    const words = { a: "prefer A", b: "prefer B", same: "about the same", fine: "fine" }[choice];
+    const pressed = e?.currentTarget instanceof HTMLButtonElement ? e.currentTarget : null;
+    const next = await this.act(pressed, "Sending…", async () => {
+      this.app.notice(`Sending answer ${q.iteration} (${words}): the learner plans the next query…`);
+      const reply = await this.app.api.post(`/sessions/${this.sessionId}/answers`, { iteration: q.iteration, choice });
+      this.app.notice(`Answer ${q.iteration} recorded.`);
+      return reply;
+    });
+    if (!next) return this.app.notice(""); // not sent: the error says why
+    await this.present(next); // the reply carries the next query
+    this.focusTop();
+  }
+
+  // After a change of this page's own, the focus goes to what is asked now (the query, or the
+  // result), so that the keyboard goes on from there and a screen reader reads it.
+  focusTop() {
+    this.panel.querySelector("#query-task, #result-title")?.focus({ preventScroll: true });
   }
 
   rerender() {
@@ -162,7 +203,7 @@ export class SessionsView {
   }
 
   key(e) {
-    if (this.mode !== "query" || !this.status?.pending) return;
+    if (this.mode !== "query" || !this.status?.pending || e.repeat) return;
     const k = e.key.toLowerCase();
     if (this.queryMode === "correct") {
       if (e.key === "Escape") this.app.map.tool?.key?.(e);
@@ -174,9 +215,9 @@ export class SessionsView {
       e.preventDefault();
       startCorrecting(this);
     } else if (single) {
-      if (k === "f") this.answer("fine");
-    } else if (k === "a" || k === "1") this.answer("a");
-    else if (k === "b" || k === "2") this.answer("b");
-    else if (k === "s" || k === "0" || k === "=") this.answer("same");
+      if (k === "f") this.answer("fine", e);
+    } else if (k === "a" || k === "1") this.answer("a", e);
+    else if (k === "b" || k === "2") this.answer("b", e);
+    else if (k === "s" || k === "0" || k === "=") this.answer("same", e);
   }
 }

@@ -2,7 +2,7 @@
 // clicked on the map (a heading by dragging), the strategy and K; starting opens the new session.
 
 import { describe } from "./api.js";
-import { h } from "./dom.js";
+import { h, markBusy } from "./dom.js";
 import { pointTool } from "./tools.js";
 
 // "7/10 answers"; answers past K confirmed a doubtful last answer
@@ -115,6 +115,7 @@ function endControls(view, t, i, end) {
 
 function startForm(view) {
   const f = view.form;
+  const robots = view.app.may("fleet.assign");
   const taskRows = f.tasks.map((t, i) =>
     h(
       "li",
@@ -128,8 +129,9 @@ function startForm(view) {
         h(
           "div",
           { class: "task-end" },
-          h("label", { for: `task-${i}-robot` }, "Robot"),
-          h("input", { id: `task-${i}-robot`, class: "task-robot", placeholder: "optional", value: t.robot || "", oninput: (e) => (t.robot = e.target.value.trim()) }),
+          // naming a robot (it then drives the approved paths) needs fleet.assign: others are not offered it
+          robots ? h("label", { for: `task-${i}-robot` }, "Robot") : null,
+          robots ? h("input", { id: `task-${i}-robot`, class: "task-robot", placeholder: "optional", value: t.robot || "", oninput: (e) => (t.robot = e.target.value.trim()) }) : null,
           h("button", { type: "button", class: "link", "aria-label": `Remove task ${i + 1}`, onclick: () => (f.tasks.splice(i, 1), renderList(view)) }, "remove"),
         ),
       ),
@@ -204,7 +206,10 @@ function pick(view, i, end) {
   m.canvas.focus();
 }
 
+// One start at a time: a second press (a double click, Enter twice) while the first is planning
+// would start a second session.
 async function start(view) {
+  if (view.starting) return;
   const f = view.form;
   const [strategy, policy] = (f.strategy || "deterministic").split(":");
   const robots = {};
@@ -218,14 +223,16 @@ async function start(view) {
       const asPose = (p) => (p.heading === null || p.heading === undefined ? { x: p.x, y: p.y } : { x: p.x, y: p.y, heading: p.heading });
       task = { task_id: `task-${i + 1}`, start: asPose(pose(view, t.start)), goal: asPose(pose(view, t.goal)) };
     }
-    if (t.robot) robots[task.task_id] = [t.robot];
+    if (t.robot && view.app.may("fleet.assign")) robots[task.task_id] = [t.robot];
     tasks.push(task);
   }
   if (!tasks.length) return view.app.showError("Add at least one task.");
   const body = { spec_id: f.spec, strategy, budget: f.budget, tasks, robots };
   if (policy) body.policy = policy;
+  const button = view.panel.querySelector("#start-session");
+  const restore = markBusy([button], button, "Starting…");
   try {
-    view.busy = true;
+    view.starting = true; // not view.busy: that marks the new session's buttons busy as it opens
     view.app.notice("Starting the session: planning every task…");
     const s = await view.app.api.post("/sessions", body);
     f.tasks = [];
@@ -235,6 +242,7 @@ async function start(view) {
     view.app.notice(""); // it is not starting any more
     view.app.showError(describe(err));
   } finally {
-    view.busy = false;
+    view.starting = false;
+    restore();
   }
 }
