@@ -22,6 +22,7 @@ from shared.contracts.ops import Op, Rep, Req
 
 log = logging.getLogger(__name__)
 NOTICES: dict[str, type[Contract]] = {"session": SessionNotice, "robot": RobotNotice}
+READY_SERVICES = ("spec_store", "planner", "learner")  # what the gateway needs to answer
 
 
 class GatewayBus:
@@ -42,12 +43,18 @@ class GatewayBus:
         ]
 
     def _on_token(self, sample: zenoh.Sample) -> None:
+        """Track the liveliness tokens; when a service comes or goes (the learner restarting, the
+        last planner worker gone), tell the open event streams (a ``service`` event)."""
         key = str(sample.key_expr)
         with self._alive_lock:
+            before = self._ready_locked()
             if sample.kind == zenoh.SampleKind.PUT:
                 self._alive.add(key)
             else:
                 self._alive.discard(key)
+            after = self._ready_locked()
+        if after != before:
+            self.hub.publish("service", {"services": after})
 
     def _on_learner_event(self, sample: zenoh.Sample) -> None:
         if not len(self.hub):  # nobody listens: skip decoding (a session notice holds the whole view)
@@ -99,5 +106,8 @@ class GatewayBus:
         immediate: a busy router or a loaded machine cannot make a live fleet look unready.
         """
         with self._alive_lock:
-            services = {keys.last_segment(k, 2) for k in self._alive}
-        return {s: s in services for s in ("spec_store", "planner", "learner")}
+            return self._ready_locked()
+
+    def _ready_locked(self) -> dict[str, bool]:
+        services = {keys.last_segment(k, 2) for k in self._alive}
+        return {s: s in services for s in READY_SERVICES}

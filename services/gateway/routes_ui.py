@@ -64,14 +64,16 @@ def strategies(user: Reader) -> list[ln.StrategyInfo]:
     tags=["push"],
     summary="Server-Sent Events: session, robot and spec changes as they happen",
     description=roles_doc("read")
-    + " Events: hello, session (a SessionNotice: what changed and the session's new state), robot (a"
-    " RobotNotice), spec (a SpecAnnouncement), resync (events were dropped: fetch the state again).",
+    + " Events: hello (who you are, and which fleet services answer), session (a SessionNotice: what"
+    " changed and the session's new state), robot (a RobotNotice), spec (a SpecAnnouncement), service"
+    " (a fleet service stopped or started answering: {services: {learner: bool, ...}}), resync (events"
+    " were dropped: fetch the state again).",
     response_class=StreamingResponse,
 )
 def events(request: Request, user: Reader) -> StreamingResponse:
     bus: GatewayBus = request.app.state.bus
     return StreamingResponse(
-        bus.hub.stream({"name": user.name, "role": user.role}),
+        bus.hub.stream({"name": user.name, "role": user.role, "services": bus.ready()}),
         media_type="text/event-stream",
         headers={"Cache-Control": "no-store", "X-Accel-Buffering": "no"},
     )

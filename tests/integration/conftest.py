@@ -60,6 +60,7 @@ class Fleet:
     tmp: Path
     secrets: security.Secrets
     procs: list[Proc] = field(default_factory=list)
+    gateways: dict[int, Proc] = field(default_factory=dict)  # by port
 
     def call(self, timeout: float = 10.0) -> BusClient:
         return BusClient(self.session, SITE, timeout, user="admin")
@@ -110,15 +111,16 @@ class Fleet:
     def learner(self, metrics_port: int = 0) -> Proc:
         return self.start("learner", ["learner", "--metrics-port", str(metrics_port)], "learner", "main")
 
-    def gateway(self, extra: list[str] | None = None) -> str:
-        """Start the gateway on a free port; returns its base URL once /health answers."""
-        port = free_port()
+    def gateway(self, extra: list[str] | None = None, port: int | None = None) -> str:
+        """Start the gateway on ``port`` (default: a free one); returns its base URL once /health answers."""
+        port = port or free_port()
         proc = spawn(
             "gateway",
             ["gateway", "--port", str(port), *(extra or []), *self.bus_args("gateway")],
             log_dir=self.tmp / "logs",
         )
         self.procs.append(proc)
+        self.gateways[port] = proc
         url = f"http://127.0.0.1:{port}"
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
@@ -130,6 +132,12 @@ class Fleet:
             except httpx.TransportError:
                 time.sleep(0.2)
         raise AssertionError("gateway did not start")
+
+    def kill_gateway(self, url: str) -> None:
+        """SIGKILL the gateway serving ``url`` (its open event streams drop) and wait for it to end."""
+        proc = self.gateways.pop(int(url.rsplit(":", 1)[1]))
+        os.kill(proc.popen.pid, signal.SIGKILL)
+        proc.popen.wait(timeout=10)
 
     def robots(self, count: int, record: Path) -> Proc:
         assert count <= len(ROBOTS), "the robots' bus user may receive the paths of ROBOTS only"

@@ -9,6 +9,9 @@ export class ApiError extends Error {
   }
 }
 
+// The request never got an answer: the gateway is down or restarting, or the network is.
+export class NetworkError extends Error {}
+
 const PLAIN = {
   401: "Your token was not accepted. Log in again with a valid token.",
   403: "Your role may not do this.",
@@ -20,7 +23,9 @@ const PLAIN = {
 // A sentence for a person. The server's message already names the field and what was expected,
 // so it is shown as it is; only where the server says nothing useful does a plain sentence stand in.
 export function describe(err) {
-  if (!(err instanceof ApiError)) return `Cannot reach the gateway: ${err.message || err}`;
+  if (err instanceof NetworkError)
+    return "The gateway did not answer: the connection is lost, or it is restarting. Try again once the page says it is connected again; it then shows what the server has.";
+  if (!(err instanceof ApiError)) return `Something went wrong in this page: ${err?.message || err}`;
   if (err.status === 401) return PLAIN[401];
   const head = PLAIN[err.status] || `The gateway answered ${err.status}.`;
   if (err.status === 503) return err.retryAfter ? `${head} Retry in ${err.retryAfter} s.` : head;
@@ -34,9 +39,11 @@ export function describe(err) {
 
 export class Api {
   // onDone() after every change the server accepted: an error banner about an earlier attempt is stale then.
+  // onRefused() when the gateway refuses the token (401): it may have been replaced meanwhile.
   constructor(token, onDone = null) {
     this.token = token;
     this.onDone = onDone;
+    this.onRefused = null;
   }
 
   async request(method, path, body) {
@@ -46,7 +53,7 @@ export class Api {
     try {
       res = await fetch(path, { method, headers, body: body === undefined ? undefined : JSON.stringify(body) });
     } catch (e) {
-      throw new Error(`network error (${e.message})`);
+      throw new NetworkError(`network error (${e.message})`);
     }
     const text = await res.text();
     let doc = null;
@@ -56,6 +63,7 @@ export class Api {
       doc = null;
     }
     if (!res.ok) {
+      if (res.status === 401) this.onRefused?.();
       const e = (doc && doc.error) || {};
       const err = new ApiError(res.status, e.code || "http_error", e.message || text.slice(0, 200), e.field || null);
       err.retryAfter = res.headers.get("Retry-After");
@@ -84,7 +92,7 @@ export class Api {
       xhr.open("POST", path);
       xhr.setRequestHeader("Authorization", `Bearer ${this.token}`);
       xhr.upload.addEventListener("progress", (e) => e.lengthComputable && onProgress?.(e.loaded / e.total));
-      xhr.addEventListener("error", () => reject(new Error("network error (the upload did not reach the gateway)")));
+      xhr.addEventListener("error", () => reject(new NetworkError("network error (the upload did not reach the gateway)")));
       xhr.addEventListener("load", () => {
         let doc = null;
         try {
@@ -97,6 +105,7 @@ export class Api {
           return resolve(doc);
         }
         const e = (doc && doc.error) || {};
+        if (xhr.status === 401) this.onRefused?.();
         const err = new ApiError(xhr.status, e.code || "http_error", e.message || xhr.statusText, e.field || null);
         err.retryAfter = xhr.getResponseHeader("Retry-After");
         reject(err);

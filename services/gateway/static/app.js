@@ -3,6 +3,7 @@
 // leaving a view with unsaved edits asks first.
 
 import { Api, describe } from "./api.js";
+import { Connection, tokenProblem } from "./connection.js";
 import { MapView } from "./mapview.js";
 import { RobotsView } from "./robots.js";
 import { RulesView } from "./rules.js";
@@ -35,6 +36,7 @@ const TAB = { rules: "rules", sites: "rules", sessions: "sessions", robots: "rob
 class App {
   constructor() {
     this.map = new MapView($("#map"), $("#coords"));
+    this.conn = new Connection(this, $("#conn"));
     this.maps = new Map();
     this.current = null;
     this.path = null;
@@ -77,6 +79,7 @@ class App {
       return this.showError(describe(err));
     }
     sessionStorage.setItem("prefleet-token", token);
+    api.onRefused = () => this.conn.refused();
     this.api = api;
     this.role = this.me.role;
     this.actions = new Set(this.me.actions);
@@ -92,18 +95,59 @@ class App {
       robots: new RobotsView(this, $("#panel")),
       styles: new StylesView(this, $("#panel")),
     };
-    this.stopEvents = api.listen(
+    this.startEvents();
+    this.map.resize();
+    const start = this.role === "viewer" ? "/ui/robots" : this.role === "operator" ? "/ui/sessions" : "/ui/specs";
+    const route = parseRoute(location.pathname);
+    await this.navigate(route.view ? location.pathname : start, { replace: true, force: true });
+  }
+
+  // The live event stream (server push), started again after a new token.
+  startEvents() {
+    this.stopEvents?.();
+    this.stopEvents = this.api.listen(
       (kind, body) => this.onEvent(kind, body),
       (state, retry) => {
         const text = { live: "● live", refused: "● refused", reconnecting: `● reconnecting${retry ? ` in ${retry} s` : ""}` }[state];
         $("#live").textContent = text;
         $("#live").dataset.state = state;
+        this.conn.stream(state);
       },
     );
-    this.map.resize();
-    const start = this.role === "viewer" ? "/ui/robots" : this.role === "operator" ? "/ui/sessions" : "/ui/specs";
-    const route = parseRoute(location.pathname);
-    await this.navigate(route.view ? location.pathname : start, { replace: true, force: true });
+  }
+
+  // A new token for the one the gateway no longer accepts (the "log in again" dialog): the
+  // same role goes on where it was, with what was drawn or typed; resolves to why not, or null.
+  async relogin(token) {
+    if (!token) return "Enter a token.";
+    let me = null;
+    let err = null;
+    try {
+      me = await new Api(token).get("/whoami");
+    } catch (e) {
+      err = e;
+    }
+    const problem = tokenProblem(err, me, this.role);
+    if (problem) return problem;
+    this.api.token = token;
+    sessionStorage.setItem("prefleet-token", token);
+    this.clearError();
+    this.startEvents();
+    this.catchUp("Logged in again"); // what was refused meanwhile was not seen
+    return null;
+  }
+
+  // Notices may have been missed (a lost stream, a service back): show the current state again.
+  // Unsaved rule edits stay: the rules view only learns of versions saved meanwhile.
+  async catchUp(what) {
+    if (!this.current) return;
+    try {
+      if (this.current === "rules" && this.views.rules.unsaved) await this.views.rules.catchUp();
+      else await this.route(location.pathname);
+    } catch (err) {
+      this.showError(describe(err));
+    }
+    this.conn.caughtUp(what);
   }
 
   logout() {
@@ -127,6 +171,7 @@ class App {
   // Go to a view by its URL (pushes a history entry unless `replace`).
   async navigate(path, { replace = false, force = false } = {}) {
     if (!force && !(await this.guard(path))) return false;
+    if (!this.conn.lost && !this.conn.down.size && !this.conn.asking) this.conn.say("", "ok"); // "connected again" is old news
     if (path !== location.pathname) history[replace ? "replaceState" : "pushState"]({}, "", path);
     await this.route(path);
     return true;
@@ -207,10 +252,11 @@ class App {
     else if (kind === "robot") this.views.robots.onEvent(body);
     else if (kind === "spec" && this.current === "rules") safe(this.views.rules.onSpec?.(body));
     else if (kind === "spec" && this.current === "sessions") this.views.sessions.onSpec(body);
-    else if (kind === "resync" && this.current) {
-      if (this.current === "rules" && this.views.rules.unsaved) return; // keep the edits; saving checks the version
-      safe(this.route(location.pathname));
-    }
+    else if (kind === "hello") this.conn.services(body.services);
+    else if (kind === "service") {
+      const back = this.conn.services(body.services);
+      if (back) this.catchUp(back); // the learner replayed its sessions: show what it has
+    } else if (kind === "resync") this.catchUp("Connected again");
   }
 
   showError(text) {

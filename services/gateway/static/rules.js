@@ -344,6 +344,14 @@ export class RulesView {
     await this.load(note.spec_id);
   }
 
+  // Notices may have been missed (a lost event stream) while edits are unsaved: keep them, and learn
+  // of a version saved meanwhile as if it had been announced (saving on the old one would be refused).
+  async catchUp() {
+    if (!this.spec) return;
+    const latest = await this.app.api.get(`/specs/${this.spec.spec_id}`);
+    if (latest.version > this.spec.version) await this.onSpec({ spec_id: latest.spec_id, version: latest.version, author: latest.author });
+  }
+
   title() {
     return this.spec ? `${this.spec.spec_id} v${this.spec.version}` : "Map & rules";
   }
