@@ -18,7 +18,7 @@ from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import store as st
 from tests.integration.conftest import free_port, open_fleet, store_site
-from tests.integration.terminal_support import Pages, Terminal, auth, click_world, needs_browser
+from tests.integration.terminal_support import Pages, Terminal, accessible, auth, click_world, needs_browser
 from tests.integration.test_terminal_together import detour, notice, shows_query
 from tests.integration.test_unified_sessions import ok
 
@@ -91,6 +91,7 @@ def test_the_gateway_restarting_mid_correction_is_said_and_the_correction_is_kep
     assert said.startswith("The gateway did not answer: the connection is lost, or it is restarting.")
     assert "Failed to fetch" not in said  # 'Cannot reach the gateway: network error (Failed to fetch)', before
     assert page.evaluate("window.prefleet.views.sessions.fix.via.length") == 1
+    accessible(page, "a correction while the gateway is away")
     terminal.start_gateway(DEVELOPMENT_TOKENS)
     assert conn(page, "back") == "Connected again: the page shows the current state."
     assert page.evaluate("window.prefleet.views.sessions.fix.preview") is not None  # kept, without a reload
@@ -174,6 +175,7 @@ def test_a_token_the_restarted_gateway_no_longer_has_is_asked_for_again_in_place
         page.wait_for_selector("#relogin[open]", timeout=90_000)  # 'refused' in the header was all, before
         assert "no longer accepts your token" in page.text_content("#conn")
         assert page.evaluate("document.activeElement.id") == "relogin-token"
+        accessible(page, "the log-in-again dialog")
         for wrong, said in (
             ("not-a-token", "This token is not accepted either."),
             (DEVELOPMENT_TOKENS["viewer"], "This token is for the role viewer, not operator"),

@@ -95,6 +95,7 @@ def test_two_operators_and_a_fleet_manager_are_told_what_the_others_did(terminal
     # Bob answers the last query; Ann and the manager see the result, and the manager accepts it
     shows_query(bob, 2)
     bob.locator("body").press("a")
+    bob.wait_for_selector("#learned", timeout=120_000)
     assert ok(terminal.http.get(f"/sessions/{sid}", headers=auth("viewer")))["done"]
     for page in (ann, boss):
         page.wait_for_selector("#learned", timeout=120_000)
@@ -105,9 +106,9 @@ def test_two_operators_and_a_fleet_manager_are_told_what_the_others_did(terminal
     boss.wait_for_selector("#accepted")
     v3 = terminal.latest("together")["version"]
     assert v3 == v2 + 1
-    accepted = f"Accepted: together version {v3}."
-    ann.wait_for_function(f"document.querySelector('#accept-block')?.textContent === {json.dumps(accepted)}")
-    assert notice(ann) == f"The result was accepted elsewhere: together version {v3}."
+    said = f"The result was accepted elsewhere: together version {v3}."
+    ann.wait_for_function(f"document.querySelector('#notice').textContent === {json.dumps(said)}")
+    assert ann.text_content("#accept-block") == f"Accepted: together version {v3}."
     boss.wait_for_function("window.prefleet.views.sessions.heard?.what === 'accepted'")
     assert "accepted elsewhere" not in notice(boss)  # the manager's own acceptance
 
