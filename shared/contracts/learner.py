@@ -362,7 +362,10 @@ class ConstraintOutcome(Contract):
         description="kept hard: robots avoid it whenever they can; made soft: they break it when that saves more"
         " than its weight; learned / kept: a lane's reward"
     )
-    weight: float | None = Field(description="the revised weight; none for a penalty kept hard without asking")
+    weight: float | None = Field(
+        description="the revised weight; none for a penalty kept hard (its weight is a bound, not a learned number:"
+        " robots avoid it whenever they can; the written number is in Revision.weights)"
+    )
     interval: list[float] | None = None
     posterior_std: float | None = None
     asked: bool = Field(description="whether any answered pair differed in this constraint")

@@ -19,7 +19,8 @@ from shared.contracts.learner import ConstraintOutcome, RuleOutcome
 from shared.learning.session import SessionState, prior_upper
 from shared.sessions.ports import FloatArray
 
-WHAT = {"enter": "in this zone", "speeding": "of speeding here", "against": "against the direction", "follow": ""}
+BREAKING = {"enter": "entering it", "speeding": "speeding in it", "against": "driving against its direction"}
+"""How a penalty's rule is broken, as the terminal says it (``wording.js: ACTION``)."""
 
 
 def touched(state: SessionState) -> np.ndarray:
@@ -48,6 +49,26 @@ def _unit_word(c: ConstraintInfo) -> str:
     return "violating edge"
 
 
+def _per_breaking(c: ConstraintInfo) -> str:
+    """The unit of a weight in words ("per second spent breaking it"), as ``wording.js: perUnit`` says it."""
+    if "per s" in c.unit:
+        return "per second spent breaking it"
+    if "per m" in c.unit:
+        return "per metre driven breaking it"
+    return "per lattice edge that breaks it"
+
+
+def soft_words(c: ConstraintInfo, w: float) -> str:
+    """A penalty made soft at weight ``w`` (seconds per unit of its feature): when robots now break it.
+
+    A weight that rounds to 0.0 s says so in words: robots break the rule whenever that saves any time.
+    """
+    how = BREAKING.get(c.kind, c.kind)
+    if round(w, 1) <= 0.0:
+        return f"made soft: robots now break it ({how}) whenever that saves any time (0.0 s {_per_breaking(c)})"
+    return f"made soft: robots now break it ({how}) when that saves more than {w:.1f} s {_per_breaking(c)}"
+
+
 def outcomes(
     state: SessionState,
     constraints: list[ConstraintInfo],
@@ -68,15 +89,15 @@ def outcomes(
                 status, words = "kept hard", "never asked: kept as written; robots avoid it whenever they can"
             elif w >= hard_from[i]:
                 status = "kept hard"
-                words = f"asked and kept: breaking it {WHAT[c.kind]} is worth more than any detour of these tasks"
+                how = BREAKING.get(c.kind, c.kind)
+                words = f"asked and kept hard: {how} is worth more than any detour of these tasks"
             else:
-                status = "made soft"
-                words = f"learned: the site accepts up to {w:.1f} s of detour to avoid one {unit} {WHAT[c.kind]}"
+                status, words = "made soft", soft_words(c, float(w))
         elif not asked[i]:
             status, words = "kept", f"never asked: following the lane keeps its written worth of {-w:.2f} s per {unit}"
         else:
             status, words = "learned", f"learned: following the lane is worth {-w:.2f} s per {unit} travelled on it"
-        shown = None if status == "kept hard" and not asked[i] else float(w)
+        shown = None if status == "kept hard" else float(w)  # a hard weight is a bound, not a learned number
         out.append(
             ConstraintOutcome(
                 index=i,

@@ -203,7 +203,7 @@ def test_the_revision_keeps_unasked_rules_as_written_and_says_why(world: World) 
     learned = svc.revision("s1")
     assert [c.status for c in learned.constraints] == ["made soft", "made soft"]
     assert all(c.weight is not None and c.weight < 4.0 for c in learned.constraints)
-    assert "accepts up to" in learned.constraints[0].words and learned.rules[0].status == "made soft"
+    assert "robots now break it" in learned.constraints[0].words and learned.rules[0].status == "made soft"
 
 
 def test_the_report_plans_before_and_after(world: World) -> None:
