@@ -50,6 +50,7 @@ from shared.learning.strategies import make_strategy
 from shared.planning.task import PlanResult
 from shared.rules.geojson import rule_from_feature
 from shared.sessions import cells
+from shared.sessions.fleet import as_driven
 from shared.sessions.revision import revised_weights
 from shared.sessions.views import path_view
 
@@ -286,7 +287,7 @@ class SessionFeedback:
         if cfg.cells_m is None:
             lower = np.array([c.lower for c in new.constraints])
             upper = np.array([c.upper for c in new.constraints])
-            initial = np.array([c.initial for c in new.constraints])
+            initial = np.array([c.initial for c in as_driven(v.weights, new.constraints)])  # learned ones kept
             moves = carry(old.constraints, new.constraints)
             violation: np.ndarray[Any, np.dtype[np.float64]] | None = np.array(
                 [c.edge_violation for c in new.constraints]

@@ -22,10 +22,26 @@ def version_weights(version: SpecVersionMsg, table: Sequence[ConstraintInfo]) ->
     """The weights robots drive ``version`` with: each constraint's learned weight, or its written
     (initial) weight ``w0`` where the version learned none (thesis 5.2.2), seconds per unit of its
     feature, in the order of ``table`` (the version's constraints)."""
-    learned = version.weights if version.weights is not None else [None] * len(table)
+    return driven_weights(version.weights, table)
+
+
+def driven_weights(learned: Sequence[float | None] | None, table: Sequence[ConstraintInfo]) -> npt.NDArray[np.float64]:
+    """:func:`version_weights` from a version's ``weights`` alone (None: it learned none)."""
+    learned = learned if learned is not None else [None] * len(table)
     if len(learned) != len(table):
         raise InvalidInput("weights", f"one weight per constraint of the version ({len(table)})", len(learned))
     return np.array([c.initial if w is None else w for c, w in zip(table, learned, strict=True)], dtype=np.float64)
+
+
+def as_driven(learned: Sequence[float | None] | None, table: Sequence[ConstraintInfo]) -> list[ConstraintInfo]:
+    """``table`` (a version's constraints) with each ``initial`` the weight robots drive that version
+    with (:func:`driven_weights` of its ``learned`` weights): a session on a version that learned
+    weights starts from them, and what it does not touch keeps them, instead of going back to the
+    rules as written (``w0``). Weights in seconds per unit of each constraint's feature."""
+    weights = driven_weights(learned, table)
+    return [
+        c if c.initial == w else c.model_copy(update={"initial": float(w)}) for c, w in zip(table, weights, strict=True)
+    ]
 
 
 def plan_assignments(doc: FleetDoc, version: SpecVersionMsg, planners: Planners) -> list[tuple[str, PlanResult]]:

@@ -1,11 +1,12 @@
 """What a learning session changed: time and entropy ratios and each task's path, before and after.
 
-"Before" is the specification as written (every rule obeyed, the initial weights ``w0``),
-"after" the session's estimate. Ratios follow thesis 5.2.4: the task time ratio is the mean
-duration of the tasks' optimal paths over that of their fastest paths (rules ignored), the
-entropy ratio ``eta = H_G / H_G'`` (eqs. 5.4-5.6) compares the specification's graph with the
-rule-free one. A task counts as converged when the path the estimate picks for it is the
-best path approved so far (equivalent paths, Definition 3, count as the same).
+"Before" is the weights the session started from (``w0``: the version's learned weights, the
+specification as written elsewhere, every rule obeyed), "after" the session's estimate. Ratios
+follow thesis 5.2.4: the task time ratio is the mean duration of the tasks' optimal paths over
+that of their fastest paths (rules ignored), the entropy ratio ``eta = H_G / H_G'`` (eqs.
+5.4-5.6) compares the specification's graph with the rule-free one. A task counts as converged
+when the path the estimate picks for it is the best path approved so far (equivalent paths,
+Definition 3, count as the same).
 """
 
 from __future__ import annotations
@@ -30,7 +31,9 @@ def _ratio(paths: list[PlanResult], fastest_mean_s: float) -> float:
     return mean / fastest_mean_s if fastest_mean_s > 0 else 1.0
 
 
-def session_report(state: SessionState, planner: SessionPlanner, estimate: FloatArray) -> SessionReport:
+def session_report(
+    state: SessionState, planner: SessionPlanner, estimate: FloatArray, *, initial: FloatArray | None = None
+) -> SessionReport:
     """Before/after figures of one session, planned on the session's spec version.
 
     Parameters
@@ -41,6 +44,9 @@ def session_report(state: SessionState, planner: SessionPlanner, estimate: Float
         The session's spec version on the planner workers (or in-process).
     estimate
         The learned weights (one per constraint, seconds per unit of violation).
+    initial
+        The weights the session started from, "before" (the version's, seconds per unit of
+        violation); None: the rules as written (each constraint's ``initial``).
 
     Returns
     -------
@@ -52,7 +58,7 @@ def session_report(state: SessionState, planner: SessionPlanner, estimate: Float
     """
     constraints = planner.constraints().constraints
     tasks = list(state.config.tasks)
-    w0 = np.array([c.initial for c in constraints], dtype=np.float64)
+    w0 = np.array([c.initial for c in constraints], dtype=np.float64) if initial is None else initial
     before, after, fastest = planner.plan_batch(tasks, np.vstack([w0, estimate, np.zeros(planner.dim)]))
     eta_before, eta_after = planner.entropy_ratios(np.vstack([w0, estimate]))
     converged = sum(a.equivalent_to(best.result, tol=1e-6) for a, best in zip(after, state.best, strict=True))

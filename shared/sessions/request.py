@@ -19,6 +19,7 @@ from shared.learning import registry
 from shared.learning import session as ls
 from shared.planning.task import Task
 from shared.sessions import cells
+from shared.sessions.fleet import as_driven
 from shared.sessions.ports import Planners, SpecSource
 
 
@@ -27,7 +28,8 @@ def session_config(
 ) -> tuple[ls.SessionConfig, npt.NDArray[np.float64]]:
     """The configuration of the session ``req`` asks for, and its initial weights ``w0``.
 
-    ``w0`` is the specification's written weights (every rule as drawn), or the cost map's prior
+    ``w0`` is the weights robots drive the version with: what an accepted session learned, and
+    the specification's written weights (every rule as drawn) elsewhere; or the cost map's prior
     for the corrections strategy (thesis chapter 9). Raises :class:`InvalidInput` naming the field
     of a request that cannot start (duplicate task ids, a goal on its start, robots of no task, a
     robot named twice, a spec without rules, a robot type with the corrections strategy) and
@@ -64,7 +66,7 @@ def session_config(
     v = specs.version(req.spec_id, req.spec_version)
     check_fleet_robots(req.robots, {t.task_id: t for t in tasks}, v.spec_id, specs.assignments())
     planner = planners.planner(v.spec_id, v.version, req.style)
-    table = planner.constraints().constraints
+    table = as_driven(v.weights, planner.constraints().constraints)  # what robots drive v with: w0 unless learned
     if choice.cell_m is not None:  # learning from corrections needs no rules (thesis chapter 9)
         if req.style is not None:
             raise InvalidInput("robot_type", "none with the corrections strategy (it learns on the spec's lattice)")

@@ -85,8 +85,13 @@ def outcomes(
         i = c.index
         unit = _unit_word(c)
         if c.sign > 0:
-            if not asked[i]:
+            if not asked[i] and w >= hard_from[i]:
                 status, words = "kept hard", "never asked: kept as written; robots avoid it whenever they can"
+            elif not asked[i]:  # soft in the version the session started from (an earlier session's)
+                status, words = (
+                    "kept",
+                    "never asked: kept as this version has it; " + soft_words(c, float(w)).removeprefix("made soft: "),
+                )
             elif w >= hard_from[i]:
                 status = "kept hard"
                 how = BREAKING.get(c.kind, c.kind)

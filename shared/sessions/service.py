@@ -29,6 +29,7 @@ from shared.planning.task import PlanResult
 from shared.sessions.accept import affected_robots, preview_of, revision_of
 from shared.sessions.corrections import CorrectionSessions
 from shared.sessions.feedback import SessionFeedback
+from shared.sessions.fleet import as_driven
 from shared.sessions.ports import EventLog, Notifier, Planners, RobotSink, SessionPlanner, SpecSource
 from shared.sessions.report import session_report
 from shared.sessions.request import session_config
@@ -77,6 +78,7 @@ class SessionService:
         self.new_id = new_id
         self._sessions: dict[str, Runtime] = {}
         self._guard = threading.Lock()
+        self._weights: dict[tuple[str, int], tuple[float | None, ...] | None] = {}  # per spec version
         self.quarantined: dict[str, str] = {}
         self.plans = PlanMemo(QUERY_PLAN_ENTRIES)  # the paths the sessions' queries planned
         self.feedback = SessionFeedback(self)  # corrections, previews, modifications, proposed rules (10.2)
@@ -106,8 +108,22 @@ class SessionService:
 
     def _constraints(self, cfg: ls.SessionConfig) -> list[ConstraintInfo]:
         """The rules' constraints (of the spec version on the session's lattice; a corrections
-        session's spec too, for what it shows next to its cells)."""
-        return self.planners.planner(cfg.spec_id, cfg.spec_version, cfg.style).constraints().constraints
+        session's spec too, for what it shows next to its cells), each ``initial`` the weight robots
+        drive the version with (:func:`~shared.sessions.fleet.as_driven`)."""
+        table = self.planners.planner(cfg.spec_id, cfg.spec_version, cfg.style).constraints().constraints
+        return as_driven(self._learned_weights(cfg.spec_id, cfg.spec_version), table)
+
+    def _learned_weights(self, spec_id: str, version: int) -> tuple[float | None, ...] | None:
+        """A spec version's learned weights, fetched once: versions are immutable."""
+        key = (spec_id, version)
+        with self._guard:
+            if key in self._weights:
+                return self._weights[key]
+        got = self.specs.version(spec_id, version).weights
+        learned = None if got is None else tuple(got)
+        with self._guard:
+            self._weights[key] = learned
+        return learned
 
     def _append(self, session_id: str, idem_key: str, kind: str, event: object) -> None:
         self.events.append(session_id, idem_key, kind, encode(event))  # type: ignore[arg-type]
@@ -183,7 +199,8 @@ class SessionService:
 
     # -- operations -------------------------------------------------------------------------
     def create(self, req: SessionCreate) -> SessionView:
-        """Validate, plan each task's initial path (every rule obeyed), log, and pose query 1."""
+        """Validate, plan each task's initial path (under the weights robots drive the version with:
+        every rule obeyed unless a session learned them), log, and pose query 1."""
         cfg, w0 = session_config(req, self.specs, self.planners, self.new_id)
         sid, tasks = cfg.session_id, cfg.tasks
         with self._guard:
@@ -206,7 +223,12 @@ class SessionService:
                 with self._guard:
                     self._sessions.pop(sid, None)
                 raise
-            self._publish(rt.state, list(range(len(tasks))), "session start: every rule obeyed")
+            start = (
+                "every rule obeyed"
+                if self._learned_weights(cfg.spec_id, cfg.spec_version) is None
+                else (f"the weights {cfg.spec_id} version {cfg.spec_version} learned")
+            )
+            self._publish(rt.state, list(range(len(tasks))), f"session start: {start}")
             self._advance(rt)
             return self._notice(rt, "created")
 
@@ -266,7 +288,8 @@ class SessionService:
                 if cfg.cells_m is not None:
                     report = self.corrections.report(rt, estimate)
                 else:
-                    report = session_report(rt.state, self._planner(cfg), estimate)
+                    w0 = np.array([c.initial for c in self._constraints(cfg)], dtype=np.float64)
+                    report = session_report(rt.state, self._planner(cfg), estimate, initial=w0)
                 rt.report = (rt.state.answers, report)
             return rt.report[1]
 

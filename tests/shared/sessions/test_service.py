@@ -285,3 +285,25 @@ def test_the_sessions_plan_each_task_and_weight_once(world: World) -> None:
     other = service.create(req(session_id="s2", budget=6))
     assert len(asked) == before  # s1 planned its initial path and first query already
     assert other.pending is not None and other.pending.b == first
+
+
+def test_a_session_on_a_version_a_session_learned_starts_from_its_weights_and_keeps_them(world: World) -> None:
+    """Session 1 makes c1 and c2 soft and is accepted: r1 drives P1 (4 s). Session 2 on that version
+    starts from its weights, not from the rules as written: its first path is P1, r1 is not sent
+    back to the 8 s detour, and a revision that touches nothing writes version 2's weights again."""
+    svc = world.service()
+    svc.create(req(budget=1, policy="minSearch"))
+    svc.answer("s1", 1, "b")
+    v2 = svc.accept("s1", "ann")
+    assert v2.weights is not None and world.out.paths[-1][2].travel_time == 4.0  # r1 drives P1
+    second = svc.create(req(session_id="s2", budget=1, policy="minSearch"))
+    assert second.spec_version == 2 and second.best[0].travel_time == 4.0  # A: the path robots drive
+    robot, version, path, reason = world.out.paths[-1]
+    assert (robot, version, path.travel_time) == ("r1", 2, 4.0) and "version 2 learned" in reason
+    untouched = svc.revision("s2")
+    assert untouched.weights == pytest.approx(v2.weights)  # nothing answered: version 2's weights, not w0
+    assert {c.status for c in untouched.constraints} <= {"kept", "kept hard"}
+    soft = [c for c in untouched.constraints if c.status == "kept"]
+    assert soft and all(c.words.startswith("never asked: kept as this version has it; robots") for c in soft)
+    report = svc.report("s2")
+    assert report.tasks[0].before.travel_time == 4.0  # "before" is what robots drove
