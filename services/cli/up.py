@@ -44,7 +44,12 @@ ROBOTS_USER = "robots"  # the simulated robots' process: one bus user for all of
 
 def add_parser(sub: Any, help_text: str) -> None:
     p = sub.add_parser("up", help=help_text)
-    p.add_argument("--site", default="default")
+    p.add_argument(
+        "--site",
+        default="default",
+        help="site id: the <site> segment of every bus key (the bundled warehouse is loaded whatever it is;"
+        " `prefleet import` adds a site's own map)",
+    )
     p.add_argument("--port", type=int, default=7447, help="the router's port on 127.0.0.1")
     p.add_argument("--http-port", type=int, default=8080, help="the gateway's port on 127.0.0.1")
     p.add_argument("--workers", type=int, default=2, help="planner worker processes")
@@ -55,7 +60,7 @@ def add_parser(sub: Any, help_text: str) -> None:
         "--metrics-base", type=int, default=9100, help="Prometheus ports from this one + 1 on (0: no metrics ports)"
     )
     p.add_argument("--gateway-config", type=Path, default=None, help="token file for the gateway")
-    p.add_argument("--log-level", default="INFO")
+    p.add_argument("--log-level", default="INFO", help="DEBUG, INFO, WARNING or ERROR, for every process")
     p.set_defaults(run=run)
 
 
