@@ -98,7 +98,9 @@ def resolve_tasks(
 def naming_tasks(given: Sequence[TaskIn], tasks: Sequence[Task], field: Callable[[int], str]) -> Iterator[None]:
     """A planning error about one of ``tasks`` names its field in the request: ``field(i)`` and the
     end to blame, as the caller wrote it (``tasks[2].from`` for a point of interest, ``.start``
-    for a pose); the first task of that id where ids repeat."""
+    for a pose); the first task of that id where ids repeat. An invalid input about an end of a
+    task given by points of interest (``tasks[0].goal``: a goal on its start) is named so too
+    (``tasks[0].to``)."""
     try:
         yield
     except PlanningError as err:
@@ -108,6 +110,12 @@ def naming_tasks(given: Sequence[TaskIn], tasks: Sequence[Task], field: Callable
             if end is not None and given[index].from_ is not None:
                 end = {"start": "from", "goal": "to"}.get(end, end)
             err.field = field(index) + ("" if end is None else f".{end}")
+        raise
+    except InvalidInput as err:
+        for i, t in enumerate(given):
+            for end, written in (("start", "from"), ("goal", "to")):
+                if type(err) is InvalidInput and t.from_ is not None and err.field == f"{field(i)}.{end}":
+                    raise InvalidInput(f"{field(i)}.{written}", err.expected or "a valid value", err.got) from None
         raise
 
 

@@ -1,4 +1,4 @@
-"""A planning error about one task of a request names that task's field, as the request wrote it."""
+"""An error about one task of a request names that task's field, as the request wrote it."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import pytest
 
 from services.gateway.models import TaskIn
 from services.gateway.routes_sessions import naming_tasks
-from shared.errors import PlanningError
+from shared.errors import InvalidInput, PlanningError
 from shared.planning.task import Pose, Task
 
 GIVEN = [
@@ -35,3 +35,19 @@ def test_a_planning_error_keeps_its_task_and_end_across_the_bus() -> None:
     err = PlanningError("task t: the goal is unreachable from the start", task_id="t", end="goal")
     back = PlanningError.rebuild(err.message, err.details())
     assert (back.task_id, back.end, back.field, back.message) == ("t", "goal", None, err.message)
+
+
+@pytest.mark.parametrize(
+    ("raised", "field"),
+    [
+        ("tasks[0].goal", "tasks[0].to"),  # {"from": "node-1", "to": "node-1"}: the caller wrote "to"
+        ("tasks[0].start", "tasks[0].from"),
+        ("tasks[1].goal", "tasks[1].goal"),  # a pose task wrote "goal"
+        ("tasks", "tasks"),
+    ],
+)
+def test_an_invalid_end_of_a_task_is_named_as_written(raised: str, field: str) -> None:
+    with pytest.raises(InvalidInput) as err, naming_tasks(GIVEN, TASKS, lambda i: f"tasks[{i}]"):
+        raise InvalidInput(raised, "a goal apart from the start (else nothing to ask about)")
+    assert err.value.field == field
+    assert err.value.message == f"{field}: expected a goal apart from the start (else nothing to ask about)"
