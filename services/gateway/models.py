@@ -136,7 +136,9 @@ class CorrectionIn(Strict):
     drawn: list[Point] | None = Field(
         None, max_length=500, description="[[x, y], ...] m: a drawn sub-path, joined to the shown path `of`"
     )
-    of: Literal["a", "b"] = Field("a", description="the shown path a drawn sub-path is joined to")
+    of: Literal["a", "b"] | None = Field(
+        None, description="the shown path a drawn sub-path is joined to (with `drawn` only; default a)"
+    )
     edges: list[int] | None = Field(None, max_length=100_000, description="a previewed path: its `edges`, sent back")
 
 

@@ -43,7 +43,14 @@ router = APIRouter()
 
 
 def correction_msg(c: CorrectionIn) -> ln.CorrectionMsg:
-    """The bus form of a correction (arrays checked; problems named under ``correction``)."""
+    """The bus form of a correction (arrays checked; problems named under ``correction``). ``of``
+    belongs to a drawn sub-path: with ``via`` or ``edges`` it would be ignored, so it is refused."""
+    if c.of is not None and c.drawn is None:
+        raise InvalidInput(
+            "correction.of",
+            "of only with drawn (via points are joined under the weights path a was planned with; edges are a path)",
+            c.of,
+        )
     doc = {"via": c.via, "drawn": c.drawn, "of": c.of, "edges": c.edges}
     return validate(ln.CorrectionMsg, {k: v for k, v in doc.items() if v is not None}, ("correction",))
 

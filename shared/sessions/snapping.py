@@ -24,7 +24,8 @@ MAX_POINTS = 500
 
 def _points(field: str, xy: FloatArray, least: int) -> list[tuple[float, float]]:
     if xy.ndim != 2 or xy.shape[1] != 2 or not least <= xy.shape[0] <= MAX_POINTS:
-        raise InvalidInput(field, f"{least} to {MAX_POINTS} points [x, y] in metres", list(xy.shape))
+        got = f"{xy.shape[0]} points" if (xy.ndim == 2 and xy.shape[1] == 2) or xy.size == 0 else list(xy.shape)
+        raise InvalidInput(field, f"{least} to {MAX_POINTS} points [x, y] in metres", got)
     return [(float(x), float(y)) for x, y in xy]
 
 

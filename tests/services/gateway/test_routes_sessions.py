@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from services.gateway.models import TaskIn
-from services.gateway.routes_sessions import naming_tasks
+from services.gateway.models import CorrectionIn, TaskIn
+from services.gateway.routes_sessions import correction_msg, naming_tasks
 from shared.errors import InvalidInput, PlanningError
 from shared.planning.task import Pose, Task
 
@@ -51,3 +51,14 @@ def test_an_invalid_end_of_a_task_is_named_as_written(raised: str, field: str) -
         raise InvalidInput(raised, "a goal apart from the start (else nothing to ask about)")
     assert err.value.field == field
     assert err.value.message == f"{field}: expected a goal apart from the start (else nothing to ask about)"
+
+
+def test_of_belongs_to_a_drawn_correction_and_is_refused_elsewhere() -> None:
+    """``{"via": [...], "of": "b"}`` was accepted and ``of`` ignored: the path went through the via-points
+    under path a's weights, whatever the operator meant by b."""
+    with pytest.raises(InvalidInput, match=r"^correction\.of: expected of only with drawn") as err:
+        correction_msg(CorrectionIn.model_validate({"via": [[1.0, 2.0]], "of": "b"}))
+    assert err.value.field == "correction.of"
+    assert correction_msg(CorrectionIn.model_validate({"drawn": [[1.0, 2.0], [2.0, 2.0]], "of": "b"})).of == "b"
+    assert correction_msg(CorrectionIn.model_validate({"drawn": [[1.0, 2.0], [2.0, 2.0]]})).of == "a"
+    assert correction_msg(CorrectionIn.model_validate({"via": [[1.0, 2.0]]})).via is not None

@@ -171,6 +171,8 @@ def test_a_correction_is_snapped_previewed_and_sent_as_previewed() -> None:
         svc.feedback.preview(sid, q.iteration, CorrectionMsg(via=VIA, edges=np.array(preview.edges)))
     with pytest.raises(InvalidInput, match="choice"):
         svc.answer(sid, q.iteration, "fine")  # two paths are shown: choose or correct
+    with pytest.raises(InvalidInput, match=r"^via: expected 1 to 500 points \[x, y\] in metres, got '?0 points"):
+        svc.feedback.preview(sid, q.iteration, CorrectionMsg(via=np.zeros((0, 2))))  # it said "got [0, 2]"
 
 
 def test_a_modification_onto_another_lattice_is_refused_and_changes_nothing() -> None:
