@@ -75,7 +75,7 @@ class StoreSpecs:
         return self.store(ops.SPEC_GET, st.SpecGet(spec_id=spec_id, version=version))
 
     def revise(
-        self, spec_id: str, base_version: int, weights: Sequence[float], *, author: str, message: str
+        self, spec_id: str, base_version: int, weights: Sequence[float | None], *, author: str, message: str
     ) -> st.SpecVersionMsg:
         base = self.version(spec_id, base_version)
         req = st.SpecUpdate(

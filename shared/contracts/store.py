@@ -22,7 +22,8 @@ from shared.contracts.common import (
 from shared.contracts.planner import StyleRef
 
 GeoJson = Annotated[dict[str, Any], Field(description="a GeoJSON FeatureCollection of rules, map-frame metres")]
-Weights = Annotated[list[float], Field(max_length=100_000)]
+Weights = Annotated[list[float | None], Field(max_length=100_000)]
+"""Learned weights, one per constraint (seconds per unit of its feature); None: not learned, its written weight."""
 
 
 class MapPut(Contract):

@@ -7,6 +7,7 @@ robot exactly the path the preview showed (a session changed since its preview i
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -70,6 +71,23 @@ def revision_of(
         rules=per_rule,
         regions=[RegionView.model_validate(r, strict=False) for r in learned.get("regions", [])],
     )
+
+
+def written_weights(
+    revised: Sequence[float], table: Sequence[ConstraintInfo], learned: Sequence[float | None] | None
+) -> list[float | None]:
+    """What accepting stores per constraint: the revised weight (seconds per unit of its feature)
+    where it differs from the constraint's ``initial`` or the base version had learned one, and None
+    (not learned: its written weight applies) where the base had none and the revision keeps it.
+
+    ``table`` is the session's (each ``initial`` the weight robots drove the base with). A version's
+    diff then names the weights the session changed, not every constraint of the specification.
+    """
+    base = list(learned) if learned is not None else [None] * len(table)
+    return [
+        float(w) if b is not None or abs(w - c.initial) > 1e-9 * max(abs(w), abs(c.initial), 1.0) else None
+        for w, b, c in zip(revised, base, table, strict=True)
+    ]
 
 
 def affected_robots(state: ls.SessionState, assignments: list[AssignmentMsg]) -> list[tuple[str, Task]]:

@@ -91,7 +91,7 @@ class MemorySpecs:
         return linear_version(self.versions, spec_id, version)
 
     def revise(
-        self, spec_id: str, base_version: int, weights: Sequence[float], *, author: str, message: str
+        self, spec_id: str, base_version: int, weights: Sequence[float | None], *, author: str, message: str
     ) -> SpecVersionMsg:
         vs = self.versions[spec_id]
         if base_version != len(vs):

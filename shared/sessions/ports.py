@@ -42,9 +42,9 @@ class SpecSource(Protocol):
         ...
 
     def revise(
-        self, spec_id: str, base_version: int, weights: Sequence[float], *, author: str, message: str
+        self, spec_id: str, base_version: int, weights: Sequence[float | None], *, author: str, message: str
     ) -> SpecVersionMsg:
-        """A new version with the rules of ``base_version`` and the given weights."""
+        """A new version with the rules of ``base_version`` and the given weights (None: not learned)."""
         ...
 
     def write(

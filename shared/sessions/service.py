@@ -26,7 +26,7 @@ from shared.learning import session as ls
 from shared.learning.strategies import Strategy, make_strategy
 from shared.planning.memo import MemoPlanner, PlanMemo
 from shared.planning.task import PlanResult
-from shared.sessions.accept import affected_robots, preview_of, revision_of
+from shared.sessions.accept import affected_robots, preview_of, revision_of, written_weights
 from shared.sessions.corrections import CorrectionSessions
 from shared.sessions.feedback import SessionFeedback
 from shared.sessions.fleet import as_driven
@@ -354,10 +354,11 @@ class SessionService:
             if cfg.cells_m is not None:
                 return self.corrections.accept(rt, author)
             preview, sends = self._preview(rt)
+            learned = self._learned_weights(cfg.spec_id, cfg.spec_version)
             version = self.specs.revise(
                 cfg.spec_id,
                 cfg.spec_version,  # a rule edited meanwhile makes this a conflict, not a loss
-                preview.revision.weights,
+                written_weights(preview.revision.weights, self._constraints(cfg), learned),
                 author=author,
                 message=f"{accepted_by(session_id)} {rt.state.answers} answer(s)",
             )

@@ -21,6 +21,7 @@ from shared.lattice.graph import MotionGraph
 from shared.planning import InProcessPlanner
 from shared.rules.features import explicit_feature_matrix
 from shared.rules.model import Spec
+from shared.sessions.fleet import version_weights
 from shared.sessions.local import LocalPlanner
 from shared.sessions.memory import World
 from tests.thesis_example import TASK, example_session_planner
@@ -177,7 +178,12 @@ def test_accept_writes_the_revision_and_sends_the_previewed_paths(world: World) 
         svc.accept("s1", "ann", iteration=0)  # the caller previewed an older state
     sent_before = len(world.out.paths)
     version = svc.accept("s1", "ann", iteration=1)
-    assert version.version == 2 and version.weights == preview.revision.weights
+    w0 = [c.initial for c in world.planners["fig"].constraints().constraints]
+    assert version.version == 2 and version.weights is not None
+    assert version_weights(version, world.planners["fig"].constraints().constraints).tolist() == pytest.approx(
+        preview.revision.weights
+    )  # robots drive what was previewed; a weight the revision keeps at its written value is stored as not learned
+    assert [w is None for w in version.weights] == [r == w for r, w in zip(preview.revision.weights, w0, strict=True)]
     sent = world.out.paths[sent_before:]
     assert [(p[0], p[1], p[2].travel_time) for p in sent] == [
         ("r9", 2, r9.after.travel_time),
@@ -307,3 +313,20 @@ def test_a_session_on_a_version_a_session_learned_starts_from_its_weights_and_ke
     assert soft and all(c.words.startswith("never asked: kept as this version has it; robots") for c in soft)
     report = svc.report("s2")
     assert report.tasks[0].before.travel_time == 4.0  # "before" is what robots drove
+
+
+def test_an_accept_stores_only_the_weights_it_changed(world: World) -> None:
+    """The operator keeps P0 over P1: both rules stay at their written (hard) weights, and the
+    accepted version stores them as not learned (None), so its diff (by ``diff_specs``, which lists
+    a weight learned on one side only) names no weight; it stored every constraint's bound, and the
+    diff listed all 184 constraints of the Nav2 depot as changed."""
+    svc = world.service()
+    svc.create(req(budget=1, policy="minSearch"))
+    svc.answer("s1", 1, "a")
+    v2 = svc.accept("s1", "ann")
+    assert v2.weights == [None, None]
+    svc.create(req(session_id="s2", budget=1, policy="minSearch"))
+    svc.answer("s2", 1, "b")  # now they become soft: stored as learned
+    v3 = svc.accept("s2", "ann")
+    table = world.planners["fig"].constraints().constraints
+    assert v3.weights is not None and all(w is not None and w < c.upper for w, c in zip(v3.weights, table, strict=True))
