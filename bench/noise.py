@@ -75,8 +75,9 @@ def session(
             choice = WRONG[choice]
         k += 1
         view = svc.answer("s", q.iteration, choice)
-    accepted = np.array(svc.accept("s", "bench").weights or [])
     initial = np.array([c.initial for c in table])
+    written = svc.accept("s", "bench").weights or [None] * len(table)  # None: as the rule is written
+    accepted = np.array([w0 if x is None else x for w0, x in zip(initial, written, strict=True)])
     before, after = local.plan_batch(tasks, np.vstack([initial, accepted]))
     c0 = np.mean([r.travel_time + r.phi @ w for r in before])
     c1 = np.mean([r.travel_time + r.phi @ w for r in after])

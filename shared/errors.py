@@ -56,6 +56,11 @@ class PrefleetError(Exception):
         """The structured parts of the error (field, expected, got, kind, key, ...)."""
         return {name: getattr(self, name, None) for name in self._details}
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickled as its class, message and details (its ``__init__`` takes the details, not the
+        message), so an error raised in a worker process reaches the caller as itself."""
+        return (_rebuilt, (type(self), self.message, self.details()))
+
     @classmethod
     def rebuild(cls, message: str, details: dict[str, Any]) -> Self:
         """The same error from its message and details, without formatting the message again."""
@@ -66,6 +71,11 @@ class PrefleetError(Exception):
             value = details.get(name)
             setattr(err, name, Excerpt(value) if name == "got" and isinstance(value, str) else value)
         return err
+
+
+def _rebuilt(cls: type[PrefleetError], message: str, details: dict[str, Any]) -> PrefleetError:
+    """Unpickle a :class:`PrefleetError` (:meth:`PrefleetError.__reduce__`)."""
+    return cls.rebuild(message, details)
 
 
 class InvalidInput(PrefleetError):
