@@ -18,6 +18,7 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
+from shared.learning.balanced import balance, shares_cap
 from shared.learning.deterministic import consistent_rows
 from shared.learning.feasible import FeasibleSetLP, FloatArray, LpOptimal
 from shared.learning.session import SessionState
@@ -69,7 +70,8 @@ def keep_approved(
     Each round plans every task under the current weights; a task whose optimum ``P`` is not its
     approved path ``P*`` adds the row ``c_w(P*) <= c_w(P) - MARGIN_S`` (eq. 4.5 with a margin;
     every row at ``TIE_S`` where the margin leaves no weights), and the touched weights become
-    ``argmax sum_i s_i w_i / S_i`` (thesis 5.3.2 with rewards kept) over F and the rows so far. A
+    ``argmax sum_i s_i w_i / S_i`` (thesis 5.3.2 with rewards kept) over F and the rows so far,
+    shared among the rules a row bounds together (:func:`~shared.learning.balanced.balance`). A
     row that leaves no weights even at the tie (no point of F keeps that task's approved path
     ahead of ``P``) is not added and its task is given up: its robots get its optimum, and the
     other tasks still keep theirs. Stops when every task plans its approved path, when no row
@@ -90,11 +92,14 @@ def keep_approved(
             [feasible.b, [h - margin for _, h in rows]]
         )
 
-    def solve(rows: list[tuple[FloatArray, float]]) -> LpOptimal | None:
+    cap = shares_cap(lp, -np.sign(objective), feasible.a, feasible.b, touched)
+
+    def solve(rows: list[tuple[FloatArray, float]]) -> FloatArray | None:
         for margin in (MARGIN_S, TIE_S):
-            r = lp.solve(objective, *with_rows(rows, margin))
+            a, b = with_rows(rows, margin)
+            r = lp.solve(objective, a, b)
             if isinstance(r, LpOptimal):
-                return r
+                return balance(lp, objective, a, b, optimum=r.w, cap=cap)
         return None
 
     w = np.asarray(weights, dtype=np.float64).copy()
@@ -121,5 +126,5 @@ def keep_approved(
             kept_rows.extend(new.values())
         if r is None:
             break
-        w = np.where(touched, r.w, weights)
+        w = np.where(touched, r, weights)
     return fewest[1] if fewest is not None else w

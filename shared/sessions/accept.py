@@ -17,7 +17,8 @@ from shared.contracts.learner import AcceptPreview, PathBrief, RegionView, Revis
 from shared.contracts.store import AssignmentMsg, SpecVersionMsg
 from shared.learning import session as ls
 from shared.learning.approved import keep_approved
-from shared.learning.deterministic import answer_intervals, conservative_weights
+from shared.learning.balanced import balanced_weights
+from shared.learning.deterministic import answer_intervals
 from shared.learning.feasible import FeasibleSetLP
 from shared.planning.protocol import Planner
 from shared.planning.task import PlanResult, Task
@@ -35,19 +36,22 @@ def revision_of(
 ) -> Revision:
     """The revision of a session: the most conservative weights its answers allow.
 
-    Whatever the strategy, what is written is :func:`conservative_weights` of the answers that
-    count: a rule is only as soft as some answer requires, and one no answer touched stays as
-    written. A probabilistic strategy's estimate can pick, for a task, a path nobody was shown
-    (its posterior spreads over weights no answer ruled out); its posterior is reported beside.
+    Whatever the strategy, what is written is
+    :func:`~shared.learning.balanced.balanced_weights` of the answers that count (the most
+    conservative weights, sharing what an answer allows among the rules it bounds together): a
+    rule is only as soft as some answer requires, and one no answer touched stays as written. A
+    probabilistic strategy's estimate can pick, for a task, a path nobody was shown (its
+    posterior spreads over weights no answer ruled out); its posterior is reported beside.
     With ``planner`` the weights also keep every task's approved path its cheapest
     (:func:`~shared.learning.approved.keep_approved`), so that accepting sends the session's
     robots the paths the operator approved, not paths nobody was shown.
     """
     initial = np.array([c.initial for c in constraints], dtype=np.float64)
     lp = FeasibleSetLP(state.config.lower, state.config.upper)  # one LP: its solves are remembered
-    weights = revised_weights(state, conservative_weights(state, lp), initial)
+    changed = touched(state)
+    weights = revised_weights(state, balanced_weights(state, changed, lp), initial)
     if planner is not None:
-        weights = keep_approved(state, weights, touched(state), planner, lp=lp)
+        weights = keep_approved(state, weights, changed, planner, lp=lp)
     posterior = learned.get("posterior")
     intervals = learned.get("intervals") or answer_intervals(state, lp).tolist()
     per_constraint, per_rule = outcomes(

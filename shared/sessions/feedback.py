@@ -41,9 +41,10 @@ from shared.errors import Conflict, InvalidInput
 from shared.learning import defaults
 from shared.learning import modification as mod
 from shared.learning import session as ls
+from shared.learning.balanced import balanced_weights
 from shared.learning.comparisons import Comparison, half_spaces
 from shared.learning.corrections.proposal import propose_rule
-from shared.learning.deterministic import conservative_weights, consistent_rows
+from shared.learning.deterministic import consistent_rows
 from shared.learning.feasible import FeasibleSetLP
 from shared.learning.feedback import HalfSpaces
 from shared.learning.strategies import make_strategy
@@ -51,7 +52,7 @@ from shared.planning.task import PlanResult
 from shared.rules.geojson import rule_from_feature
 from shared.sessions import cells
 from shared.sessions.fleet import as_driven
-from shared.sessions.revision import revised_weights
+from shared.sessions.revision import revised_weights, touched
 from shared.sessions.views import path_view
 
 if TYPE_CHECKING:
@@ -249,7 +250,8 @@ class SessionFeedback:
         if cfg.cells_m is not None or state.doubt is not None:
             return None
         table = self.s._constraints(cfg)
-        weights = revised_weights(state, conservative_weights(state), np.array([c.initial for c in table]))
+        changed = touched(state)
+        weights = revised_weights(state, balanced_weights(state, changed), np.array([c.initial for c in table]))
         [paths] = self.s._query_planner(cfg).plan_batch(list(cfg.tasks), weights[None, :])
         for i, r in enumerate(paths):
             seen = [state.best[i], *(c for t, c in state.shown if t == i)]

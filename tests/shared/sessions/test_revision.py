@@ -46,12 +46,13 @@ def test_a_rule_made_soft_says_when_robots_now_break_it(world: World) -> None:
     rev = svc.revision("s1")
     [c1, c2] = rev.constraints
     assert (c1.status, c2.status) == ("made soft", "made soft")
-    [soft] = [c for c in (c1, c2) if c.weight is not None and round(c.weight, 1) > 0]  # the LP's vertex: one of them
-    assert soft.weight is not None and soft.weight < 4.0 + 1e-6
-    assert soft.words == (
-        f"made soft: robots now break it (entering it) when that saves more than {soft.weight:.1f} s"
-        " per lattice edge that breaks it"
-    )
+    assert c1.weight is not None and c2.weight is not None
+    assert 0.1 < c1.weight and 0.1 < c2.weight and c1.weight + c2.weight < 4.0 + 1e-6  # shared, not one at 0
+    for soft in (c1, c2):
+        assert soft.words == (
+            f"made soft: robots now break it (entering it) when that saves more than {soft.weight:.1f} s"
+            " per lattice edge that breaks it"
+        )
     assert not any(c.words.startswith("learned") for c in rev.constraints)  # the status and its words agree
 
 
