@@ -195,7 +195,8 @@ class GeneratedMap(MapSummary):
 
 class AssignmentsReply(Strict):
     assignments: list[AssignmentMsg]
-    robots_updated: int
+    robots_updated: int = Field(description="robots sent something: a new path, or the order to stop")
+    robots_stopped: list[str] = Field(description="robots told to stop (taken off the document)")
 
 
 class PlanReply(Strict):

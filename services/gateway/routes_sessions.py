@@ -126,7 +126,8 @@ def naming_missing(field: str) -> Iterator[None]:
     tags=["fleet"],
     summary="Assign robots to tasks; they get their paths at once",
     description=roles_doc("fleet.assign")
-    + " The whole document is validated (every task planned) before it replaces the stored one.",
+    + " The whole document is validated (every task planned) before it replaces the stored one. The reply"
+    " counts the robots sent something (a new path, or the order to stop) and names those told to stop.",
     response_model=AssignmentsReply,
 )
 def put_assignments(request: Request, body: Assignments, user: FleetAssigner) -> AssignmentsReply:
@@ -170,8 +171,10 @@ def put_assignments(request: Request, body: Assignments, user: FleetAssigner) ->
     fleet = st.FleetDoc(assignments=doc)
     given = [a.task for a in body.assignments]
     with naming_tasks(given, [a.task.task() for a in doc], lambda i: f"assignments[{i}].task"):
-        published = bus.learner(ops.ROBOTS_ASSIGN, ln.RobotsAssign(doc=fleet)).robots  # plans, then stores
-    return AssignmentsReply(assignments=doc, robots_updated=published)
+        sent = bus.learner(ops.ROBOTS_ASSIGN, ln.RobotsAssign(doc=fleet))  # plans, then stores
+    return AssignmentsReply(
+        assignments=doc, robots_updated=len(sent.sent) + len(sent.stopped), robots_stopped=sent.stopped
+    )
 
 
 @router.get(

@@ -90,8 +90,8 @@ class RobotPublisher:
                 if mine is None or mine.published_at < s.published_at:
                     self._stored[s.path.robot_id] = s
 
-    def publish(self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str) -> None:
-        """Send ``result`` to ``robot_id`` unless it already drives that path."""
+    def publish(self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str) -> bool:
+        """Send ``result`` to ``robot_id`` unless it already drives that path (then False)."""
         msg = RobotPathMsg(
             robot_id=robot_id,
             spec_id=spec_id,
@@ -101,10 +101,11 @@ class RobotPublisher:
             poses=result.poses,
             reason=reason,
         )
-        self._send(msg, mark_of(spec_id, version, result))
+        return self._send(msg, mark_of(spec_id, version, result))
 
-    def withdraw(self, robot_id: str, spec_id: str, version: int, reason: str) -> None:
-        """Tell ``robot_id`` to stop: a path without poses and the reason (once while the reason holds)."""
+    def withdraw(self, robot_id: str, spec_id: str, version: int, reason: str) -> bool:
+        """Tell ``robot_id`` to stop: a path without poses and the reason (once while the reason
+        holds: False when it was told so already)."""
         msg = RobotPathMsg(
             robot_id=robot_id,
             spec_id=spec_id,
@@ -114,14 +115,14 @@ class RobotPublisher:
             poses=np.zeros((0, 4)),
             reason=reason,
         )
-        self._send(msg, f"stop:{spec_id}@{version}:{reason}")
+        return self._send(msg, f"stop:{spec_id}@{version}:{reason}")
 
-    def _send(self, msg: RobotPathMsg, mark: str) -> None:
+    def _send(self, msg: RobotPathMsg, mark: str) -> bool:
         robot_id, mark = msg.robot_id, mark[:400]
         with self._guard:
             last = self._stored.get(robot_id)
             if last is not None and last.mark == mark:
-                return
+                return False
             stored = self._stored[robot_id] = st.StoredRobotPath(path=msg, published_at=time.time(), mark=mark)
             # BLOCK: a robot's path is never dropped when the link is busy (a fan-out to many robots);
             # the default congestion control drops samples that do not fit the queue.
@@ -133,6 +134,7 @@ class RobotPublisher:
         if self._count is not None:
             self._count.inc()
         self.session.put(keys.learner_event(self.site, "robot", robot_id), encode(RobotNotice(robot=record_of(stored))))
+        return True
 
     def current(self, robot_id: str) -> RobotPathMsg | None:
         """The path ``robot_id`` should drive now (None: it was never sent one)."""

@@ -36,7 +36,7 @@ from shared.contracts.events import SessionNotice, SpecAnnouncement
 from shared.contracts.planner import StyleRef
 from shared.errors import Forbidden, InvalidInput, NotFound
 from shared.learning import defaults, registry
-from shared.sessions.fleet import plan_assignments, replan_assignments
+from shared.sessions.fleet import Sent, plan_assignments, replan_assignments
 from shared.sessions.service import SessionService
 
 log = logging.getLogger(__name__)
@@ -231,9 +231,9 @@ class LearnerService:
 
     def refresh(self, req: ln.RobotsRefresh, caller: str) -> ln.RobotsRefreshReply:
         may_move_robots(caller)
-        n = self.replan(req.spec_id)
+        sent = self.replan(req.spec_id)
         self.robots.flush()
-        return ln.RobotsRefreshReply(robots=n)
+        return ln.RobotsRefreshReply(robots=sent.planned, sent=sent.paths, stopped=sent.stops)
 
     def assign(self, req: ln.RobotsAssign, caller: str) -> ln.RobotsRefreshReply:
         """Plan every assignment (refusing the document if one cannot be planned), store the
@@ -250,15 +250,20 @@ class LearnerService:
             planned.append((v, plan_assignments(req.doc, v, self.planners)))
         before = self._fleet().assignments
         self.store(ops.FLEET_PUT, st.FleetPut(name=defaults.FLEET_DOC, doc=req.doc))
+        sent, stopped = [], []
         for v, results in planned:
             for robot_id, result in results:
-                self.robots.publish(robot_id, v.spec_id, v.version, result, f"assigned: spec {v.spec_id} v{v.version}")
+                why = f"assigned: spec {v.spec_id} v{v.version}"
+                if self.robots.publish(robot_id, v.spec_id, v.version, result, why):
+                    sent.append(robot_id)
         for a in before:  # a robot taken off the document stops instead of driving its old task on
             last = self.robots.current(a.robot_id)
             if a.robot_id not in robots and last is not None:
-                self.robots.withdraw(a.robot_id, last.spec_id, last.spec_version, "unassigned: no task in the fleet")
+                stop = "unassigned: no task in the fleet"
+                if self.robots.withdraw(a.robot_id, last.spec_id, last.spec_version, stop):
+                    stopped.append(a.robot_id)
         self.robots.flush()  # sent at once, stored in one batch before the reply
-        return ln.RobotsRefreshReply(robots=sum(len(r) for _, r in planned))
+        return ln.RobotsRefreshReply(robots=sum(len(r) for _, r in planned), sent=sent, stopped=stopped)
 
     def current(self, robot_id: str) -> ev.RobotCurrentReply:
         return ev.RobotCurrentReply(path=self.robots.current(robot_id))
@@ -299,11 +304,11 @@ class LearnerService:
         except Exception:
             log.exception("re-planning robots after a spec announcement failed")
 
-    def replan(self, spec_id: str, version: int | None = None) -> int:
+    def replan(self, spec_id: str, version: int | None = None) -> Sent:
         """Plan every robot assigned to ``spec_id`` on its latest (or given) version; publish changes."""
         doc = self._fleet()
         if not any(a.spec_id == spec_id for a in doc.assignments):
-            return 0
+            return Sent()
         v = self.store(ops.SPEC_GET, st.SpecGet(spec_id=spec_id, version=version))
         return replan_assignments(doc, v, self.planners, self.robots)
 

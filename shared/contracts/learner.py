@@ -284,7 +284,12 @@ class RobotsRefresh(Contract):
 
 
 class RobotsRefreshReply(Contract):
-    robots: int
+    """How many robots were planned, and which of them were sent something: a new path
+    (``sent``) or the order to stop (``stopped``); a robot already driving its path gets nothing."""
+
+    robots: int = Field(description="robots planned")
+    sent: list[str] = Field(default_factory=list, description="robots sent a new path")
+    stopped: list[str] = Field(default_factory=list, description="robots told to stop")
 
 
 class RobotsAssign(Contract):

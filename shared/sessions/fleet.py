@@ -7,6 +7,7 @@ lattice (thesis chapter 8); the others on the version's own lattice.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -44,16 +45,29 @@ def plan_assignments(doc: FleetDoc, version: SpecVersionMsg, planners: Planners)
     return [(a.robot_id, out[a.robot_id]) for a in chosen]
 
 
-def replan_assignments(doc: FleetDoc, version: SpecVersionMsg, planners: Planners, robots: RobotSink) -> int:
+@dataclass
+class Sent:
+    """What robots were sent: a new path (``paths``) or the order to stop (``stops``), by robot id;
+    a robot that drives its path already is in neither (``planned`` counts it)."""
+
+    planned: int = 0
+    paths: list[str] = field(default_factory=list)
+    stops: list[str] = field(default_factory=list)
+
+
+def replan_assignments(
+    doc: FleetDoc, version: SpecVersionMsg, planners: Planners, robots: RobotSink, reason: str | None = None
+) -> Sent:
     """Plan every robot assigned to ``version``'s spec and send each its path (an unchanged path
-    is not re-sent); returns how many were planned.
+    is not re-sent, :class:`Sent` says who got what), ``reason`` saying why (default: the version).
 
     A version may make a task unplannable (a lattice whose footprint puts a start in a wall): that
     robot is told to stop, the reason naming the task's problem, and every other robot still gets
     its path under the version (one bad task does not leave the fleet on the old rules). The
     planners' other errors (none of them about one task) pass through.
     """
-    reason = f"spec {version.spec_id} version {version.version}"
+    reason = reason or f"spec {version.spec_id} version {version.version}"
+    out = Sent()
     try:
         planned = plan_assignments(doc, version, planners)
     except PlanningError:  # find the robots whose tasks cannot be planned, one distinct task at a time
@@ -67,10 +81,14 @@ def replan_assignments(doc: FleetDoc, version: SpecVersionMsg, planners: Planner
                 [(_, r)] = plan_assignments(FleetDoc(assignments=group[:1]), version, planners)
             except PlanningError as err:
                 for a in group:
-                    robots.withdraw(a.robot_id, version.spec_id, version.version, f"{reason} cannot plan it: {err}")
+                    why = f"spec {version.spec_id} version {version.version} cannot plan it: {err}"
+                    if robots.withdraw(a.robot_id, version.spec_id, version.version, why):
+                        out.stops.append(a.robot_id)
                 continue
             results.update((a.robot_id, r) for a in group)
         planned = [(a.robot_id, results[a.robot_id]) for a in chosen if a.robot_id in results]
     for robot_id, r in planned:
-        robots.publish(robot_id, version.spec_id, version.version, r, reason)
-    return len(planned)
+        if robots.publish(robot_id, version.spec_id, version.version, r, reason):
+            out.paths.append(robot_id)
+    out.planned = len(planned)
+    return out

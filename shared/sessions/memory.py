@@ -135,11 +135,13 @@ class Recorder:
     notices: list[SessionNotice] = field(default_factory=list)
     stops: list[tuple[str, int, str]] = field(default_factory=list)
 
-    def publish(self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str) -> None:
+    def publish(self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str) -> bool:
         self.paths.append((robot_id, version, result, reason))
+        return True
 
-    def withdraw(self, robot_id: str, spec_id: str, version: int, reason: str) -> None:
+    def withdraw(self, robot_id: str, spec_id: str, version: int, reason: str) -> bool:
         self.stops.append((robot_id, version, reason))
+        return True
 
     def session_changed(self, notice: SessionNotice) -> None:
         self.notices.append(notice)

@@ -110,10 +110,13 @@ class Planners(Protocol):
 class RobotSink(Protocol):
     """Where robots get their paths."""
 
-    def publish(self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str) -> None: ...
+    def publish(self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str) -> bool:
+        """Send ``robot_id`` its path; False when it drives that path already (nothing was sent)."""
+        ...
 
-    def withdraw(self, robot_id: str, spec_id: str, version: int, reason: str) -> None:
-        """Tell ``robot_id`` to stop: a path without poses, saying why (not re-sent while the reason holds)."""
+    def withdraw(self, robot_id: str, spec_id: str, version: int, reason: str) -> bool:
+        """Tell ``robot_id`` to stop: a path without poses, saying why (not re-sent while the reason
+        holds: False when nothing was sent)."""
         ...
 
 

@@ -287,7 +287,7 @@ def _examples() -> dict[type[Contract], Contract]:
         ln.StrategyList(),
         ln.StrategyListReply(strategies=list(STRATEGIES)),
         ln.RobotsRefresh(spec_id="wh"),
-        ln.RobotsRefreshReply(robots=2),
+        ln.RobotsRefreshReply(robots=2, sent=["r1"], stopped=["r2"]),
         ln.RobotPaths(),
         ln.RobotPathsReply(robots=[record]),
         SpecAnnouncement(spec_id="wh", version=2, map_hash=H, author="ann"),

@@ -58,7 +58,8 @@ def test_a_version_that_cannot_plan_one_task_stops_its_robots_and_moves_the_othe
     with pytest.raises(PlanningError):  # a document is refused whole ...
         plan_assignments(doc, v1, world)
     # ... but a version already written must still move every robot that it can plan
-    assert replan_assignments(doc, v1, world, world.out) == 2
+    sent = replan_assignments(doc, v1, world, world.out)
+    assert (sent.planned, sent.paths, sent.stops) == (2, ["r1", "r4"], ["r2", "r3"])
     assert [(r, v, p.task_id) for r, v, p, _ in world.out.paths] == [("r1", 1, "s->g"), ("r4", 1, "s->g")]
     assert [(r, v) for r, v, _ in world.out.stops] == [("r2", 1), ("r3", 1)]
     assert all("vertex 99" in why and "spec fig version 1" in why for _, _, why in world.out.stops)
