@@ -22,6 +22,7 @@ ACTIONS: dict[str, tuple[Role, ...]] = {
     "session.create": ("admin", "fleet-manager", "operator"),
     "session.answer": ("admin", "operator"),
     "session.modify": ("admin", "fleet-manager", "operator"),
+    "session.close": ("admin", "fleet-manager", "operator"),
 }
 DESCRIPTIONS = {
     "read": "see maps, specifications, sessions, robots",
@@ -34,6 +35,7 @@ DESCRIPTIONS = {
     "session.create": "start learning sessions",
     "session.answer": "answer queries",
     "session.modify": "change a session's specification mid-session",
+    "session.close": "close learning sessions without accepting them",
 }
 
 

@@ -24,7 +24,15 @@ from pydantic import ValidationError
 from starlette.exceptions import HTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from services.gateway import routes_feedback, routes_imports, routes_sessions, routes_specs, routes_styles, routes_ui
+from services.gateway import (
+    routes_feedback,
+    routes_imports,
+    routes_lifecycle,
+    routes_sessions,
+    routes_specs,
+    routes_styles,
+    routes_ui,
+)
 from services.gateway.auth import Unauthorized
 from services.gateway.bus import GatewayBus
 from services.gateway.config import GatewayConfig
@@ -138,6 +146,7 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits
     app.include_router(routes_specs.router)
     app.include_router(routes_imports.router)
     app.include_router(routes_sessions.router)
+    app.include_router(routes_lifecycle.router)
     app.include_router(routes_styles.router)
     app.include_router(routes_feedback.router)
     app.add_middleware(Guard, config=config, limits=limits, routes=lambda: app.router.routes)

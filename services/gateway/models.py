@@ -144,6 +144,10 @@ class AcceptIn(Strict):
     iteration: int | None = Field(None, ge=0, le=2**31, description="the iteration previewed")
 
 
+class CloseIn(Strict):
+    reason: str = Field("", max_length=500, description="why the session is closed unaccepted (shown with it)")
+
+
 class AnswerIn(Strict):
     """An answer: a ``choice`` (``a``, ``b``, ``same``; ``fine`` when one path is shown) or a ``correction``."""
 

@@ -9,10 +9,9 @@ import numpy as np
 import numpy.typing as npt
 from fastapi import APIRouter, Request
 
-from services.gateway.auth import Accepter, Answerer, FleetAssigner, PlanUser, Reader, Starter, roles_doc
+from services.gateway.auth import Answerer, FleetAssigner, PlanUser, Reader, Starter, roles_doc
 from services.gateway.bus import GatewayBus
 from services.gateway.models import (
-    AcceptIn,
     AnswerIn,
     Assignments,
     AssignmentsReply,
@@ -126,7 +125,8 @@ def naming_missing(field: str) -> Iterator[None]:
     tags=["fleet"],
     summary="Assign robots to tasks; they get their paths at once",
     description=roles_doc("fleet.assign")
-    + " The whole document is validated (every task planned) before it replaces the stored one. The reply"
+    + " The whole document is validated (every task planned) before it replaces the stored one. A robot a"
+    " session holds (until it is accepted or closed) may be assigned only its session task (409). The reply"
     " counts the robots sent something (a new path, or the order to stop) and names those told to stop.",
     response_model=AssignmentsReply,
 )
@@ -360,39 +360,3 @@ async def answer(request: Request, session_id: str, body: AnswerIn, user: Answer
     assert body.choice is not None
     req = ln.SessionAnswer(session_id=session_id, iteration=body.iteration, choice=body.choice)
     return await request.app.state.bus.alearner(ops.SESSION_ANSWER, req)  # type: ignore[no-any-return]
-
-
-@router.get(
-    "/sessions/{session_id}/revised-spec",
-    tags=["sessions"],
-    summary="The revised specification: each rule learned, kept hard or made soft, in units and in words",
-    description=roles_doc("read"),
-    response_model=ln.Revision,
-)
-def revised_spec(request: Request, session_id: str, user: Reader) -> ln.Revision:
-    return request.app.state.bus.learner(ops.SESSION_REVISION, ln.SessionRef(session_id=session_id))  # type: ignore[no-any-return]
-
-
-@router.get(
-    "/sessions/{session_id}/accept-preview",
-    tags=["sessions"],
-    summary="What accepting would do: the revision and every affected robot's path before and after",
-    description=roles_doc("read") + " Accepting sends each robot exactly the path shown here.",
-    response_model=ln.AcceptPreview,
-)
-def accept_preview(request: Request, session_id: str, user: Reader) -> ln.AcceptPreview:
-    return request.app.state.bus.learner(ops.SESSION_PREVIEW, ln.SessionPreview(session_id=session_id))  # type: ignore[no-any-return]
-
-
-@router.post(
-    "/sessions/{session_id}/accept",
-    tags=["sessions"],
-    status_code=201,
-    summary="Accept the revised specification as a new spec version; robots get the previewed paths",
-    description=roles_doc("session.accept")
-    + " With `iteration` (the previewed one), a session that changed since the preview is a 409.",
-    response_model=st.SpecVersionMsg,
-)
-def accept(request: Request, session_id: str, user: Accepter, body: AcceptIn | None = None) -> st.SpecVersionMsg:
-    req = ln.SessionAccept(session_id=session_id, author=user.name, iteration=body.iteration if body else None)
-    return request.app.state.bus.learner(ops.SESSION_ACCEPT, req).version  # type: ignore[no-any-return]

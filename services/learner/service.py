@@ -6,8 +6,9 @@ notices (Zenoh publications, the last path of every robot kept in spec_store). R
 in the fleet document are re-planned when a new version of their specification is announced.
 
 Writes name their caller (the bus user the router authenticated, :mod:`shared.keys`). Only the
-gateway and the administrator may move robots: assign them, re-plan them, or name them in a
-session (the gateway checks its human caller's role for that).
+gateway and the administrator may move robots: assign them, re-plan them, name them in a
+session or close a session that names them (the gateway checks its human caller's role for
+that, and a close names that role, which the session core checks again).
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from shared.contracts.planner import StyleRef
 from shared.errors import Forbidden, InvalidInput, NotFound
 from shared.learning import defaults, registry
 from shared.sessions.fleet import Sent, plan_assignments, replan_assignments
+from shared.sessions.lifecycle import check_assignments
 from shared.sessions.service import SessionService
 
 log = logging.getLogger(__name__)
@@ -197,6 +199,7 @@ class LearnerService:
                 r.session_id, r.proposal_id, r.decision, author_of(r.author, caller), r.rule
             ),
             ops.SESSION_ACCEPT: self.accept,
+            ops.SESSION_CLOSE: self.close,
             ops.SESSION_REPORT: lambda r: self.sessions.report(r.session_id),
             ops.SESSION_REVISION: lambda r: self.sessions.revision(r.session_id),
             ops.SESSION_PREVIEW: lambda r: self.sessions.preview(r.session_id),
@@ -229,6 +232,15 @@ class LearnerService:
         self.robots.flush()  # the robots' new paths are stored before the reply
         return ln.SessionAcceptReply(version=version)
 
+    def close(self, req: ln.SessionClose, caller: str) -> ln.SessionView:
+        """Close a session unaccepted (the core checks the closer's role); it moves the robots it names."""
+        if self.sessions.names_robots(req.session_id):
+            may_move_robots(caller)
+        view = self.sessions.close(req.session_id, author_of(req.author, caller), req.role, req.reason)
+        self._count_open()
+        self.robots.flush()  # the released robots' paths are stored before the reply
+        return view
+
     def refresh(self, req: ln.RobotsRefresh, caller: str) -> ln.RobotsRefreshReply:
         may_move_robots(caller)
         sent = self.replan(req.spec_id)
@@ -244,6 +256,7 @@ class LearnerService:
             raise InvalidInput(
                 "assignments", "each robot assigned once", sorted({r for r in robots if robots.count(r) > 1})
             )
+        check_assignments(req.doc.assignments, self.sessions.lifecycle.held())  # a session's robot on its task only
         planned = []
         for spec_id in dict.fromkeys(a.spec_id for a in req.doc.assignments):
             v = self.store(ops.SPEC_GET, st.SpecGet(spec_id=spec_id))
@@ -256,9 +269,10 @@ class LearnerService:
                 why = f"assigned: spec {v.spec_id} v{v.version}"
                 if self.robots.publish(robot_id, v.spec_id, v.version, result, why):
                     sent.append(robot_id)
+        held = self.sessions.lifecycle.held()  # a robot a session holds drives the session's paths on
         for a in before:  # a robot taken off the document stops instead of driving its old task on
             last = self.robots.current(a.robot_id)
-            if a.robot_id not in robots and last is not None:
+            if a.robot_id not in robots and a.robot_id not in held and last is not None:
                 stop = "unassigned: no task in the fleet"
                 if self.robots.withdraw(a.robot_id, last.spec_id, last.spec_version, stop):
                     stopped.append(a.robot_id)

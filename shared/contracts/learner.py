@@ -98,6 +98,29 @@ class RegionView(Contract):
     weights: list[float]
 
 
+Lifecycle = Literal["open", "done", "accepted", "closed"]
+"""Where a session is: ``open`` (it takes answers), ``done`` (its queries are over; it waits to be
+accepted or closed), ``accepted`` (its revision was written as a spec version) or ``closed`` (a user
+ended it without accepting). An open or done session holds the robots it names; an accepted or
+closed one holds none and takes no answers."""
+
+
+class Acceptance(Contract):
+    """Who accepted a session, when, and the version of its specification the accept wrote."""
+
+    version: int
+    by: str
+    at: str = Field(description="ISO 8601, UTC")
+
+
+class Closure(Contract):
+    """Who closed a session without accepting it, when, and why."""
+
+    by: str
+    at: str = Field(description="ISO 8601, UTC")
+    reason: str
+
+
 class SessionView(Contract):
     """A session's status: configuration, pending query, what was learned, each task's best path."""
 
@@ -113,7 +136,10 @@ class SessionView(Contract):
     iteration: int = Field(description="answers received")
     budget: int
     done: bool
+    state: Lifecycle = Field(description="open, done, accepted or closed (an open or done session holds its robots)")
     closed: str | None = Field(description="why the session ended, when it did")
+    accepted: Acceptance | None = Field(default=None, description="the accept, once the session was accepted")
+    closure: Closure | None = Field(default=None, description="who closed the session unaccepted, when and why")
     pending: QueryView | None
     estimate: list[float] = Field(description="learned weights, one per constraint (seconds per feature unit)")
     intervals: list[list[float]] | None = Field(
@@ -231,6 +257,19 @@ class SessionAcceptReply(Contract):
     version: SpecVersionMsg
 
 
+class SessionClose(Contract):
+    """Close a session without accepting it: it takes no more answers and releases its robots.
+
+    ``role`` is the role of the person closing it (the gateway's caller): a session that names
+    robots is closed only by a role that may also assign robots.
+    """
+
+    session_id: Id
+    author: Name
+    role: Annotated[str, Field(max_length=32)]
+    reason: Annotated[str, Field(max_length=500)] = ""
+
+
 class SessionSummary(Contract):
     session_id: str
     spec_id: str
@@ -239,6 +278,8 @@ class SessionSummary(Contract):
     iteration: int
     budget: int
     done: bool
+    state: Lifecycle
+    accepted_version: int | None = Field(default=None, description="the version the accept wrote, if accepted")
     tasks: int
 
 

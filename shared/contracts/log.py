@@ -125,6 +125,24 @@ class ClosedEvent(Contract):
     reason: Annotated[str, Field(max_length=500)]
 
 
+class AcceptedEvent(Contract):
+    """The session's revision was written as ``version`` of its spec by ``author`` at ``at``: the
+    session takes no more answers and holds no robots."""
+
+    version: Version
+    author: Name
+    at: Annotated[str, Field(max_length=40)]
+
+
+class CloseEvent(Contract):
+    """``author`` closed the session at ``at`` without accepting it (the ``closed`` event, by
+    contrast, records that its queries ran out): it takes no more answers and holds no robots."""
+
+    author: Name
+    at: Annotated[str, Field(max_length=40)]
+    reason: Annotated[str, Field(max_length=500)] = ""
+
+
 EVENT_TYPES: dict[str, type[Contract]] = {
     "created": CreatedEvent,
     "query": QueryEvent,
@@ -134,4 +152,6 @@ EVENT_TYPES: dict[str, type[Contract]] = {
     "proposal": ProposalEvent,
     "proposal-decision": ProposalDecisionEvent,
     "closed": ClosedEvent,
+    "accepted": AcceptedEvent,
+    "close": CloseEvent,
 }

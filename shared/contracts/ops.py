@@ -78,6 +78,7 @@ SESSION_CORRECTION_PREVIEW = Op("learner", "session/correction-preview", ln.Sess
 SESSION_MODIFY = Op("learner", "session/modify", ln.SessionModify, ln.SessionView, writes=True)
 SESSION_PROPOSAL = Op("learner", "session/proposal", ln.ProposalDecide, ln.SessionView, writes=True)
 SESSION_ACCEPT = Op("learner", "session/accept", ln.SessionAccept, ln.SessionAcceptReply, writes=True)
+SESSION_CLOSE = Op("learner", "session/close", ln.SessionClose, ln.SessionView, writes=True)
 SESSION_REPORT = Op("learner", "session/report", ln.SessionRef, ln.SessionReport)
 SESSION_REVISION = Op("learner", "session/revision", ln.SessionRef, ln.Revision)
 SESSION_PREVIEW = Op("learner", "session/preview", ln.SessionPreview, ln.AcceptPreview)
@@ -123,6 +124,7 @@ OPS: tuple[Op[Contract, Contract], ...] = (
     SESSION_MODIFY,
     SESSION_PROPOSAL,
     SESSION_ACCEPT,
+    SESSION_CLOSE,
     SESSION_REPORT,
     SESSION_REVISION,
     SESSION_PREVIEW,

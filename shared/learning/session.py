@@ -2,7 +2,9 @@
 
 Events, in log order: ``created`` (configuration and each task's initial best path P0),
 then ``query`` (iteration i: task j, path ``a`` = the task's current best, path ``b`` = a
-new candidate; or ``a`` alone, Algorithm 7) and its answer alternating, and finally ``closed``.
+new candidate; or ``a`` alone, Algorithm 7) and its answer alternating, then ``closed`` when the
+queries run out, and last ``accepted`` (its revision written as a spec version) or ``close`` (a
+user ended it unaccepted); after either the session takes no answers and holds no robots.
 An answer is a choice (``a``, ``b``, ``same``; ``fine`` for a single path) or a ``correction``
 (10.2). A choice adds the half-space(s) of thesis eq. 4.5 to the feasible set, and a preferred
 ``b`` becomes the task's best path; a correction ``Q`` adds "``Q`` over each shown path" and
@@ -23,11 +25,14 @@ import numpy.typing as npt
 
 from shared.contracts.base import Contract, decode
 from shared.contracts.common import PlanResultMsg, TaskMsg
+from shared.contracts.learner import Acceptance, Closure
 from shared.contracts.log import (
     EVENT_TYPES,
+    AcceptedEvent,
     AnswerEvent,
     CandidateMsg,
     ClosedEvent,
+    CloseEvent,
     CorrectionEvent,
     CreatedEvent,
     ModificationEvent,
@@ -41,6 +46,7 @@ from shared.learning import defaults
 from shared.learning import modification as mod
 from shared.learning.corrections.costmap import CostMapSpace, cost_map_of
 from shared.learning.feedback import HalfSpaces, choice_rows, correction_rows
+from shared.learning.lifecycle import ended, mark_accepted, mark_closed, refuse_if_ended
 from shared.learning.state import (
     Candidate,
     Corrected,
@@ -64,10 +70,14 @@ __all__ = [
     "answer",
     "close",
     "correct",
+    "ended",
     "fold",
+    "mark_accepted",
+    "mark_closed",
     "penalty_horizon",
     "pose_query",
     "prior_upper",
+    "refuse_if_ended",
     "replay",
     "start",
 ]
@@ -94,9 +104,12 @@ def pose_query(state: SessionState, query: Query) -> SessionState:
 
 def not_pending(state: SessionState, iteration: int) -> Conflict:
     """The conflict of an answer or correction to ``iteration`` when it is not the pending query,
-    saying which query is pending, or that none is (the session is done, or the next query is not
-    posed yet)."""
+    saying which query is pending, or that none is (the session is accepted, closed or done, or
+    the next query is not posed yet)."""
     sid, q = state.config.session_id, state.pending
+    why = ended(state)
+    if why is not None:
+        return Conflict(f"session {sid} is {state.lifecycle} ({why}): it takes no more answers")
     if q is not None:
         now = f"query {q.iteration} is pending"
     elif state.done:
@@ -356,6 +369,10 @@ def fold(state: SessionState | None, event: Contract) -> SessionState:
         return mod.decide(state, event.proposal_id, "rejected")
     if isinstance(event, ClosedEvent):
         return close(state, event.reason)
+    if isinstance(event, AcceptedEvent):
+        return mark_accepted(state, Acceptance(version=event.version, by=event.author, at=event.at))
+    if isinstance(event, CloseEvent):
+        return mark_closed(state, Closure(by=event.author, at=event.at, reason=event.reason))
     raise InvalidInput("kind", "one of " + ", ".join(EVENT_TYPES), type(event).__name__)
 
 

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from shared.contracts.learner import Acceptance, Closure, Lifecycle
 from shared.contracts.planner import StyleRef
 from shared.learning import defaults
 from shared.learning.corrections.costmap import CostMapSpace
@@ -132,10 +133,26 @@ class SessionState:
     proposals: tuple[Proposed, ...] = ()
     doubt: Doubt | None = None
     overruled: tuple[int, ...] = ()  # answers outvoted by the answers confirming them
+    accepted: Acceptance | None = None  # its revision was written as a spec version
+    closure: Closure | None = None  # a user closed it without accepting it
 
     @property
     def done(self) -> bool:
         return self.closed is not None or (self.answers >= self.config.budget and self.doubt is None)
+
+    @property
+    def lifecycle(self) -> Lifecycle:
+        """``open``, ``done``, ``accepted`` or ``closed`` (:data:`~shared.contracts.learner.Lifecycle`)."""
+        if self.accepted is not None:
+            return "accepted"
+        if self.closure is not None:
+            return "closed"
+        return "done" if self.done else "open"
+
+    @property
+    def holds_robots(self) -> bool:
+        """Whether the session's robots are its own: until it is accepted or closed."""
+        return self.accepted is None and self.closure is None
 
     def set_aside(self) -> set[int]:
         """Iterations whose answers do not count (yet): outvoted, or waiting for a confirmation."""

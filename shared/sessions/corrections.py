@@ -16,6 +16,7 @@ from shared.contracts.store import SpecVersionMsg
 from shared.learning import session as ls
 from shared.learning.corrections.fleet import FleetCorrections
 from shared.sessions import cells
+from shared.sessions.lifecycle import learned_by
 from shared.sessions.ports import FloatArray
 
 if TYPE_CHECKING:
@@ -52,19 +53,18 @@ class CorrectionSessions:
         return cells.cost_map_revision(rt.state, self.s._constraints(cfg), base, zones, conflicts)
 
     def accept(self, rt: Runtime, author: str) -> SpecVersionMsg:
-        """Write the learned penalty areas as a new version measured in metres (:mod:`shared.sessions.cells`)."""
+        """Write the learned penalty areas as a new version measured in metres (:mod:`shared.sessions.cells`);
+        :class:`~shared.sessions.lifecycle.SessionLifecycle` logs the accept and says so."""
         cfg = rt.state.config
         base = self.s.specs.version(cfg.spec_id, cfg.spec_version)
         zones = self._strategy(rt).zones(rt.state, self.s._planner(cfg))
         geojson, weights = cells.revised_version(base, self.s._constraints(cfg), zones, cfg.session_id)
-        version = self.s.specs.write(
+        return self.s.specs.write(
             cfg.spec_id,
             cfg.spec_version,
             geojson,
             weights=weights,
             lattice=base.lattice.model_copy(update={"features": "length"}),
             author=author,
-            message=f"learned by session {cfg.session_id} from {len(rt.state.corrections)} correction(s)",
+            message=f"{learned_by(cfg.session_id)} {len(rt.state.corrections)} correction(s)",
         )
-        self.s._notice(rt, "accepted", version=version.version)
-        return version

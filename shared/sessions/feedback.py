@@ -263,6 +263,7 @@ class SessionFeedback:
         """Continue the session under ``spec_version`` of its spec (see the module)."""
         rt = self.s._runtime(session_id)
         with rt.lock:
+            ls.refuse_if_ended(rt.state, "modifications")
             self._modify(rt, spec_version, author, proposal)
             self.s._ensure_pending(rt)
             return self.s._notice(rt, "modified", version=spec_version)
@@ -340,6 +341,7 @@ class SessionFeedback:
         with rt.lock:
             state = rt.state
             cfg = state.config
+            ls.refuse_if_ended(state, "proposal decisions")
             p = mod.proposal(state, proposal_id)
             if p.status != "open":
                 raise Conflict(f"proposal {proposal_id} of session {session_id} was {p.status} already")

@@ -4,7 +4,7 @@ sessions and benchmarks (the services use the real ones in services/learner)."""
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -17,6 +17,7 @@ from shared.lattice.config import LatticeConfig
 from shared.planning.task import PlanResult
 from shared.rules.diff import carried_weights
 from shared.rules.geojson import spec_from_geojson
+from shared.sessions.lifecycle import utc_now
 from shared.sessions.local import LocalPlanner
 from shared.sessions.service import SessionService
 
@@ -156,6 +157,7 @@ class World:
     out: Recorder = field(default_factory=Recorder)
     planners: dict[str, LocalPlanner] = field(default_factory=dict)
     ids: itertools.count[int] = field(default_factory=itertools.count)
+    now: Callable[[], str] = utc_now  # the sessions' clock (when one is closed)
 
     def add(self, spec_id: str, planner: LocalPlanner) -> None:
         self.specs.add(spec_id)
@@ -178,4 +180,5 @@ class World:
             robots=self.out,
             notify=self.out,
             new_id=lambda: f"gen-{next(self.ids)}",
+            now=self.now,
         )

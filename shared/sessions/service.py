@@ -21,14 +21,14 @@ from shared.contracts.events import SessionNotice
 from shared.contracts.learner import AcceptPreview, Revision, SessionCreate, SessionReport, SessionSummary, SessionView
 from shared.contracts.log import AnswerEvent, ClosedEvent
 from shared.contracts.store import SpecVersionMsg
-from shared.errors import Conflict, InvalidInput, NotFound, PrefleetError
+from shared.errors import Conflict, NotFound, PrefleetError
 from shared.learning import session as ls
 from shared.learning.strategies import Strategy, make_strategy
 from shared.planning.memo import MemoPlanner, PlanMemo
-from shared.planning.task import PlanResult
-from shared.sessions.accept import affected_robots, preview_of, revision_of
+from shared.sessions.accept import revision_of
 from shared.sessions.corrections import CorrectionSessions
 from shared.sessions.feedback import SessionFeedback
+from shared.sessions.lifecycle import SessionLifecycle, check_free, holders, utc_now
 from shared.sessions.ports import EventLog, Notifier, Planners, RobotSink, SessionPlanner, SpecSource
 from shared.sessions.report import session_report
 from shared.sessions.request import session_config
@@ -41,11 +41,6 @@ QUERY_PLAN_ENTRIES = 2048
 (:class:`~shared.planning.memo.MemoPlanner`; a warehouse path of 100-200 states holds 5-10 KB, so
 at most about 20 MB). Sessions on the same spec version start from the same feasible set, so
 their first queries share weights, and tasks between the same points share paths."""
-
-
-def accepted_by(session_id: str) -> str:
-    """How the version an accept writes begins its message (``... after 12 answer(s)``)."""
-    return f"revised by learning session {session_id} after"
 
 
 @dataclass
@@ -72,15 +67,17 @@ class SessionService:
         robots: RobotSink,
         notify: Notifier,
         new_id: Callable[[], str],
+        now: Callable[[], str] = utc_now,
     ) -> None:
         self.events, self.specs, self.planners, self.robots, self.notify = events, specs, planners, robots, notify
-        self.new_id = new_id
+        self.new_id, self.now = new_id, now  # session ids; the time now, ISO 8601 (when a session is closed)
         self._sessions: dict[str, Runtime] = {}
         self._guard = threading.Lock()
         self.quarantined: dict[str, str] = {}
         self.plans = PlanMemo(QUERY_PLAN_ENTRIES)  # the paths the sessions' queries planned
         self.feedback = SessionFeedback(self)  # corrections, previews, modifications, proposed rules (10.2)
         self.corrections = CorrectionSessions(self)  # what differs for the corrections strategy (chapter 9)
+        self.lifecycle = SessionLifecycle(self)  # accepting and closing, and the robots sessions hold
 
     # -- plumbing ---------------------------------------------------------------------------
     def _runtime(self, session_id: str) -> Runtime:
@@ -192,6 +189,7 @@ class SessionService:
             if not same_request(existing.state.config, cfg):
                 raise Conflict(f"session {sid} exists with other parameters; choose another session_id")
             return self._view(existing)
+        check_free(cfg, self.lifecycle.held())  # before planning; again with the registration below
         [p0] = self._query_planner(cfg).plan_batch(list(tasks), w0[None, :])  # errors are refused before any write
         initial = tuple(ls.Candidate(w0, r) for r in p0)
         rt = Runtime(ls.start(cfg, initial), make_strategy(cfg))
@@ -199,6 +197,7 @@ class SessionService:
             with self._guard:
                 if sid in self._sessions:
                     raise Conflict(f"session {sid} was created meanwhile")
+                check_free(cfg, holders(self._sessions.values()))  # no other creation took its robots meanwhile
                 self._sessions[sid] = rt
             try:
                 self._append(sid, "created", "created", ls.created_event(cfg, initial))
@@ -284,64 +283,21 @@ class SessionService:
                 self._query_planner(rt.state.config),
             )
 
-    def _preview(self, rt: Runtime) -> tuple[AcceptPreview, list[tuple[str, PlanResult]]]:
-        cfg = rt.state.config
-        if cfg.cells_m is not None:
-            raise InvalidInput(
-                "session_id",
-                "a session that learns rule weights: accepting a corrections session writes new rules (see its"
-                " revised specification), and robots are planned on them once they are written",
-                cfg.session_id,
-            )
-        revision = revision_of(rt.state, self._constraints(cfg), self._learned(rt, True), self._query_planner(cfg))
-        version = self.specs.version(cfg.spec_id)
-        if version.parent == cfg.spec_version and version.message.startswith(accepted_by(cfg.session_id)):
-            raise Conflict(
-                f"session {cfg.session_id} was accepted already: {cfg.spec_id} version {version.version}"
-                f" ({version.message}, by {version.author})"
-            )
-        if version.version != cfg.spec_version:
-            raise Conflict(
-                f"spec {cfg.spec_id} is at version {version.version}; session {cfg.session_id} learned on "
-                f"version {cfg.spec_version}, so its revision can no longer be accepted"
-            )
-        robots = affected_robots(rt.state, self.specs.assignments())
-        return preview_of(revision, version, self._planner(cfg), robots)
-
     def preview(self, session_id: str) -> AcceptPreview:
-        """What :meth:`accept` would write and send, without doing it."""
-        rt = self._runtime(session_id)
-        with rt.lock:
-            return self._preview(rt)[0]
+        """What :meth:`accept` would write and send (:class:`~shared.sessions.lifecycle.SessionLifecycle`)."""
+        return self.lifecycle.preview(session_id)
 
     def accept(self, session_id: str, author: str, iteration: int | None = None) -> SpecVersionMsg:
-        """Write the revision as a new version and send every affected robot its previewed path.
+        """Write the revision as a new version, send the previewed paths, release the robots."""
+        return self.lifecycle.accept(session_id, author, iteration)
 
-        ``iteration``, when given, is the iteration the caller previewed: a session that has
-        changed since is a conflict, so what is accepted is what was shown.
-        """
-        rt = self._runtime(session_id)
-        with rt.lock:
-            cfg = rt.state.config
-            if iteration is not None and iteration != rt.state.answers:
-                raise Conflict(
-                    f"session {session_id} has {rt.state.answers} answer(s) now, not the {iteration} previewed;"
-                    " preview it again"
-                )
-            if cfg.cells_m is not None:
-                return self.corrections.accept(rt, author)
-            preview, sends = self._preview(rt)
-            version = self.specs.revise(
-                cfg.spec_id,
-                cfg.spec_version,  # a rule edited meanwhile makes this a conflict, not a loss
-                preview.revision.weights,
-                author=author,
-                message=f"{accepted_by(session_id)} {rt.state.answers} answer(s)",
-            )
-            for robot, path in sends:
-                self.robots.publish(robot, cfg.spec_id, version.version, path, f"accepted session {session_id}")
-            self._notice(rt, "accepted", version=version.version)
-            return version
+    def close(self, session_id: str, author: str, role: str, reason: str = "") -> SessionView:
+        """End the session unaccepted and release its robots."""
+        return self.lifecycle.close(session_id, author, role, reason)
+
+    def names_robots(self, session_id: str) -> bool:
+        """Whether the session names robots (closing it moves them)."""
+        return any(self._runtime(session_id).state.config.robots.values())
 
     def sessions(self) -> list[SessionSummary]:
         with self._guard:
@@ -367,6 +323,12 @@ class SessionService:
             with self._guard:
                 self._sessions[sid] = rt
             rebuilt += 1
+        for rt in list(self._sessions.values()):
+            try:
+                self.lifecycle.settle(rt)
+            except PrefleetError as exc:  # the store does not answer: the session stays as its log says
+                sid = rt.state.config.session_id
+                log.warning("session %s: its accept could not be looked up: %s", sid, exc.message)
         return rebuilt
 
     def heal(self) -> int:

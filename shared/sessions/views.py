@@ -95,7 +95,10 @@ def session_view(state: ls.SessionState, constraints: list[ConstraintInfo], lear
         iteration=state.answers,
         budget=cfg.budget,
         done=state.done,
+        state=state.lifecycle,
         closed=state.closed,
+        accepted=state.accepted,
+        closure=state.closure,
         pending=pending,
         estimate=[] if cost_map else [float(x) for x in learned["estimate"]],
         intervals=learned.get("intervals"),
@@ -164,5 +167,7 @@ def session_summary(state: ls.SessionState) -> SessionSummary:
         iteration=state.answers,
         budget=cfg.budget,
         done=state.done,
+        state=state.lifecycle,
+        accepted_version=state.accepted.version if state.accepted is not None else None,
         tasks=len(cfg.tasks),
     )

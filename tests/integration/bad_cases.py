@@ -422,6 +422,13 @@ def semantic_cases() -> list[HttpCase]:
             tasks=[{"from": "{P1}", "to": "{P0}"}],
             robots={"{P1}->{P0}": ["robot-1"]},
         ),
+        session(  # session s2 holds robot-2 on {P1}->{P0} until it is accepted or closed
+            "robot-held-by-another-session",
+            409,
+            role="fleet-manager",
+            tasks=[{"from": "{P1}", "to": "{P0}"}],
+            robots={"{P1}->{P0}": ["robot-2"]},
+        ),
         session("same-id-other-parameters", 409, session_id="s1", budget=4),
         session("id-with-slash", 422, session_id="a/b"),
         session("by-viewer", 403, role="viewer"),
@@ -512,6 +519,21 @@ def semantic_cases() -> list[HttpCase]:
             json={"points_of_interest": [{"name": "a", "x": 1, "y": 1}]},
         ),
         HttpCase("accept-by-operator", "POST", "/sessions/s1/accept", 403, role="operator"),
+        HttpCase("accept-closed", "POST", "/sessions/s3/accept", 409),
+        HttpCase(
+            "answer-closed", "POST", "/sessions/s3/answers", 409, json={"iteration": 1, "choice": "a"}, role="operator"
+        ),
+        HttpCase("modify-closed", "POST", "/sessions/s3/modifications", 409, json={"spec_version": 2}),
+        HttpCase("close-unknown", "POST", "/sessions/nope/close", 404, json={"reason": "r"}),
+        HttpCase("close-bad-id", "POST", "/sessions/a%20b/close", 422, json={}),
+        HttpCase("close-by-viewer", "POST", "/sessions/s1/close", 403, json={}, role="viewer"),
+        HttpCase("close-robots-by-operator", "POST", "/sessions/s2/close", 403, json={}, role="operator"),
+        HttpCase("close-reason-number", "POST", "/sessions/s1/close", 422, json={"reason": 5}),
+        HttpCase("close-reason-too-long", "POST", "/sessions/s1/close", 422, json={"reason": "r" * 501}),
+        HttpCase("close-reason-huge", "POST", "/sessions/s1/close", 413, json={"reason": BIG}),
+        HttpCase("close-reason-surrogate", "POST", "/sessions/s1/close", 422, content=_dump({"reason": SURROGATE})),
+        HttpCase("close-extra-field", "POST", "/sessions/s1/close", 422, json={"reason": "r", "zzz": 1}),
+        HttpCase("close-body-list", "POST", "/sessions/s1/close", 422, json=[]),
         assign("unknown-poi", 422, [{**one, "task": {"from": "nowhere", "to": "{P1}"}}]),
         assign("unknown-spec", 404, [{**one, "spec_id": "nope"}]),
         assign("robot-id", 422, [{**one, "robot_id": "a b"}]),
@@ -519,6 +541,7 @@ def semantic_cases() -> list[HttpCase]:
         assign("start-in-a-wall", 422, [wall]),
         assign("too-many", 413, [{**one, "robot_id": f"r{i}"} for i in range(21)]),
         assign("empty-task", 422, [{**one, "task": {}}]),
+        assign("robot-a-session-holds-elsewhere", 409, [one, {"robot_id": "robot-2", "spec_id": "wh", "task": TASK}]),
         HttpCase("assign-by-operator", "PUT", "/fleet/assignments", 403, json={"assignments": [one]}, role="operator"),
         HttpCase("version-stale", "POST", "/specs/wh/versions", 409, json={"base_version": 1, "geojson": GEO}),
         HttpCase("version-unknown-spec", "POST", "/specs/nope/versions", 404, json={"base_version": 1, "geojson": GEO}),
@@ -571,7 +594,12 @@ def bus_cases() -> list[BusCase]:
         ("bad-utf8", b"\x81\xa1v\x01" + b"\x81\xa2k\xff\xa1x"),
         ("unknown-field", pack({"zzz": 1})),
     ]
-    writes = [("store", "spec/create"), ("store", "fleet/put"), ("learner", "session/create")]
+    writes = [
+        ("store", "spec/create"),
+        ("store", "fleet/put"),
+        ("learner", "session/create"),
+        ("learner", "session/close"),
+    ]
     reads = [("store", "spec/get"), ("learner", "session/status")]
     out = [
         BusCase(f"bus-{s}-{o.replace('/', '-')}-{label}", s, o, raw)
@@ -615,6 +643,34 @@ def bus_cases() -> list[BusCase]:
             "learner",
             "session/answer",
             pack({"session_id": "s1", "iteration": 1, "choice": "b"}),
+            "conflict",
+        ),
+        BusCase(  # the learner checks the closer's role too, not only the gateway
+            "bus-close-by-viewer",
+            "learner",
+            "session/close",
+            pack({"session_id": "s1", "author": "v", "role": "viewer"}),
+            "forbidden",
+        ),
+        BusCase(
+            "bus-close-robots-by-operator",
+            "learner",
+            "session/close",
+            pack({"session_id": "s2", "author": "o", "role": "operator"}),
+            "forbidden",
+        ),
+        BusCase(
+            "bus-close-unknown-role",
+            "learner",
+            "session/close",
+            pack({"session_id": "s1", "author": "x", "role": "root"}),
+            "forbidden",
+        ),
+        BusCase(
+            "bus-answer-closed",
+            "learner",
+            "session/answer",
+            pack({"session_id": "s3", "iteration": 1, "choice": "a"}),
             "conflict",
         ),
         BusCase(

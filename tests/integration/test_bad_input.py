@@ -104,6 +104,11 @@ def site(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Site, dict[
         s.ok("POST", "/sessions/s1/answers", "operator", json={"iteration": 1, "choice": "a"})
         one = {"robot_id": "robot-1", "spec_id": "wh", "task": TASK}
         s.ok("PUT", "/fleet/assignments", json=s.fill({"assignments": [one]}))
+        back = {"from": "{P1}", "to": "{P0}"}  # s2 holds robot-2 on it; s3 is closed
+        held = {**body, "session_id": "s2", "tasks": [back], "robots": {"{P1}->{P0}": ["robot-2"]}}
+        s.ok("POST", "/sessions", json=s.fill(held))
+        s.ok("POST", "/sessions", "operator", json=s.fill({**body, "session_id": "s3"}))
+        s.ok("POST", "/sessions/s3/close", "operator", json={"reason": "done with it"})
         yield s, s.snapshot()
 
 

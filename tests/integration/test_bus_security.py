@@ -84,6 +84,7 @@ STORE_WRITES = [
     *refuse("learner", "session/create", "gateway", "admin"),
     *refuse("learner", "session/answer", "gateway", "admin"),
     *refuse("learner", "session/accept", "gateway", "admin"),
+    *refuse("learner", "session/close", "gateway", "admin"),
     *refuse("learner", "robots/refresh", "gateway", "admin"),
     *refuse("learner", "robots/assign", "gateway", "admin"),
 ]

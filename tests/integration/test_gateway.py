@@ -230,6 +230,7 @@ ENDPOINTS = [
     ("POST", "/sessions/nope/answers", {"admin", "operator"}),
     ("GET", "/sessions/nope/revised-spec", {"admin", "fleet-manager", "operator", "viewer"}),
     ("POST", "/sessions/nope/accept", {"admin", "fleet-manager"}),
+    ("POST", "/sessions/nope/close", {"admin", "fleet-manager", "operator"}),
     ("GET", "/sessions", ALL),
     ("GET", "/sessions/nope/report", ALL),
     ("GET", "/whoami", ALL),

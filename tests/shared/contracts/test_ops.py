@@ -88,8 +88,10 @@ def _examples() -> dict[type[Contract], Contract]:
         robots={"t": ["r1"]},
         iteration=1,
         budget=20,
-        done=False,
-        closed=None,
+        done=True,
+        state="closed",
+        closed="closed by ann: wrong tasks",
+        closure=ln.Closure(by="ann", at="2025-01-02T03:04:05.006+00:00", reason="wrong tasks"),
         pending=ln.QueryView(iteration=2, task_index=0, task_id="t", a=path, b=path),
         estimate=[8.0, 0.0],
         intervals=[[0.0, 8.0], [0.0, 1.0]],
@@ -253,6 +255,7 @@ def _examples() -> dict[type[Contract], Contract]:
         ln.SessionStatus(session_id="s1", detail=True),
         ln.SessionAnswer(session_id="s1", iteration=2, choice="same"),
         ln.SessionAccept(session_id="s1", author="ann", iteration=2),
+        ln.SessionClose(session_id="s1", author="ann", role="fleet-manager", reason="wrong tasks"),
         ln.SessionAcceptReply(version=version),
         ln.SessionRef(session_id="s1"),
         ln.SessionReport(
@@ -279,7 +282,9 @@ def _examples() -> dict[type[Contract], Contract]:
                     strategy="merr",
                     iteration=0,
                     budget=5,
-                    done=False,
+                    done=True,
+                    state="accepted",
+                    accepted_version=2,
                     tasks=1,
                 )
             ]

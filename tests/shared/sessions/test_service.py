@@ -124,7 +124,7 @@ def test_the_same_session_id_with_other_parameters_is_a_conflict(world: World) -
     assert svc.create(req()) == view  # a retried create
     with pytest.raises(Conflict, match="other parameters"):
         svc.create(req(budget=5))
-    assert svc.create(req(session_id=None)).session_id == "gen-0"
+    assert svc.create(req(session_id=None, robots={})).session_id == "gen-0"
 
 
 def test_a_new_service_replays_every_session_exactly(world: World) -> None:
@@ -282,6 +282,6 @@ def test_the_sessions_plan_each_task_and_weight_once(world: World) -> None:
     queries = list(asked)
     assert queries and len(set(queries)) == len(queries)  # the strategy asks again; the memo answers
     before = len(asked)
-    other = service.create(req(session_id="s2", budget=6))
+    other = service.create(req(session_id="s2", budget=6, robots={}))  # s1 holds r1 until accepted or closed
     assert len(asked) == before  # s1 planned its initial path and first query already
     assert other.pending is not None and other.pending.b == first

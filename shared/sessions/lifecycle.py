@@ -1,0 +1,278 @@
+"""A session's robots and its end: which robots each session holds, accepting a session and closing it.
+
+A session holds the robots it names from its creation until it is accepted or closed
+(:attr:`~shared.learning.state.SessionState.holds_robots`), done or not: no other session may name
+them meanwhile, and a fleet document may put them only on their session task (else the session's
+answers and the fleet would send them paths in turn). Accepting writes the revision as a new spec
+version, sends every affected robot its previewed path and releases the session's robots: those
+the fleet document assigns are re-planned on their fleet tasks when the version is announced, the
+others keep the accepted path of their session task until a fleet document or another session
+moves them. Closing releases them at once, since what they drive was never accepted: a robot the
+fleet document assigns gets its fleet task's path under its spec's latest version, the others are
+told to stop, the reason naming the session. Both ends are logged events, so a restarted learner
+rebuilds them (:func:`~shared.learning.lifecycle.mark_accepted`, ``mark_closed``).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterable
+from datetime import UTC, datetime
+from typing import TYPE_CHECKING, NamedTuple
+
+from shared.contracts.learner import Acceptance, AcceptPreview, Closure, SessionView
+from shared.contracts.log import AcceptedEvent, CloseEvent
+from shared.contracts.store import AssignmentMsg, FleetDoc, SpecVersionMsg
+from shared.errors import Conflict, Forbidden, InvalidInput, NotFound
+from shared.learning import session as ls
+from shared.planning.task import PlanResult, Task
+from shared.roles import ACTIONS, DESCRIPTIONS, may
+from shared.sessions.accept import affected_robots, preview_of, revision_of
+from shared.sessions.fleet import replan_assignments
+
+if TYPE_CHECKING:
+    from shared.sessions.service import Runtime, SessionService
+
+log = logging.getLogger(__name__)
+
+
+def utc_now() -> str:
+    """The time now as spec_store writes it: ISO 8601, UTC, milliseconds."""
+    return datetime.now(UTC).isoformat(timespec="milliseconds")
+
+
+def accepted_by(session_id: str) -> str:
+    """How the version an accept writes begins its message (``... after 12 answer(s)``)."""
+    return f"revised by learning session {session_id} after"
+
+
+def learned_by(session_id: str) -> str:
+    """How the version a corrections session's accept writes begins its message."""
+    return f"learned by session {session_id} from"
+
+
+class Holder(NamedTuple):
+    """The session holding a robot, and the task of its spec it drives there."""
+
+    session_id: str
+    spec_id: str
+    task: Task
+
+
+def holders(runtimes: Iterable[Runtime]) -> dict[str, Holder]:
+    """Every robot a session holds (an open or done one), with the session and its task."""
+    out: dict[str, Holder] = {}
+    for rt in runtimes:
+        s = rt.state
+        if not s.holds_robots:
+            continue
+        tasks = {t.task_id: t for t in s.config.tasks}
+        for task_id, robots in s.config.robots.items():
+            for robot in robots:
+                out.setdefault(robot, Holder(s.config.session_id, s.config.spec_id, tasks[task_id]))
+    return out
+
+
+def check_free(cfg: ls.SessionConfig, held: dict[str, Holder]) -> None:
+    """Refuse a session that names a robot another session holds.
+
+    Raises
+    ------
+    Conflict
+        Naming ``robots.<task>[k]`` and the session holding that robot.
+    """
+    for task_id, names in cfg.robots.items():
+        for k, robot in enumerate(names):
+            h = held.get(robot)
+            if h is not None and h.session_id != cfg.session_id:
+                field = f"robots.{task_id}[{k}]"
+                raise Conflict(
+                    f"{field}: robot {robot} is held by session {h.session_id} (task {h.task.task_id}) until that"
+                    " session is accepted or closed; close it or name another robot",
+                    field,
+                )
+
+
+def check_assignments(assignments: list[AssignmentMsg], held: dict[str, Holder]) -> None:
+    """Refuse a fleet document that puts a robot a session holds on another task or spec's.
+
+    Raises
+    ------
+    Conflict
+        Naming ``assignments[i].robot_id`` and the session holding that robot.
+    """
+    for i, a in enumerate(assignments):
+        h = held.get(a.robot_id)
+        if h is None:
+            continue
+        t = a.task.task()
+        if a.spec_id != h.spec_id or (t.start, t.goal) != (h.task.start, h.task.goal):
+            field = f"assignments[{i}].robot_id"
+            raise Conflict(
+                f"{field}: robot {a.robot_id} is held by session {h.session_id}, which drives it on task"
+                f" {h.task.task_id} of spec {h.spec_id}, until that session is accepted or closed",
+                field,
+            )
+
+
+class SessionLifecycle:
+    """Accepting and closing the sessions of one :class:`SessionService`, and the robots they hold."""
+
+    def __init__(self, service: SessionService) -> None:
+        self.s = service
+
+    def held(self) -> dict[str, Holder]:
+        """Every robot a session holds now."""
+        with self.s._guard:
+            runtimes = list(self.s._sessions.values())
+        return holders(runtimes)
+
+    # -- accept -----------------------------------------------------------------------------
+    def _refuse_accept(self, rt: Runtime) -> None:
+        s, sid = rt.state, rt.state.config.session_id
+        if s.accepted is not None:
+            a = s.accepted
+            raise Conflict(
+                f"session {sid} was accepted already: {s.config.spec_id} version {a.version} (by {a.by} at {a.at})"
+            )
+        if s.closure is not None:
+            raise Conflict(f"session {sid} is closed ({ls.ended(s)}): a closed session cannot be accepted")
+
+    def _legacy_accept(self, rt: Runtime) -> SpecVersionMsg | None:
+        """The version an accept wrote for this session before accepts were logged, if there is one:
+        the version after the session's, its message the accept's."""
+        cfg = rt.state.config
+        try:
+            v = self.s.specs.version(cfg.spec_id, cfg.spec_version + 1)
+        except NotFound:
+            return None
+        marks = (accepted_by(cfg.session_id), learned_by(cfg.session_id))
+        return v if v.parent == cfg.spec_version and v.message.startswith(marks) else None
+
+    def _preview(self, rt: Runtime) -> tuple[AcceptPreview, list[tuple[str, PlanResult]]]:
+        cfg = rt.state.config
+        self._refuse_accept(rt)
+        if cfg.cells_m is not None:
+            raise InvalidInput(
+                "session_id",
+                "a session that learns rule weights: accepting a corrections session writes new rules (see its"
+                " revised specification), and robots are planned on them once they are written",
+                cfg.session_id,
+            )
+        s = self.s
+        revision = revision_of(rt.state, s._constraints(cfg), s._learned(rt, True), s._query_planner(cfg))
+        version = s.specs.version(cfg.spec_id)
+        if version.version != cfg.spec_version:
+            raise Conflict(
+                f"spec {cfg.spec_id} is at version {version.version}; session {cfg.session_id} learned on "
+                f"version {cfg.spec_version}, so its revision can no longer be accepted"
+            )
+        robots = affected_robots(rt.state, s.specs.assignments())
+        return preview_of(revision, version, s._planner(cfg), robots)
+
+    def preview(self, session_id: str) -> AcceptPreview:
+        """What :meth:`accept` would write and send, without doing it."""
+        rt = self.s._runtime(session_id)
+        with rt.lock:
+            return self._preview(rt)[0]
+
+    def accept(self, session_id: str, author: str, iteration: int | None = None) -> SpecVersionMsg:
+        """Write the revision as a new version, send every affected robot its previewed path, and
+        release the session's robots (the session ends and takes no more answers).
+
+        ``iteration``, when given, is the iteration the caller previewed: a session that has
+        changed since is a conflict, so what is accepted is what was shown.
+        """
+        rt = self.s._runtime(session_id)
+        with rt.lock:
+            cfg = rt.state.config
+            self._refuse_accept(rt)
+            legacy = self._legacy_accept(rt)
+            if legacy is not None:  # accepted before accepts were logged: log it now, and say so
+                self.record(rt, legacy)
+                self._refuse_accept(rt)
+            if iteration is not None and iteration != rt.state.answers:
+                raise Conflict(
+                    f"session {session_id} has {rt.state.answers} answer(s) now, not the {iteration} previewed;"
+                    " preview it again"
+                )
+            if cfg.cells_m is not None:
+                version = self.s.corrections.accept(rt, author)
+                self.record(rt, version, author)
+                self.s._notice(rt, "accepted", version=version.version)
+                return version
+            preview, sends = self._preview(rt)
+            version = self.s.specs.revise(
+                cfg.spec_id,
+                cfg.spec_version,  # a rule edited meanwhile makes this a conflict, not a loss
+                preview.revision.weights,
+                author=author,
+                message=f"{accepted_by(session_id)} {rt.state.answers} answer(s)",
+            )
+            self.record(rt, version, author)
+            for robot, path in sends:
+                self.s.robots.publish(robot, cfg.spec_id, version.version, path, f"accepted session {session_id}")
+            self.s._notice(rt, "accepted", version=version.version)
+            return version
+
+    def record(self, rt: Runtime, version: SpecVersionMsg, by: str | None = None) -> None:
+        """Log that ``version`` is the session's accept, by ``by`` (default: the version's author, as
+        spec_store recorded it) at the version's time."""
+        event = AcceptedEvent(version=version.version, author=by or version.author, at=version.created_at)
+        self.s._append(rt.state.config.session_id, "accepted", "accepted", event)
+        rt.state = ls.mark_accepted(rt.state, Acceptance(version=event.version, by=event.author, at=event.at))
+
+    def settle(self, rt: Runtime) -> None:
+        """After a replay: a session holding robots whose accept was written before accepts were
+        logged is marked accepted (its log gets the event), so that it holds them no longer."""
+        if not rt.state.holds_robots or not any(rt.state.config.robots.values()):
+            return
+        legacy = self._legacy_accept(rt)
+        if legacy is not None:
+            self.record(rt, legacy)
+
+    # -- close ------------------------------------------------------------------------------
+    def close(self, session_id: str, author: str, role: str, reason: str = "") -> SessionView:
+        """Close a session without accepting it: it takes no more answers and releases its robots.
+
+        A session that names robots is closed only by a role that may assign robots (closing moves
+        them). Closing a closed session again releases its robots again (a retry after a close
+        whose release was cut short) and changes nothing else; an accepted session is a conflict.
+        """
+        if not may(role, "session.close"):
+            raise Forbidden(role, DESCRIPTIONS["session.close"], ACTIONS["session.close"])
+        rt = self.s._runtime(session_id)
+        with rt.lock:
+            state = rt.state
+            if any(state.config.robots.values()) and not may(role, "fleet.assign"):
+                raise Forbidden(role, "close a session that names robots (it moves them)", ACTIONS["fleet.assign"])
+            if state.accepted is not None:
+                raise Conflict(f"session {session_id} is accepted ({ls.ended(state)}): it can no longer be closed")
+            if state.closure is None:
+                closure = Closure(by=author, at=self.s.now(), reason=reason)
+                closed = ls.mark_closed(state, closure)  # checked before it is logged
+                event = CloseEvent(author=closure.by, at=closure.at, reason=closure.reason)
+                self.s._append(session_id, "close", "close", event)
+                rt.state = closed
+            c = rt.state.closure
+            assert c is not None
+            self._release(rt, f"session {session_id} was closed by {c.by}")
+            return self.s._notice(rt, "closed")
+
+    def _release(self, rt: Runtime, why: str) -> None:
+        """Send the robots of a closed session back to their fleet tasks, or tell them to stop."""
+        cfg = rt.state.config
+        named = [r for robots in cfg.robots.values() for r in robots]
+        if not named:
+            return
+        others = self.held()  # a robot another session holds (logs from before holding) stays its
+        mine = [r for r in named if r not in others]
+        fleet = {a.robot_id: a for a in self.s.specs.assignments()}
+        back = [fleet[r] for r in mine if r in fleet]
+        for spec_id in dict.fromkeys(a.spec_id for a in back):
+            v = self.s.specs.version(spec_id)
+            doc = FleetDoc(assignments=[a for a in back if a.spec_id == spec_id])
+            replan_assignments(doc, v, self.s.planners, self.s.robots, f"{why}: back to its fleet task")
+        for robot in mine:
+            if robot not in fleet:
+                self.s.robots.withdraw(robot, cfg.spec_id, cfg.spec_version, f"{why}: no task in the fleet")
