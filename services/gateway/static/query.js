@@ -8,6 +8,7 @@
 // correcting) and "correct" (correct.js: via-points on the shown path, snapped and previewed).
 // Open proposed rules (proposals.js) are drawn and decided in either mode.
 
+import { closeControl } from "./close.js";
 import { correctionLayers, correctionPanel, correctTool, startCorrecting } from "./correct.js";
 import { fill, h, keepFocus, seconds, signed } from "./dom.js";
 import { modifyBlock, proposalGhosts, proposalsBlock } from "./proposals.js";
@@ -138,6 +139,7 @@ export function renderQuery(view) {
     mode.panel(view),
     proposalsBlock(view),
     modifyBlock(view),
+    closeControl(view),
   );
   keepFocus(view.panel, focused);
 }

@@ -3,6 +3,7 @@
 // in words and units, each task's and robot's time before and after; the numbers last.
 
 import { describe } from "./api.js";
+import { closeControl } from "./close.js";
 import { fill, fmt, h, keepFocus, seconds, signed } from "./dom.js";
 import { proposalGhosts, proposalsBlock } from "./proposals.js";
 import { progress, violationText } from "./query.js";
@@ -42,23 +43,32 @@ function resultLayers(view) {
   m.redraw();
 }
 
+// The latest version of the session's specification: a session learned on an older one can no
+// longer be accepted. Whether it was accepted is the session's own `accepted` field.
 async function acceptState(view) {
-  const s = view.status;
-  const versions = await view.app.api.get(`/specs/${s.spec_id}/versions`);
-  const mine = versions.find((v) => v.message.startsWith(`revised by learning session ${s.session_id} `));
-  if (mine) view.accepted = { version: mine.version };
+  const versions = await view.app.api.get(`/specs/${view.status.spec_id}/versions`);
   view.latest = versions.at(-1).version;
+}
+
+const when = (at) => new Date(at).toLocaleString();
+
+// How the session ended for good, for every role: accepted (by whom, when, the version written)
+// or closed without accepting (by whom, when, why).
+function endedNote(s) {
+  if (s.accepted)
+    return h("p", { id: "accepted", role: "status" }, `Accepted: ${s.spec_id} version ${s.accepted.version}, by ${s.accepted.by} on ${when(s.accepted.at)}. Robots on this specification get their new paths.`);
+  if (s.closure)
+    return h("p", { id: "closure", role: "status" }, `Closed without accepting, by ${s.closure.by} on ${when(s.closure.at)}${s.closure.reason ? `: ${s.closure.reason}` : ""}. Nothing it learned was written; its robots went back to their fleet tasks or were told to stop.`);
+  return null;
 }
 
 function acceptBlock(view) {
   const s = view.status;
-  if (!view.canAccept) return h("p", { class: "muted", id: "accept-block" }, "A fleet manager accepts the revised specification.");
+  const ended = endedNote(s);
+  if (!view.canAccept) return ended || h("p", { class: "muted", id: "accept-block" }, "A fleet manager accepts the revised specification.");
   const box = (...kids) => h("section", { class: "accept", id: "accept-block", "aria-labelledby": "accept-title" }, h("h3", { id: "accept-title" }, "Accept"), ...kids);
-  if (view.accepted)
-    return box(
-      h("p", { id: "accepted", role: "status" }, `Accepted: ${s.spec_id} version ${view.accepted.version}. Robots on this specification get their new paths.`),
-      h("button", { id: "accept", type: "button", class: "primary", disabled: true }, "Accepted"),
-    );
+  if (s.accepted) return box(ended, h("button", { id: "accept", type: "button", class: "primary", disabled: true }, "Accepted"));
+  if (s.closure) return box(ended, h("button", { id: "accept", type: "button", class: "primary", disabled: true }, "Accept as a new spec version"));
   if (view.latest !== s.spec_version)
     return box(
       h("p", { id: "accepted" }, `${s.spec_id} has moved on to version ${view.latest} since this session learned on version ${s.spec_version}; accepting would be refused. Start a session on the latest version.`),
@@ -117,14 +127,13 @@ async function accept(view, button) {
   button.disabled = true;
   try {
     // the iteration previewed: a session that changed since is refused rather than accepted unseen
-    const v = await view.app.api.post(`/sessions/${view.sessionId}/accept`, { iteration: view.preview.revision.iteration });
-    view.accepted = { version: v.version };
-    view.preview = null;
+    await view.app.api.post(`/sessions/${view.sessionId}/accept`, { iteration: view.preview.revision.iteration });
   } catch (err) {
     view.app.showError(describe(err));
-    await acceptState(view);
   }
-  await renderResult(view);
+  view.preview = null;
+  await acceptState(view);
+  await view.present(await view.app.api.get(`/sessions/${view.sessionId}`)); // accepted (its `accepted` says so), or as it is now
 }
 
 // What was learned, rule by rule, in the server's words (GET /sessions/{id}/revised-spec).
@@ -185,7 +194,7 @@ function rawTable(view) {
 export async function renderResult(view) {
   const s = view.status;
   const r = view.report;
-  if (view.canAccept && !view.accepted) await acceptState(view);
+  if (view.canAccept && s.state !== "accepted" && s.state !== "closed") await acceptState(view);
   resultLayers(view);
   const cons = s.constraints;
   const taskRow = (t) =>
@@ -215,6 +224,7 @@ export async function renderResult(view) {
     progress(view),
     h("p", { id: "ended" }, h("b", {}, "Why it ended: "), s.closed || (s.done ? "done" : "still open: answer its next query")),
     acceptBlock(view),
+    closeControl(view),
     proposalsBlock(view),
     ...(s.notes || []).map((n) => h("p", { class: "warn" }, n)),
     h("h3", {}, "What was learned, rule by rule"),

@@ -14,6 +14,14 @@ const answerWords = (n, budget) =>
 import { renderResult } from "./result.js";
 import { pointTool } from "./tools.js";
 
+// A session's state in the list: open ones say nothing more
+const STATE_WORDS = {
+  open: () => "",
+  done: () => ", done",
+  accepted: (s) => `, accepted (version ${s.accepted_version})`,
+  closed: () => ", closed",
+};
+
 // The strategy menu from GET /strategies: a strategy with a policy parameter gets one entry per policy.
 const strategyOptions = (strategies) =>
   strategies.flatMap((s) => {
@@ -63,7 +71,6 @@ export class SessionsView {
       return this.showList();
     }
     if (this.sessionId !== route.session) {
-      this.accepted = null;
       this.preview = null;
       this.editing = this.editForm = null; // another session's proposal edit or correction
       this.fix = null;
@@ -128,7 +135,7 @@ export class SessionsView {
         "li",
         { "data-session": s.session_id },
         h("a", { href: `/ui/sessions/${s.session_id}`, onclick: (e) => (e.preventDefault(), this.app.navigate(`/ui/sessions/${s.session_id}`)) }, s.session_id),
-        ` ${s.spec_id} v${s.spec_version}, ${s.strategy}, ${answerWords(s.iteration, s.budget)}${s.done ? ", done" : ""}`,
+        ` ${s.spec_id} v${s.spec_version}, ${s.strategy}, ${answerWords(s.iteration, s.budget)}${STATE_WORDS[s.state](s)}`,
       ),
     );
     const kids = [h("h2", {}, "Learning sessions"), h("ul", { id: "session-list" }, rows.length ? rows : h("li", {}, "none yet"))];
@@ -339,10 +346,9 @@ export class SessionsView {
     document.title = `Session ${status.session_id} — prefleet`;
   }
 
-  // A push notice carries the session's new state: another answer, a new query, an acceptance.
+  // A push notice carries the session's new state: another answer, a new query, an accept, a close.
   async onEvent(body) {
     if (body.session_id !== this.sessionId || this.app.current !== "sessions" || this.mode === "list") return;
-    if (body.what === "accepted" && body.version) this.accepted = { version: body.version };
     if (this.status && body.iteration < this.status.iteration) return; // an older state, arrived late
     const v = body.view;
     const same = this.status && body.iteration === this.status.iteration && v?.spec_version === this.status.spec_version && JSON.stringify(v?.proposals) === JSON.stringify(this.status.proposals);

@@ -1,0 +1,78 @@
+"""Closing a session in a real browser: offered to the roles that may close it, confirmed in a
+dialog with a reason, then the page and every other page on the session show who closed it and
+why, it takes no answers and cannot be accepted, and its robot is told to stop. One fleet for the
+module."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+
+from tests.integration.terminal_support import Pages, Terminal, accessible, auth, needs_browser
+
+playwright_api = pytest.importorskip("playwright.sync_api")
+pytestmark = needs_browser
+TASK = {"from": "dock-1", "to": "rack-3b"}
+
+
+def start(terminal: Terminal, spec_id: str, **body: Any) -> dict[str, Any]:
+    terminal.new_spec(spec_id)
+    r = terminal.http.post(
+        "/sessions",
+        json={"spec_id": spec_id, "strategy": "deterministic", "budget": 3, "tasks": [TASK], **body},
+        headers=auth("fleet-manager"),
+    )
+    assert r.status_code == 201, r.text
+    return r.json()  # type: ignore[no-any-return]
+
+
+def test_a_fleet_manager_closes_a_session_and_every_page_says_so(terminal: Terminal, page_for: Pages) -> None:
+    sid = start(terminal, "closing", robots={"dock-1->rack-3b": ["robot-1"]})["session_id"]
+    operator = page_for("operator", f"/ui/sessions/{sid}")
+    operator.wait_for_selector("#path-a")
+    assert operator.locator("#close-session").count() == 0  # it names a robot: closing moves it (fleet.assign)
+    manager = page_for("fleet-manager", f"/ui/sessions/{sid}")
+    manager.wait_for_selector("#path-a")
+    manager.click("#close-session")
+    manager.wait_for_selector("#close-confirm[open]")
+    assert "robot-1" in manager.text_content("#close-confirm")
+    accessible(manager, "the close dialog")
+    manager.fill("#close-reason", "the dock is being rebuilt")
+    manager.click("#close-confirm-ok")
+    manager.wait_for_selector("#closure")
+    said = manager.text_content("#closure")
+    assert said.startswith("Closed without accepting, by dev-fleet-manager via gateway on ") and (
+        "the dock is being rebuilt" in said
+    ), said
+    assert manager.is_disabled("#accept") and manager.locator("#close-session").count() == 0
+    accessible(manager, "a closed session")
+    operator.wait_for_selector("#closure")  # by server push
+    assert operator.locator("#path-a").count() == 0 and operator.locator(".answer").count() == 0
+    status = terminal.http.get(f"/sessions/{sid}", headers=auth("viewer")).json()
+    assert status["state"] == "closed" and status["closure"]["reason"] == "the dock is being rebuilt"
+    robots = terminal.http.get("/fleet/robots", headers=auth("viewer")).json()["robots"]
+    robot = next(r for r in robots if r["robot_id"] == "robot-1")
+    assert robot["poses"] == [] and robot["reason"].startswith(f"session {sid} was closed by dev-fleet-manager")
+    manager.reload()  # the state is the session's own: it survives a reload
+    manager.wait_for_selector("#closure")
+    manager.click("text=← all sessions")
+    manager.wait_for_selector(f"#session-list li[data-session='{sid}']")
+    assert manager.text_content(f"#session-list li[data-session='{sid}']").endswith(", closed")
+
+
+def test_an_operator_closes_a_session_without_robots(terminal: Terminal, page_for: Pages) -> None:
+    sid = start(terminal, "plain", session_id="plain")["session_id"]
+    operator = page_for("operator", f"/ui/sessions/{sid}")
+    operator.wait_for_selector("#path-a")
+    operator.click("#close-session")
+    operator.wait_for_selector("#close-confirm[open]")
+    operator.click("#close-confirm-cancel")  # cancelled: nothing happens
+    assert terminal.http.get(f"/sessions/{sid}", headers=auth("viewer")).json()["state"] == "open"
+    operator.click("#close-session")
+    operator.click("#close-confirm-ok")
+    operator.wait_for_selector("#closure")
+    assert terminal.http.get(f"/sessions/{sid}", headers=auth("viewer")).json()["closure"]["reason"] == ""
+    viewer = page_for("viewer", f"/ui/sessions/{sid}")
+    viewer.wait_for_selector("#closure")
+    assert viewer.locator("#close-session").count() == 0
