@@ -8,6 +8,7 @@ from services.gateway.auth import Accepter, Closer, Reader, roles_doc
 from services.gateway.models import AcceptIn, CloseIn
 from shared.contracts import learner as ln
 from shared.contracts import ops
+from shared.contracts import revision as rv
 from shared.contracts import store as st
 
 router = APIRouter()
@@ -18,9 +19,9 @@ router = APIRouter()
     tags=["sessions"],
     summary="The revised specification: each rule learned, kept hard or made soft, in units and in words",
     description=roles_doc("read"),
-    response_model=ln.Revision,
+    response_model=rv.Revision,
 )
-def revised_spec(request: Request, session_id: str, user: Reader) -> ln.Revision:
+def revised_spec(request: Request, session_id: str, user: Reader) -> rv.Revision:
     return request.app.state.bus.learner(ops.SESSION_REVISION, ln.SessionRef(session_id=session_id))  # type: ignore[no-any-return]
 
 
@@ -29,10 +30,10 @@ def revised_spec(request: Request, session_id: str, user: Reader) -> ln.Revision
     tags=["sessions"],
     summary="What accepting would do: the revision and every affected robot's path before and after",
     description=roles_doc("read") + " Accepting sends each robot exactly the path shown here.",
-    response_model=ln.AcceptPreview,
+    response_model=rv.AcceptPreview,
 )
-def accept_preview(request: Request, session_id: str, user: Reader) -> ln.AcceptPreview:
-    return request.app.state.bus.learner(ops.SESSION_PREVIEW, ln.SessionPreview(session_id=session_id))  # type: ignore[no-any-return]
+def accept_preview(request: Request, session_id: str, user: Reader) -> rv.AcceptPreview:
+    return request.app.state.bus.learner(ops.SESSION_PREVIEW, rv.SessionPreview(session_id=session_id))  # type: ignore[no-any-return]
 
 
 @router.post(

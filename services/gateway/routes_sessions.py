@@ -25,6 +25,7 @@ from services.gateway.models import (
 from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import planner as pl
+from shared.contracts import revision as rv
 from shared.contracts import store as st
 from shared.contracts.base import validate
 from shared.contracts.common import ConstraintInfo, TaskMsg
@@ -309,9 +310,9 @@ async def list_sessions(request: Request, user: Reader) -> list[ln.SessionSummar
     tags=["sessions"],
     summary="Time and entropy ratios (thesis 5.2.4) and each task's path, before and after the session",
     description=roles_doc("read"),
-    response_model=ln.SessionReport,
+    response_model=rv.SessionReport,
 )
-def session_report(request: Request, session_id: str, user: Reader) -> ln.SessionReport:
+def session_report(request: Request, session_id: str, user: Reader) -> rv.SessionReport:
     return request.app.state.bus.learner(ops.SESSION_REPORT, ln.SessionRef(session_id=session_id))  # type: ignore[no-any-return]
 
 

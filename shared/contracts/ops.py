@@ -12,6 +12,7 @@ from typing import Generic, Literal, TypeVar
 from shared.contracts import events as ev
 from shared.contracts import learner as ln
 from shared.contracts import planner as pl
+from shared.contracts import revision as rv
 from shared.contracts import store as st
 from shared.contracts.base import Contract
 from shared.contracts.events import RobotNotice, RobotPathMsg, SessionNotice, SpecAnnouncement
@@ -79,9 +80,9 @@ SESSION_MODIFY = Op("learner", "session/modify", ln.SessionModify, ln.SessionVie
 SESSION_PROPOSAL = Op("learner", "session/proposal", ln.ProposalDecide, ln.SessionView, writes=True)
 SESSION_ACCEPT = Op("learner", "session/accept", ln.SessionAccept, ln.SessionAcceptReply, writes=True)
 SESSION_CLOSE = Op("learner", "session/close", ln.SessionClose, ln.SessionView, writes=True)
-SESSION_REPORT = Op("learner", "session/report", ln.SessionRef, ln.SessionReport)
-SESSION_REVISION = Op("learner", "session/revision", ln.SessionRef, ln.Revision)
-SESSION_PREVIEW = Op("learner", "session/preview", ln.SessionPreview, ln.AcceptPreview)
+SESSION_REPORT = Op("learner", "session/report", ln.SessionRef, rv.SessionReport)
+SESSION_REVISION = Op("learner", "session/revision", ln.SessionRef, rv.Revision)
+SESSION_PREVIEW = Op("learner", "session/preview", rv.SessionPreview, rv.AcceptPreview)
 SESSION_LIST = Op("learner", "session/list", ln.SessionList, ln.SessionListReply)
 STRATEGIES = Op("learner", "strategies", ln.StrategyList, ln.StrategyListReply)
 ROBOTS_REFRESH = Op("learner", "robots/refresh", ln.RobotsRefresh, ln.RobotsRefreshReply, writes=True)

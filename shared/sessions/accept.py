@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from shared.contracts.common import ConstraintInfo
-from shared.contracts.learner import AcceptPreview, PathBrief, RegionView, Revision, RobotPreview
+from shared.contracts.revision import AcceptPreview, PathBrief, RegionView, Revision, RobotPreview
 from shared.contracts.store import AssignmentMsg, SpecVersionMsg
 from shared.learning import session as ls
 from shared.learning.approved import keep_approved

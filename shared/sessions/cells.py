@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from shared.contracts.common import ConstraintInfo
-from shared.contracts.learner import BeforeAfter, ConstraintOutcome, Revision, RuleOutcome, SessionReport
+from shared.contracts.revision import BeforeAfter, ConstraintOutcome, Revision, RuleOutcome, SessionReport
 from shared.contracts.store import SpecVersionMsg
 from shared.errors import InvalidInput
 from shared.learning.corrections.costmap import CostMapSpace, planner_weights

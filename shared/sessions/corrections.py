@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from shared.contracts.learner import Revision, SessionReport
+from shared.contracts.revision import Revision, SessionReport
 from shared.contracts.store import SpecVersionMsg
 from shared.learning import session as ls
 from shared.learning.corrections.fleet import FleetCorrections

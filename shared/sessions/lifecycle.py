@@ -20,8 +20,9 @@ from collections.abc import Iterable
 from datetime import UTC, datetime
 from typing import TYPE_CHECKING, NamedTuple
 
-from shared.contracts.learner import Acceptance, AcceptPreview, Closure, SessionView
+from shared.contracts.learner import Acceptance, Closure, SessionView
 from shared.contracts.log import AcceptedEvent, CloseEvent
+from shared.contracts.revision import AcceptPreview
 from shared.contracts.store import AssignmentMsg, FleetDoc, SpecVersionMsg
 from shared.errors import Conflict, Forbidden, InvalidInput, NotFound
 from shared.learning import session as ls

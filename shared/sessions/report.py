@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from shared.contracts.common import ConstraintInfo
-from shared.contracts.learner import BeforeAfter, PathBrief, SessionReport, TaskReport
+from shared.contracts.revision import BeforeAfter, PathBrief, SessionReport, TaskReport
 from shared.learning.session import SessionState
 from shared.planning.task import PlanResult
 from shared.sessions.ports import FloatArray, SessionPlanner

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from shared.contracts.common import ConstraintInfo
-from shared.contracts.learner import ConstraintOutcome, RuleOutcome
+from shared.contracts.revision import ConstraintOutcome, RuleOutcome
 from shared.learning.session import SessionState, prior_upper
 from shared.sessions.ports import FloatArray
 

@@ -18,8 +18,9 @@ import numpy as np
 from shared.contracts.base import encode
 from shared.contracts.common import ConstraintInfo
 from shared.contracts.events import SessionNotice
-from shared.contracts.learner import AcceptPreview, Revision, SessionCreate, SessionReport, SessionSummary, SessionView
+from shared.contracts.learner import SessionCreate, SessionSummary, SessionView
 from shared.contracts.log import AnswerEvent, ClosedEvent
+from shared.contracts.revision import AcceptPreview, Revision, SessionReport
 from shared.contracts.store import SpecVersionMsg
 from shared.errors import Conflict, NotFound, PrefleetError
 from shared.learning import session as ls

@@ -13,10 +13,10 @@ from shared.contracts.learner import (
     PosteriorView,
     ProposalView,
     QueryView,
-    RegionView,
     SessionSummary,
     SessionView,
 )
+from shared.contracts.revision import RegionView
 from shared.learning import registry
 from shared.learning import session as ls
 from shared.planning.task import PlanResult

@@ -17,6 +17,7 @@ from pydantic import ValidationError
 
 from shared.contracts import learner as ln
 from shared.contracts import planner as pl
+from shared.contracts import revision as rv
 from shared.contracts import store as st
 from shared.contracts.base import Contract, decode, encode, encode_error, pack, unpack
 from shared.contracts.common import ConstraintInfo, GridMsg, LatticeSettings, LatticeStats, PlanResultMsg, TaskMsg
@@ -98,7 +99,7 @@ def _examples() -> dict[type[Contract], Contract]:
         conflicts=[1],
         posterior=ln.PosteriorView(mean=[1.0, 2.0], std=[0.1, 0.2]),
         observations=1,
-        regions=[ln.RegionView(task_id="t", posterior=0.7, travel_time=4.0, weights=[1.0, 2.0])],
+        regions=[rv.RegionView(task_id="t", posterior=0.7, travel_time=4.0, weights=[1.0, 2.0])],
         constraints=[info],
         best=[path],
         corrections=[1],
@@ -118,7 +119,7 @@ def _examples() -> dict[type[Contract], Contract]:
             origin=[0.0, 0.0], cell_m=1.0, shape=[1, 2], rc=[[0, 0], [0, 1]], w=[1.0, 3.0], motions=["fwd"], u=[1.0]
         ),
     )
-    brief = ln.PathBrief(travel_time=4.0, violations=[], poses=[[0.0, 0.0]])
+    brief = rv.PathBrief(travel_time=4.0, violations=[], poses=[[0.0, 0.0]])
     record = ln.RobotRecord(
         robot_id="r1",
         spec_id="wh",
@@ -149,7 +150,7 @@ def _examples() -> dict[type[Contract], Contract]:
         robot_id="r1", spec_id="wh", spec_version=1, task_id="t", times=r.arrival, poses=r.poses, reason="x"
     )
     stored = st.StoredRobotPath(path=robot_path, published_at=2.5, mark="wh@1:t:4.0")
-    outcome = ln.ConstraintOutcome(
+    outcome = rv.ConstraintOutcome(
         index=0,
         label="c1/enter",
         rule_id="c1",
@@ -164,7 +165,7 @@ def _examples() -> dict[type[Contract], Contract]:
         asked=True,
         words="learned: the site accepts up to 3.5 s of detour to avoid one second in this zone",
     )
-    revision = ln.Revision(
+    revision = rv.Revision(
         session_id="s1",
         spec_id="wh",
         spec_version=1,
@@ -174,7 +175,7 @@ def _examples() -> dict[type[Contract], Contract]:
         conflicts=[],
         weights=[3.5, 0.0],
         constraints=[outcome],
-        rules=[ln.RuleOutcome(rule_id="c1", rule_name="C one", status="made soft", words="w", constraints=[0])],
+        rules=[rv.RuleOutcome(rule_id="c1", rule_name="C one", status="made soft", words="w", constraints=[0])],
     )
     out: list[Contract] = [
         st.MapPut(map=grid, lattice=LAT),
@@ -258,19 +259,19 @@ def _examples() -> dict[type[Contract], Contract]:
         ln.SessionClose(session_id="s1", author="ann", role="fleet-manager", reason="wrong tasks"),
         ln.SessionAcceptReply(version=version),
         ln.SessionRef(session_id="s1"),
-        ln.SessionReport(
+        rv.SessionReport(
             session_id="s1",
             iteration=3,
-            time_ratio=ln.BeforeAfter(before=1.5, after=1.1),
-            entropy_ratio=ln.BeforeAfter(before=1.2, after=1.0),
-            tasks=[ln.TaskReport(task_id="t", before=brief, after=brief, changed=False)],
+            time_ratio=rv.BeforeAfter(before=1.5, after=1.1),
+            entropy_ratio=rv.BeforeAfter(before=1.2, after=1.0),
+            tasks=[rv.TaskReport(task_id="t", before=brief, after=brief, changed=False)],
             tasks_converged=1,
         ),
         revision,
-        ln.SessionPreview(session_id="s1"),
-        ln.AcceptPreview(
+        rv.SessionPreview(session_id="s1"),
+        rv.AcceptPreview(
             revision=revision,
-            robots=[ln.RobotPreview(robot_id="r1", task_id="t", before=brief, after=brief, changed=False)],
+            robots=[rv.RobotPreview(robot_id="r1", task_id="t", before=brief, after=brief, changed=False)],
         ),
         ln.SessionList(),
         ln.SessionListReply(
