@@ -146,6 +146,10 @@ class AcceptIn(Strict):
     iteration: int | None = Field(None, ge=0, le=2**31, description="the iteration previewed")
 
 
+class CloseIn(Strict):
+    reason: str = Field("", max_length=500, description="why the session is closed unaccepted (shown with it)")
+
+
 class AnswerIn(Strict):
     """An answer: a ``choice`` (``a``, ``b``, ``same``; ``fine`` when one path is shown) or a ``correction``."""
 
@@ -197,7 +201,8 @@ class GeneratedMap(MapSummary):
 
 class AssignmentsReply(Strict):
     assignments: list[AssignmentMsg]
-    robots_updated: int
+    robots_updated: int = Field(description="robots sent something: a new path, or the order to stop")
+    robots_stopped: list[str] = Field(description="robots told to stop (taken off the document)")
 
 
 class PlanReply(Strict):

@@ -17,6 +17,7 @@ from pydantic import ValidationError
 
 from shared.contracts import learner as ln
 from shared.contracts import planner as pl
+from shared.contracts import revision as rv
 from shared.contracts import store as st
 from shared.contracts.base import Contract, decode, encode, encode_error, pack, unpack
 from shared.contracts.common import ConstraintInfo, GridMsg, LatticeSettings, LatticeStats, PlanResultMsg, TaskMsg
@@ -88,15 +89,17 @@ def _examples() -> dict[type[Contract], Contract]:
         robots={"t": ["r1"]},
         iteration=1,
         budget=20,
-        done=False,
-        closed=None,
+        done=True,
+        state="closed",
+        closed="closed by ann: wrong tasks",
+        closure=ln.Closure(by="ann", at="2025-01-02T03:04:05.006+00:00", reason="wrong tasks"),
         pending=ln.QueryView(iteration=2, task_index=0, task_id="t", a=path, b=path),
         estimate=[8.0, 0.0],
         intervals=[[0.0, 8.0], [0.0, 1.0]],
         conflicts=[1],
         posterior=ln.PosteriorView(mean=[1.0, 2.0], std=[0.1, 0.2]),
         observations=1,
-        regions=[ln.RegionView(task_id="t", posterior=0.7, travel_time=4.0, weights=[1.0, 2.0])],
+        regions=[rv.RegionView(task_id="t", posterior=0.7, travel_time=4.0, weights=[1.0, 2.0])],
         constraints=[info],
         best=[path],
         corrections=[1],
@@ -116,7 +119,7 @@ def _examples() -> dict[type[Contract], Contract]:
             origin=[0.0, 0.0], cell_m=1.0, shape=[1, 2], rc=[[0, 0], [0, 1]], w=[1.0, 3.0], motions=["fwd"], u=[1.0]
         ),
     )
-    brief = ln.PathBrief(travel_time=4.0, violations=[], poses=[[0.0, 0.0]])
+    brief = rv.PathBrief(travel_time=4.0, violations=[], poses=[[0.0, 0.0]])
     record = ln.RobotRecord(
         robot_id="r1",
         spec_id="wh",
@@ -147,7 +150,7 @@ def _examples() -> dict[type[Contract], Contract]:
         robot_id="r1", spec_id="wh", spec_version=1, task_id="t", times=r.arrival, poses=r.poses, reason="x"
     )
     stored = st.StoredRobotPath(path=robot_path, published_at=2.5, mark="wh@1:t:4.0")
-    outcome = ln.ConstraintOutcome(
+    outcome = rv.ConstraintOutcome(
         index=0,
         label="c1/enter",
         rule_id="c1",
@@ -162,7 +165,7 @@ def _examples() -> dict[type[Contract], Contract]:
         asked=True,
         words="learned: the site accepts up to 3.5 s of detour to avoid one second in this zone",
     )
-    revision = ln.Revision(
+    revision = rv.Revision(
         session_id="s1",
         spec_id="wh",
         spec_version=1,
@@ -172,7 +175,7 @@ def _examples() -> dict[type[Contract], Contract]:
         conflicts=[],
         weights=[3.5, 0.0],
         constraints=[outcome],
-        rules=[ln.RuleOutcome(rule_id="c1", rule_name="C one", status="made soft", words="w", constraints=[0])],
+        rules=[rv.RuleOutcome(rule_id="c1", rule_name="C one", status="made soft", words="w", constraints=[0])],
     )
     out: list[Contract] = [
         st.MapPut(map=grid, lattice=LAT),
@@ -253,21 +256,22 @@ def _examples() -> dict[type[Contract], Contract]:
         ln.SessionStatus(session_id="s1", detail=True),
         ln.SessionAnswer(session_id="s1", iteration=2, choice="same"),
         ln.SessionAccept(session_id="s1", author="ann", iteration=2),
+        ln.SessionClose(session_id="s1", author="ann", role="fleet-manager", reason="wrong tasks"),
         ln.SessionAcceptReply(version=version),
         ln.SessionRef(session_id="s1"),
-        ln.SessionReport(
+        rv.SessionReport(
             session_id="s1",
             iteration=3,
-            time_ratio=ln.BeforeAfter(before=1.5, after=1.1),
-            entropy_ratio=ln.BeforeAfter(before=1.2, after=1.0),
-            tasks=[ln.TaskReport(task_id="t", before=brief, after=brief, changed=False)],
+            time_ratio=rv.BeforeAfter(before=1.5, after=1.1),
+            entropy_ratio=rv.BeforeAfter(before=1.2, after=1.0),
+            tasks=[rv.TaskReport(task_id="t", before=brief, after=brief, changed=False)],
             tasks_converged=1,
         ),
         revision,
-        ln.SessionPreview(session_id="s1"),
-        ln.AcceptPreview(
+        rv.SessionPreview(session_id="s1"),
+        rv.AcceptPreview(
             revision=revision,
-            robots=[ln.RobotPreview(robot_id="r1", task_id="t", before=brief, after=brief, changed=False)],
+            robots=[rv.RobotPreview(robot_id="r1", task_id="t", before=brief, after=brief, changed=False)],
         ),
         ln.SessionList(),
         ln.SessionListReply(
@@ -279,7 +283,9 @@ def _examples() -> dict[type[Contract], Contract]:
                     strategy="merr",
                     iteration=0,
                     budget=5,
-                    done=False,
+                    done=True,
+                    state="accepted",
+                    accepted_version=2,
                     tasks=1,
                 )
             ]
@@ -287,7 +293,7 @@ def _examples() -> dict[type[Contract], Contract]:
         ln.StrategyList(),
         ln.StrategyListReply(strategies=list(STRATEGIES)),
         ln.RobotsRefresh(spec_id="wh"),
-        ln.RobotsRefreshReply(robots=2),
+        ln.RobotsRefreshReply(robots=2, sent=["r1"], stopped=["r2"]),
         ln.RobotPaths(),
         ln.RobotPathsReply(robots=[record]),
         SpecAnnouncement(spec_id="wh", version=2, map_hash=H, author="ann"),

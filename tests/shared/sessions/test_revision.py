@@ -47,7 +47,7 @@ def test_a_rule_made_soft_says_when_robots_now_break_it(world: World) -> None:
     [c1, c2] = rev.constraints
     assert (c1.status, c2.status) == ("made soft", "made soft")
     assert c1.weight is not None and c2.weight is not None
-    assert 0.1 < c1.weight and 0.1 < c2.weight and c1.weight + c2.weight < 4.0 + 1e-6  # shared, not one at 0
+    assert min(c1.weight, c2.weight) > 0.1 and c1.weight + c2.weight < 4.0 + 1e-6  # shared, not one at 0
     for soft in (c1, c2):
         assert soft.words == (
             f"made soft: robots now break it (entering it) when that saves more than {soft.weight:.1f} s"
