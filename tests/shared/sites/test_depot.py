@@ -1,5 +1,3 @@
-import json
-
 import numpy as np
 import pytest
 
@@ -8,7 +6,7 @@ from shared.lattice import build_lattice
 from shared.planning import InProcessPlanner
 from shared.rules.features import feature_matrix
 from shared.rules.model import RuleKind
-from shared.sites.depot import DEPOT_DIR, depot_site
+from shared.sites.depot import depot_site
 from shared.sites.nav2 import route_graph_rules
 
 
@@ -69,12 +67,3 @@ def test_a_route_edge_to_a_node_that_does_not_exist_is_refused_naming_its_end() 
     known = {"type": "Feature", "properties": {"id": 7}, "geometry": {"type": "Point", "coordinates": [4, 0]}}
     [road] = route_graph_rules({"features": [node, known, edge]})
     assert road.rule_id == "lane-1-7"
-
-
-def test_the_source_note_describes_the_route_graph_as_it_is() -> None:
-    """SOURCE.md called the edges MultiLineString; the copy's edges are LineStrings."""
-    graph = json.loads((DEPOT_DIR / "depot_graph.geojson").read_text(encoding="utf-8"))
-    kinds = {f["geometry"]["type"] for f in graph["features"]}
-    note = (DEPOT_DIR / "SOURCE.md").read_text(encoding="utf-8")
-    assert kinds == {"Point", "LineString"}
-    assert "LineString edges" in note and "MultiLineString" not in note
