@@ -49,14 +49,16 @@ export function historySection(view) {
 
 async function revert(view, version) {
   if (view.unsaved && !(await view.askDiscard())) return;
-  try {
-    const v = await view.app.api.post(`/specs/${view.spec.spec_id}/revert`, { to_version: version });
-    view.discard();
-    await view.app.navigate(`/ui/specs/${v.spec_id}`, { force: true });
-    view.app.notice(`Version ${v.version} restores version ${version}.`);
-  } catch (err) {
-    view.app.showError(describe(err));
-  }
+  await view.writing(async () => {
+    try {
+      const v = await view.app.api.post(`/specs/${view.spec.spec_id}/revert`, { to_version: version });
+      view.discard();
+      await view.app.navigate(`/ui/specs/${v.spec_id}`, { force: true });
+      view.app.notice(`Version ${v.version} restores version ${version}.`);
+    } catch (err) {
+      view.app.showError(describe(err));
+    }
+  });
 }
 
 function clearDiff(view) {

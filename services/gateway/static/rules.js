@@ -29,6 +29,7 @@ export class RulesView {
     this.behind = null; // a version someone else saved while this one was edited
     this.marks = new Map();
     this.ghosts = [];
+    this.held = null; // spec announcements held while this page writes a version (writing)
   }
 
   get dirty() {
@@ -222,7 +223,29 @@ export class RulesView {
     if (this.doc?.redo()) this.changed(`redone`);
   }
 
-  async save() {
+  // A save or a revert writes a version and then shows it itself. The version's announcement
+  // (server push) may come before the reply or after it, while the new version loads: it is held
+  // until the write is done, and then looked at again, when the version is known and passed over.
+  // Otherwise the page's own version showed as "saved meanwhile", or was loaded twice over edits.
+  async writing(work) {
+    const outer = this.held === null; // a second click on Save while the first is on its way holds into the same list
+    if (outer) this.held = [];
+    try {
+      return await work();
+    } finally {
+      if (outer) {
+        const held = this.held;
+        this.held = null;
+        for (const note of held) if (this.app.current === "rules") await this.onSpec(note).catch((err) => this.app.showError(describe(err)));
+      }
+    }
+  }
+
+  save() {
+    return this.writing(() => this.write());
+  }
+
+  async write() {
     const d = this.doc;
     const message = this.panel.querySelector("#save-message")?.value.trim() || (this.editFrom ? `rules of version ${this.editFrom}` : "edited in the terminal");
     try {
@@ -316,6 +339,7 @@ export class RulesView {
 
   // A new version was announced: follow it when nothing is edited, else say what it means.
   async onSpec(note) {
+    if (this.held) return void this.held.push(note); // a write of this page's is under way
     if (note.spec_id !== this.spec?.spec_id || this.history?.some((v) => v.version === note.version)) return;
     if (this.unsaved) {
       this.behind = Math.max(this.behind ?? 0, note.version);

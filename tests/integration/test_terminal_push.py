@@ -1,0 +1,90 @@
+"""Server push racing the page's own requests, in a real browser: a service announces what a request
+did before it replies, so the push of a save or an answer may reach the page before the reply or
+while the page is still showing the result. The page neither takes its own version for someone
+else's, nor loads it twice, nor drops what the user does on the next query meanwhile.
+
+Each race is made certain: the test holds the reply (or the push) until the other has arrived.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+
+from tests.integration.terminal_support import Pages, Terminal, draw_rule, needs_browser
+
+playwright_api = pytest.importorskip("playwright.sync_api")
+pytestmark = needs_browser
+
+# The page's spec announcements, recorded. While `holding`, a save to `at` gets its reply once its
+# announcement is in, and the announcement is held back until the page next asks for `at`'s
+# history (the saved version loading): then it is handed on. `asked` counts those asks.
+WATCH_SPECS = """(() => {
+  const app = window.prefleet;
+  const on = app.onEvent.bind(app);
+  const t = (window.specNotes = { seen: [], holding: false, held: [], waiters: [], at: null, asked: 0 });
+  app.onEvent = (kind, body) => {
+    if (kind !== "spec") return on(kind, body);
+    t.seen.push(body.version);
+    if (t.holding) t.held.push(body);
+    else on(kind, body);
+    for (const wake of t.waiters.splice(0)) wake();
+  };
+  const fetch = window.fetch;
+  window.fetch = (url, opts) => {
+    const reply = fetch(url, opts);
+    if (String(url) !== t.at) return reply;
+    if ((opts?.method ?? "GET") === "POST") {
+      if (!t.holding) return reply;
+      const n = t.seen.length;
+      return reply.then((r) => (t.seen.length > n ? r : new Promise((done) => t.waiters.push(() => done(r)))));
+    }
+    t.asked += 1;
+    if (t.holding) {
+      t.holding = false;
+      for (const body of t.held.splice(0)) on("spec", body);
+    }
+    return reply;
+  };
+})()"""
+
+
+def saved(page: Any, spec_id: str, version: int) -> None:
+    page.wait_for_function(f"document.querySelector('#notice').textContent === 'Saved {spec_id} version {version}.'")
+
+
+def test_the_announcement_of_the_pages_own_save_is_neither_someone_elses_nor_loaded_twice(
+    terminal: Terminal, page_for: Pages
+) -> None:
+    terminal.new_spec("own")
+    page = page_for("fleet-manager", "/ui/specs/own")
+    page.wait_for_function("window.prefleet.views.rules.spec?.spec_id === 'own'")
+    page.evaluate(WATCH_SPECS)
+
+    # the announcement first, the reply after it
+    replies: list[tuple[Any, Any]] = []
+    page.route(
+        "**/specs/own/versions",
+        lambda route: replies.append((route, route.fetch())) if route.request.method == "POST" else route.fallback(),
+    )
+    draw_rule(page, "avoid_zone", [(3.0, 3.0), (6.0, 3.0), (6.0, 6.0), (3.0, 6.0)])
+    page.click("#save-spec")
+    page.wait_for_function("window.specNotes.seen.includes(2)")  # version 2 is stored and announced
+    assert page.locator("#behind-banner").count() == 0  # "version 2 was saved meanwhile", before
+    assert "meanwhile" not in (page.text_content("#notice") or "")
+    route, reply = replies.pop()
+    route.fulfill(response=reply)
+    saved(page, "own", 2)
+    assert page.locator("#behind-banner").count() == 0 and page.locator("#error:not([hidden])").count() == 0
+    page.unroute("**/specs/own/versions")
+
+    # the reply first, the announcement while the saved version loads: it is loaded once
+    page.evaluate("Object.assign(window.specNotes, {holding: true, at: '/specs/own/versions', asked: 0})")
+    draw_rule(page, "avoid_zone", [(10.0, 3.0), (13.0, 3.0), (13.0, 6.0), (10.0, 6.0)])
+    page.click("#save-spec")
+    saved(page, "own", 3)
+    assert page.evaluate("window.specNotes.seen") == [2, 3]
+    assert page.evaluate("window.specNotes.asked") == 1  # twice, before: the save's own load and the announcement's
+    assert page.evaluate("window.prefleet.views.rules.spec.version") == 3
+    assert terminal.latest("own")["version"] == 3
