@@ -12,7 +12,9 @@ from typing import Any
 
 import pytest
 
-from tests.integration.terminal_support import Pages, Terminal, draw_rule, needs_browser
+from tests.integration.terminal_support import Pages, Terminal, auth, draw_rule, needs_browser, screen
+from tests.integration.test_terminal_corrections import avoided_area
+from tests.integration.test_unified_sessions import ok
 
 playwright_api = pytest.importorskip("playwright.sync_api")
 pytestmark = needs_browser
@@ -88,3 +90,30 @@ def test_the_announcement_of_the_pages_own_save_is_neither_someone_elses_nor_loa
     assert page.evaluate("window.specNotes.asked") == 1  # twice, before: the save's own load and the announcement's
     assert page.evaluate("window.prefleet.views.rules.spec.version") == 3
     assert terminal.latest("own")["version"] == 3
+
+
+def test_the_next_query_shown_by_push_before_the_reply_can_be_answered_and_the_correction_was_sent(
+    terminal: Terminal, page_for: Pages
+) -> None:
+    c, op = terminal.http, auth("operator")
+    a = avoided_area(terminal, "overtaken")
+    sid = a["sid"]
+    page = page_for("operator", path=f"/ui/sessions/{sid}")
+    page.wait_for_selector("#correct")
+    replies: list[tuple[Any, Any]] = []
+    page.route("**/answers", lambda route: replies.append((route, route.fetch())), times=1)
+    page.click("#correct")
+    page.mouse.click(*screen(page, *a["target"]))
+    page.wait_for_selector("#fix-preview")
+    page.locator("#map").press("Enter")  # sends the correction; its reply is held
+    page.wait_for_function(
+        "document.querySelector('#query-task')?.textContent.startsWith('Query 2:')", timeout=120_000
+    )  # by push
+    assert "not sent" not in (page.text_content("#notice") or "")  # "your correction was not sent", before
+    page.click("#prefer-b")  # the next query, answered at once (the click did nothing, before)
+    route, reply = replies.pop()
+    route.fulfill(response=reply)
+    page.wait_for_function("window.prefleet.views.sessions.status.iteration === 2", timeout=120_000)
+    s = ok(c.get(f"/sessions/{sid}", headers=op))
+    assert s["iteration"] == 2 and s["corrections"] == [1]
+    assert page.locator("#error:not([hidden])").count() == 0

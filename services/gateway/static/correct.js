@@ -121,24 +121,26 @@ export async function refresh(view) {
 export async function sendCorrection(view) {
   const fix = view.fix;
   const q = view.status?.pending;
-  if (!fix?.preview || view.busy || !q) return false;
-  view.busy = true;
+  if (!fix?.preview || view.answering === q?.iteration || !q) return false;
+  view.answering = q.iteration;
   view.panel.querySelectorAll("#correcting button").forEach((b) => (b.disabled = true));
   view.app.notice("Sending the correction: learning from it…");
   try {
     const next = await view.app.api.post(`/sessions/${view.sessionId}/answers`, { iteration: q.iteration, correction: { edges: fix.preview.edges } });
-    view.fix = null;
-    view.queryMode = "compare";
-    view.picked = "a";
+    // the push may have shown the next query already (and ended this correction); a correction of
+    // that query begun since is the operator's, and stays
+    const mine = view.fix === fix || view.fix === null;
+    if (mine) [view.fix, view.queryMode, view.picked] = [null, "compare", "a"];
     view.app.notice(`Correction of query ${q.iteration} sent.`);
     await view.present(next);
-    view.panel.focus(); // off the map: the keys of the next query answer it
+    if (mine) view.panel.focus(); // off the map: the keys of the next query answer it
   } catch (err) {
     view.app.notice("");
     view.app.showError(describe(err));
+    if (view.answering === q.iteration) view.answering = null; // the correction can be sent again
     view.rerender();
   } finally {
-    view.busy = false;
+    if (view.answering === q.iteration) view.answering = null;
   }
   return true;
 }
@@ -251,7 +253,7 @@ export function correctionPanel(view) {
     h(
       "div",
       { class: "answers" },
-      h("button", { type: "button", class: "answer primary", id: "send-fix", disabled: !p, onclick: () => sendCorrection(view) }, "Send correction (Enter)"),
+      h("button", { type: "button", class: "answer primary", id: "send-fix", disabled: !p || view.answering === q.iteration, onclick: () => sendCorrection(view) }, "Send correction (Enter)"),
       h("button", { type: "button", class: "answer", id: "undo-via", disabled: !fix.via.length, onclick: () => (fix.via.pop(), refresh(view)) }, "Remove last point (Delete)"),
       h("button", { type: "button", class: "answer", id: "cancel-fix", onclick: () => stopCorrecting(view) }, "Cancel (Esc)"),
     ),

@@ -73,17 +73,18 @@ function compareLayers(view, m) {
 function comparePanel(view) {
   const q = view.status.pending;
   const single = !q.b;
-  const correct = h("button", { type: "button", class: "answer", id: "correct", onclick: () => startCorrecting(view) }, single ? "Correct it (C)" : `Correct path ${view.picked.toUpperCase()} (C)`);
+  const sent = view.answering === q.iteration; // its answer is on its way: a redraw keeps the buttons off
+  const correct = h("button", { type: "button", class: "answer", id: "correct", disabled: sent, onclick: () => startCorrecting(view) }, single ? "Correct it (C)" : `Correct path ${view.picked.toUpperCase()} (C)`);
   const buttons = !view.canAnswer
     ? h("p", { class: "muted" }, "Your role can watch this session but not answer.")
     : single
-      ? h("div", { class: "answers" }, h("button", { type: "button", class: "answer primary", id: "fine", onclick: () => view.answer("fine") }, "Fine (F)"), correct)
+      ? h("div", { class: "answers" }, h("button", { type: "button", class: "answer primary", id: "fine", disabled: sent, onclick: () => view.answer("fine") }, "Fine (F)"), correct)
       : h(
           "div",
           { class: "answers" },
-          h("button", { type: "button", class: "answer primary", id: "prefer-a", onclick: () => view.answer("a") }, "Prefer A (A)"),
-          h("button", { type: "button", class: "answer primary", id: "prefer-b", onclick: () => view.answer("b") }, "Prefer B (B)"),
-          h("button", { type: "button", class: "answer", id: "same", onclick: () => view.answer("same") }, "About the same (S)"),
+          h("button", { type: "button", class: "answer primary", id: "prefer-a", disabled: sent, onclick: () => view.answer("a") }, "Prefer A (A)"),
+          h("button", { type: "button", class: "answer primary", id: "prefer-b", disabled: sent, onclick: () => view.answer("b") }, "Prefer B (B)"),
+          h("button", { type: "button", class: "answer", id: "same", disabled: sent, onclick: () => view.answer("same") }, "About the same (S)"),
           correct,
         );
   return [
@@ -110,10 +111,12 @@ export function renderQuery(view) {
   const s = view.status;
   const q = s.pending;
   if (view.queryMode === "correct" && (!view.fix || view.fix.iteration !== q.iteration)) {
-    // the query changed meanwhile (answered elsewhere): the correction was not sent, say so
+    // the query changed meanwhile: answered elsewhere, and the correction was not sent (say so), or
+    // by this very correction, whose push came before its reply (sendCorrection says it was sent)
     const n = view.fix?.via.length || 0;
     const was = view.fix ? `Query ${view.fix.iteration} was answered meanwhile` : "The query changed meanwhile";
-    view.app.notice(`${was}: your correction${n ? ` (${n} via-point${n === 1 ? "" : "s"})` : ""} was not sent. This is query ${q.iteration}.`);
+    const sending = view.fix && view.answering === view.fix.iteration;
+    if (!sending) view.app.notice(`${was}: your correction${n ? ` (${n} via-point${n === 1 ? "" : "s"})` : ""} was not sent. This is query ${q.iteration}.`);
     view.fix = null;
     view.queryMode = "compare";
   }

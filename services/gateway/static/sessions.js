@@ -38,7 +38,9 @@ export class SessionsView {
     this.status = null;
     this.mode = "list";
     this.form = { spec: null, strategy: null, budget: 10, tasks: [] };
-    this.busy = false;
+    // The iteration whose answer (or correction) is on its way. Its push often comes before its
+    // reply and shows the next query: that one may be answered at once, only this one not again.
+    this.answering = null;
     this.specCache = new Map();
   }
 
@@ -281,7 +283,6 @@ export class SessionsView {
     const body = { spec_id: f.spec, strategy, budget: f.budget, tasks, robots };
     if (policy) body.policy = policy;
     try {
-      this.busy = true;
       this.app.notice("Starting the session: planning every task…");
       const s = await this.app.api.post("/sessions", body);
       f.tasks = [];
@@ -290,8 +291,6 @@ export class SessionsView {
     } catch (err) {
       this.app.notice(""); // it is not starting any more
       this.app.showError(describe(err));
-    } finally {
-      this.busy = false;
     }
   }
 
@@ -358,8 +357,8 @@ export class SessionsView {
 
   async answer(choice) {
     const q = this.status?.pending;
-    if (!q || this.busy || !this.canAnswer) return;
-    this.busy = true;
+    if (!q || this.answering === q.iteration || !this.canAnswer) return;
+    this.answering = q.iteration;
     this.panel.querySelectorAll(".answer").forEach((b) => (b.disabled = true));
     try {
       const next = await this.app.api.post(`/sessions/${this.sessionId}/answers`, { iteration: q.iteration, choice });
@@ -368,9 +367,9 @@ export class SessionsView {
       await this.present(next); // the reply carries the next query
     } catch (err) {
       this.app.showError(describe(err));
-      this.panel.querySelectorAll(".answer").forEach((b) => (b.disabled = false));
+      if (this.status?.pending?.iteration === q.iteration) this.panel.querySelectorAll(".answer").forEach((b) => (b.disabled = false));
     } finally {
-      this.busy = false;
+      if (this.answering === q.iteration) this.answering = null;
     }
   }
 
