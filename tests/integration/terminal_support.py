@@ -87,6 +87,8 @@ class Pages:
         page.click("#login-button")
         page.wait_for_selector("#main:not([hidden])")
         page.wait_for_function("window.prefleet.map.grid !== null || document.querySelector('#upload-form')")
+        # the event stream is open: what the test changes from now on reaches the page by push
+        page.wait_for_selector("#live[data-state=live]", state="attached")
         return page
 
     def close(self) -> None:
@@ -125,9 +127,14 @@ def open_spec(page: Any, spec_id: str) -> None:
 
 
 def draw_rule(page: Any, kind: str, points: list[tuple[float, float]]) -> None:
+    """Draw a rule; returns once it is in the document and selected (with a rule selected before,
+    its properties were on the panel already, so their presence says nothing)."""
+    n = page.evaluate("window.prefleet.views.rules.doc.features.length")
     page.select_option("#new-kind", kind)
     page.click("#draw-rule")
     click_world(page, points)
+    drawn = f"(d => d.features.length === {n + 1} && d.selected === {n})(window.prefleet.views.rules.doc)"
+    page.wait_for_function(drawn)
     page.wait_for_selector("[data-testid=rule-props]")
 
 
