@@ -197,11 +197,10 @@ def test_unsaved_edits_are_guarded_old_versions_are_read_only_and_ids_are_never_
 
     # page unload asks too
     draw_rule(page, "avoid_zone", [(3.0, 3.0), (6.0, 3.0), (6.0, 6.0), (3.0, 6.0)])
-    dialogs: list[str] = []
-    page.on("dialog", lambda d: (dialogs.append(d.type), d.dismiss()))
-    page.close(run_before_unload=True)
-    page.wait_for_timeout(300)
-    assert dialogs == ["beforeunload"]
+    with page.expect_event("dialog") as asked:  # the dialog itself, not 300 ms of waiting for it
+        page.close(run_before_unload=True)
+    assert asked.value.type == "beforeunload"
+    asked.value.dismiss()
 
 
 def test_a_rule_half_drawn_and_a_name_half_typed_are_guarded_too(terminal: Terminal, page_for: Pages) -> None:
@@ -275,7 +274,9 @@ def test_edits_overtaken_by_another_version_are_put_on_top_of_it_and_saved_after
     page.wait_for_selector("#behind-banner")  # before, the only way on was to discard the edits
     assert "Put my edits on top of version 2" in page.text_content("#rebase")
     page.click("#rebase")
-    page.wait_for_function("document.querySelector('#notice').textContent.includes('on top of version 2')")
+    page.wait_for_function(
+        "document.querySelector('#notice').textContent.startsWith('Your edits are on top of version 2')"
+    )
     assert f"changed {first} too: yours replace its" in page.text_content("#notice")
     names = {str(f["id"]): f["properties"].get("name") for f in doc(page)["features"]}
     assert (names[first], names[second], drawn in names) == ("Mine", "Theirs", True)
