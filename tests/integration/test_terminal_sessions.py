@@ -7,12 +7,12 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import time
 from pathlib import Path
 from typing import Any
 
 import pytest
 
+from tests.integration.conftest import wait_for
 from tests.integration.terminal_support import (
     ARTIFACTS,
     Pages,
@@ -150,13 +150,11 @@ def test_answers_result_in_words_accept_with_preview_diff_of_weights_back_and_re
     assert manager.is_disabled("#accept")
     assert terminal.latest("learn")["weights"] == pytest.approx(revised)  # what the revision showed
 
-    deadline = time.monotonic() + 30
-    while time.monotonic() < deadline and not any(
-        x["robot_id"] == "robot-2" and x["spec_version"] == 2 for x in robot_lines(terminal.record)
-    ):
-        time.sleep(0.2)
-    got = [x for x in robot_lines(terminal.record) if x["robot_id"] == "robot-2" and x["spec_version"] == 2]
-    assert got, "robot-2 never received a path on the accepted version"
+    got = wait_for(
+        lambda: [x for x in robot_lines(terminal.record) if x["robot_id"] == "robot-2" and x["spec_version"] == 2],
+        60,
+        "robot-2's path on the accepted version",
+    )
     previewed = float(preview[3].removesuffix(" s"))
     assert got[-1]["duration_s"] == pytest.approx(previewed, abs=0.06)  # what the preview said it would drive
     viewer.wait_for_function(
@@ -169,6 +167,8 @@ def test_answers_result_in_words_accept_with_preview_diff_of_weights_back_and_re
     assert manager.url.endswith(f"/ui/sessions/{sid}") and manager.is_disabled("#accept")
     manager.click("nav [data-view=rules]")
     manager.wait_for_function("location.pathname === '/ui/specs'")
+    # Map & rules drawn (the URL changes before): going Back now has to draw the session again
+    manager.wait_for_function("document.querySelector('#spec-pick') !== null && !document.querySelector('#accepted')")
     manager.go_back()
     manager.wait_for_selector("#accepted")
     assert manager.url.endswith(f"/ui/sessions/{sid}")
@@ -375,5 +375,6 @@ def test_a_failed_start_and_a_refused_answer_leave_no_stale_message(terminal: Te
     assert page.text_content("#error-text") == "A fleet service is not answering right now. Retry in 2 s."
     page.unroute("**/answers")
     page.click("#prefer-a")  # the retry goes through
-    wait_iteration(page, 2, 3)
+    wait_iteration(page, 2, 3)  # by push, maybe before the answer's own reply
+    page.wait_for_function("document.querySelector('#notice').textContent === 'Answer 1 recorded.'")
     assert page.is_hidden("#error")  # the banner still said the service was not answering, before
