@@ -90,12 +90,12 @@ def test_a_session_on_an_uploaded_map_with_tasks_clicked_on_the_map(
     [task] = terminal.http.get(f"/sessions/{sid}", headers=auth("operator")).json()["tasks"]
     assert (task["start"]["x"], task["start"]["y"], task["start"]["heading"]) == (3.0, 7.0, 2)
     assert (task["goal"]["x"], task["goal"]["y"]) == (16.0, 7.0)
-    answered = 0
-    while page.locator("#learned").count() == 0 and answered < 2:
-        it = page.evaluate("window.prefleet.views.sessions.status.pending?.iteration ?? 0")
+    for answered in (1, 2):  # the page's session state says whether a query is open (the result is drawn after it)
+        it = page.evaluate("window.prefleet.views.sessions.status.pending?.iteration ?? null")
+        if it is None:  # ended early: no new path to show
+            break
         r = terminal.http.post(f"/sessions/{sid}/answers", json={"iteration": it, "choice": "b"}, headers=auth("admin"))
         assert r.status_code == 200, r.text
-        answered += 1
         page.wait_for_function(f"(window.prefleet.views.sessions.status?.iteration ?? 0) >= {answered}")
     page.wait_for_selector("#learned", timeout=120_000)
     assert page.locator("#learned > li").count() == 1
