@@ -173,7 +173,9 @@ def test_a_clicked_correction_and_a_proposed_rule_edited_before_it_is_accepted(
     fewer = {**v2["geojson"], "features": v2["geojson"]["features"][:-1]}
     body = {"base_version": 2, "geojson": fewer, "message": "the packing area moved"}
     ok(c.post("/specs/edited/versions", json=body, headers=auth("fleet-manager")), 201)
-    page.wait_for_selector("#modify-go")  # announced by push (it took a reload, before)
+    # announced by push (it took a reload, before); version 2's announcement could offer version 2
+    # for a moment, while the session's own move to it was still being drawn
+    page.wait_for_function("document.querySelector('#modify-go')?.textContent === 'Continue under version 3'")
     page.click("#modify-go")
     page.wait_for_function("window.prefleet.views.sessions.status.spec_version === 3", timeout=120_000)
     s = ok(c.get(f"/sessions/{sid}", headers=op))
