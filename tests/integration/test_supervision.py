@@ -10,7 +10,6 @@ import socket
 import subprocess
 import sys
 import threading
-import time
 from pathlib import Path
 
 import numpy as np
@@ -89,7 +88,7 @@ def test_a_killed_planner_is_restarted_and_children_die_with_up(tmp_path: Path) 
             results: list[object] = []
             batch = threading.Thread(target=lambda: results.append(planner.plan_batch(wh.tasks, weights)))
             batch.start()
-            time.sleep(0.3)  # let chunks reach both workers
+            assert pool.wait_busy("worker-1", timeout=60)  # the victim has a chunk in flight
             os.kill(victim, signal.SIGKILL)
             batch.join(timeout=180)
             assert not batch.is_alive() and results
