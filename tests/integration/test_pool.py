@@ -117,7 +117,7 @@ def test_garbled_messages_get_error_replies_and_services_keep_serving(fleet: Fle
 def test_services_serve_prometheus_metrics(fleet: Fleet) -> None:
     import httpx
 
-    from tests.integration.conftest import free_port
+    from tests.integration.conftest import free_port, wait_for
 
     store_port, learner_port = free_port(), free_port()
     fleet.spec_store(metrics_port=store_port)
@@ -126,10 +126,17 @@ def test_services_serve_prometheus_metrics(fleet: Fleet) -> None:
     load_site(fleet)
     with pytest.raises(NotFound):  # an error reply is counted too
         fleet.call()(ops.SPEC_GET, st.SpecGet(spec_id="missing"))
-    text = httpx.get(f"http://127.0.0.1:{store_port}/metrics", timeout=5).text
+
+    def scrape(port: int, *lines: str) -> str | None:
+        """The metrics once they show ``lines``: a request is counted just after its reply goes out,
+        and the learner sees the planner's token a moment after it starts."""
+        text = httpx.get(f"http://127.0.0.1:{port}/metrics", timeout=5).text
+        return text if all(line in text for line in lines) else None
+
+    counted = 'prefleet_requests_total{op="spec/get",outcome="not_found",service="spec_store"} 1.0'
+    text = wait_for(lambda: scrape(store_port, counted), 30, "the refused spec/get counted")
     assert 'prefleet_requests_total{op="map/put",outcome="ok",service="spec_store"} 1.0' in text
-    assert 'prefleet_requests_total{op="spec/get",outcome="not_found",service="spec_store"} 1.0' in text
     assert "prefleet_request_seconds_bucket" in text and "prefleet_spec_versions_written_total 1.0" in text
     assert 'prefleet_queue_depth{service="spec_store"}' in text
-    learner_text = httpx.get(f"http://127.0.0.1:{learner_port}/metrics", timeout=5).text
-    assert "prefleet_planner_workers_live 1.0" in learner_text and "prefleet_learner_sessions_open 0.0" in learner_text
+    learner_text = wait_for(lambda: scrape(learner_port, "prefleet_planner_workers_live 1.0"), 30, "the learner's pool")
+    assert "prefleet_learner_sessions_open 0.0" in learner_text
