@@ -157,8 +157,13 @@ def test_errors_name_the_field_and_never_change_stored_data(fleet: Fleet) -> Non
     assert r.status_code == 422 and r.json()["error"]["field"] == "width_m"
     r = c.post("/sessions", json={"spec_id": "x", "tasks": [{"from": "a", "to": "b"}]}, headers=OPERATOR)
     assert r.status_code == 404  # no such spec, and the learner is not even asked
-    ready = c.get("/ready")
-    assert ready.status_code == 503 and ready.json()["services"]["spec_store"] is True
+
+    def seen_store() -> httpx.Response | None:
+        r = c.get("/ready")  # from the services' tokens: spec_store's reaches the gateway a moment after it starts
+        return r if r.json()["services"]["spec_store"] else None
+
+    ready = wait_for(seen_store, 30, "the gateway to see spec_store")
+    assert ready.status_code == 503  # the learner and planners are not there
     spec = ok(
         c.post(
             "/specs", json={"spec_id": "wh", "map_hash": m["map_hash"], "geojson": m["sample_spec"]}, headers=MANAGER
