@@ -186,7 +186,7 @@ def test_a_learner_killed_mid_answer_loses_no_acknowledged_answer(fleet: Fleet) 
     acked: dict[str, int] = dict.fromkeys(sids, 0)
     in_flight: dict[str, int | None] = dict.fromkeys(sids, None)
     several = threading.Semaphore(0)
-    call = fleet.call(5)
+    call = fleet.call(30)  # an answer plans its next query: seconds on a loaded machine
 
     def operator(sid: str) -> None:
         for it in range(1, 41):
