@@ -70,6 +70,7 @@ export class SessionsView {
       this.editing = this.editForm = null; // another session's proposal edit or correction
       this.fix = null;
       this.queryMode = "compare";
+      this.answering = null; // an answer to the other session's query is no answer to this one's
     }
     this.sessionId = route.session;
     const given = this.given?.session_id === route.session ? this.given : null;
