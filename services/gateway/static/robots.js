@@ -26,7 +26,7 @@ export class RobotsView {
       const specs = await this.app.api.get("/specs");
       if (specs[0]) await this.app.showMap(specs[0].map_hash);
     }
-    this.render();
+    if (this.app.current === "robots") this.render(); // else left before it was drawn
   }
 
   // A push notice carries the robot's new record.

@@ -64,6 +64,7 @@ export class RulesView {
   // route: {spec, version} from the URL (both optional).
   async show(route = {}) {
     this.specs = await this.app.api.get("/specs");
+    if (this.app.current !== "rules") return; // left before it was drawn: the view shown now is drawn, not this one
     const id = route.spec || this.spec?.spec_id || this.specs[0]?.spec_id;
     if (!id) {
       this.spec = null;
@@ -76,15 +77,18 @@ export class RulesView {
       this.doc && this.spec?.spec_id === id && (version ? this.spec.version === version && !this.editFrom : this.spec.version === this.latest);
     if (same && this.unsaved) this.render();
     else await this.load(id, version);
-    this.app.map.tool = editTool(this);
+    if (this.app.current === "rules") this.app.map.tool = editTool(this);
   }
 
   async load(specId, version = null) {
+    const ticket = (this.loads = (this.loads ?? 0) + 1);
     const [spec, history] = await Promise.all([
       this.app.api.get(version ? `/specs/${specId}/versions/${version}` : `/specs/${specId}`),
       this.app.api.get(`/specs/${specId}/versions`),
     ]);
     await this.app.showMap(spec.map_hash);
+    // of two loads the one asked for last is drawn, and none once another view is shown
+    if (ticket !== this.loads || this.app.current !== "rules") return;
     this.spec = spec; // set with the rest, once the map is there: the view is whole or old
     this.history = history;
     this.editFrom = null;

@@ -85,6 +85,7 @@ export class SessionsView {
     this.listed = null;
     const [sessions, specs] = await Promise.all([this.app.api.get("/sessions"), this.app.api.get("/specs")]);
     this.strategies ??= await this.app.api.get("/strategies");
+    if (this.app.current !== "sessions") return; // left before it was drawn: the view shown now is drawn, not this one
     this.specs = specs;
     this.sessions = sessions;
     const spec = specs.find((s) => s.spec_id === this.form.spec) || specs[0];
@@ -92,6 +93,7 @@ export class SessionsView {
     this.form.strategy ??= strategyOptions(this.strategies)[0]?.[0];
     if (spec) {
       await this.app.showMap(spec.map_hash);
+      if (this.app.current !== "sessions") return;
       this.features = spec.geojson.features;
     }
     this.renderList();
@@ -312,7 +314,7 @@ export class SessionsView {
     if (rank < newest) return;
     const turn = (this.turn = (this.turn ?? 0) + 1);
     this.newest = { sid: status.session_id, rank };
-    const stale = () => turn !== this.turn;
+    const stale = () => turn !== this.turn || this.app.current !== "sessions"; // overtaken, or another view shown
     const spec = await this.rulesOf(status.spec_id, status.spec_version);
     if (stale()) return;
     this.status = status;

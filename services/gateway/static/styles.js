@@ -30,7 +30,7 @@ export class StylesView {
     const c = (this.choice ??= { spec: null, type: null, from: null, to: null });
     if (!this.specs.some((s) => s.spec_id === c.spec)) this.choice = { spec: this.specs[0]?.spec_id ?? null, type: c.type, from: null, to: null };
     await this.showSpec();
-    this.render();
+    if (this.app.current === "styles") this.render(); // else left before it was drawn
   }
 
   get spec() {

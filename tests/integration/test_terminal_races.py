@@ -1,7 +1,9 @@
-"""Server push racing the page's own requests, in a real browser: a service announces what a request
-did before it replies, so the push of a save or an answer may reach the page before the reply or
-while the page is still showing the result. The page neither takes its own version for someone
-else's, nor loads it twice, nor drops what the user does on the next query meanwhile.
+"""The page against replies and pushes that overtake each other, in a real browser. A service
+announces what a request did before it replies, so the push of a save or an answer may reach the
+page before the reply or while the page is still showing the result; and a view's data may come
+after the user has gone on to another view. The page neither takes its own version for someone
+else's, nor loads it twice, nor drops what the user does on the next query meanwhile, nor draws a
+view that was left over the one shown.
 
 Each race is made certain: the test holds the reply (or the push) until the other has arrived.
 """
@@ -117,3 +119,24 @@ def test_the_next_query_shown_by_push_before_the_reply_can_be_answered_and_the_c
     s = ok(c.get(f"/sessions/{sid}", headers=op))
     assert s["iteration"] == 2 and s["corrections"] == [1]
     assert page.locator("#error:not([hidden])").count() == 0
+
+
+def test_a_view_left_before_it_is_drawn_does_not_draw_over_the_next_one(terminal: Terminal, page_for: Pages) -> None:
+    terminal.new_spec("slow")
+    page = page_for("fleet-manager", "/ui/sessions")
+    page.evaluate(
+        """(() => { const v = window.prefleet.views.rules; const load = v.load.bind(v); window.rulesLoads = 0;
+        v.load = async (...a) => { try { return await load(...a); } finally { window.rulesLoads += 1; } }; })()"""
+    )
+    held: list[Any] = []
+    page.route("**/specs/slow/versions", held.append, times=1)
+    with page.expect_request(lambda r: r.url.endswith("/specs/slow/versions")):
+        page.evaluate("void window.prefleet.navigate('/ui/specs/slow')")  # Map & rules, its history held
+    page.click("nav [data-view=sessions]")  # gone on before it was drawn
+    page.wait_for_function("window.prefleet.views.sessions.listed !== null")
+    assert held, "the history of slow was not held"
+    held.pop().fallback()
+    page.wait_for_function("window.rulesLoads === 1")
+    assert page.url.endswith("/ui/sessions") and page.locator("#session-spec").count() == 1
+    assert page.locator("#spec-pick").count() == 0  # Map & rules drew over the sessions, before
+    assert page.evaluate("window.prefleet.map.tool") is None  # and the map took its edit tool
