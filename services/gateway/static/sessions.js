@@ -46,7 +46,9 @@ export class SessionsView {
     this.status = null;
     this.mode = "list";
     this.form = { spec: null, strategy: null, budget: 10, tasks: [] };
-    this.busy = false;
+    // The iteration whose answer (or correction) is on its way. Its push often comes before its
+    // reply and shows the next query: that one may be answered at once, only this one not again.
+    this.answering = null;
     this.specCache = new Map();
   }
 
@@ -75,6 +77,7 @@ export class SessionsView {
       this.editing = this.editForm = null; // another session's proposal edit or correction
       this.fix = null;
       this.queryMode = "compare";
+      this.answering = null; // an answer to the other session's query is no answer to this one's
     }
     this.sessionId = route.session;
     const given = this.given?.session_id === route.session ? this.given : null;
@@ -89,6 +92,7 @@ export class SessionsView {
     this.listed = null;
     const [sessions, specs] = await Promise.all([this.app.api.get("/sessions"), this.app.api.get("/specs")]);
     this.strategies ??= await this.app.api.get("/strategies");
+    if (this.app.current !== "sessions") return; // left before it was drawn: the view shown now is drawn, not this one
     this.specs = specs;
     this.sessions = sessions;
     const spec = specs.find((s) => s.spec_id === this.form.spec) || specs[0];
@@ -96,6 +100,7 @@ export class SessionsView {
     this.form.strategy ??= strategyOptions(this.strategies)[0]?.[0];
     if (spec) {
       await this.app.showMap(spec.map_hash);
+      if (this.app.current !== "sessions") return;
       this.features = spec.geojson.features;
     }
     this.renderList();
@@ -288,7 +293,6 @@ export class SessionsView {
     const body = { spec_id: f.spec, strategy, budget: f.budget, tasks, robots };
     if (policy) body.policy = policy;
     try {
-      this.busy = true;
       this.app.notice("Starting the session: planning every task…");
       const s = await this.app.api.post("/sessions", body);
       f.tasks = [];
@@ -297,8 +301,6 @@ export class SessionsView {
     } catch (err) {
       this.app.notice(""); // it is not starting any more
       this.app.showError(describe(err));
-    } finally {
-      this.busy = false;
     }
   }
 
@@ -319,7 +321,7 @@ export class SessionsView {
     if (rank < newest) return;
     const turn = (this.turn = (this.turn ?? 0) + 1);
     this.newest = { sid: status.session_id, rank };
-    const stale = () => turn !== this.turn;
+    const stale = () => turn !== this.turn || this.app.current !== "sessions"; // overtaken, or another view shown
     const spec = await this.rulesOf(status.spec_id, status.spec_version);
     if (stale()) return;
     this.status = status;
@@ -364,8 +366,8 @@ export class SessionsView {
 
   async answer(choice) {
     const q = this.status?.pending;
-    if (!q || this.busy || !this.canAnswer) return;
-    this.busy = true;
+    if (!q || this.answering === q.iteration || !this.canAnswer) return;
+    this.answering = q.iteration;
     this.panel.querySelectorAll(".answer").forEach((b) => (b.disabled = true));
     try {
       const next = await this.app.api.post(`/sessions/${this.sessionId}/answers`, { iteration: q.iteration, choice });
@@ -374,9 +376,9 @@ export class SessionsView {
       await this.present(next); // the reply carries the next query
     } catch (err) {
       this.app.showError(describe(err));
-      this.panel.querySelectorAll(".answer").forEach((b) => (b.disabled = false));
+      if (this.status?.pending?.iteration === q.iteration) this.panel.querySelectorAll(".answer").forEach((b) => (b.disabled = false));
     } finally {
-      this.busy = false;
+      if (this.answering === q.iteration) this.answering = null;
     }
   }
 
