@@ -28,14 +28,17 @@ DETOUR = [S, 7, 8, 9, 10, 11, 12, 13, G]
 TASK = Task("s->g", Pose(S, 0), Pose(G, 0))
 
 
-def example_planner() -> InProcessPlanner:
+def example_planner(signs: tuple[int, int] = (1, 1)) -> InProcessPlanner:
+    """The graph with c1 and c2 as penalties, or (``signs`` (1, -1)) c2 as a lane's reward."""
     und = [(S, V2), (V2, V5), (V2, V3), (V3, V4), (V4, V5), (V5, V8), (V8, G), *itertools.pairwise(DETOUR)]
     edges = und + [(b, a) for a, b in und]
     graph, order = MotionGraph.from_edges(14, [a for a, _ in edges], [b for _, b in edges], np.ones(len(edges)))
     phi = np.array([[{a, b} == {S, V2}, {a, b} == {V2, V5}] for a, b in edges], dtype=float)
-    return InProcessPlanner(graph, explicit_feature_matrix(phi[order], [1, 1], graph.edge_duration))
+    return InProcessPlanner(graph, explicit_feature_matrix(phi[order], list(signs), graph.edge_duration))
 
 
-def example_session_planner() -> LocalPlanner:
+def example_session_planner(signs: tuple[int, int] = (1, 1)) -> LocalPlanner:
     """The same graph behind the session planner port (constraints c1, c2 of rules c1, c2)."""
-    return LocalPlanner(example_planner(), Spec(()), map_hash="0" * 64, lattice=LatticeSettings.of(LatticeConfig()))
+    return LocalPlanner(
+        example_planner(signs), Spec(()), map_hash="0" * 64, lattice=LatticeSettings.of(LatticeConfig())
+    )

@@ -7,7 +7,9 @@ keeps the specification as written (``w0``, thesis 5.2.2: penalties at their bou
 theirs), whatever a strategy's estimate says, so an accepted session never relaxes a rule nobody
 was asked about. A penalty is *soft* when robots may now break it: its weight is below the level
 at which breaking one edge's worth outweighs every detour of the session's tasks
-(:func:`~shared.learning.session.prior_upper`).
+(:func:`~shared.learning.session.prior_upper`). A lane's reward is *learned* only when the answers
+moved it: its interval over F (:func:`~shared.learning.deterministic.answer_intervals`) no longer
+spans its whole bounds; one the answers touched but did not bound is *kept*.
 """
 
 from __future__ import annotations
@@ -39,6 +41,32 @@ def touched(state: SessionState) -> np.ndarray:
 def revised_weights(state: SessionState, estimate: FloatArray, initial: FloatArray) -> FloatArray:
     """The estimate where the answers said something, the specification as written elsewhere."""
     return np.where(touched(state), estimate, initial)
+
+
+BOUNDS_TOL = 1e-6
+"""Relative tolerance (of a constraint's bounds' width) within which an interval still spans its bounds."""
+
+
+def narrowed(interval: list[float] | None, lower: float, upper: float) -> bool:
+    """Whether an interval over F (s per unit) is narrower than the bounds ``[lower, upper]``.
+
+    Parameters
+    ----------
+    interval
+        ``[min w_i, max w_i]`` over the answers' feasible set; None when unknown (then it counts as
+        narrowed: the caller falls back to whether any answer touched the constraint).
+    lower, upper
+        The constraint's bounds (thesis 5.2.2), in the same unit.
+
+    Returns
+    -------
+    bool
+        True when either end lies inside the bounds by more than :data:`BOUNDS_TOL` of their width.
+    """
+    if interval is None:
+        return True
+    tol = BOUNDS_TOL * max(1.0, upper - lower)
+    return bool(interval[0] > lower + tol or interval[1] < upper - tol)
 
 
 def _unit_word(c: ConstraintInfo) -> str:
@@ -80,6 +108,7 @@ def outcomes(
     """Each constraint's status and sentence, and each rule's, for ``weights`` (s per unit)."""
     asked = touched(state)
     hard_from = prior_upper(state)
+    cfg = state.config
     out: list[ConstraintOutcome] = []
     for c, w in zip(constraints, weights, strict=True):
         i = c.index
@@ -100,6 +129,9 @@ def outcomes(
                 status, words = "made soft", soft_words(c, float(w))
         elif not asked[i]:
             status, words = "kept", f"never asked: following the lane keeps its written worth of {-w:.2f} s per {unit}"
+        elif not narrowed(None if intervals is None else intervals[i], float(cfg.lower[i]), float(cfg.upper[i])):
+            status = "kept"
+            words = f"asked, but no answer bounded it: following the lane keeps its worth of {-w:.2f} s per {unit}"
         else:
             status, words = "learned", f"learned: following the lane is worth {-w:.2f} s per {unit} travelled on it"
         shown = None if status == "kept hard" else float(w)  # a hard weight is a bound, not a learned number

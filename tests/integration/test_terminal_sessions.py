@@ -115,7 +115,15 @@ def test_answers_result_in_words_accept_with_preview_diff_of_weights_back_and_re
         li.get_attribute("data-rule"): li.get_attribute("data-status") for li in page.locator("#learned > li").all()
     }
     assert set(shown) == rules  # one line per rule, not per constraint
-    assert set(shown.values()) <= {"made soft", "learned", "kept hard"} and "kept hard" in shown.values()
+    assert set(shown.values()) <= {"made soft", "learned", "kept hard", "kept"} and "kept hard" in shown.values()
+    revised = http.get(f"/sessions/{sid}/revised-spec", headers=auth("operator")).json()
+    bounds = {b["index"]: b for b in status["constraints"]}
+    for c in revised["constraints"]:  # a lane's reward is learned only where the answers bounded it
+        if c["sign"] < 0 and c["status"] == "learned":
+            b = bounds[c["index"]]
+            assert c["interval"][1] - c["interval"][0] < (b["upper"] - b["lower"]) * (1 - 1e-6), c
+        if c["sign"] < 0 and c["status"] == "kept":
+            assert c["words"].startswith(("never asked", "asked, but no answer bounded it")), c
     assert "482779" not in page.text_content("#panel") and "e+" not in page.text_content("#learned")
     kept = page.locator("#learned > li[data-status='kept hard']").first.text_content()
     assert "never asked" in kept

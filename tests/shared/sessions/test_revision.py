@@ -25,10 +25,10 @@ def world() -> World:
     return w
 
 
-def start(world: World) -> None:
+def start(world: World, spec_id: str = "fig") -> None:
     req = SessionCreate(
         session_id="s1",
-        spec_id="fig",
+        spec_id=spec_id,
         tasks=[TaskMsg.of(TASK)],
         strategy="deterministic",
         policy="minSearch",  # asks first about P1, which breaks both rules to save 4 s
@@ -84,3 +84,46 @@ def test_a_rule_asked_and_kept_hard_shows_no_bound_as_a_number(world: World) -> 
         assert c.weight is None  # ... but it is not shown as a learned number
         assert c.interval is not None and c.interval[1] < upper[c.index]  # the interval stops at the cap
         assert c.words == "asked and kept hard: entering it is worth more than any detour of these tasks"
+
+
+@pytest.fixture
+def lane_world() -> World:
+    """Fig. 4.3 with c2 (edge 2-5) a lane's reward: P1 follows it, P0 and P2 do not."""
+    w = World()
+    w.specs.add("lane")
+    w.planners["lane"] = example_session_planner(signs=(1, -1))
+    return w
+
+
+@pytest.mark.parametrize("answer", ["a", "b"])
+def test_a_lane_reward_no_answer_bounded_reads_as_kept(lane_world: World, answer: str) -> None:
+    """P0 against P1 bounds only w1 + w2 (at least or at most 4 s): any lane worth within its
+    bounds fits, so the lane was asked about but not learned; the penalty's status is as before."""
+    start(lane_world, "lane")
+    svc = lane_world.service()
+    svc.replay()
+    assert svc.status("s1").pending is not None
+    svc.answer("s1", 1, answer)
+    rev = svc.revision("s1")
+    [c1, lane] = rev.constraints
+    bounds = [(c.lower, c.upper) for c in lane_world.planners["lane"].constraints().constraints]
+    assert lane.asked and lane.interval == pytest.approx(list(bounds[1]))  # its whole bounds
+    assert lane.status == "kept" and lane.words.startswith("asked, but no answer bounded it: following the lane")
+    assert rev.rules[1].status == "kept"
+    assert c1.status == ("kept hard" if answer == "a" else "made soft")
+
+
+def test_a_lane_reward_the_answers_moved_reads_as_learned(lane_world: World) -> None:
+    start(lane_world, "lane")
+    svc = lane_world.service()
+    svc.replay()
+    svc.answer("s1", 1, "a")
+    rt = svc._runtime("s1")
+    table = lane_world.planners["lane"].constraints().constraints
+    lower, upper = table[1].lower, table[1].upper
+    weights = np.array([5.0, lower])
+    full = [[4.0, 17.0], [lower, upper]]
+    [_, kept], _ = outcomes(rt.state, table, weights, intervals=full)
+    [_, moved], [_, rule] = outcomes(rt.state, table, weights, intervals=[[4.0, 17.0], [lower, upper / 2 + lower / 2]])
+    assert kept.status == "kept"
+    assert moved.status == rule.status == "learned" and moved.words.startswith("learned: following the lane")
