@@ -79,6 +79,7 @@ def run_nav2(args: argparse.Namespace) -> int:
         graph=_graph_doc(args.graph) if args.graph else None,
         options=options,
         name=args.spec_id or base.name,
+        speed_field="--speed",
     )
     return _store(args, grid, spec)
 

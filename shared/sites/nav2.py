@@ -79,15 +79,60 @@ def keepout_rules(base: OccupancyGrid, keepout: OccupancyGrid, prefix: str = "ke
     ]
 
 
+SPEED_MASK = (
+    "a Nav2 SpeedFilter mask: a map_server YAML with mode: scale (or raw) whose cells on free map cells"
+    " hold values 1..99 (a speed limit of 100 - value percent), in areas of at least 0.25 m²"
+)
+"""What a speed mask is expected to be, as an import's error says it."""
+
+
+def _mask_values(mask: OccupancyGrid, free: npt.NDArray[np.bool_]) -> str:
+    """The values a mask holds on free map cells, in words (what a refused speed mask had)."""
+    values = sorted(int(v) for v in np.unique(mask.cells[free]))
+    shown = ",".join(str(v) for v in values[:6]) + (",…" if len(values) > 6 else "")
+    got = f"values {shown or 'none'}"
+    return f"a trinary mask ({got}), like a keep-out mask" if 100 in values and set(values) <= {-1, 0, 100} else got
+
+
 def speed_rules(
-    base: OccupancyGrid, speed_mask: OccupancyGrid, top_speed_mps: float, prefix: str = "speed"
+    base: OccupancyGrid,
+    speed_mask: OccupancyGrid,
+    top_speed_mps: float,
+    prefix: str = "speed",
+    *,
+    field: str = "speed",
 ) -> list[Rule]:
     """Speed-limit zones from a SpeedFilter mask: value m -> limit (100 - m) % of ``top_speed_mps``.
 
     Areas lying (almost) entirely on occupied base-map cells are skipped: no robot drives there.
+
+    Parameters
+    ----------
+    base
+        The site's map; the mask must have its shape.
+    speed_mask
+        The SpeedFilter mask as loaded (cells 0..100, -1 unknown).
+    top_speed_mps
+        The robot's top speed, m/s: a value's percentage is of it.
+    prefix
+        The rules' id prefix.
+    field
+        The name of the mask in errors (``speed`` over HTTP, ``--speed`` on the command line).
+
+    Returns
+    -------
+    list[Rule]
+        At least one ``speed_limit_zone``.
+
+    Raises
+    ------
+    InvalidInput
+        On ``field`` when the mask's shape is not the map's, or when it gives no speed zone (a
+        keep-out or other trinary mask, or one whose values are all 0 or occupied): a mask given
+        as a speed mask that limits no speed is a mistake, not a site without limits.
     """
     if speed_mask.cells.shape != base.cells.shape:
-        raise InvalidInput("speed_mask", f"a mask of the base map's shape {base.cells.shape}", speed_mask.cells.shape)
+        raise InvalidInput(field, f"a mask of the base map's shape {base.cells.shape}", speed_mask.cells.shape)
     free = (base.cells >= 0) & (base.cells < 50)
     rules: list[Rule] = []
     for value in sorted(int(v) for v in np.unique(speed_mask.cells) if 0 < v < 100):
@@ -104,6 +149,8 @@ def speed_rules(
                     name=f"Speed {100 - value}% ({limit} m/s)",
                 )
             )
+    if not rules:
+        raise InvalidInput(field, SPEED_MASK, _mask_values(speed_mask, free))
     return rules
 
 
@@ -279,14 +326,16 @@ def nav2_site(
     graph: Any = None,
     options: Nav2Options = Nav2Options(),
     name: str = "nav2",
+    speed_field: str = "speed",
 ) -> tuple[OccupancyGrid, Spec]:
     """A Nav2 site as prefleet sees it: the map with the route nodes as points of interest, and
-    the rules of its keep-out mask, speed mask and route graph (each optional)."""
+    the rules of its keep-out mask, speed mask and route graph (each optional). A speed mask
+    that gives no speed zone is refused on ``speed_field`` (:func:`speed_rules`)."""
     rules: list[Rule] = []
     if keepout is not None:
         rules += keepout_rules(base, keepout)
     if speed is not None:
-        rules += speed_rules(base, speed, options.top_speed_mps)
+        rules += speed_rules(base, speed, options.top_speed_mps, field=speed_field)
     pois: tuple[PointOfInterest, ...] = ()
     if graph is not None:
         rules += route_graph_rules(graph, options.lane_width_m, two_way=options.two_way)

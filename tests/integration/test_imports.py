@@ -110,6 +110,13 @@ DANGLING = json.dumps(
         ),
         (depot_files("map", "graph"), {"two_way": "both"}, "two_way", "road"),
         ([*depot_files("map"), ("graph", ("g.geojson", DANGLING))], {}, "features[1].properties.endid", "route node"),
+        # the keep-out mask sent as the speed mask: no speed limit, so no silent import without speed rules
+        (
+            [*depot_files("map", "graph"), *[("speed", f[1]) for f in depot_files("keepout")]],
+            {},
+            "speed",
+            "a Nav2 SpeedFilter mask",
+        ),
     ],
 )
 def test_bad_imports_name_the_file_or_field_and_store_nothing(
