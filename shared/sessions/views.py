@@ -19,6 +19,8 @@ from shared.contracts.learner import (
 from shared.contracts.revision import RegionView
 from shared.learning import registry
 from shared.learning import session as ls
+from shared.learning.disputed import disputed
+from shared.learning.feasible import FeasibleSetLP
 from shared.planning.task import PlanResult
 
 
@@ -129,30 +131,42 @@ def proposal_view(p: ls.Proposed) -> ProposalView:
     )
 
 
-def _rules_apart(state: ls.SessionState, iteration: int, constraints: list[ConstraintInfo]) -> str:
-    """The rules the two paths of an answered query differ in, by name."""
-    _, a, b, _ = state.answered[iteration - 1]
+NAMED = 4
+"""How many rules a note about a dropped or outvoted answer names before "and N more"."""
+
+
+def _names(state: ls.SessionState, iteration: int, constraints: list[ConstraintInfo], lp: FeasibleSetLP | None) -> str:
+    """The rules answer ``iteration`` and the answers that outweighed it disagree on, by name
+    (:func:`~shared.learning.disputed.disputed`): at most :data:`NAMED`, then "and N more"."""
+    _, a, _, _ = state.answered[iteration - 1]
     if a.result.phi.size != len(constraints):  # the corrections strategy: its paths are on the cost map
         return "the cells and motions of the cost map"
-    names = {constraints[i].rule_name for i in np.nonzero(np.abs(a.result.phi - b.result.phi) > 1e-9)[0]}
-    return ", ".join(sorted(names)) or "no rule (only their times differ)"
+    names = list(dict.fromkeys(constraints[i].rule_name for i in disputed(state, iteration, lp)))
+    if not names:
+        return "no rule (only their times differ)"
+    shown = ", ".join(names[:NAMED])
+    return shown if len(names) <= NAMED else f"{shown} and {len(names) - NAMED} more"
 
 
 def notes(state: ls.SessionState, constraints: list[ConstraintInfo], dropped: list[int]) -> list[str]:
-    """Answers that no longer count, and why, in words."""
+    """Answers that no longer count, and why, in words: the rules they disagree on with the answers
+    that outweighed them."""
     out = []
+    cfg = state.config
+    same_space = (dropped or state.overruled) and cfg.dim == len(constraints)  # not the cost map's cells
+    lp = FeasibleSetLP(cfg.lower, cfg.upper) if same_space else None  # one LP for every note: solves are remembered
     for it in dropped:
         task = state.config.tasks[state.answered[it - 1][0]].task_id
         choice = state.answered[it - 1][3]
         out.append(
             f"The answer to query {it} (task {task}, {choice!r}) was dropped: it contradicts later answers about"
-            f" {_rules_apart(state, it, constraints)}."
+            f" {_names(state, it, constraints, lp)}."
         )
     for it in state.overruled:
         choice = state.answered[it - 1][3]
         out.append(
-            f"The answer {choice!r} to query {it} was outvoted when the same paths were shown again; the paths"
-            f" differ in {_rules_apart(state, it, constraints)}."
+            f"The answer {choice!r} to query {it} was outvoted when the same paths were shown again; it and the"
+            f" answers that outvoted it disagree about {_names(state, it, constraints, lp)}."
         )
     return out
 
