@@ -123,7 +123,7 @@ def drag_world(page: Any, a: tuple[float, float], b: tuple[float, float]) -> Non
 
 def open_spec(page: Any, spec_id: str) -> None:
     page.select_option("#spec-pick", spec_id)
-    page.wait_for_function(f"window.prefleet.views.rules.spec?.spec_id === '{spec_id}'")
+    page.wait_for_function(f"window.prefleet?.views?.rules?.spec?.spec_id === '{spec_id}'")
 
 
 def draw_rule(page: Any, kind: str, points: list[tuple[float, float]]) -> None:

@@ -46,7 +46,7 @@ def test_a_fleet_manager_draws_a_one_way_road_and_an_avoid_zone_and_saves_them(
     terminal.new_spec("draw")
     before = terminal.latest("draw")
     page = page_for("fleet-manager", "/ui/specs/draw")
-    page.wait_for_function("window.prefleet.views.rules.spec?.spec_id === 'draw'")
+    page.wait_for_function("window.prefleet?.views?.rules?.spec?.spec_id === 'draw'")
     accessible(page, "Map & rules")
     n0 = page.locator("#rule-list li").count()
     draw_rule(page, "one_way_road", [(3.0, 2.0), (9.0, 2.0), (9.0, 3.5), (3.0, 3.5)])
@@ -92,10 +92,10 @@ def test_a_fleet_manager_draws_a_one_way_road_and_an_avoid_zone_and_saves_them(
 def test_corners_are_dragged_added_and_removed_with_undo_and_redo(terminal: Terminal, page_for: Pages) -> None:
     terminal.new_spec("vertex")
     page = page_for("fleet-manager", "/ui/specs/vertex")
-    page.wait_for_function("window.prefleet.views.rules.spec?.spec_id === 'vertex'")
+    page.wait_for_function("window.prefleet?.views?.rules?.spec?.spec_id === 'vertex'")
     draw_rule(page, "avoid_zone", [(20.0, 10.0), (26.0, 10.0), (26.0, 14.0), (20.0, 14.0)])
     page.click("#save-spec")
-    page.wait_for_function("window.prefleet.views.rules.spec.version === 2")
+    page.wait_for_function("window.prefleet?.views?.rules?.spec.version === 2")
     rule_id = doc(page)["features"][-1]["id"]
     original = corners(doc(page)["features"][-1])
     assert page.is_disabled("#save-spec")
@@ -137,7 +137,7 @@ def test_corners_are_dragged_added_and_removed_with_undo_and_redo(terminal: Term
     page.click("#redo")
     assert corners(doc(page)["features"][i]) == added
     page.click("#save-spec")
-    page.wait_for_function("window.prefleet.views.rules.spec.version === 3")
+    page.wait_for_function("window.prefleet?.views?.rules?.spec.version === 3")
     stored = next(f for f in terminal.latest("vertex")["geojson"]["features"] if f["id"] == rule_id)
     assert corners(stored) == added
     if os.environ.get("PREFLEET_SCREENSHOTS"):
@@ -157,7 +157,7 @@ def test_unsaved_edits_are_guarded_old_versions_are_read_only_and_ids_are_never_
     )
     assert r.status_code == 201
     page = page_for("fleet-manager", "/ui/specs/guard")
-    page.wait_for_function("window.prefleet.views.rules.spec?.version === 2")
+    page.wait_for_function("window.prefleet?.views?.rules?.spec?.version === 2")
     draw_rule(page, "avoid_zone", [(3.0, 3.0), (6.0, 3.0), (6.0, 6.0), (3.0, 6.0)])
     first_new = doc(page)["features"][-1]["id"]
     # delete asks first; the next rule gets a new id, never the deleted one's
@@ -191,7 +191,7 @@ def test_unsaved_edits_are_guarded_old_versions_are_read_only_and_ids_are_never_
     page.click("#edit-from")
     page.wait_for_selector("#save-spec")
     page.click("#save-spec")
-    page.wait_for_function("window.prefleet.views.rules.spec.version === 3")
+    page.wait_for_function("window.prefleet?.views?.rules?.spec.version === 3")
     assert terminal.latest("guard")["geojson"]["features"] == v1["geojson"]["features"]
     assert page.locator("#error:not([hidden])").count() == 0
 
@@ -206,7 +206,7 @@ def test_unsaved_edits_are_guarded_old_versions_are_read_only_and_ids_are_never_
 def test_a_rule_half_drawn_and_a_name_half_typed_are_guarded_too(terminal: Terminal, page_for: Pages) -> None:
     terminal.new_spec("unfinished")
     page = page_for("fleet-manager", "/ui/specs/unfinished")
-    page.wait_for_function("window.prefleet.views.rules.spec?.spec_id === 'unfinished'")
+    page.wait_for_function("window.prefleet?.views?.rules?.spec?.spec_id === 'unfinished'")
     page.click("#draw-rule")
     click_world(page, [(3.0, 3.0), (6.0, 3.0), (6.0, 6.0)], close=False)  # three corners, not finished
     page.click("nav [data-view=sessions]")  # left silently, the corners lost, before
@@ -217,7 +217,7 @@ def test_a_rule_half_drawn_and_a_name_half_typed_are_guarded_too(terminal: Termi
     assert len(page.evaluate("window.prefleet.views.rules.draft.points")) == 3
     page.click("#finish-draw")
     page.click("#save-spec")
-    page.wait_for_function("window.prefleet.views.rules.spec?.version === 2")
+    page.wait_for_function("window.prefleet?.views?.rules?.spec?.version === 2")
 
     # a name typed but not yet applied (it applies when the field loses focus): closing asks
     select_rule(page, doc(page)["features"][0]["id"])
@@ -232,7 +232,7 @@ def test_a_rule_half_drawn_and_a_name_half_typed_are_guarded_too(terminal: Termi
 def test_a_stale_edit_shows_the_conflict_and_keeps_the_newer_version(terminal: Terminal, page_for: Pages) -> None:
     terminal.new_spec("stale")
     page = page_for("fleet-manager", "/ui/specs/stale")
-    page.wait_for_function("window.prefleet.views.rules.spec?.spec_id === 'stale'")
+    page.wait_for_function("window.prefleet?.views?.rules?.spec?.spec_id === 'stale'")
     draw_rule(page, "avoid_zone", [(3.0, 3.0), (6.0, 3.0), (6.0, 6.0), (3.0, 6.0)])
     v1 = terminal.latest("stale")
     r = terminal.http.post(  # someone else saves first
@@ -254,7 +254,7 @@ def test_edits_overtaken_by_another_version_are_put_on_top_of_it_and_saved_after
 ) -> None:
     terminal.new_spec("rebase")
     page = page_for("fleet-manager", "/ui/specs/rebase")
-    page.wait_for_function("window.prefleet.views.rules.spec?.spec_id === 'rebase'")
+    page.wait_for_function("window.prefleet?.views?.rules?.spec?.spec_id === 'rebase'")
     v1 = terminal.latest("rebase")
     first, second = (str(f["id"]) for f in v1["geojson"]["features"][:2])
     draw_rule(page, "avoid_zone", [(3.0, 3.0), (6.0, 3.0), (6.0, 6.0), (3.0, 6.0)])  # mine: a new zone
@@ -293,7 +293,7 @@ def test_edits_overtaken_by_another_version_are_put_on_top_of_it_and_saved_after
 def test_an_invalid_polygon_shows_the_servers_error_next_to_the_rule(terminal: Terminal, page_for: Pages) -> None:
     terminal.new_spec("invalid")
     page = page_for("fleet-manager", "/ui/specs/invalid")
-    page.wait_for_function("window.prefleet.views.rules.spec?.spec_id === 'invalid'")
+    page.wait_for_function("window.prefleet?.views?.rules?.spec?.spec_id === 'invalid'")
     draw_rule(page, "avoid_zone", [(3.0, 3.0), (8.0, 8.0), (8.0, 3.0), (3.0, 8.0)])  # a bow-tie
     page.click("#save-spec")
     err = page.wait_for_selector(".rule-error")
@@ -310,7 +310,7 @@ def test_an_invalid_polygon_shows_the_servers_error_next_to_the_rule(terminal: T
 def test_a_cleared_speed_limit_or_direction_is_not_read_as_zero(terminal: Terminal, page_for: Pages) -> None:
     terminal.new_spec("cleared")
     page = page_for("fleet-manager", "/ui/specs/cleared")
-    page.wait_for_function("window.prefleet.views.rules.spec?.spec_id === 'cleared'")
+    page.wait_for_function("window.prefleet?.views?.rules?.spec?.spec_id === 'cleared'")
     page.click("li[data-rule='cross-aisle-1'] .rule-pick")
     before = page.input_value("#prop-direction")
     assert before == "90"
@@ -366,7 +366,7 @@ def test_an_operator_cannot_edit_rules_a_viewer_reads_a_rule_and_the_api_refuses
     )
     assert r.status_code == 201, r.text
     viewer = page_for("viewer", "/ui/specs/readonly")
-    viewer.wait_for_function("window.prefleet.views.rules.spec?.version === 2")
+    viewer.wait_for_function("window.prefleet?.views?.rules?.spec?.version === 2")
     viewer.click(f"#rule-list li[data-rule='{first['id']}'] button")
     details = viewer.text_content("[data-testid=rule-props]") or ""
     assert first["properties"]["name"] in details and "Corners" in details
@@ -380,7 +380,7 @@ def test_an_operator_cannot_edit_rules_a_viewer_reads_a_rule_and_the_api_refuses
 def test_the_map_stays_usable_on_a_narrow_screen(terminal: Terminal, page_for: Pages, size: tuple[int, int]) -> None:
     terminal.new_spec(f"narrow{size[0]}")
     page = page_for("fleet-manager", f"/ui/specs/narrow{size[0]}", viewport=size)
-    page.wait_for_function(f"window.prefleet.views.rules.spec?.spec_id === 'narrow{size[0]}'")
+    page.wait_for_function(f"window.prefleet?.views?.rules?.spec?.spec_id === 'narrow{size[0]}'")
     m = page.locator("#map").bounding_box()
     panel = page.locator("aside").bounding_box()
     assert m["width"] >= size[0] - 20 and m["height"] >= 300  # the whole width for the map

@@ -105,13 +105,13 @@ def test_a_dragged_correction_is_previewed_sent_and_its_proposed_rule_accepted(
     shot(page, "correction-preview.png")
 
     page.locator("#map").press("Enter")  # sends the previewed path
-    page.wait_for_function("window.prefleet.views.sessions.status.iteration === 1", timeout=120_000)
+    page.wait_for_function("window.prefleet?.views?.sessions?.status.iteration === 1", timeout=120_000)
     s = ok(c.get(f"/sessions/{sid}", headers=op))
     assert s["corrections"] == [q["iteration"]] and s["best"][0]["poses"] == fix["path"]["poses"]
     [proposal] = s["proposals"]
     # the fleet manager's page follows by push: the next query and the proposed rule on the map
     manager.wait_for_function(
-        f"window.prefleet.views.sessions.status?.pending?.iteration === {s['pending']['iteration']}", timeout=60_000
+        f"window.prefleet?.views?.sessions?.status?.pending?.iteration === {s['pending']['iteration']}", timeout=60_000
     )
     manager.wait_for_selector(f"[data-proposal='{proposal['proposal_id']}'] .proposal-accept")
     ghosts = manager.evaluate("window.prefleet.map.layers.ghosts.map(g => g.ring)")
@@ -122,14 +122,14 @@ def test_a_dragged_correction_is_previewed_sent_and_its_proposed_rule_accepted(
     shot(manager, "proposed-rule.png")
 
     manager.click(f"[data-proposal='{proposal['proposal_id']}'] .proposal-accept")
-    manager.wait_for_function("window.prefleet.views.sessions.status.spec_version === 2", timeout=120_000)
+    manager.wait_for_function("window.prefleet?.views?.sessions?.status.spec_version === 2", timeout=120_000)
     manager.wait_for_selector("#proposals", state="detached")  # decided
     v2 = ok(c.get("/specs/proposed/versions/2", headers=op))
     assert v2["author"].startswith("dev-fleet-manager via gateway")  # the human, then the services that wrote it
     assert v2["geojson"]["features"][-1]["id"] == proposal["rule"]["id"]
     s = ok(c.get(f"/sessions/{sid}", headers=op))
     assert s["spec_version"] == 2 and s["proposals"][0]["status"] == "accepted"
-    page.wait_for_function("window.prefleet.views.sessions.status.spec_version === 2")  # the operator's too
+    page.wait_for_function("window.prefleet?.views?.sessions?.status.spec_version === 2")  # the operator's too
 
 
 def test_a_clicked_correction_and_a_proposed_rule_edited_before_it_is_accepted(
@@ -149,7 +149,7 @@ def test_a_clicked_correction_and_a_proposed_rule_edited_before_it_is_accepted(
     fix = page.evaluate("window.prefleet.views.sessions.fix.preview")
     assert not crosses(a["zone"], fix["path"]["poses"])
     page.click("#send-fix")
-    page.wait_for_function("window.prefleet.views.sessions.status.iteration === 1", timeout=120_000)
+    page.wait_for_function("window.prefleet?.views?.sessions?.status.iteration === 1", timeout=120_000)
     page.wait_for_selector("#proposals")  # the operator sees it, a fleet manager decides
     [proposal] = ok(c.get(f"/sessions/{sid}", headers=op))["proposals"]
 
@@ -162,7 +162,7 @@ def test_a_clicked_correction_and_a_proposed_rule_edited_before_it_is_accepted(
     manager.select_option(f"#proposal-{n}-shape", "box")
     accessible(manager, "editing a proposed rule")
     manager.click(".proposal-save")
-    manager.wait_for_function("window.prefleet.views.sessions.status.spec_version === 2", timeout=120_000)
+    manager.wait_for_function("window.prefleet?.views?.sessions?.status.spec_version === 2", timeout=120_000)
     rule = ok(c.get("/specs/edited/versions/2", headers=op))["geojson"]["features"][-1]
     assert rule["properties"] == {"kind": "speed_limit_zone", "name": "Packing area", "max_speed": 0.3}
     cells = shapely.geometry.shape(proposal["rule"]["geometry"])
@@ -177,7 +177,7 @@ def test_a_clicked_correction_and_a_proposed_rule_edited_before_it_is_accepted(
     # for a moment, while the session's own move to it was still being drawn
     page.wait_for_function("document.querySelector('#modify-go')?.textContent === 'Continue under version 3'")
     page.click("#modify-go")
-    page.wait_for_function("window.prefleet.views.sessions.status.spec_version === 3", timeout=120_000)
+    page.wait_for_function("window.prefleet?.views?.sessions?.status.spec_version === 3", timeout=120_000)
     s = ok(c.get(f"/sessions/{sid}", headers=op))
     assert s["versions"] == [1, 2, 3] and s["corrections"] == [1]  # every answer kept
     page.wait_for_selector("#modify", state="detached")  # nothing newer now
@@ -194,7 +194,7 @@ def test_a_corrections_session_from_the_menu_shows_one_path_fine_or_corrected_by
     )  # the strategy learns without rules
     page = page_for("operator")
     page.select_option("#session-spec", "cells")
-    page.wait_for_function("window.prefleet.views.sessions.listed === 'cells'")  # drawn: typing now stays
+    page.wait_for_function("window.prefleet?.views?.sessions?.listed === 'cells'")  # drawn: typing now stays
     page.select_option("#session-strategy", "corrections")
     page.fill("#session-budget", "3")
     page.click("#add-task")
@@ -224,13 +224,13 @@ def test_a_corrections_session_from_the_menu_shows_one_path_fine_or_corrected_by
     fix = page.evaluate("window.prefleet.views.sessions.fix.preview")
     assert min(np.hypot(p[0] - cur[0], p[1] - cur[1]) for p in fix["path"]["poses"]) < 0.5  # it passes there
     page.keyboard.press("Enter")
-    page.wait_for_function("window.prefleet.views.sessions.status.iteration === 1", timeout=120_000)
+    page.wait_for_function("window.prefleet?.views?.sessions?.status.iteration === 1", timeout=120_000)
     s = ok(terminal.http.get(f"/sessions/{sid}", headers=auth("operator")))
     assert s["corrections"] == [1] and s["best"][0]["poses"] == fix["path"]["poses"] != shown
     if s["pending"] is not None:  # the next path, found fine by its key
         page.wait_for_selector("#fine")
         page.locator("body").press("f")
-        page.wait_for_function("window.prefleet.views.sessions.status.iteration === 2", timeout=120_000)
+        page.wait_for_function("window.prefleet?.views?.sessions?.status.iteration === 2", timeout=120_000)
 
 
 def test_a_proposal_being_edited_and_a_correction_being_drawn_when_someone_else_answers(
@@ -287,6 +287,6 @@ def test_a_proposal_being_edited_and_a_correction_being_drawn_when_someone_else_
     manager.click("#confirm-discard-cancel")
 
     manager.click(".proposal-save")
-    manager.wait_for_function("window.prefleet.views.sessions.status.spec_version === 2", timeout=120_000)
+    manager.wait_for_function("window.prefleet?.views?.sessions?.status.spec_version === 2", timeout=120_000)
     rule = ok(c.get("/specs/meanwhile/versions/2", headers=op))["geojson"]["features"][-1]
     assert rule["properties"]["name"] == "Packing area" and rule["properties"]["kind"] == "speed_limit_zone"

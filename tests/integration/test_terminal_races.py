@@ -63,7 +63,7 @@ def test_the_announcement_of_the_pages_own_save_is_neither_someone_elses_nor_loa
 ) -> None:
     terminal.new_spec("own")
     page = page_for("fleet-manager", "/ui/specs/own")
-    page.wait_for_function("window.prefleet.views.rules.spec?.spec_id === 'own'")
+    page.wait_for_function("window.prefleet?.views?.rules?.spec?.spec_id === 'own'")
     page.evaluate(WATCH_SPECS)
 
     # the announcement first, the reply after it
@@ -115,7 +115,7 @@ def test_the_next_query_shown_by_push_before_the_reply_can_be_answered_and_the_c
     page.click("#prefer-b")  # the next query, answered at once (the click did nothing, before)
     route, reply = replies.pop()
     route.fulfill(response=reply)
-    page.wait_for_function("window.prefleet.views.sessions.status.iteration === 2", timeout=120_000)
+    page.wait_for_function("window.prefleet?.views?.sessions?.status.iteration === 2", timeout=120_000)
     s = ok(c.get(f"/sessions/{sid}", headers=op))
     assert s["iteration"] == 2 and s["corrections"] == [1]
     assert page.locator("#error:not([hidden])").count() == 0
@@ -133,7 +133,7 @@ def test_a_view_left_before_it_is_drawn_does_not_draw_over_the_next_one(terminal
     with page.expect_request(lambda r: r.url.endswith("/specs/slow/versions")):
         page.evaluate("void window.prefleet.navigate('/ui/specs/slow')")  # Map & rules, its history held
     page.click("nav [data-view=sessions]")  # gone on before it was drawn
-    page.wait_for_function("window.prefleet.views.sessions.listed !== null")
+    page.wait_for_function("window.prefleet?.views?.sessions?.listed !== null")
     assert held, "the history of slow was not held"
     held.pop().fallback()
     page.wait_for_function("window.rulesLoads === 1")

@@ -63,7 +63,7 @@ def test_answers_result_in_words_accept_with_preview_diff_of_weights_back_and_re
 
     page = page_for("operator")
     page.select_option("#session-spec", "learn")
-    page.wait_for_function("window.prefleet.views.sessions.listed === 'learn'")  # drawn: typing now stays
+    page.wait_for_function("window.prefleet?.views?.sessions?.listed === 'learn'")  # drawn: typing now stays
     budget = 6
     page.select_option("#session-strategy", "deterministic:vertexSearch")
     page.fill("#session-budget", str(budget))
@@ -184,7 +184,7 @@ def test_answers_result_in_words_accept_with_preview_diff_of_weights_back_and_re
 
     # the accepted version's diff names the weights that changed, by rule, in words
     manager.goto(f"{terminal.url}/ui/specs/learn/v/2")
-    manager.wait_for_function("window.prefleet.views.rules.spec?.version === 2")
+    manager.wait_for_function("window.prefleet?.views?.rules?.spec?.version === 2")
     manager.select_option("#diff-a", "1")
     manager.select_option("#diff-b", "2")
     manager.click("#diff-run")
@@ -276,7 +276,7 @@ def test_the_whole_flow_by_keyboard_only(terminal: Terminal, page_for: Pages, br
     tab_to(page, "#token")
     page.keyboard.type("dev-admin-token")
     page.keyboard.press("Enter")
-    page.wait_for_function("window.prefleet.views?.rules.spec?.spec_id === 'keys'")
+    page.wait_for_function("window.prefleet?.views?.rules?.spec?.spec_id === 'keys'")
     accessible(page, "the login and rules view")
     n0 = page.evaluate("window.prefleet.views.rules.doc.features.length")
     # draw an avoid zone with the cursor, select its corner with ] and move it with Shift+arrows
@@ -300,7 +300,7 @@ def test_the_whole_flow_by_keyboard_only(terminal: Terminal, page_for: Pages, br
     assert back == ring[0]
     tab_to(page, "#save-spec")
     page.keyboard.press("Enter")
-    page.wait_for_function("window.prefleet.views.rules.spec.version === 2")
+    page.wait_for_function("window.prefleet?.views?.rules?.spec.version === 2")
     assert len(terminal.latest("keys")["geojson"]["features"]) == n0 + 1
 
     # a session: the task's start and goal picked on the map with the cursor
@@ -309,7 +309,7 @@ def test_the_whole_flow_by_keyboard_only(terminal: Terminal, page_for: Pages, br
     page.wait_for_selector("#session-spec")
     tab_to(page, "#session-spec")
     page.keyboard.type("keys")  # type-ahead picks the option
-    page.wait_for_function("window.prefleet.views.sessions.listed === 'keys'")  # drawn: typing now stays
+    page.wait_for_function("window.prefleet?.views?.sessions?.listed === 'keys'")  # drawn: typing now stays
     tab_to(page, "#session-budget")
     page.keyboard.press("Control+a")
     page.keyboard.type("1")  # K = 1: the confirmation of the one answer comes past K, and says so
@@ -361,7 +361,7 @@ def test_a_failed_start_and_a_refused_answer_leave_no_stale_message(terminal: Te
     assert terminal.http.post("/specs", json=empty, headers=auth("fleet-manager")).status_code == 201
     page = page_for("operator")
     page.select_option("#session-spec", "no-rules")
-    page.wait_for_function("window.prefleet.views.sessions.listed === 'no-rules'")
+    page.wait_for_function("window.prefleet?.views?.sessions?.listed === 'no-rules'")
     page.click("#add-task")
     page.click("#start-session")  # nothing to learn: refused
     page.wait_for_selector("#error:not([hidden])")
@@ -369,7 +369,7 @@ def test_a_failed_start_and_a_refused_answer_leave_no_stale_message(terminal: Te
     assert page.is_hidden("#notice")  # "Starting the session: planning every task…" stayed, before
 
     page.select_option("#session-spec", "stale-words")
-    page.wait_for_function("window.prefleet.views.sessions.listed === 'stale-words'")
+    page.wait_for_function("window.prefleet?.views?.sessions?.listed === 'stale-words'")
     page.fill("#session-budget", "3")
     page.click("#add-task")
     page.click("#start-session")

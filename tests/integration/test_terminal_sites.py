@@ -53,7 +53,7 @@ def test_a_session_on_an_uploaded_map_with_tasks_clicked_on_the_map(
     page.set_input_files("#upload-files", files)
     page.click("#upload-go")
     page.wait_for_function("location.pathname === '/ui/specs/hall'")
-    page.wait_for_function("window.prefleet.views.rules.spec?.spec_id === 'hall'")
+    page.wait_for_function("window.prefleet?.views?.rules?.spec?.spec_id === 'hall'")
     assert page.locator("#rule-list li").count() == 0 and page.evaluate("window.prefleet.map.grid.cols") == 400
     # a rule and two points of interest, one renamed, one moved by dragging
     draw_rule(page, "avoid_zone", [(8.0, 1.0), (12.0, 1.0), (12.0, 5.5), (8.0, 5.5)])  # south of the block
@@ -65,7 +65,7 @@ def test_a_session_on_an_uploaded_map_with_tasks_clicked_on_the_map(
     drag_world(page, (17.0, 12.0), (17.5, 11.0))
     assert [(p["name"], p["x"], p["y"]) for p in doc(page)["pois"]] == [("point-1", 2.0, 2.0), ("bay-east", 17.5, 11.0)]
     page.click("#save-spec")
-    page.wait_for_function("window.prefleet.views.rules.spec?.version === 2")
+    page.wait_for_function("window.prefleet?.views?.rules?.spec?.version === 2")
     h = terminal.latest("hall")["map_hash"]
     stored = terminal.http.get(f"/maps/{h}", headers=auth("viewer")).json()["points_of_interest"]
     assert [p["name"] for p in stored] == ["point-1", "bay-east"]
@@ -73,7 +73,7 @@ def test_a_session_on_an_uploaded_map_with_tasks_clicked_on_the_map(
     # a session whose task is clicked on the map, the start's heading given by dragging
     page.click("nav [data-view=sessions]")
     page.select_option("#session-spec", "hall")
-    page.wait_for_function("window.prefleet.views.sessions.listed === 'hall'")  # drawn: typing now stays
+    page.wait_for_function("window.prefleet?.views?.sessions?.listed === 'hall'")  # drawn: typing now stays
     page.fill("#session-budget", "2")
     page.click("#add-task")
     page.click(".pick-start")
@@ -96,7 +96,7 @@ def test_a_session_on_an_uploaded_map_with_tasks_clicked_on_the_map(
             break
         r = terminal.http.post(f"/sessions/{sid}/answers", json={"iteration": it, "choice": "b"}, headers=auth("admin"))
         assert r.status_code == 200, r.text
-        page.wait_for_function(f"(window.prefleet.views.sessions.status?.iteration ?? 0) >= {answered}")
+        page.wait_for_function(f"(window.prefleet?.views?.sessions?.status?.iteration ?? 0) >= {answered}")
     page.wait_for_selector("#learned", timeout=120_000)
     assert page.locator("#learned > li").count() == 1
 
@@ -114,7 +114,7 @@ def test_a_nav2_site_imported_through_the_page(terminal: Terminal, page_for: Pag
     page.set_input_files("#nav2-speed", [str(d / "depot_speed.yaml"), str(d / "depot_speed.pgm")])
     page.set_input_files("#nav2-graph", str(d / "depot_graph.geojson"))
     page.click("#nav2-go")
-    page.wait_for_function("window.prefleet.views.rules.spec?.spec_id === 'depot-ui'", timeout=120_000)
+    page.wait_for_function("window.prefleet?.views?.rules?.spec?.spec_id === 'depot-ui'", timeout=120_000)
     assert page.url.endswith("/ui/specs/depot-ui")
     rules = len(terminal.latest("depot-ui")["geojson"]["features"])
     assert rules > 0 and page.locator("#rule-list li").count() == rules
