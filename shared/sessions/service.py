@@ -34,7 +34,7 @@ from shared.sessions.lifecycle import SessionLifecycle, check_free, holders, utc
 from shared.sessions.ports import EventLog, Notifier, Planners, RobotSink, SessionPlanner, SpecSource
 from shared.sessions.report import session_report
 from shared.sessions.request import session_config
-from shared.sessions.views import session_summary, session_view
+from shared.sessions.views import notes, session_summary, session_view
 
 log = logging.getLogger(__name__)
 
@@ -132,12 +132,14 @@ class SessionService:
             return sum(1 for rt in self._sessions.values() if not rt.state.done)
 
     def _learned(self, rt: Runtime, detail: bool) -> dict[str, object]:
-        """Estimate and strategy summary, computed once per answer count (again for more detail)."""
+        """Estimate, strategy summary and the notes on answers set aside (their LPs), computed once per
+        answer count (again for more detail)."""
         memo = rt.learned
         if memo is None or memo[0] != rt.state.answers or (detail and not memo[1]):
             estimate = rt.strategy.final_weights(rt.state)
             summary = rt.strategy.summary(rt.state, detail=detail)
-            memo = rt.learned = (rt.state.answers, detail, {"estimate": estimate.tolist(), **summary})
+            said = notes(self._shown(rt), self._constraints(rt.state.config), list(summary.get("conflicts", [])))  # type: ignore[call-overload]
+            memo = rt.learned = (rt.state.answers, detail, {"estimate": estimate.tolist(), **summary, "notes": said})
         data = memo[2]
         return data if detail else {k: v for k, v in data.items() if k != "intervals"}
 

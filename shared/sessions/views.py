@@ -106,7 +106,7 @@ def session_view(state: ls.SessionState, constraints: list[ConstraintInfo], lear
         intervals=learned.get("intervals"),
         conflicts=list(learned.get("conflicts", [])),
         overruled=list(state.overruled),
-        notes=notes(state, constraints, list(learned.get("conflicts", []))),
+        notes=learned["notes"] if "notes" in learned else notes(state, constraints, list(learned.get("conflicts", []))),
         posterior=PosteriorView.model_validate(posterior, strict=False) if posterior else None,
         observations=learned.get("observations"),
         regions=[RegionView.model_validate(r, strict=False) for r in learned.get("regions", [])],

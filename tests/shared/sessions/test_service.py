@@ -21,6 +21,7 @@ from shared.lattice.graph import MotionGraph
 from shared.planning import InProcessPlanner
 from shared.rules.features import explicit_feature_matrix
 from shared.rules.model import Spec
+from shared.sessions import views
 from shared.sessions.fleet import version_weights
 from shared.sessions.local import LocalPlanner
 from shared.sessions.memory import World
@@ -246,7 +247,9 @@ def test_an_answer_approving_a_new_path_is_asked_again_before_robots_get_it(worl
     assert confirmed.pending is not None and confirmed.pending.confirms is None  # the strategy asks again
 
 
-def test_a_confirmation_that_disagrees_is_settled_by_a_third_answer(world: World) -> None:
+def test_a_confirmation_that_disagrees_is_settled_by_a_third_answer(
+    world: World, monkeypatch: pytest.MonkeyPatch
+) -> None:
     svc = world.service()
     svc.create(req(publish="confirmed", budget=6))
     svc.answer("s1", 1, "b")
@@ -255,6 +258,10 @@ def test_a_confirmation_that_disagrees_is_settled_by_a_third_answer(world: World
     settled = svc.answer("s1", 3, "a")
     assert settled.overruled == [1] and settled.best[0].travel_time == 8.0
     assert any("outvoted" in n for n in settled.notes)
+    calls = []
+    real = views.disputed
+    monkeypatch.setattr(views, "disputed", lambda *a, **k: calls.append(1) or real(*a, **k))
+    assert svc.status("s1").notes == settled.notes and calls == []  # the notes' LPs run once per answer, not per view
     again = world.service()
     again.replay()
     assert again.status("s1").overruled == [1]  # the log replays the votes exactly
