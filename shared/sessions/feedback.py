@@ -328,6 +328,7 @@ class SessionFeedback:
         rt.state = ls.apply_modification(state, event)
         rt.strategy = make_strategy(rt.state.config)
         rt.learned = rt.report = None
+        rt.said.clear()  # the rules and their constraints may have changed
 
     # -- proposals ----------------------------------------------------------------------------
     def decide(

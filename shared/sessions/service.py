@@ -55,6 +55,7 @@ class Runtime:
     learned: tuple[int, bool, dict[str, object]] | None = None  # (answers, detail, estimate and summary)
     report: tuple[int, SessionReport] | None = None
     shown: tuple[tuple[int, int, int], ls.SessionState] | None = None  # corrections: paths in the rules' terms
+    said: dict[tuple[str, int], str] = field(default_factory=dict)  # the rules each set-aside answer's note names
 
 
 class SessionService:
@@ -132,13 +133,14 @@ class SessionService:
             return sum(1 for rt in self._sessions.values() if not rt.state.done)
 
     def _learned(self, rt: Runtime, detail: bool) -> dict[str, object]:
-        """Estimate, strategy summary and the notes on answers set aside (their LPs), computed once per
-        answer count (again for more detail)."""
+        """Estimate, strategy summary and the notes on answers set aside, computed once per answer
+        count (again for more detail); each note's rules once, when its answer is first set aside."""
         memo = rt.learned
         if memo is None or memo[0] != rt.state.answers or (detail and not memo[1]):
             estimate = rt.strategy.final_weights(rt.state)
             summary = rt.strategy.summary(rt.state, detail=detail)
-            said = notes(self._shown(rt), self._constraints(rt.state.config), list(summary.get("conflicts", [])))  # type: ignore[call-overload]
+            dropped = list(summary.get("conflicts", []))  # type: ignore[call-overload]
+            said = notes(self._shown(rt), self._constraints(rt.state.config), dropped, rt.said)
             memo = rt.learned = (rt.state.answers, detail, {"estimate": estimate.tolist(), **summary, "notes": said})
         data = memo[2]
         return data if detail else {k: v for k, v in data.items() if k != "intervals"}

@@ -148,25 +148,39 @@ def _names(state: ls.SessionState, iteration: int, constraints: list[ConstraintI
     return shown if len(names) <= NAMED else f"{shown} and {len(names) - NAMED} more"
 
 
-def notes(state: ls.SessionState, constraints: list[ConstraintInfo], dropped: list[int]) -> list[str]:
+def notes(
+    state: ls.SessionState,
+    constraints: list[ConstraintInfo],
+    dropped: list[int],
+    said: dict[tuple[str, int], str] | None = None,
+) -> list[str]:
     """Answers that no longer count, and why, in words: the rules they disagree on with the answers
-    that outweighed them."""
-    out = []
+    that outweighed them. ``said``: the rules named for each answer when it was first set aside
+    (``("dropped" | "outvoted", iteration)``), kept by the caller so that a note's LPs run once."""
+    said = {} if said is None else said
     cfg = state.config
-    same_space = (dropped or state.overruled) and cfg.dim == len(constraints)  # not the cost map's cells
-    lp = FeasibleSetLP(cfg.lower, cfg.upper) if same_space else None  # one LP for every note: solves are remembered
+    lps: list[FeasibleSetLP] = []  # one LP for every note (its solves are remembered), made when one is needed
+
+    def names(kind: str, it: int) -> str:
+        if (kind, it) not in said:
+            if not lps and cfg.dim == len(constraints):  # not the cost map's cells
+                lps.append(FeasibleSetLP(cfg.lower, cfg.upper))
+            said[kind, it] = _names(state, it, constraints, lps[0] if lps else None)
+        return said[kind, it]
+
+    out = []
     for it in dropped:
         task = state.config.tasks[state.answered[it - 1][0]].task_id
         choice = state.answered[it - 1][3]
         out.append(
             f"The answer to query {it} (task {task}, {choice!r}) was dropped: it contradicts later answers about"
-            f" {_names(state, it, constraints, lp)}."
+            f" {names('dropped', it)}."
         )
     for it in state.overruled:
         choice = state.answered[it - 1][3]
         out.append(
             f"The answer {choice!r} to query {it} was outvoted when the same paths were shown again; it and the"
-            f" answers that outvoted it disagree about {_names(state, it, constraints, lp)}."
+            f" answers that outvoted it disagree about {names('outvoted', it)}."
         )
     return out
 

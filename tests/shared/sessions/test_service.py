@@ -261,7 +261,10 @@ def test_a_confirmation_that_disagrees_is_settled_by_a_third_answer(
     calls = []
     real = views.disputed
     monkeypatch.setattr(views, "disputed", lambda *a, **k: calls.append(1) or real(*a, **k))
-    assert svc.status("s1").notes == settled.notes and calls == []  # the notes' LPs run once per answer, not per view
+    assert svc.status("s1").notes == settled.notes and calls == []  # a note's LPs run once, not per view
+    assert settled.pending is not None
+    later = svc.answer("s1", settled.pending.iteration, "a")
+    assert later.notes == settled.notes and calls == []  # nor per later answer
     again = world.service()
     again.replay()
     assert again.status("s1").overruled == [1]  # the log replays the votes exactly
