@@ -136,12 +136,18 @@ class CorrectionIn(Strict):
     drawn: list[Point] | None = Field(
         None, max_length=500, description="[[x, y], ...] m: a drawn sub-path, joined to the shown path `of`"
     )
-    of: Literal["a", "b"] = Field("a", description="the shown path a drawn sub-path is joined to")
+    of: Literal["a", "b"] | None = Field(
+        None, description="the shown path a drawn sub-path is joined to (with `drawn` only; default a)"
+    )
     edges: list[int] | None = Field(None, max_length=100_000, description="a previewed path: its `edges`, sent back")
 
 
 class AcceptIn(Strict):
     iteration: int | None = Field(None, ge=0, le=2**31, description="the iteration previewed")
+
+
+class CloseIn(Strict):
+    reason: str = Field("", max_length=500, description="why the session is closed unaccepted (shown with it)")
 
 
 class AnswerIn(Strict):
@@ -195,7 +201,8 @@ class GeneratedMap(MapSummary):
 
 class AssignmentsReply(Strict):
     assignments: list[AssignmentMsg]
-    robots_updated: int
+    robots_updated: int = Field(description="robots sent something: a new path, or the order to stop")
+    robots_stopped: list[str] = Field(description="robots told to stop (taken off the document)")
 
 
 class PlanReply(Strict):

@@ -9,10 +9,9 @@ import numpy as np
 import numpy.typing as npt
 from fastapi import APIRouter, Request
 
-from services.gateway.auth import Accepter, Answerer, FleetAssigner, PlanUser, Reader, Starter, roles_doc
+from services.gateway.auth import Answerer, FleetAssigner, PlanUser, Reader, Starter, roles_doc
 from services.gateway.bus import GatewayBus
 from services.gateway.models import (
-    AcceptIn,
     AnswerIn,
     Assignments,
     AssignmentsReply,
@@ -26,6 +25,7 @@ from services.gateway.models import (
 from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import planner as pl
+from shared.contracts import revision as rv
 from shared.contracts import store as st
 from shared.contracts.base import validate
 from shared.contracts.common import ConstraintInfo, TaskMsg
@@ -43,7 +43,14 @@ router = APIRouter()
 
 
 def correction_msg(c: CorrectionIn) -> ln.CorrectionMsg:
-    """The bus form of a correction (arrays checked; problems named under ``correction``)."""
+    """The bus form of a correction (arrays checked; problems named under ``correction``). ``of``
+    belongs to a drawn sub-path: with ``via`` or ``edges`` it would be ignored, so it is refused."""
+    if c.of is not None and c.drawn is None:
+        raise InvalidInput(
+            "correction.of",
+            "of only with drawn (via points are joined under the weights path a was planned with; edges are a path)",
+            c.of,
+        )
     doc = {"via": c.via, "drawn": c.drawn, "of": c.of, "edges": c.edges}
     return validate(ln.CorrectionMsg, {k: v for k, v in doc.items() if v is not None}, ("correction",))
 
@@ -98,7 +105,9 @@ def resolve_tasks(
 def naming_tasks(given: Sequence[TaskIn], tasks: Sequence[Task], field: Callable[[int], str]) -> Iterator[None]:
     """A planning error about one of ``tasks`` names its field in the request: ``field(i)`` and the
     end to blame, as the caller wrote it (``tasks[2].from`` for a point of interest, ``.start``
-    for a pose); the first task of that id where ids repeat."""
+    for a pose); the first task of that id where ids repeat. An invalid input about an end of a
+    task given by points of interest (``tasks[0].goal``: a goal on its start) is named so too
+    (``tasks[0].to``)."""
     try:
         yield
     except PlanningError as err:
@@ -108,6 +117,12 @@ def naming_tasks(given: Sequence[TaskIn], tasks: Sequence[Task], field: Callable
             if end is not None and given[index].from_ is not None:
                 end = {"start": "from", "goal": "to"}.get(end, end)
             err.field = field(index) + ("" if end is None else f".{end}")
+        raise
+    except InvalidInput as err:
+        for i, t in enumerate(given):
+            for end, written in (("start", "from"), ("goal", "to")):
+                if type(err) is InvalidInput and t.from_ is not None and err.field == f"{field(i)}.{end}":
+                    raise InvalidInput(f"{field(i)}.{written}", err.expected or "a valid value", err.got) from None
         raise
 
 
@@ -126,7 +141,9 @@ def naming_missing(field: str) -> Iterator[None]:
     tags=["fleet"],
     summary="Assign robots to tasks; they get their paths at once",
     description=roles_doc("fleet.assign")
-    + " The whole document is validated (every task planned) before it replaces the stored one.",
+    + " The whole document is validated (every task planned) before it replaces the stored one. A robot a"
+    " session holds (until it is accepted or closed) may be assigned only its session task (409). The reply"
+    " counts the robots sent something (a new path, or the order to stop) and names those told to stop.",
     response_model=AssignmentsReply,
 )
 def put_assignments(request: Request, body: Assignments, user: FleetAssigner) -> AssignmentsReply:
@@ -170,8 +187,10 @@ def put_assignments(request: Request, body: Assignments, user: FleetAssigner) ->
     fleet = st.FleetDoc(assignments=doc)
     given = [a.task for a in body.assignments]
     with naming_tasks(given, [a.task.task() for a in doc], lambda i: f"assignments[{i}].task"):
-        published = bus.learner(ops.ROBOTS_ASSIGN, ln.RobotsAssign(doc=fleet)).robots  # plans, then stores
-    return AssignmentsReply(assignments=doc, robots_updated=published)
+        sent = bus.learner(ops.ROBOTS_ASSIGN, ln.RobotsAssign(doc=fleet))  # plans, then stores
+    return AssignmentsReply(
+        assignments=doc, robots_updated=len(sent.sent) + len(sent.stopped), robots_stopped=sent.stopped
+    )
 
 
 @router.get(
@@ -306,9 +325,9 @@ async def list_sessions(request: Request, user: Reader) -> list[ln.SessionSummar
     tags=["sessions"],
     summary="Time and entropy ratios (thesis 5.2.4) and each task's path, before and after the session",
     description=roles_doc("read"),
-    response_model=ln.SessionReport,
+    response_model=rv.SessionReport,
 )
-def session_report(request: Request, session_id: str, user: Reader) -> ln.SessionReport:
+def session_report(request: Request, session_id: str, user: Reader) -> rv.SessionReport:
     return request.app.state.bus.learner(ops.SESSION_REPORT, ln.SessionRef(session_id=session_id))  # type: ignore[no-any-return]
 
 
@@ -357,39 +376,3 @@ async def answer(request: Request, session_id: str, body: AnswerIn, user: Answer
     assert body.choice is not None
     req = ln.SessionAnswer(session_id=session_id, iteration=body.iteration, choice=body.choice)
     return await request.app.state.bus.alearner(ops.SESSION_ANSWER, req)  # type: ignore[no-any-return]
-
-
-@router.get(
-    "/sessions/{session_id}/revised-spec",
-    tags=["sessions"],
-    summary="The revised specification: each rule learned, kept hard or made soft, in units and in words",
-    description=roles_doc("read"),
-    response_model=ln.Revision,
-)
-def revised_spec(request: Request, session_id: str, user: Reader) -> ln.Revision:
-    return request.app.state.bus.learner(ops.SESSION_REVISION, ln.SessionRef(session_id=session_id))  # type: ignore[no-any-return]
-
-
-@router.get(
-    "/sessions/{session_id}/accept-preview",
-    tags=["sessions"],
-    summary="What accepting would do: the revision and every affected robot's path before and after",
-    description=roles_doc("read") + " Accepting sends each robot exactly the path shown here.",
-    response_model=ln.AcceptPreview,
-)
-def accept_preview(request: Request, session_id: str, user: Reader) -> ln.AcceptPreview:
-    return request.app.state.bus.learner(ops.SESSION_PREVIEW, ln.SessionPreview(session_id=session_id))  # type: ignore[no-any-return]
-
-
-@router.post(
-    "/sessions/{session_id}/accept",
-    tags=["sessions"],
-    status_code=201,
-    summary="Accept the revised specification as a new spec version; robots get the previewed paths",
-    description=roles_doc("session.accept")
-    + " With `iteration` (the previewed one), a session that changed since the preview is a 409.",
-    response_model=st.SpecVersionMsg,
-)
-def accept(request: Request, session_id: str, user: Accepter, body: AcceptIn | None = None) -> st.SpecVersionMsg:
-    req = ln.SessionAccept(session_id=session_id, author=user.name, iteration=body.iteration if body else None)
-    return request.app.state.bus.learner(ops.SESSION_ACCEPT, req).version  # type: ignore[no-any-return]

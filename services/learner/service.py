@@ -6,8 +6,9 @@ notices (Zenoh publications, the last path of every robot kept in spec_store). R
 in the fleet document are re-planned when a new version of their specification is announced.
 
 Writes name their caller (the bus user the router authenticated, :mod:`shared.keys`). Only the
-gateway and the administrator may move robots: assign them, re-plan them, or name them in a
-session (the gateway checks its human caller's role for that).
+gateway and the administrator may move robots: assign them, re-plan them, name them in a
+session or close a session that names them (the gateway checks its human caller's role for
+that, and a close names that role, which the session core checks again).
 """
 
 from __future__ import annotations
@@ -36,7 +37,8 @@ from shared.contracts.events import SessionNotice, SpecAnnouncement
 from shared.contracts.planner import StyleRef
 from shared.errors import Forbidden, InvalidInput, NotFound
 from shared.learning import defaults, registry
-from shared.sessions.fleet import plan_assignments, replan_assignments
+from shared.sessions.fleet import Sent, plan_assignments, replan_assignments
+from shared.sessions.lifecycle import check_assignments
 from shared.sessions.service import SessionService
 
 log = logging.getLogger(__name__)
@@ -75,7 +77,7 @@ class StoreSpecs:
         return self.store(ops.SPEC_GET, st.SpecGet(spec_id=spec_id, version=version))
 
     def revise(
-        self, spec_id: str, base_version: int, weights: Sequence[float], *, author: str, message: str
+        self, spec_id: str, base_version: int, weights: Sequence[float | None], *, author: str, message: str
     ) -> st.SpecVersionMsg:
         base = self.version(spec_id, base_version)
         req = st.SpecUpdate(
@@ -197,6 +199,7 @@ class LearnerService:
                 r.session_id, r.proposal_id, r.decision, author_of(r.author, caller), r.rule
             ),
             ops.SESSION_ACCEPT: self.accept,
+            ops.SESSION_CLOSE: self.close,
             ops.SESSION_REPORT: lambda r: self.sessions.report(r.session_id),
             ops.SESSION_REVISION: lambda r: self.sessions.revision(r.session_id),
             ops.SESSION_PREVIEW: lambda r: self.sessions.preview(r.session_id),
@@ -229,11 +232,20 @@ class LearnerService:
         self.robots.flush()  # the robots' new paths are stored before the reply
         return ln.SessionAcceptReply(version=version)
 
+    def close(self, req: ln.SessionClose, caller: str) -> ln.SessionView:
+        """Close a session unaccepted (the core checks the closer's role); it moves the robots it names."""
+        if self.sessions.names_robots(req.session_id):
+            may_move_robots(caller)
+        view = self.sessions.close(req.session_id, author_of(req.author, caller), req.role, req.reason)
+        self._count_open()
+        self.robots.flush()  # the released robots' paths are stored before the reply
+        return view
+
     def refresh(self, req: ln.RobotsRefresh, caller: str) -> ln.RobotsRefreshReply:
         may_move_robots(caller)
-        n = self.replan(req.spec_id)
+        sent = self.replan(req.spec_id)
         self.robots.flush()
-        return ln.RobotsRefreshReply(robots=n)
+        return ln.RobotsRefreshReply(robots=sent.planned, sent=sent.paths, stopped=sent.stops)
 
     def assign(self, req: ln.RobotsAssign, caller: str) -> ln.RobotsRefreshReply:
         """Plan every assignment (refusing the document if one cannot be planned), store the
@@ -244,21 +256,28 @@ class LearnerService:
             raise InvalidInput(
                 "assignments", "each robot assigned once", sorted({r for r in robots if robots.count(r) > 1})
             )
+        check_assignments(req.doc.assignments, self.sessions.lifecycle.held())  # a session's robot on its task only
         planned = []
         for spec_id in dict.fromkeys(a.spec_id for a in req.doc.assignments):
             v = self.store(ops.SPEC_GET, st.SpecGet(spec_id=spec_id))
             planned.append((v, plan_assignments(req.doc, v, self.planners)))
         before = self._fleet().assignments
         self.store(ops.FLEET_PUT, st.FleetPut(name=defaults.FLEET_DOC, doc=req.doc))
+        sent, stopped = [], []
         for v, results in planned:
             for robot_id, result in results:
-                self.robots.publish(robot_id, v.spec_id, v.version, result, f"assigned: spec {v.spec_id} v{v.version}")
+                why = f"assigned: spec {v.spec_id} v{v.version}"
+                if self.robots.publish(robot_id, v.spec_id, v.version, result, why):
+                    sent.append(robot_id)
+        held = self.sessions.lifecycle.held()  # a robot a session holds drives the session's paths on
         for a in before:  # a robot taken off the document stops instead of driving its old task on
             last = self.robots.current(a.robot_id)
-            if a.robot_id not in robots and last is not None:
-                self.robots.withdraw(a.robot_id, last.spec_id, last.spec_version, "unassigned: no task in the fleet")
+            if a.robot_id not in robots and a.robot_id not in held and last is not None:
+                stop = "unassigned: no task in the fleet"
+                if self.robots.withdraw(a.robot_id, last.spec_id, last.spec_version, stop):
+                    stopped.append(a.robot_id)
         self.robots.flush()  # sent at once, stored in one batch before the reply
-        return ln.RobotsRefreshReply(robots=sum(len(r) for _, r in planned))
+        return ln.RobotsRefreshReply(robots=sum(len(r) for _, r in planned), sent=sent, stopped=stopped)
 
     def current(self, robot_id: str) -> ev.RobotCurrentReply:
         return ev.RobotCurrentReply(path=self.robots.current(robot_id))
@@ -299,11 +318,11 @@ class LearnerService:
         except Exception:
             log.exception("re-planning robots after a spec announcement failed")
 
-    def replan(self, spec_id: str, version: int | None = None) -> int:
+    def replan(self, spec_id: str, version: int | None = None) -> Sent:
         """Plan every robot assigned to ``spec_id`` on its latest (or given) version; publish changes."""
         doc = self._fleet()
         if not any(a.spec_id == spec_id for a in doc.assignments):
-            return 0
+            return Sent()
         v = self.store(ops.SPEC_GET, st.SpecGet(spec_id=spec_id, version=version))
         return replan_assignments(doc, v, self.planners, self.robots)
 

@@ -1,4 +1,5 @@
-"""The learner's operations and what clients see of a learning session."""
+"""The learner's operations and what clients see of a learning session (what a session concluded,
+its report and what accepting it would do: :mod:`shared.contracts.revision`)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from pydantic import Field
 from shared.contracts.base import Contract, Floats, Floats2, Ints
 from shared.contracts.common import ConstraintInfo, Id, Name, TaskMsg, Version
 from shared.contracts.planner import StyleRef
+from shared.contracts.revision import RegionView
 from shared.contracts.store import FleetDoc, SpecVersionMsg
 
 Choice = Literal["a", "b", "same", "fine"]
@@ -91,11 +93,27 @@ class PosteriorView(Contract):
     std: list[float]
 
 
-class RegionView(Contract):
-    task_id: str
-    posterior: float
-    travel_time: float
-    weights: list[float]
+Lifecycle = Literal["open", "done", "accepted", "closed"]
+"""Where a session is: ``open`` (it takes answers), ``done`` (its queries are over; it waits to be
+accepted or closed), ``accepted`` (its revision was written as a spec version) or ``closed`` (a user
+ended it without accepting). An open or done session holds the robots it names; an accepted or
+closed one holds none and takes no answers."""
+
+
+class Acceptance(Contract):
+    """Who accepted a session, when, and the version of its specification the accept wrote."""
+
+    version: int
+    by: str
+    at: str = Field(description="ISO 8601, UTC")
+
+
+class Closure(Contract):
+    """Who closed a session without accepting it, when, and why."""
+
+    by: str
+    at: str = Field(description="ISO 8601, UTC")
+    reason: str
 
 
 class SessionView(Contract):
@@ -113,7 +131,10 @@ class SessionView(Contract):
     iteration: int = Field(description="answers received")
     budget: int
     done: bool
+    state: Lifecycle = Field(description="open, done, accepted or closed (an open or done session holds its robots)")
     closed: str | None = Field(description="why the session ended, when it did")
+    accepted: Acceptance | None = Field(default=None, description="the accept, once the session was accepted")
+    closure: Closure | None = Field(default=None, description="who closed the session unaccepted, when and why")
     pending: QueryView | None
     estimate: list[float] = Field(description="learned weights, one per constraint (seconds per feature unit)")
     intervals: list[list[float]] | None = Field(
@@ -231,6 +252,19 @@ class SessionAcceptReply(Contract):
     version: SpecVersionMsg
 
 
+class SessionClose(Contract):
+    """Close a session without accepting it: it takes no more answers and releases its robots.
+
+    ``role`` is the role of the person closing it (the gateway's caller): a session that names
+    robots is closed only by a role that may also assign robots.
+    """
+
+    session_id: Id
+    author: Name
+    role: Annotated[str, Field(max_length=32)]
+    reason: Annotated[str, Field(max_length=500)] = ""
+
+
 class SessionSummary(Contract):
     session_id: str
     spec_id: str
@@ -239,6 +273,8 @@ class SessionSummary(Contract):
     iteration: int
     budget: int
     done: bool
+    state: Lifecycle
+    accepted_version: int | None = Field(default=None, description="the version the accept wrote, if accepted")
     tasks: int
 
 
@@ -250,41 +286,17 @@ class SessionListReply(Contract):
     sessions: list[SessionSummary]
 
 
-class PathBrief(Contract):
-    travel_time: float
-    violations: list[str]
-    poses: list[list[float]]
-
-
-class TaskReport(Contract):
-    task_id: str
-    before: PathBrief
-    after: PathBrief
-    changed: bool
-
-
-class BeforeAfter(Contract):
-    before: float
-    after: float
-
-
-class SessionReport(Contract):
-    """Thesis 5.2.4 ratios and each task's path before (rules obeyed) and after (the estimate)."""
-
-    session_id: str
-    iteration: int
-    time_ratio: BeforeAfter
-    entropy_ratio: BeforeAfter
-    tasks: list[TaskReport]
-    tasks_converged: int
-
-
 class RobotsRefresh(Contract):
     spec_id: Id
 
 
 class RobotsRefreshReply(Contract):
-    robots: int
+    """How many robots were planned, and which of them were sent something: a new path
+    (``sent``) or the order to stop (``stopped``); a robot already driving its path gets nothing."""
+
+    robots: int = Field(description="robots planned")
+    sent: list[str] = Field(default_factory=list, description="robots sent a new path")
+    stopped: list[str] = Field(default_factory=list, description="robots told to stop")
 
 
 class RobotsAssign(Contract):
@@ -343,72 +355,3 @@ class StrategyList(Contract):
 
 class StrategyListReply(Contract):
     strategies: list[StrategyInfo]
-
-
-Status = Literal["kept hard", "made soft", "learned", "kept"]
-
-
-class ConstraintOutcome(Contract):
-    """What a session concluded about one constraint, in its unit and in words."""
-
-    index: int
-    label: str
-    rule_id: str
-    rule_name: str
-    kind: Literal["enter", "speeding", "against", "follow"]
-    sign: Literal[1, -1]
-    unit: str
-    status: Status = Field(
-        description="kept hard: robots avoid it whenever they can; made soft: they break it when that saves more"
-        " than its weight; learned / kept: a lane's reward"
-    )
-    weight: float | None = Field(description="the revised weight; none for a penalty kept hard without asking")
-    interval: list[float] | None = None
-    posterior_std: float | None = None
-    asked: bool = Field(description="whether any answered pair differed in this constraint")
-    words: str
-
-
-class RuleOutcome(Contract):
-    rule_id: str
-    rule_name: str
-    status: Status
-    words: str
-    constraints: list[int] = Field(description="indices of the rule's constraints")
-
-
-class Revision(Contract):
-    """The revised specification a session would write (``POST /sessions/{id}/accept``)."""
-
-    session_id: str
-    spec_id: str
-    spec_version: int
-    iteration: int
-    strategy: str
-    closed: str | None
-    conflicts: list[int]
-    weights: list[float]
-    constraints: list[ConstraintOutcome]
-    rules: list[RuleOutcome]
-    regions: list[RegionView] = Field(default_factory=list)
-
-
-class RobotPreview(Contract):
-    """A robot's path under the specification it drives now and under the revised one."""
-
-    robot_id: str
-    task_id: str
-    before: PathBrief
-    after: PathBrief
-    changed: bool
-
-
-class AcceptPreview(Contract):
-    """What accepting would do: the revision and every affected robot's new path (exactly what is sent)."""
-
-    revision: Revision
-    robots: list[RobotPreview]
-
-
-class SessionPreview(Contract):
-    session_id: Id

@@ -7,16 +7,18 @@ robot exactly the path the preview showed (a session changed since its preview i
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from shared.contracts.common import ConstraintInfo
-from shared.contracts.learner import AcceptPreview, PathBrief, RegionView, Revision, RobotPreview
+from shared.contracts.revision import AcceptPreview, PathBrief, RegionView, Revision, RobotPreview
 from shared.contracts.store import AssignmentMsg, SpecVersionMsg
 from shared.learning import session as ls
 from shared.learning.approved import keep_approved
-from shared.learning.deterministic import answer_intervals, conservative_weights
+from shared.learning.balanced import balanced_weights
+from shared.learning.deterministic import answer_intervals
 from shared.learning.feasible import FeasibleSetLP
 from shared.planning.protocol import Planner
 from shared.planning.task import PlanResult, Task
@@ -34,19 +36,22 @@ def revision_of(
 ) -> Revision:
     """The revision of a session: the most conservative weights its answers allow.
 
-    Whatever the strategy, what is written is :func:`conservative_weights` of the answers that
-    count: a rule is only as soft as some answer requires, and one no answer touched stays as
-    written. A probabilistic strategy's estimate can pick, for a task, a path nobody was shown
-    (its posterior spreads over weights no answer ruled out); its posterior is reported beside.
+    Whatever the strategy, what is written is
+    :func:`~shared.learning.balanced.balanced_weights` of the answers that count (the most
+    conservative weights, sharing what an answer allows among the rules it bounds together): a
+    rule is only as soft as some answer requires, and one no answer touched stays as written. A
+    probabilistic strategy's estimate can pick, for a task, a path nobody was shown (its
+    posterior spreads over weights no answer ruled out); its posterior is reported beside.
     With ``planner`` the weights also keep every task's approved path its cheapest
     (:func:`~shared.learning.approved.keep_approved`), so that accepting sends the session's
     robots the paths the operator approved, not paths nobody was shown.
     """
     initial = np.array([c.initial for c in constraints], dtype=np.float64)
     lp = FeasibleSetLP(state.config.lower, state.config.upper)  # one LP: its solves are remembered
-    weights = revised_weights(state, conservative_weights(state, lp), initial)
+    changed = touched(state)
+    weights = revised_weights(state, balanced_weights(state, changed, lp), initial)
     if planner is not None:
-        weights = keep_approved(state, weights, touched(state), planner, lp=lp)
+        weights = keep_approved(state, weights, changed, planner, lp=lp)
     posterior = learned.get("posterior")
     intervals = learned.get("intervals") or answer_intervals(state, lp).tolist()
     per_constraint, per_rule = outcomes(
@@ -70,6 +75,23 @@ def revision_of(
         rules=per_rule,
         regions=[RegionView.model_validate(r, strict=False) for r in learned.get("regions", [])],
     )
+
+
+def written_weights(
+    revised: Sequence[float], table: Sequence[ConstraintInfo], learned: Sequence[float | None] | None
+) -> list[float | None]:
+    """What accepting stores per constraint: the revised weight (seconds per unit of its feature)
+    where it differs from the constraint's ``initial`` or the base version had learned one, and None
+    (not learned: its written weight applies) where the base had none and the revision keeps it.
+
+    ``table`` is the session's (each ``initial`` the weight robots drove the base with). A version's
+    diff then names the weights the session changed, not every constraint of the specification.
+    """
+    base = list(learned) if learned is not None else [None] * len(table)
+    return [
+        float(w) if b is not None or abs(w - c.initial) > 1e-9 * max(abs(w), abs(c.initial), 1.0) else None
+        for w, b, c in zip(revised, base, table, strict=True)
+    ]
 
 
 def affected_robots(state: ls.SessionState, assignments: list[AssignmentMsg]) -> list[tuple[str, Task]]:

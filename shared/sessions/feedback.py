@@ -41,16 +41,18 @@ from shared.errors import Conflict, InvalidInput
 from shared.learning import defaults
 from shared.learning import modification as mod
 from shared.learning import session as ls
+from shared.learning.balanced import balanced_weights
 from shared.learning.comparisons import Comparison, half_spaces
 from shared.learning.corrections.proposal import propose_rule
-from shared.learning.deterministic import conservative_weights, consistent_rows
+from shared.learning.deterministic import consistent_rows
 from shared.learning.feasible import FeasibleSetLP
 from shared.learning.feedback import HalfSpaces
 from shared.learning.strategies import make_strategy
 from shared.planning.task import PlanResult
 from shared.rules.geojson import rule_from_feature
 from shared.sessions import cells
-from shared.sessions.revision import revised_weights
+from shared.sessions.fleet import as_driven
+from shared.sessions.revision import revised_weights, touched
 from shared.sessions.views import path_view
 
 if TYPE_CHECKING:
@@ -248,7 +250,8 @@ class SessionFeedback:
         if cfg.cells_m is not None or state.doubt is not None:
             return None
         table = self.s._constraints(cfg)
-        weights = revised_weights(state, conservative_weights(state), np.array([c.initial for c in table]))
+        changed = touched(state)
+        weights = revised_weights(state, balanced_weights(state, changed), np.array([c.initial for c in table]))
         [paths] = self.s._query_planner(cfg).plan_batch(list(cfg.tasks), weights[None, :])
         for i, r in enumerate(paths):
             seen = [state.best[i], *(c for t, c in state.shown if t == i)]
@@ -263,6 +266,7 @@ class SessionFeedback:
         """Continue the session under ``spec_version`` of its spec (see the module)."""
         rt = self.s._runtime(session_id)
         with rt.lock:
+            ls.refuse_if_ended(rt.state, "modifications")
             self._modify(rt, spec_version, author, proposal)
             self.s._ensure_pending(rt)
             return self.s._notice(rt, "modified", version=spec_version)
@@ -286,7 +290,7 @@ class SessionFeedback:
         if cfg.cells_m is None:
             lower = np.array([c.lower for c in new.constraints])
             upper = np.array([c.upper for c in new.constraints])
-            initial = np.array([c.initial for c in new.constraints])
+            initial = np.array([c.initial for c in as_driven(v.weights, new.constraints)])  # learned ones kept
             moves = carry(old.constraints, new.constraints)
             violation: np.ndarray[Any, np.dtype[np.float64]] | None = np.array(
                 [c.edge_violation for c in new.constraints]
@@ -324,6 +328,7 @@ class SessionFeedback:
         rt.state = ls.apply_modification(state, event)
         rt.strategy = make_strategy(rt.state.config)
         rt.learned = rt.report = None
+        rt.said.clear()  # the rules and their constraints may have changed
 
     # -- proposals ----------------------------------------------------------------------------
     def decide(
@@ -340,6 +345,7 @@ class SessionFeedback:
         with rt.lock:
             state = rt.state
             cfg = state.config
+            ls.refuse_if_ended(state, "proposal decisions")
             p = mod.proposal(state, proposal_id)
             if p.status != "open":
                 raise Conflict(f"proposal {proposal_id} of session {session_id} was {p.status} already")

@@ -42,9 +42,9 @@ class SpecSource(Protocol):
         ...
 
     def revise(
-        self, spec_id: str, base_version: int, weights: Sequence[float], *, author: str, message: str
+        self, spec_id: str, base_version: int, weights: Sequence[float | None], *, author: str, message: str
     ) -> SpecVersionMsg:
-        """A new version with the rules of ``base_version`` and the given weights."""
+        """A new version with the rules of ``base_version`` and the given weights (None: not learned)."""
         ...
 
     def write(
@@ -110,10 +110,13 @@ class Planners(Protocol):
 class RobotSink(Protocol):
     """Where robots get their paths."""
 
-    def publish(self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str) -> None: ...
+    def publish(self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str) -> bool:
+        """Send ``robot_id`` its path; False when it drives that path already (nothing was sent)."""
+        ...
 
-    def withdraw(self, robot_id: str, spec_id: str, version: int, reason: str) -> None:
-        """Tell ``robot_id`` to stop: a path without poses, saying why (not re-sent while the reason holds)."""
+    def withdraw(self, robot_id: str, spec_id: str, version: int, reason: str) -> bool:
+        """Tell ``robot_id`` to stop: a path without poses, saying why (not re-sent while the reason
+        holds: False when nothing was sent)."""
         ...
 
 

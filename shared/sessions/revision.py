@@ -7,7 +7,9 @@ keeps the specification as written (``w0``, thesis 5.2.2: penalties at their bou
 theirs), whatever a strategy's estimate says, so an accepted session never relaxes a rule nobody
 was asked about. A penalty is *soft* when robots may now break it: its weight is below the level
 at which breaking one edge's worth outweighs every detour of the session's tasks
-(:func:`~shared.learning.session.prior_upper`).
+(:func:`~shared.learning.session.prior_upper`). A lane's reward is *learned* only when the answers
+moved it: its interval over F (:func:`~shared.learning.deterministic.answer_intervals`) no longer
+spans its whole bounds; one the answers touched but did not bound is *kept*.
 """
 
 from __future__ import annotations
@@ -15,11 +17,12 @@ from __future__ import annotations
 import numpy as np
 
 from shared.contracts.common import ConstraintInfo
-from shared.contracts.learner import ConstraintOutcome, RuleOutcome
+from shared.contracts.revision import ConstraintOutcome, RuleOutcome
 from shared.learning.session import SessionState, prior_upper
 from shared.sessions.ports import FloatArray
 
-WHAT = {"enter": "in this zone", "speeding": "of speeding here", "against": "against the direction", "follow": ""}
+BREAKING = {"enter": "entering it", "speeding": "speeding in it", "against": "driving against its direction"}
+"""How a penalty's rule is broken, as the terminal says it (``wording.js: ACTION``)."""
 
 
 def touched(state: SessionState) -> np.ndarray:
@@ -40,12 +43,58 @@ def revised_weights(state: SessionState, estimate: FloatArray, initial: FloatArr
     return np.where(touched(state), estimate, initial)
 
 
+BOUNDS_TOL = 1e-6
+"""Relative tolerance (of a constraint's bounds' width) within which an interval still spans its bounds."""
+
+
+def narrowed(interval: list[float] | None, lower: float, upper: float) -> bool:
+    """Whether an interval over F (s per unit) is narrower than the bounds ``[lower, upper]``.
+
+    Parameters
+    ----------
+    interval
+        ``[min w_i, max w_i]`` over the answers' feasible set; None when unknown (then it counts as
+        narrowed: the caller falls back to whether any answer touched the constraint).
+    lower, upper
+        The constraint's bounds (thesis 5.2.2), in the same unit.
+
+    Returns
+    -------
+    bool
+        True when either end lies inside the bounds by more than :data:`BOUNDS_TOL` of their width.
+    """
+    if interval is None:
+        return True
+    tol = BOUNDS_TOL * max(1.0, upper - lower)
+    return bool(interval[0] > lower + tol or interval[1] < upper - tol)
+
+
 def _unit_word(c: ConstraintInfo) -> str:
     if "per s" in c.unit:
         return "second"
     if "per m" in c.unit:
         return "metre"
     return "violating edge"
+
+
+def _per_breaking(c: ConstraintInfo) -> str:
+    """The unit of a weight in words ("per second spent breaking it"), as ``wording.js: perUnit`` says it."""
+    if "per s" in c.unit:
+        return "per second spent breaking it"
+    if "per m" in c.unit:
+        return "per metre driven breaking it"
+    return "per lattice edge that breaks it"
+
+
+def soft_words(c: ConstraintInfo, w: float) -> str:
+    """A penalty made soft at weight ``w`` (seconds per unit of its feature): when robots now break it.
+
+    A weight that rounds to 0.0 s says so in words: robots break the rule whenever that saves any time.
+    """
+    how = BREAKING.get(c.kind, c.kind)
+    if round(w, 1) <= 0.0:
+        return f"made soft: robots now break it ({how}) whenever that saves any time (0.0 s {_per_breaking(c)})"
+    return f"made soft: robots now break it ({how}) when that saves more than {w:.1f} s {_per_breaking(c)}"
 
 
 def outcomes(
@@ -59,24 +108,33 @@ def outcomes(
     """Each constraint's status and sentence, and each rule's, for ``weights`` (s per unit)."""
     asked = touched(state)
     hard_from = prior_upper(state)
+    cfg = state.config
     out: list[ConstraintOutcome] = []
     for c, w in zip(constraints, weights, strict=True):
         i = c.index
         unit = _unit_word(c)
         if c.sign > 0:
-            if not asked[i]:
+            if not asked[i] and w >= hard_from[i]:
                 status, words = "kept hard", "never asked: kept as written; robots avoid it whenever they can"
+            elif not asked[i]:  # soft in the version the session started from (an earlier session's)
+                status, words = (
+                    "kept",
+                    "never asked: kept as this version has it; " + soft_words(c, float(w)).removeprefix("made soft: "),
+                )
             elif w >= hard_from[i]:
                 status = "kept hard"
-                words = f"asked and kept: breaking it {WHAT[c.kind]} is worth more than any detour of these tasks"
+                how = BREAKING.get(c.kind, c.kind)
+                words = f"asked and kept hard: {how} is worth more than any detour of these tasks"
             else:
-                status = "made soft"
-                words = f"learned: the site accepts up to {w:.1f} s of detour to avoid one {unit} {WHAT[c.kind]}"
+                status, words = "made soft", soft_words(c, float(w))
         elif not asked[i]:
             status, words = "kept", f"never asked: following the lane keeps its written worth of {-w:.2f} s per {unit}"
+        elif not narrowed(None if intervals is None else intervals[i], float(cfg.lower[i]), float(cfg.upper[i])):
+            status = "kept"
+            words = f"asked, but no answer bounded it: following the lane keeps its worth of {-w:.2f} s per {unit}"
         else:
             status, words = "learned", f"learned: following the lane is worth {-w:.2f} s per {unit} travelled on it"
-        shown = None if status == "kept hard" and not asked[i] else float(w)
+        shown = None if status == "kept hard" else float(w)  # a hard weight is a bound, not a learned number
         out.append(
             ConstraintOutcome(
                 index=i,

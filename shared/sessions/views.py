@@ -13,12 +13,14 @@ from shared.contracts.learner import (
     PosteriorView,
     ProposalView,
     QueryView,
-    RegionView,
     SessionSummary,
     SessionView,
 )
+from shared.contracts.revision import RegionView
 from shared.learning import registry
 from shared.learning import session as ls
+from shared.learning.disputed import disputed
+from shared.learning.feasible import FeasibleSetLP
 from shared.planning.task import PlanResult
 
 
@@ -95,13 +97,16 @@ def session_view(state: ls.SessionState, constraints: list[ConstraintInfo], lear
         iteration=state.answers,
         budget=cfg.budget,
         done=state.done,
+        state=state.lifecycle,
         closed=state.closed,
+        accepted=state.accepted,
+        closure=state.closure,
         pending=pending,
         estimate=[] if cost_map else [float(x) for x in learned["estimate"]],
         intervals=learned.get("intervals"),
         conflicts=list(learned.get("conflicts", [])),
         overruled=list(state.overruled),
-        notes=notes(state, constraints, list(learned.get("conflicts", []))),
+        notes=learned["notes"] if "notes" in learned else notes(state, constraints, list(learned.get("conflicts", []))),
         posterior=PosteriorView.model_validate(posterior, strict=False) if posterior else None,
         observations=learned.get("observations"),
         regions=[RegionView.model_validate(r, strict=False) for r in learned.get("regions", [])],
@@ -126,30 +131,56 @@ def proposal_view(p: ls.Proposed) -> ProposalView:
     )
 
 
-def _rules_apart(state: ls.SessionState, iteration: int, constraints: list[ConstraintInfo]) -> str:
-    """The rules the two paths of an answered query differ in, by name."""
-    _, a, b, _ = state.answered[iteration - 1]
+NAMED = 4
+"""How many rules a note about a dropped or outvoted answer names before "and N more"."""
+
+
+def _names(state: ls.SessionState, iteration: int, constraints: list[ConstraintInfo], lp: FeasibleSetLP | None) -> str:
+    """The rules answer ``iteration`` and the answers that outweighed it disagree on, by name
+    (:func:`~shared.learning.disputed.disputed`): at most :data:`NAMED`, then "and N more"."""
+    _, a, _, _ = state.answered[iteration - 1]
     if a.result.phi.size != len(constraints):  # the corrections strategy: its paths are on the cost map
         return "the cells and motions of the cost map"
-    names = {constraints[i].rule_name for i in np.nonzero(np.abs(a.result.phi - b.result.phi) > 1e-9)[0]}
-    return ", ".join(sorted(names)) or "no rule (only their times differ)"
+    names = list(dict.fromkeys(constraints[i].rule_name for i in disputed(state, iteration, lp)))
+    if not names:
+        return "no rule (only their times differ)"
+    shown = ", ".join(names[:NAMED])
+    return shown if len(names) <= NAMED else f"{shown} and {len(names) - NAMED} more"
 
 
-def notes(state: ls.SessionState, constraints: list[ConstraintInfo], dropped: list[int]) -> list[str]:
-    """Answers that no longer count, and why, in words."""
+def notes(
+    state: ls.SessionState,
+    constraints: list[ConstraintInfo],
+    dropped: list[int],
+    said: dict[tuple[str, int], str] | None = None,
+) -> list[str]:
+    """Answers that no longer count, and why, in words: the rules they disagree on with the answers
+    that outweighed them. ``said``: the rules named for each answer when it was first set aside
+    (``("dropped" | "outvoted", iteration)``), kept by the caller so that a note's LPs run once."""
+    said = {} if said is None else said
+    cfg = state.config
+    lps: list[FeasibleSetLP] = []  # one LP for every note (its solves are remembered), made when one is needed
+
+    def names(kind: str, it: int) -> str:
+        if (kind, it) not in said:
+            if not lps and cfg.dim == len(constraints):  # not the cost map's cells
+                lps.append(FeasibleSetLP(cfg.lower, cfg.upper))
+            said[kind, it] = _names(state, it, constraints, lps[0] if lps else None)
+        return said[kind, it]
+
     out = []
     for it in dropped:
         task = state.config.tasks[state.answered[it - 1][0]].task_id
         choice = state.answered[it - 1][3]
         out.append(
             f"The answer to query {it} (task {task}, {choice!r}) was dropped: it contradicts later answers about"
-            f" {_rules_apart(state, it, constraints)}."
+            f" {names('dropped', it)}."
         )
     for it in state.overruled:
         choice = state.answered[it - 1][3]
         out.append(
-            f"The answer {choice!r} to query {it} was outvoted when the same paths were shown again; the paths"
-            f" differ in {_rules_apart(state, it, constraints)}."
+            f"The answer {choice!r} to query {it} was outvoted when the same paths were shown again; it and the"
+            f" answers that outvoted it disagree about {names('outvoted', it)}."
         )
     return out
 
@@ -164,5 +195,7 @@ def session_summary(state: ls.SessionState) -> SessionSummary:
         iteration=state.answers,
         budget=cfg.budget,
         done=state.done,
+        state=state.lifecycle,
+        accepted_version=state.accepted.version if state.accepted is not None else None,
         tasks=len(cfg.tasks),
     )

@@ -7,12 +7,12 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import time
 from pathlib import Path
 from typing import Any
 
 import pytest
 
+from tests.integration.conftest import wait_for
 from tests.integration.terminal_support import (
     ARTIFACTS,
     Pages,
@@ -63,7 +63,7 @@ def test_answers_result_in_words_accept_with_preview_diff_of_weights_back_and_re
 
     page = page_for("operator")
     page.select_option("#session-spec", "learn")
-    page.wait_for_function("window.prefleet.views.sessions.listed === 'learn'")  # drawn: typing now stays
+    page.wait_for_function("window.prefleet?.views?.sessions?.listed === 'learn'")  # drawn: typing now stays
     budget = 6
     page.select_option("#session-strategy", "deterministic:vertexSearch")
     page.fill("#session-budget", str(budget))
@@ -115,7 +115,15 @@ def test_answers_result_in_words_accept_with_preview_diff_of_weights_back_and_re
         li.get_attribute("data-rule"): li.get_attribute("data-status") for li in page.locator("#learned > li").all()
     }
     assert set(shown) == rules  # one line per rule, not per constraint
-    assert set(shown.values()) <= {"made soft", "learned", "kept hard"} and "kept hard" in shown.values()
+    assert set(shown.values()) <= {"made soft", "learned", "kept hard", "kept"} and "kept hard" in shown.values()
+    revised = http.get(f"/sessions/{sid}/revised-spec", headers=auth("operator")).json()
+    bounds = {b["index"]: b for b in status["constraints"]}
+    for c in revised["constraints"]:  # a lane's reward is learned only where the answers bounded it
+        if c["sign"] < 0 and c["status"] == "learned":
+            b = bounds[c["index"]]
+            assert c["interval"][1] - c["interval"][0] < (b["upper"] - b["lower"]) * (1 - 1e-6), c
+        if c["sign"] < 0 and c["status"] == "kept":
+            assert c["words"].startswith(("never asked", "asked, but no answer bounded it")), c
     assert "482779" not in page.text_content("#panel") and "e+" not in page.text_content("#learned")
     kept = page.locator("#learned > li[data-status='kept hard']").first.text_content()
     assert "never asked" in kept
@@ -148,15 +156,14 @@ def test_answers_result_in_words_accept_with_preview_diff_of_weights_back_and_re
     manager.click("#accept-confirm")
     manager.wait_for_function("document.querySelector('#accepted')?.textContent.includes('learn version 2')")
     assert manager.is_disabled("#accept")
-    assert terminal.latest("learn")["weights"] == pytest.approx(revised)  # what the revision showed
+    written = [r if w is None else w for w, r in zip(terminal.latest("learn")["weights"], revised, strict=True)]
+    assert written == pytest.approx(revised)  # what the revision showed (None: kept at its written weight)
 
-    deadline = time.monotonic() + 30
-    while time.monotonic() < deadline and not any(
-        x["robot_id"] == "robot-2" and x["spec_version"] == 2 for x in robot_lines(terminal.record)
-    ):
-        time.sleep(0.2)
-    got = [x for x in robot_lines(terminal.record) if x["robot_id"] == "robot-2" and x["spec_version"] == 2]
-    assert got, "robot-2 never received a path on the accepted version"
+    got = wait_for(
+        lambda: [x for x in robot_lines(terminal.record) if x["robot_id"] == "robot-2" and x["spec_version"] == 2],
+        60,
+        "robot-2's path on the accepted version",
+    )
     previewed = float(preview[3].removesuffix(" s"))
     assert got[-1]["duration_s"] == pytest.approx(previewed, abs=0.06)  # what the preview said it would drive
     viewer.wait_for_function(
@@ -169,13 +176,15 @@ def test_answers_result_in_words_accept_with_preview_diff_of_weights_back_and_re
     assert manager.url.endswith(f"/ui/sessions/{sid}") and manager.is_disabled("#accept")
     manager.click("nav [data-view=rules]")
     manager.wait_for_function("location.pathname === '/ui/specs'")
+    # Map & rules drawn (the URL changes before): going Back now has to draw the session again
+    manager.wait_for_function("document.querySelector('#spec-pick') !== null && !document.querySelector('#accepted')")
     manager.go_back()
     manager.wait_for_selector("#accepted")
     assert manager.url.endswith(f"/ui/sessions/{sid}")
 
     # the accepted version's diff names the weights that changed, by rule, in words
     manager.goto(f"{terminal.url}/ui/specs/learn/v/2")
-    manager.wait_for_function("window.prefleet.views.rules.spec?.version === 2")
+    manager.wait_for_function("window.prefleet?.views?.rules?.spec?.version === 2")
     manager.select_option("#diff-a", "1")
     manager.select_option("#diff-b", "2")
     manager.click("#diff-run")
@@ -267,7 +276,7 @@ def test_the_whole_flow_by_keyboard_only(terminal: Terminal, page_for: Pages, br
     tab_to(page, "#token")
     page.keyboard.type("dev-admin-token")
     page.keyboard.press("Enter")
-    page.wait_for_function("window.prefleet.views?.rules.spec?.spec_id === 'keys'")
+    page.wait_for_function("window.prefleet?.views?.rules?.spec?.spec_id === 'keys'")
     accessible(page, "the login and rules view")
     n0 = page.evaluate("window.prefleet.views.rules.doc.features.length")
     # draw an avoid zone with the cursor, select its corner with ] and move it with Shift+arrows
@@ -291,7 +300,7 @@ def test_the_whole_flow_by_keyboard_only(terminal: Terminal, page_for: Pages, br
     assert back == ring[0]
     tab_to(page, "#save-spec")
     page.keyboard.press("Enter")
-    page.wait_for_function("window.prefleet.views.rules.spec.version === 2")
+    page.wait_for_function("window.prefleet?.views?.rules?.spec.version === 2")
     assert len(terminal.latest("keys")["geojson"]["features"]) == n0 + 1
 
     # a session: the task's start and goal picked on the map with the cursor
@@ -300,7 +309,7 @@ def test_the_whole_flow_by_keyboard_only(terminal: Terminal, page_for: Pages, br
     page.wait_for_selector("#session-spec")
     tab_to(page, "#session-spec")
     page.keyboard.type("keys")  # type-ahead picks the option
-    page.wait_for_function("window.prefleet.views.sessions.listed === 'keys'")  # drawn: typing now stays
+    page.wait_for_function("window.prefleet?.views?.sessions?.listed === 'keys'")  # drawn: typing now stays
     tab_to(page, "#session-budget")
     page.keyboard.press("Control+a")
     page.keyboard.type("1")  # K = 1: the confirmation of the one answer comes past K, and says so
@@ -352,7 +361,7 @@ def test_a_failed_start_and_a_refused_answer_leave_no_stale_message(terminal: Te
     assert terminal.http.post("/specs", json=empty, headers=auth("fleet-manager")).status_code == 201
     page = page_for("operator")
     page.select_option("#session-spec", "no-rules")
-    page.wait_for_function("window.prefleet.views.sessions.listed === 'no-rules'")
+    page.wait_for_function("window.prefleet?.views?.sessions?.listed === 'no-rules'")
     page.click("#add-task")
     page.click("#start-session")  # nothing to learn: refused
     page.wait_for_selector("#error:not([hidden])")
@@ -360,7 +369,7 @@ def test_a_failed_start_and_a_refused_answer_leave_no_stale_message(terminal: Te
     assert page.is_hidden("#notice")  # "Starting the session: planning every task…" stayed, before
 
     page.select_option("#session-spec", "stale-words")
-    page.wait_for_function("window.prefleet.views.sessions.listed === 'stale-words'")
+    page.wait_for_function("window.prefleet?.views?.sessions?.listed === 'stale-words'")
     page.fill("#session-budget", "3")
     page.click("#add-task")
     page.click("#start-session")
@@ -375,5 +384,6 @@ def test_a_failed_start_and_a_refused_answer_leave_no_stale_message(terminal: Te
     assert page.text_content("#error-text") == "A fleet service is not answering right now. Retry in 2 s."
     page.unroute("**/answers")
     page.click("#prefer-a")  # the retry goes through
-    wait_iteration(page, 2, 3)
+    wait_iteration(page, 2, 3)  # by push, maybe before the answer's own reply
+    page.wait_for_function("document.querySelector('#notice').textContent === 'Answer 1 recorded.'")
     assert page.is_hidden("#error")  # the banner still said the service was not answering, before

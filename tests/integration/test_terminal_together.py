@@ -108,7 +108,8 @@ def test_two_operators_and_a_fleet_manager_are_told_what_the_others_did(terminal
     assert v3 == v2 + 1
     said = f"The result was accepted elsewhere: together version {v3}."
     ann.wait_for_function(f"document.querySelector('#notice').textContent === {json.dumps(said)}")
-    assert ann.text_content("#accept-block") == f"Accepted: together version {v3}."
+    # every role is told by whom it was accepted (the session's own `accepted`)
+    assert ann.text_content("#accepted").startswith(f"Accepted: together version {v3}, by dev-fleet-manager")
     boss.wait_for_function("window.prefleet.views.sessions.heard?.what === 'accepted'")
     assert "accepted elsewhere" not in notice(boss)  # the manager's own acceptance
 

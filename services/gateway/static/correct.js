@@ -43,7 +43,7 @@ function along(m, line, p) {
 
 // Start correcting path `of` ("a" or "b") of the pending query.
 export function startCorrecting(view, of = view.picked || "a") {
-  if (!view.canAnswer || !view.status?.pending) return;
+  if (!view.canAnswer || !view.status?.pending || view.blocked()) return; // not while its answer is on its way
   const q = view.status.pending;
   const which = q[of] ? of : "a";
   view.fix = { iteration: q.iteration, of: which, via: [], preview: null, asked: 0, error: null, tool: null, ...shownTo(view, which) };
@@ -60,6 +60,8 @@ const shownTo = (view, of) => ({ task: view.status.pending.task_id, version: vie
 // it (answered elsewhere, or the session moved to another spec version), say what became of it.
 // The same query of the same task planned again keeps the via-points, previewed again (the
 // preview was planned on the old version: sending it would send a path the page no longer shows).
+// A correction on its way whose own push shows the next query (or the result) before its reply
+// was sent: it ends without a word (sendCorrection says it was sent).
 export function reconcileFix(view) {
   if (view.queryMode !== "correct") return;
   const s = view.status;
@@ -67,9 +69,10 @@ export function reconcileFix(view) {
   const fix = view.fix;
   const n = fix?.via.length || 0;
   const points = `${n} via-point${n === 1 ? "" : "s"}`;
-  if (!q) {
+  const sent = Boolean(fix) && view.sending(fix.iteration) && fix.iteration !== q?.iteration;
+  if (!q || sent) {
     [view.fix, view.queryMode] = [null, "compare"];
-    if (n) view.app.notice(`${view.app.noticeText()} The session is done: your correction (${points}) was not sent.`.trim());
+    if (n && !sent) view.app.notice(`${view.app.noticeText()} The session is done: your correction (${points}) was not sent.`.trim());
     return;
   }
   if (fix && fix.iteration === q.iteration && fix.task === q.task_id && q[fix.of]) {
@@ -161,21 +164,28 @@ export async function refresh(view) {
 export async function sendCorrection(view, e = null) {
   const fix = view.fix;
   const q = view.status?.pending;
-  if (!fix?.preview || view.busy || !q || repeated(e)) return false;
+  if (!fix?.preview || !q || view.blocked() || repeated(e)) return false;
   const pressed = view.panel.querySelector("#send-fix");
-  const next = await view.act(pressed, "Sending…", async () => {
-    view.app.notice("Sending the correction: learning from it…");
-    return view.app.api.post(`/sessions/${view.sessionId}/answers`, { iteration: q.iteration, correction: { edges: fix.preview.edges } });
-  });
+  const next = await view.act(
+    pressed,
+    "Sending…",
+    async () => {
+      view.app.notice("Sending the correction: learning from it…");
+      return view.app.api.post(`/sessions/${view.sessionId}/answers`, { iteration: q.iteration, correction: { edges: fix.preview.edges } });
+    },
+    q.iteration,
+  );
   if (!next) {
     view.app.notice(""); // not sent: the error says why, and the correction is still here to send again
     return true;
   }
+  // the push may have shown the next query already (and ended this correction, reconcileFix); a
+  // correction of that query begun since is the operator's, and stays
+  const mine = view.fix === fix || view.fix === null;
   if (view.fix === fix) [view.fix, view.queryMode] = [null, "compare"];
-  view.picked = "a";
   view.app.notice(`Correction of query ${q.iteration} sent.`);
   await view.present(next);
-  view.focusTop(); // off the map: the keys of the next query answer it
+  if (mine && view.status === next) view.focusTop(); // off the map: the keys of the next query answer it
   return true;
 }
 
@@ -288,8 +298,9 @@ export function correctionPanel(view) {
       "div",
       { class: "answers" },
       h("button", { type: "button", class: "answer primary", id: "send-fix", disabled: !p, onclick: (e) => sendCorrection(view, e) }, "Send correction (Enter)"),
-      h("button", { type: "button", class: "answer", id: "undo-via", disabled: !fix.via.length, onclick: () => (fix.via.pop(), refresh(view)) }, "Remove last point (Delete)"),
-      h("button", { type: "button", class: "answer", id: "cancel-fix", onclick: () => stopCorrecting(view) }, "Cancel (Esc)"),
+      // while the correction is on its way, it is neither changed nor cancelled (markBusy says so)
+      h("button", { type: "button", class: "answer", id: "undo-via", disabled: !fix.via.length, onclick: () => view.blocked() || (fix.via.pop(), refresh(view)) }, "Remove last point (Delete)"),
+      h("button", { type: "button", class: "answer", id: "cancel-fix", onclick: () => view.blocked() || stopCorrecting(view) }, "Cancel (Esc)"),
     ),
   );
 }

@@ -10,10 +10,10 @@ export function queryKey(status) {
   return q ? `${q.iteration}|${q.task_id}|${status.spec_version}|${pathOf(q.a)}|${pathOf(q.b)}` : null;
 }
 
-// What a push can change of a session state: the answers so far, done, the spec version and the
-// proposals (null: no state).
+// What a push can change of a session state: the answers so far, done, its state (open, done,
+// accepted, closed), the spec version and the proposals (null: no state).
 export function stateKey(status) {
-  return status ? `${status.iteration}|${status.done}|${status.spec_version}|${JSON.stringify(status.proposals)}` : null;
+  return status ? `${status.iteration}|${status.done}|${status.state}|${status.spec_version}|${JSON.stringify(status.proposals)}` : null;
 }
 
 function decided(before, after) {

@@ -71,7 +71,7 @@ function editForm(view, p) {
 }
 
 async function decide(view, p, decision, button, rule = null) {
-  if (view.busy) return;
+  if (view.blocked()) return;
   const doing = decision === "reject" ? `Rejecting proposal ${p.proposal_id}…` : `Accepting proposal ${p.proposal_id}: writing a new version of ${view.status.spec_id}…`;
   const next = await view.act(button, decision === "reject" ? "Rejecting…" : "Accepting…", () => {
     view.app.notice(doing);
@@ -125,7 +125,7 @@ export function modifyBlock(view) {
   const latest = view.latestVersion;
   if (!view.app.may("session.modify") || !latest || latest <= s.spec_version || s.done) return null;
   const go = async (button) => {
-    if (view.busy) return;
+    if (view.blocked()) return;
     const next = await view.act(button, "Moving…", () => {
       view.app.notice(`Moving the session to ${s.spec_id} version ${latest}: its queries are planned again…`);
       return view.app.api.post(`/sessions/${view.sessionId}/modifications`, { spec_version: latest });

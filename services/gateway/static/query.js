@@ -8,8 +8,9 @@
 // correcting) and "correct" (correct.js: via-points on the shown path, snapped and previewed).
 // Open proposed rules (proposals.js) are drawn and decided in either mode.
 
+import { closeControl } from "./close.js";
 import { correctionLayers, correctionPanel, correctTool, reconcileFix, startCorrecting } from "./correct.js";
-import { fill, h, keepFocus, markBusy, repeated, seconds, signed } from "./dom.js";
+import { fill, h, keepFocus, repeated, seconds, signed } from "./dom.js";
 import { queryKey } from "./meanwhile.js";
 import { modifyBlock, proposalGhosts, proposalsBlock } from "./proposals.js";
 import { ruleOf } from "./sessions.js";
@@ -139,8 +140,9 @@ export function renderQuery(view) {
     mode.panel(view),
     proposalsBlock(view),
     modifyBlock(view),
+    closeControl(view),
   );
-  if (view.busy) markBusy(view.actions()); // drawn while a change of this page's is on its way
+  view.markShown(); // drawn while a change of this page's, or the answer to this query, is on its way
   const fresh = view.drawn !== queryKey(s);
   view.drawn = queryKey(s);
   // what had the focus in the panel went with the old query: go on from the new one's question

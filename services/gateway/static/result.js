@@ -2,7 +2,9 @@
 // a preview of every affected robot's new path, then a confirmation), what was learned per rule
 // in words and units, each task's and robot's time before and after; the numbers last.
 
-import { fill, fmt, h, keepFocus, markBusy, repeated, seconds, signed } from "./dom.js";
+import { describe } from "./api.js";
+import { closeControl } from "./close.js";
+import { fill, fmt, h, keepFocus, repeated, seconds, signed } from "./dom.js";
 import { proposalGhosts, proposalsBlock } from "./proposals.js";
 import { progress, violationText } from "./query.js";
 
@@ -41,24 +43,32 @@ function resultLayers(view) {
   m.redraw();
 }
 
+// The latest version of the session's specification: a session learned on an older one can no
+// longer be accepted. Whether it was accepted is the session's own `accepted` field.
 async function acceptState(view) {
-  const s = view.status;
-  const versions = await view.app.api.get(`/specs/${s.spec_id}/versions`);
-  const mine = versions.find((v) => v.message.startsWith(`revised by learning session ${s.session_id} `));
-  if (mine) view.accepted = { version: mine.version };
+  const versions = await view.app.api.get(`/specs/${view.status.spec_id}/versions`);
   view.latest = versions.at(-1).version;
+}
+
+const when = (at) => new Date(at).toLocaleString();
+
+// How the session ended for good, for every role: accepted (by whom, when, the version written)
+// or closed without accepting (by whom, when, why).
+function endedNote(s) {
+  if (s.accepted)
+    return h("p", { id: "accepted", role: "status" }, `Accepted: ${s.spec_id} version ${s.accepted.version}, by ${s.accepted.by} on ${when(s.accepted.at)}. Robots on this specification get their new paths.`);
+  if (s.closure)
+    return h("p", { id: "closure", role: "status" }, `Closed without accepting, by ${s.closure.by} on ${when(s.closure.at)}${s.closure.reason ? `: ${s.closure.reason}` : ""}. Nothing it learned was written; its robots went back to their fleet tasks or were told to stop.`);
+  return null;
 }
 
 function acceptBlock(view) {
   const s = view.status;
-  if (!view.canAccept)
-    return h("p", { class: "muted", id: "accept-block" }, view.accepted ? `Accepted: ${s.spec_id} version ${view.accepted.version}.` : "A fleet manager accepts the revised specification.");
+  const ended = endedNote(s);
+  if (!view.canAccept) return ended || h("p", { class: "muted", id: "accept-block" }, "A fleet manager accepts the revised specification.");
   const box = (...kids) => h("section", { class: "accept", id: "accept-block", "aria-labelledby": "accept-title" }, h("h3", { id: "accept-title" }, "Accept"), ...kids);
-  if (view.accepted)
-    return box(
-      h("p", { id: "accepted", role: "status" }, `Accepted: ${s.spec_id} version ${view.accepted.version}. Robots on this specification get their new paths.`),
-      h("button", { id: "accept", type: "button", class: "primary", disabled: true }, "Accepted"),
-    );
+  if (s.accepted) return box(ended, h("button", { id: "accept", type: "button", class: "primary", disabled: true }, "Accepted"));
+  if (s.closure) return box(ended, h("button", { id: "accept", type: "button", class: "primary", disabled: true }, "Accept as a new spec version"));
   if (view.latest !== s.spec_version)
     return box(
       h("p", { id: "accepted" }, `${s.spec_id} has moved on to version ${view.latest} since this session learned on version ${s.spec_version}; accepting would be refused. Start a session on the latest version.`),
@@ -96,13 +106,13 @@ function acceptBlock(view) {
       "div",
       { class: "toolbar" },
       h("button", { id: "accept-confirm", type: "button", class: "primary", onclick: (e) => repeated(e) || accept(view, e.currentTarget) }, `Confirm: accept as version ${s.spec_version + 1}`),
-      h("button", { id: "accept-cancel", type: "button", onclick: () => view.busy || ((view.preview = null), renderResult(view)) }, "Cancel"),
+      h("button", { id: "accept-cancel", type: "button", onclick: () => view.blocked() || ((view.preview = null), renderResult(view)) }, "Cancel"),
     ),
   );
 }
 
 async function showPreview(view, button) {
-  if (view.busy) return;
+  if (view.blocked()) return;
   const preview = await view.act(button, "Planning…", async () => {
     view.app.notice("Planning every affected robot's new path…");
     return acceptPreview(view);
@@ -115,18 +125,21 @@ async function showPreview(view, button) {
 }
 
 async function accept(view, button) {
-  if (view.busy) return;
+  if (view.blocked()) return;
   // the iteration previewed: a session that changed since is refused rather than accepted unseen
   const iteration = view.preview.revision.iteration;
-  const v = await view.act(button, "Accepting…", () => view.app.api.post(`/sessions/${view.sessionId}/accept`, { iteration }));
-  if (v) {
-    view.accepted = { version: v.version };
-    view.replied = `accepted ${v.version}`; // its push is no news from elsewhere
-    view.preview = null;
-  } else {
+  const sid = view.sessionId;
+  const now = await view.act(button, "Accepting…", async () => {
+    await view.app.api.post(`/sessions/${sid}/accept`, { iteration });
+    return view.app.api.get(`/sessions/${sid}`); // accepted: its `accepted` says so (its push is no news from elsewhere)
+  });
+  view.preview = null;
+  try {
     await acceptState(view);
+    await view.present(now ?? (await view.app.api.get(`/sessions/${sid}`))); // or as it is now
+  } catch (err) {
+    view.app.showError(describe(err));
   }
-  await renderResult(view);
   view.panel.querySelector("#accept")?.focus();
 }
 
@@ -188,7 +201,7 @@ function rawTable(view) {
 export async function renderResult(view) {
   const s = view.status;
   const r = view.report;
-  if (!view.accepted) await acceptState(view); // every role is told when it was accepted
+  if (view.canAccept && s.state !== "accepted" && s.state !== "closed") await acceptState(view);
   resultLayers(view);
   const cons = s.constraints;
   const taskRow = (t) =>
@@ -218,6 +231,7 @@ export async function renderResult(view) {
     progress(view),
     h("p", { id: "ended" }, h("b", {}, "Why it ended: "), s.closed || (s.done ? "done" : "still open: answer its next query")),
     acceptBlock(view),
+    closeControl(view),
     proposalsBlock(view),
     ...(s.notes || []).map((n) => h("p", { class: "warn" }, n)),
     h("h3", {}, "What was learned, rule by rule"),
@@ -247,6 +261,6 @@ export async function renderResult(view) {
       : null,
     rawTable(view),
   );
-  if (view.busy) markBusy(view.actions()); // drawn while a change of this page's is on its way
+  view.markShown(); // drawn while a change of this page's is on its way
   keepFocus(view.panel, focused);
 }

@@ -2,13 +2,13 @@
 // corners, edit points of interest, undo and redo, and save a new version. An old version is
 // read-only until "Edit from this version". Versions, revert and the diff are in history.js.
 
-import { describe } from "./api.js";
-import { confirmDialog, h, kindWords, markBusy } from "./dom.js";
-import { mergeEdits, RuleDocument, verticesOf } from "./editor.js";
+import { confirmDialog, h, kindWords } from "./dom.js";
+import { RuleDocument, verticesOf } from "./editor.js";
 import { historySection } from "./history.js";
 import { editToolbar, poiList, ruleList, saveBar, versionBanner } from "./rulepanel.js";
 import { confirmDelete, ruleDetails } from "./props.js";
 import { editTool } from "./tools.js";
+import { rebase, save, writing } from "./writes.js";
 
 export { h };
 
@@ -29,6 +29,7 @@ export class RulesView {
     this.behind = null; // a version someone else saved while this one was edited
     this.marks = new Map();
     this.ghosts = [];
+    this.held = null; // spec announcements held while this page writes a version (writing)
   }
 
   get dirty() {
@@ -63,6 +64,7 @@ export class RulesView {
   // route: {spec, version} from the URL (both optional).
   async show(route = {}) {
     this.specs = await this.app.api.get("/specs");
+    if (this.app.current !== "rules") return; // left before it was drawn: the view shown now is drawn, not this one
     const id = route.spec || this.spec?.spec_id || this.specs[0]?.spec_id;
     if (!id) {
       this.spec = null;
@@ -75,15 +77,18 @@ export class RulesView {
       this.doc && this.spec?.spec_id === id && (version ? this.spec.version === version && !this.editFrom : this.spec.version === this.latest);
     if (same && this.unsaved) this.render();
     else await this.load(id, version);
-    this.app.map.tool = editTool(this);
+    if (this.app.current === "rules") this.app.map.tool = editTool(this);
   }
 
   async load(specId, version = null) {
+    const ticket = (this.loads = (this.loads ?? 0) + 1);
     const [spec, history] = await Promise.all([
       this.app.api.get(version ? `/specs/${specId}/versions/${version}` : `/specs/${specId}`),
       this.app.api.get(`/specs/${specId}/versions`),
     ]);
     await this.app.showMap(spec.map_hash);
+    // of two loads the one asked for last is drawn, and none once another view is shown
+    if (ticket !== this.loads || this.app.current !== "rules") return;
     this.spec = spec; // set with the rest, once the map is there: the view is whole or old
     this.history = history;
     this.editFrom = null;
@@ -222,71 +227,17 @@ export class RulesView {
     if (this.doc?.redo()) this.changed(`redone`);
   }
 
-  // One save at a time: a second press while the first is on its way would be refused as based on
-  // a version that is no longer the latest (the one the first press wrote), and say someone else did it.
-  async save() {
-    if (this.saving) return;
-    this.saving = true;
-    const button = this.panel.querySelector("#save-spec");
-    const restore = markBusy([button], button, "Saving…");
-    try {
-      await this.saveNow();
-    } finally {
-      this.saving = false;
-      if (button.isConnected) restore();
-    }
+  // Saving and reverting write a version (writes.js).
+  writing(work) {
+    return writing(this, work);
   }
 
-  async saveNow() {
-    const d = this.doc;
-    const message = this.panel.querySelector("#save-message")?.value.trim() || (this.editFrom ? `rules of version ${this.editFrom}` : "edited in the terminal");
-    try {
-      if (d.poisChanged) {
-        const m = await this.app.api.put(`/maps/${this.spec.map_hash}/points-of-interest`, { points_of_interest: d.pois });
-        this.app.maps.delete(this.spec.map_hash);
-        this.app.map.grid.points_of_interest = m.points_of_interest;
-      }
-      let text = "Saved the points of interest.";
-      if (d.rulesChanged) {
-        const geojson = { ...this.spec.geojson, features: d.features };
-        const v = await this.app.api.post(`/specs/${this.spec.spec_id}/versions`, { base_version: this.spec.version, geojson, message });
-        text = `Saved ${v.spec_id} version ${v.version}.`;
-      }
-      d.undoStack = [];
-      await this.app.navigate(`/ui/specs/${this.spec.spec_id}`, { force: true });
-      this.app.notice(text);
-    } catch (err) {
-      const m = /^features\[(\d+)\]/.exec(err.field || "");
-      if (err.status === 422 && m) {
-        this.errors = new Map([[Number(m[1]), describe(err)]]); // the message names the field
-        d.select(Number(m[1]));
-        this.update();
-      } else {
-        if (err.status === 409 && d.rulesChanged) this.behind = (await this.app.api.get(`/specs/${this.spec.spec_id}`)).version;
-        this.update();
-        this.app.showError(describe(err));
-      }
-    }
+  save() {
+    return save(this);
   }
 
-  // Someone saved a newer version while this one was edited: the edits are put on top of it
-  // (mergeEdits) and stay unsaved, to be looked at and saved as the version after it.
-  async rebase() {
-    const id = this.spec.spec_id;
-    const [latest, history] = await Promise.all([this.app.api.get(`/specs/${id}`), this.app.api.get(`/specs/${id}/versions`)]);
-    const { features, replaced } = mergeEdits(this.spec.geojson.features, this.doc.features, latest.geojson.features);
-    const { pois, poisChanged } = this.doc;
-    this.spec = latest;
-    this.history = history;
-    this.behind = null;
-    this.startDoc(latest.geojson.features);
-    this.doc.begin(`your edits on top of version ${latest.version}`);
-    this.doc.features = features;
-    for (const f of features) this.doc.ids.add(String(f.id));
-    if (poisChanged) Object.assign(this.doc, { pois, poisChanged });
-    this.render();
-    const yours = replaced.length ? ` Version ${latest.version} changed ${replaced.join(", ")} too: yours replace its; look before you save.` : "";
-    this.app.notice(`Your edits are on top of version ${latest.version} (by ${latest.author}), with its changes.${yours} Saving makes version ${latest.version + 1}.`);
+  rebase() {
+    return rebase(this);
   }
 
   // -- rendering -----------------------------------------------------------------------------
@@ -331,6 +282,7 @@ export class RulesView {
 
   // A new version was announced: follow it when nothing is edited, else say what it means.
   async onSpec(note) {
+    if (this.held) return void this.held.push(note); // a write of this page's is under way
     if (note.spec_id !== this.spec?.spec_id || this.history?.some((v) => v.version === note.version)) return;
     if (this.unsaved) {
       this.behind = Math.max(this.behind ?? 0, note.version);

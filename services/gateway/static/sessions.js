@@ -25,7 +25,13 @@ export class SessionsView {
     this.status = null;
     this.mode = "list";
     this.form = { spec: null, strategy: null, budget: 10, tasks: [] };
-    this.busy = false;
+    // What of this page's is on its way (act): the queries whose answer (or correction) is,
+    // as "<session>/<iteration>", and `changing` for any other change of the session. An answer's
+    // push often comes before its reply and shows the next query: that one may be answered at
+    // once, only the one answered not again.
+    this.answering = new Set();
+    this.changing = false;
+    this.marked = null; // restores the buttons a drawing marked busy (markShown)
     this.specCache = new Map();
   }
 
@@ -50,7 +56,6 @@ export class SessionsView {
       return showList(this);
     }
     if (this.sessionId !== route.session) {
-      this.accepted = null;
       this.preview = null;
       this.editing = this.editForm = null; // another session's proposal edit or correction
       this.fix = null;
@@ -85,7 +90,7 @@ export class SessionsView {
     if (rank < newest) return;
     const turn = (this.turn = (this.turn ?? 0) + 1);
     this.newest = { sid: status.session_id, rank };
-    const stale = () => turn !== this.turn;
+    const stale = () => turn !== this.turn || this.app.current !== "sessions"; // overtaken, or another view shown
     const spec = await this.rulesOf(status.spec_id, status.spec_version);
     if (stale()) return;
     await this.app.showMap(spec.map_hash);
@@ -110,7 +115,7 @@ export class SessionsView {
     document.title = `Session ${status.session_id} — prefleet`;
   }
 
-  // A push notice carries the session's new state: another answer, a new query, an acceptance.
+  // A push notice carries the session's new state: another answer, a new query, an accept, a close.
   // What someone else did is said (the notice line is a status region: screen readers read it);
   // a change of this page's own, whose reply is on its way, is said by that reply.
   async onEvent(body) {
@@ -120,14 +125,15 @@ export class SessionsView {
   }
 
   async follow(body) {
-    if (body.what === "accepted" && body.version) this.accepted = { version: body.version };
     const shown = this.status?.session_id === body.session_id ? this.status : null; // not another session's, still shown
     if (shown && body.iteration < shown.iteration) return; // an older state, arrived late
     const v = body.view;
-    const key = body.what === "accepted" ? `accepted ${body.version}` : stateKey(v);
+    const key = stateKey(v);
     if (key === stateKey(shown)) return; // nothing new: this page's own change, or one like it
     if (this.mode === "result" && this.preview) return; // do not pull the preview away from under the manager
-    const mine = this.busy || key === this.replied; // on its way, or its reply is being drawn
+    // on its way (a change, or the answer to the query this push is of), or its reply is being drawn
+    const answer = body.what === "answered" || body.what === "corrected";
+    const mine = this.changing || (answer && this.sending(body.iteration)) || key === this.replied;
     await this.present(v, mine || !shown ? null : elsewhere(shown, body));
   }
 
@@ -135,17 +141,51 @@ export class SessionsView {
     newerVersion(this, note);
   }
 
-  // The buttons of what changes the session: while one request runs, the others wait.
-  actions() {
-    return [...this.panel.querySelectorAll("button.answer, #proposals button, #modify button, #accept-block button")];
+  // Something of this page's on its way, for a test or a reader of the page.
+  get busy() {
+    return this.changing || this.answering.size > 0;
   }
 
-  // One change of the session at a time (an answer, a correction, a decision, a move to another
-  // version): presses while one is on its way are ignored, and the buttons say so (markBusy).
-  // `work` resolves to the next state, or null when it failed (it said why).
-  async act(pressed, text, work) {
-    if (this.busy) return null;
-    this.busy = true;
+  // Whether the answer (or correction) to query `iteration` of the session shown is on its way.
+  sending(iteration) {
+    return this.answering.has(`${this.sessionId}/${iteration}`);
+  }
+
+  // Whether the buttons shown wait: a change of the session is on its way, or the answer to the
+  // query shown. A query shown since (by push, before that answer's reply) is answered at once.
+  blocked() {
+    const q = this.status?.pending;
+    return this.changing || (q != null && this.sending(q.iteration));
+  }
+
+  // The buttons of what changes the session: while one request runs, the others wait.
+  actions() {
+    return [...this.panel.querySelectorAll("button.answer, #proposals button, #modify button, #accept-block button, #close-session")];
+  }
+
+  // After a drawing: its buttons wait while blocked (the drawing replaced the ones act marked),
+  // and are freed when what they waited for is done (unmark).
+  markShown() {
+    this.marked = this.blocked() ? markBusy(this.actions()) : null;
+  }
+
+  unmark() {
+    if (!this.marked || this.blocked()) return;
+    const restore = this.marked;
+    this.marked = null;
+    restore();
+  }
+
+  // One change of the session at a time (a correction, a decision, a move to another version),
+  // and one answer per query: presses while one is on its way are ignored, and the buttons say
+  // so (markBusy). `iteration` names the query an answer or correction is of: only it waits for
+  // the answer's reply, not the next query its push may show first. `work` resolves to the next
+  // state, or null when it failed (it said why).
+  async act(pressed, text, work, iteration = null) {
+    if (this.blocked()) return null;
+    const on = iteration === null ? null : `${this.sessionId}/${iteration}`;
+    if (on) this.answering.add(on);
+    else this.changing = true;
     const restore = markBusy(this.actions(), pressed, text);
     let next = null;
     try {
@@ -154,8 +194,10 @@ export class SessionsView {
     } catch (err) {
       this.app.showError(describe(err));
     } finally {
-      this.busy = false;
+      if (on) this.answering.delete(on);
+      else this.changing = false;
       restore();
+      this.unmark();
     }
     return next;
   }
@@ -164,18 +206,23 @@ export class SessionsView {
   // down, would otherwise answer the next query as soon as it is shown.
   async answer(choice, e = null) {
     const q = this.status?.pending;
-    if (!q || !this.canAnswer || this.busy || repeated(e)) return;
+    if (!q || !this.canAnswer || this.blocked() || repeated(e)) return;
     const words = { a: "prefer A", b: "prefer B", same: "about the same", fine: "fine" }[choice];
     const pressed = e?.currentTarget instanceof HTMLButtonElement ? e.currentTarget : null;
-    const next = await this.act(pressed, "Sending…", async () => {
-      this.app.notice(`Sending answer ${q.iteration} (${words}): the learner plans the next query…`);
-      const reply = await this.app.api.post(`/sessions/${this.sessionId}/answers`, { iteration: q.iteration, choice });
-      this.app.notice(`Answer ${q.iteration} recorded.`);
-      return reply;
-    });
+    const next = await this.act(
+      pressed,
+      "Sending…",
+      async () => {
+        this.app.notice(`Sending answer ${q.iteration} (${words}): the learner plans the next query…`);
+        const reply = await this.app.api.post(`/sessions/${this.sessionId}/answers`, { iteration: q.iteration, choice });
+        this.app.notice(`Answer ${q.iteration} recorded.`);
+        return reply;
+      },
+      q.iteration,
+    );
     if (!next) return this.app.notice(""); // not sent: the error says why
     await this.present(next); // the reply carries the next query
-    this.focusTop();
+    if (this.status === next) this.focusTop(); // not when overtaken: the query shown since has the focus
   }
 
   // After a change of this page's own, the focus goes to what is asked now (the query, or the

@@ -9,6 +9,14 @@ import { pointTool } from "./tools.js";
 const answerWords = (n, budget) =>
   n <= budget ? `${n}/${budget} answers` : `${n} answers (K = ${budget}, and ${n - budget} to confirm a doubtful answer)`;
 
+// A session's state in the list: open ones say nothing more
+const STATE_WORDS = {
+  open: () => "",
+  done: () => ", done",
+  accepted: (s) => `, accepted (version ${s.accepted_version})`,
+  closed: () => ", closed",
+};
+
 // The strategy menu from GET /strategies: a strategy with a policy parameter gets one entry per policy.
 const strategyOptions = (strategies) =>
   strategies.flatMap((s) => {
@@ -26,6 +34,7 @@ export async function showList(view) {
   view.listed = null;
   const [sessions, specs] = await Promise.all([view.app.api.get("/sessions"), view.app.api.get("/specs")]);
   view.strategies ??= await view.app.api.get("/strategies");
+  if (view.app.current !== "sessions") return; // left before it was drawn: the view shown now is drawn, not this one
   view.specs = specs;
   view.sessions = sessions;
   const spec = specs.find((s) => s.spec_id === view.form.spec) || specs[0];
@@ -33,6 +42,7 @@ export async function showList(view) {
   view.form.strategy ??= strategyOptions(view.strategies)[0]?.[0];
   if (spec) {
     await view.app.showMap(spec.map_hash);
+    if (view.app.current !== "sessions") return;
     view.features = spec.geojson.features;
   }
   renderList(view);
@@ -72,7 +82,7 @@ export function renderList(view) {
       "li",
       { "data-session": s.session_id },
       h("a", { href: `/ui/sessions/${s.session_id}`, onclick: (e) => (e.preventDefault(), view.app.navigate(`/ui/sessions/${s.session_id}`)) }, s.session_id),
-      ` ${s.spec_id} v${s.spec_version}, ${s.strategy}, ${answerWords(s.iteration, s.budget)}${s.done ? ", done" : ""}`,
+      ` ${s.spec_id} v${s.spec_version}, ${s.strategy}, ${answerWords(s.iteration, s.budget)}${STATE_WORDS[s.state](s)}`,
     ),
   );
   const kids = [h("h2", {}, "Learning sessions"), h("ul", { id: "session-list" }, rows.length ? rows : h("li", {}, "none yet"))];

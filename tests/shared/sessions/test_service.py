@@ -21,6 +21,8 @@ from shared.lattice.graph import MotionGraph
 from shared.planning import InProcessPlanner
 from shared.rules.features import explicit_feature_matrix
 from shared.rules.model import Spec
+from shared.sessions import views
+from shared.sessions.fleet import version_weights
 from shared.sessions.local import LocalPlanner
 from shared.sessions.memory import World
 from tests.thesis_example import TASK, example_session_planner
@@ -124,7 +126,7 @@ def test_the_same_session_id_with_other_parameters_is_a_conflict(world: World) -
     assert svc.create(req()) == view  # a retried create
     with pytest.raises(Conflict, match="other parameters"):
         svc.create(req(budget=5))
-    assert svc.create(req(session_id=None)).session_id == "gen-0"
+    assert svc.create(req(session_id=None, robots={})).session_id == "gen-0"
 
 
 def test_a_new_service_replays_every_session_exactly(world: World) -> None:
@@ -177,7 +179,12 @@ def test_accept_writes_the_revision_and_sends_the_previewed_paths(world: World) 
         svc.accept("s1", "ann", iteration=0)  # the caller previewed an older state
     sent_before = len(world.out.paths)
     version = svc.accept("s1", "ann", iteration=1)
-    assert version.version == 2 and version.weights == preview.revision.weights
+    w0 = [c.initial for c in world.planners["fig"].constraints().constraints]
+    assert version.version == 2 and version.weights is not None
+    assert version_weights(version, world.planners["fig"].constraints().constraints).tolist() == pytest.approx(
+        preview.revision.weights
+    )  # robots drive what was previewed; a weight the revision keeps at its written value is stored as not learned
+    assert [w is None for w in version.weights] == [r == w for r, w in zip(preview.revision.weights, w0, strict=True)]
     sent = world.out.paths[sent_before:]
     assert [(p[0], p[1], p[2].travel_time) for p in sent] == [
         ("r9", 2, r9.after.travel_time),
@@ -203,7 +210,7 @@ def test_the_revision_keeps_unasked_rules_as_written_and_says_why(world: World) 
     learned = svc.revision("s1")
     assert [c.status for c in learned.constraints] == ["made soft", "made soft"]
     assert all(c.weight is not None and c.weight < 4.0 for c in learned.constraints)
-    assert "accepts up to" in learned.constraints[0].words and learned.rules[0].status == "made soft"
+    assert "robots now break it" in learned.constraints[0].words and learned.rules[0].status == "made soft"
 
 
 def test_the_report_plans_before_and_after(world: World) -> None:
@@ -240,7 +247,9 @@ def test_an_answer_approving_a_new_path_is_asked_again_before_robots_get_it(worl
     assert confirmed.pending is not None and confirmed.pending.confirms is None  # the strategy asks again
 
 
-def test_a_confirmation_that_disagrees_is_settled_by_a_third_answer(world: World) -> None:
+def test_a_confirmation_that_disagrees_is_settled_by_a_third_answer(
+    world: World, monkeypatch: pytest.MonkeyPatch
+) -> None:
     svc = world.service()
     svc.create(req(publish="confirmed", budget=6))
     svc.answer("s1", 1, "b")
@@ -249,6 +258,13 @@ def test_a_confirmation_that_disagrees_is_settled_by_a_third_answer(world: World
     settled = svc.answer("s1", 3, "a")
     assert settled.overruled == [1] and settled.best[0].travel_time == 8.0
     assert any("outvoted" in n for n in settled.notes)
+    calls = []
+    real = views.disputed
+    monkeypatch.setattr(views, "disputed", lambda *a, **k: calls.append(1) or real(*a, **k))
+    assert svc.status("s1").notes == settled.notes and calls == []  # a note's LPs run once, not per view
+    assert settled.pending is not None
+    later = svc.answer("s1", settled.pending.iteration, "a")
+    assert later.notes == settled.notes and calls == []  # nor per later answer
     again = world.service()
     again.replay()
     assert again.status("s1").overruled == [1]  # the log replays the votes exactly
@@ -282,6 +298,45 @@ def test_the_sessions_plan_each_task_and_weight_once(world: World) -> None:
     queries = list(asked)
     assert queries and len(set(queries)) == len(queries)  # the strategy asks again; the memo answers
     before = len(asked)
-    other = service.create(req(session_id="s2", budget=6))
+    other = service.create(req(session_id="s2", budget=6, robots={}))  # s1 holds r1 until accepted or closed
     assert len(asked) == before  # s1 planned its initial path and first query already
     assert other.pending is not None and other.pending.b == first
+
+
+def test_a_session_on_a_version_a_session_learned_starts_from_its_weights_and_keeps_them(world: World) -> None:
+    """Session 1 makes c1 and c2 soft and is accepted: r1 drives P1 (4 s). Session 2 on that version
+    starts from its weights, not from the rules as written: its first path is P1, r1 is not sent
+    back to the 8 s detour, and a revision that touches nothing writes version 2's weights again."""
+    svc = world.service()
+    svc.create(req(budget=1, policy="minSearch"))
+    svc.answer("s1", 1, "b")
+    v2 = svc.accept("s1", "ann")
+    assert v2.weights is not None and world.out.paths[-1][2].travel_time == 4.0  # r1 drives P1
+    second = svc.create(req(session_id="s2", budget=1, policy="minSearch"))
+    assert second.spec_version == 2 and second.best[0].travel_time == 4.0  # A: the path robots drive
+    robot, version, path, reason = world.out.paths[-1]
+    assert (robot, version, path.travel_time) == ("r1", 2, 4.0) and "version 2 learned" in reason
+    untouched = svc.revision("s2")
+    assert untouched.weights == pytest.approx(v2.weights)  # nothing answered: version 2's weights, not w0
+    assert {c.status for c in untouched.constraints} <= {"kept", "kept hard"}
+    soft = [c for c in untouched.constraints if c.status == "kept"]
+    assert soft and all(c.words.startswith("never asked: kept as this version has it; robots") for c in soft)
+    report = svc.report("s2")
+    assert report.tasks[0].before.travel_time == 4.0  # "before" is what robots drove
+
+
+def test_an_accept_stores_only_the_weights_it_changed(world: World) -> None:
+    """The operator keeps P0 over P1: both rules stay at their written (hard) weights, and the
+    accepted version stores them as not learned (None), so its diff (by ``diff_specs``, which lists
+    a weight learned on one side only) names no weight; it stored every constraint's bound, and the
+    diff listed all 184 constraints of the Nav2 depot as changed."""
+    svc = world.service()
+    svc.create(req(budget=1, policy="minSearch"))
+    svc.answer("s1", 1, "a")
+    v2 = svc.accept("s1", "ann")
+    assert v2.weights == [None, None]
+    svc.create(req(session_id="s2", budget=1, policy="minSearch"))
+    svc.answer("s2", 1, "b")  # now they become soft: stored as learned
+    v3 = svc.accept("s2", "ann")
+    table = world.planners["fig"].constraints().constraints
+    assert v3.weights is not None and all(w is not None and w < c.upper for w, c in zip(v3.weights, table, strict=True))
