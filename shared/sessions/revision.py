@@ -69,21 +69,25 @@ def narrowed(interval: list[float] | None, lower: float, upper: float) -> bool:
     return bool(interval[0] > lower + tol or interval[1] < upper - tol)
 
 
+UNIT_WORDS = (
+    ("per s", "second", "per second spent breaking it"),
+    ("per m", "metre", "per metre driven breaking it"),
+    ("", "violating edge", "per lattice edge that breaks it"),
+)
+"""A weight's unit in words, by its constraint's unit: the unit of its feature, and "per unit of
+breaking it" (as ``wording.js: perUnit`` says it). The last row matches every unit."""
+
+
+def _words_of(c: ConstraintInfo) -> tuple[str, str]:
+    return next((word, per) for key, word, per in UNIT_WORDS if key in c.unit)
+
+
 def _unit_word(c: ConstraintInfo) -> str:
-    if "per s" in c.unit:
-        return "second"
-    if "per m" in c.unit:
-        return "metre"
-    return "violating edge"
+    return _words_of(c)[0]
 
 
 def _per_breaking(c: ConstraintInfo) -> str:
-    """The unit of a weight in words ("per second spent breaking it"), as ``wording.js: perUnit`` says it."""
-    if "per s" in c.unit:
-        return "per second spent breaking it"
-    if "per m" in c.unit:
-        return "per metre driven breaking it"
-    return "per lattice edge that breaks it"
+    return _words_of(c)[1]
 
 
 def soft_words(c: ConstraintInfo, w: float) -> str:
