@@ -14,21 +14,11 @@ from __future__ import annotations
 import numpy as np
 
 from shared.learning.deterministic import consistent_rows
-from shared.learning.feasible import FeasibleSetLP, FloatArray, LpOptimal
+from shared.learning.feasible import FeasibleSetLP
 from shared.learning.session import Candidate, SessionState
 
 TOL = 1e-6
 """Relative tolerance (of a constraint's bounds' width) within which two interval ends are equal."""
-
-
-def _interval(lp: FeasibleSetLP, i: int, a: FloatArray, b: FloatArray) -> tuple[float, float]:
-    e = np.zeros(lp.dim)
-    e[i] = 1.0
-    ends = []
-    for sign, bound in ((1.0, lp.lower[i]), (-1.0, lp.upper[i])):
-        r = lp.solve(sign * e, a, b)
-        ends.append(float(r.w[i]) if isinstance(r, LpOptimal) else float(bound))
-    return ends[0], ends[1]
 
 
 def _same(x: Candidate, y: Candidate) -> bool:
@@ -84,7 +74,7 @@ def disputed(state: SessionState, it: int, lp: FeasibleSetLP | None = None) -> l
     change = {}
     for i in apart:
         width = max(1.0, float(cfg.upper[i] - cfg.lower[i]))
-        now, alt = _interval(lp, i, a_now, b_now), _interval(lp, i, a_with, b_with)
+        now, alt = lp.interval(i, a_now, b_now), lp.interval(i, a_with, b_with)
         moved = max(abs(now[0] - alt[0]), abs(now[1] - alt[1])) / width
         if moved > TOL:
             change[i] = moved

@@ -156,14 +156,17 @@ class FeasibleSetLP:
         """Whether F is empty; asks ``argmin 1 . w`` (which a strategy asks next anyway, remembered)."""
         return isinstance(self.solve(np.ones(self.dim), a, b), LpInfeasible)
 
+    def interval(self, i: int, a: FloatArray, b: FloatArray) -> tuple[float, float]:
+        """``[min w_i, max w_i]`` over F (two LPs; an end whose LP fails is the bound)."""
+        e = np.zeros(self.dim)
+        e[i] = 1.0
+        ends = []
+        for sign, bound in ((1.0, self.lower[i]), (-1.0, self.upper[i])):
+            r = self.solve(sign * e, a, b)
+            ends.append(float(r.w[i]) if isinstance(r, LpOptimal) else float(bound))
+        return ends[0], ends[1]
+
     def intervals(self, a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``[min w_i, max w_i]`` over F for every i (2d LPs): what the answers pinned down."""
-        lo, hi = self.lower.copy(), self.upper.copy()
-        for i in range(self.dim):
-            e = np.zeros(self.dim)
-            e[i] = 1.0
-            for sign, out in ((1.0, lo), (-1.0, hi)):
-                r = self.solve(sign * e, a, b)
-                if isinstance(r, LpOptimal):
-                    out[i] = r.w[i]
-        return lo, hi
+        ends = np.array([self.interval(i, a, b) for i in range(self.dim)], dtype=np.float64).reshape(-1, 2)
+        return ends[:, 0].copy(), ends[:, 1].copy()
