@@ -2,7 +2,8 @@
 keep that memory in spec_store so that it survives a restart of the learner.
 
 A robot told to stop (taken off the fleet document, or its task cannot be planned under a new
-version) gets a path without poses whose reason says why. A robot asks
+version) gets a path without poses whose reason says why. Every message to a robot carries a
+``seq`` higher than the one before (:func:`next_seq`), so a robot drops a stale one. A robot asks
 ``.../learner/robots/current/<robot_id>`` for the path it should drive now (on start, say); the
 fleet view (``robots/paths``) lists every robot's last path. Records are written to spec_store
 by a background writer in batches, in the order they were published, so that a fan-out to a
@@ -38,6 +39,13 @@ def mark_of(spec_id: str, version: int, result: PlanResult) -> str:
     return f"{spec_id}@{version}:{result.task_id}:{round(float(result.cost), 9)!r}"
 
 
+def next_seq(last: int, now_s: float) -> int:
+    """The seq of a robot's next message: above its ``last`` one, and at least the learner's clock
+    in milliseconds, so that it still rises after a restart that lost the last stored record (as
+    long as the clock did not go back by more than what was lost)."""
+    return max(last + 1, int(now_s * 1000))
+
+
 def record_of(stored: st.StoredRobotPath) -> RobotRecord:
     p = stored.path
     return RobotRecord(
@@ -49,6 +57,7 @@ def record_of(stored: st.StoredRobotPath) -> RobotRecord:
         reason=p.reason,
         published_at=stored.published_at,
         poses=np.round(p.poses[:, :2], 3).tolist(),
+        seq=p.seq,
     )
 
 
@@ -123,7 +132,9 @@ class RobotPublisher:
             last = self._stored.get(robot_id)
             if last is not None and last.mark == mark:
                 return False
-            stored = self._stored[robot_id] = st.StoredRobotPath(path=msg, published_at=time.time(), mark=mark)
+            now = time.time()
+            msg = msg.model_copy(update={"seq": next_seq(last.path.seq if last is not None else 0, now)})
+            stored = self._stored[robot_id] = st.StoredRobotPath(path=msg, published_at=now, mark=mark)
             # BLOCK: a robot's path is never dropped when the link is busy (a fan-out to many robots);
             # the default congestion control drops samples that do not fit the queue.
             self.session.put(

@@ -97,15 +97,25 @@ class PlanResultMsg(Contract):
 
 
 class RobotPathMsg(Contract):
-    """What a robot receives: the path to drive, and why it changed."""
+    """What a robot receives: the whole path to drive now (no poses: stop), and why it changed.
+
+    Each message replaces the one before; ``seq`` orders them: a robot drives the message with
+    the highest ``seq`` it has seen and drops one that is not higher (a reply to
+    ``robots/current`` that crossed a newer publication, say). Only seqs of one robot compare.
+    """
 
     robot_id: Id
     spec_id: Id
     spec_version: int
     task_id: str
     times: Floats = Field(description="seconds from the start, one per pose")
-    poses: Floats2 = Field(description="(n, 4): x m, y m, heading rad, speed m/s")
+    poses: Floats2 = Field(description="(n, 4): x m, y m, heading rad, speed m/s; none: stop")
     reason: str
+    seq: Annotated[int, Field(ge=0, le=2**53)] = Field(
+        default=0,
+        description="increases with every message to this robot, also across restarts of the learner"
+        " (0: sent before messages carried one)",
+    )
 
 
 class PointOfInterestMsg(Contract):

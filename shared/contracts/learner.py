@@ -317,6 +317,7 @@ class RobotRecord(Contract):
     reason: str
     published_at: float
     poses: list[list[float]] = Field(description="x, y in metres")
+    seq: int = Field(default=0, description="the message's seq (RobotPathMsg.seq)")
 
 
 class RobotPaths(Contract):
