@@ -21,15 +21,17 @@ learner       serve ``learner/**``; read the store, append to session logs, writ
 gateway       ask the store (maps, specs; not session logs, not the fleet document, which only
               the learner writes), the learner and planners; watch change notices, spec
               announcements and liveliness
-robots group  receive the paths of its own robots and ask for their current paths, nothing else
+robots group  receive the paths of its own robots and ask for their current paths; declare and
+              watch its own robots' tokens (``alive/robots/<robot>``, one process per robot);
+              watch the learner's token (to ask again when it comes back); nothing else
 admin         ask every queryable, watch everything; never serve, announce or publish
 router        a peer router: everything of the site, both ways (each router filters its clients)
 ============  ==================================================================================
 
 A write's key ends in ``by/<caller>`` (:mod:`shared.keys`) and each user may call only the
 writes that end in its own name, so a server reads an authenticated caller from the key and
-spec_store records it as the author. Every user may declare its own liveliness token
-(``alive/<its service>/*``).
+spec_store records it as the author. Every service user may declare its own liveliness token
+(``alive/<its service>/*``), a robots group only its own robots' (``alive/robots/<robot>``).
 """
 
 from __future__ import annotations
@@ -178,10 +180,12 @@ def grants(site: str, robot_groups: Mapping[str, Sequence[str]]) -> dict[str, li
             raise InvalidInput("robot group", "a name other than " + ", ".join(SERVICE_USERS), user)
         if not robots:
             raise InvalidInput(f"robot group {user}", "at least one robot id", list(robots))
+        tokens = [keys.alive(site, "robots", r) for r in robots]
         table[keys.check_id("robot group", user)] = [
             *_watch([keys.robot_path(site, r) for r in robots]),
             *_ask([keys.learner(site, "robots/current", r) for r in robots]),
-            _token(site, "robots"),
+            _in(("liveliness_token",), tokens),
+            *[g for t in (*tokens, keys.alive_all(site, "learner")) for g in _watch_alive(t)],
         ]
     return table
 
