@@ -171,7 +171,7 @@ def run(args: argparse.Namespace) -> int:
             )
             record = ["--record", str(data / "robot-paths.jsonl")]
             rest.append(
-                (launch("robots", ["robots", "--count", str(args.robots), *record], ROBOTS_USER), "robots", "robot")
+                (launch("robots", ["robots", "--count", str(args.robots), *record], ROBOTS_USER), "robots", robots[0])
             )
             gw = ["gateway", "--port", str(args.http_port)]
             if args.gateway_config is not None:

@@ -1,8 +1,15 @@
-"""``prefleet robots --count N``: N simulated robots that log and record the paths they receive.
+"""``prefleet robots``: simulated robots that log and record the paths they receive.
 
-On start each robot subscribes to its path key and then asks the learner for the path it
-should drive now (``.../learner/robots/current/<robot_id>``), so that a restarted robot drives
-on at once instead of waiting for the next change.
+The reference client of the robot contract (README, "The fleet on the bus"):
+
+* it waits for the router if it starts first, and Zenoh reconnects it after a router restart;
+* one process per robot: before it declares a robot's token ``alive/robots/<robot_id>`` it waits
+  while another process holds it (a second process with the same id never drives);
+* it subscribes to each robot's path key, then asks ``learner/robots/current/<robot_id>`` at
+  start and whenever the learner's token appears (the learner started or restarted, or this
+  process reconnected), so a path sent while it was away is not missed;
+* each message replaces the one before; one whose ``seq`` is not above the last one driven is
+  stale (a reply that crossed a newer publication) and dropped, and so is a garbled one.
 """
 
 from __future__ import annotations
@@ -12,33 +19,53 @@ import json
 import queue
 import threading
 import time
+from collections.abc import Callable
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
 import zenoh
 
+from services.bus.config import BusConfig
 from services.bus.rpc import BusClient
-from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log, service_session, setup_logging
+from services.runtime import Shutdown, add_bus_arguments, bus_config, log, open_session, setup_logging
 from shared import keys
 from shared.contracts import ops
 from shared.contracts.base import decode, encode
 from shared.contracts.events import RobotCurrent, RobotPathMsg
-from shared.errors import PrefleetError, Unavailable
+from shared.errors import InvalidInput, PrefleetError, Unavailable
+
+ASK_ATTEMPTS = 10  # a learner whose token is up answers within a few tries
+RETRY_CAP_S = 5.0  # the longest wait between two tries to reach the router
 
 
 def add_parser(sub: Any, help_text: str) -> None:
     p = sub.add_parser("robots", help=help_text)
     add_bus_arguments(p)
+    p.add_argument("--ids", default=None, metavar="ID[,ID...]", help="the robots' ids (instead of --prefix/--count)")
     p.add_argument("--count", type=int, default=3, help="number of robots")
     p.add_argument("--prefix", default="robot", help="robot ids are PREFIX-1 .. PREFIX-N")
     p.add_argument("--record", type=Path, default=None, help="append every received path as a JSON line here")
     p.set_defaults(run=run)
 
 
+def robot_ids(args: argparse.Namespace) -> list[str]:
+    """``--ids`` or ``PREFIX-1 .. PREFIX-N``; a bad or repeated id is an :class:`InvalidInput`."""
+    if args.ids is not None:
+        ids = [keys.check_id("--ids", r.strip()) for r in str(args.ids).split(",") if r.strip()]
+        if not ids or len(set(ids)) != len(ids):
+            raise InvalidInput("--ids", "one or more distinct robot ids separated by commas", args.ids)
+        return ids
+    if args.count < 1:
+        raise InvalidInput("--count", "at least 1", args.count)
+    return [keys.check_id("robot", f"{args.prefix}-{k}") for k in range(1, args.count + 1)]
+
+
 def record_line(msg: RobotPathMsg) -> dict[str, Any]:
     return {
         "received_at": time.time(),
         "robot_id": msg.robot_id,
+        "seq": msg.seq,
         "spec_id": msg.spec_id,
         "spec_version": msg.spec_version,
         "task_id": msg.task_id,
@@ -50,77 +77,139 @@ def record_line(msg: RobotPathMsg) -> dict[str, Any]:
     }
 
 
-def ask_current(
-    call: BusClient, robots: list[str], inbox: queue.Queue[bytes], stop: threading.Event, attempts: int = 60
-) -> None:
-    """Ask the learner for each robot's current path until it answers (it may start later)."""
-    pending = list(robots)
-    for _ in range(attempts):
-        left = []
-        for robot in pending:
-            try:
-                reply = call(ops.ROBOT_CURRENT, RobotCurrent(), subject=robot)
-            except Unavailable:
-                left.append(robot)
-                continue
-            except PrefleetError as exc:
-                log.warning("%s: no current path: %s", robot, exc.message)
-                continue
-            if reply.path is not None:
-                inbox.put(encode(reply.path))
-        pending = left
-        if not pending or stop.wait(1.0):
+def connect(cfg: BusConfig, stop: threading.Event) -> zenoh.Session | None:
+    """The session, once the router accepts it: a robot may start before its router (None: stopped)."""
+    delay = 0.5
+    while True:
+        try:
+            return open_session(cfg)
+        except InvalidInput as exc:
+            log.warning("%s; trying again in %.1f s", exc.message, delay)
+        if stop.wait(delay):
+            return None
+        delay = min(RETRY_CAP_S, delay * 2)
+
+
+def held_elsewhere(session: zenoh.Session, site: str, robots: list[str]) -> list[str]:
+    """The robots whose token another process declared already."""
+    return [r for r in robots if any(x.ok is not None for x in session.liveliness().get(keys.alive(site, "robots", r)))]
+
+
+class Robots:
+    """The robots of one process: what they drive, and the messages that reach them."""
+
+    def __init__(self, robots: list[str], call: BusClient, record: Path | None) -> None:
+        self.robots, self.call, self.record = robots, call, record
+        self.inbox: queue.Queue[tuple[str, bytes]] = queue.Queue()
+        self.seq = {r: -1 for r in robots}  # the seq each robot drives (-1: none yet)
+        self._asking = threading.Lock()
+
+    def receiver(self, robot: str) -> Callable[[zenoh.Sample], None]:
+        """The subscriber callback of ``robot``'s path key (it only queues: never blocks Zenoh)."""
+        return lambda sample: self.inbox.put((robot, sample.payload.to_bytes()))
+
+    def ask_current(self, stop: threading.Event) -> None:
+        """Ask the learner for each robot's current path (it may be starting: a few tries)."""
+        with self._asking:
+            pending = list(self.robots)
+            for _ in range(ASK_ATTEMPTS):
+                left = []
+                for robot in pending:
+                    try:
+                        reply = self.call(ops.ROBOT_CURRENT, RobotCurrent(), subject=robot)
+                    except Unavailable:
+                        left.append(robot)
+                        continue
+                    except PrefleetError as exc:
+                        log.warning("%s: no current path: %s", robot, exc.message)
+                        continue
+                    if reply.path is not None:
+                        self.inbox.put((robot, encode(reply.path)))
+                pending = left
+                if not pending or stop.wait(1.0):
+                    return
+            log.warning("the learner did not tell %s their current paths (asked again when it comes back)", pending)
+
+    def handle(self, robot: str, payload: bytes) -> None:
+        """Drive a new message, drop a stale or garbled one."""
+        try:
+            msg = decode(payload, RobotPathMsg)
+        except Exception as exc:  # a garbled message is logged, never fatal
+            log.warning("%s: ignored a path message: %s", robot, exc)
             return
-    log.warning("the learner did not tell %s their current paths", ", ".join(pending))
+        if msg.robot_id != robot:
+            log.warning("%s: ignored a path message for %s", robot, msg.robot_id)
+            return
+        if msg.seq <= self.seq[robot]:
+            log.info("%s: ignored seq %d, not newer than the seq %d it drives", robot, msg.seq, self.seq[robot])
+            return
+        self.seq[robot] = msg.seq
+        line = record_line(msg)
+        if msg.times.size == 0:
+            log.info("%s: stop (seq %d): %s", robot, msg.seq, msg.reason)
+        else:
+            log.info(
+                "%s: %s v%d task %s, %d states, %.1f s (seq %d: %s)",
+                robot,
+                msg.spec_id,
+                msg.spec_version,
+                msg.task_id,
+                line["states"],
+                line["duration_s"],
+                msg.seq,
+                msg.reason,
+            )
+        if self.record is not None:
+            self.record.parent.mkdir(parents=True, exist_ok=True)
+            with self.record.open("a", encoding="utf-8") as f:
+                f.write(json.dumps(line) + "\n")
 
 
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.log_level)
-    if args.count < 1:
-        log.error("--count must be at least 1")
+    try:
+        robots = robot_ids(args)
+    except InvalidInput as exc:
+        log.error("%s", exc.message)
         return 2
     cfg = bus_config(args)
     shutdown = Shutdown()
-    inbox: queue.Queue[bytes] = queue.Queue()
-    robots = [keys.check_id("robot", f"{args.prefix}-{k}") for k in range(1, args.count + 1)]
-    with service_session(cfg) as session:
-        subs: list[zenoh.Subscriber[None]] = [
-            session.declare_subscriber(keys.robot_path(cfg.site, r), lambda s: inbox.put(s.payload.to_bytes()))
-            for r in robots
-        ]
-        call = BusClient(session, cfg.site, min(cfg.timeout_s, 5.0), user=cfg.user)
-        threading.Thread(
-            target=ask_current, args=(call, robots, inbox, shutdown.event), name="current-paths", daemon=True
-        ).start()
-        try:
-            with alive(session, cfg.site, "robots", args.prefix):
-                log.info("robots %s listening on site %s", ", ".join(robots), cfg.site)
-                while not shutdown.event.is_set():
-                    try:
-                        payload = inbox.get(timeout=0.5)
-                    except queue.Empty:
-                        continue
-                    try:
-                        msg = decode(payload, RobotPathMsg)
-                    except Exception as exc:  # a garbled message is logged, never fatal
-                        log.warning("ignored a path message: %s", exc)
-                        continue
-                    line = record_line(msg)
-                    log.info(
-                        "%s: %s v%d task %s, %d states, %.1f s (%s)",
-                        msg.robot_id,
-                        msg.spec_id,
-                        msg.spec_version,
-                        msg.task_id,
-                        line["states"],
-                        line["duration_s"],
-                        msg.reason,
-                    )
-                    if args.record is not None:
-                        args.record.parent.mkdir(parents=True, exist_ok=True)
-                        with args.record.open("a", encoding="utf-8") as f:
-                            f.write(json.dumps(line) + "\n")
-        finally:
-            for s in reversed(subs):
-                s.undeclare()  # type: ignore[no-untyped-call]
+    session = connect(cfg, shutdown.event)
+    if session is None:
+        return 0
+    with session, ExitStack() as stack:
+        waited = False
+        while busy := held_elsewhere(session, cfg.site, robots):
+            if not waited:
+                log.warning("%s driven by another process: waiting until it stops", ", ".join(busy))
+                waited = True
+            if shutdown.event.wait(1.0):
+                return 0
+        fleet = Robots(robots, BusClient(session, cfg.site, min(cfg.timeout_s, 5.0), user=cfg.user), args.record)
+        for r in robots:
+            sub = session.declare_subscriber(keys.robot_path(cfg.site, r), fleet.receiver(r))
+            stack.callback(sub.undeclare)
+        for r in robots:
+            stack.callback(session.liveliness().declare_token(keys.alive(cfg.site, "robots", r)).undeclare)
+
+        def ask(why: str) -> None:
+            log.info("asking the learner for the current paths (%s)", why)
+            threading.Thread(
+                target=fleet.ask_current, args=(shutdown.event,), name="current-paths", daemon=True
+            ).start()
+
+        def on_learner(sample: zenoh.Sample) -> None:
+            if sample.kind == zenoh.SampleKind.PUT:
+                ask("the learner is up")
+
+        watch = session.liveliness().declare_subscriber(keys.alive_all(cfg.site, "learner"), on_learner, history=True)
+        stack.callback(watch.undeclare)
+        ask("start")
+        log.info("robots %s listening on site %s", ", ".join(robots), cfg.site)
+        while not shutdown.event.is_set():
+            try:
+                robot, payload = fleet.inbox.get(timeout=0.5)
+            except queue.Empty:
+                continue
+            fleet.handle(robot, payload)
     return 0
