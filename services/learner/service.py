@@ -177,6 +177,9 @@ class LearnerService:
             notify=BusNotifier(session, site),
             new_id=lambda: uuid.uuid4().hex[:12],
         )
+        self._replanning: dict[str, threading.Lock] = {}  # one re-plan of a spec's robots at a time
+        self._replanned: dict[str, int] = {}  # the newest version each spec's robots were re-planned on
+        self._replanning_guard = threading.Lock()
         self._open = self._answers = None
         if registry_ is not None:
             self._open = Gauge("prefleet_learner_sessions_open", "Open learning sessions", registry=registry_)
@@ -319,12 +322,30 @@ class LearnerService:
             log.exception("re-planning robots after a spec announcement failed")
 
     def replan(self, spec_id: str, version: int | None = None) -> Sent:
-        """Plan every robot assigned to ``spec_id`` on its latest (or given) version; publish changes."""
-        doc = self._fleet()
-        if not any(a.spec_id == spec_id for a in doc.assignments):
-            return Sent()
-        v = self.store(ops.SPEC_GET, st.SpecGet(spec_id=spec_id, version=version))
-        return replan_assignments(doc, v, self.planners, self.robots)
+        """Plan every robot assigned to ``spec_id`` on its latest (or given) version; publish changes.
+
+        One re-plan of a spec at a time, and none on a version older than one its robots were
+        re-planned on already: the announcements of two versions written back to back are
+        handled by two threads, and the older one's paths must not follow the newer one's.
+        """
+        with self._replanning_guard:
+            lock = self._replanning.setdefault(spec_id, threading.Lock())
+        with lock:
+            doc = self._fleet()
+            if not any(a.spec_id == spec_id for a in doc.assignments):
+                return Sent()
+            v = self.store(ops.SPEC_GET, st.SpecGet(spec_id=spec_id, version=version))
+            if v.version < self._replanned.get(spec_id, 0):
+                log.info(
+                    "spec %s version %d: its robots drive version %d already",
+                    spec_id,
+                    v.version,
+                    self._replanned[spec_id],
+                )
+                return Sent()
+            sent = replan_assignments(doc, v, self.planners, self.robots)
+            self._replanned[spec_id] = v.version
+            return sent
 
     def _fleet(self) -> st.FleetDoc:
         """The stored fleet document (empty before the first assignment)."""
