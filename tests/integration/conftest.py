@@ -61,6 +61,7 @@ class Fleet:
     secrets: security.Secrets
     procs: list[Proc] = field(default_factory=list)
     gateways: dict[int, Proc] = field(default_factory=dict)  # by port
+    robot_groups: dict[str, tuple[str, ...]] = field(default_factory=lambda: {"robots": ROBOTS})
 
     def call(self, timeout: float = 10.0) -> BusClient:
         return BusClient(self.session, SITE, timeout, user="admin")
@@ -142,23 +143,25 @@ class Fleet:
     def robots(self, count: int, record: Path) -> Proc:
         assert count <= len(ROBOTS), "the robots' bus user may receive the paths of ROBOTS only"
         argv = ["robots", "--count", str(count), "--record", str(record)]
-        return self.start("robots", argv, "robots", "robot")
+        return self.start("robots", argv, "robots", ROBOTS[0])  # a robot's token: it listens
 
     def planner(self, worker_id: str) -> Proc:
         return self.start(f"planner-{worker_id}", ["planner", "--id", worker_id], "planner", worker_id)
 
 
 @contextmanager
-def open_fleet(tmp: Path) -> Iterator[Fleet]:
-    """A secured router on a free loopback port and an admin session; every process started is stopped after."""
+def open_fleet(tmp: Path, robot_users: dict[str, tuple[str, ...]] | None = None) -> Iterator[Fleet]:
+    """A secured router on a free loopback port and an admin session; every process started is stopped after.
+
+    ``robot_users``: bus users of robots besides ``robots`` (ROBOTS), e.g. ``{"robot-9": ("robot-9",)}``."""
     port = free_port()
-    store, _ = security.ensure(tmp / "secrets", users=[*acl.SERVICE_USERS, "robots"], router_hosts=("127.0.0.1",))
-    router = router_config(
-        port, SITE, credentials=store.credentials("router"), auth=store.router_auth(SITE, {"robots": ROBOTS})
-    )
+    groups = {"robots": ROBOTS, **(robot_users or {})}
+    users = [*acl.SERVICE_USERS, *groups]
+    store, _ = security.ensure(tmp / "secrets", users=users, router_hosts=("127.0.0.1",))
+    router = router_config(port, SITE, credentials=store.credentials("router"), auth=store.router_auth(SITE, groups))
     admin = client_config(port, SITE, credentials=store.credentials("admin"))
     with zenoh.open(router.zenoh_config()), zenoh.open(admin.zenoh_config()) as session:
-        f = Fleet(port, session, tmp, store)
+        f = Fleet(port, session, tmp, store, robot_groups=groups)
         try:
             yield f
         finally:
