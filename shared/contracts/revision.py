@@ -64,8 +64,9 @@ class ConstraintOutcome(Contract):
     status: Status = Field(
         description="kept hard: robots avoid it whenever they can; made soft: they break it when that saves more"
         " than its weight; learned: a lane's reward the answers moved (its interval over F is narrower than"
-        " its bounds); kept: a lane's reward no answer bounded (never asked, or its interval still its whole"
-        " bounds), or a penalty no answer touched that the session's version had soft already"
+        " its bounds, or the revision moved its worth with the rules it was asked with); kept: a lane's reward"
+        " no answer bounded and the revision left as it was, or a penalty no answer touched that the session's"
+        " version had soft already"
     )
     weight: float | None = Field(
         description="the revised weight; none for a penalty kept hard (its weight is a bound, not a learned number:"

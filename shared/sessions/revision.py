@@ -134,8 +134,16 @@ def outcomes(
         elif not asked[i]:
             status, words = "kept", f"never asked: following the lane keeps its written worth of {-w:.2f} s per {unit}"
         elif not narrowed(None if intervals is None else intervals[i], float(cfg.lower[i]), float(cfg.upper[i])):
-            status = "kept"
-            words = f"asked, but no answer bounded it: following the lane keeps its worth of {-w:.2f} s per {unit}"
+            was = float(state.initial[0].weights[i]) if state.initial else float(w)
+            if abs(float(w) - was) < 0.005:
+                status = "kept"
+                words = f"asked, but no answer bounded it: following the lane keeps its worth of {-w:.2f} s per {unit}"
+            else:  # no answer bounds it alone, but the revision's point of F moved it with the rules it was asked with
+                status = "learned"
+                words = (
+                    f"learned with the rules it was asked with: following the lane is worth {-w:.2f} s per {unit}"
+                    f" (was {-was:.2f}); no answer bounded it alone"
+                )
         else:
             status, words = "learned", f"learned: following the lane is worth {-w:.2f} s per {unit} travelled on it"
         shown = None if status == "kept hard" else float(w)  # a hard weight is a bound, not a learned number

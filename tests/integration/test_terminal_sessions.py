@@ -118,10 +118,11 @@ def test_answers_result_in_words_accept_with_preview_diff_of_weights_back_and_re
     assert set(shown.values()) <= {"made soft", "learned", "kept hard", "kept"} and "kept hard" in shown.values()
     revised = http.get(f"/sessions/{sid}/revised-spec", headers=auth("operator")).json()
     bounds = {b["index"]: b for b in status["constraints"]}
-    for c in revised["constraints"]:  # a lane's reward is learned only where the answers bounded it
+    for c in revised["constraints"]:  # a lane's reward is learned where the answers bounded it or it moved
         if c["sign"] < 0 and c["status"] == "learned":
             b = bounds[c["index"]]
-            assert c["interval"][1] - c["interval"][0] < (b["upper"] - b["lower"]) * (1 - 1e-6), c
+            narrower = c["interval"][1] - c["interval"][0] < (b["upper"] - b["lower"]) * (1 - 1e-6)
+            assert narrower or c["words"].endswith("no answer bounded it alone"), c
         if c["sign"] < 0 and c["status"] == "kept":
             assert c["words"].startswith(("never asked", "asked, but no answer bounded it")), c
     assert "482779" not in page.text_content("#panel") and "e+" not in page.text_content("#learned")

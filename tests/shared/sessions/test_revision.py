@@ -127,3 +127,24 @@ def test_a_lane_reward_the_answers_moved_reads_as_learned(lane_world: World) -> 
     [_, moved], [_, rule] = outcomes(rt.state, table, weights, intervals=[[4.0, 17.0], [lower, upper / 2 + lower / 2]])
     assert kept.status == "kept"
     assert moved.status == rule.status == "learned" and moved.words.startswith("learned: following the lane")
+
+
+def test_a_lane_no_answer_bounded_alone_but_the_revision_moved_says_so(lane_world: World) -> None:
+    """A lane asked about with its whole bounds as interval, whose revised worth differs from the one
+    the session started from: its words give both numbers instead of claiming it is kept."""
+    start(lane_world, "lane")
+    svc = lane_world.service()
+    svc.replay()
+    svc.answer("s1", 1, "a")
+    rt = svc._runtime("s1")
+    table = lane_world.planners["lane"].constraints().constraints
+    lower, upper = table[1].lower, table[1].upper
+    was = float(rt.state.initial[0].weights[1])
+    moved = (lower + upper) / 2 if abs((lower + upper) / 2 - was) > 0.1 else lower
+    full = [[4.0, 17.0], [lower, upper]]
+    [_, same], _ = outcomes(rt.state, table, np.array([5.0, was]), intervals=full)
+    [_, lane], [_, rule] = outcomes(rt.state, table, np.array([5.0, moved]), intervals=full)
+    assert same.status == "kept"
+    assert lane.status == rule.status == "learned"
+    assert f"worth {-moved:.2f} s per" in lane.words and f"(was {-was:.2f})" in lane.words
+    assert lane.words.endswith("no answer bounded it alone")
