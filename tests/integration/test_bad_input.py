@@ -1,4 +1,4 @@
-"""Every case of the bad-input corpus (``bad_cases.py``) against one real fleet, over HTTP and the bus.
+"""Every case of the bad-input corpus (``bad_cases/``) against one real fleet, over HTTP and the bus.
 
 Each case must answer its status in the one error format ``{"error": {"code", "message",
 "field"}}`` (a bus case: an error reply of its code) and change nothing stored: the test

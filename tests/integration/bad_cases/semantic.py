@@ -1,0 +1,213 @@
+"""HTTP cases that are well-formed but wrong for the stored state: sessions, answers, acceptances,
+closes, points of interest, assignments, specification versions and reads of unknown ids, tokens
+and roles."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from tests.integration.bad_cases.common import BIG, GEO, SURROGATE, TASK, HttpCase, dump
+
+
+def semantic_cases() -> list[HttpCase]:
+    def session(label: str, status: int, role: str = "operator", **body: Any) -> HttpCase:
+        valid = {"spec_id": "wh", "tasks": [TASK], "strategy": "random", "budget": 3}
+        return HttpCase(f"new-session-{label}", "POST", "/sessions", status, json={**valid, **body}, role=role)
+
+    def assign(label: str, status: int, assignments: Any) -> HttpCase:
+        return HttpCase(f"assign-{label}", "PUT", "/fleet/assignments", status, json={"assignments": assignments})
+
+    one = {"robot_id": "robot-5", "spec_id": "wh", "task": TASK}
+    wall = {"robot_id": "robot-5", "spec_id": "wh", "task": {"start": {"x": -1, "y": -1}, "goal": {"x": 3, "y": 3}}}
+    return [
+        session("seed-negative", 422, seed=-1),
+        session("no-rules", 422, spec_id="empty"),
+        session("unknown-spec", 404, spec_id="nope"),
+        session("unknown-version", 404, spec_version=99),
+        session("policy-for-random", 422, policy="minSearch"),
+        session("p-hat-half", 422, strategy="merr", p_hat=0.5),
+        session("eps-negative", 422, strategy="deterministic", eps=-1.0),
+        session("budget-zero", 422, budget=0),
+        session("no-tasks", 422, tasks=[]),
+        session("too-many-tasks", 413, tasks=[TASK] * 11),
+        session("start-is-goal", 422, tasks=[{"from": "{P0}", "to": "{P0}"}]),
+        session("unknown-poi", 422, tasks=[{"from": "nowhere", "to": "{P1}"}]),
+        session("poi-and-pose", 422, tasks=[{"from": "{P0}", "to": "{P1}", "start": {"x": 1, "y": 1}}]),
+        session("pose-far", 422, tasks=[{"start": {"x": 1e308, "y": 0}, "goal": {"x": 1, "y": 1}}]),
+        session("duplicate-tasks", 422, tasks=[TASK, TASK]),
+        session("robots-for-unknown-task", 403, robots={"zzz": ["robot-1"]}),
+        session("robots-by-operator", 403, robots={"{P0}->{P1}": ["robot-1"]}),
+        session("robots-bad-id", 422, role="fleet-manager", robots={"{P0}->{P1}": ["a b"]}),
+        session("robots-unknown-task", 422, role="fleet-manager", robots={"zzz": ["robot-1"]}),
+        session("robots-too-many", 413, role="fleet-manager", robots={"{P0}->{P1}": [f"r{i}" for i in range(65)]}),
+        session(
+            "robot-on-two-tasks",
+            422,
+            role="fleet-manager",
+            tasks=[TASK, {"from": "{P1}", "to": "{P0}"}],
+            robots={"{P0}->{P1}": ["robot-1"], "{P1}->{P0}": ["robot-1"]},
+        ),
+        session("robot-twice-on-a-task", 422, role="fleet-manager", robots={"{P0}->{P1}": ["robot-1", "robot-1"]}),
+        session(  # the fleet document has robot-1 on {P0}->{P1}: the session would move it off its task
+            "robot-of-another-fleet-task",
+            422,
+            role="fleet-manager",
+            tasks=[{"from": "{P1}", "to": "{P0}"}],
+            robots={"{P1}->{P0}": ["robot-1"]},
+        ),
+        session(  # session s2 holds robot-2 on {P1}->{P0} until it is accepted or closed
+            "robot-held-by-another-session",
+            409,
+            role="fleet-manager",
+            tasks=[{"from": "{P1}", "to": "{P0}"}],
+            robots={"{P1}->{P0}": ["robot-2"]},
+        ),
+        session("same-id-other-parameters", 409, session_id="s1", budget=4),
+        session("id-with-slash", 422, session_id="a/b"),
+        session("by-viewer", 403, role="viewer"),
+        HttpCase(
+            "answer-not-pending",
+            "POST",
+            "/sessions/s1/answers",
+            409,
+            json={"iteration": 9, "choice": "a"},
+            role="operator",
+        ),
+        HttpCase(
+            "answer-other-choice",
+            "POST",
+            "/sessions/s1/answers",
+            409,
+            json={"iteration": 1, "choice": "b"},
+            role="operator",
+        ),
+        HttpCase(
+            "answer-unknown",
+            "POST",
+            "/sessions/nope/answers",
+            404,
+            json={"iteration": 1, "choice": "a"},
+            role="operator",
+        ),
+        HttpCase("answer-by-manager", "POST", "/sessions/s1/answers", 403, json={"iteration": 2, "choice": "a"}),
+        HttpCase("accept-unknown", "POST", "/sessions/nope/accept", 404),
+        HttpCase("accept-stale-preview", "POST", "/sessions/s1/accept", 409, json={"iteration": 0}),
+        HttpCase("accept-iteration-word", "POST", "/sessions/s1/accept", 422, json={"iteration": "one"}),
+        HttpCase("accept-iteration-negative", "POST", "/sessions/s1/accept", 422, json={"iteration": -1}),
+        HttpCase("accept-iteration-huge", "POST", "/sessions/s1/accept", 422, json={"iteration": 2**70}),
+        HttpCase("accept-extra-field", "POST", "/sessions/s1/accept", 422, json={"iteration": 1, "zzz": 1}),
+        HttpCase("preview-unknown", "GET", "/sessions/nope/accept-preview", 404, role="viewer"),
+        HttpCase("proposal-unknown", "POST", "/sessions/s1/proposals/1", 404, json={"decision": "reject"}),
+        HttpCase("proposal-id-zero", "POST", "/sessions/s1/proposals/0", 422, json={"decision": "reject"}),
+        HttpCase("proposal-id-huge", "POST", f"/sessions/s1/proposals/{10**23}", 422, json={"decision": "reject"}),
+        HttpCase("proposal-bad-decision", "POST", "/sessions/s1/proposals/1", 422, json={"decision": "maybe"}),
+        HttpCase(
+            "pois-duplicate-names",
+            "PUT",
+            "/maps/{H}/points-of-interest",
+            422,
+            json={"points_of_interest": [{"name": "a", "x": 1, "y": 1}, {"name": "a", "x": 2, "y": 2}]},
+        ),
+        HttpCase(
+            "pois-off-the-map",
+            "PUT",
+            "/maps/{H}/points-of-interest",
+            422,
+            json={"points_of_interest": [{"name": "a", "x": 900, "y": 1}]},
+        ),
+        HttpCase(
+            "pois-far-away",
+            "PUT",
+            "/maps/{H}/points-of-interest",
+            422,
+            json={"points_of_interest": [{"name": "a", "x": 1e308, "y": 1}]},
+        ),
+        HttpCase(
+            "pois-no-name",
+            "PUT",
+            "/maps/{H}/points-of-interest",
+            422,
+            json={"points_of_interest": [{"name": "", "x": 1, "y": 1}]},
+        ),
+        HttpCase(
+            "pois-unknown-map",
+            "PUT",
+            "/maps/" + "f" * 64 + "/points-of-interest",
+            404,
+            json={"points_of_interest": [{"name": "a", "x": 1, "y": 1}]},
+        ),
+        HttpCase(
+            "pois-bad-hash",
+            "PUT",
+            "/maps/xyz/points-of-interest",
+            422,
+            json={"points_of_interest": [{"name": "a", "x": 1, "y": 1}]},
+        ),
+        HttpCase(
+            "pois-by-operator",
+            "PUT",
+            "/maps/{H}/points-of-interest",
+            403,
+            role="operator",
+            json={"points_of_interest": [{"name": "a", "x": 1, "y": 1}]},
+        ),
+        HttpCase("accept-by-operator", "POST", "/sessions/s1/accept", 403, role="operator"),
+        HttpCase("accept-closed", "POST", "/sessions/s3/accept", 409),
+        HttpCase(
+            "answer-closed", "POST", "/sessions/s3/answers", 409, json={"iteration": 1, "choice": "a"}, role="operator"
+        ),
+        HttpCase("modify-closed", "POST", "/sessions/s3/modifications", 409, json={"spec_version": 2}),
+        HttpCase("close-unknown", "POST", "/sessions/nope/close", 404, json={"reason": "r"}),
+        HttpCase("close-bad-id", "POST", "/sessions/a%20b/close", 422, json={}),
+        HttpCase("close-by-viewer", "POST", "/sessions/s1/close", 403, json={}, role="viewer"),
+        HttpCase("close-robots-by-operator", "POST", "/sessions/s2/close", 403, json={}, role="operator"),
+        HttpCase("close-reason-number", "POST", "/sessions/s1/close", 422, json={"reason": 5}),
+        HttpCase("close-reason-too-long", "POST", "/sessions/s1/close", 422, json={"reason": "r" * 501}),
+        HttpCase("close-reason-huge", "POST", "/sessions/s1/close", 413, json={"reason": BIG}),
+        HttpCase("close-reason-surrogate", "POST", "/sessions/s1/close", 422, content=dump({"reason": SURROGATE})),
+        HttpCase("close-extra-field", "POST", "/sessions/s1/close", 422, json={"reason": "r", "zzz": 1}),
+        HttpCase("close-body-list", "POST", "/sessions/s1/close", 422, json=[]),
+        assign("unknown-poi", 422, [{**one, "task": {"from": "nowhere", "to": "{P1}"}}]),
+        assign("unknown-spec", 404, [{**one, "spec_id": "nope"}]),
+        assign("robot-id", 422, [{**one, "robot_id": "a b"}]),
+        assign("duplicate-robot", 422, [one, one]),
+        assign("start-in-a-wall", 422, [wall]),
+        assign("too-many", 413, [{**one, "robot_id": f"r{i}"} for i in range(21)]),
+        assign("empty-task", 422, [{**one, "task": {}}]),
+        assign("robot-a-session-holds-elsewhere", 409, [one, {"robot_id": "robot-2", "spec_id": "wh", "task": TASK}]),
+        HttpCase("assign-by-operator", "PUT", "/fleet/assignments", 403, json={"assignments": [one]}, role="operator"),
+        HttpCase("version-stale", "POST", "/specs/wh/versions", 409, json={"base_version": 1, "geojson": GEO}),
+        HttpCase("version-unknown-spec", "POST", "/specs/nope/versions", 404, json={"base_version": 1, "geojson": GEO}),
+        HttpCase("create-existing", "POST", "/specs", 409, json={"spec_id": "wh", "map_hash": "{H}", "geojson": GEO}),
+        HttpCase(
+            "create-unknown-map", "POST", "/specs", 404, json={"spec_id": "n", "map_hash": "f" * 64, "geojson": GEO}
+        ),
+        HttpCase(
+            "create-bad-map-hash", "POST", "/specs", 422, json={"spec_id": "n", "map_hash": "xyz", "geojson": GEO}
+        ),
+        HttpCase("create-bad-id", "POST", "/specs", 422, json={"spec_id": "a b", "map_hash": "{H}", "geojson": GEO}),
+        HttpCase("revert-unknown-version", "POST", "/specs/wh/revert", 404, json={"to_version": 7}),
+        HttpCase("plan-weights-count", "POST", "/plan", 422, json={"spec_id": "wh", "tasks": [TASK], "weights": [1.0]}),
+        HttpCase("plan-too-many-tasks", "POST", "/plan", 413, json={"spec_id": "wh", "tasks": [TASK] * 11}),
+        HttpCase("generate-too-narrow", "POST", "/maps/generate", 422, json={"width_m": 29}),
+        HttpCase("generate-too-wide", "POST", "/maps/generate", 422, json={"width_m": 1e308}),
+        HttpCase("generate-seed-over", "POST", "/maps/generate", 422, json={"seed": 2**40}),
+        HttpCase("get-spec-bad-id", "GET", "/specs/a%20b", 422, role="viewer"),
+        HttpCase("get-spec-long-id", "GET", "/specs/" + "i" * 100, 422, role="viewer"),
+        HttpCase("get-spec-surrogate", "GET", "/specs/%ED%A0%80", 422, role="viewer"),
+        HttpCase("get-version-word", "GET", "/specs/wh/versions/one", 422, role="viewer"),
+        HttpCase("get-version-huge", "GET", "/specs/wh/versions/" + "9" * 30, 422, role="viewer"),
+        HttpCase("get-version-zero", "GET", "/specs/wh/versions/0", 422, role="viewer"),
+        HttpCase("get-map-bad-hash", "GET", "/maps/xyz", 422, role="viewer"),
+        HttpCase("get-map-unknown", "GET", "/maps/" + "f" * 64, 404, role="viewer"),
+        HttpCase("diff-missing-b", "GET", "/specs/wh/diff?a=1", 422, role="viewer"),
+        HttpCase("diff-huge", "GET", f"/specs/wh/diff?a=1&b={2**70}", 422, role="viewer"),
+        HttpCase("session-bad-id", "GET", "/sessions/a%20b", 422, role="viewer"),
+        HttpCase("report-unknown", "GET", "/sessions/nope/report", 404, role="viewer"),
+        HttpCase("unknown-path", "GET", "/nowhere", 404, role="viewer"),
+        HttpCase("wrong-method", "DELETE", "/specs", 405, role="viewer"),
+        HttpCase("no-token", "POST", "/specs", 401, content=b"{nope", role=""),
+        HttpCase("bad-token", "POST", "/specs", 401, content=b"{nope", role="", headers={"Authorization": "Bearer x"}),
+        HttpCase("basic-auth", "GET", "/specs", 401, role="", headers={"Authorization": "Basic eDp5"}),
+        HttpCase("viewer-writes", "POST", "/specs", 403, content=b"{nope", role="viewer"),
+    ]
