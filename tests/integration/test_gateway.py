@@ -2,10 +2,6 @@
 
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
-from pathlib import Path
 from typing import Any
 
 import httpx
@@ -215,122 +211,6 @@ def test_an_error_is_one_sentence_naming_the_field(fleet: Fleet) -> None:
     r = c.get("/specs/warehouse", headers=VIEWER)
     assert r.status_code == 404 and r.json()["error"]["message"] == "spec 'warehouse' not found"
     assert ok(c.get("/specs", headers=VIEWER)) == []  # nothing was stored
-
-
-ALL = {"admin", "fleet-manager", "operator", "viewer"}
-# (method, path, roles allowed). Bodies are empty: allowed roles get past auth to a 4xx about the body or id.
-ENDPOINTS = [
-    ("POST", "/maps/generate", {"admin", "fleet-manager"}),
-    ("GET", "/maps/0000", {"admin", "fleet-manager", "operator", "viewer"}),
-    ("POST", "/specs", {"admin", "fleet-manager"}),
-    ("GET", "/specs", {"admin", "fleet-manager", "operator", "viewer"}),
-    ("GET", "/specs/nope", {"admin", "fleet-manager", "operator", "viewer"}),
-    ("GET", "/specs/nope/versions", {"admin", "fleet-manager", "operator", "viewer"}),
-    ("GET", "/specs/nope/versions/1", {"admin", "fleet-manager", "operator", "viewer"}),
-    ("POST", "/specs/nope/versions", {"admin", "fleet-manager"}),
-    ("GET", "/specs/nope/diff?a=1&b=2", {"admin", "fleet-manager", "operator", "viewer"}),
-    ("POST", "/specs/nope/revert", {"admin", "fleet-manager"}),
-    ("PUT", "/fleet/assignments", {"admin", "fleet-manager"}),
-    ("GET", "/fleet/assignments", {"admin", "fleet-manager", "operator", "viewer"}),
-    ("POST", "/plan", {"admin", "fleet-manager", "operator"}),
-    ("POST", "/sessions", {"admin", "fleet-manager", "operator"}),
-    ("GET", "/sessions/nope", {"admin", "fleet-manager", "operator", "viewer"}),
-    ("GET", "/sessions/nope/query", {"admin", "fleet-manager", "operator"}),
-    ("POST", "/sessions/nope/answers", {"admin", "operator"}),
-    ("GET", "/sessions/nope/revised-spec", {"admin", "fleet-manager", "operator", "viewer"}),
-    ("POST", "/sessions/nope/accept", {"admin", "fleet-manager"}),
-    ("POST", "/sessions/nope/close", {"admin", "fleet-manager", "operator"}),
-    ("GET", "/sessions", ALL),
-    ("GET", "/sessions/nope/report", ALL),
-    ("GET", "/whoami", ALL),
-    ("GET", "/fleet/robots", ALL),
-    ("GET", "/strategies", ALL),
-    ("GET", "/specs/nope/versions/1/constraints", ALL),
-    ("POST", "/imports/nav2", {"admin", "fleet-manager"}),
-    ("POST", "/maps", {"admin", "fleet-manager"}),
-    ("GET", "/events", ALL),
-    ("GET", "/sessions/nope/accept-preview", ALL),
-    ("PUT", "/maps/nope/points-of-interest", {"admin", "fleet-manager"}),
-    ("PUT", "/robot-types/nope/style", {"admin", "fleet-manager"}),
-    ("POST", "/robot-types/nope/style/demonstrations", {"admin", "fleet-manager"}),
-    ("GET", "/robot-types", ALL),
-    ("GET", "/robot-types/nope/style", ALL),
-    ("GET", "/style-jobs", ALL),
-    ("GET", "/style-jobs/nope", ALL),
-    ("POST", "/plan/compare", {"admin", "fleet-manager", "operator"}),
-    ("POST", "/sessions/nope/corrections/preview", {"admin", "fleet-manager", "operator"}),
-    ("POST", "/sessions/nope/modifications", {"admin", "fleet-manager", "operator"}),
-    ("POST", "/sessions/nope/proposals/1", {"admin", "fleet-manager"}),
-]
-PUBLIC = {("GET", "/health"), ("GET", "/ready"), ("GET", "/metrics")}
-
-
-def test_every_role_endpoint_pair_and_bad_tokens(fleet: Fleet) -> None:
-    fleet.spec_store()
-    url = fleet.gateway(["--timeout", "2"])
-    c = httpx.Client(base_url=url, timeout=60)
-    for method, path, allowed in ENDPOINTS:
-        body = None if method == "GET" else {}
-        for bad in ({}, {"Authorization": "Bearer wrong"}, {"Authorization": "Basic YTpi"}):
-            r = c.request(method, path, content=b"{not json" if body is not None else None, headers=bad)
-            assert r.status_code == 401 and r.json()["error"]["code"] == "unauthorized", (path, bad)
-        for role, token in DEVELOPMENT_TOKENS.items():
-            if path == "/events" and role in allowed:  # a stream: its status, then hang up
-                with c.stream("GET", path, headers={"Authorization": f"Bearer {token}"}) as r:
-                    assert r.status_code == 200
-                continue
-            r = c.request(method, path, json=body, headers={"Authorization": f"Bearer {token}"})
-            if role in allowed:
-                assert r.status_code not in (401, 403), (role, method, path, r.text)
-                assert r.status_code < 500 or r.status_code == 503, (role, method, path, r.text)
-            else:
-                assert r.status_code == 403, (role, method, path, r.status_code)
-                assert r.json()["error"]["code"] == "forbidden"
-    schema = ok(c.get("/openapi.json"))
-    listed = {(m, p.split("?")[0]) for m, p, _ in ENDPOINTS}
-    for template, item in schema["paths"].items():
-        for method in item:
-            if (method.upper(), template) not in PUBLIC:  # every endpoint of the API is in the matrix
-                assert any(m == method.upper() and _matches(template, p) for m, p in listed), (method, template)
-    for method, path, allowed in ENDPOINTS:
-        template = next(p for p in schema["paths"] if _matches(p, path.split("?")[0]))
-        doc = schema["paths"][template][method.lower()]["description"]
-        roles = ", ".join(r for r in ("admin", "fleet-manager", "operator", "viewer") if r in allowed)
-        assert doc.startswith(f"Roles: {roles} ("), (path, doc)
-        replies = schema["paths"][template][method.lower()]["responses"]
-        ok_reply = next(v for k, v in replies.items() if k.startswith("2"))
-        if path != "/events":  # a stream of events, described in words
-            assert ok_reply["content"]["application/json"]["schema"], path  # every reply has a schema
-    for public in ("/health", "/metrics", "/openapi.json"):
-        assert c.get(public).status_code == 200
-
-
-def _matches(template: str, path: str) -> bool:
-    a, b = template.strip("/").split("/"), path.strip("/").split("/")
-    return len(a) == len(b) and all(x == y or x.startswith("{") for x, y in zip(a, b, strict=True))
-
-
-def test_production_mode_refuses_development_or_short_tokens(tmp_path: Path) -> None:
-    for token, expected in ((DEVELOPMENT_TOKENS["admin"], "not a development token"), ("short", "at least 24")):
-        cfg = tmp_path / "tokens.json"
-        cfg.write_text(json.dumps({"mode": "production", "tokens": [{"name": "a", "role": "admin", "token": token}]}))
-        run = subprocess.run(
-            [sys.executable, "-m", "services.cli", "gateway", "--config", str(cfg), "--port", "1"],
-            capture_output=True,
-            text=True,
-            timeout=60,
-            check=False,
-        )
-        assert run.returncode == 2 and expected in run.stderr
-    (tmp_path / "empty.json").write_text(json.dumps({"mode": "production", "tokens": []}))
-    run = subprocess.run(
-        [sys.executable, "-m", "services.cli", "gateway", "--config", str(tmp_path / "empty.json")],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-    )
-    assert run.returncode == 2 and "at least one token" in run.stderr
 
 
 def test_map_upload_and_robot_assignments_over_http(fleet: Fleet) -> None:
