@@ -4,6 +4,10 @@ Maps are stored once under their content hash. Specification versions are immuta
 linear per spec: version ``n + 1`` names ``n`` as its parent. Event logs are append-only and
 sequence-numbered per session; an append carrying an idempotency key already stored returns
 the stored sequence number instead of writing twice. Every write is one transaction.
+
+The event logs (:class:`~services.spec_store.events.EventLog`) and robot types' styles
+(:class:`~services.spec_store.styles.StyleStorage`) are mixed into :class:`SqliteRepository`
+from their own modules; the tables of all of them are created by :data:`MIGRATIONS` here.
 """
 
 from __future__ import annotations
@@ -20,9 +24,12 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from services.spec_store.events import Event, EventLog
 from services.spec_store.styles import STYLES_MIGRATION, StyleStorage, StyleVersion
 from shared.errors import AlreadyExists, Conflict, InvalidInput, NotFound
 from shared.maps.grid import OccupancyGrid, PointOfInterest
+
+__all__ = ["LEGACY_LATTICE", "MIGRATIONS", "Event", "SpecRepository", "SpecVersion", "SqliteRepository"]
 
 # The lattice every map and spec version written before lattices were stored was planned on;
 # pinned here, so that a change of the defaults in shared/lattice/config.py changes none of them.
@@ -84,16 +91,6 @@ class SpecVersion:
     lattice: dict[str, Any]
 
 
-@dataclass(frozen=True)
-class Event:
-    session_id: str
-    seq: int
-    idem_key: str
-    kind: str
-    body: bytes
-    created_at: str
-
-
 class SpecRepository(Protocol):
     """What the spec_store service needs from storage."""
 
@@ -143,7 +140,7 @@ def _now() -> str:
     return datetime.now(UTC).isoformat(timespec="milliseconds")
 
 
-class SqliteRepository(StyleStorage):
+class SqliteRepository(StyleStorage, EventLog):
     """:class:`SpecRepository` on one SQLite file (WAL; one connection guarded by a lock)."""
 
     def __init__(self, path: Path | str) -> None:
@@ -350,38 +347,6 @@ class SqliteRepository(StyleStorage):
             " ON s.spec_id = m.spec_id AND s.version = m.v ORDER BY s.spec_id"
         ).fetchall()
         return [self._version(r) for r in rows]
-
-    # -- event logs ----------------------------------------------------------------------
-    def append_event(self, session_id: str, idem_key: str, kind: str, body: bytes) -> tuple[int, bool]:
-        """Append; returns (seq, whether it was new). A reused key with another body is a conflict."""
-        with self._tx() as db:
-            row = db.execute(
-                "SELECT seq, kind, body FROM events WHERE session_id = ? AND idem_key = ?", (session_id, idem_key)
-            ).fetchone()
-            if row is not None:
-                if row[1] != kind or bytes(row[2]) != body:
-                    raise Conflict(f"session {session_id}: idempotency key {idem_key!r} was used for another event")
-                return int(row[0]), False
-            last = db.execute("SELECT MAX(seq) FROM events WHERE session_id = ?", (session_id,)).fetchone()[0]
-            seq = (last or 0) + 1
-            db.execute("INSERT INTO events VALUES (?, ?, ?, ?, ?, ?)", (session_id, seq, idem_key, kind, body, _now()))
-        return seq, True
-
-    def read_events(self, session_id: str, from_seq: int = 1) -> list[Event]:
-        rows = self._db.execute(
-            "SELECT session_id, seq, idem_key, kind, body, created_at FROM events"
-            " WHERE session_id = ? AND seq >= ? ORDER BY seq",
-            (session_id, from_seq),
-        ).fetchall()
-        return [Event(s, q, k, kind, bytes(b), c) for s, q, k, kind, b, c in rows]
-
-    def sessions(self) -> list[tuple[str, str, int]]:
-        """(session id, kind of its last event, number of events) for every logged session."""
-        rows = self._db.execute(
-            "SELECT e.session_id, e.kind, e.seq FROM events e JOIN (SELECT session_id, MAX(seq) AS s FROM events"
-            " GROUP BY session_id) m ON e.session_id = m.session_id AND e.seq = m.s ORDER BY e.session_id"
-        ).fetchall()
-        return [(s, k, int(n)) for s, k, n in rows]
 
     # -- fleet (tasks and robot assignments) ---------------------------------------------
     def put_fleet(self, name: str, doc: dict[str, Any]) -> None:
