@@ -10,8 +10,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from shared.contracts.common import TaskMsg
+from shared.contracts.common import ConstraintInfo, TaskMsg
 from shared.contracts.learner import SessionCreate
+from shared.learning.state import SessionState
 from shared.sessions.memory import World
 from shared.sessions.revision import outcomes
 from tests.thesis_example import TASK, example_session_planner
@@ -113,18 +114,22 @@ def test_a_lane_reward_no_answer_bounded_reads_as_kept(lane_world: World, answer
     assert c1.status == ("kept hard" if answer == "a" else "made soft")
 
 
-def test_a_lane_reward_the_answers_moved_reads_as_learned(lane_world: World) -> None:
-    start(lane_world, "lane")
-    svc = lane_world.service()
+def answered_once(world: World) -> tuple[SessionState, list[ConstraintInfo]]:
+    """The lane world's session after one "a" answer: its state and constraint table."""
+    start(world, "lane")
+    svc = world.service()
     svc.replay()
     svc.answer("s1", 1, "a")
-    rt = svc._runtime("s1")
-    table = lane_world.planners["lane"].constraints().constraints
+    return svc._runtime("s1").state, list(world.planners["lane"].constraints().constraints)
+
+
+def test_a_lane_reward_the_answers_moved_reads_as_learned(lane_world: World) -> None:
+    state, table = answered_once(lane_world)
     lower, upper = table[1].lower, table[1].upper
     weights = np.array([5.0, lower])
     full = [[4.0, 17.0], [lower, upper]]
-    [_, kept], _ = outcomes(rt.state, table, weights, intervals=full)
-    [_, moved], [_, rule] = outcomes(rt.state, table, weights, intervals=[[4.0, 17.0], [lower, upper / 2 + lower / 2]])
+    [_, kept], _ = outcomes(state, table, weights, intervals=full)
+    [_, moved], [_, rule] = outcomes(state, table, weights, intervals=[[4.0, 17.0], [lower, upper / 2 + lower / 2]])
     assert kept.status == "kept"
     assert moved.status == rule.status == "learned" and moved.words.startswith("learned: following the lane")
 
@@ -132,18 +137,13 @@ def test_a_lane_reward_the_answers_moved_reads_as_learned(lane_world: World) -> 
 def test_a_lane_no_answer_bounded_alone_but_the_revision_moved_says_so(lane_world: World) -> None:
     """A lane asked about with its whole bounds as interval, whose revised worth differs from the one
     the session started from: its words give both numbers instead of claiming it is kept."""
-    start(lane_world, "lane")
-    svc = lane_world.service()
-    svc.replay()
-    svc.answer("s1", 1, "a")
-    rt = svc._runtime("s1")
-    table = lane_world.planners["lane"].constraints().constraints
+    state, table = answered_once(lane_world)
     lower, upper = table[1].lower, table[1].upper
-    was = float(rt.state.initial[0].weights[1])
+    was = float(state.initial[0].weights[1])
     moved = (lower + upper) / 2 if abs((lower + upper) / 2 - was) > 0.1 else lower
     full = [[4.0, 17.0], [lower, upper]]
-    [_, same], _ = outcomes(rt.state, table, np.array([5.0, was]), intervals=full)
-    [_, lane], [_, rule] = outcomes(rt.state, table, np.array([5.0, moved]), intervals=full)
+    [_, same], _ = outcomes(state, table, np.array([5.0, was]), intervals=full)
+    [_, lane], [_, rule] = outcomes(state, table, np.array([5.0, moved]), intervals=full)
     assert same.status == "kept"
     assert lane.status == rule.status == "learned"
     assert f"worth {-moved:.2f} s per" in lane.words and f"(was {-was:.2f})" in lane.words
