@@ -203,6 +203,11 @@ class AssignmentsReply(Strict):
     assignments: list[AssignmentMsg]
     robots_updated: int = Field(description="robots sent something: a new path, or the order to stop")
     robots_stopped: list[str] = Field(description="robots told to stop (taken off the document)")
+    robots_held: dict[str, str] = Field(
+        default_factory=dict,
+        description="robots a learning session holds (robot: session), sent nothing: they drive the session's"
+        " paths until it is accepted or closed, then their tasks in this document",
+    )
 
 
 class PlanReply(Strict):

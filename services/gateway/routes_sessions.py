@@ -142,8 +142,9 @@ def naming_missing(field: str) -> Iterator[None]:
     summary="Assign robots to tasks; they get their paths at once",
     description=roles_doc("fleet.assign")
     + " The whole document is validated (every task planned) before it replaces the stored one. A robot a"
-    " session holds (until it is accepted or closed) may be assigned only its session task (409). The reply"
-    " counts the robots sent something (a new path, or the order to stop) and names those told to stop.",
+    " session holds (until it is accepted or closed) may be assigned only its session task (409), and is sent"
+    " nothing: it drives the session's paths until the session releases it. The reply counts the robots sent"
+    " something (a new path, or the order to stop), names those told to stop and those a session holds.",
     response_model=AssignmentsReply,
 )
 def put_assignments(request: Request, body: Assignments, user: FleetAssigner) -> AssignmentsReply:
@@ -189,7 +190,10 @@ def put_assignments(request: Request, body: Assignments, user: FleetAssigner) ->
     with naming_tasks(given, [a.task.task() for a in doc], lambda i: f"assignments[{i}].task"):
         sent = bus.learner(ops.ROBOTS_ASSIGN, ln.RobotsAssign(doc=fleet))  # plans, then stores
     return AssignmentsReply(
-        assignments=doc, robots_updated=len(sent.sent) + len(sent.stopped), robots_stopped=sent.stopped
+        assignments=doc,
+        robots_updated=len(sent.sent) + len(sent.stopped),
+        robots_stopped=sent.stopped,
+        robots_held=sent.held,
     )
 
 

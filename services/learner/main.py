@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import os
 import threading
 from typing import Any
 
 from prometheus_client import CollectorRegistry
 
 from services.bus.rpc import Server, routes
-from services.learner.service import LearnerService
+from services.learner.service import CRASH_AFTER, LearnerService
 from services.metrics import RequestMetrics, serve_metrics
 from services.planner.dispatcher import CHUNK_TIMEOUT_S, WorkerPool
 from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log, service_session, setup_logging
@@ -36,7 +37,15 @@ def run(args: argparse.Namespace) -> int:
         service_session(cfg) as session,
         WorkerPool(session, cfg.site, timeout_s=args.plan_timeout, registry=registry) as pool,
     ):
-        service = LearnerService(session, cfg.site, pool, timeout_s=cfg.timeout_s, user=cfg.user, registry_=registry)
+        service = LearnerService(
+            session,
+            cfg.site,
+            pool,
+            timeout_s=cfg.timeout_s,
+            user=cfg.user,
+            registry_=registry,
+            crash_after=os.environ.get(CRASH_AFTER) or None,
+        )
         service.recover()
         announcements = session.declare_subscriber(keys.spec_versions_all(cfg.site), service.on_spec_version)
         try:
@@ -54,6 +63,7 @@ def run(args: argparse.Namespace) -> int:
             )
             with server, alive(session, cfg.site, "learner", "main"):
                 log.info("learner ready on site %s", cfg.site)
+                threading.Thread(target=service.resume, args=(shutdown.event,), name="releases", daemon=True).start()
                 threading.Thread(target=service.sessions.heal, name="heal", daemon=True).start()
                 shutdown.wait()
         finally:

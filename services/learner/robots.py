@@ -2,7 +2,8 @@
 keep that memory in spec_store so that it survives a restart of the learner.
 
 A robot told to stop (taken off the fleet document, or its task cannot be planned under a new
-version) gets a path without poses whose reason says why. A robot asks
+version) gets a path without poses whose reason says why. Each record names the learning
+session that sent it, if one did (a session's release looks for the robots still on its paths). A robot asks
 ``.../learner/robots/current/<robot_id>`` for the path it should drive now (on start, say); the
 fleet view (``robots/paths``) lists every robot's last path. Records are written to spec_store
 by a background writer in batches, in the order they were published, so that a fan-out to a
@@ -33,12 +34,14 @@ log = logging.getLogger(__name__)
 BATCH = 500
 
 
-def mark_of(spec_id: str, version: int, result: PlanResult) -> str:
-    """What a path was planned for: the same mark again means the robot drives that path already."""
-    return f"{spec_id}@{version}:{result.task_id}:{round(float(result.cost), 9)!r}"
+def mark_of(spec_id: str, version: int, result: PlanResult, session: str | None = None) -> str:
+    """What a path was planned for, and by which session: the same mark again means the robot
+    drives that path already (a session sending a robot the fleet's path makes it the session's)."""
+    mark = f"{spec_id}@{version}:{result.task_id}:{round(float(result.cost), 9)!r}"
+    return mark if session is None else f"session {session}: {mark}"
 
 
-def record_of(stored: st.StoredRobotPath) -> RobotRecord:
+def record_of(stored: st.StoredRobotPath, held_by: str | None = None) -> RobotRecord:
     p = stored.path
     return RobotRecord(
         robot_id=p.robot_id,
@@ -49,6 +52,7 @@ def record_of(stored: st.StoredRobotPath) -> RobotRecord:
         reason=p.reason,
         published_at=stored.published_at,
         poses=np.round(p.poses[:, :2], 3).tolist(),
+        held_by=held_by,
     )
 
 
@@ -68,6 +72,9 @@ class RobotPublisher:
         persist: Callable[[list[st.StoredRobotPath]], object] | None = None,
     ) -> None:
         self.session, self.site = session, site
+        # the session holding a robot, for the notices of the paths sessions send (the fleet's
+        # paths never go to a held robot); the learner sets it to its sessions' holders
+        self.holder: Callable[[str], str | None] = lambda robot_id: None
         self._stored: dict[str, st.StoredRobotPath] = {}
         self._guard = threading.Lock()
         self._persist = persist
@@ -90,8 +97,11 @@ class RobotPublisher:
                 if mine is None or mine.published_at < s.published_at:
                     self._stored[s.path.robot_id] = s
 
-    def publish(self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str) -> bool:
-        """Send ``result`` to ``robot_id`` unless it already drives that path (then False)."""
+    def publish(
+        self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str, *, session: str | None = None
+    ) -> bool:
+        """Send ``result`` to ``robot_id`` unless it already drives that path (then False);
+        ``session``: the learning session sending it (None: the fleet)."""
         msg = RobotPathMsg(
             robot_id=robot_id,
             spec_id=spec_id,
@@ -101,7 +111,7 @@ class RobotPublisher:
             poses=result.poses,
             reason=reason,
         )
-        return self._send(msg, mark_of(spec_id, version, result))
+        return self._send(msg, mark_of(spec_id, version, result, session), session)
 
     def withdraw(self, robot_id: str, spec_id: str, version: int, reason: str) -> bool:
         """Tell ``robot_id`` to stop: a path without poses and the reason (once while the reason
@@ -117,13 +127,14 @@ class RobotPublisher:
         )
         return self._send(msg, f"stop:{spec_id}@{version}:{reason}")
 
-    def _send(self, msg: RobotPathMsg, mark: str) -> bool:
+    def _send(self, msg: RobotPathMsg, mark: str, session: str | None = None) -> bool:
         robot_id, mark = msg.robot_id, mark[:400]
         with self._guard:
             last = self._stored.get(robot_id)
             if last is not None and last.mark == mark:
                 return False
-            stored = self._stored[robot_id] = st.StoredRobotPath(path=msg, published_at=time.time(), mark=mark)
+            stored = st.StoredRobotPath(path=msg, published_at=time.time(), mark=mark, session=session)
+            self._stored[robot_id] = stored
             # BLOCK: a robot's path is never dropped when the link is busy (a fan-out to many robots);
             # the default congestion control drops samples that do not fit the queue.
             self.session.put(
@@ -133,7 +144,9 @@ class RobotPublisher:
             self._outbox.put(stored)
         if self._count is not None:
             self._count.inc()
-        self.session.put(keys.learner_event(self.site, "robot", robot_id), encode(RobotNotice(robot=record_of(stored))))
+        held_by = self.holder(robot_id) if session is not None else None
+        notice = RobotNotice(robot=record_of(stored, held_by))
+        self.session.put(keys.learner_event(self.site, "robot", robot_id), encode(notice))
         return True
 
     def current(self, robot_id: str) -> RobotPathMsg | None:
@@ -142,11 +155,19 @@ class RobotPublisher:
             s = self._stored.get(robot_id)
         return s.path if s is not None else None
 
-    def paths(self) -> list[RobotRecord]:
-        """The last path sent to each robot, by robot id."""
+    def sent_by(self, robot_id: str) -> str | None:
+        """The learning session that sent ``robot_id`` its last path (None: the fleet, or nothing)."""
+        with self._guard:
+            s = self._stored.get(robot_id)
+        return s.session if s is not None else None
+
+    def paths(self, held: dict[str, str] | None = None) -> list[RobotRecord]:
+        """The last path sent to each robot, by robot id (``held``: robot id to the session
+        holding it, for the records' ``held_by``)."""
         with self._guard:
             stored = [self._stored[r] for r in sorted(self._stored)]
-        return [record_of(s) for s in stored]
+        held = held or {}
+        return [record_of(s, held.get(s.path.robot_id)) for s in stored]
 
     def flush(self, timeout: float = 10.0) -> bool:
         """Wait until every record published so far is stored (tests, shutdown)."""

@@ -3,7 +3,10 @@
 Adapters: spec_store's event logs and spec versions (typed calls), the planner pool (one
 :class:`~services.planner.dispatcher.PoolPlanner` per spec version), robot paths and change
 notices (Zenoh publications, the last path of every robot kept in spec_store). Robots assigned
-in the fleet document are re-planned when a new version of their specification is announced.
+in the fleet document are re-planned when a new version of their specification is announced,
+except those a learning session holds (they drive its paths until it releases them; the replies
+name them with the session). On start the learner sends the releases a learner stopped between a
+session's end and its release left unsent (:meth:`LearnerService.resume`).
 
 Writes name their caller (the bus user the router authenticated, :mod:`shared.keys`). Only the
 gateway and the administrator may move robots: assign them, re-plan them, name them in a
@@ -14,6 +17,8 @@ that, and a close names that role, which the session core checks again).
 from __future__ import annotations
 
 import logging
+import os
+import signal
 import threading
 import uuid
 from collections import OrderedDict
@@ -35,14 +40,18 @@ from shared.contracts.base import Contract, decode, encode
 from shared.contracts.common import LatticeSettings
 from shared.contracts.events import SessionNotice, SpecAnnouncement
 from shared.contracts.planner import StyleRef
-from shared.errors import Forbidden, InvalidInput, NotFound
+from shared.errors import Forbidden, InvalidInput, NotFound, Unavailable
 from shared.learning import defaults, registry
-from shared.sessions.fleet import Sent, plan_assignments, replan_assignments
+from shared.sessions.fleet import Sent, plan_assignments, plan_fleet, send_planned
 from shared.sessions.lifecycle import check_assignments
 from shared.sessions.service import SessionService
 
 log = logging.getLogger(__name__)
 ROBOT_MOVERS = ("gateway", "admin")  # bus users that may move robots
+CRASH_AFTER = "PREFLEET_CRASH_AFTER_EVENT"
+"""For crash-recovery tests only: a learner started with this variable set to an event kind
+(``close``, ``accepted``...) kills itself with SIGKILL right after it has logged such an event, so
+that a test can stop it at that very point of an operation."""
 
 
 def may_move_robots(caller: str) -> None:
@@ -51,14 +60,18 @@ def may_move_robots(caller: str) -> None:
 
 
 class StoreEvents:
-    """The event-log port on spec_store."""
+    """The event-log port on spec_store (``crash_after``: :data:`CRASH_AFTER`)."""
 
-    def __init__(self, store: BusClient) -> None:
-        self.store = store
+    def __init__(self, store: BusClient, crash_after: str | None = None) -> None:
+        self.store, self.crash_after = store, crash_after
 
     def append(self, session_id: str, idem_key: str, kind: str, body: bytes) -> bool:
         req = st.LogAppend(session_id=session_id, idem_key=idem_key, kind=kind, body=body)
-        return self.store(ops.LOG_APPEND, req).created
+        created = self.store(ops.LOG_APPEND, req).created
+        if kind == self.crash_after:
+            log.warning("%s=%s: killing the learner after logging it for session %s", CRASH_AFTER, kind, session_id)
+            os.kill(os.getpid(), signal.SIGKILL)
+        return created
 
     def read(self, session_id: str) -> list[tuple[str, bytes]]:
         return [(e.kind, e.body) for e in self.store(ops.LOG_READ, st.LogRead(session_id=session_id)).events]
@@ -162,6 +175,7 @@ class LearnerService:
         timeout_s: float,
         user: str = "learner",
         registry_: CollectorRegistry | None = None,
+        crash_after: str | None = None,
     ) -> None:
         self.session, self.site = session, site
         self.store = BusClient(session, site, timeout_s, user=user)
@@ -170,13 +184,14 @@ class LearnerService:
         )
         self.planners = PoolPlanners(pool)
         self.sessions = SessionService(
-            events=StoreEvents(self.store),
+            events=StoreEvents(self.store, crash_after),
             specs=StoreSpecs(self.store),
             planners=self.planners,
             robots=self.robots,
             notify=BusNotifier(session, site),
             new_id=lambda: uuid.uuid4().hex[:12],
         )
+        self.robots.holder = lambda robot_id: self._held().get(robot_id)
         self._open = self._answers = None
         if registry_ is not None:
             self._open = Gauge("prefleet_learner_sessions_open", "Open learning sessions", registry=registry_)
@@ -206,7 +221,7 @@ class LearnerService:
             ops.SESSION_LIST: lambda r: ln.SessionListReply(sessions=self.sessions.sessions()),
             ops.STRATEGIES: lambda r: ln.StrategyListReply(strategies=list(registry.STRATEGIES)),
             ops.ROBOTS_REFRESH: self.refresh,
-            ops.ROBOTS_PATHS: lambda r: ln.RobotPathsReply(robots=self.robots.paths()),
+            ops.ROBOTS_PATHS: lambda r: ln.RobotPathsReply(robots=self.robots.paths(self._held())),
             ops.ROBOTS_ASSIGN: self.assign,
             ops.ROBOT_CURRENT: lambda r, robot: self.current(robot),
         }
@@ -245,7 +260,7 @@ class LearnerService:
         may_move_robots(caller)
         sent = self.replan(req.spec_id)
         self.robots.flush()
-        return ln.RobotsRefreshReply(robots=sent.planned, sent=sent.paths, stopped=sent.stops)
+        return ln.RobotsRefreshReply(robots=sent.planned, sent=sent.paths, stopped=sent.stops, held=sent.held)
 
     def assign(self, req: ln.RobotsAssign, caller: str) -> ln.RobotsRefreshReply:
         """Plan every assignment (refusing the document if one cannot be planned), store the
@@ -263,21 +278,24 @@ class LearnerService:
             planned.append((v, plan_assignments(req.doc, v, self.planners)))
         before = self._fleet().assignments
         self.store(ops.FLEET_PUT, st.FleetPut(name=defaults.FLEET_DOC, doc=req.doc))
-        sent, stopped = [], []
-        for v, results in planned:
-            for robot_id, result in results:
-                why = f"assigned: spec {v.spec_id} v{v.version}"
-                if self.robots.publish(robot_id, v.spec_id, v.version, result, why):
-                    sent.append(robot_id)
-        held = self.sessions.lifecycle.held()  # a robot a session holds drives the session's paths on
-        for a in before:  # a robot taken off the document stops instead of driving its old task on
-            last = self.robots.current(a.robot_id)
-            if a.robot_id not in robots and a.robot_id not in held and last is not None:
-                stop = "unassigned: no task in the fleet"
-                if self.robots.withdraw(a.robot_id, last.spec_id, last.spec_version, stop):
-                    stopped.append(a.robot_id)
+        sent, stopped, held_now = [], [], {}
+        with self.sessions.lifecycle.sending() as held:  # a robot a session holds drives its paths on
+            for v, results in planned:
+                for robot_id, result in results:
+                    if robot_id in held:
+                        held_now[robot_id] = held[robot_id]
+                        continue
+                    why = f"assigned: spec {v.spec_id} v{v.version}"
+                    if self.robots.publish(robot_id, v.spec_id, v.version, result, why):
+                        sent.append(robot_id)
+            for a in before:  # a robot taken off the document stops instead of driving its old task on
+                last = self.robots.current(a.robot_id)
+                if a.robot_id not in robots and a.robot_id not in held and last is not None:
+                    stop = "unassigned: no task in the fleet"
+                    if self.robots.withdraw(a.robot_id, last.spec_id, last.spec_version, stop):
+                        stopped.append(a.robot_id)
         self.robots.flush()  # sent at once, stored in one batch before the reply
-        return ln.RobotsRefreshReply(robots=sum(len(r) for _, r in planned), sent=sent, stopped=stopped)
+        return ln.RobotsRefreshReply(robots=sum(len(r) for _, r in planned), sent=sent, stopped=stopped, held=held_now)
 
     def current(self, robot_id: str) -> ev.RobotCurrentReply:
         return ev.RobotCurrentReply(path=self.robots.current(robot_id))
@@ -306,6 +324,26 @@ class LearnerService:
         log.info("recovered %d learning session(s); %d quarantined", n, len(self.sessions.quarantined))
         return n
 
+    def resume(self, stop: threading.Event, retry_s: float = 2.0) -> int:
+        """After :meth:`recover`: send every release a stopped learner left unsent, retrying while
+        the planners or the store do not answer (until ``stop`` is set); returns how many were sent."""
+        sent = 0
+        while True:
+            try:
+                sent += self.sessions.lifecycle.resume()
+                break
+            except Unavailable as exc:
+                log.warning("sessions' releases wait for %s; trying again in %g s", exc.message, retry_s)
+                if stop.wait(retry_s):
+                    break
+        if sent:
+            log.info("sent the release of %d ended session(s) that a stopped learner left unsent", sent)
+        return sent
+
+    def _held(self) -> dict[str, str]:
+        """Every robot a session holds now, with the session."""
+        return {robot: h.session_id for robot, h in self.sessions.lifecycle.held().items()}
+
     # -- robots ----------------------------------------------------------------------------
     def on_spec_version(self, sample: zenoh.Sample) -> None:
         """Zenoh callback: hand the announcement to a thread (never block here)."""
@@ -319,12 +357,24 @@ class LearnerService:
             log.exception("re-planning robots after a spec announcement failed")
 
     def replan(self, spec_id: str, version: int | None = None) -> Sent:
-        """Plan every robot assigned to ``spec_id`` on its latest (or given) version; publish changes."""
+        """Plan every robot assigned to ``spec_id`` on its latest (or given) version; publish changes,
+        except to the robots a session holds (named in :attr:`Sent.held`)."""
         doc = self._fleet()
         if not any(a.spec_id == spec_id for a in doc.assignments):
             return Sent()
         v = self.store(ops.SPEC_GET, st.SpecGet(spec_id=spec_id, version=version))
-        return replan_assignments(doc, v, self.planners, self.robots)
+        planned = plan_fleet(doc, v, self.planners)
+        with self.sessions.lifecycle.sending() as held:
+            sent = send_planned(planned, self.robots, held=held)
+        for robot_id, session_id in sent.held.items():
+            log.info(
+                "spec %s version %d: robot %s not re-planned: session %s holds it",
+                spec_id,
+                v.version,
+                robot_id,
+                session_id,
+            )
+        return sent
 
     def _fleet(self) -> st.FleetDoc:
         """The stored fleet document (empty before the first assignment)."""

@@ -292,11 +292,17 @@ class RobotsRefresh(Contract):
 
 class RobotsRefreshReply(Contract):
     """How many robots were planned, and which of them were sent something: a new path
-    (``sent``) or the order to stop (``stopped``); a robot already driving its path gets nothing."""
+    (``sent``) or the order to stop (``stopped``); a robot already driving its path gets nothing,
+    and so does a robot a session holds (``held``, with the session)."""
 
     robots: int = Field(description="robots planned")
     sent: list[str] = Field(default_factory=list, description="robots sent a new path")
     stopped: list[str] = Field(default_factory=list, description="robots told to stop")
+    held: dict[str, str] = Field(
+        default_factory=dict,
+        description="robots a learning session holds (robot: session), sent nothing: they drive the"
+        " session's paths until it is accepted or closed, then their fleet tasks",
+    )
 
 
 class RobotsAssign(Contract):
@@ -317,6 +323,11 @@ class RobotRecord(Contract):
     reason: str
     published_at: float
     poses: list[list[float]] = Field(description="x, y in metres")
+    held_by: str | None = Field(
+        default=None,
+        description="the learning session holding the robot now: it drives that session's paths, and new"
+        " spec versions and fleet documents send it nothing until the session is accepted or closed",
+    )
 
 
 class RobotPaths(Contract):

@@ -143,6 +143,14 @@ class CloseEvent(Contract):
     reason: Annotated[str, Field(max_length=500)] = ""
 
 
+class ReleasedEvent(Contract):
+    """The release of an accepted or closed session's robots was sent and the paths it sent stored
+    (each robot went back to its fleet task, was told to stop, or kept the accepted path): a
+    restarted learner does not send it again. ``robots``: the robots the session names."""
+
+    robots: Annotated[list[Id], Field(max_length=10_000)]
+
+
 EVENT_TYPES: dict[str, type[Contract]] = {
     "created": CreatedEvent,
     "query": QueryEvent,
@@ -154,4 +162,5 @@ EVENT_TYPES: dict[str, type[Contract]] = {
     "closed": ClosedEvent,
     "accepted": AcceptedEvent,
     "close": CloseEvent,
+    "released": ReleasedEvent,
 }

@@ -112,10 +112,16 @@ class RobotPreview(Contract):
 
 
 class AcceptPreview(Contract):
-    """What accepting would do: the revision and every affected robot's new path (exactly what is sent)."""
+    """What accepting would do: the revision and every affected robot's new path (exactly what is
+    sent); the robots on the spec that other sessions hold are sent nothing (``held``)."""
 
     revision: Revision
     robots: list[RobotPreview]
+    held: dict[str, str] = Field(
+        default_factory=dict,
+        description="robots assigned to the spec that another session holds (robot: session): accepting"
+        " sends them nothing, they drive that session's paths until it releases them",
+    )
 
 
 class SessionPreview(Contract):

@@ -213,12 +213,14 @@ class Ok(Contract):
 
 
 class StoredRobotPath(Contract):
-    """The last path sent to a robot, as stored: the message, when, and what it was planned for
-    (spec, version, task and cost: a path planned for the same again is not re-sent)."""
+    """The last path sent to a robot, as stored: the message, when, what it was planned for
+    (spec, version, task and cost: a path planned for the same again is not re-sent), and the
+    learning session that sent it (None: the fleet's path or order to stop)."""
 
     path: RobotPathMsg
     published_at: float
     mark: Annotated[str, Field(max_length=400)]
+    session: Id | None = None
 
 
 class RobotPathsPut(Contract):

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 from shared.contracts.learner import Acceptance, Closure
-from shared.errors import Conflict
+from shared.errors import Conflict, InvalidInput
 from shared.learning.state import SessionState
 
 
@@ -58,3 +58,16 @@ def mark_closed(state: SessionState, closure: Closure) -> SessionState:
     refuse_if_ended(state, "closing")
     reason = state.closed or f"closed by {closure.by}" + (f": {closure.reason}" if closure.reason else "")
     return replace(state, closed=reason, pending=None, closure=closure)
+
+
+def mark_released(state: SessionState) -> SessionState:
+    """The release of an accepted or closed session's robots was sent (logged as ``released``).
+
+    Raises
+    ------
+    InvalidInput
+        Naming ``released``: the session holds its robots still (it was neither accepted nor closed).
+    """
+    if state.holds_robots:
+        raise InvalidInput("released", "an event after the session's 'accepted' or 'close' event", "before either")
+    return replace(state, released=True)

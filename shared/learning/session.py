@@ -3,8 +3,9 @@
 Events, in log order: ``created`` (configuration and each task's initial best path P0),
 then ``query`` (iteration i: task j, path ``a`` = the task's current best, path ``b`` = a
 new candidate; or ``a`` alone, Algorithm 7) and its answer alternating, then ``closed`` when the
-queries run out, and last ``accepted`` (its revision written as a spec version) or ``close`` (a
-user ended it unaccepted); after either the session takes no answers and holds no robots.
+queries run out, then ``accepted`` (its revision written as a spec version) or ``close`` (a
+user ended it unaccepted); after either the session takes no answers and holds no robots, and
+``released`` last records that its robots were sent their release.
 An answer is a choice (``a``, ``b``, ``same``; ``fine`` for a single path) or a ``correction``
 (10.2). A choice adds the half-space(s) of thesis eq. 4.5 to the feasible set, and a preferred
 ``b`` becomes the task's best path; a correction ``Q`` adds "``Q`` over each shown path" and
@@ -39,6 +40,7 @@ from shared.contracts.log import (
     ProposalDecisionEvent,
     ProposalEvent,
     QueryEvent,
+    ReleasedEvent,
 )
 from shared.contracts.planner import CostMapMsg
 from shared.errors import Conflict, InvalidInput
@@ -46,7 +48,7 @@ from shared.learning import defaults
 from shared.learning import modification as mod
 from shared.learning.corrections.costmap import CostMapSpace, cost_map_of
 from shared.learning.feedback import HalfSpaces, choice_rows, correction_rows
-from shared.learning.lifecycle import ended, mark_accepted, mark_closed, refuse_if_ended
+from shared.learning.lifecycle import ended, mark_accepted, mark_closed, mark_released, refuse_if_ended
 from shared.learning.state import (
     Candidate,
     Corrected,
@@ -74,6 +76,7 @@ __all__ = [
     "fold",
     "mark_accepted",
     "mark_closed",
+    "mark_released",
     "penalty_horizon",
     "pose_query",
     "prior_upper",
@@ -373,6 +376,8 @@ def fold(state: SessionState | None, event: Contract) -> SessionState:
         return mark_accepted(state, Acceptance(version=event.version, by=event.author, at=event.at))
     if isinstance(event, CloseEvent):
         return mark_closed(state, Closure(by=event.author, at=event.at, reason=event.reason))
+    if isinstance(event, ReleasedEvent):
+        return mark_released(state)
     raise InvalidInput("kind", "one of " + ", ".join(EVENT_TYPES), type(event).__name__)
 
 

@@ -135,6 +135,7 @@ class SessionState:
     overruled: tuple[int, ...] = ()  # answers outvoted by the answers confirming them
     accepted: Acceptance | None = None  # its revision was written as a spec version
     closure: Closure | None = None  # a user closed it without accepting it
+    released: bool = False  # the release of its robots was sent after it was accepted or closed
 
     @property
     def done(self) -> bool:
@@ -153,6 +154,12 @@ class SessionState:
     def holds_robots(self) -> bool:
         """Whether the session's robots are its own: until it is accepted or closed."""
         return self.accepted is None and self.closure is None
+
+    @property
+    def releasing(self) -> bool:
+        """Whether the session ended (accepted or closed) and the release of the robots it names
+        is not known to have been sent (a learner stopped in between sends it on start)."""
+        return not self.holds_robots and not self.released and any(self.config.robots.values())
 
     def set_aside(self) -> set[int]:
         """Iterations whose answers do not count (yet): outvoted, or waiting for a confirmation."""

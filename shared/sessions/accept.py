@@ -7,7 +7,7 @@ robot exactly the path the preview showed (a session changed since its preview i
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -94,10 +94,14 @@ def written_weights(
     ]
 
 
-def affected_robots(state: ls.SessionState, assignments: list[AssignmentMsg]) -> list[tuple[str, Task]]:
-    """The robots assigned to the session's spec in the fleet document, then the session's own."""
+def affected_robots(
+    state: ls.SessionState, assignments: list[AssignmentMsg], held: Mapping[str, str] | None = None
+) -> list[tuple[str, Task]]:
+    """The robots assigned to the session's spec in the fleet document, then the session's own;
+    not those another session holds (``held``: robot id to the session holding it)."""
     cfg = state.config
-    out = [(a.robot_id, a.task.task()) for a in assignments if a.spec_id == cfg.spec_id]
+    theirs = {r for r, sid in (held or {}).items() if sid != cfg.session_id}
+    out = [(a.robot_id, a.task.task()) for a in assignments if a.spec_id == cfg.spec_id and a.robot_id not in theirs]
     assigned = {r for r, _ in out}
     for task in cfg.tasks:
         out += [(r, task) for r in cfg.robots.get(task.task_id, ()) if r not in assigned]
@@ -115,8 +119,10 @@ def preview_of(
     version: SpecVersionMsg,
     planner: SessionPlanner,
     robots: list[tuple[str, Task]],
+    held: Mapping[str, str] | None = None,
 ) -> tuple[AcceptPreview, list[tuple[str, PlanResult]]]:
-    """The preview, and each robot's new path as it will be sent."""
+    """The preview, and each robot's new path as it will be sent (``held``: the robots on the spec
+    another session holds, which are sent nothing)."""
     constraints = planner.constraints().constraints
     now = version_weights(version, constraints)
     rows: list[RobotPreview] = []
@@ -136,4 +142,4 @@ def preview_of(
                 )
             )
             sends.append((robot, a))
-    return AcceptPreview(revision=revision, robots=rows), sends
+    return AcceptPreview(revision=revision, robots=rows, held=dict(held or {})), sends

@@ -6,7 +6,7 @@ lattice (thesis chapter 8); the others on the version's own lattice.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -64,47 +64,89 @@ def plan_assignments(doc: FleetDoc, version: SpecVersionMsg, planners: Planners)
 @dataclass
 class Sent:
     """What robots were sent: a new path (``paths``) or the order to stop (``stops``), by robot id;
-    a robot that drives its path already is in neither (``planned`` counts it)."""
+    a robot that drives its path already is in neither (``planned`` counts it). ``held``: the
+    robots a session holds, by robot id with the session's id, which were sent nothing (they drive
+    their session's paths until it releases them)."""
 
     planned: int = 0
     paths: list[str] = field(default_factory=list)
     stops: list[str] = field(default_factory=list)
+    held: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass
+class Planned:
+    """A version's paths for the robots assigned to its spec (``paths``, in the document's order),
+    and the robots whose tasks it cannot plan with why (``failed``)."""
+
+    version: SpecVersionMsg
+    paths: list[tuple[str, PlanResult]] = field(default_factory=list)
+    failed: list[tuple[str, str]] = field(default_factory=list)
+
+
+def plan_fleet(doc: FleetDoc, version: SpecVersionMsg, planners: Planners) -> Planned:
+    """Plan every robot assigned to ``version``'s spec (:func:`plan_assignments`), sending nothing.
+
+    A version may make a task unplannable (a lattice whose footprint puts a start in a wall): that
+    robot is in ``failed`` with the task's problem, and every other robot still gets its path (one
+    bad task does not leave the fleet on the old rules). The planners' other errors (none of them
+    about one task) pass through.
+    """
+    try:
+        return Planned(version, plan_assignments(doc, version, planners))
+    except PlanningError:  # find the robots whose tasks cannot be planned, one distinct task at a time
+        pass
+    chosen = [a for a in doc.assignments if a.spec_id == version.spec_id]
+    groups: dict[tuple[str, str], list[AssignmentMsg]] = {}
+    for a in chosen:
+        groups.setdefault((a.task.model_dump_json(), a.style.model_dump_json() if a.style else ""), []).append(a)
+    results: dict[str, PlanResult] = {}
+    out = Planned(version)
+    for group in groups.values():
+        try:
+            [(_, r)] = plan_assignments(FleetDoc(assignments=group[:1]), version, planners)
+        except PlanningError as err:
+            why = f"spec {version.spec_id} version {version.version} cannot plan it: {err}"
+            out.failed += [(a.robot_id, why) for a in group]
+            continue
+        results.update((a.robot_id, r) for a in group)
+    out.paths = [(a.robot_id, results[a.robot_id]) for a in chosen if a.robot_id in results]
+    return out
+
+
+def send_planned(
+    planned: Planned, robots: RobotSink, reason: str | None = None, held: Mapping[str, str] | None = None
+) -> Sent:
+    """Send each planned robot its path (an unchanged path is not re-sent) and tell each robot
+    whose task cannot be planned to stop, ``reason`` saying why (default: the version), except the
+    robots in ``held`` (robot id: the session holding it), which are sent nothing."""
+    v = planned.version
+    reason = reason or f"spec {v.spec_id} version {v.version}"
+    held = held or {}
+    out = Sent(planned=len(planned.paths))
+    for robot_id, why in planned.failed:
+        if robot_id in held:
+            out.held[robot_id] = held[robot_id]
+        elif robots.withdraw(robot_id, v.spec_id, v.version, why):
+            out.stops.append(robot_id)
+    for robot_id, r in planned.paths:
+        if robot_id in held:
+            out.held[robot_id] = held[robot_id]
+        elif robots.publish(robot_id, v.spec_id, v.version, r, reason):
+            out.paths.append(robot_id)
+    return out
 
 
 def replan_assignments(
-    doc: FleetDoc, version: SpecVersionMsg, planners: Planners, robots: RobotSink, reason: str | None = None
+    doc: FleetDoc,
+    version: SpecVersionMsg,
+    planners: Planners,
+    robots: RobotSink,
+    reason: str | None = None,
+    *,
+    held: Mapping[str, str] | None = None,
 ) -> Sent:
-    """Plan every robot assigned to ``version``'s spec and send each its path (an unchanged path
-    is not re-sent, :class:`Sent` says who got what), ``reason`` saying why (default: the version).
-
-    A version may make a task unplannable (a lattice whose footprint puts a start in a wall): that
-    robot is told to stop, the reason naming the task's problem, and every other robot still gets
-    its path under the version (one bad task does not leave the fleet on the old rules). The
-    planners' other errors (none of them about one task) pass through.
-    """
-    reason = reason or f"spec {version.spec_id} version {version.version}"
-    out = Sent()
-    try:
-        planned = plan_assignments(doc, version, planners)
-    except PlanningError:  # find the robots whose tasks cannot be planned, one distinct task at a time
-        chosen = [a for a in doc.assignments if a.spec_id == version.spec_id]
-        groups: dict[tuple[str, str], list[AssignmentMsg]] = {}
-        for a in chosen:
-            groups.setdefault((a.task.model_dump_json(), a.style.model_dump_json() if a.style else ""), []).append(a)
-        results: dict[str, PlanResult] = {}
-        for group in groups.values():
-            try:
-                [(_, r)] = plan_assignments(FleetDoc(assignments=group[:1]), version, planners)
-            except PlanningError as err:
-                for a in group:
-                    why = f"spec {version.spec_id} version {version.version} cannot plan it: {err}"
-                    if robots.withdraw(a.robot_id, version.spec_id, version.version, why):
-                        out.stops.append(a.robot_id)
-                continue
-            results.update((a.robot_id, r) for a in group)
-        planned = [(a.robot_id, results[a.robot_id]) for a in chosen if a.robot_id in results]
-    for robot_id, r in planned:
-        if robots.publish(robot_id, version.spec_id, version.version, r, reason):
-            out.paths.append(robot_id)
-    out.planned = len(planned)
-    return out
+    """Plan every robot assigned to ``version``'s spec and send each its path (:func:`plan_fleet`,
+    then :func:`send_planned`: a robot whose task the version cannot plan is told to stop, a robot
+    in ``held`` is sent nothing); :class:`Sent` says who got what."""
+    return send_planned(plan_fleet(doc, version, planners), robots, reason, held)

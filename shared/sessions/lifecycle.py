@@ -2,34 +2,40 @@
 
 A session holds the robots it names from its creation until it is accepted or closed
 (:attr:`~shared.learning.state.SessionState.holds_robots`), done or not: no other session may name
-them meanwhile, and a fleet document may put them only on their session task (else the session's
-answers and the fleet would send them paths in turn). Accepting writes the revision as a new spec
-version, sends every affected robot its previewed path and releases the session's robots: those
-the fleet document assigns are re-planned on their fleet tasks when the version is announced, the
-others keep the accepted path of their session task until a fleet document or another session
-moves them. Closing releases them at once, since what they drive was never accepted: a robot the
-fleet document assigns gets its fleet task's path under its spec's latest version, the others are
-told to stop, the reason naming the session. Both ends are logged events, so a restarted learner
-rebuilds them (:func:`~shared.learning.lifecycle.mark_accepted`, ``mark_closed``).
+them meanwhile, a fleet document may put them only on their session task, and nothing but the
+session sends them a path (a new spec version, a new fleet document or another session's accept
+skips them and says so, else the session's answers and the fleet would send them paths in turn).
+Fleet paths are sent under :meth:`SessionLifecycle.sending`, so a session taking a robot and a
+fleet path for it never cross. Accepting writes the revision as a new spec version, sends every
+affected robot its previewed path and releases the session's robots; closing releases them too.
+The release puts a robot the fleet document assigns on its fleet task under its spec's latest
+version; the others keep the accepted path of their session task (accepted) or are told to stop
+(closed), the reason naming the session. A robot that something else moved since (its last path
+is not the session's) is left alone. Both ends are logged events, so a restarted learner rebuilds
+them (:func:`~shared.learning.lifecycle.mark_accepted`, ``mark_closed``), and so is the release
+once it was sent and stored (``released``): a learner stopped between the end and the release
+sends the release when it starts again (:meth:`SessionLifecycle.resume`).
 """
 
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterable
+import threading
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from datetime import UTC, datetime
 from typing import TYPE_CHECKING, NamedTuple
 
 from shared.contracts.learner import Acceptance, Closure, SessionView
-from shared.contracts.log import AcceptedEvent, CloseEvent
+from shared.contracts.log import AcceptedEvent, CloseEvent, ReleasedEvent
 from shared.contracts.revision import AcceptPreview
 from shared.contracts.store import AssignmentMsg, FleetDoc, SpecVersionMsg
-from shared.errors import Conflict, Forbidden, InvalidInput, NotFound
+from shared.errors import Conflict, Forbidden, InvalidInput, NotFound, PrefleetError, Unavailable
 from shared.learning import session as ls
 from shared.planning.task import PlanResult, Task
 from shared.roles import ACTIONS, DESCRIPTIONS, may
 from shared.sessions.accept import affected_robots, preview_of, revision_of, written_weights
-from shared.sessions.fleet import replan_assignments
+from shared.sessions.fleet import plan_fleet, send_planned, version_weights
 
 if TYPE_CHECKING:
     from shared.sessions.service import Runtime, SessionService
@@ -121,12 +127,21 @@ class SessionLifecycle:
 
     def __init__(self, service: SessionService) -> None:
         self.s = service
+        self.gate = threading.Lock()  # taken to send fleet paths, and by a session taking robots
 
     def held(self) -> dict[str, Holder]:
         """Every robot a session holds now."""
         with self.s._guard:
             runtimes = list(self.s._sessions.values())
         return holders(runtimes)
+
+    @contextmanager
+    def sending(self) -> Iterator[dict[str, str]]:
+        """The robots sessions hold (robot id: session id), for a block that sends robots paths
+        other than a session's own: no session takes a robot until the block ends, so a path sent
+        in it never follows the first path a session sends a robot it has just taken."""
+        with self.gate:
+            yield {robot: h.session_id for robot, h in self.held().items()}
 
     # -- accept -----------------------------------------------------------------------------
     def _refuse_accept(self, rt: Runtime) -> None:
@@ -168,8 +183,10 @@ class SessionLifecycle:
                 f"spec {cfg.spec_id} is at version {version.version}; session {cfg.session_id} learned on "
                 f"version {cfg.spec_version}, so its revision can no longer be accepted"
             )
-        robots = affected_robots(rt.state, s.specs.assignments())
-        return preview_of(revision, version, s._planner(cfg), robots)
+        held = {r: sid for r, sid in ((r, h.session_id) for r, h in self.held().items()) if sid != cfg.session_id}
+        robots = affected_robots(rt.state, s.specs.assignments(), held)
+        on_spec = {a.robot_id for a in s.specs.assignments() if a.spec_id == cfg.spec_id}
+        return preview_of(revision, version, s._planner(cfg), robots, {r: h for r, h in held.items() if r in on_spec})
 
     def preview(self, session_id: str) -> AcceptPreview:
         """What :meth:`accept` would write and send, without doing it."""
@@ -200,6 +217,10 @@ class SessionLifecycle:
             if cfg.cells_m is not None:
                 version = self.s.corrections.accept(rt, author)
                 self.record(rt, version, author)
+                try:  # written and logged: the accept stands, and a learner starting again sends the release
+                    self.release(rt)
+                except PrefleetError as exc:
+                    log.warning("session %s accepted; its robots' release waits: %s", session_id, exc.message)
                 self.s._notice(rt, "accepted", version=version.version)
                 return version
             preview, sends = self._preview(rt)
@@ -212,8 +233,14 @@ class SessionLifecycle:
                 message=f"{accepted_by(session_id)} {rt.state.answers} answer(s)",
             )
             self.record(rt, version, author)
-            for robot, path in sends:
-                self.s.robots.publish(robot, cfg.spec_id, version.version, path, f"accepted session {session_id}")
+            fleet = {a.robot_id for a in self.s.specs.assignments()}
+            with self.sending() as held:  # a robot another session took meanwhile is its
+                for robot, path in sends:
+                    if robot not in held:  # a fleet robot's is its fleet task's path: the fleet's
+                        by = None if robot in fleet else session_id
+                        why = f"accepted session {session_id}"
+                        self.s.robots.publish(robot, cfg.spec_id, version.version, path, why, session=by)
+            self.release(rt, sent=True)
             self.s._notice(rt, "accepted", version=version.version)
             return version
 
@@ -238,8 +265,9 @@ class SessionLifecycle:
         """Close a session without accepting it: it takes no more answers and releases its robots.
 
         A session that names robots is closed only by a role that may assign robots (closing moves
-        them). Closing a closed session again releases its robots again (a retry after a close
-        whose release was cut short) and changes nothing else; an accepted session is a conflict.
+        them). Closing a closed session again sends the release to those of its robots still on its
+        paths (a retry after a close whose release was cut short) and changes nothing else; an
+        accepted session is a conflict.
         """
         if not may(role, "session.close"):
             raise Forbidden(role, DESCRIPTIONS["session.close"], ACTIONS["session.close"])
@@ -256,25 +284,100 @@ class SessionLifecycle:
                 event = CloseEvent(author=closure.by, at=closure.at, reason=closure.reason)
                 self.s._append(session_id, "close", "close", event)
                 rt.state = closed
-            c = rt.state.closure
-            assert c is not None
-            self._release(rt, f"session {session_id} was closed by {c.by}")
+            self.release(rt)
             return self.s._notice(rt, "closed")
 
-    def _release(self, rt: Runtime, why: str) -> None:
-        """Send the robots of a closed session back to their fleet tasks, or tell them to stop."""
-        cfg = rt.state.config
-        named = [r for robots in cfg.robots.values() for r in robots]
+    # -- release ----------------------------------------------------------------------------
+    def release(self, rt: Runtime, sent: bool = False) -> None:
+        """Send the robots of an accepted or closed session their release, then log it (``released``).
+
+        A robot still driving the session's path (the last one it was sent is the session's)
+        goes back to its fleet task under the spec's latest version, if the fleet document has one
+        for it; otherwise an accepted session's robot keeps (or, ``sent`` False, gets) the path of
+        its session task under the accepted version, and a closed session's robot is told to stop.
+        A robot that something else moved since, or that another session holds, is left alone.
+        """
+        state = rt.state
+        cfg, a, c = state.config, state.accepted, state.closure
+        assert a is not None or c is not None, "only an ended session releases its robots"
+        sid = cfg.session_id
+        named = list(dict.fromkeys(r for robots in cfg.robots.values() for r in robots))
         if not named:
             return
-        others = self.held()  # a robot another session holds (logs from before holding) stays its
-        mine = [r for r in named if r not in others]
-        fleet = {a.robot_id: a for a in self.s.specs.assignments()}
+        mine = [r for r in named if self.s.robots.sent_by(r) == sid]
+        why = f"session {sid} was closed by {c.by}" if c is not None else f"session {sid} was accepted"
+        # an accept not sent from here (a learner killed after logging it) may have missed its version's announcement
+        replan_spec = a is not None and not sent and bool(mine)
+        fleet = {x.robot_id: x for x in self.s.specs.assignments()} if mine or replan_spec else {}
         back = [fleet[r] for r in mine if r in fleet]
-        for spec_id in dict.fromkeys(a.spec_id for a in back):
-            v = self.s.specs.version(spec_id)
-            doc = FleetDoc(assignments=[a for a in back if a.spec_id == spec_id])
-            replan_assignments(doc, v, self.s.planners, self.s.robots, f"{why}: back to its fleet task")
-        for robot in mine:
-            if robot not in fleet:
-                self.s.robots.withdraw(robot, cfg.spec_id, cfg.spec_version, f"{why}: no task in the fleet")
+        planned = [
+            plan_fleet(
+                FleetDoc(assignments=[x for x in back if x.spec_id == spec_id]),
+                self.s.specs.version(spec_id),
+                self.s.planners,
+            )
+            for spec_id in dict.fromkeys(x.spec_id for x in back)
+        ]
+        others = [x for x in fleet.values() if x.spec_id == cfg.spec_id and x.robot_id not in named]
+        if replan_spec and others:  # as the accepted version's announcement re-plans them
+            planned_others = plan_fleet(
+                FleetDoc(assignments=others), self.s.specs.version(cfg.spec_id), self.s.planners
+            )
+        else:
+            planned_others = None
+        rest = [r for r in mine if r not in fleet]
+        kept = self._accepted_paths(rt, rest) if a is not None and not sent else []
+        with self.sending() as held:
+            for p in planned:
+                send_planned(p, self.s.robots, f"{why}: back to its fleet task", held)
+            if planned_others is not None:
+                send_planned(planned_others, self.s.robots, held=held)
+            for robot, version, path in kept:
+                if robot not in held:
+                    self.s.robots.publish(robot, cfg.spec_id, version, path, f"accepted session {sid}", session=sid)
+            if c is not None:
+                for robot in rest:
+                    if robot not in held:
+                        self.s.robots.withdraw(robot, cfg.spec_id, cfg.spec_version, f"{why}: no task in the fleet")
+        self.s.robots.flush()  # stored: a robot asking after a restart is told its release
+        if not state.released:
+            self.s._append(sid, "released", "released", ReleasedEvent(robots=named))
+            rt.state = ls.mark_released(rt.state)
+
+    def _accepted_paths(self, rt: Runtime, robots: list[str]) -> list[tuple[str, int, PlanResult]]:
+        """The path of each robot's session task under the version its session's accept wrote."""
+        cfg, a = rt.state.config, rt.state.accepted
+        if not robots or a is None:
+            return []
+        version = self.s.specs.version(cfg.spec_id, a.version)
+        planner = self.s.planners.planner(cfg.spec_id, a.version, cfg.style)
+        w = version_weights(version, planner.constraints().constraints)
+        task_of = {r: t for t in cfg.tasks for r in cfg.robots.get(t.task_id, ())}
+        [paths] = planner.plan_batch([task_of[r] for r in robots], w[None, :])
+        return [(r, a.version, p) for r, p in zip(robots, paths, strict=True)]
+
+    def resume(self) -> int:
+        """Send the release of every accepted or closed session whose release was not logged (a
+        learner stopped between the end and the release; after a replay); returns how many.
+
+        Raises
+        ------
+        Unavailable
+            The planners or the store did not answer: the releases not sent yet wait for a retry.
+        """
+        with self.s._guard:
+            runtimes = list(self.s._sessions.values())
+        done = 0
+        for rt in runtimes:
+            with rt.lock:
+                if not rt.state.releasing:
+                    continue
+                try:
+                    self.release(rt)
+                except Unavailable:
+                    raise
+                except PrefleetError as exc:  # its robots stay where they are; the log says why
+                    log.error("session %s: its robots' release could not be sent: %s", rt.state.config.session_id, exc)
+                    continue
+                done += 1
+        return done

@@ -130,18 +130,30 @@ class MemorySpecs:
 
 @dataclass
 class Recorder:
-    """The robot sink and the notifier: what robots and clients were sent (``stops``: robots told to stop)."""
+    """The robot sink and the notifier: what robots and clients were sent (``stops``: robots told to
+    stop; ``by``: the session that sent each robot its last path, None for the fleet)."""
 
     paths: list[tuple[str, int, PlanResult, str]] = field(default_factory=list)
     notices: list[SessionNotice] = field(default_factory=list)
     stops: list[tuple[str, int, str]] = field(default_factory=list)
+    by: dict[str, str | None] = field(default_factory=dict)
 
-    def publish(self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str) -> bool:
+    def publish(
+        self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str, *, session: str | None = None
+    ) -> bool:
         self.paths.append((robot_id, version, result, reason))
+        self.by[robot_id] = session
         return True
 
     def withdraw(self, robot_id: str, spec_id: str, version: int, reason: str) -> bool:
         self.stops.append((robot_id, version, reason))
+        self.by[robot_id] = None
+        return True
+
+    def sent_by(self, robot_id: str) -> str | None:
+        return self.by.get(robot_id)
+
+    def flush(self) -> bool:
         return True
 
     def session_changed(self, notice: SessionNotice) -> None:

@@ -108,15 +108,28 @@ class Planners(Protocol):
 
 
 class RobotSink(Protocol):
-    """Where robots get their paths."""
+    """Where robots get their paths, and what each robot was sent last."""
 
-    def publish(self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str) -> bool:
-        """Send ``robot_id`` its path; False when it drives that path already (nothing was sent)."""
+    def publish(
+        self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str, *, session: str | None = None
+    ) -> bool:
+        """Send ``robot_id`` its path (``session``: the learning session sending it, None for the
+        fleet's paths); False when it drives that path already (nothing was sent)."""
         ...
 
     def withdraw(self, robot_id: str, spec_id: str, version: int, reason: str) -> bool:
         """Tell ``robot_id`` to stop: a path without poses, saying why (not re-sent while the reason
         holds: False when nothing was sent)."""
+        ...
+
+    def sent_by(self, robot_id: str) -> str | None:
+        """The learning session that sent ``robot_id`` the path it drives now (None: the fleet sent
+        its last path or order to stop, or nothing was ever sent)."""
+        ...
+
+    def flush(self) -> bool:
+        """Wait until every path sent so far is stored (what robots asking for their path are told
+        after a restart); False when the store did not take them in time."""
         ...
 
 

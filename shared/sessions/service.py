@@ -161,7 +161,9 @@ class SessionService:
         cfg = state.config
         for i in indices:
             for robot in cfg.robots.get(cfg.tasks[i].task_id, ()):
-                self.robots.publish(robot, cfg.spec_id, cfg.spec_version, state.best[i].result, reason)
+                self.robots.publish(
+                    robot, cfg.spec_id, cfg.spec_version, state.best[i].result, reason, session=cfg.session_id
+                )
 
     def _notice(self, rt: Runtime, what: str, version: int | None = None) -> SessionView:
         view = self._view(rt)
@@ -216,7 +218,7 @@ class SessionService:
         initial = tuple(ls.Candidate(w0, r) for r in p0)
         rt = Runtime(ls.start(cfg, initial), make_strategy(cfg))
         with rt.lock:
-            with self._guard:
+            with self.lifecycle.gate, self._guard:  # no fleet path is being sent while it takes its robots
                 if sid in self._sessions:
                     raise Conflict(f"session {sid} was created meanwhile")
                 check_free(cfg, holders(self._sessions.values()))  # no other creation took its robots meanwhile

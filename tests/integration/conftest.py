@@ -86,8 +86,8 @@ class Fleet:
         with zenoh.open(conf.zenoh_config()) as session:
             yield session
 
-    def start(self, name: str, argv: list[str], service: str, instance: str) -> Proc:
-        proc = spawn(name, [*argv, *self.bus_args(service)], log_dir=self.tmp / "logs")
+    def start(self, name: str, argv: list[str], service: str, instance: str, env: dict[str, str] | None = None) -> Proc:
+        proc = spawn(name, [*argv, *self.bus_args(service)], log_dir=self.tmp / "logs", env=env)
         self.procs.append(proc)
         wait_alive(self.session, SITE, service, instance, timeout=60, proc=proc)
         return proc
@@ -96,7 +96,11 @@ class Fleet:
         """SIGKILL ``proc`` and wait until the router has dropped its liveliness token, so that a
         service started next is waited for by its own token, not the dead one's."""
         os.kill(proc.popen.pid, signal.SIGKILL)
-        proc.popen.wait(timeout=10)
+        self.gone(proc, service, instance)
+
+    def gone(self, proc: Proc, service: str, instance: str = "main") -> None:
+        """Wait until ``proc`` has exited and the router has dropped its liveliness token."""
+        proc.popen.wait(timeout=30)
         key = keys.alive(SITE, service, instance)
         wait_for(
             lambda: not any(r.ok is not None for r in self.session.liveliness().get(key, timeout=0.5)),
@@ -108,8 +112,9 @@ class Fleet:
         argv = ["spec-store", "--data-dir", str(self.tmp / "data"), "--metrics-port", str(metrics_port)]
         return self.start("spec_store", argv, "spec_store", "main")
 
-    def learner(self, metrics_port: int = 0) -> Proc:
-        return self.start("learner", ["learner", "--metrics-port", str(metrics_port)], "learner", "main")
+    def learner(self, metrics_port: int = 0, env: dict[str, str] | None = None) -> Proc:
+        argv = ["learner", "--metrics-port", str(metrics_port)]
+        return self.start("learner", argv, "learner", "main", env=env)
 
     def gateway(self, extra: list[str] | None = None, port: int | None = None) -> str:
         """Start the gateway on ``port`` (default: a free one); returns its base URL once /health answers."""

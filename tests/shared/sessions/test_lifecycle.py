@@ -93,7 +93,7 @@ def test_accepting_an_open_session_ends_it_and_it_takes_no_more_answers(world: W
     with pytest.raises(Conflict, match=r"is accepted .* it can no longer be closed"):
         svc.close("s1", "bob", "fleet-manager")
     assert svc.answer("s1", 1, "b").iteration == 1  # a retry of an answer given before is still acknowledged
-    assert [k for k, _ in world.log.read("s1")][-1] == "accepted" and len(world.out.paths) == sent + 1
+    assert [k for k, _ in world.log.read("s1")][-2:] == ["accepted", "released"] and len(world.out.paths) == sent + 1
 
 
 def test_closing_stops_a_robot_without_a_fleet_task_and_takes_no_more_answers(world: World) -> None:
@@ -181,7 +181,8 @@ def test_an_accept_written_before_accepts_were_logged_is_found_on_replay(world: 
     svc = world.service()
     svc.create(req())
     svc.accept("s1", "ann")
-    world.log.logs["s1"] = [e for e in world.log.logs["s1"] if e[1] != "accepted"]  # a log of an older learner
+    old = ("accepted", "released")  # a log of an older learner has neither
+    world.log.logs["s1"] = [e for e in world.log.logs["s1"] if e[1] not in old]
     again = world.service()
     again.replay()
     view = again.status("s1")
