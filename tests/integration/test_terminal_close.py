@@ -76,3 +76,32 @@ def test_an_operator_closes_a_session_without_robots(terminal: Terminal, page_fo
     viewer = page_for("viewer", f"/ui/sessions/{sid}")
     viewer.wait_for_selector("#closure")
     assert viewer.locator("#close-session").count() == 0
+
+
+def test_the_robots_view_names_the_session_holding_a_robot_until_it_is_closed(
+    terminal: Terminal, page_for: Pages
+) -> None:
+    terminal.new_spec("holding")
+    doc = {"assignments": [{"robot_id": "robot-2", "spec_id": "holding", "task": TASK}]}
+    put = terminal.http.put("/fleet/assignments", json=doc, headers=auth("fleet-manager"))
+    assert put.status_code == 200 and put.json()["robots_held"] == {}, put.text
+    viewer = page_for("viewer", "/ui/robots")
+    viewer.wait_for_selector("tr[data-robot=robot-2] .held-by")
+    assert viewer.text_content("tr[data-robot=robot-2] .held-by") == ""
+    body = {"spec_id": "holding", "strategy": "deterministic", "budget": 3, "tasks": [TASK]}
+    created = terminal.http.post(
+        "/sessions", json={**body, "robots": {"dock-1->rack-3b": ["robot-2"]}}, headers=auth("fleet-manager")
+    )
+    assert created.status_code == 201, created.text
+    sid = created.json()["session_id"]
+    # its start path is pushed with the session that holds the robot now
+    viewer.wait_for_function(
+        f"document.querySelector('tr[data-robot=robot-2] .held-by')?.textContent === 'session {sid}'"
+    )
+    again = terminal.http.put("/fleet/assignments", json=doc, headers=auth("fleet-manager"))
+    assert again.json()["robots_held"] == {"robot-2": sid}, again.text
+    accessible(viewer, "Robots with a held robot")
+    closed = terminal.http.post(f"/sessions/{sid}/close", json={}, headers=auth("fleet-manager"))
+    assert closed.status_code == 200, closed.text
+    viewer.wait_for_function("document.querySelector('tr[data-robot=robot-2] .held-by')?.textContent === ''")
+    assert "back to its fleet task" in viewer.text_content("tr[data-robot=robot-2]")

@@ -76,7 +76,7 @@ function acceptBlock(view) {
     );
   if (!view.preview)
     return box(
-      h("p", {}, `Writes version ${s.spec_version + 1} of ${s.spec_id} with the learned weights; robots driving on it get new paths.`),
+      h("p", {}, `Writes version ${s.spec_version + 1} of ${s.spec_id} with the learned weights; robots driving on it get new paths (not those another session holds).`),
       h("button", { id: "accept", type: "button", class: "primary", onclick: (e) => repeated(e) || showPreview(view, e.currentTarget) }, "Preview and accept…"),
     );
   const rows = view.preview.robots.map((r) =>
@@ -97,8 +97,12 @@ function acceptBlock(view) {
     : moved === n
       ? `${n === 1 ? "This robot gets" : `These ${n} robots get`} a new path (dashed grey: now; coloured: after accepting):`
       : `${moved} of the ${n} robots on this specification get${moved === 1 ? "s" : ""} a new path; the others keep theirs (dashed grey: now; coloured: after accepting):`;
+  const held = Object.entries(view.preview.held || {});
   return box(
     h("p", { id: "accept-said" }, said),
+    held.length
+      ? h("p", { id: "accept-held" }, `Not sent anything: ${held.map(([robot, sid]) => `${robot} (held by session ${sid})`).join(", ")}; each drives its session's paths until that session is accepted or closed.`)
+      : null,
     rows.length
       ? h("table", { id: "accept-preview" }, h("tr", {}, ["robot", "task", "now", "after", "change"].map((c) => h("th", { scope: "col" }, c))), rows)
       : null,

@@ -1,4 +1,6 @@
-// Robots: each simulated robot's current path and specification version, updated live.
+// Robots: each simulated robot's current path and specification version, updated live, and the
+// learning session holding it, if one does (new versions and fleet documents leave it on that
+// session's paths until the session is accepted or closed).
 
 import { h } from "./dom.js";
 
@@ -49,7 +51,7 @@ export class RobotsView {
         ? h(
             "table",
             { id: "robots" },
-            h("tr", {}, ["robot", "spec", "task", "duration", "why"].map((c) => h("th", { scope: "col" }, c))),
+            h("tr", {}, ["robot", "spec", "task", "duration", "why", "held by"].map((c) => h("th", { scope: "col" }, c))),
             rows.map((r, i) =>
               h(
                 "tr",
@@ -59,6 +61,7 @@ export class RobotsView {
                 h("td", {}, r.task_id),
                 h("td", { class: "num" }, `${Number(r.duration_s).toFixed(1)} s`),
                 h("td", { class: "muted" }, r.reason),
+                h("td", { class: "held-by" }, r.held_by ? `session ${r.held_by}` : ""),
               ),
             ),
           )
