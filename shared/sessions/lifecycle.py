@@ -183,10 +183,11 @@ class SessionLifecycle:
                 f"spec {cfg.spec_id} is at version {version.version}; session {cfg.session_id} learned on "
                 f"version {cfg.spec_version}, so its revision can no longer be accepted"
             )
-        held = {r: sid for r, sid in ((r, h.session_id) for r, h in self.held().items()) if sid != cfg.session_id}
-        robots = affected_robots(rt.state, s.specs.assignments(), held)
-        on_spec = {a.robot_id for a in s.specs.assignments() if a.spec_id == cfg.spec_id}
-        return preview_of(revision, version, s._planner(cfg), robots, {r: h for r, h in held.items() if r in on_spec})
+        held = {r: h.session_id for r, h in self.held().items() if h.session_id != cfg.session_id}
+        assignments = s.specs.assignments()
+        robots = affected_robots(rt.state, assignments, held)
+        skipped = {a.robot_id: held[a.robot_id] for a in assignments if a.spec_id == cfg.spec_id and a.robot_id in held}
+        return preview_of(revision, version, s._planner(cfg), robots, skipped)
 
     def preview(self, session_id: str) -> AcceptPreview:
         """What :meth:`accept` would write and send, without doing it."""
@@ -308,7 +309,7 @@ class SessionLifecycle:
         why = f"session {sid} was closed by {c.by}" if c is not None else f"session {sid} was accepted"
         # an accept not sent from here (a learner killed after logging it) may have missed its version's announcement
         replan_spec = a is not None and not sent and bool(mine)
-        fleet = {x.robot_id: x for x in self.s.specs.assignments()} if mine or replan_spec else {}
+        fleet = {x.robot_id: x for x in self.s.specs.assignments()} if mine else {}
         back = [fleet[r] for r in mine if r in fleet]
         planned = [
             plan_fleet(
