@@ -167,11 +167,7 @@ class Robots:
 
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.log_level)
-    try:
-        robots = robot_ids(args)
-    except InvalidInput as exc:
-        log.error("%s", exc.message)
-        return 2
+    robots = robot_ids(args)  # a bad id: one line naming the flag, exit status 2
     cfg = bus_config(args)
     shutdown = Shutdown()
     session = connect(cfg, shutdown.event)
