@@ -217,15 +217,14 @@ def test_a_robot_waits_for_its_router_and_asks_again_after_the_router_restarts(
 def test_a_second_process_for_a_robot_waits_until_the_first_stops(
     fleet: Fleet, site: Site, paths: Paths, robots: list[Proc], tmp_path: Path
 ) -> None:
-    assign(fleet, site, ("agv-1", 0))
-    paths.next("agv-1", where=lambda m: m.task_id == site.tasks[0].task_id)
+    assign(fleet, site, ("agv-1", 0))  # it has a path to ask for
     one = robot_process(fleet, robots, "agv-1-one", "agv-1", tmp_path / "one.jsonl")
     wait_alive(fleet.session, SITE, "robots", "agv-1", timeout=60, proc=one)
     recorded(tmp_path / "one.jsonl", 1)  # its current path
     two = robot_process(fleet, robots, "agv-1-two", "agv-1", tmp_path / "two.jsonl")
     logged(two, "agv-1 driven by another process")
     assign(fleet, site, ("agv-1", 5))
-    sent = paths.next("agv-1")
+    sent = paths.next("agv-1", where=lambda m: m.task_id == site.tasks[5].task_id)
     assert recorded(tmp_path / "one.jsonl", 2)[1]["seq"] == sent.seq
     assert not (tmp_path / "two.jsonl").exists()  # it never subscribed: it cannot have driven
     os.kill(one.popen.pid, signal.SIGTERM)
@@ -257,8 +256,7 @@ def test_a_robots_user_holds_and_reads_nothing_of_another_robot(fleet: Fleet) ->
 def test_two_versions_written_back_to_back_leave_the_robots_on_the_newer(
     fleet: Fleet, site: Site, paths: Paths
 ) -> None:
-    assign(fleet, site, ("agv-1", 0))
-    paths.next("agv-1")
+    assign(fleet, site, ("agv-1", 0))  # it drives task 0 now, whatever the tests before it did
     call = fleet.call(60)
     latest = call(ops.SPEC_GET, st.SpecGet(spec_id="wh"))
     assert latest.lattice is not None
