@@ -80,8 +80,9 @@ class RobotPublisher:
         site: str,
         registry: CollectorRegistry | None = None,
         persist: Callable[[list[st.StoredRobotPath]], object] | None = None,
+        clock: Callable[[], float] = time.time,
     ) -> None:
-        self.session, self.site = session, site
+        self.session, self.site, self._clock = session, site, clock
         # the session holding a robot, for the notices of the paths sessions send (the fleet's
         # paths never go to a held robot); the learner sets it to its sessions' holders
         self.holder: Callable[[str], str | None] = lambda robot_id: None
@@ -143,7 +144,9 @@ class RobotPublisher:
             last = self._stored.get(robot_id)
             if last is not None and last.mark == mark:
                 return False
-            now = time.time()
+            # Never before the robot's last message: spec_store keeps a robot's latest record by this
+            # time, so with a clock set back it would keep the older one and answer it after a restart.
+            now = self._clock() if last is None else max(self._clock(), last.published_at)
             msg = msg.model_copy(update={"seq": next_seq(last.path.seq if last is not None else 0, now)})
             stored = st.StoredRobotPath(path=msg, published_at=now, mark=mark, session=session)
             self._stored[robot_id] = stored

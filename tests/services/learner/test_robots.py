@@ -1,8 +1,23 @@
-"""The seq of a robot's messages: above the last one, and at least the learner's clock in ms."""
+"""Robot messages are ordered by their seq and their time even when the learner's clock goes back."""
 
 from __future__ import annotations
 
-from services.learner.robots import next_seq
+from typing import Any
+
+from services.learner.robots import RobotPublisher, next_seq
+from shared.contracts import store as st
+from shared.contracts.base import decode
+from shared.contracts.common import RobotPathMsg
+
+
+class Bus:
+    """What the publisher puts, by key (it only ever calls ``put``)."""
+
+    def __init__(self) -> None:
+        self.puts: list[tuple[str, bytes]] = []
+
+    def put(self, key: str, payload: bytes, **_: Any) -> None:
+        self.puts.append((str(key), payload))
 
 
 def test_the_next_seq_rises_above_the_last_and_above_the_clock() -> None:
@@ -11,3 +26,19 @@ def test_the_next_seq_rises_above_the_last_and_above_the_clock() -> None:
     assert next_seq(1_800_000_000_250, now) == 1_800_000_000_251  # many within one millisecond still rise
     assert next_seq(7, now) > 7  # a restart that lost the last records still sends a higher seq
     assert next_seq(1_900_000_000_000, now) == 1_900_000_000_001  # a clock set back does not lower it
+
+
+def test_a_clock_set_back_neither_lowers_the_seq_nor_dates_a_record_before_the_last() -> None:
+    clock = iter([2_000.0, 1_000.0])  # the second message is sent after the clock went back 1000 s
+    stored: list[st.StoredRobotPath] = []
+    bus = Bus()
+    pub = RobotPublisher(bus, "s", persist=stored.extend, clock=lambda: next(clock))  # type: ignore[arg-type]
+    assert pub.withdraw("r1", "wh", 1, "unassigned: first")
+    assert pub.withdraw("r1", "wh", 2, "unassigned: second")
+    assert pub.flush()
+    paths = [decode(p, RobotPathMsg) for k, p in bus.puts if k.endswith("/path")]
+    assert [m.reason for m in paths] == ["unassigned: first", "unassigned: second"]
+    assert paths[1].seq > paths[0].seq == 2_000_000
+    # spec_store keeps a robot's record of the latest time: the second is not dated before the first
+    assert stored[-1].path.reason == "unassigned: second" and stored[-1].published_at == 2_000.0
+    assert pub.paths()[0].published_at == 2_000.0 and pub.paths()[0].seq == paths[1].seq
