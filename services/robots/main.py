@@ -35,7 +35,7 @@ from shared.contracts.base import decode, encode
 from shared.contracts.events import RobotCurrent, RobotPathMsg
 from shared.errors import InvalidInput, PrefleetError, Unavailable
 
-ASK_ATTEMPTS = 10  # a learner whose token is up answers within a few tries
+ASK_ATTEMPTS = 60  # once a second: a learner starting, or a router whose rules let no token be watched
 RETRY_CAP_S = 5.0  # the longest wait between two tries to reach the router
 
 
@@ -140,7 +140,7 @@ class Robots:
         if msg.robot_id != robot:
             log.warning("%s: ignored a path message for %s", robot, msg.robot_id)
             return
-        if msg.seq <= self.seq[robot]:
+        if msg.seq and msg.seq <= self.seq[robot]:  # 0: from a learner before seqs, order unknown
             log.info("%s: ignored seq %d, not newer than the seq %d it drives", robot, msg.seq, self.seq[robot])
             return
         self.seq[robot] = msg.seq
