@@ -43,10 +43,12 @@ def _positive_int(text: str) -> int:
     return value
 
 
-def load_site(args: argparse.Namespace) -> Site:
+def load_site(args: argparse.Namespace, lattice: LatticeConfig) -> Site:
     name, seed, n_tasks = args.site, args.seed, args.tasks
     if args.map is not None:
-        return site_from_files(args.map, spec_path=args.spec, n_tasks=n_tasks, seed=seed, resolution=args.resolution)
+        return site_from_files(
+            args.map, spec_path=args.spec, n_tasks=n_tasks, seed=seed, resolution=args.resolution, lattice=lattice
+        )
     if args.spec is not None:
         raise InvalidInput("--spec", "--map together with --spec (the bundled sites carry their own rules)")
     if name == "depot":
@@ -55,9 +57,10 @@ def load_site(args: argparse.Namespace) -> Site:
 
 
 def run(args: argparse.Namespace) -> int:
-    site = load_site(args)
+    config = LatticeConfig()
+    site = load_site(args, config)
     grid, spec = site.grid, site.spec
-    graph = build_lattice(grid, LatticeConfig())
+    graph = build_lattice(grid, config)
     t0 = time.perf_counter()
     features = feature_matrix(graph, spec)
     feat_s = time.perf_counter() - t0

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
 
 from shared.errors import FormatError, InvalidInput
+from shared.lattice.config import LatticeConfig
 from shared.limits import DEFAULT_LIMITS, Limits
 from shared.maps.grid import OccupancyGrid, PointOfInterest
 from shared.maps.movingai import load_movingai
@@ -61,13 +63,20 @@ def site_from_files(
     n_tasks: int,
     seed: int,
     resolution: float = 1.0,
-    clearance_m: float = 0.5,
+    lattice: LatticeConfig | None = None,
 ) -> Site:
-    """Map + rules from files; tasks between seeded random free points when the map names none."""
+    """Map + rules from files; tasks between seeded random free points when the map names none.
+
+    A task's end is planned from the lattice node nearest it, up to ``step_m / sqrt(2)`` away, so
+    the points keep that much clearance beyond the footprint (plus a cell for the grid's rounding):
+    the node of each is then free for ``lattice`` (default: :class:`LatticeConfig`'s defaults).
+    """
     grid = load_map(map_path, resolution=resolution)
     spec = load_spec(spec_path, grid) if spec_path is not None else Spec((), name=f"{grid.name}-empty")
     rng = np.random.default_rng(seed)
     if len(grid.points_of_interest) < 2:
+        lattice = lattice or LatticeConfig()
+        clearance_m = lattice.footprint_radius_m + lattice.step_m * math.sqrt(0.5) + grid.resolution
         grid = grid.with_points_of_interest(random_points_of_interest(grid, max(2, n_tasks + 1), rng, clearance_m))
     n_pairs = len(grid.points_of_interest) * (len(grid.points_of_interest) - 1)
     return Site(grid, spec, tasks_between(grid, random_task_pairs(grid, min(n_tasks, n_pairs), rng)))
