@@ -9,7 +9,11 @@ from __future__ import annotations
 
 import argparse
 import re
+import shutil
+import subprocess
 from pathlib import Path
+
+import pytest
 
 from services.cli import build_parser
 
@@ -40,3 +44,16 @@ def test_the_readme_shows_how_to_run_a_second_fleet_beside_another() -> None:
     assert all(flag in run.group(0) for flag in SECOND_FLEET), run.group(0)
     assert "--connect tls/127.0.0.1:" in section  # the import commands then name the router's port
     assert ".venv/bin/prefleet" in section  # where the prefleet command is
+
+
+def test_the_second_fleet_data_folder_of_the_readme_is_kept_out_of_git() -> None:
+    # It holds the bus CA's and every service's private key: `git add -A` must not pick it up.
+    text = README.read_text(encoding="utf-8")
+    folder = re.search(r"\./dev run [^\n]*--data-dir (\S+)", text)
+    assert folder is not None
+    repo = README.parent
+    if shutil.which("git") is None or not (repo / ".git").exists():
+        pytest.skip("not a git checkout")
+    key = f"{folder.group(1)}/secrets/ca.key"
+    check = subprocess.run(["git", "check-ignore", "-q", "--no-index", key], cwd=repo, check=False)
+    assert check.returncode == 0, f"{key} is not ignored by .gitignore"
