@@ -132,7 +132,9 @@ class SessionView(Contract):
     budget: int
     done: bool
     state: Lifecycle = Field(description="open, done, accepted or closed (an open or done session holds its robots)")
-    closed: str | None = Field(description="why the session ended, when it did")
+    ended_because: str | None = Field(
+        description="why the session ended, when it did: its queries over, accepted, or closed unaccepted"
+    )
     accepted: Acceptance | None = Field(default=None, description="the accept, once the session was accepted")
     closure: Closure | None = Field(default=None, description="who closed the session unaccepted, when and why")
     pending: QueryView | None

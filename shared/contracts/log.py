@@ -121,7 +121,9 @@ class ProposalDecisionEvent(Contract):
     author: Name = ""
 
 
-class ClosedEvent(Contract):
+class FinishedEvent(Contract):
+    """The session's queries are over (budget spent, or no new path), and why."""
+
     reason: Annotated[str, Field(max_length=500)]
 
 
@@ -135,7 +137,7 @@ class AcceptedEvent(Contract):
 
 
 class CloseEvent(Contract):
-    """``author`` closed the session at ``at`` without accepting it (the ``closed`` event, by
+    """``author`` closed the session at ``at`` without accepting it (the ``finished`` event, by
     contrast, records that its queries ran out): it takes no more answers and holds no robots."""
 
     author: Name
@@ -159,7 +161,8 @@ EVENT_TYPES: dict[str, type[Contract]] = {
     "modification": ModificationEvent,
     "proposal": ProposalEvent,
     "proposal-decision": ProposalDecisionEvent,
-    "closed": ClosedEvent,
+    "finished": FinishedEvent,
+    "closed": FinishedEvent,  # its name in logs written before "finished"
     "accepted": AcceptedEvent,
     "close": CloseEvent,
     "released": ReleasedEvent,

@@ -94,7 +94,7 @@ class Revision(Contract):
     spec_version: int
     iteration: int
     strategy: str
-    closed: str | None
+    ended_because: str | None
     conflicts: list[int]
     weights: list[float]
     constraints: list[ConstraintOutcome]

@@ -42,13 +42,15 @@ def mark_accepted(state: SessionState, acceptance: Acceptance) -> SessionState:
         The session was accepted or closed already.
     """
     refuse_if_ended(state, "accepts")
-    reason = state.closed or f"accepted as {state.config.spec_id} version {acceptance.version} by {acceptance.by}"
-    return replace(state, closed=reason, pending=None, accepted=acceptance)
+    reason = (
+        state.ended_because or f"accepted as {state.config.spec_id} version {acceptance.version} by {acceptance.by}"
+    )
+    return replace(state, ended_because=reason, pending=None, accepted=acceptance)
 
 
 def mark_closed(state: SessionState, closure: Closure) -> SessionState:
     """The session closed by a user without accepting it: it takes no more answers and releases
-    its robots (``closed`` keeps why its queries ended, if they had).
+    its robots (``ended_because`` keeps why its queries ended, if they had).
 
     Raises
     ------
@@ -56,8 +58,8 @@ def mark_closed(state: SessionState, closure: Closure) -> SessionState:
         The session was accepted or closed already.
     """
     refuse_if_ended(state, "closing")
-    reason = state.closed or f"closed by {closure.by}" + (f": {closure.reason}" if closure.reason else "")
-    return replace(state, closed=reason, pending=None, closure=closure)
+    reason = state.ended_because or f"closed by {closure.by}" + (f": {closure.reason}" if closure.reason else "")
+    return replace(state, ended_because=reason, pending=None, closure=closure)
 
 
 def mark_released(state: SessionState) -> SessionState:

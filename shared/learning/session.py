@@ -2,7 +2,7 @@
 
 Events, in log order: ``created`` (configuration and each task's initial best path P0),
 then ``query`` (iteration i: task j, path ``a`` = the task's current best, path ``b`` = a
-new candidate; or ``a`` alone, Algorithm 7) and its answer alternating, then ``closed`` when the
+new candidate; or ``a`` alone, Algorithm 7) and its answer alternating, then ``finished`` when the
 queries run out, then ``accepted`` (its revision written as a spec version) or ``close`` (a
 user ended it unaccepted); after either the session takes no answers and holds no robots, and
 ``released`` last records that its robots were sent their release.
@@ -32,10 +32,10 @@ from shared.contracts.log import (
     AcceptedEvent,
     AnswerEvent,
     CandidateMsg,
-    ClosedEvent,
     CloseEvent,
     CorrectionEvent,
     CreatedEvent,
+    FinishedEvent,
     ModificationEvent,
     ProposalDecisionEvent,
     ProposalEvent,
@@ -70,9 +70,9 @@ __all__ = [
     "SessionConfig",
     "SessionState",
     "answer",
-    "close",
     "correct",
     "ended",
+    "finish",
     "fold",
     "mark_accepted",
     "mark_closed",
@@ -224,8 +224,9 @@ def confirming_query(state: SessionState) -> Query | None:
     return Query(state.answers + 1, d.task_index, d.a, d.b, confirms=d.original)
 
 
-def close(state: SessionState, reason: str) -> SessionState:
-    return replace(state, closed=reason, pending=None)
+def finish(state: SessionState, reason: str) -> SessionState:
+    """The session's queries are over (budget spent, or no new path): it takes no more answers."""
+    return replace(state, ended_because=reason, pending=None)
 
 
 # -- events in the log ----------------------------------------------------------------------
@@ -370,8 +371,8 @@ def fold(state: SessionState | None, event: Contract) -> SessionState:
         return mod.propose(state, proposal_of(event))
     if isinstance(event, ProposalDecisionEvent):
         return mod.decide(state, event.proposal_id, "rejected")
-    if isinstance(event, ClosedEvent):
-        return close(state, event.reason)
+    if isinstance(event, FinishedEvent):
+        return finish(state, event.reason)
     if isinstance(event, AcceptedEvent):
         return mark_accepted(state, Acceptance(version=event.version, by=event.author, at=event.at))
     if isinstance(event, CloseEvent):

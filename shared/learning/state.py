@@ -122,7 +122,7 @@ class SessionState:
     feasible: HalfSpaces
     answers: int = 0
     pending: Query | None = None
-    closed: str | None = None
+    ended_because: str | None = None  # why the session ended: its queries over, accepted or closed
     last_task: int | None = None
     initial: tuple[Candidate, ...] = ()  # each task's P0 (every rule obeyed)
     shown: tuple[tuple[int, Candidate], ...] = ()  # (task index, candidate) of every query posed
@@ -139,7 +139,7 @@ class SessionState:
 
     @property
     def done(self) -> bool:
-        return self.closed is not None or (self.answers >= self.config.budget and self.doubt is None)
+        return self.ended_because is not None or (self.answers >= self.config.budget and self.doubt is None)
 
     @property
     def lifecycle(self) -> Lifecycle:

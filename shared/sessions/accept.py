@@ -68,7 +68,7 @@ def revision_of(
         spec_version=cfg.spec_version,
         iteration=state.answers,
         strategy=strategy_of(cfg),
-        closed=state.closed,
+        ended_because=state.ended_because,
         conflicts=list(learned.get("conflicts", [])),
         weights=weights.tolist(),
         constraints=per_constraint,

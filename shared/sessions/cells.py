@@ -176,7 +176,7 @@ def cost_map_revision(
         spec_version=cfg.spec_version,
         iteration=state.answers,
         strategy=cfg.strategy,
-        closed=state.closed,
+        ended_because=state.ended_because,
         conflicts=conflicts,
         weights=[float(w) for w in weights],
         constraints=[*kept, *learned],

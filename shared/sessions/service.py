@@ -19,7 +19,7 @@ from shared.contracts.base import encode
 from shared.contracts.common import ConstraintInfo
 from shared.contracts.events import SessionNotice
 from shared.contracts.learner import SessionCreate, SessionSummary, SessionView
-from shared.contracts.log import AnswerEvent, ClosedEvent
+from shared.contracts.log import AnswerEvent, FinishedEvent
 from shared.contracts.revision import AcceptPreview, Revision, SessionReport
 from shared.contracts.store import SpecVersionMsg
 from shared.errors import Conflict, NotFound, PrefleetError
@@ -186,20 +186,20 @@ class SessionService:
         state = rt.state
         sid = state.config.session_id
         if state.done:
-            if state.closed is None:
-                self._close(rt, "budget spent: every query of the session was answered")
+            if state.ended_because is None:
+                self._finish(rt, "budget spent: every query of the session was answered")
             return
         q = ls.confirming_query(state) or rt.strategy.propose(state, self._query_planner(state.config))
         q = q or self.feedback.revision_query(rt)
         if q is None:
-            self._close(rt, "no new path: every path the strategy can find was shown already")
+            self._finish(rt, "no new path: every path the strategy can find was shown already")
             return
         self._append(sid, ls.query_key(state, q.iteration), "query", ls.query_event(q))
         rt.state = ls.pose_query(state, q)
 
-    def _close(self, rt: Runtime, reason: str) -> None:
-        self._append(rt.state.config.session_id, "closed", "closed", ClosedEvent(reason=reason))
-        rt.state = ls.close(rt.state, reason)
+    def _finish(self, rt: Runtime, reason: str) -> None:
+        self._append(rt.state.config.session_id, "finished", "finished", FinishedEvent(reason=reason))
+        rt.state = ls.finish(rt.state, reason)
 
     # -- operations -------------------------------------------------------------------------
     def create(self, req: SessionCreate) -> SessionView:

@@ -98,7 +98,7 @@ def session_view(state: ls.SessionState, constraints: list[ConstraintInfo], lear
         budget=cfg.budget,
         done=state.done,
         state=state.lifecycle,
-        closed=state.closed,
+        ended_because=state.ended_because,
         accepted=state.accepted,
         closure=state.closure,
         pending=pending,

@@ -323,7 +323,7 @@ def test_a_deterministic_session_with_a_simulated_operator_over_http(fleet: Flee
         body = {"iteration": q["iteration"], "choice": choice}
         view = ok(c.post(f"/sessions/{s['session_id']}/answers", json=body, headers=OPERATOR))
         answers += 1
-    assert view["closed"]  # a reason in words why the session ended
+    assert view["ended_because"]  # a reason in words why the session ended
     assert answers >= 1
     revised = ok(c.get(f"/sessions/{s['session_id']}/revised-spec", headers=VIEWER))
     assert revised["conflicts"] == []

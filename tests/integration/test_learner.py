@@ -219,7 +219,7 @@ def test_a_learner_killed_mid_answer_loses_no_acknowledged_answer(fleet: Fleet) 
             s = status(fleet, sid)
         log = fleet.call()(ops.LOG_READ, st.LogRead(session_id=sid)).events
         if s.done:  # the strategy ran out of new paths: the session was closed, and says why
-            assert s.closed and log[-1].kind == "closed"
+            assert s.ended_because and log[-1].kind == "finished"
         else:
             assert s.pending is not None and s.pending.iteration == s.iteration + 1
             assert log[-1].kind == "query"  # the pending query is in the log, not only in memory

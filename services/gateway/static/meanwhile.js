@@ -46,7 +46,7 @@ export function elsewhere(before, notice) {
     case "accepted":
       return notice.version ? `The result was accepted elsewhere: ${v.spec_id} version ${notice.version}.` : null;
     case "closed":
-      return `The session was closed elsewhere${v.closed ? `: ${v.closed}` : ""}.`;
+      return `The session was closed elsewhere${v.ended_because ? `: ${v.ended_because}` : ""}.`;
     default:
       return null;
   }

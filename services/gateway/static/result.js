@@ -233,7 +233,7 @@ export async function renderResult(view) {
     h("h2", { id: "result-title", tabindex: "-1" }, `Result of session ${s.session_id}`),
     h("p", { class: "muted" }, `${view.strategyLabel(s)} on ${s.spec_id} v${s.spec_version}`),
     progress(view),
-    h("p", { id: "ended" }, h("b", {}, "Why it ended: "), s.closed || (s.done ? "done" : "still open: answer its next query")),
+    h("p", { id: "ended" }, h("b", {}, "Why it ended: "), s.ended_because || (s.done ? "done" : "still open: answer its next query")),
     acceptBlock(view),
     closeControl(view),
     proposalsBlock(view),

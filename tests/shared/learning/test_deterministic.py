@@ -109,7 +109,7 @@ def test_multi_task_sessions_share_one_feasible_set() -> None:
     strategy = Deterministic("minSearch", subset=2)
     state, shown = run(planner, tasks, w_user, lower=lower, upper=upper, strategy=strategy)
     assert {q.task_index for q in shown} <= {0, 1, 2} and len({q.task_index for q in shown}) >= 2
-    assert state.closed is None and strategy.propose(state, planner) is None  # converged: nothing new anywhere
+    assert state.ended_because is None and strategy.propose(state, planner) is None  # converged: nothing new anywhere
     for i, t in enumerate(tasks):  # so every task, asked about or learned passively, drives its optimum
         got = state.best[i].result
         assert got.travel_time + got.phi @ w_user == pytest.approx(planner.plan(t, w_user).cost, abs=1e-6)

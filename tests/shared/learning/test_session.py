@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from shared.contracts.base import Contract, encode
-from shared.contracts.log import AnswerEvent
+from shared.contracts.log import AnswerEvent, FinishedEvent
 from shared.errors import Conflict, InvalidInput
 from shared.learning import session as ls
 from tests.thesis_example import TASK, example_planner
@@ -56,6 +56,14 @@ def test_replaying_the_log_rebuilds_the_state() -> None:
     assert replayed.row_answer == (1,) and len(replayed.shown) == 1
 
 
+@pytest.mark.parametrize("kind", ["finished", "closed"])  # "closed": its name in logs written before
+def test_a_finished_event_ends_the_queries_with_its_reason(kind: str) -> None:
+    _, log = started()
+    state = ls.replay(stored([*log, (kind, FinishedEvent(reason="budget spent"))]))
+    assert state.done and state.lifecycle == "done" and state.ended_because == "budget spent"
+    assert state.pending is None
+
+
 def test_out_of_order_events_are_conflicts() -> None:
     state, log = started()
     with pytest.raises(Conflict, match=r"^session s1: query 1 is not pending \(no query is pending yet\)$"):
@@ -64,7 +72,7 @@ def test_out_of_order_events_are_conflicts() -> None:
     with pytest.raises(Conflict, match=r"^session s1: query 3 is not pending \(query 2 is pending\)$"):
         ls.answer(posed, 3, "a")
     with pytest.raises(Conflict, match=r"^session s1: query 2 is not pending \(the session is done\)$"):
-        ls.answer(ls.close(posed, "closed by the test"), 2, "a")
+        ls.answer(ls.finish(posed, "finished by the test"), 2, "a")
     q = ls.Query(3, 0, state.best[0], state.best[0])
     with pytest.raises(Conflict):
         ls.pose_query(state, q)  # query 2 comes next, not 3

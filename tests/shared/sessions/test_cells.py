@@ -56,7 +56,7 @@ def test_a_corrections_session_learns_the_hidden_cost_map_and_its_result_steers_
         else:
             view = svc.answer(sid, q.iteration, "fine")
             fines += 1
-    assert view.closed is not None and "no new path" in view.closed  # Z is empty: every task approved
+    assert view.ended_because is not None and "no new path" in view.ended_because  # Z is empty: every task approved
     assert corrections >= 1 and fines >= 2 and view.iteration == corrections + fines < 20
     # training error 0 (eq. 9.6): the learned weights' optimum is the operator's, for every task
     learned = np.asarray(svc._runtime(sid).strategy.final_weights(svc._runtime(sid).state))

@@ -131,7 +131,7 @@ def test_a_modification_keeps_every_answer_and_rebuilds_what_was_learned(strateg
         view = svc.answer(sid, answered + 1, op.choose(svc, sid))
         answers += 1
     else:  # every path the strategy finds under version 2 was shown already
-        assert view.closed is not None and "no new path" in view.closed
+        assert view.ended_because is not None and "no new path" in view.ended_because
     # a restarted service folds the log to the same state
     again = w.service()
     assert again.replay() == 1

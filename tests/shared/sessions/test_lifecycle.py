@@ -80,7 +80,7 @@ def test_accepting_an_open_session_ends_it_and_it_takes_no_more_answers(world: W
     assert [p[3] for p in world.out.paths[sent:]] == ["accepted session s1"]  # r1 got the previewed path
     view = svc.status("s1")
     assert view.state == "accepted" and view.done and view.pending is None
-    assert view.closed == "accepted as fig version 2 by ann"
+    assert view.ended_because == "accepted as fig version 2 by ann"
     for act in (
         lambda: svc.answer("s1", 2, "a"),
         lambda: svc.feedback.correct("s1", 2, CorrectionMsg(via=[[2.0, 0.0]])),
@@ -106,7 +106,7 @@ def test_closing_stops_a_robot_without_a_fleet_task_and_takes_no_more_answers(wo
         "at": NOW,
         "reason": "the tasks were wrong",
     }
-    assert view.closed == "closed by bob: the tasks were wrong"
+    assert view.ended_because == "closed by bob: the tasks were wrong"
     assert world.out.stops == [("r1", 1, "session s1 was closed by bob: no task in the fleet")]
     assert world.out.notices[-1].what == "closed" and world.out.notices[-1].view == view
     with pytest.raises(Conflict, match=r"session s1 is closed \(closed by bob at .*: the tasks were wrong\)"):
