@@ -34,8 +34,9 @@ import numpy as np
 import numpy.typing as npt
 
 from shared.control_sets.lattice import StyleLattice
+from shared.control_sets.recorded import check_poses, pose_problem
 from shared.control_sets.trajectories import TrajectoryLibrary, check_weights, quintic
-from shared.errors import FormatError, InvalidInput
+from shared.errors import Excerpt, FormatError, InvalidInput
 from shared.planning.task import Pose
 
 FloatArray = npt.NDArray[np.float64]
@@ -100,18 +101,15 @@ def _pose(v: object, field: str) -> Pose:
 
 
 def features_from_poses(poses: npt.ArrayLike, library: TrajectoryLibrary) -> FloatArray:
-    """Normalised ``[T, J_lon, J_lat]`` of a timed pose sequence (module docstring), by finite differences."""
+    """Normalised ``[T, J_lon, J_lat]`` of a timed pose sequence (module docstring), by finite differences.
+
+    The poses are checked first (:func:`shared.control_sets.recorded.check_poses`: a problem is
+    named ``poses[row].column``).
+    """
     p = np.asarray(poses, dtype=np.float64)
-    if p.ndim != 2 or p.shape[1] != 5 or p.shape[0] < 2:
-        raise InvalidInput("poses", "at least 2 rows of t, x, y, heading, speed", p.shape)
-    if not bool(np.isfinite(p).all()):
-        raise InvalidInput("poses", "finite numbers")
+    check_poses(p)
     dt = np.diff(p[:, 0])
-    if bool((dt <= 0).any()):
-        raise InvalidInput("poses.t", "strictly increasing times")
     v = p[:, 4]
-    if bool((v < 0).any()):
-        raise InvalidInput("poses.speed", "speeds >= 0 m/s")
     a_lon = np.diff(v) / dt
     yaw = np.diff(np.unwrap(p[:, 3])) / dt
     a_lat = 0.5 * (v[1:] + v[:-1]) * yaw
@@ -121,10 +119,21 @@ def features_from_poses(poses: npt.ArrayLike, library: TrajectoryLibrary) -> Flo
 
 def demonstration_from_poses(poses: npt.ArrayLike, library: TrajectoryLibrary) -> Demonstration:
     """A demonstration from timed poses: the start is the first pose snapped to the nearest lattice
-    heading and speed level, the goal the last position (any heading and speed)."""
+    heading and speed level, the goal the last position (any heading and speed).
+
+    A drive that ends less than one lattice step (``step_m``) from where it started is refused
+    (field ``goal``): its start and goal are one lattice state, whose optimal drive is empty
+    for every weight, so it says nothing about them.
+    """
     p = np.asarray(poses, dtype=np.float64)
     f = features_from_poses(p, library)
-    speeds = np.asarray(library.neighbourhood.speeds_mps)
+    nb = library.neighbourhood
+    apart = math.hypot(p[-1, 1] - p[0, 1], p[-1, 2] - p[0, 2])
+    if apart < nb.step_m:
+        raise InvalidInput(
+            "goal", f"a goal at least one lattice step ({nb.step_m:g} m) from the start", Excerpt(f"{apart:.2f} m")
+        )
+    speeds = np.asarray(nb.speeds_mps)
     heading = round(float(p[0, 3]) / (math.pi / 4)) % 8
     start = Pose(float(p[0, 1]), float(p[0, 2]), heading, int(np.argmin(np.abs(speeds - p[0, 4]))))
     return Demonstration(start, Pose(float(p[-1, 1]), float(p[-1, 2])), f, p)
@@ -133,13 +142,41 @@ def demonstration_from_poses(poses: npt.ArrayLike, library: TrajectoryLibrary) -
 def parse_demonstration_csv(text: str, name: str) -> FloatArray:
     """Timed poses ``(n, 5)`` from CSV text with the header ``t,x,y,heading,speed`` (s, m, m, rad, m/s).
 
-    ``name`` is the file's name in errors (:class:`FormatError` names the line and what was expected).
+    A byte order mark (spreadsheets write one) and blank lines are skipped. The poses are checked
+    (:func:`shared.control_sets.recorded.pose_problem`); ``name`` is the file's name in errors
+    (:class:`FormatError` names the line, or the column for the drive as a whole, and what was expected).
     """
-    rows = list(csv.reader(text.splitlines()))
-    if not rows or [c.strip() for c in rows[0]] != list(POSE_COLUMNS):
-        raise FormatError(name, "line 1", "the header " + ",".join(POSE_COLUMNS), rows[0] if rows else "")
+    lines = [(n, line) for n, line in enumerate(text.removeprefix("\ufeff").splitlines(), 1) if line.strip()]
+    header = next(csv.reader([lines[0][1]])) if lines else []
+    if [c.strip() for c in header] != list(POSE_COLUMNS):
+        raise FormatError(name, f"line {lines[0][0] if lines else 1}", "the header " + ",".join(POSE_COLUMNS), header)
+    rows = lines[1:]
+    poses = _fast_rows([line for _, line in rows])
+    if poses is None:
+        poses = _rows(rows, name)
+    problem = pose_problem(poses)
+    if problem is not None:
+        where = (problem.column or "file") if problem.row is None else f"line {rows[problem.row][0]}"
+        raise FormatError(name, where, problem.expected, problem.got)
+    return poses
+
+
+def _fast_rows(lines: list[str]) -> FloatArray | None:
+    """Rows of plain comma-separated numbers, read in compiled code (a recording has 10^5 of them); ``None``
+    when they are not all that (:func:`_rows` then names the first line that is not)."""
+    if not lines:
+        return None
+    try:
+        values = np.loadtxt(lines, dtype=np.float64, delimiter=",", comments=None, ndmin=2)
+    except ValueError:
+        return None
+    return values if values.shape[1] == 5 else None
+
+
+def _rows(rows: list[tuple[int, str]], name: str) -> FloatArray:
     values = []
-    for n, row in enumerate(rows[1:], start=2):
+    for n, line in rows:
+        row = next(csv.reader([line]))
         try:
             vals = [float(c) for c in row]
         except ValueError:

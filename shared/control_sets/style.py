@@ -29,7 +29,7 @@ from shared.control_sets.mkscs import ControlSetSolution, solve_mkscs
 from shared.control_sets.neighbourhood import Neighbourhood
 from shared.control_sets.spanning import neighbourhood_graph
 from shared.control_sets.trajectories import Family, TrajectoryLibrary, build_library, check_weights
-from shared.errors import InvalidInput
+from shared.errors import InvalidInput, PlanningError
 from shared.maps.grid import OccupancyGrid
 from shared.planning import InProcessPlanner, Task
 from shared.rules.features import explicit_feature_matrix
@@ -309,9 +309,12 @@ def learn_style(
         costs = lat.edge_costs(w)
         return np.stack([lat.features[plan_style(planner, lat, t, w, costs=costs)].sum(axis=0) for t in tasks])
 
-    est = estimate_weights(
-        demonstrations, optimal_features, samples=samples, sigma_hat=sigma_hat, rng=rng, pooling=pooling
-    )
+    try:
+        est = estimate_weights(
+            demonstrations, optimal_features, samples=samples, sigma_hat=sigma_hat, rng=rng, pooling=pooling
+        )
+    except PlanningError as exc:  # named by its demonstration, not by the task made of it
+        raise _demonstration_error(exc, [t.task_id for t in tasks]) from None
     graph = neighbourhood_graph(library, est.weights)
     sol = solve_mkscs(graph, k, time_limit_s=time_limit_s, max_variables=max_variables)
     style = DrivingStyle(
@@ -340,3 +343,14 @@ def learn_style(
         },
     )
     return style, est, sol
+
+
+def _demonstration_error(exc: PlanningError, task_ids: list[str]) -> PlanningError:
+    """The planner's error about the task of demonstration ``i``, with the field ``demonstrations[i].<end>``."""
+    if exc.task_id not in task_ids:
+        return exc
+    i = task_ids.index(exc.task_id)
+    message = exc.message.removeprefix(f"task {exc.task_id}: ")
+    named = PlanningError(f"demonstrations[{i}]: {message}", task_id=exc.task_id, end=exc.end)
+    named.field = f"demonstrations[{i}].{exc.end or 'goal'}"
+    return named

@@ -12,6 +12,7 @@ from shared.control_sets.demonstrations import (
     demonstration_from_poses,
     estimate_weights,
     features_from_poses,
+    parse_demonstration_csv,
     path_poses,
     posterior_mean,
     read_demonstration_csv,
@@ -84,8 +85,12 @@ def test_a_demonstration_round_trips_through_csv(tmp_path: Path, small_open: Lat
     [
         ("a,b\n", "line 1"),
         ("t,x,y,heading,speed\n0,0,0,0,1\n1,1,zero,0,1\n", "line 3"),
-        ("t,x,y,heading,speed\n0,0,0,0,1\n0,1,0,0,1\n", "poses.t"),
-        ("t,x,y,heading,speed\n0,0,0,0,1\n", "poses"),
+        ("t,x,y,heading,speed\n0,0,0,0,1\n0,1,0,0,1\n", "line 3"),  # t not after line 2's
+        ("t,x,y,heading,speed\n0,0,0,0,1\n", "file"),  # one pose is no drive
+        ("t,x,y,heading,speed\n0,0,0,0,1\n\n1,1,0,0,1\n2,9,0,0,1\n", "line 5"),  # 8 m in 1 s at 1 m/s
+        ("t,x,y,heading,speed\n0,0,0,0,3.6\n1,1,0,0,3.6\n2,2,0,0,3.6\n", "speed"),  # km/h
+        ("t,x,y,heading,speed\n0,0,0,90,1\n1,0,1,90,1\n2,0,2,90,1\n", "line 2"),  # degrees
+        ("t,x,y,heading,speed\n0,0,0,0,0.5\n1,0.5,0,0,0.5\n", "goal"),  # ends within one lattice step
     ],
 )
 def test_a_bad_csv_names_its_line_or_field(
@@ -95,6 +100,18 @@ def test_a_bad_csv_names_its_line_or_field(
     with pytest.raises(FormatError) as err:
         read_demonstration_csv(tmp_path / "d.csv", small_library)
     assert err.value.location == where
+
+
+def test_a_csv_as_spreadsheets_and_editors_save_it_is_read(small_library: TrajectoryLibrary) -> None:
+    rows = "".join(f"{t},{t},0,0,1\n" for t in range(4))
+    plain = parse_demonstration_csv("t,x,y,heading,speed\n" + rows, "d.csv")
+    saved = "\ufeff t, x, y, heading, speed\r\n\r\n" + rows.replace("\n", "\r\n") + "\r\n\n"  # BOM, CRLF, blank lines
+    assert parse_demonstration_csv(saved, "d.csv").tolist() == plain.tolist()
+    with pytest.raises(FormatError) as err:
+        parse_demonstration_csv("\n\nt;x;y;heading;speed\n" + rows, "d.csv")
+    assert err.value.location == "line 3"  # the header's own line
+    quoted = parse_demonstration_csv('t,x,y,heading,speed\n"0",0,0,0,1\n1,1,0,0,1\n', "d.csv")
+    assert quoted.tolist() == [[0, 0, 0, 0, 1], [1, 1, 0, 0, 1]]
 
 
 def test_the_posterior_weights_samples_by_their_likelihood() -> None:

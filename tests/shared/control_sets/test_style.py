@@ -9,13 +9,14 @@ import numpy as np
 import pytest
 from shapely.geometry import box
 
-from shared.control_sets.style import DrivingStyle
+from shared.control_sets.demonstrations import Demonstration
+from shared.control_sets.style import DrivingStyle, learn_style
 from shared.control_sets.trajectories import TrajectoryLibrary
-from shared.errors import InvalidInput
+from shared.errors import InvalidInput, PlanningError
 from shared.learning import session as ls
 from shared.learning.deterministic import Deterministic
 from shared.learning.operators import DeterministicOperator
-from shared.planning import InProcessPlanner
+from shared.planning import InProcessPlanner, Pose
 from shared.rules.features import feature_matrix
 from shared.rules.model import Rule, RuleKind, Spec
 from tests.style_example import DRIVES, FLOOR, learn_small
@@ -113,3 +114,12 @@ def test_rule_weights_are_learned_unchanged_on_a_learned_lattice(learned: tuple[
     for task, best in zip(TASKS, state.best, strict=True):
         optimum = planner.plan(task, w_user)
         assert best.result.travel_time + best.result.phi @ w_user == pytest.approx(optimum.cost, rel=1e-9)
+
+
+def test_a_demonstration_the_map_cannot_hold_is_named_by_its_index(small_library: TrajectoryLibrary) -> None:
+    inside = Demonstration(Pose(0.5, 0.5, 0, 1), Pose(6.5, 7.5), np.array([1.0, 1.0, 1.0]))
+    off = Demonstration(Pose(40.5, 0.5, 0, 1), Pose(6.5, 7.5), np.array([1.0, 1.0, 1.0]))  # FLOOR is 8 m wide
+    with pytest.raises(PlanningError) as err:
+        learn_style("x", FLOOR, [inside, off], library=small_library, k=8, rng=np.random.default_rng(0), samples=1)
+    assert err.value.field == "demonstrations[1].start"
+    assert err.value.message.startswith("demonstrations[1]: start (40.50, 0.50) m")  # not "task demo-1"
