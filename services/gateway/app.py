@@ -8,6 +8,7 @@ token, the body's size and the JSON body's form are checked before any route
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import time
 from collections.abc import AsyncIterator, Callable
@@ -166,12 +167,13 @@ class Observe:
             return
         started = time.perf_counter()
         status = 500  # if the application fails before it answers
+        answered = False
         stream_opened: float | None = None  # an event stream is served once it is open, not when it closes
 
         async def sent(message: Message) -> None:
-            nonlocal status, stream_opened
+            nonlocal status, stream_opened, answered
             if message["type"] == "http.response.start":
-                status = int(message["status"])
+                status, answered = int(message["status"]), True
                 types = [v for k, v in message.get("headers", ()) if k.lower() == b"content-type"]
                 if any(v.startswith(b"text/event-stream") for v in types):
                     stream_opened = time.perf_counter()
@@ -179,6 +181,12 @@ class Observe:
 
         try:
             await self.app(scope, receive, sent)
+        except asyncio.CancelledError:  # the server stopping gave up on the request: say so, not 500
+            if not answered:
+                status = 503
+                stopping = "the gateway is stopping; retry once it is back"
+                await error(503, "unavailable", stopping, None, {"Retry-After": "2"})(scope, receive, send)
+            raise
         finally:
             op = f"{scope.get('method', '')} {getattr(scope.get('route'), 'path', 'unmatched')}"
             self.metrics.observe(op, str(status), (stream_opened or time.perf_counter()) - started)

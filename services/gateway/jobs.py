@@ -5,11 +5,13 @@ longer than a client should hold a connection. ``POST .../style/demonstrations?b
 checks the request, queues it here and answers 202 with the job; ``GET /style-jobs/{id}`` tells
 its state (``queued`` -> ``running`` -> ``done`` with the stored style version, or ``failed``
 with the error the synchronous request would have answered), and ``?wait_s=`` waits for it to
-finish. At most ``limits.style_jobs`` jobs run at once (each occupies a planner worker for its
-whole length), one job per robot type is unfinished at a time (the next would only conflict
-with its base version), and at most :data:`QUEUED` wait. Jobs live in the gateway's memory: the
-newest :data:`KEPT` finished ones are kept, and a gateway restart forgets them (the styles they
-stored stay in spec_store).
+end (with ``&status=queued``, to start). At most ``limits.style_jobs`` jobs run at once
+(each occupies a planner worker for its whole length), one job per robot type is unfinished at
+a time (the next would only conflict with its base version), and at most :data:`QUEUED` wait.
+Jobs live in the gateway's memory: the newest :data:`KEPT` finished ones are kept, and a gateway
+restart forgets them (the styles they stored stay in spec_store). A gateway that stops answers
+every wait at once with the job as it is (:meth:`StyleJobs.stop_waiting`), before its server
+gives up on open requests.
 """
 
 from __future__ import annotations
@@ -64,8 +66,9 @@ class StyleJobs:
     def __init__(self, running: int) -> None:
         self._pool = ThreadPoolExecutor(max_workers=running, thread_name_prefix="style-job")
         self._lock = threading.Lock()
+        self._changed = threading.Condition(self._lock)  # a job changed state, or waiting stopped
         self._jobs: dict[str, StyleJob] = {}
-        self._finished: dict[str, threading.Event] = {}
+        self._stopping = False
 
     def submit(self, robot_type: str, author: str, drives: int, work: Callable[[], st.StyleVersionMsg]) -> StyleJob:
         """Queue ``work`` (learn and store one style); refused while the robot type has a job unfinished."""
@@ -86,13 +89,13 @@ class StyleJobs:
                 submitted_at=_now(),
             )
             self._jobs[job.job_id] = job
-            self._finished[job.job_id] = threading.Event()
         self._pool.submit(self._run, job.job_id, work)
         return job
 
     def _update(self, job_id: str, **changes: object) -> None:
-        with self._lock:
+        with self._changed:
             self._jobs[job_id] = self._jobs[job_id].model_copy(update=changes)
+            self._changed.notify_all()
 
     def _run(self, job_id: str, work: Callable[[], st.StyleVersionMsg]) -> None:
         self._update(job_id, status="running", started_at=_now())
@@ -107,25 +110,31 @@ class StyleJobs:
             self._update(job_id, status="failed", finished_at=_now(), error=failure)
         else:
             self._update(job_id, status="done", finished_at=_now(), version=stored.version)
-        event = self._finished[job_id]
         self._forget_old()
-        event.set()
 
     def _forget_old(self) -> None:
-        with self._lock:
+        with self._changed:
             done = [j.job_id for j in self._jobs.values() if j.status in ("done", "failed")]
             for job_id in done[: max(0, len(done) - KEPT)]:  # dicts keep submission order: oldest first
-                del self._jobs[job_id], self._finished[job_id]
+                del self._jobs[job_id]
+            self._changed.notify_all()
 
-    def get(self, job_id: str, wait_s: float = 0.0) -> StyleJob:
-        """The job; with ``wait_s`` > 0, once it has finished or ``wait_s`` seconds have passed."""
-        with self._lock:
-            event = self._finished.get(job_id)
-        if event is None:
-            raise NotFound("style job", job_id)
-        if wait_s > 0:
-            event.wait(wait_s)
-        with self._lock:
+    def get(self, job_id: str, wait_s: float = 0.0, known: Status | None = None) -> StyleJob:
+        """The job; with ``wait_s`` > 0, once it has ended (or, given the status ``known`` to the
+        caller, once it has another: a queued job has started), waiting stops (:meth:`stop_waiting`)
+        or ``wait_s`` seconds have passed, whichever is first."""
+
+        def waited() -> bool:
+            now = self._jobs.get(job_id)
+            if self._stopping or now is None:
+                return True
+            return now.status != known if known is not None else now.status in ("done", "failed")
+
+        with self._changed:
+            if job_id not in self._jobs:
+                raise NotFound("style job", job_id)
+            if wait_s > 0:
+                self._changed.wait_for(waited, wait_s)
             job = self._jobs.get(job_id)
         if job is None:  # forgotten while waiting
             raise NotFound("style job", job_id)
@@ -136,6 +145,14 @@ class StyleJobs:
         with self._lock:
             return list(reversed(self._jobs.values()))
 
+    def stop_waiting(self) -> None:
+        """Answer every wait now and every later one at once: the gateway is stopping, and a request
+        still waiting when its server gives up on it would be answered with an internal error."""
+        with self._changed:
+            self._stopping = True
+            self._changed.notify_all()
+
     def close(self) -> None:
-        """Stop taking jobs; queued ones are dropped, running ones end with the process."""
+        """Stop taking jobs and waiting; queued ones are dropped, running ones end with the process."""
+        self.stop_waiting()
         self._pool.shutdown(wait=False, cancel_futures=True)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import socket
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -32,14 +34,37 @@ def run(args: argparse.Namespace) -> int:
         log.warning("gateway in development mode: development tokens are accepted")
     bus = GatewayBus(cfg)  # before the server: a router it cannot reach ends the command with one line
     app = create_app(config, lambda: bus, limits)
-    uvicorn.run(
-        app,
-        host=args.host,
-        port=args.port,
-        log_level=args.log_level.lower(),
-        access_log=False,
-        loop="uvloop",  # compiled event loop and HTTP parser: a third less CPU per request than asyncio + h11
-        http="httptools",
-        timeout_graceful_shutdown=2,  # open event streams never end by themselves
+
+    def stopping() -> None:  # the jobs exist once the application has started
+        jobs = getattr(app.state, "style_jobs", None)
+        if jobs is not None:
+            jobs.stop_waiting()
+
+    server = Server(
+        stopping,
+        uvicorn.Config(
+            app,
+            host=args.host,
+            port=args.port,
+            log_level=args.log_level.lower(),
+            access_log=False,
+            loop="uvloop",  # compiled event loop and HTTP parser: a third less CPU per request than asyncio + h11
+            http="httptools",
+            timeout_graceful_shutdown=2,  # open event streams never end by themselves
+        ),
     )
+    server.run()
     return 0
+
+
+class Server(uvicorn.Server):
+    """uvicorn's server, which calls ``stopping`` before it stops: the requests that wait for a style
+    job are answered then, for those still open after the graceful 2 s are cancelled into internal errors."""
+
+    def __init__(self, stopping: Callable[[], None], config: uvicorn.Config) -> None:
+        super().__init__(config)
+        self.stopping = stopping
+
+    async def shutdown(self, sockets: list[socket.socket] | None = None) -> None:
+        self.stopping()
+        await super().shutdown(sockets)

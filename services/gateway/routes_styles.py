@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from typing import Annotated, Any
 
 import numpy as np
@@ -12,7 +13,7 @@ from fastapi.responses import JSONResponse
 from services.gateway.auth import PlanUser, Reader, StyleWriter, roles_doc
 from services.gateway.bus import GatewayBus
 from services.gateway.guard import parse_json
-from services.gateway.jobs import StyleJob, StyleJobs
+from services.gateway.jobs import Status, StyleJob, StyleJobs
 from services.gateway.models import ComparePlanIn, CompareReply, PlansOnSet, StyleIn
 from services.gateway.routes_sessions import naming_missing, plan_weights, resolve_tasks, style_ref
 from services.gateway.uploads import uploads
@@ -20,7 +21,7 @@ from shared.contracts import ops
 from shared.contracts import planner as pl
 from shared.contracts import store as st
 from shared.control_sets.demonstrations import parse_demonstration_csv
-from shared.errors import Conflict, InvalidInput
+from shared.errors import Conflict, Excerpt, FormatError, InvalidInput, PlanningError, PrefleetError
 from shared.keys import check_id
 from shared.limits import DEFAULT_LIMITS, at_most
 from shared.sessions.views import path_view
@@ -56,11 +57,32 @@ def json_form(text: str | None, field: str) -> dict[str, Any] | None:
         return None
     try:
         doc = parse_json(text.encode("utf-8", "surrogatepass"), DEFAULT_LIMITS)
-    except InvalidInput as exc:
-        raise InvalidInput(field, "a JSON object", exc.expected) from None
+    except InvalidInput as exc:  # the parser's own words: what it found, or how deep it may nest
+        if exc.got is None:
+            raise InvalidInput(field, f"a JSON object nested at most {DEFAULT_LIMITS.json_depth} deep") from None
+        raise InvalidInput(field, "a JSON object", Excerpt(f"invalid JSON: {exc.got}")) from None
     if not isinstance(doc, dict):
         raise InvalidInput(field, "a JSON object", type(doc).__name__)
     return doc
+
+
+DRIVE = re.compile(r"demonstrations\[(\d+)\]\.?(.*)")
+
+
+def by_file(exc: InvalidInput | PlanningError, names: list[str]) -> PrefleetError:
+    """A worker's error about ``demonstrations[i]`` named by the uploaded file of drive ``i``, as the
+    gateway's own checks of the CSV files name it (``drive.csv:goal``)."""
+    found = DRIVE.fullmatch(exc.field or "")
+    if found is None or int(found[1]) >= len(names):
+        return exc
+    name, rest = names[int(found[1])], found[2]
+    if isinstance(exc, PlanningError):
+        named = PlanningError(
+            exc.message.replace(f"demonstrations[{found[1]}]", name, 1), task_id=exc.task_id, end=exc.end
+        )
+        named.field = name
+        return named
+    return FormatError(name, rest or "file", exc.expected or "a drive to learn from", exc.got)
 
 
 @router.post(
@@ -120,7 +142,10 @@ def learn_from_demonstrations(
 
     def learn_and_store() -> st.StyleVersionMsg:
         # one attempt: a worker that does not answer in time is not asked to repeat minutes of work elsewhere
-        style = bus.pool.call(ops.LEARN_STYLE, req, timeout_s=LEARN_TIMEOUT_S, attempts=1).style
+        try:
+            style = bus.pool.call(ops.LEARN_STYLE, req, timeout_s=LEARN_TIMEOUT_S, attempts=1).style
+        except (InvalidInput, PlanningError) as exc:
+            raise by_file(exc, names) from None
         put = st.StylePut(
             robot_type=robot_type,
             style=style,
@@ -153,13 +178,19 @@ def list_style_jobs(request: Request, user: Reader) -> list[StyleJob]:
     tags=["styles"],
     summary="One background style learning job: queued, running, done (with the version stored) or failed",
     description=roles_doc("read")
-    + " With `wait_s`, the answer comes once the job finishes or after that many seconds.",
+    + " With `wait_s`, the answer comes once the job has ended or after that many seconds; with `status`"
+    " too, once its status is another than that (`status=queued`: once it has started)."
+    " A gateway that stops answers at once.",
     response_model=StyleJob,
 )
 def get_style_job(
-    request: Request, job_id: str, user: Reader, wait_s: Annotated[float, Query(ge=0, le=60)] = 0.0
+    request: Request,
+    job_id: str,
+    user: Reader,
+    wait_s: Annotated[float, Query(ge=0, le=60)] = 0.0,
+    status: Annotated[Status | None, Query(description="the status the caller knows: wait until it changes")] = None,
 ) -> StyleJob:
-    return request.app.state.style_jobs.get(job_id, wait_s)  # type: ignore[no-any-return]
+    return request.app.state.style_jobs.get(job_id, wait_s, status)  # type: ignore[no-any-return]
 
 
 @router.get(

@@ -149,7 +149,14 @@ def test_a_style_is_learned_from_uploaded_demonstrations(fleet: Fleet) -> None:
     assert bad.status_code == 422 and bad.json()["error"]["field"] == "bad.csv:line 2", bad.text
     one_pose = [("demonstrations", ("short.csv", b"t,x,y,heading,speed\n0,1,2,0,1\n", "text/csv"))]
     bad = c.post(url, data=form, files=one_pose, headers=MANAGER)
-    assert bad.status_code == 422 and bad.json()["error"]["field"] == "demonstrations[0].poses", bad.text
+    assert bad.status_code == 422 and bad.json()["error"]["field"] == "short.csv:file", bad.text  # at once, by name
+    jump = [("demonstrations", ("jump.csv", b"t,x,y,heading,speed\n0,1,2,0,1\n1,2,2,0,1\n2,9,2,0,1\n", "text/csv"))]
+    bad = c.post(url, data=form, files=[files[0], *jump], headers=MANAGER)
+    assert bad.status_code == 422 and bad.json()["error"]["field"] == "jump.csv:line 4", bad.text  # 7 m in 1 s
+    # the worker's own finding names the file too: this drive ends within one step of its start
+    still = [("demonstrations", ("still.csv", b"t,x,y,heading,speed\n0,1,2,0,0.5\n1,1.5,2,0,0.5\n", "text/csv"))]
+    bad = c.post(url, data=form, files=still, headers=MANAGER)
+    assert bad.status_code == 422 and bad.json()["error"]["field"] == "still.csv:goal", bad.text
     bad = c.post(url, data={**form, "family": "[1]"}, files=files, headers=MANAGER)
     assert bad.status_code == 422 and bad.json()["error"]["field"] == "family", bad.text
     assert c.post(url, data=form, files=files, headers=OPERATOR).status_code == 403
@@ -181,11 +188,11 @@ def test_a_style_is_learned_from_uploaded_demonstrations(fleet: Fleet) -> None:
     stale = c.post(url, params={"background": "true"}, data={**form, "base_version": "1"}, files=files, headers=MANAGER)
     assert stale.status_code == 409 and "latest style version is 2" in stale.text, stale.text  # refused before learning
     assert stale.json()["error"]["field"] == "base_version"
-    short = c.post(url, params={"background": "true"}, data=form, files=one_pose, headers=MANAGER)
+    short = c.post(url, params={"background": "true"}, data=form, files=still, headers=MANAGER)
     assert short.status_code == 202, short.text  # a drive too short to learn from is found by the worker
     failed = ok(c.get(short.headers["location"], params={"wait_s": 60}, headers=VIEWER))
     assert failed["status"] == "failed" and failed["version"] is None, failed
-    assert (failed["error"]["code"], failed["error"]["field"]) == ("invalid_input", "demonstrations[0].poses")
+    assert (failed["error"]["code"], failed["error"]["field"]) == ("format_error", "still.csv:goal")
     assert [j["status"] for j in ok(c.get("/style-jobs", headers=VIEWER))] == ["failed", "done"]
     assert ok(c.get("/robot-types/tugger/style", headers=VIEWER))["version"] == 2  # the failed job stored nothing
     assert c.get("/style-jobs/nope", headers=VIEWER).status_code == 404

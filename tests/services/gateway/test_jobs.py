@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable, Iterator
+from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
@@ -103,3 +104,31 @@ def test_unknown_and_forgotten_jobs_are_not_found(jobs: StyleJobs, monkeypatch: 
     assert [j.job_id for j in jobs.list()] == ids[:0:-1]  # the oldest finished job is forgotten
     with pytest.raises(NotFound):
         jobs.get(ids[0])
+
+
+def test_a_wait_given_the_status_known_ends_when_the_job_has_another(jobs: StyleJobs) -> None:
+    first_started, first_release, first = gated(lambda: stored(1))
+    second_started, second_release, second = gated(lambda: stored(2))
+    jobs.submit("tugger", "ann", 1, first)
+    assert first_started.wait(10)
+    queued = jobs.submit("forklift", "ann", 1, second)  # waits for the one running slot
+    with ThreadPoolExecutor(2) as pool:
+        started = pool.submit(jobs.get, queued.job_id, 30, "queued")
+        ended = pool.submit(jobs.get, queued.job_id, 30)  # without it: once it has ended
+        first_release.set()
+        assert started.result(timeout=10).status == "running"  # a page says "running" once it is
+        assert second_started.wait(10) and not ended.done()
+        second_release.set()
+        assert ended.result(timeout=10).status == "done"
+
+
+def test_a_gateway_that_stops_answers_every_wait_at_once(jobs: StyleJobs) -> None:
+    started, release, work = gated(lambda: stored(1))
+    job = jobs.submit("tugger", "ann", 1, work)
+    assert started.wait(10)
+    with ThreadPoolExecutor(2) as pool:
+        waiting = pool.submit(jobs.get, job.job_id, 60)
+        jobs.stop_waiting()  # before the server gives up on the request: it would answer 500 then
+        assert waiting.result(timeout=10).status == "running"
+        assert pool.submit(jobs.get, job.job_id, 60).result(timeout=10).status == "running"  # and later ones
+    release.set()
