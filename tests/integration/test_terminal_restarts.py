@@ -1,8 +1,9 @@
 """The terminal while the fleet restarts under it (Chromium via Playwright, real processes): the
 gateway restarting mid-session (the live event stream drops), the learner restarting, and the
-gateway coming back with a token file that no longer has the page's token. The page says so,
-reconnects and catches up without a reload, and keeps a half-drawn correction and unsaved rule
-edits. The module's gateway runs on one port with a token file, so that it can come back there."""
+gateway coming back with a token file that no longer has the page's token, and forgetting a
+style learning job. The page says so, reconnects and catches up without a reload, and keeps a
+half-drawn correction and unsaved rule edits. The module's gateway runs on one port with a token
+file, so that it can come back there."""
 
 from __future__ import annotations
 
@@ -17,10 +18,12 @@ from services.gateway.config import DEVELOPMENT_TOKENS
 from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import store as st
+from shared.contracts.common import GridMsg
 from tests.integration.conftest import free_port, open_fleet, store_site
 from tests.integration.terminal_support import Pages, Terminal, accessible, auth, click_world, needs_browser
 from tests.integration.test_terminal_together import detour, notice, shows_query
 from tests.integration.test_unified_sessions import ok
+from tests.style_example import FLOOR, demonstration_csvs
 
 playwright_api = pytest.importorskip("playwright.sync_api")
 pytestmark = needs_browser
@@ -197,3 +200,38 @@ def test_a_token_the_restarted_gateway_no_longer_has_is_asked_for_again_in_place
         assert page.evaluate("sessionStorage.getItem('prefleet-token')") == NEW_OPERATOR_TOKEN
     finally:
         terminal.restart_gateway()
+
+
+def test_a_style_job_is_followed_across_a_reload_and_said_forgotten_when_the_gateway_restarts(
+    terminal: Restartable, page_for: Pages, tmp_path: Path
+) -> None:
+    floor = terminal.fleet.call()(ops.MAP_PUT, st.MapPut(map=GridMsg.of(FLOOR))).map_hash
+    spec = {"spec_id": "floor", "map_hash": floor, "geojson": {"type": "FeatureCollection", "features": []}}
+    ok(terminal.http.post("/specs", json=spec, headers=auth("fleet-manager")), 201)
+    drives = []
+    for i, text in enumerate(demonstration_csvs()):
+        drives.append(tmp_path / f"drive-{i}.csv")
+        drives[-1].write_text(text)
+    page = page_for("fleet-manager", "/ui/styles")
+    page.wait_for_selector("#demo-form")
+    page.fill("#demo-type", "tugger")
+    page.select_option("#demo-spec", label="floor")
+    page.set_input_files("#demo-files", [str(p) for p in drives])
+    page.click("#demo-form summary")
+    page.fill("#demo-samples", "300")  # the 1 m neighbourhood and 300 prior samples: it runs for 10 s and more
+    page.click("#demo-go")
+    page.wait_for_selector("#style-jobs li[data-status='running']")
+    page.reload()  # nothing on the page said a style was being learned, after a reload
+    page.wait_for_selector("#style-jobs li[data-status='running']")
+    assert "Learning the style of tugger from 2 drives: running since" in page.text_content("#style-jobs")
+    page.fill("#demo-type", "tugger")
+    page.set_input_files("#demo-files", [str(p) for p in drives])
+    page.click("#demo-go")  # the gateway would refuse it: "Someone changed this meanwhile", said the page
+    page.wait_for_function("document.querySelector('#demo-error').textContent.includes('is being learned already')")
+
+    terminal.restart_gateway()  # it forgets its jobs: the page said "Internal Server Error" (SIGTERM) or nothing
+    conn(page, "back")
+    page.wait_for_function("document.querySelector('#notice').textContent.includes('forgot the job')")
+    assert "no style was stored: learn it again" in notice(page)
+    assert page.is_hidden("#style-jobs") and page.is_hidden("#error")
+    assert ok(terminal.http.get("/robot-types", headers=auth("viewer"))) == []

@@ -126,12 +126,18 @@ def test_a_fleet_manager_learns_a_style_from_demonstrations_uploaded_through_the
     page.wait_for_selector("#demo-error:not([hidden])")
     assert "bad.csv:line 2" in page.text_content("#demo-error") and page.is_hidden("#error")
     assert all(s["robot_type"] != "picker" for s in terminal.http.get("/robot-types", headers=auth("viewer")).json())
-    short = tmp_path / "short.csv"  # well-formed, but one pose is no drive: the worker finds it, in the job
-    short.write_text("t,x,y,heading,speed\n0,1,2,0,1\n")
-    page.set_input_files("#demo-files", [str(short)])
+    degrees = tmp_path / "degrees.csv"  # headings in degrees: refused at once, naming the line
+    degrees.write_text("t,x,y,heading,speed\n0,1,2,90,1\n1,1,3,90,1\n2,1,4,90,1\n")
+    page.set_input_files("#demo-files", [str(drives[0]), str(degrees)])
     page.click("#demo-go")
-    page.wait_for_function("document.querySelector('#demo-error').textContent.startsWith('short.csv:')")
-    assert "demonstrations[0].poses" in page.text_content("#demo-error") and page.is_hidden("#error")
+    page.wait_for_function("document.querySelector('#demo-error').textContent.startsWith('degrees.csv:line 2')")
+    assert "radians" in page.text_content("#demo-error") and page.is_hidden("#error")
+    still = tmp_path / "still.csv"  # well-formed, but it ends within a lattice step: the worker finds it, in the job
+    still.write_text("t,x,y,heading,speed\n0,1,2,0,0.5\n1,1.5,2,0,0.5\n")
+    page.set_input_files("#demo-files", [str(still)])
+    page.click("#demo-go")
+    page.wait_for_function("document.querySelector('#demo-error').textContent.startsWith('still.csv:goal')")
+    assert page.is_hidden("#error")  # before, a drive the map could not hold was a banner about "task demo-0"
     [failed] = terminal.http.get("/style-jobs", headers=auth("viewer")).json()
     assert (failed["robot_type"], failed["status"]) == ("picker", "failed")
 
@@ -143,6 +149,9 @@ def test_a_fleet_manager_learns_a_style_from_demonstrations_uploaded_through_the
     page.fill("#demo-samples", "8")
     accessible(page, "learning a style")
     page.click("#demo-go")
+    # the job is listed (and said in the notice) as running once it runs, not as queued until it ends
+    page.wait_for_selector("#style-jobs li[data-status='running']")
+    assert "Learning the style of picker from 2 drives: running since" in page.text_content("#notice")
     page.wait_for_selector("#styles tr[data-type='picker']", timeout=120_000)
     [learned] = [
         s for s in terminal.http.get("/robot-types", headers=auth("viewer")).json() if s["robot_type"] == "picker"

@@ -1,10 +1,10 @@
 // Learning a driving style from demonstrations (fleet managers): CSV drives (t,x,y,heading,speed)
 // on a stored map, sent to POST /robot-types/{type}/style/demonstrations as a background job
-// (checked at once; then GET /style-jobs/{id} until it ends); a planner worker learns the style and
-// the view lists its new version. A CSV's error, found at once or by the worker, is shown next to
-// the files.
+// (checked at once; then followed until it ends, stylejobs.js); a planner worker learns the style
+// and the view lists its new version. A CSV's error, found at once or by the worker, is shown next
+// to the files.
 
-import { ApiError, describe } from "./api.js";
+import { describe } from "./api.js";
 import { h } from "./dom.js";
 
 const ID = /^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$/;
@@ -56,11 +56,19 @@ function makeForm(view) {
 
 async function learn(view, form, error) {
   const $ = (id) => form.querySelector(`#${id}`);
+  // the form is drawn anew when the view is (a reconnect, a new version): say things in the one shown
+  const say = (text) => {
+    const el = view.panel.querySelector("#demo-error") || error;
+    el.textContent = text;
+    el.hidden = !text;
+  };
   const type = $("demo-type").value.trim();
-  const say = (text) => ((error.textContent = text), (error.hidden = !text));
   if (!ID.test(type)) return say("Robot type: letters, digits, '.', '_' or '-' (up to 64), starting with a letter or digit.");
+  const busy = view.jobs.busy(type);
+  if (busy) return say(`The style of ${type} is being learned already (job ${busy.job_id}, ${busy.status}): wait until it ends.`);
   const fd = new FormData();
-  for (const f of $("demo-files").files) fd.append("demonstrations", f, f.name);
+  const files = [...$("demo-files").files];
+  for (const f of files) fd.append("demonstrations", f, f.name);
   fd.append("map_hash", $("demo-spec").value);
   fd.append("k", $("demo-k").value || "50");
   fd.append("samples", $("demo-samples").value || "10");
@@ -69,29 +77,29 @@ async function learn(view, form, error) {
   const bar = $("demo-progress");
   go.disabled = true;
   say("");
-  view.app.notice("Learning the style: a planner worker estimates the weights and picks the control set (a minute or more with the default neighbourhood)…");
+  view.app.notice(`Sending ${files.length} drive${files.length === 1 ? "" : "s"} of ${type}…`);
+  // a CSV's own error names the file ("drive.csv:line 2"); every other one goes to the banner
+  const failed = (err) => {
+    if (view.app.current === "styles") view.app.notice("");
+    const names = files.map((f) => f.name);
+    const named = err.status === 422 && names.some((n) => String(err.field || "").startsWith(n) || String(err.message).includes(n));
+    if (named) say(describe(err));
+    else if (err.status === 413) say(`The drives are too large to send: ${describe(err)}`);
+    else if (err.status === 409) say(`${err.message[0].toUpperCase()}${err.message.slice(1)}.`); // no edit by someone else: a job of this type
+    else view.app.showError(describe(err));
+  };
+  const done = async (job) => {
+    const v = await view.app.api.get(`/robot-types/${encodeURIComponent(job.robot_type)}/style?version=${job.version}`);
+    view.app.notice(`Learned ${v.robot_type} v${v.version} from ${v.demonstrations} demonstrations: ${v.connections} connections, t-error ${Number(v.t_error).toFixed(3)}.`);
+  };
   try {
     bar.hidden = false;
     const path = `/robot-types/${encodeURIComponent(type)}/style/demonstrations?background=true`;
-    let job = await view.app.api.upload(path, fd, (x) => (bar.value = x));
+    const job = await view.app.api.upload(path, fd, (x) => (bar.value = x));
     bar.hidden = true;
-    // checked and queued: the job is asked until it ends (each ask waits up to 30 s on the server)
-    while (job.status === "queued" || job.status === "running") {
-      view.app.notice(`Learning the style of ${type} (job ${job.job_id}, ${job.status}): a planner worker estimates the weights and picks the control set…`);
-      job = await view.app.api.get(`/style-jobs/${job.job_id}?wait_s=30`);
-    }
-    if (job.status === "failed") throw new ApiError(422, job.error.code, job.error.message, job.error.field);
-    const v = await view.app.api.get(`/robot-types/${encodeURIComponent(type)}/style?version=${job.version}`);
-    await view.show();
-    view.app.notice(`Learned ${v.robot_type} v${v.version} from ${v.demonstrations} demonstrations: ${v.connections} connections, t-error ${Number(v.t_error).toFixed(3)}.`);
+    await view.jobs.sent(job, { done, failed }); // checked and queued: followed until it ends
   } catch (err) {
-    view.app.notice("");
-    // a CSV's own error names the file ("drive.csv:line 2"); every other one goes to the banner
-    const files = [...$("demo-files").files].map((f) => f.name);
-    const drive = /^demonstrations\[(\d+)\]/.exec(String(err.field || "")); // found by the worker: drive i
-    if (err.status === 422 && drive && files[Number(drive[1])]) say(`${files[Number(drive[1])]}: ${describe(err)}`);
-    else if (err.status === 422 && files.some((n) => String(err.field || "").startsWith(n) || String(err.message).includes(n))) say(describe(err));
-    else view.app.showError(describe(err));
+    failed(err);
   } finally {
     go.disabled = false;
     bar.hidden = true;
