@@ -42,6 +42,7 @@ from shared.planning.task import Pose
 FloatArray = npt.NDArray[np.float64]
 Pooling = Literal["joint", "average"]
 POSE_COLUMNS = ("t", "x", "y", "heading", "speed")
+KEPT_POSES = 500  # rows of a recording a demonstration keeps (kept_poses)
 
 
 @dataclass(frozen=True, eq=False)
@@ -119,7 +120,8 @@ def features_from_poses(poses: npt.ArrayLike, library: TrajectoryLibrary) -> Flo
 
 def demonstration_from_poses(poses: npt.ArrayLike, library: TrajectoryLibrary) -> Demonstration:
     """A demonstration from timed poses: the start is the first pose snapped to the nearest lattice
-    heading and speed level, the goal the last position (any heading and speed).
+    heading and speed level, the goal the last position (any heading and speed); it keeps at most
+    :data:`KEPT_POSES` of the poses (:func:`kept_poses`).
 
     A drive that ends less than one lattice step (``step_m``) from where it started is refused
     (field ``goal``): its start and goal are one lattice state, whose optimal drive is empty
@@ -136,7 +138,21 @@ def demonstration_from_poses(poses: npt.ArrayLike, library: TrajectoryLibrary) -
     speeds = np.asarray(nb.speeds_mps)
     heading = round(float(p[0, 3]) / (math.pi / 4)) % 8
     start = Pose(float(p[0, 1]), float(p[0, 2]), heading, int(np.argmin(np.abs(speeds - p[0, 4]))))
-    return Demonstration(start, Pose(float(p[-1, 1]), float(p[-1, 2])), f, p)
+    return Demonstration(start, Pose(float(p[-1, 1]), float(p[-1, 2])), f, kept_poses(p))
+
+
+def kept_poses(poses: FloatArray, at_most: int = KEPT_POSES) -> FloatArray:
+    """At most ``at_most`` rows of a recording, evenly spaced by row with the first and the last.
+
+    A demonstration keeps its poses to show the drive; its features come from every row. A 100 Hz
+    recording of ten minutes has 60,000 rows, 6 MB of JSON in every style learned from it, more
+    than a style sent back with ``PUT`` may have and read again by every planner that builds its
+    lattice; 500 rows of each of at most 50 drives stay under 3 MB.
+    """
+    if len(poses) <= at_most:
+        return poses
+    rows = np.unique(np.linspace(0, len(poses) - 1, at_most).round().astype(np.int64))
+    return poses[rows]
 
 
 def parse_demonstration_csv(text: str, name: str) -> FloatArray:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -168,3 +169,17 @@ def test_estimate_weights_asks_the_planner_for_every_prior_sample(small_open: La
     assert est.posterior.sum() == pytest.approx(1.0) and 1.0 <= est.effective_samples <= 7.0
     with pytest.raises(InvalidInput, match="demonstrations"):
         estimate_weights([], oracle, samples=3, sigma_hat=0.05, rng=rng)
+
+
+def test_a_long_recording_keeps_500_of_its_poses_and_the_features_of_all(small_library: TrajectoryLibrary) -> None:
+    t = np.linspace(0.0, 10.0, 20_001)  # 2 kHz for 10 s: a 20,001-row recording
+    speed = 0.5 + 0.05 * np.sin(t)
+    x = 1.0 + np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(t))])
+    poses = np.column_stack([t, x, np.full_like(t, 2.0), np.zeros_like(t), speed])
+    demo = demonstration_from_poses(poses, small_library)
+    assert len(demo.poses) == 500 and demo.poses[0].tolist() == poses[0].tolist()
+    assert demo.poses[-1].tolist() == poses[-1].tolist() and bool((np.diff(demo.poses[:, 0]) > 0).all())
+    assert demo.features.tolist() == features_from_poses(poses, small_library).tolist()  # from every row
+    assert len(json.dumps(demo.to_dict())) < 60_000  # 2 MB before: a style of 50 such drives could not be PUT back
+    short = demonstration_from_poses(poses[::100], small_library)
+    assert short.poses.tolist() == poses[::100].tolist()  # 201 rows: all kept
