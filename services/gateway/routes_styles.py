@@ -66,6 +66,11 @@ def json_form(text: str | None, field: str) -> dict[str, Any] | None:
     return doc
 
 
+def learned_from(drives: int) -> str:
+    """A learned style version's default message."""
+    return f"learned from {drives} demonstration{'' if drives == 1 else 's'}"
+
+
 DRIVE = re.compile(r"demonstrations\[(\d+)\]\.?(.*)")
 
 
@@ -150,7 +155,7 @@ def learn_from_demonstrations(
             robot_type=robot_type,
             style=style,
             author=user.name,
-            message=message or f"learned from {len(poses)} demonstrations",
+            message=message or learned_from(len(poses)),
             base_version=base_version,
         )
         return bus.call(ops.STYLE_PUT, put)

@@ -90,7 +90,8 @@ async function learn(view, form, error) {
   };
   const done = async (job) => {
     const v = await view.app.api.get(`/robot-types/${encodeURIComponent(job.robot_type)}/style?version=${job.version}`);
-    view.app.notice(`Learned ${v.robot_type} v${v.version} from ${v.demonstrations} demonstrations: ${v.connections} connections, t-error ${Number(v.t_error).toFixed(3)}.`);
+    const drives = `${v.demonstrations} demonstration${v.demonstrations === 1 ? "" : "s"}`;
+    view.app.notice(`Learned ${v.robot_type} v${v.version} from ${drives}: ${v.connections} connections, t-error ${Number(v.t_error).toFixed(3)}.`);
   };
   try {
     bar.hidden = false;

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from services.gateway.routes_styles import by_file, json_form
+from services.gateway.routes_styles import by_file, json_form, learned_from
 from shared.errors import FormatError, InvalidInput, PlanningError
 
 NAMES = ["north.csv", "yard loop.csv"]
@@ -39,3 +39,7 @@ def test_a_form_field_of_invalid_json_says_what_the_parser_found() -> None:
     with pytest.raises(InvalidInput, match="got 'list'"):
         json_form("[1]", "family")
     assert json_form("  ", "family") is None and json_form('{"tangents": [0.5]}', "family") == {"tangents": [0.5]}
+
+
+def test_a_learned_versions_message_counts_its_drives() -> None:
+    assert [learned_from(n) for n in (1, 2)] == ["learned from 1 demonstration", "learned from 2 demonstrations"]
