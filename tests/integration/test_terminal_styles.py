@@ -35,6 +35,7 @@ def terminal(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Terminal]:
     with open_fleet(tmp) as fleet:
         fleet.spec_store()
         fleet.planner("w1")
+        fleet.learner()
         store_site(fleet, "wh")
         yield Terminal(fleet, fleet.gateway(), Path(tmp) / "unused.jsonl")
 
@@ -71,8 +72,9 @@ def test_the_comparison_plans_on_the_chosen_specifications_map_with_ends_picked_
     r = terminal.http.put("/robot-types/tugger/style", json={"style": style}, headers=auth("fleet-manager"))
     assert r.status_code == 200, r.text
     floor = terminal.fleet.call()(ops.MAP_PUT, st.MapPut(map=GridMsg.of(FLOOR))).map_hash  # no points of interest
-    empty = {"type": "FeatureCollection", "features": []}
-    body = {"spec_id": "yard", "map_hash": floor, "geojson": empty}
+    zone = {"type": "Polygon", "coordinates": [[[3.0, 3.0], [5.0, 3.0], [5.0, 5.0], [3.0, 5.0], [3.0, 3.0]]]}
+    pallets = {"type": "Feature", "id": "pallets", "geometry": zone, "properties": {"kind": "avoid_zone"}}
+    body = {"spec_id": "yard", "map_hash": floor, "geojson": {"type": "FeatureCollection", "features": [pallets]}}
     assert terminal.http.post("/specs", json=body, headers=auth("fleet-manager")).status_code == 201
 
     page = page_for("operator", "/ui/styles")
@@ -98,6 +100,21 @@ def test_the_comparison_plans_on_the_chosen_specifications_map_with_ends_picked_
     api = terminal.http.post("/plan/compare", json=want, headers=auth("operator")).json()
     assert shown == [f"{s['total_travel_time']:.1f} s" for s in api["sets"]]
     accessible(page, "styles, ends picked on the map")
+    import time
+
+    t0 = time.time()
+    # a session on the robot type's lattice says so (it read like one on the site's lattice)
+    create = {"spec_id": "yard", "tasks": [task], "budget": 3, "robot_type": "tugger"}
+    session = terminal.http.post("/sessions", json=create, headers=auth("operator"))
+    assert session.status_code == 201, session.text
+    made = session.json()
+    page.goto(f"{terminal.url}/ui/sessions/{made['session_id']}")
+    page.wait_for_selector("#session-what")
+    style = f"robot type tugger (driving style v{made['params']['style_version']})"
+    assert (
+        page.text_content("#session-what")
+        == f"deterministic (ruleSearch) on yard v1, planned on the learned control set of {style}"
+    )
 
     page.set_viewport_size({"width": 390, "height": 844})
     assert overflowing(page) == [] and page.evaluate("document.documentElement.scrollWidth") <= 390

@@ -135,7 +135,7 @@ export function renderQuery(view) {
     view.panel,
     h("a", { href: "/ui/sessions", class: "back", onclick: (e) => (e.preventDefault(), view.app.navigate("/ui/sessions")) }, "← all sessions"),
     h("h2", {}, `Session ${s.session_id}`),
-    h("p", { class: "muted" }, `${view.strategyLabel(s)} on ${s.spec_id} v${s.spec_version}`),
+    h("p", { class: "muted", id: "session-what" }, view.sessionLabel(s)),
     progress(view),
     mode.panel(view),
     proposalsBlock(view),

@@ -227,7 +227,7 @@ export async function renderResult(view) {
     view.panel,
     h("a", { href: "/ui/sessions", class: "back", onclick: (e) => (e.preventDefault(), view.app.navigate("/ui/sessions")) }, "← all sessions"),
     h("h2", { id: "result-title", tabindex: "-1" }, `Result of session ${s.session_id}`),
-    h("p", { class: "muted" }, `${view.strategyLabel(s)} on ${s.spec_id} v${s.spec_version}`),
+    h("p", { class: "muted", id: "session-what" }, view.sessionLabel(s)),
     progress(view),
     h("p", { id: "ended" }, h("b", {}, "Why it ended: "), s.closed || (s.done ? "done" : "still open: answer its next query")),
     acceptBlock(view),

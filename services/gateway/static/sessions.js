@@ -249,6 +249,13 @@ export class SessionsView {
     return s.params.policy ? `${s.strategy} (${s.params.policy})` : s.strategy;
   }
 
+  // What the session learns on: its specification version, and a robot type's learned lattice.
+  sessionLabel(s) {
+    const on = `${this.strategyLabel(s)} on ${s.spec_id} v${s.spec_version}`;
+    const type = s.params.robot_type;
+    return type ? `${on}, planned on the learned control set of robot type ${type} (driving style v${s.params.style_version})` : on;
+  }
+
   key(e) {
     if (this.mode !== "query" || !this.status?.pending || e.repeat) return;
     const k = e.key.toLowerCase();
