@@ -148,6 +148,18 @@ def kept_poses(poses: FloatArray, at_most: int = KEPT_POSES) -> FloatArray:
     recording of ten minutes has 60,000 rows, 6 MB of JSON in every style learned from it, more
     than a style sent back with ``PUT`` may have and read again by every planner that builds its
     lattice; 500 rows of each of at most 50 drives stay under 3 MB.
+
+    Parameters
+    ----------
+    poses:
+        The recorded rows, ``(n, 5)``.
+    at_most:
+        How many to keep.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``poses`` itself when it has at most ``at_most`` rows, else that many of them in order.
     """
     if len(poses) <= at_most:
         return poses

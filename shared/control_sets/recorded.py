@@ -178,7 +178,20 @@ def _distance_problem(
 
 
 def check_poses(poses: npt.ArrayLike, field: str = "poses") -> None:
-    """Raise :class:`InvalidInput` naming ``field[row].column`` for the first problem of :func:`pose_problem`."""
+    """Refuse a recording with a problem (:func:`pose_problem`).
+
+    Parameters
+    ----------
+    poses:
+        The recorded rows ``t, x, y, heading, speed``.
+    field:
+        How the caller names them.
+
+    Raises
+    ------
+    InvalidInput
+        For the first problem, naming ``field[row].column`` (``field.column`` for the drive as a whole).
+    """
     problem = pose_problem(poses)
     if problem is not None:
         where = field if problem.row is None else f"{field}[{problem.row}]"

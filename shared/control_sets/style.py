@@ -299,7 +299,9 @@ def learn_style(
     builder: LatticeBuilder | None = None,
 ) -> tuple[DrivingStyle, Estimate, ControlSetSolution]:
     """Learn a driving style from demonstrations on ``grid`` (module docstring); ``time_limit_s`` and
-    ``max_variables`` go to :func:`~shared.control_sets.mkscs.solve_mkscs`."""
+    ``max_variables`` go to :func:`~shared.control_sets.mkscs.solve_mkscs`. A demonstration the
+    planner cannot plan on ``grid`` (a start off the map) raises its :class:`PlanningError` with the
+    field ``demonstrations[i].start`` (or ``.goal``)."""
     b = builder or LatticeBuilder(grid, library)
     tasks = [Task(f"demo-{i}", d.start, d.goal) for i, d in enumerate(demonstrations)]
 
