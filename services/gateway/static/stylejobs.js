@@ -23,7 +23,7 @@ export class StyleJobs {
   constructor(view) {
     this.view = view;
     this.jobs = new Map(); // job id -> the job as last seen: unfinished ones, and the ones this page sent
-    this.mine = new Map(); // job id -> what the page that sent it does when it ends: {done(job), failed(job)}
+    this.mine = new Map(); // job id -> what the page that sent it does when it ends: {done(job), failed(error)}
     this.following = new Map(); // job id -> the promise of its end
     this.el = h("ul", { id: "style-jobs", "aria-live": "polite", hidden: true });
   }
