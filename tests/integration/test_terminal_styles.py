@@ -35,6 +35,7 @@ def terminal(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Terminal]:
     with open_fleet(tmp) as fleet:
         fleet.spec_store()
         fleet.planner("w1")
+        fleet.learner()
         store_site(fleet, "wh")
         yield Terminal(fleet, fleet.gateway(), Path(tmp) / "unused.jsonl")
 
@@ -71,8 +72,9 @@ def test_the_comparison_plans_on_the_chosen_specifications_map_with_ends_picked_
     r = terminal.http.put("/robot-types/tugger/style", json={"style": style}, headers=auth("fleet-manager"))
     assert r.status_code == 200, r.text
     floor = terminal.fleet.call()(ops.MAP_PUT, st.MapPut(map=GridMsg.of(FLOOR))).map_hash  # no points of interest
-    empty = {"type": "FeatureCollection", "features": []}
-    body = {"spec_id": "yard", "map_hash": floor, "geojson": empty}
+    zone = {"type": "Polygon", "coordinates": [[[3.0, 3.0], [5.0, 3.0], [5.0, 5.0], [3.0, 5.0], [3.0, 3.0]]]}
+    pallets = {"type": "Feature", "id": "pallets", "geometry": zone, "properties": {"kind": "avoid_zone"}}
+    body = {"spec_id": "yard", "map_hash": floor, "geojson": {"type": "FeatureCollection", "features": [pallets]}}
     assert terminal.http.post("/specs", json=body, headers=auth("fleet-manager")).status_code == 201
 
     page = page_for("operator", "/ui/styles")
@@ -98,6 +100,21 @@ def test_the_comparison_plans_on_the_chosen_specifications_map_with_ends_picked_
     api = terminal.http.post("/plan/compare", json=want, headers=auth("operator")).json()
     assert shown == [f"{s['total_travel_time']:.1f} s" for s in api["sets"]]
     accessible(page, "styles, ends picked on the map")
+    import time
+
+    t0 = time.time()
+    # a session on the robot type's lattice says so (it read like one on the site's lattice)
+    create = {"spec_id": "yard", "tasks": [task], "budget": 3, "robot_type": "tugger"}
+    session = terminal.http.post("/sessions", json=create, headers=auth("operator"))
+    assert session.status_code == 201, session.text
+    made = session.json()
+    page.goto(f"{terminal.url}/ui/sessions/{made['session_id']}")
+    page.wait_for_selector("#session-what")
+    style = f"robot type tugger (driving style v{made['params']['style_version']})"
+    assert (
+        page.text_content("#session-what")
+        == f"deterministic (ruleSearch) on yard v1, planned on the learned control set of {style}"
+    )
 
     page.set_viewport_size({"width": 390, "height": 844})
     assert overflowing(page) == [] and page.evaluate("document.documentElement.scrollWidth") <= 390
@@ -126,12 +143,18 @@ def test_a_fleet_manager_learns_a_style_from_demonstrations_uploaded_through_the
     page.wait_for_selector("#demo-error:not([hidden])")
     assert "bad.csv:line 2" in page.text_content("#demo-error") and page.is_hidden("#error")
     assert all(s["robot_type"] != "picker" for s in terminal.http.get("/robot-types", headers=auth("viewer")).json())
-    short = tmp_path / "short.csv"  # well-formed, but one pose is no drive: the worker finds it, in the job
-    short.write_text("t,x,y,heading,speed\n0,1,2,0,1\n")
-    page.set_input_files("#demo-files", [str(short)])
+    degrees = tmp_path / "degrees.csv"  # headings in degrees: refused at once, naming the line
+    degrees.write_text("t,x,y,heading,speed\n0,1,2,90,1\n1,1,3,90,1\n2,1,4,90,1\n")
+    page.set_input_files("#demo-files", [str(drives[0]), str(degrees)])
     page.click("#demo-go")
-    page.wait_for_function("document.querySelector('#demo-error').textContent.startsWith('short.csv:')")
-    assert "demonstrations[0].poses" in page.text_content("#demo-error") and page.is_hidden("#error")
+    page.wait_for_function("document.querySelector('#demo-error').textContent.startsWith('degrees.csv:line 2')")
+    assert "radians" in page.text_content("#demo-error") and page.is_hidden("#error")
+    still = tmp_path / "still.csv"  # well-formed, but it ends within a lattice step: the worker finds it, in the job
+    still.write_text("t,x,y,heading,speed\n0,1,2,0,0.5\n1,1.5,2,0,0.5\n")
+    page.set_input_files("#demo-files", [str(still)])
+    page.click("#demo-go")
+    page.wait_for_function("document.querySelector('#demo-error').textContent.startsWith('still.csv:goal')")
+    assert page.is_hidden("#error")  # before, a drive the map could not hold was a banner about "task demo-0"
     [failed] = terminal.http.get("/style-jobs", headers=auth("viewer")).json()
     assert (failed["robot_type"], failed["status"]) == ("picker", "failed")
 
@@ -143,6 +166,9 @@ def test_a_fleet_manager_learns_a_style_from_demonstrations_uploaded_through_the
     page.fill("#demo-samples", "8")
     accessible(page, "learning a style")
     page.click("#demo-go")
+    # the job is listed (and said in the notice) as running once it runs, not as queued until it ends
+    page.wait_for_selector("#style-jobs li[data-status='running']")
+    assert "Learning the style of picker from 2 drives: running since" in page.text_content("#notice")
     page.wait_for_selector("#styles tr[data-type='picker']", timeout=120_000)
     [learned] = [
         s for s in terminal.http.get("/robot-types", headers=auth("viewer")).json() if s["robot_type"] == "picker"
