@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +13,7 @@ from shared.control_sets.demonstrations import (
     demonstration_from_poses,
     estimate_weights,
     features_from_poses,
+    parse_demonstration_csv,
     path_poses,
     posterior_mean,
     read_demonstration_csv,
@@ -84,8 +86,12 @@ def test_a_demonstration_round_trips_through_csv(tmp_path: Path, small_open: Lat
     [
         ("a,b\n", "line 1"),
         ("t,x,y,heading,speed\n0,0,0,0,1\n1,1,zero,0,1\n", "line 3"),
-        ("t,x,y,heading,speed\n0,0,0,0,1\n0,1,0,0,1\n", "poses.t"),
-        ("t,x,y,heading,speed\n0,0,0,0,1\n", "poses"),
+        ("t,x,y,heading,speed\n0,0,0,0,1\n0,1,0,0,1\n", "line 3"),  # t not after line 2's
+        ("t,x,y,heading,speed\n0,0,0,0,1\n", "file"),  # one pose is no drive
+        ("t,x,y,heading,speed\n0,0,0,0,1\n\n1,1,0,0,1\n2,9,0,0,1\n", "line 5"),  # 8 m in 1 s at 1 m/s
+        ("t,x,y,heading,speed\n0,0,0,0,3.6\n1,1,0,0,3.6\n2,2,0,0,3.6\n", "speed"),  # km/h
+        ("t,x,y,heading,speed\n0,0,0,90,1\n1,0,1,90,1\n2,0,2,90,1\n", "line 2"),  # degrees
+        ("t,x,y,heading,speed\n0,0,0,0,0.5\n1,0.5,0,0,0.5\n", "goal"),  # ends within one lattice step
     ],
 )
 def test_a_bad_csv_names_its_line_or_field(
@@ -95,6 +101,18 @@ def test_a_bad_csv_names_its_line_or_field(
     with pytest.raises(FormatError) as err:
         read_demonstration_csv(tmp_path / "d.csv", small_library)
     assert err.value.location == where
+
+
+def test_a_csv_as_spreadsheets_and_editors_save_it_is_read(small_library: TrajectoryLibrary) -> None:
+    rows = "".join(f"{t},{t},0,0,1\n" for t in range(4))
+    plain = parse_demonstration_csv("t,x,y,heading,speed\n" + rows, "d.csv")
+    saved = "\ufeff t, x, y, heading, speed\r\n\r\n" + rows.replace("\n", "\r\n") + "\r\n\n"  # BOM, CRLF, blank lines
+    assert parse_demonstration_csv(saved, "d.csv").tolist() == plain.tolist()
+    with pytest.raises(FormatError) as err:
+        parse_demonstration_csv("\n\nt;x;y;heading;speed\n" + rows, "d.csv")
+    assert err.value.location == "line 3"  # the header's own line
+    quoted = parse_demonstration_csv('t,x,y,heading,speed\n"0",0,0,0,1\n1,1,0,0,1\n', "d.csv")
+    assert quoted.tolist() == [[0, 0, 0, 0, 1], [1, 1, 0, 0, 1]]
 
 
 def test_the_posterior_weights_samples_by_their_likelihood() -> None:
@@ -151,3 +169,17 @@ def test_estimate_weights_asks_the_planner_for_every_prior_sample(small_open: La
     assert est.posterior.sum() == pytest.approx(1.0) and 1.0 <= est.effective_samples <= 7.0
     with pytest.raises(InvalidInput, match="demonstrations"):
         estimate_weights([], oracle, samples=3, sigma_hat=0.05, rng=rng)
+
+
+def test_a_long_recording_keeps_500_of_its_poses_and_the_features_of_all(small_library: TrajectoryLibrary) -> None:
+    t = np.linspace(0.0, 10.0, 20_001)  # 2 kHz for 10 s: a 20,001-row recording
+    speed = 0.5 + 0.05 * np.sin(t)
+    x = 1.0 + np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(t))])
+    poses = np.column_stack([t, x, np.full_like(t, 2.0), np.zeros_like(t), speed])
+    demo = demonstration_from_poses(poses, small_library)
+    assert len(demo.poses) == 500 and demo.poses[0].tolist() == poses[0].tolist()
+    assert demo.poses[-1].tolist() == poses[-1].tolist() and bool((np.diff(demo.poses[:, 0]) > 0).all())
+    assert demo.features.tolist() == features_from_poses(poses, small_library).tolist()  # from every row
+    assert len(json.dumps(demo.to_dict())) < 60_000  # 2 MB before: a style of 50 such drives could not be PUT back
+    short = demonstration_from_poses(poses[::100], small_library)
+    assert short.poses.tolist() == poses[::100].tolist()  # 201 rows: all kept
