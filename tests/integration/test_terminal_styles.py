@@ -100,9 +100,6 @@ def test_the_comparison_plans_on_the_chosen_specifications_map_with_ends_picked_
     api = terminal.http.post("/plan/compare", json=want, headers=auth("operator")).json()
     assert shown == [f"{s['total_travel_time']:.1f} s" for s in api["sets"]]
     accessible(page, "styles, ends picked on the map")
-    import time
-
-    t0 = time.time()
     # a session on the robot type's lattice says so (it read like one on the site's lattice)
     create = {"spec_id": "yard", "tasks": [task], "budget": 3, "robot_type": "tugger"}
     session = terminal.http.post("/sessions", json=create, headers=auth("operator"))
