@@ -1,11 +1,14 @@
 """Uploaded map files: kept in a private folder for the request, read only from there.
 
 Error messages name the uploaded file, never the server's folder. A ROS YAML file's
-``image`` must be one of the files uploaded with it.
+``image`` must be one of the files uploaded with it. A file is kept under its own (base) name,
+so a name the file system cannot hold (over :data:`NAME_BYTES`, a NUL or another control
+character) is refused as the field's error.
 """
 
 from __future__ import annotations
 
+import unicodedata
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -20,6 +23,7 @@ from shared.maps.ros import read_ros_meta
 from shared.sites.files import load_map
 
 CHUNK = 2**20
+NAME_BYTES = 255  # the longest name of one file that Linux file systems hold, in bytes of UTF-8
 
 
 class Uploads:
@@ -34,6 +38,10 @@ class Uploads:
         name = Path(f.filename or "").name
         if not name or name in (".", ".."):
             raise InvalidInput(field, "a file with a name")
+        if len(name.encode("utf-8", "surrogatepass")) > NAME_BYTES or any(
+            unicodedata.category(c) in ("Cc", "Cs") for c in name
+        ):
+            raise InvalidInput(field, f"a file name of at most {NAME_BYTES} bytes without control characters", name)
         if name in self.names:
             raise InvalidInput(field, "files with different names", name)
         path = self.folder / name

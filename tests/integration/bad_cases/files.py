@@ -35,6 +35,16 @@ BOMB = (
 )
 
 
+MOVINGAI = b"type octile\nheight 1\nwidth 1\nmap\n.\n"
+LONG_NAME = "m" * 300  # over the 255 bytes a file system holds in one name
+
+
+def _multipart(field: str, filename: bytes, body: bytes) -> bytes:
+    """A multipart body of one file whose name is sent as these very bytes (a client would escape a NUL)."""
+    disposition = b'Content-Disposition: form-data; name="' + field.encode() + b'"; filename="' + filename + b'"'
+    return b"--XX\r\n" + disposition + b"\r\nContent-Type: text/plain\r\n\r\n" + body + b"\r\n--XX--\r\n"
+
+
 def file_cases() -> list[HttpCase]:
     def up(label: str, status: int, *files: tuple[str, bytes], data: dict[str, str] | None = None) -> HttpCase:
         return HttpCase(f"map-{label}", "POST", "/maps", status, files=[("files", f) for f in files], data=data)
@@ -79,6 +89,32 @@ def file_cases() -> list[HttpCase]:
         up("lattice-not-json", 422, ("m.map", b"type octile\nheight 1\nwidth 1\nmap\n.\n"), data={"lattice": "{"}),
         up("lattice-deep", 422, ("m.map", b"type octile\nheight 1\nwidth 1\nmap\n.\n"), data={"lattice": "[" * 3000}),
         up("lattice-negative-step", 422, ("m.map", b"x"), data={"lattice": '{"step_m": -1}'}),
+        up("file-name-too-long", 422, (LONG_NAME + ".map", MOVINGAI)),
+        up("file-name-too-long-utf8", 422, ("é" * 130 + ".map", MOVINGAI)),  # 260 bytes
+        HttpCase(
+            "map-file-name-nul",
+            "POST",
+            "/maps",
+            422,
+            content=_multipart("files", b"m\x00.map", MOVINGAI),
+            headers={"content-type": "multipart/form-data; boundary=XX"},
+        ),
+        HttpCase(
+            "demonstrations-file-name-too-long",
+            "POST",
+            "/robot-types/tugger/style/demonstrations",
+            422,
+            files=[("demonstrations", (LONG_NAME + ".csv", b"t,x,y,heading,speed\n0,1,1,0,0\n1,2,1,0,1\n"))],
+            data={"map_hash": "0" * 64},  # the files are taken before the map is looked up
+        ),
+        HttpCase(
+            "nav2-file-name-too-long",
+            "POST",
+            "/imports/nav2",
+            422,
+            files=[("map", (LONG_NAME + ".yaml", _yaml())), ("map", ("m.pgm", PGM))],
+            data={"spec_id": "nav"},
+        ),
         HttpCase("nav2-no-spec-id", "POST", "/imports/nav2", 422, files=[("map", ("m.yaml", _yaml()))]),
         HttpCase(
             "nav2-graph-deep",
