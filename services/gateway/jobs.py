@@ -11,11 +11,15 @@ a time (the next would only conflict with its base version), and at most :data:`
 Jobs live in the gateway's memory: the newest :data:`KEPT` finished ones are kept, and a gateway
 restart forgets them (the styles they stored stay in spec_store). A gateway that stops answers
 every wait at once with the job as it is (:meth:`StyleJobs.stop_waiting`), before its server
-gives up on open requests.
+gives up on open requests. Every role may wait (any number of pages follow a job), so a request's
+wait holds no worker thread of the gateway (:meth:`StyleJobs.wait` is awaited on the event loop):
+waits on a long job would otherwise take every thread and stall every other route.
 """
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import logging
 import secrets
 import threading
@@ -69,6 +73,7 @@ class StyleJobs:
         self._changed = threading.Condition(self._lock)  # a job changed state, or waiting stopped
         self._jobs: dict[str, StyleJob] = {}
         self._stopping = False
+        self._waiters: set[tuple[asyncio.AbstractEventLoop, asyncio.Event]] = set()  # awaiting a change
 
     def submit(self, robot_type: str, author: str, drives: int, work: Callable[[], st.StyleVersionMsg]) -> StyleJob:
         """Queue ``work`` (learn and store one style); refused while the robot type has a job unfinished."""
@@ -95,7 +100,21 @@ class StyleJobs:
     def _update(self, job_id: str, **changes: object) -> None:
         with self._changed:
             self._jobs[job_id] = self._jobs[job_id].model_copy(update=changes)
-            self._changed.notify_all()
+            self._notify()
+
+    def _notify(self) -> None:
+        """Wake every wait, threads and coroutines (with the lock held): something changed."""
+        self._changed.notify_all()
+        for loop, woken in self._waiters:
+            with contextlib.suppress(RuntimeError):  # its loop was closed: nobody waits there any more
+                loop.call_soon_threadsafe(woken.set)
+
+    def _waited(self, job_id: str, known: Status | None) -> bool:
+        """Whether a wait on ``job_id`` ends now (with the lock held): module docstring, :meth:`get`."""
+        now = self._jobs.get(job_id)
+        if self._stopping or now is None:
+            return True
+        return now.status != known if known is not None else now.status in ("done", "failed")
 
     def _run(self, job_id: str, work: Callable[[], st.StyleVersionMsg]) -> None:
         self._update(job_id, status="running", started_at=_now())
@@ -117,28 +136,44 @@ class StyleJobs:
             done = [j.job_id for j in self._jobs.values() if j.status in ("done", "failed")]
             for job_id in done[: max(0, len(done) - KEPT)]:  # dicts keep submission order: oldest first
                 del self._jobs[job_id]
-            self._changed.notify_all()
+            self._notify()
 
     def get(self, job_id: str, wait_s: float = 0.0, known: Status | None = None) -> StyleJob:
         """The job; with ``wait_s`` > 0, once it has ended (or, given the status ``known`` to the
         caller, once it has another: a queued job has started), waiting stops (:meth:`stop_waiting`)
-        or ``wait_s`` seconds have passed, whichever is first."""
-
-        def waited() -> bool:
-            now = self._jobs.get(job_id)
-            if self._stopping or now is None:
-                return True
-            return now.status != known if known is not None else now.status in ("done", "failed")
-
+        or ``wait_s`` seconds have passed, whichever is first; the calling thread waits (a request
+        waits with :meth:`wait`)."""
         with self._changed:
             if job_id not in self._jobs:
                 raise NotFound("style job", job_id)
             if wait_s > 0:
-                self._changed.wait_for(waited, wait_s)
+                self._changed.wait_for(lambda: self._waited(job_id, known), wait_s)
             job = self._jobs.get(job_id)
         if job is None:  # forgotten while waiting
             raise NotFound("style job", job_id)
         return job
+
+    async def wait(self, job_id: str, wait_s: float = 0.0, known: Status | None = None) -> StyleJob:
+        """:meth:`get` awaited on the running event loop: the wait holds no thread."""
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + wait_s
+        while True:
+            woken = asyncio.Event()
+            with self._lock:
+                job = self._jobs.get(job_id)
+                if job is None:  # unknown, or forgotten while waiting
+                    raise NotFound("style job", job_id)
+                left = deadline - loop.time()
+                if left <= 0 or self._waited(job_id, known):
+                    return job
+                waiter = (loop, woken)
+                self._waiters.add(waiter)
+            try:
+                with contextlib.suppress(TimeoutError):
+                    await asyncio.wait_for(woken.wait(), left)
+            finally:
+                with self._lock:
+                    self._waiters.discard(waiter)
 
     def list(self) -> list[StyleJob]:
         """Every job kept, newest first."""
@@ -150,7 +185,7 @@ class StyleJobs:
         still waiting when its server gives up on it would be answered with an internal error."""
         with self._changed:
             self._stopping = True
-            self._changed.notify_all()
+            self._notify()
 
     def close(self) -> None:
         """Stop taking jobs and waiting; queued ones are dropped, running ones end with the process."""

@@ -188,14 +188,15 @@ def list_style_jobs(request: Request, user: Reader) -> list[StyleJob]:
     " A gateway that stops answers at once.",
     response_model=StyleJob,
 )
-def get_style_job(
+async def get_style_job(
     request: Request,
     job_id: str,
     user: Reader,
     wait_s: Annotated[float, Query(ge=0, le=60)] = 0.0,
     status: Annotated[Status | None, Query(description="the status the caller knows: wait until it changes")] = None,
 ) -> StyleJob:
-    return request.app.state.style_jobs.get(job_id, wait_s, status)  # type: ignore[no-any-return]
+    # awaited on the event loop: waits of every role hold none of the worker threads other routes run on
+    return await request.app.state.style_jobs.wait(job_id, wait_s, status)  # type: ignore[no-any-return]
 
 
 @router.get(

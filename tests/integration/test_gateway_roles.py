@@ -1,18 +1,26 @@
 """Who may call what on the gateway: every endpoint against every role and bad tokens, on a real
-uvicorn process, and the production mode's refusal of development or short tokens."""
+uvicorn process, the production mode's refusal of development or short tokens, and what a reading
+role's waits may not take from the others."""
 
 from __future__ import annotations
 
+import asyncio
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import httpx
 
+from services.gateway.app import THREADS
 from services.gateway.config import DEVELOPMENT_TOKENS
+from shared.contracts import ops
+from shared.contracts import store as st
+from shared.contracts.common import GridMsg
 from tests.integration.conftest import Fleet
 from tests.integration.test_gateway import ok
+from tests.style_example import FLOOR, demonstration_csvs
 
 ALL = {"admin", "fleet-manager", "operator", "viewer"}
 # (method, path, roles allowed). Bodies are empty: allowed roles get past auth to a 4xx about the body or id.
@@ -128,3 +136,55 @@ def test_production_mode_refuses_development_or_short_tokens(tmp_path: Path) -> 
         check=False,
     )
     assert run.returncode == 2 and "at least one token" in run.stderr
+
+
+def test_a_viewers_waits_on_a_style_job_leave_every_route_answering(fleet: Fleet) -> None:
+    """``GET /style-jobs/{id}?wait_s=`` is every role's; more waits than the gateway has worker
+    threads must not stall the routes that run on them (before: each wait held a thread, and an
+    operator's ``GET /specs`` answered only once the viewer's waits ended)."""
+    fleet.spec_store()
+    url = fleet.gateway()
+    h = fleet.call()(ops.MAP_PUT, st.MapPut(map=GridMsg.of(FLOOR))).map_hash
+    files = [
+        ("demonstrations", (f"d{i}.csv", text.encode(), "text/csv")) for i, text in enumerate(demonstration_csvs())
+    ]
+    manager = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['fleet-manager']}"}
+    job = ok(
+        httpx.post(
+            f"{url}/robot-types/tugger/style/demonstrations?background=true",
+            headers=manager,
+            files=files,
+            data={"map_hash": h, "k": "8", "samples": "2"},
+            timeout=60,
+        ),
+        202,
+    )["job_id"]
+    started = ok(httpx.get(f"{url}/style-jobs/{job}?wait_s=30&status=queued", headers=manager, timeout=60))
+    assert started["status"] == "running"  # no planner worker: it waits for one for a minute
+    port = int(url.rsplit(":", 1)[1])
+    wait = (
+        f"GET /style-jobs/{job}?wait_s=30 HTTP/1.1\r\nHost: 127.0.0.1\r\n"
+        f"Authorization: Bearer {DEVELOPMENT_TOKENS['viewer']}\r\n\r\n"
+    ).encode()
+
+    async def attack() -> float:
+        streams = []
+        try:
+            for _ in range(THREADS + 20):
+                reader, writer = await asyncio.open_connection("127.0.0.1", port)
+                writer.write(wait)
+                await writer.drain()
+                streams.append((reader, writer))
+            async with httpx.AsyncClient(base_url=url, timeout=60) as c:
+                t0 = time.monotonic()
+                r = await c.get("/specs", headers={"Authorization": f"Bearer {DEVELOPMENT_TOKENS['operator']}"})
+                took = time.monotonic() - t0
+            assert r.status_code == 200, r.text
+            return took
+        finally:
+            for _, writer in streams:
+                writer.close()
+
+    took = asyncio.run(attack())
+    assert took < 10, f"GET /specs took {took:.1f} s behind {THREADS + 20} waits"  # before: about 30 s
+    assert ok(httpx.get(f"{url}/style-jobs/{job}", headers=manager))["status"] == "running"  # the waits were open

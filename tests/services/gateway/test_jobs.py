@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import threading
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
@@ -131,4 +132,38 @@ def test_a_gateway_that_stops_answers_every_wait_at_once(jobs: StyleJobs) -> Non
         jobs.stop_waiting()  # before the server gives up on the request: it would answer 500 then
         assert waiting.result(timeout=10).status == "running"
         assert pool.submit(jobs.get, job.job_id, 60).result(timeout=10).status == "running"  # and later ones
+    release.set()
+
+
+def test_an_awaited_wait_ends_when_the_job_changes_and_holds_no_thread(jobs: StyleJobs) -> None:
+    started, release, work = gated(lambda: stored(4))
+    job = jobs.submit("tugger", "ann", 1, work)
+    assert started.wait(10)
+
+    async def follow() -> list[str]:
+        threads = threading.active_count()
+        waits = [asyncio.ensure_future(jobs.wait(job.job_id, 30)) for _ in range(500)]
+        timed_out = await jobs.wait(job.job_id, 0.01)  # unfinished: it ends after wait_s
+        assert timed_out.status == "running" and not any(w.done() for w in waits)
+        assert threading.active_count() == threads  # 500 waits, not one thread more
+        release.set()
+        return [j.status for j in await asyncio.gather(*waits)]
+
+    assert asyncio.run(follow()) == ["done"] * 500
+    with pytest.raises(NotFound):
+        asyncio.run(jobs.wait("nope", 1))
+
+
+def test_an_awaited_wait_ends_when_the_gateway_stops(jobs: StyleJobs) -> None:
+    started, release, work = gated(lambda: stored(1))
+    job = jobs.submit("tugger", "ann", 1, work)
+    assert started.wait(10)
+
+    async def stop() -> str:
+        waiting = asyncio.ensure_future(jobs.wait(job.job_id, 60, "running"))
+        await asyncio.sleep(0)  # it is waiting now
+        await asyncio.to_thread(jobs.stop_waiting)  # from another thread, as the server's shutdown does
+        return (await asyncio.wait_for(waiting, 10)).status
+
+    assert asyncio.run(stop()) == "running"
     release.set()
