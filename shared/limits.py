@@ -25,6 +25,8 @@ tasks              200             tasks of one session or plan request
 assignments        2,000           robot assignments of the fleet document
 robots_per_task    64              robots named for one task of a session
 style_jobs         1               style learning jobs running at once (each holds a planner worker)
+drive_rows         1,500,000       rows of all recorded drives of one style request: they go to a
+                                   planner worker in one bus request (40 bytes a row; 64 MiB at most)
 =================  ==============  ===========================================================
 
 Numbers in JSON bodies are finite and integers within +-2**53 (what every JSON parser reads
@@ -61,6 +63,7 @@ class Limits:
     assignments: int = 2_000
     robots_per_task: int = 64
     style_jobs: int = 1
+    drive_rows: int = 1_500_000
 
     def __post_init__(self) -> None:
         for f in fields(self):

@@ -127,6 +127,8 @@ def learn_from_demonstrations(
     with uploads(request.app.state.limits) as up:
         names = [up.add(f"demonstrations[{i}]", f) for i, f in enumerate(demonstrations)]
         poses = [parse_demonstration_csv(up.text(n), n) for n in names]
+    # every row goes to the worker in one bus request: more would be refused there as a "payload"
+    at_most("demonstrations", "rows in all drives", sum(len(p) for p in poses), request.app.state.limits.drive_rows)
     with naming_missing("map_hash"):  # an unknown map is said now, not after the job was accepted
         bus.call(ops.MAP_GET, st.MapGet(map_hash=map_hash))
     if base_version is not None:  # minutes of learning would end in a conflict: refuse it now

@@ -42,6 +42,7 @@ LIMITS = [
     *("--limit", "map_cells=1000000"),
     *("--limit", "assignments=20"),
     *("--limit", "tasks=10"),
+    *("--limit", "drive_rows=100"),
 ]
 HTTP = [*field_cases(), *geojson_cases(), *file_cases(), *semantic_cases()]
 BUS = bus_cases()

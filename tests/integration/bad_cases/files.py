@@ -39,6 +39,11 @@ MOVINGAI = b"type octile\nheight 1\nwidth 1\nmap\n.\n"
 LONG_NAME = "m" * 300  # over the 255 bytes a file system holds in one name
 
 
+def _drive(rows: int) -> bytes:
+    """A recorded drive of ``rows`` poses along x at 1 m/s, 10 Hz (every check of a recording passes)."""
+    return ("t,x,y,heading,speed\n" + "".join(f"{i / 10:g},{1 + i / 10:g},1,0,1\n" for i in range(rows))).encode()
+
+
 def _multipart(field: str, filename: bytes, body: bytes) -> bytes:
     """A multipart body of one file whose name is sent as these very bytes (a client would escape a NUL)."""
     disposition = b'Content-Disposition: form-data; name="' + field.encode() + b'"; filename="' + filename + b'"'
@@ -106,6 +111,14 @@ def file_cases() -> list[HttpCase]:
             422,
             files=[("demonstrations", (LONG_NAME + ".csv", b"t,x,y,heading,speed\n0,1,1,0,0\n1,2,1,0,1\n"))],
             data={"map_hash": "0" * 64},  # the files are taken before the map is looked up
+        ),
+        HttpCase(  # more rows than one bus request to a planner worker carries (drive_rows=100 here)
+            "demonstrations-too-many-rows",
+            "POST",
+            "/robot-types/tugger/style/demonstrations",
+            413,
+            files=[("demonstrations", ("a.csv", _drive(60))), ("demonstrations", ("b.csv", _drive(60)))],
+            data={"map_hash": "0" * 64},
         ),
         HttpCase(
             "nav2-file-name-too-long",
