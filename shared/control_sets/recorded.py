@@ -8,6 +8,9 @@ longitudinal jerk, headings in degrees turn the robot by radians between samples
 below compares two columns that describe the same motion and names the first row that breaks
 it (a CSV's line: :func:`shared.control_sets.demonstrations.parse_demonstration_csv`).
 
+- Every number is within ``MAX_ABS`` and ``t`` increases by at least ``MIN_DT_S`` a row (a
+  recording at up to 1 MHz), so that no difference, distance or acceleration below overflows:
+  an infinite one would pass the comparisons (``nan`` compares false) and reach the features.
 - ``t`` strictly increases; speeds are ``>= 0`` (the lattice does not reverse).
 - **No jump**: between two rows the position moves at most ``JUMP_FACTOR`` times what the two
   rows' larger speed covers in that time, plus ``JUMP_M`` for localisation noise.
@@ -42,6 +45,8 @@ JUMP_FACTOR = 1.5  # times the distance the rows' speeds cover
 DISTANCE_FACTOR = 2.0  # speeds' distance against the positions' distance
 CHORD_M = 0.25  # stretch over which the direction of travel is measured, m
 HEADING_OFF_RAD = math.pi / 4
+MAX_ABS = 1e12  # any time (epoch seconds are 1.8e9), position, heading or speed, in its unit
+MIN_DT_S = 1e-6  # between two rows
 
 
 @dataclass(frozen=True)
@@ -76,13 +81,15 @@ def pose_problem(poses: npt.ArrayLike) -> PoseProblem | None:
     bad = np.nonzero(~np.isfinite(p).all(axis=1))[0]
     if bad.size:
         return PoseProblem(int(bad[0]), None, "5 finite numbers t, x, y, heading, speed", p[bad[0]].tolist())
+    big = np.nonzero((np.abs(p) > MAX_ABS).any(axis=1))[0]
+    if big.size:
+        return PoseProblem(int(big[0]), None, f"5 numbers of at most {MAX_ABS:g} in size", p[big[0]].tolist())
     t, xy, heading, v = p[:, 0], p[:, 1:3], p[:, 3], p[:, 4]
     dt = np.diff(t)
-    if bool((dt <= 0).any()):
-        i = int(np.argmax(dt <= 0)) + 1
-        return PoseProblem(
-            i, "t", f"a time after the previous row's {t[i - 1]:g} s (rows sorted by t)", Excerpt(f"{t[i]:g} s")
-        )
+    if bool((dt < MIN_DT_S).any()):
+        i = int(np.argmax(dt < MIN_DT_S)) + 1
+        after = f"a time at least {MIN_DT_S:g} s after the previous row's {t[i - 1]:g} s (rows sorted by t)"
+        return PoseProblem(i, "t", after, Excerpt(f"{t[i]:g} s"))
     if bool((v < 0).any()):
         i = int(np.argmax(v < 0))
         return PoseProblem(i, "speed", "a speed >= 0 m/s (a drive forwards)", Excerpt(f"{v[i]:g} m/s"))

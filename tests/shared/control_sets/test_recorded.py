@@ -11,12 +11,12 @@ import math
 import numpy as np
 import pytest
 
-from shared.control_sets.demonstrations import path_poses
+from shared.control_sets.demonstrations import parse_demonstration_csv, path_poses
 from shared.control_sets.lattice import LatticeBuilder
 from shared.control_sets.recorded import check_poses, pose_problem
 from shared.control_sets.style import full_lattice, plan_style, style_planner
 from shared.control_sets.trajectories import TrajectoryLibrary
-from shared.errors import InvalidInput
+from shared.errors import FormatError, InvalidInput
 from shared.maps.grid import OccupancyGrid
 from shared.planning import Pose, Task
 
@@ -141,3 +141,27 @@ def test_check_poses_names_the_field() -> None:
     with pytest.raises(InvalidInput) as err:
         check_poses(p[:1])
     assert err.value.field == "poses"
+
+
+@pytest.mark.parametrize(
+    ("rows", "row", "column"),
+    [
+        # t overflows between the rows: every jump and distance comparison was with nan, and passed
+        ([(-1e308, 0.5, 0.5, 0.86, 0.0), (1e308, 6.5, 7.5, 0.86, 0.0)], 0, None),
+        ([(0, 1e300, 0.5, 0.0, 1.0), (1, 1e300, 0.5, 0.0, 1.0)], 0, None),  # a position no map has
+        ([(0, 0, 0, 0, 1e300), (1e-300, 1, 0, 0.1, 1e300), (2e-300, 2, 0, 0.2, 1e300)], 0, None),
+        ([(0, 0, 0, 0, 1.0), (1e-300, 0.0, 0, 0.1, 1.0), (1, 1, 0, 0.1, 1.0)], 1, "t"),  # yaw rate 1e299 rad/s
+    ],
+)
+def test_numbers_too_large_or_too_close_in_time_are_refused(
+    rows: list[tuple[float, ...]], row: int, column: str | None
+) -> None:
+    found = pose_problem(np.array(rows))
+    assert found is not None and (found.row, found.column) == (row, column), found
+
+
+def test_a_recording_that_overflows_is_refused_by_its_line_before_any_learning() -> None:
+    text = "t,x,y,heading,speed\n-1e308,0.5,0.5,0.86,0\n1e308,6.5,7.5,0.86,0\n"
+    with pytest.raises(FormatError) as err:  # before: read, then learned from with features [inf, nan, nan]
+        parse_demonstration_csv(text, "drive.csv")
+    assert err.value.field == "drive.csv:line 2" and "at most 1e+12" in err.value.message
