@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 import threading
+from collections.abc import Mapping
 from typing import Any
 
 from prometheus_client import CollectorRegistry
@@ -15,6 +16,8 @@ from services.metrics import RequestMetrics, serve_metrics
 from services.planner.dispatcher import CHUNK_TIMEOUT_S, WorkerPool
 from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log, service_session, setup_logging
 from shared import keys
+from shared.contracts.log import EVENT_TYPES
+from shared.errors import InvalidInput
 
 
 def add_parser(sub: Any, help_text: str) -> None:
@@ -27,8 +30,31 @@ def add_parser(sub: Any, help_text: str) -> None:
     p.set_defaults(run=run)
 
 
+def crash_hook(environ: Mapping[str, str]) -> str | None:
+    """The event kind of the test-only :data:`~services.learner.service.CRASH_AFTER` (None: unset).
+
+    Only the learner's environment sets it (no request can); a learner with it set says so at start,
+    since it kills itself after logging every such event (any close by any operator, say).
+
+    Raises
+    ------
+    InvalidInput
+        Naming the variable: a kind no event has (a typo would make a crash test wait in vain).
+    """
+    kind = environ.get(CRASH_AFTER) or None
+    if kind is None:
+        return None
+    if kind not in EVENT_TYPES:
+        raise InvalidInput(CRASH_AFTER, "an event kind: " + ", ".join(EVENT_TYPES), kind)
+    log.warning(
+        "%s=%s: a hook for crash tests; this learner kills itself after logging every %s event", CRASH_AFTER, kind, kind
+    )
+    return kind
+
+
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.log_level)
+    crash_after = crash_hook(os.environ)
     cfg = bus_config(args)
     shutdown = Shutdown()
     registry = CollectorRegistry()
@@ -44,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
             timeout_s=cfg.timeout_s,
             user=cfg.user,
             registry_=registry,
-            crash_after=os.environ.get(CRASH_AFTER) or None,
+            crash_after=crash_after,
         )
         service.recover()
         announcements = session.declare_subscriber(keys.spec_versions_all(cfg.site), service.on_spec_version)
