@@ -19,6 +19,7 @@ from typing import NoReturn
 
 import zenoh
 
+from services.bus import security
 from services.bus.config import BusConfig, Credentials
 from shared import keys
 from shared.errors import InvalidInput
@@ -66,8 +67,22 @@ def limits_of(args: argparse.Namespace) -> Limits:
     return limits_from(os.environ, getattr(args, "limit", []))
 
 
+def checked_credentials(path: Path) -> Credentials:
+    """A credentials file and the files it names, checked before a session opens; a certificate
+    due for renewal (within 30 days of its end) is logged as a warning."""
+    credentials = Credentials.load(path)
+    end = security.check_bundle(credentials)
+    if security.expiring_soon(end):
+        log.warning(
+            "bus certificate %s expires %s UTC: rotate it (prefleet secrets rotate --certificates)",
+            credentials.cert,
+            f"{end:%Y-%m-%d %H:%M}",
+        )
+    return credentials
+
+
 def bus_config(args: argparse.Namespace) -> BusConfig:
-    credentials = Credentials.load(args.credentials) if args.credentials is not None else None
+    credentials = checked_credentials(args.credentials) if args.credentials is not None else None
     scheme = "tcp" if credentials is None else "tls"
     connect = tuple(args.connect) if args.connect else (f"{scheme}/127.0.0.1:7447",)
     return BusConfig(

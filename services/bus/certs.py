@@ -122,6 +122,19 @@ def expires(cert_pem: bytes) -> dt.datetime:
     return x509.load_pem_x509_certificate(cert_pem).not_valid_after_utc
 
 
+def valid_from(cert_pem: bytes) -> dt.datetime:
+    """When the certificate starts being valid (UTC)."""
+    return x509.load_pem_x509_certificate(cert_pem).not_valid_before_utc
+
+
+def matches_key(cert_pem: bytes, key_pem: bytes) -> bool:
+    """Whether ``key_pem`` is the private key of the certificate's public key."""
+    key = serialization.load_pem_private_key(key_pem, password=None)
+    public = x509.load_pem_x509_certificate(cert_pem).public_key()
+    fmt = (serialization.Encoding.DER, serialization.PublicFormat.SubjectPublicKeyInfo)
+    return bool(key.public_key().public_bytes(*fmt) == public.public_bytes(*fmt))
+
+
 def hosts_of(cert_pem: bytes) -> set[str]:
     """The DNS names and IP addresses a certificate serves (empty for a client-only one)."""
     cert = x509.load_pem_x509_certificate(cert_pem)

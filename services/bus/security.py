@@ -81,6 +81,65 @@ class Secrets:
         return RouterAuth(self.dictionary, json.dumps(acl.access_control(site, robot_groups)))
 
 
+def _read(path: Path, field: str, what: str) -> bytes:
+    try:
+        return path.read_bytes()
+    except OSError as exc:
+        expected = f"{what} ({path.name}, named by the credentials file: {exc.strerror})"
+        raise InvalidInput(field, expected, str(path)) from None
+
+
+def check_bundle(c: Credentials, now: dt.datetime | None = None) -> dt.datetime:
+    """Refuse, before a session opens, a bundle the router would refuse without saying why.
+
+    Zenoh reports a missing or unreadable file, an expired certificate, a certificate of another
+    CA or another user only as a connection that failed (or, for another user's certificate, as a
+    session whose every message the access rules drop). Returns when the certificate expires.
+    """
+    now = now or dt.datetime.now(dt.UTC)
+    ca = _read(c.root_ca, "credentials.root_ca", "the CA certificate (ca.pem of the secrets folder)")
+    pem = _read(c.cert, "credentials.cert", f"the certificate of {c.user}")
+    key = _read(c.key, "credentials.key", f"the private key of {c.user}")
+    try:
+        name, start, end = certs.common_name(pem), certs.valid_from(pem), certs.expires(pem)
+        signed, paired = certs.signed_by(pem, ca), certs.matches_key(pem, key)
+    except (ValueError, TypeError, IndexError) as exc:
+        raise InvalidInput("credentials", "PEM files made by `prefleet secrets init`", f"{c.cert}: {exc}") from None
+    reissue = "re-issue it with `prefleet secrets rotate --certificates` and copy the user's files"
+    if name != c.user:
+        raise InvalidInput(
+            "credentials.cert", f"the certificate of {c.user} (its common name), not of {name}", str(c.cert)
+        )
+    if now >= end:
+        raise InvalidInput(
+            "credentials.cert",
+            f"a certificate valid now, not one that expired {end:%Y-%m-%d %H:%M} UTC ({reissue})",
+            str(c.cert),
+        )
+    if now < start:
+        raise InvalidInput(
+            "credentials.cert",
+            f"a certificate valid now, not from {start:%Y-%m-%d %H:%M} UTC (is this host's clock right?)",
+            str(c.cert),
+        )
+    if not signed:
+        raise InvalidInput(
+            "credentials.root_ca",
+            f"the CA that signed {c.cert.name} (ca.pem of the same secrets folder)",
+            str(c.root_ca),
+        )
+    if not paired:
+        raise InvalidInput(
+            "credentials.key", f"the private key of {c.cert.name} (both from the same secrets folder)", str(c.key)
+        )
+    return end
+
+
+def expiring_soon(end: dt.datetime, now: dt.datetime | None = None) -> bool:
+    """Whether a certificate ending at ``end`` is within :data:`RENEW_WITHIN` of it (time to rotate)."""
+    return end - (now or dt.datetime.now(dt.UTC)) < RENEW_WITHIN
+
+
 def _due(cert: Path, ca_pem: bytes, hosts: Sequence[str], now: dt.datetime) -> bool:
     """A certificate is (re)issued when missing, expiring, from another CA, or not for ``hosts``."""
     if not cert.exists() or not cert.with_suffix(".key").exists():

@@ -15,7 +15,7 @@ import zenoh
 
 from services.bus import security
 from services.bus.config import BusConfig
-from services.runtime import Shutdown, log, setup_logging
+from services.runtime import Shutdown, checked_credentials, log, setup_logging
 from shared.errors import InvalidInput
 
 
@@ -49,7 +49,7 @@ def router_bus(args: argparse.Namespace) -> BusConfig:
         mode="router",
         connect=tuple(args.connect),
         listen=tuple(args.listen or ["tls/0.0.0.0:7447"]),
-        credentials=store.credentials(security.ROUTER_USER),
+        credentials=checked_credentials(store.credentials_file(security.ROUTER_USER)),
         router_auth=store.router_auth(site, security.robot_groups_of(manifest)),
     )
 

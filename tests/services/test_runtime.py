@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import datetime as dt
 import signal
 import socket
 import subprocess
@@ -11,7 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from services.bus.security import ensure
+from services.bus import certs
+from services.bus.security import ensure, write_private
 
 CHILD = textwrap.dedent(
     """
@@ -94,3 +96,23 @@ def test_the_gateway_that_finds_no_router_says_so_before_it_serves() -> None:
     error = [line for line in done.stderr.splitlines() if line.startswith("prefleet: error:")]
     assert len(error) == 1 and "--connect" in error[0] and endpoint in error[0]
     assert "Uvicorn running" not in done.stderr  # it never served
+
+
+def test_a_service_with_an_expired_certificate_says_so_not_that_the_router_is_down(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Zenoh reports an expired certificate as a refused connection, which read as "no router"."""
+    store, _ = ensure(tmp_path / "secrets", users=["planner"], router_hosts=["127.0.0.1"])
+    ca = (tmp_path / "secrets" / "ca.key").read_bytes(), (tmp_path / "secrets" / "ca.pem").read_bytes()
+    monkeypatch.setattr(certs, "_now", lambda: dt.datetime.now(dt.UTC) - dt.timedelta(days=40))
+    key, pem = certs.issue(*ca, "planner", days=10)  # ended 30 days ago
+    write_private(store.credentials("planner").key, key)
+    write_private(store.credentials("planner").cert, pem)
+    endpoint = f"tls/127.0.0.1:{_closed_port()}"
+    argv = [sys.executable, "-m", "services.cli", "planner", "--connect", endpoint]
+    argv += ["--credentials", str(store.credentials_file("planner"))]
+    done = subprocess.run(argv, check=False, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
+    error = [line for line in done.stderr.splitlines() if line.startswith("prefleet: error:")]
+    assert len(error) == 1 and error[0].startswith("prefleet: error: credentials.cert: "), error
+    assert "expired" in error[0] and "rotate --certificates" in error[0] and "--connect" not in error[0]

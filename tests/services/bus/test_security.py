@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import datetime as dt
 import stat
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -99,3 +101,48 @@ def test_bad_users_and_no_router_host_are_refused(tmp_path: Path) -> None:
         security.ensure(tmp_path, users=["bad/user"], router_hosts=HOSTS)
     with pytest.raises(InvalidInput, match="router_hosts"):
         security.ensure(tmp_path, users=USERS, router_hosts=())
+
+
+def test_a_bundle_the_router_would_refuse_is_refused_naming_the_file(tmp_path: Path) -> None:
+    """Zenoh reports each of these only as a connection that failed (or, another user's
+    certificate, as a session the access rules silence): the check names the file and why."""
+    store, _ = security.ensure(tmp_path / "a", users=USERS, router_hosts=HOSTS)
+    other, _ = security.ensure(tmp_path / "b", users=USERS, router_hosts=HOSTS)
+    creds = store.credentials("planner")
+    now = dt.datetime.now(dt.UTC)
+    assert security.check_bundle(creds) == certs.expires(creds.cert.read_bytes())
+    cases: dict[str, tuple[Callable[[], object], dt.datetime, str]] = {
+        "expired": (lambda: None, now + dt.timedelta(days=400), r"credentials\.cert: .*expired .*rotate --cert"),
+        "not yet valid": (lambda: None, now - dt.timedelta(days=1), r"credentials\.cert: .*clock"),
+        "another user's": (
+            lambda: creds.cert.write_bytes((tmp_path / "a" / "robots.pem").read_bytes()),
+            now,
+            r"credentials\.cert: expected the certificate of planner .*not of robots",
+        ),
+        "another CA's": (
+            lambda: creds.root_ca.write_bytes((tmp_path / "b" / "ca.pem").read_bytes()),
+            now,
+            r"credentials\.root_ca: expected the CA that signed planner\.pem",
+        ),
+        "another key": (
+            lambda: creds.key.write_bytes(other.credentials("planner").key.read_bytes()),
+            now,
+            r"credentials\.key: expected the private key of planner\.pem",
+        ),
+        "no key": (creds.key.unlink, now, r"credentials\.key: .*No such file"),
+    }
+    for what, (spoil, when, error) in cases.items():
+        saved = {p: p.read_bytes() for p in (creds.cert, creds.key, creds.root_ca)}
+        spoil()
+        with pytest.raises(InvalidInput, match=error):
+            security.check_bundle(creds, when)
+        for p, data in saved.items():
+            p.write_bytes(data)
+        assert security.check_bundle(creds), what  # restored: accepted again
+
+
+def test_a_certificate_due_for_renewal_is_flagged_30_days_ahead(tmp_path: Path) -> None:
+    store, _ = security.ensure(tmp_path, users=USERS, router_hosts=HOSTS)
+    end = security.check_bundle(store.credentials("planner"))
+    assert not security.expiring_soon(end, end - dt.timedelta(days=31))
+    assert security.expiring_soon(end, end - dt.timedelta(days=29))
