@@ -26,7 +26,7 @@ import zenoh
 from services.bus import acl, security
 from services.bus.config import client_config, router_config
 from services.bus.rpc import LEARNER_TIMEOUT_S, BusClient
-from services.gateway.config import DEVELOPMENT_TOKENS
+from services.gateway.config import DEVELOPMENT_TOKENS, load_config
 from services.launcher import CrashLoop, Proc, Supervisor, stop, wait_alive
 from services.runtime import Shutdown, exit_now, log, setup_logging
 from shared.contracts import learner as ln
@@ -117,6 +117,8 @@ def run(args: argparse.Namespace) -> int:
     setup_logging(args.log_level)
     metrics = [args.metrics_base + k for k in range(1, 3 + args.workers)] if args.metrics_base else []
     check_free({"--port": [args.port], "--http-port": [args.http_port], "--metrics-base": metrics})
+    if args.gateway_config is not None:  # refused now, not by a gateway restarted until the fleet stops
+        load_config(args.gateway_config)
     shutdown = Shutdown()
     os.umask(0o077)  # the database, session logs and robot records are this user's only (children inherit it)
     data = args.data_dir.resolve()

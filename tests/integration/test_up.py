@@ -152,3 +152,30 @@ def test_a_port_in_use_is_refused_before_anything_starts(tmp_path: Path) -> None
                 f"choose other ports with {flag}), got '{taken} (Address already in use)'"
             ], err
             assert "prefleet is up" not in out and not (data / "logs").exists() and children_of(data) == []
+
+
+def test_a_token_file_the_gateway_would_refuse_is_refused_before_anything_starts(tmp_path: Path) -> None:
+    """It printed "prefleet is up", restarted the gateway five times over 40 s and stopped the
+    fleet with exit status 1; the reason was in the gateway's log only."""
+    tokens = tmp_path / "tokens.json"
+    short = {"name": "ann", "role": "admin", "token": "short"}
+    tokens.write_text(json.dumps({"mode": "production", "tokens": [short]}))
+    tokens.chmod(0o600)
+    data = tmp_path / "fleet"
+    argv = ["up", "--port", str(free_port()), "--http-port", str(free_port()), "--metrics-base", "0"]
+    up = subprocess.Popen(
+        [sys.executable, "-m", "services.cli", *argv, "--data-dir", str(data), "--gateway-config", str(tokens)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        out, err = up.communicate(timeout=30)
+    finally:
+        up.kill()
+        up.wait()
+    assert up.returncode == 2, (out, err)
+    assert err.strip().splitlines() == [
+        f"prefleet: error: {tokens}:tokens.token: expected at least 24 characters for ann"
+    ], err
+    assert "prefleet is up" not in out and not (data / "logs").exists() and children_of(data) == []
