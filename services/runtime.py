@@ -6,6 +6,7 @@ import argparse
 import contextlib
 import ctypes
 import faulthandler
+import fcntl
 import logging
 import os
 import signal
@@ -93,6 +94,29 @@ def bus_config(args: argparse.Namespace) -> BusConfig:
         timeout_s=args.timeout,
         credentials=credentials,
     )
+
+
+def hold_folder(folder: Path, flag: str, holder: str) -> int:
+    """Create ``folder`` if need be and lock it for ``holder`` (``up``, ``spec_store``) for the
+    life of this process; refuse, naming ``flag``, a folder this process cannot write or one that
+    another running ``holder`` locked (two fleets on one SQLite file answer for each other's
+    sessions). Returns the lock's descriptor, which the process keeps open (not inherited)."""
+    path = folder / f".{holder}.lock"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o600)
+    except OSError as exc:
+        raise InvalidInput(flag, f"a folder this process can write ({exc.strerror})", str(folder)) from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        pid = os.read(fd, 32).decode(errors="replace").strip() or "?"
+        os.close(fd)
+        expected = f"a folder no other {holder} uses (process {pid} runs on it: give this one a folder of its own)"
+        raise InvalidInput(flag, expected, str(folder)) from None
+    os.ftruncate(fd, 0)
+    os.write(fd, f"{os.getpid()}\n".encode())
+    return fd
 
 
 def follow_parent() -> None:

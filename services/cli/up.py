@@ -28,7 +28,7 @@ from services.bus.config import client_config, router_config
 from services.bus.rpc import LEARNER_TIMEOUT_S, BusClient
 from services.gateway.config import DEVELOPMENT_TOKENS, load_config
 from services.launcher import CrashLoop, Proc, Supervisor, stop, wait_alive
-from services.runtime import Shutdown, exit_now, log, setup_logging
+from services.runtime import Shutdown, exit_now, hold_folder, log, setup_logging
 from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import store as st
@@ -122,8 +122,11 @@ def run(args: argparse.Namespace) -> int:
     shutdown = Shutdown()
     os.umask(0o077)  # the database, session logs and robot records are this user's only (children inherit it)
     data = args.data_dir.resolve()
-    data.mkdir(parents=True, exist_ok=True)
-    data.chmod(0o700)  # a data directory made before is closed too
+    hold_folder(data, "--data-dir", "up")  # another fleet on this folder is refused before anything starts
+    try:
+        data.chmod(0o700)  # a data directory made before is closed too
+    except OSError as exc:
+        raise InvalidInput("--data-dir", f"a folder this user owns ({exc.strerror})", str(data)) from None
     logs = data / "logs"
     robots = [f"robot-{k}" for k in range(1, args.robots + 1)]
     hosts = ("127.0.0.1", "localhost")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sqlite3
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +16,7 @@ from services.runtime import (
     add_bus_arguments,
     alive,
     bus_config,
+    hold_folder,
     limits_of,
     log,
     service_session,
@@ -22,6 +24,7 @@ from services.runtime import (
 )
 from services.spec_store.repository import SqliteRepository
 from services.spec_store.service import SpecStoreService
+from shared.errors import InvalidInput
 
 
 def add_parser(sub: Any, help_text: str) -> None:
@@ -31,11 +34,21 @@ def add_parser(sub: Any, help_text: str) -> None:
     p.set_defaults(run=run)
 
 
+def open_repository(folder: Path) -> SqliteRepository:
+    """The database in ``folder``; one that cannot be opened or migrated is refused naming ``--data-dir``."""
+    try:
+        return SqliteRepository(folder / "prefleet.sqlite3")
+    except (OSError, sqlite3.Error) as exc:
+        expected = f"a folder this process can write, for prefleet.sqlite3 and its -wal and -shm files ({exc})"
+        raise InvalidInput("--data-dir", expected, str(folder)) from None
+
+
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.log_level)
     cfg = bus_config(args)
     shutdown = Shutdown()
-    repo = SqliteRepository(args.data_dir / "prefleet.sqlite3")
+    hold_folder(args.data_dir, "--data-dir", "spec_store")  # one spec_store per database
+    repo = open_repository(args.data_dir)
     registry = CollectorRegistry()
     metrics = RequestMetrics("spec_store", registry)
     serve_metrics(registry, args.metrics_port)

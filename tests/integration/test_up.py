@@ -67,6 +67,20 @@ def test_one_command_brings_up_the_fleet_and_stops_it_cleanly(tmp_path: Path) ->
                 return False
 
         wait_for(ready, 90, "the gateway to be ready")
+        # a second fleet, or a second spec_store, on this data folder is refused (it answered for
+        # the first one's sessions from the same SQLite file, as not found or as a conflict)
+        ports = ["--port", str(free_port()), "--http-port", str(free_port()), "--metrics-base", "0"]
+        for argv, holder in ((["up", *ports], "up"), (["spec-store", "--connect", "tcp/127.0.0.1:1"], "spec_store")):
+            second = subprocess.run(
+                [sys.executable, "-m", "services.cli", *argv, "--data-dir", str(data)],
+                check=False,
+                capture_output=True,
+                text=True,
+                timeout=60,
+            )
+            assert second.returncode == 2, second
+            assert second.stderr.startswith(f"prefleet: error: --data-dir: expected a folder no other {holder} uses")
+            assert len(second.stderr.splitlines()) == 1 and "prefleet is up" not in second.stdout, second
         paths = data / "robot-paths.jsonl"
         first = wait_for(
             lambda: {r["robot_id"]: r for r in records(paths)} if len(records(paths)) >= 3 else None,

@@ -116,3 +116,17 @@ def test_a_service_with_an_expired_certificate_says_so_not_that_the_router_is_do
     error = [line for line in done.stderr.splitlines() if line.startswith("prefleet: error:")]
     assert len(error) == 1 and error[0].startswith("prefleet: error: credentials.cert: "), error
     assert "expired" in error[0] and "rotate --certificates" in error[0] and "--connect" not in error[0]
+
+
+@pytest.mark.parametrize("folder", ["a-file", "a-file/below", "db-is-a-folder"])
+def test_a_spec_store_that_cannot_write_its_data_folder_says_so_in_one_line(tmp_path: Path, folder: str) -> None:
+    """It ended with a traceback (FileExistsError, NotADirectoryError, sqlite3's "unable to open")."""
+    (tmp_path / "a-file").write_text("")
+    (tmp_path / "db-is-a-folder" / "prefleet.sqlite3").mkdir(parents=True)
+    argv = [sys.executable, "-m", "services.cli", "spec-store", "--data-dir", str(tmp_path / folder)]
+    done = subprocess.run(
+        [*argv, "--connect", f"tcp/127.0.0.1:{_closed_port()}"], check=False, capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
+    assert done.stderr.startswith("prefleet: error: --data-dir: expected a folder this process can write")
+    assert len(done.stderr.splitlines()) == 1, done.stderr
