@@ -7,6 +7,9 @@ anything is written; every new version is announced on
 
 from __future__ import annotations
 
+import functools
+import logging
+import sqlite3
 from collections.abc import Callable
 from typing import Any
 
@@ -23,13 +26,19 @@ from shared.contracts.base import Contract, decode, encode
 from shared.contracts.common import GridMsg, LatticeSettings, PointOfInterestMsg
 from shared.contracts.events import SpecAnnouncement
 from shared.control_sets.style import DrivingStyle
-from shared.errors import InvalidInput, NotFound
+from shared.errors import InvalidInput, NotFound, Unavailable
 from shared.lattice.config import LatticeConfig
 from shared.limits import DEFAULT_LIMITS, Limits, at_most
 from shared.maps.grid import PointOfInterest
 from shared.rules.diff import carried_weights, diff_specs
 from shared.rules.geojson import spec_from_geojson
 from shared.rules.model import Spec
+
+log = logging.getLogger(__name__)
+# what a database that cannot be written now raises (sqlite3's error names): the disk is full,
+# the file or folder read-only, the disk failing, another process holding the file
+STORAGE_ERRORS = ("SQLITE_FULL", "SQLITE_READONLY", "SQLITE_IOERR", "SQLITE_BUSY", "SQLITE_LOCKED", "SQLITE_CANTOPEN")
+STORAGE_RETRY_S = 5.0
 
 
 def version_msg(v: SpecVersion) -> st.SpecVersionMsg:
@@ -75,6 +84,27 @@ class SpecStoreService:
         )
 
     def handlers(self) -> dict[ops.Op[Any, Any], Callable[..., Contract]]:
+        return {op: self._storage_unavailable(op, fn) for op, fn in self._handlers().items()}
+
+    def _storage_unavailable(self, op: ops.Op[Any, Any], fn: Callable[..., Contract]) -> Callable[..., Contract]:
+        """A database that cannot be written now (disk full, read-only, I/O error, locked) is
+        :class:`Unavailable` with one line in the log, not an internal error and a traceback: the
+        write was rolled back, and the same request succeeds once the disk has room again."""
+
+        @functools.wraps(fn)
+        def handle(*args: Any) -> Contract:
+            try:
+                return fn(*args)
+            except sqlite3.OperationalError as exc:
+                if not str(getattr(exc, "sqlite_errorname", "")).startswith(STORAGE_ERRORS):
+                    raise
+                where = getattr(self.repo, "path", "the database")
+                log.error("spec_store: %s: cannot use %s: %s (nothing was written)", op.name, where, exc)
+                raise Unavailable(f"spec_store's database ({exc})", STORAGE_RETRY_S) from None
+
+        return handle
+
+    def _handlers(self) -> dict[ops.Op[Any, Any], Callable[..., Contract]]:
         return {
             ops.MAP_PUT: self.map_put,
             ops.MAP_GET: self.map_get,
