@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import errno
+import socket
+
 from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, start_http_server
+
+from shared.errors import InvalidInput
 
 LATENCY_BUCKETS = (0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0, 30.0)
 
@@ -40,6 +45,13 @@ class RequestMetrics:
 
 
 def serve_metrics(registry: CollectorRegistry, port: int, host: str = "127.0.0.1") -> None:
-    """Expose ``/metrics`` on ``host:port`` (0 disables it)."""
-    if port:
+    """Expose ``/metrics`` on ``host:port`` (0 disables it); a port taken or an address this host
+    does not have is refused naming ``--metrics-port`` or ``--metrics-host``."""
+    if not port:
+        return
+    try:
         start_http_server(port, addr=host, registry=registry)
+    except OSError as exc:
+        if isinstance(exc, socket.gaierror) or exc.errno == errno.EADDRNOTAVAIL:
+            raise InvalidInput("--metrics-host", f"an address of this host ({exc.strerror})", host) from None
+        raise InvalidInput("--metrics-port", f"a free port on {host} ({exc.strerror})", port) from None

@@ -33,7 +33,9 @@ STOP_GRACE_S = 10.0  # a process still stopping this long after SIGTERM (or its 
 BACKSTOP_S = 3.0  # and one whose interpreter lock is held then, this much later (faulthandler, exit code 1)
 
 
-def add_bus_arguments(p: argparse.ArgumentParser) -> None:
+def add_bus_arguments(p: argparse.ArgumentParser, *, metrics: bool = True) -> None:
+    """The arguments of every process on the bus; ``metrics``: it serves Prometheus metrics on a
+    port of its own (the gateway serves them on its HTTP port, the robots and imports none)."""
     p.add_argument("--site", default="default", help="site id, the site segment of every key")
     p.add_argument(
         "--connect",
@@ -52,7 +54,13 @@ def add_bus_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT", help="Zenoh endpoint to listen on")
     p.add_argument("--mode", default="client", choices=("client", "peer", "router"))
     p.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for a reply")
-    p.add_argument("--metrics-port", type=int, default=0, help="serve Prometheus metrics on this port (0: off)")
+    if metrics:
+        p.add_argument("--metrics-port", type=int, default=0, help="serve Prometheus metrics on this port (0: off)")
+        p.add_argument(
+            "--metrics-host",
+            default="127.0.0.1",
+            help="address the metrics port listens on (0.0.0.0: every interface, for a Prometheus on another host)",
+        )
     p.add_argument("--log-level", default="INFO")
     p.add_argument(
         "--limit",

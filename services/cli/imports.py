@@ -54,7 +54,7 @@ def add_parser(sub: Any, help_text: str) -> None:
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    add_bus_arguments(p)
+    add_bus_arguments(p, metrics=False)
     add_lattice_arguments(p)
     p.add_argument("--dry-run", action="store_true", help="convert and report, store nothing (no fleet needed)")
 

@@ -18,7 +18,7 @@ from services.runtime import add_bus_arguments, bus_config, limits_of, log, setu
 
 def add_parser(sub: Any, help_text: str) -> None:
     p = sub.add_parser("gateway", help=help_text)
-    add_bus_arguments(p)
+    add_bus_arguments(p, metrics=False)
     p.add_argument("--config", type=Path, default=None, help="token file (default: development tokens)")
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8080)

@@ -32,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
     cfg = bus_config(args)
     shutdown = Shutdown()
     registry = CollectorRegistry()
-    serve_metrics(registry, args.metrics_port)
+    serve_metrics(registry, args.metrics_port, args.metrics_host)
     with (
         service_session(cfg) as session,
         WorkerPool(session, cfg.site, timeout_s=args.plan_timeout, registry=registry) as pool,

@@ -31,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     worker_id = keys.check_id("--id", args.worker_id or f"{socket.gethostname()}-{os.getpid()}")
     shutdown = Shutdown()
     registry = CollectorRegistry()
-    serve_metrics(registry, args.metrics_port)
+    serve_metrics(registry, args.metrics_port, args.metrics_host)
     with service_session(cfg) as session:
         cache = PlannerCache(
             *store_fetchers(BusClient(session, cfg.site, cfg.timeout_s, user=cfg.user)), max_bytes=args.cache_mb * 2**20

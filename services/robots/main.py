@@ -41,7 +41,7 @@ RETRY_CAP_S = 5.0  # the longest wait between two tries to reach the router
 
 def add_parser(sub: Any, help_text: str) -> None:
     p = sub.add_parser("robots", help=help_text)
-    add_bus_arguments(p)
+    add_bus_arguments(p, metrics=False)
     p.add_argument("--ids", default=None, metavar="ID[,ID...]", help="the robots' ids (instead of --prefix/--count)")
     p.add_argument("--count", type=int, default=3, help="number of robots")
     p.add_argument("--prefix", default="robot", help="robot ids are PREFIX-1 .. PREFIX-N")

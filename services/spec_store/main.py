@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     repo = open_repository(args.data_dir)
     registry = CollectorRegistry()
     metrics = RequestMetrics("spec_store", registry)
-    serve_metrics(registry, args.metrics_port)
+    serve_metrics(registry, args.metrics_port, args.metrics_host)
     try:
         with service_session(cfg) as session:
             service = SpecStoreService(repo, session, cfg.site, registry, limits_of(args))

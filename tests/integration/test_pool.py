@@ -120,7 +120,11 @@ def test_services_serve_prometheus_metrics(fleet: Fleet) -> None:
     from tests.integration.conftest import free_port, wait_for
 
     store_port, learner_port = free_port(), free_port()
-    fleet.spec_store(metrics_port=store_port)
+    # on another address than the default 127.0.0.1 (0.0.0.0 for a Prometheus on another host)
+    metrics = ["--metrics-port", str(store_port), "--metrics-host", "127.0.0.2"]
+    fleet.start("spec_store", ["spec-store", "--data-dir", str(fleet.tmp / "data"), *metrics], "spec_store", "main")
+    with pytest.raises(httpx.ConnectError):
+        httpx.get(f"http://127.0.0.1:{store_port}/metrics", timeout=5)
     fleet.planner("w1")
     fleet.learner(metrics_port=learner_port)
     load_site(fleet)
@@ -130,7 +134,8 @@ def test_services_serve_prometheus_metrics(fleet: Fleet) -> None:
     def scrape(port: int, *lines: str) -> str | None:
         """The metrics once they show ``lines``: a request is counted just after its reply goes out,
         and the learner sees the planner's token a moment after it starts."""
-        text = httpx.get(f"http://127.0.0.1:{port}/metrics", timeout=5).text
+        host = "127.0.0.2" if port == store_port else "127.0.0.1"
+        text = httpx.get(f"http://{host}:{port}/metrics", timeout=5).text
         return text if all(line in text for line in lines) else None
 
     counted = 'prefleet_requests_total{op="spec/get",outcome="not_found",service="spec_store"} 1.0'

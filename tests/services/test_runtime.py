@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import datetime as dt
 import signal
 import socket
@@ -14,6 +15,7 @@ import pytest
 
 from services.bus import certs
 from services.bus.security import ensure, write_private
+from services.cli import build_parser
 
 CHILD = textwrap.dedent(
     """
@@ -130,3 +132,34 @@ def test_a_spec_store_that_cannot_write_its_data_folder_says_so_in_one_line(tmp_
     assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
     assert done.stderr.startswith("prefleet: error: --data-dir: expected a folder this process can write")
     assert len(done.stderr.splitlines()) == 1, done.stderr
+
+
+def test_a_metrics_port_in_use_is_one_line_naming_it() -> None:
+    """It was a traceback (OSError from the metrics server) on a host where the port was taken."""
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        taken = busy.getsockname()[1]
+        argv = [sys.executable, "-m", "services.cli", "planner", "--metrics-port", str(taken)]
+        done = subprocess.run(
+            [*argv, "--connect", f"tcp/127.0.0.1:{_closed_port()}"], check=False, capture_output=True, text=True
+        )
+    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
+    assert done.stderr.splitlines() == [
+        f"prefleet: error: --metrics-port: expected a free port on 127.0.0.1 (Address already in use), got {taken}"
+    ]
+
+
+def test_only_the_services_with_a_metrics_port_take_the_metrics_options() -> None:
+    """The gateway (metrics on its HTTP port) and the robots took --metrics-port and ignored it."""
+    for command, serves in {
+        "spec-store": True,
+        "planner": True,
+        "learner": True,
+        "gateway": False,
+        "robots": False,
+    }.items():
+        sub = next(a for a in build_parser(command)._actions if isinstance(a, argparse._SubParsersAction))
+        flags = {f for a in sub.choices[command]._actions for f in a.option_strings}
+        assert ({"--metrics-port", "--metrics-host"} <= flags) == serves, command
+        assert serves or not flags & {"--metrics-port", "--metrics-host"}, command
