@@ -22,6 +22,7 @@ import zenoh
 
 from services.bus import security
 from services.bus.config import BusConfig, Credentials
+from services.bus.watch import RouterWatch
 from shared import keys
 from shared.errors import InvalidInput
 from shared.limits import Limits, limits_from
@@ -152,9 +153,14 @@ def setup_logging(level: str) -> None:
 
 @contextmanager
 def service_session(cfg: BusConfig) -> Iterator[zenoh.Session]:
-    """The process's one Zenoh session (:func:`open_session`), closed at the end."""
+    """The process's one Zenoh session (:func:`open_session`), closed at the end; the loss and
+    return of its router are logged (:class:`~services.bus.watch.RouterWatch`)."""
     with open_session(cfg) as session:
-        yield session
+        watch = RouterWatch(session, cfg.connect)
+        try:
+            yield session
+        finally:
+            watch.close()
 
 
 def open_session(cfg: BusConfig) -> zenoh.Session:

@@ -9,6 +9,7 @@ import zenoh
 
 from services.bus.config import BusConfig
 from services.bus.rpc import LEARNER_TIMEOUT_S, BusClient
+from services.bus.watch import RouterWatch
 from services.gateway.events import EventHub
 from services.planner.dispatcher import PoolPlanner, WorkerPool
 from services.runtime import open_session
@@ -29,6 +30,7 @@ class GatewayBus:
     def __init__(self, cfg: BusConfig) -> None:
         self.cfg = cfg
         self.session = open_session(cfg)  # no router: one error naming --connect
+        self.watch = RouterWatch(self.session, cfg.connect)  # its loss and return are logged
         self.call = BusClient(self.session, cfg.site, cfg.timeout_s, user=cfg.user)
         self.pool = WorkerPool(self.session, cfg.site)  # each chunk within dispatcher.CHUNK_TIMEOUT_S
         self.hub = EventHub()
@@ -82,6 +84,7 @@ class GatewayBus:
             sub.undeclare()  # type: ignore[no-untyped-call]
         self._alive_sub.undeclare()  # type: ignore[no-untyped-call]
         self.pool.close()
+        self.watch.close()
         self.session.close()  # type: ignore[no-untyped-call]
 
     def learner(self, op: Op[Req, Rep], request: Req) -> Rep:
