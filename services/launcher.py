@@ -90,6 +90,23 @@ def wait_alive(
     raise Unavailable(f"{service}/{instance} after {timeout:g} s")
 
 
+def last_line(path: Path | None, limit: int = 300) -> str | None:
+    """The last line a child wrote to its log (its error, when it exited with one), at most
+    ``limit`` characters; None without a log or a line."""
+    if path is None:
+        return None
+    try:
+        with path.open("rb") as f:
+            f.seek(max(0, f.seek(0, os.SEEK_END) - 4096))
+            tail = f.read().decode(errors="replace")
+    except OSError:
+        return None
+    lines = [line.strip() for line in tail.splitlines() if line.strip()]
+    if not lines:
+        return None
+    return lines[-1] if len(lines[-1]) <= limit else lines[-1][: limit - 1] + "…"
+
+
 def restart_delay(failures: int, *, base_s: float = 0.5, cap_s: float = 10.0) -> float:
     """Seconds before restarting a child that failed ``failures`` times in a row (>= 1).
 
@@ -170,14 +187,16 @@ class Supervisor:
 
     def _schedule(self, c: Child, now: float) -> None:
         code = c.proc.popen.returncode
+        last = last_line(c.proc.log_path) if code is not None and code > 0 else None  # a signal says it all
+        why = f" ({last})" if last else ""
         c.failures = 1 if now - c.started_at >= self._window else c.failures + 1
         while c.restarts and now - c.restarts[0] > self._window:
             c.restarts.popleft()
         if len(c.restarts) >= self._limit:
             raise CrashLoop(
-                f"{c.name} exited with {code} after {len(c.restarts)} restarts within {self._window:g} s; "
+                f"{c.name} exited with {code}{why} after {len(c.restarts)} restarts within {self._window:g} s; "
                 f"stopping the fleet (see {c.proc.log_path})"
             )
         delay = restart_delay(c.failures, base_s=self._base, cap_s=self._cap)
-        log.error("%s exited with %s; restarting it in %.1f s (see %s)", c.name, code, delay, c.proc.log_path)
+        log.error("%s exited with %s%s; restarting it in %.1f s (see %s)", c.name, code, why, delay, c.proc.log_path)
         c.due = now + delay

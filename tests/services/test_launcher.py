@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+import re
 from pathlib import Path
 from typing import Any, cast
 
@@ -84,3 +86,32 @@ def test_more_restarts_than_the_limit_within_the_window_is_a_crash_loop() -> Non
     h.kill()
     with pytest.raises(CrashLoop, match="spec_store exited with -9 after 5 restarts within 60 s"):
         h.sup.poll()
+
+
+def test_the_restart_line_and_the_crash_loop_say_why_the_child_exited(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    """They said only the exit status; the reason (the child's one-line error) was in its log."""
+    log_path = tmp_path / "gateway.log"
+    log_path.write_text("INFO: started\nprefleet: error: tokens.json:tokens.token: expected at least 24 characters\n")
+    h = Harness(limit=1, window_s=60.0)
+    h.sup._spawn = lambda name, argv, *, log_dir=None: Proc(name, cast(Any, FakePopen()), log_path)
+    h.sup.start("gateway", ["gateway"])
+    cast(FakePopen, h.sup.children[0].proc.popen).die(2)
+    caplog.set_level(logging.ERROR, logger="services.launcher")
+    assert h.sup.poll() == 0.5
+    reason = "(prefleet: error: tokens.json:tokens.token: expected at least 24 characters)"
+    assert [r.getMessage() for r in caplog.records] == [
+        f"gateway exited with 2 {reason}; restarting it in 0.5 s (see {log_path})"
+    ]
+    h.now = 0.5
+    h.sup.poll()
+    cast(FakePopen, h.sup.children[0].proc.popen).die(2)
+    with pytest.raises(CrashLoop, match=re.escape(f"gateway exited with 2 {reason} after 1 restarts")):
+        h.sup.poll()
+    h.sup.start("planner-1", ["planner"])  # killed by a signal: its log's last line is not why
+    h.kill(1)
+    caplog.clear()
+    h.sup.children.pop(0)
+    h.sup.poll()
+    assert caplog.records[0].getMessage().startswith("planner-1 exited with -9; restarting")
