@@ -30,8 +30,14 @@ def run(args: argparse.Namespace) -> int:
     cfg = bus_config(args)
     config = load_config(args.config)  # refuses unsafe production settings before anything starts
     limits = limits_of(args)
-    if config.mode == "development":
+    if config.mode == "development" and args.config is None:
         log.warning("gateway in development mode: development tokens are accepted")
+    elif config.mode == "development":
+        log.warning(
+            'gateway in development mode (%s has no "mode": "production"): only its tokens are accepted,'
+            " but neither their length nor who may read the file is checked",
+            args.config,
+        )
     bus = GatewayBus(cfg)  # before the server: a router it cannot reach ends the command with one line
     app = create_app(config, lambda: bus, limits)
 

@@ -1,0 +1,33 @@
+"""``prefleet gateway`` says which mode it runs in, and what that means, before it serves."""
+
+from __future__ import annotations
+
+import json
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+
+def _closed_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def test_a_token_file_without_production_mode_is_said_to_be_unchecked(tmp_path: Path) -> None:
+    """The warning said "development tokens are accepted", which they are not with a token file,
+    and not that its short tokens and world-readable file went unchecked."""
+    tokens = tmp_path / "tokens.json"
+    tokens.write_text(json.dumps({"tokens": [{"name": "ann", "role": "admin", "token": "short"}]}))
+    tokens.chmod(0o644)
+    argv = [sys.executable, "-m", "services.cli", "gateway", "--config", str(tokens), "--port", str(_closed_port())]
+    done = subprocess.run(
+        [*argv, "--connect", f"tcp/127.0.0.1:{_closed_port()}"], check=False, capture_output=True, text=True
+    )
+    assert done.returncode == 2, done.stderr  # no router: it never served
+    warnings = [line.split(" WARNING ", 1)[1] for line in done.stderr.splitlines() if " WARNING " in line]
+    assert warnings == [
+        f'gateway in development mode ({tokens} has no "mode": "production"): only its tokens are accepted,'
+        " but neither their length nor who may read the file is checked"
+    ], done.stderr
