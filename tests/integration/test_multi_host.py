@@ -82,14 +82,20 @@ def test_several_hosts_with_rotated_passwords_and_ca(tmp_path: Path) -> None:
         copy_bundle(secrets, store_host, *user_files("spec_store"))
         assert connects(port, store_host / "spec_store.json")
 
+        store = start_store()  # it runs on through the rotation of the CA
+        alive_as(ops, store)
+        old_ca = copy_bundle(secrets, tmp_path / "old-ca", *user_files("spec_store"))
+
         # A new CA; this time the router runs the generated router.json5 (also zenohd's format).
+        # The new files reach the hosts first: a running service reads its certificate files
+        # again when it reconnects, so it comes back after the router's restart by itself.
         assert main(["secrets", "rotate", "--dir", str(secrets), "--ca", *listen]) == 0
+        copy_bundle(secrets, store_host, *user_files("spec_store"))
         stop([router])
         copy_bundle(secrets, ops, *user_files("admin"))
         router = start_router("--config", str(secrets / "router.json5"))
-        assert not connects(port, store_host / "spec_store.json")  # certificates of the old CA
-        copy_bundle(secrets, store_host, *user_files("spec_store"))
-        store = start_store()
-        alive_as(ops, store)
+        assert not connects(port, old_ca / "spec_store.json")  # certificates of the old CA
+        alive_as(ops, store)  # the same process, reconnected with its new certificate
+        assert store.popen.poll() is None
     finally:
         stop(procs)
