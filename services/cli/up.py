@@ -64,8 +64,17 @@ def add_parser(sub: Any, help_text: str) -> None:
     p.set_defaults(run=run)
 
 
-def _metrics(base: int, offset: int) -> list[str]:
-    return ["--metrics-port", str(base + offset)] if base else []
+def metrics_ports(base: int, workers: int) -> dict[str, int]:
+    """Which child serves its metrics on which port: spec_store on ``base + 1``, then each planner
+    worker, then the learner (none with ``base`` 0; the gateway's are on its HTTP port)."""
+    if not base:
+        return {}
+    names = ["spec_store", *(f"planner-{k}" for k in range(1, workers + 1)), "learner"]
+    return {name: base + k for k, name in enumerate(names, start=1)}
+
+
+def _metrics(ports: dict[str, int], child: str) -> list[str]:
+    return ["--metrics-port", str(ports[child])] if child in ports else []
 
 
 def check_free(ports: dict[str, list[int]]) -> None:
@@ -115,8 +124,8 @@ def seed_site(session: zenoh.Session, site: str, seed: int, robots: int, timeout
 
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.log_level)
-    metrics = [args.metrics_base + k for k in range(1, 3 + args.workers)] if args.metrics_base else []
-    check_free({"--port": [args.port], "--http-port": [args.http_port], "--metrics-base": metrics})
+    metrics = metrics_ports(args.metrics_base, args.workers)
+    check_free({"--port": [args.port], "--http-port": [args.http_port], "--metrics-base": list(metrics.values())})
     if args.gateway_config is not None:  # refused now, not by a gateway restarted until the fleet stops
         load_config(args.gateway_config)
     shutdown = Shutdown()
@@ -152,14 +161,14 @@ def run(args: argparse.Namespace) -> int:
                 return supervisor.start(name, [*argv, *bus, "--credentials", str(store.credentials_file(user))])
 
             first = launch(
-                "spec_store", ["spec-store", "--data-dir", str(data), *_metrics(args.metrics_base, 1)], "spec_store"
+                "spec_store", ["spec-store", "--data-dir", str(data), *_metrics(metrics, "spec_store")], "spec_store"
             )
             wait_alive(session, args.site, "spec_store", "main", timeout=60, proc=first)
             rest = [
                 (
                     launch(
                         f"planner-{k}",
-                        ["planner", "--id", f"worker-{k}", *_metrics(args.metrics_base, 1 + k)],
+                        ["planner", "--id", f"worker-{k}", *_metrics(metrics, f"planner-{k}")],
                         "planner",
                     ),
                     "planner",
@@ -169,7 +178,7 @@ def run(args: argparse.Namespace) -> int:
             ]
             rest.append(
                 (
-                    launch("learner", ["learner", *_metrics(args.metrics_base, 2 + args.workers)], "learner"),
+                    launch("learner", ["learner", *_metrics(metrics, "learner")], "learner"),
                     "learner",
                     "main",
                 )
@@ -189,8 +198,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"  gateway     http://127.0.0.1:{args.http_port}  (API docs /docs, OpenAPI /openapi.json)")
             print(f"  bus         {admin.connect[0]}  (router in this process; mutual TLS, a login per service)")
             if metrics:
-                ports = ", ".join(map(str, metrics))
-                print(f"  metrics     http://127.0.0.1:<port>/metrics on ports {ports}; gateway /metrics")
+                ports = ", ".join(f"{name} {port}" for name, port in metrics.items())
+                print(f"  metrics     http://127.0.0.1:<port>/metrics: {ports}; gateway /metrics")
             print(f"  data, logs  {data}")
             print(f"  bus secrets {store.directory}")
             if args.gateway_config is None:

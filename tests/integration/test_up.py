@@ -16,10 +16,15 @@ from typing import Any
 import httpx
 from shapely.geometry import Point, mapping
 
+from services.cli.up import check_free, metrics_ports
 from services.gateway.config import DEVELOPMENT_TOKENS
+from shared.errors import InvalidInput
 from tests.integration.conftest import free_port, wait_for
+from tests.integration.metrics_support import Samples, missing, scrape, totals
 
 MANAGER = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['fleet-manager']}"}
+OPERATOR = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['operator']}"}
+SESSION = {"strategy": "deterministic", "tasks": [{"from": "dock-1", "to": "station-2"}], "budget": 5}
 
 
 def records(path: Path) -> list[dict[str, Any]]:
@@ -28,14 +33,34 @@ def records(path: Path) -> list[dict[str, Any]]:
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
+def moved(endpoints: list[str], before: Samples) -> dict[str, float] | None:
+    """The totals once the answer's count reached the learner's metrics (just after its reply)."""
+    now = totals(scrape(*endpoints))
+    return now if now["prefleet_learner_answers_total"] > totals(before)["prefleet_learner_answers_total"] else None
+
+
 def children_of(data_dir: Path) -> list[str]:
     out = subprocess.run(["ps", "-eo", "pid,args"], capture_output=True, text=True, check=True).stdout
     return [line for line in out.splitlines() if str(data_dir) in line and "services.cli" in line]
 
 
+def free_run(count: int) -> int:
+    """A port ``p`` with ``p + 1 .. p + count`` free (``--metrics-base``)."""
+    for _ in range(50):
+        base = free_port()
+        try:
+            check_free({"--metrics-base": [base + k for k in range(1, count + 1)]})
+        except InvalidInput:
+            continue
+        return base
+    raise AssertionError(f"no {count} free ports in a row")
+
+
 def test_one_command_brings_up_the_fleet_and_stops_it_cleanly(tmp_path: Path) -> None:
     data = tmp_path / "fleet"
     http = free_port()
+    base = free_run(4)
+    ports = metrics_ports(base, 2)
     up = subprocess.Popen(
         [
             sys.executable,
@@ -49,15 +74,17 @@ def test_one_command_brings_up_the_fleet_and_stops_it_cleanly(tmp_path: Path) ->
             "--data-dir",
             str(data),
             "--metrics-base",
-            "0",
+            str(base),
         ],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
         start_new_session=True,
     )
+    endpoints = [f"http://127.0.0.1:{p}/metrics" for p in ports.values()]
     try:
         url = f"http://127.0.0.1:{http}"
+        endpoints.append(f"{url}/metrics")
         c = httpx.Client(base_url=url, timeout=120)
 
         def ready() -> bool:
@@ -67,10 +94,17 @@ def test_one_command_brings_up_the_fleet_and_stops_it_cleanly(tmp_path: Path) ->
                 return False
 
         wait_for(ready, 90, "the gateway to be ready")
+        # every metric and label the Grafana dashboard queries is served by the fleet, each
+        # metrics port by the child `up` names for it
+        before = scrape(*endpoints)
+        assert missing(before) == []
+        for child, port in ports.items():
+            served = {s["service"] for s, _ in scrape(f"http://127.0.0.1:{port}/metrics")["prefleet_queue_depth"]}
+            assert served == {child.split("-")[0]}, (child, port, served)
         # a second fleet, or a second spec_store, on this data folder is refused (it answered for
         # the first one's sessions from the same SQLite file, as not found or as a conflict)
-        ports = ["--port", str(free_port()), "--http-port", str(free_port()), "--metrics-base", "0"]
-        for argv, holder in ((["up", *ports], "up"), (["spec-store", "--connect", "tcp/127.0.0.1:1"], "spec_store")):
+        other = ["--port", str(free_port()), "--http-port", str(free_port()), "--metrics-base", "0"]
+        for argv, holder in ((["up", *other], "up"), (["spec-store", "--connect", "tcp/127.0.0.1:1"], "spec_store")):
             second = subprocess.run(
                 [sys.executable, "-m", "services.cli", *argv, "--data-dir", str(data)],
                 check=False,
@@ -119,6 +153,22 @@ def test_one_command_brings_up_the_fleet_and_stops_it_cleanly(tmp_path: Path) ->
             60,
             "robot-1's path for version 2",
         )
+        # a session and an answer: what the dashboard shows moves with the work just done
+        session = c.post("/sessions", json={**SESSION, "spec_id": "warehouse"}, headers=OPERATOR)
+        assert session.status_code == 201, session.text
+        sid = session.json()["session_id"]
+        answered = c.post(f"/sessions/{sid}/answers", json={"iteration": 1, "choice": "b"}, headers=OPERATOR)
+        assert answered.status_code == 200, answered.text
+        was, now = totals(before), wait_for(lambda: moved(endpoints, before), 30, "the metrics to move")
+        assert now["prefleet_planner_workers_live"] == 2 and now["prefleet_learner_sessions_open"] >= 1
+        assert now["prefleet_planner_cache_bytes"] > 0 and now["prefleet_pool_resent_total"] == 0  # no worker lost
+        unmoved = {k for k in now if now[k] <= was[k]} - {
+            "prefleet_planner_workers_live",  # gauges: checked above
+            "prefleet_planner_cache_bytes",
+            "prefleet_queue_depth",
+            "prefleet_pool_resent_total",  # moves when a worker dies mid-batch (test_supervision)
+        }
+        assert unmoved == set(), (unmoved, was, now)
     finally:
         started = time.monotonic()
         os.kill(up.pid, signal.SIGTERM)
@@ -128,6 +178,8 @@ def test_one_command_brings_up_the_fleet_and_stops_it_cleanly(tmp_path: Path) ->
     assert code == 0, output
     assert took < 5.0, f"shutdown took {took:.1f} s"
     assert "prefleet is up" in output and f"http://127.0.0.1:{http}" in output
+    shown = ", ".join(f"{child} {port}" for child, port in ports.items())
+    assert f"metrics     http://127.0.0.1:<port>/metrics: {shown}; gateway /metrics" in output
     wait_for(lambda: not children_of(data), 10, "every child process to exit")
     # the database, logs and robot records are readable by this user only
     assert stat.S_IMODE(data.stat().st_mode) == 0o700 and stat.S_IMODE((data / "logs").stat().st_mode) == 0o700

@@ -1,0 +1,63 @@
+"""What the Grafana dashboard (deploy/grafana-dashboard.json) queries, and scraping a fleet's metrics.
+
+The dashboard's queries name metrics and labels; :func:`missing` says which of them a scrape
+of the running fleet does not have (a metric no endpoint serves, a label a ``by (...)`` or a
+matcher uses that no series carries), and :func:`totals` adds up each metric's samples so a
+test can see them move while the fleet works.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections import defaultdict
+from pathlib import Path
+
+import httpx
+from prometheus_client.parser import text_string_to_metric_families
+
+DASHBOARD = Path(__file__).resolve().parents[2] / "deploy" / "grafana-dashboard.json"
+ADDED_BY_PROMETHEUS = {"instance", "job"}  # labels the scraper adds, not the services
+
+Samples = dict[str, list[tuple[dict[str, str], float]]]
+
+
+def queries() -> dict[str, set[str]]:
+    """Every metric the dashboard's queries name, with the labels they group or match it by."""
+    doc = json.loads(DASHBOARD.read_text())
+    out: dict[str, set[str]] = defaultdict(set)
+    for panel in doc["panels"]:
+        for target in panel["targets"]:
+            expr = target["expr"]
+            grouped = {g.strip() for by in re.findall(r"by \(([^)]*)\)", expr) for g in by.split(",")}
+            for name, matchers in re.findall(r"(prefleet_[a-z_]+)(\{[^}]*\})?", expr):
+                out[name] |= grouped | set(re.findall(r"([a-z_]+)\s*[!=]~?", matchers))
+    return dict(out)
+
+
+def scrape(*urls: str) -> Samples:
+    """The samples of every ``/metrics`` URL, by sample name."""
+    out: Samples = defaultdict(list)
+    for url in urls:
+        for family in text_string_to_metric_families(httpx.get(url, timeout=10).text):
+            for s in family.samples:
+                out[s.name].append((dict(s.labels), float(s.value)))
+    return dict(out)
+
+
+def missing(samples: Samples) -> list[str]:
+    """What the dashboard queries that the scrape does not have."""
+    gaps = []
+    for name, labels in sorted(queries().items()):
+        series = samples.get(name, [])
+        if not series:
+            gaps.append(name)
+        for label in sorted(labels - ADDED_BY_PROMETHEUS):
+            if not any(label in s for s, _ in series):
+                gaps.append(f"{name} by {label}")
+    return gaps
+
+
+def totals(samples: Samples) -> dict[str, float]:
+    """Each metric the dashboard queries, its samples added up."""
+    return {name: sum(v for _, v in samples.get(name, [])) for name in queries()}
