@@ -15,6 +15,7 @@ The reference client of the robot contract (README, "The fleet on the bus"):
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import queue
 import threading
@@ -22,7 +23,7 @@ import time
 from collections.abc import Callable
 from contextlib import ExitStack
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import zenoh
 
@@ -98,7 +99,7 @@ def held_elsewhere(session: zenoh.Session, site: str, robots: list[str]) -> list
 class Robots:
     """The robots of one process: what they drive, and the messages that reach them."""
 
-    def __init__(self, robots: list[str], call: BusClient, record: Path | None) -> None:
+    def __init__(self, robots: list[str], call: BusClient, record: IO[str] | None) -> None:
         self.robots, self.call, self.record = robots, call, record
         self.inbox: queue.Queue[tuple[str, bytes]] = queue.Queue()
         self.seq = {r: -1 for r in robots}  # the seq each robot drives (-1: none yet)
@@ -160,9 +161,32 @@ class Robots:
                 msg.reason,
             )
         if self.record is not None:
-            self.record.parent.mkdir(parents=True, exist_ok=True)
-            with self.record.open("a", encoding="utf-8") as f:
-                f.write(json.dumps(line) + "\n")
+            write_record(self.record, line)
+
+
+def open_record(path: Path) -> IO[str]:
+    """The record file, opened for appending at start: one this process cannot write is refused
+    naming ``--record`` before any robot listens."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return path.open("a", encoding="utf-8")
+    except OSError as exc:
+        raise InvalidInput("--record", f"a file this process can append to ({exc.strerror})", str(path)) from None
+
+
+def write_record(record: IO[str], line: dict[str, Any]) -> None:
+    """Append one path; a write that fails (a full disk) is one line in the log, and the robots
+    drive on: the record is their log, not what they drive."""
+    try:
+        record.write(json.dumps(line) + "\n")
+        record.flush()
+    except OSError as exc:
+        log.error("%s: could not record its path in %s: %s", line["robot_id"], record.name, exc.strerror)
+
+
+def close_quietly(record: IO[str]) -> None:
+    with contextlib.suppress(OSError):  # what could not be written was logged already
+        record.close()
 
 
 def run(args: argparse.Namespace) -> int:
@@ -170,10 +194,13 @@ def run(args: argparse.Namespace) -> int:
     robots = robot_ids(args)  # a bad id: one line naming the flag, exit status 2
     cfg = bus_config(args)
     shutdown = Shutdown()
+    record = open_record(args.record) if args.record is not None else None
     session = connect(cfg, shutdown.event)
     if session is None:
         return 0
     with session, ExitStack() as stack:
+        if record is not None:
+            stack.callback(close_quietly, record)
         waited = False
         while busy := held_elsewhere(session, cfg.site, robots):
             if not waited:
@@ -181,7 +208,7 @@ def run(args: argparse.Namespace) -> int:
                 waited = True
             if shutdown.event.wait(1.0):
                 return 0
-        fleet = Robots(robots, BusClient(session, cfg.site, min(cfg.timeout_s, 5.0), user=cfg.user), args.record)
+        fleet = Robots(robots, BusClient(session, cfg.site, min(cfg.timeout_s, 5.0), user=cfg.user), record)
         for r in robots:
             sub = session.declare_subscriber(keys.robot_path(cfg.site, r), fleet.receiver(r))
             stack.callback(sub.undeclare)

@@ -226,7 +226,7 @@ def test_a_second_process_for_a_robot_waits_until_the_first_stops(
     assign(fleet, site, ("agv-1", 5))
     sent = paths.next("agv-1", where=lambda m: m.task_id == site.tasks[5].task_id)
     assert recorded(tmp_path / "one.jsonl", 2)[1]["seq"] == sent.seq
-    assert not (tmp_path / "two.jsonl").exists()  # it never subscribed: it cannot have driven
+    assert (tmp_path / "two.jsonl").read_text() == ""  # it never subscribed: it recorded nothing (opened at start)
     os.kill(one.popen.pid, signal.SIGTERM)
     one.popen.wait(timeout=15)
     [took_over] = recorded(tmp_path / "two.jsonl", 1)  # then it declared the token and asked
