@@ -14,7 +14,7 @@ from typing import Any
 import zenoh
 
 from services.bus import security
-from services.bus.config import BusConfig
+from services.bus.config import LOOPBACK_HOSTS, BusConfig
 from services.runtime import Shutdown, checked_credentials, log, setup_logging
 from shared.errors import InvalidInput
 
@@ -40,6 +40,10 @@ def router_bus(args: argparse.Namespace) -> BusConfig:
     if args.secrets is None:
         if not args.listen:
             raise InvalidInput("--secrets", "the bus secrets folder (or --config, or a loopback --listen)", None)
+        off = [ep for ep in args.listen if not ep.partition("/")[2].startswith(LOOPBACK_HOSTS)]
+        if off:
+            expected = "the bus secrets folder to listen off this machine (without it: a loopback --listen only)"
+            raise InvalidInput("--secrets", expected, off[0])
         return BusConfig(mode="router", connect=tuple(args.connect), listen=tuple(args.listen))
     store = security.Secrets(args.secrets)
     manifest = store.manifest()
@@ -58,12 +62,25 @@ def run(args: argparse.Namespace) -> int:
     setup_logging(args.log_level)
     shutdown = Shutdown()
     if args.config is not None:
-        conf = zenoh.Config.from_file(str(args.config))
+        try:
+            conf = zenoh.Config.from_file(str(args.config))
+        except zenoh.ZError as exc:
+            # one line, without where in Zenoh's sources it was raised
+            reason = " ".join(str(exc).split(" at /", 1)[0].replace("|", " ").split())
+            raise InvalidInput(
+                "--config", f"a readable Zenoh JSON5 configuration ({reason})", str(args.config)
+            ) from None
         where = str(args.config)
     else:
         cfg = router_bus(args)
         conf, where = cfg.zenoh_config(), ", ".join(cfg.listen)
-    with zenoh.open(conf):
+    try:
+        router = zenoh.open(conf)
+    except zenoh.ZError as exc:  # a port another process listens on, an address this host does not have
+        reason = "in use by another process" if "in use" in str(exc) else "an address and port this host can listen on"
+        flag = "--config" if args.config is not None else "--listen"  # the endpoints are the file's
+        raise InvalidInput(flag, f"endpoints free to listen on ({reason})", where) from None
+    with router:
         log.info("router up: listening on %s", where)
         shutdown.wait()
     return 0
