@@ -10,6 +10,7 @@ import fcntl
 import logging
 import os
 import signal
+import socket
 import sys
 import threading
 from collections.abc import Iterator
@@ -103,6 +104,26 @@ def bus_config(args: argparse.Namespace) -> BusConfig:
         timeout_s=args.timeout,
         credentials=credentials,
     )
+
+
+def check_free(ports: dict[str, list[int]], host: str = "127.0.0.1") -> None:
+    """Refuse, before anything starts, a port something already listens on (another fleet, most
+    likely), naming its flag: a router that cannot listen would fail with a trace, and a gateway
+    that cannot would leave ``http://127.0.0.1:<port>`` answering for the other fleet while this
+    one says it is up. ``host``: the address the ports are for."""
+    try:
+        family = socket.getaddrinfo(host, None, type=socket.SOCK_STREAM)[0][0]
+    except socket.gaierror:
+        return  # an address this host cannot resolve: the server's own error says so
+    for flag, numbers in ports.items():
+        for port in numbers:
+            with socket.socket(family) as s:
+                s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the servers do: TIME_WAIT is free
+                try:
+                    s.bind((host, port))
+                except OSError as exc:
+                    expected = f"a free port on {host} (another fleet may be running: choose other ports with {flag})"
+                    raise InvalidInput(flag, expected, f"{port} ({exc.strerror})") from None
 
 
 def hold_folder(folder: Path, flag: str, holder: str) -> int:

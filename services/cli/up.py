@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
-import socket
 import sys
 import time
 from pathlib import Path
@@ -28,7 +27,7 @@ from services.bus.config import client_config, router_config
 from services.bus.rpc import LEARNER_TIMEOUT_S, BusClient
 from services.gateway.config import DEVELOPMENT_TOKENS, load_config
 from services.launcher import CrashLoop, Proc, Supervisor, stop, wait_alive
-from services.runtime import Shutdown, exit_now, hold_folder, log, setup_logging
+from services.runtime import Shutdown, check_free, exit_now, hold_folder, log, setup_logging
 from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import store as st
@@ -75,23 +74,6 @@ def metrics_ports(base: int, workers: int) -> dict[str, int]:
 
 def _metrics(ports: dict[str, int], child: str) -> list[str]:
     return ["--metrics-port", str(ports[child])] if child in ports else []
-
-
-def check_free(ports: dict[str, list[int]]) -> None:
-    """Refuse, before anything starts, a port something already listens on (another fleet, most
-    likely): a router that cannot listen would fail with a trace, and a gateway that cannot would
-    leave ``http://127.0.0.1:<port>`` answering for the other fleet while this one says it is up."""
-    for flag, numbers in ports.items():
-        for port in numbers:
-            with socket.socket() as s:
-                s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the servers do: TIME_WAIT is free
-                try:
-                    s.bind(("127.0.0.1", port))
-                except OSError as exc:
-                    expected = (
-                        f"a free port on 127.0.0.1 (another fleet may be running: choose other ports with {flag})"
-                    )
-                    raise InvalidInput(flag, expected, f"{port} ({exc.strerror})") from None
 
 
 def seed_site(session: zenoh.Session, site: str, seed: int, robots: int, timeout: float = 30.0) -> str:

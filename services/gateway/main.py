@@ -13,7 +13,7 @@ import uvicorn
 from services.gateway.app import create_app
 from services.gateway.bus import GatewayBus
 from services.gateway.config import load_config
-from services.runtime import add_bus_arguments, bus_config, limits_of, log, setup_logging
+from services.runtime import add_bus_arguments, bus_config, check_free, limits_of, log, setup_logging
 
 
 def add_parser(sub: Any, help_text: str) -> None:
@@ -30,6 +30,7 @@ def run(args: argparse.Namespace) -> int:
     cfg = bus_config(args)
     config = load_config(args.config)  # refuses unsafe production settings before anything starts
     limits = limits_of(args)
+    check_free({"--port": [args.port]}, args.host)  # taken: one line now, not uvicorn's after the bus
     if config.mode == "development" and args.config is None:
         log.warning("gateway in development mode: development tokens are accepted")
     elif config.mode == "development":

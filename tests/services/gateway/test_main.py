@@ -31,3 +31,20 @@ def test_a_token_file_without_production_mode_is_said_to_be_unchecked(tmp_path: 
         f'gateway in development mode ({tokens} has no "mode": "production"): only its tokens are accepted,'
         " but neither their length nor who may read the file is checked"
     ], done.stderr
+
+
+def test_a_port_in_use_is_one_line_naming_port_before_the_bus() -> None:
+    """Uvicorn said so after the gateway had joined the bus, and the gateway exited with 3."""
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        taken = busy.getsockname()[1]
+        argv = [sys.executable, "-m", "services.cli", "gateway", "--port", str(taken)]
+        done = subprocess.run(
+            [*argv, "--connect", f"tcp/127.0.0.1:{_closed_port()}"], check=False, capture_output=True, text=True
+        )
+    assert done.returncode == 2, done.stderr
+    assert [line for line in done.stderr.splitlines() if "error" in line] == [
+        "prefleet: error: --port: expected a free port on 127.0.0.1 (another fleet may be running: choose other"
+        f" ports with --port), got '{taken} (Address already in use)'"
+    ]
