@@ -33,6 +33,7 @@ CA_DAYS = 3650
 CERT_DAYS = 365
 RENEW_WITHIN = dt.timedelta(days=30)
 ROUTER_USER = "router"
+ROUTER_LISTEN = "tls/0.0.0.0:7447"  # where a router of several hosts listens unless told otherwise
 
 
 def write_private(path: Path, data: bytes) -> None:
@@ -213,12 +214,34 @@ def ensure(
 
 
 def write_manifest(
-    store: Secrets, *, site: str, robot_groups: Mapping[str, Sequence[str]], hosts: Sequence[str]
+    store: Secrets,
+    *,
+    site: str,
+    robot_groups: Mapping[str, Sequence[str]],
+    hosts: Sequence[str],
+    listen: Sequence[str] = (),
 ) -> None:
-    """Record what the router's access rules are built from (``prefleet router --secrets``)."""
+    """Record what the router's access rules are built from (``prefleet router --secrets``) and,
+    with ``listen``, where the router listens (``router.json5`` and ``prefleet router``)."""
     acl.access_control(site, robot_groups)  # refuses bad groups before anything is written
-    doc = {"site": site, "robot_groups": {k: list(v) for k, v in robot_groups.items()}, "router_hosts": list(hosts)}
+    doc: dict[str, object] = {
+        "site": site,
+        "robot_groups": {k: list(v) for k, v in robot_groups.items()},
+        "router_hosts": list(hosts),
+    }
+    if listen:
+        doc["listen"] = list(listen)
     write_private(store.directory / "bus.json", (json.dumps(doc, indent=2) + "\n").encode())
+
+
+def listen_of(manifest: Mapping[str, object]) -> list[str]:
+    """Where the router listens: the manifest's endpoints, else :data:`ROUTER_LISTEN`."""
+    listen = manifest.get("listen")
+    if listen is None:
+        return [ROUTER_LISTEN]
+    if not isinstance(listen, list) or not listen or not all(isinstance(ep, str) for ep in listen):
+        raise InvalidInput("bus.json listen", "a list of router endpoints such as tls/0.0.0.0:7447", listen)
+    return [str(ep) for ep in listen]
 
 
 def robot_groups_of(manifest: Mapping[str, object]) -> dict[str, list[str]]:

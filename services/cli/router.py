@@ -26,7 +26,7 @@ def add_parser(sub: Any, help_text: str) -> None:
         action="append",
         default=None,
         metavar="ENDPOINT",
-        help="endpoint to listen on (repeatable; default tls/0.0.0.0:7447 with --secrets)",
+        help="endpoint to listen on (repeatable; with --secrets, default: the folder's, from secrets init --listen)",
     )
     p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT", help="another router to peer with")
     p.add_argument("--secrets", type=Path, default=None, metavar="DIR", help="the bus secrets (prefleet secrets init)")
@@ -52,7 +52,7 @@ def router_bus(args: argparse.Namespace) -> BusConfig:
         site=site,
         mode="router",
         connect=tuple(args.connect),
-        listen=tuple(args.listen or ["tls/0.0.0.0:7447"]),
+        listen=tuple(args.listen or security.listen_of(manifest)),
         credentials=checked_credentials(store.credentials_file(security.ROUTER_USER)),
         router_auth=store.router_auth(site, security.robot_groups_of(manifest)),
     )

@@ -42,7 +42,11 @@ def add_parser(sub: Any, help_text: str) -> None:
         help="a bus user receiving these robots' paths only (repeatable; default robots=robot-1,robot-2,robot-3)",
     )
     init.add_argument(
-        "--listen", action="append", default=None, metavar="ENDPOINT", help="router endpoint in router.json5"
+        "--listen",
+        action="append",
+        default=None,
+        metavar="ENDPOINT",
+        help="where the router listens (router.json5, prefleet router; default tls/0.0.0.0:7447)",
     )
     rot = sp.add_parser("rotate", help="replace passwords, certificates or the CA of a secrets folder")
     rot.add_argument("--dir", type=Path, required=True)
@@ -50,7 +54,11 @@ def add_parser(sub: Any, help_text: str) -> None:
     rot.add_argument("--certificates", action="store_true", help="re-issue every certificate")
     rot.add_argument("--ca", action="store_true", help="a new CA (re-issues every certificate)")
     rot.add_argument(
-        "--listen", action="append", default=None, metavar="ENDPOINT", help="router endpoint in router.json5"
+        "--listen",
+        action="append",
+        default=None,
+        metavar="ENDPOINT",
+        help="where the router listens (default: where init said)",
     )
     p.set_defaults(run=run)
 
@@ -104,8 +112,9 @@ def run(args: argparse.Namespace) -> int:
     if args.action == "init":
         groups = parse_groups(args.robots)
         acl.access_control(args.site, groups)  # refuses bad names before anything is written
+        listen = args.listen or [security.ROUTER_LISTEN]
         store, written = security.ensure(directory, users=[*acl.SERVICE_USERS, *groups], router_hosts=args.router_host)
-        security.write_manifest(store, site=args.site, robot_groups=groups, hosts=args.router_host)
+        security.write_manifest(store, site=args.site, robot_groups=groups, hosts=args.router_host, listen=listen)
         written.append("bus.json")
     else:
         store = security.Secrets(directory)
@@ -113,6 +122,7 @@ def run(args: argparse.Namespace) -> int:
         groups = security.robot_groups_of(manifest)
         raw_hosts = manifest.get("router_hosts")
         hosts = [str(h) for h in raw_hosts] if isinstance(raw_hosts, list) else []
+        listen = args.listen or security.listen_of(manifest)  # where init said, unless told again
         store, written = security.ensure(
             directory,
             users=[*acl.SERVICE_USERS, *groups],
@@ -121,7 +131,11 @@ def run(args: argparse.Namespace) -> int:
             new_certificates=args.certificates,
             new_ca=args.ca,
         )
-    router_file = write_router_json5(store, args.listen or ["tls/0.0.0.0:7447"])
+        if listen != security.listen_of(manifest):
+            site = str(manifest.get("site", ""))
+            security.write_manifest(store, site=site, robot_groups=groups, hosts=hosts, listen=listen)
+            written.append("bus.json")
+    router_file = write_router_json5(store, listen)
     written.append(router_file.name)
     print(f"{directory}: {len(written)} file(s) written" + (f" ({', '.join(written)})" if written else ""))
     print(f"  router host   ca.pem router.pem router.key router.json passwords bus.json ({router_file.name})")

@@ -10,6 +10,9 @@ from pathlib import Path
 
 import pytest
 
+from services.cli import build_parser, main
+from services.cli.router import router_bus
+
 
 def router(*argv: str) -> list[str]:
     done = subprocess.run(
@@ -47,3 +50,14 @@ def test_a_configuration_it_cannot_read_is_one_line_naming_config(tmp_path: Path
     (line,) = router("--config", str(config))
     assert line.startswith("prefleet: error: --config: expected a readable Zenoh JSON5 configuration (")
     assert "got '/" in line and "/root/" not in line and ".cargo" not in line
+
+
+def test_with_secrets_it_listens_where_init_said(tmp_path: Path) -> None:
+    """It listened on tls/0.0.0.0:7447 unless told again, whatever `secrets init --listen` had said."""
+    folder = tmp_path / "secrets"
+    init = ["secrets", "init", "--dir", str(folder), "--router-host", "127.0.0.1", "--listen", "tls/127.0.0.1:7600"]
+    assert main(init) == 0
+    parsed = build_parser("router").parse_args(["router", "--secrets", str(folder)])
+    assert router_bus(parsed).listen == ("tls/127.0.0.1:7600",)
+    parsed = build_parser("router").parse_args(["router", "--secrets", str(folder), "--listen", "tls/127.0.0.1:7601"])
+    assert router_bus(parsed).listen == ("tls/127.0.0.1:7601",)  # the command line still wins

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 import subprocess
 import sys
@@ -36,3 +37,23 @@ def test_a_rotation_lists_the_files_it_replaced(tmp_path: Path) -> None:
     names = _written(_secrets("rotate", "--dir", str(folder), "--passwords"))
     changed = sorted(n for n, data in before.items() if (folder / n).read_bytes() != data)
     assert sorted(names) == changed and "router.json5" in names and "passwords" in names
+
+
+def test_a_rotation_keeps_where_the_router_listens(tmp_path: Path) -> None:
+    """A rotation without --listen wrote router.json5 for tls/0.0.0.0:7447 whatever init had said,
+    so a router run from it listened on every interface after the first rotation."""
+    folder = tmp_path / "secrets"
+    _secrets("init", "--dir", str(folder), "--router-host", "10.0.0.5", "--listen", "tls/10.0.0.5:7447")
+
+    def listens() -> list[str]:
+        text = (folder / "router.json5").read_text()
+        doc = json.loads(text[text.index("\n") + 1 :])  # after the comment line
+        return list(doc["listen"]["endpoints"])
+
+    assert listens() == ["tls/10.0.0.5:7447"]
+    for how in ("--passwords", "--certificates", "--ca"):
+        assert "bus.json" not in _written(_secrets("rotate", "--dir", str(folder), how))
+        assert listens() == ["tls/10.0.0.5:7447"], how
+    assert "bus.json" in _written(_secrets("rotate", "--dir", str(folder), "--listen", "tls/10.0.0.6:7447"))
+    assert listens() == ["tls/10.0.0.6:7447"]
+    assert json.loads((folder / "bus.json").read_text())["listen"] == ["tls/10.0.0.6:7447"]  # prefleet router's too
