@@ -29,6 +29,7 @@ import zenoh
 
 from services.bus.config import BusConfig
 from services.bus.rpc import BusClient
+from services.bus.watch import RouterWatch
 from services.runtime import Shutdown, add_bus_arguments, bus_config, log, open_session, setup_logging
 from shared import keys
 from shared.contracts import ops
@@ -201,6 +202,7 @@ def run(args: argparse.Namespace) -> int:
     with session, ExitStack() as stack:
         if record is not None:
             stack.callback(close_quietly, record)
+        stack.callback(RouterWatch(session, cfg.connect).close)  # its router's loss and return are logged
         waited = False
         while busy := held_elsewhere(session, cfg.site, robots):
             if not waited:

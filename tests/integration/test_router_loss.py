@@ -1,4 +1,4 @@
-"""A service and the gateway whose router goes away and comes back say so in their logs.
+"""A service, the gateway and the robots whose router goes away and comes back say so in their logs.
 
 They reconnected by themselves but logged nothing: with the router down (or refusing their
 login after a password rotation) no log on any host said what was wrong, and the gateway's
@@ -22,8 +22,10 @@ SITE = "loss"
 
 def test_the_loss_and_return_of_the_router_are_in_each_log(tmp_path: Path) -> None:
     port, http = free_port(), free_port()
-    store, _ = security.ensure(tmp_path / "secrets", users=acl.SERVICE_USERS, router_hosts=("127.0.0.1",))
-    config = router_config(port, SITE, credentials=store.credentials("router"), auth=store.router_auth(SITE, {}))
+    users = [*acl.SERVICE_USERS, "robots"]
+    store, _ = security.ensure(tmp_path / "secrets", users=users, router_hosts=("127.0.0.1",))
+    auth = store.router_auth(SITE, {"robots": ["robot-1"]})
+    config = router_config(port, SITE, credentials=store.credentials("router"), auth=auth)
     endpoint = f"tls/127.0.0.1:{port}"
 
     def bus(user: str) -> list[str]:
@@ -36,6 +38,7 @@ def test_the_loss_and_return_of_the_router_are_in_each_log(tmp_path: Path) -> No
     procs = [
         spawn("spec_store", ["spec-store", "--data-dir", str(tmp_path / "data"), *bus("spec_store")], log_dir=tmp_path),
         spawn("gateway", ["gateway", "--port", str(http), *bus("gateway")], log_dir=tmp_path),
+        spawn("robots", ["robots", "--count", "1", *bus("robots")], log_dir=tmp_path),
     ]
     try:
         ready = f"http://127.0.0.1:{http}/ready"
@@ -47,6 +50,7 @@ def test_the_loss_and_return_of_the_router_are_in_each_log(tmp_path: Path) -> No
                 return False
 
         wait_for(store_seen, 60, "the gateway to see spec_store")
+        wait_for(lambda: logged(procs[2], "listening on site"), 60, "the robots on the bus")
         router.close()  # type: ignore[no-untyped-call]
         lost = f"bus: lost the router ({endpoint}); reconnecting"
         for proc in procs:
