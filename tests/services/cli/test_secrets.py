@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import re
 import subprocess
 import sys
@@ -57,3 +58,17 @@ def test_a_rotation_keeps_where_the_router_listens(tmp_path: Path) -> None:
     assert "bus.json" in _written(_secrets("rotate", "--dir", str(folder), "--listen", "tls/10.0.0.6:7447"))
     assert listens() == ["tls/10.0.0.6:7447"]
     assert json.loads((folder / "bus.json").read_text())["listen"] == ["tls/10.0.0.6:7447"]  # prefleet router's too
+
+
+def test_output_to_a_reader_that_went_away_is_no_traceback(tmp_path: Path) -> None:
+    """`prefleet secrets init ... | head -1` ended with a BrokenPipeError traceback."""
+    read, write = os.pipe()
+    os.close(read)  # the reader is gone before the first line
+    try:
+        argv = ["secrets", "init", "--dir", str(tmp_path / "s"), "--router-host", "127.0.0.1"]
+        command = [sys.executable, "-m", "services.cli", *argv]
+        done = subprocess.run(command, check=False, stdout=write, stderr=subprocess.PIPE, text=True, timeout=60)
+    finally:
+        os.close(write)
+    assert done.returncode == 141 and done.stderr == "", done.stderr
+    assert (tmp_path / "s" / "bus.json").exists()  # what it was asked to do was done
