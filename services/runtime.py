@@ -6,9 +6,11 @@ import argparse
 import contextlib
 import ctypes
 import faulthandler
+import fcntl
 import logging
 import os
 import signal
+import socket
 import sys
 import threading
 from collections.abc import Iterator
@@ -19,7 +21,9 @@ from typing import NoReturn
 
 import zenoh
 
+from services.bus import security
 from services.bus.config import BusConfig, Credentials
+from services.bus.watch import RouterWatch
 from shared import keys
 from shared.errors import InvalidInput
 from shared.limits import Limits, limits_from
@@ -31,7 +35,9 @@ STOP_GRACE_S = 10.0  # a process still stopping this long after SIGTERM (or its 
 BACKSTOP_S = 3.0  # and one whose interpreter lock is held then, this much later (faulthandler, exit code 1)
 
 
-def add_bus_arguments(p: argparse.ArgumentParser) -> None:
+def add_bus_arguments(p: argparse.ArgumentParser, *, metrics: bool = True) -> None:
+    """The arguments of every process on the bus; ``metrics``: it serves Prometheus metrics on a
+    port of its own (the gateway serves them on its HTTP port, the robots and imports none)."""
     p.add_argument("--site", default="default", help="site id, the site segment of every key")
     p.add_argument(
         "--connect",
@@ -50,7 +56,13 @@ def add_bus_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT", help="Zenoh endpoint to listen on")
     p.add_argument("--mode", default="client", choices=("client", "peer", "router"))
     p.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for a reply")
-    p.add_argument("--metrics-port", type=int, default=0, help="serve Prometheus metrics on this port (0: off)")
+    if metrics:
+        p.add_argument("--metrics-port", type=int, default=0, help="serve Prometheus metrics on this port (0: off)")
+        p.add_argument(
+            "--metrics-host",
+            default="127.0.0.1",
+            help="address the metrics port listens on (0.0.0.0: every interface, for a Prometheus on another host)",
+        )
     p.add_argument("--log-level", default="INFO")
     p.add_argument(
         "--limit",
@@ -66,8 +78,22 @@ def limits_of(args: argparse.Namespace) -> Limits:
     return limits_from(os.environ, getattr(args, "limit", []))
 
 
+def checked_credentials(path: Path) -> Credentials:
+    """A credentials file and the files it names, checked before a session opens; a certificate
+    due for renewal (within 30 days of its end) is logged as a warning."""
+    credentials = Credentials.load(path)
+    end = security.check_bundle(credentials)
+    if security.expiring_soon(end):
+        log.warning(
+            "bus certificate %s expires %s UTC: rotate it (prefleet secrets rotate --certificates)",
+            credentials.cert,
+            f"{end:%Y-%m-%d %H:%M}",
+        )
+    return credentials
+
+
 def bus_config(args: argparse.Namespace) -> BusConfig:
-    credentials = Credentials.load(args.credentials) if args.credentials is not None else None
+    credentials = checked_credentials(args.credentials) if args.credentials is not None else None
     scheme = "tcp" if credentials is None else "tls"
     connect = tuple(args.connect) if args.connect else (f"{scheme}/127.0.0.1:7447",)
     return BusConfig(
@@ -78,6 +104,49 @@ def bus_config(args: argparse.Namespace) -> BusConfig:
         timeout_s=args.timeout,
         credentials=credentials,
     )
+
+
+def check_free(ports: dict[str, list[int]], host: str = "127.0.0.1") -> None:
+    """Refuse, before anything starts, a port something already listens on (another fleet, most
+    likely), naming its flag: a router that cannot listen would fail with a trace, and a gateway
+    that cannot would leave ``http://127.0.0.1:<port>`` answering for the other fleet while this
+    one says it is up. ``host``: the address the ports are for."""
+    try:
+        family = socket.getaddrinfo(host, None, type=socket.SOCK_STREAM)[0][0]
+    except socket.gaierror:
+        return  # an address this host cannot resolve: the server's own error says so
+    for flag, numbers in ports.items():
+        for port in numbers:
+            with socket.socket(family) as s:
+                s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the servers do: TIME_WAIT is free
+                try:
+                    s.bind((host, port))
+                except OSError as exc:
+                    expected = f"a free port on {host} (another fleet may be running: choose other ports with {flag})"
+                    raise InvalidInput(flag, expected, f"{port} ({exc.strerror})") from None
+
+
+def hold_folder(folder: Path, flag: str, holder: str) -> int:
+    """Create ``folder`` if need be and lock it for ``holder`` (``up``, ``spec_store``) for the
+    life of this process; refuse, naming ``flag``, a folder this process cannot write or one that
+    another running ``holder`` locked (two fleets on one SQLite file answer for each other's
+    sessions). Returns the lock's descriptor, which the process keeps open (not inherited)."""
+    path = folder / f".{holder}.lock"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o600)
+    except OSError as exc:
+        raise InvalidInput(flag, f"a folder this process can write ({exc.strerror})", str(folder)) from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        pid = os.read(fd, 32).decode(errors="replace").strip() or "?"
+        os.close(fd)
+        expected = f"a folder no other {holder} uses (process {pid} runs on it: give this one a folder of its own)"
+        raise InvalidInput(flag, expected, str(folder)) from None
+    os.ftruncate(fd, 0)
+    os.write(fd, f"{os.getpid()}\n".encode())
+    return fd
 
 
 def follow_parent() -> None:
@@ -105,9 +174,14 @@ def setup_logging(level: str) -> None:
 
 @contextmanager
 def service_session(cfg: BusConfig) -> Iterator[zenoh.Session]:
-    """The process's one Zenoh session (:func:`open_session`), closed at the end."""
+    """The process's one Zenoh session (:func:`open_session`), closed at the end; the loss and
+    return of its router are logged (:class:`~services.bus.watch.RouterWatch`)."""
     with open_session(cfg) as session:
-        yield session
+        watch = RouterWatch(session, cfg.connect)
+        try:
+            yield session
+        finally:
+            watch.close()
 
 
 def open_session(cfg: BusConfig) -> zenoh.Session:

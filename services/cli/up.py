@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
-import socket
 import sys
 import time
 from pathlib import Path
@@ -26,9 +25,9 @@ import zenoh
 from services.bus import acl, security
 from services.bus.config import client_config, router_config
 from services.bus.rpc import LEARNER_TIMEOUT_S, BusClient
-from services.gateway.config import DEVELOPMENT_TOKENS
+from services.gateway.config import DEVELOPMENT_TOKENS, load_config
 from services.launcher import CrashLoop, Proc, Supervisor, stop, wait_alive
-from services.runtime import Shutdown, exit_now, log, setup_logging
+from services.runtime import Shutdown, check_free, exit_now, hold_folder, log, setup_logging
 from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import store as st
@@ -64,25 +63,17 @@ def add_parser(sub: Any, help_text: str) -> None:
     p.set_defaults(run=run)
 
 
-def _metrics(base: int, offset: int) -> list[str]:
-    return ["--metrics-port", str(base + offset)] if base else []
+def metrics_ports(base: int, workers: int) -> dict[str, int]:
+    """Which child serves its metrics on which port: spec_store on ``base + 1``, then each planner
+    worker, then the learner (none with ``base`` 0; the gateway's are on its HTTP port)."""
+    if not base:
+        return {}
+    names = ["spec_store", *(f"planner-{k}" for k in range(1, workers + 1)), "learner"]
+    return {name: base + k for k, name in enumerate(names, start=1)}
 
 
-def check_free(ports: dict[str, list[int]]) -> None:
-    """Refuse, before anything starts, a port something already listens on (another fleet, most
-    likely): a router that cannot listen would fail with a trace, and a gateway that cannot would
-    leave ``http://127.0.0.1:<port>`` answering for the other fleet while this one says it is up."""
-    for flag, numbers in ports.items():
-        for port in numbers:
-            with socket.socket() as s:
-                s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the servers do: TIME_WAIT is free
-                try:
-                    s.bind(("127.0.0.1", port))
-                except OSError as exc:
-                    expected = (
-                        f"a free port on 127.0.0.1 (another fleet may be running: choose other ports with {flag})"
-                    )
-                    raise InvalidInput(flag, expected, f"{port} ({exc.strerror})") from None
+def _metrics(ports: dict[str, int], child: str) -> list[str]:
+    return ["--metrics-port", str(ports[child])] if child in ports else []
 
 
 def seed_site(session: zenoh.Session, site: str, seed: int, robots: int, timeout: float = 30.0) -> str:
@@ -115,13 +106,18 @@ def seed_site(session: zenoh.Session, site: str, seed: int, robots: int, timeout
 
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.log_level)
-    metrics = [args.metrics_base + k for k in range(1, 3 + args.workers)] if args.metrics_base else []
-    check_free({"--port": [args.port], "--http-port": [args.http_port], "--metrics-base": metrics})
+    metrics = metrics_ports(args.metrics_base, args.workers)
+    check_free({"--port": [args.port], "--http-port": [args.http_port], "--metrics-base": list(metrics.values())})
+    if args.gateway_config is not None:  # refused now, not by a gateway restarted until the fleet stops
+        load_config(args.gateway_config)
     shutdown = Shutdown()
     os.umask(0o077)  # the database, session logs and robot records are this user's only (children inherit it)
     data = args.data_dir.resolve()
-    data.mkdir(parents=True, exist_ok=True)
-    data.chmod(0o700)  # a data directory made before is closed too
+    hold_folder(data, "--data-dir", "up")  # another fleet on this folder is refused before anything starts
+    try:
+        data.chmod(0o700)  # a data directory made before is closed too
+    except OSError as exc:
+        raise InvalidInput("--data-dir", f"a folder this user owns ({exc.strerror})", str(data)) from None
     logs = data / "logs"
     robots = [f"robot-{k}" for k in range(1, args.robots + 1)]
     hosts = ("127.0.0.1", "localhost")
@@ -147,14 +143,14 @@ def run(args: argparse.Namespace) -> int:
                 return supervisor.start(name, [*argv, *bus, "--credentials", str(store.credentials_file(user))])
 
             first = launch(
-                "spec_store", ["spec-store", "--data-dir", str(data), *_metrics(args.metrics_base, 1)], "spec_store"
+                "spec_store", ["spec-store", "--data-dir", str(data), *_metrics(metrics, "spec_store")], "spec_store"
             )
             wait_alive(session, args.site, "spec_store", "main", timeout=60, proc=first)
             rest = [
                 (
                     launch(
                         f"planner-{k}",
-                        ["planner", "--id", f"worker-{k}", *_metrics(args.metrics_base, 1 + k)],
+                        ["planner", "--id", f"worker-{k}", *_metrics(metrics, f"planner-{k}")],
                         "planner",
                     ),
                     "planner",
@@ -164,7 +160,7 @@ def run(args: argparse.Namespace) -> int:
             ]
             rest.append(
                 (
-                    launch("learner", ["learner", *_metrics(args.metrics_base, 2 + args.workers)], "learner"),
+                    launch("learner", ["learner", *_metrics(metrics, "learner")], "learner"),
                     "learner",
                     "main",
                 )
@@ -184,8 +180,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"  gateway     http://127.0.0.1:{args.http_port}  (API docs /docs, OpenAPI /openapi.json)")
             print(f"  bus         {admin.connect[0]}  (router in this process; mutual TLS, a login per service)")
             if metrics:
-                ports = ", ".join(map(str, metrics))
-                print(f"  metrics     http://127.0.0.1:<port>/metrics on ports {ports}; gateway /metrics")
+                ports = ", ".join(f"{name} {port}" for name, port in metrics.items())
+                print(f"  metrics     http://127.0.0.1:<port>/metrics: {ports}; gateway /metrics")
             print(f"  data, logs  {data}")
             print(f"  bus secrets {store.directory}")
             if args.gateway_config is None:

@@ -13,12 +13,12 @@ import uvicorn
 from services.gateway.app import create_app
 from services.gateway.bus import GatewayBus
 from services.gateway.config import load_config
-from services.runtime import add_bus_arguments, bus_config, limits_of, log, setup_logging
+from services.runtime import add_bus_arguments, bus_config, check_free, limits_of, log, setup_logging
 
 
 def add_parser(sub: Any, help_text: str) -> None:
     p = sub.add_parser("gateway", help=help_text)
-    add_bus_arguments(p)
+    add_bus_arguments(p, metrics=False)
     p.add_argument("--config", type=Path, default=None, help="token file (default: development tokens)")
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8080)
@@ -30,8 +30,15 @@ def run(args: argparse.Namespace) -> int:
     cfg = bus_config(args)
     config = load_config(args.config)  # refuses unsafe production settings before anything starts
     limits = limits_of(args)
-    if config.mode == "development":
+    check_free({"--port": [args.port]}, args.host)  # taken: one line now, not uvicorn's after the bus
+    if config.mode == "development" and args.config is None:
         log.warning("gateway in development mode: development tokens are accepted")
+    elif config.mode == "development":
+        log.warning(
+            'gateway in development mode (%s has no "mode": "production"): only its tokens are accepted,'
+            " but neither their length nor who may read the file is checked",
+            args.config,
+        )
     bus = GatewayBus(cfg)  # before the server: a router it cannot reach ends the command with one line
     app = create_app(config, lambda: bus, limits)
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+import datetime as dt
 import signal
 import socket
 import subprocess
@@ -11,7 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from services.bus.security import ensure
+from services.bus import certs
+from services.bus.security import ensure, write_private
+from services.cli import build_parser
 
 CHILD = textwrap.dedent(
     """
@@ -94,3 +98,68 @@ def test_the_gateway_that_finds_no_router_says_so_before_it_serves() -> None:
     error = [line for line in done.stderr.splitlines() if line.startswith("prefleet: error:")]
     assert len(error) == 1 and "--connect" in error[0] and endpoint in error[0]
     assert "Uvicorn running" not in done.stderr  # it never served
+
+
+def test_a_service_with_an_expired_certificate_says_so_not_that_the_router_is_down(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Zenoh reports an expired certificate as a refused connection, which read as "no router"."""
+    store, _ = ensure(tmp_path / "secrets", users=["planner"], router_hosts=["127.0.0.1"])
+    ca = (tmp_path / "secrets" / "ca.key").read_bytes(), (tmp_path / "secrets" / "ca.pem").read_bytes()
+    monkeypatch.setattr(certs, "_now", lambda: dt.datetime.now(dt.UTC) - dt.timedelta(days=40))
+    key, pem = certs.issue(*ca, "planner", days=10)  # ended 30 days ago
+    write_private(store.credentials("planner").key, key)
+    write_private(store.credentials("planner").cert, pem)
+    endpoint = f"tls/127.0.0.1:{_closed_port()}"
+    argv = [sys.executable, "-m", "services.cli", "planner", "--connect", endpoint]
+    argv += ["--credentials", str(store.credentials_file("planner"))]
+    done = subprocess.run(argv, check=False, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
+    error = [line for line in done.stderr.splitlines() if line.startswith("prefleet: error:")]
+    assert len(error) == 1 and error[0].startswith("prefleet: error: credentials.cert: "), error
+    assert "expired" in error[0] and "rotate --certificates" in error[0] and "--connect" not in error[0]
+
+
+@pytest.mark.parametrize("folder", ["a-file", "a-file/below", "db-is-a-folder"])
+def test_a_spec_store_that_cannot_write_its_data_folder_says_so_in_one_line(tmp_path: Path, folder: str) -> None:
+    """It ended with a traceback (FileExistsError, NotADirectoryError, sqlite3's "unable to open")."""
+    (tmp_path / "a-file").write_text("")
+    (tmp_path / "db-is-a-folder" / "prefleet.sqlite3").mkdir(parents=True)
+    argv = [sys.executable, "-m", "services.cli", "spec-store", "--data-dir", str(tmp_path / folder)]
+    done = subprocess.run(
+        [*argv, "--connect", f"tcp/127.0.0.1:{_closed_port()}"], check=False, capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
+    assert done.stderr.startswith("prefleet: error: --data-dir: expected a folder this process can write")
+    assert len(done.stderr.splitlines()) == 1, done.stderr
+
+
+def test_a_metrics_port_in_use_is_one_line_naming_it() -> None:
+    """It was a traceback (OSError from the metrics server) on a host where the port was taken."""
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        taken = busy.getsockname()[1]
+        argv = [sys.executable, "-m", "services.cli", "planner", "--metrics-port", str(taken)]
+        done = subprocess.run(
+            [*argv, "--connect", f"tcp/127.0.0.1:{_closed_port()}"], check=False, capture_output=True, text=True
+        )
+    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
+    assert done.stderr.splitlines() == [
+        f"prefleet: error: --metrics-port: expected a free port on 127.0.0.1 (Address already in use), got {taken}"
+    ]
+
+
+def test_only_the_services_with_a_metrics_port_take_the_metrics_options() -> None:
+    """The gateway (metrics on its HTTP port) and the robots took --metrics-port and ignored it."""
+    for command, serves in {
+        "spec-store": True,
+        "planner": True,
+        "learner": True,
+        "gateway": False,
+        "robots": False,
+    }.items():
+        sub = next(a for a in build_parser(command)._actions if isinstance(a, argparse._SubParsersAction))
+        flags = {f for a in sub.choices[command]._actions for f in a.option_strings}
+        assert ({"--metrics-port", "--metrics-host"} <= flags) == serves, command
+        assert serves or not flags & {"--metrics-port", "--metrics-host"}, command

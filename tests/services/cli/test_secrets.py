@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import os
 import re
 import subprocess
 import sys
@@ -36,3 +38,37 @@ def test_a_rotation_lists_the_files_it_replaced(tmp_path: Path) -> None:
     names = _written(_secrets("rotate", "--dir", str(folder), "--passwords"))
     changed = sorted(n for n, data in before.items() if (folder / n).read_bytes() != data)
     assert sorted(names) == changed and "router.json5" in names and "passwords" in names
+
+
+def test_a_rotation_keeps_where_the_router_listens(tmp_path: Path) -> None:
+    """A rotation without --listen wrote router.json5 for tls/0.0.0.0:7447 whatever init had said,
+    so a router run from it listened on every interface after the first rotation."""
+    folder = tmp_path / "secrets"
+    _secrets("init", "--dir", str(folder), "--router-host", "10.0.0.5", "--listen", "tls/10.0.0.5:7447")
+
+    def listens() -> list[str]:
+        text = (folder / "router.json5").read_text()
+        doc = json.loads(text[text.index("\n") + 1 :])  # after the comment line
+        return list(doc["listen"]["endpoints"])
+
+    assert listens() == ["tls/10.0.0.5:7447"]
+    for how in ("--passwords", "--certificates", "--ca"):
+        assert "bus.json" not in _written(_secrets("rotate", "--dir", str(folder), how))
+        assert listens() == ["tls/10.0.0.5:7447"], how
+    assert "bus.json" in _written(_secrets("rotate", "--dir", str(folder), "--listen", "tls/10.0.0.6:7447"))
+    assert listens() == ["tls/10.0.0.6:7447"]
+    assert json.loads((folder / "bus.json").read_text())["listen"] == ["tls/10.0.0.6:7447"]  # prefleet router's too
+
+
+def test_output_to_a_reader_that_went_away_is_no_traceback(tmp_path: Path) -> None:
+    """`prefleet secrets init ... | head -1` ended with a BrokenPipeError traceback."""
+    read, write = os.pipe()
+    os.close(read)  # the reader is gone before the first line
+    try:
+        argv = ["secrets", "init", "--dir", str(tmp_path / "s"), "--router-host", "127.0.0.1"]
+        command = [sys.executable, "-m", "services.cli", *argv]
+        done = subprocess.run(command, check=False, stdout=write, stderr=subprocess.PIPE, text=True, timeout=60)
+    finally:
+        os.close(write)
+    assert done.returncode == 141 and done.stderr == "", done.stderr
+    assert (tmp_path / "s" / "bus.json").exists()  # what it was asked to do was done
