@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from typing import Literal, get_args
 
+from shared.errors import Forbidden
+
 Role = Literal["admin", "fleet-manager", "operator", "viewer"]
 ROLES: tuple[Role, ...] = get_args(Role)
 
@@ -47,3 +49,11 @@ def may(role: str, action: str) -> bool:
 def actions_of(role: str) -> list[str]:
     """The actions ``role`` may take, in :data:`ACTIONS` order (what ``GET /whoami`` reports)."""
     return [a for a, roles in ACTIONS.items() if role in roles]
+
+
+def require(role: str | None, action: str) -> None:
+    """Refuse ``role`` (the person's, as the gateway passed it; None: not given) unless it may take
+    ``action``: the check a service repeats behind the gateway's, so a bus caller that forgets or
+    forges nothing but leaves the role out is refused too."""
+    if role is None or not may(role, action):
+        raise Forbidden(role or "(none given)", DESCRIPTIONS[action], ACTIONS[action])

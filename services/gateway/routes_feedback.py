@@ -69,7 +69,7 @@ def modify(request: Request, session_id: str, body: ModificationIn, user: Modifi
         )
         version = written.version
     assert version is not None
-    req = ln.SessionModify(session_id=session_id, spec_version=version, author=user.name)
+    req = ln.SessionModify(session_id=session_id, spec_version=version, author=user.name, role=user.role)
     return bus.learner(ops.SESSION_MODIFY, req)
 
 
@@ -86,6 +86,11 @@ def decide(
     request: Request, session_id: str, proposal_id: int, body: ProposalDecisionIn, user: Accepter
 ) -> ln.SessionView:
     req = ln.ProposalDecide(
-        session_id=session_id, proposal_id=proposal_id, decision=body.decision, rule=body.rule, author=user.name
+        session_id=session_id,
+        proposal_id=proposal_id,
+        decision=body.decision,
+        rule=body.rule,
+        author=user.name,
+        role=user.role,
     )
     return request.app.state.bus.learner(ops.SESSION_PROPOSAL, req)  # type: ignore[no-any-return]

@@ -47,7 +47,8 @@ def accept_preview(request: Request, session_id: str, user: Reader) -> rv.Accept
     response_model=st.SpecVersionMsg,
 )
 def accept(request: Request, session_id: str, user: Accepter, body: AcceptIn | None = None) -> st.SpecVersionMsg:
-    req = ln.SessionAccept(session_id=session_id, author=user.name, iteration=body.iteration if body else None)
+    iteration = body.iteration if body else None
+    req = ln.SessionAccept(session_id=session_id, author=user.name, iteration=iteration, role=user.role)
     return request.app.state.bus.learner(ops.SESSION_ACCEPT, req).version  # type: ignore[no-any-return]
 
 

@@ -298,6 +298,7 @@ def create_session(request: Request, body: CreateSession, user: Starter) -> ln.S
         tasks=[TaskMsg.of(t) for t in tasks],
         robots=body.robots,
         strategy=body.strategy,
+        role=user.role,
         policy=body.policy,
         subset=body.subset,
         budget=body.budget,
@@ -374,9 +375,9 @@ async def answer(request: Request, session_id: str, body: AnswerIn, user: Answer
         raise InvalidInput("choice", "exactly one of choice and correction")
     if body.correction is not None:
         fix = ln.SessionCorrect(
-            session_id=session_id, iteration=body.iteration, correction=correction_msg(body.correction)
+            session_id=session_id, iteration=body.iteration, correction=correction_msg(body.correction), role=user.role
         )
         return await request.app.state.bus.alearner(ops.SESSION_CORRECT, fix)  # type: ignore[no-any-return]
     assert body.choice is not None
-    req = ln.SessionAnswer(session_id=session_id, iteration=body.iteration, choice=body.choice)
+    req = ln.SessionAnswer(session_id=session_id, iteration=body.iteration, choice=body.choice, role=user.role)
     return await request.app.state.bus.alearner(ops.SESSION_ANSWER, req)  # type: ignore[no-any-return]

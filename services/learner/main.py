@@ -11,7 +11,8 @@ from typing import Any
 from prometheus_client import CollectorRegistry
 
 from services.bus.rpc import Server, routes
-from services.learner.service import CRASH_AFTER, LearnerService
+from services.learner.ports import CRASH_AFTER
+from services.learner.service import LearnerService
 from services.metrics import RequestMetrics, serve_metrics
 from services.planner.dispatcher import CHUNK_TIMEOUT_S, WorkerPool
 from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log, service_session, setup_logging
@@ -31,7 +32,7 @@ def add_parser(sub: Any, help_text: str) -> None:
 
 
 def crash_hook(environ: Mapping[str, str]) -> str | None:
-    """The event kind of the test-only :data:`~services.learner.service.CRASH_AFTER` (None: unset).
+    """The event kind of the test-only :data:`~services.learner.ports.CRASH_AFTER` (None: unset).
 
     Only the learner's environment sets it (no request can); a learner with it set says so at start,
     since it kills itself after logging every such event (any close by any operator, say).

@@ -10,157 +10,46 @@ session's end and its release left unsent (:meth:`LearnerService.resume`).
 
 Writes name their caller (the bus user the router authenticated, :mod:`shared.keys`). Only the
 gateway and the administrator may move robots: assign them, re-plan them, name them in a
-session or close a session that names them (the gateway checks its human caller's role for
-that, and a close names that role, which the session core checks again).
+session or close a session that names them. Every change to a session also names the role of
+the person behind it (the gateway's caller), which the learner checks again (:func:`shared.roles.require`)
+after the gateway did. The core's ports are adapted in :mod:`services.learner.ports`.
 """
 
 from __future__ import annotations
 
 import logging
-import os
-import signal
 import threading
 import uuid
-from collections import OrderedDict
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any
 
 import zenoh
 from prometheus_client import CollectorRegistry, Counter, Gauge
 
 from services.bus.rpc import BusClient, arrival_order, author_of
+from services.learner.ports import BusNotifier, PoolPlanners, StoreEvents, StoreSpecs
 from services.learner.robots import RobotPublisher
-from services.planner.dispatcher import PoolPlanner, WorkerPool
-from shared import keys
+from services.planner.dispatcher import WorkerPool
 from shared.contracts import events as ev
 from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import store as st
-from shared.contracts.base import Contract, decode, encode
-from shared.contracts.common import LatticeSettings
-from shared.contracts.events import SessionNotice, SpecAnnouncement
-from shared.contracts.planner import StyleRef
+from shared.contracts.base import Contract, decode
+from shared.contracts.events import SpecAnnouncement
 from shared.errors import Forbidden, InvalidInput, NotFound, Unavailable
 from shared.learning import defaults, registry
+from shared.roles import require
 from shared.sessions.fleet import Sent, plan_assignments, plan_fleet, send_planned
 from shared.sessions.lifecycle import check_assignments
 from shared.sessions.service import SessionService
 
 log = logging.getLogger(__name__)
 ROBOT_MOVERS = ("gateway", "admin")  # bus users that may move robots
-CRASH_AFTER = "PREFLEET_CRASH_AFTER_EVENT"
-"""For crash-recovery tests only: a learner started with this variable set to an event kind
-(``close``, ``accepted``...) kills itself with SIGKILL right after it has logged such an event, so
-that a test can stop it at that very point of an operation."""
 
 
 def may_move_robots(caller: str) -> None:
     if caller not in ROBOT_MOVERS:
         raise Forbidden(caller, "move robots", ROBOT_MOVERS)
-
-
-class StoreEvents:
-    """The event-log port on spec_store (``crash_after``: :data:`CRASH_AFTER`)."""
-
-    def __init__(self, store: BusClient, crash_after: str | None = None) -> None:
-        self.store, self.crash_after = store, crash_after
-
-    def append(self, session_id: str, idem_key: str, kind: str, body: bytes) -> bool:
-        req = st.LogAppend(session_id=session_id, idem_key=idem_key, kind=kind, body=body)
-        created = self.store(ops.LOG_APPEND, req).created
-        if kind == self.crash_after:
-            log.warning("%s=%s: killing the learner after logging it for session %s", CRASH_AFTER, kind, session_id)
-            os.kill(os.getpid(), signal.SIGKILL)
-        return created
-
-    def read(self, session_id: str) -> list[tuple[str, bytes]]:
-        return [(e.kind, e.body) for e in self.store(ops.LOG_READ, st.LogRead(session_id=session_id)).events]
-
-    def sessions(self) -> list[str]:
-        return [s.session_id for s in self.store(ops.LOG_SESSIONS, st.LogSessions()).sessions]
-
-
-class StoreSpecs:
-    """The spec-source port on spec_store."""
-
-    def __init__(self, store: BusClient) -> None:
-        self.store = store
-
-    def version(self, spec_id: str, version: int | None = None) -> st.SpecVersionMsg:
-        return self.store(ops.SPEC_GET, st.SpecGet(spec_id=spec_id, version=version))
-
-    def revise(
-        self, spec_id: str, base_version: int, weights: Sequence[float | None], *, author: str, message: str
-    ) -> st.SpecVersionMsg:
-        base = self.version(spec_id, base_version)
-        req = st.SpecUpdate(
-            spec_id=spec_id,
-            base_version=base_version,
-            geojson=base.geojson,
-            author=author,
-            message=message,
-            weights=list(weights),
-            lattice=base.lattice,
-        )
-        return self.store(ops.SPEC_UPDATE, req)
-
-    def write(
-        self,
-        spec_id: str,
-        base_version: int,
-        geojson: dict[str, Any],
-        *,
-        weights: Sequence[float] | None,
-        lattice: LatticeSettings | None,
-        author: str,
-        message: str,
-    ) -> st.SpecVersionMsg:
-        req = st.SpecUpdate(
-            spec_id=spec_id,
-            base_version=base_version,
-            geojson=geojson,
-            author=author,
-            message=message,
-            weights=None if weights is None else list(weights),
-            lattice=lattice,
-        )
-        return self.store(ops.SPEC_UPDATE, req)
-
-    def assignments(self) -> list[st.AssignmentMsg]:
-        try:
-            return self.store(ops.FLEET_GET, st.FleetGet(name=defaults.FLEET_DOC)).doc.assignments
-        except NotFound:
-            return []
-
-
-class PoolPlanners:
-    """One pool planner per spec version and feature set (each remembers its version's constraints)."""
-
-    def __init__(self, pool: WorkerPool, keep: int = 256) -> None:
-        self.pool, self.keep = pool, keep
-        self._planners: OrderedDict[tuple[str, int, StyleRef | None, float | None], PoolPlanner] = OrderedDict()
-        self._guard = threading.Lock()
-
-    def planner(
-        self, spec_id: str, spec_version: int, style: StyleRef | None = None, *, cells_m: float | None = None
-    ) -> PoolPlanner:
-        key = (spec_id, spec_version, style, cells_m)
-        with self._guard:
-            p = self._planners.get(key)
-            if p is None:
-                p = self._planners[key] = self.pool.planner(spec_id, spec_version, style, cells_m=cells_m)
-                while len(self._planners) > self.keep:
-                    self._planners.popitem(last=False)
-            self._planners.move_to_end(key)
-            return p
-
-
-class BusNotifier:
-    def __init__(self, session: zenoh.Session, site: str) -> None:
-        self.session, self.site = session, site
-
-    def session_changed(self, notice: SessionNotice) -> None:
-        self.session.put(keys.learner_event(self.site, "session", notice.session_id), encode(notice, reuse=("view",)))
 
 
 class LearnerService:
@@ -210,12 +99,8 @@ class LearnerService:
             ops.SESSION_CORRECTION_PREVIEW: lambda r: self.sessions.feedback.preview(
                 r.session_id, r.iteration, r.correction
             ),
-            ops.SESSION_MODIFY: lambda r, caller: self.sessions.feedback.modify(
-                r.session_id, r.spec_version, author_of(r.author, caller)
-            ),
-            ops.SESSION_PROPOSAL: lambda r, caller: self.sessions.feedback.decide(
-                r.session_id, r.proposal_id, r.decision, author_of(r.author, caller), r.rule
-            ),
+            ops.SESSION_MODIFY: self.modify,
+            ops.SESSION_PROPOSAL: self.decide,
             ops.SESSION_ACCEPT: self.accept,
             ops.SESSION_CLOSE: self.close,
             ops.SESSION_REPORT: lambda r: self.sessions.report(r.session_id),
@@ -234,8 +119,10 @@ class LearnerService:
             self._open.set(self.sessions.open_sessions)
 
     def create(self, req: ln.SessionCreate, caller: str) -> ln.SessionView:
+        require(req.role, "session.create")
         if any(req.robots.values()):
             may_move_robots(caller)
+            require(req.role, "fleet.assign")
         # A creation plans about six times as many paths as an answer, in several rounds: its plans
         # queue at the workers in arrival order, so a burst of creations does not go ahead of the
         # later rounds of the answers being served (theirs carry the answer's arrival).
@@ -246,6 +133,7 @@ class LearnerService:
         return view
 
     def accept(self, req: ln.SessionAccept, caller: str) -> ln.SessionAcceptReply:
+        require(req.role, "session.accept")
         version = self.sessions.accept(req.session_id, author_of(req.author, caller), req.iteration)
         self.robots.flush()  # the robots' new paths are stored before the reply
         return ln.SessionAcceptReply(version=version)
@@ -303,7 +191,18 @@ class LearnerService:
     def current(self, robot_id: str) -> ev.RobotCurrentReply:
         return ev.RobotCurrentReply(path=self.robots.current(robot_id))
 
+    def modify(self, req: ln.SessionModify, caller: str) -> ln.SessionView:
+        require(req.role, "session.modify")
+        return self.sessions.feedback.modify(req.session_id, req.spec_version, author_of(req.author, caller))
+
+    def decide(self, req: ln.ProposalDecide, caller: str) -> ln.SessionView:
+        """Accept, edit or reject a proposed rule: accepting or editing writes a spec version."""
+        require(req.role, "session.accept")
+        author = author_of(req.author, caller)
+        return self.sessions.feedback.decide(req.session_id, req.proposal_id, req.decision, author, req.rule)
+
     def answer(self, req: ln.SessionAnswer, caller: str) -> ln.SessionView:
+        require(req.role, "session.answer")
         view = self.sessions.answer(req.session_id, req.iteration, req.choice)
         if self._answers is not None:
             self._answers.inc()
@@ -312,6 +211,7 @@ class LearnerService:
         return view
 
     def correct(self, req: ln.SessionCorrect, caller: str) -> ln.SessionView:
+        require(req.role, "session.answer")
         view = self.sessions.feedback.correct(req.session_id, req.iteration, req.correction)
         if self._answers is not None:
             self._answers.inc()

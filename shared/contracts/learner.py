@@ -160,6 +160,12 @@ class SessionView(Contract):
     cost_map: CostMapView | None = Field(default=None, description="the corrections strategy's learned weights")
 
 
+PersonRole = Annotated[
+    Annotated[str, Field(max_length=32)] | None,
+    Field(description="the role of the person asking (the gateway's caller): the learner checks it again"),
+]
+
+
 class SessionCreate(Contract):
     session_id: Id | None = None
     spec_id: Id
@@ -177,6 +183,7 @@ class SessionCreate(Contract):
     lam: float | None = None
     publish: Annotated[str, Field(max_length=32)] | None = None
     style: StyleRef | None = Field(default=None, description="learn on a robot type's style lattice")
+    role: PersonRole = None
 
 
 class SessionRef(Contract):
@@ -192,6 +199,7 @@ class SessionAnswer(Contract):
     session_id: Id
     iteration: Annotated[int, Field(ge=1, le=2**31)]
     choice: Choice
+    role: PersonRole = None
 
 
 class CorrectionMsg(Contract):
@@ -213,6 +221,7 @@ class SessionCorrect(Contract):
     session_id: Id
     iteration: Annotated[int, Field(ge=1, le=2**31)]
     correction: CorrectionMsg
+    role: PersonRole = None
 
 
 class CorrectionPreview(Contract):
@@ -232,6 +241,7 @@ class SessionModify(Contract):
     session_id: Id
     spec_version: Version
     author: Name = ""
+    role: PersonRole = None
 
 
 class ProposalDecide(Contract):
@@ -240,6 +250,7 @@ class ProposalDecide(Contract):
     decision: Literal["accept", "edit", "reject"]
     rule: dict[str, Any] | None = Field(default=None, description="edit: the rule as the fleet manager edited it")
     author: Name = ""
+    role: PersonRole = None
 
 
 class SessionAccept(Contract):
@@ -248,6 +259,7 @@ class SessionAccept(Contract):
     iteration: Annotated[int, Field(ge=0, le=2**31)] | None = Field(
         default=None, description="the iteration the caller previewed: a session changed since is a conflict"
     )
+    role: PersonRole = None
 
 
 class SessionAcceptReply(Contract):

@@ -20,7 +20,7 @@ import pytest
 import zenoh
 
 from services.launcher import Proc
-from services.learner.service import CRASH_AFTER
+from services.learner.ports import CRASH_AFTER
 from shared import keys
 from shared.contracts import learner as ln
 from shared.contracts import ops
@@ -202,7 +202,7 @@ def test_a_release_cut_short_by_a_killed_learner_is_sent_when_it_starts_again(fl
     assert told is not None and told.reason == stop.reason
     at = paths.mark()
     with pytest.raises(Unavailable):
-        fleet.call(60)(ops.SESSION_ACCEPT, ln.SessionAccept(session_id="b", author="ann"))
+        fleet.call(60)(ops.SESSION_ACCEPT, ln.SessionAccept(session_id="b", author="ann", role="fleet-manager"))
     fleet.gone(learner, "learner")
     assert kinds(fleet, "b")[-1] == "accepted" and paths.to("robot-4", at) == []
 

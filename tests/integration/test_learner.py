@@ -47,11 +47,11 @@ class Robots:
 
 
 def create(fleet: Fleet, **fields: Any) -> ln.SessionView:
-    return fleet.call(60)(ops.SESSION_CREATE, ln.SessionCreate(**fields))
+    return fleet.call(60)(ops.SESSION_CREATE, ln.SessionCreate(**{"role": "admin", **fields}))
 
 
 def answer(fleet: Fleet, sid: str, iteration: int, choice: str) -> ln.SessionView:
-    req = ln.SessionAnswer(session_id=sid, iteration=iteration, choice=choice)  # type: ignore[arg-type]
+    req = ln.SessionAnswer(session_id=sid, iteration=iteration, choice=choice, role="operator")  # type: ignore[arg-type]
     return fleet.call(60)(ops.SESSION_ANSWER, req)
 
 
@@ -131,7 +131,13 @@ def test_bad_session_requests_are_refused_and_nothing_is_logged(fleet: Fleet) ->
     fleet.learner()
     _, site = store_site(fleet)
     call = fleet.call(60)
-    base: dict[str, Any] = {"spec_id": "wh", "strategy": "random", "budget": 3, "tasks": [TaskMsg.of(site.tasks[0])]}
+    base: dict[str, Any] = {
+        "spec_id": "wh",
+        "strategy": "random",
+        "budget": 3,
+        "tasks": [TaskMsg.of(site.tasks[0])],
+        "role": "admin",  # may name robots too: the refusals below are about the request, not the role
+    }
     for bad, error, field in (
         ({**base, "strategy": "magic"}, InvalidInput, "strategy"),
         ({**base, "policy": "minSearch"}, InvalidInput, "policy"),  # random has no policy
@@ -192,7 +198,10 @@ def test_a_learner_killed_mid_answer_loses_no_acknowledged_answer(fleet: Fleet) 
         for it in range(1, 41):
             in_flight[sid] = it
             try:
-                call(ops.SESSION_ANSWER, ln.SessionAnswer(session_id=sid, iteration=it, choice="ab"[it % 2]))  # type: ignore[arg-type]
+                call(
+                    ops.SESSION_ANSWER,
+                    ln.SessionAnswer(session_id=sid, iteration=it, choice="ab"[it % 2], role="operator"),
+                )  # type: ignore[arg-type]
             except Exception:  # the learner died under this answer
                 return
             acked[sid] = it

@@ -143,7 +143,7 @@ def test_a_session_holds_its_robots_until_it_is_closed_or_accepted_even_across_a
     )
     assert again.status_code == 409 and "held by session c" in again.text
     with pytest.raises(Conflict, match="session a is closed"):
-        fleet.call(60)(ops.SESSION_ANSWER, ln.SessionAnswer(session_id="a", iteration=2, choice="a"))
+        fleet.call(60)(ops.SESSION_ANSWER, ln.SessionAnswer(session_id="a", iteration=2, choice="a", role="operator"))
 
 
 def test_a_fleet_documents_reply_counts_the_robots_sent_something(fleet: Fleet) -> None:

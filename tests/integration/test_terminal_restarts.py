@@ -110,7 +110,7 @@ def test_the_gateway_restarting_mid_correction_is_said_and_the_correction_is_kep
     terminal.fleet.kill_gateway(terminal.url)
     conn(page, "lost")
     it = q["iteration"]
-    answer = ln.SessionAnswer(session_id=sid, iteration=it, choice="a")
+    answer = ln.SessionAnswer(session_id=sid, iteration=it, choice="a", role="operator")
     terminal.fleet.call(timeout=120)(ops.SESSION_ANSWER, answer)  # by another client, on the bus
     terminal.start_gateway(DEVELOPMENT_TOKENS)
     conn(page, "back")

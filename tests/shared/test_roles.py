@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-from shared.roles import ACTIONS, DESCRIPTIONS, ROLES, actions_of, may
+import pytest
+
+from shared.errors import Forbidden
+from shared.roles import ACTIONS, DESCRIPTIONS, ROLES, actions_of, may, require
 
 
 def test_the_roles_are_the_four_of_the_readme() -> None:
@@ -23,3 +26,11 @@ def test_an_unknown_role_or_action_may_nothing() -> None:
     assert not may("root", "read")
     assert not may("admin", "spec.delete")
     assert actions_of("root") == []
+
+
+def test_require_refuses_a_role_left_out_or_not_allowed() -> None:
+    require("operator", "session.answer")  # allowed: nothing raised
+    with pytest.raises(Forbidden, match=r"^role \(none given\) may not answer queries; allowed: admin, operator$"):
+        require(None, "session.answer")
+    with pytest.raises(Forbidden, match=r"^role operator may not accept a session's revised specification"):
+        require("operator", "session.accept")

@@ -73,7 +73,7 @@ def bus_cases() -> list[BusCase]:
             "bus-answer-other-choice",
             "learner",
             "session/answer",
-            pack({"session_id": "s1", "iteration": 1, "choice": "b"}),
+            pack({"session_id": "s1", "iteration": 1, "choice": "b", "role": "operator"}),
             "conflict",
         ),
         BusCase(  # the learner checks the closer's role too, not only the gateway
@@ -101,8 +101,58 @@ def bus_cases() -> list[BusCase]:
             "bus-answer-closed",
             "learner",
             "session/answer",
-            pack({"session_id": "s3", "iteration": 1, "choice": "a"}),
+            pack({"session_id": "s3", "iteration": 1, "choice": "a", "role": "operator"}),
             "conflict",
+        ),
+        # the learner checks the person's role behind the gateway on every change, not only on close
+        BusCase(
+            "bus-answer-no-role",
+            "learner",
+            "session/answer",
+            pack({"session_id": "s1", "iteration": 1, "choice": "a"}),
+            "forbidden",
+        ),
+        BusCase(
+            "bus-answer-by-viewer",
+            "learner",
+            "session/answer",
+            pack({"session_id": "s1", "iteration": 1, "choice": "a", "role": "viewer"}),
+            "forbidden",
+        ),
+        BusCase(
+            "bus-correct-by-fleet-manager",
+            "learner",
+            "session/correct",
+            pack({"session_id": "s1", "iteration": 1, "correction": {"via": [[1.0, 1.0]]}, "role": "fleet-manager"}),
+            "forbidden",
+        ),
+        BusCase(
+            "bus-accept-by-operator",
+            "learner",
+            "session/accept",
+            pack({"session_id": "s1", "author": "o", "role": "operator"}),
+            "forbidden",
+        ),
+        BusCase(
+            "bus-modify-by-viewer",
+            "learner",
+            "session/modify",
+            pack({"session_id": "s1", "spec_version": 1, "role": "viewer"}),
+            "forbidden",
+        ),
+        BusCase(
+            "bus-proposal-by-operator",
+            "learner",
+            "session/proposal",
+            pack({"session_id": "s1", "proposal_id": 1, "decision": "reject", "role": "operator"}),
+            "forbidden",
+        ),
+        BusCase(
+            "bus-create-by-viewer",
+            "learner",
+            "session/create",
+            pack({"spec_id": "wh", "tasks": [ASSIGNED["task"]], "strategy": "merr", "role": "viewer"}),
+            "forbidden",
         ),
         BusCase(
             "bus-assign-duplicate", "learner", "robots/assign", pack({"doc": {"assignments": [ASSIGNED, ASSIGNED]}})

@@ -9,7 +9,7 @@ import logging
 import pytest
 
 from services.learner.main import add_parser, crash_hook
-from services.learner.service import CRASH_AFTER
+from services.learner.ports import CRASH_AFTER
 from services.planner.dispatcher import CHUNK_TIMEOUT_S, WorkerPool
 from shared.errors import InvalidInput
 
