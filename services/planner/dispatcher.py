@@ -139,7 +139,7 @@ class WorkerPool:
             while not self._inflight:
                 left = deadline - time.monotonic()
                 if left <= 0:
-                    raise Unavailable(f"planner workers on site {self._site}", retry_after_s=2.0)
+                    raise Unavailable(f"the planner pool of site {self._site}", retry_after_s=2.0)
                 self._cond.wait(left)
             fresh = [w for w in self._inflight if w not in tried] or list(self._inflight)
             worker = min(fresh, key=lambda w: (self._inflight[w], w))
@@ -190,7 +190,7 @@ class WorkerPool:
             finally:
                 self._release(worker, token)
             return decode(reply, op.reply)
-        raise Unavailable(f"planner workers on site {self._site} (tried {sorted(tried)})", retry_after_s=2.0)
+        raise Unavailable(f"the planner pool of site {self._site} (tried {sorted(tried)})", retry_after_s=2.0)
 
     def planner(
         self, spec_id: str, spec_version: int, style: pl.StyleRef | None = None, *, cells_m: float | None = None

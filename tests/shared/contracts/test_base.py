@@ -26,7 +26,7 @@ from tests.thesis_example import TASK
         NotFound("spec", "warehouse"),
         Conflict("session s1: query 3 is not pending (query 2 is pending)"),
         PlanningError("task t: the goal is unreachable from the start"),
-        Unavailable("planner workers on site a", retry_after_s=2.0),
+        Unavailable("the planner pool of site a", retry_after_s=2.0),
     ],
     ids=lambda e: type(e).__name__,
 )
