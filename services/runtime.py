@@ -21,7 +21,6 @@ from typing import NoReturn
 
 import zenoh
 
-from services.bus import security
 from services.bus.config import BusConfig, Credentials
 from services.bus.watch import RouterWatch
 from shared import keys
@@ -78,10 +77,21 @@ def limits_of(args: argparse.Namespace) -> Limits:
     return limits_from(os.environ, getattr(args, "limit", []))
 
 
+CHECKED_BY_SUPERVISOR = "PREFLEET_CREDENTIALS_CHECKED"
+"""The secrets folder whose bundles ``prefleet up`` checked before it started its children: a child
+whose credentials file is in it does not check them again (the check loads the X.509 library,
+about 9 MiB in every process)."""
+
+
 def checked_credentials(path: Path) -> Credentials:
     """A credentials file and the files it names, checked before a session opens; a certificate
-    due for renewal (within 30 days of its end) is logged as a warning."""
+    due for renewal (within 30 days of its end) is logged as a warning. Skipped for the children of
+    a ``prefleet up`` that checked their folder (:data:`CHECKED_BY_SUPERVISOR`)."""
     credentials = Credentials.load(path)
+    if os.environ.get(CHECKED_BY_SUPERVISOR) == str(path.resolve().parent):
+        return credentials
+    from services.bus import security  # noqa: PLC0415 (the X.509 library, only where a bundle is checked)
+
     end = security.check_bundle(credentials)
     if security.expiring_soon(end):
         log.warning(

@@ -27,7 +27,15 @@ from services.bus.config import client_config, router_config
 from services.bus.rpc import LEARNER_TIMEOUT_S, BusClient
 from services.gateway.config import DEVELOPMENT_TOKENS, load_config
 from services.launcher import CrashLoop, Proc, Supervisor, stop, wait_alive
-from services.runtime import Shutdown, check_free, exit_now, hold_folder, log, setup_logging
+from services.runtime import (
+    CHECKED_BY_SUPERVISOR,
+    Shutdown,
+    check_free,
+    exit_now,
+    hold_folder,
+    log,
+    setup_logging,
+)
 from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import store as st
@@ -125,6 +133,9 @@ def run(args: argparse.Namespace) -> int:
     security.write_manifest(store, site=args.site, robot_groups={ROBOTS_USER: robots}, hosts=hosts)
     if written:
         log.info("bus secrets written in %s: %s", store.directory, ", ".join(written))
+    for user in [*acl.SERVICE_USERS, ROBOTS_USER]:  # checked once here, for every child and its restarts
+        security.check_bundle(store.credentials(user))
+    os.environ[CHECKED_BY_SUPERVISOR] = str(store.directory.resolve())
     router = router_config(
         args.port,
         args.site,

@@ -16,6 +16,8 @@ import pytest
 from services.bus import certs
 from services.bus.security import ensure, write_private
 from services.cli import build_parser
+from services.runtime import CHECKED_BY_SUPERVISOR, checked_credentials
+from shared.errors import InvalidInput
 
 CHILD = textwrap.dedent(
     """
@@ -118,6 +120,28 @@ def test_a_service_with_an_expired_certificate_says_so_not_that_the_router_is_do
     error = [line for line in done.stderr.splitlines() if line.startswith("prefleet: error:")]
     assert len(error) == 1 and error[0].startswith("prefleet: error: credentials.cert: "), error
     assert "expired" in error[0] and "rotate --certificates" in error[0] and "--connect" not in error[0]
+
+
+def test_the_children_of_up_leave_the_check_to_it_and_load_no_x509_library(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """prefleet up checks its secrets folder once (CHECKED_BY_SUPERVISOR); a child whose credentials
+    are in that folder does not load the X.509 library (about 9 MiB in each of six processes), and
+    one whose credentials are elsewhere is still checked."""
+    store, _ = ensure(tmp_path / "secrets", users=["planner"], router_hosts=["127.0.0.1"])
+    path = store.credentials_file("planner")
+    store.credentials("planner").key.write_bytes(b"not a key")  # spoiled after up's check
+    with pytest.raises(InvalidInput, match="credentials"):
+        checked_credentials(path)
+    monkeypatch.setenv(CHECKED_BY_SUPERVISOR, str(path.resolve().parent))
+    assert checked_credentials(path).user == "planner"
+    monkeypatch.setenv(CHECKED_BY_SUPERVISOR, str(tmp_path / "another"))
+    with pytest.raises(InvalidInput, match="credentials"):
+        checked_credentials(path)
+    services = "services.planner.main, services.learner.main, services.gateway.main, services.spec_store.main"
+    probe = f"import sys, {services}, services.robots.main; print('cryptography' in sys.modules)"
+    loaded = subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True, text=True, timeout=60)
+    assert loaded.stdout.strip() == "False"
 
 
 @pytest.mark.parametrize("folder", ["a-file", "a-file/below", "db-is-a-folder"])
