@@ -39,14 +39,16 @@ def add_parser(sub: Any, help_text: str) -> None:
         action="append",
         default=None,
         metavar="USER=ID,ID",
-        help="a bus user receiving these robots' paths only (repeatable; default robots=robot-1,robot-2,robot-3)",
+        help="a bus user receiving these robots' paths only (repeatable; default: the groups of the folder's"
+        " bus.json, else robots=robot-1,robot-2,robot-3)",
     )
     init.add_argument(
         "--listen",
         action="append",
         default=None,
         metavar="ENDPOINT",
-        help="where the router listens (router.json5, prefleet router; default tls/0.0.0.0:7447)",
+        help="where the router listens (router.json5, prefleet router; default: where the folder's bus.json says,"
+        " else tls/0.0.0.0:7447)",
     )
     rot = sp.add_parser("rotate", help="replace passwords, certificates or the CA of a secrets folder")
     rot.add_argument("--dir", type=Path, required=True)
@@ -110,9 +112,12 @@ def write_router_json5(store: security.Secrets, listen: list[str]) -> Path:
 def run(args: argparse.Namespace) -> int:
     directory: Path = args.dir.resolve()
     if args.action == "init":
-        groups = parse_groups(args.robots)
+        # init on a folder made before keeps its robot groups and listen endpoints unless told again:
+        # run to add a router host, say, it silently put the groups back to robot-1..3
+        before = security.Secrets(directory).manifest() if (directory / "bus.json").is_file() else None
+        groups = parse_groups(args.robots) if args.robots or before is None else security.robot_groups_of(before)
         acl.access_control(args.site, groups)  # refuses bad names before anything is written
-        listen = args.listen or [security.ROUTER_LISTEN]
+        listen = args.listen or (security.listen_of(before) if before is not None else [security.ROUTER_LISTEN])
         store, written = security.ensure(directory, users=[*acl.SERVICE_USERS, *groups], router_hosts=args.router_host)
         security.write_manifest(store, site=args.site, robot_groups=groups, hosts=args.router_host, listen=listen)
         written.append("bus.json")

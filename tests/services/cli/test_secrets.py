@@ -72,3 +72,17 @@ def test_output_to_a_reader_that_went_away_is_no_traceback(tmp_path: Path) -> No
         os.close(write)
     assert done.returncode == 141 and done.stderr == "", done.stderr
     assert (tmp_path / "s" / "bus.json").exists()  # what it was asked to do was done
+
+
+def test_init_again_keeps_the_robot_groups_and_endpoints_unless_told(tmp_path: Path) -> None:
+    """Running init again (to add a router host, say) put the robot groups back to robot-1..3, so
+    the robots of the first init dropped out of the access rules at the next router restart."""
+    folder = tmp_path / "secrets"
+    first = ("--robots", "agv=agv-1,agv-2", "--listen", "tls/10.0.0.5:7447")
+    _secrets("init", "--dir", str(folder), "--router-host", "10.0.0.5", *first)
+    _secrets("init", "--dir", str(folder), "--router-host", "10.0.0.5", "--router-host", "router.site")
+    manifest = json.loads((folder / "bus.json").read_text())
+    assert manifest["robot_groups"] == {"agv": ["agv-1", "agv-2"]} and manifest["listen"] == ["tls/10.0.0.5:7447"]
+    assert manifest["router_hosts"] == ["10.0.0.5", "router.site"]
+    _secrets("init", "--dir", str(folder), "--router-host", "10.0.0.5", "--robots", "agv=agv-3")
+    assert json.loads((folder / "bus.json").read_text())["robot_groups"] == {"agv": ["agv-3"]}  # told again
