@@ -14,6 +14,7 @@ import zenoh
 
 from services.bus import acl, security
 from services.bus.config import router_config
+from services.gateway.config import DEVELOPMENT_TOKENS
 from services.launcher import Proc, spawn, stop
 from tests.integration.conftest import free_port, wait_for
 
@@ -55,6 +56,10 @@ def test_the_loss_and_return_of_the_router_are_in_each_log(tmp_path: Path) -> No
         lost = f"bus: lost the router ({endpoint}); reconnecting"
         for proc in procs:
             wait_for(lambda p=proc: logged(p, lost), 30, f"{proc.name} to log the loss")
+        token = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['viewer']}"}
+        down = httpx.get(f"http://127.0.0.1:{http}/specs", headers=token, timeout=30)  # it named spec_store
+        assert down.status_code == 503 and "Retry-After" in down.headers, down.text
+        assert down.json()["error"]["message"].startswith(f"the bus router ({endpoint}) is unavailable"), down.text
         router = zenoh.open(config.zenoh_config())
         back = f"bus: connected to the router again ({endpoint}) after "
         for proc in procs:
