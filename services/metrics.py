@@ -35,6 +35,7 @@ class RequestMetrics:
         self.queue_depth = Gauge(
             "prefleet_queue_depth", "Requests waiting for a worker thread", ["service"], registry=registry
         )
+        self.set_queue_depth(0)  # served from the start: a service that has had no request yet has no queue
 
     def observe(self, op: str, outcome: str, seconds: float) -> None:
         self.requests.labels(self.service, op, outcome).inc()

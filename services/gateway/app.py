@@ -91,10 +91,11 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits
     @app.exception_handler(PrefleetError)
     async def prefleet_error(request: Request, exc: PrefleetError) -> JSONResponse:
         # the caller's own mistakes are its to read; a service that did not answer or failed is the operators'
-        bus = getattr(request.app.state, "bus", None)
-        if isinstance(exc, Unavailable) and bus is not None and not bus.watch.connected:
+        watch = getattr(getattr(request.app.state, "bus", None), "watch", None)  # None: a bus without one
+        if isinstance(exc, Unavailable) and watch is not None and not watch.connected:
             # no service answers because the gateway has no router: say that, not which service
-            exc = Unavailable(f"the bus router ({', '.join(bus.cfg.connect)})", retry_after_s=exc.retry_after_s or 1.0)
+            where = ", ".join(request.app.state.bus.cfg.connect)
+            exc = Unavailable(f"the bus router ({where})", retry_after_s=exc.retry_after_s or 1.0)
         if isinstance(exc, Unavailable) or exc.code not in STATUS:
             log.warning("%s %s answered %s: %s", request.method, request.url.path, exc.code, exc.message)
         return response_of(exc)
