@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -31,6 +30,7 @@ from shared.contracts.common import GridMsg
 from shared.rules.geojson import spec_to_geojson
 from shared.sites.site import Site
 from shared.sites.warehouse import WarehouseConfig, generate_warehouse
+from tests.ports import free_port
 
 SITE = "itest"
 ROBOTS = tuple(f"robot-{k}" for k in range(1, 9))  # what the simulated robots' bus user may receive
@@ -45,12 +45,6 @@ def wait_for(check: Any, timeout: float, what: str) -> Any:
             return got
         time.sleep(0.1)
     raise AssertionError(f"timed out waiting for {what}")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @dataclass

@@ -18,6 +18,7 @@ from services.bus.security import ensure, write_private
 from services.cli import build_parser
 from services.runtime import CHECKED_BY_SUPERVISOR, checked_credentials
 from shared.errors import InvalidInput
+from tests.ports import free_port as _closed_port
 
 CHILD = textwrap.dedent(
     """
@@ -68,12 +69,6 @@ def test_a_stop_that_keeps_the_interpreter_lock_still_ends_and_says_where() -> N
     assert done.returncode == 1  # faulthandler's watchdog: the grace timer could not run
     assert "still stopping" not in done.stderr
     assert "most recent call first" in done.stderr and "<string>" in done.stderr  # where it was stuck
-
-
-def _closed_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @pytest.mark.parametrize("credentials", [False, True])

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import queue
-import socket
 from collections.abc import Iterator, Sequence
 from contextlib import ExitStack, contextmanager
 from typing import Any
@@ -21,14 +20,9 @@ import zenoh
 from services.bus import acl, security
 from services.bus.config import BusConfig, RouterAuth, client_config
 from shared import keys
+from tests.ports import free_port
 
 USERS = ("alice", "bob", "carol")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @pytest.fixture(scope="module")

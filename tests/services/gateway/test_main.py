@@ -8,11 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-
-def _closed_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+from tests.ports import free_port as _closed_port
 
 
 def test_a_token_file_without_production_mode_is_said_to_be_unchecked(tmp_path: Path) -> None:
