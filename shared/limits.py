@@ -105,7 +105,8 @@ def check_document(doc: Any, *, max_depth: int, max_chars: int, field: str = "bo
     """Refuse a decoded JSON document that nests deeper than ``max_depth`` arrays/objects, has a
     string or key longer than ``max_chars`` or with a lone surrogate, an integer beyond
     +-2**53 or a non-finite number. Iterative: the document's depth never meets Python's
-    recursion limit."""
+    recursion limit. The fault is named by its path under ``field`` (``geojson.features[0]``);
+    under ``"body"``, a request body's, by its path alone (``tasks[0].from``)."""
     stack: list[tuple[Any, str, int]] = [(doc, field, 0)]
     while stack:
         value, where, depth = stack.pop()
@@ -113,12 +114,15 @@ def check_document(doc: Any, *, max_depth: int, max_chars: int, field: str = "bo
             if depth + 1 > max_depth:
                 raise InvalidInput(where, f"a document nested at most {max_depth} deep")
             items = value.items() if isinstance(value, dict) else enumerate(value)
+            # a request body's fields are named as its schema names them: `tasks[0]`, not `body.tasks[0]`
+            base = "" if depth == 0 and where == "body" else where
             for key, item in items:
                 if isinstance(key, str):
                     _check_string(f"{where} key", key, max_chars)
-                    sub = f"{where}.{key}" if len(key) <= 40 and key.isidentifier() else f"{where}[…]"
+                    named = len(key) <= 40 and key.isidentifier()
+                    sub = (f"{base}.{key}" if base else key) if named else f"{base}[…]"
                 else:
-                    sub = f"{where}[{key}]"
+                    sub = f"{base}[{key}]"
                 stack.append((item, sub, depth + 1))
         elif isinstance(value, str):
             _check_string(where, value, max_chars)

@@ -38,9 +38,10 @@ from services.gateway.auth import Unauthorized
 from services.gateway.bus import GatewayBus
 from services.gateway.config import GatewayConfig
 from services.gateway.errors import STATUS, error, response_of, unauthorized
-from services.gateway.guard import Guard
+from services.gateway.guard import Guard, flat
 from services.gateway.jobs import StyleJobs
 from services.gateway.models import Health, Ready
+from services.gateway.openapi import document_errors
 from services.metrics import RequestMetrics
 from shared.contracts.base import from_error, invalid_input
 from shared.errors import InvalidInput, PrefleetError, Unavailable
@@ -60,6 +61,17 @@ def _request_error(exc: RequestValidationError) -> InvalidInput:
     if loc and loc[0] in ("body", "query", "path", "form", "header"):
         first["loc"] = loc[1:] or (loc[0],)
     return from_error(first)
+
+
+def allowed_methods(app: FastAPI, path: str) -> list[str]:
+    """Every method some route of ``app`` serves at ``path`` (the ``Allow`` header of a 405)."""
+    methods: set[str] = set()
+    for route in flat(app.router.routes):
+        if getattr(route, "methods", None):
+            regex = getattr(route, "path_regex", None)
+            if regex is not None and regex.match(path):
+                methods |= set(route.methods)  # type: ignore[attr-defined]
+    return sorted(methods)
 
 
 def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits: Limits = DEFAULT_LIMITS) -> FastAPI:
@@ -117,7 +129,10 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits
     @app.exception_handler(HTTPException)
     async def http_error(request: Request, exc: HTTPException) -> JSONResponse:
         code = HTTP_CODES.get(exc.status_code, "http_error")
-        return error(exc.status_code, code, str(exc.detail), None, getattr(exc, "headers", None))
+        headers = getattr(exc, "headers", None)
+        if exc.status_code == 405:  # Starlette's Allow names the first matching route's methods only
+            headers = {**(headers or {}), "Allow": ", ".join(allowed_methods(request.app, request.url.path))}
+        return error(exc.status_code, code, str(exc.detail), None, headers)
 
     @app.exception_handler(Exception)
     async def internal(request: Request, exc: Exception) -> JSONResponse:
@@ -155,6 +170,7 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits
     app.include_router(routes_lifecycle.router)
     app.include_router(routes_styles.router)
     app.include_router(routes_feedback.router)
+    document_errors(app)
     app.add_middleware(Guard, config=config, limits=limits, routes=lambda: app.router.routes)
     app.add_middleware(Observe, metrics=metrics)
     return app

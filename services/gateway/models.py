@@ -3,7 +3,7 @@ schemas; unknown fields are refused). Replies that cross the bus use the bus con
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -17,7 +17,9 @@ Strategy = Literal[NAMES]  # type: ignore[valid-type]
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    """An HTTP body: unknown fields refused, and no type coerced (``false`` or ``"7"`` is not a number)."""
+
+    model_config = ConfigDict(extra="forbid", strict=True)
 
 
 class GenerateMap(Strict):
@@ -124,7 +126,7 @@ class CreateSession(Strict):
     )
 
 
-Point = tuple[float, float]
+Point = Annotated[tuple[float, float], Field(strict=False)]  # [x, y], a JSON array
 
 
 class CorrectionIn(Strict):

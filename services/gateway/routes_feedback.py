@@ -7,6 +7,7 @@ from fastapi import APIRouter, Request
 from services.gateway.auth import Accepter, Modifier, PlanUser, roles_doc
 from services.gateway.bus import GatewayBus
 from services.gateway.models import ModificationIn, PreviewIn, ProposalDecisionIn
+from services.gateway.params import ProposalIdPath, SessionIdPath
 from services.gateway.routes_sessions import correction_msg
 from shared.contracts import learner as ln
 from shared.contracts import ops
@@ -29,7 +30,7 @@ router = APIRouter()
     " `correction.edges` to send this very path) and whether the specification can explain it.",
     response_model=ln.CorrectionPreview,
 )
-def preview(request: Request, session_id: str, body: PreviewIn, user: PlanUser) -> ln.CorrectionPreview:
+def preview(request: Request, session_id: SessionIdPath, body: PreviewIn, user: PlanUser) -> ln.CorrectionPreview:
     req = ln.SessionCorrect(session_id=session_id, iteration=body.iteration, correction=correction_msg(body.correction))
     return request.app.state.bus.learner(ops.SESSION_CORRECTION_PREVIEW, req)  # type: ignore[no-any-return]
 
@@ -44,7 +45,7 @@ def preview(request: Request, session_id: str, body: PreviewIn, user: PlanUser) 
     " The reply is the session, re-evaluated.",
     response_model=ln.SessionView,
 )
-def modify(request: Request, session_id: str, body: ModificationIn, user: Modifier) -> ln.SessionView:
+def modify(request: Request, session_id: SessionIdPath, body: ModificationIn, user: Modifier) -> ln.SessionView:
     bus: GatewayBus = request.app.state.bus
     if (body.spec_version is None) == (body.geojson is None) or (body.geojson is None) != (body.base_version is None):
         raise InvalidInput("spec_version", "either spec_version, or base_version with geojson")
@@ -83,7 +84,7 @@ def modify(request: Request, session_id: str, body: ModificationIn, user: Modifi
     response_model=ln.SessionView,
 )
 def decide(
-    request: Request, session_id: str, proposal_id: int, body: ProposalDecisionIn, user: Accepter
+    request: Request, session_id: SessionIdPath, proposal_id: ProposalIdPath, body: ProposalDecisionIn, user: Accepter
 ) -> ln.SessionView:
     req = ln.ProposalDecide(
         session_id=session_id,

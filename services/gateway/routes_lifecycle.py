@@ -6,6 +6,7 @@ from fastapi import APIRouter, Request
 
 from services.gateway.auth import Accepter, Closer, Reader, roles_doc
 from services.gateway.models import AcceptIn, CloseIn
+from services.gateway.params import SessionIdPath
 from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import revision as rv
@@ -21,7 +22,7 @@ router = APIRouter()
     description=roles_doc("read"),
     response_model=rv.Revision,
 )
-def revised_spec(request: Request, session_id: str, user: Reader) -> rv.Revision:
+def revised_spec(request: Request, session_id: SessionIdPath, user: Reader) -> rv.Revision:
     return request.app.state.bus.learner(ops.SESSION_REVISION, ln.SessionRef(session_id=session_id))  # type: ignore[no-any-return]
 
 
@@ -32,7 +33,7 @@ def revised_spec(request: Request, session_id: str, user: Reader) -> rv.Revision
     description=roles_doc("read") + " Accepting sends each robot exactly the path shown here.",
     response_model=rv.AcceptPreview,
 )
-def accept_preview(request: Request, session_id: str, user: Reader) -> rv.AcceptPreview:
+def accept_preview(request: Request, session_id: SessionIdPath, user: Reader) -> rv.AcceptPreview:
     return request.app.state.bus.learner(ops.SESSION_PREVIEW, rv.SessionPreview(session_id=session_id))  # type: ignore[no-any-return]
 
 
@@ -46,7 +47,9 @@ def accept_preview(request: Request, session_id: str, user: Reader) -> rv.Accept
     " session ends (state `accepted`: no more answers) and releases its robots.",
     response_model=st.SpecVersionMsg,
 )
-def accept(request: Request, session_id: str, user: Accepter, body: AcceptIn | None = None) -> st.SpecVersionMsg:
+def accept(
+    request: Request, session_id: SessionIdPath, user: Accepter, body: AcceptIn | None = None
+) -> st.SpecVersionMsg:
     iteration = body.iteration if body else None
     req = ln.SessionAccept(session_id=session_id, author=user.name, iteration=iteration, role=user.role)
     return request.app.state.bus.learner(ops.SESSION_ACCEPT, req).version  # type: ignore[no-any-return]
@@ -62,7 +65,9 @@ def accept(request: Request, session_id: str, user: Accepter, body: AcceptIn | N
     " an accepted session is a 409.",
     response_model=ln.SessionView,
 )
-def close_session(request: Request, session_id: str, user: Closer, body: CloseIn | None = None) -> ln.SessionView:
+def close_session(
+    request: Request, session_id: SessionIdPath, user: Closer, body: CloseIn | None = None
+) -> ln.SessionView:
     req = ln.SessionClose(
         session_id=session_id, author=user.name, role=user.role, reason=body.reason if body is not None else ""
     )

@@ -22,6 +22,7 @@ from services.gateway.models import (
     PlanReply,
     TaskIn,
 )
+from services.gateway.params import SessionIdPath
 from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import planner as pl
@@ -332,7 +333,7 @@ async def list_sessions(request: Request, user: Reader) -> list[ln.SessionSummar
     description=roles_doc("read"),
     response_model=rv.SessionReport,
 )
-def session_report(request: Request, session_id: str, user: Reader) -> rv.SessionReport:
+def session_report(request: Request, session_id: SessionIdPath, user: Reader) -> rv.SessionReport:
     return request.app.state.bus.learner(ops.SESSION_REPORT, ln.SessionRef(session_id=session_id))  # type: ignore[no-any-return]
 
 
@@ -343,7 +344,9 @@ def session_report(request: Request, session_id: str, user: Reader) -> rv.Sessio
     description=roles_doc("read"),
     response_model=ln.SessionView,
 )
-async def session_status(request: Request, session_id: str, user: Reader, detail: bool = False) -> ln.SessionView:
+async def session_status(
+    request: Request, session_id: SessionIdPath, user: Reader, detail: bool = False
+) -> ln.SessionView:
     req = ln.SessionStatus(session_id=session_id, detail=detail)
     return await request.app.state.bus.alearner(ops.SESSION_STATUS, req)  # type: ignore[no-any-return]
 
@@ -355,7 +358,7 @@ async def session_status(request: Request, session_id: str, user: Reader, detail
     description=roles_doc("plan"),
     response_model=PendingQuery,
 )
-async def pending_query(request: Request, session_id: str, user: PlanUser) -> PendingQuery:
+async def pending_query(request: Request, session_id: SessionIdPath, user: PlanUser) -> PendingQuery:
     s = await request.app.state.bus.alearner(ops.SESSION_STATUS, ln.SessionStatus(session_id=session_id))
     return PendingQuery(session_id=session_id, done=s.done, iteration=s.iteration, budget=s.budget, query=s.pending)
 
@@ -370,7 +373,7 @@ async def pending_query(request: Request, session_id: str, user: PlanUser) -> Pe
     " one; an unexplained correction adds a proposed rule to the session's `proposals`.",
     response_model=ln.SessionView,
 )
-async def answer(request: Request, session_id: str, body: AnswerIn, user: Answerer) -> ln.SessionView:
+async def answer(request: Request, session_id: SessionIdPath, body: AnswerIn, user: Answerer) -> ln.SessionView:
     if (body.choice is None) == (body.correction is None):
         raise InvalidInput("choice", "exactly one of choice and correction")
     if body.correction is not None:

@@ -21,6 +21,7 @@ from services.gateway.models import (
     PointsOfInterest,
     Revert,
 )
+from services.gateway.params import MapHashPath, SpecIdPath, VersionPath, VersionQuery
 from services.gateway.uploads import uploads
 from shared.contracts import ops
 from shared.contracts import store as st
@@ -110,13 +111,13 @@ def generate_map(request: Request, body: GenerateMap, user: MapWriter) -> Genera
 
 
 @router.get(
-    "/maps/{map_hash}",
+    "/maps/{map_hash:map_hash}",
     tags=["maps"],
     summary="A map with its cells (int8, base64, bottom row first) and its lattice",
     description=roles_doc("read"),
     response_model=MapWithCells,
 )
-def get_map(request: Request, map_hash: str, user: Reader) -> MapWithCells:
+def get_map(request: Request, map_hash: MapHashPath, user: Reader) -> MapWithCells:
     reply = request.app.state.bus.call(ops.MAP_GET, st.MapGet(map_hash=map_hash))
     grid = reply.map.grid()
     summary = map_summary(map_hash, grid, reply.lattice)
@@ -124,7 +125,7 @@ def get_map(request: Request, map_hash: str, user: Reader) -> MapWithCells:
 
 
 @router.put(
-    "/maps/{map_hash}/points-of-interest",
+    "/maps/{map_hash:map_hash}/points-of-interest",
     tags=["maps"],
     summary="Replace a map's points of interest (names, x and y in metres); the map's hash stays",
     description=roles_doc("map.write") + " Names must be distinct and every point on the map.",
@@ -175,7 +176,7 @@ def list_specs(request: Request, user: Reader) -> list[st.SpecVersionMsg]:
     description=roles_doc("read"),
     response_model=st.SpecVersionMsg,
 )
-def get_spec(request: Request, spec_id: str, user: Reader) -> st.SpecVersionMsg:
+def get_spec(request: Request, spec_id: SpecIdPath, user: Reader) -> st.SpecVersionMsg:
     return request.app.state.bus.version(spec_id)  # type: ignore[no-any-return]
 
 
@@ -186,7 +187,7 @@ def get_spec(request: Request, spec_id: str, user: Reader) -> st.SpecVersionMsg:
     description=roles_doc("read"),
     response_model=list[st.SpecVersionMsg],
 )
-def list_versions(request: Request, spec_id: str, user: Reader) -> list[st.SpecVersionMsg]:
+def list_versions(request: Request, spec_id: SpecIdPath, user: Reader) -> list[st.SpecVersionMsg]:
     return request.app.state.bus.call(ops.SPEC_LIST, st.SpecList(spec_id=spec_id)).versions  # type: ignore[no-any-return]
 
 
@@ -197,7 +198,7 @@ def list_versions(request: Request, spec_id: str, user: Reader) -> list[st.SpecV
     description=roles_doc("read"),
     response_model=st.SpecVersionMsg,
 )
-def get_version(request: Request, spec_id: str, version: int, user: Reader) -> st.SpecVersionMsg:
+def get_version(request: Request, spec_id: SpecIdPath, version: VersionPath, user: Reader) -> st.SpecVersionMsg:
     return request.app.state.bus.version(spec_id, version)  # type: ignore[no-any-return]
 
 
@@ -208,7 +209,7 @@ def get_version(request: Request, spec_id: str, version: int, user: Reader) -> s
     description=roles_doc("read"),
     response_model=ConstraintsReply,
 )
-def constraints(request: Request, spec_id: str, version: int, user: Reader) -> ConstraintsReply:
+def constraints(request: Request, spec_id: SpecIdPath, version: VersionPath, user: Reader) -> ConstraintsReply:
     bus: GatewayBus = request.app.state.bus
     v = bus.version(spec_id, version)
     return bus.planner(v.spec_id, v.version).constraints()
@@ -222,7 +223,7 @@ def constraints(request: Request, spec_id: str, version: int, user: Reader) -> C
     description=roles_doc("spec.write"),
     response_model=st.SpecVersionMsg,
 )
-def new_version(request: Request, spec_id: str, body: NewVersion, user: SpecWriter) -> st.SpecVersionMsg:
+def new_version(request: Request, spec_id: SpecIdPath, body: NewVersion, user: SpecWriter) -> st.SpecVersionMsg:
     req = st.SpecUpdate(
         spec_id=spec_id,
         base_version=body.base_version,
@@ -241,7 +242,7 @@ def new_version(request: Request, spec_id: str, body: NewVersion, user: SpecWrit
     description=roles_doc("read"),
     response_model=st.SpecDiffReply,
 )
-def diff(request: Request, spec_id: str, a: int, b: int, user: Reader) -> st.SpecDiffReply:
+def diff(request: Request, spec_id: SpecIdPath, a: VersionQuery, b: VersionQuery, user: Reader) -> st.SpecDiffReply:
     return request.app.state.bus.call(ops.SPEC_DIFF, st.SpecDiff(spec_id=spec_id, a=a, b=b))  # type: ignore[no-any-return]
 
 
@@ -253,6 +254,6 @@ def diff(request: Request, spec_id: str, a: int, b: int, user: Reader) -> st.Spe
     description=roles_doc("spec.write"),
     response_model=st.SpecVersionMsg,
 )
-def revert(request: Request, spec_id: str, body: Revert, user: SpecWriter) -> st.SpecVersionMsg:
+def revert(request: Request, spec_id: SpecIdPath, body: Revert, user: SpecWriter) -> st.SpecVersionMsg:
     req = st.SpecRevert(spec_id=spec_id, to_version=body.to_version, author=user.name, message=body.message)
     return request.app.state.bus.call(ops.SPEC_REVERT, req)  # type: ignore[no-any-return]

@@ -15,6 +15,7 @@ from services.gateway.bus import GatewayBus
 from services.gateway.guard import parse_json
 from services.gateway.jobs import Status, StyleJob, StyleJobs
 from services.gateway.models import ComparePlanIn, CompareReply, PlansOnSet, StyleIn
+from services.gateway.params import JobIdPath, RobotTypePath, VersionQuery
 from services.gateway.routes_sessions import naming_missing, plan_weights, resolve_tasks, style_ref
 from services.gateway.uploads import uploads
 from shared.contracts import ops
@@ -39,7 +40,7 @@ LEARN_TIMEOUT_S = 600.0  # learning a style on the default 1 m neighbourhood tak
     " is named. Planners build the robot type's lattice from the new version on first use.",
     response_model=st.StyleVersionMsg,
 )
-def put_style(request: Request, robot_type: str, body: StyleIn, user: StyleWriter) -> st.StyleVersionMsg:
+def put_style(request: Request, robot_type: RobotTypePath, body: StyleIn, user: StyleWriter) -> st.StyleVersionMsg:
     bus: GatewayBus = request.app.state.bus
     req = st.StylePut(
         robot_type=check_id("robot_type", robot_type),
@@ -105,7 +106,7 @@ def by_file(exc: InvalidInput | PlanningError, names: list[str]) -> PrefleetErro
 )
 def learn_from_demonstrations(
     request: Request,
-    robot_type: str,
+    robot_type: RobotTypePath,
     *,
     demonstrations: Annotated[list[UploadFile], File()],
     map_hash: Annotated[str, Form(min_length=64, max_length=64)],
@@ -192,7 +193,7 @@ def list_style_jobs(request: Request, user: Reader) -> list[StyleJob]:
 )
 async def get_style_job(
     request: Request,
-    job_id: str,
+    job_id: JobIdPath,
     user: Reader,
     wait_s: Annotated[float, Query(ge=0, le=60)] = 0.0,
     status: Annotated[Status | None, Query(description="the status the caller knows: wait until it changes")] = None,
@@ -219,7 +220,9 @@ def list_styles(request: Request, user: Reader) -> list[st.StyleVersionMsg]:
     description=roles_doc("read"),
     response_model=st.StyleVersionMsg,
 )
-def get_style(request: Request, robot_type: str, user: Reader, version: int | None = None) -> st.StyleVersionMsg:
+def get_style(
+    request: Request, robot_type: RobotTypePath, user: Reader, version: VersionQuery | None = None
+) -> st.StyleVersionMsg:
     req = st.StyleGet(robot_type=check_id("robot_type", robot_type), version=version)
     return request.app.state.bus.call(ops.STYLE_GET, req)  # type: ignore[no-any-return]
 

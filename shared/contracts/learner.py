@@ -17,6 +17,9 @@ from shared.contracts.store import FleetDoc, SpecVersionMsg
 Choice = Literal["a", "b", "same", "fine"]
 
 
+ProposalId = Annotated[int, Field(ge=1, le=2**31)]
+
+
 class PathView(Contract):
     """What an operator sees of a path: duration (s), rules broken and followed, timed poses."""
 
@@ -246,7 +249,7 @@ class SessionModify(Contract):
 
 class ProposalDecide(Contract):
     session_id: Id
-    proposal_id: Annotated[int, Field(ge=1, le=2**31)]
+    proposal_id: ProposalId
     decision: Literal["accept", "edit", "reject"]
     rule: dict[str, Any] | None = Field(default=None, description="edit: the rule as the fleet manager edited it")
     author: Name = ""

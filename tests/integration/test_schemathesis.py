@@ -1,9 +1,14 @@
-"""A bounded schemathesis run against a real gateway and fleet: no generated request gets a 5xx.
+"""A bounded schemathesis run against a real gateway and fleet: the API does what it documents.
 
 Schemathesis reads ``/openapi.json`` and sends, for every operation, boundary values of every
 documented constraint (its coverage phase) and up to 25 random requests (fuzzing), valid and
 invalid, with an administrator's token (every route reachable). ``GET /events`` is left out
 (a stream that never ends). A fixed seed makes the run repeatable.
+
+Every check runs: no 5xx; every status, header, content type and body as documented; invalid
+input refused; no token refused; a method a path does not serve refused with the right ``Allow``.
+All but one: a request valid by the schema may still be refused, for what a schema cannot say
+(a task names either points of interest or poses; a spec id that no spec has).
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ from tests.integration.conftest import Fleet
 ADMIN = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['admin']}"}
 
 
-def test_no_generated_request_gets_a_server_error(fleet: Fleet, tmp_path: Path) -> None:
+def test_the_api_does_what_its_schema_says(fleet: Fleet, tmp_path: Path) -> None:
     fleet.spec_store()
     fleet.planner("w1")
     fleet.learner()
@@ -31,7 +36,7 @@ def test_no_generated_request_gets_a_server_error(fleet: Fleet, tmp_path: Path) 
     run = subprocess.run(
         [
             *(str(Path(sys.executable).with_name("schemathesis")), "run", f"{url}/openapi.json"),
-            *("--checks", "not_a_server_error"),
+            *("--checks", "all", "--exclude-checks", "positive_data_acceptance"),
             *("--header", f"Authorization: {ADMIN['Authorization']}"),
             *("--phases", "examples,coverage,fuzzing"),
             *("--max-examples", "25", "--seed", "1", "--workers", "2"),

@@ -25,12 +25,12 @@ def test_environment_then_flags_override_the_defaults() -> None:
 @pytest.mark.parametrize(
     ("doc", "error", "field"),
     [
-        ([[[[1]]]], InvalidInput, "body[0][0][0]"),
-        ({"a": {"b": 2**60}}, InvalidInput, "body.a.b"),
-        ({"a": float("nan")}, InvalidInput, "body.a"),
-        ({"a": ["\ud800"]}, InvalidInput, "body.a[0]"),
+        ([[[[1]]]], InvalidInput, "[0][0][0]"),
+        ({"a": {"b": 2**60}}, InvalidInput, "a.b"),
+        ({"a": float("nan")}, InvalidInput, "a"),
+        ({"a": ["\ud800"]}, InvalidInput, "a[0]"),
         ({"\udc80": 1}, InvalidInput, "body key"),
-        ({"a": "x" * 11}, TooLarge, "body.a"),
+        ({"a": "x" * 11}, TooLarge, "a"),
     ],
 )
 def test_a_document_too_deep_or_with_unstorable_values_is_refused(doc: object, error: type, field: str) -> None:

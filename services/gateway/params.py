@@ -1,0 +1,35 @@
+"""Path and query parameters of the HTTP API, typed by the contracts' own types (one source).
+
+Typed here, a parameter is checked at the edge and documented in ``/openapi.json`` with the
+constraints the contracts enforce (an id's pattern, a version's range, a map hash's 64 hex digits).
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import Path, Query
+from starlette.convertors import StringConvertor, register_url_convertor
+
+from shared.contracts.common import Id, MapHash, Version
+from shared.contracts.learner import ProposalId
+
+
+class MapHashConvertor(StringConvertor):
+    """``{map_hash:map_hash}``: any path segment but ``generate``, so that ``/maps/generate`` is its
+    own resource (``GET`` there is a 405), not a map hash that is too short; any other malformed
+    hash is still a 422 naming ``map_hash``."""
+
+    regex = "(?!generate(?:/|$))[^/]+"
+
+
+register_url_convertor("map_hash", MapHashConvertor())
+
+SpecIdPath = Annotated[Id, Path(description="the specification's id")]
+SessionIdPath = Annotated[Id, Path(description="the learning session's id")]
+RobotTypePath = Annotated[Id, Path(description="the robot type's id")]
+MapHashPath = Annotated[MapHash, Path(description="the map's SHA-256 content hash")]
+VersionPath = Annotated[Version, Path(description="a version number, from 1")]
+ProposalIdPath = Annotated[ProposalId, Path(description="the rule proposal's number in its session")]
+JobIdPath = Annotated[str, Path(max_length=64, description="the style job's id, from its 202 reply")]
+VersionQuery = Annotated[Version, Query(description="a version number, from 1")]
