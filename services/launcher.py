@@ -22,6 +22,7 @@ from typing import IO
 
 import zenoh
 
+from services.logs import message_of
 from services.runtime import PARENT_ENV
 from shared import keys
 from shared.errors import PrefleetError, Unavailable
@@ -91,7 +92,7 @@ def wait_alive(
 
 
 def last_line(path: Path | None, limit: int = 300) -> str | None:
-    """The last line a child wrote to its log (its error, when it exited with one), at most
+    """The last line a child wrote to its log (its error, when it exited with one; of a JSON line, its message), at most
     ``limit`` characters; None without a log or a line."""
     if path is None:
         return None
@@ -104,7 +105,8 @@ def last_line(path: Path | None, limit: int = 300) -> str | None:
     lines = [line.strip() for line in tail.splitlines() if line.strip()]
     if not lines:
         return None
-    return lines[-1] if len(lines[-1]) <= limit else lines[-1][: limit - 1] + "…"
+    last = message_of(lines[-1])  # a JSON log line's message, not its JSON
+    return last if len(last) <= limit else last[: limit - 1] + "…"
 
 
 def restart_delay(failures: int, *, base_s: float = 0.5, cap_s: float = 10.0) -> float:

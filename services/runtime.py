@@ -23,6 +23,7 @@ import zenoh
 
 from services.bus.config import BusConfig, Credentials
 from services.bus.watch import RouterWatch
+from services.logs import add_log_arguments
 from shared import keys
 from shared.errors import InvalidInput
 from shared.limits import Limits, limits_from
@@ -62,7 +63,7 @@ def add_bus_arguments(p: argparse.ArgumentParser, *, metrics: bool = True) -> No
             default="127.0.0.1",
             help="address the metrics port listens on (0.0.0.0: every interface, for a Prometheus on another host)",
         )
-    p.add_argument("--log-level", default="INFO")
+    add_log_arguments(p)
     p.add_argument(
         "--limit",
         action="append",
@@ -176,10 +177,6 @@ def follow_parent() -> None:
             log.warning("prctl(PR_SET_PDEATHSIG) failed: errno %d", ctypes.get_errno())
     if os.getppid() != int(parent):
         os.kill(os.getpid(), signal.SIGTERM)
-
-
-def setup_logging(level: str) -> None:
-    logging.basicConfig(level=level.upper(), format="%(asctime)s %(name)s %(levelname)s %(message)s")
 
 
 @contextmanager

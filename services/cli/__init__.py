@@ -13,6 +13,7 @@ import os
 import sys
 from collections.abc import Sequence
 
+from services.logs import error_line
 from shared.errors import PrefleetError
 
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -51,7 +52,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         code: int = args.run(args)
     except PrefleetError as exc:
-        print(f"prefleet: error: {exc.message}", file=sys.stderr)
+        print(error_line(f"prefleet: error: {exc.message}", getattr(args, "log_format", "text")), file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130

@@ -15,7 +15,8 @@ from typing import Any
 
 from services.bus.rpc import BusClient
 from services.cli.lattice_args import add_lattice_arguments, lattice_from_args
-from services.runtime import add_bus_arguments, bus_config, service_session, setup_logging
+from services.logs import setup_logging
+from services.runtime import add_bus_arguments, bus_config, service_session
 from shared.contracts import ops
 from shared.contracts import store as st
 from shared.contracts.common import GridMsg, LatticeSettings
@@ -69,7 +70,7 @@ def _graph_doc(path: Path) -> Any:
 
 
 def run_nav2(args: argparse.Namespace) -> int:
-    setup_logging(args.log_level)
+    setup_logging(args.log_level, args.log_format)
     options = Nav2Options(args.lane_width, args.two_way, args.top_speed, args.footprint or 0.3)
     base = load_ros_map(args.map)
     grid, spec = nav2_site(
@@ -85,7 +86,7 @@ def run_nav2(args: argparse.Namespace) -> int:
 
 
 def run_map(args: argparse.Namespace) -> int:
-    setup_logging(args.log_level)
+    setup_logging(args.log_level, args.log_format)
     grid = load_map(args.map, resolution=args.resolution)
     spec = load_spec(args.spec, grid) if args.spec else None
     return _store(args, grid, spec)

@@ -15,7 +15,8 @@ import zenoh
 
 from services.bus import security
 from services.bus.config import LOOPBACK_HOSTS, BusConfig
-from services.runtime import Shutdown, checked_credentials, log, setup_logging
+from services.logs import add_log_arguments, setup_logging
+from services.runtime import Shutdown, checked_credentials, log
 from shared.errors import InvalidInput
 
 
@@ -31,7 +32,7 @@ def add_parser(sub: Any, help_text: str) -> None:
     p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT", help="another router to peer with")
     p.add_argument("--secrets", type=Path, default=None, metavar="DIR", help="the bus secrets (prefleet secrets init)")
     p.add_argument("--config", type=Path, default=None, help="a Zenoh JSON5 configuration file instead")
-    p.add_argument("--log-level", default="INFO")
+    add_log_arguments(p)
     p.set_defaults(run=run)
 
 
@@ -59,7 +60,7 @@ def router_bus(args: argparse.Namespace) -> BusConfig:
 
 
 def run(args: argparse.Namespace) -> int:
-    setup_logging(args.log_level)
+    setup_logging(args.log_level, args.log_format)
     shutdown = Shutdown()
     if args.config is not None:
         try:

@@ -27,6 +27,7 @@ from services.bus.config import client_config, router_config
 from services.bus.rpc import LEARNER_TIMEOUT_S, BusClient
 from services.gateway.config import DEVELOPMENT_TOKENS, load_config
 from services.launcher import CrashLoop, Proc, Supervisor, stop, wait_alive
+from services.logs import add_log_arguments, setup_logging
 from services.runtime import (
     CHECKED_BY_SUPERVISOR,
     Shutdown,
@@ -34,7 +35,6 @@ from services.runtime import (
     exit_now,
     hold_folder,
     log,
-    setup_logging,
 )
 from shared.contracts import learner as ln
 from shared.contracts import ops
@@ -67,7 +67,7 @@ def add_parser(sub: Any, help_text: str) -> None:
         "--metrics-base", type=int, default=9100, help="Prometheus ports from this one + 1 on (0: no metrics ports)"
     )
     p.add_argument("--gateway-config", type=Path, default=None, help="token file for the gateway")
-    p.add_argument("--log-level", default="INFO", help="DEBUG, INFO, WARNING or ERROR, for every process")
+    add_log_arguments(p, every_process=True)
     p.set_defaults(run=run)
 
 
@@ -113,7 +113,7 @@ def seed_site(session: zenoh.Session, site: str, seed: int, robots: int, timeout
 
 
 def run(args: argparse.Namespace) -> int:
-    setup_logging(args.log_level)
+    setup_logging(args.log_level, args.log_format)
     metrics = metrics_ports(args.metrics_base, args.workers)
     check_free({"--port": [args.port], "--http-port": [args.http_port], "--metrics-base": list(metrics.values())})
     if args.gateway_config is not None:  # refused now, not by a gateway restarted until the fleet stops
@@ -143,7 +143,16 @@ def run(args: argparse.Namespace) -> int:
         auth=store.router_auth(args.site, {ROBOTS_USER: robots}),
     )
     admin = client_config(args.port, args.site, credentials=store.credentials("admin"))
-    bus = ["--site", args.site, "--connect", admin.connect[0], "--log-level", args.log_level]
+    bus = [
+        "--site",
+        args.site,
+        "--connect",
+        admin.connect[0],
+        "--log-level",
+        args.log_level,
+        "--log-format",
+        args.log_format,
+    ]
     supervisor = Supervisor(log_dir=logs)
     started = time.monotonic()
     code = 0

@@ -13,7 +13,8 @@ import uvicorn
 from services.gateway.app import create_app
 from services.gateway.bus import GatewayBus
 from services.gateway.config import load_config
-from services.runtime import add_bus_arguments, bus_config, check_free, limits_of, log, setup_logging
+from services.logs import setup_logging
+from services.runtime import add_bus_arguments, bus_config, check_free, limits_of, log
 
 
 def add_parser(sub: Any, help_text: str) -> None:
@@ -26,7 +27,7 @@ def add_parser(sub: Any, help_text: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    setup_logging(args.log_level)
+    setup_logging(args.log_level, args.log_format)
     cfg = bus_config(args)
     config = load_config(args.config)  # refuses unsafe production settings before anything starts
     limits = limits_of(args)
@@ -54,6 +55,7 @@ def run(args: argparse.Namespace) -> int:
             host=args.host,
             port=args.port,
             log_level=args.log_level.lower(),
+            log_config=None,  # uvicorn's records go through the process's handler, in its --log-format
             access_log=False,
             loop="uvloop",  # compiled event loop and HTTP parser: a third less CPU per request than asyncio + h11
             http="httptools",

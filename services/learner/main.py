@@ -13,9 +13,10 @@ from prometheus_client import CollectorRegistry
 from services.bus.rpc import Server, routes
 from services.learner.ports import CRASH_AFTER
 from services.learner.service import LearnerService
+from services.logs import setup_logging
 from services.metrics import RequestMetrics, serve_metrics
 from services.planner.dispatcher import CHUNK_TIMEOUT_S, WorkerPool
-from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log, service_session, setup_logging
+from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log, service_session
 from shared import keys
 from shared.contracts.log import EVENT_TYPES
 from shared.errors import InvalidInput
@@ -54,7 +55,7 @@ def crash_hook(environ: Mapping[str, str]) -> str | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    setup_logging(args.log_level)
+    setup_logging(args.log_level, args.log_format)
     crash_after = crash_hook(os.environ)
     cfg = bus_config(args)
     shutdown = Shutdown()

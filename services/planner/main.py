@@ -10,10 +10,11 @@ from typing import Any
 from prometheus_client import CollectorRegistry
 
 from services.bus.rpc import BusClient, Server, routes
+from services.logs import setup_logging
 from services.metrics import RequestMetrics, serve_metrics
 from services.planner.cache import PlannerCache
 from services.planner.worker import PlannerOps, Prewarm, store_fetchers
-from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log, service_session, setup_logging
+from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log, service_session
 from shared import keys
 
 
@@ -26,7 +27,7 @@ def add_parser(sub: Any, help_text: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    setup_logging(args.log_level)
+    setup_logging(args.log_level, args.log_format)
     cfg = bus_config(args)
     worker_id = keys.check_id("--id", args.worker_id or f"{socket.gethostname()}-{os.getpid()}")
     shutdown = Shutdown()

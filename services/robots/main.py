@@ -30,7 +30,8 @@ import zenoh
 from services.bus.config import BusConfig
 from services.bus.rpc import BusClient
 from services.bus.watch import RouterWatch
-from services.runtime import Shutdown, add_bus_arguments, bus_config, log, open_session, setup_logging
+from services.logs import setup_logging
+from services.runtime import Shutdown, add_bus_arguments, bus_config, log, open_session
 from shared import keys
 from shared.contracts import ops
 from shared.contracts.base import decode, encode
@@ -191,7 +192,7 @@ def close_quietly(record: IO[str]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    setup_logging(args.log_level)
+    setup_logging(args.log_level, args.log_format)
     robots = robot_ids(args)  # a bad id: one line naming the flag, exit status 2
     cfg = bus_config(args)
     shutdown = Shutdown()

@@ -10,6 +10,7 @@ from typing import Any
 from prometheus_client import CollectorRegistry
 
 from services.bus.rpc import Server, routes
+from services.logs import setup_logging
 from services.metrics import RequestMetrics, serve_metrics
 from services.runtime import (
     Shutdown,
@@ -20,7 +21,6 @@ from services.runtime import (
     limits_of,
     log,
     service_session,
-    setup_logging,
 )
 from services.spec_store.repository import SqliteRepository
 from services.spec_store.service import SpecStoreService
@@ -44,7 +44,7 @@ def open_repository(folder: Path) -> SqliteRepository:
 
 
 def run(args: argparse.Namespace) -> int:
-    setup_logging(args.log_level)
+    setup_logging(args.log_level, args.log_format)
     cfg = bus_config(args)
     shutdown = Shutdown()
     hold_folder(args.data_dir, "--data-dir", "spec_store")  # one spec_store per database
