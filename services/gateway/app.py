@@ -39,6 +39,7 @@ from services.gateway.bus import GatewayBus
 from services.gateway.config import GatewayConfig
 from services.gateway.errors import STATUS, error, response_of, unauthorized
 from services.gateway.guard import Guard, flat
+from services.gateway.headers import SecurityHeaders
 from services.gateway.jobs import StyleJobs
 from services.gateway.models import Health, Ready
 from services.gateway.openapi import document_errors
@@ -173,6 +174,7 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits
     document_errors(app)
     app.add_middleware(Guard, config=config, limits=limits, routes=lambda: app.router.routes)
     app.add_middleware(Observe, metrics=metrics)
+    app.add_middleware(SecurityHeaders)
     return app
 
 

@@ -77,24 +77,37 @@ class Pages:
         self.contexts: list[Any] = []
         self.errors: list[str] = []
 
-    def __call__(self, role: str, path: str = "/ui/", viewport: tuple[int, int] = (1400, 860)) -> Any:
-        ctx = self.browser.new_context(viewport={"width": viewport[0], "height": viewport[1]})
+    def __call__(
+        self, role: str, path: str = "/ui/", viewport: tuple[int, int] = (1400, 860), *, policed: bool = False
+    ) -> Any:
+        """``policed``: the page runs under the gateway's content security policy, and what it refuses
+        is an error. Otherwise Playwright bypasses the policy: its ``wait_for_function`` evaluates
+        strings, which the policy refuses (a policed page is waited on with selectors only)."""
+        size = {"width": viewport[0], "height": viewport[1]}
+        ctx = self.browser.new_context(viewport=size, bypass_csp=not policed)
         self.contexts.append(ctx)
         page = ctx.new_page()
         page.on("pageerror", lambda e: self.errors.append(str(e)))
+        page.on("console", self._refused)
         page.goto(f"{self.terminal.url}{path}")
         page.fill("#token", DEVELOPMENT_TOKENS[role])
         page.click("#login-button")
         page.wait_for_selector("#main:not([hidden])")
-        page.wait_for_function("window.prefleet.map.grid !== null || document.querySelector('#upload-form')")
+        if not policed:
+            page.wait_for_function("window.prefleet.map.grid !== null || document.querySelector('#upload-form')")
         # the event stream is open: what the test changes from now on reaches the page by push
         page.wait_for_selector("#live[data-state=live]", state="attached")
         return page
 
+    def _refused(self, message: Any) -> None:
+        """Chromium reports what the page's content security policy refused on the console."""
+        if message.type == "error" and "Content Security Policy" in message.text:
+            self.errors.append(message.text)
+
     def close(self) -> None:
         for ctx in self.contexts:
             ctx.close()
-        assert self.errors == [], self.errors  # no uncaught script error on any page
+        assert self.errors == [], self.errors  # no uncaught script error, nothing the policy refused, on any page
 
 
 def screen(page: Any, x: float, y: float) -> tuple[float, float]:

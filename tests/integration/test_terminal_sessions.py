@@ -388,3 +388,31 @@ def test_a_failed_start_and_a_refused_answer_leave_no_stale_message(terminal: Te
     wait_iteration(page, 2, 3)  # by push, maybe before the answer's own reply
     page.wait_for_function("document.querySelector('#notice').textContent === 'Answer 1 recorded.'")
     assert page.is_hidden("#error")  # the banner still said the service was not answering, before
+
+
+def test_the_terminal_runs_under_its_content_security_policy(terminal: Terminal, page_for: Pages) -> None:
+    """Every view, a pending query's coloured paths among them, with the gateway's policy enforced:
+    nothing is refused (the page sets no style attribute, runs no inline or evaluated script)."""
+    terminal.new_spec("policed")
+    task = {"from": "dock-1", "to": "rack-3b"}
+    fleet = {"assignments": [{"robot_id": "robot-1", "spec_id": "policed", "task": task}]}
+    r = terminal.http.put("/fleet/assignments", json=fleet, headers=auth("fleet-manager"))
+    assert r.status_code == 200, r.text  # the Robots view has a robot (and its coloured cell) to show
+    body = {"spec_id": "policed", "tasks": [task], "budget": 2}
+    r = terminal.http.post("/sessions", json=body, headers=auth("operator"))
+    assert r.status_code == 201, r.text
+    sid = r.json()["session_id"]
+    page = page_for("fleet-manager", f"/ui/sessions/{sid}", policed=True)
+    policy = page.evaluate("fetch('/ui/').then((r) => r.headers.get('content-security-policy'))")
+    assert policy and "script-src 'self'" in policy  # the policy is there to be enforced
+    page.wait_for_selector("#path-a .candidate-title", timeout=120_000)
+    for view, ready in (
+        ("/ui/robots", "tr[data-robot=robot-1]"),
+        ("/ui/specs/policed", "#rule-list"),
+        ("/ui/styles", "#panel h2"),
+        ("/ui/sites", "#upload-form"),
+    ):
+        page.goto(f"{terminal.url}{view}")
+        page.wait_for_selector("#main:not([hidden])")
+        page.wait_for_selector(ready, state="attached", timeout=60_000)
+    assert [e for e in page_for.errors if "Content Security Policy" in e] == []

@@ -5,6 +5,7 @@ export const h = (tag, attrs = {}, ...kids) => {
   for (const [k, v] of Object.entries(attrs)) {
     if (k.startsWith("on")) el.addEventListener(k.slice(2), v);
     else if (k === "value" && (tag === "input" || tag === "textarea")) el.value = v ?? "";
+    else if (k === "style") el.style.cssText = v ?? ""; // the CSSOM: the page's policy refuses style attributes
     else if (v !== false && v !== null && v !== undefined) el.setAttribute(k, v === true ? "" : v);
   }
   for (const kid of kids.flat(Infinity)) {
