@@ -13,7 +13,7 @@ import signal
 import socket
 import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from types import FrameType
@@ -183,11 +183,12 @@ def setup_logging(level: str) -> None:
 
 
 @contextmanager
-def service_session(cfg: BusConfig) -> Iterator[zenoh.Session]:
+def service_session(cfg: BusConfig, on_return: Callable[[], object] | None = None) -> Iterator[zenoh.Session]:
     """The process's one Zenoh session (:func:`open_session`), closed at the end; the loss and
-    return of its router are logged (:class:`~services.bus.watch.RouterWatch`)."""
+    return of its router are logged (:class:`~services.bus.watch.RouterWatch`), and ``on_return``
+    is called when the router is back after a loss."""
     with open_session(cfg) as session:
-        watch = RouterWatch(session, cfg.connect)
+        watch = RouterWatch(session, cfg.connect, on_return=on_return)
         try:
             yield session
         finally:

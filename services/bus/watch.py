@@ -12,7 +12,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import zenoh
 
@@ -32,12 +32,22 @@ class RouterWatch:
         Where it connects (``--connect``), named in the log lines.
     still_s, again_s:
         When to remind while no router is connected: after ``still_s``, then every ``again_s``.
+    on_return:
+        Called (on a thread of its own) when a router is connected again after the last one went:
+        what the process missed meanwhile (announcements) it can catch up on then.
     """
 
     def __init__(
-        self, session: zenoh.Session, endpoints: Sequence[str], *, still_s: float = STILL_S, again_s: float = AGAIN_S
+        self,
+        session: zenoh.Session,
+        endpoints: Sequence[str],
+        *,
+        still_s: float = STILL_S,
+        again_s: float = AGAIN_S,
+        on_return: Callable[[], object] | None = None,
     ) -> None:
         self._where = ", ".join(endpoints) or "its routers"
+        self._on_return = on_return
         self._still_s, self._again_s = still_s, again_s
         self._lock = threading.Lock()
         self._routers: set[str] = set()
@@ -58,18 +68,21 @@ class RouterWatch:
         if event.transport.whatami != zenoh.WhatAmI.ROUTER:
             return
         zid, now = str(event.transport.zid), time.monotonic()
+        back = False
         with self._lock:
             if event.kind == zenoh.SampleKind.PUT:
                 self._routers.add(zid)
                 if self._lost_at is not None:
                     log.info("bus: connected to the router again (%s) after %.1f s", self._where, now - self._lost_at)
-                    self._lost_at = None
+                    self._lost_at, back = None, True
             else:
                 self._routers.discard(zid)
                 if not self._routers and self._lost_at is None:
                     self._lost_at = now
                     log.warning("bus: lost the router (%s); reconnecting", self._where)
         self._wake.set()
+        if back and self._on_return is not None:  # never block Zenoh's callback
+            threading.Thread(target=self._on_return, name="router-back", daemon=True).start()
 
     def _remind(self) -> None:
         reminded = 0.0  # seconds without a router when the last reminder was logged

@@ -60,8 +60,15 @@ def run(args: argparse.Namespace) -> int:
     shutdown = Shutdown()
     registry = CollectorRegistry()
     serve_metrics(registry, args.metrics_port, args.metrics_host)
+    service: LearnerService | None = None
+
+    def router_back() -> None:  # announcements sent while the router was away were missed
+        if service is not None:
+            log.info("catching up on the spec versions written while the router was away")
+            service.replans.catch_up()
+
     with (
-        service_session(cfg) as session,
+        service_session(cfg, on_return=router_back) as session,
         WorkerPool(session, cfg.site, timeout_s=args.plan_timeout, registry=registry) as pool,
     ):
         service = LearnerService(
@@ -75,6 +82,7 @@ def run(args: argparse.Namespace) -> int:
         )
         service.recover()
         announcements = session.declare_subscriber(keys.spec_versions_all(cfg.site), service.on_spec_version)
+        service.replans.catch_up()  # after subscribing: a version is announced to it or read by the catch-up
         try:
             metrics = RequestMetrics("learner", registry)
             # Writes mostly wait for planner workers (the GIL is free meanwhile); each session has
@@ -94,5 +102,6 @@ def run(args: argparse.Namespace) -> int:
                 threading.Thread(target=service.sessions.heal, name="heal", daemon=True).start()
                 shutdown.wait()
         finally:
+            service.stop.set()  # re-plans waiting for a planner give up
             announcements.undeclare()  # type: ignore[no-untyped-call]
     return 0

@@ -176,6 +176,11 @@ class RobotPublisher:
             s = self._stored.get(robot_id)
         return s.session if s is not None else None
 
+    def driven(self, robot_id: str) -> tuple[str, int] | None:
+        """The spec and version of ``robot_id``'s last message (None: it was never sent one)."""
+        p = self.current(robot_id)
+        return None if p is None else (p.spec_id, p.spec_version)
+
     def paths(self, held: dict[str, str] | None = None) -> list[RobotRecord]:
         """The last path sent to each robot, by robot id (``held``: robot id to the session
         holding it, for the records' ``held_by``)."""

@@ -28,6 +28,7 @@ from prometheus_client import CollectorRegistry, Counter, Gauge
 
 from services.bus.rpc import BusClient, arrival_order, author_of
 from services.learner.ports import BusNotifier, PoolPlanners, StoreEvents, StoreSpecs
+from services.learner.replans import Replans
 from services.learner.robots import RobotPublisher
 from services.planner.dispatcher import WorkerPool
 from shared.contracts import events as ev
@@ -39,7 +40,7 @@ from shared.contracts.events import SpecAnnouncement
 from shared.errors import Forbidden, InvalidInput, NotFound, Unavailable
 from shared.learning import defaults, registry
 from shared.roles import require
-from shared.sessions.fleet import Sent, plan_assignments, plan_fleet, send_planned
+from shared.sessions.fleet import Sent, plan_assignments
 from shared.sessions.lifecycle import check_assignments
 from shared.sessions.service import SessionService
 
@@ -81,9 +82,9 @@ class LearnerService:
             new_id=lambda: uuid.uuid4().hex[:12],
         )
         self.robots.holder = lambda robot_id: self._held().get(robot_id)
-        self._replanning: dict[str, threading.Lock] = {}  # one re-plan of a spec's robots at a time,
-        self._replanned: dict[str, int] = {}  # and the newest version each spec's robots were re-planned on
-        self._replanning_guard = threading.Lock()
+        self.order = self.sessions.order  # one send of a spec's fleet paths at a time (a re-plan, a release...)
+        self.stop = threading.Event()  # set when the learner stops: re-plans waiting for a planner give up
+        self.replans = Replans(self.order, self.stop, registry_)
         self._open = self._answers = None
         if registry_ is not None:
             self._open = Gauge("prefleet_learner_sessions_open", "Open learning sessions", registry=registry_)
@@ -163,12 +164,19 @@ class LearnerService:
                 "assignments", "each robot assigned once", sorted({r for r in robots if robots.count(r) > 1})
             )
         check_assignments(req.doc.assignments, self.sessions.lifecycle.held())  # a session's robot on its task only
+        specs = [a.spec_id for a in req.doc.assignments]
+        with self.order.specs([*specs, *(a.spec_id for a in self._fleet().assignments)]):  # no re-plan crosses it
+            return self._assign(req.doc)
+
+    def _assign(self, doc: st.FleetDoc) -> ln.RobotsRefreshReply:
+        """:meth:`assign` under the locks of the specs of the document and the one before it."""
+        robots = [a.robot_id for a in doc.assignments]
         planned = []
-        for spec_id in dict.fromkeys(a.spec_id for a in req.doc.assignments):
+        for spec_id in dict.fromkeys(a.spec_id for a in doc.assignments):
             v = self.store(ops.SPEC_GET, st.SpecGet(spec_id=spec_id))
-            planned.append((v, plan_assignments(req.doc, v, self.planners)))
+            planned.append((v, plan_assignments(doc, v, self.planners)))
         before = self._fleet().assignments
-        self.store(ops.FLEET_PUT, st.FleetPut(name=defaults.FLEET_DOC, doc=req.doc))
+        self.store(ops.FLEET_PUT, st.FleetPut(name=defaults.FLEET_DOC, doc=doc))
         sent, stopped, held_now = [], [], {}
         with self.sessions.lifecycle.sending() as held:  # a robot a session holds drives its paths on
             for v, results in planned:
@@ -185,6 +193,8 @@ class LearnerService:
                     stop = "unassigned: no task in the fleet"
                     if self.robots.withdraw(a.robot_id, last.spec_id, last.spec_version, stop):
                         stopped.append(a.robot_id)
+        for v, _ in planned:
+            self.order.sent(v.spec_id, v.version)
         self.robots.flush()  # sent at once, stored in one batch before the reply
         return ln.RobotsRefreshReply(robots=sum(len(r) for _, r in planned), sent=sent, stopped=stopped, held=held_now)
 
@@ -249,47 +259,19 @@ class LearnerService:
 
     # -- robots ----------------------------------------------------------------------------
     def on_spec_version(self, sample: zenoh.Sample) -> None:
-        """Zenoh callback: hand the announcement to a thread (never block here)."""
-        threading.Thread(target=self._replan_announced, args=(sample.payload.to_bytes(),), daemon=True).start()
-
-    def _replan_announced(self, payload: bytes) -> None:
+        """Zenoh callback: hand the announcement to a thread (never block here); a garbled one is logged."""
         try:
-            note = decode(payload, SpecAnnouncement)
-            self.replan(note.spec_id, note.version)
-        except Exception:
-            log.exception("re-planning robots after a spec announcement failed")
+            note = decode(sample.payload.to_bytes(), SpecAnnouncement)
+        except Exception as exc:
+            log.warning("ignored a spec announcement: %s", exc)
+            return
+        self.replans.announced(note.spec_id, note.version)
 
     def replan(self, spec_id: str, version: int | None = None) -> Sent:
-        """Plan every robot assigned to ``spec_id`` on its latest (or given) version; publish changes,
-        except to the robots a session holds (named in :attr:`Sent.held`).
-
-        One re-plan of a spec at a time, none on a version older than one it was re-planned on:
-        two versions written back to back are announced to two threads, and the older one's
-        paths must not follow the newer one's.
-        """
-        with self._replanning_guard:
-            lock = self._replanning.setdefault(spec_id, threading.Lock())
-        with lock:
-            doc = self._fleet()
-            if not any(a.spec_id == spec_id for a in doc.assignments):
-                return Sent()
-            v = self.store(ops.SPEC_GET, st.SpecGet(spec_id=spec_id, version=version))
-            if v.version < (done := self._replanned.get(spec_id, 0)):
-                log.info("spec %s version %d: its robots drive version %d already", spec_id, v.version, done)
-                return Sent()
-            planned = plan_fleet(doc, v, self.planners)
-            with self.sessions.lifecycle.sending() as held:
-                sent = send_planned(planned, self.robots, held=held)
-            self._replanned[spec_id] = v.version
-        for robot_id, session_id in sent.held.items():
-            log.info(
-                "spec %s version %d: robot %s not re-planned: session %s holds it",
-                spec_id,
-                v.version,
-                robot_id,
-                session_id,
-            )
-        return sent
+        """Plan every robot assigned to ``spec_id`` on its latest (or given) version and publish the
+        changes (:meth:`~shared.sessions.order.FleetOrder.replan`: one re-plan of a spec at a time,
+        none on a version older than one its robots were sent, none to a robot a session holds)."""
+        return self.order.replan(spec_id, version)
 
     def _fleet(self) -> st.FleetDoc:
         """The stored fleet document (empty before the first assignment)."""

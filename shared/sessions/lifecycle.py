@@ -235,12 +235,15 @@ class SessionLifecycle:
             )
             self.record(rt, version, author)
             fleet = {a.robot_id for a in self.s.specs.assignments()}
-            with self.sending() as held:  # a robot another session took meanwhile is its
-                for robot, path in sends:
-                    if robot not in held:  # a fleet robot's is its fleet task's path: the fleet's
-                        by = None if robot in fleet else session_id
-                        why = f"accepted session {session_id}"
-                        self.s.robots.publish(robot, cfg.spec_id, version.version, path, why, session=by)
+            with self.s.order.specs([cfg.spec_id]):  # a fleet robot re-planned on a newer version keeps it
+                newer = self.s.order.newest(cfg.spec_id) > version.version
+                with self.sending() as held:  # a robot another session took meanwhile is its
+                    for robot, path in sends:
+                        if robot not in held and not (newer and robot in fleet):
+                            by = None if robot in fleet else session_id  # a fleet task's path is the fleet's
+                            why = f"accepted session {session_id}"
+                            self.s.robots.publish(robot, cfg.spec_id, version.version, path, why, session=by)
+                self.s.order.sent(cfg.spec_id, version.version)
             self.release(rt, sent=True)
             self.s._notice(rt, "accepted", version=version.version)
             return version
@@ -311,35 +314,36 @@ class SessionLifecycle:
         replan_spec = a is not None and not sent and bool(mine)
         fleet = {x.robot_id: x for x in self.s.specs.assignments()} if mine else {}
         back = [fleet[r] for r in mine if r in fleet]
-        planned = [
-            plan_fleet(
-                FleetDoc(assignments=[x for x in back if x.spec_id == spec_id]),
-                self.s.specs.version(spec_id),
-                self.s.planners,
-            )
-            for spec_id in dict.fromkeys(x.spec_id for x in back)
-        ]
         others = [x for x in fleet.values() if x.spec_id == cfg.spec_id and x.robot_id not in named]
-        if replan_spec and others:  # as the accepted version's announcement re-plans them
-            planned_others = plan_fleet(
-                FleetDoc(assignments=others), self.s.specs.version(cfg.spec_id), self.s.planners
-            )
-        else:
-            planned_others = None
+        others = others if replan_spec else []  # as the accepted version's announcement re-plans them
         rest = [r for r in mine if r not in fleet]
         kept = self._accepted_paths(rt, rest) if a is not None and not sent else []
-        with self.sending() as held:
-            for p in planned:
-                send_planned(p, self.s.robots, f"{why}: back to its fleet task", held)
-            if planned_others is not None:
-                send_planned(planned_others, self.s.robots, held=held)
-            for robot, version, path in kept:
-                if robot not in held:
-                    self.s.robots.publish(robot, cfg.spec_id, version, path, f"accepted session {sid}", session=sid)
-            if c is not None:
-                for robot in rest:
+        specs = list(dict.fromkeys([x.spec_id for x in back] + ([cfg.spec_id] if others else [])))
+        # under the specs' locks: a re-plan of a newer version waits, and then sends its paths after these
+        with self.s.order.specs(specs):
+            latest = {spec_id: self.s.specs.version(spec_id) for spec_id in specs}
+            planned = [
+                plan_fleet(FleetDoc(assignments=[x for x in back if x.spec_id == v.spec_id]), v, self.s.planners)
+                for v in latest.values()
+                if any(x.spec_id == v.spec_id for x in back)
+            ]
+            planned_others = (
+                plan_fleet(FleetDoc(assignments=others), latest[cfg.spec_id], self.s.planners) if others else None
+            )
+            with self.sending() as held:
+                for p in planned:
+                    send_planned(p, self.s.robots, f"{why}: back to its fleet task", held)
+                if planned_others is not None:
+                    send_planned(planned_others, self.s.robots, held=held)
+                for robot, version, path in kept:
                     if robot not in held:
-                        self.s.robots.withdraw(robot, cfg.spec_id, cfg.spec_version, f"{why}: no task in the fleet")
+                        self.s.robots.publish(robot, cfg.spec_id, version, path, f"accepted session {sid}", session=sid)
+                if c is not None:
+                    for robot in rest:
+                        if robot not in held:
+                            self.s.robots.withdraw(robot, cfg.spec_id, cfg.spec_version, f"{why}: no task in the fleet")
+            for v in latest.values():
+                self.s.order.sent(v.spec_id, v.version)
         self.s.robots.flush()  # stored: a robot asking after a restart is told its release
         if not state.released:
             self.s._append(sid, "released", "released", ReleasedEvent(robots=named))

@@ -137,21 +137,25 @@ class Recorder:
     notices: list[SessionNotice] = field(default_factory=list)
     stops: list[tuple[str, int, str]] = field(default_factory=list)
     by: dict[str, str | None] = field(default_factory=dict)
+    on: dict[str, tuple[str, int]] = field(default_factory=dict)  # the spec version of each robot's last message
 
     def publish(
         self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str, *, session: str | None = None
     ) -> bool:
         self.paths.append((robot_id, version, result, reason))
-        self.by[robot_id] = session
+        self.by[robot_id], self.on[robot_id] = session, (spec_id, version)
         return True
 
     def withdraw(self, robot_id: str, spec_id: str, version: int, reason: str) -> bool:
         self.stops.append((robot_id, version, reason))
-        self.by[robot_id] = None
+        self.by[robot_id], self.on[robot_id] = None, (spec_id, version)
         return True
 
     def sent_by(self, robot_id: str) -> str | None:
         return self.by.get(robot_id)
+
+    def driven(self, robot_id: str) -> tuple[str, int] | None:
+        return self.on.get(robot_id)
 
     def flush(self) -> bool:
         return True

@@ -127,6 +127,11 @@ class RobotSink(Protocol):
         its last path or order to stop, or nothing was ever sent)."""
         ...
 
+    def driven(self, robot_id: str) -> tuple[str, int] | None:
+        """The spec and version of the last path or order to stop ``robot_id`` was sent (None:
+        nothing was ever sent)."""
+        ...
+
     def flush(self) -> bool:
         """Wait until every path sent so far is stored (what robots asking for their path are told
         after a restart); False when the store did not take them in time."""

@@ -31,6 +31,7 @@ from shared.sessions.corrections import CorrectionSessions
 from shared.sessions.feedback import SessionFeedback
 from shared.sessions.fleet import as_driven
 from shared.sessions.lifecycle import SessionLifecycle, check_free, holders, utc_now
+from shared.sessions.order import FleetOrder
 from shared.sessions.ports import EventLog, Notifier, Planners, RobotSink, SessionPlanner, SpecSource
 from shared.sessions.report import session_report
 from shared.sessions.request import session_config
@@ -82,6 +83,7 @@ class SessionService:
         self.feedback = SessionFeedback(self)  # corrections, previews, modifications, proposed rules (10.2)
         self.corrections = CorrectionSessions(self)  # what differs for the corrections strategy (chapter 9)
         self.lifecycle = SessionLifecycle(self)  # accepting and closing, and the robots sessions hold
+        self.order = FleetOrder(self)  # one send of a spec's fleet paths at a time, newest version last
 
     # -- plumbing ---------------------------------------------------------------------------
     def _runtime(self, session_id: str) -> Runtime:
