@@ -253,6 +253,35 @@ def test_a_robots_user_holds_and_reads_nothing_of_another_robot(fleet: Fleet) ->
             t.undeclare()  # type: ignore[no-untyped-call]
 
 
+def live(fleet: Fleet, name: str) -> Proc:
+    [proc] = [p for p in fleet.procs if p.name == name and p.popen.poll() is None]
+    return proc
+
+
+def test_a_version_written_while_the_learner_was_down_reaches_the_robots_once_a_planner_answers(
+    fleet: Fleet, site: Site, paths: Paths
+) -> None:
+    assign(fleet, site, ("agv-2", 1))
+    before = current(fleet, "agv-2")
+    assert before is not None
+    fleet.kill(live(fleet, "learner"), "learner")
+    fleet.kill(live(fleet, "planner-w1"), "planner", "w1")
+    call = fleet.call(60)
+    latest = call(ops.SPEC_GET, st.SpecGet(spec_id="wh"))
+    req = st.SpecUpdate(spec_id="wh", base_version=latest.version, geojson=latest.geojson, author="t", message="m")
+    missed = call(ops.SPEC_UPDATE, req).version  # announced to nobody: the learner is down
+    learner = fleet.start("learner", ["learner", "--metrics-port", "0", "--plan-timeout", "1"], "learner", "main")
+    logged(learner, "catching up on missed spec versions: ")  # no planner answers its catch-up
+    fleet.planner("w1")
+    moved = paths.next("agv-2", where=lambda m: m.spec_version == missed, timeout=60)
+    assert moved.seq > before.seq and np.array_equal(moved.poses, before.poses)  # same rules, the newer version
+    logged(learner, "catching up on missed spec versions went through")
+    assert learner.log_path is not None
+    assert learner.log_path.read_text().count("catching up on missed spec versions: ") == 1  # once per outage
+    fleet.kill(learner, "learner")
+    fleet.learner()  # the module's learner again, on the default plan timeout
+
+
 def test_two_versions_written_back_to_back_leave_the_robots_on_the_newer(
     fleet: Fleet, site: Site, paths: Paths
 ) -> None:
