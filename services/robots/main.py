@@ -27,6 +27,7 @@ from typing import IO, Any
 
 import zenoh
 
+from services.bus import acl, security
 from services.bus.config import BusConfig
 from services.bus.rpc import BusClient
 from services.bus.watch import RouterWatch
@@ -61,6 +62,46 @@ def robot_ids(args: argparse.Namespace) -> list[str]:
     if args.count < 1:
         raise InvalidInput("--count", "at least 1", args.count)
     return [keys.check_id("robot", f"{args.prefix}-{k}") for k in range(1, args.count + 1)]
+
+
+def check_groups(credentials: Path | None, user: str, robots: list[str], flag: str) -> None:
+    """Refuse robots the bus user may not receive, when the credentials' folder has the fleet's
+    ``bus.json`` (its robot groups are the router's access rules): the router would drop their
+    paths and their tokens without a word, and they would listen for nothing.
+
+    Nothing is checked without ``bus.json`` beside the credentials, or for a service user.
+
+    Raises
+    ------
+    InvalidInput
+        Naming ``flag``, the robots without a group of ``user`` and the command that adds them.
+    """
+    if credentials is None or user in acl.SERVICE_USERS or not (credentials.parent / "bus.json").is_file():
+        return
+    folder = credentials.parent
+    manifest = security.Secrets(folder).manifest()
+    groups = security.robot_groups_of(manifest)
+    mine = groups.get(user, [])
+    missing = [r for r in robots if r not in mine]
+    if not missing:
+        return
+    wanted = {**groups, user: [*mine, *missing]}
+    hosts = manifest.get("router_hosts")
+    command = " ".join(
+        [
+            f"prefleet secrets init --dir {folder} --site {manifest.get('site', 'default')}",
+            *(f"--router-host {h}" for h in (hosts if isinstance(hosts, list) else ["HOST"])),
+            *(f"--robots {g}={','.join(ids)}" for g, ids in wanted.items()),
+        ]
+    )
+    has = f"robots {', '.join(mine)}" if mine else "no robot group"
+    raise InvalidInput(
+        flag,
+        f"robots bus user {user} may receive ({folder / 'bus.json'} gives it {has}); the router would drop the paths"
+        f" of {', '.join(missing)}: add them with `{command}` and restart the router (a `prefleet up` fleet:"
+        " restart it with --robots N)",
+        missing,
+    )
 
 
 def record_line(msg: RobotPathMsg) -> dict[str, Any]:
@@ -100,8 +141,8 @@ def held_elsewhere(session: zenoh.Session, site: str, robots: list[str]) -> list
 class Robots:
     """The robots of one process: what they drive, and the messages that reach them."""
 
-    def __init__(self, robots: list[str], call: BusClient, record: IO[str] | None) -> None:
-        self.robots, self.call, self.record = robots, call, record
+    def __init__(self, robots: list[str], call: BusClient, record: IO[str] | None, user: str = "robots") -> None:
+        self.robots, self.call, self.record, self.user = robots, call, record, user
         self.inbox: queue.Queue[tuple[str, bytes]] = queue.Queue()
         self.seq = {r: -1 for r in robots}  # the seq each robot drives (-1: none yet)
         self._asking = threading.Lock()
@@ -130,7 +171,14 @@ class Robots:
                 pending = left
                 if not pending or stop.wait(1.0):
                     return
-            log.warning("the learner did not tell %s their current paths (asked again when it comes back)", pending)
+            log.warning(
+                "no current path for %s after %d tries: the learner is not up, or the router's access rules do not let"
+                " bus user %s ask for and receive these robots' paths (its robot groups in bus.json, `prefleet secrets"
+                " init --robots`); asked again when the learner's token appears",
+                ", ".join(pending),
+                ASK_ATTEMPTS,
+                self.user,
+            )
 
     def handle(self, robot: str, payload: bytes) -> None:
         """Drive a new message, drop a stale or garbled one."""
@@ -194,6 +242,7 @@ def run(args: argparse.Namespace) -> int:
     setup_logging(args.log_level)
     robots = robot_ids(args)  # a bad id: one line naming the flag, exit status 2
     cfg = bus_config(args)
+    check_groups(args.credentials, cfg.user, robots, "--ids" if args.ids is not None else "--count")
     shutdown = Shutdown()
     record = open_record(args.record) if args.record is not None else None
     session = connect(cfg, shutdown.event)
@@ -210,7 +259,7 @@ def run(args: argparse.Namespace) -> int:
                 waited = True
             if shutdown.event.wait(1.0):
                 return 0
-        fleet = Robots(robots, BusClient(session, cfg.site, min(cfg.timeout_s, 5.0), user=cfg.user), record)
+        fleet = Robots(robots, BusClient(session, cfg.site, min(cfg.timeout_s, 5.0), user=cfg.user), record, cfg.user)
         for r in robots:
             sub = session.declare_subscriber(keys.robot_path(cfg.site, r), fleet.receiver(r))
             stack.callback(sub.undeclare)

@@ -14,7 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from services.robots.main import add_parser, open_record, robot_ids, write_record
+from services.bus import acl, security
+from services.robots.main import add_parser, check_groups, open_record, robot_ids, write_record
 from shared.errors import InvalidInput
 
 
@@ -72,3 +73,67 @@ def test_a_path_that_cannot_be_recorded_is_one_line_and_not_fatal(caplog: pytest
         "robot-1: could not record its path in /dev/full: No space left on device",
         "robot-2: could not record its path in /dev/full: No space left on device",
     ]
+
+
+@pytest.fixture(scope="module")
+def secrets(tmp_path_factory: pytest.TempPathFactory) -> security.Secrets:
+    """A fleet's secrets folder whose robots user may receive robot-1..3, and a robot-9 user of its own."""
+    groups = {"robots": ["robot-1", "robot-2", "robot-3"], "robot-9": ["robot-9"]}
+    store, _ = security.ensure(
+        tmp_path_factory.mktemp("secrets"), users=[*acl.SERVICE_USERS, *groups], router_hosts=("10.0.0.5",)
+    )
+    security.write_manifest(store, site="depot", robot_groups=groups, hosts=("10.0.0.5",))
+    return store
+
+
+def test_robots_their_bus_user_may_not_receive_are_refused_at_once_naming_them_and_the_fix(
+    secrets: security.Secrets,
+) -> None:
+    """They listened and got nothing: the router drops what its rules do not allow, without a word,
+    and the only sign was a warning a minute later blaming the learner."""
+    creds = secrets.credentials_file("robots")
+    robots = robot_ids(parse("--count", "5"))
+    with pytest.raises(InvalidInput) as err:
+        check_groups(creds, "robots", robots, "--count")
+    e = err.value
+    assert e.field == "--count" and e.got == "['robot-4', 'robot-5']"
+    assert e.expected is not None and "bus user robots may receive" in e.expected
+    assert "gives it robots robot-1, robot-2, robot-3" in e.expected
+    command = (
+        f"prefleet secrets init --dir {secrets.directory} --site depot --router-host 10.0.0.5"
+        " --robots robots=robot-1,robot-2,robot-3,robot-4,robot-5 --robots robot-9=robot-9"
+    )  # every group kept: init replaces the groups it is given
+    assert f"`{command}` and restart the router" in e.expected
+    check_groups(creds, "robots", robots[:3], "--count")  # its own robots pass
+    with pytest.raises(InvalidInput, match=r"gives it robots robot-9\); the router would drop the paths of robot-8"):
+        check_groups(secrets.credentials_file("robot-9"), "robot-9", ["robot-8"], "--ids")
+
+
+def test_without_the_fleets_bus_json_or_for_a_service_user_nothing_is_checked(
+    secrets: security.Secrets, tmp_path: Path
+) -> None:
+    alone = tmp_path / "robots.json"
+    alone.write_bytes(secrets.credentials_file("robots").read_bytes())  # copied to a robot's host, alone
+    check_groups(alone, "robots", ["robot-4"], "--ids")
+    check_groups(None, "local", ["robot-4"], "--ids")  # a bus without logins
+    check_groups(secrets.credentials_file("admin"), "admin", ["robot-4"], "--ids")
+
+
+def test_the_robots_command_refuses_them_in_one_line_before_it_waits_for_its_router(
+    secrets: security.Secrets,
+) -> None:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        closed = s.getsockname()[1]
+    argv = [sys.executable, "-m", "services.cli", "robots", "--count", "5", "--site", "depot"]
+    creds = str(secrets.credentials_file("robots"))
+    done = subprocess.run(  # before the fix it waited for the router: the timeout would end that
+        [*argv, "--credentials", creds, "--connect", f"tls/127.0.0.1:{closed}"],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert done.returncode == 2 and len(done.stderr.splitlines()) == 1, done.stderr
+    assert "--count: expected robots bus user robots may receive" in done.stderr
+    assert "got ['robot-4', 'robot-5']" in done.stderr
