@@ -117,8 +117,12 @@ class Replans:
                 log.debug("%s: try %d: %s", what(key, version), tries, exc.message)
                 delay = min(self.cap_s, delay * 2)
                 continue
-            except Exception:
+            except Exception:  # not an outage: given up, as a first try that fails so
                 log.exception("%s failed", what(key, version))
+                with self._guard:
+                    del self._waiting[key]
+                    self._count()
+                return
             with self._guard:
                 if self._waiting[key] != version:  # a newer one waits meanwhile: at once
                     delay = 0.0

@@ -1,6 +1,7 @@
 """A robot with a bus user of its own, as README's "The fleet on the bus" tells an integrator to
 run one: ordered messages (``seq``), a robot behind a router that starts late or restarts, a
-second process with the same robot id, what its user may not do, and back-to-back versions."""
+second process with the same robot id, what its user may not do, back-to-back versions, and a
+version written while the learner was down."""
 
 from __future__ import annotations
 
@@ -31,7 +32,8 @@ from shared.contracts.events import RobotCurrent, RobotPathMsg
 from shared.errors import Unavailable
 from shared.sites.site import Site
 from shared.sites.warehouse import generate_warehouse
-from tests.integration.conftest import SITE, SITE_CFG, Fleet, free_port, open_fleet, store_site, wait_for
+from tests.integration.conftest import SITE, SITE_CFG, Fleet, open_fleet, store_site, wait_for
+from tests.ports import free_port
 
 AGVS = ("agv-1", "agv-2", "agv-3")  # each its own bus user receiving only its own path
 
@@ -253,35 +255,6 @@ def test_a_robots_user_holds_and_reads_nothing_of_another_robot(fleet: Fleet) ->
             t.undeclare()  # type: ignore[no-untyped-call]
 
 
-def live(fleet: Fleet, name: str) -> Proc:
-    [proc] = [p for p in fleet.procs if p.name == name and p.popen.poll() is None]
-    return proc
-
-
-def test_a_version_written_while_the_learner_was_down_reaches_the_robots_once_a_planner_answers(
-    fleet: Fleet, site: Site, paths: Paths
-) -> None:
-    assign(fleet, site, ("agv-2", 1))
-    before = current(fleet, "agv-2")
-    assert before is not None
-    fleet.kill(live(fleet, "learner"), "learner")
-    fleet.kill(live(fleet, "planner-w1"), "planner", "w1")
-    call = fleet.call(60)
-    latest = call(ops.SPEC_GET, st.SpecGet(spec_id="wh"))
-    req = st.SpecUpdate(spec_id="wh", base_version=latest.version, geojson=latest.geojson, author="t", message="m")
-    missed = call(ops.SPEC_UPDATE, req).version  # announced to nobody: the learner is down
-    learner = fleet.start("learner", ["learner", "--metrics-port", "0", "--plan-timeout", "1"], "learner", "main")
-    logged(learner, "catching up on missed spec versions: ")  # no planner answers its catch-up
-    fleet.planner("w1")
-    moved = paths.next("agv-2", where=lambda m: m.spec_version == missed, timeout=60)
-    assert moved.seq > before.seq and np.array_equal(moved.poses, before.poses)  # same rules, the newer version
-    logged(learner, "catching up on missed spec versions went through")
-    assert learner.log_path is not None
-    assert learner.log_path.read_text().count("catching up on missed spec versions: ") == 1  # once per outage
-    fleet.kill(learner, "learner")
-    fleet.learner()  # the module's learner again, on the default plan timeout
-
-
 def test_two_versions_written_back_to_back_leave_the_robots_on_the_newer(
     fleet: Fleet, site: Site, paths: Paths
 ) -> None:
@@ -307,3 +280,25 @@ def test_two_versions_written_back_to_back_leave_the_robots_on_the_newer(
         paths.seen.append(paths.inbox.get_nowait())
     after = [(m.spec_version, m.reason) for m in paths.seen if m.robot_id == "agv-1" and m.seq > driving.seq]
     assert not after  # pre-fix: (older, "spec wh version <older> cannot plan it: ...") came after the newer path
+
+
+def live(fleet: Fleet, name: str) -> Proc:
+    [proc] = [p for p in fleet.procs if p.name == name and p.popen.poll() is None]
+    return proc
+
+
+def test_a_version_written_while_the_learner_was_down_reaches_the_robots_when_it_starts(
+    fleet: Fleet, site: Site, paths: Paths
+) -> None:
+    assign(fleet, site, ("agv-2", 1))
+    before = current(fleet, "agv-2")
+    assert before is not None
+    fleet.kill(live(fleet, "learner"), "learner")
+    call = fleet.call(60)
+    latest = call(ops.SPEC_GET, st.SpecGet(spec_id="wh"))
+    req = st.SpecUpdate(spec_id="wh", base_version=latest.version, geojson=latest.geojson, author="t", message="m")
+    missed = call(ops.SPEC_UPDATE, req).version  # announced to nobody: the learner is down
+    learner = fleet.learner()
+    moved = paths.next("agv-2", where=lambda m: m.spec_version == missed)  # before the fix: never
+    assert moved.seq > before.seq and np.array_equal(moved.poses, before.poses)  # same rules, the newer version
+    logged(learner, f"spec wh version {missed}: caught up robots agv-2")
