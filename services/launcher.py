@@ -77,13 +77,24 @@ def stop(procs: list[Proc], timeout: float = 3.0) -> None:
 def wait_alive(
     session: zenoh.Session, site: str, service: str, instance: str, *, timeout: float = 30.0, proc: Proc | None = None
 ) -> None:
-    """Block until the liveliness token of ``service/instance`` is seen (or the process died)."""
+    """Block until the liveliness token of ``service/instance`` is seen.
+
+    Raises
+    ------
+    StartFailed
+        The process exited first: its exit status and the last line of its log (its error).
+    Unavailable
+        No token within ``timeout`` seconds.
+    """
     key = keys.alive(site, service, instance)
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if proc is not None and proc.popen.poll() is not None:
-            tail = proc.log_path.read_text(errors="replace")[-2000:] if proc.log_path else ""
-            raise Unavailable(f"{service}/{instance} (exited with {proc.popen.returncode}): {tail}")
+            code = proc.popen.returncode
+            last = last_line(proc.log_path) if code > 0 else None  # a signal says it all
+            why = f" ({last.removeprefix('prefleet: error: ')})" if last else ""
+            where = f" (see {proc.log_path})" if proc.log_path else ""
+            raise StartFailed(f"{service}/{instance} exited with {code} before it was ready{why}{where}")
         if any(r.ok is not None for r in session.liveliness().get(key, timeout=0.5)):
             return
         time.sleep(0.1)
@@ -113,6 +124,12 @@ def restart_delay(failures: int, *, base_s: float = 0.5, cap_s: float = 10.0) ->
     Exponential backoff ``min(cap, base * 2**(failures - 1))``: 0.5, 1, 2, 4, 8, 10, 10, ... s.
     """
     return float(min(cap_s, base_s * 2.0 ** max(0, failures - 1)))
+
+
+class StartFailed(PrefleetError):
+    """A child exited before it was ready (its error is the last line of its log)."""
+
+    code = "start_failed"
 
 
 class CrashLoop(PrefleetError):

@@ -36,6 +36,7 @@ from services.runtime import (
     log,
     setup_logging,
 )
+from services.spec_store.main import check_database
 from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import store as st
@@ -126,6 +127,7 @@ def run(args: argparse.Namespace) -> int:
         data.chmod(0o700)  # a data directory made before is closed too
     except OSError as exc:
         raise InvalidInput("--data-dir", f"a folder this user owns ({exc.strerror})", str(data)) from None
+    check_database(data)  # a newer prefleet's database is refused before anything starts
     logs = data / "logs"
     robots = [f"robot-{k}" for k in range(1, args.robots + 1)]
     hosts = ("127.0.0.1", "localhost")

@@ -22,7 +22,7 @@ from services.runtime import (
     service_session,
     setup_logging,
 )
-from services.spec_store.repository import SqliteRepository
+from services.spec_store.repository import DATABASE, SqliteRepository, refuse_newer, schema_version_of
 from services.spec_store.service import SpecStoreService
 from shared.errors import InvalidInput
 
@@ -34,12 +34,27 @@ def add_parser(sub: Any, help_text: str) -> None:
     p.set_defaults(run=run)
 
 
-def open_repository(folder: Path) -> SqliteRepository:
-    """The database in ``folder``; one that cannot be opened or migrated is refused naming ``--data-dir``."""
+def check_database(folder: Path) -> None:
+    """Refuse, naming ``--data-dir``, a database in ``folder`` that a newer prefleet wrote or that
+    is no SQLite database; reads its header only (no file there is no error)."""
+    path = folder / DATABASE
     try:
-        return SqliteRepository(folder / "prefleet.sqlite3")
+        found = schema_version_of(path)
+    except sqlite3.Error as exc:
+        raise InvalidInput(
+            "--data-dir", f"a folder whose {DATABASE} is a prefleet database ({exc})", str(folder)
+        ) from None
+    refuse_newer(found or 0, path, "--data-dir")
+
+
+def open_repository(folder: Path) -> SqliteRepository:
+    """The database in ``folder``; one that cannot be opened or migrated, or that a newer prefleet
+    wrote, is refused naming ``--data-dir``."""
+    check_database(folder)
+    try:
+        return SqliteRepository(folder / DATABASE)
     except (OSError, sqlite3.Error) as exc:
-        expected = f"a folder this process can write, for prefleet.sqlite3 and its -wal and -shm files ({exc})"
+        expected = f"a folder this process can write, for {DATABASE} and its -wal and -shm files ({exc})"
         raise InvalidInput("--data-dir", expected, str(folder)) from None
 
 

@@ -29,7 +29,17 @@ from services.spec_store.styles import STYLES_MIGRATION, StyleStorage, StyleVers
 from shared.errors import AlreadyExists, Conflict, InvalidInput, NotFound
 from shared.maps.grid import OccupancyGrid, PointOfInterest
 
-__all__ = ["LEGACY_LATTICE", "MIGRATIONS", "Event", "SpecRepository", "SpecVersion", "SqliteRepository"]
+__all__ = [
+    "DATABASE",
+    "LEGACY_LATTICE",
+    "MIGRATIONS",
+    "Event",
+    "SpecRepository",
+    "SpecVersion",
+    "SqliteRepository",
+    "refuse_newer",
+    "schema_version_of",
+]
 
 # The lattice every map and spec version written before lattices were stored was planned on;
 # pinned here, so that a change of the defaults in shared/lattice/config.py changes none of them.
@@ -48,6 +58,8 @@ LEGACY_LATTICE = json.dumps(
     },
     separators=(",", ":"),
 )
+
+DATABASE = "prefleet.sqlite3"  # its file's name in a data folder
 
 MIGRATIONS: tuple[str, ...] = (
     """
@@ -75,6 +87,30 @@ MIGRATIONS: tuple[str, ...] = (
     """,
     STYLES_MIGRATION,
 )
+
+
+def refuse_newer(found: int, path: Path, field: str = "database") -> None:
+    """Refuse, naming ``field``, a database of a schema version above this prefleet's (a newer
+    prefleet wrote it: this one might misread it, and its writes could break it for that one)."""
+    if found > len(MIGRATIONS):
+        raise InvalidInput(
+            field,
+            f"a database of schema version {len(MIGRATIONS)} or lower (this prefleet's); {path} has version "
+            f"{found}, written by a newer prefleet: run that prefleet on it, or restore a backup taken before "
+            "the upgrade (prefleet restore)",
+        )
+
+
+def schema_version_of(path: Path) -> int | None:
+    """The schema version of the database file at ``path``, read without writing to it (None: no
+    file there)."""
+    if not path.exists():
+        return None
+    db = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True)
+    try:
+        return int(db.execute("PRAGMA user_version").fetchone()[0])
+    finally:
+        db.close()
 
 
 @dataclass(frozen=True)
@@ -164,10 +200,7 @@ class SqliteRepository(StyleStorage, EventLog):
     def _migrate(self) -> None:
         with self._tx() as db:
             current = int(db.execute("PRAGMA user_version").fetchone()[0])
-            if current > len(MIGRATIONS):
-                raise InvalidInput(
-                    "database", f"schema version <= {len(MIGRATIONS)} (a newer prefleet wrote it)", current
-                )
+            refuse_newer(current, self.path)
             for number, script in enumerate(MIGRATIONS[current:], start=current + 1):
                 for statement in filter(str.strip, script.split(";")):
                     db.execute(statement)

@@ -6,6 +6,7 @@ import json
 import os
 import signal
 import socket
+import sqlite3
 import stat
 import subprocess
 import sys
@@ -245,3 +246,34 @@ def test_a_token_file_the_gateway_would_refuse_is_refused_before_anything_starts
         f"prefleet: error: {tokens}:tokens.token: expected at least 24 characters for ann"
     ], err
     assert "prefleet is up" not in out and not (data / "logs").exists() and children_of(data) == []
+
+
+def test_a_data_folder_a_newer_prefleet_wrote_is_refused_before_anything_starts(tmp_path: Path) -> None:
+    """spec_store exited, and up said "spec_store/main (exited with 2): " with the tail of its log
+    (earlier runs' lines too) and "is unavailable; retry in 1 s", nothing of what to do."""
+    data = tmp_path / "fleet"
+    data.mkdir()
+    db = sqlite3.connect(data / "prefleet.sqlite3")
+    db.execute("PRAGMA user_version = 99")
+    db.close()
+    before = (data / "prefleet.sqlite3").read_bytes()
+    argv = ["up", "--port", str(free_port()), "--http-port", str(free_port()), "--metrics-base", "0"]
+    up = subprocess.Popen(
+        [sys.executable, "-m", "services.cli", *argv, "--data-dir", str(data)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        out, err = up.communicate(timeout=30)
+    finally:
+        up.kill()
+        up.wait()
+    assert up.returncode == 2, (out, err)
+    [line] = err.strip().splitlines()
+    assert line.startswith("prefleet: error: --data-dir: expected a database of schema version ") and line.endswith(
+        f"{data / 'prefleet.sqlite3'} has version 99, written by a newer prefleet: run that prefleet on it, "
+        "or restore a backup taken before the upgrade (prefleet restore)"
+    ), err
+    assert "prefleet is up" not in out and not (data / "logs").exists() and children_of(data) == []
+    assert (data / "prefleet.sqlite3").read_bytes() == before

@@ -9,7 +9,7 @@ from typing import Any, cast
 
 import pytest
 
-from services.launcher import CrashLoop, Proc, Supervisor, restart_delay
+from services.launcher import CrashLoop, Proc, StartFailed, Supervisor, restart_delay, wait_alive
 
 
 class FakePopen:
@@ -115,3 +115,24 @@ def test_the_restart_line_and_the_crash_loop_say_why_the_child_exited(
     h.sup.children.pop(0)
     h.sup.poll()
     assert caplog.records[0].getMessage().startswith("planner-1 exited with -9; restarting")
+
+
+def test_a_child_that_exits_before_it_is_ready_is_one_line_with_its_error(tmp_path: Path) -> None:
+    """It was "spec_store/main (exited with 2): " and the last 2,000 characters of the log, earlier
+    runs' lines included, then "is unavailable; retry in 1 s"."""
+    log_path = tmp_path / "spec_store.log"
+    earlier = "2026-01-01 prefleet INFO spec_store ready\n2026-01-01 prefleet INFO signal 15: shutting down\n"
+    log_path.write_text(earlier + "prefleet: error: --data-dir: expected a database of schema version 5 or lower\n")
+    popen = FakePopen()
+    popen.die(2)
+    proc = Proc("spec_store", cast(Any, popen), log_path)
+    with pytest.raises(StartFailed) as err:
+        wait_alive(cast(Any, None), "site", "spec_store", "main", timeout=5, proc=proc)
+    assert err.value.message == (
+        "spec_store/main exited with 2 before it was ready (--data-dir: expected a database of schema version"
+        f" 5 or lower) (see {log_path})"
+    )
+    popen.returncode = -9  # ended by a signal: the log's last line is not why
+    with pytest.raises(StartFailed) as err:
+        wait_alive(cast(Any, None), "site", "spec_store", "main", timeout=5, proc=proc)
+    assert err.value.message == f"spec_store/main exited with -9 before it was ready (see {log_path})"

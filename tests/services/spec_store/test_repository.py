@@ -5,7 +5,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from services.spec_store.repository import LEGACY_LATTICE, MIGRATIONS, SqliteRepository
+from services.spec_store.main import check_database, open_repository
+from services.spec_store.repository import DATABASE, LEGACY_LATTICE, MIGRATIONS, SqliteRepository, schema_version_of
 from shared.errors import AlreadyExists, Conflict, InvalidInput, NotFound
 from shared.maps.grid import OccupancyGrid, PointOfInterest
 
@@ -75,13 +76,34 @@ def test_data_survives_reopening_and_schema_is_versioned(tmp_path: Path) -> None
     assert sqlite3.connect(path).execute("PRAGMA journal_mode").fetchone()[0] == "wal"
 
 
-def test_a_database_from_a_newer_version_is_refused(tmp_path: Path) -> None:
-    path = tmp_path / "s.db"
+def test_a_database_from_a_newer_version_is_refused_saying_what_to_do_and_left_as_it_was(tmp_path: Path) -> None:
+    """It said only "expected schema version <= 5 (a newer prefleet wrote it), got 6"."""
+    path = tmp_path / DATABASE
     db = sqlite3.connect(path)
+    db.execute("PRAGMA journal_mode=WAL")
+    db.execute("CREATE TABLE later (x)")
     db.execute("PRAGMA user_version = 99")
     db.close()
-    with pytest.raises(InvalidInput, match="newer prefleet"):
+    before = path.read_bytes()
+    with pytest.raises(InvalidInput, match="newer prefleet") as err:
         SqliteRepository(path)
+    assert err.value.field == "database"
+    for check in (check_database, open_repository):
+        with pytest.raises(InvalidInput) as err:
+            check(tmp_path)
+        assert err.value.message == (
+            f"--data-dir: expected a database of schema version {len(MIGRATIONS)} or lower (this prefleet's); "
+            f"{path} has version 99, written by a newer prefleet: run that prefleet on it, or restore a backup "
+            "taken before the upgrade (prefleet restore)"
+        )
+    assert path.read_bytes() == before and schema_version_of(path) == 99
+    check_database(tmp_path / "none")  # no database yet: spec_store makes one
+    assert schema_version_of(tmp_path / "none" / DATABASE) is None and not (tmp_path / "none").exists()
+    (tmp_path / "junk").mkdir()
+    (tmp_path / "junk" / DATABASE).write_bytes(b"not sqlite" * 100)
+    with pytest.raises(InvalidInput, match="is a prefleet database") as err:
+        check_database(tmp_path / "junk")
+    assert err.value.field == "--data-dir"
 
 
 def test_versions_keep_their_lattice_and_maps_take_a_new_one(tmp_path: Path) -> None:
