@@ -154,16 +154,23 @@ class SessionLifecycle:
         if s.closure is not None:
             raise Conflict(f"session {sid} is closed ({ls.ended(s)}): a closed session cannot be accepted")
 
-    def _legacy_accept(self, rt: Runtime) -> SpecVersionMsg | None:
+    def _legacy_accept(
+        self, rt: Runtime, seen: dict[tuple[str, int], SpecVersionMsg | None] | None = None
+    ) -> SpecVersionMsg | None:
         """The version an accept wrote for this session before accepts were logged, if there is one:
-        the version after the session's, its message the accept's."""
+        the version after the session's, its message the accept's. ``seen`` keeps the versions
+        looked up (None: none there) for the sessions that follow."""
         cfg = rt.state.config
-        try:
-            v = self.s.specs.version(cfg.spec_id, cfg.spec_version + 1)
-        except NotFound:
+        key, seen = (cfg.spec_id, cfg.spec_version + 1), {} if seen is None else seen
+        if key not in seen:
+            try:
+                seen[key] = self.s.specs.version(*key)
+            except NotFound:
+                seen[key] = None
+        found, marks = seen[key], (accepted_by(cfg.session_id), learned_by(cfg.session_id))
+        if found is None or found.parent != cfg.spec_version or not found.message.startswith(marks):
             return None
-        marks = (accepted_by(cfg.session_id), learned_by(cfg.session_id))
-        return v if v.parent == cfg.spec_version and v.message.startswith(marks) else None
+        return found
 
     def _preview(self, rt: Runtime) -> tuple[AcceptPreview, list[tuple[str, PlanResult]]]:
         cfg = rt.state.config
@@ -252,12 +259,13 @@ class SessionLifecycle:
         self.s._append(rt.state.config.session_id, "accepted", "accepted", event)
         rt.state = ls.mark_accepted(rt.state, Acceptance(version=event.version, by=event.author, at=event.at))
 
-    def settle(self, rt: Runtime) -> None:
-        """After a replay: a session holding robots whose accept was written before accepts were
-        logged is marked accepted (its log gets the event), so that it holds them no longer."""
-        if not rt.state.holds_robots or not any(rt.state.config.robots.values()):
+    def settle(self, rt: Runtime, seen: dict[tuple[str, int], SpecVersionMsg | None] | None = None) -> None:
+        """After a replay: a session whose accept was written before accepts were logged is marked
+        accepted (its log gets the event), so that it holds its robots no longer and takes no more
+        answers. ``seen``: as for :meth:`_legacy_accept` (one look-up per spec version replayed)."""
+        if rt.state.accepted is not None or rt.state.closure is not None:
             return
-        legacy = self._legacy_accept(rt)
+        legacy = self._legacy_accept(rt, seen)
         if legacy is not None:
             self.record(rt, legacy)
 

@@ -353,9 +353,10 @@ class SessionService:
             with self._guard:
                 self._sessions[sid] = rt
             rebuilt += 1
+        seen: dict[tuple[str, int], SpecVersionMsg | None] = {}  # spec versions looked up
         for rt in list(self._sessions.values()):
             try:
-                self.lifecycle.settle(rt)
+                self.lifecycle.settle(rt, seen)
             except PrefleetError as exc:  # the store does not answer: the session stays as its log says
                 sid = rt.state.config.session_id
                 log.warning("session %s: its accept could not be looked up: %s", sid, exc.message)

@@ -191,6 +191,34 @@ def test_an_accept_written_before_accepts_were_logged_is_found_on_replay(world: 
     assert again.create(req("s2")).state == "open"
 
 
+def test_an_accept_of_a_session_without_robots_written_before_accepts_were_logged_is_found_on_replay(
+    world: World, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Only sessions naming robots were looked up: after an upgrade, one accepted by an older
+    learner showed as open, took answers, and its accept was refused as accepted already."""
+    svc = world.service()
+    svc.create(req(robots={}))
+    svc.answer("s1", 1, "a")
+    svc.accept("s1", "ann")
+    for sid in ("s2", "s3"):  # open sessions on the same version: one look-up for all three
+        svc.create(req(sid, robots={}, spec_version=1))
+    old = ("accepted", "released")
+    world.log.logs["s1"] = [e for e in world.log.logs["s1"] if e[1] not in old]
+    asked: list[tuple[str, int | None]] = []
+    version = world.specs.version
+    monkeypatch.setattr(world.specs, "version", lambda s, v=None: asked.append((s, v)) or version(s, v))
+    again = world.service()
+    assert again.replay() == 3
+    assert asked == [("fig", 2)]  # during the replay
+    view = again.status("s1")
+    assert view.state == "accepted" and view.accepted is not None and view.accepted.version == 2
+    assert view.ended_because is not None and view.ended_because.startswith("accepted as fig version 2")
+    assert [k for k, _ in world.log.read("s1")][-1] == "accepted"
+    with pytest.raises(Conflict, match="accepted"):
+        again.answer("s1", 2, "a")
+    assert again.status("s2").state == again.status("s3").state == "open"
+
+
 def test_a_fleet_document_puts_a_robot_a_session_holds_on_its_session_task_only(world: World) -> None:
     svc = world.service()
     svc.create(req())
