@@ -8,6 +8,10 @@ the stored sequence number instead of writing twice. Every write is one transact
 The event logs (:class:`~services.spec_store.events.EventLog`) and robot types' styles
 (:class:`~services.spec_store.styles.StyleStorage`) are mixed into :class:`SqliteRepository`
 from their own modules; the tables of all of them are created by :data:`MIGRATIONS` here.
+
+The schema version (``PRAGMA user_version``, the number of migrations run) covers everything
+stored, the kinds of session events included: whatever an older prefleet could not read gets a
+migration, even one that changes no table, so that such a prefleet refuses the database.
 """
 
 from __future__ import annotations
@@ -86,6 +90,10 @@ MIGRATIONS: tuple[str, ...] = (
     CREATE TABLE robot_paths (robot_id TEXT PRIMARY KEY, record BLOB NOT NULL, published_at REAL NOT NULL);
     """,
     STYLES_MIGRATION,
+    # Only the version goes up: session logs may hold events a learner of version 5 cannot read
+    # (correction, modification, proposal, proposal-decision, accepted, close, released, finished),
+    # so such a prefleet refuses the database instead of setting those sessions aside.
+    "SELECT 1",
 )
 
 

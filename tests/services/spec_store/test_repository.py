@@ -7,6 +7,7 @@ import pytest
 
 from services.spec_store.main import check_database, open_repository
 from services.spec_store.repository import DATABASE, LEGACY_LATTICE, MIGRATIONS, SqliteRepository, schema_version_of
+from shared.contracts.log import EVENT_TYPES
 from shared.errors import AlreadyExists, Conflict, InvalidInput, NotFound
 from shared.maps.grid import OccupancyGrid, PointOfInterest
 
@@ -133,3 +134,59 @@ def test_data_written_before_lattices_were_stored_keeps_the_lattice_it_was_plann
     legacy = json.loads(LEGACY_LATTICE)
     assert repo.get_spec("site").lattice == legacy and repo.map_lattice("h") == legacy
     assert legacy["step_m"] == 0.5 and legacy["features"] == "count"
+
+
+# The session event kinds every learner of a schema version can read: a schema's oldest learner
+# (version 5: the commit that added robot_styles) set aside a session whose log held another kind.
+READABLE_KINDS = {
+    5: {"created", "query", "answer", "closed"},
+    6: {"created", "query", "answer", "correction", "modification", "proposal", "proposal-decision", "finished"}
+    | {"closed", "accepted", "close", "released"},
+}
+
+
+def test_an_event_kind_older_learners_cannot_read_comes_with_a_schema_version() -> None:
+    """Logs of this version hold kinds the learners of version 5 cannot read, and the version
+    was 5: an older prefleet opened the folder and hid the sessions it could not replay."""
+    kinds = set(EVENT_TYPES)
+    current = len(MIGRATIONS)
+    assert current in READABLE_KINDS, "a new migration: say which event kinds its learners read"
+    assert kinds <= READABLE_KINDS[current], (
+        f"event kinds {sorted(kinds - READABLE_KINDS[current])} are new: add a migration (MIGRATIONS),"
+        " so that an older prefleet refuses the database, and its line here"
+    )
+
+
+def test_a_database_of_schema_4_is_upgraded_with_everything_it_held(tmp_path: Path) -> None:
+    """The schema before driving styles (prefleet f7868a5 wrote it, data like its bring-up's): every
+    row reads after the upgrade, and styles and new versions are written beside them."""
+    path = tmp_path / DATABASE
+    db = sqlite3.connect(path)
+    for script in MIGRATIONS[:4]:
+        for statement in filter(str.strip, script.split(";")):
+            db.execute(statement)
+    db.execute("PRAGMA user_version = 4")
+    lattice = json.dumps(LAT)
+    cells = np.zeros((4, 5), dtype=np.int8)
+    h = grid().content_hash()
+    db.execute(
+        "INSERT INTO maps VALUES (?, 'hall', 4, 5, 0.5, 1.0, 2.0, ?, '[[\"dock\", 1.2, 2.2, \"dock\"]]', 't', ?)",
+        (h, cells.tobytes(), lattice),
+    )
+    db.execute("INSERT INTO spec_versions VALUES ('site', 1, NULL, ?, 'a', 'm', 't', '{}', NULL, ?)", (h, lattice))
+    db.execute("INSERT INTO spec_versions VALUES ('site', 2, 1, ?, 'a', 'n', 't', '{}', '[1.5]', ?)", (h, lattice))
+    db.execute("INSERT INTO events VALUES ('s1', 1, 'created', 'created', x'81', 't')")
+    db.execute("INSERT INTO events VALUES ('s1', 2, 'q1', 'query', x'82', 't')")
+    db.execute("INSERT INTO fleet VALUES ('fleet', '{\"assignments\": []}', 't')")
+    db.execute("INSERT INTO robot_paths VALUES ('robot-1', x'83', 1.0)")
+    db.commit()
+    db.close()
+    repo = SqliteRepository(path)
+    assert repo.schema_version == len(MIGRATIONS)
+    assert repo.get_map(h).points_of_interest == grid().points_of_interest and repo.map_lattice(h) == LAT
+    assert [(v.version, v.weights, v.lattice) for v in repo.list_versions("site")] == [(1, None, LAT), (2, (1.5,), LAT)]
+    assert [(e.seq, e.kind, e.body) for e in repo.read_events("s1")] == [(1, "created", b"\x81"), (2, "query", b"\x82")]
+    assert repo.append_event("s1", "q1", "query", b"\x82") == (2, False)  # idempotency keys still hold
+    assert repo.get_fleet("fleet") == {"assignments": []} and repo.robot_paths() == [b"\x83"]
+    assert repo.list_styles() == []
+    assert repo.add_version("site", base_version=2, geojson=GEO, author="b", message="after").version == 3
