@@ -111,8 +111,8 @@ def refuse_newer(found: int, path: Path, field: str = "database") -> None:
 
 def schema_version_of(path: Path) -> int | None:
     """The schema version of the database file at ``path``, read without writing to it (None: no
-    file there)."""
-    if not path.exists():
+    file there, or something else than a file)."""
+    if not path.is_file():
         return None
     db = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True)
     try:
