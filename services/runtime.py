@@ -136,7 +136,7 @@ def check_free(ports: dict[str, list[int]], host: str = "127.0.0.1") -> None:
                     raise InvalidInput(flag, expected, f"{port} ({exc.strerror})") from None
 
 
-def hold_folder(folder: Path, flag: str, holder: str) -> int:
+def hold_folder(folder: Path, flag: str, holder: str, advice: str = "give this one a folder of its own") -> int:
     """Create ``folder`` if need be and lock it for ``holder`` (``up``, ``spec_store``) for the
     life of this process; refuse, naming ``flag``, a folder this process cannot write or one that
     another running ``holder`` locked (two fleets on one SQLite file answer for each other's
@@ -152,7 +152,7 @@ def hold_folder(folder: Path, flag: str, holder: str) -> int:
     except BlockingIOError:
         pid = os.read(fd, 32).decode(errors="replace").strip() or "?"
         os.close(fd)
-        expected = f"a folder no other {holder} uses (process {pid} runs on it: give this one a folder of its own)"
+        expected = f"a folder no other {holder} uses (process {pid} runs on it: {advice})"
         raise InvalidInput(flag, expected, str(folder)) from None
     os.ftruncate(fd, 0)
     os.write(fd, f"{os.getpid()}\n".encode())

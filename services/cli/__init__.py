@@ -28,6 +28,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "experiment": ("services.cli.experiment", "run the thesis' simulated experiments"),
     "learn": ("services.cli.learn", "simulate probabilistic learning on a candidate file (.npz)"),
     "import": ("services.cli.imports", "store a site's own map (and rules) in the fleet"),
+    "backup": ("services.cli.backup", "copy a data folder's database, consistent while the fleet runs"),
+    "restore": ("services.cli.restore", "put a backup back as a data folder's database (the fleet stopped)"),
 }
 
 
