@@ -8,6 +8,10 @@ the stored sequence number instead of writing twice. Every write is one transact
 The event logs (:class:`~services.spec_store.events.EventLog`) and robot types' styles
 (:class:`~services.spec_store.styles.StyleStorage`) are mixed into :class:`SqliteRepository`
 from their own modules; the tables of all of them are created by :data:`MIGRATIONS` here.
+
+The schema version (``PRAGMA user_version``, the number of migrations run) covers everything
+stored, the kinds of session events included: whatever an older prefleet could not read gets a
+migration, even one that changes no table, so that such a prefleet refuses the database.
 """
 
 from __future__ import annotations
@@ -29,7 +33,17 @@ from services.spec_store.styles import STYLES_MIGRATION, StyleStorage, StyleVers
 from shared.errors import AlreadyExists, Conflict, InvalidInput, NotFound
 from shared.maps.grid import OccupancyGrid, PointOfInterest
 
-__all__ = ["LEGACY_LATTICE", "MIGRATIONS", "Event", "SpecRepository", "SpecVersion", "SqliteRepository"]
+__all__ = [
+    "DATABASE",
+    "LEGACY_LATTICE",
+    "MIGRATIONS",
+    "Event",
+    "SpecRepository",
+    "SpecVersion",
+    "SqliteRepository",
+    "refuse_newer",
+    "schema_version_of",
+]
 
 # The lattice every map and spec version written before lattices were stored was planned on;
 # pinned here, so that a change of the defaults in shared/lattice/config.py changes none of them.
@@ -48,6 +62,8 @@ LEGACY_LATTICE = json.dumps(
     },
     separators=(",", ":"),
 )
+
+DATABASE = "prefleet.sqlite3"  # its file's name in a data folder
 
 MIGRATIONS: tuple[str, ...] = (
     """
@@ -74,7 +90,35 @@ MIGRATIONS: tuple[str, ...] = (
     CREATE TABLE robot_paths (robot_id TEXT PRIMARY KEY, record BLOB NOT NULL, published_at REAL NOT NULL);
     """,
     STYLES_MIGRATION,
+    # Only the version goes up: session logs may hold events a learner of version 5 cannot read
+    # (correction, modification, proposal, proposal-decision, accepted, close, released, finished),
+    # so such a prefleet refuses the database instead of setting those sessions aside.
+    "SELECT 1",
 )
+
+
+def refuse_newer(found: int, path: Path, field: str = "database") -> None:
+    """Refuse, naming ``field``, a database of a schema version above this prefleet's (a newer
+    prefleet wrote it: this one might misread it, and its writes could break it for that one)."""
+    if found > len(MIGRATIONS):
+        raise InvalidInput(
+            field,
+            f"a database of schema version {len(MIGRATIONS)} or lower (this prefleet's); {path} has version "
+            f"{found}, written by a newer prefleet: run that prefleet on it, or restore a backup taken before "
+            "the upgrade (prefleet restore)",
+        )
+
+
+def schema_version_of(path: Path) -> int | None:
+    """The schema version of the database file at ``path``, read without writing to it (None: no
+    file there, or something else than a file)."""
+    if not path.is_file():
+        return None
+    db = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True)
+    try:
+        return int(db.execute("PRAGMA user_version").fetchone()[0])
+    finally:
+        db.close()
 
 
 @dataclass(frozen=True)
@@ -164,10 +208,7 @@ class SqliteRepository(StyleStorage, EventLog):
     def _migrate(self) -> None:
         with self._tx() as db:
             current = int(db.execute("PRAGMA user_version").fetchone()[0])
-            if current > len(MIGRATIONS):
-                raise InvalidInput(
-                    "database", f"schema version <= {len(MIGRATIONS)} (a newer prefleet wrote it)", current
-                )
+            refuse_newer(current, self.path)
             for number, script in enumerate(MIGRATIONS[current:], start=current + 1):
                 for statement in filter(str.strip, script.split(";")):
                     db.execute(statement)
