@@ -60,7 +60,9 @@ def test_a_backup_taken_while_writes_go_on_holds_whole_transactions_and_restores
     times = {t for (t,) in copy.execute("SELECT published_at FROM robot_paths")}
     assert len(times) == 1, times  # no transaction cut in two
     [n] = times
-    assert n >= 20 and copy.execute("SELECT COUNT(*) FROM events").fetchone()[0] == 1 + n
+    # batch n's robot paths and its event are two transactions: the copy may fall between them
+    events = copy.execute("SELECT COUNT(*) FROM events").fetchone()[0]
+    assert n >= 20 and events in (n, 1 + n)
     copy.close()
     assert (copied.schema_version, copied.specs, copied.sessions) == (len(MIGRATIONS), 1, 1)
     assert stat.S_IMODE((tmp_path / "b.sqlite3").stat().st_mode) == 0o600
@@ -69,7 +71,7 @@ def test_a_backup_taken_while_writes_go_on_holds_whole_transactions_and_restores
     back = restore(tmp_path / "b.sqlite3", tmp_path / "restored")
     assert back.kept is None and back.sessions == 1
     repo = SqliteRepository(tmp_path / "restored" / DATABASE)
-    assert repo.get_spec("site").version == 1 and len(repo.read_events("s1")) == 1 + n
+    assert repo.get_spec("site").version == 1 and len(repo.read_events("s1")) == events
     assert repo.robot_paths() == [f"{r}@{int(n)}".encode() for r in ROBOTS]
     repo.close()
 
