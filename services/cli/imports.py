@@ -19,7 +19,7 @@ from services.runtime import add_bus_arguments, bus_config, service_session, set
 from shared.contracts import ops
 from shared.contracts import store as st
 from shared.contracts.common import GridMsg, LatticeSettings
-from shared.errors import FormatError
+from shared.errors import Conflict, FormatError
 from shared.keys import check_id
 from shared.maps.grid import OccupancyGrid
 from shared.maps.ros import load_ros_map
@@ -105,9 +105,19 @@ def _store(args: argparse.Namespace, grid: OccupancyGrid, spec: Spec | None) -> 
     cfg = bus_config(args)
     with service_session(cfg) as session:
         call = BusClient(session, args.site, args.timeout, user=cfg.user)
-        stored = call(ops.MAP_PUT, st.MapPut(map=GridMsg.of(grid), lattice=lattice))
-        state = "new" if stored.created else "known"
-        print(f"stored map {stored.map_hash} ({state}), lattice step {stored.lattice.step_m} m")
+        try:
+            stored = call(ops.MAP_PUT, st.MapPut(map=GridMsg.of(grid), lattice=lattice))
+        except Conflict as exc:  # a map stored already keeps its lattice; the new spec takes the one given
+            if spec is None or exc.field != "lattice":
+                raise
+            stored = call(ops.MAP_PUT, st.MapPut(map=GridMsg.of(grid)))
+        if stored.created:
+            print(f"stored map {stored.map_hash} (new), lattice step {stored.lattice.step_m} m")
+        else:  # the same cells were stored before: the stored map keeps its name and lattice
+            print(
+                f"map {stored.map_hash} is stored already as {stored.name} (known), lattice step"
+                f" {stored.lattice.step_m} m"
+            )
         if spec is not None and spec_id is not None:
             v = call(
                 ops.SPEC_CREATE,
@@ -120,5 +130,6 @@ def _store(args: argparse.Namespace, grid: OccupancyGrid, spec: Spec | None) -> 
                     lattice=lattice,
                 ),
             )
-            print(f"created spec {v.spec_id} version {v.version}: open it in the terminal under Map & rules")
+            where = f"lattice step {v.lattice.step_m} m"
+            print(f"created spec {v.spec_id} version {v.version} ({where}): open it in the terminal under Map & rules")
     return 0

@@ -51,7 +51,8 @@ def _refuse_taken(bus: GatewayBus, spec_id: str) -> None:
     description=roles_doc("map.write")
     + " Each mask is its map_server YAML with its image. Keep-out areas become avoid zones, speed-mask"
     " areas speed-limit zones, route edges roads (two-way: one rule or two keep-right lanes); route nodes"
-    " become points of interest. `lattice` (optional, JSON) is the site's lattice.",
+    " become points of interest. `lattice` (optional, JSON) is the site's lattice: the new spec's, and the"
+    " map's when the map is new (a map stored already keeps its own).",
     response_model=ImportReply,
 )
 def import_nav2(
@@ -101,7 +102,7 @@ def import_nav2(
     if not spec.rules:
         raise InvalidInput("keepout", "at least one rule from a mask or a route graph")
     _refuse_taken(bus, spec_id)  # before the map is stored: a refused import stores nothing
-    summary = store_map(bus, grid, settings)
+    summary = store_map(bus, grid, settings, for_spec=True)  # the lattice is the new spec's
     version = bus.call(
         ops.SPEC_CREATE,
         st.SpecCreate(

@@ -27,7 +27,7 @@ from shared.contracts import store as st
 from shared.contracts.base import invalid_input
 from shared.contracts.common import GridMsg, LatticeSettings, PointOfInterestMsg
 from shared.contracts.planner import ConstraintsReply
-from shared.errors import InvalidInput
+from shared.errors import Conflict, InvalidInput
 from shared.limits import DEFAULT_LIMITS
 from shared.maps.grid import OccupancyGrid
 from shared.rules.geojson import spec_to_geojson
@@ -66,9 +66,22 @@ def lattice_form(text: str | None, field: str = "lattice") -> LatticeSettings | 
     return settings
 
 
-def store_map(bus: GatewayBus, grid: OccupancyGrid, lattice: LatticeSettings | None) -> MapSummary:
-    reply = bus.call(ops.MAP_PUT, st.MapPut(map=GridMsg.of(grid), lattice=lattice))
-    return map_summary(reply.map_hash, grid, reply.lattice, reply.created)
+def store_map(
+    bus: GatewayBus, grid: OccupancyGrid, lattice: LatticeSettings | None, *, for_spec: bool = False
+) -> MapSummary:
+    """Store ``grid``; the map as stored: one stored already keeps its name and lattice
+    (``created`` false), and another ``lattice`` for it is refused (409, field ``lattice``), unless
+    the lattice is ``for_spec``, a new spec's on the map: the stored map then keeps its own."""
+    msg = GridMsg.of(grid)
+    try:
+        reply = bus.call(ops.MAP_PUT, st.MapPut(map=msg, lattice=lattice))
+    except Conflict as exc:
+        if not for_spec or exc.field != "lattice":
+            raise
+        reply = bus.call(ops.MAP_PUT, st.MapPut(map=msg))
+    return map_summary(reply.map_hash, grid, reply.lattice, reply.created).model_copy(
+        update={"name": reply.name, "points_of_interest": reply.pois}
+    )
 
 
 @router.post(
@@ -76,7 +89,10 @@ def store_map(bus: GatewayBus, grid: OccupancyGrid, lattice: LatticeSettings | N
     tags=["maps"],
     summary="Upload a map: ROS map_server YAML + image, or a MovingAI .map (with its lattice)",
     description=roles_doc("map.write")
-    + " `lattice` (optional, JSON) is the site's lattice for specs created on this map from now on.",
+    + " `lattice` (optional, JSON) is the lattice of specs created on this map. A map is stored once by"
+    " its content (cells, resolution, origin): uploaded again, under any name, the answer is the stored"
+    " map with its first name and its lattice and `created` false; another `lattice` for it is refused"
+    " (409, field `lattice`, naming each setting that differs) and the stored map is not changed.",
     response_model=MapSummary,
 )
 def upload_map(

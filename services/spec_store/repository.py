@@ -5,7 +5,8 @@ linear per spec: version ``n + 1`` names ``n`` as its parent. Event logs are app
 sequence-numbered per session; an append carrying an idempotency key already stored returns
 the stored sequence number instead of writing twice. Every write is one transaction.
 
-The event logs (:class:`~services.spec_store.events.EventLog`) and robot types' styles
+Maps (:class:`~services.spec_store.maps.MapStorage`), the event logs
+(:class:`~services.spec_store.events.EventLog`) and robot types' styles
 (:class:`~services.spec_store.styles.StyleStorage`) are mixed into :class:`SqliteRepository`
 from their own modules; the tables of all of them are created by :data:`MIGRATIONS` here.
 """
@@ -22,32 +23,21 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, Protocol
 
-import numpy as np
-
 from services.spec_store.events import Event, EventLog
+from services.spec_store.maps import LEGACY_LATTICE, MapStorage, StoredMap
 from services.spec_store.styles import STYLES_MIGRATION, StyleStorage, StyleVersion
 from shared.errors import AlreadyExists, Conflict, InvalidInput, NotFound
 from shared.maps.grid import OccupancyGrid, PointOfInterest
 
-__all__ = ["LEGACY_LATTICE", "MIGRATIONS", "Event", "SpecRepository", "SpecVersion", "SqliteRepository"]
-
-# The lattice every map and spec version written before lattices were stored was planned on;
-# pinned here, so that a change of the defaults in shared/lattice/config.py changes none of them.
-LEGACY_LATTICE = json.dumps(
-    {
-        "kind": "lattice",
-        "step_m": 0.5,
-        "headings": 8,
-        "speeds_mps": [0.0, 0.5, 1.0, 1.5],
-        "max_turn_speed_mps": 1.0,
-        "rotate_rad_s": 1.0,
-        "footprint_radius_m": 0.3,
-        "feature_samples": 4,
-        "connectivity": None,
-        "features": "count",
-    },
-    separators=(",", ":"),
-)
+__all__ = [
+    "LEGACY_LATTICE",
+    "MIGRATIONS",
+    "Event",
+    "SpecRepository",
+    "SpecVersion",
+    "SqliteRepository",
+    "StoredMap",
+]
 
 MIGRATIONS: tuple[str, ...] = (
     """
@@ -94,7 +84,7 @@ class SpecVersion:
 class SpecRepository(Protocol):
     """What the spec_store service needs from storage."""
 
-    def put_map(self, grid: OccupancyGrid, lattice: dict[str, Any] | None = None) -> tuple[str, bool]: ...
+    def put_map(self, grid: OccupancyGrid, lattice: dict[str, Any] | None = None) -> StoredMap: ...
     def get_map(self, map_hash: str) -> OccupancyGrid: ...
     def map_lattice(self, map_hash: str) -> dict[str, Any]: ...
     def set_pois(self, map_hash: str, pois: list[PointOfInterest]) -> list[PointOfInterest]: ...
@@ -140,7 +130,7 @@ def _now() -> str:
     return datetime.now(UTC).isoformat(timespec="milliseconds")
 
 
-class SqliteRepository(StyleStorage, EventLog):
+class SqliteRepository(MapStorage, StyleStorage, EventLog):
     """:class:`SpecRepository` on one SQLite file (WAL; one connection guarded by a lock)."""
 
     def __init__(self, path: Path | str) -> None:
@@ -184,67 +174,7 @@ class SqliteRepository(StyleStorage, EventLog):
                 raise
             self._db.execute("COMMIT")
 
-    # -- maps ----------------------------------------------------------------------------
-    def put_map(self, grid: OccupancyGrid, lattice: dict[str, Any] | None = None) -> tuple[str, bool]:
-        """Store a map under its content hash; returns (hash, whether it was new).
-
-        ``lattice`` is the site's lattice for specs created on the map from now on (a stored
-        map keeps its own unless one is given); existing spec versions keep theirs. Points of
-        interest are not part of the content: a stored map takes the given ones, if any.
-        """
-        h = grid.content_hash()
-        pois = json.dumps([[p.name, p.x, p.y, p.kind] for p in grid.points_of_interest])
-        with self._tx() as db:
-            if db.execute("SELECT 1 FROM maps WHERE hash = ?", (h,)).fetchone():
-                if lattice is not None:
-                    db.execute("UPDATE maps SET lattice = ? WHERE hash = ?", (json.dumps(lattice), h))
-                if grid.points_of_interest:
-                    db.execute("UPDATE maps SET pois = ? WHERE hash = ?", (pois, h))
-                return h, False
-            db.execute(
-                "INSERT INTO maps VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                (
-                    h,
-                    grid.name,
-                    grid.rows,
-                    grid.cols,
-                    grid.resolution,
-                    grid.origin[0],
-                    grid.origin[1],
-                    np.ascontiguousarray(grid.cells).tobytes(),
-                    pois,
-                    _now(),
-                    json.dumps(lattice) if lattice is not None else LEGACY_LATTICE,
-                ),
-            )
-        return h, True
-
-    def set_pois(self, map_hash: str, pois: list[PointOfInterest]) -> list[PointOfInterest]:
-        """Replace a stored map's points of interest (not part of its content hash); all of
-        them, so an empty list removes every one."""
-        doc = json.dumps([[p.name, p.x, p.y, p.kind] for p in pois])
-        with self._tx() as db:
-            if db.execute("UPDATE maps SET pois = ? WHERE hash = ?", (doc, map_hash)).rowcount == 0:
-                raise NotFound("map", map_hash)
-        return list(pois)
-
-    def map_lattice(self, map_hash: str) -> dict[str, Any]:
-        row = self._db.execute("SELECT lattice FROM maps WHERE hash = ?", (map_hash,)).fetchone()
-        if row is None:
-            raise NotFound("map", map_hash)
-        result: dict[str, Any] = json.loads(row[0])
-        return result
-
-    def get_map(self, map_hash: str) -> OccupancyGrid:
-        row = self._db.execute(
-            "SELECT name, rows, cols, resolution, origin_x, origin_y, cells, pois FROM maps WHERE hash = ?", (map_hash,)
-        ).fetchone()
-        if row is None:
-            raise NotFound("map", map_hash)
-        name, rows, cols, res, ox, oy, cells, pois = row
-        grid_cells = np.frombuffer(cells, dtype=np.int8).reshape(rows, cols).copy()
-        points = tuple(PointOfInterest(n, x, y, k) for n, x, y, k in json.loads(pois))
-        return OccupancyGrid(grid_cells, res, (ox, oy), points, name)
+    # -- maps: MapStorage --------------------------------------------------------------
 
     # -- specs ---------------------------------------------------------------------------
     def _insert_version(self, db: sqlite3.Connection, v: SpecVersion) -> None:

@@ -144,9 +144,14 @@ class SpecStoreService:
         lattice = checked_lattice(req.lattice) if req.lattice is not None else None
         if lattice is None and not self._has_map(grid.content_hash()):
             lattice = LatticeSettings.of(LatticeConfig()).model_dump(mode="json")
-        h, created = self.repo.put_map(grid, lattice)
-        stored = LatticeSettings.model_validate(self.repo.map_lattice(h), strict=False)
-        return st.MapPutReply(map_hash=h, created=created, lattice=stored)
+        m = self.repo.put_map(grid, lattice)
+        return st.MapPutReply(
+            map_hash=m.map_hash,
+            created=m.created,
+            lattice=LatticeSettings.model_validate(m.lattice, strict=False),
+            name=m.name,
+            pois=[PointOfInterestMsg(name=p.name, x=p.x, y=p.y, kind=p.kind) for p in m.pois],
+        )
 
     def _has_map(self, map_hash: str) -> bool:
         try:

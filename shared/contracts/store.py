@@ -32,9 +32,13 @@ class MapPut(Contract):
 
 
 class MapPutReply(Contract):
+    """The map as stored: a map stored already keeps its name and lattice (``created`` false)."""
+
     map_hash: MapHash
     created: bool
     lattice: LatticeSettings
+    name: str = Field(description="the stored map's name (a map stored already keeps its first)")
+    pois: list[PointOfInterestMsg] = Field(description="the stored map's points of interest")
 
 
 class MapGet(Contract):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
 import httpx
@@ -233,9 +234,18 @@ def test_map_upload_and_robot_assignments_over_http(fleet: Fleet) -> None:
     ]
     depot = ok(c.post("/maps", files=files, headers=MANAGER))
     assert (depot["rows"], depot["cols"], depot["resolution"]) == (307, 604, 0.05) and depot["created"]
-    assert ok(c.post("/maps", files=files, headers=MANAGER))["created"] is False  # stored once by content
+    # stored once by content: uploaded again under another name, the answer is the stored map
+    renamed = [("files", ("yard.yaml", (DEPOT_DIR / "depot.yaml").read_bytes())), files[1]]
+    again = ok(c.post("/maps", files=renamed, headers=MANAGER))
+    assert (again["map_hash"], again["name"], again["created"]) == (depot["map_hash"], "depot", False)
+    assert again["lattice"] == depot["lattice"]
+    finer = {**depot["lattice"], "step_m": depot["lattice"]["step_m"] / 2}
+    refused = c.post("/maps", files=files, data={"lattice": json.dumps(finer)}, headers=MANAGER)
+    assert refused.status_code == 409 and refused.json()["error"]["field"] == "lattice", refused.text
+    assert f"step_m {depot['lattice']['step_m']} stored, {finer['step_m']} given" in refused.text
     grid = ok(c.get(f"/maps/{depot['map_hash']}", headers=VIEWER))
     assert len(grid["cells"]) > 0 and grid["map_hash"] == depot["map_hash"]
+    assert (grid["name"], grid["lattice"]) == ("depot", depot["lattice"])  # the refused upload changed nothing
     movingai = "type octile\nheight 3\nwidth 4\nmap\n....\n.@@.\n....\n"
     hall = ok(
         c.post("/maps", files=[("files", ("hall.map", movingai.encode()))], data={"resolution": "0.5"}, headers=MANAGER)

@@ -143,6 +143,22 @@ def test_an_import_under_a_taken_id_is_refused_before_its_map_is_stored(fleet: F
     assert [s["spec_id"] for s in ok(c.get("/specs", headers=VIEWER))] == ["depot"]
     fresh = ok(c.post("/imports/nav2", files=other, data={"spec_id": "depot-2"}, headers=MANAGER), 201)
     assert fresh["map"]["created"] is True  # the refused import had not stored it
+    # the stored depot imported again on another lattice: the new spec takes it, the stored map keeps its own
+    first = ok(c.get("/specs/depot", headers=VIEWER))
+    step = first["lattice"]["step_m"] * 2
+    lattice = json.dumps({**first["lattice"], "step_m": step})
+    again = c.post(
+        "/imports/nav2",
+        files=depot_files("map", "graph"),
+        data={"spec_id": "depot-3", "lattice": lattice},
+        headers=MANAGER,
+    )
+    body = ok(again, 201)
+    assert (body["map"]["created"], body["map"]["lattice"], body["spec"]["lattice"]["step_m"]) == (
+        False,
+        first["lattice"],
+        step,
+    )
 
 
 def test_the_command_line_imports_a_nav2_site_into_the_fleet(fleet: Fleet) -> None:

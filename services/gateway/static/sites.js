@@ -158,7 +158,10 @@ export class SitesView {
       const map = await this.app.api.upload("/maps", fd, (x) => this.progress(form, "upload-progress", x));
       await this.app.api.post("/specs", { spec_id: spec, map_hash: map.map_hash, geojson: { type: "FeatureCollection", features: [] }, message: `new site from ${files[0]?.name || "an upload"}` });
       await this.app.navigate(`/ui/specs/${spec}`);
-      this.app.notice(`Map ${map.name} stored (${map.cols} × ${map.rows} cells at ${map.resolution} m). Draw rules and add points of interest, then save.`);
+      const stored = map.created
+        ? `Map ${map.name} stored (${map.cols} × ${map.rows} cells at ${map.resolution} m).`
+        : `This map was stored already as ${map.name} (the same ${map.cols} × ${map.rows} cells at ${map.resolution} m): ${spec} uses it with its stored lattice (step ${map.lattice.step_m} m).`;
+      this.app.notice(`${stored} Draw rules and add points of interest, then save.`);
     } catch (err) {
       this.fieldError(form, "upload", err);
     } finally {

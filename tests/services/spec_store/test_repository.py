@@ -21,18 +21,19 @@ def grid(value: int = 0) -> OccupancyGrid:
 
 def test_maps_are_stored_once_by_content(tmp_path: Path) -> None:
     repo = SqliteRepository(tmp_path / "s.db")
-    h, created = repo.put_map(grid())
-    assert created and repo.put_map(grid()) == (h, False)
+    first = repo.put_map(grid())
+    h = first.map_hash
+    assert first.created and (repo.put_map(grid()).map_hash, repo.put_map(grid()).created) == (h, False)
     back = repo.get_map(h)
     assert back.content_hash() == h and back.points_of_interest == grid().points_of_interest
-    assert repo.put_map(grid(100))[0] != h
+    assert repo.put_map(grid(100)).map_hash != h
     with pytest.raises(NotFound):
         repo.get_map("0" * 64)
 
 
 def test_points_of_interest_are_replaced_whole_and_keep_the_map_hash(tmp_path: Path) -> None:
     repo = SqliteRepository(tmp_path / "s.db")
-    h, _ = repo.put_map(grid())
+    h = repo.put_map(grid()).map_hash
     new = [PointOfInterest("bay-1", 1.5, 2.5), PointOfInterest("bay-2", 2.5, 3.0, "dock")]
     assert repo.set_pois(h, new) == new
     back = repo.get_map(h)
@@ -45,7 +46,7 @@ def test_points_of_interest_are_replaced_whole_and_keep_the_map_hash(tmp_path: P
 
 def test_versions_are_linear_immutable_and_guarded(tmp_path: Path) -> None:
     repo = SqliteRepository(tmp_path / "s.db")
-    h, _ = repo.put_map(grid())
+    h = repo.put_map(grid()).map_hash
     v1 = repo.create_spec("site", map_hash=h, geojson=GEO, author="ann", message="first", lattice=LAT)
     with pytest.raises(AlreadyExists):
         repo.create_spec("site", map_hash=h, geojson=GEO, author="ann", message="again", lattice=LAT)
@@ -67,7 +68,7 @@ def test_versions_are_linear_immutable_and_guarded(tmp_path: Path) -> None:
 def test_data_survives_reopening_and_schema_is_versioned(tmp_path: Path) -> None:
     path = tmp_path / "s.db"
     repo = SqliteRepository(path)
-    h, _ = repo.put_map(grid())
+    h = repo.put_map(grid()).map_hash
     repo.create_spec("site", map_hash=h, geojson=GEO, author="a", message="m", lattice=LAT)
     repo.close()
     again = SqliteRepository(path)
@@ -84,16 +85,30 @@ def test_a_database_from_a_newer_version_is_refused(tmp_path: Path) -> None:
         SqliteRepository(path)
 
 
-def test_versions_keep_their_lattice_and_maps_take_a_new_one(tmp_path: Path) -> None:
+def test_versions_keep_their_lattice_and_a_stored_map_keeps_its_own(tmp_path: Path) -> None:
     repo = SqliteRepository(tmp_path / "s.db")
-    h, _ = repo.put_map(grid(), {"step_m": 1.0})
+    h = repo.put_map(grid(), {"step_m": 1.0}).map_hash
     assert repo.map_lattice(h) == {"step_m": 1.0}
     v1 = repo.create_spec("site", map_hash=h, geojson=GEO, author="a", message="m", lattice=LAT)
     v2 = repo.add_version("site", base_version=1, geojson=GEO, author="a", message="same lattice")
     v3 = repo.add_version("site", base_version=2, geojson=GEO, author="a", message="new", lattice={"step_m": 0.5})
     assert v1.lattice == v2.lattice == LAT and v3.lattice == {"step_m": 0.5}
-    assert repo.put_map(grid(), {"step_m": 2.0}) == (h, False)
-    assert repo.map_lattice(h) == {"step_m": 2.0} and repo.get_spec("site", 1).lattice == LAT
+    with pytest.raises(Conflict, match=r"hall .*another lattice \(step_m 1\.0 stored, 2\.0 given\)") as refused:
+        repo.put_map(grid(), {"step_m": 2.0})
+    assert refused.value.field == "lattice"
+    assert repo.map_lattice(h) == {"step_m": 1.0} and repo.get_spec("site", 1).lattice == LAT
+    again = repo.put_map(grid(), {"step_m": 1.0})  # the same lattice again, or none, is the stored map
+    assert (again.created, again.lattice) == (False, {"step_m": 1.0}) == (repo.put_map(grid()).created, again.lattice)
+
+
+def test_a_map_uploaded_again_is_the_stored_one_with_its_first_name(tmp_path: Path) -> None:
+    repo = SqliteRepository(tmp_path / "s.db")
+    first = repo.put_map(grid())
+    renamed = OccupancyGrid(grid().cells, 0.5, (1.0, 2.0), (), "hall-copy")  # same content, no points
+    again = repo.put_map(renamed)
+    assert (again.map_hash, again.created, again.name) == (first.map_hash, False, "hall")
+    assert again.pois == grid().points_of_interest  # the stored ones, kept
+    assert repo.get_map(first.map_hash).name == "hall"
 
 
 def test_data_written_before_lattices_were_stored_keeps_the_lattice_it_was_planned_on(tmp_path: Path) -> None:

@@ -171,7 +171,7 @@ def examples() -> dict[type[Contract], Contract]:
     )
     out: list[Contract] = [
         st.MapPut(map=grid, lattice=LAT),
-        st.MapPutReply(map_hash=H, created=True, lattice=LAT),
+        st.MapPutReply(map_hash=H, created=True, lattice=LAT, name="hall", pois=grid.pois),
         st.MapGet(map_hash=H),
         st.MapGetReply(map=grid, lattice=LAT),
         st.MapPoisPut(map_hash=H, pois=grid.pois),
