@@ -43,6 +43,7 @@ FloatArray = npt.NDArray[np.float64]
 Pooling = Literal["joint", "average"]
 POSE_COLUMNS = ("t", "x", "y", "heading", "speed")
 KEPT_POSES = 500  # rows of a recording a demonstration keeps (kept_poses)
+PARSE_BLOCK = 10_000  # rows read again one at a time when numpy refuses some (_read_rows)
 
 
 @dataclass(frozen=True, eq=False)
@@ -179,9 +180,7 @@ def parse_demonstration_csv(text: str, name: str) -> FloatArray:
     if [c.strip() for c in header] != list(POSE_COLUMNS):
         raise FormatError(name, f"line {lines[0][0] if lines else 1}", "the header " + ",".join(POSE_COLUMNS), header)
     rows = lines[1:]
-    poses = _fast_rows([line for _, line in rows])
-    if poses is None:
-        poses = _rows(rows, name)
+    poses = _read_rows(rows, name)
     problem = pose_problem(poses)
     if problem is not None:
         where = (problem.column or "file") if problem.row is None else f"line {rows[problem.row][0]}"
@@ -189,13 +188,41 @@ def parse_demonstration_csv(text: str, name: str) -> FloatArray:
     return poses
 
 
+def _read_rows(rows: list[tuple[int, str]], name: str) -> FloatArray:
+    """The numbers of ``rows`` (line number, text), in compiled code: a recording has up to
+    ``limits.drive_rows`` of them, seconds of Python a row at a time. Fields may be quoted (some
+    exporters quote every one). Only a block of :data:`PARSE_BLOCK` rows that the compiled reader
+    refuses is read again by :func:`_rows`, which names its first line that is not 5 numbers.
+
+    Parameters
+    ----------
+    rows:
+        The lines after the header, blank ones left out, with their line numbers.
+    name:
+        The file's name in errors.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(len(rows), 5)`` floats.
+    """
+    if not rows:
+        return np.zeros((0, 5))
+    whole = _fast_rows([line for _, line in rows])
+    if whole is not None:
+        return whole
+    blocks = []
+    for start in range(0, len(rows), PARSE_BLOCK):
+        block = rows[start : start + PARSE_BLOCK]
+        fast = _fast_rows([line for _, line in block])
+        blocks.append(fast if fast is not None else _rows(block, name))
+    return np.concatenate(blocks)
+
+
 def _fast_rows(lines: list[str]) -> FloatArray | None:
-    """Rows of plain comma-separated numbers, read in compiled code (a recording has 10^5 of them); ``None``
-    when they are not all that (:func:`_rows` then names the first line that is not)."""
-    if not lines:
-        return None
+    """Rows of comma-separated (maybe quoted) numbers read by numpy; ``None`` when they are not all that."""
     try:
-        values = np.loadtxt(lines, dtype=np.float64, delimiter=",", comments=None, ndmin=2)
+        values = np.loadtxt(lines, dtype=np.float64, delimiter=",", comments=None, quotechar='"', ndmin=2)
     except ValueError:
         return None
     return values if values.shape[1] == 5 else None

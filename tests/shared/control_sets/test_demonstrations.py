@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import shared.control_sets.demonstrations as dm
 from shared.control_sets.demonstrations import (
     SimulatedDriver,
     demonstration_from_poses,
@@ -113,6 +114,28 @@ def test_a_csv_as_spreadsheets_and_editors_save_it_is_read(small_library: Trajec
     assert err.value.location == "line 3"  # the header's own line
     quoted = parse_demonstration_csv('t,x,y,heading,speed\n"0",0,0,0,1\n1,1,0,0,1\n', "d.csv")
     assert quoted.tolist() == [[0, 0, 0, 0, 1], [1, 1, 0, 0, 1]]
+
+
+def test_a_long_recording_is_read_by_numpy_and_a_bad_block_alone_a_row_at_a_time(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    n = 30_000
+    rows = [f'"{t / 10:.1f}","{t / 10:.1f}","0","0","1"' for t in range(n)]  # every field quoted, as some tools write
+    one_by_one: list[int] = []
+    read = dm._rows
+
+    def rows_in_python(block: list[tuple[int, str]], name: str) -> np.ndarray:
+        one_by_one.append(len(block))
+        return read(block, name)
+
+    monkeypatch.setattr(dm, "_rows", rows_in_python)
+    poses = parse_demonstration_csv("t,x,y,heading,speed\n" + "\n".join(rows), "d.csv")
+    assert poses.shape == (n, 5) and poses[-1].tolist() == [(n - 1) / 10, (n - 1) / 10, 0, 0, 1]
+    assert one_by_one == []  # quoted numbers are numbers: no row was read in Python
+    rows[n - 2] = "1,2,x,0,1"
+    with pytest.raises(FormatError) as err:
+        parse_demonstration_csv("t,x,y,heading,speed\n" + "\n".join(rows), "d.csv")
+    assert err.value.location == f"line {n}" and len(one_by_one) == 1 and one_by_one[0] <= n // 3  # its block alone
 
 
 def test_the_posterior_weights_samples_by_their_likelihood() -> None:
