@@ -204,6 +204,16 @@ class Forbidden(PrefleetError):
         self.action: str | None = action
 
 
+class Cancelled(PrefleetError):
+    """Work was stopped before its end because whoever asked for it is gone (a style job whose
+    gateway stopped); nobody waits for its answer, so nothing of it is kept."""
+
+    code = "cancelled"
+
+    def __init__(self, what: str, why: str) -> None:
+        super().__init__(f"{what} was cancelled: {why}")
+
+
 class Internal(PrefleetError):
     """A failure prefleet did not anticipate; the details stay in the log of the service."""
 
@@ -222,6 +232,7 @@ ERRORS: dict[str, type[PrefleetError]] = {
         Unavailable,
         Conflict,
         Forbidden,
+        Cancelled,
         Internal,
     )
 }

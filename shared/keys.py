@@ -121,6 +121,15 @@ def alive_all(site: str, service: str) -> str:
     return f"{_site(site)}/alive/{check_id('service', service)}/*"
 
 
+STYLE_JOB = "style-job"  # the "service" of the token a style job's caller holds while it waits
+
+
+def style_job(site: str, owner: str) -> str:
+    """The liveliness token of one style learning request's caller: held while it waits for the
+    answer; a worker learning for it stops once the token is gone (the caller stopped or died)."""
+    return alive(site, STYLE_JOB, owner)
+
+
 def alive_any(site: str) -> str:
     """The liveliness tokens of every service instance of the site."""
     return f"{_site(site)}/alive/**"

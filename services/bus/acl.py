@@ -15,12 +15,13 @@ user          may
 ============  ==================================================================================
 spec_store    serve ``store/**``; announce spec versions (``spec/*/*``)
 planner       serve ``planner/*/*``; read maps, spec versions and robot types' styles; watch spec announcements
+              and the tokens of style jobs' callers
 learner       serve ``learner/**``; read the store, append to session logs, write spec versions
               (accepted sessions), the fleet document and robots' last paths; ask planners;
               publish robot paths and change notices
 gateway       ask the store (maps, specs; not session logs, not the fleet document, which only
               the learner writes), the learner and planners; watch change notices, spec
-              announcements and liveliness
+              announcements and liveliness; hold a token per style job it waits for
 robots group  receive the paths of its own robots and ask for their current paths; declare and
               watch its own robots' tokens (``alive/robots/<robot>``, one process per robot);
               watch the learner's token (to ask again when it comes back); nothing else
@@ -140,6 +141,7 @@ def grants(site: str, robot_groups: Mapping[str, Sequence[str]]) -> dict[str, li
             *_serve([plans]),
             *_ask(calls(site, "store", PLANNER_STORE_OPS, "planner")),
             *_watch([announcements]),  # to build announced versions before anyone asks
+            *_watch_alive(keys.alive_all(site, keys.STYLE_JOB)),  # to stop learning for a caller gone
             _token(site, "planner"),
         ],
         "learner": [
@@ -161,6 +163,7 @@ def grants(site: str, robot_groups: Mapping[str, Sequence[str]]) -> dict[str, li
             *_watch_alive(keys.alive_any(site)),
             *_watch([notices, announcements]),
             _token(site, "gateway"),
+            _token(site, keys.STYLE_JOB),
         ],
         "admin": [
             *_ask(

@@ -21,6 +21,7 @@ STATUS = {
     "conflict": 409,
     "forbidden": 403,
     "unavailable": 503,
+    "cancelled": 503,  # a style job's worker saw its caller gone (a bus outage dropped the token): ask again
 }
 
 

@@ -9,7 +9,8 @@ end (with ``&status=queued``, to start). At most ``limits.style_jobs`` jobs run 
 (each occupies a planner worker for its whole length), one job per robot type is unfinished at
 a time (the next would only conflict with its base version), and at most :data:`QUEUED` wait.
 Jobs live in the gateway's memory: the newest :data:`KEPT` finished ones are kept, and a gateway
-restart forgets them (the styles they stored stay in spec_store). A gateway that stops answers
+restart forgets them (the styles they stored stay in spec_store), and its workers stop learning
+them (the token each request holds, :func:`shared.keys.style_job`, is gone). A gateway that stops answers
 every wait at once with the job as it is (:meth:`StyleJobs.stop_waiting`), before its server
 gives up on open requests. Every role may wait (any number of pages follow a job), so a request's
 wait holds no worker thread of the gateway (:meth:`StyleJobs.wait` is awaited on the event loop):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import re
+import secrets
 from typing import Annotated, Any
 
 import numpy as np
@@ -17,12 +18,13 @@ from services.gateway.jobs import Status, StyleJob, StyleJobs
 from services.gateway.models import ComparePlanIn, CompareReply, PlansOnSet, StyleIn
 from services.gateway.routes_sessions import naming_missing, plan_weights, resolve_tasks, style_ref
 from services.gateway.uploads import uploads
+from services.runtime import alive
+from shared import keys
 from shared.contracts import ops
 from shared.contracts import planner as pl
 from shared.contracts import store as st
 from shared.control_sets.demonstrations import parse_demonstration_csv
 from shared.errors import Conflict, Excerpt, FormatError, InvalidInput, PlanningError, PrefleetError
-from shared.keys import check_id
 from shared.limits import DEFAULT_LIMITS, at_most
 from shared.sessions.views import path_view
 
@@ -42,7 +44,7 @@ LEARN_TIMEOUT_S = 600.0  # learning a style on the default 1 m neighbourhood tak
 def put_style(request: Request, robot_type: str, body: StyleIn, user: StyleWriter) -> st.StyleVersionMsg:
     bus: GatewayBus = request.app.state.bus
     req = st.StylePut(
-        robot_type=check_id("robot_type", robot_type),
+        robot_type=keys.check_id("robot_type", robot_type),
         style=body.style,
         author=user.name,
         message=body.message,
@@ -121,7 +123,7 @@ def learn_from_demonstrations(
     background: bool = False,
 ) -> st.StyleVersionMsg | JSONResponse:
     bus: GatewayBus = request.app.state.bus
-    robot_type = check_id("robot_type", robot_type)
+    robot_type = keys.check_id("robot_type", robot_type)
     if len(demonstrations) > 50:
         raise InvalidInput("demonstrations", "at most 50 files", len(demonstrations))
     with uploads(request.app.state.limits) as up:
@@ -148,9 +150,14 @@ def learn_from_demonstrations(
     )
 
     def learn_and_store() -> st.StyleVersionMsg:
-        # one attempt: a worker that does not answer in time is not asked to repeat minutes of work elsewhere
+        # the worker learns while this request's token lives: a gateway that stops, dies or gives up
+        # (the timeout) drops it, and the worker stops instead of learning for minutes for nobody
+        owner = secrets.token_hex(8)
         try:
-            style = bus.pool.call(ops.LEARN_STYLE, req, timeout_s=LEARN_TIMEOUT_S, attempts=1).style
+            with alive(bus.session, bus.cfg.site, keys.STYLE_JOB, owner):
+                # one attempt: a worker that does not answer in time is not asked to repeat minutes of work elsewhere
+                learn = req.model_copy(update={"owner": owner})
+                style = bus.pool.call(ops.LEARN_STYLE, learn, timeout_s=LEARN_TIMEOUT_S, attempts=1).style
         except (InvalidInput, PlanningError) as exc:
             raise by_file(exc, names) from None
         put = st.StylePut(
@@ -220,7 +227,7 @@ def list_styles(request: Request, user: Reader) -> list[st.StyleVersionMsg]:
     response_model=st.StyleVersionMsg,
 )
 def get_style(request: Request, robot_type: str, user: Reader, version: int | None = None) -> st.StyleVersionMsg:
-    req = st.StyleGet(robot_type=check_id("robot_type", robot_type), version=version)
+    req = st.StyleGet(robot_type=keys.check_id("robot_type", robot_type), version=version)
     return request.app.state.bus.call(ops.STYLE_GET, req)  # type: ignore[no-any-return]
 
 
@@ -237,7 +244,7 @@ def compare(request: Request, body: ComparePlanIn, user: PlanUser) -> CompareRep
     bus: GatewayBus = request.app.state.bus
     at_most("tasks", "tasks", len(body.tasks), request.app.state.limits.tasks)
     v = bus.version(body.spec_id, body.version)
-    robot_type = check_id("robot_type", body.robot_type)
+    robot_type = keys.check_id("robot_type", body.robot_type)
     tasks = resolve_tasks(bus, v.map_hash, body.tasks)
     sets, table, w = [], None, None
     for control_set in ("full", "learned"):

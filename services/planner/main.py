@@ -12,7 +12,7 @@ from prometheus_client import CollectorRegistry
 from services.bus.rpc import BusClient, Server, routes
 from services.metrics import RequestMetrics, serve_metrics
 from services.planner.cache import PlannerCache
-from services.planner.worker import PlannerOps, Prewarm, store_fetchers
+from services.planner.worker import PlannerOps, Prewarm, StyleJobOwners, store_fetchers
 from services.runtime import Shutdown, add_bus_arguments, alive, bus_config, log, service_session, setup_logging
 from shared import keys
 
@@ -36,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
         cache = PlannerCache(
             *store_fetchers(BusClient(session, cfg.site, cfg.timeout_s, user=cfg.user)), max_bytes=args.cache_mb * 2**20
         )
-        handlers = PlannerOps(cache, registry).handlers()
+        handlers = PlannerOps(cache, registry, StyleJobOwners(session, cfg.site).watch).handlers()
         metrics = RequestMetrics("planner", registry)
         server = Server(session, routes(cfg.site, handlers, worker_id), name="planner", threads=1, metrics=metrics)
         with Prewarm(cache) as prewarm, server:

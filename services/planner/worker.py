@@ -14,6 +14,7 @@ import queue
 import threading
 import time
 from collections.abc import Callable, Iterator
+from contextlib import AbstractContextManager, contextmanager
 from typing import Any
 
 import numpy as np
@@ -24,6 +25,7 @@ from prometheus_client.registry import Collector
 
 from services.bus.rpc import BusClient
 from services.planner.cache import Cached, PlannerCache
+from shared import keys
 from shared.contracts import ops
 from shared.contracts import planner as pl
 from shared.contracts import store as st
@@ -54,11 +56,52 @@ class MemoCounts(Collector):
         yield CounterMetricFamily("prefleet_planner_memo_misses", "Plans searched since start", value=misses)
 
 
-class PlannerOps:
-    """The handlers of one worker over its cache."""
+Gone = Callable[[], str | None]  # why the caller of a request is gone, or None while it waits
+OwnerWatch = Callable[[str], AbstractContextManager[Gone]]
 
-    def __init__(self, cache: PlannerCache, registry: CollectorRegistry | None = None) -> None:
+
+class StyleJobOwners:
+    """Whether the caller of a style learning request still waits: it holds the liveliness token
+    ``alive/style-job/<owner>`` (:func:`shared.keys.style_job`) for as long as it does. A gateway
+    that stops, dies or gives up on the request drops it, and the worker stops learning within one
+    planned drive instead of occupying itself for minutes for nobody."""
+
+    def __init__(self, session: zenoh.Session, site: str, query_timeout_s: float = 5.0) -> None:
+        self.session, self.site, self.query_timeout_s = session, site, query_timeout_s
+
+    @contextmanager
+    def watch(self, owner: str) -> Iterator[Gone]:
+        key = keys.style_job(self.site, owner)
+        dropped = threading.Event()
+
+        def on_token(sample: zenoh.Sample) -> None:  # zenoh callback: only set the event
+            if sample.kind == zenoh.SampleKind.DELETE:
+                dropped.set()
+
+        sub = self.session.liveliness().declare_subscriber(key, on_token)
+        try:
+            # declared first, then asked: a token dropped in between is seen by the subscriber
+            if not any(r.ok is not None for r in self.session.liveliness().get(key, timeout=self.query_timeout_s)):
+                dropped.set()  # the caller was gone before the worker started
+            yield lambda: f"its caller (token {owner}) is gone" if dropped.is_set() else None
+        finally:
+            sub.undeclare()  # type: ignore[no-untyped-call]
+
+
+@contextmanager
+def always_waiting(owner: str) -> Iterator[Gone]:
+    """An owner watch for a worker without a bus (tests): the caller is never gone."""
+    yield lambda: None
+
+
+class PlannerOps:
+    """The handlers of one worker over its cache; ``owners`` watches style jobs' callers."""
+
+    def __init__(
+        self, cache: PlannerCache, registry: CollectorRegistry | None = None, owners: OwnerWatch = always_waiting
+    ) -> None:
         self.cache = cache
+        self.owners = owners
         self._metrics = None
         if registry is not None:
             batch = Histogram(
@@ -131,17 +174,19 @@ class PlannerOps:
                 demos.append(demonstration_from_poses(poses, library))
             except InvalidInput as exc:
                 raise InvalidInput(f"demonstrations[{i}].{exc.field}", exc.expected or "", exc.got) from None
-        style, _, _ = learn_style(
-            req.name,
-            grid,
-            demos,
-            library=library,
-            k=req.k,
-            rng=np.random.default_rng(req.seed),
-            samples=req.samples,
-            time_limit_s=req.time_limit_s,
-            max_variables=MILP_MAX_VARIABLES,
-        )
+        with self.owners(req.owner) if req.owner is not None else always_waiting("") as gone:
+            style, _, _ = learn_style(
+                req.name,
+                grid,
+                demos,
+                library=library,
+                k=req.k,
+                rng=np.random.default_rng(req.seed),
+                samples=req.samples,
+                time_limit_s=req.time_limit_s,
+                max_variables=MILP_MAX_VARIABLES,
+                gone=gone,
+            )
         return pl.StyleLearnReply(style=style.to_dict())
 
     def snap(self, req: pl.Snap) -> pl.SnapReply:

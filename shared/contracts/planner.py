@@ -137,6 +137,11 @@ class StyleLearn(Contract):
     time_limit_s: Annotated[float, Field(gt=0, le=50)] = 10.0
     neighbourhood: dict[str, Any] | None = None
     family: dict[str, Any] | None = None
+    owner: Id | None = Field(
+        default=None,
+        description="the caller's liveliness token alive/style-job/<owner> (shared.keys.style_job):"
+        " the worker stops learning, with a cancelled error, once the token is gone",
+    )
 
 
 class StyleLearnReply(Contract):

@@ -17,6 +17,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -29,7 +30,7 @@ from shared.control_sets.mkscs import ControlSetSolution, solve_mkscs
 from shared.control_sets.neighbourhood import Neighbourhood
 from shared.control_sets.spanning import neighbourhood_graph
 from shared.control_sets.trajectories import Family, TrajectoryLibrary, build_library, check_weights
-from shared.errors import InvalidInput, PlanningError
+from shared.errors import Cancelled, InvalidInput, PlanningError
 from shared.maps.grid import OccupancyGrid
 from shared.planning import InProcessPlanner, Task
 from shared.rules.features import explicit_feature_matrix
@@ -297,19 +298,36 @@ def learn_style(
     time_limit_s: float = 60.0,
     max_variables: int | None = None,
     builder: LatticeBuilder | None = None,
+    gone: Callable[[], str | None] | None = None,
 ) -> tuple[DrivingStyle, Estimate, ControlSetSolution]:
     """Learn a driving style from demonstrations on ``grid`` (module docstring); ``time_limit_s`` and
     ``max_variables`` go to :func:`~shared.control_sets.mkscs.solve_mkscs`. A demonstration the
     planner cannot plan on ``grid`` (a start off the map) raises its :class:`PlanningError` with the
-    field ``demonstrations[i].start`` (or ``.goal``)."""
+    field ``demonstrations[i].start`` (or ``.goal``).
+
+    ``gone`` is asked before each lattice, each planned drive and the control-set program: once it
+    answers why the caller is gone (not ``None``), learning stops with :class:`Cancelled`.
+    """
+
+    def check() -> None:
+        why = gone() if gone is not None else None
+        if why is not None:
+            raise Cancelled(f"learning style {name}", why)
+
+    check()
     b = builder or LatticeBuilder(grid, library)
     tasks = [Task(f"demo-{i}", d.start, d.goal) for i, d in enumerate(demonstrations)]
 
     def optimal_features(w: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        check()
         lat = full_lattice(b, w)
         planner = style_planner(lat)
         costs = lat.edge_costs(w)
-        return np.stack([lat.features[plan_style(planner, lat, t, w, costs=costs)].sum(axis=0) for t in tasks])
+        drives = []
+        for t in tasks:
+            check()
+            drives.append(lat.features[plan_style(planner, lat, t, w, costs=costs)].sum(axis=0))
+        return np.stack(drives)
 
     try:
         est = estimate_weights(
@@ -317,6 +335,7 @@ def learn_style(
         )
     except PlanningError as exc:  # named by its demonstration, not by the task made of it
         raise _demonstration_error(exc, [t.task_id for t in tasks]) from None
+    check()
     graph = neighbourhood_graph(library, est.weights)
     sol = solve_mkscs(graph, k, time_limit_s=time_limit_s, max_variables=max_variables)
     style = DrivingStyle(

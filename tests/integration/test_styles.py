@@ -9,10 +9,14 @@ import httpx
 import numpy as np
 import pytest
 
+from services.bus.rpc import call_raw
+from shared import keys
 from shared.contracts import ops
+from shared.contracts import planner as pl
 from shared.contracts import store as st
+from shared.contracts.base import encode
 from shared.contracts.common import GridMsg
-from tests.integration.conftest import Fleet
+from tests.integration.conftest import SITE, Fleet
 from tests.integration.test_gateway import MANAGER, OPERATOR, VIEWER, ok
 from tests.shared.control_sets.conftest import FAMILY, SMALL
 from tests.style_example import FLOOR, demonstration_csvs, small_style
@@ -132,7 +136,8 @@ def test_a_robot_type_plans_on_its_learned_control_set(fleet: Fleet) -> None:
 def test_a_style_is_learned_from_uploaded_demonstrations(fleet: Fleet) -> None:
     fleet.spec_store()
     fleet.planner("w1")
-    c = httpx.Client(base_url=fleet.gateway(), timeout=120)
+    gateway = fleet.gateway()
+    c = httpx.Client(base_url=gateway, timeout=120)
     floor = fleet.call()(ops.MAP_PUT, st.MapPut(map=GridMsg.of(FLOOR))).map_hash
     csvs = demonstration_csvs()
     form = {
@@ -205,3 +210,16 @@ def test_a_style_is_learned_from_uploaded_demonstrations(fleet: Fleet) -> None:
     full, mine = cmp["sets"]
     [a], [b] = full["paths"], mine["paths"]  # no rules: the cost is the travel time, E's never shorter than B's
     assert a["cost"] == a["travel_time"] and b["cost"] == b["travel_time"] and b["travel_time"] >= a["travel_time"]
+
+    # a job of minutes (50 drives, 1000 prior samples) whose gateway dies: its worker stops learning for
+    # nobody and answers the next request within seconds
+    drives = [("demonstrations", (f"d-{i}.csv", csvs[i % 2].encode(), "text/csv")) for i in range(50)]
+    long = c.post(url, params={"background": "true"}, data={**form, "samples": "1000"}, files=drives, headers=MANAGER)
+    assert long.status_code == 202, long.text
+    running = ok(c.get(long.headers["location"], params={"wait_s": 30, "status": "queued"}, headers=VIEWER))
+    assert running["status"] == "running", running
+    fleet.kill_gateway(gateway)
+    probe = pl.StyleLearn(name="probe", map_hash="0" * 64, demonstrations=[np.zeros((2, 5))])
+    answer = call_raw(fleet.session, keys.planner(SITE, "w1", ops.LEARN_STYLE.name), encode(probe), timeout=30)
+    assert b"not_found" in answer  # the worker (one request at a time) had left the long job
+    assert fleet.call()(ops.STYLE_GET, st.StyleGet(robot_type="tugger")).version == 2  # nothing stored after

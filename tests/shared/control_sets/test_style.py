@@ -12,7 +12,7 @@ from shapely.geometry import box
 from shared.control_sets.demonstrations import Demonstration
 from shared.control_sets.style import DrivingStyle, learn_style
 from shared.control_sets.trajectories import TrajectoryLibrary
-from shared.errors import InvalidInput, PlanningError
+from shared.errors import Cancelled, InvalidInput, PlanningError
 from shared.learning import session as ls
 from shared.learning.deterministic import Deterministic
 from shared.learning.operators import DeterministicOperator
@@ -123,3 +123,18 @@ def test_a_demonstration_the_map_cannot_hold_is_named_by_its_index(small_library
         learn_style("x", FLOOR, [inside, off], library=small_library, k=8, rng=np.random.default_rng(0), samples=1)
     assert err.value.field == "demonstrations[1].start"
     assert err.value.message.startswith("demonstrations[1]: start (40.50, 0.50) m")  # not "task demo-1"
+
+
+def test_learning_stops_once_its_caller_is_gone(small_library: TrajectoryLibrary) -> None:
+    drive = Demonstration(Pose(0.5, 0.5, 0, 1), Pose(6.5, 7.5), np.array([1.0, 1.0, 1.0]))
+    asked: list[int] = []
+
+    def gone() -> str | None:  # the caller leaves after the worker has planned a few drives
+        asked.append(1)
+        return "its caller is gone" if len(asked) > 5 else None
+
+    with pytest.raises(Cancelled, match="learning style x was cancelled: its caller is gone"):
+        learn_style(
+            "x", FLOOR, [drive] * 3, library=small_library, k=8, rng=np.random.default_rng(0), samples=1000, gone=gone
+        )
+    assert len(asked) == 6  # not one more lattice nor drive once it had answered
