@@ -17,7 +17,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 IO_LIBRARIES = ("zenoh", "fastapi", "starlette", "uvicorn", "httpx", "http", "sqlite3", "prometheus_client")
-SHARED_SERVICE_MODULES = {"services.bus", "services.metrics", "services.runtime", "services.planner.dispatcher"}
+SHARED_SERVICE_MODULES = {"services.bus", "services.logs", "services.metrics", "services.runtime", "services.planner.dispatcher"}
 GRAPH_BUILDERS = (
     "shared.lattice.build",
     "shared.rules.features",

@@ -24,7 +24,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from services.bus import acl, certs
+from services.bus import acl
 from services.bus.config import Credentials, RouterAuth, check_private
 from shared.errors import InvalidInput
 from shared.keys import check_id
@@ -97,6 +97,8 @@ def check_bundle(c: Credentials, now: dt.datetime | None = None) -> dt.datetime:
     CA or another user only as a connection that failed (or, for another user's certificate, as a
     session whose every message the access rules drop). Returns when the certificate expires.
     """
+    from services.bus import certs  # noqa: PLC0415 (the X.509 library, only where certificates are read or made)
+
     now = now or dt.datetime.now(dt.UTC)
     ca = _read(c.root_ca, "credentials.root_ca", "the CA certificate (ca.pem of the secrets folder)")
     pem = _read(c.cert, "credentials.cert", f"the certificate of {c.user}")
@@ -143,6 +145,8 @@ def expiring_soon(end: dt.datetime, now: dt.datetime | None = None) -> bool:
 
 def _due(cert: Path, ca_pem: bytes, hosts: Sequence[str], now: dt.datetime) -> bool:
     """A certificate is (re)issued when missing, expiring, from another CA, or not for ``hosts``."""
+    from services.bus import certs  # noqa: PLC0415 (the X.509 library, only where certificates are read or made)
+
     if not cert.exists() or not cert.with_suffix(".key").exists():
         return True
     pem = cert.read_bytes()
@@ -168,6 +172,8 @@ def ensure(
     ``new_*`` force a rotation: fresh passwords, freshly issued certificates, or a new CA
     (which re-issues every certificate).
     """
+    from services.bus import certs  # noqa: PLC0415 (the X.509 library, only where certificates are read or made)
+
     if not router_hosts:
         raise InvalidInput("router_hosts", "at least one host name or address of the router", [])
     everyone = list(dict.fromkeys([*users, ROUTER_USER]))

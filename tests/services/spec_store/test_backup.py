@@ -21,7 +21,7 @@ ROBOTS = [f"robot-{k}" for k in range(10)]
 
 def fleet_folder(folder: Path) -> SqliteRepository:
     repo = SqliteRepository(folder / DATABASE)
-    h, _ = repo.put_map(OccupancyGrid(np.zeros((4, 5), dtype=np.int8), 0.5, (0.0, 0.0), (), "hall"))
+    h = repo.put_map(OccupancyGrid(np.zeros((4, 5), dtype=np.int8), 0.5, (0.0, 0.0), (), "hall")).map_hash
     repo.create_spec("site", map_hash=h, geojson=GEO, author="ann", message="first", lattice={"step_m": 0.5})
     repo.append_event("s1", "created", "created", b"\x81")
     return repo
