@@ -183,7 +183,7 @@ class Deterministic:
                 break
         listed = ", ".join(str(i) for i in against)
         many = len(against) > 1
-        return f"it contradicts the answer{'s' if many else ''} to quer{'ies' if many else 'y'} {listed}"
+        return f"it contradicts the answer{'s' if many else ''} to iteration{'s' if many else ''} {listed}"
 
     def summary(self, state: SessionState, *, detail: bool = False) -> dict[str, object]:
         """Conflicts (5.5.3); with ``detail`` each weight's interval over F (2d LPs)."""

@@ -99,9 +99,11 @@ def start(config: SessionConfig, initial: tuple[Candidate, ...]) -> SessionState
 
 def pose_query(state: SessionState, query: Query) -> SessionState:
     if state.pending is not None:
-        raise Conflict(f"session {state.config.session_id}: query {state.pending.iteration} is still unanswered")
+        raise Conflict(f"session {state.config.session_id}: iteration {state.pending.iteration} is still unanswered")
     if query.iteration != state.answers + 1:
-        raise Conflict(f"session {state.config.session_id}: next query is {state.answers + 1}, got {query.iteration}")
+        raise Conflict(
+            f"session {state.config.session_id}: the next iteration is {state.answers + 1}, got {query.iteration}"
+        )
     return replace(state, pending=query, shown=(*state.shown, (query.task_index, query.b)))
 
 
@@ -114,12 +116,12 @@ def not_pending(state: SessionState, iteration: int) -> Conflict:
     if why is not None:
         return Conflict(f"session {sid} is {state.lifecycle} ({why}): it takes no more answers")
     if q is not None:
-        now = f"query {q.iteration} is pending"
+        now = f"iteration {q.iteration} is pending"
     elif state.done:
         now = "the session is done"
     else:
         now = "no query is pending yet"
-    return Conflict(f"session {sid}: query {iteration} is not pending ({now})")
+    return Conflict(f"session {sid}: iteration {iteration} is not pending ({now})")
 
 
 def answer(state: SessionState, iteration: int, choice: str, doubt: str | None = None) -> SessionState:
@@ -148,7 +150,7 @@ def answer(state: SessionState, iteration: int, choice: str, doubt: str | None =
     if choice not in CHOICES:
         raise InvalidInput("choice", "one of a, b, same", choice)
     if q.confirms is not None and (state.doubt is None or state.doubt.original != q.confirms):
-        raise Conflict(f"session {state.config.session_id}: query {iteration} confirms no answer waiting for it")
+        raise Conflict(f"session {state.config.session_id}: iteration {iteration} confirms no answer waiting for it")
     learned = answer_rows(q, choice, state.config.eps)
     feasible = HalfSpaces(np.vstack([state.feasible.a, learned.a]), np.concatenate([state.feasible.b, learned.b]))
     held, overruled, approve = state.doubt, state.overruled, choice == "b"
@@ -363,7 +365,7 @@ def fold(state: SessionState | None, event: Contract) -> SessionState:
     if isinstance(event, CorrectionEvent):
         pending = state.pending
         if pending is not None and pending.task_index != event.task_index:
-            raise InvalidInput("task_index", f"the task of query {pending.iteration}", event.task_index)
+            raise InvalidInput("task_index", f"the task of iteration {pending.iteration}", event.task_index)
         return correct(state, event.iteration, candidate_of(event.correction), explained=event.explained)
     if isinstance(event, ModificationEvent):
         return apply_modification(state, event)

@@ -188,7 +188,7 @@ class SessionFeedback:
             if iteration <= state.answers:  # a retry: the same correction is acknowledged, another is refused
                 done = next((c for c in state.corrections if c.iteration == iteration), None)
                 if done is None or (msg.edges is not None and not np.array_equal(msg.edges, done.q.result.edges)):
-                    raise Conflict(f"query {iteration} of session {session_id} was answered already")
+                    raise Conflict(f"iteration {iteration} of session {session_id} was answered already")
                 return self.s._view(rt)
             q, r = self._snap(rt, iteration, msg)
             explained = self._explained(state, q, r)
@@ -201,7 +201,7 @@ class SessionFeedback:
             )
             rt.state = ls.correct(state, iteration, fix, explained=explained)
             if rt.state.config.publish != "on accept":  # a correction is deliberate: never asked again
-                self.s._publish(rt.state, [q.task_index], f"operator corrected the path (query {iteration})")
+                self.s._publish(rt.state, [q.task_index], f"operator corrected the path (iteration {iteration})")
             if not explained:
                 self._propose(rt, iteration)
             self.s._advance(rt)
@@ -222,7 +222,9 @@ class SessionFeedback:
         if found is None or found.sign < 0:
             return
         pid = len(state.proposals) + 1
-        rule = found.to_rule(f"proposed-{cfg.session_id}-{pid}", f"Proposed from the correction of query {iteration}")
+        rule = found.to_rule(
+            f"proposed-{cfg.session_id}-{pid}", f"Proposed from the correction of iteration {iteration}"
+        )
         feature = {
             "type": "Feature",
             "id": rule.rule_id,
@@ -369,7 +371,7 @@ class SessionFeedback:
                     "rule.id", f"an id no rule of {cfg.spec_id} version {base.version} has", feature["id"]
                 )
             geojson = {**base.geojson, "features": [*base.geojson.get("features", []), feature]}
-            message = f"rule proposed by learning session {session_id} (query {p.iteration}), {decision}ed"
+            message = f"rule proposed by learning session {session_id} (iteration {p.iteration}), {decision}ed"
             v = self.s.specs.write(
                 cfg.spec_id, cfg.spec_version, geojson, weights=None, lattice=None, author=author, message=message
             )

@@ -204,7 +204,7 @@ class SessionService:
     # -- operations -------------------------------------------------------------------------
     def create(self, req: SessionCreate) -> SessionView:
         """Validate, plan each task's initial path (under the weights robots drive the version with:
-        every rule obeyed unless a session learned them), log, and pose query 1."""
+        every rule obeyed unless a session learned them), log, and pose the query of iteration 1."""
         cfg, w0 = session_config(req, self.specs, self.planners, self.new_id)
         sid, tasks = cfg.session_id, cfg.tasks
         with self._guard:
@@ -253,7 +253,7 @@ class SessionService:
             if iteration <= state.answers:  # a retry: the same answer is acknowledged, another is refused
                 _, _, _, given = state.answered[iteration - 1]
                 if given != choice:
-                    raise Conflict(f"query {iteration} of session {session_id} was answered {given!r} already")
+                    raise Conflict(f"iteration {iteration} of session {session_id} was answered {given!r} already")
                 return self._view(rt)
             doubt = self._doubt(rt, choice)
             ls.answer(state, iteration, choice, doubt)  # validate before logging
@@ -263,7 +263,7 @@ class SessionService:
             changed = [i for i, (old, new) in enumerate(zip(state.best, rt.state.best, strict=True)) if old is not new]
             if changed and rt.state.config.publish != "on accept":
                 what = "approved the path shown" if choice == "fine" else "preferred a new path"
-                self._publish(rt.state, changed, f"operator {what} (query {iteration})")
+                self._publish(rt.state, changed, f"operator {what} (iteration {iteration})")
             self._advance(rt)
             return self._notice(rt, "answered")
 

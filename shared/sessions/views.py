@@ -79,7 +79,7 @@ def session_view(state: ls.SessionState, constraints: list[ConstraintInfo], lear
             b=None if q.single else path_view(q.b.result, constraints),
             confirms=q.confirms,
             why=(
-                f"query {q.confirms} is asked again because {state.doubt.reason}"
+                f"the query of iteration {q.confirms} is asked again because {state.doubt.reason}"
                 if q.confirms is not None and state.doubt is not None
                 else None
             ),
@@ -173,13 +173,13 @@ def notes(
         task = state.config.tasks[state.answered[it - 1][0]].task_id
         choice = state.answered[it - 1][3]
         out.append(
-            f"The answer to query {it} (task {task}, {choice!r}) was dropped: it contradicts later answers about"
+            f"The answer to iteration {it} (task {task}, {choice!r}) was dropped: it contradicts later answers about"
             f" {names('dropped', it)}."
         )
     for it in state.overruled:
         choice = state.answered[it - 1][3]
         out.append(
-            f"The answer {choice!r} to query {it} was outvoted when the same paths were shown again; it and the"
+            f"The answer {choice!r} to iteration {it} was outvoted when the same paths were shown again; it and the"
             f" answers that outvoted it disagree about {names('outvoted', it)}."
         )
     return out

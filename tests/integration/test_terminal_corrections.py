@@ -255,7 +255,7 @@ def test_a_proposal_being_edited_and_a_correction_being_drawn_when_someone_else_
 
     it = s["pending"]["iteration"]
     ok(c.post(f"/sessions/{sid}/answers", json={"iteration": it, "choice": "a"}, headers=auth("admin")))
-    shown = f"document.querySelector('#query-task')?.textContent.startsWith('Query {it + 1}:')"
+    shown = f"document.querySelector('#query-task')?.textContent.startsWith('Iteration {it + 1}:')"
     manager.wait_for_function(shown, timeout=60_000)
     # the push redrew the panel: the edit is as the manager left it (reset to the proposal, before)
     assert manager.input_value(f"#proposal-{n}-name") == "Packing area"
@@ -264,7 +264,7 @@ def test_a_proposal_being_edited_and_a_correction_being_drawn_when_someone_else_
     # the operator is told the correction was not sent (it vanished without a word, before)
     page.wait_for_function(shown, timeout=60_000)
     assert page.locator("#correcting").count() == 0
-    assert f"Query {it} was answered meanwhile: your correction (1 via-point) was not sent" in page.text_content(
+    assert f"Iteration {it} was answered meanwhile: your correction (1 via-point) was not sent" in page.text_content(
         "#notice"
     )
     # leaving a correction not sent, or an edit not saved, asks first (both were dropped without a word, before)
@@ -273,7 +273,7 @@ def test_a_proposal_being_edited_and_a_correction_being_drawn_when_someone_else_
     page.wait_for_function("document.querySelector('#fix-count')?.textContent === '1 via-point'")
     page.click("nav [data-view=robots]")
     page.wait_for_selector("#confirm-discard")
-    assert f"correction of query {it + 1} (1 via-point) is not sent" in page.text_content("#confirm-discard")
+    assert f"correction of iteration {it + 1} (1 via-point) is not sent" in page.text_content("#confirm-discard")
     page.click("#confirm-discard-cancel")
     assert page.url.endswith(f"/ui/sessions/{sid}")
     assert len(page.evaluate("window.prefleet.views.sessions.fix.via")) == 1

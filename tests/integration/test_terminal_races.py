@@ -109,7 +109,7 @@ def test_the_next_query_shown_by_push_before_the_reply_can_be_answered_and_the_c
     page.wait_for_selector("#fix-preview")
     page.locator("#map").press("Enter")  # sends the correction; its reply is held
     page.wait_for_function(
-        "document.querySelector('#query-task')?.textContent.startsWith('Query 2:')", timeout=120_000
+        "document.querySelector('#query-task')?.textContent.startsWith('Iteration 2:')", timeout=120_000
     )  # by push
     assert "not sent" not in (page.text_content("#notice") or "")  # "your correction was not sent", before
     page.click("#prefer-b")  # the next query, answered at once (the click did nothing, before)

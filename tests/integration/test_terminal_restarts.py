@@ -115,7 +115,7 @@ def test_the_gateway_restarting_mid_correction_is_said_and_the_correction_is_kep
     terminal.start_gateway(DEVELOPMENT_TOKENS)
     conn(page, "back")
     shows_query(page, it + 1)
-    assert f"Query {it} was answered meanwhile: your correction (1 via-point) was not sent" in notice(page)
+    assert f"Iteration {it} was answered meanwhile: your correction (1 via-point) was not sent" in notice(page)
 
 
 def test_unsaved_rule_edits_outlive_a_gateway_restart_and_learn_of_a_version_saved_meanwhile(

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 from pathlib import Path
 from typing import Any
@@ -31,6 +32,12 @@ def wait_iteration(page: Any, n: int, budget: int) -> None:
     page.wait_for_function(
         f"document.querySelector('#progress')?.textContent.startsWith('Iteration {n} of {budget}')", timeout=120_000
     )
+
+
+def numbered_queries(page: Any) -> list[str]:
+    """Where the panel and the notice line number a query ("query 3") instead of saying its iteration."""
+    text = page.evaluate("document.querySelector('aside').innerText")
+    return re.findall(r"\bquer(?:y|ies) \d+", text, flags=re.IGNORECASE)
 
 
 def robot_lines(path: Path) -> list[dict[str, Any]]:
@@ -337,6 +344,10 @@ def test_the_whole_flow_by_keyboard_only(terminal: Terminal, page_for: Pages, br
         timeout=120_000,
     )
     assert "Asked again" in page.text_content("#query-why")  # a new path is confirmed before robots get it
+    # one name for a query's number: the heading said "Query 2", the progress line "Iteration 2"
+    assert page.text_content("#query-task").startswith("Iteration 2: task ")
+    assert "the query of iteration 1 is asked again because" in page.text_content("#query-why")
+    assert numbered_queries(page) == []
     page.keyboard.press("b")
     page.wait_for_selector("#learned", timeout=120_000)
     tab_to(page, "#accept")
@@ -386,5 +397,5 @@ def test_a_failed_start_and_a_refused_answer_leave_no_stale_message(terminal: Te
     page.unroute("**/answers")
     page.click("#prefer-a")  # the retry goes through
     wait_iteration(page, 2, 3)  # by push, maybe before the answer's own reply
-    page.wait_for_function("document.querySelector('#notice').textContent === 'Answer 1 recorded.'")
+    page.wait_for_function("document.querySelector('#notice').textContent === 'Answer to iteration 1 recorded.'")
     assert page.is_hidden("#error")  # the banner still said the service was not answering, before

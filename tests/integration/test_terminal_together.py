@@ -41,7 +41,7 @@ def start(terminal: Terminal, spec_id: str, budget: int = 6, tasks: list[dict[st
 
 def shows_query(page: Any, n: int) -> None:
     page.wait_for_function(
-        f"document.querySelector('#query-task')?.textContent.startsWith('Query {n}:')", timeout=120_000
+        f"document.querySelector('#query-task')?.textContent.startsWith('Iteration {n}:')", timeout=120_000
     )
 
 
@@ -70,10 +70,10 @@ def test_two_operators_and_a_fleet_manager_are_told_what_the_others_did(terminal
     assert bob.get_attribute("#path-b .candidate-pick", "aria-pressed") == "true"
 
     ann.click("#prefer-a")
-    ann.wait_for_function("document.querySelector('#notice').textContent === 'Answer 1 recorded.'")
+    ann.wait_for_function("document.querySelector('#notice').textContent === 'Answer to iteration 1 recorded.'")
     for page in (bob, boss):  # the query changed under their eyes: they are told (it changed without a word, before)
         shows_query(page, 2)
-        assert notice(page) == "Query 1 was answered elsewhere. This is query 2."
+        assert notice(page) == "Iteration 1 was answered elsewhere. This is iteration 2."
     # nothing is picked in the new query yet: path B of query 1 stayed picked, before
     assert bob.get_attribute("#path-a .candidate-pick", "aria-pressed") == "true"
     assert "Correct path A (C)" in bob.text_content("#correct")
@@ -85,7 +85,7 @@ def test_two_operators_and_a_fleet_manager_are_told_what_the_others_did(terminal
     for page in (ann, bob):
         page.wait_for_function(f"window.prefleet.views.sessions.status.spec_version === {v2}", timeout=120_000)
         moved = f"The session was moved to together version {v2} elsewhere; every answer is kept"
-        assert notice(page) == f"{moved} and query 2 was planned again."
+        assert notice(page) == f"{moved} and iteration 2 was planned again."
     # the manager's own words stay: the push of the manager's own change is not news from elsewhere
     boss.wait_for_function(
         "window.prefleet.views.sessions.heard?.what === 'modified' && !window.prefleet.views.sessions.busy"
@@ -99,7 +99,7 @@ def test_two_operators_and_a_fleet_manager_are_told_what_the_others_did(terminal
     assert ok(terminal.http.get(f"/sessions/{sid}", headers=auth("viewer")))["done"]
     for page in (ann, boss):
         page.wait_for_selector("#learned", timeout=120_000)
-        assert notice(page) == "Query 2 was answered elsewhere. The session is done: here is its result."
+        assert notice(page) == "Iteration 2 was answered elsewhere. The session is done: here is its result."
     boss.click("#accept")
     boss.wait_for_selector("#accept-confirm")
     boss.click("#accept-confirm")
@@ -122,7 +122,7 @@ def test_an_operator_is_told_when_the_other_answers_with_a_correction(terminal: 
     fix = {"iteration": 1, "correction": {"via": [list(detour(terminal, sid, q))]}}
     ok(terminal.http.post(f"/sessions/{sid}/answers", json=fix, headers=auth("admin")))
     shows_query(page, 2)
-    assert notice(page) == "Query 1 was answered elsewhere, with a correction. This is query 2."
+    assert notice(page) == "Iteration 1 was answered elsewhere, with a correction. This is iteration 2."
 
 
 def test_a_press_answers_the_query_on_the_screen_not_the_next_one_still_being_drawn(
@@ -136,13 +136,13 @@ def test_a_press_answers_the_query_on_the_screen_not_the_next_one_still_being_dr
     routes = held(page, versions, method="GET")
     with page.expect_request(versions):
         ok(terminal.http.post(f"/sessions/{sid}/answers", json={"iteration": 1, "choice": "a"}, headers=auth("admin")))
-    assert page.text_content("#query-task").startswith("Query 1:")  # query 2 came, and is not drawn yet
+    assert page.text_content("#query-task").startswith("Iteration 1:")  # query 2 came, and is not drawn yet
     with page.expect_request("**/answers") as sent:
         page.click("#prefer-b")
     # the press answered query 1, on the screen; it answered query 2, not shown yet, before
     assert sent.value.post_data_json["iteration"] == 1
     page.wait_for_selector("#error:not([hidden])")
-    assert "Query 1 of session" in page.text_content("#error-text") and "answered 'a' already" in page.text_content(
+    assert "Iteration 1 of session" in page.text_content("#error-text") and "answered 'a' already" in page.text_content(
         "#error-text"
     )
     release(page, versions, routes)
@@ -162,7 +162,7 @@ def test_a_key_held_down_and_a_double_click_answer_one_query_each(terminal: Term
     assert page.evaluate(sent) == 1  # the repeat answered query 2, before
     page.keyboard.up("a")
     page.click("#prefer-b")  # the first click of a double click answers query 2 ...
-    page.wait_for_function("document.querySelector('#notice').textContent === 'Answer 2 recorded.'")
+    page.wait_for_function("document.querySelector('#notice').textContent === 'Answer to iteration 2 recorded.'")
     shows_query(page, 3)
     box = page.locator("#prefer-b").bounding_box()
     page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
@@ -180,7 +180,9 @@ def test_a_slow_answer_says_so_and_further_presses_send_nothing(terminal: Termin
     routes = held(page, "**/answers")  # the learner is busy planning: the answer takes its time
     page.focus("#prefer-a")
     page.keyboard.press("Enter")
-    page.wait_for_function("document.querySelector('#notice').textContent.startsWith('Sending answer 1 (prefer A)')")
+    page.wait_for_function(
+        "document.querySelector('#notice').textContent.startsWith('Sending the answer to iteration 1 (prefer A)')"
+    )
     assert page.text_content("#prefer-a") == "Sending…" and page.get_attribute("#prefer-a", "aria-busy") == "true"
     disabled = page.eval_on_selector_all(".answer", "bs => bs.map(b => b.getAttribute('aria-disabled'))")
     assert disabled == ["true"] * 4
@@ -190,7 +192,7 @@ def test_a_slow_answer_says_so_and_further_presses_send_nothing(terminal: Termin
     page.locator("#same").click(force=True)
     assert page.evaluate(sent) == 1
     release(page, "**/answers", routes)
-    page.wait_for_function("document.querySelector('#notice').textContent === 'Answer 1 recorded.'")
+    page.wait_for_function("document.querySelector('#notice').textContent === 'Answer to iteration 1 recorded.'")
     shows_query(page, 2)
     assert page.evaluate("document.activeElement.id") == "query-task"
     assert ok(terminal.http.get(f"/sessions/{sid}", headers=auth("viewer")))["iteration"] == 1
@@ -321,7 +323,7 @@ def test_a_correction_being_drawn_when_the_manager_moves_the_session_on(terminal
     # the preview was planned on version 1: it stayed as if nothing had happened (and when the query
     # moved to another task, sending it was refused with 'edges: expected a path from the start of task')
     said = (
-        f"The session now runs on moved version {v2}: path A of query 1 was planned again. "
+        f"The session now runs on moved version {v2}: path A of iteration 1 was planned again. "
         "Your correction (1 via-point) is kept and previewed again."
     )
     assert notice(page) == said

@@ -80,7 +80,7 @@ export function reconcileFix(view) {
     if (now.version === fix.version && now.path === fix.path) return;
     Object.assign(fix, now);
     if (!n) return;
-    view.app.notice(`The session now runs on ${s.spec_id} version ${s.spec_version}: path ${fix.of.toUpperCase()} of query ${q.iteration} was planned again. Your correction (${points}) is kept and previewed again.`);
+    view.app.notice(`The session now runs on ${s.spec_id} version ${s.spec_version}: path ${fix.of.toUpperCase()} of iteration ${q.iteration} was planned again. Your correction (${points}) is kept and previewed again.`);
     queueMicrotask(() => refresh(view)); // after this drawing: a preview redraws
     return;
   }
@@ -88,9 +88,9 @@ export function reconcileFix(view) {
   const was = !fix
     ? "The query changed meanwhile"
     : fix.iteration !== q.iteration
-      ? `Query ${fix.iteration} was answered meanwhile`
-      : `Query ${q.iteration} changed meanwhile (it now asks about task ${q.task_id} on ${s.spec_id} version ${s.spec_version})`;
-  view.app.notice(`${was}: your correction${n ? ` (${points})` : ""} was not sent. This is query ${q.iteration}.`);
+      ? `Iteration ${fix.iteration} was answered meanwhile`
+      : `Iteration ${q.iteration} changed meanwhile (it now asks about task ${q.task_id} on ${s.spec_id} version ${s.spec_version})`;
+  view.app.notice(`${was}: your correction${n ? ` (${points})` : ""} was not sent. This is iteration ${q.iteration}.`);
   view.fix = null;
   view.queryMode = "compare";
 }
@@ -100,7 +100,7 @@ export function unsentWork(view) {
   if (view.app.current !== "sessions" || view.mode === "list") return null;
   const n = view.queryMode === "correct" ? view.fix?.via.length || 0 : 0;
   const out = [];
-  if (n) out.push(`Your correction of query ${view.fix.iteration} (${n} via-point${n === 1 ? "" : "s"}) is not sent.`);
+  if (n) out.push(`Your correction of iteration ${view.fix.iteration} (${n} via-point${n === 1 ? "" : "s"}) is not sent.`);
   const editing = view.editForm?.touched && openProposals(view.status).some((p) => p.proposal_id === view.editForm.id);
   if (editing) out.push(`Your edit of proposed rule ${view.editForm.id} is not saved.`);
   return out.length ? out.join(" ") : null;
@@ -183,7 +183,7 @@ export async function sendCorrection(view, e = null) {
   // correction of that query begun since is the operator's, and stays
   const mine = view.fix === fix || view.fix === null;
   if (view.fix === fix) [view.fix, view.queryMode] = [null, "compare"];
-  view.app.notice(`Correction of query ${q.iteration} sent.`);
+  view.app.notice(`Correction of iteration ${q.iteration} sent.`);
   await view.present(next);
   if (mine && view.status === next) view.focusTop(); // off the map: the keys of the next query answer it
   return true;

@@ -23,7 +23,7 @@ function decided(before, after) {
 
 function next(view) {
   const q = view.pending;
-  return view.done || !q ? "The session is done: here is its result." : `This is query ${q.iteration}.`;
+  return view.done || !q ? "The session is done: here is its result." : `This is iteration ${q.iteration}.`;
 }
 
 // The sentence for `notice` (a SessionNotice) arriving over `before` (the state shown), or null.
@@ -33,11 +33,11 @@ export function elsewhere(before, notice) {
   const moved = before && v.spec_version !== before.spec_version ? `: the session continues under ${v.spec_id} version ${v.spec_version}` : "";
   switch (notice.what) {
     case "answered":
-      return `Query ${asked} was answered elsewhere. ${next(v)}`;
+      return `Iteration ${asked} was answered elsewhere. ${next(v)}`;
     case "corrected":
-      return `Query ${asked} was answered elsewhere, with a correction. ${next(v)}`;
+      return `Iteration ${asked} was answered elsewhere, with a correction. ${next(v)}`;
     case "modified":
-      return `The session was moved to ${v.spec_id} version ${v.spec_version} elsewhere; every answer is kept${v.pending ? ` and query ${v.pending.iteration} was planned again` : ""}.`;
+      return `The session was moved to ${v.spec_id} version ${v.spec_version} elsewhere; every answer is kept${v.pending ? ` and iteration ${v.pending.iteration} was planned again` : ""}.`;
     case "decided": {
       const p = decided(before, v);
       const what = p ? `Proposed rule ${p.proposal_id} was ${p.status === "rejected" ? "rejected" : "accepted"}` : "A proposed rule was decided";

@@ -102,7 +102,7 @@ export function proposalsBlock(view) {
           "li",
           { "data-proposal": p.proposal_id },
           h("b", {}, `${p.proposal_id}. ${kindWords(p.rule.properties.kind)}`),
-          ` from the correction of query ${p.iteration}: about ${fmt(p.weight, 2)} s per metre driven in it (${p.cells} cells).`,
+          ` from the correction of iteration ${p.iteration}: about ${fmt(p.weight, 2)} s per metre driven in it (${p.cells} cells).`,
           may
             ? h(
                 "div",

@@ -95,7 +95,7 @@ function comparePanel(view) {
           correct,
         );
   return [
-    h("h3", { id: "query-task", tabindex: "-1" }, `Query ${q.iteration}: task ${q.task_id} — ${single ? "is this the path the robot should drive?" : "which path should the robot drive?"}`),
+    h("h3", { id: "query-task", tabindex: "-1" }, `Iteration ${q.iteration}: task ${q.task_id} — ${single ? "is this the path the robot should drive?" : "which path should the robot drive?"}`),
     q.why ? h("p", { class: "notice", id: "query-why", role: "status" }, `Asked again: ${q.why}.`) : null,
     buttons,
     h("div", { class: "candidates" }, card(view, "a", q), single ? null : card(view, "b", q)),

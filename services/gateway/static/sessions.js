@@ -213,9 +213,9 @@ export class SessionsView {
       pressed,
       "Sending…",
       async () => {
-        this.app.notice(`Sending answer ${q.iteration} (${words}): the learner plans the next query…`);
+        this.app.notice(`Sending the answer to iteration ${q.iteration} (${words}): the learner plans the next query…`);
         const reply = await this.app.api.post(`/sessions/${this.sessionId}/answers`, { iteration: q.iteration, choice });
-        this.app.notice(`Answer ${q.iteration} recorded.`);
+        this.app.notice(`Answer to iteration ${q.iteration} recorded.`);
         return reply;
       },
       q.iteration,

@@ -24,7 +24,7 @@ from tests.thesis_example import TASK
         InvalidInput("tasks[0].start.x", "a finite number", float("nan")),
         FormatError("depot.yaml", "line 3", "valid YAML", "mapping values are not allowed"),
         NotFound("spec", "warehouse"),
-        Conflict("session s1: query 3 is not pending (query 2 is pending)"),
+        Conflict("session s1: iteration 3 is not pending (iteration 2 is pending)"),
         PlanningError("task t: the goal is unreachable from the start"),
         Unavailable("the planner pool of site a", retry_after_s=2.0),
     ],

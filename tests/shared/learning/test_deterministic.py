@@ -160,7 +160,7 @@ def test_an_answer_contradicting_the_answers_so_far_is_named() -> None:
     again = ls.Query(2, 0, *pair)
     strategy = Deterministic("minSearch")
     assert strategy.contradiction(state, again, "a") is None
-    assert strategy.contradiction(state, again, "b") == "it contradicts the answer to query 1"
+    assert strategy.contradiction(state, again, "b") == "it contradicts the answer to iteration 1"
 
 
 def test_an_answer_no_weights_explain_on_its_own_says_so() -> None:

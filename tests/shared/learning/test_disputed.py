@@ -82,7 +82,7 @@ def test_the_outvoted_answer_disagrees_only_on_the_rules_it_moves() -> None:
     assert disputed(state, 1) == [0, 1]
     [note] = notes(state, table, [])
     assert note == (
-        "The answer 'b' to query 1 was outvoted when the same paths were shown again; it and the answers"
+        "The answer 'b' to iteration 1 was outvoted when the same paths were shown again; it and the answers"
         " that outvoted it disagree about Zone 1, Zone 2."
     )
 

@@ -66,12 +66,12 @@ def test_a_finished_event_ends_the_queries_with_its_reason(kind: str) -> None:
 
 def test_out_of_order_events_are_conflicts() -> None:
     state, log = started()
-    with pytest.raises(Conflict, match=r"^session s1: query 1 is not pending \(no query is pending yet\)$"):
+    with pytest.raises(Conflict, match=r"^session s1: iteration 1 is not pending \(no query is pending yet\)$"):
         ls.answer(state, 1, "a")  # answered already
     posed = ls.pose_query(state, ls.Query(2, 0, state.best[0], state.best[0]))
-    with pytest.raises(Conflict, match=r"^session s1: query 3 is not pending \(query 2 is pending\)$"):
+    with pytest.raises(Conflict, match=r"^session s1: iteration 3 is not pending \(iteration 2 is pending\)$"):
         ls.answer(posed, 3, "a")
-    with pytest.raises(Conflict, match=r"^session s1: query 2 is not pending \(the session is done\)$"):
+    with pytest.raises(Conflict, match=r"^session s1: iteration 2 is not pending \(the session is done\)$"):
         ls.answer(ls.finish(posed, "finished by the test"), 2, "a")
     q = ls.Query(3, 0, state.best[0], state.best[0])
     with pytest.raises(Conflict):

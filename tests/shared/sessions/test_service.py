@@ -109,7 +109,7 @@ def test_answers_are_logged_before_they_act_and_a_retry_is_not_applied_twice(wor
     after = svc.answer("s1", 1, "b")
     assert after.iteration == 1 and after.pending is not None and after.pending.iteration == 2
     assert after.best[0].travel_time == first.pending.b.travel_time
-    assert [p[3] for p in world.out.paths][-1] == "operator preferred a new path (query 1)"
+    assert [p[3] for p in world.out.paths][-1] == "operator preferred a new path (iteration 1)"
     events = len(world.log.read("s1"))
     assert svc.answer("s1", 1, "b") == after and len(world.log.read("s1")) == events  # a retry
     with pytest.raises(Conflict, match="answered 'b' already"):
