@@ -30,6 +30,7 @@ from shared.contracts.base import encode
 from shared.contracts.common import RobotPathMsg
 from shared.contracts.events import RobotNotice
 from shared.contracts.learner import RobotRecord
+from shared.contracts.planner import StyleRef
 from shared.planning.task import PlanResult
 
 log = logging.getLogger(__name__)
@@ -63,6 +64,7 @@ def record_of(stored: st.StoredRobotPath, held_by: str | None = None) -> RobotRe
         poses=np.round(p.poses[:, :2], 3).tolist(),
         held_by=held_by,
         seq=p.seq,
+        style=stored.style,
     )
 
 
@@ -109,10 +111,19 @@ class RobotPublisher:
                     self._stored[s.path.robot_id] = s
 
     def publish(
-        self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str, *, session: str | None = None
+        self,
+        robot_id: str,
+        spec_id: str,
+        version: int,
+        result: PlanResult,
+        reason: str,
+        *,
+        session: str | None = None,
+        style: StyleRef | None = None,
     ) -> bool:
         """Send ``result`` to ``robot_id`` unless it already drives that path (then False);
-        ``session``: the learning session sending it (None: the fleet)."""
+        ``session``: the learning session sending it (None: the fleet); ``style``: the robot type's
+        driving style it was planned on (None: the version's own lattice)."""
         msg = RobotPathMsg(
             robot_id=robot_id,
             spec_id=spec_id,
@@ -122,7 +133,7 @@ class RobotPublisher:
             poses=result.poses,
             reason=reason,
         )
-        return self._send(msg, mark_of(spec_id, version, result, session), session)
+        return self._send(msg, mark_of(spec_id, version, result, session), session, style)
 
     def withdraw(self, robot_id: str, spec_id: str, version: int, reason: str) -> bool:
         """Tell ``robot_id`` to stop: a path without poses and the reason (once while the reason
@@ -138,7 +149,7 @@ class RobotPublisher:
         )
         return self._send(msg, f"stop:{spec_id}@{version}:{reason}")
 
-    def _send(self, msg: RobotPathMsg, mark: str, session: str | None = None) -> bool:
+    def _send(self, msg: RobotPathMsg, mark: str, session: str | None = None, style: StyleRef | None = None) -> bool:
         robot_id, mark = msg.robot_id, mark[:400]
         with self._guard:
             last = self._stored.get(robot_id)
@@ -148,7 +159,7 @@ class RobotPublisher:
             # time, so with a clock set back it would keep the older one and answer it after a restart.
             now = self._clock() if last is None else max(self._clock(), last.published_at)
             msg = msg.model_copy(update={"seq": next_seq(last.path.seq if last is not None else 0, now)})
-            stored = st.StoredRobotPath(path=msg, published_at=now, mark=mark, session=session)
+            stored = st.StoredRobotPath(path=msg, published_at=now, mark=mark, session=session, style=style)
             self._stored[robot_id] = stored
             # BLOCK: a robot's path is never dropped when the link is busy (a fan-out to many robots);
             # the default congestion control drops samples that do not fit the queue.

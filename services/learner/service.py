@@ -170,6 +170,7 @@ class LearnerService:
         before = self._fleet().assignments
         self.store(ops.FLEET_PUT, st.FleetPut(name=defaults.FLEET_DOC, doc=req.doc))
         sent, stopped, held_now = [], [], {}
+        styles = {a.robot_id: a.style for a in req.doc.assignments}
         with self.sessions.lifecycle.sending() as held:  # a robot a session holds drives its paths on
             for v, results in planned:
                 for robot_id, result in results:
@@ -177,7 +178,7 @@ class LearnerService:
                         held_now[robot_id] = held[robot_id]
                         continue
                     why = f"assigned: spec {v.spec_id} v{v.version}"
-                    if self.robots.publish(robot_id, v.spec_id, v.version, result, why):
+                    if self.robots.publish(robot_id, v.spec_id, v.version, result, why, style=styles[robot_id]):
                         sent.append(robot_id)
             for a in before:  # a robot taken off the document stops instead of driving its old task on
                 last = self.robots.current(a.robot_id)

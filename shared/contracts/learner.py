@@ -343,6 +343,11 @@ class RobotRecord(Contract):
         " spec versions and fleet documents send it nothing until the session is accepted or closed",
     )
     seq: int = Field(default=0, description="the message's seq (RobotPathMsg.seq)")
+    style: StyleRef | None = Field(
+        default=None,
+        description="the robot type's driving style (version and control set) the path was planned on;"
+        " null: the spec version's own lattice (no style), or an order to stop",
+    )
 
 
 class RobotPaths(Contract):

@@ -215,12 +215,14 @@ class Ok(Contract):
 class StoredRobotPath(Contract):
     """The last path sent to a robot, as stored: the message, when, what it was planned for
     (spec, version, task and cost: a path planned for the same again is not re-sent), and the
-    learning session that sent it (None: the fleet's path or order to stop)."""
+    learning session that sent it (None: the fleet's path or order to stop), and the robot type's
+    driving style the path was planned on (None: the spec version's own lattice)."""
 
     path: RobotPathMsg
     published_at: float
     mark: Annotated[str, Field(max_length=400)]
     session: Id | None = None
+    style: StyleRef | None = None
 
 
 class RobotPathsPut(Contract):

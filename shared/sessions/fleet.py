@@ -13,6 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from shared.contracts.common import ConstraintInfo
+from shared.contracts.planner import StyleRef
 from shared.contracts.store import AssignmentMsg, FleetDoc, SpecVersionMsg
 from shared.errors import InvalidInput, PlanningError
 from shared.planning.task import PlanResult
@@ -77,11 +78,13 @@ class Sent:
 @dataclass
 class Planned:
     """A version's paths for the robots assigned to its spec (``paths``, in the document's order),
-    and the robots whose tasks it cannot plan with why (``failed``)."""
+    and the robots whose tasks it cannot plan with why (``failed``); ``styles``: the robot type's
+    driving style each robot's path is planned on (None: the version's own lattice)."""
 
     version: SpecVersionMsg
     paths: list[tuple[str, PlanResult]] = field(default_factory=list)
     failed: list[tuple[str, str]] = field(default_factory=list)
+    styles: dict[str, StyleRef | None] = field(default_factory=dict)
 
 
 def plan_fleet(doc: FleetDoc, version: SpecVersionMsg, planners: Planners) -> Planned:
@@ -92,16 +95,17 @@ def plan_fleet(doc: FleetDoc, version: SpecVersionMsg, planners: Planners) -> Pl
     bad task does not leave the fleet on the old rules). The planners' other errors (none of them
     about one task) pass through.
     """
+    chosen = [a for a in doc.assignments if a.spec_id == version.spec_id]
+    styles = {a.robot_id: a.style for a in chosen}
     try:
-        return Planned(version, plan_assignments(doc, version, planners))
+        return Planned(version, plan_assignments(doc, version, planners), styles=styles)
     except PlanningError:  # find the robots whose tasks cannot be planned, one distinct task at a time
         pass
-    chosen = [a for a in doc.assignments if a.spec_id == version.spec_id]
     groups: dict[tuple[str, str], list[AssignmentMsg]] = {}
     for a in chosen:
         groups.setdefault((a.task.model_dump_json(), a.style.model_dump_json() if a.style else ""), []).append(a)
     results: dict[str, PlanResult] = {}
-    out = Planned(version)
+    out = Planned(version, styles=styles)
     for group in groups.values():
         try:
             [(_, r)] = plan_assignments(FleetDoc(assignments=group[:1]), version, planners)
@@ -132,7 +136,7 @@ def send_planned(
     for robot_id, r in planned.paths:
         if robot_id in held:
             out.held[robot_id] = held[robot_id]
-        elif robots.publish(robot_id, v.spec_id, v.version, r, reason):
+        elif robots.publish(robot_id, v.spec_id, v.version, r, reason, style=planned.styles.get(robot_id)):
             out.paths.append(robot_id)
     return out
 

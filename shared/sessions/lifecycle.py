@@ -240,7 +240,9 @@ class SessionLifecycle:
                     if robot not in held:  # a fleet robot's is its fleet task's path: the fleet's
                         by = None if robot in fleet else session_id
                         why = f"accepted session {session_id}"
-                        self.s.robots.publish(robot, cfg.spec_id, version.version, path, why, session=by)
+                        self.s.robots.publish(
+                            robot, cfg.spec_id, version.version, path, why, session=by, style=cfg.style
+                        )
             self.release(rt, sent=True)
             self.s._notice(rt, "accepted", version=version.version)
             return version
@@ -335,7 +337,8 @@ class SessionLifecycle:
                 send_planned(planned_others, self.s.robots, held=held)
             for robot, version, path in kept:
                 if robot not in held:
-                    self.s.robots.publish(robot, cfg.spec_id, version, path, f"accepted session {sid}", session=sid)
+                    said = f"accepted session {sid}"
+                    self.s.robots.publish(robot, cfg.spec_id, version, path, said, session=sid, style=cfg.style)
             if c is not None:
                 for robot in rest:
                     if robot not in held:

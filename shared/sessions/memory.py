@@ -131,18 +131,29 @@ class MemorySpecs:
 @dataclass
 class Recorder:
     """The robot sink and the notifier: what robots and clients were sent (``stops``: robots told to
-    stop; ``by``: the session that sent each robot its last path, None for the fleet)."""
+    stop; ``by``: the session that sent each robot its last path, None for the fleet; ``styles``:
+    the driving style each robot's last path was planned on)."""
 
     paths: list[tuple[str, int, PlanResult, str]] = field(default_factory=list)
     notices: list[SessionNotice] = field(default_factory=list)
     stops: list[tuple[str, int, str]] = field(default_factory=list)
     by: dict[str, str | None] = field(default_factory=dict)
+    styles: dict[str, StyleRef | None] = field(default_factory=dict)
 
     def publish(
-        self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str, *, session: str | None = None
+        self,
+        robot_id: str,
+        spec_id: str,
+        version: int,
+        result: PlanResult,
+        reason: str,
+        *,
+        session: str | None = None,
+        style: StyleRef | None = None,
     ) -> bool:
         self.paths.append((robot_id, version, result, reason))
         self.by[robot_id] = session
+        self.styles[robot_id] = style
         return True
 
     def withdraw(self, robot_id: str, spec_id: str, version: int, reason: str) -> bool:

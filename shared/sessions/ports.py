@@ -111,10 +111,19 @@ class RobotSink(Protocol):
     """Where robots get their paths, and what each robot was sent last."""
 
     def publish(
-        self, robot_id: str, spec_id: str, version: int, result: PlanResult, reason: str, *, session: str | None = None
+        self,
+        robot_id: str,
+        spec_id: str,
+        version: int,
+        result: PlanResult,
+        reason: str,
+        *,
+        session: str | None = None,
+        style: StyleRef | None = None,
     ) -> bool:
         """Send ``robot_id`` its path (``session``: the learning session sending it, None for the
-        fleet's paths); False when it drives that path already (nothing was sent)."""
+        fleet's paths; ``style``: the robot type's driving style it was planned on, None for the
+        version's own lattice); False when it drives that path already (nothing was sent)."""
         ...
 
     def withdraw(self, robot_id: str, spec_id: str, version: int, reason: str) -> bool:

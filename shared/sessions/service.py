@@ -162,7 +162,13 @@ class SessionService:
         for i in indices:
             for robot in cfg.robots.get(cfg.tasks[i].task_id, ()):
                 self.robots.publish(
-                    robot, cfg.spec_id, cfg.spec_version, state.best[i].result, reason, session=cfg.session_id
+                    robot,
+                    cfg.spec_id,
+                    cfg.spec_version,
+                    state.best[i].result,
+                    reason,
+                    session=cfg.session_id,
+                    style=cfg.style,
                 )
 
     def _notice(self, rt: Runtime, what: str, version: int | None = None) -> SessionView:

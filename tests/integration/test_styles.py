@@ -108,6 +108,9 @@ def test_a_robot_type_plans_on_its_learned_control_set(fleet: Fleet) -> None:
     robots = {r["robot_id"]: r for r in ok(c.get("/fleet/robots", headers=VIEWER))["robots"]}
     assert robots["robot-1"]["duration_s"] == pytest.approx(learned["paths"][0]["travel_time"], rel=1e-9)
     assert robots["robot-2"]["duration_s"] == pytest.approx(site["paths"][0]["travel_time"], rel=1e-9)
+    # and the fleet view says which style each drives (nothing did, before)
+    assert robots["robot-1"]["style"] == {"robot_type": "tugger", "version": 1, "control_set": "learned"}
+    assert robots["robot-2"]["style"] is None
     # the document as GET shows it can be sent back as it is: robot-1 keeps the style version it has
     shown = ok(c.get("/fleet/assignments", headers=VIEWER))["assignments"]
     assert shown[0]["style"] == {"robot_type": "tugger", "version": 1, "control_set": "learned"}

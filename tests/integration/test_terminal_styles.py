@@ -176,3 +176,26 @@ def test_a_fleet_manager_learns_a_style_from_demonstrations_uploaded_through_the
     assert "Learned picker v1 from 2 demonstrations" in page.text_content("#notice")
     done = terminal.http.get("/style-jobs", headers=auth("viewer")).json()[0]  # learned as a background job
     assert (done["robot_type"], done["status"], done["version"]) == ("picker", "done", 1)
+
+
+def test_the_robots_view_says_which_driving_style_each_robot_drives(terminal: Terminal, page_for: Pages) -> None:
+    put = {"style": small_style().to_dict()}
+    version = terminal.http.put("/robot-types/tugger/style", json=put, headers=auth("fleet-manager")).json()["version"]
+    task = {"from": "dock-1", "to": "rack-3b"}
+    styled = {"robot_id": "robot-7", "spec_id": "wh", "task": task, "robot_type": "tugger"}
+    plain = {"robot_id": "robot-8", "spec_id": "wh", "task": task}
+    r = terminal.http.put("/fleet/assignments", json={"assignments": [styled, plain]}, headers=auth("fleet-manager"))
+    assert r.status_code == 200, r.text
+    page = page_for("viewer", "/ui/robots")
+    page.wait_for_selector("tr[data-robot=robot-8] .style")
+    # the table said spec, task and duration: not which control set the robot drives
+    assert page.locator("#robots th").all_inner_texts()[2] == "driving style"
+    assert page.text_content("tr[data-robot=robot-7] .style") == f"tugger v{version}, learned control set"
+    assert page.text_content("tr[data-robot=robot-8] .style") == "none (the specification's lattice)"
+    accessible(page, "robots with their driving styles")
+    # a new fleet document reaches the page by push, with the style
+    both = [styled, {**plain, "robot_type": "tugger"}]
+    r = terminal.http.put("/fleet/assignments", json={"assignments": both}, headers=auth("fleet-manager"))
+    assert r.status_code == 200, r.text
+    said = f"tugger v{version}, learned control set"
+    page.wait_for_function(f"document.querySelector('tr[data-robot=robot-8] .style')?.textContent === '{said}'")

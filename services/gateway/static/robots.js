@@ -1,10 +1,19 @@
-// Robots: each simulated robot's current path and specification version, updated live, and the
-// learning session holding it, if one does (new versions and fleet documents leave it on that
-// session's paths until the session is accepted or closed).
+// Robots: each simulated robot's current path, specification version and driving style (the robot
+// type's style its path was planned on), updated live, and the learning session holding it, if one
+// does (new versions and fleet documents leave it on that session's paths until the session is
+// accepted or closed).
 
 import { h } from "./dom.js";
 
 const PALETTE = ["#1565c0", "#c43e00", "#2e7d32", "#6a1b9a", "#c62828", "#00695c", "#5d4037"];
+
+// The driving style a robot's path was planned on (RobotRecord.style), in words.
+export function styleWords(r) {
+  if (!r.poses?.length) return "";
+  if (!r.style) return "none (the specification's lattice)";
+  const set = r.style.control_set === "full" ? "every feasible connection" : "learned control set";
+  return `${r.style.robot_type} v${r.style.version}, ${set}`;
+}
 
 export class RobotsView {
   constructor(app, panel) {
@@ -51,13 +60,14 @@ export class RobotsView {
         ? h(
             "table",
             { id: "robots" },
-            h("tr", {}, ["robot", "spec", "task", "duration", "why", "held by"].map((c) => h("th", { scope: "col" }, c))),
+            h("tr", {}, ["robot", "spec", "driving style", "task", "duration", "why", "held by"].map((c) => h("th", { scope: "col" }, c))),
             rows.map((r, i) =>
               h(
                 "tr",
                 { "data-robot": r.robot_id },
                 h("td", { style: `color: ${colour(i)}; font-weight: 600` }, r.robot_id),
                 h("td", { class: "spec-version" }, `${r.spec_id} v${r.spec_version}`),
+                h("td", { class: "style" }, styleWords(r)),
                 h("td", {}, r.task_id),
                 h("td", { class: "num" }, `${Number(r.duration_s).toFixed(1)} s`),
                 h("td", { class: "muted" }, r.reason),
