@@ -291,3 +291,34 @@ class CompareReply(Strict):
     constraints: list[ConstraintInfo]
     sets: list[PlansOnSet]
     time_ratio: list[float | None] = Field(description="per task: learned travel time / full travel time")
+
+
+class DrawnPrimitive(Strict):
+    """One connection of a control set: from its start state to its end, along its trajectory."""
+
+    start_heading_deg: float = Field(description="0 or 45")
+    start_speed_mps: float
+    end_x_m: float = Field(description="the end, metres ahead of the start (x) and to its left (y)")
+    end_y_m: float
+    end_heading_deg: float = Field(description="a multiple of 45")
+    end_speed_mps: float
+    points: list[list[float]] = Field(description="x, y in metres from the start: the trajectory's path")
+
+
+class ControlSetDrawing(Strict):
+    """A robot type's learned control set E (thesis 8.2): its connections with their paths."""
+
+    robot_type: str
+    version: int
+    name: str
+    k: int = Field(description="at most k connections per start state")
+    connections: int
+    t_error: float | None = Field(description="tau(E) of eq. 3.1; null for infinite")
+    gap: float | None = Field(
+        description="the solver's relative gap (t_error - bound) / t_error: 0 when E is proven optimal; null if"
+        " not stored"
+    )
+    method: str | None = Field(description="how E was found (milp, greedy, cover), if stored")
+    step_m: float = Field(description="the lattice step the connections are drawn on")
+    speeds_mps: list[float] = Field(description="the speed levels")
+    primitives: list[DrawnPrimitive]

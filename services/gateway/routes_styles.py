@@ -14,13 +14,22 @@ from services.gateway.auth import PlanUser, Reader, StyleWriter, roles_doc
 from services.gateway.bus import GatewayBus
 from services.gateway.guard import parse_json
 from services.gateway.jobs import Status, StyleJob, StyleJobs
-from services.gateway.models import ComparePlanIn, CompareReply, PlansOnSet, StyleIn
+from services.gateway.models import (
+    ComparePlanIn,
+    CompareReply,
+    ControlSetDrawing,
+    DrawnPrimitive,
+    PlansOnSet,
+    StyleIn,
+)
 from services.gateway.routes_sessions import naming_missing, plan_weights, resolve_tasks, style_ref
 from services.gateway.uploads import uploads
 from shared.contracts import ops
 from shared.contracts import planner as pl
 from shared.contracts import store as st
 from shared.control_sets.demonstrations import parse_demonstration_csv
+from shared.control_sets.drawing import primitives
+from shared.control_sets.style import DrivingStyle
 from shared.errors import Conflict, Excerpt, FormatError, InvalidInput, PlanningError, PrefleetError
 from shared.keys import check_id
 from shared.limits import DEFAULT_LIMITS, at_most
@@ -222,6 +231,47 @@ def list_styles(request: Request, user: Reader) -> list[st.StyleVersionMsg]:
 def get_style(request: Request, robot_type: str, user: Reader, version: int | None = None) -> st.StyleVersionMsg:
     req = st.StyleGet(robot_type=check_id("robot_type", robot_type), version=version)
     return request.app.state.bus.call(ops.STYLE_GET, req)  # type: ignore[no-any-return]
+
+
+@router.get(
+    "/robot-types/{robot_type}/style/control-set",
+    tags=["styles"],
+    summary="A robot type's learned control set drawn: every connection's path from its start state",
+    description=roles_doc("read")
+    + " The latest style version, or ?version=N. Paths are in metres from the start state (x ahead, y to"
+    " the left), with k, the t-error and the solver's gap as stored with the style.",
+    response_model=ControlSetDrawing,
+)
+def control_set(request: Request, robot_type: str, user: Reader, version: int | None = None) -> ControlSetDrawing:
+    req = st.StyleGet(robot_type=check_id("robot_type", robot_type), version=version)
+    stored: st.StyleVersionMsg = request.app.state.bus.call(ops.STYLE_GET, req)
+    style = DrivingStyle.from_dict(stored.style)  # spec_store validated it when it was written
+    nb = style.neighbourhood
+    gap, method = style.solver.get("gap"), style.solver.get("method")
+    return ControlSetDrawing(
+        robot_type=stored.robot_type,
+        version=stored.version,
+        name=style.name,
+        k=style.k,
+        connections=len(style.connections),
+        t_error=style.t_error if math.isfinite(style.t_error) else None,
+        gap=float(gap) if isinstance(gap, int | float) and math.isfinite(gap) else None,
+        method=method if isinstance(method, str) else None,
+        step_m=nb.step_m,
+        speeds_mps=list(nb.speeds_mps),
+        primitives=[
+            DrawnPrimitive(
+                start_heading_deg=45.0 * p.start_heading,
+                start_speed_mps=nb.speeds_mps[p.start_speed],
+                end_x_m=p.dx * nb.step_m,
+                end_y_m=p.dy * nb.step_m,
+                end_heading_deg=45.0 * p.end_heading,
+                end_speed_mps=nb.speeds_mps[p.end_speed],
+                points=np.round(p.points, 4).tolist(),
+            )
+            for p in primitives(style)
+        ],
+    )
 
 
 @router.post(

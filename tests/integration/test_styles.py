@@ -45,6 +45,19 @@ def test_a_robot_type_plans_on_its_learned_control_set(fleet: Fleet) -> None:
     assert listed["robot_type"] == "tugger" and listed["style"] is None
     assert ok(c.get("/robot-types/tugger/style", headers=VIEWER))["style"] == style
     assert c.get("/robot-types/forklift/style", headers=VIEWER).status_code == 404
+    # the control set's connections, drawn: every row of the stored set, from its start to its end
+    drawn = ok(c.get("/robot-types/tugger/style/control-set", headers=VIEWER))
+    assert (drawn["version"], drawn["k"], drawn["connections"]) == (1, 8, len(rows)) == (1, 8, len(drawn["primitives"]))
+    assert drawn["t_error"] == pytest.approx(style["t_error"]) and drawn["gap"] == pytest.approx(style["solver"]["gap"])
+    step, speeds = style["neighbourhood"]["step_m"], style["neighbourhood"]["speeds_mps"]
+    for prim, (h0, v0, dx, dy, h1, v1_, _) in zip(drawn["primitives"], rows, strict=True):
+        assert (prim["start_heading_deg"], prim["start_speed_mps"]) == (45 * h0, speeds[v0])
+        assert (prim["end_heading_deg"], prim["end_speed_mps"]) == (45 * h1, speeds[v1_])
+        assert prim["points"][0] == [0, 0] and prim["points"][-1] == pytest.approx([dx * step, dy * step], abs=1e-4)
+    assert c.get("/robot-types/forklift/style/control-set", headers=VIEWER).status_code == 404
+    bad = c.get("/robot-types/no way/style/control-set", headers=VIEWER)
+    assert bad.status_code == 422 and bad.json()["error"]["field"] == "robot_type", bad.text
+    assert c.get("/robot-types/tugger/style/control-set").status_code == 401
 
     pois = [p["name"] for p in m["points_of_interest"]]
     tasks = [{"from": pois[0], "to": pois[5]}, {"from": pois[2], "to": pois[1]}]

@@ -199,3 +199,41 @@ def test_the_robots_view_says_which_driving_style_each_robot_drives(terminal: Te
     assert r.status_code == 200, r.text
     said = f"tugger v{version}, learned control set"
     page.wait_for_function(f"document.querySelector('tr[data-robot=robot-8] .style')?.textContent === '{said}'")
+
+
+def test_the_styles_view_draws_the_control_set_from_a_start_state(terminal: Terminal, page_for: Pages) -> None:
+    style = small_style().to_dict()
+    put = terminal.http.put("/robot-types/tugger/style", json={"style": style}, headers=auth("fleet-manager"))
+    version = put.json()["version"]
+    drawn = terminal.http.get("/robot-types/tugger/style/control-set", headers=auth("viewer")).json()
+    page = page_for("viewer", "/ui/styles")
+    page.wait_for_selector("#cs-drawing")  # the view gave the count of connections only, before
+    page.select_option("#cs-type", "tugger")
+    gap = f"gap {100 * style['solver']['gap']:.1f} % ({style['solver']['method']})"
+    said = (
+        f"tugger v{version} (careful): {len(style['connections'])} connections in all, at most k = {style['k']} per"
+        f" start state; t-error {style['t_error']:.3f}; {gap}."
+    )
+    page.wait_for_function(f"document.querySelector('#cs-summary')?.textContent === {json.dumps(said)}")
+
+    def ends(start: dict[str, float]) -> list[str]:
+        return sorted(
+            f"{p['end_x_m']:g},{p['end_y_m']:g},{p['end_heading_deg']:g},{p['end_speed_mps']:g}"
+            for p in drawn["primitives"]
+            if (p["start_heading_deg"], p["start_speed_mps"]) == (start["start_heading_deg"], start["start_speed_mps"])
+        )
+
+    starts = list({(p["start_heading_deg"], p["start_speed_mps"]): p for p in drawn["primitives"]}.values())
+    assert len(starts) > 1
+    for i, start in enumerate(starts[:2]):
+        page.select_option("#cs-start", index=i)
+        drawn_ends = "[...document.querySelectorAll('#cs-drawing .cs-primitive')].map(g => g.dataset.end).sort()"
+        page.wait_for_function(
+            f"JSON.stringify({drawn_ends}) === {json.dumps(json.dumps(ends(start), separators=(',', ':')))}"
+        )
+        # each connection is drawn along its trajectory: a path of many points, not a straight line
+        counts = page.eval_on_selector_all("#cs-drawing polyline", "ls => ls.map(l => l.points.numberOfItems)")
+        assert counts and all(n == len(drawn["primitives"][0]["points"]) > 2 for n in counts)
+    assert overflowing(page) == []
+    accessible(page, "a control set drawn")
+    shot(page, "styles-control-set.png")

@@ -1,8 +1,9 @@
-// Driving styles: every robot type's learned style (w_hat, k, t-error, demonstrations), the styles
-// being learned (stylejobs.js) and a comparison of the same task planned on the type's full and
+// Driving styles: every robot type's learned style (w_hat, k, t-error, demonstrations), its control
+// set drawn (controlset.js), the styles being learned (stylejobs.js) and a comparison of the same task planned on the type's full and
 // learned control sets.
 
 import { describe } from "./api.js";
+import { ControlSet } from "./controlset.js";
 import { demoForm } from "./demos.js";
 import { fill, h, keepFocus } from "./dom.js";
 import { StyleJobs } from "./stylejobs.js";
@@ -20,6 +21,7 @@ export class StylesView {
     this.specs = [];
     this.result = null;
     this.jobs = new StyleJobs(this);
+    this.controlSet = new ControlSet(this);
   }
 
   title() {
@@ -29,6 +31,7 @@ export class StylesView {
   async show() {
     [this.styles, this.specs] = await Promise.all([this.app.api.get("/robot-types"), this.app.api.get("/specs")]);
     await this.jobs.load(); // after the styles: a job forgotten by a restart may have stored one
+    await this.controlSet.load(this.styles);
     this.result = null;
     this.demoForm = null; // drawn anew, with the specifications of now
     const c = (this.choice ??= { spec: null, type: null, from: null, to: null });
@@ -221,7 +224,7 @@ export class StylesView {
       }));
     m.redraw();
     const focused = document.activeElement;
-    fill(this.panel, h("h2", {}, "Driving styles"), this.table(), this.jobs.el, this.form(), this.outcome(), demoForm(this));
+    fill(this.panel, h("h2", {}, "Driving styles"), this.table(), this.controlSet.el, this.jobs.el, this.form(), this.outcome(), demoForm(this));
     keepFocus(this.panel, focused);
   }
 }
