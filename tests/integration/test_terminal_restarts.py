@@ -202,6 +202,44 @@ def test_a_token_the_restarted_gateway_no_longer_has_is_asked_for_again_in_place
         terminal.restart_gateway()
 
 
+def test_a_token_given_another_role_gets_that_roles_controls_without_a_reload(
+    terminal: Restartable, page_for: Pages
+) -> None:
+    store_site(terminal.fleet, "role-change")
+    body = {"spec_id": "role-change", "strategy": "deterministic", "tasks": [TASK], "budget": 4}
+    s = ok(terminal.http.post("/sessions", json=body, headers=auth("operator")), 201)
+    page = page_for("operator", f"/ui/sessions/{s['session_id']}")
+    page.wait_for_selector("#prefer-a")
+    # the gateway comes back with a token file that makes the page's operator token a viewer's
+    demoted = {**DEVELOPMENT_TOKENS, "operator": NEW_OPERATOR_TOKEN, "viewer": DEVELOPMENT_TOKENS["operator"]}
+    page.route("**/events", lambda route: route.abort())  # the page learns of it from a refused write alone
+    try:
+        terminal.restart_gateway(demoted)
+        conn(page, "lost")
+        page.click("#prefer-a")  # refused: 403
+        said = "Your role changed from operator to viewer: the page now offers only what it may do."
+        page.wait_for_function(f"document.querySelector('#notice').textContent === {json.dumps(said)}")
+        # the answer buttons stayed, and every press was refused, until a reload
+        assert page.locator("#prefer-a, #prefer-b, #correct").count() == 0
+        assert page.text_content("#who") == "dev-viewer (viewer)" and page.is_hidden("#error")
+        shows_query(page, 1)  # a viewer still sees the query
+        page.unroute("**/events")
+        conn(page, "back")
+
+        # back with the operator's role: the stream's hello names it, and the buttons come back
+        terminal.restart_gateway()
+        said = "Your role changed from viewer to operator: the page now offers only what it may do."
+        page.wait_for_function(f"document.querySelector('#notice').textContent === {json.dumps(said)}", timeout=90_000)
+        page.wait_for_selector("#prefer-a")
+        assert page.text_content("#who") == "dev-operator (operator)"
+        accessible(page, "a role changed under the page")
+        page.click("#prefer-a")
+        shows_query(page, 2)
+    finally:
+        page.unroute("**/events")
+        terminal.restart_gateway()
+
+
 def test_a_style_job_is_followed_across_a_reload_and_said_forgotten_when_the_gateway_restarts(
     terminal: Restartable, page_for: Pages, tmp_path: Path
 ) -> None:

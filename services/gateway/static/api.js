@@ -40,10 +40,12 @@ export function describe(err) {
 export class Api {
   // onDone() after every change the server accepted: an error banner about an earlier attempt is stale then.
   // onRefused() when the gateway refuses the token (401): it may have been replaced meanwhile.
+  // onForbidden() when it refuses the token's role (403): the role may have changed meanwhile.
   constructor(token, onDone = null) {
     this.token = token;
     this.onDone = onDone;
     this.onRefused = null;
+    this.onForbidden = null;
   }
 
   async request(method, path, body) {
@@ -64,6 +66,7 @@ export class Api {
     }
     if (!res.ok) {
       if (res.status === 401) this.onRefused?.();
+      if (res.status === 403) this.onForbidden?.();
       const e = (doc && doc.error) || {};
       const err = new ApiError(res.status, e.code || "http_error", e.message || text.slice(0, 200), e.field || null);
       err.retryAfter = res.headers.get("Retry-After");
@@ -106,6 +109,7 @@ export class Api {
         }
         const e = (doc && doc.error) || {};
         if (xhr.status === 401) this.onRefused?.();
+        if (xhr.status === 403) this.onForbidden?.();
         const err = new ApiError(xhr.status, e.code || "http_error", e.message || xhr.statusText, e.field || null);
         err.retryAfter = xhr.getResponseHeader("Retry-After");
         reject(err);

@@ -80,12 +80,10 @@ class App {
     }
     sessionStorage.setItem("prefleet-token", token);
     api.onRefused = () => this.conn.refused();
+    api.onForbidden = () => this.checkRole();
     this.api = api;
-    this.role = this.me.role;
-    this.actions = new Set(this.me.actions);
+    this.setMe(this.me);
     this.clearError();
-    $("#who").textContent = `${this.me.name} (${this.role})`;
-    document.body.dataset.role = this.role;
     $("#login").hidden = true;
     $("#main").hidden = false;
     this.views = {
@@ -148,6 +146,42 @@ class App {
       this.showError(describe(err));
     }
     this.conn.caughtUp(what);
+  }
+
+  // Who the token is (GET /whoami): the name and role in the header, and the actions the page
+  // offers controls for (may).
+  setMe(me) {
+    this.me = me;
+    this.role = me.role;
+    this.actions = new Set(me.actions);
+    $("#who").textContent = `${me.name} (${me.role})`;
+    document.body.dataset.role = me.role;
+  }
+
+  // The token's role can change under the page (the gateway restarted with a token file that
+  // gives it another one): after a refused write (403) and when the event stream's hello names
+  // another role, ask /whoami again; a new role gets its controls at once (the view is drawn
+  // again, unsaved rule edits kept) and the notice line says so. Resolves true when it changed.
+  async checkRole() {
+    let me;
+    try {
+      me = await this.api.get("/whoami");
+    } catch {
+      return false; // the gateway says why on the next request
+    }
+    const same = me.role === this.role && me.actions.length === this.actions.size && me.actions.every((a) => this.actions.has(a));
+    if (same) return false;
+    const was = this.role;
+    this.setMe(me);
+    try {
+      if (this.current === "rules" && this.views.rules.unsaved) this.views.rules.render();
+      else if (this.current) await this.route(location.pathname);
+    } catch (err) {
+      this.showError(describe(err));
+    }
+    const what = was === me.role ? `What your role ${me.role} may do changed` : `Your role changed from ${was} to ${me.role}`;
+    this.notice(`${what}: the page now offers only what it may do.`);
+    return true;
   }
 
   logout() {
@@ -252,7 +286,10 @@ class App {
     else if (kind === "robot") this.views.robots.onEvent(body);
     else if (kind === "spec" && this.current === "rules") safe(this.views.rules.onSpec?.(body));
     else if (kind === "spec" && this.current === "sessions") this.views.sessions.onSpec(body);
-    else if (kind === "hello") this.conn.services(body.services);
+    else if (kind === "hello") {
+      this.conn.services(body.services);
+      if (body.role && body.role !== this.role) this.checkRole(); // the gateway came back with another role for this token
+    }
     else if (kind === "service") {
       const back = this.conn.services(body.services);
       if (back) this.catchUp(back); // the learner replayed its sessions: show what it has

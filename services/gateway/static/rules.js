@@ -16,8 +16,6 @@ export class RulesView {
   constructor(app, panel) {
     this.app = app;
     this.panel = panel;
-    this.mayWrite = app.may("spec.write");
-    this.canEditPois = app.may("map.write");
     this.spec = null; // the version shown
     this.doc = null;
     this.errors = new Map(); // rule index -> server message
@@ -30,6 +28,15 @@ export class RulesView {
     this.marks = new Map();
     this.ghosts = [];
     this.held = null; // spec announcements held while this page writes a version (writing)
+  }
+
+  // What the token's role may do, asked when drawn: a role can change under the page (app.checkRole).
+  get mayWrite() {
+    return this.app.may("spec.write");
+  }
+
+  get canEditPois() {
+    return this.app.may("map.write");
   }
 
   get dirty() {

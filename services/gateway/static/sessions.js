@@ -17,9 +17,6 @@ export class SessionsView {
   constructor(app, panel) {
     this.app = app;
     this.panel = panel;
-    this.canAnswer = app.may("session.answer");
-    this.canStart = app.may("session.create");
-    this.canAccept = app.may("session.accept");
     this.sessionId = null;
     this.listed = null;
     this.status = null;
@@ -33,6 +30,19 @@ export class SessionsView {
     this.changing = false;
     this.marked = null; // restores the buttons a drawing marked busy (markShown)
     this.specCache = new Map();
+  }
+
+  // What the token's role may do, asked when drawn: a role can change under the page (app.checkRole).
+  get canAnswer() {
+    return this.app.may("session.answer");
+  }
+
+  get canStart() {
+    return this.app.may("session.create");
+  }
+
+  get canAccept() {
+    return this.app.may("session.accept");
   }
 
   title() {
