@@ -249,7 +249,9 @@ class SessionLifecycle:
                         if robot not in held and not (newer and robot in fleet):
                             by = None if robot in fleet else session_id  # a fleet task's path is the fleet's
                             why = f"accepted session {session_id}"
-                            self.s.robots.publish(robot, cfg.spec_id, version.version, path, why, session=by)
+                            self.s.robots.publish(
+                                robot, cfg.spec_id, version.version, path, why, session=by, style=cfg.style
+                            )
                 self.s.order.sent(cfg.spec_id, version.version)
             self.release(rt, sent=True)
             self.s._notice(rt, "accepted", version=version.version)
@@ -345,7 +347,8 @@ class SessionLifecycle:
                     send_planned(planned_others, self.s.robots, held=held)
                 for robot, version, path in kept:
                     if robot not in held:
-                        self.s.robots.publish(robot, cfg.spec_id, version, path, f"accepted session {sid}", session=sid)
+                        said = f"accepted session {sid}"
+                        self.s.robots.publish(robot, cfg.spec_id, version, path, said, session=sid, style=cfg.style)
                 if c is not None:
                     for robot in rest:
                         if robot not in held:
