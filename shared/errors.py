@@ -173,11 +173,37 @@ class Unavailable(PrefleetError):
     """A service or the bus did not answer in time; the caller may retry."""
 
     code = "unavailable"
-    _details = ("retry_after_s",)
+    _details: ClassVar[tuple[str, ...]] = ("retry_after_s",)
 
     def __init__(self, what: str, retry_after_s: float = 1.0) -> None:
         super().__init__(f"{what} is unavailable; retry in {retry_after_s:g} s")
         self.retry_after_s: float | None = retry_after_s
+
+
+class BadReply(Unavailable):
+    """A service answered, but its reply could not be read: not one msgpack document, or not of the
+    operation's reply form (garbled on the way, a service of another version). The caller may
+    retry, as when the service did not answer; ``field``, ``expected`` and ``got`` say what of the
+    reply was wrong. It crosses the bus as ``unavailable``.
+
+    Parameters
+    ----------
+    source:
+        Who sent the reply and to which operation, e.g. ``planner worker w1 (constraints)``.
+    problem:
+        What the reply's decoding found (the payload's envelope or a field of the reply).
+    """
+
+    _details: ClassVar[tuple[str, ...]] = ("retry_after_s", "field", "expected", "got")
+
+    def __init__(self, source: str, problem: InvalidInput, retry_after_s: float = 1.0) -> None:
+        PrefleetError.__init__(
+            self, f"the reply of {source} could not be read ({problem.message}); retry in {retry_after_s:g} s"
+        )
+        self.retry_after_s = retry_after_s
+        self.field: str | None = problem.field
+        self.expected: str | None = problem.expected
+        self.got: str | None = problem.got
 
 
 class Conflict(PrefleetError):

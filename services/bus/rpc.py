@@ -39,7 +39,7 @@ import zenoh
 
 from services.metrics import RequestMetrics
 from shared import keys
-from shared.contracts.base import Contract, decode, encode, encode_error
+from shared.contracts.base import Contract, decode, decode_reply, encode, encode_error
 from shared.contracts.ops import Op, Rep, Req
 from shared.errors import InvalidInput, Unavailable
 
@@ -296,18 +296,24 @@ def call(
     cancel: zenoh.CancellationToken | None = None,
     since: float | None = None,
 ) -> Rep:
-    """A typed request to ``key``; an error reply raises the error the server raised."""
+    """A typed request to ``key``; an error reply raises the error the server raised, a reply
+    that cannot be read :class:`~shared.errors.BadReply` (an :class:`Unavailable`: retry)."""
     try:
         raw = call_raw(session, key, encode(request), timeout=timeout, cancel=cancel, since=since)
     except Unavailable:
         raise unavailable(op) from None
-    return decode(raw, op.reply)
+    return decode_reply(raw, op.reply, described(op))
+
+
+def described(op: Op[Any, Any]) -> str:
+    """The service and operation of ``op`` as errors name them: ``spec_store (spec/get)``."""
+    return f"{SERVICE_NAMES[op.service]} ({op.name})"
 
 
 def unavailable(op: Op[Any, Any]) -> Unavailable:
     """What a caller is told when ``op``'s service does not answer: the service and the operation,
     not the bus key (``spec_store (spec/get) is unavailable; retry in 1 s``)."""
-    return Unavailable(f"{SERVICE_NAMES[op.service]} ({op.name})")
+    return Unavailable(described(op))
 
 
 def author_of(named: str, caller: str) -> str:
@@ -338,4 +344,4 @@ class BusClient:
             raw = await acall_raw(self.session, key, encode(request), timeout=timeout or self.timeout_s)
         except Unavailable:
             raise unavailable(op) from None
-        return decode(raw, op.reply)
+        return decode_reply(raw, op.reply, described(op))

@@ -23,12 +23,15 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import BaseModel, BeforeValidator, ConfigDict, PlainSerializer, ValidationError, WithJsonSchema
 
-from shared.errors import Internal, InvalidInput, PrefleetError, rebuild
+from shared.errors import BadReply, Excerpt, Internal, InvalidInput, PrefleetError, rebuild
 
 SCHEMA_VERSION = 1
 MAX_PAYLOAD_BYTES = 64 * 2**20
 DTYPES = ("<f8", "<i8", "<i4", "|i1", "|u1")
 _ITEMSIZE = {d: np.dtype(d).itemsize for d in DTYPES}
+ENVELOPE_FIELDS = ("payload", "v")
+"""The fields an :class:`InvalidInput` of a payload's envelope names (not one msgpack map of this
+schema version): what a garbled message gets, as opposed to a readable one with a wrong field."""
 M = TypeVar("M", bound="Contract")
 
 
@@ -269,8 +272,9 @@ def encode_error(exc: BaseException) -> bytes:
     return pack({"error": {"code": err.code, "message": err.message, "details": details}})
 
 
-def unpack(data: bytes | None) -> dict[str, Any]:
-    """The document of a payload, envelope checked; an error reply raises the sender's error."""
+def _document(data: bytes | None) -> dict[str, Any]:
+    """The versioned msgpack map of a payload; whatever is wrong with it is one :class:`InvalidInput`
+    of an envelope field (:data:`ENVELOPE_FIELDS`), never an exception of the msgpack library."""
     if data is None or len(data) == 0:
         raise InvalidInput("payload", "a msgpack map with a schema version")
     if len(data) > MAX_PAYLOAD_BYTES:
@@ -279,20 +283,35 @@ def unpack(data: bytes | None) -> dict[str, Any]:
         doc = msgpack.unpackb(
             data, raw=False, strict_map_key=True, max_bin_len=MAX_PAYLOAD_BYTES, max_str_len=MAX_PAYLOAD_BYTES
         )
-    except (ValueError, msgpack.exceptions.ExtraData, msgpack.exceptions.FormatError, TypeError) as exc:
-        raise InvalidInput("payload", "valid msgpack", type(exc).__name__) from None
-    except msgpack.exceptions.StackError:
+    except msgpack.exceptions.ExtraData as exc:  # one document and then more bytes
+        n = len(getattr(exc, "extra", b""))  # the bytes after the document (not in the type stubs)
+        more = Excerpt(f"{n} more byte{'s' if n != 1 else ''} after it")
+        raise InvalidInput("payload", "one msgpack document", more) from None
+    except msgpack.exceptions.StackError:  # a ValueError too: before the clause below
         raise InvalidInput("payload", "msgpack nested at most 512 deep") from None
+    except Exception as exc:  # malformed, cut short, bad UTF-8, unhashable keys...
+        raise InvalidInput("payload", "valid msgpack", Excerpt(type(exc).__name__)) from None
     if not isinstance(doc, dict):
         raise InvalidInput("payload", "a msgpack map")
     if doc.get("v") != SCHEMA_VERSION:
         raise InvalidInput("v", f"schema version {SCHEMA_VERSION}", doc.get("v"))
+    return doc
+
+
+def _raise_sent(doc: dict[str, Any]) -> None:
+    """Raise the error an error reply carries, as the error class its sender raised."""
     err = doc.get("error")
     if err is not None:
         e = err if isinstance(err, dict) else {}
         raw = e.get("details")
         details: dict[str, Any] = raw if isinstance(raw, dict) else {}
         raise rebuild(str(e.get("code", "internal")), str(e.get("message", "remote error")), details)
+
+
+def unpack(data: bytes | None) -> dict[str, Any]:
+    """The document of a payload, envelope checked; an error reply raises the sender's error."""
+    doc = _document(data)
+    _raise_sent(doc)
     del doc["v"]
     return doc
 
@@ -300,3 +319,22 @@ def unpack(data: bytes | None) -> dict[str, Any]:
 def decode(data: bytes | None, model: type[M]) -> M:
     """A contract from its payload (error replies raise the sender's error)."""
     return validate(model, unpack(data))
+
+
+def decode_reply(data: bytes | None, model: type[M], source: str) -> M:
+    """A reply from ``source`` (``planner worker w1 (constraints)``) as ``model``.
+
+    An error reply raises the error its sender raised; a reply that cannot be read (not one
+    msgpack document, not of ``model``'s form) raises :class:`BadReply` naming ``source`` and
+    what was wrong: not the caller's input, and the caller may send its request again.
+    """
+    try:
+        doc = _document(data)
+    except InvalidInput as exc:
+        raise BadReply(source, exc) from None
+    _raise_sent(doc)
+    del doc["v"]
+    try:
+        return validate(model, doc)
+    except InvalidInput as exc:
+        raise BadReply(source, exc) from None

@@ -24,6 +24,7 @@ def bus_cases() -> list[BusCase]:
         ("deep", msgpack.packb({"v": 1, "x": deep})),
         ("bad-utf8", b"\x81\xa1v\x01" + b"\x81\xa2k\xff\xa1x"),
         ("unknown-field", pack({"zzz": 1})),
+        ("two-documents", pack({"spec_id": "wh"}) + pack({"spec_id": "wh"})),  # bytes after the first
     ]
     writes = [
         ("store", "spec/create"),

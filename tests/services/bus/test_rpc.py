@@ -1,4 +1,5 @@
-"""What origin time a queued query counts with (the order a server serves its queue in)."""
+"""What origin time a queued query counts with (the order a server serves its queue in), and what
+a caller is told when a service does not answer or sends a reply it cannot read."""
 
 from __future__ import annotations
 
@@ -14,7 +15,8 @@ from services.bus import rpc
 from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import store as st
-from shared.errors import Unavailable
+from shared.contracts.base import pack
+from shared.errors import BadReply, Unavailable
 
 
 @dataclass
@@ -71,3 +73,28 @@ def test_a_service_that_does_not_answer_is_named_by_its_process_and_operation_no
         assert err.value.message == "spec_store (spec/get) is unavailable; retry in 1 s"
         with pytest.raises(Unavailable, match=r"^the learner \(session/status\) is unavailable"):
             asyncio.run(client.acall(ops.SESSION_STATUS, ln.SessionStatus(session_id="x")))
+
+
+def test_a_reply_that_cannot_be_read_is_a_bad_reply_naming_the_service_and_operation() -> None:
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"peer"')
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("listen/endpoints", "[]")
+    conf.insert_json5("connect/endpoints", "[]")
+    reply = pack({"spec_id": "wh"}) + b"\x01"  # a document and a byte after it
+    with zenoh.open(conf) as session:
+        key = rpc.key_of("s1", ops.SPEC_GET)
+        queryable = session.declare_queryable(key, lambda q: q.reply(q.key_expr, reply))
+        client = rpc.BusClient(session, "s1", 5.0, user="gateway")
+        try:
+            with pytest.raises(BadReply) as err:
+                client(ops.SPEC_GET, st.SpecGet(spec_id="wh"))
+            with pytest.raises(BadReply) as aerr:
+                asyncio.run(client.acall(ops.SPEC_GET, st.SpecGet(spec_id="wh")))
+        finally:
+            queryable.undeclare()  # type: ignore[no-untyped-call]
+    expected = (
+        "the reply of spec_store (spec/get) could not be read"
+        " (payload: expected one msgpack document, got 1 more byte after it); retry in 1 s"
+    )
+    assert err.value.message == aerr.value.message == expected
