@@ -26,10 +26,10 @@ from services.bus.rpc import call_raw, origin
 from shared import keys
 from shared.contracts import ops
 from shared.contracts import planner as pl
-from shared.contracts.base import decode, encode
+from shared.contracts.base import ENVELOPE_FIELDS, decode_reply, encode
 from shared.contracts.common import TaskMsg
 from shared.contracts.ops import Op, Rep, Req
-from shared.errors import Unavailable
+from shared.errors import BadReply, InvalidInput, Unavailable
 from shared.planning.task import PlanResult, Task
 
 log = logging.getLogger(__name__)
@@ -151,7 +151,8 @@ class WorkerPool:
 
     def _release(self, worker: str, token: zenoh.CancellationToken) -> None:
         with self._cond:
-            if worker in self._inflight:
+            # a request of a worker that died counts no more, even once a worker of its id is back
+            if token in self._tokens.get(worker, ()):
                 self._inflight[worker] -= 1
                 self._tokens[worker].discard(token)
 
@@ -166,7 +167,9 @@ class WorkerPool:
     ) -> Rep:
         """One request to the least-loaded worker, re-sent to another when its worker dies or stalls.
 
-        Errors a worker *answers* (bad input, unreachable goals) are raised, not retried.
+        Errors a worker *answers* (bad input, unreachable goals) are raised, not retried; a reply
+        that cannot be read, or a worker's answer that it could not read the request's envelope
+        (both garbled on the way), are re-sent like a request nobody answered.
         ``timeout_s`` and ``attempts`` default to the pool's (a long job passes its own).
         ``since``: when the request's origin arrived (workers serve the oldest first); default
         that of the request this thread serves (:func:`~services.bus.rpc.origin`).
@@ -181,16 +184,27 @@ class WorkerPool:
                 wait = self.timeout_s if timeout_s is None else timeout_s
                 reply = call_raw(self._session, key, payload, timeout=wait, cancel=token, since=since)
             except Unavailable:
-                tried.add(worker)
-                self.resent += 1
-                log.warning("planner %s did not answer %s (attempt %d); re-sending", worker, op.name, attempt + 1)
-                if self._resent is not None:
-                    self._resent.inc()
-                continue
+                reply = None
             finally:
                 self._release(worker, token)
-            return decode(reply, op.reply)
-        raise Unavailable(f"the planner pool of site {self._site} (tried {sorted(tried)})", retry_after_s=2.0)
+            if reply is None:
+                problem = "did not answer"
+            else:
+                try:
+                    return decode_reply(reply, op.reply, f"planner worker {worker} ({op.name})")
+                except BadReply as exc:  # garbled on its way back
+                    problem = f"sent a reply that could not be read ({exc.field}: expected {exc.expected})"
+                except InvalidInput as exc:
+                    if exc.field not in ENVELOPE_FIELDS:
+                        raise  # the worker read the request and refused it: another worker would too
+                    problem = f"could not read the request ({exc.message})"  # garbled on its way there
+            tried.add(worker)
+            self.resent += 1
+            log.warning("planner %s %s (%s, attempt %d); re-sending", worker, problem, op.name, attempt + 1)
+            if self._resent is not None:
+                self._resent.inc()
+        last = f"; the last, {worker}, {problem}" if tried else ""
+        raise Unavailable(f"the planner pool of site {self._site} (tried {sorted(tried)}{last})", retry_after_s=2.0)
 
     def planner(
         self, spec_id: str, spec_version: int, style: pl.StyleRef | None = None, *, cells_m: float | None = None
