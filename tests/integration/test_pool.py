@@ -1,4 +1,5 @@
-"""Planner pool through a real router: store -> workers -> dispatcher, including a worker killed mid-batch."""
+"""Planner pool through a real router: store -> workers -> dispatcher, including a worker killed
+mid-batch, and one killed and started again under its id."""
 
 from __future__ import annotations
 
@@ -86,6 +87,35 @@ def test_killing_a_worker_mid_batch_still_completes_the_batch(fleet: Fleet) -> N
     results = out["results"]
     expected = local.plan_batch(site.tasks, weights)
     np.testing.assert_allclose(costs(results), costs(expected), rtol=1e-9)
+
+
+def test_a_worker_killed_mid_batch_and_started_again_under_its_id_answers_its_first_request(fleet: Fleet) -> None:
+    fleet.spec_store()
+    w1 = fleet.planner("w1")
+    fleet.planner("w2")
+    _, local = load_site(fleet)
+    site = generate_warehouse(SITE_CFG)
+    f = local.features
+    weights = np.random.default_rng(2).uniform(f.lower, np.minimum(f.upper, 20), (240, f.dim))
+    with WorkerPool(fleet.session, SITE, timeout_s=60) as pool:
+        pool.wait_for_workers(2)
+        planner = pool.planner("wh", 1)
+        planner.plan_batch(site.tasks[:1], weights[:2])  # both workers have the graph cached now
+        planner.plan_batch(site.tasks[:1], weights[2:4])
+        out: dict[str, object] = {}
+        t = threading.Thread(target=lambda: out.update(results=planner.plan_batch(site.tasks, weights)))
+        t.start()
+        assert pool.wait_busy("w1", timeout=30)
+        fleet.kill(w1, "planner", "w1")  # with its chunks in flight
+        fleet.planner("w1")  # the same id, an empty cache: its first request fetches from spec_store
+        pool.wait_for_workers(2)
+        get = pl.ConstraintsGet(spec=pl.SpecRef(spec_id="wh", spec_version=1))
+        direct = call(fleet.session, keys.planner(SITE, "w1", "constraints"), ops.CONSTRAINTS, get, timeout=60)
+        assert [c.label for c in direct.constraints] == [c.label for c in f.constraints]
+        assert pool.planner("wh", 1).constraints() == direct  # through the pool, on whichever worker
+        t.join(timeout=120)
+        assert not t.is_alive() and pool.in_flight == 0  # no request of the dead w1 counts against the new one
+    np.testing.assert_allclose(costs(out["results"]), costs(local.plan_batch(site.tasks, weights)), rtol=1e-9)
 
 
 def test_garbled_messages_get_error_replies_and_services_keep_serving(fleet: Fleet) -> None:
