@@ -60,6 +60,7 @@ ENDPOINTS = [
     ("POST", "/robot-types/nope/style/demonstrations", {"admin", "fleet-manager"}),
     ("GET", "/robot-types", ALL),
     ("GET", "/robot-types/nope/style", ALL),
+    ("GET", "/robot-types/nope/style/control-set", ALL),
     ("GET", "/style-jobs", ALL),
     ("GET", "/style-jobs/nope", ALL),
     ("POST", "/plan/compare", {"admin", "fleet-manager", "operator"}),
