@@ -46,10 +46,10 @@ import numpy as np
 from shared.control_sets.demonstrations import DRIVERS
 from shared.control_sets.expansion import ExpansionPlanner
 from shared.control_sets.lattice import LatticeBuilder, StyleLattice
+from shared.control_sets.learning import plan_style, style_planner
 from shared.control_sets.mkscs import solve_mkscs
 from shared.control_sets.neighbourhood import Neighbourhood
 from shared.control_sets.spanning import neighbourhood_graph
-from shared.control_sets.style import plan_style, style_planner
 from shared.control_sets.trajectories import Family, TrajectoryLibrary, build_library
 from shared.errors import PlanningError
 from shared.experiments.control_sets import REPEATS, SearchTimer, environments

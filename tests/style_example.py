@@ -10,8 +10,9 @@ import numpy as np
 
 from shared.control_sets.demonstrations import POSE_COLUMNS, Estimate, SimulatedDriver, path_poses
 from shared.control_sets.lattice import LatticeBuilder
+from shared.control_sets.learning import full_lattice, learn_style, plan_style, style_planner
 from shared.control_sets.mkscs import ControlSetSolution
-from shared.control_sets.style import DrivingStyle, full_lattice, learn_style, plan_style, style_planner
+from shared.control_sets.style import DrivingStyle
 from shared.control_sets.trajectories import TrajectoryLibrary, build_library
 from shared.maps.grid import OccupancyGrid
 from shared.planning import Pose, Task

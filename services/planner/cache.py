@@ -22,7 +22,8 @@ from dataclasses import dataclass
 from shared.contracts.common import LatticeSettings
 from shared.contracts.planner import StyleRef
 from shared.contracts.store import SpecVersionMsg
-from shared.control_sets.style import DrivingStyle, control_set_lattice
+from shared.control_sets.learning import control_set_lattice
+from shared.control_sets.style import DrivingStyle
 from shared.errors import InvalidInput, NotFound
 from shared.lattice import MotionGraph, build_graph
 from shared.learning.corrections.features import CorrectionFeatures, correction_features

@@ -33,8 +33,9 @@ from shared.contracts.base import Contract, decode
 from shared.contracts.common import PlanResultMsg
 from shared.contracts.events import SpecAnnouncement
 from shared.control_sets.demonstrations import demonstration_from_poses
+from shared.control_sets.learning import learn_style
 from shared.control_sets.neighbourhood import Neighbourhood
-from shared.control_sets.style import DrivingStyle, learn_style
+from shared.control_sets.style import DrivingStyle
 from shared.control_sets.trajectories import Family, build_library
 from shared.errors import InvalidInput
 from shared.maps.grid import OccupancyGrid

@@ -26,10 +26,10 @@ import numpy.typing as npt
 
 from shared.control_sets.demonstrations import DRIVERS, Demonstration, SimulatedDriver, path_poses, posterior_mean
 from shared.control_sets.lattice import LatticeBuilder, StyleLattice
+from shared.control_sets.learning import full_lattice, plan_style, style_planner
 from shared.control_sets.mkscs import ControlSetSolution, solve_mkscs
 from shared.control_sets.neighbourhood import Neighbourhood
 from shared.control_sets.spanning import neighbourhood_graph
-from shared.control_sets.style import full_lattice, plan_style, style_planner
 from shared.control_sets.trajectories import TrajectoryLibrary, build_library
 from shared.errors import PlanningError
 from shared.maps.grid import OCCUPIED, OccupancyGrid

@@ -229,6 +229,9 @@ def test_a_corrections_session_from_the_menu_shows_one_path_fine_or_corrected_by
     assert s["corrections"] == [1] and s["best"][0]["poses"] == fix["path"]["poses"] != shown
     if s["pending"] is not None:  # the next path, found fine by its key
         page.wait_for_selector("#fine")
+        # the push can draw the next path before the correction's reply is back: its key counts once
+        # the page has left correcting (a key pressed while correcting is the correction tool's)
+        page.wait_for_function("(v => !v.blocked() && v.queryMode !== 'correct')(window.prefleet.views.sessions)")
         page.locator("body").press("f")
         page.wait_for_function("window.prefleet?.views?.sessions?.status.iteration === 2", timeout=120_000)
 

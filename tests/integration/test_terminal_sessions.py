@@ -276,7 +276,7 @@ def test_the_result_view_says_at_once_when_the_spec_moves_on(terminal: Terminal,
 
 def test_the_whole_flow_by_keyboard_only(terminal: Terminal, page_for: Pages, browser: Any) -> None:
     terminal.new_spec("keys")
-    ctx = browser.new_context(viewport={"width": 1400, "height": 860})
+    ctx = browser.new_context(viewport={"width": 1400, "height": 860}, bypass_csp=True)  # wait_for_function evaluates
     page = ctx.new_page()
     errors: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))

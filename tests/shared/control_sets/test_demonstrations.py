@@ -21,7 +21,7 @@ from shared.control_sets.demonstrations import (
     write_demonstration_csv,
 )
 from shared.control_sets.lattice import LatticeBuilder
-from shared.control_sets.style import full_lattice, plan_style, style_planner
+from shared.control_sets.learning import full_lattice, plan_style, style_planner
 from shared.control_sets.trajectories import TrajectoryLibrary
 from shared.errors import FormatError, InvalidInput
 from shared.maps.grid import OccupancyGrid

@@ -21,8 +21,8 @@ from hypothesis import strategies as st
 
 from shared.control_sets.expansion import ExpansionPlanner
 from shared.control_sets.lattice import LatticeBuilder
+from shared.control_sets.learning import plan_style, style_planner
 from shared.control_sets.spanning import greedy_spanner, neighbourhood_graph
-from shared.control_sets.style import plan_style, style_planner
 from shared.control_sets.trajectories import TrajectoryLibrary
 from shared.errors import InvalidInput, PlanningError
 from shared.maps.grid import OCCUPIED, OccupancyGrid

@@ -8,8 +8,8 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from shared.control_sets.lattice import LatticeBuilder
+from shared.control_sets.learning import full_lattice, plan_style, style_planner
 from shared.control_sets.spanning import greedy_spanner, neighbourhood_graph
-from shared.control_sets.style import full_lattice, plan_style, style_planner
 from shared.control_sets.trajectories import TrajectoryLibrary
 from shared.errors import InvalidInput
 from shared.lattice.primitives import TRAJECTORY

@@ -13,8 +13,8 @@ import pytest
 
 from shared.control_sets.demonstrations import parse_demonstration_csv, path_poses
 from shared.control_sets.lattice import LatticeBuilder
+from shared.control_sets.learning import full_lattice, plan_style, style_planner
 from shared.control_sets.recorded import check_poses, pose_problem
-from shared.control_sets.style import full_lattice, plan_style, style_planner
 from shared.control_sets.trajectories import TrajectoryLibrary
 from shared.errors import FormatError, InvalidInput
 from shared.maps.grid import OccupancyGrid

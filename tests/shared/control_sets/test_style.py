@@ -10,7 +10,8 @@ import pytest
 from shapely.geometry import box
 
 from shared.control_sets.demonstrations import Demonstration
-from shared.control_sets.style import DrivingStyle, learn_style
+from shared.control_sets.learning import learn_style
+from shared.control_sets.style import DrivingStyle
 from shared.control_sets.trajectories import TrajectoryLibrary
 from shared.errors import Cancelled, InvalidInput, PlanningError
 from shared.learning import session as ls
