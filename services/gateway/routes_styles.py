@@ -54,7 +54,7 @@ LEARN_TIMEOUT_S = 600.0  # learning a style on the default 1 m neighbourhood tak
 def put_style(request: Request, robot_type: RobotTypePath, body: StyleIn, user: StyleWriter) -> st.StyleVersionMsg:
     bus: GatewayBus = request.app.state.bus
     req = st.StylePut(
-        robot_type=keys.check_id("robot_type", robot_type),
+        robot_type=robot_type,  # checked at the edge (RobotTypePath)
         style=body.style,
         author=user.name,
         message=body.message,
@@ -133,7 +133,6 @@ def learn_from_demonstrations(
     background: bool = False,
 ) -> st.StyleVersionMsg | JSONResponse:
     bus: GatewayBus = request.app.state.bus
-    robot_type = keys.check_id("robot_type", robot_type)
     if len(demonstrations) > 50:
         raise InvalidInput("demonstrations", "at most 50 files", len(demonstrations))
     with uploads(request.app.state.limits) as up:
@@ -239,7 +238,7 @@ def list_styles(request: Request, user: Reader) -> list[st.StyleVersionMsg]:
 def get_style(
     request: Request, robot_type: RobotTypePath, user: Reader, version: VersionQuery | None = None
 ) -> st.StyleVersionMsg:
-    req = st.StyleGet(robot_type=keys.check_id("robot_type", robot_type), version=version)
+    req = st.StyleGet(robot_type=robot_type, version=version)  # robot_type checked at the edge
     return request.app.state.bus.call(ops.STYLE_GET, req)  # type: ignore[no-any-return]
 
 
@@ -255,8 +254,7 @@ def get_style(
 def control_set(
     request: Request, robot_type: RobotTypePath, user: Reader, version: VersionQuery | None = None
 ) -> ControlSetDrawing:
-    req = st.StyleGet(robot_type=keys.check_id("robot_type", robot_type), version=version)
-    stored: st.StyleVersionMsg = request.app.state.bus.call(ops.STYLE_GET, req)
+    stored = get_style(request, robot_type, user, version)
     style = DrivingStyle.from_dict(stored.style)  # spec_store validated it when it was written
     nb = style.neighbourhood
     gap, method = style.solver.get("gap"), style.solver.get("method")

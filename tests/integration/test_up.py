@@ -28,6 +28,13 @@ OPERATOR = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['operator']}"}
 SESSION = {"strategy": "deterministic", "tasks": [{"from": "dock-1", "to": "station-2"}], "budget": 5}
 
 
+def refused_up(*args: str, timeout: float = 30) -> tuple[int, str, str]:
+    """``prefleet up *args`` run to its end (a refusal); its exit code, stdout and stderr."""
+    argv = [sys.executable, "-m", "services.cli", "up", *args]
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=timeout, check=False)
+    return done.returncode, done.stdout, done.stderr
+
+
 def records(path: Path) -> list[dict[str, Any]]:
     if not path.exists():
         return []
@@ -202,18 +209,8 @@ def test_a_port_in_use_is_refused_before_anything_starts(tmp_path: Path) -> None
                 f"{k}={taken - 1 if k == '--metrics-base' else taken}" if k == flag else f"{k}={v}"
                 for k, v in ports.items()
             ]
-            up = subprocess.Popen(
-                [sys.executable, "-m", "services.cli", "up", *argv, "--data-dir", str(data)],
-                stdout=subprocess.PIPE,
-                stderr=subprocess.PIPE,
-                text=True,
-            )
-            try:
-                out, err = up.communicate(timeout=60)
-            finally:
-                up.kill()
-                up.wait()
-            assert up.returncode == 2, (flag, out, err)
+            code, out, err = refused_up(*argv, "--data-dir", str(data), timeout=60)
+            assert code == 2, (flag, out, err)
             assert err.strip().splitlines() == [
                 f"prefleet: error: {flag}: expected a free port on 127.0.0.1 (another fleet may be running: "
                 f"choose other ports with {flag}), got '{taken} (Address already in use)'"
@@ -229,19 +226,9 @@ def test_a_token_file_the_gateway_would_refuse_is_refused_before_anything_starts
     tokens.write_text(json.dumps({"mode": "production", "tokens": [short]}))
     tokens.chmod(0o600)
     data = tmp_path / "fleet"
-    argv = ["up", "--port", str(free_port()), "--http-port", str(free_port()), "--metrics-base", "0"]
-    up = subprocess.Popen(
-        [sys.executable, "-m", "services.cli", *argv, "--data-dir", str(data), "--gateway-config", str(tokens)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        out, err = up.communicate(timeout=30)
-    finally:
-        up.kill()
-        up.wait()
-    assert up.returncode == 2, (out, err)
+    argv = ["--port", str(free_port()), "--http-port", str(free_port()), "--metrics-base", "0"]
+    code, out, err = refused_up(*argv, "--data-dir", str(data), "--gateway-config", str(tokens))
+    assert code == 2, (out, err)
     assert err.strip().splitlines() == [
         f"prefleet: error: {tokens}:tokens.token: expected at least 24 characters for ann"
     ], err
@@ -257,19 +244,9 @@ def test_a_data_folder_a_newer_prefleet_wrote_is_refused_before_anything_starts(
     db.execute("PRAGMA user_version = 99")
     db.close()
     before = (data / "prefleet.sqlite3").read_bytes()
-    argv = ["up", "--port", str(free_port()), "--http-port", str(free_port()), "--metrics-base", "0"]
-    up = subprocess.Popen(
-        [sys.executable, "-m", "services.cli", *argv, "--data-dir", str(data)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        out, err = up.communicate(timeout=30)
-    finally:
-        up.kill()
-        up.wait()
-    assert up.returncode == 2, (out, err)
+    argv = ["--port", str(free_port()), "--http-port", str(free_port()), "--metrics-base", "0"]
+    code, out, err = refused_up(*argv, "--data-dir", str(data))
+    assert code == 2, (out, err)
     [line] = err.strip().splitlines()
     assert line.startswith("prefleet: error: --data-dir: expected a database of schema version ") and line.endswith(
         f"{data / 'prefleet.sqlite3'} has version 99, written by a newer prefleet: run that prefleet on it, "
