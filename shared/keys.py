@@ -28,12 +28,13 @@ from __future__ import annotations
 
 import re
 
+from shared.contracts.common import ID_CHARS
 from shared.contracts.ops import Service, op_named, op_names
 from shared.errors import InvalidInput
 
 ROOT = "prefleet/@v1"
 ANY = "*"  # in place of a subject: the queryable that serves every caller (or robot)
-_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,63}$")
+_ID = re.compile(ID_CHARS)  # matched whole (fullmatch): the contracts' Id, no trailing newline
 
 STORE_OPS = op_names("store")
 PLANNER_OPS = op_names("planner")
@@ -43,7 +44,7 @@ EVENT_KINDS = ("session", "robot")
 
 def check_id(field: str, value: str) -> str:
     """Ids are 1-64 characters of letters, digits, ``_ . -``, starting with a letter or digit."""
-    if not isinstance(value, str) or not _ID.match(value):
+    if not isinstance(value, str) or not _ID.fullmatch(value):
         raise InvalidInput(field, "an id of 1-64 letters, digits, '_', '.', '-' starting with a letter or digit", value)
     return value
 

@@ -13,7 +13,10 @@ from shared.maps.grid import OccupancyGrid, PointOfInterest
 from shared.planning.task import PlanResult, Pose, Task
 from shared.rules.measure import DEFAULT_MODE, FeatureMode
 
-Id = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,63}$")]
+# An id: 1-64 letters, digits, ``_ . -``, starting with a letter or digit; the one rule both the
+# contracts (:data:`Id`) and the bus keys (:func:`shared.keys.check_id`) check, a whole string.
+ID_CHARS = r"[A-Za-z0-9][A-Za-z0-9_.\-]{0,63}"
+Id = Annotated[str, Field(min_length=1, max_length=64, pattern=f"^{ID_CHARS}$")]
 MapHash = Annotated[str, Field(min_length=64, max_length=64, pattern=r"^[0-9a-f]{64}$")]
 Text = Annotated[str, Field(max_length=2000)]
 Name = Annotated[str, Field(max_length=200)]

@@ -1,7 +1,10 @@
 import pytest
 import zenoh
 
+from pydantic import TypeAdapter, ValidationError
+
 from shared import keys
+from shared.contracts.common import Id
 from shared.contracts.ops import op_named
 from shared.errors import InvalidInput
 
@@ -49,6 +52,50 @@ def test_ids_are_segments_and_varying_parts_come_last() -> None:
 def test_ids_that_would_break_keys_are_refused(bad: str) -> None:
     with pytest.raises(InvalidInput):
         keys.robot_path("site", bad)
+
+
+IDS = [
+    "a",
+    "R2",
+    "robot-1",
+    "x.y_z-9",
+    "a" * 64,
+    "a" * 65,
+    "",
+    "-x",
+    ".x",
+    "_x",
+    "a/b",
+    "x y",
+    "robot-1\n",
+    "\nx",
+    "x\r",
+    "d\u00e9p\u00f4t",
+    "\uff11",
+    "*",
+    "$x",
+    "a\x00",
+]
+
+
+@pytest.mark.parametrize("value", IDS)
+def test_the_keys_and_the_contracts_accept_and_refuse_the_same_ids(value: str) -> None:
+    try:
+        TypeAdapter(Id).validate_python(value)
+        contract = True
+    except ValidationError:
+        contract = False
+    try:
+        keys.check_id("id", value)
+        key = True
+    except InvalidInput:
+        key = False
+    assert key == contract, f"{value!r}: keys {'accepts' if key else 'refuses'} it, the contracts do not"
+
+
+def test_an_id_with_a_trailing_newline_is_refused_as_a_key_segment() -> None:
+    with pytest.raises(InvalidInput, match="robot_id"):
+        keys.robot_path("site", "robot-1\n")  # before: accepted ($ matched before the newline)
 
 
 def test_unknown_operations_and_versions_are_refused() -> None:
