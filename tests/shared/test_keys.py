@@ -1,6 +1,5 @@
 import pytest
 import zenoh
-
 from pydantic import TypeAdapter, ValidationError
 
 from shared import keys
