@@ -14,6 +14,8 @@ key                                            what
 ``.../learner/<op>/by/<user>``                 a learner write, called by bus user ``<user>``
 ``.../learner/robots/current/<robot>``         the path a robot should drive now (queryable)
 ``prefleet/@v1/<site>/alive/<service>/<id>``   liveliness token of a service instance
+``.../alive/robots/<robot>``                   the robot is driven (by the one process that won it)
+``.../alive/robots/<robot>/<instance>``        one process for the robot, driving it or waiting to
 ``prefleet/@v1/<site>/robots/<robot>/path``    a robot's current best path (publication)
 ``prefleet/@v1/<site>/events/<kind>/<id>``     a session or robot changed (publication, for push)
 =============================================  ===============================================
@@ -120,6 +122,25 @@ def alive(site: str, service: str, instance: str) -> str:
 
 def alive_all(site: str, service: str) -> str:
     return f"{_site(site)}/alive/{check_id('service', service)}/*"
+
+
+def robot_instance(site: str, robot_id: str, instance: str) -> str:
+    """The token one ``prefleet robots`` process (``instance``) holds for ``robot_id`` while it
+    drives the robot or waits to: the processes of one robot elect its driver from these."""
+    return f"{alive(site, 'robots', robot_id)}/{check_id('instance', instance)}"
+
+
+def robot_instances(site: str, robot_id: str) -> str:
+    """The tokens of every process for ``robot_id`` (:func:`robot_instance`)."""
+    return f"{alive(site, 'robots', robot_id)}/*"
+
+
+def alive_service(key: str) -> str:
+    """The service of a liveliness token's key (``robots`` also for a robot process's token)."""
+    parts = str(key).split("/")
+    if len(parts) < 5 or parts[3] != "alive":
+        raise InvalidInput("key", f"a liveliness key {ROOT}/<site>/alive/<service>/<id>", key)
+    return parts[4]
 
 
 STYLE_JOB = "style-job"  # the "service" of the token a style job's caller holds while it waits

@@ -23,7 +23,8 @@ gateway       ask the store (maps, specs; not session logs, not the fleet docume
               the learner writes), the learner and planners; watch change notices, spec
               announcements and liveliness; hold a token per style job it waits for
 robots group  receive the paths of its own robots and ask for their current paths; declare and
-              watch its own robots' tokens (``alive/robots/<robot>``, one process per robot);
+              watch its own robots' tokens (``alive/robots/<robot>`` and each process's
+              ``alive/robots/<robot>/<instance>``: the processes of a robot elect its driver);
               watch the learner's token (to ask again when it comes back); nothing else
 admin         ask every queryable, watch everything; never serve, announce or publish
 router        a peer router: everything of the site, both ways (each router filters its clients)
@@ -32,7 +33,7 @@ router        a peer router: everything of the site, both ways (each router filt
 A write's key ends in ``by/<caller>`` (:mod:`shared.keys`) and each user may call only the
 writes that end in its own name, so a server reads an authenticated caller from the key and
 spec_store records it as the author. Every service user may declare its own liveliness token
-(``alive/<its service>/*``), a robots group only its own robots' (``alive/robots/<robot>``).
+(``alive/<its service>/*``), a robots group only its own robots' (``alive/robots/<robot>`` and ``alive/robots/<robot>/*``).
 """
 
 from __future__ import annotations
@@ -183,7 +184,8 @@ def grants(site: str, robot_groups: Mapping[str, Sequence[str]]) -> dict[str, li
             raise InvalidInput("robot group", "a name other than " + ", ".join(SERVICE_USERS), user)
         if not robots:
             raise InvalidInput(f"robot group {user}", "at least one robot id", list(robots))
-        tokens = [keys.alive(site, "robots", r) for r in robots]
+        # its robots' tokens: driven (alive/robots/<robot>) and each process's (alive/robots/<robot>/*)
+        tokens = [k for r in robots for k in (keys.alive(site, "robots", r), keys.robot_instances(site, r))]
         table[keys.check_id("robot group", user)] = [
             *_watch([keys.robot_path(site, r) for r in robots]),
             *_ask([keys.learner(site, "robots/current", r) for r in robots]),

@@ -20,6 +20,7 @@ from shared.contracts import store as st
 from shared.contracts.base import Contract, decode
 from shared.contracts.events import RobotNotice, SessionNotice, SpecAnnouncement
 from shared.contracts.ops import Op, Rep, Req
+from shared.errors import InvalidInput
 
 log = logging.getLogger(__name__)
 NOTICES: dict[str, type[Contract]] = {"session": SessionNotice, "robot": RobotNotice}
@@ -48,6 +49,10 @@ class GatewayBus:
         """Track the liveliness tokens; when a service comes or goes (the learner restarting, the
         last planner worker gone), tell the open event streams (a ``service`` event)."""
         key = str(sample.key_expr)
+        try:
+            keys.alive_service(key)
+        except InvalidInput:  # not a service's token (the router's rules let none through): ignored
+            return
         with self._alive_lock:
             before = self._ready_locked()
             if sample.kind == zenoh.SampleKind.PUT:
@@ -112,5 +117,5 @@ class GatewayBus:
             return self._ready_locked()
 
     def _ready_locked(self) -> dict[str, bool]:
-        services = {keys.last_segment(k, 2) for k in self._alive}
+        services = {keys.alive_service(k) for k in self._alive}
         return {s: s in services for s in READY_SERVICES}

@@ -3,8 +3,9 @@
 The reference client of the robot contract (README, "The fleet on the bus"):
 
 * it waits for the router if it starts first, and Zenoh reconnects it after a router restart;
-* one process per robot: before it declares a robot's token ``alive/robots/<robot_id>`` it waits
-  while another process holds it (a second process with the same id never drives);
+* one process per robot: processes started with the same robot id elect the one that drives
+  (:mod:`services.robots.election`, also when they start at the same instant); the others wait
+  and one takes over when the driver stops. The driver holds ``alive/robots/<robot_id>``;
 * it subscribes to each robot's path key, then asks ``learner/robots/current/<robot_id>`` at
   start and whenever the learner's token appears (the learner started or restarted, or this
   process reconnected), so a path sent while it was away is not missed;
@@ -32,6 +33,7 @@ from services.bus.config import BusConfig
 from services.bus.rpc import BusClient
 from services.bus.watch import RouterWatch
 from services.logs import setup_logging
+from services.robots.election import Election
 from services.runtime import Shutdown, add_bus_arguments, bus_config, log, open_session
 from shared import keys
 from shared.contracts import ops
@@ -132,11 +134,6 @@ def connect(cfg: BusConfig, stop: threading.Event) -> zenoh.Session | None:
         if stop.wait(delay):
             return None
         delay = min(RETRY_CAP_S, delay * 2)
-
-
-def held_elsewhere(session: zenoh.Session, site: str, robots: list[str]) -> list[str]:
-    """The robots whose token another process declared already."""
-    return [r for r in robots if any(x.ok is not None for x in session.liveliness().get(keys.alive(site, "robots", r)))]
 
 
 class Robots:
@@ -253,13 +250,10 @@ def run(args: argparse.Namespace) -> int:
         if record is not None:
             stack.callback(close_quietly, record)
         stack.callback(RouterWatch(session, cfg.connect).close)  # its router's loss and return are logged
-        waited = False
-        while busy := held_elsewhere(session, cfg.site, robots):
-            if not waited:
-                log.warning("%s driven by another process: waiting until it stops", ", ".join(busy))
-                waited = True
-            if shutdown.event.wait(1.0):
-                return 0
+        election = Election(session, cfg.site, robots, str(session.info.zid()))
+        stack.callback(election.close)
+        if not election.run(shutdown.event):
+            return 0
         fleet = Robots(robots, BusClient(session, cfg.site, min(cfg.timeout_s, 5.0), user=cfg.user), record, cfg.user)
         for r in robots:
             sub = session.declare_subscriber(keys.robot_path(cfg.site, r), fleet.receiver(r))

@@ -33,6 +33,7 @@ from shared.errors import Unavailable
 from shared.sites.site import Site
 from shared.sites.warehouse import generate_warehouse
 from tests.integration.conftest import SITE, SITE_CFG, Fleet, open_fleet, store_site, wait_for
+from tests.integration.gate_support import Gate
 from tests.ports import free_port
 
 AGVS = ("agv-1", "agv-2", "agv-3")  # each its own bus user receiving only its own path
@@ -233,6 +234,44 @@ def test_a_second_process_for_a_robot_waits_until_the_first_stops(
     one.popen.wait(timeout=15)
     [took_over] = recorded(tmp_path / "two.jsonl", 1)  # then it declared the token and asked
     assert took_over["seq"] == sent.seq
+
+
+def text_of(proc: Proc) -> str:
+    assert proc.log_path is not None
+    return proc.log_path.read_text(errors="replace")
+
+
+DRIVING, WAITING = "listening on site", "agv-1 driven by another process"
+
+
+@pytest.mark.parametrize("round_", range(3))
+def test_two_processes_started_together_for_one_robot_elect_one_driver_and_the_other_takes_over(
+    fleet: Fleet, site: Site, paths: Paths, robots: list[Proc], tmp_path: Path, *, round_: int
+) -> None:
+    assign(fleet, site, ("agv-1", 0))
+    token = keys.alive(SITE, "robots", "agv-1")
+    wait_for(lambda: not any(r.ok for r in fleet.session.liveliness().get(token)), 30, "agv-1 driven by nobody")
+    with Gate(fleet.port, 2) as gate:  # both sessions open at the same instant
+        pair = [
+            robot_process(fleet, robots, f"agv-1-{round_}{k}", "agv-1", tmp_path / f"{k}.jsonl", connect=gate.port)
+            for k in "ab"
+        ]
+        # one drives (a candidate that saw the other first waits, then drives once the other withdrew)
+        [driver] = wait_for(lambda: [p for p in pair if DRIVING in text_of(p)], 60, "a driver")
+        [waiter] = [p for p in pair if p is not driver]
+        wait_for(lambda: WAITING in text_of(waiter), 30, "the other one waiting")
+        record = {p.name: tmp_path / f"{p.name[-1]}.jsonl" for p in pair}
+        recorded(record[driver.name], 1)  # its current path, asked for on start
+        assign(fleet, site, ("agv-1", 5))
+        sent = paths.next("agv-1", where=lambda m: m.task_id == site.tasks[5].task_id)
+        assert recorded(record[driver.name], 2)[1]["seq"] == sent.seq
+        assert DRIVING not in text_of(waiter), text_of(waiter)  # before: both drove, now and then
+        assert record[waiter.name].read_text() == ""
+        os.kill(driver.popen.pid, signal.SIGKILL)  # its tokens go with its connection
+        driver.popen.wait(timeout=15)
+        [took_over] = recorded(record[waiter.name], 1)
+        assert took_over["seq"] == sent.seq and waiter.popen.poll() is None
+        stop([waiter])
 
 
 def test_a_robots_user_holds_and_reads_nothing_of_another_robot(fleet: Fleet) -> None:

@@ -26,6 +26,8 @@ def every_key() -> list[str]:
         keys.learner_all(s),
         keys.alive(s, "planner", "w-1"),
         keys.alive_all(s, "planner"),
+        keys.robot_instance(s, "r1", "0a1b"),
+        keys.robot_instances(s, "r1"),
         keys.robot_path(s, "r1"),
         keys.robot_paths_all(s),
         *(keys.learner_event(s, kind, "t1") for kind in keys.EVENT_KINDS),
@@ -90,6 +92,16 @@ def test_the_keys_and_the_contracts_accept_and_refuse_the_same_ids(value: str) -
     except InvalidInput:
         key = False
     assert key == contract, f"{value!r}: keys {'accepts' if key else 'refuses'} it, the contracts do not"
+
+
+def test_a_robot_process_token_is_under_its_robot_and_names_the_service_robots() -> None:
+    one, every = keys.robot_instance("s", "learner", "9f"), keys.robot_instances("s", "learner")
+    assert zenoh.KeyExpr(every).includes(zenoh.KeyExpr(one)) and keys.last_segment(one) == "9f"
+    assert not zenoh.KeyExpr(every).intersects(zenoh.KeyExpr(keys.alive("s", "robots", "learner")))
+    assert keys.alive_service(one) == keys.alive_service(keys.alive("s", "robots", "learner")) == "robots"
+    assert keys.alive_service(keys.alive("s", "learner", "main")) == "learner"  # a robot named learner is a robot
+    with pytest.raises(InvalidInput, match="key"):
+        keys.alive_service(keys.robot_path("s", "r1"))
 
 
 def test_an_id_with_a_trailing_newline_is_refused_as_a_key_segment() -> None:

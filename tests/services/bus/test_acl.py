@@ -116,3 +116,17 @@ def test_planners_read_robot_types_styles_and_only_the_gateway_writes_them() -> 
     assert not asks("learner", keys.store(SITE, "style/put", "learner"))
     assert asks("gateway", keys.store(SITE, "style/put", "gateway"))
     assert asks("gateway", keys.planner(SITE, "w1", "learn-style"))  # learning runs on a worker
+
+
+def test_a_robots_user_declares_and_watches_its_own_robots_process_tokens_and_nothing_wider() -> None:
+    groups = {"dock-robots": ["robot-1", "robot-2"]}
+    mine = {k for r in groups["dock-robots"] for k in (keys.alive(SITE, "robots", r), keys.robot_instances(SITE, r))}
+    assert keys_of("dock-robots", "liveliness_token", acl.INGRESS, groups) == mine
+    watched = mine | {keys.alive_all(SITE, "learner")}
+    for message, flow in (("declare_liveliness_subscriber", acl.INGRESS), ("liveliness_query", acl.INGRESS)):
+        assert keys_of("dock-robots", message, flow, groups) == watched
+    assert keys_of("dock-robots", "liveliness_token", acl.EGRESS, groups) == watched
+    one = zenoh.KeyExpr(keys.robot_instance(SITE, "robot-1", "0a1b"))
+    assert any(zenoh.KeyExpr(k).includes(one) for k in mine)
+    other = zenoh.KeyExpr(keys.robot_instance(SITE, "robot-3", "0a1b"))
+    assert not any(zenoh.KeyExpr(k).intersects(other) for k in watched)
