@@ -33,7 +33,8 @@ router        a peer router: everything of the site, both ways (each router filt
 A write's key ends in ``by/<caller>`` (:mod:`shared.keys`) and each user may call only the
 writes that end in its own name, so a server reads an authenticated caller from the key and
 spec_store records it as the author. Every service user may declare its own liveliness token
-(``alive/<its service>/*``), a robots group only its own robots' (``alive/robots/<robot>`` and ``alive/robots/<robot>/*``).
+(``alive/<its service>/*``), a robots group only its own robots' (``alive/robots/<robot>`` and
+``alive/robots/<robot>/*``).
 """
 
 from __future__ import annotations
