@@ -101,13 +101,21 @@ class DrivingStyle:
         """Validate and load the form written by :meth:`to_dict`."""
         if not isinstance(data, dict):
             raise InvalidInput("style", "an object", type(data).__name__)
+        version = data.get("version", STYLE_VERSION)  # a style written before the field: today's
+        if isinstance(version, bool) or not isinstance(version, int) or not 1 <= version <= STYLE_VERSION:
+            newer = isinstance(version, int) and not isinstance(version, bool) and version > STYLE_VERSION
+            raise InvalidInput(
+                "style.version",
+                f"a style format version this prefleet reads (1 to {STYLE_VERSION})"
+                + ("; this style was written by a newer prefleet" if newer else ""),
+                version,
+            )  # before the fields: a newer style's new fields are not "no such field"
+        data = {**data, "version": version}
         missing, extra = _KEYS - set(data), set(data) - _KEYS
         if missing:
             raise InvalidInput(f"style.{sorted(missing)[0]}", "a value (the field is required)")
         if extra:
             raise InvalidInput(f"style.{sorted(extra)[0]}", "only " + ", ".join(sorted(_KEYS)))
-        if data["version"] != STYLE_VERSION:
-            raise InvalidInput("style.version", f"version {STYLE_VERSION}", data["version"])
         if not isinstance(data["name"], str) or not data["name"].strip():
             raise InvalidInput("style.name", "a non-empty name", data["name"])
         nb = Neighbourhood.from_dict(data["neighbourhood"], "style.neighbourhood")

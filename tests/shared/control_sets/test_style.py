@@ -11,7 +11,7 @@ from shapely.geometry import box
 
 from shared.control_sets.demonstrations import Demonstration
 from shared.control_sets.learning import learn_style
-from shared.control_sets.style import DrivingStyle
+from shared.control_sets.style import STYLE_VERSION, DrivingStyle
 from shared.control_sets.trajectories import TrajectoryLibrary
 from shared.errors import Cancelled, InvalidInput, PlanningError
 from shared.learning import session as ls
@@ -139,3 +139,27 @@ def test_learning_stops_once_its_caller_is_gone(small_library: TrajectoryLibrary
             "x", FLOOR, [drive] * 3, library=small_library, k=8, rng=np.random.default_rng(0), samples=1000, gone=gone
         )
     assert len(asked) == 6  # not one more lattice nor drive once it had answered
+
+
+def test_a_style_of_a_newer_format_with_new_fields_is_refused_naming_its_version(
+    learned: tuple[DrivingStyle, Any, Any],
+) -> None:
+    newer = _bad(learned[0], version=STYLE_VERSION + 1, turn_penalty=0.3)  # a field this prefleet lacks
+    with pytest.raises(InvalidInput) as err:
+        DrivingStyle.from_dict(newer)
+    assert err.value.field == "style.version"  # before: style.turn_penalty, "no such field"
+    assert f"1 to {STYLE_VERSION}" in err.value.message and "newer prefleet" in err.value.message
+
+
+@pytest.mark.parametrize("bad", [0, -1, True, "1", None])
+def test_a_style_version_that_is_no_format_version_is_refused(learned: tuple[DrivingStyle, Any, Any], bad: Any) -> None:
+    with pytest.raises(InvalidInput) as err:
+        DrivingStyle.from_dict(_bad(learned[0], version=bad))
+    assert err.value.field == "style.version" and "newer" not in err.value.message
+
+
+def test_a_style_without_a_version_is_read_as_todays(learned: tuple[DrivingStyle, Any, Any]) -> None:
+    old = learned[0].to_dict()
+    del old["version"]
+    back = DrivingStyle.from_dict(old)
+    assert back.to_dict() == learned[0].to_dict() and back.to_dict()["version"] == STYLE_VERSION
