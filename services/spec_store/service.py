@@ -15,6 +15,7 @@ from typing import Any
 
 import zenoh
 from prometheus_client import CollectorRegistry, Counter
+from pydantic import ValidationError
 
 from services.bus.rpc import author_of
 from services.spec_store.repository import SpecRepository, SpecVersion
@@ -22,7 +23,7 @@ from services.spec_store.styles import StyleVersion
 from shared import keys
 from shared.contracts import ops
 from shared.contracts import store as st
-from shared.contracts.base import Contract, decode, encode
+from shared.contracts.base import Contract, decode, encode, invalid_input
 from shared.contracts.common import GridMsg, LatticeSettings, PointOfInterestMsg
 from shared.contracts.events import SpecAnnouncement
 from shared.control_sets.style import DrivingStyle
@@ -272,7 +273,13 @@ class SpecStoreService:
         return st.RobotPathsGetReply(paths=[decode(b, st.StoredRobotPath) for b in self.repo.robot_paths()])
 
     def fleet_get(self, req: st.FleetGet) -> st.FleetGetReply:
-        return st.FleetGetReply(doc=st.FleetDoc.model_validate(self.repo.get_fleet(req.name), strict=False))
+        """The stored fleet document; one a newer prefleet wrote (a higher ``format``) is refused
+        naming ``fleet.format`` and the formats this one reads, not an internal error."""
+        try:
+            doc = st.FleetDoc.model_validate(self.repo.get_fleet(req.name), strict=False)
+        except ValidationError as exc:
+            raise invalid_input(exc, ("fleet",)) from None
+        return st.FleetGetReply(doc=doc)
 
     # -- robot types' driving styles ---------------------------------------------------------
     def style_put(self, req: st.StylePut, caller: str) -> st.StyleVersionMsg:

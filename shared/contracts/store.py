@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
-from shared.contracts.base import Contract
+from shared.contracts.base import Contract, Problem
 from shared.contracts.common import (
     GridMsg,
     Id,
@@ -193,10 +193,33 @@ class AssignmentMsg(Contract):
     style: StyleRef | None = Field(default=None, description="the robot type's style version it drives with")
 
 
-class FleetDoc(Contract):
-    """Which robot drives which task under which specification."""
+FLEET_FORMAT = 1  # the fleet document's format version: a document without one is of format 1
 
+
+class FleetDoc(Contract):
+    """Which robot drives which task under which specification.
+
+    ``format`` is the document's format version: one written by a newer prefleet (a higher
+    format) is refused naming ``format`` before its fields are read, never read with the fields
+    this prefleet does not know dropped or called unknown; one without it (stored before the
+    field) is of format 1.
+    """
+
+    format: Annotated[int, Field(ge=1, le=FLEET_FORMAT, description="the document's format version")] = FLEET_FORMAT
     assignments: Annotated[list[AssignmentMsg], Field(max_length=10_000)] = Field(default_factory=list)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _known_format(cls, data: Any) -> Any:
+        version = data.get("format", FLEET_FORMAT) if isinstance(data, dict) else FLEET_FORMAT
+        if isinstance(version, int) and not isinstance(version, bool) and version > FLEET_FORMAT:
+            raise Problem(
+                "format",
+                f"a fleet document format this prefleet reads (1 to {FLEET_FORMAT}); this one was written by a"
+                " newer prefleet",
+                version,
+            )
+        return data
 
 
 class FleetPut(Contract):
