@@ -12,6 +12,11 @@ Properties: ``kind`` (avoid_zone | speed_limit_zone | one_way_road | two_way_roa
 ``direction`` [dx, dy] for roads, ``max_speed`` (m/s) for speed-limit zones, optional
 ``name``. Every refusal names the feature index and the field.
 
+``prefleet_format`` (a foreign member of the collection, RFC 7946 section 6.1) is the document's
+format version, written by :func:`spec_to_geojson`: a document of a newer format (a newer
+prefleet's rules, whose new properties this one would drop) is refused naming it and the
+formats this prefleet reads; a document without it (every GeoJSON editor's) is of format 1.
+
 Size limits (:mod:`shared.limits`): at most ``rules`` features, ``vertices`` positions per
 polygon and ``spec_vertices`` in all, nesting at most ``geojson_depth`` deep; coordinates
 within +-10^7 m, ids and names at most 200 characters.
@@ -28,6 +33,8 @@ from shapely.geometry import Polygon, box
 from shared.errors import InvalidInput
 from shared.limits import DEFAULT_LIMITS, Limits, at_most, check_document
 from shared.rules.model import Rule, RuleKind, Spec
+
+GEOJSON_FORMAT = 1  # the ``prefleet_format`` of the rules' GeoJSON this prefleet writes and reads (up to)
 
 MAX_COORDINATE_M = 1e7
 MAX_TEXT = 200
@@ -138,6 +145,15 @@ def spec_from_geojson(
         raise InvalidInput(
             "type", "FeatureCollection", doc.get("type") if isinstance(doc, dict) else type(doc).__name__
         )
+    version = doc.get("prefleet_format", GEOJSON_FORMAT)
+    if isinstance(version, bool) or not isinstance(version, int) or not 1 <= version <= GEOJSON_FORMAT:
+        newer = isinstance(version, int) and not isinstance(version, bool) and version > GEOJSON_FORMAT
+        raise InvalidInput(
+            "prefleet_format",
+            f"a rules format version this prefleet reads (1 to {GEOJSON_FORMAT})"
+            + ("; these rules were written by a newer prefleet" if newer else ""),
+            version,
+        )
     check_document(doc, max_depth=limits.geojson_depth, max_chars=limits.string_chars, field="geojson")
     features = doc.get("features")
     if not isinstance(features, list):
@@ -179,4 +195,9 @@ def rule_to_feature(rule: Rule) -> dict[str, Any]:
 
 def spec_to_geojson(spec: Spec) -> dict[str, Any]:
     """The FeatureCollection of a specification (inverse of :func:`spec_from_geojson`)."""
-    return {"type": "FeatureCollection", "name": spec.name, "features": [rule_to_feature(r) for r in spec.rules]}
+    return {
+        "type": "FeatureCollection",
+        "name": spec.name,
+        "prefleet_format": GEOJSON_FORMAT,
+        "features": [rule_to_feature(r) for r in spec.rules],
+    }

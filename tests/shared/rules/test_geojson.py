@@ -5,7 +5,7 @@ from typing import Any
 import pytest
 
 from shared.errors import InvalidInput
-from shared.rules.geojson import spec_from_geojson, spec_to_geojson
+from shared.rules.geojson import GEOJSON_FORMAT, spec_from_geojson, spec_to_geojson
 from shared.rules.model import RuleKind
 
 SQUARE = [[0, 0], [4, 0], [4, 2], [0, 2], [0, 0]]
@@ -125,3 +125,27 @@ def test_invalid_features_are_refused_naming_index_and_field(mutate: Any, field:
 def test_not_a_feature_collection(doc: Any) -> None:
     with pytest.raises(InvalidInput):
         spec_from_geojson(doc)
+
+
+def test_rules_are_written_with_their_format_and_read_without_one_as_format_1() -> None:
+    doc = collection(feature("avoid_zone", fid="a"))
+    assert "prefleet_format" not in doc  # as a GeoJSON editor writes it
+    spec = spec_from_geojson(doc)
+    written = spec_to_geojson(spec)
+    assert written["prefleet_format"] == GEOJSON_FORMAT
+    assert spec_from_geojson(written) == spec
+
+
+def test_rules_of_a_newer_format_are_refused_naming_it_not_read_without_their_new_properties() -> None:
+    newer = {**collection(feature("avoid_zone", fid="a", hours="22-06")), "prefleet_format": GEOJSON_FORMAT + 1}
+    with pytest.raises(InvalidInput) as err:
+        spec_from_geojson(newer)  # before: read, its rule's hours dropped without a word
+    assert err.value.field == "prefleet_format"
+    assert f"1 to {GEOJSON_FORMAT}" in err.value.message and "newer prefleet" in err.value.message
+
+
+@pytest.mark.parametrize("bad", [0, True, "1", None, 1.5])
+def test_a_rules_format_that_is_no_format_version_is_refused(bad: Any) -> None:
+    with pytest.raises(InvalidInput) as err:
+        spec_from_geojson({**collection(feature("avoid_zone")), "prefleet_format": bad})
+    assert err.value.field == "prefleet_format" and "newer" not in err.value.message
