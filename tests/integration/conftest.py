@@ -30,7 +30,7 @@ from shared.contracts.common import GridMsg
 from shared.rules.geojson import spec_to_geojson
 from shared.sites.site import Site
 from shared.sites.warehouse import WarehouseConfig, generate_warehouse
-from tests.ports import free_port
+from tests.ports import PortTaken, free_port, on_a_free_port, taken  # noqa: F401 (free_port: imported from here)
 
 SITE = "itest"
 ROBOTS = tuple(f"robot-{k}" for k in range(1, 9))  # what the simulated robots' bus user may receive
@@ -112,8 +112,13 @@ class Fleet:
         return self.start("learner", argv, "learner", "main", env=env)
 
     def gateway(self, extra: list[str] | None = None, port: int | None = None) -> str:
-        """Start the gateway on ``port`` (default: a free one); returns its base URL once /health answers."""
-        port = port or free_port()
+        """Start the gateway on ``port`` (default: a free one, another if it was taken meanwhile);
+        returns its base URL once /health answers."""
+        if port is None:
+            return on_a_free_port(lambda p: self._gateway(extra, p, chosen=True))
+        return self._gateway(extra, port)
+
+    def _gateway(self, extra: list[str] | None, port: int, *, chosen: bool = False) -> str:
         proc = spawn(
             "gateway",
             ["gateway", "--port", str(port), *(extra or []), *self.bus_args("gateway")],
@@ -125,7 +130,11 @@ class Fleet:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
             if proc.popen.poll() is not None:
-                raise AssertionError(f"gateway exited: {proc.log_path.read_text() if proc.log_path else ''}")
+                text = proc.log_path.read_text(errors="replace") if proc.log_path else ""
+                if chosen and taken(text):  # its port was bound by another test: one more, on another
+                    self.gateways.pop(port, None)
+                    raise PortTaken(port)
+                raise AssertionError(f"gateway exited: {text}")
             try:
                 if httpx.get(f"{url}/health", timeout=1).status_code == 200:
                     return url
@@ -153,13 +162,24 @@ def open_fleet(tmp: Path, robot_users: dict[str, tuple[str, ...]] | None = None)
     """A secured router on a free loopback port and an admin session; every process started is stopped after.
 
     ``robot_users``: bus users of robots besides ``robots`` (ROBOTS), e.g. ``{"robot-9": ("robot-9",)}``."""
-    port = free_port()
     groups = {"robots": ROBOTS, **(robot_users or {})}
     users = [*acl.SERVICE_USERS, *groups]
     store, _ = security.ensure(tmp / "secrets", users=users, router_hosts=("127.0.0.1",))
-    router = router_config(port, SITE, credentials=store.credentials("router"), auth=store.router_auth(SITE, groups))
+
+    def open_router(port: int) -> tuple[int, zenoh.Session]:
+        router = router_config(
+            port, SITE, credentials=store.credentials("router"), auth=store.router_auth(SITE, groups)
+        )
+        try:
+            return port, zenoh.open(router.zenoh_config())
+        except zenoh.ZError as exc:
+            if taken(str(exc)):  # bound by another test since free_port released it
+                raise PortTaken(port) from exc
+            raise
+
+    port, router = on_a_free_port(open_router)
     admin = client_config(port, SITE, credentials=store.credentials("admin"))
-    with zenoh.open(router.zenoh_config()), zenoh.open(admin.zenoh_config()) as session:
+    with router, zenoh.open(admin.zenoh_config()) as session:
         f = Fleet(port, session, tmp, store, robot_groups=groups)
         try:
             yield f
