@@ -1,6 +1,6 @@
-"""What the Grafana dashboard (deploy/grafana-dashboard.json) queries, and scraping a fleet's metrics.
+"""What the Grafana dashboard and the alerting rules (deploy/) query, and scraping a fleet's metrics.
 
-The dashboard's queries name metrics and labels; :func:`missing` says which of them a scrape
+The dashboard's queries and the alerts' expressions name metrics and labels; :func:`missing` says which of them a scrape
 of the running fleet does not have (a metric no endpoint serves, a label a ``by (...)`` or a
 matcher uses that no series carries), and :func:`totals` adds up each metric's samples so a
 test can see them move while the fleet works.
@@ -14,24 +14,31 @@ from collections import defaultdict
 from pathlib import Path
 
 import httpx
+import yaml
 from prometheus_client.parser import text_string_to_metric_families
 
-DASHBOARD = Path(__file__).resolve().parents[2] / "deploy" / "grafana-dashboard.json"
+DEPLOY = Path(__file__).resolve().parents[2] / "deploy"
+DASHBOARD = DEPLOY / "grafana-dashboard.json"
+ALERTS = DEPLOY / "prometheus-alerts.yml"
 ADDED_BY_PROMETHEUS = {"instance", "job"}  # labels the scraper adds, not the services
 
 Samples = dict[str, list[tuple[dict[str, str], float]]]
 
 
+def expressions() -> list[str]:
+    """The dashboard's queries and the alerting rules' expressions (PromQL)."""
+    panels = json.loads(DASHBOARD.read_text())["panels"]
+    alerts = [r for g in yaml.safe_load(ALERTS.read_text())["groups"] for r in g["rules"]]
+    return [t["expr"] for p in panels for t in p["targets"]] + [str(r["expr"]) for r in alerts]
+
+
 def queries() -> dict[str, set[str]]:
-    """Every metric the dashboard's queries name, with the labels they group or match it by."""
-    doc = json.loads(DASHBOARD.read_text())
+    """Every metric the dashboard and the alerts name, with the labels they group or match it by."""
     out: dict[str, set[str]] = defaultdict(set)
-    for panel in doc["panels"]:
-        for target in panel["targets"]:
-            expr = target["expr"]
-            grouped = {g.strip() for by in re.findall(r"by \(([^)]*)\)", expr) for g in by.split(",")}
-            for name, matchers in re.findall(r"(prefleet_[a-z_]+)(\{[^}]*\})?", expr):
-                out[name] |= grouped | set(re.findall(r"([a-z_]+)\s*[!=]~?", matchers))
+    for expr in expressions():
+        grouped = {g.strip() for by in re.findall(r"by \(([^)]*)\)", expr) for g in by.split(",")}
+        for name, matchers in re.findall(r"(prefleet_[a-z_]+)(\{[^}]*\})?", expr):
+            out[name] |= grouped | set(re.findall(r"([a-z_]+)\s*[!=]~?", matchers))
     return dict(out)
 
 

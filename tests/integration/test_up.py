@@ -170,11 +170,13 @@ def test_one_command_brings_up_the_fleet_and_stops_it_cleanly(tmp_path: Path) ->
         was, now = totals(before), wait_for(lambda: moved(endpoints, before), 30, "the metrics to move")
         assert now["prefleet_planner_workers_live"] == 2 and now["prefleet_learner_sessions_open"] >= 1
         assert now["prefleet_planner_cache_bytes"] > 0 and now["prefleet_pool_resent_total"] == 0  # no worker lost
+        assert now["prefleet_learner_replans_waiting"] == 0  # every re-plan went through
         unmoved = {k for k in now if now[k] <= was[k]} - {
             "prefleet_planner_workers_live",  # gauges: checked above
             "prefleet_planner_cache_bytes",
             "prefleet_queue_depth",
             "prefleet_pool_resent_total",  # moves when a worker dies mid-batch (test_supervision)
+            "prefleet_learner_replans_waiting",  # moves while no planner answers (an alert's metric)
         }
         assert unmoved == set(), (unmoved, was, now)
     finally:
