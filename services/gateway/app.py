@@ -26,6 +26,7 @@ from starlette.exceptions import HTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from services.gateway import (
+    docs,
     routes_feedback,
     routes_imports,
     routes_lifecycle,
@@ -97,6 +98,8 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits
         version="1",
         lifespan=lifespan,
         description="Maps, traffic-rule specifications, robot tasks and learning sessions.",
+        docs_url=None,  # served by services/gateway/docs.py, from the gateway's own copies
+        redoc_url=None,
     )
     app.state.config = config
     app.state.limits = limits
@@ -163,6 +166,8 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits
         metrics.set_queue_depth(anyio.to_thread.current_default_thread_limiter().statistics().tasks_waiting)
         return Response(generate_latest(registry), media_type=CONTENT_TYPE_LATEST)
 
+    app.include_router(docs.router)
+    app.mount(docs.ASSETS, docs.assets(), name="docs-assets")
     app.include_router(routes_ui.router)
     app.mount("/ui", StaticFiles(directory=routes_ui.STATIC_DIR, html=True), name="ui")
     app.include_router(routes_specs.router)

@@ -9,8 +9,8 @@ injected script cannot run to read the token it keeps for the tab::
     frame-ancestors 'none'
 
 (the page sets element styles through the CSSOM, which the policy allows, never a ``style``
-attribute). Every response also says ``nosniff`` and sends no referrer. ``/docs`` is FastAPI's
-Swagger page, which loads its scripts from a CDN and runs an inline one: it gets no policy.
+attribute). ``/docs``, Swagger UI from the gateway's own copy (:mod:`services.gateway.docs`), runs
+under the same policy. Every response also says ``nosniff`` and sends no referrer.
 """
 
 from __future__ import annotations
@@ -32,11 +32,10 @@ POLICY = "; ".join(
 )
 EVERY = ((b"x-content-type-options", b"nosniff"), (b"referrer-policy", b"no-referrer"))
 PAGE = ((b"content-security-policy", POLICY.encode()), (b"x-frame-options", b"DENY"))
-UNPOLICED = ("/docs", "/redoc")  # FastAPI's documentation pages (inline script, CDN assets)
 
 
 class SecurityHeaders:
-    """Adds :data:`EVERY` to every response and :data:`PAGE` to all but :data:`UNPOLICED`."""
+    """Adds :data:`EVERY` and :data:`PAGE` to every response."""
 
     def __init__(self, app: ASGIApp) -> None:
         self.app = app
@@ -45,13 +44,11 @@ class SecurityHeaders:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        path = str(scope.get("path", ""))
-        extra = EVERY if path.startswith(UNPOLICED) else EVERY + PAGE
 
         async def sent(message: Message) -> None:
             if message["type"] == "http.response.start":
                 have = {k.lower() for k, _ in message.get("headers", ())}
-                message["headers"] = [*message.get("headers", ()), *(h for h in extra if h[0] not in have)]
+                message["headers"] = [*message.get("headers", ()), *(h for h in EVERY + PAGE if h[0] not in have)]
             await send(message)
 
         await self.app(scope, receive, sent)

@@ -427,3 +427,31 @@ def test_the_terminal_runs_under_its_content_security_policy(terminal: Terminal,
         page.wait_for_selector("#main:not([hidden])")
         page.wait_for_selector(ready, state="attached", timeout=60_000)
     assert [e for e in page_for.errors if "Content Security Policy" in e] == []
+
+
+def test_the_api_docs_work_offline_under_the_policy(terminal: Terminal, browser: Any) -> None:
+    """``/docs`` (Swagger UI) draws every operation from the gateway alone, with the content security
+    policy enforced: FastAPI's own page loaded it from a CDN (blank on a site without internet
+    access) and ran an inline script, so it went without a policy."""
+    ctx = browser.new_context(bypass_csp=False)
+    elsewhere: list[str] = []
+    refused: list[str] = []
+    ctx.route(
+        "**/*",
+        lambda route: (
+            route.continue_()
+            if route.request.url.startswith(terminal.url)
+            else (elsewhere.append(route.request.url), route.abort())
+        ),
+    )
+    try:
+        page = ctx.new_page()
+        page.on("pageerror", lambda e: refused.append(str(e)))
+        page.on("console", lambda m: refused.append(m.text) if m.type == "error" else None)
+        page.goto(f"{terminal.url}/docs")
+        page.wait_for_selector("#operations-sessions-answer_sessions__session_id__answers_post", timeout=60_000)
+        documented = sum(len(ops) for ops in terminal.http.get("/openapi.json").json()["paths"].values())
+        assert page.locator(".opblock").count() == documented
+        assert elsewhere == [] and refused == [], (elsewhere, refused)
+    finally:
+        ctx.close()
