@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -195,6 +196,11 @@ def run(args: argparse.Namespace) -> int:
             if args.gateway_config is not None:
                 gw += ["--config", str(args.gateway_config)]
             launch("gateway", gw, "gateway")
+            # run as a service (no terminal: systemd's ExecReload=kill -HUP $MAINPID), SIGHUP reloads the
+            # gateway's token file; in a terminal it keeps meaning the terminal is gone (everything stops)
+            reloads = args.gateway_config is not None and not sys.stdin.isatty()
+            if reloads:
+                signal.signal(signal.SIGHUP, lambda *_: reload_gateway(supervisor.procs))
             for proc, service, instance in rest:
                 wait_alive(session, args.site, service, instance, timeout=60, proc=proc)
             seed_site(session, args.site, args.seed, args.robots)
@@ -208,6 +214,9 @@ def run(args: argparse.Namespace) -> int:
             print(f"  bus secrets {store.directory}")
             if args.gateway_config is None:
                 print("  tokens      " + ", ".join(f"{r}: {t}" for r, t in DEVELOPMENT_TOKENS.items()))
+            else:
+                how = f"kill -HUP {os.getpid()}" if reloads else "kill -HUP <the gateway's pid>"
+                print(f"  tokens      {args.gateway_config} ({how} reloads it)")
             print("Ctrl-C stops everything.", flush=True)
             while not shutdown.event.is_set():
                 due = supervisor.poll()  # restarts children that died; None: nothing pending
@@ -221,3 +230,12 @@ def run(args: argparse.Namespace) -> int:
         finally:
             stop(supervisor.procs)
     exit_now(code)  # children stopped, sessions closed: skip the interpreter's slow teardown
+
+
+def reload_gateway(procs: list[Proc]) -> None:
+    """SIGHUP to ``up``: passed on to the gateway, which reads its token file again (a signal
+    handler: it only sends a signal, taking no lock)."""
+    for p in procs:
+        if p.name == "gateway" and p.popen.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(p.popen.pid, signal.SIGHUP)

@@ -177,7 +177,7 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits
     app.include_router(routes_styles.router)
     app.include_router(routes_feedback.router)
     document_errors(app)
-    app.add_middleware(Guard, config=config, limits=limits, routes=lambda: app.router.routes)
+    app.add_middleware(Guard, config=lambda: app.state.config, limits=limits, routes=lambda: app.router.routes)
     app.add_middleware(Observe, metrics=metrics)
     app.add_middleware(SecurityHeaders)
     return app

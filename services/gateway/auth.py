@@ -27,10 +27,16 @@ class Unauthorized(Exception):
 CHECKS: dict[Callable[..., Awaitable[Principal]], str] = {}
 
 
+def bearer_token(authorization: str | None) -> str:
+    """The token of an ``Authorization: Bearer <token>`` header ("" for none or another scheme)."""
+    scheme, _, token = (authorization or "").partition(" ")
+    return token.strip() if scheme.lower() == "bearer" else ""
+
+
 def authorize(config: GatewayConfig, authorization: str | None, action: str) -> Principal:
     """The principal of an ``Authorization: Bearer <token>`` header allowed to take ``action``."""
-    scheme, _, token = (authorization or "").partition(" ")
-    principal = config.lookup(token.strip()) if scheme.lower() == "bearer" and token.strip() else None
+    token = bearer_token(authorization)
+    principal = config.lookup(token) if token else None
     if principal is None:
         raise Unauthorized()
     roles = ACTIONS[action]

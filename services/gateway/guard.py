@@ -73,10 +73,16 @@ ROUTES_REMEMBERED = 4096
 
 
 class Guard:
-    """The middleware; ``routes`` gives the application's routes (matched as the router will)."""
+    """The middleware; ``config`` gives the token settings now (they are reloaded on SIGHUP),
+    ``routes`` the application's routes (matched as the router will)."""
 
     def __init__(
-        self, app: ASGIApp, *, config: GatewayConfig, limits: Limits, routes: Callable[[], list[BaseRoute]]
+        self,
+        app: ASGIApp,
+        *,
+        config: Callable[[], GatewayConfig],
+        limits: Limits,
+        routes: Callable[[], list[BaseRoute]],
     ) -> None:
         self.app, self.config, self.limits, self.routes = app, config, limits, routes
         self._table: list[tuple[BaseRoute, str | None]] | None = None
@@ -111,7 +117,7 @@ class Guard:
         try:
             action = self._action(scope)
             if action is not None:
-                authorize(self.config, headers.get("authorization"), action)
+                authorize(self.config(), headers.get("authorization"), action)
             body = await self._body(headers, receive)
         except Unauthorized:
             await unauthorized()(scope, receive, send)

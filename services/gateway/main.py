@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import asyncio
+import signal
 import socket
 from collections.abc import Callable
 from pathlib import Path
@@ -12,9 +14,10 @@ import uvicorn
 
 from services.gateway.app import create_app
 from services.gateway.bus import GatewayBus
-from services.gateway.config import load_config
+from services.gateway.config import GatewayConfig, Principal, load_config
 from services.logs import setup_logging
 from services.runtime import add_bus_arguments, bus_config, check_free, limits_of, log
+from shared.errors import PrefleetError
 
 
 def add_parser(sub: Any, help_text: str) -> None:
@@ -48,8 +51,13 @@ def run(args: argparse.Namespace) -> int:
         if jobs is not None:
             jobs.stop_waiting()
 
+    def reload() -> None:
+        started = getattr(app.state, "bus", None)  # None: a signal before the application started
+        app.state.config = reloaded(app.state.config, args.config, started.hub.recheck if started else lambda _: 0)
+
     server = Server(
         stopping,
+        reload,
         uvicorn.Config(
             app,
             host=args.host,
@@ -66,13 +74,57 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-class Server(uvicorn.Server):
-    """uvicorn's server, which calls ``stopping`` before it stops: the requests that wait for a style
-    job are answered then, for those still open after the graceful 2 s are cancelled into internal errors."""
+def reloaded(
+    old: GatewayConfig, path: Path | None, recheck: Callable[[Callable[[str], Principal | None]], int]
+) -> GatewayConfig:
+    """SIGHUP: the token file read again and checked as at start, or ``old`` when it cannot be.
 
-    def __init__(self, stopping: Callable[[], None], config: uvicorn.Config) -> None:
+    The new tokens count from the next request on; ``recheck`` ends the event streams of tokens
+    removed or given another role. A file that is refused (unreadable, invalid, unsafe in
+    production mode) or that changes the mode leaves the old tokens in force, with one error line.
+    """
+    if path is None:
+        log.warning("gateway: SIGHUP: no token file to reload (development tokens)")
+        return old
+    try:
+        new = load_config(path)
+    except PrefleetError as exc:
+        log.error("gateway: token file not reloaded, the old tokens stay: %s", exc.message)
+        return old
+    if new.mode != old.mode:
+        log.error(
+            "gateway: token file not reloaded, the old tokens stay: mode: expected %s (restart the gateway to"
+            " change the mode), got %s",
+            old.mode,
+            new.mode,
+        )
+        return old
+    before, after = dict(old.tokens), dict(new.tokens)
+    changes = [f"added {p.name} ({p.role})" for t, p in after.items() if t not in before]
+    changes += [f"removed {p.name}" for t, p in before.items() if t not in after]
+    changes += [f"{p.name} is now {p.role}" for t, p in after.items() if t in before and before[t] != p]
+    ended = recheck(new.lookup)
+    log.info(
+        "gateway: token file reloaded: %d tokens; %s; %d event streams ended",
+        len(after),
+        ", ".join(changes) or "no change",
+        ended,
+    )
+    return new
+
+
+class Server(uvicorn.Server):
+    """uvicorn's server, which calls ``stopping`` before it stops (the requests that wait for a style
+    job are answered then, for those still open after the graceful 2 s are cancelled into internal
+    errors) and ``reload`` on SIGHUP."""
+
+    def __init__(self, stopping: Callable[[], None], reload: Callable[[], None], config: uvicorn.Config) -> None:
         super().__init__(config)
-        self.stopping = stopping
+        self.stopping, self.reload = stopping, reload
+
+    async def serve(self, sockets: list[socket.socket] | None = None) -> None:
+        asyncio.get_running_loop().add_signal_handler(signal.SIGHUP, self.reload)
+        await super().serve(sockets)
 
     async def shutdown(self, sockets: list[socket.socket] | None = None) -> None:
         self.stopping()

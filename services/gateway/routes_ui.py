@@ -7,7 +7,7 @@ from pathlib import Path
 from fastapi import APIRouter, Request
 from fastapi.responses import FileResponse, RedirectResponse, StreamingResponse
 
-from services.gateway.auth import Reader, roles_doc
+from services.gateway.auth import Reader, bearer_token, roles_doc
 from services.gateway.bus import GatewayBus
 from services.gateway.models import Me
 from shared.contracts import learner as ln
@@ -67,13 +67,18 @@ def strategies(user: Reader) -> list[ln.StrategyInfo]:
     + " Events: hello (who you are, and which fleet services answer), session (a SessionNotice: what"
     " changed and the session's new state), robot (a RobotNotice), spec (a SpecAnnouncement), service"
     " (a fleet service stopped or started answering: {services: {learner: bool, ...}}), resync (events"
-    " were dropped: fetch the state again).",
+    " were dropped: fetch the state again), revoked (the gateway's tokens were reloaded and this token"
+    " was removed or given another role: the stream ends; connect again).",
     response_class=StreamingResponse,
 )
 def events(request: Request, user: Reader) -> StreamingResponse:
     bus: GatewayBus = request.app.state.bus
     return StreamingResponse(
-        bus.hub.stream({"name": user.name, "role": user.role, "services": bus.ready()}),
+        bus.hub.stream(
+            {"name": user.name, "role": user.role, "services": bus.ready()},
+            bearer_token(request.headers.get("authorization")),
+            user,
+        ),
         media_type="text/event-stream",
         headers={"Cache-Control": "no-store", "X-Accel-Buffering": "no"},
     )

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import asyncio
 import json
+import os
+import signal
 import subprocess
 import sys
 import time
@@ -18,7 +20,7 @@ from services.gateway.config import DEVELOPMENT_TOKENS
 from shared.contracts import ops
 from shared.contracts import store as st
 from shared.contracts.common import GridMsg
-from tests.integration.conftest import Fleet
+from tests.integration.conftest import Fleet, wait_for
 from tests.integration.test_gateway import ok
 from tests.style_example import FLOOR, demonstration_csvs
 
@@ -189,3 +191,54 @@ def test_a_viewers_waits_on_a_style_job_leave_every_route_answering(fleet: Fleet
     took = asyncio.run(attack())
     assert took < 10, f"GET /specs took {took:.1f} s behind {THREADS + 20} waits"  # before: about 30 s
     assert ok(httpx.get(f"{url}/style-jobs/{job}", headers=manager))["status"] == "running"  # the waits were open
+
+
+def test_sighup_reloads_the_token_file_and_ends_the_streams_of_tokens_taken_away(fleet: Fleet) -> None:
+    """Tokens could change only with a restart of the gateway, which dropped every operator's
+    requests and streams; and a stream stayed open on the token it was opened with."""
+    ann, bob, cid = (f"{name}-{'x' * 30}" for name in ("ann", "bob", "cid"))
+    path = fleet.tmp / "tokens.json"
+
+    def write(tokens: list[tuple[str, str, str]], mode: int = 0o600) -> None:
+        doc = {"mode": "production", "tokens": [{"name": n, "role": r, "token": t} for n, r, t in tokens]}
+        path.write_text(json.dumps(doc))
+        path.chmod(mode)
+
+    def role(token: str) -> str | int:
+        r = httpx.get(f"{url}/whoami", headers={"Authorization": f"Bearer {token}"}, timeout=10)
+        return str(r.json()["role"]) if r.status_code == 200 else r.status_code
+
+    write([("ann", "admin", ann), ("bob", "operator", bob)])
+    url = fleet.gateway(["--config", str(path)])
+    proc = fleet.gateways[int(url.rsplit(":", 1)[1])]
+    assert proc.log_path is not None
+
+    def reload(expect: str) -> None:
+        seen = proc.log_path.read_text().count(expect)  # type: ignore[union-attr]
+        os.kill(proc.popen.pid, signal.SIGHUP)
+        wait_for(lambda: proc.log_path.read_text().count(expect) > seen, 30, expect)  # type: ignore[union-attr]
+
+    headers = {"Authorization": f"Bearer {bob}", "Accept": "text/event-stream"}
+    with httpx.stream("GET", f"{url}/events", headers=headers, timeout=30) as stream:
+        lines = stream.iter_lines()
+        assert next(lines) == "event: hello"
+        write([("bob", "viewer", bob), ("cid", "operator", cid)])
+        reload("token file reloaded: 2 tokens; added cid (operator), removed ann, bob is now viewer")
+        rest = [line for line in lines if line.startswith("event:")]  # the stream ends after it
+    assert rest[-1] == "event: revoked", rest
+    assert (role(ann), role(bob), role(cid)) == (401, "viewer", "operator")
+    # a file the gateway would refuse at start is refused on reload too, and the tokens in force stay
+    for bad, mode, why in (
+        ("{not json", 0o600, "valid JSON"),
+        (
+            json.dumps({"mode": "production", "tokens": [{"name": "d", "role": "admin", "token": "x" * 30}]}),
+            0o644,
+            "only its owner may read",
+        ),
+        (json.dumps({"tokens": [{"name": "d", "role": "admin", "token": "short"}]}), 0o600, "restart the gateway"),
+    ):
+        path.write_text(bad)
+        path.chmod(mode)
+        reload("token file not reloaded, the old tokens stay")
+        assert why in proc.log_path.read_text().splitlines()[-1]
+        assert (role(ann), role(bob), role(cid)) == (401, "viewer", "operator")

@@ -11,6 +11,7 @@ import argparse
 import re
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -57,3 +58,26 @@ def test_the_second_fleet_data_folder_of_the_readme_is_kept_out_of_git() -> None
     key = f"{folder.group(1)}/secrets/ca.key"
     check = subprocess.run(["git", "check-ignore", "-q", "--no-index", key], cwd=repo, check=False)
     assert check.returncode == 0, f"{key} is not ignored by .gitignore"
+
+
+def test_a_sighup_to_up_reaches_the_gateway_alone() -> None:
+    """Run as a service, ``up`` passes SIGHUP on to the gateway, which reloads its token file."""
+    from services.cli.up import reload_gateway
+    from services.launcher import Proc
+
+    waits = (
+        "import signal, sys; signal.signal(signal.SIGHUP, lambda *_: sys.exit(7)); print(1, flush=True); signal.pause()"
+    )
+    procs = []
+    for name in ("learner", "gateway"):
+        popen = subprocess.Popen([sys.executable, "-c", waits], stdout=subprocess.PIPE)
+        assert popen.stdout is not None and popen.stdout.readline() == b"1\n"  # its handler is in place
+        procs.append(Proc(name, popen))
+    try:
+        reload_gateway(procs)
+        assert procs[1].popen.wait(timeout=10) == 7
+        assert procs[0].popen.poll() is None
+    finally:
+        for p in procs:
+            p.popen.kill()
+            p.popen.wait()

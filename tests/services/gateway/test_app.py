@@ -42,7 +42,7 @@ def test_the_server_ends_the_style_waits_before_it_stops() -> None:
     async def app(scope: Any, receive: Any, send: Any) -> None:
         raise AssertionError("no request")
 
-    server = Server(lambda: calls.append("stopping"), uvicorn.Config(app, timeout_graceful_shutdown=0))
+    server = Server(lambda: calls.append("stopping"), lambda: None, uvicorn.Config(app, timeout_graceful_shutdown=0))
     server.servers, server.force_exit = [], True  # nothing was started: no sockets, no lifespan to end
     asyncio.run(server.shutdown())
     assert calls == ["stopping"]
