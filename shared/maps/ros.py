@@ -1,11 +1,13 @@
 """Import and export of ROS ``map_server`` maps (a YAML file naming a PGM or PNG image).
 
-Pixel value ``x`` in [0, 255] becomes occupancy probability ``p = (255 - x) / 255`` (or
-``x / 255`` with ``negate: 1``). Mode ``trinary``: ``p > occupied_thresh`` -> 100,
-``p < free_thresh`` -> 0, else unknown (-1). Mode ``scale``: as trinary but values in
-between become ``round(99 (p - free) / (occ - free))``; a transparent pixel is unknown.
-Mode ``raw``: the pixel value itself, values above 100 unknown. These are the rules of the
-ROS map_server documentation; the image's top row is the map's largest y.
+A pixel's shade ``s`` in [0, 1] is the mean of its colour channels (in mode ``trinary`` the
+alpha channel too, when the image has one) over the image's maximum value (255, or 65535 for
+16-bit images); occupancy ``p = 1 - s`` (or ``s`` with ``negate: 1``). Mode ``trinary``:
+``p > occupied_thresh`` -> 100, ``p < free_thresh`` -> 0, else unknown (-1). Mode ``scale``:
+as trinary but values in between become ``rint(100 (p - free) / (occ - free))``, and a pixel
+that is not fully opaque is unknown. Mode ``raw``: ``rint(255 s)`` itself, values above 100
+unknown (``negate`` does not apply). These are Nav2 map_server's rules; the image's top row is
+the map's largest y. An ``image`` path is relative to the YAML file unless it is absolute.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from shared.maps.grid import OCCUPIED, UNKNOWN, OccupancyGrid
 from shared.maps.pgm import read_pgm, write_pgm
 
 MODES = ("trinary", "scale", "raw")
+_PIL_MODES = ("1", "L", "LA", "P", "PA", "RGB", "RGBA", "CMYK", "YCbCr")  # read through RGBA
 
 
 class _PlainLoader(yaml.SafeLoader):
@@ -124,19 +127,27 @@ def read_ros_meta(yaml_path: Path, *, limits: Limits = DEFAULT_LIMITS) -> RosMap
 
 def _read_pixels(
     image_path: Path, limits: Limits = DEFAULT_LIMITS
-) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
-    """Grey levels in [0, 255] and a transparency mask, top row first.
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64] | None]:
+    """Grey levels in [0, 255] (the mean of the colour channels) and the alpha channel in
+    [0, 255] (``None`` for an image without one), top row first.
 
+    A 16-bit image (PGM maxval above 255, 16-bit greyscale PNG) is scaled from its own range.
     An image of more than ``limits.map_cells`` pixels is refused from its header, before its
     pixels are decompressed (a small PNG can hold a huge image).
     """
     if image_path.suffix.lower() == ".pgm":
-        grey = read_pgm(image_path, limits=limits)
-        return grey, np.zeros(grey.shape, dtype=np.bool_)
+        return read_pgm(image_path, limits=limits), None
     try:
         with Image.open(image_path) as img:
             at_most(f"{image_path}:header", "pixels", img.width * img.height, limits.map_cells)
             img.load()
+            if img.mode == "I" or img.mode.startswith("I;16"):  # 16-bit greyscale: 0..65535
+                wide = np.asarray(img).astype(np.float64)
+                if wide.size and (wide.min() < 0 or wide.max() > 65535):
+                    raise FormatError(str(image_path), "pixels", "grey levels in 0..65535", float(wide.max()))
+                return wide * (255.0 / 65535.0), None
+            if img.mode not in _PIL_MODES:
+                raise FormatError(str(image_path), "pixels", "an 8-bit or 16-bit grey, RGB or palette image", img.mode)
             has_alpha = img.mode in ("LA", "RGBA", "PA") or "transparency" in img.info
             rgba = np.asarray(img.convert("RGBA"))
     except FileNotFoundError as exc:
@@ -145,26 +156,43 @@ def _read_pixels(
         said = str(exc).replace(str(image_path), image_path.name)  # the reader's words, without the folder
         raise FormatError(str(image_path), "file", "a PGM or PNG image", said[:80]) from exc
     grey = rgba[..., :3].sum(axis=2, dtype=np.uint16) / 3.0
-    transparent = (rgba[..., 3] == 0) if has_alpha else np.zeros(grey.shape, dtype=np.bool_)
-    return grey, transparent
+    return grey, (rgba[..., 3].astype(np.float64) if has_alpha else None)
 
 
 def occupancy_from_pixels(
-    grey: npt.NDArray[np.float64], transparent: npt.NDArray[np.bool_], meta: RosMapMeta
+    grey: npt.NDArray[np.float64], alpha: npt.NDArray[np.float64] | None, meta: RosMapMeta
 ) -> npt.NDArray[np.int8]:
-    """Apply the map_server thresholds to grey levels (top row first) -> cells (bottom row first)."""
+    """Apply the map_server thresholds to grey levels (top row first) -> cells (bottom row first).
+
+    Parameters
+    ----------
+    grey
+        The mean of each pixel's colour channels, in [0, 255].
+    alpha
+        Each pixel's opacity in [0, 255] (255 opaque), or ``None`` for an image without alpha.
+    meta
+        The map's YAML fields (mode, negate, thresholds).
+
+    Returns
+    -------
+    numpy.ndarray
+        int8 cells, 0..100 or -1 unknown, the map's bottom row first.
+    """
     if meta.mode == "raw":
-        cells = np.where(grey <= 100, np.rint(grey), UNKNOWN)
+        level = np.rint(grey)
+        cells = np.where(level <= 100, level, UNKNOWN)
     else:
-        p = grey / 255.0 if meta.negate else (255.0 - grey) / 255.0
+        shade = grey if alpha is None or meta.mode != "trinary" else (3.0 * grey + alpha) / 4.0
+        p = shade / 255.0 if meta.negate else (255.0 - shade) / 255.0
         cells = np.full(grey.shape, UNKNOWN, dtype=np.float64)
         cells[p > meta.occupied_thresh] = OCCUPIED
         cells[p < meta.free_thresh] = 0
         if meta.mode == "scale":
             between = (p >= meta.free_thresh) & (p <= meta.occupied_thresh)
             span = max(meta.occupied_thresh - meta.free_thresh, 1e-12)
-            cells[between] = np.rint(99.0 * (p[between] - meta.free_thresh) / span)
-            cells[transparent] = UNKNOWN
+            cells[between] = np.rint(100.0 * (p[between] - meta.free_thresh) / span)
+            if alpha is not None:
+                cells[alpha < 255] = UNKNOWN
     return np.ascontiguousarray(cells[::-1]).astype(np.int8)
 
 
@@ -174,8 +202,8 @@ def load_ros_map(yaml_path: Path | str, *, name: str | None = None, limits: Limi
     meta = read_ros_meta(path, limits=limits)
     if not meta.image.exists():
         raise FormatError(str(path), "image", "an image file that exists", str(meta.image))
-    grey, transparent = _read_pixels(meta.image, limits)
-    cells = occupancy_from_pixels(grey, transparent, meta)
+    grey, alpha = _read_pixels(meta.image, limits)
+    cells = occupancy_from_pixels(grey, alpha, meta)
     return OccupancyGrid(cells, meta.resolution, (meta.origin[0], meta.origin[1]), name=name or path.stem)
 
 

@@ -34,7 +34,7 @@ def test_scale_mode_and_negate(tmp_path: Path) -> None:
         "free_thresh: 0.196", "free_thresh: 0.0"
     )
     g = load_ros_map(write_map(tmp_path, [[127, 191, 255, 0]], text + "mode: scale\n"))
-    assert g.cells.tolist() == [[50, 25, 0, 99]]  # Nav2 speed mask: 50 % and 75 % limits
+    assert g.cells.tolist() == [[50, 25, 0, 100]]  # Nav2 speed mask: 50 % and 75 % limits; black 100
     g = load_ros_map(write_map(tmp_path, [[0, 255]], YAML + "negate: 1\n".replace("negate: 1", "") + ""))
     neg = load_ros_map(write_map(tmp_path, [[0, 255]], YAML.replace("negate: 0", "negate: 1")))
     assert g.cells.tolist() == [[OCCUPIED, 0]] and neg.cells.tolist() == [[0, OCCUPIED]]
