@@ -166,6 +166,31 @@ class OccupancyGrid:
         y = oy + (np.asarray(row, dtype=np.float64) + 0.5) * self.resolution
         return x, y
 
+    def sampled_on(self, grid: OccupancyGrid) -> npt.NDArray[np.int8]:
+        """This grid's cells at the centres of ``grid``'s cells, ``-1`` where they fall off it.
+
+        How a Nav2 costmap filter reads its mask: by map-frame position, so a mask may have its
+        own size, resolution and origin. On a grid of the same size, resolution and origin the
+        result is this grid's cells.
+
+        Parameters
+        ----------
+        grid
+            The grid whose cells are sampled (its shape is the result's).
+
+        Returns
+        -------
+        numpy.ndarray
+            int8 cells of ``grid``'s shape.
+        """
+        xs, _ = grid.cell_center(0, np.arange(grid.cols))
+        _, ys = grid.cell_center(np.arange(grid.rows), 0)
+        row, _ = self.world_to_cell(0.0 * ys + self.origin[0], ys)
+        _, col = self.world_to_cell(xs, 0.0 * xs + self.origin[1])
+        on_rows, on_cols = (row >= 0) & (row < self.rows), (col >= 0) & (col < self.cols)
+        out = self.cells[np.ix_(np.clip(row, 0, self.rows - 1), np.clip(col, 0, self.cols - 1))]
+        return np.where(on_rows[:, None] & on_cols[None, :], out, np.int8(UNKNOWN)).astype(np.int8)
+
     def poi(self, name: str) -> PointOfInterest:
         for p in self.points_of_interest:
             if p.name == name:

@@ -1,10 +1,14 @@
 """Nav2 conventions for traffic rules, converted to prefleet rules.
 
+* A mask is read as Nav2's costmap filters read it, by map-frame position: it may have its own
+  size, resolution and origin; map cells off the mask have no mask value.
 * KeepoutFilter mask: cells occupied in the mask but free in the base map are keep-out
   areas -> ``avoid_zone`` rules, one per 4-connected area.
-* SpeedFilter mask (``mode: scale``, filter type 1 with base 100 and multiplier -1): a mask
-  value ``m`` in 1..99 limits speed to ``(100 - m)`` percent of the robot's top speed ->
-  ``speed_limit_zone`` rules, one per connected area of equal value; 0 means no limit.
+* SpeedFilter mask (``mode: scale``; its filter info's type, base and multiplier, by default
+  type 1 with base 100 and multiplier -1): a mask value ``m`` in 1..100 limits speed to
+  ``base + multiplier m``, percent of the robot's top speed (type 1) or m/s (type 2) ->
+  ``speed_limit_zone`` rules, one per connected area of equal value. 0, unknown, a limit of 0 or
+  below, or one that does not slow the robot (100 % and more, or the top speed and more) is no limit.
 * Route Server graph (GeoJSON Points with ``id``; LineString/MultiLineString edges with
   ``startid``/``endid``): an edge pair in both directions becomes a ``two_way_road``, a single
   directed edge a ``one_way_road``, each a corridor of ``lane_width_m`` around the segment.
@@ -13,145 +17,28 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Literal
 
-import numpy as np
-import numpy.typing as npt
-import shapely
-from scipy import ndimage
-from shapely.geometry import LineString, Polygon, box
+from shapely.geometry import LineString, Polygon
 
 from shared.errors import InvalidInput
 from shared.maps.grid import OccupancyGrid, PointOfInterest
 from shared.rules.model import Rule, RuleKind, Spec
+from shared.sites.nav2_masks import SpeedFilterInfo, keepout_rules, speed_rules
 
 TwoWay = Literal["road", "lanes"]
 TWO_WAY: tuple[TwoWay, ...] = ("road", "lanes")
 
-
-def mask_polygons(
-    grid: OccupancyGrid, mask: npt.NDArray[np.bool_], min_area_m2: float = 0.25, open_m: float = 0.1
-) -> list[Polygon]:
-    """Polygons (map-frame metres) of the 4-connected areas of ``mask``.
-
-    Painted masks carry slivers along obstacle edges; a morphological opening with a square of
-    about ``2 open_m`` metres removes them, and areas under ``min_area_m2`` are dropped. Each
-    remaining area is the exact union of its cells, built from horizontal runs of cells.
-    """
-    it = max(0, round(open_m / grid.resolution))
-    if it:
-        mask = ndimage.binary_opening(mask, structure=np.ones((3, 3), dtype=bool), iterations=it)
-    min_cells = max(1, math.ceil(min_area_m2 / grid.resolution**2))
-    labels, _ = ndimage.label(mask)
-    out: list[Polygon] = []
-    ox, oy = grid.origin
-    r = grid.resolution
-    for k, sl in enumerate(ndimage.find_objects(labels), start=1):
-        if sl is None:
-            continue
-        comp = labels[sl] == k
-        if int(comp.sum()) < min_cells:
-            continue
-        runs = []
-        for rr in range(comp.shape[0]):
-            row = np.concatenate([[False], comp[rr], [False]]).astype(np.int8)
-            edges = np.flatnonzero(np.diff(row))
-            i = sl[0].start + rr
-            for c0, c1 in zip(edges[::2], edges[1::2], strict=True):
-                # every corner from integer indices, so neighbouring runs share exact coordinates
-                j0, j1 = sl[1].start + c0, sl[1].start + c1
-                runs.append(box(ox + j0 * r, oy + i * r, ox + j1 * r, oy + (i + 1) * r))
-        merged = shapely.union_all(runs).simplify(0.0)
-        parts = getattr(merged, "geoms", [merged])
-        out.extend(p for p in parts if isinstance(p, Polygon) and p.area > 0)
-    return out
-
-
-def keepout_rules(base: OccupancyGrid, keepout: OccupancyGrid, prefix: str = "keepout") -> list[Rule]:
-    """Avoid zones from a KeepoutFilter mask on the same grid as ``base``."""
-    if keepout.cells.shape != base.cells.shape:
-        raise InvalidInput("keepout", f"a mask of the base map's shape {base.cells.shape}", keepout.cells.shape)
-    zone = (keepout.cells >= 50) & (base.cells >= 0) & (base.cells < 50)
-    return [
-        Rule(f"{prefix}-{k}", RuleKind.AVOID_ZONE, poly, name=f"Keep-out {k}")
-        for k, poly in enumerate(mask_polygons(base, zone), start=1)
-    ]
-
-
-SPEED_MASK = (
-    "a Nav2 SpeedFilter mask: a map_server YAML with mode: scale (or raw) whose cells on free map cells"
-    " hold values 1..99 (a speed limit of 100 - value percent), in areas of at least 0.25 m²"
-)
-"""What a speed mask is expected to be, as an import's error says it."""
-
-
-def _mask_values(mask: OccupancyGrid, free: npt.NDArray[np.bool_]) -> str:
-    """The values a mask holds on free map cells, in words (what a refused speed mask had)."""
-    values = sorted(int(v) for v in np.unique(mask.cells[free]))
-    shown = ",".join(str(v) for v in values[:6]) + (",…" if len(values) > 6 else "")
-    got = f"values {shown or 'none'}"
-    return f"a trinary mask ({got}), like a keep-out mask" if 100 in values and set(values) <= {-1, 0, 100} else got
-
-
-def speed_rules(
-    base: OccupancyGrid,
-    speed_mask: OccupancyGrid,
-    top_speed_mps: float,
-    prefix: str = "speed",
-    *,
-    field: str = "speed",
-) -> list[Rule]:
-    """Speed-limit zones from a SpeedFilter mask: value m -> limit (100 - m) % of ``top_speed_mps``.
-
-    Areas lying (almost) entirely on occupied base-map cells are skipped: no robot drives there.
-
-    Parameters
-    ----------
-    base
-        The site's map; the mask must have its shape.
-    speed_mask
-        The SpeedFilter mask as loaded (cells 0..100, -1 unknown).
-    top_speed_mps
-        The robot's top speed, m/s: a value's percentage is of it.
-    prefix
-        The rules' id prefix.
-    field
-        The name of the mask in errors (``speed`` over HTTP, ``--speed`` on the command line).
-
-    Returns
-    -------
-    list[Rule]
-        At least one ``speed_limit_zone``.
-
-    Raises
-    ------
-    InvalidInput
-        On ``field`` when the mask's shape is not the map's, or when it gives no speed zone (a
-        keep-out or other trinary mask, or one whose values are all 0 or occupied): a mask given
-        as a speed mask that limits no speed is a mistake, not a site without limits.
-    """
-    if speed_mask.cells.shape != base.cells.shape:
-        raise InvalidInput(field, f"a mask of the base map's shape {base.cells.shape}", speed_mask.cells.shape)
-    free = (base.cells >= 0) & (base.cells < 50)
-    rules: list[Rule] = []
-    for value in sorted(int(v) for v in np.unique(speed_mask.cells) if 0 < v < 100):
-        limit = round(top_speed_mps * (100 - value) / 100.0, 4)
-        area = (speed_mask.cells == value) & free
-        for poly in mask_polygons(base, area):
-            k = len(rules) + 1
-            rules.append(
-                Rule(
-                    f"{prefix}-{k}",
-                    RuleKind.SPEED_LIMIT_ZONE,
-                    poly,
-                    max_speed=limit,
-                    name=f"Speed {100 - value}% ({limit} m/s)",
-                )
-            )
-    if not rules:
-        raise InvalidInput(field, SPEED_MASK, _mask_values(speed_mask, free))
-    return rules
+__all__ = [
+    "TWO_WAY",
+    "Nav2Options",
+    "SpeedFilterInfo",
+    "keepout_rules",
+    "nav2_site",
+    "route_graph_rules",
+    "speed_rules",
+]
 
 
 def _segment_coords(field: str, geometry: Any) -> list[tuple[float, float]]:
@@ -302,12 +189,15 @@ class Nav2Options:
         The robot's top speed; a speed mask's percentages are of it.
     footprint_radius_m:
         Route nodes closer than this to an obstacle are not offered as points of interest.
+    speed_filter:
+        The speed mask's filter info (type, base, multiplier).
     """
 
     lane_width_m: float = 1.0
     two_way: TwoWay = "road"
     top_speed_mps: float = 1.5
     footprint_radius_m: float = 0.3
+    speed_filter: SpeedFilterInfo = field(default_factory=SpeedFilterInfo)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.top_speed_mps) and 0 < self.top_speed_mps <= 20):
@@ -335,7 +225,7 @@ def nav2_site(
     if keepout is not None:
         rules += keepout_rules(base, keepout)
     if speed is not None:
-        rules += speed_rules(base, speed, options.top_speed_mps, field=speed_field)
+        rules += speed_rules(base, speed, options.top_speed_mps, field=speed_field, info=options.speed_filter)
     pois: tuple[PointOfInterest, ...] = ()
     if graph is not None:
         rules += route_graph_rules(graph, options.lane_width_m, two_way=options.two_way)
