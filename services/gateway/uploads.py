@@ -1,9 +1,10 @@
 """Uploaded map files: kept in a private folder for the request, read only from there.
 
 Error messages name the uploaded file, never the server's folder. A ROS YAML file's
-``image`` must be one of the files uploaded with it. A file is kept under its own (base) name,
-so a name the file system cannot hold (over :data:`NAME_BYTES`, a NUL or another control
-character) is refused as the field's error.
+``image`` is the file uploaded with it under that path's last part: an absolute path or one into
+a folder (``/home/me/maps/site.pgm``, ``maps/site.pgm``) names the uploaded ``site.pgm``.
+A file is kept under its own (base) name, so a name the file system cannot hold (over
+:data:`NAME_BYTES`, a NUL or another control character) is refused as the field's error.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from fastapi import UploadFile
 from shared.errors import FormatError, InvalidInput, TooLarge
 from shared.limits import DEFAULT_LIMITS, Limits
 from shared.maps.grid import OccupancyGrid
-from shared.maps.ros import read_ros_meta
+from shared.maps.ros import load_ros_map, read_ros_meta
 from shared.sites.files import load_map
 
 CHUNK = 2**20
@@ -66,9 +67,14 @@ class Uploads:
         try:
             if path.suffix.lower() in (".yaml", ".yml"):
                 image = read_ros_meta(path, limits=self.limits).image
-                if image.name not in self.names or image.resolve() != self.names[image.name].resolve():
-                    raise FormatError(name, "image", "the name of an image file uploaded with it", image.name)
-            grid = load_map(path, resolution=resolution, limits=self.limits)
+                if image.name not in self.names or self.names[image.name].suffix.lower() in (".yaml", ".yml"):
+                    uploaded = ", ".join(n for n in self.names if n != name) or "none"
+                    raise FormatError(
+                        name, "image", f"the name of an image file uploaded with it (uploaded: {uploaded})", image.name
+                    )
+                grid = load_ros_map(path, limits=self.limits, image=self.names[image.name])
+            else:
+                grid = load_map(path, resolution=resolution, limits=self.limits)
         except FormatError as exc:
             raise self._hide(exc) from None
         except TooLarge as exc:

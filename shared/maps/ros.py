@@ -196,13 +196,19 @@ def occupancy_from_pixels(
     return np.ascontiguousarray(cells[::-1]).astype(np.int8)
 
 
-def load_ros_map(yaml_path: Path | str, *, name: str | None = None, limits: Limits = DEFAULT_LIMITS) -> OccupancyGrid:
-    """Load a map_server map (YAML + PGM/PNG) as an :class:`OccupancyGrid`."""
+def load_ros_map(
+    yaml_path: Path | str, *, name: str | None = None, limits: Limits = DEFAULT_LIMITS, image: Path | None = None
+) -> OccupancyGrid:
+    """Load a map_server map (YAML + PGM/PNG) as an :class:`OccupancyGrid`.
+
+    ``image``, when given, is read instead of the file the YAML names (an upload's copy of it).
+    """
     path = Path(yaml_path)
     meta = read_ros_meta(path, limits=limits)
-    if not meta.image.exists():
+    image = image or meta.image
+    if not image.exists():
         raise FormatError(str(path), "image", "an image file that exists", str(meta.image))
-    grey, alpha = _read_pixels(meta.image, limits)
+    grey, alpha = _read_pixels(image, limits)
     cells = occupancy_from_pixels(grey, alpha, meta)
     return OccupancyGrid(cells, meta.resolution, (meta.origin[0], meta.origin[1]), name=name or path.stem)
 
