@@ -28,7 +28,8 @@ from shared.rules.constraints import constraints_of
 from shared.rules.geojson import spec_to_geojson
 from shared.rules.model import Spec
 from shared.sites.files import load_map, load_spec
-from shared.sites.nav2 import TWO_WAY, Nav2Options, nav2_site
+from shared.sites.nav2 import TWO_WAY, Nav2Options, SpeedFilterInfo, nav2_site
+from shared.sites.nav2_masks import SPEED_TYPES
 
 
 def add_parser(sub: Any, help_text: str) -> None:
@@ -42,6 +43,14 @@ def add_parser(sub: Any, help_text: str) -> None:
     nav2.add_argument("--lane-width", type=float, default=1.0, help="width of one route lane, metres")
     nav2.add_argument("--two-way", choices=TWO_WAY, default="road", help="two-way routes as one road or two lanes")
     nav2.add_argument("--top-speed", type=float, default=1.5, help="the robot's top speed (speed-mask percentages)")
+    nav2.add_argument(
+        "--speed-type",
+        choices=SPEED_TYPES,
+        default="percent",
+        help="speed mask filter info type (1 percent, 2 m/s)",
+    )
+    nav2.add_argument("--speed-base", type=float, default=100.0, help="the speed mask's filter info base")
+    nav2.add_argument("--speed-multiplier", type=float, default=-1.0, help="the speed mask's filter info multiplier")
     nav2.add_argument("--spec-id", default=None, help="id of the new specification (default: the map's name)")
     _common(nav2)
     nav2.set_defaults(run=run_nav2)
@@ -71,7 +80,8 @@ def _graph_doc(path: Path) -> Any:
 
 def run_nav2(args: argparse.Namespace) -> int:
     setup_logging(args.log_level, args.log_format)
-    options = Nav2Options(args.lane_width, args.two_way, args.top_speed, args.footprint or 0.3)
+    info = SpeedFilterInfo(args.speed_type, args.speed_base, args.speed_multiplier)
+    options = Nav2Options(args.lane_width, args.two_way, args.top_speed, args.footprint or 0.3, info)
     base = load_ros_map(args.map)
     grid, spec = nav2_site(
         base,

@@ -18,7 +18,8 @@ from shared.contracts import store as st
 from shared.errors import AlreadyExists, FormatError, InvalidInput, NotFound
 from shared.keys import check_id
 from shared.rules.geojson import spec_to_geojson
-from shared.sites.nav2 import Nav2Options, nav2_site
+from shared.sites.nav2 import Nav2Options, SpeedFilterInfo, nav2_site
+from shared.sites.nav2_masks import SpeedType
 
 router = APIRouter()
 
@@ -49,8 +50,10 @@ def _refuse_taken(bus: GatewayBus, spec_id: str) -> None:
     status_code=201,
     summary="Import a Nav2 site: map, keep-out mask, speed mask, route graph -> a map and a new spec",
     description=roles_doc("map.write")
-    + " Each mask is its map_server YAML with its image. Keep-out areas become avoid zones, speed-mask"
-    " areas speed-limit zones, route edges roads (two-way: one rule or two keep-right lanes); route nodes"
+    + " Each mask is its map_server YAML with its image, read by map-frame position (its own size, resolution"
+    " and origin). Keep-out areas become avoid zones, speed-mask areas speed-limit zones (`speed_type`"
+    " percent or absolute m/s, `speed_base` + `speed_multiplier` x mask value, as the mask's costmap filter"
+    " info says; default percent, 100, -1), route edges roads (two-way: one rule or two keep-right lanes); route nodes"
     " become points of interest. `lattice` (optional, JSON) is the site's lattice: the new spec's, and the"
     " map's when the map is new (a map stored already keeps its own).",
     response_model=ImportReply,
@@ -68,12 +71,16 @@ def import_nav2(
     two_way: Annotated[Literal["road", "lanes"], Form()] = "road",
     top_speed_mps: Annotated[float, Form(gt=0, le=20)] = 1.5,
     footprint_radius_m: Annotated[float, Form(ge=0, le=10)] = 0.3,
+    speed_type: Annotated[SpeedType, Form(description="the speed mask's filter info type")] = "percent",
+    speed_base: Annotated[float, Form(description="the speed mask's filter info base")] = 100.0,
+    speed_multiplier: Annotated[float, Form(description="the speed mask's filter info multiplier")] = -1.0,
     lattice: Annotated[str | None, Form()] = None,
 ) -> ImportReply:
     bus: GatewayBus = request.app.state.bus
     check_id("spec_id", spec_id)
     settings = lattice_form(lattice)
-    options = Nav2Options(lane_width_m, two_way, top_speed_mps, footprint_radius_m)
+    speed_info = SpeedFilterInfo(speed_type, speed_base, speed_multiplier)
+    options = Nav2Options(lane_width_m, two_way, top_speed_mps, footprint_radius_m, speed_info)
     with uploads(request.app.state.limits) as up:
         main = _yaml(up, "map", map)
         assert main is not None
