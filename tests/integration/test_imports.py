@@ -5,9 +5,12 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from collections import Counter
+from pathlib import Path
 from typing import Any
 
 import httpx
+import numpy as np
 import pytest
 
 from services.gateway.config import DEVELOPMENT_TOKENS
@@ -15,6 +18,7 @@ from shared.contracts import ops
 from shared.contracts import store as st
 from shared.sites.depot import DEPOT_DIR
 from tests.integration.conftest import Fleet
+from tests.shared.sites.nav2_files import depot_pixels, write_p2, write_p5, write_yaml
 
 MANAGER = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['fleet-manager']}"}
 VIEWER = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['viewer']}"}
@@ -35,7 +39,27 @@ def ok(r: httpx.Response, status: int = 200) -> Any:
     return r.json()
 
 
-def test_a_nav2_site_imported_over_http_plans_on_its_own_lattice(fleet: Fleet) -> None:
+def owner_files(folder: Path) -> list[tuple[str, tuple[str, bytes]]]:
+    """The depot as a site owner's tools might write it: a plain PGM map, negated, whose YAML names
+    its image by an absolute path; the keep-out mask cropped to its zones with its own origin; the
+    speed mask in raw mode with its values in m/s (filter info: absolute, base 0, multiplier 0.015)."""
+    folder.mkdir()
+    write_p2(folder / "site.pgm", 255 - depot_pixels("depot.pgm"))
+    write_yaml(folder / "site.yaml", str(folder / "site.pgm"), negate=1)
+    write_p5(folder / "zones.pgm", depot_pixels("depot_keepout.pgm")[5:-40, 60:-20])
+    write_yaml(folder / "zones.yaml", "zones.pgm", origin=[3.0, 2.0, 0.0])
+    speed = depot_pixels("depot_speed.pgm")
+    write_p5(folder / "slow.pgm", np.select([speed == 127, speed == 191], [50, 75], 0))
+    write_yaml(folder / "slow.yaml", "slow.pgm", mode="raw")
+    groups = {
+        "map": ("site.yaml", "site.pgm"),
+        "keepout": ("zones.yaml", "zones.pgm"),
+        "speed": ("slow.yaml", "slow.pgm"),
+    }
+    return [(g, (n, (folder / n).read_bytes())) for g, names in groups.items() for n in names] + depot_files("graph")
+
+
+def test_a_nav2_site_imported_over_http_plans_on_its_own_lattice(fleet: Fleet, tmp_path: Path) -> None:
     fleet.spec_store()
     fleet.planner("w1")
     c = httpx.Client(base_url=fleet.gateway(), timeout=180)
@@ -74,6 +98,31 @@ def test_a_nav2_site_imported_over_http_plans_on_its_own_lattice(fleet: Fleet) -
         c.post("/specs", json={"spec_id": "bare", "map_hash": m["map_hash"], "geojson": geo}, headers=MANAGER), 201
     )
     assert plain["lattice"] == reply["spec"]["lattice"]
+    # the owner's own files of the same site: the same map (stored already) and the same rules
+    owner = {"spec_id": "owner", "two_way": "lanes", "speed_type": "absolute", "speed_base": "0"}
+    mine = ok(
+        c.post(
+            "/imports/nav2",
+            files=owner_files(tmp_path / "owner"),
+            data=owner | {"speed_multiplier": "0.015"},
+            headers=MANAGER,
+        ),
+        201,
+    )
+    assert (mine["map"]["map_hash"], mine["map"]["created"]) == (reply["map"]["map_hash"], False)
+
+    def rules(r: Any) -> Counter[tuple[str, Any]]:
+        return Counter(
+            (f["properties"]["kind"], f["properties"].get("max_speed")) for f in r["spec"]["geojson"]["features"]
+        )
+
+    assert mine["rules"] == reply["rules"] and rules(mine) == rules(reply)
+    # a mask off the map is refused naming its field, and stores nothing
+    far = [("keepout", ("far.yaml", b"image: zones.pgm\nresolution: 0.05\norigin: [100, 0, 0]\n"))]
+    far += [("keepout", ("zones.pgm", (tmp_path / "owner" / "zones.pgm").read_bytes()))]
+    r = c.post("/imports/nav2", files=depot_files("map") + far, data={"spec_id": "far"}, headers=MANAGER)
+    assert r.status_code == 422 and r.json()["error"]["field"] == "keepout", r.text
+    assert [s["spec_id"] for s in ok(c.get("/specs", headers=VIEWER))] == ["bare", "depot", "owner"]
 
 
 # a route edge from node 0 to node 99, which the graph does not have
