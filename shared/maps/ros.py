@@ -12,6 +12,7 @@ the map's largest y. An ``image`` path is relative to the YAML file unless it is
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -56,15 +57,29 @@ class RosMapMeta:
     mode: str
 
 
+_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
+
+
+def _float(value: Any) -> float | None:
+    """A finite number, or ``None``. A string written as a number counts: YAML 1.1 reads ``1e-05``
+    (no dot, as C++ map savers write small values) or a quoted ``"0.05"`` as strings, where
+    map_server's YAML reader takes them as numbers."""
+    if isinstance(value, str) and _NUMBER.fullmatch(value.strip()):
+        value = float(value)
+    if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
+        return None
+    return float(value)
+
+
 def _number(path: str, doc: dict[str, Any], key: str, default: float | None = None) -> float:
     if key not in doc:
         if default is None:
             raise FormatError(path, key, "a number (required field)")
         return default
-    value = doc[key]
-    if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
-        raise FormatError(path, key, "a finite number", value)
-    return float(value)
+    value = _float(doc[key])
+    if value is None:
+        raise FormatError(path, key, "a finite number", doc[key])
+    return value
 
 
 def read_ros_meta(yaml_path: Path, *, limits: Limits = DEFAULT_LIMITS) -> RosMapMeta:
@@ -95,15 +110,13 @@ def read_ros_meta(yaml_path: Path, *, limits: Limits = DEFAULT_LIMITS) -> RosMap
     resolution = _number(p, doc, "resolution")
     if resolution <= 0:
         raise FormatError(p, "resolution", "a positive number of metres per pixel", resolution)
-    origin = doc.get("origin")
-    if (
-        not isinstance(origin, list)
-        or len(origin) != 3
-        or not all(isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v) for v in origin)
-    ):
-        raise FormatError(p, "origin", "a list [x, y, yaw] of three finite numbers", origin)
-    if abs(float(origin[2])) > 1e-9:
-        raise FormatError(p, "origin[2]", "yaw 0 (rotated maps are not supported)", origin[2])
+    given = doc.get("origin")
+    origin = [_float(v) for v in given] if isinstance(given, list) else []
+    if len(origin) != 3 or any(v is None for v in origin):
+        raise FormatError(p, "origin", "a list [x, y, yaw] of three finite numbers", given)
+    x, y, yaw = (float(v or 0.0) for v in origin)
+    if abs(yaw) > 1e-9:
+        raise FormatError(p, "origin[2]", "yaw 0 (rotated maps are not supported)", yaw)
     negate = doc.get("negate", 0)
     if negate not in (0, 1) or isinstance(negate, float):
         raise FormatError(p, "negate", "0 or 1", negate)
@@ -117,7 +130,7 @@ def read_ros_meta(yaml_path: Path, *, limits: Limits = DEFAULT_LIMITS) -> RosMap
     return RosMapMeta(
         image=(yaml_path.parent / image),
         resolution=resolution,
-        origin=(float(origin[0]), float(origin[1]), float(origin[2])),
+        origin=(x, y, yaw),
         negate=bool(negate),
         occupied_thresh=occ,
         free_thresh=free,

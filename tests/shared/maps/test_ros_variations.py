@@ -109,3 +109,26 @@ def test_a_floating_point_image_is_refused_naming_its_pixels(tmp_path: Path) -> 
         load_ros_map(write_yaml(tmp_path / "m.yaml", "m.tiff"))
     assert err.value.location == "pixels" and err.value.got == "'F'"
     assert err.value.expected == "an 8-bit or 16-bit grey, RGB or palette image"
+
+
+def test_numbers_yaml_1_1_reads_as_strings_are_numbers(tmp_path: Path) -> None:
+    # a C++ map saver writes 5e-02 and 3e-05 without a dot; a hand-written file may quote a number
+    write_p5(tmp_path / "m.pgm", depot_pixels("depot.pgm"))
+    text = "image: m.pgm\nresolution: 5e-02\norigin: [-1.5E+01, 3e-05, 1e-17]\nnegate: 0\n"
+    (tmp_path / "m.yaml").write_text(text + 'occupied_thresh: "0.65"\nfree_thresh: .25\n', encoding="utf-8")
+    grid = load_ros_map(tmp_path / "m.yaml")
+    assert grid.resolution == 0.05 and grid.origin == (-15.0, 3e-05)
+    assert np.array_equal(grid.cells, DEPOT.cells)
+    (tmp_path / "m.yaml").write_text(text.replace("5e-02", "5e-02m"), encoding="utf-8")
+    with pytest.raises(FormatError) as err:
+        load_ros_map(tmp_path / "m.yaml")
+    assert (err.value.location, err.value.expected, err.value.got) == ("resolution", "a finite number", "'5e-02m'")
+
+
+def test_the_depot_in_raw_mode_and_at_0_1_m_reads_as_its_cells(tmp_path: Path) -> None:
+    raw = np.where(DEPOT.cells[::-1] == OCCUPIED, 100, 0)  # raw: the image holds the cell values
+    write_p5(tmp_path / "r.pgm", raw)
+    assert np.array_equal(load_ros_map(write_yaml(tmp_path / "r.yaml", "r.pgm", mode="raw")).cells, DEPOT.cells)
+    write_p5(tmp_path / "c.pgm", depot_pixels("depot.pgm")[::2, ::2])
+    coarse = load_ros_map(write_yaml(tmp_path / "c.yaml", "c.pgm", resolution=0.1))
+    assert coarse.resolution == 0.1 and np.array_equal(coarse.cells, DEPOT.cells[::2, ::2])
