@@ -11,7 +11,8 @@
   below, or one that does not slow the robot (100 % and more, or the top speed and more) is no limit.
 * Route Server graph (GeoJSON Points with ``id``; LineString/MultiLineString edges with
   ``startid``/``endid``): an edge pair in both directions becomes a ``two_way_road``, a single
-  directed edge a ``one_way_road``, each a corridor of ``lane_width_m`` around the segment.
+  directed edge a ``one_way_road``, each a corridor of ``lane_width_m`` around the straight
+  segment from its start node to its end node (nav2_route does not use an edge's coordinates).
 """
 
 from __future__ import annotations
@@ -41,18 +42,29 @@ __all__ = [
 ]
 
 
-def _segment_coords(field: str, geometry: Any) -> list[tuple[float, float]]:
-    if not isinstance(geometry, dict) or geometry.get("type") not in ("LineString", "MultiLineString"):
-        raise InvalidInput(f"{field}.type", "LineString or MultiLineString")
-    coords = geometry.get("coordinates")
-    if geometry["type"] == "MultiLineString":
-        coords = [pt for line in (coords or []) for pt in line]
-    if not isinstance(coords, list) or len(coords) < 2:
-        raise InvalidInput(f"{field}.coordinates", "at least two positions")
-    try:
-        return [(float(c[0]), float(c[1])) for c in coords]
-    except (TypeError, ValueError, IndexError) as exc:
-        raise InvalidInput(f"{field}.coordinates", "positions [x, y] of numbers") from exc
+def _is_id(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _node_positions(features: list[Any]) -> dict[int, tuple[float, float]]:
+    """Each route node's (x, y): the Point features with an integer ``id``."""
+    nodes: dict[int, tuple[float, float]] = {}
+    for i, f in enumerate(features):
+        geom = f.get("geometry") if isinstance(f, dict) else None
+        props = f.get("properties") if isinstance(f, dict) else None
+        if not isinstance(geom, dict) or geom.get("type") != "Point" or not isinstance(props, dict):
+            continue
+        if not _is_id(props.get("id")):
+            continue
+        c = geom.get("coordinates")
+        if not isinstance(c, list) or len(c) < 2 or not all(_is_number(v) for v in c[:2]):
+            raise InvalidInput(f"features[{i}].geometry.coordinates", "a position [x, y] of numbers", c)
+        nodes[props["id"]] = (float(c[0]), float(c[1]))
+    return nodes
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def route_graph_rules(
@@ -70,33 +82,26 @@ def route_graph_rules(
         raise InvalidInput("lane_width_m", "a lane width in metres between 0.1 and 20", lane_width_m)
     if not isinstance(doc, dict) or not isinstance(doc.get("features"), list):
         raise InvalidInput("features", "a GeoJSON FeatureCollection of route nodes and edges")
-    nodes = {
-        f["properties"]["id"]
-        for f in doc["features"]
-        if isinstance(f, dict)
-        and isinstance(f.get("geometry"), dict)
-        and f["geometry"].get("type") == "Point"
-        and isinstance(f.get("properties"), dict)
-        and isinstance(f["properties"].get("id"), int)
-    }
+    nodes = _node_positions(doc["features"])
     directed: dict[tuple[int, int], list[tuple[float, float]]] = {}
     for i, f in enumerate(doc["features"]):
         geom = f.get("geometry") if isinstance(f, dict) else None
-        if isinstance(geom, dict) and geom.get("type") == "Point":
-            continue
+        kind = geom.get("type") if isinstance(geom, dict) else None
+        if kind == "Point" or (isinstance(kind, str) and kind not in ("LineString", "MultiLineString")):
+            continue  # a node, or a feature of another geometry: no part of a route graph (Nav2 skips it too)
+        if kind is None:
+            raise InvalidInput(f"features[{i}].geometry.type", "Point, LineString or MultiLineString")
         props = f.get("properties") if isinstance(f, dict) else None
-        if (
-            not isinstance(props, dict)
-            or not isinstance(props.get("startid"), int)
-            or not isinstance(props.get("endid"), int)
-        ):
+        if not isinstance(props, dict) or not _is_id(props.get("startid")) or not _is_id(props.get("endid")):
             raise InvalidInput(f"features[{i}].properties", "integer startid and endid of a route edge")
         for end in ("startid", "endid"):
             if props[end] not in nodes:
                 raise InvalidInput(
                     f"features[{i}].properties.{end}", "the id of a route node (a Point feature)", props[end]
                 )
-        directed[(props["startid"], props["endid"])] = _segment_coords(f"features[{i}].geometry", geom)
+        # straight from its start node to its end node, as nav2_route routes it: the edge's own
+        # coordinates are not used (drawn the other way round, they would turn a one-way road)
+        directed[(props["startid"], props["endid"])] = [nodes[props["startid"]], nodes[props["endid"]]]
     rules: list[Rule] = []
     done: set[tuple[int, int]] = set()
     for (a, b), coords in sorted(directed.items()):

@@ -153,3 +153,55 @@ def test_a_route_graph_with_multilinestring_edges_and_extra_properties_gives_the
     assert all(a.polygon.equals(b.polygon) for a, b in zip(got.rules, want.rules, strict=True))
     assert {r.kind for r in got.rules} <= {RuleKind.TWO_WAY_ROAD, RuleKind.ONE_WAY_ROAD} and len(got.rules) > 30
     assert len(grid.points_of_interest) > 10
+
+
+def _one_way_depot_graph() -> Any:
+    """The depot graph with one edge of each opposed pair left out: one-way roads only."""
+    doc = depot_graph()
+    seen: set[tuple[int, int]] = set()
+    kept = []
+    for f in doc["features"]:
+        if f["geometry"]["type"] != "Point":
+            a, b = f["properties"]["startid"], f["properties"]["endid"]
+            if (b, a) in seen:
+                continue
+            seen.add((a, b))
+        kept.append(f)
+    return doc | {"features": kept}
+
+
+def test_route_edges_run_from_their_start_node_to_their_end_node_whatever_their_drawn_coordinates() -> None:
+    # an owner's tool drew every edge backwards with a bend and added a Polygon annotation:
+    # nav2_route routes node to node, so the one-way roads keep their direction and corridors
+    doc = _one_way_depot_graph()
+    for f in doc["features"]:
+        if f["geometry"]["type"] == "LineString":
+            (x0, y0), (x1, y1) = f["geometry"]["coordinates"]
+            f["geometry"]["coordinates"] = [[x1, y1], [(x0 + x1) / 2 + 3.0, (y0 + y1) / 2], [x0, y0]]
+    area = {"type": "Polygon", "coordinates": [[[0, 0], [1, 0], [1, 1], [0, 0]]]}
+    doc["features"].append({"type": "Feature", "properties": {"name": "dock area"}, "geometry": area})
+    _, want = nav2_site(BASE, graph=_one_way_depot_graph())
+    _, got = nav2_site(BASE, graph=doc)
+    assert len(want.rules) > 30 and {r.kind for r in want.rules} == {RuleKind.ONE_WAY_ROAD}
+
+    def key(r: Rule) -> tuple[str, RuleKind, tuple[float, float] | None]:
+        return r.rule_id, r.kind, r.direction
+
+    assert [key(r) for r in got.rules] == [key(r) for r in want.rules]
+    assert all(a.polygon.equals(b.polygon) for a, b in zip(got.rules, want.rules, strict=True))
+
+
+def test_an_edge_without_geometry_and_a_node_without_a_position_are_refused_by_place() -> None:
+    doc = depot_graph()
+    edge = next(i for i, f in enumerate(doc["features"]) if f["geometry"]["type"] == "LineString")
+    doc["features"][edge]["geometry"] = None
+    with pytest.raises(InvalidInput) as err:
+        nav2_site(BASE, graph=doc)
+    assert err.value.field == f"features[{edge}].geometry.type"
+    doc = depot_graph()
+    doc["features"][0]["geometry"]["coordinates"] = ["x", 1]
+    with pytest.raises(InvalidInput) as err:
+        nav2_site(BASE, graph=doc)
+    assert (
+        err.value.field == "features[0].geometry.coordinates" and err.value.expected == "a position [x, y] of numbers"
+    )
