@@ -124,9 +124,10 @@ def read_ros_meta(yaml_path: Path, *, limits: Limits = DEFAULT_LIMITS) -> RosMap
     free = _number(p, doc, "free_thresh", 0.196)
     if not 0.0 <= free <= occ <= 1.0:
         raise FormatError(p, "free_thresh/occupied_thresh", "0 <= free_thresh <= occupied_thresh <= 1", (free, occ))
-    mode = doc.get("mode", "trinary")
+    given_mode = doc.get("mode", "trinary")
+    mode = given_mode.lower() if isinstance(given_mode, str) else given_mode  # map_server ignores case
     if mode not in MODES:
-        raise FormatError(p, "mode", "one of trinary, scale, raw", mode)
+        raise FormatError(p, "mode", "one of trinary, scale, raw", given_mode)
     return RosMapMeta(
         image=(yaml_path.parent / image),
         resolution=resolution,

@@ -132,3 +132,12 @@ def test_the_depot_in_raw_mode_and_at_0_1_m_reads_as_its_cells(tmp_path: Path) -
     write_p5(tmp_path / "c.pgm", depot_pixels("depot.pgm")[::2, ::2])
     coarse = load_ros_map(write_yaml(tmp_path / "c.yaml", "c.pgm", resolution=0.1))
     assert coarse.resolution == 0.1 and np.array_equal(coarse.cells, DEPOT.cells[::2, ::2])
+
+
+def test_the_mode_is_read_whatever_its_case(tmp_path: Path) -> None:
+    write_p5(tmp_path / "m.pgm", np.array([[26, 0, 255]]))
+    fields = {"occupied_thresh": 1.0, "free_thresh": 0.0}
+    assert _thresholds(tmp_path, "m.pgm", mode="Scale", **fields) == [[90, 100, 0]]
+    with pytest.raises(FormatError) as err:
+        _thresholds(tmp_path, "m.pgm", mode="Scaled", **fields)
+    assert (err.value.location, err.value.got) == ("mode", "'Scaled'")
