@@ -79,8 +79,8 @@ def test_malformed_yaml_is_refused_naming_file_and_field(
     with pytest.raises(FormatError) as err:
         load_ros_map(path)
     assert err.value.path == str(path)
-    assert location in err.value.location
-    assert expected in err.value.expected
+    assert location in (err.value.location or "")
+    assert expected in (err.value.expected or "")
 
 
 def test_broken_png_is_refused(tmp_path: Path) -> None:
