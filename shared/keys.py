@@ -15,6 +15,7 @@ key                                            what
 ``.../learner/robots/current/<robot>``         the path a robot should drive now (queryable)
 ``prefleet/@v1/<site>/alive/<service>/<id>``   liveliness token of a service instance
 ``prefleet/@v1/<site>/robots/<robot>/path``    a robot's current best path (publication)
+``prefleet/@v1/<site>/robots/<robot>/status``  where a robot is, what it drives (its publication)
 ``prefleet/@v1/<site>/events/<kind>/<id>``     a session or robot changed (publication, for push)
 =============================================  ===============================================
 
@@ -141,6 +142,15 @@ def robot_path(site: str, robot_id: str) -> str:
 
 def robot_paths_all(site: str) -> str:
     return f"{_site(site)}/robots/*/path"
+
+
+def robot_status(site: str, robot_id: str) -> str:
+    """A robot's status reports (:class:`~shared.contracts.events.RobotStatus`), put by the robot."""
+    return f"{_site(site)}/robots/{check_id('robot_id', robot_id)}/status"
+
+
+def robot_statuses_all(site: str) -> str:
+    return f"{_site(site)}/robots/*/status"
 
 
 def learner_event(site: str, kind: str, topic: str) -> str:

@@ -161,7 +161,7 @@ def grants(site: str, robot_groups: Mapping[str, Sequence[str]]) -> dict[str, li
                 ]
             ),
             *_watch_alive(keys.alive_any(site)),
-            *_watch([notices, announcements]),
+            *_watch([notices, announcements, keys.robot_statuses_all(site)]),
             _token(site, "gateway"),
             _token(site, keys.STYLE_JOB),
         ],
@@ -187,6 +187,7 @@ def grants(site: str, robot_groups: Mapping[str, Sequence[str]]) -> dict[str, li
         table[keys.check_id("robot group", user)] = [
             *_watch([keys.robot_path(site, r) for r in robots]),
             *_ask([keys.learner(site, "robots/current", r) for r in robots]),
+            _in(("put",), [keys.robot_status(site, r) for r in robots]),
             _in(("liveliness_token",), tokens),
             *[g for t in (*tokens, keys.alive_all(site, "learner")) for g in _watch_alive(t)],
         ]

@@ -15,7 +15,7 @@ from shared.contracts import planner as pl
 from shared.contracts import revision as rv
 from shared.contracts import store as st
 from shared.contracts.base import Contract
-from shared.contracts.events import RobotNotice, RobotPathMsg, SessionNotice, SpecAnnouncement
+from shared.contracts.events import RobotNotice, RobotPathMsg, RobotStatus, SessionNotice, SpecAnnouncement
 
 Req = TypeVar("Req", bound=Contract)
 Rep = TypeVar("Rep", bound=Contract)
@@ -151,4 +151,5 @@ EVENTS: dict[str, type[Contract]] = {
     "robot-path": RobotPathMsg,
     "session-notice": SessionNotice,
     "robot-notice": RobotNotice,
+    "robot-status": RobotStatus,
 }

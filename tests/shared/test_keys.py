@@ -26,6 +26,8 @@ def every_key() -> list[str]:
         keys.alive_all(s, "planner"),
         keys.robot_path(s, "r1"),
         keys.robot_paths_all(s),
+        keys.robot_status(s, "r1"),
+        keys.robot_statuses_all(s),
         *(keys.learner_event(s, kind, "t1") for kind in keys.EVENT_KINDS),
         keys.learner_events_all(s),
         *(keys.learner_events_all(s, kind) for kind in keys.EVENT_KINDS),
@@ -41,6 +43,8 @@ def test_every_key_is_a_valid_zenoh_key_expression(key: str) -> None:
 def test_ids_are_segments_and_varying_parts_come_last() -> None:
     assert keys.spec_version("s", "spec1", 3) == "prefleet/@v1/s/spec/spec1/3"
     assert keys.robot_path("s", "r7").split("/")[-2] == "r7"
+    assert keys.robot_status("s", "r7").split("/")[-2] == "r7"
+    assert not zenoh.KeyExpr(keys.robot_paths_all("s")).intersects(zenoh.KeyExpr(keys.robot_status("s", "r7")))
     assert keys.last_segment(keys.alive("s", "planner", "w9")) == "w9"
     assert zenoh.KeyExpr(keys.alive_all("s", "planner")).intersects(zenoh.KeyExpr(keys.alive("s", "planner", "w9")))
 

@@ -81,7 +81,21 @@ def test_a_robots_user_subscribes_to_and_receives_its_robots_only() -> None:
         mine = {keys.robot_path(SITE, r) for r in robots}
         assert keys_of(user, "declare_subscriber", acl.INGRESS, groups) == mine
         assert keys_of(user, "put", acl.EGRESS, groups) == mine
-        assert keys_of(user, "put", acl.INGRESS, groups) == set()
+        assert keys_of(user, "put", acl.INGRESS, groups) == {keys.robot_status(SITE, r) for r in robots}
+
+
+def test_robots_report_their_own_status_and_only_the_gateway_and_admin_receive_it() -> None:
+    groups = {"dock-robots": ["robot-1", "robot-2"], "robot-7": ["robot-7"]}
+    table = acl.grants(SITE, groups)
+    status = zenoh.KeyExpr(keys.robot_status(SITE, "robot-7"))
+
+    def covers(user: str, message: str, flow: str) -> bool:
+        return any(zenoh.KeyExpr(k).includes(status) for k in keys_of(user, message, flow, groups))
+
+    publishers = {u for u in table if covers(u, "put", acl.INGRESS)}
+    assert publishers == {"robot-7", "router"}  # not dock-robots: another group's robot
+    for message, flow in (("declare_subscriber", acl.INGRESS), ("put", acl.EGRESS)):
+        assert {u for u in table if covers(u, message, flow)} == {"gateway", "admin", "router"}
 
 
 def test_only_the_learner_publishes_robot_paths_and_only_spec_store_announces_versions() -> None:

@@ -20,6 +20,7 @@ from shared.contracts.events import (
     RobotCurrentReply,
     RobotNotice,
     RobotPathMsg,
+    RobotStatus,
     SessionNotice,
     SpecAnnouncement,
 )
@@ -298,5 +299,19 @@ def examples() -> dict[type[Contract], Contract]:
         RobotCurrentReply(path=robot_path),
         SessionNotice(session_id="s1", what="answered", iteration=1, done=False, pending=2, view=view),
         RobotNotice(robot=record),
+        RobotStatus(
+            robot_id="robot-1",
+            state="driving",
+            seq=3,
+            spec_id="wh",
+            spec_version=2,
+            x=1.5,
+            y=-2.0,
+            heading=0.5,
+            speed=0.8,
+            progress=0.25,
+            elapsed_s=4.0,
+            stamp=1.8e9,
+        ),
     ]
     return {type(m): m for m in out}
