@@ -1,4 +1,4 @@
-"""``prefleet robots``: simulated robots that log and record the paths they receive.
+"""``prefleet robots``: simulated robots that drive the paths they receive and report where they are.
 
 The reference client of the robot contract (README, "The fleet on the bus"):
 
@@ -9,21 +9,20 @@ The reference client of the robot contract (README, "The fleet on the bus"):
   start and whenever the learner's token appears (the learner started or restarted, or this
   process reconnected), so a path sent while it was away is not missed;
 * each message replaces the one before; one whose ``seq`` is not above the last one driven is
-  stale (a reply that crossed a newer publication) and dropped, and so is a garbled one.
+  stale (a reply that crossed a newer publication) and dropped, and so is a garbled one;
+* each robot drives its path in real time (``--time-scale``) from the path's first state and puts
+  its status on ``robots/<robot_id>/status`` every ``--status-period`` seconds, at each new path
+  and when it arrives (:mod:`services.robots.status`).
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
-import json
 import queue
 import threading
-import time
-from collections.abc import Callable
 from contextlib import ExitStack
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 import zenoh
 
@@ -32,14 +31,14 @@ from services.bus.config import BusConfig
 from services.bus.rpc import BusClient
 from services.bus.watch import RouterWatch
 from services.logs import setup_logging
+from services.robots.fleet import Robots, close_quietly, open_record
+from services.robots.status import STATUS_PERIOD_S, TIME_SCALE, Drives, check_period, check_scale, report
 from services.runtime import Shutdown, add_bus_arguments, bus_config, log, open_session
 from shared import keys
-from shared.contracts import ops
-from shared.contracts.base import decode, encode
-from shared.contracts.events import RobotCurrent, RobotPathMsg
-from shared.errors import InvalidInput, PrefleetError, Unavailable
+from shared.contracts.base import encode
+from shared.contracts.events import RobotStatus
+from shared.errors import InvalidInput
 
-ASK_ATTEMPTS = 60  # once a second: a learner starting, or a router whose rules let no token be watched
 RETRY_CAP_S = 5.0  # the longest wait between two tries to reach the router
 
 
@@ -50,6 +49,21 @@ def add_parser(sub: Any, help_text: str) -> None:
     p.add_argument("--count", type=int, default=3, help="number of robots")
     p.add_argument("--prefix", default="robot", help="robot ids are PREFIX-1 .. PREFIX-N")
     p.add_argument("--record", type=Path, default=None, help="append every received path as a JSON line here")
+    p.add_argument(
+        "--status-period",
+        type=float,
+        default=STATUS_PERIOD_S,
+        metavar="SECONDS",
+        help="put each robot's status (robots/<robot>/status) this often, and at each new path and arrival;"
+        " 0: no status reports",
+    )
+    p.add_argument(
+        "--time-scale",
+        type=float,
+        default=TIME_SCALE,
+        metavar="FACTOR",
+        help="simulated seconds per second of driving (1: real time)",
+    )
     p.set_defaults(run=run)
 
 
@@ -105,22 +119,6 @@ def check_groups(credentials: Path | None, user: str, robots: list[str], flag: s
     )
 
 
-def record_line(msg: RobotPathMsg) -> dict[str, Any]:
-    return {
-        "received_at": time.time(),
-        "robot_id": msg.robot_id,
-        "seq": msg.seq,
-        "spec_id": msg.spec_id,
-        "spec_version": msg.spec_version,
-        "task_id": msg.task_id,
-        "states": int(msg.times.size),
-        "duration_s": float(msg.times[-1]) if msg.times.size else 0.0,
-        "reason": msg.reason,
-        "start": msg.poses[0, :2].tolist() if msg.times.size else None,
-        "goal": msg.poses[-1, :2].tolist() if msg.times.size else None,
-    }
-
-
 def connect(cfg: BusConfig, stop: threading.Event) -> zenoh.Session | None:
     """The session, once the router accepts it: a robot may start before its router (None: stopped)."""
     delay = 0.5
@@ -139,109 +137,10 @@ def held_elsewhere(session: zenoh.Session, site: str, robots: list[str]) -> list
     return [r for r in robots if any(x.ok is not None for x in session.liveliness().get(keys.alive(site, "robots", r)))]
 
 
-class Robots:
-    """The robots of one process: what they drive, and the messages that reach them."""
-
-    def __init__(self, robots: list[str], call: BusClient, record: IO[str] | None, user: str = "robots") -> None:
-        self.robots, self.call, self.record, self.user = robots, call, record, user
-        self.inbox: queue.Queue[tuple[str, bytes]] = queue.Queue()
-        self.seq = {r: -1 for r in robots}  # the seq each robot drives (-1: none yet)
-        self._asking = threading.Lock()
-
-    def receiver(self, robot: str) -> Callable[[zenoh.Sample], None]:
-        """The subscriber callback of ``robot``'s path key (it only queues: never blocks Zenoh)."""
-        return lambda sample: self.inbox.put((robot, sample.payload.to_bytes()))
-
-    def ask_current(self, stop: threading.Event) -> None:
-        """Ask the learner for each robot's current path (it may be starting: a few tries)."""
-        with self._asking:
-            pending = list(self.robots)
-            for _ in range(ASK_ATTEMPTS):
-                left = []
-                for robot in pending:
-                    try:
-                        reply = self.call(ops.ROBOT_CURRENT, RobotCurrent(), subject=robot)
-                    except Unavailable:
-                        left.append(robot)
-                        continue
-                    except PrefleetError as exc:
-                        log.warning("%s: no current path: %s", robot, exc.message)
-                        continue
-                    if reply.path is not None:
-                        self.inbox.put((robot, encode(reply.path)))
-                pending = left
-                if not pending or stop.wait(1.0):
-                    return
-            log.warning(
-                "no current path for %s after %d tries: the learner is not up, or the router's access rules do not let"
-                " bus user %s ask for and receive these robots' paths (its robot groups in bus.json, `prefleet secrets"
-                " init --robots`); asked again when the learner's token appears",
-                ", ".join(pending),
-                ASK_ATTEMPTS,
-                self.user,
-            )
-
-    def handle(self, robot: str, payload: bytes) -> None:
-        """Drive a new message, drop a stale or garbled one."""
-        try:
-            msg = decode(payload, RobotPathMsg)
-        except Exception as exc:  # a garbled message is logged, never fatal
-            log.warning("%s: ignored a path message: %s", robot, exc)
-            return
-        if msg.robot_id != robot:
-            log.warning("%s: ignored a path message for %s", robot, msg.robot_id)
-            return
-        if msg.seq and msg.seq <= self.seq[robot]:  # 0: from a learner before seqs, order unknown
-            log.info("%s: ignored seq %d, not newer than the seq %d it drives", robot, msg.seq, self.seq[robot])
-            return
-        self.seq[robot] = msg.seq
-        line = record_line(msg)
-        if msg.times.size == 0:
-            log.info("%s: stop (seq %d): %s", robot, msg.seq, msg.reason)
-        else:
-            log.info(
-                "%s: %s v%d task %s, %d states, %.1f s (seq %d: %s)",
-                robot,
-                msg.spec_id,
-                msg.spec_version,
-                msg.task_id,
-                line["states"],
-                line["duration_s"],
-                msg.seq,
-                msg.reason,
-            )
-        if self.record is not None:
-            write_record(self.record, line)
-
-
-def open_record(path: Path) -> IO[str]:
-    """The record file, opened for appending at start: one this process cannot write is refused
-    naming ``--record`` before any robot listens."""
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        return path.open("a", encoding="utf-8")
-    except OSError as exc:
-        raise InvalidInput("--record", f"a file this process can append to ({exc.strerror})", str(path)) from None
-
-
-def write_record(record: IO[str], line: dict[str, Any]) -> None:
-    """Append one path; a write that fails (a full disk) is one line in the log, and the robots
-    drive on: the record is their log, not what they drive."""
-    try:
-        record.write(json.dumps(line) + "\n")
-        record.flush()
-    except OSError as exc:
-        log.error("%s: could not record its path in %s: %s", line["robot_id"], record.name, exc.strerror)
-
-
-def close_quietly(record: IO[str]) -> None:
-    with contextlib.suppress(OSError):  # what could not be written was logged already
-        record.close()
-
-
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.log_level, args.log_format)
     robots = robot_ids(args)  # a bad id: one line naming the flag, exit status 2
+    period, scale = check_period(args.status_period), check_scale(args.time_scale)
     cfg = bus_config(args)
     check_groups(args.credentials, cfg.user, robots, "--ids" if args.ids is not None else "--count")
     shutdown = Shutdown()
@@ -260,7 +159,9 @@ def run(args: argparse.Namespace) -> int:
                 waited = True
             if shutdown.event.wait(1.0):
                 return 0
-        fleet = Robots(robots, BusClient(session, cfg.site, min(cfg.timeout_s, 5.0), user=cfg.user), record, cfg.user)
+        drives = Drives(robots, scale)
+        call = BusClient(session, cfg.site, min(cfg.timeout_s, 5.0), user=cfg.user)
+        fleet = Robots(robots, call, record, cfg.user, drives)
         for r in robots:
             sub = session.declare_subscriber(keys.robot_path(cfg.site, r), fleet.receiver(r))
             stack.callback(sub.undeclare)
@@ -280,6 +181,17 @@ def run(args: argparse.Namespace) -> int:
         watch = session.liveliness().declare_subscriber(keys.alive_all(cfg.site, "learner"), on_learner, history=True)
         stack.callback(watch.undeclare)
         ask("start")
+        if period > 0:
+
+            def put(robot: str, status: RobotStatus) -> None:
+                session.put(keys.robot_status(cfg.site, robot), encode(status))
+
+            reporter = threading.Thread(
+                target=report, args=(put, drives, period, shutdown.event), name="status", daemon=True
+            )
+            reporter.start()
+            stack.callback(reporter.join, 5.0)
+            stack.callback(drives.changed.set)  # wakes it to see the shutdown
         log.info("robots %s listening on site %s", ", ".join(robots), cfg.site)
         while not shutdown.event.is_set():
             try:

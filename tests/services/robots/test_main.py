@@ -15,7 +15,8 @@ from pathlib import Path
 import pytest
 
 from services.bus import acl, security
-from services.robots.main import add_parser, check_groups, open_record, robot_ids, write_record
+from services.robots.fleet import open_record, write_record
+from services.robots.main import add_parser, check_groups, robot_ids
 from shared.errors import InvalidInput
 
 
