@@ -21,6 +21,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
 from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, generate_latest
+from prometheus_client.metrics_core import Metric
 from pydantic import ValidationError
 from starlette.exceptions import HTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
@@ -75,6 +76,17 @@ def allowed_methods(app: FastAPI, path: str) -> list[str]:
     return sorted(methods)
 
 
+class BusMetrics:
+    """The metrics the gateway's bus keeps (robot status reports dropped), once the bus exists."""
+
+    def __init__(self, app: FastAPI) -> None:
+        self.app = app
+
+    def collect(self) -> list[Metric]:
+        statuses = getattr(getattr(self.app.state, "bus", None), "statuses", None)
+        return list(statuses.collect()) if statuses is not None else []
+
+
 def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits: Limits = DEFAULT_LIMITS) -> FastAPI:
     registry = CollectorRegistry()
     metrics = RequestMetrics("gateway", registry)
@@ -100,6 +112,7 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits
     )
     app.state.config = config
     app.state.limits = limits
+    registry.register(BusMetrics(app))
 
     @app.exception_handler(PrefleetError)
     async def prefleet_error(request: Request, exc: PrefleetError) -> JSONResponse:

@@ -11,6 +11,7 @@ from services.bus.config import BusConfig
 from services.bus.rpc import LEARNER_TIMEOUT_S, BusClient
 from services.bus.watch import RouterWatch
 from services.gateway.events import EventHub
+from services.gateway.robot_status import RobotStatuses
 from services.planner.dispatcher import PoolPlanner, WorkerPool
 from services.runtime import open_session
 from shared import keys
@@ -34,6 +35,7 @@ class GatewayBus:
         self.call = BusClient(self.session, cfg.site, cfg.timeout_s, user=cfg.user)
         self.pool = WorkerPool(self.session, cfg.site)  # each chunk within dispatcher.CHUNK_TIMEOUT_S
         self.hub = EventHub()
+        self.statuses = RobotStatuses()
         self._alive_lock = threading.Lock()
         self._alive: set[str] = set()  # liveliness tokens seen and not yet dropped
         self._alive_sub = self.session.liveliness().declare_subscriber(
@@ -42,6 +44,7 @@ class GatewayBus:
         self._subs = [
             self.session.declare_subscriber(keys.learner_events_all(cfg.site), self._on_learner_event),
             self.session.declare_subscriber(keys.spec_versions_all(cfg.site), self._on_spec_version),
+            self.session.declare_subscriber(keys.robot_statuses_all(cfg.site), self._on_robot_status),
         ]
 
     def _on_token(self, sample: zenoh.Sample) -> None:
@@ -78,6 +81,13 @@ class GatewayBus:
             log.warning("ignored a spec announcement on %s: %s", sample.key_expr, exc)
             return
         self.hub.publish("spec", note.model_dump(mode="json"))
+
+    def _on_robot_status(self, sample: zenoh.Sample) -> None:
+        """Keep a robot's report; tell the open event streams (a ``robot-status`` event)."""
+        status = self.statuses.receive(str(sample.key_expr), sample.payload.to_bytes())
+        if status is not None and len(self.hub):
+            body = {"robot_id": status.robot_id, "status": status.model_dump(mode="json"), "status_age_s": 0.0}
+            self.hub.publish("robot-status", body)
 
     def close(self) -> None:
         for sub in reversed(self._subs):

@@ -8,7 +8,8 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from shared.contracts.common import ConstraintInfo, LatticeSettings, PointOfInterestMsg
-from shared.contracts.learner import PathView, QueryView
+from shared.contracts.events import RobotStatus
+from shared.contracts.learner import PathView, QueryView, RobotRecord
 from shared.contracts.store import AssignmentMsg, SpecVersionMsg
 from shared.learning import defaults
 from shared.learning.registry import NAMES
@@ -324,3 +325,27 @@ class ControlSetDrawing(Strict):
     step_m: float = Field(description="the lattice step the connections are drawn on")
     speeds_mps: list[float] = Field(description="the speed levels")
     primitives: list[DrawnPrimitive]
+
+
+class FleetRobot(RobotRecord):
+    """The last path sent to a robot, and the last status it reported."""
+
+    status: RobotStatus | None = Field(default=None, description="its last status report; null: none heard")
+    status_age_s: float | None = Field(
+        default=None, description="seconds since the gateway received that report; null: none heard"
+    )
+
+
+class RobotHeard(Strict):
+    """A robot that reported its status but was sent no path."""
+
+    robot_id: str
+    status: RobotStatus
+    status_age_s: float = Field(description="seconds since the gateway received its last report")
+
+
+class FleetRobots(Strict):
+    robots: list[FleetRobot] = Field(description="each robot sent a path: that path and its last status")
+    without_path: list[RobotHeard] = Field(
+        default_factory=list, description="robots heard on the bus that were sent no path"
+    )

@@ -9,7 +9,7 @@ from fastapi.responses import FileResponse, RedirectResponse, StreamingResponse
 
 from services.gateway.auth import Reader, roles_doc
 from services.gateway.bus import GatewayBus
-from services.gateway.models import Me
+from services.gateway.models import FleetRobot, FleetRobots, Me, RobotHeard
 from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.learning import registry
@@ -65,7 +65,8 @@ def strategies(user: Reader) -> list[ln.StrategyInfo]:
     summary="Server-Sent Events: session, robot and spec changes as they happen",
     description=roles_doc("read")
     + " Events: hello (who you are, and which fleet services answer), session (a SessionNotice: what"
-    " changed and the session's new state), robot (a RobotNotice), spec (a SpecAnnouncement), service"
+    " changed and the session's new state), robot (a RobotNotice), robot-status (a robot reported its"
+    " status: {robot_id, status: RobotStatus, status_age_s: 0}), spec (a SpecAnnouncement), service"
     " (a fleet service stopped or started answering: {services: {learner: bool, ...}}), resync (events"
     " were dropped: fetch the state again).",
     response_class=StreamingResponse,
@@ -82,9 +83,20 @@ def events(request: Request, user: Reader) -> StreamingResponse:
 @router.get(
     "/fleet/robots",
     tags=["fleet"],
-    summary="The last path sent to each robot (spec version, duration, positions)",
-    description=roles_doc("read"),
-    response_model=ln.RobotPathsReply,
+    summary="Each robot: the last path sent to it and the last status it reported (where it is, its age)",
+    description=roles_doc("read")
+    + " A robot's status (RobotStatus, what it put on robots/<robot>/status) comes with its age in seconds;"
+    " both are null for a robot the gateway has not heard since it started. Robots heard but sent no path"
+    " are listed in without_path.",
+    response_model=FleetRobots,
 )
-def robots(request: Request, user: Reader) -> ln.RobotPathsReply:
-    return request.app.state.bus.learner(ops.ROBOTS_PATHS, ln.RobotPaths())  # type: ignore[no-any-return]
+def robots(request: Request, user: Reader) -> FleetRobots:
+    bus: GatewayBus = request.app.state.bus
+    paths: ln.RobotPathsReply = bus.learner(ops.ROBOTS_PATHS, ln.RobotPaths())
+    heard = bus.statuses.last()
+    sent = []
+    for r in paths.robots:
+        status, age = heard.pop(r.robot_id, (None, None))
+        sent.append(FleetRobot(**dict(r), status=status, status_age_s=age))
+    others = [RobotHeard(robot_id=k, status=s, status_age_s=a) for k, (s, a) in sorted(heard.items())]
+    return FleetRobots(robots=sent, without_path=others)

@@ -284,6 +284,7 @@ class App {
     const safe = (p) => Promise.resolve(p).catch((err) => this.showError(describe(err)));
     if (kind === "session") safe(this.views.sessions.onEvent(body));
     else if (kind === "robot") this.views.robots.onEvent(body);
+    else if (kind === "robot-status") this.views.robots.onStatus(body);
     else if (kind === "spec" && this.current === "rules") safe(this.views.rules.onSpec?.(body));
     else if (kind === "spec" && this.current === "sessions") this.views.sessions.onSpec(body);
     else if (kind === "hello") {

@@ -1,0 +1,61 @@
+"""The gateway keeps each robot's last status report; garbled and mislabelled ones are dropped and counted."""
+
+from __future__ import annotations
+
+from prometheus_client import CollectorRegistry, generate_latest
+
+from services.gateway.robot_status import RobotStatuses
+from shared import keys
+from shared.contracts.base import encode, pack
+from shared.contracts.events import RobotStatus
+
+SITE = "s"
+
+
+def status(robot: str, x: float) -> RobotStatus:
+    return RobotStatus(
+        robot_id=robot, state="driving", seq=1, spec_id="wh", spec_version=1, x=x, y=0.0, heading=0.0, stamp=1.8e9
+    )
+
+
+class Clock:
+    now = 50.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def test_the_last_report_of_each_robot_is_kept_with_its_age() -> None:
+    clock = Clock()
+    got = RobotStatuses(clock=clock)
+    assert got.last() == {}
+    got.receive(keys.robot_status(SITE, "r1"), encode(status("r1", 1.0)))
+    clock.now += 2.0
+    got.receive(keys.robot_status(SITE, "r1"), encode(status("r1", 3.0)))
+    got.receive(keys.robot_status(SITE, "r2"), encode(status("r2", 9.0)))
+    clock.now += 1.5
+    last = got.last()
+    assert last["r1"][0].x == 3.0 and last["r1"][1] == 1.5
+    assert last["r2"][0].x == 9.0
+
+
+def counted(got: RobotStatuses, reason: str) -> float:
+    registry = CollectorRegistry()
+    registry.register(got)  # type: ignore[arg-type]
+    text = generate_latest(registry).decode()
+    line = next(
+        x
+        for x in text.splitlines()
+        if x.startswith(f'prefleet_gateway_robot_status_dropped_total{{reason="{reason}"}}')
+    )
+    return float(line.rsplit(" ", 1)[1])
+
+
+def test_garbled_reports_and_reports_naming_another_robot_are_dropped_and_counted() -> None:
+    got = RobotStatuses()
+    got.receive(keys.robot_status(SITE, "r1"), encode(status("r1", 1.0)))
+    assert got.receive(keys.robot_status(SITE, "r1"), b"\xc1garbled") is None
+    assert got.receive(keys.robot_status(SITE, "r1"), pack({**status("r1", 2.0).model_dump(), "speed": -4.0})) is None
+    assert got.receive(keys.robot_status(SITE, "r1"), encode(status("r2", 5.0))) is None  # r1 speaking for r2
+    assert counted(got, "garbled") == 2 and counted(got, "robot_id") == 1
+    assert set(got.last()) == {"r1"} and got.last()["r1"][0].x == 1.0  # nothing kept from them
