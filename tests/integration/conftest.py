@@ -139,9 +139,9 @@ class Fleet:
         os.kill(proc.popen.pid, signal.SIGKILL)
         proc.popen.wait(timeout=10)
 
-    def robots(self, count: int, record: Path) -> Proc:
+    def robots(self, count: int, record: Path, extra: tuple[str, ...] = ()) -> Proc:
         assert count <= len(ROBOTS), "the robots' bus user may receive the paths of ROBOTS only"
-        argv = ["robots", "--count", str(count), "--record", str(record)]
+        argv = ["robots", "--count", str(count), "--record", str(record), *extra]
         return self.start("robots", argv, "robots", ROBOTS[0])  # a robot's token: it listens
 
     def planner(self, worker_id: str) -> Proc:

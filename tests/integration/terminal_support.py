@@ -50,13 +50,16 @@ class Terminal:
         return self.fleet.call()(ops.SPEC_GET, st.SpecGet(spec_id=spec_id)).model_dump(mode="json")
 
 
+DRIVING = ("--status-period", "0.25", "--time-scale", "4")  # the robots drive 4x real time: a path in seconds
+
+
 def terminal_fleet(tmp: Path) -> Iterator[Terminal]:
     with open_fleet(tmp) as fleet:
         fleet.spec_store()
         fleet.planner("w1")
         fleet.learner()
         record = tmp / "robots.jsonl"
-        fleet.robots(3, record)
+        fleet.robots(3, record, DRIVING)
         yield Terminal(fleet, fleet.gateway(), record)
 
 

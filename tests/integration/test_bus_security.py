@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import queue
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import ExitStack
 from pathlib import Path
 
@@ -34,7 +34,7 @@ USERS = ("spec_store", "planner", "learner", "gateway", "robots", "admin")
 
 @pytest.fixture(scope="module")
 def fleet(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Fleet]:
-    with open_fleet(tmp_path_factory.mktemp("secure")) as f:
+    with open_fleet(tmp_path_factory.mktemp("secure"), {"robot-9": ("robot-9",)}) as f:  # a second robot group
         f.spec_store()
         f.planner("w1")
         f.learner()
@@ -178,6 +178,7 @@ PUTS = [
     (keys.spec_version(SITE, "wh", 1), "spec_store"),
     (keys.learner_event(SITE, "session", "s1"), "learner"),
     (keys.learner_event(SITE, "robot", "robot-1"), "learner"),
+    (keys.robot_status(SITE, "robot-8"), "robots"),  # one of its robots the robots process does not drive
 ]
 
 
@@ -216,6 +217,44 @@ def test_a_robots_user_receives_its_own_robots_paths_only(fleet: Fleet, as_user:
     finally:
         for s in subs:
             s.undeclare()  # type: ignore[no-untyped-call]
+
+
+def test_a_robots_user_reports_its_own_robots_status_only_and_only_the_gateway_hears_it(
+    fleet: Fleet, as_user: dict[str, zenoh.Session]
+) -> None:
+    heard: dict[str, queue.Queue[str]] = {u: queue.Queue() for u in USERS if u != "admin"}
+
+    def into(q: queue.Queue[str]) -> Callable[[zenoh.Sample], None]:
+        return lambda s: q.put(f"{s.key_expr} {s.payload.to_bytes().decode(errors='replace')}")
+
+    subs = [as_user[u].declare_subscriber(keys.robot_statuses_all(SITE), into(q)) for u, q in heard.items()]
+    with fleet.client("robot-9") as other_group:
+        try:
+            for u in heard:
+                barrier(as_user[u])
+            as_user["robots"].put(keys.robot_status(SITE, "robot-9"), b"another group's robot")
+            as_user["robots"].put(keys.robot_status(SITE, "robot-7"), b"its own")
+            other_group.put(keys.robot_status(SITE, "robot-9"), b"its own")
+            barrier(as_user["robots"])
+            barrier(other_group)
+            mine = {f"{keys.robot_status(SITE, r)} its own" for r in ("robot-7", "robot-9")}
+            got: set[str] = set()
+            while not mine <= got:
+                got |= {m for m in [heard["gateway"].get(timeout=10)] if "/robot-1/" not in m and "/robot-2/" not in m}
+            barrier(as_user["gateway"])
+            got |= {m for m in iter_queue(heard["gateway"]) if "/robot-1/" not in m and "/robot-2/" not in m}
+            assert got == mine  # the robots process reports robot-1 and robot-2 itself
+            assert all(q.empty() for u, q in heard.items() if u != "gateway"), {u: q.qsize() for u, q in heard.items()}
+        finally:
+            for s in subs:
+                s.undeclare()  # type: ignore[no-untyped-call]
+
+
+def iter_queue(q: queue.Queue[str]) -> list[str]:
+    out = []
+    while not q.empty():
+        out.append(q.get_nowait())
+    return out
 
 
 def test_only_planners_declare_planner_tokens_and_queryables(fleet: Fleet, as_user: dict[str, zenoh.Session]) -> None:

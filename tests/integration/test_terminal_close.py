@@ -1,10 +1,15 @@
 """Closing a session in a real browser: offered to the roles that may close it, confirmed in a
 dialog with a reason, then the page and every other page on the session show who closed it and
-why, it takes no answers and cannot be accepted, and its robot is told to stop. One fleet for the
+why, it takes no answers and cannot be accepted, and its robot is told to stop; the Robots view
+shows who holds a robot, and where each robot is as it reports driving its path. One fleet for the
 module."""
 
 from __future__ import annotations
 
+import itertools
+import math
+import re
+import time
 from typing import Any
 
 import pytest
@@ -105,3 +110,55 @@ def test_the_robots_view_names_the_session_holding_a_robot_until_it_is_closed(
     assert closed.status_code == 200, closed.text
     viewer.wait_for_function("document.querySelector('tr[data-robot=robot-2] .held-by')?.textContent === ''")
     assert "back to its fleet task" in viewer.text_content("tr[data-robot=robot-2]")
+
+
+def robot(terminal: Terminal, robot_id: str) -> dict[str, Any]:
+    robots = terminal.http.get("/fleet/robots", headers=auth("viewer")).json()["robots"]
+    return next(r for r in robots if r["robot_id"] == robot_id)
+
+
+def off_path(point: tuple[float, float], poses: list[list[float]]) -> float:
+    """The distance in metres from ``point`` to the polyline through ``poses``."""
+    (px, py), best = point, math.inf
+    for (ax, ay), (bx, by) in itertools.pairwise(poses):
+        dx, dy = bx - ax, by - ay
+        f = 0.0 if dx == dy == 0 else max(0.0, min(1.0, ((px - ax) * dx + (py - ay) * dy) / (dx * dx + dy * dy)))
+        best = min(best, math.hypot(px - ax - f * dx, py - ay - f * dy))
+    return best
+
+
+def test_the_robots_view_shows_a_robot_moving_along_its_path_until_it_arrives(
+    terminal: Terminal, page_for: Pages
+) -> None:
+    terminal.new_spec("driving")
+    doc = {"assignments": [{"robot_id": "robot-3", "spec_id": "driving", "task": TASK}]}
+    put = terminal.http.put("/fleet/assignments", json=doc, headers=auth("fleet-manager"))
+    assert put.status_code == 200, put.text
+    viewer = page_for("viewer", "/ui/robots")
+    seen: list[dict[str, Any]] = []
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline:  # the robot reports 4 times a second
+        r = robot(terminal, "robot-3")
+        s = r["status"]
+        if s is not None and s["seq"] == r["seq"]:  # it drives the path it was sent
+            assert r["status_age_s"] is not None and 0 <= r["status_age_s"] < 5
+            if not seen or s["stamp"] != seen[-1]["stamp"]:
+                seen.append({**s, "path": r["poses"]})
+            if s["state"] == "arrived":
+                break
+        time.sleep(0.2)
+    else:
+        raise AssertionError(f"robot-3 did not arrive: {seen[-3:]}")
+    driving = [s for s in seen if s["state"] == "driving"]
+    assert len({(round(s["x"], 2), round(s["y"], 2)) for s in driving}) >= 2, driving  # it moved
+    progress = [s["progress"] for s in seen]
+    assert progress == sorted(progress) and progress[-1] == 1.0
+    assert all(off_path((s["x"], s["y"]), s["path"]) < 0.5 for s in seen)  # along its path
+    goal = seen[-1]["path"][-1]
+    assert math.hypot(seen[-1]["x"] - goal[0], seen[-1]["y"] - goal[1]) < 1e-6 and seen[-1]["speed"] == 0.0
+    viewer.wait_for_function("document.querySelector('tr[data-robot=robot-3] .state')?.textContent === 'arrived'")
+    text = viewer.text_content("tr[data-robot=robot-3] .position") or ""
+    shown = re.fullmatch(r"(-?[\d.]+), (-?[\d.]+) m, (-?\d+)°", text)
+    assert shown is not None, viewer.text_content("tr[data-robot=robot-3]")
+    assert abs(float(shown[1]) - goal[0]) <= 0.051 and abs(float(shown[2]) - goal[1]) <= 0.051
+    assert re.fullmatch(r"\d+ s ago", viewer.text_content("tr[data-robot=robot-3] .heard") or ""), viewer.content()
