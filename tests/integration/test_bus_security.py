@@ -227,11 +227,13 @@ def test_a_robots_user_reports_its_own_robots_status_only_and_only_the_gateway_h
     def into(q: queue.Queue[str]) -> Callable[[zenoh.Sample], None]:
         return lambda s: q.put(f"{s.key_expr} {s.payload.to_bytes().decode(errors='replace')}")
 
-    subs = [as_user[u].declare_subscriber(keys.robot_statuses_all(SITE), into(q)) for u, q in heard.items()]
-    with fleet.client("robot-9") as other_group:
+    with fleet.client("robot-9") as other_group, fleet.client("robots") as listener:
+        # a session's own puts reach its own subscribers without the router: robots listens apart
+        listening = {**as_user, "robots": listener}
+        subs = [listening[u].declare_subscriber(keys.robot_statuses_all(SITE), into(q)) for u, q in heard.items()]
         try:
             for u in heard:
-                barrier(as_user[u])
+                barrier(listening[u])
             as_user["robots"].put(keys.robot_status(SITE, "robot-9"), b"another group's robot")
             as_user["robots"].put(keys.robot_status(SITE, "robot-7"), b"its own")
             other_group.put(keys.robot_status(SITE, "robot-9"), b"its own")
@@ -244,7 +246,9 @@ def test_a_robots_user_reports_its_own_robots_status_only_and_only_the_gateway_h
             barrier(as_user["gateway"])
             got |= {m for m in iter_queue(heard["gateway"]) if "/robot-1/" not in m and "/robot-2/" not in m}
             assert got == mine  # the robots process reports robot-1 and robot-2 itself
-            assert all(q.empty() for u, q in heard.items() if u != "gateway"), {u: q.qsize() for u, q in heard.items()}
+            barrier(listener)
+            leaked = {u: iter_queue(q) for u, q in heard.items() if u != "gateway"}
+            assert not any(leaked.values()), leaked
         finally:
             for s in subs:
                 s.undeclare()  # type: ignore[no-untyped-call]
