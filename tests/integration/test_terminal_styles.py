@@ -189,7 +189,7 @@ def test_the_robots_view_says_which_driving_style_each_robot_drives(terminal: Te
     page = page_for("viewer", "/ui/robots")
     page.wait_for_selector("tr[data-robot=robot-8] .style")
     # the table said spec, task and duration: not which control set the robot drives
-    assert page.locator("#robots th").all_inner_texts()[2] == "driving style"
+    assert page.locator("#robots th").all_inner_texts()[5] == "driving style"  # after robot, position, state, heard
     assert page.text_content("tr[data-robot=robot-7] .style") == f"tugger v{version}, learned control set"
     assert page.text_content("tr[data-robot=robot-8] .style") == "none (the specification's lattice)"
     accessible(page, "robots with their driving styles")

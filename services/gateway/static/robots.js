@@ -124,7 +124,7 @@ export class RobotsView {
             rows.map((r) => {
               const status = this.heard.get(r.robot_id)?.status;
               const path = r.heardOnly
-                ? [h("td", { class: "spec-version" }), h("td", { class: "style" }), h("td", {}), h("td", { class: "num" }), h("td", { class: "muted" }, "sent no path"), h("td", { class: "held-by" })]
+                ? h("td", { colspan: 6, class: "muted" }, "sent no path")
                 : [
                     h("td", { class: "spec-version" }, `${r.spec_id} v${r.spec_version}`),
                     h("td", { class: "style" }, styleWords(r)),
