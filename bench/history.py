@@ -10,6 +10,9 @@ gateway), then measures against N:
 * ``GET /sessions`` (the terminal's Sessions view reads it) and ``GET /specs/{id}/versions``:
   latency and response size.
 
+A fleet that does not come up (``prefleet up`` gives up on a service not serving within 60 s)
+shows ``nan``.
+
 The sessions are real: a few template sessions of ``--answers`` answers on the bundled warehouse
 are run through the fleet over HTTP (one accepted, one closed, one left open), then spec_store's
 own write code (:meth:`~services.spec_store.repository.SqliteRepository.append_event`,
@@ -77,7 +80,9 @@ def templates(folder: Path, answers: int) -> dict[str, list[tuple[str, str, byte
     try:
         spec = ok(fleet.http.get(f"/specs/{SPEC}", headers=OPERATOR))
         pois = ok(fleet.http.get(f"/maps/{spec['map_hash']}", headers=OPERATOR))["points_of_interest"]
-        ids = {end: run_template(fleet, pois, answers, 11 + k, end) for k, end in enumerate(("accept", "close", "open"))}
+        ids = {
+            end: run_template(fleet, pois, answers, 11 + k, end) for k, end in enumerate(("accept", "close", "open"))
+        }
     finally:
         fleet.stop()
     repo = SqliteRepository(folder / DATABASE)
@@ -95,9 +100,10 @@ def grow(folder: Path, logs: dict[str, list[tuple[str, str, bytes]]], upto: int,
         for n in range(start, upto):
             end = "accept" if n % 10 == 0 else "open" if n % 20 == 1 else "close"
             sid = f"h{n:06d}"
-            for key, kind, body in logs[end]:
+            for key, kind, template in logs[end]:
+                body = template
                 if kind == "created":
-                    body = encode(decode(body, CreatedEvent).model_copy(update={"session_id": sid}))
+                    body = encode(decode(template, CreatedEvent).model_copy(update={"session_id": sid}))
                 elif kind == "accepted":
                     latest = repo.get_spec(SPEC)
                     version = repo.add_version(
@@ -108,7 +114,7 @@ def grow(folder: Path, logs: dict[str, list[tuple[str, str, bytes]]], upto: int,
                         message=f"revised by learning session {sid} after 20 answer(s)",
                         weights=latest.weights,
                     )
-                    event = decode(body, AcceptedEvent)
+                    event = decode(template, AcceptedEvent)
                     body = encode(event.model_copy(update={"version": version.version, "at": version.created_at}))
                 repo.append_event(sid, key, kind, body)
     finally:
@@ -150,7 +156,11 @@ def measure(folder: Path) -> dict[str, float]:
     out: dict[str, float] = {"db MiB": sum(p.stat().st_size for p in folder.glob(DATABASE + "*")) / 2**20}
     out["spec_store start s"] = spec_store_start(folder)
     t0 = time.perf_counter()
-    fleet = Fleet(folder)
+    try:
+        fleet = Fleet(folder)
+    except SystemExit as exc:  # prefleet up gave up: a service did not serve in time
+        print(f"  the fleet did not come up: {exc}", flush=True)
+        return {**out, "fleet up s": float("nan")}
     try:
         out["fleet up s"] = time.perf_counter() - t0
         learner = [pid for name, pid in fleet.processes() if name == "learner"]
@@ -193,10 +203,10 @@ def main() -> None:
             rows[n] = measure(folder)
             if args.keep is not None:
                 shutil.copytree(folder, args.keep / f"history-{n}", dirs_exist_ok=True)
-    names = list(rows[sizes[0]])
+    names = list(dict.fromkeys(name for row in rows.values() for name in row))
     print(f"\n{'measure':30s}" + "".join(f"{'N=' + str(n):>12s}" for n in sizes) + f"{'ratio':>10s}")
     for name in names:
-        values = [rows[n][name] for n in sizes]
+        values = [rows[n].get(name, float("nan")) for n in sizes]
         base = values[0] or 1e-9
         print(f"{name:30s}" + "".join(f"{v:12.1f}" for v in values) + f"{values[-1] / base:9.1f}x")
     print(f"(ratio: N={sizes[-1]} against N={sizes[0]} in this run; sessions x{sizes[-1] / sizes[0]:.0f})")

@@ -50,8 +50,8 @@ class StoreEvents:
     def read(self, session_id: str) -> list[tuple[str, bytes]]:
         return [(e.kind, e.body) for e in self.store(ops.LOG_READ, st.LogRead(session_id=session_id)).events]
 
-    def sessions(self) -> list[str]:
-        return [s.session_id for s in self.store(ops.LOG_SESSIONS, st.LogSessions()).sessions]
+    def sessions(self) -> list[tuple[str, bytes | None]]:
+        return [(s.session_id, s.settled) for s in self.store(ops.LOG_SESSIONS, st.LogSessions()).sessions]
 
 
 class StoreSpecs:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from typing import Protocol
 
+from shared.contracts.log import SETTLED
 from shared.errors import Conflict
 
 
@@ -61,10 +62,14 @@ class EventLog:
         ).fetchall()
         return [Event(s, q, k, kind, bytes(b), c) for s, q, k, kind, b, c in rows]
 
-    def sessions(self: _Db) -> list[tuple[str, str, int]]:
-        """(session id, kind of its last event, number of events) for every logged session."""
+    def sessions(self: _Db) -> list[tuple[str, str, int, bytes | None]]:
+        """(session id, kind of its last event, number of events, the last event's body if it is
+        :data:`SETTLED`) for every logged session: a learner starting takes a settled session's
+        summary from its last event instead of reading and folding its whole log."""
         rows = self._db.execute(
-            "SELECT e.session_id, e.kind, e.seq FROM events e JOIN (SELECT session_id, MAX(seq) AS s FROM events"
-            " GROUP BY session_id) m ON e.session_id = m.session_id AND e.seq = m.s ORDER BY e.session_id"
+            "SELECT e.session_id, e.kind, e.seq, CASE WHEN e.kind = ? THEN e.body END FROM events e"
+            " JOIN (SELECT session_id, MAX(seq) AS s FROM events GROUP BY session_id) m"
+            " ON e.session_id = m.session_id AND e.seq = m.s ORDER BY e.session_id",
+            (SETTLED,),
         ).fetchall()
-        return [(s, k, int(n)) for s, k, n in rows]
+        return [(s, k, int(n), None if b is None else bytes(b)) for s, k, n, b in rows]

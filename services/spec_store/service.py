@@ -257,7 +257,9 @@ class SpecStoreService:
 
     def log_sessions(self, req: st.LogSessions) -> st.LogSessionsReply:
         return st.LogSessionsReply(
-            sessions=[st.LoggedSession(session_id=s, last_kind=k, events=n) for s, k, n in self.repo.sessions()]
+            sessions=[
+                st.LoggedSession(session_id=s, last_kind=k, events=n, settled=b) for s, k, n, b in self.repo.sessions()
+            ]
         )
 
     def fleet_put(self, req: st.FleetPut, caller: str) -> st.Ok:

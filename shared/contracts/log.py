@@ -8,6 +8,7 @@ from pydantic import Field
 
 from shared.contracts.base import Contract, Floats, Ints
 from shared.contracts.common import Id, Name, PlanResultMsg, TaskMsg, Version
+from shared.contracts.learner import SessionSummary
 from shared.contracts.planner import CostMapMsg, StyleRef
 
 Choice = Literal["a", "b", "same", "fine"]
@@ -153,6 +154,17 @@ class ReleasedEvent(Contract):
     robots: Annotated[list[Id], Field(max_length=10_000)]
 
 
+class SettledEvent(Contract):
+    """The session is over for good (accepted or closed, and its robots' release, if it names
+    any, sent): ``summary`` is what lists show of it. A learner starting takes the summary from
+    this last event of the log instead of folding the whole log; the session is folded when it
+    is first asked for. Folding it changes nothing."""
+
+    summary: SessionSummary
+
+
+SETTLED = "settled"  # the kind of :class:`SettledEvent`, the last of a finished session's log
+
 EVENT_TYPES: dict[str, type[Contract]] = {
     "created": CreatedEvent,
     "query": QueryEvent,
@@ -166,4 +178,5 @@ EVENT_TYPES: dict[str, type[Contract]] = {
     "accepted": AcceptedEvent,
     "close": CloseEvent,
     "released": ReleasedEvent,
+    SETTLED: SettledEvent,
 }

@@ -180,6 +180,9 @@ class LoggedSession(Contract):
     session_id: str
     last_kind: str
     events: int
+    settled: bytes | None = Field(
+        default=None, description="the body of the 'settled' event ending the log (None: it ends otherwise)"
+    )
 
 
 class LogSessionsReply(Contract):

@@ -41,6 +41,7 @@ from shared.contracts.log import (
     ProposalEvent,
     QueryEvent,
     ReleasedEvent,
+    SettledEvent,
 )
 from shared.contracts.planner import CostMapMsg
 from shared.errors import Conflict, InvalidInput
@@ -381,6 +382,8 @@ def fold(state: SessionState | None, event: Contract) -> SessionState:
         return mark_closed(state, Closure(by=event.author, at=event.at, reason=event.reason))
     if isinstance(event, ReleasedEvent):
         return mark_released(state)
+    if isinstance(event, SettledEvent):
+        return state  # a summary for lists: the events before it made the state
     raise InvalidInput("kind", "one of " + ", ".join(EVENT_TYPES), type(event).__name__)
 
 

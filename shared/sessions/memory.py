@@ -10,6 +10,7 @@ from typing import Any
 
 from shared.contracts.common import LatticeSettings
 from shared.contracts.events import SessionNotice
+from shared.contracts.log import SETTLED
 from shared.contracts.planner import StyleRef
 from shared.contracts.store import AssignmentMsg, SpecVersionMsg
 from shared.errors import Conflict, InvalidInput, NotFound
@@ -41,8 +42,9 @@ class MemoryLog:
     def read(self, session_id: str) -> list[tuple[str, bytes]]:
         return [(k, b) for _, k, b in self.logs.get(session_id, [])]
 
-    def sessions(self) -> list[str]:
-        return sorted(self.logs)
+    def sessions(self) -> list[tuple[str, bytes | None]]:
+        ends = {sid: log[-1] for sid, log in self.logs.items() if log}
+        return [(sid, b if k == SETTLED else None) for sid, (_, k, b) in sorted(ends.items())]
 
 
 def linear_version(versions: dict[str, list[SpecVersionMsg]], spec_id: str, version: int | None) -> SpecVersionMsg:

@@ -29,8 +29,9 @@ class EventLog(Protocol):
         """(kind, body) of every event, in order."""
         ...
 
-    def sessions(self) -> list[str]:
-        """Ids of every logged session."""
+    def sessions(self) -> list[tuple[str, bytes | None]]:
+        """Every logged session: its id, and the body of the ``settled`` event its log ends with
+        (None: it ends with another event)."""
         ...
 
 

@@ -4,22 +4,30 @@ Every query shown and every answer received is appended to the session's log bef
 takes effect, so that a restarted service rebuilds every session exactly (:meth:`replay`).
 Requests are validated before anything is written. Each session has its own lock and its
 own strategy object; different sessions never wait for each other.
+
+A session over for good (accepted or closed, its robots' release sent) is *settled*: its log
+ends with its summary (a ``settled`` event), and a replay keeps only that summary; the session
+is folded from its log when it is first asked for, and put back to its summary once
+:data:`SETTLED_KEEP` others were asked for since. So a learner's start and memory grow with
+the sessions still open, not with a site's whole history.
 """
 
 from __future__ import annotations
 
+import bisect
 import logging
 import threading
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from shared.contracts.base import encode
+from shared.contracts.base import decode, encode
 from shared.contracts.common import ConstraintInfo
 from shared.contracts.events import SessionNotice
 from shared.contracts.learner import SessionCreate, SessionSummary, SessionView
-from shared.contracts.log import AnswerEvent, FinishedEvent
+from shared.contracts.log import SETTLED, AnswerEvent, FinishedEvent, SettledEvent
 from shared.contracts.revision import AcceptPreview, Revision, SessionReport
 from shared.contracts.store import SpecVersionMsg
 from shared.errors import Conflict, NotFound, PrefleetError
@@ -45,6 +53,10 @@ QUERY_PLAN_ENTRIES = 2048
 at most about 20 MB). Sessions on the same spec version start from the same feasible set, so
 their first queries share weights, and tasks between the same points share paths."""
 
+SETTLED_KEEP = 64
+"""Settled sessions kept folded after they were asked for (their reports, revisions, views); the
+one asked for longest ago goes back to its summary when another is folded."""
+
 
 @dataclass
 class Runtime:
@@ -57,6 +69,7 @@ class Runtime:
     report: tuple[int, SessionReport] | None = None
     shown: tuple[tuple[int, int, int], ls.SessionState] | None = None  # corrections: paths in the rules' terms
     said: dict[tuple[str, int], str] = field(default_factory=dict)  # the rules each set-aside answer's note names
+    settled: bool = False  # its log ends with its summary (it is over for good)
 
 
 class SessionService:
@@ -75,7 +88,9 @@ class SessionService:
     ) -> None:
         self.events, self.specs, self.planners, self.robots, self.notify = events, specs, planners, robots, notify
         self.new_id, self.now = new_id, now  # session ids; the time now, ISO 8601 (when a session is closed)
-        self._sessions: dict[str, Runtime] = {}
+        self._sessions: dict[str, Runtime] = {}  # the sessions folded: every unsettled one, a few settled
+        self._dormant: dict[str, SessionSummary] = {}  # the settled sessions not folded: their summaries
+        self._woken: OrderedDict[str, None] = OrderedDict()  # the settled sessions folded, least recent first
         self._guard = threading.Lock()
         self._weights: dict[tuple[str, int], tuple[float | None, ...] | None] = {}  # per spec version
         self.quarantined: dict[str, str] = {}
@@ -87,11 +102,64 @@ class SessionService:
 
     # -- plumbing ---------------------------------------------------------------------------
     def _runtime(self, session_id: str) -> Runtime:
-        with self._guard:
-            rt = self._sessions.get(session_id)
+        rt = self._find(session_id)
         if rt is None:
             raise NotFound("learning session", session_id)
         return rt
+
+    def _find(self, session_id: str) -> Runtime | None:
+        """The session, folded from its log if it is settled and was not folded (None: no such session)."""
+        with self._guard:
+            rt = self._sessions.get(session_id)
+            if rt is not None and session_id in self._woken:
+                self._woken.move_to_end(session_id)
+            if rt is not None or session_id not in self._dormant:
+                return rt
+        try:
+            state = ls.replay(ls.parse_event(kind, body) for kind, body in self.events.read(session_id))
+            woken = Runtime(state, make_strategy(state.config), settled=True)
+        except PrefleetError as exc:
+            log.error("session %s: its log cannot be folded: %s", session_id, exc.message)
+            raise
+        with self._guard:
+            rt = self._sessions.get(session_id)
+            if rt is None:  # not woken by another request meanwhile
+                rt = self._sessions[session_id] = woken
+                self._dormant.pop(session_id, None)
+                self._keep_woken(session_id)
+            return rt
+
+    def _keep_woken(self, session_id: str) -> None:
+        """Count a settled session as folded (under ``_guard``); the least recently asked for beyond
+        :data:`SETTLED_KEEP` goes back to its summary."""
+        self._woken[session_id] = None
+        self._woken.move_to_end(session_id)
+        while len(self._woken) > SETTLED_KEEP:
+            old, _ = self._woken.popitem(last=False)
+            rt = self._sessions.pop(old, None)
+            if rt is not None:
+                self._dormant[old] = session_summary(rt.state)
+
+    def settle(self, rt: Runtime) -> bool:
+        """Log the summary of a session over for good (accepted or closed, the release of its robots
+        sent), under its lock; returns whether it is settled. A store that does not answer leaves it
+        unsettled: the next replay settles it."""
+        s = rt.state
+        if rt.settled:
+            return True
+        if s.holds_robots or s.releasing:
+            return False
+        sid = s.config.session_id
+        try:
+            self._append(sid, SETTLED, SETTLED, SettledEvent(summary=session_summary(s)))
+        except PrefleetError as exc:
+            log.warning("session %s is over; its summary waits for the next start: %s", sid, exc.message)
+            return False
+        rt.settled = True
+        with self._guard:
+            if self._sessions.get(sid) is rt:
+                self._keep_woken(sid)
+        return True
 
     def _planner(self, cfg: ls.SessionConfig) -> SessionPlanner:
         """The planner the session learns on: its spec version's rules (on a robot type's learned
@@ -215,8 +283,7 @@ class SessionService:
         every rule obeyed unless a session learned them), log, and pose the query of iteration 1."""
         cfg, w0 = session_config(req, self.specs, self.planners, self.new_id)
         sid, tasks = cfg.session_id, cfg.tasks
-        with self._guard:
-            existing = self._sessions.get(sid)
+        existing = self._find(sid)
         if existing is not None:
             if not same_request(existing.state.config, cfg):
                 raise Conflict(f"session {sid} exists with other parameters; choose another session_id")
@@ -227,7 +294,7 @@ class SessionService:
         rt = Runtime(ls.start(cfg, initial), make_strategy(cfg))
         with rt.lock:
             with self.lifecycle.gate, self._guard:  # no fleet path is being sent while it takes its robots
-                if sid in self._sessions:
+                if sid in self._sessions or sid in self._dormant:
                     raise Conflict(f"session {sid} was created meanwhile")
                 check_free(cfg, holders(self._sessions.values()))  # no other creation took its robots meanwhile
                 self._sessions[sid] = rt
@@ -337,20 +404,38 @@ class SessionService:
         """Whether the session names robots (closing it moves them)."""
         return any(self._runtime(session_id).state.config.robots.values())
 
-    def sessions(self) -> list[SessionSummary]:
+    def sessions(self, after: str | None = None, limit: int | None = None) -> list[SessionSummary]:
+        """Summaries in session id order: those after the id ``after`` (None: from the first), at
+        most ``limit`` (None: every one). Settled sessions are listed from their summaries."""
         with self._guard:
-            runtimes = sorted(self._sessions.items())
-        return [session_summary(rt.state) for _, rt in runtimes]
+            live, dormant = dict(self._sessions), dict(self._dormant)
+        ids = sorted([*live, *dormant])
+        ids = ids[bisect.bisect_right(ids, after) :] if after is not None else ids
+        ids = ids[:limit] if limit is not None else ids
+        return [dormant[sid] if sid in dormant else session_summary(live[sid].state) for sid in ids]
 
     # -- replay -----------------------------------------------------------------------------
     def replay(self) -> int:
         """Rebuild every logged session; a log that cannot be folded is quarantined, not fatal.
 
-        No planning happens here: :meth:`heal` then gives every open session whose last answer
-        was logged without its next query that query.
+        A settled session is kept as the summary its log ends with, not folded; a session over for
+        good whose log has no summary yet (written before summaries were, or its store did not
+        answer) gets it now. No planning happens here: :meth:`heal` then gives every open session
+        whose last answer was logged without its next query that query. Returns how many sessions
+        were taken back, settled ones included.
         """
         rebuilt = 0
-        for sid in self.events.sessions():
+        for sid, settled in self.events.sessions():
+            if settled is not None:
+                try:
+                    summary = decode(settled, SettledEvent).summary
+                except PrefleetError as exc:  # folded instead
+                    log.warning("session %s: its summary cannot be read (%s); folding its log", sid, exc.message)
+                else:
+                    with self._guard:
+                        self._dormant[sid] = summary
+                    rebuilt += 1
+                    continue
             try:
                 state = ls.replay(ls.parse_event(kind, body) for kind, body in self.events.read(sid))
                 rt = Runtime(state, make_strategy(state.config))
@@ -368,6 +453,19 @@ class SessionService:
             except PrefleetError as exc:  # the store does not answer: the session stays as its log says
                 sid = rt.state.config.session_id
                 log.warning("session %s: its accept could not be looked up: %s", sid, exc.message)
+        settled_now = 0
+        for rt in list(self._sessions.values()):
+            with rt.lock:
+                if rt.settled or not self.settle(rt):
+                    continue
+            settled_now += 1
+        if settled_now:
+            log.info("%d session(s) over for good settled: their logs end with their summaries now", settled_now)
+        with self._guard:  # folded only to be settled: kept as summaries, as after the next start
+            for sid in list(self._woken):
+                del self._woken[sid]
+                rt = self._sessions.pop(sid)
+                self._dormant[sid] = session_summary(rt.state)
         return rebuilt
 
     def heal(self) -> int:

@@ -20,4 +20,4 @@ def test_event_log_is_append_only_with_idempotency(tmp_path: Path) -> None:
     assert repo.append_event("s2", "k1", "created", b"x") == (1, True)
     assert [e.seq for e in repo.read_events("s1")] == [1, 2]
     assert [e.body for e in repo.read_events("s1", from_seq=2)] == [b"b"]
-    assert repo.sessions() == [("s1", "answer", 2), ("s2", "created", 1)]
+    assert repo.sessions() == [("s1", "answer", 2, None), ("s2", "created", 1, None)]

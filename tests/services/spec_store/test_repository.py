@@ -158,6 +158,7 @@ READABLE_KINDS = {
     6: {"created", "query", "answer", "correction", "modification", "proposal", "proposal-decision", "finished"}
     | {"closed", "accepted", "close", "released"},
 }
+READABLE_KINDS[7] = READABLE_KINDS[6] | {"settled"}
 
 
 def test_an_event_kind_older_learners_cannot_read_comes_with_a_schema_version() -> None:

@@ -93,7 +93,8 @@ def test_accepting_an_open_session_ends_it_and_it_takes_no_more_answers(world: W
     with pytest.raises(Conflict, match=r"is accepted .* it can no longer be closed"):
         svc.close("s1", "bob", "fleet-manager")
     assert svc.answer("s1", 1, "b").iteration == 1  # a retry of an answer given before is still acknowledged
-    assert [k for k, _ in world.log.read("s1")][-2:] == ["accepted", "released"] and len(world.out.paths) == sent + 1
+    assert [k for k, _ in world.log.read("s1")][-3:] == ["accepted", "released", "settled"]
+    assert len(world.out.paths) == sent + 1
 
 
 def test_closing_stops_a_robot_without_a_fleet_task_and_takes_no_more_answers(world: World) -> None:
@@ -181,7 +182,7 @@ def test_an_accept_written_before_accepts_were_logged_is_found_on_replay(world: 
     svc = world.service()
     svc.create(req())
     svc.accept("s1", "ann")
-    old = ("accepted", "released")  # a log of an older learner has neither
+    old = ("accepted", "released", "settled")  # a log of an older learner has none of them
     world.log.logs["s1"] = [e for e in world.log.logs["s1"] if e[1] not in old]
     again = world.service()
     again.replay()
@@ -202,7 +203,7 @@ def test_an_accept_of_a_session_without_robots_written_before_accepts_were_logge
     svc.accept("s1", "ann")
     for sid in ("s2", "s3"):  # open sessions on the same version: one look-up for all three
         svc.create(req(sid, robots={}, spec_version=1))
-    old = ("accepted", "released")
+    old = ("accepted", "released", "settled")
     world.log.logs["s1"] = [e for e in world.log.logs["s1"] if e[1] not in old]
     asked: list[tuple[str, int | None]] = []
     version = world.specs.version
@@ -213,7 +214,7 @@ def test_an_accept_of_a_session_without_robots_written_before_accepts_were_logge
     view = again.status("s1")
     assert view.state == "accepted" and view.accepted is not None and view.accepted.version == 2
     assert view.ended_because is not None and view.ended_because.startswith("accepted as fig version 2")
-    assert [k for k, _ in world.log.read("s1")][-1] == "accepted"
+    assert [k for k, _ in world.log.read("s1")][-2:] == ["accepted", "settled"]  # accepted, and over for good
     with pytest.raises(Conflict, match="accepted"):
         again.answer("s1", 2, "a")
     assert again.status("s2").state == again.status("s3").state == "open"

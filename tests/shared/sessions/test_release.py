@@ -65,7 +65,7 @@ def test_a_close_cut_short_is_released_when_the_learner_starts_again(world: Worl
     assert again.lifecycle.held() == {} and again.status("s1").state == "closed"
     assert again.lifecycle.resume() == 1
     assert world.out.stops == [("r1", 1, "session s1 was closed by bob: no task in the fleet")]
-    assert kinds(world, "s1")[-2:] == ["close", "released"]
+    assert kinds(world, "s1")[-3:] == ["close", "released", "settled"]
     third = world.service()
     third.replay()
     assert third.lifecycle.resume() == 0 and len(world.out.stops) == 1  # sent once
@@ -84,7 +84,7 @@ def test_a_release_left_unsent_leaves_a_robot_alone_that_another_session_took_si
     third.replay()
     third.lifecycle.resume()
     assert world.out.stops == [] and world.out.sent_by("r1") == "s2"
-    assert kinds(world, "s1")[-1] == "released"  # settled: not looked at again
+    assert kinds(world, "s1")[-2:] == ["released", "settled"]  # settled: not looked at again
 
 
 def test_an_ended_session_logged_before_releases_were_sends_nothing(world: World) -> None:
@@ -92,14 +92,15 @@ def test_an_ended_session_logged_before_releases_were_sends_nothing(world: World
     svc = world.service()
     svc.create(req())
     svc.close("s1", "bob", "fleet-manager")
-    world.log.logs["s1"] = [e for e in world.log.logs["s1"] if e[1] != "released"]  # an older learner's log
+    older = ("released", "settled")  # an older learner's log has neither
+    world.log.logs["s1"] = [e for e in world.log.logs["s1"] if e[1] not in older]
     world.out.by.clear()  # and its robot records, which named no session
     paths, stops = len(world.out.paths), len(world.out.stops)
     again = world.service()
     again.replay()
     assert again.lifecycle.resume() == 1
     assert (len(world.out.paths), len(world.out.stops)) == (paths, stops)
-    assert kinds(world, "s1")[-1] == "released"
+    assert kinds(world, "s1")[-2:] == ["released", "settled"]
 
 
 def test_an_accept_cut_short_sends_the_accepted_path_when_the_learner_starts_again(world: World) -> None:
@@ -117,7 +118,7 @@ def test_an_accept_cut_short_sends_the_accepted_path_when_the_learner_starts_aga
     robot, version, path, reason = world.out.paths[-1]
     assert (robot, version, reason) == ("r1", 2, "accepted session s1")
     assert path.travel_time == pytest.approx(preferred[2].travel_time)  # what the answer approved, now accepted
-    assert kinds(world, "s1")[-2:] == ["accepted", "released"]
+    assert kinds(world, "s1")[-3:] == ["accepted", "released", "settled"]
 
 
 def test_a_new_version_and_another_sessions_accept_send_a_held_robot_nothing(world: World) -> None:

@@ -21,6 +21,7 @@ from shared.lattice.graph import MotionGraph
 from shared.planning import InProcessPlanner
 from shared.rules.features import explicit_feature_matrix
 from shared.rules.model import Spec
+from shared.sessions import service as service_module
 from shared.sessions import views
 from shared.sessions.fleet import version_weights
 from shared.sessions.local import LocalPlanner
@@ -340,3 +341,95 @@ def test_an_accept_stores_only_the_weights_it_changed(world: World) -> None:
     v3 = svc.accept("s2", "ann")
     table = world.planners["fig"].constraints().constraints
     assert v3.weights is not None and all(w is not None and w < c.upper for w, c in zip(v3.weights, table, strict=True))
+
+
+def counting_reads(world: World) -> list[str]:
+    """The sessions whose logs are read from now on, in order."""
+    read, asked = world.log.read, []
+
+    def counted(session_id: str) -> list[tuple[str, bytes]]:
+        asked.append(session_id)
+        return read(session_id)
+
+    world.log.read = counted  # type: ignore[method-assign]
+    return asked
+
+
+def test_a_settled_session_is_not_folded_at_start_and_is_folded_when_asked_for(world: World) -> None:
+    """A year of sessions: every log was read and folded at start, and every folded session stayed
+    in memory; now a session over for good is listed from the summary its log ends with."""
+    svc = world.service()
+    svc.create(req(session_id="s1", robots={}))
+    svc.answer("s1", 1, "a")
+    svc.accept("s1", "ann")
+    svc.create(req(session_id="s2", robots={}))
+    svc.close("s2", "bob", "fleet-manager", "enough")
+    svc.create(req(session_id="s3"))  # open, and holding r1
+    listed = svc.sessions()
+    assert [k for k, _ in world.log.read("s1")][-1] == "settled"
+    assert [k for k, _ in world.log.read("s3")][-1] != "settled"
+    again = world.service()
+    asked = counting_reads(world)
+    assert again.replay() == 3
+    assert asked == ["s3"]  # only the open session's log was read
+    assert again.sessions() == listed and again.open_sessions == 1
+    held = again.lifecycle.held()
+    assert list(held) == ["r1"] and held["r1"].session_id == "s3"
+    view = again.status("s1")  # folded now, from its log
+    assert asked == ["s3", "s1"] and view.state == "accepted" and view.accepted is not None
+    assert again.status("s1") == view and asked == ["s3", "s1"]  # folded once
+    with pytest.raises(Conflict, match="accepted already"):
+        again.accept("s1", "ann")
+    assert again.sessions() == listed
+
+
+def test_a_settled_session_id_is_still_taken(world: World) -> None:
+    svc = world.service()
+    svc.create(req(session_id="s1", robots={}))
+    svc.close("s1", "bob", "fleet-manager")
+    again = world.service()
+    again.replay()
+    with pytest.raises(Conflict, match="exists with other parameters"):
+        again.create(req(session_id="s1", robots={}, budget=9))
+    assert again.create(req(session_id="s1", robots={})).state == "closed"  # the same request: the session
+
+
+def test_an_ended_session_of_an_older_log_is_settled_on_replay(world: World) -> None:
+    """A data folder written before summaries: its first start folds and settles it, the next does not read it."""
+    svc = world.service()
+    svc.create(req(session_id="s1", robots={}))
+    svc.close("s1", "bob", "fleet-manager")
+    world.log.logs["s1"] = [e for e in world.log.logs["s1"] if e[1] != "settled"]
+    first = world.service()
+    asked = counting_reads(world)
+    first.replay()
+    assert asked == ["s1"] and [k for k, _ in world.log.read("s1")][-1] == "settled"
+    asked.clear()
+    world.service().replay()
+    assert asked == []
+
+
+def test_folded_settled_sessions_go_back_to_their_summaries(world: World, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(service_module, "SETTLED_KEEP", 2)
+    svc = world.service()
+    for sid in ("s1", "s2", "s3"):
+        svc.create(req(session_id=sid, robots={}))
+        svc.close(sid, "bob", "fleet-manager")
+    listed = svc.sessions()
+    assert sorted(svc._sessions) == ["s2", "s3"]  # the least recent went back to its summary
+    asked = counting_reads(world)
+    assert svc.status("s1").state == "closed" and asked == ["s1"]
+    assert sorted(svc._sessions) == ["s1", "s3"] and svc.sessions() == listed
+
+
+def test_the_list_pages_by_session_id(world: World) -> None:
+    svc = world.service()
+    for sid in ("s3", "s1", "s2"):
+        svc.create(req(session_id=sid, robots={}))
+    svc.close("s2", "bob", "fleet-manager")
+    ids = [s.session_id for s in svc.sessions()]
+    assert ids == ["s1", "s2", "s3"]
+    assert [s.session_id for s in svc.sessions(limit=2)] == ["s1", "s2"]
+    assert [s.session_id for s in svc.sessions(after="s2", limit=2)] == ["s3"]
+    assert [s.session_id for s in svc.sessions(after="s1x")] == ["s2", "s3"]  # after any id, listed or not
+    assert svc.sessions(after="s3") == []
