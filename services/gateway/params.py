@@ -11,7 +11,7 @@ from typing import Annotated
 from fastapi import Path, Query
 from starlette.convertors import StringConvertor, register_url_convertor
 
-from shared.contracts.common import Id, MapHash, Version
+from shared.contracts.common import PAGE_MAX, Id, MapHash, Version
 from shared.contracts.learner import ProposalId
 
 
@@ -33,3 +33,8 @@ VersionPath = Annotated[Version, Path(description="a version number, from 1")]
 ProposalIdPath = Annotated[ProposalId, Path(description="the rule proposal's number in its session")]
 JobIdPath = Annotated[str, Path(max_length=64, description="the style job's id, from its 202 reply")]
 VersionQuery = Annotated[Version, Query(description="a version number, from 1")]
+LimitQuery = Annotated[int, Query(ge=1, le=PAGE_MAX, description=f"rows of the page, 1 to {PAGE_MAX}")]
+SessionAfterQuery = Annotated[
+    Id | None,
+    Query(description="the cursor: the last session id of the page before (none: the first page)"),
+]

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from urllib.parse import urlencode
 
 import numpy as np
 import numpy.typing as npt
-from fastapi import APIRouter, Request
+from fastapi import APIRouter, Request, Response
 
 from services.gateway.auth import Answerer, FleetAssigner, PlanUser, Reader, Starter, roles_doc
 from services.gateway.bus import GatewayBus
@@ -22,14 +23,14 @@ from services.gateway.models import (
     PlanReply,
     TaskIn,
 )
-from services.gateway.params import SessionIdPath
+from services.gateway.params import LimitQuery, SessionAfterQuery, SessionIdPath
 from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import planner as pl
 from shared.contracts import revision as rv
 from shared.contracts import store as st
 from shared.contracts.base import validate
-from shared.contracts.common import ConstraintInfo, TaskMsg
+from shared.contracts.common import PAGE_DEFAULT, PAGE_MAX, ConstraintInfo, TaskMsg
 from shared.errors import Forbidden, InvalidInput, NotFound, PlanningError
 from shared.keys import check_id
 from shared.learning import defaults
@@ -318,12 +319,37 @@ def create_session(request: Request, body: CreateSession, user: Starter) -> ln.S
 @router.get(
     "/sessions",
     tags=["sessions"],
-    summary="Every learning session",
-    description=roles_doc("read"),
+    summary="Learning sessions, a page at a time",
+    description=roles_doc("read")
+    + f" Summaries in session id order, at most `limit` ({PAGE_DEFAULT} unless named, {PAGE_MAX} at most)."
+    " The next page starts `after` the last session id of this one; while there is one, the reply's"
+    ' `Link` header names it (`rel="next"`). A malformed `after` or a `limit` out of range is a 422.',
     response_model=list[ln.SessionSummary],
+    responses={
+        200: {
+            "headers": {
+                "Link": {
+                    "description": 'the next page (`</sessions?after=ID&limit=N>; rel="next"`), while there is one',
+                    "schema": {"type": "string"},
+                }
+            }
+        }
+    },
 )
-async def list_sessions(request: Request, user: Reader) -> list[ln.SessionSummary]:
-    return (await request.app.state.bus.alearner(ops.SESSION_LIST, ln.SessionList())).sessions  # type: ignore[no-any-return]
+async def list_sessions(
+    request: Request,
+    response: Response,
+    user: Reader,
+    limit: LimitQuery = PAGE_DEFAULT,
+    after: SessionAfterQuery = None,
+) -> list[ln.SessionSummary]:
+    req = ln.SessionList(after=after, limit=limit + 1)  # one more: whether a next page follows
+    page: list[ln.SessionSummary] = (await request.app.state.bus.alearner(ops.SESSION_LIST, req)).sessions
+    if len(page) > limit:
+        page = page[:limit]
+        query = urlencode({"after": page[-1].session_id, "limit": limit})
+        response.headers["Link"] = f'</sessions?{query}>; rel="next"'
+    return page
 
 
 @router.get(

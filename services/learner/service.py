@@ -107,7 +107,7 @@ class LearnerService:
             ops.SESSION_REPORT: lambda r: self.sessions.report(r.session_id),
             ops.SESSION_REVISION: lambda r: self.sessions.revision(r.session_id),
             ops.SESSION_PREVIEW: lambda r: self.sessions.preview(r.session_id),
-            ops.SESSION_LIST: lambda r: ln.SessionListReply(sessions=self.sessions.sessions()),
+            ops.SESSION_LIST: lambda r: ln.SessionListReply(sessions=self.sessions.sessions(r.after, r.limit)),
             ops.STRATEGIES: lambda r: ln.StrategyListReply(strategies=list(registry.STRATEGIES)),
             ops.ROBOTS_REFRESH: self.refresh,
             ops.ROBOTS_PATHS: lambda r: ln.RobotPathsReply(robots=self.robots.paths(self._held())),

@@ -18,6 +18,8 @@ MapHash = Annotated[str, Field(min_length=64, max_length=64, pattern=r"^[0-9a-f]
 Text = Annotated[str, Field(max_length=2000)]
 Name = Annotated[str, Field(max_length=200)]
 Version = Annotated[int, Field(ge=1, le=2**53)]
+PAGE_DEFAULT = 100  # rows of a page of a list endpoint when the caller names no limit
+PAGE_MAX = 1000  # rows of a page of a list endpoint at most
 Coordinate = Annotated[float, Field(ge=-1e7, le=1e7, allow_inf_nan=False)]
 
 

@@ -296,7 +296,11 @@ class SessionSummary(Contract):
 
 
 class SessionList(Contract):
-    pass
+    """Summaries in session id order: after the id ``after`` (None: from the first), at most
+    ``limit`` (None: every one)."""
+
+    after: Id | None = None
+    limit: Annotated[int, Field(ge=1)] | None = None
 
 
 class SessionListReply(Contract):

@@ -8,6 +8,7 @@ from typing import Any
 import httpx
 
 from services.gateway.config import DEVELOPMENT_TOKENS
+from services.launcher import Proc
 from tests.integration.conftest import Fleet, wait_for
 
 MANAGER = {"Authorization": f"Bearer {DEVELOPMENT_TOKENS['fleet-manager']}"}
@@ -289,7 +290,7 @@ def test_a_deterministic_session_with_a_simulated_operator_over_http(fleet: Flee
     fleet.spec_store()
     fleet.planner("w1")
     fleet.planner("w2")
-    fleet.learner()
+    learner = fleet.learner()
     url = fleet.gateway()
     c = httpx.Client(base_url=url, timeout=120)
     m = ok(c.post("/maps/generate", json={"seed": 5, "width_m": 36, "height_m": 24}, headers=MANAGER))
@@ -356,6 +357,34 @@ def test_a_deterministic_session_with_a_simulated_operator_over_http(fleet: Flee
         ).status_code
         == 422
     )
+    pages_of_sessions(fleet, c, learner, accepted=s["session_id"], tasks=tasks[:1])
+
+
+def pages_of_sessions(fleet: Fleet, c: httpx.Client, learner: Proc, *, accepted: str, tasks: list[Any]) -> None:
+    """GET /sessions pages with a cursor (the whole history came in one reply), and a restarted
+    learner lists the accepted session from its summary and serves it."""
+    body = {"spec_id": "wh", "strategy": "deterministic", "tasks": tasks, "budget": 2}
+    for seed in (3, 4):
+        ok(c.post("/sessions", json={**body, "seed": seed}, headers=OPERATOR), 201)
+    every = ok(c.get("/sessions", headers=VIEWER))
+    ids = [x["session_id"] for x in every]
+    assert len(ids) == 3 and ids == sorted(ids) and accepted in ids
+    first = c.get("/sessions", params={"limit": 2}, headers=VIEWER)
+    assert [x["session_id"] for x in ok(first)] == ids[:2]
+    assert first.headers["link"] == f'</sessions?after={ids[1]}&limit=2>; rel="next"'
+    last = c.get("/sessions", params={"after": ids[1], "limit": 2}, headers=VIEWER)
+    assert [x["session_id"] for x in ok(last)] == ids[2:] and "link" not in last.headers
+    assert ok(c.get("/sessions", params={"after": ids[2]}, headers=VIEWER)) == []
+    for params, field in (({"limit": 0}, "limit"), ({"limit": 1001}, "limit"), ({"after": "../x"}, "after")):
+        r = c.get("/sessions", params=params, headers=VIEWER)
+        assert r.status_code == 422, r.text
+        one_sentence(r.json()["error"], field)
+    fleet.kill(learner, "learner")
+    fleet.learner()
+    wait_for(lambda: c.get("/sessions", headers=VIEWER).status_code == 200, 30, "the restarted learner listing")
+    assert ok(c.get("/sessions", headers=VIEWER)) == every
+    status = ok(c.get(f"/sessions/{accepted}", headers=VIEWER))
+    assert status["state"] == "accepted" and status["accepted"]["version"] == 2
 
 
 def test_ready_follows_the_services_liveliness(fleet: Fleet) -> None:
