@@ -46,7 +46,7 @@ from services.bus.config import client_config, router_config
 from services.launcher import spawn, stop, wait_alive
 from services.spec_store.repository import DATABASE, SqliteRepository
 from shared.contracts.base import decode, encode
-from shared.contracts.log import AcceptedEvent, CreatedEvent
+from shared.contracts.log import SETTLED, AcceptedEvent, CreatedEvent, SettledEvent
 
 SPEC = "warehouse"
 
@@ -99,10 +99,14 @@ def grow(folder: Path, logs: dict[str, list[tuple[str, str, bytes]]], upto: int,
     try:
         for n in range(start, upto):
             end = "accept" if n % 10 == 0 else "open" if n % 20 == 1 else "close"
-            sid = f"h{n:06d}"
+            sid, accepted = f"h{n:06d}", None
             for key, kind, template in logs[end]:
                 body = template
-                if kind == "created":
+                if kind == SETTLED:
+                    summary = decode(template, SettledEvent).summary
+                    update = {"session_id": sid, "accepted_version": accepted}
+                    body = encode(SettledEvent(summary=summary.model_copy(update=update)))
+                elif kind == "created":
                     body = encode(decode(template, CreatedEvent).model_copy(update={"session_id": sid}))
                 elif kind == "accepted":
                     latest = repo.get_spec(SPEC)
@@ -114,7 +118,7 @@ def grow(folder: Path, logs: dict[str, list[tuple[str, str, bytes]]], upto: int,
                         message=f"revised by learning session {sid} after 20 answer(s)",
                         weights=latest.weights,
                     )
-                    event = decode(template, AcceptedEvent)
+                    event, accepted = decode(template, AcceptedEvent), version.version
                     body = encode(event.model_copy(update={"version": version.version, "at": version.created_at}))
                 repo.append_event(sid, key, kind, body)
     finally:

@@ -229,7 +229,7 @@ class SessionLifecycle:
                     self.release(rt)
                 except PrefleetError as exc:
                     log.warning("session %s accepted; its robots' release waits: %s", session_id, exc.message)
-                self.s.settle(rt)
+                self.s.settled.settle(rt)
                 self.s._notice(rt, "accepted", version=version.version)
                 return version
             preview, sends = self._preview(rt)
@@ -255,7 +255,7 @@ class SessionLifecycle:
                             )
                 self.s.order.sent(cfg.spec_id, version.version)
             self.release(rt, sent=True)
-            self.s.settle(rt)
+            self.s.settled.settle(rt)
             self.s._notice(rt, "accepted", version=version.version)
             return version
 
@@ -301,7 +301,7 @@ class SessionLifecycle:
                 self.s._append(session_id, "close", "close", event)
                 rt.state = closed
             self.release(rt)
-            self.s.settle(rt)
+            self.s.settled.settle(rt)
             return self.s._notice(rt, "closed")
 
     # -- release ----------------------------------------------------------------------------
@@ -398,6 +398,6 @@ class SessionLifecycle:
                 except PrefleetError as exc:  # its robots stay where they are; the log says why
                     log.error("session %s: its robots' release could not be sent: %s", rt.state.config.session_id, exc)
                     continue
-                self.s.settle(rt)
+                self.s.settled.settle(rt)
                 done += 1
         return done

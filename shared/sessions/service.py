@@ -5,29 +5,24 @@ takes effect, so that a restarted service rebuilds every session exactly (:meth:
 Requests are validated before anything is written. Each session has its own lock and its
 own strategy object; different sessions never wait for each other.
 
-A session over for good (accepted or closed, its robots' release sent) is *settled*: its log
-ends with its summary (a ``settled`` event), and a replay keeps only that summary; the session
-is folded from its log when it is first asked for, and put back to its summary once
-:data:`SETTLED_KEEP` others were asked for since. So a learner's start and memory grow with
-the sessions still open, not with a site's whole history.
+A session over for good is kept as its summary, folded only when asked for
+(:mod:`shared.sessions.settled`).
 """
 
 from __future__ import annotations
 
-import bisect
 import logging
 import threading
-from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from shared.contracts.base import decode, encode
+from shared.contracts.base import encode
 from shared.contracts.common import ConstraintInfo
 from shared.contracts.events import SessionNotice
 from shared.contracts.learner import SessionCreate, SessionSummary, SessionView
-from shared.contracts.log import SETTLED, AnswerEvent, FinishedEvent, SettledEvent
+from shared.contracts.log import AnswerEvent, FinishedEvent
 from shared.contracts.revision import AcceptPreview, Revision, SessionReport
 from shared.contracts.store import SpecVersionMsg
 from shared.errors import Conflict, NotFound, PrefleetError
@@ -43,7 +38,8 @@ from shared.sessions.order import FleetOrder
 from shared.sessions.ports import EventLog, Notifier, Planners, RobotSink, SessionPlanner, SpecSource
 from shared.sessions.report import session_report
 from shared.sessions.request import session_config
-from shared.sessions.views import notes, session_summary, session_view
+from shared.sessions.settled import SettledSessions
+from shared.sessions.views import notes, session_view
 
 log = logging.getLogger(__name__)
 
@@ -52,10 +48,6 @@ QUERY_PLAN_ENTRIES = 2048
 (:class:`~shared.planning.memo.MemoPlanner`; a warehouse path of 100-200 states holds 5-10 KB, so
 at most about 20 MB). Sessions on the same spec version start from the same feasible set, so
 their first queries share weights, and tasks between the same points share paths."""
-
-SETTLED_KEEP = 64
-"""Settled sessions kept folded after they were asked for (their reports, revisions, views); the
-one asked for longest ago goes back to its summary when another is folded."""
 
 
 @dataclass
@@ -89,8 +81,6 @@ class SessionService:
         self.events, self.specs, self.planners, self.robots, self.notify = events, specs, planners, robots, notify
         self.new_id, self.now = new_id, now  # session ids; the time now, ISO 8601 (when a session is closed)
         self._sessions: dict[str, Runtime] = {}  # the sessions folded: every unsettled one, a few settled
-        self._dormant: dict[str, SessionSummary] = {}  # the settled sessions not folded: their summaries
-        self._woken: OrderedDict[str, None] = OrderedDict()  # the settled sessions folded, least recent first
         self._guard = threading.Lock()
         self._weights: dict[tuple[str, int], tuple[float | None, ...] | None] = {}  # per spec version
         self.quarantined: dict[str, str] = {}
@@ -99,67 +89,18 @@ class SessionService:
         self.corrections = CorrectionSessions(self)  # what differs for the corrections strategy (chapter 9)
         self.lifecycle = SessionLifecycle(self)  # accepting and closing, and the robots sessions hold
         self.order = FleetOrder(self)  # one send of a spec's fleet paths at a time, newest version last
+        self.settled = SettledSessions(self)  # sessions over for good, kept as their summaries
 
     # -- plumbing ---------------------------------------------------------------------------
     def _runtime(self, session_id: str) -> Runtime:
-        rt = self._find(session_id)
+        rt = self.settled.find(session_id)
         if rt is None:
             raise NotFound("learning session", session_id)
         return rt
 
-    def _find(self, session_id: str) -> Runtime | None:
-        """The session, folded from its log if it is settled and was not folded (None: no such session)."""
-        with self._guard:
-            rt = self._sessions.get(session_id)
-            if rt is not None and session_id in self._woken:
-                self._woken.move_to_end(session_id)
-            if rt is not None or session_id not in self._dormant:
-                return rt
-        try:
-            state = ls.replay(ls.parse_event(kind, body) for kind, body in self.events.read(session_id))
-            woken = Runtime(state, make_strategy(state.config), settled=True)
-        except PrefleetError as exc:
-            log.error("session %s: its log cannot be folded: %s", session_id, exc.message)
-            raise
-        with self._guard:
-            rt = self._sessions.get(session_id)
-            if rt is None:  # not woken by another request meanwhile
-                rt = self._sessions[session_id] = woken
-                self._dormant.pop(session_id, None)
-                self._keep_woken(session_id)
-            return rt
-
-    def _keep_woken(self, session_id: str) -> None:
-        """Count a settled session as folded (under ``_guard``); the least recently asked for beyond
-        :data:`SETTLED_KEEP` goes back to its summary."""
-        self._woken[session_id] = None
-        self._woken.move_to_end(session_id)
-        while len(self._woken) > SETTLED_KEEP:
-            old, _ = self._woken.popitem(last=False)
-            rt = self._sessions.pop(old, None)
-            if rt is not None:
-                self._dormant[old] = session_summary(rt.state)
-
-    def settle(self, rt: Runtime) -> bool:
-        """Log the summary of a session over for good (accepted or closed, the release of its robots
-        sent), under its lock; returns whether it is settled. A store that does not answer leaves it
-        unsettled: the next replay settles it."""
-        s = rt.state
-        if rt.settled:
-            return True
-        if s.holds_robots or s.releasing:
-            return False
-        sid = s.config.session_id
-        try:
-            self._append(sid, SETTLED, SETTLED, SettledEvent(summary=session_summary(s)))
-        except PrefleetError as exc:
-            log.warning("session %s is over; its summary waits for the next start: %s", sid, exc.message)
-            return False
-        rt.settled = True
-        with self._guard:
-            if self._sessions.get(sid) is rt:
-                self._keep_woken(sid)
-        return True
+    @staticmethod
+    def _settled_runtime(state: ls.SessionState) -> Runtime:
+        return Runtime(state, make_strategy(state.config), settled=True)
 
     def _planner(self, cfg: ls.SessionConfig) -> SessionPlanner:
         """The planner the session learns on: its spec version's rules (on a robot type's learned
@@ -283,7 +224,7 @@ class SessionService:
         every rule obeyed unless a session learned them), log, and pose the query of iteration 1."""
         cfg, w0 = session_config(req, self.specs, self.planners, self.new_id)
         sid, tasks = cfg.session_id, cfg.tasks
-        existing = self._find(sid)
+        existing = self.settled.find(sid)
         if existing is not None:
             if not same_request(existing.state.config, cfg):
                 raise Conflict(f"session {sid} exists with other parameters; choose another session_id")
@@ -294,7 +235,7 @@ class SessionService:
         rt = Runtime(ls.start(cfg, initial), make_strategy(cfg))
         with rt.lock:
             with self.lifecycle.gate, self._guard:  # no fleet path is being sent while it takes its robots
-                if sid in self._sessions or sid in self._dormant:
+                if sid in self._sessions or self.settled.taken(sid):
                     raise Conflict(f"session {sid} was created meanwhile")
                 check_free(cfg, holders(self._sessions.values()))  # no other creation took its robots meanwhile
                 self._sessions[sid] = rt
@@ -406,13 +347,8 @@ class SessionService:
 
     def sessions(self, after: str | None = None, limit: int | None = None) -> list[SessionSummary]:
         """Summaries in session id order: those after the id ``after`` (None: from the first), at
-        most ``limit`` (None: every one). Settled sessions are listed from their summaries."""
-        with self._guard:
-            live, dormant = dict(self._sessions), dict(self._dormant)
-        ids = sorted([*live, *dormant])
-        ids = ids[bisect.bisect_right(ids, after) :] if after is not None else ids
-        ids = ids[:limit] if limit is not None else ids
-        return [dormant[sid] if sid in dormant else session_summary(live[sid].state) for sid in ids]
+        most ``limit`` (None: every one); settled sessions from their summaries."""
+        return self.settled.listing(after, limit)
 
     # -- replay -----------------------------------------------------------------------------
     def replay(self) -> int:
@@ -424,18 +360,11 @@ class SessionService:
         whose last answer was logged without its next query that query. Returns how many sessions
         were taken back, settled ones included.
         """
-        rebuilt = 0
+        rebuilt = settled_now = 0
         for sid, settled in self.events.sessions():
-            if settled is not None:
-                try:
-                    summary = decode(settled, SettledEvent).summary
-                except PrefleetError as exc:  # folded instead
-                    log.warning("session %s: its summary cannot be read (%s); folding its log", sid, exc.message)
-                else:
-                    with self._guard:
-                        self._dormant[sid] = summary
-                    rebuilt += 1
-                    continue
+            if settled is not None and self.settled.admit(sid, settled):
+                rebuilt += 1
+                continue
             try:
                 state = ls.replay(ls.parse_event(kind, body) for kind, body in self.events.read(sid))
                 rt = Runtime(state, make_strategy(state.config))
@@ -445,6 +374,7 @@ class SessionService:
                 continue
             with self._guard:
                 self._sessions[sid] = rt
+            settled_now += self.settled.retire(rt)  # one by one: a start cut short keeps what it settled
             rebuilt += 1
         seen: dict[tuple[str, int], SpecVersionMsg | None] = {}  # spec versions looked up
         for rt in list(self._sessions.values()):
@@ -453,19 +383,10 @@ class SessionService:
             except PrefleetError as exc:  # the store does not answer: the session stays as its log says
                 sid = rt.state.config.session_id
                 log.warning("session %s: its accept could not be looked up: %s", sid, exc.message)
-        settled_now = 0
-        for rt in list(self._sessions.values()):
-            with rt.lock:
-                if rt.settled or not self.settle(rt):
-                    continue
-            settled_now += 1
+                continue
+            settled_now += self.settled.retire(rt)  # an accept found now may have ended it
         if settled_now:
             log.info("%d session(s) over for good settled: their logs end with their summaries now", settled_now)
-        with self._guard:  # folded only to be settled: kept as summaries, as after the next start
-            for sid in list(self._woken):
-                del self._woken[sid]
-                rt = self._sessions.pop(sid)
-                self._dormant[sid] = session_summary(rt.state)
         return rebuilt
 
     def heal(self) -> int:

@@ -21,7 +21,7 @@ from shared.lattice.graph import MotionGraph
 from shared.planning import InProcessPlanner
 from shared.rules.features import explicit_feature_matrix
 from shared.rules.model import Spec
-from shared.sessions import service as service_module
+from shared.sessions import settled as settled_module
 from shared.sessions import views
 from shared.sessions.fleet import version_weights
 from shared.sessions.local import LocalPlanner
@@ -410,7 +410,7 @@ def test_an_ended_session_of_an_older_log_is_settled_on_replay(world: World) -> 
 
 
 def test_folded_settled_sessions_go_back_to_their_summaries(world: World, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(service_module, "SETTLED_KEEP", 2)
+    monkeypatch.setattr(settled_module, "SETTLED_KEEP", 2)
     svc = world.service()
     for sid in ("s1", "s2", "s3"):
         svc.create(req(session_id=sid, robots={}))
