@@ -427,3 +427,27 @@ def test_the_terminal_runs_under_its_content_security_policy(terminal: Terminal,
         page.wait_for_selector("#main:not([hidden])")
         page.wait_for_selector(ready, state="attached", timeout=60_000)
     assert [e for e in page_for.errors if "Content Security Policy" in e] == []
+
+
+def test_the_sessions_list_loads_a_page_at_a_time(terminal: Terminal, page_for: Pages) -> None:
+    """A year of sessions came in one reply and one list; now a page, and "More sessions" for the next."""
+    terminal.new_spec("paged")
+    body = {"spec_id": "paged", "tasks": [{"from": "dock-1", "to": "rack-3b"}], "budget": 1}
+    for _ in range(2):
+        r = terminal.http.post("/sessions", json=body, headers=auth("operator"))
+        assert r.status_code == 201, r.text
+    every = [s["session_id"] for s in terminal.http.get("/sessions", headers=auth("viewer")).json()]
+    page = page_for("viewer", "/ui/sessions")
+    page.wait_for_selector("#session-list li[data-session]")
+    assert page.locator("#more-sessions").count() == 0  # fewer sessions than a page
+    page.evaluate("window.prefleet.views.sessions.sessionsPage = 1; window.prefleet.views.sessions.show({})")
+    page.wait_for_function("document.querySelectorAll('#session-list li[data-session]').length === 1")
+    for n in range(2, len(every) + 1):
+        page.click("#more-sessions")
+        page.wait_for_function(f"document.querySelectorAll('#session-list li[data-session]').length === {n}")
+    listed = page.eval_on_selector_all("#session-list li[data-session]", "els => els.map((e) => e.dataset.session)")
+    assert listed == every
+    page.click("#more-sessions")  # the last page was full: the next one is empty, and the button goes
+    page.wait_for_selector("#more-sessions", state="detached")
+    assert page.eval_on_selector_all("#session-list li[data-session]", "els => els.length") == len(every)
+    assert page_for.errors == []

@@ -27,16 +27,37 @@ const strategyOptions = (strategies) =>
 const HEADINGS = [null, 0, 1, 2, 3, 4, 5, 6, 7];
 const headingText = (k) => (k === null || k === undefined ? "any heading" : `${k * 45}°${["  (+x)", "", " (+y)", "", " (−x)", "", " (−y)", ""][k]}`);
 
+// Sessions listed a page at a time (GET /sessions pages by session id): "More sessions" asks for
+// the page after the last one listed. `view.sessionsPage` (rows a page) is SESSIONS_PAGE unless set.
+export const SESSIONS_PAGE = 50;
+const pageRows = (view) => view.sessionsPage ?? SESSIONS_PAGE;
+const sessionsPage = (view, after) =>
+  view.app.api.get(`/sessions?limit=${pageRows(view)}${after ? `&after=${encodeURIComponent(after)}` : ""}`);
+
+async function moreSessions(view, button) {
+  const done = markBusy([button]);
+  try {
+    const page = await sessionsPage(view, view.sessions.at(-1)?.session_id);
+    if (view.app.current !== "sessions" || view.mode !== "list") return;
+    view.sessions = view.sessions.concat(page);
+    view.moreSessions = page.length === pageRows(view);
+  } finally {
+    done();
+  }
+  renderList(view);
+}
+
 // The list and the start form. `listed` is the spec the form was last drawn for, null while it is
 // being drawn: a drawing replaces the form's inputs, so typing waits for it.
 export async function showList(view) {
   view.mode = "list";
   view.listed = null;
-  const [sessions, specs] = await Promise.all([view.app.api.get("/sessions"), view.app.api.get("/specs")]);
+  const [sessions, specs] = await Promise.all([sessionsPage(view, null), view.app.api.get("/specs")]);
   view.strategies ??= await view.app.api.get("/strategies");
   if (view.app.current !== "sessions") return; // left before it was drawn: the view shown now is drawn, not this one
   view.specs = specs;
   view.sessions = sessions;
+  view.moreSessions = sessions.length === pageRows(view); // a full page: there may be more
   const spec = specs.find((s) => s.spec_id === view.form.spec) || specs[0];
   view.form.spec = spec?.spec_id ?? null;
   view.form.strategy ??= strategyOptions(view.strategies)[0]?.[0];
@@ -86,6 +107,10 @@ export function renderList(view) {
     ),
   );
   const kids = [h("h2", {}, "Learning sessions"), h("ul", { id: "session-list" }, rows.length ? rows : h("li", {}, "none yet"))];
+  if (view.moreSessions) {
+    const more = h("button", { type: "button", id: "more-sessions", onclick: () => moreSessions(view, more) }, "More sessions");
+    kids.push(more);
+  }
   if (view.canStart && view.specs.length) kids.push(...startForm(view));
   view.panel.replaceChildren(...kids);
   listLayers(view);
