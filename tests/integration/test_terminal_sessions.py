@@ -451,3 +451,25 @@ def test_the_sessions_list_loads_a_page_at_a_time(terminal: Terminal, page_for: 
     page.wait_for_selector("#more-sessions", state="detached")
     assert page.eval_on_selector_all("#session-list li[data-session]", "els => els.length") == len(every)
     assert page_for.errors == []
+
+
+def test_a_session_page_reads_the_latest_spec_version_not_its_history(terminal: Terminal, page_for: Pages) -> None:
+    """A session's query and result pages read every version of its spec to learn the latest one
+    (with hundreds of versions, megabytes per page view)."""
+    terminal.new_spec("latest-only")
+    body = {"spec_id": "latest-only", "tasks": [{"from": "dock-1", "to": "rack-3b"}], "budget": 1}
+    r = terminal.http.post("/sessions", json=body, headers=auth("operator"))
+    assert r.status_code == 201, r.text
+    sid, iteration = r.json()["session_id"], r.json()["pending"]["iteration"]
+    page = page_for("fleet-manager", "/ui/sessions")
+    asked: list[str] = []
+    page.on("request", lambda req: asked.append(req.url.split("?")[0]))
+    page.goto(f"{terminal.url}/ui/sessions/{sid}")
+    page.wait_for_selector("#path-a .candidate-title", timeout=120_000)
+    answer = {"iteration": iteration, "choice": "a"}
+    r = terminal.http.post(f"/sessions/{sid}/answers", json=answer, headers=auth("operator"))
+    assert r.status_code == 200, r.text
+    page.goto(f"{terminal.url}/ui/sessions/{sid}")
+    page.wait_for_selector("#learned", timeout=120_000)
+    assert f"{terminal.url}/specs/latest-only" in asked  # the latest version, read alone
+    assert [u for u in asked if u.endswith("/versions")] == []

@@ -46,8 +46,7 @@ function resultLayers(view) {
 // The latest version of the session's specification: a session learned on an older one can no
 // longer be accepted. Whether it was accepted is the session's own `accepted` field.
 async function acceptState(view) {
-  const versions = await view.app.api.get(`/specs/${view.status.spec_id}/versions`);
-  view.latest = versions.at(-1).version;
+  view.latest = (await view.app.api.get(`/specs/${view.status.spec_id}`)).version; // the latest alone, not the history
 }
 
 const when = (at) => new Date(at).toLocaleString();

@@ -111,7 +111,7 @@ export class SessionsView {
       const sid = status.session_id;
       [report, revised] = await Promise.all([this.app.api.get(`/sessions/${sid}/report`), this.app.api.get(`/sessions/${sid}/revised-spec`)]);
     } else if (this.app.may("session.modify")) {
-      latest = (await this.app.api.get(`/specs/${status.spec_id}/versions`)).at(-1)?.version;
+      latest = (await this.app.api.get(`/specs/${status.spec_id}`)).version; // the latest alone, not the history
     }
     if (stale()) return;
     if (queryKey(status) !== queryKey(this.status)) this.picked = "a"; // a new query: nothing picked in it yet
