@@ -34,6 +34,12 @@ ProposalIdPath = Annotated[ProposalId, Path(description="the rule proposal's num
 JobIdPath = Annotated[str, Path(max_length=64, description="the style job's id, from its 202 reply")]
 VersionQuery = Annotated[Version, Query(description="a version number, from 1")]
 LimitQuery = Annotated[int, Query(ge=1, le=PAGE_MAX, description=f"rows of the page, 1 to {PAGE_MAX}")]
+OptionalLimitQuery = Annotated[
+    int | None, Query(ge=1, le=PAGE_MAX, description=f"rows of the page, 1 to {PAGE_MAX} (none: every row)")
+]
+VersionAfterQuery = Annotated[
+    int, Query(ge=0, le=2**53, description="the cursor: the last version of the page before (0: the first page)")
+]
 SessionAfterQuery = Annotated[
     Id | None,
     Query(description="the cursor: the last session id of the page before (none: the first page)"),

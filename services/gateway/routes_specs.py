@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import base64
 from typing import Annotated
+from urllib.parse import urlencode
 
-from fastapi import APIRouter, File, Form, Request, UploadFile
+from fastapi import APIRouter, File, Form, Request, Response, UploadFile
 from pydantic import ValidationError
 
 from services.gateway.auth import MapWriter, Reader, SpecWriter, roles_doc
@@ -21,7 +22,14 @@ from services.gateway.models import (
     PointsOfInterest,
     Revert,
 )
-from services.gateway.params import MapHashPath, SpecIdPath, VersionPath, VersionQuery
+from services.gateway.params import (
+    MapHashPath,
+    OptionalLimitQuery,
+    SpecIdPath,
+    VersionAfterQuery,
+    VersionPath,
+    VersionQuery,
+)
 from services.gateway.uploads import uploads
 from shared.contracts import ops
 from shared.contracts import store as st
@@ -199,12 +207,39 @@ def get_spec(request: Request, spec_id: SpecIdPath, user: Reader) -> st.SpecVers
 @router.get(
     "/specs/{spec_id}/versions",
     tags=["specs"],
-    summary="All versions, oldest first",
-    description=roles_doc("read"),
+    summary="Versions, oldest first, every one or a page at a time",
+    description=roles_doc("read")
+    + " Without `limit`, every version. With it, at most `limit` versions after version `after` (0 unless"
+    ' named); while a page follows, the reply\'s `Link` header names it (`rel="next"`). A `limit` or `after`'
+    " out of range is a 422.",
     response_model=list[st.SpecVersionMsg],
+    responses={
+        200: {
+            "headers": {
+                "Link": {
+                    "description": 'the next page (`</specs/ID/versions?after=N&limit=N>; rel="next"`), if any',
+                    "schema": {"type": "string"},
+                }
+            }
+        }
+    },
 )
-def list_versions(request: Request, spec_id: SpecIdPath, user: Reader) -> list[st.SpecVersionMsg]:
-    return request.app.state.bus.call(ops.SPEC_LIST, st.SpecList(spec_id=spec_id)).versions  # type: ignore[no-any-return]
+def list_versions(
+    request: Request,
+    response: Response,
+    *,
+    spec_id: SpecIdPath,
+    user: Reader,
+    limit: OptionalLimitQuery = None,
+    after: VersionAfterQuery = 0,
+) -> list[st.SpecVersionMsg]:
+    req = st.SpecList(spec_id=spec_id, after=after, limit=None if limit is None else limit + 1)
+    page: list[st.SpecVersionMsg] = request.app.state.bus.call(ops.SPEC_LIST, req).versions
+    if limit is not None and len(page) > limit:
+        page = page[:limit]
+        query = urlencode({"after": page[-1].version, "limit": limit})
+        response.headers["Link"] = f'</specs/{spec_id}/versions?{query}>; rel="next"'
+    return page
 
 
 @router.get(

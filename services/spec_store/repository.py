@@ -150,7 +150,7 @@ class SpecRepository(Protocol):
         lattice: dict[str, Any] | None = None,
     ) -> SpecVersion: ...
     def get_spec(self, spec_id: str, version: int | None = None) -> SpecVersion: ...
-    def list_versions(self, spec_id: str) -> list[SpecVersion]: ...
+    def list_versions(self, spec_id: str, after: int = 0, limit: int | None = None) -> list[SpecVersion]: ...
     def list_specs(self) -> list[SpecVersion]: ...
     def append_event(self, session_id: str, idem_key: str, kind: str, body: bytes) -> tuple[int, bool]: ...
     def read_events(self, session_id: str, from_seq: int = 1) -> list[Event]: ...
@@ -301,9 +301,14 @@ class SqliteRepository(MapStorage, StyleStorage, EventLog):
             raise NotFound("spec version" if version else "spec", f"{spec_id}@{version}" if version else spec_id)
         return self._version(row)
 
-    def list_versions(self, spec_id: str) -> list[SpecVersion]:
-        rows = self._db.execute("SELECT * FROM spec_versions WHERE spec_id = ? ORDER BY version", (spec_id,)).fetchall()
-        if not rows:
+    def list_versions(self, spec_id: str, after: int = 0, limit: int | None = None) -> list[SpecVersion]:
+        """The spec's versions oldest first: those after version ``after``, at most ``limit`` (None:
+        every one), read by the primary key (spec id, version) from ``after`` on."""
+        rows = self._db.execute(
+            "SELECT * FROM spec_versions WHERE spec_id = ? AND version > ? ORDER BY version LIMIT ?",
+            (spec_id, after, -1 if limit is None else limit),
+        ).fetchall()
+        if not rows and not self._db.execute("SELECT 1 FROM spec_versions WHERE spec_id = ?", (spec_id,)).fetchone():
             raise NotFound("spec", spec_id)
         return [self._version(r) for r in rows]
 

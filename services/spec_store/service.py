@@ -216,7 +216,7 @@ class SpecStoreService:
         return version_msg(self.repo.get_spec(req.spec_id, req.version))
 
     def spec_list(self, req: st.SpecList) -> st.SpecListReply:
-        items = self.repo.list_versions(req.spec_id) if req.spec_id else self.repo.list_specs()
+        items = self.repo.list_versions(req.spec_id, req.after, req.limit) if req.spec_id else self.repo.list_specs()
         return st.SpecListReply(versions=[version_msg(v) for v in items])
 
     def spec_diff(self, req: st.SpecDiff) -> st.SpecDiffReply:

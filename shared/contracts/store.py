@@ -105,7 +105,12 @@ class SpecGet(Contract):
 
 
 class SpecList(Contract):
+    """The latest version of every spec; with ``spec_id``, that spec's versions oldest first:
+    those after version ``after``, at most ``limit`` (None: every one)."""
+
     spec_id: Id | None = None
+    after: Annotated[int, Field(ge=0, le=2**53)] = 0
+    limit: Annotated[int, Field(ge=1)] | None = None
 
 
 class SpecListReply(Contract):

@@ -67,6 +67,17 @@ def test_spec_lifecycle_plan_and_session_over_http(fleet: Fleet) -> None:
     v3 = ok(c.post("/specs/wh/revert", json={"to_version": 1}, headers=MANAGER), 201)
     assert v3["version"] == 3 and v3["geojson"] == spec["geojson"]
     assert [v["version"] for v in ok(c.get("/specs/wh/versions", headers=VIEWER))] == [1, 2, 3]
+    first = c.get("/specs/wh/versions", params={"limit": 2}, headers=VIEWER)  # a page at a time
+    assert [v["version"] for v in ok(first)] == [1, 2]
+    assert first.headers["link"] == '</specs/wh/versions?after=2&limit=2>; rel="next"'
+    last = c.get("/specs/wh/versions", params={"after": 2, "limit": 2}, headers=VIEWER)
+    assert [v["version"] for v in ok(last)] == [3] and "link" not in last.headers
+    for params, field in (({"limit": 0}, "limit"), ({"limit": 1001}, "limit"), ({"after": -1}, "after")):
+        r = c.get("/specs/wh/versions", params=params, headers=VIEWER)
+        assert r.status_code == 422, r.text
+        one_sentence(r.json()["error"], field)
+    r = c.get("/specs/nope/versions", params={"after": 2, "limit": 2}, headers=VIEWER)
+    assert r.status_code == 404, r.text
     # a learning session
     s = ok(
         c.post(

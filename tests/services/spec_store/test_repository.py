@@ -61,6 +61,11 @@ def test_versions_are_linear_immutable_and_guarded(tmp_path: Path) -> None:
     with pytest.raises(Conflict, match="not the latest"):
         repo.add_version("site", base_version=1, geojson=GEO, author="bob", message="stale")
     assert [v.version for v in repo.list_versions("site")] == [1, 2]
+    assert [v.version for v in repo.list_versions("site", limit=1)] == [1]  # a page: after 0, one version
+    assert [v.version for v in repo.list_versions("site", after=1, limit=5)] == [2]
+    assert repo.list_versions("site", after=2) == []  # past the last version: an empty page, not a missing spec
+    with pytest.raises(NotFound):
+        repo.list_versions("nope", after=2)
     assert repo.get_spec("site").version == 2 and repo.get_spec("site", 1) == v1
     assert [v.spec_id for v in repo.list_specs()] == ["site"]
     with pytest.raises(NotFound):
