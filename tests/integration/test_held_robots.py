@@ -197,7 +197,7 @@ def test_a_release_cut_short_by_a_killed_learner_is_sent_when_it_starts_again(fl
     assert back.times[-1] == pytest.approx(fleet_path.times[-1])
     stop = paths.wait("robot-3", at)
     assert stop.poses.shape == (0, 4) and stop.reason == "session a was closed by ann via admin: no task in the fleet"
-    wait_for(lambda: kinds(fleet, "a")[-2:] == ["close", "released"], 30, "the release of a logged")
+    wait_for(lambda: kinds(fleet, "a")[-3:] == ["close", "released", "settled"], 30, "the release of a logged")
     told = current(fleet, "robot-3")
     assert told is not None and told.reason == stop.reason
     at = paths.mark()
@@ -210,7 +210,7 @@ def test_a_release_cut_short_by_a_killed_learner_is_sent_when_it_starts_again(fl
     fleet.learner()
     accepted = paths.wait("robot-4", at)
     assert (accepted.reason, accepted.spec_version, accepted.task_id) == ("accepted session b", 2, id1)
-    wait_for(lambda: kinds(fleet, "b")[-2:] == ["accepted", "released"], 30, "the release of b logged")
+    wait_for(lambda: kinds(fleet, "b")[-3:] == ["accepted", "released", "settled"], 30, "the release of b logged")
     assert kinds(fleet, "a").count("released") == 1  # a's release was not sent again
     # the killed learner missed the announcement of version 2: robot-1's fleet task is planned on it
     after_back = next(i for i, m in enumerate(paths.got) if m is back) + 1
