@@ -4,6 +4,9 @@ Every query shown and every answer received is appended to the session's log bef
 takes effect, so that a restarted service rebuilds every session exactly (:meth:`replay`).
 Requests are validated before anything is written. Each session has its own lock and its
 own strategy object; different sessions never wait for each other.
+
+A session over for good is kept as its summary, folded only when asked for
+(:mod:`shared.sessions.settled`).
 """
 
 from __future__ import annotations
@@ -35,7 +38,8 @@ from shared.sessions.order import FleetOrder
 from shared.sessions.ports import EventLog, Notifier, Planners, RobotSink, SessionPlanner, SpecSource
 from shared.sessions.report import session_report
 from shared.sessions.request import session_config
-from shared.sessions.views import notes, session_summary, session_view
+from shared.sessions.settled import SettledSessions
+from shared.sessions.views import notes, session_view
 
 log = logging.getLogger(__name__)
 
@@ -57,6 +61,7 @@ class Runtime:
     report: tuple[int, SessionReport] | None = None
     shown: tuple[tuple[int, int, int], ls.SessionState] | None = None  # corrections: paths in the rules' terms
     said: dict[tuple[str, int], str] = field(default_factory=dict)  # the rules each set-aside answer's note names
+    settled: bool = False  # its log ends with its summary (it is over for good)
 
 
 class SessionService:
@@ -75,7 +80,7 @@ class SessionService:
     ) -> None:
         self.events, self.specs, self.planners, self.robots, self.notify = events, specs, planners, robots, notify
         self.new_id, self.now = new_id, now  # session ids; the time now, ISO 8601 (when a session is closed)
-        self._sessions: dict[str, Runtime] = {}
+        self._sessions: dict[str, Runtime] = {}  # the sessions folded: every unsettled one, a few settled
         self._guard = threading.Lock()
         self._weights: dict[tuple[str, int], tuple[float | None, ...] | None] = {}  # per spec version
         self.quarantined: dict[str, str] = {}
@@ -84,14 +89,18 @@ class SessionService:
         self.corrections = CorrectionSessions(self)  # what differs for the corrections strategy (chapter 9)
         self.lifecycle = SessionLifecycle(self)  # accepting and closing, and the robots sessions hold
         self.order = FleetOrder(self)  # one send of a spec's fleet paths at a time, newest version last
+        self.settled = SettledSessions(self)  # sessions over for good, kept as their summaries
 
     # -- plumbing ---------------------------------------------------------------------------
     def _runtime(self, session_id: str) -> Runtime:
-        with self._guard:
-            rt = self._sessions.get(session_id)
+        rt = self.settled.find(session_id)
         if rt is None:
             raise NotFound("learning session", session_id)
         return rt
+
+    @staticmethod
+    def _settled_runtime(state: ls.SessionState) -> Runtime:
+        return Runtime(state, make_strategy(state.config), settled=True)
 
     def _planner(self, cfg: ls.SessionConfig) -> SessionPlanner:
         """The planner the session learns on: its spec version's rules (on a robot type's learned
@@ -215,8 +224,7 @@ class SessionService:
         every rule obeyed unless a session learned them), log, and pose the query of iteration 1."""
         cfg, w0 = session_config(req, self.specs, self.planners, self.new_id)
         sid, tasks = cfg.session_id, cfg.tasks
-        with self._guard:
-            existing = self._sessions.get(sid)
+        existing = self.settled.find(sid)
         if existing is not None:
             if not same_request(existing.state.config, cfg):
                 raise Conflict(f"session {sid} exists with other parameters; choose another session_id")
@@ -227,7 +235,7 @@ class SessionService:
         rt = Runtime(ls.start(cfg, initial), make_strategy(cfg))
         with rt.lock:
             with self.lifecycle.gate, self._guard:  # no fleet path is being sent while it takes its robots
-                if sid in self._sessions:
+                if sid in self._sessions or self.settled.taken(sid):
                     raise Conflict(f"session {sid} was created meanwhile")
                 check_free(cfg, holders(self._sessions.values()))  # no other creation took its robots meanwhile
                 self._sessions[sid] = rt
@@ -337,20 +345,26 @@ class SessionService:
         """Whether the session names robots (closing it moves them)."""
         return any(self._runtime(session_id).state.config.robots.values())
 
-    def sessions(self) -> list[SessionSummary]:
-        with self._guard:
-            runtimes = sorted(self._sessions.items())
-        return [session_summary(rt.state) for _, rt in runtimes]
+    def sessions(self, after: str | None = None, limit: int | None = None) -> list[SessionSummary]:
+        """Summaries in session id order: those after the id ``after`` (None: from the first), at
+        most ``limit`` (None: every one); settled sessions from their summaries."""
+        return self.settled.listing(after, limit)
 
     # -- replay -----------------------------------------------------------------------------
     def replay(self) -> int:
         """Rebuild every logged session; a log that cannot be folded is quarantined, not fatal.
 
-        No planning happens here: :meth:`heal` then gives every open session whose last answer
-        was logged without its next query that query.
+        A settled session is kept as the summary its log ends with, not folded; a session over for
+        good whose log has no summary yet (written before summaries were, or its store did not
+        answer) gets it now. No planning happens here: :meth:`heal` then gives every open session
+        whose last answer was logged without its next query that query. Returns how many sessions
+        were taken back, settled ones included.
         """
-        rebuilt = 0
-        for sid in self.events.sessions():
+        rebuilt = settled_now = 0
+        for sid, settled in self.events.sessions():
+            if settled is not None and self.settled.admit(sid, settled):
+                rebuilt += 1
+                continue
             try:
                 state = ls.replay(ls.parse_event(kind, body) for kind, body in self.events.read(sid))
                 rt = Runtime(state, make_strategy(state.config))
@@ -360,6 +374,7 @@ class SessionService:
                 continue
             with self._guard:
                 self._sessions[sid] = rt
+            settled_now += self.settled.retire(rt)  # one by one: a start cut short keeps what it settled
             rebuilt += 1
         seen: dict[tuple[str, int], SpecVersionMsg | None] = {}  # spec versions looked up
         for rt in list(self._sessions.values()):
@@ -368,6 +383,10 @@ class SessionService:
             except PrefleetError as exc:  # the store does not answer: the session stays as its log says
                 sid = rt.state.config.session_id
                 log.warning("session %s: its accept could not be looked up: %s", sid, exc.message)
+                continue
+            settled_now += self.settled.retire(rt)  # an accept found now may have ended it
+        if settled_now:
+            log.info("%d session(s) over for good settled: their logs end with their summaries now", settled_now)
         return rebuilt
 
     def heal(self) -> int:

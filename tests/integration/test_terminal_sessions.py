@@ -455,3 +455,49 @@ def test_the_api_docs_work_offline_under_the_policy(terminal: Terminal, browser:
         assert elsewhere == [] and refused == [], (elsewhere, refused)
     finally:
         ctx.close()
+
+
+def test_the_sessions_list_loads_a_page_at_a_time(terminal: Terminal, page_for: Pages) -> None:
+    """A year of sessions came in one reply and one list; now a page, and "More sessions" for the next."""
+    terminal.new_spec("paged")
+    body = {"spec_id": "paged", "tasks": [{"from": "dock-1", "to": "rack-3b"}], "budget": 1}
+    for _ in range(2):
+        r = terminal.http.post("/sessions", json=body, headers=auth("operator"))
+        assert r.status_code == 201, r.text
+    every = [s["session_id"] for s in terminal.http.get("/sessions", headers=auth("viewer")).json()]
+    page = page_for("viewer", "/ui/sessions")
+    page.wait_for_selector("#session-list li[data-session]")
+    assert page.locator("#more-sessions").count() == 0  # fewer sessions than a page
+    page.evaluate("window.prefleet.views.sessions.sessionsPage = 1; window.prefleet.views.sessions.show({})")
+    page.wait_for_function("document.querySelectorAll('#session-list li[data-session]').length === 1")
+    for n in range(2, len(every) + 1):
+        page.click("#more-sessions")
+        page.wait_for_function(f"document.querySelectorAll('#session-list li[data-session]').length === {n}")
+    listed = page.eval_on_selector_all("#session-list li[data-session]", "els => els.map((e) => e.dataset.session)")
+    assert listed == every
+    page.click("#more-sessions")  # the last page was full: the next one is empty, and the button goes
+    page.wait_for_selector("#more-sessions", state="detached")
+    assert page.eval_on_selector_all("#session-list li[data-session]", "els => els.length") == len(every)
+    assert page_for.errors == []
+
+
+def test_a_session_page_reads_the_latest_spec_version_not_its_history(terminal: Terminal, page_for: Pages) -> None:
+    """A session's query and result pages read every version of its spec to learn the latest one
+    (with hundreds of versions, megabytes per page view)."""
+    terminal.new_spec("latest-only")
+    body = {"spec_id": "latest-only", "tasks": [{"from": "dock-1", "to": "rack-3b"}], "budget": 1}
+    r = terminal.http.post("/sessions", json=body, headers=auth("operator"))
+    assert r.status_code == 201, r.text
+    sid, iteration = r.json()["session_id"], r.json()["pending"]["iteration"]
+    page = page_for("fleet-manager", "/ui/sessions")
+    asked: list[str] = []
+    page.on("request", lambda req: asked.append(req.url.split("?")[0]))
+    page.goto(f"{terminal.url}/ui/sessions/{sid}")
+    page.wait_for_selector("#path-a .candidate-title", timeout=120_000)
+    answer = {"iteration": iteration, "choice": "a"}
+    r = terminal.http.post(f"/sessions/{sid}/answers", json=answer, headers=auth("operator"))
+    assert r.status_code == 200, r.text
+    page.goto(f"{terminal.url}/ui/sessions/{sid}")
+    page.wait_for_selector("#learned", timeout=120_000)
+    assert f"{terminal.url}/specs/latest-only" in asked  # the latest version, read alone
+    assert [u for u in asked if u.endswith("/versions")] == []
