@@ -171,12 +171,14 @@ def test_one_command_brings_up_the_fleet_and_stops_it_cleanly(tmp_path: Path) ->
         assert now["prefleet_planner_workers_live"] == 2 and now["prefleet_learner_sessions_open"] >= 1
         assert now["prefleet_planner_cache_bytes"] > 0 and now["prefleet_pool_resent_total"] == 0  # no worker lost
         assert now["prefleet_learner_replans_waiting"] == 0  # every re-plan went through
+        assert now["prefleet_gateway_robot_status_dropped_total"] == 0  # the robots' reports are all read
         unmoved = {k for k in now if now[k] <= was[k]} - {
             "prefleet_planner_workers_live",  # gauges: checked above
             "prefleet_planner_cache_bytes",
             "prefleet_queue_depth",
             "prefleet_pool_resent_total",  # moves when a worker dies mid-batch (test_supervision)
             "prefleet_learner_replans_waiting",  # moves while no planner answers (an alert's metric)
+            "prefleet_gateway_robot_status_dropped_total",  # moves on a garbled or forged status report
         }
         assert unmoved == set(), (unmoved, was, now)
     finally:
