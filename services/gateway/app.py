@@ -21,11 +21,13 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
 from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, generate_latest
+from prometheus_client.metrics_core import Metric
 from pydantic import ValidationError
 from starlette.exceptions import HTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from services.gateway import (
+    docs,
     routes_feedback,
     routes_imports,
     routes_lifecycle,
@@ -75,6 +77,17 @@ def allowed_methods(app: FastAPI, path: str) -> list[str]:
     return sorted(methods)
 
 
+class BusMetrics:
+    """The metrics the gateway's bus keeps (robot status reports dropped), once the bus exists."""
+
+    def __init__(self, app: FastAPI) -> None:
+        self.app = app
+
+    def collect(self) -> list[Metric]:
+        statuses = getattr(getattr(self.app.state, "bus", None), "statuses", None)
+        return list(statuses.collect()) if statuses is not None else []
+
+
 def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits: Limits = DEFAULT_LIMITS) -> FastAPI:
     registry = CollectorRegistry()
     metrics = RequestMetrics("gateway", registry)
@@ -97,9 +110,12 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits
         version="1",
         lifespan=lifespan,
         description="Maps, traffic-rule specifications, robot tasks and learning sessions.",
+        docs_url=None,  # served by services/gateway/docs.py, from the gateway's own copies
+        redoc_url=None,
     )
     app.state.config = config
     app.state.limits = limits
+    registry.register(BusMetrics(app))
 
     @app.exception_handler(PrefleetError)
     async def prefleet_error(request: Request, exc: PrefleetError) -> JSONResponse:
@@ -163,6 +179,8 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits
         metrics.set_queue_depth(anyio.to_thread.current_default_thread_limiter().statistics().tasks_waiting)
         return Response(generate_latest(registry), media_type=CONTENT_TYPE_LATEST)
 
+    app.include_router(docs.router)
+    app.mount(docs.ASSETS, docs.assets(), name="docs-assets")
     app.include_router(routes_ui.router)
     app.mount("/ui", StaticFiles(directory=routes_ui.STATIC_DIR, html=True), name="ui")
     app.include_router(routes_specs.router)
@@ -172,7 +190,7 @@ def create_app(config: GatewayConfig, make_bus: Callable[[], GatewayBus], limits
     app.include_router(routes_styles.router)
     app.include_router(routes_feedback.router)
     document_errors(app)
-    app.add_middleware(Guard, config=config, limits=limits, routes=lambda: app.router.routes)
+    app.add_middleware(Guard, config=lambda: app.state.config, limits=limits, routes=lambda: app.router.routes)
     app.add_middleware(Observe, metrics=metrics)
     app.add_middleware(SecurityHeaders)
     return app

@@ -217,7 +217,7 @@ class SpecStoreService:
         return version_msg(self.repo.get_spec(req.spec_id, req.version))
 
     def spec_list(self, req: st.SpecList) -> st.SpecListReply:
-        items = self.repo.list_versions(req.spec_id) if req.spec_id else self.repo.list_specs()
+        items = self.repo.list_versions(req.spec_id, req.after, req.limit) if req.spec_id else self.repo.list_specs()
         return st.SpecListReply(versions=[version_msg(v) for v in items])
 
     def spec_diff(self, req: st.SpecDiff) -> st.SpecDiffReply:
@@ -258,7 +258,9 @@ class SpecStoreService:
 
     def log_sessions(self, req: st.LogSessions) -> st.LogSessionsReply:
         return st.LogSessionsReply(
-            sessions=[st.LoggedSession(session_id=s, last_kind=k, events=n) for s, k, n in self.repo.sessions()]
+            sessions=[
+                st.LoggedSession(session_id=s, last_kind=k, events=n, settled=b) for s, k, n, b in self.repo.sessions()
+            ]
         )
 
     def fleet_put(self, req: st.FleetPut, caller: str) -> st.Ok:

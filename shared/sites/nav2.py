@@ -1,171 +1,70 @@
 """Nav2 conventions for traffic rules, converted to prefleet rules.
 
+* A mask is read as Nav2's costmap filters read it, by map-frame position: it may have its own
+  size, resolution and origin; map cells off the mask have no mask value.
 * KeepoutFilter mask: cells occupied in the mask but free in the base map are keep-out
   areas -> ``avoid_zone`` rules, one per 4-connected area.
-* SpeedFilter mask (``mode: scale``, filter type 1 with base 100 and multiplier -1): a mask
-  value ``m`` in 1..99 limits speed to ``(100 - m)`` percent of the robot's top speed ->
-  ``speed_limit_zone`` rules, one per connected area of equal value; 0 means no limit.
+* SpeedFilter mask (``mode: scale``; its filter info's type, base and multiplier, by default
+  type 1 with base 100 and multiplier -1): a mask value ``m`` in 1..100 limits speed to
+  ``base + multiplier m``, percent of the robot's top speed (type 1) or m/s (type 2) ->
+  ``speed_limit_zone`` rules, one per connected area of equal value. 0, unknown, a limit of 0 or
+  below, or one that does not slow the robot (100 % and more, or the top speed and more) is no limit.
 * Route Server graph (GeoJSON Points with ``id``; LineString/MultiLineString edges with
   ``startid``/``endid``): an edge pair in both directions becomes a ``two_way_road``, a single
-  directed edge a ``one_way_road``, each a corridor of ``lane_width_m`` around the segment.
+  directed edge a ``one_way_road``, each a corridor of ``lane_width_m`` around the straight
+  segment from its start node to its end node (nav2_route does not use an edge's coordinates).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Literal
 
-import numpy as np
-import numpy.typing as npt
-import shapely
-from scipy import ndimage
-from shapely.geometry import LineString, Polygon, box
+from shapely.geometry import LineString, Polygon
 
 from shared.errors import InvalidInput
 from shared.maps.grid import OccupancyGrid, PointOfInterest
 from shared.rules.model import Rule, RuleKind, Spec
+from shared.sites.nav2_masks import SpeedFilterInfo, keepout_rules, speed_rules
 
 TwoWay = Literal["road", "lanes"]
 TWO_WAY: tuple[TwoWay, ...] = ("road", "lanes")
 
+__all__ = [
+    "TWO_WAY",
+    "Nav2Options",
+    "SpeedFilterInfo",
+    "keepout_rules",
+    "nav2_site",
+    "route_graph_rules",
+    "speed_rules",
+]
 
-def mask_polygons(
-    grid: OccupancyGrid, mask: npt.NDArray[np.bool_], min_area_m2: float = 0.25, open_m: float = 0.1
-) -> list[Polygon]:
-    """Polygons (map-frame metres) of the 4-connected areas of ``mask``.
 
-    Painted masks carry slivers along obstacle edges; a morphological opening with a square of
-    about ``2 open_m`` metres removes them, and areas under ``min_area_m2`` are dropped. Each
-    remaining area is the exact union of its cells, built from horizontal runs of cells.
-    """
-    it = max(0, round(open_m / grid.resolution))
-    if it:
-        mask = ndimage.binary_opening(mask, structure=np.ones((3, 3), dtype=bool), iterations=it)
-    min_cells = max(1, math.ceil(min_area_m2 / grid.resolution**2))
-    labels, _ = ndimage.label(mask)
-    out: list[Polygon] = []
-    ox, oy = grid.origin
-    r = grid.resolution
-    for k, sl in enumerate(ndimage.find_objects(labels), start=1):
-        if sl is None:
+def _is_id(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _node_positions(features: list[Any]) -> dict[int, tuple[float, float]]:
+    """Each route node's (x, y): the Point features with an integer ``id``."""
+    nodes: dict[int, tuple[float, float]] = {}
+    for i, f in enumerate(features):
+        geom = f.get("geometry") if isinstance(f, dict) else None
+        props = f.get("properties") if isinstance(f, dict) else None
+        if not isinstance(geom, dict) or geom.get("type") != "Point" or not isinstance(props, dict):
             continue
-        comp = labels[sl] == k
-        if int(comp.sum()) < min_cells:
+        if not _is_id(props.get("id")):
             continue
-        runs = []
-        for rr in range(comp.shape[0]):
-            row = np.concatenate([[False], comp[rr], [False]]).astype(np.int8)
-            edges = np.flatnonzero(np.diff(row))
-            i = sl[0].start + rr
-            for c0, c1 in zip(edges[::2], edges[1::2], strict=True):
-                # every corner from integer indices, so neighbouring runs share exact coordinates
-                j0, j1 = sl[1].start + c0, sl[1].start + c1
-                runs.append(box(ox + j0 * r, oy + i * r, ox + j1 * r, oy + (i + 1) * r))
-        merged = shapely.union_all(runs).simplify(0.0)
-        parts = getattr(merged, "geoms", [merged])
-        out.extend(p for p in parts if isinstance(p, Polygon) and p.area > 0)
-    return out
+        c = geom.get("coordinates")
+        if not isinstance(c, list) or len(c) < 2 or not all(_is_number(v) for v in c[:2]):
+            raise InvalidInput(f"features[{i}].geometry.coordinates", "a position [x, y] of numbers", c)
+        nodes[props["id"]] = (float(c[0]), float(c[1]))
+    return nodes
 
 
-def keepout_rules(base: OccupancyGrid, keepout: OccupancyGrid, prefix: str = "keepout") -> list[Rule]:
-    """Avoid zones from a KeepoutFilter mask on the same grid as ``base``."""
-    if keepout.cells.shape != base.cells.shape:
-        raise InvalidInput("keepout", f"a mask of the base map's shape {base.cells.shape}", keepout.cells.shape)
-    zone = (keepout.cells >= 50) & (base.cells >= 0) & (base.cells < 50)
-    return [
-        Rule(f"{prefix}-{k}", RuleKind.AVOID_ZONE, poly, name=f"Keep-out {k}")
-        for k, poly in enumerate(mask_polygons(base, zone), start=1)
-    ]
-
-
-SPEED_MASK = (
-    "a Nav2 SpeedFilter mask: a map_server YAML with mode: scale (or raw) whose cells on free map cells"
-    " hold values 1..99 (a speed limit of 100 - value percent), in areas of at least 0.25 m²"
-)
-"""What a speed mask is expected to be, as an import's error says it."""
-
-
-def _mask_values(mask: OccupancyGrid, free: npt.NDArray[np.bool_]) -> str:
-    """The values a mask holds on free map cells, in words (what a refused speed mask had)."""
-    values = sorted(int(v) for v in np.unique(mask.cells[free]))
-    shown = ",".join(str(v) for v in values[:6]) + (",…" if len(values) > 6 else "")
-    got = f"values {shown or 'none'}"
-    return f"a trinary mask ({got}), like a keep-out mask" if 100 in values and set(values) <= {-1, 0, 100} else got
-
-
-def speed_rules(
-    base: OccupancyGrid,
-    speed_mask: OccupancyGrid,
-    top_speed_mps: float,
-    prefix: str = "speed",
-    *,
-    field: str = "speed",
-) -> list[Rule]:
-    """Speed-limit zones from a SpeedFilter mask: value m -> limit (100 - m) % of ``top_speed_mps``.
-
-    Areas lying (almost) entirely on occupied base-map cells are skipped: no robot drives there.
-
-    Parameters
-    ----------
-    base
-        The site's map; the mask must have its shape.
-    speed_mask
-        The SpeedFilter mask as loaded (cells 0..100, -1 unknown).
-    top_speed_mps
-        The robot's top speed, m/s: a value's percentage is of it.
-    prefix
-        The rules' id prefix.
-    field
-        The name of the mask in errors (``speed`` over HTTP, ``--speed`` on the command line).
-
-    Returns
-    -------
-    list[Rule]
-        At least one ``speed_limit_zone``.
-
-    Raises
-    ------
-    InvalidInput
-        On ``field`` when the mask's shape is not the map's, or when it gives no speed zone (a
-        keep-out or other trinary mask, or one whose values are all 0 or occupied): a mask given
-        as a speed mask that limits no speed is a mistake, not a site without limits.
-    """
-    if speed_mask.cells.shape != base.cells.shape:
-        raise InvalidInput(field, f"a mask of the base map's shape {base.cells.shape}", speed_mask.cells.shape)
-    free = (base.cells >= 0) & (base.cells < 50)
-    rules: list[Rule] = []
-    for value in sorted(int(v) for v in np.unique(speed_mask.cells) if 0 < v < 100):
-        limit = round(top_speed_mps * (100 - value) / 100.0, 4)
-        area = (speed_mask.cells == value) & free
-        for poly in mask_polygons(base, area):
-            k = len(rules) + 1
-            rules.append(
-                Rule(
-                    f"{prefix}-{k}",
-                    RuleKind.SPEED_LIMIT_ZONE,
-                    poly,
-                    max_speed=limit,
-                    name=f"Speed {100 - value}% ({limit} m/s)",
-                )
-            )
-    if not rules:
-        raise InvalidInput(field, SPEED_MASK, _mask_values(speed_mask, free))
-    return rules
-
-
-def _segment_coords(field: str, geometry: Any) -> list[tuple[float, float]]:
-    if not isinstance(geometry, dict) or geometry.get("type") not in ("LineString", "MultiLineString"):
-        raise InvalidInput(f"{field}.type", "LineString or MultiLineString")
-    coords = geometry.get("coordinates")
-    if geometry["type"] == "MultiLineString":
-        coords = [pt for line in (coords or []) for pt in line]
-    if not isinstance(coords, list) or len(coords) < 2:
-        raise InvalidInput(f"{field}.coordinates", "at least two positions")
-    try:
-        return [(float(c[0]), float(c[1])) for c in coords]
-    except (TypeError, ValueError, IndexError) as exc:
-        raise InvalidInput(f"{field}.coordinates", "positions [x, y] of numbers") from exc
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def route_graph_rules(
@@ -183,33 +82,26 @@ def route_graph_rules(
         raise InvalidInput("lane_width_m", "a lane width in metres between 0.1 and 20", lane_width_m)
     if not isinstance(doc, dict) or not isinstance(doc.get("features"), list):
         raise InvalidInput("features", "a GeoJSON FeatureCollection of route nodes and edges")
-    nodes = {
-        f["properties"]["id"]
-        for f in doc["features"]
-        if isinstance(f, dict)
-        and isinstance(f.get("geometry"), dict)
-        and f["geometry"].get("type") == "Point"
-        and isinstance(f.get("properties"), dict)
-        and isinstance(f["properties"].get("id"), int)
-    }
+    nodes = _node_positions(doc["features"])
     directed: dict[tuple[int, int], list[tuple[float, float]]] = {}
     for i, f in enumerate(doc["features"]):
         geom = f.get("geometry") if isinstance(f, dict) else None
-        if isinstance(geom, dict) and geom.get("type") == "Point":
-            continue
+        kind = geom.get("type") if isinstance(geom, dict) else None
+        if kind == "Point" or (isinstance(kind, str) and kind not in ("LineString", "MultiLineString")):
+            continue  # a node, or a feature of another geometry: no part of a route graph (Nav2 skips it too)
+        if kind is None:
+            raise InvalidInput(f"features[{i}].geometry.type", "Point, LineString or MultiLineString")
         props = f.get("properties") if isinstance(f, dict) else None
-        if (
-            not isinstance(props, dict)
-            or not isinstance(props.get("startid"), int)
-            or not isinstance(props.get("endid"), int)
-        ):
+        if not isinstance(props, dict) or not _is_id(props.get("startid")) or not _is_id(props.get("endid")):
             raise InvalidInput(f"features[{i}].properties", "integer startid and endid of a route edge")
         for end in ("startid", "endid"):
             if props[end] not in nodes:
                 raise InvalidInput(
                     f"features[{i}].properties.{end}", "the id of a route node (a Point feature)", props[end]
                 )
-        directed[(props["startid"], props["endid"])] = _segment_coords(f"features[{i}].geometry", geom)
+        # straight from its start node to its end node, as nav2_route routes it: the edge's own
+        # coordinates are not used (drawn the other way round, they would turn a one-way road)
+        directed[(props["startid"], props["endid"])] = [nodes[props["startid"]], nodes[props["endid"]]]
     rules: list[Rule] = []
     done: set[tuple[int, int]] = set()
     for (a, b), coords in sorted(directed.items()):
@@ -302,12 +194,15 @@ class Nav2Options:
         The robot's top speed; a speed mask's percentages are of it.
     footprint_radius_m:
         Route nodes closer than this to an obstacle are not offered as points of interest.
+    speed_filter:
+        The speed mask's filter info (type, base, multiplier).
     """
 
     lane_width_m: float = 1.0
     two_way: TwoWay = "road"
     top_speed_mps: float = 1.5
     footprint_radius_m: float = 0.3
+    speed_filter: SpeedFilterInfo = field(default_factory=SpeedFilterInfo)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.top_speed_mps) and 0 < self.top_speed_mps <= 20):
@@ -335,7 +230,7 @@ def nav2_site(
     if keepout is not None:
         rules += keepout_rules(base, keepout)
     if speed is not None:
-        rules += speed_rules(base, speed, options.top_speed_mps, field=speed_field)
+        rules += speed_rules(base, speed, options.top_speed_mps, field=speed_field, info=options.speed_filter)
     pois: tuple[PointOfInterest, ...] = ()
     if graph is not None:
         rules += route_graph_rules(graph, options.lane_width_m, two_way=options.two_way)

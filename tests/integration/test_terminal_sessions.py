@@ -427,3 +427,77 @@ def test_the_terminal_runs_under_its_content_security_policy(terminal: Terminal,
         page.wait_for_selector("#main:not([hidden])")
         page.wait_for_selector(ready, state="attached", timeout=60_000)
     assert [e for e in page_for.errors if "Content Security Policy" in e] == []
+
+
+def test_the_api_docs_work_offline_under_the_policy(terminal: Terminal, browser: Any) -> None:
+    """``/docs`` (Swagger UI) draws every operation from the gateway alone, with the content security
+    policy enforced: FastAPI's own page loaded it from a CDN (blank on a site without internet
+    access) and ran an inline script, so it went without a policy."""
+    ctx = browser.new_context(bypass_csp=False)
+    elsewhere: list[str] = []
+    refused: list[str] = []
+    ctx.route(
+        "**/*",
+        lambda route: (
+            route.continue_()
+            if route.request.url.startswith(terminal.url)
+            else (elsewhere.append(route.request.url), route.abort())
+        ),
+    )
+    try:
+        page = ctx.new_page()
+        page.on("pageerror", lambda e: refused.append(str(e)))
+        page.on("console", lambda m: refused.append(m.text) if m.type == "error" else None)
+        page.goto(f"{terminal.url}/docs")
+        page.wait_for_selector("#operations-sessions-answer_sessions__session_id__answers_post", timeout=60_000)
+        documented = sum(len(ops) for ops in terminal.http.get("/openapi.json").json()["paths"].values())
+        assert page.locator(".opblock").count() == documented
+        assert elsewhere == [] and refused == [], (elsewhere, refused)
+    finally:
+        ctx.close()
+
+
+def test_the_sessions_list_loads_a_page_at_a_time(terminal: Terminal, page_for: Pages) -> None:
+    """A year of sessions came in one reply and one list; now a page, and "More sessions" for the next."""
+    terminal.new_spec("paged")
+    body = {"spec_id": "paged", "tasks": [{"from": "dock-1", "to": "rack-3b"}], "budget": 1}
+    for _ in range(2):
+        r = terminal.http.post("/sessions", json=body, headers=auth("operator"))
+        assert r.status_code == 201, r.text
+    every = [s["session_id"] for s in terminal.http.get("/sessions", headers=auth("viewer")).json()]
+    page = page_for("viewer", "/ui/sessions")
+    page.wait_for_selector("#session-list li[data-session]")
+    assert page.locator("#more-sessions").count() == 0  # fewer sessions than a page
+    page.evaluate("window.prefleet.views.sessions.sessionsPage = 1; window.prefleet.views.sessions.show({})")
+    page.wait_for_function("document.querySelectorAll('#session-list li[data-session]').length === 1")
+    for n in range(2, len(every) + 1):
+        page.click("#more-sessions")
+        page.wait_for_function(f"document.querySelectorAll('#session-list li[data-session]').length === {n}")
+    listed = page.eval_on_selector_all("#session-list li[data-session]", "els => els.map((e) => e.dataset.session)")
+    assert listed == every
+    page.click("#more-sessions")  # the last page was full: the next one is empty, and the button goes
+    page.wait_for_selector("#more-sessions", state="detached")
+    assert page.eval_on_selector_all("#session-list li[data-session]", "els => els.length") == len(every)
+    assert page_for.errors == []
+
+
+def test_a_session_page_reads_the_latest_spec_version_not_its_history(terminal: Terminal, page_for: Pages) -> None:
+    """A session's query and result pages read every version of its spec to learn the latest one
+    (with hundreds of versions, megabytes per page view)."""
+    terminal.new_spec("latest-only")
+    body = {"spec_id": "latest-only", "tasks": [{"from": "dock-1", "to": "rack-3b"}], "budget": 1}
+    r = terminal.http.post("/sessions", json=body, headers=auth("operator"))
+    assert r.status_code == 201, r.text
+    sid, iteration = r.json()["session_id"], r.json()["pending"]["iteration"]
+    page = page_for("fleet-manager", "/ui/sessions")
+    asked: list[str] = []
+    page.on("request", lambda req: asked.append(req.url.split("?")[0]))
+    page.goto(f"{terminal.url}/ui/sessions/{sid}")
+    page.wait_for_selector("#path-a .candidate-title", timeout=120_000)
+    answer = {"iteration": iteration, "choice": "a"}
+    r = terminal.http.post(f"/sessions/{sid}/answers", json=answer, headers=auth("operator"))
+    assert r.status_code == 200, r.text
+    page.goto(f"{terminal.url}/ui/sessions/{sid}")
+    page.wait_for_selector("#learned", timeout=120_000)
+    assert f"{terminal.url}/specs/latest-only" in asked  # the latest version, read alone
+    assert [u for u in asked if u.endswith("/versions")] == []
