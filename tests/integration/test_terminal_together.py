@@ -131,8 +131,8 @@ def test_a_press_answers_the_query_on_the_screen_not_the_next_one_still_being_dr
     sid = start(terminal, "shown")
     page = page_for("operator", f"/ui/sessions/{sid}")
     shows_query(page, 1)
-    # drawing a query for an operator asks for the spec's versions first (may it move to a newer one?)
-    versions = "**/specs/shown/versions"
+    # drawing a query for an operator asks for the spec's latest version first (may it move to a newer one?)
+    versions = "**/specs/shown"
     routes = held(page, versions, method="GET")
     with page.expect_request(versions):
         ok(terminal.http.post(f"/sessions/{sid}/answers", json={"iteration": 1, "choice": "a"}, headers=auth("admin")))

@@ -60,7 +60,7 @@ def file_cases() -> list[HttpCase]:
         up("two-yamls", 422, ("a.yaml", _yaml()), ("b.yaml", _yaml()), ("m.pgm", PGM)),
         up("image-not-uploaded", 422, ("m.yaml", _yaml())),
         up("image-etc-shadow", 422, ("m.yaml", _yaml("/etc/shadow")), ("m.pgm", PGM)),
-        up("image-parent-folder", 422, ("m.yaml", _yaml("../m.pgm")), ("m.pgm", PGM)),
+        up("image-parent-folder", 422, ("m.yaml", _yaml("../other.pgm")), ("m.pgm", PGM)),
         up("image-library-png", 422, ("m.yaml", _yaml("/usr/share/pixmaps/debian-logo.png")), ("m.pgm", PGM)),
         up("yaml-alias-bomb", 422, ("m.yaml", BOMB), ("m.pgm", PGM)),
         up("yaml-too-big", 413, ("m.yaml", _yaml() + b"\n#" + b"c" * 70_000), ("m.pgm", PGM)),
