@@ -11,7 +11,7 @@ from services.bus.config import BusConfig
 from services.bus.rpc import LEARNER_TIMEOUT_S, BusClient
 from services.bus.watch import RouterWatch
 from services.gateway.events import EventHub
-from services.gateway.robot_status import RobotStatuses
+from services.gateway.robot_status import PUSH_S, RobotStatuses
 from services.planner.dispatcher import PoolPlanner, WorkerPool
 from services.runtime import open_session
 from shared import keys
@@ -37,6 +37,8 @@ class GatewayBus:
         self.pool = WorkerPool(self.session, cfg.site)  # each chunk within dispatcher.CHUNK_TIMEOUT_S
         self.hub = EventHub()
         self.statuses = RobotStatuses()
+        self._stopping = threading.Event()
+        threading.Thread(target=self._push_statuses, daemon=True, name="robot-status-push").start()
         self._alive_lock = threading.Lock()
         self._alive: set[str] = set()  # liveliness tokens seen and not yet dropped
         self._alive_sub = self.session.liveliness().declare_subscriber(
@@ -88,13 +90,18 @@ class GatewayBus:
         self.hub.publish("spec", note.model_dump(mode="json"))
 
     def _on_robot_status(self, sample: zenoh.Sample) -> None:
-        """Keep a robot's report; tell the open event streams (a ``robot-status`` event)."""
-        status = self.statuses.receive(str(sample.key_expr), sample.payload.to_bytes())
-        if status is not None and len(self.hub):
-            body = {"robot_id": status.robot_id, "status": status.model_dump(mode="json"), "status_age_s": 0.0}
-            self.hub.publish("robot-status", body)
+        """Keep a robot's report (pushed with the others heard meanwhile: :meth:`_push_statuses`)."""
+        self.statuses.receive(str(sample.key_expr), sample.payload.to_bytes())
+
+    def _push_statuses(self) -> None:
+        """Every :data:`PUSH_S` s, the reports heard meanwhile as one ``robot-status`` event."""
+        while not self._stopping.wait(PUSH_S):
+            robots = self.statuses.fresh()
+            if robots and len(self.hub):
+                self.hub.publish("robot-status", {"robots": robots})
 
     def close(self) -> None:
+        self._stopping.set()
         for sub in reversed(self._subs):
             sub.undeclare()  # type: ignore[no-untyped-call]
         self._alive_sub.undeclare()  # type: ignore[no-untyped-call]

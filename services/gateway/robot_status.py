@@ -4,7 +4,9 @@ The router lets a robots bus user put the status of its own robots only, so the 
 key is authenticated; a report whose payload names another robot, or that cannot be read, is
 dropped and counted (``prefleet_gateway_robot_status_dropped_total{reason}``). A report is
 kept with the time it was received: ``GET /fleet/robots`` shows its age, so a robot that went
-quiet is seen as such.
+quiet is seen as such. The reports heard since the last push (:meth:`RobotStatuses.fresh`) go to
+the open event streams together, at most every :data:`PUSH_S` seconds: a hundred robots reporting
+once a second are two events a second per page, not a hundred.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from shared.contracts.events import RobotStatus
 
 log = logging.getLogger(__name__)
 DROP_REASONS = ("garbled", "robot_id")
+PUSH_S = 0.5
 
 
 @dataclass(frozen=True)
@@ -49,6 +52,7 @@ class RobotStatuses:
         for reason in DROP_REASONS:
             self.dropped.labels(reason)
         self._last: dict[str, Heard] = {}
+        self._fresh: set[str] = set()  # robots heard since the last push
         self._lock = threading.Lock()
 
     def receive(self, key: str, payload: bytes) -> RobotStatus | None:
@@ -66,7 +70,20 @@ class RobotStatuses:
             return None
         with self._lock:
             self._last[robot] = Heard(status, self.wall(), self.clock())
+            self._fresh.add(robot)
         return status
+
+    def fresh(self) -> list[dict[str, object]]:
+        """The last report of each robot heard since the previous call, with its age, in robot id
+        order: one ``robot-status`` push (``{"robots": [...]}``); empty when none was heard."""
+        now = self.clock()
+        with self._lock:
+            heard, self._fresh = sorted(self._fresh), set()
+            last = [(r, self._last[r]) for r in heard]
+        return [
+            {"robot_id": r, "status": h.status.model_dump(mode="json"), "status_age_s": max(0.0, now - h.received)}
+            for r, h in last
+        ]
 
     def last(self) -> dict[str, tuple[RobotStatus, float]]:
         """Each robot heard: its last status and that report's age in seconds."""

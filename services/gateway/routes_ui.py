@@ -65,8 +65,9 @@ def strategies(user: Reader) -> list[ln.StrategyInfo]:
     summary="Server-Sent Events: session, robot and spec changes as they happen",
     description=roles_doc("read")
     + " Events: hello (who you are, and which fleet services answer), session (a SessionNotice: what"
-    " changed and the session's new state), robot (a RobotNotice), robot-status (a robot reported its"
-    " status: {robot_id, status: RobotStatus, status_age_s: 0}), spec (a SpecAnnouncement), service"
+    " changed and the session's new state), robot (a RobotNotice), robot-status (robots reported their"
+    " status: {robots: [{robot_id, status: RobotStatus, status_age_s}]}, the reports heard in the last"
+    " half second), spec (a SpecAnnouncement), service"
     " (a fleet service stopped or started answering: {services: {learner: bool, ...}}), resync (events"
     " were dropped: fetch the state again), revoked (the gateway's tokens were reloaded and this token"
     " was removed or given another role: the stream ends; connect again).",

@@ -80,15 +80,23 @@ export class RobotsView {
     if (this.app.current === "robots") this.render();
   }
 
-  // A pushed status report: its row's cells change (a robot first heard gets its row).
+  // Pushed status reports (those heard in the last half second): their rows' cells change (a
+  // robot first heard gets its row).
   onStatus(body) {
-    this.hear(body.robot_id, body.status, body.status_age_s);
-    if (this.app.current !== "robots") return;
-    const row = this.panel.querySelector(`tr[data-robot="${CSS.escape(body.robot_id)}"]`);
-    if (!row) return this.render();
-    row.querySelector(".position").textContent = positionWords(body.status);
-    row.querySelector(".state").textContent = stateWords(body.status);
-    row.querySelector(".heard").textContent = heardWords(0);
+    let missing = false;
+    for (const r of body.robots) {
+      this.hear(r.robot_id, r.status, r.status_age_s);
+      if (this.app.current !== "robots") continue;
+      const row = this.panel.querySelector(`tr[data-robot="${CSS.escape(r.robot_id)}"]`);
+      if (!row) {
+        missing = true;
+        continue;
+      }
+      row.querySelector(".position").textContent = positionWords(r.status);
+      row.querySelector(".state").textContent = stateWords(r.status);
+      row.querySelector(".heard").textContent = heardWords(this.age(r.robot_id));
+    }
+    if (missing) this.render();
   }
 
   showAges() {

@@ -59,3 +59,22 @@ def test_garbled_reports_and_reports_naming_another_robot_are_dropped_and_counte
     assert got.receive(keys.robot_status(SITE, "r1"), encode(status("r2", 5.0))) is None  # r1 speaking for r2
     assert counted(got, "garbled") == 2 and counted(got, "robot_id") == 1
     assert set(got.last()) == {"r1"} and got.last()["r1"][0].x == 1.0  # nothing kept from them
+
+
+def test_the_reports_heard_since_the_last_push_go_out_together_each_robot_once() -> None:
+    """Each report was one push event per open page: a hundred robots at 1 Hz were a hundred
+    events a second, and a page that fell 256 behind was told to fetch everything again."""
+    clock = Clock()
+    got = RobotStatuses(clock=clock)
+    assert got.fresh() == []
+    for k in range(100):
+        got.receive(keys.robot_status(SITE, f"r{k % 50:02d}"), encode(status(f"r{k % 50:02d}", float(k))))
+    clock.now += 0.25
+    push = got.fresh()
+    assert [p["robot_id"] for p in push] == [f"r{k:02d}" for k in range(50)]  # the last report of each
+    assert [p["status"]["x"] for p in push] == [float(k + 50) for k in range(50)]  # type: ignore[index]
+    assert {p["status_age_s"] for p in push} == {0.25}
+    assert got.fresh() == []  # nothing heard since
+    got.receive(keys.robot_status(SITE, "r07"), encode(status("r07", -1.0)))
+    got.receive(keys.robot_status(SITE, "r08"), b"garbled")
+    assert [p["robot_id"] for p in got.fresh()] == ["r07"]
