@@ -20,6 +20,7 @@ from shared.contracts.common import (
     Version,
 )
 from shared.contracts.planner import StyleRef
+from shared.formats import newer_format, unreadable_format
 
 GeoJson = Annotated[dict[str, Any], Field(description="a GeoJSON FeatureCollection of rules, map-frame metres")]
 Weights = Annotated[list[float | None], Field(max_length=100_000)]
@@ -220,13 +221,8 @@ class FleetDoc(Contract):
     @classmethod
     def _known_format(cls, data: Any) -> Any:
         version = data.get("format", FLEET_FORMAT) if isinstance(data, dict) else FLEET_FORMAT
-        if isinstance(version, int) and not isinstance(version, bool) and version > FLEET_FORMAT:
-            raise Problem(
-                "format",
-                f"a fleet document format this prefleet reads (1 to {FLEET_FORMAT}); this one was written by a"
-                " newer prefleet",
-                version,
-            )
+        if newer_format(version, FLEET_FORMAT):  # the field's own type and range refuse the rest
+            raise Problem("format", str(unreadable_format("fleet document", version, FLEET_FORMAT)), version)
         return data
 
 

@@ -27,6 +27,7 @@ from shared.control_sets.lattice import LatticeBuilder, StyleLattice
 from shared.control_sets.neighbourhood import Neighbourhood
 from shared.control_sets.trajectories import Family, TrajectoryLibrary, build_library, check_weights
 from shared.errors import InvalidInput
+from shared.formats import unreadable_format
 from shared.maps.grid import OccupancyGrid
 
 STYLE_VERSION = 1
@@ -102,14 +103,9 @@ class DrivingStyle:
         if not isinstance(data, dict):
             raise InvalidInput("style", "an object", type(data).__name__)
         version = data.get("version", STYLE_VERSION)  # a style written before the field: today's
-        if isinstance(version, bool) or not isinstance(version, int) or not 1 <= version <= STYLE_VERSION:
-            newer = isinstance(version, int) and not isinstance(version, bool) and version > STYLE_VERSION
-            raise InvalidInput(
-                "style.version",
-                f"a style format version this prefleet reads (1 to {STYLE_VERSION})"
-                + ("; this style was written by a newer prefleet" if newer else ""),
-                version,
-            )  # before the fields: a newer style's new fields are not "no such field"
+        why = unreadable_format("style", version, STYLE_VERSION)
+        if why is not None:  # before the fields: a newer style's new fields are not "no such field"
+            raise InvalidInput("style.version", why, version)
         data = {**data, "version": version}
         missing, extra = _KEYS - set(data), set(data) - _KEYS
         if missing:

@@ -31,6 +31,7 @@ import shapely
 from shapely.geometry import Polygon, box
 
 from shared.errors import InvalidInput
+from shared.formats import unreadable_format
 from shared.limits import DEFAULT_LIMITS, Limits, at_most, check_document
 from shared.rules.model import Rule, RuleKind, Spec
 
@@ -146,14 +147,9 @@ def spec_from_geojson(
             "type", "FeatureCollection", doc.get("type") if isinstance(doc, dict) else type(doc).__name__
         )
     version = doc.get("prefleet_format", GEOJSON_FORMAT)
-    if isinstance(version, bool) or not isinstance(version, int) or not 1 <= version <= GEOJSON_FORMAT:
-        newer = isinstance(version, int) and not isinstance(version, bool) and version > GEOJSON_FORMAT
-        raise InvalidInput(
-            "prefleet_format",
-            f"a rules format version this prefleet reads (1 to {GEOJSON_FORMAT})"
-            + ("; these rules were written by a newer prefleet" if newer else ""),
-            version,
-        )
+    why = unreadable_format("rules", version, GEOJSON_FORMAT)
+    if why is not None:
+        raise InvalidInput("prefleet_format", why, version)
     check_document(doc, max_depth=limits.geojson_depth, max_chars=limits.string_chars, field="geojson")
     features = doc.get("features")
     if not isinstance(features, list):
