@@ -6,9 +6,11 @@ constraints the contracts enforce (an id's pattern, a version's range, a map has
 
 from __future__ import annotations
 
-from typing import Annotated
+from collections.abc import Callable
+from typing import Annotated, Any, TypeVar
+from urllib.parse import urlencode
 
-from fastapi import Path, Query
+from fastapi import Path, Query, Response
 from starlette.convertors import StringConvertor, register_url_convertor
 
 from shared.contracts.common import PAGE_MAX, Id, MapHash, Version
@@ -44,3 +46,24 @@ SessionAfterQuery = Annotated[
     Id | None,
     Query(description="the cursor: the last session id of the page before (none: the first page)"),
 ]
+
+
+T = TypeVar("T")
+
+
+def link_header(example: str) -> dict[int | str, dict[str, Any]]:
+    """The ``responses`` entry documenting a paged list's ``Link`` header (``example``: its form)."""
+    description = f'the next page (`<{example}>; rel="next"`), while there is one'
+    return {200: {"headers": {"Link": {"description": description, "schema": {"type": "string"}}}}}
+
+
+def page_of(items: list[T], limit: int, path: str, cursor: Callable[[T], object], response: Response) -> list[T]:
+    """The first ``limit`` of ``items`` (asked for with one more, to see whether a page follows);
+    when one does, ``response`` gets the ``Link`` header naming it, ``after`` the last item's
+    ``cursor``."""
+    if len(items) <= limit:
+        return items
+    page = items[:limit]
+    query = urlencode({"after": cursor(page[-1]), "limit": limit})
+    response.headers["Link"] = f'<{path}?{query}>; rel="next"'
+    return page

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from urllib.parse import urlencode
 
 import numpy as np
 import numpy.typing as npt
@@ -23,7 +22,7 @@ from services.gateway.models import (
     PlanReply,
     TaskIn,
 )
-from services.gateway.params import LimitQuery, SessionAfterQuery, SessionIdPath
+from services.gateway.params import LimitQuery, SessionAfterQuery, SessionIdPath, link_header, page_of
 from shared.contracts import learner as ln
 from shared.contracts import ops
 from shared.contracts import planner as pl
@@ -325,16 +324,7 @@ def create_session(request: Request, body: CreateSession, user: Starter) -> ln.S
     " The next page starts `after` the last session id of this one; while there is one, the reply's"
     ' `Link` header names it (`rel="next"`). A malformed `after` or a `limit` out of range is a 422.',
     response_model=list[ln.SessionSummary],
-    responses={
-        200: {
-            "headers": {
-                "Link": {
-                    "description": 'the next page (`</sessions?after=ID&limit=N>; rel="next"`), while there is one',
-                    "schema": {"type": "string"},
-                }
-            }
-        }
-    },
+    responses=link_header("/sessions?after=ID&limit=N"),
 )
 async def list_sessions(
     request: Request,
@@ -344,12 +334,8 @@ async def list_sessions(
     after: SessionAfterQuery = None,
 ) -> list[ln.SessionSummary]:
     req = ln.SessionList(after=after, limit=limit + 1)  # one more: whether a next page follows
-    page: list[ln.SessionSummary] = (await request.app.state.bus.alearner(ops.SESSION_LIST, req)).sessions
-    if len(page) > limit:
-        page = page[:limit]
-        query = urlencode({"after": page[-1].session_id, "limit": limit})
-        response.headers["Link"] = f'</sessions?{query}>; rel="next"'
-    return page
+    found: list[ln.SessionSummary] = (await request.app.state.bus.alearner(ops.SESSION_LIST, req)).sessions
+    return page_of(found, limit, "/sessions", lambda s: s.session_id, response)
 
 
 @router.get(

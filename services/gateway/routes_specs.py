@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import base64
 from typing import Annotated
-from urllib.parse import urlencode
 
 from fastapi import APIRouter, File, Form, Request, Response, UploadFile
 from pydantic import ValidationError
@@ -29,6 +28,8 @@ from services.gateway.params import (
     VersionAfterQuery,
     VersionPath,
     VersionQuery,
+    link_header,
+    page_of,
 )
 from services.gateway.uploads import uploads
 from shared.contracts import ops
@@ -213,16 +214,7 @@ def get_spec(request: Request, spec_id: SpecIdPath, user: Reader) -> st.SpecVers
     ' named); while a page follows, the reply\'s `Link` header names it (`rel="next"`). A `limit` or `after`'
     " out of range is a 422.",
     response_model=list[st.SpecVersionMsg],
-    responses={
-        200: {
-            "headers": {
-                "Link": {
-                    "description": 'the next page (`</specs/ID/versions?after=N&limit=N>; rel="next"`), if any',
-                    "schema": {"type": "string"},
-                }
-            }
-        }
-    },
+    responses=link_header("/specs/ID/versions?after=N&limit=N"),
 )
 def list_versions(
     request: Request,
@@ -234,12 +226,10 @@ def list_versions(
     after: VersionAfterQuery = 0,
 ) -> list[st.SpecVersionMsg]:
     req = st.SpecList(spec_id=spec_id, after=after, limit=None if limit is None else limit + 1)
-    page: list[st.SpecVersionMsg] = request.app.state.bus.call(ops.SPEC_LIST, req).versions
-    if limit is not None and len(page) > limit:
-        page = page[:limit]
-        query = urlencode({"after": page[-1].version, "limit": limit})
-        response.headers["Link"] = f'</specs/{spec_id}/versions?{query}>; rel="next"'
-    return page
+    found: list[st.SpecVersionMsg] = request.app.state.bus.call(ops.SPEC_LIST, req).versions
+    return (
+        found if limit is None else page_of(found, limit, f"/specs/{spec_id}/versions", lambda v: v.version, response)
+    )
 
 
 @router.get(
