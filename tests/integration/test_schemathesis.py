@@ -39,7 +39,9 @@ def test_the_api_does_what_its_schema_says(fleet: Fleet, tmp_path: Path) -> None
             *("--checks", "all", "--exclude-checks", "positive_data_acceptance"),
             *("--header", f"Authorization: {ADMIN['Authorization']}"),
             *("--phases", "examples,coverage,fuzzing"),
-            *("--max-examples", "25", "--seed", "1", "--workers", "2"),
+            # one worker: hypothesis describes strategies with ast, which CPython 3.11 does not make safe
+            # across threads ("SystemError: AST constructor recursion depth mismatch", one run in a few)
+            *("--max-examples", "25", "--seed", "1", "--workers", "1"),
             *("--generation-database", "none", "--exclude-path", "/events"),
             *("--request-timeout", "60", "--no-color"),
             *("--suppress-health-check", "all", "--report", "junit", "--report-dir", str(tmp_path)),
